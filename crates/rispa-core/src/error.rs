@@ -1,0 +1,120 @@
+//! The error type of `rispa-core`.
+
+/// Everything that can go wrong in the core: bad input or a numerical failure.
+///
+/// Variants carry the numbers the caller needs to act on them. The `Display`
+/// text is one line that says what was wrong and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// A matrix or vector had the wrong size.
+    #[error("{what}: expected {expected}, got {got}")]
+    DimensionMismatch {
+        what: String,
+        expected: String,
+        got: String,
+    },
+    /// A number was NaN or infinite.
+    #[error("{what} must be finite, got {value}")]
+    NotFinite { what: String, value: f64 },
+    /// A parameter was outside its allowed range.
+    #[error("{name} = {value} is not allowed: {allowed}")]
+    InvalidParameter {
+        name: String,
+        value: f64,
+        allowed: String,
+    },
+    /// The input weight R (or the whole weight [[Q, S], [Sᵀ, R]]) is not positive definite.
+    #[error("{what} must be symmetric positive definite (smallest eigenvalue {min_eigenvalue:e})")]
+    NotPositiveDefinite { what: String, min_eigenvalue: f64 },
+    /// A weight that must be symmetric positive semidefinite is not.
+    #[error("{what} must be symmetric positive semidefinite (smallest eigenvalue {min_eigenvalue:e})")]
+    NotPositiveSemidefinite { what: String, min_eigenvalue: f64 },
+    /// A matrix that must be symmetric is not.
+    #[error("{what} must be symmetric (relative asymmetry {asymmetry:e})")]
+    NotSymmetric { what: String, asymmetry: f64 },
+    /// (A, B) has an unstable (or marginal) mode that no input reaches.
+    #[error("(A, B) is not stabilizable: the mode at {eigenvalue_re:+e}{eigenvalue_im:+e}i cannot be moved by B")]
+    NotStabilizable { eigenvalue_re: f64, eigenvalue_im: f64 },
+    /// (Q, A) has an unobservable mode on the stability boundary, so no stabilizing X exists.
+    #[error("(Q, A) is not detectable: the mode at {eigenvalue_re:+e}{eigenvalue_im:+e}i is not seen by Q")]
+    NotDetectable { eigenvalue_re: f64, eigenvalue_im: f64 },
+    /// The Hamiltonian (or symplectic) matrix has eigenvalues on, or too close to,
+    /// the imaginary axis (unit circle), so the stable subspace is not well defined.
+    #[error("the Hamiltonian has eigenvalues within {distance:e} of the stability boundary (tolerance {tolerance:e}); no stabilizing solution")]
+    EigenvaluesOnBoundary { distance: f64, tolerance: f64 },
+    /// The basis of the stable invariant subspace is too ill-conditioned to solve for X.
+    #[error("the stable-subspace basis is ill-conditioned (condition number {condition:e}); the Riccati solution would be inaccurate")]
+    IllConditioned { condition: f64 },
+    /// An iteration did not converge.
+    #[error("{method} did not converge after {iterations} iterations (last change {last_change:e})")]
+    NoConvergence {
+        method: String,
+        iterations: usize,
+        last_change: f64,
+    },
+    /// A solution was computed but failed its own check.
+    #[error("{what} failed its check: relative residual {residual:e} exceeds {tolerance:e}")]
+    ResidualTooLarge {
+        what: String,
+        residual: f64,
+        tolerance: f64,
+    },
+    /// The closed loop of a computed gain is not stable.
+    #[error("the closed loop is not stable: spectral abscissa {spectral_abscissa:+e}")]
+    UnstableClosedLoop { spectral_abscissa: f64 },
+    /// A Sylvester or Lyapunov equation is singular (λᵢ(A) + λⱼ(B) ≈ 0, or λᵢλⱼ ≈ 1).
+    #[error("the {what} equation is singular or nearly so (separation {separation:e})")]
+    SingularEquation { what: String, separation: f64 },
+    /// An explicit integrator step is outside its stability region.
+    #[error("integration step {step_secs:e} s exceeds the RK4 stability limit {limit_secs:e} s for the fastest mode ({fastest_rate_per_sec:e} 1/s)")]
+    StepTooLarge {
+        step_secs: f64,
+        limit_secs: f64,
+        fastest_rate_per_sec: f64,
+    },
+    /// Integration produced a non-finite state.
+    #[error("integration diverged at t = {time_secs} s")]
+    Diverged { time_secs: f64 },
+    /// A scenario or target table was malformed.
+    #[error("{0}")]
+    InvalidScenario(String),
+}
+
+/// `Result` with the core's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
+        Error::InvalidParameter {
+            name: name.into(),
+            value,
+            allowed: allowed.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::DimensionMismatch`].
+    pub fn dimension(
+        what: impl Into<String>,
+        expected: impl std::fmt::Display,
+        got: impl std::fmt::Display,
+    ) -> Self {
+        Error::DimensionMismatch {
+            what: what.into(),
+            expected: expected.to_string(),
+            got: got.to_string(),
+        }
+    }
+}
+
+/// Checks that a number is finite.
+pub fn ensure_finite(what: &str, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NotFinite {
+            what: what.to_string(),
+            value,
+        })
+    }
+}

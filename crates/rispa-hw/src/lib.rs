@@ -1,0 +1,1 @@
+//! Hardware: valve, sensor and rig traits (arrives with its own issue).

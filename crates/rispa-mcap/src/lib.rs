@@ -1,0 +1,1 @@
+//! The rispa trajectory file format (being written).
