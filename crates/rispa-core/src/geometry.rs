@@ -1,0 +1,223 @@
+//! Ring geometry: SPA angles, tip positions, occlusion and how many SPAs fit.
+//!
+//! The frame has its origin at the ring centre. SPA $i$ sits at
+//! $\theta_i = \theta_0 + 2\pi i / n$; its coordinate $q_i$ is the radial inward
+//! displacement of its tip from the relaxed soft layer, so the tip is at
+//! $(R_0 - q_i)(\cos\theta_i, \sin\theta_i)$.
+
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+use crate::error::{ensure_finite, Error, Result};
+
+/// Where the SPAs sit and how large the lumen is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RingGeometry {
+    /// Number of SPAs around the ring.
+    pub n_spas: usize,
+    /// Relaxed lumen radius $R_0$ (m).
+    pub lumen_radius_m: f64,
+    /// Inner radius of the rigid frame (m), used for drawing.
+    pub frame_inner_radius_m: f64,
+    /// Angle of SPA 0 (rad); 0 puts it on +X.
+    pub first_angle_rad: f64,
+}
+
+impl RingGeometry {
+    /// The paper's ring with `n_spas` SPAs: 50 mm relaxed lumen, 52 mm frame, SPA 0 on +X.
+    pub fn paper(n_spas: usize) -> Self {
+        RingGeometry {
+            n_spas,
+            lumen_radius_m: 0.025,
+            frame_inner_radius_m: 0.026,
+            first_angle_rad: 0.0,
+        }
+    }
+
+    /// Checks that the geometry is physical.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] or [`Error::NotFinite`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if self.n_spas == 0 {
+            return Err(Error::invalid("n_spas", 0.0, "at least 1 SPA"));
+        }
+        ensure_finite("lumen_radius_m", self.lumen_radius_m)?;
+        ensure_finite("frame_inner_radius_m", self.frame_inner_radius_m)?;
+        ensure_finite("first_angle_rad", self.first_angle_rad)?;
+        if self.lumen_radius_m <= 0.0 {
+            return Err(Error::invalid(
+                "lumen_radius_m",
+                self.lumen_radius_m,
+                "a positive radius (m)",
+            ));
+        }
+        if self.frame_inner_radius_m < self.lumen_radius_m {
+            return Err(Error::invalid(
+                "frame_inner_radius_m",
+                self.frame_inner_radius_m,
+                format!("at least the lumen radius {} m", self.lumen_radius_m),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Angle of SPA `i` in the fixed frame (rad).
+    pub fn spa_angle_rad(&self, i: usize) -> f64 {
+        self.first_angle_rad + 2.0 * PI * i as f64 / self.n_spas as f64
+    }
+
+    /// Angles of all SPAs (rad).
+    pub fn spa_angles_rad(&self) -> Vec<f64> {
+        (0..self.n_spas).map(|i| self.spa_angle_rad(i)).collect()
+    }
+
+    /// Tip position of SPA `i` at displacement `displacement_m`, in the fixed frame (m).
+    pub fn tip_position_m(&self, i: usize, displacement_m: f64) -> [f64; 2] {
+        let radius_m = self.lumen_radius_m - displacement_m;
+        let angle_rad = self.spa_angle_rad(i);
+        [radius_m * angle_rad.cos(), radius_m * angle_rad.sin()]
+    }
+
+    /// Occlusion ratio $\varepsilon = q / R_0$ of a displacement (m).
+    pub fn occlusion(&self, displacement_m: f64) -> f64 {
+        displacement_m / self.lumen_radius_m
+    }
+
+    /// Displacement (m) that gives occlusion ratio `occlusion`.
+    pub fn displacement_m(&self, occlusion: f64) -> f64 {
+        occlusion * self.lumen_radius_m
+    }
+
+    /// The lumen polygon through the tips, in SPA order (m).
+    pub fn lumen_polygon_m(&self, displacements_m: &[f64]) -> Vec<[f64; 2]> {
+        displacements_m
+            .iter()
+            .enumerate()
+            .map(|(i, &q)| self.tip_position_m(i, q))
+            .collect()
+    }
+
+    /// Area occlusion $1 - A/A_0$ of the polygon through the tips.
+    ///
+    /// $A_0$ is the area of the same polygon with every SPA relaxed ($q = 0$), so
+    /// the metric is 0 when relaxed and 1 when every tip is at the centre. A tip
+    /// pushed past the centre counts as at the centre. Undefined (None) for
+    /// fewer than three SPAs, which bound no polygon.
+    pub fn area_occlusion(&self, displacements_m: &[f64]) -> Option<f64> {
+        if self.n_spas < 3 || displacements_m.len() != self.n_spas {
+            return None;
+        }
+        let radii_m: Vec<f64> = displacements_m
+            .iter()
+            .map(|&q| (self.lumen_radius_m - q).clamp(0.0, f64::INFINITY))
+            .collect();
+        let relaxed = vec![self.lumen_radius_m; self.n_spas];
+        let area = |radii: &[f64]| -> f64 {
+            // Polygon with vertices on rays at the SPA angles: sum of triangle fans.
+            (0..self.n_spas)
+                .map(|i| {
+                    let j = (i + 1) % self.n_spas;
+                    let wedge_rad = self.spa_angle_rad(j) - self.spa_angle_rad(i);
+                    let wedge_rad = wedge_rad.rem_euclid(2.0 * PI);
+                    0.5 * radii[i] * radii[j] * wedge_rad.sin()
+                })
+                .sum()
+        };
+        Some(1.0 - area(&radii_m) / area(&relaxed))
+    }
+}
+
+/// How many SPAs of tip width `tip_width_m` fit side by side at occlusion `occlusion`.
+///
+/// At occlusion $\varepsilon$ the tips lie on a circle of diameter
+/// $D_c = 2R_0(1-\varepsilon)$ and each tip is a chord of width $w$ of it, so
+/// $n_{max} = \lfloor \pi / \arcsin(w / D_c) \rfloor$. When the tip is wider
+/// than $D_c$ only one SPA reaches that deep.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] when the occlusion is outside 0…1 or a length is
+/// not positive.
+///
+/// # Examples
+/// ```
+/// // The paper: five SPAs at 80 % with a 5.8 mm effective tip.
+/// assert_eq!(rispa_core::geometry::max_spas_that_fit(0.025, 0.8, 0.0058).unwrap(), 5);
+/// ```
+pub fn max_spas_that_fit(lumen_radius_m: f64, occlusion: f64, tip_width_m: f64) -> Result<usize> {
+    ensure_finite("occlusion", occlusion)?;
+    ensure_finite("tip_width_m", tip_width_m)?;
+    ensure_finite("lumen_radius_m", lumen_radius_m)?;
+    if !(0.0..=1.0).contains(&occlusion) {
+        return Err(Error::invalid("occlusion", occlusion, "a ratio in 0..1"));
+    }
+    if tip_width_m <= 0.0 {
+        return Err(Error::invalid(
+            "tip_width_m",
+            tip_width_m,
+            "a positive width (m)",
+        ));
+    }
+    if lumen_radius_m <= 0.0 {
+        return Err(Error::invalid(
+            "lumen_radius_m",
+            lumen_radius_m,
+            "a positive radius (m)",
+        ));
+    }
+    let circle_diameter_m = 2.0 * lumen_radius_m * (1.0 - occlusion);
+    let ratio = tip_width_m / circle_diameter_m;
+    if !(ratio < 1.0) {
+        return Ok(1);
+    }
+    // Tiny tolerance so that an exact fit (e.g. w = Dc·sin(π/n)) counts as fitting.
+    Ok(((PI / ratio.asin()) * (1.0 + 1e-12)).floor() as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spa_zero_on_plus_x_and_angles_72_degrees_apart() {
+        let ring = RingGeometry::paper(5);
+        let tip = ring.tip_position_m(0, 0.0);
+        assert!((tip[0] - 0.025).abs() < 1e-15 && tip[1].abs() < 1e-15);
+        let step = ring.spa_angle_rad(1) - ring.spa_angle_rad(0);
+        assert!((step.to_degrees() - 72.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn occlusion_and_displacement_are_inverse() {
+        let ring = RingGeometry::paper(5);
+        assert!((ring.displacement_m(0.8) - 0.020).abs() < 1e-15);
+        assert!((ring.occlusion(0.020) - 0.8).abs() < 1e-15);
+    }
+
+    #[test]
+    fn area_occlusion_matches_scaled_polygon() {
+        let ring = RingGeometry::paper(5);
+        assert_eq!(ring.area_occlusion(&[0.0; 5]), Some(0.0));
+        // All tips at radius R0(1-ε): area scales with (1-ε)².
+        let q = ring.displacement_m(0.8);
+        let area = ring.area_occlusion(&[q; 5]).unwrap();
+        assert!((area - (1.0 - 0.2f64.powi(2))).abs() < 1e-12);
+        assert_eq!(ring.area_occlusion(&[ring.lumen_radius_m; 5]), Some(1.0));
+        assert_eq!(RingGeometry::paper(2).area_occlusion(&[0.0; 2]), None);
+    }
+
+    #[test]
+    fn five_fit_at_eighty_percent_and_fewer_deeper() {
+        assert_eq!(max_spas_that_fit(0.025, 0.8, 0.0058).unwrap(), 5);
+        assert!(max_spas_that_fit(0.025, 0.9, 0.0058).unwrap() < 5);
+        assert!(max_spas_that_fit(0.025, 0.4, 0.0058).unwrap() > 5);
+        assert_eq!(max_spas_that_fit(0.025, 1.0, 0.0058).unwrap(), 1);
+        assert!(max_spas_that_fit(0.025, 1.5, 0.0058).is_err());
+        assert!(max_spas_that_fit(0.025, 0.5, -1.0).is_err());
+    }
+
+    #[test]
+    fn zero_spas_rejected() {
+        assert!(RingGeometry::paper(0).validate().is_err());
+    }
+}
