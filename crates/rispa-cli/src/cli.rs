@@ -35,7 +35,7 @@ pub enum GenerateKind {
     /// Every SPA steps to the same occlusion.
     Symmetric {
         /// Target occlusion, ratio (0.8) or percentage (80%).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         occlusion: String,
         #[command(flatten)]
         common: CommonArgs,
@@ -43,7 +43,7 @@ pub enum GenerateKind {
     /// Each SPA steps to its own occlusion.
     Asymmetric {
         /// Target occlusion per SPA, comma-separated ratios or percentages (1.0,0.8,0.8,0.8,0.8).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         occlusion: String,
         #[command(flatten)]
         common: CommonArgs,
@@ -51,16 +51,16 @@ pub enum GenerateKind {
     /// Every SPA follows a sinusoidal occlusion from --baseline up to --amplitude.
     Peristaltic {
         /// Peak occlusion of the wave, ratio or percentage.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         amplitude: String,
         /// Wave frequency (cycles/min); the stomach's is 3.
-        #[arg(long, default_value_t = 3.0)]
+        #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
         frequency_cpm: f64,
         /// Number of cycles; sets the duration unless --duration-secs is given.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
         cycles: f64,
         /// Trough occlusion of the wave, ratio or percentage.
-        #[arg(long, default_value = "0.2")]
+        #[arg(long, default_value = "0.2", allow_hyphen_values = true)]
         baseline: String,
         #[command(flatten)]
         common: CommonArgs,
@@ -81,10 +81,10 @@ pub struct CommonArgs {
     #[arg(short = 'o', long)]
     pub output: PathBuf,
     /// Duration (s); default 10 for steps, the cycles of a wave, the last row of a table.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration_secs: Option<f64>,
     /// Output and control rate (Hz).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub rate_hz: f64,
     /// Number of SPAs in the ring.
     #[arg(long, default_value_t = 5)]
@@ -97,10 +97,10 @@ pub struct CommonArgs {
     pub seed: u64,
     /// Starting occlusion of every SPA (ratio or percentage); default: fully
     /// retracted at the lowest valve pressure for steps, the reference at t = 0 otherwise.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub initial_occlusion: Option<String>,
     /// Largest internal RK4 step (s); default: chosen from the stability limit.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub max_step_secs: Option<f64>,
 }
 
@@ -116,10 +116,10 @@ pub struct InfoArgs {
 #[derive(Debug, Args)]
 pub struct DesignArgs {
     /// Target symmetric occlusion, ratio or percentage.
-    #[arg(long, default_value = "0.8")]
+    #[arg(long, default_value = "0.8", allow_hyphen_values = true)]
     pub occlusion: String,
     /// Effective tip width of a bellows (mm).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub tip_width_mm: Option<f64>,
     /// Number of SPAs for the LQR design.
     #[arg(long, default_value_t = 5)]

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Every test: formatting, clippy, the Rust tests (unit, integration, doc, CLI),
+# the benchmarks compiled, and the Python suite against SciPy and python-control.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+echo "== cargo fmt --check"
+cargo fmt --all --check
+echo "== cargo clippy -D warnings"
+cargo clippy --workspace --all-targets --quiet -- -D warnings
+echo "== cargo test"
+# rispa-py is a Python extension (linked by the interpreter), so it is tested from pytest.
+cargo test --workspace --exclude rispa-py --quiet
+echo "== cargo bench --no-run"
+cargo bench --no-run --quiet --bench riccati
+echo "== python"
+bash "$root/scripts/setup-venv.sh"
+"$root/.venv/bin/python" -m pytest -q "$root/tests/python"
