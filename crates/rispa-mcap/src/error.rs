@@ -1,0 +1,139 @@
+//! The error type of `rispa-mcap`.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while writing or reading a trajectory file.
+///
+/// Each variant carries what the caller needs to act on it; the `Display`
+/// text is one line that names the file (where there is one) and the cause.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The operating system refused an operation on a file.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// What the operating system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The MCAP library failed (while writing, or on a record it could not use).
+    #[error("{}: {}", path.display(), chain(source))]
+    Mcap {
+        /// The file concerned.
+        path: PathBuf,
+        /// What the MCAP library said.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A message could not be encoded or decoded as JSON.
+    #[error("{}: bad JSON on {topic}: {source}", path.display())]
+    Json {
+        /// The file concerned.
+        path: PathBuf,
+        /// The topic of the message.
+        topic: String,
+        /// What the JSON library said.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A well-formed file that is not a rispa trajectory (foreign topics or schemas).
+    #[error("{} is not a rispa trajectory: {why}", path.display())]
+    NotRispa {
+        /// The file concerned.
+        path: PathBuf,
+        /// Why not, in a few words.
+        why: String,
+    },
+    /// A file that starts like an MCAP file but is cut short or damaged.
+    #[error("{} is truncated or corrupt: {why}", path.display())]
+    Truncated {
+        /// The file concerned.
+        path: PathBuf,
+        /// What was found wrong.
+        why: String,
+    },
+    /// An array had a different length than the others (the SPA count `n`).
+    #[error("{what}: expected {expected} values, got {got}")]
+    DimensionMismatch {
+        /// Which field, on which topic.
+        what: String,
+        /// The length every array of the file must have.
+        expected: usize,
+        /// The length that was given.
+        got: usize,
+    },
+    /// A value was NaN or infinite (JSON cannot hold it).
+    #[error("{what}[{index}] must be finite, got {value}")]
+    NotFinite {
+        /// Which field, on which topic.
+        what: String,
+        /// The position in the array.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A message time was NaN, infinite, negative or past the year 2554.
+    #[error("time {time_secs} s is not allowed: it must be finite, >= 0 and fit in u64 nanoseconds since the epoch")]
+    InvalidTime {
+        /// The time given, since the start of the file (s).
+        time_secs: f64,
+    },
+    /// A message came earlier than one already written: log times must not decrease.
+    #[error("{topic} at {time_ns} ns goes back in time: the last message was at {last_ns} ns")]
+    TimeWentBack {
+        /// The topic of the rejected message.
+        topic: String,
+        /// Its log time (ns since the Unix epoch).
+        time_ns: u64,
+        /// The log time of the last message written (ns since the Unix epoch).
+        last_ns: u64,
+    },
+    /// A metadata record of this name was already written.
+    #[error("metadata record {name:?} was already written")]
+    DuplicateMetadata {
+        /// The record name.
+        name: String,
+    },
+    /// Some input was not usable (an empty ring, a non-positive radius, ...).
+    #[error("{what} is not allowed: {why}")]
+    InvalidInput {
+        /// The input concerned.
+        what: String,
+        /// What is allowed.
+        why: String,
+    },
+}
+
+/// One line from an error and its sources: "outer: inner: innermost".
+pub(crate) fn chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(inner) = source {
+        text.push_str(": ");
+        text.push_str(&inner.to_string());
+        source = inner.source();
+    }
+    text
+}
+
+/// The result type of `rispa-mcap`.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// An [`Error::Mcap`] for `path`.
+    pub(crate) fn mcap(path: impl Into<PathBuf>, source: mcap::McapError) -> Self {
+        Self::Mcap {
+            path: path.into(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,618 @@
+//! Reading trajectory files: [`read`] and [`Recording`].
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+use mcap::{McapError, Summary, MAGIC};
+use rispa_core::trajectory::{Event, Sample, Trajectory};
+use rispa_core::units::{kpa_to_pa, mm_to_m};
+use serde::de::DeserializeOwned;
+
+use crate::error::{chain, Error, Result};
+use crate::foxglove::Log;
+use crate::messages::{Body, Checker, Command, Reference, Sensors, Stamped, State, Topic};
+use crate::scene::RingGeometry;
+use crate::writer::{parse_event_log_name, RING_METADATA, RISPA_METADATA, START_TIME_KEY};
+
+/// An attachment of a trajectory file (e.g. the input configuration).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordedAttachment {
+    /// File name.
+    pub name: String,
+    /// Media type, e.g. `application/toml`.
+    pub media_type: String,
+    /// When it was attached (ns since the Unix epoch).
+    pub log_time_ns: u64,
+    /// The bytes.
+    pub data: Vec<u8>,
+}
+
+/// Everything in a rispa trajectory file, parsed.
+///
+/// Messages are in file order, which for files this crate writes is
+/// non-decreasing log time.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Recording {
+    /// The file read.
+    pub path: PathBuf,
+    /// All metadata records by name (`rispa`, `rispa.ring`, ...).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// All attachments, in file order.
+    pub attachments: Vec<RecordedAttachment>,
+    /// `/rispa/reference` messages.
+    pub reference: Vec<Stamped<Reference>>,
+    /// `/rispa/command` messages.
+    pub command: Vec<Stamped<Command>>,
+    /// `/rispa/state` messages.
+    pub state: Vec<Stamped<State>>,
+    /// `/rispa/truth` messages (mock rig ground truth).
+    pub truth: Vec<Stamped<State>>,
+    /// `/rispa/sensors` messages.
+    pub sensors: Vec<Stamped<Sensors>>,
+    /// `/rispa/log` messages.
+    pub log: Vec<Log>,
+    /// Number of `/rispa/scene` messages (they are not decoded).
+    pub scene_count: u64,
+    /// Message count per topic, every channel of the file included (foreign ones too).
+    pub topic_counts: BTreeMap<String, u64>,
+    /// Time zero of the file (ns since the Unix epoch): the `start_time_ns` of
+    /// the `rispa` metadata, else the first message's log time, else 0.
+    pub start_time_ns: u64,
+    /// Log time of the earliest message (ns since the Unix epoch).
+    pub message_start_time_ns: Option<u64>,
+    /// Log time of the latest message (ns since the Unix epoch).
+    pub message_end_time_ns: Option<u64>,
+    /// SPA count `n` shared by all arrays of the file, if any message or the ring sets it.
+    pub n_spas: Option<usize>,
+    /// The ring geometry from the `rispa.ring` record, if the file has one.
+    pub ring: Option<RingGeometry>,
+    /// Whether the file had a summary section (else it was read by a linear scan only).
+    pub has_summary: bool,
+}
+
+/// Reads a rispa trajectory file.
+///
+/// The summary, when the file has one, is read first so that a foreign file
+/// is rejected before any message is decoded; then one linear pass over the
+/// data section (chunk CRCs checked) collects the messages, metadata and
+/// attachments. A file without a summary is read by the linear pass alone.
+///
+/// # Errors
+/// - [`Error::Io`] if the file cannot be read;
+/// - [`Error::Truncated`] if it starts like an MCAP file but is cut short or damaged;
+/// - [`Error::NotRispa`] if it is not MCAP at all, has no `/rispa/command`
+///   channel, or a rispa topic carries another schema or encoding, or arrays
+///   of different lengths;
+/// - [`Error::Json`] if a rispa message does not decode.
+pub fn read(path: impl AsRef<Path>) -> Result<Recording> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    read_bytes(path, &bytes)
+}
+
+/// Reads a rispa trajectory file already in memory; `path` only names it in errors.
+///
+/// # Errors
+/// As [`read`].
+pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
+    let path = path.as_ref();
+    let truncated = |why: String| Error::Truncated {
+        path: path.to_path_buf(),
+        why,
+    };
+    let not_rispa = |why: String| Error::NotRispa {
+        path: path.to_path_buf(),
+        why,
+    };
+    if bytes.is_empty() {
+        return Err(truncated("the file is empty".into()));
+    }
+    if !bytes.starts_with(MAGIC) {
+        if MAGIC.starts_with(bytes) {
+            return Err(truncated(format!("it ends after {} bytes", bytes.len())));
+        }
+        return Err(not_rispa(
+            "it is not an MCAP file (no MCAP magic at the start)".into(),
+        ));
+    }
+    let summary = Summary::read(bytes).map_err(|e| truncated(describe(&e)))?;
+
+    let mut reader = Reader {
+        path,
+        recording: Recording {
+            path: path.to_path_buf(),
+            has_summary: summary.is_some(),
+            ..Recording::default()
+        },
+        schemas: HashMap::new(),
+        channels: HashMap::new(),
+        topics: BTreeSet::new(),
+    };
+    if let Some(summary) = &summary {
+        for channel in summary.channels.values() {
+            let schema = channel
+                .schema
+                .as_ref()
+                .map(|s| (s.name.clone(), s.encoding.clone()));
+            reader.add_channel(
+                channel.id,
+                &channel.topic,
+                &channel.message_encoding,
+                schema,
+            )?;
+        }
+        if !summary.channels.is_empty() {
+            reader.require_command()?;
+        }
+    }
+
+    let records = ChunkFlattener::new_with_options(bytes, Options::ValidateChunkCrcs.into())
+        .map_err(|e| truncated(describe(&e)))?;
+    for record in records {
+        match record.map_err(|e| truncated(describe(&e)))? {
+            Record::Schema { header, .. } => {
+                reader
+                    .schemas
+                    .insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(channel) => {
+                let schema = match channel.schema_id {
+                    0 => None,
+                    id => Some(reader.schemas.get(&id).cloned().ok_or_else(|| {
+                        truncated(format!(
+                            "channel {} refers to schema {id}, which is not defined",
+                            channel.topic
+                        ))
+                    })?),
+                };
+                reader.add_channel(
+                    channel.id,
+                    &channel.topic,
+                    &channel.message_encoding,
+                    schema,
+                )?;
+            }
+            Record::Message { header, data } => {
+                reader.message(header.channel_id, header.log_time, &data)?;
+            }
+            Record::Metadata(metadata) => {
+                reader
+                    .recording
+                    .metadata
+                    .insert(metadata.name, metadata.metadata);
+            }
+            Record::Attachment { header, data, .. } => {
+                reader.recording.attachments.push(RecordedAttachment {
+                    name: header.name,
+                    media_type: header.media_type,
+                    log_time_ns: header.log_time,
+                    data: data.into_owned(),
+                });
+            }
+            // The summary repeats what the data section said.
+            Record::DataEnd(_) => break,
+            _ => {}
+        }
+    }
+    reader.require_command()?;
+    if let Some(stats) = summary.as_ref().and_then(|s| s.stats.as_ref()) {
+        let found: u64 = reader.recording.topic_counts.values().sum();
+        if found != stats.message_count {
+            return Err(truncated(format!(
+                "the summary counts {} messages but the data section holds {found}",
+                stats.message_count
+            )));
+        }
+    }
+    reader.finish()
+}
+
+/// The text of an MCAP read error, with a plain word for the common cases.
+fn describe(error: &McapError) -> String {
+    match error {
+        McapError::BadMagic | McapError::BadFooter => {
+            "it has no MCAP footer (cut short, e.g. the writer was killed)".into()
+        }
+        McapError::UnexpectedEof => "it ends in the middle of a record".into(),
+        other => chain(other),
+    }
+}
+
+struct Reader<'a> {
+    path: &'a Path,
+    recording: Recording,
+    /// Schema id to (name, encoding).
+    schemas: HashMap<u16, (String, String)>,
+    /// Channel id to its topic (`None` for a foreign topic).
+    channels: HashMap<u16, (String, Option<Topic>)>,
+    /// Topics of all channels seen.
+    topics: BTreeSet<String>,
+}
+
+impl Reader<'_> {
+    fn not_rispa(&self, why: String) -> Error {
+        Error::NotRispa {
+            path: self.path.to_path_buf(),
+            why,
+        }
+    }
+
+    /// Records a channel, checking that a rispa topic has its schema and JSON encoding.
+    fn add_channel(
+        &mut self,
+        id: u16,
+        topic_name: &str,
+        message_encoding: &str,
+        schema: Option<(String, String)>,
+    ) -> Result<()> {
+        let topic = Topic::from_name(topic_name);
+        if let Some(topic) = topic {
+            let expected = topic.schema_name();
+            match &schema {
+                None => {
+                    return Err(self.not_rispa(format!(
+                        "channel {topic_name} has no schema, expected {expected}"
+                    )))
+                }
+                Some((name, _)) if name != expected => {
+                    return Err(self.not_rispa(format!(
+                        "channel {topic_name} has schema {name}, expected {expected}"
+                    )))
+                }
+                Some((_, encoding)) if encoding != "jsonschema" => {
+                    return Err(self.not_rispa(format!(
+                        "channel {topic_name} has a {encoding:?} schema, expected jsonschema"
+                    )))
+                }
+                Some(_) => {}
+            }
+            if message_encoding != "json" {
+                return Err(self.not_rispa(format!(
+                    "channel {topic_name} is encoded as {message_encoding:?}, expected json"
+                )));
+            }
+        }
+        self.topics.insert(topic_name.to_string());
+        self.channels.insert(id, (topic_name.to_string(), topic));
+        Ok(())
+    }
+
+    fn require_command(&self) -> Result<()> {
+        if self.topics.contains(Topic::Command.name()) {
+            Ok(())
+        } else {
+            Err(self.not_rispa(format!("no {} channel", Topic::Command.name())))
+        }
+    }
+
+    fn message(&mut self, channel_id: u16, log_time_ns: u64, data: &[u8]) -> Result<()> {
+        let Some((topic_name, topic)) = self.channels.get(&channel_id).cloned() else {
+            return Err(Error::Truncated {
+                path: self.path.to_path_buf(),
+                why: format!("a message refers to channel {channel_id}, which is not defined"),
+            });
+        };
+        *self
+            .recording
+            .topic_counts
+            .entry(topic_name.clone())
+            .or_insert(0) += 1;
+        let start = self
+            .recording
+            .message_start_time_ns
+            .get_or_insert(log_time_ns);
+        *start = (*start).min(log_time_ns);
+        let end = self
+            .recording
+            .message_end_time_ns
+            .get_or_insert(log_time_ns);
+        *end = (*end).max(log_time_ns);
+        match topic {
+            None => Ok(()),
+            Some(Topic::Reference) => {
+                let message = self.decode(Topic::Reference, data)?;
+                self.recording.reference.push(message);
+                Ok(())
+            }
+            Some(Topic::Command) => {
+                let message = self.decode(Topic::Command, data)?;
+                self.recording.command.push(message);
+                Ok(())
+            }
+            Some(Topic::State) => {
+                let message = self.decode(Topic::State, data)?;
+                self.recording.state.push(message);
+                Ok(())
+            }
+            Some(Topic::Truth) => {
+                let message = self.decode(Topic::Truth, data)?;
+                self.recording.truth.push(message);
+                Ok(())
+            }
+            Some(Topic::Sensors) => {
+                let message = self.decode(Topic::Sensors, data)?;
+                self.recording.sensors.push(message);
+                Ok(())
+            }
+            Some(Topic::Scene) => {
+                self.recording.scene_count += 1;
+                Ok(())
+            }
+            Some(Topic::Log) => {
+                let log = serde_json::from_slice(data).map_err(|source| Error::Json {
+                    path: self.path.to_path_buf(),
+                    topic: topic_name,
+                    source,
+                })?;
+                self.recording.log.push(log);
+                Ok(())
+            }
+        }
+    }
+
+    /// Decodes a rispa message and checks its arrays against the file's SPA count.
+    fn decode<T: Body + DeserializeOwned>(
+        &mut self,
+        topic: Topic,
+        data: &[u8],
+    ) -> Result<Stamped<T>> {
+        let message: Stamped<T> = serde_json::from_slice(data).map_err(|source| Error::Json {
+            path: self.path.to_path_buf(),
+            topic: topic.name().into(),
+            source,
+        })?;
+        message
+            .data
+            .check(&mut Checker {
+                topic: topic.name(),
+                n_spas: &mut self.recording.n_spas,
+            })
+            .map_err(|e| Error::NotRispa {
+                path: self.path.to_path_buf(),
+                why: e.to_string(),
+            })?;
+        Ok(message)
+    }
+
+    fn finish(mut self) -> Result<Recording> {
+        let rispa = self.recording.metadata.get(RISPA_METADATA);
+        self.recording.start_time_ns = match rispa.and_then(|m| m.get(START_TIME_KEY)) {
+            Some(text) => text.parse().map_err(|_| {
+                self.not_rispa(format!(
+                    "metadata {RISPA_METADATA}.{START_TIME_KEY} = {text:?} is not a whole number of ns"
+                ))
+            })?,
+            None => self.recording.message_start_time_ns.unwrap_or(0),
+        };
+        if let Some(values) = self.recording.metadata.get(RING_METADATA) {
+            let ring = parse_ring(values).map_err(|why| {
+                self.not_rispa(format!("metadata {RING_METADATA} is malformed: {why}"))
+            })?;
+            let mut n_spas = self.recording.n_spas;
+            Checker {
+                topic: RING_METADATA,
+                n_spas: &mut n_spas,
+            }
+            .len("spa_angles_deg", ring.n_spas())
+            .map_err(|e| self.not_rispa(e.to_string()))?;
+            self.recording.n_spas = n_spas;
+            self.recording.ring = Some(ring);
+        }
+        Ok(self.recording)
+    }
+}
+
+fn parse_ring(values: &BTreeMap<String, String>) -> std::result::Result<RingGeometry, String> {
+    let get = |key: &str| values.get(key).ok_or_else(|| format!("no {key}"));
+    let number = |key: &str| -> std::result::Result<f64, String> {
+        get(key)?
+            .parse::<f64>()
+            .map_err(|_| format!("{key} is not a number"))
+    };
+    let angles_deg: Vec<f64> = serde_json::from_str(get("spa_angles_deg")?)
+        .map_err(|_| "spa_angles_deg is not a JSON array of numbers".to_string())?;
+    RingGeometry::new(
+        mm_to_m(number("lumen_radius_mm")?),
+        mm_to_m(number("frame_inner_radius_mm")?),
+        angles_deg.iter().map(|a| a.to_radians()).collect(),
+    )
+    .map_err(|e| e.to_string())
+}
+
+impl Recording {
+    /// Duration from the first to the last message (s); 0 for an empty file.
+    pub fn duration_secs(&self) -> f64 {
+        match (self.message_start_time_ns, self.message_end_time_ns) {
+            (Some(start), Some(end)) => rispa_core::units::nanos_to_secs(end.saturating_sub(start)),
+            _ => 0.0,
+        }
+    }
+
+    /// Seconds since [`Recording::start_time_ns`] of each message (s).
+    pub fn times_secs<T>(&self, messages: &[Stamped<T>]) -> Vec<f64> {
+        messages
+            .iter()
+            .map(|m| m.time_secs_since(self.start_time_ns))
+            .collect()
+    }
+
+    /// The command pressures as rows, one per message, one column per SPA (kPa).
+    pub fn command_matrix_kpa(&self) -> Vec<Vec<f64>> {
+        self.command
+            .iter()
+            .map(|m| m.data.pressure_kpa.clone())
+            .collect()
+    }
+
+    /// The occlusion of each `/rispa/state` message as rows (ratio 0 … 1).
+    pub fn state_occlusion_matrix(&self) -> Vec<Vec<f64>> {
+        self.state
+            .iter()
+            .map(|m| m.data.occlusion.clone())
+            .collect()
+    }
+
+    /// The distinct `repeat` indices found on any rispa topic, sorted.
+    pub fn repeats(&self) -> Vec<u32> {
+        let mut repeats = BTreeSet::new();
+        repeats.extend(self.reference.iter().filter_map(|m| m.data.repeat));
+        repeats.extend(self.command.iter().filter_map(|m| m.data.repeat));
+        repeats.extend(self.state.iter().filter_map(|m| m.data.repeat));
+        repeats.extend(self.truth.iter().filter_map(|m| m.data.repeat));
+        repeats.extend(self.sensors.iter().filter_map(|m| m.data.repeat));
+        repeats.into_iter().collect()
+    }
+
+    /// Rebuilds the [`Trajectory`] of a file written by [`crate::write_trajectory`] (SI units).
+    ///
+    /// Samples pair the k-th reference, command and state messages; events
+    /// come from the log lines whose name [`parse_event_log_name`] knows. The
+    /// rate is the `rate_hz` key of the `rispa` metadata if present, else the
+    /// inverse of the median command interval (0 with fewer than two).
+    ///
+    /// # Errors
+    /// [`Error::NotRispa`] if the file has no `rispa.ring` record, or its
+    /// reference, command and state messages do not pair up (counts or
+    /// timestamps differ).
+    pub fn to_trajectory(&self) -> Result<Trajectory> {
+        let not_rispa = |why: String| Error::NotRispa {
+            path: self.path.clone(),
+            why,
+        };
+        let ring = self.ring.as_ref().ok_or_else(|| {
+            not_rispa(format!(
+                "no {RING_METADATA} metadata, so no trajectory geometry"
+            ))
+        })?;
+        let (n_ref, n_cmd, n_state) = (self.reference.len(), self.command.len(), self.state.len());
+        if n_ref != n_cmd || n_cmd != n_state {
+            return Err(not_rispa(format!(
+                "{n_ref} reference, {n_cmd} command and {n_state} state messages do not pair up into samples"
+            )));
+        }
+        let to_m = |values: &[f64]| values.iter().map(|&v| mm_to_m(v)).collect::<Vec<f64>>();
+        let mut samples = Vec::with_capacity(n_cmd);
+        for (k, ((reference, command), state)) in self
+            .reference
+            .iter()
+            .zip(&self.command)
+            .zip(&self.state)
+            .enumerate()
+        {
+            if reference.timestamp != command.timestamp || command.timestamp != state.timestamp {
+                return Err(not_rispa(format!(
+                    "sample {k}: reference, command and state timestamps differ"
+                )));
+            }
+            samples.push(Sample {
+                time_secs: command.time_secs_since(self.start_time_ns),
+                reference_occlusion: reference.data.occlusion.clone(),
+                reference_displacement_m: to_m(&reference.data.displacement_mm),
+                pressure_pa: command
+                    .data
+                    .pressure_kpa
+                    .iter()
+                    .map(|&p| kpa_to_pa(p))
+                    .collect(),
+                clamped: state.data.clamped.clone(),
+                displacement_m: to_m(&state.data.displacement_mm),
+                // mm/s to m/s is the same factor as mm to m.
+                velocity_m_per_s: to_m(&state.data.velocity_mm_s),
+                occlusion: state.data.occlusion.clone(),
+            });
+        }
+        let events = self
+            .log
+            .iter()
+            .filter_map(|log| {
+                parse_event_log_name(&log.name).map(|(kind, spa)| Event {
+                    time_secs: Stamped {
+                        timestamp: log.timestamp,
+                        data: (),
+                    }
+                    .time_secs_since(self.start_time_ns),
+                    kind,
+                    spa,
+                    message: log.message.clone(),
+                })
+            })
+            .collect();
+        let rate_hz = self
+            .metadata
+            .get(RISPA_METADATA)
+            .and_then(|m| m.get("rate_hz"))
+            .and_then(|text| text.parse::<f64>().ok())
+            .unwrap_or_else(|| median_rate_hz(&self.times_secs(&self.command)));
+        Ok(Trajectory {
+            lumen_radius_m: ring.lumen_radius_m,
+            spa_angles_rad: ring.spa_angles_rad.clone(),
+            rate_hz,
+            samples,
+            events,
+        })
+    }
+}
+
+/// The inverse of the median interval between times (Hz); 0 with fewer than two or no positive interval.
+fn median_rate_hz(times_secs: &[f64]) -> f64 {
+    let mut intervals_secs: Vec<f64> = times_secs
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|dt| *dt > 0.0)
+        .collect();
+    if intervals_secs.is_empty() {
+        return 0.0;
+    }
+    intervals_secs.sort_by(f64::total_cmp);
+    1.0 / intervals_secs[intervals_secs.len() / 2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_mcap_bytes_are_rejected_in_one_line() {
+        let err = read_bytes("x.mcap", b"hello, this is not mcap").unwrap_err();
+        assert!(matches!(err, Error::NotRispa { .. }));
+        assert_eq!(
+            err.to_string(),
+            "x.mcap is not a rispa trajectory: it is not an MCAP file (no MCAP magic at the start)"
+        );
+        let err = read_bytes("x.mcap", &MAGIC[..3]).unwrap_err();
+        assert!(matches!(err, Error::Truncated { .. }), "{err}");
+        let err = read_bytes("x.mcap", b"").unwrap_err();
+        assert!(matches!(err, Error::Truncated { .. }), "{err}");
+        let err = read_bytes("x.mcap", MAGIC).unwrap_err();
+        assert!(matches!(err, Error::Truncated { .. }), "{err}");
+    }
+
+    #[test]
+    fn median_rate_ignores_repeats_and_gaps() {
+        assert_eq!(median_rate_hz(&[]), 0.0);
+        assert_eq!(median_rate_hz(&[1.0]), 0.0);
+        let rate = median_rate_hz(&[0.0, 0.05, 0.10, 0.10, 0.15, 3.0]);
+        assert!((rate - 20.0).abs() < 1e-9, "{rate}");
+    }
+
+    #[test]
+    fn ring_metadata_parses_or_says_why() {
+        let mut values = BTreeMap::from([
+            ("n_spas".to_string(), "2".to_string()),
+            ("lumen_radius_mm".to_string(), "25".to_string()),
+            ("frame_inner_radius_mm".to_string(), "26".to_string()),
+            ("spa_angles_deg".to_string(), "[0.0, 180.0]".to_string()),
+        ]);
+        let ring = parse_ring(&values).unwrap();
+        assert_eq!(ring.n_spas(), 2);
+        assert!((ring.lumen_radius_m - 0.025).abs() < 1e-15);
+        assert!((ring.spa_angles_rad[1] - std::f64::consts::PI).abs() < 1e-12);
+        values.insert("lumen_radius_mm".into(), "wide".into());
+        assert_eq!(
+            parse_ring(&values).unwrap_err(),
+            "lumen_radius_mm is not a number"
+        );
+    }
+}

@@ -1,0 +1,889 @@
+//! Writing trajectory files: [`TrajectoryWriter`] and [`write_trajectory`].
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::MessageHeader;
+use mcap::{Attachment, Compression, WriteOptions};
+use rispa_core::trajectory::{Event, EventKind, Sample, Trajectory};
+use rispa_core::units::{m_to_mm, pa_to_kpa, secs_to_nanos, NANOS_PER_SEC};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::foxglove::{Log, LogLevel, Timestamp};
+use crate::messages::{Body, Checker, Command, Reference, Sensors, State, StateTopic, Topic};
+use crate::scene::{ring_scene, RingGeometry};
+use crate::schema::schema_bytes;
+
+/// Name of the metadata record that describes the run (tool version, model,
+/// controller, scenario, seed, start time).
+pub const RISPA_METADATA: &str = "rispa";
+/// Name of the metadata record that describes the ring geometry (see [`TrajectoryWriter::set_ring`]).
+pub const RING_METADATA: &str = "rispa.ring";
+/// Key of the start time in the `rispa` record (ns since the Unix epoch, decimal).
+pub const START_TIME_KEY: &str = "start_time_ns";
+/// Key of the file format version in the `rispa` record.
+pub const FORMAT_VERSION_KEY: &str = "format_version";
+/// The file format version this crate writes.
+pub const FORMAT_VERSION: &str = "1";
+
+/// Suffix of the file a writer fills before it renames it to its final path.
+pub const PARTIAL_SUFFIX: &str = ".partial";
+
+/// The MCAP message encoding of every rispa channel.
+const MESSAGE_ENCODING: &str = "json";
+/// The MCAP schema encoding of every rispa schema.
+const SCHEMA_ENCODING: &str = "jsonschema";
+
+/// Writes one rispa trajectory file (MCAP, JSON messages, chunked, zstd, all indexes).
+///
+/// The file is written to `<path>.partial` and renamed to `path` when it is
+/// finished. It is finished by [`TrajectoryWriter::finish`] or, if the writer is
+/// dropped without it (an error path, a panic unwinding, Ctrl-C handled by
+/// unwinding), by `Drop`: a stopped writer still leaves a valid file, with its
+/// summary, at `path`. Only a hard kill leaves `<path>.partial` behind.
+/// [`TrajectoryWriter::discard`] removes the file instead.
+///
+/// Message times are seconds since `start_time_ns`; the MCAP `log_time` and
+/// `publish_time` and the JSON `timestamp` are that instant in nanoseconds
+/// since the Unix epoch. Messages on all topics must come in non-decreasing
+/// time. Every array in the file has the same length `n` (the SPA count), set
+/// by the first message or by [`TrajectoryWriter::set_ring`].
+///
+/// # Examples
+/// ```
+/// use rispa_mcap::{Command, TrajectoryWriter};
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("run.mcap");
+/// let mut writer = TrajectoryWriter::create(&path, 1_700_000_000_000_000_000)?;
+/// writer.write_command(0.0, &Command { pressure_kpa: vec![10.0, 20.0], repeat: None })?;
+/// writer.write_command(0.05, &Command { pressure_kpa: vec![12.0, 21.0], repeat: None })?;
+/// assert_eq!(writer.finish()?, path);
+/// let recording = rispa_mcap::read(&path)?;
+/// assert_eq!(recording.command.len(), 2);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct TrajectoryWriter {
+    /// `None` once finished or discarded.
+    inner: Option<Inner>,
+}
+
+struct Inner {
+    mcap: mcap::Writer<BufWriter<File>>,
+    path: PathBuf,
+    partial_path: PathBuf,
+    start_time_ns: u64,
+    last_time_ns: Option<u64>,
+    n_spas: Option<usize>,
+    channels: [Option<u16>; Topic::ALL.len()],
+    sequences: [u32; Topic::ALL.len()],
+    metadata_names: BTreeSet<String>,
+}
+
+/// The same instant in the two forms a message carries.
+#[derive(Clone, Copy)]
+struct Instant {
+    log_time_ns: u64,
+    timestamp: Timestamp,
+}
+
+/// A body with its timestamp beside its fields, as [`crate::Stamped`] reads it back.
+#[derive(Serialize)]
+struct StampedRef<'a, T: Serialize> {
+    timestamp: Timestamp,
+    #[serde(flatten)]
+    data: &'a T,
+}
+
+/// `<path>.partial`, beside `path`.
+pub fn partial_path(path: &Path) -> Result<PathBuf> {
+    let Some(name) = path.file_name() else {
+        return Err(Error::InvalidInput {
+            what: format!("output path {}", path.display()),
+            why: "it must name a file".into(),
+        });
+    };
+    let mut partial = name.to_os_string();
+    partial.push(PARTIAL_SUFFIX);
+    Ok(path.with_file_name(partial))
+}
+
+impl TrajectoryWriter {
+    /// Starts a trajectory file that will be at `path` once finished.
+    ///
+    /// `start_time_ns` is the time zero of the messages (ns since the Unix
+    /// epoch); it is also stored in the `rispa` metadata record. The
+    /// `/rispa/command` channel is registered at once, so even a file with no
+    /// message reads back as a rispa trajectory.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] if `path` names no file, [`Error::Io`] if
+    /// `<path>.partial` cannot be created (e.g. the directory does not exist),
+    /// [`Error::Mcap`] if the header cannot be written.
+    pub fn create(path: impl AsRef<Path>, start_time_ns: u64) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let partial_path = partial_path(&path)?;
+        if path.is_dir() {
+            return Err(Error::InvalidInput {
+                what: format!("output path {}", path.display()),
+                why: "it is a directory".into(),
+            });
+        }
+        let file = File::create(&partial_path).map_err(|e| Error::io(&path, e))?;
+        let options = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .use_chunks(true)
+            .compression_threads(0)
+            .library(format!(
+                "rispa-mcap/{} ({})",
+                env!("CARGO_PKG_VERSION"),
+                mcap::LIBRARY_IDENTIFIER
+            ))
+            .emit_statistics(true)
+            .emit_summary_offsets(true)
+            .emit_message_indexes(true)
+            .emit_chunk_indexes(true)
+            .emit_attachment_indexes(true)
+            .emit_metadata_indexes(true)
+            .repeat_channels(true)
+            .repeat_schemas(true);
+        let mcap = match options.create(BufWriter::new(file)) {
+            Ok(mcap) => mcap,
+            Err(e) => {
+                // Nothing useful was written; do not leave the partial file behind.
+                let _ = std::fs::remove_file(&partial_path);
+                return Err(Error::mcap(&path, e));
+            }
+        };
+        let mut writer = Self {
+            inner: Some(Inner {
+                mcap,
+                path,
+                partial_path,
+                start_time_ns,
+                last_time_ns: None,
+                n_spas: None,
+                channels: [None; Topic::ALL.len()],
+                sequences: [0; Topic::ALL.len()],
+                metadata_names: BTreeSet::new(),
+            }),
+        };
+        writer.inner()?.channel(Topic::Command)?;
+        Ok(writer)
+    }
+
+    fn inner(&mut self) -> Result<&mut Inner> {
+        // Only `finish` and `discard` take `inner`, and both consume `self`.
+        self.inner.as_mut().ok_or_else(|| Error::InvalidInput {
+            what: "a finished writer".into(),
+            why: "it cannot be written to".into(),
+        })
+    }
+
+    /// The path the finished file will have.
+    pub fn path(&self) -> Option<&Path> {
+        self.inner.as_ref().map(|inner| inner.path.as_path())
+    }
+
+    /// Time zero of the messages (ns since the Unix epoch).
+    pub fn start_time_ns(&self) -> Option<u64> {
+        self.inner.as_ref().map(|inner| inner.start_time_ns)
+    }
+
+    /// The SPA count `n` of the file, once a message or the ring has set it.
+    pub fn n_spas(&self) -> Option<usize> {
+        self.inner.as_ref().and_then(|inner| inner.n_spas)
+    }
+
+    /// Writes the desired occlusion and displacement at `time_secs` after the start.
+    ///
+    /// # Errors
+    /// [`Error::InvalidTime`], [`Error::TimeWentBack`],
+    /// [`Error::DimensionMismatch`], [`Error::NotFinite`], or a write error
+    /// ([`Error::Mcap`], [`Error::Json`]). Nothing is written on error.
+    pub fn write_reference(&mut self, time_secs: f64, reference: &Reference) -> Result<()> {
+        self.inner()?
+            .write_body(Topic::Reference, time_secs, reference)
+    }
+
+    /// Writes the pressure command at `time_secs` after the start.
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::write_reference`].
+    pub fn write_command(&mut self, time_secs: f64, command: &Command) -> Result<()> {
+        self.inner()?.write_body(Topic::Command, time_secs, command)
+    }
+
+    /// Writes a state on `/rispa/state` or `/rispa/truth` at `time_secs` after the start.
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::write_reference`].
+    pub fn write_state(&mut self, topic: StateTopic, time_secs: f64, state: &State) -> Result<()> {
+        self.inner()?.write_body(topic.topic(), time_secs, state)
+    }
+
+    /// Writes the sensor readings at `time_secs` after the start.
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::write_reference`].
+    pub fn write_sensors(&mut self, time_secs: f64, sensors: &Sensors) -> Result<()> {
+        self.inner()?.write_body(Topic::Sensors, time_secs, sensors)
+    }
+
+    /// Writes the ring drawn with tip displacements `displacement_m` (m) at `time_secs`.
+    ///
+    /// See [`crate::scene`] for what is drawn.
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::write_reference`], and [`Error::InvalidInput`] for a bad ring.
+    pub fn write_scene(
+        &mut self,
+        time_secs: f64,
+        ring: &RingGeometry,
+        displacement_m: &[f64],
+    ) -> Result<()> {
+        let inner = self.inner()?;
+        let instant = inner.instant(Topic::Scene, time_secs)?;
+        let mut n_spas = inner.n_spas;
+        Checker {
+            topic: Topic::Scene.name(),
+            n_spas: &mut n_spas,
+        }
+        .len("ring SPAs", ring.n_spas())?;
+        let scene = ring_scene(ring, displacement_m, instant.timestamp)?;
+        inner.n_spas = n_spas;
+        inner.write_json(Topic::Scene, instant, &scene)
+    }
+
+    /// Writes a log line at `time_secs`; `file` and `line` are the caller's.
+    ///
+    /// `name` is the process or logger name (e.g. `rispa.replay`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidTime`], [`Error::TimeWentBack`] or a write error.
+    #[track_caller]
+    pub fn write_log(
+        &mut self,
+        time_secs: f64,
+        level: LogLevel,
+        name: &str,
+        message: &str,
+    ) -> Result<()> {
+        let caller = std::panic::Location::caller();
+        self.write_log_at(
+            time_secs,
+            level,
+            name,
+            message,
+            caller.file(),
+            caller.line(),
+        )
+    }
+
+    fn write_log_at(
+        &mut self,
+        time_secs: f64,
+        level: LogLevel,
+        name: &str,
+        message: &str,
+        file: &str,
+        line: u32,
+    ) -> Result<()> {
+        let inner = self.inner()?;
+        let instant = inner.instant(Topic::Log, time_secs)?;
+        let log = Log {
+            timestamp: instant.timestamp,
+            level,
+            message: message.into(),
+            name: name.into(),
+            file: file.into(),
+            line,
+        };
+        inner.write_json(Topic::Log, instant, &log)
+    }
+
+    /// Writes a trajectory event as a log line: level from [`event_log_level`],
+    /// name from [`event_log_name`], the event's message as the text, no file.
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::write_log`].
+    pub fn write_event(&mut self, event: &Event) -> Result<()> {
+        self.write_log_at(
+            event.time_secs,
+            event_log_level(event.kind),
+            &event_log_name(event.kind, event.spa),
+            &event.message,
+            "",
+            0,
+        )
+    }
+
+    /// Writes a metadata record `name` holding `values`.
+    ///
+    /// For the `rispa` record ([`RISPA_METADATA`]) the writer adds
+    /// `start_time_ns` and `format_version` when `values` lacks them. If no
+    /// `rispa` record was written by the time the file is finished, one with
+    /// just those two keys is written then.
+    ///
+    /// # Errors
+    /// [`Error::DuplicateMetadata`] if a record of that name was already
+    /// written, or a write error.
+    pub fn set_metadata(&mut self, name: &str, values: &BTreeMap<String, String>) -> Result<()> {
+        self.inner()?.write_metadata(name, values.clone())
+    }
+
+    /// Writes the ring geometry as the `rispa.ring` metadata record and fixes `n`.
+    ///
+    /// Keys: `n_spas`, `lumen_radius_mm`, `frame_inner_radius_mm` and
+    /// `spa_angles_deg` (a JSON array).
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] for a bad ring, [`Error::DimensionMismatch`] if
+    /// the file already has another SPA count, and those of
+    /// [`TrajectoryWriter::set_metadata`].
+    pub fn set_ring(&mut self, ring: &RingGeometry) -> Result<()> {
+        ring.validate()?;
+        let inner = self.inner()?;
+        let mut n_spas = inner.n_spas;
+        Checker {
+            topic: RING_METADATA,
+            n_spas: &mut n_spas,
+        }
+        .len("spa_angles", ring.n_spas())?;
+        inner.write_metadata(RING_METADATA, ring_metadata(ring))?;
+        inner.n_spas = n_spas;
+        Ok(())
+    }
+
+    /// Attaches a file (e.g. the input configuration) to the trajectory.
+    ///
+    /// # Errors
+    /// A write error ([`Error::Mcap`]).
+    pub fn attach(&mut self, name: &str, media_type: &str, data: &[u8]) -> Result<()> {
+        let inner = self.inner()?;
+        let attachment = Attachment {
+            log_time: inner.start_time_ns,
+            create_time: inner.start_time_ns,
+            name: name.into(),
+            media_type: media_type.into(),
+            data: data.into(),
+        };
+        let path = inner.path.clone();
+        inner
+            .mcap
+            .attach(&attachment)
+            .map_err(|e| Error::mcap(path, e))
+    }
+
+    /// Ends the current chunk and pushes everything written so far to the operating system.
+    ///
+    /// A long recording calls this now and then so that a hard kill loses little.
+    ///
+    /// # Errors
+    /// A write error ([`Error::Mcap`]).
+    pub fn flush(&mut self) -> Result<()> {
+        let inner = self.inner()?;
+        let path = inner.path.clone();
+        inner.mcap.flush().map_err(|e| Error::mcap(path, e))
+    }
+
+    /// Finishes the file (summary, indexes, footer), syncs it and renames it to its path.
+    ///
+    /// # Errors
+    /// A write error ([`Error::Mcap`], [`Error::Io`]); the data then stays in
+    /// `<path>.partial`.
+    pub fn finish(mut self) -> Result<PathBuf> {
+        match self.inner.take() {
+            Some(inner) => inner.finish(),
+            None => Err(Error::InvalidInput {
+                what: "a finished writer".into(),
+                why: "it was finished already".into(),
+            }),
+        }
+    }
+
+    /// Abandons the file: nothing is left at `path` or `<path>.partial`.
+    ///
+    /// For callers that find out, after creating the writer, that no output
+    /// must be produced (e.g. the input was invalid).
+    ///
+    /// # Errors
+    /// [`Error::Io`] if the partial file cannot be removed.
+    pub fn discard(mut self) -> Result<()> {
+        match self.inner.take() {
+            Some(inner) => {
+                let partial_path = inner.partial_path.clone();
+                drop(inner.mcap.into_inner());
+                std::fs::remove_file(&partial_path).map_err(|e| Error::io(partial_path, e))
+            }
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for TrajectoryWriter {
+    /// Finishes the file if the caller did not, so that an early stop still leaves a valid file.
+    fn drop(&mut self) {
+        if let Some(inner) = self.inner.take() {
+            // Nowhere to report an error from a drop; the file then stays at `<path>.partial`.
+            let _ = inner.finish();
+        }
+    }
+}
+
+impl Inner {
+    /// The instant `time_secs` after the start, checked against the last message.
+    fn instant(&self, topic: Topic, time_secs: f64) -> Result<Instant> {
+        let invalid = Error::InvalidTime { time_secs };
+        // Below 2⁶⁴ ns, so the conversion to u64 nanoseconds is exact enough and does not saturate.
+        if !time_secs.is_finite() || time_secs < 0.0 || time_secs * NANOS_PER_SEC >= u64::MAX as f64
+        {
+            return Err(invalid);
+        }
+        let log_time_ns = self
+            .start_time_ns
+            .checked_add(secs_to_nanos(time_secs))
+            .ok_or(invalid)?;
+        if let Some(last_ns) = self.last_time_ns {
+            if log_time_ns < last_ns {
+                return Err(Error::TimeWentBack {
+                    topic: topic.name().into(),
+                    time_ns: log_time_ns,
+                    last_ns,
+                });
+            }
+        }
+        Ok(Instant {
+            log_time_ns,
+            timestamp: Timestamp::from_nanos(log_time_ns),
+        })
+    }
+
+    /// The channel of `topic`, registering its schema and channel on first use.
+    fn channel(&mut self, topic: Topic) -> Result<u16> {
+        if let Some(id) = self.channels[topic.index()] {
+            return Ok(id);
+        }
+        let path = self.path.clone();
+        let schema_id = self
+            .mcap
+            .add_schema(topic.schema_name(), SCHEMA_ENCODING, &schema_bytes(topic))
+            .map_err(|e| Error::mcap(&path, e))?;
+        let id = self
+            .mcap
+            .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(|e| Error::mcap(&path, e))?;
+        self.channels[topic.index()] = Some(id);
+        Ok(id)
+    }
+
+    fn write_body<T: Body>(&mut self, topic: Topic, time_secs: f64, body: &T) -> Result<()> {
+        let instant = self.instant(topic, time_secs)?;
+        let mut n_spas = self.n_spas;
+        body.check(&mut Checker {
+            topic: topic.name(),
+            n_spas: &mut n_spas,
+        })?;
+        let stamped = StampedRef {
+            timestamp: instant.timestamp,
+            data: body,
+        };
+        self.write_json(topic, instant, &stamped)?;
+        self.n_spas = n_spas;
+        Ok(())
+    }
+
+    fn write_json<T: Serialize>(
+        &mut self,
+        topic: Topic,
+        instant: Instant,
+        message: &T,
+    ) -> Result<()> {
+        let data = serde_json::to_vec(message).map_err(|source| Error::Json {
+            path: self.path.clone(),
+            topic: topic.name().into(),
+            source,
+        })?;
+        let channel_id = self.channel(topic)?;
+        let sequence = self.sequences[topic.index()];
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: instant.log_time_ns,
+            publish_time: instant.log_time_ns,
+        };
+        let path = self.path.clone();
+        self.mcap
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| Error::mcap(path, e))?;
+        self.sequences[topic.index()] = sequence.wrapping_add(1);
+        self.last_time_ns = Some(instant.log_time_ns);
+        Ok(())
+    }
+
+    fn write_metadata(&mut self, name: &str, mut values: BTreeMap<String, String>) -> Result<()> {
+        if self.metadata_names.contains(name) {
+            return Err(Error::DuplicateMetadata { name: name.into() });
+        }
+        if name == RISPA_METADATA {
+            values
+                .entry(START_TIME_KEY.into())
+                .or_insert_with(|| self.start_time_ns.to_string());
+            values
+                .entry(FORMAT_VERSION_KEY.into())
+                .or_insert_with(|| FORMAT_VERSION.into());
+        }
+        let metadata = mcap::records::Metadata {
+            name: name.into(),
+            metadata: values,
+        };
+        let path = self.path.clone();
+        self.mcap
+            .write_metadata(&metadata)
+            .map_err(|e| Error::mcap(path, e))?;
+        self.metadata_names.insert(name.into());
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<PathBuf> {
+        if !self.metadata_names.contains(RISPA_METADATA) {
+            self.write_metadata(RISPA_METADATA, BTreeMap::new())?;
+        }
+        let path = self.path.clone();
+        self.mcap.finish().map_err(|e| Error::mcap(&path, e))?;
+        let file = self
+            .mcap
+            .into_inner()
+            .into_inner()
+            .map_err(|e| Error::io(&self.partial_path, e.into_error()))?;
+        file.sync_all()
+            .map_err(|e| Error::io(&self.partial_path, e))?;
+        drop(file);
+        std::fs::rename(&self.partial_path, &self.path).map_err(|e| Error::io(&self.path, e))?;
+        Ok(self.path)
+    }
+}
+
+/// The `rispa.ring` metadata of a ring.
+fn ring_metadata(ring: &RingGeometry) -> BTreeMap<String, String> {
+    let angles_deg: Vec<f64> = ring.spa_angles_rad.iter().map(|a| a.to_degrees()).collect();
+    BTreeMap::from([
+        ("n_spas".to_string(), ring.n_spas().to_string()),
+        (
+            "lumen_radius_mm".to_string(),
+            m_to_mm(ring.lumen_radius_m).to_string(),
+        ),
+        (
+            "frame_inner_radius_mm".to_string(),
+            m_to_mm(ring.frame_inner_radius_m).to_string(),
+        ),
+        (
+            "spa_angles_deg".to_string(),
+            // A Vec<f64> of finite numbers (checked by validate) always serializes.
+            serde_json::to_string(&angles_deg).unwrap_or_default(),
+        ),
+    ])
+}
+
+/// The Foxglove log level of a trajectory event.
+///
+/// Start, stop and vent are `INFO` (normal operation; a vent is the safe
+/// state), a clamp is a `WARNING` (the controller asked for more than the
+/// valves give), a fault is an `ERROR`.
+pub fn event_log_level(kind: EventKind) -> LogLevel {
+    match kind {
+        EventKind::Start | EventKind::Stop | EventKind::Vent => LogLevel::Info,
+        EventKind::Clamp => LogLevel::Warning,
+        EventKind::Fault => LogLevel::Error,
+    }
+}
+
+fn kind_name(kind: EventKind) -> &'static str {
+    match kind {
+        EventKind::Start => "start",
+        EventKind::Stop => "stop",
+        EventKind::Clamp => "clamp",
+        EventKind::Fault => "fault",
+        EventKind::Vent => "vent",
+    }
+}
+
+/// The `name` of the log line of an event: `rispa.<kind>`, or `rispa.<kind>.spa<i>`
+/// for an event about SPA i (e.g. `rispa.clamp.spa2`).
+pub fn event_log_name(kind: EventKind, spa: Option<usize>) -> String {
+    match spa {
+        Some(i) => format!("rispa.{}.spa{i}", kind_name(kind)),
+        None => format!("rispa.{}", kind_name(kind)),
+    }
+}
+
+/// The event kind and SPA of a log `name` made by [`event_log_name`], if it is one.
+pub fn parse_event_log_name(name: &str) -> Option<(EventKind, Option<usize>)> {
+    let rest = name.strip_prefix("rispa.")?;
+    let (kind, spa) = match rest.split_once('.') {
+        Some((kind, spa)) => (kind, Some(spa.strip_prefix("spa")?.parse().ok()?)),
+        None => (rest, None),
+    };
+    let kind = [
+        EventKind::Start,
+        EventKind::Stop,
+        EventKind::Clamp,
+        EventKind::Fault,
+        EventKind::Vent,
+    ]
+    .into_iter()
+    .find(|k| kind_name(*k) == kind)?;
+    Some((kind, spa))
+}
+
+/// Checks a whole trajectory before anything is written, so that bad input leaves no file.
+fn validate_trajectory(trajectory: &Trajectory, start_time_ns: u64) -> Result<RingGeometry> {
+    let ring = RingGeometry::from_trajectory(trajectory)?;
+    let mut n_spas = Some(ring.n_spas());
+    let mut last_secs = 0.0_f64;
+    let check_time = |time_secs: f64| -> Result<()> {
+        let ok = time_secs.is_finite()
+            && time_secs >= 0.0
+            && start_time_ns
+                .checked_add(secs_to_nanos(time_secs))
+                .is_some()
+            && time_secs * NANOS_PER_SEC < u64::MAX as f64;
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::InvalidTime { time_secs })
+        }
+    };
+    for (k, sample) in trajectory.samples.iter().enumerate() {
+        check_time(sample.time_secs)?;
+        if sample.time_secs < last_secs {
+            return Err(Error::TimeWentBack {
+                topic: format!("sample {k}"),
+                time_ns: start_time_ns.saturating_add(secs_to_nanos(sample.time_secs)),
+                last_ns: start_time_ns.saturating_add(secs_to_nanos(last_secs)),
+            });
+        }
+        last_secs = sample.time_secs;
+        let mut checker = Checker {
+            topic: "trajectory sample",
+            n_spas: &mut n_spas,
+        };
+        checker.finite("reference_occlusion", &sample.reference_occlusion)?;
+        checker.finite("reference_displacement_m", &sample.reference_displacement_m)?;
+        checker.finite("pressure_pa", &sample.pressure_pa)?;
+        checker.len("clamped", sample.clamped.len())?;
+        checker.finite("displacement_m", &sample.displacement_m)?;
+        checker.finite("velocity_m_per_s", &sample.velocity_m_per_s)?;
+        checker.finite("occlusion", &sample.occlusion)?;
+    }
+    for event in &trajectory.events {
+        check_time(event.time_secs)?;
+    }
+    Ok(ring)
+}
+
+fn write_sample(writer: &mut TrajectoryWriter, ring: &RingGeometry, sample: &Sample) -> Result<()> {
+    let to_mm = |values: &[f64]| values.iter().map(|&v| m_to_mm(v)).collect::<Vec<f64>>();
+    let to_kpa = |values: &[f64]| values.iter().map(|&v| pa_to_kpa(v)).collect::<Vec<f64>>();
+    let t = sample.time_secs;
+    writer.write_reference(
+        t,
+        &Reference {
+            occlusion: sample.reference_occlusion.clone(),
+            displacement_mm: to_mm(&sample.reference_displacement_m),
+            repeat: None,
+        },
+    )?;
+    let pressure_kpa = to_kpa(&sample.pressure_pa);
+    writer.write_command(
+        t,
+        &Command {
+            pressure_kpa: pressure_kpa.clone(),
+            repeat: None,
+        },
+    )?;
+    writer.write_state(
+        StateTopic::State,
+        t,
+        &State {
+            occlusion: sample.occlusion.clone(),
+            displacement_mm: to_mm(&sample.displacement_m),
+            // m/s to mm/s is the same factor as m to mm.
+            velocity_mm_s: to_mm(&sample.velocity_m_per_s),
+            pressure_kpa,
+            clamped: sample.clamped.clone(),
+            repeat: None,
+        },
+    )?;
+    writer.write_scene(t, ring, &sample.displacement_m)
+}
+
+/// Writes a whole trajectory to `path` and returns the path of the finished file.
+///
+/// The file holds the `rispa` metadata record (`metadata`, plus the start time
+/// and format version), the `rispa.ring` record, the `attachments` as
+/// (name, media type, bytes), and per sample one message on each of
+/// `/rispa/reference`, `/rispa/command`, `/rispa/state` and `/rispa/scene`, in
+/// that order, at `start_time_ns + time_secs`. Each event becomes a
+/// `/rispa/log` line (see [`TrajectoryWriter::write_event`]) in time order: a
+/// `Start` event comes before the samples of its instant, any other event
+/// after them.
+///
+/// The trajectory is checked before the file is created, so bad input leaves
+/// no file. If writing fails midway, the file written so far is still finished.
+///
+/// # Errors
+/// [`Error::InvalidInput`] (bad ring), [`Error::DimensionMismatch`],
+/// [`Error::NotFinite`], [`Error::InvalidTime`], [`Error::TimeWentBack`]
+/// (samples out of order), and the errors of [`TrajectoryWriter`].
+pub fn write_trajectory(
+    path: impl AsRef<Path>,
+    trajectory: &Trajectory,
+    start_time_ns: u64,
+    metadata: &BTreeMap<String, String>,
+    attachments: &[(&str, &str, &[u8])],
+) -> Result<PathBuf> {
+    let ring = validate_trajectory(trajectory, start_time_ns)?;
+    let mut writer = TrajectoryWriter::create(path, start_time_ns)?;
+    writer.set_metadata(RISPA_METADATA, metadata)?;
+    writer.set_ring(&ring)?;
+    for (name, media_type, data) in attachments {
+        writer.attach(name, media_type, data)?;
+    }
+    let mut events: Vec<&Event> = trajectory.events.iter().collect();
+    events.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
+    let mut pending = events.into_iter().peekable();
+    for sample in &trajectory.samples {
+        while let Some(event) = pending.next_if(|e| {
+            e.time_secs < sample.time_secs
+                || (e.time_secs == sample.time_secs && e.kind == EventKind::Start)
+        }) {
+            writer.write_event(event)?;
+        }
+        write_sample(&mut writer, &ring, sample)?;
+    }
+    for event in pending {
+        writer.write_event(event)?;
+    }
+    writer.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn partial_path_appends_the_suffix() {
+        assert_eq!(
+            partial_path(Path::new("out/run.mcap")).unwrap(),
+            PathBuf::from("out/run.mcap.partial")
+        );
+        assert!(partial_path(Path::new("/")).is_err());
+    }
+
+    #[test]
+    fn event_names_round_trip() {
+        for kind in [
+            EventKind::Start,
+            EventKind::Stop,
+            EventKind::Clamp,
+            EventKind::Fault,
+            EventKind::Vent,
+        ] {
+            for spa in [None, Some(0), Some(4)] {
+                let name = event_log_name(kind, spa);
+                assert_eq!(parse_event_log_name(&name), Some((kind, spa)), "{name}");
+            }
+        }
+        assert_eq!(
+            event_log_name(EventKind::Clamp, Some(2)),
+            "rispa.clamp.spa2"
+        );
+        assert_eq!(parse_event_log_name("rispa.replay"), None);
+        assert_eq!(parse_event_log_name("rispa.clamp.x"), None);
+        assert_eq!(parse_event_log_name("other"), None);
+    }
+
+    #[test]
+    fn event_levels_follow_severity() {
+        assert_eq!(event_log_level(EventKind::Start), LogLevel::Info);
+        assert_eq!(event_log_level(EventKind::Stop), LogLevel::Info);
+        assert_eq!(event_log_level(EventKind::Vent), LogLevel::Info);
+        assert_eq!(event_log_level(EventKind::Clamp), LogLevel::Warning);
+        assert_eq!(event_log_level(EventKind::Fault), LogLevel::Error);
+    }
+
+    #[test]
+    fn a_writer_rejects_bad_times_and_keeps_going() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.mcap");
+        let mut writer = TrajectoryWriter::create(&path, 1_000).unwrap();
+        let command = Command {
+            pressure_kpa: vec![1.0, 2.0],
+            repeat: None,
+        };
+        writer.write_command(1.0, &command).unwrap();
+        for bad in [f64::NAN, -0.5, f64::INFINITY, 1e12] {
+            assert!(
+                matches!(
+                    writer.write_command(bad, &command),
+                    Err(Error::InvalidTime { .. })
+                ),
+                "{bad}"
+            );
+        }
+        let err = writer.write_command(0.5, &command).unwrap_err();
+        assert!(matches!(err, Error::TimeWentBack { .. }), "{err}");
+        assert!(err.to_string().contains("/rispa/command"), "{err}");
+        let short = Command {
+            pressure_kpa: vec![1.0],
+            repeat: None,
+        };
+        assert!(matches!(
+            writer.write_command(2.0, &short),
+            Err(Error::DimensionMismatch {
+                expected: 2,
+                got: 1,
+                ..
+            })
+        ));
+        // The rejected messages left no trace: the next good one still goes in.
+        writer.write_command(1.0, &command).unwrap();
+        assert_eq!(writer.n_spas(), Some(2));
+        writer.finish().unwrap();
+        assert!(path.exists());
+    }
+
+    #[test]
+    fn metadata_names_are_unique() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut writer = TrajectoryWriter::create(dir.path().join("m.mcap"), 0).unwrap();
+        writer.set_metadata("rispa", &BTreeMap::new()).unwrap();
+        assert!(matches!(
+            writer.set_metadata("rispa", &BTreeMap::new()),
+            Err(Error::DuplicateMetadata { .. })
+        ));
+    }
+
+    #[test]
+    fn discard_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("d.mcap");
+        let writer = TrajectoryWriter::create(&path, 0).unwrap();
+        writer.discard().unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn create_in_a_missing_directory_names_the_path() {
+        let err = TrajectoryWriter::create("/nonexistent-rispa-dir/x.mcap", 0)
+            .err()
+            .unwrap();
+        assert!(matches!(err, Error::Io { .. }));
+        let text = err.to_string();
+        assert!(text.contains("/nonexistent-rispa-dir/x.mcap"), "{text}");
+        assert!(!text.contains('\n'));
+    }
+}
