@@ -1,0 +1,401 @@
+//! Texas Instruments ADS1115 16-bit ADC, the valves' pressure feedback.
+//!
+//! Facts from the TI datasheet SBAS444 ("Register Map"):
+//!
+//! - 7-bit address `10010 xx` by the ADDR pin: 0x48 (GND), 0x49 (VDD),
+//!   0x4A (SDA), 0x4B (SCL).
+//! - Pointer register (the first byte of every write): 0x00 conversion,
+//!   0x01 config, 0x02 Lo_thresh, 0x03 Hi_thresh. Registers are 16 bits,
+//!   most significant byte first.
+//! - Config register: bit 15 OS (write 1: start a single conversion; read 0:
+//!   converting, 1: idle), bits 14:12 MUX (100 … 111: AIN0 … AIN3 against GND),
+//!   bits 11:9 PGA (000 ±6.144 V, 001 ±4.096 V, 010 ±2.048 V, 011 ±1.024 V,
+//!   100 ±0.512 V, 101 ±0.256 V), bit 8 MODE (1: single-shot), bits 7:5 DR
+//!   (000 … 111: 8, 16, 32, 64, 128, 250, 475, 860 samples/s), bits 4:0 the
+//!   comparator (COMP_QUE = 11: disabled).
+//! - Conversion register: two's complement; one count is FSR / 32768.
+//!
+//! A reading: write `[0x01, config >> 8, config & 0xff]` with OS = 1, wait
+//! one conversion time (1 / DR), poll the config register until OS reads 1
+//! (a bounded number of times), read two bytes from pointer 0x00.
+
+use embedded_hal::delay::DelayNs;
+use embedded_hal::i2c::I2c;
+
+use crate::error::{i2c_error, Error, I2cOp, Result};
+
+/// The lowest ADS1115 address (ADDR to GND).
+pub const ADS1115_ADDRESS_MIN: u8 = 0x48;
+/// The highest ADS1115 address (ADDR to SCL).
+pub const ADS1115_ADDRESS_MAX: u8 = 0x4B;
+/// Pointer of the conversion register.
+pub const POINTER_CONVERSION: u8 = 0x00;
+/// Pointer of the config register.
+pub const POINTER_CONFIG: u8 = 0x01;
+/// Config bit 15, OS: start a conversion (write) / idle (read).
+pub const CONFIG_OS: u16 = 0x8000;
+/// Config bit 8, MODE: single-shot.
+pub const CONFIG_MODE_SINGLE_SHOT: u16 = 0x0100;
+/// Config bits 1:0, COMP_QUE = 11: comparator disabled.
+pub const CONFIG_COMPARATOR_DISABLED: u16 = 0x0003;
+
+/// Checks that `address` is an ADS1115 address (0x48 … 0x4B).
+///
+/// # Errors
+/// [`Error::InvalidAddress`] otherwise.
+pub fn check_adc_address(address: u8) -> Result<()> {
+    if (ADS1115_ADDRESS_MIN..=ADS1115_ADDRESS_MAX).contains(&address) {
+        Ok(())
+    } else {
+        Err(Error::InvalidAddress {
+            device: "ADS1115",
+            address,
+            min: ADS1115_ADDRESS_MIN,
+            max: ADS1115_ADDRESS_MAX,
+        })
+    }
+}
+
+/// A single-ended input, AINx against GND (MUX = 100 + x).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum AdcInput {
+    /// AIN0 (MUX 100).
+    Ain0,
+    /// AIN1 (MUX 101).
+    Ain1,
+    /// AIN2 (MUX 110).
+    Ain2,
+    /// AIN3 (MUX 111).
+    Ain3,
+}
+
+impl AdcInput {
+    /// Input `index` (0 … 3).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] above 3.
+    pub fn from_index(index: u8) -> Result<Self> {
+        match index {
+            0 => Ok(Self::Ain0),
+            1 => Ok(Self::Ain1),
+            2 => Ok(Self::Ain2),
+            3 => Ok(Self::Ain3),
+            _ => Err(Error::InvalidSetting {
+                what: "ADS1115 single-ended input",
+                value: index.to_string(),
+                allowed: "0 ..= 3 (AIN0 … AIN3)",
+            }),
+        }
+    }
+
+    /// The input's index (0 … 3).
+    pub fn index(self) -> u8 {
+        self as u8
+    }
+
+    /// The MUX field (bits 14:12) of the config register: `(0b100 + index) << 12`.
+    pub fn mux_bits(self) -> u16 {
+        (0b100 | u16::from(self.index())) << 12
+    }
+}
+
+/// The programmable-gain amplifier's full-scale range (PGA, bits 11:9).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FullScale {
+    /// ±6.144 V (PGA 000).
+    V6_144,
+    /// ±4.096 V (PGA 001); fits a 0 … 4 V feedback divider at 5 V supply.
+    #[default]
+    V4_096,
+    /// ±2.048 V (PGA 010, the power-up default).
+    V2_048,
+    /// ±1.024 V (PGA 011).
+    V1_024,
+    /// ±0.512 V (PGA 100).
+    V0_512,
+    /// ±0.256 V (PGA 101).
+    V0_256,
+}
+
+impl FullScale {
+    const ALL: [Self; 6] = [
+        Self::V6_144,
+        Self::V4_096,
+        Self::V2_048,
+        Self::V1_024,
+        Self::V0_512,
+        Self::V0_256,
+    ];
+
+    /// The full-scale voltage (V): a conversion of +32767 counts.
+    pub fn full_scale_v(self) -> f64 {
+        match self {
+            Self::V6_144 => 6.144,
+            Self::V4_096 => 4.096,
+            Self::V2_048 => 2.048,
+            Self::V1_024 => 1.024,
+            Self::V0_512 => 0.512,
+            Self::V0_256 => 0.256,
+        }
+    }
+
+    /// The PGA field (bits 11:9).
+    pub fn pga_bits(self) -> u16 {
+        (self as u16) << 9
+    }
+
+    /// One count (V): FSR / 32768.
+    pub fn volts_per_count(self) -> f64 {
+        self.full_scale_v() / 32768.0
+    }
+
+    /// The range whose full scale is `full_scale_v` (within 1 mV).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for any other value.
+    pub fn from_volts(full_scale_v: f64) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|r| (r.full_scale_v() - full_scale_v).abs() < 1e-3)
+            .ok_or_else(|| Error::InvalidSetting {
+                what: "ADS1115 full scale (V)",
+                value: full_scale_v.to_string(),
+                allowed: "6.144, 4.096, 2.048, 1.024, 0.512 or 0.256",
+            })
+    }
+}
+
+/// The data rate (DR, bits 7:5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DataRate {
+    /// 8 samples/s (DR 000).
+    Sps8,
+    /// 16 samples/s (DR 001).
+    Sps16,
+    /// 32 samples/s (DR 010).
+    Sps32,
+    /// 64 samples/s (DR 011).
+    Sps64,
+    /// 128 samples/s (DR 100, the power-up default).
+    Sps128,
+    /// 250 samples/s (DR 101).
+    Sps250,
+    /// 475 samples/s (DR 110).
+    Sps475,
+    /// 860 samples/s (DR 111): 1.2 ms per conversion, so five channels fit a 20 Hz period.
+    #[default]
+    Sps860,
+}
+
+impl DataRate {
+    const ALL: [Self; 8] = [
+        Self::Sps8,
+        Self::Sps16,
+        Self::Sps32,
+        Self::Sps64,
+        Self::Sps128,
+        Self::Sps250,
+        Self::Sps475,
+        Self::Sps860,
+    ];
+
+    /// Samples per second (Hz).
+    pub fn rate_sps(self) -> u32 {
+        match self {
+            Self::Sps8 => 8,
+            Self::Sps16 => 16,
+            Self::Sps32 => 32,
+            Self::Sps64 => 64,
+            Self::Sps128 => 128,
+            Self::Sps250 => 250,
+            Self::Sps475 => 475,
+            Self::Sps860 => 860,
+        }
+    }
+
+    /// The DR field (bits 7:5).
+    pub fn dr_bits(self) -> u16 {
+        (self as u16) << 5
+    }
+
+    /// One conversion (µs), rounded up.
+    pub fn conversion_time_us(self) -> u32 {
+        1_000_000u32.div_ceil(self.rate_sps())
+    }
+
+    /// The rate of `rate_sps` samples per second.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for a rate the chip does not have.
+    pub fn from_sps(rate_sps: u32) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|r| r.rate_sps() == rate_sps)
+            .ok_or_else(|| Error::InvalidSetting {
+                what: "ADS1115 data rate (samples/s)",
+                value: rate_sps.to_string(),
+                allowed: "8, 16, 32, 64, 128, 250, 475 or 860",
+            })
+    }
+}
+
+/// How the ADS1115 converts and is polled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Ads1115Settings {
+    /// The PGA range.
+    pub full_scale: FullScale,
+    /// The data rate.
+    pub data_rate: DataRate,
+    /// How many times OS is polled after the first wait (at least 1).
+    pub max_polls: u32,
+    /// The pause between two polls (µs).
+    pub poll_interval_us: u32,
+}
+
+impl Default for Ads1115Settings {
+    /// ±4.096 V, 860 samples/s, 10 polls 200 µs apart after the 1.2 ms conversion wait.
+    fn default() -> Self {
+        Self {
+            full_scale: FullScale::default(),
+            data_rate: DataRate::default(),
+            max_polls: 10,
+            poll_interval_us: 200,
+        }
+    }
+}
+
+/// An ADS1115 on bus `I`, with a delay `D` for the conversion wait.
+///
+/// # Examples
+/// ```
+/// use embedded_hal_mock::eh1::{delay::NoopDelay, i2c::{Mock, Transaction as T}};
+/// use rispa_hw::drivers::{AdcInput, Ads1115, Ads1115Settings};
+///
+/// // AIN0, ±4.096 V, single shot, 860 SPS, comparator off: config 0xC3E3.
+/// let mut bus = Mock::new(&[
+///     T::write(0x48, vec![0x01, 0xC3, 0xE3]),
+///     T::write_read(0x48, vec![0x01], vec![0xC3, 0xE3]), // OS = 1: done
+///     T::write_read(0x48, vec![0x00], vec![0x3E, 0x80]), // 16000 counts
+/// ]);
+/// let mut adc = Ads1115::new(bus.clone(), 0x48, NoopDelay::new(), Ads1115Settings::default())?;
+/// assert_eq!(adc.read_voltage_v(AdcInput::Ain0)?, 2.0);
+/// bus.done();
+/// # Ok::<(), rispa_hw::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct Ads1115<I, D> {
+    i2c: I,
+    address: u8,
+    delay: D,
+    settings: Ads1115Settings,
+}
+
+impl<I: I2c, D: DelayNs> Ads1115<I, D> {
+    /// An ADC at `address`; no bus traffic (every conversion writes the whole config).
+    ///
+    /// # Errors
+    /// [`Error::InvalidAddress`] unless `address` is 0x48 … 0x4B;
+    /// [`Error::InvalidSetting`] when `max_polls` is 0.
+    pub fn new(i2c: I, address: u8, delay: D, settings: Ads1115Settings) -> Result<Self> {
+        check_adc_address(address)?;
+        if settings.max_polls == 0 {
+            return Err(Error::InvalidSetting {
+                what: "ADS1115 max_polls",
+                value: "0".into(),
+                allowed: "at least 1",
+            });
+        }
+        Ok(Self {
+            i2c,
+            address,
+            delay,
+            settings,
+        })
+    }
+
+    /// The ADC's 7-bit address.
+    pub fn address(&self) -> u8 {
+        self.address
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Ads1115Settings {
+        &self.settings
+    }
+
+    /// The config word that starts a single-shot conversion of `input`:
+    /// OS | MUX | PGA | MODE | DR | COMP_QUE = 11.
+    pub fn config_word(&self, input: AdcInput) -> u16 {
+        CONFIG_OS
+            | input.mux_bits()
+            | self.settings.full_scale.pga_bits()
+            | CONFIG_MODE_SINGLE_SHOT
+            | self.settings.data_rate.dr_bits()
+            | CONFIG_COMPARATOR_DISABLED
+    }
+
+    /// One single-shot conversion of `input`, in raw two's-complement counts.
+    ///
+    /// # Errors
+    /// [`Error::Timeout`] when OS does not read 1 within `max_polls` polls, or [`Error::I2c`].
+    pub fn read_raw(&mut self, input: AdcInput) -> Result<i16> {
+        let [high, low] = self.config_word(input).to_be_bytes();
+        self.i2c
+            .write(self.address, &[POINTER_CONFIG, high, low])
+            .map_err(i2c_error(
+                self.address,
+                I2cOp::WriteRegister {
+                    register: POINTER_CONFIG,
+                },
+            ))?;
+        self.delay
+            .delay_us(self.settings.data_rate.conversion_time_us());
+        let mut polls = 0;
+        loop {
+            let config = self.read_register(POINTER_CONFIG)?;
+            polls += 1;
+            if config & CONFIG_OS != 0 {
+                break;
+            }
+            if polls >= self.settings.max_polls {
+                return Err(Error::Timeout {
+                    device: "ADS1115",
+                    address: self.address,
+                    polls,
+                });
+            }
+            self.delay.delay_us(self.settings.poll_interval_us);
+        }
+        // Two's complement, MSB first.
+        Ok(self.read_register(POINTER_CONVERSION)? as i16)
+    }
+
+    /// One single-shot conversion of `input` (V).
+    ///
+    /// # Errors
+    /// As [`Ads1115::read_raw`].
+    pub fn read_voltage_v(&mut self, input: AdcInput) -> Result<f64> {
+        let raw = self.read_raw(input)?;
+        Ok(f64::from(raw) * self.settings.full_scale.volts_per_count())
+    }
+
+    /// Reads a 16-bit register (pointer write, then two bytes, MSB first).
+    ///
+    /// # Errors
+    /// [`Error::I2c`].
+    pub fn read_register(&mut self, pointer: u8) -> Result<u16> {
+        let mut buf = [0u8; 2];
+        self.i2c
+            .write_read(self.address, &[pointer], &mut buf)
+            .map_err(i2c_error(
+                self.address,
+                I2cOp::ReadRegister { register: pointer },
+            ))?;
+        Ok(u16::from_be_bytes(buf))
+    }
+
+    /// Gives the bus and the delay back.
+    pub fn release(self) -> (I, D) {
+        (self.i2c, self.delay)
+    }
+}

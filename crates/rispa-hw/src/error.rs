@@ -1,0 +1,261 @@
+//! The crate's error type: one enum whose variants carry the numbers a caller needs.
+
+use core::fmt;
+
+use embedded_hal::i2c::ErrorKind;
+use rispa_core::units::pa_to_kpa;
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// What an I2C operation was doing when it failed (part of [`Error::I2c`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum I2cOp {
+    /// Writing a one-byte register (register pointer, then value).
+    WriteRegister {
+        /// The register address.
+        register: u8,
+    },
+    /// Reading a register (register pointer written, then read with a repeated start).
+    ReadRegister {
+        /// The register address.
+        register: u8,
+    },
+    /// Writing the TCA9548A control byte (the port bitmask).
+    WriteControl {
+        /// The bitmask: bit n enables port n, 0 disconnects every port.
+        mask: u8,
+    },
+    /// Reading the TCA9548A control byte.
+    ReadControl,
+    /// An MCP4725 fast-mode write (two bytes).
+    FastWrite,
+    /// An MCP4725 write-DAC-register command (0x40 + three bytes).
+    WriteDacRegister,
+    /// An MCP4725 write-DAC-register-and-EEPROM command (0x60 + three bytes).
+    WriteDacAndEeprom,
+    /// Reading the MCP4725's five status bytes.
+    ReadDac,
+}
+
+impl fmt::Display for I2cOp {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::WriteRegister { register } => write!(f, "writing register {register:#04x}"),
+            Self::ReadRegister { register } => write!(f, "reading register {register:#04x}"),
+            Self::WriteControl { mask } => write!(f, "writing the mux control byte {mask:#04x}"),
+            Self::ReadControl => f.write_str("reading the mux control byte"),
+            Self::FastWrite => f.write_str("a DAC fast write"),
+            Self::WriteDacRegister => f.write_str("writing the DAC register"),
+            Self::WriteDacAndEeprom => f.write_str("writing the DAC register and EEPROM"),
+            Self::ReadDac => f.write_str("reading the DAC status"),
+        }
+    }
+}
+
+/// Which part of a rig channel an error came from (part of [`Error::Channel`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Part {
+    /// The valve set-point DAC (MCP4725).
+    ValveDac,
+    /// The valve pressure-feedback ADC (ADS1115).
+    FeedbackAdc,
+    /// The range sensor (VCNL4010, usually behind a TCA9548A).
+    RangeSensor,
+}
+
+impl fmt::Display for Part {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::ValveDac => "valve DAC",
+            Self::FeedbackAdc => "feedback ADC",
+            Self::RangeSensor => "range sensor",
+        })
+    }
+}
+
+/// Everything that can go wrong in `rispa-hw`.
+///
+/// Messages are one line; pressures are shown in kPa, the fields hold Pa.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An I2C transaction failed (NACK, arbitration loss, bus error, ...).
+    #[error("I2C error at address {address:#04x} while {op}: {kind}")]
+    I2c {
+        /// The 7-bit address the transaction went to.
+        address: u8,
+        /// What the driver was doing.
+        op: I2cOp,
+        /// The embedded-hal error kind reported by the bus.
+        kind: ErrorKind,
+    },
+    /// An identification register read back something else than the expected chip.
+    #[error(
+        "device at {address:#04x} is not a {expected_device}: register {register:#04x} reads {found:#04x}, expected {expected:#04x}"
+    )]
+    WrongDevice {
+        /// The chip the driver expected.
+        expected_device: &'static str,
+        /// The 7-bit address.
+        address: u8,
+        /// The identification register.
+        register: u8,
+        /// The expected value.
+        expected: u8,
+        /// The value read.
+        found: u8,
+    },
+    /// A conversion or measurement did not finish within the bounded number of polls.
+    #[error("{device} at {address:#04x}: no result after {polls} polls")]
+    Timeout {
+        /// The chip that did not finish.
+        device: &'static str,
+        /// The 7-bit address.
+        address: u8,
+        /// How many times the ready flag was polled.
+        polls: u32,
+    },
+    /// The range sensor of a channel did not answer (for rigs without I2C detail, e.g. a mock).
+    #[error("the range sensor of channel {channel} did not answer")]
+    SensorTimeout {
+        /// The channel (0-based).
+        channel: usize,
+    },
+    /// A pressure command outside the valve range; nothing was sent to any valve.
+    #[error(
+        "channel {channel}: pressure {:.3} kPa is outside the valve range {:.3} … {:.3} kPa; nothing was sent",
+        pa_to_kpa(*.pressure_pa), pa_to_kpa(*.min_pa), pa_to_kpa(*.max_pa)
+    )]
+    OutOfRange {
+        /// The channel (0-based).
+        channel: usize,
+        /// The rejected command (Pa); may be NaN or infinite.
+        pressure_pa: f64,
+        /// The lowest allowed pressure (Pa).
+        min_pa: f64,
+        /// The highest allowed pressure (Pa).
+        max_pa: f64,
+    },
+    /// A pressure the valve DAC's calibration cannot express with a 12-bit code.
+    #[error(
+        "pressure {:.3} kPa is outside what the DAC calibration can express ({:.3} … {:.3} kPa)",
+        pa_to_kpa(*.pressure_pa), pa_to_kpa(*.min_pa), pa_to_kpa(*.max_pa)
+    )]
+    DacRange {
+        /// The requested pressure (Pa).
+        pressure_pa: f64,
+        /// The pressure at the lower end of the code range (Pa).
+        min_pa: f64,
+        /// The pressure at the upper end of the code range (Pa).
+        max_pa: f64,
+    },
+    /// A vector with the wrong length (e.g. pressures for another number of channels).
+    #[error("{what}: expected {expected} values, got {got}")]
+    DimensionMismatch {
+        /// What the vector is.
+        what: &'static str,
+        /// The length the rig needs.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
+    /// A 7-bit address outside a chip's address range.
+    #[error("{device} address {address:#04x} is outside {min:#04x}..={max:#04x}")]
+    InvalidAddress {
+        /// The chip.
+        device: &'static str,
+        /// The address given.
+        address: u8,
+        /// The lowest valid address.
+        min: u8,
+        /// The highest valid address.
+        max: u8,
+    },
+    /// A driver setting outside what the chip supports.
+    #[error("{what} = {value} is not supported: {allowed}")]
+    InvalidSetting {
+        /// The setting.
+        what: &'static str,
+        /// The value given, formatted.
+        value: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// A rig configuration that cannot be parsed or is inconsistent.
+    #[error("rig configuration: {message}")]
+    Config {
+        /// What is wrong, and where.
+        message: String,
+    },
+    /// An I2C bus that could not be opened.
+    #[error("cannot open I2C bus {path}: {message}")]
+    BusOpen {
+        /// The device path, e.g. `/dev/i2c-1`.
+        path: String,
+        /// The operating system's reason.
+        message: String,
+    },
+    /// A file that could not be read.
+    #[error("{path}: {error}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's reason.
+        error: std::io::Error,
+    },
+    /// The rig was vented and refuses commands until [`SafeRig::rearm`](crate::SafeRig::rearm).
+    #[error("the rig was vented ({reason}) and refuses commands until it is re-armed")]
+    Vented {
+        /// Why it was vented.
+        reason: String,
+    },
+    /// An error from one part of one channel of a rig.
+    #[error("channel {channel} {part}: {cause}")]
+    Channel {
+        /// The channel (0-based).
+        channel: usize,
+        /// The part of the channel.
+        part: Part,
+        /// The underlying error (its message is part of this one).
+        cause: Box<Error>,
+    },
+}
+
+impl Error {
+    /// Wraps `self` with the channel and part it came from.
+    pub fn on_channel(self, channel: usize, part: Part) -> Self {
+        Self::Channel {
+            channel,
+            part,
+            cause: Box::new(self),
+        }
+    }
+
+    /// The innermost error, looking through [`Error::Channel`] wrappers.
+    pub fn root(&self) -> &Error {
+        match self {
+            Self::Channel { cause, .. } => cause.root(),
+            other => other,
+        }
+    }
+
+    /// A configuration error with `message`.
+    pub(crate) fn config(message: impl Into<String>) -> Self {
+        Self::Config {
+            message: message.into(),
+        }
+    }
+}
+
+/// Turns a bus error into [`Error::I2c`] for `address` and `op`.
+pub(crate) fn i2c_error<E: embedded_hal::i2c::Error>(
+    address: u8,
+    op: I2cOp,
+) -> impl FnOnce(E) -> Error {
+    move |e| Error::I2c {
+        address,
+        op,
+        kind: e.kind(),
+    }
+}

@@ -1,0 +1,141 @@
+//! The hardware traits: a pressure channel, a range sensor and a rig of n channels.
+//!
+//! Everything is SI: pressures are gauge pressures in pascals (`pressure_pa`),
+//! sensor readings are raw, unitless counts. The valve range is *not* checked
+//! here: it is enforced in one place, [`SafeRig`](crate::SafeRig), which every
+//! caller that moves valves should go through.
+
+use crate::error::Result;
+
+/// One proportional valve: a gauge-pressure set-point and its measured feedback.
+pub trait PressureChannel {
+    /// Sets the gauge-pressure set-point (Pa).
+    ///
+    /// # Errors
+    /// When the set-point cannot be sent (bus error, a value the actuator
+    /// cannot express, ...).
+    fn set_pressure_pa(&mut self, pressure_pa: f64) -> Result<()>;
+
+    /// Reads the measured gauge pressure (Pa).
+    ///
+    /// # Errors
+    /// When the feedback cannot be read.
+    fn read_pressure_pa(&mut self) -> Result<f64>;
+}
+
+/// One range sensor that reports raw counts (e.g. a VCNL4010's 16-bit proximity value).
+///
+/// Counts are unitless and grow as the target comes closer; the map from
+/// counts to occlusion is the calibration's business.
+pub trait RangeSensor {
+    /// Takes one measurement and returns its raw counts.
+    ///
+    /// # Errors
+    /// When the sensor does not answer or the measurement does not finish.
+    fn read_counts(&mut self) -> Result<u32>;
+}
+
+/// One sample of a whole rig: valve feedback and raw sensor counts, per channel.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RigReading {
+    /// Measured gauge pressure per channel (Pa).
+    pub pressure_pa: Vec<f64>,
+    /// Raw range-sensor counts per channel; `None` where the sensor did not answer.
+    pub counts: Vec<Option<u32>>,
+}
+
+/// A rig of `n` channels, each a valve driving one SPA and a range sensor watching it.
+///
+/// Implementations: [`I2cRig`](crate::I2cRig) on real hardware, a mock rig
+/// simulating the plant, and [`SafeRig`](crate::SafeRig), the wrapper that
+/// enforces the valve range and vents on every exit path.
+pub trait Rig {
+    /// The number of channels (SPAs).
+    fn n_channels(&self) -> usize;
+
+    /// Sends one pressure set-point per channel (Pa).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`](crate::Error::DimensionMismatch) when
+    /// `pressures_pa.len() != n_channels()`, else whatever the hardware reports.
+    fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()>;
+
+    /// Reads every channel's valve feedback and range sensor.
+    ///
+    /// A sensor that does not answer gives `None` in
+    /// [`RigReading::counts`], not an error.
+    ///
+    /// # Errors
+    /// When the valve feedback cannot be read.
+    fn read_all(&mut self) -> Result<RigReading>;
+
+    /// Sets every channel to 0 Pa gauge (vent).
+    ///
+    /// Implementations must try every channel even when one fails, and then
+    /// report the first failure.
+    ///
+    /// # Errors
+    /// When at least one channel could not be vented.
+    fn vent_all(&mut self) -> Result<()>;
+}
+
+impl<T: PressureChannel + ?Sized> PressureChannel for &mut T {
+    fn set_pressure_pa(&mut self, pressure_pa: f64) -> Result<()> {
+        (**self).set_pressure_pa(pressure_pa)
+    }
+    fn read_pressure_pa(&mut self) -> Result<f64> {
+        (**self).read_pressure_pa()
+    }
+}
+
+impl<T: PressureChannel + ?Sized> PressureChannel for Box<T> {
+    fn set_pressure_pa(&mut self, pressure_pa: f64) -> Result<()> {
+        (**self).set_pressure_pa(pressure_pa)
+    }
+    fn read_pressure_pa(&mut self) -> Result<f64> {
+        (**self).read_pressure_pa()
+    }
+}
+
+impl<T: RangeSensor + ?Sized> RangeSensor for &mut T {
+    fn read_counts(&mut self) -> Result<u32> {
+        (**self).read_counts()
+    }
+}
+
+impl<T: RangeSensor + ?Sized> RangeSensor for Box<T> {
+    fn read_counts(&mut self) -> Result<u32> {
+        (**self).read_counts()
+    }
+}
+
+impl<R: Rig + ?Sized> Rig for &mut R {
+    fn n_channels(&self) -> usize {
+        (**self).n_channels()
+    }
+    fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
+        (**self).command_all(pressures_pa)
+    }
+    fn read_all(&mut self) -> Result<RigReading> {
+        (**self).read_all()
+    }
+    fn vent_all(&mut self) -> Result<()> {
+        (**self).vent_all()
+    }
+}
+
+/// So that a CLI can pick the rig at run time: `SafeRig<Box<dyn Rig + Send>>`.
+impl<R: Rig + ?Sized> Rig for Box<R> {
+    fn n_channels(&self) -> usize {
+        (**self).n_channels()
+    }
+    fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
+        (**self).command_all(pressures_pa)
+    }
+    fn read_all(&mut self) -> Result<RigReading> {
+        (**self).read_all()
+    }
+    fn vent_all(&mut self) -> Result<()> {
+        (**self).vent_all()
+    }
+}
