@@ -1,1 +1,46 @@
+//! The native module `rispa._rispa` behind the Python package `rispa`.
+//!
+//! The typed front is `python/rispa/__init__.py` with `_rispa.pyi`; this
+//! crate holds the bindings: the model ([`ring`]), the Riccati solvers
+//! ([`riccati`], [`lyap`]), scenario generation ([`generate`]), trajectories
+//! ([`trajectory`]) and files ([`file`]). Every Rust error becomes a Python
+//! exception of the hierarchy in [`errors`]; no panic reaches Python.
+//!
+//! Units follow the edges of the project: SI inside, mm/kPa/ratio in the
+//! names of the Python arguments and array properties.
 
+mod convert;
+mod errors;
+mod file;
+mod generate;
+mod lyap;
+mod params;
+mod riccati;
+mod ring;
+mod trajectory;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+#[pyo3(name = "_rispa")]
+fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<ring::Ring>()?;
+    m.add_class::<trajectory::Trajectory>()?;
+    m.add_class::<file::Recording>()?;
+    m.add_function(wrap_pyfunction!(ring::max_spas_that_fit, m)?)?;
+    m.add_function(wrap_pyfunction!(riccati::py_care, m)?)?;
+    m.add_function(wrap_pyfunction!(riccati::py_lqr, m)?)?;
+    m.add_function(wrap_pyfunction!(lyap::py_lyap, m)?)?;
+    m.add_function(wrap_pyfunction!(lyap::py_dlyap, m)?)?;
+    m.add_function(wrap_pyfunction!(generate::generate_symmetric, m)?)?;
+    m.add_function(wrap_pyfunction!(generate::generate_asymmetric, m)?)?;
+    m.add_function(wrap_pyfunction!(generate::generate_peristaltic, m)?)?;
+    m.add_function(wrap_pyfunction!(generate::generate_custom, m)?)?;
+    m.add_function(wrap_pyfunction!(generate::read_targets, m)?)?;
+    m.add_function(wrap_pyfunction!(file::read, m)?)?;
+    m.add_function(wrap_pyfunction!(file::write, m)?)?;
+    m.add_function(wrap_pyfunction!(file::write_trajectory, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,132 @@
+"""rispa: ring-shaped soft pneumatic actuators (RiSPA) from Python.
+
+Model a ring of soft bellows actuators (SPAs) as mass-spring-dampers, design
+its LQR from the continuous algebraic Riccati equation, simulate the closed
+loop and keep the offline pressure signals as an MCAP trajectory file.
+
+Units: SI inside (matrices of :class:`Ring` are in m, s, Pa); at the edges
+every argument and array name says its unit (``pressure_kpa``,
+``duration_secs``, ``rate_hz``, ``displacement_mm``, ``velocity_mm_s``,
+``tip_width_mm``); ``occlusion`` is the radial ratio q/R0 of each SPA, 0
+(relaxed) to 1 (tip at the centre).
+
+Errors: every exception is a :class:`RispaError`. Bad arguments raise
+:class:`InvalidInputError`, also a ``ValueError``; numerical failures (no
+stabilizing Riccati solution, divergence) raise :class:`SolverError`, also a
+``numpy.linalg.LinAlgError`` (which is a ``ValueError``), as SciPy's
+Riccati solvers do; files that cannot be opened raise :class:`FileError`
+(an ``OSError``; :class:`MissingFileError` is also a ``FileNotFoundError``),
+and files that are not rispa trajectories :class:`InvalidFileError`. Both
+file errors are ``ValueError`` too, so ``except ValueError`` catches every
+bad input.
+
+Examples
+--------
+>>> import numpy as np, rispa
+>>> ring = rispa.Ring(spas=5)
+>>> K, S, E = rispa.lqr(ring.A, ring.B, np.eye(10), np.eye(5))
+>>> bool(np.all(E.real < 0))
+True
+>>> run = rispa.generate_symmetric(0.8)
+>>> run.occlusion.shape
+(201, 5)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ._rispa import (
+    FileError,
+    InvalidFileError,
+    InvalidInputError,
+    MissingFileError,
+    Recording,
+    Ring,
+    RispaError,
+    SolverError,
+    Trajectory,
+    __version__,
+    care,
+    dlyap,
+    generate_asymmetric,
+    generate_custom,
+    generate_peristaltic,
+    generate_symmetric,
+    lqr,
+    lyap,
+    max_spas_that_fit,
+    read,
+    read_targets,
+    write,
+    write_trajectory,
+)
+
+#: Another name for :class:`Ring`, after the Rust type ``RingModel``.
+RingModel = Ring
+
+_GENERATORS = {
+    "symmetric": generate_symmetric,
+    "asymmetric": generate_asymmetric,
+    "peristaltic": generate_peristaltic,
+    "custom": generate_custom,
+}
+
+
+def generate(kind: str, *args: Any, **kwargs: Any) -> Trajectory:
+    """Generate a scenario by name.
+
+    ``generate("symmetric", 0.8)`` is ``generate_symmetric(0.8)``, and so on
+    for ``"asymmetric"``, ``"peristaltic"`` and ``"custom"``.
+
+    Parameters
+    ----------
+    kind : str
+        ``"symmetric"``, ``"asymmetric"``, ``"peristaltic"`` or ``"custom"``.
+    *args, **kwargs
+        The arguments of the matching ``generate_<kind>`` function.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    InvalidInputError
+        An unknown ``kind``, or what the generator raises.
+    """
+    try:
+        generator = _GENERATORS[kind]
+    except (KeyError, TypeError):
+        known = ", ".join(repr(k) for k in _GENERATORS)
+        raise InvalidInputError(f"kind: {kind!r} is not a scenario; give one of {known}") from None
+    return generator(*args, **kwargs)
+
+
+__all__ = [
+    "FileError",
+    "InvalidFileError",
+    "InvalidInputError",
+    "MissingFileError",
+    "Recording",
+    "Ring",
+    "RingModel",
+    "RispaError",
+    "SolverError",
+    "Trajectory",
+    "__version__",
+    "care",
+    "dlyap",
+    "generate",
+    "generate_asymmetric",
+    "generate_custom",
+    "generate_peristaltic",
+    "generate_symmetric",
+    "lqr",
+    "lyap",
+    "max_spas_that_fit",
+    "read",
+    "read_targets",
+    "write",
+    "write_trajectory",
+]
