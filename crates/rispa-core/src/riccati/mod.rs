@@ -1,22 +1,133 @@
-//! Riccati solvers (placeholder: being written).
-use crate::error::Result;
+//! Algebraic Riccati equations (CARE, DARE) and the LQR gains built on them.
+//!
+//! Every solver validates its input, solves, and then checks its answer on the
+//! original data; it returns the stabilizing solution or a typed [`Error`]
+//! saying which condition failed, never a wrong $X$.
+//!
+//! # Method
+//!
+//! **CARE** ([`care`], [`lqr`]): the cross term is folded in
+//! ($\tilde A = A - BR^{-1}S^\mathsf{T}$, $\tilde Q = Q - SR^{-1}S^\mathsf{T}$), the
+//! Hamiltonian $H = \begin{bmatrix}\tilde A & -G\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$,
+//! $G = BR^{-1}B^\mathsf{T}$, is balanced by a diagonal symplectic similarity and
+//! its two off-diagonal blocks are brought to equal norm (all by powers of two,
+//! so exactly), then reduced to real Schur form, reordered so that its $n$
+//! stable eigenvalues come first, and $X = U_{21}U_{11}^{-1}$ is read off the
+//! stable invariant subspace (Laub's method, as in SLICOT `SB02MD`). Newton–Kleinman
+//! steps (one Lyapunov solve of the closed loop each) then refine $X$ until the
+//! residual stops falling. This handles repeated eigenvalues (identical SPAs)
+//! where eigenvector methods fail.
+//!
+//! **DARE** ([`dare`], [`dlqr`]): the structure-preserving doubling algorithm
+//! (SDA), which needs no inverse of $A$, followed by Newton (Hewer) steps, each
+//! a discrete Lyapunov solve.
+//!
+//! # Checks
+//!
+//! After the solve, on the original data: the relative residual (defined on
+//! [`CareSolution::relative_residual`] and [`DareSolution::relative_residual`])
+//! must be at most [`RESIDUAL_TOLERANCE`], the closed loop $A - BK$ must be
+//! stable, and $X$ must be positive semidefinite (it is returned exactly
+//! symmetric). When the solve fails, PBH rank tests on $A$ tell an
+//! unstabilizable (A, B) or an undetectable boundary mode of $(\tilde Q, \tilde A)$
+//! apart from a purely numerical failure.
+//!
+//! # Requirements on the data
+//!
+//! $Q$ and $R$ symmetric (within [`SYMMETRY_TOLERANCE`]), $R \succ 0$ (within
+//! [`R_DEFINITENESS_TOLERANCE`]) and the whole weight
+//! $\begin{bmatrix}Q & S\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$, i.e.
+//! $\tilde Q \succeq 0$ (within [`PSD_TOLERANCE`]).
+
+// The checks compare with `!(x <= tol)` on purpose: a NaN must fail them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops mirror the matrix formulas.
+#![allow(clippy::needless_range_loop)]
+
+mod care;
+mod checks;
+pub(crate) mod schur;
+
+pub use checks::{PBH_TOLERANCE, PSD_TOLERANCE, R_DEFINITENESS_TOLERANCE, SYMMETRY_TOLERANCE};
+
+use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
+
+/// Largest relative residual accepted from a Riccati solve. Well-conditioned
+/// problems reach about `1e-15`.
+pub const RESIDUAL_TOLERANCE: f64 = 1e-8;
+
+/// A computed $X$ is accepted as positive semidefinite when
+/// $\lambda_{\min}(X) \ge -$ `SOLUTION_PSD_TOLERANCE` $\cdot\lVert X\rVert_F$.
+pub const SOLUTION_PSD_TOLERANCE: f64 = 1e-8;
+
+/// Hamiltonian eigenvalues with $|\mathrm{Re}\,\lambda| \le$
+/// `HAMILTONIAN_AXIS_TOLERANCE` $\cdot \lVert H\rVert_1$ (of the balanced,
+/// scaled Hamiltonian) count as on the imaginary axis.
+pub const HAMILTONIAN_AXIS_TOLERANCE: f64 = 1000.0 * f64::EPSILON;
+
+/// The stable-subspace basis $U_{11}$ is rejected as singular when its condition
+/// number exceeds this.
+pub const SUBSPACE_CONDITION_LIMIT: f64 = 1e14;
+
+/// Most refinement (Newton–Kleinman or Hewer) steps taken after the direct solve.
+pub const MAX_REFINEMENT_STEPS: usize = 6;
 
 /// The stabilizing solution of a CARE and what follows from it.
 #[derive(Debug, Clone)]
 pub struct CareSolution {
     /// The stabilizing solution X (symmetric, positive semidefinite).
     pub x: DMatrix<f64>,
-    /// The optimal gain K = R⁻¹(BᵀX + Sᵀ), so that u = −Kx.
+    /// The optimal gain $K = R^{-1}(B^\mathsf{T}X + S^\mathsf{T})$, so that $u = -Kx$.
     pub gain: DMatrix<f64>,
-    /// Eigenvalues of A − BK.
+    /// Eigenvalues of $A - BK$ (all with negative real part).
     pub closed_loop_eigenvalues: Vec<Complex64>,
-    /// ‖AᵀX + XA − (XB + S)R⁻¹(BᵀX + Sᵀ) + Q‖_F / (‖Q‖_F + ‖AᵀX + XA‖_F + ‖X B R⁻¹ Bᵀ X‖_F)
+    /// Relative residual of the returned X:
+    /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + 2\lVert A^\mathsf{T}X\rVert_F + \lVert (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T})\rVert_F)$
+    /// with $\mathcal R = A^\mathsf{T}X + XA - (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T}) + Q$,
+    /// evaluated on the original data (0 if the denominator is 0).
     pub relative_residual: f64,
 }
 
-/// Solves the continuous algebraic Riccati equation.
+/// Solves the continuous algebraic Riccati equation for its stabilizing solution.
+///
+/// $$A^\mathsf{T}X + XA - (XB + S)R^{-1}(B^\mathsf{T}X + S^\mathsf{T}) + Q = 0,$$
+/// with gain $K = R^{-1}(B^\mathsf{T}X + S^\mathsf{T})$ such that $A - BK$ is stable.
+/// `a` is n×n, `b` n×m, `q` n×n, `r` m×m and `s` (the cross weight, default 0)
+/// n×m. This is python-control's `care(A, B, Q, R, S)` (which returns
+/// `(X, L, G)` = (`x`, `closed_loop_eigenvalues`, `gain`)) and SciPy's
+/// `solve_continuous_are(a, b, q, r, s=s)`.
+///
+/// # Errors
+/// - [`Error::DimensionMismatch`], [`Error::NotFinite`], [`Error::NotSymmetric`]:
+///   malformed input;
+/// - [`Error::NotPositiveDefinite`]: $R$ is not symmetric positive definite;
+/// - [`Error::NotPositiveSemidefinite`]: the weight $[[Q, S], [S^\mathsf{T}, R]]$
+///   is not positive semidefinite (or, numerically, the computed X was not);
+/// - [`Error::NotStabilizable`]: a mode of A with $\mathrm{Re}\,\lambda \ge 0$ cannot
+///   be moved by B;
+/// - [`Error::NotDetectable`]: a mode on the imaginary axis is not seen by $\tilde Q$,
+///   so no stabilizing solution exists;
+/// - [`Error::EigenvaluesOnBoundary`]: the Hamiltonian has eigenvalues on, or
+///   numerically indistinguishable from, the imaginary axis;
+/// - [`Error::IllConditioned`]: the stable-subspace basis is (nearly) singular;
+/// - [`Error::NoConvergence`]: an eigenvalue iteration failed;
+/// - [`Error::ResidualTooLarge`], [`Error::UnstableClosedLoop`]: the answer failed
+///   its checks.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// // Scalar case: x = (a + √(a² + b²q/r)) r / b².
+/// let (a, b, q, r) = (1.0, 2.0, 3.0, 4.0);
+/// let sol = rispa_core::riccati::care(
+///     &dmatrix![a], &dmatrix![b], &dmatrix![q], &dmatrix![r], None,
+/// ).unwrap();
+/// let exact = (a + (a * a + b * b * q / r).sqrt()) * r / (b * b);
+/// assert!((sol.x[(0, 0)] - exact).abs() < 1e-14 * exact);
+/// assert!(sol.closed_loop_eigenvalues[0].re < 0.0);
+/// ```
 pub fn care(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -24,6 +135,67 @@ pub fn care(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
 ) -> Result<CareSolution> {
-    let _ = (a, b, q, r, s);
-    unimplemented!("being written")
+    let p = checks::prepare(a, b, q, r, s, "s")?;
+    care::solve(&p, a, b, s)
 }
+
+/// The continuous-time linear-quadratic regulator: [`care`] with python-control's naming.
+///
+/// Minimizes $\int_0^\infty x^\mathsf{T}Qx + u^\mathsf{T}Ru + 2x^\mathsf{T}Nu \,dt$ for
+/// $\dot x = Ax + Bu$ with $u = -Kx$. python-control's `lqr(A, B, Q, R, N)`
+/// returns `(K, S, E)` = (`gain`, `x`, `closed_loop_eigenvalues`).
+///
+/// # Errors
+/// As [`care`]; the cross term is named `n` in messages.
+pub fn lqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<CareSolution> {
+    let p = checks::prepare(a, b, q, r, n, "n")?;
+    care::solve(&p, a, b, n)
+}
+
+/// Eigenvalues of a real square matrix, from its real Schur form.
+///
+/// Uses the double-shift QR iteration of this module (with exceptional shifts,
+/// so it also converges on the repeated eigenvalues of identical subsystems,
+/// where nalgebra's `complex_eigenvalues` can loop forever). Complex pairs are
+/// returned as $p + i\omega$ followed by $p - i\omega$.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] if `a` is not square, [`Error::NotFinite`] for
+/// NaN or infinite entries, [`Error::NoConvergence`] if the QR iteration fails.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// let e = rispa_core::riccati::eigenvalues(&dmatrix![0.0, 1.0; -4.0, 0.0]).unwrap();
+/// assert!((e[0].im.abs() - 2.0).abs() < 1e-15 && e[0].re.abs() < 1e-15);
+/// ```
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
+    if !a.is_square() {
+        return Err(Error::dimension(
+            "a",
+            "a square matrix",
+            format!("{}×{}", a.nrows(), a.ncols()),
+        ));
+    }
+    if let Some(v) = a.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NotFinite {
+            what: "a".into(),
+            value: *v,
+        });
+    }
+    let s = schur::real_schur(a).map_err(|e| Error::NoConvergence {
+        method: "real Schur decomposition (double-shift QR)".into(),
+        iterations: e.iterations,
+        last_change: f64::NAN,
+    })?;
+    Ok(schur::eigenvalues(&s.t))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,294 @@
+//! CARE by the ordered real Schur form of the Hamiltonian (Laub's method),
+//! with symplectic balancing, scaling and Newton–Kleinman refinement.
+
+use super::checks::{
+    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
+};
+use super::schur::{eigenvalues, real_schur, reorder};
+use super::{
+    CareSolution, HAMILTONIAN_AXIS_TOLERANCE, MAX_REFINEMENT_STEPS, RESIDUAL_TOLERANCE,
+    SOLUTION_PSD_TOLERANCE, SUBSPACE_CONDITION_LIMIT,
+};
+use crate::error::{Error, Result};
+use crate::lyapunov::{solve_lyapunov, symmetrize, Kind};
+use nalgebra::DMatrix;
+
+/// The CARE after the state scaling $x = T\hat x$ and the weight scaling by α:
+/// it is solved for $\hat X = \alpha T X T$ with $\hat A = T^{-1}\tilde A T$,
+/// $\hat G = \hat B\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
+/// Every factor is a power of two, so the scaling itself is exact.
+pub(crate) struct Scaled {
+    pub a: DMatrix<f64>,
+    pub bh: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    /// Diagonal of T.
+    pub t: Vec<f64>,
+    pub alpha: f64,
+}
+
+impl Scaled {
+    pub(crate) fn new(p: &Prepared, balance_states: bool) -> Scaled {
+        let n = p.n;
+        let g = &p.br * p.br.transpose();
+        let t = if balance_states {
+            balance(&p.a_tilde, &g, &p.q_tilde)
+        } else {
+            vec![1.0; n]
+        };
+        let a = DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
+        let mut bh = DMatrix::from_fn(n, p.m, |i, j| p.br[(i, j)] / t[i]);
+        let mut q = DMatrix::from_fn(n, n, |i, j| p.q_tilde[(i, j)] * t[i] * t[j]);
+        let g_norm = (&bh * bh.transpose()).norm();
+        let q_norm = q.norm();
+        // α = 4^k so that ‖Ĝ‖ ≈ ‖Q̂‖; √α = 2^k scales B̂ exactly.
+        let mut alpha = 1.0;
+        if g_norm > 0.0 && q_norm > 0.0 {
+            let k = (0.5 * (g_norm / q_norm).log2() * 0.5)
+                .round()
+                .clamp(-200.0, 200.0);
+            let sqrt_alpha = 2f64.powi(k as i32);
+            alpha = sqrt_alpha * sqrt_alpha;
+            bh /= sqrt_alpha;
+            q *= alpha;
+        }
+        Scaled { a, bh, q, t, alpha }
+    }
+
+    /// $X = T^{-1}\hat X T^{-1}/\alpha$.
+    pub(crate) fn unscale(&self, xh: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = xh.nrows();
+        DMatrix::from_fn(n, n, |i, j| {
+            xh[(i, j)] / (self.alpha * self.t[i] * self.t[j])
+        })
+    }
+}
+
+/// Diagonal state scaling (powers of two) that balances the Hamiltonian
+/// $\begin{bmatrix}\tilde A & -G\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
+/// symplectic similarity $\mathrm{diag}(T^{-1}, T)$.
+///
+/// For state i, scaling by f multiplies column i of $\tilde A$ and row/column i of
+/// $\tilde Q$ by f, and row i of $\tilde A$ and row/column i of $G$ by 1/f; f is
+/// chosen, Parlett–Reinsch style, to bring the two 1-norm sums together.
+pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    let mut t = vec![1.0f64; n];
+    for _sweep in 0..30 {
+        let mut changed = false;
+        for i in 0..n {
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for j in 0..n {
+                if j != i {
+                    c += a[(j, i)].abs() * t[i] / t[j];
+                    r += a[(i, j)].abs() * t[j] / t[i];
+                }
+                c += q[(i, j)].abs() * t[i] * t[j];
+                r += g[(i, j)].abs() / (t[i] * t[j]);
+            }
+            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+                continue;
+            }
+            let k = (0.5 * (r / c).log2()).round();
+            if k == 0.0 {
+                continue;
+            }
+            let f = 2f64.powi(k as i32);
+            let new_t = t[i] * f;
+            if !(2f64.powi(-300)..=2f64.powi(300)).contains(&new_t) {
+                continue;
+            }
+            if c * f + r / f < 0.95 * (c + r) {
+                t[i] = new_t;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    t
+}
+
+/// Residual of the scaled CARE $\hat A^\mathsf{T}X + X\hat A - X\hat B\hat B^\mathsf{T}X + \hat Q$
+/// and its relative size.
+fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
+    let m = s.a.transpose() * x;
+    let f = s.bh.transpose() * x;
+    let quad = f.transpose() * &f;
+    let mut res = &m + m.transpose() + &s.q - &quad;
+    symmetrize(&mut res);
+    let denom = s.q.norm() + 2.0 * m.norm() + quad.norm();
+    let rel = if denom > 0.0 { res.norm() / denom } else { 0.0 };
+    (res, rel)
+}
+
+/// Newton–Kleinman refinement: $X \leftarrow X + \Delta$ with
+/// $A_c^\mathsf{T}\Delta + \Delta A_c + \mathcal R(X) = 0$, $A_c = \hat A - \hat G X$.
+/// A step is kept only if it lowers the residual.
+pub(crate) fn newton_kleinman(s: &Scaled, mut x: DMatrix<f64>) -> (DMatrix<f64>, f64) {
+    let (mut res, mut rel) = residual(s, &x);
+    for _ in 0..MAX_REFINEMENT_STEPS {
+        if !(rel > 2.0 * f64::EPSILON) {
+            break;
+        }
+        let ac = &s.a - &s.bh * (s.bh.transpose() * &x);
+        let Ok((dx, _)) =
+            solve_lyapunov(&ac.transpose(), &res, Kind::Continuous, "Newton–Kleinman")
+        else {
+            break;
+        };
+        let mut x_new = &x + dx;
+        symmetrize(&mut x_new);
+        let (res_new, rel_new) = residual(s, &x_new);
+        if !(rel_new < rel) {
+            break;
+        }
+        let ratio = rel_new / rel;
+        x = x_new;
+        res = res_new;
+        rel = rel_new;
+        if ratio > 0.5 {
+            break;
+        }
+    }
+    (x, rel)
+}
+
+/// Solves the scaled CARE by the ordered Schur form of its Hamiltonian.
+fn schur_method(s: &Scaled) -> Result<DMatrix<f64>> {
+    let n = s.a.nrows();
+    let g = &s.bh * s.bh.transpose();
+    let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    h.view_mut((0, 0), (n, n)).copy_from(&s.a);
+    h.view_mut((0, n), (n, n)).copy_from(&(-&g));
+    h.view_mut((n, 0), (n, n)).copy_from(&(-&s.q));
+    h.view_mut((n, n), (n, n)).copy_from(&(-s.a.transpose()));
+    let h_norm = h.column_iter().map(|c| c.lp_norm(1)).fold(0.0, f64::max);
+
+    let mut schur = real_schur(&h).map_err(|e| Error::NoConvergence {
+        method: "real Schur decomposition of the Hamiltonian".into(),
+        iterations: e.iterations,
+        last_change: f64::NAN,
+    })?;
+    let eig = eigenvalues(&schur.t);
+    let distance = eig.iter().map(|e| e.re.abs()).fold(f64::INFINITY, f64::min);
+    let tolerance = HAMILTONIAN_AXIS_TOLERANCE * h_norm;
+    let stable = eig.iter().filter(|e| e.re < 0.0).count();
+    if !(distance > tolerance) || stable != n {
+        return Err(Error::EigenvaluesOnBoundary {
+            distance,
+            tolerance,
+        });
+    }
+    let selected =
+        reorder(&mut schur, |e| e.re < 0.0).map_err(|_| Error::EigenvaluesOnBoundary {
+            distance,
+            tolerance,
+        })?;
+    if selected != n {
+        return Err(Error::EigenvaluesOnBoundary {
+            distance,
+            tolerance,
+        });
+    }
+    let u11 = schur.z.view((0, 0), (n, n)).clone_owned();
+    let u21 = schur.z.view((n, 0), (n, n)).clone_owned();
+    let sv = u11.singular_values();
+    let condition = sv.max() / sv.min();
+    if !(condition < SUBSPACE_CONDITION_LIMIT) {
+        return Err(Error::IllConditioned { condition });
+    }
+    // X = U₂₁U₁₁⁻¹, i.e. U₁₁ᵀ Xᵀ = U₂₁ᵀ.
+    let xt = u11
+        .transpose()
+        .lu()
+        .solve(&u21.transpose())
+        .ok_or(Error::IllConditioned { condition })?;
+    let mut x = xt.transpose();
+    symmetrize(&mut x);
+    Ok(x)
+}
+
+/// Everything after the solve: the gain, the closed loop, and the checks, on the
+/// original (unscaled) data.
+pub(crate) fn finish(
+    p: &Prepared,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    x: DMatrix<f64>,
+) -> Result<CareSolution> {
+    // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀW.
+    let mut f = b.transpose() * &x;
+    if let Some(s) = s {
+        f += s.transpose();
+    }
+    let w = solve_lower(&p.l, &f);
+    let gain = solve_lower_transposed(&p.l, &w);
+    let m = a.transpose() * &x;
+    let quad = w.transpose() * &w;
+    let res = &m + m.transpose() + &p.q - &quad;
+    let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
+    let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
+    if !(relative_residual <= RESIDUAL_TOLERANCE) {
+        return Err(Error::ResidualTooLarge {
+            what: "CARE solution".into(),
+            residual: relative_residual,
+            tolerance: RESIDUAL_TOLERANCE,
+        });
+    }
+    let ac = a - b * &gain;
+    let cl = real_schur(&ac).map_err(|e| Error::NoConvergence {
+        method: "real Schur decomposition of the closed loop".into(),
+        iterations: e.iterations,
+        last_change: f64::NAN,
+    })?;
+    let closed_loop_eigenvalues = eigenvalues(&cl.t);
+    let spectral_abscissa = closed_loop_eigenvalues
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !(spectral_abscissa < 0.0) {
+        return Err(Error::UnstableClosedLoop { spectral_abscissa });
+    }
+    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+    Ok(CareSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues,
+        relative_residual,
+    })
+}
+
+/// Solves the CARE for validated data.
+pub(crate) fn solve(
+    p: &Prepared,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+) -> Result<CareSolution> {
+    // Uncontrollable or unobservable modes on the imaginary axis put Hamiltonian
+    // eigenvalues exactly on it; find them by PBH before the solve can blur them.
+    if let Some(e) = pbh_diagnosis(p, Domain::Continuous, false) {
+        return Err(e);
+    }
+    let attempt = |balance_states: bool| -> Result<CareSolution> {
+        let scaled = Scaled::new(p, balance_states);
+        let xh = schur_method(&scaled)?;
+        let (xh, _) = newton_kleinman(&scaled, xh);
+        let x = scaled.unscale(&xh);
+        finish(p, a, b, s, x)
+    };
+    match attempt(true) {
+        Ok(sol) => Ok(sol),
+        Err(first) => {
+            // Balancing can hurt in rare cases; retry without it before giving up.
+            let second = attempt(false);
+            match second {
+                Ok(sol) => Ok(sol),
+                Err(_) => Err(pbh_diagnosis(p, Domain::Continuous, true).unwrap_or(first)),
+            }
+        }
+    }
+}

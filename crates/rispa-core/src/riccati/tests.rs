@@ -1,0 +1,178 @@
+//! Unit tests of the Riccati solvers.
+
+use super::*;
+use nalgebra::dmatrix;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random(rows: usize, cols: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
+    DMatrix::from_fn(rows, cols, |_, _| rng.random_range(-1.0..1.0))
+}
+
+/// The RiSPA ring of `n` identical decoupled mass-spring-dampers.
+fn ring(n: usize) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let (m, c, k, g) = (0.02, 785.0, 785.0, 7.85e-5);
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    let mut b = DMatrix::zeros(2 * n, n);
+    let mut q = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        a[(n + i, i)] = -k / m;
+        a[(n + i, n + i)] = -c / m;
+        b[(n + i, i)] = g / m;
+        q[(i, i)] = 1.0 / (1e-3f64).powi(2);
+        q[(n + i, n + i)] = 1.0 / (0.01f64).powi(2);
+    }
+    let r = DMatrix::identity(n, n) / (10e3f64).powi(2);
+    (a, b, q, r)
+}
+
+#[test]
+fn scalar_care_matches_closed_form() {
+    for &(a, b, q, r) in &[
+        (1.0, 2.0, 3.0, 4.0),
+        (-5.0, 0.1, 1e3, 1e-4),
+        (0.0, 1.0, 1.0, 1.0),
+        (1e3, 1.0, 1e-6, 1.0),
+    ] {
+        let sol = care(&dmatrix![a], &dmatrix![b], &dmatrix![q], &dmatrix![r], None).unwrap();
+        let exact = (a + (a * a + b * b * q / r).sqrt()) * r / (b * b);
+        let err = (sol.x[(0, 0)] - exact).abs() / exact;
+        assert!(
+            err < 1e-13,
+            "a={a} b={b} q={q} r={r}: {} vs {exact}",
+            sol.x[(0, 0)]
+        );
+        assert!(sol.relative_residual < 1e-14);
+    }
+}
+
+#[test]
+fn random_care_is_accurate() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for n in [2, 3, 5, 8, 16] {
+        for m in [1, 2, n] {
+            let a = random(n, n, &mut rng) * 2.0;
+            let b = random(n, m, &mut rng);
+            let c = random(n, n, &mut rng);
+            let q = &c * c.transpose();
+            let r = DMatrix::identity(m, m);
+            let sol = care(&a, &b, &q, &r, None).unwrap();
+            assert!(
+                sol.relative_residual < 1e-13,
+                "n={n} m={m}: {}",
+                sol.relative_residual
+            );
+            assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+            assert_eq!(sol.x, sol.x.transpose());
+        }
+    }
+}
+
+#[test]
+fn ring_of_five_matches_the_single_spa() {
+    let (a1, b1, q1, r1) = ring(1);
+    let one = care(&a1, &b1, &q1, &r1, None).unwrap();
+    let (a, b, q, r) = ring(5);
+    let sol = care(&a, &b, &q, &r, None).unwrap();
+    assert!(sol.relative_residual < 1e-12, "{}", sol.relative_residual);
+    for i in 0..5 {
+        for (bi, bj) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+            let got = sol.x[(bi * 5 + i, bj * 5 + i)];
+            let want = one.x[(bi, bj)];
+            assert!((got - want).abs() <= 1e-10 * want.abs(), "{got} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn cross_term_is_equivalent_to_a_shifted_problem() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let (n, m) = (4, 2);
+    let a = random(n, n, &mut rng);
+    let b = random(n, m, &mut rng);
+    let c = random(n, n, &mut rng);
+    let s = random(n, m, &mut rng) * 0.1;
+    let q = &c * c.transpose() + &s * s.transpose();
+    let r = DMatrix::identity(m, m);
+    let with = care(&a, &b, &q, &r, Some(&s)).unwrap();
+    let at = &a - &b * s.transpose();
+    let qt = &q - &s * s.transpose();
+    let without = care(&at, &b, &qt, &r, None).unwrap();
+    assert!((&with.x - &without.x).norm() < 1e-12 * with.x.norm());
+    let k = b.transpose() * &with.x + s.transpose();
+    assert!((&with.gain - k).norm() < 1e-12 * with.gain.norm());
+}
+
+#[test]
+fn errors_are_typed() {
+    let a = dmatrix![1.0, 0.0; 0.0, -1.0];
+    let b = dmatrix![0.0; 1.0];
+    let q = DMatrix::identity(2, 2);
+    let r = dmatrix![1.0];
+    assert!(matches!(
+        care(&a, &b, &q, &r, None),
+        Err(Error::NotStabilizable { .. })
+    ));
+
+    let rot = dmatrix![0.0, 1.0; -1.0, 0.0];
+    let zero = DMatrix::zeros(2, 2);
+    assert!(matches!(
+        care(&rot, &b, &zero, &r, None),
+        Err(Error::NotDetectable { .. })
+    ));
+    let small_b = dmatrix![0.0; 1e-3];
+    let e = care(&rot, &small_b, &zero, &r, None).unwrap_err();
+    assert!(matches!(e, Error::NotDetectable { .. }), "{e}");
+    // Below the PBH rank tolerance the mode counts as uncontrollable.
+    let tiny_b = dmatrix![0.0; 1e-12];
+    let e = care(&rot, &tiny_b, &zero, &r, None).unwrap_err();
+    assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
+
+    assert!(matches!(
+        care(&a, &b, &q, &dmatrix![0.0], None),
+        Err(Error::NotPositiveDefinite { .. })
+    ));
+    assert!(matches!(
+        care(&a, &b, &-&q, &r, None),
+        Err(Error::NotPositiveSemidefinite { .. })
+    ));
+    let mut nan = q.clone();
+    nan[(1, 1)] = f64::NAN;
+    assert!(matches!(
+        care(&a, &b, &nan, &r, None),
+        Err(Error::NotFinite { .. })
+    ));
+    assert!(matches!(
+        care(&a, &dmatrix![1.0; 2.0; 3.0], &q, &r, None),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    let asym = dmatrix![1.0, 0.5; 0.0, 1.0];
+    assert!(matches!(
+        care(&a, &b, &asym, &r, None),
+        Err(Error::NotSymmetric { .. })
+    ));
+}
+
+/// Accuracy and time on the ring at the sizes of the benchmarks
+/// (`cargo test -p rispa-core --release -- --ignored --nocapture ring_sizes`).
+#[test]
+#[ignore = "slow in debug builds; a measurement, run by hand"]
+fn ring_sizes() {
+    for spas in [5, 50, 250] {
+        let (a, b, q, r) = ring(spas);
+        let start = std::time::Instant::now();
+        let sol = care(&a, &b, &q, &r, None).unwrap();
+        let secs = start.elapsed().as_secs_f64();
+        let max_re = sol
+            .closed_loop_eigenvalues
+            .iter()
+            .map(|e| e.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        println!(
+            "{} states: relative residual {:.2e}, spectral abscissa {max_re:.4}, {secs:.3} s",
+            2 * spas,
+            sol.relative_residual
+        );
+    }
+}
