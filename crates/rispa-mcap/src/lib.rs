@@ -84,6 +84,9 @@ pub mod scene;
 pub mod schema;
 pub mod writer;
 
+/// The `mcap` crate this one writes and reads with, for callers that need raw records.
+pub use mcap;
+
 pub use error::{Error, Result};
 pub use foxglove::{Log, LogLevel, SceneUpdate};
 pub use messages::{Command, Reference, Sensors, Stamped, State, StateTopic, Timestamp, Topic};

@@ -86,7 +86,7 @@ impl RingGeometry {
     pub fn from_trajectory(trajectory: &Trajectory) -> Result<Self> {
         Self::new(
             trajectory.lumen_radius_m,
-            trajectory.lumen_radius_m + mm_to_m(FRAME_GAP_MM),
+            mm_to_m(m_to_mm(trajectory.lumen_radius_m) + FRAME_GAP_MM),
             trajectory.spa_angles_rad.clone(),
         )
     }
