@@ -59,7 +59,7 @@ fn rk4_substeps_match_the_exact_hold_on_the_stiff_ring() {
     let model = RingModel::new(RingParams::paper(5).unwrap()).unwrap();
     let ss = model.state_space();
     let dt = 0.05;
-    let plan = plan_substeps(dt, &eigenvalues(&ss.a), None).unwrap();
+    let plan = plan_substeps(dt, &eigenvalues(&ss.a).unwrap(), None).unwrap();
     assert!(plan.substeps > 100, "the ring is stiff: {plan:?}");
     // Drift w folded in as a constant input.
     let mut b = DMatrix::zeros(10, 6);
@@ -81,7 +81,7 @@ fn rk4_substeps_match_the_exact_hold_on_the_stiff_ring() {
 #[test]
 fn a_forced_step_past_the_limit_is_refused_not_integrated() {
     let model = RingModel::new(RingParams::paper(5).unwrap()).unwrap();
-    let rates = eigenvalues(&model.state_space().a);
+    let rates = eigenvalues(&model.state_space().a).unwrap();
     let err = plan_substeps(0.05, &rates, Some(1e-3)).unwrap_err();
     match err {
         Error::StepTooLarge { limit_secs, .. } => assert!(limit_secs < 1e-4),

@@ -14,7 +14,12 @@ pub fn load(path: Option<&Path>, n_spas: usize, seed: u64) -> Result<(RingParams
                 .with_context(|| format!("cannot read parameter file {}", path.display()))?;
             let overrides: ParamOverrides = toml::from_str(&text).map_err(|e| {
                 // toml's message spans lines; keep the first, which says what and where.
-                let message = e.message().lines().next().unwrap_or("invalid TOML").to_string();
+                let message = e
+                    .message()
+                    .lines()
+                    .next()
+                    .unwrap_or("invalid TOML")
+                    .to_string();
                 let location = e
                     .span()
                     .map(|span| {

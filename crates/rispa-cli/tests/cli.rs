@@ -21,11 +21,18 @@ fn stdout(output: &Output) -> String {
 /// Asserts a failure with one error line, no panic, and no output file (finished or partial).
 fn assert_clean_failure(output: &Output, file: &Path, needle: &str) {
     let text = stderr(output);
-    assert_eq!(output.status.code(), Some(1), "exit code for {needle}: {text}");
+    assert_eq!(
+        output.status.code(),
+        Some(1),
+        "exit code for {needle}: {text}"
+    );
     assert_eq!(text.lines().count(), 1, "one line expected: {text}");
     assert!(text.starts_with("error: "), "{text}");
     assert!(text.contains(needle), "'{needle}' not in: {text}");
-    assert!(!text.contains("panicked") && !text.contains("RUST_BACKTRACE"), "{text}");
+    assert!(
+        !text.contains("panicked") && !text.contains("RUST_BACKTRACE"),
+        "{text}"
+    );
     assert!(!file.exists(), "{} was left behind", file.display());
     let partial = PathBuf::from(format!("{}.partial", file.display()));
     assert!(!partial.exists(), "{} was left behind", partial.display());
@@ -39,7 +46,14 @@ fn out(dir: &tempfile::TempDir, name: &str) -> PathBuf {
 fn generate_then_info_reports_the_settled_step() {
     let dir = tempfile::tempdir().unwrap();
     let file = out(&dir, "sym80.mcap");
-    let output = rispa(&["generate", "symmetric", "--occlusion", "80%", "-o", file.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "80%",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(file.exists());
     let info = rispa(&["info", file.to_str().unwrap(), "--json"]);
@@ -56,7 +70,13 @@ fn generate_then_info_reports_the_settled_step() {
         assert!(spa["pressure_max_kpa"].as_f64().unwrap() <= 140.0);
     }
     let topics = report["topics"].as_object().unwrap();
-    for topic in ["/rispa/reference", "/rispa/command", "/rispa/state", "/rispa/scene", "/rispa/log"] {
+    for topic in [
+        "/rispa/reference",
+        "/rispa/command",
+        "/rispa/state",
+        "/rispa/scene",
+        "/rispa/log",
+    ] {
         assert!(topics.contains_key(topic), "{topic} missing: {report}");
     }
     assert_eq!(topics["/rispa/command"].as_u64(), Some(201));
@@ -71,9 +91,25 @@ fn every_scenario_generates() {
     let targets = out(&dir, "targets.csv");
     std::fs::write(&targets, "time_secs,s0,s1,s2,s3,s4\n0,0.3,0.3,0.3,0.3,0.3\n4,0.7,0.5,0.5,0.5,0.5\n8,0.7,0.5,0.5,0.5,0.5\n").unwrap();
     let cases: Vec<Vec<String>> = vec![
-        vec!["asymmetric".into(), "--occlusion".into(), "1.0,0.8,0.8,0.8,0.8".into()],
-        vec!["peristaltic".into(), "--amplitude".into(), "0.6".into(), "--frequency-cpm".into(), "3".into(), "--cycles".into(), "2".into()],
-        vec!["custom".into(), "--targets".into(), targets.display().to_string()],
+        vec![
+            "asymmetric".into(),
+            "--occlusion".into(),
+            "1.0,0.8,0.8,0.8,0.8".into(),
+        ],
+        vec![
+            "peristaltic".into(),
+            "--amplitude".into(),
+            "0.6".into(),
+            "--frequency-cpm".into(),
+            "3".into(),
+            "--cycles".into(),
+            "2".into(),
+        ],
+        vec![
+            "custom".into(),
+            "--targets".into(),
+            targets.display().to_string(),
+        ],
     ];
     for (k, case) in cases.iter().enumerate() {
         let file = out(&dir, &format!("case{k}.mcap"));
@@ -90,12 +126,35 @@ fn every_scenario_generates() {
 fn bad_occlusions_fail_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let file = out(&dir, "bad.mcap");
-    for (value, needle) in [("1.5", "1.5"), ("-0.1", "-0.1"), ("abc", "abc"), ("NaN", "NaN")] {
-        let output = rispa(&["generate", "symmetric", "--occlusion", value, "-o", file.to_str().unwrap()]);
+    for (value, needle) in [
+        ("1.5", "1.5"),
+        ("-0.1", "-0.1"),
+        ("abc", "abc"),
+        ("NaN", "NaN"),
+    ] {
+        let output = rispa(&[
+            "generate",
+            "symmetric",
+            "--occlusion",
+            value,
+            "-o",
+            file.to_str().unwrap(),
+        ]);
         assert_clean_failure(&output, &file, needle);
-        assert!(stderr(&output).contains("--occlusion"), "{}", stderr(&output));
+        assert!(
+            stderr(&output).contains("--occlusion"),
+            "{}",
+            stderr(&output)
+        );
     }
-    let output = rispa(&["generate", "asymmetric", "--occlusion", "1.0,0.8", "-o", file.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "asymmetric",
+        "--occlusion",
+        "1.0,0.8",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     assert_clean_failure(&output, &file, "one per SPA");
 }
 
@@ -103,7 +162,16 @@ fn bad_occlusions_fail_cleanly() {
 fn zero_spas_fail_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let file = out(&dir, "bad.mcap");
-    let output = rispa(&["generate", "symmetric", "--occlusion", "0.8", "--spas", "0", "-o", file.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.8",
+        "--spas",
+        "0",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     assert_clean_failure(&output, &file, "--spas 0");
 }
 
@@ -114,18 +182,37 @@ fn bad_parameter_files_fail_cleanly() {
     for (body, needle) in [
         ("[spa]\nmass_kg = nan\n", "spa[0].mass_kg"),
         ("[spa]\nmass_kg = -0.02\n", "spa[0].mass_kg"),
-        ("[[spa_override]]\nindex = 2\nstiffness_n_per_m = -5.0\n", "spa[2].stiffness_n_per_m"),
+        (
+            "[[spa_override]]\nindex = 2\nstiffness_n_per_m = -5.0\n",
+            "spa[2].stiffness_n_per_m",
+        ),
         ("[spa]\nmass = 1.0\n", "unknown field"),
         ("this is not toml", "line 1"),
     ] {
         let params = out(&dir, "params.toml");
         std::fs::write(&params, body).unwrap();
         let output = rispa(&[
-            "generate", "symmetric", "--occlusion", "0.8", "--params", params.to_str().unwrap(), "-o", file.to_str().unwrap(),
+            "generate",
+            "symmetric",
+            "--occlusion",
+            "0.8",
+            "--params",
+            params.to_str().unwrap(),
+            "-o",
+            file.to_str().unwrap(),
         ]);
         assert_clean_failure(&output, &file, needle);
     }
-    let output = rispa(&["generate", "symmetric", "--occlusion", "0.8", "--params", "/nonexistent/params.toml", "-o", file.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.8",
+        "--params",
+        "/nonexistent/params.toml",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     assert_clean_failure(&output, &file, "cannot read parameter file");
 }
 
@@ -134,10 +221,24 @@ fn missing_targets_and_missing_directory_fail_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let file = out(&dir, "bad.mcap");
     let missing = out(&dir, "nope.csv");
-    let output = rispa(&["generate", "custom", "--targets", missing.to_str().unwrap(), "-o", file.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "custom",
+        "--targets",
+        missing.to_str().unwrap(),
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     assert_clean_failure(&output, &file, "cannot read targets file");
     let nowhere = dir.path().join("no-such-dir").join("x.mcap");
-    let output = rispa(&["generate", "symmetric", "--occlusion", "0.8", "-o", nowhere.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.8",
+        "-o",
+        nowhere.to_str().unwrap(),
+    ]);
     assert_clean_failure(&output, &nowhere, "does not exist");
 }
 
@@ -145,7 +246,14 @@ fn missing_targets_and_missing_directory_fail_cleanly() {
 fn unreachable_occlusion_names_the_valve_range() {
     let dir = tempfile::tempdir().unwrap();
     let file = out(&dir, "bad.mcap");
-    let output = rispa(&["generate", "symmetric", "--occlusion", "0.01", "-o", file.to_str().unwrap()]);
+    let output = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.01",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     assert_clean_failure(&output, &file, "valve range");
 }
 
@@ -164,13 +272,27 @@ fn info_rejects_foreign_and_missing_files() {
 
 #[test]
 fn design_reports_five_spas_at_eighty_percent() {
-    let output = rispa(&["design", "--occlusion", "0.8", "--tip-width-mm", "5.8", "--json"]);
+    let output = rispa(&[
+        "design",
+        "--occlusion",
+        "0.8",
+        "--tip-width-mm",
+        "5.8",
+        "--json",
+    ]);
     assert!(output.status.success(), "{}", stderr(&output));
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(report["max_spas_that_fit"].as_u64(), Some(5));
-    assert_eq!(report["closed_loop_poles_per_s"].as_array().unwrap().len(), 10);
+    assert_eq!(
+        report["closed_loop_poles_per_s"].as_array().unwrap().len(),
+        10
+    );
     let text = rispa(&["design", "--occlusion", "80%", "--tip-width-mm", "5.8"]);
-    assert!(stdout(&text).contains("at most 5 SPAs"), "{}", stdout(&text));
+    assert!(
+        stdout(&text).contains("at most 5 SPAs"),
+        "{}",
+        stdout(&text)
+    );
     let bad = rispa(&["design", "--tip-width-mm", "-1"]);
     assert_eq!(bad.status.code(), Some(1));
 }

@@ -136,10 +136,7 @@ pub fn plan_substeps(
     })
 }
 
-/// Eigenvalues of a square matrix.
-pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<Complex64> {
-    a.complex_eigenvalues().iter().copied().collect()
-}
+pub use crate::linalg::eigenvalues;
 
 /// Exact zero-order-hold discretisation of $\dot x = Ax + Bu$ over `dt_secs`:
 /// $A_d = e^{A\,dt}$, $B_d = \int_0^{dt} e^{A s}\,ds\,B$, from the exponential

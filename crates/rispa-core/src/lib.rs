@@ -31,6 +31,7 @@ pub mod control;
 pub mod error;
 pub mod geometry;
 pub mod integrate;
+pub mod linalg;
 pub mod lyapunov;
 pub mod model;
 pub mod params;

@@ -165,13 +165,13 @@ pub fn simulate(
     let system = model.state_space();
     let rk4 = integrate::plan_substeps(
         interval_secs,
-        &integrate::eigenvalues(&system.a),
+        &integrate::eigenvalues(&system.a)?,
         options.max_step_secs,
     )?;
     let controller = SetpointController::new(model, design.gain().clone());
     let (ad, bd) = integrate::zoh(&system.a, &system.b, interval_secs)?;
     let sampled = ad - bd * controller.gain();
-    let sampled_spectral_radius = integrate::eigenvalues(&sampled)
+    let sampled_spectral_radius = integrate::eigenvalues(&sampled)?
         .iter()
         .map(|l| l.norm())
         .fold(0.0, f64::max);

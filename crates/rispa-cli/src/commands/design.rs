@@ -39,7 +39,11 @@ pub fn run(args: &DesignArgs) -> Result<()> {
             (pressure_kpa, model.params().geometry.occlusion(q))
         })
         .collect();
-    let poles: Vec<(f64, f64)> = design.closed_loop_poles().iter().map(|p| (p.re, p.im)).collect();
+    let poles: Vec<(f64, f64)> = design
+        .closed_loop_poles()
+        .iter()
+        .map(|p| (p.re, p.im))
+        .collect();
     // Gain of SPA 0 on its own position (kPa/mm) and velocity (kPa·s/mm).
     let position_gain_kpa_per_mm = gain[(0, 0)] / kpa_to_pa(1.0) / m_to_mm(1.0);
     let velocity_gain_kpa_s_per_mm = gain[(0, n)] / kpa_to_pa(1.0) / m_to_mm(1.0);
@@ -69,26 +73,41 @@ pub fn run(args: &DesignArgs) -> Result<()> {
     println!(
         "at {:.1} % occlusion at most {fit} SPAs fit side by side ({})",
         occlusion * 100.0,
-        if n <= fit { "this ring fits" } else { "this ring overlaps" }
+        if n <= fit {
+            "this ring fits"
+        } else {
+            "this ring overlaps"
+        }
     );
     println!("static map (SPA 0):");
     for (pressure_kpa, occ) in &static_points {
-        println!("  {pressure_kpa:>7.1} kPa -> {:>6.1} % occlusion", occ * 100.0);
+        println!(
+            "  {pressure_kpa:>7.1} kPa -> {:>6.1} % occlusion",
+            occ * 100.0
+        );
     }
     println!(
         "LQR gain (SPA 0): {position_gain_kpa_per_mm:.4} kPa/mm on position, {velocity_gain_kpa_s_per_mm:.4} kPa·s/mm on velocity"
     );
     if n <= 8 {
         println!("gain K (Pa/m, Pa·s/m), rows = SPAs, columns = [q, q̇]:");
+        // Entries below 1e-12 of the largest are rounding noise of the solve: shown as 0.
+        let tiny = 1e-12 * gain.amax();
         for row in gain.row_iter() {
-            let cells: Vec<String> = row.iter().map(|v| format!("{v:>11.4e}")).collect();
+            let cells: Vec<String> = row
+                .iter()
+                .map(|&v| format!("{:>11.4e}", if v.abs() < tiny { 0.0 } else { v }))
+                .collect();
             println!("  {}", cells.join(" "));
         }
     }
     println!("closed-loop poles (1/s):");
     let mut sorted = poles.clone();
     sorted.sort_by(|a, b| b.0.total_cmp(&a.0));
-    sorted.dedup_by(|a, b| (a.0 - b.0).abs() <= 1e-9 * a.0.abs().max(1.0) && (a.1 - b.1).abs() <= 1e-9 * a.0.abs().max(1.0));
+    sorted.dedup_by(|a, b| {
+        (a.0 - b.0).abs() <= 1e-9 * a.0.abs().max(1.0)
+            && (a.1 - b.1).abs() <= 1e-9 * a.0.abs().max(1.0)
+    });
     for (re, im) in sorted {
         if im == 0.0 {
             println!("  {re:.6e}");
@@ -96,6 +115,9 @@ pub fn run(args: &DesignArgs) -> Result<()> {
             println!("  {re:.6e} {im:+.6e}i");
         }
     }
-    println!("CARE relative residual: {:.2e}", design.solution.relative_residual);
+    println!(
+        "CARE relative residual: {:.2e}",
+        design.solution.relative_residual
+    );
     Ok(())
 }

@@ -22,9 +22,14 @@ pub fn run(kind: GenerateKind) -> Result<()> {
     let (scenario, common, mut attachments) = scenario_of(kind)?;
     check_spas(common.spas)?;
     check_output(&common.output)?;
-    let (params, params_text) = params_file::load(common.params.as_deref(), common.spas, common.seed)?;
+    let (params, params_text) =
+        params_file::load(common.params.as_deref(), common.spas, common.seed)?;
     if let Some(text) = params_text {
-        attachments.push(("params.toml".into(), "application/toml".into(), text.into_bytes()));
+        attachments.push((
+            "params.toml".into(),
+            "application/toml".into(),
+            text.into_bytes(),
+        ));
     }
     let initial_occlusion = common
         .initial_occlusion
@@ -45,7 +50,15 @@ pub fn run(kind: GenerateKind) -> Result<()> {
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0);
-    let metadata = metadata(&model, &design, &scenario, &options, &run, common.seed, start_time_ns)?;
+    let metadata = metadata(
+        &model,
+        &design,
+        &scenario,
+        &options,
+        &run,
+        common.seed,
+        start_time_ns,
+    )?;
     attachments.push((
         "config.json".into(),
         "application/json".into(),
@@ -60,19 +73,25 @@ pub fn run(kind: GenerateKind) -> Result<()> {
             "params_file": common.params.as_ref().map(|p| p.display().to_string()),
         }))?,
     ));
+    let attachment_refs: Vec<(&str, &str, &[u8])> = attachments
+        .iter()
+        .map(|(name, media_type, data)| (name.as_str(), media_type.as_str(), data.as_slice()))
+        .collect();
     let written = rispa_mcap::write_trajectory(
         &common.output,
         &run.trajectory,
         start_time_ns,
         &metadata,
-        &attachments,
+        &attachment_refs,
     )
     .with_context(|| format!("cannot write {}", common.output.display()))?;
     let clamps = run
         .trajectory
         .events
         .iter()
-        .filter(|e| e.kind == rispa_core::trajectory::EventKind::Clamp && e.message.starts_with("clamp:"))
+        .filter(|e| {
+            e.kind == rispa_core::trajectory::EventKind::Clamp && e.message.starts_with("clamp:")
+        })
         .count();
     eprintln!(
         "wrote {} ({} samples at {} Hz, {:.2} s, {} clamp{})",
@@ -123,7 +142,9 @@ fn scenario_of(kind: GenerateKind) -> Result<(Scenario, CommonArgs, Vec<Attachme
                 cycles,
                 baseline: occlusion_flag("baseline", &baseline)?,
             };
-            scenario.validate(common.spas.max(1)).map_err(|e| anyhow::anyhow!("{e}"))?;
+            scenario
+                .validate(common.spas.max(1))
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
             (scenario, common, Vec::new())
         }
         GenerateKind::Custom { targets, common } => {
@@ -136,7 +157,11 @@ fn scenario_of(kind: GenerateKind) -> Result<(Scenario, CommonArgs, Vec<Attachme
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "targets.csv".into());
-            (scenario, common, vec![(name, "text/csv".into(), text.into_bytes())])
+            (
+                scenario,
+                common,
+                vec![(name, "text/csv".into(), text.into_bytes())],
+            )
         }
     })
 }
@@ -144,7 +169,10 @@ fn scenario_of(kind: GenerateKind) -> Result<(Scenario, CommonArgs, Vec<Attachme
 /// Refuses an output path that cannot be written, before any work is done.
 fn check_output(path: &Path) -> Result<()> {
     if path.is_dir() {
-        bail!("output {} is a directory: give a file name such as run.mcap", path.display());
+        bail!(
+            "output {} is a directory: give a file name such as run.mcap",
+            path.display()
+        );
     }
     let parent = match path.parent() {
         Some(parent) if !parent.as_os_str().is_empty() => parent,
@@ -171,13 +199,18 @@ fn metadata(
     start_time_ns: u64,
 ) -> Result<BTreeMap<String, String>> {
     let matrix = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
-        m.row_iter().map(|row| row.iter().copied().collect()).collect()
+        m.row_iter()
+            .map(|row| row.iter().copied().collect())
+            .collect()
     };
     let mut map = BTreeMap::new();
     map.insert("tool".into(), "rispa".into());
     map.insert("tool_version".into(), env!("CARGO_PKG_VERSION").into());
     map.insert("n_spas".into(), model.n_spas().to_string());
-    map.insert("model_parameters".into(), serde_json::to_string(model.params())?);
+    map.insert(
+        "model_parameters".into(),
+        serde_json::to_string(model.params())?,
+    );
     map.insert(
         "controller".into(),
         serde_json::to_string(&json!({
