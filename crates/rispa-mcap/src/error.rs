@@ -106,12 +106,19 @@ pub enum Error {
 }
 
 /// One line from an error and its sources: "outer: inner: innermost".
+///
+/// A source whose text spans several lines (binrw's parse errors print a
+/// backtrace) ends the chain, so that the result stays one line.
 pub(crate) fn chain(error: &dyn std::error::Error) -> String {
-    let mut text = error.to_string();
+    let mut text = error.to_string().replace('\n', " ");
     let mut source = error.source();
     while let Some(inner) = source {
+        let inner_text = inner.to_string();
+        if inner_text.contains('\n') {
+            break;
+        }
         text.push_str(": ");
-        text.push_str(&inner.to_string());
+        text.push_str(&inner_text);
         source = inner.source();
     }
     text

@@ -3,9 +3,9 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
-use mcap::{McapError, Summary, MAGIC};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::{parse_record, McapError, Summary, MAGIC};
 use rispa_core::trajectory::{Event, Sample, Trajectory};
 use rispa_core::units::{kpa_to_pa, mm_to_m};
 use serde::de::DeserializeOwned;
@@ -15,6 +15,12 @@ use crate::foxglove::Log;
 use crate::messages::{Body, Checker, Command, Reference, Sensors, Stamped, State, Topic};
 use crate::scene::RingGeometry;
 use crate::writer::{parse_event_log_name, RING_METADATA, RISPA_METADATA, START_TIME_KEY};
+
+/// Longest record the reader accepts (bytes), unless the file itself is longer.
+///
+/// rispa's messages are a few kB; this only stops a damaged length field
+/// from asking for terabytes.
+const RECORD_LENGTH_LIMIT_BYTES: usize = 256 * 1024 * 1024;
 
 /// An attachment of a trajectory file (e.g. the input configuration).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -148,52 +154,30 @@ pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
         }
     }
 
-    let records = ChunkFlattener::new_with_options(bytes, Options::ValidateChunkCrcs.into())
-        .map_err(|e| truncated(describe(&e)))?;
-    for record in records {
-        match record.map_err(|e| truncated(describe(&e)))? {
-            Record::Schema { header, .. } => {
-                reader
-                    .schemas
-                    .insert(header.id, (header.name, header.encoding));
+    // One pass over the records, chunks decompressed and their CRCs checked.
+    // The length limit keeps a corrupt length field from allocating absurd
+    // amounts of memory before the damage is noticed.
+    let record_length_limit = RECORD_LENGTH_LIMIT_BYTES.max(bytes.len());
+    let mut linear = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(record_length_limit),
+    );
+    let mut remaining = bytes;
+    while let Some(event) = linear.next_event() {
+        match event.map_err(|e| truncated(describe(&e)))? {
+            LinearReadEvent::ReadRequest(wanted) => {
+                let length = wanted.min(remaining.len());
+                linear.insert(length).copy_from_slice(&remaining[..length]);
+                linear.notify_read(length);
+                remaining = &remaining[length..];
             }
-            Record::Channel(channel) => {
-                let schema = match channel.schema_id {
-                    0 => None,
-                    id => Some(reader.schemas.get(&id).cloned().ok_or_else(|| {
-                        truncated(format!(
-                            "channel {} refers to schema {id}, which is not defined",
-                            channel.topic
-                        ))
-                    })?),
-                };
-                reader.add_channel(
-                    channel.id,
-                    &channel.topic,
-                    &channel.message_encoding,
-                    schema,
-                )?;
+            LinearReadEvent::Record { data, opcode } => {
+                let record = parse_record(opcode, data).map_err(|e| truncated(describe(&e)))?;
+                if reader.record(record)? == Flow::Stop {
+                    break;
+                }
             }
-            Record::Message { header, data } => {
-                reader.message(header.channel_id, header.log_time, &data)?;
-            }
-            Record::Metadata(metadata) => {
-                reader
-                    .recording
-                    .metadata
-                    .insert(metadata.name, metadata.metadata);
-            }
-            Record::Attachment { header, data, .. } => {
-                reader.recording.attachments.push(RecordedAttachment {
-                    name: header.name,
-                    media_type: header.media_type,
-                    log_time_ns: header.log_time,
-                    data: data.into_owned(),
-                });
-            }
-            // The summary repeats what the data section said.
-            Record::DataEnd(_) => break,
-            _ => {}
         }
     }
     reader.require_command()?;
@@ -231,7 +215,65 @@ struct Reader<'a> {
     topics: BTreeSet<String>,
 }
 
+/// Whether to read on after a record.
+#[derive(PartialEq, Eq)]
+enum Flow {
+    Continue,
+    Stop,
+}
+
 impl Reader<'_> {
+    /// Takes in one record of the data section.
+    fn record(&mut self, record: Record<'_>) -> Result<Flow> {
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas
+                    .insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(channel) => {
+                let schema =
+                    match channel.schema_id {
+                        0 => None,
+                        id => Some(self.schemas.get(&id).cloned().ok_or_else(|| {
+                            Error::Truncated {
+                                path: self.path.to_path_buf(),
+                                why: format!(
+                                    "channel {} refers to schema {id}, which is not defined",
+                                    channel.topic
+                                ),
+                            }
+                        })?),
+                    };
+                self.add_channel(
+                    channel.id,
+                    &channel.topic,
+                    &channel.message_encoding,
+                    schema,
+                )?;
+            }
+            Record::Message { header, data } => {
+                self.message(header.channel_id, header.log_time, &data)?;
+            }
+            Record::Metadata(metadata) => {
+                self.recording
+                    .metadata
+                    .insert(metadata.name, metadata.metadata);
+            }
+            Record::Attachment { header, data, .. } => {
+                self.recording.attachments.push(RecordedAttachment {
+                    name: header.name,
+                    media_type: header.media_type,
+                    log_time_ns: header.log_time,
+                    data: data.into_owned(),
+                });
+            }
+            // The summary repeats what the data section said.
+            Record::DataEnd(_) => return Ok(Flow::Stop),
+            _ => {}
+        }
+        Ok(Flow::Continue)
+    }
+
     fn not_rispa(&self, why: String) -> Error {
         Error::NotRispa {
             path: self.path.to_path_buf(),
@@ -587,6 +629,85 @@ mod tests {
         assert!(matches!(err, Error::Truncated { .. }), "{err}");
         let err = read_bytes("x.mcap", MAGIC).unwrap_err();
         assert!(matches!(err, Error::Truncated { .. }), "{err}");
+    }
+
+    /// A small valid file: two channels, metadata, an attachment, a few chunks.
+    fn small_file() -> Vec<u8> {
+        use crate::{Command, LogLevel, State, StateTopic, TrajectoryWriter};
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("small.mcap");
+        let mut writer = TrajectoryWriter::create(&path, 1_000_000_000).unwrap();
+        writer
+            .attach("config.toml", "application/toml", b"a = 1")
+            .unwrap();
+        for k in 0..30 {
+            let t = f64::from(k) * 0.05;
+            let command = Command {
+                pressure_kpa: vec![f64::from(k), 1.0, 2.0],
+                repeat: Some(0),
+            };
+            writer.write_command(t, &command).unwrap();
+            let state = State {
+                occlusion: vec![0.1; 3],
+                displacement_mm: vec![2.5; 3],
+                velocity_mm_s: vec![0.0; 3],
+                pressure_kpa: vec![1.0; 3],
+                clamped: vec![false; 3],
+                repeat: Some(0),
+            };
+            writer.write_state(StateTopic::Truth, t, &state).unwrap();
+            if k % 10 == 0 {
+                writer.flush().unwrap();
+            }
+        }
+        writer
+            .write_log(2.0, LogLevel::Info, "rispa.vent", "vent")
+            .unwrap();
+        writer.finish().unwrap();
+        std::fs::read(&path).unwrap()
+    }
+
+    #[test]
+    fn damaged_files_give_one_line_errors_and_never_panic() {
+        let bytes = small_file();
+        assert_eq!(read_bytes("ok.mcap", &bytes).unwrap().truth.len(), 30);
+        // xorshift64: deterministic, no dependency.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut rejected = 0;
+        for round in 0..400 {
+            let mut damaged = bytes.clone();
+            if round % 2 == 0 {
+                let length = (next() as usize) % damaged.len();
+                damaged.truncate(length);
+            } else {
+                for _ in 0..1 + next() % 4 {
+                    let at = (next() as usize) % damaged.len();
+                    damaged[at] ^= 1 << (next() % 8);
+                }
+            }
+            let outcome = std::panic::catch_unwind(|| read_bytes("damaged.mcap", &damaged));
+            match outcome {
+                Err(_) => panic!("read_bytes panicked in round {round}"),
+                Ok(Ok(_)) => {}
+                Ok(Err(err)) => {
+                    rejected += 1;
+                    let text = err.to_string();
+                    assert!(!text.contains('\n'), "round {round}: {text}");
+                    assert!(text.contains("damaged.mcap"), "round {round}: {text}");
+                }
+            }
+        }
+        // Every truncation is refused; most bit flips are caught by a CRC.
+        assert!(
+            rejected >= 300,
+            "only {rejected} of 400 damaged files were refused"
+        );
     }
 
     #[test]

@@ -775,6 +775,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn writers_and_recordings_can_move_between_threads() {
+        fn assert_send<T: Send>() {}
+        assert_send::<TrajectoryWriter>();
+        assert_send::<crate::Recording>();
+        fn assert_sync<T: Sync>() {}
+        assert_send::<Error>();
+        assert_sync::<Error>();
+    }
+
+    #[test]
     fn partial_path_appends_the_suffix() {
         assert_eq!(
             partial_path(Path::new("out/run.mcap")).unwrap(),
