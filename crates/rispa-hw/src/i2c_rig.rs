@@ -16,7 +16,6 @@ use crate::safety::SafeRig;
 use crate::traits::{RangeSensor, Rig, RigReading};
 
 /// One channel of an [`I2cRig`]: its valve and its range sensor.
-#[derive(Debug)]
 pub struct I2cChannel<I, D> {
     valve: I2cValve<SharedBus<I>, D>,
     sensor: SensorOnMux<SharedBus<I>, D>,
@@ -47,7 +46,6 @@ impl<I: I2c, D: DelayNs> I2cChannel<I, D> {
 /// On a bus with more than one mux, every use of a port ends by
 /// disconnecting it (see [`MuxRoute::new`]); with one mux, ports stay
 /// connected until the next select, which saves a write per use.
-#[derive(Debug)]
 pub struct I2cRig<I, D> {
     name: String,
     channels: Vec<I2cChannel<I, D>>,
@@ -253,5 +251,24 @@ impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
             }
         }
         first_error.map_or(Ok(()), Err)
+    }
+}
+
+impl<I: core::fmt::Debug, D> core::fmt::Debug for I2cChannel<I, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("I2cChannel")
+            .field("valve", &self.valve)
+            .field("sensor", &self.sensor)
+            .field("sensor_answering", &self.sensor_answering)
+            .finish()
+    }
+}
+
+impl<I: core::fmt::Debug, D> core::fmt::Debug for I2cRig<I, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("I2cRig")
+            .field("name", &self.name)
+            .field("channels", &self.channels)
+            .finish()
     }
 }

@@ -282,7 +282,6 @@ impl Default for Ads1115Settings {
 /// bus.done();
 /// # Ok::<(), rispa_hw::Error>(())
 /// ```
-#[derive(Debug)]
 pub struct Ads1115<I, D> {
     i2c: I,
     address: u8,
@@ -397,5 +396,16 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
     /// Gives the bus and the delay back.
     pub fn release(self) -> (I, D) {
         (self.i2c, self.delay)
+    }
+}
+
+/// Debug without the delay (delay providers rarely implement `Debug`).
+impl<I: core::fmt::Debug, D> core::fmt::Debug for Ads1115<I, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Ads1115")
+            .field("i2c", &self.i2c)
+            .field("address", &self.address)
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
     }
 }

@@ -127,7 +127,6 @@ impl<I: I2c> ValveDac<I> {
 }
 
 /// An ADS1115 input whose voltage maps linearly to the valve's measured pressure.
-#[derive(Debug)]
 pub struct ValveFeedback<I, D> {
     adc: Ads1115<I, D>,
     input: AdcInput,
@@ -170,7 +169,6 @@ impl<I: I2c, D: DelayNs> ValveFeedback<I, D> {
 }
 
 /// One valve channel: a [`ValveDac`] and a [`ValveFeedback`], each possibly behind a mux.
-#[derive(Debug)]
 pub struct I2cValve<I, D> {
     dac: Routed<I, ValveDac<I>>,
     feedback: Routed<I, ValveFeedback<I, D>>,
@@ -222,5 +220,24 @@ impl<I: I2c, D: DelayNs> PressureChannel for I2cValve<I, D> {
 
     fn read_pressure_pa(&mut self) -> Result<f64> {
         self.feedback.with(|fb| fb.read_pressure_pa())
+    }
+}
+
+impl<I: core::fmt::Debug, D> core::fmt::Debug for ValveFeedback<I, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ValveFeedback")
+            .field("adc", &self.adc)
+            .field("input", &self.input)
+            .field("map", &self.map)
+            .finish()
+    }
+}
+
+impl<I: core::fmt::Debug, D> core::fmt::Debug for I2cValve<I, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("I2cValve")
+            .field("dac", &self.dac)
+            .field("feedback", &self.feedback)
+            .finish()
     }
 }

@@ -207,7 +207,6 @@ impl Vcnl4010Settings {
 /// bus.done();
 /// # Ok::<(), rispa_hw::Error>(())
 /// ```
-#[derive(Debug)]
 pub struct Vcnl4010<I, D> {
     i2c: I,
     delay: D,
@@ -337,6 +336,17 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
     /// Gives the bus and the delay back.
     pub fn release(self) -> (I, D) {
         (self.i2c, self.delay)
+    }
+}
+
+/// Debug without the delay (delay providers rarely implement `Debug`).
+impl<I: core::fmt::Debug, D> core::fmt::Debug for Vcnl4010<I, D> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Vcnl4010")
+            .field("i2c", &self.i2c)
+            .field("settings", &self.settings)
+            .field("revision", &self.revision)
+            .finish_non_exhaustive()
     }
 }
 
