@@ -40,3 +40,9 @@ pub fn open_safe_rig(config: &RigConfig) -> Result<SafeRig<LinuxRig>> {
     let limits = config.valve_limits()?;
     Ok(open_rig(config)?.into_safe(limits))
 }
+
+/// The Linux rig can move to another thread (and into a Python object).
+const _: () = {
+    const fn assert_send<T: Send>() {}
+    assert_send::<SafeRig<LinuxRig>>();
+};

@@ -275,3 +275,46 @@ fn each_bus_is_opened_once_and_devices_go_to_their_own_bus() {
     bus1.done();
     bus0.done();
 }
+
+#[test]
+fn the_example_rig_starts_up_with_dacs_behind_the_mux_ports() {
+    fn assert_send<T: Send>(_: &T) {}
+    let mut expected = Vec::new();
+    for port in 0..5 {
+        expected.push(select(0x70, port)); // each MCP4725 at 0x62 sits behind its own port
+        expected.push(vent(0x62));
+    }
+    for port in 0..5 {
+        expected.push(select(0x70, port));
+        expected.extend(vcnl_init());
+    }
+    // One reading of channel 4: sensor behind port 4, feedback on the second ADS1115 (0x49, AIN0).
+    let mut reading = vec![];
+    for port in 0..5u8 {
+        reading.push(select(0x70, port));
+        reading.extend(vcnl_measure(u16::from(port)));
+        let (address, config) = if port < 4 {
+            (0x48, 0xC3E3 | (u16::from(port) << 12))
+        } else {
+            (0x49, 0xC3E3)
+        };
+        reading.extend(ads_convert(address, config, 16000));
+    }
+    expected.extend(reading);
+    // SafeRig's drop: the 0 Pa code behind every port.
+    for port in 0..5 {
+        expected.push(select(0x70, port));
+        expected.push(vent(0x62));
+    }
+    let mut mock = Mock::new(&expected);
+    {
+        let config = RigConfig::from_toml_str(RigConfig::EXAMPLE_TOML).unwrap();
+        let rig = I2cRig::from_config(&config, |_| Ok(mock.clone()), NoopDelay::new).unwrap();
+        let mut rig = rig.into_safe(config.valve_limits().unwrap());
+        assert_send(&rig);
+        let reading = rig.read_all().unwrap();
+        assert_eq!(reading.counts, (0..5).map(Some).collect::<Vec<_>>());
+        assert_eq!(reading.pressure_pa, vec![25e3; 5]);
+    }
+    mock.done();
+}
