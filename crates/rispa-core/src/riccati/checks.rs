@@ -215,7 +215,6 @@ pub(crate) enum Domain {
     /// Left half-plane (CARE).
     Continuous,
     /// Unit disc (DARE).
-    #[allow(dead_code)]
     Discrete,
 }
 

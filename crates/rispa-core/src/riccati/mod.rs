@@ -46,9 +46,11 @@
 
 mod care;
 mod checks;
+mod dare;
 pub(crate) mod schur;
 
 pub use checks::{PBH_TOLERANCE, PSD_TOLERANCE, R_DEFINITENESS_TOLERANCE, SYMMETRY_TOLERANCE};
+pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
 
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
@@ -156,6 +158,82 @@ pub fn lqr(
 ) -> Result<CareSolution> {
     let p = checks::prepare(a, b, q, r, n, "n")?;
     care::solve(&p, a, b, n)
+}
+
+/// The stabilizing solution of a DARE and what follows from it.
+#[derive(Debug, Clone)]
+pub struct DareSolution {
+    /// The stabilizing solution X (symmetric, positive semidefinite).
+    pub x: DMatrix<f64>,
+    /// The optimal gain $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$,
+    /// so that $u_k = -Kx_k$.
+    pub gain: DMatrix<f64>,
+    /// Eigenvalues of $A - BK$ (all inside the unit circle).
+    pub closed_loop_eigenvalues: Vec<Complex64>,
+    /// Relative residual of the returned X:
+    /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + \lVert A^\mathsf{T}XA\rVert_F + \lVert X\rVert_F + \lVert (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T})\rVert_F)$
+    /// with $\mathcal R = A^\mathsf{T}XA - X - (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T}) + Q$,
+    /// evaluated on the original data (0 if the denominator is 0).
+    pub relative_residual: f64,
+}
+
+/// Solves the discrete algebraic Riccati equation for its stabilizing solution.
+///
+/// $$A^\mathsf{T}XA - X - (A^\mathsf{T}XB + S)(R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T}) + Q = 0,$$
+/// with gain $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$ such that
+/// $A - BK$ has spectral radius below 1. Shapes as in [`care`]. This is
+/// python-control's `dare(A, B, Q, R, S)` (returning `(X, L, G)` =
+/// (`x`, `closed_loop_eigenvalues`, `gain`)) and SciPy's
+/// `solve_discrete_are(a, b, q, r, s=s)`. $A$ may be singular.
+///
+/// # Errors
+/// As [`care`], with the unit circle in place of the imaginary axis:
+/// [`Error::NotStabilizable`] for an uncontrollable mode with $|\lambda| \ge 1$,
+/// [`Error::NotDetectable`] for an unobservable mode on the unit circle,
+/// [`Error::NoConvergence`] if the doubling iteration does not converge within
+/// [`MAX_DOUBLING_STEPS`] (symplectic eigenvalues on or too near the unit
+/// circle), and [`Error::UnstableClosedLoop`] carrying $\rho(A - BK) - 1$.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// let (a, b, q, r) = (1.2, 1.0, 1.0, 1.0);
+/// let sol = rispa_core::riccati::dare(
+///     &dmatrix![a], &dmatrix![b], &dmatrix![q], &dmatrix![r], None,
+/// ).unwrap();
+/// let x = sol.x[(0, 0)];
+/// let residual = a * x * a - x - (a * x * b).powi(2) / (r + b * x * b) + q;
+/// assert!(residual.abs() < 1e-14);
+/// assert!(sol.closed_loop_eigenvalues[0].norm() < 1.0);
+/// ```
+pub fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+) -> Result<DareSolution> {
+    let p = checks::prepare(a, b, q, r, s, "s")?;
+    dare::solve(&p, a, b, r, s)
+}
+
+/// The discrete-time linear-quadratic regulator: [`dare`] with python-control's naming.
+///
+/// Minimizes $\sum_k x_k^\mathsf{T}Qx_k + u_k^\mathsf{T}Ru_k + 2x_k^\mathsf{T}Nu_k$ for
+/// $x_{k+1} = Ax_k + Bu_k$ with $u_k = -Kx_k$. python-control's `dlqr(A, B, Q, R, N)`
+/// returns `(K, S, E)` = (`gain`, `x`, `closed_loop_eigenvalues`).
+///
+/// # Errors
+/// As [`dare`]; the cross term is named `n` in messages.
+pub fn dlqr(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    n: Option<&DMatrix<f64>>,
+) -> Result<DareSolution> {
+    let p = checks::prepare(a, b, q, r, n, "n")?;
+    dare::solve(&p, a, b, r, n)
 }
 
 /// Eigenvalues of a real square matrix, from its real Schur form.

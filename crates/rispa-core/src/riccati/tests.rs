@@ -176,3 +176,78 @@ fn ring_sizes() {
         );
     }
 }
+
+fn dare_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> f64 {
+    let f = b.transpose() * x * a;
+    let m = r + b.transpose() * x * b;
+    let quad = f.transpose() * m.lu().solve(&f).unwrap();
+    let res = a.transpose() * x * a - x - &quad + q;
+    res.norm() / (q.norm() + (a.transpose() * x * a).norm() + x.norm() + quad.norm())
+}
+
+#[test]
+fn random_dare_is_accurate() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for n in [1, 2, 3, 6, 12] {
+        for m in [1, 2] {
+            let a = random(n, n, &mut rng) * 1.5;
+            let b = random(n, m, &mut rng);
+            let c = random(n, n, &mut rng);
+            let q = &c * c.transpose();
+            let r = DMatrix::identity(m, m);
+            let sol = dare(&a, &b, &q, &r, None).unwrap();
+            assert!(
+                sol.relative_residual < 1e-13,
+                "n={n} m={m}: {}",
+                sol.relative_residual
+            );
+            assert!(dare_residual(&a, &b, &q, &r, &sol.x) < 1e-13);
+            assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
+        }
+    }
+}
+
+#[test]
+fn dare_handles_singular_a_and_the_cross_term() {
+    // A nilpotent: A is singular.
+    let a = dmatrix![0.0, 1.0, 0.0; 0.0, 0.0, 1.0; 0.0, 0.0, 0.0];
+    let b = dmatrix![0.0; 0.0; 1.0];
+    let q = DMatrix::identity(3, 3);
+    let r = dmatrix![1.0];
+    let sol = dare(&a, &b, &q, &r, None).unwrap();
+    assert!(sol.relative_residual < 1e-14);
+    let s = dmatrix![0.1; 0.0; 0.2];
+    let with = dare(&a, &b, &q, &r, Some(&s)).unwrap();
+    let without = dare(
+        &(&a - &b * s.transpose()),
+        &b,
+        &(&q - &s * s.transpose()),
+        &r,
+        None,
+    )
+    .unwrap();
+    assert!((&with.x - &without.x).norm() < 1e-12 * with.x.norm());
+}
+
+#[test]
+fn dare_errors_are_typed() {
+    let a = dmatrix![1.5, 0.0; 0.0, 0.5];
+    let b = dmatrix![0.0; 1.0];
+    let q = DMatrix::identity(2, 2);
+    let r = dmatrix![1.0];
+    assert!(matches!(
+        dare(&a, &b, &q, &r, None),
+        Err(Error::NotStabilizable { .. })
+    ));
+    // A rotation on the unit circle that Q does not see.
+    let (c, s) = (0.6, 0.8);
+    let rot = dmatrix![c, -s; s, c];
+    let e = dare(&rot, &b, &DMatrix::zeros(2, 2), &r, None).unwrap_err();
+    assert!(matches!(e, Error::NotDetectable { .. }), "{e}");
+}
