@@ -167,7 +167,8 @@ pub fn max_spas_that_fit(lumen_radius_m: f64, occlusion: f64, tip_width_m: f64) 
     }
     let circle_diameter_m = 2.0 * lumen_radius_m * (1.0 - occlusion);
     let ratio = tip_width_m / circle_diameter_m;
-    if !(ratio < 1.0) {
+    // Also catches Dc = 0 (ratio infinite) at full occlusion.
+    if ratio >= 1.0 || ratio.is_nan() {
         return Ok(1);
     }
     // Tiny tolerance so that an exact fit (e.g. w = Dc·sin(π/n)) counts as fitting.

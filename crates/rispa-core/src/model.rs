@@ -1,7 +1,8 @@
 //! The linear state-space model of a ring of SPAs.
 //!
-//! Each SPA obeys $m_i\ddot q_i + c_i\dot q_i + k_i(q_i - q_{rest,i})
-//! + k_c\sum_{j\sim i}(q_i - q_j) = g_i p_i$. With $x = [q; \dot q]$ (m, m/s),
+//! Each SPA obeys
+//! $m_i\ddot q_i + c_i\dot q_i + k_i(q_i - q_{rest,i}) + k_c\sum_{j\sim i}(q_i - q_j) = g_i p_i$.
+//! With $x = [q; \dot q]$ (m, m/s),
 //! $u = p$ (Pa) and $y = q$ (m):
 //!
 //! $$\dot x = A x + B u + w,\quad A = \begin{bmatrix}0 & I\\ -M^{-1}K & -M^{-1}C\end{bmatrix},\quad

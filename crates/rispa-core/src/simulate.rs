@@ -238,8 +238,8 @@ pub fn simulate(
         x_d.rows_mut(0, n).copy_from(&q_d);
         x_d.rows_mut(n, n).copy_from(&v_d);
         let command = controller.command(&x, &x_d, &feedforward_pa);
-        for i in 0..n {
-            if command.clamped[i] != was_clamped[i] {
+        for (i, was) in was_clamped.iter_mut().enumerate() {
+            if command.clamped[i] != *was {
                 events.push(Event {
                     time_secs: t_secs,
                     kind: EventKind::Clamp,
@@ -254,7 +254,7 @@ pub fn simulate(
                         format!("clamp released: SPA {i} back inside the valve range")
                     },
                 });
-                was_clamped[i] = command.clamped[i];
+                *was = command.clamped[i];
             }
         }
         samples.push(Sample {
