@@ -173,11 +173,30 @@ pub(crate) fn solve_lyapunov(
     kind: Kind,
     what: &str,
 ) -> Result<(DMatrix<f64>, f64)> {
+    let (x, rel) = solve_lyapunov_unchecked(a, q, kind, what)?;
+    if !(rel <= RESIDUAL_TOLERANCE) {
+        return Err(Error::ResidualTooLarge {
+            what: format!("{what} solution"),
+            residual: rel,
+            tolerance: RESIDUAL_TOLERANCE,
+        });
+    }
+    Ok((x, rel))
+}
+
+/// As [`solve_lyapunov`], but returns the (refined) solution and its relative
+/// residual whatever that is: the Riccati refinement decides by the Riccati residual.
+pub(crate) fn solve_lyapunov_unchecked(
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    kind: Kind,
+    what: &str,
+) -> Result<(DMatrix<f64>, f64)> {
     let s = schur(a)?;
     let rhs = -q;
     let symmetric = q == &q.transpose();
     let at = a.transpose();
-    solve_checked(a, &at, &s, &s, &rhs, kind, what, symmetric)
+    solve_refined(a, &at, &s, &s, &rhs, kind, what, symmetric)
 }
 
 /// Solves $AX + XB = C$ (continuous) or $AXB - X = C$ (discrete) without input validation.
@@ -190,7 +209,15 @@ fn solve_sylvester(
 ) -> Result<(DMatrix<f64>, f64)> {
     let s1 = schur(a)?;
     let s2 = schur(&b.transpose())?;
-    solve_checked(a, b, &s1, &s2, c, kind, what, false)
+    let (x, rel) = solve_refined(a, b, &s1, &s2, c, kind, what, false)?;
+    if !(rel <= RESIDUAL_TOLERANCE) {
+        return Err(Error::ResidualTooLarge {
+            what: format!("{what} solution"),
+            residual: rel,
+            tolerance: RESIDUAL_TOLERANCE,
+        });
+    }
+    Ok((x, rel))
 }
 
 fn schur(m: &DMatrix<f64>) -> Result<RealSchur> {
@@ -220,9 +247,9 @@ fn apply(a: &DMatrix<f64>, b: &DMatrix<f64>, x: &DMatrix<f64>, kind: Kind) -> (D
 }
 
 /// Solves $L(X) = C$ with the Schur forms $A = U T_1 U^\mathsf{T}$ and
-/// $B^\mathsf{T} = V T_2 V^\mathsf{T}$, refines, and checks the residual.
+/// $B^\mathsf{T} = V T_2 V^\mathsf{T}$, refines, and returns the relative residual.
 #[allow(clippy::too_many_arguments)]
-fn solve_checked(
+fn solve_refined(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     s1: &RealSchur,
@@ -270,13 +297,6 @@ fn solve_checked(
         } else {
             break;
         }
-    }
-    if !(rel <= RESIDUAL_TOLERANCE) {
-        return Err(Error::ResidualTooLarge {
-            what: format!("{what} solution"),
-            residual: rel,
-            tolerance: RESIDUAL_TOLERANCE,
-        });
     }
     Ok((x, rel))
 }

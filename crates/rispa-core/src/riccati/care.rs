@@ -10,7 +10,7 @@ use super::{
     SOLUTION_PSD_TOLERANCE, SUBSPACE_CONDITION_LIMIT,
 };
 use crate::error::{Error, Result};
-use crate::lyapunov::{solve_lyapunov, symmetrize, Kind};
+use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
 use nalgebra::DMatrix;
 
 /// The CARE after the state scaling $x = T\hat x$ and the weight scaling by α:
@@ -62,6 +62,10 @@ impl Scaled {
         })
     }
 }
+
+/// Relative distance of a Hamiltonian eigenvalue from the axis below which the
+/// PBH tests run (about √ε, the perturbation of a Jordan pair on the axis).
+const NEAR_AXIS: f64 = 1e-7;
 
 /// Diagonal state scaling (powers of two) that balances the Hamiltonian
 /// $\begin{bmatrix}\tilde A & -G\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
@@ -123,9 +127,14 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     (res, rel)
 }
 
-/// Newton–Kleinman refinement: $X \leftarrow X + \Delta$ with
-/// $A_c^\mathsf{T}\Delta + \Delta A_c + \mathcal R(X) = 0$, $A_c = \hat A - \hat G X$.
-/// A step is kept only if it lowers the residual.
+/// Newton–Kleinman refinement with exact line search (Benner and Byers, 1998):
+/// $\Delta$ solves $A_c^\mathsf{T}\Delta + \Delta A_c + \mathcal R(X) = 0$ with
+/// $A_c = \hat A - \hat G X$, and then
+/// $\mathcal R(X + t\Delta) = (1 - t)\mathcal R(X) - t^2\Delta\hat G\Delta$, so the step
+/// length $t \in (0, 2]$ minimizing $\lVert\mathcal R(X + t\Delta)\rVert_F$ is found from
+/// a quartic. The plain Newton step ($t = 1$) converges quadratically near the
+/// solution; the line search makes it converge from the poor starting points of
+/// ill-conditioned problems too. A step is kept only if the residual falls.
 pub(crate) fn newton_kleinman(s: &Scaled, mut x: DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let (mut res, mut rel) = residual(s, &x);
     for _ in 0..MAX_REFINEMENT_STEPS {
@@ -134,11 +143,14 @@ pub(crate) fn newton_kleinman(s: &Scaled, mut x: DMatrix<f64>) -> (DMatrix<f64>,
         }
         let ac = &s.a - &s.bh * (s.bh.transpose() * &x);
         let Ok((dx, _)) =
-            solve_lyapunov(&ac.transpose(), &res, Kind::Continuous, "Newton–Kleinman")
+            solve_lyapunov_unchecked(&ac.transpose(), &res, Kind::Continuous, "Newton–Kleinman")
         else {
             break;
         };
-        let mut x_new = &x + dx;
+        let db = &dx * &s.bh;
+        let v = &db * db.transpose();
+        let t = line_search(&res, &v);
+        let mut x_new = &x + dx * t;
         symmetrize(&mut x_new);
         let (res_new, rel_new) = residual(s, &x_new);
         if !(rel_new < rel) {
@@ -148,15 +160,64 @@ pub(crate) fn newton_kleinman(s: &Scaled, mut x: DMatrix<f64>) -> (DMatrix<f64>,
         x = x_new;
         res = res_new;
         rel = rel_new;
-        if ratio > 0.5 {
+        // Quadratic convergence shows as a large drop; stop once steps gain little.
+        if ratio > 0.9 {
             break;
         }
     }
     (x, rel)
 }
 
+/// The $t \in (0, 2]$ minimizing $f(t) = \lVert(1 - t)R - t^2V\rVert_F^2
+/// = \alpha(1-t)^2 - 2\beta t^2(1-t) + \gamma t^4$, with $\alpha = \lVert R\rVert^2$,
+/// $\beta = \langle R, V\rangle$, $\gamma = \lVert V\rVert^2$; 1 if that is as good.
+fn line_search(r: &DMatrix<f64>, v: &DMatrix<f64>) -> f64 {
+    let alpha = r.norm_squared();
+    let beta = r.dot(v);
+    let gamma = v.norm_squared();
+    let f = |t: f64| alpha * (1.0 - t).powi(2) - 2.0 * beta * t * t * (1.0 - t) + gamma * t.powi(4);
+    // f'(t) = 4γt³ + 6βt² + (2α − 4β)t − 2α: bracket its roots on a grid, bisect.
+    let df = |t: f64| {
+        4.0 * gamma * t.powi(3) + 6.0 * beta * t * t + (2.0 * alpha - 4.0 * beta) * t - 2.0 * alpha
+    };
+    let mut best = 1.0;
+    let mut best_f = f(1.0);
+    let grid = 64;
+    let mut lo = 0.0;
+    let mut dlo = df(lo);
+    for i in 1..=grid {
+        let hi = 2.0 * i as f64 / grid as f64;
+        let dhi = df(hi);
+        if dlo < 0.0 && dhi >= 0.0 {
+            let (mut a, mut b) = (lo, hi);
+            for _ in 0..60 {
+                let mid = 0.5 * (a + b);
+                if df(mid) < 0.0 {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            let t = 0.5 * (a + b);
+            if f(t) < best_f {
+                best = t;
+                best_f = f(t);
+            }
+        }
+        lo = hi;
+        dlo = dhi;
+    }
+    if f(2.0) < best_f {
+        best = 2.0;
+    }
+    best
+}
+
 /// Solves the scaled CARE by the ordered Schur form of its Hamiltonian.
-fn schur_method(s: &Scaled) -> Result<DMatrix<f64>> {
+///
+/// `p` is used only when Hamiltonian eigenvalues come within `√ε‖H‖₁` of the
+/// axis: then PBH tests look for the axis modes of A that put them there.
+fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
     let g = &s.bh * s.bh.transpose();
     let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
@@ -175,6 +236,14 @@ fn schur_method(s: &Scaled) -> Result<DMatrix<f64>> {
     let distance = eig.iter().map(|e| e.re.abs()).fold(f64::INFINITY, f64::min);
     let tolerance = HAMILTONIAN_AXIS_TOLERANCE * h_norm;
     let stable = eig.iter().filter(|e| e.re < 0.0).count();
+    // Uncontrollable or unobservable modes on the imaginary axis are exact
+    // Hamiltonian eigenvalues there, perturbed by up to about √ε‖H‖ when they
+    // come in Jordan pairs; a PBH test on A names them.
+    if !(distance > NEAR_AXIS * h_norm) {
+        if let Some(e) = pbh_diagnosis(p, Domain::Continuous, false) {
+            return Err(e);
+        }
+    }
     if !(distance > tolerance) || stable != n {
         return Err(Error::EigenvaluesOnBoundary {
             distance,
@@ -268,14 +337,9 @@ pub(crate) fn solve(
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
 ) -> Result<CareSolution> {
-    // Uncontrollable or unobservable modes on the imaginary axis put Hamiltonian
-    // eigenvalues exactly on it; find them by PBH before the solve can blur them.
-    if let Some(e) = pbh_diagnosis(p, Domain::Continuous, false) {
-        return Err(e);
-    }
     let attempt = |balance_states: bool| -> Result<CareSolution> {
         let scaled = Scaled::new(p, balance_states);
-        let xh = schur_method(&scaled)?;
+        let xh = schur_method(&scaled, p)?;
         let (xh, _) = newton_kleinman(&scaled, xh);
         let x = scaled.unscale(&xh);
         finish(p, a, b, s, x)

@@ -18,7 +18,7 @@ use super::checks::{
 use super::schur::{eigenvalues, real_schur};
 use super::{DareSolution, MAX_REFINEMENT_STEPS, RESIDUAL_TOLERANCE, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
-use crate::lyapunov::{solve_lyapunov, symmetrize, Kind};
+use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
 use nalgebra::DMatrix;
 
 /// Most doubling steps. Convergence needs about $\log_2(36/(1-\rho))$ of them,
@@ -102,7 +102,8 @@ fn hewer(s: &Scaled, mut x: DMatrix<f64>) -> DMatrix<f64> {
             break;
         }
         let ac = &s.a - &s.bh * &k;
-        let Ok((dx, _)) = solve_lyapunov(&ac.transpose(), &res, Kind::Discrete, "Hewer (Newton)")
+        let Ok((dx, _)) =
+            solve_lyapunov_unchecked(&ac.transpose(), &res, Kind::Discrete, "Hewer (Newton)")
         else {
             break;
         };
@@ -119,7 +120,8 @@ fn hewer(s: &Scaled, mut x: DMatrix<f64>) -> DMatrix<f64> {
         res = res_new;
         rel = rel_new;
         k = k_new;
-        if ratio > 0.5 {
+        // Quadratic convergence shows as a large drop; stop once steps gain little.
+        if ratio > 0.9 {
             break;
         }
     }
@@ -141,6 +143,8 @@ fn finish(
     if let Some(s) = s {
         f += s.transpose();
     }
+    // X ⪰ 0 (checked first) and R ≻ 0 make R + BᵀXB ≻ 0.
+    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
     let mut mm = b.transpose() * &x * b;
     mm += r;
     symmetrize(&mut mm);
@@ -181,7 +185,6 @@ fn finish(
             spectral_abscissa: radius - 1.0,
         });
     }
-    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
     Ok(DareSolution {
         x,
         gain,

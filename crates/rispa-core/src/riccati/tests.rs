@@ -251,3 +251,59 @@ fn dare_errors_are_typed() {
     let e = dare(&rot, &b, &DMatrix::zeros(2, 2), &r, None).unwrap_err();
     assert!(matches!(e, Error::NotDetectable { .. }), "{e}");
 }
+
+/// Worst residuals over many random and badly scaled problems
+/// (`cargo test -p rispa-core --release -- --ignored --nocapture stress`).
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn stress() {
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    for &(n, trials) in &[(4usize, 400usize), (20, 100), (60, 20), (150, 3)] {
+        let mut worst_c: f64 = 0.0;
+        let mut worst_d: f64 = 0.0;
+        let mut failures = Vec::new();
+        for trial in 0..trials {
+            let m = 1 + trial % 3;
+            let scale = 10f64.powf(rng.random_range(-3.0..3.0));
+            let a = random(n, n, &mut rng) * rng.random_range(0.1..3.0);
+            let b = random(n, m, &mut rng);
+            let c = random(n, n, &mut rng);
+            let q = &c * c.transpose() * scale;
+            let r = DMatrix::identity(m, m) / scale * 10f64.powf(rng.random_range(-3.0..3.0));
+            match care(&a, &b, &q, &r, None) {
+                Ok(s) => worst_c = worst_c.max(s.relative_residual),
+                Err(e) => failures.push(format!("care n={n} trial={trial}: {e}")),
+            }
+            let ad = &a / (a.norm() / n as f64).max(1e-3) * 0.5;
+            match dare(&ad, &b, &q, &r, None) {
+                Ok(s) => worst_d = worst_d.max(s.relative_residual),
+                Err(e) => failures.push(format!("dare n={n} trial={trial}: {e}")),
+            }
+        }
+        println!(
+            "n={n}: worst CARE {worst_c:.2e}, worst DARE {worst_d:.2e}, {} failures",
+            failures.len()
+        );
+        for f in failures.iter().take(5) {
+            println!("  {f}");
+        }
+    }
+    // Lightly damped modes near the axis that Q barely sees.
+    for damping in [1e-2, 1e-4, 1e-6, 1e-8] {
+        let a = dmatrix![-damping, 1.0, 0.0; -1.0, -damping, 0.0; 0.0, 0.0, -1.0];
+        let b = dmatrix![0.0; 1.0; 1.0];
+        let q = DMatrix::from_diagonal(&nalgebra::dvector![1e-6, 0.0, 1.0]);
+        let r = dmatrix![1.0];
+        match care(&a, &b, &q, &r, None) {
+            Ok(s) => println!(
+                "damping {damping:e}: residual {:.2e}, abscissa {:.3e}",
+                s.relative_residual,
+                s.closed_loop_eigenvalues
+                    .iter()
+                    .map(|e| e.re)
+                    .fold(f64::NEG_INFINITY, f64::max)
+            ),
+            Err(e) => println!("damping {damping:e}: {e}"),
+        }
+    }
+}
