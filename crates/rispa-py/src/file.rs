@@ -541,7 +541,10 @@ pub fn write_one(
 /// MissingFileError
 ///     The directory does not exist.
 #[pyfunction]
-#[pyo3(signature = (path, time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=None, start_time_ns=None, metadata=None, attachments=None))]
+#[pyo3(
+    signature = (path, time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=None, start_time_ns=None, metadata=None, attachments=None),
+    text_signature = "(path, time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=0, start_time_ns=None, metadata=None, attachments=None)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub fn write_trajectory(
     py: Python<'_>,

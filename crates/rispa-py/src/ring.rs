@@ -146,7 +146,10 @@ pub fn spas_arg(spas: Option<&Bound<'_, PyAny>>) -> Result<Option<usize>> {
 #[pymethods]
 impl Ring {
     #[new]
-    #[pyo3(signature = (spas=None, params=None, seed=None))]
+    #[pyo3(
+        signature = (spas=None, params=None, seed=None),
+        text_signature = "(spas=None, params=None, seed=0)"
+    )]
     fn py_new(
         spas: Option<&Bound<'_, PyAny>>,
         params: Option<&Bound<'_, PyAny>>,
@@ -495,7 +498,10 @@ fn fit(lumen_radius_m: f64, occlusion: f64, tip_width_mm: f64) -> Result<usize> 
 /// >>> rispa.max_spas_that_fit(0.8, tip_width_mm=5.8)
 /// 5
 #[pyfunction]
-#[pyo3(signature = (occlusion, tip_width_mm=None, lumen_radius_mm=None))]
+#[pyo3(
+    signature = (occlusion, tip_width_mm=None, lumen_radius_mm=None),
+    text_signature = "(occlusion, tip_width_mm=5.8, lumen_radius_mm=25.0)"
+)]
 pub fn max_spas_that_fit(
     occlusion: &Bound<'_, PyAny>,
     tip_width_mm: Option<&Bound<'_, PyAny>>,

@@ -469,7 +469,10 @@ impl Trajectory {
     ///     increase, an occlusion outside 0..1 or a pressure outside the
     ///     valve range.
     #[staticmethod]
-    #[pyo3(signature = (time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=None))]
+    #[pyo3(
+        signature = (time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=None),
+        text_signature = "(time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=0)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn from_arrays(
         py: Python<'_>,

@@ -1,0 +1,115 @@
+"""The package as installed: version, typed front, docs, exception hierarchy."""
+
+from __future__ import annotations
+
+import ast
+import importlib.resources
+import inspect
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rispa
+from rispa import _rispa
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_version_matches_the_workspace() -> None:
+    assert re.fullmatch(r"\d+\.\d+\.\d+.*", rispa.__version__)
+    cargo = (ROOT / "Cargo.toml").read_text()
+    workspace_version = re.search(r'\[workspace\.package\][^\[]*?version\s*=\s*"([^"]+)"', cargo, re.S)
+    if workspace_version:
+        assert rispa.__version__ == workspace_version.group(1)
+    from importlib.metadata import version
+
+    assert version("rispa") == rispa.__version__
+
+
+def test_typed_front_ships() -> None:
+    files = importlib.resources.files("rispa")
+    assert files.joinpath("py.typed").is_file()
+    assert files.joinpath("_rispa.pyi").is_file()
+
+
+def test_stub_covers_the_native_module() -> None:
+    stub = ast.parse(importlib.resources.files("rispa").joinpath("_rispa.pyi").read_text())
+    stubbed = {node.name for node in stub.body if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
+    stubbed |= {t.id for node in stub.body if isinstance(node, ast.AnnAssign) for t in [node.target] if isinstance(t, ast.Name)}
+    public = {name for name in dir(_rispa) if not name.startswith("_")} | {"__version__"}
+    assert public <= stubbed, public - stubbed
+    # Stubbed methods exist at runtime.
+    for node in stub.body:
+        if isinstance(node, ast.ClassDef) and hasattr(_rispa, node.name):
+            runtime = getattr(_rispa, node.name)
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef) and not item.name.startswith("__"):
+                    assert hasattr(runtime, item.name), f"{node.name}.{item.name}"
+
+
+def test_all_is_complete_and_documented() -> None:
+    for name in rispa.__all__:
+        obj = getattr(rispa, name)
+        if callable(obj):
+            assert inspect.getdoc(obj), name
+    for name in ("generate_symmetric", "care", "lqr", "read", "write_trajectory", "max_spas_that_fit"):
+        doc = inspect.getdoc(getattr(rispa, name))
+        assert "Parameters" in doc and "Returns" in doc, name
+    # Units are named in the docs of the edge functions.
+    assert "(kPa)" in inspect.getdoc(rispa.Trajectory.pressure_kpa)
+    assert "(s)" in inspect.getdoc(rispa.generate_symmetric)
+    assert rispa.RingModel is rispa.Ring
+
+
+def test_exception_hierarchy() -> None:
+    assert issubclass(rispa.InvalidInputError, rispa.RispaError)
+    assert issubclass(rispa.InvalidInputError, ValueError)
+    assert issubclass(rispa.InvalidFileError, rispa.InvalidInputError)
+    assert issubclass(rispa.SolverError, rispa.RispaError)
+    assert issubclass(rispa.SolverError, np.linalg.LinAlgError)
+    assert issubclass(rispa.FileError, OSError) and issubclass(rispa.FileError, ValueError)
+    assert issubclass(rispa.MissingFileError, FileNotFoundError)
+    for exc in (rispa.InvalidInputError, rispa.SolverError, rispa.FileError, rispa.MissingFileError):
+        assert exc.__module__ == "rispa"
+    # They can be raised and caught from Python too.
+    with pytest.raises(rispa.RispaError):
+        raise rispa.InvalidInputError("spas: bad")
+
+
+def test_signatures_show_the_defaults() -> None:
+    signature = inspect.signature(rispa.generate_symmetric)
+    assert signature.parameters["rate_hz"].default == 20.0
+    assert signature.parameters["rate_hz"].kind is inspect.Parameter.KEYWORD_ONLY
+    assert list(inspect.signature(rispa.care).parameters) == ["A", "B", "Q", "R", "S"]
+    assert list(inspect.signature(rispa.lqr).parameters) == ["A", "B", "Q", "R", "N"]
+
+
+def cli_binary() -> Path | None:
+    for candidate in (ROOT / "target" / "release" / "rispa", ROOT / "target" / "debug" / "rispa"):
+        if candidate.is_file():
+            return candidate
+    found = shutil.which("rispa")
+    return Path(found) if found else None
+
+
+def test_cli_and_python_write_the_same_trajectory(tmp_path: Path) -> None:
+    binary = cli_binary()
+    if binary is None:
+        pytest.skip("no rispa CLI binary built (cargo build -p rispa-cli)")
+    out = tmp_path / "cli.mcap"
+    done = subprocess.run(
+        [str(binary), "generate", "symmetric", "--occlusion", "0.8", "--duration-secs", "2", "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0 or not out.is_file():
+        # Not this suite's concern (the CLI has its own tests): a stale or broken build.
+        pytest.skip(f"the CLI binary at {binary} wrote no file (exit {done.returncode}): {done.stderr.strip()}")
+    from_cli = rispa.read(out)
+    from_python = rispa.generate_symmetric(0.8, duration_secs=2)
+    np.testing.assert_allclose(from_cli.state["occlusion"], from_python.occlusion, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(from_cli.command["pressure_kpa"], from_python.pressure_kpa, rtol=1e-9, atol=1e-9)

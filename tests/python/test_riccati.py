@@ -1,0 +1,223 @@
+"""rispa.care / rispa.lqr against SciPy and python-control (slycot)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import control
+import rispa
+
+#: Relative agreement required between rispa and the reference solvers.
+RTOL = 1e-8
+
+
+def random_stabilizable(rng: np.random.Generator, n: int, m: int):
+    """A random CARE with a stabilizing solution: generic (A, B) is controllable,
+    Q = CᵀC + εI is positive definite (so detectable), R symmetric positive definite.
+    A is shifted so that a few of its modes are unstable."""
+    a = rng.standard_normal((n, n)) - 0.5 * np.eye(n)
+    b = rng.standard_normal((n, m))
+    c = rng.standard_normal((max(1, n // 2), n))
+    q = c.T @ c + 0.1 * np.eye(n)
+    r_half = rng.standard_normal((m, m))
+    r = r_half @ r_half.T + m * np.eye(m)
+    return a, b, q, r
+
+
+def relative(x: np.ndarray, reference: np.ndarray) -> float:
+    return float(np.linalg.norm(x - reference) / np.linalg.norm(reference))
+
+
+def care_residual(a, b, q, r, x, s=None) -> float:
+    s = np.zeros_like(b) if s is None else s
+    xb_s = x @ b + s
+    res = a.T @ x + x @ a - xb_s @ np.linalg.solve(r, xb_s.T) + q
+    scale = np.linalg.norm(q) + 2 * np.linalg.norm(a.T @ x) + np.linalg.norm(xb_s @ np.linalg.solve(r, xb_s.T))
+    return float(np.linalg.norm(res) / scale)
+
+
+def sorted_eigs(values: np.ndarray) -> np.ndarray:
+    values = np.asarray(values, dtype=complex)
+    return values[np.lexsort((values.imag, values.real))]
+
+
+# Twenty seeded systems, 2 to 20 states, 1 to 4 inputs.
+SYSTEMS = [(seed, n, 1 + seed % min(4, n)) for seed, n in enumerate(range(2, 21))] + [(99, 20, 5)]
+
+
+@pytest.mark.parametrize(("seed", "n", "m"), SYSTEMS)
+def test_care_matches_scipy_and_control(seed: int, n: int, m: int) -> None:
+    rng = np.random.default_rng(seed)
+    a, b, q, r = random_stabilizable(rng, n, m)
+    x, l, g = rispa.care(a, b, q, r)
+
+    assert x.shape == (n, n) and x.dtype == np.float64
+    assert l.shape == (n,) and l.dtype == np.complex128
+    assert g.shape == (m, n) and g.dtype == np.float64
+    np.testing.assert_array_equal(x, x.T)
+
+    x_scipy = scipy.linalg.solve_continuous_are(a, b, q, r)
+    assert relative(x, x_scipy) <= RTOL
+
+    x_ctrl, l_ctrl, g_ctrl = control.care(a, b, q, r)
+    assert relative(x, x_ctrl) <= RTOL
+    assert relative(g, g_ctrl) <= RTOL
+    np.testing.assert_allclose(sorted_eigs(l), sorted_eigs(l_ctrl), rtol=1e-7, atol=1e-9)
+
+    assert care_residual(a, b, q, r, x) <= 1e-10
+    assert np.all(l.real < 0)
+    np.testing.assert_allclose(g, np.linalg.solve(r, b.T @ x), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(sorted_eigs(l), sorted_eigs(np.linalg.eigvals(a - b @ g)), rtol=1e-7, atol=1e-9)
+
+
+@pytest.mark.parametrize(("seed", "n", "m"), SYSTEMS[::4])
+def test_lqr_matches_control_lqr(seed: int, n: int, m: int) -> None:
+    rng = np.random.default_rng(1000 + seed)
+    a, b, q, r = random_stabilizable(rng, n, m)
+    k, s, e = rispa.lqr(a, b, q, r)
+    k_ctrl, s_ctrl, e_ctrl = control.lqr(a, b, q, r)
+    assert relative(k, k_ctrl) <= RTOL
+    assert relative(s, s_ctrl) <= RTOL
+    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-7, atol=1e-9)
+    # The same solve as care, in python-control's other order.
+    x, l, g = rispa.care(a, b, q, r)
+    np.testing.assert_array_equal(k, g)
+    np.testing.assert_array_equal(s, x)
+    np.testing.assert_array_equal(e, l)
+
+
+def test_cross_term_matches_scipy(rng: np.random.Generator) -> None:
+    n, m = 6, 2
+    a, b, q, r = random_stabilizable(rng, n, m)
+    # A cross term small enough that [[Q, S], [Sᵀ, R]] stays positive definite.
+    s = 0.05 * rng.standard_normal((n, m))
+    x, _, g = rispa.care(a, b, q, r, S=s)
+    x_scipy = scipy.linalg.solve_continuous_are(a, b, q, r, s=s)
+    assert relative(x, x_scipy) <= RTOL
+    np.testing.assert_allclose(g, np.linalg.solve(r, b.T @ x + s.T), rtol=1e-9, atol=1e-12)
+    k, s_sol, _ = rispa.lqr(a, b, q, r, N=s)
+    k_ctrl, s_ctrl, _ = control.lqr(a, b, q, r, s)
+    assert relative(k, k_ctrl) <= RTOL
+    assert relative(s_sol, s_ctrl) <= RTOL
+
+
+def test_default_r_is_identity_and_array_likes_work() -> None:
+    a = [[0.0, 1.0], [0.0, 0.0]]
+    b = [0.0, 1.0]  # one input, as a 1-D column
+    q = [[1.0, 0.0], [0.0, 1.0]]
+    x, l, g = rispa.care(a, b, q)
+    x2, _, _ = rispa.care(np.array(a), np.array([[0.0], [1.0]]), np.eye(2), np.eye(1))
+    np.testing.assert_array_equal(x, x2)
+    # The double integrator's LQR is known in closed form: K = [1, √3].
+    np.testing.assert_allclose(g, [[1.0, np.sqrt(3.0)]], rtol=1e-12)
+    assert np.all(l.real < 0)
+    # A scalar R works for a single input.
+    _, _, g_scalar = rispa.care(a, b, q, 4.0)
+    _, _, g_matrix = rispa.care(a, b, q, [[4.0]])
+    np.testing.assert_array_equal(g_scalar, g_matrix)
+
+
+def exact_ring_care(ring: rispa.Ring, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The ring's CARE in closed form, for decoupled SPAs and diagonal weights.
+
+    Each SPA is a 2-state system A_i = [[0, 1], [-a0, -a1]], B_i = [0, b] with
+    weights diag(q1, q2) and r, whose stabilizing X_i = [[x1, x2], [x2, x3]] is
+    x2 = q1 / (a0 + sqrt(a0² + g q1)), x3 = (2 x2 + q2) / (a1 + sqrt(a1² + g (2 x2 + q2))),
+    x1 = a0 x3 + a1 x2 + g x2 x3 with g = b²/r, written without cancellation.
+    """
+    n = ring.n_spas
+    a, b = ring.A, ring.B
+    x = np.zeros((2 * n, 2 * n))
+    for i in range(n):
+        a0, a1, bi = -a[n + i, i], -a[n + i, n + i], b[n + i, i]
+        q1, q2, ri = q[i, i], q[n + i, n + i], r[i, i]
+        g = bi * bi / ri
+        x2 = q1 / (a0 + np.sqrt(a0 * a0 + g * q1))
+        x3 = (2 * x2 + q2) / (a1 + np.sqrt(a1 * a1 + g * (2 * x2 + q2)))
+        x1 = a0 * x3 + a1 * x2 + g * x2 * x3
+        x[i, i], x[i, n + i], x[n + i, i], x[n + i, n + i] = x1, x2, x2, x3
+    return x
+
+
+def test_ring_lqr_is_exact_and_at_least_as_accurate_as_the_references(ring: rispa.Ring) -> None:
+    q, r = ring.weights()
+    k, s, e = ring.lqr()
+    assert k.shape == (ring.ninputs, ring.nstates)
+    assert s.shape == (ring.nstates, ring.nstates)
+    assert e.shape == (ring.nstates,)
+    k2, s2, e2 = rispa.lqr(ring.A, ring.B, q, r)
+    np.testing.assert_allclose(k, k2, rtol=1e-12)
+    np.testing.assert_allclose(s, s2, rtol=1e-12)
+
+    # The ring is badly scaled (poles near -1 and -3.5e4 1/s, Q ~ 1e6, R ~ 2e-8):
+    # compare with the closed form, and with SciPy and slycot at their own accuracy.
+    exact = exact_ring_care(ring, q, r)
+    assert relative(s, exact) <= 1e-12
+    np.testing.assert_allclose(k, np.linalg.solve(r, ring.B.T @ exact), rtol=1e-11, atol=1e-9)
+    x_scipy = scipy.linalg.solve_continuous_are(ring.A, ring.B, q, r)
+    _, s_ctrl, e_ctrl = control.lqr(ring.A, ring.B, q, r)
+    for reference in (x_scipy, s_ctrl):
+        assert relative(s, exact) <= max(1e-12, relative(reference, exact))
+        assert relative(s, reference) <= max(RTOL, 2 * relative(reference, exact))
+    assert care_residual(ring.A, ring.B, q, r, s) <= care_residual(ring.A, ring.B, q, r, x_scipy) + 1e-14
+    assert care_residual(ring.A, ring.B, q, r, s) <= 1e-10
+    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-5)
+    # Identical SPAs: every closed-loop pole appears n times.
+    slowest = sorted_eigs(e)[-ring.n_spas :]
+    np.testing.assert_allclose(slowest, slowest[0], rtol=1e-8)
+
+
+def test_ring_with_spread_and_coupling_is_as_accurate_as_scipy() -> None:
+    ring = rispa.Ring(
+        spas=6, params={"fabrication_spread": 0.04, "ring": {"coupling_stiffness_n_per_m": 50.0}}, seed=3
+    )
+    q, r = ring.weights()
+    k, s, _ = ring.lqr()
+    x_scipy = scipy.linalg.solve_continuous_are(ring.A, ring.B, q, r)
+    own, peer = care_residual(ring.A, ring.B, q, r, s), care_residual(ring.A, ring.B, q, r, x_scipy)
+    assert own <= max(1e-12, peer)
+    assert relative(s, x_scipy) <= 1e-6
+    assert np.all(np.linalg.eigvals(ring.A - ring.B @ k).real < 0)
+
+
+def test_not_stabilizable_raises_solver_error() -> None:
+    a = np.diag([1.0, -1.0])
+    b = np.array([[0.0], [1.0]])  # the unstable mode at +1 is not reached
+    with pytest.raises(rispa.SolverError) as info:
+        rispa.care(a, b, np.eye(2), np.eye(1))
+    assert isinstance(info.value, np.linalg.LinAlgError)
+    assert isinstance(info.value, rispa.RispaError)
+    assert "stabilizable" in str(info.value)
+    with pytest.raises(rispa.SolverError):
+        rispa.lqr(a, b, np.eye(2), np.eye(1))
+
+
+def test_undetectable_axis_mode_raises_solver_error() -> None:
+    # A mode on the imaginary axis that Q does not see: no stabilizing solution.
+    a = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    b = np.zeros((2, 1))
+    with pytest.raises(rispa.SolverError):
+        rispa.care(a, b, np.zeros((2, 2)), np.eye(1))
+
+
+def test_lyap_and_dlyap_match_scipy(rng: np.random.Generator) -> None:
+    n = 7
+    a = rng.standard_normal((n, n)) - 4 * np.eye(n)
+    q_half = rng.standard_normal((n, n))
+    q = q_half @ q_half.T
+    x = rispa.lyap(a, q)
+    np.testing.assert_allclose(x, scipy.linalg.solve_continuous_lyapunov(a, -q), rtol=1e-9)
+    np.testing.assert_allclose(x, control.lyap(a, q), rtol=1e-9)
+    a_d = a / (2 * np.max(np.abs(np.linalg.eigvals(a))))
+    x_d = rispa.dlyap(a_d, q)
+    np.testing.assert_allclose(x_d, scipy.linalg.solve_discrete_lyapunov(a_d, q), rtol=1e-9)
+    # Sylvester forms: A X + X Q + C = 0 and A X Qᵀ - X + C = 0.
+    b = rng.standard_normal((3, 3)) - 4 * np.eye(3)
+    c = rng.standard_normal((n, 3))
+    x_s = rispa.lyap(a, b, c)
+    np.testing.assert_allclose(a @ x_s + x_s @ b + c, 0, atol=1e-10)
+    b_d = b / (2 * np.max(np.abs(np.linalg.eigvals(b))))
+    x_ds = rispa.dlyap(a_d, b_d, c)
+    np.testing.assert_allclose(a_d @ x_ds @ b_d.T - x_ds + c, 0, atol=1e-10)
