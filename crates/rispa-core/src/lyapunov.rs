@@ -173,7 +173,21 @@ pub(crate) fn solve_lyapunov(
     kind: Kind,
     what: &str,
 ) -> Result<(DMatrix<f64>, f64)> {
-    let (x, rel) = solve_lyapunov_unchecked(a, q, kind, what)?;
+    let s = schur(a)?;
+    let rhs = -q;
+    let symmetric = q == &q.transpose();
+    let at = a.transpose();
+    let (x, rel) = solve_refined(
+        a,
+        &at,
+        &s,
+        &s,
+        &rhs,
+        kind,
+        what,
+        symmetric,
+        Singularity::Normwise,
+    )?;
     if !(rel <= RESIDUAL_TOLERANCE) {
         return Err(Error::ResidualTooLarge {
             what: format!("{what} solution"),
@@ -196,7 +210,17 @@ pub(crate) fn solve_lyapunov_unchecked(
     let rhs = -q;
     let symmetric = q == &q.transpose();
     let at = a.transpose();
-    solve_refined(a, &at, &s, &s, &rhs, kind, what, symmetric)
+    solve_refined(
+        a,
+        &at,
+        &s,
+        &s,
+        &rhs,
+        kind,
+        what,
+        symmetric,
+        Singularity::Local,
+    )
 }
 
 /// Solves $AX + XB = C$ (continuous) or $AXB - X = C$ (discrete) without input validation.
@@ -209,7 +233,7 @@ fn solve_sylvester(
 ) -> Result<(DMatrix<f64>, f64)> {
     let s1 = schur(a)?;
     let s2 = schur(&b.transpose())?;
-    let (x, rel) = solve_refined(a, b, &s1, &s2, c, kind, what, false)?;
+    let (x, rel) = solve_refined(a, b, &s1, &s2, c, kind, what, false, Singularity::Normwise)?;
     if !(rel <= RESIDUAL_TOLERANCE) {
         return Err(Error::ResidualTooLarge {
             what: format!("{what} solution"),
@@ -258,10 +282,11 @@ fn solve_refined(
     kind: Kind,
     what: &str,
     symmetric: bool,
+    singularity: Singularity,
 ) -> Result<(DMatrix<f64>, f64)> {
     let solve = |rhs: &DMatrix<f64>| -> Result<DMatrix<f64>> {
         let mut y = s1.z.transpose() * rhs * &s2.z;
-        solve_quasi_triangular(&s1.t, &s2.t, &mut y, kind).map_err(|separation| {
+        solve_quasi_triangular(&s1.t, &s2.t, &mut y, kind, singularity).map_err(|separation| {
             Error::SingularEquation {
                 what: what.to_string(),
                 separation,
@@ -313,6 +338,20 @@ pub(crate) fn symmetrize(x: &mut DMatrix<f64>) {
     }
 }
 
+/// When a diagonal subsystem of the quasi-triangular equation counts as singular.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Singularity {
+    /// Its pivot is below $10\varepsilon$ times the norm of the whole coefficient
+    /// matrices: the operator is numerically singular in the normwise sense. The
+    /// public solvers use this: a singular equation must not pass as a huge X
+    /// with a small relative residual.
+    Normwise,
+    /// Its pivot is below $10\varepsilon$ times the size of that subsystem only
+    /// ($|\lambda_i + \mu_j|$ against $|\lambda_i| + |\mu_j|$), which accepts stiff
+    /// spectra; the Riccati refinement uses it and judges steps by their residual.
+    Local,
+}
+
 /// Solves $T_1 Y + Y T_2^\mathsf{T} = C$ (continuous) or $T_1 Y T_2^\mathsf{T} - Y = C$
 /// (discrete) for upper quasi-triangular $T_1$ (m×m) and $T_2$ (n×n); `c` (m×n)
 /// is overwritten by $Y$.
@@ -326,6 +365,7 @@ pub(crate) fn solve_quasi_triangular(
     t2: &DMatrix<f64>,
     c: &mut DMatrix<f64>,
     kind: Kind,
+    singularity: Singularity,
 ) -> std::result::Result<(), f64> {
     let (m, n) = (t1.nrows(), t2.nrows());
     if m == 0 || n == 0 {
@@ -393,8 +433,19 @@ pub(crate) fn solve_quasi_triangular(
                     }
                 }
             }
+            let (floor, scale) = match singularity {
+                Singularity::Normwise => (floor, scale),
+                Singularity::Local => {
+                    let local = sys
+                        .iter()
+                        .take(ni * nj)
+                        .flat_map(|row| row.iter().take(ni * nj))
+                        .fold(0.0f64, |acc, v| acc.max(v.abs()));
+                    (10.0 * f64::EPSILON * local, local.max(f64::MIN_POSITIVE))
+                }
+            };
             let pivot = solve_tiny(&mut sys, &mut rhs, ni * nj, floor);
-            if !(pivot >= floor) {
+            if !(pivot >= floor) || !(pivot > 0.0) {
                 return Err(pivot / scale);
             }
             let cs = c.as_mut_slice();

@@ -6,8 +6,8 @@ use super::checks::{
 };
 use super::schur::{eigenvalues, real_schur, reorder};
 use super::{
-    CareSolution, HAMILTONIAN_AXIS_TOLERANCE, MAX_REFINEMENT_STEPS, RESIDUAL_TOLERANCE,
-    SOLUTION_PSD_TOLERANCE, SUBSPACE_CONDITION_LIMIT,
+    CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
+    SUBSPACE_CONDITION_LIMIT,
 };
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
@@ -135,16 +135,21 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
 /// a quartic. The plain Newton step ($t = 1$) converges quadratically near the
 /// solution; the line search makes it converge from the poor starting points of
 /// ill-conditioned problems too. A step is kept only if the residual falls.
-pub(crate) fn newton_kleinman(s: &Scaled, mut x: DMatrix<f64>) -> (DMatrix<f64>, f64) {
+pub(crate) fn newton_kleinman(
+    s: &Scaled,
+    mut x: DMatrix<f64>,
+    max_steps: usize,
+    stop_ratio: f64,
+) -> (DMatrix<f64>, f64) {
     let (mut res, mut rel) = residual(s, &x);
-    for _ in 0..MAX_REFINEMENT_STEPS {
+    for _ in 0..max_steps {
         if !(rel > 2.0 * f64::EPSILON) {
             break;
         }
         let ac = &s.a - &s.bh * (s.bh.transpose() * &x);
-        let Ok((dx, _)) =
-            solve_lyapunov_unchecked(&ac.transpose(), &res, Kind::Continuous, "Newton–Kleinman")
-        else {
+        let sol =
+            solve_lyapunov_unchecked(&ac.transpose(), &res, Kind::Continuous, "Newton–Kleinman");
+        let Ok((dx, _)) = sol else {
             break;
         };
         let db = &dx * &s.bh;
@@ -161,7 +166,7 @@ pub(crate) fn newton_kleinman(s: &Scaled, mut x: DMatrix<f64>) -> (DMatrix<f64>,
         res = res_new;
         rel = rel_new;
         // Quadratic convergence shows as a large drop; stop once steps gain little.
-        if ratio > 0.9 {
+        if ratio > stop_ratio {
             break;
         }
     }
@@ -287,6 +292,7 @@ pub(crate) fn finish(
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     x: DMatrix<f64>,
+    tolerance: f64,
 ) -> Result<CareSolution> {
     // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀW.
     let mut f = b.transpose() * &x;
@@ -300,11 +306,11 @@ pub(crate) fn finish(
     let res = &m + m.transpose() + &p.q - &quad;
     let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
     let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
-    if !(relative_residual <= RESIDUAL_TOLERANCE) {
+    if !(relative_residual <= tolerance) {
         return Err(Error::ResidualTooLarge {
             what: "CARE solution".into(),
             residual: relative_residual,
-            tolerance: RESIDUAL_TOLERANCE,
+            tolerance,
         });
     }
     let ac = a - b * &gain;
@@ -336,23 +342,93 @@ pub(crate) fn solve(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
+    options: &RiccatiOptions,
 ) -> Result<CareSolution> {
     let attempt = |balance_states: bool| -> Result<CareSolution> {
         let scaled = Scaled::new(p, balance_states);
         let xh = schur_method(&scaled, p)?;
-        let (xh, _) = newton_kleinman(&scaled, xh);
+        let (xh, _) = newton_kleinman(&scaled, xh, options.max_refinement_steps, 0.9);
         let x = scaled.unscale(&xh);
-        finish(p, a, b, s, x)
+        finish(p, a, b, s, x, options.residual_tolerance)
     };
-    match attempt(true) {
-        Ok(sol) => Ok(sol),
-        Err(first) => {
-            // Balancing can hurt in rare cases; retry without it before giving up.
-            let second = attempt(false);
-            match second {
-                Ok(sol) => Ok(sol),
-                Err(_) => Err(pbh_diagnosis(p, Domain::Continuous, true).unwrap_or(first)),
-            }
+    let first = match attempt(options.balance) {
+        Ok(sol) => return Ok(sol),
+        Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => return Err(e),
+        Err(e) => e,
+    };
+    // Balancing can hurt in rare cases; retry without it before giving up.
+    if options.balance {
+        if let Ok(sol) = attempt(false) {
+            return Ok(sol);
         }
     }
+    if let Some(e) = pbh_diagnosis(p, Domain::Continuous, true) {
+        return Err(e);
+    }
+    // A stabilizable problem whose Hamiltonian is too ill-conditioned for its
+    // Schur form (typically cheap control: ‖G‖, ‖Q‖ ≫ ‖A‖²): Newton from a
+    // stabilizing gain instead.
+    let scaled = Scaled::new(p, options.balance);
+    match kleinman_fallback(&scaled, p, options.max_refinement_steps) {
+        // Its own check failure (say, a residual just above the tolerance) says
+        // more than the Schur method's.
+        Some(xh) => finish(p, a, b, s, scaled.unscale(&xh), options.residual_tolerance),
+        None => Err(first),
+    }
+}
+
+/// Most Kleinman steps of the fallback (far from the solution they gain about a
+/// factor of two each).
+const FALLBACK_NEWTON_STEPS: usize = 60;
+
+/// Newton–Kleinman with line search from a stabilizing gain $K_0$, found by
+/// solving a well-scaled auxiliary CARE
+/// ($\hat A$, $\hat B$, $Q_0 = \lVert\hat A\rVert I$, $R_0 = (\lVert\hat B\rVert^2/\lVert\hat A\rVert) I$).
+/// The first step is Kleinman's: $(\hat A - \hat BK_0)^\mathsf{T}X + X(\hat A - \hat BK_0) + \hat Q + K_0^\mathsf{T}K_0 = 0$;
+/// every iterate after it is stabilizing.
+fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Option<DMatrix<f64>> {
+    let n = s.a.nrows();
+    let a_norm = s.a.norm().max(f64::MIN_POSITIVE);
+    let b_norm = s.bh.norm();
+    if !(b_norm > 0.0) {
+        return None;
+    }
+    let r0 = b_norm * b_norm / a_norm;
+    let aux = Scaled {
+        a: s.a.clone(),
+        bh: &s.bh / r0.sqrt(),
+        q: DMatrix::identity(n, n) * a_norm,
+        t: vec![1.0; n],
+        alpha: 1.0,
+    };
+    let x0 = schur_method(&aux, p).ok()?;
+    let (x0, _) = newton_kleinman(&aux, x0, refinement_steps, 0.9);
+    // K₀ = R₀⁻¹B̂ᵀX₀ = (B̂/√r₀)ᵀX₀/√r₀.
+    let k0 = aux.bh.transpose() * &x0 / r0.sqrt();
+    let ac = &s.a - &s.bh * &k0;
+    let rhs = &s.q + k0.transpose() * &k0;
+    let (mut x1, _) =
+        solve_lyapunov_unchecked(&ac.transpose(), &rhs, Kind::Continuous, "Kleinman").ok()?;
+    symmetrize(&mut x1);
+    // Kleinman's iteration decreases X monotonically to the solution from any
+    // stabilizing start (the residual norm need not fall), then Newton polishes.
+    let mut x = x1;
+    for _ in 0..FALLBACK_NEWTON_STEPS {
+        let k = s.bh.transpose() * &x;
+        let ac = &s.a - &s.bh * &k;
+        let rhs = &s.q + k.transpose() * &k;
+        let (mut x_new, _) =
+            solve_lyapunov_unchecked(&ac.transpose(), &rhs, Kind::Continuous, "Kleinman").ok()?;
+        symmetrize(&mut x_new);
+        let change = (&x_new - &x).norm() / x_new.norm().max(f64::MIN_POSITIVE);
+        x = x_new;
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if change < 1e-12 {
+            break;
+        }
+    }
+    let (x, _) = newton_kleinman(s, x, refinement_steps, 0.9);
+    Some(x)
 }

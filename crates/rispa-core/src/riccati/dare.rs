@@ -16,7 +16,7 @@ use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
 use super::schur::{eigenvalues, real_schur};
-use super::{DareSolution, MAX_REFINEMENT_STEPS, RESIDUAL_TOLERANCE, SOLUTION_PSD_TOLERANCE};
+use super::{DareSolution, RiccatiOptions, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
 use nalgebra::DMatrix;
@@ -93,11 +93,11 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64, DMatrix<
 /// Hewer's Newton steps: $X \leftarrow X + \Delta$ with
 /// $A_c^\mathsf{T}\Delta A_c - \Delta + \mathcal R(X) = 0$, $A_c = \hat A - \hat BK(X)$,
 /// each kept only if it lowers the residual.
-fn hewer(s: &Scaled, mut x: DMatrix<f64>) -> DMatrix<f64> {
+fn hewer(s: &Scaled, mut x: DMatrix<f64>, max_steps: usize) -> DMatrix<f64> {
     let Some((mut res, mut rel, mut k)) = residual(s, &x) else {
         return x;
     };
-    for _ in 0..MAX_REFINEMENT_STEPS {
+    for _ in 0..max_steps {
         if !(rel > 2.0 * f64::EPSILON) {
             break;
         }
@@ -136,6 +136,7 @@ fn finish(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     x: DMatrix<f64>,
+    tolerance: f64,
 ) -> Result<DareSolution> {
     let xa = &x * a;
     let ata = a.transpose() * &xa;
@@ -162,11 +163,11 @@ fn finish(
     let res = &ata - &x - &quad + &p.q;
     let denom = p.q.norm() + ata.norm() + x.norm() + quad.norm();
     let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
-    if !(relative_residual <= RESIDUAL_TOLERANCE) {
+    if !(relative_residual <= tolerance) {
         return Err(Error::ResidualTooLarge {
             what: "DARE solution".into(),
             residual: relative_residual,
-            tolerance: RESIDUAL_TOLERANCE,
+            tolerance,
         });
     }
     let ac = a - b * &gain;
@@ -200,21 +201,34 @@ pub(crate) fn solve(
     b: &DMatrix<f64>,
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
+    options: &RiccatiOptions,
 ) -> Result<DareSolution> {
+    // SDA gives no eigenvalues to look at, so the boundary PBH tests run first.
     if let Some(e) = pbh_diagnosis(p, Domain::Discrete, false) {
         return Err(e);
     }
     let attempt = |balance_states: bool| -> Result<DareSolution> {
         let scaled = Scaled::new(p, balance_states);
         let xh = doubling(&scaled)?;
-        let xh = hewer(&scaled, xh);
-        finish(p, a, b, r, s, scaled.unscale(&xh))
+        let xh = hewer(&scaled, xh, options.max_refinement_steps);
+        finish(
+            p,
+            a,
+            b,
+            r,
+            s,
+            scaled.unscale(&xh),
+            options.residual_tolerance,
+        )
     };
-    match attempt(true) {
-        Ok(sol) => Ok(sol),
-        Err(first) => match attempt(false) {
-            Ok(sol) => Ok(sol),
-            Err(_) => Err(pbh_diagnosis(p, Domain::Discrete, true).unwrap_or(first)),
-        },
+    let first = match attempt(options.balance) {
+        Ok(sol) => return Ok(sol),
+        Err(e) => e,
+    };
+    if options.balance {
+        if let Ok(sol) = attempt(false) {
+            return Ok(sol);
+        }
     }
+    Err(pbh_diagnosis(p, Domain::Discrete, true).unwrap_or(first))
 }

@@ -76,6 +76,44 @@ pub const SUBSPACE_CONDITION_LIMIT: f64 = 1e14;
 /// Most refinement (Newton–Kleinman or Hewer) steps taken after the direct solve.
 pub const MAX_REFINEMENT_STEPS: usize = 6;
 
+/// Settings of the Riccati solvers; [`RiccatiOptions::default`] is what
+/// [`care`], [`lqr`], [`dare`] and [`dlqr`] use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RiccatiOptions {
+    /// Largest relative residual accepted (default [`RESIDUAL_TOLERANCE`]).
+    /// Loosen it to accept ill-conditioned problems at lower accuracy.
+    pub residual_tolerance: f64,
+    /// Most refinement (Newton–Kleinman or Hewer) steps after the direct solve
+    /// (default [`MAX_REFINEMENT_STEPS`]); 0 returns the direct solution.
+    pub max_refinement_steps: usize,
+    /// Scale the states by powers of two before solving (default `true`). If the
+    /// balanced solve fails, an unbalanced one is tried before reporting the error.
+    pub balance: bool,
+}
+
+impl Default for RiccatiOptions {
+    fn default() -> Self {
+        RiccatiOptions {
+            residual_tolerance: RESIDUAL_TOLERANCE,
+            max_refinement_steps: MAX_REFINEMENT_STEPS,
+            balance: true,
+        }
+    }
+}
+
+impl RiccatiOptions {
+    fn validate(&self) -> Result<()> {
+        if !(self.residual_tolerance > 0.0 && self.residual_tolerance.is_finite()) {
+            return Err(Error::invalid(
+                "residual_tolerance",
+                self.residual_tolerance,
+                "a positive finite number",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The stabilizing solution of a CARE and what follows from it.
 #[derive(Debug, Clone)]
 pub struct CareSolution {
@@ -137,8 +175,24 @@ pub fn care(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
 ) -> Result<CareSolution> {
+    care_with(a, b, q, r, s, &RiccatiOptions::default())
+}
+
+/// [`care`] with explicit [`RiccatiOptions`].
+///
+/// # Errors
+/// As [`care`], and [`Error::InvalidParameter`] for a non-positive tolerance.
+pub fn care_with(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    options: &RiccatiOptions,
+) -> Result<CareSolution> {
+    options.validate()?;
     let p = checks::prepare(a, b, q, r, s, "s")?;
-    care::solve(&p, a, b, s)
+    care::solve(&p, a, b, s, options)
 }
 
 /// The continuous-time linear-quadratic regulator: [`care`] with python-control's naming.
@@ -157,7 +211,7 @@ pub fn lqr(
     n: Option<&DMatrix<f64>>,
 ) -> Result<CareSolution> {
     let p = checks::prepare(a, b, q, r, n, "n")?;
-    care::solve(&p, a, b, n)
+    care::solve(&p, a, b, n, &RiccatiOptions::default())
 }
 
 /// The stabilizing solution of a DARE and what follows from it.
@@ -213,8 +267,24 @@ pub fn dare(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
 ) -> Result<DareSolution> {
+    dare_with(a, b, q, r, s, &RiccatiOptions::default())
+}
+
+/// [`dare`] with explicit [`RiccatiOptions`].
+///
+/// # Errors
+/// As [`dare`], and [`Error::InvalidParameter`] for a non-positive tolerance.
+pub fn dare_with(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    options: &RiccatiOptions,
+) -> Result<DareSolution> {
+    options.validate()?;
     let p = checks::prepare(a, b, q, r, s, "s")?;
-    dare::solve(&p, a, b, r, s)
+    dare::solve(&p, a, b, r, s, options)
 }
 
 /// The discrete-time linear-quadratic regulator: [`dare`] with python-control's naming.
@@ -233,7 +303,7 @@ pub fn dlqr(
     n: Option<&DMatrix<f64>>,
 ) -> Result<DareSolution> {
     let p = checks::prepare(a, b, q, r, n, "n")?;
-    dare::solve(&p, a, b, r, n)
+    dare::solve(&p, a, b, r, n, &RiccatiOptions::default())
 }
 
 /// Eigenvalues of a real square matrix, from its real Schur form.

@@ -307,3 +307,147 @@ fn stress() {
         }
     }
 }
+
+#[test]
+fn options_are_honoured_and_validated() {
+    let (a, b, q, r) = ring(5);
+    // The ordered Schur solution alone is already accurate on the ring.
+    let direct = RiccatiOptions {
+        max_refinement_steps: 0,
+        ..RiccatiOptions::default()
+    };
+    let sol = care_with(&a, &b, &q, &r, None, &direct).unwrap();
+    assert!(sol.relative_residual < 1e-12, "{}", sol.relative_residual);
+    let unbalanced = RiccatiOptions {
+        balance: false,
+        ..RiccatiOptions::default()
+    };
+    let sol2 = care_with(&a, &b, &q, &r, None, &unbalanced).unwrap();
+    assert!((&sol.x - &sol2.x).norm() < 1e-11 * sol.x.norm());
+    for bad in [0.0, -1.0, f64::NAN] {
+        let o = RiccatiOptions {
+            residual_tolerance: bad,
+            ..RiccatiOptions::default()
+        };
+        assert!(matches!(
+            care_with(&a, &b, &q, &r, None, &o),
+            Err(Error::InvalidParameter { .. })
+        ));
+        assert!(matches!(
+            dare_with(&a, &b, &q, &r, None, &o),
+            Err(Error::InvalidParameter { .. })
+        ));
+    }
+    // An impossible tolerance turns into a typed failure, not a wrong answer.
+    let strict = RiccatiOptions {
+        residual_tolerance: 1e-300,
+        ..RiccatiOptions::default()
+    };
+    let e = care_with(&a, &b, &q, &r, None, &strict).unwrap_err();
+    assert!(matches!(e, Error::ResidualTooLarge { .. }), "{e}");
+}
+
+#[test]
+fn eigenvalues_of_repeated_blocks_converge() {
+    // nalgebra's QR without exceptional shifts stalls on this kind of matrix.
+    let (a, b, q, r) = ring(20);
+    let sol = care(&a, &b, &q, &r, None).unwrap();
+    let e = eigenvalues(&(&a - &b * &sol.gain)).unwrap();
+    assert_eq!(e.len(), 40);
+    for (x, y) in e.iter().zip(&sol.closed_loop_eigenvalues) {
+        assert!((x - y).norm() <= 1e-12 * y.norm());
+    }
+    let perm = dmatrix![0.0, 0.0, 1.0; 1.0, 0.0, 0.0; 0.0, 1.0, 0.0];
+    let e = eigenvalues(&perm).unwrap();
+    for v in e {
+        assert!((v.norm() - 1.0).abs() < 1e-14);
+    }
+}
+
+/// Solves the problems that a comparison script wrote under `$RISPA_CMP_DIR`
+/// (`a.txt`, `b.txt`, `q.txt`, `r.txt`, `kind.txt` per folder) and writes `x.txt`
+/// or `err.txt` beside them.
+#[test]
+#[ignore = "driven by an external comparison script"]
+fn solve_problem_files() {
+    let Some(root) = std::env::var_os("RISPA_CMP_DIR") else {
+        return;
+    };
+    let read = |path: std::path::PathBuf| -> DMatrix<f64> {
+        let text = std::fs::read_to_string(path).unwrap();
+        let rows: Vec<Vec<f64>> = text
+            .lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+            .collect();
+        DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+    };
+    let mut dirs: Vec<_> = std::fs::read_dir(root)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    dirs.sort();
+    for d in dirs {
+        let (a, mut b, q, r) = (
+            read(d.join("a.txt")),
+            read(d.join("b.txt")),
+            read(d.join("q.txt")),
+            read(d.join("r.txt")),
+        );
+        if b.nrows() != a.nrows() {
+            b = b.transpose();
+        }
+        let kind = std::fs::read_to_string(d.join("kind.txt")).unwrap();
+        let result = if kind.trim() == "care" {
+            care(&a, &b, &q, &r, None).map(|s| s.x)
+        } else {
+            dare(&a, &b, &q, &r, None).map(|s| s.x)
+        };
+        match result {
+            Ok(x) => {
+                let rows: Vec<String> = x
+                    .row_iter()
+                    .map(|row| {
+                        row.iter()
+                            .map(|v| format!("{v:.17e}"))
+                            .collect::<Vec<_>>()
+                            .join(" ")
+                    })
+                    .collect();
+                std::fs::write(d.join("x.txt"), rows.join("\n")).unwrap();
+            }
+            Err(e) => std::fs::write(d.join("err.txt"), e.to_string()).unwrap(),
+        }
+    }
+}
+
+#[test]
+fn cheap_control_is_solved_or_reported() {
+    // Q·10⁸ and R·10⁻⁸: the Hamiltonian's small eigenvalues lose their ±λ pairing
+    // even in LAPACK; the Kleinman fallback takes over.
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let loose = RiccatiOptions {
+        residual_tolerance: 1e-6,
+        ..RiccatiOptions::default()
+    };
+    for _ in 0..5 {
+        let n = 6;
+        let a = random(n, n, &mut rng) * 2.0;
+        let b = random(n, 2, &mut rng);
+        let c = random(n, n, &mut rng);
+        let q = &c * c.transpose() * 1e8;
+        let r = DMatrix::identity(2, 2) * 1e-8;
+        match care(&a, &b, &q, &r, None) {
+            Ok(sol) => assert!(sol.relative_residual <= RESIDUAL_TOLERANCE),
+            Err(e) => assert!(matches!(e, Error::ResidualTooLarge { .. }), "{e}"),
+        }
+        let sol = care_with(&a, &b, &q, &r, None, &loose).unwrap();
+        assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+        let f = b.transpose() * &sol.x;
+        let quad = f.transpose() * &f * 1e8;
+        let ax = a.transpose() * &sol.x;
+        let res = &ax + ax.transpose() - &quad + &q;
+        let rel = res.norm() / (q.norm() + 2.0 * ax.norm() + quad.norm());
+        assert!(rel <= 1e-6, "{rel:e}");
+    }
+}
