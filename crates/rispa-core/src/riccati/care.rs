@@ -370,9 +370,13 @@ pub(crate) fn solve(
     // stabilizing gain instead.
     let scaled = Scaled::new(p, options.balance);
     match kleinman_fallback(&scaled, p, options.max_refinement_steps) {
-        // Its own check failure (say, a residual just above the tolerance) says
-        // more than the Schur method's.
-        Some(xh) => finish(p, a, b, s, scaled.unscale(&xh), options.residual_tolerance),
+        // A residual just above the tolerance says more than the Schur method's
+        // failure; any other failure of the fallback does not.
+        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options.residual_tolerance) {
+            Ok(sol) => Ok(sol),
+            Err(e @ Error::ResidualTooLarge { .. }) => Err(e),
+            Err(_) => Err(first),
+        },
         None => Err(first),
     }
 }
