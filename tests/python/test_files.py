@@ -210,3 +210,74 @@ def test_open_loop_state_follows_the_model(tmp_path: Path) -> None:
     np.testing.assert_allclose(traj.occlusion[0], 0.46, atol=1e-3)
     np.testing.assert_allclose(traj.occlusion[-1], final, atol=2e-3)
     assert np.all(np.diff(traj.occlusion[:, 0]) >= -1e-12), "a first-order-like rise, no overshoot"
+
+
+def test_reads_a_rig_recording_written_by_a_foreign_writer(tmp_path: Path) -> None:
+    """A recording as a rig makes it (repeats, sensors, ground truth, a foreign
+    topic), written with the `mcap` package's own writer, read by rispa."""
+    from mcap.writer import Writer
+
+    n, per_repeat, start = 3, 4, 1_800_000_000_000_000_000
+    path = tmp_path / "rig.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        channels = {}
+        for topic, schema_name in [
+            ("/rispa/reference", "rispa.Reference"),
+            ("/rispa/command", "rispa.Command"),
+            ("/rispa/sensors", "rispa.Sensors"),
+            ("/rispa/truth", "rispa.State"),
+            ("/lab/notes", "lab.Note"),
+        ]:
+            schema_id = writer.register_schema(schema_name, "jsonschema", json.dumps({"type": "object"}).encode())
+            channels[topic] = writer.register_channel(topic, "json", schema_id)
+        writer.add_metadata("rispa", {"start_time_ns": str(start), "tool": "rig"})
+        for repeat in range(2):
+            for k in range(per_repeat):
+                t = start + (repeat * per_repeat + k) * 50_000_000
+                stamp = {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000}
+                bodies = {
+                    "/rispa/reference": {"occlusion": [0.5] * n, "displacement_mm": [12.5] * n},
+                    "/rispa/command": {"pressure_kpa": [10.0 * k] * n},
+                    "/rispa/sensors": {
+                        "counts": [1000 + k, 2000, 3000],
+                        "occlusion": [0.1 * k] * n,
+                        "pressure_kpa": [9.5 * k] * n,
+                        **({"valid": [True, k != 2, True]} if repeat == 1 else {}),
+                    },
+                    "/rispa/truth": {
+                        "occlusion": [0.4] * n,
+                        "displacement_mm": [10.0] * n,
+                        "velocity_mm_s": [0.0] * n,
+                        "pressure_kpa": [10.0 * k] * n,
+                        "clamped": [False] * n,
+                    },
+                }
+                for topic, body in bodies.items():
+                    message = {"timestamp": stamp, **body, "repeat": repeat}
+                    writer.add_message(channels[topic], log_time=t, data=json.dumps(message).encode(), publish_time=t)
+                if k == 0:
+                    writer.add_message(channels["/lab/notes"], log_time=t, data=b'{"text": "hi"}', publish_time=t)
+        writer.finish()
+
+    rec = rispa.read(path)
+    assert rec.n_spas == n
+    assert rec.repeats == [0, 1]
+    assert rec.start_time_ns == start
+    assert rec.topic_counts["/lab/notes"] == 2
+    command = rec.command
+    assert command["pressure_kpa"].shape == (2 * per_repeat, n)
+    np.testing.assert_array_equal(command["repeat"], [0] * per_repeat + [1] * per_repeat)
+    np.testing.assert_allclose(command["time_secs"], np.arange(2 * per_repeat) * 0.05)
+    sensors = rec.sensors
+    assert sensors["counts"].dtype == np.uint32
+    np.testing.assert_array_equal(sensors["counts"][:per_repeat, 0], 1000 + np.arange(per_repeat))
+    # `valid` absent means valid; one dropout in repeat 1, sample 2, sensor 1.
+    assert sensors["valid"].sum() == sensors["valid"].size - 1
+    assert not sensors["valid"][per_repeat + 2, 1]
+    np.testing.assert_allclose(rec.truth["occlusion"], 0.4)
+    assert rec.state["occlusion"].shape == (0, n)
+    # A rig recording has no state to pair with the commands: not a trajectory.
+    with pytest.raises(rispa.InvalidFileError):
+        rec.to_trajectory()

@@ -113,3 +113,19 @@ def test_cli_and_python_write_the_same_trajectory(tmp_path: Path) -> None:
     from_python = rispa.generate_symmetric(0.8, duration_secs=2)
     np.testing.assert_allclose(from_cli.state["occlusion"], from_python.occlusion, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(from_cli.command["pressure_kpa"], from_python.pressure_kpa, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("module", [rispa, _rispa], ids=["rispa", "rispa._rispa"])
+def test_docstring_examples_run(module, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import doctest
+
+    monkeypatch.chdir(tmp_path)
+    finder = doctest.DocTestFinder()
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    tests = [t for t in finder.find(module, module.__name__) if t.examples]
+    if module is _rispa:
+        # The native module's docstrings carry the examples of the Rust bindings.
+        assert len(tests) >= 5, [t.name for t in tests]
+    for test in tests:
+        runner.run(test)
+    assert runner.failures == 0

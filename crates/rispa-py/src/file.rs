@@ -565,22 +565,24 @@ pub fn write_trajectory(
     metadata: Option<&Bound<'_, PyAny>>,
     attachments: Option<&Bound<'_, PyAny>>,
 ) -> Result<PathBuf> {
-    let trajectory = from_arrays(
-        py,
-        ArrayArgs {
-            time_secs,
-            reference_occlusion,
-            pressure_kpa,
-            occlusion,
-            displacement_mm,
-            velocity_mm_s,
-            reference_displacement_mm,
-            clamped,
-            events,
-            rate_hz,
-            params,
-            seed,
-        },
-    )?;
+    let trajectory = guarded(|| {
+        from_arrays(
+            py,
+            ArrayArgs {
+                time_secs,
+                reference_occlusion,
+                pressure_kpa,
+                occlusion,
+                displacement_mm,
+                velocity_mm_s,
+                reference_displacement_mm,
+                clamped,
+                events,
+                rate_hz,
+                params,
+                seed,
+            },
+        )
+    })?;
     write_one(py, path, &trajectory, start_time_ns, metadata, attachments)
 }

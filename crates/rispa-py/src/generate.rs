@@ -94,6 +94,15 @@ fn run_scenario(
     scenario_spas: Option<usize>,
     common: Common<'_, '_>,
 ) -> Result<Trajectory> {
+    guarded(|| run_scenario_unguarded(py, scenario, scenario_spas, common))
+}
+
+fn run_scenario_unguarded(
+    py: Python<'_>,
+    scenario: Scenario,
+    scenario_spas: Option<usize>,
+    common: Common<'_, '_>,
+) -> Result<Trajectory> {
     let ring = Ring::from_args(common.spas, scenario_spas, common.params, common.seed)?;
     let n = ring.model.n_spas();
     let rate_hz = optional_number("rate_hz", common.rate_hz)?.unwrap_or(DEFAULT_RATE_HZ);
@@ -190,7 +199,7 @@ fn run_scenario(
 /// --------
 /// >>> import rispa
 /// >>> run = rispa.generate_symmetric(0.8)
-/// >>> abs(run.occlusion[-1, 0] - 0.8) < 0.005
+/// >>> bool(abs(run.occlusion[-1, 0] - 0.8) < 0.005)
 /// True
 #[pyfunction]
 #[pyo3(

@@ -1,10 +1,10 @@
 //! The native module `rispa._rispa` behind the Python package `rispa`.
 //!
 //! The typed front is `python/rispa/__init__.py` with `_rispa.pyi`; this
-//! crate holds the bindings: the model ([`ring`]), the Riccati solvers
-//! ([`riccati`], [`lyap`]), scenario generation ([`generate`]), trajectories
-//! ([`trajectory`]) and files ([`file`]). Every Rust error becomes a Python
-//! exception of the hierarchy in [`errors`]; no panic reaches Python.
+//! crate holds the bindings: the model (`ring`), the Riccati solvers
+//! (`riccati`, `lyap`), scenario generation (`generate`), trajectories
+//! (`trajectory`) and files (`file`). Every Rust error becomes a Python
+//! exception of the hierarchy in `errors`; no panic reaches Python.
 //!
 //! Units follow the edges of the project: SI inside, mm/kPa/ratio in the
 //! names of the Python arguments and array properties.

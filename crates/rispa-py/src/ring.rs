@@ -266,14 +266,15 @@ impl Ring {
             self.per_spa_rows("pressure_kpa", float_array("pressure_kpa", pressure_kpa)?)?;
         let n = self.n();
         let r0 = self.lumen_radius_m();
-        let out = rows
-            .iter()
-            .map(|row| {
-                let p = DVector::from_iterator(n, row.iter().map(|&v| kpa_to_pa(v)));
-                let q = self.model.static_displacement_m(&p)?;
-                Ok(q.iter().map(|&q| q / r0).collect())
-            })
-            .collect::<Result<Vec<Vec<f64>>>>()?;
+        let out = guarded(|| {
+            rows.iter()
+                .map(|row| {
+                    let p = DVector::from_iterator(n, row.iter().map(|&v| kpa_to_pa(v)));
+                    let q = self.model.static_displacement_m(&p)?;
+                    Ok(q.iter().map(|&q| q / r0).collect())
+                })
+                .collect::<Result<Vec<Vec<f64>>>>()
+        })?;
         Ok(self.rows_out(py, out, two_d))
     }
 
@@ -304,17 +305,20 @@ impl Ring {
                 convert::check_occlusion("occlusion", o)?;
             }
         }
-        let out = rows
-            .iter()
-            .map(|row| {
-                let q = DVector::from_iterator(n, row.iter().map(|&o| geometry.displacement_m(o)));
-                self.model
-                    .hold_pressure_pa(&q)
-                    .iter()
-                    .map(|&p| pa_to_kpa(p))
-                    .collect()
-            })
-            .collect();
+        let out = guarded(|| {
+            Ok(rows
+                .iter()
+                .map(|row| {
+                    let q =
+                        DVector::from_iterator(n, row.iter().map(|&o| geometry.displacement_m(o)));
+                    self.model
+                        .hold_pressure_pa(&q)
+                        .iter()
+                        .map(|&p| pa_to_kpa(p))
+                        .collect()
+                })
+                .collect())
+        })?;
         Ok(self.rows_out(py, out, two_d))
     }
 
@@ -324,16 +328,16 @@ impl Ring {
     /// -------
     /// numpy.ndarray
     ///     Shape (n, 2): lowest and highest holdable occlusion ratio per SPA.
-    fn holdable_occlusion_range<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let range = self.model.holdable_occlusion_range();
-        Array2::from_shape_fn((range.len(), 2), |(i, j)| {
+    fn holdable_occlusion_range<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
+        let range = guarded(|| Ok(self.model.holdable_occlusion_range()))?;
+        Ok(Array2::from_shape_fn((range.len(), 2), |(i, j)| {
             if j == 0 {
                 range[i].0
             } else {
                 range[i].1
             }
         })
-        .into_pyarray(py)
+        .into_pyarray(py))
     }
 
     /// Area occlusion 1 - A/A0 of the lumen polygon through the tips.
@@ -355,15 +359,18 @@ impl Ring {
         let (rows, two_d) =
             self.per_spa_rows("occlusion", occlusion_array("occlusion", occlusion)?)?;
         let geometry = &self.model.params().geometry;
-        let values: Vec<f64> = rows
-            .iter()
-            .map(|row| {
-                let q: Vec<f64> = row.iter().map(|&o| geometry.displacement_m(o)).collect();
-                geometry.area_occlusion(&q).unwrap_or(f64::NAN)
-            })
-            .collect();
+        let values: Vec<f64> = guarded(|| {
+            Ok(rows
+                .iter()
+                .map(|row| {
+                    let q: Vec<f64> = row.iter().map(|&o| geometry.displacement_m(o)).collect();
+                    geometry.area_occlusion(&q).unwrap_or(f64::NAN)
+                })
+                .collect())
+        })?;
         Ok(match two_d {
-            None => pyo3::types::PyFloat::new(py, values[0]).into_any(),
+            None => pyo3::types::PyFloat::new(py, values.first().copied().unwrap_or(f64::NAN))
+                .into_any(),
             Some(_) => Array1::from_vec(values).into_pyarray(py).into_any(),
         })
     }

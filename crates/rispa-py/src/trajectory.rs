@@ -356,19 +356,21 @@ impl Trajectory {
     fn summary<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
         let samples = &self.inner.samples;
         let times: Vec<f64> = samples.iter().map(|s| s.time_secs).collect();
-        let summaries: Vec<_> = (0..self.n())
-            .filter_map(|i| {
-                let column =
-                    |f: &dyn Fn(&Sample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
-                summarize_spa(
-                    i,
-                    &times,
-                    &column(&|s| s.reference_occlusion[i]),
-                    &column(&|s| s.occlusion[i]),
-                    &column(&|s| pa_to_kpa(s.pressure_pa[i])),
-                )
-            })
-            .collect();
+        let summaries: Vec<_> = guarded(|| {
+            Ok((0..self.n())
+                .filter_map(|i| {
+                    let column =
+                        |f: &dyn Fn(&Sample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
+                    summarize_spa(
+                        i,
+                        &times,
+                        &column(&|s| s.reference_occlusion[i]),
+                        &column(&|s| s.occlusion[i]),
+                        &column(&|s| pa_to_kpa(s.pressure_pa[i])),
+                    )
+                })
+                .collect())
+        })?;
         crate::params::to_python(py, &summaries)
     }
 
@@ -489,23 +491,25 @@ impl Trajectory {
         params: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> Result<Trajectory> {
-        crate::generate::from_arrays(
-            py,
-            crate::generate::ArrayArgs {
-                time_secs,
-                reference_occlusion,
-                pressure_kpa,
-                occlusion,
-                displacement_mm,
-                velocity_mm_s,
-                reference_displacement_mm,
-                clamped,
-                events,
-                rate_hz,
-                params,
-                seed,
-            },
-        )
+        guarded(|| {
+            crate::generate::from_arrays(
+                py,
+                crate::generate::ArrayArgs {
+                    time_secs,
+                    reference_occlusion,
+                    pressure_kpa,
+                    occlusion,
+                    displacement_mm,
+                    velocity_mm_s,
+                    reference_displacement_mm,
+                    clamped,
+                    events,
+                    rate_hz,
+                    params,
+                    seed,
+                },
+            )
+        })
     }
 
     fn __len__(&self) -> usize {
