@@ -230,6 +230,24 @@ def lqr(
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
     """(K, S, E): gain, solution, closed-loop eigenvalues (python-control's order)."""
 
+def dare(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
+    """(X, L, G) of the discrete-time Riccati equation (python-control's order)."""
+
+def dlqr(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """(K, S, E) of the discrete-time LQR (python-control's order)."""
+
 def lyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _FloatArray:
     """AX + XAᵀ + Q = 0, or AX + XQ + C = 0 with C."""
 

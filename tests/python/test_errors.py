@@ -116,8 +116,8 @@ def test_missing_params_file(tmp_path: Path) -> None:
     ],
 )
 def test_bad_matrices(args, match: str) -> None:
-    for solver in (rispa.care, rispa.lqr):
-        if solver is rispa.lqr and match == "S":
+    for solver in (rispa.care, rispa.lqr, rispa.dare, rispa.dlqr):
+        if solver in (rispa.lqr, rispa.dlqr) and match == "S":
             match_here = "N"
         else:
             match_here = match

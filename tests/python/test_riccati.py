@@ -202,6 +202,23 @@ def test_undetectable_axis_mode_raises_solver_error() -> None:
         rispa.care(a, b, np.zeros((2, 2)), np.eye(1))
 
 
+@pytest.mark.parametrize(("seed", "n", "m"), SYSTEMS[::3])
+def test_dare_and_dlqr_match_scipy_and_control(seed: int, n: int, m: int) -> None:
+    rng = np.random.default_rng(2000 + seed)
+    a, b, q, r = random_stabilizable(rng, n, m)
+    a = a / np.max(np.abs(np.linalg.eigvals(a))) * 1.1  # a few modes just outside the unit circle
+    x, l, g = rispa.dare(a, b, q, r)
+    x_scipy = scipy.linalg.solve_discrete_are(a, b, q, r)
+    assert relative(x, x_scipy) <= RTOL
+    np.testing.assert_allclose(g, np.linalg.solve(r + b.T @ x @ b, b.T @ x @ a), rtol=1e-8, atol=1e-12)
+    assert np.all(np.abs(l) < 1)
+    k, s, e = rispa.dlqr(a, b, q, r)
+    k_ctrl, s_ctrl, e_ctrl = control.dlqr(a, b, q, r)
+    assert relative(k, k_ctrl) <= RTOL
+    assert relative(s, s_ctrl) <= RTOL
+    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-7, atol=1e-9)
+
+
 def test_lyap_and_dlyap_match_scipy(rng: np.random.Generator) -> None:
     n = 7
     a = rng.standard_normal((n, n)) - 4 * np.eye(n)

@@ -32,6 +32,8 @@ fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ring::max_spas_that_fit, m)?)?;
     m.add_function(wrap_pyfunction!(riccati::py_care, m)?)?;
     m.add_function(wrap_pyfunction!(riccati::py_lqr, m)?)?;
+    m.add_function(wrap_pyfunction!(riccati::py_dare, m)?)?;
+    m.add_function(wrap_pyfunction!(riccati::py_dlqr, m)?)?;
     m.add_function(wrap_pyfunction!(lyap::py_lyap, m)?)?;
     m.add_function(wrap_pyfunction!(lyap::py_dlyap, m)?)?;
     m.add_function(wrap_pyfunction!(generate::generate_symmetric, m)?)?;

@@ -1,4 +1,5 @@
-//! `rispa.care` and `rispa.lqr` with python-control's signatures and return order.
+//! `rispa.care`, `rispa.lqr`, `rispa.dare` and `rispa.dlqr` with python-control's
+//! signatures and return order.
 
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -6,21 +7,49 @@ use numpy::ndarray::Array1;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
-use rispa_core::riccati::{self, CareSolution};
+use rispa_core::riccati::{self, CareSolution, DareSolution};
 
 use crate::convert::{float_array, matrix_to_numpy};
 use crate::errors::{guarded, input, Error, Result};
 
+/// What every Riccati entry point returns: solution, gain, closed-loop eigenvalues.
+pub struct Solved {
+    pub x: DMatrix<f64>,
+    pub gain: DMatrix<f64>,
+    pub eigenvalues: Vec<Complex64>,
+}
+
+impl From<CareSolution> for Solved {
+    fn from(s: CareSolution) -> Self {
+        Solved {
+            x: s.x,
+            gain: s.gain,
+            eigenvalues: s.closed_loop_eigenvalues,
+        }
+    }
+}
+
+impl From<DareSolution> for Solved {
+    fn from(s: DareSolution) -> Self {
+        Solved {
+            x: s.x,
+            gain: s.gain,
+            eigenvalues: s.closed_loop_eigenvalues,
+        }
+    }
+}
+
 /// `(X, L, G)` as numpy arrays: solution, closed-loop eigenvalues (complex), gain.
 pub fn care_result<'py>(
     py: Python<'py>,
-    solution: &CareSolution,
+    solved: &Solved,
 ) -> (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>) {
-    let eigenvalues: Vec<Complex64> = solution.closed_loop_eigenvalues.clone();
     (
-        matrix_to_numpy(py, &solution.x).into_any(),
-        Array1::from_vec(eigenvalues).into_pyarray(py).into_any(),
-        matrix_to_numpy(py, &solution.gain).into_any(),
+        matrix_to_numpy(py, &solved.x).into_any(),
+        Array1::from_vec(solved.eigenvalues.clone())
+            .into_pyarray(py)
+            .into_any(),
+        matrix_to_numpy(py, &solved.gain).into_any(),
     )
 }
 
@@ -117,19 +146,24 @@ fn care_args(
     Ok(CareArgs { a, b, q, r, s })
 }
 
-/// Which core entry point: `care` (cross term S) or `lqr` (cross term N).
+/// Which core entry point: `care`/`dare` (cross term S) or `lqr`/`dlqr` (cross term N).
 #[derive(Clone, Copy)]
 enum Entry {
     Care,
     Lqr,
+    Dare,
+    Dlqr,
 }
 
-fn solve(py: Python<'_>, args: &CareArgs, entry: Entry) -> Result<CareSolution> {
+fn solve(py: Python<'_>, args: &CareArgs, entry: Entry) -> Result<Solved> {
     py.detach(|| {
         guarded(|| {
-            let solved = match entry {
-                Entry::Care => riccati::care(&args.a, &args.b, &args.q, &args.r, args.s.as_ref()),
-                Entry::Lqr => riccati::lqr(&args.a, &args.b, &args.q, &args.r, args.s.as_ref()),
+            let (a, b, q, r, s) = (&args.a, &args.b, &args.q, &args.r, args.s.as_ref());
+            let solved: rispa_core::Result<Solved> = match entry {
+                Entry::Care => riccati::care(a, b, q, r, s).map(Solved::from),
+                Entry::Lqr => riccati::lqr(a, b, q, r, s).map(Solved::from),
+                Entry::Dare => riccati::dare(a, b, q, r, s).map(Solved::from),
+                Entry::Dlqr => riccati::dlqr(a, b, q, r, s).map(Solved::from),
             };
             solved.map_err(|e| Error::Core(python_names(e)))
         })
@@ -309,6 +343,109 @@ pub fn py_lqr<'py>(
 ) -> Result<Bound<'py, PyTuple>> {
     let args = care_args(A, B, Q, R, N, "N")?;
     let solution = solve(py, &args, Entry::Lqr)?;
+    let (x, l, g) = care_result(py, &solution);
+    Ok(PyTuple::new(py, [g, x, l])?)
+}
+
+/// Solves the discrete algebraic Riccati equation.
+///
+/// Finds the stabilizing solution X of
+/// ``A^T X A - X - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``,
+/// as python-control's ``control.dare`` (and SciPy's
+/// ``scipy.linalg.solve_discrete_are``) does.
+///
+/// Parameters
+/// ----------
+/// A : array_like
+///     State matrix of ``x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+/// B : array_like
+///     Input matrix, shape (n, m) (a 1-D array of length n is one column).
+/// Q : array_like
+///     State weight, symmetric positive semidefinite, shape (n, n).
+/// R : array_like, optional
+///     Input weight, symmetric positive definite, shape (m, m). Default identity.
+/// S : array_like, optional
+///     Cross weight, shape (n, m). Default zero.
+///
+/// Returns
+/// -------
+/// X : numpy.ndarray
+///     Stabilizing solution, shape (n, n), symmetric.
+/// L : numpy.ndarray
+///     Closed-loop eigenvalues of A - B G, complex, shape (n,), inside the unit circle.
+/// G : numpy.ndarray
+///     Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
+///
+/// Raises
+/// ------
+/// InvalidInputError
+///     Wrong shapes, non-finite entries or invalid weights (also a ``ValueError``).
+/// SolverError
+///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+#[pyfunction]
+#[pyo3(name = "dare", signature = (A, B, Q, R=None, S=None))]
+#[allow(non_snake_case)]
+pub fn py_dare<'py>(
+    py: Python<'py>,
+    A: &Bound<'py, PyAny>,
+    B: &Bound<'py, PyAny>,
+    Q: &Bound<'py, PyAny>,
+    R: Option<&Bound<'py, PyAny>>,
+    S: Option<&Bound<'py, PyAny>>,
+) -> Result<Bound<'py, PyTuple>> {
+    let args = care_args(A, B, Q, R, S, "S")?;
+    let solution = solve(py, &args, Entry::Dare)?;
+    let (x, l, g) = care_result(py, &solution);
+    Ok(PyTuple::new(py, [x, l, g])?)
+}
+
+/// Linear-quadratic regulator of a discrete-time system.
+///
+/// Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
+/// ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
+/// ``control.dlqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+///
+/// Parameters
+/// ----------
+/// A : array_like
+///     State matrix, shape (n, n).
+/// B : array_like
+///     Input matrix, shape (n, m).
+/// Q : array_like
+///     State weight, shape (n, n).
+/// R : array_like, optional
+///     Input weight, shape (m, m). Default identity.
+/// N : array_like, optional
+///     Cross weight, shape (n, m). Default zero.
+///
+/// Returns
+/// -------
+/// K : numpy.ndarray
+///     State-feedback gain, shape (m, n).
+/// S : numpy.ndarray
+///     Stabilizing solution of the Riccati equation, shape (n, n).
+/// E : numpy.ndarray
+///     Closed-loop eigenvalues of A - B K, complex, shape (n,).
+///
+/// Raises
+/// ------
+/// InvalidInputError
+///     Wrong shapes or invalid weights (also a ``ValueError``).
+/// SolverError
+///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+#[pyfunction]
+#[pyo3(name = "dlqr", signature = (A, B, Q, R=None, N=None))]
+#[allow(non_snake_case)]
+pub fn py_dlqr<'py>(
+    py: Python<'py>,
+    A: &Bound<'py, PyAny>,
+    B: &Bound<'py, PyAny>,
+    Q: &Bound<'py, PyAny>,
+    R: Option<&Bound<'py, PyAny>>,
+    N: Option<&Bound<'py, PyAny>>,
+) -> Result<Bound<'py, PyTuple>> {
+    let args = care_args(A, B, Q, R, N, "N")?;
+    let solution = solve(py, &args, Entry::Dlqr)?;
     let (x, l, g) = care_result(py, &solution);
     Ok(PyTuple::new(py, [g, x, l])?)
 }

@@ -13,7 +13,7 @@ use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m, pa_to_kpa};
 use crate::convert::{self, float_array, matrix_to_numpy, vector_to_numpy, FloatArray};
 use crate::errors::{guarded, input, Result};
 use crate::params::{self, Attachment};
-use crate::riccati::care_result;
+use crate::riccati::{care_result, Solved};
 
 /// The default effective tip width of a bellows (mm), as in the core's defaults.
 const DEFAULT_TIP_WIDTH_MM: f64 = 5.8;
@@ -409,7 +409,7 @@ impl Ring {
     fn lqr<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyTuple>> {
         let model = &self.model;
         let design = py.detach(|| guarded(|| Ok(LqrDesign::new(model)?)))?;
-        let (x, l, g) = care_result(py, &design.solution);
+        let (x, l, g) = care_result(py, &Solved::from(design.solution));
         Ok(PyTuple::new(py, [g, x, l])?)
     }
 
