@@ -238,6 +238,16 @@ impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
         Ok(reading)
     }
 
+    /// Kind `i2c`, the configuration's name.
+    fn identity(&self) -> crate::traits::RigIdentity {
+        crate::traits::RigIdentity {
+            kind: "i2c".into(),
+            name: self.name.clone(),
+            n_channels: self.channels.len(),
+            instance: String::new(),
+        }
+    }
+
     /// Sends the 0 Pa code to every DAC, trying all of them.
     ///
     /// # Errors

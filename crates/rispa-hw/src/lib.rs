@@ -47,6 +47,7 @@ pub mod i2c_rig;
 pub mod linear;
 #[cfg(feature = "linux")]
 pub mod linux;
+pub mod mock;
 pub mod safety;
 pub mod traits;
 
@@ -55,5 +56,8 @@ pub use config::RigConfig;
 pub use error::{Error, I2cOp, Part, Result};
 pub use i2c_rig::I2cRig;
 pub use linear::LinearMap;
+pub use mock::{FaultKind, MockConfig, MockRig, ScheduledFault};
 pub use safety::{SafeRig, SafetyEvent, SafetyListener, ValveLimits, VentReason};
-pub use traits::{PressureChannel, RangeSensor, Rig, RigReading};
+pub use traits::{
+    PlantTruth, PressureChannel, RangeSensor, Rig, RigIdentity, RigReading, SpaTruth,
+};

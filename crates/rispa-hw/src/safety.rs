@@ -393,6 +393,18 @@ impl<R: Rig> Rig for SafeRig<R> {
     fn vent_all(&mut self) -> Result<()> {
         self.vent(VentReason::Requested("vent_all".into()))
     }
+
+    fn identity(&self) -> crate::traits::RigIdentity {
+        self.rig.identity()
+    }
+
+    fn simulated(&self) -> bool {
+        self.rig.simulated()
+    }
+
+    fn truth(&self) -> Option<crate::traits::PlantTruth> {
+        self.rig.truth()
+    }
 }
 
 impl<R: Rig> Drop for SafeRig<R> {

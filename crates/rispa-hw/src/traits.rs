@@ -7,6 +7,68 @@
 
 use crate::error::Result;
 
+/// Who a rig is: what kind, which one, how many channels.
+///
+/// Calibrations and recordings carry it, so that a calibration made on one
+/// rig is refused on another.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct RigIdentity {
+    /// The kind of rig: `mock`, `i2c`, or `unknown`.
+    pub kind: String,
+    /// The rig's name (the rig configuration's `name`; `mock` for the mock rig).
+    pub name: String,
+    /// Number of channels (SPAs).
+    pub n_channels: usize,
+    /// What tells two rigs of the same kind and name apart: the mock's seed
+    /// (`seed=7`), which fixes its SPAs and sensors; empty for a real rig,
+    /// whose configuration name is its identity.
+    pub instance: String,
+}
+
+impl RigIdentity {
+    /// An identity for a rig that does not say who it is.
+    pub fn unknown(n_channels: usize) -> Self {
+        Self {
+            kind: "unknown".into(),
+            name: "unknown".into(),
+            n_channels,
+            instance: String::new(),
+        }
+    }
+}
+
+impl core::fmt::Display for RigIdentity {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{} rig '{}'", self.kind, self.name)?;
+        if !self.instance.is_empty() {
+            write!(f, " ({})", self.instance)?;
+        }
+        write!(f, " with {} channels", self.n_channels)
+    }
+}
+
+/// The simulated ground truth of one SPA of a simulated rig (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpaTruth {
+    /// Radial inward displacement of the tip (m).
+    pub displacement_m: f64,
+    /// Radial inward velocity of the tip (m/s).
+    pub velocity_m_per_s: f64,
+    /// Occlusion ratio $q / R_0$.
+    pub occlusion: f64,
+    /// Gauge pressure inside the SPA (Pa).
+    pub pressure_pa: f64,
+}
+
+/// The ground truth of a simulated rig at one instant.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlantTruth {
+    /// Simulated time since the rig was created (s).
+    pub time_secs: f64,
+    /// One entry per channel.
+    pub spas: Vec<SpaTruth>,
+}
+
 /// One proportional valve: a gauge-pressure set-point and its measured feedback.
 pub trait PressureChannel {
     /// Sets the gauge-pressure set-point (Pa).
@@ -77,6 +139,22 @@ pub trait Rig {
     /// # Errors
     /// When at least one channel could not be vented.
     fn vent_all(&mut self) -> Result<()>;
+
+    /// Who this rig is; calibrations and recordings carry it.
+    fn identity(&self) -> RigIdentity {
+        RigIdentity::unknown(self.n_channels())
+    }
+
+    /// Whether the rig is a simulation whose time advances with each read
+    /// (so that it may run faster than real time); `false` for hardware.
+    fn simulated(&self) -> bool {
+        false
+    }
+
+    /// The simulated ground truth after the last read, for a simulated rig; `None` for hardware.
+    fn truth(&self) -> Option<PlantTruth> {
+        None
+    }
 }
 
 impl<T: PressureChannel + ?Sized> PressureChannel for &mut T {
@@ -122,6 +200,15 @@ impl<R: Rig + ?Sized> Rig for &mut R {
     fn vent_all(&mut self) -> Result<()> {
         (**self).vent_all()
     }
+    fn identity(&self) -> RigIdentity {
+        (**self).identity()
+    }
+    fn simulated(&self) -> bool {
+        (**self).simulated()
+    }
+    fn truth(&self) -> Option<PlantTruth> {
+        (**self).truth()
+    }
 }
 
 /// So that a CLI can pick the rig at run time: `SafeRig<Box<dyn Rig + Send>>`.
@@ -137,5 +224,14 @@ impl<R: Rig + ?Sized> Rig for Box<R> {
     }
     fn vent_all(&mut self) -> Result<()> {
         (**self).vent_all()
+    }
+    fn identity(&self) -> RigIdentity {
+        (**self).identity()
+    }
+    fn simulated(&self) -> bool {
+        (**self).simulated()
+    }
+    fn truth(&self) -> Option<PlantTruth> {
+        (**self).truth()
     }
 }
