@@ -1,1 +1,6 @@
-mod placeholder {}
+//! rispa's integration tests, one binary with a module per area.
+
+mod integration;
+mod mcap;
+mod pipeline;
+mod riccati;

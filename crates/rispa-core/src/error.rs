@@ -27,17 +27,25 @@ pub enum Error {
     #[error("{what} must be symmetric positive definite (smallest eigenvalue {min_eigenvalue:e})")]
     NotPositiveDefinite { what: String, min_eigenvalue: f64 },
     /// A weight that must be symmetric positive semidefinite is not.
-    #[error("{what} must be symmetric positive semidefinite (smallest eigenvalue {min_eigenvalue:e})")]
+    #[error(
+        "{what} must be symmetric positive semidefinite (smallest eigenvalue {min_eigenvalue:e})"
+    )]
     NotPositiveSemidefinite { what: String, min_eigenvalue: f64 },
     /// A matrix that must be symmetric is not.
     #[error("{what} must be symmetric (relative asymmetry {asymmetry:e})")]
     NotSymmetric { what: String, asymmetry: f64 },
     /// (A, B) has an unstable (or marginal) mode that no input reaches.
     #[error("(A, B) is not stabilizable: the mode at {eigenvalue_re:+e}{eigenvalue_im:+e}i cannot be moved by B")]
-    NotStabilizable { eigenvalue_re: f64, eigenvalue_im: f64 },
+    NotStabilizable {
+        eigenvalue_re: f64,
+        eigenvalue_im: f64,
+    },
     /// (Q, A) has an unobservable mode on the stability boundary, so no stabilizing X exists.
     #[error("(Q, A) is not detectable: the mode at {eigenvalue_re:+e}{eigenvalue_im:+e}i is not seen by Q")]
-    NotDetectable { eigenvalue_re: f64, eigenvalue_im: f64 },
+    NotDetectable {
+        eigenvalue_re: f64,
+        eigenvalue_im: f64,
+    },
     /// The Hamiltonian (or symplectic) matrix has eigenvalues on, or too close to,
     /// the imaginary axis (unit circle), so the stable subspace is not well defined.
     #[error("the Hamiltonian has eigenvalues within {distance:e} of the stability boundary (tolerance {tolerance:e}); no stabilizing solution")]
@@ -46,7 +54,9 @@ pub enum Error {
     #[error("the stable-subspace basis is ill-conditioned (condition number {condition:e}); the Riccati solution would be inaccurate")]
     IllConditioned { condition: f64 },
     /// An iteration did not converge.
-    #[error("{method} did not converge after {iterations} iterations (last change {last_change:e})")]
+    #[error(
+        "{method} did not converge after {iterations} iterations (last change {last_change:e})"
+    )]
     NoConvergence {
         method: String,
         iterations: usize,

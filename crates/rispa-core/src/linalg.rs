@@ -58,11 +58,16 @@ pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, DVector<f64>) {
     (m, d)
 }
 
-/// Eigenvalues of a square matrix, balanced first, with a bounded iteration.
+/// Eigenvalues of a square matrix, balanced first, by the project's own
+/// double-shift QR ([`crate::riccati::eigenvalues`]).
+///
+/// nalgebra's `complex_eigenvalues` iterates without bound and was seen to
+/// spin forever on the ring's repeated eigenvalues; never call it directly.
 ///
 /// # Errors
 /// [`Error::NotFinite`] for non-finite entries, [`Error::NoConvergence`] if
-/// the Schur iteration does not converge.
+/// the QR iteration does not converge, [`Error::DimensionMismatch`] if `a`
+/// is not square.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
     if let Some(bad) = a.iter().find(|v| !v.is_finite()) {
         return Err(Error::NotFinite {
@@ -70,19 +75,11 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
             value: *bad,
         });
     }
-    let n = a.nrows();
-    if n == 0 {
+    if a.nrows() == 0 {
         return Ok(Vec::new());
     }
     let (balanced, _) = balance(a);
-    let max_iterations = 100 * n.max(10);
-    nalgebra::linalg::Schur::try_new(balanced, f64::EPSILON, max_iterations)
-        .map(|schur| schur.complex_eigenvalues().iter().copied().collect())
-        .ok_or_else(|| Error::NoConvergence {
-            method: "real Schur (eigenvalues)".into(),
-            iterations: max_iterations,
-            last_change: f64::NAN,
-        })
+    crate::riccati::eigenvalues(&balanced)
 }
 
 #[cfg(test)]
