@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import json
 import importlib.resources
 import inspect
 import re
@@ -88,31 +89,49 @@ def test_signatures_show_the_defaults() -> None:
     assert list(inspect.signature(rispa.lqr).parameters) == ["A", "B", "Q", "R", "N"]
 
 
-def cli_binary() -> Path | None:
-    for candidate in (ROOT / "target" / "release" / "rispa", ROOT / "target" / "debug" / "rispa"):
-        if candidate.is_file():
-            return candidate
+def cli_candidates() -> list[Path]:
+    """CLI binaries to try: $RISPA_CLI, the workspace's builds, then PATH."""
+    import os
+
+    candidates = []
+    if os.environ.get("RISPA_CLI"):
+        candidates.append(Path(os.environ["RISPA_CLI"]))
+    candidates += [ROOT / "target" / "release" / "rispa", ROOT / "target" / "debug" / "rispa"]
     found = shutil.which("rispa")
-    return Path(found) if found else None
+    if found:
+        candidates.append(Path(found))
+    return [c for c in candidates if c.is_file()]
 
 
 def test_cli_and_python_write_the_same_trajectory(tmp_path: Path) -> None:
-    binary = cli_binary()
-    if binary is None:
-        pytest.skip("no rispa CLI binary built (cargo build -p rispa-cli)")
+    """The CLI (another crate, with its own tests) and Python simulate alike.
+
+    Skipped unless a working `rispa` binary is found (set RISPA_CLI to choose one)."""
     out = tmp_path / "cli.mcap"
-    done = subprocess.run(
-        [str(binary), "generate", "symmetric", "--occlusion", "0.8", "--duration-secs", "2", "-o", str(out)],
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0 or not out.is_file():
-        # Not this suite's concern (the CLI has its own tests): a stale or broken build.
-        pytest.skip(f"the CLI binary at {binary} wrote no file (exit {done.returncode}): {done.stderr.strip()}")
+    tried = []
+    for binary in cli_candidates():
+        done = subprocess.run(
+            [str(binary), "generate", "symmetric", "--occlusion", "0.8", "--duration-secs", "2", "-o", str(out)],
+            capture_output=True,
+            text=True,
+        )
+        if done.returncode == 0 and out.is_file():
+            break
+        tried.append(f"{binary} (exit {done.returncode}, no file)")
+    else:
+        pytest.skip("no working rispa CLI binary: " + ("; ".join(tried) or "none built"))
     from_cli = rispa.read(out)
     from_python = rispa.generate_symmetric(0.8, duration_secs=2)
     np.testing.assert_allclose(from_cli.state["occlusion"], from_python.occlusion, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(from_cli.command["pressure_kpa"], from_python.pressure_kpa, rtol=1e-9, atol=1e-9)
+    assert json.loads(from_cli.metadata["rispa"]["scenario"]) == json.loads(
+        from_python.metadata["scenario"]
+    )
+    np.testing.assert_allclose(
+        json.loads(from_cli.metadata["rispa"]["controller"])["gain"],
+        json.loads(from_python.metadata["controller"])["gain"],
+        rtol=1e-12,
+    )
 
 
 @pytest.mark.parametrize("module", [rispa, _rispa], ids=["rispa", "rispa._rispa"])
