@@ -38,6 +38,7 @@ pub mod params;
 pub mod riccati;
 pub mod scenario;
 pub mod simulate;
+pub mod static_map;
 pub mod trajectory;
 pub mod units;
 

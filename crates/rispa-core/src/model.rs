@@ -15,6 +15,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::error::{Error, Result};
 use crate::params::RingParams;
+use crate::static_map::StaticMap;
 
 /// A linear system $\dot x = Ax + Bu$, $y = Cx + Du$.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,6 +52,8 @@ pub struct RingModel {
     drift: DVector<f64>,
     /// Total stiffness matrix $K$ (N/m).
     stiffness_n_per_m: DMatrix<f64>,
+    /// The static map of the springs: linear (from the parameters) or calibrated.
+    static_map: StaticMap,
 }
 
 impl RingModel {
@@ -108,7 +111,87 @@ impl RingModel {
             system,
             drift,
             stiffness_n_per_m: stiffness,
+            static_map: StaticMap::Linear,
         })
+    }
+
+    /// This model with the springs replaced by `map` (see [`crate::static_map`]).
+    ///
+    /// With a calibrated map, SPA i's spring force is $g_i\,p_i(q_i/R_0)$ with
+    /// $p_i$ its measured map: [`RingModel::derivative`],
+    /// [`RingModel::inverse_dynamics_pa`] (hence the feed-forward) and
+    /// [`RingModel::static_displacement_m`] follow it. [`RingModel::state_space`]
+    /// stays the linear model, on which the LQR is designed.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless a calibrated map has one entry per
+    /// SPA; [`Error::InvalidParameter`] for a calibrated map on a ring with
+    /// coupling between SPAs (a calibration measures each SPA alone).
+    pub fn with_static_map(mut self, map: StaticMap) -> Result<Self> {
+        if let StaticMap::Calibrated { maps } = &map {
+            if maps.len() != self.n_spas() {
+                return Err(Error::dimension(
+                    "calibrated static maps",
+                    format!("one per SPA ({})", self.n_spas()),
+                    maps.len(),
+                ));
+            }
+            if self.params.coupling_stiffness_n_per_m != 0.0 {
+                return Err(Error::invalid(
+                    "coupling_stiffness_n_per_m",
+                    self.params.coupling_stiffness_n_per_m,
+                    "0 with a calibrated static map (each SPA is calibrated alone)",
+                ));
+            }
+        }
+        self.static_map = map;
+        Ok(self)
+    }
+
+    /// The static map of the springs.
+    pub fn static_map(&self) -> &StaticMap {
+        &self.static_map
+    }
+
+    /// The spring force on each SPA at displacement `q` (N), minus nothing:
+    /// $Kq - K_d q_{rest}$ for the linear map, $g_i p_i(q_i/R_0)$ for a calibrated one.
+    pub fn spring_force_n(&self, displacement_m: &DVector<f64>) -> DVector<f64> {
+        let n = self.n_spas();
+        let r0 = self.params.geometry.lumen_radius_m;
+        match &self.static_map {
+            StaticMap::Linear => {
+                let mut force = &self.stiffness_n_per_m * displacement_m;
+                for (i, spa) in self.params.spas.iter().enumerate() {
+                    force[i] -= spa.stiffness_n_per_m * spa.rest_displacement_m;
+                }
+                force
+            }
+            StaticMap::Calibrated { maps } => DVector::from_iterator(
+                n,
+                self.params
+                    .spas
+                    .iter()
+                    .zip(maps)
+                    .enumerate()
+                    .map(|(i, (spa, map))| spa.area_m2 * map.pressure_pa(displacement_m[i] / r0)),
+            ),
+        }
+    }
+
+    /// The state matrix with each SPA's spring at its stiffest (the largest
+    /// slope of a calibrated map, at least the linear stiffness): what an
+    /// explicit integrator's step must be stable for.
+    pub fn stiffest_state_matrix(&self) -> DMatrix<f64> {
+        let mut a = self.system.a.clone();
+        if let StaticMap::Calibrated { maps } = &self.static_map {
+            let n = self.n_spas();
+            let r0 = self.params.geometry.lumen_radius_m;
+            for (i, (spa, map)) in self.params.spas.iter().zip(maps).enumerate() {
+                let stiffest = (spa.area_m2 * map.max_slope_pa() / r0).max(spa.stiffness_n_per_m);
+                a[(n + i, i)] = -stiffest / spa.mass_kg;
+            }
+        }
+        a
     }
 
     /// The parameters the model was built from.
@@ -133,7 +216,19 @@ impl RingModel {
 
     /// Right-hand side $\dot x = Ax + Bu + w$.
     pub fn derivative(&self, x: &DVector<f64>, pressure_pa: &DVector<f64>) -> DVector<f64> {
-        &self.system.a * x + &self.system.b * pressure_pa + &self.drift
+        if matches!(self.static_map, StaticMap::Linear) {
+            return &self.system.a * x + &self.system.b * pressure_pa + &self.drift;
+        }
+        let n = self.n_spas();
+        let spring_n = self.spring_force_n(&x.rows(0, n).into_owned());
+        let mut dx = DVector::zeros(2 * n);
+        for (i, spa) in self.params.spas.iter().enumerate() {
+            dx[i] = x[n + i];
+            dx[n + i] =
+                (spa.area_m2 * pressure_pa[i] - spa.damping_n_s_per_m * x[n + i] - spring_n[i])
+                    / spa.mass_kg;
+        }
+        dx
     }
 
     /// The pressures (Pa) that produce displacement, velocity and acceleration
@@ -146,14 +241,13 @@ impl RingModel {
         velocity_m_per_s: &DVector<f64>,
         acceleration_m_per_s2: &DVector<f64>,
     ) -> DVector<f64> {
-        let spring_n = &self.stiffness_n_per_m * displacement_m;
+        let spring_n = self.spring_force_n(displacement_m);
         DVector::from_iterator(
             self.n_spas(),
             self.params.spas.iter().enumerate().map(|(i, spa)| {
                 (spa.mass_kg * acceleration_m_per_s2[i]
                     + spa.damping_n_s_per_m * velocity_m_per_s[i]
-                    + spring_n[i]
-                    - spa.stiffness_n_per_m * spa.rest_displacement_m)
+                    + spring_n[i])
                     / spa.area_m2
             }),
         )
@@ -176,6 +270,15 @@ impl RingModel {
                 "pressure vector",
                 self.n_spas(),
                 pressure_pa.len(),
+            ));
+        }
+        if let StaticMap::Calibrated { maps } = &self.static_map {
+            let r0 = self.params.geometry.lumen_radius_m;
+            return Ok(DVector::from_iterator(
+                self.n_spas(),
+                maps.iter()
+                    .enumerate()
+                    .map(|(i, map)| r0 * map.occlusion(pressure_pa[i])),
             ));
         }
         let force_n = DVector::from_iterator(
@@ -254,6 +357,36 @@ mod tests {
         let mut x = DVector::zeros(10);
         x.rows_mut(0, 5).copy_from(&q);
         assert!(model.derivative(&x, &p).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_calibrated_map_drives_feedforward_statics_and_dynamics() {
+        use crate::static_map::PiecewiseMap;
+        let map = PiecewiseMap::new(vec![-80e3, -10e3, 140e3], vec![0.12, 0.36, 1.02]).unwrap();
+        let model = paper()
+            .with_static_map(StaticMap::Calibrated {
+                maps: vec![map.clone(); 5],
+            })
+            .unwrap();
+        let r0 = model.params().geometry.lumen_radius_m;
+        // 20 % sits in the steep lower segment of this map.
+        let q = DVector::from_element(5, 0.2 * r0);
+        let hold = model.hold_pressure_pa(&q);
+        assert!((hold[0] - map.pressure_pa(0.2)).abs() < 1e-6, "{}", hold[0]);
+        let back = model.static_displacement_m(&hold).unwrap();
+        assert!((back - &q).norm() < 1e-12);
+        let mut x = DVector::zeros(10);
+        x.rows_mut(0, 5).copy_from(&q);
+        assert!(model.derivative(&x, &hold).norm() < 1e-9);
+        // Stiffer than linear in the steep segment: the step check sees it.
+        let a = model.stiffest_state_matrix();
+        assert!(a[(5, 0)] < model.state_space().a[(5, 0)]);
+        // The linear model is unchanged by the hook.
+        let linear = paper();
+        assert_eq!(linear.static_map(), &StaticMap::Linear);
+        assert!(paper()
+            .with_static_map(StaticMap::Calibrated { maps: vec![map; 4] })
+            .is_err());
     }
 
     #[test]

@@ -163,9 +163,10 @@ pub fn simulate(
     let intervals = (intervals as usize).max(1);
 
     let system = model.state_space();
+    // A calibrated static map may be stiffer than the linear spring somewhere.
     let rk4 = integrate::plan_substeps(
         interval_secs,
-        &integrate::eigenvalues(&system.a)?,
+        &integrate::eigenvalues(&model.stiffest_state_matrix())?,
         options.max_step_secs,
     )?;
     let controller = SetpointController::new(model, design.gain().clone());
