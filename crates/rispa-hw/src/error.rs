@@ -210,6 +210,30 @@ pub enum Error {
         /// Why it was vented.
         reason: String,
     },
+    /// A trajectory that cannot be replayed on this rig (checked before any valve moves).
+    #[error("{message}")]
+    Trajectory {
+        /// What is wrong, with the numbers and what is allowed.
+        message: String,
+    },
+    /// A calibration that cannot be used: another rig, a bad file, a failed fit.
+    #[error("{message}")]
+    Calibration {
+        /// What is wrong, and what is expected.
+        message: String,
+    },
+    /// A run option that is not allowed (e.g. `--speed max` on hardware).
+    #[error("{message}")]
+    Options {
+        /// What is wrong, and what is allowed.
+        message: String,
+    },
+    /// A recording could not be read or written.
+    #[error(transparent)]
+    Mcap(#[from] rispa_mcap::Error),
+    /// The model or the controller design failed.
+    #[error(transparent)]
+    Core(#[from] rispa_core::Error),
     /// An error from one part of one channel of a rig.
     #[error("channel {channel} {part}: {cause}")]
     Channel {

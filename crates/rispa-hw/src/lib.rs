@@ -40,6 +40,7 @@
 //! ```
 
 pub mod bus;
+pub mod calibration;
 pub mod config;
 pub mod drivers;
 pub mod error;
@@ -48,6 +49,8 @@ pub mod linear;
 #[cfg(feature = "linux")]
 pub mod linux;
 pub mod mock;
+pub mod pacing;
+mod record;
 pub mod safety;
 pub mod traits;
 

@@ -1,0 +1,1217 @@
+//! Calibration: the paper's pressure staircase, and the fits of each SPA and each sensor.
+//!
+//! **The staircase** ([`calibrate`]) holds every channel at −80, −75, …,
+//! 140 kPa for 5 s each (45 steps, 225 s) at 20 Hz and takes one sample per
+//! step, 4.9 s into it, as the paper did. Each sample pairs the set-point,
+//! the valve feedback and the raw counts with a *reference* occlusion from
+//! an independent measurement ([`ReferenceSource`]): the paper used an
+//! electromagnetic tracker on each tip; on the mock rig it is the simulated
+//! ground truth. A rig without such a reference cannot be calibrated by
+//! [`calibrate`]; measure the reference yourself and call [`fit`].
+//!
+//! **The fits** ([`fit`]):
+//! - *pressure → occlusion, per SPA*: a monotone piecewise-linear map
+//!   through the 45 points (isotonic regression first, so noise cannot make
+//!   it fold back). It captures the unfolding region below −10 kPa as it is,
+//!   where a straight line (the paper's `cftool` linearisation) cannot.
+//!   Reported: the RMS of the isotonic adjustment and the leave-one-out
+//!   interpolation error (each interior point predicted from its neighbours),
+//!   which is what the map's error between the points looks like.
+//! - *counts → occlusion, per sensor*: the inverse-square law of a
+//!   reflective proximity sensor, $n = b + a/(d_0 + q)^2$, i.e.
+//!   $q = \sqrt{a/(n - b)} - d_0$, fitted by variable projection: for a
+//!   given offset $b$ the model is linear in $(\sqrt a, d_0)$, solved by least
+//!   squares; the offset is found by a grid and golden-section search. The
+//!   residuals are in occlusion. When the law does not fit (RMS residual
+//!   over [`SENSOR_MODEL_TOLERANCE`]) a monotone piecewise-linear map
+//!   through the points is used instead, and the JSON says so.
+//!
+//! **The file** ([`Calibration::save`]) is JSON with units in the names
+//! (`_kpa`, `_mm`): the rig's identity (so that another rig refuses it), the
+//! reference source, the staircase settings, the fits with their residuals,
+//! and every staircase point. The staircase itself, at 20 Hz, is recorded
+//! too, as MCAP next to the JSON (`cal.staircase.mcap` for `cal.json`):
+//! `/rispa/command`, `/rispa/sensors` (occlusion from the new calibration),
+//! `/rispa/truth` on the mock, and `/rispa/log`.
+
+use std::path::{Path, PathBuf};
+
+use rispa_core::static_map::{PiecewiseMap, StaticMap};
+use rispa_core::trajectory::EventKind;
+use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa, secs_to_nanos};
+use rispa_mcap::{Command, LogLevel, Sensors, State, StateTopic};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
+use crate::record::{listen, Recorder};
+use crate::safety::{SafeRig, VentReason};
+use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading};
+
+/// The `format` key of a calibration file.
+pub const CALIBRATION_FORMAT: &str = "rispa.calibration";
+/// The calibration file version this crate writes and reads.
+pub const CALIBRATION_VERSION: u32 = 1;
+/// Largest RMS residual (occlusion) of the inverse-square sensor law before the piecewise map is used.
+pub const SENSOR_MODEL_TOLERANCE: f64 = 0.01;
+
+/// The staircase settings. Pressures in Pa, times in s (the JSON shows kPa).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationOptions {
+    /// First step (Pa): −80 kPa.
+    pub pressure_min_pa: f64,
+    /// Last step (Pa): 140 kPa.
+    pub pressure_max_pa: f64,
+    /// Step height (Pa): 5 kPa.
+    pub step_pa: f64,
+    /// Duration of each step (s): 5 s.
+    pub step_secs: f64,
+    /// When in each step the sample is taken (s): 4.9 s.
+    pub sample_at_secs: f64,
+    /// Loop and logging rate (Hz): 20 Hz.
+    pub rate_hz: f64,
+    /// Relaxed lumen radius $R_0$ (m), to express the sensor law in mm.
+    pub lumen_radius_m: f64,
+    /// Real time, or as fast as possible (mock only).
+    pub pacing: Pacing,
+}
+
+impl Default for CalibrationOptions {
+    /// The paper's staircase, in real time.
+    fn default() -> Self {
+        Self {
+            pressure_min_pa: kpa_to_pa(-80.0),
+            pressure_max_pa: kpa_to_pa(140.0),
+            step_pa: kpa_to_pa(5.0),
+            step_secs: 5.0,
+            sample_at_secs: 4.9,
+            rate_hz: 20.0,
+            lumen_radius_m: 0.025,
+            pacing: Pacing::RealTime,
+        }
+    }
+}
+
+impl CalibrationOptions {
+    /// The pressure of each step (Pa), lowest first.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for a range, step or timing that makes no staircase.
+    pub fn levels_pa(&self) -> Result<Vec<f64>> {
+        let bad = |message: String| Err(Error::Options { message });
+        let finite = [
+            self.pressure_min_pa,
+            self.pressure_max_pa,
+            self.step_pa,
+            self.step_secs,
+            self.sample_at_secs,
+            self.rate_hz,
+            self.lumen_radius_m,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
+        if !finite || self.pressure_min_pa >= self.pressure_max_pa || self.step_pa <= 0.0 {
+            return bad(
+                "calibration staircase: give finite pressures with min < max and a positive step"
+                    .into(),
+            );
+        }
+        if !(self.rate_hz > 0.0 && self.step_secs > 0.0 && self.lumen_radius_m > 0.0) {
+            return bad(
+                "calibration staircase: rate, step duration and lumen radius must be positive"
+                    .into(),
+            );
+        }
+        if !(self.sample_at_secs > 0.0 && self.sample_at_secs < self.step_secs) {
+            return bad(format!(
+                "calibration staircase: the sample time {} s must lie inside the step of {} s",
+                self.sample_at_secs, self.step_secs
+            ));
+        }
+        let count = ((self.pressure_max_pa - self.pressure_min_pa) / self.step_pa + 1e-9).floor()
+            as usize
+            + 1;
+        if !(2..=10_000).contains(&count) {
+            return bad(format!(
+                "calibration staircase: {count} steps; give between 2 and 10000"
+            ));
+        }
+        Ok((0..count)
+            .map(|k| self.pressure_min_pa + k as f64 * self.step_pa)
+            .collect())
+    }
+
+    fn ticks_per_step(&self) -> (u64, u64) {
+        let per_step = (self.step_secs * self.rate_hz).round().max(1.0) as u64;
+        let sample = ((self.sample_at_secs * self.rate_hz).round() as u64).min(per_step - 1);
+        (per_step, sample)
+    }
+}
+
+/// Where the reference occlusion of the staircase points came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceSource {
+    /// The mock rig's simulated ground truth.
+    MockTruth,
+    /// An external measurement (e.g. an electromagnetic tracker on each tip).
+    External,
+}
+
+/// One staircase sample, as the JSON holds it (kPa, counts, occlusion ratios).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaircasePoint {
+    /// The step's set-point, the same for every channel (kPa).
+    pub pressure_kpa: f64,
+    /// Valve feedback per channel at the sample (kPa).
+    pub feedback_kpa: Vec<f64>,
+    /// Raw counts per sensor; `null` where the sensor did not answer.
+    pub counts: Vec<Option<u32>>,
+    /// The reference occlusion per SPA at the sample.
+    pub reference_occlusion: Vec<f64>,
+}
+
+/// How one sensor's counts become occlusion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SensorModel {
+    /// $q = \sqrt{a/(n - b)} - d_0$ (q in mm), occlusion $q/R_0$.
+    InverseSquare {
+        /// $a$ (counts·mm²).
+        gain_counts_mm2: f64,
+        /// $b$ (counts).
+        offset_counts: f64,
+        /// $d_0$ (mm).
+        distance_mm: f64,
+    },
+    /// Linear between the points; counts increase, occlusion decreases.
+    Piecewise {
+        /// Counts of the points, increasing.
+        counts: Vec<f64>,
+        /// Occlusion of the points, decreasing.
+        occlusion: Vec<f64>,
+    },
+}
+
+/// The fit of one sensor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorCalibration {
+    /// The counts → occlusion map.
+    pub model: SensorModel,
+    /// RMS of fitted − reference occlusion over the points.
+    pub rms_residual: f64,
+    /// Largest |fitted − reference| occlusion.
+    pub max_residual: f64,
+    /// Points used (those where the sensor answered).
+    pub points: usize,
+}
+
+/// The fit of one SPA's pressure → occlusion map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpaCalibration {
+    /// Pressures of the map's points (kPa), increasing.
+    pub pressure_kpa: Vec<f64>,
+    /// Occlusion of the map's points, increasing.
+    pub occlusion: Vec<f64>,
+    /// RMS of map − reference occlusion at the staircase points (the isotonic adjustment).
+    pub rms_residual: f64,
+    /// RMS leave-one-out error: each interior point predicted from its neighbours.
+    pub interpolation_rms: f64,
+    /// Occlusion at the lowest and highest step (what the valve range can hold).
+    pub occlusion_range: (f64, f64),
+}
+
+/// The staircase settings as stored (kPa, s, Hz).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaircaseSettings {
+    /// First step (kPa).
+    pub pressure_min_kpa: f64,
+    /// Last step (kPa).
+    pub pressure_max_kpa: f64,
+    /// Step height (kPa).
+    pub step_kpa: f64,
+    /// Duration of each step (s).
+    pub step_secs: f64,
+    /// Sample time in each step (s).
+    pub sample_at_secs: f64,
+    /// Loop rate (Hz).
+    pub rate_hz: f64,
+    /// The 20 Hz recording of the staircase, if one was written (file name, next to the JSON).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<String>,
+}
+
+/// A rig's calibration: who it is for, how it was made, the fits and the points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Always [`CALIBRATION_FORMAT`].
+    pub format: String,
+    /// [`CALIBRATION_VERSION`].
+    pub format_version: u32,
+    /// The rispa version that made it.
+    pub tool_version: String,
+    /// The rig it belongs to.
+    pub rig: RigIdentity,
+    /// Where the reference occlusion came from.
+    pub reference_source: ReferenceSource,
+    /// Relaxed lumen radius $R_0$ (mm).
+    pub lumen_radius_mm: f64,
+    /// The staircase.
+    pub staircase: StaircaseSettings,
+    /// One per SPA.
+    pub spas: Vec<SpaCalibration>,
+    /// One per sensor.
+    pub sensors: Vec<SensorCalibration>,
+    /// Every staircase sample.
+    pub points: Vec<StaircasePoint>,
+}
+
+/// Pool-adjacent-violators: the non-decreasing sequence closest to `y` in least squares.
+fn isotonic_increasing(y: &[f64]) -> Vec<f64> {
+    let mut blocks: Vec<(f64, usize)> = Vec::with_capacity(y.len()); // (mean, count)
+    for &v in y {
+        blocks.push((v, 1));
+        while blocks.len() > 1 {
+            let (m2, n2) = blocks[blocks.len() - 1];
+            let (m1, n1) = blocks[blocks.len() - 2];
+            if m1 <= m2 {
+                break;
+            }
+            blocks.pop();
+            let n = n1 + n2;
+            // `len() > 1` before the pop, so there is a last block.
+            let last = blocks.len() - 1;
+            blocks[last] = ((m1 * n1 as f64 + m2 * n2 as f64) / n as f64, n);
+        }
+    }
+    blocks
+        .into_iter()
+        .flat_map(|(m, n)| std::iter::repeat_n(m, n))
+        .collect()
+}
+
+/// Strictly increasing points from (x increasing, y non-decreasing): runs of equal y become one point at their mean x.
+fn strictly_increasing(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    let mut k = 0;
+    while k < x.len() {
+        let mut j = k;
+        while j + 1 < x.len() && y[j + 1] <= y[k] {
+            j += 1;
+        }
+        xs.push(x[k..=j].iter().sum::<f64>() / (j - k + 1) as f64);
+        ys.push(y[k]);
+        k = j + 1;
+    }
+    (xs, ys)
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// Fits SPA `i`'s pressure → occlusion map.
+fn fit_spa(i: usize, levels_kpa: &[f64], occlusion: &[f64]) -> Result<SpaCalibration> {
+    let iso = isotonic_increasing(occlusion);
+    let (x, y) = strictly_increasing(levels_kpa, &iso);
+    let map = PiecewiseMap::new(x.iter().map(|&p| kpa_to_pa(p)).collect(), y.clone()).map_err(
+        |e| Error::Calibration {
+            message: format!(
+                "SPA {i}: the staircase gives no usable pressure → occlusion map ({e}); did the SPA move?"
+            ),
+        },
+    )?;
+    let rms_residual = rms(levels_kpa
+        .iter()
+        .zip(occlusion)
+        .map(|(&p, &o)| map.occlusion(kpa_to_pa(p)) - o));
+    let interpolation_rms = rms((1..levels_kpa.len().saturating_sub(1)).map(|k| {
+        let (p0, p1, p) = (levels_kpa[k - 1], levels_kpa[k + 1], levels_kpa[k]);
+        let predicted = iso[k - 1] + (p - p0) * (iso[k + 1] - iso[k - 1]) / (p1 - p0);
+        predicted - occlusion[k]
+    }));
+    Ok(SpaCalibration {
+        pressure_kpa: x,
+        occlusion: y,
+        rms_residual,
+        interpolation_rms,
+        occlusion_range: (
+            map.occlusion(kpa_to_pa(levels_kpa[0])),
+            map.occlusion(kpa_to_pa(levels_kpa[levels_kpa.len() - 1])),
+        ),
+    })
+}
+
+/// For a fixed offset, least squares of q = s·u − d0 with u = 1/√(n − b); returns (s, d0, sse).
+fn inverse_square_for_offset(counts: &[f64], q_mm: &[f64], offset: f64) -> Option<(f64, f64, f64)> {
+    let u: Vec<f64> = counts.iter().map(|&c| 1.0 / (c - offset).sqrt()).collect();
+    let n = u.len() as f64;
+    let (mu, mq) = (u.iter().sum::<f64>() / n, q_mm.iter().sum::<f64>() / n);
+    let (mut suu, mut suq) = (0.0, 0.0);
+    for (ui, qi) in u.iter().zip(q_mm) {
+        suu += (ui - mu) * (ui - mu);
+        suq += (ui - mu) * (qi - mq);
+    }
+    if suu <= 0.0 {
+        return None;
+    }
+    let s = suq / suu;
+    if !(s > 0.0) {
+        return None;
+    }
+    let d0 = s * mu - mq;
+    let sse = u
+        .iter()
+        .zip(q_mm)
+        .map(|(ui, qi)| (s * ui - d0 - qi).powi(2))
+        .sum();
+    Some((s, d0, sse))
+}
+
+impl SensorModel {
+    /// The occlusion for `counts`, with $R_0$ = `lumen_radius_mm`.
+    pub fn occlusion(&self, counts: f64, lumen_radius_mm: f64) -> f64 {
+        let value = match self {
+            Self::InverseSquare {
+                gain_counts_mm2,
+                offset_counts,
+                distance_mm,
+            } => {
+                let over = (counts - offset_counts).max(0.5);
+                ((gain_counts_mm2 / over).sqrt() - distance_mm) / lumen_radius_mm
+            }
+            Self::Piecewise {
+                counts: xs,
+                occlusion: ys,
+            } => {
+                let k = xs
+                    .partition_point(|&v| v <= counts)
+                    .saturating_sub(1)
+                    .min(xs.len().saturating_sub(2));
+                if xs.len() < 2 {
+                    return ys.first().copied().unwrap_or(0.0);
+                }
+                ys[k] + (counts - xs[k]) * (ys[k + 1] - ys[k]) / (xs[k + 1] - xs[k])
+            }
+        };
+        value.clamp(-0.5, 1.5)
+    }
+}
+
+/// Fits sensor `i`'s counts → occlusion map from (counts, reference occlusion) pairs.
+fn fit_sensor(
+    i: usize,
+    counts: &[f64],
+    occlusion: &[f64],
+    lumen_radius_mm: f64,
+) -> Result<SensorCalibration> {
+    if counts.len() < 4 {
+        return Err(Error::Calibration {
+            message: format!(
+                "sensor {i}: only {} staircase points with a reading; at least 4 are needed",
+                counts.len()
+            ),
+        });
+    }
+    let q_mm: Vec<f64> = occlusion.iter().map(|&o| o * lumen_radius_mm).collect();
+    let min_counts = counts.iter().copied().fold(f64::INFINITY, f64::min);
+    let upper = min_counts - 1.0;
+    let mut best: Option<(f64, f64, f64, f64)> = None; // (offset, s, d0, sse)
+    let consider = |offset: f64, best: &mut Option<(f64, f64, f64, f64)>| {
+        if let Some((s, d0, sse)) = inverse_square_for_offset(counts, &q_mm, offset) {
+            if best.is_none_or(|b| sse < b.3) {
+                *best = Some((offset, s, d0, sse));
+            }
+        }
+    };
+    if upper > 0.0 {
+        let grid = 200;
+        for k in 0..=grid {
+            consider(upper * k as f64 / grid as f64, &mut best);
+        }
+        if let Some((offset, ..)) = best {
+            // Golden-section refinement in the grid cell around the best offset.
+            let cell = upper / grid as f64;
+            let (mut lo, mut hi) = ((offset - cell).max(0.0), (offset + cell).min(upper));
+            let ratio = 0.5 * (5f64.sqrt() - 1.0);
+            let sse =
+                |b: f64| inverse_square_for_offset(counts, &q_mm, b).map_or(f64::INFINITY, |r| r.2);
+            for _ in 0..60 {
+                let (a, b) = (hi - ratio * (hi - lo), lo + ratio * (hi - lo));
+                if sse(a) < sse(b) {
+                    hi = b;
+                } else {
+                    lo = a;
+                }
+            }
+            consider(0.5 * (lo + hi), &mut best);
+        }
+    }
+    let residuals = |model: &SensorModel| -> Vec<f64> {
+        counts
+            .iter()
+            .zip(occlusion)
+            .map(|(&c, &o)| model.occlusion(c, lumen_radius_mm) - o)
+            .collect()
+    };
+    if let Some((offset, s, d0, _)) = best {
+        let model = SensorModel::InverseSquare {
+            gain_counts_mm2: s * s,
+            offset_counts: offset,
+            distance_mm: d0,
+        };
+        let r = residuals(&model);
+        let rms_residual = rms(r.iter().copied());
+        if rms_residual <= SENSOR_MODEL_TOLERANCE {
+            return Ok(SensorCalibration {
+                model,
+                rms_residual,
+                max_residual: r.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+                points: counts.len(),
+            });
+        }
+    }
+    // The law does not fit: a monotone piecewise map (occlusion falls as counts rise).
+    let mut pairs: Vec<(f64, f64)> = counts
+        .iter()
+        .copied()
+        .zip(occlusion.iter().copied())
+        .collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let xs: Vec<f64> = pairs.iter().map(|p| p.0).collect();
+    let negated: Vec<f64> = pairs.iter().map(|p| -p.1).collect();
+    let iso = isotonic_increasing(&negated);
+    let (xs, ys) = strictly_increasing(&xs, &iso);
+    if xs.len() < 2 {
+        return Err(Error::Calibration {
+            message: format!(
+                "sensor {i}: its counts do not change with occlusion; is it watching its SPA?"
+            ),
+        });
+    }
+    let model = SensorModel::Piecewise {
+        counts: xs,
+        occlusion: ys.iter().map(|v| -v).collect(),
+    };
+    let r = residuals(&model);
+    Ok(SensorCalibration {
+        rms_residual: rms(r.iter().copied()),
+        max_residual: r.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
+        model,
+        points: counts.len(),
+    })
+}
+
+/// Fits a calibration to staircase points measured on `rig`.
+///
+/// # Errors
+/// [`Error::Calibration`] when the points are inconsistent (lengths, fewer
+/// than two steps, unsorted pressures) or a map cannot be fitted.
+pub fn fit(
+    rig: RigIdentity,
+    points: Vec<StaircasePoint>,
+    reference_source: ReferenceSource,
+    options: &CalibrationOptions,
+) -> Result<Calibration> {
+    let n = rig.n_channels;
+    let bad = |message: String| Error::Calibration { message };
+    if points.len() < 2 {
+        return Err(bad(format!(
+            "{} staircase points; at least 2 are needed",
+            points.len()
+        )));
+    }
+    for (k, point) in points.iter().enumerate() {
+        if point.feedback_kpa.len() != n
+            || point.counts.len() != n
+            || point.reference_occlusion.len() != n
+        {
+            return Err(bad(format!(
+                "staircase point {k}: expected {n} values per list (one per channel)"
+            )));
+        }
+        if k > 0 && point.pressure_kpa <= points[k - 1].pressure_kpa {
+            return Err(bad(format!("staircase point {k}: pressures must increase")));
+        }
+        if point.reference_occlusion.iter().any(|o| !o.is_finite())
+            || !point.pressure_kpa.is_finite()
+        {
+            return Err(bad(format!("staircase point {k}: values must be finite")));
+        }
+    }
+    let lumen_radius_mm = m_to_mm(options.lumen_radius_m);
+    let levels_kpa: Vec<f64> = points.iter().map(|p| p.pressure_kpa).collect();
+    let mut spas = Vec::with_capacity(n);
+    let mut sensors = Vec::with_capacity(n);
+    for i in 0..n {
+        let occlusion: Vec<f64> = points.iter().map(|p| p.reference_occlusion[i]).collect();
+        spas.push(fit_spa(i, &levels_kpa, &occlusion)?);
+        let (counts, reference): (Vec<f64>, Vec<f64>) = points
+            .iter()
+            .filter_map(|p| p.counts[i].map(|c| (f64::from(c), p.reference_occlusion[i])))
+            .unzip();
+        sensors.push(fit_sensor(i, &counts, &reference, lumen_radius_mm)?);
+    }
+    Ok(Calibration {
+        format: CALIBRATION_FORMAT.into(),
+        format_version: CALIBRATION_VERSION,
+        tool_version: env!("CARGO_PKG_VERSION").into(),
+        rig,
+        reference_source,
+        lumen_radius_mm,
+        staircase: StaircaseSettings {
+            pressure_min_kpa: pa_to_kpa(options.pressure_min_pa),
+            pressure_max_kpa: pa_to_kpa(options.pressure_max_pa),
+            step_kpa: pa_to_kpa(options.step_pa),
+            step_secs: options.step_secs,
+            sample_at_secs: options.sample_at_secs,
+            rate_hz: options.rate_hz,
+            recording: None,
+        },
+        spas,
+        sensors,
+        points,
+    })
+}
+
+impl Calibration {
+    /// Reads a calibration file.
+    ///
+    /// # Errors
+    /// [`Error::Io`] if it cannot be read; [`Error::Calibration`] if it is not
+    /// a rispa calibration of this version or is inconsistent.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|error| Error::Io {
+            path: path.display().to_string(),
+            error,
+        })?;
+        let bad = |why: String| Error::Calibration {
+            message: format!("calibration file {}: {why}", path.display()),
+        };
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not JSON ({e})")))?;
+        if value.get("format").and_then(|f| f.as_str()) != Some(CALIBRATION_FORMAT) {
+            return Err(bad(format!(
+                "not a rispa calibration (no \"format\": \"{CALIBRATION_FORMAT}\")"
+            )));
+        }
+        let version = value.get("format_version").and_then(|v| v.as_u64());
+        if version != Some(u64::from(CALIBRATION_VERSION)) {
+            return Err(bad(format!(
+                "format version {version:?}; this rispa reads version {CALIBRATION_VERSION}"
+            )));
+        }
+        let calibration: Calibration =
+            serde_json::from_value(value).map_err(|e| bad(e.to_string()))?;
+        calibration.validate().map_err(|e| bad(e.to_string()))?;
+        Ok(calibration)
+    }
+
+    /// Checks the lists against the rig's channel count and the maps for monotonicity.
+    ///
+    /// # Errors
+    /// [`Error::Calibration`] saying what is inconsistent.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.rig.n_channels;
+        let bad = |message: String| Err(Error::Calibration { message });
+        if self.spas.len() != n || self.sensors.len() != n {
+            return bad(format!(
+                "{} SPA and {} sensor fits for a rig of {n} channels",
+                self.spas.len(),
+                self.sensors.len()
+            ));
+        }
+        if !(self.lumen_radius_mm > 0.0) {
+            return bad("lumen_radius_mm must be positive".into());
+        }
+        self.static_map().map(|_| ())
+    }
+
+    /// Writes the calibration as pretty JSON to `path` (via `<path>.partial`, then renamed).
+    ///
+    /// # Errors
+    /// [`Error::Io`] if the file cannot be written.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let io = |error| Error::Io {
+            path: path.display().to_string(),
+            error,
+        };
+        // Serialising plain data with finite numbers cannot fail; NaN would become null.
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Calibration {
+            message: format!("cannot serialise the calibration: {e}"),
+        })?;
+        let partial = rispa_mcap::writer::partial_path(path)?;
+        std::fs::write(&partial, text + "\n").map_err(io)?;
+        std::fs::rename(&partial, path).map_err(io)
+    }
+
+    /// Refuses a rig other than the one this calibration was made on.
+    ///
+    /// # Errors
+    /// [`Error::Calibration`] naming both rigs.
+    pub fn check_rig(&self, rig: &RigIdentity) -> Result<()> {
+        if &self.rig != rig {
+            return Err(Error::Calibration {
+                message: format!(
+                    "the calibration is for the {}, not for the {}; calibrate this rig (rispa calibrate) or give its own file",
+                    self.rig, rig
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The calibrated occlusion of sensor `channel` reading `counts`.
+    pub fn occlusion(&self, channel: usize, counts: f64) -> f64 {
+        self.sensors.get(channel).map_or(f64::NAN, |s| {
+            s.model.occlusion(counts, self.lumen_radius_mm)
+        })
+    }
+
+    /// The per-SPA pressure → occlusion maps, for the model's feed-forward
+    /// ([`rispa_core::model::RingModel::with_static_map`]).
+    ///
+    /// # Errors
+    /// [`Error::Calibration`] if a map is not strictly increasing.
+    pub fn static_map(&self) -> Result<StaticMap> {
+        let maps = self
+            .spas
+            .iter()
+            .enumerate()
+            .map(|(i, spa)| {
+                PiecewiseMap::new(
+                    spa.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect(),
+                    spa.occlusion.clone(),
+                )
+                .map_err(|e| Error::Calibration {
+                    message: format!("SPA {i}'s pressure map: {e}"),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(StaticMap::Calibrated { maps })
+    }
+
+    /// The pressure (Pa) that holds `occlusion` on SPA `channel`, by its calibrated map.
+    pub fn hold_pressure_pa(&self, channel: usize, occlusion: f64) -> Option<f64> {
+        let spa = self.spas.get(channel)?;
+        let map = PiecewiseMap::new(
+            spa.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect(),
+            spa.occlusion.clone(),
+        )
+        .ok()?;
+        Some(map.pressure_pa(occlusion))
+    }
+}
+
+/// The staircase recording path next to a calibration file: `cal.json` → `cal.staircase.mcap`.
+pub fn staircase_path(calibration_path: &Path) -> PathBuf {
+    let stem = calibration_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "calibration".into());
+    calibration_path.with_file_name(format!("{stem}.staircase.mcap"))
+}
+
+/// What a calibration run produced.
+#[derive(Debug, Clone)]
+pub struct CalibrationRun {
+    /// The fitted calibration; `None` if the run was stopped before the staircase ended.
+    pub calibration: Option<Calibration>,
+    /// The signal that stopped the run, if one did.
+    pub stopped_by: Option<i32>,
+    /// The staircase recording, if one was written.
+    pub recording: Option<PathBuf>,
+    /// Loop timing (real time only).
+    pub jitter: JitterStats,
+}
+
+/// One tick of the staircase, kept for the recording.
+struct Tick {
+    time_secs: f64,
+    level_pa: f64,
+    reading: RigReading,
+    truth: Option<PlantTruth>,
+}
+
+/// Runs the staircase on `rig`, fits the calibration and (if `recording` is
+/// given) writes the staircase there as MCAP.
+///
+/// Every channel goes through the same steps. The rig is vented at the end,
+/// on a stop request (then no calibration is fitted, the recording keeps
+/// what was measured), and on every error; the vent is in the recording's log.
+///
+/// # Errors
+/// Before any valve moves: [`Error::Options`] for bad settings, `--speed max`
+/// on hardware, or a rig with no reference measurement (only the mock has
+/// one); [`Error::OutOfRange`] for a staircase outside the valve range. Later:
+/// rig errors (after venting), recording errors, and [`Error::Calibration`]
+/// if a fit fails.
+pub fn calibrate<R: Rig>(
+    rig: &mut SafeRig<R>,
+    options: &CalibrationOptions,
+    stop: &StopRequest,
+    recording: Option<&Path>,
+    mut progress: Option<&mut dyn FnMut(u64, u64)>,
+) -> Result<CalibrationRun> {
+    let levels_pa = options.levels_pa()?;
+    options.pacing.check_rig(rig.simulated())?;
+    if rig.truth().is_none() {
+        return Err(Error::Options {
+            message: format!(
+                "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_hw::calibration::fit",
+                rig.identity()
+            ),
+        });
+    }
+    let n = rig.n_channels();
+    for &level in &levels_pa {
+        rig.check(&vec![level; n]).or_else(|e| match e {
+            Error::Vented { .. } => Ok(()),
+            other => Err(other),
+        })?;
+    }
+    let identity = rig.identity();
+    let queue = listen(rig);
+    let (per_step, sample_tick) = options.ticks_per_step();
+    let total = per_step * levels_pa.len() as u64;
+    let mut clock = LoopClock::start(options.pacing, 1.0 / options.rate_hz);
+    let mut ticks: Vec<Tick> = Vec::with_capacity(total as usize);
+    let mut points = Vec::with_capacity(levels_pa.len());
+    rig.rearm();
+    let outcome: Result<Option<i32>> = (|| {
+        for g in 0..total {
+            let Some(time_secs) = clock.wait(stop) else {
+                return Ok(stop.requested());
+            };
+            let level_pa = levels_pa[(g / per_step) as usize];
+            let reading = rig.read_all()?;
+            let truth = rig.truth();
+            if g % per_step == sample_tick {
+                let truth_now = truth.as_ref().ok_or_else(|| Error::Options {
+                    message: "the rig stopped giving its reference measurement".into(),
+                })?;
+                points.push(StaircasePoint {
+                    pressure_kpa: pa_to_kpa(level_pa),
+                    feedback_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
+                    counts: reading.counts.clone(),
+                    reference_occlusion: truth_now.spas.iter().map(|s| s.occlusion).collect(),
+                });
+            }
+            rig.command_all(&vec![level_pa; n])?;
+            ticks.push(Tick {
+                time_secs,
+                level_pa,
+                reading,
+                truth,
+            });
+            if let Some(progress) = progress.as_mut() {
+                progress(g + 1, total);
+            }
+        }
+        Ok(None)
+    })();
+    let end_secs = clock.elapsed_secs();
+    let vent_reason = match &outcome {
+        Ok(None) => VentReason::Finished,
+        Ok(Some(signal)) => VentReason::Signal(signal_name(*signal)),
+        Err(e) => VentReason::Error(e.to_string()),
+    };
+    let vent_result = rig.vent(vent_reason);
+    let jitter = clock.jitter();
+    let calibration = match &outcome {
+        Ok(None) => Some(fit(
+            identity.clone(),
+            points,
+            ReferenceSource::MockTruth,
+            options,
+        )),
+        _ => None,
+    };
+    let calibration = calibration.transpose();
+    let recording_path = match recording {
+        Some(path) => {
+            let fitted = calibration.as_ref().ok().and_then(|c| c.as_ref());
+            Some(write_staircase(
+                path, &ticks, fitted, &identity, options, &outcome, end_secs, &jitter, queue,
+            )?)
+        }
+        None => None,
+    };
+    rig.set_listener(None);
+    let stopped_by = outcome?;
+    vent_result?;
+    let mut calibration = calibration?;
+    if let (Some(c), Some(path)) = (calibration.as_mut(), recording_path.as_ref()) {
+        c.staircase.recording = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    }
+    Ok(CalibrationRun {
+        calibration,
+        stopped_by,
+        recording: recording_path,
+        jitter,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_staircase(
+    path: &Path,
+    ticks: &[Tick],
+    calibration: Option<&Calibration>,
+    identity: &RigIdentity,
+    options: &CalibrationOptions,
+    outcome: &Result<Option<i32>>,
+    end_secs: f64,
+    jitter: &JitterStats,
+    queue: crate::record::SafetyQueue,
+) -> Result<PathBuf> {
+    let start_time_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0)
+        .saturating_sub(secs_to_nanos(end_secs));
+    let mut recorder = Recorder::create(path, start_time_ns, queue)?;
+    let mut metadata = std::collections::BTreeMap::new();
+    metadata.insert("tool".to_string(), "rispa calibrate".to_string());
+    metadata.insert("tool_version".into(), env!("CARGO_PKG_VERSION").into());
+    metadata.insert(
+        "rig".into(),
+        serde_json::to_string(identity).unwrap_or_default(),
+    );
+    metadata.insert("n_spas".into(), identity.n_channels.to_string());
+    metadata.insert("rate_hz".into(), options.rate_hz.to_string());
+    metadata.insert(
+        "occlusion_source".into(),
+        if calibration.is_some() {
+            "/rispa/sensors occlusion: counts through this calibration's sensor fits".into()
+        } else {
+            "/rispa/sensors occlusion: nominal sensor law (the run stopped before a calibration was fitted)".into()
+        },
+    );
+    recorder
+        .writer()
+        .set_metadata(rispa_mcap::RISPA_METADATA, &metadata)?;
+    recorder.event(
+        0.0,
+        EventKind::Start,
+        None,
+        format!(
+            "start: calibration staircase on the {identity}, {} … {} kPa in {} kPa steps of {} s, sampled at {} s",
+            pa_to_kpa(options.pressure_min_pa),
+            pa_to_kpa(options.pressure_max_pa),
+            pa_to_kpa(options.step_pa),
+            options.step_secs,
+            options.sample_at_secs
+        ),
+    )?;
+    let radius_mm = m_to_mm(options.lumen_radius_m);
+    let mut last_counts: Vec<u32> = vec![0; identity.n_channels];
+    for tick in ticks {
+        let n = tick.reading.counts.len();
+        let t = recorder.at(tick.time_secs);
+        recorder.writer().write_command(
+            t,
+            &Command {
+                pressure_kpa: vec![pa_to_kpa(tick.level_pa); n],
+                repeat: None,
+            },
+        )?;
+        let valid: Vec<bool> = tick.reading.counts.iter().map(Option::is_some).collect();
+        for (last, c) in last_counts.iter_mut().zip(&tick.reading.counts) {
+            if let Some(c) = c {
+                *last = *c;
+            }
+        }
+        let occlusion = (0..n)
+            .map(|i| match calibration {
+                Some(c) => c.occlusion(i, f64::from(last_counts[i])),
+                None => crate::mock::nominal_occlusion(
+                    f64::from(last_counts[i]),
+                    options.lumen_radius_m,
+                ),
+            })
+            .collect();
+        recorder.writer().write_sensors(
+            t,
+            &Sensors {
+                counts: last_counts.clone(),
+                occlusion,
+                pressure_kpa: tick
+                    .reading
+                    .pressure_pa
+                    .iter()
+                    .map(|&p| pa_to_kpa(p))
+                    .collect(),
+                valid: if valid.iter().all(|&v| v) {
+                    None
+                } else {
+                    Some(valid)
+                },
+                repeat: None,
+            },
+        )?;
+        if let Some(truth) = &tick.truth {
+            recorder
+                .writer()
+                .write_state(StateTopic::Truth, t, &truth_state(truth, radius_mm))?;
+        }
+    }
+    recorder.drain(end_secs)?;
+    let message = match outcome {
+        Ok(None) => format!("stop: staircase done, {} samples", ticks.len()),
+        Ok(Some(signal)) => format!(
+            "stop: interrupted by {} after {} samples; no calibration fitted",
+            signal_name(*signal),
+            ticks.len()
+        ),
+        Err(e) => format!("stop: error after {} samples: {e}", ticks.len()),
+    };
+    recorder.event(end_secs, EventKind::Stop, None, message)?;
+    if jitter.ticks > 0 {
+        recorder.log(
+            end_secs,
+            LogLevel::Info,
+            "rispa.timing",
+            &jitter_message(jitter),
+        )?;
+    }
+    recorder.finish()
+}
+
+/// A `rispa.State` of the simulated truth (mm, mm/s, kPa).
+pub(crate) fn truth_state(truth: &PlantTruth, _radius_mm: f64) -> State {
+    State {
+        occlusion: truth.spas.iter().map(|s| s.occlusion).collect(),
+        displacement_mm: truth
+            .spas
+            .iter()
+            .map(|s| m_to_mm(s.displacement_m))
+            .collect(),
+        // m/s to mm/s is the same factor as m to mm.
+        velocity_mm_s: truth
+            .spas
+            .iter()
+            .map(|s| m_to_mm(s.velocity_m_per_s))
+            .collect(),
+        pressure_kpa: truth
+            .spas
+            .iter()
+            .map(|s| pa_to_kpa(s.pressure_pa))
+            .collect(),
+        clamped: vec![false; truth.spas.len()],
+        repeat: None,
+    }
+}
+
+/// The one-line timing summary of a real-time loop.
+pub(crate) fn jitter_message(jitter: &JitterStats) -> String {
+    format!(
+        "timing: {} ticks on absolute deadlines, lateness mean {:.3} ms, p99 {:.3} ms, max {:.3} ms, {} overruns (> half a period)",
+        jitter.ticks,
+        jitter.mean_secs * 1e3,
+        jitter.p99_secs * 1e3,
+        jitter.max_secs * 1e3,
+        jitter.overruns
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mock::{MockConfig, MockRig};
+    use crate::ValveLimits;
+
+    #[test]
+    fn isotonic_regression_pools_violators() {
+        assert_eq!(
+            isotonic_increasing(&[1.0, 3.0, 2.0, 4.0]),
+            vec![1.0, 2.5, 2.5, 4.0]
+        );
+        let (x, y) = strictly_increasing(&[0.0, 1.0, 2.0, 3.0], &[1.0, 2.5, 2.5, 4.0]);
+        assert_eq!(x, vec![0.0, 1.5, 3.0]);
+        assert_eq!(y, vec![1.0, 2.5, 4.0]);
+    }
+
+    #[test]
+    fn inverse_square_fit_recovers_a_known_law() {
+        let (a, b, d0, r0) = (2.5e6, 1800.0, 5.5, 25.0);
+        let occlusion: Vec<f64> = (0..40).map(|k| 0.1 + 0.022 * k as f64).collect();
+        let counts: Vec<f64> = occlusion
+            .iter()
+            .map(|o| b + a / (d0 + o * r0).powi(2))
+            .collect();
+        let fit = fit_sensor(0, &counts, &occlusion, r0).unwrap();
+        let SensorModel::InverseSquare {
+            gain_counts_mm2,
+            offset_counts,
+            distance_mm,
+        } = fit.model
+        else {
+            panic!("expected the inverse-square law");
+        };
+        assert!(
+            (gain_counts_mm2 / a - 1.0).abs() < 1e-3,
+            "{gain_counts_mm2}"
+        );
+        assert!((offset_counts - b).abs() < 2.0, "{offset_counts}");
+        assert!((distance_mm - d0).abs() < 1e-2, "{distance_mm}");
+        assert!(fit.rms_residual < 1e-4);
+    }
+
+    #[test]
+    fn a_sensor_off_the_law_gets_a_monotone_piecewise_map() {
+        // Linear counts: not an inverse-square law at all.
+        let occlusion: Vec<f64> = (0..30).map(|k| 0.1 + 0.03 * k as f64).collect();
+        let counts: Vec<f64> = occlusion
+            .iter()
+            .map(|o| 40_000.0 - 30_000.0 * o.powi(3))
+            .collect();
+        let fit = fit_sensor(0, &counts, &occlusion, 25.0).unwrap();
+        assert!(
+            matches!(fit.model, SensorModel::Piecewise { .. }),
+            "{:?}",
+            fit.model
+        );
+        assert!(fit.rms_residual < 1e-9);
+        assert!(
+            (fit.model
+                .occlusion(40_000.0 - 30_000.0 * 0.5f64.powi(3), 25.0)
+                - 0.5)
+                .abs()
+                < 0.01
+        );
+    }
+
+    #[test]
+    fn staircase_on_the_mock_recovers_its_maps() {
+        let mut rig = SafeRig::new(
+            MockRig::new(MockConfig::paper(5, 4)).unwrap(),
+            ValveLimits::paper(),
+        );
+        let options = CalibrationOptions {
+            pacing: Pacing::AsFastAsPossible,
+            ..CalibrationOptions::default()
+        };
+        let run = calibrate(&mut rig, &options, &StopRequest::new(), None, None).unwrap();
+        let cal = run.calibration.unwrap();
+        assert_eq!(cal.points.len(), 45);
+        assert_eq!(cal.rig.instance, "seed=4");
+        assert!(rig.is_vented());
+        for i in 0..5 {
+            // The fitted pressure map matches the mock's true static map between the steps.
+            for p_kpa in [-72.5, -37.5, -12.5, 2.5, 47.5, 102.5] {
+                let truth = rig.inner().static_occlusion(i, kpa_to_pa(p_kpa)).unwrap();
+                let map = cal.static_map().unwrap();
+                let fitted = map.calibrated(i).unwrap().occlusion(kpa_to_pa(p_kpa));
+                assert!(
+                    (fitted - truth).abs() < 0.005,
+                    "SPA {i} at {p_kpa} kPa: {fitted} vs {truth}"
+                );
+            }
+            // The sensor law is recovered to well under 1 % occlusion.
+            let sensor = &cal.sensors[i];
+            assert!(matches!(sensor.model, SensorModel::InverseSquare { .. }));
+            assert!(
+                sensor.rms_residual < 0.005,
+                "sensor {i}: {}",
+                sensor.rms_residual
+            );
+            for occlusion in [0.15, 0.4, 0.6, 0.8, 0.95] {
+                let counts = rig.inner().ideal_counts(i, occlusion).unwrap();
+                assert!(
+                    (cal.occlusion(i, counts) - occlusion).abs() < 0.006,
+                    "sensor {i} at {occlusion}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_file_round_trips_and_refuses_other_rigs() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cal.json");
+        let mut rig = SafeRig::new(
+            MockRig::new(MockConfig::paper(2, 9)).unwrap(),
+            ValveLimits::paper(),
+        );
+        let options = CalibrationOptions {
+            pacing: Pacing::AsFastAsPossible,
+            pressure_min_pa: -80e3,
+            pressure_max_pa: 140e3,
+            step_pa: 20e3,
+            ..CalibrationOptions::default()
+        };
+        let staircase = staircase_path(&path);
+        let run = calibrate(
+            &mut rig,
+            &options,
+            &StopRequest::new(),
+            Some(&staircase),
+            None,
+        )
+        .unwrap();
+        let cal = run.calibration.unwrap();
+        assert_eq!(
+            cal.staircase.recording.as_deref(),
+            Some("cal.staircase.mcap")
+        );
+        cal.save(&path).unwrap();
+        let back = Calibration::load(&path).unwrap();
+        assert_eq!(back, cal);
+        back.check_rig(&rig.identity()).unwrap();
+        let other = MockRig::new(MockConfig::paper(2, 10)).unwrap();
+        let err = back.check_rig(&other.identity()).unwrap_err().to_string();
+        assert!(err.contains("seed=9") && err.contains("seed=10"), "{err}");
+        let recording = rispa_mcap::read(&staircase).unwrap();
+        assert_eq!(recording.sensors.len(), 12 * 100);
+        assert!(recording.log.iter().any(|l| l.name == "rispa.vent"));
+        std::fs::write(&path, "{\"format\": \"other\"}").unwrap();
+        let err = Calibration::load(&path).unwrap_err().to_string();
+        assert!(err.contains("not a rispa calibration"), "{err}");
+    }
+
+    #[test]
+    fn a_real_rig_without_reference_is_refused_before_moving() {
+        struct Hardware(Vec<f64>);
+        impl Rig for Hardware {
+            fn n_channels(&self) -> usize {
+                self.0.len()
+            }
+            fn command_all(&mut self, _: &[f64]) -> Result<()> {
+                panic!("no valve may move");
+            }
+            fn read_all(&mut self) -> Result<RigReading> {
+                Ok(RigReading::default())
+            }
+            fn vent_all(&mut self) -> Result<()> {
+                Ok(())
+            }
+        }
+        let mut rig = SafeRig::new(Hardware(vec![0.0; 5]), ValveLimits::paper());
+        let err = calibrate(
+            &mut rig,
+            &CalibrationOptions::default(),
+            &StopRequest::new(),
+            None,
+            None,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("reference measurement"), "{err}");
+        let options = CalibrationOptions {
+            pacing: Pacing::AsFastAsPossible,
+            ..CalibrationOptions::default()
+        };
+        let err = calibrate(&mut rig, &options, &StopRequest::new(), None, None)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("--speed max"), "{err}");
+        rig.vent(VentReason::Finished).unwrap();
+    }
+}

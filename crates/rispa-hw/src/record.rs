@@ -1,0 +1,127 @@
+//! Writing a rig run: the MCAP writer plus the safety events of the rig, as `/rispa/log` lines.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use rispa_core::trajectory::{Event, EventKind};
+use rispa_mcap::{LogLevel, TrajectoryWriter};
+
+use crate::error::Result;
+use crate::safety::{SafeRig, SafetyEvent};
+use crate::traits::Rig;
+
+/// Safety events collected by the rig's listener until the recorder writes them.
+pub(crate) type SafetyQueue = Arc<Mutex<Vec<SafetyEvent>>>;
+
+/// Points the rig's safety listener at a new queue (replacing any listener).
+pub(crate) fn listen<R: Rig>(rig: &mut SafeRig<R>) -> SafetyQueue {
+    let queue: SafetyQueue = Arc::new(Mutex::new(Vec::new()));
+    let sink = Arc::clone(&queue);
+    rig.set_listener(Some(Box::new(move |event: &SafetyEvent| {
+        // A poisoned lock still holds the events; keep them.
+        sink.lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+            .push(event.clone());
+    })));
+    queue
+}
+
+fn log_level(level: log::Level) -> LogLevel {
+    match level {
+        log::Level::Error => LogLevel::Error,
+        log::Level::Warn => LogLevel::Warning,
+        log::Level::Info => LogLevel::Info,
+        log::Level::Debug | log::Level::Trace => LogLevel::Debug,
+    }
+}
+
+/// An MCAP writer that keeps its times non-decreasing and turns safety events into log lines.
+pub(crate) struct Recorder {
+    writer: TrajectoryWriter,
+    queue: SafetyQueue,
+    now_secs: f64,
+}
+
+impl Recorder {
+    /// Starts the file at `path` (written as `<path>.partial` until finished).
+    pub(crate) fn create(path: &Path, start_time_ns: u64, queue: SafetyQueue) -> Result<Self> {
+        Ok(Self {
+            writer: TrajectoryWriter::create(path, start_time_ns)?,
+            queue,
+            now_secs: 0.0,
+        })
+    }
+
+    /// `time_secs`, or the latest time written if that is later (the file's times never go back).
+    pub(crate) fn at(&mut self, time_secs: f64) -> f64 {
+        if time_secs > self.now_secs {
+            self.now_secs = time_secs;
+        }
+        self.now_secs
+    }
+
+    /// The writer, for the topic messages.
+    pub(crate) fn writer(&mut self) -> &mut TrajectoryWriter {
+        &mut self.writer
+    }
+
+    /// Writes a `/rispa/log` line for an event.
+    pub(crate) fn event(
+        &mut self,
+        time_secs: f64,
+        kind: EventKind,
+        spa: Option<usize>,
+        message: impl Into<String>,
+    ) -> Result<()> {
+        let time_secs = self.at(time_secs);
+        self.writer.write_event(&Event {
+            time_secs,
+            kind,
+            spa,
+            message: message.into(),
+        })?;
+        Ok(())
+    }
+
+    /// Writes a free log line named `name`.
+    pub(crate) fn log(
+        &mut self,
+        time_secs: f64,
+        level: LogLevel,
+        name: &str,
+        message: &str,
+    ) -> Result<()> {
+        let time_secs = self.at(time_secs);
+        self.writer.write_log(time_secs, level, name, message)?;
+        Ok(())
+    }
+
+    /// Writes every safety event collected so far: vents as `rispa.vent`, the rest as `rispa.safety`.
+    pub(crate) fn drain(&mut self, time_secs: f64) -> Result<()> {
+        let events: Vec<SafetyEvent> = std::mem::take(
+            &mut *self
+                .queue
+                .lock()
+                .unwrap_or_else(|poisoned| poisoned.into_inner()),
+        );
+        for event in events {
+            let time_secs = self.at(time_secs);
+            let name = match event {
+                SafetyEvent::Vented { .. } => rispa_mcap::event_log_name(EventKind::Vent, None),
+                _ => "rispa.safety".to_string(),
+            };
+            self.writer.write_log(
+                time_secs,
+                log_level(event.level()),
+                &name,
+                &event.to_string(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the file and returns its path.
+    pub(crate) fn finish(self) -> Result<PathBuf> {
+        Ok(self.writer.finish()?)
+    }
+}
