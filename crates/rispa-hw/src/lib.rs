@@ -41,6 +41,7 @@
 
 pub mod bus;
 pub mod calibration;
+pub mod closed_loop;
 pub mod config;
 pub mod drivers;
 pub mod error;

@@ -1,0 +1,361 @@
+//! Online control of the ring from its sensors: discrete LQR with integral
+//! action, calibrated feed-forward, and a steady-state Kalman filter for the
+//! velocity the sensors do not measure.
+//!
+//! **Model.** Each SPA alone (the paper's ring is decoupled), from its
+//! parameters: $x = [q, \dot q]$, $\dot x = Ax + B(u + p_w)$ with
+//! $p_w = k\,q_{rest}/g$ the pressure-equivalent of the rest displacement,
+//! discretised exactly (zero-order hold, as the valves hold their set-point)
+//! at the loop period $T$: $x_{k+1} = A_d x_k + B_d(u_k + p_w)$.
+//!
+//! **Integral action.** $z_{k+1} = z_k + T(y_k - r_k)$ on the *measured*
+//! position, so that any static mismatch (spread, the unfolding region, a
+//! calibration error) is driven out of the measurement: the median final
+//! error then depends on the sensor calibration only. It integrates only
+//! within a band around the target and while the command is inside the
+//! valve range, or when integrating moves it back inside (anti-windup).
+//!
+//! **Gain.** [`rispa_core::riccati::dlqr`] on the augmented
+//! $(\begin{bmatrix}A_d&0\\TC&1\end{bmatrix}, \begin{bmatrix}B_d\\0\end{bmatrix})$
+//! with the model's Bryson weights times $T$ (so that they approximate the
+//! continuous cost), plus $1/z_s^2$ on the integral.
+//!
+//! **Observer.** The current-estimate Kalman filter
+//! $\hat x_{k|k} = \hat x_{k|k-1} + M(y_k - C\hat x_{k|k-1})$ with the
+//! stationary gain $M = PC^\mathsf{T}(CPC^\mathsf{T} + V)^{-1}$, $P$ from
+//! [`rispa_core::riccati::dare`] on the dual $(A_d^\mathsf{T}, C^\mathsf{T}, W, V)$:
+//! $W$ from an input (pressure) disturbance, $V$ the sensor noise. It gives the velocity
+//! for the LQR and smooths the position.
+//!
+//! **Law.** $u_k = u_{ff}(r_k) - K_x(\hat x_{k|k} - x_{d,k}) - K_z z_k$, clamped
+//! to the valve range; $u_{ff}$ holds the reference on the calibrated
+//! per-SPA map plus the damping of the reference velocity. When a sensor
+//! drops out its SPA falls back to $u_{ff} - K_z z$ with the integral frozen.
+
+use nalgebra::{DMatrix, DVector};
+use rispa_core::integrate::zoh;
+use rispa_core::params::{RingParams, SpaParams};
+use rispa_core::riccati::{dare, dlqr};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Tuning of the closed loop (SI units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClosedLoopSettings {
+    /// Acceptable integrated position error, $z_s$ (m·s).
+    pub integral_scale_m_s: f64,
+    /// Standard deviation of the position measurement, $\sqrt V$ (m).
+    pub measurement_noise_m: f64,
+    /// Standard deviation of an input (pressure) disturbance per period, which
+    /// sets the process noise $W = B_d B_d^\mathsf{T}\sigma_p^2$ (Pa): how far the
+    /// model's static map may be off.
+    pub pressure_disturbance_pa: f64,
+    /// The integral runs only while $|y - r|$ is below this (m), so that it
+    /// corrects the static offset near the target instead of winding up during the rise.
+    pub integral_band_m: f64,
+}
+
+impl Default for ClosedLoopSettings {
+    /// 0.5 mm·s on the integral, 0.1 mm sensor noise (about 0.4 % occlusion),
+    /// 5 kPa input disturbance, integral within 0.5 mm (2 % occlusion) of the target.
+    fn default() -> Self {
+        Self {
+            integral_scale_m_s: 0.5e-3,
+            measurement_noise_m: 1e-4,
+            pressure_disturbance_pa: 5e3,
+            integral_band_m: 0.5e-3,
+        }
+    }
+}
+
+/// The designed controller of one SPA.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpaDesign {
+    /// $A_d$ (row-major 2×2).
+    pub ad: [[f64; 2]; 2],
+    /// $B_d$ (m/Pa, m/(s·Pa)).
+    pub bd: [f64; 2],
+    /// $p_w$ (Pa).
+    pub rest_pressure_pa: f64,
+    /// $[K_q, K_v, K_z]$ (Pa/m, Pa·s/m, Pa/(m·s)).
+    pub gain: [f64; 3],
+    /// The Kalman gain $M$ (per unit of position innovation).
+    pub observer_gain: [f64; 2],
+    /// Spectral radius of the augmented closed loop (< 1).
+    pub spectral_radius: f64,
+    /// Damping over area, $c/g$ (Pa·s/m), for the velocity feed-forward.
+    pub damping_pa_s_per_m: f64,
+}
+
+fn design_spa(
+    spa: &SpaParams,
+    params: &RingParams,
+    period_secs: f64,
+    settings: &ClosedLoopSettings,
+) -> Result<SpaDesign> {
+    let (m, c, k, g) = (
+        spa.mass_kg,
+        spa.damping_n_s_per_m,
+        spa.stiffness_n_per_m,
+        spa.area_m2,
+    );
+    let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -k / m, -c / m]);
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, g / m]);
+    let (ad, bd) = zoh(&a, &b, period_secs)?;
+    let t = period_secs;
+    let mut aa = DMatrix::<f64>::zeros(3, 3);
+    aa.view_mut((0, 0), (2, 2)).copy_from(&ad);
+    aa[(2, 0)] = t;
+    aa[(2, 2)] = 1.0;
+    let mut ba = DMatrix::<f64>::zeros(3, 1);
+    ba[(0, 0)] = bd[(0, 0)];
+    ba[(1, 0)] = bd[(1, 0)];
+    let w = &params.weights;
+    let q = DMatrix::from_diagonal(&DVector::from_vec(vec![
+        t / w.position_scale_m.powi(2),
+        t / w.velocity_scale_m_per_s.powi(2),
+        t / settings.integral_scale_m_s.powi(2),
+    ]));
+    let r = DMatrix::from_element(1, 1, t / w.pressure_scale_pa.powi(2));
+    let lqr = dlqr(&aa, &ba, &q, &r, None)?;
+    let spectral_radius = lqr
+        .closed_loop_eigenvalues
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max);
+    // Kalman filter on the dual problem.
+    let cm = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+    let wq = &bd * bd.transpose() * settings.pressure_disturbance_pa.powi(2)
+        + DMatrix::identity(2, 2) * 1e-6 * settings.measurement_noise_m.powi(2);
+    let v = DMatrix::from_element(1, 1, settings.measurement_noise_m.powi(2));
+    let kalman = dare(&ad.transpose(), &cm.transpose(), &wq, &v, None)?;
+    // X of the dual DARE is the prior covariance P; M = P Cᵀ (C P Cᵀ + V)⁻¹.
+    let p = &kalman.x;
+    let innovation = p[(0, 0)] + v[(0, 0)];
+    let observer_gain = [p[(0, 0)] / innovation, p[(1, 0)] / innovation];
+    Ok(SpaDesign {
+        ad: [[ad[(0, 0)], ad[(0, 1)]], [ad[(1, 0)], ad[(1, 1)]]],
+        bd: [bd[(0, 0)], bd[(1, 0)]],
+        rest_pressure_pa: k * spa.rest_displacement_m / g,
+        gain: [lqr.gain[(0, 0)], lqr.gain[(0, 1)], lqr.gain[(0, 2)]],
+        observer_gain,
+        spectral_radius,
+        damping_pa_s_per_m: c / g,
+    })
+}
+
+/// The closed-loop design of a whole ring.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClosedLoopDesign {
+    /// The settings it was made with.
+    pub settings: ClosedLoopSettings,
+    /// The loop period (s).
+    pub period_secs: f64,
+    /// One per SPA.
+    pub spas: Vec<SpaDesign>,
+}
+
+impl ClosedLoopDesign {
+    /// Designs the controller and observer of every SPA of `params` for period `period_secs`.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for bad settings or a coupled ring; the Riccati
+    /// solver's error ([`Error::Core`]) if a design fails.
+    pub fn new(
+        params: &RingParams,
+        period_secs: f64,
+        settings: &ClosedLoopSettings,
+    ) -> Result<Self> {
+        let positive = [
+            settings.integral_scale_m_s,
+            settings.measurement_noise_m,
+            settings.pressure_disturbance_pa,
+            settings.integral_band_m,
+            period_secs,
+        ];
+        if !positive.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(Error::Options {
+                message: "closed-loop settings and the loop period must be positive and finite"
+                    .into(),
+            });
+        }
+        if params.coupling_stiffness_n_per_m != 0.0 {
+            return Err(Error::Options {
+                message: "the closed loop is designed per SPA and needs a decoupled ring (coupling_stiffness_n_per_m = 0)".into(),
+            });
+        }
+        let spas = params
+            .spas
+            .iter()
+            .map(|spa| design_spa(spa, params, period_secs, settings))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            settings: settings.clone(),
+            period_secs,
+            spas,
+        })
+    }
+}
+
+/// What the controller of one tick decided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlStep {
+    /// Pressure asked for by the law (Pa).
+    pub requested_pa: Vec<f64>,
+    /// Pressure after the clamp to the valve range (Pa).
+    pub applied_pa: Vec<f64>,
+    /// Whether each SPA was clamped.
+    pub clamped: Vec<bool>,
+    /// Estimated velocity (m/s).
+    pub velocity_m_per_s: Vec<f64>,
+}
+
+/// The running controller: observer and integrator states.
+#[derive(Debug, Clone)]
+pub struct ClosedLoop {
+    design: ClosedLoopDesign,
+    min_pa: f64,
+    max_pa: f64,
+    /// Prior estimate $\hat x_{k|k-1}$ per SPA.
+    prior: Vec<[f64; 2]>,
+    integral_m_s: Vec<f64>,
+    started: bool,
+}
+
+impl ClosedLoop {
+    /// A controller with the valve range `min_pa … max_pa`.
+    pub fn new(design: ClosedLoopDesign, min_pa: f64, max_pa: f64) -> Self {
+        let n = design.spas.len();
+        Self {
+            design,
+            min_pa,
+            max_pa,
+            prior: vec![[0.0; 2]; n],
+            integral_m_s: vec![0.0; n],
+            started: false,
+        }
+    }
+
+    /// The design.
+    pub fn design(&self) -> &ClosedLoopDesign {
+        &self.design
+    }
+
+    /// Forgets the estimates and the integral (before a repeat).
+    pub fn reset(&mut self) {
+        self.started = false;
+        self.integral_m_s.iter_mut().for_each(|z| *z = 0.0);
+    }
+
+    /// One tick: measurement `measured_m` (None where the sensor dropped out),
+    /// reference position and velocity, feed-forward pressure; returns the command.
+    pub fn step(
+        &mut self,
+        measured_m: &[Option<f64>],
+        reference_m: &[f64],
+        reference_m_per_s: &[f64],
+        hold_pa: &[f64],
+    ) -> ControlStep {
+        let n = self.design.spas.len();
+        let t = self.design.period_secs;
+        let mut out = ControlStep {
+            requested_pa: Vec::with_capacity(n),
+            applied_pa: Vec::with_capacity(n),
+            clamped: Vec::with_capacity(n),
+            velocity_m_per_s: Vec::with_capacity(n),
+        };
+        for i in 0..n {
+            let d = &self.design.spas[i];
+            if !self.started {
+                self.prior[i] = [measured_m[i].unwrap_or(reference_m[i]), 0.0];
+            }
+            let prior = self.prior[i];
+            let estimate = match measured_m[i] {
+                Some(y) => {
+                    let innovation = y - prior[0];
+                    [
+                        prior[0] + d.observer_gain[0] * innovation,
+                        prior[1] + d.observer_gain[1] * innovation,
+                    ]
+                }
+                None => prior,
+            };
+            let feedforward = hold_pa[i] + d.damping_pa_s_per_m * reference_m_per_s[i];
+            let z = self.integral_m_s[i];
+            let requested = match measured_m[i] {
+                Some(_) => {
+                    feedforward
+                        - d.gain[0] * (estimate[0] - reference_m[i])
+                        - d.gain[1] * (estimate[1] - reference_m_per_s[i])
+                        - d.gain[2] * z
+                }
+                None => feedforward - d.gain[2] * z,
+            };
+            let applied = requested.clamp(self.min_pa, self.max_pa);
+            if let Some(y) = measured_m[i]
+                .filter(|y| (y - reference_m[i]).abs() < self.design.settings.integral_band_m)
+            {
+                let next = z + t * (y - reference_m[i]);
+                let next_requested = requested - d.gain[2] * (next - z);
+                let inside = requested == applied;
+                let unwinds = (next_requested - applied).abs() < (requested - applied).abs();
+                if inside || unwinds {
+                    self.integral_m_s[i] = next;
+                }
+            }
+            self.prior[i] = [
+                d.ad[0][0] * estimate[0]
+                    + d.ad[0][1] * estimate[1]
+                    + d.bd[0] * (applied + d.rest_pressure_pa),
+                d.ad[1][0] * estimate[0]
+                    + d.ad[1][1] * estimate[1]
+                    + d.bd[1] * (applied + d.rest_pressure_pa),
+            ];
+            out.requested_pa.push(requested);
+            out.applied_pa.push(applied);
+            out.clamped.push(requested != applied);
+            out.velocity_m_per_s.push(estimate[1]);
+        }
+        self.started = true;
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_design_is_stable_and_the_observer_converges() {
+        let params = RingParams::paper(5).unwrap();
+        let design = ClosedLoopDesign::new(&params, 0.05, &ClosedLoopSettings::default()).unwrap();
+        for spa in &design.spas {
+            assert!(spa.spectral_radius < 1.0, "{}", spa.spectral_radius);
+            assert!(spa.gain[0] > 0.0 && spa.gain[2] > 0.0, "{:?}", spa.gain);
+            assert!(spa.observer_gain[0] > 0.0 && spa.observer_gain[0] <= 1.0);
+        }
+        // On the design model itself: a step settles at the reference.
+        let d = &design.spas[0];
+        let mut control = ClosedLoop::new(design.clone(), -80e3, 140e3);
+        let r0 = 0.025;
+        let mut x = [0.14 * r0, 0.0];
+        let target = 0.6 * r0;
+        let hold = (target - 0.46 * r0) * params.spas[0].stiffness_n_per_m / params.spas[0].area_m2;
+        for _ in 0..200 {
+            let step = control.step(
+                &[Some(x[0]), Some(x[0]), Some(x[0]), Some(x[0]), Some(x[0])],
+                &[target; 5],
+                &[0.0; 5],
+                &[hold; 5],
+            );
+            let u = step.applied_pa[0] + d.rest_pressure_pa;
+            x = [
+                d.ad[0][0] * x[0] + d.ad[0][1] * x[1] + d.bd[0] * u,
+                d.ad[1][0] * x[0] + d.ad[1][1] * x[1] + d.bd[1] * u,
+            ];
+        }
+        assert!((x[0] - target).abs() < 1e-4 * r0, "{}", x[0] / r0);
+    }
+}
