@@ -5,8 +5,9 @@ use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
 use super::schur::{eigenvalues, real_schur, reorder};
+use super::sign;
 use super::{
-    CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
+    CareMethod, CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
     SUBSPACE_CONDITION_LIMIT,
 };
 use crate::error::{Error, Result};
@@ -284,6 +285,18 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
     Ok(x)
 }
 
+/// The direct (unrefined) solution of the scaled CARE by `method`
+/// ([`CareMethod::Auto`] is resolved by the caller). A failed sign iteration
+/// asked for by name is explained by PBH tests when they find a cause.
+fn direct_solve(s: &Scaled, p: &Prepared, method: CareMethod) -> Result<DMatrix<f64>> {
+    match method {
+        CareMethod::Schur | CareMethod::Auto => schur_method(s, p),
+        CareMethod::SignFunction => {
+            sign::solve(s).map_err(|e| pbh_diagnosis(p, Domain::Continuous, true).unwrap_or(e))
+        }
+    }
+}
+
 /// Everything after the solve: the gain, the closed loop, and the checks, on the
 /// original (unscaled) data.
 pub(crate) fn finish(
@@ -344,13 +357,26 @@ pub(crate) fn solve(
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<CareSolution> {
-    let attempt = |balance_states: bool| -> Result<CareSolution> {
+    let attempt = |balance_states: bool, method: CareMethod| -> Result<CareSolution> {
         let scaled = Scaled::new(p, balance_states);
-        let xh = schur_method(&scaled, p)?;
+        let xh = direct_solve(&scaled, p, method)?;
         let (xh, _) = newton_kleinman(&scaled, xh, options.max_refinement_steps, 0.9);
         let x = scaled.unscale(&xh);
         finish(p, a, b, s, x, options.residual_tolerance)
     };
+    // Auto: the sign function (fastest at every size measured, see
+    // `benches/riccati.rs`), and Laub's Schur method if its answer fails a check.
+    let method = match options.method {
+        CareMethod::Auto => match attempt(options.balance, CareMethod::SignFunction) {
+            Ok(sol) => return Ok(sol),
+            Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => {
+                return Err(e)
+            }
+            Err(_) => CareMethod::Schur,
+        },
+        m => m,
+    };
+    let attempt = |balance_states: bool| attempt(balance_states, method);
     let first = match attempt(options.balance) {
         Ok(sol) => return Ok(sol),
         Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => return Err(e),

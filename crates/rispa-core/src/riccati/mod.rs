@@ -48,9 +48,11 @@ mod care;
 mod checks;
 mod dare;
 pub(crate) mod schur;
+mod sign;
 
 pub use checks::{PBH_TOLERANCE, PSD_TOLERANCE, R_DEFINITENESS_TOLERANCE, SYMMETRY_TOLERANCE};
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
+pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
 
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
@@ -89,6 +91,24 @@ pub struct RiccatiOptions {
     /// Scale the states by powers of two before solving (default `true`). If the
     /// balanced solve fails, an unbalanced one is tried before reporting the error.
     pub balance: bool,
+    /// The dense CARE method (default [`CareMethod::Auto`]); DARE ignores it.
+    pub method: CareMethod,
+    /// Look for block-diagonal or block-circulant structure and solve through it
+    /// (default `true`); `false` forces the dense path. See [`detect_structure`].
+    pub exploit_structure: bool,
+}
+
+/// How the dense CARE is solved directly (before refinement).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CareMethod {
+    /// The sign function, then the Schur method if that answer fails a check
+    /// (the sign function was the faster at every size measured).
+    #[default]
+    Auto,
+    /// Laub's ordered real Schur form of the Hamiltonian.
+    Schur,
+    /// The matrix sign function of the Hamiltonian with determinant scaling.
+    SignFunction,
 }
 
 impl Default for RiccatiOptions {
@@ -97,6 +117,8 @@ impl Default for RiccatiOptions {
             residual_tolerance: RESIDUAL_TOLERANCE,
             max_refinement_steps: MAX_REFINEMENT_STEPS,
             balance: true,
+            method: CareMethod::Auto,
+            exploit_structure: true,
         }
     }
 }

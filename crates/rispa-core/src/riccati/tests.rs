@@ -451,3 +451,38 @@ fn cheap_control_is_solved_or_reported() {
         assert!(rel <= 1e-6, "{rel:e}");
     }
 }
+
+/// Time and accuracy of each dense CARE method on the ring
+/// (`cargo test -p rispa-core --release -- --ignored --nocapture method_timings`).
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn method_timings() {
+    use std::time::Instant;
+    for spas in [5usize, 10, 20, 50, 250] {
+        let (a, b, q, r) = ring(spas);
+        let reps = if spas <= 20 {
+            200
+        } else if spas <= 50 {
+            10
+        } else {
+            1
+        };
+        for method in [CareMethod::Schur, CareMethod::SignFunction] {
+            let o = RiccatiOptions {
+                method,
+                ..RiccatiOptions::default()
+            };
+            let t = Instant::now();
+            let mut sol = care_with(&a, &b, &q, &r, None, &o).unwrap();
+            for _ in 1..reps {
+                sol = care_with(&a, &b, &q, &r, None, &o).unwrap();
+            }
+            let dt = t.elapsed().as_secs_f64() / reps as f64;
+            println!(
+                "{} states {method:?}: {dt:.3e} s, residual {:.2e}",
+                2 * spas,
+                sol.relative_residual
+            );
+        }
+    }
+}
