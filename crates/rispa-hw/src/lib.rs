@@ -39,6 +39,7 @@
 //! # Ok::<(), rispa_hw::Error>(())
 //! ```
 
+pub mod analysis;
 pub mod bus;
 pub mod calibration;
 pub mod closed_loop;
@@ -52,6 +53,7 @@ pub mod linux;
 pub mod mock;
 pub mod pacing;
 mod record;
+pub mod replay;
 pub mod safety;
 pub mod traits;
 

@@ -12,6 +12,7 @@ mod common;
 mod config;
 mod i2c_rig;
 mod mcp4725;
+mod replay;
 mod safe_rig;
 mod sensor_on_mux;
 mod tca9548a;

@@ -1,0 +1,426 @@
+//! The paper's tables from a rig recording: final occlusion, error, settling and tracking, over repeats.
+//!
+//! Definitions (each SPA, each repeat; then over the repeats):
+//!
+//! - **Measurement**: the calibrated occlusion on `/rispa/sensors` (samples
+//!   with `valid = false` are skipped); a file without sensors (one made by
+//!   `rispa generate`) uses `/rispa/state`. The mock's `/rispa/truth` is
+//!   analysed the same way and shown beside it.
+//! - **Target**: the reference occlusion at the end of the repeat.
+//! - **Final occlusion**: the mean of the measurement over the last
+//!   [`AnalysisOptions::final_window_secs`] (1 s) of the repeat; its
+//!   **median** and **standard deviation** (sample, n − 1) over the repeats.
+//! - **Error**: median final occlusion − target (signed, in occlusion).
+//! - **Settling time**: [`rispa_core::analysis::settling_time_secs`] with the
+//!   2 % band (of the step size) after the last change of the reference;
+//!   median over the repeats that settle.
+//! - **Tracking** (a reference still moving at the end, e.g. the peristaltic
+//!   sine): the standard deviation and RMS of measurement − reference over
+//!   every valid sample of every repeat.
+//! - **Nonlinear region**: flagged when the target (for a moving reference,
+//!   its lowest value) is below 35 % occlusion, or the pressure holding it
+//!   (median final command; for a moving reference, the lowest command) is
+//!   below −10 kPa: there the bellows unfold and the linear model does not hold.
+
+use rispa_core::analysis::settling_time_secs;
+use rispa_mcap::{Recording, Stamped};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// What the analysis counts as final, settled and nonlinear.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AnalysisOptions {
+    /// Window at the end of each repeat averaged into the final occlusion (s).
+    pub final_window_secs: f64,
+    /// Settling band, as a fraction of the step size.
+    pub settling_band: f64,
+    /// Targets below this occlusion are in the nonlinear region.
+    pub nonlinear_occlusion: f64,
+    /// Hold pressures below this (kPa) are in the nonlinear region.
+    pub nonlinear_pressure_kpa: f64,
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        Self {
+            final_window_secs: 1.0,
+            settling_band: rispa_core::analysis::SETTLING_BAND,
+            nonlinear_occlusion: 0.35,
+            nonlinear_pressure_kpa: -10.0,
+        }
+    }
+}
+
+/// Statistics of one signal (measured, or the truth) for one SPA over the repeats.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SignalStats {
+    /// Final occlusion per repeat.
+    pub final_occlusion: Vec<f64>,
+    /// Their median.
+    pub final_median: f64,
+    /// Their standard deviation (0 with one repeat).
+    pub final_std: f64,
+    /// Median final occlusion − target.
+    pub error: f64,
+    /// Median settling time over the repeats that settle (s).
+    pub settling_time_secs: Option<f64>,
+    /// Repeats that settled inside the band.
+    pub settled_repeats: usize,
+    /// Standard deviation of measurement − reference over all samples (moving references only).
+    pub tracking_error_std: Option<f64>,
+    /// RMS of measurement − reference over all samples.
+    pub tracking_error_rms: f64,
+}
+
+/// One row of the table: an SPA and its target.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpaRow {
+    /// The SPA.
+    pub spa: usize,
+    /// The reference at the end of the repeats (median).
+    pub target: f64,
+    /// Whether the reference still moves at the end (a wave rather than a step).
+    pub moving: bool,
+    /// Median over repeats of the final command (kPa).
+    pub hold_pressure_kpa: f64,
+    /// Whether the target lies in the nonlinear region.
+    pub nonlinear: bool,
+    /// The measured occlusion's statistics.
+    pub measured: SignalStats,
+    /// The mock rig's ground truth, when the file has it.
+    pub truth: Option<SignalStats>,
+}
+
+/// The whole analysis of a recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Analysis {
+    /// The file.
+    pub file: String,
+    /// The SPA count.
+    pub n_spas: usize,
+    /// The repeats found.
+    pub repeats: usize,
+    /// Where the measurement came from.
+    pub measurement: String,
+    /// What the occlusion means.
+    pub occlusion_metric: String,
+    /// The settings.
+    pub options: AnalysisOptions,
+    /// One per SPA.
+    pub rows: Vec<SpaRow>,
+    /// Median over SPAs of |error| (measured).
+    pub median_abs_error: f64,
+    /// Largest |error| over SPAs (measured).
+    pub max_abs_error: f64,
+    /// Median over SPAs of |error| of the truth, when present.
+    pub truth_median_abs_error: Option<f64>,
+    /// Whether any row is in the nonlinear region.
+    pub nonlinear: bool,
+    /// The control mode of the replay (from the metadata), if known.
+    pub control: Option<String>,
+}
+
+fn median(values: &[f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}
+
+fn std_dev(values: &[f64]) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+}
+
+/// One repeat's series for one SPA: times from the repeat's start (s), reference, measurement.
+struct Series {
+    times_secs: Vec<f64>,
+    reference: Vec<f64>,
+    measured: Vec<f64>,
+}
+
+/// (time ns, values, valid) of a topic, for one repeat.
+type Rows<'a> = Vec<(u64, &'a [f64], Option<&'a [bool]>)>;
+
+fn by_repeat<'a, T>(
+    messages: &'a [Stamped<T>],
+    repeat: impl Fn(&T) -> Option<u32>,
+    values: impl Fn(&'a T) -> (&'a [f64], Option<&'a [bool]>),
+    wanted: u32,
+) -> Rows<'a> {
+    messages
+        .iter()
+        .filter(|m| repeat(&m.data).unwrap_or(0) == wanted)
+        .map(|m| {
+            let (v, valid) = values(&m.data);
+            (m.timestamp.to_nanos(), v, valid)
+        })
+        .collect()
+}
+
+/// Pairs measurements with the reference in force at their time.
+fn series(reference: &Rows<'_>, measured: &Rows<'_>, spa: usize, start_ns: u64) -> Series {
+    let mut out = Series {
+        times_secs: Vec::new(),
+        reference: Vec::new(),
+        measured: Vec::new(),
+    };
+    for &(time_ns, values, valid) in measured {
+        if valid.is_some_and(|v| !v.get(spa).copied().unwrap_or(true)) {
+            continue;
+        }
+        let k = reference.partition_point(|r| r.0 <= time_ns);
+        if k == 0 {
+            continue;
+        }
+        out.times_secs.push(rispa_core::units::nanos_to_secs(
+            time_ns.saturating_sub(start_ns),
+        ));
+        out.reference.push(reference[k - 1].1[spa]);
+        out.measured.push(values[spa]);
+    }
+    out
+}
+
+fn stats(
+    per_repeat: &[Series],
+    target: f64,
+    moving: bool,
+    options: &AnalysisOptions,
+) -> SignalStats {
+    let mut finals = Vec::new();
+    let mut settling = Vec::new();
+    let mut errors = Vec::new();
+    for s in per_repeat {
+        let Some(&end) = s.times_secs.last() else {
+            continue;
+        };
+        let window: Vec<f64> = s
+            .times_secs
+            .iter()
+            .zip(&s.measured)
+            .filter(|(t, _)| **t >= end - options.final_window_secs - 1e-9)
+            .map(|(_, m)| *m)
+            .collect();
+        finals.push(window.iter().sum::<f64>() / window.len().max(1) as f64);
+        errors.extend(s.measured.iter().zip(&s.reference).map(|(m, r)| m - r));
+        if !moving {
+            let last_reference = *s.reference.last().unwrap_or(&target);
+            let step = s
+                .reference
+                .iter()
+                .rposition(|&r| (r - last_reference).abs() > 1e-12)
+                .map_or(0, |k| k + 1);
+            let step_time = s.times_secs[step.min(s.times_secs.len() - 1)];
+            if let Some(t) = settling_time_secs(
+                &s.times_secs,
+                &s.measured,
+                last_reference,
+                step_time,
+                options.settling_band,
+            ) {
+                settling.push(t);
+            }
+        }
+    }
+    let final_median = median(&finals);
+    let tracking_error_rms =
+        (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
+    SignalStats {
+        final_std: std_dev(&finals),
+        final_median,
+        error: final_median - target,
+        settled_repeats: settling.len(),
+        settling_time_secs: if settling.is_empty() {
+            None
+        } else {
+            Some(median(&settling))
+        },
+        tracking_error_std: moving.then(|| std_dev(&errors)),
+        tracking_error_rms,
+        final_occlusion: finals,
+    }
+}
+
+/// Analyses a recording (see the [module docs](self) for the definitions).
+///
+/// # Errors
+/// [`Error::Trajectory`] when the file has no reference or no measurement to compare.
+pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analysis> {
+    let file = recording.path.display().to_string();
+    let bad = |why: &str| Error::Trajectory {
+        message: format!("{file}: {why}"),
+    };
+    if recording.reference.is_empty() {
+        return Err(bad(
+            "no /rispa/reference messages: nothing to compare the occlusion with",
+        ));
+    }
+    let n = recording.n_spas.unwrap_or(0);
+    let (measurement, use_sensors) = if !recording.sensors.is_empty() {
+        let calibrated = recording
+            .metadata
+            .get(rispa_mcap::RISPA_METADATA)
+            .and_then(|m| m.get("occlusion_source"))
+            .is_none_or(|s| !s.contains("UNCALIBRATED"));
+        (
+            if calibrated {
+                "/rispa/sensors (calibrated occlusion)".to_string()
+            } else {
+                "/rispa/sensors (UNCALIBRATED: nominal sensor law)".to_string()
+            },
+            true,
+        )
+    } else if !recording.state.is_empty() {
+        ("/rispa/state (model)".to_string(), false)
+    } else {
+        return Err(bad(
+            "no /rispa/sensors or /rispa/state messages: nothing measured",
+        ));
+    };
+    let mut repeats = recording.repeats();
+    if repeats.is_empty() {
+        repeats.push(0);
+    }
+    let has_truth = !recording.truth.is_empty();
+    let mut rows = Vec::with_capacity(n);
+    for spa in 0..n {
+        let mut measured_series = Vec::new();
+        let mut truth_series = Vec::new();
+        let mut hold = Vec::new();
+        let mut lowest_command = f64::INFINITY;
+        let mut targets = Vec::new();
+        let mut lowest_reference = f64::INFINITY;
+        let mut moving = false;
+        for &repeat in &repeats {
+            let reference = by_repeat(
+                &recording.reference,
+                |d| d.repeat,
+                |d| (&d.occlusion[..], None),
+                repeat,
+            );
+            let Some(&(start_ns, _, _)) = reference.first() else {
+                continue;
+            };
+            let measured = if use_sensors {
+                by_repeat(
+                    &recording.sensors,
+                    |d| d.repeat,
+                    |d| (&d.occlusion[..], d.valid.as_deref()),
+                    repeat,
+                )
+            } else {
+                by_repeat(
+                    &recording.state,
+                    |d| d.repeat,
+                    |d| (&d.occlusion[..], None),
+                    repeat,
+                )
+            };
+            let s = series(&reference, &measured, spa, start_ns);
+            if let (Some(&end), Some(&last)) = (s.times_secs.last(), s.reference.last()) {
+                moving |=
+                    s.times_secs.iter().zip(&s.reference).any(|(t, r)| {
+                        *t >= end - options.final_window_secs && (r - last).abs() > 1e-9
+                    });
+                targets.push(last);
+                lowest_reference = s.reference.iter().copied().fold(lowest_reference, f64::min);
+            }
+            measured_series.push(s);
+            if has_truth {
+                let truth = by_repeat(
+                    &recording.truth,
+                    |d| d.repeat,
+                    |d| (&d.occlusion[..], None),
+                    repeat,
+                );
+                truth_series.push(series(&reference, &truth, spa, start_ns));
+            }
+            let commands: Vec<f64> = recording
+                .command
+                .iter()
+                .filter(|m| m.data.repeat.unwrap_or(0) == repeat)
+                .map(|m| m.data.pressure_kpa[spa])
+                .collect();
+            if let Some(&last) = commands.last() {
+                hold.push(last);
+            }
+            lowest_command = commands.iter().copied().fold(lowest_command, f64::min);
+        }
+        if targets.is_empty() {
+            continue;
+        }
+        let target = median(&targets);
+        let hold_pressure_kpa = median(&hold);
+        let nonlinear = if moving {
+            lowest_reference < options.nonlinear_occlusion
+                || lowest_command < options.nonlinear_pressure_kpa
+        } else {
+            target < options.nonlinear_occlusion
+                || hold_pressure_kpa < options.nonlinear_pressure_kpa
+        };
+        rows.push(SpaRow {
+            spa,
+            target,
+            moving,
+            hold_pressure_kpa,
+            nonlinear,
+            measured: stats(&measured_series, target, moving, options),
+            truth: has_truth.then(|| stats(&truth_series, target, moving, options)),
+        });
+    }
+    if rows.is_empty() {
+        return Err(bad("no SPA has both a reference and a measurement"));
+    }
+    let abs_errors: Vec<f64> = rows.iter().map(|r| r.measured.error.abs()).collect();
+    let truth_errors: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.truth.as_ref())
+        .map(|t| t.error.abs())
+        .collect();
+    let control = recording
+        .metadata
+        .get(rispa_mcap::RISPA_METADATA)
+        .and_then(|m| m.get("control"))
+        .and_then(|c| serde_json::from_str::<serde_json::Value>(c).ok())
+        .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string));
+    Ok(Analysis {
+        file,
+        n_spas: n,
+        repeats: repeats.len(),
+        measurement,
+        occlusion_metric: "radial: q / R0 per SPA".into(),
+        options: options.clone(),
+        median_abs_error: median(&abs_errors),
+        max_abs_error: abs_errors.iter().copied().fold(0.0, f64::max),
+        truth_median_abs_error: (!truth_errors.is_empty()).then(|| median(&truth_errors)),
+        nonlinear: rows.iter().any(|r| r.nonlinear),
+        rows,
+        control,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_and_std_are_the_usual_ones() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!((std_dev(&[1.0, 2.0, 3.0]) - 1.0).abs() < 1e-15);
+        assert_eq!(std_dev(&[5.0]), 0.0);
+    }
+}

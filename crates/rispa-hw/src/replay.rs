@@ -1,0 +1,1067 @@
+//! Replaying a trajectory on a rig, open or closed loop, repeated, recorded.
+//!
+//! **Input** ([`ReplayPlan`]): a trajectory file's `/rispa/command` pressures
+//! at their rate, its `/rispa/reference`, and its first `/rispa/state` (where
+//! the trajectory assumes the ring starts).
+//!
+//! **Checks before any valve moves** ([`replay`]): the SPA count against the
+//! rig's channels, every command against the valve range, the calibration
+//! against the rig's identity, `--speed max` against a real rig, and the
+//! options; then the output file is created. Each failure is one
+//! [`Error`] line and leaves no file.
+//!
+//! **Each repeat**: vent and rest (`rest_secs`, the ring relaxes), hold the
+//! pressure that puts it where the trajectory starts (`settle_secs`), then
+//! run the trajectory tick by tick: read the rig, estimate the occlusion from
+//! the counts (calibrated, or the nominal sensor law with a warning), then
+//! command — the recorded pressure (open loop, as the paper did) or the
+//! [`ClosedLoop`] law on the estimates. Every tick is recorded:
+//! `/rispa/reference` and `/rispa/command` as sent, `/rispa/sensors` as
+//! measured (counts, calibrated occlusion, valve feedback, `valid`), and on a
+//! simulated rig `/rispa/truth`; every message carries `repeat`.
+//!
+//! **Faults** are watched on every tick from the settle phase on: a sensor
+//! that stops answering is logged (closed loop: its SPA falls back to
+//! feed-forward until it answers again); a valve whose feedback disagrees
+//! with the pressure its set-points should give (a first-order valve model)
+//! by more than the tolerance for several ticks in a row — a stuck valve or a
+//! leak — is a fault: logged, vented, and the replay stops.
+//!
+//! **Every exit** vents the rig and says so in `/rispa/log`, and finishes the
+//! file with everything recorded so far: the normal end, a stop request (a
+//! signal), a fault, a rig error, and a panic (caught, recorded, re-raised).
+
+use std::collections::BTreeMap;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+use rispa_core::model::RingModel;
+use rispa_core::params::RingParams;
+use rispa_core::trajectory::EventKind;
+use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa};
+use rispa_mcap::{Command, LogLevel, Recording, Reference, Sensors, StateTopic};
+use serde::{Deserialize, Serialize};
+
+use crate::calibration::{jitter_message, truth_state, Calibration};
+use crate::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
+use crate::error::{Error, Result};
+use crate::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
+use crate::record::{listen, Recorder};
+use crate::safety::{SafeRig, VentReason};
+use crate::traits::{Rig, RigReading};
+
+/// What a trajectory file asks a rig to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayPlan {
+    /// The file it came from (for the metadata).
+    pub source: String,
+    /// Number of SPAs.
+    pub n_spas: usize,
+    /// Command rate (Hz).
+    pub rate_hz: f64,
+    /// Pressure per tick and SPA (Pa).
+    pub pressure_pa: Vec<Vec<f64>>,
+    /// Reference occlusion per tick and SPA; empty if the file has none.
+    pub reference_occlusion: Vec<Vec<f64>>,
+    /// Where the trajectory assumes the ring starts (occlusion per SPA), if it says.
+    pub initial_occlusion: Option<Vec<f64>>,
+    /// The model the trajectory was generated with.
+    pub params: RingParams,
+    /// The file's `rispa` metadata (kept in the recording as `source_*`).
+    pub source_metadata: BTreeMap<String, String>,
+    /// The file's attachments, (name, media type, bytes).
+    pub attachments: Vec<(String, String, Vec<u8>)>,
+}
+
+impl ReplayPlan {
+    /// Reads a trajectory file.
+    ///
+    /// # Errors
+    /// The reader's error for a missing, truncated or foreign file, and those of [`ReplayPlan::from_recording`].
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let recording = rispa_mcap::read(path.as_ref())?;
+        Self::from_recording(&recording)
+    }
+
+    /// The plan of a recording read with [`rispa_mcap::read`].
+    ///
+    /// # Errors
+    /// [`Error::Trajectory`] for a file with no commands, a rig recording
+    /// (its messages carry `repeat`), commands not evenly spaced in time, or
+    /// a reference that does not pair up with the commands.
+    pub fn from_recording(recording: &Recording) -> Result<Self> {
+        let source = recording.path.display().to_string();
+        let bad = |why: String| Error::Trajectory {
+            message: format!("trajectory {source}: {why}"),
+        };
+        if recording.command.len() < 2 {
+            return Err(bad(format!(
+                "{} /rispa/command messages; a trajectory needs at least 2",
+                recording.command.len()
+            )));
+        }
+        if !recording.repeats().is_empty() {
+            return Err(bad(
+                "it is a rig recording (its messages carry `repeat`); replay a trajectory made by rispa generate".into(),
+            ));
+        }
+        let times = recording.times_secs(&recording.command);
+        let dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+        let mean_dt = (times[times.len() - 1] - times[0]) / dt.len() as f64;
+        if !(mean_dt > 0.0)
+            || dt
+                .iter()
+                .any(|d| (d - mean_dt).abs() > 0.01 * mean_dt + 1e-6)
+        {
+            return Err(bad(format!(
+                "its commands are not evenly spaced in time (mean interval {mean_dt:.6} s); replay needs a fixed rate"
+            )));
+        }
+        let rate_hz = 1.0 / mean_dt;
+        if !(0.1..=1000.0).contains(&rate_hz) {
+            return Err(bad(format!(
+                "command rate {rate_hz:.3} Hz; allowed 0.1 … 1000 Hz"
+            )));
+        }
+        let n_spas = recording.n_spas.unwrap_or(0);
+        let reference_occlusion = if recording.reference.is_empty() {
+            Vec::new()
+        } else if recording.reference.len() == recording.command.len() {
+            recording
+                .reference
+                .iter()
+                .map(|m| m.data.occlusion.clone())
+                .collect()
+        } else {
+            return Err(bad(format!(
+                "{} reference messages for {} commands; they must pair up",
+                recording.reference.len(),
+                recording.command.len()
+            )));
+        };
+        let metadata = recording
+            .metadata
+            .get(rispa_mcap::RISPA_METADATA)
+            .cloned()
+            .unwrap_or_default();
+        let params = metadata
+            .get("model_parameters")
+            .and_then(|text| serde_json::from_str::<RingParams>(text).ok())
+            .filter(|p| p.n_spas() == n_spas && p.validate().is_ok());
+        let params = match params {
+            Some(p) => p,
+            None => RingParams::paper(n_spas.max(1))?,
+        };
+        Ok(Self {
+            source,
+            n_spas,
+            rate_hz,
+            pressure_pa: recording
+                .command
+                .iter()
+                .map(|m| m.data.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect())
+                .collect(),
+            reference_occlusion,
+            initial_occlusion: recording.state.first().map(|m| m.data.occlusion.clone()),
+            params,
+            source_metadata: metadata,
+            attachments: recording
+                .attachments
+                .iter()
+                .map(|a| (a.name.clone(), a.media_type.clone(), a.data.clone()))
+                .collect(),
+        })
+    }
+
+    /// Duration of one pass (s).
+    pub fn duration_secs(&self) -> f64 {
+        self.pressure_pa.len().saturating_sub(1) as f64 / self.rate_hz
+    }
+}
+
+/// Open loop (the recorded pressures) or closed loop (online LQR on the sensors).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControlMode {
+    /// Send the trajectory's pressures as they are, as the paper did.
+    OpenLoop,
+    /// Track the trajectory's reference from the sensor estimates; needs a calibration.
+    ClosedLoop(ClosedLoopSettings),
+}
+
+/// When a valve counts as faulty.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultSettings {
+    /// Valve time constant of the model of the expected feedback (s).
+    pub valve_time_constant_secs: f64,
+    /// Allowed disagreement: this much (Pa) …
+    pub tolerance_pa: f64,
+    /// … plus this fraction of the expected pressure.
+    pub tolerance_fraction: f64,
+    /// Consecutive ticks outside the tolerance that make a fault.
+    pub ticks: u32,
+}
+
+impl Default for FaultSettings {
+    /// 30 ms valves; 3 kPa + 5 %; 5 ticks (250 ms at 20 Hz).
+    fn default() -> Self {
+        Self {
+            valve_time_constant_secs: 0.03,
+            tolerance_pa: 3e3,
+            tolerance_fraction: 0.05,
+            ticks: 5,
+        }
+    }
+}
+
+/// How to replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayOptions {
+    /// Passes through the trajectory (each from the same start state).
+    pub repeats: u32,
+    /// Real time, or as fast as possible (simulated rigs only).
+    pub pacing: Pacing,
+    /// Open or closed loop.
+    pub control: ControlMode,
+    /// Vented rest before each repeat (s).
+    pub rest_secs: f64,
+    /// Hold at the start pressure before each repeat (s).
+    pub settle_secs: f64,
+    /// Fault detection.
+    pub faults: FaultSettings,
+    /// Extra keys for the recording's `rispa` metadata (e.g. the seed, the command line).
+    pub metadata: BTreeMap<String, String>,
+}
+
+impl Default for ReplayOptions {
+    /// One open-loop pass in real time, 2 s rest, 3 s settle.
+    fn default() -> Self {
+        Self {
+            repeats: 1,
+            pacing: Pacing::RealTime,
+            control: ControlMode::OpenLoop,
+            rest_secs: 2.0,
+            settle_secs: 3.0,
+            faults: FaultSettings::default(),
+            metadata: BTreeMap::new(),
+        }
+    }
+}
+
+/// A fault the replay detected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultRecord {
+    /// Time in the recording (s).
+    pub time_secs: f64,
+    /// The repeat (0-based).
+    pub repeat: u32,
+    /// The channel.
+    pub channel: usize,
+    /// What was seen.
+    pub message: String,
+}
+
+/// How a replay ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ReplayStatus {
+    /// Every repeat ran to the end.
+    Completed,
+    /// A stop was requested (the signal number).
+    Interrupted {
+        /// The signal, e.g. [`crate::pacing::SIGINT`].
+        signal: i32,
+    },
+    /// A valve fault stopped it.
+    Faulted(FaultRecord),
+}
+
+/// What a replay did.
+#[derive(Debug, Clone)]
+pub struct ReplayReport {
+    /// The recording.
+    pub path: PathBuf,
+    /// How it ended.
+    pub status: ReplayStatus,
+    /// Repeats run to the end.
+    pub repeats_completed: u32,
+    /// Trajectory ticks recorded (all repeats).
+    pub ticks: u64,
+    /// Loop timing (real time only).
+    pub jitter: JitterStats,
+    /// Every fault or dropout logged.
+    pub faults: Vec<FaultRecord>,
+    /// Ticks with at least one clamped command (closed loop).
+    pub clamped_ticks: u64,
+}
+
+/// Progress of a replay, for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayProgress {
+    /// Ticks done, all phases and repeats.
+    pub done: u64,
+    /// Ticks in total.
+    pub total: u64,
+    /// The current repeat (0-based).
+    pub repeat: u32,
+}
+
+/// Counts → occlusion: the calibration, or the nominal sensor law.
+enum Estimator<'a> {
+    Calibrated(&'a Calibration),
+    Nominal { lumen_radius_m: f64 },
+}
+
+impl Estimator<'_> {
+    fn occlusion(&self, channel: usize, counts: u32) -> f64 {
+        match self {
+            Self::Calibrated(c) => c.occlusion(channel, f64::from(counts)),
+            Self::Nominal { lumen_radius_m } => {
+                crate::mock::nominal_occlusion(f64::from(counts), *lumen_radius_m)
+            }
+        }
+    }
+}
+
+/// Watches the valve feedback against a first-order model of the set-points.
+struct ValveMonitor {
+    settings: FaultSettings,
+    decay: f64,
+    expected_pa: Option<Vec<f64>>,
+    outside: Vec<u32>,
+}
+
+impl ValveMonitor {
+    fn new(settings: &FaultSettings, period_secs: f64, n: usize) -> Self {
+        Self {
+            decay: (-period_secs / settings.valve_time_constant_secs).exp(),
+            settings: settings.clone(),
+            expected_pa: None,
+            outside: vec![0; n],
+        }
+    }
+
+    fn reset(&mut self) {
+        self.expected_pa = None;
+        self.outside.iter_mut().for_each(|c| *c = 0);
+    }
+
+    /// Compares a reading; returns (channel, expected, measured) after enough ticks outside.
+    fn observe(&mut self, feedback_pa: &[f64]) -> Option<(usize, f64, f64)> {
+        let expected = self.expected_pa.get_or_insert_with(|| feedback_pa.to_vec());
+        for (i, (&e, &m)) in expected.iter().zip(feedback_pa).enumerate() {
+            let tolerance = self.settings.tolerance_pa + self.settings.tolerance_fraction * e.abs();
+            if (m - e).abs() > tolerance {
+                self.outside[i] += 1;
+                if self.outside[i] >= self.settings.ticks {
+                    return Some((i, e, m));
+                }
+            } else {
+                self.outside[i] = 0;
+            }
+        }
+        None
+    }
+
+    /// The set-points sent now, held until the next reading.
+    fn commanded(&mut self, pressure_pa: &[f64]) {
+        if let Some(expected) = self.expected_pa.as_mut() {
+            for (e, &c) in expected.iter_mut().zip(pressure_pa) {
+                *e = c + (*e - c) * self.decay;
+            }
+        }
+    }
+}
+
+/// Checks everything that can be checked before a valve moves.
+fn validate<R: Rig>(
+    rig: &SafeRig<R>,
+    plan: &ReplayPlan,
+    calibration: Option<&Calibration>,
+    options: &ReplayOptions,
+) -> Result<()> {
+    let identity = rig.identity();
+    if plan.n_spas != identity.n_channels {
+        return Err(Error::Trajectory {
+            message: format!(
+                "trajectory {} has {} SPAs but the {identity}; generate it with --spas {}",
+                plan.source, plan.n_spas, identity.n_channels
+            ),
+        });
+    }
+    let limits = rig.limits();
+    for (k, row) in plan.pressure_pa.iter().enumerate() {
+        for (i, &p) in row.iter().enumerate() {
+            if !limits.contains(p) {
+                return Err(Error::Trajectory {
+                    message: format!(
+                        "trajectory {}: command {k} (t = {:.2} s) asks SPA {i} for {:.1} kPa, outside the valve range {:.0} … {:.0} kPa of the rig; nothing was sent",
+                        plan.source,
+                        k as f64 / plan.rate_hz,
+                        pa_to_kpa(p),
+                        pa_to_kpa(limits.min_pa()),
+                        pa_to_kpa(limits.max_pa())
+                    ),
+                });
+            }
+        }
+    }
+    options.pacing.check_rig(rig.simulated())?;
+    if let Some(calibration) = calibration {
+        calibration.check_rig(&identity)?;
+    }
+    if !(1..=10_000).contains(&options.repeats) {
+        return Err(Error::Options {
+            message: format!(
+                "--repeats {} is not allowed: give 1 … 10000",
+                options.repeats
+            ),
+        });
+    }
+    for (name, value) in [
+        ("rest_secs", options.rest_secs),
+        ("settle_secs", options.settle_secs),
+    ] {
+        if !(value.is_finite() && (0.0..=3600.0).contains(&value)) {
+            return Err(Error::Options {
+                message: format!("{name} = {value} is not allowed: give 0 … 3600 s"),
+            });
+        }
+    }
+    let f = &options.faults;
+    if !(f.valve_time_constant_secs > 0.0
+        && f.tolerance_pa >= 0.0
+        && f.tolerance_fraction >= 0.0
+        && f.ticks >= 1)
+    {
+        return Err(Error::Options {
+            message: "fault settings: valve time constant > 0, tolerances ≥ 0, at least 1 tick"
+                .into(),
+        });
+    }
+    if let ControlMode::ClosedLoop(_) = &options.control {
+        if calibration.is_none() {
+            return Err(Error::Options {
+                message: "closed loop needs a calibration of this rig (--calibration cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into(),
+            });
+        }
+        if plan.reference_occlusion.is_empty() {
+            return Err(Error::Trajectory {
+                message: format!(
+                    "trajectory {} has no /rispa/reference to track in closed loop",
+                    plan.source
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Replays `plan` on `rig`, writes the recording to `output`, and returns what happened.
+///
+/// The rig's safety listener is replaced for the run (its events become
+/// `/rispa/log` lines) and removed at the end. See the [module docs](self).
+///
+/// # Errors
+/// Before anything moves or any file is made: [`Error::Trajectory`],
+/// [`Error::Calibration`], [`Error::Options`] (see [`validate`](self)), the
+/// closed-loop design's error, and a file that cannot be created. During the
+/// run: a rig error (the rig is vented and the file finished first) or a
+/// write error. A stop request or a fault is not an error: see
+/// [`ReplayReport::status`]. A panic inside the loop is re-raised after the
+/// rig was vented and the file finished.
+pub fn replay<R: Rig>(
+    rig: &mut SafeRig<R>,
+    plan: &ReplayPlan,
+    calibration: Option<&Calibration>,
+    output: &Path,
+    options: &ReplayOptions,
+    stop: &StopRequest,
+    mut progress: Option<&mut dyn FnMut(ReplayProgress)>,
+) -> Result<ReplayReport> {
+    validate(rig, plan, calibration, options)?;
+    let n = plan.n_spas;
+    let period_secs = 1.0 / plan.rate_hz;
+    let lumen_radius_m = plan.params.geometry.lumen_radius_m;
+    let controller = match &options.control {
+        ControlMode::OpenLoop => None,
+        ControlMode::ClosedLoop(settings) => {
+            let design = ClosedLoopDesign::new(&plan.params, period_secs, settings)?;
+            Some(ClosedLoop::new(
+                design,
+                rig.limits().min_pa(),
+                rig.limits().max_pa(),
+            ))
+        }
+    };
+    let model = RingModel::new(plan.params.clone())?;
+    let limits = rig.limits();
+    let hold_pa = move |i: usize, occlusion: f64| -> f64 {
+        let pressure = match calibration {
+            Some(c) => c.hold_pressure_pa(i, occlusion).unwrap_or(0.0),
+            None => {
+                let spa = &model.params().spas[i];
+                (occlusion * lumen_radius_m - spa.rest_displacement_m) * spa.stiffness_n_per_m
+                    / spa.area_m2
+            }
+        };
+        pressure.clamp(limits.min_pa(), limits.max_pa())
+    };
+    let start_pa: Vec<f64> = match &plan.initial_occlusion {
+        Some(occlusion) => (0..n).map(|i| hold_pa(i, occlusion[i])).collect(),
+        None => vec![0.0; n],
+    };
+    // Feed-forward per tick (closed loop): hold pressure of the reference, and its rate.
+    let reference_rate: Vec<Vec<f64>> = (0..plan.reference_occlusion.len())
+        .map(|k| {
+            let next = plan
+                .reference_occlusion
+                .get(k + 1)
+                .unwrap_or(&plan.reference_occlusion[k]);
+            (0..n)
+                .map(|i| (next[i] - plan.reference_occlusion[k][i]) * plan.rate_hz * lumen_radius_m)
+                .collect()
+        })
+        .collect();
+    let estimator = match calibration {
+        Some(c) => Estimator::Calibrated(c),
+        None => Estimator::Nominal { lumen_radius_m },
+    };
+
+    let identity = rig.identity();
+    let queue = listen(rig);
+    let start_time_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    let mut recorder = match Recorder::create(output, start_time_ns, queue) {
+        Ok(r) => r,
+        Err(e) => {
+            rig.set_listener(None);
+            return Err(e);
+        }
+    };
+    let mut metadata = options.metadata.clone();
+    metadata.insert("tool".into(), "rispa replay".into());
+    metadata.insert("tool_version".into(), env!("CARGO_PKG_VERSION").into());
+    metadata.insert(
+        "rig".into(),
+        serde_json::to_string(&identity).unwrap_or_default(),
+    );
+    metadata.insert("n_spas".into(), n.to_string());
+    metadata.insert("rate_hz".into(), plan.rate_hz.to_string());
+    metadata.insert("repeats".into(), options.repeats.to_string());
+    metadata.insert(
+        "pacing".into(),
+        serde_json::to_string(&options.pacing).unwrap_or_default(),
+    );
+    metadata.insert("rest_secs".into(), options.rest_secs.to_string());
+    metadata.insert("settle_secs".into(), options.settle_secs.to_string());
+    metadata.insert("source_trajectory".into(), plan.source.clone());
+    metadata.insert(
+        "control".into(),
+        serde_json::to_string(&options.control).unwrap_or_default(),
+    );
+    if let Some(c) = &controller {
+        metadata.insert(
+            "closed_loop_design".into(),
+            serde_json::to_string(c.design()).unwrap_or_default(),
+        );
+    }
+    metadata.insert(
+        "fault_detection".into(),
+        serde_json::to_string(&options.faults).unwrap_or_default(),
+    );
+    metadata.insert(
+        "occlusion_source".into(),
+        match calibration {
+            Some(_) => "/rispa/sensors occlusion: counts through the attached calibration (calibration.json)".into(),
+            None => "/rispa/sensors occlusion: the nominal sensor law, UNCALIBRATED (give --calibration)".into(),
+        },
+    );
+    metadata.insert("occlusion_metric".into(), "radial: q / R0 per SPA".into());
+    metadata.insert(
+        "model_parameters".into(),
+        serde_json::to_string(&plan.params).unwrap_or_default(),
+    );
+    for (key, value) in &plan.source_metadata {
+        if matches!(key.as_str(), "scenario" | "seed" | "controller") {
+            metadata.insert(format!("source_{key}"), value.clone());
+        }
+    }
+    let header: Result<()> = (|| {
+        recorder
+            .writer()
+            .set_metadata(rispa_mcap::RISPA_METADATA, &metadata)?;
+        let ring = rispa_mcap::RingGeometry::new(
+            lumen_radius_m,
+            plan.params.geometry.frame_inner_radius_m,
+            plan.params.geometry.spa_angles_rad(),
+        )?;
+        recorder.writer().set_ring(&ring)?;
+        for (name, media_type, data) in &plan.attachments {
+            recorder
+                .writer()
+                .attach(&format!("source/{name}"), media_type, data)?;
+        }
+        if let Some(c) = calibration {
+            let text = serde_json::to_vec_pretty(c).unwrap_or_default();
+            recorder
+                .writer()
+                .attach("calibration.json", "application/json", &text)?;
+        }
+        Ok(())
+    })();
+    if let Err(e) = header {
+        rig.set_listener(None);
+        let _ = recorder.finish();
+        return Err(e);
+    }
+
+    let mut run = Run {
+        rig,
+        recorder,
+        plan,
+        options,
+        stop,
+        clock: LoopClock::start(options.pacing, period_secs),
+        controller,
+        monitor: ValveMonitor::new(&options.faults, period_secs, n),
+        estimator,
+        start_pa,
+        reference_rate,
+        hold_pa: &hold_pa,
+        last_counts: vec![0; n],
+        answering: vec![true; n],
+        report: ReplayReport {
+            path: output.to_path_buf(),
+            status: ReplayStatus::Completed,
+            repeats_completed: 0,
+            ticks: 0,
+            jitter: JitterStats::default(),
+            faults: Vec::new(),
+            clamped_ticks: 0,
+        },
+        done: 0,
+        total: 0,
+        was_clamped: vec![false; n],
+    };
+    let rest_ticks = (options.rest_secs * plan.rate_hz).round() as u64;
+    let settle_ticks = (options.settle_secs * plan.rate_hz).round() as u64;
+    run.total =
+        u64::from(options.repeats) * (rest_ticks + settle_ticks + plan.pressure_pa.len() as u64);
+    let mode = match &options.control {
+        ControlMode::OpenLoop => "open loop (the trajectory's pressures)",
+        ControlMode::ClosedLoop(_) => {
+            "closed loop (LQR with integral action on the sensor estimates, Kalman observer)"
+        }
+    };
+    let start_message = format!(
+        "start: replay of {} on the {identity}: {mode}, {} repeats of {} ticks at {} Hz, {}{}",
+        plan.source,
+        options.repeats,
+        plan.pressure_pa.len(),
+        plan.rate_hz,
+        match options.pacing {
+            Pacing::RealTime => "real time",
+            Pacing::AsFastAsPossible => "as fast as possible (simulated time)",
+        },
+        if calibration.is_none() {
+            "; UNCALIBRATED sensors (nominal law)"
+        } else {
+            ""
+        }
+    );
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Option<End>> {
+        run.recorder
+            .event(0.0, EventKind::Start, None, start_message)?;
+        run.rig.rearm();
+        for repeat in 0..options.repeats {
+            if let Some(end) = run.repeat(repeat, rest_ticks, settle_ticks, &mut progress)? {
+                return Ok(Some(end));
+            }
+            run.report.repeats_completed += 1;
+        }
+        Ok(None)
+    }));
+    let end_secs = run.clock.elapsed_secs();
+    let vent_reason = match &outcome {
+        Err(_) => VentReason::Panic,
+        Ok(Ok(None)) => VentReason::Finished,
+        Ok(Ok(Some(End::Signal(signal)))) => VentReason::Signal(signal_name(*signal)),
+        Ok(Ok(Some(End::Fault(fault)))) => {
+            VentReason::Error(format!("fault on SPA {}", fault.channel))
+        }
+        Ok(Err(e)) => VentReason::Error(e.to_string()),
+    };
+    // An error or a fault has vented the rig already (SafeRig does on a rig
+    // error, the fault handler on a fault); every other end vents here. The
+    // vent is logged through the listener; a failed vent is logged too and
+    // reported below.
+    let vent_result = if run.rig.is_vented() && matches!(vent_reason, VentReason::Error(_)) {
+        Ok(())
+    } else {
+        run.rig.vent(vent_reason)
+    };
+    let jitter = run.clock.jitter();
+    let finish: Result<()> = (|| {
+        run.recorder.drain(end_secs)?;
+        let stop_message = match &outcome {
+            Err(_) => "stop: a panic ended the replay".to_string(),
+            Ok(Ok(None)) => format!(
+                "stop: {} repeats done, {} ticks recorded",
+                run.report.repeats_completed, run.report.ticks
+            ),
+            Ok(Ok(Some(End::Signal(signal)))) => format!(
+                "stop: interrupted by {} during repeat {}; {} repeats done, {} ticks recorded",
+                signal_name(*signal),
+                run.report.repeats_completed,
+                run.report.repeats_completed,
+                run.report.ticks
+            ),
+            Ok(Ok(Some(End::Fault(fault)))) => format!(
+                "stop: fault on channel {} — {}",
+                fault.channel, fault.message
+            ),
+            Ok(Err(e)) => format!("stop: error: {e}"),
+        };
+        run.recorder
+            .event(end_secs, EventKind::Stop, None, stop_message)?;
+        if jitter.ticks > 0 {
+            run.recorder.log(
+                end_secs,
+                LogLevel::Info,
+                "rispa.timing",
+                &jitter_message(&jitter),
+            )?;
+        }
+        let mut timing = BTreeMap::new();
+        timing.insert(
+            "jitter".to_string(),
+            serde_json::to_string(&jitter).unwrap_or_default(),
+        );
+        timing.insert("period_secs".to_string(), period_secs.to_string());
+        run.recorder
+            .writer()
+            .set_metadata("rispa.timing", &timing)?;
+        Ok(())
+    })();
+    run.rig.set_listener(None);
+    let Run {
+        recorder,
+        mut report,
+        ..
+    } = run;
+    let finished = recorder.finish();
+    match outcome {
+        Err(payload) => resume_unwind(payload),
+        Ok(result) => {
+            let end = result?;
+            finish?;
+            finished?;
+            vent_result?;
+            report.jitter = jitter;
+            report.status = match end {
+                None => ReplayStatus::Completed,
+                Some(End::Signal(signal)) => ReplayStatus::Interrupted { signal },
+                Some(End::Fault(fault)) => ReplayStatus::Faulted(fault),
+            };
+            Ok(report)
+        }
+    }
+}
+
+/// Why a run ended early.
+enum End {
+    Signal(i32),
+    Fault(FaultRecord),
+}
+
+/// The state of a running replay.
+struct Run<'a, R: Rig, H: Fn(usize, f64) -> f64> {
+    rig: &'a mut SafeRig<R>,
+    recorder: Recorder,
+    plan: &'a ReplayPlan,
+    options: &'a ReplayOptions,
+    stop: &'a StopRequest,
+    clock: LoopClock,
+    controller: Option<ClosedLoop>,
+    monitor: ValveMonitor,
+    estimator: Estimator<'a>,
+    start_pa: Vec<f64>,
+    reference_rate: Vec<Vec<f64>>,
+    hold_pa: &'a H,
+    last_counts: Vec<u32>,
+    answering: Vec<bool>,
+    report: ReplayReport,
+    done: u64,
+    total: u64,
+    was_clamped: Vec<bool>,
+}
+
+impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
+    fn tick(
+        &mut self,
+        repeat: u32,
+        progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Option<f64> {
+        let time = self.clock.wait(self.stop);
+        self.done += 1;
+        if let Some(progress) = progress.as_mut() {
+            progress(ReplayProgress {
+                done: self.done,
+                total: self.total,
+                repeat,
+            });
+        }
+        time
+    }
+
+    /// Reads the rig, logs dropouts, checks the valves; returns the reading, or the fault.
+    fn read(
+        &mut self,
+        time_secs: f64,
+        repeat: u32,
+    ) -> Result<std::result::Result<RigReading, FaultRecord>> {
+        let reading = self.rig.read_all()?;
+        for (i, counts) in reading.counts.iter().enumerate() {
+            match (counts, self.answering[i]) {
+                (None, true) => {
+                    self.answering[i] = false;
+                    let message = format!(
+                        "fault: sensor {i} stopped answering at {time_secs:.2} s (repeat {repeat}); {}",
+                        if self.controller.is_some() {
+                            "its SPA falls back to feed-forward with the integral frozen"
+                        } else {
+                            "open loop continues; its occlusion repeats the last good value (valid = false)"
+                        }
+                    );
+                    self.report.faults.push(FaultRecord {
+                        time_secs,
+                        repeat,
+                        channel: i,
+                        message: message.clone(),
+                    });
+                    self.recorder
+                        .event(time_secs, EventKind::Fault, Some(i), message)?;
+                }
+                (Some(_), false) => {
+                    self.answering[i] = true;
+                    self.recorder.event(
+                        time_secs,
+                        EventKind::Fault,
+                        Some(i),
+                        format!("fault cleared: sensor {i} answers again at {time_secs:.2} s"),
+                    )?;
+                }
+                _ => {}
+            }
+            if let Some(c) = counts {
+                self.last_counts[i] = *c;
+            }
+        }
+        if let Some((channel, expected, measured)) = self.monitor.observe(&reading.pressure_pa) {
+            let what = if measured.abs() < expected.abs() && measured * expected >= 0.0 {
+                "the SPA cannot hold its pressure (leak?)"
+            } else {
+                "the valve does not follow its set-point (stuck?)"
+            };
+            let message = format!(
+                "fault: SPA {channel} valve feedback {:.1} kPa disagrees with the expected {:.1} kPa for {} ticks at {time_secs:.2} s (repeat {repeat}): {what}; venting and stopping",
+                pa_to_kpa(measured),
+                pa_to_kpa(expected),
+                self.options.faults.ticks
+            );
+            let fault = FaultRecord {
+                time_secs,
+                repeat,
+                channel,
+                message: message.clone(),
+            };
+            self.report.faults.push(fault.clone());
+            self.recorder
+                .event(time_secs, EventKind::Fault, Some(channel), message)?;
+            self.rig
+                .vent(VentReason::Error(format!("fault on SPA {channel}")))?;
+            self.recorder.drain(time_secs)?;
+            return Ok(Err(fault));
+        }
+        Ok(Ok(reading))
+    }
+
+    fn command(&mut self, pressure_pa: &[f64]) -> Result<()> {
+        self.rig.command_all(pressure_pa)?;
+        self.monitor.commanded(pressure_pa);
+        Ok(())
+    }
+
+    /// One repeat: rest, settle, trajectory. Returns why it ended early, if it did.
+    fn repeat(
+        &mut self,
+        repeat: u32,
+        rest_ticks: u64,
+        settle_ticks: u64,
+        progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Result<Option<End>> {
+        let n = self.plan.n_spas;
+        let t = self.clock.elapsed_secs();
+        if rest_ticks > 0 {
+            self.rig.vent(VentReason::Requested(format!(
+                "rest before repeat {repeat}"
+            )))?;
+            self.recorder.drain(t)?;
+        }
+        for _ in 0..rest_ticks {
+            let Some(time) = self.tick(repeat, progress) else {
+                return Ok(self.stop.requested().map(End::Signal));
+            };
+            self.rig.read_all()?;
+            self.recorder.drain(time)?;
+        }
+        self.rig.rearm();
+        self.monitor.reset();
+        self.recorder.drain(self.clock.elapsed_secs())?;
+        if settle_ticks > 0 {
+            let start_kpa: Vec<String> = self
+                .start_pa
+                .iter()
+                .map(|&p| format!("{:.1}", pa_to_kpa(p)))
+                .collect();
+            self.recorder.log(
+                self.clock.elapsed_secs(),
+                LogLevel::Info,
+                "rispa.replay",
+                &format!(
+                    "repeat {repeat}: holding the start pressure [{}] kPa for {} s",
+                    start_kpa.join(", "),
+                    self.options.settle_secs
+                ),
+            )?;
+        }
+        for _ in 0..settle_ticks {
+            let Some(time) = self.tick(repeat, progress) else {
+                return Ok(self.stop.requested().map(End::Signal));
+            };
+            if let Err(fault) = self.read(time, repeat)? {
+                return Ok(Some(End::Fault(fault)));
+            }
+            let start = self.start_pa.clone();
+            self.command(&start)?;
+        }
+        if let Some(c) = self.controller.as_mut() {
+            c.reset();
+        }
+        self.recorder.log(
+            self.clock.elapsed_secs(),
+            LogLevel::Info,
+            "rispa.replay",
+            &format!("repeat {repeat}: trajectory starts"),
+        )?;
+        let r0 = self.plan.params.geometry.lumen_radius_m;
+        for k in 0..self.plan.pressure_pa.len() {
+            let Some(time) = self.tick(repeat, progress) else {
+                return Ok(self.stop.requested().map(End::Signal));
+            };
+            let reading = match self.read(time, repeat)? {
+                Ok(reading) => reading,
+                Err(fault) => return Ok(Some(End::Fault(fault))),
+            };
+            let occlusion: Vec<f64> = (0..n)
+                .map(|i| self.estimator.occlusion(i, self.last_counts[i]))
+                .collect();
+            let reference = self.plan.reference_occlusion.get(k);
+            let (pressure_pa, clamped) = match self.controller.as_mut() {
+                None => (self.plan.pressure_pa[k].clone(), vec![false; n]),
+                Some(controller) => {
+                    // `validate` guarantees a reference in closed loop.
+                    let reference = reference.cloned().unwrap_or_else(|| occlusion.clone());
+                    let measured: Vec<Option<f64>> = (0..n)
+                        .map(|i| reading.counts[i].map(|_| occlusion[i] * r0))
+                        .collect();
+                    let reference_m: Vec<f64> = reference.iter().map(|o| o * r0).collect();
+                    let hold: Vec<f64> = (0..n).map(|i| (self.hold_pa)(i, reference[i])).collect();
+                    let step =
+                        controller.step(&measured, &reference_m, &self.reference_rate[k], &hold);
+                    (step.applied_pa, step.clamped)
+                }
+            };
+            for i in 0..n {
+                if clamped[i] != self.was_clamped[i] {
+                    self.was_clamped[i] = clamped[i];
+                    self.recorder.event(
+                        time,
+                        EventKind::Clamp,
+                        Some(i),
+                        if clamped[i] {
+                            format!("clamp: SPA {i} limited to {:.1} kPa (repeat {repeat})", pa_to_kpa(pressure_pa[i]))
+                        } else {
+                            format!("clamp released: SPA {i} back inside the valve range (repeat {repeat})")
+                        },
+                    )?;
+                }
+            }
+            if clamped.iter().any(|&c| c) {
+                self.report.clamped_ticks += 1;
+            }
+            self.command(&pressure_pa)?;
+            self.record(time, repeat, k, &reading, &occlusion, &pressure_pa)?;
+            self.report.ticks += 1;
+        }
+        self.recorder.log(
+            self.clock.elapsed_secs(),
+            LogLevel::Info,
+            "rispa.replay",
+            &format!("repeat {repeat}: done"),
+        )?;
+        Ok(None)
+    }
+
+    fn record(
+        &mut self,
+        time_secs: f64,
+        repeat: u32,
+        k: usize,
+        reading: &RigReading,
+        occlusion: &[f64],
+        pressure_pa: &[f64],
+    ) -> Result<()> {
+        let t = self.recorder.at(time_secs);
+        let r0_mm = m_to_mm(self.plan.params.geometry.lumen_radius_m);
+        let truth = self.rig.truth();
+        let writer = self.recorder.writer();
+        if let Some(reference) = self.plan.reference_occlusion.get(k) {
+            writer.write_reference(
+                t,
+                &Reference {
+                    occlusion: reference.clone(),
+                    displacement_mm: reference.iter().map(|o| o * r0_mm).collect(),
+                    repeat: Some(repeat),
+                },
+            )?;
+        }
+        writer.write_command(
+            t,
+            &Command {
+                pressure_kpa: pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
+                repeat: Some(repeat),
+            },
+        )?;
+        let valid: Vec<bool> = reading.counts.iter().map(Option::is_some).collect();
+        writer.write_sensors(
+            t,
+            &Sensors {
+                counts: self.last_counts.clone(),
+                occlusion: occlusion.to_vec(),
+                pressure_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
+                valid: Some(valid),
+                repeat: Some(repeat),
+            },
+        )?;
+        if let Some(truth) = truth {
+            let mut state = truth_state(&truth, r0_mm);
+            state.repeat = Some(repeat);
+            writer.write_state(StateTopic::Truth, t, &state)?;
+        }
+        Ok(())
+    }
+}
