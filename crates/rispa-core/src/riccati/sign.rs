@@ -15,7 +15,7 @@
 use super::care::Scaled;
 use crate::error::{Error, Result};
 use faer::linalg::solvers::{DenseSolveCore, SolveLstsq};
-use faer::Mat;
+use faer::{Mat, MatRef};
 use nalgebra::DMatrix;
 
 /// Most Newton steps of the sign iteration. With determinant scaling a
@@ -38,47 +38,54 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
     let nn = 2 * n;
     let g = &s.bh * s.bh.transpose();
-    let mut z = Mat::<f64>::from_fn(nn, nn, |i, j| match (i < n, j < n) {
-        (true, true) => s.a[(i, j)],
-        (true, false) => -g[(i, j - n)],
-        (false, true) => -s.q[(i - n, j)],
-        (false, false) => -s.a[(j - n, i - n)],
-    });
+    // Column-major 2n×2n iterate.
+    let mut z = vec![0.0; nn * nn];
+    for j in 0..nn {
+        for i in 0..nn {
+            z[j * nn + i] = match (i < n, j < n) {
+                (true, true) => s.a[(i, j)],
+                (true, false) => -g[(i, j - n)],
+                (false, true) => -s.q[(i - n, j)],
+                (false, false) => -s.a[(j - n, i - n)],
+            };
+        }
+    }
+    let mut inv = vec![0.0; nn * nn];
+    let mut work = Inverter::new(nn);
     let mut scaling = true;
     let mut finishing = false;
     let mut last_change = f64::INFINITY;
     let mut converged = false;
     for _ in 0..MAX_SIGN_STEPS {
-        let lu = z.partial_piv_lu();
-        let u = lu.U();
-        let mut log_det = 0.0;
-        for i in 0..nn {
-            let d = u[(i, i)].abs();
-            if !(d > 0.0 && d.is_finite()) {
-                return Err(Error::EigenvaluesOnBoundary {
-                    distance: 0.0,
-                    tolerance: f64::EPSILON,
-                });
-            }
-            log_det += d.ln();
-        }
+        inv.copy_from_slice(&z);
+        let Some(log_det) = work.invert(&mut inv) else {
+            return Err(Error::EigenvaluesOnBoundary {
+                distance: 0.0,
+                tolerance: f64::EPSILON,
+            });
+        };
         let c = if scaling {
             (-log_det / nn as f64).exp()
         } else {
             1.0
         };
-        let inv = lu.inverse();
-        let mut next = Mat::<f64>::from_fn(nn, nn, |i, j| 0.5 * (c * z[(i, j)] + inv[(i, j)] / c));
-        restore_hamiltonian(&mut next, n);
-        let diff = Mat::<f64>::from_fn(nn, nn, |i, j| next[(i, j)] - z[(i, j)]);
-        let norm = next.norm_l1();
-        let change = diff.norm_l1() / norm;
-        z = next;
+        let (mut diff, mut norm) = (0.0, 0.0);
+        for (zi, vi) in z.iter_mut().zip(&inv) {
+            let next = 0.5 * (c * *zi + vi / c);
+            diff += (next - *zi).abs();
+            norm += next.abs();
+            *zi = next;
+        }
+        restore_hamiltonian(&mut z, n);
+        let change = diff / norm;
         if !change.is_finite() {
             break;
         }
         last_change = change;
-        if finishing {
+        // Quadratic convergence: a change at rounding level means the step
+        // before it had already converged; one just below the tolerance needs
+        // one more step.
+        if finishing || change <= 64.0 * f64::EPSILON {
             converged = true;
             break;
         }
@@ -98,8 +105,9 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
             last_change,
         });
     }
+    let at = |i: usize, j: usize| z[j * nn + i];
     // trace(sign H) = (#unstable − #stable) eigenvalues: 0 for a split n/n.
-    let trace: f64 = (0..nn).map(|i| z[(i, i)]).sum();
+    let trace: f64 = (0..nn).map(|i| at(i, i)).sum();
     if !(trace.abs() < 0.5) {
         return Err(Error::EigenvaluesOnBoundary {
             distance: 0.0,
@@ -108,9 +116,9 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     }
     // [S₁₂; S₂₂ + I] X = −[S₁₁ + I; S₂₁].
     let lhs = Mat::<f64>::from_fn(nn, n, |i, j| {
-        z[(i, j + n)] + if i == j + n { 1.0 } else { 0.0 }
+        at(i, j + n) + if i == j + n { 1.0 } else { 0.0 }
     });
-    let mut rhs = Mat::<f64>::from_fn(nn, n, |i, j| -(z[(i, j)] + if i == j { 1.0 } else { 0.0 }));
+    let mut rhs = Mat::<f64>::from_fn(nn, n, |i, j| -(at(i, j) + if i == j { 1.0 } else { 0.0 }));
     let qr = lhs.qr();
     // Rank check on R: its diagonal relative to its largest entry.
     let r = qr.R();
@@ -125,31 +133,128 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
         return Err(Error::IllConditioned { condition });
     }
     qr.solve_lstsq_in_place(rhs.as_mut());
-    let mut x = DMatrix::from_fn(n, n, |i, j| 0.5 * (rhs[(i, j)] + rhs[(j, i)]));
+    let x = DMatrix::from_fn(n, n, |i, j| 0.5 * (rhs[(i, j)] + rhs[(j, i)]));
     if !x.iter().all(|v| v.is_finite()) {
         return Err(Error::IllConditioned { condition });
     }
-    crate::lyapunov::symmetrize(&mut x);
     Ok(x)
+}
+
+/// Below this order the in-place Gauss–Jordan inverse (no allocation, no
+/// blocking) beats `faer`'s blocked LU.
+const SMALL_INVERSE: usize = 48;
+
+/// Inverts square column-major matrices of one size, reusing its buffers.
+struct Inverter {
+    n: usize,
+    pivots: Vec<usize>,
+    column: Vec<f64>,
+}
+
+impl Inverter {
+    fn new(n: usize) -> Self {
+        Inverter {
+            n,
+            pivots: vec![0; n],
+            column: vec![0.0; n],
+        }
+    }
+
+    /// Replaces `a` by its inverse and returns $\ln|\det a|$, or `None` if a
+    /// pivot is zero or not finite.
+    fn invert(&mut self, a: &mut [f64]) -> Option<f64> {
+        let n = self.n;
+        if n >= SMALL_INVERSE {
+            let view = MatRef::from_column_major_slice(a, n, n);
+            let lu = view.partial_piv_lu();
+            let u = lu.U();
+            let mut log_det = 0.0;
+            for i in 0..n {
+                let d = u[(i, i)].abs();
+                if !(d > 0.0 && d.is_finite()) {
+                    return None;
+                }
+                log_det += d.ln();
+            }
+            let inv = lu.inverse();
+            for j in 0..n {
+                for i in 0..n {
+                    a[j * n + i] = inv[(i, j)];
+                }
+            }
+            return Some(log_det);
+        }
+        // Gauss–Jordan with partial pivoting, in place.
+        let mut log_det = 0.0;
+        for k in 0..n {
+            let mut p = k;
+            let mut best = a[k * n + k].abs();
+            for i in (k + 1)..n {
+                let v = a[k * n + i].abs();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if !(best > 0.0 && best.is_finite()) {
+                return None;
+            }
+            self.pivots[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(j * n + k, j * n + p);
+                }
+            }
+            log_det += best.ln();
+            let r = 1.0 / a[k * n + k];
+            self.column.copy_from_slice(&a[k * n..(k + 1) * n]);
+            self.column[k] = 0.0;
+            // Column k becomes e_k, so that the update below writes its inverse column.
+            a[k * n..(k + 1) * n].fill(0.0);
+            a[k * n + k] = 1.0;
+            for j in 0..n {
+                let col = &mut a[j * n..(j + 1) * n];
+                let akj = col[k] * r;
+                col[k] = akj;
+                if akj != 0.0 {
+                    for (x, f) in col.iter_mut().zip(&self.column) {
+                        *x -= f * akj;
+                    }
+                }
+            }
+        }
+        // Undo the row interchanges on the columns of the inverse.
+        for k in (0..n).rev() {
+            let p = self.pivots[k];
+            if p != k {
+                let (lo, hi) = (k.min(p), k.max(p));
+                let (left, right) = a.split_at_mut(hi * n);
+                left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
+            }
+        }
+        Some(log_det)
+    }
 }
 
 /// Makes $Z = \begin{bmatrix}E & F\\ G & H\end{bmatrix}$ exactly Hamiltonian:
 /// $H = -E^\mathsf{T}$, $F = F^\mathsf{T}$, $G = G^\mathsf{T}$ (the nearest such matrix).
-fn restore_hamiltonian(z: &mut Mat<f64>, n: usize) {
+fn restore_hamiltonian(z: &mut [f64], n: usize) {
+    let nn = 2 * n;
+    let ix = |i: usize, j: usize| j * nn + i;
     for j in 0..n {
         for i in 0..n {
             // E and −Hᵀ averaged.
-            let e = 0.5 * (z[(i, j)] - z[(j + n, i + n)]);
-            z[(i, j)] = e;
-            z[(j + n, i + n)] = -e;
+            let e = 0.5 * (z[ix(i, j)] - z[ix(j + n, i + n)]);
+            z[ix(i, j)] = e;
+            z[ix(j + n, i + n)] = -e;
         }
         for i in (j + 1)..n {
-            let f = 0.5 * (z[(i, j + n)] + z[(j, i + n)]);
-            z[(i, j + n)] = f;
-            z[(j, i + n)] = f;
-            let g = 0.5 * (z[(i + n, j)] + z[(j + n, i)]);
-            z[(i + n, j)] = g;
-            z[(j + n, i)] = g;
+            let f = 0.5 * (z[ix(i, j + n)] + z[ix(j, i + n)]);
+            z[ix(i, j + n)] = f;
+            z[ix(j, i + n)] = f;
+            let g = 0.5 * (z[ix(i + n, j)] + z[ix(j + n, i)]);
+            z[ix(i + n, j)] = g;
+            z[ix(j + n, i)] = g;
         }
     }
 }

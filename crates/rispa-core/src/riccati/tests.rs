@@ -486,3 +486,49 @@ fn method_timings() {
         }
     }
 }
+
+#[test]
+#[ignore]
+fn zz_profile() {
+    use std::time::Instant;
+    let (a, b, q, r) = ring(5);
+    let reps = 2000;
+    let time = |f: &mut dyn FnMut()| {
+        let t = Instant::now();
+        for _ in 0..reps {
+            f();
+        }
+        t.elapsed().as_secs_f64() / reps as f64 * 1e6
+    };
+    let p = checks::prepare(&a, &b, &q, &r, None, "s").unwrap();
+    let t_prep = time(&mut || {
+        let _ = checks::prepare(&a, &b, &q, &r, None, "s").unwrap();
+    });
+    let t_scaled = time(&mut || {
+        let _ = care::Scaled::new(&p, true);
+    });
+    let sc = care::Scaled::new(&p, true);
+    let t_sign = time(&mut || {
+        let _ = sign::solve(&sc).unwrap();
+    });
+    let xh = sign::solve(&sc).unwrap();
+    let t_nk = time(&mut || {
+        let _ = care::newton_kleinman(&sc, xh.clone(), 6, 0.9);
+    });
+    let x = sc.unscale(&xh);
+    let t_fin = time(&mut || {
+        let _ = care::finish(&p, &a, &b, None, x.clone(), 1e-8).unwrap();
+    });
+    let t_all = time(&mut || {
+        let _ = care(&a, &b, &q, &r, None).unwrap();
+    });
+    let t_ly = time(&mut || {
+        let _ = crate::lyapunov::solve_lyapunov_unchecked(
+            &sc.a,
+            &sc.q,
+            crate::lyapunov::Kind::Continuous,
+            "x",
+        );
+    });
+    println!("prep {t_prep:.1} scaled {t_scaled:.1} sign {t_sign:.1} nk {t_nk:.1} finish {t_fin:.1} all {t_all:.1} lyap {t_ly:.1} (µs)");
+}
