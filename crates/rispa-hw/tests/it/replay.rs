@@ -111,54 +111,191 @@ pub fn run(
     )
 }
 
+fn closed() -> ControlMode {
+    ControlMode::ClosedLoop(ClosedLoopSettings::default())
+}
+
 #[test]
-fn explore() {
+fn open_loop_of_the_linear_model_misses_40_but_not_60_or_80() {
     let dir = tempfile::tempdir().unwrap();
     let cal = calibration();
-    for occ in [0.4, 0.6, 0.8] {
-        let lin = trajectory(dir.path(), occ, None);
-        let calt = trajectory(dir.path(), occ, Some(cal));
-        let (_, a) = run(
-            &lin,
-            &dir.path().join("a.mcap"),
+    for (occlusion, limit) in [(0.6, 0.02), (0.8, 0.02)] {
+        let traj = trajectory(dir.path(), occlusion, None);
+        let (report, a) = run(
+            &traj,
+            &dir.path().join("o.mcap"),
             Some(cal),
             &fast(3, ControlMode::OpenLoop),
         );
-        let (_, b) = run(
-            &calt,
-            &dir.path().join("b.mcap"),
-            Some(cal),
-            &fast(3, ControlMode::OpenLoop),
+        assert_eq!(report.repeats_completed, 3);
+        assert!(
+            a.median_abs_error <= limit,
+            "{occlusion}: {}",
+            a.median_abs_error
         );
-        let (_, c) = run(
-            &lin,
+        assert!(!a.nonlinear, "{occlusion}");
+    }
+    let traj = trajectory(dir.path(), 0.4, None);
+    let (_, a) = run(
+        &traj,
+        &dir.path().join("o.mcap"),
+        Some(cal),
+        &fast(3, ControlMode::OpenLoop),
+    );
+    assert!(
+        a.median_abs_error > 0.04,
+        "40 % should sit in the unfolding region: {}",
+        a.median_abs_error
+    );
+    assert!(
+        a.nonlinear
+            && a.rows
+                .iter()
+                .all(|r| r.nonlinear && r.hold_pressure_kpa < -10.0)
+    );
+    // The truth agrees with the calibrated sensors.
+    assert!((a.truth_median_abs_error.unwrap() - a.median_abs_error).abs() < 0.01);
+}
+
+#[test]
+fn calibrated_feedforward_fixes_40_open_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = calibration();
+    let traj = trajectory(dir.path(), 0.4, Some(cal));
+    let (_, a) = run(
+        &traj,
+        &dir.path().join("o.mcap"),
+        Some(cal),
+        &fast(2, ControlMode::OpenLoop),
+    );
+    assert!(a.median_abs_error <= 0.01, "{}", a.median_abs_error);
+}
+
+#[test]
+fn closed_loop_is_within_one_percent_at_40_60_80() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = calibration();
+    for occlusion in [0.4, 0.6, 0.8] {
+        let traj = trajectory(dir.path(), occlusion, None);
+        let (report, a) = run(
+            &traj,
             &dir.path().join("c.mcap"),
             Some(cal),
-            &fast(3, ControlMode::ClosedLoop(ClosedLoopSettings::default())),
+            &fast(3, closed()),
         );
-        let (_, d) = run(
-            &lin,
-            &dir.path().join("d.mcap"),
-            None,
-            &fast(3, ControlMode::OpenLoop),
+        assert!(
+            a.median_abs_error <= 0.01,
+            "{occlusion}: {}",
+            a.median_abs_error
         );
-        for (name, x) in [
-            ("open-linear", &a),
-            ("open-cal", &b),
-            ("closed", &c),
-            ("open-uncal", &d),
-        ] {
-            eprintln!(
-                "{occ} {name}: median |err| {:.4} max {:.4} truth {:?} settle {:?} nonlinear {}",
-                x.median_abs_error,
-                x.max_abs_error,
-                x.truth_median_abs_error,
-                x.rows
-                    .iter()
-                    .map(|r| r.measured.settling_time_secs)
-                    .collect::<Vec<_>>(),
-                x.nonlinear
+        assert!(a.truth_median_abs_error.unwrap() <= 0.01, "{occlusion}");
+        for row in &a.rows {
+            assert_eq!(
+                row.measured.settled_repeats, 3,
+                "{occlusion} SPA {}",
+                row.spa
             );
         }
+        assert!(report.faults.is_empty());
+        assert_eq!(a.control.as_deref(), Some("closed_loop"));
     }
+}
+
+#[test]
+fn every_message_carries_its_repeat() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = trajectory(dir.path(), 0.6, None);
+    let out = dir.path().join("r.mcap");
+    let (report, a) = run(
+        &traj,
+        &out,
+        Some(calibration()),
+        &fast(3, ControlMode::OpenLoop),
+    );
+    let recording = rispa_mcap::read(&out).unwrap();
+    assert_eq!(recording.repeats(), vec![0, 1, 2]);
+    assert_eq!(a.repeats, 3);
+    let ticks = recording.command.len() / 3;
+    assert_eq!(report.ticks as usize, 3 * ticks);
+    for repeat in 0..3 {
+        let count = |topic: Vec<Option<u32>>| topic.iter().filter(|r| **r == Some(repeat)).count();
+        assert_eq!(
+            count(recording.command.iter().map(|m| m.data.repeat).collect()),
+            ticks
+        );
+        assert_eq!(
+            count(recording.reference.iter().map(|m| m.data.repeat).collect()),
+            ticks
+        );
+        assert_eq!(
+            count(recording.sensors.iter().map(|m| m.data.repeat).collect()),
+            ticks
+        );
+        assert_eq!(
+            count(recording.truth.iter().map(|m| m.data.repeat).collect()),
+            ticks
+        );
+    }
+    assert!(recording.command.iter().all(|m| m.data.repeat.is_some()));
+    // Open loop sends the trajectory's pressures as they are.
+    let source = rispa_mcap::read(&traj).unwrap();
+    assert_eq!(
+        recording.command[0].data.pressure_kpa,
+        source.command[0].data.pressure_kpa
+    );
+    // Metadata and attachments say what was run.
+    let meta = &recording.metadata["rispa"];
+    assert_eq!(meta["repeats"], "3");
+    assert!(meta["rig"].contains("seed=7"));
+    assert!(recording
+        .attachments
+        .iter()
+        .any(|a| a.name == "calibration.json"));
+    let vents = recording
+        .log
+        .iter()
+        .filter(|l| l.name == "rispa.vent")
+        .count();
+    assert!(vents >= 4, "a vent per rest and one at the end: {vents}");
+    assert!(
+        recording.log.last().unwrap().message.contains("stop")
+            || recording.log.iter().any(|l| l.message.starts_with("stop:"))
+    );
+}
+
+#[test]
+fn a_real_time_replay_records_its_jitter() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = trajectory(dir.path(), 0.6, None);
+    let mut plan = ReplayPlan::load(&traj).unwrap();
+    plan.pressure_pa.truncate(8);
+    plan.reference_occlusion.truncate(8);
+    let out = dir.path().join("rt.mcap");
+    let options = ReplayOptions {
+        rest_secs: 0.0,
+        settle_secs: 0.1,
+        ..ReplayOptions::default()
+    };
+    let mut rig = mock(SEED);
+    let report = replay(
+        &mut rig,
+        &plan,
+        Some(calibration()),
+        &out,
+        &options,
+        &StopRequest::new(),
+        None,
+    )
+    .unwrap();
+    assert_eq!(report.jitter.ticks, 10);
+    assert!(report.jitter.max_secs >= report.jitter.mean_secs);
+    let recording = rispa_mcap::read(&out).unwrap();
+    assert!(recording.metadata["rispa.timing"]["jitter"].contains("p99_secs"));
+    assert!(recording
+        .log
+        .iter()
+        .any(|l| l.name == "rispa.timing" && l.message.contains("lateness")));
+    // Timestamps are the actual tick times: strictly increasing.
+    let times = recording.times_secs(&recording.command);
+    assert!(times.windows(2).all(|w| w[1] > w[0]));
 }
