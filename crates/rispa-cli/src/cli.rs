@@ -11,7 +11,8 @@ use clap::{Args, Parser, Subcommand};
     about = "Design, model and control ring-shaped soft pneumatic actuators (RiSPA)",
     long_about = "Design, model and control ring-shaped soft pneumatic actuators (RiSPA).\n\n\
         Occlusion is a ratio (0.8) or a percentage (80%): 0 is the relaxed lumen, 1 a closed one.\n\
-        Exit codes: 0 success, 1 the command failed, 2 bad command line, 130 interrupted."
+        Exit codes: 0 success, 1 the command failed, 2 bad command line, 3 a replay stopped on a \
+        detected rig fault (vented, recording kept), 130 interrupted by SIGINT, 143 by SIGTERM."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -28,6 +29,98 @@ pub enum Command {
     Info(InfoArgs),
     /// How many SPAs fit at an occlusion, and the LQR gain and closed-loop poles of the parameters.
     Design(DesignArgs),
+    /// Replay a trajectory's pressures on a rig (open loop, as the paper did) or
+    /// track its reference from the sensors (--closed-loop), repeated, recorded as MCAP.
+    Replay(ReplayArgs),
+    /// Run the calibration staircase (-80 → 140 kPa in 5 kPa steps of 5 s, sampled
+    /// at 4.9 s) and fit pressure → occlusion per SPA and counts → occlusion per sensor.
+    Calibrate(CalibrateArgs),
+    /// The paper's tables from a rig recording: per SPA the median and standard deviation
+    /// over repeats of the final occlusion, the error, the settling time, the tracking error.
+    Analyze(AnalyzeArgs),
+}
+
+/// Which rig, shared by replay and calibrate.
+#[derive(Debug, Args)]
+pub struct RigArgs {
+    /// The rig: `mock` (a simulated ring) or `i2c` (real valves and sensors; needs
+    /// --rig-config and rispa built with the `linux` feature).
+    #[arg(long)]
+    pub rig: String,
+    /// Rig configuration TOML for `--rig i2c` (buses, mux ports, addresses, valve range in kPa).
+    #[arg(long)]
+    pub rig_config: Option<PathBuf>,
+    /// Mock rig: seed of its fabrication spread and noise (a calibration belongs to one seed).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Mock rig: number of channels (SPAs).
+    #[arg(long, default_value_t = 5)]
+    pub spas: usize,
+    /// Mock rig: inject a fault, KIND:CHANNEL@SECS with KIND sensor-dropout, stuck-valve or
+    /// leak and SECS the mock's simulated time (s, rests and settling included); repeatable.
+    #[arg(long = "fault", value_name = "KIND:CHANNEL@SECS")]
+    pub faults: Vec<String>,
+    /// `1` for real time (deadlines every period), `max` for as fast as possible (mock rig only).
+    #[arg(long, default_value = "1")]
+    pub speed: String,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The trajectory file (from rispa generate); its /rispa/command pressures (kPa) are replayed.
+    pub trajectory: PathBuf,
+    #[command(flatten)]
+    pub rig: RigArgs,
+    /// Output recording (MCAP).
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// Passes through the trajectory, each from the same start (vent, rest, settle).
+    #[arg(long, default_value_t = 1)]
+    pub repeats: u32,
+    /// Track the trajectory's reference from the calibrated sensors with an online LQR
+    /// (integral action, Kalman observer) instead of replaying its pressures.
+    #[arg(long)]
+    pub closed_loop: bool,
+    /// Calibration JSON of this rig (from rispa calibrate): counts → occlusion, and the
+    /// pressure → occlusion maps for the start pressure and the closed loop's feed-forward.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Vented rest before each repeat (s).
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    pub rest_secs: f64,
+    /// Hold at the trajectory's start pressure before each repeat (s).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub settle_secs: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    #[command(flatten)]
+    pub rig: RigArgs,
+    /// Output calibration JSON; the staircase recording goes next to it (NAME.staircase.mcap).
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// Step height of the staircase (kPa).
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    pub step_kpa: f64,
+    /// Duration of each step (s).
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    pub step_secs: f64,
+    /// Sample time inside each step (s).
+    #[arg(long, default_value_t = 4.9, allow_negative_numbers = true)]
+    pub sample_at_secs: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// The rig recording (from rispa replay), or a trajectory (from rispa generate).
+    pub file: PathBuf,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Window at the end of each repeat averaged into the final occlusion (s).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub final_window_secs: f64,
 }
 
 #[derive(Debug, Subcommand)]
@@ -102,6 +195,10 @@ pub struct CommonArgs {
     /// Largest internal RK4 step (s); default: chosen from the stability limit.
     #[arg(long, allow_negative_numbers = true)]
     pub max_step_secs: Option<f64>,
+    /// Calibration JSON (from rispa calibrate): its per-SPA pressure → occlusion maps
+    /// replace the linear static map in the feed-forward and the simulated plant.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -11,9 +11,9 @@
 //!   that −80 kPa gives about 12 % occlusion and more vacuum cannot retract it
 //!   further. In pressure terms, with $\varepsilon_k$ the occlusion at the knee,
 //!   $$p(\varepsilon) = p_k - S_{soft}(\varepsilon_k - \varepsilon) - c_b\left(\frac{1}{\varepsilon - \varepsilon_s} - \frac{1}{\varepsilon_k - \varepsilon_s}\right)\quad(\varepsilon < \varepsilon_k),$$
-//!   and $F(q) = g\,p(q/R_0)$. The defaults put 40 % occlusion at −16.6 kPa
-//!   where the linear model says −15 kPa: replaying the linear model's
-//!   pressures open loop misses 40 % by about 6 %, as the paper saw (7 %),
+//!   and $F(q) = g\,p(q/R_0)$. The defaults put 40 % occlusion at −10.8 kPa
+//!   where the linear model says −15 kPa, which only reaches 34 %: replaying
+//!   the linear model's pressures open loop misses 40 % by about 6 %, as the paper saw (7 %),
 //!   and 60 % / 80 % by the spread only. Damping is proportional to the
 //!   local stiffness, $c(q) = \tau\,F'(q)$, so every region settles with the
 //!   same time constant $\tau$ = 0.6 s: the real ring was faster than the

@@ -1,7 +1,6 @@
 //! `rispa generate`: closed-loop LQR simulation of a scenario, written as MCAP.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{bail, Context, Result};
@@ -11,7 +10,7 @@ use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{simulate, Simulation, SimulationOptions};
 use serde_json::json;
 
-use super::{check_spas, occlusion_flag};
+use super::{check_output, check_spas, occlusion_flag};
 use crate::cli::{CommonArgs, GenerateKind};
 use crate::params_file;
 
@@ -42,7 +41,26 @@ pub fn run(kind: GenerateKind) -> Result<()> {
         initial_occlusion,
         max_step_secs: common.max_step_secs,
     };
-    let model = RingModel::new(params)?;
+    let mut model = RingModel::new(params)?;
+    if let Some(path) = &common.calibration {
+        let calibration = rispa_hw::calibration::Calibration::load(path)?;
+        if calibration.rig.n_channels != common.spas {
+            bail!(
+                "--calibration {}: it is for the {}, but the ring has {} SPAs (--spas)",
+                path.display(),
+                calibration.rig,
+                common.spas
+            );
+        }
+        model = model
+            .with_static_map(calibration.static_map()?)
+            .map_err(|e| anyhow::anyhow!("--calibration {}: {e}", path.display()))?;
+        attachments.push((
+            "calibration.json".into(),
+            "application/json".into(),
+            serde_json::to_vec_pretty(&calibration)?,
+        ));
+    }
     let design = LqrDesign::new(&model).context("LQR design failed")?;
     let run = simulate(&model, &design, &scenario, &options)?;
 
@@ -71,6 +89,7 @@ pub fn run(kind: GenerateKind) -> Result<()> {
             "max_step_secs": common.max_step_secs,
             "seed": common.seed,
             "params_file": common.params.as_ref().map(|p| p.display().to_string()),
+            "calibration_file": common.calibration.as_ref().map(|p| p.display().to_string()),
         }))?,
     ));
     let attachment_refs: Vec<(&str, &str, &[u8])> = attachments
@@ -166,28 +185,6 @@ fn scenario_of(kind: GenerateKind) -> Result<(Scenario, CommonArgs, Vec<Attachme
     })
 }
 
-/// Refuses an output path that cannot be written, before any work is done.
-fn check_output(path: &Path) -> Result<()> {
-    if path.is_dir() {
-        bail!(
-            "output {} is a directory: give a file name such as run.mcap",
-            path.display()
-        );
-    }
-    let parent = match path.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => parent,
-        _ => Path::new("."),
-    };
-    if !parent.is_dir() {
-        bail!(
-            "output {}: directory {} does not exist",
-            path.display(),
-            parent.display()
-        );
-    }
-    Ok(())
-}
-
 /// The `rispa` metadata record: tool, model, controller, scenario, seed, start time.
 fn metadata(
     model: &RingModel,
@@ -230,5 +227,14 @@ fn metadata(
     map.insert("rate_hz".into(), options.rate_hz.to_string());
     map.insert("rk4_step_secs".into(), run.rk4.step_secs.to_string());
     map.insert("occlusion_metric".into(), "radial: q / R0 per SPA".into());
+    map.insert(
+        "static_map".into(),
+        match model.static_map() {
+            rispa_core::static_map::StaticMap::Linear => "linear (model parameters)".into(),
+            rispa_core::static_map::StaticMap::Calibrated { .. } => {
+                "calibrated per SPA (attached calibration.json)".into()
+            }
+        },
+    );
     Ok(map)
 }
