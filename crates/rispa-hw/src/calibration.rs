@@ -587,7 +587,7 @@ impl Calibration {
     /// a rispa calibration of this version or is inconsistent.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|error| Error::Io {
+        let bytes = std::fs::read(path).map_err(|error| Error::Io {
             path: path.display().to_string(),
             error,
         })?;
@@ -595,7 +595,7 @@ impl Calibration {
             message: format!("calibration file {}: {why}", path.display()),
         };
         let value: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| bad(format!("not JSON ({e})")))?;
+            serde_json::from_slice(&bytes).map_err(|e| bad(format!("not JSON ({e})")))?;
         if value.get("format").and_then(|f| f.as_str()) != Some(CALIBRATION_FORMAT) {
             return Err(bad(format!(
                 "not a rispa calibration (no \"format\": \"{CALIBRATION_FORMAT}\")"

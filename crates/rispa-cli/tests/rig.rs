@@ -1,0 +1,421 @@
+//! `rispa replay`, `calibrate` and `analyze` at the process boundary, on the mock rig.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn rispa(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rispa"))
+        .args(args)
+        .output()
+        .expect("the rispa binary runs")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn s(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// A finished test directory with a calibration (seed 3) and trajectories.
+struct Lab {
+    dir: tempfile::TempDir,
+}
+
+impl Lab {
+    fn new() -> Self {
+        let lab = Self {
+            dir: tempfile::tempdir().unwrap(),
+        };
+        let out = rispa(&[
+            "calibrate",
+            "--rig",
+            "mock",
+            "--seed",
+            "3",
+            "--speed",
+            "max",
+            "-o",
+            s(&lab.path("cal.json")),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        lab
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn generate(&self, occlusion: &str, name: &str, extra: &[&str]) -> PathBuf {
+        let path = self.path(name);
+        let mut args = vec![
+            "generate",
+            "symmetric",
+            "--occlusion",
+            occlusion,
+            "-o",
+            s(&path),
+        ];
+        args.extend_from_slice(extra);
+        let out = rispa(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        path
+    }
+}
+
+fn analyze_json(file: &Path) -> serde_json::Value {
+    let out = rispa(&["analyze", s(file), "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn calibrate_generate_replay_analyze() {
+    let lab = Lab::new();
+    let cal = lab.path("cal.json");
+    assert!(lab.path("cal.staircase.mcap").exists());
+    let text = std::fs::read_to_string(&cal).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(json["format"], "rispa.calibration");
+    assert_eq!(json["rig"]["instance"], "seed=3");
+    assert_eq!(json["points"].as_array().unwrap().len(), 45);
+    // Generate with the calibrated feed-forward, replay open loop twice.
+    let traj = lab.generate("0.4", "c40.mcap", &["--calibration", s(&cal)]);
+    let meta = rispa_mcap::read(&traj).unwrap();
+    assert!(meta
+        .attachments
+        .iter()
+        .any(|a| a.name == "calibration.json"));
+    let run = lab.path("run.mcap");
+    let out = rispa(&[
+        "replay",
+        s(&traj),
+        "--rig",
+        "mock",
+        "--seed",
+        "3",
+        "--speed",
+        "max",
+        "--repeats",
+        "2",
+        "--calibration",
+        s(&cal),
+        "-o",
+        s(&run),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("wrote"), "{}", stderr(&out));
+    let analysis = analyze_json(&run);
+    assert_eq!(analysis["repeats"], 2);
+    assert!(
+        analysis["median_abs_error"].as_f64().unwrap() <= 0.01,
+        "{analysis}"
+    );
+    assert_eq!(analysis["nonlinear"], true);
+    // The table itself names the region.
+    let table = rispa(&["analyze", s(&run)]);
+    let table = String::from_utf8_lossy(&table.stdout);
+    assert!(
+        table.contains("NONLINEAR") && table.contains("median |error|"),
+        "{table}"
+    );
+    // Closed loop on the linear model's trajectory.
+    let lin = lab.generate("0.6", "s60.mcap", &[]);
+    let closed = lab.path("closed.mcap");
+    let out = rispa(&[
+        "replay",
+        s(&lin),
+        "--rig",
+        "mock",
+        "--seed",
+        "3",
+        "--speed",
+        "max",
+        "--repeats",
+        "2",
+        "--closed-loop",
+        "--calibration",
+        s(&cal),
+        "-o",
+        s(&closed),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let analysis = analyze_json(&closed);
+    assert!(
+        analysis["median_abs_error"].as_f64().unwrap() <= 0.01,
+        "{analysis}"
+    );
+    assert_eq!(analysis["control"], "closed_loop");
+}
+
+/// Asserts a failure with one error line, no panic, and no output file (finished or partial).
+fn assert_clean_failure(output: &Output, file: &Path, needle: &str) {
+    let text = stderr(output);
+    assert_eq!(
+        output.status.code(),
+        Some(1),
+        "exit code for {needle}: {text}"
+    );
+    assert_eq!(text.lines().count(), 1, "one line expected: {text}");
+    assert!(text.starts_with("error: "), "{text}");
+    assert!(text.contains(needle), "'{needle}' not in: {text}");
+    assert!(!text.contains("panicked"), "{text}");
+    assert!(!file.exists(), "{} was left behind", file.display());
+    assert!(!PathBuf::from(format!("{}.partial", file.display())).exists());
+}
+
+#[test]
+fn bad_inputs_fail_in_one_line_before_anything_moves() {
+    let lab = Lab::new();
+    let cal = lab.path("cal.json");
+    let traj = lab.generate("0.6", "s60.mcap", &[]);
+    let out = lab.path("bad.mcap");
+    let replay = |extra: &[&str], input: &Path| {
+        let mut args = vec!["replay", s(input), "-o", s(&out), "--speed", "max"];
+        args.extend_from_slice(extra);
+        rispa(&args)
+    };
+    assert_clean_failure(
+        &replay(&["--rig", "robot"], &traj),
+        &out,
+        "unknown rig 'robot': allowed are mock",
+    );
+    #[cfg(not(feature = "linux"))]
+    assert_clean_failure(
+        &rispa(&[
+            "replay",
+            s(&traj),
+            "-o",
+            s(&out),
+            "--rig",
+            "i2c",
+            "--rig-config",
+            "rig.toml",
+        ]),
+        &out,
+        "`linux` feature",
+    );
+    assert_clean_failure(
+        &replay(&["--rig", "i2c", "--rig-config", "rig.toml"], &traj),
+        &out,
+        "--speed max is allowed on the mock rig only",
+    );
+    assert_clean_failure(
+        &replay(&["--rig", "mock", "--spas", "4"], &traj),
+        &out,
+        "has 5 SPAs but the mock rig",
+    );
+    assert_clean_failure(
+        &replay(
+            &["--rig", "mock", "--seed", "4", "--calibration", s(&cal)],
+            &traj,
+        ),
+        &out,
+        "the calibration is for the mock rig 'mock' (seed=3)",
+    );
+    assert_clean_failure(
+        &replay(&["--rig", "mock", "--closed-loop"], &traj),
+        &out,
+        "closed loop needs a calibration",
+    );
+    assert_clean_failure(
+        &replay(&["--rig", "mock", "--fault", "melt:1@2"], &traj),
+        &out,
+        "KIND:CHANNEL@SECS",
+    );
+    assert_clean_failure(
+        &rispa(&[
+            "replay",
+            s(&traj),
+            "-o",
+            s(&out),
+            "--rig",
+            "mock",
+            "--speed",
+            "3",
+        ]),
+        &out,
+        "--speed 3 is not allowed",
+    );
+    // Truncated, foreign and out-of-range trajectories.
+    let bytes = std::fs::read(&traj).unwrap();
+    let cut = lab.path("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    assert_clean_failure(&replay(&["--rig", "mock"], &cut), &out, "truncated");
+    let foreign = lab.path("notes.mcap");
+    std::fs::write(&foreign, "just some text").unwrap();
+    assert_clean_failure(
+        &replay(&["--rig", "mock"], &foreign),
+        &out,
+        "not an MCAP file",
+    );
+    let over = lab.path("over.mcap");
+    let mut writer = rispa_mcap::TrajectoryWriter::create(&over, 0).unwrap();
+    for k in 0..10 {
+        let p = if k == 6 { -95.0 } else { 10.0 };
+        writer
+            .write_command(
+                k as f64 * 0.05,
+                &rispa_mcap::Command {
+                    pressure_kpa: vec![p; 5],
+                    repeat: None,
+                },
+            )
+            .unwrap();
+    }
+    writer.finish().unwrap();
+    assert_clean_failure(
+        &replay(&["--rig", "mock"], &over),
+        &out,
+        "-95.0 kPa, outside the valve range",
+    );
+    // A calibration file that is not one.
+    assert_clean_failure(
+        &replay(&["--rig", "mock", "--calibration", s(&traj)], &traj),
+        &out,
+        "calibration file",
+    );
+    // Calibrate and generate refuse bad input too.
+    let cal_out = lab.path("other.json");
+    assert_clean_failure(
+        &rispa(&["calibrate", "--rig", "nope", "-o", s(&cal_out)]),
+        &cal_out,
+        "unknown rig 'nope'",
+    );
+    let gen_out = lab.path("gen.mcap");
+    assert_clean_failure(
+        &rispa(&[
+            "generate",
+            "symmetric",
+            "--occlusion",
+            "0.6",
+            "--spas",
+            "4",
+            "--calibration",
+            s(&cal),
+            "-o",
+            s(&gen_out),
+        ]),
+        &gen_out,
+        "the ring has 4 SPAs",
+    );
+    assert_clean_failure(
+        &rispa(&["analyze", s(&foreign)]),
+        &lab.path("none"),
+        "not an MCAP file",
+    );
+}
+
+#[test]
+fn a_detected_fault_exits_3_with_the_recording_kept() {
+    let lab = Lab::new();
+    let traj = lab.generate("0.8", "s80.mcap", &[]);
+    let run = lab.path("fault.mcap");
+    let out = rispa(&[
+        "replay",
+        s(&traj),
+        "--rig",
+        "mock",
+        "--seed",
+        "3",
+        "--speed",
+        "max",
+        "--calibration",
+        s(&lab.path("cal.json")),
+        "--fault",
+        "leak:0@7.0",
+        "-o",
+        s(&run),
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(stderr(&out).contains("leak"), "{}", stderr(&out));
+    let recording = rispa_mcap::read(&run).unwrap();
+    assert!(recording.log.iter().any(|l| l.name == "rispa.fault.spa0"));
+    assert!(recording.log.iter().any(|l| l.name == "rispa.vent"));
+}
+
+/// Starts a real-time replay, signals it once its file exists, and returns its output and the file.
+fn interrupt(signal: &str) -> (Output, PathBuf, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("s60.mcap");
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "-o",
+        s(&traj),
+    ]);
+    assert!(out.status.success());
+    let run = dir.path().join("rt.mcap");
+    let child = Command::new(env!("CARGO_BIN_EXE_rispa"))
+        .args([
+            "replay",
+            s(&traj),
+            "--rig",
+            "mock",
+            "--speed",
+            "1",
+            "--repeats",
+            "3",
+            "-o",
+            s(&run),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let partial = PathBuf::from(format!("{}.partial", run.display()));
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !partial.exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(partial.exists(), "the replay never started");
+    // Let it run into the loop (rest and settle), then signal it.
+    std::thread::sleep(Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    (child.wait_with_output().unwrap(), run, dir)
+}
+
+#[test]
+fn sigint_vents_finishes_the_file_and_exits_130() {
+    let (output, run, _dir) = interrupt("-INT");
+    assert_eq!(output.status.code(), Some(130), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("interrupted by SIGINT"),
+        "{}",
+        stderr(&output)
+    );
+    let recording = rispa_mcap::read(&run).unwrap();
+    let vent = recording
+        .log
+        .iter()
+        .rev()
+        .find(|l| l.name == "rispa.vent")
+        .unwrap();
+    assert!(vent.message.contains("SIGINT"), "{}", vent.message);
+    assert!(recording
+        .log
+        .iter()
+        .any(|l| l.message.starts_with("stop: interrupted by SIGINT")));
+}
+
+#[test]
+fn sigterm_vents_finishes_the_file_and_exits_143() {
+    let (output, run, _dir) = interrupt("-TERM");
+    assert_eq!(output.status.code(), Some(143), "{}", stderr(&output));
+    let recording = rispa_mcap::read(&run).unwrap();
+    let vent = recording
+        .log
+        .iter()
+        .rev()
+        .find(|l| l.name == "rispa.vent")
+        .unwrap();
+    assert!(vent.message.contains("SIGTERM"), "{}", vent.message);
+}
