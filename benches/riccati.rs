@@ -122,5 +122,59 @@ fn dare_dense(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, care_dense, dare_dense);
+/// The generators of the paper's SPA ring with neighbour coupling (N/m).
+fn ring_generators(count: usize, coupling_n_per_m: f64) -> riccati::BlockCirculantProblem {
+    let [a, b, q, r] = ring(3, coupling_n_per_m);
+    let g = |m: &DMatrix<f64>, rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+    };
+    let a1 = g(&a, &[0, 3], &[1, 4]);
+    let mut a_gen = vec![(0, g(&a, &[0, 3], &[0, 3]))];
+    if coupling_n_per_m > 0.0 {
+        a_gen.push((1, a1.clone()));
+        a_gen.push((count - 1, a1));
+    }
+    riccati::BlockCirculantProblem::new(
+        count,
+        a_gen,
+        vec![(0, g(&b, &[0, 3], &[0]))],
+        vec![(0, g(&q, &[0, 3], &[0, 3]))],
+        vec![(0, g(&r, &[0], &[0]))],
+        vec![],
+    )
+    .expect("the ring's generators are valid")
+}
+
+fn care_structured(c: &mut Criterion) {
+    let mut group = c.benchmark_group("care/structured");
+    group.sample_size(20);
+    for spas in [5usize, 1_000, 100_000] {
+        // 10⁵ SPAs are 2·10⁵ states: the solver takes the ring by its generators.
+        let problem = ring_generators(spas, 50.0);
+        group.bench_function(BenchmarkId::new("circulant/generators", spas), |bench| {
+            bench.iter(|| {
+                riccati::care_block_circulant(black_box(&problem), &RiccatiOptions::default())
+                    .expect("the ring is well posed")
+            })
+        });
+        if spas <= 1_000 {
+            // From dense matrices: detection, then the structured solve.
+            for (name, coupling) in [
+                ("decoupled/dense-input", 0.0),
+                ("coupled/dense-input", 50.0),
+            ] {
+                let [a, b, q, r] = ring(spas, coupling);
+                group.bench_function(BenchmarkId::new(name, spas), |bench| {
+                    bench.iter(|| {
+                        riccati::care(black_box(&a), &b, &q, &r, None)
+                            .expect("the ring is well posed")
+                    })
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, care_dense, dare_dense, care_structured);
 criterion_main!(benches);

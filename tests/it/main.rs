@@ -4,3 +4,4 @@ mod integration;
 mod mcap;
 mod pipeline;
 mod riccati;
+mod riccati_structure;

@@ -34,16 +34,16 @@ pub(crate) struct Prepared {
     pub q_tilde: DMatrix<f64>,
 }
 
-/// Checks dimensions, finiteness, symmetry and definiteness, and folds the cross
-/// term $S$ into $\tilde A$ and $\tilde Q$.
-pub(crate) fn prepare(
+/// Checks dimensions, finiteness and the symmetry of Q and R: the $O(n^2)$ part
+/// of [`prepare`], which the structured paths run on the whole problem.
+pub(crate) fn validate(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     s_name: &str,
-) -> Result<Prepared> {
+) -> Result<()> {
     let n = a.nrows();
     if !a.is_square() {
         return Err(Error::dimension(
@@ -82,6 +82,24 @@ pub(crate) fn prepare(
     if let Some(s) = s {
         finite(s_name, s)?;
     }
+    symmetric("q", q)?;
+    symmetric("r", r)?;
+    Ok(())
+}
+
+/// Checks dimensions, finiteness, symmetry and definiteness, and folds the cross
+/// term $S$ into $\tilde A$ and $\tilde Q$.
+pub(crate) fn prepare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
+) -> Result<Prepared> {
+    validate(a, b, q, r, s, s_name)?;
+    let n = a.nrows();
+    let m = b.ncols();
     let q = symmetric("q", q)?;
     let r = symmetric("r", r)?;
 

@@ -46,13 +46,19 @@
 
 mod care;
 mod checks;
+mod circulant;
 mod dare;
 pub(crate) mod schur;
 mod sign;
+mod structure;
 
 pub use checks::{PBH_TOLERANCE, PSD_TOLERANCE, R_DEFINITENESS_TOLERANCE, SYMMETRY_TOLERANCE};
+pub use circulant::{
+    care_block_circulant, BlockCirculantProblem, BlockCirculantSolution, Generator,
+};
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
 pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
+pub use structure::{care_structured, dare_structured, detect_structure, Block, Structure};
 
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
@@ -212,8 +218,28 @@ pub fn care_with(
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<CareSolution> {
+    care_named(a, b, q, r, s, "s", options)
+}
+
+/// [`care_with`] with the cross term called `s_name` in messages.
+fn care_named(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<CareSolution> {
     options.validate()?;
-    let p = checks::prepare(a, b, q, r, s, "s")?;
+    if options.exploit_structure {
+        checks::validate(a, b, q, r, s, s_name)?;
+        let found = detect_structure(a, b, q, r, s);
+        if found != Structure::Dense {
+            return care_structured(a, b, q, r, s, &found, options);
+        }
+    }
+    let p = checks::prepare(a, b, q, r, s, s_name)?;
     care::solve(&p, a, b, s, options)
 }
 
@@ -232,8 +258,7 @@ pub fn lqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<CareSolution> {
-    let p = checks::prepare(a, b, q, r, n, "n")?;
-    care::solve(&p, a, b, n, &RiccatiOptions::default())
+    care_named(a, b, q, r, n, "n", &RiccatiOptions::default())
 }
 
 /// The stabilizing solution of a DARE and what follows from it.
@@ -304,8 +329,27 @@ pub fn dare_with(
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<DareSolution> {
+    dare_named(a, b, q, r, s, "s", options)
+}
+
+/// [`dare_with`] with the cross term called `s_name` in messages.
+fn dare_named(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<DareSolution> {
     options.validate()?;
-    let p = checks::prepare(a, b, q, r, s, "s")?;
+    if options.exploit_structure {
+        checks::validate(a, b, q, r, s, s_name)?;
+        if let found @ Structure::BlockDiagonal { .. } = detect_structure(a, b, q, r, s) {
+            return dare_structured(a, b, q, r, s, &found, options);
+        }
+    }
+    let p = checks::prepare(a, b, q, r, s, s_name)?;
     dare::solve(&p, a, b, r, s, options)
 }
 
@@ -324,8 +368,7 @@ pub fn dlqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<DareSolution> {
-    let p = checks::prepare(a, b, q, r, n, "n")?;
-    dare::solve(&p, a, b, r, n, &RiccatiOptions::default())
+    dare_named(a, b, q, r, n, "n", &RiccatiOptions::default())
 }
 
 /// Eigenvalues of a real square matrix, from its real Schur form.

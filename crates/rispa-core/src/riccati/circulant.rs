@@ -1,0 +1,798 @@
+//! Block-circulant CARE through the discrete Fourier transform.
+//!
+//! With $N$ groups of $p$ states and $m_b$ inputs, and block $(i, j)$ of each
+//! matrix equal to its generator $M_{(j-i) \bmod N}$, the block DFT
+//! $\hat M_k = \sum_d M_d\,\omega^{dk}$, $\omega = e^{2\pi i/N}$, turns products into
+//! products and transposes into conjugate transposes, so the CARE splits into
+//! $N$ independent complex CAREs of size $p$:
+//! $$\hat A_k^\mathsf{H}\hat X_k + \hat X_k\hat A_k - (\hat X_k\hat B_k + \hat S_k)\hat R_k^{-1}(\hat B_k^\mathsf{H}\hat X_k + \hat S_k^\mathsf{H}) + \hat Q_k = 0,$$
+//! and $X_d = \frac1N\sum_k \hat X_k\,\omega^{-dk}$ (one FFT per entry). Real data
+//! give $\hat X_{N-k} = \overline{\hat X_k}$, so only $k \le N/2$ are solved.
+//!
+//! Frequencies $0$ and $N/2$ are real problems, solved by the dense solver. The
+//! others, for $p \le 2$ and $m_b \le 2$ (an SPA has $p = 2$, $m_b = 1$), are
+//! solved by Newton–Kleinman on stack-allocated matrices, started from the
+//! solution at the previous frequency (which varies smoothly with $k$); a
+//! frequency where that start is not stabilizing, or Newton does not converge,
+//! or the result fails its check, is solved instead through its real
+//! embedding $M_r + iM_i \mapsto \begin{bmatrix}M_r & -M_i\\ M_i & M_r\end{bmatrix}$
+//! by the dense solver, as are all frequencies of larger blocks.
+//!
+//! The residual is checked in the frequency domain: by Parseval the Frobenius
+//! norm of a block-circulant matrix is $\big(\sum_k\lVert\hat M_k\rVert_F^2\big)^{1/2}$,
+//! so the relative residual of the whole $Nn$-state problem (as on
+//! [`super::CareSolution::relative_residual`]) is assembled from the
+//! frequencies' pieces, up to the rounding of the FFT.
+
+use super::{CareMethod, RiccatiOptions};
+use crate::error::{Error, Result};
+use nalgebra::{DMatrix, SMatrix};
+use num_complex::Complex64;
+use rustfft::FftPlanner;
+
+/// A block generator: `(offset d, block)` is block $(i, (i + d) \bmod N)$ for every i.
+pub type Generator = (usize, DMatrix<f64>);
+
+/// A block-circulant Riccati problem given by its generators (only the
+/// non-zero offsets need be listed; repeated offsets are added).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockCirculantProblem {
+    count: usize,
+    p: usize,
+    mb: usize,
+    a: Vec<Generator>,
+    b: Vec<Generator>,
+    q: Vec<Generator>,
+    r: Vec<Generator>,
+    s: Vec<Generator>,
+}
+
+/// The stabilizing solution of a block-circulant CARE, by its generators.
+#[derive(Debug, Clone)]
+pub struct BlockCirculantSolution {
+    /// $X_d$ for $d = 0 \dots N-1$ ($p \times p$): block $(i, (i + d) \bmod N)$ of X.
+    pub x: Vec<DMatrix<f64>>,
+    /// $K_d$ ($m_b \times p$): block $(i, (i + d) \bmod N)$ of the gain.
+    pub gain: Vec<DMatrix<f64>>,
+    /// All $Np$ eigenvalues of the closed loop $A - BK$.
+    pub closed_loop_eigenvalues: Vec<Complex64>,
+    /// Relative residual of the whole problem (see the module docs).
+    pub relative_residual: f64,
+}
+
+impl BlockCirculantSolution {
+    /// The full $Np \times Np$ matrix X with groups contiguous (group k's states
+    /// at $kp \dots kp + p - 1$).
+    pub fn x_dense(&self) -> DMatrix<f64> {
+        expand(&self.x)
+    }
+
+    /// The full gain ($Nm_b \times Np$), groups contiguous.
+    pub fn gain_dense(&self) -> DMatrix<f64> {
+        expand(&self.gain)
+    }
+}
+
+fn expand(blocks: &[DMatrix<f64>]) -> DMatrix<f64> {
+    let count = blocks.len();
+    let (rb, cb) = blocks.first().map_or((0, 0), |b| b.shape());
+    DMatrix::from_fn(count * rb, count * cb, |i, j| {
+        let (bi, bj) = (i / rb, j / cb);
+        blocks[(bj + count - bi) % count][(i % rb, j % cb)]
+    })
+}
+
+fn merge(
+    list: Vec<Generator>,
+    count: usize,
+    what: &str,
+    shape: (usize, usize),
+) -> Result<Vec<Generator>> {
+    let mut out: Vec<Generator> = Vec::new();
+    for (d, m) in list {
+        if d >= count {
+            return Err(Error::dimension(
+                format!("{what} generator offset"),
+                format!("below the group count {count}"),
+                d,
+            ));
+        }
+        if m.shape() != shape {
+            return Err(Error::dimension(
+                format!("{what} generator {d}"),
+                format!("{}×{}", shape.0, shape.1),
+                format!("{}×{}", m.nrows(), m.ncols()),
+            ));
+        }
+        if let Some((i, j)) = (0..m.ncols())
+            .flat_map(|j| (0..m.nrows()).map(move |i| (i, j)))
+            .find(|&(i, j)| !m[(i, j)].is_finite())
+        {
+            return Err(Error::NotFinite {
+                what: format!("{what} generator {d} [({i}, {j})]"),
+                value: m[(i, j)],
+            });
+        }
+        match out.iter_mut().find(|(e, _)| *e == d) {
+            Some((_, acc)) => *acc += m,
+            None => out.push((d, m)),
+        }
+    }
+    out.sort_by_key(|(d, _)| *d);
+    Ok(out)
+}
+
+/// Checks $M_{N-d} = M_d^\mathsf{T}$ (a symmetric block-circulant matrix).
+fn symmetric(list: &[Generator], count: usize, what: &str) -> Result<()> {
+    let norm: f64 = list
+        .iter()
+        .map(|(_, m)| m.norm_squared())
+        .sum::<f64>()
+        .sqrt();
+    let zero = DMatrix::zeros(list[0].1.nrows(), list[0].1.ncols());
+    let find = |d: usize| list.iter().find(|(e, _)| *e == d).map_or(&zero, |(_, m)| m);
+    for (d, m) in list {
+        let mirror = find((count - d) % count);
+        let asym = (m - mirror.transpose()).norm();
+        if asym > super::SYMMETRY_TOLERANCE * norm {
+            return Err(Error::NotSymmetric {
+                what: format!("{what} (generators {d} and {})", (count - d) % count),
+                asymmetry: asym / norm,
+            });
+        }
+    }
+    Ok(())
+}
+
+impl BlockCirculantProblem {
+    /// A problem of `count` groups from the generators of A ($p\times p$), B
+    /// ($p\times m_b$), Q, R and S (which may be empty: no cross term).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for inconsistent shapes, an empty A or B
+    /// list, or an offset not below `count`; [`Error::NotFinite`];
+    /// [`Error::NotSymmetric`] unless $Q_{N-d} = Q_d^\mathsf{T}$ and likewise for R.
+    ///
+    /// # Examples
+    /// ```
+    /// use nalgebra::dmatrix;
+    /// use rispa_core::riccati::{care_block_circulant, BlockCirculantProblem, RiccatiOptions};
+    /// // 1000 unit masses in a ring, each tied to its neighbours by a spring.
+    /// let count = 1000;
+    /// let a0 = dmatrix![0.0, 1.0; -3.0, -1.0];
+    /// let a1 = dmatrix![0.0, 0.0; 1.0, 0.0];
+    /// let problem = BlockCirculantProblem::new(
+    ///     count,
+    ///     vec![(0, a0), (1, a1.clone()), (count - 1, a1)],
+    ///     vec![(0, dmatrix![0.0; 1.0])],
+    ///     vec![(0, dmatrix![1.0, 0.0; 0.0, 1.0])],
+    ///     vec![(0, dmatrix![1.0])],
+    ///     vec![],
+    /// )?;
+    /// let sol = care_block_circulant(&problem, &RiccatiOptions::default())?;
+    /// assert!(sol.relative_residual < 1e-12);
+    /// assert_eq!(sol.closed_loop_eigenvalues.len(), 2 * count);
+    /// # Ok::<(), rispa_core::Error>(())
+    /// ```
+    pub fn new(
+        count: usize,
+        a: Vec<Generator>,
+        b: Vec<Generator>,
+        q: Vec<Generator>,
+        r: Vec<Generator>,
+        s: Vec<Generator>,
+    ) -> Result<Self> {
+        if count == 0 {
+            return Err(Error::dimension("group count", "at least 1", 0));
+        }
+        let (Some(a0), Some(b0)) = (a.first(), b.first()) else {
+            return Err(Error::dimension(
+                "generators",
+                "at least one block of A and of B",
+                "an empty list",
+            ));
+        };
+        let p = a0.1.nrows();
+        let mb = b0.1.ncols();
+        if p == 0 || mb == 0 {
+            return Err(Error::dimension(
+                "generator blocks",
+                "non-empty",
+                "0 rows or columns",
+            ));
+        }
+        let a = merge(a, count, "a", (p, p))?;
+        let b = merge(b, count, "b", (p, mb))?;
+        let mut q = merge(q, count, "q", (p, p))?;
+        let r = merge(r, count, "r", (mb, mb))?;
+        let s = merge(s, count, "s", (p, mb))?;
+        if q.is_empty() {
+            q.push((0, DMatrix::zeros(p, p)));
+        }
+        if r.is_empty() {
+            return Err(Error::NotPositiveDefinite {
+                what: "r".into(),
+                min_eigenvalue: 0.0,
+            });
+        }
+        symmetric(&q, count, "q")?;
+        symmetric(&r, count, "r")?;
+        Ok(BlockCirculantProblem {
+            count,
+            p,
+            mb,
+            a,
+            b,
+            q,
+            r,
+            s,
+        })
+    }
+
+    /// The generators of dense data in the given grouping, after checking that
+    /// the data are exactly block circulant in it.
+    pub(crate) fn from_dense(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+        s: Option<&DMatrix<f64>>,
+        states: &[Vec<usize>],
+        inputs: &[Vec<usize>],
+    ) -> Result<Self> {
+        let count = states.len();
+        let n = a.nrows();
+        let m = b.ncols();
+        let p = states.first().map_or(0, |g| g.len());
+        let mb = inputs.first().map_or(0, |g| g.len());
+        let mut seen_s = vec![false; n];
+        let mut seen_u = vec![false; m];
+        let partition = inputs.len() == count
+            && p > 0
+            && mb > 0
+            && states.iter().all(|g| g.len() == p)
+            && inputs.iter().all(|g| g.len() == mb)
+            && count * p == n
+            && count * mb == m
+            && states
+                .iter()
+                .flatten()
+                .all(|&i| i < n && !std::mem::replace(&mut seen_s[i], true))
+            && inputs
+                .iter()
+                .flatten()
+                .all(|&u| u < m && !std::mem::replace(&mut seen_u[u], true));
+        if !partition {
+            return Err(Error::dimension(
+                "structure",
+                "equal groups partitioning the states and the inputs",
+                format!("{count} state groups, {} input groups", inputs.len()),
+            ));
+        }
+        let gen = |mat: &DMatrix<f64>,
+                   rows: &[Vec<usize>],
+                   cols: &[Vec<usize>],
+                   what: &str|
+         -> Result<Vec<Generator>> {
+            let mut out = Vec::new();
+            for d in 0..count {
+                let blk = super::structure::gather(mat, &rows[0], &cols[d]);
+                // Every other block row must repeat it.
+                for i in 1..count {
+                    let j = (i + d) % count;
+                    for (li, &ri) in rows[i].iter().enumerate() {
+                        for (lj, &cj) in cols[j].iter().enumerate() {
+                            if mat[(ri, cj)] != blk[(li, lj)] {
+                                return Err(Error::dimension(
+                                    "structure",
+                                    format!("{what} block circulant in the given groups"),
+                                    format!(
+                                        "{what}[({ri}, {cj})] = {:e} ≠ {:e}",
+                                        mat[(ri, cj)],
+                                        blk[(li, lj)]
+                                    ),
+                                ));
+                            }
+                        }
+                    }
+                }
+                if blk.iter().any(|v| *v != 0.0) || d == 0 {
+                    out.push((d, blk));
+                }
+            }
+            Ok(out)
+        };
+        let ga = gen(a, states, states, "a")?;
+        let gb = gen(b, states, inputs, "b")?;
+        let gq = gen(q, states, states, "q")?;
+        let gr = gen(r, inputs, inputs, "r")?;
+        let gs = match s {
+            Some(s) => gen(s, states, inputs, "s")?,
+            None => Vec::new(),
+        };
+        BlockCirculantProblem::new(count, ga, gb, gq, gr, gs)
+    }
+
+    /// Number of groups N.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// States per group p.
+    pub fn states_per_group(&self) -> usize {
+        self.p
+    }
+
+    /// Inputs per group $m_b$.
+    pub fn inputs_per_group(&self) -> usize {
+        self.mb
+    }
+}
+
+/// $e^{2\pi i t/N}$ for $t = 0 \dots N-1$, exact at the quarter points.
+fn twiddles(count: usize) -> Vec<Complex64> {
+    (0..count)
+        .map(|t| {
+            if t == 0 {
+                Complex64::new(1.0, 0.0)
+            } else if 2 * t == count {
+                Complex64::new(-1.0, 0.0)
+            } else if 4 * t == count {
+                Complex64::new(0.0, 1.0)
+            } else if 4 * t == 3 * count {
+                Complex64::new(0.0, -1.0)
+            } else {
+                let (s, c) = (std::f64::consts::TAU * t as f64 / count as f64).sin_cos();
+                Complex64::new(c, s)
+            }
+        })
+        .collect()
+}
+
+/// $\hat M_k$ as a dynamic complex matrix.
+fn hat(
+    list: &[Generator],
+    k: usize,
+    tw: &[Complex64],
+    rows: usize,
+    cols: usize,
+) -> DMatrix<Complex64> {
+    let count = tw.len();
+    let mut out = DMatrix::zeros(rows, cols);
+    for (d, m) in list {
+        let w = tw[(d * k) % count];
+        out.zip_apply(m, |o, v| *o += w * v);
+    }
+    out
+}
+
+/// $\hat M_k$ on the stack.
+fn hat_s<const R: usize, const C: usize>(
+    list: &[Generator],
+    k: usize,
+    tw: &[Complex64],
+) -> SMatrix<Complex64, R, C> {
+    let count = tw.len();
+    let mut out = SMatrix::<Complex64, R, C>::zeros();
+    for (d, m) in list {
+        let w = tw[(d * k) % count];
+        for j in 0..C {
+            for i in 0..R {
+                out[(i, j)] += w * m[(i, j)];
+            }
+        }
+    }
+    out
+}
+
+/// Per-frequency results, written into flat buffers.
+struct Output {
+    /// $\hat X_k$, p² entries per frequency k ≤ N/2, column-major.
+    x: Vec<Complex64>,
+    /// $\hat K_k$, m_b·p entries per frequency.
+    k: Vec<Complex64>,
+    eigenvalues: Vec<Complex64>,
+    /// Summed squared residual pieces over all N frequencies.
+    parts: [f64; 4],
+}
+
+/// Solves a block-circulant CARE by the DFT (see the module docs).
+///
+/// # Errors
+/// As [`super::care`] for the first frequency that fails (with
+/// [`Error::NotPositiveDefinite`] / [`Error::NotPositiveSemidefinite`] when $\hat R_k$
+/// or the weight at a frequency is not definite), and [`Error::ResidualTooLarge`]
+/// if the assembled residual fails the tolerance.
+pub fn care_block_circulant(
+    problem: &BlockCirculantProblem,
+    options: &RiccatiOptions,
+) -> Result<BlockCirculantSolution> {
+    options.validate()?;
+    solve(problem, options)
+}
+
+pub(crate) fn solve(
+    problem: &BlockCirculantProblem,
+    options: &RiccatiOptions,
+) -> Result<BlockCirculantSolution> {
+    let count = problem.count;
+    let (p, mb) = (problem.p, problem.mb);
+    let tw = twiddles(count);
+    let half = count / 2;
+    let mut out = Output {
+        x: vec![Complex64::new(0.0, 0.0); (half + 1) * p * p],
+        k: vec![Complex64::new(0.0, 0.0); (half + 1) * mb * p],
+        eigenvalues: Vec::with_capacity(count * p),
+        parts: [0.0; 4],
+    };
+    let dense = RiccatiOptions {
+        exploit_structure: false,
+        method: CareMethod::Auto,
+        ..*options
+    };
+    match (p, mb) {
+        (1, 1) => sweep::<1, 1>(problem, &tw, &dense, &mut out)?,
+        (1, 2) => sweep::<1, 2>(problem, &tw, &dense, &mut out)?,
+        (2, 1) => sweep::<2, 1>(problem, &tw, &dense, &mut out)?,
+        (2, 2) => sweep::<2, 2>(problem, &tw, &dense, &mut out)?,
+        _ => {
+            for k in 0..=half {
+                solve_embedded(problem, k, &tw, &dense, &mut out)?;
+            }
+        }
+    }
+    let relative_residual = super::structure::relative_from_parts(out.parts);
+    if !(relative_residual <= options.residual_tolerance) {
+        return Err(Error::ResidualTooLarge {
+            what: "block-circulant CARE solution".into(),
+            residual: relative_residual,
+            tolerance: options.residual_tolerance,
+        });
+    }
+    let x = inverse_dft(&out.x, count, p, p);
+    let gain = inverse_dft(&out.k, count, mb, p);
+    Ok(BlockCirculantSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues: out.eigenvalues,
+        relative_residual,
+    })
+}
+
+/// $M_d = \frac1N\sum_k \hat M_k\,\omega^{-dk}$ for every entry, from the
+/// frequencies $k \le N/2$ (the rest by conjugate symmetry).
+fn inverse_dft(hats: &[Complex64], count: usize, rows: usize, cols: usize) -> Vec<DMatrix<f64>> {
+    let per = rows * cols;
+    let half = count / 2;
+    let mut planner = FftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(count);
+    let mut out = vec![DMatrix::zeros(rows, cols); count];
+    let mut buf = vec![Complex64::new(0.0, 0.0); count];
+    let scale = 1.0 / count as f64;
+    for e in 0..per {
+        for k in 0..count {
+            buf[k] = if k <= half {
+                hats[k * per + e]
+            } else {
+                hats[(count - k) * per + e].conj()
+            };
+        }
+        fft.process(&mut buf);
+        let (i, j) = (e % rows, e / rows);
+        for (d, v) in buf.iter().enumerate() {
+            out[d][(i, j)] = v.re * scale;
+        }
+    }
+    out
+}
+
+/// All frequencies for blocks of (P states, M inputs): the self-conjugate ones
+/// densely, the others by Newton from the previous frequency, falling back to
+/// the real embedding.
+fn sweep<const P: usize, const M: usize>(
+    problem: &BlockCirculantProblem,
+    tw: &[Complex64],
+    dense: &RiccatiOptions,
+    out: &mut Output,
+) -> Result<()> {
+    let count = problem.count;
+    let half = count / 2;
+    let mut previous: Option<SMatrix<Complex64, P, P>> = None;
+    for k in 0..=half {
+        let self_conjugate = k == 0 || 2 * k == count;
+        if !self_conjugate {
+            if let Some(x0) = previous {
+                if let Some(x) = newton_frequency::<P, M>(problem, k, tw, x0, out) {
+                    previous = Some(x);
+                    continue;
+                }
+            }
+        }
+        solve_embedded(problem, k, tw, dense, out)?;
+        let per = P * P;
+        previous = Some(SMatrix::from_fn(|i, j| out.x[k * per + j * P + i]));
+    }
+    Ok(())
+}
+
+/// One frequency by its real form (self-conjugate k: the real problem itself;
+/// otherwise the real embedding, which also covers frequency N − k).
+fn solve_embedded(
+    problem: &BlockCirculantProblem,
+    k: usize,
+    tw: &[Complex64],
+    dense: &RiccatiOptions,
+    out: &mut Output,
+) -> Result<()> {
+    let (p, mb) = (problem.p, problem.mb);
+    let count = problem.count;
+    let self_conjugate = k == 0 || 2 * k == count;
+    let ah = hat(&problem.a, k, tw, p, p);
+    let bh = hat(&problem.b, k, tw, p, mb);
+    let mut qh = hat(&problem.q, k, tw, p, p);
+    let mut rh = hat(&problem.r, k, tw, mb, mb);
+    hermitize(&mut qh);
+    hermitize(&mut rh);
+    let sh = (!problem.s.is_empty()).then(|| hat(&problem.s, k, tw, p, mb));
+    let real = |m: &DMatrix<Complex64>| m.map(|v| v.re);
+    let embed = |m: &DMatrix<Complex64>| {
+        let (r, c) = m.shape();
+        DMatrix::from_fn(2 * r, 2 * c, |i, j| {
+            let v = m[(i % r, j % c)];
+            match (i < r, j < c) {
+                (true, true) | (false, false) => v.re,
+                (true, false) => -v.im,
+                (false, true) => v.im,
+            }
+        })
+    };
+    let conv = if self_conjugate { real } else { embed };
+    let (a, b, q, r) = (conv(&ah), conv(&bh), conv(&qh), conv(&rh));
+    let s = sh.as_ref().map(conv);
+    let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
+    let parts = super::structure::care_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+    // The embedding's norms are √2 times the complex ones: its squared parts
+    // count frequencies k and N − k together.
+    for (acc, v) in out.parts.iter_mut().zip(parts) {
+        *acc += v;
+    }
+    out.eigenvalues
+        .extend_from_slice(&sol.closed_loop_eigenvalues);
+    let per = p * p;
+    for j in 0..p {
+        for i in 0..p {
+            out.x[k * per + j * p + i] = if self_conjugate {
+                Complex64::new(sol.x[(i, j)], 0.0)
+            } else {
+                // X = [[Xr, −Xi], [Xi, Xr]]: average the two copies.
+                Complex64::new(
+                    0.5 * (sol.x[(i, j)] + sol.x[(p + i, p + j)]),
+                    0.5 * (sol.x[(p + i, j)] - sol.x[(i, p + j)]),
+                )
+            };
+        }
+    }
+    let perk = mb * p;
+    for j in 0..p {
+        for i in 0..mb {
+            out.k[k * perk + j * mb + i] = if self_conjugate {
+                Complex64::new(sol.gain[(i, j)], 0.0)
+            } else {
+                Complex64::new(
+                    0.5 * (sol.gain[(i, j)] + sol.gain[(mb + i, p + j)]),
+                    0.5 * (sol.gain[(mb + i, j)] - sol.gain[(i, p + j)]),
+                )
+            };
+        }
+    }
+    Ok(())
+}
+
+fn hermitize(m: &mut DMatrix<Complex64>) {
+    let n = m.nrows();
+    for j in 0..n {
+        m[(j, j)].im = 0.0;
+        for i in (j + 1)..n {
+            let v = 0.5 * (m[(i, j)] + m[(j, i)].conj());
+            m[(i, j)] = v;
+            m[(j, i)] = v.conj();
+        }
+    }
+}
+
+fn hermitize_s<const P: usize>(m: &mut SMatrix<Complex64, P, P>) {
+    for j in 0..P {
+        m[(j, j)].im = 0.0;
+        for i in (j + 1)..P {
+            let v = 0.5 * (m[(i, j)] + m[(j, i)].conj());
+            m[(i, j)] = v;
+            m[(j, i)] = v.conj();
+        }
+    }
+}
+
+/// Most Newton steps per frequency before falling back to the dense solver.
+const MAX_FREQUENCY_STEPS: usize = 40;
+
+/// Eigenvalues of a 1×1 or 2×2 complex matrix (closed form).
+fn small_eigenvalues<const P: usize>(m: &SMatrix<Complex64, P, P>) -> [Complex64; 2] {
+    if P == 1 {
+        return [m[(0, 0)], m[(0, 0)]];
+    }
+    let (a, b, c, d) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let mean = 0.5 * (a + d);
+    let disc = (0.25 * (a - d) * (a - d) + b * c).sqrt();
+    [mean + disc, mean - disc]
+}
+
+/// Smallest eigenvalue of a 1×1 or 2×2 Hermitian matrix.
+fn hermitian_min<const P: usize>(m: &SMatrix<Complex64, P, P>) -> f64 {
+    if P == 1 {
+        return m[(0, 0)].re;
+    }
+    let (a, d) = (m[(0, 0)].re, m[(1, 1)].re);
+    0.5 * (a + d) - (0.25 * (a - d) * (a - d) + m[(0, 1)].norm_sqr()).sqrt()
+}
+
+/// Solves $A^\mathsf{H}X + XA = -C$ for P ≤ 2 by its Kronecker form (≤ 4 unknowns),
+/// Gaussian elimination with partial pivoting.
+fn lyapunov_small<const P: usize>(
+    a: &SMatrix<Complex64, P, P>,
+    c: &SMatrix<Complex64, P, P>,
+) -> Option<SMatrix<Complex64, P, P>> {
+    let nn = P * P;
+    let mut m = [[Complex64::new(0.0, 0.0); 4]; 4];
+    let mut rhs = [Complex64::new(0.0, 0.0); 4];
+    // Unknown X_{kl} at k + P l; equation (i, j) at i + P j:
+    // Σ_k conj(A_{ki}) X_{kj} + Σ_l X_{il} A_{lj} = −C_{ij}.
+    for j in 0..P {
+        for i in 0..P {
+            let row = i + P * j;
+            rhs[row] = -c[(i, j)];
+            for k in 0..P {
+                m[row][k + P * j] += a[(k, i)].conj();
+            }
+            for l in 0..P {
+                m[row][i + P * l] += a[(l, j)];
+            }
+        }
+    }
+    let scale = m
+        .iter()
+        .take(nn)
+        .flat_map(|r| r.iter().take(nn))
+        .fold(0.0f64, |s, v| s.max(v.norm()));
+    for col in 0..nn {
+        let piv = (col..nn).max_by(|&x, &y| m[x][col].norm().total_cmp(&m[y][col].norm()))?;
+        if !(m[piv][col].norm() > 1e3 * f64::EPSILON * scale) {
+            return None;
+        }
+        m.swap(col, piv);
+        rhs.swap(col, piv);
+        for row in (col + 1)..nn {
+            let f = m[row][col] / m[col][col];
+            for c2 in col..nn {
+                let v = m[col][c2];
+                m[row][c2] -= f * v;
+            }
+            let v = rhs[col];
+            rhs[row] -= f * v;
+        }
+    }
+    let mut x = [Complex64::new(0.0, 0.0); 4];
+    for row in (0..nn).rev() {
+        let mut v = rhs[row];
+        for c2 in (row + 1)..nn {
+            v -= m[row][c2] * x[c2];
+        }
+        x[row] = v / m[row][row];
+    }
+    let mut out = SMatrix::<Complex64, P, P>::from_fn(|i, j| x[i + P * j]);
+    hermitize_s(&mut out);
+    Some(out)
+}
+
+/// Frequency k by Newton–Kleinman from `x0`; writes its results and returns
+/// $\hat X_k$, or `None` (nothing written) if the fast path does not apply.
+fn newton_frequency<const P: usize, const M: usize>(
+    problem: &BlockCirculantProblem,
+    k: usize,
+    tw: &[Complex64],
+    x0: SMatrix<Complex64, P, P>,
+    out: &mut Output,
+) -> Option<SMatrix<Complex64, P, P>> {
+    let ah = hat_s::<P, P>(&problem.a, k, tw);
+    let bh = hat_s::<P, M>(&problem.b, k, tw);
+    let mut qh = hat_s::<P, P>(&problem.q, k, tw);
+    let mut rh = hat_s::<M, M>(&problem.r, k, tw);
+    hermitize_s(&mut qh);
+    hermitize_s(&mut rh);
+    let sh = (!problem.s.is_empty()).then(|| hat_s::<P, M>(&problem.s, k, tw));
+    // R̂ ≻ 0 (the dense path reports the failure if not).
+    let r_max = rh.iter().fold(0.0f64, |s, v| s.max(v.norm()));
+    if !(hermitian_min(&rh) > super::R_DEFINITENESS_TOLERANCE * M as f64 * r_max) {
+        return None;
+    }
+    let rinv = rh.try_inverse()?;
+    let (at, mut qt) = match &sh {
+        Some(sh) => (ah - bh * rinv * sh.adjoint(), qh - sh * rinv * sh.adjoint()),
+        None => (ah, qh),
+    };
+    hermitize_s(&mut qt);
+    if !(hermitian_min(&qt) >= -super::PSD_TOLERANCE * qt.norm()) {
+        return None;
+    }
+    let mut g = bh * rinv * bh.adjoint();
+    hermitize_s(&mut g);
+    let stable = |m: &SMatrix<Complex64, P, P>| small_eigenvalues(m).iter().all(|e| e.re < 0.0);
+    let mut x = x0;
+    let mut converged = false;
+    for _ in 0..MAX_FREQUENCY_STEPS {
+        let ac = at - g * x;
+        if !stable(&ac) {
+            return None;
+        }
+        let rhs = qt + x * g * x;
+        let next = lyapunov_small(&ac, &rhs)?;
+        let change = (next - x).norm() / next.norm().max(f64::MIN_POSITIVE);
+        x = next;
+        if !change.is_finite() {
+            return None;
+        }
+        if change <= 1e-10 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return None;
+    }
+    // Checks on the unfolded data: residual, stability, X ⪰ 0.
+    let mut f = bh.adjoint() * x;
+    if let Some(sh) = &sh {
+        f += sh.adjoint();
+    }
+    let gain = rinv * f;
+    let quad = f.adjoint() * gain;
+    let ax = ah.adjoint() * x;
+    let res = ax + ax.adjoint() - quad + qh;
+    let parts = [
+        res.norm_squared(),
+        qh.norm_squared(),
+        ax.norm_squared(),
+        quad.norm_squared(),
+    ];
+    let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
+    if denom > 0.0 && !(parts[0].sqrt() <= 1e-12 * denom) {
+        return None;
+    }
+    let closed = ah - bh * gain;
+    let eig = small_eigenvalues(&closed);
+    if !eig.iter().all(|e| e.re < 0.0) {
+        return None;
+    }
+    if !(hermitian_min(&x) >= -super::SOLUTION_PSD_TOLERANCE * x.norm()) {
+        return None;
+    }
+    // Frequencies k and N − k (the conjugate problem) count alike.
+    for (acc, v) in out.parts.iter_mut().zip(parts) {
+        *acc += 2.0 * v;
+    }
+    for e in eig.iter().take(P) {
+        out.eigenvalues.push(*e);
+        out.eigenvalues.push(e.conj());
+    }
+    let per = P * P;
+    for j in 0..P {
+        for i in 0..P {
+            out.x[k * per + j * P + i] = x[(i, j)];
+        }
+    }
+    let perk = M * P;
+    for j in 0..P {
+        for i in 0..M {
+            out.k[k * perk + j * M + i] = gain[(i, j)];
+        }
+    }
+    Some(x)
+}

@@ -1,0 +1,700 @@
+//! Structure in a Riccati problem: detection, and the block-diagonal fast path.
+//!
+//! A problem is *block diagonal* when its states and inputs split into groups
+//! that no entry of $A$, $B$, $Q$, $R$ or $S$ connects (decoupled SPAs; for the
+//! ring's $[q; \dot q]$ layout SPA i's group is $\{q_i, \dot q_i\}$ with input
+//! $p_i$). Its stabilizing $X$ is then block diagonal in the same grouping, and
+//! each block solves its own small CARE; identical blocks are solved once.
+//!
+//! A problem is *block circulant* when its states split into $N$ equal groups
+//! (each with the same number of inputs) such that the coupling from group
+//! $i$ to group $j$ depends only on $(j - i) \bmod N$ (identical SPAs with
+//! neighbour coupling through the soft layer). See [`super::circulant`].
+
+use super::circulant::{self, BlockCirculantProblem};
+use super::{CareSolution, DareSolution, RiccatiOptions};
+use crate::error::{Error, Result};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use std::collections::HashMap;
+
+/// One group of a block-diagonal problem: the states and inputs it owns
+/// (indices into the full problem, ascending).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Block {
+    /// State indices of the group.
+    pub states: Vec<usize>,
+    /// Input indices of the group.
+    pub inputs: Vec<usize>,
+}
+
+/// The structure a Riccati problem is solved through.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum Structure {
+    /// No structure used: the dense solver on the whole problem.
+    #[default]
+    Dense,
+    /// Decoupled groups of states and inputs (every state and input in exactly one).
+    BlockDiagonal {
+        /// The groups.
+        blocks: Vec<Block>,
+    },
+    /// `states.len()` identical groups on a ring: `states[k][l]` is the l-th
+    /// state of group k and `inputs[k][l]` its l-th input, and the coupling
+    /// from group i to group j depends only on $(j - i) \bmod N$.
+    BlockCirculant {
+        /// State indices of each group (all of one length).
+        states: Vec<Vec<usize>>,
+        /// Input indices of each group (all of one length, at least 1).
+        inputs: Vec<Vec<usize>>,
+    },
+}
+
+/// Finds the structure of a Riccati problem (the same data as [`super::care`]).
+///
+/// Block-diagonal structure is found from the sparsity pattern by connected
+/// components (a state or input group that nothing couples to the rest); a
+/// group with no input makes the problem count as dense. Failing that, block
+/// circulant structure is looked for in the two layouts a ring of $N$ groups
+/// of $p$ states is usually stored in: interleaved by field (state $l$ of group
+/// $k$ at $lN + k$, the ring model's $[q; \dot q]$ order) and contiguous (at
+/// $kp + l$), for every $N \ge 2$ dividing both the number of states and of
+/// inputs, largest first. Entries are compared exactly. Costs $O(n^2)$ per
+/// candidate, negligible next to a dense solve.
+///
+/// Inputs of the wrong shape give [`Structure::Dense`] (the solver reports them).
+///
+/// # Examples
+/// ```
+/// use rispa_core::{control::bryson_weights, model::RingModel, params::RingParams};
+/// use rispa_core::riccati::{detect_structure, Structure};
+/// let model = RingModel::new(RingParams::paper(5)?)?;
+/// let (q, r) = bryson_weights(5, &model.params().weights);
+/// let ss = model.state_space();
+/// match detect_structure(&ss.a, &ss.b, &q, &r, None) {
+///     Structure::BlockDiagonal { blocks } => {
+///         assert_eq!(blocks.len(), 5);
+///         assert_eq!(blocks[1].states, vec![1, 6]); // {q₁, q̇₁}
+///     }
+///     other => panic!("{other:?}"),
+/// }
+/// # Ok::<(), rispa_core::Error>(())
+/// ```
+pub fn detect_structure(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+) -> Structure {
+    let n = a.nrows();
+    let m = b.ncols();
+    if !a.is_square()
+        || b.nrows() != n
+        || q.shape() != (n, n)
+        || r.shape() != (m, m)
+        || s.is_some_and(|s| s.shape() != (n, m))
+        || n < 2
+        || m == 0
+    {
+        return Structure::Dense;
+    }
+    if let Some(blocks) = components(a, b, q, r, s) {
+        return Structure::BlockDiagonal { blocks };
+    }
+    let g = gcd(n, m);
+    for count in (2..=g).rev().filter(|c| g % c == 0) {
+        let (p, mb) = (n / count, m / count);
+        let layouts = [
+            (
+                (0..count)
+                    .map(|k| (0..p).map(|l| l * count + k).collect::<Vec<_>>())
+                    .collect::<Vec<_>>(),
+                (0..count)
+                    .map(|k| (0..mb).map(|l| l * count + k).collect::<Vec<_>>())
+                    .collect::<Vec<_>>(),
+            ),
+            (
+                (0..count)
+                    .map(|k| (0..p).map(|l| k * p + l).collect())
+                    .collect(),
+                (0..count)
+                    .map(|k| (0..mb).map(|l| k * mb + l).collect())
+                    .collect(),
+            ),
+        ];
+        for (states, inputs) in layouts {
+            if is_circulant(a, b, q, r, s, &states, &inputs) {
+                return Structure::BlockCirculant { states, inputs };
+            }
+        }
+    }
+    Structure::Dense
+}
+
+fn gcd(mut a: usize, mut b: usize) -> usize {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+fn union(parent: &mut [usize], i: usize, j: usize) {
+    let (ri, rj) = (find(parent, i), find(parent, j));
+    if ri != rj {
+        parent[ri.max(rj)] = ri.min(rj);
+    }
+}
+
+/// The connected components of the coupling graph on states (0..n) and inputs
+/// (n..n+m), if there are at least two and each has an input.
+fn components(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+) -> Option<Vec<Block>> {
+    let n = a.nrows();
+    let m = b.ncols();
+    let mut parent: Vec<usize> = (0..n + m).collect();
+    for j in 0..n {
+        for i in 0..n {
+            if i != j && (a[(i, j)] != 0.0 || q[(i, j)] != 0.0) {
+                union(&mut parent, i, j);
+            }
+        }
+    }
+    for u in 0..m {
+        for i in 0..n {
+            if b[(i, u)] != 0.0 || s.is_some_and(|s| s[(i, u)] != 0.0) {
+                union(&mut parent, i, n + u);
+            }
+        }
+        for v in 0..m {
+            if u != v && r[(u, v)] != 0.0 {
+                union(&mut parent, n + u, n + v);
+            }
+        }
+    }
+    let mut index: HashMap<usize, usize> = HashMap::new();
+    let mut blocks: Vec<Block> = Vec::new();
+    for node in 0..n + m {
+        let root = find(&mut parent, node);
+        let k = *index.entry(root).or_insert_with(|| {
+            blocks.push(Block {
+                states: Vec::new(),
+                inputs: Vec::new(),
+            });
+            blocks.len() - 1
+        });
+        if node < n {
+            blocks[k].states.push(node);
+        } else {
+            blocks[k].inputs.push(node - n);
+        }
+    }
+    if blocks.len() < 2
+        || blocks
+            .iter()
+            .any(|b| b.inputs.is_empty() || b.states.is_empty())
+    {
+        return None;
+    }
+    Some(blocks)
+}
+
+/// `m[rows, cols]` as a new matrix.
+pub(crate) fn gather(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+}
+
+/// Exact block-circulant test in the given grouping.
+fn is_circulant(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    states: &[Vec<usize>],
+    inputs: &[Vec<usize>],
+) -> bool {
+    let count = states.len();
+    let check = |m: &DMatrix<f64>, rows: &[Vec<usize>], cols: &[Vec<usize>]| -> bool {
+        for i in 0..count {
+            for j in 0..count {
+                let d = (j + count - i) % count;
+                for (li, &ri) in rows[i].iter().enumerate() {
+                    for (lj, &cj) in cols[j].iter().enumerate() {
+                        if m[(ri, cj)] != m[(rows[0][li], cols[d][lj])] {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    };
+    check(a, states, states)
+        && check(q, states, states)
+        && check(b, states, inputs)
+        && check(r, inputs, inputs)
+        && s.is_none_or(|s| check(s, states, inputs))
+}
+
+/// Checks that `blocks` partitions the states and inputs and that nothing
+/// couples two blocks.
+fn validate_blocks(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    blocks: &[Block],
+) -> Result<()> {
+    let n = a.nrows();
+    let m = b.ncols();
+    let mut state_block = vec![usize::MAX; n];
+    let mut input_block = vec![usize::MAX; m];
+    for (k, blk) in blocks.iter().enumerate() {
+        if blk.states.is_empty() || blk.inputs.is_empty() {
+            return Err(Error::dimension(
+                "structure",
+                "blocks with at least one state and one input",
+                format!(
+                    "block {k} with {} states, {} inputs",
+                    blk.states.len(),
+                    blk.inputs.len()
+                ),
+            ));
+        }
+        for &i in &blk.states {
+            if i >= n || state_block[i] != usize::MAX {
+                return Err(Error::dimension(
+                    "structure",
+                    format!("each state 0..{n} in exactly one block"),
+                    format!("state {i} in block {k} again or out of range"),
+                ));
+            }
+            state_block[i] = k;
+        }
+        for &u in &blk.inputs {
+            if u >= m || input_block[u] != usize::MAX {
+                return Err(Error::dimension(
+                    "structure",
+                    format!("each input 0..{m} in exactly one block"),
+                    format!("input {u} in block {k} again or out of range"),
+                ));
+            }
+            input_block[u] = k;
+        }
+    }
+    if let Some(i) = state_block.iter().position(|&k| k == usize::MAX) {
+        return Err(Error::dimension(
+            "structure",
+            "every state in a block",
+            format!("state {i} in none"),
+        ));
+    }
+    if let Some(u) = input_block.iter().position(|&k| k == usize::MAX) {
+        return Err(Error::dimension(
+            "structure",
+            "every input in a block",
+            format!("input {u} in none"),
+        ));
+    }
+    let coupled = |what: &str, i: usize, j: usize, v: f64| {
+        Error::dimension(
+            "structure",
+            "no coupling between blocks",
+            format!("{what}[({i}, {j})] = {v:e}"),
+        )
+    };
+    for j in 0..n {
+        for i in 0..n {
+            if state_block[i] != state_block[j] {
+                if a[(i, j)] != 0.0 {
+                    return Err(coupled("a", i, j, a[(i, j)]));
+                }
+                if q[(i, j)] != 0.0 {
+                    return Err(coupled("q", i, j, q[(i, j)]));
+                }
+            }
+        }
+    }
+    for u in 0..m {
+        for i in 0..n {
+            if state_block[i] != input_block[u] {
+                if b[(i, u)] != 0.0 {
+                    return Err(coupled("b", i, u, b[(i, u)]));
+                }
+                if let Some(s) = s.filter(|s| s[(i, u)] != 0.0) {
+                    return Err(coupled("s", i, u, s[(i, u)]));
+                }
+            }
+        }
+        for v in 0..m {
+            if input_block[u] != input_block[v] && r[(u, v)] != 0.0 {
+                return Err(coupled("r", u, v, r[(u, v)]));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The sub-problems of a block-diagonal problem, identical ones merged:
+/// `(unique problems, which unique problem each block uses)`.
+type SubProblem = (
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    DMatrix<f64>,
+    Option<DMatrix<f64>>,
+);
+
+fn split(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    blocks: &[Block],
+) -> (Vec<SubProblem>, Vec<usize>) {
+    let mut unique: Vec<SubProblem> = Vec::new();
+    let mut seen: HashMap<Vec<u64>, usize> = HashMap::new();
+    let mut which = Vec::with_capacity(blocks.len());
+    for blk in blocks {
+        let sub = (
+            gather(a, &blk.states, &blk.states),
+            gather(b, &blk.states, &blk.inputs),
+            gather(q, &blk.states, &blk.states),
+            gather(r, &blk.inputs, &blk.inputs),
+            s.map(|s| gather(s, &blk.states, &blk.inputs)),
+        );
+        let mut key = vec![blk.states.len() as u64, blk.inputs.len() as u64];
+        for mat in [&sub.0, &sub.1, &sub.2, &sub.3]
+            .into_iter()
+            .chain(sub.4.as_ref())
+        {
+            key.extend(mat.iter().map(|v| v.to_bits()));
+        }
+        let k = *seen.entry(key).or_insert_with(|| {
+            unique.push(sub);
+            unique.len() - 1
+        });
+        which.push(k);
+    }
+    (unique, which)
+}
+
+/// Squared Frobenius norms of the CARE residual and of the three terms of its
+/// relative-residual denominator, on the original data.
+pub(crate) fn care_residual_parts(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    x: &DMatrix<f64>,
+) -> [f64; 4] {
+    let mut f = b.transpose() * x;
+    if let Some(s) = s {
+        f += s.transpose();
+    }
+    // R ≻ 0 was checked by the block's own solve.
+    let rf = r
+        .clone()
+        .lu()
+        .solve(&f)
+        .unwrap_or_else(|| f.clone() * f64::NAN);
+    let quad = f.transpose() * rf;
+    let ax = a.transpose() * x;
+    let res = &ax + ax.transpose() - &quad + q;
+    [
+        res.norm_squared(),
+        q.norm_squared(),
+        ax.norm_squared(),
+        quad.norm_squared(),
+    ]
+}
+
+/// The relative residual from summed squared parts (see [`care_residual_parts`]).
+pub(crate) fn relative_from_parts(parts: [f64; 4]) -> f64 {
+    let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
+    if denom > 0.0 {
+        parts[0].sqrt() / denom
+    } else {
+        0.0
+    }
+}
+
+/// Solves a CARE through `structure`.
+///
+/// Block-diagonal: each distinct block by the dense solver, identical blocks
+/// once, assembled into the full $X$, gain and spectrum. Block circulant: by the
+/// DFT ([`super::care_block_circulant`]), assembled likewise. The relative
+/// residual is that of the assembled solution on the whole problem (computed
+/// from the blocks, whose residuals are orthogonal pieces of the whole); every
+/// block was checked by its own solve.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] if `structure` does not describe the data (a
+/// grouping that is not a partition, or an entry that couples two blocks /
+/// breaks the circulant pattern), and everything [`super::care`] reports, from
+/// the first block that fails.
+///
+/// # Examples
+/// ```
+/// use rispa_core::{control::bryson_weights, model::RingModel, params::RingParams};
+/// use rispa_core::riccati::{care_structured, detect_structure, RiccatiOptions};
+/// let model = RingModel::new(RingParams::paper(4)?)?;
+/// let (q, r) = bryson_weights(4, &model.params().weights);
+/// let ss = model.state_space();
+/// let structure = detect_structure(&ss.a, &ss.b, &q, &r, None);
+/// let sol = care_structured(&ss.a, &ss.b, &q, &r, None, &structure, &RiccatiOptions::default())?;
+/// assert!(sol.relative_residual < 1e-12);
+/// # Ok::<(), rispa_core::Error>(())
+/// ```
+pub fn care_structured(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<CareSolution> {
+    options.validate()?;
+    // Shapes, finiteness and symmetry of the whole; definiteness is checked per
+    // block (or frequency), which is equivalent for these structures.
+    super::checks::validate(a, b, q, r, s, "s")?;
+    match structure {
+        Structure::Dense => {
+            let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
+            super::care::solve(&prepared, a, b, s, options)
+        }
+        Structure::BlockDiagonal { blocks } => {
+            validate_blocks(a, b, q, r, s, blocks)?;
+            care_block_diagonal(a, b, q, r, s, blocks, options)
+        }
+        Structure::BlockCirculant { states, inputs } => {
+            let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
+            let sol = circulant::solve(&problem, options)?;
+            let n = a.nrows();
+            let m = b.ncols();
+            let mut x = DMatrix::zeros(n, n);
+            let mut gain = DMatrix::zeros(m, n);
+            let count = states.len();
+            for i in 0..count {
+                for j in 0..count {
+                    let d = (j + count - i) % count;
+                    for (li, &ri) in states[i].iter().enumerate() {
+                        for (lj, &cj) in states[j].iter().enumerate() {
+                            x[(ri, cj)] = sol.x[d][(li, lj)];
+                        }
+                    }
+                    for (li, &ui) in inputs[i].iter().enumerate() {
+                        for (lj, &cj) in states[j].iter().enumerate() {
+                            gain[(ui, cj)] = sol.gain[d][(li, lj)];
+                        }
+                    }
+                }
+            }
+            crate::lyapunov::symmetrize(&mut x);
+            Ok(CareSolution {
+                x,
+                gain,
+                closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
+                relative_residual: sol.relative_residual,
+            })
+        }
+    }
+}
+
+fn care_block_diagonal(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    blocks: &[Block],
+    options: &RiccatiOptions,
+) -> Result<CareSolution> {
+    let (unique, which) = split(a, b, q, r, s, blocks);
+    let dense = RiccatiOptions {
+        exploit_structure: false,
+        ..*options
+    };
+    let mut solutions = Vec::with_capacity(unique.len());
+    let mut parts_of = Vec::with_capacity(unique.len());
+    for (ua, ub, uq, ur, us) in &unique {
+        let sol = super::care_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
+        parts_of.push(care_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
+        solutions.push(sol);
+    }
+    let n = a.nrows();
+    let m = b.ncols();
+    let mut x = DMatrix::zeros(n, n);
+    let mut gain = DMatrix::zeros(m, n);
+    let mut eigenvalues: Vec<Complex64> = Vec::with_capacity(n);
+    let mut parts = [0.0; 4];
+    for (blk, &k) in blocks.iter().zip(&which) {
+        let sol = &solutions[k];
+        for (li, &ri) in blk.states.iter().enumerate() {
+            for (lj, &cj) in blk.states.iter().enumerate() {
+                x[(ri, cj)] = sol.x[(li, lj)];
+            }
+        }
+        for (li, &ui) in blk.inputs.iter().enumerate() {
+            for (lj, &cj) in blk.states.iter().enumerate() {
+                gain[(ui, cj)] = sol.gain[(li, lj)];
+            }
+        }
+        eigenvalues.extend_from_slice(&sol.closed_loop_eigenvalues);
+        for (acc, v) in parts.iter_mut().zip(parts_of[k]) {
+            *acc += v;
+        }
+    }
+    let relative_residual = relative_from_parts(parts);
+    if !(relative_residual <= options.residual_tolerance) {
+        return Err(Error::ResidualTooLarge {
+            what: "CARE solution (assembled from its blocks)".into(),
+            residual: relative_residual,
+            tolerance: options.residual_tolerance,
+        });
+    }
+    Ok(CareSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues: eigenvalues,
+        relative_residual,
+    })
+}
+
+/// Solves a DARE through a block-diagonal `structure` (each distinct block by
+/// the dense solver, identical ones once); other structures use the dense solver.
+///
+/// # Errors
+/// As [`care_structured`], with [`super::dare`]'s errors.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// use rispa_core::riccati::{dare_structured, detect_structure, RiccatiOptions};
+/// let a = dmatrix![0.9, 0.0; 0.0, 0.9];
+/// let b = dmatrix![1.0, 0.0; 0.0, 1.0];
+/// let q = dmatrix![1.0, 0.0; 0.0, 1.0];
+/// let r = q.clone();
+/// let structure = detect_structure(&a, &b, &q, &r, None);
+/// let sol = dare_structured(&a, &b, &q, &r, None, &structure, &RiccatiOptions::default())?;
+/// assert!(sol.relative_residual < 1e-14);
+/// # Ok::<(), rispa_core::Error>(())
+/// ```
+pub fn dare_structured(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<DareSolution> {
+    options.validate()?;
+    super::checks::validate(a, b, q, r, s, "s")?;
+    let Structure::BlockDiagonal { blocks } = structure else {
+        let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
+        return super::dare::solve(&prepared, a, b, r, s, options);
+    };
+    validate_blocks(a, b, q, r, s, blocks)?;
+    let (unique, which) = split(a, b, q, r, s, blocks);
+    let dense = RiccatiOptions {
+        exploit_structure: false,
+        ..*options
+    };
+    let mut solutions = Vec::with_capacity(unique.len());
+    let mut parts_of = Vec::with_capacity(unique.len());
+    for (ua, ub, uq, ur, us) in &unique {
+        let sol = super::dare_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
+        parts_of.push(dare_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
+        solutions.push(sol);
+    }
+    let n = a.nrows();
+    let m = b.ncols();
+    let mut x = DMatrix::zeros(n, n);
+    let mut gain = DMatrix::zeros(m, n);
+    let mut eigenvalues = Vec::with_capacity(n);
+    let mut parts = [0.0; 5];
+    for (blk, &k) in blocks.iter().zip(&which) {
+        let sol = &solutions[k];
+        for (li, &ri) in blk.states.iter().enumerate() {
+            for (lj, &cj) in blk.states.iter().enumerate() {
+                x[(ri, cj)] = sol.x[(li, lj)];
+            }
+        }
+        for (li, &ui) in blk.inputs.iter().enumerate() {
+            for (lj, &cj) in blk.states.iter().enumerate() {
+                gain[(ui, cj)] = sol.gain[(li, lj)];
+            }
+        }
+        eigenvalues.extend_from_slice(&sol.closed_loop_eigenvalues);
+        for (acc, v) in parts.iter_mut().zip(parts_of[k]) {
+            *acc += v;
+        }
+    }
+    let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
+    let relative_residual = if denom > 0.0 {
+        parts[0].sqrt() / denom
+    } else {
+        0.0
+    };
+    if !(relative_residual <= options.residual_tolerance) {
+        return Err(Error::ResidualTooLarge {
+            what: "DARE solution (assembled from its blocks)".into(),
+            residual: relative_residual,
+            tolerance: options.residual_tolerance,
+        });
+    }
+    Ok(DareSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues: eigenvalues,
+        relative_residual,
+    })
+}
+
+/// Squared norms of the DARE residual and its denominator terms
+/// ($Q$, $A^\mathsf{T}XA$, $X$, the quadratic term).
+fn dare_residual_parts(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    x: &DMatrix<f64>,
+) -> [f64; 5] {
+    let xa = x * a;
+    let ata = a.transpose() * &xa;
+    let mut f = b.transpose() * &xa;
+    if let Some(s) = s {
+        f += s.transpose();
+    }
+    let mm = r + b.transpose() * x * b;
+    let rf = mm.lu().solve(&f).unwrap_or_else(|| f.clone() * f64::NAN);
+    let quad = f.transpose() * rf;
+    let res = &ata - x - &quad + q;
+    [
+        res.norm_squared(),
+        q.norm_squared(),
+        ata.norm_squared(),
+        x.norm_squared(),
+        quad.norm_squared(),
+    ]
+}
