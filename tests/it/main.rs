@@ -4,4 +4,5 @@ mod integration;
 mod mcap;
 mod pipeline;
 mod riccati;
+mod riccati_finite;
 mod riccati_structure;

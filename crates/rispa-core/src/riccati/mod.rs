@@ -48,6 +48,7 @@ mod care;
 mod checks;
 mod circulant;
 mod dare;
+mod finite;
 pub(crate) mod schur;
 mod sign;
 mod structure;
@@ -57,6 +58,7 @@ pub use circulant::{
     care_block_circulant, BlockCirculantProblem, BlockCirculantSolution, Generator,
 };
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
+pub use finite::{differential_care, FiniteHorizonSolution};
 pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
 pub use structure::{care_structured, dare_structured, detect_structure, Block, Structure};
 

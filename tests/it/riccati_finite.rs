@@ -1,0 +1,148 @@
+//! The differential Riccati equation (finite-horizon LQR): closed forms, the
+//! infinite-horizon limit, and agreement with a fine RK4 integration.
+
+use nalgebra::{dmatrix, DMatrix};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rispa_core::riccati::{care, differential_care};
+use rispa_core::Error;
+
+#[test]
+fn scalar_matches_the_closed_form() {
+    // dx/dτ = −(x − p)(x − m) with p, m the CARE roots: (x − p)/(x − m) decays
+    // like e^{−(p − m)τ}.
+    for &(a, b, q, r, f) in &[
+        (1.0, 1.0, 1.0, 1.0, 0.0),
+        (-2.0, 0.5, 3.0, 0.2, 5.0),
+        (0.3, 2.0, 0.0, 1.0, 1.0),
+    ] {
+        let gamma: f64 = b * b / r;
+        let disc = (a * a + gamma * q).sqrt();
+        let (p, m) = ((a + disc) / gamma, (a - disc) / gamma);
+        let horizon = 3.0;
+        let times: Vec<f64> = (0..=12).map(|i| 0.25 * i as f64).collect();
+        let sol = differential_care(
+            &dmatrix![a],
+            &dmatrix![b],
+            &dmatrix![q],
+            &dmatrix![r],
+            None,
+            &dmatrix![f],
+            horizon,
+            &times,
+        )
+        .unwrap();
+        for (t, x) in times.iter().zip(&sol.x) {
+            let tau = horizon - t;
+            let c = (f - p) / (f - m) * (-(p - m) * gamma * tau).exp();
+            let exact = (p - m * c) / (1.0 - c);
+            assert!(
+                (x[(0, 0)] - exact).abs() <= 1e-12 * exact.abs().max(1.0),
+                "a={a} t={t}: {} vs {exact}",
+                x[(0, 0)]
+            );
+        }
+        assert_eq!(sol.x.last().unwrap()[(0, 0)], f);
+    }
+}
+
+#[test]
+fn a_long_horizon_converges_to_the_care_solution() {
+    let a = dmatrix![0.0, 1.0; -2.0, -0.1];
+    let b = dmatrix![0.0; 1.0];
+    let q = DMatrix::identity(2, 2);
+    let r = dmatrix![0.5];
+    let f = DMatrix::identity(2, 2) * 10.0;
+    let sol =
+        differential_care(&a, &b, &q, &r, None, &f, 200.0, &[0.0, 100.0, 199.0, 200.0]).unwrap();
+    let inf = care(&a, &b, &q, &r, None).unwrap();
+    let err = (&sol.x[0] - &inf.x).norm() / inf.x.norm();
+    assert!(err < 1e-12, "{err:e}");
+    assert!((&sol.gains[0] - &inf.gain).norm() < 1e-12 * inf.gain.norm());
+    assert!((&sol.x[3] - &f).norm() < 1e-14 * f.norm());
+    // Away from T the gain differs from the stationary one.
+    assert!((&sol.gains[2] - &inf.gain).norm() > 1e-3 * inf.gain.norm());
+}
+
+/// −Ẋ = AᵀX + XA − (XB + S)R⁻¹(BᵀX + Sᵀ) + Q, integrated backward by RK4.
+fn rk4(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+    f: &DMatrix<f64>,
+    horizon: f64,
+    steps: usize,
+) -> DMatrix<f64> {
+    let rinv = r.clone().try_inverse().unwrap();
+    let rhs = |x: &DMatrix<f64>| {
+        let k = &rinv * (b.transpose() * x + s.transpose());
+        a.transpose() * x + x * a - k.transpose() * r * &k + q
+    };
+    let h = horizon / steps as f64;
+    let mut x = f.clone();
+    for _ in 0..steps {
+        let k1 = rhs(&x);
+        let k2 = rhs(&(&x + &k1 * (h / 2.0)));
+        let k3 = rhs(&(&x + &k2 * (h / 2.0)));
+        let k4 = rhs(&(&x + &k3 * h));
+        x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+    }
+    x
+}
+
+#[test]
+fn random_systems_with_cross_term_match_rk4() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..3 {
+        let (n, m) = (4, 2);
+        let mut draw =
+            |r: usize, c: usize| DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0));
+        let a = draw(n, n);
+        let b = draw(n, m);
+        let c = draw(n, n);
+        let s = draw(n, m) * 0.2;
+        let g = draw(n, n);
+        let r = DMatrix::identity(m, m);
+        let q = c.transpose() * c + &s * s.transpose() + DMatrix::identity(n, n) * 0.1;
+        let f = g.transpose() * g;
+        let horizon = 1.5;
+        let sol = differential_care(&a, &b, &q, &r, Some(&s), &f, horizon, &[0.0]).unwrap();
+        let reference = rk4(&a, &b, &q, &r, &s, &f, horizon, 3000);
+        let err = (&sol.x[0] - &reference).norm() / reference.norm();
+        assert!(err < 1e-10, "{err:e}");
+    }
+}
+
+#[test]
+fn bad_arguments_are_rejected() {
+    let one = dmatrix![1.0];
+    let call = |f: &DMatrix<f64>, horizon: f64, times: &[f64]| {
+        differential_care(&one, &one, &one, &one, None, f, horizon, times)
+    };
+    assert!(matches!(
+        call(&one, 0.0, &[0.0]),
+        Err(Error::InvalidParameter { .. })
+    ));
+    assert!(matches!(
+        call(&one, f64::NAN, &[0.0]),
+        Err(Error::InvalidParameter { .. })
+    ));
+    assert!(matches!(
+        call(&one, 1.0, &[1.5]),
+        Err(Error::InvalidParameter { .. })
+    ));
+    assert!(matches!(
+        call(&dmatrix![-1.0], 1.0, &[0.0]),
+        Err(Error::NotPositiveSemidefinite { .. })
+    ));
+    assert!(matches!(
+        call(&DMatrix::identity(2, 2), 1.0, &[0.0]),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    // No stabilizing solution: the method says so.
+    let e =
+        differential_care(&one, &dmatrix![0.0], &one, &one, None, &one, 1.0, &[0.0]).unwrap_err();
+    assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
+}
