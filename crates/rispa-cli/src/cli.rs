@@ -168,6 +168,18 @@ pub enum GenerateKind {
     },
 }
 
+impl GenerateKind {
+    /// The flags every scenario shares.
+    pub fn common(&self) -> &CommonArgs {
+        match self {
+            GenerateKind::Symmetric { common, .. }
+            | GenerateKind::Asymmetric { common, .. }
+            | GenerateKind::Peristaltic { common, .. }
+            | GenerateKind::Custom { common, .. } => common,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct CommonArgs {
     /// Output MCAP file.

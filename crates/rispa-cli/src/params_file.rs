@@ -12,23 +12,8 @@ pub fn load(path: Option<&Path>, n_spas: usize, seed: u64) -> Result<(RingParams
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read parameter file {}", path.display()))?;
-            let overrides: ParamOverrides = toml::from_str(&text).map_err(|e| {
-                // toml's message spans lines; keep the first, which says what and where.
-                let message = e
-                    .message()
-                    .lines()
-                    .next()
-                    .unwrap_or("invalid TOML")
-                    .to_string();
-                let location = e
-                    .span()
-                    .map(|span| {
-                        let line = text[..span.start].lines().count().max(1);
-                        format!(" (line {line})")
-                    })
-                    .unwrap_or_default();
-                anyhow::anyhow!("parameter file {}{location}: {message}", path.display())
-            })?;
+            let overrides = ParamOverrides::from_toml_str(&text)
+                .map_err(|e| anyhow::anyhow!("parameter file {}: {e}", path.display()))?;
             (overrides, Some(text))
         }
         None => (ParamOverrides::default(), None),

@@ -13,6 +13,15 @@
 //!   VCNL4010 proximity sensor, MCP4725 DAC (valve set-point), ADS1115 ADC
 //!   (valve feedback), and [`drivers::SensorOnMux`] for five sensors with one
 //!   address on one bus.
+//! - **The mock rig** ([`mock::MockRig`]): a seeded simulation of the plant
+//!   (nonlinear unfolding bellows, spread, valve lag, inverse-square sensors
+//!   with noise, faults on demand) that runs as fast as the CPU allows.
+//! - **Calibration** ([`calibration`]): the paper's staircase and the fits
+//!   of each SPA (pressure → occlusion) and each sensor (counts → occlusion).
+//! - **Replay** ([`replay`]): a trajectory on a rig, open loop or closed loop
+//!   ([`closed_loop`]), on absolute deadlines ([`pacing`]), repeated and
+//!   recorded, with fault detection; **analysis** ([`analysis`]) of the
+//!   recordings: the paper's tables.
 //! - **Configuration** ([`RigConfig`], TOML) and the real rig ([`I2cRig`]) over
 //!   [`SharedBus`] handles; with the `linux` feature, [`linux::open_safe_rig`]
 //!   opens `/dev/i2c-N` buses through `linux-embedded-hal`.
@@ -38,6 +47,9 @@
 //! assert_eq!(rig.read_all()?.pressure_pa, vec![0.0; 5]);
 //! # Ok::<(), rispa_hw::Error>(())
 //! ```
+
+// Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
 pub mod bus;

@@ -5,7 +5,7 @@ use nalgebra::DVector;
 use rispa_core::control::LqrDesign;
 use rispa_core::geometry::max_spas_that_fit;
 use rispa_core::model::RingModel;
-use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m};
+use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m, pa_to_kpa};
 use serde_json::json;
 
 use super::{check_spas, occlusion_flag};
@@ -29,14 +29,23 @@ pub fn run(args: &DesignArgs) -> Result<()> {
     let design = LqrDesign::new(&model)?;
     let n = model.n_spas();
     let gain = design.gain();
-    let static_points: Vec<(f64, f64)> = [-80.0, 0.0, 80.0, 140.0]
+    // The valve's ends, zero gauge, and the paper's 80 kPa point when inside the range.
+    let (low_pa, high_pa) = (
+        model.params().pressure_min_pa,
+        model.params().pressure_max_pa,
+    );
+    let mut points_pa = vec![low_pa, 0.0, kpa_to_pa(80.0), high_pa];
+    points_pa.retain(|p| (low_pa..=high_pa).contains(p));
+    points_pa.sort_by(f64::total_cmp);
+    points_pa.dedup();
+    let static_points: Vec<(f64, f64)> = points_pa
         .iter()
-        .map(|&pressure_kpa| {
+        .map(|&pressure_pa| {
             let q = model
-                .static_displacement_m(&DVector::from_element(n, kpa_to_pa(pressure_kpa)))
+                .static_displacement_m(&DVector::from_element(n, pressure_pa))
                 .map(|q| q[0])
                 .unwrap_or(f64::NAN);
-            (pressure_kpa, model.params().geometry.occlusion(q))
+            (pa_to_kpa(pressure_pa), model.params().geometry.occlusion(q))
         })
         .collect();
     let poles: Vec<(f64, f64)> = design

@@ -18,8 +18,8 @@ use crate::params_file;
 type Attachment = (String, String, Vec<u8>);
 
 pub fn run(kind: GenerateKind) -> Result<()> {
+    check_spas(kind.common().spas)?;
     let (scenario, common, mut attachments) = scenario_of(kind)?;
-    check_spas(common.spas)?;
     check_output(&common.output)?;
     let (params, params_text) =
         params_file::load(common.params.as_deref(), common.spas, common.seed)?;

@@ -12,7 +12,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     // Repeat 0 stands for a multi-repeat recording; the model state, else the
     // mock's truth, else the calibrated sensors give the occlusion.
     let first_repeat = |repeat: Option<u32>| repeat.unwrap_or(0) == 0;
-    let (source, occlusion_rows, occlusion_times): (&str, Vec<Vec<f64>>, Vec<f64>) =
+    let (source, occlusion_rows, occlusion_times_secs): (&str, Vec<Vec<f64>>, Vec<f64>) =
         if !recording.state.is_empty() {
             let rows = recording
                 .state
@@ -81,7 +81,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         .filter_map(|i| {
             summarize_spa(
                 i,
-                &occlusion_times[..rows],
+                &occlusion_times_secs[..rows],
                 &column(&reference, i),
                 &column(&occlusion_refs, i),
                 &column(&pressure, i),
@@ -91,7 +91,10 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let clamp_count = recording
         .log
         .iter()
-        .filter(|entry| entry.message.starts_with("clamp:"))
+        .filter(|entry| {
+            rispa_mcap::parse_event_log_name(&entry.name)
+                .is_some_and(|(kind, _)| kind == rispa_core::trajectory::EventKind::Clamp)
+        })
         .count();
     let scenario = recording
         .metadata

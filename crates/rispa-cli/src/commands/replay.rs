@@ -24,7 +24,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
     let calibration = args
         .calibration
         .as_ref()
-        .map(|path| Calibration::load(path))
+        .map(Calibration::load)
         .transpose()?;
     let (mut rig, pacing) = rig::open(&args.rig, 1.0 / plan.rate_hz)?;
     let mut metadata = BTreeMap::new();

@@ -88,7 +88,7 @@ fn a_sensor_dropout_is_logged_and_closed_loop_falls_back() {
         .iter()
         .any(|l| l.name == "rispa.fault.spa2" && l.message.contains("falls back to feed-forward")));
     let last = recording.sensors.last().unwrap();
-    assert_eq!(last.data.valid.as_deref().unwrap()[2], false);
+    assert!(!last.data.valid.as_deref().unwrap()[2]);
     assert!(recording
         .log
         .iter()
