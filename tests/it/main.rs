@@ -5,4 +5,5 @@ mod mcap;
 mod pipeline;
 mod riccati;
 mod riccati_finite;
+mod riccati_reference;
 mod riccati_structure;
