@@ -240,9 +240,8 @@ fn check_ring(spas: usize) {
     let exact = single_spa_closed_form();
     let n = spas;
     let mut max_err: f64 = 0.0;
-    for bi in 0..2 {
-        for bj in 0..2 {
-            let want = exact[bi][bj];
+    for (bi, exact_row) in exact.iter().enumerate() {
+        for (bj, &want) in exact_row.iter().enumerate() {
             for i in 0..n {
                 for j in 0..n {
                     let got = sol.x[(bi * n + i, bj * n + j)];

@@ -18,6 +18,9 @@ pub fn settling_time_secs(
     step_time_secs: f64,
     band_fraction: f64,
 ) -> Option<f64> {
+    // Only the aligned part of the two slices counts.
+    let len = times_secs.len().min(values.len());
+    let (times_secs, values) = (&times_secs[..len], &values[..len]);
     let start = times_secs.partition_point(|&t| t < step_time_secs);
     let initial = *values.get(start)?;
     let band = band_fraction * (target - initial).abs();
@@ -62,6 +65,17 @@ pub fn summarize_spa(
     occlusion: &[f64],
     pressure_kpa: &[f64],
 ) -> Option<SpaSummary> {
+    let len = times_secs
+        .len()
+        .min(reference.len())
+        .min(occlusion.len())
+        .min(pressure_kpa.len());
+    let (times_secs, reference, occlusion, pressure_kpa) = (
+        &times_secs[..len],
+        &reference[..len],
+        &occlusion[..len],
+        &pressure_kpa[..len],
+    );
     let last = *occlusion.last()?;
     let final_reference = *reference.last()?;
     let t0 = *times_secs.first()?;

@@ -85,6 +85,12 @@ pub enum Error {
     /// Integration produced a non-finite state.
     #[error("integration diverged at t = {time_secs} s")]
     Diverged { time_secs: f64 },
+    /// A text input (e.g. a TOML parameter file) does not parse.
+    #[error("{}{message}", line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    Parse {
+        line: Option<usize>,
+        message: String,
+    },
     /// A scenario or target table was malformed.
     #[error("{0}")]
     InvalidScenario(String),

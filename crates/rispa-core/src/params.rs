@@ -21,7 +21,7 @@ use crate::units::kpa_to_pa;
 /// The effective area of the paper's bellows: a 10 mm diameter (m²).
 const BELLOWS_AREA_M2: f64 = std::f64::consts::PI * 0.005 * 0.005;
 /// Occlusion per pascal of the minimax static fit (1/Pa): 0.004 per kPa.
-const OCCLUSION_PER_PA: f64 = 0.004 / 1000.0;
+const OCCLUSION_PER_PA: f64 = 0.004 / crate::units::PA_PER_KPA;
 /// Occlusion of the fit at 0 kPa.
 const REST_OCCLUSION: f64 = 0.46;
 /// Open-loop time constant c/k (s); the LQR brings the dominant closed-loop
@@ -333,6 +333,25 @@ impl SpaOverrides {
 }
 
 impl ParamOverrides {
+    /// Parses overrides from TOML text (the `--params` file format).
+    ///
+    /// # Errors
+    /// [`Error::Parse`] with the 1-based line of the problem and the first
+    /// line of the TOML parser's message (unknown keys included).
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| Error::Parse {
+            line: e
+                .span()
+                .map(|span| text[..span.start].matches('\n').count() + 1),
+            message: e
+                .message()
+                .lines()
+                .next()
+                .unwrap_or("invalid TOML")
+                .to_string(),
+        })
+    }
+
     /// Builds the paper's defaults for `n_spas` SPAs, applies these overrides and validates.
     ///
     /// A changed lumen radius rescales the default SPA (its stiffness and rest

@@ -73,8 +73,11 @@ pub fn parse_occlusion(text: &str) -> Result<f64> {
     Ok(value)
 }
 
-fn check_occlusion(name: &str, value: f64) -> Result<()> {
-    ensure_finite(name, value)?;
+/// Checks that `value` (named `name` in the error) is an occlusion ratio in 0…1.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] saying what is allowed (NaN and infinities included).
+pub fn check_occlusion(name: &str, value: f64) -> Result<()> {
     if !(0.0..=1.0).contains(&value) {
         return Err(Error::invalid(
             name,

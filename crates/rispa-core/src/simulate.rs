@@ -160,7 +160,17 @@ pub fn simulate(
             format!("at most {MAX_SAMPLES} samples at {} Hz", options.rate_hz),
         ));
     }
-    let intervals = (intervals as usize).max(1);
+    if intervals < 1.0 {
+        return Err(Error::invalid(
+            "duration_secs",
+            duration_secs,
+            format!(
+                "at least one sample interval ({interval_secs} s at {} Hz)",
+                options.rate_hz
+            ),
+        ));
+    }
+    let intervals = intervals as usize;
 
     let system = model.state_space();
     // A calibrated static map may be stiffer than the linear spring somewhere.
@@ -243,7 +253,11 @@ pub fn simulate(
             if command.clamped[i] != *was {
                 events.push(Event {
                     time_secs: t_secs,
-                    kind: EventKind::Clamp,
+                    kind: if command.clamped[i] {
+                        EventKind::Clamp
+                    } else {
+                        EventKind::ClampRelease
+                    },
                     spa: Some(i),
                     message: if command.clamped[i] {
                         format!(

@@ -29,9 +29,42 @@ pub struct Sample {
 pub enum EventKind {
     Start,
     Stop,
+    /// A command hit the valve range and was limited.
     Clamp,
+    /// A clamped command came back inside the valve range.
+    ClampRelease,
     Fault,
     Vent,
+}
+
+impl EventKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [EventKind; 6] = [
+        EventKind::Start,
+        EventKind::Stop,
+        EventKind::Clamp,
+        EventKind::ClampRelease,
+        EventKind::Fault,
+        EventKind::Vent,
+    ];
+
+    /// The kind's name in files and logs: `start`, `stop`, `clamp`,
+    /// `clamp_release`, `fault`, `vent`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Start => "start",
+            EventKind::Stop => "stop",
+            EventKind::Clamp => "clamp",
+            EventKind::ClampRelease => "clamp_release",
+            EventKind::Fault => "fault",
+            EventKind::Vent => "vent",
+        }
+    }
+
+    /// The kind named `name` (see [`EventKind::as_str`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|kind| kind.as_str() == name)
+    }
 }
 
 /// Something worth a line in the log: start, stop, a clamp, a fault, a vent.
@@ -60,6 +93,14 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// How many times a command was clamped (clamp onsets, not samples).
+    pub fn clamp_count(&self) -> usize {
+        self.events
+            .iter()
+            .filter(|e| e.kind == EventKind::Clamp)
+            .count()
+    }
+
     /// Number of SPAs in the ring.
     pub fn n_spas(&self) -> usize {
         self.spa_angles_rad.len()

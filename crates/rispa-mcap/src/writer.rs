@@ -594,19 +594,11 @@ fn ring_metadata(ring: &RingGeometry) -> BTreeMap<String, String> {
 /// valves give), a fault is an `ERROR`.
 pub fn event_log_level(kind: EventKind) -> LogLevel {
     match kind {
-        EventKind::Start | EventKind::Stop | EventKind::Vent => LogLevel::Info,
+        EventKind::Start | EventKind::Stop | EventKind::ClampRelease | EventKind::Vent => {
+            LogLevel::Info
+        }
         EventKind::Clamp => LogLevel::Warning,
         EventKind::Fault => LogLevel::Error,
-    }
-}
-
-fn kind_name(kind: EventKind) -> &'static str {
-    match kind {
-        EventKind::Start => "start",
-        EventKind::Stop => "stop",
-        EventKind::Clamp => "clamp",
-        EventKind::Fault => "fault",
-        EventKind::Vent => "vent",
     }
 }
 
@@ -614,8 +606,8 @@ fn kind_name(kind: EventKind) -> &'static str {
 /// for an event about SPA i (e.g. `rispa.clamp.spa2`).
 pub fn event_log_name(kind: EventKind, spa: Option<usize>) -> String {
     match spa {
-        Some(i) => format!("rispa.{}.spa{i}", kind_name(kind)),
-        None => format!("rispa.{}", kind_name(kind)),
+        Some(i) => format!("rispa.{}.spa{i}", kind.as_str()),
+        None => format!("rispa.{}", kind.as_str()),
     }
 }
 
@@ -626,15 +618,7 @@ pub fn parse_event_log_name(name: &str) -> Option<(EventKind, Option<usize>)> {
         Some((kind, spa)) => (kind, Some(spa.strip_prefix("spa")?.parse().ok()?)),
         None => (rest, None),
     };
-    let kind = [
-        EventKind::Start,
-        EventKind::Stop,
-        EventKind::Clamp,
-        EventKind::Fault,
-        EventKind::Vent,
-    ]
-    .into_iter()
-    .find(|k| kind_name(*k) == kind)?;
+    let kind = EventKind::from_name(kind)?;
     Some((kind, spa))
 }
 
@@ -795,13 +779,7 @@ mod tests {
 
     #[test]
     fn event_names_round_trip() {
-        for kind in [
-            EventKind::Start,
-            EventKind::Stop,
-            EventKind::Clamp,
-            EventKind::Fault,
-            EventKind::Vent,
-        ] {
+        for kind in EventKind::ALL {
             for spa in [None, Some(0), Some(4)] {
                 let name = event_log_name(kind, spa);
                 assert_eq!(parse_event_log_name(&name), Some((kind, spa)), "{name}");

@@ -204,32 +204,15 @@ pub fn seed(obj: &Bound<'_, PyAny>) -> Result<u64> {
     })
 }
 
-/// Checks that an occlusion ratio is finite and in 0…1.
+/// Checks that an occlusion ratio is in 0…1 (the core's rule and message).
 pub fn check_occlusion(name: &str, value: f64) -> Result<f64> {
-    if !value.is_finite() {
-        return Err(input(format!("{name} must be finite, got {value}")));
-    }
-    if !(0.0..=1.0).contains(&value) {
-        return Err(input(format!(
-            "{name} = {value} is not allowed: an occlusion ratio in 0..1 (0 = relaxed, 1 = closed)"
-        )));
-    }
+    rispa_core::scenario::check_occlusion(name, value).map_err(|e| input(e.to_string()))?;
     Ok(value)
 }
 
-/// Text occlusion: a ratio (`"0.8"`) or a percentage (`"80%"`).
+/// Text occlusion: a ratio (`"0.8"`) or a percentage (`"80%"`), parsed by the core.
 fn occlusion_text(name: &str, text: &str) -> Result<f64> {
-    let trimmed = text.trim();
-    let (number, scale) = match trimmed.strip_suffix('%') {
-        Some(percent) => (percent.trim(), 0.01),
-        None => (trimmed, 1.0),
-    };
-    let value = number.parse::<f64>().map_err(|_| {
-        input(format!(
-            "{name}: '{trimmed}' is not a number: give a ratio in 0..1 (0.8) or a percentage ('80%')"
-        ))
-    })?;
-    check_occlusion(name, value * scale)
+    rispa_core::scenario::parse_occlusion(text).map_err(|e| input(format!("{name}: {e}")))
 }
 
 /// An occlusion ratio: a number in 0…1 or text (`"0.8"`, `"80%"`).

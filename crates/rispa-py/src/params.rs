@@ -87,22 +87,8 @@ pub fn resolve(
             path: path.clone(),
             source,
         })?;
-        let overrides: ParamOverrides = toml::from_str(&text).map_err(|e| {
-            let message = e
-                .message()
-                .lines()
-                .next()
-                .unwrap_or("invalid TOML")
-                .to_string();
-            let location = e
-                .span()
-                .map(|span| format!(" (line {})", text[..span.start].lines().count().max(1)))
-                .unwrap_or_default();
-            input(format!(
-                "params file {}{location}: {message}",
-                path.display()
-            ))
-        })?;
+        let overrides = ParamOverrides::from_toml_str(&text)
+            .map_err(|e| input(format!("params file {}: {e}", path.display())))?;
         let n = spas.or(fallback_spas).unwrap_or(DEFAULT_SPAS);
         let name = path
             .file_name()

@@ -212,25 +212,12 @@ pub fn path_arg(name: &str, obj: &Bound<'_, PyAny>) -> Result<PathBuf> {
 }
 
 pub fn kind_name(kind: EventKind) -> &'static str {
-    match kind {
-        EventKind::Start => "start",
-        EventKind::Stop => "stop",
-        EventKind::Clamp => "clamp",
-        EventKind::Fault => "fault",
-        EventKind::Vent => "vent",
-    }
+    kind.as_str()
 }
 
 /// Parses an event kind name.
 pub fn parse_kind(text: &str) -> Option<EventKind> {
-    Some(match text {
-        "start" => EventKind::Start,
-        "stop" => EventKind::Stop,
-        "clamp" => EventKind::Clamp,
-        "fault" => EventKind::Fault,
-        "vent" => EventKind::Vent,
-        _ => return None,
-    })
+    EventKind::from_name(text)
 }
 
 #[pymethods]
