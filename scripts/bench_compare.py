@@ -127,7 +127,8 @@ def rotated(problem, seed: int):
     a, b, q, r = problem
     rng = np.random.default_rng(seed)
     u, _ = np.linalg.qr(rng.standard_normal(a.shape))
-    return u.T @ a @ u, u.T @ b, u.T @ q @ u, r
+    q2 = u.T @ q @ u
+    return u.T @ a @ u, u.T @ b, 0.5 * (q2 + q2.T), r
 
 
 def random_problem(n: int, seed: int):

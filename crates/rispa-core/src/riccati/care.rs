@@ -4,7 +4,7 @@
 use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
-use super::schur::{eigenvalues, real_schur, reorder};
+use super::schur::{eigenvalues, real_schur, reorder, schur_eigenvalues};
 use super::sign;
 use super::{
     CareMethod, CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
@@ -128,6 +128,10 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     (res, rel)
 }
 
+/// Relative residual at which Newton–Kleinman refinement stops after its first
+/// step (the accuracy promised for well-conditioned problems).
+pub const REFINEMENT_TARGET: f64 = 1e-12;
+
 /// Newton–Kleinman refinement with exact line search (Benner and Byers, 1998):
 /// $\Delta$ solves $A_c^\mathsf{T}\Delta + \Delta A_c + \mathcal R(X) = 0$ with
 /// $A_c = \hat A - \hat G X$, and then
@@ -143,8 +147,11 @@ pub(crate) fn newton_kleinman(
     stop_ratio: f64,
 ) -> (DMatrix<f64>, f64) {
     let (mut res, mut rel) = residual(s, &x);
-    for _ in 0..max_steps {
-        if !(rel > 2.0 * f64::EPSILON) {
+    for step in 0..max_steps {
+        // After the first step, one that already reached the target accuracy
+        // ends the refinement: a further Newton step costs a Schur form and
+        // rarely gains below it (the rounding floor of ill-conditioned problems).
+        if !(rel > 2.0 * f64::EPSILON) || (step > 0 && rel <= REFINEMENT_TARGET) {
             break;
         }
         let ac = &s.a - &s.bh * (s.bh.transpose() * &x);
@@ -327,12 +334,11 @@ pub(crate) fn finish(
         });
     }
     let ac = a - b * &gain;
-    let cl = real_schur(&ac).map_err(|e| Error::NoConvergence {
+    let closed_loop_eigenvalues = schur_eigenvalues(&ac).map_err(|e| Error::NoConvergence {
         method: "real Schur decomposition of the closed loop".into(),
         iterations: e.iterations,
         last_change: f64::NAN,
     })?;
-    let closed_loop_eigenvalues = eigenvalues(&cl.t);
     let spectral_abscissa = closed_loop_eigenvalues
         .iter()
         .map(|e| e.re)

@@ -15,7 +15,7 @@ use super::care::Scaled;
 use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
-use super::schur::{eigenvalues, real_schur};
+use super::schur::schur_eigenvalues;
 use super::{DareSolution, RiccatiOptions, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
@@ -171,12 +171,11 @@ fn finish(
         });
     }
     let ac = a - b * &gain;
-    let cl = real_schur(&ac).map_err(|e| Error::NoConvergence {
+    let closed_loop_eigenvalues = schur_eigenvalues(&ac).map_err(|e| Error::NoConvergence {
         method: "real Schur decomposition of the closed loop".into(),
         iterations: e.iterations,
         last_change: f64::NAN,
     })?;
-    let closed_loop_eigenvalues = eigenvalues(&cl.t);
     let radius = closed_loop_eigenvalues
         .iter()
         .map(|e| e.norm())

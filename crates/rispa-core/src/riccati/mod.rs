@@ -404,12 +404,11 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
             value: *v,
         });
     }
-    let s = schur::real_schur(a).map_err(|e| Error::NoConvergence {
+    schur::schur_eigenvalues(a).map_err(|e| Error::NoConvergence {
         method: "real Schur decomposition (double-shift QR)".into(),
         iterations: e.iterations,
         last_change: f64::NAN,
-    })?;
-    Ok(schur::eigenvalues(&s.t))
+    })
 }
 
 #[cfg(test)]

@@ -72,6 +72,30 @@ pub(crate) fn real_schur(m: &DMatrix<f64>) -> Result<RealSchur, SchurNoConvergen
     Ok(RealSchur { t, z })
 }
 
+/// The eigenvalues of `m` from its real Schur form, without accumulating the
+/// orthogonal factor (about a third less work than [`real_schur`]).
+pub(crate) fn schur_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, SchurNoConvergence> {
+    let n = m.nrows();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let mut t = if n > 2 {
+        m.clone().hessenberg().unpack_h()
+    } else {
+        m.clone()
+    };
+    for j in 0..n {
+        for i in (j + 2)..n {
+            t[(i, j)] = 0.0;
+        }
+    }
+    // An empty Z: every update of it below is a loop over zero rows.
+    let mut z = DMatrix::zeros(0, n);
+    hessenberg_qr(&mut t, &mut z)?;
+    standardize_all(&mut t, &mut z);
+    Ok(eigenvalues(&t))
+}
+
 /// A Householder reflector $I - \tau v v^\mathsf{T}$, $v = (1, v_1, v_2)$, that maps
 /// `x` (length `len` ≤ 3) to $(\beta, 0, 0)$. Returns (β, τ, v₁, v₂).
 fn reflector(x: [f64; 3], len: usize) -> (f64, f64, f64, f64) {

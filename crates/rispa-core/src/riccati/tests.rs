@@ -354,8 +354,18 @@ fn eigenvalues_of_repeated_blocks_converge() {
     let sol = care(&a, &b, &q, &r, None).unwrap();
     let e = eigenvalues(&(&a - &b * &sol.gain)).unwrap();
     assert_eq!(e.len(), 40);
-    for (x, y) in e.iter().zip(&sol.closed_loop_eigenvalues) {
-        assert!((x - y).norm() <= 1e-12 * y.norm());
+    // The same spectrum (the structured solve lists it block by block).
+    let mut left = sol.closed_loop_eigenvalues.clone();
+    let scale = left.iter().map(|y| y.norm()).fold(0.0, f64::max);
+    for x in &e {
+        let (i, d) = left
+            .iter()
+            .enumerate()
+            .map(|(i, y)| (i, (x - y).norm() / scale))
+            .min_by(|p, q| p.1.total_cmp(&q.1))
+            .unwrap();
+        assert!(d <= 1e-12, "{x}: {d:e}");
+        left.swap_remove(i);
     }
     let perm = dmatrix![0.0, 0.0, 1.0; 1.0, 0.0, 0.0; 0.0, 1.0, 0.0];
     let e = eigenvalues(&perm).unwrap();
@@ -485,50 +495,4 @@ fn method_timings() {
             );
         }
     }
-}
-
-#[test]
-#[ignore]
-fn zz_profile() {
-    use std::time::Instant;
-    let (a, b, q, r) = ring(5);
-    let reps = 2000;
-    let time = |f: &mut dyn FnMut()| {
-        let t = Instant::now();
-        for _ in 0..reps {
-            f();
-        }
-        t.elapsed().as_secs_f64() / reps as f64 * 1e6
-    };
-    let p = checks::prepare(&a, &b, &q, &r, None, "s").unwrap();
-    let t_prep = time(&mut || {
-        let _ = checks::prepare(&a, &b, &q, &r, None, "s").unwrap();
-    });
-    let t_scaled = time(&mut || {
-        let _ = care::Scaled::new(&p, true);
-    });
-    let sc = care::Scaled::new(&p, true);
-    let t_sign = time(&mut || {
-        let _ = sign::solve(&sc).unwrap();
-    });
-    let xh = sign::solve(&sc).unwrap();
-    let t_nk = time(&mut || {
-        let _ = care::newton_kleinman(&sc, xh.clone(), 6, 0.9);
-    });
-    let x = sc.unscale(&xh);
-    let t_fin = time(&mut || {
-        let _ = care::finish(&p, &a, &b, None, x.clone(), 1e-8).unwrap();
-    });
-    let t_all = time(&mut || {
-        let _ = care(&a, &b, &q, &r, None).unwrap();
-    });
-    let t_ly = time(&mut || {
-        let _ = crate::lyapunov::solve_lyapunov_unchecked(
-            &sc.a,
-            &sc.q,
-            crate::lyapunov::Kind::Continuous,
-            "x",
-        );
-    });
-    println!("prep {t_prep:.1} scaled {t_scaled:.1} sign {t_sign:.1} nk {t_nk:.1} finish {t_fin:.1} all {t_all:.1} lyap {t_ly:.1} (µs)");
 }
