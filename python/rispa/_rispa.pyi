@@ -336,3 +336,35 @@ def write_trajectory(
     metadata: Optional[Mapping[str, Any]] = None,
     attachments: Optional[Sequence[tuple[str, str, Union[bytes, str]]]] = None,
 ) -> pathlib.Path: ...
+
+@final
+class MockRig:
+    def __init__(
+        self, spas: int = 5, seed: int = 0, faults: Optional[Sequence[str]] = None
+    ) -> None: ...
+    @property
+    def spas(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def faults(self) -> list[str]: ...
+
+def replay(
+    trajectory_path: _Path,
+    output_path: _Path,
+    *,
+    rig: Optional[MockRig] = None,
+    repeats: int = 1,
+    closed_loop: bool = False,
+    calibration: Optional[_Path] = None,
+    speed: Union[str, float, None] = "max",
+    seed: int = 0,
+) -> dict[str, Any]: ...
+def calibrate(
+    output_path: _Path,
+    *,
+    rig: Optional[MockRig] = None,
+    seed: int = 0,
+    speed: Union[str, float, None] = "max",
+) -> dict[str, Any]: ...
+def analyze(recording_path: _Path) -> dict[str, Any]: ...

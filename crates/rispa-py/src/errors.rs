@@ -161,6 +161,8 @@ pub enum Error {
     Core(rispa_core::Error),
     /// An error of the file format.
     Mcap(rispa_mcap::Error),
+    /// An error of the rig layer (mock rig, replay, calibration, analysis).
+    Hw(rispa_hw::Error),
     /// A bad argument found by the bindings themselves; the text names it.
     Input(String),
     /// A file that the bindings could not open.
@@ -186,6 +188,12 @@ impl From<rispa_core::Error> for Error {
 impl From<rispa_mcap::Error> for Error {
     fn from(error: rispa_mcap::Error) -> Self {
         Error::Mcap(error)
+    }
+}
+
+impl From<rispa_hw::Error> for Error {
+    fn from(error: rispa_hw::Error) -> Self {
+        Error::Hw(error)
     }
 }
 
@@ -271,6 +279,7 @@ impl From<Error> for PyErr {
                 raise(class, error.to_string())
             }
             Error::Mcap(error) => mcap_exception(py, error),
+            Error::Hw(error) => hw_exception(py, error),
             Error::Input(message) => raise(invalid_input_error(py), message),
             Error::Io { path, source } => io_exception(py, &path, &source),
             Error::Internal(message) => raise(
@@ -290,6 +299,23 @@ fn mcap_exception(py: Python<'_>, error: rispa_mcap::Error) -> PyErr {
             raise(invalid_file_error(py), error.to_string())
         }
         _ => raise(invalid_input_error(py), error.to_string()),
+    }
+}
+
+fn hw_exception(py: Python<'_>, error: rispa_hw::Error) -> PyErr {
+    use rispa_hw::Error as E;
+    match error {
+        E::Mcap(error) => mcap_exception(py, error),
+        E::Core(error) => PyErr::from(Error::Core(error)),
+        E::Io { path, error } => io_exception(py, std::path::Path::new(&path), &error),
+        E::Trajectory { .. }
+        | E::Calibration { .. }
+        | E::Options { .. }
+        | E::InvalidSetting { .. }
+        | E::Config { .. }
+        | E::OutOfRange { .. }
+        | E::DimensionMismatch { .. } => raise(invalid_input_error(py), error.to_string()),
+        other => raise(rispa_error(py), other.to_string()),
     }
 }
 

@@ -3,7 +3,7 @@
 //! The typed front is `python/rispa/__init__.py` with `_rispa.pyi`; this
 //! crate holds the bindings: the model (`ring`), the Riccati solvers
 //! (`riccati`, `lyap`), scenario generation (`generate`), trajectories
-//! (`trajectory`) and files (`file`). Every Rust error becomes a Python
+//! (`trajectory`), files (`file`) and the mock rig (`rig`). Every Rust error becomes a Python
 //! exception of the hierarchy in `errors`; no panic reaches Python.
 //!
 //! Units follow the edges of the project: SI inside, mm/kPa/ratio in the
@@ -16,6 +16,7 @@ mod generate;
 mod lyap;
 mod params;
 mod riccati;
+mod rig;
 mod ring;
 mod trajectory;
 
@@ -41,6 +42,10 @@ fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate::generate_peristaltic, m)?)?;
     m.add_function(wrap_pyfunction!(generate::generate_custom, m)?)?;
     m.add_function(wrap_pyfunction!(generate::read_targets, m)?)?;
+    m.add_class::<rig::MockRig>()?;
+    m.add_function(wrap_pyfunction!(rig::replay, m)?)?;
+    m.add_function(wrap_pyfunction!(rig::calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(rig::analyze, m)?)?;
     m.add_function(wrap_pyfunction!(file::read, m)?)?;
     m.add_function(wrap_pyfunction!(file::write, m)?)?;
     m.add_function(wrap_pyfunction!(file::write_trajectory, m)?)?;
