@@ -18,6 +18,21 @@
 //! residual stops falling. This handles repeated eigenvalues (identical SPAs)
 //! where eigenvector methods fail.
 //!
+//! By default ([`CareMethod::Auto`]) the direct solve is the matrix sign
+//! function of the same balanced Hamiltonian (scaled Newton iteration, about
+//! ten inverses, see `sign.rs`), which measured faster than the Schur method at
+//! every size; the Schur method runs whenever the sign function's answer fails
+//! a check. Both are callable by name through [`RiccatiOptions::method`].
+//!
+//! **Structure** ([`detect_structure`], [`care_structured`],
+//! [`care_block_circulant`]): [`care`] first looks for decoupled blocks
+//! (solved one by one, identical blocks once) and for block-circulant rings
+//! (solved by the DFT, one small complex CARE per frequency); each agrees with
+//! the dense path to a relative 1e-10 in the tests.
+//!
+//! **Finite horizon** ([`differential_care`]): the differential Riccati
+//! equation in closed form from the stabilizing solution, for a time-varying gain.
+//!
 //! **DARE** ([`dare`], [`dlqr`]): the structure-preserving doubling algorithm
 //! (SDA), which needs no inverse of $A$, followed by Newton (Hewer) steps, each
 //! a discrete Lyapunov solve.
