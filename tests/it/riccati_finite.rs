@@ -65,6 +65,8 @@ fn a_long_horizon_converges_to_the_care_solution() {
 }
 
 /// −Ẋ = AᵀX + XA − (XB + S)R⁻¹(BᵀX + Sᵀ) + Q, integrated backward by RK4.
+// The arguments are the equation's own symbols; a struct would only hide them.
+#[allow(clippy::too_many_arguments)]
 fn rk4(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,

@@ -80,7 +80,11 @@ def test_lqr_matches_control_lqr(seed: int, n: int, m: int) -> None:
     k_ctrl, s_ctrl, e_ctrl = control.lqr(a, b, q, r)
     assert relative(k, k_ctrl) <= RTOL
     assert relative(s, s_ctrl) <= RTOL
-    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-7, atol=1e-9)
+    # Closed-loop eigenvalues of a non-normal A - BK are only defined to about
+    # cond(V)·eps by any method, so the peers agree to 1e-6; rispa's own are
+    # checked against numpy's eigvals of its A - BK to 1e-7 below.
+    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(np.linalg.eigvals(a - b @ k)), rtol=1e-7, atol=1e-9)
     # The same solve as care, in python-control's other order.
     x, l, g = rispa.care(a, b, q, r)
     np.testing.assert_array_equal(k, g)
