@@ -2,9 +2,24 @@
 
 use anyhow::{Context, Result};
 use rispa_core::analysis::{summarize_spa, SpaSummary, SETTLING_BAND};
+use rispa_mcap::Stamped;
 use serde_json::json;
 
 use crate::cli::InfoArgs;
+
+/// The occlusion rows of repeat 0 (or of messages without a repeat) and
+/// their times since `start_time_ns` (s).
+fn first_repeat_occlusion<T>(
+    messages: &[Stamped<T>],
+    start_time_ns: u64,
+    fields: impl Fn(&T) -> (Option<u32>, &Vec<f64>),
+) -> (Vec<Vec<f64>>, Vec<f64>) {
+    messages
+        .iter()
+        .filter(|m| fields(&m.data).0.unwrap_or(0) == 0)
+        .map(|m| (fields(&m.data).1.clone(), m.time_secs_since(start_time_ns)))
+        .unzip()
+}
 
 pub fn run(args: &InfoArgs) -> Result<()> {
     let recording = rispa_mcap::read(&args.file)
@@ -12,50 +27,25 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     // Repeat 0 stands for a multi-repeat recording; the model state, else the
     // mock's truth, else the calibrated sensors give the occlusion.
     let first_repeat = |repeat: Option<u32>| repeat.unwrap_or(0) == 0;
-    let (source, occlusion_rows, occlusion_times_secs): (&str, Vec<Vec<f64>>, Vec<f64>) =
-        if !recording.state.is_empty() {
-            let rows = recording
-                .state
-                .iter()
-                .filter(|m| first_repeat(m.data.repeat));
-            let times = rows
-                .clone()
-                .map(|m| m.time_secs_since(recording.start_time_ns))
-                .collect();
-            (
-                "/rispa/state",
-                rows.map(|m| m.data.occlusion.clone()).collect(),
-                times,
-            )
-        } else if !recording.truth.is_empty() {
-            let rows = recording
-                .truth
-                .iter()
-                .filter(|m| first_repeat(m.data.repeat));
-            let times = rows
-                .clone()
-                .map(|m| m.time_secs_since(recording.start_time_ns))
-                .collect();
-            (
-                "/rispa/truth",
-                rows.map(|m| m.data.occlusion.clone()).collect(),
-                times,
-            )
-        } else {
-            let rows = recording
-                .sensors
-                .iter()
-                .filter(|m| first_repeat(m.data.repeat));
-            let times = rows
-                .clone()
-                .map(|m| m.time_secs_since(recording.start_time_ns))
-                .collect();
-            (
-                "/rispa/sensors",
-                rows.map(|m| m.data.occlusion.clone()).collect(),
-                times,
-            )
-        };
+    let (source, occlusion_rows, occlusion_times_secs) = if !recording.state.is_empty() {
+        let (rows, times) =
+            first_repeat_occlusion(&recording.state, recording.start_time_ns, |s| {
+                (s.repeat, &s.occlusion)
+            });
+        ("/rispa/state", rows, times)
+    } else if !recording.truth.is_empty() {
+        let (rows, times) =
+            first_repeat_occlusion(&recording.truth, recording.start_time_ns, |s| {
+                (s.repeat, &s.occlusion)
+            });
+        ("/rispa/truth", rows, times)
+    } else {
+        let (rows, times) =
+            first_repeat_occlusion(&recording.sensors, recording.start_time_ns, |s| {
+                (s.repeat, &s.occlusion)
+            });
+        ("/rispa/sensors", rows, times)
+    };
     let reference: Vec<&Vec<f64>> = recording
         .reference
         .iter()
