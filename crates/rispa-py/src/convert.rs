@@ -109,6 +109,15 @@ pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
 /// Any array-like (list, tuple, numpy array, scalar) as float64; complex values
 /// and text are refused with a message that names `name`.
 pub fn float_array(name: &str, obj: &Bound<'_, PyAny>) -> Result<FloatArray> {
+    // A float64 ndarray (the common case) is read as it is: no Python calls.
+    if let Ok(array) = obj.downcast::<PyArrayDyn<f64>>() {
+        let readonly = array.readonly();
+        let view = readonly.as_array();
+        return Ok(FloatArray {
+            shape: view.shape().to_vec(),
+            data: view.iter().copied().collect(),
+        });
+    }
     let py = obj.py();
     let numpy = py.import("numpy")?;
     if obj.is_instance_of::<PyString>() {

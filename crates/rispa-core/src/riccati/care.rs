@@ -4,7 +4,8 @@
 use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
-use super::schur::{eigenvalues, real_schur, reorder, schur_eigenvalues};
+use super::dense::{self, product};
+use super::schur::{eigenvalues, real_schur, reorder};
 use super::sign;
 use super::{
     CareMethod, CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
@@ -30,7 +31,7 @@ pub(crate) struct Scaled {
 impl Scaled {
     pub(crate) fn new(p: &Prepared, balance_states: bool) -> Scaled {
         let n = p.n;
-        let g = &p.br * p.br.transpose();
+        let g = product(&p.br, false, &p.br, true);
         let t = if balance_states {
             balance(&p.a_tilde, &g, &p.q_tilde)
         } else {
@@ -118,9 +119,9 @@ pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> V
 /// Residual of the scaled CARE $\hat A^\mathsf{T}X + X\hat A - X\hat B\hat B^\mathsf{T}X + \hat Q$
 /// and its relative size.
 fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
-    let m = s.a.transpose() * x;
-    let f = s.bh.transpose() * x;
-    let quad = f.transpose() * &f;
+    let m = product(&s.a, true, x, false);
+    let f = product(&s.bh, true, x, false);
+    let quad = product(&f, true, &f, false);
     let mut res = &m + m.transpose() + &s.q - &quad;
     symmetrize(&mut res);
     let denom = s.q.norm() + 2.0 * m.norm() + quad.norm();
@@ -154,14 +155,26 @@ pub(crate) fn newton_kleinman(
         if !(rel > 2.0 * f64::EPSILON) || (step > 0 && rel <= REFINEMENT_TARGET) {
             break;
         }
-        let ac = &s.a - &s.bh * (s.bh.transpose() * &x);
-        let sol =
-            solve_lyapunov_unchecked(&ac.transpose(), &res, Kind::Continuous, "Newton–Kleinman");
-        let Ok((dx, _)) = sol else {
-            break;
+        let ac = &s.a - product(&s.bh, false, &product(&s.bh, true, &x, false), false);
+        // The sign-function Lyapunov solve (blocked inverses) first; the Schur
+        // method (Bartels–Stewart) if it does not converge.
+        let dx = match dense::lyapunov_sign(&ac, &res) {
+            Some(dx) => dx,
+            None => {
+                let sol = solve_lyapunov_unchecked(
+                    &ac.transpose(),
+                    &res,
+                    Kind::Continuous,
+                    "Newton–Kleinman",
+                );
+                let Ok((dx, _)) = sol else {
+                    break;
+                };
+                dx
+            }
         };
-        let db = &dx * &s.bh;
-        let v = &db * db.transpose();
+        let db = product(&dx, false, &s.bh, false);
+        let v = product(&db, false, &db, true);
         let t = line_search(&res, &v);
         let mut x_new = &x + dx * t;
         symmetrize(&mut x_new);
@@ -315,14 +328,14 @@ pub(crate) fn finish(
     tolerance: f64,
 ) -> Result<CareSolution> {
     // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀW.
-    let mut f = b.transpose() * &x;
+    let mut f = product(b, true, &x, false);
     if let Some(s) = s {
         f += s.transpose();
     }
     let w = solve_lower(&p.l, &f);
     let gain = solve_lower_transposed(&p.l, &w);
-    let m = a.transpose() * &x;
-    let quad = w.transpose() * &w;
+    let m = product(a, true, &x, false);
+    let quad = product(&w, true, &w, false);
     let res = &m + m.transpose() + &p.q - &quad;
     let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
     let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
@@ -333,8 +346,8 @@ pub(crate) fn finish(
             tolerance,
         });
     }
-    let ac = a - b * &gain;
-    let closed_loop_eigenvalues = schur_eigenvalues(&ac).map_err(|e| Error::NoConvergence {
+    let ac = a - product(b, false, &gain, false);
+    let closed_loop_eigenvalues = dense::eigenvalues(&ac).map_err(|e| Error::NoConvergence {
         method: "real Schur decomposition of the closed loop".into(),
         iterations: e.iterations,
         last_change: f64::NAN,

@@ -63,6 +63,7 @@ mod care;
 mod checks;
 mod circulant;
 mod dare;
+mod dense;
 mod finite;
 pub(crate) mod schur;
 mod sign;

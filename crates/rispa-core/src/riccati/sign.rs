@@ -13,19 +13,23 @@
 //! Schur method from about a hundred states on.
 
 use super::care::Scaled;
+use super::dense::Inverter;
 use crate::error::{Error, Result};
-use faer::linalg::solvers::{DenseSolveCore, SolveLstsq};
-use faer::{Mat, MatRef};
+use faer::linalg::solvers::SolveLstsq;
+use faer::Mat;
 use nalgebra::DMatrix;
 
 /// Most Newton steps of the sign iteration. With determinant scaling a
 /// well-separated spectrum needs about ten.
 pub const MAX_SIGN_STEPS: usize = 60;
 
-/// The iteration has converged once $\lVert Z_{k+1} - Z_k\rVert_1 \le$
-/// `SIGN_TOLERANCE` $\lVert Z_{k+1}\rVert_1$; one more (quadratically convergent)
-/// step follows.
-pub const SIGN_TOLERANCE: f64 = 1e-9;
+/// The iteration stops after the step whose change
+/// $\lVert Z_{k+1} - Z_k\rVert_1 / \lVert Z_{k+1}\rVert_1$ falls to `SIGN_TOLERANCE`:
+/// the change of a step is about the error before it, and the convergence is
+/// quadratic, so the error left is about its square (1e-12). The
+/// Newton–Kleinman step that follows removes the rest; iterating to rounding
+/// level would cost one or two more inverses of the 2n×2n iterate for nothing.
+pub const SIGN_TOLERANCE: f64 = 1e-6;
 
 /// Solves the scaled CARE $\hat A^\mathsf{T}X + X\hat A - X\hat G X + \hat Q = 0$
 /// by the sign function of its Hamiltonian.
@@ -37,7 +41,7 @@ pub const SIGN_TOLERANCE: f64 = 1e-9;
 pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
     let nn = 2 * n;
-    let g = &s.bh * s.bh.transpose();
+    let g = super::dense::product(&s.bh, false, &s.bh, true);
     // Column-major 2n×2n iterate.
     let mut z = vec![0.0; nn * nn];
     for j in 0..nn {
@@ -53,7 +57,6 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     let mut inv = vec![0.0; nn * nn];
     let mut work = Inverter::new(nn);
     let mut scaling = true;
-    let mut finishing = false;
     let mut last_change = f64::INFINITY;
     let mut converged = false;
     for _ in 0..MAX_SIGN_STEPS {
@@ -82,10 +85,7 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
             break;
         }
         last_change = change;
-        // Quadratic convergence: a change at rounding level means the step
-        // before it had already converged; one just below the tolerance needs
-        // one more step.
-        if finishing || change <= 64.0 * f64::EPSILON {
+        if change <= SIGN_TOLERANCE {
             converged = true;
             break;
         }
@@ -93,9 +93,6 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
             // Scaling only helps far from the limit; near it, it slows the
             // quadratic convergence down.
             scaling = false;
-        }
-        if change <= SIGN_TOLERANCE {
-            finishing = true;
         }
     }
     if !converged {
@@ -138,102 +135,6 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
         return Err(Error::IllConditioned { condition });
     }
     Ok(x)
-}
-
-/// Below this order the in-place Gauss–Jordan inverse (no allocation, no
-/// blocking) beats `faer`'s blocked LU.
-const SMALL_INVERSE: usize = 48;
-
-/// Inverts square column-major matrices of one size, reusing its buffers.
-struct Inverter {
-    n: usize,
-    pivots: Vec<usize>,
-    column: Vec<f64>,
-}
-
-impl Inverter {
-    fn new(n: usize) -> Self {
-        Inverter {
-            n,
-            pivots: vec![0; n],
-            column: vec![0.0; n],
-        }
-    }
-
-    /// Replaces `a` by its inverse and returns $\ln|\det a|$, or `None` if a
-    /// pivot is zero or not finite.
-    fn invert(&mut self, a: &mut [f64]) -> Option<f64> {
-        let n = self.n;
-        if n >= SMALL_INVERSE {
-            let view = MatRef::from_column_major_slice(a, n, n);
-            let lu = view.partial_piv_lu();
-            let u = lu.U();
-            let mut log_det = 0.0;
-            for i in 0..n {
-                let d = u[(i, i)].abs();
-                if !(d > 0.0 && d.is_finite()) {
-                    return None;
-                }
-                log_det += d.ln();
-            }
-            let inv = lu.inverse();
-            for j in 0..n {
-                for i in 0..n {
-                    a[j * n + i] = inv[(i, j)];
-                }
-            }
-            return Some(log_det);
-        }
-        // Gauss–Jordan with partial pivoting, in place.
-        let mut log_det = 0.0;
-        for k in 0..n {
-            let mut p = k;
-            let mut best = a[k * n + k].abs();
-            for i in (k + 1)..n {
-                let v = a[k * n + i].abs();
-                if v > best {
-                    best = v;
-                    p = i;
-                }
-            }
-            if !(best > 0.0 && best.is_finite()) {
-                return None;
-            }
-            self.pivots[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(j * n + k, j * n + p);
-                }
-            }
-            log_det += best.ln();
-            let r = 1.0 / a[k * n + k];
-            self.column.copy_from_slice(&a[k * n..(k + 1) * n]);
-            self.column[k] = 0.0;
-            // Column k becomes e_k, so that the update below writes its inverse column.
-            a[k * n..(k + 1) * n].fill(0.0);
-            a[k * n + k] = 1.0;
-            for j in 0..n {
-                let col = &mut a[j * n..(j + 1) * n];
-                let akj = col[k] * r;
-                col[k] = akj;
-                if akj != 0.0 {
-                    for (x, f) in col.iter_mut().zip(&self.column) {
-                        *x -= f * akj;
-                    }
-                }
-            }
-        }
-        // Undo the row interchanges on the columns of the inverse.
-        for k in (0..n).rev() {
-            let p = self.pivots[k];
-            if p != k {
-                let (lo, hi) = (k.min(p), k.max(p));
-                let (left, right) = a.split_at_mut(hi * n);
-                left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
-            }
-        }
-        Some(log_det)
-    }
 }
 
 /// Makes $Z = \begin{bmatrix}E & F\\ G & H\end{bmatrix}$ exactly Hamiltonian:

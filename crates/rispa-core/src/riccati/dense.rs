@@ -1,0 +1,370 @@
+//! Kernels of the dense Riccati paths: matrix products, inverses, closed-loop
+//! eigenvalues and the Lyapunov solve of each Newton–Kleinman step.
+//!
+//! Small matrices stay with nalgebra and the in-place Gauss–Jordan inverse
+//! below; from [`BLOCKED_ORDER`] on, the work goes to `faer`'s blocked,
+//! SIMD kernels. The profile of a 500-state CARE before this split spent
+//! three quarters of its time in unblocked Hessenberg/QR sweeps and
+//! `matrixmultiply` products outside the sign iteration itself.
+
+use crate::riccati::schur::{schur_eigenvalues, SchurNoConvergence};
+use faer::linalg::matmul::matmul;
+use faer::linalg::solvers::DenseSolveCore;
+use faer::{Accum, MatMut, MatRef, Par};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Order from which products, inverses and eigenvalues use `faer`; below it
+/// the dispatch costs more than the blocking gains (measured at 10 to 100
+/// states with `benches/riccati.rs`).
+pub(crate) const BLOCKED_ORDER: usize = 48;
+
+fn view(a: &DMatrix<f64>) -> MatRef<'_, f64> {
+    MatRef::from_column_major_slice(a.as_slice(), a.nrows(), a.ncols())
+}
+
+fn big(dims: &[usize]) -> bool {
+    dims.iter().any(|&d| d >= BLOCKED_ORDER)
+}
+
+/// $\operatorname{op}(A)\operatorname{op}(B)$, with op the transpose where
+/// `ta`/`tb` ask for it.
+pub(crate) fn product(a: &DMatrix<f64>, ta: bool, b: &DMatrix<f64>, tb: bool) -> DMatrix<f64> {
+    let (rows, inner) = if ta {
+        (a.ncols(), a.nrows())
+    } else {
+        (a.nrows(), a.ncols())
+    };
+    let cols = if tb { b.nrows() } else { b.ncols() };
+    if !big(&[rows, inner, cols]) {
+        return match (ta, tb) {
+            (false, false) => a * b,
+            (true, false) => a.tr_mul(b),
+            (false, true) => a * b.transpose(),
+            (true, true) => (b * a).transpose(),
+        };
+    }
+    let mut out = DMatrix::<f64>::zeros(rows, cols);
+    let lhs = if ta { view(a).transpose() } else { view(a) };
+    let rhs = if tb { view(b).transpose() } else { view(b) };
+    let dst = MatMut::from_column_major_slice_mut(out.as_mut_slice(), rows, cols);
+    matmul(dst, Accum::Replace, lhs, rhs, 1.0, Par::Seq);
+    out
+}
+
+/// Inverts square column-major matrices of one order in place, reusing its
+/// buffers: Gauss–Jordan with partial pivoting below [`BLOCKED_ORDER`], `faer`'s
+/// blocked LU from there on.
+pub(crate) struct Inverter {
+    n: usize,
+    pivots: Vec<usize>,
+    column: Vec<f64>,
+}
+
+impl Inverter {
+    pub(crate) fn new(n: usize) -> Self {
+        Inverter {
+            n,
+            pivots: vec![0; n],
+            column: vec![0.0; n],
+        }
+    }
+
+    /// Replaces `a` by its inverse and returns $\ln|\det a|$, or `None` if a
+    /// pivot is zero or not finite.
+    pub(crate) fn invert(&mut self, a: &mut [f64]) -> Option<f64> {
+        let n = self.n;
+        if n >= BLOCKED_ORDER {
+            let view = MatRef::from_column_major_slice(a, n, n);
+            let lu = view.partial_piv_lu();
+            let u = lu.U();
+            let mut log_det = 0.0;
+            for i in 0..n {
+                let d = u[(i, i)].abs();
+                if !(d > 0.0 && d.is_finite()) {
+                    return None;
+                }
+                log_det += d.ln();
+            }
+            let inv = lu.inverse();
+            for j in 0..n {
+                for i in 0..n {
+                    a[j * n + i] = inv[(i, j)];
+                }
+            }
+            return Some(log_det);
+        }
+        gauss_jordan(a, n, &mut self.pivots, &mut self.column)
+    }
+}
+
+/// In-place Gauss–Jordan inverse with partial pivoting of the column-major
+/// n×n `a`; returns $\ln|\det a|$, or `None` at a zero or non-finite pivot.
+fn gauss_jordan(a: &mut [f64], n: usize, pivots: &mut [usize], column: &mut [f64]) -> Option<f64> {
+    // |det| as a running product, folded into its logarithm before it could
+    // overflow or underflow (one `ln` per many pivots instead of one each).
+    let mut log_det = 0.0;
+    let mut magnitude = 1.0f64;
+    for k in 0..n {
+        let mut p = k;
+        let mut best = a[k * n + k].abs();
+        for i in (k + 1)..n {
+            let v = a[k * n + i].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        if !(best > 0.0 && best.is_finite()) {
+            return None;
+        }
+        pivots[k] = p;
+        if p != k {
+            for j in 0..n {
+                a.swap(j * n + k, j * n + p);
+            }
+        }
+        if (1e-100..=1e100).contains(&best) {
+            magnitude *= best;
+        } else {
+            log_det += best.ln();
+        }
+        if !(1e-150..=1e150).contains(&magnitude) {
+            log_det += magnitude.ln();
+            magnitude = 1.0;
+        }
+        let r = 1.0 / a[k * n + k];
+        column.copy_from_slice(&a[k * n..(k + 1) * n]);
+        column[k] = 0.0;
+        // Column k becomes e_k, so that the update below writes its inverse column.
+        a[k * n..(k + 1) * n].fill(0.0);
+        a[k * n + k] = 1.0;
+        for j in 0..n {
+            let col = &mut a[j * n..(j + 1) * n];
+            let akj = col[k] * r;
+            col[k] = akj;
+            if akj != 0.0 {
+                for (x, f) in col.iter_mut().zip(column.iter()) {
+                    *x -= f * akj;
+                }
+            }
+        }
+    }
+    // Undo the row interchanges on the columns of the inverse.
+    for k in (0..n).rev() {
+        let p = pivots[k];
+        if p != k {
+            let (lo, hi) = (k.min(p), k.max(p));
+            let (left, right) = a.split_at_mut(hi * n);
+            left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
+        }
+    }
+    Some(log_det + magnitude.ln())
+}
+
+/// Eigenvalues of a closed loop: the project's double-shift QR below
+/// [`BLOCKED_ORDER`], `faer`'s multishift QR with aggressive early deflation
+/// (after a power-of-two balancing) from there on, falling back to the
+/// double-shift QR if `faer` reports no convergence.
+pub(crate) fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, SchurNoConvergence> {
+    if m.nrows() < BLOCKED_ORDER {
+        return schur_eigenvalues(m);
+    }
+    let (balanced, _) = crate::linalg::balance(m);
+    match view(&balanced).eigenvalues() {
+        Ok(values) if values.iter().all(|v| v.re.is_finite() && v.im.is_finite()) => Ok(values
+            .into_iter()
+            .map(|v| Complex64::new(v.re, v.im))
+            .collect()),
+        _ => schur_eigenvalues(&balanced),
+    }
+}
+
+/// Most steps of the Lyapunov sign iteration; a stable closed loop needs
+/// about ten with determinant scaling.
+const MAX_LYAPUNOV_SIGN_STEPS: usize = 40;
+
+/// The Lyapunov sign iteration stops after the step whose relative change of
+/// $F_k$ falls to this: the error left is about its square (1e-8 relative), far
+/// more than a Newton correction needs, since the correction is itself about
+/// the size of the residual it removes.
+const LYAPUNOV_SIGN_TOLERANCE: f64 = 1e-4;
+
+/// Solves $F^\mathsf{T}X + XF + Q = 0$ for a stable $F$ by the matrix sign
+/// function (Roberts): $F_{k+1} = \tfrac12(cF_k + (cF_k)^{-1})$,
+/// $Q_{k+1} = \tfrac12(cQ_k + (cF_k)^{-\mathsf{T}}(cQ_k)(cF_k)^{-1})$ from
+/// $F_0 = F$, $Q_0 = Q$, with the determinant scaling $c = |\det F_k|^{-1/n}$;
+/// $F_k \to -I$ and $Q_k \to 2X$ quadratically.
+///
+/// One inverse and two products per step, all blocked: cheaper than a Schur
+/// form for the Newton–Kleinman correction, which needs only a few correct
+/// digits. Returns `None` when an iterate is singular, a value is not finite
+/// or the iteration does not converge (F not stable); the caller then falls
+/// back to Bartels–Stewart. The caller checks the Riccati residual, so the
+/// answer is never trusted unchecked.
+pub(crate) fn lyapunov_sign(f: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = f.nrows();
+    if n == 0 {
+        return Some(DMatrix::zeros(0, 0));
+    }
+    let mut fk = f.as_slice().to_vec();
+    let mut qk = q.as_slice().to_vec();
+    let mut inv = vec![0.0; n * n];
+    let mut w = vec![0.0; n * n];
+    let mut t = vec![0.0; n * n];
+    let mut inverter = Inverter::new(n);
+    let mut scaling = true;
+    for _ in 0..MAX_LYAPUNOV_SIGN_STEPS {
+        inv.copy_from_slice(&fk);
+        let log_det = inverter.invert(&mut inv)?;
+        let c = if scaling {
+            (-log_det / n as f64).exp()
+        } else {
+            1.0
+        };
+        {
+            let inv_ref = MatRef::from_column_major_slice(&inv, n, n);
+            let q_ref = MatRef::from_column_major_slice(&qk, n, n);
+            let w_mut = MatMut::from_column_major_slice_mut(&mut w, n, n);
+            matmul(w_mut, Accum::Replace, q_ref, inv_ref, 1.0, Par::Seq);
+            let w_ref = MatRef::from_column_major_slice(&w, n, n);
+            let t_mut = MatMut::from_column_major_slice_mut(&mut t, n, n);
+            matmul(
+                t_mut,
+                Accum::Replace,
+                inv_ref.transpose(),
+                w_ref,
+                1.0,
+                Par::Seq,
+            );
+        }
+        for j in 0..n {
+            for i in 0..=j {
+                let sym = 0.5 * (t[j * n + i] + t[i * n + j]);
+                let upper = 0.5 * (c * 0.5 * (qk[j * n + i] + qk[i * n + j]) + sym / c);
+                qk[j * n + i] = upper;
+                qk[i * n + j] = upper;
+            }
+        }
+        let (mut diff, mut norm) = (0.0, 0.0);
+        for (x, v) in fk.iter_mut().zip(&inv) {
+            let next = 0.5 * (c * *x + v / c);
+            diff += (next - *x).abs();
+            norm += next.abs();
+            *x = next;
+        }
+        let change = diff / norm;
+        if !change.is_finite() || !qk.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if change <= LYAPUNOV_SIGN_TOLERANCE {
+            // The limit is sign(F): −I only if F is stable.
+            let trace: f64 = (0..n).map(|i| fk[i * n + i]).sum();
+            if !((trace + n as f64).abs() < 0.5) {
+                return None;
+            }
+            return Some(DMatrix::from_vec(n, n, qk).map(|v| 0.5 * v));
+        }
+        if change < 1e-2 {
+            scaling = false;
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random(rows: usize, cols: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
+        DMatrix::from_fn(rows, cols, |_, _| rng.random_range(-1.0..1.0))
+    }
+
+    /// A random matrix shifted to be stable.
+    fn stable(n: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
+        let a = random(n, n, rng);
+        let shift = a.norm() + 0.1;
+        a - DMatrix::identity(n, n) * shift
+    }
+
+    #[test]
+    fn products_match_nalgebra_on_both_sides_of_the_blocking_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for (r, k, c) in [(3, 4, 5), (60, 7, 50), (50, 50, 50)] {
+            let a = random(r, k, &mut rng);
+            let b = random(k, c, &mut rng);
+            let at = a.transpose();
+            let bt = b.transpose();
+            let want = &a * &b;
+            for got in [
+                product(&a, false, &b, false),
+                product(&at, true, &b, false),
+                product(&a, false, &bt, true),
+                product(&at, true, &bt, true),
+            ] {
+                assert!((got - &want).amax() < 1e-13 * (k as f64));
+            }
+        }
+    }
+
+    #[test]
+    fn inverses_are_inverses_on_both_sides_of_the_blocking_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for n in [1usize, 5, 47, 48, 90] {
+            let a = random(n, n, &mut rng) + DMatrix::identity(n, n) * 3.0;
+            let mut inv = a.as_slice().to_vec();
+            let log_det = Inverter::new(n).invert(&mut inv).unwrap();
+            let inv = DMatrix::from_vec(n, n, inv);
+            assert!((&a * inv - DMatrix::identity(n, n)).amax() < 1e-11);
+            let det = a.clone().lu().determinant().abs();
+            assert!((log_det - det.ln()).abs() < 1e-9 * det.ln().abs().max(1.0));
+        }
+        let mut singular = vec![1.0, 2.0, 2.0, 4.0];
+        assert!(Inverter::new(2).invert(&mut singular).is_none());
+    }
+
+    #[test]
+    fn sign_lyapunov_solves_stable_equations() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for n in [1usize, 4, 20, 60] {
+            let f = stable(n, &mut rng);
+            let c = random(n, n, &mut rng);
+            let q = c.transpose() * c;
+            let x = lyapunov_sign(&f, &q).expect("a stable F converges");
+            let res = f.transpose() * &x + &x * &f + &q;
+            let scale = 2.0 * (f.transpose() * &x).norm() + q.norm();
+            // The iteration stops at the accuracy a Newton correction needs
+            // (LYAPUNOV_SIGN_TOLERANCE squared), not at rounding level.
+            assert!(
+                res.norm() <= 1e-7 * scale,
+                "n = {n}: {}",
+                res.norm() / scale
+            );
+            assert_eq!(x, x.transpose());
+        }
+    }
+
+    #[test]
+    fn sign_lyapunov_refuses_an_unstable_matrix() {
+        let f = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -2.0]);
+        let q = DMatrix::identity(2, 2);
+        // The iteration converges to sign(F) ≠ −I, whose Q-limit solves nothing.
+        assert!(lyapunov_sign(&f, &q).is_none());
+    }
+
+    #[test]
+    fn blocked_eigenvalues_match_the_double_shift_qr() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let m = stable(70, &mut rng);
+        let mut fast = eigenvalues(&m).unwrap();
+        let mut own = schur_eigenvalues(&m).unwrap();
+        let key = |a: &Complex64, b: &Complex64| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im));
+        fast.sort_by(key);
+        own.sort_by(key);
+        for (a, b) in fast.iter().zip(&own) {
+            assert!((a - b).norm() < 1e-9 * m.norm());
+        }
+    }
+}
