@@ -331,7 +331,7 @@ impl BlockCirculantProblem {
 
 /// $e^{2\pi i t/N}$ for $t = 0 \dots N-1$, exact at the quarter points.
 fn twiddles(count: usize) -> Vec<Complex64> {
-    (0..count)
+    let mut tw: Vec<Complex64> = (0..=count / 2)
         .map(|t| {
             if t == 0 {
                 Complex64::new(1.0, 0.0)
@@ -346,7 +346,14 @@ fn twiddles(count: usize) -> Vec<Complex64> {
                 Complex64::new(c, s)
             }
         })
-        .collect()
+        .collect();
+    // ω^(N−t) = conj(ω^t): half the sin_cos calls.
+    for t in (count / 2 + 1)..count {
+        let mirror = tw[count - t].conj();
+        tw.push(mirror);
+    }
+    tw.truncate(count);
+    tw
 }
 
 /// $\hat M_k$ as a dynamic complex matrix.
@@ -621,8 +628,22 @@ fn small_eigenvalues<const P: usize>(m: &SMatrix<Complex64, P, P>) -> [Complex64
     }
     let (a, b, c, d) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
     let mean = 0.5 * (a + d);
-    let disc = (0.25 * (a - d) * (a - d) + b * c).sqrt();
+    let disc = complex_sqrt(0.25 * (a - d) * (a - d) + b * c);
     [mean + disc, mean - disc]
+}
+
+/// The principal square root by the algebraic formula (no polar form: the
+/// trigonometric `Complex::sqrt` dominated the sweep over 10⁵ frequencies).
+fn complex_sqrt(z: Complex64) -> Complex64 {
+    let big = z.re.abs().max(z.im.abs());
+    if big == 0.0 || !big.is_finite() {
+        return z.sqrt();
+    }
+    let (re, im) = (z.re / big, z.im / big);
+    let modulus = big * (re * re + im * im).sqrt();
+    let real = (0.5 * (modulus + z.re)).max(0.0).sqrt();
+    let imag = (0.5 * (modulus - z.re)).max(0.0).sqrt();
+    Complex64::new(real, if z.im < 0.0 { -imag } else { imag })
 }
 
 /// Smallest eigenvalue of a 1×1 or 2×2 Hermitian matrix.
@@ -632,6 +653,69 @@ fn hermitian_min<const P: usize>(m: &SMatrix<Complex64, P, P>) -> f64 {
     }
     let (a, d) = (m[(0, 0)].re, m[(1, 1)].re);
     0.5 * (a + d) - (0.25 * (a - d) * (a - d) + m[(0, 1)].norm_sqr()).sqrt()
+}
+
+/// Solves $A^\mathsf{H}X + XA = -C$ for a Hermitian $C$ and P ≤ 2 in real
+/// form: a Hermitian 2×2 X has four real unknowns ($x_{11}$, $x_{22}$,
+/// $\operatorname{Re}x_{12}$, $\operatorname{Im}x_{12}$), so the system is 4×4
+/// real instead of 4×4 complex. Falls back to [`lyapunov_small`] otherwise.
+fn lyapunov_hermitian<const P: usize>(
+    a: &SMatrix<Complex64, P, P>,
+    c: &SMatrix<Complex64, P, P>,
+) -> Option<SMatrix<Complex64, P, P>> {
+    if P == 1 {
+        let d = 2.0 * a[(0, 0)].re;
+        if !(d.abs() > 1e3 * f64::EPSILON * a[(0, 0)].norm_sqr().sqrt()) {
+            return None;
+        }
+        return Some(SMatrix::from_fn(|_, _| {
+            Complex64::new(-c[(0, 0)].re / d, 0.0)
+        }));
+    }
+    if P != 2 {
+        return lyapunov_small(a, c);
+    }
+    // L(X) = AᴴX + XA on X = [[x₁, z], [z̄, x₂]], z = u₃ + iu₄, written out:
+    // L₁₁ = 2Re(a)x₁ + 2Re(cz), L₂₂ = 2Re(d)x₂ + 2Re(b̄z), L₁₂ = (ā + d)z + c̄x₂ + bx₁.
+    let (a11, b12, c21, d22) = (a[(0, 0)], a[(0, 1)], a[(1, 0)], a[(1, 1)]);
+    let sum = a11.conj() + d22;
+    let mut m = [
+        [2.0 * a11.re, 0.0, 2.0 * c21.re, -2.0 * c21.im],
+        [0.0, 2.0 * d22.re, 2.0 * b12.re, 2.0 * b12.im],
+        [b12.re, c21.re, sum.re, -sum.im],
+        [b12.im, -c21.im, sum.im, sum.re],
+    ];
+    let mut rhs = [-c[(0, 0)].re, -c[(1, 1)].re, -c[(0, 1)].re, -c[(0, 1)].im];
+    let scale = m.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
+    for col in 0..4 {
+        let piv = (col..4).max_by(|&x, &y| m[x][col].abs().total_cmp(&m[y][col].abs()))?;
+        if !(m[piv][col].abs() > 1e3 * f64::EPSILON * scale) {
+            return None;
+        }
+        m.swap(col, piv);
+        rhs.swap(col, piv);
+        for row in (col + 1)..4 {
+            let f = m[row][col] / m[col][col];
+            for c2 in col..4 {
+                m[row][c2] -= f * m[col][c2];
+            }
+            rhs[row] -= f * rhs[col];
+        }
+    }
+    let mut u = [0.0f64; 4];
+    for row in (0..4).rev() {
+        let mut v = rhs[row];
+        for c2 in (row + 1)..4 {
+            v -= m[row][c2] * u[c2];
+        }
+        u[row] = v / m[row][row];
+    }
+    Some(SMatrix::from_fn(|i, j| match (i, j) {
+        (0, 0) => Complex64::new(u[0], 0.0),
+        (1, 1) => Complex64::new(u[1], 0.0),
+        (0, 1) => Complex64::new(u[2], u[3]),
+        _ => Complex64::new(u[2], -u[3]),
+    }))
 }
 
 /// Solves $A^\mathsf{H}X + XA = -C$ for P ≤ 2 by its Kronecker form (≤ 4 unknowns),
@@ -657,14 +741,17 @@ fn lyapunov_small<const P: usize>(
             }
         }
     }
-    let scale = m
+    // Pivots by squared moduli (`norm` is a `hypot` call per entry).
+    let scale_sq = m
         .iter()
         .take(nn)
         .flat_map(|r| r.iter().take(nn))
-        .fold(0.0f64, |s, v| s.max(v.norm()));
+        .fold(0.0f64, |s, v| s.max(v.norm_sqr()));
+    let floor = 1e3 * f64::EPSILON;
     for col in 0..nn {
-        let piv = (col..nn).max_by(|&x, &y| m[x][col].norm().total_cmp(&m[y][col].norm()))?;
-        if !(m[piv][col].norm() > 1e3 * f64::EPSILON * scale) {
+        let piv =
+            (col..nn).max_by(|&x, &y| m[x][col].norm_sqr().total_cmp(&m[y][col].norm_sqr()))?;
+        if !(m[piv][col].norm_sqr() > floor * floor * scale_sq) {
             return None;
         }
         m.swap(col, piv);
@@ -727,13 +814,15 @@ fn newton_frequency<const P: usize, const M: usize>(
     let stable = |m: &SMatrix<Complex64, P, P>| small_eigenvalues(m).iter().all(|e| e.re < 0.0);
     let mut x = x0;
     let mut converged = false;
+    // Kleinman's iterates stay stabilizing once the start is (and the closed
+    // loop of the result is checked below): only the start is tested.
+    if !stable(&(at - g * x)) {
+        return None;
+    }
     for _ in 0..MAX_FREQUENCY_STEPS {
         let ac = at - g * x;
-        if !stable(&ac) {
-            return None;
-        }
         let rhs = qt + x * g * x;
-        let next = lyapunov_small(&ac, &rhs)?;
+        let next = lyapunov_hermitian(&ac, &rhs)?;
         let change = (next - x).norm() / next.norm().max(f64::MIN_POSITIVE);
         x = next;
         if !change.is_finite() {
@@ -795,4 +884,56 @@ fn newton_frequency<const P: usize, const M: usize>(
         }
     }
     Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random<const P: usize>(rng: &mut ChaCha8Rng) -> SMatrix<Complex64, P, P> {
+        SMatrix::from_fn(|_, _| {
+            Complex64::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+        })
+    }
+
+    fn check<const P: usize>(rng: &mut ChaCha8Rng) {
+        let a = random::<P>(rng) - SMatrix::identity() * Complex64::new(3.0, 0.0);
+        let mut c = random::<P>(rng);
+        c = c + c.adjoint();
+        let real_form = lyapunov_hermitian(&a, &c).expect("a stable A gives a unique solution");
+        let kronecker = lyapunov_small(&a, &c).expect("a stable A gives a unique solution");
+        assert!((real_form - kronecker).norm() < 1e-12 * kronecker.norm());
+        let residual = a.adjoint() * real_form + real_form * a + c;
+        assert!(residual.norm() < 1e-12 * c.norm());
+    }
+
+    #[test]
+    fn hermitian_real_form_matches_the_kronecker_form() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..50 {
+            check::<1>(&mut rng);
+            check::<2>(&mut rng);
+        }
+    }
+
+    #[test]
+    fn algebraic_square_root_matches_the_polar_one() {
+        for (re, im) in [
+            (4.0, 0.0),
+            (-4.0, 0.0),
+            (0.0, 2.0),
+            (3.0, -4.0),
+            (-1e-300, 1e-300),
+            (1e200, -1e200),
+        ] {
+            let z = Complex64::new(re, im);
+            let (ours, polar) = (complex_sqrt(z), z.sqrt());
+            assert!(
+                (ours - polar).norm() <= 1e-14 * polar.norm(),
+                "{z}: {ours} vs {polar}"
+            );
+        }
+    }
 }
