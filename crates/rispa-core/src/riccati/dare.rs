@@ -15,7 +15,7 @@ use super::care::Scaled;
 use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
-use super::schur::schur_eigenvalues;
+use super::dense::{self, product};
 use super::{DareSolution, RiccatiOptions, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
@@ -32,22 +32,23 @@ pub const SDA_TOLERANCE: f64 = 1e-13;
 fn doubling(s: &Scaled) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
     let mut ak = s.a.clone();
-    let mut gk = &s.bh * s.bh.transpose();
+    let mut gk = product(&s.bh, false, &s.bh, true);
     let mut hk = s.q.clone();
     let mut last_change = f64::INFINITY;
     for _ in 0..MAX_DOUBLING_STEPS {
-        let w = DMatrix::identity(n, n) + &gk * &hk;
-        let lu = w.lu();
-        let (Some(v1), Some(v2)) = (lu.solve(&ak), lu.solve(&gk)) else {
+        let w = DMatrix::identity(n, n) + product(&gk, false, &hk, false);
+        let Some(mut solved) = dense::lu_solve(&w, &[&ak, &gk]) else {
             return Err(Error::NoConvergence {
                 method: "structure-preserving doubling (singular I + GH)".into(),
                 iterations: 0,
                 last_change,
             });
         };
-        let a_next = &ak * &v1;
-        let mut g_next = &gk + &ak * v2 * ak.transpose();
-        let mut h_next = &hk + ak.transpose() * &hk * v1;
+        let v2 = solved.pop().expect("two right-hand sides");
+        let v1 = solved.pop().expect("two right-hand sides");
+        let a_next = product(&ak, false, &v1, false);
+        let mut g_next = &gk + product(&product(&ak, false, &v2, false), false, &ak, true);
+        let mut h_next = &hk + product(&ak, true, &product(&hk, false, &v1, false), false);
         symmetrize(&mut g_next);
         symmetrize(&mut h_next);
         let norm = h_next.norm();
@@ -75,9 +76,9 @@ fn doubling(s: &Scaled) -> Result<DMatrix<f64>> {
 /// its relative size, and the gain $K = (I + \hat B^\mathsf{T}X\hat B)^{-1}\hat B^\mathsf{T}X\hat A$.
 fn residual(s: &Scaled, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64, DMatrix<f64>)> {
     let m = s.bh.ncols();
-    let xa = x * &s.a;
-    let ata = s.a.transpose() * &xa;
-    let f = s.bh.transpose() * &xa;
+    let xa = product(x, false, &s.a, false);
+    let ata = product(&s.a, true, &xa, false);
+    let f = product(&s.bh, true, &xa, false);
     let mm = DMatrix::identity(m, m) + s.bh.transpose() * x * &s.bh;
     let l = mm.cholesky()?.unpack();
     let w = solve_lower(&l, &f);
@@ -101,11 +102,22 @@ fn hewer(s: &Scaled, mut x: DMatrix<f64>, max_steps: usize) -> DMatrix<f64> {
         if !(rel > 2.0 * f64::EPSILON) {
             break;
         }
-        let ac = &s.a - &s.bh * &k;
-        let Ok((dx, _)) =
-            solve_lyapunov_unchecked(&ac.transpose(), &res, Kind::Discrete, "Hewer (Newton)")
-        else {
-            break;
+        let ac = &s.a - product(&s.bh, false, &k, false);
+        // Smith's doubling (blocked products) first; Bartels–Stewart if it
+        // does not converge.
+        let dx = match dense::stein_smith(&ac, &res) {
+            Some(dx) => dx,
+            None => {
+                let Ok((dx, _)) = solve_lyapunov_unchecked(
+                    &ac.transpose(),
+                    &res,
+                    Kind::Discrete,
+                    "Hewer (Newton)",
+                ) else {
+                    break;
+                };
+                dx
+            }
         };
         let mut x_new = &x + dx;
         symmetrize(&mut x_new);
@@ -138,9 +150,9 @@ fn finish(
     x: DMatrix<f64>,
     tolerance: f64,
 ) -> Result<DareSolution> {
-    let xa = &x * a;
-    let ata = a.transpose() * &xa;
-    let mut f = b.transpose() * &xa;
+    let xa = product(&x, false, a, false);
+    let ata = product(a, true, &xa, false);
+    let mut f = product(b, true, &xa, false);
     if let Some(s) = s {
         f += s.transpose();
     }
@@ -170,8 +182,8 @@ fn finish(
             tolerance,
         });
     }
-    let ac = a - b * &gain;
-    let closed_loop_eigenvalues = schur_eigenvalues(&ac).map_err(|e| Error::NoConvergence {
+    let ac = a - product(b, false, &gain, false);
+    let closed_loop_eigenvalues = dense::eigenvalues(&ac).map_err(|e| Error::NoConvergence {
         method: "real Schur decomposition of the closed loop".into(),
         iterations: e.iterations,
         last_change: f64::NAN,

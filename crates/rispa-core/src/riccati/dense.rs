@@ -272,6 +272,67 @@ pub(crate) fn lyapunov_sign(f: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatri
     None
 }
 
+/// Solves $WY = C$ for each right-hand side, $W$ square, by one LU with
+/// partial pivoting (nalgebra's below [`BLOCKED_ORDER`], `faer`'s blocked one
+/// from there on). `None` if $W$ is singular.
+pub(crate) fn lu_solve(w: &DMatrix<f64>, rhs: &[&DMatrix<f64>]) -> Option<Vec<DMatrix<f64>>> {
+    let n = w.nrows();
+    if n < BLOCKED_ORDER {
+        let lu = w.clone().lu();
+        return rhs.iter().map(|c| lu.solve(c)).collect();
+    }
+    let lu = view(w).partial_piv_lu();
+    let u = lu.U();
+    if (0..n).any(|i| !(u[(i, i)] != 0.0 && u[(i, i)].is_finite())) {
+        return None;
+    }
+    Some(
+        rhs.iter()
+            .map(|c| {
+                let mut out = (*c).clone();
+                let cols = out.ncols();
+                let dst = MatMut::from_column_major_slice_mut(out.as_mut_slice(), n, cols);
+                faer::linalg::solvers::SolveCore::solve_in_place_with_conj(
+                    &lu,
+                    faer::Conj::No,
+                    dst,
+                );
+                out
+            })
+            .collect(),
+    )
+}
+
+/// Most squarings of the Smith iteration: $2^{60}$ terms of the series cover
+/// any spectral radius distinguishable from 1.
+const MAX_SMITH_STEPS: usize = 60;
+
+/// Solves the Stein equation $A^\mathsf{T}XA - X + Q = 0$ for a Schur-stable A
+/// by Smith's doubling: $X = \sum_k (A^\mathsf{T})^kQA^k$, summed as
+/// $X \leftarrow X + A_j^\mathsf{T}XA_j$, $A_{j+1} = A_j^2$, so that step j adds
+/// $2^j$ terms. Three products per step, all blocked. Stops once a step adds
+/// less than `LYAPUNOV_SIGN_TOLERANCE`² of X (the accuracy a Hewer correction
+/// needs); `None` if it does not (A not stable) or a value is not finite.
+pub(crate) fn stein_smith(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let mut x = q.clone();
+    let mut ak = a.clone();
+    let tolerance = LYAPUNOV_SIGN_TOLERANCE * LYAPUNOV_SIGN_TOLERANCE;
+    for _ in 0..MAX_SMITH_STEPS {
+        let term = product(&ak, true, &product(&x, false, &ak, false), false);
+        let (added, total) = (term.norm(), x.norm());
+        x += term;
+        if !(added.is_finite() && total.is_finite()) {
+            return None;
+        }
+        if added <= tolerance * x.norm() {
+            crate::lyapunov::symmetrize(&mut x);
+            return Some(x);
+        }
+        ak = product(&ak, false, &ak, false);
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -352,6 +413,46 @@ mod tests {
         let q = DMatrix::identity(2, 2);
         // The iteration converges to sign(F) ≠ −I, whose Q-limit solves nothing.
         assert!(lyapunov_sign(&f, &q).is_none());
+    }
+
+    #[test]
+    fn smith_solves_stable_stein_equations_and_refuses_unstable_ones() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        for n in [1usize, 6, 60] {
+            let m = random(n, n, &mut rng);
+            let radius = crate::linalg::eigenvalues(&m)
+                .unwrap()
+                .iter()
+                .map(|e| e.norm())
+                .fold(0.0, f64::max);
+            let a = m * (0.95 / radius);
+            let c = random(n, n, &mut rng);
+            let q = c.transpose() * c;
+            let x = stein_smith(&a, &q).expect("a Schur-stable A converges");
+            let axa = a.transpose() * &x * &a;
+            let res = &axa - &x + &q;
+            let scale = axa.norm() + x.norm() + q.norm();
+            assert!(
+                res.norm() <= 1e-7 * scale,
+                "n = {n}: {}",
+                res.norm() / scale
+            );
+            assert_eq!(x, x.transpose());
+        }
+        let unstable = DMatrix::from_row_slice(2, 2, &[1.5, 0.0, 0.0, 0.5]);
+        assert!(stein_smith(&unstable, &DMatrix::identity(2, 2)).is_none());
+    }
+
+    #[test]
+    fn lu_solves_match_on_both_sides_of_the_blocking_order() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for n in [5usize, 70] {
+            let w = random(n, n, &mut rng) + DMatrix::identity(n, n) * 4.0;
+            let c = random(n, 3, &mut rng);
+            let y = lu_solve(&w, &[&c]).unwrap().remove(0);
+            assert!((&w * y - &c).amax() < 1e-12);
+        }
+        assert!(lu_solve(&DMatrix::zeros(60, 60), &[&DMatrix::zeros(60, 1)]).is_none());
     }
 
     #[test]
