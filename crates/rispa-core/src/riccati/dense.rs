@@ -9,7 +9,6 @@
 
 use crate::riccati::schur::{schur_eigenvalues, SchurNoConvergence};
 use faer::linalg::matmul::matmul;
-use faer::linalg::solvers::DenseSolveCore;
 use faer::{Accum, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -53,12 +52,14 @@ pub(crate) fn product(a: &DMatrix<f64>, ta: bool, b: &DMatrix<f64>, tb: bool) ->
 }
 
 /// Inverts square column-major matrices of one order in place, reusing its
-/// buffers: Gauss–Jordan with partial pivoting below [`BLOCKED_ORDER`], `faer`'s
-/// blocked LU from there on.
+/// buffers: Gauss–Jordan with partial pivoting, blocked by column panels from
+/// [`BLOCKED_ORDER`] on.
 pub(crate) struct Inverter {
     n: usize,
     pivots: Vec<usize>,
     column: Vec<f64>,
+    /// The pivot rows of the columns outside a panel (blocked path).
+    rows: Vec<f64>,
 }
 
 impl Inverter {
@@ -67,6 +68,11 @@ impl Inverter {
             n,
             pivots: vec![0; n],
             column: vec![0.0; n],
+            rows: if n >= BLOCKED_ORDER {
+                vec![0.0; panel_width(n) * n]
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -75,27 +81,117 @@ impl Inverter {
     pub(crate) fn invert(&mut self, a: &mut [f64]) -> Option<f64> {
         let n = self.n;
         if n >= BLOCKED_ORDER {
-            let view = MatRef::from_column_major_slice(a, n, n);
-            let lu = view.partial_piv_lu();
-            let u = lu.U();
-            let mut log_det = 0.0;
-            for i in 0..n {
-                let d = u[(i, i)].abs();
-                if !(d > 0.0 && d.is_finite()) {
-                    return None;
-                }
-                log_det += d.ln();
-            }
-            let inv = lu.inverse();
-            for j in 0..n {
-                for i in 0..n {
-                    a[j * n + i] = inv[(i, j)];
-                }
-            }
-            return Some(log_det);
+            return blocked_gauss_jordan(a, n, &mut self.pivots, &mut self.column, &mut self.rows);
         }
         gauss_jordan(a, n, &mut self.pivots, &mut self.column)
     }
+}
+
+/// Columns per panel of the blocked Gauss–Jordan inverse: narrow panels
+/// (less scalar work) for small orders, wide ones (better products) for large
+/// ones; measured at n = 200 and 1000.
+fn panel_width(n: usize) -> usize {
+    if n <= 320 {
+        16
+    } else {
+        32
+    }
+}
+
+/// Blocked in-place Gauss–Jordan inverse with partial pivoting (the panel
+/// form of Quintana-Ortí et al., 2001). For each panel of columns:
+/// the scalar Gauss–Jordan steps on the panel alone (pivot rows swapped across
+/// the whole matrix), which turn it into $[-A_{01}A_{11}^{-1}; A_{11}^{-1};
+/// -A_{21}A_{11}^{-1}]$; then every other column $C$ takes the deferred steps at
+/// once, $A_{:,C} \leftarrow A_{:,C} + P\,R$ with $R$ the old pivot rows of $C$
+/// (zeroed first) and $P$ the panel: one matrix product, which is where the
+/// 2n³ flops go, at `faer`'s product speed (about three times its LU-based
+/// inverse at n = 200). Returns $\ln|\det a|$ or `None` at a zero pivot.
+fn blocked_gauss_jordan(
+    a: &mut [f64],
+    n: usize,
+    pivots: &mut [usize],
+    column: &mut [f64],
+    rows: &mut [f64],
+) -> Option<f64> {
+    let mut log_det = 0.0;
+    let mut k = 0;
+    while k < n {
+        let nb = panel_width(n).min(n - k);
+        let (left, rest) = a.split_at_mut(k * n);
+        let (panel, right) = rest.split_at_mut(nb * n);
+        // Scalar steps on the panel's columns only.
+        for jj in 0..nb {
+            let j = k + jj;
+            let mut p = j;
+            let mut best = panel[jj * n + j].abs();
+            for i in (j + 1)..n {
+                let v = panel[jj * n + i].abs();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if !(best > 0.0 && best.is_finite()) {
+                return None;
+            }
+            pivots[j] = p;
+            if p != j {
+                for part in [&mut *left, &mut *panel, &mut *right] {
+                    for col in part.chunks_exact_mut(n) {
+                        col.swap(j, p);
+                    }
+                }
+            }
+            log_det += best.ln();
+            let r = 1.0 / panel[jj * n + j];
+            column.copy_from_slice(&panel[jj * n..(jj + 1) * n]);
+            column[j] = 0.0;
+            panel[jj * n..(jj + 1) * n].fill(0.0);
+            panel[jj * n + j] = 1.0;
+            for col in panel.chunks_exact_mut(n) {
+                let ajc = col[j] * r;
+                col[j] = ajc;
+                if ajc != 0.0 {
+                    for (x, f) in col.iter_mut().zip(column.iter()) {
+                        *x -= f * ajc;
+                    }
+                }
+            }
+        }
+        // The deferred steps on the other columns: C += P R.
+        let panel_ref = MatRef::from_column_major_slice(panel, n, nb);
+        for part in [&mut *left, &mut *right] {
+            let cols = part.len() / n;
+            if cols == 0 {
+                continue;
+            }
+            let r_buf = &mut rows[..nb * cols];
+            for (c, col) in part.chunks_exact_mut(n).enumerate() {
+                r_buf[c * nb..(c + 1) * nb].copy_from_slice(&col[k..k + nb]);
+                col[k..k + nb].fill(0.0);
+            }
+            matmul(
+                MatMut::from_column_major_slice_mut(part, n, cols),
+                Accum::Add,
+                panel_ref,
+                MatRef::from_column_major_slice(r_buf, nb, cols),
+                1.0,
+                Par::Seq,
+            );
+        }
+        k += nb;
+    }
+    // Undo the row interchanges on the columns of the inverse.
+    for k in (0..n).rev() {
+        let p = pivots[k];
+        if p != k {
+            let (lo, hi) = (k.min(p), k.max(p));
+            let (left, right) = a.split_at_mut(hi * n);
+            left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
+        }
+    }
+    Some(log_det)
 }
 
 /// In-place Gauss–Jordan inverse with partial pivoting of the column-major
@@ -381,6 +477,23 @@ mod tests {
             assert!((&a * inv - DMatrix::identity(n, n)).amax() < 1e-11);
             let det = a.clone().lu().determinant().abs();
             assert!((log_det - det.ln()).abs() < 1e-9 * det.ln().abs().max(1.0));
+        }
+        // The blocked path against the scalar one, on orders that end in a
+        // partial panel and that need row interchanges.
+        for n in [48usize, 77, 130] {
+            let a = random(n, n, &mut rng);
+            let mut blocked = a.as_slice().to_vec();
+            let mut scalar = blocked.clone();
+            let lb = Inverter::new(n).invert(&mut blocked).unwrap();
+            let ls = gauss_jordan(&mut scalar, n, &mut vec![0; n], &mut vec![0.0; n]).unwrap();
+            assert!((lb - ls).abs() < 1e-9 * ls.abs().max(1.0));
+            let blocked = DMatrix::from_vec(n, n, blocked);
+            let residual = (&a * &blocked - DMatrix::identity(n, n)).amax();
+            assert!(residual < 1e-9, "n = {n}: {residual}");
+            let scale = blocked.amax();
+            for (x, y) in blocked.iter().zip(&scalar) {
+                assert!((x - y).abs() < 1e-9 * scale);
+            }
         }
         let mut singular = vec![1.0, 2.0, 2.0, 4.0];
         assert!(Inverter::new(2).invert(&mut singular).is_none());
