@@ -133,6 +133,16 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
 /// step (the accuracy promised for well-conditioned problems).
 pub const REFINEMENT_TARGET: f64 = 1e-12;
 
+/// Residual above which stalled Newton–Kleinman steps are redone with the
+/// Bartels–Stewart Lyapunov solve, below 48 states (where it is cheap): a
+/// little above the rounding floor of the badly scaled problems, so that it
+/// runs only where the sign-function solve limited the step (CAREX 2.8).
+const SMALL_SCHUR_RETRY: f64 = 1e-11;
+
+/// The same from 48 states, where a Schur form costs several sign-function
+/// solves: only short of the 1e-10 promised there.
+const LARGE_SCHUR_RETRY: f64 = 1e-10;
+
 /// Newton–Kleinman refinement with exact line search (Benner and Byers, 1998):
 /// $\Delta$ solves $A_c^\mathsf{T}\Delta + \Delta A_c + \mathcal R(X) = 0$ with
 /// $A_c = \hat A - \hat G X$, and then
@@ -148,17 +158,30 @@ pub(crate) fn newton_kleinman(
     stop_ratio: f64,
 ) -> (DMatrix<f64>, f64) {
     let (mut res, mut rel) = residual(s, &x);
+    // The sign-function Lyapunov solve is cheap but, on an ill-conditioned
+    // closed loop, only as accurate as that conditioning allows; once its
+    // steps stall above `schur_retry`, the steps use Bartels–Stewart.
+    let n = s.a.nrows();
+    let schur_retry = if n < dense::BLOCKED_ORDER {
+        SMALL_SCHUR_RETRY
+    } else {
+        LARGE_SCHUR_RETRY
+    };
+    let mut bartels_stewart = false;
     for step in 0..max_steps {
         // After the first step, one that already reached the target accuracy
-        // ends the refinement: a further Newton step costs a Schur form and
-        // rarely gains below it (the rounding floor of ill-conditioned problems).
+        // ends the refinement: a further Newton step rarely gains below it
+        // (the rounding floor of ill-conditioned problems).
         if !(rel > 2.0 * f64::EPSILON) || (step > 0 && rel <= REFINEMENT_TARGET) {
             break;
         }
         let ac = &s.a - product(&s.bh, false, &product(&s.bh, true, &x, false), false);
-        // The sign-function Lyapunov solve (blocked inverses) first; the Schur
-        // method (Bartels–Stewart) if it does not converge.
-        let dx = match dense::lyapunov_sign(&ac, &res) {
+        let by_sign = if bartels_stewart {
+            None
+        } else {
+            dense::lyapunov_sign(&ac, &res)
+        };
+        let dx = match by_sign {
             Some(dx) => dx,
             None => {
                 let sol = solve_lyapunov_unchecked(
@@ -179,15 +202,19 @@ pub(crate) fn newton_kleinman(
         let mut x_new = &x + dx * t;
         symmetrize(&mut x_new);
         let (res_new, rel_new) = residual(s, &x_new);
-        if !(rel_new < rel) {
-            break;
-        }
+        let improved = rel_new < rel;
         let ratio = rel_new / rel;
-        x = x_new;
-        res = res_new;
-        rel = rel_new;
+        if improved {
+            x = x_new;
+            res = res_new;
+            rel = rel_new;
+        }
         // Quadratic convergence shows as a large drop; stop once steps gain little.
-        if ratio > stop_ratio {
+        if !improved || ratio > stop_ratio {
+            if !bartels_stewart && rel > schur_retry {
+                bartels_stewart = true;
+                continue;
+            }
             break;
         }
     }

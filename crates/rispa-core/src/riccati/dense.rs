@@ -318,6 +318,7 @@ pub(crate) fn lyapunov_sign(f: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatri
         } else {
             1.0
         };
+        let inv_c = 1.0 / c;
         {
             let inv_ref = MatRef::from_column_major_slice(&inv, n, n);
             let q_ref = MatRef::from_column_major_slice(&qk, n, n);
@@ -337,14 +338,14 @@ pub(crate) fn lyapunov_sign(f: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatri
         for j in 0..n {
             for i in 0..=j {
                 let sym = 0.5 * (t[j * n + i] + t[i * n + j]);
-                let upper = 0.5 * (c * 0.5 * (qk[j * n + i] + qk[i * n + j]) + sym / c);
+                let upper = 0.5 * (c * 0.5 * (qk[j * n + i] + qk[i * n + j]) + sym * inv_c);
                 qk[j * n + i] = upper;
                 qk[i * n + j] = upper;
             }
         }
         let (mut diff, mut norm) = (0.0, 0.0);
         for (x, v) in fk.iter_mut().zip(&inv) {
-            let next = 0.5 * (c * *x + v / c);
+            let next = 0.5 * (c * *x + v * inv_c);
             diff += (next - *x).abs();
             norm += next.abs();
             *x = next;

@@ -20,9 +20,14 @@
 //!
 //! By default ([`CareMethod::Auto`]) the direct solve is the matrix sign
 //! function of the same balanced Hamiltonian (scaled Newton iteration, about
-//! ten inverses, see `sign.rs`), which measured faster than the Schur method at
-//! every size; the Schur method runs whenever the sign function's answer fails
-//! a check. Both are callable by name through [`RiccatiOptions::method`].
+//! ten inverses, see `sign.rs`), stopped once quadratic convergence has left
+//! about 1e-12, which measured faster than the Schur method at every size; the
+//! Schur method runs whenever the sign function's answer fails a check. Both
+//! are callable by name through [`RiccatiOptions::method`]. The Newton–Kleinman
+//! correction solves its Lyapunov equation by the sign function too (a
+//! correction needs only a few digits; Bartels–Stewart if it does not
+//! converge), and from 48 states products, inverses and the closed-loop
+//! eigenvalues run on `faer`'s blocked kernels (`dense.rs`).
 //!
 //! **Structure** ([`detect_structure`], [`care_structured`],
 //! [`care_block_circulant`]): [`care`] first looks for decoupled blocks
@@ -35,7 +40,8 @@
 //!
 //! **DARE** ([`dare`], [`dlqr`]): the structure-preserving doubling algorithm
 //! (SDA), which needs no inverse of $A$, followed by Newton (Hewer) steps, each
-//! a discrete Lyapunov solve.
+//! a discrete Lyapunov (Stein) solve by Smith's doubling (Bartels–Stewart if
+//! it does not converge).
 //!
 //! # Checks
 //!

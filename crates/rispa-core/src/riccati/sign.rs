@@ -8,9 +8,10 @@
 //! exactly after each step. The stable invariant subspace $[I; X]$ of $H$ is the
 //! null space of $S + I$, so $X$ solves the consistent overdetermined system
 //! $\begin{bmatrix}S_{12}\\ S_{22} + I\end{bmatrix}X = -\begin{bmatrix}S_{11} + I\\ S_{21}\end{bmatrix}$
-//! (least squares by QR). The work is about ten LU-based inverses and one QR, all
-//! blocked matrix-product-rich kernels of `faer`, which is why it beats the
-//! Schur method from about a hundred states on.
+//! (least squares by QR). The work is about ten inverses of the 2n×2n iterate
+//! (`dense::Inverter`: Gauss–Jordan, blocked from order 48 so that its flops
+//! are matrix products) and one QR, which is why it beats the Schur method at
+//! every size measured.
 
 use super::care::Scaled;
 use super::dense::Inverter;
@@ -72,9 +73,10 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
         } else {
             1.0
         };
+        let (half_c, half_inv_c) = (0.5 * c, 0.5 / c);
         let (mut diff, mut norm) = (0.0, 0.0);
         for (zi, vi) in z.iter_mut().zip(&inv) {
-            let next = 0.5 * (c * *zi + vi / c);
+            let next = half_c * *zi + half_inv_c * vi;
             diff += (next - *zi).abs();
             norm += next.abs();
             *zi = next;
@@ -112,6 +114,9 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
         });
     }
     // [S₁₂; S₂₂ + I] X = −[S₁₁ + I; S₂₁].
+    if n < super::dense::BLOCKED_ORDER {
+        return small_subspace_solve(&z, n);
+    }
     let lhs = Mat::<f64>::from_fn(nn, n, |i, j| {
         at(i, j + n) + if i == j + n { 1.0 } else { 0.0 }
     });
@@ -131,6 +136,39 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     }
     qr.solve_lstsq_in_place(rhs.as_mut());
     let x = DMatrix::from_fn(n, n, |i, j| 0.5 * (rhs[(i, j)] + rhs[(j, i)]));
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(Error::IllConditioned { condition });
+    }
+    Ok(x)
+}
+
+/// The subspace least-squares solve of [`solve`] by nalgebra's Householder QR,
+/// which below [`super::dense::BLOCKED_ORDER`] states costs less than
+/// `faer`'s set-up. Same rank check, same symmetrization.
+fn small_subspace_solve(z: &[f64], n: usize) -> Result<DMatrix<f64>> {
+    let nn = 2 * n;
+    let at = |i: usize, j: usize| z[j * nn + i];
+    let lhs = DMatrix::from_fn(nn, n, |i, j| {
+        at(i, j + n) + if i == j + n { 1.0 } else { 0.0 }
+    });
+    let rhs = DMatrix::from_fn(nn, n, |i, j| -(at(i, j) + if i == j { 1.0 } else { 0.0 }));
+    let qr = lhs.qr();
+    let r = qr.r();
+    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
+    for i in 0..n {
+        let d = r[(i, i)].abs();
+        rmin = rmin.min(d);
+        rmax = rmax.max(d);
+    }
+    let condition = rmax / rmin;
+    if !(condition < super::SUBSPACE_CONDITION_LIMIT) {
+        return Err(Error::IllConditioned { condition });
+    }
+    let qt_rhs = qr.q().tr_mul(&rhs);
+    let y = r
+        .solve_upper_triangular(&qt_rhs)
+        .ok_or(Error::IllConditioned { condition })?;
+    let x = DMatrix::from_fn(n, n, |i, j| 0.5 * (y[(i, j)] + y[(j, i)]));
     if !x.iter().all(|v| v.is_finite()) {
         return Err(Error::IllConditioned { condition });
     }
