@@ -131,6 +131,75 @@ def rotated(problem, seed: int):
     return u.T @ a @ u, u.T @ b, 0.5 * (q2 + q2.T), r
 
 
+def criterion_median_ms(bench: str):
+    """The median of a criterion bench's last run (``cargo bench --bench riccati``), if any."""
+    path = Path(__file__).resolve().parent.parent / "target" / "criterion" / bench / "new" / "estimates.json"
+    try:
+        import json
+
+        return json.loads(path.read_text())["median"]["point_estimate"] / 1e6
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def target_lines(rows) -> list[str]:
+    """The issue's speed and accuracy targets against this run's rows."""
+    ratio = {(k, p, n, label): r for k, p, n, label, _, r, _ in rows}
+    residual = {(k, p, n, label): res for k, p, n, label, _, _, res in rows}
+    slycot = {"CARE": "control.lqr (slycot)", "DARE": "control.dlqr (slycot)"}
+    mine = {"CARE": "rispa.care", "DARE": "rispa.dare"}
+    out = [
+        "## Against the targets",
+        "",
+        "Dense problems are `ring-rotated` and `random` (rispa finds no structure in them).",
+        "",
+        "| target | problem | measured | met |",
+        "| --- | --- | ---: | --- |",
+    ]
+
+    def row(target, problem, value, ok):
+        out.append(f"| {target} | {problem} | {value} | {'yes' if ok else 'NO'} |")
+
+    for p in ("ring-rotated", "random"):
+        r = ratio.get(("CARE", p, 10, "scipy"))
+        if r is not None:
+            row("dense CARE, 10 states: ≥ 10× SciPy", p, f"{r:.2f}×", r >= 10)
+        r = ratio.get(("CARE", p, 10, slycot["CARE"]))
+        if r is not None:
+            row("dense CARE, 10 states: ≥ 2× slycot", p, f"{r:.2f}×", r >= 2)
+    for n in (100, 500):
+        for p in ("ring-rotated", "random"):
+            r = ratio.get(("CARE", p, n, slycot["CARE"]))
+            if r is not None:
+                row(f"dense CARE, {n} states: no slower than slycot", p, f"{r:.2f}×", r >= 1)
+            res = residual.get(("CARE", p, n, mine["CARE"]))
+            if isinstance(res, float):
+                row(f"dense CARE, {n} states: residual ≤ 1e-10", p, f"{res:.1e}", res <= 1e-10)
+    worse = []
+    for (k, p, n, label), res in residual.items():
+        if label != "scipy" or not isinstance(res, float):
+            continue
+        own = residual.get((k, p, n, mine[k]))
+        if not isinstance(own, float) or own > max(res, 1e-15):
+            worse.append(f"{k} {p} {n}")
+    row(
+        "accuracy at least SciPy's (every row above)",
+        "all",
+        "worse on: " + ", ".join(worse) if worse else "never worse",
+        not worse,
+    )
+    ms = criterion_median_ms("care_structured/circulant_generators/100000")
+    if ms is not None:
+        row(
+            "structured ring of 10⁵ SPAs < 50 ms (criterion, `cargo bench --bench riccati`, last run)",
+            "ring",
+            f"{ms:.1f} ms",
+            ms < 50,
+        )
+    out.append("")
+    return out
+
+
 def random_problem(n: int, seed: int):
     rng = np.random.default_rng(seed)
     m = max(1, n // 5)
@@ -249,6 +318,7 @@ def main() -> int:
         rs = f"{res:.1e}" if isinstance(res, float) else str(res).replace("|", "/")[:80]
         lines.append(f"| {kind} | {name} | {n} | {label} | {t} | {rr} | {rs} |")
     lines.append("")
+    lines.extend(target_lines(rows))
     Path(args.out).write_text("\n".join(lines), encoding="utf-8")
     print(f"wrote {args.out}")
     return 0

@@ -1,11 +1,13 @@
-//! Kernels of the dense Riccati paths: matrix products, inverses, closed-loop
-//! eigenvalues and the Lyapunov solve of each Newton–Kleinman step.
+//! Kernels of the dense Riccati paths: matrix products, inverses, LU solves,
+//! closed-loop eigenvalues, and the Lyapunov (Newton–Kleinman) and Stein
+//! (Hewer) solves of the refinement steps.
 //!
-//! Small matrices stay with nalgebra and the in-place Gauss–Jordan inverse
-//! below; from [`BLOCKED_ORDER`] on, the work goes to `faer`'s blocked,
-//! SIMD kernels. The profile of a 500-state CARE before this split spent
-//! three quarters of its time in unblocked Hessenberg/QR sweeps and
-//! `matrixmultiply` products outside the sign iteration itself.
+//! Small matrices stay with nalgebra and the in-place Gauss–Jordan inverse;
+//! from [`BLOCKED_ORDER`] on, products, LU and eigenvalues go to `faer`'s
+//! blocked SIMD kernels, and the Gauss–Jordan inverse is blocked so that its
+//! flops are `faer` products. The profile of a 500-state CARE before this
+//! split spent three quarters of its time in unblocked Hessenberg/QR sweeps
+//! and `matrixmultiply` products outside the sign iteration itself.
 
 use crate::riccati::schur::{schur_eigenvalues, SchurNoConvergence};
 use faer::linalg::matmul::matmul;
