@@ -184,7 +184,13 @@ fn blocked_gauss_jordan(
         }
         k += nb;
     }
-    // Undo the row interchanges on the columns of the inverse.
+    undo_interchanges(a, n, pivots);
+    Some(log_det)
+}
+
+/// The row interchanges of a Gauss–Jordan inverse, undone on the columns of
+/// the inverse: $(PA)^{-1}P = A^{-1}$.
+fn undo_interchanges(a: &mut [f64], n: usize, pivots: &[usize]) {
     for k in (0..n).rev() {
         let p = pivots[k];
         if p != k {
@@ -193,7 +199,6 @@ fn blocked_gauss_jordan(
             left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
         }
     }
-    Some(log_det)
 }
 
 /// In-place Gauss–Jordan inverse with partial pivoting of the column-major
@@ -248,15 +253,7 @@ fn gauss_jordan(a: &mut [f64], n: usize, pivots: &mut [usize], column: &mut [f64
             }
         }
     }
-    // Undo the row interchanges on the columns of the inverse.
-    for k in (0..n).rev() {
-        let p = pivots[k];
-        if p != k {
-            let (lo, hi) = (k.min(p), k.max(p));
-            let (left, right) = a.split_at_mut(hi * n);
-            left[lo * n..(lo + 1) * n].swap_with_slice(&mut right[..n]);
-        }
-    }
+    undo_interchanges(a, n, pivots);
     Some(log_det + magnitude.ln())
 }
 

@@ -124,22 +124,28 @@ pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     let qr = lhs.qr();
     // Rank check on R: its diagonal relative to its largest entry.
     let r = qr.R();
-    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
-    for i in 0..n {
-        let d = r[(i, i)].abs();
-        rmin = rmin.min(d);
-        rmax = rmax.max(d);
-    }
-    let condition = rmax / rmin;
-    if !(condition < super::SUBSPACE_CONDITION_LIMIT) {
-        return Err(Error::IllConditioned { condition });
-    }
+    let condition = subspace_condition((0..n).map(|i| r[(i, i)]))?;
     qr.solve_lstsq_in_place(rhs.as_mut());
     let x = DMatrix::from_fn(n, n, |i, j| 0.5 * (rhs[(i, j)] + rhs[(j, i)]));
     if !x.iter().all(|v| v.is_finite()) {
         return Err(Error::IllConditioned { condition });
     }
     Ok(x)
+}
+
+/// The rank check of the subspace system: the spread of R's diagonal (from
+/// its QR factorization), which must stay below the subspace condition limit.
+fn subspace_condition(diagonal: impl Iterator<Item = f64>) -> Result<f64> {
+    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
+    for d in diagonal {
+        rmin = rmin.min(d.abs());
+        rmax = rmax.max(d.abs());
+    }
+    let condition = rmax / rmin;
+    if !(condition < super::SUBSPACE_CONDITION_LIMIT) {
+        return Err(Error::IllConditioned { condition });
+    }
+    Ok(condition)
 }
 
 /// The subspace least-squares solve of [`solve`] by nalgebra's Householder QR,
@@ -154,16 +160,7 @@ fn small_subspace_solve(z: &[f64], n: usize) -> Result<DMatrix<f64>> {
     let rhs = DMatrix::from_fn(nn, n, |i, j| -(at(i, j) + if i == j { 1.0 } else { 0.0 }));
     let qr = lhs.qr();
     let r = qr.r();
-    let (mut rmin, mut rmax) = (f64::INFINITY, 0.0f64);
-    for i in 0..n {
-        let d = r[(i, i)].abs();
-        rmin = rmin.min(d);
-        rmax = rmax.max(d);
-    }
-    let condition = rmax / rmin;
-    if !(condition < super::SUBSPACE_CONDITION_LIMIT) {
-        return Err(Error::IllConditioned { condition });
-    }
+    let condition = subspace_condition(r.diagonal().iter().copied())?;
     let qt_rhs = qr.q().tr_mul(&rhs);
     let y = r
         .solve_upper_triangular(&qt_rhs)
