@@ -324,3 +324,60 @@ fn an_unstabilizable_ring_is_reported() {
     let e = care_block_circulant(&problem_a, &RiccatiOptions::default()).unwrap_err();
     assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
 }
+
+/// The structured DARE (found by `dare_with`) against the dense DARE.
+fn dare_agrees(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+) {
+    let fast = dare_with(a, b, q, r, s, &RiccatiOptions::default()).unwrap();
+    let slow = dare_with(a, b, q, r, s, &dense()).unwrap();
+    assert_close("DARE X", &fast.x, &slow.x, 1e-10);
+    assert_close("DARE gain", &fast.gain, &slow.gain, 1e-10);
+    assert!(
+        fast.relative_residual < 1e-12,
+        "{:e}",
+        fast.relative_residual
+    );
+    let radius = fast
+        .closed_loop_eigenvalues
+        .iter()
+        .map(|e| e.norm())
+        .fold(0.0, f64::max);
+    assert!(radius < 1.0, "closed-loop spectral radius {radius}");
+    assert_eq!(fast.closed_loop_eigenvalues.len(), a.nrows());
+}
+
+#[test]
+fn block_circulant_dares_agree_with_dense() {
+    for (count, p, mb, seed) in [(5, 2, 1, 11), (6, 1, 1, 12), (4, 2, 2, 13)] {
+        let [a, b, q, r, s] = random_circulant(count, p, mb, seed);
+        // A discrete-time plant: the ring's A scaled into the unit disc.
+        let a = DMatrix::identity(a.nrows(), a.nrows()) + a * 0.05;
+        assert!(matches!(
+            detect_structure(&a, &b, &q, &r, Some(&s)),
+            Structure::BlockCirculant { .. }
+        ));
+        dare_agrees(&a, &b, &q, &r, Some(&s));
+    }
+}
+
+#[test]
+fn coupled_ring_at_its_sample_rate_is_block_circulant() {
+    // The paper's ring with soft-layer coupling, discretized at 10 kHz by the
+    // forward difference, which keeps the blocks exactly identical (detection
+    // compares entries exactly; a zero-order hold's rounding does not).
+    let [a, b, q, r] = ring(7, 120.0);
+    let dt_secs = 1e-4;
+    let ad = DMatrix::identity(a.nrows(), a.nrows()) + &a * dt_secs;
+    let bd = &b * dt_secs;
+    let structure = detect_structure(&ad, &bd, &q, &r, None);
+    assert!(
+        matches!(&structure, Structure::BlockCirculant { states, .. } if states.len() == 7),
+        "{structure:?}"
+    );
+    dare_agrees(&ad, &bd, &q, &r, None);
+}

@@ -399,8 +399,9 @@ struct Output {
     /// $\hat K_k$, m_b·p entries per frequency.
     k: Vec<Complex64>,
     eigenvalues: Vec<Complex64>,
-    /// Summed squared residual pieces over all N frequencies.
-    parts: [f64; 4],
+    /// Summed squared residual pieces over all N frequencies (four for the
+    /// CARE, five for the DARE, as in `structure.rs`).
+    parts: Vec<f64>,
 }
 
 /// Solves a block-circulant CARE by the DFT (see the module docs).
@@ -430,7 +431,7 @@ pub(crate) fn solve(
         x: vec![Complex64::new(0.0, 0.0); (half + 1) * p * p],
         k: vec![Complex64::new(0.0, 0.0); (half + 1) * mb * p],
         eigenvalues: Vec::with_capacity(count * p),
-        parts: [0.0; 4],
+        parts: vec![0.0; 4],
     };
     let dense = RiccatiOptions {
         exploit_structure: false,
@@ -444,11 +445,16 @@ pub(crate) fn solve(
         (2, 2) => sweep::<2, 2>(problem, &tw, &dense, &mut out)?,
         _ => {
             for k in 0..=half {
-                solve_embedded(problem, k, &tw, &dense, &mut out)?;
+                solve_embedded(problem, k, &tw, &dense, Equation::Care, &mut out)?;
             }
         }
     }
-    let relative_residual = super::structure::relative_from_parts(out.parts);
+    let relative_residual = super::structure::relative_from_parts([
+        out.parts[0],
+        out.parts[1],
+        out.parts[2],
+        out.parts[3],
+    ]);
     if !(relative_residual <= options.residual_tolerance) {
         return Err(Error::ResidualTooLarge {
             what: "block-circulant CARE solution".into(),
@@ -515,11 +521,18 @@ fn sweep<const P: usize, const M: usize>(
                 }
             }
         }
-        solve_embedded(problem, k, tw, dense, out)?;
+        solve_embedded(problem, k, tw, dense, Equation::Care, out)?;
         let per = P * P;
         previous = Some(SMatrix::from_fn(|i, j| out.x[k * per + j * P + i]));
     }
     Ok(())
+}
+
+/// Which Riccati equation a frequency solve is for.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Equation {
+    Care,
+    Dare,
 }
 
 /// One frequency by its real form (self-conjugate k: the real problem itself;
@@ -529,6 +542,7 @@ fn solve_embedded(
     k: usize,
     tw: &[Complex64],
     dense: &RiccatiOptions,
+    equation: Equation,
     out: &mut Output,
 ) -> Result<()> {
     let (p, mb) = (problem.p, problem.mb);
@@ -556,15 +570,25 @@ fn solve_embedded(
     let conv = if self_conjugate { real } else { embed };
     let (a, b, q, r) = (conv(&ah), conv(&bh), conv(&qh), conv(&rh));
     let s = sh.as_ref().map(conv);
-    let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-    let parts = super::structure::care_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+    let (x, gain, eigenvalues, parts) = match equation {
+        Equation::Care => {
+            let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
+            let parts = super::structure::care_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
+        }
+        Equation::Dare => {
+            let sol = super::dare_with(&a, &b, &q, &r, s.as_ref(), dense)?;
+            let parts = super::structure::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
+        }
+    };
+    let sol = Frequency { x, gain };
     // The embedding's norms are √2 times the complex ones: its squared parts
     // count frequencies k and N − k together.
     for (acc, v) in out.parts.iter_mut().zip(parts) {
         *acc += v;
     }
-    out.eigenvalues
-        .extend_from_slice(&sol.closed_loop_eigenvalues);
+    out.eigenvalues.extend_from_slice(&eigenvalues);
     let per = p * p;
     for j in 0..p {
         for i in 0..p {
@@ -593,6 +617,65 @@ fn solve_embedded(
         }
     }
     Ok(())
+}
+
+/// The real solution of one frequency's (embedded) problem.
+struct Frequency {
+    x: DMatrix<f64>,
+    gain: DMatrix<f64>,
+}
+
+/// Solves a block-circulant DARE by the DFT: as [`care_block_circulant`],
+/// with one real (self-conjugate frequencies) or real-embedded DARE per
+/// frequency $k \le N/2$, each by the dense solver and its checks, and the
+/// relative residual of the whole problem (as on
+/// [`super::DareSolution::relative_residual`]) assembled by Parseval.
+///
+/// # Errors
+/// As [`super::dare`] for the first frequency that fails, and
+/// [`Error::ResidualTooLarge`] if the assembled residual fails the tolerance.
+pub fn dare_block_circulant(
+    problem: &BlockCirculantProblem,
+    options: &RiccatiOptions,
+) -> Result<BlockCirculantSolution> {
+    options.validate()?;
+    let count = problem.count;
+    let (p, mb) = (problem.p, problem.mb);
+    let tw = twiddles(count);
+    let half = count / 2;
+    let mut out = Output {
+        x: vec![Complex64::new(0.0, 0.0); (half + 1) * p * p],
+        k: vec![Complex64::new(0.0, 0.0); (half + 1) * mb * p],
+        eigenvalues: Vec::with_capacity(count * p),
+        parts: vec![0.0; 5],
+    };
+    let dense = RiccatiOptions {
+        exploit_structure: false,
+        ..*options
+    };
+    for k in 0..=half {
+        solve_embedded(problem, k, &tw, &dense, Equation::Dare, &mut out)?;
+    }
+    let parts = &out.parts;
+    let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
+    let relative_residual = if denom > 0.0 {
+        parts[0].sqrt() / denom
+    } else {
+        0.0
+    };
+    if !(relative_residual <= options.residual_tolerance) {
+        return Err(Error::ResidualTooLarge {
+            what: "block-circulant DARE solution".into(),
+            residual: relative_residual,
+            tolerance: options.residual_tolerance,
+        });
+    }
+    Ok(BlockCirculantSolution {
+        x: inverse_dft(&out.x, count, p, p),
+        gain: inverse_dft(&out.k, count, mb, p),
+        closed_loop_eigenvalues: out.eigenvalues,
+        relative_residual,
+    })
 }
 
 fn hermitize(m: &mut DMatrix<Complex64>) {

@@ -30,10 +30,13 @@
 //! eigenvalues run on `faer`'s blocked kernels (`dense.rs`).
 //!
 //! **Structure** ([`detect_structure`], [`care_structured`],
-//! [`care_block_circulant`]): [`care`] first looks for decoupled blocks
-//! (solved one by one, identical blocks once) and for block-circulant rings
-//! (solved by the DFT, one small complex CARE per frequency); each agrees with
-//! the dense path to a relative 1e-10 in the tests.
+//! [`care_block_circulant`], [`dare_structured`], [`dare_block_circulant`]):
+//! [`care`] and [`dare`] first look for decoupled blocks (solved one by one,
+//! identical blocks once) and for block-circulant rings (solved by the DFT, one
+//! small complex problem per frequency); each agrees with the dense path to a
+//! relative 1e-10 in the tests. Detection compares entries exactly, so a ring
+//! discretized by a matrix exponential (whose rounding differs from block to
+//! block) is solved densely unless its generators are given by name.
 //!
 //! **Finite horizon** ([`differential_care`]): the differential Riccati
 //! equation in closed form from the stabilizing solution, for a time-varying gain.
@@ -77,7 +80,8 @@ mod structure;
 
 pub use checks::{PBH_TOLERANCE, PSD_TOLERANCE, R_DEFINITENESS_TOLERANCE, SYMMETRY_TOLERANCE};
 pub use circulant::{
-    care_block_circulant, BlockCirculantProblem, BlockCirculantSolution, Generator,
+    care_block_circulant, dare_block_circulant, BlockCirculantProblem, BlockCirculantSolution,
+    Generator,
 };
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
 pub use finite::{differential_care, FiniteHorizonSolution};
@@ -369,7 +373,8 @@ fn dare_named(
     options.validate()?;
     if options.exploit_structure {
         checks::validate(a, b, q, r, s, s_name)?;
-        if let found @ Structure::BlockDiagonal { .. } = detect_structure(a, b, q, r, s) {
+        let found = detect_structure(a, b, q, r, s);
+        if found != Structure::Dense {
             return dare_structured(a, b, q, r, s, &found, options);
         }
     }

@@ -11,7 +11,7 @@
 //! $i$ to group $j$ depends only on $(j - i) \bmod N$ (identical SPAs with
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
-use super::circulant::{self, BlockCirculantProblem};
+use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
 use super::{CareSolution, DareSolution, RiccatiOptions};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
@@ -488,27 +488,7 @@ pub fn care_structured(
         Structure::BlockCirculant { states, inputs } => {
             let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
             let sol = circulant::solve(&problem, options)?;
-            let n = a.nrows();
-            let m = b.ncols();
-            let mut x = DMatrix::zeros(n, n);
-            let mut gain = DMatrix::zeros(m, n);
-            let count = states.len();
-            for i in 0..count {
-                for j in 0..count {
-                    let d = (j + count - i) % count;
-                    for (li, &ri) in states[i].iter().enumerate() {
-                        for (lj, &cj) in states[j].iter().enumerate() {
-                            x[(ri, cj)] = sol.x[d][(li, lj)];
-                        }
-                    }
-                    for (li, &ui) in inputs[i].iter().enumerate() {
-                        for (lj, &cj) in states[j].iter().enumerate() {
-                            gain[(ui, cj)] = sol.gain[d][(li, lj)];
-                        }
-                    }
-                }
-            }
-            crate::lyapunov::symmetrize(&mut x);
+            let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
             Ok(CareSolution {
                 x,
                 gain,
@@ -517,6 +497,37 @@ pub fn care_structured(
             })
         }
     }
+}
+
+/// The full $X$ and gain of a block-circulant solution, from its generators,
+/// in the original state and input order.
+fn expand_circulant(
+    sol: &BlockCirculantSolution,
+    states: &[Vec<usize>],
+    inputs: &[Vec<usize>],
+    n: usize,
+    m: usize,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut x = DMatrix::zeros(n, n);
+    let mut gain = DMatrix::zeros(m, n);
+    let count = states.len();
+    for i in 0..count {
+        for j in 0..count {
+            let d = (j + count - i) % count;
+            for (li, &ri) in states[i].iter().enumerate() {
+                for (lj, &cj) in states[j].iter().enumerate() {
+                    x[(ri, cj)] = sol.x[d][(li, lj)];
+                }
+            }
+            for (li, &ui) in inputs[i].iter().enumerate() {
+                for (lj, &cj) in states[j].iter().enumerate() {
+                    gain[(ui, cj)] = sol.gain[d][(li, lj)];
+                }
+            }
+        }
+    }
+    crate::lyapunov::symmetrize(&mut x);
+    (x, gain)
 }
 
 fn care_block_diagonal(
@@ -609,9 +620,23 @@ pub fn dare_structured(
 ) -> Result<DareSolution> {
     options.validate()?;
     super::checks::validate(a, b, q, r, s, "s")?;
-    let Structure::BlockDiagonal { blocks } = structure else {
-        let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
-        return super::dare::solve(&prepared, a, b, r, s, options);
+    let blocks = match structure {
+        Structure::Dense => {
+            let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
+            return super::dare::solve(&prepared, a, b, r, s, options);
+        }
+        Structure::BlockCirculant { states, inputs } => {
+            let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
+            let sol = circulant::dare_block_circulant(&problem, options)?;
+            let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
+            return Ok(DareSolution {
+                x,
+                gain,
+                closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
+                relative_residual: sol.relative_residual,
+            });
+        }
+        Structure::BlockDiagonal { blocks } => blocks,
     };
     validate_blocks(a, b, q, r, s, blocks)?;
     let (unique, which) = split(a, b, q, r, s, blocks);
@@ -672,7 +697,7 @@ pub fn dare_structured(
 
 /// Squared norms of the DARE residual and its denominator terms
 /// ($Q$, $A^\mathsf{T}XA$, $X$, the quadratic term).
-fn dare_residual_parts(
+pub(crate) fn dare_residual_parts(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
