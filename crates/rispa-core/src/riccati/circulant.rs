@@ -404,6 +404,20 @@ struct Output {
     parts: Vec<f64>,
 }
 
+impl Output {
+    /// Empty buffers for the frequencies k ≤ N/2 of `problem`, with `parts`
+    /// residual pieces.
+    fn new(problem: &BlockCirculantProblem, parts: usize) -> Output {
+        let (p, mb, half) = (problem.p, problem.mb, problem.count / 2);
+        Output {
+            x: vec![Complex64::new(0.0, 0.0); (half + 1) * p * p],
+            k: vec![Complex64::new(0.0, 0.0); (half + 1) * mb * p],
+            eigenvalues: Vec::with_capacity(problem.count * p),
+            parts: vec![0.0; parts],
+        }
+    }
+}
+
 /// Solves a block-circulant CARE by the DFT (see the module docs).
 ///
 /// # Errors
@@ -427,12 +441,7 @@ pub(crate) fn solve(
     let (p, mb) = (problem.p, problem.mb);
     let tw = twiddles(count);
     let half = count / 2;
-    let mut out = Output {
-        x: vec![Complex64::new(0.0, 0.0); (half + 1) * p * p],
-        k: vec![Complex64::new(0.0, 0.0); (half + 1) * mb * p],
-        eigenvalues: Vec::with_capacity(count * p),
-        parts: vec![0.0; 4],
-    };
+    let mut out = Output::new(problem, 4);
     let dense = RiccatiOptions {
         exploit_structure: false,
         method: CareMethod::Auto,
@@ -643,12 +652,7 @@ pub fn dare_block_circulant(
     let (p, mb) = (problem.p, problem.mb);
     let tw = twiddles(count);
     let half = count / 2;
-    let mut out = Output {
-        x: vec![Complex64::new(0.0, 0.0); (half + 1) * p * p],
-        k: vec![Complex64::new(0.0, 0.0); (half + 1) * mb * p],
-        eigenvalues: Vec::with_capacity(count * p),
-        parts: vec![0.0; 5],
-    };
+    let mut out = Output::new(problem, 5);
     let dense = RiccatiOptions {
         exploit_structure: false,
         ..*options
@@ -656,20 +660,11 @@ pub fn dare_block_circulant(
     for k in 0..=half {
         solve_embedded(problem, k, &tw, &dense, Equation::Dare, &mut out)?;
     }
-    let parts = &out.parts;
-    let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
-    let relative_residual = if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    };
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "block-circulant DARE solution".into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
+    let relative_residual = super::structure::checked_dare_residual(
+        &out.parts,
+        "block-circulant DARE solution",
+        options,
+    )?;
     Ok(BlockCirculantSolution {
         x: inverse_dft(&out.x, count, p, p),
         gain: inverse_dft(&out.k, count, mb, p),

@@ -674,6 +674,24 @@ pub fn dare_structured(
             *acc += v;
         }
     }
+    let relative_residual =
+        checked_dare_residual(&parts, "DARE solution (assembled from its blocks)", options)?;
+    Ok(DareSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues: eigenvalues,
+        relative_residual,
+    })
+}
+
+/// The relative DARE residual from summed squared parts (as from
+/// [`dare_residual_parts`]), failing with [`Error::ResidualTooLarge`] above the
+/// tolerance of `options`.
+pub(crate) fn checked_dare_residual(
+    parts: &[f64],
+    what: &str,
+    options: &RiccatiOptions,
+) -> Result<f64> {
     let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
     let relative_residual = if denom > 0.0 {
         parts[0].sqrt() / denom
@@ -682,17 +700,12 @@ pub fn dare_structured(
     };
     if !(relative_residual <= options.residual_tolerance) {
         return Err(Error::ResidualTooLarge {
-            what: "DARE solution (assembled from its blocks)".into(),
+            what: what.into(),
             residual: relative_residual,
             tolerance: options.residual_tolerance,
         });
     }
-    Ok(DareSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues: eigenvalues,
-        relative_residual,
-    })
+    Ok(relative_residual)
 }
 
 /// Squared norms of the DARE residual and its denominator terms
