@@ -153,12 +153,12 @@ fn blocked_gauss_jordan(
             panel[jj * n + j] = 1.0;
             for col in panel.chunks_exact_mut(n) {
                 let ajc = col[j] * r;
-                col[j] = ajc;
                 if ajc != 0.0 {
                     for (x, f) in col.iter_mut().zip(column.iter()) {
                         *x -= f * ajc;
                     }
                 }
+                col[j] = ajc;
             }
         }
         // The deferred steps on the other columns: C += P R.
@@ -245,12 +245,14 @@ fn gauss_jordan(a: &mut [f64], n: usize, pivots: &mut [usize], column: &mut [f64
         for j in 0..n {
             let col = &mut a[j * n..(j + 1) * n];
             let akj = col[k] * r;
-            col[k] = akj;
+            // column[k] is 0, so the update leaves row k alone; writing it
+            // after the vector loop (not before) avoids a store-to-load stall.
             if akj != 0.0 {
                 for (x, f) in col.iter_mut().zip(column.iter()) {
                     *x -= f * akj;
                 }
             }
+            col[k] = akj;
         }
     }
     undo_interchanges(a, n, pivots);
