@@ -166,7 +166,8 @@ pub fn dsylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Resul
 /// Solves the Lyapunov form $AX + XA^\mathsf{T} + Q = 0$ or $AXA^\mathsf{T} - X + Q = 0$
 /// without input validation; returns $X$ and its relative residual.
 ///
-/// Used by the Riccati refinement (Newton–Kleinman and Hewer steps).
+/// The Riccati refinement (Newton–Kleinman and Hewer steps) falls back to it
+/// when its sign-function or Smith solve does not converge or stalls.
 pub(crate) fn solve_lyapunov(
     a: &DMatrix<f64>,
     q: &DMatrix<f64>,
