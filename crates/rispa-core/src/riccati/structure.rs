@@ -530,6 +530,44 @@ fn expand_circulant(
     (x, gain)
 }
 
+/// One distinct block's solution: X, gain and closed-loop eigenvalues.
+type BlockPiece<'a> = (&'a DMatrix<f64>, &'a DMatrix<f64>, &'a [Complex64]);
+
+/// The full X, gain and spectrum of a block-diagonal problem from the
+/// solutions of its distinct blocks (`which[i]` is block i's), in the original
+/// state and input order, and the residual pieces summed over all blocks.
+fn assemble_blocks<const P: usize>(
+    blocks: &[Block],
+    which: &[usize],
+    pieces: &[BlockPiece<'_>],
+    parts_of: &[[f64; P]],
+    n: usize,
+    m: usize,
+) -> (DMatrix<f64>, DMatrix<f64>, Vec<Complex64>, [f64; P]) {
+    let mut x = DMatrix::zeros(n, n);
+    let mut gain = DMatrix::zeros(m, n);
+    let mut eigenvalues = Vec::with_capacity(n);
+    let mut parts = [0.0; P];
+    for (blk, &k) in blocks.iter().zip(which) {
+        let (bx, bgain, beig) = pieces[k];
+        for (li, &ri) in blk.states.iter().enumerate() {
+            for (lj, &cj) in blk.states.iter().enumerate() {
+                x[(ri, cj)] = bx[(li, lj)];
+            }
+        }
+        for (li, &ui) in blk.inputs.iter().enumerate() {
+            for (lj, &cj) in blk.states.iter().enumerate() {
+                gain[(ui, cj)] = bgain[(li, lj)];
+            }
+        }
+        eigenvalues.extend_from_slice(beig);
+        for (acc, v) in parts.iter_mut().zip(parts_of[k]) {
+            *acc += v;
+        }
+    }
+    (x, gain, eigenvalues, parts)
+}
+
 fn care_block_diagonal(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -551,29 +589,12 @@ fn care_block_diagonal(
         parts_of.push(care_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
         solutions.push(sol);
     }
-    let n = a.nrows();
-    let m = b.ncols();
-    let mut x = DMatrix::zeros(n, n);
-    let mut gain = DMatrix::zeros(m, n);
-    let mut eigenvalues: Vec<Complex64> = Vec::with_capacity(n);
-    let mut parts = [0.0; 4];
-    for (blk, &k) in blocks.iter().zip(&which) {
-        let sol = &solutions[k];
-        for (li, &ri) in blk.states.iter().enumerate() {
-            for (lj, &cj) in blk.states.iter().enumerate() {
-                x[(ri, cj)] = sol.x[(li, lj)];
-            }
-        }
-        for (li, &ui) in blk.inputs.iter().enumerate() {
-            for (lj, &cj) in blk.states.iter().enumerate() {
-                gain[(ui, cj)] = sol.gain[(li, lj)];
-            }
-        }
-        eigenvalues.extend_from_slice(&sol.closed_loop_eigenvalues);
-        for (acc, v) in parts.iter_mut().zip(parts_of[k]) {
-            *acc += v;
-        }
-    }
+    let pieces: Vec<_> = solutions
+        .iter()
+        .map(|sol| (&sol.x, &sol.gain, &sol.closed_loop_eigenvalues[..]))
+        .collect();
+    let (x, gain, eigenvalues, parts) =
+        assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
     let relative_residual = relative_from_parts(parts);
     if !(relative_residual <= options.residual_tolerance) {
         return Err(Error::ResidualTooLarge {
@@ -651,29 +672,12 @@ pub fn dare_structured(
         parts_of.push(dare_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
         solutions.push(sol);
     }
-    let n = a.nrows();
-    let m = b.ncols();
-    let mut x = DMatrix::zeros(n, n);
-    let mut gain = DMatrix::zeros(m, n);
-    let mut eigenvalues = Vec::with_capacity(n);
-    let mut parts = [0.0; 5];
-    for (blk, &k) in blocks.iter().zip(&which) {
-        let sol = &solutions[k];
-        for (li, &ri) in blk.states.iter().enumerate() {
-            for (lj, &cj) in blk.states.iter().enumerate() {
-                x[(ri, cj)] = sol.x[(li, lj)];
-            }
-        }
-        for (li, &ui) in blk.inputs.iter().enumerate() {
-            for (lj, &cj) in blk.states.iter().enumerate() {
-                gain[(ui, cj)] = sol.gain[(li, lj)];
-            }
-        }
-        eigenvalues.extend_from_slice(&sol.closed_loop_eigenvalues);
-        for (acc, v) in parts.iter_mut().zip(parts_of[k]) {
-            *acc += v;
-        }
-    }
+    let pieces: Vec<_> = solutions
+        .iter()
+        .map(|sol| (&sol.x, &sol.gain, &sol.closed_loop_eigenvalues[..]))
+        .collect();
+    let (x, gain, eigenvalues, parts) =
+        assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
     let relative_residual =
         checked_dare_residual(&parts, "DARE solution (assembled from its blocks)", options)?;
     Ok(DareSolution {
