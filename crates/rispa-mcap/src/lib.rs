@@ -79,6 +79,7 @@
 pub mod error;
 pub mod foxglove;
 pub mod messages;
+pub mod metadata;
 pub mod reader;
 pub mod scene;
 pub mod schema;

@@ -36,12 +36,6 @@ struct Common<'a, 'py> {
     max_step_secs: Option<&'a Bound<'py, PyAny>>,
 }
 
-fn matrix_rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    m.row_iter()
-        .map(|row| row.iter().copied().collect())
-        .collect()
-}
-
 fn to_json_text<T: serde::Serialize>(value: &T) -> Result<String> {
     serde_json::to_string(value)
         .map_err(|e| Error::Internal(format!("cannot serialize to JSON: {e}")))
@@ -56,34 +50,10 @@ fn generated_metadata(
     run: &Simulation,
     seed: u64,
 ) -> Result<BTreeMap<String, String>> {
-    let mut map = BTreeMap::new();
-    map.insert("tool".into(), "rispa".into());
-    map.insert("tool_version".into(), TOOL_VERSION.into());
+    let mut map =
+        rispa_mcap::metadata::generation_record(model, design, scenario, options, run, seed)
+            .map_err(|e| Error::Internal(format!("cannot serialize to JSON: {e}")))?;
     map.insert("interface".into(), "python".into());
-    map.insert("n_spas".into(), model.n_spas().to_string());
-    map.insert("model_parameters".into(), to_json_text(model.params())?);
-    map.insert(
-        "controller".into(),
-        to_json_text(&json!({
-            "kind": "lqr",
-            "weights": model.params().weights,
-            "q": matrix_rows(&design.q),
-            "r": matrix_rows(&design.r),
-            "gain": matrix_rows(design.gain()),
-            "closed_loop_poles_per_s": design
-                .closed_loop_poles()
-                .iter()
-                .map(|p| [p.re, p.im])
-                .collect::<Vec<_>>(),
-            "care_relative_residual": design.solution.relative_residual,
-            "sampled_spectral_radius": run.sampled_spectral_radius,
-        }))?,
-    );
-    map.insert("scenario".into(), to_json_text(scenario)?);
-    map.insert("seed".into(), seed.to_string());
-    map.insert("rate_hz".into(), options.rate_hz.to_string());
-    map.insert("rk4_step_secs".into(), run.rk4.step_secs.to_string());
-    map.insert("occlusion_metric".into(), "radial: q / R0 per SPA".into());
     Ok(map)
 }
 

@@ -1,13 +1,12 @@
 //! `rispa generate`: closed-loop LQR simulation of a scenario, written as MCAP.
 
-use std::collections::BTreeMap;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{bail, Context, Result};
 use rispa_core::control::LqrDesign;
 use rispa_core::model::RingModel;
 use rispa_core::scenario::Scenario;
-use rispa_core::simulate::{simulate, Simulation, SimulationOptions};
+use rispa_core::simulate::{simulate, SimulationOptions};
 use serde_json::json;
 
 use super::{check_output, check_spas, occlusion_flag};
@@ -68,15 +67,15 @@ pub fn run(kind: GenerateKind) -> Result<()> {
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0);
-    let metadata = metadata(
+    let mut metadata = rispa_mcap::metadata::generation_record(
         &model,
         &design,
         &scenario,
         &options,
         &run,
         common.seed,
-        start_time_ns,
     )?;
+    metadata.insert("start_time_ns".into(), start_time_ns.to_string());
     attachments.push((
         "config.json".into(),
         "application/json".into(),
@@ -183,58 +182,4 @@ fn scenario_of(kind: GenerateKind) -> Result<(Scenario, CommonArgs, Vec<Attachme
             )
         }
     })
-}
-
-/// The `rispa` metadata record: tool, model, controller, scenario, seed, start time.
-fn metadata(
-    model: &RingModel,
-    design: &LqrDesign,
-    scenario: &Scenario,
-    options: &SimulationOptions,
-    run: &Simulation,
-    seed: u64,
-    start_time_ns: u64,
-) -> Result<BTreeMap<String, String>> {
-    let matrix = |m: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
-        m.row_iter()
-            .map(|row| row.iter().copied().collect())
-            .collect()
-    };
-    let mut map = BTreeMap::new();
-    map.insert("tool".into(), "rispa".into());
-    map.insert("tool_version".into(), env!("CARGO_PKG_VERSION").into());
-    map.insert("n_spas".into(), model.n_spas().to_string());
-    map.insert(
-        "model_parameters".into(),
-        serde_json::to_string(model.params())?,
-    );
-    map.insert(
-        "controller".into(),
-        serde_json::to_string(&json!({
-            "kind": "lqr",
-            "weights": model.params().weights,
-            "q": matrix(&design.q),
-            "r": matrix(&design.r),
-            "gain": matrix(design.gain()),
-            "closed_loop_poles_per_s": design.closed_loop_poles().iter().map(|p| [p.re, p.im]).collect::<Vec<_>>(),
-            "care_relative_residual": design.solution.relative_residual,
-            "sampled_spectral_radius": run.sampled_spectral_radius,
-        }))?,
-    );
-    map.insert("scenario".into(), serde_json::to_string(scenario)?);
-    map.insert("seed".into(), seed.to_string());
-    map.insert("start_time_ns".into(), start_time_ns.to_string());
-    map.insert("rate_hz".into(), options.rate_hz.to_string());
-    map.insert("rk4_step_secs".into(), run.rk4.step_secs.to_string());
-    map.insert("occlusion_metric".into(), "radial: q / R0 per SPA".into());
-    map.insert(
-        "static_map".into(),
-        match model.static_map() {
-            rispa_core::static_map::StaticMap::Linear => "linear (model parameters)".into(),
-            rispa_core::static_map::StaticMap::Calibrated { .. } => {
-                "calibrated per SPA (attached calibration.json)".into()
-            }
-        },
-    );
-    Ok(map)
 }
