@@ -8,8 +8,8 @@ use rispa_core::control::bryson_weights;
 use rispa_core::model::RingModel;
 use rispa_core::params::RingParams;
 use rispa_core::riccati::{
-    care, care_block_circulant, care_structured, care_with, dare_structured, dare_with,
-    detect_structure, Block, BlockCirculantProblem, RiccatiOptions, Structure,
+    care, care_block_circulant, care_structured, care_with, dare_block_circulant, dare_structured,
+    dare_with, detect_structure, Block, BlockCirculantProblem, RiccatiOptions, Structure,
 };
 use rispa_core::Error;
 
@@ -323,6 +323,11 @@ fn an_unstabilizable_ring_is_reported() {
     .unwrap();
     let e = care_block_circulant(&problem_a, &RiccatiOptions::default()).unwrap_err();
     assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
+    // The same ring as a discrete-time plant (A₀ has eigenvalues outside the
+    // unit circle and no input reaches it): the DARE says so too.
+    let e = dare_block_circulant(&problem_a, &RiccatiOptions::default()).unwrap_err();
+    assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
+    assert!(!e.to_string().contains('\n'), "one line: {e}");
 }
 
 /// The structured DARE (found by `dare_with`) against the dense DARE.
