@@ -2,8 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The band, as a fraction of the step size, that defines settling (2 %).
-pub const SETTLING_BAND: f64 = 0.02;
+pub use crate::defaults::SETTLING_BAND;
 
 /// Settling time (s) of `values` towards `target` after a step at `step_time_secs`.
 ///

@@ -5,6 +5,7 @@
 /// Variants carry the numbers the caller needs to act on them. The `Display`
 /// text is one line that says what was wrong and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A matrix or vector had the wrong size.
     #[error("{what}: expected {expected}, got {got}")]
@@ -100,6 +101,34 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// Whether the error is about the caller's input (a bad value, shape or
+    /// text) rather than a numerical failure on well-formed input.
+    ///
+    /// The front ends use it to choose the exception or exit path: Python
+    /// raises `InvalidInputError` for these and `SolverError` for the rest.
+    pub fn is_input(&self) -> bool {
+        match self {
+            Error::DimensionMismatch { .. }
+            | Error::NotFinite { .. }
+            | Error::InvalidParameter { .. }
+            | Error::NotPositiveDefinite { .. }
+            | Error::NotPositiveSemidefinite { .. }
+            | Error::NotSymmetric { .. }
+            | Error::StepTooLarge { .. }
+            | Error::Parse { .. }
+            | Error::InvalidScenario(_) => true,
+            Error::NotStabilizable { .. }
+            | Error::NotDetectable { .. }
+            | Error::EigenvaluesOnBoundary { .. }
+            | Error::IllConditioned { .. }
+            | Error::NoConvergence { .. }
+            | Error::ResidualTooLarge { .. }
+            | Error::UnstableClosedLoop { .. }
+            | Error::SingularEquation { .. }
+            | Error::Diverged { .. } => false,
+        }
+    }
+
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn invalid(name: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
         Error::InvalidParameter {

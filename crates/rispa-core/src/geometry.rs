@@ -28,8 +28,8 @@ impl RingGeometry {
     pub fn paper(n_spas: usize) -> Self {
         RingGeometry {
             n_spas,
-            lumen_radius_m: 0.025,
-            frame_inner_radius_m: 0.026,
+            lumen_radius_m: crate::defaults::LUMEN_RADIUS_M,
+            frame_inner_radius_m: crate::defaults::FRAME_INNER_RADIUS_M,
             first_angle_rad: 0.0,
         }
     }

@@ -11,7 +11,8 @@
 //!
 //! $\dot x = Ax + Bu + w$ ([`model::RingModel`]), controlled by LQR
 //! ([`control`]) from the continuous algebraic Riccati equation
-//! ([`riccati::care`]), simulated with RK4 ([`simulate`]). Everything is SI;
+//! ([`riccati::care`]), simulated exactly by its zero-order hold
+//! ([`discretize`], [`simulate`]; RK4 for nonlinear maps). Everything is SI;
 //! mm, kPa and percent appear only at the edges ([`units`]).
 //!
 //! # Examples
@@ -28,7 +29,11 @@
 //! ```
 pub mod analysis;
 pub mod control;
+pub mod design;
+pub mod defaults;
+pub mod discretize;
 pub mod error;
+pub mod generate;
 pub mod geometry;
 pub mod integrate;
 pub mod linalg;

@@ -14,9 +14,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::defaults;
 use crate::error::{ensure_finite, Error, Result};
 use crate::geometry::RingGeometry;
-use crate::units::kpa_to_pa;
 
 /// The effective area of the paper's bellows: a 10 mm diameter (m²).
 const BELLOWS_AREA_M2: f64 = std::f64::consts::PI * 0.005 * 0.005;
@@ -166,10 +166,10 @@ impl RingParams {
         Ok(RingParams {
             spas: vec![spa; n_spas],
             geometry,
-            pressure_min_pa: kpa_to_pa(-80.0),
-            pressure_max_pa: kpa_to_pa(140.0),
+            pressure_min_pa: defaults::VALVE_MIN_PA,
+            pressure_max_pa: defaults::VALVE_MAX_PA,
             coupling_stiffness_n_per_m: 0.0,
-            tip_width_m: 0.0058,
+            tip_width_m: defaults::TIP_WIDTH_M,
             weights: LqrWeights::default(),
         })
     }

@@ -7,11 +7,7 @@ use std::f64::consts::PI;
 use crate::error::{ensure_finite, Error, Result};
 use crate::units::cpm_to_hz;
 
-/// Default duration of a step scenario (s).
-pub const DEFAULT_STEP_DURATION_SECS: f64 = 10.0;
-/// Default trough of the peristaltic wave: just above the occlusion the
-/// valve's vacuum can hold, so the trough can be tracked without clamping.
-pub const DEFAULT_WAVE_BASELINE: f64 = 0.2;
+use crate::defaults::STEP_DURATION_SECS as DEFAULT_STEP_DURATION_SECS;
 
 /// The desired occlusion of every SPA and its first two time derivatives.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,15 +1,28 @@
-//! Closed-loop simulation: LQR set-point control of the ring, integrated with RK4.
+//! Closed-loop simulation: LQR set-point control of the ring, sampled and held.
 //!
-//! The controller runs at the output rate (20 Hz by default): at each sample it
-//! reads the state, computes $u = u_{ff} - K(x - x_d)$, clamps it to the valve
-//! range and holds it until the next sample, as the valves on the rig will.
-//! Between samples the plant is integrated with RK4 sub-steps chosen from its
-//! stability limit ([`crate::integrate::plan_substeps`]), so the output rate
-//! does not depend on the internal step.
+//! The controller runs at the output rate (20 Hz by default): at each sample
+//! it reads the state, computes $u = u_{ff} - K(x - x_d)$, clamps it to the
+//! valve range and holds it until the next sample, as the valves on the rig
+//! will. Between samples the plant advances
+//! - **exactly** ([`Integrator::Exact`], the default for the linear model):
+//!   by its zero-order-hold discretisation ([`crate::discretize`]), with no
+//!   sub-steps and no stability limit, in the model's structure (O(n) per
+//!   sample for decoupled SPAs, O(n log n) for a circulant ring);
+//! - **by RK4** ([`Integrator::Rk4`], the default for a calibrated, nonlinear
+//!   static map, and on request for the linear model to cross-check the
+//!   exact path): sub-steps chosen from the stability limit
+//!   ([`crate::integrate::plan_substeps`]), so the output rate does not depend
+//!   on the internal step.
+//!
+//! [`Simulator`] yields one [`Step`] (a sample and its events) at a time, so a
+//! long run can stream to a file; [`simulate`] collects them into a
+//! [`Trajectory`].
 
 use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
 
-use crate::control::{LqrDesign, SetpointController};
+use crate::control::{ClampTracker, LqrDesign, SetpointController};
+use crate::discretize::ExactPlant;
 use crate::error::{ensure_finite, Error, Result};
 use crate::integrate::{self, Rk4Plan};
 use crate::model::RingModel;
@@ -17,13 +30,40 @@ use crate::scenario::Scenario;
 use crate::trajectory::{Event, EventKind, Sample, Trajectory};
 use crate::units::pa_to_kpa;
 
-/// Default output (and control) rate (Hz), the paper's logging rate.
-pub const DEFAULT_RATE_HZ: f64 = 20.0;
 /// Most samples one simulation may produce.
 pub const MAX_SAMPLES: usize = 10_000_000;
+/// Most state values (samples × SPAs) one simulation may produce: with eight
+/// numbers per value, about 2 GB when collected in memory.
+pub const MAX_SAMPLE_VALUES: usize = 40_000_000;
+/// Most RK4 sub-steps × SPAs one simulation may take (about a minute of CPU).
+pub const MAX_RK4_WORK: f64 = 2e10;
+
+/// How the plant advances between samples.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Exact for the linear model, RK4 for a calibrated (nonlinear) one.
+    #[default]
+    Auto,
+    /// The exact zero-order-hold discretisation (linear model only).
+    Exact,
+    /// Classical RK4 with a checked step.
+    Rk4,
+}
+
+impl Integrator {
+    /// The name in flags and files: `auto`, `exact`, `rk4`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Auto => "auto",
+            Integrator::Exact => "exact",
+            Integrator::Rk4 => "rk4",
+        }
+    }
+}
 
 /// How to run a simulation.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimulationOptions {
     /// Output and control rate (Hz).
     pub rate_hz: f64,
@@ -34,15 +74,44 @@ pub struct SimulationOptions {
     pub initial_occlusion: Option<Vec<f64>>,
     /// Largest RK4 step (s); None picks one from the stability limit.
     pub max_step_secs: Option<f64>,
+    /// How the plant advances between samples.
+    #[serde(default)]
+    pub integrator: Integrator,
 }
 
 impl Default for SimulationOptions {
     fn default() -> Self {
         SimulationOptions {
-            rate_hz: DEFAULT_RATE_HZ,
+            rate_hz: crate::defaults::RATE_HZ,
             duration_secs: None,
             initial_occlusion: None,
             max_step_secs: None,
+            integrator: Integrator::Auto,
+        }
+    }
+}
+
+/// How a simulation advanced the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integration {
+    /// Exact zero-order hold; `exponentials` distinct blocks were discretised.
+    Exact { exponentials: usize },
+    /// RK4 with this plan.
+    Rk4(Rk4Plan),
+}
+
+impl Integration {
+    /// One line for logs: `exact zero-order hold (1 block)` or `RK4 step … s (… per sample)`.
+    pub fn describe(&self) -> String {
+        match self {
+            Integration::Exact { exponentials } => format!(
+                "exact zero-order hold ({exponentials} matrix exponential{})",
+                if *exponentials == 1 { "" } else { "s" }
+            ),
+            Integration::Rk4(plan) => format!(
+                "RK4 step {:.3e} s ({} per sample)",
+                plan.step_secs, plan.substeps
+            ),
         }
     }
 }
@@ -51,9 +120,9 @@ impl Default for SimulationOptions {
 #[derive(Debug, Clone)]
 pub struct Simulation {
     pub trajectory: Trajectory,
-    /// The RK4 sub-stepping that was used.
-    pub rk4: Rk4Plan,
-    /// Spectral radius of the sampled closed loop $e^{A\,dt} - B_d K$ (< 1 means stable).
+    /// How the plant was advanced.
+    pub integration: Integration,
+    /// Spectral radius of the sampled closed loop $A_d - B_d K$ (< 1 means stable).
     pub sampled_spectral_radius: f64,
 }
 
@@ -68,7 +137,6 @@ pub fn check_reachable(model: &RingModel, scenario: &Scenario) -> Result<()> {
         model.params().pressure_min_pa,
         model.params().pressure_max_pa,
     );
-    let range = model.holdable_occlusion_range();
     for setpoint in scenario.setpoints(model.n_spas()) {
         let q = DVector::from_iterator(
             setpoint.len(),
@@ -79,6 +147,7 @@ pub fn check_reachable(model: &RingModel, scenario: &Scenario) -> Result<()> {
             // A hair of tolerance so that the exact valve limits stay reachable.
             let slack_pa = 1e-9 * (high_pa - low_pa);
             if p < low_pa - slack_pa || p > high_pa + slack_pa {
+                let range = model.holdable_occlusion_range();
                 return Err(Error::InvalidScenario(format!(
                     "occlusion {:.3} of SPA {i} needs {:.1} kPa to hold, outside the valve range {:.0}..{:.0} kPa; this SPA can hold {:.3}..{:.3}",
                     setpoint[i],
@@ -113,6 +182,12 @@ fn check_options(options: &SimulationOptions, n_spas: usize) -> Result<()> {
             ));
         }
     }
+    if let Some(step) = options.max_step_secs {
+        ensure_finite("max_step_secs", step)?;
+        if step <= 0.0 {
+            return Err(Error::invalid("max_step_secs", step, "a positive step (s)"));
+        }
+    }
     if let Some(initial) = &options.initial_occlusion {
         if initial.len() != n_spas {
             return Err(Error::dimension("initial occlusion", n_spas, initial.len()));
@@ -131,33 +206,25 @@ fn check_options(options: &SimulationOptions, n_spas: usize) -> Result<()> {
     Ok(())
 }
 
-/// Simulates `scenario` on `model` under the LQR `design`.
-///
-/// # Errors
-/// Invalid options or scenario (by name), an unreachable set-point, an RK4 step
-/// forced past the stability limit, a sampled closed loop that is unstable at
-/// this rate, or divergence.
-pub fn simulate(
-    model: &RingModel,
-    design: &LqrDesign,
-    scenario: &Scenario,
-    options: &SimulationOptions,
-) -> Result<Simulation> {
-    let n = model.n_spas();
-    check_options(options, n)?;
-    scenario.validate(n)?;
-    check_reachable(model, scenario)?;
-    let geometry = &model.params().geometry;
-    let duration_secs = options
-        .duration_secs
-        .unwrap_or_else(|| scenario.default_duration_secs());
-    let interval_secs = 1.0 / options.rate_hz;
-    let intervals = (duration_secs * options.rate_hz).round();
+/// The number of sample intervals a run of `duration_secs` at `rate_hz` has,
+/// checked against the limits before anything is allocated.
+fn sample_intervals(duration_secs: f64, rate_hz: f64, n_spas: usize) -> Result<usize> {
+    let intervals = (duration_secs * rate_hz).round();
     if intervals + 1.0 > MAX_SAMPLES as f64 {
         return Err(Error::invalid(
             "duration_secs",
             duration_secs,
-            format!("at most {MAX_SAMPLES} samples at {} Hz", options.rate_hz),
+            format!("at most {MAX_SAMPLES} samples at {rate_hz} Hz"),
+        ));
+    }
+    if (intervals + 1.0) * n_spas as f64 > MAX_SAMPLE_VALUES as f64 {
+        return Err(Error::invalid(
+            "duration_secs",
+            duration_secs,
+            format!(
+                "at most {MAX_SAMPLE_VALUES} samples × SPAs ({} samples of {n_spas} SPAs at {rate_hz} Hz)",
+                MAX_SAMPLE_VALUES / n_spas.max(1)
+            ),
         ));
     }
     if intervals < 1.0 {
@@ -165,161 +232,385 @@ pub fn simulate(
             "duration_secs",
             duration_secs,
             format!(
-                "at least one sample interval ({interval_secs} s at {} Hz)",
-                options.rate_hz
+                "at least one sample interval ({} s at {rate_hz} Hz)",
+                1.0 / rate_hz
             ),
         ));
     }
-    let intervals = intervals as usize;
+    Ok(intervals as usize)
+}
 
-    let system = model.state_space();
-    // A calibrated static map may be stiffer than the linear spring somewhere.
-    let rk4 = integrate::plan_substeps(
-        interval_secs,
-        &integrate::eigenvalues(&model.stiffest_state_matrix())?,
-        options.max_step_secs,
-    )?;
-    let controller = SetpointController::new(model, design.gain().clone());
-    let (ad, bd) = integrate::zoh(&system.a, &system.b, interval_secs)?;
-    let sampled = ad - bd * controller.gain();
-    let sampled_spectral_radius = integrate::eigenvalues(&sampled)?
-        .iter()
-        .map(|l| l.norm())
-        .fold(0.0, f64::max);
-    if sampled_spectral_radius >= 1.0 {
-        return Err(Error::UnstableClosedLoop {
-            spectral_abscissa: sampled_spectral_radius.ln() * options.rate_hz,
-        });
+/// How the plant advances, chosen once.
+enum Stepper {
+    Exact(ExactPlant),
+    Rk4(Rk4Plan),
+}
+
+/// One output sample and the events at its instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub sample: Sample,
+    /// Clamp onsets and releases at this sample.
+    pub events: Vec<Event>,
+}
+
+/// A closed-loop simulation that yields its samples one at a time.
+///
+/// Every check runs in [`Simulator::new`], before the first sample: the
+/// options, the scenario, the reachability of its set-points, the integrator
+/// and its step, and the stability of the sampled closed loop.
+pub struct Simulator<'a> {
+    model: &'a RingModel,
+    scenario: &'a Scenario,
+    controller: SetpointController,
+    stepper: Stepper,
+    clamps: ClampTracker,
+    x: DVector<f64>,
+    next_index: usize,
+    intervals: usize,
+    interval_secs: f64,
+    rate_hz: f64,
+    sampled_spectral_radius: f64,
+    failed: bool,
+}
+
+impl<'a> Simulator<'a> {
+    /// Prepares a simulation of `scenario` on `model` under the LQR `design`.
+    ///
+    /// # Errors
+    /// Invalid options or scenario (by name), an unreachable set-point, an
+    /// RK4 step forced past the stability limit or a run too long for RK4,
+    /// the exact path asked for on a nonlinear model, or a sampled closed
+    /// loop that is unstable at this rate.
+    pub fn new(
+        model: &'a RingModel,
+        design: &LqrDesign,
+        scenario: &'a Scenario,
+        options: &SimulationOptions,
+    ) -> Result<Self> {
+        let n = model.n_spas();
+        check_options(options, n)?;
+        scenario.validate(n)?;
+        check_reachable(model, scenario)?;
+        let duration_secs = options
+            .duration_secs
+            .unwrap_or_else(|| scenario.default_duration_secs());
+        let intervals = sample_intervals(duration_secs, options.rate_hz, n)?;
+        let interval_secs = 1.0 / options.rate_hz;
+
+        let integrator = match (options.integrator, model.is_linear()) {
+            (Integrator::Auto, true) => Integrator::Exact,
+            (Integrator::Auto, false) => Integrator::Rk4,
+            (chosen, _) => chosen,
+        };
+        // The sampled closed loop is checked on the exact linear plant either way.
+        let linear_plant = if model.is_linear() {
+            ExactPlant::new(model, interval_secs)?
+        } else {
+            let linear = RingModel::new(model.params().clone())?;
+            ExactPlant::new(&linear, interval_secs)?
+        };
+        let sampled_spectral_radius = linear_plant.closed_loop_spectral_radius(design.gain())?;
+        if sampled_spectral_radius >= 1.0 {
+            return Err(Error::UnstableClosedLoop {
+                spectral_abscissa: sampled_spectral_radius.ln() * options.rate_hz,
+            });
+        }
+        let stepper = match integrator {
+            Integrator::Exact | Integrator::Auto => Stepper::Exact(if model.is_linear() {
+                linear_plant
+            } else {
+                ExactPlant::new(model, interval_secs)?
+            }),
+            Integrator::Rk4 => {
+                let plan = integrate::plan_substeps(
+                    interval_secs,
+                    &model.stiffest_eigenvalues()?,
+                    options.max_step_secs,
+                )?;
+                let work = plan.substeps as f64 * intervals as f64 * n as f64;
+                if work > MAX_RK4_WORK {
+                    return Err(Error::invalid(
+                        "integrator",
+                        work,
+                        format!(
+                            "RK4 sub-steps × samples × SPAs up to {MAX_RK4_WORK:e} ({} per sample here); use the exact integrator for the linear model, or fewer SPAs or samples",
+                            plan.substeps
+                        ),
+                    ));
+                }
+                Stepper::Rk4(plan)
+            }
+        };
+
+        let geometry = &model.params().geometry;
+        let initial_displacement_m = match options
+            .initial_occlusion
+            .clone()
+            .or_else(|| scenario.initial_occlusion(n))
+        {
+            Some(occlusion) => {
+                DVector::from_iterator(n, occlusion.iter().map(|&o| geometry.displacement_m(o)))
+            }
+            None => model
+                .static_displacement_m(&DVector::from_element(n, model.params().pressure_min_pa))?,
+        };
+        let mut x = DVector::<f64>::zeros(2 * n);
+        x.rows_mut(0, n).copy_from(&initial_displacement_m);
+        Ok(Simulator {
+            model,
+            scenario,
+            controller: SetpointController::new(model, design.gain().clone()),
+            stepper,
+            clamps: ClampTracker::new(n),
+            x,
+            next_index: 0,
+            intervals,
+            interval_secs,
+            rate_hz: options.rate_hz,
+            sampled_spectral_radius,
+            failed: false,
+        })
     }
 
-    let initial_displacement_m = match options
-        .initial_occlusion
-        .clone()
-        .or_else(|| scenario.initial_occlusion(n))
-    {
-        Some(occlusion) => {
-            DVector::from_iterator(n, occlusion.iter().map(|&o| geometry.displacement_m(o)))
+    /// How the plant is advanced.
+    pub fn integration(&self) -> Integration {
+        match &self.stepper {
+            Stepper::Exact(plant) => Integration::Exact {
+                exponentials: plant.block_count(),
+            },
+            Stepper::Rk4(plan) => Integration::Rk4(*plan),
         }
-        None => model
-            .static_displacement_m(&DVector::from_element(n, model.params().pressure_min_pa))?,
-    };
-    let mut x = DVector::<f64>::zeros(2 * n);
-    x.rows_mut(0, n).copy_from(&initial_displacement_m);
+    }
 
-    let mut samples = Vec::with_capacity(intervals + 1);
-    let mut events = vec![Event {
-        time_secs: 0.0,
-        kind: EventKind::Start,
-        spa: None,
-        message: format!(
-            "start: {} scenario, {n} SPAs, {} Hz, RK4 step {:.3e} s ({} per sample)",
-            scenario.name(),
-            options.rate_hz,
-            rk4.step_secs,
-            rk4.substeps
-        ),
-    }];
-    let mut was_clamped = vec![false; n];
-    for k in 0..=intervals {
-        let t_secs = k as f64 * interval_secs;
-        let reference = scenario.reference(t_secs, n);
-        let q_d = DVector::from_iterator(
-            n,
-            reference
-                .occlusion
-                .iter()
-                .map(|&o| geometry.displacement_m(o)),
-        );
-        let v_d = DVector::from_iterator(
-            n,
-            reference
-                .rate_per_sec
-                .iter()
-                .map(|&r| geometry.displacement_m(r)),
-        );
-        let a_d = DVector::from_iterator(
-            n,
-            reference
-                .acceleration_per_sec2
-                .iter()
-                .map(|&r| geometry.displacement_m(r)),
-        );
+    /// Spectral radius of the sampled closed loop (< 1).
+    pub fn sampled_spectral_radius(&self) -> f64 {
+        self.sampled_spectral_radius
+    }
+
+    /// Samples the run will produce.
+    pub fn sample_count(&self) -> usize {
+        self.intervals + 1
+    }
+
+    /// Output rate (Hz).
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// Time of the last sample (s).
+    pub fn end_secs(&self) -> f64 {
+        self.intervals as f64 * self.interval_secs
+    }
+
+    /// The event that opens the run.
+    pub fn start_event(&self) -> Event {
+        Event {
+            time_secs: 0.0,
+            kind: EventKind::Start,
+            spa: None,
+            message: format!(
+                "start: {} scenario, {} SPAs ({}), {} Hz, {}",
+                self.scenario.name(),
+                self.model.n_spas(),
+                self.model.structure().name(),
+                self.rate_hz,
+                self.integration().describe()
+            ),
+        }
+    }
+
+    /// The event that closes the run.
+    pub fn stop_event(&self) -> Event {
+        Event {
+            time_secs: self.end_secs(),
+            kind: EventKind::Stop,
+            spa: None,
+            message: format!("stop: {} samples", self.sample_count()),
+        }
+    }
+
+    /// An empty trajectory of this ring at this rate, to collect samples into.
+    pub fn empty_trajectory(&self) -> Trajectory {
+        let geometry = &self.model.params().geometry;
+        Trajectory {
+            lumen_radius_m: geometry.lumen_radius_m,
+            spa_angles_rad: geometry.spa_angles_rad(),
+            rate_hz: self.rate_hz,
+            samples: Vec::new(),
+            events: Vec::new(),
+        }
+    }
+
+    /// The next sample, None after the last, or the error that stopped the run.
+    ///
+    /// # Errors
+    /// [`Error::Diverged`] when the state stops being finite.
+    pub fn next_step(&mut self) -> Option<Result<Step>> {
+        if self.failed || self.next_index > self.intervals {
+            return None;
+        }
+        let k = self.next_index;
+        self.next_index += 1;
+        let model = self.model;
+        let n = model.n_spas();
+        let geometry = &model.params().geometry;
+        let t_secs = k as f64 * self.interval_secs;
+        let reference = self.scenario.reference(t_secs, n);
+        let to_m = |values: &[f64]| {
+            DVector::from_iterator(n, values.iter().map(|&o| geometry.displacement_m(o)))
+        };
+        let q_d = to_m(&reference.occlusion);
+        let v_d = to_m(&reference.rate_per_sec);
+        let a_d = to_m(&reference.acceleration_per_sec2);
         let feedforward_pa = model.inverse_dynamics_pa(&q_d, &v_d, &a_d);
         let mut x_d = DVector::<f64>::zeros(2 * n);
         x_d.rows_mut(0, n).copy_from(&q_d);
         x_d.rows_mut(n, n).copy_from(&v_d);
-        let command = controller.command(&x, &x_d, &feedforward_pa);
-        for (i, was) in was_clamped.iter_mut().enumerate() {
-            if command.clamped[i] != *was {
-                events.push(Event {
-                    time_secs: t_secs,
-                    kind: if command.clamped[i] {
-                        EventKind::Clamp
-                    } else {
-                        EventKind::ClampRelease
-                    },
-                    spa: Some(i),
-                    message: if command.clamped[i] {
-                        format!(
-                            "clamp: SPA {i} asked for {:.1} kPa, limited to {:.1} kPa",
-                            pa_to_kpa(command.requested_pa[i]),
-                            pa_to_kpa(command.applied_pa[i])
-                        )
-                    } else {
-                        format!("clamp released: SPA {i} back inside the valve range")
-                    },
-                });
-                *was = command.clamped[i];
-            }
-        }
-        samples.push(Sample {
+        let command = self.controller.command(&self.x, &x_d, &feedforward_pa);
+        let events = self
+            .clamps
+            .observe(&command)
+            .into_iter()
+            .map(|change| Event {
+                time_secs: t_secs,
+                kind: if change.clamped {
+                    EventKind::Clamp
+                } else {
+                    EventKind::ClampRelease
+                },
+                spa: Some(change.spa),
+                message: change.message(),
+            })
+            .collect();
+        let sample = Sample {
             time_secs: t_secs,
             reference_displacement_m: q_d.iter().copied().collect(),
             reference_occlusion: reference.occlusion,
             pressure_pa: command.applied_pa.iter().copied().collect(),
-            clamped: command.clamped.clone(),
-            displacement_m: x.rows(0, n).iter().copied().collect(),
-            velocity_m_per_s: x.rows(n, n).iter().copied().collect(),
-            occlusion: x
+            clamped: command.clamped,
+            displacement_m: self.x.rows(0, n).iter().copied().collect(),
+            velocity_m_per_s: self.x.rows(n, n).iter().copied().collect(),
+            occlusion: self
+                .x
                 .rows(0, n)
                 .iter()
                 .map(|&q| geometry.occlusion(q))
                 .collect(),
-        });
-        if k == intervals {
+        };
+        if k < self.intervals {
+            let held_pa = command.applied_pa;
+            match &self.stepper {
+                Stepper::Exact(plant) => plant.step(&mut self.x, &held_pa),
+                Stepper::Rk4(plan) => {
+                    for s in 0..plan.substeps {
+                        let t0 = t_secs + s as f64 * plan.step_secs;
+                        self.x = integrate::rk4_step(
+                            |_, state| model.derivative(state, &held_pa),
+                            t0,
+                            &self.x,
+                            plan.step_secs,
+                        );
+                    }
+                }
+            }
+            if self.x.iter().any(|v| !v.is_finite()) {
+                self.failed = true;
+                return Some(Err(Error::Diverged {
+                    time_secs: t_secs + self.interval_secs,
+                }));
+            }
+        }
+        Some(Ok(Step { sample, events }))
+    }
+}
+
+/// Simulates `scenario` on `model` under the LQR `design`, collecting every sample.
+///
+/// # Errors
+/// As [`Simulator::new`] and [`Simulator::next_step`].
+pub fn simulate(
+    model: &RingModel,
+    design: &LqrDesign,
+    scenario: &Scenario,
+    options: &SimulationOptions,
+) -> Result<Simulation> {
+    let mut simulator = Simulator::new(model, design, scenario, options)?;
+    let mut trajectory = simulator.empty_trajectory();
+    trajectory.samples.reserve_exact(simulator.sample_count());
+    trajectory.events.push(simulator.start_event());
+    while let Some(step) = simulator.next_step() {
+        let step = step?;
+        trajectory.samples.push(step.sample);
+        trajectory.events.extend(step.events);
+    }
+    trajectory.events.push(simulator.stop_event());
+    Ok(Simulation {
+        trajectory,
+        integration: simulator.integration(),
+        sampled_spectral_radius: simulator.sampled_spectral_radius(),
+    })
+}
+
+/// The open-loop response of the linear model to `pressure_pa[k]` held from
+/// `times_secs[k]` to `times_secs[k + 1]` (exact zero-order hold, one
+/// discretisation per distinct interval), from rest at
+/// `initial_displacement_m`: the (displacement (m), velocity (m/s)) at every time.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] for rows of the wrong length,
+/// [`Error::InvalidParameter`] for times that do not increase or a nonlinear
+/// model, [`Error::Diverged`] for a non-finite state.
+pub fn open_loop(
+    model: &RingModel,
+    times_secs: &[f64],
+    pressure_pa: &[Vec<f64>],
+    initial_displacement_m: &[f64],
+) -> Result<Vec<(Vec<f64>, Vec<f64>)>> {
+    let n = model.n_spas();
+    if pressure_pa.len() != times_secs.len() {
+        return Err(Error::dimension(
+            "pressure rows",
+            times_secs.len(),
+            pressure_pa.len(),
+        ));
+    }
+    if initial_displacement_m.len() != n {
+        return Err(Error::dimension(
+            "initial displacement",
+            n,
+            initial_displacement_m.len(),
+        ));
+    }
+    let mut x = DVector::<f64>::zeros(2 * n);
+    x.rows_mut(0, n).copy_from_slice(initial_displacement_m);
+    let mut states = Vec::with_capacity(times_secs.len());
+    let mut plant: Option<ExactPlant> = None;
+    for k in 0..times_secs.len() {
+        states.push((
+            x.rows(0, n).iter().copied().collect(),
+            x.rows(n, n).iter().copied().collect(),
+        ));
+        if k + 1 == times_secs.len() {
             break;
         }
-        let held_pa = command.applied_pa;
-        for s in 0..rk4.substeps {
-            let t0 = t_secs + s as f64 * rk4.step_secs;
-            x = integrate::rk4_step(
-                |_, state| model.derivative(state, &held_pa),
-                t0,
-                &x,
-                rk4.step_secs,
-            );
+        let row = &pressure_pa[k];
+        if row.len() != n {
+            return Err(Error::dimension(format!("pressure row {k}"), n, row.len()));
+        }
+        let dt_secs = times_secs[k + 1] - times_secs[k];
+        let reuse = matches!(&plant, Some(p) if (p.period_secs() - dt_secs).abs() <= 1e-12 * dt_secs);
+        if !reuse {
+            plant = Some(ExactPlant::new(model, dt_secs)?);
+        }
+        if let Some(plant) = &plant {
+            plant.step(&mut x, &DVector::from_column_slice(row));
         }
         if x.iter().any(|v| !v.is_finite()) {
             return Err(Error::Diverged {
-                time_secs: t_secs + interval_secs,
+                time_secs: times_secs[k + 1],
             });
         }
     }
-    events.push(Event {
-        time_secs: intervals as f64 * interval_secs,
-        kind: EventKind::Stop,
-        spa: None,
-        message: format!("stop: {} samples", samples.len()),
-    });
-    Ok(Simulation {
-        trajectory: Trajectory {
-            lumen_radius_m: geometry.lumen_radius_m,
-            spa_angles_rad: geometry.spa_angles_rad(),
-            rate_hz: options.rate_hz,
-            samples,
-            events,
-        },
-        rk4,
-        sampled_spectral_radius,
-    })
+    Ok(states)
 }

@@ -7,7 +7,20 @@ use std::path::PathBuf;
 /// Each variant carries what the caller needs to act on it; the `Display`
 /// text is one line that names the file (where there is one) and the cause.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
+    /// An error of the core (the model, the solvers, a scenario).
+    #[error(transparent)]
+    Core(#[from] rispa_core::Error),
+    /// A value could not be written as JSON (metadata, an attachment).
+    #[error("cannot write {what} as JSON: {source}")]
+    Serialize {
+        /// What was being written.
+        what: String,
+        /// What the JSON library said.
+        #[source]
+        source: serde_json::Error,
+    },
     /// The operating system refused an operation on a file.
     #[error("{}: {source}", path.display())]
     Io {

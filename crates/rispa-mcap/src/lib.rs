@@ -76,10 +76,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod arrays;
 pub mod error;
 pub mod foxglove;
+pub mod generate;
+pub mod info;
 pub mod messages;
-pub mod metadata;
+pub mod output;
+pub mod provenance;
 pub mod reader;
 pub mod scene;
 pub mod schema;
@@ -91,6 +95,9 @@ pub use mcap;
 pub use error::{Error, Result};
 pub use foxglove::{Log, LogLevel, SceneUpdate};
 pub use messages::{Command, Reference, Sensors, Stamped, State, StateTopic, Timestamp, Topic};
+pub use generate::{generate_file, generate_trajectory, GenerateInputs, GenerateReport, TrajectoryFile};
+pub use output::{FileOutput, Output, Stream};
+pub use provenance::{Attachment, Interface, Invocation, Provenance};
 pub use reader::{read, read_bytes, RecordedAttachment, Recording};
 pub use scene::{ring_scene, RingGeometry};
 pub use writer::{

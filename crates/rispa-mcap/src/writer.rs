@@ -1,8 +1,7 @@
 //! Writing trajectory files: [`TrajectoryWriter`] and [`write_trajectory`].
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::fs::File;
-use std::io::BufWriter;
+use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
@@ -14,6 +13,8 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::foxglove::{Log, LogLevel, Timestamp};
 use crate::messages::{Body, Checker, Command, Reference, Sensors, State, StateTopic, Topic};
+use crate::output::{FileOutput, Output, Stream};
+use crate::provenance::{Attachment as FileAttachment, Provenance};
 use crate::scene::{ring_scene, RingGeometry};
 use crate::schema::schema_bytes;
 
@@ -29,8 +30,7 @@ pub const FORMAT_VERSION_KEY: &str = "format_version";
 /// The file format version this crate writes.
 pub const FORMAT_VERSION: &str = "1";
 
-/// Suffix of the file a writer fills before it renames it to its final path.
-pub const PARTIAL_SUFFIX: &str = ".partial";
+pub use crate::output::{partial_path, PARTIAL_SUFFIX};
 
 /// The MCAP message encoding of every rispa channel.
 const MESSAGE_ENCODING: &str = "json";
@@ -39,11 +39,14 @@ const SCHEMA_ENCODING: &str = "jsonschema";
 
 /// Writes one rispa trajectory file (MCAP, JSON messages, chunked, zstd, all indexes).
 ///
-/// The file is written to `<path>.partial` and renamed to `path` when it is
-/// finished. It is finished by [`TrajectoryWriter::finish`] or, if the writer is
-/// dropped without it (an error path, a panic unwinding, Ctrl-C handled by
-/// unwinding), by `Drop`: a stopped writer still leaves a valid file, with its
-/// summary, at `path`. Only a hard kill leaves `<path>.partial` behind.
+/// [`TrajectoryWriter::create`] writes to a file: the bytes go to a locked
+/// temporary beside the target and are renamed over it when the file is
+/// finished (see [`crate::output`] for which targets are allowed).
+/// [`TrajectoryWriter::to_stream`] writes to any `Write + Seek` instead. The
+/// file is finished by [`TrajectoryWriter::finish`] or, if the writer is
+/// dropped without it (an error path, a panic unwinding), by `Drop`: a
+/// stopped writer still leaves a valid file, with its summary. Only a hard
+/// kill leaves the temporary behind (see `rispa recover`).
 /// [`TrajectoryWriter::discard`] removes the file instead.
 ///
 /// Message times are seconds since `start_time_ns`; the MCAP `log_time` and
@@ -65,15 +68,17 @@ const SCHEMA_ENCODING: &str = "jsonschema";
 /// assert_eq!(recording.command.len(), 2);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub struct TrajectoryWriter {
+pub struct TrajectoryWriter<O: Output = FileOutput> {
     /// `None` once finished or discarded.
-    inner: Option<Inner>,
+    inner: Option<Inner<O>>,
 }
 
-struct Inner {
-    mcap: mcap::Writer<BufWriter<File>>,
+struct Inner<O: Output> {
+    mcap: mcap::Writer<O>,
+    /// The output's name, for messages.
     path: PathBuf,
-    partial_path: PathBuf,
+    /// The temporary a file output fills.
+    temporary: Option<PathBuf>,
     start_time_ns: u64,
     last_time_ns: Option<u64>,
     n_spas: Option<usize>,
@@ -97,20 +102,7 @@ struct StampedRef<'a, T: Serialize> {
     data: &'a T,
 }
 
-/// `<path>.partial`, beside `path`.
-pub fn partial_path(path: &Path) -> Result<PathBuf> {
-    let Some(name) = path.file_name() else {
-        return Err(Error::InvalidInput {
-            what: format!("output path {}", path.display()),
-            why: "it must name a file".into(),
-        });
-    };
-    let mut partial = name.to_os_string();
-    partial.push(PARTIAL_SUFFIX);
-    Ok(path.with_file_name(partial))
-}
-
-impl TrajectoryWriter {
+impl TrajectoryWriter<FileOutput> {
     /// Starts a trajectory file that will be at `path` once finished.
     ///
     /// `start_time_ns` is the time zero of the messages (ns since the Unix
@@ -119,19 +111,36 @@ impl TrajectoryWriter {
     /// message reads back as a rispa trajectory.
     ///
     /// # Errors
-    /// [`Error::InvalidInput`] if `path` names no file, [`Error::Io`] if
-    /// `<path>.partial` cannot be created (e.g. the directory does not exist),
+    /// [`Error::InvalidInput`] if `path` names no file, is a directory or a
+    /// special file, or another writer is writing it; [`Error::Io`] if the
+    /// temporary cannot be created (e.g. the directory does not exist);
     /// [`Error::Mcap`] if the header cannot be written.
     pub fn create(path: impl AsRef<Path>, start_time_ns: u64) -> Result<Self> {
-        let path = path.as_ref().to_path_buf();
-        let partial_path = partial_path(&path)?;
-        if path.is_dir() {
-            return Err(Error::InvalidInput {
-                what: format!("output path {}", path.display()),
-                why: "it is a directory".into(),
-            });
-        }
-        let file = File::create(&partial_path).map_err(|e| Error::io(&path, e))?;
+        Self::with_output(FileOutput::create(path)?, start_time_ns)
+    }
+
+}
+
+impl<W: Write + Seek> TrajectoryWriter<Stream<W>> {
+    /// Starts a trajectory in `stream` (a `Cursor<Vec<u8>>`, an open file);
+    /// `name` stands for it in errors. [`TrajectoryWriter::finish`] hands the
+    /// stream back.
+    ///
+    /// # Errors
+    /// [`Error::Mcap`] if the header cannot be written.
+    pub fn to_stream(stream: W, name: impl Into<PathBuf>, start_time_ns: u64) -> Result<Self> {
+        Self::with_output(Stream::new(stream, name), start_time_ns)
+    }
+}
+
+impl<O: Output> TrajectoryWriter<O> {
+    /// Starts a trajectory in `output`.
+    ///
+    /// # Errors
+    /// [`Error::Mcap`] if the header cannot be written (the output is abandoned).
+    pub fn with_output(output: O, start_time_ns: u64) -> Result<Self> {
+        let path = output.name().to_path_buf();
+        let temporary = output.temporary().map(Path::to_path_buf);
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .use_chunks(true)
@@ -149,19 +158,14 @@ impl TrajectoryWriter {
             .emit_metadata_indexes(true)
             .repeat_channels(true)
             .repeat_schemas(true);
-        let mcap = match options.create(BufWriter::new(file)) {
-            Ok(mcap) => mcap,
-            Err(e) => {
-                // Nothing useful was written; do not leave the partial file behind.
-                let _ = std::fs::remove_file(&partial_path);
-                return Err(Error::mcap(&path, e));
-            }
-        };
+        let mcap = options
+            .create(output)
+            .map_err(|e| Error::mcap(&path, e))?;
         let mut writer = Self {
             inner: Some(Inner {
                 mcap,
                 path,
-                partial_path,
+                temporary,
                 start_time_ns,
                 last_time_ns: None,
                 n_spas: None,
@@ -174,7 +178,7 @@ impl TrajectoryWriter {
         Ok(writer)
     }
 
-    fn inner(&mut self) -> Result<&mut Inner> {
+    fn inner(&mut self) -> Result<&mut Inner<O>> {
         // Only `finish` and `discard` take `inner`, and both consume `self`.
         self.inner.as_mut().ok_or_else(|| Error::InvalidInput {
             what: "a finished writer".into(),
@@ -357,6 +361,31 @@ impl TrajectoryWriter {
         Ok(())
     }
 
+    /// Writes `provenance` as the `rispa` metadata record (its start time is
+    /// this writer's).
+    ///
+    /// # Errors
+    /// [`Error::Serialize`] for a value that cannot be written,
+    /// [`Error::InvalidInput`] for a reserved detail key, and those of
+    /// [`TrajectoryWriter::set_metadata`].
+    pub fn set_provenance(&mut self, provenance: &Provenance) -> Result<()> {
+        let mut record = provenance.to_record()?;
+        let inner = self.inner()?;
+        record.insert(START_TIME_KEY.into(), inner.start_time_ns.to_string());
+        inner.write_metadata(RISPA_METADATA, record)
+    }
+
+    /// Attaches every file of `attachments`.
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::attach`].
+    pub fn attach_all(&mut self, attachments: &[FileAttachment]) -> Result<()> {
+        for attachment in attachments {
+            self.attach(&attachment.name, &attachment.media_type, &attachment.data)?;
+        }
+        Ok(())
+    }
+
     /// Attaches a file (e.g. the input configuration) to the trajectory.
     ///
     /// # Errors
@@ -389,12 +418,18 @@ impl TrajectoryWriter {
         inner.mcap.flush().map_err(|e| Error::mcap(path, e))
     }
 
-    /// Finishes the file (summary, indexes, footer), syncs it and renames it to its path.
+    /// The temporary a file output is filling, if any (what a hard kill leaves behind).
+    pub fn temporary_path(&self) -> Option<&Path> {
+        self.inner.as_ref().and_then(|inner| inner.temporary.as_deref())
+    }
+
+    /// Finishes the file (summary, indexes, footer) and completes the output:
+    /// a file is synced and renamed to its path (returned), a stream handed back.
     ///
     /// # Errors
-    /// A write error ([`Error::Mcap`], [`Error::Io`]); the data then stays in
-    /// `<path>.partial`.
-    pub fn finish(mut self) -> Result<PathBuf> {
+    /// A write error ([`Error::Mcap`], [`Error::Io`]); a file's data then
+    /// stays in its temporary.
+    pub fn finish(mut self) -> Result<O::Done> {
         match self.inner.take() {
             Some(inner) => inner.finish(),
             None => Err(Error::InvalidInput {
@@ -404,26 +439,22 @@ impl TrajectoryWriter {
         }
     }
 
-    /// Abandons the file: nothing is left at `path` or `<path>.partial`.
+    /// Abandons the file: nothing is left at its path or in a temporary.
     ///
     /// For callers that find out, after creating the writer, that no output
-    /// must be produced (e.g. the input was invalid).
+    /// must be produced (e.g. the input was invalid, or the run failed).
     ///
     /// # Errors
-    /// [`Error::Io`] if the partial file cannot be removed.
+    /// [`Error::Io`] if the temporary cannot be removed.
     pub fn discard(mut self) -> Result<()> {
         match self.inner.take() {
-            Some(inner) => {
-                let partial_path = inner.partial_path.clone();
-                drop(inner.mcap.into_inner());
-                std::fs::remove_file(&partial_path).map_err(|e| Error::io(partial_path, e))
-            }
+            Some(inner) => inner.mcap.into_inner().abandon(),
             None => Ok(()),
         }
     }
 }
 
-impl Drop for TrajectoryWriter {
+impl<O: Output> Drop for TrajectoryWriter<O> {
     /// Finishes the file if the caller did not, so that an early stop still leaves a valid file.
     fn drop(&mut self) {
         if let Some(inner) = self.inner.take() {
@@ -433,7 +464,7 @@ impl Drop for TrajectoryWriter {
     }
 }
 
-impl Inner {
+impl<O: Output> Inner<O> {
     /// The instant `time_secs` after the start, checked against the last message.
     fn instant(&self, topic: Topic, time_secs: f64) -> Result<Instant> {
         let invalid = Error::InvalidTime { time_secs };
@@ -547,22 +578,13 @@ impl Inner {
         Ok(())
     }
 
-    fn finish(mut self) -> Result<PathBuf> {
+    fn finish(mut self) -> Result<O::Done> {
         if !self.metadata_names.contains(RISPA_METADATA) {
             self.write_metadata(RISPA_METADATA, BTreeMap::new())?;
         }
         let path = self.path.clone();
         self.mcap.finish().map_err(|e| Error::mcap(&path, e))?;
-        let file = self
-            .mcap
-            .into_inner()
-            .into_inner()
-            .map_err(|e| Error::io(&self.partial_path, e.into_error()))?;
-        file.sync_all()
-            .map_err(|e| Error::io(&self.partial_path, e))?;
-        drop(file);
-        std::fs::rename(&self.partial_path, &self.path).map_err(|e| Error::io(&self.path, e))?;
-        Ok(self.path)
+        self.mcap.into_inner().complete()
     }
 }
 
@@ -668,7 +690,16 @@ fn validate_trajectory(trajectory: &Trajectory, start_time_ns: u64) -> Result<Ri
     Ok(ring)
 }
 
-fn write_sample(writer: &mut TrajectoryWriter, ring: &RingGeometry, sample: &Sample) -> Result<()> {
+/// Writes one sample as its `/rispa/reference`, `/rispa/command`,
+/// `/rispa/state` and `/rispa/scene` messages (edge units: mm, kPa).
+///
+/// # Errors
+/// The errors of [`TrajectoryWriter::write_reference`] and its siblings.
+pub fn write_sample<O: Output>(
+    writer: &mut TrajectoryWriter<O>,
+    ring: &RingGeometry,
+    sample: &Sample,
+) -> Result<()> {
     let to_mm = |values: &[f64]| values.iter().map(|&v| m_to_mm(v)).collect::<Vec<f64>>();
     let to_kpa = |values: &[f64]| values.iter().map(|&v| pa_to_kpa(v)).collect::<Vec<f64>>();
     let t = sample.time_secs;
@@ -732,10 +763,44 @@ pub fn write_trajectory(
     let ring = validate_trajectory(trajectory, start_time_ns)?;
     let mut writer = TrajectoryWriter::create(path, start_time_ns)?;
     writer.set_metadata(RISPA_METADATA, metadata)?;
-    writer.set_ring(&ring)?;
     for (name, media_type, data) in attachments {
         writer.attach(name, media_type, data)?;
     }
+    write_body_of(writer, &ring, trajectory)
+}
+
+/// Writes a trajectory with its provenance and attachments into `writer`
+/// (which must be fresh) and finishes it.
+///
+/// # Errors
+/// As [`write_trajectory`], and [`Error::Serialize`] for a provenance that
+/// cannot be written.
+pub fn write_trajectory_into<O: Output>(
+    mut writer: TrajectoryWriter<O>,
+    trajectory: &Trajectory,
+    provenance: &Provenance,
+    attachments: &[FileAttachment],
+) -> Result<O::Done> {
+    let start_time_ns = writer.start_time_ns().unwrap_or(provenance.start_time_ns);
+    let ring = match validate_trajectory(trajectory, start_time_ns) {
+        Ok(ring) => ring,
+        Err(e) => {
+            writer.discard()?;
+            return Err(e);
+        }
+    };
+    writer.set_provenance(provenance)?;
+    writer.attach_all(attachments)?;
+    write_body_of(writer, &ring, trajectory)
+}
+
+/// The ring record, the samples and the events of `trajectory`, then finish.
+fn write_body_of<O: Output>(
+    mut writer: TrajectoryWriter<O>,
+    ring: &RingGeometry,
+    trajectory: &Trajectory,
+) -> Result<O::Done> {
+    writer.set_ring(ring)?;
     let mut events: Vec<&Event> = trajectory.events.iter().collect();
     events.sort_by(|a, b| a.time_secs.total_cmp(&b.time_secs));
     let mut pending = events.into_iter().peekable();
@@ -746,7 +811,7 @@ pub fn write_trajectory(
         }) {
             writer.write_event(event)?;
         }
-        write_sample(&mut writer, &ring, sample)?;
+        write_sample(&mut writer, ring, sample)?;
     }
     for event in pending {
         writer.write_event(event)?;

@@ -1,0 +1,440 @@
+//! The exact zero-order-hold discretisation of the linear ring, in its structure.
+//!
+//! Under a sampled controller the pressure is held for one period $h$, so the
+//! linear plant $\dot x = Ax + Bu + w$ advances exactly as
+//! $$x_{k+1} = A_d x_k + B_d u_k + w_d,\qquad
+//! \exp\!\left(\begin{bmatrix}A & B & w\\ 0 & 0 & 0\\ 0 & 0 & 0\end{bmatrix} h\right)
+//! = \begin{bmatrix}A_d & B_d & w_d\\ 0 & I & 0\\ 0 & 0 & 1\end{bmatrix}.$$
+//! There is no sub-step and no stability limit. [`ExactPlant`] computes the
+//! exponential once per distinct block and period, and steps in the model's
+//! structure:
+//! - decoupled SPAs: one 2-state block per distinct SPA (one in all for
+//!   identical SPAs), O(n) per step;
+//! - a circulant ring: one real 2-state block per DFT frequency, applied
+//!   with FFTs, O(n log n) per step;
+//! - otherwise one dense block (O(n²) per step, for at most
+//!   [`crate::model::DENSE_MAX_SPAS`] SPAs).
+//!
+//! Each exponential is checked: nalgebra's scaling-and-squaring Padé
+//! exponential of the block is compared with the square of the exponential
+//! of half the block, and a disagreement beyond [`EXPM_TOLERANCE`] is an error.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, DVector};
+use rustfft::Fft;
+
+use crate::control::{dft, fft_pair, idft_real, Gain};
+use crate::error::{ensure_finite, Error, Result};
+use crate::model::{laplacian_eigenvalues, PlantStructure, RingModel, DENSE_MAX_SPAS};
+
+/// Largest relative disagreement allowed between $e^{M}$ and $(e^{M/2})^2$.
+pub const EXPM_TOLERANCE: f64 = 1e-9;
+
+/// The discretised block of one SPA or one frequency: state [q, q̇].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZohBlock {
+    /// $A_d$ (row-major).
+    pub ad: [[f64; 2]; 2],
+    /// $B_d$ (m/Pa, m/(s·Pa)).
+    pub bd: [f64; 2],
+    /// $w_d$ (m, m/s).
+    pub wd: [f64; 2],
+}
+
+/// The exponential of the augmented matrix `m`, checked against the square of
+/// the exponential of `m/2`.
+///
+/// # Errors
+/// [`Error::NotFinite`] for a non-finite result, [`Error::ResidualTooLarge`]
+/// when the two exponentials disagree.
+pub fn checked_exp(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let full = m.exp();
+    if let Some(bad) = full.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NotFinite {
+            what: "matrix exponential".into(),
+            value: *bad,
+        });
+    }
+    let half = (m * 0.5).exp();
+    let squared = &half * &half;
+    let scale = full.norm().max(f64::MIN_POSITIVE);
+    let disagreement = (&squared - &full).norm() / scale;
+    if !(disagreement <= EXPM_TOLERANCE) {
+        return Err(Error::ResidualTooLarge {
+            what: "zero-order-hold matrix exponential".into(),
+            residual: disagreement,
+            tolerance: EXPM_TOLERANCE,
+        });
+    }
+    Ok(full)
+}
+
+/// The ZOH block of $\ddot q = -k\,q - c\,\dot q + g\,p + f$ over `period_secs`
+/// (k, c, g per unit mass; `drift` f in m/s²).
+fn oscillator_block(
+    stiffness_per_s2: f64,
+    damping_per_s: f64,
+    input: f64,
+    drift: f64,
+    period_secs: f64,
+) -> Result<ZohBlock> {
+    let h = period_secs;
+    #[rustfmt::skip]
+    let m = DMatrix::from_row_slice(4, 4, &[
+        0.0, h, 0.0, 0.0,
+        -stiffness_per_s2 * h, -damping_per_s * h, input * h, drift * h,
+        0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, 0.0, 0.0,
+    ]);
+    let e = checked_exp(&m)?;
+    Ok(ZohBlock {
+        ad: [[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]],
+        bd: [e[(0, 2)], e[(1, 2)]],
+        wd: [e[(0, 3)], e[(1, 3)]],
+    })
+}
+
+/// The linear plant, discretised exactly for one period.
+#[derive(Clone)]
+pub struct ExactPlant {
+    period_secs: f64,
+    kind: Kind,
+}
+
+#[derive(Clone)]
+enum Kind {
+    PerSpa {
+        blocks: Vec<ZohBlock>,
+        index: Vec<usize>,
+    },
+    Circulant {
+        /// Per frequency; `wd` of frequency 0 is the per-SPA drift term.
+        spectrum: Vec<ZohBlock>,
+        drift: [f64; 2],
+        fft: Arc<dyn Fft<f64>>,
+        ifft: Arc<dyn Fft<f64>>,
+    },
+    Dense {
+        ad: DMatrix<f64>,
+        bd: DMatrix<f64>,
+        wd: DVector<f64>,
+    },
+}
+
+impl std::fmt::Debug for ExactPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExactPlant")
+            .field("period_secs", &self.period_secs)
+            .field("blocks", &self.block_count())
+            .finish()
+    }
+}
+
+impl ExactPlant {
+    /// Discretises the linear model of `model` for `period_secs`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-positive period or a model with a
+    /// calibrated (nonlinear) static map, and the exponential's checks.
+    pub fn new(model: &RingModel, period_secs: f64) -> Result<Self> {
+        ensure_finite("period_secs", period_secs)?;
+        if period_secs <= 0.0 {
+            return Err(Error::invalid(
+                "period_secs",
+                period_secs,
+                "a positive period (s)",
+            ));
+        }
+        if !model.is_linear() {
+            return Err(Error::invalid(
+                "integrator",
+                0.0,
+                "rk4 for a model with a calibrated static map: the exact discretisation needs the linear model",
+            ));
+        }
+        let n = model.n_spas();
+        let per_mass = |i: usize, extra_stiffness: f64| {
+            let spa = model.spa(i);
+            [
+                (spa.stiffness_n_per_m + extra_stiffness) / spa.mass_kg,
+                spa.damping_n_s_per_m / spa.mass_kg,
+                spa.area_m2 / spa.mass_kg,
+                spa.stiffness_n_per_m * spa.rest_displacement_m / spa.mass_kg,
+            ]
+        };
+        let kind = match model.structure() {
+            PlantStructure::Decoupled { .. } => {
+                let mut seen: HashMap<[u64; 4], usize> = HashMap::new();
+                let mut blocks = Vec::new();
+                let mut index = Vec::with_capacity(n);
+                for i in 0..n {
+                    let v = per_mass(i, 0.0);
+                    let key = v.map(f64::to_bits);
+                    let b = match seen.get(&key) {
+                        Some(&b) => b,
+                        None => {
+                            blocks.push(oscillator_block(v[0], v[1], v[2], v[3], period_secs)?);
+                            seen.insert(key, blocks.len() - 1);
+                            blocks.len() - 1
+                        }
+                    };
+                    index.push(b);
+                }
+                Kind::PerSpa { blocks, index }
+            }
+            PlantStructure::CirculantRing => {
+                let kc = model.coupling_stiffness_n_per_m();
+                let mut seen: HashMap<u64, ZohBlock> = HashMap::new();
+                let mut spectrum = Vec::with_capacity(n);
+                for mu in laplacian_eigenvalues(n) {
+                    let v = per_mass(0, kc * mu);
+                    let block = match seen.get(&mu.to_bits()) {
+                        Some(block) => *block,
+                        None => {
+                            let block = oscillator_block(v[0], v[1], v[2], 0.0, period_secs)?;
+                            seen.insert(mu.to_bits(), block);
+                            block
+                        }
+                    };
+                    spectrum.push(block);
+                }
+                // The drift is the same on every SPA: it lives at frequency 0.
+                let v = per_mass(0, 0.0);
+                let zero = oscillator_block(v[0], v[1], v[2], v[3], period_secs)?;
+                let (fft, ifft) = fft_pair(n);
+                Kind::Circulant {
+                    spectrum,
+                    drift: zero.wd,
+                    fft,
+                    ifft,
+                }
+            }
+            PlantStructure::Dense => {
+                if n > DENSE_MAX_SPAS {
+                    return Err(Error::invalid(
+                        "spas",
+                        n as f64,
+                        format!("at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ"),
+                    ));
+                }
+                let ss = model.state_space();
+                let mut m = DMatrix::zeros(3 * n + 1, 3 * n + 1);
+                m.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&(&ss.a * period_secs));
+                m.view_mut((0, 2 * n), (2 * n, n)).copy_from(&(&ss.b * period_secs));
+                m.view_mut((0, 3 * n), (2 * n, 1))
+                    .copy_from(&(model.drift() * period_secs));
+                let e = checked_exp(&m)?;
+                Kind::Dense {
+                    ad: e.view((0, 0), (2 * n, 2 * n)).into_owned(),
+                    bd: e.view((0, 2 * n), (2 * n, n)).into_owned(),
+                    wd: e.view((0, 3 * n), (2 * n, 1)).column(0).into_owned(),
+                }
+            }
+        };
+        Ok(ExactPlant { period_secs, kind })
+    }
+
+    /// The period it was discretised for (s).
+    pub fn period_secs(&self) -> f64 {
+        self.period_secs
+    }
+
+    /// How many distinct exponentials were computed.
+    pub fn block_count(&self) -> usize {
+        match &self.kind {
+            Kind::PerSpa { blocks, .. } => blocks.len(),
+            Kind::Circulant { spectrum, .. } => spectrum.len(),
+            Kind::Dense { .. } => 1,
+        }
+    }
+
+    /// $x \leftarrow A_d x + B_d u + w_d$: one period with the pressures `u` held.
+    pub fn step(&self, x: &mut DVector<f64>, pressure_pa: &DVector<f64>) {
+        let n = pressure_pa.len();
+        match &self.kind {
+            Kind::PerSpa { blocks, index } => {
+                for i in 0..n {
+                    let b = &blocks[index[i]];
+                    let (q, v, u) = (x[i], x[n + i], pressure_pa[i]);
+                    x[i] = b.ad[0][0] * q + b.ad[0][1] * v + b.bd[0] * u + b.wd[0];
+                    x[n + i] = b.ad[1][0] * q + b.ad[1][1] * v + b.bd[1] * u + b.wd[1];
+                }
+            }
+            Kind::Circulant {
+                spectrum,
+                drift,
+                fft,
+                ifft,
+            } => {
+                let q = dft(fft, &x.as_slice()[..n]);
+                let v = dft(fft, &x.as_slice()[n..]);
+                let u = dft(fft, pressure_pa.as_slice());
+                let mut next_q = Vec::with_capacity(n);
+                let mut next_v = Vec::with_capacity(n);
+                for (j, b) in spectrum.iter().enumerate() {
+                    next_q.push(q[j] * b.ad[0][0] + v[j] * b.ad[0][1] + u[j] * b.bd[0]);
+                    next_v.push(q[j] * b.ad[1][0] + v[j] * b.ad[1][1] + u[j] * b.bd[1]);
+                }
+                let next_q = idft_real(ifft, next_q);
+                let next_v = idft_real(ifft, next_v);
+                for i in 0..n {
+                    x[i] = next_q[i] + drift[0];
+                    x[n + i] = next_v[i] + drift[1];
+                }
+            }
+            Kind::Dense { ad, bd, wd } => {
+                let next = ad * &*x + bd * pressure_pa + wd;
+                x.copy_from(&next);
+            }
+        }
+    }
+
+    /// Spectral radius of the sampled closed loop $A_d - B_d K$ (< 1: stable),
+    /// block by block.
+    ///
+    /// # Errors
+    /// [`Error::NoConvergence`] if a dense eigenvalue iteration fails;
+    /// [`Error::DimensionMismatch`] if the gain is for another ring.
+    pub fn closed_loop_spectral_radius(&self, gain: &Gain) -> Result<f64> {
+        let radius_2x2 = |b: &ZohBlock, g: [f64; 2]| -> f64 {
+            let m = [
+                [b.ad[0][0] - b.bd[0] * g[0], b.ad[0][1] - b.bd[0] * g[1]],
+                [b.ad[1][0] - b.bd[1] * g[0], b.ad[1][1] - b.bd[1] * g[1]],
+            ];
+            let trace = m[0][0] + m[1][1];
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            let disc = 0.25 * trace * trace - det;
+            if disc >= 0.0 {
+                let root = disc.sqrt();
+                (0.5 * trace).abs() + root
+            } else {
+                det.max(0.0).sqrt()
+            }
+        };
+        match (&self.kind, gain) {
+            (Kind::PerSpa { blocks, index }, Gain::PerSpa { .. }) => {
+                let mut seen: HashMap<(usize, [u64; 2]), f64> = HashMap::new();
+                let mut radius = 0.0_f64;
+                for (i, &b) in index.iter().enumerate() {
+                    let g = gain.own(i);
+                    let r = *seen
+                        .entry((b, g.map(f64::to_bits)))
+                        .or_insert_with(|| radius_2x2(&blocks[b], g));
+                    radius = radius.max(r);
+                }
+                Ok(radius)
+            }
+            (Kind::Circulant { spectrum, .. }, Gain::Circulant(c)) => Ok(spectrum
+                .iter()
+                .zip(&c.spectrum)
+                .map(|(b, g)| radius_2x2(b, *g))
+                .fold(0.0, f64::max)),
+            (Kind::Dense { ad, bd, .. }, gain) => {
+                let k = gain.to_dense();
+                if k.ncols() != ad.ncols() {
+                    return Err(Error::dimension("gain columns", ad.ncols(), k.ncols()));
+                }
+                let closed = ad - bd * k;
+                Ok(crate::linalg::eigenvalues(&closed)?
+                    .iter()
+                    .map(|l| l.norm())
+                    .fold(0.0, f64::max))
+            }
+            _ => Err(Error::dimension(
+                "gain structure",
+                "the plant's structure",
+                "another structure",
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::LqrDesign;
+    use crate::params::RingParams;
+
+    fn model(n: usize, kc: f64, spread: f64) -> RingModel {
+        let mut params = RingParams::paper(n).unwrap().with_spread(spread, 5).unwrap();
+        params.coupling_stiffness_n_per_m = kc;
+        RingModel::new(params).unwrap()
+    }
+
+    /// The structured step equals the dense ZOH of the whole ring.
+    #[test]
+    fn structured_steps_match_the_dense_exponential() {
+        for (n, kc, spread) in [(5, 0.0, 0.0), (6, 0.0, 0.1), (7, 200.0, 0.0), (2, 50.0, 0.0), (4, 80.0, 0.1)] {
+            let model = model(n, kc, spread);
+            let h = 0.05;
+            let fast = ExactPlant::new(&model, h).unwrap();
+            let ss = model.state_space();
+            let mut b_aug = DMatrix::zeros(2 * n, n + 1);
+            b_aug.view_mut((0, 0), (2 * n, n)).copy_from(&ss.b);
+            b_aug.set_column(n, model.drift());
+            let (ad, bd) = crate::integrate::zoh(&ss.a, &b_aug, h).unwrap();
+            let mut x = DVector::from_fn(2 * n, |i, _| 1e-3 * ((i % 3) as f64) + 2e-3);
+            let mut y = x.clone();
+            for k in 0..40 {
+                let u = DVector::from_fn(n, |i, _| 2e4 * ((i + k) as f64).sin());
+                fast.step(&mut x, &u);
+                let mut ua = DVector::from_element(n + 1, 1.0);
+                ua.rows_mut(0, n).copy_from(&u);
+                y = &ad * &y + &bd * ua;
+                let error = (&x - &y).norm() / y.norm();
+                assert!(error < 1e-11, "n = {n}, kc = {kc}, step {k}: {error:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_sampled_loop_radius_matches_the_dense_one() {
+        for (n, kc, spread) in [(5, 0.0, 0.0), (6, 0.0, 0.1), (7, 200.0, 0.0)] {
+            let model = model(n, kc, spread);
+            let design = LqrDesign::new(&model).unwrap();
+            let plant = ExactPlant::new(&model, 0.05).unwrap();
+            let fast = plant.closed_loop_spectral_radius(&design.gain).unwrap();
+            let ss = model.state_space();
+            let (ad, bd) = crate::integrate::zoh(&ss.a, &ss.b, 0.05).unwrap();
+            let closed = ad - bd * design.gain.to_dense();
+            let dense = crate::linalg::eigenvalues(&closed)
+                .unwrap()
+                .iter()
+                .map(|l| l.norm())
+                .fold(0.0, f64::max);
+            assert!((fast - dense).abs() < 1e-9, "{fast} vs {dense}");
+            assert!(fast < 1.0);
+        }
+    }
+
+    #[test]
+    fn identical_spas_need_one_exponential() {
+        let plant = ExactPlant::new(&model(10_000, 0.0, 0.0), 0.05).unwrap();
+        assert_eq!(plant.block_count(), 1);
+    }
+
+    #[test]
+    fn a_calibrated_model_is_refused() {
+        use crate::static_map::{PiecewiseMap, StaticMap};
+        let map = PiecewiseMap::new(vec![-80e3, 140e3], vec![0.1, 1.0]).unwrap();
+        let model = model(2, 0.0, 0.0)
+            .with_static_map(StaticMap::Calibrated {
+                maps: vec![map; 2],
+            })
+            .unwrap();
+        let err = ExactPlant::new(&model, 0.05).unwrap_err().to_string();
+        assert!(err.contains("rk4"), "{err}");
+    }
+
+    #[test]
+    fn the_exponential_check_catches_a_wrong_result() {
+        // A scalar decay: exact, so it passes; a non-finite block is refused.
+        let m = DMatrix::from_element(1, 1, -3.0);
+        let e = checked_exp(&m).unwrap();
+        assert!((e[(0, 0)] - (-3.0f64).exp()).abs() < 1e-15);
+        let bad = DMatrix::from_element(1, 1, f64::NAN);
+        assert!(checked_exp(&bad).is_err());
+    }
+}
