@@ -1,8 +1,10 @@
-//! The command line, as clap parses it. Every flag names its unit.
+//! The command line, as clap parses it. Every flag names its unit; every
+//! default comes from `rispa_core::defaults`.
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use rispa_core::defaults;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -40,29 +42,59 @@ pub enum Command {
     Analyze(AnalyzeArgs),
 }
 
+/// The rigs `--rig` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum RigArg {
+    /// A simulated ring.
+    Mock,
+    /// Real valves and sensors (needs --rig-config and the `linux` feature).
+    I2c,
+}
+
+/// The paces `--speed` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SpeedArg {
+    /// Real time: deadlines every period.
+    #[value(name = "1", alias = "1.0", alias = "realtime", alias = "real-time")]
+    RealTime,
+    /// As fast as possible (mock rig only).
+    Max,
+}
+
+/// How `generate` advances the plant between control ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorArg {
+    /// Exact for the linear model, RK4 for a calibrated (nonlinear) one.
+    Auto,
+    /// The exact zero-order-hold discretisation (linear model only).
+    Exact,
+    /// RK4 with a checked step (to cross-check the exact path).
+    Rk4,
+}
+
 /// Which rig, shared by replay and calibrate.
 #[derive(Debug, Args)]
 pub struct RigArgs {
     /// The rig: `mock` (a simulated ring) or `i2c` (real valves and sensors; needs
     /// --rig-config and rispa built with the `linux` feature).
-    #[arg(long)]
-    pub rig: String,
+    #[arg(long, value_enum)]
+    pub rig: RigArg,
     /// Rig configuration TOML for `--rig i2c` (buses, mux ports, addresses, valve range in kPa).
     #[arg(long)]
     pub rig_config: Option<PathBuf>,
     /// Mock rig: seed of its fabrication spread and noise (a calibration belongs to one seed).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u64,
     /// Mock rig: number of channels (SPAs).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = defaults::SPAS)]
     pub spas: usize,
     /// Mock rig: inject a fault, KIND:CHANNEL@SECS with KIND sensor-dropout, stuck-valve or
     /// leak and SECS the mock's simulated time (s, rests and settling included); repeatable.
     #[arg(long = "fault", value_name = "KIND:CHANNEL@SECS")]
     pub faults: Vec<String>,
     /// `1` for real time (deadlines every period), `max` for as fast as possible (mock rig only).
-    #[arg(long, default_value = "1")]
-    pub speed: String,
+    #[arg(long, value_enum, default_value = "1")]
+    pub speed: SpeedArg,
 }
 
 #[derive(Debug, Args)]
@@ -75,7 +107,7 @@ pub struct ReplayArgs {
     #[arg(short = 'o', long)]
     pub output: PathBuf,
     /// Passes through the trajectory, each from the same start (vent, rest, settle).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = defaults::REPEATS)]
     pub repeats: u32,
     /// Track the trajectory's reference from the calibrated sensors with an online LQR
     /// (integral action, Kalman observer) instead of replaying its pressures.
@@ -86,10 +118,10 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// Vented rest before each repeat (s).
-    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::REST_SECS, allow_negative_numbers = true)]
     pub rest_secs: f64,
     /// Hold at the trajectory's start pressure before each repeat (s).
-    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::SETTLE_SECS, allow_negative_numbers = true)]
     pub settle_secs: f64,
 }
 
@@ -101,13 +133,13 @@ pub struct CalibrateArgs {
     #[arg(short = 'o', long)]
     pub output: PathBuf,
     /// Step height of the staircase (kPa).
-    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::staircase_step_kpa(), allow_negative_numbers = true)]
     pub step_kpa: f64,
     /// Duration of each step (s).
-    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::STAIRCASE_STEP_SECS, allow_negative_numbers = true)]
     pub step_secs: f64,
     /// Sample time inside each step (s).
-    #[arg(long, default_value_t = 4.9, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::STAIRCASE_SAMPLE_AT_SECS, allow_negative_numbers = true)]
     pub sample_at_secs: f64,
 }
 
@@ -119,7 +151,7 @@ pub struct AnalyzeArgs {
     #[arg(long)]
     pub json: bool,
     /// Window at the end of each repeat averaged into the final occlusion (s).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::FINAL_WINDOW_SECS, allow_negative_numbers = true)]
     pub final_window_secs: f64,
 }
 
@@ -147,13 +179,13 @@ pub enum GenerateKind {
         #[arg(long, allow_hyphen_values = true)]
         amplitude: String,
         /// Wave frequency (cycles/min); the stomach's is 3.
-        #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = defaults::WAVE_FREQUENCY_CPM, allow_negative_numbers = true)]
         frequency_cpm: f64,
         /// Number of cycles; sets the duration unless --duration-secs is given.
-        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = defaults::WAVE_CYCLES, allow_negative_numbers = true)]
         cycles: f64,
         /// Trough occlusion of the wave, ratio or percentage.
-        #[arg(long, default_value = "0.2", allow_hyphen_values = true)]
+        #[arg(long, default_value_t = defaults::WAVE_BASELINE.to_string(), allow_hyphen_values = true)]
         baseline: String,
         #[command(flatten)]
         common: CommonArgs,
@@ -189,21 +221,25 @@ pub struct CommonArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub duration_secs: Option<f64>,
     /// Output and control rate (Hz).
-    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::RATE_HZ, allow_negative_numbers = true)]
     pub rate_hz: f64,
     /// Number of SPAs in the ring.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = defaults::SPAS)]
     pub spas: usize,
     /// TOML file overriding default parameters and controller weights (SI units, see README).
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Seed for anything random (the fabrication spread of the parameters).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u64,
     /// Starting occlusion of every SPA (ratio or percentage); default: fully
     /// retracted at the lowest valve pressure for steps, the reference at t = 0 otherwise.
     #[arg(long, allow_hyphen_values = true)]
     pub initial_occlusion: Option<String>,
+    /// How the plant advances between control ticks: exact (zero-order hold) for the
+    /// linear model, rk4 for a calibrated one (auto), or either on request.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Auto)]
+    pub integrator: IntegratorArg,
     /// Largest internal RK4 step (s); default: chosen from the stability limit.
     #[arg(long, allow_negative_numbers = true)]
     pub max_step_secs: Option<f64>,
@@ -225,19 +261,19 @@ pub struct InfoArgs {
 #[derive(Debug, Args)]
 pub struct DesignArgs {
     /// Target symmetric occlusion, ratio or percentage.
-    #[arg(long, default_value = "0.8", allow_hyphen_values = true)]
+    #[arg(long, default_value_t = defaults::DESIGN_OCCLUSION.to_string(), allow_hyphen_values = true)]
     pub occlusion: String,
     /// Effective tip width of a bellows (mm).
     #[arg(long, allow_negative_numbers = true)]
     pub tip_width_mm: Option<f64>,
     /// Number of SPAs for the LQR design.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = defaults::SPAS)]
     pub spas: usize,
     /// TOML file overriding default parameters and controller weights.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Seed for the fabrication spread.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u64,
     /// Print JSON instead of text.
     #[arg(long)]

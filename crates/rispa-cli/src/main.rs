@@ -1,30 +1,114 @@
 //! `rispa`: design RiSPA rings, generate LQR pressure trajectories as MCAP
-//! files and inspect them.
+//! files, replay them on a rig and analyse the recordings.
 //!
 //! Exit codes: 0 success; 1 the command failed (bad input, numerical failure,
 //! I/O, a rig error); 2 the command line itself is wrong (clap's usage
-//! errors); 3 a replay stopped on a detected rig fault (valves vented, the
-//! recording finished); 130 interrupted by SIGINT (Ctrl-C) and 143 by
-//! SIGTERM, i.e. 128 + the signal number (valves vented, files finished).
+//! errors, printed as one line); 3 a replay or calibration stopped on a
+//! detected rig fault (valves vented, the recording finished); 130
+//! interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM, i.e. 128 + the signal
+//! number (valves vented, files finished or, for generate, removed); 141 when
+//! the reader of stdout went away (a closed pipe), without a message.
 
 mod cli;
 mod commands;
-mod params_file;
 
 use std::process::ExitCode;
 
+use clap::error::{ContextKind, ContextValue, ErrorKind};
 use clap::Parser;
 
+/// 128 + SIGPIPE: what a shell reports for a command whose output pipe closed.
+const CLOSED_OUTPUT: u8 = 141;
+
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => return usage_error(&error),
+    };
     match commands::run(cli) {
         Ok(commands::Outcome::Success) => ExitCode::SUCCESS,
         Ok(commands::Outcome::Exit(code)) => ExitCode::from(code),
+        Err(error) if commands::is_closed_output(&error) => ExitCode::from(CLOSED_OUTPUT),
         Err(error) => {
-            // One line: the error and its causes, no backtrace.
-            let chain: Vec<String> = error.chain().map(|cause| cause.to_string()).collect();
-            eprintln!("error: {}", chain.join(": "));
+            eprintln!("error: {}", one_line(&error));
             ExitCode::from(1)
         }
     }
+}
+
+/// The error and its causes on one line, each cause once: a cause whose text
+/// the line already holds (an OS error quoted by its wrapper) is left out.
+fn one_line(error: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string().replace('\n', " ");
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+/// Help and version go to stdout (exit 0); every other usage error is one
+/// line on stderr with exit 2, naming the flag, the value and what is allowed.
+fn usage_error(error: &clap::Error) -> ExitCode {
+    if matches!(
+        error.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        // Printing help can only fail on a closed stdout, which needs no message.
+        let _ = error.print();
+        return if error.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(2)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    let text = |kind: ContextKind| match error.get(kind) {
+        Some(ContextValue::String(s)) => Some(s.clone()),
+        Some(ContextValue::Strings(list)) => Some(list.join(", ")),
+        _ => None,
+    };
+    let line = match (
+        error.kind(),
+        text(ContextKind::InvalidArg),
+        text(ContextKind::InvalidValue),
+    ) {
+        (ErrorKind::InvalidValue, Some(arg), Some(value)) => {
+            let flag = arg.split_whitespace().next().unwrap_or(&arg).to_string();
+            let what = flag.trim_start_matches('-').replace('-', " ");
+            match text(ContextKind::ValidValue) {
+                Some(allowed) => format!(
+                    "{flag} {value} is not allowed: unknown {what} '{value}': allowed are {allowed}"
+                ),
+                None => format!("{flag} {value} is not allowed: give a valid {what}"),
+            }
+        }
+        (ErrorKind::ValueValidation, Some(arg), Some(value)) => {
+            let flag = arg.split_whitespace().next().unwrap_or(&arg).to_string();
+            let why = std::error::Error::source(error)
+                .map(|s| s.to_string())
+                .unwrap_or_else(|| "not a valid value".into());
+            format!("{flag} {value} is not allowed: {why}")
+        }
+        _ => error
+            .to_string()
+            .lines()
+            .map(str::trim)
+            .filter(|l| {
+                !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more information")
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+            .trim_start_matches("error: ")
+            .to_string(),
+    };
+    eprintln!("error: {line}");
+    ExitCode::from(2)
 }

@@ -120,6 +120,26 @@ pub fn summarize_spa(
     })
 }
 
+/// The per-SPA summaries of a trajectory's own samples (its state against its reference).
+pub fn summarize_trajectory(trajectory: &crate::trajectory::Trajectory) -> Vec<SpaSummary> {
+    let samples = &trajectory.samples;
+    let times: Vec<f64> = samples.iter().map(|s| s.time_secs).collect();
+    (0..trajectory.n_spas())
+        .filter_map(|i| {
+            let column = |f: &dyn Fn(&crate::trajectory::Sample) -> f64| {
+                samples.iter().map(f).collect::<Vec<f64>>()
+            };
+            summarize_spa(
+                i,
+                &times,
+                &column(&|s| s.reference_occlusion[i]),
+                &column(&|s| s.occlusion[i]),
+                &column(&|s| crate::units::pa_to_kpa(s.pressure_pa[i])),
+            )
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -120,7 +120,8 @@ impl CirculantGain {
         let n = spectrum.len();
         let (fft, ifft) = fft_pair(n);
         let kernel = |k: usize| {
-            let values: Vec<Complex64> = spectrum.iter().map(|g| Complex64::new(g[k], 0.0)).collect();
+            let values: Vec<Complex64> =
+                spectrum.iter().map(|g| Complex64::new(g[k], 0.0)).collect();
             idft_real(&ifft, values)
         };
         CirculantGain {
@@ -624,7 +625,10 @@ mod tests {
     use crate::params::RingParams;
 
     fn model(n: usize, kc: f64, spread: f64) -> RingModel {
-        let mut params = RingParams::paper(n).unwrap().with_spread(spread, 11).unwrap();
+        let mut params = RingParams::paper(n)
+            .unwrap()
+            .with_spread(spread, 11)
+            .unwrap();
         params.coupling_stiffness_n_per_m = kc;
         RingModel::new(params).unwrap()
     }
@@ -661,7 +665,8 @@ mod tests {
             let closed = &ss.a - &ss.b * &k;
             let mut independent = crate::linalg::eigenvalues(&closed).unwrap();
             let mut poles = design.closed_loop_poles.clone();
-            let order = |a: &Complex64, b: &Complex64| (a.re, a.im).partial_cmp(&(b.re, b.im)).unwrap();
+            let order =
+                |a: &Complex64, b: &Complex64| (a.re, a.im).partial_cmp(&(b.re, b.im)).unwrap();
             independent.sort_by(order);
             poles.sort_by(order);
             for (p, q) in poles.iter().zip(&independent) {
@@ -684,7 +689,10 @@ mod tests {
     fn a_large_unstructured_ring_is_refused_in_one_line() {
         let err = LqrDesign::new(&model(DENSE_MAX_SPAS + 1, 10.0, 0.05)).unwrap_err();
         let text = err.to_string();
-        assert!(text.contains("at most 400 SPAs") && !text.contains('\n'), "{text}");
+        assert!(
+            text.contains("at most 400 SPAs") && !text.contains('\n'),
+            "{text}"
+        );
     }
 
     #[test]
@@ -698,7 +706,9 @@ mod tests {
         assert!(tracker.observe(&command([false, false])).is_empty());
         let on = tracker.observe(&command([true, false]));
         assert_eq!(on.len(), 1);
-        assert!(on[0].message().contains("asked for 150.0 kPa, limited to 140.0 kPa"));
+        assert!(on[0]
+            .message()
+            .contains("asked for 150.0 kPa, limited to 140.0 kPa"));
         assert!(tracker.observe(&command([true, false])).is_empty());
         let off = tracker.observe(&command([false, false]));
         assert!(!off[0].clamped && off[0].message().starts_with("clamp released: SPA 0"));

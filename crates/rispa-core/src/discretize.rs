@@ -216,13 +216,17 @@ impl ExactPlant {
                     return Err(Error::invalid(
                         "spas",
                         n as f64,
-                        format!("at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ"),
+                        format!(
+                            "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ"
+                        ),
                     ));
                 }
                 let ss = model.state_space();
                 let mut m = DMatrix::zeros(3 * n + 1, 3 * n + 1);
-                m.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&(&ss.a * period_secs));
-                m.view_mut((0, 2 * n), (2 * n, n)).copy_from(&(&ss.b * period_secs));
+                m.view_mut((0, 0), (2 * n, 2 * n))
+                    .copy_from(&(&ss.a * period_secs));
+                m.view_mut((0, 2 * n), (2 * n, n))
+                    .copy_from(&(&ss.b * period_secs));
                 m.view_mut((0, 3 * n), (2 * n, 1))
                     .copy_from(&(model.drift() * period_secs));
                 let e = checked_exp(&m)?;
@@ -358,7 +362,10 @@ mod tests {
     use crate::params::RingParams;
 
     fn model(n: usize, kc: f64, spread: f64) -> RingModel {
-        let mut params = RingParams::paper(n).unwrap().with_spread(spread, 5).unwrap();
+        let mut params = RingParams::paper(n)
+            .unwrap()
+            .with_spread(spread, 5)
+            .unwrap();
         params.coupling_stiffness_n_per_m = kc;
         RingModel::new(params).unwrap()
     }
@@ -366,7 +373,13 @@ mod tests {
     /// The structured step equals the dense ZOH of the whole ring.
     #[test]
     fn structured_steps_match_the_dense_exponential() {
-        for (n, kc, spread) in [(5, 0.0, 0.0), (6, 0.0, 0.1), (7, 200.0, 0.0), (2, 50.0, 0.0), (4, 80.0, 0.1)] {
+        for (n, kc, spread) in [
+            (5, 0.0, 0.0),
+            (6, 0.0, 0.1),
+            (7, 200.0, 0.0),
+            (2, 50.0, 0.0),
+            (4, 80.0, 0.1),
+        ] {
             let model = model(n, kc, spread);
             let h = 0.05;
             let fast = ExactPlant::new(&model, h).unwrap();
@@ -420,9 +433,7 @@ mod tests {
         use crate::static_map::{PiecewiseMap, StaticMap};
         let map = PiecewiseMap::new(vec![-80e3, 140e3], vec![0.1, 1.0]).unwrap();
         let model = model(2, 0.0, 0.0)
-            .with_static_map(StaticMap::Calibrated {
-                maps: vec![map; 2],
-            })
+            .with_static_map(StaticMap::Calibrated { maps: vec![map; 2] })
             .unwrap();
         let err = ExactPlant::new(&model, 0.05).unwrap_err().to_string();
         assert!(err.contains("rk4"), "{err}");

@@ -227,7 +227,10 @@ mod tests {
             ..spec
         };
         let err = clash.spa_count(None).unwrap_err().to_string();
-        assert!(err.contains("spas = 4") && err.contains("3, the SPA count"), "{err}");
+        assert!(
+            err.contains("spas = 4") && err.contains("3, the SPA count"),
+            "{err}"
+        );
         assert_eq!(RingSpec::default().spa_count(Some(7)).unwrap(), 7);
         assert_eq!(RingSpec::default().spa_count(None).unwrap(), defaults::SPAS);
         assert!(RingSpec::with_spas(0).spa_count(None).is_err());

@@ -29,8 +29,8 @@
 //! ```
 pub mod analysis;
 pub mod control;
-pub mod design;
 pub mod defaults;
+pub mod design;
 pub mod discretize;
 pub mod error;
 pub mod generate;

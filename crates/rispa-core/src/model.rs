@@ -543,7 +543,10 @@ mod tests {
     }
 
     fn coupled(n: usize, kc: f64, spread: f64) -> RingModel {
-        let mut params = RingParams::paper(n).unwrap().with_spread(spread, 3).unwrap();
+        let mut params = RingParams::paper(n)
+            .unwrap()
+            .with_spread(spread, 3)
+            .unwrap();
         params.coupling_stiffness_n_per_m = kc;
         RingModel::new(params).unwrap()
     }
@@ -593,7 +596,12 @@ mod tests {
 
     #[test]
     fn the_derivative_is_the_dense_model() {
-        for model in [paper(), coupled(2, 40.0, 0.1), coupled(6, 90.0, 0.0), coupled(9, 70.0, 0.2)] {
+        for model in [
+            paper(),
+            coupled(2, 40.0, 0.1),
+            coupled(6, 90.0, 0.0),
+            coupled(9, 70.0, 0.2),
+        ] {
             let n = model.n_spas();
             let x = DVector::from_fn(2 * n, |i, _| 1e-3 * ((i * 7 % 5) as f64 - 2.0));
             let p = DVector::from_fn(n, |i, _| 1e4 * (i as f64 - 1.5));
@@ -629,7 +637,10 @@ mod tests {
             paper().structure(),
             PlantStructure::Decoupled { identical: true }
         );
-        assert_eq!(coupled(5, 1.0, 0.0).structure(), PlantStructure::CirculantRing);
+        assert_eq!(
+            coupled(5, 1.0, 0.0).structure(),
+            PlantStructure::CirculantRing
+        );
         assert_eq!(coupled(5, 1.0, 0.1).structure(), PlantStructure::Dense);
         assert_eq!(
             coupled(5, 0.0, 0.1).structure(),

@@ -599,7 +599,8 @@ pub fn open_loop(
             return Err(Error::dimension(format!("pressure row {k}"), n, row.len()));
         }
         let dt_secs = times_secs[k + 1] - times_secs[k];
-        let reuse = matches!(&plant, Some(p) if (p.period_secs() - dt_secs).abs() <= 1e-12 * dt_secs);
+        let reuse =
+            matches!(&plant, Some(p) if (p.period_secs() - dt_secs).abs() <= 1e-12 * dt_secs);
         if !reuse {
             plant = Some(ExactPlant::new(model, dt_secs)?);
         }

@@ -199,7 +199,9 @@ mod tests {
     fn central_differences_are_exact_on_a_line_and_a_parabola_inside() {
         let times = [0.0, 0.5, 1.0, 2.0];
         let line: Vec<f64> = times.iter().map(|t| 3.0 * t + 1.0).collect();
-        assert!(central_differences(&times, &line).iter().all(|d| (d - 3.0).abs() < 1e-12));
+        assert!(central_differences(&times, &line)
+            .iter()
+            .all(|d| (d - 3.0).abs() < 1e-12));
         let times = [0.0, 1.0, 2.0];
         let parabola: Vec<f64> = times.iter().map(|t| t * t).collect();
         assert!((central_differences(&times, &parabola)[1] - 2.0).abs() < 1e-12);

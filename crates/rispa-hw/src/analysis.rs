@@ -22,6 +22,8 @@
 //!   (median final command; for a moving reference, the lowest command) is
 //!   below −10 kPa: there the bellows unfold and the linear model does not hold.
 
+use std::path::Path;
+
 use rispa_core::analysis::settling_time_secs;
 use rispa_mcap::{Recording, Stamped};
 use serde::{Deserialize, Serialize};
@@ -44,8 +46,8 @@ pub struct AnalysisOptions {
 impl Default for AnalysisOptions {
     fn default() -> Self {
         Self {
-            final_window_secs: 1.0,
-            settling_band: rispa_core::analysis::SETTLING_BAND,
+            final_window_secs: rispa_core::defaults::FINAL_WINDOW_SECS,
+            settling_band: rispa_core::defaults::SETTLING_BAND,
             nonlinear_occlusion: 0.35,
             nonlinear_pressure_kpa: -10.0,
         }
@@ -254,6 +256,126 @@ fn stats(
     }
 }
 
+/// Where the measurement comes from, and whether it is the sensors.
+fn measurement_source(
+    recording: &Recording,
+    bad: impl Fn(&str) -> Error,
+) -> Result<(String, bool)> {
+    if !recording.sensors.is_empty() {
+        let calibrated = recording
+            .metadata
+            .get(rispa_mcap::RISPA_METADATA)
+            .and_then(|m| m.get("occlusion_source"))
+            .is_none_or(|s| !s.contains("UNCALIBRATED"));
+        let text = if calibrated {
+            "/rispa/sensors (calibrated occlusion)"
+        } else {
+            "/rispa/sensors (UNCALIBRATED: nominal sensor law)"
+        };
+        Ok((text.to_string(), true))
+    } else if !recording.state.is_empty() {
+        Ok(("/rispa/state (model)".to_string(), false))
+    } else {
+        Err(bad(
+            "no /rispa/sensors or /rispa/state messages: nothing measured",
+        ))
+    }
+}
+
+/// One SPA's row over `repeats`, None when no repeat has a reference for it.
+fn spa_row(
+    recording: &Recording,
+    spa: usize,
+    repeats: &[u32],
+    use_sensors: bool,
+    options: &AnalysisOptions,
+) -> Option<SpaRow> {
+    let has_truth = !recording.truth.is_empty();
+    let mut measured_series = Vec::new();
+    let mut truth_series = Vec::new();
+    let mut hold = Vec::new();
+    let mut lowest_command = f64::INFINITY;
+    let mut targets = Vec::new();
+    let mut lowest_reference = f64::INFINITY;
+    let mut moving = false;
+    for &repeat in repeats {
+        let reference = by_repeat(
+            &recording.reference,
+            |d| d.repeat,
+            |d| (&d.occlusion[..], None),
+            repeat,
+        );
+        let Some(&(start_ns, _, _)) = reference.first() else {
+            continue;
+        };
+        let measured = if use_sensors {
+            by_repeat(
+                &recording.sensors,
+                |d| d.repeat,
+                |d| (&d.occlusion[..], d.valid.as_deref()),
+                repeat,
+            )
+        } else {
+            by_repeat(
+                &recording.state,
+                |d| d.repeat,
+                |d| (&d.occlusion[..], None),
+                repeat,
+            )
+        };
+        let s = series(&reference, &measured, spa, start_ns);
+        if let (Some(&end), Some(&last)) = (s.times_secs.last(), s.reference.last()) {
+            moving |= s
+                .times_secs
+                .iter()
+                .zip(&s.reference)
+                .any(|(t, r)| *t >= end - options.final_window_secs && (r - last).abs() > 1e-9);
+            targets.push(last);
+            lowest_reference = s.reference.iter().copied().fold(lowest_reference, f64::min);
+        }
+        measured_series.push(s);
+        if has_truth {
+            let truth = by_repeat(
+                &recording.truth,
+                |d| d.repeat,
+                |d| (&d.occlusion[..], None),
+                repeat,
+            );
+            truth_series.push(series(&reference, &truth, spa, start_ns));
+        }
+        let commands: Vec<f64> = recording
+            .command
+            .iter()
+            .filter(|m| m.data.repeat.unwrap_or(0) == repeat)
+            .map(|m| m.data.pressure_kpa[spa])
+            .collect();
+        if let Some(&last) = commands.last() {
+            hold.push(last);
+        }
+        lowest_command = commands.iter().copied().fold(lowest_command, f64::min);
+    }
+    if targets.is_empty() {
+        return None;
+    }
+    let target = median(&targets);
+    let hold_pressure_kpa = median(&hold);
+    let nonlinear = if moving {
+        lowest_reference < options.nonlinear_occlusion
+            || lowest_command < options.nonlinear_pressure_kpa
+    } else {
+        target < options.nonlinear_occlusion || hold_pressure_kpa < options.nonlinear_pressure_kpa
+    };
+    Some(SpaRow {
+        spa,
+        target,
+        moving,
+        hold_pressure_kpa,
+        nonlinear,
+        measured: stats(&measured_series, target, moving, options),
+        truth: has_truth.then(|| stats(&truth_series, target, moving, options)),
+    })
+}
+
 /// Analyses a recording (see the [module docs](self) for the definitions).
 ///
 /// # Errors
@@ -269,118 +391,14 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
         ));
     }
     let n = recording.n_spas.unwrap_or(0);
-    let (measurement, use_sensors) = if !recording.sensors.is_empty() {
-        let calibrated = recording
-            .metadata
-            .get(rispa_mcap::RISPA_METADATA)
-            .and_then(|m| m.get("occlusion_source"))
-            .is_none_or(|s| !s.contains("UNCALIBRATED"));
-        (
-            if calibrated {
-                "/rispa/sensors (calibrated occlusion)".to_string()
-            } else {
-                "/rispa/sensors (UNCALIBRATED: nominal sensor law)".to_string()
-            },
-            true,
-        )
-    } else if !recording.state.is_empty() {
-        ("/rispa/state (model)".to_string(), false)
-    } else {
-        return Err(bad(
-            "no /rispa/sensors or /rispa/state messages: nothing measured",
-        ));
-    };
+    let (measurement, use_sensors) = measurement_source(recording, bad)?;
     let mut repeats = recording.repeats();
     if repeats.is_empty() {
         repeats.push(0);
     }
-    let has_truth = !recording.truth.is_empty();
-    let mut rows = Vec::with_capacity(n);
-    for spa in 0..n {
-        let mut measured_series = Vec::new();
-        let mut truth_series = Vec::new();
-        let mut hold = Vec::new();
-        let mut lowest_command = f64::INFINITY;
-        let mut targets = Vec::new();
-        let mut lowest_reference = f64::INFINITY;
-        let mut moving = false;
-        for &repeat in &repeats {
-            let reference = by_repeat(
-                &recording.reference,
-                |d| d.repeat,
-                |d| (&d.occlusion[..], None),
-                repeat,
-            );
-            let Some(&(start_ns, _, _)) = reference.first() else {
-                continue;
-            };
-            let measured = if use_sensors {
-                by_repeat(
-                    &recording.sensors,
-                    |d| d.repeat,
-                    |d| (&d.occlusion[..], d.valid.as_deref()),
-                    repeat,
-                )
-            } else {
-                by_repeat(
-                    &recording.state,
-                    |d| d.repeat,
-                    |d| (&d.occlusion[..], None),
-                    repeat,
-                )
-            };
-            let s = series(&reference, &measured, spa, start_ns);
-            if let (Some(&end), Some(&last)) = (s.times_secs.last(), s.reference.last()) {
-                moving |=
-                    s.times_secs.iter().zip(&s.reference).any(|(t, r)| {
-                        *t >= end - options.final_window_secs && (r - last).abs() > 1e-9
-                    });
-                targets.push(last);
-                lowest_reference = s.reference.iter().copied().fold(lowest_reference, f64::min);
-            }
-            measured_series.push(s);
-            if has_truth {
-                let truth = by_repeat(
-                    &recording.truth,
-                    |d| d.repeat,
-                    |d| (&d.occlusion[..], None),
-                    repeat,
-                );
-                truth_series.push(series(&reference, &truth, spa, start_ns));
-            }
-            let commands: Vec<f64> = recording
-                .command
-                .iter()
-                .filter(|m| m.data.repeat.unwrap_or(0) == repeat)
-                .map(|m| m.data.pressure_kpa[spa])
-                .collect();
-            if let Some(&last) = commands.last() {
-                hold.push(last);
-            }
-            lowest_command = commands.iter().copied().fold(lowest_command, f64::min);
-        }
-        if targets.is_empty() {
-            continue;
-        }
-        let target = median(&targets);
-        let hold_pressure_kpa = median(&hold);
-        let nonlinear = if moving {
-            lowest_reference < options.nonlinear_occlusion
-                || lowest_command < options.nonlinear_pressure_kpa
-        } else {
-            target < options.nonlinear_occlusion
-                || hold_pressure_kpa < options.nonlinear_pressure_kpa
-        };
-        rows.push(SpaRow {
-            spa,
-            target,
-            moving,
-            hold_pressure_kpa,
-            nonlinear,
-            measured: stats(&measured_series, target, moving, options),
-            truth: has_truth.then(|| stats(&truth_series, target, moving, options)),
-        });
-    }
+    let rows: Vec<SpaRow> = (0..n)
+        .filter_map(|spa| spa_row(recording, spa, &repeats, use_sensors, options))
+        .collect();
     if rows.is_empty() {
         return Err(bad("no SPA has both a reference and a measurement"));
     }
@@ -401,7 +419,7 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
         n_spas: n,
         repeats: repeats.len(),
         measurement,
-        occlusion_metric: "radial: q / R0 per SPA".into(),
+        occlusion_metric: rispa_core::defaults::OCCLUSION_METRIC.into(),
         options: options.clone(),
         median_abs_error: median(&abs_errors),
         max_abs_error: abs_errors.iter().copied().fold(0.0, f64::max),
@@ -410,6 +428,24 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
         rows,
         control,
     })
+}
+
+/// Reads the recording at `path` and analyses it.
+///
+/// # Errors
+/// The reader's and [`analyze`]'s errors; [`Error::Options`] for a
+/// non-positive final window.
+pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result<Analysis> {
+    if !(options.final_window_secs.is_finite() && options.final_window_secs > 0.0) {
+        return Err(Error::Options {
+            message: format!(
+                "--final-window-secs {} is not allowed: give a positive window (s)",
+                options.final_window_secs
+            ),
+        });
+    }
+    let recording = rispa_mcap::read(path.as_ref())?;
+    analyze(&recording, options)
 }
 
 #[cfg(test)]

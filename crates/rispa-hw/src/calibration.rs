@@ -36,15 +36,18 @@
 
 use std::path::{Path, PathBuf};
 
+use rispa_core::defaults;
 use rispa_core::static_map::{PiecewiseMap, StaticMap};
 use rispa_core::trajectory::EventKind;
 use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa, secs_to_nanos};
+use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
 use rispa_mcap::{Command, LogLevel, Sensors, State, StateTopic};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
 use crate::record::{listen, Recorder};
+use crate::rig::RigSpec;
 use crate::safety::{SafeRig, VentReason};
 use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading};
 
@@ -74,20 +77,23 @@ pub struct CalibrationOptions {
     pub lumen_radius_m: f64,
     /// Real time, or as fast as possible (mock only).
     pub pacing: Pacing,
+    /// Who asked (goes into the staircase recording's provenance).
+    pub invocation: Invocation,
 }
 
 impl Default for CalibrationOptions {
     /// The paper's staircase, in real time.
     fn default() -> Self {
         Self {
-            pressure_min_pa: kpa_to_pa(-80.0),
-            pressure_max_pa: kpa_to_pa(140.0),
-            step_pa: kpa_to_pa(5.0),
-            step_secs: 5.0,
-            sample_at_secs: 4.9,
-            rate_hz: 20.0,
-            lumen_radius_m: 0.025,
+            pressure_min_pa: defaults::VALVE_MIN_PA,
+            pressure_max_pa: defaults::VALVE_MAX_PA,
+            step_pa: defaults::STAIRCASE_STEP_PA,
+            step_secs: defaults::STAIRCASE_STEP_SECS,
+            sample_at_secs: defaults::STAIRCASE_SAMPLE_AT_SECS,
+            rate_hz: defaults::RATE_HZ,
+            lumen_radius_m: rispa_core::defaults::LUMEN_RADIUS_M,
             pacing: Pacing::RealTime,
+            invocation: Invocation::library(),
         }
     }
 }
@@ -587,10 +593,7 @@ impl Calibration {
     /// a rispa calibration of this version or is inconsistent.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|error| Error::Io {
-            path: path.display().to_string(),
-            error,
-        })?;
+        let bytes = std::fs::read(path).map_err(|error| Error::io(path, error))?;
         let bad = |why: String| Error::Calibration {
             message: format!("calibration file {}: {why}", path.display()),
         };
@@ -633,23 +636,34 @@ impl Calibration {
         self.static_map().map(|_| ())
     }
 
-    /// Writes the calibration as pretty JSON to `path` (via `<path>.partial`, then renamed).
+    /// Writes the calibration as pretty JSON to `path`: through a locked
+    /// temporary beside it, renamed over it when complete (see
+    /// [`rispa_mcap::output::FileOutput`]); a failed write leaves nothing.
     ///
     /// # Errors
-    /// [`Error::Io`] if the file cannot be written.
+    /// [`Error::Calibration`] if it cannot be serialized, the output's
+    /// errors if the file cannot be written.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let io = |error| Error::Io {
-            path: path.display().to_string(),
-            error,
-        };
-        // Serialising plain data with finite numbers cannot fail; NaN would become null.
+        use rispa_mcap::output::{FileOutput, Output};
+        use std::io::Write;
         let text = serde_json::to_string_pretty(self).map_err(|e| Error::Calibration {
             message: format!("cannot serialise the calibration: {e}"),
         })?;
-        let partial = rispa_mcap::writer::partial_path(path)?;
-        std::fs::write(&partial, text + "\n").map_err(io)?;
-        std::fs::rename(&partial, path).map_err(io)
+        let mut output = FileOutput::create(path.as_ref())?;
+        let written = output
+            .write_all(text.as_bytes())
+            .and_then(|()| output.write_all(b"\n"));
+        match written {
+            Ok(()) => {
+                output.complete()?;
+                Ok(())
+            }
+            Err(error) => {
+                let partial = output.partial_path().to_path_buf();
+                output.abandon()?;
+                Err(Error::io(partial, error))
+            }
+        }
     }
 
     /// Refuses a rig other than the one this calibration was made on.
@@ -877,26 +891,25 @@ fn write_staircase(
         .unwrap_or(0)
         .saturating_sub(secs_to_nanos(end_secs));
     let mut recorder = Recorder::create(path, start_time_ns, queue)?;
-    let mut metadata = std::collections::BTreeMap::new();
-    metadata.insert("tool".to_string(), "rispa calibrate".to_string());
-    metadata.insert("tool_version".into(), env!("CARGO_PKG_VERSION").into());
-    metadata.insert(
-        "rig".into(),
-        serde_json::to_string(identity).unwrap_or_default(),
-    );
-    metadata.insert("n_spas".into(), identity.n_channels.to_string());
-    metadata.insert("rate_hz".into(), options.rate_hz.to_string());
-    metadata.insert(
-        "occlusion_source".into(),
+    let mut provenance =
+        Provenance::new("calibrate", options.invocation.clone(), identity.n_channels);
+    provenance.start_time_ns = start_time_ns;
+    provenance.rate_hz = Some(options.rate_hz);
+    provenance.detail_json("rig", identity)?;
+    provenance.detail(
+        "occlusion_source",
         if calibration.is_some() {
-            "/rispa/sensors occlusion: counts through this calibration's sensor fits".into()
+            "/rispa/sensors occlusion: counts through this calibration's sensor fits"
         } else {
-            "/rispa/sensors occlusion: nominal sensor law (the run stopped before a calibration was fitted)".into()
+            "/rispa/sensors occlusion: nominal sensor law (the run stopped before a calibration was fitted)"
         },
     );
-    recorder
-        .writer()
-        .set_metadata(rispa_mcap::RISPA_METADATA, &metadata)?;
+    recorder.writer().set_provenance(&provenance)?;
+    if let Some(c) = calibration {
+        recorder
+            .writer()
+            .attach_all(&[Attachment::json("calibration.json", c)?])?;
+    }
     recorder.event(
         0.0,
         EventKind::Start,
@@ -1019,6 +1032,98 @@ pub(crate) fn jitter_message(jitter: &JitterStats) -> String {
         jitter.max_secs * 1e3,
         jitter.overruns
     )
+}
+
+/// A calibration as a front end asks for it: the output file and the rig by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrateRequest {
+    /// The calibration JSON to write; the staircase goes next to it ([`staircase_path`]).
+    pub output: PathBuf,
+    /// The rig; its pacing is the staircase's.
+    pub rig: RigSpec,
+    /// The staircase.
+    pub options: CalibrationOptions,
+    /// Who asked (goes into the staircase recording's provenance).
+    pub invocation: Invocation,
+}
+
+/// What a [`CalibrateRequest`] did.
+#[derive(Debug, Clone)]
+pub struct CalibrateReport {
+    /// The calibration, saved at `path`; None when a signal stopped the staircase.
+    pub calibration: Option<Calibration>,
+    /// The calibration file written.
+    pub path: Option<PathBuf>,
+    /// The staircase recording.
+    pub staircase_path: PathBuf,
+    /// The signal that stopped the run, if one did.
+    pub stopped_by: Option<i32>,
+    /// Steps in the staircase.
+    pub steps: usize,
+}
+
+impl CalibrateReport {
+    /// The largest leave-one-out interpolation RMS of the pressure maps (occlusion).
+    pub fn worst_map_rms(&self) -> f64 {
+        self.calibration
+            .iter()
+            .flat_map(|c| c.spas.iter().map(|s| s.interpolation_rms))
+            .fold(0.0, f64::max)
+    }
+
+    /// The largest RMS residual of the sensor fits (occlusion).
+    pub fn worst_sensor_rms(&self) -> f64 {
+        self.calibration
+            .iter()
+            .flat_map(|c| c.sensors.iter().map(|s| s.rms_residual))
+            .fold(0.0, f64::max)
+    }
+}
+
+impl CalibrateRequest {
+    /// Checks the request, opens the rig, runs the staircase, fits and saves.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for an output that is not a `.json` name (the
+    /// staircase would land on it) and bad staircase settings; the rig's and
+    /// [`calibrate`]'s errors.
+    pub fn run(
+        &self,
+        stop: &StopRequest,
+        progress: Option<&mut dyn FnMut(u64, u64)>,
+    ) -> Result<CalibrateReport> {
+        let staircase = staircase_path(&self.output);
+        if staircase == self.output {
+            return Err(Error::Options {
+                message: format!(
+                    "-o {}: give the calibration a .json name; the staircase goes next to it",
+                    self.output.display()
+                ),
+            });
+        }
+        let options = CalibrationOptions {
+            pacing: self.rig.pacing,
+            invocation: self.invocation.clone(),
+            ..self.options.clone()
+        };
+        let steps = options.levels_pa()?.len();
+        let mut rig = self.rig.open(1.0 / options.rate_hz)?;
+        let run = calibrate(&mut rig, &options, stop, Some(&staircase), progress)?;
+        let path = match &run.calibration {
+            Some(calibration) => {
+                calibration.save(&self.output)?;
+                Some(self.output.clone())
+            }
+            None => None,
+        };
+        Ok(CalibrateReport {
+            calibration: run.calibration,
+            path,
+            staircase_path: staircase,
+            stopped_by: run.stopped_by,
+            steps,
+        })
+    }
 }
 
 #[cfg(test)]

@@ -330,10 +330,7 @@ impl RigConfig {
     /// [`Error::Io`] or as [`RigConfig::from_toml_str`] (the message names the file).
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|error| Error::Io {
-            path: path.display().to_string(),
-            error,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|error| Error::io(path, error))?;
         Self::from_toml_str(&text).map_err(|e| match e {
             Error::Config { message } => Error::config(format!("{}: {message}", path.display())),
             other => other,

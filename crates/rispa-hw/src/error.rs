@@ -196,13 +196,14 @@ pub enum Error {
         /// The operating system's reason.
         message: String,
     },
-    /// A file that could not be read.
-    #[error("{path}: {error}")]
+    /// A file that could not be read or written.
+    #[error("{}: {}", path.display(), os_text(source))]
     Io {
         /// The file.
-        path: String,
+        path: std::path::PathBuf,
         /// The operating system's reason.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// The rig was vented and refuses commands until [`SafeRig::rearm`](crate::SafeRig::rearm).
     #[error("the rig was vented ({reason}) and refuses commands until it is re-armed")]
@@ -264,11 +265,28 @@ impl Error {
         }
     }
 
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
     /// A configuration error with `message`.
     pub(crate) fn config(message: impl Into<String>) -> Self {
         Self::Config {
             message: message.into(),
         }
+    }
+}
+
+/// The operating system's text without its " (os error N)" suffix.
+pub(crate) fn os_text(error: &std::io::Error) -> String {
+    let text = error.to_string();
+    match text.rfind(" (os error ") {
+        Some(at) => text[..at].to_string(),
+        None => text,
     }
 }
 

@@ -66,6 +66,7 @@ pub mod mock;
 pub mod pacing;
 mod record;
 pub mod replay;
+pub mod rig;
 pub mod safety;
 pub mod traits;
 
@@ -75,6 +76,7 @@ pub use error::{Error, I2cOp, Part, Result};
 pub use i2c_rig::I2cRig;
 pub use linear::LinearMap;
 pub use mock::{FaultKind, MockConfig, MockRig, ScheduledFault};
+pub use rig::{AnyRig, RigKind, RigSpec};
 pub use safety::{SafeRig, SafetyEvent, SafetyListener, ValveLimits, VentReason};
 pub use traits::{
     PlantTruth, PressureChannel, RangeSensor, Rig, RigIdentity, RigReading, SpaTruth,

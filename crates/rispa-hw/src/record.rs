@@ -124,4 +124,9 @@ impl Recorder {
     pub(crate) fn finish(self) -> Result<PathBuf> {
         Ok(self.writer.finish()?)
     }
+
+    /// Removes the file: for a run that failed before anything was recorded.
+    pub(crate) fn discard(self) -> Result<()> {
+        Ok(self.writer.discard()?)
+    }
 }

@@ -39,6 +39,7 @@ use rispa_core::model::RingModel;
 use rispa_core::params::RingParams;
 use rispa_core::trajectory::EventKind;
 use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa};
+use rispa_mcap::provenance::{json_text, Attachment, Invocation, Provenance};
 use rispa_mcap::{Command, LogLevel, Recording, Reference, Sensors, StateTopic};
 use serde::{Deserialize, Serialize};
 
@@ -46,9 +47,10 @@ use crate::calibration::{jitter_message, truth_state, Calibration};
 use crate::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
 use crate::error::{Error, Result};
 use crate::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
-use crate::record::{listen, Recorder};
+use crate::record::{listen, Recorder, SafetyQueue};
+use crate::rig::RigSpec;
 use crate::safety::{SafeRig, VentReason};
-use crate::traits::{Rig, RigReading};
+use crate::traits::{Rig, RigIdentity, RigReading};
 
 /// What a trajectory file asks a rig to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -230,8 +232,10 @@ pub struct ReplayOptions {
     pub settle_secs: f64,
     /// Fault detection.
     pub faults: FaultSettings,
-    /// Extra keys for the recording's `rispa` metadata (e.g. the seed, the command line).
-    pub metadata: BTreeMap<String, String>,
+    /// Who asked (goes into the recording's provenance).
+    pub invocation: Invocation,
+    /// Extra provenance keys (the rig's kind and seed, the calibration file).
+    pub details: BTreeMap<String, String>,
 }
 
 impl Default for ReplayOptions {
@@ -244,7 +248,8 @@ impl Default for ReplayOptions {
             rest_secs: 2.0,
             settle_secs: 3.0,
             faults: FaultSettings::default(),
-            metadata: BTreeMap::new(),
+            invocation: Invocation::library(),
+            details: BTreeMap::new(),
         }
     }
 }
@@ -457,6 +462,199 @@ fn validate<R: Rig>(
     Ok(())
 }
 
+/// Everything a replay works out before the first valve moves.
+struct Prepared<'a> {
+    plan: &'a ReplayPlan,
+    options: &'a ReplayOptions,
+    calibration: Option<&'a Calibration>,
+    controller: Option<ClosedLoop>,
+    estimator: Estimator<'a>,
+    /// The pressure that puts the ring where the trajectory starts (Pa).
+    start_pa: Vec<f64>,
+    /// The pressure that holds each tick's reference (Pa, clamped to the
+    /// valve range): the closed loop's feed-forward.
+    hold_pa: Vec<Vec<f64>>,
+    /// Each tick's reference rate (m/s), for the closed loop's feed-forward.
+    reference_rate_m_per_s: Vec<Vec<f64>>,
+    rest_ticks: u64,
+    settle_ticks: u64,
+}
+
+/// Validates, designs the closed loop, and works out the start and hold
+/// pressures from the model (with the calibrated maps, when given).
+fn prepare<'a, R: Rig>(
+    rig: &SafeRig<R>,
+    plan: &'a ReplayPlan,
+    calibration: Option<&'a Calibration>,
+    options: &'a ReplayOptions,
+) -> Result<Prepared<'a>> {
+    validate(rig, plan, calibration, options)?;
+    let n = plan.n_spas;
+    let period_secs = 1.0 / plan.rate_hz;
+    let r0 = plan.params.geometry.lumen_radius_m;
+    let limits = rig.limits();
+    let controller = match &options.control {
+        ControlMode::OpenLoop => None,
+        ControlMode::ClosedLoop(settings) => {
+            let design = ClosedLoopDesign::new(&plan.params, period_secs, settings)?;
+            Some(ClosedLoop::new(design, limits.min_pa(), limits.max_pa()))
+        }
+    };
+    let mut model = RingModel::new(plan.params.clone())?;
+    if let Some(c) = calibration {
+        model = model.with_static_map(c.static_map()?)?;
+    }
+    let hold = |occlusion: &[f64]| -> Vec<f64> {
+        let q = nalgebra::DVector::from_iterator(n, occlusion.iter().map(|o| o * r0));
+        model
+            .hold_pressure_pa(&q)
+            .iter()
+            .map(|p| p.clamp(limits.min_pa(), limits.max_pa()))
+            .collect()
+    };
+    let start_pa = match &plan.initial_occlusion {
+        Some(occlusion) => hold(occlusion),
+        None => vec![0.0; n],
+    };
+    let (hold_pa, reference_rate_m_per_s) = if controller.is_some() {
+        let references = &plan.reference_occlusion;
+        let rates = (0..references.len())
+            .map(|k| {
+                let next = references.get(k + 1).unwrap_or(&references[k]);
+                (0..n)
+                    .map(|i| (next[i] - references[k][i]) * plan.rate_hz * r0)
+                    .collect()
+            })
+            .collect();
+        (references.iter().map(|r| hold(r)).collect(), rates)
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let estimator = match calibration {
+        Some(c) => Estimator::Calibrated(c),
+        None => Estimator::Nominal { lumen_radius_m: r0 },
+    };
+    Ok(Prepared {
+        plan,
+        options,
+        calibration,
+        controller,
+        estimator,
+        start_pa,
+        hold_pa,
+        reference_rate_m_per_s,
+        rest_ticks: (options.rest_secs * plan.rate_hz).round() as u64,
+        settle_ticks: (options.settle_secs * plan.rate_hz).round() as u64,
+    })
+}
+
+impl Prepared<'_> {
+    /// Ticks in all, every phase of every repeat.
+    fn total_ticks(&self) -> u64 {
+        u64::from(self.options.repeats)
+            * (self.rest_ticks + self.settle_ticks + self.plan.pressure_pa.len() as u64)
+    }
+
+    /// The recording's provenance.
+    fn provenance(&self, identity: &RigIdentity) -> Result<Provenance> {
+        let plan = self.plan;
+        let options = self.options;
+        let mut provenance = Provenance::new("replay", options.invocation.clone(), plan.n_spas);
+        provenance.parameters = Some(plan.params.clone());
+        provenance.rate_hz = Some(plan.rate_hz);
+        provenance.details = options.details.clone();
+        provenance.detail_json("rig", identity)?;
+        provenance.detail("repeats", options.repeats);
+        provenance.detail_json("pacing", &options.pacing)?;
+        provenance.detail("rest_secs", options.rest_secs);
+        provenance.detail("settle_secs", options.settle_secs);
+        provenance.detail("source_trajectory", &plan.source);
+        provenance.detail_json("control", &options.control)?;
+        if let Some(c) = &self.controller {
+            provenance.detail_json("closed_loop_design", c.design())?;
+        }
+        provenance.detail_json("fault_detection", &options.faults)?;
+        provenance.detail(
+            "occlusion_source",
+            match self.calibration {
+                Some(_) => "/rispa/sensors occlusion: counts through the attached calibration (calibration.json)",
+                None => "/rispa/sensors occlusion: the nominal sensor law, UNCALIBRATED (give --calibration)",
+            },
+        );
+        for (key, value) in &plan.source_metadata {
+            if matches!(key.as_str(), "scenario" | "seed" | "controller") {
+                provenance.detail(&format!("source_{key}"), value);
+            }
+        }
+        Ok(provenance)
+    }
+
+    /// The line that opens the recording's log.
+    fn start_message(&self, identity: &RigIdentity) -> String {
+        let mode = match &self.options.control {
+            ControlMode::OpenLoop => "open loop (the trajectory's pressures)",
+            ControlMode::ClosedLoop(_) => {
+                "closed loop (LQR with integral action on the sensor estimates, Kalman observer)"
+            }
+        };
+        format!(
+            "start: replay of {} on the {identity}: {mode}, {} repeats of {} ticks at {} Hz, {}{}",
+            self.plan.source,
+            self.options.repeats,
+            self.plan.pressure_pa.len(),
+            self.plan.rate_hz,
+            match self.options.pacing {
+                Pacing::RealTime => "real time",
+                Pacing::AsFastAsPossible => "as fast as possible (simulated time)",
+            },
+            if self.calibration.is_none() {
+                "; UNCALIBRATED sensors (nominal law)"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
+/// Creates the recording and writes its header: provenance, ring, attachments.
+fn start_recording(
+    output: &Path,
+    prepared: &Prepared<'_>,
+    identity: &RigIdentity,
+    queue: SafetyQueue,
+) -> Result<Recorder> {
+    let provenance = prepared.provenance(identity)?;
+    let mut recorder = Recorder::create(output, provenance.start_time_ns, queue)?;
+    let plan = prepared.plan;
+    let header: Result<()> = (|| {
+        recorder.writer().set_provenance(&provenance)?;
+        let ring = rispa_mcap::RingGeometry::new(
+            plan.params.geometry.lumen_radius_m,
+            plan.params.geometry.frame_inner_radius_m,
+            plan.params.geometry.spa_angles_rad(),
+        )?;
+        recorder.writer().set_ring(&ring)?;
+        for (name, media_type, data) in &plan.attachments {
+            recorder
+                .writer()
+                .attach(&format!("source/{name}"), media_type, data)?;
+        }
+        if let Some(c) = prepared.calibration {
+            let attachment = Attachment::json("calibration.json", c)?;
+            recorder.writer().attach_all(&[attachment])?;
+        }
+        Ok(())
+    })();
+    match header {
+        Ok(()) => Ok(recorder),
+        Err(e) => {
+            // Nothing was recorded yet: no file is left.
+            recorder.discard()?;
+            Err(e)
+        }
+    }
+}
+
 /// Replays `plan` on `rig`, writes the recording to `output`, and returns what happened.
 ///
 /// The rig's safety listener is replaced for the run (its events become
@@ -479,158 +677,24 @@ pub fn replay<R: Rig>(
     stop: &StopRequest,
     mut progress: Option<&mut dyn FnMut(ReplayProgress)>,
 ) -> Result<ReplayReport> {
-    validate(rig, plan, calibration, options)?;
-    let n = plan.n_spas;
-    let period_secs = 1.0 / plan.rate_hz;
-    let lumen_radius_m = plan.params.geometry.lumen_radius_m;
-    let controller = match &options.control {
-        ControlMode::OpenLoop => None,
-        ControlMode::ClosedLoop(settings) => {
-            let design = ClosedLoopDesign::new(&plan.params, period_secs, settings)?;
-            Some(ClosedLoop::new(
-                design,
-                rig.limits().min_pa(),
-                rig.limits().max_pa(),
-            ))
-        }
-    };
-    let model = RingModel::new(plan.params.clone())?;
-    let limits = rig.limits();
-    let hold_pa = move |i: usize, occlusion: f64| -> f64 {
-        let pressure = match calibration {
-            Some(c) => c.hold_pressure_pa(i, occlusion).unwrap_or(0.0),
-            None => {
-                let spa = &model.params().spas[i];
-                (occlusion * lumen_radius_m - spa.rest_displacement_m) * spa.stiffness_n_per_m
-                    / spa.area_m2
-            }
-        };
-        pressure.clamp(limits.min_pa(), limits.max_pa())
-    };
-    let start_pa: Vec<f64> = match &plan.initial_occlusion {
-        Some(occlusion) => (0..n).map(|i| hold_pa(i, occlusion[i])).collect(),
-        None => vec![0.0; n],
-    };
-    // Feed-forward per tick (closed loop): hold pressure of the reference, and its rate.
-    let reference_rate: Vec<Vec<f64>> = (0..plan.reference_occlusion.len())
-        .map(|k| {
-            let next = plan
-                .reference_occlusion
-                .get(k + 1)
-                .unwrap_or(&plan.reference_occlusion[k]);
-            (0..n)
-                .map(|i| (next[i] - plan.reference_occlusion[k][i]) * plan.rate_hz * lumen_radius_m)
-                .collect()
-        })
-        .collect();
-    let estimator = match calibration {
-        Some(c) => Estimator::Calibrated(c),
-        None => Estimator::Nominal { lumen_radius_m },
-    };
-
+    let prepared = prepare(rig, plan, calibration, options)?;
     let identity = rig.identity();
     let queue = listen(rig);
-    let start_time_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0);
-    let mut recorder = match Recorder::create(output, start_time_ns, queue) {
-        Ok(r) => r,
+    let recorder = match start_recording(output, &prepared, &identity, queue) {
+        Ok(recorder) => recorder,
         Err(e) => {
             rig.set_listener(None);
             return Err(e);
         }
     };
-    let mut metadata = options.metadata.clone();
-    metadata.insert("tool".into(), "rispa replay".into());
-    metadata.insert("tool_version".into(), env!("CARGO_PKG_VERSION").into());
-    metadata.insert(
-        "rig".into(),
-        serde_json::to_string(&identity).unwrap_or_default(),
-    );
-    metadata.insert("n_spas".into(), n.to_string());
-    metadata.insert("rate_hz".into(), plan.rate_hz.to_string());
-    metadata.insert("repeats".into(), options.repeats.to_string());
-    metadata.insert(
-        "pacing".into(),
-        serde_json::to_string(&options.pacing).unwrap_or_default(),
-    );
-    metadata.insert("rest_secs".into(), options.rest_secs.to_string());
-    metadata.insert("settle_secs".into(), options.settle_secs.to_string());
-    metadata.insert("source_trajectory".into(), plan.source.clone());
-    metadata.insert(
-        "control".into(),
-        serde_json::to_string(&options.control).unwrap_or_default(),
-    );
-    if let Some(c) = &controller {
-        metadata.insert(
-            "closed_loop_design".into(),
-            serde_json::to_string(c.design()).unwrap_or_default(),
-        );
-    }
-    metadata.insert(
-        "fault_detection".into(),
-        serde_json::to_string(&options.faults).unwrap_or_default(),
-    );
-    metadata.insert(
-        "occlusion_source".into(),
-        match calibration {
-            Some(_) => "/rispa/sensors occlusion: counts through the attached calibration (calibration.json)".into(),
-            None => "/rispa/sensors occlusion: the nominal sensor law, UNCALIBRATED (give --calibration)".into(),
-        },
-    );
-    metadata.insert("occlusion_metric".into(), "radial: q / R0 per SPA".into());
-    metadata.insert(
-        "model_parameters".into(),
-        serde_json::to_string(&plan.params).unwrap_or_default(),
-    );
-    for (key, value) in &plan.source_metadata {
-        if matches!(key.as_str(), "scenario" | "seed" | "controller") {
-            metadata.insert(format!("source_{key}"), value.clone());
-        }
-    }
-    let header: Result<()> = (|| {
-        recorder
-            .writer()
-            .set_metadata(rispa_mcap::RISPA_METADATA, &metadata)?;
-        let ring = rispa_mcap::RingGeometry::new(
-            lumen_radius_m,
-            plan.params.geometry.frame_inner_radius_m,
-            plan.params.geometry.spa_angles_rad(),
-        )?;
-        recorder.writer().set_ring(&ring)?;
-        for (name, media_type, data) in &plan.attachments {
-            recorder
-                .writer()
-                .attach(&format!("source/{name}"), media_type, data)?;
-        }
-        if let Some(c) = calibration {
-            let text = serde_json::to_vec_pretty(c).unwrap_or_default();
-            recorder
-                .writer()
-                .attach("calibration.json", "application/json", &text)?;
-        }
-        Ok(())
-    })();
-    if let Err(e) = header {
-        rig.set_listener(None);
-        let _ = recorder.finish();
-        return Err(e);
-    }
-
+    let start_message = prepared.start_message(&identity);
+    let n = plan.n_spas;
     let mut run = Run {
         rig,
         recorder,
-        plan,
-        options,
         stop,
-        clock: LoopClock::start(options.pacing, period_secs),
-        controller,
-        monitor: ValveMonitor::new(&options.faults, period_secs, n),
-        estimator,
-        start_pa,
-        reference_rate,
-        hold_pa: &hold_pa,
+        clock: LoopClock::start(options.pacing, 1.0 / plan.rate_hz),
+        monitor: ValveMonitor::new(&options.faults, 1.0 / plan.rate_hz, n),
         last_counts: vec![0; n],
         answering: vec![true; n],
         report: ReplayReport {
@@ -643,132 +707,23 @@ pub fn replay<R: Rig>(
             clamped_ticks: 0,
         },
         done: 0,
-        total: 0,
+        total: prepared.total_ticks(),
         was_clamped: vec![false; n],
+        prepared,
     };
-    let rest_ticks = (options.rest_secs * plan.rate_hz).round() as u64;
-    let settle_ticks = (options.settle_secs * plan.rate_hz).round() as u64;
-    run.total =
-        u64::from(options.repeats) * (rest_ticks + settle_ticks + plan.pressure_pa.len() as u64);
-    let mode = match &options.control {
-        ControlMode::OpenLoop => "open loop (the trajectory's pressures)",
-        ControlMode::ClosedLoop(_) => {
-            "closed loop (LQR with integral action on the sensor estimates, Kalman observer)"
-        }
-    };
-    let start_message = format!(
-        "start: replay of {} on the {identity}: {mode}, {} repeats of {} ticks at {} Hz, {}{}",
-        plan.source,
-        options.repeats,
-        plan.pressure_pa.len(),
-        plan.rate_hz,
-        match options.pacing {
-            Pacing::RealTime => "real time",
-            Pacing::AsFastAsPossible => "as fast as possible (simulated time)",
-        },
-        if calibration.is_none() {
-            "; UNCALIBRATED sensors (nominal law)"
-        } else {
-            ""
-        }
-    );
     let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Option<End>> {
         run.recorder
             .event(0.0, EventKind::Start, None, start_message)?;
         run.rig.rearm();
         for repeat in 0..options.repeats {
-            if let Some(end) = run.repeat(repeat, rest_ticks, settle_ticks, &mut progress)? {
+            if let Some(end) = run.repeat(repeat, &mut progress)? {
                 return Ok(Some(end));
             }
             run.report.repeats_completed += 1;
         }
         Ok(None)
     }));
-    let end_secs = run.clock.elapsed_secs();
-    let vent_reason = match &outcome {
-        Err(_) => VentReason::Panic,
-        Ok(Ok(None)) => VentReason::Finished,
-        Ok(Ok(Some(End::Signal(signal)))) => VentReason::Signal(signal_name(*signal)),
-        Ok(Ok(Some(End::Fault(fault)))) => {
-            VentReason::Error(format!("fault on SPA {}", fault.channel))
-        }
-        Ok(Err(e)) => VentReason::Error(e.to_string()),
-    };
-    // An error or a fault has vented the rig already (SafeRig does on a rig
-    // error, the fault handler on a fault); every other end vents here. The
-    // vent is logged through the listener; a failed vent is logged too and
-    // reported below.
-    let vent_result = if run.rig.is_vented() && matches!(vent_reason, VentReason::Error(_)) {
-        Ok(())
-    } else {
-        run.rig.vent(vent_reason)
-    };
-    let jitter = run.clock.jitter();
-    let finish: Result<()> = (|| {
-        run.recorder.drain(end_secs)?;
-        let stop_message = match &outcome {
-            Err(_) => "stop: a panic ended the replay".to_string(),
-            Ok(Ok(None)) => format!(
-                "stop: {} repeats done, {} ticks recorded",
-                run.report.repeats_completed, run.report.ticks
-            ),
-            Ok(Ok(Some(End::Signal(signal)))) => format!(
-                "stop: interrupted by {} during repeat {}; {} repeats done, {} ticks recorded",
-                signal_name(*signal),
-                run.report.repeats_completed,
-                run.report.repeats_completed,
-                run.report.ticks
-            ),
-            Ok(Ok(Some(End::Fault(fault)))) => format!(
-                "stop: fault on channel {} — {}",
-                fault.channel, fault.message
-            ),
-            Ok(Err(e)) => format!("stop: error: {e}"),
-        };
-        run.recorder
-            .event(end_secs, EventKind::Stop, None, stop_message)?;
-        if jitter.ticks > 0 {
-            run.recorder.log(
-                end_secs,
-                LogLevel::Info,
-                "rispa.timing",
-                &jitter_message(&jitter),
-            )?;
-        }
-        let mut timing = BTreeMap::new();
-        timing.insert(
-            "jitter".to_string(),
-            serde_json::to_string(&jitter).unwrap_or_default(),
-        );
-        timing.insert("period_secs".to_string(), period_secs.to_string());
-        run.recorder
-            .writer()
-            .set_metadata("rispa.timing", &timing)?;
-        Ok(())
-    })();
-    run.rig.set_listener(None);
-    let Run {
-        recorder,
-        mut report,
-        ..
-    } = run;
-    let finished = recorder.finish();
-    match outcome {
-        Err(payload) => resume_unwind(payload),
-        Ok(result) => {
-            let end = result?;
-            finish?;
-            finished?;
-            vent_result?;
-            report.jitter = jitter;
-            report.status = match end {
-                None => ReplayStatus::Completed,
-                Some(End::Signal(signal)) => ReplayStatus::Interrupted { signal },
-                Some(End::Fault(fault)) => ReplayStatus::Faulted(fault),
-            };
-            Ok(report)
-        }
-    }
+    run.finish(outcome)
 }
 
 /// Why a run ended early.
@@ -778,19 +733,13 @@ enum End {
 }
 
 /// The state of a running replay.
-struct Run<'a, R: Rig, H: Fn(usize, f64) -> f64> {
+struct Run<'a, R: Rig> {
     rig: &'a mut SafeRig<R>,
     recorder: Recorder,
-    plan: &'a ReplayPlan,
-    options: &'a ReplayOptions,
+    prepared: Prepared<'a>,
     stop: &'a StopRequest,
     clock: LoopClock,
-    controller: Option<ClosedLoop>,
     monitor: ValveMonitor,
-    estimator: Estimator<'a>,
-    start_pa: Vec<f64>,
-    reference_rate: Vec<Vec<f64>>,
-    hold_pa: &'a H,
     last_counts: Vec<u32>,
     answering: Vec<bool>,
     report: ReplayReport,
@@ -799,7 +748,113 @@ struct Run<'a, R: Rig, H: Fn(usize, f64) -> f64> {
     was_clamped: Vec<bool>,
 }
 
-impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
+/// What the loop returned: its end, or the panic that unwound it.
+type Outcome = std::thread::Result<Result<Option<End>>>;
+
+impl<R: Rig> Run<'_, R> {
+    /// Vents (unless an error already did), writes the stop line, the timing
+    /// and the end of the file, and turns the outcome into the report. A
+    /// panic is re-raised once the file is finished.
+    fn finish(mut self, outcome: Outcome) -> Result<ReplayReport> {
+        let end_secs = self.clock.elapsed_secs();
+        let vent_reason = match &outcome {
+            Err(_) => VentReason::Panic,
+            Ok(Ok(None)) => VentReason::Finished,
+            Ok(Ok(Some(End::Signal(signal)))) => VentReason::Signal(signal_name(*signal)),
+            Ok(Ok(Some(End::Fault(fault)))) => {
+                VentReason::Error(format!("fault on SPA {}", fault.channel))
+            }
+            Ok(Err(e)) => VentReason::Error(e.to_string()),
+        };
+        // An error or a fault has vented the rig already (SafeRig does on a rig
+        // error, the fault handler on a fault); every other end vents here. The
+        // vent is logged through the listener; a failed vent is logged too and
+        // reported below.
+        let vent_result = if self.rig.is_vented() && matches!(vent_reason, VentReason::Error(_)) {
+            Ok(())
+        } else {
+            self.rig.vent(vent_reason)
+        };
+        let jitter = self.clock.jitter();
+        let stop_message = self.stop_message(&outcome);
+        let footer = self.write_footer(end_secs, stop_message, &jitter);
+        self.rig.set_listener(None);
+        let Run {
+            recorder,
+            mut report,
+            ..
+        } = self;
+        let finished = recorder.finish();
+        match outcome {
+            Err(payload) => resume_unwind(payload),
+            Ok(result) => {
+                let end = result?;
+                footer?;
+                finished?;
+                vent_result?;
+                report.jitter = jitter;
+                report.status = match end {
+                    None => ReplayStatus::Completed,
+                    Some(End::Signal(signal)) => ReplayStatus::Interrupted { signal },
+                    Some(End::Fault(fault)) => ReplayStatus::Faulted(fault),
+                };
+                Ok(report)
+            }
+        }
+    }
+
+    fn stop_message(&self, outcome: &Outcome) -> String {
+        let report = &self.report;
+        match outcome {
+            Err(_) => "stop: a panic ended the replay".to_string(),
+            Ok(Ok(None)) => format!(
+                "stop: {} repeats done, {} ticks recorded",
+                report.repeats_completed, report.ticks
+            ),
+            Ok(Ok(Some(End::Signal(signal)))) => format!(
+                "stop: interrupted by {} during repeat {}; {} repeats done, {} ticks recorded",
+                signal_name(*signal),
+                report.repeats_completed,
+                report.repeats_completed,
+                report.ticks
+            ),
+            Ok(Ok(Some(End::Fault(fault)))) => format!(
+                "stop: fault on channel {} — {}",
+                fault.channel, fault.message
+            ),
+            Ok(Err(e)) => format!("stop: error: {e}"),
+        }
+    }
+
+    fn write_footer(
+        &mut self,
+        end_secs: f64,
+        stop_message: String,
+        jitter: &JitterStats,
+    ) -> Result<()> {
+        self.recorder.drain(end_secs)?;
+        self.recorder
+            .event(end_secs, EventKind::Stop, None, stop_message)?;
+        if jitter.ticks > 0 {
+            self.recorder.log(
+                end_secs,
+                LogLevel::Info,
+                "rispa.timing",
+                &jitter_message(jitter),
+            )?;
+        }
+        let mut timing = BTreeMap::new();
+        timing.insert("jitter".to_string(), json_text("jitter", jitter)?);
+        timing.insert(
+            "period_secs".to_string(),
+            (1.0 / self.prepared.plan.rate_hz).to_string(),
+        );
+        self.recorder
+            .writer()
+            .set_metadata("rispa.timing", &timing)?;
+        Ok(())
+    }
+
     fn tick(
         &mut self,
         repeat: u32,
@@ -817,20 +872,15 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
         time
     }
 
-    /// Reads the rig, logs dropouts, checks the valves; returns the reading, or the fault.
-    fn read(
-        &mut self,
-        time_secs: f64,
-        repeat: u32,
-    ) -> Result<std::result::Result<RigReading, FaultRecord>> {
-        let reading = self.rig.read_all()?;
+    /// Logs a sensor that stops or starts answering, and keeps the last good counts.
+    fn watch_sensors(&mut self, reading: &RigReading, time_secs: f64, repeat: u32) -> Result<()> {
         for (i, counts) in reading.counts.iter().enumerate() {
             match (counts, self.answering[i]) {
                 (None, true) => {
                     self.answering[i] = false;
                     let message = format!(
                         "fault: sensor {i} stopped answering at {time_secs:.2} s (repeat {repeat}); {}",
-                        if self.controller.is_some() {
+                        if self.prepared.controller.is_some() {
                             "its SPA falls back to feed-forward with the integral frozen"
                         } else {
                             "open loop continues; its occlusion repeats the last good value (valid = false)"
@@ -860,6 +910,17 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
                 self.last_counts[i] = *c;
             }
         }
+        Ok(())
+    }
+
+    /// Reads the rig, logs dropouts, checks the valves; returns the reading, or the fault.
+    fn read(
+        &mut self,
+        time_secs: f64,
+        repeat: u32,
+    ) -> Result<std::result::Result<RigReading, FaultRecord>> {
+        let reading = self.rig.read_all()?;
+        self.watch_sensors(&reading, time_secs, repeat)?;
         if let Some((channel, expected, measured)) = self.monitor.observe(&reading.pressure_pa) {
             let what = if measured.abs() < expected.abs() && measured * expected >= 0.0 {
                 "the SPA cannot hold its pressure (leak?)"
@@ -870,7 +931,7 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
                 "fault: SPA {channel} valve feedback {:.1} kPa disagrees with the expected {:.1} kPa for {} ticks at {time_secs:.2} s (repeat {repeat}): {what}; venting and stopping",
                 pa_to_kpa(measured),
                 pa_to_kpa(expected),
-                self.options.faults.ticks
+                self.prepared.options.faults.ticks
             );
             let fault = FaultRecord {
                 time_secs,
@@ -899,12 +960,34 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
     fn repeat(
         &mut self,
         repeat: u32,
-        rest_ticks: u64,
-        settle_ticks: u64,
         progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
     ) -> Result<Option<End>> {
-        let n = self.plan.n_spas;
+        if let Some(end) = self.rest(repeat, progress)? {
+            return Ok(Some(end));
+        }
+        if let Some(end) = self.settle(repeat, progress)? {
+            return Ok(Some(end));
+        }
+        if let Some(end) = self.run_trajectory(repeat, progress)? {
+            return Ok(Some(end));
+        }
+        self.recorder.log(
+            self.clock.elapsed_secs(),
+            LogLevel::Info,
+            "rispa.replay",
+            &format!("repeat {repeat}: done"),
+        )?;
+        Ok(None)
+    }
+
+    /// The vented rest before a repeat.
+    fn rest(
+        &mut self,
+        repeat: u32,
+        progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Result<Option<End>> {
         let t = self.clock.elapsed_secs();
+        let rest_ticks = self.prepared.rest_ticks;
         if rest_ticks > 0 {
             self.rig.vent(VentReason::Requested(format!(
                 "rest before repeat {repeat}"
@@ -921,8 +1004,19 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
         self.rig.rearm();
         self.monitor.reset();
         self.recorder.drain(self.clock.elapsed_secs())?;
+        Ok(None)
+    }
+
+    /// The hold at the trajectory's start pressure before a repeat.
+    fn settle(
+        &mut self,
+        repeat: u32,
+        progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Result<Option<End>> {
+        let settle_ticks = self.prepared.settle_ticks;
         if settle_ticks > 0 {
             let start_kpa: Vec<String> = self
+                .prepared
                 .start_pa
                 .iter()
                 .map(|&p| format!("{:.1}", pa_to_kpa(p)))
@@ -934,7 +1028,7 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
                 &format!(
                     "repeat {repeat}: holding the start pressure [{}] kPa for {} s",
                     start_kpa.join(", "),
-                    self.options.settle_secs
+                    self.prepared.options.settle_secs
                 ),
             )?;
         }
@@ -945,10 +1039,19 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
             if let Err(fault) = self.read(time, repeat)? {
                 return Ok(Some(End::Fault(fault)));
             }
-            let start = self.start_pa.clone();
+            let start = self.prepared.start_pa.clone();
             self.command(&start)?;
         }
-        if let Some(c) = self.controller.as_mut() {
+        Ok(None)
+    }
+
+    /// The trajectory's ticks of one repeat.
+    fn run_trajectory(
+        &mut self,
+        repeat: u32,
+        progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Result<Option<End>> {
+        if let Some(c) = self.prepared.controller.as_mut() {
             c.reset();
         }
         self.recorder.log(
@@ -957,8 +1060,7 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
             "rispa.replay",
             &format!("repeat {repeat}: trajectory starts"),
         )?;
-        let r0 = self.plan.params.geometry.lumen_radius_m;
-        for k in 0..self.plan.pressure_pa.len() {
+        for k in 0..self.prepared.plan.pressure_pa.len() {
             let Some(time) = self.tick(repeat, progress) else {
                 return Ok(self.stop.requested().map(End::Signal));
             };
@@ -966,40 +1068,12 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
                 Ok(reading) => reading,
                 Err(fault) => return Ok(Some(End::Fault(fault))),
             };
+            let n = self.prepared.plan.n_spas;
             let occlusion: Vec<f64> = (0..n)
-                .map(|i| self.estimator.occlusion(i, self.last_counts[i]))
+                .map(|i| self.prepared.estimator.occlusion(i, self.last_counts[i]))
                 .collect();
-            let reference = self.plan.reference_occlusion.get(k);
-            let (pressure_pa, clamped) = match self.controller.as_mut() {
-                None => (self.plan.pressure_pa[k].clone(), vec![false; n]),
-                Some(controller) => {
-                    // `validate` guarantees a reference in closed loop.
-                    let reference = reference.cloned().unwrap_or_else(|| occlusion.clone());
-                    let measured: Vec<Option<f64>> = (0..n)
-                        .map(|i| reading.counts[i].map(|_| occlusion[i] * r0))
-                        .collect();
-                    let reference_m: Vec<f64> = reference.iter().map(|o| o * r0).collect();
-                    let hold: Vec<f64> = (0..n).map(|i| (self.hold_pa)(i, reference[i])).collect();
-                    let step =
-                        controller.step(&measured, &reference_m, &self.reference_rate[k], &hold);
-                    (step.applied_pa, step.clamped)
-                }
-            };
-            for i in 0..n {
-                if clamped[i] != self.was_clamped[i] {
-                    self.was_clamped[i] = clamped[i];
-                    self.recorder.event(
-                        time,
-                        EventKind::Clamp,
-                        Some(i),
-                        if clamped[i] {
-                            format!("clamp: SPA {i} limited to {:.1} kPa (repeat {repeat})", pa_to_kpa(pressure_pa[i]))
-                        } else {
-                            format!("clamp released: SPA {i} back inside the valve range (repeat {repeat})")
-                        },
-                    )?;
-                }
-            }
+            let (pressure_pa, clamped) = self.control(k, &reading, &occlusion);
+            self.log_clamps(time, repeat, &pressure_pa, &clamped)?;
             if clamped.iter().any(|&c| c) {
                 self.report.clamped_ticks += 1;
             }
@@ -1007,13 +1081,71 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
             self.record(time, repeat, k, &reading, &occlusion, &pressure_pa)?;
             self.report.ticks += 1;
         }
-        self.recorder.log(
-            self.clock.elapsed_secs(),
-            LogLevel::Info,
-            "rispa.replay",
-            &format!("repeat {repeat}: done"),
-        )?;
         Ok(None)
+    }
+
+    /// The command of tick `k`: the trajectory's pressure (open loop) or the
+    /// closed loop's, with which SPAs it clamped.
+    fn control(
+        &mut self,
+        k: usize,
+        reading: &RigReading,
+        occlusion: &[f64],
+    ) -> (Vec<f64>, Vec<bool>) {
+        let prepared = &mut self.prepared;
+        let n = prepared.plan.n_spas;
+        let Some(controller) = prepared.controller.as_mut() else {
+            return (prepared.plan.pressure_pa[k].clone(), vec![false; n]);
+        };
+        let r0 = prepared.plan.params.geometry.lumen_radius_m;
+        // `validate` guarantees a reference in closed loop.
+        let reference = prepared
+            .plan
+            .reference_occlusion
+            .get(k)
+            .cloned()
+            .unwrap_or_else(|| occlusion.to_vec());
+        let measured: Vec<Option<f64>> = (0..n)
+            .map(|i| reading.counts[i].map(|_| occlusion[i] * r0))
+            .collect();
+        let reference_m: Vec<f64> = reference.iter().map(|o| o * r0).collect();
+        let step = controller.step(
+            &measured,
+            &reference_m,
+            &prepared.reference_rate_m_per_s[k],
+            &prepared.hold_pa[k],
+        );
+        (step.applied_pa, step.clamped)
+    }
+
+    fn log_clamps(
+        &mut self,
+        time: f64,
+        repeat: u32,
+        pressure_pa: &[f64],
+        clamped: &[bool],
+    ) -> Result<()> {
+        for i in 0..clamped.len() {
+            if clamped[i] != self.was_clamped[i] {
+                self.was_clamped[i] = clamped[i];
+                self.recorder.event(
+                    time,
+                    EventKind::Clamp,
+                    Some(i),
+                    if clamped[i] {
+                        format!(
+                            "clamp: SPA {i} limited to {:.1} kPa (repeat {repeat})",
+                            pa_to_kpa(pressure_pa[i])
+                        )
+                    } else {
+                        format!(
+                            "clamp released: SPA {i} back inside the valve range (repeat {repeat})"
+                        )
+                    },
+                )?;
+            }
+        }
+        Ok(())
     }
 
     fn record(
@@ -1026,10 +1158,11 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
         pressure_pa: &[f64],
     ) -> Result<()> {
         let t = self.recorder.at(time_secs);
-        let r0_mm = m_to_mm(self.plan.params.geometry.lumen_radius_m);
+        let plan = self.prepared.plan;
+        let r0_mm = m_to_mm(plan.params.geometry.lumen_radius_m);
         let truth = self.rig.truth();
         let writer = self.recorder.writer();
-        if let Some(reference) = self.plan.reference_occlusion.get(k) {
+        if let Some(reference) = plan.reference_occlusion.get(k) {
             writer.write_reference(
                 t,
                 &Reference {
@@ -1063,5 +1196,101 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
             writer.write_state(StateTopic::Truth, t, &state)?;
         }
         Ok(())
+    }
+}
+
+/// A replay as a front end asks for it: the files and the rig by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayRequest {
+    /// The trajectory file to replay.
+    pub trajectory: PathBuf,
+    /// The recording to write.
+    pub output: PathBuf,
+    /// The rig; its pacing is the replay's.
+    pub rig: RigSpec,
+    /// The rig's calibration file.
+    pub calibration: Option<PathBuf>,
+    /// Repeats, control, rest, settle, fault detection, provenance.
+    pub options: ReplayOptions,
+}
+
+/// What a [`ReplayRequest`] did.
+#[derive(Debug, Clone)]
+pub struct ReplayOutcome {
+    pub report: ReplayReport,
+    /// Ticks per pass through the trajectory.
+    pub plan_ticks: usize,
+    /// The trajectory's rate (Hz).
+    pub rate_hz: f64,
+    /// Median |final error| over SPAs of a completed run (its analysis), if it could be made.
+    pub median_abs_error: Option<f64>,
+}
+
+/// Whether two paths name the same file (the same path, or the same file once resolved).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+}
+
+impl ReplayRequest {
+    /// Loads the trajectory and calibration, opens the rig, replays and
+    /// analyzes a completed recording.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for an output that is the trajectory itself; the
+    /// files', the rig's and [`replay`]'s errors.
+    pub fn run(
+        &self,
+        stop: &StopRequest,
+        progress: Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Result<ReplayOutcome> {
+        if same_file(&self.output, &self.trajectory) {
+            return Err(Error::Options {
+                message: format!(
+                    "-o {} is the trajectory itself: give another output file",
+                    self.output.display()
+                ),
+            });
+        }
+        let plan = ReplayPlan::load(&self.trajectory)?;
+        let calibration = self
+            .calibration
+            .as_ref()
+            .map(Calibration::load)
+            .transpose()?;
+        let mut rig = self.rig.open(1.0 / plan.rate_hz)?;
+        let mut options = self.options.clone();
+        options.pacing = self.rig.pacing;
+        for (key, value) in self.rig.describe() {
+            options.details.insert(key.to_string(), value);
+        }
+        if let Some(path) = &self.calibration {
+            options
+                .details
+                .insert("calibration_file".into(), path.display().to_string());
+        }
+        let report = replay(
+            &mut rig,
+            &plan,
+            calibration.as_ref(),
+            &self.output,
+            &options,
+            stop,
+            progress,
+        )?;
+        let median_abs_error = match report.status {
+            ReplayStatus::Completed => rispa_mcap::read(&report.path)
+                .ok()
+                .and_then(|r| {
+                    crate::analysis::analyze(&r, &crate::analysis::AnalysisOptions::default()).ok()
+                })
+                .map(|a| a.median_abs_error),
+            _ => None,
+        };
+        Ok(ReplayOutcome {
+            report,
+            plan_ticks: plan.pressure_pa.len(),
+            rate_hz: plan.rate_hz,
+            median_abs_error,
+        })
     }
 }

@@ -30,7 +30,7 @@
 
 use core::fmt;
 
-use rispa_core::units::{kpa_to_pa, pa_to_kpa};
+use rispa_core::units::pa_to_kpa;
 
 use crate::error::{Error, Result};
 use crate::traits::{Rig, RigReading};
@@ -46,8 +46,8 @@ impl ValveLimits {
     /// The paper's valve range: −80 kPa (vacuum) … +140 kPa.
     pub fn paper() -> Self {
         Self {
-            min_pa: kpa_to_pa(-80.0),
-            max_pa: kpa_to_pa(140.0),
+            min_pa: rispa_core::defaults::VALVE_MIN_PA,
+            max_pa: rispa_core::defaults::VALVE_MAX_PA,
         }
     }
 

@@ -72,7 +72,9 @@ fn check_rows(name: &str, rows: &Rows, big_n: usize, n: usize) -> Result<()> {
         };
         return Err(input(
             name.to_string(),
-            format!("expected shape ({big_n}, {n}) (one row per sample, one column per SPA), got {got}"),
+            format!(
+                "expected shape ({big_n}, {n}) (one row per sample, one column per SPA), got {got}"
+            ),
         ));
     }
     for (k, row) in rows.iter().enumerate() {
@@ -101,7 +103,10 @@ impl TrajectoryArrays {
         }
         for (k, &t) in times.iter().enumerate() {
             if !time_fits(t) {
-                return Err(input(format!("time_secs[{k}] = {t}"), "a finite time >= 0 s"));
+                return Err(input(
+                    format!("time_secs[{k}] = {t}"),
+                    "a finite time >= 0 s",
+                ));
             }
             if k > 0 && t <= times[k - 1] {
                 return Err(input(
@@ -171,7 +176,9 @@ impl TrajectoryArrays {
             if clamped.len() != big_n || clamped.iter().any(|r| r.len() != n) {
                 return Err(input(
                     "clamped".into(),
-                    format!("expected shape ({big_n}, {n}) (one row per sample, one column per SPA)"),
+                    format!(
+                        "expected shape ({big_n}, {n}) (one row per sample, one column per SPA)"
+                    ),
                 ));
             }
         }
@@ -346,7 +353,11 @@ mod tests {
             .unwrap();
         let last = file.trajectory.samples.last().unwrap();
         // 10 kPa holds 0.46 + 10/250 = 0.50 on the default static map.
-        assert!((last.occlusion[0] - 0.5).abs() < 1e-3, "{}", last.occlusion[0]);
+        assert!(
+            (last.occlusion[0] - 0.5).abs() < 1e-3,
+            "{}",
+            last.occlusion[0]
+        );
         assert_eq!(file.trajectory.events.len(), 2);
     }
 
@@ -355,15 +366,27 @@ mod tests {
         let spec = RingSpec::default();
         let mut bad = arrays(2, 4);
         bad.pressure_kpa[2][1] = 150.0;
-        let err = bad.build(&spec, Invocation::library()).unwrap_err().to_string();
+        let err = bad
+            .build(&spec, Invocation::library())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("pressure_kpa[2, 1] = 150"), "{err}");
         let mut bad = arrays(2, 4);
         bad.time_secs[2] = 0.01;
-        let err = bad.build(&spec, Invocation::library()).unwrap_err().to_string();
-        assert!(err.contains("time_secs[2]") && err.contains("increase"), "{err}");
+        let err = bad
+            .build(&spec, Invocation::library())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("time_secs[2]") && err.contains("increase"),
+            "{err}"
+        );
         let mut bad = arrays(2, 4);
         bad.occlusion = Some(vec![vec![0.1; 3]; 4]);
-        let err = bad.build(&spec, Invocation::library()).unwrap_err().to_string();
+        let err = bad
+            .build(&spec, Invocation::library())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("occlusion") && err.contains("(4, 2)"), "{err}");
     }
 }

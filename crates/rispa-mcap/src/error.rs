@@ -9,6 +9,25 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
+    /// An input file (parameters, targets) that does not parse or is not valid.
+    #[error("{what} {}: {source}", path.display())]
+    InputFile {
+        /// What the file is: `parameter file`, `targets file`.
+        what: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        #[source]
+        source: rispa_core::Error,
+    },
+    /// The directory an output should be written in does not exist.
+    #[error("output {}: directory {} does not exist", path.display(), directory.display())]
+    MissingDirectory {
+        /// The output asked for.
+        path: PathBuf,
+        /// Its directory.
+        directory: PathBuf,
+    },
     /// An error of the core (the model, the solvers, a scenario).
     #[error(transparent)]
     Core(#[from] rispa_core::Error),

@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 
 use rispa_core::control::{GainRecord, LqrDesign};
 use rispa_core::generate::{GenerateRequest, Generation};
+use rispa_core::params::ParamOverrides;
+use rispa_core::scenario::Scenario;
 use rispa_core::simulate::Integration;
 use rispa_core::static_map::StaticMap;
 use rispa_core::trajectory::{EventKind, Trajectory};
@@ -40,7 +42,12 @@ impl TrajectoryFile {
     /// The writer's errors; bad input leaves no file.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<PathBuf> {
         let writer = TrajectoryWriter::create(path, self.provenance.start_time_ns)?;
-        write_trajectory_into(writer, &self.trajectory, &self.provenance, &self.attachments)
+        write_trajectory_into(
+            writer,
+            &self.trajectory,
+            &self.provenance,
+            &self.attachments,
+        )
     }
 
     /// Writes the file into `stream` and hands it back.
@@ -52,7 +59,12 @@ impl TrajectoryFile {
             Stream::new(stream, name),
             self.provenance.start_time_ns,
         )?;
-        write_trajectory_into(writer, &self.trajectory, &self.provenance, &self.attachments)
+        write_trajectory_into(
+            writer,
+            &self.trajectory,
+            &self.provenance,
+            &self.attachments,
+        )
     }
 
     /// The file's bytes.
@@ -268,9 +280,7 @@ pub fn generate_file(
         geometry.spa_angles_rad(),
     )?;
     let mut writer = TrajectoryWriter::create(path, provenance.start_time_ns)?;
-    provenance.start_time_ns = writer
-        .start_time_ns()
-        .unwrap_or(provenance.start_time_ns);
+    provenance.start_time_ns = writer.start_time_ns().unwrap_or(provenance.start_time_ns);
     let total = simulator.sample_count();
     let mut report = GenerateReport {
         path: None,
@@ -325,18 +335,82 @@ pub fn generate_file(
     }
 }
 
+/// Reads a parameter file (`--params`, TOML): the overrides, and the file to attach.
+///
+/// # Errors
+/// [`Error::Io`] if it cannot be read, [`Error::InputFile`] naming the
+/// file and line if it does not parse.
+pub fn load_params(path: &Path) -> Result<(ParamOverrides, Attachment)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let overrides = ParamOverrides::from_toml_str(&text).map_err(|source| Error::InputFile {
+        what: "parameter file",
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok((
+        overrides,
+        Attachment::new(
+            file_name(path, "params.toml"),
+            "application/toml",
+            text.into_bytes(),
+        ),
+    ))
+}
+
+/// Reads a targets table (CSV: `time_secs`, then one occlusion per SPA): the
+/// custom scenario, and the file to attach.
+///
+/// # Errors
+/// [`Error::Io`] if it cannot be read, [`Error::InputFile`] naming the
+/// file, row and column if it does not parse or its rows differ in length.
+pub fn load_targets(path: &Path) -> Result<(Scenario, Attachment)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |source| Error::InputFile {
+        what: "targets file",
+        path: path.to_path_buf(),
+        source,
+    };
+    let scenario = Scenario::parse_targets_csv(&text).map_err(bad)?;
+    if let Scenario::Custom { occlusions, .. } = &scenario {
+        let n = occlusions.first().map_or(0, Vec::len);
+        scenario.validate(n).map_err(bad)?;
+    }
+    Ok((
+        scenario,
+        Attachment::new(
+            file_name(path, "targets.csv"),
+            "text/csv",
+            text.into_bytes(),
+        ),
+    ))
+}
+
+/// The file name of `path`, or `fallback`.
+fn file_name(path: &Path, fallback: &str) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| fallback.into())
+}
+
 /// Writes `file` with a writer over any output (for tests and tools).
 ///
 /// # Errors
 /// The writer's errors.
-pub fn write_file_to<O: Output>(writer: TrajectoryWriter<O>, file: &TrajectoryFile) -> Result<O::Done> {
-    write_trajectory_into(writer, &file.trajectory, &file.provenance, &file.attachments)
+pub fn write_file_to<O: Output>(
+    writer: TrajectoryWriter<O>,
+    file: &TrajectoryFile,
+) -> Result<O::Done> {
+    write_trajectory_into(
+        writer,
+        &file.trajectory,
+        &file.provenance,
+        &file.attachments,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rispa_core::scenario::Scenario;
 
     fn inputs() -> GenerateInputs {
         GenerateInputs {

@@ -94,8 +94,10 @@ pub use mcap;
 
 pub use error::{Error, Result};
 pub use foxglove::{Log, LogLevel, SceneUpdate};
+pub use generate::{
+    generate_file, generate_trajectory, GenerateInputs, GenerateReport, TrajectoryFile,
+};
 pub use messages::{Command, Reference, Sensors, Stamped, State, StateTopic, Timestamp, Topic};
-pub use generate::{generate_file, generate_trajectory, GenerateInputs, GenerateReport, TrajectoryFile};
 pub use output::{FileOutput, Output, Stream};
 pub use provenance::{Attachment, Interface, Invocation, Provenance};
 pub use reader::{read, read_bytes, RecordedAttachment, Recording};

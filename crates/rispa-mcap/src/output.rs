@@ -132,10 +132,7 @@ pub fn partial_path(target: &Path) -> Result<PathBuf> {
     }
     let mut hasher = std::collections::hash_map::DefaultHasher::new();
     name.hash(&mut hasher);
-    Ok(target.with_file_name(format!(
-        ".rispa-{:016x}{PARTIAL_SUFFIX}",
-        hasher.finish()
-    )))
+    Ok(target.with_file_name(format!(".rispa-{:016x}{PARTIAL_SUFFIX}", hasher.finish())))
 }
 
 /// What is at `path` now, if anything, and whether a writer may replace it.
@@ -188,6 +185,16 @@ impl FileOutput {
     pub fn create(path: impl AsRef<Path>) -> Result<Self> {
         let given = path.as_ref().to_path_buf();
         let target = resolve_target(&given)?;
+        let directory = match target.parent() {
+            Some(parent) if !parent.as_os_str().is_empty() => parent,
+            _ => Path::new("."),
+        };
+        if !directory.is_dir() {
+            return Err(Error::MissingDirectory {
+                path: given,
+                directory: directory.to_path_buf(),
+            });
+        }
         let partial = partial_path(&target)?;
         let file = match OpenOptions::new()
             .write(true)
@@ -235,9 +242,7 @@ impl FileOutput {
     /// # Errors
     /// The I/O error.
     pub fn sync(&mut self) -> Result<()> {
-        self.file
-            .flush()
-            .map_err(|e| Error::io(&self.partial, e))?;
+        self.file.flush().map_err(|e| Error::io(&self.partial, e))?;
         self.file
             .get_ref()
             .sync_data()
@@ -359,7 +364,10 @@ mod tests {
         out.write_all(b"new").unwrap();
         out.complete().unwrap();
         assert_eq!(std::fs::read(&real).unwrap(), b"new");
-        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
     }
 
     #[test]

@@ -188,6 +188,61 @@ impl Provenance {
         self.details.insert(key.to_string(), value.to_string());
     }
 
+    /// The provenance a file's `rispa` record holds (the inverse of
+    /// [`Provenance::to_record`]): keys it does not know become details.
+    pub fn from_record(record: &BTreeMap<String, String>) -> Self {
+        let get = |key: &str| record.get(key).cloned();
+        let json = |key: &str| {
+            record
+                .get(key)
+                .and_then(|text| serde_json::from_str::<serde_json::Value>(text).ok())
+        };
+        let interface = match record.get("interface").map(String::as_str) {
+            Some("cli") => Interface::Cli,
+            Some("python") => Interface::Python,
+            _ => Interface::Library,
+        };
+        let known = [
+            "tool",
+            "tool_version",
+            "format_version",
+            "command",
+            "interface",
+            "command_line",
+            "start_time_ns",
+            "n_spas",
+            "occlusion_metric",
+            "model_parameters",
+            "controller",
+            "scenario",
+            "seed",
+            "rate_hz",
+        ];
+        Provenance {
+            command: get("command").unwrap_or_else(|| "unknown".into()),
+            invocation: Invocation {
+                interface,
+                command_line: get("command_line"),
+            },
+            start_time_ns: get("start_time_ns")
+                .and_then(|t| t.parse().ok())
+                .unwrap_or(0),
+            n_spas: get("n_spas").and_then(|t| t.parse().ok()).unwrap_or(0),
+            parameters: record
+                .get("model_parameters")
+                .and_then(|text| serde_json::from_str(text).ok()),
+            controller: json("controller"),
+            scenario: json("scenario"),
+            seed: get("seed").and_then(|t| t.parse().ok()),
+            rate_hz: get("rate_hz").and_then(|t| t.parse().ok()),
+            details: record
+                .iter()
+                .filter(|(key, _)| !known.contains(&key.as_str()))
+                .map(|(key, value)| (key.clone(), value.clone()))
+                .collect(),
+        }
+    }
+
     /// The record as the file stores it: every value text.
     ///
     /// # Errors
@@ -259,6 +314,18 @@ mod tests {
         assert_eq!(record["scenario"], r#"{"kind":"symmetric"}"#);
         provenance.detail("tool", "other");
         assert!(provenance.to_record().is_err());
+    }
+
+    #[test]
+    fn a_record_round_trips() {
+        let mut provenance = Provenance::new("replay", Invocation::cli(), 4);
+        provenance.seed = Some(9);
+        provenance.controller = Some(serde_json::json!({"kind": "lqr", "gain": [[1.0]]}));
+        provenance.detail("repeats", 10);
+        let record = provenance.to_record().unwrap();
+        let back = Provenance::from_record(&record);
+        assert_eq!(back, provenance);
+        assert_eq!(back.to_record().unwrap(), record);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::{parse_record, McapError, Summary, MAGIC};
-use rispa_core::trajectory::{Event, Sample, Trajectory};
+use rispa_core::trajectory::{median_rate_hz, Event, Sample, Trajectory};
 use rispa_core::units::{kpa_to_pa, mm_to_m};
 use serde::de::DeserializeOwned;
 
@@ -595,20 +595,32 @@ impl Recording {
             events,
         })
     }
-}
 
-/// The inverse of the median interval between times (Hz); 0 with fewer than two or no positive interval.
-fn median_rate_hz(times_secs: &[f64]) -> f64 {
-    let mut intervals_secs: Vec<f64> = times_secs
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|dt| *dt > 0.0)
-        .collect();
-    if intervals_secs.is_empty() {
-        return 0.0;
+    /// The trajectory with its provenance and attachments, so that writing
+    /// it copies the file (see [`Recording::to_trajectory`]).
+    ///
+    /// # Errors
+    /// As [`Recording::to_trajectory`].
+    pub fn to_trajectory_file(&self) -> Result<crate::generate::TrajectoryFile> {
+        let trajectory = self.to_trajectory()?;
+        let provenance = crate::provenance::Provenance::from_record(
+            &self
+                .metadata
+                .get(RISPA_METADATA)
+                .cloned()
+                .unwrap_or_default(),
+        );
+        let attachments = self
+            .attachments
+            .iter()
+            .map(|a| crate::provenance::Attachment::new(&a.name, &a.media_type, a.data.clone()))
+            .collect();
+        Ok(crate::generate::TrajectoryFile {
+            trajectory,
+            provenance,
+            attachments,
+        })
     }
-    intervals_secs.sort_by(f64::total_cmp);
-    1.0 / intervals_secs[intervals_secs.len() / 2]
 }
 
 #[cfg(test)]
@@ -708,14 +720,6 @@ mod tests {
             rejected >= 300,
             "only {rejected} of 400 damaged files were refused"
         );
-    }
-
-    #[test]
-    fn median_rate_ignores_repeats_and_gaps() {
-        assert_eq!(median_rate_hz(&[]), 0.0);
-        assert_eq!(median_rate_hz(&[1.0]), 0.0);
-        let rate = median_rate_hz(&[0.0, 0.05, 0.10, 0.10, 0.15, 3.0]);
-        assert!((rate - 20.0).abs() < 1e-9, "{rate}");
     }
 
     #[test]

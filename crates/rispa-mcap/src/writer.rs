@@ -118,7 +118,6 @@ impl TrajectoryWriter<FileOutput> {
     pub fn create(path: impl AsRef<Path>, start_time_ns: u64) -> Result<Self> {
         Self::with_output(FileOutput::create(path)?, start_time_ns)
     }
-
 }
 
 impl<W: Write + Seek> TrajectoryWriter<Stream<W>> {
@@ -158,9 +157,7 @@ impl<O: Output> TrajectoryWriter<O> {
             .emit_metadata_indexes(true)
             .repeat_channels(true)
             .repeat_schemas(true);
-        let mcap = options
-            .create(output)
-            .map_err(|e| Error::mcap(&path, e))?;
+        let mcap = options.create(output).map_err(|e| Error::mcap(&path, e))?;
         let mut writer = Self {
             inner: Some(Inner {
                 mcap,
@@ -420,7 +417,9 @@ impl<O: Output> TrajectoryWriter<O> {
 
     /// The temporary a file output is filling, if any (what a hard kill leaves behind).
     pub fn temporary_path(&self) -> Option<&Path> {
-        self.inner.as_ref().and_then(|inner| inner.temporary.as_deref())
+        self.inner
+            .as_ref()
+            .and_then(|inner| inner.temporary.as_deref())
     }
 
     /// Finishes the file (summary, indexes, footer) and completes the output:

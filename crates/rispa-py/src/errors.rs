@@ -208,33 +208,6 @@ pub fn input(message: impl Into<String>) -> Error {
     Error::Input(message.into())
 }
 
-/// Whether a core error is about the caller's input (else it is numerical).
-fn core_is_input(error: &rispa_core::Error) -> bool {
-    use rispa_core::Error as E;
-    match error {
-        E::DimensionMismatch { .. }
-        | E::NotFinite { .. }
-        | E::InvalidParameter { .. }
-        | E::NotPositiveDefinite { .. }
-        | E::NotPositiveSemidefinite { .. }
-        | E::NotSymmetric { .. }
-        | E::StepTooLarge { .. }
-        | E::InvalidScenario(_) => true,
-        E::NotStabilizable { .. }
-        | E::NotDetectable { .. }
-        | E::EigenvaluesOnBoundary { .. }
-        | E::IllConditioned { .. }
-        | E::NoConvergence { .. }
-        | E::ResidualTooLarge { .. }
-        | E::UnstableClosedLoop { .. }
-        | E::SingularEquation { .. }
-        | E::Diverged { .. } => false,
-        // A variant added later: call it numerical until it is classified here.
-        #[allow(unreachable_patterns)]
-        _ => false,
-    }
-}
-
 /// The exception for an I/O error on `path`, with errno, text and file name.
 fn io_exception(py: Python<'_>, path: &std::path::Path, source: &std::io::Error) -> PyErr {
     let class = if source.kind() == std::io::ErrorKind::NotFound {
@@ -271,7 +244,7 @@ impl From<Error> for PyErr {
     fn from(error: Error) -> PyErr {
         Python::attach(|py| match error {
             Error::Core(error) => {
-                let class = if core_is_input(&error) {
+                let class = if error.is_input() {
                     invalid_input_error(py)
                 } else {
                     solver_error(py)
@@ -295,9 +268,25 @@ fn mcap_exception(py: Python<'_>, error: rispa_mcap::Error) -> PyErr {
     use rispa_mcap::Error as E;
     match &error {
         E::Io { path, source } => io_exception(py, path, source),
+        E::MissingDirectory { directory, .. } => {
+            let source = std::io::Error::from(std::io::ErrorKind::NotFound);
+            match missing_file_error(py) {
+                Ok(class) => PyErr::from_type(
+                    class,
+                    (
+                        source.raw_os_error().unwrap_or(2),
+                        error.to_string(),
+                        directory.display().to_string(),
+                    ),
+                ),
+                Err(err) => err,
+            }
+        }
+        E::Core(core) => PyErr::from(Error::Core(core.clone())),
         E::Mcap { .. } | E::Json { .. } | E::NotRispa { .. } | E::Truncated { .. } => {
             raise(invalid_file_error(py), error.to_string())
         }
+        E::Serialize { .. } => raise(rispa_error(py), error.to_string()),
         _ => raise(invalid_input_error(py), error.to_string()),
     }
 }
@@ -307,7 +296,7 @@ fn hw_exception(py: Python<'_>, error: rispa_hw::Error) -> PyErr {
     match error {
         E::Mcap(error) => mcap_exception(py, error),
         E::Core(error) => PyErr::from(Error::Core(error)),
-        E::Io { path, error } => io_exception(py, std::path::Path::new(&path), &error),
+        E::Io { path, source } => io_exception(py, &path, &source),
         E::Trajectory { .. }
         | E::Calibration { .. }
         | E::Options { .. }

@@ -10,11 +10,9 @@ use pyo3::types::{PyBytes, PyDict, PyList};
 use rispa_core::units::m_to_mm;
 use rispa_mcap::{parse_event_log_name, Recording as CoreRecording, Stamped};
 
+use crate::arrays::{from_arrays, ArrayArgs};
 use crate::errors::{guarded, Error, Result};
-use crate::generate::{from_arrays, ArrayArgs};
-use crate::trajectory::{
-    extra_attachments, merge_metadata, path_arg, start_time_arg, write_file, Trajectory,
-};
+use crate::trajectory::{path_arg, write_file, Trajectory};
 
 /// A trajectory file read back: numpy arrays per topic, metadata, attachments.
 ///
@@ -374,26 +372,8 @@ impl Recording {
     ///     A file whose reference, command and state messages do not pair
     ///     up into samples (e.g. a rig recording), or without ring geometry.
     fn to_trajectory(&self) -> Result<Trajectory> {
-        let inner = guarded(|| Ok(self.inner.to_trajectory()?))?;
-        let mut metadata = self
-            .inner
-            .metadata
-            .get(rispa_mcap::RISPA_METADATA)
-            .cloned()
-            .unwrap_or_default();
-        metadata.remove("start_time_ns");
-        metadata.remove("format_version");
-        let attachments = self
-            .inner
-            .attachments
-            .iter()
-            .map(|a| (a.name.clone(), a.media_type.clone(), a.data.clone()))
-            .collect();
-        Ok(Trajectory {
-            inner,
-            metadata,
-            attachments,
-        })
+        let file = guarded(|| Ok(self.inner.to_trajectory_file()?))?;
+        Ok(Trajectory { file })
     }
 
     fn __repr__(&self) -> String {
@@ -411,8 +391,8 @@ impl Recording {
 ///
 /// Parameters
 /// ----------
-/// path : str or os.PathLike
-///     The file.
+/// source : str, os.PathLike, bytes or binary file object
+///     The file: its path, its bytes, or an open binary file (anything with ``read``).
 ///
 /// Returns
 /// -------
@@ -437,10 +417,41 @@ impl Recording {
 /// >>> _ = rispa.generate_symmetric(0.8, duration_secs=1).write(path)
 /// >>> rispa.read(path).state["occlusion"].shape
 /// (21, 5)
+/// >>> rispa.read(open(path, "rb").read()).state["occlusion"].shape
+/// (21, 5)
 #[pyfunction]
-pub fn read(py: Python<'_>, path: &Bound<'_, PyAny>) -> Result<Recording> {
-    let path = path_arg("path", path)?;
-    let inner = py.detach(|| guarded(|| Ok(rispa_mcap::read(&path)?)))?;
+#[pyo3(signature = (source))]
+pub fn read(py: Python<'_>, source: &Bound<'_, PyAny>) -> Result<Recording> {
+    let bytes: Option<Vec<u8>> = if let Ok(bytes) = source.downcast::<PyBytes>() {
+        Some(bytes.as_bytes().to_vec())
+    } else if source.is_instance_of::<pyo3::types::PyByteArray>()
+        || source.is_instance_of::<pyo3::types::PyMemoryView>()
+    {
+        Some(
+            source
+                .call_method0("__bytes__")
+                .or_else(|_| py.get_type::<PyBytes>().call1((source,)))?
+                .extract()?,
+        )
+    } else if !(source.is_instance_of::<pyo3::types::PyString>() || source.hasattr("__fspath__")?)
+        && source.hasattr("read")?
+    {
+        let data = source.call_method0("read")?;
+        Some(data.extract().map_err(|_| {
+            crate::errors::input(
+                "source: its read() returned text; open the file in binary mode (\"rb\")",
+            )
+        })?)
+    } else {
+        None
+    };
+    let inner = match bytes {
+        Some(bytes) => py.detach(|| guarded(|| Ok(rispa_mcap::read_bytes("<bytes>", &bytes)?)))?,
+        None => {
+            let path = path_arg("source", source)?;
+            py.detach(|| guarded(|| Ok(rispa_mcap::read(&path)?)))?
+        }
+    };
     Ok(Recording { inner })
 }
 
@@ -448,7 +459,7 @@ pub fn read(py: Python<'_>, path: &Bound<'_, PyAny>) -> Result<Recording> {
 ///
 /// Parameters
 /// ----------
-/// path : str or os.PathLike
+/// path : str, os.PathLike or binary file object
 ///     Output file; its directory must exist.
 /// trajectory : Trajectory
 ///     What to write.
@@ -461,8 +472,8 @@ pub fn read(py: Python<'_>, path: &Bound<'_, PyAny>) -> Result<Recording> {
 ///
 /// Returns
 /// -------
-/// pathlib.Path
-///     The file written.
+/// pathlib.Path or None
+///     The file written (None for a file object).
 #[pyfunction]
 #[pyo3(signature = (path, trajectory, *, start_time_ns=None, metadata=None, attachments=None))]
 pub fn write(
@@ -472,39 +483,17 @@ pub fn write(
     start_time_ns: Option<&Bound<'_, PyAny>>,
     metadata: Option<&Bound<'_, PyAny>>,
     attachments: Option<&Bound<'_, PyAny>>,
-) -> Result<PathBuf> {
+) -> Result<Option<PathBuf>> {
     let trajectory = trajectory.downcast::<Trajectory>().map_err(|_| {
         crate::errors::input(format!(
             "trajectory: expected a rispa.Trajectory, got {}; use rispa.write_trajectory for arrays",
             crate::convert::type_name(trajectory)
         ))
     })?;
-    write_one(
-        py,
-        path,
-        trajectory.get(),
-        start_time_ns,
-        metadata,
-        attachments,
-    )
-}
-
-pub fn write_one(
-    py: Python<'_>,
-    path: &Bound<'_, PyAny>,
-    trajectory: &Trajectory,
-    start_time_ns: Option<&Bound<'_, PyAny>>,
-    metadata: Option<&Bound<'_, PyAny>>,
-    attachments: Option<&Bound<'_, PyAny>>,
-) -> Result<PathBuf> {
-    let path = path_arg("path", path)?;
-    let start_time_ns = start_time_arg(start_time_ns)?;
-    let mut record = trajectory.metadata.clone();
-    merge_metadata(py, &mut record, metadata)?;
-    record.insert("start_time_ns".into(), start_time_ns.to_string());
-    let mut files = trajectory.attachments.clone();
-    files.extend(extra_attachments(attachments)?);
-    write_file(py, path, &trajectory.inner, start_time_ns, &record, &files)
+    let file = trajectory
+        .get()
+        .to_write(py, start_time_ns, metadata, attachments)?;
+    write_file(py, path, &file)
 }
 
 /// Writes a trajectory given as arrays to an MCAP file.
@@ -564,7 +553,7 @@ pub fn write_trajectory(
     start_time_ns: Option<&Bound<'_, PyAny>>,
     metadata: Option<&Bound<'_, PyAny>>,
     attachments: Option<&Bound<'_, PyAny>>,
-) -> Result<PathBuf> {
+) -> Result<Option<PathBuf>> {
     let trajectory = guarded(|| {
         from_arrays(
             py,
@@ -582,7 +571,9 @@ pub fn write_trajectory(
                 params,
                 seed,
             },
+            "rispa.write_trajectory",
         )
     })?;
-    write_one(py, path, &trajectory, start_time_ns, metadata, attachments)
+    let file = trajectory.to_write(py, start_time_ns, metadata, attachments)?;
+    write_file(py, path, &file)
 }

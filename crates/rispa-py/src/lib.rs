@@ -9,6 +9,7 @@
 //! Units follow the edges of the project: SI inside, mm/kPa/ratio in the
 //! names of the Python arguments and array properties.
 
+mod arrays;
 mod convert;
 mod errors;
 mod file;

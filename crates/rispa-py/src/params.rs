@@ -4,128 +4,64 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use rispa_core::params::{ParamOverrides, RingParams};
+use rispa_core::generate::ParamsSource;
+use rispa_mcap::Attachment;
 use serde::de::DeserializeOwned;
 
 use crate::convert::type_name;
 use crate::errors::{input, Error, Result};
 use crate::ring::Ring;
 
-/// The SPA count when neither the caller, the parameters nor the scenario say.
-pub const DEFAULT_SPAS: usize = 5;
-
-/// A file to attach to an MCAP output: name, media type, bytes.
-pub type Attachment = (String, String, Vec<u8>);
-
-/// Parameters and where they came from.
+/// Where a ring's parameters come from, as the library takes them, and the
+/// input to attach to files made from it.
 #[derive(Debug, Clone)]
 pub struct ResolvedParams {
-    pub params: RingParams,
-    /// The input configuration to attach to files written later (TOML text or JSON).
+    pub source: ParamsSource,
+    /// The input configuration (TOML text or JSON).
     pub attachment: Option<Attachment>,
 }
 
-/// Resolves `params` for a ring.
-///
-/// - `spas` is the count the caller asked for (None: not given);
-/// - `fallback_spas` the count another argument implies (e.g. the number of
-///   asymmetric occlusions), used when neither `spas` nor the parameters fix it;
-/// - `params` is None, a dict of overrides (the TOML file's shape: `ring`,
-///   `spa`, `spa_override`, `valve`, `controller`, `fabrication_spread`), a
-///   complete parameter dict (as `Ring.params` returns it), a path to a TOML
-///   file, or a `Ring`.
-pub fn resolve(
-    spas: Option<usize>,
-    fallback_spas: Option<usize>,
-    params: Option<&Bound<'_, PyAny>>,
-    seed: u64,
-) -> Result<ResolvedParams> {
-    let params = params.filter(|p| !p.is_none());
-    let Some(params) = params else {
-        let n = spas.or(fallback_spas).unwrap_or(DEFAULT_SPAS);
-        return build_overrides(&ParamOverrides::default(), n, seed, None);
+/// Converts the `params` argument: None, a dict of overrides (the TOML
+/// file's shape: `ring`, `spa`, `spa_override`, `valve`, `controller`,
+/// `fabrication_spread`), a complete parameter dict (as `Ring.params`
+/// returns it), a path to a TOML file, or a `Ring`.
+pub fn resolve(params: Option<&Bound<'_, PyAny>>) -> Result<ResolvedParams> {
+    let Some(params) = params.filter(|p| !p.is_none()) else {
+        return Ok(ResolvedParams {
+            source: ParamsSource::Defaults,
+            attachment: None,
+        });
     };
     if let Ok(ring) = params.downcast::<Ring>() {
         let ring = ring.get();
-        let full = ring.model.params().clone();
-        check_count(spas, full.n_spas(), "the Ring given as params")?;
         return Ok(ResolvedParams {
-            params: full,
+            source: ParamsSource::Full(ring.model.params().clone()),
             attachment: ring.attachment.clone(),
         });
     }
     if let Ok(dict) = params.downcast::<PyDict>() {
         let value =
             to_toml("params", dict.as_any())?.unwrap_or(toml::Value::Table(Default::default()));
-        let is_full = dict.contains("geometry")? || dict.contains("spas")?;
-        let json = serde_json::to_vec_pretty(&value).ok().map(|bytes| {
-            (
-                "params.json".to_string(),
-                "application/json".to_string(),
-                bytes,
-            )
-        });
-        if is_full {
-            let full: RingParams = from_toml("params", value)?;
-            full.validate().map_err(|e| input(format!("params: {e}")))?;
-            check_count(spas, full.n_spas(), "params")?;
-            return Ok(ResolvedParams {
-                params: full,
-                attachment: json,
-            });
-        }
-        let overrides: ParamOverrides = from_toml("params", value)?;
-        let n = spas.or(fallback_spas).unwrap_or(DEFAULT_SPAS);
-        return build_overrides(&overrides, n, seed, json).map_err(|e| match e {
-            Error::Core(core) => input(format!("params: {core}")),
-            other => other,
-        });
+        let attachment = Some(Attachment::json("params.json", &value)?);
+        let source = if dict.contains("geometry")? || dict.contains("spas")? {
+            ParamsSource::Full(from_toml("params", value)?)
+        } else {
+            ParamsSource::Overrides(from_toml("params", value)?)
+        };
+        return Ok(ResolvedParams { source, attachment });
     }
     if params.is_instance_of::<PyString>() || params.hasattr("__fspath__")? {
         let path: PathBuf = params.extract()?;
-        let text = std::fs::read_to_string(&path).map_err(|source| Error::Io {
-            path: path.clone(),
-            source,
-        })?;
-        let overrides = ParamOverrides::from_toml_str(&text)
-            .map_err(|e| input(format!("params file {}: {e}", path.display())))?;
-        let n = spas.or(fallback_spas).unwrap_or(DEFAULT_SPAS);
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "params.toml".into());
-        let attachment = (name, "application/toml".to_string(), text.into_bytes());
-        return build_overrides(&overrides, n, seed, Some(attachment)).map_err(|e| match e {
-            Error::Core(core) => input(format!("params file {}: {core}", path.display())),
-            other => other,
+        let (overrides, attachment) = rispa_mcap::generate::load_params(&path)?;
+        return Ok(ResolvedParams {
+            source: ParamsSource::Overrides(overrides),
+            attachment: Some(attachment),
         });
     }
     Err(input(format!(
         "params: expected None, a dict, a path to a TOML file or a Ring, got {}",
         type_name(params)
     )))
-}
-
-fn check_count(spas: Option<usize>, got: usize, what: &str) -> Result<()> {
-    match spas {
-        Some(n) if n != got => Err(input(format!(
-            "spas = {n} does not match {what}, which has {got} SPAs"
-        ))),
-        _ => Ok(()),
-    }
-}
-
-fn build_overrides(
-    overrides: &ParamOverrides,
-    n: usize,
-    seed: u64,
-    attachment: Option<Attachment>,
-) -> Result<ResolvedParams> {
-    if n == 0 {
-        return Err(input("spas = 0 is not allowed: at least 1 SPA"));
-    }
-    let params = overrides.build(n, seed)?;
-    Ok(ResolvedParams { params, attachment })
 }
 
 fn from_toml<T: DeserializeOwned>(name: &str, value: toml::Value) -> Result<T> {

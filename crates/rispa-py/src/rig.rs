@@ -7,24 +7,23 @@
 //! offered: a real-time run from Python is refused with `InvalidInputError`
 //! (use the `rispa` CLI, which handles Ctrl-C, for real time).
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rispa_hw::analysis::{analyze as hw_analyze, AnalysisOptions};
-use rispa_hw::calibration::CalibrationOptions;
-use rispa_hw::calibration::{calibrate as hw_calibrate, staircase_path, Calibration};
+use rispa_hw::analysis::{analyze_file, AnalysisOptions};
+use rispa_hw::calibration::{CalibrateRequest, CalibrationOptions};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest};
-use rispa_hw::replay::{replay as hw_replay, ControlMode, ReplayOptions, ReplayPlan, ReplayStatus};
-use rispa_hw::{MockConfig, MockRig as HwMockRig, SafeRig, ValveLimits};
+use rispa_hw::replay::{same_file, ControlMode, ReplayOptions, ReplayRequest, ReplayStatus};
+use rispa_hw::{MockConfig, MockRig as HwMockRig, RigSpec};
+use rispa_mcap::Invocation;
 
 use crate::errors::{guarded, input, Result};
 use crate::trajectory::path_arg;
 
 /// The most SPAs a mock ring may have (as in the CLI).
-const MAX_SPAS: i64 = 1000;
+const MAX_SPAS: i64 = rispa_core::defaults::MAX_SPAS as i64;
 
 /// A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
 ///
@@ -108,22 +107,11 @@ impl MockRig {
     }
 }
 
-/// The mock's configuration for a run: the given rig, or the paper's ring of `n_spas`.
-fn mock_config(rig: Option<&MockRig>, n_spas: usize, seed: i64) -> Result<MockConfig> {
-    match rig {
-        Some(rig) => Ok(rig.config.clone()),
-        None => Ok(MockRig::new(n_spas as i64, seed, None)?.config),
-    }
-}
-
-/// A safe mock rig driven at `period_secs`.
-fn open_mock(mut config: MockConfig, period_secs: f64) -> Result<SafeRig<HwMockRig>> {
-    config.period_secs = period_secs;
-    Ok(SafeRig::new(HwMockRig::new(config)?, ValveLimits::paper()))
-}
-
 /// `speed`: "max" (or anything `Pacing::from_speed` takes); real time is refused.
-fn pacing_arg(speed: &Bound<'_, PyAny>) -> Result<Pacing> {
+fn pacing_arg(speed: Option<&Bound<'_, PyAny>>) -> Result<Pacing> {
+    let Some(speed) = speed.filter(|s| !s.is_none()) else {
+        return Ok(Pacing::AsFastAsPossible);
+    };
     let text = if let Ok(text) = speed.extract::<String>() {
         text
     } else if let Ok(value) = speed.extract::<f64>() {
@@ -143,13 +131,19 @@ fn pacing_arg(speed: &Bound<'_, PyAny>) -> Result<Pacing> {
 
 /// A serializable value as the Python object of its JSON form.
 fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> Result<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value)
-        .map_err(|e| crate::errors::Error::Internal(format!("cannot serialize: {e}")))?;
-    Ok(py.import("json")?.call_method1("loads", (text,))?)
+    crate::params::to_python(py, value)
 }
 
-fn same_file(a: &Path, b: &Path) -> bool {
-    a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+/// The rig to run on: the given one, or the paper's ring of `n_spas` with `seed`.
+fn rig_spec(rig: Option<&MockRig>, n_spas: usize, seed: i64, pacing: Pacing) -> Result<RigSpec> {
+    let config = match rig {
+        Some(rig) => rig.config.clone(),
+        None => MockRig::new(n_spas as i64, seed, None)?.config,
+    };
+    Ok(RigSpec {
+        pacing,
+        ..RigSpec::mock(config)
+    })
 }
 
 /// Replays a trajectory on the mock rig, repeated, and records it as MCAP.
@@ -208,10 +202,7 @@ pub fn replay<'py>(
     let calibration_path = calibration
         .map(|c| path_arg("calibration", c))
         .transpose()?;
-    let pacing = match speed {
-        Some(speed) => pacing_arg(speed)?,
-        None => Pacing::AsFastAsPossible,
-    };
+    let pacing = pacing_arg(speed)?;
     if !(1..=i64::from(u32::MAX)).contains(&repeats) {
         return Err(input(format!(
             "repeats = {repeats} is not allowed: give at least 1"
@@ -223,62 +214,34 @@ pub fn replay<'py>(
             output.display()
         )));
     }
-    let rig_config = rig.as_deref().map(|r| r.config.clone());
-    let report = py.detach(|| {
+    let rig = rig.as_deref();
+    let outcome = py.detach(|| {
         guarded(|| {
-            let plan = ReplayPlan::load(&trajectory)?;
-            let calibration = calibration_path
-                .as_ref()
-                .map(Calibration::load)
-                .transpose()?;
-            let config = match rig_config {
-                Some(config) => config,
-                None => mock_config(None, plan.n_spas, seed)?,
+            // The default rig has the trajectory's SPA count.
+            let n_spas = match rig {
+                Some(_) => 0,
+                None => rispa_hw::replay::ReplayPlan::load(&trajectory)?.n_spas,
             };
-            let mut rig = open_mock(config, 1.0 / plan.rate_hz)?;
-            let mut metadata = BTreeMap::new();
-            metadata.insert(
-                "command_line".to_string(),
-                "rispa.replay (Python)".to_string(),
-            );
-            metadata.insert("seed".to_string(), rig.inner().config().seed.to_string());
-            metadata.insert("rig_kind".to_string(), "mock".to_string());
-            if let Some(path) = &calibration_path {
-                metadata.insert("calibration_file".to_string(), path.display().to_string());
-            }
-            let faults: Vec<String> = rig
-                .inner()
-                .config()
-                .faults
-                .iter()
-                .map(|f| f.to_string())
-                .collect();
-            if !faults.is_empty() {
-                metadata.insert("injected_faults".to_string(), faults.join(","));
-            }
-            let options = ReplayOptions {
-                repeats: repeats as u32,
-                pacing,
-                control: if closed_loop {
-                    ControlMode::ClosedLoop(Default::default())
-                } else {
-                    ControlMode::OpenLoop
+            let request = ReplayRequest {
+                trajectory,
+                output,
+                rig: rig_spec(rig, n_spas.max(1), seed, pacing)?,
+                calibration: calibration_path,
+                options: ReplayOptions {
+                    repeats: repeats as u32,
+                    control: if closed_loop {
+                        ControlMode::ClosedLoop(Default::default())
+                    } else {
+                        ControlMode::OpenLoop
+                    },
+                    invocation: Invocation::python("rispa.replay"),
+                    ..ReplayOptions::default()
                 },
-                metadata,
-                ..ReplayOptions::default()
             };
-            let stop = StopRequest::new();
-            Ok(hw_replay(
-                &mut rig,
-                &plan,
-                calibration.as_ref(),
-                &output,
-                &options,
-                &stop,
-                None,
-            )?)
+            Ok(request.run(&StopRequest::new(), None)?)
         })
     })?;
+    let report = outcome.report;
     let dict = PyDict::new(py);
     let (status, fault) = match &report.status {
         ReplayStatus::Completed => ("completed", None),
@@ -332,35 +295,23 @@ pub fn calibrate<'py>(
     speed: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
     let output: PathBuf = path_arg("output_path", output_path)?;
-    let pacing = match speed {
-        Some(speed) => pacing_arg(speed)?,
-        None => Pacing::AsFastAsPossible,
+    let request = CalibrateRequest {
+        output,
+        rig: rig_spec(
+            rig.as_deref(),
+            rispa_core::defaults::SPAS,
+            seed,
+            pacing_arg(speed)?,
+        )?,
+        options: CalibrationOptions::default(),
+        invocation: Invocation::python("rispa.calibrate"),
     };
-    let recording = staircase_path(&output);
-    if recording == output {
-        return Err(input(format!(
-            "output_path {}: give the calibration a .json name; the staircase goes next to it",
-            output.display()
-        )));
-    }
-    let config = mock_config(rig.as_deref(), 5, seed)?;
-    let calibration = py.detach(|| {
-        guarded(|| {
-            let options = CalibrationOptions {
-                pacing,
-                ..CalibrationOptions::default()
-            };
-            options.levels_pa()?;
-            let mut rig = open_mock(config, 1.0 / options.rate_hz)?;
-            let stop = StopRequest::new();
-            let run = hw_calibrate(&mut rig, &options, &stop, Some(&recording), None)?;
-            let calibration = run
-                .calibration
-                .ok_or_else(|| input("the staircase ended without a calibration"))?;
-            calibration.save(&output)?;
-            Ok(calibration)
-        })
-    })?;
+    let report = py.detach(|| guarded(|| Ok(request.run(&StopRequest::new(), None)?)))?;
+    let calibration = report
+        .calibration
+        .ok_or_else(|| input("the staircase ended without a calibration"))?;
+    let output = request.output.clone();
+    let recording = report.staircase_path;
     let result = to_python(py, &calibration)?;
     result.set_item("path", output.display().to_string())?;
     result.set_item("staircase_path", recording.display().to_string())?;
@@ -387,11 +338,7 @@ pub fn analyze<'py>(
     recording_path: &Bound<'py, PyAny>,
 ) -> Result<Bound<'py, PyAny>> {
     let path = path_arg("recording_path", recording_path)?;
-    let analysis = py.detach(|| {
-        guarded(|| {
-            let recording = rispa_mcap::read(&path)?;
-            Ok(hw_analyze(&recording, &AnalysisOptions::default())?)
-        })
-    })?;
+    let analysis =
+        py.detach(|| guarded(|| Ok(analyze_file(&path, &AnalysisOptions::default())?)))?;
     to_python(py, &analysis)
 }

@@ -12,13 +12,10 @@ use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m, pa_to_kpa};
 
 use crate::convert::{self, float_array, matrix_to_numpy, vector_to_numpy, FloatArray};
 use crate::errors::{guarded, input, Result};
-use crate::params::{self, Attachment};
+use crate::params;
 use crate::riccati::{care_result, Solved};
-
-/// The default effective tip width of a bellows (mm), as in the core's defaults.
-const DEFAULT_TIP_WIDTH_MM: f64 = 5.8;
-/// The paper's relaxed lumen radius (mm).
-const DEFAULT_LUMEN_RADIUS_MM: f64 = 25.0;
+use rispa_core::generate::RingSpec;
+use rispa_mcap::Attachment;
 
 /// A ring of soft pneumatic actuators (SPAs) and its linear model.
 ///
@@ -67,24 +64,20 @@ pub struct Ring {
 }
 
 impl Ring {
-    /// Builds a ring from the Python arguments (see the class docs).
+    /// Builds a ring from the Python arguments (see the class docs); `implied`
+    /// is the SPA count another argument implies (one occlusion per SPA).
     pub fn from_args(
         spas: Option<&Bound<'_, PyAny>>,
-        fallback_spas: Option<usize>,
+        implied: Option<usize>,
         params: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> Result<Ring> {
-        let spas = spas_arg(spas)?;
-        let seed = match seed {
-            Some(seed) if !seed.is_none() => convert::seed(seed)?,
-            _ => 0,
-        };
-        let resolved = params::resolve(spas, fallback_spas, params, seed)?;
-        let model = guarded(|| Ok(RingModel::new(resolved.params)?))?;
+        let (spec, attachment) = ring_spec(spas, params, seed)?;
+        let model = guarded(|| Ok(RingModel::new(spec.build(implied)?)?))?;
         Ok(Ring {
             model,
-            attachment: resolved.attachment,
-            seed,
+            attachment,
+            seed: spec.seed,
         })
     }
 
@@ -133,6 +126,29 @@ impl Ring {
                 .into_any(),
         }
     }
+}
+
+/// The ring the `spas`, `params` and `seed` arguments describe, and the
+/// parameter input to attach to files.
+pub fn ring_spec(
+    spas: Option<&Bound<'_, PyAny>>,
+    params: Option<&Bound<'_, PyAny>>,
+    seed: Option<&Bound<'_, PyAny>>,
+) -> Result<(RingSpec, Option<Attachment>)> {
+    let spas = spas_arg(spas)?;
+    let seed = match seed {
+        Some(seed) if !seed.is_none() => convert::seed(seed)?,
+        _ => rispa_core::defaults::SEED,
+    };
+    let resolved = params::resolve(params)?;
+    Ok((
+        RingSpec {
+            spas,
+            params: resolved.source,
+            seed,
+        },
+        resolved.attachment,
+    ))
 }
 
 /// The `spas` argument: None or an integer of at least 1.
@@ -409,7 +425,12 @@ impl Ring {
     fn lqr<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyTuple>> {
         let model = &self.model;
         let design = py.detach(|| guarded(|| Ok(LqrDesign::new(model)?)))?;
-        let (x, l, g) = care_result(py, &Solved::from(design.solution));
+        let solved = Solved {
+            x: design.x_dense(),
+            gain: design.gain.to_dense(),
+            eigenvalues: design.closed_loop_poles.clone(),
+        };
+        let (x, l, g) = care_result(py, &solved);
         Ok(PyTuple::new(py, [g, x, l])?)
     }
 
@@ -515,10 +536,10 @@ pub fn max_spas_that_fit(
     lumen_radius_mm: Option<&Bound<'_, PyAny>>,
 ) -> Result<usize> {
     let occlusion = convert::occlusion("occlusion", occlusion)?;
-    let tip_width_mm =
-        convert::optional_number("tip_width_mm", tip_width_mm)?.unwrap_or(DEFAULT_TIP_WIDTH_MM);
+    let tip_width_mm = convert::optional_number("tip_width_mm", tip_width_mm)?
+        .unwrap_or(m_to_mm(rispa_core::defaults::TIP_WIDTH_M));
     let lumen_radius_mm = convert::optional_number("lumen_radius_mm", lumen_radius_mm)?
-        .unwrap_or(DEFAULT_LUMEN_RADIUS_MM);
+        .unwrap_or(m_to_mm(rispa_core::defaults::LUMEN_RADIUS_M));
     if lumen_radius_mm <= 0.0 {
         return Err(input(format!(
             "lumen_radius_mm = {lumen_radius_mm} is not allowed: a positive radius (mm)"

@@ -7,16 +7,14 @@ use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString};
-use rispa_core::analysis::summarize_spa;
-use rispa_core::trajectory::{EventKind, Sample, Trajectory as CoreTrajectory};
-use rispa_core::units::{m_to_mm, pa_to_kpa, NANOS_PER_SEC};
+use rispa_core::analysis::summarize_trajectory;
+use rispa_core::trajectory::{EventKind, Sample};
+use rispa_core::units::{m_to_mm, pa_to_kpa};
+use rispa_mcap::provenance::now_ns;
+use rispa_mcap::{Attachment, TrajectoryFile};
 
 use crate::convert::{rows_to_numpy, type_name, vector_to_numpy};
 use crate::errors::{guarded, input, Result};
-use crate::params::Attachment;
-
-/// Keys of the `rispa` metadata record that callers may not replace.
-const RESERVED_METADATA: [&str; 3] = ["start_time_ns", "format_version", "tool"];
 
 /// A trajectory: one row per sample at the output rate, plus events.
 ///
@@ -28,16 +26,13 @@ const RESERVED_METADATA: [&str; 3] = ["start_time_ns", "format_version", "tool"]
 #[pyclass(module = "rispa._rispa", name = "Trajectory", frozen)]
 #[derive(Debug, Clone)]
 pub struct Trajectory {
-    pub inner: CoreTrajectory,
-    /// The `rispa` metadata record to write (without the start time).
-    pub metadata: BTreeMap<String, String>,
-    /// Files to attach when written.
-    pub attachments: Vec<Attachment>,
+    /// The samples, their provenance and attachments, as the file will hold them.
+    pub file: TrajectoryFile,
 }
 
 impl Trajectory {
     fn n(&self) -> usize {
-        self.inner.n_spas()
+        self.file.trajectory.n_spas()
     }
 
     fn rows<'py>(
@@ -46,41 +41,30 @@ impl Trajectory {
         get: impl Fn(&Sample) -> &[f64],
         scale: impl Fn(f64) -> f64,
     ) -> Bound<'py, PyArray2<f64>> {
-        rows_to_numpy(py, &self.inner.samples, self.n(), |s| get(s), scale)
+        rows_to_numpy(
+            py,
+            &self.file.trajectory.samples,
+            self.n(),
+            |s| get(s),
+            scale,
+        )
     }
 
-    /// Area occlusion 1 - A/A0 of the polygon through the tips at each sample.
-    fn area_occlusion_values(&self) -> Vec<f64> {
-        let angles = &self.inner.spa_angles_rad;
-        let n = angles.len();
-        let r0 = self.inner.lumen_radius_m;
-        if n < 3 {
-            return vec![f64::NAN; self.inner.samples.len()];
-        }
-        let area = |radii: &dyn Fn(usize) -> f64| -> f64 {
-            (0..n)
-                .map(|i| {
-                    let j = (i + 1) % n;
-                    let wedge = (angles[j] - angles[i]).rem_euclid(2.0 * std::f64::consts::PI);
-                    0.5 * radii(i) * radii(j) * wedge.sin()
-                })
-                .sum()
-        };
-        let relaxed = area(&|_| r0);
-        self.inner
-            .samples
-            .iter()
-            .map(|s| 1.0 - area(&|i| (r0 - s.displacement_m[i]).max(0.0)) / relaxed)
-            .collect()
+    /// The file to write: this one with the start time (now when None), extra
+    /// metadata details and extra attachments.
+    pub fn to_write(
+        &self,
+        py: Python<'_>,
+        start_time_ns: Option<&Bound<'_, PyAny>>,
+        metadata: Option<&Bound<'_, PyAny>>,
+        attachments: Option<&Bound<'_, PyAny>>,
+    ) -> Result<TrajectoryFile> {
+        let mut file = self.file.clone();
+        file.provenance.start_time_ns = start_time_arg(start_time_ns)?;
+        merge_metadata(py, &mut file.provenance.details, metadata)?;
+        file.attachments.extend(extra_attachments(attachments)?);
+        Ok(file)
     }
-}
-
-/// Now, in nanoseconds since the Unix epoch.
-pub fn now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-        .unwrap_or(0)
 }
 
 /// A metadata value as text: strings as they are, anything else as JSON.
@@ -121,7 +105,7 @@ pub fn merge_metadata(
                 type_name(&key)
             ))
         })?;
-        if RESERVED_METADATA.contains(&key.as_str()) {
+        if rispa_mcap::provenance::RESERVED_KEYS.contains(&key.as_str()) {
             return Err(input(format!(
                 "metadata[{key:?}] is reserved: rispa writes it itself"
             )));
@@ -150,7 +134,7 @@ pub fn extra_attachments(obj: Option<&Bound<'_, PyAny>>) -> Result<Vec<Attachmen
         } else {
             data.extract().map_err(|_| bad())?
         };
-        out.push((name, media_type, data));
+        out.push(Attachment::new(name, media_type, data));
     }
     Ok(out)
 }
@@ -173,32 +157,22 @@ pub fn start_time_arg(obj: Option<&Bound<'_, PyAny>>) -> Result<u64> {
     }
 }
 
-/// Writes `trajectory` with `metadata` and `attachments` to `path`.
+/// Writes `file` to `target`: a path (str or os.PathLike) or a binary file
+/// object (anything with ``write``); returns the path, or None for a file object.
 pub fn write_file(
     py: Python<'_>,
-    path: PathBuf,
-    trajectory: &CoreTrajectory,
-    start_time_ns: u64,
-    metadata: &BTreeMap<String, String>,
-    attachments: &[Attachment],
-) -> Result<PathBuf> {
-    py.detach(|| {
-        guarded(|| {
-            let borrowed: Vec<(&str, &str, &[u8])> = attachments
-                .iter()
-                .map(|(name, media_type, data)| {
-                    (name.as_str(), media_type.as_str(), data.as_slice())
-                })
-                .collect();
-            Ok(rispa_mcap::write_trajectory(
-                &path,
-                trajectory,
-                start_time_ns,
-                metadata,
-                &borrowed,
-            )?)
-        })
-    })
+    target: &Bound<'_, PyAny>,
+    file: &TrajectoryFile,
+) -> Result<Option<PathBuf>> {
+    if !(target.is_instance_of::<PyString>() || target.hasattr("__fspath__")?)
+        && target.hasattr("write")?
+    {
+        let bytes = py.detach(|| guarded(|| Ok(file.to_bytes()?)))?;
+        target.call_method1("write", (PyBytes::new(py, &bytes),))?;
+        return Ok(None);
+    }
+    let path = path_arg("path", target)?;
+    Ok(Some(py.detach(|| guarded(|| Ok(file.write(&path)?)))?))
 }
 
 /// A path argument (str or os.PathLike).
@@ -215,17 +189,20 @@ pub fn kind_name(kind: EventKind) -> &'static str {
     kind.as_str()
 }
 
-/// Parses an event kind name.
-pub fn parse_kind(text: &str) -> Option<EventKind> {
-    EventKind::from_name(text)
-}
-
 #[pymethods]
 impl Trajectory {
     /// Time of each sample since the start (s), shape (N,).
     #[getter]
     fn time_secs<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_numpy(py, self.inner.samples.iter().map(|s| s.time_secs).collect())
+        vector_to_numpy(
+            py,
+            self.file
+                .trajectory
+                .samples
+                .iter()
+                .map(|s| s.time_secs)
+                .collect(),
+        )
     }
 
     /// Desired occlusion ratio per SPA, shape (N, n).
@@ -249,7 +226,13 @@ impl Trajectory {
     /// Whether each SPA's command was clamped at each sample, bool, shape (N, n).
     #[getter]
     fn clamped<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<bool>> {
-        rows_to_numpy(py, &self.inner.samples, self.n(), |s| &s.clamped, |v| v)
+        rows_to_numpy(
+            py,
+            &self.file.trajectory.samples,
+            self.n(),
+            |s| &s.clamped,
+            |v| v,
+        )
     }
 
     /// Radial inward displacement per SPA (mm), shape (N, n).
@@ -275,7 +258,7 @@ impl Trajectory {
     /// NaN for fewer than 3 SPAs.
     #[getter]
     fn area_occlusion<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from_vec(self.area_occlusion_values()).into_pyarray(py)
+        Array1::from_vec(self.file.trajectory.area_occlusion()).into_pyarray(py)
     }
 
     /// Events (start, stop, clamp, fault, vent) as dicts with ``time_secs``,
@@ -283,7 +266,7 @@ impl Trajectory {
     #[getter]
     fn events<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        for event in &self.inner.events {
+        for event in &self.file.trajectory.events {
             let dict = PyDict::new(py);
             dict.set_item("time_secs", event.time_secs)?;
             dict.set_item("kind", kind_name(event.kind))?;
@@ -303,31 +286,33 @@ impl Trajectory {
     /// Output rate (Hz).
     #[getter]
     fn rate_hz(&self) -> f64 {
-        self.inner.rate_hz
+        self.file.trajectory.rate_hz
     }
 
     /// Time from the first to the last sample (s).
     #[getter]
     fn duration_secs(&self) -> f64 {
-        self.inner.duration_secs()
+        self.file.trajectory.duration_secs()
     }
 
     /// Relaxed lumen radius R0 (mm).
     #[getter]
     fn lumen_radius_mm(&self) -> f64 {
-        m_to_mm(self.inner.lumen_radius_m)
+        m_to_mm(self.file.trajectory.lumen_radius_m)
     }
 
     /// Angle of each SPA in the fixed frame (rad), shape (n,).
     #[getter]
     fn spa_angles_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vector_to_numpy(py, self.inner.spa_angles_rad.clone())
+        vector_to_numpy(py, self.file.trajectory.spa_angles_rad.clone())
     }
 
     /// The ``rispa`` metadata record written with the file (without the start time).
     #[getter]
-    fn metadata(&self) -> BTreeMap<String, String> {
-        self.metadata.clone()
+    fn metadata(&self) -> Result<BTreeMap<String, String>> {
+        let mut record = self.file.provenance.to_record()?;
+        record.remove("start_time_ns");
+        Ok(record)
     }
 
     /// Per-SPA summary: final occlusion and reference, settling time (2 % band,
@@ -341,23 +326,7 @@ impl Trajectory {
     ///     ``final_reference``, ``last_step_secs``, ``settling_time_secs``,
     ///     ``tracking_rms``, ``pressure_min_kpa``, ``pressure_max_kpa``.
     fn summary<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        let samples = &self.inner.samples;
-        let times: Vec<f64> = samples.iter().map(|s| s.time_secs).collect();
-        let summaries: Vec<_> = guarded(|| {
-            Ok((0..self.n())
-                .filter_map(|i| {
-                    let column =
-                        |f: &dyn Fn(&Sample) -> f64| samples.iter().map(f).collect::<Vec<f64>>();
-                    summarize_spa(
-                        i,
-                        &times,
-                        &column(&|s| s.reference_occlusion[i]),
-                        &column(&|s| s.occlusion[i]),
-                        &column(&|s| pa_to_kpa(s.pressure_pa[i])),
-                    )
-                })
-                .collect())
-        })?;
+        let summaries = guarded(|| Ok(summarize_trajectory(&self.file.trajectory)))?;
         crate::params::to_python(py, &summaries)
     }
 
@@ -403,8 +372,20 @@ impl Trajectory {
         start_time_ns: Option<&Bound<'_, PyAny>>,
         metadata: Option<&Bound<'_, PyAny>>,
         attachments: Option<&Bound<'_, PyAny>>,
-    ) -> Result<PathBuf> {
-        crate::file::write_one(py, path, self, start_time_ns, metadata, attachments)
+    ) -> Result<Option<PathBuf>> {
+        let file = self.to_write(py, start_time_ns, metadata, attachments)?;
+        write_file(py, path, &file)
+    }
+
+    /// The MCAP file's bytes (what :meth:`write` would write, started now).
+    ///
+    /// Returns
+    /// -------
+    /// bytes
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyBytes>> {
+        let file = self.to_write(py, None, None, None)?;
+        let bytes = py.detach(|| guarded(|| Ok(file.to_bytes()?)))?;
+        Ok(PyBytes::new(py, &bytes))
     }
 
     /// Builds a trajectory from arrays, one row per sample.
@@ -479,9 +460,9 @@ impl Trajectory {
         seed: Option<&Bound<'_, PyAny>>,
     ) -> Result<Trajectory> {
         guarded(|| {
-            crate::generate::from_arrays(
+            crate::arrays::from_arrays(
                 py,
-                crate::generate::ArrayArgs {
+                crate::arrays::ArrayArgs {
                     time_secs,
                     reference_occlusion,
                     pressure_kpa,
@@ -495,36 +476,22 @@ impl Trajectory {
                     params,
                     seed,
                 },
+                "rispa.Trajectory.from_arrays",
             )
         })
     }
 
     fn __len__(&self) -> usize {
-        self.inner.samples.len()
+        self.file.trajectory.samples.len()
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Trajectory(samples={}, n_spas={}, rate_hz={}, duration_secs={})",
-            self.inner.samples.len(),
+            self.file.trajectory.samples.len(),
             self.n(),
-            self.inner.rate_hz,
-            self.inner.duration_secs()
+            self.file.trajectory.rate_hz,
+            self.file.trajectory.duration_secs()
         )
-    }
-}
-
-/// Seconds as whole nanoseconds, for checks on times.
-pub fn secs_fit_in_nanos(time_secs: f64) -> bool {
-    time_secs.is_finite() && time_secs >= 0.0 && time_secs * NANOS_PER_SEC < u64::MAX as f64
-}
-
-impl From<CoreTrajectory> for Trajectory {
-    fn from(inner: CoreTrajectory) -> Self {
-        Trajectory {
-            inner,
-            metadata: BTreeMap::new(),
-            attachments: Vec::new(),
-        }
     }
 }

@@ -1,14 +1,10 @@
-//! `rispa analyze`: the paper's tables from a rig recording.
+//! `rispa analyze`: the recording's `Analysis`, as the paper's table or JSON.
 
-use anyhow::{bail, Context, Result};
-use rispa_hw::analysis::{analyze, AnalysisOptions, SignalStats};
+use anyhow::Result;
+use rispa_hw::analysis::{analyze_file, Analysis, AnalysisOptions, SignalStats};
 
-use super::Outcome;
+use super::{percent, print};
 use crate::cli::AnalyzeArgs;
-
-fn percent(value: f64) -> String {
-    format!("{:.2} %", value * 100.0)
-}
 
 fn signed(value: f64) -> String {
     format!("{:+.2} %", value * 100.0)
@@ -22,63 +18,63 @@ fn settling(stats: &SignalStats, repeats: usize) -> String {
     }
 }
 
-pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
-    if !(args.final_window_secs.is_finite() && args.final_window_secs > 0.0) {
-        bail!(
-            "--final-window-secs {} is not allowed: give a positive window (s)",
-            args.final_window_secs
-        );
-    }
-    let recording = rispa_mcap::read(&args.file)
-        .with_context(|| format!("cannot read {}", args.file.display()))?;
+pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let options = AnalysisOptions {
         final_window_secs: args.final_window_secs,
         ..AnalysisOptions::default()
     };
-    let analysis = analyze(&recording, &options)?;
+    let analysis = analyze_file(&args.file, &options)?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&analysis)?);
-        return Ok(Outcome::Success);
+        return print(&(serde_json::to_string_pretty(&analysis)? + "\n"));
     }
+    print(&table(&analysis))
+}
+
+/// The paper's table of `analysis`.
+fn table(analysis: &Analysis) -> String {
+    let options = &analysis.options;
     let control = match analysis.control.as_deref() {
         Some("closed_loop") => "closed loop",
         Some("open_loop") => "open loop",
         _ => "trajectory",
     };
-    println!(
-        "{}: {control}, {} repeat{}, {} SPAs; measured on {}; occlusion radial q/R0",
+    let mut text = format!(
+        "{}: {control}, {} repeat{}, {} SPAs; measured on {}; occlusion radial q/R0\n",
         analysis.file,
         analysis.repeats,
         if analysis.repeats == 1 { "" } else { "s" },
         analysis.n_spas,
         analysis.measurement
     );
-    println!(
-        "  final = mean over the last {} s of each repeat; median ± standard deviation over repeats; error = median − target; settling within {} % of the step",
+    text += &format!(
+        "  final = mean over the last {} s of each repeat; median ± standard deviation over repeats; error = median − target; settling within {} of the step\n",
         options.final_window_secs,
-        options.settling_band * 100.0
+        percent(options.settling_band, 0)
     );
     let moving = analysis.rows.iter().any(|r| r.moving);
     let has_truth = analysis.rows.iter().any(|r| r.truth.is_some());
-    let mut header = format!(
+    text += &format!(
         "  {:>3}  {:>8}  {:>20}  {:>9}  {:>13}",
         "SPA", "target", "final (median ± std)", "error", "settling"
     );
     if moving {
-        header += &format!("  {:>12}", "tracking std");
+        text += &format!("  {:>12}", "tracking std");
     }
     if has_truth {
-        header += &format!("  {:>11}  {:>11}", "truth final", "truth error");
+        text += &format!("  {:>11}  {:>11}", "truth final", "truth error");
     }
-    header += &format!("  {:>9}  region", "hold kPa");
-    println!("{header}");
+    text += &format!("  {:>9}  region\n", "hold kPa");
     for row in &analysis.rows {
         let m = &row.measured;
-        let mut line = format!(
+        text += &format!(
             "  {:>3}  {:>8}  {:>20}  {:>9}  {:>13}",
             row.spa,
-            percent(row.target),
-            format!("{} ± {}", percent(m.final_median), percent(m.final_std)),
+            percent(row.target, 2),
+            format!(
+                "{} ± {}",
+                percent(m.final_median, 2),
+                percent(m.final_std, 2)
+            ),
             signed(m.error),
             if row.moving {
                 "n/a (moving)".to_string()
@@ -87,23 +83,26 @@ pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
             },
         );
         if moving {
-            line += &format!(
-                "  {:>12}",
-                m.tracking_error_std
-                    .map(percent)
-                    .unwrap_or_else(|| "-".into())
-            );
+            let tracking = m
+                .tracking_error_std
+                .map(|v| percent(v, 2))
+                .unwrap_or_else(|| "-".into());
+            text += &format!("  {tracking:>12}");
         }
         if has_truth {
             match &row.truth {
                 Some(t) => {
-                    line += &format!("  {:>11}  {:>11}", percent(t.final_median), signed(t.error))
+                    text += &format!(
+                        "  {:>11}  {:>11}",
+                        percent(t.final_median, 2),
+                        signed(t.error)
+                    )
                 }
-                None => line += &format!("  {:>11}  {:>11}", "-", "-"),
+                None => text += &format!("  {:>11}  {:>11}", "-", "-"),
             }
         }
-        line += &format!(
-            "  {:>9.1}  {}",
+        text += &format!(
+            "  {:>9.1}  {}\n",
             row.hold_pressure_kpa,
             if row.nonlinear {
                 "NONLINEAR (bellows unfolding: < 35 % or < -10 kPa)"
@@ -111,19 +110,17 @@ pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
                 "linear"
             }
         );
-        println!("{line}");
     }
-    let mut summary = format!(
+    text += &format!(
         "  median |error| over SPAs {} (max {})",
-        percent(analysis.median_abs_error),
-        percent(analysis.max_abs_error)
+        percent(analysis.median_abs_error, 2),
+        percent(analysis.max_abs_error, 2)
     );
     if let Some(truth) = analysis.truth_median_abs_error {
-        summary += &format!("; truth {}", percent(truth));
+        text += &format!("; truth {}", percent(truth, 2));
     }
     if analysis.nonlinear {
-        summary += "; target in the nonlinear region: the linear model's pressures do not hold it";
+        text += "; target in the nonlinear region: the linear model's pressures do not hold it";
     }
-    println!("{summary}");
-    Ok(Outcome::Success)
+    text + "\n"
 }

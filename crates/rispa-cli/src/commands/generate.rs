@@ -1,185 +1,142 @@
-//! `rispa generate`: closed-loop LQR simulation of a scenario, written as MCAP.
+//! `rispa generate`: arguments → `GenerateRequest` → a streamed MCAP file.
 
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::ops::ControlFlow;
 
-use anyhow::{bail, Context, Result};
-use rispa_core::control::LqrDesign;
-use rispa_core::model::RingModel;
+use anyhow::{Context, Result};
+use rispa_core::generate::{GenerateRequest, ParamsSource, RingSpec};
 use rispa_core::scenario::Scenario;
-use rispa_core::simulate::{simulate, SimulationOptions};
-use serde_json::json;
+use rispa_core::simulate::{Integrator, SimulationOptions};
+use rispa_hw::calibration::Calibration;
+use rispa_mcap::generate::{generate_file, load_params, load_targets, GenerateInputs};
+use rispa_mcap::{Attachment, Invocation};
 
-use super::{check_output, check_spas, occlusion_flag};
-use crate::cli::{CommonArgs, GenerateKind};
-use crate::params_file;
+use super::{occlusion_flag, rig, Outcome};
+use crate::cli::{CommonArgs, GenerateKind, IntegratorArg};
 
-/// A file to attach to the output: name, media type, bytes.
-type Attachment = (String, String, Vec<u8>);
+pub fn run(kind: GenerateKind) -> Result<Outcome> {
+    let common = kind.common();
+    let mut attachments = Vec::new();
+    let scenario = scenario_of(&kind, &mut attachments)?;
+    let request = request(scenario, common, &mut attachments)?;
+    let inputs = GenerateInputs {
+        invocation: Invocation::cli(),
+        attachments,
+    };
+    let stop = rig::stop_on_signals()?;
+    let bar = rig::progress_bar(0, "generate");
+    let report = generate_file(&request, &inputs, &common.output, &mut |p| {
+        bar.set_length(p.total as u64);
+        bar.set_position(p.done as u64);
+        match stop.requested() {
+            Some(_) => ControlFlow::Break(()),
+            None => ControlFlow::Continue(()),
+        }
+    })
+    .with_context(|| format!("cannot generate {}", common.output.display()))?;
+    bar.finish_and_clear();
+    let Some(path) = &report.path else {
+        let signal = stop.requested().unwrap_or(rispa_hw::pacing::SIGINT);
+        eprintln!(
+            "interrupted by {}: nothing written ({} of the samples were done)",
+            rispa_hw::pacing::signal_name(signal),
+            report.samples
+        );
+        return Ok(Outcome::Exit(128 + signal as u8));
+    };
+    eprintln!(
+        "wrote {} ({} samples at {} Hz, {:.2} s, {} clamp{}; {})",
+        path.display(),
+        report.samples,
+        report.rate_hz,
+        report.duration_secs,
+        report.clamps,
+        if report.clamps == 1 { "" } else { "s" },
+        report.integration
+    );
+    Ok(Outcome::Success)
+}
 
-pub fn run(kind: GenerateKind) -> Result<()> {
-    check_spas(kind.common().spas)?;
-    let (scenario, common, mut attachments) = scenario_of(kind)?;
-    check_output(&common.output)?;
-    let (params, params_text) =
-        params_file::load(common.params.as_deref(), common.spas, common.seed)?;
-    if let Some(text) = params_text {
-        attachments.push((
-            "params.toml".into(),
-            "application/toml".into(),
-            text.into_bytes(),
-        ));
-    }
+/// The request the flags describe; input files join `attachments`.
+fn request(
+    scenario: Scenario,
+    common: &CommonArgs,
+    attachments: &mut Vec<Attachment>,
+) -> Result<GenerateRequest> {
+    let params = match &common.params {
+        Some(path) => {
+            let (overrides, file) = load_params(path)?;
+            attachments.push(file);
+            ParamsSource::Overrides(overrides)
+        }
+        None => ParamsSource::Defaults,
+    };
     let initial_occlusion = common
         .initial_occlusion
         .as_deref()
         .map(|text| occlusion_flag("initial-occlusion", text).map(|o| vec![o; common.spas]))
         .transpose()?;
-    let options = SimulationOptions {
-        rate_hz: common.rate_hz,
-        duration_secs: common.duration_secs,
-        initial_occlusion,
-        max_step_secs: common.max_step_secs,
-    };
-    let mut model = RingModel::new(params)?;
-    if let Some(path) = &common.calibration {
-        let calibration = rispa_hw::calibration::Calibration::load(path)?;
-        if calibration.rig.n_channels != common.spas {
-            bail!(
-                "--calibration {}: it is for the {}, but the ring has {} SPAs (--spas)",
-                path.display(),
-                calibration.rig,
-                common.spas
-            );
+    let static_map = match &common.calibration {
+        Some(path) => {
+            let calibration = Calibration::load(path)?;
+            attachments.push(Attachment::json("calibration.json", &calibration)?);
+            Some(
+                calibration
+                    .static_map()
+                    .with_context(|| format!("--calibration {}", path.display()))?,
+            )
         }
-        model = model
-            .with_static_map(calibration.static_map()?)
-            .map_err(|e| anyhow::anyhow!("--calibration {}: {e}", path.display()))?;
-        attachments.push((
-            "calibration.json".into(),
-            "application/json".into(),
-            serde_json::to_vec_pretty(&calibration)?,
-        ));
-    }
-    let design = LqrDesign::new(&model).context("LQR design failed")?;
-    let run = simulate(&model, &design, &scenario, &options)?;
-
-    let start_time_ns = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0);
-    let mut metadata = rispa_mcap::metadata::generation_record(
-        &model,
-        &design,
-        &scenario,
-        &options,
-        &run,
-        common.seed,
-    )?;
-    metadata.insert("start_time_ns".into(), start_time_ns.to_string());
-    attachments.push((
-        "config.json".into(),
-        "application/json".into(),
-        serde_json::to_vec_pretty(&json!({
-            "scenario": scenario,
-            "spas": common.spas,
-            "rate_hz": common.rate_hz,
-            "duration_secs": common.duration_secs,
-            "initial_occlusion": options.initial_occlusion,
-            "max_step_secs": common.max_step_secs,
-            "seed": common.seed,
-            "params_file": common.params.as_ref().map(|p| p.display().to_string()),
-            "calibration_file": common.calibration.as_ref().map(|p| p.display().to_string()),
-        }))?,
-    ));
-    let attachment_refs: Vec<(&str, &str, &[u8])> = attachments
-        .iter()
-        .map(|(name, media_type, data)| (name.as_str(), media_type.as_str(), data.as_slice()))
-        .collect();
-    let written = rispa_mcap::write_trajectory(
-        &common.output,
-        &run.trajectory,
-        start_time_ns,
-        &metadata,
-        &attachment_refs,
-    )
-    .with_context(|| format!("cannot write {}", common.output.display()))?;
-    let clamps = run
-        .trajectory
-        .events
-        .iter()
-        .filter(|e| {
-            e.kind == rispa_core::trajectory::EventKind::Clamp && e.message.starts_with("clamp:")
-        })
-        .count();
-    eprintln!(
-        "wrote {} ({} samples at {} Hz, {:.2} s, {} clamp{})",
-        written.display(),
-        run.trajectory.samples.len(),
-        options.rate_hz,
-        run.trajectory.duration_secs(),
-        clamps,
-        if clamps == 1 { "" } else { "s" }
-    );
-    Ok(())
+        None => None,
+    };
+    Ok(GenerateRequest {
+        scenario,
+        ring: RingSpec {
+            spas: Some(common.spas),
+            params,
+            seed: common.seed,
+        },
+        simulation: SimulationOptions {
+            rate_hz: common.rate_hz,
+            duration_secs: common.duration_secs,
+            initial_occlusion,
+            max_step_secs: common.max_step_secs,
+            integrator: match common.integrator {
+                IntegratorArg::Auto => Integrator::Auto,
+                IntegratorArg::Exact => Integrator::Exact,
+                IntegratorArg::Rk4 => Integrator::Rk4,
+            },
+        },
+        static_map,
+    })
 }
 
-/// The scenario, the common flags and the attachments the scenario brings (the targets table).
-fn scenario_of(kind: GenerateKind) -> Result<(Scenario, CommonArgs, Vec<Attachment>)> {
+/// The scenario of the subcommand; a targets file joins `attachments`.
+fn scenario_of(kind: &GenerateKind, attachments: &mut Vec<Attachment>) -> Result<Scenario> {
     Ok(match kind {
-        GenerateKind::Symmetric { occlusion, common } => (
-            Scenario::Symmetric {
-                occlusion: occlusion_flag("occlusion", &occlusion)?,
-            },
-            common,
-            Vec::new(),
-        ),
-        GenerateKind::Asymmetric { occlusion, common } => {
-            let occlusions = occlusion
+        GenerateKind::Symmetric { occlusion, .. } => Scenario::Symmetric {
+            occlusion: occlusion_flag("occlusion", occlusion)?,
+        },
+        GenerateKind::Asymmetric { occlusion, .. } => Scenario::Asymmetric {
+            occlusions: occlusion
                 .split(',')
                 .map(|part| occlusion_flag("occlusion", part))
-                .collect::<Result<Vec<f64>>>()?;
-            if occlusions.len() != common.spas {
-                bail!(
-                    "--occlusion {occlusion}: gives {} occlusions, the ring has {} SPAs (--spas); give one per SPA",
-                    occlusions.len(),
-                    common.spas
-                );
-            }
-            (Scenario::Asymmetric { occlusions }, common, Vec::new())
-        }
+                .collect::<Result<Vec<f64>>>()?,
+        },
         GenerateKind::Peristaltic {
             amplitude,
             frequency_cpm,
             cycles,
             baseline,
-            common,
-        } => {
-            let scenario = Scenario::Peristaltic {
-                amplitude: occlusion_flag("amplitude", &amplitude)?,
-                frequency_cpm,
-                cycles,
-                baseline: occlusion_flag("baseline", &baseline)?,
-            };
+            ..
+        } => Scenario::Peristaltic {
+            amplitude: occlusion_flag("amplitude", amplitude)?,
+            frequency_cpm: *frequency_cpm,
+            cycles: *cycles,
+            baseline: occlusion_flag("baseline", baseline)?,
+        },
+        GenerateKind::Custom { targets, .. } => {
+            let (scenario, file) = load_targets(targets)?;
+            attachments.push(file);
             scenario
-                .validate(common.spas.max(1))
-                .map_err(|e| anyhow::anyhow!("{e}"))?;
-            (scenario, common, Vec::new())
-        }
-        GenerateKind::Custom { targets, common } => {
-            let text = std::fs::read_to_string(&targets)
-                .with_context(|| format!("cannot read targets file {}", targets.display()))?;
-            let scenario = Scenario::parse_targets_csv(&text)
-                .and_then(|s| s.validate(common.spas).map(|()| s))
-                .map_err(|e| anyhow::anyhow!("targets file {}: {e}", targets.display()))?;
-            let name = targets
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "targets.csv".into());
-            (
-                scenario,
-                common,
-                vec![(name, "text/csv".into(), text.into_bytes())],
-            )
         }
     })
 }

@@ -1,4 +1,5 @@
-//! One module per subcommand; `run` dispatches.
+//! One module per subcommand; `run` dispatches. Each command turns its
+//! arguments into the library's request, runs it, and prints the report.
 
 mod analyze;
 mod calibrate;
@@ -8,9 +9,9 @@ mod info;
 mod replay;
 mod rig;
 
-use std::path::Path;
+use std::io::Write;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 
 use crate::cli::{Cli, Command};
 
@@ -24,53 +25,42 @@ pub enum Outcome {
     Exit(u8),
 }
 
-/// Most SPAs a ring may have on the command line.
-pub const MAX_SPAS: usize = 1000;
-
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<Outcome> {
-    let done = |result: Result<()>| result.map(|()| Outcome::Success);
     match cli.command {
-        Command::Generate(kind) => done(generate::run(kind)),
-        Command::Info(args) => done(info::run(&args)),
-        Command::Design(args) => done(design::run(&args)),
+        Command::Generate(kind) => generate::run(kind),
+        Command::Info(args) => info::run(&args).map(|()| Outcome::Success),
+        Command::Design(args) => design::run(&args).map(|()| Outcome::Success),
         Command::Replay(args) => replay::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
-        Command::Analyze(args) => analyze::run(&args),
+        Command::Analyze(args) => analyze::run(&args).map(|()| Outcome::Success),
     }
 }
 
-/// Refuses an output path that cannot be written, before any work is done.
-pub fn check_output(path: &Path) -> Result<()> {
-    if path.is_dir() {
-        bail!(
-            "output {} is a directory: give a file name such as run.mcap",
-            path.display()
-        );
-    }
-    let parent = match path.parent() {
-        Some(parent) if !parent.as_os_str().is_empty() => parent,
-        _ => Path::new("."),
-    };
-    if !parent.is_dir() {
-        bail!(
-            "output {}: directory {} does not exist",
-            path.display(),
-            parent.display()
-        );
-    }
+/// Writes `text` to stdout; a closed stdout becomes an error that `main`
+/// ends quietly on (see [`is_closed_output`]).
+pub fn print(text: &str) -> Result<()> {
+    let mut stdout = std::io::stdout().lock();
+    stdout.write_all(text.as_bytes())?;
+    stdout.flush()?;
     Ok(())
 }
 
-/// Checks `--spas`.
-pub fn check_spas(spas: usize) -> Result<()> {
-    if spas == 0 || spas > MAX_SPAS {
-        bail!("--spas {spas} is not allowed: a ring has 1 to {MAX_SPAS} SPAs");
-    }
-    Ok(())
+/// Whether `error` is stdout closing under us (`rispa info f | head -1`).
+pub fn is_closed_output(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// Parses an occlusion flag, naming the flag in the error.
 pub fn occlusion_flag(flag: &str, text: &str) -> Result<f64> {
     rispa_core::scenario::parse_occlusion(text).map_err(|e| anyhow::anyhow!("--{flag} {text}: {e}"))
+}
+
+/// A ratio as a percentage with `decimals` decimals, for tables.
+pub fn percent(ratio: f64, decimals: usize) -> String {
+    format!("{:.*} %", decimals, ratio * 100.0)
 }

@@ -1,71 +1,38 @@
-//! What `replay` and `calibrate` share: opening the rig, signals, the progress bar.
+//! What the rig commands share: the rig flags as a `RigSpec`, signals, the progress bar.
 
 use std::io::IsTerminal;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest, SIGINT, SIGTERM};
-use rispa_hw::{MockConfig, MockRig, Rig, SafeRig, ValveLimits};
+use rispa_hw::{MockConfig, RigKind, RigSpec};
 
-use crate::cli::RigArgs;
+use crate::cli::{RigArg, RigArgs, SpeedArg};
 
-/// A rig chosen at run time.
-pub type AnyRig = SafeRig<Box<dyn Rig + Send>>;
-
-/// Opens the rig named by `--rig`, driven at `period_secs` (the mock's simulated time per read).
-///
-/// Checks the flags first: an unknown rig, `--rig-config` or `--fault` where they do not
-/// apply, and `--speed max` on hardware are refused before anything is opened.
-pub fn open(args: &RigArgs, period_secs: f64) -> Result<(AnyRig, Pacing)> {
-    let pacing = Pacing::from_speed(&args.speed)?;
-    match args.rig.as_str() {
-        "mock" => {
-            if args.rig_config.is_some() {
-                bail!("--rig-config is for --rig i2c; the mock rig takes --seed, --spas and --fault");
-            }
-            super::check_spas(args.spas)?;
-            let mut config = MockConfig::paper(args.spas, args.seed);
-            config.period_secs = period_secs;
-            config.faults = args
-                .faults
-                .iter()
-                .map(|text| text.parse::<ScheduledFault>().map_err(|e| anyhow::anyhow!("--fault {text}: {e}")))
-                .collect::<Result<_>>()?;
-            let rig = MockRig::new(config)?;
-            let boxed: Box<dyn Rig + Send> = Box::new(rig);
-            Ok((SafeRig::new(boxed, ValveLimits::paper()), pacing))
-        }
-        "i2c" => {
-            if !args.faults.is_empty() {
-                bail!("--fault injects faults into the mock rig only; a real rig has its own");
-            }
-            pacing.check_rig(false)?;
-            let Some(path) = &args.rig_config else {
-                bail!("--rig i2c needs --rig-config rig.toml (buses, mux ports, addresses, valve range)");
-            };
-            open_i2c(path)
-        }
-        other => bail!(
-            "unknown rig '{other}': allowed are mock (a simulated ring) and i2c (real valves and sensors, with --rig-config FILE)"
-        ),
-    }
-}
-
-#[cfg(feature = "linux")]
-fn open_i2c(path: &std::path::Path) -> Result<(AnyRig, Pacing)> {
-    use anyhow::Context;
-    let config = rispa_hw::RigConfig::from_toml_file(path)?;
-    let limits = config.valve_limits()?;
-    let rig = rispa_hw::linux::open_rig(&config)
-        .with_context(|| format!("cannot open the rig of {}", path.display()))?;
-    let boxed: Box<dyn Rig + Send> = Box::new(rig);
-    Ok((SafeRig::new(boxed, limits), Pacing::RealTime))
-}
-
-#[cfg(not(feature = "linux"))]
-fn open_i2c(_path: &std::path::Path) -> Result<(AnyRig, Pacing)> {
-    bail!("--rig i2c needs rispa built with the `linux` feature (cargo install --path crates/rispa-cli --features linux); this build has the mock rig only")
+/// The rig the flags name.
+pub fn spec(args: &RigArgs) -> Result<RigSpec> {
+    let mut mock = MockConfig::paper(args.spas, args.seed);
+    mock.faults = args
+        .faults
+        .iter()
+        .map(|text| {
+            text.parse::<ScheduledFault>()
+                .map_err(|e| anyhow::anyhow!("--fault {text}: {e}"))
+        })
+        .collect::<Result<_>>()?;
+    Ok(RigSpec {
+        kind: match args.rig {
+            RigArg::Mock => RigKind::Mock,
+            RigArg::I2c => RigKind::I2c,
+        },
+        mock,
+        config_path: args.rig_config.clone(),
+        pacing: match args.speed {
+            SpeedArg::RealTime => Pacing::RealTime,
+            SpeedArg::Max => Pacing::AsFastAsPossible,
+        },
+    })
 }
 
 /// A stop request that SIGINT (Ctrl-C) and SIGTERM set; the loops check it every tick.

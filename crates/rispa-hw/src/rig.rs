@@ -1,0 +1,180 @@
+//! Which rig a command runs on, chosen at run time: the request's rig part.
+//!
+//! [`RigSpec`] names the rig (the mock with its configuration, or a real
+//! I2C rig from a configuration file) and the pacing; [`RigSpec::open`]
+//! checks the combination before anything is opened and returns it inside
+//! the [`SafeRig`], which enforces the valve range and vents on every exit.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::mock::{MockConfig, MockRig};
+use crate::pacing::Pacing;
+use crate::safety::{SafeRig, ValveLimits};
+use crate::traits::Rig;
+
+/// A rig chosen at run time, behind the safety layer.
+pub type AnyRig = SafeRig<Box<dyn Rig + Send>>;
+
+/// The kinds of rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RigKind {
+    /// The simulated ring ([`MockRig`]).
+    Mock,
+    /// Real valves and sensors over Linux I2C (needs the `linux` feature).
+    I2c,
+}
+
+impl RigKind {
+    /// `mock` or `i2c`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RigKind::Mock => "mock",
+            RigKind::I2c => "i2c",
+        }
+    }
+}
+
+/// Which rig, how configured, how paced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigSpec {
+    pub kind: RigKind,
+    /// The mock's configuration (its SPA count, seed, faults); its period is
+    /// set by [`RigSpec::open`].
+    pub mock: MockConfig,
+    /// The rig configuration TOML of a real rig.
+    pub config_path: Option<PathBuf>,
+    /// Real time or as fast as possible.
+    pub pacing: Pacing,
+}
+
+impl RigSpec {
+    /// The mock rig of `config`, as fast as possible.
+    pub fn mock(config: MockConfig) -> Self {
+        RigSpec {
+            kind: RigKind::Mock,
+            mock: config,
+            config_path: None,
+            pacing: Pacing::AsFastAsPossible,
+        }
+    }
+
+    /// Checks the combination of settings before anything is opened.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for a configuration file given to the mock, faults
+    /// or `--speed max` given to a real rig, or a real rig without a
+    /// configuration; the mock's own checks.
+    pub fn validate(&self) -> Result<()> {
+        match self.kind {
+            RigKind::Mock => {
+                if self.config_path.is_some() {
+                    return Err(Error::Options {
+                        message: "--rig-config is for --rig i2c; the mock rig takes --seed, --spas and --fault".into(),
+                    });
+                }
+                self.mock.validate()
+            }
+            RigKind::I2c => {
+                if !self.mock.faults.is_empty() {
+                    return Err(Error::Options {
+                        message:
+                            "--fault injects faults into the mock rig only; a real rig has its own"
+                                .into(),
+                    });
+                }
+                self.pacing.check_rig(false)?;
+                if self.config_path.is_none() {
+                    return Err(Error::Options {
+                        message: "--rig i2c needs --rig-config rig.toml (buses, mux ports, addresses, valve range)".into(),
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Opens the rig, driven at `period_secs` (the mock's simulated time per read).
+    ///
+    /// # Errors
+    /// [`RigSpec::validate`]'s errors, and those of opening the rig.
+    pub fn open(&self, period_secs: f64) -> Result<AnyRig> {
+        self.validate()?;
+        match self.kind {
+            RigKind::Mock => {
+                let mut config = self.mock.clone();
+                config.period_secs = period_secs;
+                let rig: Box<dyn Rig + Send> = Box::new(MockRig::new(config)?);
+                Ok(SafeRig::new(rig, ValveLimits::paper()))
+            }
+            RigKind::I2c => self.open_i2c(),
+        }
+    }
+
+    #[cfg(feature = "linux")]
+    fn open_i2c(&self) -> Result<AnyRig> {
+        let path = self.config_path.as_ref().ok_or_else(|| Error::Options {
+            message: "--rig i2c needs --rig-config rig.toml".into(),
+        })?;
+        let config = crate::RigConfig::from_toml_file(path)?;
+        let limits = config.valve_limits()?;
+        let rig: Box<dyn Rig + Send> = Box::new(crate::linux::open_rig(&config)?);
+        Ok(SafeRig::new(rig, limits))
+    }
+
+    #[cfg(not(feature = "linux"))]
+    fn open_i2c(&self) -> Result<AnyRig> {
+        Err(Error::Options {
+            message: "--rig i2c needs rispa built with the `linux` feature (cargo install --path crates/rispa-cli --features linux); this build has the mock rig only".into(),
+        })
+    }
+
+    /// The keys a recording's provenance gets from the rig.
+    pub fn describe(&self) -> Vec<(&'static str, String)> {
+        let mut keys = vec![("rig_kind", self.kind.name().to_string())];
+        if self.kind == RigKind::Mock {
+            keys.push(("seed", self.mock.seed.to_string()));
+            if !self.mock.faults.is_empty() {
+                let faults: Vec<String> = self.mock.faults.iter().map(|f| f.to_string()).collect();
+                keys.push(("injected_faults", faults.join(",")));
+            }
+        }
+        if let Some(path) = &self.config_path {
+            keys.push(("rig_config", path.display().to_string()));
+        }
+        keys
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn impossible_combinations_are_refused_before_opening() {
+        let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
+        spec.config_path = Some("rig.toml".into());
+        assert!(spec
+            .open(0.05)
+            .unwrap_err()
+            .to_string()
+            .contains("--rig-config is for --rig i2c"));
+        let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
+        spec.kind = RigKind::I2c;
+        spec.config_path = Some("rig.toml".into());
+        let err = spec.open(0.05).unwrap_err().to_string();
+        assert!(err.contains("--speed max"), "{err}");
+        spec.pacing = Pacing::RealTime;
+        spec.config_path = None;
+        assert!(spec
+            .open(0.05)
+            .unwrap_err()
+            .to_string()
+            .contains("needs --rig-config"));
+        let rig = RigSpec::mock(MockConfig::paper(3, 1)).open(0.05).unwrap();
+        assert_eq!(rig.n_channels(), 3);
+    }
+}
