@@ -36,6 +36,10 @@ pub enum I2cOp {
     WriteDacAndEeprom,
     /// Reading the MCP4725's five status bytes.
     ReadDac,
+    /// Writing a PCF8574's port byte.
+    WritePort,
+    /// Reading a PCF8574's port byte.
+    ReadPort,
 }
 
 impl fmt::Display for I2cOp {
@@ -49,6 +53,8 @@ impl fmt::Display for I2cOp {
             Self::WriteDacRegister => f.write_str("writing the DAC register"),
             Self::WriteDacAndEeprom => f.write_str("writing the DAC register and EEPROM"),
             Self::ReadDac => f.write_str("reading the DAC status"),
+            Self::WritePort => f.write_str("writing the expander port"),
+            Self::ReadPort => f.write_str("reading the expander port"),
         }
     }
 }
@@ -62,6 +68,18 @@ pub enum Part {
     FeedbackAdc,
     /// The range sensor (VCNL4010, usually behind a TCA9548A).
     RangeSensor,
+    /// The vacuum regulator's set-point DAC (dual-regulator channels).
+    VacuumDac,
+    /// The pressure regulator's set-point DAC (dual-regulator channels).
+    PressureDac,
+    /// The vacuum regulator's monitor input (dual-regulator channels).
+    VacuumMonitor,
+    /// The pressure regulator's monitor input (dual-regulator channels).
+    PressureMonitor,
+    /// The SPA's own pressure transducer.
+    SpaSensor,
+    /// The selector valve's digital output (dual-regulator channels).
+    Selector,
 }
 
 impl fmt::Display for Part {
@@ -70,6 +88,12 @@ impl fmt::Display for Part {
             Self::ValveDac => "valve DAC",
             Self::FeedbackAdc => "feedback ADC",
             Self::RangeSensor => "range sensor",
+            Self::VacuumDac => "vacuum DAC",
+            Self::PressureDac => "pressure DAC",
+            Self::VacuumMonitor => "vacuum monitor",
+            Self::PressureMonitor => "pressure monitor",
+            Self::SpaSensor => "SPA pressure sensor",
+            Self::Selector => "selector",
         })
     }
 }
@@ -115,6 +139,76 @@ pub enum Error {
         address: u8,
         /// How many times the ready flag was polled.
         polls: u32,
+    },
+    /// A sample that cannot be fresh: the chip still holds (or keeps
+    /// reporting) an earlier result, so the reading is flagged invalid.
+    #[error("{device} at {address:#04x}: {reason}; the sample is not fresh")]
+    Stale {
+        /// The chip.
+        device: &'static str,
+        /// The 7-bit address.
+        address: u8,
+        /// What was seen.
+        reason: String,
+    },
+    /// A DAC whose EEPROM (its power-up output) does not hold its vent code.
+    #[error(
+        "MCP4725 at {address:#04x}: its EEPROM holds code {found_code} (power-down bits {found_power_down}), not the vent code {vent_code}, so it would power up at {found_kpa:.1} kPa; run `rispa rig prepare --rig-config FILE` (or override the check)"
+    )]
+    EepromNotVent {
+        /// The 7-bit address.
+        address: u8,
+        /// The code in the EEPROM.
+        found_code: u16,
+        /// The EEPROM's power-down bits.
+        found_power_down: u8,
+        /// The code of 0 kPa.
+        vent_code: u16,
+        /// The pressure the EEPROM code commands (kPa).
+        found_kpa: f64,
+    },
+    /// The start-up self-test: after venting, an input does not read 0 kPa.
+    #[error(
+        "self-test: {input} reads {:.2} kPa {settle_secs} s after venting; expected 0 ± {:.2} kPa (a valve that does not vent, a wiring or calibration fault)",
+        pa_to_kpa(*.pressure_pa), pa_to_kpa(*.tolerance_pa)
+    )]
+    SelfTest {
+        /// Which input, e.g. `channel 2 vacuum monitor`.
+        input: String,
+        /// What it read (Pa).
+        pressure_pa: f64,
+        /// The tolerance (Pa).
+        tolerance_pa: f64,
+        /// How long after the vent (s).
+        settle_secs: f64,
+    },
+    /// A TCA9548A whose control byte does not read back as written.
+    #[error("TCA9548A at {address:#04x}: control byte reads {found:#04x} after writing {expected:#04x}{}", if *.reset_tried { " (also after a reset)" } else { " (no reset line configured)" })]
+    MuxStuck {
+        /// The mux address.
+        address: u8,
+        /// The byte written.
+        expected: u8,
+        /// The byte read back.
+        found: u8,
+        /// Whether a reset through its RESET line was tried.
+        reset_tried: bool,
+    },
+    /// Another process holds the bus (`flock` on the bus device).
+    #[error("I2C bus {path} is in use by another process (it holds a lock on the device); stop it, or wait")]
+    BusBusy {
+        /// The bus device.
+        path: String,
+    },
+    /// A GPIO line or the watchdog could not be used.
+    #[error("{what} {path}: {message}")]
+    Device {
+        /// What it is (`GPIO line`, `watchdog`).
+        what: &'static str,
+        /// The device path.
+        path: String,
+        /// The operating system's reason.
+        message: String,
     },
     /// The range sensor of a channel did not answer (for rigs without I2C detail, e.g. a mock).
     #[error("the range sensor of channel {channel} did not answer")]
@@ -262,6 +356,22 @@ impl Error {
             Self::Channel { cause, .. } => cause.root(),
             other => other,
         }
+    }
+
+    /// Whether the error is the rig's hardware failing (a bus transaction that
+    /// failed after its retries, a chip that does not finish or answers
+    /// wrongly): a rig fault, as opposed to bad input or a file problem.
+    pub fn is_rig_fault(&self) -> bool {
+        matches!(
+            self.root(),
+            Self::I2c { .. }
+                | Self::Timeout { .. }
+                | Self::Stale { .. }
+                | Self::WrongDevice { .. }
+                | Self::MuxStuck { .. }
+                | Self::SensorTimeout { .. }
+                | Self::SelfTest { .. }
+        )
     }
 
     /// A configuration error with `message`.

@@ -1,47 +1,184 @@
-//! [`I2cRig`]: the real rig, built from a [`RigConfig`] over shared I2C buses.
+//! [`I2cRig`]: the real rig, built from a [`RigConfig`] over shared, retrying I2C buses.
+//!
+//! **Start-up, in order** ([`I2cRig::open`]): every valve of every channel is
+//! put in its safe state at once (an MCP4725 powers up at whatever code its
+//! EEPROM holds, and holds the last code if a host died); then every DAC's
+//! EEPROM is read back and the start is refused when it does not hold the
+//! vent code (`rispa rig prepare` writes it; [`StartOptions`] can override
+//! the check); then the range sensors are set up; then the self-test waits
+//! `start.self_test_settle_secs` and checks that every pressure input reads
+//! 0 kPa within `start.self_test_tolerance_kpa`.
+//!
+//! **Buses.** Each bus is opened once and shared ([`SharedBus`]); every
+//! transaction goes through a [`RetryBus`] (bounded, logged retries, the
+//! `[retry]` table). The notes of absorbed retries are drained by
+//! [`Rig::take_notes`], so that a replay records them.
 
 use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::I2c;
+use rispa_core::units::kpa_to_pa;
 
-use crate::bus::SharedBus;
-use crate::config::{MuxPortConfig, RigConfig};
+use crate::bus::{BusNotes, RetryBus, SharedBus};
+use crate::config::{AdcConfig, DacConfig, MuxPortConfig, OutputLocation, RigConfig, ValvePlan};
 use crate::drivers::{
-    AdcInput, Ads1115, I2cValve, Mcp4725, MuxRoute, Routed, SensorOnMux, Tca9548a, ValveDac,
-    ValveFeedback, Vcnl4010,
+    AdcInput, Ads1115, Expander, I2cValve, Mcp4725, MuxReset, MuxRoute, Regulator, Routed,
+    SensorOnMux, Tca9548a, ValveDac, ValveFeedback, Vcnl4010,
 };
 use crate::error::{Error, Part, Result};
+use crate::gpio::{DigitalOutput, ExpanderPin, SharedExpander, SharedOutput};
 use crate::safety::SafeRig;
 use crate::traits::{RangeSensor, Rig, RigReading};
 
-/// One channel of an [`I2cRig`]: its valve and its range sensor.
+/// The bus type every driver of an [`I2cRig`] talks through.
+pub type RigBus<I, D> = SharedBus<RetryBus<I, D>>;
+
+/// What a rig is built on: buses, delays, GPIO lines and a clock.
+pub trait Backend {
+    /// The raw bus.
+    type Bus: I2c + Send + 'static;
+    /// The delay provider.
+    type Delay: DelayNs + Send + 'static;
+
+    /// Opens the bus device `path`.
+    ///
+    /// # Errors
+    /// [`Error::BusOpen`] or [`Error::BusBusy`].
+    fn open_bus(&mut self, path: &str) -> Result<Self::Bus>;
+
+    /// A new delay provider.
+    fn delay(&mut self) -> Self::Delay;
+
+    /// Opens a GPIO line as an output, released.
+    ///
+    /// # Errors
+    /// [`Error::Device`]; by default, every line is refused.
+    fn open_line(&mut self, chip: &str, line: u32, active_low: bool) -> Result<Box<dyn DigitalOutput>> {
+        let _ = active_low;
+        Err(Error::Device {
+            what: "GPIO line",
+            path: format!("{chip} line {line}"),
+            message: "this backend has no GPIO lines (build with the `linux` feature, or use an expander pin)".into(),
+        })
+    }
+
+    /// Seconds on a monotonic clock (the simulated one for a simulated bus).
+    fn now_secs(&mut self) -> f64;
+}
+
+/// A [`Backend`] from two closures (buses and delays), on the wall clock; no GPIO lines.
+pub struct FnBackend<F, G> {
+    open: F,
+    make_delay: G,
+    start: std::time::Instant,
+}
+
+impl<F, G> FnBackend<F, G> {
+    /// `open` opens a bus by path, `make_delay` makes a delay.
+    pub fn new(open: F, make_delay: G) -> Self {
+        Self {
+            open,
+            make_delay,
+            start: std::time::Instant::now(),
+        }
+    }
+}
+
+impl<I, D, F, G> Backend for FnBackend<F, G>
+where
+    I: I2c + Send + 'static,
+    D: DelayNs + Send + 'static,
+    F: FnMut(&str) -> Result<I>,
+    G: FnMut() -> D,
+{
+    type Bus = I;
+    type Delay = D;
+    fn open_bus(&mut self, path: &str) -> Result<I> {
+        (self.open)(path)
+    }
+    fn delay(&mut self) -> D {
+        (self.make_delay)()
+    }
+    fn now_secs(&mut self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+}
+
+/// What a start may skip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StartOptions {
+    /// Start even when a DAC's EEPROM does not hold its vent code (logged as a warning).
+    pub allow_unprepared_eeprom: bool,
+    /// Skip the self-test (the inputs reading 0 kPa after the vent).
+    pub skip_self_test: bool,
+}
+
+/// One DAC's EEPROM as the start found it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EepromCheck {
+    /// The channel.
+    pub channel: usize,
+    /// The DAC's part.
+    pub part: Part,
+    /// Its address.
+    pub address: u8,
+    /// The code the EEPROM holds.
+    pub eeprom_code: u16,
+    /// The vent code.
+    pub vent_code: u16,
+    /// Whether they agree (and the output powers up on).
+    pub ok: bool,
+}
+
+/// One pressure input read by the self-test or a check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputReading {
+    /// The channel.
+    pub channel: usize,
+    /// The input's part (a monitor or the SPA sensor).
+    pub part: Part,
+    /// What it read (Pa), or why it could not.
+    pub pressure_pa: std::result::Result<f64, String>,
+}
+
+/// What a start did.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StartReport {
+    /// Every DAC's EEPROM.
+    pub eeprom: Vec<EepromCheck>,
+    /// Every input after the vent (empty when the self-test was skipped).
+    pub self_test: Vec<InputReading>,
+    /// Warnings (an override used).
+    pub warnings: Vec<String>,
+}
+
+/// One channel of an [`I2cRig`]: its valves and its range sensor.
 pub struct I2cChannel<I, D> {
-    valve: I2cValve<SharedBus<I>, D>,
-    sensor: SensorOnMux<SharedBus<I>, D>,
+    valve: I2cValve<RigBus<I, D>, D>,
+    sensor: SensorOnMux<RigBus<I, D>, D>,
     /// Whether the sensor answered last time (to log changes, not every sample).
     sensor_answering: bool,
 }
 
 impl<I: I2c, D: DelayNs> I2cChannel<I, D> {
-    /// The valve (set-point and feedback).
-    pub fn valve(&self) -> &I2cValve<SharedBus<I>, D> {
+    /// The valves.
+    pub fn valve(&self) -> &I2cValve<RigBus<I, D>, D> {
         &self.valve
     }
 
     /// The range sensor.
-    pub fn sensor(&self) -> &SensorOnMux<SharedBus<I>, D> {
+    pub fn sensor(&self) -> &SensorOnMux<RigBus<I, D>, D> {
         &self.sensor
     }
 }
 
-/// A rig of MCP4725 valve DACs, ADS1115 feedback inputs and VCNL4010 range
-/// sensors behind TCA9548A ports, as a [`RigConfig`] describes.
+/// A rig of valve channels (either topology) and VCNL4010 range sensors, as
+/// a [`RigConfig`] describes; see the [module documentation](self).
 ///
 /// It does not check the valve range: wrap it in a [`SafeRig`]
-/// ([`I2cRig::into_safe`]) before commanding anything. Building it vents
-/// every valve as soon as its DAC is reachable, because an MCP4725 powers up
-/// at whatever code its EEPROM holds.
+/// ([`I2cRig::into_safe`]) before commanding anything.
 ///
 /// On a bus with more than one mux, every use of a port ends by
 /// disconnecting it (see [`MuxRoute::new`]); with one mux, ports stay
@@ -49,118 +186,380 @@ impl<I: I2c, D: DelayNs> I2cChannel<I, D> {
 pub struct I2cRig<I, D> {
     name: String,
     channels: Vec<I2cChannel<I, D>>,
+    notes: BusNotes,
+    tick: Option<Box<dyn FnMut() -> Result<()> + Send>>,
 }
 
-impl<I: I2c, D: DelayNs> I2cRig<I, D> {
-    /// Opens every bus of `config` once with `open_bus`, vents every valve,
-    /// then sets up every feedback input and range sensor.
-    ///
-    /// Bus traffic, in order: for each channel, the DAC's mux select (if any)
-    /// and the fast write of the 0 Pa code; then for each channel, the
-    /// sensor's mux select and the VCNL4010 init ([`Vcnl4010::new`]). The
-    /// ADS1115s need no init (each conversion writes the whole config).
+/// The buses of a configuration, opened once, with their notes.
+pub struct OpenBuses<I, D> {
+    buses: BTreeMap<String, (RigBus<I, D>, bool)>,
+    notes: BusNotes,
+}
+
+impl<I: I2c, D: DelayNs> OpenBuses<I, D> {
+    /// Opens every bus of `config` with `backend`, each behind a [`RetryBus`].
     ///
     /// # Errors
-    /// [`Error::Config`] for an invalid configuration (nothing opened);
-    /// `open_bus`'s error; the first valve that could not be vented (after
-    /// trying all of them); a sensor that fails its init (e.g.
-    /// [`Error::WrongDevice`]); each wrapped in [`Error::Channel`].
+    /// The backend's error.
+    pub fn open<B: Backend<Bus = I, Delay = D>>(config: &RigConfig, backend: &mut B) -> Result<Self> {
+        let notes = BusNotes::default();
+        let mut buses = BTreeMap::new();
+        for path in config.buses()? {
+            let release_after = config.muxes_on_bus(&path).len() > 1;
+            let raw = backend.open_bus(&path)?;
+            let retry = RetryBus::new(
+                raw,
+                backend.delay(),
+                config.retry.attempts,
+                config.retry.backoff_us,
+                notes.clone(),
+            );
+            buses.insert(path, (SharedBus::new(retry), release_after));
+        }
+        Ok(Self { buses, notes })
+    }
+
+    /// The bus at `path` and whether its routes release their port after use.
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a bus that was not opened.
+    pub fn get(&self, path: &str) -> Result<(RigBus<I, D>, bool)> {
+        self.buses
+            .get(path)
+            .cloned()
+            .ok_or_else(|| Error::config(format!("bus {path} was not opened")))
+    }
+
+    /// The notes of absorbed retries.
+    pub fn notes(&self) -> &BusNotes {
+        &self.notes
+    }
+}
+
+/// Builds routes, outputs and drivers of a configuration over open buses.
+pub struct Builder<'a, B: Backend> {
+    config: &'a RigConfig,
+    backend: &'a mut B,
+    buses: &'a OpenBuses<B::Bus, B::Delay>,
+    expanders: BTreeMap<String, SharedExpander<RigBus<B::Bus, B::Delay>>>,
+    resets: BTreeMap<(String, u8), SharedOutput>,
+}
+
+impl<'a, B: Backend> Builder<'a, B> {
+    /// A builder over `buses`.
+    pub fn new(config: &'a RigConfig, backend: &'a mut B, buses: &'a OpenBuses<B::Bus, B::Delay>) -> Self {
+        Self {
+            config,
+            backend,
+            buses,
+            expanders: BTreeMap::new(),
+            resets: BTreeMap::new(),
+        }
+    }
+
+    /// The backend.
+    pub fn backend(&mut self) -> &mut B {
+        self.backend
+    }
+
+    /// The route to `mux` on `bus_path` (none without a mux), verified as its `[[mux]]` says.
+    ///
+    /// # Errors
+    /// A bad address or port, or a reset line that cannot be opened.
+    pub fn route(
+        &mut self,
+        bus_path: &str,
+        mux: Option<MuxPortConfig>,
+    ) -> Result<Option<MuxRoute<RigBus<B::Bus, B::Delay>>>> {
+        let Some(m) = mux else { return Ok(None) };
+        let (bus, release_after) = self.buses.get(bus_path)?;
+        let route = MuxRoute::new(Tca9548a::new(bus, m.address)?, m.port, release_after)?;
+        let settings = self.config.mux_config(bus_path, m.address);
+        let verify = settings.is_none_or(|s| s.verify_select);
+        if !verify {
+            return Ok(Some(route));
+        }
+        let reset = match settings.and_then(|s| s.reset.clone()) {
+            Some(output) => {
+                let key = (bus_path.to_string(), m.address);
+                let line = match self.resets.get(&key) {
+                    Some(line) => Arc::clone(line),
+                    None => {
+                        let line: SharedOutput = Arc::new(Mutex::new(self.output(&output)?));
+                        self.resets.insert(key, Arc::clone(&line));
+                        line
+                    }
+                };
+                Some(MuxReset::new(line, Box::new(self.backend.delay())))
+            }
+            None => None,
+        };
+        Ok(Some(route.verified(reset)))
+    }
+
+    /// The digital output `output` describes, released.
+    ///
+    /// # Errors
+    /// The expander's or the line's error.
+    pub fn output(&mut self, output: &crate::config::OutputConfig) -> Result<Box<dyn DigitalOutput>> {
+        let mut line: Box<dyn DigitalOutput> = match output.location(self.config)? {
+            OutputLocation::Expander { expander, pin } => {
+                let shared = match self.expanders.get(&expander.name) {
+                    Some(shared) => Arc::clone(shared),
+                    None => {
+                        let bus_path = self.config.bus_of(&expander.bus, &expander.name)?.to_string();
+                        let (bus, _) = self.buses.get(&bus_path)?;
+                        let route = self.route(&bus_path, expander.mux)?;
+                        let mut routed = Routed::with_route(
+                            route,
+                            Expander::new(bus, expander.part, expander.address)?,
+                        );
+                        routed.with(|e| e.init())?;
+                        let shared = Arc::new(Mutex::new(routed));
+                        self.expanders
+                            .insert(expander.name.clone(), Arc::clone(&shared));
+                        shared
+                    }
+                };
+                Box::new(ExpanderPin::new(shared, expander.name.clone(), pin, output.active_low))
+            }
+            OutputLocation::Gpio { chip, line } => {
+                self.backend.open_line(chip, line, output.active_low)?
+            }
+        };
+        line.set_asserted(false)?;
+        Ok(line)
+    }
+
+    /// The valve DAC of `dac` (no bus traffic).
+    ///
+    /// # Errors
+    /// A bad address, calibration or route.
+    pub fn dac(&mut self, dac: &DacConfig, key: &str) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveDac<RigBus<B::Bus, B::Delay>>>> {
+        let path = self.config.bus_of(&dac.bus, key)?.to_string();
+        let (bus, _) = self.buses.get(&path)?;
+        let (p0, p1) = dac.calibration_pa();
+        let valve = ValveDac::new(Mcp4725::new(bus, dac.address)?, p0, p1)?;
+        Ok(Routed::with_route(self.route(&path, dac.mux)?, valve))
+    }
+
+    /// The pressure input of `adc` (no bus traffic).
+    ///
+    /// # Errors
+    /// A bad address, setting, calibration or route.
+    pub fn input(
+        &mut self,
+        adc: &AdcConfig,
+        key: &str,
+    ) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveFeedback<RigBus<B::Bus, B::Delay>, B::Delay>>> {
+        let path = self.config.bus_of(&adc.bus, key)?.to_string();
+        let (bus, _) = self.buses.get(&path)?;
+        let chip = Ads1115::new(bus, adc.address, self.backend.delay(), adc.to_settings()?)?;
+        let feedback = ValveFeedback::new(chip, AdcInput::from_index(adc.input)?, adc.calibration()?);
+        Ok(Routed::with_route(self.route(&path, adc.mux)?, feedback))
+    }
+}
+
+impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
+    /// Opens every bus of `config` once with `open_bus` and builds the rig
+    /// with the configuration's start checks ([`I2cRig::open`] with default options).
+    ///
+    /// # Errors
+    /// As [`I2cRig::open`].
     pub fn from_config(
         config: &RigConfig,
-        mut open_bus: impl FnMut(&str) -> Result<I>,
-        mut make_delay: impl FnMut() -> D,
+        open_bus: impl FnMut(&str) -> Result<I>,
+        make_delay: impl FnMut() -> D,
     ) -> Result<Self> {
+        let mut backend = FnBackend::new(open_bus, make_delay);
+        Ok(Self::open(config, &mut backend, &StartOptions::default())?.0)
+    }
+
+    /// Builds the rig over `backend`: vents every valve, checks every DAC's
+    /// EEPROM, sets up the range sensors, runs the self-test (see the
+    /// [module documentation](self)).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for an invalid configuration (nothing opened); the
+    /// backend's error; the first valve that could not be vented (after
+    /// trying all of them); [`Error::EepromNotVent`] for a DAC whose EEPROM
+    /// does not hold its vent code (unless allowed); a sensor that fails its
+    /// init (e.g. [`Error::WrongDevice`]); [`Error::SelfTest`]; each wrapped
+    /// in [`Error::Channel`]. Every error after the first vent leaves every
+    /// valve vented (the rig is dropped, which vents it again).
+    pub fn open<B: Backend<Bus = I, Delay = D>>(
+        config: &RigConfig,
+        backend: &mut B,
+        options: &StartOptions,
+    ) -> Result<(Self, StartReport)> {
         config.validate()?;
-        let mut buses: BTreeMap<&str, (SharedBus<I>, bool)> = BTreeMap::new();
-        for path in config.buses()? {
-            let release_after = config.muxes_on_bus(path).len() > 1;
-            buses.insert(path, (SharedBus::new(open_bus(path)?), release_after));
-        }
-        let bus_for = |own: &Option<String>, what: String| -> Result<(SharedBus<I>, bool)> {
-            let path = config.bus_of(own, &what)?;
-            buses
-                .get(path)
-                .cloned()
-                .ok_or_else(|| Error::config(format!("{what}: bus {path} was not opened")))
-        };
-        let route = |bus: &SharedBus<I>, mux: &Option<MuxPortConfig>, release_after: bool| {
-            mux.map(|m| {
-                MuxRoute::new(
-                    Tca9548a::new(bus.clone(), m.address)?,
-                    m.port,
-                    release_after,
-                )
-            })
-            .transpose()
-        };
+        let buses = OpenBuses::open(config, backend)?;
+        let mut builder = Builder::new(config, backend, &buses);
+        let mut report = StartReport::default();
 
         // The valves first, vented at once; every one is tried.
-        let mut dacs = Vec::with_capacity(config.n_channels());
-        let mut first_error = None;
+        let mut valves = Vec::with_capacity(config.n_channels());
         for (i, ch) in config.channels.iter().enumerate() {
-            let on = |e: Error| e.on_channel(i, Part::ValveDac);
-            let (bus, release) = bus_for(&ch.dac.bus, format!("channel {i} {}", Part::ValveDac))?;
-            let (p0, p1) = ch.dac.calibration_pa();
-            let valve = ValveDac::new(
-                Mcp4725::new(bus.clone(), ch.dac.address).map_err(on)?,
-                p0,
-                p1,
-            )
-            .map_err(on)?;
-            let mut dac = Routed::with_route(route(&bus, &ch.dac.mux, release).map_err(on)?, valve);
-            if let Err(e) = dac.with(|d| d.vent()) {
-                log::error!("channel {i}: cannot vent the valve at start-up: {e}");
-                first_error.get_or_insert(on(e));
+            let at = |part: Part| move |e: Error| e.on_channel(i, part);
+            let mut valve = match ch.valve(i)? {
+                ValvePlan::Bipolar { dac, monitor } => I2cValve::bipolar(
+                    builder.dac(dac, "dac").map_err(at(Part::ValveDac))?,
+                    builder.input(monitor, "monitor").map_err(at(Part::FeedbackAdc))?,
+                ),
+                ValvePlan::DualRegulator {
+                    vacuum_dac,
+                    vacuum_monitor,
+                    pressure_dac,
+                    pressure_monitor,
+                    selector,
+                } => I2cValve::dual(
+                    Regulator {
+                        dac: builder.dac(vacuum_dac, "vacuum_dac").map_err(at(Part::VacuumDac))?,
+                        monitor: builder
+                            .input(vacuum_monitor, "vacuum_monitor")
+                            .map_err(at(Part::VacuumMonitor))?,
+                    },
+                    Regulator {
+                        dac: builder
+                            .dac(pressure_dac, "pressure_dac")
+                            .map_err(at(Part::PressureDac))?,
+                        monitor: builder
+                            .input(pressure_monitor, "pressure_monitor")
+                            .map_err(at(Part::PressureMonitor))?,
+                    },
+                    builder.output(selector).map_err(at(Part::Selector))?,
+                ),
+            };
+            if let Some(sensor) = &ch.spa_sensor {
+                valve = valve.with_spa_sensor(
+                    builder.input(sensor, "spa_sensor").map_err(at(Part::SpaSensor))?,
+                );
             }
-            dacs.push(dac);
+            valves.push(valve);
+        }
+        let mut first_error = None;
+        for (i, valve) in valves.iter_mut().enumerate() {
+            if let Err(e) = valve.vent_on_channel(i) {
+                log::error!("cannot vent at start-up: {e}");
+                first_error.get_or_insert(e);
+            }
         }
         if let Some(e) = first_error {
             return Err(e);
         }
 
+        // The EEPROMs: the power-up output must be the vent.
+        let require = config.start.require_vent_eeprom && !options.allow_unprepared_eeprom;
+        let mut eeprom_error = None;
+        for (i, valve) in valves.iter_mut().enumerate() {
+            for (part, dac) in valve.dacs_mut() {
+                let vent_code = dac.device().vent_code().map_err(|e| e.on_channel(i, part))?;
+                let address = dac.device().dac().address();
+                match dac.with(|d| d.check_eeprom()) {
+                    Ok(status) => report.eeprom.push(EepromCheck {
+                        channel: i,
+                        part,
+                        address,
+                        eeprom_code: status.eeprom_code,
+                        vent_code,
+                        ok: true,
+                    }),
+                    Err(Error::EepromNotVent { found_code, .. }) if !require => {
+                        let warning = format!(
+                            "channel {i} {part}: the EEPROM holds code {found_code}, not the vent code {vent_code} (allowed by override; run rispa rig prepare)"
+                        );
+                        log::warn!("{warning}");
+                        report.warnings.push(warning);
+                        report.eeprom.push(EepromCheck {
+                            channel: i,
+                            part,
+                            address,
+                            eeprom_code: found_code,
+                            vent_code,
+                            ok: false,
+                        });
+                    }
+                    Err(e) => {
+                        eeprom_error.get_or_insert(e.on_channel(i, part));
+                    }
+                }
+            }
+        }
+
+        let settings = config.sensor_settings.to_settings()?;
         let mut channels = Vec::with_capacity(config.n_channels());
-        let sensor_settings = config.sensor_settings.to_settings()?;
-        for ((i, ch), dac) in config.channels.iter().enumerate().zip(dacs) {
-            let on_adc = |e: Error| e.on_channel(i, Part::FeedbackAdc);
-            let (bus, release) =
-                bus_for(&ch.adc.bus, format!("channel {i} {}", Part::FeedbackAdc))?;
-            let adc = Ads1115::new(
-                bus.clone(),
-                ch.adc.address,
-                make_delay(),
-                ch.adc.to_settings().map_err(on_adc)?,
-            )
-            .map_err(on_adc)?;
-            let input = AdcInput::from_index(ch.adc.input).map_err(on_adc)?;
-            let feedback = ValveFeedback::new(adc, input, ch.adc.calibration().map_err(on_adc)?);
-            let feedback =
-                Routed::with_route(route(&bus, &ch.adc.mux, release).map_err(on_adc)?, feedback);
+        let mut sensor_error = None;
+        for ((i, ch), valve) in config.channels.iter().enumerate().zip(valves) {
+            let at = |e: Error| e.on_channel(i, Part::RangeSensor);
+            let path = config.bus_of(&ch.sensor.bus, "sensor").map_err(at)?.to_string();
+            let (bus, _) = buses.get(&path).map_err(at)?;
+            let route = builder.route(&path, ch.sensor.mux).map_err(at)?;
+            let delay = builder.backend().delay();
+            match Routed::open(route, || Vcnl4010::new(bus.clone(), delay, settings)) {
+                Ok(sensor) => channels.push(I2cChannel {
+                    valve,
+                    sensor,
+                    sensor_answering: true,
+                }),
+                Err(e) => {
+                    sensor_error.get_or_insert(at(e));
+                    // Keep the valve so that dropping the rig vents it.
+                    let mut valve = valve;
+                    let _ = valve.vent_on_channel(i);
+                }
+            }
+        }
+        let mut rig = Self {
+            name: config.name.clone(),
+            channels,
+            notes: buses.notes().clone(),
+            tick: None,
+        };
+        if let Some(e) = eeprom_error.or(sensor_error) {
+            let _ = rig.vent_all();
+            return Err(e);
+        }
 
-            let on_sensor = |e: Error| e.on_channel(i, Part::RangeSensor);
-            let (bus, release) =
-                bus_for(&ch.sensor.bus, format!("channel {i} {}", Part::RangeSensor))?;
-            let sensor_route = route(&bus, &ch.sensor.mux, release).map_err(on_sensor)?;
-            let delay = make_delay();
-            let sensor = Routed::open(sensor_route, || {
-                Vcnl4010::new(bus.clone(), delay, sensor_settings)
-            })
-            .map_err(on_sensor)?;
-
-            channels.push(I2cChannel {
-                valve: I2cValve::new(dac, feedback),
-                sensor,
-                sensor_answering: true,
-            });
+        let tolerance_kpa = config.start.self_test_tolerance_kpa;
+        if !options.skip_self_test && tolerance_kpa >= 0.0 {
+            let settle_secs = config.start.self_test_settle_secs;
+            let mut delay = builder.backend().delay();
+            // At most 60 s (validated), so the product fits in u32 microseconds.
+            delay.delay_us((settle_secs * 1e6).round() as u32);
+            let tolerance_pa = kpa_to_pa(tolerance_kpa);
+            let mut failure = None;
+            for reading in rig.read_inputs() {
+                let outcome = match &reading.pressure_pa {
+                    Ok(p) if p.abs() <= tolerance_pa => None,
+                    Ok(p) => Some(Error::SelfTest {
+                        input: format!("channel {} {}", reading.channel, reading.part),
+                        pressure_pa: *p,
+                        tolerance_pa,
+                        settle_secs,
+                    }),
+                    Err(message) => Some(Error::Config {
+                        message: format!(
+                            "self-test: channel {} {} cannot be read: {message}",
+                            reading.channel, reading.part
+                        ),
+                    }),
+                };
+                if let Some(e) = outcome {
+                    failure.get_or_insert(e);
+                }
+                report.self_test.push(reading);
+            }
+            if let Some(e) = failure {
+                let _ = rig.vent_all();
+                return Err(e);
+            }
         }
         log::info!(
             "rig {}: {} channels open, all valves vented",
             config.name,
-            channels.len()
+            rig.channels.len()
         );
-        Ok(Self {
-            name: config.name.clone(),
-            channels,
-        })
+        Ok((rig, report))
     }
 
     /// The rig's name, from the configuration.
@@ -173,18 +572,38 @@ impl<I: I2c, D: DelayNs> I2cRig<I, D> {
         self.channels.get(index)
     }
 
+    /// Runs `tick` on every [`Rig::read_all`] (e.g. kicking a watchdog); its error fails the read.
+    pub fn set_tick(&mut self, tick: Box<dyn FnMut() -> Result<()> + Send>) {
+        self.tick = Some(tick);
+    }
+
+    /// Reads every pressure input of every channel (monitors and SPA sensors).
+    pub fn read_inputs(&mut self) -> Vec<InputReading> {
+        let mut readings = Vec::new();
+        for (i, ch) in self.channels.iter_mut().enumerate() {
+            for (part, result) in ch.valve.read_inputs() {
+                readings.push(InputReading {
+                    channel: i,
+                    part,
+                    pressure_pa: result.map_err(|e| e.to_string()),
+                });
+            }
+        }
+        readings
+    }
+
     /// Wraps the rig in a [`SafeRig`] enforcing `limits`.
     pub fn into_safe(self, limits: crate::ValveLimits) -> SafeRig<Self> {
         SafeRig::new(self, limits)
     }
 }
 
-impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
+impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> Rig for I2cRig<I, D> {
     fn n_channels(&self) -> usize {
         self.channels.len()
     }
 
-    /// Sends the set-points channel by channel (mux select, then a DAC fast write).
+    /// Sends the set-points channel by channel.
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] (nothing sent), or the first channel that
@@ -203,13 +622,17 @@ impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
         Ok(())
     }
 
-    /// Per channel: one proximity measurement, then one feedback conversion.
+    /// Per channel: one proximity measurement, then its measured pressure.
     ///
-    /// A sensor that fails gives `None`; the change is logged once, not at every sample.
+    /// A sensor that fails, or whose sample cannot be fresh, gives `None`
+    /// (recorded as invalid); the change is logged once, not at every sample.
     ///
     /// # Errors
-    /// The first feedback input that cannot be read.
+    /// The first pressure input that cannot be read, or the tick hook's error.
     fn read_all(&mut self) -> Result<RigReading> {
+        if let Some(tick) = self.tick.as_mut() {
+            tick()?;
+        }
         let n = self.channels.len();
         let mut reading = RigReading {
             pressure_pa: Vec::with_capacity(n),
@@ -219,14 +642,18 @@ impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
             let counts = match ch.sensor.read_counts() {
                 Ok(counts) => {
                     if !ch.sensor_answering {
-                        log::info!("channel {i}: range sensor answers again");
+                        let note = format!("channel {i}: range sensor answers again");
+                        log::info!("{note}");
+                        self.notes.push(note);
                         ch.sensor_answering = true;
                     }
                     Some(counts)
                 }
                 Err(e) => {
                     if ch.sensor_answering {
-                        log::warn!("channel {i}: range sensor stopped answering: {e}");
+                        let note = format!("channel {i}: range sensor sample invalid: {e}");
+                        log::warn!("{note}");
+                        self.notes.push(note);
                         ch.sensor_answering = false;
                     }
                     None
@@ -236,6 +663,20 @@ impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
             reading.pressure_pa.push(ch.valve.read_on_channel(i)?);
         }
         Ok(reading)
+    }
+
+    /// Puts every channel in its safe state, trying all of them.
+    ///
+    /// # Errors
+    /// The first channel that could not be vented.
+    fn vent_all(&mut self) -> Result<()> {
+        let mut first_error = None;
+        for (i, ch) in self.channels.iter_mut().enumerate() {
+            if let Err(e) = ch.valve.vent_on_channel(i) {
+                first_error.get_or_insert(e);
+            }
+        }
+        first_error.map_or(Ok(()), Err)
     }
 
     /// Kind `i2c`, the configuration's name.
@@ -248,19 +689,8 @@ impl<I: I2c, D: DelayNs> Rig for I2cRig<I, D> {
         }
     }
 
-    /// Sends the 0 Pa code to every DAC, trying all of them.
-    ///
-    /// # Errors
-    /// The first channel that could not be vented.
-    fn vent_all(&mut self) -> Result<()> {
-        let mut first_error = None;
-        for (i, ch) in self.channels.iter_mut().enumerate() {
-            if let Err(e) = ch.valve.vent() {
-                log::error!("channel {i}: vent failed: {e}");
-                first_error.get_or_insert(e.on_channel(i, Part::ValveDac));
-            }
-        }
-        first_error.map_or(Ok(()), Err)
+    fn take_notes(&mut self) -> Vec<String> {
+        self.notes.take()
     }
 }
 
@@ -268,9 +698,8 @@ impl<I: core::fmt::Debug, D> core::fmt::Debug for I2cChannel<I, D> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("I2cChannel")
             .field("valve", &self.valve)
-            .field("sensor", &self.sensor)
             .field("sensor_answering", &self.sensor_answering)
-            .finish()
+            .finish_non_exhaustive()
     }
 }
 
@@ -279,6 +708,6 @@ impl<I: core::fmt::Debug, D> core::fmt::Debug for I2cRig<I, D> {
         f.debug_struct("I2cRig")
             .field("name", &self.name)
             .field("channels", &self.channels)
-            .finish()
+            .finish_non_exhaustive()
     }
 }

@@ -58,6 +58,7 @@ pub mod closed_loop;
 pub mod config;
 pub mod drivers;
 pub mod error;
+pub mod gpio;
 pub mod i2c_rig;
 pub mod linear;
 #[cfg(feature = "linux")]
@@ -66,13 +67,15 @@ pub mod mock;
 pub mod pacing;
 mod record;
 pub mod replay;
+pub mod rig_check;
 pub mod safety;
+pub mod sim_bus;
 pub mod traits;
 
-pub use bus::SharedBus;
+pub use bus::{BusNotes, RetryBus, SharedBus};
 pub use config::RigConfig;
 pub use error::{Error, I2cOp, Part, Result};
-pub use i2c_rig::I2cRig;
+pub use i2c_rig::{Backend, FnBackend, I2cRig, StartOptions, StartReport};
 pub use linear::LinearMap;
 pub use mock::{FaultKind, MockConfig, MockRig, ScheduledFault};
 pub use safety::{SafeRig, SafetyEvent, SafetyListener, ValveLimits, VentReason};

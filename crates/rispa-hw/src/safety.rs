@@ -405,6 +405,10 @@ impl<R: Rig> Rig for SafeRig<R> {
     fn truth(&self) -> Option<crate::traits::PlantTruth> {
         self.rig.truth()
     }
+
+    fn take_notes(&mut self) -> Vec<String> {
+        self.rig.take_notes()
+    }
 }
 
 impl<R: Rig> Drop for SafeRig<R> {

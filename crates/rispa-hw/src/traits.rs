@@ -155,6 +155,12 @@ pub trait Rig {
     fn truth(&self) -> Option<PlantTruth> {
         None
     }
+
+    /// Notable hardware events since the last call, for the run's log: e.g.
+    /// bus glitches that retries absorbed, a sensor whose samples turned invalid.
+    fn take_notes(&mut self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 impl<T: PressureChannel + ?Sized> PressureChannel for &mut T {
@@ -209,6 +215,9 @@ impl<R: Rig + ?Sized> Rig for &mut R {
     fn truth(&self) -> Option<PlantTruth> {
         (**self).truth()
     }
+    fn take_notes(&mut self) -> Vec<String> {
+        (**self).take_notes()
+    }
 }
 
 /// So that a CLI can pick the rig at run time: `SafeRig<Box<dyn Rig + Send>>`.
@@ -233,5 +242,8 @@ impl<R: Rig + ?Sized> Rig for Box<R> {
     }
     fn truth(&self) -> Option<PlantTruth> {
         (**self).truth()
+    }
+    fn take_notes(&mut self) -> Vec<String> {
+        (**self).take_notes()
     }
 }

@@ -15,9 +15,26 @@
 //!   comparator (COMP_QUE = 11: disabled).
 //! - Conversion register: two's complement; one count is FSR / 32768.
 //!
-//! A reading: write `[0x01, config >> 8, config & 0xff]` with OS = 1, wait
-//! one conversion time (1 / DR), poll the config register until OS reads 1
-//! (a bounded number of times), read two bytes from pointer 0x00.
+//! A reading: read the config register and, while OS reads 0 (a conversion
+//! still running, e.g. one a timed-out call left behind), wait for it to
+//! end; write `[0x01, config >> 8, config & 0xff]` with OS = 1; wait one
+//! conversion time; poll the config register until OS reads 1; read two
+//! bytes from pointer 0x00.
+//!
+//! **Fresh samples only.** "Writing a 1 to the OS bit while a conversion is
+//! ongoing has no effect" (SBAS444, "Single-Shot Mode"): a trigger sent
+//! while an earlier conversion runs is dropped, and the next result is that
+//! earlier conversion, of the earlier input. Checking that the chip is idle
+//! before every trigger (one register read) rules that out, across driver
+//! instances sharing one chip and across processes; a chip that never goes
+//! idle within the budget gives [`Error::Stale`].
+//!
+//! **Poll budget.** The conversion takes 1 / DR, but the internal
+//! oscillator is only ±10 % accurate (TI SBAU157, the ADS1115EVM user's
+//! guide; the Linux driver `ti-ads1015.c` adds the same 10 %), and the chip
+//! needs about 25 µs to power up (SBAS444). The first wait is therefore
+//! 1.1 / DR + 25 µs, and polling goes on up to 1.5 / DR + 25 µs in all
+//! ([`Ads1115Settings::poll_budget`]): 1.8 ms at 860 SPS, 188 ms at 8 SPS.
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::I2c;
@@ -239,28 +256,49 @@ impl DataRate {
     }
 }
 
+/// The power-up time of a single-shot conversion (µs), SBAS444.
+pub const POWER_UP_US: u32 = 25;
+
 /// How the ADS1115 converts and is polled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Ads1115Settings {
     /// The PGA range.
     pub full_scale: FullScale,
-    /// The data rate.
+    /// The data rate; the waits and the poll budget follow from it.
     pub data_rate: DataRate,
-    /// How many times OS is polled after the first wait (at least 1).
-    pub max_polls: u32,
     /// The pause between two polls (µs).
     pub poll_interval_us: u32,
 }
 
 impl Default for Ads1115Settings {
-    /// ±4.096 V, 860 samples/s, 10 polls 200 µs apart after the 1.2 ms conversion wait.
+    /// ±4.096 V, 860 samples/s, polls 100 µs apart.
     fn default() -> Self {
         Self {
             full_scale: FullScale::default(),
             data_rate: DataRate::default(),
-            max_polls: 10,
-            poll_interval_us: 200,
+            poll_interval_us: 100,
         }
+    }
+}
+
+impl Ads1115Settings {
+    /// The first wait after a trigger (µs): 1.1 conversion times (the
+    /// oscillator's ±10 %) plus the 25 µs power-up.
+    pub fn first_wait_us(&self) -> u32 {
+        let t = self.data_rate.conversion_time_us();
+        t + t.div_ceil(10) + POWER_UP_US
+    }
+
+    /// The whole budget of one conversion (µs): 1.5 conversion times plus the power-up.
+    pub fn budget_us(&self) -> u32 {
+        let t = self.data_rate.conversion_time_us();
+        t + t.div_ceil(2) + POWER_UP_US
+    }
+
+    /// The polls after the first wait that fill the budget: at least 2.
+    pub fn poll_budget(&self) -> u32 {
+        let rest = self.budget_us() - self.first_wait_us();
+        (rest.div_ceil(self.poll_interval_us.max(1)) + 1).max(2)
     }
 }
 
@@ -273,6 +311,7 @@ impl Default for Ads1115Settings {
 ///
 /// // AIN0, ±4.096 V, single shot, 860 SPS, comparator off: config 0xC3E3.
 /// let mut bus = Mock::new(&[
+///     T::write_read(0x48, vec![0x01], vec![0x85, 0x83]), // OS = 1: idle
 ///     T::write(0x48, vec![0x01, 0xC3, 0xE3]),
 ///     T::write_read(0x48, vec![0x01], vec![0xC3, 0xE3]), // OS = 1: done
 ///     T::write_read(0x48, vec![0x00], vec![0x3E, 0x80]), // 16000 counts
@@ -293,17 +332,9 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
     /// An ADC at `address`; no bus traffic (every conversion writes the whole config).
     ///
     /// # Errors
-    /// [`Error::InvalidAddress`] unless `address` is 0x48 … 0x4B;
-    /// [`Error::InvalidSetting`] when `max_polls` is 0.
+    /// [`Error::InvalidAddress`] unless `address` is 0x48 … 0x4B.
     pub fn new(i2c: I, address: u8, delay: D, settings: Ads1115Settings) -> Result<Self> {
         check_adc_address(address)?;
-        if settings.max_polls == 0 {
-            return Err(Error::InvalidSetting {
-                what: "ADS1115 max_polls",
-                value: "0".into(),
-                allowed: "at least 1",
-            });
-        }
         Ok(Self {
             i2c,
             address,
@@ -336,8 +367,20 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
     /// One single-shot conversion of `input`, in raw two's-complement counts.
     ///
     /// # Errors
-    /// [`Error::Timeout`] when OS does not read 1 within `max_polls` polls, or [`Error::I2c`].
+    /// [`Error::Stale`] when a conversion still runs after a whole budget
+    /// before the trigger; [`Error::Timeout`] when OS does not read 1 within
+    /// the budget after it; [`Error::I2c`].
     pub fn read_raw(&mut self, input: AdcInput) -> Result<i16> {
+        if !self.wait_idle(self.settings.budget_us())? {
+            return Err(Error::Stale {
+                device: "ADS1115",
+                address: self.address,
+                reason: format!(
+                    "a conversion is still running {} µs later, so a trigger would be ignored",
+                    self.settings.budget_us()
+                ),
+            });
+        }
         let [high, low] = self.config_word(input).to_be_bytes();
         self.i2c
             .write(self.address, &[POINTER_CONFIG, high, low])
@@ -347,8 +390,8 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
                     register: POINTER_CONFIG,
                 },
             ))?;
-        self.delay
-            .delay_us(self.settings.data_rate.conversion_time_us());
+        self.delay.delay_us(self.settings.first_wait_us());
+        let budget = self.settings.poll_budget();
         let mut polls = 0;
         loop {
             let config = self.read_register(POINTER_CONFIG)?;
@@ -356,7 +399,7 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
             if config & CONFIG_OS != 0 {
                 break;
             }
-            if polls >= self.settings.max_polls {
+            if polls >= budget {
                 return Err(Error::Timeout {
                     device: "ADS1115",
                     address: self.address,
@@ -367,6 +410,23 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
         }
         // Two's complement, MSB first.
         Ok(self.read_register(POINTER_CONVERSION)? as i16)
+    }
+
+    /// Reads the config register until OS reads 1 (idle), waiting at most
+    /// `budget_us`; whether it is idle.
+    fn wait_idle(&mut self, budget_us: u32) -> Result<bool> {
+        let mut waited_us = 0;
+        loop {
+            if self.read_register(POINTER_CONFIG)? & CONFIG_OS != 0 {
+                return Ok(true);
+            }
+            if waited_us >= budget_us {
+                return Ok(false);
+            }
+            let step = self.settings.poll_interval_us.max(1);
+            self.delay.delay_us(step);
+            waited_us += step;
+        }
     }
 
     /// One single-shot conversion of `input` (V).

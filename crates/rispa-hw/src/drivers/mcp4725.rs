@@ -41,6 +41,11 @@ pub const COMMAND_WRITE_DAC: u8 = 0x40;
 /// Command byte of the write-DAC-register-and-EEPROM command (normal power mode).
 pub const COMMAND_WRITE_DAC_EEPROM: u8 = 0x60;
 
+/// The longest EEPROM write (µs): 50 ms (DS22039, "EEPROM Write Time", max).
+pub const EEPROM_WRITE_MAX_US: u32 = 50_000;
+/// The pause between two polls of RDY/BSY during an EEPROM write (µs).
+pub const EEPROM_POLL_INTERVAL_US: u32 = 1_000;
+
 /// Checks that `address` is an MCP4725 address (0x60 … 0x67).
 ///
 /// # Errors
@@ -235,6 +240,51 @@ impl<I: I2c> Mcp4725<I> {
             eeprom_power_down: PowerDown::from_bits(b[3] >> 5),
             eeprom_code: (u16::from(b[3] & 0x0f) << 8) | u16::from(b[4]),
         })
+    }
+
+    /// Stores `code` (output on) in the EEPROM, so that the DAC powers up at
+    /// it, and waits for the write to end: write-DAC-and-EEPROM, then the
+    /// status read until RDY/BSY reads 1 ("any new write command during the
+    /// EEPROM write mode is ignored", DS22039), every 1 ms for at most twice
+    /// the 50 ms maximum; then checks what the EEPROM holds.
+    ///
+    /// # Errors
+    /// [`Error::Timeout`] when RDY/BSY stays 0; [`Error::EepromNotVent`] when
+    /// the EEPROM reads back another code (named `vent_code` there: the code
+    /// asked for); [`Error::I2c`].
+    pub fn program_eeprom(
+        &mut self,
+        code: u16,
+        delay: &mut impl embedded_hal::delay::DelayNs,
+    ) -> Result<Mcp4725Status> {
+        self.write_dac_and_eeprom(code, PowerDown::Normal)?;
+        let budget = 2 * EEPROM_WRITE_MAX_US / EEPROM_POLL_INTERVAL_US;
+        let mut polls = 0;
+        let status = loop {
+            delay.delay_us(EEPROM_POLL_INTERVAL_US);
+            let status = self.read_status()?;
+            polls += 1;
+            if status.eeprom_ready {
+                break status;
+            }
+            if polls >= budget {
+                return Err(Error::Timeout {
+                    device: "MCP4725 EEPROM write",
+                    address: self.address,
+                    polls,
+                });
+            }
+        };
+        if status.eeprom_code != code || status.eeprom_power_down != PowerDown::Normal {
+            return Err(Error::EepromNotVent {
+                address: self.address,
+                found_code: status.eeprom_code,
+                found_power_down: status.eeprom_power_down.bits(),
+                vent_code: code,
+                found_kpa: f64::NAN,
+            });
+        }
+        Ok(status)
     }
 
     /// Gives the bus back.

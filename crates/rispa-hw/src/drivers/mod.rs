@@ -12,8 +12,10 @@
 //! | [`Vcnl4010`] | proximity (range) sensor | 0x13, fixed |
 //! | [`Mcp4725`] | 12-bit DAC, valve set-point | 0x60 … 0x67 |
 //! | [`Ads1115`] | 16-bit ADC, valve feedback | 0x48 … 0x4B |
+//! | [`Expander`] | GPIO expander (MCP23017, PCF8574), selectors and resets | 0x20 … 0x27, 0x38 … 0x3F |
 
 pub mod ads1115;
+pub mod expander;
 pub mod mcp4725;
 pub mod routed;
 pub mod tca9548a;
@@ -21,8 +23,9 @@ pub mod valve;
 pub mod vcnl4010;
 
 pub use ads1115::{AdcInput, Ads1115, Ads1115Settings, DataRate, FullScale};
+pub use expander::{Expander, ExpanderPart};
 pub use mcp4725::{Mcp4725, Mcp4725Status, PowerDown};
-pub use routed::{MuxRoute, Routed, SensorOnMux};
+pub use routed::{MuxReset, MuxRoute, Routed, SensorOnMux};
 pub use tca9548a::Tca9548a;
-pub use valve::{I2cValve, ValveDac, ValveFeedback};
+pub use valve::{I2cValve, Regulator, ValveDac, ValveFeedback, ValveKind};
 pub use vcnl4010::{ProximityRate, Vcnl4010, Vcnl4010Settings, VCNL4010_ADDRESS};

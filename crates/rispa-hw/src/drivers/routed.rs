@@ -5,8 +5,33 @@ use embedded_hal::i2c::I2c;
 
 use super::tca9548a::{check_mux_port, Tca9548a};
 use super::vcnl4010::{Vcnl4010, Vcnl4010Settings};
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::gpio::SharedOutput;
 use crate::traits::RangeSensor;
+
+/// A mux's RESET line and a delay for its pulse, shared by the routes through the mux.
+pub struct MuxReset {
+    line: SharedOutput,
+    delay: Box<dyn DelayNs + Send>,
+}
+
+impl MuxReset {
+    /// The line (asserted = in reset) and a delay.
+    pub fn new(line: SharedOutput, delay: Box<dyn DelayNs + Send>) -> Self {
+        Self { line, delay }
+    }
+}
+
+impl core::fmt::Debug for MuxReset {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let line = self
+            .line
+            .lock()
+            .map(|l| l.describe())
+            .unwrap_or_else(|_| "poisoned".into());
+        f.debug_struct("MuxReset").field("line", &line).finish_non_exhaustive()
+    }
+}
 
 /// The way to a device behind a mux: which mux, which port.
 #[derive(Debug)]
@@ -14,6 +39,8 @@ pub struct MuxRoute<I> {
     mux: Tca9548a<I>,
     port: u8,
     release_after: bool,
+    verify: bool,
+    reset: Option<MuxReset>,
 }
 
 impl<I: I2c> MuxRoute<I> {
@@ -32,7 +59,18 @@ impl<I: I2c> MuxRoute<I> {
             mux,
             port,
             release_after,
+            verify: false,
+            reset: None,
         })
+    }
+
+    /// Reads the control byte back after every select; on a mismatch (a mux
+    /// that stays on another port, or another process that switched it)
+    /// resets the mux through `reset`, if given, and selects again.
+    pub fn verified(mut self, reset: Option<MuxReset>) -> Self {
+        self.verify = true;
+        self.reset = reset;
+        self
     }
 
     /// The mux address.
@@ -50,14 +88,82 @@ impl<I: I2c> MuxRoute<I> {
         self.release_after
     }
 
+    /// Selects the port, and with verification checks it (resetting the mux
+    /// once if it reads back wrong and a reset line is there).
+    ///
+    /// # Errors
+    /// The mux's bus error, or [`Error::MuxStuck`].
+    pub fn select(&mut self) -> Result<()> {
+        self.mux.select(self.port)?;
+        if !self.verify {
+            return Ok(());
+        }
+        let expected = 1u8 << self.port;
+        let found = self.mux.read_control()?;
+        if found == expected {
+            return Ok(());
+        }
+        let address = self.mux.address();
+        let Some(reset) = self.reset.as_mut() else {
+            return Err(Error::MuxStuck {
+                address,
+                expected,
+                found,
+                reset_tried: false,
+            });
+        };
+        log::warn!(
+            "TCA9548A {address:#04x}: control reads {found:#04x} after selecting port {} ({expected:#04x}); resetting it",
+            self.port
+        );
+        {
+            let mut line = reset
+                .line
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            self.mux.reset(&mut **line, &mut *reset.delay)?;
+        }
+        self.mux.select(self.port)?;
+        let again = self.mux.read_control()?;
+        if again == expected {
+            log::warn!("TCA9548A {address:#04x}: port {} selected after a reset", self.port);
+            Ok(())
+        } else {
+            Err(Error::MuxStuck {
+                address,
+                expected,
+                found: again,
+                reset_tried: true,
+            })
+        }
+    }
+
     /// Connects the port, runs `f`, and (with `release_after`) disconnects again.
+    ///
+    /// With verification, a bus error of `f` after which the mux reads back
+    /// on another port (someone switched it in between) is retried once
+    /// after selecting again.
     ///
     /// # Errors
     /// The mux's error if the select fails (then `f` is not run); else `f`'s
     /// error; else the release's error.
-    pub fn run<R>(&mut self, f: impl FnOnce() -> Result<R>) -> Result<R> {
-        self.mux.select(self.port)?;
-        let result = f();
+    pub fn run<R>(&mut self, mut f: impl FnMut() -> Result<R>) -> Result<R> {
+        self.select()?;
+        let mut result = f();
+        if self.verify {
+            if let Err(e) = &result {
+                let bus_error = matches!(e.root(), Error::I2c { .. });
+                if bus_error && self.mux.read_control().ok() != Some(1u8 << self.port) {
+                    log::warn!(
+                        "TCA9548A {:#04x}: port {} was switched away during a transaction ({e}); selecting it again",
+                        self.mux.address(),
+                        self.port
+                    );
+                    self.select()?;
+                    result = f();
+                }
+            }
+        }
         if self.release_after {
             let released = self.mux.disable_all();
             let value = result?;
@@ -99,9 +205,16 @@ impl<I: I2c, T> Routed<I, T> {
     /// # Errors
     /// The route's or `build`'s error.
     pub fn open(mut route: Option<MuxRoute<I>>, build: impl FnOnce() -> Result<T>) -> Result<Self> {
+        let mut build = Some(build);
+        let mut once = || match build.take() {
+            Some(build) => build(),
+            None => Err(Error::Options {
+                message: "a device's set-up cannot be repeated after a bus error".into(),
+            }),
+        };
         let device = match route.as_mut() {
-            Some(route) => route.run(build)?,
-            None => build()?,
+            Some(route) => route.run(&mut once)?,
+            None => once()?,
         };
         Ok(Self { route, device })
     }
@@ -110,12 +223,17 @@ impl<I: I2c, T> Routed<I, T> {
     ///
     /// # Errors
     /// The route's or `f`'s error.
-    pub fn with<R>(&mut self, f: impl FnOnce(&mut T) -> Result<R>) -> Result<R> {
+    pub fn with<R>(&mut self, mut f: impl FnMut(&mut T) -> Result<R>) -> Result<R> {
         let device = &mut self.device;
         match self.route.as_mut() {
             Some(route) => route.run(|| f(device)),
             None => f(device),
         }
+    }
+
+    /// The device, mutably, without connecting its route (for state that needs no bus).
+    pub fn device_mut(&mut self) -> &mut T {
+        &mut self.device
     }
 
     /// The device (no bus traffic).
@@ -146,6 +264,7 @@ impl<I: I2c, T> Routed<I, T> {
 /// ];
 /// let read = [
 ///     T::write(0x70, vec![0x04]),                  // selected again before every use
+///     T::write_read(0x13, vec![0x80], vec![0x00]),
 ///     T::write(0x13, vec![0x80, 0x08]),
 ///     T::write_read(0x13, vec![0x80], vec![0x20]),
 ///     T::write_read(0x13, vec![0x87], vec![0x01, 0x00]),

@@ -24,6 +24,10 @@ pub const TCA9548A_ADDRESS_MIN: u8 = 0x70;
 pub const TCA9548A_ADDRESS_MAX: u8 = 0x77;
 /// The number of downstream ports (0 … 7).
 pub const TCA9548A_PORTS: u8 = 8;
+/// How long a reset pulse is held (µs); the datasheet asks for at least 6 ns
+/// low and 0 ns recovery (SCPS207, "tW(L)", "tREC"): 10 µs leaves margin for
+/// an I2C expander's slow edges.
+pub const RESET_PULSE_US: u32 = 10;
 
 /// Checks that `address` is a TCA9548A address (0x70 … 0x77).
 ///
@@ -131,6 +135,23 @@ impl<I: I2c> Tca9548a<I> {
             .read(self.address, &mut buf)
             .map_err(i2c_error(self.address, I2cOp::ReadControl))?;
         Ok(buf[0])
+    }
+
+    /// Pulses the RESET line through `reset` (asserted = RESET low): the control
+    /// register returns to 0x00 (every port disconnected).
+    ///
+    /// # Errors
+    /// The output's error.
+    pub fn reset(
+        &mut self,
+        reset: &mut dyn crate::gpio::DigitalOutput,
+        delay: &mut (impl embedded_hal::delay::DelayNs + ?Sized),
+    ) -> Result<()> {
+        reset.set_asserted(true)?;
+        delay.delay_us(RESET_PULSE_US);
+        reset.set_asserted(false)?;
+        delay.delay_us(RESET_PULSE_US);
+        Ok(())
     }
 
     /// Gives the bus back.

@@ -1,10 +1,18 @@
-//! A proportional valve on I2C: set-point through an MCP4725, feedback through an ADS1115.
+//! The valves of one channel on I2C, in either topology: set-points through
+//! MCP4725s, monitors through ADS1115 inputs, a selector through a digital output.
 //!
-//! Typical wiring: the DAC's 0 … 5 V output goes through an amplifier to the
-//! valve's 0 … 10 V set-point input, and the valve's analog pressure output
-//! comes back through a divider to one ADS1115 input. Both ends are linear,
-//! so each is calibrated by two points: the pressure at DAC code 0 and at
-//! code 4095, and the pressure at two feedback voltages.
+//! Typical wiring: each DAC's 0 … VDD output goes through an amplifier to its
+//! valve's or regulator's 0 … 10 V set-point input, and each analog monitor
+//! output comes back through a divider to one ADS1115 input. Both ends are
+//! linear, so each is calibrated by two points: the pressure at DAC code 0
+//! and at code 4095, and the pressure at two monitor voltages. The DAC's
+//! reference is its own supply, so a supply 5 % off moves every set-point
+//! by 5 % of its span: calibrate at the supply the rig runs on.
+//!
+//! [`I2cValve`] is one channel: [`ValveKind::Bipolar`] (one proportional
+//! valve for −80 … +140 kPa) or [`ValveKind::DualRegulator`] (a vacuum and a
+//! pressure regulator and a 3/2 selector valve), optionally with the SPA's
+//! own pressure sensor. Each defines its safe state ([`I2cValve::vent`]).
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::I2c;
@@ -13,6 +21,7 @@ use super::ads1115::{AdcInput, Ads1115};
 use super::mcp4725::{Mcp4725, MCP4725_CODE_MAX};
 use super::routed::Routed;
 use crate::error::{Error, Part, Result};
+use crate::gpio::DigitalOutput;
 use crate::linear::LinearMap;
 use crate::traits::PressureChannel;
 
@@ -112,17 +121,49 @@ impl<I: I2c> ValveDac<I> {
         self.set_pressure_pa(0.0)
     }
 
-    /// Stores the code of 0 Pa in the DAC's EEPROM, so that the valve powers up
-    /// vented (write-DAC-register-and-EEPROM command). Once per setup: the
-    /// EEPROM wears out.
+    /// The code of 0 Pa.
     ///
     /// # Errors
-    /// [`Error::DacRange`] or [`Error::I2c`].
-    pub fn store_vent_as_power_up(&mut self) -> Result<u16> {
-        let code = self.code_for_pressure(0.0)?;
-        self.dac
-            .write_dac_and_eeprom(code, super::mcp4725::PowerDown::Normal)?;
+    /// [`Error::DacRange`] when the calibration does not cover 0 Pa.
+    pub fn vent_code(&self) -> Result<u16> {
+        self.code_for_pressure(0.0)
+    }
+
+    /// Stores the code of 0 Pa in the DAC's EEPROM, so that the valve powers up
+    /// vented, waiting for the write and checking it ([`Mcp4725::program_eeprom`]).
+    /// Once per setup: the EEPROM wears out.
+    ///
+    /// # Errors
+    /// [`Error::DacRange`], [`Error::Timeout`], [`Error::EepromNotVent`] or [`Error::I2c`].
+    pub fn store_vent_as_power_up(
+        &mut self,
+        delay: &mut impl embedded_hal::delay::DelayNs,
+    ) -> Result<u16> {
+        let code = self.vent_code()?;
+        self.dac.program_eeprom(code, delay)?;
         Ok(code)
+    }
+
+    /// Reads the DAC's status and checks that its EEPROM holds the vent code
+    /// with the output on; returns the status.
+    ///
+    /// # Errors
+    /// [`Error::EepromNotVent`] (with the pressure the EEPROM code commands), or [`Error::I2c`].
+    pub fn check_eeprom(&mut self) -> Result<super::mcp4725::Mcp4725Status> {
+        let vent_code = self.vent_code()?;
+        let status = self.dac.read_status()?;
+        if status.eeprom_code != vent_code
+            || status.eeprom_power_down != super::mcp4725::PowerDown::Normal
+        {
+            return Err(Error::EepromNotVent {
+                address: self.dac.address(),
+                found_code: status.eeprom_code,
+                found_power_down: status.eeprom_power_down.bits(),
+                vent_code,
+                found_kpa: rispa_core::units::pa_to_kpa(self.pressure_for_code_pa(status.eeprom_code)),
+            });
+        }
+        Ok(status)
     }
 }
 
@@ -168,58 +209,242 @@ impl<I: I2c, D: DelayNs> ValveFeedback<I, D> {
     }
 }
 
-/// One valve channel: a [`ValveDac`] and a [`ValveFeedback`], each possibly behind a mux.
+/// A set-point DAC and its monitor input, each possibly behind a mux.
+pub struct Regulator<I, D> {
+    /// The set-point.
+    pub dac: Routed<I, ValveDac<I>>,
+    /// The monitor.
+    pub monitor: Routed<I, ValveFeedback<I, D>>,
+}
+
+/// How a channel's valves are built; see [`crate::config::Topology`].
+pub enum ValveKind<I, D> {
+    /// One proportional valve for the whole range.
+    Bipolar(Regulator<I, D>),
+    /// A vacuum and a pressure regulator and a 3/2 selector valve.
+    DualRegulator {
+        /// The vacuum regulator (set-points ≤ 0).
+        vacuum: Regulator<I, D>,
+        /// The pressure regulator (set-points ≥ 0).
+        pressure: Regulator<I, D>,
+        /// The selector: asserted = the SPA on the vacuum regulator.
+        selector: Box<dyn DigitalOutput>,
+        /// What the selector was last set to (`None` before the first set).
+        on_vacuum: Option<bool>,
+    },
+}
+
+/// One valve channel (either topology), with the SPA's own pressure sensor if it has one.
 pub struct I2cValve<I, D> {
-    dac: Routed<I, ValveDac<I>>,
-    feedback: Routed<I, ValveFeedback<I, D>>,
+    kind: ValveKind<I, D>,
+    spa_sensor: Option<Routed<I, ValveFeedback<I, D>>>,
 }
 
 impl<I: I2c, D: DelayNs> I2cValve<I, D> {
-    /// Combines the set-point and the feedback.
-    pub fn new(dac: Routed<I, ValveDac<I>>, feedback: Routed<I, ValveFeedback<I, D>>) -> Self {
-        Self { dac, feedback }
+    /// A bipolar channel: one valve.
+    pub fn bipolar(dac: Routed<I, ValveDac<I>>, monitor: Routed<I, ValveFeedback<I, D>>) -> Self {
+        Self {
+            kind: ValveKind::Bipolar(Regulator { dac, monitor }),
+            spa_sensor: None,
+        }
     }
 
-    /// The set-point side.
-    pub fn dac(&self) -> &Routed<I, ValveDac<I>> {
-        &self.dac
+    /// A dual-regulator channel.
+    pub fn dual(
+        vacuum: Regulator<I, D>,
+        pressure: Regulator<I, D>,
+        selector: Box<dyn DigitalOutput>,
+    ) -> Self {
+        Self {
+            kind: ValveKind::DualRegulator {
+                vacuum,
+                pressure,
+                selector,
+                on_vacuum: None,
+            },
+            spa_sensor: None,
+        }
     }
 
-    /// The feedback side.
-    pub fn feedback(&self) -> &Routed<I, ValveFeedback<I, D>> {
-        &self.feedback
+    /// Adds the SPA's own pressure sensor; it becomes the channel's measured pressure.
+    pub fn with_spa_sensor(mut self, sensor: Routed<I, ValveFeedback<I, D>>) -> Self {
+        self.spa_sensor = Some(sensor);
+        self
     }
 
-    /// Sends 0 Pa.
+    /// The topology and its parts.
+    pub fn kind(&self) -> &ValveKind<I, D> {
+        &self.kind
+    }
+
+    /// The SPA's own pressure sensor.
+    pub fn spa_sensor(&self) -> Option<&Routed<I, ValveFeedback<I, D>>> {
+        self.spa_sensor.as_ref()
+    }
+
+    /// Every DAC, with its part.
+    pub fn dacs_mut(&mut self) -> Vec<(Part, &mut Routed<I, ValveDac<I>>)> {
+        match &mut self.kind {
+            ValveKind::Bipolar(r) => vec![(Part::ValveDac, &mut r.dac)],
+            ValveKind::DualRegulator {
+                vacuum, pressure, ..
+            } => vec![
+                (Part::VacuumDac, &mut vacuum.dac),
+                (Part::PressureDac, &mut pressure.dac),
+            ],
+        }
+    }
+
+    /// Puts the channel in its safe state, trying every part even when one fails.
+    ///
+    /// Bipolar: the DAC at the code of 0 kPa. Dual: the pressure DAC at its
+    /// vent code, the selector released (the SPA on the pressure regulator,
+    /// which relieves to atmosphere at 0 kPa), the vacuum DAC at its vent
+    /// code, in that order, so that each step leaves the SPA no worse.
     ///
     /// # Errors
-    /// As [`ValveDac::vent`], or the mux's error.
-    pub fn vent(&mut self) -> Result<()> {
-        self.dac.with(|dac| dac.vent()).map(drop)
+    /// The first part that failed, as [`Error::Channel`] of `channel`.
+    pub fn vent_on_channel(&mut self, channel: usize) -> Result<()> {
+        let mut first: Option<Error> = None;
+        let mut note = |r: Result<()>, part: Part| {
+            if let Err(e) = r {
+                log::error!("channel {channel} {part}: vent failed: {e}");
+                first.get_or_insert(e.on_channel(channel, part));
+            }
+        };
+        match &mut self.kind {
+            ValveKind::Bipolar(r) => note(r.dac.with(|d| d.vent().map(drop)), Part::ValveDac),
+            ValveKind::DualRegulator {
+                vacuum,
+                pressure,
+                selector,
+                on_vacuum,
+            } => {
+                note(pressure.dac.with(|d| d.vent().map(drop)), Part::PressureDac);
+                let released = selector.set_asserted(false);
+                *on_vacuum = if released.is_ok() { Some(false) } else { None };
+                note(released, Part::Selector);
+                note(vacuum.dac.with(|d| d.vent().map(drop)), Part::VacuumDac);
+            }
+        }
+        first.map_or(Ok(()), Err)
     }
 
-    /// Sets the pressure and says which part failed.
-    pub(crate) fn set_on_channel(&mut self, channel: usize, pressure_pa: f64) -> Result<()> {
-        self.set_pressure_pa(pressure_pa)
-            .map_err(|e| e.on_channel(channel, Part::ValveDac))
+    /// Sets the pressure (Pa) and says which part failed.
+    ///
+    /// Dual: a negative pressure goes to the vacuum regulator, anything else
+    /// to the pressure regulator. On a change of side the new regulator is
+    /// set first, then the selector switches, then the old one is vented.
+    ///
+    /// # Errors
+    /// The failing part's error, as [`Error::Channel`] of `channel`.
+    pub fn set_on_channel(&mut self, channel: usize, pressure_pa: f64) -> Result<()> {
+        let on = |part: Part| move |e: Error| e.on_channel(channel, part);
+        match &mut self.kind {
+            ValveKind::Bipolar(r) => r
+                .dac
+                .with(|d| d.set_pressure_pa(pressure_pa))
+                .map(drop)
+                .map_err(on(Part::ValveDac)),
+            ValveKind::DualRegulator {
+                vacuum,
+                pressure,
+                selector,
+                on_vacuum,
+            } => {
+                let want_vacuum = pressure_pa < 0.0;
+                let (active, active_part, idle, idle_part) = if want_vacuum {
+                    (vacuum, Part::VacuumDac, pressure, Part::PressureDac)
+                } else {
+                    (pressure, Part::PressureDac, vacuum, Part::VacuumDac)
+                };
+                active
+                    .dac
+                    .with(|d| d.set_pressure_pa(pressure_pa))
+                    .map_err(on(active_part))?;
+                if *on_vacuum != Some(want_vacuum) {
+                    *on_vacuum = None;
+                    selector
+                        .set_asserted(want_vacuum)
+                        .map_err(on(Part::Selector))?;
+                    *on_vacuum = Some(want_vacuum);
+                    idle.dac
+                        .with(|d| d.vent().map(drop))
+                        .map_err(on(idle_part))?;
+                }
+                Ok(())
+            }
+        }
     }
 
-    /// Reads the pressure and says which part failed.
-    pub(crate) fn read_on_channel(&mut self, channel: usize) -> Result<f64> {
-        self.read_pressure_pa()
-            .map_err(|e| e.on_channel(channel, Part::FeedbackAdc))
+    /// Reads the channel's measured pressure (Pa): the SPA sensor if there is
+    /// one, else the monitor of the valve (bipolar) or of the selected
+    /// regulator (dual; the pressure regulator before the first command).
+    ///
+    /// # Errors
+    /// The input's error, as [`Error::Channel`] of `channel`.
+    pub fn read_on_channel(&mut self, channel: usize) -> Result<f64> {
+        if let Some(sensor) = self.spa_sensor.as_mut() {
+            return sensor
+                .with(|fb| fb.read_pressure_pa())
+                .map_err(|e| e.on_channel(channel, Part::SpaSensor));
+        }
+        let (monitor, part) = match &mut self.kind {
+            ValveKind::Bipolar(r) => (&mut r.monitor, Part::FeedbackAdc),
+            ValveKind::DualRegulator {
+                vacuum,
+                on_vacuum: Some(true),
+                ..
+            } => (&mut vacuum.monitor, Part::VacuumMonitor),
+            ValveKind::DualRegulator { pressure, .. } => {
+                (&mut pressure.monitor, Part::PressureMonitor)
+            }
+        };
+        monitor
+            .with(|fb| fb.read_pressure_pa())
+            .map_err(|e| e.on_channel(channel, part))
+    }
+
+    /// Reads every pressure input of the channel (monitors and SPA sensor), each with its part.
+    pub fn read_inputs(&mut self) -> Vec<(Part, Result<f64>)> {
+        let mut readings = Vec::new();
+        match &mut self.kind {
+            ValveKind::Bipolar(r) => {
+                readings.push((Part::FeedbackAdc, r.monitor.with(|fb| fb.read_pressure_pa())));
+            }
+            ValveKind::DualRegulator {
+                vacuum, pressure, ..
+            } => {
+                readings.push((
+                    Part::VacuumMonitor,
+                    vacuum.monitor.with(|fb| fb.read_pressure_pa()),
+                ));
+                readings.push((
+                    Part::PressureMonitor,
+                    pressure.monitor.with(|fb| fb.read_pressure_pa()),
+                ));
+            }
+        }
+        if let Some(sensor) = self.spa_sensor.as_mut() {
+            readings.push((Part::SpaSensor, sensor.with(|fb| fb.read_pressure_pa())));
+        }
+        readings
     }
 }
 
 impl<I: I2c, D: DelayNs> PressureChannel for I2cValve<I, D> {
     fn set_pressure_pa(&mut self, pressure_pa: f64) -> Result<()> {
-        self.dac
-            .with(|dac| dac.set_pressure_pa(pressure_pa))
-            .map(drop)
+        self.set_on_channel(0, pressure_pa).map_err(|e| match e {
+            Error::Channel { cause, .. } => *cause,
+            other => other,
+        })
     }
 
     fn read_pressure_pa(&mut self) -> Result<f64> {
-        self.feedback.with(|fb| fb.read_pressure_pa())
+        self.read_on_channel(0).map_err(|e| match e {
+            Error::Channel { cause, .. } => *cause,
+            other => other,
+        })
     }
 }
 
@@ -235,9 +460,13 @@ impl<I: core::fmt::Debug, D> core::fmt::Debug for ValveFeedback<I, D> {
 
 impl<I: core::fmt::Debug, D> core::fmt::Debug for I2cValve<I, D> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let kind = match &self.kind {
+            ValveKind::Bipolar(_) => "bipolar",
+            ValveKind::DualRegulator { .. } => "dual-regulator",
+        };
         f.debug_struct("I2cValve")
-            .field("dac", &self.dac)
-            .field("feedback", &self.feedback)
-            .finish()
+            .field("kind", &kind)
+            .field("spa_sensor", &self.spa_sensor.is_some())
+            .finish_non_exhaustive()
     }
 }

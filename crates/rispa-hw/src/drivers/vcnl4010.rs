@@ -17,10 +17,26 @@
 //!
 //! A measurement here is on demand: [`Vcnl4010::new`] stops the self-timed
 //! mode (command 0x00); [`Vcnl4010::read_proximity`] writes 0x08 to 0x80,
-//! polls 0x80 until bit 0x20 is set (a bounded number of times), then reads
-//! the two result bytes in one transaction starting at 0x87 (the register
-//! pointer advances to 0x88, as Adafruit's 16-bit read relies on). Reading
-//! the result clears `prox_data_rdy`.
+//! polls 0x80 until bit 0x20 is set (within a budget), then reads the two
+//! result bytes in one transaction starting at 0x87 (the register pointer
+//! advances to 0x88, as Adafruit's 16-bit read relies on).
+//!
+//! **Fresh samples only.** `prox_data_rdy` is cleared only by reading the
+//! result (datasheet: "reset when one of the corresponding result registers
+//! is read"); writing `prox_od` does not clear it. So after a timeout the
+//! flag of the late measurement stays set and a naive next call would see it
+//! at once and return the old result. This driver therefore (1) after a
+//! timeout waits one budget for the abandoned measurement to end, (2) before
+//! every trigger reads 0x80 and, if `prox_data_rdy` is set, reads the result
+//! away and checks that the flag cleared, and (3) reports
+//! [`Error::Stale`] when it does not (a stuck flag): such a sample is
+//! invalid, never an old value.
+//!
+//! **Poll budget.** The datasheet gives no on-demand measurement time; its
+//! fastest self-timed rate, 250 measurements/s, bounds one at 4 ms. The
+//! budget is twice that, 8 ms ([`Vcnl4010Settings::poll_budget`]). (The
+//! Linux driver `vcnl4000.c` polls every 20 ms, allowing 100 ms, because
+//! its ambient-light measurement integrates that long.)
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::I2c;
@@ -124,6 +140,10 @@ impl ProximityRate {
     }
 }
 
+/// The longest on-demand proximity measurement (µs): one period of the
+/// fastest self-timed rate, 250 measurements/s.
+pub const MEASUREMENT_MAX_US: u32 = 4_000;
+
 /// How the VCNL4010 is set up and polled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Vcnl4010Settings {
@@ -131,20 +151,17 @@ pub struct Vcnl4010Settings {
     pub led_current_ma: u16,
     /// Self-timed proximity rate (written at init; unused by on-demand reads).
     pub proximity_rate: ProximityRate,
-    /// How many times `prox_data_rdy` is polled before giving up (at least 1).
-    pub max_polls: u32,
-    /// The pause between two polls (µs).
+    /// The pause between two polls (µs), 50 … 4000.
     pub poll_interval_us: u32,
 }
 
 impl Default for Vcnl4010Settings {
-    /// 200 mA (the longest range), 20 polls 500 µs apart (10 ms, a fifth of a 20 Hz period).
+    /// 200 mA (the longest range), polls 250 µs apart.
     fn default() -> Self {
         Self {
             led_current_ma: LED_CURRENT_MAX_MA,
             proximity_rate: ProximityRate::default(),
-            max_polls: 20,
-            poll_interval_us: 500,
+            poll_interval_us: 250,
         }
     }
 }
@@ -169,17 +186,28 @@ impl Vcnl4010Settings {
         }
     }
 
+    /// How long a measurement may take before it counts as not answering
+    /// (µs): twice [`MEASUREMENT_MAX_US`].
+    pub fn poll_budget_us(&self) -> u32 {
+        2 * MEASUREMENT_MAX_US
+    }
+
+    /// The polls of `prox_data_rdy` that fit the budget: at least 2.
+    pub fn poll_budget(&self) -> u32 {
+        (self.poll_budget_us().div_ceil(self.poll_interval_us.max(1)) + 1).max(2)
+    }
+
     /// Checks every field.
     ///
     /// # Errors
     /// [`Error::InvalidSetting`] for the first bad field.
     pub fn validate(&self) -> Result<()> {
         self.led_current_code()?;
-        if self.max_polls == 0 {
+        if !(50..=MEASUREMENT_MAX_US).contains(&self.poll_interval_us) {
             return Err(Error::InvalidSetting {
-                what: "VCNL4010 max_polls",
-                value: "0".into(),
-                allowed: "at least 1",
+                what: "VCNL4010 poll_interval_us",
+                value: self.poll_interval_us.to_string(),
+                allowed: "50 ..= 4000 µs",
             });
         }
         Ok(())
@@ -198,6 +226,7 @@ impl Vcnl4010Settings {
 ///     T::write(0x13, vec![0x80, 0x00]),            // on-demand mode
 ///     T::write(0x13, vec![0x83, 20]),              // 200 mA
 ///     T::write(0x13, vec![0x82, 0x00]),            // rate code 0
+///     T::write_read(0x13, vec![0x80], vec![0x00]), // no earlier result pending
 ///     T::write(0x13, vec![0x80, 0x08]),            // prox_od
 ///     T::write_read(0x13, vec![0x80], vec![0x20]), // prox_data_rdy
 ///     T::write_read(0x13, vec![0x87], vec![0x12, 0x34]),
@@ -212,6 +241,8 @@ pub struct Vcnl4010<I, D> {
     delay: D,
     settings: Vcnl4010Settings,
     revision: u8,
+    /// The last measurement timed out: it may still be running.
+    abandoned: bool,
 }
 
 impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
@@ -231,6 +262,7 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
             delay,
             settings,
             revision: 0,
+            abandoned: false,
         };
         let id = sensor.read_register(REG_PRODUCT_ID)?;
         if id >> 4 != PRODUCT_ID_REVISION >> 4 {
@@ -268,15 +300,36 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
 
     /// Takes one on-demand proximity measurement and returns its 16-bit counts.
     ///
-    /// Bus traffic: write 0x80 ← 0x08; read 0x80 until bit 0x20 is set, at
-    /// most `max_polls` times with `poll_interval_us` between; read two bytes
-    /// from 0x87 (high, then low).
+    /// Bus traffic: read 0x80 (no earlier result pending; if `prox_data_rdy`
+    /// is set, read 0x87 away and read 0x80 again); write 0x80 ← 0x08; read
+    /// 0x80 until bit 0x20 is set, within [`Vcnl4010Settings::poll_budget`]
+    /// polls `poll_interval_us` apart; read two bytes from 0x87 (high, then low).
     ///
     /// # Errors
-    /// [`Error::Timeout`] when the result is not ready after `max_polls` polls,
-    /// or [`Error::I2c`].
+    /// [`Error::Timeout`] when the result is not ready within the budget (the
+    /// next call first lets that measurement end); [`Error::Stale`] when
+    /// `prox_data_rdy` stays set after its result was read; [`Error::I2c`].
     pub fn read_proximity(&mut self) -> Result<u16> {
+        if self.abandoned {
+            // Let the measurement that timed out end, so its flag is set now and cleared below.
+            self.delay.delay_us(self.settings.poll_budget_us());
+            self.abandoned = false;
+        }
+        if self.read_register(REG_COMMAND)? & COMMAND_PROX_DATA_RDY != 0 {
+            let old = self.read_result()?;
+            if self.read_register(REG_COMMAND)? & COMMAND_PROX_DATA_RDY != 0 {
+                return Err(Error::Stale {
+                    device: "VCNL4010",
+                    address: VCNL4010_ADDRESS,
+                    reason: format!(
+                        "prox_data_rdy stays set after its result ({old} counts) was read"
+                    ),
+                });
+            }
+            log::debug!("VCNL4010: discarded an earlier result of {old} counts");
+        }
         self.write_register(REG_COMMAND, COMMAND_PROX_OD)?;
+        let budget = self.settings.poll_budget();
         let mut polls = 0;
         loop {
             let command = self.read_register(REG_COMMAND)?;
@@ -284,7 +337,8 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
             if command & COMMAND_PROX_DATA_RDY != 0 {
                 break;
             }
-            if polls >= self.settings.max_polls {
+            if polls >= budget {
+                self.abandoned = true;
                 return Err(Error::Timeout {
                     device: "VCNL4010",
                     address: VCNL4010_ADDRESS,
@@ -293,6 +347,10 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
             }
             self.delay.delay_us(self.settings.poll_interval_us);
         }
+        self.read_result()
+    }
+
+    fn read_result(&mut self) -> Result<u16> {
         let mut buf = [0u8; 2];
         self.i2c
             .write_read(VCNL4010_ADDRESS, &[REG_PROXIMITY_RESULT_HIGH], &mut buf)
