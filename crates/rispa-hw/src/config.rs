@@ -670,7 +670,10 @@ impl ChannelConfig {
                     return Err(foreign("monitor"));
                 }
                 Ok(ValvePlan::DualRegulator {
-                    vacuum_dac: self.vacuum_dac.as_ref().ok_or_else(|| missing("vacuum_dac"))?,
+                    vacuum_dac: self
+                        .vacuum_dac
+                        .as_ref()
+                        .ok_or_else(|| missing("vacuum_dac"))?,
                     vacuum_monitor: self
                         .vacuum_monitor
                         .as_ref()
@@ -972,8 +975,7 @@ impl RigConfig {
     /// The `[[mux]]` settings of the mux at `address` on `bus`, if given.
     pub fn mux_config(&self, bus: &str, address: u8) -> Option<&MuxConfig> {
         self.muxes.iter().find(|m| {
-            m.address == address
-                && self.bus_of(&m.bus, "mux").ok().is_some_and(|b| b == bus)
+            m.address == address && self.bus_of(&m.bus, "mux").ok().is_some_and(|b| b == bus)
         })
     }
 
@@ -1217,7 +1219,9 @@ impl RigConfig {
             let plan = ch.valve(i)?;
             for (_, key, dac) in ch.dacs() {
                 let at = format!("channel {i} {key}");
-                let check = |r: Result<()>| r.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))));
+                let check = |r: Result<()>| {
+                    r.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))))
+                };
                 check(check_dac_address(dac.address))?;
                 check(supply("MCP4725", dac.supply_v, 2.7, 5.5))?;
                 check(dac.map().map(drop))?;
@@ -1230,7 +1234,9 @@ impl RigConfig {
             }
             for (_, key, adc) in ch.inputs() {
                 let at = format!("channel {i} {key}");
-                let check = |r: Result<()>| r.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))));
+                let check = |r: Result<()>| {
+                    r.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))))
+                };
                 check(check_adc_address(adc.address))?;
                 check(crate::drivers::AdcInput::from_index(adc.input).map(drop))?;
                 check(supply("ADS1115", adc.supply_v, 2.0, 5.5))?;
@@ -1279,7 +1285,11 @@ impl RigConfig {
         }
         for m in &self.muxes {
             if let Some(reset) = &m.reset {
-                self.validate_output(reset, &format!("[[mux]] {:#04x} reset", m.address), &mut pins)?;
+                self.validate_output(
+                    reset,
+                    &format!("[[mux]] {:#04x} reset", m.address),
+                    &mut pins,
+                )?;
             }
         }
 
@@ -1331,14 +1341,18 @@ impl RigConfig {
                 (None, None) => {}
             }
             if let Some(k) = &b.kernel_mux {
-                check_mux_address(k.address).map_err(|e| Error::config(format!("{at} kernel_mux: {e}")))?;
+                check_mux_address(k.address)
+                    .map_err(|e| Error::config(format!("{at} kernel_mux: {e}")))?;
                 if k.port >= TCA9548A_PORTS {
                     return Err(Error::config(format!(
                         "{at}: kernel_mux.port = {} is out of range: give 0 … 7",
                         k.port
                     )));
                 }
-                if self.bus_config(&k.parent).is_some_and(|p| p.kernel_mux.is_some()) {
+                if self
+                    .bus_config(&k.parent)
+                    .is_some_and(|p| p.kernel_mux.is_some())
+                {
                     return Err(Error::config(format!(
                         "{at}: kernel_mux.parent {} is itself a mux port; nested muxes are not supported",
                         k.parent
@@ -1394,7 +1408,10 @@ impl RigConfig {
                 }
                 check_mux_address(m.address)
                     .map_err(|e| Error::config(format!("{}: {e}", d.key)))?;
-                if self.bus_config(&d.bus).is_some_and(|b| b.kernel_mux.is_some()) {
+                if self
+                    .bus_config(&d.bus)
+                    .is_some_and(|b| b.kernel_mux.is_some())
+                {
                     return Err(Error::config(format!(
                         "{}: a software mux on {}, which is a kernel mux port; nested muxes are not supported",
                         d.key, d.bus
@@ -1446,9 +1463,7 @@ impl RigConfig {
             OutputLocation::Gpio { chip, line } => format!("{chip} line {line}"),
         };
         if let Some(first) = pins.insert(id.clone(), at.to_string()) {
-            return Err(Error::config(format!(
-                "{first} and {at} both use {id}"
-            )));
+            return Err(Error::config(format!("{first} and {at} both use {id}")));
         }
         Ok(())
     }

@@ -48,7 +48,12 @@ pub struct ExpanderPin<I> {
 
 impl<I> ExpanderPin<I> {
     /// Pin `pin` of `expander` (called `name` in messages).
-    pub fn new(expander: SharedExpander<I>, name: impl Into<String>, pin: u8, active_low: bool) -> Self {
+    pub fn new(
+        expander: SharedExpander<I>,
+        name: impl Into<String>,
+        pin: u8,
+        active_low: bool,
+    ) -> Self {
         Self {
             expander,
             name: name.into(),

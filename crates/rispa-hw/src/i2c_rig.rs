@@ -55,7 +55,12 @@ pub trait Backend {
     ///
     /// # Errors
     /// [`Error::Device`]; by default, every line is refused.
-    fn open_line(&mut self, chip: &str, line: u32, active_low: bool) -> Result<Box<dyn DigitalOutput>> {
+    fn open_line(
+        &mut self,
+        chip: &str,
+        line: u32,
+        active_low: bool,
+    ) -> Result<Box<dyn DigitalOutput>> {
         let _ = active_low;
         Err(Error::Device {
             what: "GPIO line",
@@ -201,7 +206,10 @@ impl<I: I2c, D: DelayNs> OpenBuses<I, D> {
     ///
     /// # Errors
     /// The backend's error.
-    pub fn open<B: Backend<Bus = I, Delay = D>>(config: &RigConfig, backend: &mut B) -> Result<Self> {
+    pub fn open<B: Backend<Bus = I, Delay = D>>(
+        config: &RigConfig,
+        backend: &mut B,
+    ) -> Result<Self> {
         let notes = BusNotes::default();
         let mut buses = BTreeMap::new();
         for path in config.buses()? {
@@ -247,7 +255,11 @@ pub struct Builder<'a, B: Backend> {
 
 impl<'a, B: Backend> Builder<'a, B> {
     /// A builder over `buses`.
-    pub fn new(config: &'a RigConfig, backend: &'a mut B, buses: &'a OpenBuses<B::Bus, B::Delay>) -> Self {
+    pub fn new(
+        config: &'a RigConfig,
+        backend: &'a mut B,
+        buses: &'a OpenBuses<B::Bus, B::Delay>,
+    ) -> Self {
         Self {
             config,
             backend,
@@ -301,13 +313,19 @@ impl<'a, B: Backend> Builder<'a, B> {
     ///
     /// # Errors
     /// The expander's or the line's error.
-    pub fn output(&mut self, output: &crate::config::OutputConfig) -> Result<Box<dyn DigitalOutput>> {
+    pub fn output(
+        &mut self,
+        output: &crate::config::OutputConfig,
+    ) -> Result<Box<dyn DigitalOutput>> {
         let mut line: Box<dyn DigitalOutput> = match output.location(self.config)? {
             OutputLocation::Expander { expander, pin } => {
                 let shared = match self.expanders.get(&expander.name) {
                     Some(shared) => Arc::clone(shared),
                     None => {
-                        let bus_path = self.config.bus_of(&expander.bus, &expander.name)?.to_string();
+                        let bus_path = self
+                            .config
+                            .bus_of(&expander.bus, &expander.name)?
+                            .to_string();
                         let (bus, _) = self.buses.get(&bus_path)?;
                         let route = self.route(&bus_path, expander.mux)?;
                         let mut routed = Routed::with_route(
@@ -321,7 +339,12 @@ impl<'a, B: Backend> Builder<'a, B> {
                         shared
                     }
                 };
-                Box::new(ExpanderPin::new(shared, expander.name.clone(), pin, output.active_low))
+                Box::new(ExpanderPin::new(
+                    shared,
+                    expander.name.clone(),
+                    pin,
+                    output.active_low,
+                ))
             }
             OutputLocation::Gpio { chip, line } => {
                 self.backend.open_line(chip, line, output.active_low)?
@@ -335,7 +358,11 @@ impl<'a, B: Backend> Builder<'a, B> {
     ///
     /// # Errors
     /// A bad address, calibration or route.
-    pub fn dac(&mut self, dac: &DacConfig, key: &str) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveDac<RigBus<B::Bus, B::Delay>>>> {
+    pub fn dac(
+        &mut self,
+        dac: &DacConfig,
+        key: &str,
+    ) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveDac<RigBus<B::Bus, B::Delay>>>> {
         let path = self.config.bus_of(&dac.bus, key)?.to_string();
         let (bus, _) = self.buses.get(&path)?;
         let (p0, p1) = dac.calibration_pa();
@@ -351,11 +378,13 @@ impl<'a, B: Backend> Builder<'a, B> {
         &mut self,
         adc: &AdcConfig,
         key: &str,
-    ) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveFeedback<RigBus<B::Bus, B::Delay>, B::Delay>>> {
+    ) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveFeedback<RigBus<B::Bus, B::Delay>, B::Delay>>>
+    {
         let path = self.config.bus_of(&adc.bus, key)?.to_string();
         let (bus, _) = self.buses.get(&path)?;
         let chip = Ads1115::new(bus, adc.address, self.backend.delay(), adc.to_settings()?)?;
-        let feedback = ValveFeedback::new(chip, AdcInput::from_index(adc.input)?, adc.calibration()?);
+        let feedback =
+            ValveFeedback::new(chip, AdcInput::from_index(adc.input)?, adc.calibration()?);
         Ok(Routed::with_route(self.route(&path, adc.mux)?, feedback))
     }
 }
@@ -404,7 +433,9 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
             let mut valve = match ch.valve(i)? {
                 ValvePlan::Bipolar { dac, monitor } => I2cValve::bipolar(
                     builder.dac(dac, "dac").map_err(at(Part::ValveDac))?,
-                    builder.input(monitor, "monitor").map_err(at(Part::FeedbackAdc))?,
+                    builder
+                        .input(monitor, "monitor")
+                        .map_err(at(Part::FeedbackAdc))?,
                 ),
                 ValvePlan::DualRegulator {
                     vacuum_dac,
@@ -414,7 +445,9 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
                     selector,
                 } => I2cValve::dual(
                     Regulator {
-                        dac: builder.dac(vacuum_dac, "vacuum_dac").map_err(at(Part::VacuumDac))?,
+                        dac: builder
+                            .dac(vacuum_dac, "vacuum_dac")
+                            .map_err(at(Part::VacuumDac))?,
                         monitor: builder
                             .input(vacuum_monitor, "vacuum_monitor")
                             .map_err(at(Part::VacuumMonitor))?,
@@ -432,7 +465,9 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
             };
             if let Some(sensor) = &ch.spa_sensor {
                 valve = valve.with_spa_sensor(
-                    builder.input(sensor, "spa_sensor").map_err(at(Part::SpaSensor))?,
+                    builder
+                        .input(sensor, "spa_sensor")
+                        .map_err(at(Part::SpaSensor))?,
                 );
             }
             valves.push(valve);
@@ -453,7 +488,10 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         let mut eeprom_error = None;
         for (i, valve) in valves.iter_mut().enumerate() {
             for (part, dac) in valve.dacs_mut() {
-                let vent_code = dac.device().vent_code().map_err(|e| e.on_channel(i, part))?;
+                let vent_code = dac
+                    .device()
+                    .vent_code()
+                    .map_err(|e| e.on_channel(i, part))?;
                 let address = dac.device().dac().address();
                 match dac.with(|d| d.check_eeprom()) {
                     Ok(status) => report.eeprom.push(EepromCheck {
@@ -491,7 +529,10 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         let mut sensor_error = None;
         for ((i, ch), valve) in config.channels.iter().enumerate().zip(valves) {
             let at = |e: Error| e.on_channel(i, Part::RangeSensor);
-            let path = config.bus_of(&ch.sensor.bus, "sensor").map_err(at)?.to_string();
+            let path = config
+                .bus_of(&ch.sensor.bus, "sensor")
+                .map_err(at)?
+                .to_string();
             let (bus, _) = buses.get(&path).map_err(at)?;
             let route = builder.route(&path, ch.sensor.mux).map_err(at)?;
             let delay = builder.backend().delay();

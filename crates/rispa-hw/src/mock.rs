@@ -724,29 +724,48 @@ impl MockRig {
         }
     }
 
-    fn measure(&mut self) -> RigReading {
+    /// One noisy reading of `channel`'s valve pressure feedback (Pa), as
+    /// [`Rig::read_all`] gives it, without advancing time; `None` for a
+    /// channel the rig does not have. The register-level simulator
+    /// ([`crate::sim_bus`]) reads its analog inputs through this.
+    pub fn measure_pressure_pa(&mut self, channel: usize) -> Option<f64> {
         let noise_pa = self.config.plant.feedback_noise_pa;
+        let pressure_pa = self.channels.get(channel)?.pressure_pa;
+        Some(pressure_pa + noise_pa * normal(&mut self.noise))
+    }
+
+    /// One noisy reading of `channel`'s range sensor (raw counts), as
+    /// [`Rig::read_all`] gives it, without advancing time: `Some(None)` while
+    /// the sensor has dropped out, `None` for a channel the rig does not have.
+    pub fn measure_counts(&mut self, channel: usize) -> Option<Option<u32>> {
         let (noise_counts, noise_fraction) = (
             self.config.sensor.noise_counts,
             self.config.sensor.noise_fraction,
         );
+        let c = self.channels.get(channel)?;
+        let ideal = c.sensor.counts(c.displacement_m.max(0.0));
+        let dropout = c.dropout;
+        let sigma = noise_counts + noise_fraction * ideal;
+        let noisy = ideal + sigma * normal(&mut self.noise);
+        Some(if dropout {
+            None
+        } else {
+            Some(noisy.round().clamp(0.0, f64::from(COUNTS_MAX)) as u32)
+        })
+    }
+
+    fn measure(&mut self) -> RigReading {
+        let n = self.channels.len();
         let mut reading = RigReading {
-            pressure_pa: Vec::with_capacity(self.channels.len()),
-            counts: Vec::with_capacity(self.channels.len()),
+            pressure_pa: Vec::with_capacity(n),
+            counts: Vec::with_capacity(n),
         };
-        for k in 0..self.channels.len() {
-            let pressure = self.channels[k].pressure_pa + noise_pa * normal(&mut self.noise);
-            reading.pressure_pa.push(pressure);
-            let channel = &self.channels[k];
-            let ideal = channel.sensor.counts(channel.displacement_m.max(0.0));
-            let dropout = channel.dropout;
-            let sigma = noise_counts + noise_fraction * ideal;
-            let noisy = ideal + sigma * normal(&mut self.noise);
-            reading.counts.push(if dropout {
-                None
-            } else {
-                Some(noisy.round().clamp(0.0, f64::from(COUNTS_MAX)) as u32)
-            });
+        for k in 0..n {
+            // k < n: both are Some.
+            reading
+                .pressure_pa
+                .push(self.measure_pressure_pa(k).unwrap_or_default());
+            reading.counts.push(self.measure_counts(k).flatten());
         }
         reading
     }

@@ -35,7 +35,8 @@ pub const MCP23017_GPIOA: u8 = 0x12;
 pub const MCP23017_OLATA: u8 = 0x14;
 
 /// The expander parts whose pins are high at power-up (so active-low outputs only).
-pub const PCF8574_POWER_UP_HIGH: [ExpanderPart; 2] = [ExpanderPart::Pcf8574, ExpanderPart::Pcf8574a];
+pub const PCF8574_POWER_UP_HIGH: [ExpanderPart; 2] =
+    [ExpanderPart::Pcf8574, ExpanderPart::Pcf8574a];
 
 /// Which expander.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -197,7 +198,11 @@ impl<I: I2c> Expander<I> {
             });
         }
         let bit = 1u16 << pin;
-        let latch = if high { self.latch | bit } else { self.latch & !bit };
+        let latch = if high {
+            self.latch | bit
+        } else {
+            self.latch & !bit
+        };
         match self.part {
             ExpanderPart::Mcp23017 => {
                 // The latch first, then the direction: the pin never drives the old level.

@@ -29,7 +29,9 @@ impl core::fmt::Debug for MuxReset {
             .lock()
             .map(|l| l.describe())
             .unwrap_or_else(|_| "poisoned".into());
-        f.debug_struct("MuxReset").field("line", &line).finish_non_exhaustive()
+        f.debug_struct("MuxReset")
+            .field("line", &line)
+            .finish_non_exhaustive()
     }
 }
 
@@ -126,7 +128,10 @@ impl<I: I2c> MuxRoute<I> {
         self.mux.select(self.port)?;
         let again = self.mux.read_control()?;
         if again == expected {
-            log::warn!("TCA9548A {address:#04x}: port {} selected after a reset", self.port);
+            log::warn!(
+                "TCA9548A {address:#04x}: port {} selected after a reset",
+                self.port
+            );
             Ok(())
         } else {
             Err(Error::MuxStuck {

@@ -160,7 +160,9 @@ impl<I: I2c> ValveDac<I> {
                 found_code: status.eeprom_code,
                 found_power_down: status.eeprom_power_down.bits(),
                 vent_code,
-                found_kpa: rispa_core::units::pa_to_kpa(self.pressure_for_code_pa(status.eeprom_code)),
+                found_kpa: rispa_core::units::pa_to_kpa(
+                    self.pressure_for_code_pa(status.eeprom_code),
+                ),
             });
         }
         Ok(status)
@@ -410,7 +412,10 @@ impl<I: I2c, D: DelayNs> I2cValve<I, D> {
         let mut readings = Vec::new();
         match &mut self.kind {
             ValveKind::Bipolar(r) => {
-                readings.push((Part::FeedbackAdc, r.monitor.with(|fb| fb.read_pressure_pa())));
+                readings.push((
+                    Part::FeedbackAdc,
+                    r.monitor.with(|fb| fb.read_pressure_pa()),
+                ));
             }
             ValveKind::DualRegulator {
                 vacuum, pressure, ..

@@ -1,1 +1,1176 @@
-//! placeholder
+//! A register-level simulated I2C bus: the rig's chips as simulators
+//! ([`devices`]), wired to the mock rig's plant, on a simulated clock.
+//!
+//! [`SimWorld`] holds every simulated chip of a [`RigConfig`] on its bus
+//! segment, the TCA9548As that connect the segments, and the plant: a
+//! [`MockRig`] whose physics (bellows, spread, valve lag, sensor law and
+//! noise, faults) it reuses through the mock's public API ([`MockRig::advance`],
+//! [`MockRig::measure_pressure_pa`], [`MockRig::measure_counts`],
+//! [`Rig::command_all`]). The real drivers talk to it through [`SimBus`]
+//! (an embedded-hal [`I2c`]) and [`SimDelay`]: every transaction costs its
+//! bits at the bus's configured speed plus a host overhead, every delay
+//! advances the clock, and the plant advances with it. Nothing sleeps, so a
+//! simulated run is as fast as the CPU allows.
+//!
+//! **Analog wiring.** A DAC's code drives its channel's valve set-point
+//! through the configuration's calibration (code → kPa, scaled by the DAC's
+//! supply error, since its reference is its supply); a bipolar channel's
+//! set-point is that valve's, a dual channel's is the selected regulator's
+//! output (the selector comes from an expander pin or a GPIO line). The
+//! regulators are ideal: their outputs are their set-points, and their lag
+//! is the mock's valve lag between the selected regulator and the SPA. An
+//! ADC input reads its signal through the inverse of its calibration: a
+//! bipolar monitor and an SPA sensor read the SPA's pressure with the mock's
+//! feedback noise, a regulator monitor its regulator's output. A VCNL4010
+//! reads its channel's counts from the mock's sensor law.
+//!
+//! **Faults** ([`SimFault`]) act at the bus: NACKs (a burst of N
+//! transactions, or from a time on), a missing device, a wrong product ID,
+//! a VCNL4010 whose ready flag is stuck, a mux stuck on a port until reset,
+//! DAC EEPROMs that hold the factory mid-scale code. The mock's own faults
+//! (dropout, stuck valve, leak) act on the plant.
+
+pub mod devices;
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::str::FromStr;
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use embedded_hal::delay::DelayNs;
+use embedded_hal::i2c::{
+    ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation, SevenBitAddress,
+};
+
+use crate::config::{Chip, OutputConfig, OutputLocation, Owner, RigConfig, Segment, Topology};
+use crate::drivers::ExpanderPart;
+use crate::error::{Error, Part, Result};
+use crate::gpio::DigitalOutput;
+use crate::i2c_rig::{Backend, I2cRig, StartOptions, StartReport};
+use crate::mock::{MockConfig, MockRig, ScheduledFault};
+use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading};
+use devices::{Nack, Signal, SimAds1115, SimExpander, SimMcp4725, SimTca9548a, SimVcnl4010, Wire};
+
+/// How the simulation behaves beyond the configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOptions {
+    /// Faults at the bus.
+    pub faults: Vec<SimFault>,
+    /// Host overhead per transaction (µs), on top of the bits on the wire.
+    pub transaction_overhead_us: f64,
+    /// A VCNL4010's on-demand measurement (µs).
+    pub vcnl_measurement_us: f64,
+    /// An MCP4725's EEPROM write (ms); the datasheet says 25 typical, 50 at most.
+    pub eeprom_write_ms: f64,
+    /// The ADS1115s' oscillator error (+0.1 = 10 % slow, the datasheet's worst case).
+    pub adc_oscillator_error: f64,
+    /// Every MCP4725's supply over its nominal `supply_v` (0.95 = 5 % low).
+    pub dac_supply_ratio: f64,
+}
+
+impl Default for SimOptions {
+    /// No faults; 20 µs per transaction; 1.5 ms per proximity measurement;
+    /// 25 ms EEPROM writes; exact oscillators and supplies.
+    fn default() -> Self {
+        Self {
+            faults: Vec::new(),
+            transaction_overhead_us: 20.0,
+            vcnl_measurement_us: 1500.0,
+            eeprom_write_ms: 25.0,
+            adc_oscillator_error: 0.0,
+            dac_supply_ratio: 1.0,
+        }
+    }
+}
+
+/// Which simulated device a fault hits: `ADDR` on the root segment or
+/// `MUX.PORT/ADDR` behind a port (any bus), or every DAC (`all`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultTarget {
+    /// One device.
+    Device {
+        /// The mux and port in front of it, if any.
+        via: Option<(u8, u8)>,
+        /// Its address.
+        address: u8,
+    },
+    /// Every device the fault applies to.
+    All,
+}
+
+impl fmt::Display for FaultTarget {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Device { via: None, address } => write!(f, "{address:#04x}"),
+            Self::Device {
+                via: Some((mux, port)),
+                address,
+            } => write!(f, "{mux:#04x}.{port}/{address:#04x}"),
+            Self::All => f.write_str("all"),
+        }
+    }
+}
+
+/// What goes wrong at the bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimFaultKind {
+    /// The device does not acknowledge: `Some(n)` for the next n transactions, `None` from then on.
+    Nack(Option<u32>),
+    /// The device is not on the bus.
+    Missing,
+    /// A VCNL4010 whose ID register reads 0x11 (a VCNL4000 fitted instead).
+    WrongId,
+    /// A VCNL4010 whose `prox_data_rdy` is stuck at 1.
+    StuckReady,
+    /// A TCA9548A stuck on this port (ignoring writes) until reset.
+    MuxStuck(u8),
+    /// An MCP4725 whose EEPROM holds the factory mid-scale code 2048.
+    Unprepared,
+}
+
+/// A fault at the bus, switched on at a simulated time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimFault {
+    /// What.
+    pub kind: SimFaultKind,
+    /// Where.
+    pub target: FaultTarget,
+    /// When (s of simulated time).
+    pub at_secs: f64,
+}
+
+const FAULT_FORMS: &str = "nack:TARGET@SECS (from then on), nack:TARGET@SECS*N (a burst of N), missing:TARGET, wrong-id:TARGET, stuck-ready:TARGET@SECS, mux-stuck:MUX@SECS=PORT, unprepared:TARGET|all; TARGET is ADDR or MUX.PORT/ADDR in hex (0x70.2/0x13)";
+
+fn parse_u8(text: &str) -> Option<u8> {
+    let t = text.trim();
+    match t.strip_prefix("0x").or_else(|| t.strip_prefix("0X")) {
+        Some(hex) => u8::from_str_radix(hex, 16).ok(),
+        None => t.parse().ok(),
+    }
+}
+
+impl FromStr for FaultTarget {
+    type Err = ();
+    fn from_str(text: &str) -> std::result::Result<Self, ()> {
+        if text.trim() == "all" {
+            return Ok(Self::All);
+        }
+        match text.split_once('/') {
+            Some((via, address)) => {
+                let (mux, port) = via.split_once('.').ok_or(())?;
+                Ok(Self::Device {
+                    via: Some((parse_u8(mux).ok_or(())?, parse_u8(port).ok_or(())?)),
+                    address: parse_u8(address).ok_or(())?,
+                })
+            }
+            None => Ok(Self::Device {
+                via: None,
+                address: parse_u8(text).ok_or(())?,
+            }),
+        }
+    }
+}
+
+impl FromStr for SimFault {
+    type Err = Error;
+
+    /// Parses one of the forms in `FAULT_FORMS` (e.g. `nack:0x70.2/0x62@1.5*3`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] listing the forms.
+    fn from_str(text: &str) -> Result<Self> {
+        let bad = || Error::InvalidSetting {
+            what: "bus fault",
+            value: text.to_string(),
+            allowed: FAULT_FORMS,
+        };
+        let (kind, rest) = text.trim().split_once(':').ok_or_else(bad)?;
+        let (target, when) = match rest.split_once('@') {
+            Some((t, w)) => (t, Some(w)),
+            None => (rest, None),
+        };
+        let time = |w: &str| -> Result<f64> {
+            let secs: f64 = w.trim().parse().map_err(|_| bad())?;
+            if secs.is_finite() && secs >= 0.0 {
+                Ok(secs)
+            } else {
+                Err(bad())
+            }
+        };
+        let target_of = |t: &str| t.parse::<FaultTarget>().map_err(|_| bad());
+        let fault = match kind.trim() {
+            "nack" => {
+                let w = when.ok_or_else(bad)?;
+                let (w, count) = match w.split_once('*') {
+                    Some((w, n)) => (w, Some(n.trim().parse::<u32>().map_err(|_| bad())?)),
+                    None => (w, None),
+                };
+                Self {
+                    kind: SimFaultKind::Nack(count),
+                    target: target_of(target)?,
+                    at_secs: time(w)?,
+                }
+            }
+            "missing" | "wrong-id" | "unprepared" => {
+                if when.is_some() {
+                    return Err(bad());
+                }
+                Self {
+                    kind: match kind.trim() {
+                        "missing" => SimFaultKind::Missing,
+                        "wrong-id" => SimFaultKind::WrongId,
+                        _ => SimFaultKind::Unprepared,
+                    },
+                    target: target_of(target)?,
+                    at_secs: 0.0,
+                }
+            }
+            "stuck-ready" => Self {
+                kind: SimFaultKind::StuckReady,
+                target: target_of(target)?,
+                at_secs: time(when.ok_or_else(bad)?)?,
+            },
+            "mux-stuck" => {
+                let (w, port) = when.ok_or_else(bad)?.split_once('=').ok_or_else(bad)?;
+                let port = parse_u8(port).filter(|p| *p < 8).ok_or_else(bad)?;
+                Self {
+                    kind: SimFaultKind::MuxStuck(port),
+                    target: target_of(target)?,
+                    at_secs: time(w)?,
+                }
+            }
+            _ => return Err(bad()),
+        };
+        Ok(fault)
+    }
+}
+
+impl fmt::Display for SimFault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.kind {
+            SimFaultKind::Nack(None) => write!(f, "nack:{}@{}", self.target, self.at_secs),
+            SimFaultKind::Nack(Some(n)) => write!(f, "nack:{}@{}*{n}", self.target, self.at_secs),
+            SimFaultKind::Missing => write!(f, "missing:{}", self.target),
+            SimFaultKind::WrongId => write!(f, "wrong-id:{}", self.target),
+            SimFaultKind::Unprepared => write!(f, "unprepared:{}", self.target),
+            SimFaultKind::StuckReady => write!(f, "stuck-ready:{}@{}", self.target, self.at_secs),
+            SimFaultKind::MuxStuck(port) => {
+                write!(f, "mux-stuck:{}@{}={port}", self.target, self.at_secs)
+            }
+        }
+    }
+}
+
+/// A fault for `--rig i2c-sim`: the plant's (the mock's kinds) or the bus's.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyFault {
+    /// `sensor-dropout`, `stuck-valve` or `leak` on the plant.
+    Plant(ScheduledFault),
+    /// A bus fault.
+    Bus(SimFault),
+}
+
+impl FromStr for AnyFault {
+    type Err = Error;
+
+    /// The mock's form (`leak:0@1.0`) or a bus fault's (`nack:0x62@1.0*3`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] naming both forms.
+    fn from_str(text: &str) -> Result<Self> {
+        if let Ok(plant) = text.parse::<ScheduledFault>() {
+            return Ok(Self::Plant(plant));
+        }
+        text.parse::<SimFault>().map(Self::Bus).map_err(|_| Error::InvalidSetting {
+            what: "fault",
+            value: text.to_string(),
+            allowed: "a plant fault KIND:CHANNEL@SECS (sensor-dropout, stuck-valve, leak) or a bus fault: nack:TARGET@SECS[*N], missing:TARGET, wrong-id:TARGET, stuck-ready:TARGET@SECS, mux-stuck:MUX@SECS=PORT, unprepared:TARGET|all (TARGET = ADDR or MUX.PORT/ADDR)",
+        })
+    }
+}
+
+/// The plant side of the simulation: the mock rig and the valves' analog state.
+pub struct Analog {
+    mock: MockRig,
+    time_ns: u64,
+    topology: Vec<Topology>,
+    bipolar_pa: Vec<f64>,
+    vacuum_pa: Vec<f64>,
+    pressure_pa: Vec<f64>,
+    on_vacuum: Vec<bool>,
+    dropped: Vec<bool>,
+}
+
+impl Analog {
+    fn advance_to(&mut self, now_ns: u64) {
+        if now_ns > self.time_ns {
+            self.mock.advance((now_ns - self.time_ns) as f64 * 1e-9);
+            self.time_ns = now_ns;
+        }
+    }
+
+    fn apply(&mut self) {
+        let set_points: Vec<f64> = (0..self.topology.len())
+            .map(|i| match self.topology[i] {
+                Topology::Bipolar => self.bipolar_pa[i],
+                Topology::DualRegulator if self.on_vacuum[i] => self.vacuum_pa[i],
+                Topology::DualRegulator => self.pressure_pa[i],
+            })
+            .collect();
+        // One set-point per channel: the lengths agree by construction.
+        let _ = self.mock.command_all(&set_points);
+    }
+
+    /// The counts of `channel`'s sensor now; `None` once it dropped out.
+    pub fn counts(&mut self, channel: usize, now_ns: u64) -> Option<u32> {
+        self.advance_to(now_ns);
+        let counts = self.mock.measure_counts(channel).flatten();
+        if counts.is_none() {
+            self.dropped[channel] = true;
+        }
+        counts
+    }
+
+    /// Whether `channel`'s sensor dropped out.
+    pub fn counts_dropped(&self, channel: usize) -> bool {
+        self.dropped.get(channel).copied().unwrap_or(false)
+    }
+
+    /// The voltage on `wire` now (V).
+    pub fn volts(&mut self, wire: Wire, now_ns: u64) -> f64 {
+        let Wire::Channel {
+            channel,
+            signal,
+            map,
+        } = wire
+        else {
+            return 0.0;
+        };
+        self.advance_to(now_ns);
+        let pressure_pa = match signal {
+            Signal::Bipolar | Signal::Spa => self.mock.measure_pressure_pa(channel).unwrap_or(0.0),
+            Signal::Vacuum => self.vacuum_pa[channel].min(0.0),
+            Signal::Pressure => self.pressure_pa[channel].max(0.0),
+        };
+        map.invert(pressure_pa)
+    }
+
+    fn set_output(&mut self, channel: usize, signal: Signal, pressure_pa: f64, now_ns: u64) {
+        self.advance_to(now_ns);
+        match signal {
+            Signal::Bipolar => self.bipolar_pa[channel] = pressure_pa,
+            Signal::Vacuum => self.vacuum_pa[channel] = pressure_pa,
+            Signal::Pressure => self.pressure_pa[channel] = pressure_pa,
+            Signal::Spa => {}
+        }
+        self.apply();
+    }
+
+    fn set_selector(&mut self, channel: usize, on_vacuum: bool, now_ns: u64) {
+        self.advance_to(now_ns);
+        self.on_vacuum[channel] = on_vacuum;
+        self.apply();
+    }
+}
+
+enum Chipset {
+    Mux(SimTca9548a),
+    Vcnl(SimVcnl4010),
+    Dac(SimMcp4725),
+    Adc(SimAds1115),
+    Expander(SimExpander),
+}
+
+struct SimDevice {
+    root_bus: String,
+    segment: Segment,
+    address: u8,
+    name: String,
+    chip: Chipset,
+    missing: bool,
+    nack_left: Option<Option<u32>>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum PinTarget {
+    Selector(usize),
+    MuxReset { root_bus: String, mux: u8 },
+}
+
+struct PinWire {
+    device: usize,
+    pin: u8,
+    active_low: bool,
+    target: PinTarget,
+}
+
+/// Everything simulated: the clock, the chips, the plant.
+pub struct SimWorld {
+    clock_ns: u64,
+    analog: Analog,
+    devices: Vec<SimDevice>,
+    kernel_ports: BTreeMap<String, (String, u8, u8)>,
+    speeds: BTreeMap<String, u32>,
+    pins: Vec<PinWire>,
+    lines: BTreeMap<(String, u32), (bool, PinTarget)>,
+    pending: Vec<SimFault>,
+    overhead_ns: u64,
+    transactions: u64,
+    injected_nacks: u64,
+}
+
+/// A shared handle on a [`SimWorld`].
+pub type SharedWorld = Arc<Mutex<SimWorld>>;
+
+fn lock(world: &SharedWorld) -> MutexGuard<'_, SimWorld> {
+    world
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+impl SimWorld {
+    /// Builds the simulated chips of `config`, wired to a mock plant of
+    /// `mock` (its `n_spas` must be the configuration's channel count).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for an invalid configuration or a channel-count mismatch.
+    pub fn new(
+        config: &RigConfig,
+        mut mock: MockConfig,
+        options: &SimOptions,
+    ) -> Result<SharedWorld> {
+        config.validate()?;
+        mock.n_spas = config.n_channels();
+        let topology: Vec<Topology> = config
+            .channels
+            .iter()
+            .enumerate()
+            .map(|(i, ch)| ch.topology(i))
+            .collect::<Result<_>>()?;
+        let n = topology.len();
+        let mut analog = Analog {
+            mock: MockRig::new(mock)?,
+            time_ns: 0,
+            topology,
+            bipolar_pa: vec![0.0; n],
+            vacuum_pa: vec![0.0; n],
+            pressure_pa: vec![0.0; n],
+            on_vacuum: vec![false; n],
+            dropped: vec![false; n],
+        };
+        let mut devices: Vec<SimDevice> = Vec::new();
+        let mut adcs: BTreeMap<(String, Segment, u8), usize> = BTreeMap::new();
+        let mut expanders: BTreeMap<String, usize> = BTreeMap::new();
+        let unprepared = |via: Option<(u8, u8)>, address: u8| {
+            options.faults.iter().any(|f| {
+                f.kind == SimFaultKind::Unprepared
+                    && match f.target {
+                        FaultTarget::All => true,
+                        FaultTarget::Device { via: v, address: a } => v == via && a == address,
+                    }
+            })
+        };
+        for spec in config.devices()? {
+            let via = match spec.segment {
+                Segment::Root => None,
+                Segment::Port { mux, port } => Some((mux, port)),
+            };
+            let chip = match (spec.chip, &spec.owner) {
+                (Chip::Tca9548a, _) => Chipset::Mux(SimTca9548a::default()),
+                (Chip::Vcnl4010, Owner::Channel { channel, .. }) => Chipset::Vcnl(
+                    SimVcnl4010::new(*channel, (options.vcnl_measurement_us * 1e3).round() as u64),
+                ),
+                (Chip::Mcp4725, Owner::Channel { channel, part }) => {
+                    let ch = &config.channels[*channel];
+                    let (signal, dac) = match part {
+                        Part::VacuumDac => (Signal::Vacuum, ch.vacuum_dac.as_ref()),
+                        Part::PressureDac => (Signal::Pressure, ch.pressure_dac.as_ref()),
+                        _ => (Signal::Bipolar, ch.dac.as_ref()),
+                    };
+                    let dac =
+                        dac.ok_or_else(|| Error::config("simulator: a DAC without its table"))?;
+                    let eeprom = if unprepared(via, spec.address) {
+                        0x800
+                    } else {
+                        dac.vent_code().unwrap_or(0x800)
+                    };
+                    let mut sim = SimMcp4725::new(
+                        Wire::Channel {
+                            channel: *channel,
+                            signal,
+                            map: dac.map()?,
+                        },
+                        eeprom,
+                        (options.eeprom_write_ms * 1e6).round() as u64,
+                    );
+                    sim.supply_ratio = options.dac_supply_ratio;
+                    if let Some((channel, signal, p)) = sim.output_pa() {
+                        analog.set_output(channel, signal, p, 0);
+                    }
+                    Chipset::Dac(sim)
+                }
+                (Chip::Ads1115, Owner::Channel { channel, part }) => {
+                    let ch = &config.channels[*channel];
+                    let (signal, adc) = match part {
+                        Part::VacuumMonitor => (Signal::Vacuum, ch.vacuum_monitor.as_ref()),
+                        Part::PressureMonitor => (Signal::Pressure, ch.pressure_monitor.as_ref()),
+                        Part::SpaSensor => (Signal::Spa, ch.spa_sensor.as_ref()),
+                        _ => (Signal::Bipolar, ch.monitor.as_ref()),
+                    };
+                    let adc =
+                        adc.ok_or_else(|| Error::config("simulator: an input without its table"))?;
+                    let wire = Wire::Channel {
+                        channel: *channel,
+                        signal,
+                        map: adc.calibration()?,
+                    };
+                    let key = (spec.root_bus.clone(), spec.segment, spec.address);
+                    let input = usize::from(spec.input.unwrap_or(0) & 3);
+                    if let Some(&k) = adcs.get(&key) {
+                        if let Chipset::Adc(a) = &mut devices[k].chip {
+                            a.inputs[input] = wire;
+                        }
+                        continue;
+                    }
+                    let mut sim = SimAds1115::new(spec.supply_v);
+                    sim.oscillator_error = options.adc_oscillator_error;
+                    sim.inputs[input] = wire;
+                    adcs.insert(key, devices.len());
+                    Chipset::Adc(sim)
+                }
+                (Chip::Expander(part), Owner::Expander(name)) => {
+                    expanders.insert(name.clone(), devices.len());
+                    Chipset::Expander(SimExpander::new(part == ExpanderPart::Mcp23017))
+                }
+                _ => continue,
+            };
+            if devices.iter().any(|d| {
+                d.root_bus == spec.root_bus
+                    && d.segment == spec.segment
+                    && d.address == spec.address
+                    && matches!((&d.chip, &chip), (Chipset::Mux(_), Chipset::Mux(_)))
+            }) {
+                continue;
+            }
+            devices.push(SimDevice {
+                root_bus: spec.root_bus.clone(),
+                segment: spec.segment,
+                address: spec.address,
+                name: spec.to_string(),
+                chip,
+                missing: false,
+                nack_left: None,
+            });
+        }
+        let mut pins = Vec::new();
+        let mut lines = BTreeMap::new();
+        let mut wire_output = |output: &OutputConfig, target: PinTarget| -> Result<()> {
+            match output.location(config)? {
+                OutputLocation::Expander { expander, pin } => {
+                    if let Some(&device) = expanders.get(&expander.name) {
+                        pins.push(PinWire {
+                            device,
+                            pin,
+                            active_low: output.active_low,
+                            target,
+                        });
+                    }
+                }
+                OutputLocation::Gpio { chip, line } => {
+                    lines.insert((chip.to_string(), line), (output.active_low, target));
+                }
+            }
+            Ok(())
+        };
+        for (i, ch) in config.channels.iter().enumerate() {
+            if let Some(selector) = &ch.selector {
+                wire_output(selector, PinTarget::Selector(i))?;
+            }
+        }
+        for m in &config.muxes {
+            if let Some(reset) = &m.reset {
+                let bus = config.bus_of(&m.bus, "mux")?;
+                let root_bus = config
+                    .bus_config(bus)
+                    .and_then(|b| b.kernel_mux.as_ref().map(|k| k.parent.clone()))
+                    .unwrap_or_else(|| bus.to_string());
+                wire_output(
+                    reset,
+                    PinTarget::MuxReset {
+                        root_bus,
+                        mux: m.address,
+                    },
+                )?;
+            }
+        }
+        let mut kernel_ports = BTreeMap::new();
+        let mut speeds = BTreeMap::new();
+        for path in config.buses()? {
+            speeds.insert(path.clone(), config.speed_hz(&path));
+            if let Some(k) = config.bus_config(&path).and_then(|b| b.kernel_mux.as_ref()) {
+                kernel_ports.insert(path.clone(), (k.parent.clone(), k.address, k.port));
+                speeds.insert(k.parent.clone(), config.speed_hz(&k.parent));
+            }
+        }
+        let mut world = Self {
+            clock_ns: 0,
+            analog,
+            devices,
+            kernel_ports,
+            speeds,
+            pins,
+            lines,
+            pending: options
+                .faults
+                .iter()
+                .filter(|f| f.kind != SimFaultKind::Unprepared)
+                .copied()
+                .collect(),
+            overhead_ns: (options.transaction_overhead_us * 1e3).round() as u64,
+            transactions: 0,
+            injected_nacks: 0,
+        };
+        for fault in world.pending.clone() {
+            if world.matching(fault.target, &fault.kind).is_empty() {
+                return Err(Error::InvalidSetting {
+                    what: "bus fault target",
+                    value: fault.to_string(),
+                    allowed: "a device of the rig configuration (ADDR on the root segment, MUX.PORT/ADDR behind a port)",
+                });
+            }
+        }
+        world.fire_faults();
+        Ok(Arc::new(Mutex::new(world)))
+    }
+
+    fn matching(&self, target: FaultTarget, kind: &SimFaultKind) -> Vec<usize> {
+        self.devices
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| {
+                let fits = match (kind, &d.chip) {
+                    (SimFaultKind::WrongId | SimFaultKind::StuckReady, Chipset::Vcnl(_)) => true,
+                    (SimFaultKind::WrongId | SimFaultKind::StuckReady, _) => false,
+                    (SimFaultKind::MuxStuck(_), Chipset::Mux(_)) => true,
+                    (SimFaultKind::MuxStuck(_), _) => false,
+                    _ => true,
+                };
+                let at = match target {
+                    FaultTarget::All => true,
+                    FaultTarget::Device { via, address } => {
+                        let segment = match via {
+                            None => Segment::Root,
+                            Some((mux, port)) => Segment::Port { mux, port },
+                        };
+                        d.address == address && d.segment == segment
+                    }
+                };
+                fits && at
+            })
+            .map(|(k, _)| k)
+            .collect()
+    }
+
+    fn fire_faults(&mut self) {
+        let now = self.clock_ns;
+        let (due, later): (Vec<SimFault>, Vec<SimFault>) = self
+            .pending
+            .drain(..)
+            .partition(|f| (f.at_secs * 1e9).round() as u64 <= now);
+        self.pending = later;
+        for fault in due {
+            for k in self.matching(fault.target, &fault.kind) {
+                let d = &mut self.devices[k];
+                log::warn!(
+                    "simulated bus: fault {fault} on {} at {:.3} s",
+                    d.name,
+                    now as f64 * 1e-9
+                );
+                match (fault.kind, &mut d.chip) {
+                    (SimFaultKind::Nack(count), _) => d.nack_left = Some(count),
+                    (SimFaultKind::Missing, _) => d.missing = true,
+                    (SimFaultKind::WrongId, Chipset::Vcnl(v)) => v.product_id = 0x11,
+                    (SimFaultKind::StuckReady, Chipset::Vcnl(v)) => v.stuck_ready = true,
+                    (SimFaultKind::MuxStuck(port), Chipset::Mux(m)) => {
+                        m.stuck = Some(1 << port);
+                        m.control = 1 << port;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    /// Simulated time (s).
+    pub fn now_secs(&self) -> f64 {
+        self.clock_ns as f64 * 1e-9
+    }
+
+    /// Advances the clock by `ns` (a delay).
+    pub fn sleep_ns(&mut self, ns: u64) {
+        self.clock_ns += ns;
+    }
+
+    /// Advances the clock to `secs` if it is behind (a loop waiting for its deadline).
+    pub fn wait_until_secs(&mut self, secs: f64) {
+        let target = (secs * 1e9).round() as u64;
+        self.clock_ns = self.clock_ns.max(target);
+        self.analog.advance_to(self.clock_ns);
+    }
+
+    /// The transactions so far and the NACKs the faults injected.
+    pub fn counters(&self) -> (u64, u64) {
+        (self.transactions, self.injected_nacks)
+    }
+
+    /// The plant's ground truth now.
+    pub fn truth(&mut self) -> Option<PlantTruth> {
+        let now = self.clock_ns;
+        self.analog.advance_to(now);
+        self.analog.mock.truth()
+    }
+
+    /// The mock plant (e.g. its seed, its springs).
+    pub fn plant(&self) -> &MockRig {
+        &self.analog.mock
+    }
+
+    /// Schedules a plant fault (the mock's kinds).
+    ///
+    /// # Errors
+    /// As [`MockRig::schedule_fault`].
+    pub fn schedule_plant_fault(&mut self, fault: ScheduledFault) -> Result<()> {
+        self.analog.mock.schedule_fault(fault)
+    }
+
+    /// The code in each simulated MCP4725's DAC register and EEPROM, by name.
+    pub fn dac_codes(&self) -> Vec<(String, u16, u16)> {
+        self.devices
+            .iter()
+            .filter_map(|d| match &d.chip {
+                Chipset::Dac(dac) => Some((d.name.clone(), dac.code, dac.eeprom_code)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn bits_ns(&self, bus: &str, operations: &[Operation<'_>]) -> u64 {
+        let speed = f64::from(self.speeds.get(bus).copied().unwrap_or(100_000));
+        // Per operation a (repeated) start and the address byte, then 9 bits per byte; one stop.
+        let bits: usize = operations
+            .iter()
+            .map(|op| {
+                1 + 9
+                    + 9 * match op {
+                        Operation::Read(b) => b.len(),
+                        Operation::Write(b) => b.len(),
+                    }
+            })
+            .sum::<usize>()
+            + 1;
+        (bits as f64 / speed * 1e9).round() as u64 + self.overhead_ns
+    }
+
+    fn connected(&self, root_bus: &str, segment: Segment) -> bool {
+        match segment {
+            Segment::Root => true,
+            Segment::Port { mux, port } => self.devices.iter().any(|d| {
+                d.root_bus == root_bus
+                    && d.segment == Segment::Root
+                    && d.address == mux
+                    && !d.missing
+                    && matches!(&d.chip, Chipset::Mux(m) if !m.in_reset && m.control & (1 << port) != 0)
+            }),
+        }
+    }
+
+    fn transaction(
+        &mut self,
+        bus: &str,
+        address: u8,
+        operations: &mut [Operation<'_>],
+    ) -> std::result::Result<(), ErrorKind> {
+        self.fire_faults();
+        let root_bus = match self.kernel_ports.get(bus).cloned() {
+            Some((parent, mux, port)) => {
+                // The kernel's mux driver selects the port first (a one-byte write) unless it is selected.
+                let mask = 1u8 << port;
+                let k = self.devices.iter().position(|d| {
+                    d.root_bus == parent && d.segment == Segment::Root && d.address == mux
+                });
+                if let Some(k) = k {
+                    let selected =
+                        matches!(&self.devices[k].chip, Chipset::Mux(m) if m.control == mask);
+                    if !selected {
+                        self.clock_ns += self.bits_ns(&parent, &[Operation::Write(&[mask])]);
+                        if let Chipset::Mux(m) = &mut self.devices[k].chip {
+                            m.write(&[mask]).map_err(|_| {
+                                ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address)
+                            })?;
+                        }
+                    }
+                }
+                parent
+            }
+            None => bus.to_string(),
+        };
+        self.transactions += 1;
+        self.clock_ns += self.bits_ns(&root_bus, operations);
+        let now = self.clock_ns;
+        let candidates: Vec<usize> = (0..self.devices.len())
+            .filter(|&k| {
+                let d = &self.devices[k];
+                d.root_bus == root_bus
+                    && d.address == address
+                    && !d.missing
+                    && self.connected(&root_bus, d.segment)
+            })
+            .collect();
+        let nack = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
+        let k = match candidates.as_slice() {
+            [] => return Err(nack),
+            [k] => *k,
+            _ => {
+                log::warn!(
+                    "simulated bus {root_bus}: {} devices answer at {address:#04x} at once",
+                    candidates.len()
+                );
+                return Err(ErrorKind::Bus);
+            }
+        };
+        if let Some(left) = self.devices[k].nack_left {
+            match left {
+                None => {
+                    self.injected_nacks += 1;
+                    return Err(nack);
+                }
+                Some(0) => self.devices[k].nack_left = None,
+                Some(n) => {
+                    self.devices[k].nack_left = if n > 1 { Some(Some(n - 1)) } else { None };
+                    self.injected_nacks += 1;
+                    return Err(nack);
+                }
+            }
+        }
+        let mut pins_changed = false;
+        let mut output = None;
+        {
+            let analog = &mut self.analog;
+            let device = &mut self.devices[k];
+            for op in operations.iter_mut() {
+                let result: std::result::Result<(), Nack> = match (&mut device.chip, op) {
+                    (Chipset::Mux(m), Operation::Write(b)) => m.write(b),
+                    (Chipset::Mux(m), Operation::Read(b)) => m.read(b),
+                    (Chipset::Vcnl(v), Operation::Write(b)) => v.write(now, b, analog),
+                    (Chipset::Vcnl(v), Operation::Read(b)) => v.read(now, b, analog),
+                    (Chipset::Dac(d), Operation::Write(b)) => d.write(now, b).map(|changed| {
+                        if changed {
+                            output = d.output_pa();
+                        }
+                    }),
+                    (Chipset::Dac(d), Operation::Read(b)) => d.read(now, b),
+                    (Chipset::Adc(a), Operation::Write(b)) => a.write(now, b, analog),
+                    (Chipset::Adc(a), Operation::Read(b)) => a.read(now, b, analog),
+                    (Chipset::Expander(e), Operation::Write(b)) => {
+                        e.write(b).map(|c| pins_changed |= c)
+                    }
+                    (Chipset::Expander(e), Operation::Read(b)) => e.read(b),
+                };
+                result.map_err(|_| ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data))?;
+            }
+        }
+        if let Some((channel, signal, pressure_pa)) = output {
+            self.analog.set_output(channel, signal, pressure_pa, now);
+        }
+        if pins_changed {
+            self.update_pins(k);
+        }
+        Ok(())
+    }
+
+    fn update_pins(&mut self, device: usize) {
+        let states: Vec<(bool, PinTarget)> = self
+            .pins
+            .iter()
+            .filter(|w| w.device == device)
+            .filter_map(|w| match &self.devices[device].chip {
+                Chipset::Expander(e) => {
+                    // An undriven pin is held released by the driver's pull resistor.
+                    let asserted = e.pin(w.pin).is_some_and(|high| high != w.active_low);
+                    Some((asserted, w.target.clone()))
+                }
+                _ => None,
+            })
+            .collect();
+        for (asserted, target) in states {
+            self.apply_target(&target, asserted);
+        }
+    }
+
+    fn apply_target(&mut self, target: &PinTarget, asserted: bool) {
+        let now = self.clock_ns;
+        match target {
+            PinTarget::Selector(channel) => {
+                if self.analog.on_vacuum[*channel] != asserted {
+                    self.analog.set_selector(*channel, asserted, now);
+                }
+            }
+            PinTarget::MuxReset { root_bus, mux } => {
+                for d in &mut self.devices {
+                    if &d.root_bus == root_bus && d.address == *mux && d.segment == Segment::Root {
+                        if let Chipset::Mux(m) = &mut d.chip {
+                            m.set_reset(asserted);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn set_line(&mut self, chip: &str, line: u32, asserted_level_high: bool) -> bool {
+        let Some((active_low, target)) = self.lines.get(&(chip.to_string(), line)).cloned() else {
+            return false;
+        };
+        self.apply_target(&target, asserted_level_high != active_low);
+        true
+    }
+}
+
+/// The error of a simulated transaction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SimI2cError(pub ErrorKind);
+
+impl embedded_hal::i2c::Error for SimI2cError {
+    fn kind(&self) -> ErrorKind {
+        self.0
+    }
+}
+
+/// One simulated bus device (`/dev/i2c-N`), an embedded-hal [`I2c`].
+#[derive(Clone)]
+pub struct SimBus {
+    world: SharedWorld,
+    path: String,
+}
+
+impl fmt::Debug for SimBus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SimBus")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ErrorType for SimBus {
+    type Error = SimI2cError;
+}
+
+impl I2c for SimBus {
+    fn transaction(
+        &mut self,
+        address: SevenBitAddress,
+        operations: &mut [Operation<'_>],
+    ) -> std::result::Result<(), Self::Error> {
+        lock(&self.world)
+            .transaction(&self.path, address, operations)
+            .map_err(SimI2cError)
+    }
+}
+
+/// A delay that advances the simulated clock.
+#[derive(Clone)]
+pub struct SimDelay {
+    world: SharedWorld,
+}
+
+impl DelayNs for SimDelay {
+    fn delay_ns(&mut self, ns: u32) {
+        lock(&self.world).sleep_ns(u64::from(ns));
+    }
+}
+
+/// A simulated GPIO line (a `gpiochip` line of the configuration).
+struct SimLine {
+    world: SharedWorld,
+    chip: String,
+    line: u32,
+    active_low: bool,
+}
+
+impl DigitalOutput for SimLine {
+    fn set_asserted(&mut self, asserted: bool) -> Result<()> {
+        let high = asserted != self.active_low;
+        lock(&self.world).set_line(&self.chip, self.line, high);
+        Ok(())
+    }
+    fn describe(&self) -> String {
+        format!("{} line {} (simulated)", self.chip, self.line)
+    }
+}
+
+/// The [`Backend`] of the simulated buses.
+#[derive(Clone)]
+pub struct SimBackend {
+    world: SharedWorld,
+}
+
+impl SimBackend {
+    /// The backend of `world`.
+    pub fn new(world: SharedWorld) -> Self {
+        Self { world }
+    }
+
+    /// The world.
+    pub fn world(&self) -> &SharedWorld {
+        &self.world
+    }
+}
+
+impl Backend for SimBackend {
+    type Bus = SimBus;
+    type Delay = SimDelay;
+
+    fn open_bus(&mut self, path: &str) -> Result<SimBus> {
+        Ok(SimBus {
+            world: Arc::clone(&self.world),
+            path: path.to_string(),
+        })
+    }
+
+    fn delay(&mut self) -> SimDelay {
+        SimDelay {
+            world: Arc::clone(&self.world),
+        }
+    }
+
+    fn open_line(
+        &mut self,
+        chip: &str,
+        line: u32,
+        active_low: bool,
+    ) -> Result<Box<dyn DigitalOutput>> {
+        Ok(Box::new(SimLine {
+            world: Arc::clone(&self.world),
+            chip: chip.to_string(),
+            line,
+            active_low,
+        }))
+    }
+
+    fn now_secs(&mut self) -> f64 {
+        lock(&self.world).now_secs()
+    }
+}
+
+/// The real [`I2cRig`] drivers on the simulated bus, paced like a real loop.
+///
+/// Every [`Rig::read_all`] but the first first waits (in simulated time)
+/// for its deadline, one period after the previous one, as a real-time loop
+/// sleeps; the bus traffic of the read and of the commands then takes its
+/// simulated time inside the period.
+pub struct SimRig {
+    rig: I2cRig<SimBus, SimDelay>,
+    world: SharedWorld,
+    period_secs: f64,
+    reads: u64,
+    first_read_secs: f64,
+    seed: u64,
+}
+
+impl SimRig {
+    /// Builds the world and opens the rig on it (the start-up checks run in simulated time).
+    ///
+    /// # Errors
+    /// As [`SimWorld::new`] and [`I2cRig::open`].
+    pub fn open(
+        config: &RigConfig,
+        mock: MockConfig,
+        sim: &SimOptions,
+        start: &StartOptions,
+    ) -> Result<(Self, StartReport)> {
+        let period_secs = mock.period_secs;
+        let seed = mock.seed;
+        let world = SimWorld::new(config, mock, sim)?;
+        let mut backend = SimBackend::new(Arc::clone(&world));
+        let (rig, report) = I2cRig::open(config, &mut backend, start)?;
+        Ok((
+            Self {
+                rig,
+                world,
+                period_secs,
+                reads: 0,
+                first_read_secs: 0.0,
+                seed,
+            },
+            report,
+        ))
+    }
+
+    /// The world.
+    pub fn world(&self) -> &SharedWorld {
+        &self.world
+    }
+
+    /// The rig's drivers.
+    pub fn rig(&mut self) -> &mut I2cRig<SimBus, SimDelay> {
+        &mut self.rig
+    }
+}
+
+impl Rig for SimRig {
+    fn n_channels(&self) -> usize {
+        self.rig.n_channels()
+    }
+
+    fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
+        self.rig.command_all(pressures_pa)
+    }
+
+    fn read_all(&mut self) -> Result<RigReading> {
+        {
+            let mut world = lock(&self.world);
+            if self.reads == 0 {
+                self.first_read_secs = world.now_secs();
+            } else {
+                world.wait_until_secs(self.first_read_secs + self.reads as f64 * self.period_secs);
+            }
+        }
+        self.reads += 1;
+        self.rig.read_all()
+    }
+
+    fn vent_all(&mut self) -> Result<()> {
+        self.rig.vent_all()
+    }
+
+    /// Kind `i2c-sim`, the configuration's name, instance `seed=S` (the plant's).
+    fn identity(&self) -> RigIdentity {
+        RigIdentity {
+            kind: "i2c-sim".into(),
+            name: self.rig.name().to_string(),
+            n_channels: self.rig.n_channels(),
+            instance: format!("seed={}", self.seed),
+        }
+    }
+
+    fn simulated(&self) -> bool {
+        true
+    }
+
+    fn truth(&self) -> Option<PlantTruth> {
+        lock(&self.world).truth()
+    }
+
+    fn take_notes(&mut self) -> Vec<String> {
+        self.rig.take_notes()
+    }
+}
+
+impl fmt::Debug for SimRig {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SimRig")
+            .field("rig", &self.rig)
+            .field("period_secs", &self.period_secs)
+            .finish_non_exhaustive()
+    }
+}

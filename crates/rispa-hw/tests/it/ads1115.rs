@@ -54,13 +54,15 @@ fn config_words_for_the_four_single_ended_inputs() {
 #[test]
 fn single_shot_writes_config_waits_polls_os_and_reads_the_conversion() {
     let mut bus = Mock::new(&[
-        T::write(0x49, vec![0x01, 0xD3, 0xE3]), // pointer 0x01, config MSB, LSB
+        T::write_read(0x49, vec![0x01], vec![0x85, 0x83]), // idle (OS = 1): nothing pending
+        T::write(0x49, vec![0x01, 0xD3, 0xE3]),            // pointer 0x01, config MSB, LSB
         T::write_read(0x49, vec![0x01], vec![0x53, 0xE3]), // OS = 0: converting
         T::write_read(0x49, vec![0x01], vec![0xD3, 0xE3]), // OS = 1: done
         T::write_read(0x49, vec![0x00], vec![0x3E, 0x80]), // +16000 counts
     ]);
-    // One conversion time (1/860 s, rounded up to 1163 µs), then one poll pause.
-    let mut delay = CheckedDelay::new(&[Delay::delay_us(1163), Delay::delay_us(200)]);
+    // 1.1 conversion times (1/860 s = 1163 µs, +10 % for the oscillator) and the
+    // 25 µs power-up, then one poll pause.
+    let mut delay = CheckedDelay::new(&[Delay::delay_us(1305), Delay::delay_us(100)]);
     let mut adc =
         Ads1115::new(bus.clone(), 0x49, delay.clone(), Ads1115Settings::default()).unwrap();
     assert_eq!(adc.read_voltage_v(AdcInput::Ain1).unwrap(), 2.0); // 16000 × 125 µV
@@ -73,6 +75,7 @@ fn conversions_are_twos_complement() {
     let mut expected = Vec::new();
     for raw in [0x7FFFu16, 0x0001, 0xFFFF, 0x8000] {
         expected.extend([
+            T::write_read(0x48, vec![0x01], vec![0x85, 0x83]),
             T::write(0x48, vec![0x01, 0xC3, 0xE3]),
             T::write_read(0x48, vec![0x01], vec![0xC3, 0xE3]),
             T::write_read(0x48, vec![0x00], raw.to_be_bytes().to_vec()),
@@ -94,12 +97,18 @@ fn conversions_are_twos_complement() {
 }
 
 #[test]
-fn os_never_set_is_a_timeout_after_max_polls() {
+fn os_never_set_is_a_timeout_after_the_poll_budget() {
+    // 860 SPS: a 1305 µs first wait, 1770 µs in all; polls 1 ms apart: 2.
     let s = Ads1115Settings {
-        max_polls: 2,
+        poll_interval_us: 1000,
         ..Ads1115Settings::default()
     };
+    assert_eq!(
+        (s.first_wait_us(), s.budget_us(), s.poll_budget()),
+        (1305, 1770, 2)
+    );
     let mut bus = Mock::new(&[
+        T::write_read(0x4B, vec![0x01], vec![0x85, 0x83]),
         T::write(0x4B, vec![0x01, 0xF3, 0xE3]),
         T::write_read(0x4B, vec![0x01], vec![0x73, 0xE3]),
         T::write_read(0x4B, vec![0x01], vec![0x73, 0xE3]),
@@ -124,6 +133,7 @@ fn os_never_set_is_a_timeout_after_max_polls() {
 fn nack_on_the_conversion_read() {
     let nack = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data);
     let mut bus = Mock::new(&[
+        T::write_read(0x48, vec![0x01], vec![0x85, 0x83]),
         T::write(0x48, vec![0x01, 0xC3, 0xE3]),
         T::write_read(0x48, vec![0x01], vec![0xC3, 0xE3]),
         T::write_read(0x48, vec![0x00], vec![0, 0]).with_error(nack),
@@ -170,4 +180,74 @@ fn addresses_rates_ranges_and_inputs_are_validated() {
     assert_eq!(FullScale::from_volts(0.256).unwrap(), FullScale::V0_256);
     assert_eq!(DataRate::Sps8.conversion_time_us(), 125_000);
     bus.done();
+}
+
+#[test]
+fn a_conversion_left_running_is_waited_for_before_the_next_trigger() {
+    // A timed-out call left AIN0 converting (OS = 0): the next read of AIN1
+    // waits for it to end instead of sending a trigger the chip would ignore.
+    let mut bus = Mock::new(&[
+        T::write_read(0x48, vec![0x01], vec![0x43, 0xE3]), // converting
+        T::write_read(0x48, vec![0x01], vec![0xC3, 0xE3]), // idle
+        T::write(0x48, vec![0x01, 0xD3, 0xE3]),
+        T::write_read(0x48, vec![0x01], vec![0xD3, 0xE3]),
+        T::write_read(0x48, vec![0x00], vec![0x00, 0x10]),
+    ]);
+    let mut adc = Ads1115::new(
+        bus.clone(),
+        0x48,
+        NoopDelay::new(),
+        Ads1115Settings::default(),
+    )
+    .unwrap();
+    assert_eq!(adc.read_raw(AdcInput::Ain1).unwrap(), 16);
+    bus.done();
+}
+
+#[test]
+fn a_chip_that_never_goes_idle_gives_a_stale_error_not_a_value() {
+    let s = Ads1115Settings {
+        poll_interval_us: 1000,
+        ..Ads1115Settings::default()
+    };
+    // Budget 1770 µs at 1 ms steps: reads at 0, 1, 2 ms.
+    let mut bus = Mock::new(&[
+        T::write_read(0x48, vec![0x01], vec![0x43, 0xE3]),
+        T::write_read(0x48, vec![0x01], vec![0x43, 0xE3]),
+        T::write_read(0x48, vec![0x01], vec![0x43, 0xE3]),
+    ]);
+    let mut adc = Ads1115::new(bus.clone(), 0x48, NoopDelay::new(), s).unwrap();
+    let err = adc.read_raw(AdcInput::Ain0).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::Stale {
+                device: "ADS1115",
+                address: 0x48,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    bus.done();
+}
+
+#[test]
+fn budgets_follow_the_data_rate() {
+    for (sps, first, total) in [
+        (8, 137_525, 187_525),
+        (128, 8_620, 11_745),
+        (860, 1305, 1770),
+    ] {
+        let s = Ads1115Settings {
+            data_rate: rispa_hw::drivers::DataRate::from_sps(sps).unwrap(),
+            ..Ads1115Settings::default()
+        };
+        assert_eq!(
+            (s.first_wait_us(), s.budget_us()),
+            (first, total),
+            "{sps} SPS"
+        );
+        assert!(s.poll_budget() >= 2);
+    }
 }

@@ -16,6 +16,7 @@ mod mcp4725;
 mod replay;
 mod safe_rig;
 mod sensor_on_mux;
+mod sim_rig;
 mod tca9548a;
 mod valve;
 mod vcnl4010;

@@ -56,9 +56,17 @@ fn an_inverting_amplifier_calibration_works() {
 
 #[test]
 fn the_vent_code_can_be_stored_as_the_power_up_output() {
-    let mut bus = Mock::new(&[T::write(0x62, vec![0x60, 0x66, 0x60])]);
+    // Write DAC and EEPROM, then the status read until RDY/BSY = 1 (busy once).
+    let mut bus = Mock::new(&[
+        T::write(0x62, vec![0x60, 0x66, 0x60]),
+        T::read(0x62, vec![0x40, 0x66, 0x60, 0x08, 0x00]),
+        T::read(0x62, vec![0xC0, 0x66, 0x60, 0x06, 0x66]),
+    ]);
     let mut v = valve(&bus);
-    assert_eq!(v.store_vent_as_power_up().unwrap(), 0x666);
+    assert_eq!(
+        v.store_vent_as_power_up(&mut NoopDelay::new()).unwrap(),
+        0x666
+    );
     bus.done();
 }
 

@@ -71,11 +71,13 @@ fn bad_led_currents_are_rejected_before_any_traffic() {
         let err = Vcnl4010::new(bus.clone(), NoopDelay::new(), settings).unwrap_err();
         assert!(matches!(err, Error::InvalidSetting { .. }), "{err}");
     }
-    let zero_polls = Vcnl4010Settings {
-        max_polls: 0,
-        ..Vcnl4010Settings::default()
-    };
-    assert!(Vcnl4010::new(bus.clone(), NoopDelay::new(), zero_polls).is_err());
+    for poll_interval_us in [0, 49, 4001] {
+        let bad = Vcnl4010Settings {
+            poll_interval_us,
+            ..Vcnl4010Settings::default()
+        };
+        assert!(Vcnl4010::new(bus.clone(), NoopDelay::new(), bad).is_err());
+    }
     bus.done();
 }
 
@@ -94,7 +96,8 @@ fn led_current_codes() {
 fn measurement_triggers_prox_od_polls_ready_and_reads_0x87_0x88() {
     let mut expected = vcnl_init();
     expected.extend([
-        T::write(0x13, vec![0x80, 0x08]), // prox_od: start one measurement
+        T::write_read(0x13, vec![0x80], vec![0x00]), // no earlier result pending
+        T::write(0x13, vec![0x80, 0x08]),            // prox_od: start one measurement
         T::write_read(0x13, vec![0x80], vec![0x08]), // busy (prox_od still set)
         T::write_read(0x13, vec![0x80], vec![0x08]), // busy
         T::write_read(0x13, vec![0x80], vec![0x28]), // prox_data_rdy (0x20)
@@ -102,7 +105,7 @@ fn measurement_triggers_prox_od_polls_ready_and_reads_0x87_0x88() {
     ]);
     let mut bus = Mock::new(&expected);
     // Two pauses of poll_interval_us between the three polls, none after the last.
-    let mut delay = CheckedDelay::new(&[Delay::delay_us(500), Delay::delay_us(500)]);
+    let mut delay = CheckedDelay::new(&[Delay::delay_us(250), Delay::delay_us(250)]);
     let mut sensor =
         Vcnl4010::new(bus.clone(), delay.clone(), Vcnl4010Settings::default()).unwrap();
     assert_eq!(sensor.read_proximity().unwrap(), 0xABCD);
@@ -124,12 +127,15 @@ fn range_sensor_counts_are_the_16_bit_result() {
 }
 
 #[test]
-fn never_ready_is_a_timeout_after_exactly_max_polls() {
+fn never_ready_is_a_timeout_after_the_poll_budget() {
+    // 8 ms budget at 4 ms intervals: 3 polls.
     let settings = Vcnl4010Settings {
-        max_polls: 3,
+        poll_interval_us: 4000,
         ..Vcnl4010Settings::default()
     };
+    assert_eq!(settings.poll_budget(), 3);
     let mut expected = vcnl_init();
+    expected.push(T::write_read(0x13, vec![0x80], vec![0x00]));
     expected.push(T::write(0x13, vec![0x80, 0x08]));
     for _ in 0..3 {
         expected.push(T::write_read(0x13, vec![0x80], vec![0x08]));
@@ -155,6 +161,7 @@ fn never_ready_is_a_timeout_after_exactly_max_polls() {
 fn nack_is_an_i2c_error_with_the_register() {
     let nack = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
     let mut expected = vcnl_init();
+    expected.push(T::write_read(0x13, vec![0x80], vec![0x00]));
     expected.push(T::write(0x13, vec![0x80, 0x08]).with_error(nack));
     let mut bus = Mock::new(&expected);
     let mut sensor =
@@ -193,4 +200,69 @@ fn proximity_rates_from_hz() {
     assert_eq!(ProximityRate::from_hz(250.0).unwrap().code(), 7);
     assert!(ProximityRate::from_hz(20.0).is_err());
     assert!(ProximityRate::from_hz(f64::NAN).is_err());
+}
+
+#[test]
+fn after_a_timeout_the_late_result_is_read_away_not_returned() {
+    // The first measurement times out (3 polls at 4 ms); its result arrives
+    // late and sets prox_data_rdy. The next call waits one budget, finds the
+    // flag, reads the old result away, checks the flag cleared, and only then
+    // triggers: it returns the new counts.
+    let settings = Vcnl4010Settings {
+        poll_interval_us: 4000,
+        ..Vcnl4010Settings::default()
+    };
+    let mut expected = vcnl_init();
+    expected.push(T::write_read(0x13, vec![0x80], vec![0x00]));
+    expected.push(T::write(0x13, vec![0x80, 0x08]));
+    for _ in 0..3 {
+        expected.push(T::write_read(0x13, vec![0x80], vec![0x08]));
+    }
+    expected.extend([
+        T::write_read(0x13, vec![0x80], vec![0x20]), // the late result is ready
+        T::write_read(0x13, vec![0x87], vec![0x11, 0x11]), // read away
+        T::write_read(0x13, vec![0x80], vec![0x00]), // flag cleared
+        T::write(0x13, vec![0x80, 0x08]),
+        T::write_read(0x13, vec![0x80], vec![0x20]),
+        T::write_read(0x13, vec![0x87], vec![0x22, 0x22]),
+    ]);
+    let mut bus = Mock::new(&expected);
+    let mut delay = CheckedDelay::new(&[
+        Delay::delay_us(4000),
+        Delay::delay_us(4000),
+        Delay::delay_us(8000), // the wait for the abandoned measurement
+    ]);
+    let mut sensor = Vcnl4010::new(bus.clone(), delay.clone(), settings).unwrap();
+    assert!(matches!(
+        sensor.read_proximity().unwrap_err(),
+        Error::Timeout { polls: 3, .. }
+    ));
+    assert_eq!(sensor.read_proximity().unwrap(), 0x2222);
+    bus.done();
+    delay.done();
+}
+
+#[test]
+fn a_stuck_ready_flag_is_a_stale_sample() {
+    let mut expected = vcnl_init();
+    expected.extend([
+        T::write_read(0x13, vec![0x80], vec![0x20]),
+        T::write_read(0x13, vec![0x87], vec![0x11, 0x11]),
+        T::write_read(0x13, vec![0x80], vec![0x20]), // still set after the read
+    ]);
+    let mut bus = Mock::new(&expected);
+    let mut sensor =
+        Vcnl4010::new(bus.clone(), NoopDelay::new(), Vcnl4010Settings::default()).unwrap();
+    let err = sensor.read_proximity().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::Stale {
+                device: "VCNL4010",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    bus.done();
 }
