@@ -38,26 +38,67 @@ pub enum Command {
     /// The paper's tables from a rig recording: per SPA the median and standard deviation
     /// over repeats of the final occlusion, the error, the settling time, the tracking error.
     Analyze(AnalyzeArgs),
+    /// The real rig's set-up: check every device, or prepare the DACs' power-up output.
+    #[command(subcommand)]
+    Rig(RigCommand),
+}
+
+/// `rispa rig ...`
+#[derive(Debug, Subcommand)]
+pub enum RigCommand {
+    /// Probe every device (address, ID, mux port), read every input, vent every
+    /// channel, time read_all; print a table; exit 1 on any mismatch.
+    Check(RigToolArgs),
+    /// Program every MCP4725's EEPROM with its vent code (polling RDY), so the
+    /// valves power up vented; DACs that already hold it are left alone.
+    Prepare(RigToolArgs),
+}
+
+/// The rig of `rispa rig check` / `prepare`.
+#[derive(Debug, Args)]
+pub struct RigToolArgs {
+    /// Rig configuration TOML (buses, mux ports, addresses, topologies, valve range in kPa).
+    #[arg(long)]
+    pub rig_config: PathBuf,
+    /// Run on the simulated bus (the configuration's chips as register-level simulators).
+    #[arg(long)]
+    pub sim: bool,
+    /// Simulated bus only: a bus fault, e.g. nack:0x70.2/0x62@1.5*3, missing:0x4a,
+    /// wrong-id:0x70.1/0x13, unprepared:all (see rispa_hw::sim_bus); repeatable.
+    #[arg(long = "fault", value_name = "FAULT")]
+    pub faults: Vec<String>,
+    /// Simulated bus only: seed of the simulated plant.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Start even when a DAC's EEPROM does not hold its vent code.
+    #[arg(long)]
+    pub allow_unprepared_dac: bool,
 }
 
 /// Which rig, shared by replay and calibrate.
 #[derive(Debug, Args)]
 pub struct RigArgs {
-    /// The rig: `mock` (a simulated ring) or `i2c` (real valves and sensors; needs
-    /// --rig-config and rispa built with the `linux` feature).
+    /// The rig: `mock` (a simulated ring), `i2c` (real valves and sensors; needs
+    /// --rig-config and rispa built with the `linux` feature) or `i2c-sim` (the real
+    /// drivers on a register-level simulated bus of --rig-config, on the mock's plant).
     #[arg(long)]
     pub rig: String,
-    /// Rig configuration TOML for `--rig i2c` (buses, mux ports, addresses, valve range in kPa).
+    /// Rig configuration TOML for `--rig i2c` / `i2c-sim` (buses, mux ports, addresses,
+    /// topologies, valve range in kPa).
     #[arg(long)]
     pub rig_config: Option<PathBuf>,
+    /// `--rig i2c` / `i2c-sim`: start even when a DAC's EEPROM does not hold its vent code.
+    #[arg(long)]
+    pub allow_unprepared_dac: bool,
     /// Mock rig: seed of its fabrication spread and noise (a calibration belongs to one seed).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Mock rig: number of channels (SPAs).
     #[arg(long, default_value_t = 5)]
     pub spas: usize,
-    /// Mock rig: inject a fault, KIND:CHANNEL@SECS with KIND sensor-dropout, stuck-valve or
-    /// leak and SECS the mock's simulated time (s, rests and settling included); repeatable.
+    /// Mock rig and i2c-sim: inject a fault, KIND:CHANNEL@SECS with KIND sensor-dropout,
+    /// stuck-valve or leak and SECS the simulated time (s, rests and settling included);
+    /// i2c-sim also takes bus faults (nack:0x70.2/0x62@1.5*3, ...); repeatable.
     #[arg(long = "fault", value_name = "KIND:CHANNEL@SECS")]
     pub faults: Vec<String>,
     /// `1` for real time (deadlines every period), `max` for as fast as possible (mock rig only).

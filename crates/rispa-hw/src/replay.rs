@@ -823,7 +823,15 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
         time_secs: f64,
         repeat: u32,
     ) -> Result<std::result::Result<RigReading, FaultRecord>> {
-        let reading = self.rig.read_all()?;
+        let reading = match self.rig.read_all() {
+            Ok(reading) => reading,
+            Err(e) if e.is_rig_fault() => return Ok(Err(self.rig_fault(time_secs, repeat, &e)?)),
+            Err(e) => return Err(e),
+        };
+        for note in self.rig.take_notes() {
+            self.recorder
+                .log(time_secs, LogLevel::Warning, "rispa.bus", &note)?;
+        }
         for (i, counts) in reading.counts.iter().enumerate() {
             match (counts, self.answering[i]) {
                 (None, true) => {
@@ -889,10 +897,43 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
         Ok(Ok(reading))
     }
 
-    fn command(&mut self, pressure_pa: &[f64]) -> Result<()> {
-        self.rig.command_all(pressure_pa)?;
-        self.monitor.commanded(pressure_pa);
-        Ok(())
+    fn command(
+        &mut self,
+        pressure_pa: &[f64],
+        time_secs: f64,
+        repeat: u32,
+    ) -> Result<Option<FaultRecord>> {
+        match self.rig.command_all(pressure_pa) {
+            Ok(()) => {
+                self.monitor.commanded(pressure_pa);
+                Ok(None)
+            }
+            Err(e) if e.is_rig_fault() => Ok(Some(self.rig_fault(time_secs, repeat, &e)?)),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// A hardware error of the rig (a bus transaction that failed after its
+    /// retries): logged as a fault, and the replay stops (SafeRig has vented).
+    fn rig_fault(&mut self, time_secs: f64, repeat: u32, e: &Error) -> Result<FaultRecord> {
+        let channel = match e {
+            Error::Channel { channel, .. } => *channel,
+            _ => 0,
+        };
+        let message = format!(
+            "fault: rig hardware at {time_secs:.2} s (repeat {repeat}): {e}; vented and stopping"
+        );
+        let fault = FaultRecord {
+            time_secs,
+            repeat,
+            channel,
+            message: message.clone(),
+        };
+        self.report.faults.push(fault.clone());
+        self.recorder
+            .event(time_secs, EventKind::Fault, Some(channel), message)?;
+        self.recorder.drain(time_secs)?;
+        Ok(fault)
     }
 
     /// One repeat: rest, settle, trajectory. Returns why it ended early, if it did.
@@ -946,7 +987,9 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
                 return Ok(Some(End::Fault(fault)));
             }
             let start = self.start_pa.clone();
-            self.command(&start)?;
+            if let Some(fault) = self.command(&start, time, repeat)? {
+                return Ok(Some(End::Fault(fault)));
+            }
         }
         if let Some(c) = self.controller.as_mut() {
             c.reset();
@@ -1003,7 +1046,9 @@ impl<R: Rig, H: Fn(usize, f64) -> f64> Run<'_, R, H> {
             if clamped.iter().any(|&c| c) {
                 self.report.clamped_ticks += 1;
             }
-            self.command(&pressure_pa)?;
+            if let Some(fault) = self.command(&pressure_pa, time, repeat)? {
+                return Ok(Some(End::Fault(fault)));
+            }
             self.record(time, repeat, k, &reading, &occlusion, &pressure_pa)?;
             self.report.ticks += 1;
         }

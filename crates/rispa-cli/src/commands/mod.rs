@@ -7,6 +7,7 @@ mod generate;
 mod info;
 mod replay;
 mod rig;
+mod rig_tool;
 
 use std::path::Path;
 
@@ -37,6 +38,7 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Replay(args) => replay::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Analyze(args) => analyze::run(&args),
+        Command::Rig(command) => done(rig_tool::run(&command)),
     }
 }
 

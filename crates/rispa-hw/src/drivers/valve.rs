@@ -121,6 +121,14 @@ impl<I: I2c> ValveDac<I> {
         self.set_pressure_pa(0.0)
     }
 
+    /// The DAC's five status bytes.
+    ///
+    /// # Errors
+    /// [`Error::I2c`].
+    pub fn read_status(&mut self) -> Result<super::mcp4725::Mcp4725Status> {
+        self.dac.read_status()
+    }
+
     /// The code of 0 Pa.
     ///
     /// # Errors
