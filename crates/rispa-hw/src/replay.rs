@@ -919,7 +919,15 @@ impl<R: Rig> Run<'_, R> {
         time_secs: f64,
         repeat: u32,
     ) -> Result<std::result::Result<RigReading, FaultRecord>> {
-        let reading = self.rig.read_all()?;
+        let reading = match self.rig.read_all() {
+            Ok(reading) => reading,
+            Err(e) if e.is_rig_fault() => return Ok(Err(self.rig_fault(time_secs, repeat, &e)?)),
+            Err(e) => return Err(e),
+        };
+        for note in self.rig.take_notes() {
+            self.recorder
+                .log(time_secs, LogLevel::Warning, "rispa.bus", &note)?;
+        }
         self.watch_sensors(&reading, time_secs, repeat)?;
         if let Some((channel, expected, measured)) = self.monitor.observe(&reading.pressure_pa) {
             let what = if measured.abs() < expected.abs() && measured * expected >= 0.0 {
@@ -950,10 +958,45 @@ impl<R: Rig> Run<'_, R> {
         Ok(Ok(reading))
     }
 
-    fn command(&mut self, pressure_pa: &[f64]) -> Result<()> {
-        self.rig.command_all(pressure_pa)?;
-        self.monitor.commanded(pressure_pa);
-        Ok(())
+    /// Sends `pressure_pa`; a hardware failure of the rig is a fault (the
+    /// rig has vented), anything else an error.
+    fn command(
+        &mut self,
+        pressure_pa: &[f64],
+        time_secs: f64,
+        repeat: u32,
+    ) -> Result<Option<FaultRecord>> {
+        match self.rig.command_all(pressure_pa) {
+            Ok(()) => {
+                self.monitor.commanded(pressure_pa);
+                Ok(None)
+            }
+            Err(e) if e.is_rig_fault() => Ok(Some(self.rig_fault(time_secs, repeat, &e)?)),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// A hardware error of the rig (a bus transaction that failed after its
+    /// retries): logged as a fault, and the replay stops (SafeRig has vented).
+    fn rig_fault(&mut self, time_secs: f64, repeat: u32, e: &Error) -> Result<FaultRecord> {
+        let channel = match e {
+            Error::Channel { channel, .. } => *channel,
+            _ => 0,
+        };
+        let message = format!(
+            "fault: rig hardware at {time_secs:.2} s (repeat {repeat}): {e}; vented and stopping"
+        );
+        let fault = FaultRecord {
+            time_secs,
+            repeat,
+            channel,
+            message: message.clone(),
+        };
+        self.report.faults.push(fault.clone());
+        self.recorder
+            .event(time_secs, EventKind::Fault, Some(channel), message)?;
+        self.recorder.drain(time_secs)?;
+        Ok(fault)
     }
 
     /// One repeat: rest, settle, trajectory. Returns why it ended early, if it did.
@@ -1040,7 +1083,9 @@ impl<R: Rig> Run<'_, R> {
                 return Ok(Some(End::Fault(fault)));
             }
             let start = self.prepared.start_pa.clone();
-            self.command(&start)?;
+            if let Some(fault) = self.command(&start, time, repeat)? {
+                return Ok(Some(End::Fault(fault)));
+            }
         }
         Ok(None)
     }
@@ -1077,7 +1122,9 @@ impl<R: Rig> Run<'_, R> {
             if clamped.iter().any(|&c| c) {
                 self.report.clamped_ticks += 1;
             }
-            self.command(&pressure_pa)?;
+            if let Some(fault) = self.command(&pressure_pa, time, repeat)? {
+                return Ok(Some(End::Fault(fault)));
+            }
             self.record(time, repeat, k, &reading, &occlusion, &pressure_pa)?;
             self.report.ticks += 1;
         }

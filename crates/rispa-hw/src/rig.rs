@@ -10,9 +10,11 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::i2c_rig::StartOptions;
 use crate::mock::{MockConfig, MockRig};
 use crate::pacing::Pacing;
 use crate::safety::{SafeRig, ValveLimits};
+use crate::sim_bus::{SimFault, SimOptions, SimRig};
 use crate::traits::Rig;
 
 /// A rig chosen at run time, behind the safety layer.
@@ -26,6 +28,9 @@ pub enum RigKind {
     Mock,
     /// Real valves and sensors over Linux I2C (needs the `linux` feature).
     I2c,
+    /// The real drivers on a register-level simulated bus of the rig
+    /// configuration, on the mock's plant ([`crate::sim_bus`]).
+    I2cSim,
 }
 
 impl RigKind {
@@ -34,21 +39,27 @@ impl RigKind {
         match self {
             RigKind::Mock => "mock",
             RigKind::I2c => "i2c",
+            RigKind::I2cSim => "i2c-sim",
         }
     }
 }
 
 /// Which rig, how configured, how paced.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RigSpec {
     pub kind: RigKind,
-    /// The mock's configuration (its SPA count, seed, faults); its period is
-    /// set by [`RigSpec::open`].
+    /// The mock's configuration (its SPA count, seed, plant faults); its
+    /// period is set by [`RigSpec::open`]. The simulated bus runs this plant
+    /// too (with the configuration's channel count).
     pub mock: MockConfig,
-    /// The rig configuration TOML of a real rig.
+    /// The rig configuration TOML of a real or simulated I2C rig.
     pub config_path: Option<PathBuf>,
     /// Real time or as fast as possible.
     pub pacing: Pacing,
+    /// How an I2C rig starts (EEPROM check, self-test).
+    pub start: StartOptions,
+    /// Faults of the simulated bus.
+    pub bus_faults: Vec<SimFault>,
 }
 
 impl RigSpec {
@@ -59,6 +70,8 @@ impl RigSpec {
             mock: config,
             config_path: None,
             pacing: Pacing::AsFastAsPossible,
+            start: StartOptions::default(),
+            bus_faults: Vec::new(),
         }
     }
 
@@ -71,15 +84,29 @@ impl RigSpec {
     pub fn validate(&self) -> Result<()> {
         match self.kind {
             RigKind::Mock => {
-                if self.config_path.is_some() {
+                if self.config_path.is_some() || self.start.allow_unprepared_eeprom {
                     return Err(Error::Options {
-                        message: "--rig-config is for --rig i2c; the mock rig takes --seed, --spas and --fault".into(),
+                        message: "--rig-config and --allow-unprepared-dac are for --rig i2c and i2c-sim; the mock rig takes --seed, --spas and --fault".into(),
+                    });
+                }
+                if !self.bus_faults.is_empty() {
+                    return Err(Error::Options {
+                        message: "bus faults are for --rig i2c-sim; the mock rig takes sensor-dropout, stuck-valve and leak".into(),
                     });
                 }
                 self.mock.validate()
             }
+            RigKind::I2cSim => {
+                if self.config_path.is_none() {
+                    return Err(Error::Options {
+                        message: "--rig i2c-sim needs --rig-config rig.toml (the rig to simulate)"
+                            .into(),
+                    });
+                }
+                Ok(())
+            }
             RigKind::I2c => {
-                if !self.mock.faults.is_empty() {
+                if !self.mock.faults.is_empty() || !self.bus_faults.is_empty() {
                     return Err(Error::Options {
                         message:
                             "--fault injects faults into the mock rig only; a real rig has its own"
@@ -111,17 +138,38 @@ impl RigSpec {
                 Ok(SafeRig::new(rig, ValveLimits::paper()))
             }
             RigKind::I2c => self.open_i2c(),
+            RigKind::I2cSim => self.open_sim(period_secs),
         }
+    }
+
+    /// The configuration file of an I2C rig.
+    fn config(&self) -> Result<crate::RigConfig> {
+        let path = self.config_path.as_ref().ok_or_else(|| Error::Options {
+            message: "an I2C rig needs --rig-config rig.toml".into(),
+        })?;
+        crate::RigConfig::from_toml_file(path)
+    }
+
+    fn open_sim(&self, period_secs: f64) -> Result<AnyRig> {
+        let config = self.config()?;
+        let limits = config.valve_limits()?;
+        let mut mock = self.mock.clone();
+        mock.n_spas = config.n_channels();
+        mock.period_secs = period_secs;
+        let options = SimOptions {
+            faults: self.bus_faults.clone(),
+            ..SimOptions::default()
+        };
+        let (rig, _) = SimRig::open(&config, mock, &options, &self.start)?;
+        let rig: Box<dyn Rig + Send> = Box::new(rig);
+        Ok(SafeRig::new(rig, limits))
     }
 
     #[cfg(feature = "linux")]
     fn open_i2c(&self) -> Result<AnyRig> {
-        let path = self.config_path.as_ref().ok_or_else(|| Error::Options {
-            message: "--rig i2c needs --rig-config rig.toml".into(),
-        })?;
-        let config = crate::RigConfig::from_toml_file(path)?;
+        let config = self.config()?;
         let limits = config.valve_limits()?;
-        let rig: Box<dyn Rig + Send> = Box::new(crate::linux::open_rig(&config)?);
+        let rig: Box<dyn Rig + Send> = Box::new(crate::linux::open_rig(&config, &self.start)?);
         Ok(SafeRig::new(rig, limits))
     }
 
@@ -135,10 +183,16 @@ impl RigSpec {
     /// The keys a recording's provenance gets from the rig.
     pub fn describe(&self) -> Vec<(&'static str, String)> {
         let mut keys = vec![("rig_kind", self.kind.name().to_string())];
-        if self.kind == RigKind::Mock {
+        if self.kind != RigKind::I2c {
             keys.push(("seed", self.mock.seed.to_string()));
-            if !self.mock.faults.is_empty() {
-                let faults: Vec<String> = self.mock.faults.iter().map(|f| f.to_string()).collect();
+            let faults: Vec<String> = self
+                .mock
+                .faults
+                .iter()
+                .map(|f| f.to_string())
+                .chain(self.bus_faults.iter().map(|f| f.to_string()))
+                .collect();
+            if !faults.is_empty() {
                 keys.push(("injected_faults", faults.join(",")));
             }
         }

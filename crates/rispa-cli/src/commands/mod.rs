@@ -8,6 +8,7 @@ mod generate;
 mod info;
 mod replay;
 mod rig;
+mod rig_tool;
 
 use std::io::Write;
 
@@ -34,6 +35,7 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Replay(args) => replay::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Analyze(args) => analyze::run(&args).map(|()| Outcome::Success),
+        Command::Rig(command) => rig_tool::run(&command).map(|()| Outcome::Success),
     }
 }
 

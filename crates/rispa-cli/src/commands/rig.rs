@@ -6,25 +6,36 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest, SIGINT, SIGTERM};
-use rispa_hw::{MockConfig, RigKind, RigSpec};
+use rispa_hw::sim_bus::{AnyFault, SimFault};
+use rispa_hw::{MockConfig, RigKind, RigSpec, StartOptions};
 
 use crate::cli::{RigArg, RigArgs, SpeedArg};
 
+/// Splits `--fault` texts into plant faults and bus faults.
+pub fn faults(texts: &[String]) -> Result<(Vec<ScheduledFault>, Vec<SimFault>)> {
+    let (mut plant, mut bus) = (Vec::new(), Vec::new());
+    for text in texts {
+        match text
+            .parse::<AnyFault>()
+            .map_err(|e| anyhow::anyhow!("--fault {text}: {e}"))?
+        {
+            AnyFault::Plant(f) => plant.push(f),
+            AnyFault::Bus(f) => bus.push(f),
+        }
+    }
+    Ok((plant, bus))
+}
+
 /// The rig the flags name.
 pub fn spec(args: &RigArgs) -> Result<RigSpec> {
+    let (plant, bus_faults) = faults(&args.faults)?;
     let mut mock = MockConfig::paper(args.spas, args.seed);
-    mock.faults = args
-        .faults
-        .iter()
-        .map(|text| {
-            text.parse::<ScheduledFault>()
-                .map_err(|e| anyhow::anyhow!("--fault {text}: {e}"))
-        })
-        .collect::<Result<_>>()?;
+    mock.faults = plant;
     Ok(RigSpec {
         kind: match args.rig {
             RigArg::Mock => RigKind::Mock,
             RigArg::I2c => RigKind::I2c,
+            RigArg::I2cSim => RigKind::I2cSim,
         },
         mock,
         config_path: args.rig_config.clone(),
@@ -32,6 +43,11 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
             SpeedArg::RealTime => Pacing::RealTime,
             SpeedArg::Max => Pacing::AsFastAsPossible,
         },
+        start: StartOptions {
+            allow_unprepared_eeprom: args.allow_unprepared_dac,
+            ..StartOptions::default()
+        },
+        bus_faults,
     })
 }
 
