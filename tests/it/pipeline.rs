@@ -5,7 +5,7 @@ use rispa::core::control::LqrDesign;
 use rispa::core::model::RingModel;
 use rispa::core::params::RingParams;
 use rispa::core::scenario::Scenario;
-use rispa::core::simulate::{simulate, SimulationOptions};
+use rispa::core::simulate::{simulate, Integration, Integrator, SimulationOptions};
 use rispa::core::Error;
 
 fn paper_model() -> (RingModel, LqrDesign) {
@@ -121,19 +121,27 @@ fn unreachable_setpoint_is_refused_with_the_range() {
 fn output_rate_does_not_depend_on_the_internal_step() {
     let (model, design) = paper_model();
     let scenario = Scenario::Symmetric { occlusion: 0.6 };
-    let auto = simulate(&model, &design, &scenario, &SimulationOptions::default()).unwrap();
+    let rk4 = SimulationOptions {
+        integrator: Integrator::Rk4,
+        ..Default::default()
+    };
+    let auto = simulate(&model, &design, &scenario, &rk4).unwrap();
     let fine = simulate(
         &model,
         &design,
         &scenario,
         &SimulationOptions {
             max_step_secs: Some(1e-5),
-            ..Default::default()
+            ..rk4.clone()
         },
     )
     .unwrap();
     assert_eq!(auto.trajectory.samples.len(), fine.trajectory.samples.len());
-    assert!(fine.rk4.step_secs < auto.rk4.step_secs);
+    let step = |run: &rispa::core::simulate::Simulation| match run.integration {
+        Integration::Rk4(plan) => plan.step_secs,
+        other => panic!("not RK4: {other:?}"),
+    };
+    assert!(step(&fine) < step(&auto));
     for (a, b) in auto.trajectory.samples.iter().zip(&fine.trajectory.samples) {
         assert_eq!(a.time_secs, b.time_secs);
         for (x, y) in a.occlusion.iter().zip(&b.occlusion) {
@@ -173,5 +181,64 @@ fn bad_options_are_named() {
             .unwrap_err()
             .to_string();
         assert!(err.contains(name), "{err}");
+    }
+}
+
+/// The exact zero-order hold and RK4 with its checked step give the same
+/// trajectory on every scenario, decoupled and coupled, to RK4's own error.
+#[test]
+fn exact_and_rk4_agree_on_every_scenario() {
+    let scenarios = [
+        Scenario::Symmetric { occlusion: 0.6 },
+        Scenario::Asymmetric {
+            occlusions: vec![0.85, 0.8, 0.7, 0.6, 0.5],
+        },
+        Scenario::Peristaltic {
+            amplitude: 0.6,
+            frequency_cpm: 3.0,
+            cycles: 0.5,
+            baseline: 0.2,
+        },
+        Scenario::Custom {
+            times_secs: vec![0.0, 2.0, 4.0],
+            occlusions: vec![vec![0.3; 5], vec![0.7; 5], vec![0.5; 5]],
+        },
+    ];
+    let mut coupled = RingParams::paper(5).unwrap();
+    coupled.coupling_stiffness_n_per_m = 200.0;
+    let spread = RingParams::paper(5).unwrap().with_spread(0.05, 3).unwrap();
+    for params in [RingParams::paper(5).unwrap(), coupled, spread] {
+        let model = RingModel::new(params).unwrap();
+        let design = LqrDesign::new(&model).unwrap();
+        for scenario in &scenarios {
+            let options = |integrator| SimulationOptions {
+                duration_secs: Some(6.0),
+                integrator,
+                ..Default::default()
+            };
+            let exact = simulate(&model, &design, scenario, &options(Integrator::Exact)).unwrap();
+            let rk4 = simulate(&model, &design, scenario, &options(Integrator::Rk4)).unwrap();
+            assert!(matches!(exact.integration, Integration::Exact { .. }));
+            let scale = exact
+                .trajectory
+                .samples
+                .iter()
+                .flat_map(|s| s.displacement_m.iter())
+                .fold(0.0_f64, |m, v| m.max(v.abs()));
+            let mut worst = 0.0_f64;
+            for (a, b) in exact.trajectory.samples.iter().zip(&rk4.trajectory.samples) {
+                for (x, y) in a.displacement_m.iter().zip(&b.displacement_m) {
+                    worst = worst.max((x - y).abs() / scale);
+                }
+                assert_eq!(a.clamped, b.clamped);
+            }
+            assert!(
+                worst < 1e-9,
+                "{} on {:?}: relative difference {worst:e}",
+                scenario.name(),
+                model.structure()
+            );
+            assert_eq!(exact.trajectory.events.len(), rk4.trajectory.events.len());
+        }
     }
 }

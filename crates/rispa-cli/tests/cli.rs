@@ -172,7 +172,7 @@ fn zero_spas_fail_cleanly() {
         "-o",
         file.to_str().unwrap(),
     ]);
-    assert_clean_failure(&output, &file, "--spas 0");
+    assert_clean_failure(&output, &file, "spas = 0 is not allowed");
 }
 
 #[test]

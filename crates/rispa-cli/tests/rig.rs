@@ -166,6 +166,22 @@ fn assert_clean_failure(output: &Output, file: &Path, needle: &str) {
     assert!(!PathBuf::from(format!("{}.partial", file.display())).exists());
 }
 
+/// As [`assert_clean_failure`], for clap's command-line errors: exit 2.
+fn assert_usage_failure(output: &Output, file: &Path, needle: &str) {
+    let text = stderr(output);
+    assert_eq!(
+        output.status.code(),
+        Some(2),
+        "exit code for {needle}: {text}"
+    );
+    assert_eq!(text.lines().count(), 1, "one line expected: {text}");
+    assert!(
+        text.starts_with("error: ") && text.contains(needle),
+        "{text}"
+    );
+    assert!(!file.exists(), "{} was left behind", file.display());
+}
+
 #[test]
 fn bad_inputs_fail_in_one_line_before_anything_moves() {
     let lab = Lab::new();
@@ -177,7 +193,8 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
         args.extend_from_slice(extra);
         rispa(&args)
     };
-    assert_clean_failure(
+    // Closed choices are clap value enums: a bad one is a command-line error (exit 2), one line.
+    assert_usage_failure(
         &replay(&["--rig", "robot"], &traj),
         &out,
         "unknown rig 'robot': allowed are mock",
@@ -225,7 +242,7 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
         &out,
         "KIND:CHANNEL@SECS",
     );
-    assert_clean_failure(
+    assert_usage_failure(
         &rispa(&[
             "replay",
             s(&traj),
@@ -279,7 +296,7 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
     );
     // Calibrate and generate refuse bad input too.
     let cal_out = lab.path("other.json");
-    assert_clean_failure(
+    assert_usage_failure(
         &rispa(&["calibrate", "--rig", "nope", "-o", s(&cal_out)]),
         &cal_out,
         "unknown rig 'nope'",

@@ -712,6 +712,22 @@ impl Calibration {
         Ok(StaticMap::Calibrated { maps })
     }
 
+    /// [`Calibration::static_map`] for a ring of `n_spas`, refused for another SPA count.
+    ///
+    /// # Errors
+    /// [`Error::Calibration`] naming the rig it is for and the ring's count.
+    pub fn static_map_for(&self, n_spas: usize) -> Result<StaticMap> {
+        if self.rig.n_channels != n_spas {
+            return Err(Error::Calibration {
+                message: format!(
+                    "the calibration is for the {}, but the ring has {n_spas} SPAs (--spas)",
+                    self.rig
+                ),
+            });
+        }
+        self.static_map()
+    }
+
     /// The pressure (Pa) that holds `occlusion` on SPA `channel`, by its calibrated map.
     pub fn hold_pressure_pa(&self, channel: usize, occlusion: f64) -> Option<f64> {
         let spa = self.spas.get(channel)?;

@@ -207,27 +207,28 @@ impl RigSpec {
 mod tests {
     use super::*;
 
+    fn refusal(spec: &RigSpec) -> String {
+        match spec.open(0.05) {
+            Ok(_) => panic!("{spec:?} opened"),
+            Err(e) => e.to_string(),
+        }
+    }
+
     #[test]
     fn impossible_combinations_are_refused_before_opening() {
         let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
         spec.config_path = Some("rig.toml".into());
-        assert!(spec
-            .open(0.05)
-            .unwrap_err()
-            .to_string()
-            .contains("--rig-config is for --rig i2c"));
+        assert!(refusal(&spec).contains("--rig-config and --allow-unprepared-dac are for"));
         let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
         spec.kind = RigKind::I2c;
         spec.config_path = Some("rig.toml".into());
-        let err = spec.open(0.05).unwrap_err().to_string();
+        let err = refusal(&spec);
         assert!(err.contains("--speed max"), "{err}");
         spec.pacing = Pacing::RealTime;
         spec.config_path = None;
-        assert!(spec
-            .open(0.05)
-            .unwrap_err()
-            .to_string()
-            .contains("needs --rig-config"));
+        assert!(refusal(&spec).contains("needs --rig-config"));
+        spec.kind = RigKind::I2cSim;
+        assert!(refusal(&spec).contains("i2c-sim needs --rig-config"));
         let rig = RigSpec::mock(MockConfig::paper(3, 1)).open(0.05).unwrap();
         assert_eq!(rig.n_channels(), 3);
     }

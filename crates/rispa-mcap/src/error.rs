@@ -20,14 +20,6 @@ pub enum Error {
         #[source]
         source: rispa_core::Error,
     },
-    /// The directory an output should be written in does not exist.
-    #[error("output {}: directory {} does not exist", path.display(), directory.display())]
-    MissingDirectory {
-        /// The output asked for.
-        path: PathBuf,
-        /// Its directory.
-        directory: PathBuf,
-    },
     /// An error of the core (the model, the solvers, a scenario).
     #[error(transparent)]
     Core(#[from] rispa_core::Error),
@@ -165,6 +157,20 @@ impl Error {
         Self::Io {
             path: path.into(),
             source,
+        }
+    }
+
+    /// An [`Error::Io`] for `path` whose text says what was being done, e.g.
+    /// "cannot read parameter file: No such file or directory" (the kind is kept).
+    pub(crate) fn io_doing(path: impl Into<PathBuf>, doing: &str, source: std::io::Error) -> Self {
+        let text = source.to_string();
+        let text = match text.rfind(" (os error ") {
+            Some(at) => &text[..at],
+            None => &text,
+        };
+        Self::Io {
+            path: path.into(),
+            source: std::io::Error::new(source.kind(), format!("{doing}: {text}")),
         }
     }
 

@@ -341,7 +341,8 @@ pub fn generate_file(
 /// [`Error::Io`] if it cannot be read, [`Error::InputFile`] naming the
 /// file and line if it does not parse.
 pub fn load_params(path: &Path) -> Result<(ParamOverrides, Attachment)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::io_doing(path, "cannot read parameter file", e))?;
     let overrides = ParamOverrides::from_toml_str(&text).map_err(|source| Error::InputFile {
         what: "parameter file",
         path: path.to_path_buf(),
@@ -364,7 +365,8 @@ pub fn load_params(path: &Path) -> Result<(ParamOverrides, Attachment)> {
 /// [`Error::Io`] if it cannot be read, [`Error::InputFile`] naming the
 /// file, row and column if it does not parse or its rows differ in length.
 pub fn load_targets(path: &Path) -> Result<(Scenario, Attachment)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::io_doing(path, "cannot read targets file", e))?;
     let bad = |source| Error::InputFile {
         what: "targets file",
         path: path.to_path_buf(),

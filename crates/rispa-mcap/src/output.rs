@@ -190,9 +190,12 @@ impl FileOutput {
             _ => Path::new("."),
         };
         if !directory.is_dir() {
-            return Err(Error::MissingDirectory {
+            return Err(Error::Io {
                 path: given,
-                directory: directory.to_path_buf(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    format!("directory {} does not exist", directory.display()),
+                ),
             });
         }
         let partial = partial_path(&target)?;

@@ -268,20 +268,6 @@ fn mcap_exception(py: Python<'_>, error: rispa_mcap::Error) -> PyErr {
     use rispa_mcap::Error as E;
     match &error {
         E::Io { path, source } => io_exception(py, path, source),
-        E::MissingDirectory { directory, .. } => {
-            let source = std::io::Error::from(std::io::ErrorKind::NotFound);
-            match missing_file_error(py) {
-                Ok(class) => PyErr::from_type(
-                    class,
-                    (
-                        source.raw_os_error().unwrap_or(2),
-                        error.to_string(),
-                        directory.display().to_string(),
-                    ),
-                ),
-                Err(err) => err,
-            }
-        }
         E::Core(core) => PyErr::from(Error::Core(core.clone())),
         E::Mcap { .. } | E::Json { .. } | E::NotRispa { .. } | E::Truncated { .. } => {
             raise(invalid_file_error(py), error.to_string())

@@ -81,7 +81,7 @@ fn request(
             attachments.push(Attachment::json("calibration.json", &calibration)?);
             Some(
                 calibration
-                    .static_map()
+                    .static_map_for(common.spas)
                     .with_context(|| format!("--calibration {}", path.display()))?,
             )
         }
