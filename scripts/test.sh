@@ -15,4 +15,5 @@ echo "== cargo bench --no-run"
 cargo bench --no-run --quiet --bench riccati
 echo "== python"
 bash "$root/scripts/setup-venv.sh"
-"$root/.venv/bin/python" -m pytest -q "$root/tests/python"
+# The CLI-against-Python tests use the binary cargo test just built.
+RISPA_CLI="$root/target/debug/rispa" "$root/.venv/bin/python" -m pytest -q "$root/tests/python"

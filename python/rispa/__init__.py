@@ -34,8 +34,25 @@ True
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
+from . import _rispa
+from .results import (
+    AnalysisOptions,
+    AnalysisResult,
+    CalibrationResult,
+    FaultRecord,
+    JitterStats,
+    ReplayResult,
+    RigIdentity,
+    SensorCalibration,
+    SignalStats,
+    SpaCalibration,
+    SpaRow,
+    StaircasePoint,
+    StaircaseSettings,
+)
 from ._rispa import (
     FileError,
     InvalidFileError,
@@ -48,8 +65,6 @@ from ._rispa import (
     SolverError,
     Trajectory,
     __version__,
-    analyze,
-    calibrate,
     care,
     dare,
     dlqr,
@@ -63,13 +78,31 @@ from ._rispa import (
     max_spas_that_fit,
     read,
     read_targets,
-    replay,
     write,
     write_trajectory,
 )
 
 #: Another name for :class:`Ring`, after the Rust type ``RingModel``.
 RingModel = Ring
+
+#: Every user-facing default by name (SI units in the names), from the
+#: library's one table; the signatures and the CLI's flags read the same table.
+DEFAULTS = dict(_rispa.DEFAULTS)
+
+
+def _returning(result: type, native: Any) -> Any:
+    """`native` with its result wrapped in `result` (signature and docs kept)."""
+
+    @functools.wraps(native)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        return result.from_dict(native(*args, **kwargs))
+
+    return call
+
+
+replay = _returning(ReplayResult, _rispa.replay)
+calibrate = _returning(CalibrationResult, _rispa.calibrate)
+analyze = _returning(AnalysisResult, _rispa.analyze)
 
 _GENERATORS = {
     "symmetric": generate_symmetric,
@@ -110,7 +143,21 @@ def generate(kind: str, *args: Any, **kwargs: Any) -> Trajectory:
 
 
 __all__ = [
+    "AnalysisOptions",
+    "AnalysisResult",
+    "CalibrationResult",
+    "DEFAULTS",
+    "FaultRecord",
     "FileError",
+    "JitterStats",
+    "ReplayResult",
+    "RigIdentity",
+    "SensorCalibration",
+    "SignalStats",
+    "SpaCalibration",
+    "SpaRow",
+    "StaircasePoint",
+    "StaircaseSettings",
     "InvalidFileError",
     "InvalidInputError",
     "MissingFileError",

@@ -9,12 +9,13 @@ epoch, ``_rad`` radian, ``_cpm`` cycles per minute; ``occlusion`` is a ratio
 import os
 import pathlib
 from collections.abc import Mapping, Sequence
-from typing import Any, Optional, Union, final
+from typing import Any, BinaryIO, Optional, Union, final
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+DEFAULTS: dict[str, Union[int, float]]
 
 _Float = np.float64
 _FloatArray = npt.NDArray[np.float64]
@@ -30,76 +31,259 @@ class RispaError(Exception):
     """Base class of every error rispa raises."""
 
 class InvalidInputError(RispaError, ValueError):
-    """An argument had the wrong shape, type or value; the message names it."""
+    """An argument had the wrong shape, type or value; the message names it.
+
+    Also a ``ValueError``.
+    """
 
 class InvalidFileError(InvalidInputError):
-    """A file that is not a usable rispa trajectory (not MCAP, foreign, truncated, corrupt)."""
+    """A file could be opened but is not a usable rispa trajectory (not MCAP, foreign topics, truncated or corrupt).
+
+    Also a ``ValueError``.
+    """
 
 class SolverError(RispaError, np.linalg.LinAlgError):
-    """A numerical method failed (no stabilizing Riccati solution, divergence, ...)."""
+    """A numerical method failed: no stabilizing Riccati solution (not stabilizable, not detectable, eigenvalues on the imaginary axis), an ill-conditioned basis, no convergence, an unstable closed loop or a diverging simulation.
+
+    Also a ``numpy.linalg.LinAlgError`` (and so a ``ValueError``), the class SciPy's Riccati solvers raise.
+    """
 
 class FileError(RispaError, OSError, ValueError):
-    """The operating system refused to open, read or write a file."""
+    """The operating system refused to open, read or write a file.
+
+    Also an ``OSError`` (``errno``, ``strerror`` and ``filename`` are set) and a ``ValueError``.
+    """
 
 class MissingFileError(FileError, FileNotFoundError):
-    """A file, or the directory it should be written in, does not exist."""
+    """A file (or the directory it should be written in) does not exist.
+
+    Also a ``FileNotFoundError`` and a ``ValueError``.
+    """
 
 @final
 class Ring:
-    """A ring of soft pneumatic actuators (SPAs) and its linear model."""
+    """A ring of soft pneumatic actuators (SPAs) and its linear model.
 
-    def __init__(self, spas: Optional[int] = None, params: _Params = None, seed: _Seed = 0) -> None: ...
+    Parameters
+    ----------
+    spas : int, optional
+        Number of SPAs (at least 1). Default: the count of ``params`` when it
+        fixes one, else 5 (the paper's ring).
+    params : dict, str, os.PathLike or Ring, optional
+        Overrides of the documented defaults: a dict shaped like the TOML
+        parameter file (``ring``, ``spa``, ``spa_override``, ``valve``,
+        ``controller``, ``fabrication_spread``; every value SI), a complete
+        parameter dict as :attr:`params` returns it, a path to a TOML file, or
+        another ``Ring``.
+    seed : int, optional
+        Seed of the fabrication spread (used only when ``fabrication_spread``
+        is set). Default 0.
+
+    Raises
+    ------
+    InvalidInputError
+        ``spas`` below 1, or a parameter that is not finite or not physical
+        (the message names it, e.g. ``spa[0].mass_kg``).
+    MissingFileError
+        A parameter file that does not exist.
+
+    Notes
+    -----
+    The state is ``x = [q_1..q_n, dq_1..dq_n]`` (m, m/s): the radial inward
+    displacement of each tip and its velocity; the input ``u`` is the gauge
+    pressure of each SPA (Pa); the output ``y = q`` (m). All matrices are SI.
+
+    Examples
+    --------
+    >>> import rispa
+    >>> ring = rispa.Ring()
+    >>> ring.A.shape, ring.B.shape
+    ((10, 10), (10, 5))
+    """
+
+    def __init__(self, spas: Optional[int] = None, params: _Params = None, seed: _Seed = 0) -> None:
+        """A ring of soft pneumatic actuators (SPAs) and its linear model.
+
+        Parameters
+        ----------
+        spas : int, optional
+            Number of SPAs (at least 1). Default: the count of ``params`` when it
+            fixes one, else 5 (the paper's ring).
+        params : dict, str, os.PathLike or Ring, optional
+            Overrides of the documented defaults: a dict shaped like the TOML
+            parameter file (``ring``, ``spa``, ``spa_override``, ``valve``,
+            ``controller``, ``fabrication_spread``; every value SI), a complete
+            parameter dict as :attr:`params` returns it, a path to a TOML file, or
+            another ``Ring``.
+        seed : int, optional
+            Seed of the fabrication spread (used only when ``fabrication_spread``
+            is set). Default 0.
+
+        Raises
+        ------
+        InvalidInputError
+            ``spas`` below 1, or a parameter that is not finite or not physical
+            (the message names it, e.g. ``spa[0].mass_kg``).
+        MissingFileError
+            A parameter file that does not exist.
+
+        Notes
+        -----
+        The state is ``x = [q_1..q_n, dq_1..dq_n]`` (m, m/s): the radial inward
+        displacement of each tip and its velocity; the input ``u`` is the gauge
+        pressure of each SPA (Pa); the output ``y = q`` (m). All matrices are SI.
+
+        Examples
+        --------
+        >>> import rispa
+        >>> ring = rispa.Ring()
+        >>> ring.A.shape, ring.B.shape
+        ((10, 10), (10, 5))
+        """
     @property
     def A(self) -> _FloatArray:
-        """State matrix, shape (2n, 2n) (SI)."""
+        """State matrix A (2n × 2n; 1/s² in the lower-left block, 1/s in the lower-right)."""
     @property
     def B(self) -> _FloatArray:
-        """Input matrix, shape (2n, n) (m/(s²·Pa))."""
+        """Input matrix B (2n × n; m/(s²·Pa))."""
     @property
     def C(self) -> _FloatArray:
-        """Output matrix, shape (n, 2n): y = q (m)."""
+        """Output matrix C (n × 2n): y = q (m)."""
     @property
     def D(self) -> _FloatArray:
-        """Feed-through matrix, shape (n, n), zero."""
+        """Feed-through matrix D (n × n, zero)."""
     @property
     def drift(self) -> _FloatArray:
-        """Constant drift w of dx/dt = Ax + Bu + w, shape (2n,)."""
+        """The constant drift w of dx/dt = Ax + Bu + w (m/s, m/s²) that the rest displacement adds."""
     @property
-    def nstates(self) -> int: ...
+    def nstates(self) -> int:
+        """Number of states (2n)."""
     @property
-    def ninputs(self) -> int: ...
+    def ninputs(self) -> int:
+        """Number of inputs (n pressures)."""
     @property
-    def noutputs(self) -> int: ...
+    def noutputs(self) -> int:
+        """Number of outputs (n displacements)."""
     @property
-    def n_spas(self) -> int: ...
+    def n_spas(self) -> int:
+        """Number of SPAs n."""
     @property
     def params(self) -> dict[str, Any]:
-        """Every parameter of the ring (SI units); accepted back as ``params``."""
+        """Every parameter of the ring as a dict (SI units)."""
     @property
-    def lumen_radius_mm(self) -> float: ...
+    def lumen_radius_mm(self) -> float:
+        """Relaxed lumen radius R0 (mm)."""
     @property
-    def tip_width_mm(self) -> float: ...
+    def tip_width_mm(self) -> float:
+        """Effective tip width of a bellows (mm)."""
     @property
-    def pressure_range_kpa(self) -> tuple[float, float]: ...
+    def pressure_range_kpa(self) -> tuple[float, float]:
+        """Valve range (lowest, highest) gauge pressure (kPa)."""
     @property
-    def spa_angles_rad(self) -> _FloatArray: ...
+    def spa_angles_rad(self) -> _FloatArray:
+        """Angle of each SPA in the fixed frame (rad); SPA 0 on +X by default."""
     def static_occlusion(self, pressure_kpa: _ArrayLike) -> _FloatArray:
-        """Static occlusion per SPA under constant pressures: shape (n,) or (k, n)."""
+        """Static occlusion ratio under constant pressures.
+
+        Parameters
+        ----------
+        pressure_kpa : float or array_like
+            Gauge pressure (kPa): one value for every SPA, shape (n,), or (k, n)
+            for k pressure sets.
+
+        Returns
+        -------
+        numpy.ndarray
+            Occlusion ratio q/R0 per SPA, shape (n,) or (k, n). Not clipped:
+            above 1 means the tip would pass the centre.
+        """
     def hold_pressure_kpa(self, occlusion: _ArrayLike) -> _FloatArray:
-        """Pressure (kPa) that holds an occlusion at rest: shape (n,) or (k, n)."""
+        """Gauge pressure that holds the ring at rest at an occlusion.
+
+        Parameters
+        ----------
+        occlusion : float or array_like
+            Occlusion ratio in 0..1: one value for every SPA, shape (n,) or (k, n).
+
+        Returns
+        -------
+        numpy.ndarray
+            Pressure (kPa) per SPA, shape (n,) or (k, n). It may lie outside the
+            valve range (see :attr:`pressure_range_kpa`).
+        """
     def holdable_occlusion_range(self) -> _FloatArray:
-        """Lowest and highest holdable occlusion per SPA, shape (n, 2)."""
+        """Occlusion range each SPA can hold at rest inside the valve range.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (n, 2): lowest and highest holdable occlusion ratio per SPA.
+        """
     def area_occlusion(self, occlusion: _ArrayLike) -> Union[float, _FloatArray]:
-        """Area occlusion 1 - A/A0 of the lumen polygon (NaN for n < 3)."""
+        """Area occlusion 1 - A/A0 of the lumen polygon through the tips.
+
+        Parameters
+        ----------
+        occlusion : float or array_like
+            Radial occlusion ratio per SPA: one value, shape (n,) or (k, n).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The area metric (a float, or shape (k,)); NaN for fewer than 3 SPAs.
+        """
     def weights(self) -> tuple[_FloatArray, _FloatArray]:
-        """The LQR weights (Q, R) of the ring's controller parameters."""
+        """The LQR weights (Q, R) of the ring's controller parameters (Bryson's rule).
+
+        Returns
+        -------
+        Q : numpy.ndarray
+            State weight, shape (2n, 2n) (1/m², s²/m²).
+        R : numpy.ndarray
+            Input weight, shape (n, n) (1/Pa²).
+        """
     def lqr(self) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
-        """(K, S, E) of the ring with its own weights."""
-    def max_spas_that_fit(self, occlusion: _Occlusion, tip_width_mm: Optional[float] = None) -> int: ...
+        """The LQR of the ring with its own weights (see :meth:`weights`).
+
+        Returns
+        -------
+        K : numpy.ndarray
+            Gain, shape (n, 2n) (Pa/m, Pa·s/m); the control law is u = -K x.
+        S : numpy.ndarray
+            Stabilizing solution of the Riccati equation, shape (2n, 2n).
+        E : numpy.ndarray
+            Closed-loop eigenvalues of A - B K (1/s), complex, shape (2n,).
+
+        Raises
+        ------
+        SolverError
+            When the Riccati equation has no stabilizing solution.
+        """
+    def max_spas_that_fit(self, occlusion: _Occlusion, tip_width_mm: Optional[float] = None) -> int:
+        """How many SPAs of this ring's tip width fit side by side at an occlusion.
+
+        Parameters
+        ----------
+        occlusion : float or str
+            Occlusion ratio in 0..1 (or text such as ``"80%"``).
+        tip_width_mm : float, optional
+            Effective tip width (mm); default the ring's own.
+
+        Returns
+        -------
+        int
+        """
 
 @final
 class Trajectory:
-    """Samples at the output rate (one row each) plus events."""
+    """A trajectory: one row per sample at the output rate, plus events.
+
+    Made by the ``generate_*`` functions, :meth:`from_arrays` or
+    :meth:`Recording.to_trajectory`. Every array property returns a new
+    float64 numpy array (``clamped``: bool) with one row per sample and one
+    column per SPA; the unit is in the name (occlusion is a 0..1 ratio of the
+    relaxed lumen radius, ``q / R0``).
+    """
 
     @staticmethod
     def from_arrays(
@@ -116,101 +300,244 @@ class Trajectory:
         rate_hz: Optional[float] = None,
         params: _Params = None,
         seed: _Seed = 0,
-    ) -> "Trajectory": ...
+    ) -> "Trajectory":
+        """staticmethod(function) -> method
+
+        Convert a function to be a static method.
+
+        A static method does not receive an implicit first argument.
+        To declare a static method, use this idiom:
+
+             class C:
+                 @staticmethod
+                 def f(arg1, arg2, argN):
+                     ...
+
+        It can be called either on the class (e.g. C.f()) or on an instance
+        (e.g. C().f()). Both the class and the instance are ignored, and
+        neither is passed implicitly as the first argument to the method.
+
+        Static methods in Python are similar to those found in Java or C++.
+        For a more advanced concept, see the classmethod builtin.
+        """
     @property
     def time_secs(self) -> _FloatArray:
-        """Shape (N,)."""
+        """Time of each sample since the start (s), shape (N,)."""
     @property
     def reference_occlusion(self) -> _FloatArray:
-        """Shape (N, n)."""
+        """Desired occlusion ratio per SPA, shape (N, n)."""
     @property
-    def reference_displacement_mm(self) -> _FloatArray: ...
+    def reference_displacement_mm(self) -> _FloatArray:
+        """Desired radial inward displacement per SPA (mm), shape (N, n)."""
     @property
-    def pressure_kpa(self) -> _FloatArray: ...
+    def pressure_kpa(self) -> _FloatArray:
+        """Pressure command per SPA after the clamp to the valve range (kPa), shape (N, n)."""
     @property
-    def clamped(self) -> _BoolArray: ...
+    def clamped(self) -> _BoolArray:
+        """Whether each SPA's command was clamped at each sample, bool, shape (N, n)."""
     @property
-    def displacement_mm(self) -> _FloatArray: ...
+    def displacement_mm(self) -> _FloatArray:
+        """Radial inward displacement per SPA (mm), shape (N, n)."""
     @property
-    def velocity_mm_s(self) -> _FloatArray: ...
+    def velocity_mm_s(self) -> _FloatArray:
+        """Radial inward velocity per SPA (mm/s), shape (N, n)."""
     @property
-    def occlusion(self) -> _FloatArray: ...
+    def occlusion(self) -> _FloatArray:
+        """Occlusion ratio per SPA (q / R0), shape (N, n)."""
     @property
     def area_occlusion(self) -> _FloatArray:
-        """Shape (N,)."""
+        """Lumen-area occlusion 1 - A/A0 of the polygon through the tips, shape (N,);
+        NaN for fewer than 3 SPAs.
+        """
     @property
     def events(self) -> list[dict[str, Any]]:
-        """Dicts with ``time_secs``, ``kind``, ``spa`` and ``message``."""
+        """Events (start, stop, clamp, fault, vent) as dicts with ``time_secs``,
+        ``kind``, ``spa`` (int or None) and ``message``.
+        """
     @property
-    def n_spas(self) -> int: ...
+    def n_spas(self) -> int:
+        """Number of SPAs n."""
     @property
-    def rate_hz(self) -> float: ...
+    def rate_hz(self) -> float:
+        """Output rate (Hz)."""
     @property
-    def duration_secs(self) -> float: ...
+    def duration_secs(self) -> float:
+        """Time from the first to the last sample (s)."""
     @property
-    def lumen_radius_mm(self) -> float: ...
+    def lumen_radius_mm(self) -> float:
+        """Relaxed lumen radius R0 (mm)."""
     @property
-    def spa_angles_rad(self) -> _FloatArray: ...
+    def spa_angles_rad(self) -> _FloatArray:
+        """Angle of each SPA in the fixed frame (rad), shape (n,)."""
     @property
-    def metadata(self) -> dict[str, str]: ...
-    def summary(self) -> list[dict[str, Any]]: ...
+    def metadata(self) -> dict[str, str]:
+        """The ``rispa`` metadata record written with the file (without the start time)."""
+    def summary(self) -> list[dict[str, Any]]:
+        """Per-SPA summary: final occlusion and reference, settling time (2 % band,
+        s, None if it never settles or the reference keeps moving), RMS
+        tracking error and pressure range (kPa).
+
+        Returns
+        -------
+        list of dict
+            One dict per SPA with ``spa``, ``final_occlusion``,
+            ``final_reference``, ``last_step_secs``, ``settling_time_secs``,
+            ``tracking_rms``, ``pressure_min_kpa``, ``pressure_max_kpa``.
+        """
     def write(
         self,
-        path: _Path,
+        path: Union[_Path, BinaryIO],
         *,
         start_time_ns: Optional[int] = None,
         metadata: Optional[Mapping[str, Any]] = None,
         attachments: Optional[Sequence[tuple[str, str, Union[bytes, str]]]] = None,
-    ) -> pathlib.Path: ...
-    def __len__(self) -> int: ...
+    ) -> Optional[pathlib.Path]:
+        """Writes the trajectory to an MCAP file.
+
+        The file holds ``/rispa/reference``, ``/rispa/command``,
+        ``/rispa/state``, ``/rispa/scene`` (Foxglove ``SceneUpdate``) and
+        ``/rispa/log``, the ``rispa`` metadata record (tool version, model
+        parameters, controller, scenario, seed, start time) and the input
+        configuration as attachments. A write that fails midway still leaves
+        a finished (shorter) file; bad input leaves none.
+
+        Parameters
+        ----------
+        path : str, os.PathLike or binary file object
+            Output file (its directory must exist), or an open binary file to
+            write the bytes to.
+        start_time_ns : int, optional
+            Time of the first sample (ns since the Unix epoch). Default: now.
+        metadata : dict, optional
+            Extra entries of the ``rispa`` metadata record (values that are
+            not strings are stored as JSON).
+        attachments : list of (str, str, bytes), optional
+            Extra files to attach: name, media type, content.
+
+        Returns
+        -------
+        pathlib.Path or None
+            The file written (None for a file object).
+
+        Raises
+        ------
+        MissingFileError
+            The directory does not exist.
+        FileError
+            The file cannot be written.
+        InvalidInputError
+            Bad metadata or attachments, or a path that is a directory, a
+            device or another writer's file.
+        """
+    def to_bytes(self) -> bytes:
+        """The MCAP file's bytes (what :meth:`write` would write, started now).
+
+        Returns
+        -------
+        bytes
+        """
+    def __len__(self) -> int:
+        """Return len(self)."""
 
 @final
 class Recording:
-    """A trajectory file read back: numpy arrays per topic, one row per message."""
+    """A trajectory file read back: numpy arrays per topic, metadata, attachments.
+
+    Each topic property (:attr:`reference`, :attr:`command`, :attr:`state`,
+    :attr:`truth`, :attr:`sensors`) is a dict of numpy arrays with one row
+    per message: ``time_secs`` (s since :attr:`start_time_ns`, shape (N,)),
+    ``timestamp_ns`` (ns since the Unix epoch, uint64, shape (N,)), one
+    (N, n) array per field of the message (``occlusion``, ``displacement_mm``,
+    ``velocity_mm_s``, ``pressure_kpa``, ``clamped``, ``counts``, ``valid``)
+    and, in rig recordings, ``repeat`` (int64, shape (N,), -1 where a message
+    has none). A topic the file lacks gives arrays with no rows.
+    """
 
     @property
-    def path(self) -> pathlib.Path: ...
+    def path(self) -> pathlib.Path:
+        """The file read."""
     @property
-    def metadata(self) -> dict[str, dict[str, str]]: ...
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """Every metadata record: record name (``rispa``, ``rispa.ring``, ...) → dict of strings."""
     @property
-    def attachments(self) -> list[dict[str, Any]]: ...
+    def attachments(self) -> list[dict[str, Any]]:
+        """Attachments as dicts with ``name``, ``media_type``, ``log_time_ns`` and ``data`` (bytes)."""
     @property
-    def topic_counts(self) -> dict[str, int]: ...
+    def topic_counts(self) -> dict[str, int]:
+        """Message count per topic (every channel of the file, foreign ones too)."""
     @property
-    def start_time_ns(self) -> int: ...
+    def start_time_ns(self) -> int:
+        """Time zero of the file (ns since the Unix epoch)."""
     @property
-    def message_start_time_ns(self) -> Optional[int]: ...
+    def message_start_time_ns(self) -> Optional[int]:
+        """Log time of the earliest message (ns since the Unix epoch), None for an empty file."""
     @property
-    def message_end_time_ns(self) -> Optional[int]: ...
+    def message_end_time_ns(self) -> Optional[int]:
+        """Log time of the latest message (ns since the Unix epoch), None for an empty file."""
     @property
-    def duration_secs(self) -> float: ...
+    def duration_secs(self) -> float:
+        """Time from the first to the last message (s)."""
     @property
-    def n_spas(self) -> Optional[int]: ...
+    def n_spas(self) -> Optional[int]:
+        """SPA count n shared by every array of the file (None if no message says)."""
     @property
-    def lumen_radius_mm(self) -> Optional[float]: ...
+    def lumen_radius_mm(self) -> Optional[float]:
+        """Relaxed lumen radius R0 from the ``rispa.ring`` record (mm), or None."""
     @property
-    def spa_angles_rad(self) -> Optional[_FloatArray]: ...
+    def spa_angles_rad(self) -> Optional[_FloatArray]:
+        """SPA angles from the ``rispa.ring`` record (rad), or None."""
     @property
-    def scene_count(self) -> int: ...
+    def scene_count(self) -> int:
+        """Number of ``/rispa/scene`` messages (they are not decoded)."""
     @property
-    def has_summary(self) -> bool: ...
+    def has_summary(self) -> bool:
+        """Whether the file had a summary section (indexes)."""
     @property
-    def repeats(self) -> list[int]: ...
+    def repeats(self) -> list[int]:
+        """The distinct ``repeat`` indices in the file, sorted (empty for generated files)."""
     @property
-    def reference(self) -> dict[str, npt.NDArray[Any]]: ...
+    def reference(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/reference``: ``time_secs``, ``timestamp_ns``, ``occlusion``, ``displacement_mm``."""
     @property
-    def command(self) -> dict[str, npt.NDArray[Any]]: ...
+    def command(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/command``: ``time_secs``, ``timestamp_ns``, ``pressure_kpa``."""
     @property
-    def state(self) -> dict[str, npt.NDArray[Any]]: ...
+    def state(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/state``: ``time_secs``, ``timestamp_ns``, ``occlusion``,
+        ``displacement_mm``, ``velocity_mm_s``, ``pressure_kpa`` (applied), ``clamped``.
+        """
     @property
-    def truth(self) -> dict[str, npt.NDArray[Any]]: ...
+    def truth(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/truth`` (mock-rig ground truth): the fields of :attr:`state`."""
     @property
-    def sensors(self) -> dict[str, npt.NDArray[Any]]: ...
+    def sensors(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/sensors``: ``time_secs``, ``timestamp_ns``, ``counts`` (uint32),
+        ``occlusion`` (calibrated), ``pressure_kpa`` (valve feedback), ``valid`` (bool).
+        """
     @property
-    def log(self) -> list[dict[str, Any]]: ...
+    def log(self) -> list[dict[str, Any]]:
+        """``/rispa/log`` lines as dicts: ``time_secs``, ``timestamp_ns``,
+        ``level`` (0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal),
+        ``name``, ``message``, ``file``, ``line``.
+        """
     @property
-    def events(self) -> list[dict[str, Any]]: ...
-    def to_trajectory(self) -> Trajectory: ...
+    def events(self) -> list[dict[str, Any]]:
+        """The log lines that are rispa events, as :attr:`Trajectory.events` gives them."""
+    def to_trajectory(self) -> Trajectory:
+        """Rebuilds the :class:`Trajectory` of a file written by rispa.
+
+        Returns
+        -------
+        Trajectory
+            With the file's ``rispa`` metadata and attachments, so that
+            :meth:`Trajectory.write` copies the file.
+
+        Raises
+        ------
+        InvalidFileError
+            A file whose reference, command and state messages do not pair
+            up into samples (e.g. a rig recording), or without ring geometry.
+        """
 
 def care(
     A: _ArrayLike,
@@ -219,7 +546,54 @@ def care(
     R: Optional[_ArrayLike] = None,
     S: Optional[_ArrayLike] = None,
 ) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
-    """(X, L, G): solution, closed-loop eigenvalues, gain (python-control's order)."""
+    """Solves the continuous algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X + X A - (X B + S) R^-1 (B^T X + S^T) + Q = 0``,
+    as python-control's ``control.care`` (and SciPy's
+    ``scipy.linalg.solve_continuous_are``) does.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric positive semidefinite, shape (n, n).
+    R : array_like, optional
+        Input weight, symmetric positive definite, shape (m, m). Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric.
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G, complex, shape (n,).
+    G : numpy.ndarray
+        Gain ``R^-1 (B^T X + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, Q not symmetric positive
+        semidefinite or R not positive definite (also a ``ValueError``).
+    SolverError
+        No stabilizing solution: (A, B) not stabilizable, (Q, A) not
+        detectable, Hamiltonian eigenvalues on the imaginary axis, an
+        ill-conditioned problem or no convergence (also a
+        ``numpy.linalg.LinAlgError``). A wrong X is never returned: every
+        solution's residual and closed loop are checked.
+
+    Examples
+    --------
+    >>> import numpy as np, rispa
+    >>> X, L, G = rispa.care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.eye(2))
+    >>> bool(np.all(L.real < 0))
+    True
+    """
 
 def lqr(
     A: _ArrayLike,
@@ -228,7 +602,45 @@ def lqr(
     R: Optional[_ArrayLike] = None,
     N: Optional[_ArrayLike] = None,
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
-    """(K, S, E): gain, solution, closed-loop eigenvalues (python-control's order)."""
+    """Linear-quadratic regulator of a continuous-time system.
+
+    Minimises ``integral(x^T Q x + u^T R u + 2 x^T N u) dt`` for
+    ``dx/dt = A x + B u`` with ``u = -K x``, as python-control's
+    ``control.lqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric positive semidefinite, shape (n, n).
+    R : array_like, optional
+        Input weight, symmetric positive definite, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation, shape (n, n).
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex, shape (n,).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    See Also
+    --------
+    care, Ring.lqr
+    """
 
 def dare(
     A: _ArrayLike,
@@ -237,7 +649,42 @@ def dare(
     R: Optional[_ArrayLike] = None,
     S: Optional[_ArrayLike] = None,
 ) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
-    """(X, L, G) of the discrete-time Riccati equation (python-control's order)."""
+    """Solves the discrete algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X A - X - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``,
+    as python-control's ``control.dare`` (and SciPy's
+    ``scipy.linalg.solve_discrete_are``) does.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix of ``x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric positive semidefinite, shape (n, n).
+    R : array_like, optional
+        Input weight, symmetric positive definite, shape (m, m). Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric.
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G, complex, shape (n,), inside the unit circle.
+    G : numpy.ndarray
+        Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries or invalid weights (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+    """
 
 def dlqr(
     A: _ArrayLike,
@@ -246,19 +693,133 @@ def dlqr(
     R: Optional[_ArrayLike] = None,
     N: Optional[_ArrayLike] = None,
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
-    """(K, S, E) of the discrete-time LQR (python-control's order)."""
+    """Linear-quadratic regulator of a discrete-time system.
+
+    Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
+    ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
+    ``control.dlqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+
+    Parameters
+    ----------
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m).
+    Q : array_like
+        State weight, shape (n, n).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation, shape (n, n).
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex, shape (n,).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+    """
 
 def lyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _FloatArray:
-    """AX + XAᵀ + Q = 0, or AX + XQ + C = 0 with C."""
+    """Solves a continuous Lyapunov or Sylvester equation.
+
+    ``lyap(A, Q)`` solves ``A X + X A^T + Q = 0``; ``lyap(A, Q, C)`` solves
+    the Sylvester equation ``A X + X Q + C = 0`` (python-control's ``lyap``).
+
+    Parameters
+    ----------
+    A : array_like
+        Shape (n, n).
+    Q : array_like
+        Shape (n, n) (Lyapunov) or (m, m) (Sylvester).
+    C : array_like, optional
+        Shape (n, m); selects the Sylvester equation.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Shape (n, n) or (n, m).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or non-finite entries.
+    SolverError
+        A singular equation (eigenvalues with λi(A) + λj(Q) ≈ 0).
+    """
 
 def dlyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _FloatArray:
-    """AXAᵀ - X + Q = 0, or AXQᵀ - X + C = 0 with C."""
+    """Solves a discrete Lyapunov (Stein) or Sylvester equation.
+
+    ``dlyap(A, Q)`` solves ``A X A^T - X + Q = 0``; ``dlyap(A, Q, C)`` solves
+    ``A X Q^T - X + C = 0`` (python-control's ``dlyap``).
+
+    Parameters
+    ----------
+    A : array_like
+        Shape (n, n).
+    Q : array_like
+        Shape (n, n) (Lyapunov) or (m, m) (Sylvester).
+    C : array_like, optional
+        Shape (n, m); selects the Sylvester equation.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Shape (n, n) or (n, m).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or non-finite entries.
+    SolverError
+        A singular equation (eigenvalues with λi(A) λj(Q) ≈ 1).
+    """
 
 def max_spas_that_fit(
     occlusion: _Occlusion,
     tip_width_mm: Optional[float] = 5.8,
     lumen_radius_mm: Optional[float] = 25.0,
-) -> int: ...
+) -> int:
+    """How many SPAs fit side by side at an occlusion.
+
+    At occlusion ε the tips lie on a circle of diameter Dc = 2 R0 (1 - ε);
+    each tip is a chord of width w, so n_max = floor(pi / asin(w / Dc)).
+
+    Parameters
+    ----------
+    occlusion : float or str
+        Occlusion ratio in 0..1 (or text such as ``"80%"``).
+    tip_width_mm : float, optional
+        Effective tip width of a bellows (mm). Default 5.8, which makes five
+        SPAs the most that fit at 80 %, as the paper found.
+    lumen_radius_mm : float, optional
+        Relaxed lumen radius R0 (mm). Default 25.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InvalidInputError
+        An occlusion outside 0..1 or a length that is not positive.
+
+    Examples
+    --------
+    >>> import rispa
+    >>> rispa.max_spas_that_fit(0.8, tip_width_mm=5.8)
+    5
+    """
 def generate_symmetric(
     occlusion: _Occlusion,
     *,
@@ -269,7 +830,54 @@ def generate_symmetric(
     seed: _Seed = 0,
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
-) -> Trajectory: ...
+    integrator: Optional[str] = "auto",
+) -> Trajectory:
+    """Simulates every SPA stepping to one occlusion at t = 0 under the ring's LQR.
+
+    The ring starts fully retracted (at rest under the lowest valve pressure,
+    about 12 % occlusion) unless ``initial_occlusion`` says otherwise. The
+    controller runs at ``rate_hz``: it applies feed-forward plus LQR pressure,
+    clamped to the valve range (every clamp is an event), and holds it until
+    the next sample; RK4 integrates the plant between samples.
+
+    Parameters
+    ----------
+    occlusion : float or str
+        Target occlusion ratio in 0..1 (text such as ``"80%"`` works too).
+    spas : int, optional
+        Number of SPAs; default 5 (or the count ``params`` fixes).
+    duration_secs : float, optional
+        Length (s); default 10.
+    rate_hz : float, optional
+        Output and control rate (Hz); default 20.
+    params : dict, str, os.PathLike or Ring, optional
+        Parameters, as for :class:`Ring`.
+    seed : int, optional
+        Seed of the fabrication spread; default 0.
+    initial_occlusion : float or sequence of float, optional
+        Starting occlusion (at rest), one for all SPAs or one per SPA.
+    max_step_secs : float, optional
+        Largest RK4 step (s); default chosen from the stability limit.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    InvalidInputError
+        An occlusion outside 0..1 or not a number, a target the valves cannot
+        hold, ``spas`` below 1, a bad parameter (all name the argument).
+    SolverError
+        The LQR design or the simulation failed.
+
+    Examples
+    --------
+    >>> import rispa
+    >>> run = rispa.generate_symmetric(0.8)
+    >>> bool(abs(run.occlusion[-1, 0] - 0.8) < 0.005)
+    True
+    """
 def generate_asymmetric(
     occlusions: Union[str, Sequence[_Occlusion], _ArrayLike],
     *,
@@ -280,7 +888,35 @@ def generate_asymmetric(
     seed: _Seed = 0,
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
-) -> Trajectory: ...
+    integrator: Optional[str] = "auto",
+) -> Trajectory:
+    """Simulates each SPA stepping to its own occlusion at t = 0.
+
+    The paper's full closure is ``generate_asymmetric([1.0, 0.8, 0.8, 0.8, 0.8])``:
+    SPA 0 reaches the centre while the others hold 80 %.
+
+    Parameters
+    ----------
+    occlusions : sequence of float or str
+        One target occlusion ratio (0..1) per SPA, or one comma-separated
+        text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
+    spas : int, optional
+        Number of SPAs; default ``len(occlusions)``.
+    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+        As for :func:`generate_symmetric`.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    InvalidInputError
+        An occlusion outside 0..1, a count that does not match ``spas``, a
+        target the valves cannot hold.
+    SolverError
+        The LQR design or the simulation failed.
+    """
 def generate_peristaltic(
     amplitude: _Occlusion,
     *,
@@ -294,7 +930,41 @@ def generate_peristaltic(
     seed: _Seed = 0,
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
-) -> Trajectory: ...
+    integrator: Optional[str] = "auto",
+) -> Trajectory:
+    """Simulates the peristaltic wave: every SPA follows a raised cosine.
+
+    The reference is ``baseline + (amplitude - baseline) (1 - cos(2 pi f t)) / 2``
+    with ``f = frequency_cpm / 60``: from the trough ``baseline`` up to the
+    peak ``amplitude`` and back, ``cycles`` times. The ring starts at rest on
+    the trough.
+
+    Parameters
+    ----------
+    amplitude : float or str
+        Peak occlusion ratio (0..1), as the paper names its waves.
+    frequency_cpm : float, optional
+        Wave frequency (cycles/min); default 3, the stomach's.
+    cycles : float, optional
+        Number of cycles; default 1.
+    baseline : float or str, optional
+        Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+        As for :func:`generate_symmetric`; the default duration is
+        ``cycles * 60 / frequency_cpm`` seconds.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    InvalidInputError
+        An amplitude or baseline outside 0..1, a baseline above the
+        amplitude, a frequency outside (0, 600] cycles/min, cycles not positive.
+    SolverError
+        The LQR design or the simulation failed.
+    """
 def generate_custom(
     times_secs: _ArrayLike,
     occlusions: _ArrayLike,
@@ -306,17 +976,127 @@ def generate_custom(
     seed: _Seed = 0,
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
-) -> Trajectory: ...
-def read_targets(path: _Path) -> tuple[_FloatArray, _FloatArray]: ...
-def read(path: _Path) -> Recording: ...
+    integrator: Optional[str] = "auto",
+) -> Trajectory:
+    """Simulates piecewise-linear targets: row k of ``occlusions`` at ``times_secs[k]``.
+
+    Between rows the reference moves linearly; after the last row it holds.
+    The ring starts at rest on the first row.
+
+    Parameters
+    ----------
+    times_secs : array_like
+        Strictly increasing times (s) from 0, shape (k,).
+    occlusions : array_like
+        Target occlusion ratio per SPA at each time, shape (k, n).
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+        As for :func:`generate_symmetric`; the default ``spas`` is n and the
+        default duration the last time (10 s for a single row).
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    InvalidInputError
+        Shapes that do not match, times that do not increase, an occlusion
+        outside 0..1 or one the valves cannot hold.
+    SolverError
+        The LQR design or the simulation failed.
+
+    See Also
+    --------
+    read_targets : reads such a table from a CSV file.
+    """
+def read_targets(path: _Path) -> tuple[_FloatArray, _FloatArray]:
+    """Reads a custom target table from a CSV file.
+
+    Rows are ``time_secs, occlusion of SPA 0, SPA 1, ...`` (ratios or
+    percentages such as ``80%``); a first row that is not numeric is a
+    header; blank lines and ``#`` comments are skipped.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+
+    Returns
+    -------
+    times_secs : numpy.ndarray
+        Shape (k,) (s).
+    occlusions : numpy.ndarray
+        Shape (k, n), occlusion ratios.
+
+    Raises
+    ------
+    MissingFileError
+        The file does not exist.
+    InvalidInputError
+        A malformed row (the message names the line and column).
+    """
+def read(source: Union[_Path, bytes, bytearray, memoryview, BinaryIO]) -> Recording:
+    """Reads a rispa trajectory file (MCAP).
+
+    Parameters
+    ----------
+    source : str, os.PathLike, bytes or binary file object
+        The file: its path, its bytes, or an open binary file (anything with ``read``).
+
+    Returns
+    -------
+    Recording
+        Numpy arrays per topic, one row per message, plus metadata,
+        attachments and message counts.
+
+    Raises
+    ------
+    MissingFileError
+        The file does not exist (also ``FileNotFoundError`` and ``ValueError``).
+    FileError
+        The file cannot be read.
+    InvalidFileError
+        Not an MCAP file, not a rispa trajectory, truncated or corrupt (also
+        ``ValueError``).
+
+    Examples
+    --------
+    >>> import rispa, tempfile, os
+    >>> path = os.path.join(tempfile.mkdtemp(), "sym80.mcap")
+    >>> _ = rispa.generate_symmetric(0.8, duration_secs=1).write(path)
+    >>> rispa.read(path).state["occlusion"].shape
+    (21, 5)
+    >>> rispa.read(open(path, "rb").read()).state["occlusion"].shape
+    (21, 5)
+    """
 def write(
-    path: _Path,
+    path: Union[_Path, BinaryIO],
     trajectory: Trajectory,
     *,
     start_time_ns: Optional[int] = None,
     metadata: Optional[Mapping[str, Any]] = None,
     attachments: Optional[Sequence[tuple[str, str, Union[bytes, str]]]] = None,
-) -> pathlib.Path: ...
+) -> Optional[pathlib.Path]:
+    """Writes a :class:`Trajectory` to an MCAP file (same as ``trajectory.write(path, ...)``).
+
+    Parameters
+    ----------
+    path : str, os.PathLike or binary file object
+        Output file; its directory must exist.
+    trajectory : Trajectory
+        What to write.
+    start_time_ns : int, optional
+        Time of the first sample (ns since the Unix epoch). Default: now.
+    metadata : dict, optional
+        Extra entries of the ``rispa`` metadata record.
+    attachments : list of (str, str, bytes), optional
+        Extra files to attach: name, media type, content.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The file written (None for a file object).
+    """
 def write_trajectory(
     path: _Path,
     time_secs: _ArrayLike,
@@ -335,19 +1115,98 @@ def write_trajectory(
     start_time_ns: Optional[int] = None,
     metadata: Optional[Mapping[str, Any]] = None,
     attachments: Optional[Sequence[tuple[str, str, Union[bytes, str]]]] = None,
-) -> pathlib.Path: ...
+) -> Optional[pathlib.Path]:
+    """Writes a trajectory given as arrays to an MCAP file.
+
+    Equivalent to ``Trajectory.from_arrays(...).write(path, ...)``; see
+    :meth:`Trajectory.from_arrays` for the arrays and their defaults (with
+    neither ``occlusion`` nor ``displacement_mm`` the state is the model's
+    open-loop response to ``pressure_kpa``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file; its directory must exist.
+    time_secs : array_like
+        Sample times (s), shape (N,), strictly increasing, from 0 or later.
+    reference_occlusion : array_like
+        Desired occlusion ratio per SPA, shape (N, n).
+    pressure_kpa : array_like
+        Pressure command per SPA (kPa), shape (N, n), inside the valve range.
+    occlusion, displacement_mm, velocity_mm_s, reference_displacement_mm, clamped, events, rate_hz, params, seed
+        As for :meth:`Trajectory.from_arrays`.
+    start_time_ns, metadata, attachments
+        As for :meth:`Trajectory.write`.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    InvalidInputError
+        A shape that does not match or a value out of range (named); no file is written.
+    MissingFileError
+        The directory does not exist.
+    """
 
 @final
 class MockRig:
+    """A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
+
+    The object holds the configuration; every :func:`replay` or
+    :func:`calibrate` starts a fresh rig from it (vented, at rest), so runs
+    with the same rig and seed are reproducible.
+
+    Parameters
+    ----------
+    spas : int
+        Number of SPAs (1 … 1000). Default 5.
+    seed : int
+        Seed of the spread between SPAs and of the sensor noise (≥ 0).
+    faults : list of str, optional
+        Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
+        ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
+
+    Raises
+    ------
+    InvalidInputError
+        For a bad count, seed or fault.
+    """
     def __init__(
         self, spas: int = 5, seed: int = 0, faults: Optional[Sequence[str]] = None
-    ) -> None: ...
+    ) -> None:
+        """A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
+
+        The object holds the configuration; every :func:`replay` or
+        :func:`calibrate` starts a fresh rig from it (vented, at rest), so runs
+        with the same rig and seed are reproducible.
+
+        Parameters
+        ----------
+        spas : int
+            Number of SPAs (1 … 1000). Default 5.
+        seed : int
+            Seed of the spread between SPAs and of the sensor noise (≥ 0).
+        faults : list of str, optional
+            Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
+            ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
+
+        Raises
+        ------
+        InvalidInputError
+            For a bad count, seed or fault.
+        """
     @property
-    def spas(self) -> int: ...
+    def spas(self) -> int:
+        """Number of SPAs."""
     @property
-    def seed(self) -> int: ...
+    def seed(self) -> int:
+        """The seed."""
     @property
-    def faults(self) -> list[str]: ...
+    def faults(self) -> list[str]:
+        """The scheduled faults, as ``KIND:CHANNEL@SECS`` strings."""
 
 def replay(
     trajectory_path: _Path,
@@ -359,12 +1218,89 @@ def replay(
     calibration: Optional[_Path] = None,
     speed: Union[str, float, None] = "max",
     seed: int = 0,
-) -> dict[str, Any]: ...
+) -> dict[str, Any]:
+    """Replays a trajectory on the mock rig, repeated, and records it as MCAP.
+
+    Parameters
+    ----------
+    trajectory_path : str or os.PathLike
+        A trajectory made by ``rispa.generate_*(...).write(path)``.
+    output_path : str or os.PathLike
+        The recording to write (its directory must exist).
+    rig : MockRig, optional
+        The rig; default ``MockRig(spas=<the trajectory's>, seed=seed)``.
+    repeats : int
+        Passes through the trajectory (≥ 1).
+    closed_loop : bool
+        Track the reference from the sensors (needs ``calibration``).
+    calibration : str or os.PathLike, optional
+        A calibration written by :func:`calibrate`.
+    speed : "max"
+        As fast as possible; real time (1) is refused from Python.
+    seed : int
+        Seed of the default rig (ignored when ``rig`` is given).
+
+    Returns
+    -------
+    ReplayResult
+        ``status`` ("completed", "interrupted" or "faulted"), ``fault`` (the
+        fault that stopped it, or None), ``repeats_completed``, ``ticks``,
+        ``jitter`` (ticks, mean_secs, p99_secs, max_secs, overruns),
+        ``faults`` (every fault or dropout logged), ``clamped_ticks``,
+        ``path`` and ``median_abs_error``; ``to_dict()`` gives the JSON form.
+
+    Raises
+    ------
+    InvalidInputError
+        Before anything is written: a trajectory for another number of SPAs, a
+        bad option, closed loop without calibration, a calibration of another rig.
+    MissingFileError
+        A trajectory or calibration that does not exist.
+    """
 def calibrate(
     output_path: _Path,
     *,
     rig: Optional[MockRig] = None,
     seed: int = 0,
     speed: Union[str, float, None] = "max",
-) -> dict[str, Any]: ...
-def analyze(recording_path: _Path) -> dict[str, Any]: ...
+) -> dict[str, Any]:
+    """Runs the paper's calibration staircase on the mock rig and writes the fits.
+
+    Parameters
+    ----------
+    output_path : str or os.PathLike
+        The calibration JSON to write; the staircase recording goes next to it
+        (see ``staircase_path`` in the result).
+    rig : MockRig, optional
+        The rig; default ``MockRig(seed=seed)`` (5 SPAs).
+    seed : int
+        Seed of the default rig (ignored when ``rig`` is given).
+    speed : "max"
+        As fast as possible; real time (1) is refused from Python.
+
+    Returns
+    -------
+    CalibrationResult
+        The calibration: ``spas`` (per SPA the pressure → occlusion map points
+        ``pressure_kpa``/``occlusion``, ``rms_residual``, ``interpolation_rms``,
+        ``occlusion_range``), ``sensors`` (per sensor the model and its
+        residuals), ``points``, ``rig`` …; plus ``path`` and ``staircase_path``.
+        ``to_dict()`` gives the file's JSON form with those two keys.
+    """
+def analyze(recording_path: _Path) -> dict[str, Any]:
+    """The paper's table of a rig recording (as ``rispa analyze --json``).
+
+    Parameters
+    ----------
+    recording_path : str or os.PathLike
+        A recording written by :func:`replay`.
+
+    Returns
+    -------
+    AnalysisResult
+        ``rows`` (one :class:`SpaRow` per SPA: ``spa``, ``target``,
+        ``measured`` and ``truth`` with ``final_median``, ``final_std``,
+        ``error``, ``settling_time_secs`` …, ``hold_pressure_kpa``,
+        ``nonlinear``), ``repeats``, ``n_spas``, ``median_abs_error``,
+        ``max_abs_error`` …; ``to_dict()`` is what ``rispa analyze --json`` prints.
+    """

@@ -35,42 +35,42 @@ def test_mock_rig_bad_args(kwargs):
 
 def test_calibrate_fits_each_spa(rig_files):
     d, _, calibration = rig_files
-    assert len(calibration["spas"]) == 5
-    assert len(calibration["sensors"]) == 5
-    for spa in calibration["spas"]:
-        assert len(spa["pressure_kpa"]) == len(spa["occlusion"]) >= 2
-        assert np.isfinite(spa["rms_residual"])
-    assert os.path.exists(calibration["path"])
-    assert os.path.exists(calibration["staircase_path"])
+    assert len(calibration.spas) == 5
+    assert len(calibration.sensors) == 5
+    for spa in calibration.spas:
+        assert len(spa.pressure_kpa) == len(spa.occlusion) >= 2
+        assert np.isfinite(spa.rms_residual)
+    assert os.path.exists(calibration.path)
+    assert os.path.exists(calibration.staircase_path)
 
 
 def test_replay_open_loop(rig_files):
     d, trajectory, _ = rig_files
     out = str(d / "open.mcap")
     report = rispa.replay(trajectory, out, repeats=3, seed=0)
-    assert report["status"] == "completed"
-    assert report["repeats_completed"] == 3
-    assert report["path"] == out
-    assert set(report["jitter"]) >= {"ticks", "mean_secs", "p99_secs", "max_secs"}
+    assert report.status == "completed"
+    assert report.repeats_completed == 3
+    assert report.path == out
+    assert set(report.jitter.to_dict()) >= {"ticks", "mean_secs", "p99_secs", "max_secs"}
     sensors = rispa.read(out).sensors
     assert sorted(set(sensors["repeat"].tolist())) == [0, 1, 2]
     assert "repeat" in rispa.read(out).truth
     table = rispa.analyze(out)
-    assert table["repeats"] == 3 and len(table["rows"]) == 5
-    errors = [abs(row["measured"]["error"]) for row in table["rows"]]
+    assert table.repeats == 3 and len(table.rows) == 5
+    errors = [abs(row.measured.error) for row in table.rows]
     assert np.median(errors) <= 0.02
-    assert table["median_abs_error"] <= 0.02
+    assert table.median_abs_error <= 0.02
 
 
 def test_replay_closed_loop(rig_files):
     d, trajectory, calibration = rig_files
     out = str(d / "closed.mcap")
     report = rispa.replay(
-        trajectory, out, repeats=3, closed_loop=True, calibration=calibration["path"]
+        trajectory, out, repeats=3, closed_loop=True, calibration=calibration.path
     )
-    assert report["status"] == "completed"
+    assert report.status == "completed"
     table = rispa.analyze(out)
-    assert table["median_abs_error"] <= 0.01
+    assert table.median_abs_error <= 0.01
 
 
 def test_replay_wrong_spa_count_writes_nothing(rig_files):

@@ -154,6 +154,17 @@ impl GenerateRequest {
     /// ring, a calibrated map for another SPA count, the Riccati solver's
     /// errors; and, from [`Generation::simulator`], the simulation's checks.
     pub fn prepare(&self) -> Result<Generation> {
+        if let (Some(asked), Some(implied)) = (self.ring.spas, self.implied_spas()) {
+            if asked != implied {
+                return Err(Error::invalid(
+                    "spas",
+                    asked as f64,
+                    format!(
+                        "{implied}: the scenario gives {implied} occlusions per row, one per SPA"
+                    ),
+                ));
+            }
+        }
         let params = self.ring.build(self.implied_spas())?;
         let n = params.n_spas();
         self.scenario.validate(n)?;

@@ -343,11 +343,21 @@ pub fn generate_file(
 pub fn load_params(path: &Path) -> Result<(ParamOverrides, Attachment)> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::io_doing(path, "cannot read parameter file", e))?;
-    let overrides = ParamOverrides::from_toml_str(&text).map_err(|source| Error::InputFile {
+    let bad = |source| Error::InputFile {
         what: "parameter file",
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let overrides = ParamOverrides::from_toml_str(&text).map_err(bad)?;
+    // Every value is checked now, so that its error names the file; an SPA
+    // index is checked against the ring's count when the ring is built.
+    let probe_spas = overrides
+        .spa_override
+        .iter()
+        .map(|o| o.index + 1)
+        .max()
+        .unwrap_or(1);
+    overrides.build(probe_spas, 0).map_err(bad)?;
     Ok((
         overrides,
         Attachment::new(

@@ -23,10 +23,24 @@ mod trajectory;
 
 use pyo3::prelude::*;
 
+/// `rispa.DEFAULTS`: the library's table of defaults, by name.
+fn defaults_dict(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
+    use rispa_core::defaults::{Value, TABLE};
+    let dict = pyo3::types::PyDict::new(py);
+    for (name, value) in TABLE {
+        match value {
+            Value::Count(count) => dict.set_item(name, count)?,
+            Value::Real(real) => dict.set_item(name, real)?,
+        }
+    }
+    Ok(dict)
+}
+
 #[pymodule]
 #[pyo3(name = "_rispa")]
 fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("DEFAULTS", defaults_dict(m.py())?)?;
     errors::register(m)?;
     m.add_class::<ring::Ring>()?;
     m.add_class::<trajectory::Trajectory>()?;

@@ -10,7 +10,6 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
 use rispa_hw::analysis::{analyze_file, AnalysisOptions};
 use rispa_hw::calibration::{CalibrateRequest, CalibrationOptions};
 use rispa_hw::mock::ScheduledFault;
@@ -169,12 +168,12 @@ fn rig_spec(rig: Option<&MockRig>, n_spas: usize, seed: i64, pacing: Pacing) -> 
 ///
 /// Returns
 /// -------
-/// dict
+/// ReplayResult
 ///     ``status`` ("completed", "interrupted" or "faulted"), ``fault`` (the
 ///     fault that stopped it, or None), ``repeats_completed``, ``ticks``,
 ///     ``jitter`` (ticks, mean_secs, p99_secs, max_secs, overruns),
-///     ``faults`` (every fault or dropout logged), ``clamped_ticks`` and
-///     ``path``.
+///     ``faults`` (every fault or dropout logged), ``clamped_ticks``,
+///     ``path`` and ``median_abs_error``; ``to_dict()`` gives the JSON form.
 ///
 /// Raises
 /// ------
@@ -196,7 +195,7 @@ pub fn replay<'py>(
     calibration: Option<&Bound<'py, PyAny>>,
     speed: Option<&Bound<'py, PyAny>>,
     seed: i64,
-) -> Result<Bound<'py, PyDict>> {
+) -> Result<Bound<'py, PyAny>> {
     let trajectory = path_arg("trajectory_path", trajectory_path)?;
     let output = path_arg("output_path", output_path)?;
     let calibration_path = calibration
@@ -242,25 +241,25 @@ pub fn replay<'py>(
         })
     })?;
     let report = outcome.report;
-    let dict = PyDict::new(py);
     let (status, fault) = match &report.status {
         ReplayStatus::Completed => ("completed", None),
         ReplayStatus::Interrupted { .. } => ("interrupted", None),
-        ReplayStatus::Faulted(fault) => ("faulted", Some(to_python(py, fault)?)),
+        ReplayStatus::Faulted(fault) => ("faulted", Some(fault)),
     };
-    dict.set_item("status", status)?;
-    dict.set_item("fault", fault)?;
-    dict.set_item("repeats_completed", report.repeats_completed)?;
-    dict.set_item("ticks", report.ticks)?;
-    dict.set_item("jitter", to_python(py, &report.jitter)?)?;
-    let faults = PyList::empty(py);
-    for fault in &report.faults {
-        faults.append(to_python(py, fault)?)?;
-    }
-    dict.set_item("faults", faults)?;
-    dict.set_item("clamped_ticks", report.clamped_ticks)?;
-    dict.set_item("path", report.path.display().to_string())?;
-    Ok(dict)
+    to_python(
+        py,
+        &serde_json::json!({
+            "status": status,
+            "fault": fault,
+            "repeats_completed": report.repeats_completed,
+            "ticks": report.ticks,
+            "jitter": report.jitter,
+            "faults": report.faults,
+            "clamped_ticks": report.clamped_ticks,
+            "path": report.path.display().to_string(),
+            "median_abs_error": outcome.median_abs_error,
+        }),
+    )
 }
 
 /// Runs the paper's calibration staircase on the mock rig and writes the fits.
@@ -279,12 +278,12 @@ pub fn replay<'py>(
 ///
 /// Returns
 /// -------
-/// dict
-///     The calibration's JSON form: ``spas`` (per SPA the pressure → occlusion
-///     map points ``pressure_kpa``/``occlusion``, ``rms_residual``,
-///     ``interpolation_rms``, ``occlusion_range``), ``sensors`` (per sensor
-///     the model and its residuals), ``points``, ``rig`` …; plus ``path`` and
-///     ``staircase_path``.
+/// CalibrationResult
+///     The calibration: ``spas`` (per SPA the pressure → occlusion map points
+///     ``pressure_kpa``/``occlusion``, ``rms_residual``, ``interpolation_rms``,
+///     ``occlusion_range``), ``sensors`` (per sensor the model and its
+///     residuals), ``points``, ``rig`` …; plus ``path`` and ``staircase_path``.
+///     ``to_dict()`` gives the file's JSON form with those two keys.
 #[pyfunction]
 #[pyo3(signature = (output_path, *, rig = None, seed = 0, speed = None))]
 pub fn calibrate<'py>(
@@ -327,11 +326,12 @@ pub fn calibrate<'py>(
 ///
 /// Returns
 /// -------
-/// dict
-///     ``rows`` (one dict per SPA: ``spa``, ``target``, ``measured`` and
-///     ``truth`` with ``final_median``, ``final_std``, ``error``,
-///     ``settling_time_secs`` …, ``hold_pressure_kpa``, ``nonlinear``),
-///     ``repeats``, ``n_spas``, ``median_abs_error``, ``max_abs_error`` …
+/// AnalysisResult
+///     ``rows`` (one :class:`SpaRow` per SPA: ``spa``, ``target``,
+///     ``measured`` and ``truth`` with ``final_median``, ``final_std``,
+///     ``error``, ``settling_time_secs`` …, ``hold_pressure_kpa``,
+///     ``nonlinear``), ``repeats``, ``n_spas``, ``median_abs_error``,
+///     ``max_abs_error`` …; ``to_dict()`` is what ``rispa analyze --json`` prints.
 #[pyfunction]
 pub fn analyze<'py>(
     py: Python<'py>,

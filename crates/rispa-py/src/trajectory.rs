@@ -341,8 +341,9 @@ impl Trajectory {
     ///
     /// Parameters
     /// ----------
-    /// path : str or os.PathLike
-    ///     Output file; its directory must exist.
+    /// path : str, os.PathLike or binary file object
+    ///     Output file (its directory must exist), or an open binary file to
+    ///     write the bytes to.
     /// start_time_ns : int, optional
     ///     Time of the first sample (ns since the Unix epoch). Default: now.
     /// metadata : dict, optional
@@ -353,8 +354,8 @@ impl Trajectory {
     ///
     /// Returns
     /// -------
-    /// pathlib.Path
-    ///     The file written.
+    /// pathlib.Path or None
+    ///     The file written (None for a file object).
     ///
     /// Raises
     /// ------
@@ -363,7 +364,8 @@ impl Trajectory {
     /// FileError
     ///     The file cannot be written.
     /// InvalidInputError
-    ///     Bad metadata or attachments.
+    ///     Bad metadata or attachments, or a path that is a directory, a
+    ///     device or another writer's file.
     #[pyo3(signature = (path, *, start_time_ns=None, metadata=None, attachments=None))]
     fn write(
         &self,
