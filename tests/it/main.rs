@@ -1,6 +1,6 @@
 //! rispa's integration tests, one binary with a module per area.
 
-mod integration;
+mod integrate;
 mod mcap;
 mod pipeline;
 mod riccati;

@@ -200,6 +200,17 @@ impl Gain {
         }
     }
 
+    /// K row by row, for rings of up to `max_spas` SPAs (files and reports
+    /// carry the dense gain only where it is small).
+    pub fn dense_rows(&self, max_spas: usize) -> Option<Vec<Vec<f64>>> {
+        (self.n_spas() <= max_spas).then(|| {
+            self.to_dense()
+                .row_iter()
+                .map(|row| row.iter().copied().collect())
+                .collect()
+        })
+    }
+
     /// SPA `i`'s gain on its own position (Pa/m) and velocity (Pa·s/m).
     pub fn own(&self, i: usize) -> BlockGain {
         let n = self.n_spas();
@@ -622,16 +633,7 @@ impl ClampTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::RingParams;
-
-    fn model(n: usize, kc: f64, spread: f64) -> RingModel {
-        let mut params = RingParams::paper(n)
-            .unwrap()
-            .with_spread(spread, 11)
-            .unwrap();
-        params.coupling_stiffness_n_per_m = kc;
-        RingModel::new(params).unwrap()
-    }
+    use crate::model::test_rings::ring as model;
 
     /// The structured design equals the dense CARE of the whole ring.
     #[test]

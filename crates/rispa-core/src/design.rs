@@ -114,14 +114,7 @@ impl DesignRequest {
         let own = design.gain.own(0);
         // Pa/m → kPa/mm: one kPa per mm is 10⁶ Pa/m.
         let per_mm = |pa_per_m: f64| pa_to_kpa(pa_per_m) / m_to_mm(1.0);
-        let gain_si = (n <= DesignReport::DENSE_GAIN_MAX_SPAS).then(|| {
-            design
-                .gain
-                .to_dense()
-                .row_iter()
-                .map(|row| row.iter().copied().collect())
-                .collect()
-        });
+        let gain_si = design.gain.dense_rows(DesignReport::DENSE_GAIN_MAX_SPAS);
         Ok(DesignReport {
             occlusion: self.occlusion,
             tip_width_mm: m_to_mm(tip_width_m),

@@ -61,7 +61,7 @@ pub fn checked_exp(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let squared = &half * &half;
     let scale = full.norm().max(f64::MIN_POSITIVE);
     let disagreement = (&squared - &full).norm() / scale;
-    if !(disagreement <= EXPM_TOLERANCE) {
+    if disagreement.is_nan() || disagreement > EXPM_TOLERANCE {
         return Err(Error::ResidualTooLarge {
             what: "zero-order-hold matrix exponential".into(),
             residual: disagreement,
@@ -359,16 +359,7 @@ impl ExactPlant {
 mod tests {
     use super::*;
     use crate::control::LqrDesign;
-    use crate::params::RingParams;
-
-    fn model(n: usize, kc: f64, spread: f64) -> RingModel {
-        let mut params = RingParams::paper(n)
-            .unwrap()
-            .with_spread(spread, 5)
-            .unwrap();
-        params.coupling_stiffness_n_per_m = kc;
-        RingModel::new(params).unwrap()
-    }
+    use crate::model::test_rings::ring as model;
 
     /// The structured step equals the dense ZOH of the whole ring.
     #[test]

@@ -533,22 +533,30 @@ fn thomas(off: f64, diagonal: &[f64], rhs: &[f64]) -> Vec<f64> {
     d
 }
 
+/// Rings for the crate's unit tests.
 #[cfg(test)]
-mod tests {
+pub(crate) mod test_rings {
     use super::*;
-    use crate::units::kpa_to_pa;
 
-    fn paper() -> RingModel {
-        RingModel::new(RingParams::paper(5).unwrap()).unwrap()
-    }
-
-    fn coupled(n: usize, kc: f64, spread: f64) -> RingModel {
+    /// `n` SPAs with neighbour spring `kc` (N/m) and a seeded fabrication `spread`.
+    pub(crate) fn ring(n: usize, kc: f64, spread: f64) -> RingModel {
         let mut params = RingParams::paper(n)
             .unwrap()
             .with_spread(spread, 3)
             .unwrap();
         params.coupling_stiffness_n_per_m = kc;
         RingModel::new(params).unwrap()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_rings::ring as coupled;
+    use super::*;
+    use crate::units::kpa_to_pa;
+
+    fn paper() -> RingModel {
+        RingModel::new(RingParams::paper(5).unwrap()).unwrap()
     }
 
     #[test]

@@ -34,6 +34,10 @@ use crate::traits::{RangeSensor, Rig, RigReading};
 
 /// The bus type every driver of an [`I2cRig`] talks through.
 pub type RigBus<I, D> = SharedBus<RetryBus<I, D>>;
+/// The rig bus of a backend.
+type BackendBus<B> = RigBus<<B as Backend>::Bus, <B as Backend>::Delay>;
+/// A valve feedback input on the rig bus of a backend, behind its mux route.
+type RoutedFeedback<B> = Routed<BackendBus<B>, ValveFeedback<BackendBus<B>, <B as Backend>::Delay>>;
 
 /// What a rig is built on: buses, delays, GPIO lines and a clock.
 pub trait Backend {
@@ -249,7 +253,7 @@ pub struct Builder<'a, B: Backend> {
     config: &'a RigConfig,
     backend: &'a mut B,
     buses: &'a OpenBuses<B::Bus, B::Delay>,
-    expanders: BTreeMap<String, SharedExpander<RigBus<B::Bus, B::Delay>>>,
+    expanders: BTreeMap<String, SharedExpander<BackendBus<B>>>,
     resets: BTreeMap<(String, u8), SharedOutput>,
 }
 
@@ -282,7 +286,7 @@ impl<'a, B: Backend> Builder<'a, B> {
         &mut self,
         bus_path: &str,
         mux: Option<MuxPortConfig>,
-    ) -> Result<Option<MuxRoute<RigBus<B::Bus, B::Delay>>>> {
+    ) -> Result<Option<MuxRoute<BackendBus<B>>>> {
         let Some(m) = mux else { return Ok(None) };
         let (bus, release_after) = self.buses.get(bus_path)?;
         let route = MuxRoute::new(Tca9548a::new(bus, m.address)?, m.port, release_after)?;
@@ -362,7 +366,7 @@ impl<'a, B: Backend> Builder<'a, B> {
         &mut self,
         dac: &DacConfig,
         key: &str,
-    ) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveDac<RigBus<B::Bus, B::Delay>>>> {
+    ) -> Result<Routed<BackendBus<B>, ValveDac<BackendBus<B>>>> {
         let path = self.config.bus_of(&dac.bus, key)?.to_string();
         let (bus, _) = self.buses.get(&path)?;
         let (p0, p1) = dac.calibration_pa();
@@ -374,12 +378,7 @@ impl<'a, B: Backend> Builder<'a, B> {
     ///
     /// # Errors
     /// A bad address, setting, calibration or route.
-    pub fn input(
-        &mut self,
-        adc: &AdcConfig,
-        key: &str,
-    ) -> Result<Routed<RigBus<B::Bus, B::Delay>, ValveFeedback<RigBus<B::Bus, B::Delay>, B::Delay>>>
-    {
+    pub fn input(&mut self, adc: &AdcConfig, key: &str) -> Result<RoutedFeedback<B>> {
         let path = self.config.bus_of(&adc.bus, key)?.to_string();
         let (bus, _) = self.buses.get(&path)?;
         let chip = Ads1115::new(bus, adc.address, self.backend.delay(), adc.to_settings()?)?;

@@ -941,19 +941,9 @@ impl<R: Rig> Run<'_, R> {
                 pa_to_kpa(expected),
                 self.prepared.options.faults.ticks
             );
-            let fault = FaultRecord {
-                time_secs,
-                repeat,
-                channel,
-                message: message.clone(),
-            };
-            self.report.faults.push(fault.clone());
-            self.recorder
-                .event(time_secs, EventKind::Fault, Some(channel), message)?;
             self.rig
                 .vent(VentReason::Error(format!("fault on SPA {channel}")))?;
-            self.recorder.drain(time_secs)?;
-            return Ok(Err(fault));
+            return Ok(Err(self.log_fault(time_secs, repeat, channel, message)?));
         }
         Ok(Ok(reading))
     }
@@ -986,6 +976,18 @@ impl<R: Rig> Run<'_, R> {
         let message = format!(
             "fault: rig hardware at {time_secs:.2} s (repeat {repeat}): {e}; vented and stopping"
         );
+        self.log_fault(time_secs, repeat, channel, message)
+    }
+
+    /// Records a fault that stops the replay: in the report and the log, with
+    /// the vent that came with it.
+    fn log_fault(
+        &mut self,
+        time_secs: f64,
+        repeat: u32,
+        channel: usize,
+        message: String,
+    ) -> Result<FaultRecord> {
         let fault = FaultRecord {
             time_secs,
             repeat,

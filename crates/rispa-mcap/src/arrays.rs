@@ -94,41 +94,9 @@ impl TrajectoryArrays {
     /// [`Error::InvalidInput`] naming the array (and index) that is wrong;
     /// the ring's errors; the open-loop simulation's.
     pub fn build(&self, spec: &RingSpec, invocation: Invocation) -> Result<TrajectoryFile> {
-        let times = &self.time_secs;
-        if times.is_empty() {
-            return Err(input(
-                "time_secs".into(),
-                "a non-empty 1-D array of times (s)",
-            ));
-        }
-        for (k, &t) in times.iter().enumerate() {
-            if !time_fits(t) {
-                return Err(input(
-                    format!("time_secs[{k}] = {t}"),
-                    "a finite time >= 0 s",
-                ));
-            }
-            if k > 0 && t <= times[k - 1] {
-                return Err(input(
-                    format!("time_secs[{k}] = {t}"),
-                    format!("times must increase (the previous is {})", times[k - 1]),
-                ));
-            }
-        }
-        let big_n = times.len();
-        let n = self.reference_occlusion.first().map(Vec::len).unwrap_or(0);
-        if self.reference_occlusion.len() != big_n || n == 0 {
-            return Err(input(
-                "reference_occlusion".into(),
-                format!("expected shape ({big_n}, n): one row per sample in time_secs, one column per SPA"),
-            ));
-        }
-        check_rows("reference_occlusion", &self.reference_occlusion, big_n, n)?;
-        for (k, row) in self.reference_occlusion.iter().enumerate() {
-            for (i, &o) in row.iter().enumerate() {
-                check_occlusion(&format!("reference_occlusion[{k}, {i}]"), o)?;
-            }
-        }
+        self.check_times()?;
+        let big_n = self.time_secs.len();
+        let n = self.check_reference()?;
         let params = spec.build(Some(n))?;
         if params.n_spas() != n {
             return Err(input(
@@ -141,69 +109,12 @@ impl TrajectoryArrays {
         }
         let model = RingModel::new(params)?;
         let r0 = model.params().geometry.lumen_radius_m;
-        let (low_kpa, high_kpa) = (
-            pa_to_kpa(model.params().pressure_min_pa),
-            pa_to_kpa(model.params().pressure_max_pa),
-        );
-        check_rows("pressure_kpa", &self.pressure_kpa, big_n, n)?;
-        let slack_kpa = 1e-9 * (high_kpa - low_kpa);
-        for (k, row) in self.pressure_kpa.iter().enumerate() {
-            for (i, &p) in row.iter().enumerate() {
-                if p < low_kpa - slack_kpa || p > high_kpa + slack_kpa {
-                    return Err(input(
-                        format!("pressure_kpa[{k}, {i}] = {p}"),
-                        format!("a pressure inside the ring's valve range {low_kpa}..{high_kpa} kPa (params valve.pressure_min_pa / pressure_max_pa)"),
-                    ));
-                }
-            }
-        }
-        let pressure_pa: Rows = self
-            .pressure_kpa
-            .iter()
-            .map(|row| row.iter().map(|&p| kpa_to_pa(p)).collect())
-            .collect();
-        for (name, rows) in [
-            ("occlusion", &self.occlusion),
-            ("displacement_mm", &self.displacement_mm),
-            ("velocity_mm_s", &self.velocity_mm_s),
-            ("reference_displacement_mm", &self.reference_displacement_mm),
-        ] {
-            if let Some(rows) = rows {
-                check_rows(name, rows, big_n, n)?;
-            }
-        }
-        if let Some(clamped) = &self.clamped {
-            if clamped.len() != big_n || clamped.iter().any(|r| r.len() != n) {
-                return Err(input(
-                    "clamped".into(),
-                    format!(
-                        "expected shape ({big_n}, {n}) (one row per sample, one column per SPA)"
-                    ),
-                ));
-            }
-        }
+        let pressure_pa = self.check_pressures(&model, n)?;
+        self.check_optional_shapes(big_n, n)?;
         let (displacement_m, velocity_m_per_s, state_source) =
             self.state(&model, &pressure_pa, r0)?;
-        let samples: Vec<Sample> = (0..big_n)
-            .map(|k| Sample {
-                time_secs: times[k],
-                reference_occlusion: self.reference_occlusion[k].clone(),
-                reference_displacement_m: match &self.reference_displacement_mm {
-                    Some(d) => d[k].iter().map(|&v| mm_to_m(v)).collect(),
-                    None => self.reference_occlusion[k].iter().map(|o| o * r0).collect(),
-                },
-                pressure_pa: pressure_pa[k].clone(),
-                clamped: match &self.clamped {
-                    Some(c) => c[k].clone(),
-                    None => vec![false; n],
-                },
-                occlusion: match &self.occlusion {
-                    Some(o) => o[k].clone(),
-                    None => displacement_m[k].iter().map(|q| q / r0).collect(),
-                },
-                displacement_m: displacement_m[k].clone(),
-                velocity_m_per_s: velocity_m_per_s[k].clone(),
-            })
+        let samples = (0..big_n)
+            .map(|k| self.sample(k, n, r0, &pressure_pa, &displacement_m, &velocity_m_per_s))
             .collect();
         let events = self.events_for(n, big_n)?;
         let rate_hz = match self.rate_hz {
@@ -211,7 +122,7 @@ impl TrajectoryArrays {
             Some(rate) => {
                 return Err(input(format!("rate_hz = {rate}"), "a positive rate (Hz)"));
             }
-            None => median_rate_hz(times),
+            None => median_rate_hz(&self.time_secs),
         };
         let mut provenance = Provenance::new("arrays", invocation, n);
         provenance.parameters = Some(model.params().clone());
@@ -236,6 +147,133 @@ impl TrajectoryArrays {
             provenance,
             attachments,
         })
+    }
+
+    /// Times: non-empty, each one a file can hold, strictly increasing.
+    fn check_times(&self) -> Result<()> {
+        let times = &self.time_secs;
+        if times.is_empty() {
+            return Err(input(
+                "time_secs".into(),
+                "a non-empty 1-D array of times (s)",
+            ));
+        }
+        for (k, &t) in times.iter().enumerate() {
+            if !time_fits(t) {
+                return Err(input(
+                    format!("time_secs[{k}] = {t}"),
+                    "a finite time >= 0 s",
+                ));
+            }
+            if k > 0 && t <= times[k - 1] {
+                return Err(input(
+                    format!("time_secs[{k}] = {t}"),
+                    format!("times must increase (the previous is {})", times[k - 1]),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The reference: one row per time, occlusions in 0…1; returns n.
+    fn check_reference(&self) -> Result<usize> {
+        let big_n = self.time_secs.len();
+        let n = self.reference_occlusion.first().map(Vec::len).unwrap_or(0);
+        if self.reference_occlusion.len() != big_n || n == 0 {
+            return Err(input(
+                "reference_occlusion".into(),
+                format!("expected shape ({big_n}, n): one row per sample in time_secs, one column per SPA"),
+            ));
+        }
+        check_rows("reference_occlusion", &self.reference_occlusion, big_n, n)?;
+        for (k, row) in self.reference_occlusion.iter().enumerate() {
+            for (i, &o) in row.iter().enumerate() {
+                check_occlusion(&format!("reference_occlusion[{k}, {i}]"), o)?;
+            }
+        }
+        Ok(n)
+    }
+
+    /// The pressures, inside the ring's valve range, in Pa.
+    fn check_pressures(&self, model: &RingModel, n: usize) -> Result<Rows> {
+        let big_n = self.time_secs.len();
+        let (low_kpa, high_kpa) = (
+            pa_to_kpa(model.params().pressure_min_pa),
+            pa_to_kpa(model.params().pressure_max_pa),
+        );
+        check_rows("pressure_kpa", &self.pressure_kpa, big_n, n)?;
+        let slack_kpa = 1e-9 * (high_kpa - low_kpa);
+        for (k, row) in self.pressure_kpa.iter().enumerate() {
+            for (i, &p) in row.iter().enumerate() {
+                if p < low_kpa - slack_kpa || p > high_kpa + slack_kpa {
+                    return Err(input(
+                        format!("pressure_kpa[{k}, {i}] = {p}"),
+                        format!("a pressure inside the ring's valve range {low_kpa}..{high_kpa} kPa (params valve.pressure_min_pa / pressure_max_pa)"),
+                    ));
+                }
+            }
+        }
+        Ok(self
+            .pressure_kpa
+            .iter()
+            .map(|row| row.iter().map(|&p| kpa_to_pa(p)).collect())
+            .collect())
+    }
+
+    /// The optional arrays, each N × n when given.
+    fn check_optional_shapes(&self, big_n: usize, n: usize) -> Result<()> {
+        for (name, rows) in [
+            ("occlusion", &self.occlusion),
+            ("displacement_mm", &self.displacement_mm),
+            ("velocity_mm_s", &self.velocity_mm_s),
+            ("reference_displacement_mm", &self.reference_displacement_mm),
+        ] {
+            if let Some(rows) = rows {
+                check_rows(name, rows, big_n, n)?;
+            }
+        }
+        if let Some(clamped) = &self.clamped {
+            if clamped.len() != big_n || clamped.iter().any(|r| r.len() != n) {
+                return Err(input(
+                    "clamped".into(),
+                    format!(
+                        "expected shape ({big_n}, {n}) (one row per sample, one column per SPA)"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Sample `k` from the arrays (SI).
+    fn sample(
+        &self,
+        k: usize,
+        n: usize,
+        r0: f64,
+        pressure_pa: &Rows,
+        displacement_m: &Rows,
+        velocity_m_per_s: &Rows,
+    ) -> Sample {
+        Sample {
+            time_secs: self.time_secs[k],
+            reference_occlusion: self.reference_occlusion[k].clone(),
+            reference_displacement_m: match &self.reference_displacement_mm {
+                Some(d) => d[k].iter().map(|&v| mm_to_m(v)).collect(),
+                None => self.reference_occlusion[k].iter().map(|o| o * r0).collect(),
+            },
+            pressure_pa: pressure_pa[k].clone(),
+            clamped: match &self.clamped {
+                Some(c) => c[k].clone(),
+                None => vec![false; n],
+            },
+            occlusion: match &self.occlusion {
+                Some(o) => o[k].clone(),
+                None => displacement_m[k].iter().map(|q| q / r0).collect(),
+            },
+            displacement_m: displacement_m[k].clone(),
+            velocity_m_per_s: velocity_m_per_s[k].clone(),
+        }
     }
 
     /// Displacement (m) and velocity (m/s) per sample: given, derived or simulated.

@@ -117,21 +117,14 @@ pub const DENSE_GAIN_MAX_SPAS: usize = 64;
 
 impl ControllerRecord {
     /// The record of `design` for a ring of `n_spas`.
-    pub fn of(design: &LqrDesign, n_spas: usize, sampled_spectral_radius: f64) -> Self {
+    pub fn of(design: &LqrDesign, sampled_spectral_radius: f64) -> Self {
         ControllerRecord {
             kind: "lqr",
             weights: design.weights.clone(),
             q_per_spa: design.q_block,
             r_per_spa: design.r_block,
             method: design.method,
-            gain: (n_spas <= DENSE_GAIN_MAX_SPAS).then(|| {
-                design
-                    .gain
-                    .to_dense()
-                    .row_iter()
-                    .map(|row| row.iter().copied().collect())
-                    .collect()
-            }),
+            gain: design.gain.dense_rows(DENSE_GAIN_MAX_SPAS),
             gain_structured: design.gain.describe(),
             closed_loop_poles_per_s: design
                 .closed_loop_poles()
@@ -162,7 +155,6 @@ pub fn generation_provenance(
     provenance.controller = Some(
         serde_json::to_value(ControllerRecord::of(
             &generation.design,
-            n,
             sampled_spectral_radius,
         ))
         .map_err(|source| Error::Serialize {

@@ -235,8 +235,9 @@ impl FileOutput {
         &self.partial
     }
 
-    /// The path the finished file will have.
-    pub fn target(&self) -> &Path {
+    /// The path the finished file will have, as the caller gave it (a
+    /// symbolic link's target is what gets replaced).
+    pub fn path(&self) -> &Path {
         &self.given
     }
 

@@ -353,7 +353,7 @@ impl<O: Output> TrajectoryWriter<O> {
             n_spas: &mut n_spas,
         }
         .len("spa_angles", ring.n_spas())?;
-        inner.write_metadata(RING_METADATA, ring_metadata(ring))?;
+        inner.write_metadata(RING_METADATA, ring_metadata(ring)?)?;
         inner.n_spas = n_spas;
         Ok(())
     }
@@ -457,7 +457,9 @@ impl<O: Output> Drop for TrajectoryWriter<O> {
     /// Finishes the file if the caller did not, so that an early stop still leaves a valid file.
     fn drop(&mut self) {
         if let Some(inner) = self.inner.take() {
-            // Nowhere to report an error from a drop; the file then stays at `<path>.partial`.
+            // A drop has nowhere to report an error: the bytes then stay in the
+            // temporary, which `rispa recover` restores. Callers that can
+            // report finish the writer themselves.
             let _ = inner.finish();
         }
     }
@@ -588,9 +590,9 @@ impl<O: Output> Inner<O> {
 }
 
 /// The `rispa.ring` metadata of a ring.
-fn ring_metadata(ring: &RingGeometry) -> BTreeMap<String, String> {
+fn ring_metadata(ring: &RingGeometry) -> Result<BTreeMap<String, String>> {
     let angles_deg: Vec<f64> = ring.spa_angles_rad.iter().map(|a| a.to_degrees()).collect();
-    BTreeMap::from([
+    Ok(BTreeMap::from([
         ("n_spas".to_string(), ring.n_spas().to_string()),
         (
             "lumen_radius_mm".to_string(),
@@ -602,10 +604,9 @@ fn ring_metadata(ring: &RingGeometry) -> BTreeMap<String, String> {
         ),
         (
             "spa_angles_deg".to_string(),
-            // A Vec<f64> of finite numbers (checked by validate) always serializes.
-            serde_json::to_string(&angles_deg).unwrap_or_default(),
+            crate::provenance::json_text("spa_angles_deg", &angles_deg)?,
         ),
-    ])
+    ]))
 }
 
 /// The Foxglove log level of a trajectory event.

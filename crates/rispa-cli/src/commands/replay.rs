@@ -32,7 +32,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
     let mut progress = |p: ReplayProgress| {
         bar.set_length(p.total);
         bar.set_position(p.done);
-        if p.done % 20 == 0 {
+        if p.done.is_multiple_of(20) {
             bar.set_message(format!("repeat {}/{}", p.repeat + 1, args.repeats));
         }
     };

@@ -180,7 +180,7 @@ fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), Schur
                 let s = h[(l + 1, l)].abs() + h[(l + 2, l + 1)].abs();
                 let h11 = 0.75 * s + h[(l, l)];
                 (h11, -0.4375 * s, s, h11)
-            } else if its_since_deflation % 20 == 0 {
+            } else if its_since_deflation.is_multiple_of(20) {
                 let s = h[(i, i - 1)].abs() + h[(i - 1, i - 2)].abs();
                 let h11 = 0.75 * s + h[(i, i)];
                 (h11, -0.4375 * s, s, h11)

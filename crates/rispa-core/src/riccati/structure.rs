@@ -103,7 +103,7 @@ pub fn detect_structure(
         return Structure::BlockDiagonal { blocks };
     }
     let g = gcd(n, m);
-    for count in (2..=g).rev().filter(|c| g % c == 0) {
+    for count in (2..=g).rev().filter(|c| g.is_multiple_of(*c)) {
         let (p, mb) = (n / count, m / count);
         let layouts = [
             (

@@ -173,7 +173,8 @@ impl Vcnl4010Settings {
     /// [`Error::InvalidSetting`] unless the current is 10 … 200 mA in 10 mA steps.
     pub fn led_current_code(&self) -> Result<u8> {
         let ma = self.led_current_ma;
-        if (LED_CURRENT_STEP_MA..=LED_CURRENT_MAX_MA).contains(&ma) && ma % LED_CURRENT_STEP_MA == 0
+        if (LED_CURRENT_STEP_MA..=LED_CURRENT_MAX_MA).contains(&ma)
+            && ma.is_multiple_of(LED_CURRENT_STEP_MA)
         {
             // At most 200 / 10 = 20, fits in the register's 6 bits.
             Ok((ma / LED_CURRENT_STEP_MA) as u8)

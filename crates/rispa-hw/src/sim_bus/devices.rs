@@ -379,7 +379,7 @@ impl SimAds1115 {
                     // OS is not stored: it reads the converter's state.
                     self.config = (word & 0x7FFF) | (self.config & 0x8000);
                     let single_shot = word & 0x0100 != 0;
-                    let start = (word & 0x8000 != 0 && single_shot) || !single_shot;
+                    let start = word & 0x8000 != 0 || !single_shot;
                     // "Writing a 1 to the OS bit while a conversion is ongoing has no effect."
                     if start && self.converting.is_none() {
                         let mux = (word >> 12) & 0x7;
@@ -518,7 +518,7 @@ impl SimExpander {
             match r {
                 // A write to GPIO writes the latch.
                 0x12 | 0x13 => self.registers[r + 2] = v,
-                0x0E | 0x0F | 0x10 | 0x11 => {} // INTF, INTCAP are read only
+                0x0E..=0x11 => {} // INTF, INTCAP are read only
                 _ => self.registers[r] = v,
             }
             self.pointer = ((self.pointer as usize + 1) % self.registers.len()) as u8;
