@@ -12,7 +12,7 @@ echo "== cargo test"
 # rispa-py is a Python extension (linked by the interpreter), so it is tested from pytest.
 cargo test --workspace --exclude rispa-py --quiet
 echo "== cargo bench --no-run"
-cargo bench --no-run --quiet --bench riccati
+cargo bench --no-run --quiet --bench riccati --bench engine
 echo "== python"
 bash "$root/scripts/setup-venv.sh"
 # The CLI-against-Python tests use the binary cargo test just built.

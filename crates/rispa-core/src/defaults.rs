@@ -12,7 +12,7 @@
 /// SPAs in a ring: the paper's five, 72° apart.
 pub const SPAS: usize = 5;
 /// Most SPAs a ring may have: every command checks it before any allocation.
-pub const MAX_SPAS: usize = 1_000;
+pub const MAX_SPAS: usize = 10_000;
 /// Seed of anything random (fabrication spread, the mock rig's noise).
 pub const SEED: u64 = 0;
 /// Output and control rate (Hz): the paper logged at 20 Hz.

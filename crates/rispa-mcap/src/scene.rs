@@ -9,6 +9,10 @@
 //!   tip at (R0 − qᵢ)(cos θᵢ, sin θᵢ) and a label with its occlusion;
 //! - `lumen`: the lumen polygon through the tips (line loop).
 //!
+//! A ring of more than [`SCENE_SPAS_MAX`] SPAs is drawn by its frame, relaxed
+//! lumen and lumen polygon only: thousands of labelled cylinders per sample
+//! would make the file many times larger and Foxglove unusable.
+//!
 //! SPAs and lumen vertices are coloured by occlusion: green at 0, yellow at
 //! 0.5, red at 1 (the occlusion ratio εᵢ = qᵢ / R0).
 
@@ -44,7 +48,9 @@ const LABEL_OFFSET_MM: f64 = 7.0;
 /// Label height (screen pixels).
 const LABEL_FONT_PX: f64 = 14.0;
 /// Points on a drawn circle.
-const CIRCLE_POINTS: usize = 96;
+const CIRCLE_POINTS: usize = 48;
+/// Most SPAs drawn one by one (cylinder, tip, label); larger rings show the lumen only.
+pub const SCENE_SPAS_MAX: usize = 64;
 /// Percent in one ratio, for labels.
 const PERCENT_PER_RATIO: f64 = 100.0;
 
@@ -153,11 +159,20 @@ pub fn occlusion_color(occlusion: f64) -> Color {
     }
 }
 
+/// Scene coordinates are rounded to this (m): a micrometre, far below what a
+/// 3D view shows, and short numbers keep every sample's scene small.
+const SCENE_RESOLUTION_M: f64 = 1e-6;
+
+/// `value_m` rounded to [`SCENE_RESOLUTION_M`].
+fn rounded(value_m: f64) -> f64 {
+    (value_m / SCENE_RESOLUTION_M).round() * SCENE_RESOLUTION_M
+}
+
 fn point(radius_m: f64, angle_rad: f64) -> Point3 {
     let (sin, cos) = angle_rad.sin_cos();
     Point3 {
-        x: radius_m * cos,
-        y: radius_m * sin,
+        x: rounded(radius_m * cos),
+        y: rounded(radius_m * sin),
         z: 0.0,
     }
 }
@@ -259,10 +274,16 @@ pub fn ring_scene(
         },
         ..LinePrimitive::default()
     };
+    let each_spa = ring.n_spas() <= SCENE_SPAS_MAX;
     for (i, (&angle_rad, &q_m)) in ring.spa_angles_rad.iter().zip(displacement_m).enumerate() {
         let occlusion = q_m / r0_m;
         let color = occlusion_color(occlusion);
         let tip_m = r0_m - q_m;
+        lumen.points.push(point(tip_m, angle_rad));
+        lumen.colors.push(color);
+        if !each_spa {
+            continue;
+        }
         let mut spa = entity(format!("spa/{i}"), timestamp);
         // The cylinder's axis (its z) turned onto the radial direction of the SPA.
         let radial = Quaternion::from_axis_angle([0.0, 0.0, 1.0], angle_rad)
@@ -315,8 +336,6 @@ pub fn ring_scene(
             },
         ];
         entities.push(spa);
-        lumen.points.push(point(tip_m, angle_rad));
-        lumen.colors.push(color);
     }
     let mut lumen_entity = entity("lumen".into(), timestamp);
     lumen_entity.lines.push(lumen);
@@ -360,8 +379,10 @@ mod tests {
             let spa = &scene.entities[2 + i];
             let tip = spa.spheres[0].pose.position;
             let angle = ring.spa_angles_rad[i];
-            assert!((tip.x - (0.025 - q) * angle.cos()).abs() < 1e-12);
-            assert!((tip.y - (0.025 - q) * angle.sin()).abs() < 1e-12);
+            // Rounded to the scene's resolution, not further.
+            let half = SCENE_RESOLUTION_M / 2.0 + 1e-15;
+            assert!((tip.x - (0.025 - q) * angle.cos()).abs() <= half);
+            assert!((tip.y - (0.025 - q) * angle.sin()).abs() <= half);
             // The cylinder spans the frame to the tip along the radial direction.
             let cylinder = &spa.cylinders[0];
             assert!((cylinder.size.z - (0.026 - (0.025 - q))).abs() < 1e-12);
@@ -376,7 +397,7 @@ mod tests {
         assert_eq!(lumen.colors.len(), 5);
         let frame = &scene.entities[0].lines[0];
         let r = (frame.points[0].x.powi(2) + frame.points[0].y.powi(2)).sqrt();
-        assert!((r - 0.026).abs() < 1e-12);
+        assert!((r - 0.026).abs() <= SCENE_RESOLUTION_M);
     }
 
     #[test]

@@ -32,6 +32,11 @@ pub const FORMAT_VERSION: &str = "1";
 
 pub use crate::output::{partial_path, PARTIAL_SUFFIX};
 
+/// zstd's fastest level: JSON of floats compresses well at any level, and
+/// level 1 keeps writing a large ring's trajectory well under its simulation
+/// budget (level 3, the default, doubled the time of a 1000-SPA file).
+const ZSTD_LEVEL: u32 = 1;
+
 /// The MCAP message encoding of every rispa channel.
 const MESSAGE_ENCODING: &str = "json";
 /// The MCAP schema encoding of every rispa schema.
@@ -142,6 +147,7 @@ impl<O: Output> TrajectoryWriter<O> {
         let temporary = output.temporary().map(Path::to_path_buf);
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .use_chunks(true)
             .compression_threads(0)
             .library(format!(
