@@ -112,6 +112,8 @@ enum Kind {
     Circulant {
         /// Per frequency; `wd` of frequency 0 is the per-SPA drift term.
         spectrum: Vec<ZohBlock>,
+        /// Distinct exponentials computed (frequencies j and n − j share one).
+        distinct: usize,
         drift: [f64; 2],
         fft: Arc<dyn Fft<f64>>,
         ifft: Arc<dyn Fft<f64>>,
@@ -205,6 +207,7 @@ impl ExactPlant {
                 let zero = oscillator_block(v[0], v[1], v[2], v[3], period_secs)?;
                 let (fft, ifft) = fft_pair(n);
                 Kind::Circulant {
+                    distinct: seen.len(),
                     spectrum,
                     drift: zero.wd,
                     fft,
@@ -249,7 +252,7 @@ impl ExactPlant {
     pub fn block_count(&self) -> usize {
         match &self.kind {
             Kind::PerSpa { blocks, .. } => blocks.len(),
-            Kind::Circulant { spectrum, .. } => spectrum.len(),
+            Kind::Circulant { distinct, .. } => *distinct,
             Kind::Dense { .. } => 1,
         }
     }
@@ -271,6 +274,7 @@ impl ExactPlant {
                 drift,
                 fft,
                 ifft,
+                ..
             } => {
                 let q = dft(fft, &x.as_slice()[..n]);
                 let v = dft(fft, &x.as_slice()[n..]);
