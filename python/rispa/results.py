@@ -243,6 +243,8 @@ class AnalysisResult(_Result):
     file: str
     n_spas: int
     repeats: int
+    complete_repeats: int
+    incomplete_repeats: int
     measurement: str
     occlusion_metric: str
     options: AnalysisOptions

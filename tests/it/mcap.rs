@@ -381,11 +381,13 @@ fn the_writer_refuses_to_go_back_in_time_across_topics() {
     let command = Command {
         pressure_kpa: vec![10.0; 3],
         repeat: None,
+        phase: None,
     };
     let reference = Reference {
         occlusion: vec![0.4; 3],
         displacement_mm: vec![10.0; 3],
         repeat: None,
+        phase: None,
     };
     writer.write_command(1.0, &command).unwrap();
     writer.write_reference(1.0, &reference).unwrap();
@@ -407,6 +409,7 @@ fn a_few_commands(writer: &mut TrajectoryWriter, count: usize) {
         let command = Command {
             pressure_kpa: vec![k as f64, -(k as f64)],
             repeat: None,
+            phase: None,
         };
         writer.write_command(k as f64 / RATE_HZ, &command).unwrap();
     }
@@ -668,6 +671,7 @@ fn rig_recordings_keep_repeats_sensors_and_truth() {
                         occlusion: vec![0.6; 2],
                         displacement_mm: vec![15.0; 2],
                         repeat: r,
+                        phase: None,
                     },
                 )
                 .unwrap();
@@ -677,6 +681,7 @@ fn rig_recordings_keep_repeats_sensors_and_truth() {
                     &Command {
                         pressure_kpa: vec![60.0, 61.0],
                         repeat: r,
+                        phase: None,
                     },
                 )
                 .unwrap();
@@ -689,6 +694,7 @@ fn rig_recordings_keep_repeats_sensors_and_truth() {
                         pressure_kpa: vec![59.5, 60.5],
                         valid: Some(vec![true, k != 3]),
                         repeat: r,
+                        phase: None,
                     },
                 )
                 .unwrap();
@@ -703,6 +709,7 @@ fn rig_recordings_keep_repeats_sensors_and_truth() {
                         pressure_kpa: vec![60.0, 61.0],
                         clamped: vec![false, false],
                         repeat: r,
+                        phase: None,
                     },
                 )
                 .unwrap();
@@ -722,6 +729,7 @@ fn rig_recordings_keep_repeats_sensors_and_truth() {
         pressure_kpa: vec![0.0; 3],
         valid: None,
         repeat: None,
+        phase: None,
     };
     assert!(matches!(
         writer.write_sensors(3.0, &bad),
@@ -825,8 +833,10 @@ fn the_scene_draws_the_ring_in_metres() {
         let tip = &entities[2 + i]["spheres"][0]["pose"]["position"];
         let radius_m = 0.025 - sample.displacement_m[i];
         let angle = trajectory.spa_angles_rad[i];
-        assert!(close(tip["x"].as_f64().unwrap(), radius_m * angle.cos()));
-        assert!(close(tip["y"].as_f64().unwrap(), radius_m * angle.sin()));
+        // The scene is drawn to a micrometre.
+        let micrometre = |a: f64, b: f64| (a - b).abs() <= 0.5e-6 + 1e-15;
+        assert!(micrometre(tip["x"].as_f64().unwrap(), radius_m * angle.cos()));
+        assert!(micrometre(tip["y"].as_f64().unwrap(), radius_m * angle.sin()));
     }
     let lumen = &entities[7]["lines"][0];
     assert_eq!(lumen["type"], 1);

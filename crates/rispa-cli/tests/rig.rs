@@ -278,6 +278,7 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
                 &rispa_mcap::Command {
                     pressure_kpa: vec![p; 5],
                     repeat: None,
+                    phase: None,
                 },
             )
             .unwrap();

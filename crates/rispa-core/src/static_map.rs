@@ -65,7 +65,10 @@ impl PiecewiseMap {
                 return Err(Error::invalid(
                     format!("static map pressure_pa[{k}]"),
                     pressure_pa[k],
-                    format!("more than the point before ({})", pressure_pa[k - 1]),
+                    format!(
+                        "each pressure above the one before it ({} Pa)",
+                        pressure_pa[k - 1]
+                    ),
                 ));
             }
             if occlusion[k] <= occlusion[k - 1] {
@@ -73,7 +76,7 @@ impl PiecewiseMap {
                     format!("static map occlusion[{k}]"),
                     occlusion[k],
                     format!(
-                        "more than the point before ({}): the map must be strictly increasing",
+                        "each occlusion above the one before it ({}): the map must be strictly increasing",
                         occlusion[k - 1]
                     ),
                 ));

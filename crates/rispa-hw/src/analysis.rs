@@ -25,7 +25,7 @@
 use std::path::Path;
 
 use rispa_core::analysis::settling_time_secs;
-use rispa_mcap::{Recording, Stamped};
+use rispa_mcap::{Phase, Recording, Stamped};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -101,8 +101,12 @@ pub struct Analysis {
     pub file: String,
     /// The SPA count.
     pub n_spas: usize,
-    /// The repeats found.
+    /// The complete repeats, the ones the statistics are over.
     pub repeats: usize,
+    /// Repeats with every trajectory tick recorded (the same as `repeats`).
+    pub complete_repeats: usize,
+    /// Repeats that were cut short (a signal, a fault): left out of the statistics.
+    pub incomplete_repeats: usize,
     /// Where the measurement came from.
     pub measurement: String,
     /// What the occlusion means.
@@ -156,15 +160,20 @@ struct Series {
 /// (time ns, values, valid) of a topic, for one repeat.
 type Rows<'a> = Vec<(u64, &'a [f64], Option<&'a [bool]>)>;
 
+/// The trajectory-phase messages of repeat `wanted` (messages without a
+/// repeat count as repeat 0; rest and settle are left out).
 fn by_repeat<'a, T>(
     messages: &'a [Stamped<T>],
-    repeat: impl Fn(&T) -> Option<u32>,
+    tag: impl Fn(&T) -> (Option<u32>, Option<Phase>),
     values: impl Fn(&'a T) -> (&'a [f64], Option<&'a [bool]>),
     wanted: u32,
 ) -> Rows<'a> {
     messages
         .iter()
-        .filter(|m| repeat(&m.data).unwrap_or(0) == wanted)
+        .filter(|m| {
+            let (repeat, phase) = tag(&m.data);
+            Phase::is_trajectory(phase) && repeat.unwrap_or(0) == wanted
+        })
         .map(|m| {
             let (v, valid) = values(&m.data);
             (m.timestamp.to_nanos(), v, valid)
@@ -301,7 +310,7 @@ fn spa_row(
     for &repeat in repeats {
         let reference = by_repeat(
             &recording.reference,
-            |d| d.repeat,
+            |d| (d.repeat, d.phase),
             |d| (&d.occlusion[..], None),
             repeat,
         );
@@ -311,14 +320,14 @@ fn spa_row(
         let measured = if use_sensors {
             by_repeat(
                 &recording.sensors,
-                |d| d.repeat,
+                |d| (d.repeat, d.phase),
                 |d| (&d.occlusion[..], d.valid.as_deref()),
                 repeat,
             )
         } else {
             by_repeat(
                 &recording.state,
-                |d| d.repeat,
+                |d| (d.repeat, d.phase),
                 |d| (&d.occlusion[..], None),
                 repeat,
             )
@@ -337,7 +346,7 @@ fn spa_row(
         if has_truth {
             let truth = by_repeat(
                 &recording.truth,
-                |d| d.repeat,
+                |d| (d.repeat, d.phase),
                 |d| (&d.occlusion[..], None),
                 repeat,
             );
@@ -346,7 +355,7 @@ fn spa_row(
         let commands: Vec<f64> = recording
             .command
             .iter()
-            .filter(|m| m.data.repeat.unwrap_or(0) == repeat)
+            .filter(|m| Phase::is_trajectory(m.data.phase) && m.data.repeat.unwrap_or(0) == repeat)
             .map(|m| m.data.pressure_kpa[spa])
             .collect();
         if let Some(&last) = commands.last() {
@@ -376,6 +385,34 @@ fn spa_row(
     })
 }
 
+/// The repeats whose trajectory was recorded to its last tick, and how many
+/// were not. The tick count per repeat is the recording's `ticks_per_repeat`
+/// (older files: the longest repeat's). A file without repeats (a generated
+/// trajectory) is one complete repeat 0.
+fn complete_repeats(recording: &Recording) -> (Vec<u32>, usize) {
+    let mut repeats = recording.repeats();
+    if repeats.is_empty() {
+        return (vec![0], 0);
+    }
+    let ticks = |repeat: u32| {
+        recording
+            .command
+            .iter()
+            .filter(|m| m.data.repeat == Some(repeat) && Phase::is_trajectory(m.data.phase))
+            .count()
+    };
+    let expected = recording
+        .metadata
+        .get(rispa_mcap::RISPA_METADATA)
+        .and_then(|m| m.get("ticks_per_repeat"))
+        .and_then(|t| t.parse::<usize>().ok())
+        .unwrap_or_else(|| repeats.iter().map(|&r| ticks(r)).max().unwrap_or(0));
+    let before = repeats.len();
+    repeats.retain(|&r| expected > 0 && ticks(r) >= expected);
+    let incomplete = before - repeats.len();
+    (repeats, incomplete)
+}
+
 /// Analyses a recording (see the [module docs](self) for the definitions).
 ///
 /// # Errors
@@ -392,9 +429,11 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
     }
     let n = recording.n_spas.unwrap_or(0);
     let (measurement, use_sensors) = measurement_source(recording, bad)?;
-    let mut repeats = recording.repeats();
+    let (repeats, incomplete) = complete_repeats(recording);
     if repeats.is_empty() {
-        repeats.push(0);
+        return Err(bad(&format!(
+            "no complete repeat: {incomplete} repeat(s) were cut short before their last trajectory tick (the recording's /rispa/log says why)"
+        )));
     }
     let rows: Vec<SpaRow> = (0..n)
         .filter_map(|spa| spa_row(recording, spa, &repeats, use_sensors, options))
@@ -418,6 +457,8 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
         file,
         n_spas: n,
         repeats: repeats.len(),
+        complete_repeats: repeats.len(),
+        incomplete_repeats: incomplete,
         measurement,
         occlusion_metric: rispa_core::defaults::OCCLUSION_METRIC.into(),
         options: options.clone(),

@@ -39,14 +39,16 @@ use std::path::{Path, PathBuf};
 use rispa_core::defaults;
 use rispa_core::static_map::{PiecewiseMap, StaticMap};
 use rispa_core::trajectory::EventKind;
-use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa, secs_to_nanos};
+use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa};
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
 use rispa_mcap::{Command, LogLevel, Sensors, State, StateTopic};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::faults::{valve_fault_message, FaultSettings, ValveMonitor};
 use crate::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
 use crate::record::{listen, Recorder};
+use crate::replay::FaultRecord;
 use crate::rig::RigSpec;
 use crate::safety::{SafeRig, VentReason};
 use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading};
@@ -55,6 +57,13 @@ use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading};
 pub const CALIBRATION_FORMAT: &str = "rispa.calibration";
 /// The calibration file version this crate writes and reads.
 pub const CALIBRATION_VERSION: u32 = 1;
+/// Occlusions a calibration may hold: a little past relaxed and past the centre,
+/// as a noisy measurement can, but nothing beyond.
+pub const OCCLUSION_RANGE: (f64, f64) = (-0.5, 1.5);
+/// Largest plausible residual of a fit (occlusion RMS).
+pub const RESIDUAL_MAX: f64 = 0.1;
+/// Least occlusion an SPA's map must span over the staircase.
+pub const SPAN_MIN: f64 = 0.05;
 /// Largest RMS residual (occlusion) of the inverse-square sensor law before the piecewise map is used.
 pub const SENSOR_MODEL_TOLERANCE: f64 = 0.01;
 
@@ -79,6 +88,8 @@ pub struct CalibrationOptions {
     pub pacing: Pacing,
     /// Who asked (goes into the staircase recording's provenance).
     pub invocation: Invocation,
+    /// When a valve counts as faulty (as in a replay).
+    pub faults: FaultSettings,
 }
 
 impl Default for CalibrationOptions {
@@ -94,6 +105,7 @@ impl Default for CalibrationOptions {
             lumen_radius_m: rispa_core::defaults::LUMEN_RADIUS_M,
             pacing: Pacing::RealTime,
             invocation: Invocation::library(),
+            faults: FaultSettings::default(),
         }
     }
 }
@@ -380,6 +392,46 @@ fn inverse_square_for_offset(counts: &[f64], q_mm: &[f64], offset: f64) -> Optio
 }
 
 impl SensorModel {
+    /// Checks the law's coefficients (sensor `i` in messages).
+    ///
+    /// # Errors
+    /// [`Error::Calibration`] for a non-finite or unphysical coefficient.
+    pub fn validate(&self, i: usize) -> Result<()> {
+        let bad = |message: String| Err(Error::Calibration { message });
+        match self {
+            SensorModel::InverseSquare {
+                gain_counts_mm2,
+                offset_counts,
+                distance_mm,
+            } => {
+                if !(gain_counts_mm2.is_finite() && *gain_counts_mm2 > 0.0)
+                    || !offset_counts.is_finite()
+                    || !distance_mm.is_finite()
+                {
+                    return bad(format!(
+                        "sensor {i}'s inverse-square law needs a positive gain and finite offset and distance"
+                    ));
+                }
+            }
+            SensorModel::Piecewise { counts, occlusion } => {
+                let (low, high) = OCCLUSION_RANGE;
+                if counts.len() != occlusion.len()
+                    || counts.len() < 2
+                    || counts.iter().any(|c| !c.is_finite())
+                    || counts.windows(2).any(|w| w[1] <= w[0])
+                    || occlusion
+                        .iter()
+                        .any(|o| !(o.is_finite() && (low..=high).contains(o)))
+                {
+                    return bad(format!(
+                        "sensor {i}'s piecewise map needs matching lists of increasing counts and occlusions in {low} … {high}"
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The occlusion for `counts`, with $R_0$ = `lumen_radius_mm`.
     pub fn occlusion(&self, counts: f64, lumen_radius_mm: f64) -> f64 {
         let value = match self {
@@ -563,7 +615,7 @@ pub fn fit(
             .unzip();
         sensors.push(fit_sensor(i, &counts, &reference, lumen_radius_mm)?);
     }
-    Ok(Calibration {
+    let calibration = Calibration {
         format: CALIBRATION_FORMAT.into(),
         format_version: CALIBRATION_VERSION,
         tool_version: env!("CARGO_PKG_VERSION").into(),
@@ -582,7 +634,9 @@ pub fn fit(
         spas,
         sensors,
         points,
-    })
+    };
+    calibration.validate()?;
+    Ok(calibration)
 }
 
 impl Calibration {
@@ -616,10 +670,17 @@ impl Calibration {
         Ok(calibration)
     }
 
-    /// Checks the lists against the rig's channel count and the maps for monotonicity.
+    /// Checks the lists against the rig's channel count, every value against
+    /// what a real calibration can hold, and the maps for monotonicity.
+    ///
+    /// Occlusions lie in [`OCCLUSION_RANGE`]; residuals are finite, not
+    /// negative and at most [`RESIDUAL_MAX`]; each SPA's map spans at least
+    /// [`SPAN_MIN`] of occlusion (an SPA that does not move over the whole
+    /// valve range is a stuck valve or a dead SPA, not a calibration); the
+    /// sensor laws have finite, physical coefficients.
     ///
     /// # Errors
-    /// [`Error::Calibration`] saying what is inconsistent.
+    /// [`Error::Calibration`] saying what is wrong, where, and what is allowed.
     pub fn validate(&self) -> Result<()> {
         let n = self.rig.n_channels;
         let bad = |message: String| Err(Error::Calibration { message });
@@ -630,8 +691,59 @@ impl Calibration {
                 self.sensors.len()
             ));
         }
-        if !(self.lumen_radius_mm > 0.0) {
+        if !(self.lumen_radius_mm > 0.0 && self.lumen_radius_mm.is_finite()) {
             return bad("lumen_radius_mm must be positive".into());
+        }
+        let (low, high) = OCCLUSION_RANGE;
+        let occlusion_ok = |o: f64| o.is_finite() && (low..=high).contains(&o);
+        let residual_ok = |r: f64| r.is_finite() && (0.0..=RESIDUAL_MAX).contains(&r);
+        for (i, spa) in self.spas.iter().enumerate() {
+            if let Some(o) = spa.occlusion.iter().find(|o| !occlusion_ok(**o)) {
+                return bad(format!(
+                    "SPA {i}'s map holds occlusion {o}; allowed are {low} … {high}"
+                ));
+            }
+            for (name, value) in [
+                ("rms_residual", spa.rms_residual),
+                ("interpolation_rms", spa.interpolation_rms),
+            ] {
+                if !residual_ok(value) {
+                    return bad(format!(
+                        "SPA {i}'s {name} = {value}; allowed are 0 … {RESIDUAL_MAX} (occlusion)"
+                    ));
+                }
+            }
+            let span = spa.occlusion.last().copied().unwrap_or(0.0)
+                - spa.occlusion.first().copied().unwrap_or(0.0);
+            if !(span >= SPAN_MIN) {
+                return bad(format!(
+                    "SPA {i}'s map spans only {:.1} … {:.1} % occlusion over {:.0} … {:.0} kPa (at least {:.0} % expected): its valve or SPA did not move; calibration refused",
+                    spa.occlusion.first().copied().unwrap_or(0.0) * 100.0,
+                    spa.occlusion.last().copied().unwrap_or(0.0) * 100.0,
+                    spa.pressure_kpa.first().copied().unwrap_or(0.0),
+                    spa.pressure_kpa.last().copied().unwrap_or(0.0),
+                    SPAN_MIN * 100.0
+                ));
+            }
+        }
+        for (i, sensor) in self.sensors.iter().enumerate() {
+            if !residual_ok(sensor.rms_residual) || !sensor.max_residual.is_finite() {
+                return bad(format!(
+                    "sensor {i}'s residual {} is not plausible; allowed are 0 … {RESIDUAL_MAX} (occlusion)",
+                    sensor.rms_residual
+                ));
+            }
+            sensor.model.validate(i)?;
+        }
+        for (k, point) in self.points.iter().enumerate() {
+            if point.reference_occlusion.iter().any(|o| !occlusion_ok(*o))
+                || point.feedback_kpa.iter().any(|p| !p.is_finite())
+                || !point.pressure_kpa.is_finite()
+            {
+                return bad(format!(
+                    "staircase point {k} holds a value outside {low} … {high} occlusion or a non-finite pressure"
+                ));
+            }
         }
         self.static_map().map(|_| ())
     }
@@ -752,37 +864,175 @@ pub fn staircase_path(calibration_path: &Path) -> PathBuf {
 /// What a calibration run produced.
 #[derive(Debug, Clone)]
 pub struct CalibrationRun {
-    /// The fitted calibration; `None` if the run was stopped before the staircase ended.
+    /// The fitted calibration; `None` if the run was stopped or faulted before the staircase ended.
     pub calibration: Option<Calibration>,
     /// The signal that stopped the run, if one did.
     pub stopped_by: Option<i32>,
+    /// The fault that stopped the run (a valve, a sensor, the rig's hardware), if one did.
+    pub fault: Option<FaultRecord>,
     /// The staircase recording, if one was written.
     pub recording: Option<PathBuf>,
     /// Loop timing (real time only).
     pub jitter: JitterStats,
 }
 
-/// One tick of the staircase, kept for the recording.
-struct Tick {
-    time_secs: f64,
-    level_pa: f64,
-    reading: RigReading,
-    truth: Option<PlantTruth>,
+/// Why a staircase ended early.
+enum Stop {
+    Signal(i32),
+    Fault(FaultRecord),
+}
+
+/// The staircase as it runs: the rig, the monitors, the recording.
+struct Staircase<'a, R: Rig> {
+    rig: &'a mut SafeRig<R>,
+    options: &'a CalibrationOptions,
+    recorder: Option<Recorder>,
+    monitor: ValveMonitor,
+    last_counts: Vec<u32>,
+    points: Vec<StaircasePoint>,
+}
+
+impl<R: Rig> Staircase<'_, R> {
+    /// A fault: logged, the rig vented; the staircase stops.
+    fn fault(&mut self, time_secs: f64, channel: usize, message: String) -> Result<Stop> {
+        self.rig
+            .vent(VentReason::Error(format!("fault on SPA {channel}")))?;
+        if let Some(recorder) = self.recorder.as_mut() {
+            recorder.event(time_secs, EventKind::Fault, Some(channel), message.clone())?;
+            recorder.drain(time_secs)?;
+        }
+        Ok(Stop::Fault(FaultRecord {
+            time_secs,
+            repeat: 0,
+            channel,
+            message,
+        }))
+    }
+
+    /// One tick at `level_pa`: read and check, sample if `sample`, command, record.
+    fn tick(&mut self, time_secs: f64, level_pa: f64, sample: bool) -> Result<Option<Stop>> {
+        let n = self.rig.n_channels();
+        let reading = match self.rig.read_all() {
+            Ok(reading) => reading,
+            Err(e) if e.is_rig_fault() => {
+                let channel = match &e {
+                    Error::Channel { channel, .. } => *channel,
+                    _ => 0,
+                };
+                let message = format!(
+                    "fault: rig hardware at {time_secs:.2} s of the staircase: {e}; vented, no calibration"
+                );
+                return Ok(Some(self.fault(time_secs, channel, message)?));
+            }
+            Err(e) => return Err(e),
+        };
+        if let Some(channel) = reading.counts.iter().position(Option::is_none) {
+            let message = format!(
+                "fault: sensor {channel} did not answer at {time_secs:.2} s of the staircase (level {:.1} kPa): a calibration needs every sensor at every step; vented, no calibration",
+                pa_to_kpa(level_pa)
+            );
+            return Ok(Some(self.fault(time_secs, channel, message)?));
+        }
+        if let Some(found) = self.monitor.observe(&reading.pressure_pa) {
+            let message = valve_fault_message(
+                found,
+                self.monitor.ticks(),
+                &format!("{time_secs:.2} s of the staircase"),
+            ) + "; no calibration";
+            return Ok(Some(self.fault(time_secs, found.0, message)?));
+        }
+        let truth = self.rig.truth();
+        if sample {
+            let truth_now = truth.as_ref().ok_or_else(|| Error::Options {
+                message: "the rig stopped giving its reference measurement".into(),
+            })?;
+            self.points.push(StaircasePoint {
+                pressure_kpa: pa_to_kpa(level_pa),
+                feedback_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
+                counts: reading.counts.clone(),
+                reference_occlusion: truth_now.spas.iter().map(|s| s.occlusion).collect(),
+            });
+        }
+        self.rig.command_all(&vec![level_pa; n])?;
+        self.monitor.commanded(&vec![level_pa; n]);
+        self.record(time_secs, level_pa, &reading, truth.as_ref())?;
+        Ok(None)
+    }
+
+    /// The tick's messages: the command, the sensors (occlusion by the
+    /// nominal sensor law: the calibration is fitted after the staircase and
+    /// attached to the file), the mock's truth.
+    fn record(
+        &mut self,
+        time_secs: f64,
+        level_pa: f64,
+        reading: &RigReading,
+        truth: Option<&PlantTruth>,
+    ) -> Result<()> {
+        let Some(recorder) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        let n = reading.counts.len();
+        for (last, c) in self.last_counts.iter_mut().zip(&reading.counts) {
+            if let Some(c) = c {
+                *last = *c;
+            }
+        }
+        let t = recorder.at(time_secs);
+        recorder.drain(t)?;
+        let writer = recorder.writer();
+        writer.write_command(
+            t,
+            &Command {
+                pressure_kpa: vec![pa_to_kpa(level_pa); n],
+                repeat: None,
+                phase: None,
+            },
+        )?;
+        let lumen_radius_m = self.options.lumen_radius_m;
+        writer.write_sensors(
+            t,
+            &Sensors {
+                counts: self.last_counts.clone(),
+                occlusion: self
+                    .last_counts
+                    .iter()
+                    .map(|&c| crate::mock::nominal_occlusion(f64::from(c), lumen_radius_m))
+                    .collect(),
+                pressure_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
+                valid: None,
+                repeat: None,
+                phase: None,
+            },
+        )?;
+        if let Some(truth) = truth {
+            writer.write_state(
+                StateTopic::Truth,
+                t,
+                &truth_state(truth, m_to_mm(lumen_radius_m)),
+            )?;
+        }
+        recorder.flush_if_due()
+    }
 }
 
 /// Runs the staircase on `rig`, fits the calibration and (if `recording` is
-/// given) writes the staircase there as MCAP.
+/// given) writes the staircase there as MCAP, tick by tick as it runs.
 ///
-/// Every channel goes through the same steps. The rig is vented at the end,
-/// on a stop request (then no calibration is fitted, the recording keeps
-/// what was measured), and on every error; the vent is in the recording's log.
+/// Every channel goes through the same steps. The valves and sensors are
+/// watched as in a replay ([`crate::faults`]): a valve that does not follow
+/// its set-point (stuck) or cannot hold it (a leak), a sensor that does not
+/// answer, or a hardware error stops the staircase with a fault and no
+/// calibration. The rig is vented at the end, on a stop request (then no
+/// calibration is fitted, the recording keeps what was measured), on a fault
+/// and on every error; the vent is in the recording's log.
 ///
 /// # Errors
 /// Before any valve moves: [`Error::Options`] for bad settings, `--speed max`
 /// on hardware, or a rig with no reference measurement (only the mock has
-/// one); [`Error::OutOfRange`] for a staircase outside the valve range. Later:
-/// rig errors (after venting), recording errors, and [`Error::Calibration`]
-/// if a fit fails.
+/// one); [`Error::OutOfRange`] for a staircase outside the valve range; the
+/// recording that cannot be created. Later: rig errors (after venting),
+/// recording errors, and [`Error::Calibration`] if a fit fails its checks.
 pub fn calibrate<R: Rig>(
     rig: &mut SafeRig<R>,
     options: &CalibrationOptions,
@@ -809,38 +1059,37 @@ pub fn calibrate<R: Rig>(
     }
     let identity = rig.identity();
     let queue = listen(rig);
+    let recorder = match recording {
+        Some(path) => match start_staircase(path, &identity, options, queue) {
+            Ok(recorder) => Some(recorder),
+            Err(e) => {
+                rig.set_listener(None);
+                return Err(e);
+            }
+        },
+        None => None,
+    };
     let (per_step, sample_tick) = options.ticks_per_step();
     let total = per_step * levels_pa.len() as u64;
     let mut clock = LoopClock::start(options.pacing, 1.0 / options.rate_hz);
-    let mut ticks: Vec<Tick> = Vec::with_capacity(total as usize);
-    let mut points = Vec::with_capacity(levels_pa.len());
     rig.rearm();
-    let outcome: Result<Option<i32>> = (|| {
+    let mut staircase = Staircase {
+        rig,
+        options,
+        recorder,
+        monitor: ValveMonitor::new(&options.faults, 1.0 / options.rate_hz, n),
+        last_counts: vec![0; n],
+        points: Vec::with_capacity(levels_pa.len()),
+    };
+    let outcome: Result<Option<Stop>> = (|| {
         for g in 0..total {
             let Some(time_secs) = clock.wait(stop) else {
-                return Ok(stop.requested());
+                return Ok(stop.requested().map(Stop::Signal));
             };
             let level_pa = levels_pa[(g / per_step) as usize];
-            let reading = rig.read_all()?;
-            let truth = rig.truth();
-            if g % per_step == sample_tick {
-                let truth_now = truth.as_ref().ok_or_else(|| Error::Options {
-                    message: "the rig stopped giving its reference measurement".into(),
-                })?;
-                points.push(StaircasePoint {
-                    pressure_kpa: pa_to_kpa(level_pa),
-                    feedback_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
-                    counts: reading.counts.clone(),
-                    reference_occlusion: truth_now.spas.iter().map(|s| s.occlusion).collect(),
-                });
+            if let Some(end) = staircase.tick(time_secs, level_pa, g % per_step == sample_tick)? {
+                return Ok(Some(end));
             }
-            rig.command_all(&vec![level_pa; n])?;
-            ticks.push(Tick {
-                time_secs,
-                level_pa,
-                reading,
-                truth,
-            });
             if let Some(progress) = progress.as_mut() {
                 progress(g + 1, total);
             }
@@ -848,12 +1097,23 @@ pub fn calibrate<R: Rig>(
         Ok(None)
     })();
     let end_secs = clock.elapsed_secs();
+    let Staircase {
+        rig,
+        recorder,
+        points,
+        ..
+    } = staircase;
     let vent_reason = match &outcome {
         Ok(None) => VentReason::Finished,
-        Ok(Some(signal)) => VentReason::Signal(signal_name(*signal)),
+        Ok(Some(Stop::Signal(signal))) => VentReason::Signal(signal_name(*signal)),
+        Ok(Some(Stop::Fault(f))) => VentReason::Error(format!("fault on SPA {}", f.channel)),
         Err(e) => VentReason::Error(e.to_string()),
     };
-    let vent_result = rig.vent(vent_reason);
+    let vent_result = if rig.is_vented() && matches!(vent_reason, VentReason::Error(_)) {
+        Ok(())
+    } else {
+        rig.vent(vent_reason)
+    };
     let jitter = clock.jitter();
     let calibration = match &outcome {
         Ok(None) => Some(fit(
@@ -863,143 +1123,101 @@ pub fn calibrate<R: Rig>(
             options,
         )),
         _ => None,
-    };
-    let calibration = calibration.transpose();
-    let recording_path = match recording {
-        Some(path) => {
+    }
+    .transpose();
+    let recording_path = match recorder {
+        Some(recorder) => {
             let fitted = calibration.as_ref().ok().and_then(|c| c.as_ref());
-            Some(write_staircase(
-                path, &ticks, fitted, &identity, options, &outcome, end_secs, &jitter, queue,
+            Some(finish_staircase(
+                recorder, fitted, &outcome, end_secs, &jitter,
             )?)
         }
         None => None,
     };
     rig.set_listener(None);
-    let stopped_by = outcome?;
+    let end = outcome?;
     vent_result?;
     let mut calibration = calibration?;
     if let (Some(c), Some(path)) = (calibration.as_mut(), recording_path.as_ref()) {
         c.staircase.recording = path.file_name().map(|n| n.to_string_lossy().into_owned());
     }
+    let (stopped_by, fault) = match end {
+        None => (None, None),
+        Some(Stop::Signal(signal)) => (Some(signal), None),
+        Some(Stop::Fault(fault)) => (None, Some(fault)),
+    };
     Ok(CalibrationRun {
         calibration,
         stopped_by,
+        fault,
         recording: recording_path,
         jitter,
     })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn write_staircase(
+/// Creates the staircase recording and writes its header.
+fn start_staircase(
     path: &Path,
-    ticks: &[Tick],
-    calibration: Option<&Calibration>,
     identity: &RigIdentity,
     options: &CalibrationOptions,
-    outcome: &Result<Option<i32>>,
-    end_secs: f64,
-    jitter: &JitterStats,
     queue: crate::record::SafetyQueue,
-) -> Result<PathBuf> {
-    let start_time_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0)
-        .saturating_sub(secs_to_nanos(end_secs));
-    let mut recorder = Recorder::create(path, start_time_ns, queue)?;
+) -> Result<Recorder> {
     let mut provenance =
         Provenance::new("calibrate", options.invocation.clone(), identity.n_channels);
-    provenance.start_time_ns = start_time_ns;
     provenance.rate_hz = Some(options.rate_hz);
     provenance.detail_json("rig", identity)?;
     provenance.detail(
         "occlusion_source",
-        if calibration.is_some() {
-            "/rispa/sensors occlusion: counts through this calibration's sensor fits"
-        } else {
-            "/rispa/sensors occlusion: nominal sensor law (the run stopped before a calibration was fitted)"
-        },
+        "/rispa/sensors occlusion: the nominal sensor law (the calibration is fitted after the staircase: apply the attached calibration.json)",
     );
-    recorder.writer().set_provenance(&provenance)?;
-    if let Some(c) = calibration {
-        recorder
-            .writer()
-            .attach_all(&[Attachment::json("calibration.json", c)?])?;
-    }
-    recorder.event(
-        0.0,
-        EventKind::Start,
-        None,
-        format!(
-            "start: calibration staircase on the {identity}, {} … {} kPa in {} kPa steps of {} s, sampled at {} s",
-            pa_to_kpa(options.pressure_min_pa),
-            pa_to_kpa(options.pressure_max_pa),
-            pa_to_kpa(options.step_pa),
-            options.step_secs,
-            options.sample_at_secs
-        ),
-    )?;
-    let radius_mm = m_to_mm(options.lumen_radius_m);
-    let mut last_counts: Vec<u32> = vec![0; identity.n_channels];
-    for tick in ticks {
-        let n = tick.reading.counts.len();
-        let t = recorder.at(tick.time_secs);
-        recorder.writer().write_command(
-            t,
-            &Command {
-                pressure_kpa: vec![pa_to_kpa(tick.level_pa); n],
-                repeat: None,
-            },
-        )?;
-        let valid: Vec<bool> = tick.reading.counts.iter().map(Option::is_some).collect();
-        for (last, c) in last_counts.iter_mut().zip(&tick.reading.counts) {
-            if let Some(c) = c {
-                *last = *c;
-            }
-        }
-        let occlusion = (0..n)
-            .map(|i| match calibration {
-                Some(c) => c.occlusion(i, f64::from(last_counts[i])),
-                None => crate::mock::nominal_occlusion(
-                    f64::from(last_counts[i]),
-                    options.lumen_radius_m,
-                ),
-            })
-            .collect();
-        recorder.writer().write_sensors(
-            t,
-            &Sensors {
-                counts: last_counts.clone(),
-                occlusion,
-                pressure_kpa: tick
-                    .reading
-                    .pressure_pa
-                    .iter()
-                    .map(|&p| pa_to_kpa(p))
-                    .collect(),
-                valid: if valid.iter().all(|&v| v) {
-                    None
-                } else {
-                    Some(valid)
-                },
-                repeat: None,
-            },
-        )?;
-        if let Some(truth) = &tick.truth {
-            recorder
-                .writer()
-                .write_state(StateTopic::Truth, t, &truth_state(truth, radius_mm))?;
+    let mut recorder = Recorder::create(path, provenance.start_time_ns, queue)?;
+    let header: Result<()> = (|| {
+        recorder.writer().set_provenance(&provenance)?;
+        recorder.event(
+            0.0,
+            EventKind::Start,
+            None,
+            format!(
+                "start: calibration staircase on the {identity}, {} … {} kPa in {} kPa steps of {} s, sampled at {} s",
+                pa_to_kpa(options.pressure_min_pa),
+                pa_to_kpa(options.pressure_max_pa),
+                pa_to_kpa(options.step_pa),
+                options.step_secs,
+                options.sample_at_secs
+            ),
+        )
+    })();
+    match header {
+        Ok(()) => Ok(recorder),
+        Err(e) => {
+            recorder.discard()?;
+            Err(e)
         }
     }
+}
+
+/// Writes the staircase recording's end: the stop line, the timing, the calibration.
+fn finish_staircase(
+    mut recorder: Recorder,
+    calibration: Option<&Calibration>,
+    outcome: &Result<Option<Stop>>,
+    end_secs: f64,
+    jitter: &JitterStats,
+) -> Result<PathBuf> {
     recorder.drain(end_secs)?;
     let message = match outcome {
-        Ok(None) => format!("stop: staircase done, {} samples", ticks.len()),
-        Ok(Some(signal)) => format!(
-            "stop: interrupted by {} after {} samples; no calibration fitted",
+        Ok(None) => "stop: staircase done".to_string(),
+        Ok(Some(Stop::Signal(signal))) => format!(
+            "stop: interrupted by {}; no calibration fitted",
             signal_name(*signal),
-            ticks.len()
         ),
-        Err(e) => format!("stop: error after {} samples: {e}", ticks.len()),
+        Ok(Some(Stop::Fault(fault))) => {
+            format!(
+                "stop: fault on channel {} — {}",
+                fault.channel, fault.message
+            )
+        }
+        Err(e) => format!("stop: error: {e}"),
     };
     recorder.event(end_secs, EventKind::Stop, None, message)?;
     if jitter.ticks > 0 {
@@ -1010,7 +1228,19 @@ fn write_staircase(
             &jitter_message(jitter),
         )?;
     }
-    recorder.finish()
+    if let Some(c) = calibration {
+        recorder
+            .writer()
+            .attach_all(&[Attachment::json("calibration.json", c)?])?;
+    }
+    let temporary = recorder.temporary_path();
+    recorder.finish().map_err(|e| match temporary {
+        Some(partial) if partial.exists() => Error::Unfinished {
+            cause: e.to_string(),
+            partial,
+        },
+        _ => e,
+    })
 }
 
 /// A `rispa.State` of the simulated truth (mm, mm/s, kPa).
@@ -1035,6 +1265,7 @@ pub(crate) fn truth_state(truth: &PlantTruth, _radius_mm: f64) -> State {
             .collect(),
         clamped: vec![false; truth.spas.len()],
         repeat: None,
+        phase: None,
     }
 }
 
@@ -1074,6 +1305,8 @@ pub struct CalibrateReport {
     pub staircase_path: PathBuf,
     /// The signal that stopped the run, if one did.
     pub stopped_by: Option<i32>,
+    /// The fault that stopped the run, if one did (no calibration is written).
+    pub fault: Option<FaultRecord>,
     /// Steps in the staircase.
     pub steps: usize,
 }
@@ -1123,6 +1356,9 @@ impl CalibrateRequest {
             ..self.options.clone()
         };
         let steps = options.levels_pa()?.len();
+        // Both outputs are checked before any valve moves.
+        rispa_mcap::output::check_target(&self.output)?;
+        rispa_mcap::output::check_target(&staircase)?;
         let mut rig = self.rig.open(1.0 / options.rate_hz)?;
         let run = calibrate(&mut rig, &options, stop, Some(&staircase), progress)?;
         let path = match &run.calibration {
@@ -1137,6 +1373,7 @@ impl CalibrateRequest {
             path,
             staircase_path: staircase,
             stopped_by: run.stopped_by,
+            fault: run.fault,
             steps,
         })
     }

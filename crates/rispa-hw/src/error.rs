@@ -323,6 +323,20 @@ pub enum Error {
         /// What is wrong, and what is allowed.
         message: String,
     },
+    /// The rig faulted during a run (a valve, a sensor, the hardware); it was vented.
+    #[error("{message}")]
+    RigFault {
+        /// What was seen, and what was done.
+        message: String,
+    },
+    /// A recording that could not be finished; what was recorded is in the temporary.
+    #[error("{cause}; what was recorded is in {}: `rispa recover {} -o FIXED.mcap` restores it", partial.display(), partial.display())]
+    Unfinished {
+        /// Why the file could not be finished.
+        cause: String,
+        /// The temporary that holds the recording.
+        partial: std::path::PathBuf,
+    },
     /// A recording could not be read or written.
     #[error(transparent)]
     Mcap(#[from] rispa_mcap::Error),

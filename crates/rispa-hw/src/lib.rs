@@ -58,6 +58,7 @@ pub mod closed_loop;
 pub mod config;
 pub mod drivers;
 pub mod error;
+pub mod faults;
 pub mod gpio;
 pub mod i2c_rig;
 pub mod linear;

@@ -40,7 +40,12 @@ pub(crate) struct Recorder {
     writer: TrajectoryWriter,
     queue: SafetyQueue,
     now_secs: f64,
+    /// Recording time of the last flush (s).
+    flushed_secs: f64,
 }
+
+/// Most recording time between two flushes of the file (s): what a hard kill can lose.
+pub(crate) const FLUSH_SECS: f64 = 1.0;
 
 impl Recorder {
     /// Starts the file at `path` (written as `<path>.partial` until finished).
@@ -49,6 +54,7 @@ impl Recorder {
             writer: TrajectoryWriter::create(path, start_time_ns)?,
             queue,
             now_secs: 0.0,
+            flushed_secs: 0.0,
         })
     }
 
@@ -58,6 +64,21 @@ impl Recorder {
             self.now_secs = time_secs;
         }
         self.now_secs
+    }
+
+    /// Flushes the file when [`FLUSH_SECS`] of recording have passed since the
+    /// last flush: every complete chunk is then on its way to the disk.
+    pub(crate) fn flush_if_due(&mut self) -> Result<()> {
+        if self.now_secs - self.flushed_secs >= FLUSH_SECS {
+            self.writer.flush()?;
+            self.flushed_secs = self.now_secs;
+        }
+        Ok(())
+    }
+
+    /// The temporary the recording is written to (what a hard kill leaves).
+    pub(crate) fn temporary_path(&self) -> Option<PathBuf> {
+        self.writer.temporary_path().map(Path::to_path_buf)
     }
 
     /// The writer, for the topic messages.

@@ -40,12 +40,16 @@ use rispa_core::params::RingParams;
 use rispa_core::trajectory::EventKind;
 use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa};
 use rispa_mcap::provenance::{json_text, Attachment, Invocation, Provenance};
-use rispa_mcap::{Command, LogLevel, Recording, Reference, Sensors, StateTopic};
+use rispa_mcap::{Command, LogLevel, Phase, Recording, Reference, Sensors, StateTopic};
 use serde::{Deserialize, Serialize};
 
 use crate::calibration::{jitter_message, truth_state, Calibration};
 use crate::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
 use crate::error::{Error, Result};
+pub use crate::faults::FaultSettings;
+use crate::faults::{
+    valve_fault_message, ConsistencyMonitor, ConsistencySettings, Contradiction, ValveMonitor,
+};
 use crate::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
 use crate::record::{listen, Recorder, SafetyQueue};
 use crate::rig::RigSpec;
@@ -191,32 +195,6 @@ pub enum ControlMode {
     ClosedLoop(ClosedLoopSettings),
 }
 
-/// When a valve counts as faulty.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct FaultSettings {
-    /// Valve time constant of the model of the expected feedback (s).
-    pub valve_time_constant_secs: f64,
-    /// Allowed disagreement: this much (Pa) …
-    pub tolerance_pa: f64,
-    /// … plus this fraction of the expected pressure.
-    pub tolerance_fraction: f64,
-    /// Consecutive ticks outside the tolerance that make a fault.
-    pub ticks: u32,
-}
-
-impl Default for FaultSettings {
-    /// 30 ms valves; 3 kPa + 5 %; 5 ticks (250 ms at 20 Hz).
-    fn default() -> Self {
-        Self {
-            valve_time_constant_secs: 0.03,
-            tolerance_pa: 3e3,
-            tolerance_fraction: 0.05,
-            ticks: 5,
-        }
-    }
-}
-
 /// How to replay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayOptions {
@@ -232,6 +210,8 @@ pub struct ReplayOptions {
     pub settle_secs: f64,
     /// Fault detection.
     pub faults: FaultSettings,
+    /// Closed loop: when sensors, valve feedback and the calibrated maps contradict each other.
+    pub consistency: ConsistencySettings,
     /// Who asked (goes into the recording's provenance).
     pub invocation: Invocation,
     /// Extra provenance keys (the rig's kind and seed, the calibration file).
@@ -248,6 +228,7 @@ impl Default for ReplayOptions {
             rest_secs: 2.0,
             settle_secs: 3.0,
             faults: FaultSettings::default(),
+            consistency: ConsistencySettings::default(),
             invocation: Invocation::library(),
             details: BTreeMap::new(),
         }
@@ -323,56 +304,6 @@ impl Estimator<'_> {
             Self::Calibrated(c) => c.occlusion(channel, f64::from(counts)),
             Self::Nominal { lumen_radius_m } => {
                 crate::mock::nominal_occlusion(f64::from(counts), *lumen_radius_m)
-            }
-        }
-    }
-}
-
-/// Watches the valve feedback against a first-order model of the set-points.
-struct ValveMonitor {
-    settings: FaultSettings,
-    decay: f64,
-    expected_pa: Option<Vec<f64>>,
-    outside: Vec<u32>,
-}
-
-impl ValveMonitor {
-    fn new(settings: &FaultSettings, period_secs: f64, n: usize) -> Self {
-        Self {
-            decay: (-period_secs / settings.valve_time_constant_secs).exp(),
-            settings: settings.clone(),
-            expected_pa: None,
-            outside: vec![0; n],
-        }
-    }
-
-    fn reset(&mut self) {
-        self.expected_pa = None;
-        self.outside.iter_mut().for_each(|c| *c = 0);
-    }
-
-    /// Compares a reading; returns (channel, expected, measured) after enough ticks outside.
-    fn observe(&mut self, feedback_pa: &[f64]) -> Option<(usize, f64, f64)> {
-        let expected = self.expected_pa.get_or_insert_with(|| feedback_pa.to_vec());
-        for (i, (&e, &m)) in expected.iter().zip(feedback_pa).enumerate() {
-            let tolerance = self.settings.tolerance_pa + self.settings.tolerance_fraction * e.abs();
-            if (m - e).abs() > tolerance {
-                self.outside[i] += 1;
-                if self.outside[i] >= self.settings.ticks {
-                    return Some((i, e, m));
-                }
-            } else {
-                self.outside[i] = 0;
-            }
-        }
-        None
-    }
-
-    /// The set-points sent now, held until the next reading.
-    fn commanded(&mut self, pressure_pa: &[f64]) {
-        if let Some(expected) = self.expected_pa.as_mut() {
-            for (e, &c) in expected.iter_mut().zip(pressure_pa) {
-                *e = c + (*e - c) * self.decay;
             }
         }
     }
@@ -478,6 +409,9 @@ struct Prepared<'a> {
     reference_rate_m_per_s: Vec<Vec<f64>>,
     rest_ticks: u64,
     settle_ticks: u64,
+    /// The model with the calibrated maps (when given): hold pressures and
+    /// the closed loop's consistency check.
+    model: RingModel,
 }
 
 /// Validates, designs the closed loop, and works out the start and hold
@@ -545,6 +479,7 @@ fn prepare<'a, R: Rig>(
         reference_rate_m_per_s,
         rest_ticks: (options.rest_secs * plan.rate_hz).round() as u64,
         settle_ticks: (options.settle_secs * plan.rate_hz).round() as u64,
+        model,
     })
 }
 
@@ -565,6 +500,7 @@ impl Prepared<'_> {
         provenance.details = options.details.clone();
         provenance.detail_json("rig", identity)?;
         provenance.detail("repeats", options.repeats);
+        provenance.detail("ticks_per_repeat", plan.pressure_pa.len());
         provenance.detail_json("pacing", &options.pacing)?;
         provenance.detail("rest_secs", options.rest_secs);
         provenance.detail("settle_secs", options.settle_secs);
@@ -695,6 +631,7 @@ pub fn replay<R: Rig>(
         stop,
         clock: LoopClock::start(options.pacing, 1.0 / plan.rate_hz),
         monitor: ValveMonitor::new(&options.faults, 1.0 / plan.rate_hz, n),
+        consistency: ConsistencyMonitor::new(&options.consistency, 1.0 / plan.rate_hz, n),
         last_counts: vec![0; n],
         answering: vec![true; n],
         report: ReplayReport {
@@ -740,6 +677,7 @@ struct Run<'a, R: Rig> {
     stop: &'a StopRequest,
     clock: LoopClock,
     monitor: ValveMonitor,
+    consistency: ConsistencyMonitor,
     last_counts: Vec<u32>,
     answering: Vec<bool>,
     report: ReplayReport,
@@ -784,7 +722,14 @@ impl<R: Rig> Run<'_, R> {
             mut report,
             ..
         } = self;
-        let finished = recorder.finish();
+        let temporary = recorder.temporary_path();
+        let finished = recorder.finish().map_err(|e| match temporary {
+            Some(partial) if partial.exists() => Error::Unfinished {
+                cause: e.to_string(),
+                partial,
+            },
+            _ => e,
+        });
         match outcome {
             Err(payload) => resume_unwind(payload),
             Ok(result) => {
@@ -929,18 +874,13 @@ impl<R: Rig> Run<'_, R> {
                 .log(time_secs, LogLevel::Warning, "rispa.bus", &note)?;
         }
         self.watch_sensors(&reading, time_secs, repeat)?;
-        if let Some((channel, expected, measured)) = self.monitor.observe(&reading.pressure_pa) {
-            let what = if measured.abs() < expected.abs() && measured * expected >= 0.0 {
-                "the SPA cannot hold its pressure (leak?)"
-            } else {
-                "the valve does not follow its set-point (stuck?)"
-            };
-            let message = format!(
-                "fault: SPA {channel} valve feedback {:.1} kPa disagrees with the expected {:.1} kPa for {} ticks at {time_secs:.2} s (repeat {repeat}): {what}; venting and stopping",
-                pa_to_kpa(measured),
-                pa_to_kpa(expected),
-                self.prepared.options.faults.ticks
+        if let Some(found) = self.monitor.observe(&reading.pressure_pa) {
+            let message = valve_fault_message(
+                found,
+                self.prepared.options.faults.ticks,
+                &format!("{time_secs:.2} s (repeat {repeat})"),
             );
+            let channel = found.0;
             self.rig
                 .vent(VentReason::Error(format!("fault on SPA {channel}")))?;
             return Ok(Err(self.log_fault(time_secs, repeat, channel, message)?));
@@ -1039,15 +979,21 @@ impl<R: Rig> Run<'_, R> {
             )))?;
             self.recorder.drain(t)?;
         }
+        self.monitor.reset();
+        let vented = vec![0.0; self.prepared.plan.n_spas];
         for _ in 0..rest_ticks {
             let Some(time) = self.tick(repeat, progress) else {
                 return Ok(self.stop.requested().map(End::Signal));
             };
-            self.rig.read_all()?;
+            let reading = match self.read(time, repeat)? {
+                Ok(reading) => reading,
+                Err(fault) => return Ok(Some(End::Fault(fault))),
+            };
+            self.monitor.commanded(&vented);
             self.recorder.drain(time)?;
+            self.record(time, repeat, Phase::Rest, None, &reading, &vented)?;
         }
         self.rig.rearm();
-        self.monitor.reset();
         self.recorder.drain(self.clock.elapsed_secs())?;
         Ok(None)
     }
@@ -1081,13 +1027,15 @@ impl<R: Rig> Run<'_, R> {
             let Some(time) = self.tick(repeat, progress) else {
                 return Ok(self.stop.requested().map(End::Signal));
             };
-            if let Err(fault) = self.read(time, repeat)? {
-                return Ok(Some(End::Fault(fault)));
-            }
+            let reading = match self.read(time, repeat)? {
+                Ok(reading) => reading,
+                Err(fault) => return Ok(Some(End::Fault(fault))),
+            };
             let start = self.prepared.start_pa.clone();
             if let Some(fault) = self.command(&start, time, repeat)? {
                 return Ok(Some(End::Fault(fault)));
             }
+            self.record(time, repeat, Phase::Settle, None, &reading, &start)?;
         }
         Ok(None)
     }
@@ -1101,6 +1049,7 @@ impl<R: Rig> Run<'_, R> {
         if let Some(c) = self.prepared.controller.as_mut() {
             c.reset();
         }
+        self.consistency.reset();
         self.recorder.log(
             self.clock.elapsed_secs(),
             LogLevel::Info,
@@ -1115,10 +1064,10 @@ impl<R: Rig> Run<'_, R> {
                 Ok(reading) => reading,
                 Err(fault) => return Ok(Some(End::Fault(fault))),
             };
-            let n = self.prepared.plan.n_spas;
-            let occlusion: Vec<f64> = (0..n)
-                .map(|i| self.prepared.estimator.occlusion(i, self.last_counts[i]))
-                .collect();
+            if let Some(fault) = self.check_consistency(time, repeat, &reading)? {
+                return Ok(Some(End::Fault(fault)));
+            }
+            let occlusion = self.estimates();
             let (pressure_pa, clamped) = self.control(k, &reading, &occlusion);
             self.log_clamps(time, repeat, &pressure_pa, &clamped)?;
             if clamped.iter().any(|&c| c) {
@@ -1127,7 +1076,15 @@ impl<R: Rig> Run<'_, R> {
             if let Some(fault) = self.command(&pressure_pa, time, repeat)? {
                 return Ok(Some(End::Fault(fault)));
             }
-            self.record(time, repeat, k, &reading, &occlusion, &pressure_pa)?;
+            let reference = self.prepared.plan.reference_occlusion.get(k);
+            self.record(
+                time,
+                repeat,
+                Phase::Trajectory,
+                reference,
+                &reading,
+                &pressure_pa,
+            )?;
             self.report.ticks += 1;
         }
         Ok(None)
@@ -1197,27 +1154,80 @@ impl<R: Rig> Run<'_, R> {
         Ok(())
     }
 
+    /// The occlusion the sensors' last good counts give, per SPA.
+    fn estimates(&self) -> Vec<f64> {
+        (0..self.prepared.plan.n_spas)
+            .map(|i| self.prepared.estimator.occlusion(i, self.last_counts[i]))
+            .collect()
+    }
+
+    /// Closed loop only: the calibrated maps fed the valve feedback must agree
+    /// with the sensors once the pressure is steady; when they cannot all be
+    /// true the rig is vented and the replay stops (a fault), instead of the
+    /// loop driving a valve to its limit.
+    fn check_consistency(
+        &mut self,
+        time_secs: f64,
+        repeat: u32,
+        reading: &RigReading,
+    ) -> Result<Option<FaultRecord>> {
+        if self.prepared.controller.is_none() {
+            return Ok(None);
+        }
+        let n = self.prepared.plan.n_spas;
+        let r0 = self.prepared.plan.params.geometry.lumen_radius_m;
+        let feedback = nalgebra::DVector::from_column_slice(&reading.pressure_pa);
+        let mapped = self.prepared.model.static_displacement_m(&feedback)?;
+        let map_occlusion: Vec<f64> = mapped.iter().map(|q| q / r0).collect();
+        let estimates = self.estimates();
+        let sensors: Vec<Option<f64>> = (0..n)
+            .map(|i| reading.counts[i].map(|_| estimates[i]))
+            .collect();
+        let Some(Contradiction {
+            spa,
+            feedback_pa,
+            map_occlusion,
+            sensor_occlusion,
+        }) = self
+            .consistency
+            .observe(&reading.pressure_pa, &map_occlusion, &sensors)
+        else {
+            return Ok(None);
+        };
+        let message = format!(
+            "fault: SPA {spa}'s sensor, valve feedback and calibration disagree at {time_secs:.2} s (repeat {repeat}): the calibrated map gives {:.1} % at the steady {:.1} kPa, the sensor reads {:.1} %; the calibration or the rig is wrong, venting and stopping",
+            map_occlusion * 100.0,
+            pa_to_kpa(feedback_pa),
+            sensor_occlusion * 100.0,
+        );
+        self.rig
+            .vent(VentReason::Error(format!("fault on SPA {spa}")))?;
+        Ok(Some(self.log_fault(time_secs, repeat, spa, message)?))
+    }
+
     fn record(
         &mut self,
         time_secs: f64,
         repeat: u32,
-        k: usize,
+        phase: Phase,
+        reference: Option<&Vec<f64>>,
         reading: &RigReading,
-        occlusion: &[f64],
         pressure_pa: &[f64],
     ) -> Result<()> {
         let t = self.recorder.at(time_secs);
         let plan = self.prepared.plan;
         let r0_mm = m_to_mm(plan.params.geometry.lumen_radius_m);
+        let occlusion = self.estimates();
         let truth = self.rig.truth();
         let writer = self.recorder.writer();
-        if let Some(reference) = plan.reference_occlusion.get(k) {
+        if let Some(reference) = reference {
             writer.write_reference(
                 t,
                 &Reference {
                     occlusion: reference.clone(),
                     displacement_mm: reference.iter().map(|o| o * r0_mm).collect(),
                     repeat: Some(repeat),
+                    phase: Some(phase),
                 },
             )?;
         }
@@ -1226,6 +1236,7 @@ impl<R: Rig> Run<'_, R> {
             &Command {
                 pressure_kpa: pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                 repeat: Some(repeat),
+                phase: Some(phase),
             },
         )?;
         let valid: Vec<bool> = reading.counts.iter().map(Option::is_some).collect();
@@ -1233,18 +1244,20 @@ impl<R: Rig> Run<'_, R> {
             t,
             &Sensors {
                 counts: self.last_counts.clone(),
-                occlusion: occlusion.to_vec(),
+                occlusion,
                 pressure_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                 valid: Some(valid),
                 repeat: Some(repeat),
+                phase: Some(phase),
             },
         )?;
         if let Some(truth) = truth {
             let mut state = truth_state(&truth, r0_mm);
             state.repeat = Some(repeat);
+            state.phase = Some(phase);
             writer.write_state(StateTopic::Truth, t, &state)?;
         }
-        Ok(())
+        self.recorder.flush_if_due()
     }
 }
 

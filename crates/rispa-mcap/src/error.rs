@@ -70,11 +70,19 @@ pub enum Error {
         why: String,
     },
     /// A file that starts like an MCAP file but is cut short or damaged.
-    #[error("{} is truncated or corrupt: {why}", path.display())]
+    #[error("{} is truncated or corrupt: {why}; `rispa recover {} -o FIXED.mcap` restores its complete chunks", path.display(), path.display())]
     Truncated {
         /// The file concerned.
         path: PathBuf,
         /// What was found wrong.
+        why: String,
+    },
+    /// A broken file that holds nothing [`crate::recover`] can restore.
+    #[error("{}: nothing to recover: {why}", path.display())]
+    Unrecoverable {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
         why: String,
     },
     /// An array had a different length than the others (the SPA count `n`).

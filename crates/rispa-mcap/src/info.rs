@@ -10,7 +10,7 @@ use rispa_core::trajectory::EventKind;
 use serde::Serialize;
 
 use crate::error::Result;
-use crate::messages::Stamped;
+use crate::messages::{Phase, Stamped};
 use crate::reader::{read, Recording};
 use crate::writer::{parse_event_log_name, RISPA_METADATA};
 
@@ -43,12 +43,15 @@ pub struct InfoReport {
 fn first_repeat_occlusion<T>(
     messages: &[Stamped<T>],
     start_time_ns: u64,
-    fields: impl Fn(&T) -> (Option<u32>, &Vec<f64>),
+    fields: impl Fn(&T) -> (Option<u32>, Option<Phase>, &Vec<f64>),
 ) -> (Vec<Vec<f64>>, Vec<f64>) {
     messages
         .iter()
-        .filter(|m| fields(&m.data).0.unwrap_or(0) == 0)
-        .map(|m| (fields(&m.data).1.clone(), m.time_secs_since(start_time_ns)))
+        .filter(|m| {
+            let (repeat, phase, _) = fields(&m.data);
+            repeat.unwrap_or(0) == 0 && Phase::is_trajectory(phase)
+        })
+        .map(|m| (fields(&m.data).2.clone(), m.time_secs_since(start_time_ns)))
         .unzip()
 }
 
@@ -58,29 +61,34 @@ pub fn summarize(recording: &Recording) -> InfoReport {
     // Repeat 0 stands for a multi-repeat recording; the model state, else the
     // mock's truth, else the calibrated sensors give the occlusion.
     let (source, occlusion_rows, times_secs) = if !recording.state.is_empty() {
-        let (rows, times) =
-            first_repeat_occlusion(&recording.state, start, |s| (s.repeat, &s.occlusion));
+        let (rows, times) = first_repeat_occlusion(&recording.state, start, |s| {
+            (s.repeat, s.phase, &s.occlusion)
+        });
         ("/rispa/state", rows, times)
     } else if !recording.truth.is_empty() {
-        let (rows, times) =
-            first_repeat_occlusion(&recording.truth, start, |s| (s.repeat, &s.occlusion));
+        let (rows, times) = first_repeat_occlusion(&recording.truth, start, |s| {
+            (s.repeat, s.phase, &s.occlusion)
+        });
         ("/rispa/truth", rows, times)
     } else {
-        let (rows, times) =
-            first_repeat_occlusion(&recording.sensors, start, |s| (s.repeat, &s.occlusion));
+        let (rows, times) = first_repeat_occlusion(&recording.sensors, start, |s| {
+            (s.repeat, s.phase, &s.occlusion)
+        });
         ("/rispa/sensors", rows, times)
     };
-    let first_repeat = |repeat: Option<u32>| repeat.unwrap_or(0) == 0;
+    let first_repeat = |repeat: Option<u32>, phase: Option<Phase>| {
+        repeat.unwrap_or(0) == 0 && Phase::is_trajectory(phase)
+    };
     let reference: Vec<&Vec<f64>> = recording
         .reference
         .iter()
-        .filter(|m| first_repeat(m.data.repeat))
+        .filter(|m| first_repeat(m.data.repeat, m.data.phase))
         .map(|m| &m.data.occlusion)
         .collect();
     let pressure: Vec<&Vec<f64>> = recording
         .command
         .iter()
-        .filter(|m| first_repeat(m.data.repeat))
+        .filter(|m| first_repeat(m.data.repeat, m.data.phase))
         .map(|m| &m.data.pressure_kpa)
         .collect();
     let n_spas = recording.n_spas.unwrap_or(0);

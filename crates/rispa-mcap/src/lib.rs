@@ -85,6 +85,7 @@ pub mod messages;
 pub mod output;
 pub mod provenance;
 pub mod reader;
+pub mod recover;
 pub mod scene;
 pub mod schema;
 pub mod writer;
@@ -97,10 +98,13 @@ pub use foxglove::{Log, LogLevel, SceneUpdate};
 pub use generate::{
     generate_file, generate_trajectory, GenerateInputs, GenerateReport, TrajectoryFile,
 };
-pub use messages::{Command, Reference, Sensors, Stamped, State, StateTopic, Timestamp, Topic};
+pub use messages::{
+    Command, Phase, Reference, Sensors, Stamped, State, StateTopic, Timestamp, Topic,
+};
 pub use output::{FileOutput, Output, Stream};
 pub use provenance::{Attachment, Interface, Invocation, Provenance};
 pub use reader::{read, read_bytes, RecordedAttachment, Recording};
+pub use recover::{recover, RecoveryReport};
 pub use scene::{ring_scene, RingGeometry};
 pub use writer::{
     event_log_level, event_log_name, parse_event_log_name, write_trajectory, TrajectoryWriter,

@@ -65,6 +65,35 @@ impl<T> Stamped<T> {
     }
 }
 
+/// The part of a rig recording's repeat a message belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Vented, the ring relaxing before a repeat.
+    Rest,
+    /// Held at the trajectory's start pressure before a repeat.
+    Settle,
+    /// The trajectory itself (what the analysis measures).
+    Trajectory,
+}
+
+impl Phase {
+    /// `rest`, `settle` or `trajectory`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Rest => "rest",
+            Phase::Settle => "settle",
+            Phase::Trajectory => "trajectory",
+        }
+    }
+
+    /// Whether a message of `phase` belongs to the trajectory (a message
+    /// without a phase does: files before phases, and generated trajectories).
+    pub fn is_trajectory(phase: Option<Phase>) -> bool {
+        matches!(phase, None | Some(Phase::Trajectory))
+    }
+}
+
 /// `/rispa/reference` (`rispa.Reference`): the desired occlusion and displacement per SPA.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Reference {
@@ -75,6 +104,10 @@ pub struct Reference {
     /// The repeat this message belongs to (0-based), in rig recordings only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub repeat: Option<u32>,
+    /// The part of the repeat, in rig recordings only: the vented rest, the
+    /// settle at the start pressure, or the trajectory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<Phase>,
 }
 
 /// `/rispa/command` (`rispa.Command`): the pressure command per SPA, what replay sends.
@@ -85,6 +118,10 @@ pub struct Command {
     /// The repeat this message belongs to (0-based), in rig recordings only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub repeat: Option<u32>,
+    /// The part of the repeat, in rig recordings only: the vented rest, the
+    /// settle at the start pressure, or the trajectory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<Phase>,
 }
 
 /// `/rispa/state` and `/rispa/truth` (`rispa.State`): the state of each SPA.
@@ -103,6 +140,10 @@ pub struct State {
     /// The repeat this message belongs to (0-based), in rig recordings only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub repeat: Option<u32>,
+    /// The part of the repeat, in rig recordings only: the vented rest, the
+    /// settle at the start pressure, or the trajectory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<Phase>,
 }
 
 /// `/rispa/sensors` (`rispa.Sensors`): what the rig measured, per sensor.
@@ -121,6 +162,10 @@ pub struct Sensors {
     /// The repeat this message belongs to (0-based), in rig recordings only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub repeat: Option<u32>,
+    /// The part of the repeat, in rig recordings only: the vented rest, the
+    /// settle at the start pressure, or the trajectory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<Phase>,
 }
 
 /// Where a [`State`] goes: the model or estimate (`/rispa/state`) or the mock rig's ground truth (`/rispa/truth`).
@@ -317,6 +362,7 @@ mod tests {
             data: Command {
                 pressure_kpa: vec![1.5, -80.0],
                 repeat: None,
+                phase: None,
             },
         };
         let json = serde_json::to_value(&message).unwrap();
@@ -327,6 +373,7 @@ mod tests {
         let with_repeat = Stamped {
             data: Command {
                 repeat: Some(7),
+                phase: None,
                 ..message.data.clone()
             },
             ..message.clone()

@@ -51,6 +51,11 @@ pub trait Output: Write + Seek {
     fn temporary(&self) -> Option<&Path> {
         None
     }
+    /// A second handle on the file being written, to push it to the disk
+    /// while the writer owns the first ([`crate::TrajectoryWriter::flush`]).
+    fn sync_handle(&self) -> Option<File> {
+        None
+    }
 }
 
 /// Any `Write + Seek`, handed back by [`Output::complete`].
@@ -175,6 +180,35 @@ fn resolve_target(path: &Path) -> Result<PathBuf> {
     Err(refuse("it is a loop of symbolic links"))
 }
 
+/// Checks, without writing anything, that a writer could create `path`: its
+/// directory exists and nothing there refuses to be replaced.
+///
+/// # Errors
+/// As [`FileOutput::create`] would, for the same reasons (a busy or leftover
+/// temporary included).
+pub fn check_target(path: impl AsRef<Path>) -> Result<()> {
+    let given = path.as_ref();
+    let target = resolve_target(given)?;
+    let directory = match target.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => parent,
+        _ => Path::new("."),
+    };
+    if !directory.is_dir() {
+        return Err(Error::Io {
+            path: given.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("directory {} does not exist", directory.display()),
+            ),
+        });
+    }
+    let partial = partial_path(&target)?;
+    if partial.exists() {
+        return Err(busy_or_leftover(given, &partial));
+    }
+    Ok(())
+}
+
 impl FileOutput {
     /// Starts the temporary for `path`, locked (see the [module docs](self)).
     ///
@@ -184,20 +218,8 @@ impl FileOutput {
     /// leftover; [`Error::Io`] when the temporary cannot be created.
     pub fn create(path: impl AsRef<Path>) -> Result<Self> {
         let given = path.as_ref().to_path_buf();
+        check_target(&given)?;
         let target = resolve_target(&given)?;
-        let directory = match target.parent() {
-            Some(parent) if !parent.as_os_str().is_empty() => parent,
-            _ => Path::new("."),
-        };
-        if !directory.is_dir() {
-            return Err(Error::Io {
-                path: given,
-                source: std::io::Error::new(
-                    std::io::ErrorKind::NotFound,
-                    format!("directory {} does not exist", directory.display()),
-                ),
-            });
-        }
         let partial = partial_path(&target)?;
         let file = match OpenOptions::new()
             .write(true)
@@ -315,6 +337,10 @@ impl Output for FileOutput {
 
     fn temporary(&self) -> Option<&Path> {
         Some(&self.partial)
+    }
+
+    fn sync_handle(&self) -> Option<File> {
+        self.file.get_ref().try_clone().ok()
     }
 }
 

@@ -200,6 +200,9 @@ fn describe(error: &McapError) -> String {
             "it has no MCAP footer (cut short, e.g. the writer was killed)".into()
         }
         McapError::UnexpectedEof => "it ends in the middle of a record".into(),
+        McapError::UnsupportedCompression(kind) => format!(
+            "a chunk is compressed with {kind}, which this rispa does not read (it reads zstd and uncompressed chunks; convert the file, e.g. with the mcap CLI's `mcap compress --compression zstd`)"
+        ),
         other => chain(other),
     }
 }
@@ -657,6 +660,7 @@ mod tests {
             let command = Command {
                 pressure_kpa: vec![f64::from(k), 1.0, 2.0],
                 repeat: Some(0),
+                phase: None,
             };
             writer.write_command(t, &command).unwrap();
             let state = State {
@@ -666,6 +670,7 @@ mod tests {
                 pressure_kpa: vec![1.0; 3],
                 clamped: vec![false; 3],
                 repeat: Some(0),
+                phase: None,
             };
             writer.write_state(StateTopic::Truth, t, &state).unwrap();
             if k % 10 == 0 {

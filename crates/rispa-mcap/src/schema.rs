@@ -371,6 +371,14 @@ fn repeat() -> Value {
     json!({"type": "integer", "minimum": 0, "description": "Repeat index (0-based), in rig recordings"})
 }
 
+fn phase() -> Value {
+    json!({
+        "type": "string",
+        "enum": ["rest", "settle", "trajectory"],
+        "description": "Part of the repeat, in rig recordings: the vented rest, the settle at the start pressure, or the trajectory"
+    })
+}
+
 fn rispa(title: &str, description: &str, properties: Value, required: &[&str]) -> Value {
     json!({
         "$schema": DRAFT_2020_12,
@@ -390,7 +398,8 @@ fn reference() -> Value {
             "timestamp": time("Time of the sample"),
             "occlusion": per_spa_numbers("Desired occlusion ratio per SPA, 0 (relaxed) to 1 (closed)"),
             "displacement_mm": per_spa_numbers("Desired radial inward tip displacement per SPA (mm)"),
-            "repeat": repeat()
+            "repeat": repeat(),
+            "phase": phase()
         }),
         &["timestamp", "occlusion", "displacement_mm"],
     )
@@ -403,7 +412,8 @@ fn command() -> Value {
         json!({
             "timestamp": time("Time of the sample"),
             "pressure_kpa": per_spa_numbers("Pressure command per SPA (kPa)"),
-            "repeat": repeat()
+            "repeat": repeat(),
+            "phase": phase()
         }),
         &["timestamp", "pressure_kpa"],
     )
@@ -420,7 +430,8 @@ fn state() -> Value {
             "velocity_mm_s": per_spa_numbers("Radial inward tip velocity per SPA (mm/s)"),
             "pressure_kpa": per_spa_numbers("Applied pressure per SPA, after the clamp to the valve range (kPa)"),
             "clamped": array(json!({"type": "boolean"}), "Whether each SPA's command was clamped"),
-            "repeat": repeat()
+            "repeat": repeat(),
+            "phase": phase()
         }),
         &[
             "timestamp",
@@ -443,7 +454,8 @@ fn sensors() -> Value {
             "occlusion": per_spa_numbers("Calibrated occlusion estimate per SPA, 0 to 1"),
             "pressure_kpa": per_spa_numbers("Valve pressure feedback per SPA (kPa)"),
             "valid": array(json!({"type": "boolean"}), "False where a sensor gave no reading; absent means all valid"),
-            "repeat": repeat()
+            "repeat": repeat(),
+            "phase": phase()
         }),
         &["timestamp", "counts", "occlusion", "pressure_kpa"],
     )
@@ -582,6 +594,7 @@ mod tests {
                 occlusion: vec![0.8, 0.8],
                 displacement_mm: vec![20.0, 20.0],
                 repeat: Some(3),
+                phase: None,
             },
         })
         .unwrap();
@@ -591,6 +604,7 @@ mod tests {
             data: Command {
                 pressure_kpa: vec![80.0, 140.0],
                 repeat: None,
+                phase: None,
             },
         })
         .unwrap();
@@ -604,6 +618,7 @@ mod tests {
                 pressure_kpa: vec![-80.0],
                 clamped: vec![true],
                 repeat: None,
+                phase: None,
             },
         })
         .unwrap();
@@ -617,6 +632,7 @@ mod tests {
                 pressure_kpa: vec![10.0, 11.0],
                 valid: Some(vec![true, false]),
                 repeat: Some(0),
+                phase: None,
             },
         })
         .unwrap();

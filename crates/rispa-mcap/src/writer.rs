@@ -66,8 +66,8 @@ const SCHEMA_ENCODING: &str = "jsonschema";
 /// let dir = tempfile::tempdir()?;
 /// let path = dir.path().join("run.mcap");
 /// let mut writer = TrajectoryWriter::create(&path, 1_700_000_000_000_000_000)?;
-/// writer.write_command(0.0, &Command { pressure_kpa: vec![10.0, 20.0], repeat: None })?;
-/// writer.write_command(0.05, &Command { pressure_kpa: vec![12.0, 21.0], repeat: None })?;
+/// writer.write_command(0.0, &Command { pressure_kpa: vec![10.0, 20.0], ..Command::default() })?;
+/// writer.write_command(0.05, &Command { pressure_kpa: vec![12.0, 21.0], ..Command::default() })?;
 /// assert_eq!(writer.finish()?, path);
 /// let recording = rispa_mcap::read(&path)?;
 /// assert_eq!(recording.command.len(), 2);
@@ -84,6 +84,8 @@ struct Inner<O: Output> {
     path: PathBuf,
     /// The temporary a file output fills.
     temporary: Option<PathBuf>,
+    /// A handle to push the file to the disk, and when that was last done.
+    sync: Option<(std::fs::File, std::time::Instant)>,
     start_time_ns: u64,
     last_time_ns: Option<u64>,
     n_spas: Option<usize>,
@@ -145,6 +147,9 @@ impl<O: Output> TrajectoryWriter<O> {
     pub fn with_output(output: O, start_time_ns: u64) -> Result<Self> {
         let path = output.name().to_path_buf();
         let temporary = output.temporary().map(Path::to_path_buf);
+        let sync = output
+            .sync_handle()
+            .map(|file| (file, std::time::Instant::now()));
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
@@ -169,6 +174,7 @@ impl<O: Output> TrajectoryWriter<O> {
                 mcap,
                 path,
                 temporary,
+                sync,
                 start_time_ns,
                 last_time_ns: None,
                 n_spas: None,
@@ -409,16 +415,26 @@ impl<O: Output> TrajectoryWriter<O> {
             .map_err(|e| Error::mcap(path, e))
     }
 
-    /// Ends the current chunk and pushes everything written so far to the operating system.
+    /// Ends the current chunk and pushes everything written so far to the
+    /// operating system, and (at most once a second of wall time) to the disk.
     ///
-    /// A long recording calls this now and then so that a hard kill loses little.
+    /// A long recording calls this at least once a second of recording, so a
+    /// hard kill or a power loss loses at most that: `rispa recover` restores
+    /// every complete chunk.
     ///
     /// # Errors
-    /// A write error ([`Error::Mcap`]).
+    /// A write error ([`Error::Mcap`], [`Error::Io`]).
     pub fn flush(&mut self) -> Result<()> {
         let inner = self.inner()?;
         let path = inner.path.clone();
-        inner.mcap.flush().map_err(|e| Error::mcap(path, e))
+        inner.mcap.flush().map_err(|e| Error::mcap(&path, e))?;
+        if let Some((file, last)) = inner.sync.as_mut() {
+            if last.elapsed() >= std::time::Duration::from_secs(1) {
+                file.sync_data().map_err(|e| Error::io(&path, e))?;
+                *last = std::time::Instant::now();
+            }
+        }
+        Ok(())
     }
 
     /// The temporary a file output is filling, if any (what a hard kill leaves behind).
@@ -715,6 +731,7 @@ pub fn write_sample<O: Output>(
             occlusion: sample.reference_occlusion.clone(),
             displacement_mm: to_mm(&sample.reference_displacement_m),
             repeat: None,
+            phase: None,
         },
     )?;
     let pressure_kpa = to_kpa(&sample.pressure_pa);
@@ -723,6 +740,7 @@ pub fn write_sample<O: Output>(
         &Command {
             pressure_kpa: pressure_kpa.clone(),
             repeat: None,
+            phase: None,
         },
     )?;
     writer.write_state(
@@ -736,6 +754,7 @@ pub fn write_sample<O: Output>(
             pressure_kpa,
             clamped: sample.clamped.clone(),
             repeat: None,
+            phase: None,
         },
     )?;
     writer.write_scene(t, ring, &sample.displacement_m)
@@ -882,6 +901,7 @@ mod tests {
         let command = Command {
             pressure_kpa: vec![1.0, 2.0],
             repeat: None,
+            phase: None,
         };
         writer.write_command(1.0, &command).unwrap();
         for bad in [f64::NAN, -0.5, f64::INFINITY, 1e12] {
@@ -899,6 +919,7 @@ mod tests {
         let short = Command {
             pressure_kpa: vec![1.0],
             repeat: None,
+            phase: None,
         };
         assert!(matches!(
             writer.write_command(2.0, &short),

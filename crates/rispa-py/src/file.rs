@@ -23,7 +23,9 @@ use crate::trajectory::{path_arg, write_file, Trajectory};
 /// (N, n) array per field of the message (``occlusion``, ``displacement_mm``,
 /// ``velocity_mm_s``, ``pressure_kpa``, ``clamped``, ``counts``, ``valid``)
 /// and, in rig recordings, ``repeat`` (int64, shape (N,), -1 where a message
-/// has none). A topic the file lacks gives arrays with no rows.
+/// has none) and ``phase`` (str: ``"rest"``, ``"settle"`` or ``"trajectory"``,
+/// ``""`` where a message has none). A topic the file lacks gives arrays with
+/// no rows.
 #[pyclass(module = "rispa._rispa", name = "Recording", frozen)]
 #[derive(Debug, Clone)]
 pub struct Recording {
@@ -76,19 +78,27 @@ impl Recording {
         &self,
         py: Python<'py>,
         messages: &[Stamped<M>],
-        repeat: impl Fn(&M) -> Option<u32>,
+        tag: impl Fn(&M) -> (Option<u32>, Option<rispa_mcap::Phase>),
     ) -> Result<Bound<'py, PyDict>> {
         let dict = PyDict::new(py);
         let times: Vec<f64> = self.inner.times_secs(messages);
         dict.set_item("time_secs", Array1::from_vec(times).into_pyarray(py))?;
         let stamps: Vec<u64> = messages.iter().map(|m| m.timestamp.to_nanos()).collect();
         dict.set_item("timestamp_ns", Array1::from_vec(stamps).into_pyarray(py))?;
-        if messages.iter().any(|m| repeat(&m.data).is_some()) {
+        if messages.iter().any(|m| tag(&m.data).0.is_some()) {
             let repeats: Vec<i64> = messages
                 .iter()
-                .map(|m| repeat(&m.data).map_or(-1, i64::from))
+                .map(|m| tag(&m.data).0.map_or(-1, i64::from))
                 .collect();
             dict.set_item("repeat", Array1::from_vec(repeats).into_pyarray(py))?;
+        }
+        if messages.iter().any(|m| tag(&m.data).1.is_some()) {
+            let phases: Vec<&str> = messages
+                .iter()
+                .map(|m| tag(&m.data).1.map_or("", |p| p.name()))
+                .collect();
+            let numpy = py.import("numpy")?;
+            dict.set_item("phase", numpy.call_method1("array", (phases,))?)?;
         }
         Ok(dict)
     }
@@ -99,7 +109,7 @@ impl Recording {
         topic: &str,
         messages: &[Stamped<rispa_mcap::State>],
     ) -> Result<Bound<'py, PyDict>> {
-        let dict = self.base(py, messages, |m| m.repeat)?;
+        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
         dict.set_item(
             "occlusion",
             self.rows(py, topic, "occlusion", messages, |m| &m.occlusion)?,
@@ -229,7 +239,7 @@ impl Recording {
     #[getter]
     fn reference<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let messages = &self.inner.reference;
-        let dict = self.base(py, messages, |m| m.repeat)?;
+        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
         let topic = "/rispa/reference";
         dict.set_item(
             "occlusion",
@@ -248,7 +258,7 @@ impl Recording {
     #[getter]
     fn command<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let messages = &self.inner.command;
-        let dict = self.base(py, messages, |m| m.repeat)?;
+        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
         dict.set_item(
             "pressure_kpa",
             self.rows(py, "/rispa/command", "pressure_kpa", messages, |m| {
@@ -277,7 +287,7 @@ impl Recording {
     fn sensors<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let messages = &self.inner.sensors;
         let topic = "/rispa/sensors";
-        let dict = self.base(py, messages, |m| m.repeat)?;
+        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
         dict.set_item(
             "counts",
             self.rows(py, topic, "counts", messages, |m| &m.counts)?,

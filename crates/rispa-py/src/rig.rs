@@ -306,6 +306,16 @@ pub fn calibrate<'py>(
         invocation: Invocation::python("rispa.calibrate"),
     };
     let report = py.detach(|| guarded(|| Ok(request.run(&StopRequest::new(), None)?)))?;
+    if let Some(fault) = report.fault {
+        return Err(rispa_hw::Error::RigFault {
+            message: format!(
+                "calibration stopped: {} (no calibration written; the staircase so far is in {})",
+                fault.message,
+                report.staircase_path.display()
+            ),
+        }
+        .into());
+    }
     let calibration = report
         .calibration
         .ok_or_else(|| input("the staircase ended without a calibration"))?;

@@ -38,8 +38,15 @@ fn table(analysis: &Analysis) -> String {
         Some("open_loop") => "open loop",
         _ => "trajectory",
     };
+    let incomplete = match analysis.incomplete_repeats {
+        0 => String::new(),
+        k => format!(
+            " ({k} incomplete repeat{} left out)",
+            if k == 1 { "" } else { "s" }
+        ),
+    };
     let mut text = format!(
-        "{}: {control}, {} repeat{}, {} SPAs; measured on {}; occlusion radial q/R0\n",
+        "{}: {control}, {} repeat{}{incomplete}, {} SPAs; measured on {}; occlusion radial q/R0\n",
         analysis.file,
         analysis.repeats,
         if analysis.repeats == 1 { "" } else { "s" },

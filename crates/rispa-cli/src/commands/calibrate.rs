@@ -30,6 +30,13 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
     let report = request.run(&stop, Some(&mut progress))?;
     bar.finish_and_clear();
     let staircase = report.staircase_path.display();
+    if let Some(fault) = &report.fault {
+        eprintln!(
+            "error: calibration stopped: {} (no calibration written; the staircase so far is in {staircase})",
+            fault.message
+        );
+        return Ok(Outcome::Exit(3));
+    }
     let Some(calibration) = &report.calibration else {
         let signal = report.stopped_by.unwrap_or(rispa_hw::pacing::SIGINT);
         eprintln!(

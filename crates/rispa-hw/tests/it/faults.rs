@@ -265,6 +265,7 @@ fn bad_input_is_refused_before_any_valve_moves_and_leaves_no_file() {
                 &Command {
                     pressure_kpa: vec![p; 5],
                     repeat: None,
+                    phase: None,
                 },
             )
             .unwrap();

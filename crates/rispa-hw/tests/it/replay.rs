@@ -15,6 +15,7 @@ use rispa_hw::closed_loop::ClosedLoopSettings;
 use rispa_hw::pacing::{Pacing, StopRequest};
 use rispa_hw::replay::{replay, ControlMode, ReplayOptions, ReplayPlan, ReplayReport};
 use rispa_hw::{MockConfig, MockRig, SafeRig, ValveLimits};
+use rispa_mcap::Phase;
 
 pub const SEED: u64 = 7;
 
@@ -215,34 +216,62 @@ fn every_message_carries_its_repeat() {
     let recording = rispa_mcap::read(&out).unwrap();
     assert_eq!(recording.repeats(), vec![0, 1, 2]);
     assert_eq!(a.repeats, 3);
-    let ticks = recording.command.len() / 3;
+    assert_eq!((a.complete_repeats, a.incomplete_repeats), (3, 0));
+    let ticks = recording.reference.len() / 3;
     assert_eq!(report.ticks as usize, 3 * ticks);
+    // Rest and settle are recorded too, tagged by phase; the reference only in the trajectory.
+    let options = fast(3, ControlMode::OpenLoop);
+    let rest = (options.rest_secs * 20.0).round() as usize;
+    let settle = (options.settle_secs * 20.0).round() as usize;
     for repeat in 0..3 {
-        let count = |topic: Vec<Option<u32>>| topic.iter().filter(|r| **r == Some(repeat)).count();
-        assert_eq!(
-            count(recording.command.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
-        assert_eq!(
-            count(recording.reference.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
-        assert_eq!(
-            count(recording.sensors.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
-        assert_eq!(
-            count(recording.truth.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
+        let count = |tags: Vec<(Option<u32>, Option<Phase>)>, phase: Phase| {
+            tags.iter()
+                .filter(|(r, p)| *r == Some(repeat) && *p == Some(phase))
+                .count()
+        };
+        let command: Vec<_> = recording
+            .command
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        let sensors: Vec<_> = recording
+            .sensors
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        let truth: Vec<_> = recording
+            .truth
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        let reference: Vec<_> = recording
+            .reference
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        for (tags, name) in [(command, "command"), (sensors, "sensors"), (truth, "truth")] {
+            assert_eq!(count(tags.clone(), Phase::Rest), rest, "{name} rest");
+            assert_eq!(count(tags.clone(), Phase::Settle), settle, "{name} settle");
+            assert_eq!(count(tags, Phase::Trajectory), ticks, "{name} trajectory");
+        }
+        assert_eq!(count(reference.clone(), Phase::Trajectory), ticks);
+        assert_eq!(count(reference, Phase::Rest), 0);
     }
     assert!(recording.command.iter().all(|m| m.data.repeat.is_some()));
     // Open loop sends the trajectory's pressures as they are.
     let source = rispa_mcap::read(&traj).unwrap();
-    assert_eq!(
-        recording.command[0].data.pressure_kpa,
-        source.command[0].data.pressure_kpa
-    );
+    let sent: Vec<&Vec<f64>> = recording
+        .command
+        .iter()
+        .filter(|m| m.data.repeat == Some(0) && m.data.phase == Some(Phase::Trajectory))
+        .map(|m| &m.data.pressure_kpa)
+        .collect();
+    let planned: Vec<&Vec<f64>> = source
+        .command
+        .iter()
+        .map(|m| &m.data.pressure_kpa)
+        .collect();
+    assert_eq!(sent, planned);
     // Metadata and attachments say what was run.
     let meta = &recording.metadata["rispa"];
     assert_eq!(meta["repeats"], "3");
