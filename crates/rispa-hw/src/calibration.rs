@@ -404,10 +404,11 @@ impl SensorModel {
                 offset_counts,
                 distance_mm,
             } => {
-                if !(gain_counts_mm2.is_finite() && *gain_counts_mm2 > 0.0)
-                    || !offset_counts.is_finite()
-                    || !distance_mm.is_finite()
-                {
+                let physical = gain_counts_mm2.is_finite()
+                    && *gain_counts_mm2 > 0.0
+                    && offset_counts.is_finite()
+                    && distance_mm.is_finite();
+                if !physical {
                     return bad(format!(
                         "sensor {i}'s inverse-square law needs a positive gain and finite offset and distance"
                     ));
