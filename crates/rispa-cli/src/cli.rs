@@ -40,9 +40,47 @@ pub enum Command {
     /// The paper's tables from a rig recording: per SPA the median and standard deviation
     /// over repeats of the final occlusion, the error, the settling time, the tracking error.
     Analyze(AnalyzeArgs),
-    /// The real rig's set-up: check every device, or prepare the DACs' power-up output.
+    /// The real rig's set-up: check every device, or prepare the DACs' power-up output;
+    /// print the mock twin's template.
     #[command(subcommand)]
     Rig(RigCommand),
+    /// Fit the model to rig recordings (a calibration staircase, replays): per SPA the
+    /// static map, the time constant and the valve lag with standard errors, the
+    /// prediction fit on held-out repeats; write a parameter file for generate --params.
+    Identify(IdentifyArgs),
+}
+
+/// `rispa identify`
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    /// Recordings (MCAP) of one rig: its calibration staircase (NAME.staircase.mcap) and replays.
+    #[arg(required = true)]
+    pub recordings: Vec<PathBuf>,
+    /// The parameter file to write (TOML, the --params shape).
+    #[arg(short = 'o', long)]
+    pub output: Option<PathBuf>,
+    /// What drives the model: the command sent (through the identified valve lag) or the
+    /// valve feedback.
+    #[arg(long, value_enum, default_value_t = InputArg::Command)]
+    pub input: InputArg,
+    /// A command held at least this long is a plateau of the static map (s).
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    pub plateau_secs: f64,
+    /// The linear static map is fitted to plateaus at or above this pressure (kPa): the knee.
+    #[arg(long, default_value_t = -10.0, allow_negative_numbers = true)]
+    pub linear_min_kpa: f64,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What drives the identified model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum InputArg {
+    /// /rispa/command, through the identified valve lag.
+    Command,
+    /// The valve feedback on /rispa/sensors.
+    Feedback,
 }
 
 /// `rispa rig ...`
@@ -54,6 +92,20 @@ pub enum RigCommand {
     /// Program every MCP4725's EEPROM with its vent code (polling RDY), so the
     /// valves power up vented; DACs that already hold it are left alone.
     Prepare(RigToolArgs),
+    /// Print a rig configuration template: `mock` prints the twin TOML of --rig mock
+    /// --rig-config, every key with its default, unit and source.
+    Template {
+        /// Which template.
+        #[arg(value_enum)]
+        kind: TemplateArg,
+    },
+}
+
+/// The templates `rispa rig template` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TemplateArg {
+    /// The mock rig's twin (plant, valves, sensors, reference).
+    Mock,
 }
 
 /// The rig of `rispa rig check` / `prepare`.
@@ -119,7 +171,8 @@ pub struct RigArgs {
     #[arg(long, value_enum)]
     pub rig: RigArg,
     /// Rig configuration TOML for `--rig i2c` / `i2c-sim` (buses, mux ports, addresses,
-    /// topologies, valve range in kPa).
+    /// topologies, valve range in kPa); for `--rig mock` the twin TOML (plant, valves,
+    /// sensors: `rispa rig template mock` prints every key).
     #[arg(long)]
     pub rig_config: Option<PathBuf>,
     /// `--rig i2c` / `i2c-sim`: start even when a DAC's EEPROM does not hold its vent code.
@@ -291,6 +344,10 @@ pub struct CommonArgs {
     /// replace the linear static map in the feed-forward and the simulated plant.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
+    /// Accept targets at which neighbouring tips overlap (both deeper than the largest
+    /// occlusion at which the ring's tips fit, the chord criterion of `rispa design`).
+    #[arg(long)]
+    pub allow_overlap: bool,
 }
 
 #[derive(Debug, Args)]

@@ -125,6 +125,55 @@ pub struct GenerateRequest {
     /// feed-forward and the simulated plant follow it).
     #[serde(skip)]
     pub static_map: Option<StaticMap>,
+    /// Accept targets at which neighbouring tips overlap (see [`check_overlap`]).
+    #[serde(default)]
+    pub allow_overlap: bool,
+}
+
+/// Refuses a scenario whose targets make neighbouring tips overlap
+/// ([`crate::geometry::first_overlap`]: both deeper than the chord
+/// criterion's largest safe occlusion), at any set-point and, for a table,
+/// anywhere between its rows.
+///
+/// # Errors
+/// [`Error::InvalidScenario`], one line naming the SPAs, their occlusions,
+/// the largest safe occlusion and `--allow-overlap`.
+pub fn check_overlap(params: &RingParams, scenario: &Scenario) -> Result<()> {
+    let n = params.n_spas();
+    let (r0, width) = (params.geometry.lumen_radius_m, params.tip_width_m);
+    let limit = crate::geometry::largest_safe_occlusion(r0, n, width);
+    let mut candidates = scenario.setpoints(n);
+    if let Scenario::Custom { occlusions, .. } = scenario {
+        // Between rows each pair's shallower tip is deepest where the two cross.
+        for rows in occlusions.windows(2) {
+            for i in 0..n {
+                let j = (i + 1) % n;
+                let (di, dj) = (rows[1][i] - rows[0][i], rows[1][j] - rows[0][j]);
+                if (di - dj).abs() > 1e-15 {
+                    let s = (rows[0][j] - rows[0][i]) / (di - dj);
+                    if s > 0.0 && s < 1.0 {
+                        candidates.push(
+                            (0..n)
+                                .map(|k| rows[0][k] + s * (rows[1][k] - rows[0][k]))
+                                .collect(),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    for occlusions in &candidates {
+        if let Some((i, j)) = crate::geometry::first_overlap(r0, width, occlusions) {
+            return Err(Error::InvalidScenario(format!(
+                "the tips of neighbouring SPAs {i} and {j} overlap at {:.1} % and {:.1} % occlusion: {n} SPAs with {:.1} mm tips fit side by side up to {:.1} % (the chord criterion of rispa design), and at most one of two neighbours may go deeper; give at most {limit:.3} for neighbours, or --allow-overlap (Python: allow_overlap=True)",
+                100.0 * occlusions[i],
+                100.0 * occlusions[j],
+                crate::units::m_to_mm(width),
+                100.0 * limit
+            )));
+        }
+    }
+    Ok(())
 }
 
 impl GenerateRequest {
@@ -135,6 +184,7 @@ impl GenerateRequest {
             ring: RingSpec::default(),
             simulation: SimulationOptions::default(),
             static_map: None,
+            allow_overlap: false,
         }
     }
 
@@ -168,6 +218,9 @@ impl GenerateRequest {
         let params = self.ring.build(self.implied_spas())?;
         let n = params.n_spas();
         self.scenario.validate(n)?;
+        if !self.allow_overlap {
+            check_overlap(&params, &self.scenario)?;
+        }
         let mut model = RingModel::new(params)?;
         if let Some(map) = &self.static_map {
             model = model.with_static_map(map.clone())?;
@@ -248,6 +301,48 @@ mod tests {
         assert!(RingSpec::with_spas(defaults::MAX_SPAS + 1)
             .spa_count(None)
             .is_err());
+    }
+
+    #[test]
+    fn overlapping_tips_are_refused_unless_allowed() {
+        let symmetric = |occlusion: f64, spas: usize| GenerateRequest {
+            ring: RingSpec::with_spas(spas),
+            ..GenerateRequest::new(Scenario::Symmetric { occlusion })
+        };
+        let err = symmetric(1.0, 5).prepare().unwrap_err().to_string();
+        assert!(
+            err.contains("SPAs 0 and 1")
+                && err.contains("80.3 %")
+                && err.contains("--allow-overlap"),
+            "{err}"
+        );
+        assert_eq!(err.lines().count(), 1);
+        let err = symmetric(0.8, 20).prepare().unwrap_err().to_string();
+        assert!(err.contains("at most 0.258"), "{err}");
+        symmetric(0.8, 5).prepare().unwrap();
+        let allowed = GenerateRequest {
+            allow_overlap: true,
+            ..symmetric(0.8, 20)
+        };
+        allowed.prepare().unwrap();
+        // The paper's full closure: one SPA at the centre, four at 80 %.
+        GenerateRequest::new(Scenario::Asymmetric {
+            occlusions: vec![1.0, 0.8, 0.8, 0.8, 0.8],
+        })
+        .prepare()
+        .unwrap();
+        // A table whose rows are safe but whose neighbours cross deep in between.
+        let table = GenerateRequest::new(Scenario::Custom {
+            times_secs: vec![0.0, 5.0],
+            occlusions: vec![vec![1.0, 0.6, 0.5, 0.5, 0.5], vec![0.6, 1.0, 0.5, 0.5, 0.5]],
+        });
+        table.prepare().unwrap();
+        let table = GenerateRequest::new(Scenario::Custom {
+            times_secs: vec![0.0, 5.0],
+            occlusions: vec![vec![1.0, 0.8, 0.5, 0.5, 0.5], vec![0.8, 1.0, 0.5, 0.5, 0.5]],
+        });
+        let err = table.prepare().unwrap_err().to_string();
+        assert!(err.contains("90.0 % and 90.0 %"), "{err}");
     }
 
     #[test]

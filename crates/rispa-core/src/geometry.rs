@@ -175,6 +175,51 @@ pub fn max_spas_that_fit(lumen_radius_m: f64, occlusion: f64, tip_width_m: f64) 
     Ok(((PI / ratio.asin()) * (1.0 + 1e-12)).floor() as usize)
 }
 
+/// The deepest occlusion at which `n_spas` tips of width `tip_width_m` all fit
+/// side by side: the chord criterion of [`max_spas_that_fit`] solved for the
+/// occlusion, $\varepsilon_{max} = 1 - w / (2 R_0 \sin(\pi/n))$ (clamped to 0…1);
+/// 1 for a single SPA, which has no neighbour.
+///
+/// # Examples
+/// ```
+/// // The paper's five SPAs with 5.8 mm tips fit up to about 80 %.
+/// let limit = rispa_core::geometry::largest_safe_occlusion(0.025, 5, 0.0058);
+/// assert!((limit - 0.8027).abs() < 1e-4);
+/// ```
+pub fn largest_safe_occlusion(lumen_radius_m: f64, n_spas: usize, tip_width_m: f64) -> f64 {
+    if n_spas < 2 {
+        return 1.0;
+    }
+    let half_angle_rad = PI / n_spas as f64;
+    (1.0 - tip_width_m / (2.0 * lumen_radius_m * half_angle_rad.sin())).clamp(0.0, 1.0)
+}
+
+/// The first pair of neighbouring SPAs whose tips overlap at `occlusions`, if any.
+///
+/// The rule, for any shape: neighbours i and i+1 overlap when *both* reach
+/// deeper than [`largest_safe_occlusion`] — the circle inside which the
+/// ring's n chords of width w no longer fit. A single tip deeper than that
+/// (up to the centre) has room between neighbours that stay outside it, so
+/// the paper's asymmetric full closure (one SPA at 100 %, four at 80 %, the
+/// soft tips closing the lumen) is allowed, and a symmetric target is
+/// refused exactly when `max_spas_that_fit` says the ring does not fit.
+pub fn first_overlap(
+    lumen_radius_m: f64,
+    tip_width_m: f64,
+    occlusions: &[f64],
+) -> Option<(usize, usize)> {
+    let n = occlusions.len();
+    let limit = largest_safe_occlusion(lumen_radius_m, n, tip_width_m);
+    let pairs = match n {
+        0 | 1 => 0,
+        2 => 1,
+        _ => n,
+    };
+    (0..pairs)
+        .map(|i| (i, (i + 1) % n))
+        .find(|&(i, j)| occlusions[i].min(occlusions[j]) > limit + 1e-12)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -215,6 +260,43 @@ mod tests {
         assert_eq!(max_spas_that_fit(0.025, 1.0, 0.0058).unwrap(), 1);
         assert!(max_spas_that_fit(0.025, 1.5, 0.0058).is_err());
         assert!(max_spas_that_fit(0.025, 0.5, -1.0).is_err());
+    }
+
+    #[test]
+    fn the_safe_occlusion_is_where_max_spas_that_fit_changes() {
+        for n in 2..40 {
+            let limit = largest_safe_occlusion(0.025, n, 0.0058);
+            if limit > 0.0 {
+                assert!(max_spas_that_fit(0.025, limit, 0.0058).unwrap() >= n, "{n}");
+            }
+            if limit + 1e-6 <= 1.0 {
+                assert!(
+                    max_spas_that_fit(0.025, limit + 1e-6, 0.0058).unwrap() < n,
+                    "{n}"
+                );
+            }
+        }
+        assert_eq!(largest_safe_occlusion(0.025, 1, 0.0058), 1.0);
+    }
+
+    #[test]
+    fn neighbours_overlap_only_when_both_reach_past_the_safe_circle() {
+        assert_eq!(
+            first_overlap(0.025, 0.0058, &[1.0, 0.8, 0.8, 0.8, 0.8]),
+            None
+        );
+        assert_eq!(first_overlap(0.025, 0.0058, &[0.8; 5]), None);
+        assert_eq!(first_overlap(0.025, 0.0058, &[1.0; 5]), Some((0, 1)));
+        assert_eq!(
+            first_overlap(0.025, 0.0058, &[0.5, 0.9, 0.5, 0.9, 0.9]),
+            Some((3, 4))
+        );
+        // Around the ring: SPA 4 and SPA 0 are neighbours.
+        assert_eq!(
+            first_overlap(0.025, 0.0058, &[0.9, 0.5, 0.5, 0.5, 0.9]),
+            Some((4, 0))
+        );
+        assert_eq!(first_overlap(0.025, 0.0058, &[1.0]), None);
     }
 
     #[test]

@@ -12,11 +12,24 @@
 //!   **median** and **standard deviation** (sample, n − 1) over the repeats.
 //! - **Error**: median final occlusion − target (signed, in occlusion).
 //! - **Settling time**: [`rispa_core::analysis::settling_time_secs`] with the
-//!   2 % band (of the step size) after the last change of the reference;
-//!   median over the repeats that settle.
+//!   2 % band (of the step size) after the last change of the reference,
+//!   measured against the repeat's *final value* (the usual definition: a
+//!   steady-state error does not make a response "unsettled"); median over
+//!   the repeats that settle. Beside it, labelled, the same against the
+//!   *target* (None while a steady-state error exceeds the band).
 //! - **Tracking** (a reference still moving at the end, e.g. the peristaltic
-//!   sine): the standard deviation and RMS of measurement − reference over
-//!   every valid sample of every repeat.
+//!   sine), of the error e = measurement − reference:
+//!   - the *bias*: the mean of e over every valid sample of every repeat;
+//!   - the *tracking error's standard deviation over time*: the standard
+//!     deviation of e over all those samples (the bias taken out), and its
+//!     RMS (the bias left in);
+//!   - the *spread over repeats*: at each tick of the repeat the standard
+//!     deviation of the measurement across the repeats, then the RMS of that
+//!     over the ticks. The paper repeated every experiment 10 times "to
+//!     realize the median and the standard deviation" and plotted the
+//!     medians; its sine figures (8 / 2.5 / 1.7 % at 40 / 60 / 80 %, "similar
+//!     to the symmetrical results in Figure 9b", i.e. the repeats' scatter)
+//!     are read as this spread over repeats, not as a tracking error.
 //! - **Nonlinear region**: flagged when the target (for a moving reference,
 //!   its lowest value) is below 35 % occlusion, or the pressure holding it
 //!   (median final command; for a moving reference, the lowest command) is
@@ -65,14 +78,24 @@ pub struct SignalStats {
     pub final_std: f64,
     /// Median final occlusion − target.
     pub error: f64,
-    /// Median settling time over the repeats that settle (s).
+    /// Median settling time against the final value, over the repeats that settle (s).
     pub settling_time_secs: Option<f64>,
-    /// Repeats that settled inside the band.
+    /// Repeats that settled inside the band around their final value.
     pub settled_repeats: usize,
-    /// Standard deviation of measurement − reference over all samples (moving references only).
+    /// Median settling time against the target, over the repeats that reach its band (s).
+    pub settling_to_target_secs: Option<f64>,
+    /// Repeats that settled inside the band around the target.
+    pub settled_to_target_repeats: usize,
+    /// Mean of measurement − reference over all samples (moving references only).
+    pub tracking_bias: Option<f64>,
+    /// Standard deviation over time of measurement − reference, all samples (moving references only).
     pub tracking_error_std: Option<f64>,
     /// RMS of measurement − reference over all samples.
     pub tracking_error_rms: f64,
+    /// Standard deviation across repeats at each tick, RMS over the ticks
+    /// (moving references with two or more repeats): what the paper's sine
+    /// figures quote.
+    pub repeat_spread: Option<f64>,
 }
 
 /// One row of the table: an SPA and its target.
@@ -117,6 +140,12 @@ pub struct Analysis {
     pub max_abs_error: f64,
     /// Median over SPAs of |error| of the truth, when present.
     pub truth_median_abs_error: Option<f64>,
+    /// Median over SPAs of the spread over repeats (moving references).
+    pub median_repeat_spread: Option<f64>,
+    /// Median over SPAs of the tracking error's standard deviation over time (moving references).
+    pub median_tracking_std: Option<f64>,
+    /// Median over SPAs of the tracking bias (moving references).
+    pub median_tracking_bias: Option<f64>,
     /// Whether any row is in the nonlinear region.
     pub nonlinear: bool,
     /// The control mode of the replay (from the metadata), if known.
@@ -204,7 +233,10 @@ fn stats(
 ) -> SignalStats {
     let mut finals = Vec::new();
     let mut settling = Vec::new();
+    let mut to_target = Vec::new();
     let mut errors = Vec::new();
+    // Measurements by tick (time since the repeat's start, in ms) across repeats.
+    let mut by_tick: std::collections::BTreeMap<i64, Vec<f64>> = Default::default();
     for s in per_repeat {
         let Some(&end) = s.times_secs.last() else {
             continue;
@@ -216,8 +248,15 @@ fn stats(
             .filter(|(t, _)| **t >= end - options.final_window_secs - 1e-9)
             .map(|(_, m)| *m)
             .collect();
-        finals.push(window.iter().sum::<f64>() / window.len().max(1) as f64);
+        let final_value = window.iter().sum::<f64>() / window.len().max(1) as f64;
+        finals.push(final_value);
         errors.extend(s.measured.iter().zip(&s.reference).map(|(m, r)| m - r));
+        for (t, m) in s.times_secs.iter().zip(&s.measured) {
+            by_tick
+                .entry((t * 1e3).round() as i64)
+                .or_default()
+                .push(*m);
+        }
         if !moving {
             let last_reference = *s.reference.last().unwrap_or(&target);
             let step = s
@@ -226,17 +265,31 @@ fn stats(
                 .rposition(|&r| (r - last_reference).abs() > 1e-12)
                 .map_or(0, |k| k + 1);
             let step_time = s.times_secs[step.min(s.times_secs.len() - 1)];
-            if let Some(t) = settling_time_secs(
-                &s.times_secs,
-                &s.measured,
-                last_reference,
-                step_time,
-                options.settling_band,
-            ) {
+            let settle = |towards: f64| {
+                settling_time_secs(
+                    &s.times_secs,
+                    &s.measured,
+                    towards,
+                    step_time,
+                    options.settling_band,
+                )
+            };
+            if let Some(t) = settle(final_value) {
                 settling.push(t);
+            }
+            if let Some(t) = settle(last_reference) {
+                to_target.push(t);
             }
         }
     }
+    let variances: Vec<f64> = by_tick
+        .values()
+        .filter(|v| v.len() >= 2)
+        .map(|v| std_dev(v).powi(2))
+        .collect();
+    let repeat_spread = (moving && !variances.is_empty())
+        .then(|| (variances.iter().sum::<f64>() / variances.len() as f64).sqrt());
+    let optional_median = |v: &[f64]| (!v.is_empty()).then(|| median(v));
     let final_median = median(&finals);
     let tracking_error_rms =
         (errors.iter().map(|e| e * e).sum::<f64>() / errors.len().max(1) as f64).sqrt();
@@ -245,13 +298,13 @@ fn stats(
         final_median,
         error: final_median - target,
         settled_repeats: settling.len(),
-        settling_time_secs: if settling.is_empty() {
-            None
-        } else {
-            Some(median(&settling))
-        },
+        settling_time_secs: optional_median(&settling),
+        settled_to_target_repeats: to_target.len(),
+        settling_to_target_secs: optional_median(&to_target),
+        tracking_bias: moving.then(|| errors.iter().sum::<f64>() / errors.len().max(1) as f64),
         tracking_error_std: moving.then(|| std_dev(&errors)),
         tracking_error_rms,
+        repeat_spread,
         final_occlusion: finals,
     }
 }
@@ -414,8 +467,18 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
         .and_then(|m| m.get("control"))
         .and_then(|c| serde_json::from_str::<serde_json::Value>(c).ok())
         .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string));
+    let median_of = |pick: &dyn Fn(&SignalStats) -> Option<f64>| {
+        let values: Vec<f64> = rows.iter().filter_map(|r| pick(&r.measured)).collect();
+        (!values.is_empty()).then(|| median(&values))
+    };
+    let median_repeat_spread = median_of(&|m| m.repeat_spread);
+    let median_tracking_std = median_of(&|m| m.tracking_error_std);
+    let median_tracking_bias = median_of(&|m| m.tracking_bias);
     Ok(Analysis {
         file,
+        median_repeat_spread,
+        median_tracking_std,
+        median_tracking_bias,
         n_spas: n,
         repeats: repeats.len(),
         measurement,
@@ -451,6 +514,66 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn series_of(times: &[f64], reference: &[f64], measured: &[f64]) -> Series {
+        Series {
+            times_secs: times.to_vec(),
+            reference: reference.to_vec(),
+            measured: measured.to_vec(),
+        }
+    }
+
+    #[test]
+    fn settling_is_measured_against_the_final_value_and_the_target() {
+        // A first-order step to 0.58 of a 0.6 target: a 2 % steady-state error.
+        let times: Vec<f64> = (0..200).map(|k| k as f64 * 0.05).collect();
+        let reference = vec![0.6; 200];
+        let measured: Vec<f64> = times
+            .iter()
+            .map(|t| 0.2 + 0.38 * (1.0 - (-t / 0.7f64).exp()))
+            .collect();
+        let stats = stats(
+            &[series_of(&times, &reference, &measured)],
+            0.6,
+            false,
+            &AnalysisOptions::default(),
+        );
+        let settle = stats.settling_time_secs.unwrap();
+        assert!((settle - 0.7 * 50f64.ln()).abs() < 0.1, "{settle}");
+        // The 2 % band around the target is ±0.008: 0.58 never enters it.
+        assert_eq!(stats.settling_to_target_secs, None);
+        assert_eq!(
+            (stats.settled_repeats, stats.settled_to_target_repeats),
+            (1, 0)
+        );
+    }
+
+    #[test]
+    fn tracking_gives_bias_std_over_time_and_spread_over_repeats() {
+        let times: Vec<f64> = (0..400).map(|k| k as f64 * 0.05).collect();
+        let reference: Vec<f64> = times.iter().map(|t| 0.4 + 0.2 * (0.3 * t).sin()).collect();
+        // Repeat r lags by nothing but sits r·1 % above the reference plus a fixed wobble.
+        let repeats: Vec<Series> = (0..3)
+            .map(|r| {
+                let measured: Vec<f64> = reference
+                    .iter()
+                    .zip(&times)
+                    .map(|(x, t)| x + 0.01 * r as f64 + 0.02 * (2.0 * t).sin())
+                    .collect();
+                series_of(&times, &reference, &measured)
+            })
+            .collect();
+        let s = stats(&repeats, 0.4, true, &AnalysisOptions::default());
+        // Bias: the mean offset, 1 %; spread: the 0, 1, 2 % offsets have a standard deviation of 1 %.
+        assert!((s.tracking_bias.unwrap() - 0.01).abs() < 1e-3, "{s:?}");
+        assert!((s.repeat_spread.unwrap() - 0.01).abs() < 1e-9, "{s:?}");
+        // Over time: the wobble (0.02/√2) and the offsets.
+        let expected = (0.02f64.powi(2) / 2.0 + 2.0 / 3.0 * 1e-4).sqrt();
+        assert!(
+            (s.tracking_error_std.unwrap() - expected).abs() < 1e-3,
+            "{s:?}"
+        );
+    }
 
     #[test]
     fn median_and_std_are_the_usual_ones() {

@@ -158,7 +158,7 @@ impl CalibrationOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ReferenceSource {
-    /// The mock rig's simulated ground truth.
+    /// The mock rig's simulated tracker: its ground truth with the twin's `[reference]` noise.
     MockTruth,
     /// An external measurement (e.g. an electromagnetic tracker on each tip).
     External,
@@ -273,7 +273,7 @@ pub struct Calibration {
 }
 
 /// Pool-adjacent-violators: the non-decreasing sequence closest to `y` in least squares.
-fn isotonic_increasing(y: &[f64]) -> Vec<f64> {
+pub(crate) fn isotonic_increasing(y: &[f64]) -> Vec<f64> {
     let mut blocks: Vec<(f64, usize)> = Vec::with_capacity(y.len()); // (mean, count)
     for &v in y {
         blocks.push((v, 1));
@@ -297,7 +297,7 @@ fn isotonic_increasing(y: &[f64]) -> Vec<f64> {
 }
 
 /// Strictly increasing points from (x increasing, y non-decreasing): runs of equal y become one point at their mean x.
-fn strictly_increasing(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn strictly_increasing(x: &[f64], y: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     let mut k = 0;
     while k < x.len() {
@@ -824,14 +824,14 @@ pub fn calibrate<R: Rig>(
             let reading = rig.read_all()?;
             let truth = rig.truth();
             if g % per_step == sample_tick {
-                let truth_now = truth.as_ref().ok_or_else(|| Error::Options {
+                let reference = rig.reference_occlusion().ok_or_else(|| Error::Options {
                     message: "the rig stopped giving its reference measurement".into(),
                 })?;
                 points.push(StaircasePoint {
                     pressure_kpa: pa_to_kpa(level_pa),
                     feedback_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                     counts: reading.counts.clone(),
-                    reference_occlusion: truth_now.spas.iter().map(|s| s.occlusion).collect(),
+                    reference_occlusion: reference,
                 });
             }
             rig.command_all(&vec![level_pa; n])?;
@@ -1211,8 +1211,10 @@ mod tests {
 
     #[test]
     fn staircase_on_the_mock_recovers_its_maps() {
+        // Without hysteresis, creep, drift and refolding: the map the fit must recover is then exact.
+        let twin = crate::TwinConfig::default().without_slow_effects();
         let mut rig = SafeRig::new(
-            MockRig::new(MockConfig::paper(5, 4)).unwrap(),
+            MockRig::new(MockConfig::paper(5, 4).with_twin(twin)).unwrap(),
             ValveLimits::paper(),
         );
         let options = CalibrationOptions {
@@ -1222,7 +1224,11 @@ mod tests {
         let run = calibrate(&mut rig, &options, &StopRequest::new(), None, None).unwrap();
         let cal = run.calibration.unwrap();
         assert_eq!(cal.points.len(), 45);
-        assert_eq!(cal.rig.instance, "seed=4");
+        assert!(
+            cal.rig.instance.starts_with("seed=4"),
+            "{}",
+            cal.rig.instance
+        );
         assert!(rig.is_vented());
         for i in 0..5 {
             // The fitted pressure map matches the mock's true static map between the steps.

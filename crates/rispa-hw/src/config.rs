@@ -1572,7 +1572,7 @@ fn supply(part: &'static str, supply_v: f64, lo: f64, hi: f64) -> Result<()> {
 }
 
 /// " (line L, column C)" for a parser error's span.
-fn span_note(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+pub(crate) fn span_note(text: &str, span: Option<std::ops::Range<usize>>) -> String {
     let Some(span) = span else {
         return String::new();
     };

@@ -323,6 +323,18 @@ pub enum Error {
         /// What is wrong, and what is allowed.
         message: String,
     },
+    /// A mock twin configuration that cannot be parsed or has a bad value.
+    #[error("mock twin: {message}")]
+    Twin {
+        /// What is wrong, where, and what is allowed.
+        message: String,
+    },
+    /// Recordings from which no model can be identified, or a fit that failed.
+    #[error("identify: {message}")]
+    Identify {
+        /// What is wrong, and what is needed.
+        message: String,
+    },
     /// A recording could not be read or written.
     #[error(transparent)]
     Mcap(#[from] rispa_mcap::Error),

@@ -60,6 +60,7 @@ pub mod drivers;
 pub mod error;
 pub mod gpio;
 pub mod i2c_rig;
+pub mod identify;
 pub mod linear;
 #[cfg(feature = "linux")]
 pub mod linux;
@@ -72,6 +73,7 @@ pub mod rig_check;
 pub mod safety;
 pub mod sim_bus;
 pub mod traits;
+pub mod twin;
 
 pub use bus::{BusNotes, RetryBus, SharedBus};
 pub use config::RigConfig;
@@ -84,3 +86,4 @@ pub use safety::{SafeRig, SafetyEvent, SafetyListener, ValveLimits, VentReason};
 pub use traits::{
     PlantTruth, PressureChannel, RangeSensor, Rig, RigIdentity, RigReading, SpaTruth,
 };
+pub use twin::TwinConfig;

@@ -1,35 +1,59 @@
 //! [`MockRig`]: a seeded simulation of a RiSPA ring on its valves and range sensors.
 //!
-//! It is a plant, not a stub. Per channel (SPA) it simulates:
+//! It is a plant, not a stub, and a configurable *twin* of a bench: every
+//! property below is a key of [`TwinConfig`] (the `--rig-config twin.toml` of
+//! `--rig mock`; `rispa rig template mock` prints them all with their
+//! defaults and sources). Per channel (SPA) it simulates:
 //!
-//! - **The bellows** as a mass-spring-damper, $m\ddot q + c(q)\dot q + F(q) = g\,p$,
-//!   whose spring is *nonlinear*: above the knee (−10 kPa) it is the linear
-//!   static map of `rispa-core`, $\varepsilon(p) = \varepsilon_{rest} + p/S$
+//! - **The bellows** as a mass-spring-damper, $m\ddot q + c(q)\dot q + F(q) = g\,p_h$,
+//!   whose spring is *nonlinear* (`[spring]`): above the knee (−10 kPa) it is
+//!   the linear static map of `rispa-core`, $\varepsilon(p) = \varepsilon_{rest} + p/S$
 //!   ($S$ = 250 kPa per unit occlusion); below it the bellows unfold
 //!   (the paper's −80 … −10 kPa region): the spring is first softer
 //!   ($S_{soft}$), then stiffens without bound as the tip nears its stop, so
 //!   that −80 kPa gives about 12 % occlusion and more vacuum cannot retract it
 //!   further. In pressure terms, with $\varepsilon_k$ the occlusion at the knee,
-//!   $$p(\varepsilon) = p_k - S_{soft}(\varepsilon_k - \varepsilon) - c_b\left(\frac{1}{\varepsilon - \varepsilon_s} - \frac{1}{\varepsilon_k - \varepsilon_s}\right)\quad(\varepsilon < \varepsilon_k),$$
-//!   and $F(q) = g\,p(q/R_0)$. The defaults put 40 % occlusion at −10.8 kPa
-//!   where the linear model says −15 kPa, which only reaches 34 %: replaying
-//!   the linear model's pressures open loop misses 40 % by about 6 %, as the paper saw (7 %),
-//!   and 60 % / 80 % by the spread only. Damping is proportional to the
-//!   local stiffness, $c(q) = \tau\,F'(q)$, so every region settles with the
-//!   same time constant $\tau$ = 0.6 s: the real ring was faster than the
-//!   model's 0.9 s ("the estimated viscosity is high").
-//! - **Fabrication spread** (seeded): each SPA's slope $S$ within ±3 % and
-//!   rest occlusion within ±0.5 %, which gives a few per cent between SPAs
-//!   at full pressure (the paper: 8 % between its five SPAs over the whole
-//!   staircase) and keeps the open-loop error at 60 % / 80 % under 2 %.
-//! - **The valve**: a first-order lag (30 ms ± 10 %) from the set-point to
-//!   the SPA pressure, with a pressure feedback that reads it with 0.3 kPa
-//!   noise. A separate vent path (supply cut-off and dump) empties the SPA
-//!   with a 50 ms time constant even when the proportional valve is stuck.
-//! - **The range sensor**, VCNL4010-like: counts fall off with the square of
-//!   the distance, $n = b + a/(d_0 + q)^2$ (q in mm), rounded to 16 bits,
-//!   with noise $\sigma = 4 + 0.003\,n$ counts; each sensor's $a$ (±15 %),
-//!   $b$ (±20 %) and $d_0$ (±10 %) differ, so each needs its own calibration.
+//!   $$P(\varepsilon) = p_k - S_{soft}(\varepsilon_k - \varepsilon) - c_b\left(\frac{1}{\varepsilon - \varepsilon_s} - \frac{1}{\varepsilon_k - \varepsilon_s}\right)\quad(\varepsilon < \varepsilon_k).$$
+//!   Past `contact_occlusion` (the centre) the tip presses on the centre: a
+//!   stiff contact spring, so 140 kPa holds at most 100.2 %, not past the centre.
+//!   The spring force is $F(q) = \kappa\,g_0\,P(q/R_0 - s)$ with $\kappa$ the
+//!   stiffness factor, $g_0$ the nominal area and $s$ the slow shifts below;
+//!   the pressure acts on the SPA's own area $g$, so the SPA holds
+//!   $\varepsilon$ at $p = (\kappa g_0/g)\,P(\varepsilon)$. The defaults put 40 %
+//!   occlusion at −10.8 kPa where the linear model says −15 kPa, which only
+//!   reaches 34 %: replaying the linear model's pressures open loop misses
+//!   40 % by about 6 % (these constants were chosen so, to resemble the paper's 7 %).
+//!   Damping is proportional to the local stiffness, $c(q) = \tau\,F'(q)$, so
+//!   every region settles with the same time constant $\tau$ = 0.6 s: the real
+//!   ring was faster than the model's 0.9 s ("the estimated viscosity is high").
+//! - **Hysteresis, creep, drift** (`[spring]`, `[drift]`): the bellows see
+//!   the pressure through a play of `hysteresis_pa` ($p_h$ lags $p$ by up to
+//!   half of it, so rising and falling staircases differ); a fraction
+//!   `creep_fraction` of the deflection comes with a slow time constant;
+//!   the rest position drifts (an Ornstein–Uhlenbeck process).
+//! - **Repeat-to-repeat variation** (`[repeat]`): each time the rig leaves a
+//!   vent (a new repeat, a calibration) the bellows refold differently: the
+//!   rest occlusion and the knee shift by seeded normal amounts. The knee's
+//!   shift matters only in the unfolding region, so low occlusions scatter
+//!   far more over repeats than high ones, as the paper's (8 % at 40 %,
+//!   1.7 % at 80 %).
+//! - **Fabrication spread** (`[spread]`, seeded): each SPA's stiffness,
+//!   area, rest occlusion and time constant differ (uniform, ±), so the SPAs
+//!   differ by several per cent of occlusion over the staircase (the paper:
+//!   8 %); `[[spa_override]]` sets one SPA's own factors.
+//! - **The valve** (`[valve]`): a first-order lag (30 ms ± 10 %) from the
+//!   set-point to the SPA pressure with a slew limit, and a pressure feedback
+//!   that reads it with 0.5 kPa noise (the paper's sensors' error). A separate
+//!   vent path (supply cut-off and dump) empties the SPA with a 50 ms time
+//!   constant even when the proportional valve is stuck.
+//! - **The range sensor** (`[sensor]`, `[[sensor_override]]`), VCNL4010-like:
+//!   counts fall off with a power of the distance, $n = b + a/(d_0 + q)^e$
+//!   (q in mm, $e$ = 2 by default), rounded to 16 bits, with noise
+//!   $\sigma = 4 + 0.003\,n$ counts and optional spikes; each sensor's $a$
+//!   (±15 %), $b$ (±20 %) and $d_0$ (±10 %) differ, so each needs its own calibration.
+//! - **The reference** (`[reference]`): the calibration's independent
+//!   measurement of the tips ([`Rig::reference_occlusion`]), a tracker with
+//!   noise, as the paper's electromagnetic one.
 //! - **Faults** on demand ([`ScheduledFault`], e.g. `leak:0@1.0`): a sensor
 //!   that stops answering (counts `None`), a stuck valve (ignores its
 //!   set-point, keeps the pressure it had), a leaking SPA (drains towards
@@ -49,154 +73,23 @@
 //! stop. The valve lag is integrated exactly over each step.
 
 use std::fmt;
+use std::path::Path;
 use std::str::FromStr;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m};
+use rispa_core::units::{m_to_mm, mm_to_m};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading, SpaTruth};
+pub use crate::twin::{
+    twin_template, MockDrift, MockPlant, MockReference, MockRepeat, MockSensor, MockSpread,
+    MockSpring, MockValve, SensorOverride, SpaOverride, TwinConfig,
+};
 
 /// Largest raw count of a 16-bit sensor.
 pub const COUNTS_MAX: u32 = 65_535;
-
-/// The nominal plant of one SPA, before the spread (SI units).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MockPlant {
-    /// Relaxed lumen radius $R_0$ (m).
-    pub lumen_radius_m: f64,
-    /// Moving mass (kg).
-    pub mass_kg: f64,
-    /// Effective area turning pressure into force (m²).
-    pub area_m2: f64,
-    /// Time constant of every region, $c(q)/F'(q)$ (s).
-    pub time_constant_secs: f64,
-    /// Occlusion at 0 kPa.
-    pub rest_occlusion: f64,
-    /// Pressure per unit occlusion above the knee, $S$ (Pa).
-    pub slope_pa: f64,
-    /// Pressure where the unfolding region begins, $p_k$ (Pa).
-    pub knee_pressure_pa: f64,
-    /// Pressure per unit occlusion of the unfolding bellows just below the knee, $S_{soft}$ (Pa).
-    pub soft_slope_pa: f64,
-    /// Strength of the stiffening towards the stop, $c_b$ (Pa).
-    pub stop_strength_pa: f64,
-    /// Occlusion of the stop the tip cannot pass, $\varepsilon_s$.
-    pub stop_occlusion: f64,
-    /// Below this occlusion the spring continues linearly (keeps it finite).
-    pub stop_limit_occlusion: f64,
-    /// Valve set-point → SPA pressure time constant (s).
-    pub valve_time_constant_secs: f64,
-    /// Vent path (dump) time constant (s).
-    pub vent_time_constant_secs: f64,
-    /// Time constant of a leak towards 0 kPa, when the leak fault is on (s).
-    pub leak_time_constant_secs: f64,
-    /// Standard deviation of the valve pressure feedback (Pa).
-    pub feedback_noise_pa: f64,
-    /// Integration step (s).
-    pub step_secs: f64,
-}
-
-impl Default for MockPlant {
-    /// The documented defaults (see the module docs).
-    fn default() -> Self {
-        Self {
-            lumen_radius_m: 0.025,
-            mass_kg: 0.02,
-            area_m2: std::f64::consts::PI * 0.005 * 0.005,
-            time_constant_secs: 0.6,
-            rest_occlusion: 0.46,
-            slope_pa: kpa_to_pa(250.0),
-            knee_pressure_pa: kpa_to_pa(-10.0),
-            // These two put 12 % at −80 kPa and 34 % at −15 kPa (see the module docs).
-            soft_slope_pa: kpa_to_pa(39.2),
-            stop_strength_pa: kpa_to_pa(1.922),
-            stop_occlusion: 0.09,
-            stop_limit_occlusion: 0.105,
-            valve_time_constant_secs: 0.03,
-            vent_time_constant_secs: 0.05,
-            leak_time_constant_secs: 0.05,
-            feedback_noise_pa: 300.0,
-            step_secs: 1e-3,
-        }
-    }
-}
-
-/// The relative (or absolute, for occlusion) spread between SPAs and sensors, each uniform in ±value.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MockSpread {
-    /// Relative spread of the slope $S$ (and of the unfolding region with it).
-    pub slope: f64,
-    /// Absolute spread of the rest occlusion.
-    pub rest_occlusion: f64,
-    /// Relative spread of the valve time constant.
-    pub valve_time_constant: f64,
-    /// Relative spread of the sensor gain $a$.
-    pub sensor_gain: f64,
-    /// Relative spread of the sensor offset $b$.
-    pub sensor_offset: f64,
-    /// Relative spread of the sensor distance $d_0$.
-    pub sensor_distance: f64,
-}
-
-impl Default for MockSpread {
-    fn default() -> Self {
-        Self {
-            slope: 0.03,
-            rest_occlusion: 0.005,
-            valve_time_constant: 0.1,
-            sensor_gain: 0.15,
-            sensor_offset: 0.2,
-            sensor_distance: 0.1,
-        }
-    }
-}
-
-impl MockSpread {
-    /// No spread at all: every SPA and sensor nominal.
-    pub fn none() -> Self {
-        Self {
-            slope: 0.0,
-            rest_occlusion: 0.0,
-            valve_time_constant: 0.0,
-            sensor_gain: 0.0,
-            sensor_offset: 0.0,
-            sensor_distance: 0.0,
-        }
-    }
-}
-
-/// The nominal range sensor, $n = b + a/(d_0 + q)^2$ with q in mm.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MockSensor {
-    /// Gain $a$ (counts·mm²).
-    pub gain_counts_mm2: f64,
-    /// Offset $b$: ambient light and cross-talk through the frame (counts).
-    pub offset_counts: f64,
-    /// Distance $d_0$ from the sensor to the relaxed bellows tip (mm).
-    pub distance_mm: f64,
-    /// Constant part of the noise's standard deviation (counts).
-    pub noise_counts: f64,
-    /// Part of the noise's standard deviation proportional to the reading.
-    pub noise_fraction: f64,
-}
-
-impl Default for MockSensor {
-    fn default() -> Self {
-        Self {
-            gain_counts_mm2: 3.0e6,
-            offset_counts: 1500.0,
-            distance_mm: 6.0,
-            noise_counts: 4.0,
-            noise_fraction: 0.003,
-        }
-    }
-}
 
 /// What can go wrong on a mock channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -281,48 +174,66 @@ impl FromStr for ScheduledFault {
     }
 }
 
-/// Everything that defines a mock rig.
+/// Everything that defines a mock rig: its size, seed and rate, the twin, the faults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MockConfig {
     /// Number of channels (SPAs).
     pub n_spas: usize,
-    /// Seed of the spread and of the noise.
+    /// Seed of the spread, the repeat variation, the drift and the noise.
     pub seed: u64,
     /// Simulated time per read (s): the loop period the rig is driven at.
     pub period_secs: f64,
-    /// The nominal plant.
+    /// The plant, valves, sensors and reference (the twin TOML).
     #[serde(default)]
-    pub plant: MockPlant,
-    /// The spread between SPAs and between sensors.
-    #[serde(default)]
-    pub spread: MockSpread,
-    /// The nominal range sensor.
-    #[serde(default)]
-    pub sensor: MockSensor,
+    pub twin: TwinConfig,
     /// Faults to switch on at given times.
     #[serde(default)]
     pub faults: Vec<ScheduledFault>,
 }
 
+/// Least vented rest (s) after which the bellows refold (a new draw of [`MockRepeat`]).
+pub const REFOLD_REST_SECS: f64 = 0.5;
+
 impl MockConfig {
-    /// The paper's ring of `n_spas` SPAs, seeded, driven at 20 Hz.
+    /// The paper's ring of `n_spas` SPAs with the default twin, seeded, driven at 20 Hz.
     pub fn paper(n_spas: usize, seed: u64) -> Self {
         Self {
             n_spas,
             seed,
             period_secs: 0.05,
-            plant: MockPlant::default(),
-            spread: MockSpread::default(),
-            sensor: MockSensor::default(),
+            twin: TwinConfig::default(),
             faults: Vec::new(),
         }
+    }
+
+    /// This configuration with `twin` in place of its twin.
+    pub fn with_twin(mut self, twin: TwinConfig) -> Self {
+        self.twin = twin;
+        self
+    }
+
+    /// This configuration with the twin read from a TOML file.
+    ///
+    /// # Errors
+    /// As [`TwinConfig::from_toml_file`], and an override index the rig does not have.
+    pub fn load_twin(self, path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let twin = TwinConfig::from_toml_file(path)?;
+        twin.validate(Some(self.n_spas)).map_err(|e| match e {
+            Error::Twin { message } => Error::Twin {
+                message: format!("{}: {message}", path.display()),
+            },
+            other => other,
+        })?;
+        Ok(self.with_twin(twin))
     }
 
     /// Checks every value.
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] naming the first bad value.
+    /// [`Error::InvalidSetting`] for the count, period or a fault channel,
+    /// [`Error::Twin`] for the twin, each naming the first bad value.
     pub fn validate(&self) -> Result<()> {
         let bad = |what: &'static str, value: f64, allowed: &'static str| {
             Err(Error::InvalidSetting {
@@ -341,79 +252,13 @@ impl MockConfig {
                 "a period in (0, 10] s",
             );
         }
-        let p = &self.plant;
-        let positive = [
-            ("mock plant lumen_radius_m", p.lumen_radius_m),
-            ("mock plant mass_kg", p.mass_kg),
-            ("mock plant area_m2", p.area_m2),
-            ("mock plant time_constant_secs", p.time_constant_secs),
-            ("mock plant slope_pa", p.slope_pa),
-            ("mock plant soft_slope_pa", p.soft_slope_pa),
-            (
-                "mock plant valve_time_constant_secs",
-                p.valve_time_constant_secs,
-            ),
-            (
-                "mock plant vent_time_constant_secs",
-                p.vent_time_constant_secs,
-            ),
-            (
-                "mock plant leak_time_constant_secs",
-                p.leak_time_constant_secs,
-            ),
-            ("mock plant step_secs", p.step_secs),
-            ("mock sensor gain_counts_mm2", self.sensor.gain_counts_mm2),
-            ("mock sensor distance_mm", self.sensor.distance_mm),
-        ];
-        for (what, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return bad(what, value, "a positive finite value");
-            }
-        }
-        let non_negative = [
-            ("mock plant stop_strength_pa", p.stop_strength_pa),
-            ("mock plant feedback_noise_pa", p.feedback_noise_pa),
-            ("mock sensor offset_counts", self.sensor.offset_counts),
-            ("mock sensor noise_counts", self.sensor.noise_counts),
-            ("mock sensor noise_fraction", self.sensor.noise_fraction),
-        ];
-        for (what, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return bad(what, value, "a finite value ≥ 0");
-            }
-        }
-        if p.step_secs > self.period_secs {
-            return bad("mock plant step_secs", p.step_secs, "at most the period");
-        }
-        if !(p.stop_occlusion < p.stop_limit_occlusion
-            && p.stop_limit_occlusion < p.rest_occlusion + p.knee_pressure_pa / p.slope_pa)
-        {
+        self.twin.validate(Some(self.n_spas))?;
+        if self.twin.plant.step_secs > self.period_secs {
             return bad(
-                "mock plant stop_limit_occlusion",
-                p.stop_limit_occlusion,
-                "between stop_occlusion and the occlusion at the knee",
+                "mock plant step_secs",
+                self.twin.plant.step_secs,
+                "at most the period",
             );
-        }
-        let s = &self.spread;
-        for (what, value, max) in [
-            ("mock spread slope", s.slope, 0.5),
-            ("mock spread rest_occlusion", s.rest_occlusion, 0.05),
-            (
-                "mock spread valve_time_constant",
-                s.valve_time_constant,
-                0.5,
-            ),
-            ("mock spread sensor_gain", s.sensor_gain, 0.5),
-            ("mock spread sensor_offset", s.sensor_offset, 0.5),
-            ("mock spread sensor_distance", s.sensor_distance, 0.5),
-        ] {
-            if !(value.is_finite() && (0.0..=max).contains(&value)) {
-                return bad(
-                    what,
-                    value,
-                    "a spread from 0 to its limit (0.5, or 0.05 for rest_occlusion)",
-                );
-            }
         }
         for fault in &self.faults {
             if fault.channel >= self.n_spas {
@@ -428,7 +273,7 @@ impl MockConfig {
     }
 }
 
-/// The static spring of one SPA: pressure that holds each occlusion, and its slope.
+/// The static spring of one SPA in pressure terms: the pressure that holds each occlusion, and its slope.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpaSpring {
     rest_occlusion: f64,
@@ -439,21 +284,28 @@ pub struct SpaSpring {
     stop_strength_pa: f64,
     stop_occlusion: f64,
     stop_limit_occlusion: f64,
+    contact_occlusion: f64,
+    contact_slope_pa: f64,
 }
 
 impl SpaSpring {
-    fn new(plant: &MockPlant, slope_factor: f64, rest_shift: f64) -> Self {
-        let slope_pa = plant.slope_pa * slope_factor;
-        let rest_occlusion = plant.rest_occlusion + rest_shift;
+    /// `spring` scaled by `factor` (pressure per occlusion), its rest moved by
+    /// `rest_shift` and its knee by `knee_shift_pa` (nominal Pa).
+    fn new(spring: &MockSpring, factor: f64, rest_shift: f64, knee_shift_pa: f64) -> Self {
+        let slope_pa = spring.slope_pa * factor;
+        let rest_occlusion = spring.rest_occlusion + rest_shift;
+        let knee_pressure_pa = (spring.knee_pressure_pa + knee_shift_pa) * factor;
         Self {
             rest_occlusion,
             slope_pa,
-            knee_pressure_pa: plant.knee_pressure_pa,
-            knee_occlusion: rest_occlusion + plant.knee_pressure_pa / slope_pa,
-            soft_slope_pa: plant.soft_slope_pa * slope_factor,
-            stop_strength_pa: plant.stop_strength_pa * slope_factor,
-            stop_occlusion: plant.stop_occlusion,
-            stop_limit_occlusion: plant.stop_limit_occlusion,
+            knee_pressure_pa,
+            knee_occlusion: rest_occlusion + knee_pressure_pa / slope_pa,
+            soft_slope_pa: spring.soft_slope_pa * factor,
+            stop_strength_pa: spring.stop_strength_pa * factor,
+            stop_occlusion: spring.stop_occlusion,
+            stop_limit_occlusion: spring.stop_limit_occlusion,
+            contact_occlusion: spring.contact_occlusion,
+            contact_slope_pa: spring.contact_slope_pa * factor,
         }
     }
 
@@ -470,8 +322,8 @@ impl SpaSpring {
         self.soft_slope_pa + self.stop_strength_pa / (occlusion - self.stop_occlusion).powi(2)
     }
 
-    /// The gauge pressure that holds `occlusion` at rest (Pa).
-    pub fn pressure_pa(&self, occlusion: f64) -> f64 {
+    /// The bellows' own pressure at `occlusion`, without the contact at the centre (Pa).
+    fn elastic_pa(&self, occlusion: f64) -> f64 {
         if occlusion >= self.knee_occlusion {
             (occlusion - self.rest_occlusion) * self.slope_pa
         } else if occlusion >= self.stop_limit_occlusion {
@@ -482,8 +334,7 @@ impl SpaSpring {
         }
     }
 
-    /// $dp/d\varepsilon$ at `occlusion` (Pa per unit occlusion); always positive.
-    pub fn slope_pa(&self, occlusion: f64) -> f64 {
+    fn elastic_slope_pa(&self, occlusion: f64) -> f64 {
         if occlusion >= self.knee_occlusion {
             self.slope_pa
         } else {
@@ -491,10 +342,49 @@ impl SpaSpring {
         }
     }
 
+    /// The contact at the centre: the pressure it takes past `contact_occlusion` (Pa).
+    fn contact_pa(&self, occlusion: f64) -> f64 {
+        self.contact_slope_pa * (occlusion - self.contact_occlusion).max(0.0)
+    }
+
+    fn contact_slope(&self, occlusion: f64) -> f64 {
+        if occlusion > self.contact_occlusion {
+            self.contact_slope_pa
+        } else {
+            0.0
+        }
+    }
+
+    /// The gauge pressure that holds `occlusion` at rest (Pa).
+    pub fn pressure_pa(&self, occlusion: f64) -> f64 {
+        self.elastic_pa(occlusion) + self.contact_pa(occlusion)
+    }
+
+    /// $dp/d\varepsilon$ at `occlusion` (Pa per unit occlusion); always positive.
+    pub fn slope_pa(&self, occlusion: f64) -> f64 {
+        self.elastic_slope_pa(occlusion) + self.contact_slope(occlusion)
+    }
+
+    /// Occlusion per pascal above the knee and below the contact (1/Pa): the SPA's static gain.
+    pub fn static_gain_per_pa(&self) -> f64 {
+        1.0 / self.slope_pa
+    }
+
+    /// The occlusion at 0 kPa of the linear part (above the knee).
+    pub fn rest_occlusion(&self) -> f64 {
+        self.rest_occlusion
+    }
+
     /// The occlusion held at rest by `pressure_pa` (the inverse of [`SpaSpring::pressure_pa`]).
     pub fn occlusion(&self, pressure_pa: f64) -> f64 {
         if pressure_pa >= self.knee_pressure_pa {
-            return self.rest_occlusion + pressure_pa / self.slope_pa;
+            let linear = self.rest_occlusion + pressure_pa / self.slope_pa;
+            if linear <= self.contact_occlusion {
+                return linear;
+            }
+            let at_contact = self.elastic_pa(self.contact_occlusion);
+            return self.contact_occlusion
+                + (pressure_pa - at_contact) / (self.slope_pa + self.contact_slope_pa);
         }
         // Bisection: the map is continuous and strictly increasing.
         let (mut lo, mut hi) = (-1.0, self.knee_occlusion);
@@ -513,34 +403,76 @@ impl SpaSpring {
     }
 }
 
-/// One sensor's response, $n = b + a/(d_0 + q)^2$.
+/// One sensor's response, $n = b + a/(d_0 + q)^e$ (q, $d_0$ in mm), and its noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct SensorResponse {
-    gain_counts_mm2: f64,
+    exponent: f64,
+    gain_counts_at_1_mm: f64,
     offset_counts: f64,
     distance_mm: f64,
+    noise_counts: f64,
+    noise_fraction: f64,
+    spike_probability: f64,
+    spike_fraction: f64,
 }
 
 impl SensorResponse {
     fn counts(&self, displacement_m: f64) -> f64 {
         let d_mm = (self.distance_mm + m_to_mm(displacement_m)).max(0.1);
-        self.offset_counts + self.gain_counts_mm2 / (d_mm * d_mm)
+        self.offset_counts + self.gain_counts_at_1_mm / d_mm.powf(self.exponent)
     }
+}
+
+/// What one SPA is made of: its drawn factors (the spread and its overrides).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SpaMake {
+    /// Pressure-per-occlusion factor of its spring, $\kappa g_0 / g$.
+    spring_factor: f64,
+    /// Its rest occlusion's fixed shift (spread and override).
+    rest_shift: f64,
+    mass_kg: f64,
+    area_m2: f64,
+    time_constant_secs: f64,
 }
 
 /// The state of one simulated channel.
 #[derive(Debug, Clone)]
 struct Channel {
+    make: SpaMake,
+    /// The spring of the current repeat (the make, refolded).
     spring: SpaSpring,
     sensor: SensorResponse,
     valve_time_constant_secs: f64,
     displacement_m: f64,
     velocity_m_per_s: f64,
     pressure_pa: f64,
+    /// The pressure the bellows feel, through the hysteresis play (Pa).
+    felt_pa: f64,
+    /// Creep: occlusion added slowly.
+    creep: f64,
+    /// Drift of the rest occlusion.
+    drift: f64,
     set_point_pa: f64,
     stuck_at_pa: Option<f64>,
     leaking: bool,
     dropout: bool,
+}
+
+/// One SPA's true parameters, as the twin made it (for tests of an identification).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SpaTwin {
+    /// Occlusion per pascal above the knee (1/Pa).
+    pub static_gain_per_pa: f64,
+    /// The linear part's occlusion at 0 kPa (this repeat's).
+    pub rest_occlusion: f64,
+    /// Dominant time constant $c/F'$ (s).
+    pub time_constant_secs: f64,
+    /// The valve's time constant (s).
+    pub valve_time_constant_secs: f64,
+    /// Moving mass (kg).
+    pub mass_kg: f64,
+    /// Effective area (m²).
+    pub area_m2: f64,
 }
 
 /// A simulated rig; see the [module documentation](self).
@@ -556,7 +488,7 @@ struct Channel {
 ///     rig.read_all()?; // 5 simulated seconds at 20 Hz, in microseconds of CPU
 /// }
 /// let truth = rig.truth().unwrap();
-/// assert!((truth.spas[0].occlusion - 0.78).abs() < 0.03);
+/// assert!((truth.spas[0].occlusion - 0.78).abs() < 0.06);
 /// # Ok::<(), rispa_hw::Error>(())
 /// ```
 #[derive(Debug, Clone)]
@@ -566,9 +498,16 @@ pub struct MockRig {
     time_secs: f64,
     reads: u64,
     venting: bool,
+    /// When the current vent began (simulated s), while venting.
+    vent_since_secs: Option<f64>,
     /// Which scheduled faults are already on.
     fired: Vec<bool>,
+    /// Sensor and feedback noise.
     noise: ChaCha8Rng,
+    /// Refolding and drift.
+    process: ChaCha8Rng,
+    /// The reference tracker's noise.
+    tracker: ChaCha8Rng,
 }
 
 /// A uniform number in ±1.
@@ -583,40 +522,78 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// A normal number of standard deviation `std`, cut at three of them (0 without drawing for std 0).
+fn bounded_normal(rng: &mut ChaCha8Rng, std: f64) -> f64 {
+    if std == 0.0 {
+        return 0.0;
+    }
+    std * normal(rng).clamp(-3.0, 3.0)
+}
+
 impl MockRig {
     /// Builds the rig: draws the spread from the seed, starts vented and at rest (0 kPa).
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`] for an invalid configuration.
+    /// [`Error::InvalidSetting`] or [`Error::Twin`] for an invalid configuration.
     pub fn new(config: MockConfig) -> Result<Self> {
         config.validate()?;
         let mut spread_rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let s = &config.spread;
+        let mut process = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5851_F42D_4C95_7F2D);
+        let twin = &config.twin;
+        let (p, s) = (&twin.plant, &twin.spread);
         let channels = (0..config.n_spas)
-            .map(|_| {
-                let spring = SpaSpring::new(
-                    &config.plant,
-                    1.0 + s.slope * unit(&mut spread_rng),
-                    s.rest_occlusion * unit(&mut spread_rng),
-                );
-                let valve_time_constant_secs = config.plant.valve_time_constant_secs
+            .map(|i| {
+                let o = twin.spa_factors(i);
+                let stiffness = p.stiffness_scale
+                    * o.stiffness_scale.unwrap_or(1.0)
+                    * (1.0 + s.stiffness * unit(&mut spread_rng));
+                let area_m2 = p.area_m2
+                    * p.area_scale
+                    * o.area_scale.unwrap_or(1.0)
+                    * (1.0 + s.area * unit(&mut spread_rng));
+                let rest_shift = s.rest_occlusion * unit(&mut spread_rng)
+                    + o.rest_occlusion_shift.unwrap_or(0.0);
+                let time_constant_secs = p.time_constant_secs
+                    * p.damping_scale
+                    * o.damping_scale.unwrap_or(1.0)
+                    * (1.0 + s.time_constant * unit(&mut spread_rng));
+                let valve_time_constant_secs = twin.valve.time_constant_secs
+                    * o.valve_time_constant_scale.unwrap_or(1.0)
                     * (1.0 + s.valve_time_constant * unit(&mut spread_rng));
+                let nominal = twin.sensor_of(i);
                 let sensor = SensorResponse {
-                    gain_counts_mm2: config.sensor.gain_counts_mm2
+                    exponent: nominal.exponent,
+                    gain_counts_at_1_mm: nominal.gain_counts_at_1_mm
                         * (1.0 + s.sensor_gain * unit(&mut spread_rng)),
-                    offset_counts: config.sensor.offset_counts
+                    offset_counts: nominal.offset_counts
                         * (1.0 + s.sensor_offset * unit(&mut spread_rng)),
-                    distance_mm: config.sensor.distance_mm
+                    distance_mm: nominal.distance_mm
                         * (1.0 + s.sensor_distance * unit(&mut spread_rng)),
+                    noise_counts: nominal.noise_counts,
+                    noise_fraction: nominal.noise_fraction,
+                    spike_probability: nominal.spike_probability,
+                    spike_fraction: nominal.spike_fraction,
                 };
+                let make = SpaMake {
+                    spring_factor: stiffness * p.area_m2 / area_m2,
+                    rest_shift,
+                    mass_kg: p.mass_kg * p.mass_scale * o.mass_scale.unwrap_or(1.0),
+                    area_m2,
+                    time_constant_secs,
+                };
+                let spring = SpaSpring::new(&twin.spring, make.spring_factor, rest_shift, 0.0);
                 let occlusion = spring.occlusion(0.0);
                 Channel {
+                    make,
                     spring,
                     sensor,
                     valve_time_constant_secs,
-                    displacement_m: occlusion * config.plant.lumen_radius_m,
+                    displacement_m: occlusion * p.lumen_radius_m,
                     velocity_m_per_s: 0.0,
                     pressure_pa: 0.0,
+                    felt_pa: 0.0,
+                    creep: 0.0,
+                    drift: bounded_normal(&mut process, twin.drift.rest_occlusion_std),
                     set_point_pa: 0.0,
                     stuck_at_pa: None,
                     leaking: false,
@@ -625,16 +602,44 @@ impl MockRig {
             })
             .collect();
         let noise = ChaCha8Rng::seed_from_u64(config.seed ^ 0x9E37_79B9_7F4A_7C15);
+        let tracker = ChaCha8Rng::seed_from_u64(config.seed ^ 0x2545_F491_4F6C_DD1D);
         let fired = vec![false; config.faults.len()];
-        Ok(Self {
+        let mut rig = Self {
             config,
             channels,
             time_secs: 0.0,
             reads: 0,
             venting: true,
+            vent_since_secs: Some(0.0),
             fired,
             noise,
-        })
+            process,
+            tracker,
+        };
+        rig.refold();
+        rig.settle_at_rest();
+        Ok(rig)
+    }
+
+    /// Puts every channel at its rest position for the current spring (0 kPa, creep settled).
+    fn settle_at_rest(&mut self) {
+        let r0 = self.config.twin.plant.lumen_radius_m;
+        for c in &mut self.channels {
+            let occlusion = c.spring.occlusion(0.0) + c.drift;
+            c.displacement_m = occlusion * r0;
+            c.creep = 0.0;
+        }
+    }
+
+    /// A new draw of the repeat-to-repeat variation: the bellows refold.
+    fn refold(&mut self) {
+        let repeat = &self.config.twin.repeat;
+        let spring = &self.config.twin.spring;
+        for c in &mut self.channels {
+            let rest = bounded_normal(&mut self.process, repeat.rest_occlusion_std);
+            let knee = bounded_normal(&mut self.process, repeat.knee_pressure_std_pa);
+            c.spring = SpaSpring::new(spring, c.make.spring_factor, c.make.rest_shift + rest, knee);
+        }
     }
 
     /// The configuration.
@@ -647,21 +652,34 @@ impl MockRig {
         self.time_secs
     }
 
-    /// The static spring of `channel` (its true pressure ↔ occlusion map), if there is one.
+    /// The static spring of `channel` (its true pressure ↔ occlusion map this repeat), if there is one.
     pub fn spring(&self, channel: usize) -> Option<&SpaSpring> {
         self.channels.get(channel).map(|c| &c.spring)
     }
 
-    /// The occlusion `channel` settles at under a constant `pressure_pa` (its true static map).
+    /// The occlusion `channel` settles at under a constant `pressure_pa`
+    /// (its true static map this repeat, without hysteresis, creep and drift).
     pub fn static_occlusion(&self, channel: usize, pressure_pa: f64) -> Option<f64> {
         self.spring(channel).map(|s| s.occlusion(pressure_pa))
+    }
+
+    /// The true parameters of SPA `channel`, as drawn.
+    pub fn spa_twin(&self, channel: usize) -> Option<SpaTwin> {
+        self.channels.get(channel).map(|c| SpaTwin {
+            static_gain_per_pa: c.spring.static_gain_per_pa(),
+            rest_occlusion: c.spring.rest_occlusion(),
+            time_constant_secs: c.make.time_constant_secs,
+            valve_time_constant_secs: c.valve_time_constant_secs,
+            mass_kg: c.make.mass_kg,
+            area_m2: c.make.area_m2,
+        })
     }
 
     /// The noise-free counts of `channel`'s sensor at `occlusion`.
     pub fn ideal_counts(&self, channel: usize, occlusion: f64) -> Option<f64> {
         self.channels.get(channel).map(|c| {
             c.sensor
-                .counts(occlusion * self.config.plant.lumen_radius_m)
+                .counts(occlusion * self.config.twin.plant.lumen_radius_m)
         })
     }
 
@@ -710,17 +728,29 @@ impl MockRig {
         if !(dt_secs > 0.0) {
             return;
         }
-        let step = self.config.plant.step_secs;
+        let step = self.config.twin.plant.step_secs;
         let steps = (dt_secs / step).ceil().max(1.0) as usize;
         let h = dt_secs / steps as f64;
         for _ in 0..steps {
             self.fire_faults();
-            let plant = &self.config.plant;
+            let twin = &self.config.twin;
             for channel in &mut self.channels {
-                step_valve(channel, plant, self.venting, h);
-                step_plant(channel, plant, h);
+                step_valve(channel, &twin.valve, self.venting, h);
+                let half = 0.5 * twin.spring.hysteresis_pa;
+                channel.felt_pa = channel
+                    .felt_pa
+                    .clamp(channel.pressure_pa - half, channel.pressure_pa + half);
+                step_plant(channel, twin, h);
             }
             self.time_secs += h;
+        }
+        let drift = &self.config.twin.drift;
+        if drift.rest_occlusion_std > 0.0 {
+            let decay = (-dt_secs / drift.time_constant_secs).exp();
+            let kick = drift.rest_occlusion_std * (1.0 - decay * decay).sqrt();
+            for channel in &mut self.channels {
+                channel.drift = channel.drift * decay + kick * normal(&mut self.process);
+            }
         }
     }
 
@@ -729,7 +759,7 @@ impl MockRig {
     /// channel the rig does not have. The register-level simulator
     /// ([`crate::sim_bus`]) reads its analog inputs through this.
     pub fn measure_pressure_pa(&mut self, channel: usize) -> Option<f64> {
-        let noise_pa = self.config.plant.feedback_noise_pa;
+        let noise_pa = self.config.twin.valve.feedback_noise_pa;
         let pressure_pa = self.channels.get(channel)?.pressure_pa;
         Some(pressure_pa + noise_pa * normal(&mut self.noise))
     }
@@ -738,15 +768,22 @@ impl MockRig {
     /// [`Rig::read_all`] gives it, without advancing time: `Some(None)` while
     /// the sensor has dropped out, `None` for a channel the rig does not have.
     pub fn measure_counts(&mut self, channel: usize) -> Option<Option<u32>> {
-        let (noise_counts, noise_fraction) = (
-            self.config.sensor.noise_counts,
-            self.config.sensor.noise_fraction,
-        );
         let c = self.channels.get(channel)?;
-        let ideal = c.sensor.counts(c.displacement_m.max(0.0));
+        let sensor = c.sensor;
+        let ideal = sensor.counts(c.displacement_m.max(0.0));
         let dropout = c.dropout;
-        let sigma = noise_counts + noise_fraction * ideal;
-        let noisy = ideal + sigma * normal(&mut self.noise);
+        let sigma = sensor.noise_counts + sensor.noise_fraction * ideal;
+        let mut noisy = ideal + sigma * normal(&mut self.noise);
+        if sensor.spike_probability > 0.0
+            && self.noise.random_range(0.0..1.0) < sensor.spike_probability
+        {
+            let sign = if self.noise.random_bool(0.5) {
+                1.0
+            } else {
+                -1.0
+            };
+            noisy *= 1.0 + sign * sensor.spike_fraction;
+        }
         Some(if dropout {
             None
         } else {
@@ -771,35 +808,45 @@ impl MockRig {
     }
 }
 
-/// The valve over one step: exact first-order lag to its target, with the leak and the vent path.
-fn step_valve(channel: &mut Channel, plant: &MockPlant, venting: bool, h: f64) {
+/// The valve over one step: exact first-order lag to its target with the
+/// slew limit, the leak and the vent path.
+fn step_valve(channel: &mut Channel, valve: &MockValve, venting: bool, h: f64) {
     let mut rate = 0.0; // 1/s
     let mut drive = 0.0; // Pa/s
     if venting {
-        rate += 1.0 / plant.vent_time_constant_secs;
+        rate += 1.0 / valve.vent_time_constant_secs;
     } else {
         let target = channel.stuck_at_pa.unwrap_or(channel.set_point_pa);
         rate += 1.0 / channel.valve_time_constant_secs;
         drive += target / channel.valve_time_constant_secs;
     }
     if channel.leaking {
-        rate += 1.0 / plant.leak_time_constant_secs;
+        rate += 1.0 / valve.leak_time_constant_secs;
     }
     let equilibrium = drive / rate;
-    channel.pressure_pa = equilibrium + (channel.pressure_pa - equilibrium) * (-rate * h).exp();
+    let before = channel.pressure_pa;
+    let mut after = equilibrium + (before - equilibrium) * (-rate * h).exp();
+    if !venting && valve.slew_pa_per_s > 0.0 {
+        let most = valve.slew_pa_per_s * h;
+        after = before + (after - before).clamp(-most, most);
+    }
+    channel.pressure_pa = after;
 }
 
-/// The bellows over one linearly implicit Euler step.
-fn step_plant(channel: &mut Channel, plant: &MockPlant, h: f64) {
-    let r0 = plant.lumen_radius_m;
-    let (m, g) = (plant.mass_kg, plant.area_m2);
+/// The bellows over one linearly implicit Euler step, then the creep over it exactly.
+fn step_plant(channel: &mut Channel, twin: &TwinConfig, h: f64) {
+    let r0 = twin.plant.lumen_radius_m;
+    let (m, g) = (channel.make.mass_kg, channel.make.area_m2);
     let occlusion = channel.displacement_m / r0;
-    let stiffness_n_per_m = g * channel.spring.slope_pa(occlusion) / r0;
-    let damping_n_s_per_m = plant.time_constant_secs * stiffness_n_per_m;
-    let spring_n = g * channel.spring.pressure_pa(occlusion);
+    let shift = channel.drift + channel.creep;
+    let spring = &channel.spring;
+    let stiffness_n_per_m =
+        g * (spring.elastic_slope_pa(occlusion - shift) + spring.contact_slope(occlusion)) / r0;
+    let damping_n_s_per_m = channel.make.time_constant_secs * stiffness_n_per_m;
+    let spring_n = g * (spring.elastic_pa(occlusion - shift) + spring.contact_pa(occlusion));
     let (q, v) = (channel.displacement_m, channel.velocity_m_per_s);
     let f1 = v;
-    let f2 = (g * channel.pressure_pa - spring_n - damping_n_s_per_m * v) / m;
+    let f2 = (g * channel.felt_pa - spring_n - damping_n_s_per_m * v) / m;
     // (I − hJ)⁻¹ f with J = [[0, 1], [−k/m, −c/m]].
     let (a, b) = (stiffness_n_per_m / m, damping_n_s_per_m / m);
     let det = 1.0 + h * b + h * h * a;
@@ -807,6 +854,13 @@ fn step_plant(channel: &mut Channel, plant: &MockPlant, h: f64) {
     let dv = h * (-h * a * f1 + f2) / det;
     channel.displacement_m = q + dq;
     channel.velocity_m_per_s = v + dv;
+    let spring_cfg = &twin.spring;
+    if spring_cfg.creep_fraction > 0.0 {
+        let deflection = channel.displacement_m / r0 - channel.drift - spring.rest_occlusion;
+        let target = spring_cfg.creep_fraction * deflection;
+        let decay = (-h / spring_cfg.creep_time_constant_secs).exp();
+        channel.creep = target + (channel.creep - target) * decay;
+    }
 }
 
 impl Rig for MockRig {
@@ -814,7 +868,9 @@ impl Rig for MockRig {
         self.channels.len()
     }
 
-    /// Sets the set-points; they act from now until the next command.
+    /// Sets the set-points; they act from now until the next command. The
+    /// first command after a vent of at least [`REFOLD_REST_SECS`] refolds
+    /// the bellows (a new draw of the repeat variation).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for a vector of another length (nothing changes).
@@ -826,10 +882,18 @@ impl Rig for MockRig {
                 got: pressures_pa.len(),
             });
         }
+        if self.venting
+            && self
+                .vent_since_secs
+                .is_some_and(|t| self.time_secs - t >= REFOLD_REST_SECS)
+        {
+            self.refold();
+        }
         for (channel, &p) in self.channels.iter_mut().zip(pressures_pa) {
             channel.set_point_pa = p;
         }
         self.venting = false;
+        self.vent_since_secs = None;
         Ok(())
     }
 
@@ -847,17 +911,26 @@ impl Rig for MockRig {
         for channel in &mut self.channels {
             channel.set_point_pa = 0.0;
         }
+        if !self.venting {
+            self.vent_since_secs = Some(self.time_secs);
+        }
         self.venting = true;
         Ok(())
     }
 
-    /// Kind `mock`, name `mock`, instance `seed=S`.
+    /// Kind `mock`, name `mock`, instance `seed=S` (and the twin's
+    /// fingerprint when it is not the default: `seed=S twin=1a2b3c4d`).
     fn identity(&self) -> RigIdentity {
+        let twin = &self.config.twin;
         RigIdentity {
             kind: "mock".into(),
             name: "mock".into(),
             n_channels: self.channels.len(),
-            instance: format!("seed={}", self.config.seed),
+            instance: if twin.is_default() {
+                format!("seed={}", self.config.seed)
+            } else {
+                format!("seed={} twin={}", self.config.seed, twin.fingerprint())
+            },
         }
     }
 
@@ -866,7 +939,7 @@ impl Rig for MockRig {
     }
 
     fn truth(&self) -> Option<PlantTruth> {
-        let r0 = self.config.plant.lumen_radius_m;
+        let r0 = self.config.twin.plant.lumen_radius_m;
         Some(PlantTruth {
             time_secs: self.time_secs,
             spas: self
@@ -881,6 +954,24 @@ impl Rig for MockRig {
                 .collect(),
         })
     }
+
+    /// The simulated tracker: the truth with `[reference] noise_m` of noise per tip.
+    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+        let plant = &self.config.twin.plant;
+        let sigma = self.config.twin.reference.noise_m / plant.lumen_radius_m;
+        let r0 = plant.lumen_radius_m;
+        let mut out = Vec::with_capacity(self.channels.len());
+        for k in 0..self.channels.len() {
+            let truth = self.channels[k].displacement_m / r0;
+            let noise = if sigma > 0.0 {
+                sigma * normal(&mut self.tracker)
+            } else {
+                0.0
+            };
+            out.push(truth + noise);
+        }
+        Some(out)
+    }
 }
 
 /// The nominal sensor's occlusion for `counts` (no per-sensor calibration): the
@@ -888,12 +979,13 @@ impl Rig for MockRig {
 pub fn nominal_occlusion(counts: f64, lumen_radius_m: f64) -> f64 {
     let s = MockSensor::default();
     let over = (counts - s.offset_counts).max(1.0);
-    mm_to_m((s.gain_counts_mm2 / over).sqrt() - s.distance_mm) / lumen_radius_m
+    mm_to_m((s.gain_counts_at_1_mm / over).powf(1.0 / s.exponent) - s.distance_mm) / lumen_radius_m
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rispa_core::units::kpa_to_pa;
 
     fn settle(rig: &mut MockRig, pressure_pa: f64, secs: f64) -> PlantTruth {
         let n = rig.n_channels();
@@ -906,22 +998,28 @@ mod tests {
         rig.truth().unwrap()
     }
 
+    /// The default twin without hysteresis, creep, drift, refolding and tracker noise.
+    fn exact(n: usize, seed: u64) -> MockConfig {
+        MockConfig::paper(n, seed).with_twin(TwinConfig::default().without_slow_effects())
+    }
+
     #[test]
     fn nominal_static_map_has_the_papers_points() {
-        let spring = SpaSpring::new(&MockPlant::default(), 1.0, 0.0);
+        let spring = SpaSpring::new(&MockSpring::default(), 1.0, 0.0, 0.0);
         let eps = |kpa_value: f64| spring.occlusion(kpa_to_pa(kpa_value));
         assert!((eps(-80.0) - 0.12).abs() < 0.005, "{}", eps(-80.0));
         assert!((eps(80.0) - 0.78).abs() < 1e-9);
-        assert!((eps(140.0) - 1.02).abs() < 1e-9);
+        // The contact at the centre: 140 kPa (102 % without it) holds 100.1 %.
+        assert!(eps(140.0) > 1.0 && eps(140.0) < 1.002, "{}", eps(140.0));
         // The linear model holds 40 % at −15 kPa; the unfolding bellows only reach ~34 %.
         assert!((eps(-15.0) - 0.34).abs() < 0.005, "{}", eps(-15.0));
         assert!((eps(-10.0) - 0.42).abs() < 1e-9);
         // More vacuum barely retracts further.
         assert!(eps(-80.0) - eps(-120.0) < 0.015);
-        // Monotone and continuous across the knee and the stop limit.
+        // Monotone and continuous across the knee, the stop limit and the contact.
         let mut last = f64::NEG_INFINITY;
         for k in 0..=400 {
-            let p = kpa_to_pa(-120.0 + k as f64);
+            let p = kpa_to_pa(-120.0 + 0.7 * k as f64);
             let e = spring.occlusion(p);
             assert!(e > last, "not increasing at {p}");
             assert!((spring.pressure_pa(e) - p).abs() < 1e-3, "inverse at {p}");
@@ -931,7 +1029,7 @@ mod tests {
 
     #[test]
     fn the_plant_settles_on_its_static_map_within_the_time_constant() {
-        let mut rig = MockRig::new(MockConfig::paper(5, 3)).unwrap();
+        let mut rig = MockRig::new(exact(5, 3)).unwrap();
         let truth = settle(&mut rig, 60e3, 6.0);
         for (i, spa) in truth.spas.iter().enumerate() {
             let expected = rig.static_occlusion(i, 60e3).unwrap();
@@ -941,34 +1039,147 @@ mod tests {
         let truth = settle(&mut rig, -80e3, 6.0);
         for (i, spa) in truth.spas.iter().enumerate() {
             assert!(
-                (spa.occlusion - 0.12).abs() < 0.015,
+                (spa.occlusion - 0.12).abs() < 0.03,
                 "SPA {i}: {}",
                 spa.occlusion
             );
         }
+        // The stop at the centre holds against the full 140 kPa.
+        let truth = settle(&mut rig, 140e3, 6.0);
+        for spa in &truth.spas {
+            assert!(spa.occlusion < 1.003, "{}", spa.occlusion);
+        }
     }
 
     #[test]
-    fn spread_is_seeded_and_a_few_percent() {
+    fn the_spas_differ_by_several_percent_as_the_papers_eight() {
+        let mut spreads = Vec::new();
+        for seed in 0..10 {
+            let rig = MockRig::new(exact(5, seed)).unwrap();
+            let mut worst: f64 = 0.0;
+            for k in 0..=44 {
+                let p = kpa_to_pa(-80.0 + 5.0 * k as f64);
+                let e: Vec<f64> = (0..5)
+                    .map(|i| rig.static_occlusion(i, p).unwrap())
+                    .collect();
+                let hi = e.iter().cloned().fold(f64::MIN, f64::max);
+                let lo = e.iter().cloned().fold(f64::MAX, f64::min);
+                worst = worst.max(hi - lo);
+            }
+            spreads.push(worst);
+        }
+        spreads.sort_by(f64::total_cmp);
+        let median = 0.5 * (spreads[4] + spreads[5]);
+        assert!((0.05..0.11).contains(&median), "{spreads:?}");
         let a = MockRig::new(MockConfig::paper(5, 11)).unwrap();
         let b = MockRig::new(MockConfig::paper(5, 11)).unwrap();
         let c = MockRig::new(MockConfig::paper(5, 12)).unwrap();
-        let at = |rig: &MockRig, p: f64| -> Vec<f64> {
-            (0..5)
-                .map(|i| rig.static_occlusion(i, p).unwrap())
-                .collect()
-        };
-        assert_eq!(at(&a, 140e3), at(&b, 140e3));
-        assert_ne!(at(&a, 140e3), at(&c, 140e3));
-        for rig in [&a, &c] {
-            let full = at(rig, 140e3);
-            let spread = full.iter().cloned().fold(f64::MIN, f64::max)
-                - full.iter().cloned().fold(f64::MAX, f64::min);
-            assert!(spread > 0.003 && spread < 0.08, "{spread}");
-            for (i, e) in at(rig, 80e3).iter().enumerate() {
-                assert!((e - 0.78).abs() < 0.02, "SPA {i} at 80 kPa: {e}");
+        let at = |rig: &MockRig| rig.static_occlusion(0, 80e3).unwrap();
+        assert_eq!(at(&a), at(&b));
+        assert_ne!(at(&a), at(&c));
+    }
+
+    #[test]
+    fn scales_set_the_static_gain_and_the_time_constant() {
+        let mut twin = TwinConfig::default().without_slow_effects();
+        twin.spread = MockSpread::none();
+        twin.valve.slew_pa_per_s = 0.0;
+        twin.plant.stiffness_scale = 1.5;
+        twin.plant.area_scale = 1.2;
+        twin.plant.damping_scale = 2.0;
+        twin.spa_override.push(SpaOverride {
+            index: 1,
+            damping_scale: Some(0.5),
+            ..SpaOverride::default()
+        });
+        let mut rig = MockRig::new(MockConfig::paper(2, 0).with_twin(twin)).unwrap();
+        let nominal = 1.0 / 250e3;
+        for i in 0..2 {
+            let spa = rig.spa_twin(i).unwrap();
+            assert!((spa.static_gain_per_pa / (nominal * 1.2 / 1.5) - 1.0).abs() < 1e-12);
+        }
+        assert!((rig.spa_twin(0).unwrap().time_constant_secs - 1.2).abs() < 1e-12);
+        assert!((rig.spa_twin(1).unwrap().time_constant_secs - 0.6).abs() < 1e-12);
+        // A step from 20 to 60 kPa reaches 63 % after about one time constant.
+        settle(&mut rig, 20e3, 12.0);
+        let start: Vec<f64> = (0..2)
+            .map(|i| rig.static_occlusion(i, 20e3).unwrap())
+            .collect();
+        let end: Vec<f64> = (0..2)
+            .map(|i| rig.static_occlusion(i, 60e3).unwrap())
+            .collect();
+        let mut crossed = [None; 2];
+        for k in 1..=200 {
+            rig.command_all(&[60e3; 2]).unwrap();
+            rig.read_all().unwrap();
+            let truth = rig.truth().unwrap();
+            for i in 0..2 {
+                let fraction = (truth.spas[i].occlusion - start[i]) / (end[i] - start[i]);
+                if crossed[i].is_none() && fraction >= 1.0 - (-1.0f64).exp() {
+                    crossed[i] = Some(k as f64 * 0.05);
+                }
             }
         }
+        for (i, tau) in [(0, 1.2), (1, 0.6)] {
+            let t = crossed[i].unwrap();
+            assert!((t - tau).abs() < 0.1, "SPA {i}: {t} s for τ = {tau} s");
+        }
+    }
+
+    #[test]
+    fn rising_and_falling_pressure_differ_by_the_hysteresis() {
+        let mut twin = TwinConfig::default().without_slow_effects();
+        twin.spring.hysteresis_pa = 10e3;
+        let mut rig = MockRig::new(MockConfig::paper(1, 0).with_twin(twin)).unwrap();
+        settle(&mut rig, 0.0, 5.0);
+        let rising = settle(&mut rig, 40e3, 6.0).spas[0].occlusion;
+        settle(&mut rig, 100e3, 6.0);
+        let falling = settle(&mut rig, 40e3, 6.0).spas[0].occlusion;
+        let slope = rig.spring(0).unwrap().static_gain_per_pa();
+        let expected = 10e3 * slope;
+        assert!(
+            ((falling - rising) / expected - 1.0).abs() < 0.05,
+            "{rising} vs {falling}, expected a gap of {expected}"
+        );
+    }
+
+    #[test]
+    fn repeats_scatter_most_in_the_unfolding_region() {
+        let mut rig = MockRig::new(MockConfig::paper(1, 4)).unwrap();
+        let (mut low, mut high) = (Vec::new(), Vec::new());
+        for _ in 0..12 {
+            rig.vent_all().unwrap();
+            for _ in 0..20 {
+                rig.read_all().unwrap();
+            }
+            low.push(settle(&mut rig, -20e3, 5.0).spas[0].occlusion);
+            high.push(settle(&mut rig, 80e3, 5.0).spas[0].occlusion);
+        }
+        let std = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+        };
+        assert!(std(&low) > 3.0 * std(&high), "{low:?} {high:?}");
+        assert!(std(&high) > 1e-4, "the repeats must differ: {high:?}");
+    }
+
+    #[test]
+    fn the_tracker_reads_the_truth_with_its_noise() {
+        let mut rig = MockRig::new(MockConfig::paper(5, 2)).unwrap();
+        let truth = rig.truth().unwrap();
+        let mut errors = Vec::new();
+        for _ in 0..400 {
+            let reference = rig.reference_occlusion().unwrap();
+            errors.extend(
+                reference
+                    .iter()
+                    .zip(&truth.spas)
+                    .map(|(r, t)| r - t.occlusion),
+            );
+        }
+        let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+        let sigma = MockReference::default().noise_m / 0.025;
+        assert!((rms / sigma - 1.0).abs() < 0.1, "{rms} vs {sigma}");
     }
 
     #[test]
@@ -991,6 +1202,34 @@ mod tests {
     }
 
     #[test]
+    fn sensor_laws_and_spikes_follow_the_twin() {
+        let mut twin = TwinConfig::default();
+        twin.spread = MockSpread::none();
+        twin.sensor_override.push(SensorOverride {
+            index: 1,
+            exponent: Some(1.5),
+            ..SensorOverride::default()
+        });
+        twin.sensor.spike_probability = 1.0;
+        twin.sensor.noise_counts = 0.0;
+        twin.sensor.noise_fraction = 0.0;
+        let mut rig = MockRig::new(MockConfig::paper(2, 0).with_twin(twin)).unwrap();
+        let s = MockSensor::default();
+        let q_mm = 10.0;
+        let law = |e: f64| s.offset_counts + s.gain_counts_at_1_mm / (s.distance_mm + q_mm).powf(e);
+        assert!((rig.ideal_counts(0, q_mm / 25.0).unwrap() - law(2.0)).abs() < 1e-6);
+        assert!((rig.ideal_counts(1, q_mm / 25.0).unwrap() - law(1.5)).abs() < 1e-6);
+        let ideal = rig
+            .ideal_counts(0, rig.truth().unwrap().spas[0].occlusion)
+            .unwrap();
+        for _ in 0..20 {
+            let counts = f64::from(rig.measure_counts(0).unwrap().unwrap());
+            let off = (counts / ideal - 1.0).abs();
+            assert!((off - s.spike_fraction).abs() < 1e-3, "{counts} vs {ideal}");
+        }
+    }
+
+    #[test]
     fn noise_is_seeded() {
         let read = |seed| {
             let mut rig = MockRig::new(MockConfig::paper(5, seed)).unwrap();
@@ -1001,16 +1240,24 @@ mod tests {
     }
 
     #[test]
-    fn valve_lags_by_its_time_constant() {
-        let mut config = MockConfig::paper(1, 0);
-        config.spread = MockSpread::none();
-        config.plant.feedback_noise_pa = 0.0;
-        let mut rig = MockRig::new(config).unwrap();
+    fn valve_lags_by_its_time_constant_and_slews() {
+        let mut config = exact(1, 0);
+        config.twin.spread = MockSpread::none();
+        config.twin.valve.feedback_noise_pa = 0.0;
+        config.twin.valve.slew_pa_per_s = 0.0;
+        let mut rig = MockRig::new(config.clone()).unwrap();
         rig.read_all().unwrap();
         rig.command_all(&[100e3]).unwrap();
         rig.advance(0.03);
         let p = rig.truth().unwrap().spas[0].pressure_pa;
         assert!((p - 100e3 * (1.0 - (-1.0f64).exp())).abs() < 50.0, "{p}");
+        config.twin.valve.slew_pa_per_s = 1e6;
+        let mut rig = MockRig::new(config).unwrap();
+        rig.read_all().unwrap();
+        rig.command_all(&[100e3]).unwrap();
+        rig.advance(0.03);
+        let p = rig.truth().unwrap().spas[0].pressure_pa;
+        assert!((p - 30e3).abs() < 50.0, "slew-limited: {p}");
     }
 
     #[test]
@@ -1094,5 +1341,32 @@ mod tests {
         assert!((rig.time_secs() - 0.1).abs() < 1e-12);
         assert!(rig.simulated());
         assert_eq!(rig.identity().instance, "seed=0");
+        let mut twin = TwinConfig::default();
+        twin.plant.stiffness_scale = 1.3;
+        let other = MockRig::new(MockConfig::paper(2, 0).with_twin(twin.clone())).unwrap();
+        assert_eq!(
+            other.identity().instance,
+            format!("seed=0 twin={}", twin.fingerprint())
+        );
+    }
+
+    #[test]
+    fn a_twin_file_with_an_index_past_the_ring_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("twin.toml");
+        std::fs::write(
+            &path,
+            "[[spa_override]]\nindex = 5\nstiffness_scale = 1.2\n",
+        )
+        .unwrap();
+        let err = MockConfig::paper(5, 0)
+            .load_twin(&path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("twin.toml") && err.contains("spa_override[0].index = 5"),
+            "{err}"
+        );
+        MockConfig::paper(6, 0).load_twin(&path).unwrap();
     }
 }

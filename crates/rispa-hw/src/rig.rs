@@ -52,7 +52,8 @@ pub struct RigSpec {
     /// period is set by [`RigSpec::open`]. The simulated bus runs this plant
     /// too (with the configuration's channel count).
     pub mock: MockConfig,
-    /// The rig configuration TOML of a real or simulated I2C rig.
+    /// The rig configuration TOML of a real or simulated I2C rig, or the
+    /// twin TOML of the mock ([`crate::twin::TwinConfig`], which replaces `mock.twin`).
     pub config_path: Option<PathBuf>,
     /// Real time or as fast as possible.
     pub pacing: Pacing,
@@ -84,9 +85,9 @@ impl RigSpec {
     pub fn validate(&self) -> Result<()> {
         match self.kind {
             RigKind::Mock => {
-                if self.config_path.is_some() || self.start.allow_unprepared_eeprom {
+                if self.start.allow_unprepared_eeprom {
                     return Err(Error::Options {
-                        message: "--rig-config and --allow-unprepared-dac are for --rig i2c and i2c-sim; the mock rig takes --seed, --spas and --fault".into(),
+                        message: "--allow-unprepared-dac is for --rig i2c and i2c-sim; the mock rig takes --rig-config twin.toml, --seed, --spas and --fault".into(),
                     });
                 }
                 if !self.bus_faults.is_empty() {
@@ -94,7 +95,7 @@ impl RigSpec {
                         message: "bus faults are for --rig i2c-sim; the mock rig takes sensor-dropout, stuck-valve and leak".into(),
                     });
                 }
-                self.mock.validate()
+                self.mock_config()?.validate()
             }
             RigKind::I2cSim => {
                 if self.config_path.is_none() {
@@ -132,13 +133,24 @@ impl RigSpec {
         self.validate()?;
         match self.kind {
             RigKind::Mock => {
-                let mut config = self.mock.clone();
+                let mut config = self.mock_config()?;
                 config.period_secs = period_secs;
                 let rig: Box<dyn Rig + Send> = Box::new(MockRig::new(config)?);
                 Ok(SafeRig::new(rig, ValveLimits::paper()))
             }
             RigKind::I2c => self.open_i2c(),
             RigKind::I2cSim => self.open_sim(period_secs),
+        }
+    }
+
+    /// The mock's configuration, with the twin of `config_path` when one is given.
+    ///
+    /// # Errors
+    /// The twin file's errors ([`MockConfig::load_twin`]).
+    pub fn mock_config(&self) -> Result<MockConfig> {
+        match (&self.kind, &self.config_path) {
+            (RigKind::Mock, Some(path)) => self.mock.clone().load_twin(path),
+            _ => Ok(self.mock.clone()),
         }
     }
 
@@ -217,8 +229,11 @@ mod tests {
     #[test]
     fn impossible_combinations_are_refused_before_opening() {
         let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
-        spec.config_path = Some("rig.toml".into());
-        assert!(refusal(&spec).contains("--rig-config and --allow-unprepared-dac are for"));
+        spec.start.allow_unprepared_eeprom = true;
+        assert!(refusal(&spec).contains("--allow-unprepared-dac is for"));
+        let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
+        spec.config_path = Some("no-such-twin.toml".into());
+        assert!(refusal(&spec).contains("no-such-twin.toml"));
         let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
         spec.kind = RigKind::I2c;
         spec.config_path = Some("rig.toml".into());

@@ -409,6 +409,10 @@ impl<R: Rig> Rig for SafeRig<R> {
     fn take_notes(&mut self) -> Vec<String> {
         self.rig.take_notes()
     }
+
+    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+        self.rig.reference_occlusion()
+    }
 }
 
 impl<R: Rig> Drop for SafeRig<R> {

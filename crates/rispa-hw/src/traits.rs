@@ -161,6 +161,14 @@ pub trait Rig {
     fn take_notes(&mut self) -> Vec<String> {
         Vec::new()
     }
+
+    /// An independent measurement of each tip's occlusion (a tracker, as the
+    /// paper's electromagnetic one), for calibration; by default the
+    /// simulated truth, `None` for hardware without one.
+    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+        self.truth()
+            .map(|t| t.spas.iter().map(|s| s.occlusion).collect())
+    }
 }
 
 impl<T: PressureChannel + ?Sized> PressureChannel for &mut T {
@@ -218,6 +226,9 @@ impl<R: Rig + ?Sized> Rig for &mut R {
     fn take_notes(&mut self) -> Vec<String> {
         (**self).take_notes()
     }
+    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+        (**self).reference_occlusion()
+    }
 }
 
 /// So that a CLI can pick the rig at run time: `SafeRig<Box<dyn Rig + Send>>`.
@@ -245,5 +256,8 @@ impl<R: Rig + ?Sized> Rig for Box<R> {
     }
     fn take_notes(&mut self) -> Vec<String> {
         (**self).take_notes()
+    }
+    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+        (**self).reference_occlusion()
     }
 }

@@ -27,6 +27,7 @@ struct Common<'a, 'py> {
     initial_occlusion: Option<&'a Bound<'py, PyAny>>,
     max_step_secs: Option<&'a Bound<'py, PyAny>>,
     integrator: Option<&'a Bound<'py, PyAny>>,
+    allow_overlap: bool,
 }
 
 /// The `integrator` argument: None, "auto", "exact" or "rk4".
@@ -81,6 +82,7 @@ fn run_scenario(
             integrator: integrator_arg(common.integrator)?,
         },
         static_map: None,
+        allow_overlap: common.allow_overlap,
     };
     let inputs = GenerateInputs {
         invocation: Invocation::python(call),
@@ -116,6 +118,10 @@ fn run_scenario(
 ///     Starting occlusion (at rest), one for all SPAs or one per SPA.
 /// max_step_secs : float, optional
 ///     Largest RK4 step (s); default chosen from the stability limit.
+/// allow_overlap : bool, optional
+///     Accept targets at which neighbouring tips overlap (both deeper than
+///     the largest occlusion at which the ring's tips fit side by side, the
+///     chord criterion of ``rispa design``); refused by default.
 ///
 /// Returns
 /// -------
@@ -137,8 +143,8 @@ fn run_scenario(
 /// True
 #[pyfunction]
 #[pyo3(
-    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None),
-    text_signature = "(occlusion, *, spas=5, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto')"
+    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    text_signature = "(occlusion, *, spas=5, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_symmetric(
@@ -152,6 +158,7 @@ pub fn generate_symmetric(
     initial_occlusion: Option<&Bound<'_, PyAny>>,
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
+    allow_overlap: bool,
 ) -> Result<Trajectory> {
     let occlusion = convert::occlusion("occlusion", occlusion)?;
     let common = Common {
@@ -163,6 +170,7 @@ pub fn generate_symmetric(
         initial_occlusion,
         max_step_secs,
         integrator,
+        allow_overlap,
     };
     run_scenario(
         py,
@@ -184,7 +192,7 @@ pub fn generate_symmetric(
 ///     text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
 /// spas : int, optional
 ///     Number of SPAs; default ``len(occlusions)``.
-/// duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+/// duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
 ///     As for :func:`generate_symmetric`.
 ///
 /// Returns
@@ -200,8 +208,8 @@ pub fn generate_symmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None),
-    text_signature = "(occlusions, *, spas=None, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto')"
+    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    text_signature = "(occlusions, *, spas=None, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_asymmetric(
@@ -215,6 +223,7 @@ pub fn generate_asymmetric(
     initial_occlusion: Option<&Bound<'_, PyAny>>,
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
+    allow_overlap: bool,
 ) -> Result<Trajectory> {
     let occlusions = convert::occlusion_list("occlusions", occlusions)?;
     let common = Common {
@@ -226,6 +235,7 @@ pub fn generate_asymmetric(
         initial_occlusion,
         max_step_secs,
         integrator,
+        allow_overlap,
     };
     run_scenario(
         py,
@@ -252,7 +262,7 @@ pub fn generate_asymmetric(
 ///     Number of cycles; default 1.
 /// baseline : float or str, optional
 ///     Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
-/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
 ///     As for :func:`generate_symmetric`; the default duration is
 ///     ``cycles * 60 / frequency_cpm`` seconds.
 ///
@@ -269,8 +279,8 @@ pub fn generate_asymmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None),
-    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=5, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto')"
+    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=5, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_peristaltic(
@@ -287,6 +297,7 @@ pub fn generate_peristaltic(
     initial_occlusion: Option<&Bound<'_, PyAny>>,
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
+    allow_overlap: bool,
 ) -> Result<Trajectory> {
     let amplitude = convert::occlusion("amplitude", amplitude)?;
     let baseline = match baseline.filter(|b| !b.is_none()) {
@@ -309,6 +320,7 @@ pub fn generate_peristaltic(
         initial_occlusion,
         max_step_secs,
         integrator,
+        allow_overlap,
     };
     run_scenario(py, scenario, "rispa.generate_peristaltic", common)
 }
@@ -352,7 +364,7 @@ fn custom_targets(
 ///     Strictly increasing times (s) from 0, shape (k,).
 /// occlusions : array_like
 ///     Target occlusion ratio per SPA at each time, shape (k, n).
-/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
 ///     As for :func:`generate_symmetric`; the default ``spas`` is n and the
 ///     default duration the last time (10 s for a single row).
 ///
@@ -373,8 +385,8 @@ fn custom_targets(
 /// read_targets : reads such a table from a CSV file.
 #[pyfunction]
 #[pyo3(
-    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None),
-    text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto')"
+    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_custom(
@@ -389,6 +401,7 @@ pub fn generate_custom(
     initial_occlusion: Option<&Bound<'_, PyAny>>,
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
+    allow_overlap: bool,
 ) -> Result<Trajectory> {
     let (times_secs, occlusions) = custom_targets(times_secs, occlusions)?;
     let common = Common {
@@ -400,6 +413,7 @@ pub fn generate_custom(
         initial_occlusion,
         max_step_secs,
         integrator,
+        allow_overlap,
     };
     run_scenario(
         py,

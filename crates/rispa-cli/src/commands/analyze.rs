@@ -1,7 +1,7 @@
 //! `rispa analyze`: the recording's `Analysis`, as the paper's table or JSON.
 
 use anyhow::Result;
-use rispa_hw::analysis::{analyze_file, Analysis, AnalysisOptions, SignalStats};
+use rispa_hw::analysis::{analyze_file, Analysis, AnalysisOptions};
 
 use super::{percent, print};
 use crate::cli::AnalyzeArgs;
@@ -10,12 +10,16 @@ fn signed(value: f64) -> String {
     format!("{:+.2} %", value * 100.0)
 }
 
-fn settling(stats: &SignalStats, repeats: usize) -> String {
-    match stats.settling_time_secs {
-        Some(t) if stats.settled_repeats == repeats => format!("{t:.2} s"),
-        Some(t) => format!("{t:.2} s ({}/{repeats})", stats.settled_repeats),
+fn settling(time_secs: Option<f64>, settled: usize, repeats: usize) -> String {
+    match time_secs {
+        Some(t) if settled == repeats => format!("{t:.2} s"),
+        Some(t) => format!("{t:.2} s ({settled}/{repeats})"),
         None => "not settled".into(),
     }
+}
+
+fn optional_percent(value: Option<f64>) -> String {
+    value.map(|v| percent(v, 2)).unwrap_or_else(|| "-".into())
 }
 
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
@@ -47,18 +51,21 @@ fn table(analysis: &Analysis) -> String {
         analysis.measurement
     );
     text += &format!(
-        "  final = mean over the last {} s of each repeat; median ± standard deviation over repeats; error = median − target; settling within {} of the step\n",
+        "  final = mean over the last {} s of each repeat; median ± standard deviation over repeats; error = median − target (the paper's Table 2); settling within {} of the step, to the final value and to the target\n",
         options.final_window_secs,
         percent(options.settling_band, 0)
     );
     let moving = analysis.rows.iter().any(|r| r.moving);
+    if moving {
+        text += "  tracking: e = measured − reference; bias = mean e; std = standard deviation of e over time; spread = standard deviation across repeats at each tick, RMS over the wave (what the paper's sine figures quote: 8 / 2.5 / 1.7 % at 40 / 60 / 80 %)\n";
+    }
     let has_truth = analysis.rows.iter().any(|r| r.truth.is_some());
     text += &format!(
-        "  {:>3}  {:>8}  {:>20}  {:>9}  {:>13}",
-        "SPA", "target", "final (median ± std)", "error", "settling"
+        "  {:>3}  {:>8}  {:>20}  {:>9}  {:>13}  {:>13}",
+        "SPA", "target", "final (median ± std)", "error", "settling", "to target"
     );
     if moving {
-        text += &format!("  {:>12}", "tracking std");
+        text += &format!("  {:>8}  {:>8}  {:>8}", "bias", "std", "spread");
     }
     if has_truth {
         text += &format!("  {:>11}  {:>11}", "truth final", "truth error");
@@ -66,8 +73,20 @@ fn table(analysis: &Analysis) -> String {
     text += &format!("  {:>9}  region\n", "hold kPa");
     for row in &analysis.rows {
         let m = &row.measured;
+        let (settle, to_target) = if row.moving {
+            ("n/a (moving)".to_string(), "n/a".to_string())
+        } else {
+            (
+                settling(m.settling_time_secs, m.settled_repeats, analysis.repeats),
+                settling(
+                    m.settling_to_target_secs,
+                    m.settled_to_target_repeats,
+                    analysis.repeats,
+                ),
+            )
+        };
         text += &format!(
-            "  {:>3}  {:>8}  {:>20}  {:>9}  {:>13}",
+            "  {:>3}  {:>8}  {:>20}  {:>9}  {settle:>13}  {to_target:>13}",
             row.spa,
             percent(row.target, 2),
             format!(
@@ -76,18 +95,14 @@ fn table(analysis: &Analysis) -> String {
                 percent(m.final_std, 2)
             ),
             signed(m.error),
-            if row.moving {
-                "n/a (moving)".to_string()
-            } else {
-                settling(m, analysis.repeats)
-            },
         );
         if moving {
-            let tracking = m
-                .tracking_error_std
-                .map(|v| percent(v, 2))
-                .unwrap_or_else(|| "-".into());
-            text += &format!("  {tracking:>12}");
+            text += &format!(
+                "  {:>8}  {:>8}  {:>8}",
+                m.tracking_bias.map(signed).unwrap_or_else(|| "-".into()),
+                optional_percent(m.tracking_error_std),
+                optional_percent(m.repeat_spread)
+            );
         }
         if has_truth {
             match &row.truth {
@@ -118,6 +133,18 @@ fn table(analysis: &Analysis) -> String {
     );
     if let Some(truth) = analysis.truth_median_abs_error {
         text += &format!("; truth {}", percent(truth, 2));
+    }
+    if let (Some(spread), Some(std), Some(bias)) = (
+        analysis.median_repeat_spread,
+        analysis.median_tracking_std,
+        analysis.median_tracking_bias,
+    ) {
+        text += &format!(
+            "; tracking (median over SPAs): spread over repeats {}, std over time {}, bias {}",
+            percent(spread, 2),
+            percent(std, 2),
+            signed(bias)
+        );
     }
     if analysis.nonlinear {
         text += "; target in the nonlinear region: the linear model's pressures do not hold it";

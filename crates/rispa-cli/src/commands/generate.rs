@@ -106,6 +106,7 @@ fn request(
             },
         },
         static_map,
+        allow_overlap: common.allow_overlap,
     })
 }
 

@@ -5,6 +5,7 @@ mod analyze;
 mod calibrate;
 mod design;
 mod generate;
+mod identify;
 mod info;
 mod replay;
 mod rig;
@@ -36,6 +37,7 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Analyze(args) => analyze::run(&args).map(|()| Outcome::Success),
         Command::Rig(command) => rig_tool::run(&command).map(|()| Outcome::Success),
+        Command::Identify(args) => identify::run(&args).map(|()| Outcome::Success),
     }
 }
 

@@ -1,11 +1,11 @@
-//! `rispa rig check` and `rispa rig prepare`: arguments in, the library's report out.
+//! `rispa rig check`, `rispa rig prepare` and `rispa rig template`: arguments in, the library's report out.
 
 use anyhow::{bail, Result};
 use rispa_hw::rig_check::{check_rig, prepare_rig, RigCheckRequest};
 use rispa_hw::sim_bus::{SimBackend, SimOptions, SimWorld};
 use rispa_hw::{MockConfig, RigConfig, StartOptions};
 
-use crate::cli::{RigCommand, RigToolArgs};
+use crate::cli::{RigCommand, RigToolArgs, TemplateArg};
 
 fn sim_backend(args: &RigToolArgs, config: &RigConfig) -> Result<SimBackend> {
     let (plant, bus) = super::rig::faults(&args.faults)?;
@@ -19,7 +19,12 @@ fn sim_backend(args: &RigToolArgs, config: &RigConfig) -> Result<SimBackend> {
 }
 
 pub fn run(command: &RigCommand) -> Result<()> {
-    let (RigCommand::Check(args) | RigCommand::Prepare(args)) = command;
+    let args = match command {
+        RigCommand::Check(args) | RigCommand::Prepare(args) => args,
+        RigCommand::Template {
+            kind: TemplateArg::Mock,
+        } => return super::print(&rispa_hw::twin::twin_template()),
+    };
     if !args.sim && !args.faults.is_empty() {
         bail!("--fault is for the simulated bus (--sim); a real rig has its own");
     }
@@ -51,6 +56,7 @@ pub fn run(command: &RigCommand) -> Result<()> {
             };
             super::print(&format!("{report}\n"))?;
         }
+        RigCommand::Template { .. } => {}
     }
     Ok(())
 }

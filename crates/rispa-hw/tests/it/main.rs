@@ -12,6 +12,7 @@ mod common;
 mod config;
 mod faults;
 mod i2c_rig;
+mod identify;
 mod mcp4725;
 mod replay;
 mod safe_rig;

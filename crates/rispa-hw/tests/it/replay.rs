@@ -159,15 +159,44 @@ fn open_loop_of_the_linear_model_misses_40_but_not_60_or_80() {
 
 #[test]
 fn calibrated_feedforward_fixes_40_open_loop() {
+    // On a twin whose bellows refold the same way every repeat (no repeat
+    // variation, hysteresis, creep or drift): the calibrated map then holds,
+    // and only the bias of the linear model is left to fix. (The default twin
+    // scatters by several per cent at 40 % from repeat to repeat, as the
+    // paper's rig did; no feed-forward removes that.)
+    let exact = || {
+        let twin = rispa_hw::TwinConfig::default().without_slow_effects();
+        SafeRig::new(
+            MockRig::new(MockConfig::paper(5, SEED).with_twin(twin)).unwrap(),
+            ValveLimits::paper(),
+        )
+    };
+    let options = CalibrationOptions {
+        pacing: Pacing::AsFastAsPossible,
+        ..CalibrationOptions::default()
+    };
+    let cal = calibrate(&mut exact(), &options, &StopRequest::new(), None, None)
+        .unwrap()
+        .calibration
+        .unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let cal = calibration();
-    let traj = trajectory(dir.path(), 0.4, Some(cal));
-    let (_, a) = run(
-        &traj,
-        &dir.path().join("o.mcap"),
-        Some(cal),
+    let traj = trajectory(dir.path(), 0.4, Some(&cal));
+    let out = dir.path().join("o.mcap");
+    replay(
+        &mut exact(),
+        &ReplayPlan::load(&traj).unwrap(),
+        Some(&cal),
+        &out,
         &fast(2, ControlMode::OpenLoop),
-    );
+        &StopRequest::new(),
+        None,
+    )
+    .unwrap();
+    let a = analyze(
+        &rispa_mcap::read(&out).unwrap(),
+        &AnalysisOptions::default(),
+    )
+    .unwrap();
     assert!(a.median_abs_error <= 0.01, "{}", a.median_abs_error);
 }
 
