@@ -42,13 +42,19 @@ from .results import (
     AnalysisOptions,
     AnalysisResult,
     CalibrationResult,
+    Estimate,
     FaultRecord,
+    FixedParameter,
+    IdentifyOptions,
+    IdentifyResult,
     JitterStats,
+    MapPoints,
     ReplayResult,
     RigIdentity,
     SensorCalibration,
     SignalStats,
     SpaCalibration,
+    SpaIdentification,
     SpaRow,
     StaircasePoint,
     StaircaseSettings,
@@ -103,6 +109,7 @@ def _returning(result: type, native: Any) -> Any:
 replay = _returning(ReplayResult, _rispa.replay)
 calibrate = _returning(CalibrationResult, _rispa.calibrate)
 analyze = _returning(AnalysisResult, _rispa.analyze)
+identify = _returning(IdentifyResult, _rispa.identify)
 
 _GENERATORS = {
     "symmetric": generate_symmetric,
@@ -147,8 +154,14 @@ __all__ = [
     "AnalysisResult",
     "CalibrationResult",
     "DEFAULTS",
+    "Estimate",
     "FaultRecord",
     "FileError",
+    "FixedParameter",
+    "IdentifyOptions",
+    "IdentifyResult",
+    "MapPoints",
+    "SpaIdentification",
     "JitterStats",
     "ReplayResult",
     "RigIdentity",
@@ -172,6 +185,7 @@ __all__ = [
     "analyze",
     "calibrate",
     "care",
+    "identify",
     "dare",
     "dlqr",
     "dlyap",

@@ -1175,7 +1175,11 @@ class MockRig:
         For a bad count, seed or fault.
     """
     def __init__(
-        self, spas: int = 5, seed: int = 0, faults: Optional[Sequence[str]] = None
+        self,
+        spas: int = 5,
+        seed: int = 0,
+        faults: Optional[Sequence[str]] = None,
+        config: Union[_Path, dict[str, Any], None] = None,
     ) -> None:
         """A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
 
@@ -1207,6 +1211,9 @@ class MockRig:
     @property
     def faults(self) -> list[str]:
         """The scheduled faults, as ``KIND:CHANNEL@SECS`` strings."""
+    @property
+    def config(self) -> dict[str, Any]:
+        """The twin's configuration as a dict (the TOML's shape, SI units)."""
 
 def replay(
     trajectory_path: _Path,
@@ -1304,3 +1311,14 @@ def analyze(recording_path: _Path) -> dict[str, Any]:
         ``nonlinear``), ``repeats``, ``n_spas``, ``median_abs_error``,
         ``max_abs_error`` …; ``to_dict()`` is what ``rispa analyze --json`` prints.
     """
+
+def identify(
+    recordings: Sequence[_Path],
+    output_path: Optional[_Path] = None,
+    *,
+    input: str = "command",
+    plateau_secs: float = 4.0,
+    linear_min_kpa: float = -10.0,
+) -> dict[str, Any]:
+    """Identifies the model's parameters from rig recordings (as ``rispa identify``)."""
+

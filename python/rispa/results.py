@@ -1,4 +1,4 @@
-"""What :func:`rispa.replay`, :func:`rispa.calibrate` and :func:`rispa.analyze` return.
+"""What :func:`rispa.replay`, :func:`rispa.calibrate`, :func:`rispa.analyze` and :func:`rispa.identify` return.
 
 Each result is a frozen dataclass with one attribute per field of the
 library's report (units in the names, occlusion as a 0..1 ratio) and a
@@ -219,8 +219,12 @@ class SignalStats(_Result):
     error: float
     settling_time_secs: Optional[float]
     settled_repeats: int
+    settling_to_target_secs: Optional[float]
+    settled_to_target_repeats: int
+    tracking_bias: Optional[float]
     tracking_error_std: Optional[float]
     tracking_error_rms: float
+    repeat_spread: Optional[float]
 
 
 @dataclass(frozen=True)
@@ -250,14 +254,96 @@ class AnalysisResult(_Result):
     median_abs_error: float
     max_abs_error: float
     truth_median_abs_error: Optional[float]
+    median_repeat_spread: Optional[float]
+    median_tracking_std: Optional[float]
+    median_tracking_bias: Optional[float]
     nonlinear: bool
     control: Optional[str]
+
+
+@dataclass(frozen=True)
+class Estimate(_Result):
+    """An identified value and its standard error."""
+
+    value: float
+    std_error: float
+
+
+@dataclass(frozen=True)
+class FixedParameter(_Result):
+    """A parameter the data do not determine, the value kept, and why."""
+
+    name: str
+    value: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class MapPoints(_Result):
+    """A pressure → occlusion map through its points (kPa, ratio)."""
+
+    pressure_kpa: Tuple[float, ...]
+    occlusion: Tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class IdentifyOptions(_Result):
+    """How :func:`rispa.identify` fitted."""
+
+    input: str
+    plateau_secs: float
+    window_secs: float
+    linear_min_pressure_pa: float
+    min_linear_plateaus: int
+
+
+@dataclass(frozen=True)
+class SpaIdentification(_Result):
+    """What was identified for one SPA (gain per kPa, times in s, SI parameters)."""
+
+    spa: int
+    linear_plateaus: int
+    static_gain_per_kpa: Estimate
+    rest_occlusion: Estimate
+    linear_rms: float
+    nonlinear_map: MapPoints
+    time_constant_secs: Estimate
+    valve_time_constant_secs: Optional[Estimate]
+    dynamic_samples: int
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float
+    rest_displacement_m: float
+    fit_percent: float
+    fit_percent_linear: float
+    default_fit_percent: float
+
+
+@dataclass(frozen=True)
+class IdentifyResult(_Result):
+    """The identified model (what ``rispa identify --json`` prints); ``params`` is the file's content."""
+
+    recordings: Tuple[str, ...]
+    n_spas: int
+    options: IdentifyOptions
+    estimation_segments: int
+    validation_segments: int
+    validation: str
+    spas: Tuple[SpaIdentification, ...]
+    fixed: Tuple[FixedParameter, ...]
+    params: dict
+    path: Optional[str]
 
 
 __all__ = [
     "AnalysisOptions",
     "AnalysisResult",
     "CalibrationResult",
+    "Estimate",
+    "FixedParameter",
+    "IdentifyOptions",
+    "IdentifyResult",
+    "MapPoints",
+    "SpaIdentification",
     "FaultRecord",
     "JitterStats",
     "ReplayResult",

@@ -109,8 +109,11 @@ fn calibrate_generate_replay_analyze() {
     assert!(stderr(&out).contains("wrote"), "{}", stderr(&out));
     let analysis = analyze_json(&run);
     assert_eq!(analysis["repeats"], 2);
+    // The twin refolds its bellows from repeat to repeat: at 40 % (where they
+    // unfold) the repeats scatter by several per cent, as the paper's did
+    // (8 %), so one calibration holds the median within a few per cent, not 1 %.
     assert!(
-        analysis["median_abs_error"].as_f64().unwrap() <= 0.01,
+        analysis["median_abs_error"].as_f64().unwrap() <= 0.05,
         "{analysis}"
     );
     assert_eq!(analysis["nonlinear"], true);
@@ -435,4 +438,138 @@ fn sigterm_vents_finishes_the_file_and_exits_143() {
         .find(|l| l.name == "rispa.vent")
         .unwrap();
     assert!(vent.message.contains("SIGTERM"), "{}", vent.message);
+}
+
+#[test]
+fn the_twin_template_identify_and_the_overlap_guard_at_the_process_boundary() {
+    let dir = tempfile::tempdir().unwrap();
+    // The template parses back as a twin: run the mock on it.
+    let template = rispa(&["rig", "template", "mock"]);
+    assert!(template.status.success(), "{}", stderr(&template));
+    let text = String::from_utf8_lossy(&template.stdout).into_owned();
+    assert!(text.contains("[plant]") && text.contains("knee_pressure_std_pa"));
+    let twin = dir.path().join("twin.toml");
+    std::fs::write(
+        &twin,
+        text.replace("stiffness_scale = 1.0", "stiffness_scale = 1.3"),
+    )
+    .unwrap();
+    let cal = dir.path().join("cal.json");
+    let calibrate = |twin: &Path| {
+        rispa(&[
+            "calibrate",
+            "--rig",
+            "mock",
+            "--rig-config",
+            s(twin),
+            "--speed",
+            "max",
+            "--step-kpa",
+            "20",
+            "-o",
+            s(&cal),
+        ])
+    };
+    let out = calibrate(&twin);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("twin="), "{}", stderr(&out));
+    // A bad key: one line naming it and its line, exit 1.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[plant]\nstifness_scale = 2\n").unwrap();
+    let out = calibrate(&bad);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert!(
+        err.contains("stifness_scale") && err.contains("line 2"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    // identify the staircase: a parameter file generate takes.
+    let model = dir.path().join("model.toml");
+    let staircase = dir.path().join("cal.staircase.mcap");
+    let out = rispa(&["identify", s(&staircase), "-o", s(&model)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        table.contains("static gain") && table.contains("fixed: mass_kg"),
+        "{table}"
+    );
+    let json = rispa(&["identify", s(&staircase), "--json"]);
+    let report: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let gain = report["spas"][0]["static_gain_per_kpa"]["value"]
+        .as_f64()
+        .unwrap();
+    assert!((gain / (0.004 / 1.3) - 1.0).abs() < 0.15, "{gain}");
+    let traj = dir.path().join("t.mcap");
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "--params",
+        s(&model),
+        "-o",
+        s(&traj),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // identify refuses a trajectory (no sensors) in one line.
+    let out = rispa(&["identify", s(&traj)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("no /rispa/sensors"),
+        "{}",
+        stderr(&out)
+    );
+    // The overlap guard: one line naming the largest safe occlusion; --allow-overlap lets it through.
+    let closed = dir.path().join("c.mcap");
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "1.0",
+        "-o",
+        s(&closed),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("up to 80.3 %") && !closed.exists(),
+        "{}",
+        stderr(&out)
+    );
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.8",
+        "--spas",
+        "20",
+        "-o",
+        s(&closed),
+    ]);
+    assert!(stderr(&out).contains("at most 0.258"), "{}", stderr(&out));
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.8",
+        "--spas",
+        "20",
+        "--allow-overlap",
+        "-o",
+        s(&closed),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let out = rispa(&[
+        "generate",
+        "asymmetric",
+        "--occlusion",
+        "1.0,0.8,0.8,0.8,0.8",
+        "-o",
+        s(&closed),
+    ]);
+    assert!(
+        out.status.success(),
+        "the paper's full closure: {}",
+        stderr(&out)
+    );
 }

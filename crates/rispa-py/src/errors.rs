@@ -288,6 +288,8 @@ fn hw_exception(py: Python<'_>, error: rispa_hw::Error) -> PyErr {
         | E::Options { .. }
         | E::InvalidSetting { .. }
         | E::Config { .. }
+        | E::Twin { .. }
+        | E::Identify { .. }
         | E::OutOfRange { .. }
         | E::DimensionMismatch { .. } => raise(invalid_input_error(py), error.to_string()),
         other => raise(rispa_error(py), other.to_string()),

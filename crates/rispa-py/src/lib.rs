@@ -61,6 +61,7 @@ fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rig::replay, m)?)?;
     m.add_function(wrap_pyfunction!(rig::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(rig::analyze, m)?)?;
+    m.add_function(wrap_pyfunction!(rig::identify, m)?)?;
     m.add_function(wrap_pyfunction!(file::read, m)?)?;
     m.add_function(wrap_pyfunction!(file::write, m)?)?;
     m.add_function(wrap_pyfunction!(file::write_trajectory, m)?)?;

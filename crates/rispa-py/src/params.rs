@@ -80,7 +80,7 @@ fn from_toml<T: DeserializeOwned>(name: &str, value: toml::Value) -> Result<T> {
 
 /// A Python value as TOML (which, unlike JSON, can hold NaN, so that the
 /// parameter check reports it by name). None drops the key.
-fn to_toml(path: &str, obj: &Bound<'_, PyAny>) -> Result<Option<toml::Value>> {
+pub(crate) fn to_toml(path: &str, obj: &Bound<'_, PyAny>) -> Result<Option<toml::Value>> {
     if obj.is_none() {
         return Ok(None);
     }

@@ -12,10 +12,11 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use rispa_hw::analysis::{analyze_file, AnalysisOptions};
 use rispa_hw::calibration::{CalibrateRequest, CalibrationOptions};
+use rispa_hw::identify::{IdentifyOptions, IdentifyRequest, InputSignal};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest};
 use rispa_hw::replay::{same_file, ControlMode, ReplayOptions, ReplayRequest, ReplayStatus};
-use rispa_hw::{MockConfig, MockRig as HwMockRig, RigSpec};
+use rispa_hw::{MockConfig, MockRig as HwMockRig, RigSpec, TwinConfig};
 use rispa_mcap::Invocation;
 
 use crate::errors::{guarded, input, Result};
@@ -39,6 +40,10 @@ const MAX_SPAS: i64 = rispa_core::defaults::MAX_SPAS as i64;
 /// faults : list of str, optional
 ///     Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
 ///     ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
+/// config : str, os.PathLike or dict, optional
+///     The twin: a TOML file (``rispa rig template mock`` prints every key
+///     with its default, unit and source) or a dict of the same shape, e.g.
+///     ``{"plant": {"stiffness_scale": 1.3}}``. Default: the documented twin.
 ///
 /// Raises
 /// ------
@@ -52,8 +57,13 @@ pub struct MockRig {
 #[pymethods]
 impl MockRig {
     #[new]
-    #[pyo3(signature = (spas = 5, seed = 0, faults = None))]
-    fn new(spas: i64, seed: i64, faults: Option<Vec<String>>) -> Result<Self> {
+    #[pyo3(signature = (spas = 5, seed = 0, faults = None, config = None))]
+    fn new(
+        spas: i64,
+        seed: i64,
+        faults: Option<Vec<String>>,
+        config: Option<&Bound<'_, PyAny>>,
+    ) -> Result<Self> {
         if !(1..=MAX_SPAS).contains(&spas) {
             return Err(input(format!(
                 "spas = {spas} is not allowed: a ring has 1 to {MAX_SPAS} SPAs"
@@ -64,8 +74,8 @@ impl MockRig {
                 "seed = {seed} is not allowed: give an integer ≥ 0"
             )));
         }
-        let mut config = MockConfig::paper(spas as usize, seed as u64);
-        config.faults = faults
+        let mut mock = MockConfig::paper(spas as usize, seed as u64);
+        mock.faults = faults
             .unwrap_or_default()
             .iter()
             .map(|text| {
@@ -73,9 +83,13 @@ impl MockRig {
                     .map_err(|e| input(format!("faults: {text}: {e}")))
             })
             .collect::<Result<_>>()?;
+        if let Some(twin) = config.filter(|c| !c.is_none()) {
+            mock.twin = twin_arg(twin)?;
+            mock.twin.validate(Some(mock.n_spas))?;
+        }
         // Builds it once so that every bad value is reported here.
-        HwMockRig::new(config.clone())?;
-        Ok(Self { config })
+        HwMockRig::new(mock.clone())?;
+        Ok(Self { config: mock })
     }
 
     /// Number of SPAs.
@@ -96,14 +110,44 @@ impl MockRig {
         self.config.faults.iter().map(|f| f.to_string()).collect()
     }
 
+    /// The twin's configuration as a dict (the TOML's shape, SI units).
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_python(py, &self.config.twin)
+    }
+
     fn __repr__(&self) -> String {
         format!(
-            "MockRig(spas={}, seed={}, faults={:?})",
+            "MockRig(spas={}, seed={}, faults={:?}{})",
             self.config.n_spas,
             self.config.seed,
-            self.faults()
+            self.faults(),
+            if self.config.twin.is_default() {
+                String::new()
+            } else {
+                format!(", config=<twin {}>", self.config.twin.fingerprint())
+            }
         )
     }
+}
+
+/// The `config` argument of `MockRig`: a TOML path or a dict of the TOML's shape.
+fn twin_arg(config: &Bound<'_, PyAny>) -> Result<TwinConfig> {
+    if let Ok(dict) = config.downcast::<PyDict>() {
+        let value = crate::params::to_toml("config", dict.as_any())?
+            .unwrap_or(toml::Value::Table(Default::default()));
+        let text = toml::to_string(&value)
+            .map_err(|e| input(format!("config: cannot be written as TOML: {e}")))?;
+        return Ok(TwinConfig::from_toml_str(&text)?);
+    }
+    if config.is_instance_of::<pyo3::types::PyString>() || config.hasattr("__fspath__")? {
+        let path: PathBuf = config.extract()?;
+        return Ok(TwinConfig::from_toml_file(&path)?);
+    }
+    Err(input(format!(
+        "config: expected None, a dict or a path to a twin TOML file, got {}",
+        crate::convert::type_name(config)
+    )))
 }
 
 /// `speed`: "max" (or anything `Pacing::from_speed` takes); real time is refused.
@@ -137,7 +181,7 @@ fn to_python<'py>(py: Python<'py>, value: &impl serde::Serialize) -> Result<Boun
 fn rig_spec(rig: Option<&MockRig>, n_spas: usize, seed: i64, pacing: Pacing) -> Result<RigSpec> {
     let config = match rig {
         Some(rig) => rig.config.clone(),
-        None => MockRig::new(n_spas as i64, seed, None)?.config,
+        None => MockRig::new(n_spas as i64, seed, None, None)?.config,
     };
     Ok(RigSpec {
         pacing,
@@ -341,4 +385,89 @@ pub fn analyze<'py>(
     let analysis =
         py.detach(|| guarded(|| Ok(analyze_file(&path, &AnalysisOptions::default())?)))?;
     to_python(py, &analysis)
+}
+
+/// Identifies the model's parameters from rig recordings (as ``rispa identify``).
+///
+/// From a calibration staircase and any replay recordings (commands in,
+/// the sensors' calibrated occlusion out) it fits per SPA the static map
+/// (linear, and the calibrated nonlinear one), the time constant and the
+/// valve lag, each with its standard error, and the prediction fit (NRMSE,
+/// as MATLAB's ``compare``) on the repeats held out of the fit.
+///
+/// Parameters
+/// ----------
+/// recordings : sequence of str or os.PathLike
+///     Recordings of one rig (``rispa.calibrate``'s staircase, ``rispa.replay``'s output).
+/// output_path : str or os.PathLike, optional
+///     Where to write the parameter file (the ``params`` TOML that
+///     ``generate_*(params=...)`` and ``rispa generate --params`` take).
+/// input : "command" or "feedback"
+///     What drives the model: the command (through the identified valve
+///     lag) or the valve's measured pressure.
+/// plateau_secs : float
+///     A command held at least this long is a point of the static map (s).
+/// linear_min_kpa : float
+///     The linear map is fitted to plateaus at or above this pressure (kPa).
+///
+/// Returns
+/// -------
+/// IdentifyResult
+///     ``spas`` (per SPA ``static_gain_per_kpa``, ``rest_occlusion``,
+///     ``time_constant_secs``, ``valve_time_constant_secs`` as value and
+///     standard error, ``nonlinear_map``, ``fit_percent`` …), ``fixed``
+///     (what the data cannot give, and why), ``params`` (the file's content)
+///     and ``path``.
+///
+/// Raises
+/// ------
+/// InvalidInputError
+///     Recordings without sensors or commands, of different SPA counts, a
+///     staircase too short to fit, bad options.
+/// MissingFileError
+///     A recording that does not exist.
+#[pyfunction]
+#[pyo3(signature = (recordings, output_path = None, *, input = "command", plateau_secs = 4.0, linear_min_kpa = -10.0))]
+pub fn identify<'py>(
+    py: Python<'py>,
+    recordings: &Bound<'py, PyAny>,
+    output_path: Option<&Bound<'py, PyAny>>,
+    input: &str,
+    plateau_secs: f64,
+    linear_min_kpa: f64,
+) -> Result<Bound<'py, PyAny>> {
+    if recordings.is_instance_of::<pyo3::types::PyString>() || recordings.hasattr("__fspath__")? {
+        return Err(crate::errors::input(
+            "recordings: give a list of paths (a single path is not a list)",
+        ));
+    }
+    let mut paths = Vec::new();
+    for (i, item) in recordings.try_iter()?.enumerate() {
+        paths.push(path_arg(&format!("recordings[{i}]"), &item?)?);
+    }
+    let output = output_path
+        .filter(|o| !o.is_none())
+        .map(|o| path_arg("output_path", o))
+        .transpose()?;
+    let input = match input {
+        "command" => InputSignal::Command,
+        "feedback" => InputSignal::Feedback,
+        other => {
+            return Err(crate::errors::input(format!(
+                "input = {other:?} is not allowed: give \"command\" or \"feedback\""
+            )))
+        }
+    };
+    let request = IdentifyRequest {
+        recordings: paths,
+        output,
+        options: IdentifyOptions {
+            input,
+            plateau_secs,
+            linear_min_pressure_pa: rispa_core::units::kpa_to_pa(linear_min_kpa),
+            ..IdentifyOptions::default()
+        },
+    };
+    let report = py.detach(|| guarded(|| Ok(request.run()?)))?;
+    to_python(py, &report)
 }
