@@ -6,7 +6,7 @@
 #      (the time constant is 0.87 s, not 0.6 s);
 #   2. calibrate it (the staircase, against its tracker);
 #   3. replay the DEFAULT model's trajectories on it, open loop: the steps to 40/60/80 % and the
-#      60 % sine;
+#      sine from 30 to 60 % (3 cycles/min);
 #   4. rispa identify: from the staircase and those replays, per SPA the static map, the time
 #      constant and the valve lag, with standard errors and the fit on held-out repeats;
 #   5. regenerate with the identified model (rispa generate --params model.toml) and replay again;
@@ -42,7 +42,7 @@ experiments() { # label, params-flag...
             -o "$dir/$label-step-$occlusion.mcap" 2>/dev/null
         replay "$dir/$label-step-$occlusion.mcap" "$dir/$label-step-$occlusion.run.mcap"
     done
-    "$rispa" generate peristaltic --amplitude 0.6 --cycles 2 "$@" \
+    "$rispa" generate peristaltic --amplitude 0.6 --baseline 0.3 --cycles 2 "$@" \
         -o "$dir/$label-sine.mcap" 2>/dev/null
     replay "$dir/$label-sine.mcap" "$dir/$label-sine.run.mcap"
 }
@@ -66,10 +66,10 @@ for occlusion in 0.4 0.6 0.8; do
         "$(metric "$dir/default-step-$occlusion.run.mcap" median_abs_error)" \
         "$(metric "$dir/identified-step-$occlusion.run.mcap" median_abs_error)"
 done
-row "sine to 0.6: tracking std" \
+row "sine 0.3-0.6: tracking std" \
     "$(metric "$dir/default-sine.run.mcap" median_tracking_std)" \
     "$(metric "$dir/identified-sine.run.mcap" median_tracking_std)"
-row "sine to 0.6: |tracking bias|" \
+row "sine 0.3-0.6: |tracking bias|" \
     "$(metric "$dir/default-sine.run.mcap" median_tracking_bias | tr -d -)" \
     "$(metric "$dir/identified-sine.run.mcap" median_tracking_bias | tr -d -)"
 echo "(40 % lies in the unfolding region, where a linear model cannot hold either way: rispa generate --calibration uses the nonlinear map.)"

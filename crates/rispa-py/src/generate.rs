@@ -143,7 +143,7 @@ fn run_scenario(
 /// True
 #[pyfunction]
 #[pyo3(
-    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
     text_signature = "(occlusion, *, spas=5, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
@@ -208,7 +208,7 @@ pub fn generate_symmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
     text_signature = "(occlusions, *, spas=None, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
@@ -279,7 +279,7 @@ pub fn generate_asymmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
     text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=5, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]
@@ -385,7 +385,7 @@ fn custom_targets(
 /// read_targets : reads such a table from a CSV file.
 #[pyfunction]
 #[pyo3(
-    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=False),
+    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
     text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
 )]
 #[allow(clippy::too_many_arguments)]

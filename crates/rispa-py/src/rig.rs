@@ -10,6 +10,7 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use rispa_hw::analysis::{analyze_file, AnalysisOptions};
 use rispa_hw::calibration::{CalibrateRequest, CalibrationOptions};
 use rispa_hw::identify::{IdentifyOptions, IdentifyRequest, InputSignal};
