@@ -858,6 +858,10 @@ def generate_symmetric(
         Starting occlusion (at rest), one for all SPAs or one per SPA.
     max_step_secs : float, optional
         Largest RK4 step (s); default chosen from the stability limit.
+    allow_overlap : bool, optional
+        Accept targets at which neighbouring tips overlap (both deeper than
+        the largest occlusion at which the ring's tips fit side by side, the
+        chord criterion of ``rispa design``); refused by default.
 
     Returns
     -------
@@ -902,7 +906,7 @@ def generate_asymmetric(
         text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
     spas : int, optional
         Number of SPAs; default ``len(occlusions)``.
-    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
         As for :func:`generate_symmetric`.
 
     Returns
@@ -949,7 +953,7 @@ def generate_peristaltic(
         Number of cycles; default 1.
     baseline : float or str, optional
         Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
-    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
         As for :func:`generate_symmetric`; the default duration is
         ``cycles * 60 / frequency_cpm`` seconds.
 
@@ -989,7 +993,7 @@ def generate_custom(
         Strictly increasing times (s) from 0, shape (k,).
     occlusions : array_like
         Target occlusion ratio per SPA at each time, shape (k, n).
-    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
         As for :func:`generate_symmetric`; the default ``spas`` is n and the
         default duration the last time (10 s for a single row).
 
@@ -1168,6 +1172,10 @@ class MockRig:
     faults : list of str, optional
         Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
         ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
+    config : str, os.PathLike or dict, optional
+        The twin: a TOML file (``rispa rig template mock`` prints every key
+        with its default, unit and source) or a dict of the same shape, e.g.
+        ``{"plant": {"stiffness_scale": 1.3}}``. Default: the documented twin.
 
     Raises
     ------
@@ -1196,6 +1204,10 @@ class MockRig:
         faults : list of str, optional
             Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
             ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
+        config : str, os.PathLike or dict, optional
+            The twin: a TOML file (``rispa rig template mock`` prints every key
+            with its default, unit and source) or a dict of the same shape, e.g.
+            ``{"plant": {"stiffness_scale": 1.3}}``. Default: the documented twin.
 
         Raises
         ------
@@ -1320,5 +1332,44 @@ def identify(
     plateau_secs: float = 4.0,
     linear_min_kpa: float = -10.0,
 ) -> dict[str, Any]:
-    """Identifies the model's parameters from rig recordings (as ``rispa identify``)."""
+    """Identifies the model's parameters from rig recordings (as ``rispa identify``).
+
+    From a calibration staircase and any replay recordings (commands in,
+    the sensors' calibrated occlusion out) it fits per SPA the static map
+    (linear, and the calibrated nonlinear one), the time constant and the
+    valve lag, each with its standard error, and the prediction fit (NRMSE,
+    as MATLAB's ``compare``) on the repeats held out of the fit.
+
+    Parameters
+    ----------
+    recordings : sequence of str or os.PathLike
+        Recordings of one rig (``rispa.calibrate``'s staircase, ``rispa.replay``'s output).
+    output_path : str or os.PathLike, optional
+        Where to write the parameter file (the ``params`` TOML that
+        ``generate_*(params=...)`` and ``rispa generate --params`` take).
+    input : "command" or "feedback"
+        What drives the model: the command (through the identified valve
+        lag) or the valve's measured pressure.
+    plateau_secs : float
+        A command held at least this long is a point of the static map (s).
+    linear_min_kpa : float
+        The linear map is fitted to plateaus at or above this pressure (kPa).
+
+    Returns
+    -------
+    IdentifyResult
+        ``spas`` (per SPA ``static_gain_per_kpa``, ``rest_occlusion``,
+        ``time_constant_secs``, ``valve_time_constant_secs`` as value and
+        standard error, ``nonlinear_map``, ``fit_percent`` …), ``fixed``
+        (what the data cannot give, and why), ``params`` (the file's content)
+        and ``path``.
+
+    Raises
+    ------
+    InvalidInputError
+        Recordings without sensors or commands, of different SPA counts, a
+        staircase too short to fit, bad options.
+    MissingFileError
+        A recording that does not exist.
+    """
 

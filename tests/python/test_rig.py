@@ -100,3 +100,54 @@ def test_missing_files_raise(tmp_path):
     with pytest.raises(FileNotFoundError):
         rispa.analyze(str(tmp_path / "none.mcap"))
     assert not (tmp_path / "out.mcap").exists()
+
+
+def test_mock_rig_takes_a_twin_as_dict_or_file(tmp_path):
+    rig = rispa.MockRig(config={"plant": {"stiffness_scale": 1.3}})
+    assert rig.config["plant"]["stiffness_scale"] == 1.3
+    assert "twin" in repr(rig)
+    path = tmp_path / "twin.toml"
+    path.write_text("[spread]\nstiffness = 0.0\n")
+    assert rispa.MockRig(config=str(path)).config["spread"]["stiffness"] == 0.0
+    with pytest.raises(ValueError, match="spread.stiffness = 0.9"):
+        rispa.MockRig(config={"spread": {"stiffness": 0.9}})
+    with pytest.raises(ValueError, match="unknown field"):
+        rispa.MockRig(config={"plant": {"stifness_scale": 1.0}})
+    with pytest.raises(ValueError, match="spa_override"):
+        rispa.MockRig(spas=2, config={"spa_override": [{"index": 4, "damping_scale": 2.0}]})
+
+
+def test_identify_recovers_the_twins_gain_and_writes_params(tmp_path):
+    rig = rispa.MockRig(seed=2, config={"plant": {"stiffness_scale": 1.4, "damping_scale": 1.3}})
+    cal = rispa.calibrate(str(tmp_path / "cal.json"), rig=rig)
+    model = rispa.identify([cal.staircase_path], str(tmp_path / "model.toml"))
+    assert model.n_spas == 5 and model.path == str(tmp_path / "model.toml")
+    gains = [s.static_gain_per_kpa.value for s in model.spas]
+    assert abs(np.median(gains) / (0.004 / 1.4) - 1.0) < 0.15
+    taus = [s.time_constant_secs.value for s in model.spas]
+    assert abs(np.median(taus) / (0.6 * 1.3) - 1.0) < 0.15
+    assert {f.name for f in model.fixed} == {"mass_kg", "area_m2"}
+    run = rispa.generate_symmetric(0.6, params=model.path)
+    assert abs(run.occlusion[-1, 0] - 0.6) < 0.01
+    assert model.to_dict()["params"]["spa_override"][0]["index"] == 0
+
+
+def test_identify_refuses_bad_input(tmp_path):
+    traj = str(tmp_path / "t.mcap")
+    rispa.generate_symmetric(0.6).write(traj)
+    with pytest.raises(ValueError, match="no /rispa/sensors"):
+        rispa.identify([traj])
+    with pytest.raises(ValueError, match="a list of paths"):
+        rispa.identify(traj)
+    with pytest.raises(ValueError, match="command"):
+        rispa.identify([traj], input="pressure")
+    with pytest.raises(FileNotFoundError):
+        rispa.identify([str(tmp_path / "none.mcap")])
+
+
+def test_generate_refuses_overlapping_tips_unless_allowed():
+    with pytest.raises(ValueError, match="80.3 %"):
+        rispa.generate_symmetric(1.0)
+    run = rispa.generate_symmetric(0.8, spas=20, allow_overlap=True)
+    assert run.occlusion.shape[1] == 20
+    rispa.generate_asymmetric([1.0, 0.8, 0.8, 0.8, 0.8])
