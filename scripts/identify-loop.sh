@@ -5,7 +5,8 @@
 #      stiffer with 10 % less area (the static gain is 2/3 of the default's) and 45 % more damped
 #      (the time constant is 0.87 s, not 0.6 s);
 #   2. calibrate it (the staircase, against its tracker);
-#   3. replay the DEFAULT model's trajectories on it, open loop: the steps to 40/60/80 % and the
+#   3. replay the DEFAULT model's trajectories on it, open loop: the steps to 40/60/70 % (80 % needs
+#      more than 140 kPa on this stiffer rig) and the
 #      sine from 30 to 60 % (3 cycles/min);
 #   4. rispa identify: from the staircase and those replays, per SPA the static map, the time
 #      constant and the valve lag, with standard errors and the fit on held-out repeats;
@@ -37,7 +38,7 @@ replay() { # trajectory, output
 experiments() { # label, params-flag...
     local label="$1"
     shift
-    for occlusion in 0.4 0.6 0.8; do
+    for occlusion in 0.4 0.6 0.7; do
         "$rispa" generate symmetric --occlusion "$occlusion" "$@" \
             -o "$dir/$label-step-$occlusion.mcap" 2>/dev/null
         replay "$dir/$label-step-$occlusion.mcap" "$dir/$label-step-$occlusion.run.mcap"
@@ -61,7 +62,7 @@ row() { # label, before, after
     printf '  %-32s %12s %% %15s %% %8s\n' "$1" "$2" "$3" \
         "$(python3 -c "print(f'{$2 / max($3, 1e-9):.1f}x')")"
 }
-for occlusion in 0.4 0.6 0.8; do
+for occlusion in 0.4 0.6 0.7; do
     row "step to $occlusion: |final error|" \
         "$(metric "$dir/default-step-$occlusion.run.mcap" median_abs_error)" \
         "$(metric "$dir/identified-step-$occlusion.run.mcap" median_abs_error)"
