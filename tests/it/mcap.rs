@@ -835,8 +835,14 @@ fn the_scene_draws_the_ring_in_metres() {
         let angle = trajectory.spa_angles_rad[i];
         // The scene is drawn to a micrometre.
         let micrometre = |a: f64, b: f64| (a - b).abs() <= 0.5e-6 + 1e-15;
-        assert!(micrometre(tip["x"].as_f64().unwrap(), radius_m * angle.cos()));
-        assert!(micrometre(tip["y"].as_f64().unwrap(), radius_m * angle.sin()));
+        assert!(micrometre(
+            tip["x"].as_f64().unwrap(),
+            radius_m * angle.cos()
+        ));
+        assert!(micrometre(
+            tip["y"].as_f64().unwrap(),
+            radius_m * angle.sin()
+        ));
     }
     let lumen = &entities[7]["lines"][0];
     assert_eq!(lumen["type"], 1);

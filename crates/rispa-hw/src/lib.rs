@@ -61,6 +61,7 @@ pub mod error;
 pub mod faults;
 pub mod gpio;
 pub mod i2c_rig;
+pub mod identify;
 pub mod linear;
 #[cfg(feature = "linux")]
 pub mod linux;
@@ -73,6 +74,7 @@ pub mod rig_check;
 pub mod safety;
 pub mod sim_bus;
 pub mod traits;
+pub mod twin;
 
 pub use bus::{BusNotes, RetryBus, SharedBus};
 pub use config::RigConfig;
@@ -85,3 +87,4 @@ pub use safety::{SafeRig, SafetyEvent, SafetyListener, ValveLimits, VentReason};
 pub use traits::{
     PlantTruth, PressureChannel, RangeSensor, Rig, RigIdentity, RigReading, SpaTruth,
 };
+pub use twin::TwinConfig;
