@@ -10,6 +10,7 @@ import os
 import pathlib
 from collections.abc import Mapping, Sequence
 from typing import Any, Optional, Union, final
+from typing import Protocol, overload  # the solvers' system-object forms
 
 import numpy as np
 import numpy.typing as npt
@@ -212,6 +213,17 @@ class Recording:
     def events(self) -> list[dict[str, Any]]: ...
     def to_trajectory(self) -> Trajectory: ...
 
+class _System(Protocol):
+    """Anything with state-space matrices ``.A`` and ``.B`` (python-control's
+    ``StateSpace``, :class:`Ring`); ``.dt`` (0 continuous, True or a period
+    discrete) is read where present."""
+
+    @property
+    def A(self) -> Any: ...
+    @property
+    def B(self) -> Any: ...
+
+@overload
 def care(
     A: _ArrayLike,
     B: _ArrayLike,
@@ -221,6 +233,14 @@ def care(
 ) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
     """(X, L, G): solution, closed-loop eigenvalues, gain (python-control's order)."""
 
+@overload
+def care(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+) -> tuple[_FloatArray, _ComplexArray, _FloatArray]: ...
+@overload
 def lqr(
     A: _ArrayLike,
     B: _ArrayLike,
@@ -230,6 +250,14 @@ def lqr(
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
     """(K, S, E): gain, solution, closed-loop eigenvalues (python-control's order)."""
 
+@overload
+def lqr(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+@overload
 def dare(
     A: _ArrayLike,
     B: _ArrayLike,
@@ -239,6 +267,14 @@ def dare(
 ) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
     """(X, L, G) of the discrete-time Riccati equation (python-control's order)."""
 
+@overload
+def dare(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+) -> tuple[_FloatArray, _ComplexArray, _FloatArray]: ...
+@overload
 def dlqr(
     A: _ArrayLike,
     B: _ArrayLike,
@@ -248,6 +284,13 @@ def dlqr(
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
     """(K, S, E) of the discrete-time LQR (python-control's order)."""
 
+@overload
+def dlqr(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
 def lyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _FloatArray:
     """AX + XAᵀ + Q = 0, or AX + XQ + C = 0 with C."""
 

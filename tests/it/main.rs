@@ -7,3 +7,4 @@ mod riccati;
 mod riccati_finite;
 mod riccati_reference;
 mod riccati_structure;
+mod support;

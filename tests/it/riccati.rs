@@ -10,42 +10,10 @@ use rispa_core::lyapunov::{dlyap, dsylvester, lyap, sylvester};
 use rispa_core::riccati::{care, dare, dlqr, lqr};
 use rispa_core::Error;
 
+use crate::support::{care_residual, dare_residual};
+
 fn matrix(rows: usize, cols: usize, v: &[f64]) -> DMatrix<f64> {
     DMatrix::from_fn(rows, cols, |i, j| v[(i * cols + j) % v.len()])
-}
-
-/// Relative CARE residual, as documented on `CareSolution::relative_residual`.
-fn care_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: &DMatrix<f64>,
-) -> f64 {
-    let mut f = b.transpose() * x;
-    if let Some(s) = s {
-        f += s.transpose();
-    }
-    let quad = f.transpose() * r.clone().lu().solve(&f).unwrap();
-    let ax = a.transpose() * x;
-    let res = &ax + ax.transpose() - &quad + q;
-    res.norm() / (q.norm() + 2.0 * ax.norm() + quad.norm())
-}
-
-fn dare_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> f64 {
-    let f = b.transpose() * x * a;
-    let m = r + b.transpose() * x * b;
-    let quad = f.transpose() * m.lu().solve(&f).unwrap();
-    let axa = a.transpose() * x * a;
-    let res = &axa - x - &quad + q;
-    res.norm() / (q.norm() + axa.norm() + x.norm() + quad.norm())
 }
 
 fn min_eigenvalue(x: &DMatrix<f64>) -> f64 {
@@ -127,7 +95,7 @@ proptest! {
     ) {
         let (a, b, q, r) = problem(n, m, &v, a_scale);
         let sol = dare(&a, &b, &q, &r, None).unwrap();
-        let rel = dare_residual(&a, &b, &q, &r, &sol.x);
+        let rel = dare_residual(&a, &b, &q, &r, None, &sol.x);
         prop_assert!(rel < 1e-12, "independent residual {rel:e}");
         prop_assert!(sol.relative_residual < 1e-12);
         prop_assert_eq!(&sol.x, &sol.x.transpose());
@@ -298,7 +266,14 @@ fn discretized_ring_dare_is_accurate() {
         .solve(&((&ad - DMatrix::identity(10, 10)) * &ring.b))
         .unwrap();
     let sol = dare(&ad, &bd, &(&ring.q * dt_secs), &(&ring.r * dt_secs), None).unwrap();
-    let rel = dare_residual(&ad, &bd, &(&ring.q * dt_secs), &(&ring.r * dt_secs), &sol.x);
+    let rel = dare_residual(
+        &ad,
+        &bd,
+        &(&ring.q * dt_secs),
+        &(&ring.r * dt_secs),
+        None,
+        &sol.x,
+    );
     assert!(rel < 1e-12, "relative residual {rel:e}");
     assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
 }

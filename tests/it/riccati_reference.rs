@@ -9,6 +9,8 @@ use nalgebra::DMatrix;
 use rispa_core::riccati::{care, dare};
 use serde_json::Value;
 
+use crate::support::{care_residual, dare_residual};
+
 fn matrix(v: &Value) -> DMatrix<f64> {
     let rows: Vec<Vec<f64>> = v
         .as_array()
@@ -31,38 +33,6 @@ fn load(name: &str) -> Vec<Value> {
     let text = std::fs::read_to_string(&path).expect("reference file");
     let doc: Value = serde_json::from_str(&text).expect("reference JSON");
     doc["problems"].as_array().expect("problems").clone()
-}
-
-fn care_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> f64 {
-    let f = b.transpose() * x;
-    let quad = f.transpose() * r.clone().lu().solve(&f).expect("R invertible");
-    let ax = a.transpose() * x;
-    let res = &ax + ax.transpose() - &quad + q;
-    res.norm() / (q.norm() + 2.0 * ax.norm() + quad.norm())
-}
-
-fn dare_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> f64 {
-    let f = b.transpose() * x * a;
-    let quad = f.transpose()
-        * (r + b.transpose() * x * b)
-            .lu()
-            .solve(&f)
-            .expect("invertible");
-    let axa = a.transpose() * x * a;
-    let res = &axa - x - &quad + q;
-    res.norm() / (q.norm() + axa.norm() + x.norm() + quad.norm())
 }
 
 /// rispa's residual must not exceed SciPy's (with a factor 2 for rounding
@@ -93,7 +63,7 @@ fn care_meets_scipy_on_the_reference_problems() {
         }
         let scipy = p["scipy_residual"].as_f64();
         let sol = result.unwrap_or_else(|e| panic!("{name}: {e}"));
-        let rel = care_residual(&a, &b, &q, &r, &sol.x);
+        let rel = care_residual(&a, &b, &q, &r, None, &sol.x);
         assert!(meets(rel, scipy), "{name}: rispa {rel:e}, SciPy {scipy:?}");
         assert!(
             sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0),
@@ -126,7 +96,7 @@ fn dare_meets_scipy_on_the_reference_problems() {
         );
         let scipy = p["scipy_residual"].as_f64();
         let sol = dare(&a, &b, &q, &r, None).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let rel = dare_residual(&a, &b, &q, &r, &sol.x);
+        let rel = dare_residual(&a, &b, &q, &r, None, &sol.x);
         assert!(meets(rel, scipy), "{name}: rispa {rel:e}, SciPy {scipy:?}");
         assert!(
             sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0),

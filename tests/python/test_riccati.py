@@ -242,3 +242,44 @@ def test_lyap_and_dlyap_match_scipy(rng: np.random.Generator) -> None:
     b_d = b / (2 * np.max(np.abs(np.linalg.eigvals(b))))
     x_ds = rispa.dlyap(a_d, b_d, c)
     np.testing.assert_allclose(a_d @ x_ds @ b_d.T - x_ds + c, 0, atol=1e-10)
+
+
+def test_system_objects_stand_for_a_and_b(ring: rispa.Ring) -> None:
+    """lqr/care/dlqr/dare(sys, Q, R) as python-control takes them: a Ring, a StateSpace."""
+    q, r = ring.weights()
+    by_matrices = rispa.lqr(ring.A, ring.B, q, r)
+    for got, want in zip(rispa.lqr(ring, q, r), by_matrices):
+        np.testing.assert_array_equal(got, want)
+    x, _, g = rispa.care(ring, q, R=r)
+    np.testing.assert_array_equal(x, by_matrices[1])
+
+    rng = np.random.default_rng(5)
+    a, b, q, r = random_stabilizable(rng, 4, 2)
+    sys = control.ss(a, b, np.eye(4), np.zeros((4, 2)))
+    k, s, e = rispa.lqr(sys, q, r)
+    k_ctrl, s_ctrl, _ = control.lqr(sys, q, r)
+    assert relative(k, k_ctrl) <= RTOL and relative(s, s_ctrl) <= RTOL
+
+    # A discrete-time system: lqr hands it to dlqr, as python-control does.
+    ad = a / (1.1 * np.max(np.abs(np.linalg.eigvals(a))))
+    sysd = control.ss(ad, b, np.eye(4), np.zeros((4, 2)), dt=0.1)
+    k_d, s_d, _ = rispa.dlqr(sysd, q, r)
+    np.testing.assert_array_equal(rispa.lqr(sysd, q, r)[0], k_d)
+    k_ctrl, s_ctrl, _ = control.dlqr(sysd, q, r)
+    assert relative(k_d, k_ctrl) <= RTOL and relative(s_d, s_ctrl) <= RTOL
+    x_d, _, _ = rispa.dare(sysd, q, r)
+    np.testing.assert_array_equal(x_d, s_d)
+
+
+def test_system_object_misuse_is_refused() -> None:
+    sys = control.ss(-np.eye(2), np.ones((2, 1)), np.eye(2), np.zeros((2, 1)))
+    with pytest.raises(rispa.InvalidInputError, match="discrete-time"):
+        rispa.dlqr(sys, np.eye(2), np.eye(1))
+    with pytest.raises(TypeError, match="multiple values for argument 'B'"):
+        rispa.lqr(sys, np.eye(2), B=np.ones((2, 1)))
+    with pytest.raises(TypeError, match="unexpected keyword argument 'Z'"):
+        rispa.care(-np.eye(2), np.ones((2, 1)), np.eye(2), Z=1)
+    with pytest.raises(TypeError, match="missing required argument 'Q'"):
+        rispa.lqr(sys)
+    with pytest.raises(TypeError, match="at most 5 positional"):
+        rispa.care(-np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.zeros((2, 1)), 1)

@@ -11,7 +11,7 @@ use num_complex::Complex64;
 use crate::error::Result;
 use crate::model::RingModel;
 use crate::params::LqrWeights;
-use crate::riccati::{self, CareSolution};
+use crate::riccati::{self, RiccatiSolution};
 
 /// The state and input weights (Q, R) that Bryson's rule gives for `weights`.
 pub fn bryson_weights(n_spas: usize, weights: &LqrWeights) -> (DMatrix<f64>, DMatrix<f64>) {
@@ -32,7 +32,7 @@ pub struct LqrDesign {
     /// Input weight R (1/Pa²).
     pub r: DMatrix<f64>,
     /// The checked CARE solution; `solution.gain` is K (Pa/m, Pa·s/m).
-    pub solution: CareSolution,
+    pub solution: RiccatiSolution,
 }
 
 impl LqrDesign {

@@ -4,6 +4,8 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use crate::error::{Error, Result};
+use crate::riccati::dense::{view, BLOCKED_ORDER};
+use crate::riccati::schur::{schur_eigenvalues, SchurNoConvergence};
 
 /// Balances a square matrix by a diagonal similarity $D^{-1} A D$ with powers
 /// of two (Parlett–Reinsch), so that rows and columns have comparable norms.
@@ -58,17 +60,35 @@ pub fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, DVector<f64>) {
     (m, d)
 }
 
-/// Eigenvalues of a square matrix, balanced first, by the project's own
-/// double-shift QR ([`crate::riccati::eigenvalues`]).
+/// Eigenvalues of a real square matrix: balanced first (see [`balance`]),
+/// then from its real Schur form.
 ///
-/// nalgebra's `complex_eigenvalues` iterates without bound and was seen to
-/// spin forever on the ring's repeated eigenvalues; never call it directly.
+/// Below 48 states the project's own double-shift QR (with exceptional
+/// shifts, so that it also converges on the repeated eigenvalues of identical
+/// subsystems, where nalgebra's `complex_eigenvalues` was seen to spin
+/// forever: never call that one directly); from 48 states `faer`'s multishift
+/// QR, with the own QR as its fallback. Complex pairs come as $p + i\omega$
+/// followed by $p - i\omega$.
 ///
 /// # Errors
-/// [`Error::NotFinite`] for non-finite entries, [`Error::NoConvergence`] if
-/// the QR iteration does not converge, [`Error::DimensionMismatch`] if `a`
-/// is not square.
+/// [`Error::DimensionMismatch`] if `a` is not square, [`Error::NotFinite`]
+/// for non-finite entries, [`Error::NoConvergence`] if the QR iteration does
+/// not converge.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// let e = rispa_core::linalg::eigenvalues(&dmatrix![0.0, 1.0; -4.0, 0.0]).unwrap();
+/// assert!((e[0].im.abs() - 2.0).abs() < 1e-15 && e[0].re.abs() < 1e-15);
+/// ```
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
+    if !a.is_square() {
+        return Err(Error::dimension(
+            "matrix",
+            "a square matrix",
+            format!("{}×{}", a.nrows(), a.ncols()),
+        ));
+    }
     if let Some(bad) = a.iter().find(|v| !v.is_finite()) {
         return Err(Error::NotFinite {
             what: "matrix".into(),
@@ -79,7 +99,30 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
         return Ok(Vec::new());
     }
     let (balanced, _) = balance(a);
-    crate::riccati::eigenvalues(&balanced)
+    spectrum(&balanced).map_err(|e| Error::NoConvergence {
+        method: "real Schur decomposition (double-shift QR)".into(),
+        iterations: e.iterations,
+        last_change: f64::NAN,
+    })
+}
+
+/// The eigenvalues of [`eigenvalues`] without its checks, and balanced only
+/// from 48 states (the Riccati solvers' closed loops, whose entries are
+/// finite by construction and already scaled).
+pub(crate) fn spectrum(
+    m: &DMatrix<f64>,
+) -> std::result::Result<Vec<Complex64>, SchurNoConvergence> {
+    if m.nrows() < BLOCKED_ORDER {
+        return schur_eigenvalues(m);
+    }
+    let (balanced, _) = balance(m);
+    match view(&balanced).eigenvalues() {
+        Ok(values) if values.iter().all(|v| v.re.is_finite() && v.im.is_finite()) => Ok(values
+            .into_iter()
+            .map(|v| Complex64::new(v.re, v.im))
+            .collect()),
+        _ => schur_eigenvalues(&balanced),
+    }
 }
 
 #[cfg(test)]

@@ -5,9 +5,10 @@ use nalgebra::DMatrix;
 use num_complex::Complex64;
 use numpy::ndarray::Array1;
 use numpy::IntoPyArray;
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
-use rispa_core::riccati::{self, CareSolution, DareSolution};
+use pyo3::types::{PyDict, PyTuple};
+use rispa_core::riccati::{self, RiccatiSolution};
 
 use crate::convert::{float_array, matrix_to_numpy};
 use crate::errors::{guarded, input, Error, Result};
@@ -19,8 +20,8 @@ pub struct Solved {
     pub eigenvalues: Vec<Complex64>,
 }
 
-impl From<CareSolution> for Solved {
-    fn from(s: CareSolution) -> Self {
+impl From<RiccatiSolution> for Solved {
+    fn from(s: RiccatiSolution) -> Self {
         Solved {
             x: s.x,
             gain: s.gain,
@@ -29,13 +30,114 @@ impl From<CareSolution> for Solved {
     }
 }
 
-impl From<DareSolution> for Solved {
-    fn from(s: DareSolution) -> Self {
-        Solved {
-            x: s.x,
-            gain: s.gain,
-            eigenvalues: s.closed_loop_eigenvalues,
+/// A call's arguments by parameter name, as python-control takes them: in
+/// `names` order, except that a first positional argument with `.A` and `.B`
+/// (a python-control `StateSpace`, a `rispa.Ring`) stands for the first two
+/// (A and B), and the rest follow from the third name on.
+struct CallArgs<'py> {
+    values: Vec<Option<Bound<'py, PyAny>>>,
+    /// The system object, if one was given.
+    system: Option<Bound<'py, PyAny>>,
+}
+
+/// Whether `obj` is a system object: it has both `.A` and `.B`.
+fn is_system(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
+    Ok(obj.hasattr("A")? && obj.hasattr("B")?)
+}
+
+/// Binds `args` and `kwargs` to `names` (see [`CallArgs`]), raising Python's
+/// own `TypeError` texts for unknown, repeated or surplus arguments.
+fn bind_arguments<'py>(
+    func: &str,
+    names: &[&str],
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> Result<CallArgs<'py>> {
+    let mut values: Vec<Option<Bound<'py, PyAny>>> = vec![None; names.len()];
+    let mut system = None;
+    let mut next = 0;
+    for (i, arg) in args.iter().enumerate() {
+        if i == 0 && is_system(&arg)? {
+            values[0] = Some(arg.getattr("A")?);
+            values[1] = Some(arg.getattr("B")?);
+            system = Some(arg);
+            next = 2;
+            continue;
         }
+        if next >= names.len() {
+            return Err(PyTypeError::new_err(format!(
+                "{func}() takes at most {} positional arguments ({} given)",
+                names.len(),
+                args.len()
+            ))
+            .into());
+        }
+        values[next] = Some(arg);
+        next += 1;
+    }
+    if let Some(kwargs) = kwargs {
+        for (key, value) in kwargs.iter() {
+            let key: String = key.extract()?;
+            let Some(at) = names.iter().position(|n| *n == key) else {
+                return Err(PyTypeError::new_err(format!(
+                    "{func}() got an unexpected keyword argument '{key}'"
+                ))
+                .into());
+            };
+            if values[at].is_some() {
+                let why = if system.is_some() && at < 2 {
+                    " (A and B come from the system object)"
+                } else {
+                    ""
+                };
+                return Err(PyTypeError::new_err(format!(
+                    "{func}() got multiple values for argument '{key}'{why}"
+                ))
+                .into());
+            }
+            values[at] = Some(value);
+        }
+    }
+    Ok(CallArgs { values, system })
+}
+
+impl<'py> CallArgs<'py> {
+    /// The argument `name` (one of the names bound), if given and not None.
+    fn get(&self, names: &[&str], name: &str) -> Option<&Bound<'py, PyAny>> {
+        let at = names.iter().position(|n| *n == name)?;
+        self.values[at].as_ref().filter(|v| !v.is_none())
+    }
+
+    /// The argument `name`, which the call must give.
+    fn required(&self, func: &str, names: &[&str], name: &str) -> Result<&Bound<'py, PyAny>> {
+        self.get(names, name).ok_or_else(|| {
+            let form = if names[2] == "Q" {
+                "(A, B, Q, ...) or (sys, Q, ...)"
+            } else {
+                "(A, B, ...)"
+            };
+            PyTypeError::new_err(format!(
+                "{func}() missing required argument '{name}': call it as {func}{form}"
+            ))
+            .into()
+        })
+    }
+
+    /// Whether the system object says it is discrete-time: python-control's
+    /// `dt` is 0 for continuous time, True or a period for discrete time and
+    /// None (or absent, as on `rispa.Ring`) when unspecified.
+    fn time_domain(&self) -> Result<Option<bool>> {
+        let Some(system) = &self.system else {
+            return Ok(None);
+        };
+        if !system.hasattr("dt")? {
+            return Ok(None);
+        }
+        let dt = system.getattr("dt")?;
+        if dt.is_none() {
+            return Ok(None);
+        }
+        Ok(Some(dt.is_truthy()?))
     }
 }
 
@@ -228,6 +330,25 @@ fn uppercase_letters(text: &str) -> String {
         .collect()
 }
 
+/// The parameters of `care` and `dare`, in python-control's order.
+const CARE_NAMES: [&str; 5] = ["A", "B", "Q", "R", "S"];
+/// The parameters of `lqr` and `dlqr`, in python-control's order.
+const LQR_NAMES: [&str; 5] = ["A", "B", "Q", "R", "N"];
+
+/// Converts a bound call of `care`/`dare` (`names` = [`CARE_NAMES`]) or
+/// `lqr`/`dlqr` ([`LQR_NAMES`]) into checked matrices.
+fn matrices(func: &str, names: &[&str], call: &CallArgs<'_>) -> Result<CareArgs> {
+    let cross = names[4];
+    care_args(
+        call.required(func, names, "A")?,
+        call.required(func, names, "B")?,
+        call.required(func, names, "Q")?,
+        call.get(names, "R"),
+        call.get(names, cross),
+        cross,
+    )
+}
+
 /// Solves the continuous algebraic Riccati equation.
 ///
 /// Finds the stabilizing solution X of
@@ -237,6 +358,10 @@ fn uppercase_letters(text: &str) -> String {
 ///
 /// Parameters
 /// ----------
+/// sys : object, optional
+///     In place of A and B: any object with ``.A`` and ``.B`` (a
+///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+///     ``care(sys, Q, R)``.
 /// A : array_like
 ///     State matrix, shape (n, n).
 /// B : array_like
@@ -276,17 +401,14 @@ fn uppercase_letters(text: &str) -> String {
 /// >>> bool(np.all(L.real < 0))
 /// True
 #[pyfunction]
-#[pyo3(name = "care", signature = (A, B, Q, R=None, S=None))]
-#[allow(non_snake_case)]
+#[pyo3(name = "care", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, S=None)")]
 pub fn py_care<'py>(
     py: Python<'py>,
-    A: &Bound<'py, PyAny>,
-    B: &Bound<'py, PyAny>,
-    Q: &Bound<'py, PyAny>,
-    R: Option<&Bound<'py, PyAny>>,
-    S: Option<&Bound<'py, PyAny>>,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let args = care_args(A, B, Q, R, S, "S")?;
+    let call = bind_arguments("care", &CARE_NAMES, args, kwargs)?;
+    let args = matrices("care", &CARE_NAMES, &call)?;
     let solution = solve(py, &args, Entry::Care)?;
     let (x, l, g) = care_result(py, &solution);
     Ok(PyTuple::new(py, [x, l, g])?)
@@ -296,10 +418,16 @@ pub fn py_care<'py>(
 ///
 /// Minimises ``integral(x^T Q x + u^T R u + 2 x^T N u) dt`` for
 /// ``dx/dt = A x + B u`` with ``u = -K x``, as python-control's
-/// ``control.lqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+/// ``control.lqr(A, B, Q, R[, N])`` (or ``lqr(sys, Q, R[, N])``) does, and
+/// returns the same tuple. A discrete-time system object (``sys.dt`` true or
+/// positive) gets :func:`dlqr`, as in python-control.
 ///
 /// Parameters
 /// ----------
+/// sys : object, optional
+///     In place of A and B: any object with ``.A`` and ``.B`` (a
+///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+///     ``lqr(sys, Q, R)``.
 /// A : array_like
 ///     State matrix, shape (n, n).
 /// B : array_like
@@ -331,18 +459,21 @@ pub fn py_care<'py>(
 /// --------
 /// care, Ring.lqr
 #[pyfunction]
-#[pyo3(name = "lqr", signature = (A, B, Q, R=None, N=None))]
-#[allow(non_snake_case)]
+#[pyo3(name = "lqr", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, N=None)")]
 pub fn py_lqr<'py>(
     py: Python<'py>,
-    A: &Bound<'py, PyAny>,
-    B: &Bound<'py, PyAny>,
-    Q: &Bound<'py, PyAny>,
-    R: Option<&Bound<'py, PyAny>>,
-    N: Option<&Bound<'py, PyAny>>,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let args = care_args(A, B, Q, R, N, "N")?;
-    let solution = solve(py, &args, Entry::Lqr)?;
+    let call = bind_arguments("lqr", &LQR_NAMES, args, kwargs)?;
+    // A discrete-time system object gets the discrete LQR, as in python-control.
+    let entry = if call.time_domain()? == Some(true) {
+        Entry::Dlqr
+    } else {
+        Entry::Lqr
+    };
+    let args = matrices("lqr", &LQR_NAMES, &call)?;
+    let solution = solve(py, &args, entry)?;
     let (x, l, g) = care_result(py, &solution);
     Ok(PyTuple::new(py, [g, x, l])?)
 }
@@ -356,6 +487,10 @@ pub fn py_lqr<'py>(
 ///
 /// Parameters
 /// ----------
+/// sys : object, optional
+///     In place of A and B: any object with ``.A`` and ``.B`` (a
+///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+///     ``dare(sys, Q, R)``.
 /// A : array_like
 ///     State matrix of ``x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
 /// B : array_like
@@ -383,17 +518,14 @@ pub fn py_lqr<'py>(
 /// SolverError
 ///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
 #[pyfunction]
-#[pyo3(name = "dare", signature = (A, B, Q, R=None, S=None))]
-#[allow(non_snake_case)]
+#[pyo3(name = "dare", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, S=None)")]
 pub fn py_dare<'py>(
     py: Python<'py>,
-    A: &Bound<'py, PyAny>,
-    B: &Bound<'py, PyAny>,
-    Q: &Bound<'py, PyAny>,
-    R: Option<&Bound<'py, PyAny>>,
-    S: Option<&Bound<'py, PyAny>>,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let args = care_args(A, B, Q, R, S, "S")?;
+    let call = bind_arguments("dare", &CARE_NAMES, args, kwargs)?;
+    let args = matrices("dare", &CARE_NAMES, &call)?;
     let solution = solve(py, &args, Entry::Dare)?;
     let (x, l, g) = care_result(py, &solution);
     Ok(PyTuple::new(py, [x, l, g])?)
@@ -403,10 +535,16 @@ pub fn py_dare<'py>(
 ///
 /// Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
 /// ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
-/// ``control.dlqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+/// ``control.dlqr(A, B, Q, R[, N])`` (or ``dlqr(sys, Q, R[, N])``) does, and
+/// returns the same tuple. A system object with ``dt = 0`` (continuous time)
+/// is refused.
 ///
 /// Parameters
 /// ----------
+/// sys : object, optional
+///     In place of A and B: any object with ``.A`` and ``.B`` (a
+///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+///     ``dlqr(sys, Q, R)``.
 /// A : array_like
 ///     State matrix, shape (n, n).
 /// B : array_like
@@ -434,17 +572,20 @@ pub fn py_dare<'py>(
 /// SolverError
 ///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
 #[pyfunction]
-#[pyo3(name = "dlqr", signature = (A, B, Q, R=None, N=None))]
-#[allow(non_snake_case)]
+#[pyo3(name = "dlqr", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, N=None)")]
 pub fn py_dlqr<'py>(
     py: Python<'py>,
-    A: &Bound<'py, PyAny>,
-    B: &Bound<'py, PyAny>,
-    Q: &Bound<'py, PyAny>,
-    R: Option<&Bound<'py, PyAny>>,
-    N: Option<&Bound<'py, PyAny>>,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let args = care_args(A, B, Q, R, N, "N")?;
+    let call = bind_arguments("dlqr", &LQR_NAMES, args, kwargs)?;
+    if call.time_domain()? == Some(false) {
+        return Err(input(
+            "sys: dlqr needs a discrete-time system (dt > 0 or True), got a continuous-time one (dt = 0); \
+             discretize it first or call lqr",
+        ));
+    }
+    let args = matrices("dlqr", &LQR_NAMES, &call)?;
     let solution = solve(py, &args, Entry::Dlqr)?;
     let (x, l, g) = care_result(py, &solution);
     Ok(PyTuple::new(py, [g, x, l])?)

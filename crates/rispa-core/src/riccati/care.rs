@@ -5,11 +5,11 @@ use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
 use super::dense::{self, product};
-use super::schur::{eigenvalues, real_schur, reorder};
+use super::schur::{quasi_triangular_eigenvalues, real_schur, reorder};
 use super::sign;
 use super::{
-    CareMethod, CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
-    SUBSPACE_CONDITION_LIMIT,
+    CareMethod, RiccatiOptions, RiccatiSolution, HAMILTONIAN_AXIS_TOLERANCE,
+    SOLUTION_PSD_TOLERANCE, SUBSPACE_CONDITION_LIMIT,
 };
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
@@ -70,7 +70,7 @@ impl Scaled {
 const NEAR_AXIS: f64 = 1e-7;
 
 /// Diagonal state scaling (powers of two) that balances the Hamiltonian
-/// $\begin{bmatrix}\tilde A & -G\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
+/// $\begin{bmatrix}\tilde A & -G\\\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
 /// symplectic similarity $\mathrm{diag}(T^{-1}, T)$.
 ///
 /// For state i, scaling by f multiplies column i of $\tilde A$ and row/column i of
@@ -285,7 +285,7 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
         iterations: e.iterations,
         last_change: f64::NAN,
     })?;
-    let eig = eigenvalues(&schur.t);
+    let eig = quasi_triangular_eigenvalues(&schur.t);
     let distance = eig.iter().map(|e| e.re.abs()).fold(f64::INFINITY, f64::min);
     let tolerance = HAMILTONIAN_AXIS_TOLERANCE * h_norm;
     let stable = eig.iter().filter(|e| e.re < 0.0).count();
@@ -353,7 +353,7 @@ pub(crate) fn finish(
     s: Option<&DMatrix<f64>>,
     x: DMatrix<f64>,
     tolerance: f64,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀW.
     let mut f = product(b, true, &x, false);
     if let Some(s) = s {
@@ -374,11 +374,12 @@ pub(crate) fn finish(
         });
     }
     let ac = a - product(b, false, &gain, false);
-    let closed_loop_eigenvalues = dense::eigenvalues(&ac).map_err(|e| Error::NoConvergence {
-        method: "real Schur decomposition of the closed loop".into(),
-        iterations: e.iterations,
-        last_change: f64::NAN,
-    })?;
+    let closed_loop_eigenvalues =
+        crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
+            method: "real Schur decomposition of the closed loop".into(),
+            iterations: e.iterations,
+            last_change: f64::NAN,
+        })?;
     let spectral_abscissa = closed_loop_eigenvalues
         .iter()
         .map(|e| e.re)
@@ -387,7 +388,7 @@ pub(crate) fn finish(
         return Err(Error::UnstableClosedLoop { spectral_abscissa });
     }
     check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
-    Ok(CareSolution {
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues,
@@ -402,8 +403,8 @@ pub(crate) fn solve(
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
-    let attempt = |balance_states: bool, method: CareMethod| -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
+    let attempt = |balance_states: bool, method: CareMethod| -> Result<RiccatiSolution> {
         let scaled = Scaled::new(p, balance_states);
         let xh = direct_solve(&scaled, p, method)?;
         let (xh, _) = newton_kleinman(&scaled, xh, options.max_refinement_steps, 0.9);

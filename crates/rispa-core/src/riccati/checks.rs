@@ -1,6 +1,6 @@
 //! Input validation, the reduction of the cross term, and PBH diagnosis.
 
-use super::schur::{eigenvalues, real_schur};
+use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, SymmetricEigen};
 use num_complex::Complex64;
@@ -265,7 +265,7 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
     let n = p.n;
     let a = &p.a_tilde;
     let eig = match real_schur(a) {
-        Ok(s) => eigenvalues(&s.t),
+        Ok(s) => quasi_triangular_eigenvalues(&s.t),
         Err(_) => return None,
     };
     let a_norm = a.norm();

@@ -15,13 +15,13 @@
 //! solution at the previous frequency (which varies smoothly with $k$); a
 //! frequency where that start is not stabilizing, or Newton does not converge,
 //! or the result fails its check, is solved instead through its real
-//! embedding $M_r + iM_i \mapsto \begin{bmatrix}M_r & -M_i\\ M_i & M_r\end{bmatrix}$
+//! embedding $M_r + iM_i \mapsto \begin{bmatrix}M_r & -M_i\\\\ M_i & M_r\end{bmatrix}$
 //! by the dense solver, as are all frequencies of larger blocks.
 //!
 //! The residual is checked in the frequency domain: by Parseval the Frobenius
 //! norm of a block-circulant matrix is $\big(\sum_k\lVert\hat M_k\rVert_F^2\big)^{1/2}$,
 //! so the relative residual of the whole $Nn$-state problem (as on
-//! [`super::CareSolution::relative_residual`]) is assembled from the
+//! [`super::RiccatiSolution::relative_residual`]) is assembled from the
 //! frequencies' pieces, up to the rounding of the FFT.
 
 use super::{CareMethod, RiccatiOptions};
@@ -458,7 +458,7 @@ pub(crate) fn solve(
             }
         }
     }
-    let relative_residual = super::structure::relative_from_parts([
+    let relative_residual = super::residual::relative_from_parts([
         out.parts[0],
         out.parts[1],
         out.parts[2],
@@ -582,12 +582,12 @@ fn solve_embedded(
     let (x, gain, eigenvalues, parts) = match equation {
         Equation::Care => {
             let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-            let parts = super::structure::care_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+            let parts = super::residual::care_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
             (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
         }
         Equation::Dare => {
             let sol = super::dare_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-            let parts = super::structure::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+            let parts = super::residual::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
             (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
         }
     };
@@ -638,7 +638,7 @@ struct Frequency {
 /// with one real (self-conjugate frequencies) or real-embedded DARE per
 /// frequency $k \le N/2$, each by the dense solver and its checks, and the
 /// relative residual of the whole problem (as on
-/// [`super::DareSolution::relative_residual`]) assembled by Parseval.
+/// [`super::RiccatiSolution::relative_residual`]) assembled by Parseval.
 ///
 /// # Errors
 /// As [`super::dare`] for the first frequency that fails, and
@@ -660,7 +660,7 @@ pub fn dare_block_circulant(
     for k in 0..=half {
         solve_embedded(problem, k, &tw, &dense, Equation::Dare, &mut out)?;
     }
-    let relative_residual = super::structure::checked_dare_residual(
+    let relative_residual = super::residual::checked_dare_residual(
         &out.parts,
         "block-circulant DARE solution",
         options,

@@ -16,7 +16,7 @@ use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
 use super::dense::{self, product};
-use super::{DareSolution, RiccatiOptions, SOLUTION_PSD_TOLERANCE};
+use super::{RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
 use nalgebra::DMatrix;
@@ -149,7 +149,7 @@ fn finish(
     s: Option<&DMatrix<f64>>,
     x: DMatrix<f64>,
     tolerance: f64,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     let xa = product(&x, false, a, false);
     let ata = product(a, true, &xa, false);
     let mut f = product(b, true, &xa, false);
@@ -183,11 +183,12 @@ fn finish(
         });
     }
     let ac = a - product(b, false, &gain, false);
-    let closed_loop_eigenvalues = dense::eigenvalues(&ac).map_err(|e| Error::NoConvergence {
-        method: "real Schur decomposition of the closed loop".into(),
-        iterations: e.iterations,
-        last_change: f64::NAN,
-    })?;
+    let closed_loop_eigenvalues =
+        crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
+            method: "real Schur decomposition of the closed loop".into(),
+            iterations: e.iterations,
+            last_change: f64::NAN,
+        })?;
     let radius = closed_loop_eigenvalues
         .iter()
         .map(|e| e.norm())
@@ -197,7 +198,7 @@ fn finish(
             spectral_abscissa: radius - 1.0,
         });
     }
-    Ok(DareSolution {
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues,
@@ -213,12 +214,12 @@ pub(crate) fn solve(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     // SDA gives no eigenvalues to look at, so the boundary PBH tests run first.
     if let Some(e) = pbh_diagnosis(p, Domain::Discrete, false) {
         return Err(e);
     }
-    let attempt = |balance_states: bool| -> Result<DareSolution> {
+    let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
         let scaled = Scaled::new(p, balance_states);
         let xh = doubling(&scaled)?;
         let xh = hewer(&scaled, xh, options.max_refinement_steps);

@@ -9,18 +9,16 @@
 //! split spent three quarters of its time in unblocked Hessenberg/QR sweeps
 //! and `matrixmultiply` products outside the sign iteration itself.
 
-use crate::riccati::schur::{schur_eigenvalues, SchurNoConvergence};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use nalgebra::DMatrix;
-use num_complex::Complex64;
 
 /// Order from which products, inverses and eigenvalues use `faer`; below it
 /// the dispatch costs more than the blocking gains (measured at 10 to 100
 /// states with `benches/riccati.rs`).
 pub(crate) const BLOCKED_ORDER: usize = 48;
 
-fn view(a: &DMatrix<f64>) -> MatRef<'_, f64> {
+pub(crate) fn view(a: &DMatrix<f64>) -> MatRef<'_, f64> {
     MatRef::from_column_major_slice(a.as_slice(), a.nrows(), a.ncols())
 }
 
@@ -257,24 +255,6 @@ fn gauss_jordan(a: &mut [f64], n: usize, pivots: &mut [usize], column: &mut [f64
     }
     undo_interchanges(a, n, pivots);
     Some(log_det + magnitude.ln())
-}
-
-/// Eigenvalues of a closed loop: the project's double-shift QR below
-/// [`BLOCKED_ORDER`], `faer`'s multishift QR with aggressive early deflation
-/// (after a power-of-two balancing) from there on, falling back to the
-/// double-shift QR if `faer` reports no convergence.
-pub(crate) fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, SchurNoConvergence> {
-    if m.nrows() < BLOCKED_ORDER {
-        return schur_eigenvalues(m);
-    }
-    let (balanced, _) = crate::linalg::balance(m);
-    match view(&balanced).eigenvalues() {
-        Ok(values) if values.iter().all(|v| v.re.is_finite() && v.im.is_finite()) => Ok(values
-            .into_iter()
-            .map(|v| Complex64::new(v.re, v.im))
-            .collect()),
-        _ => schur_eigenvalues(&balanced),
-    }
 }
 
 /// Most steps of the Lyapunov sign iteration; a stable closed loop needs
@@ -572,9 +552,11 @@ mod tests {
 
     #[test]
     fn blocked_eigenvalues_match_the_double_shift_qr() {
+        use crate::riccati::schur::schur_eigenvalues;
+        use num_complex::Complex64;
         let mut rng = ChaCha8Rng::seed_from_u64(6);
         let m = stable(70, &mut rng);
-        let mut fast = eigenvalues(&m).unwrap();
+        let mut fast = crate::linalg::spectrum(&m).unwrap();
         let mut own = schur_eigenvalues(&m).unwrap();
         let key = |a: &Complex64, b: &Complex64| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im));
         fast.sort_by(key);

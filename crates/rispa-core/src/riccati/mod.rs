@@ -8,7 +8,7 @@
 //!
 //! **CARE** ([`care`], [`lqr`]): the cross term is folded in
 //! ($\tilde A = A - BR^{-1}S^\mathsf{T}$, $\tilde Q = Q - SR^{-1}S^\mathsf{T}$), the
-//! Hamiltonian $H = \begin{bmatrix}\tilde A & -G\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$,
+//! Hamiltonian $H = \begin{bmatrix}\tilde A & -G\\\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$,
 //! $G = BR^{-1}B^\mathsf{T}$, is balanced by a diagonal symplectic similarity and
 //! its two off-diagonal blocks are brought to equal norm (all by powers of two,
 //! so exactly), then reduced to real Schur form, reordered so that its $n$
@@ -49,7 +49,7 @@
 //! # Checks
 //!
 //! After the solve, on the original data: the relative residual (defined on
-//! [`CareSolution::relative_residual`] and [`DareSolution::relative_residual`])
+//! [`RiccatiSolution::relative_residual`])
 //! must be at most [`RESIDUAL_TOLERANCE`], the closed loop $A - BK$ must be
 //! stable, and $X$ must be positive semidefinite (it is returned exactly
 //! symmetric). When the solve fails, PBH rank tests on $A$ tell an
@@ -60,7 +60,7 @@
 //!
 //! $Q$ and $R$ symmetric (within [`SYMMETRY_TOLERANCE`]), $R \succ 0$ (within
 //! [`R_DEFINITENESS_TOLERANCE`]) and the whole weight
-//! $\begin{bmatrix}Q & S\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$, i.e.
+//! $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$, i.e.
 //! $\tilde Q \succeq 0$ (within [`PSD_TOLERANCE`]).
 
 // The checks compare with `!(x <= tol)` on purpose: a NaN must fail them.
@@ -72,8 +72,9 @@ mod care;
 mod checks;
 mod circulant;
 mod dare;
-mod dense;
+pub(crate) mod dense;
 mod finite;
+mod residual;
 pub(crate) mod schur;
 mod sign;
 mod structure;
@@ -85,6 +86,7 @@ pub use circulant::{
 };
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
 pub use finite::{differential_care, FiniteHorizonSolution};
+pub use residual::{care_residual, dare_residual};
 pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
 pub use structure::{care_structured, dare_structured, detect_structure, Block, Structure};
 
@@ -170,19 +172,31 @@ impl RiccatiOptions {
     }
 }
 
-/// The stabilizing solution of a CARE and what follows from it.
+/// The stabilizing solution of a CARE or a DARE and what follows from it.
+///
+/// [`care`], [`lqr`], [`dare`], [`dlqr`] and the structured paths all return
+/// it; only the gain formula and the meaning of "stable" differ between the
+/// continuous and the discrete equation.
 #[derive(Debug, Clone)]
-pub struct CareSolution {
-    /// The stabilizing solution X (symmetric, positive semidefinite).
+pub struct RiccatiSolution {
+    /// The stabilizing solution X (symmetric; positive semidefinite when the
+    /// weight $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ is).
     pub x: DMatrix<f64>,
-    /// The optimal gain $K = R^{-1}(B^\mathsf{T}X + S^\mathsf{T})$, so that $u = -Kx$.
+    /// The optimal gain, so that $u = -Kx$: $K = R^{-1}(B^\mathsf{T}X + S^\mathsf{T})$
+    /// for the CARE, $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$
+    /// for the DARE.
     pub gain: DMatrix<f64>,
-    /// Eigenvalues of $A - BK$ (all with negative real part).
+    /// Eigenvalues of $A - BK$: all with negative real part (CARE) or all
+    /// inside the unit circle (DARE).
     pub closed_loop_eigenvalues: Vec<Complex64>,
-    /// Relative residual of the returned X:
+    /// Relative residual of the returned X, evaluated on the original data
+    /// (0 if the denominator is 0). For the CARE
     /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + 2\lVert A^\mathsf{T}X\rVert_F + \lVert (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T})\rVert_F)$
-    /// with $\mathcal R = A^\mathsf{T}X + XA - (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T}) + Q$,
-    /// evaluated on the original data (0 if the denominator is 0).
+    /// with $\mathcal R = A^\mathsf{T}X + XA - (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T}) + Q$;
+    /// for the DARE
+    /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + \lVert A^\mathsf{T}XA\rVert_F + \lVert X\rVert_F + \lVert (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T})\rVert_F)$
+    /// with $\mathcal R = A^\mathsf{T}XA - X - (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T}) + Q$.
+    /// [`care_residual`] and [`dare_residual`] evaluate the same for any X.
     pub relative_residual: f64,
 }
 
@@ -230,7 +244,7 @@ pub fn care(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     care_with(a, b, q, r, s, &RiccatiOptions::default())
 }
 
@@ -245,7 +259,7 @@ pub fn care_with(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     care_named(a, b, q, r, s, "s", options)
 }
 
@@ -258,7 +272,7 @@ fn care_named(
     s: Option<&DMatrix<f64>>,
     s_name: &str,
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     options.validate()?;
     if options.exploit_structure {
         checks::validate(a, b, q, r, s, s_name)?;
@@ -285,25 +299,8 @@ pub fn lqr(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     care_named(a, b, q, r, n, "n", &RiccatiOptions::default())
-}
-
-/// The stabilizing solution of a DARE and what follows from it.
-#[derive(Debug, Clone)]
-pub struct DareSolution {
-    /// The stabilizing solution X (symmetric, positive semidefinite).
-    pub x: DMatrix<f64>,
-    /// The optimal gain $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$,
-    /// so that $u_k = -Kx_k$.
-    pub gain: DMatrix<f64>,
-    /// Eigenvalues of $A - BK$ (all inside the unit circle).
-    pub closed_loop_eigenvalues: Vec<Complex64>,
-    /// Relative residual of the returned X:
-    /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + \lVert A^\mathsf{T}XA\rVert_F + \lVert X\rVert_F + \lVert (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T})\rVert_F)$
-    /// with $\mathcal R = A^\mathsf{T}XA - X - (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T}) + Q$,
-    /// evaluated on the original data (0 if the denominator is 0).
-    pub relative_residual: f64,
 }
 
 /// Solves the discrete algebraic Riccati equation for its stabilizing solution.
@@ -341,7 +338,7 @@ pub fn dare(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     dare_with(a, b, q, r, s, &RiccatiOptions::default())
 }
 
@@ -356,7 +353,7 @@ pub fn dare_with(
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     dare_named(a, b, q, r, s, "s", options)
 }
 
@@ -369,7 +366,7 @@ fn dare_named(
     s: Option<&DMatrix<f64>>,
     s_name: &str,
     options: &RiccatiOptions,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     options.validate()?;
     if options.exploit_structure {
         checks::validate(a, b, q, r, s, s_name)?;
@@ -396,46 +393,8 @@ pub fn dlqr(
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     dare_named(a, b, q, r, n, "n", &RiccatiOptions::default())
-}
-
-/// Eigenvalues of a real square matrix, from its real Schur form.
-///
-/// Uses the double-shift QR iteration of this module (with exceptional shifts,
-/// so it also converges on the repeated eigenvalues of identical subsystems,
-/// where nalgebra's `complex_eigenvalues` can loop forever). Complex pairs are
-/// returned as $p + i\omega$ followed by $p - i\omega$.
-///
-/// # Errors
-/// [`Error::DimensionMismatch`] if `a` is not square, [`Error::NotFinite`] for
-/// NaN or infinite entries, [`Error::NoConvergence`] if the QR iteration fails.
-///
-/// # Examples
-/// ```
-/// use nalgebra::dmatrix;
-/// let e = rispa_core::riccati::eigenvalues(&dmatrix![0.0, 1.0; -4.0, 0.0]).unwrap();
-/// assert!((e[0].im.abs() - 2.0).abs() < 1e-15 && e[0].re.abs() < 1e-15);
-/// ```
-pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
-    if !a.is_square() {
-        return Err(Error::dimension(
-            "a",
-            "a square matrix",
-            format!("{}×{}", a.nrows(), a.ncols()),
-        ));
-    }
-    if let Some(v) = a.iter().find(|v| !v.is_finite()) {
-        return Err(Error::NotFinite {
-            what: "a".into(),
-            value: *v,
-        });
-    }
-    schur::schur_eigenvalues(a).map_err(|e| Error::NoConvergence {
-        method: "real Schur decomposition (double-shift QR)".into(),
-        iterations: e.iterations,
-        last_change: f64::NAN,
-    })
 }
 
 #[cfg(test)]

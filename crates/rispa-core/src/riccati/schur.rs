@@ -3,7 +3,7 @@
 //! A real Schur form of a square matrix $M$ is $M = Z T Z^\mathsf{T}$ with $Z$
 //! orthogonal and $T$ upper quasi-triangular: 1×1 diagonal blocks for real
 //! eigenvalues and 2×2 blocks for complex pairs. Here every 2×2 block is kept
-//! in *standard form* $\begin{bmatrix} p & \beta \\ \gamma & p \end{bmatrix}$
+//! in *standard form* $\begin{bmatrix} p & \beta \\\\ \gamma & p \end{bmatrix}$
 //! with $\beta\gamma < 0$, whose eigenvalues are $p \pm i\sqrt{-\beta\gamma}$.
 //!
 //! The Schur decomposition itself is nalgebra's Francis double-shift QR. The
@@ -93,7 +93,7 @@ pub(crate) fn schur_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<Complex64>, Schu
     let mut z = DMatrix::zeros(0, n);
     hessenberg_qr(&mut t, &mut z)?;
     standardize_all(&mut t, &mut z);
-    Ok(eigenvalues(&t))
+    Ok(quasi_triangular_eigenvalues(&t))
 }
 
 /// A Householder reflector $I - \tau v v^\mathsf{T}$, $v = (1, v_1, v_2)$, that maps
@@ -325,7 +325,7 @@ fn standardize_all(t: &mut DMatrix<f64>, z: &mut DMatrix<f64>) {
     }
 }
 
-/// Applies the plane rotation $R = \begin{bmatrix} c & -s \\ s & c \end{bmatrix}$ in the
+/// Applies the plane rotation $R = \begin{bmatrix} c & -s \\\\ s & c \end{bmatrix}$ in the
 /// coordinates `k`, `k+1`: $T \leftarrow R^\mathsf{T} T R$, $Z \leftarrow Z R$.
 ///
 /// Only the parts of `t` that can be non-zero for a block starting at `k` are touched.
@@ -436,7 +436,7 @@ fn block_eigenvalue(t: &DMatrix<f64>, k: usize, size: usize) -> Complex64 {
 
 /// All eigenvalues of a standardized quasi-triangular matrix, in diagonal order
 /// (each complex pair as $p + i\omega$, then $p - i\omega$).
-pub(crate) fn eigenvalues(t: &DMatrix<f64>) -> Vec<Complex64> {
+pub(crate) fn quasi_triangular_eigenvalues(t: &DMatrix<f64>) -> Vec<Complex64> {
     let mut out = Vec::with_capacity(t.nrows());
     for (k, size) in blocks(t) {
         let e = block_eigenvalue(t, k, size);
@@ -720,12 +720,12 @@ mod tests {
             let n = 12;
             let m = random(n, 100 + seed);
             let mut s = real_schur(&m).unwrap();
-            let before = eigenvalues(&s.t);
+            let before = quasi_triangular_eigenvalues(&s.t);
             let stable = before.iter().filter(|e| e.re < 0.0).count();
             let k = reorder(&mut s, |e| e.re < 0.0).unwrap();
             assert_eq!(k, stable);
             check_decomposition(&m, &s);
-            let after = eigenvalues(&s.t);
+            let after = quasi_triangular_eigenvalues(&s.t);
             for (i, e) in after.iter().enumerate() {
                 assert_eq!(e.re < 0.0, i < k, "seed {seed}: {after:?}");
             }

@@ -7,7 +7,7 @@
 //! steps. Every iterate is Hamiltonian ($JZ_k$ symmetric), which is restored
 //! exactly after each step. The stable invariant subspace $[I; X]$ of $H$ is the
 //! null space of $S + I$, so $X$ solves the consistent overdetermined system
-//! $\begin{bmatrix}S_{12}\\ S_{22} + I\end{bmatrix}X = -\begin{bmatrix}S_{11} + I\\ S_{21}\end{bmatrix}$
+//! $\begin{bmatrix}S_{12}\\\\ S_{22} + I\end{bmatrix}X = -\begin{bmatrix}S_{11} + I\\\\ S_{21}\end{bmatrix}$
 //! (least squares by QR). The work is about ten inverses of the 2n×2n iterate
 //! (`dense::Inverter`: Gauss–Jordan, blocked from order 48 so that its flops
 //! are matrix products) and one QR, which is why it beats the Schur method at
@@ -172,7 +172,7 @@ fn small_subspace_solve(z: &[f64], n: usize) -> Result<DMatrix<f64>> {
     Ok(x)
 }
 
-/// Makes $Z = \begin{bmatrix}E & F\\ G & H\end{bmatrix}$ exactly Hamiltonian:
+/// Makes $Z = \begin{bmatrix}E & F\\\\ G & H\end{bmatrix}$ exactly Hamiltonian:
 /// $H = -E^\mathsf{T}$, $F = F^\mathsf{T}$, $G = G^\mathsf{T}$ (the nearest such matrix).
 fn restore_hamiltonian(z: &mut [f64], n: usize) {
     let nn = 2 * n;

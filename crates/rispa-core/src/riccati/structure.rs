@@ -12,7 +12,10 @@
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
 use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
-use super::{CareSolution, DareSolution, RiccatiOptions};
+use super::residual::{
+    care_residual_parts, checked_dare_residual, dare_residual_parts, relative_from_parts,
+};
+use super::{RiccatiOptions, RiccatiSolution};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -395,47 +398,6 @@ fn split(
     (unique, which)
 }
 
-/// Squared Frobenius norms of the CARE residual and of the three terms of its
-/// relative-residual denominator, on the original data.
-pub(crate) fn care_residual_parts(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: &DMatrix<f64>,
-) -> [f64; 4] {
-    let mut f = b.transpose() * x;
-    if let Some(s) = s {
-        f += s.transpose();
-    }
-    // R ≻ 0 was checked by the block's own solve.
-    let rf = r
-        .clone()
-        .lu()
-        .solve(&f)
-        .unwrap_or_else(|| f.clone() * f64::NAN);
-    let quad = f.transpose() * rf;
-    let ax = a.transpose() * x;
-    let res = &ax + ax.transpose() - &quad + q;
-    [
-        res.norm_squared(),
-        q.norm_squared(),
-        ax.norm_squared(),
-        quad.norm_squared(),
-    ]
-}
-
-/// The relative residual from summed squared parts (see [`care_residual_parts`]).
-pub(crate) fn relative_from_parts(parts: [f64; 4]) -> f64 {
-    let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
-    if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    }
-}
-
 /// Solves a CARE through `structure`.
 ///
 /// Block-diagonal: each distinct block by the dense solver, identical blocks
@@ -471,7 +433,7 @@ pub fn care_structured(
     s: Option<&DMatrix<f64>>,
     structure: &Structure,
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     options.validate()?;
     // Shapes, finiteness and symmetry of the whole; definiteness is checked per
     // block (or frequency), which is equivalent for these structures.
@@ -489,7 +451,7 @@ pub fn care_structured(
             let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
             let sol = circulant::solve(&problem, options)?;
             let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
-            Ok(CareSolution {
+            Ok(RiccatiSolution {
                 x,
                 gain,
                 closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
@@ -576,7 +538,7 @@ fn care_block_diagonal(
     s: Option<&DMatrix<f64>>,
     blocks: &[Block],
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     let (unique, which) = split(a, b, q, r, s, blocks);
     let dense = RiccatiOptions {
         exploit_structure: false,
@@ -603,7 +565,7 @@ fn care_block_diagonal(
             tolerance: options.residual_tolerance,
         });
     }
-    Ok(CareSolution {
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues: eigenvalues,
@@ -638,7 +600,7 @@ pub fn dare_structured(
     s: Option<&DMatrix<f64>>,
     structure: &Structure,
     options: &RiccatiOptions,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     options.validate()?;
     super::checks::validate(a, b, q, r, s, "s")?;
     let blocks = match structure {
@@ -650,7 +612,7 @@ pub fn dare_structured(
             let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
             let sol = circulant::dare_block_circulant(&problem, options)?;
             let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
-            return Ok(DareSolution {
+            return Ok(RiccatiSolution {
                 x,
                 gain,
                 closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
@@ -680,63 +642,10 @@ pub fn dare_structured(
         assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
     let relative_residual =
         checked_dare_residual(&parts, "DARE solution (assembled from its blocks)", options)?;
-    Ok(DareSolution {
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues: eigenvalues,
         relative_residual,
     })
-}
-
-/// The relative DARE residual from summed squared parts (as from
-/// [`dare_residual_parts`]), failing with [`Error::ResidualTooLarge`] above the
-/// tolerance of `options`.
-pub(crate) fn checked_dare_residual(
-    parts: &[f64],
-    what: &str,
-    options: &RiccatiOptions,
-) -> Result<f64> {
-    let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
-    let relative_residual = if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    };
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: what.into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
-    Ok(relative_residual)
-}
-
-/// Squared norms of the DARE residual and its denominator terms
-/// ($Q$, $A^\mathsf{T}XA$, $X$, the quadratic term).
-pub(crate) fn dare_residual_parts(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: &DMatrix<f64>,
-) -> [f64; 5] {
-    let xa = x * a;
-    let ata = a.transpose() * &xa;
-    let mut f = b.transpose() * &xa;
-    if let Some(s) = s {
-        f += s.transpose();
-    }
-    let mm = r + b.transpose() * x * b;
-    let rf = mm.lu().solve(&f).unwrap_or_else(|| f.clone() * f64::NAN);
-    let quad = f.transpose() * rf;
-    let res = &ata - x - &quad + q;
-    [
-        res.norm_squared(),
-        q.norm_squared(),
-        ata.norm_squared(),
-        x.norm_squared(),
-        quad.norm_squared(),
-    ]
 }

@@ -177,20 +177,6 @@ fn ring_sizes() {
     }
 }
 
-fn dare_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> f64 {
-    let f = b.transpose() * x * a;
-    let m = r + b.transpose() * x * b;
-    let quad = f.transpose() * m.lu().solve(&f).unwrap();
-    let res = a.transpose() * x * a - x - &quad + q;
-    res.norm() / (q.norm() + (a.transpose() * x * a).norm() + x.norm() + quad.norm())
-}
-
 #[test]
 fn random_dare_is_accurate() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -207,7 +193,7 @@ fn random_dare_is_accurate() {
                 "n={n} m={m}: {}",
                 sol.relative_residual
             );
-            assert!(dare_residual(&a, &b, &q, &r, &sol.x) < 1e-13);
+            assert!(dare_residual(&a, &b, &q, &r, None, &sol.x).unwrap() < 1e-13);
             assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
         }
     }
@@ -352,7 +338,7 @@ fn eigenvalues_of_repeated_blocks_converge() {
     // nalgebra's QR without exceptional shifts stalls on this kind of matrix.
     let (a, b, q, r) = ring(20);
     let sol = care(&a, &b, &q, &r, None).unwrap();
-    let e = eigenvalues(&(&a - &b * &sol.gain)).unwrap();
+    let e = crate::linalg::eigenvalues(&(&a - &b * &sol.gain)).unwrap();
     assert_eq!(e.len(), 40);
     // The same spectrum (the structured solve lists it block by block).
     let mut left = sol.closed_loop_eigenvalues.clone();
@@ -368,7 +354,7 @@ fn eigenvalues_of_repeated_blocks_converge() {
         left.swap_remove(i);
     }
     let perm = dmatrix![0.0, 0.0, 1.0; 1.0, 0.0, 0.0; 0.0, 1.0, 0.0];
-    let e = eigenvalues(&perm).unwrap();
+    let e = crate::linalg::eigenvalues(&perm).unwrap();
     for v in e {
         assert!((v.norm() - 1.0).abs() < 1e-14);
     }
@@ -453,11 +439,7 @@ fn cheap_control_is_solved_or_reported() {
         }
         let sol = care_with(&a, &b, &q, &r, None, &loose).unwrap();
         assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
-        let f = b.transpose() * &sol.x;
-        let quad = f.transpose() * &f * 1e8;
-        let ax = a.transpose() * &sol.x;
-        let res = &ax + ax.transpose() - &quad + &q;
-        let rel = res.norm() / (q.norm() + 2.0 * ax.norm() + quad.norm());
+        let rel = care_residual(&a, &b, &q, &r, None, &sol.x).unwrap();
         assert!(rel <= 1e-6, "{rel:e}");
     }
 }
