@@ -223,6 +223,247 @@ class _System(Protocol):
     @property
     def B(self) -> Any: ...
 
+_Solution = tuple[npt.NDArray[Any], _ComplexArray, npt.NDArray[Any]]
+_Method = Optional[str]  # "auto", "schur", "sign", or python-control's "slycot", "scipy"
+
+@overload
+def care(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+    E: Optional[_ArrayLike] = None,
+    stabilizing: bool = True,
+    method: _Method = None,
+) -> _Solution:
+    """(X, L, G): solution, closed-loop eigenvalues, gain (python-control's order);
+    complex data give complex X and G."""
+
+@overload
+def care(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+    E: Optional[_ArrayLike] = None,
+    stabilizing: bool = True,
+    method: _Method = None,
+) -> _Solution: ...
+@overload
+def lqr(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+    *,
+    integral_action: Optional[_ArrayLike] = None,
+    method: _Method = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """(K, S, E): gain, solution, closed-loop eigenvalues (python-control's order)."""
+
+@overload
+def lqr(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+    *,
+    integral_action: Optional[_ArrayLike] = None,
+    method: _Method = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+@overload
+def dare(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+    E: Optional[_ArrayLike] = None,
+    stabilizing: bool = True,
+    method: _Method = None,
+) -> _Solution:
+    """(X, L, G) of the discrete-time Riccati equation (python-control's order)."""
+
+@overload
+def dare(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    S: Optional[_ArrayLike] = None,
+    E: Optional[_ArrayLike] = None,
+    stabilizing: bool = True,
+    method: _Method = None,
+) -> _Solution: ...
+@overload
+def dlqr(
+    A: _ArrayLike,
+    B: _ArrayLike,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+    *,
+    integral_action: Optional[_ArrayLike] = None,
+    method: _Method = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """(K, S, E) of the discrete-time LQR (python-control's order)."""
+
+@overload
+def dlqr(
+    sys: _System,
+    Q: _ArrayLike,
+    R: Optional[_ArrayLike] = None,
+    N: Optional[_ArrayLike] = None,
+    *,
+    integral_action: Optional[_ArrayLike] = None,
+    method: _Method = None,
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+def lyap(
+    A: _ArrayLike,
+    Q: _ArrayLike,
+    C: Optional[_ArrayLike] = None,
+    E: Optional[_ArrayLike] = None,
+    method: Optional[str] = None,
+) -> _FloatArray:
+    """AX + XAᵀ + Q = 0; AX + XQ + C = 0 with C; AXEᵀ + EXAᵀ + Q = 0 with E."""
+
+def dlyap(
+    A: _ArrayLike,
+    Q: _ArrayLike,
+    C: Optional[_ArrayLike] = None,
+    E: Optional[_ArrayLike] = None,
+    method: Optional[str] = None,
+) -> _FloatArray:
+    """AXAᵀ - X + Q = 0; AXQᵀ - X + C = 0 with C; AXAᵀ - EXEᵀ + Q = 0 with E."""
+
+def max_spas_that_fit(self, occlusion: _Occlusion, tip_width_mm: Optional[float] = None) -> int: ...
+
+@final
+class Trajectory:
+    """Samples at the output rate (one row each) plus events."""
+
+    @staticmethod
+    def from_arrays(
+        time_secs: _ArrayLike,
+        reference_occlusion: _ArrayLike,
+        pressure_kpa: _ArrayLike,
+        *,
+        occlusion: Optional[_ArrayLike] = None,
+        displacement_mm: Optional[_ArrayLike] = None,
+        velocity_mm_s: Optional[_ArrayLike] = None,
+        reference_displacement_mm: Optional[_ArrayLike] = None,
+        clamped: Optional[_ArrayLike] = None,
+        events: Optional[Sequence[Mapping[str, Any]]] = None,
+        rate_hz: Optional[float] = None,
+        params: _Params = None,
+        seed: _Seed = 0,
+    ) -> "Trajectory": ...
+    @property
+    def time_secs(self) -> _FloatArray:
+        """Shape (N,)."""
+    @property
+    def reference_occlusion(self) -> _FloatArray:
+        """Shape (N, n)."""
+    @property
+    def reference_displacement_mm(self) -> _FloatArray: ...
+    @property
+    def pressure_kpa(self) -> _FloatArray: ...
+    @property
+    def clamped(self) -> _BoolArray: ...
+    @property
+    def displacement_mm(self) -> _FloatArray: ...
+    @property
+    def velocity_mm_s(self) -> _FloatArray: ...
+    @property
+    def occlusion(self) -> _FloatArray: ...
+    @property
+    def area_occlusion(self) -> _FloatArray:
+        """Shape (N,)."""
+    @property
+    def events(self) -> list[dict[str, Any]]:
+        """Dicts with ``time_secs``, ``kind``, ``spa`` and ``message``."""
+    @property
+    def n_spas(self) -> int: ...
+    @property
+    def rate_hz(self) -> float: ...
+    @property
+    def duration_secs(self) -> float: ...
+    @property
+    def lumen_radius_mm(self) -> float: ...
+    @property
+    def spa_angles_rad(self) -> _FloatArray: ...
+    @property
+    def metadata(self) -> dict[str, str]: ...
+    def summary(self) -> list[dict[str, Any]]: ...
+    def write(
+        self,
+        path: _Path,
+        *,
+        start_time_ns: Optional[int] = None,
+        metadata: Optional[Mapping[str, Any]] = None,
+        attachments: Optional[Sequence[tuple[str, str, Union[bytes, str]]]] = None,
+    ) -> pathlib.Path: ...
+    def __len__(self) -> int: ...
+
+@final
+class Recording:
+    """A trajectory file read back: numpy arrays per topic, one row per message."""
+
+    @property
+    def path(self) -> pathlib.Path: ...
+    @property
+    def metadata(self) -> dict[str, dict[str, str]]: ...
+    @property
+    def attachments(self) -> list[dict[str, Any]]: ...
+    @property
+    def topic_counts(self) -> dict[str, int]: ...
+    @property
+    def start_time_ns(self) -> int: ...
+    @property
+    def message_start_time_ns(self) -> Optional[int]: ...
+    @property
+    def message_end_time_ns(self) -> Optional[int]: ...
+    @property
+    def duration_secs(self) -> float: ...
+    @property
+    def n_spas(self) -> Optional[int]: ...
+    @property
+    def lumen_radius_mm(self) -> Optional[float]: ...
+    @property
+    def spa_angles_rad(self) -> Optional[_FloatArray]: ...
+    @property
+    def scene_count(self) -> int: ...
+    @property
+    def has_summary(self) -> bool: ...
+    @property
+    def repeats(self) -> list[int]: ...
+    @property
+    def reference(self) -> dict[str, npt.NDArray[Any]]: ...
+    @property
+    def command(self) -> dict[str, npt.NDArray[Any]]: ...
+    @property
+    def state(self) -> dict[str, npt.NDArray[Any]]: ...
+    @property
+    def truth(self) -> dict[str, npt.NDArray[Any]]: ...
+    @property
+    def sensors(self) -> dict[str, npt.NDArray[Any]]: ...
+    @property
+    def log(self) -> list[dict[str, Any]]: ...
+    @property
+    def events(self) -> list[dict[str, Any]]: ...
+    def to_trajectory(self) -> Trajectory: ...
+
+class _System(Protocol):
+    """Anything with state-space matrices ``.A`` and ``.B`` (python-control's
+    ``StateSpace``, :class:`Ring`); ``.dt`` (0 continuous, True or a period
+    discrete) is read where present."""
+
+    @property
+    def A(self) -> Any: ...
+    @property
+    def B(self) -> Any: ...
+
 @overload
 def care(
     A: _ArrayLike,

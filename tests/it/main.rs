@@ -5,6 +5,7 @@ mod mcap;
 mod pipeline;
 mod riccati;
 mod riccati_finite;
+mod riccati_general;
 mod riccati_reference;
 mod riccati_structure;
 mod support;

@@ -368,39 +368,22 @@ fn bad_input_is_rejected_with_typed_errors() {
         dare(&a, &b, &q, &dmatrix![f64::INFINITY], None),
         Err(Error::NotFinite { .. })
     ));
-    // R not positive definite.
-    for rr in [dmatrix![0.0], dmatrix![-1.0]] {
-        assert!(matches!(
-            care(&a, &b, &q, &rr, None),
-            Err(Error::NotPositiveDefinite { .. })
-        ));
-        assert!(matches!(
-            dare(&a, &b, &q, &rr, None),
-            Err(Error::NotPositiveDefinite { .. })
-        ));
-    }
+    // The CARE needs R⁻¹: a singular R is refused (the DARE only needs
+    // R + BᵀXB invertible, see `indefinite_and_singular_weights_are_solved`).
+    assert!(matches!(
+        care(&a, &b, &q, &dmatrix![0.0], None),
+        Err(Error::Singular { .. })
+    ));
     let b2 = dmatrix![0.0, 1.0; 1.0, 0.0];
     let singular_r = dmatrix![1.0, 1.0; 1.0, 1.0];
     assert!(matches!(
         care(&a, &b2, &q, &singular_r, None),
-        Err(Error::NotPositiveDefinite { .. })
-    ));
-    // Q indefinite, Q not symmetric.
-    let indefinite = dmatrix![1.0, 0.0; 0.0, -1.0];
-    assert!(matches!(
-        care(&a, &b, &indefinite, &r, None),
-        Err(Error::NotPositiveSemidefinite { .. })
+        Err(Error::Singular { .. })
     ));
     let asym = dmatrix![1.0, 0.3; 0.0, 1.0];
     assert!(matches!(
         care(&a, &b, &asym, &r, None),
         Err(Error::NotSymmetric { .. })
-    ));
-    // The whole weight [[Q, S], [Sᵀ, R]] must be ⪰ 0.
-    let s = dmatrix![2.0; 0.0];
-    assert!(matches!(
-        care(&a, &b, &q, &r, Some(&s)),
-        Err(Error::NotPositiveSemidefinite { .. })
     ));
     // Lyapunov/Sylvester.
     assert!(matches!(
@@ -419,4 +402,67 @@ fn bad_input_is_rejected_with_typed_errors() {
         sylvester(&a, &-&a, &q),
         Err(Error::SingularEquation { .. })
     ));
+}
+
+/// The closed loop A − BK recomputed from the returned gain, with its worst
+/// eigenvalue margin (real part, or modulus − 1).
+fn closed_loop_margin(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>, discrete: bool) -> f64 {
+    rispa_core::linalg::eigenvalues(&(a - b * k))
+        .expect("closed-loop eigenvalues")
+        .iter()
+        .map(|e| if discrete { e.norm() - 1.0 } else { e.re })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn indefinite_and_singular_weights_are_solved() {
+    // A Riccati equation needs no definite weight, only a Hamiltonian (a
+    // symplectic pencil) without eigenvalues on the boundary.
+    let a = dmatrix![0.0, 1.0; -1.0, -1.0];
+    let b = dmatrix![0.0; 1.0];
+    let q = DMatrix::identity(2, 2);
+    let r = dmatrix![1.0];
+    type Case = (
+        &'static str,
+        DMatrix<f64>,
+        DMatrix<f64>,
+        Option<DMatrix<f64>>,
+    );
+    let cases: Vec<Case> = vec![
+        (
+            "Q indefinite",
+            dmatrix![1.0, 0.0; 0.0, -0.5],
+            r.clone(),
+            None,
+        ),
+        ("R negative", q.clone(), dmatrix![-4.0], None),
+        (
+            "[[Q, S], [Sᵀ, R]] indefinite",
+            q.clone(),
+            r.clone(),
+            Some(dmatrix![2.0; 0.0]),
+        ),
+    ];
+    for (what, qq, rr, s) in &cases {
+        let sol = care(&a, &b, qq, rr, s.as_ref()).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let rel = care_residual(&a, &b, qq, rr, s.as_ref(), &sol.x);
+        assert!(rel < 1e-14, "{what}: residual {rel:e}");
+        assert!(closed_loop_margin(&a, &b, &sol.gain, false) < 0.0, "{what}");
+    }
+    // The DARE with R = 0 or a singular R: R + BᵀXB is invertible at the solution.
+    let ad = dmatrix![1.1, 0.3; 0.0, 0.5];
+    let b2 = dmatrix![1.0, 0.0; 0.0, 1.0];
+    for (what, bb, rr) in [
+        ("R = 0", b.clone(), dmatrix![0.0]),
+        ("R singular", b2.clone(), dmatrix![1.0, 1.0; 1.0, 1.0]),
+        ("R indefinite", b2, dmatrix![1.0, 0.0; 0.0, -0.25]),
+    ] {
+        let sol = dare(&ad, &bb, &q, &rr, None).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let rel = dare_residual(&ad, &bb, &q, &rr, None, &sol.x);
+        assert!(rel < 1e-14, "{what}: residual {rel:e}");
+        assert!(
+            closed_loop_margin(&ad, &bb, &sol.gain, true) < 0.0,
+            "{what}"
+        );
+    }
 }

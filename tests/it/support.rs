@@ -14,7 +14,7 @@ pub fn care_residual(
     s: Option<&DMatrix<f64>>,
     x: &DMatrix<f64>,
 ) -> f64 {
-    riccati::care_residual(a, b, q, r, s, x).expect("shapes fit")
+    riccati::care_residual(a, b, q, r, s, None, x).expect("shapes fit")
 }
 
 /// The relative DARE residual of `x` (as on `RiccatiSolution::relative_residual`).
@@ -26,5 +26,5 @@ pub fn dare_residual(
     s: Option<&DMatrix<f64>>,
     x: &DMatrix<f64>,
 ) -> f64 {
-    riccati::dare_residual(a, b, q, r, s, x).expect("shapes fit")
+    riccati::dare_residual(a, b, q, r, s, None, x).expect("shapes fit")
 }

@@ -112,11 +112,13 @@ def test_missing_params_file(tmp_path: Path) -> None:
         ((np.eye(2) * 1j, np.ones((2, 1)), np.eye(2)), "A"),
         ((np.array([[np.nan, 0], [0, 1]]), np.ones((2, 1)), np.eye(2)), "A"),
         ((-np.eye(2), np.ones((2, 1)), np.array([[1.0, 2.0], [0.0, 1.0]])), "Q"),  # not symmetric
-        ((-np.eye(2), np.ones((2, 1)), np.eye(2), -np.eye(1)), "R"),  # not positive definite
+        ((-np.eye(2), np.ones((2, 2)), np.eye(2), np.array([[1.0, 2.0], [0.0, 1.0]])), "R"),  # not symmetric
     ],
 )
 def test_bad_matrices(args, match: str) -> None:
     for solver in (rispa.care, rispa.lqr, rispa.dare, rispa.dlqr):
+        if solver in (rispa.care, rispa.dare) and np.iscomplexobj(args[0]):
+            continue  # care and dare take complex data (as SciPy does)
         if solver in (rispa.lqr, rispa.dlqr) and match == "S":
             match_here = "N"
         else:

@@ -85,8 +85,8 @@ def test_signatures_show_the_defaults() -> None:
     signature = inspect.signature(rispa.generate_symmetric)
     assert signature.parameters["rate_hz"].default == 20.0
     assert signature.parameters["rate_hz"].kind is inspect.Parameter.KEYWORD_ONLY
-    assert list(inspect.signature(rispa.care).parameters) == ["A", "B", "Q", "R", "S"]
-    assert list(inspect.signature(rispa.lqr).parameters) == ["A", "B", "Q", "R", "N"]
+    assert list(inspect.signature(rispa.care).parameters) == ["A", "B", "Q", "R", "S", "E", "stabilizing", "method"]
+    assert list(inspect.signature(rispa.lqr).parameters) == ["A", "B", "Q", "R", "N", "integral_action", "method"]
 
 
 def cli_candidates() -> list[Path]:

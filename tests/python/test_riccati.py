@@ -282,4 +282,226 @@ def test_system_object_misuse_is_refused() -> None:
     with pytest.raises(TypeError, match="missing required argument 'Q'"):
         rispa.lqr(sys)
     with pytest.raises(TypeError, match="at most 5 positional"):
-        rispa.care(-np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.zeros((2, 1)), 1)
+        rispa.lqr(-np.eye(2), np.ones((2, 1)), np.eye(2), np.eye(1), np.zeros((2, 1)), np.eye(2))
+
+
+# --- Riccati generality: the cases SciPy solves, SciPy's and python-control's signatures ---
+
+
+def assert_same_spectrum(got, want, rtol: float) -> None:
+    """Each eigenvalue of `got` is within rtol·max|λ| of a distinct one of `want`."""
+    want = list(np.asarray(want, dtype=complex))
+    scale = max(abs(w) for w in want)
+    for g in np.asarray(got, dtype=complex):
+        k = int(np.argmin([abs(g - w) for w in want]))
+        assert abs(g - want[k]) <= rtol * scale, (g, want[k])
+        want.pop(k)
+
+
+def residual_generalized(kind: str, a, b, q, r, x, s=None, e=None) -> float:
+    """rispa's relative residual of the generalized (complex) CARE or DARE."""
+    n, m = b.shape
+    s = np.zeros((n, m)) if s is None else s
+    e = np.eye(n) if e is None else e
+    h = lambda v: v.conj().T  # noqa: E731
+    if kind == "care":
+        axe = h(a) @ x @ e
+        f = h(e) @ x @ b + s
+        quad = f @ np.linalg.solve(r, h(f))
+        res = axe + h(axe) - quad + q
+        return float(np.linalg.norm(res) / (np.linalg.norm(q) + 2 * np.linalg.norm(axe) + np.linalg.norm(quad)))
+    axa, exe = h(a) @ x @ a, h(e) @ x @ e
+    f = h(a) @ x @ b + s
+    quad = f @ np.linalg.solve(r + h(b) @ x @ b, h(f))
+    res = axa - exe - quad + q
+    denom = np.linalg.norm(q) + np.linalg.norm(axa) + np.linalg.norm(exe) + np.linalg.norm(quad)
+    return float(np.linalg.norm(res) / denom)
+
+
+CAREX_INDEFINITE_Q = {
+    # CAREX #3, #4, #11 (SciPy's test cases 2, 3, 10): smallest eigenvalue of Q −5e-4, −0.14, −13.
+    "carex-3": (
+        np.array([[0, 1, 0, 0], [0, -1.89, 0.39, -5.53], [0, -0.034, -2.98, 2.43], [0.034, -0.0011, -0.99, -0.21]]),
+        np.array([[0, 0], [0.36, -1.6], [-0.95, -0.032], [0.03, 0]]),
+        np.array(
+            [
+                [2.313, 2.727, 0.688, 0.023],
+                [2.727, 4.271, 1.148, 0.323],
+                [0.688, 1.148, 0.313, 0.102],
+                [0.023, 0.323, 0.102, 0.083],
+            ]
+        ),
+        np.eye(2),
+    ),
+    "carex-11": (np.array([[3, 1.0], [4, 2]]), np.array([[1.0], [1]]), np.array([[-11, -5], [-5, -2.0]]), np.eye(1)),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CAREX_INDEFINITE_Q))
+def test_indefinite_q_is_solved_as_scipy_does(name: str) -> None:
+    a, b, q, r = CAREX_INDEFINITE_Q[name]
+    assert np.linalg.eigvalsh(q).min() < 0
+    x, l, g = rispa.care(a, b, q, r)
+    x_scipy = scipy.linalg.solve_continuous_are(a, b, q, r)
+    assert care_residual(a, b, q, r, x) <= max(care_residual(a, b, q, r, x_scipy), 1e-15)
+    assert relative(x, x_scipy) <= 1e-7
+    assert np.all(np.linalg.eigvals(a - b @ g).real < 0)
+    # lqr solves it too, but says that the cost is not convex.
+    with pytest.warns(UserWarning, match="not positive semidefinite"):
+        k, s, _ = rispa.lqr(a, b, q, r)
+    np.testing.assert_array_equal(s, x)
+
+
+def test_generalized_care_and_dare_match_scipy_and_slycot(rng: np.random.Generator) -> None:
+    n, m = 5, 2
+    a, b, q, r = random_stabilizable(rng, n, m)
+    e = np.eye(n) + 0.3 * rng.standard_normal((n, n))
+    s = 0.05 * rng.standard_normal((n, m))
+    x, l, g = rispa.care(a, b, q, r, s, e)
+    x_scipy = scipy.linalg.solve_continuous_are(a, b, q, r, e=e, s=s)
+    assert relative(x, x_scipy) <= RTOL
+    assert residual_generalized("care", a, b, q, r, x, s, e) <= max(residual_generalized("care", a, b, q, r, x_scipy, s, e), 1e-15)
+    np.testing.assert_allclose(g, np.linalg.solve(r, b.T @ x @ e + s.T), rtol=1e-9, atol=1e-12)
+    x_ctrl, l_ctrl, g_ctrl = control.care(a, b, q, r, s, e)
+    assert relative(x, x_ctrl) <= RTOL and relative(g, g_ctrl) <= RTOL
+    assert_same_spectrum(l, l_ctrl, rtol=1e-7)
+    assert_same_spectrum(l, scipy.linalg.eigvals(a - b @ g, e), rtol=1e-7)
+
+    ad = a / (1.2 * np.max(np.abs(np.linalg.eigvals(np.linalg.solve(e, a)))))
+    x, l, g = rispa.dare(ad, b, q, r, s, e)
+    x_scipy = scipy.linalg.solve_discrete_are(ad, b, q, r, e=e, s=s)
+    assert relative(x, x_scipy) <= RTOL
+    assert residual_generalized("dare", ad, b, q, r, x, s, e) <= max(residual_generalized("dare", ad, b, q, r, x_scipy, s, e), 1e-15)
+    x_ctrl, l_ctrl, g_ctrl = control.dare(ad, b, q, r, s, e)
+    assert relative(x, x_ctrl) <= RTOL and relative(g, g_ctrl) <= RTOL
+    assert np.all(np.abs(l) < 1)
+
+
+SCIPY_COMPLEX_DARE = [
+    # SciPy's DARE test cases 0-2.
+    (np.array([[2, 1 - 2j], [0, -3j]]), np.array([[0], [1]]), np.array([[1, 0], [0, 2]]), np.array([[1]])),
+    (np.array([[2, 1], [0, -1]]), np.array([[-2j], [1j]]), np.array([[1, 0], [0, 2]]), np.array([[1]])),
+    (np.array([[3, 1], [0, -1]]), np.array([[1, 2], [1, 3]]), np.array([[1, 1 + 1j], [1 - 1j, 2]]), np.array([[2, -2j], [2j, 3]])),
+]
+
+
+@pytest.mark.parametrize("case", range(len(SCIPY_COMPLEX_DARE)))
+def test_complex_data_is_solved_as_scipy_does(case: int) -> None:
+    a, b, q, r = (np.asarray(v, dtype=complex) for v in SCIPY_COMPLEX_DARE[case])
+    x, l, g = rispa.dare(a, b, q, r)
+    assert x.dtype == np.complex128 and g.dtype == np.complex128
+    np.testing.assert_allclose(x, x.conj().T, atol=1e-15 * np.linalg.norm(x))
+    x_scipy = scipy.linalg.solve_discrete_are(a, b, q, r)
+    assert relative(x, x_scipy) <= RTOL
+    assert residual_generalized("dare", a, b, q, r, x) <= max(residual_generalized("dare", a, b, q, r, x_scipy), 1e-15)
+    assert np.all(np.abs(np.linalg.eigvals(a - b @ g)) < 1)
+    # The continuous-time equation of the same (shifted to a stabilizable) data.
+    x, _, g = rispa.care(a - 4 * np.eye(2), b, q, r)
+    x_scipy = scipy.linalg.solve_continuous_are(a - 4 * np.eye(2), b, q, r)
+    assert relative(x, x_scipy) <= RTOL
+    assert np.all(np.linalg.eigvals(a - 4 * np.eye(2) - b @ g).real < 0)
+
+
+@pytest.mark.parametrize(
+    ("name", "a", "b", "q", "r"),
+    [
+        # DAREX #3: R = 0; #4: R singular and Q indefinite; #14: the mode at
+        # 1 − 1e-8 is inside the unit circle (stabilizable), B = 1e-8 barely moves it.
+        ("darex-3", [[2, -1], [1, 0]], [[1], [0]], [[0, 0], [0, 1]], [[0]]),
+        ("darex-4", [[0, 1], [0, -1]], [[1, 0], [2, 1]], np.array([[-4, -4], [-4, 7]]) / 11, [[9, 3], [3, 1]]),
+        (
+            "darex-14",
+            [[1 - 1e-8, 0, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]],
+            [[1e-8], [0], [0], [0]],
+            np.diag([0.0, 0, 0, 1]),
+            [[0.25]],
+        ),
+    ],
+)
+def test_singular_r_and_near_boundary_modes_are_solved_as_scipy_does(name, a, b, q, r) -> None:
+    a, b, q, r = (np.asarray(v, dtype=float) for v in (a, b, q, r))
+    x, l, g = rispa.dare(a, b, q, r)
+    x_scipy = scipy.linalg.solve_discrete_are(a, b, q, r)
+    assert residual_generalized("dare", a, b, q, r, x) <= max(residual_generalized("dare", a, b, q, r, x_scipy), 1e-15)
+    assert np.all(np.abs(np.linalg.eigvals(a - b @ g)) < 1)
+    if name != "darex-14":  # X is determined only to ~1e-8 there (κ ≈ 2e8)
+        assert relative(x, x_scipy) <= RTOL
+
+
+def test_anti_stabilizing_solutions_match_slycot(rng: np.random.Generator) -> None:
+    a, b, q, r = random_stabilizable(rng, 4, 2)
+    x, l, g = rispa.care(a, b, q, r, stabilizing=False)
+    x_ctrl, l_ctrl, _ = control.care(a, b, q, r, stabilizing=False)
+    assert relative(x, x_ctrl) <= RTOL
+    assert np.all(np.linalg.eigvals(a - b @ g).real > 0)
+    assert care_residual(a, b, q, r, x) <= 1e-12
+    ad = a / (1.2 * np.max(np.abs(np.linalg.eigvals(a))))
+    x, l, g = rispa.dare(ad, b, q, r, stabilizing=False)
+    x_ctrl, _, _ = control.dare(ad, b, q, r, stabilizing=False)
+    assert relative(x, x_ctrl) <= 1e-6
+    assert np.all(np.abs(np.linalg.eigvals(ad - b @ g)) > 1)
+
+
+def test_integral_action_matches_python_control(rng: np.random.Generator) -> None:
+    a, b, _, r = random_stabilizable(rng, 4, 2)
+    c = rng.standard_normal((2, 4))
+    q = np.eye(6)
+    sys = control.ss(a, b, np.eye(4), np.zeros((4, 2)))
+    k, s, e = rispa.lqr(sys, q, r, integral_action=c)
+    k_ctrl, s_ctrl, _ = control.lqr(sys, q, r, integral_action=c)
+    assert k.shape == (2, 6)
+    assert relative(k, k_ctrl) <= RTOL and relative(s, s_ctrl) <= RTOL
+    ad = a / (1.2 * np.max(np.abs(np.linalg.eigvals(a))))
+    sysd = control.ss(ad, b, np.eye(4), np.zeros((4, 2)), dt=0.1)
+    k, s, _ = rispa.dlqr(sysd, q, r, integral_action=c)
+    k_ctrl, s_ctrl, _ = control.dlqr(sysd, q, r, integral_action=c)
+    assert relative(k, k_ctrl) <= RTOL and relative(s, s_ctrl) <= RTOL
+    with pytest.raises(rispa.InvalidInputError, match="integral_action"):
+        rispa.lqr(sys, q, r, integral_action=np.ones((2, 3)))
+    with pytest.raises(rispa.InvalidInputError, match=r"Q: expected shape \(6, 6\)"):
+        rispa.lqr(sys, np.eye(4), r, integral_action=c)
+
+
+def test_generalized_lyapunov_equations_match_slycot(rng: np.random.Generator) -> None:
+    n = 5
+    a = rng.standard_normal((n, n)) - 3 * np.eye(n)
+    e = np.eye(n) + 0.2 * rng.standard_normal((n, n))
+    q_half = rng.standard_normal((n, n))
+    q = q_half @ q_half.T
+    x = rispa.lyap(a, q, E=e)
+    np.testing.assert_allclose(x, control.lyap(a, q, E=e), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a @ x @ e.T + e @ x @ a.T + q, 0, atol=1e-12 * np.linalg.norm(q))
+    ad = a / (2 * np.max(np.abs(scipy.linalg.eigvals(a, e))))
+    x = rispa.dlyap(ad, q, E=e)
+    np.testing.assert_allclose(x, control.dlyap(ad, q, E=e), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ad @ x @ ad.T - e @ x @ e.T + q, 0, atol=1e-12 * np.linalg.norm(q))
+    # method is taken for python-control's signature.
+    np.testing.assert_array_equal(rispa.lyap(a, q, method="slycot"), rispa.lyap(a, q))
+
+
+def test_new_options_refuse_bad_values_in_one_line() -> None:
+    a, b, q = -np.eye(2), np.ones((2, 1)), np.eye(2)
+    cases = [
+        (lambda: rispa.care(a, b, q, E=np.zeros((2, 2))), "E must be nonsingular"),
+        (lambda: rispa.dare(a / 2, b, q, E=[[1, 2], [2, 4]]), "E must be nonsingular"),
+        (lambda: rispa.care(a, b, q, E=np.eye(3)), r"E: expected shape \(2, 2\)"),
+        (lambda: rispa.care(a, b, q, method="qz"), "method: expected one of auto, schur, sign, slycot, scipy"),
+        (lambda: rispa.care(a, b, q, stabilizing="no"), "stabilizing: expected True or False"),
+        (lambda: rispa.care(a, b, q, R=[[0.0]]), "R must be nonsingular"),
+        (lambda: rispa.lyap(a, q, C=np.ones((2, 1)), E=np.eye(2)), "not both"),
+        (lambda: rispa.lyap(a, q, E=np.zeros((2, 2))), "E must be nonsingular"),
+        (lambda: rispa.dlyap(a / 2, q, method="bilinear"), "method: expected one of"),
+        (lambda: rispa.lqr(a * 1j, b, q), "A: complex values are not allowed in lqr"),
+    ]
+    for call, message in cases:
+        with pytest.raises(rispa.InvalidInputError, match=message) as info:
+            call()
+        assert "\n" not in str(info.value)
+
+
+def test_methods_by_name_agree(rng: np.random.Generator) -> None:
+    a, b, q, r = random_stabilizable(rng, 6, 2)
+    x, _, _ = rispa.care(a, b, q, r)
+    for method in ("auto", "schur", "sign", "slycot", "scipy"):
+        x_m, _, _ = rispa.care(a, b, q, r, method=method)
+        assert relative(x_m, x) <= 1e-10, method

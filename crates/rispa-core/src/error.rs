@@ -31,6 +31,13 @@ pub enum Error {
         "{what} must be symmetric positive semidefinite (smallest eigenvalue {min_eigenvalue:e})"
     )]
     NotPositiveSemidefinite { what: String, min_eigenvalue: f64 },
+    /// A matrix that must be invertible is singular or numerically so (E of a
+    /// descriptor system, R of a CARE).
+    #[error("{what} must be nonsingular (reciprocal condition number {reciprocal_condition:e})")]
+    Singular {
+        what: String,
+        reciprocal_condition: f64,
+    },
     /// A matrix that must be symmetric is not.
     #[error("{what} must be symmetric (relative asymmetry {asymmetry:e})")]
     NotSymmetric { what: String, asymmetry: f64 },

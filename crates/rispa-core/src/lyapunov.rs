@@ -11,6 +11,8 @@
 //! | [`dlyap`] | $AXA^\mathsf{T} - X + Q = 0$ | python-control `dlyap(A, Q)` |
 //! | [`sylvester`] | $AX + XB = C$ | SciPy `solve_sylvester(A, B, C)` |
 //! | [`dsylvester`] | $AXB - X + C = 0$ | python-control `dlyap(A, Bᵀ, C)` |
+//! | [`lyap_generalized`] | $AXE^\mathsf{T} + EXA^\mathsf{T} + Q = 0$ | python-control `lyap(A, Q, E=E)` |
+//! | [`dlyap_generalized`] | $AXA^\mathsf{T} - EXE^\mathsf{T} + Q = 0$ | python-control `dlyap(A, Q, E=E)` |
 //!
 //! Every solution is checked: its *relative residual* (defined on each
 //! function) must not exceed [`RESIDUAL_TOLERANCE`], otherwise the call fails
@@ -25,6 +27,10 @@
 use crate::error::{Error, Result};
 use crate::riccati::schur::{blocks, real_schur, solve_tiny, RealSchur};
 use nalgebra::DMatrix;
+
+/// The names the Python API's `method` takes for these solvers: rispa has
+/// one method (Bartels–Stewart), which python-control's names select too.
+pub const METHOD_NAMES: [&str; 3] = ["auto", "slycot", "scipy"];
 
 /// Largest relative residual accepted from a Lyapunov or Sylvester solve.
 pub const RESIDUAL_TOLERANCE: f64 = 1e-8;
@@ -97,6 +103,102 @@ pub fn dlyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     finite("a", a)?;
     finite("q", q)?;
     Ok(solve_lyapunov(a, q, Kind::Discrete, "discrete Lyapunov")?.0)
+}
+
+/// Solves the generalized Lyapunov equation $AXE^\mathsf{T} + EXA^\mathsf{T} + Q = 0$.
+///
+/// python-control's `lyap(A, Q, E=E)`. With $E$ nonsingular it is the standard
+/// equation of $\hat A = E^{-1}A$ and $\hat Q = E^{-1}QE^{-\mathsf{T}}$, solved as [`lyap`]
+/// does and checked on the original data: the relative residual
+/// $\lVert AXE^\mathsf{T} + EXA^\mathsf{T} + Q\rVert_F / (2\lVert AXE^\mathsf{T}\rVert_F + \lVert Q\rVert_F)$
+/// must not exceed [`RESIDUAL_TOLERANCE`]. `e` = None is [`lyap`].
+///
+/// # Errors
+/// As [`lyap`]; [`Error::DimensionMismatch`] / [`Error::NotFinite`] for a bad
+/// E and [`Error::Singular`] for a numerically singular one.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// let (a, q, e) = (dmatrix![-1.0, 2.0; 0.0, -3.0], dmatrix![1.0, 0.0; 0.0, 1.0], dmatrix![2.0, 1.0; 0.0, 1.0]);
+/// let x = rispa_core::lyapunov::lyap_generalized(&a, &q, Some(&e)).unwrap();
+/// let residual = &a * &x * e.transpose() + &e * &x * a.transpose() + &q;
+/// assert!(residual.norm() < 1e-14);
+/// ```
+pub fn lyap_generalized(
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    e: Option<&DMatrix<f64>>,
+) -> Result<DMatrix<f64>> {
+    generalized(a, q, e, Kind::Continuous)
+}
+
+/// Solves the generalized Stein equation $AXA^\mathsf{T} - EXE^\mathsf{T} + Q = 0$.
+///
+/// python-control's `dlyap(A, Q, E=E)`: the discrete Lyapunov equation of
+/// $\hat A = E^{-1}A$ and $\hat Q = E^{-1}QE^{-\mathsf{T}}$, checked on the original data
+/// by $\lVert AXA^\mathsf{T} - EXE^\mathsf{T} + Q\rVert_F / (\lVert AXA^\mathsf{T}\rVert_F + \lVert EXE^\mathsf{T}\rVert_F + \lVert Q\rVert_F)$.
+///
+/// # Errors
+/// As [`lyap_generalized`], with [`Error::SingularEquation`] when
+/// $\lambda_i\lambda_j \approx 1$ for the eigenvalues of the pencil $(A, E)$.
+pub fn dlyap_generalized(
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    e: Option<&DMatrix<f64>>,
+) -> Result<DMatrix<f64>> {
+    generalized(a, q, e, Kind::Discrete)
+}
+
+fn generalized(
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    e: Option<&DMatrix<f64>>,
+    kind: Kind,
+) -> Result<DMatrix<f64>> {
+    let n = square("a", a)?;
+    shape("q", q, n, n)?;
+    finite("a", a)?;
+    finite("q", q)?;
+    type Standard = fn(&DMatrix<f64>, &DMatrix<f64>) -> Result<DMatrix<f64>>;
+    let (what, standard): (&str, Standard) = match kind {
+        Kind::Continuous => ("generalized Lyapunov", lyap),
+        Kind::Discrete => ("generalized discrete Lyapunov", dlyap),
+    };
+    let Some(descriptor) = crate::riccati::general::Descriptor::new(e, n)? else {
+        return standard(a, q);
+    };
+    let a_hat = descriptor.solve(a)?;
+    // Q̂ = E⁻¹QE⁻ᵀ = E⁻¹(E⁻¹Qᵀ)ᵀ.
+    let mut q_hat = descriptor.solve(&descriptor.solve(&q.transpose())?.transpose())?;
+    if q == &q.transpose() {
+        symmetrize(&mut q_hat);
+    }
+    let x = standard(&a_hat, &q_hat)?;
+    let e = &descriptor.e;
+    let (res, scale) = match kind {
+        Kind::Continuous => {
+            let axe = a * &x * e.transpose();
+            let exa = e * &x * a.transpose();
+            let scale = 2.0 * axe.norm() + q.norm();
+            (axe + exa + q, scale)
+        }
+        Kind::Discrete => {
+            let axa = a * &x * a.transpose();
+            let exe = e * &x * e.transpose();
+            let scale = axa.norm() + exe.norm() + q.norm();
+            (axa - exe + q, scale)
+        }
+    };
+    let rel = if scale > 0.0 { res.norm() / scale } else { 0.0 };
+    if !(rel <= RESIDUAL_TOLERANCE) {
+        return Err(Error::ResidualTooLarge {
+            what: format!("{what} solution"),
+            residual: rel,
+            tolerance: RESIDUAL_TOLERANCE,
+        });
+    }
+    Ok(x)
 }
 
 /// Solves $AX + XB = C$ for $X$ (continuous Sylvester equation).

@@ -218,6 +218,7 @@ fn core_is_input(error: &rispa_core::Error) -> bool {
         | E::NotPositiveDefinite { .. }
         | E::NotPositiveSemidefinite { .. }
         | E::NotSymmetric { .. }
+        | E::Singular { .. }
         | E::StepTooLarge { .. }
         | E::InvalidScenario(_) => true,
         E::NotStabilizable { .. }

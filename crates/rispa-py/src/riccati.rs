@@ -3,14 +3,14 @@
 
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-use numpy::ndarray::Array1;
-use numpy::IntoPyArray;
-use pyo3::exceptions::PyTypeError;
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyUserWarning};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
-use rispa_core::riccati::{self, RiccatiSolution};
+use pyo3::types::{PyBool, PyDict, PyTuple};
+use rispa_core::riccati::{self, CareMethod, LqrProblem, RiccatiOptions, RiccatiSolution, Scalar};
 
-use crate::convert::{float_array, matrix_to_numpy};
+use crate::convert::{float_array, matrix_to_numpy, type_name};
 use crate::errors::{guarded, input, Error, Result};
 
 /// What every Riccati entry point returns: solution, gain, closed-loop eigenvalues.
@@ -50,6 +50,7 @@ fn is_system(obj: &Bound<'_, PyAny>) -> PyResult<bool> {
 fn bind_arguments<'py>(
     func: &str,
     names: &[&str],
+    positional: usize,
     args: &Bound<'py, PyTuple>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<CallArgs<'py>> {
@@ -64,10 +65,9 @@ fn bind_arguments<'py>(
             next = 2;
             continue;
         }
-        if next >= names.len() {
+        if next >= positional {
             return Err(PyTypeError::new_err(format!(
-                "{func}() takes at most {} positional arguments ({} given)",
-                names.len(),
+                "{func}() takes at most {positional} positional arguments ({} given)",
                 args.len()
             ))
             .into());
@@ -155,15 +155,90 @@ pub fn care_result<'py>(
     )
 }
 
-fn dims(m: &DMatrix<f64>) -> String {
+fn dims<T: nalgebra::Scalar>(m: &DMatrix<T>) -> String {
     format!("({}, {})", m.nrows(), m.ncols())
 }
 
-/// A: a finite square matrix (a scalar counts as 1×1).
-pub(crate) fn square(name: &str, obj: &Bound<'_, PyAny>) -> Result<DMatrix<f64>> {
-    let array = float_array(name, obj)?;
-    array.ensure_finite(name)?;
-    let m = array.into_matrix(name)?;
+/// The element types the solvers take, each read from any array-like.
+trait Element: Scalar + numpy::Element {
+    /// The finite matrix `obj` (a 2-D array as it is, a 0-D one as 1×1, a 1-D
+    /// one as a column when `column_ok`), naming `name` if it is not one.
+    fn read(name: &str, obj: &Bound<'_, PyAny>, column_ok: bool) -> Result<DMatrix<Self>>;
+}
+
+impl Element for f64 {
+    fn read(name: &str, obj: &Bound<'_, PyAny>, column_ok: bool) -> Result<DMatrix<f64>> {
+        let array = float_array(name, obj)?;
+        array.ensure_finite(name)?;
+        if array.ndim() == 1 && column_ok {
+            return Ok(DMatrix::from_column_slice(array.data.len(), 1, &array.data));
+        }
+        array.into_matrix(name)
+    }
+}
+
+impl Element for Complex64 {
+    fn read(name: &str, obj: &Bound<'_, PyAny>, column_ok: bool) -> Result<DMatrix<Complex64>> {
+        let py = obj.py();
+        let numpy = py.import("numpy")?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("dtype", numpy.getattr("complex128")?)?;
+        let array = numpy
+            .call_method("asarray", (obj,), Some(&kwargs))
+            .map_err(|err| {
+                input(format!(
+                    "{name}: expected an array of numbers, got {} ({})",
+                    type_name(obj),
+                    err.value(py)
+                ))
+            })?
+            .downcast_into::<PyArrayDyn<Complex64>>()
+            .map_err(|_| input(format!("{name}: could not be converted to a complex array")))?;
+        let readonly = array.readonly();
+        let view = readonly.as_array();
+        let data: Vec<Complex64> = view.iter().copied().collect();
+        if let Some(v) = data
+            .iter()
+            .find(|v| !(v.re.is_finite() && v.im.is_finite()))
+        {
+            return Err(input(format!("{name} must be finite, got {v}")));
+        }
+        let (rows, cols) = match view.shape() {
+            [] => (1, 1),
+            [rows] if column_ok => (*rows, 1),
+            [rows, cols] => (*rows, *cols),
+            shape => {
+                return Err(input(format!(
+                    "{name}: expected a 2-D array (matrix), got shape {}",
+                    crate::convert::shape_text(shape)
+                )))
+            }
+        };
+        Ok(DMatrix::from_row_slice(rows, cols, &data))
+    }
+}
+
+/// Whether `obj` holds complex numbers (a float64 array is read without asking numpy).
+fn holds_complex(obj: &Bound<'_, PyAny>) -> Result<bool> {
+    if obj.downcast::<PyArrayDyn<f64>>().is_ok() {
+        return Ok(false);
+    }
+    let numpy = obj.py().import("numpy")?;
+    Ok(numpy.call_method1("iscomplexobj", (obj,))?.is_truthy()?)
+}
+
+/// [`Element::read`].
+fn matrix_of<T: Element>(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    column_ok: bool,
+) -> Result<DMatrix<T>> {
+    T::read(name, obj, column_ok)
+}
+
+/// A finite non-empty square matrix (a scalar counts as 1×1).
+fn square_of<T: Element>(name: &str, obj: &Bound<'_, PyAny>) -> Result<DMatrix<T>> {
+    let m = matrix_of::<T>(name, obj, false)?;
     if m.nrows() != m.ncols() || m.nrows() == 0 {
         return Err(input(format!(
             "{name}: expected a non-empty square matrix, got shape {}",
@@ -174,21 +249,15 @@ pub(crate) fn square(name: &str, obj: &Bound<'_, PyAny>) -> Result<DMatrix<f64>>
 }
 
 /// A finite matrix of `rows` × `cols`; a 1-D array of length `rows` counts as
-/// a column when `cols` is not fixed and `column_ok`.
-pub(crate) fn shaped(
+/// a column when `cols` is not fixed (or is 1).
+fn shaped_of<T: Element>(
     name: &str,
     obj: &Bound<'_, PyAny>,
     rows: usize,
     cols: Option<usize>,
     why: &str,
-) -> Result<DMatrix<f64>> {
-    let array = float_array(name, obj)?;
-    array.ensure_finite(name)?;
-    let m = if array.ndim() == 1 && cols.is_none_or(|c| c == 1) {
-        DMatrix::from_column_slice(array.data.len(), 1, &array.data)
-    } else {
-        array.into_matrix(name)?
-    };
+) -> Result<DMatrix<T>> {
+    let m = matrix_of::<T>(name, obj, cols.is_none_or(|c| c == 1))?;
     let ok = m.nrows() == rows && cols.is_none_or(|c| m.ncols() == c) && m.ncols() > 0;
     if !ok {
         let expected = match cols {
@@ -203,77 +272,257 @@ pub(crate) fn shaped(
     Ok(m)
 }
 
-/// The checked arguments of a CARE: A (n×n), B (n×m), Q (n×n), R (m×m), S (n×m).
-struct CareArgs {
-    a: DMatrix<f64>,
-    b: DMatrix<f64>,
-    q: DMatrix<f64>,
-    r: DMatrix<f64>,
-    s: Option<DMatrix<f64>>,
+/// A: a finite square matrix (a scalar counts as 1×1).
+pub(crate) fn square(name: &str, obj: &Bound<'_, PyAny>) -> Result<DMatrix<f64>> {
+    square_of::<f64>(name, obj)
 }
 
-fn care_args(
-    a: &Bound<'_, PyAny>,
-    b: &Bound<'_, PyAny>,
-    q: &Bound<'_, PyAny>,
-    r: Option<&Bound<'_, PyAny>>,
-    s: Option<&Bound<'_, PyAny>>,
-    s_name: &str,
-) -> Result<CareArgs> {
-    let a = square("A", a)?;
+/// A finite real matrix of `rows` × `cols` (see [`shaped_of`]).
+pub(crate) fn shaped(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    rows: usize,
+    cols: Option<usize>,
+    why: &str,
+) -> Result<DMatrix<f64>> {
+    shaped_of::<f64>(name, obj, rows, cols, why)
+}
+
+/// The checked matrices of a Riccati call: A (n×n), B (n×m), Q (n×n),
+/// R (m×m), the cross weight (n×m) and E (n×n).
+struct Matrices<T: nalgebra::Scalar> {
+    a: DMatrix<T>,
+    b: DMatrix<T>,
+    q: DMatrix<T>,
+    r: DMatrix<T>,
+    s: Option<DMatrix<T>>,
+    e: Option<DMatrix<T>>,
+}
+
+/// The names of a bound call's matrices: A, B, Q, R, then the cross weight
+/// (S or N) and, for care/dare, E.
+fn matrices_of<T: Element>(
+    func: &str,
+    names: &[&str],
+    call: &CallArgs<'_>,
+    rows_of_q: Option<usize>,
+) -> Result<Matrices<T>> {
+    let cross = names[4];
+    let a = square_of::<T>("A", call.required(func, names, "A")?)?;
     let n = a.nrows();
-    let b = shaped(
+    let b = shaped_of::<T>(
         "B",
-        b,
+        call.required(func, names, "B")?,
         n,
         None,
         &format!("(one per state of A, which is {n}×{n})"),
     )?;
     let m = b.ncols();
-    let q = shaped("Q", q, n, Some(n), &format!("(A is {n}×{n})"))?;
-    let r = match r.filter(|r| !r.is_none()) {
-        None => DMatrix::identity(m, m),
-        Some(r) => shaped("R", r, m, Some(m), &format!("(B has {m} columns)"))?,
+    // Q is of the augmented size with integral action.
+    let nq = rows_of_q.unwrap_or(n);
+    let why_q = if nq == n {
+        format!("(A is {n}×{n})")
+    } else {
+        format!("(A is {n}×{n}, plus {} integrators)", nq - n)
     };
-    let s = match s.filter(|s| !s.is_none()) {
+    let q = shaped_of::<T>("Q", call.required(func, names, "Q")?, nq, Some(nq), &why_q)?;
+    let r = match call.get(names, "R") {
+        None => DMatrix::identity(m, m),
+        Some(r) => shaped_of::<T>("R", r, m, Some(m), &format!("(B has {m} columns)"))?,
+    };
+    let s = match call.get(names, cross) {
         None => None,
-        Some(s) => Some(shaped(
-            s_name,
+        Some(s) => Some(shaped_of::<T>(
+            cross,
             s,
-            n,
+            nq,
             Some(m),
-            &format!("(A is {n}×{n}, B has {m} columns)"),
+            &format!("(Q is {nq}×{nq}, B has {m} columns)"),
         )?),
     };
-    Ok(CareArgs { a, b, q, r, s })
+    let e = match call.get(names, "E") {
+        None => None,
+        Some(e) => Some(shaped_of::<T>(
+            "E",
+            e,
+            n,
+            Some(n),
+            &format!("(A is {n}×{n})"),
+        )?),
+    };
+    Ok(Matrices { a, b, q, r, s, e })
 }
 
-/// Which core entry point: `care`/`dare` (cross term S) or `lqr`/`dlqr` (cross term N).
-#[derive(Clone, Copy)]
-enum Entry {
+/// Whether any matrix argument of the call holds complex numbers.
+fn any_complex(names: &[&str], call: &CallArgs<'_>) -> Result<bool> {
+    for name in ["A", "B", "Q", "R", names[4], "E"] {
+        if let Some(v) = call.get(names, name) {
+            if holds_complex(v)? {
+                return Ok(true);
+            }
+        }
+    }
+    Ok(false)
+}
+
+/// `stabilizing` and `method` as solver options.
+fn options(names: &[&str], call: &CallArgs<'_>) -> Result<RiccatiOptions> {
+    let mut options = RiccatiOptions::default();
+    if let Some(v) = call.get(names, "stabilizing") {
+        if !v.is_instance_of::<PyBool>() {
+            return Err(input(format!(
+                "stabilizing: expected True or False, got {} {}",
+                type_name(v),
+                v.repr().map(|r| r.to_string()).unwrap_or_default()
+            )));
+        }
+        options.stabilizing = v.extract::<bool>()?;
+    }
+    if let Some(v) = call.get(names, "method") {
+        let name: String = v.extract().map_err(|_| {
+            input(format!(
+                "method: expected a method name ({}), got {}",
+                CareMethod::NAMES.join(", "),
+                type_name(v)
+            ))
+        })?;
+        options.method = CareMethod::from_name(&name).ok_or_else(|| {
+            input(format!(
+                "method: expected one of {}, got '{name}'",
+                CareMethod::NAMES.join(", ")
+            ))
+        })?;
+    }
+    Ok(options)
+}
+
+/// Which Riccati equation.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Equation {
     Care,
-    Lqr,
     Dare,
-    Dlqr,
 }
 
-fn solve(py: Python<'_>, args: &CareArgs, entry: Entry) -> Result<Solved> {
-    py.detach(|| {
+/// Solves a care/dare call (real or complex) and returns `(X, L, G)`.
+fn solve_riccati<'py>(
+    py: Python<'py>,
+    func: &str,
+    equation: Equation,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> Result<Bound<'py, PyTuple>> {
+    let call = bind_arguments(func, &CARE_NAMES, CARE_NAMES.len(), args, kwargs)?;
+    let options = options(&CARE_NAMES, &call)?;
+    if any_complex(&CARE_NAMES, &call)? {
+        let m = matrices_of::<Complex64>(func, &CARE_NAMES, &call, None)?;
+        let sol = py.detach(|| {
+            guarded(|| {
+                let (s, e) = (m.s.as_ref(), m.e.as_ref());
+                match equation {
+                    Equation::Care => riccati::care_complex(&m.a, &m.b, &m.q, &m.r, s, e, &options),
+                    Equation::Dare => riccati::dare_complex(&m.a, &m.b, &m.q, &m.r, s, e, &options),
+                }
+                .map_err(|e| Error::Core(python_names(e)))
+            })
+        })?;
+        let x = complex_to_numpy(py, &sol.x);
+        let l = Array1::from_vec(sol.closed_loop_eigenvalues)
+            .into_pyarray(py)
+            .into_any();
+        let g = complex_to_numpy(py, &sol.gain);
+        return Ok(PyTuple::new(py, [x, l, g])?);
+    }
+    let m = matrices_of::<f64>(func, &CARE_NAMES, &call, None)?;
+    let solved = py.detach(|| {
         guarded(|| {
-            let (a, b, q, r, s) = (&args.a, &args.b, &args.q, &args.r, args.s.as_ref());
-            let solved: rispa_core::Result<Solved> = match entry {
-                Entry::Care => riccati::care(a, b, q, r, s).map(Solved::from),
-                Entry::Lqr => riccati::lqr(a, b, q, r, s).map(Solved::from),
-                Entry::Dare => riccati::dare(a, b, q, r, s).map(Solved::from),
-                Entry::Dlqr => riccati::dlqr(a, b, q, r, s).map(Solved::from),
-            };
-            solved.map_err(|e| Error::Core(python_names(e)))
+            let (s, e) = (m.s.as_ref(), m.e.as_ref());
+            match equation {
+                Equation::Care => riccati::care_generalized(&m.a, &m.b, &m.q, &m.r, s, e, &options),
+                Equation::Dare => riccati::dare_generalized(&m.a, &m.b, &m.q, &m.r, s, e, &options),
+            }
+            .map(Solved::from)
+            .map_err(|e| Error::Core(python_names(e)))
         })
-    })
+    })?;
+    let (x, l, g) = care_result(py, &solved);
+    Ok(PyTuple::new(py, [x, l, g])?)
+}
+
+/// Solves an lqr/dlqr call and returns `(K, S, E)`; warns when the cost is
+/// not positive semidefinite (the Riccati equation is solved anyway).
+fn solve_lqr<'py>(
+    py: Python<'py>,
+    func: &str,
+    discrete: bool,
+    call: &CallArgs<'py>,
+) -> Result<Bound<'py, PyTuple>> {
+    for name in ["A", "B", "Q", "R", "N"] {
+        if let Some(v) = call.get(&LQR_NAMES, name) {
+            if holds_complex(v)? {
+                return Err(input(format!(
+                    "{name}: complex values are not allowed in {func} (care and dare take them)"
+                )));
+            }
+        }
+    }
+    let options = options(&LQR_NAMES, call)?;
+    let a = square("A", call.required(func, &LQR_NAMES, "A")?)?;
+    let integral_action = match call.get(&LQR_NAMES, "integral_action") {
+        None => None,
+        Some(c) => Some(shaped(
+            "integral_action",
+            c,
+            matrix_of::<f64>("integral_action", c, false)?.nrows(),
+            Some(a.nrows()),
+            &format!(
+                "(one column per state of A, which is {}×{})",
+                a.nrows(),
+                a.nrows()
+            ),
+        )?),
+    };
+    let rows_of_q = integral_action.as_ref().map(|c| a.nrows() + c.nrows());
+    let m = matrices_of::<f64>(func, &LQR_NAMES, call, rows_of_q)?;
+    let problem = LqrProblem {
+        n: m.s.as_ref(),
+        integral_action: integral_action.as_ref(),
+        discrete,
+        options,
+        ..LqrProblem::new(&m.a, &m.b, &m.q, &m.r)
+    };
+    if !problem.cost_is_convex() {
+        PyErr::warn(
+            py,
+            &py.get_type::<PyUserWarning>(),
+            &std::ffi::CString::new(format!(
+                "{func}: the cost [[Q, N], [Nᵀ, R]] is not positive semidefinite; the gain \
+                 solves the Riccati equation but minimizes no cost"
+            ))
+            .unwrap_or_default(),
+            1,
+        )?;
+    }
+    let solved = py.detach(|| {
+        guarded(|| {
+            problem
+                .solve()
+                .map(Solved::from)
+                .map_err(|e| Error::Core(python_names(e)))
+        })
+    })?;
+    let (x, l, g) = care_result(py, &solved);
+    Ok(PyTuple::new(py, [g, x, l])?)
+}
+
+/// A complex matrix as a numpy array.
+fn complex_to_numpy<'py>(py: Python<'py>, m: &DMatrix<Complex64>) -> Bound<'py, PyAny> {
+    Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)])
+        .into_pyarray(py)
+        .into_any()
 }
 
 /// The core names matrices in lowercase (`q`, `r`); Python's arguments are uppercase.
-fn python_names(error: rispa_core::Error) -> rispa_core::Error {
+pub(crate) fn python_names(error: rispa_core::Error) -> rispa_core::Error {
     use rispa_core::Error as E;
     match error {
         E::NotSymmetric { what, asymmetry } => E::NotSymmetric {
@@ -293,6 +542,13 @@ fn python_names(error: rispa_core::Error) -> rispa_core::Error {
         } => E::NotPositiveSemidefinite {
             what: uppercase_letters(&what),
             min_eigenvalue,
+        },
+        E::Singular {
+            what,
+            reciprocal_condition,
+        } => E::Singular {
+            what: uppercase_letters(&what),
+            reciprocal_condition,
         },
         E::NotFinite { what, value } => E::NotFinite {
             what: uppercase_letters(&what),
@@ -321,7 +577,7 @@ fn uppercase_letters(text: &str) -> String {
         .map(|(i, &c)| {
             let alone =
                 !is_word(i.checked_sub(1).and_then(|j| chars.get(j))) && !is_word(chars.get(i + 1));
-            if alone && matches!(c, 'a' | 'b' | 'q' | 'r' | 's' | 'n') {
+            if alone && matches!(c, 'a' | 'b' | 'q' | 'r' | 's' | 'n' | 'e' | 'x') {
                 c.to_ascii_uppercase()
             } else {
                 c
@@ -330,31 +586,20 @@ fn uppercase_letters(text: &str) -> String {
         .collect()
 }
 
-/// The parameters of `care` and `dare`, in python-control's order.
-const CARE_NAMES: [&str; 5] = ["A", "B", "Q", "R", "S"];
-/// The parameters of `lqr` and `dlqr`, in python-control's order.
-const LQR_NAMES: [&str; 5] = ["A", "B", "Q", "R", "N"];
-
-/// Converts a bound call of `care`/`dare` (`names` = [`CARE_NAMES`]) or
-/// `lqr`/`dlqr` ([`LQR_NAMES`]) into checked matrices.
-fn matrices(func: &str, names: &[&str], call: &CallArgs<'_>) -> Result<CareArgs> {
-    let cross = names[4];
-    care_args(
-        call.required(func, names, "A")?,
-        call.required(func, names, "B")?,
-        call.required(func, names, "Q")?,
-        call.get(names, "R"),
-        call.get(names, cross),
-        cross,
-    )
-}
+/// The parameters of `care` and `dare`, in python-control's order (all
+/// positional).
+const CARE_NAMES: [&str; 8] = ["A", "B", "Q", "R", "S", "E", "stabilizing", "method"];
+/// The parameters of `lqr` and `dlqr`: five positional, then keywords.
+const LQR_NAMES: [&str; 7] = ["A", "B", "Q", "R", "N", "integral_action", "method"];
 
 /// Solves the continuous algebraic Riccati equation.
 ///
 /// Finds the stabilizing solution X of
-/// ``A^T X + X A - (X B + S) R^-1 (B^T X + S^T) + Q = 0``,
-/// as python-control's ``control.care`` (and SciPy's
-/// ``scipy.linalg.solve_continuous_are``) does.
+/// ``A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0``
+/// (E the identity by default), as python-control's ``control.care`` and
+/// SciPy's ``scipy.linalg.solve_continuous_are(a, b, q, r, e=e, s=s)`` do.
+/// Complex matrices give the Hermitian equation (with conjugate transposes),
+/// as SciPy takes them.
 ///
 /// Parameters
 /// ----------
@@ -367,29 +612,41 @@ fn matrices(func: &str, names: &[&str], call: &CallArgs<'_>) -> Result<CareArgs>
 /// B : array_like
 ///     Input matrix, shape (n, m) (a 1-D array of length n is one column).
 /// Q : array_like
-///     State weight, symmetric positive semidefinite, shape (n, n).
+///     State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
 /// R : array_like, optional
-///     Input weight, symmetric positive definite, shape (m, m). Default identity.
+///     Input weight, symmetric (Hermitian) and nonsingular, shape (m, m).
+///     Default identity.
 /// S : array_like, optional
 ///     Cross weight, shape (n, m). Default zero.
+/// E : array_like, optional
+///     Descriptor matrix of ``E dx/dt = A x + B u``, nonsingular, shape (n, n).
+///     Default identity.
+/// stabilizing : bool, optional
+///     True (default) for the stabilizing solution, False for the
+///     anti-stabilizing one (closed-loop eigenvalues in the right half-plane).
+/// method : str, optional
+///     ``"auto"`` (default: the matrix sign function, the Schur method if it
+///     fails), ``"schur"`` or ``"sign"``; python-control's ``"slycot"`` and
+///     ``"scipy"`` select the default.
 ///
 /// Returns
 /// -------
 /// X : numpy.ndarray
-///     Stabilizing solution, shape (n, n), symmetric.
+///     Stabilizing solution, shape (n, n), symmetric (Hermitian).
 /// L : numpy.ndarray
-///     Closed-loop eigenvalues of A - B G, complex, shape (n,).
+///     Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+///     complex, shape (n,).
 /// G : numpy.ndarray
-///     Gain ``R^-1 (B^T X + S^T)``, shape (m, n).
+///     Gain ``R^-1 (B^T X E + S^T)``, shape (m, n).
 ///
 /// Raises
 /// ------
 /// InvalidInputError
-///     Wrong shapes, non-finite entries, Q not symmetric positive
-///     semidefinite or R not positive definite (also a ``ValueError``).
+///     Wrong shapes, non-finite entries, Q or R not symmetric, R or E singular,
+///     a bad ``stabilizing`` or ``method`` (also a ``ValueError``).
 /// SolverError
-///     No stabilizing solution: (A, B) not stabilizable, (Q, A) not
-///     detectable, Hamiltonian eigenvalues on the imaginary axis, an
+///     No stabilizing solution: (A, B) not stabilizable, an undetectable mode on
+///     the imaginary axis, Hamiltonian eigenvalues on the imaginary axis, an
 ///     ill-conditioned problem or no convergence (also a
 ///     ``numpy.linalg.LinAlgError``). A wrong X is never returned: every
 ///     solution's residual and closed loop are checked.
@@ -401,17 +658,17 @@ fn matrices(func: &str, names: &[&str], call: &CallArgs<'_>) -> Result<CareArgs>
 /// >>> bool(np.all(L.real < 0))
 /// True
 #[pyfunction]
-#[pyo3(name = "care", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, S=None)")]
+#[pyo3(
+    name = "care",
+    signature = (*args, **kwargs),
+    text_signature = "(A, B, Q, R=None, S=None, E=None, stabilizing=True, method=None)"
+)]
 pub fn py_care<'py>(
     py: Python<'py>,
     args: &Bound<'py, PyTuple>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let call = bind_arguments("care", &CARE_NAMES, args, kwargs)?;
-    let args = matrices("care", &CARE_NAMES, &call)?;
-    let solution = solve(py, &args, Entry::Care)?;
-    let (x, l, g) = care_result(py, &solution);
-    Ok(PyTuple::new(py, [x, l, g])?)
+    solve_riccati(py, "care", Equation::Care, args, kwargs)
 }
 
 /// Linear-quadratic regulator of a continuous-time system.
@@ -426,27 +683,31 @@ pub fn py_care<'py>(
 /// ----------
 /// sys : object, optional
 ///     In place of A and B: any object with ``.A`` and ``.B`` (a
-///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
-///     ``lqr(sys, Q, R)``.
+///     python-control ``StateSpace``, a :class:`rispa.Ring`).
 /// A : array_like
 ///     State matrix, shape (n, n).
 /// B : array_like
 ///     Input matrix, shape (n, m) (a 1-D array of length n is one column).
 /// Q : array_like
-///     State weight, symmetric positive semidefinite, shape (n, n).
+///     State weight, shape (n, n) (or (n + k, n + k) with k integrators).
 /// R : array_like, optional
-///     Input weight, symmetric positive definite, shape (m, m). Default identity.
+///     Input weight, shape (m, m). Default identity.
 /// N : array_like, optional
-///     Cross weight, shape (n, m). Default zero.
+///     Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+/// integral_action : array_like, optional (keyword)
+///     C, shape (k, n): the controller also feeds back the integrals of C x
+///     (the states are augmented with dz/dt = C x, as in python-control).
+/// method : str, optional (keyword)
+///     As for :func:`care`.
 ///
 /// Returns
 /// -------
 /// K : numpy.ndarray
-///     State-feedback gain, shape (m, n).
+///     State-feedback gain, shape (m, n) (or (m, n + k)).
 /// S : numpy.ndarray
-///     Stabilizing solution of the Riccati equation, shape (n, n).
+///     Stabilizing solution of the Riccati equation.
 /// E : numpy.ndarray
-///     Closed-loop eigenvalues of A - B K, complex, shape (n,).
+///     Closed-loop eigenvalues of A - B K, complex.
 ///
 /// Raises
 /// ------
@@ -455,80 +716,92 @@ pub fn py_care<'py>(
 /// SolverError
 ///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
 ///
+/// Warns
+/// -----
+/// UserWarning
+///     When the cost [[Q, N], [N^T, R]] is not positive semidefinite: the
+///     gain then solves the Riccati equation but minimizes no cost.
+///
 /// See Also
 /// --------
 /// care, Ring.lqr
 #[pyfunction]
-#[pyo3(name = "lqr", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, N=None)")]
+#[pyo3(
+    name = "lqr",
+    signature = (*args, **kwargs),
+    text_signature = "(A, B, Q, R=None, N=None, *, integral_action=None, method=None)"
+)]
 pub fn py_lqr<'py>(
     py: Python<'py>,
     args: &Bound<'py, PyTuple>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let call = bind_arguments("lqr", &LQR_NAMES, args, kwargs)?;
+    let call = bind_arguments("lqr", &LQR_NAMES, 5, args, kwargs)?;
     // A discrete-time system object gets the discrete LQR, as in python-control.
-    let entry = if call.time_domain()? == Some(true) {
-        Entry::Dlqr
-    } else {
-        Entry::Lqr
-    };
-    let args = matrices("lqr", &LQR_NAMES, &call)?;
-    let solution = solve(py, &args, entry)?;
-    let (x, l, g) = care_result(py, &solution);
-    Ok(PyTuple::new(py, [g, x, l])?)
+    let discrete = call.time_domain()? == Some(true);
+    solve_lqr(py, if discrete { "dlqr" } else { "lqr" }, discrete, &call)
 }
 
 /// Solves the discrete algebraic Riccati equation.
 ///
 /// Finds the stabilizing solution X of
-/// ``A^T X A - X - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``,
-/// as python-control's ``control.dare`` (and SciPy's
-/// ``scipy.linalg.solve_discrete_are``) does.
+/// ``A^T X A - E^T X E - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``
+/// (E the identity by default), as python-control's ``control.dare`` and
+/// SciPy's ``scipy.linalg.solve_discrete_are(a, b, q, r, e=e, s=s)`` do.
+/// Complex matrices give the Hermitian equation.
 ///
 /// Parameters
 /// ----------
 /// sys : object, optional
-///     In place of A and B: any object with ``.A`` and ``.B`` (a
-///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
-///     ``dare(sys, Q, R)``.
+///     In place of A and B: any object with ``.A`` and ``.B``.
 /// A : array_like
-///     State matrix of ``x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+///     State matrix of ``E x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
 /// B : array_like
 ///     Input matrix, shape (n, m) (a 1-D array of length n is one column).
 /// Q : array_like
-///     State weight, symmetric positive semidefinite, shape (n, n).
+///     State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
 /// R : array_like, optional
-///     Input weight, symmetric positive definite, shape (m, m). Default identity.
+///     Input weight, symmetric (Hermitian), shape (m, m); it may be singular
+///     as long as R + B^T X B is invertible. Default identity.
 /// S : array_like, optional
 ///     Cross weight, shape (n, m). Default zero.
+/// E : array_like, optional
+///     Nonsingular descriptor matrix, shape (n, n). Default identity.
+/// stabilizing : bool, optional
+///     True (default) for the stabilizing solution, False for the
+///     anti-stabilizing one (closed-loop eigenvalues outside the unit circle).
+/// method : str, optional
+///     Accepted for python-control's signature; the DARE has one method.
 ///
 /// Returns
 /// -------
 /// X : numpy.ndarray
-///     Stabilizing solution, shape (n, n), symmetric.
+///     Stabilizing solution, shape (n, n), symmetric (Hermitian).
 /// L : numpy.ndarray
-///     Closed-loop eigenvalues of A - B G, complex, shape (n,), inside the unit circle.
+///     Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+///     complex, shape (n,), inside the unit circle.
 /// G : numpy.ndarray
 ///     Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
 ///
 /// Raises
 /// ------
 /// InvalidInputError
-///     Wrong shapes, non-finite entries or invalid weights (also a ``ValueError``).
+///     Wrong shapes, non-finite entries, invalid weights or a singular E
+///     (also a ``ValueError``).
 /// SolverError
 ///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
 #[pyfunction]
-#[pyo3(name = "dare", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, S=None)")]
+#[pyo3(
+    name = "dare",
+    signature = (*args, **kwargs),
+    text_signature = "(A, B, Q, R=None, S=None, E=None, stabilizing=True, method=None)"
+)]
 pub fn py_dare<'py>(
     py: Python<'py>,
     args: &Bound<'py, PyTuple>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let call = bind_arguments("dare", &CARE_NAMES, args, kwargs)?;
-    let args = matrices("dare", &CARE_NAMES, &call)?;
-    let solution = solve(py, &args, Entry::Dare)?;
-    let (x, l, g) = care_result(py, &solution);
-    Ok(PyTuple::new(py, [x, l, g])?)
+    solve_riccati(py, "dare", Equation::Dare, args, kwargs)
 }
 
 /// Linear-quadratic regulator of a discrete-time system.
@@ -542,51 +815,61 @@ pub fn py_dare<'py>(
 /// Parameters
 /// ----------
 /// sys : object, optional
-///     In place of A and B: any object with ``.A`` and ``.B`` (a
-///     python-control ``StateSpace``, a :class:`rispa.Ring`), as in
-///     ``dlqr(sys, Q, R)``.
+///     In place of A and B: any object with ``.A`` and ``.B``.
 /// A : array_like
 ///     State matrix, shape (n, n).
 /// B : array_like
 ///     Input matrix, shape (n, m).
 /// Q : array_like
-///     State weight, shape (n, n).
+///     State weight, shape (n, n) (or (n + k, n + k) with k integrators).
 /// R : array_like, optional
 ///     Input weight, shape (m, m). Default identity.
 /// N : array_like, optional
-///     Cross weight, shape (n, m). Default zero.
+///     Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+/// integral_action : array_like, optional (keyword)
+///     C, shape (k, n): integrators z[k+1] = z[k] + C x[k] are added to the
+///     states, as in python-control.
+/// method : str, optional (keyword)
+///     Accepted for python-control's signature.
 ///
 /// Returns
 /// -------
 /// K : numpy.ndarray
-///     State-feedback gain, shape (m, n).
+///     State-feedback gain, shape (m, n) (or (m, n + k)).
 /// S : numpy.ndarray
-///     Stabilizing solution of the Riccati equation, shape (n, n).
+///     Stabilizing solution of the Riccati equation.
 /// E : numpy.ndarray
-///     Closed-loop eigenvalues of A - B K, complex, shape (n,).
+///     Closed-loop eigenvalues of A - B K, complex.
 ///
 /// Raises
 /// ------
 /// InvalidInputError
-///     Wrong shapes or invalid weights (also a ``ValueError``).
+///     Wrong shapes or invalid weights, or a continuous-time system object
+///     (also a ``ValueError``).
 /// SolverError
 ///     No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+///
+/// Warns
+/// -----
+/// UserWarning
+///     When the cost [[Q, N], [N^T, R]] is not positive semidefinite.
 #[pyfunction]
-#[pyo3(name = "dlqr", signature = (*args, **kwargs), text_signature = "(A, B, Q, R=None, N=None)")]
+#[pyo3(
+    name = "dlqr",
+    signature = (*args, **kwargs),
+    text_signature = "(A, B, Q, R=None, N=None, *, integral_action=None, method=None)"
+)]
 pub fn py_dlqr<'py>(
     py: Python<'py>,
     args: &Bound<'py, PyTuple>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> Result<Bound<'py, PyTuple>> {
-    let call = bind_arguments("dlqr", &LQR_NAMES, args, kwargs)?;
+    let call = bind_arguments("dlqr", &LQR_NAMES, 5, args, kwargs)?;
     if call.time_domain()? == Some(false) {
         return Err(input(
             "sys: dlqr needs a discrete-time system (dt > 0 or True), got a continuous-time one (dt = 0); \
              discretize it first or call lqr",
         ));
     }
-    let args = matrices("dlqr", &LQR_NAMES, &call)?;
-    let solution = solve(py, &args, Entry::Dlqr)?;
-    let (x, l, g) = care_result(py, &solution);
-    Ok(PyTuple::new(py, [g, x, l])?)
+    solve_lqr(py, "dlqr", true, &call)
 }

@@ -1,9 +1,7 @@
 //! CARE by the ordered real Schur form of the Hamiltonian (Laub's method),
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
-use super::checks::{
-    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
-};
+use super::checks::{check_psd, pbh_diagnosis, signed_columns, Domain, Prepared};
 use super::dense::{self, product};
 use super::schur::{quasi_triangular_eigenvalues, real_schur, reorder};
 use super::sign;
@@ -17,7 +15,7 @@ use nalgebra::DMatrix;
 
 /// The CARE after the state scaling $x = T\hat x$ and the weight scaling by α:
 /// it is solved for $\hat X = \alpha T X T$ with $\hat A = T^{-1}\tilde A T$,
-/// $\hat G = \hat B\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
+/// $\hat G = \hat B\Sigma\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
 /// Every factor is a power of two, so the scaling itself is exact.
 pub(crate) struct Scaled {
     pub a: DMatrix<f64>,
@@ -26,12 +24,14 @@ pub(crate) struct Scaled {
     /// Diagonal of T.
     pub t: Vec<f64>,
     pub alpha: f64,
+    /// The signs Σ of an indefinite R (None: R ≻ 0, Σ = I).
+    pub sigma: Option<Vec<f64>>,
 }
 
 impl Scaled {
     pub(crate) fn new(p: &Prepared, balance_states: bool) -> Scaled {
         let n = p.n;
-        let g = product(&p.br, false, &p.br, true);
+        let g = p.g();
         let t = if balance_states {
             balance(&p.a_tilde, &g, &p.q_tilde)
         } else {
@@ -53,7 +53,27 @@ impl Scaled {
             bh /= sqrt_alpha;
             q *= alpha;
         }
-        Scaled { a, bh, q, t, alpha }
+        Scaled {
+            a,
+            bh,
+            q,
+            t,
+            alpha,
+            sigma: p.r_factor.signature().map(<[f64]>::to_vec),
+        }
+    }
+
+    /// $\hat B\Sigma$ ($\hat B$ itself for R ≻ 0).
+    pub(crate) fn bh_signed(&self) -> std::borrow::Cow<'_, DMatrix<f64>> {
+        match &self.sigma {
+            None => std::borrow::Cow::Borrowed(&self.bh),
+            Some(sigma) => std::borrow::Cow::Owned(signed_columns(&self.bh, Some(sigma))),
+        }
+    }
+
+    /// $\hat G = \hat B\Sigma\hat B^\mathsf{T}$.
+    pub(crate) fn g(&self) -> DMatrix<f64> {
+        product(&self.bh_signed(), false, &self.bh, true)
     }
 
     /// $X = T^{-1}\hat X T^{-1}/\alpha$.
@@ -121,7 +141,12 @@ pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> V
 fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let m = product(&s.a, true, x, false);
     let f = product(&s.bh, true, x, false);
-    let quad = product(&f, true, &f, false);
+    let quad = product(
+        &f,
+        true,
+        &super::checks::signed_rows(&f, s.sigma.as_deref()),
+        false,
+    );
     let mut res = &m + m.transpose() + &s.q - &quad;
     symmetrize(&mut res);
     let denom = s.q.norm() + 2.0 * m.norm() + quad.norm();
@@ -175,7 +200,13 @@ pub(crate) fn newton_kleinman(
         if !(rel > 2.0 * f64::EPSILON) || (step > 0 && rel <= REFINEMENT_TARGET) {
             break;
         }
-        let ac = &s.a - product(&s.bh, false, &product(&s.bh, true, &x, false), false);
+        let ac = &s.a
+            - product(
+                &s.bh_signed(),
+                false,
+                &product(&s.bh, true, &x, false),
+                false,
+            );
         let by_sign = if bartels_stewart {
             None
         } else {
@@ -197,7 +228,7 @@ pub(crate) fn newton_kleinman(
             }
         };
         let db = product(&dx, false, &s.bh, false);
-        let v = product(&db, false, &db, true);
+        let v = product(&signed_columns(&db, s.sigma.as_deref()), false, &db, true);
         let t = line_search(&res, &v);
         let mut x_new = &x + dx * t;
         symmetrize(&mut x_new);
@@ -272,7 +303,7 @@ fn line_search(r: &DMatrix<f64>, v: &DMatrix<f64>) -> f64 {
 /// axis: then PBH tests look for the axis modes of A that put them there.
 fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
-    let g = &s.bh * s.bh.transpose();
+    let g = s.g();
     let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
     h.view_mut((0, 0), (n, n)).copy_from(&s.a);
     h.view_mut((0, n), (n, n)).copy_from(&(-&g));
@@ -359,10 +390,8 @@ pub(crate) fn finish(
     if let Some(s) = s {
         f += s.transpose();
     }
-    let w = solve_lower(&p.l, &f);
-    let gain = solve_lower_transposed(&p.l, &w);
+    let (gain, quad) = p.r_factor.inverse_and_form(&f);
     let m = product(a, true, &x, false);
-    let quad = product(&w, true, &w, false);
     let res = &m + m.transpose() + &p.q - &quad;
     let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
     let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
@@ -387,7 +416,9 @@ pub(crate) fn finish(
     if !(spectral_abscissa < 0.0) {
         return Err(Error::UnstableClosedLoop { spectral_abscissa });
     }
-    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+    if p.weight_psd {
+        check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+    }
     Ok(RiccatiSolution {
         x,
         gain,
@@ -464,6 +495,10 @@ const FALLBACK_NEWTON_STEPS: usize = 60;
 /// The first step is Kleinman's: $(\hat A - \hat BK_0)^\mathsf{T}X + X(\hat A - \hat BK_0) + \hat Q + K_0^\mathsf{T}K_0 = 0$;
 /// every iterate after it is stabilizing.
 fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Option<DMatrix<f64>> {
+    // Kleinman's iteration needs R ≻ 0 (a convex cost).
+    if s.sigma.is_some() {
+        return None;
+    }
     let n = s.a.nrows();
     let a_norm = s.a.norm().max(f64::MIN_POSITIVE);
     let b_norm = s.bh.norm();
@@ -477,6 +512,7 @@ fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Optio
         q: DMatrix::identity(n, n) * a_norm,
         t: vec![1.0; n],
         alpha: 1.0,
+        sigma: None,
     };
     let x0 = schur_method(&aux, p).ok()?;
     let (x0, _) = newton_kleinman(&aux, x0, refinement_steps, 0.9);

@@ -10,7 +10,8 @@ use num_complex::Complex64;
 pub const SYMMETRY_TOLERANCE: f64 = 1e-10;
 
 /// $R$ is accepted as positive definite when
-/// $\lambda_{\min}(R) > $ `R_DEFINITENESS_TOLERANCE` $\cdot\, m\, \lambda_{\max}(R)$.
+/// $\lambda_{\min}(R) > $ `R_DEFINITENESS_TOLERANCE` $\cdot\, m\, \lambda_{\max}(R)$,
+/// and counts as singular when some $|\lambda_i(R)|$ is not above that.
 pub const R_DEFINITENESS_TOLERANCE: f64 = 100.0 * f64::EPSILON;
 
 /// A weight $W$ that must be positive semidefinite is accepted when
@@ -24,14 +25,89 @@ pub(crate) struct Prepared {
     pub m: usize,
     /// Symmetrized $Q$.
     pub q: DMatrix<f64>,
-    /// Lower Cholesky factor $L$ of $R = LL^\mathsf{T}$ (after symmetrizing $R$).
-    pub l: DMatrix<f64>,
-    /// $B L^{-\mathsf{T}}$, so that $G = BR^{-1}B^\mathsf{T} = B_r B_r^\mathsf{T}$.
+    /// The factor $R = L\Sigma L^\mathsf{T}$ (after symmetrizing $R$).
+    pub r_factor: RFactor,
+    /// $B L^{-\mathsf{T}}$, so that $G = BR^{-1}B^\mathsf{T} = B_r \Sigma B_r^\mathsf{T}$.
     pub br: DMatrix<f64>,
     /// $\tilde A = A - BR^{-1}S^\mathsf{T}$.
     pub a_tilde: DMatrix<f64>,
-    /// $\tilde Q = Q - SR^{-1}S^\mathsf{T}$, symmetric positive semidefinite.
+    /// $\tilde Q = Q - SR^{-1}S^\mathsf{T}$, symmetric (indefinite allowed).
     pub q_tilde: DMatrix<f64>,
+    /// Whether the whole weight $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ is
+    /// positive semidefinite ($\tilde Q \succeq 0$ within [`PSD_TOLERANCE`]):
+    /// then the stabilizing X is positive semidefinite too, and is checked to be.
+    pub weight_psd: bool,
+}
+
+/// $R = L\Sigma L^\mathsf{T}$: the Cholesky factor with Σ = I when R ≻ 0,
+/// otherwise (a CARE's indefinite R) $L = V|D|^{1/2}$ from $R = VDV^\mathsf{T}$
+/// with Σ = sign(D).
+#[derive(Debug, Clone)]
+pub(crate) enum RFactor {
+    /// Lower-triangular L, Σ = I.
+    Cholesky(DMatrix<f64>),
+    /// $L^{-1} = |D|^{-1/2}V^\mathsf{T}$ and the signs Σ.
+    Signed {
+        l_inv: DMatrix<f64>,
+        sigma: Vec<f64>,
+    },
+}
+
+impl RFactor {
+    /// $L^{-1}C$.
+    pub(crate) fn solve(&self, c: &DMatrix<f64>) -> DMatrix<f64> {
+        match self {
+            RFactor::Cholesky(l) => solve_lower(l, c),
+            RFactor::Signed { l_inv, .. } => l_inv * c,
+        }
+    }
+
+    /// $L^{-\mathsf{T}}C$.
+    pub(crate) fn solve_transposed(&self, c: &DMatrix<f64>) -> DMatrix<f64> {
+        match self {
+            RFactor::Cholesky(l) => solve_lower_transposed(l, c),
+            RFactor::Signed { l_inv, .. } => l_inv.tr_mul(c),
+        }
+    }
+
+    /// Σ, or None for the identity.
+    pub(crate) fn signature(&self) -> Option<&[f64]> {
+        match self {
+            RFactor::Cholesky(_) => None,
+            RFactor::Signed { sigma, .. } => Some(sigma),
+        }
+    }
+
+    /// $R^{-1}C = L^{-\mathsf{T}}\Sigma L^{-1}C$, and the quadratic form
+    /// $C^\mathsf{T}R^{-1}C = W^\mathsf{T}\Sigma W$ with $W = L^{-1}C$.
+    pub(crate) fn inverse_and_form(&self, c: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+        let w = self.solve(c);
+        let sw = signed_rows(&w, self.signature());
+        (self.solve_transposed(&sw), w.transpose() * sw)
+    }
+}
+
+/// Σ·W (the rows of W times the signs), W itself for Σ = I.
+pub(crate) fn signed_rows(w: &DMatrix<f64>, sigma: Option<&[f64]>) -> DMatrix<f64> {
+    match sigma {
+        None => w.clone(),
+        Some(sigma) => DMatrix::from_fn(w.nrows(), w.ncols(), |i, j| sigma[i] * w[(i, j)]),
+    }
+}
+
+/// W·Σ (the columns of W times the signs), W itself for Σ = I.
+pub(crate) fn signed_columns(w: &DMatrix<f64>, sigma: Option<&[f64]>) -> DMatrix<f64> {
+    match sigma {
+        None => w.clone(),
+        Some(sigma) => DMatrix::from_fn(w.nrows(), w.ncols(), |i, j| sigma[j] * w[(i, j)]),
+    }
+}
+
+impl Prepared {
+    /// $G = BR^{-1}B^\mathsf{T} = B_r\Sigma B_r^\mathsf{T}$.
+    pub(crate) fn g(&self) -> DMatrix<f64> {
+        signed_columns(&self.br, self.r_factor.signature()) * self.br.transpose()
+    }
 }
 
 /// Checks dimensions, finiteness and the symmetry of Q and R: the $O(n^2)$ part
@@ -87,8 +163,11 @@ pub(crate) fn validate(
     Ok(())
 }
 
-/// Checks dimensions, finiteness, symmetry and definiteness, and folds the cross
-/// term $S$ into $\tilde A$ and $\tilde Q$.
+/// Checks dimensions, finiteness, symmetry and the definiteness of R, and folds
+/// the cross term $S$ into $\tilde A$ and $\tilde Q$. $\tilde Q$ may be
+/// indefinite: the Riccati equation needs only a Hamiltonian (or symplectic
+/// pencil) without eigenvalues on the stability boundary; [`Prepared::weight_psd`]
+/// records whether it is semidefinite.
 pub(crate) fn prepare(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -97,55 +176,102 @@ pub(crate) fn prepare(
     s: Option<&DMatrix<f64>>,
     s_name: &str,
 ) -> Result<Prepared> {
+    prepare_with(a, b, q, r, s, s_name, false)
+}
+
+/// [`prepare`], accepting a nonsingular indefinite R when `indefinite_r` (the
+/// CARE; the DARE shifts R instead).
+pub(crate) fn prepare_with(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
+    indefinite_r: bool,
+) -> Result<Prepared> {
     validate(a, b, q, r, s, s_name)?;
     let n = a.nrows();
     let m = b.ncols();
     let q = symmetric("q", q)?;
     let r = symmetric("r", r)?;
 
-    // R ≻ 0 with a scaled tolerance.
+    // R ≻ 0 with a scaled tolerance; a numerically singular R is named as such.
     let eig = SymmetricEigen::new(r.clone()).eigenvalues;
     let (min, max) = (eig.min(), eig.max());
-    if !(max > 0.0 && min > R_DEFINITENESS_TOLERANCE * m as f64 * max) {
-        return Err(Error::NotPositiveDefinite {
+    let largest = eig.amax();
+    let floor = R_DEFINITENESS_TOLERANCE * m as f64 * largest;
+    if !(eig.iter().all(|v| v.abs() > floor) && largest > 0.0) {
+        let smallest = eig.iter().fold(f64::INFINITY, |acc, v| acc.min(v.abs()));
+        return Err(Error::Singular {
             what: "r".into(),
-            min_eigenvalue: min,
+            reciprocal_condition: if largest > 0.0 {
+                smallest / largest
+            } else {
+                0.0
+            },
         });
     }
-    let l = r
-        .clone()
-        .cholesky()
-        .ok_or_else(|| Error::NotPositiveDefinite {
-            what: "r".into(),
-            min_eigenvalue: min,
-        })?
-        .unpack();
-    // B_r = B L⁻ᵀ: solve L B_rᵀ = Bᵀ.
-    let br = solve_lower(&l, &b.transpose()).transpose();
+    let definite = max > 0.0 && min > floor;
+    let cholesky = if definite { r.clone().cholesky() } else { None };
+    let r_factor = match cholesky {
+        Some(chol) => RFactor::Cholesky(chol.unpack()),
+        None if indefinite_r => {
+            let e = SymmetricEigen::new(r.clone());
+            let l_inv = DMatrix::from_fn(m, m, |i, j| {
+                e.eigenvectors[(j, i)] / e.eigenvalues[i].abs().sqrt()
+            });
+            RFactor::Signed {
+                l_inv,
+                sigma: e.eigenvalues.iter().map(|v| v.signum()).collect(),
+            }
+        }
+        None => {
+            return Err(Error::NotPositiveDefinite {
+                what: "r".into(),
+                min_eigenvalue: min,
+            })
+        }
+    };
+    // B_r = B L⁻ᵀ.
+    let br = r_factor.solve(&b.transpose()).transpose();
     let (a_tilde, q_tilde) = match s {
         None => (a.clone(), q.clone()),
         Some(s) => {
-            let sr = solve_lower(&l, &s.transpose()).transpose();
-            let mut q_tilde = &q - &sr * sr.transpose();
+            // Ã = A − B R⁻¹ Sᵀ = A − B_r Σ S_rᵀ, Q̃ = Q − S_r Σ S_rᵀ.
+            let sr = r_factor.solve(&s.transpose()).transpose();
+            let srs = signed_columns(&sr, r_factor.signature());
+            let mut q_tilde = &q - &srs * sr.transpose();
             super::super::lyapunov::symmetrize(&mut q_tilde);
-            (a - &br * sr.transpose(), q_tilde)
+            (a - &br * srs.transpose(), q_tilde)
         }
     };
-    let what = if s.is_some() {
-        format!("the weight [[q, {s_name}], [{s_name}ᵀ, r]] (q − {s_name} r⁻¹ {s_name}ᵀ)")
-    } else {
-        "q".to_string()
-    };
-    check_psd(&what, &q_tilde, PSD_TOLERANCE)?;
+    let weight_psd = definite && check_psd("q", &q_tilde, PSD_TOLERANCE).is_ok();
     Ok(Prepared {
         n,
         m,
         q,
-        l,
+        r_factor,
         br,
         a_tilde,
         q_tilde,
+        weight_psd,
     })
+}
+
+/// Whether $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$ within
+/// [`PSD_TOLERANCE`] (for an R that need not be invertible).
+pub(crate) fn weight_is_psd(q: &DMatrix<f64>, r: &DMatrix<f64>, s: Option<&DMatrix<f64>>) -> bool {
+    let (n, m) = (q.nrows(), r.nrows());
+    let mut w = DMatrix::<f64>::zeros(n + m, n + m);
+    w.view_mut((0, 0), (n, n)).copy_from(q);
+    w.view_mut((n, n), (m, m)).copy_from(r);
+    if let Some(s) = s {
+        w.view_mut((0, n), (n, m)).copy_from(s);
+        w.view_mut((n, 0), (m, n)).copy_from(&s.transpose());
+    }
+    super::super::lyapunov::symmetrize(&mut w);
+    check_psd("weight", &w, PSD_TOLERANCE).is_ok()
 }
 
 /// Solves $LY = C$ for lower-triangular $L$.
@@ -250,6 +376,32 @@ impl Domain {
 /// $[A - \lambda I,\ B]$ or $[A - \lambda I;\ \tilde Q]$ relative to its norm).
 pub const PBH_TOLERANCE: f64 = 1.5e-8;
 
+/// How many units of ε·κ(λ)·n‖Ã‖ an eigenvalue on the stability boundary may be
+/// moved off it by rounding, in the PBH tests.
+const BOUNDARY_ROUNDING: f64 = 100.0;
+
+/// The condition number $1/|u^\mathsf{H}v|$ of the eigenvalue λ of `shifted`
+/// $= \tilde A - \lambda I$, from the left and right singular vectors of its
+/// smallest singular value (which approximate the left and right
+/// eigenvectors), at most $1/\varepsilon$.
+fn eigenvalue_condition(shifted: &DMatrix<Complex64>) -> f64 {
+    let svd = shifted.clone().svd(true, true);
+    let (Some(u), Some(v_t)) = (&svd.u, &svd.v_t) else {
+        return 1.0 / f64::EPSILON;
+    };
+    let k = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1.total_cmp(y.1))
+        .map_or(0, |(k, _)| k);
+    // v_t's row k is vᴴ, so uᴴv = Σ conj(u_i) conj(v_t[k, i]).
+    let dot: Complex64 = (0..shifted.nrows())
+        .map(|i| u[(i, k)].conj() * v_t[(k, i)].conj())
+        .sum();
+    (1.0 / dot.norm()).min(1.0 / f64::EPSILON)
+}
+
 /// The smallest singular value of a complex matrix.
 fn sigma_min(m: DMatrix<Complex64>) -> f64 {
     m.singular_values().min()
@@ -269,7 +421,8 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
         Err(_) => return None,
     };
     let a_norm = a.norm();
-    let boundary_tol = match domain {
+    // Eigenvalues farther than this from the boundary are not examined.
+    let screen = match domain {
         Domain::Continuous => PBH_TOLERANCE * a_norm.max(f64::MIN_POSITIVE),
         Domain::Discrete => PBH_TOLERANCE * a_norm.max(1.0),
     };
@@ -277,15 +430,30 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
     let aq_norm = a_norm + p.q_tilde.norm();
     for e in eig.iter().filter(|e| e.im >= 0.0) {
         let margin = domain.margin(*e);
-        let on_boundary = margin.abs() <= boundary_tol;
-        let outside = margin > boundary_tol;
-        if !(on_boundary || (unstable_too && outside)) {
+        if margin < -screen || (margin > screen && !unstable_too) {
             continue;
         }
         let shifted = DMatrix::from_fn(n, n, |i, j| {
             let d = if i == j { *e } else { Complex64::new(0.0, 0.0) };
             Complex64::new(a[(i, j)], 0.0) - d
         });
+        // On the boundary only if its distance is within what rounding does to
+        // this eigenvalue (BOUNDARY_ROUNDING · ε · κ(λ) · ‖Ã‖, κ from the
+        // singular vectors of Ã − λI): a mode at 1 − 10⁻⁸ or −10⁻⁸ that the data
+        // put there is inside, a Jordan pair on the boundary (κ ~ 1/√ε) is on it.
+        let tolerance = BOUNDARY_ROUNDING
+            * n as f64
+            * f64::EPSILON
+            * eigenvalue_condition(&shifted)
+            * a_norm.max(match domain {
+                Domain::Continuous => f64::MIN_POSITIVE,
+                Domain::Discrete => 1.0,
+            });
+        let on_boundary = margin.abs() <= tolerance.min(screen);
+        let outside = margin > tolerance.min(screen);
+        if !(on_boundary || (unstable_too && outside)) {
+            continue;
+        }
         // Controllability: [Ã − λI, B_r] loses rank.
         let mut ctrb = DMatrix::<Complex64>::zeros(n, n + p.m);
         ctrb.view_mut((0, 0), (n, n)).copy_from(&shifted);

@@ -582,12 +582,14 @@ fn solve_embedded(
     let (x, gain, eigenvalues, parts) = match equation {
         Equation::Care => {
             let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-            let parts = super::residual::care_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+            let parts =
+                super::residual::care_residual_parts(&a, &b, &q, &r, s.as_ref(), None, &sol.x);
             (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
         }
         Equation::Dare => {
             let sol = super::dare_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-            let parts = super::residual::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), &sol.x);
+            let parts =
+                super::residual::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), None, &sol.x);
             (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
         }
     };

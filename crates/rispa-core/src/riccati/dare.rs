@@ -30,6 +30,8 @@ pub const SDA_TOLERANCE: f64 = 1e-13;
 
 /// The doubling iteration on the scaled problem.
 fn doubling(s: &Scaled) -> Result<DMatrix<f64>> {
+    // The DARE is prepared with R ≻ 0 (an indefinite R is shifted first).
+    debug_assert!(s.sigma.is_none());
     let n = s.a.nrows();
     let mut ak = s.a.clone();
     let mut gk = product(&s.bh, false, &s.bh, true);
@@ -140,41 +142,129 @@ fn hewer(s: &Scaled, mut x: DMatrix<f64>, max_steps: usize) -> DMatrix<f64> {
     x
 }
 
-/// Gain, closed loop and checks on the original data.
-fn finish(
-    p: &Prepared,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: DMatrix<f64>,
-    tolerance: f64,
-) -> Result<RiccatiSolution> {
-    let xa = product(&x, false, a, false);
+/// The original data of a DARE, which every answer is checked on (`q` and `r`
+/// symmetrized).
+pub(crate) struct Original<'a> {
+    pub a: &'a DMatrix<f64>,
+    pub b: &'a DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    pub s: Option<&'a DMatrix<f64>>,
+    /// Whether $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$ (then X ⪰ 0 is checked).
+    pub weight_psd: bool,
+}
+
+/// The residual of X on the original data, with the gain and quadratic term.
+struct Evaluated {
+    res: DMatrix<f64>,
+    relative_residual: f64,
+    gain: DMatrix<f64>,
+}
+
+/// Evaluates the DARE residual of `x` on the original data (`Err` if
+/// $R + B^\mathsf{T}XB$ is numerically singular).
+fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
+    let (a, b) = (o.a, o.b);
+    let xa = product(x, false, a, false);
     let ata = product(a, true, &xa, false);
     let mut f = product(b, true, &xa, false);
-    if let Some(s) = s {
+    if let Some(s) = o.s {
         f += s.transpose();
     }
-    // X ⪰ 0 (checked first) and R ≻ 0 make R + BᵀXB ≻ 0.
-    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
-    let mut mm = b.transpose() * &x * b;
-    mm += r;
+    let mut mm = b.transpose() * x * b;
+    mm += &o.r;
     symmetrize(&mut mm);
-    let l = mm
-        .clone()
-        .cholesky()
-        .ok_or_else(|| Error::NotPositiveDefinite {
-            what: "r + bᵀ x b (at the computed x)".into(),
-            min_eigenvalue: mm.clone().symmetric_eigen().eigenvalues.min(),
-        })?
-        .unpack();
-    let w = solve_lower(&l, &f);
-    let gain = solve_lower_transposed(&l, &w);
-    let quad = w.transpose() * &w;
-    let res = &ata - &x - &quad + &p.q;
-    let denom = p.q.norm() + ata.norm() + x.norm() + quad.norm();
+    // R + BᵀXB ≻ 0 for a positive semidefinite weight (X ⪰ 0 then); otherwise it
+    // need only be invertible.
+    let (gain, quad) = match mm.clone().cholesky() {
+        Some(chol) => {
+            let l = chol.unpack();
+            let w = solve_lower(&l, &f);
+            (solve_lower_transposed(&l, &w), w.transpose() * &w)
+        }
+        None => {
+            let rcond = reciprocal_condition(&mm);
+            let gain = mm
+                .clone()
+                .lu()
+                .solve(&f)
+                .filter(|_| rcond > f64::EPSILON * mm.nrows() as f64)
+                .ok_or_else(|| Error::Singular {
+                    what: "r + bᵀ x b (at the computed x)".into(),
+                    reciprocal_condition: rcond,
+                })?;
+            let mut quad = f.transpose() * &gain;
+            symmetrize(&mut quad);
+            (gain, quad)
+        }
+    };
+    let mut res = &ata - x - &quad + &o.q;
+    symmetrize(&mut res);
+    let denom = o.q.norm() + ata.norm() + x.norm() + quad.norm();
     let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
+    Ok(Evaluated {
+        res,
+        relative_residual,
+        gain,
+    })
+}
+
+/// Hewer's Newton steps on the original data (used after a shift, whose
+/// $X = X' + cI$ loses the digits of $X'$ below $c$), each kept only if it
+/// lowers the residual.
+pub(crate) fn hewer_original(
+    o: &Original<'_>,
+    mut x: DMatrix<f64>,
+    max_steps: usize,
+) -> DMatrix<f64> {
+    let Ok(mut now) = evaluate(o, &x) else {
+        return x;
+    };
+    for _ in 0..max_steps {
+        if !(now.relative_residual > 2.0 * f64::EPSILON) {
+            break;
+        }
+        let ac = o.a - product(o.b, false, &now.gain, false);
+        let dx = match dense::stein_smith(&ac, &now.res) {
+            Some(dx) => dx,
+            None => match solve_lyapunov_unchecked(
+                &ac.transpose(),
+                &now.res,
+                Kind::Discrete,
+                "Hewer (Newton)",
+            ) {
+                Ok((dx, _)) => dx,
+                Err(_) => break,
+            },
+        };
+        let mut x_new = &x + dx;
+        symmetrize(&mut x_new);
+        let Ok(next) = evaluate(o, &x_new) else {
+            break;
+        };
+        if !(next.relative_residual < now.relative_residual) {
+            break;
+        }
+        let ratio = next.relative_residual / now.relative_residual;
+        x = x_new;
+        now = next;
+        if ratio > 0.9 {
+            break;
+        }
+    }
+    x
+}
+
+/// Gain, closed loop and checks on the original data.
+fn finish(o: &Original<'_>, x: DMatrix<f64>, tolerance: f64) -> Result<RiccatiSolution> {
+    if o.weight_psd {
+        check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+    }
+    let Evaluated {
+        relative_residual,
+        gain,
+        ..
+    } = evaluate(o, &x)?;
     if !(relative_residual <= tolerance) {
         return Err(Error::ResidualTooLarge {
             what: "DARE solution".into(),
@@ -182,7 +272,7 @@ fn finish(
             tolerance,
         });
     }
-    let ac = a - product(b, false, &gain, false);
+    let ac = o.a - product(o.b, false, &gain, false);
     let closed_loop_eigenvalues =
         crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
             method: "real Schur decomposition of the closed loop".into(),
@@ -206,13 +296,123 @@ fn finish(
     })
 }
 
-/// Solves the DARE for validated data.
-pub(crate) fn solve(
-    p: &Prepared,
+/// The reciprocal 1-norm condition number of a small square matrix (from its
+/// inverse; 0 if it has none).
+pub(crate) fn reciprocal_condition(m: &DMatrix<f64>) -> f64 {
+    let norm1 = |m: &DMatrix<f64>| m.column_iter().map(|c| c.lp_norm(1)).fold(0.0, f64::max);
+    match m.clone().try_inverse() {
+        Some(inv) if inv.iter().all(|v| v.is_finite()) => 1.0 / (norm1(m) * norm1(&inv)),
+        _ => 0.0,
+    }
+}
+
+/// The shift that makes the input weight of a DARE positive definite: the DARE
+/// of $(A, B, Q, R, S)$ and that of $(A, B, Q + c(A^\mathsf{T}A - I), R + cB^\mathsf{T}B,
+/// S + cA^\mathsf{T}B)$ have the same solutions up to $X = X' + cI$, with the same
+/// gain and closed loop (substitute $X = X' + cI$). For an R that is singular
+/// (or indefinite) but positive definite on the null space of B, some $c > 0$
+/// makes $R + cB^\mathsf{T}B \succ 0$; it is chosen to balance the two terms.
+///
+/// Returns $c$ and the shifted $(Q, R, S)$.
+type Shifted = (f64, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
+/// See [`Shifted`].
+fn shift(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
+) -> Result<Shifted> {
+    let (n, m) = (a.nrows(), b.ncols());
+    let btb = b.transpose() * b;
+    let (btb_norm, r_norm) = (btb.norm(), r.norm());
+    if !(btb_norm > 0.0) {
+        return Err(Error::NotPositiveDefinite {
+            what: "r (b is zero, so r + bᵀxb = r)".into(),
+            min_eigenvalue: r.clone().symmetric_eigen().eigenvalues.min(),
+        });
+    }
+    let ata = a.transpose() * a;
+    // Balance c·BᵀB against R, or (R = 0) the shift of Q against Q.
+    let base = if r_norm > 0.0 {
+        r_norm / btb_norm
+    } else {
+        q.norm().max(f64::MIN_POSITIVE) / (ata.norm() + 1.0)
+    };
+    let mut c = base.max(f64::MIN_POSITIVE);
+    for _ in 0..12 {
+        let mut rs = r + &btb * c;
+        symmetrize(&mut rs);
+        let eig = rs.clone().symmetric_eigen().eigenvalues;
+        if eig.min() > super::R_DEFINITENESS_TOLERANCE * m as f64 * eig.max() * 1e4 {
+            let mut qs = q + (&ata - DMatrix::identity(n, n)) * c;
+            symmetrize(&mut qs);
+            let ss = match s {
+                Some(s) => s + a.transpose() * b * c,
+                None => a.transpose() * b * c,
+            };
+            return Ok((c, qs, rs, ss));
+        }
+        c *= 10.0;
+    }
+    Err(Error::NotPositiveDefinite {
+        what: "r on the null space of b (r + bᵀxb is singular for every x)".into(),
+        min_eigenvalue: r.clone().symmetric_eigen().eigenvalues.min(),
+    })
+}
+
+/// Solves a validated DARE: directly when R ≻ 0, else through [`shift`].
+pub(crate) fn solve_checked(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    match super::checks::prepare(a, b, q, r, s, s_name) {
+        Ok(p) => {
+            let original = Original {
+                a,
+                b,
+                q: p.q.clone(),
+                r: symmetrized(r),
+                s,
+                weight_psd: p.weight_psd,
+            };
+            solve(&p, 0.0, &original, options)
+        }
+        Err(Error::Singular { .. } | Error::NotPositiveDefinite { .. }) => {
+            let original = Original {
+                a,
+                b,
+                q: symmetrized(q),
+                r: symmetrized(r),
+                s,
+                weight_psd: super::checks::weight_is_psd(q, r, s),
+            };
+            let (c, qs, rs, ss) = shift(a, b, &original.q, &original.r, s)?;
+            let p = super::checks::prepare(a, b, &qs, &rs, Some(&ss), s_name)?;
+            solve(&p, c, &original, options)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+pub(crate) fn symmetrized(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = m.clone();
+    symmetrize(&mut m);
+    m
+}
+
+/// Solves the DARE of `p` (the original one, or its shifted form with `shift`
+/// $= c$) and checks $X = X' + cI$ on the original data.
+pub(crate) fn solve(
+    p: &Prepared,
+    shift: f64,
+    original: &Original<'_>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     // SDA gives no eigenvalues to look at, so the boundary PBH tests run first.
@@ -223,15 +423,14 @@ pub(crate) fn solve(
         let scaled = Scaled::new(p, balance_states);
         let xh = doubling(&scaled)?;
         let xh = hewer(&scaled, xh, options.max_refinement_steps);
-        finish(
-            p,
-            a,
-            b,
-            r,
-            s,
-            scaled.unscale(&xh),
-            options.residual_tolerance,
-        )
+        let mut x = scaled.unscale(&xh);
+        if shift != 0.0 {
+            for i in 0..x.nrows() {
+                x[(i, i)] += shift;
+            }
+            x = hewer_original(original, x, options.max_refinement_steps);
+        }
+        finish(original, x, options.residual_tolerance)
     };
     let first = match attempt(options.balance) {
         Ok(sol) => return Ok(sol),

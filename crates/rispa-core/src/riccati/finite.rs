@@ -96,7 +96,7 @@ pub fn differential_care(
             format!("times within [0, {horizon_secs}] s"),
         ));
     }
-    let p = checks::prepare(a, b, q, r, s, "s")?;
+    let p = checks::prepare_with(a, b, q, r, s, "s", true)?;
     let n = p.n;
     if f.shape() != (n, n) {
         return Err(Error::dimension(
@@ -126,7 +126,7 @@ pub fn differential_care(
     let inf = super::care_with(a, b, q, r, s, &RiccatiOptions::default())?;
     let x_inf = inf.x;
     let ac = a - b * &inf.gain;
-    let g = &p.br * p.br.transpose();
+    let g = p.g();
     let w_inf = lyap(&ac, &g)?;
     let y_t = &f - &x_inf;
     let identity = DMatrix::<f64>::identity(n, n);
@@ -158,8 +158,7 @@ pub fn differential_care(
         if let Some(s) = s {
             k += s.transpose();
         }
-        let w = checks::solve_lower(&p.l, &k);
-        gains.push(checks::solve_lower_transposed(&p.l, &w));
+        gains.push(p.r_factor.inverse_and_form(&k).0);
         xs.push(x);
     }
     Ok(FiniteHorizonSolution {

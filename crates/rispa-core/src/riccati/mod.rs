@@ -44,24 +44,44 @@
 //! **DARE** ([`dare`], [`dlqr`]): the structure-preserving doubling algorithm
 //! (SDA), which needs no inverse of $A$, followed by Newton (Hewer) steps, each
 //! a discrete Lyapunov (Stein) solve by Smith's doubling (Bartels–Stewart if
-//! it does not converge).
+//! it does not converge). An R that is not positive definite (singular, even
+//! zero) is first shifted: the DARE of $(Q + c(A^\mathsf{T}A - I), R + cB^\mathsf{T}B,
+//! S + cA^\mathsf{T}B)$ has the solutions $X - cI$ (same gain, same closed
+//! loop), and some $c > 0$ makes its R positive definite whenever R is so on
+//! the null space of B; Hewer steps on the original data restore the digits
+//! of $X$ below $c$.
+//!
+//! **Generalized forms** ([`care_generalized`], [`dare_generalized`],
+//! [`care_complex`], [`dare_complex`], [`RiccatiOptions::stabilizing`],
+//! [`LqrProblem`]): a nonsingular descriptor matrix E is reduced away
+//! ($E^{-1}A$, $E^{-1}B$), the anti-stabilizing solution comes from a negated
+//! (CARE) or dual (DARE) problem, complex data through the real embedding
+//! of twice the size; each is checked again on the data given (see `general.rs`).
 //!
 //! # Checks
 //!
 //! After the solve, on the original data: the relative residual (defined on
 //! [`RiccatiSolution::relative_residual`])
 //! must be at most [`RESIDUAL_TOLERANCE`], the closed loop $A - BK$ must be
-//! stable, and $X$ must be positive semidefinite (it is returned exactly
-//! symmetric). When the solve fails, PBH rank tests on $A$ tell an
-//! unstabilizable (A, B) or an undetectable boundary mode of $(\tilde Q, \tilde A)$
-//! apart from a purely numerical failure.
+//! stable, and $X$ must be positive semidefinite when the weight is (it is
+//! returned exactly symmetric). When the solve fails, PBH rank tests on $A$
+//! tell an unstabilizable (A, B) or an undetectable boundary mode of
+//! $(\tilde Q, \tilde A)$ apart from a purely numerical failure; a mode counts
+//! as on the boundary only within what rounding does to it (its eigenvalue
+//! condition number times $\varepsilon\lVert\tilde A\rVert$), so that a mode the
+//! data put at $-10^{-8}$ or $1 - 10^{-8}$ is inside.
 //!
 //! # Requirements on the data
 //!
-//! $Q$ and $R$ symmetric (within [`SYMMETRY_TOLERANCE`]), $R \succ 0$ (within
-//! [`R_DEFINITENESS_TOLERANCE`]) and the whole weight
-//! $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$, i.e.
-//! $\tilde Q \succeq 0$ (within [`PSD_TOLERANCE`]).
+//! $Q$ and $R$ symmetric (within [`SYMMETRY_TOLERANCE`]); for the CARE $R$
+//! nonsingular (its eigenvalues above [`R_DEFINITENESS_TOLERANCE`]$\cdot m$
+//! times the largest in modulus), for the DARE $R + B^\mathsf{T}XB$ invertible.
+//! Neither $Q$ nor the whole weight
+//! $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ need be definite: the
+//! equation needs only a Hamiltonian (symplectic pencil) without eigenvalues
+//! on the stability boundary, and is refused exactly when that, or
+//! stabilizability, fails. (An indefinite weight makes the LQR a saddle point
+//! rather than a minimum; [`LqrProblem::cost_is_convex`] tells.)
 
 // The checks compare with `!(x <= tol)` on purpose: a NaN must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -74,6 +94,8 @@ mod circulant;
 mod dare;
 pub(crate) mod dense;
 mod finite;
+pub(crate) mod general;
+mod lqr;
 mod residual;
 pub(crate) mod schur;
 mod sign;
@@ -86,7 +108,9 @@ pub use circulant::{
 };
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
 pub use finite::{differential_care, FiniteHorizonSolution};
-pub use residual::{care_residual, dare_residual};
+pub use general::E_CONDITION_LIMIT;
+pub use lqr::LqrProblem;
+pub use residual::{care_residual, dare_residual, Scalar};
 pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
 pub use structure::{care_structured, dare_structured, detect_structure, Block, Structure};
 
@@ -132,6 +156,11 @@ pub struct RiccatiOptions {
     /// Look for block-diagonal or block-circulant structure and solve through it
     /// (default `true`); `false` forces the dense path. See [`detect_structure`].
     pub exploit_structure: bool,
+    /// The stabilizing solution (default `true`), or with `false` the
+    /// anti-stabilizing one, whose closed loop has all its eigenvalues in the
+    /// right half-plane (outside the unit circle): python-control's
+    /// `stabilizing=False`.
+    pub stabilizing: bool,
 }
 
 /// How the dense CARE is solved directly (before refinement).
@@ -147,6 +176,32 @@ pub enum CareMethod {
     SignFunction,
 }
 
+impl CareMethod {
+    /// The names [`CareMethod::from_name`] takes (the Python API's `method`):
+    /// rispa's own, then python-control's, which select the default.
+    pub const NAMES: [&'static str; 5] = ["auto", "schur", "sign", "slycot", "scipy"];
+
+    /// The method of a name in [`CareMethod::NAMES`]: `"auto"`, `"schur"`,
+    /// `"sign"`, or python-control's `"slycot"` and `"scipy"` (both mean
+    /// [`CareMethod::Auto`]: rispa has its own implementation of each).
+    ///
+    /// # Examples
+    /// ```
+    /// use rispa_core::riccati::CareMethod;
+    /// assert_eq!(CareMethod::from_name("schur"), Some(CareMethod::Schur));
+    /// assert_eq!(CareMethod::from_name("slycot"), Some(CareMethod::Auto));
+    /// assert_eq!(CareMethod::from_name("qz"), None);
+    /// ```
+    pub fn from_name(name: &str) -> Option<CareMethod> {
+        match name {
+            "auto" | "slycot" | "scipy" => Some(CareMethod::Auto),
+            "schur" => Some(CareMethod::Schur),
+            "sign" => Some(CareMethod::SignFunction),
+            _ => None,
+        }
+    }
+}
+
 impl Default for RiccatiOptions {
     fn default() -> Self {
         RiccatiOptions {
@@ -155,6 +210,7 @@ impl Default for RiccatiOptions {
             balance: true,
             method: CareMethod::Auto,
             exploit_structure: true,
+            stabilizing: true,
         }
     }
 }
@@ -177,17 +233,22 @@ impl RiccatiOptions {
 /// [`care`], [`lqr`], [`dare`], [`dlqr`] and the structured paths all return
 /// it; only the gain formula and the meaning of "stable" differ between the
 /// continuous and the discrete equation.
+///
+/// `T` is `f64`, or `Complex64` for [`care_complex`] and [`dare_complex`]
+/// (then X is Hermitian and every transpose below is the conjugate transpose).
 #[derive(Debug, Clone)]
-pub struct RiccatiSolution {
+pub struct RiccatiSolution<T: nalgebra::Scalar = f64> {
     /// The stabilizing solution X (symmetric; positive semidefinite when the
-    /// weight $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ is).
-    pub x: DMatrix<f64>,
+    /// weight $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ is). With
+    /// [`RiccatiOptions::stabilizing`] off, the anti-stabilizing one.
+    pub x: DMatrix<T>,
     /// The optimal gain, so that $u = -Kx$: $K = R^{-1}(B^\mathsf{T}X + S^\mathsf{T})$
     /// for the CARE, $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$
-    /// for the DARE.
-    pub gain: DMatrix<f64>,
-    /// Eigenvalues of $A - BK$: all with negative real part (CARE) or all
-    /// inside the unit circle (DARE).
+    /// for the DARE (with E: $R^{-1}(B^\mathsf{T}XE + S^\mathsf{T})$ for the CARE).
+    pub gain: DMatrix<T>,
+    /// Eigenvalues of $A - BK$ (with E: of the pencil $(A - BK, E)$): all with
+    /// negative real part (CARE) or all inside the unit circle (DARE); all
+    /// outside for the anti-stabilizing solution.
     pub closed_loop_eigenvalues: Vec<Complex64>,
     /// Relative residual of the returned X, evaluated on the original data
     /// (0 if the denominator is 0). For the CARE
@@ -212,9 +273,9 @@ pub struct RiccatiSolution {
 /// # Errors
 /// - [`Error::DimensionMismatch`], [`Error::NotFinite`], [`Error::NotSymmetric`]:
 ///   malformed input;
-/// - [`Error::NotPositiveDefinite`]: $R$ is not symmetric positive definite;
-/// - [`Error::NotPositiveSemidefinite`]: the weight $[[Q, S], [S^\mathsf{T}, R]]$
-///   is not positive semidefinite (or, numerically, the computed X was not);
+/// - [`Error::Singular`]: $R$ is (numerically) singular;
+/// - [`Error::NotPositiveSemidefinite`]: for a positive semidefinite weight,
+///   the computed X was (numerically) not;
 /// - [`Error::NotStabilizable`]: a mode of A with $\mathrm{Re}\,\lambda \ge 0$ cannot
 ///   be moved by B;
 /// - [`Error::NotDetectable`]: a mode on the imaginary axis is not seen by $\tilde Q$,
@@ -260,7 +321,103 @@ pub fn care_with(
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    care_named(a, b, q, r, s, "s", options)
+    care_generalized(a, b, q, r, s, None, options)
+}
+
+/// The generalized (descriptor) CARE with [`RiccatiOptions`]:
+/// $$A^\mathsf{T}XE + E^\mathsf{T}XA - (E^\mathsf{T}XB + S)R^{-1}(B^\mathsf{T}XE + S^\mathsf{T}) + Q = 0,$$
+/// gain $K = R^{-1}(B^\mathsf{T}XE + S^\mathsf{T})$, closed loop the pencil
+/// $(A - BK, E)$. `e` = None is the identity. SciPy's
+/// `solve_continuous_are(a, b, q, r, e=e, s=s)`, python-control's
+/// `care(A, B, Q, R, S, E)`.
+///
+/// # Errors
+/// As [`care`], and [`Error::DimensionMismatch`] / [`Error::NotFinite`] for a
+/// bad E, [`Error::Singular`] for a numerically singular one (reciprocal
+/// condition number at most [`E_CONDITION_LIMIT`]·nε).
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// use rispa_core::riccati::{care_generalized, care_residual, RiccatiOptions};
+/// let (a, b, q, r) = (dmatrix![0.0, 1.0; -1.0, 0.5], dmatrix![0.0; 1.0], dmatrix![1.0, 0.0; 0.0, 1.0], dmatrix![1.0]);
+/// let e = dmatrix![2.0, 0.0; 0.5, 1.0];
+/// let sol = care_generalized(&a, &b, &q, &r, None, Some(&e), &RiccatiOptions::default())?;
+/// assert!(care_residual(&a, &b, &q, &r, None, Some(&e), &sol.x)? < 1e-14);
+/// # Ok::<(), rispa_core::Error>(())
+/// ```
+pub fn care_generalized(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    e: Option<&DMatrix<f64>>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    care_generalized_named(a, b, q, r, s, e, "s", options)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn care_generalized_named(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    e: Option<&DMatrix<f64>>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    options.validate()?;
+    checks::validate(a, b, q, r, s, s_name)?;
+    general::solve_generalized(
+        general::Equation::Care,
+        a,
+        b,
+        q,
+        r,
+        s,
+        e,
+        options,
+        &|a, b, s, options| care_named(a, b, q, r, s, s_name, options),
+    )
+}
+
+/// The CARE of complex data (Hermitian Q and R), with [`RiccatiOptions`]:
+/// [`care_generalized`] with conjugate transposes, as SciPy's
+/// `solve_continuous_are` takes complex arrays. Solved through the real
+/// embedding of twice the size (see the module docs of `general.rs`) and
+/// checked on the complex data.
+///
+/// # Errors
+/// As [`care_generalized`]; [`Error::NotSymmetric`] for Q or R not Hermitian.
+///
+/// # Examples
+/// ```
+/// use nalgebra::dmatrix;
+/// use num_complex::Complex64 as C;
+/// use rispa_core::riccati::{care_complex, care_residual, RiccatiOptions};
+/// let a = dmatrix![C::new(1.0, 1.0), C::new(0.0, 2.0); C::new(0.0, 0.0), C::new(-1.0, 0.0)];
+/// let b = dmatrix![C::new(0.0, 0.0); C::new(1.0, -1.0)];
+/// let q = dmatrix![C::new(1.0, 0.0), C::new(0.0, 0.0); C::new(0.0, 0.0), C::new(1.0, 0.0)];
+/// let r = dmatrix![C::new(1.0, 0.0)];
+/// let sol = care_complex(&a, &b, &q, &r, None, None, &RiccatiOptions::default())?;
+/// assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x)? < 1e-14);
+/// assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.re < 0.0));
+/// # Ok::<(), rispa_core::Error>(())
+/// ```
+pub fn care_complex(
+    a: &DMatrix<Complex64>,
+    b: &DMatrix<Complex64>,
+    q: &DMatrix<Complex64>,
+    r: &DMatrix<Complex64>,
+    s: Option<&DMatrix<Complex64>>,
+    e: Option<&DMatrix<Complex64>>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution<Complex64>> {
+    options.validate()?;
+    general::solve_complex(general::Equation::Care, a, b, q, r, s, e, options)
 }
 
 /// [`care_with`] with the cross term called `s_name` in messages.
@@ -281,7 +438,7 @@ fn care_named(
             return care_structured(a, b, q, r, s, &found, options);
         }
     }
-    let p = checks::prepare(a, b, q, r, s, s_name)?;
+    let p = checks::prepare_with(a, b, q, r, s, s_name, true)?;
     care::solve(&p, a, b, s, options)
 }
 
@@ -300,7 +457,7 @@ pub fn lqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<RiccatiSolution> {
-    care_named(a, b, q, r, n, "n", &RiccatiOptions::default())
+    care_generalized_named(a, b, q, r, n, None, "n", &RiccatiOptions::default())
 }
 
 /// Solves the discrete algebraic Riccati equation for its stabilizing solution.
@@ -354,7 +511,72 @@ pub fn dare_with(
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    dare_named(a, b, q, r, s, "s", options)
+    dare_generalized(a, b, q, r, s, None, options)
+}
+
+/// The generalized (descriptor) DARE with [`RiccatiOptions`]:
+/// $$A^\mathsf{T}XA - E^\mathsf{T}XE - (A^\mathsf{T}XB + S)(R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T}) + Q = 0,$$
+/// gain $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$, closed loop
+/// the pencil $(A - BK, E)$. SciPy's `solve_discrete_are(a, b, q, r, e=e, s=s)`,
+/// python-control's `dare(A, B, Q, R, S, E)`.
+///
+/// # Errors
+/// As [`dare`], and as [`care_generalized`] for a bad E.
+pub fn dare_generalized(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    e: Option<&DMatrix<f64>>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    dare_generalized_named(a, b, q, r, s, e, "s", options)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn dare_generalized_named(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    e: Option<&DMatrix<f64>>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    options.validate()?;
+    checks::validate(a, b, q, r, s, s_name)?;
+    general::solve_generalized(
+        general::Equation::Dare,
+        a,
+        b,
+        q,
+        r,
+        s,
+        e,
+        options,
+        &|a, b, s, options| dare_named(a, b, q, r, s, s_name, options),
+    )
+}
+
+/// The DARE of complex data (Hermitian Q and R), with [`RiccatiOptions`]: as
+/// [`care_complex`] for [`dare_generalized`], as SciPy's `solve_discrete_are`
+/// takes complex arrays.
+///
+/// # Errors
+/// As [`dare_generalized`]; [`Error::NotSymmetric`] for Q or R not Hermitian.
+pub fn dare_complex(
+    a: &DMatrix<Complex64>,
+    b: &DMatrix<Complex64>,
+    q: &DMatrix<Complex64>,
+    r: &DMatrix<Complex64>,
+    s: Option<&DMatrix<Complex64>>,
+    e: Option<&DMatrix<Complex64>>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution<Complex64>> {
+    options.validate()?;
+    general::solve_complex(general::Equation::Dare, a, b, q, r, s, e, options)
 }
 
 /// [`dare_with`] with the cross term called `s_name` in messages.
@@ -375,8 +597,7 @@ fn dare_named(
             return dare_structured(a, b, q, r, s, &found, options);
         }
     }
-    let p = checks::prepare(a, b, q, r, s, s_name)?;
-    dare::solve(&p, a, b, r, s, options)
+    dare::solve_checked(a, b, q, r, s, s_name, options)
 }
 
 /// The discrete-time linear-quadratic regulator: [`dare`] with python-control's naming.
@@ -394,7 +615,7 @@ pub fn dlqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<RiccatiSolution> {
-    dare_named(a, b, q, r, n, "n", &RiccatiOptions::default())
+    dare_generalized_named(a, b, q, r, n, None, "n", &RiccatiOptions::default())
 }
 
 #[cfg(test)]

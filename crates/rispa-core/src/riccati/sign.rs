@@ -42,7 +42,7 @@ pub const SIGN_TOLERANCE: f64 = 1e-6;
 pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
     let nn = 2 * n;
-    let g = super::dense::product(&s.bh, false, &s.bh, true);
+    let g = s.g();
     // Column-major 2n×2n iterate.
     let mut z = vec![0.0; nn * nn];
     for j in 0..nn {

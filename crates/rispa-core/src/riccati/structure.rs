@@ -438,9 +438,23 @@ pub fn care_structured(
     // Shapes, finiteness and symmetry of the whole; definiteness is checked per
     // block (or frequency), which is equivalent for these structures.
     super::checks::validate(a, b, q, r, s, "s")?;
+    if !options.stabilizing {
+        // The anti-stabilizing solution, from the negated problem (same structure).
+        return super::general::solve_generalized(
+            super::general::Equation::Care,
+            a,
+            b,
+            q,
+            r,
+            s,
+            None,
+            options,
+            &|a, b, s, options| care_structured(a, b, q, r, s, structure, options),
+        );
+    }
     match structure {
         Structure::Dense => {
-            let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
+            let prepared = super::checks::prepare_with(a, b, q, r, s, "s", true)?;
             super::care::solve(&prepared, a, b, s, options)
         }
         Structure::BlockDiagonal { blocks } => {
@@ -548,7 +562,15 @@ fn care_block_diagonal(
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
         let sol = super::care_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        parts_of.push(care_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
+        parts_of.push(care_residual_parts(
+            ua,
+            ub,
+            uq,
+            ur,
+            us.as_ref(),
+            None,
+            &sol.x,
+        ));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions
@@ -603,10 +625,14 @@ pub fn dare_structured(
 ) -> Result<RiccatiSolution> {
     options.validate()?;
     super::checks::validate(a, b, q, r, s, "s")?;
+    if !options.stabilizing {
+        // The anti-stabilizing solution comes from a dual problem of another
+        // structure: solved densely.
+        return super::dare_with(a, b, q, r, s, options);
+    }
     let blocks = match structure {
         Structure::Dense => {
-            let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
-            return super::dare::solve(&prepared, a, b, r, s, options);
+            return super::dare::solve_checked(a, b, q, r, s, "s", options);
         }
         Structure::BlockCirculant { states, inputs } => {
             let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
@@ -631,7 +657,15 @@ pub fn dare_structured(
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
         let sol = super::dare_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        parts_of.push(dare_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
+        parts_of.push(dare_residual_parts(
+            ua,
+            ub,
+            uq,
+            ur,
+            us.as_ref(),
+            None,
+            &sol.x,
+        ));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions

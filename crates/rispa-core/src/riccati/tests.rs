@@ -131,11 +131,12 @@ fn errors_are_typed() {
 
     assert!(matches!(
         care(&a, &b, &q, &dmatrix![0.0], None),
-        Err(Error::NotPositiveDefinite { .. })
+        Err(Error::Singular { .. })
     ));
+    // An indefinite Q is allowed; the unstable mode of A is still out of reach.
     assert!(matches!(
         care(&a, &b, &-&q, &r, None),
-        Err(Error::NotPositiveSemidefinite { .. })
+        Err(Error::NotStabilizable { .. })
     ));
     let mut nan = q.clone();
     nan[(1, 1)] = f64::NAN;
@@ -193,7 +194,7 @@ fn random_dare_is_accurate() {
                 "n={n} m={m}: {}",
                 sol.relative_residual
             );
-            assert!(dare_residual(&a, &b, &q, &r, None, &sol.x).unwrap() < 1e-13);
+            assert!(dare_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() < 1e-13);
             assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
         }
     }
@@ -439,7 +440,7 @@ fn cheap_control_is_solved_or_reported() {
         }
         let sol = care_with(&a, &b, &q, &r, None, &loose).unwrap();
         assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
-        let rel = care_residual(&a, &b, &q, &r, None, &sol.x).unwrap();
+        let rel = care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
         assert!(rel <= 1e-6, "{rel:e}");
     }
 }
