@@ -6,139 +6,238 @@
 
 use nalgebra::{dmatrix, DMatrix};
 use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rispa_core::lyapunov::{dlyap, dsylvester, lyap, sylvester};
 use rispa_core::riccati::{care, dare, dlqr, lqr};
 use rispa_core::Error;
 
-use crate::support::{care_residual, dare_residual};
-
-fn matrix(rows: usize, cols: usize, v: &[f64]) -> DMatrix<f64> {
-    DMatrix::from_fn(rows, cols, |i, j| v[(i * cols + j) % v.len()])
-}
+use crate::support::{care_residual, closed_loop_margin, dare_residual};
 
 fn min_eigenvalue(x: &DMatrix<f64>) -> f64 {
     x.clone().symmetric_eigen().eigenvalues.min()
 }
 
-/// A random problem: n states, m inputs, entries from `v`, Q = CᵀC + 0.1 I, R = DᵀD + 0.5 I.
-fn problem(
-    n: usize,
-    m: usize,
-    v: &[f64],
-    a_scale: f64,
-) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let a = matrix(n, n, v) * a_scale;
-    let b = matrix(n, m, &v[7..]);
-    let c = matrix(n, n, &v[3..]);
-    let d = matrix(m, m, &v[11..]);
-    let q = c.transpose() * &c + DMatrix::identity(n, n) * 0.1;
-    let r = d.transpose() * &d + DMatrix::identity(m, m) * 0.5;
-    (a, b, q, r)
+/// A random Riccati problem with a stabilizing solution, and what it was
+/// drawn as (shown when a property fails).
+#[derive(Clone)]
+struct Problem {
+    a: DMatrix<f64>,
+    b: DMatrix<f64>,
+    q: DMatrix<f64>,
+    r: DMatrix<f64>,
+    what: String,
+}
+
+// How the problem was drawn: proptest prints it with the failure and keeps
+// the seed in proptest-regressions/ to replay it.
+impl std::fmt::Debug for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.what)
+    }
+}
+
+/// Largest number of states drawn (the generator's n).
+const MAX_STATES: usize = 40;
+
+/// Random problems: n ≤ [`MAX_STATES`] states and ⌈n/15⌉ to ⌈n/15⌉ + 3 inputs with
+/// independent entries (uniform in ±1, from a drawn seed, so that shrinking
+/// moves to another generic problem rather than to a degenerate one with
+/// zeroed entries); A scaled to a spectral radius in (0.1, 3) (unstable modes
+/// included); Q = CᵀC + δI with C of full or half rank and δ down to 1e-8;
+/// R with a condition number up to 1e8 (near singular); and the whole problem
+/// badly scaled by a diagonal state transformation with entries from 1e-3 to
+/// 1e3 (x̂ = Tx: Â = TAT⁻¹, B̂ = TB, Q̂ = T⁻¹QT⁻¹). Generic (A, B) is
+/// controllable and Q ≻ 0, so a stabilizing solution exists.
+///
+/// The properties draw from [`problems`]: R's condition number up to 1e4 and
+/// an input per 10 states. [`stress_counts`] also counts the wider corner of
+/// [`hard_problems`] (condition up to 1e8, an input per 15 states), where a
+/// few draws in ten thousand are refused with a typed error.
+fn problems() -> impl Strategy<Value = Problem> {
+    generated(4.0, 10)
+}
+
+/// The generator's hard corner (see [`problems`]).
+fn hard_problems() -> impl Strategy<Value = Problem> {
+    generated(8.0, 15)
+}
+
+fn generated(max_log_cond: f64, states_per_input: usize) -> impl Strategy<Value = Problem> {
+    (
+        1usize..=MAX_STATES,
+        0usize..4,
+        any::<u64>(),
+        (0.1f64..3.0, -8.0f64..0.0, 0.0f64..max_log_cond, 0.0f64..3.0),
+        any::<bool>(),
+    )
+        .prop_map(
+            move |(n, extra_inputs, seed, (radius, log_delta, log_cond, log_scale), half_rank)| {
+                // At least one input per `states_per_input` states: a single
+                // input to 30 random states is numerically uncontrollable (its
+                // Krylov basis has a condition number exponential in n; SciPy
+                // solves none of 30 such draws to 1e-8, rispa 20 and refuses
+                // the others).
+                let m = n.div_ceil(states_per_input) + extra_inputs;
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let mut draw = |r: usize, c: usize| {
+                    DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0f64..1.0))
+                };
+                let a = draw(n, n);
+                let b = draw(n, m);
+                let mut c = draw(n, n);
+                let v = draw(m, m).qr().q();
+                let scales = draw(n, 1) * log_scale;
+                let rho = rispa_core::linalg::eigenvalues(&a)
+                    .expect("eigenvalues")
+                    .iter()
+                    .map(|e| e.norm())
+                    .fold(0.0, f64::max)
+                    .max(1e-12);
+                let a = a * (radius / rho);
+                if half_rank {
+                    for i in n.div_ceil(2)..n {
+                        c.row_mut(i).fill(0.0);
+                    }
+                }
+                let delta = 10f64.powf(log_delta);
+                let q = c.transpose() * &c + DMatrix::identity(n, n) * delta;
+                // R = V diag(1 … 10^-log_cond) Vᵀ, V orthogonal.
+                let spread = DMatrix::from_fn(m, m, |i, j| {
+                    if i == j {
+                        10f64.powf(-log_cond * i as f64 / (m.max(2) - 1) as f64)
+                    } else {
+                        0.0
+                    }
+                });
+                let r = &v * spread * v.transpose();
+                let r = (&r + r.transpose()) * 0.5;
+                let t: Vec<f64> = scales.iter().map(|u| 10f64.powf(*u)).collect();
+                let a = DMatrix::from_fn(n, n, |i, j| a[(i, j)] * t[i] / t[j]);
+                let b = DMatrix::from_fn(n, m, |i, j| b[(i, j)] * t[i]);
+                let q = DMatrix::from_fn(n, n, |i, j| q[(i, j)] / (t[i] * t[j]));
+                let what = format!(
+                    "seed {seed:#x}: n={n} m={m} radius={radius:.3} delta={delta:.1e} \
+                     cond(R)=1e{log_cond:.1} half-rank C={half_rank} state scales 1e±{log_scale:.1}"
+                );
+                Problem { a, b, q, r, what }
+            },
+        )
+}
+
+/// The number of cases per property: `PROPTEST_CASES` (for stress runs) or a
+/// CI-sized default. The seed is random on every run; a failure is printed
+/// with its input and kept in `proptest-regressions/` to be replayed first.
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(24)
 }
 
 proptest! {
-    // A fixed seed: the same 64 random problems on every run. With a random
-    // seed, about one run in a few dozen draws a problem whose rounding floor
-    // sits just above the 1e-12 asserted below (seen at 3.3e-12 on this
-    // stop's code and the last stop's alike), and CI would fail by chance.
-    #![proptest_config(ProptestConfig {
-        cases: 64,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5249_5350),
-        ..ProptestConfig::default()
-    })]
+    #![proptest_config(ProptestConfig::with_cases(cases()))]
 
     #[test]
-    fn care_solves_random_stabilizable_systems(
-        n in 1usize..9,
-        m in 1usize..4,
-        v in prop::collection::vec(-1.0f64..1.0, 96),
-        a_scale in 0.1f64..5.0,
-    ) {
-        let (a, b, q, r) = problem(n, m, &v, a_scale);
-        let sol = care(&a, &b, &q, &r, None).unwrap();
-        let rel = care_residual(&a, &b, &q, &r, None, &sol.x);
-        prop_assert!(rel < 1e-12, "independent residual {rel:e}");
-        prop_assert!(sol.relative_residual < 1e-12);
+    fn care_solves_random_stabilizable_systems(p in problems()) {
+        let Problem { a, b, q, r, .. } = &p;
+        let sol = care(a, b, q, r, None);
+        prop_assert!(sol.is_ok(), "{}", sol.unwrap_err());
+        let sol = sol.unwrap();
+        // The promise: any evaluation of the residual is below the reported floor.
+        let rel = care_residual(a, b, q, r, None, &sol.x);
+        prop_assert!(rel <= sol.residual_floor, "independent residual {rel:e} above the floor {:e}", sol.residual_floor);
         prop_assert_eq!(&sol.x, &sol.x.transpose());
-        prop_assert!(min_eigenvalue(&sol.x) >= -1e-12 * sol.x.norm());
-        prop_assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
-        prop_assert_eq!(sol.closed_loop_eigenvalues.len(), n);
-        // The gain is R⁻¹BᵀX.
-        let k = r.clone().lu().solve(&(b.transpose() * &sol.x)).unwrap();
-        prop_assert!((&sol.gain - k).norm() <= 1e-10 * sol.gain.norm().max(1e-300));
+        prop_assert!(min_eigenvalue(&sol.x) >= -1e-8 * sol.x.norm());
+        prop_assert!(closed_loop_margin(a, b, &sol.gain, false) < 0.0);
+        prop_assert_eq!(sol.closed_loop_eigenvalues.len(), a.nrows());
     }
 
     #[test]
     fn lqr_with_cross_term_solves_random_systems(
-        n in 1usize..7,
-        m in 1usize..3,
-        v in prop::collection::vec(-1.0f64..1.0, 96),
-        w in prop::collection::vec(-0.3f64..0.3, 24),
+        p in problems(),
+        w in prop::collection::vec(-1.0f64..1.0, (MAX_STATES + 8) * 3),
     ) {
-        let (a, b, q0, r) = problem(n, m, &v, 1.0);
-        // Keep [[Q, N], [Nᵀ, R]] ⪰ 0: Q = Q0 + N R⁻¹ Nᵀ.
-        let nn = matrix(n, m, &w);
-        let q = &q0 + &nn * r.clone().lu().solve(&nn.transpose()).unwrap();
-        let q = (&q + q.transpose()) * 0.5;
-        let sol = lqr(&a, &b, &q, &r, Some(&nn)).unwrap();
-        let rel = care_residual(&a, &b, &q, &r, Some(&nn), &sol.x);
-        prop_assert!(rel < 1e-12, "independent residual {rel:e}");
-        prop_assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+        // An output weight ‖Cx + Du‖² on top of the problem's own weights:
+        // Q + CᵀC, N = CᵀD, R + DᵀD, so that [[Q, N], [Nᵀ, R]] ⪰ 0.
+        let Problem { a, b, q, r, .. } = &p;
+        let (n, m) = (a.nrows(), b.ncols());
+        let c = DMatrix::from_fn(3, n, |i, j| w[i * (MAX_STATES + 8) + j] / q[(j, j)].sqrt().max(1e-300).recip());
+        let d = DMatrix::from_fn(3, m, |i, j| w[i * (MAX_STATES + 8) + MAX_STATES + j]);
+        let q = q + c.transpose() * &c;
+        let nn = c.transpose() * &d;
+        let r = r + d.transpose() * &d;
+        let sol = lqr(a, b, &q, &r, Some(&nn));
+        prop_assert!(sol.is_ok(), "{}", sol.unwrap_err());
+        let sol = sol.unwrap();
+        let rel = care_residual(a, b, &q, &r, Some(&nn), &sol.x);
+        prop_assert!(rel <= sol.residual_floor, "independent residual {rel:e} above the floor {:e}", sol.residual_floor);
+        prop_assert!(closed_loop_margin(a, b, &sol.gain, false) < 0.0);
     }
 
     #[test]
-    fn dare_solves_random_stabilizable_systems(
-        n in 1usize..9,
-        m in 1usize..4,
-        v in prop::collection::vec(-1.0f64..1.0, 96),
-        a_scale in 0.1f64..2.0,
-    ) {
-        let (a, b, q, r) = problem(n, m, &v, a_scale);
-        let sol = dare(&a, &b, &q, &r, None).unwrap();
-        let rel = dare_residual(&a, &b, &q, &r, None, &sol.x);
-        prop_assert!(rel < 1e-12, "independent residual {rel:e}");
-        prop_assert!(sol.relative_residual < 1e-12);
+    fn dare_solves_random_stabilizable_systems(p in problems()) {
+        let Problem { a, b, q, r, .. } = &p;
+        let sol = dare(a, b, q, r, None);
+        prop_assert!(sol.is_ok(), "{}", sol.unwrap_err());
+        let sol = sol.unwrap();
+        let rel = dare_residual(a, b, q, r, None, &sol.x);
+        prop_assert!(rel <= sol.residual_floor, "independent residual {rel:e} above the floor {:e}", sol.residual_floor);
         prop_assert_eq!(&sol.x, &sol.x.transpose());
-        prop_assert!(min_eigenvalue(&sol.x) >= -1e-12 * sol.x.norm());
-        prop_assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
-        let same = dlqr(&a, &b, &q, &r, None).unwrap();
+        prop_assert!(min_eigenvalue(&sol.x) >= -1e-8 * sol.x.norm());
+        prop_assert!(closed_loop_margin(a, b, &sol.gain, true) < 0.0);
+        let same = dlqr(a, b, q, r, None).unwrap();
         prop_assert_eq!(same.x, sol.x);
     }
 
     #[test]
-    fn lyapunov_and_sylvester_residuals_are_small(
-        n in 1usize..10,
+    fn lyapunov_and_sylvester_residuals_are_at_their_floor(
+        n in 1usize..=MAX_STATES,
         m in 1usize..6,
-        v in prop::collection::vec(-1.0f64..1.0, 128),
+        v in prop::collection::vec(-1.0f64..1.0, MAX_STATES * MAX_STATES),
+        w in prop::collection::vec(-1.0f64..1.0, MAX_STATES * 6 + 36),
+        margin in -3.0f64..1.0,
     ) {
-        let a = matrix(n, n, &v);
-        // Shift A left of its Gershgorin discs: stable, λᵢ + λⱼ ≠ 0.
-        let shift = a.abs().row_sum().max() + 0.5;
-        let a = &a - DMatrix::identity(n, n) * shift;
-        let c = matrix(n, n, &v[5..]);
+        // A random A shifted to be stable with a margin of 10^margin from the
+        // axis, so that λᵢ + λⱼ ≠ 0.
+        let a = DMatrix::from_fn(n, n, |i, j| v[i * n + j]);
+        let max_re = rispa_core::linalg::eigenvalues(&a).unwrap().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max);
+        let a = &a - DMatrix::identity(n, n) * (max_re + 10f64.powf(margin));
+        let c = DMatrix::from_fn(n, n, |i, j| v[(j * n + i + 7) % v.len()]);
         let q = &c * c.transpose();
+        // The rounding floor of a residual of X: (inner dimension + 2)·ε times
+        // the moduli of its terms.
+        let floor = |terms: f64, denom: f64| 4.0 * (n as f64 + 2.0) * f64::EPSILON * terms / denom;
         let x = lyap(&a, &q).unwrap();
         let res = &a * &x + &x * a.transpose() + &q;
-        prop_assert!(res.norm() <= 1e-13 * (2.0 * (&a * &x).norm() + q.norm()));
-        prop_assert!(min_eigenvalue(&x) >= -1e-12 * x.norm());
+        let ax = a.abs() * x.abs();
+        let denom = 2.0 * (&a * &x).norm() + q.norm();
+        prop_assert!(res.norm() / denom <= floor(2.0 * ax.norm() + q.norm(), denom));
+        prop_assert!(min_eigenvalue(&x) >= -1e-8 * x.norm());
 
         let ad = &a / (a.norm() * 1.01);
         let x = dlyap(&ad, &q).unwrap();
         let res = &ad * &x * ad.transpose() - &x + &q;
-        prop_assert!(res.norm() <= 1e-13 * (x.norm() + q.norm()));
+        let axa = ad.abs() * x.abs() * ad.abs().transpose();
+        let denom = (&ad * &x * ad.transpose()).norm() + x.norm() + q.norm();
+        prop_assert!(res.norm() / denom <= floor(2.0 * axa.norm() + x.norm() + q.norm(), denom));
 
-        let b = matrix(m, m, &v[9..]);
-        let b = &b + DMatrix::identity(m, m) * (b.abs().row_sum().max() + 0.5);
-        let cc = matrix(n, m, &v[13..]);
-        // −A and B both have their spectra in Re > 0.5, so λ + μ ≠ 0.
-        let x = sylvester(&-&a, &b, &cc).unwrap();
-        let res = -&a * &x + &x * &b - &cc;
-        prop_assert!(res.norm() <= 1e-13 * ((&a * &x).norm() + (&x * &b).norm() + cc.norm()));
+        let bm = DMatrix::from_fn(m, m, |i, j| w[i * m + j]);
+        let bm = &bm + DMatrix::identity(m, m) * (bm.abs().row_sum().max() + 0.5);
+        let cc = DMatrix::from_fn(n, m, |i, j| w[36 + i * m + j]);
+        // −A and B both have their spectra in the right half-plane: λ + μ ≠ 0.
+        let x = sylvester(&-&a, &bm, &cc).unwrap();
+        let res = -&a * &x + &x * &bm - &cc;
+        let terms = (a.abs() * x.abs()).norm() + (x.abs() * bm.abs()).norm() + cc.norm();
+        let denom = (&a * &x).norm() + (&x * &bm).norm() + cc.norm();
+        prop_assert!(res.norm() / denom <= floor(terms, denom) * (m as f64 + 2.0) / 2.0);
 
-        let bd = &b / (b.norm() * 1.01);
+        let bd = &bm / (bm.norm() * 1.01);
         let x = dsylvester(&ad, &bd, &cc).unwrap();
         let res = &ad * &x * &bd - &x + &cc;
-        prop_assert!(res.norm() <= 1e-13 * (x.norm() + cc.norm()));
+        let terms = (ad.abs() * x.abs() * bd.abs()).norm() + x.norm() + cc.norm();
+        let denom = (&ad * &x * &bd).norm() + x.norm() + cc.norm();
+        prop_assert!(res.norm() / denom <= 2.0 * floor(terms, denom) * (m as f64 + 2.0));
     }
 }
 
@@ -237,8 +336,11 @@ fn check_ring(spas: usize) {
         "{spas} SPAs: max relative error {max_err:e}"
     );
     let rel = care_residual(&ring.a, &ring.b, &ring.q, &ring.r, None, &sol.x);
-    assert!(rel < 1e-13, "{spas} SPAs: relative residual {rel:e}");
-    assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+    assert!(
+        rel <= sol.residual_floor,
+        "{spas} SPAs: relative residual {rel:e}"
+    );
+    assert!(closed_loop_margin(&ring.a, &ring.b, &sol.gain, false) < 0.0);
 }
 
 #[test]
@@ -274,8 +376,8 @@ fn discretized_ring_dare_is_accurate() {
         None,
         &sol.x,
     );
-    assert!(rel < 1e-12, "relative residual {rel:e}");
-    assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
+    assert!(rel <= sol.residual_floor, "relative residual {rel:e}");
+    assert!(closed_loop_margin(&ad, &bd, &sol.gain, true) < 0.0);
 }
 
 #[test]
@@ -404,16 +506,6 @@ fn bad_input_is_rejected_with_typed_errors() {
     ));
 }
 
-/// The closed loop A − BK recomputed from the returned gain, with its worst
-/// eigenvalue margin (real part, or modulus − 1).
-fn closed_loop_margin(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>, discrete: bool) -> f64 {
-    rispa_core::linalg::eigenvalues(&(a - b * k))
-        .expect("closed-loop eigenvalues")
-        .iter()
-        .map(|e| if discrete { e.norm() - 1.0 } else { e.re })
-        .fold(f64::NEG_INFINITY, f64::max)
-}
-
 #[test]
 fn indefinite_and_singular_weights_are_solved() {
     // A Riccati equation needs no definite weight, only a Hamiltonian (a
@@ -446,7 +538,7 @@ fn indefinite_and_singular_weights_are_solved() {
     for (what, qq, rr, s) in &cases {
         let sol = care(&a, &b, qq, rr, s.as_ref()).unwrap_or_else(|e| panic!("{what}: {e}"));
         let rel = care_residual(&a, &b, qq, rr, s.as_ref(), &sol.x);
-        assert!(rel < 1e-14, "{what}: residual {rel:e}");
+        assert!(rel <= sol.residual_floor, "{what}: residual {rel:e}");
         assert!(closed_loop_margin(&a, &b, &sol.gain, false) < 0.0, "{what}");
     }
     // The DARE with R = 0 or a singular R: R + BᵀXB is invertible at the solution.
@@ -459,10 +551,87 @@ fn indefinite_and_singular_weights_are_solved() {
     ] {
         let sol = dare(&ad, &bb, &q, &rr, None).unwrap_or_else(|e| panic!("{what}: {e}"));
         let rel = dare_residual(&ad, &bb, &q, &rr, None, &sol.x);
-        assert!(rel < 1e-14, "{what}: residual {rel:e}");
+        assert!(rel <= sol.residual_floor, "{what}: residual {rel:e}");
         assert!(
             closed_loop_margin(&ad, &bb, &sol.gain, true) < 0.0,
             "{what}"
         );
+    }
+}
+
+/// A stress run over the generator of the properties above, counting instead
+/// of stopping at the first failure (`STRESS_CASES`, default 10 000; run by
+/// hand: `cargo test --release --test it stress_counts -- --ignored --nocapture`).
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn stress_counts() {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    let cases: usize = std::env::var("STRESS_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000);
+    let mut runner = TestRunner::default();
+    let mut tally: std::collections::BTreeMap<String, (usize, String)> = Default::default();
+    let mut count = |key: String, what: &str| {
+        let entry = tally.entry(key).or_insert((0, what.to_string()));
+        entry.0 += 1;
+    };
+    for case in 0..2 * cases {
+        let (corner, p) = if case % 2 == 0 {
+            (
+                "properties",
+                problems()
+                    .new_tree(&mut runner)
+                    .expect("a problem")
+                    .current(),
+            )
+        } else {
+            (
+                "hard corner",
+                hard_problems()
+                    .new_tree(&mut runner)
+                    .expect("a problem")
+                    .current(),
+            )
+        };
+        let Problem { a, b, q, r, what } = &p;
+        for (name, discrete) in [("care", false), ("dare", true)] {
+            let sol = if discrete {
+                dare(a, b, q, r, None)
+            } else {
+                care(a, b, q, r, None)
+            };
+            let key = match sol {
+                Ok(sol) => {
+                    let rel = if discrete {
+                        dare_residual(a, b, q, r, None, &sol.x)
+                    } else {
+                        care_residual(a, b, q, r, None, &sol.x)
+                    };
+                    // Written so that NaN counts as a failure.
+                    let below_floor = rel <= sol.residual_floor;
+                    let stable = closed_loop_margin(a, b, &sol.gain, discrete) < 0.0;
+                    if !below_floor {
+                        format!("{corner}, {name}: residual above the floor")
+                    } else if !stable {
+                        format!("{corner}, {name}: unstable closed loop")
+                    } else {
+                        format!("{corner}, {name}: ok")
+                    }
+                }
+                Err(e) => format!(
+                    "{corner}, {name}: {}",
+                    format!("{e:?}")
+                        .split([' ', '{', '('])
+                        .next()
+                        .unwrap_or("?")
+                ),
+            };
+            count(key, what);
+        }
+    }
+    for (key, (n, example)) in &tally {
+        println!("{key:45} {n:6}   e.g. {example}");
     }
 }

@@ -74,7 +74,7 @@ fn descriptor_care_and_dare_solve_the_generalized_equations() {
         )
         .unwrap_or_else(|err| panic!("CARE n={n}: {err}"));
         let rel = care_residual(&a, &b, &q, &r, Some(&s), Some(&e), &sol.x).unwrap();
-        assert!(rel < 1e-13, "CARE n={n}: residual {rel:e}");
+        assert!(rel <= sol.residual_floor, "CARE n={n}: residual {rel:e}");
         // K = R⁻¹(BᵀXE + Sᵀ), and the pencil (A − BK, E) is stable.
         let k = r
             .clone()
@@ -102,7 +102,7 @@ fn descriptor_care_and_dare_solve_the_generalized_equations() {
         )
         .unwrap_or_else(|err| panic!("DARE n={n}: {err}"));
         let rel = dare_residual(&ad, &b, &q, &r, Some(&s), Some(&e), &sol.x).unwrap();
-        assert!(rel < 1e-13, "DARE n={n}: residual {rel:e}");
+        assert!(rel <= sol.residual_floor, "DARE n={n}: residual {rel:e}");
         assert!(pencil_eigenvalues(&ad, &b, &sol.gain, Some(&e))
             .iter()
             .all(|l| l.norm() < 1.0));
@@ -119,7 +119,7 @@ fn anti_stabilizing_solutions_have_anti_stable_closed_loops() {
     for (n, m) in [(2, 1), (5, 2), (9, 3)] {
         let [a, b, q, r] = problem(n, m, &mut rng);
         let sol = care_generalized(&a, &b, &q, &r, None, None, &anti).unwrap();
-        assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() < 1e-13);
+        assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() <= sol.residual_floor);
         assert!(pencil_eigenvalues(&a, &b, &sol.gain, None)
             .iter()
             .all(|l| l.re > 0.0));
@@ -153,7 +153,7 @@ fn anti_stabilizing_solutions_have_anti_stable_closed_loops() {
     let (q, r) = (DMatrix::identity(4, 4), DMatrix::identity(2, 2));
     let structure = detect_structure(&a, &b, &q, &r, None);
     let sol = care_structured(&a, &b, &q, &r, None, &structure, &anti).unwrap();
-    assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() < 1e-14);
+    assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() <= sol.residual_floor);
     assert!(pencil_eigenvalues(&a, &b, &sol.gain, None)
         .iter()
         .all(|l| l.re > 0.0));
@@ -172,7 +172,7 @@ fn complex_care_and_dare_solve_the_hermitian_equations() {
         let sol = care_complex(&a, &b, &q, &r, None, None, &RiccatiOptions::default()).unwrap();
         assert!((&sol.x - sol.x.adjoint()).norm() == 0.0, "X is Hermitian");
         let rel = care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
-        assert!(rel < 1e-13, "n={n}: {rel:e}");
+        assert!(rel <= sol.residual_floor, "n={n}: {rel:e}");
         let closed = &a - &b * &sol.gain;
         // The eigenvalues of the real embedding are those of the complex
         // closed loop and their conjugates.
@@ -194,8 +194,20 @@ fn complex_care_and_dare_solve_the_hermitian_equations() {
         let ad = a.map(|v| v / (radius.max(1.0) * 1.5));
         let sol = dare_complex(&ad, &b, &q, &r, None, None, &RiccatiOptions::default()).unwrap();
         let rel = dare_residual(&ad, &b, &q, &r, None, None, &sol.x).unwrap();
-        assert!(rel < 1e-13, "DARE n={n}: {rel:e}");
-        assert!(sol.closed_loop_eigenvalues.iter().all(|l| l.norm() < 1.0));
+        assert!(rel <= sol.residual_floor, "DARE n={n}: {rel:e}");
+        let closed = &ad - &b * &sol.gain;
+        let embedded = DMatrix::from_fn(2 * n, 2 * n, |i, j| {
+            let v = closed[(i % n, j % n)];
+            match (i < n, j < n) {
+                (true, true) | (false, false) => v.re,
+                (true, false) => -v.im,
+                (false, true) => v.im,
+            }
+        });
+        assert!(eigenvalues(&embedded)
+            .unwrap()
+            .iter()
+            .all(|l| l.norm() < 1.0));
     }
     // Q must be Hermitian.
     let one = dmatrix![C64::new(1.0, 0.0)];
@@ -227,9 +239,13 @@ fn modes_near_the_boundary_are_classified_by_their_conditioning() {
         let discrete = dare(&ad, &b, &q, &r, None);
         if inside {
             let sol = continuous.unwrap();
-            assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() < 1e-14);
+            assert!(
+                care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() <= sol.residual_floor
+            );
             let sol = discrete.unwrap();
-            assert!(dare_residual(&ad, &b, &q, &r, None, None, &sol.x).unwrap() < 1e-12);
+            assert!(
+                dare_residual(&ad, &b, &q, &r, None, None, &sol.x).unwrap() <= sol.residual_floor
+            );
         } else {
             assert!(matches!(continuous, Err(Error::NotStabilizable { .. })));
             assert!(matches!(discrete, Err(Error::NotStabilizable { .. })));
@@ -287,9 +303,12 @@ fn generalized_lyapunov_and_stein_equations() {
         let e = DMatrix::identity(n, n) + random(n, n, &mut rng) * 0.2;
         let h = random(n, n, &mut rng);
         let q = &h * h.transpose();
+        // The rounding floor of a residual: 4(2n + 2)ε times the moduli of its terms.
+        let floor = |terms: f64| 4.0 * (2.0 * n as f64 + 2.0) * f64::EPSILON * terms;
         let x = lyap_generalized(&a, &q, Some(&e)).unwrap();
         let res = &a * &x * e.transpose() + &e * &x * a.transpose() + &q;
-        assert!(res.norm() < 1e-13 * (2.0 * (&a * &x * e.transpose()).norm() + q.norm()));
+        let axe = a.abs() * x.abs() * e.abs().transpose();
+        assert!(res.norm() <= floor(2.0 * axe.norm() + q.norm()));
         let radius = pencil_eigenvalues(&a, &DMatrix::zeros(n, 1), &DMatrix::zeros(1, n), Some(&e))
             .iter()
             .map(|l| l.norm())
@@ -297,7 +316,9 @@ fn generalized_lyapunov_and_stein_equations() {
         let ad = &a * (0.8 / radius);
         let x = dlyap_generalized(&ad, &q, Some(&e)).unwrap();
         let res = &ad * &x * ad.transpose() - &e * &x * e.transpose() + &q;
-        assert!(res.norm() < 1e-13 * ((&e * &x * e.transpose()).norm() + q.norm()));
+        let axa = ad.abs() * x.abs() * ad.abs().transpose();
+        let exe = e.abs() * x.abs() * e.abs().transpose();
+        assert!(res.norm() <= floor(axa.norm() + exe.norm() + q.norm()));
     }
 }
 

@@ -386,3 +386,35 @@ fn coupled_ring_at_its_sample_rate_is_block_circulant() {
     );
     dare_agrees(&ad, &bd, &q, &r, None);
 }
+
+#[test]
+fn a_ring_whose_structure_is_not_exact_goes_the_dense_way() {
+    // One entry of one SPA changed by an ulp: neither decoupled-identical nor
+    // circulant any more (detection compares entries exactly), so care and
+    // dare solve densely, and agree with the structured solution of the exact
+    // ring to the perturbation.
+    for coupling in [0.0, 120.0] {
+        let [a, b, q, r] = ring(6, coupling);
+        let mut a2 = a.clone();
+        a2[(6, 0)] = f64::from_bits(a2[(6, 0)].to_bits() + 1);
+        assert_ne!(detect_structure(&a, &b, &q, &r, None), Structure::Dense);
+        let found = detect_structure(&a2, &b, &q, &r, None);
+        // Decoupled SPAs stay block diagonal (the blocks now differ); the
+        // coupled ring loses its circulant structure.
+        if coupling > 0.0 {
+            assert_eq!(found, Structure::Dense);
+        }
+        let exact = care(&a, &b, &q, &r, None).unwrap();
+        let perturbed = care(&a2, &b, &q, &r, None).unwrap();
+        let rel =
+            rispa_core::riccati::care_residual(&a2, &b, &q, &r, None, None, &perturbed.x).unwrap();
+        assert!(rel <= perturbed.residual_floor, "{rel:e}");
+        assert_close("X", &perturbed.x, &exact.x, 1e-10);
+        let dt = 1e-3;
+        let (ad, ad2) = ((&a * dt).exp(), (&a2 * dt).exp());
+        let bd = &b * dt;
+        let exact = rispa_core::riccati::dare(&ad, &bd, &q, &r, None).unwrap();
+        let perturbed = rispa_core::riccati::dare(&ad2, &bd, &q, &r, None).unwrap();
+        assert_close("DARE X", &perturbed.x, &exact.x, 1e-8);
+    }
+}

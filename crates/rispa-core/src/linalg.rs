@@ -98,24 +98,25 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>> {
     if a.nrows() == 0 {
         return Ok(Vec::new());
     }
-    let (balanced, _) = balance(a);
-    spectrum(&balanced).map_err(|e| Error::NoConvergence {
+    spectrum(a).map_err(|e| Error::NoConvergence {
         method: "real Schur decomposition (double-shift QR)".into(),
         iterations: e.iterations,
         last_change: f64::NAN,
     })
 }
 
-/// The eigenvalues of [`eigenvalues`] without its checks, and balanced only
-/// from 48 states (the Riccati solvers' closed loops, whose entries are
-/// finite by construction and already scaled).
+/// The eigenvalues of [`eigenvalues`] without its checks (the Riccati
+/// solvers' closed loops, whose entries are finite by construction). Always
+/// balanced: a closed loop $A - BK$ with a large gain can have a norm many
+/// orders above its eigenvalues, which an unbalanced QR computes only to
+/// $\varepsilon\lVert A - BK\rVert$ (and may then put on the wrong side of the axis).
 pub(crate) fn spectrum(
     m: &DMatrix<f64>,
 ) -> std::result::Result<Vec<Complex64>, SchurNoConvergence> {
-    if m.nrows() < BLOCKED_ORDER {
-        return schur_eigenvalues(m);
-    }
     let (balanced, _) = balance(m);
+    if m.nrows() < BLOCKED_ORDER {
+        return schur_eigenvalues(&balanced);
+    }
     match view(&balanced).eigenvalues() {
         Ok(values) if values.iter().all(|v| v.re.is_finite() && v.im.is_finite()) => Ok(values
             .into_iter()

@@ -244,6 +244,9 @@ pub(crate) fn newton_kleinman(
         if !improved || ratio > stop_ratio {
             if !bartels_stewart && rel > schur_retry {
                 bartels_stewart = true;
+                #[cfg(test)]
+                super::test_hooks::BARTELS_STEWART_RETRIES
+                    .set(super::test_hooks::BARTELS_STEWART_RETRIES.get() + 1);
                 continue;
             }
             break;
@@ -365,43 +368,128 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
 
 /// The direct (unrefined) solution of the scaled CARE by `method`
 /// ([`CareMethod::Auto`] is resolved by the caller). A failed sign iteration
-/// asked for by name is explained by PBH tests when they find a cause.
-fn direct_solve(s: &Scaled, p: &Prepared, method: CareMethod) -> Result<DMatrix<f64>> {
+/// asked for by name (`explain`) is explained by PBH tests when they find a
+/// cause; under `Auto` the Schur method gets its turn first.
+fn direct_solve(
+    s: &Scaled,
+    p: &Prepared,
+    method: CareMethod,
+    explain: bool,
+) -> Result<DMatrix<f64>> {
     match method {
         CareMethod::Schur | CareMethod::Auto => schur_method(s, p),
-        CareMethod::SignFunction => {
+        CareMethod::SignFunction if explain => {
             sign::solve(s).map_err(|e| pbh_diagnosis(p, Domain::Continuous, true).unwrap_or(e))
         }
+        CareMethod::SignFunction => sign::solve(s),
     }
 }
 
+/// The residual of X on the original data (validated, R factored in `p`).
+struct Evaluated {
+    res: DMatrix<f64>,
+    relative_residual: f64,
+    denom: f64,
+    /// $F = B^\mathsf{T}X + S^\mathsf{T}$.
+    f: DMatrix<f64>,
+    gain: DMatrix<f64>,
+}
+
+fn evaluate(
+    p: &Prepared,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    x: &DMatrix<f64>,
+) -> Evaluated {
+    // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀΣW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀΣW.
+    let mut f = product(b, true, x, false);
+    if let Some(s) = s {
+        f += s.transpose();
+    }
+    let (gain, quad) = p.r_factor.inverse_and_form(&f);
+    let m = product(a, true, x, false);
+    let mut res = &m + m.transpose() + &p.q - &quad;
+    symmetrize(&mut res);
+    let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
+    let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
+    Evaluated {
+        res,
+        relative_residual,
+        denom,
+        f,
+        gain,
+    }
+}
+
+/// Newton steps on the original data (Bartels–Stewart for the Lyapunov
+/// equation of the closed loop), each kept only if it lowers the residual:
+/// for the rare X whose residual on the original data is still above its
+/// rounding floor after the refinement of the scaled problem.
+fn newton_original(
+    p: &Prepared,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    mut x: DMatrix<f64>,
+    mut now: Evaluated,
+    max_steps: usize,
+) -> (DMatrix<f64>, Evaluated) {
+    for _ in 0..max_steps {
+        let ac = a - product(b, false, &now.gain, false);
+        let Ok((dx, _)) =
+            solve_lyapunov_unchecked(&ac.transpose(), &now.res, Kind::Continuous, "Newton")
+        else {
+            break;
+        };
+        let mut x_new = &x + dx;
+        symmetrize(&mut x_new);
+        let next = evaluate(p, a, b, s, &x_new);
+        if !(next.relative_residual < now.relative_residual) {
+            break;
+        }
+        let ratio = next.relative_residual / now.relative_residual;
+        x = x_new;
+        now = next;
+        if ratio > 0.9 {
+            break;
+        }
+    }
+    (x, now)
+}
+
 /// Everything after the solve: the gain, the closed loop, and the checks, on the
-/// original (unscaled) data.
+/// original (unscaled) data, with Newton steps there if the residual is still
+/// above its rounding floor.
 pub(crate) fn finish(
     p: &Prepared,
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
-    x: DMatrix<f64>,
-    tolerance: f64,
+    mut x: DMatrix<f64>,
+    options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀW.
-    let mut f = product(b, true, &x, false);
-    if let Some(s) = s {
-        f += s.transpose();
+    let mut now = evaluate(p, a, b, s, &x);
+    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
+        super::residual::care_floor(a, b, &p.q, None, x, &e.f, &e.gain, p.r_skeel)
+    };
+    let mut floor_abs = floor(&x, &now);
+    if now.relative_residual * now.denom > options.floor_factor * floor_abs {
+        (x, now) = newton_original(p, a, b, s, x, now, options.max_refinement_steps);
+        floor_abs = floor(&x, &now);
     }
-    let (gain, quad) = p.r_factor.inverse_and_form(&f);
-    let m = product(a, true, &x, false);
-    let res = &m + m.transpose() + &p.q - &quad;
-    let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
-    let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
-    if !(relative_residual <= tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "CARE solution".into(),
-            residual: relative_residual,
-            tolerance,
-        });
-    }
+    let residual_floor = super::residual::accept(
+        "CARE solution",
+        now.relative_residual,
+        floor_abs,
+        now.denom,
+        options,
+    )?;
+    let Evaluated {
+        relative_residual,
+        gain,
+        ..
+    } = now;
     let ac = a - product(b, false, &gain, false);
     let closed_loop_eigenvalues =
         crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
@@ -424,6 +512,7 @@ pub(crate) fn finish(
         gain,
         closed_loop_eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -435,12 +524,13 @@ pub(crate) fn solve(
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
+    let explain = options.method != CareMethod::Auto;
     let attempt = |balance_states: bool, method: CareMethod| -> Result<RiccatiSolution> {
         let scaled = Scaled::new(p, balance_states);
-        let xh = direct_solve(&scaled, p, method)?;
+        let xh = direct_solve(&scaled, p, method, explain)?;
         let (xh, _) = newton_kleinman(&scaled, xh, options.max_refinement_steps, 0.9);
         let x = scaled.unscale(&xh);
-        finish(p, a, b, s, x, options.residual_tolerance)
+        finish(p, a, b, s, x, options)
     };
     // Auto: the sign function (fastest at every size measured, see
     // `benches/riccati.rs`), and Laub's Schur method if its answer fails a check.
@@ -476,7 +566,7 @@ pub(crate) fn solve(
     match kleinman_fallback(&scaled, p, options.max_refinement_steps) {
         // A residual just above the tolerance says more than the Schur method's
         // failure; any other failure of the fallback does not.
-        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options.residual_tolerance) {
+        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options) {
             Ok(sol) => Ok(sol),
             Err(e @ Error::ResidualTooLarge { .. }) => Err(e),
             Err(_) => Err(first),

@@ -33,6 +33,8 @@ pub(crate) struct Prepared {
     pub a_tilde: DMatrix<f64>,
     /// $\tilde Q = Q - SR^{-1}S^\mathsf{T}$, symmetric (indefinite allowed).
     pub q_tilde: DMatrix<f64>,
+    /// Skeel's condition number of R (for the rounding floor of the residual).
+    pub r_skeel: f64,
     /// Whether the whole weight $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ is
     /// positive semidefinite ($\tilde Q \succeq 0$ within [`PSD_TOLERANCE`]):
     /// then the stabilizing X is positive semidefinite too, and is checked to be.
@@ -247,10 +249,12 @@ pub(crate) fn prepare_with(
         }
     };
     let weight_psd = definite && check_psd("q", &q_tilde, PSD_TOLERANCE).is_ok();
+    let r_skeel = super::residual::skeel(&r);
     Ok(Prepared {
         n,
         m,
         q,
+        r_skeel,
         r_factor,
         br,
         a_tilde,
@@ -415,7 +419,27 @@ fn sigma_min(m: DMatrix<Complex64>) -> f64 {
 /// Returns the first failure found, or `None` if all tests pass.
 pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) -> Option<Error> {
     let n = p.n;
-    let a = &p.a_tilde;
+    // The tests run on the balanced data (a diagonal similarity by powers of
+    // two, as the solvers use): rank tolerances relative to norms are
+    // meaningless for a badly scaled state, and scaling changes neither the
+    // eigenvalues nor controllability or observability.
+    let t = super::care::balance(&p.a_tilde, &p.g(), &p.q_tilde);
+    let a = &DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
+    let a_scale = a.norm().max(f64::MIN_POSITIVE);
+    // B's columns (and Q̃) are scaled to Ã's size too: that changes no rank,
+    // but keeps a large input weight from swamping the tolerance.
+    let mut br = DMatrix::from_fn(n, p.m, |i, j| p.br[(i, j)] / t[i]);
+    for mut col in br.column_iter_mut() {
+        let norm = col.norm();
+        if norm > 0.0 {
+            col *= a_scale / norm;
+        }
+    }
+    let mut q_tilde = DMatrix::from_fn(n, n, |i, j| p.q_tilde[(i, j)] * t[i] * t[j]);
+    let q_norm = q_tilde.norm();
+    if q_norm > 0.0 {
+        q_tilde *= a_scale / q_norm;
+    }
     let eig = match real_schur(a) {
         Ok(s) => quasi_triangular_eigenvalues(&s.t),
         Err(_) => return None,
@@ -426,8 +450,8 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
         Domain::Continuous => PBH_TOLERANCE * a_norm.max(f64::MIN_POSITIVE),
         Domain::Discrete => PBH_TOLERANCE * a_norm.max(1.0),
     };
-    let ab_norm = a_norm + p.br.norm();
-    let aq_norm = a_norm + p.q_tilde.norm();
+    let ab_norm = a_norm + br.norm();
+    let aq_norm = a_norm + q_tilde.norm();
     for e in eig.iter().filter(|e| e.im >= 0.0) {
         let margin = domain.margin(*e);
         if margin < -screen || (margin > screen && !unstable_too) {
@@ -459,7 +483,7 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
         ctrb.view_mut((0, 0), (n, n)).copy_from(&shifted);
         for j in 0..p.m {
             for i in 0..n {
-                ctrb[(i, n + j)] = Complex64::new(p.br[(i, j)], 0.0);
+                ctrb[(i, n + j)] = Complex64::new(br[(i, j)], 0.0);
             }
         }
         if sigma_min(ctrb) <= PBH_TOLERANCE * ab_norm {
@@ -473,7 +497,7 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
             obsv.view_mut((0, 0), (n, n)).copy_from(&shifted);
             for j in 0..n {
                 for i in 0..n {
-                    obsv[(n + i, j)] = Complex64::new(p.q_tilde[(i, j)], 0.0);
+                    obsv[(n + i, j)] = Complex64::new(q_tilde[(i, j)], 0.0);
                 }
             }
             if sigma_min(obsv) <= PBH_TOLERANCE * aq_norm {

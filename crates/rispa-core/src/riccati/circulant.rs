@@ -58,6 +58,9 @@ pub struct BlockCirculantSolution {
     pub closed_loop_eigenvalues: Vec<Complex64>,
     /// Relative residual of the whole problem (see the module docs).
     pub relative_residual: f64,
+    /// Its rounding floor (as [`super::RiccatiSolution::residual_floor`]),
+    /// assembled from the frequencies' floors like the residual.
+    pub residual_floor: f64,
 }
 
 impl BlockCirculantSolution {
@@ -400,7 +403,8 @@ struct Output {
     k: Vec<Complex64>,
     eigenvalues: Vec<Complex64>,
     /// Summed squared residual pieces over all N frequencies (four for the
-    /// CARE, five for the DARE, as in `structure.rs`).
+    /// CARE, five for the DARE, as in `residual.rs`), then the summed squared
+    /// absolute rounding floors.
     parts: Vec<f64>,
 }
 
@@ -441,7 +445,7 @@ pub(crate) fn solve(
     let (p, mb) = (problem.p, problem.mb);
     let tw = twiddles(count);
     let half = count / 2;
-    let mut out = Output::new(problem, 4);
+    let mut out = Output::new(problem, 5);
     let dense = RiccatiOptions {
         exploit_structure: false,
         method: CareMethod::Auto,
@@ -458,19 +462,8 @@ pub(crate) fn solve(
             }
         }
     }
-    let relative_residual = super::residual::relative_from_parts([
-        out.parts[0],
-        out.parts[1],
-        out.parts[2],
-        out.parts[3],
-    ]);
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "block-circulant CARE solution".into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
+    let (relative_residual, residual_floor) =
+        super::residual::accept_parts("block-circulant CARE solution", &out.parts, true, options)?;
     let x = inverse_dft(&out.x, count, p, p);
     let gain = inverse_dft(&out.k, count, mb, p);
     Ok(BlockCirculantSolution {
@@ -478,6 +471,7 @@ pub(crate) fn solve(
         gain,
         closed_loop_eigenvalues: out.eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -584,13 +578,15 @@ fn solve_embedded(
             let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
             let parts =
                 super::residual::care_residual_parts(&a, &b, &q, &r, s.as_ref(), None, &sol.x);
-            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
+            let parts = super::residual::parts_with_floor(&parts, sol.residual_floor, true);
+            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts)
         }
         Equation::Dare => {
             let sol = super::dare_with(&a, &b, &q, &r, s.as_ref(), dense)?;
             let parts =
                 super::residual::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), None, &sol.x);
-            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts.to_vec())
+            let parts = super::residual::parts_with_floor(&parts, sol.residual_floor, false);
+            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts)
         }
     };
     let sol = Frequency { x, gain };
@@ -654,7 +650,7 @@ pub fn dare_block_circulant(
     let (p, mb) = (problem.p, problem.mb);
     let tw = twiddles(count);
     let half = count / 2;
-    let mut out = Output::new(problem, 5);
+    let mut out = Output::new(problem, 6);
     let dense = RiccatiOptions {
         exploit_structure: false,
         ..*options
@@ -662,16 +658,14 @@ pub fn dare_block_circulant(
     for k in 0..=half {
         solve_embedded(problem, k, &tw, &dense, Equation::Dare, &mut out)?;
     }
-    let relative_residual = super::residual::checked_dare_residual(
-        &out.parts,
-        "block-circulant DARE solution",
-        options,
-    )?;
+    let (relative_residual, residual_floor) =
+        super::residual::accept_parts("block-circulant DARE solution", &out.parts, false, options)?;
     Ok(BlockCirculantSolution {
         x: inverse_dft(&out.x, count, p, p),
         gain: inverse_dft(&out.k, count, mb, p),
         closed_loop_eigenvalues: out.eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -925,14 +919,30 @@ fn newton_frequency<const P: usize, const M: usize>(
     let quad = f.adjoint() * gain;
     let ax = ah.adjoint() * x;
     let res = ax + ax.adjoint() - quad + qh;
+    // The rounding floor of this frequency's residual (as `residual::care_floor`,
+    // on the stack): the solution must reach it, or the dense path takes over.
+    let abs_p = |m: &SMatrix<Complex64, P, P>| m.map(|v| v.norm());
+    let k_abs = gain.map(|v| v.norm());
+    let x_abs = abs_p(&x);
+    let t_a = (ah.map(|v| v.norm()).transpose() * x_abs).norm();
+    let t_kbx = (k_abs.transpose() * (bh.map(|v| v.norm()).transpose() * x_abs)).norm();
+    let t_fk = (f.map(|v| v.norm()).transpose() * k_abs).norm();
+    let r_skeel = (rinv.map(|v| v.norm()) * rh.map(|v| v.norm()))
+        .row_iter()
+        .map(|r| r.sum())
+        .fold(0.0, f64::max);
+    let floor = f64::EPSILON
+        * (2.0 * (P as f64 + 2.0) * (t_a + t_kbx)
+            + (M as f64 + 2.0) * r_skeel * t_fk
+            + 2.0 * qh.norm());
     let parts = [
         res.norm_squared(),
         qh.norm_squared(),
         ax.norm_squared(),
         quad.norm_squared(),
+        floor * floor,
     ];
-    let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
-    if denom > 0.0 && !(parts[0].sqrt() <= 1e-12 * denom) {
+    if !(parts[0].sqrt() <= floor) {
         return None;
     }
     let closed = ah - bh * gain;

@@ -32,6 +32,15 @@ pub const SDA_TOLERANCE: f64 = 1e-13;
 fn doubling(s: &Scaled) -> Result<DMatrix<f64>> {
     // The DARE is prepared with R ≻ 0 (an indefinite R is shifted first).
     debug_assert!(s.sigma.is_none());
+    #[cfg(test)]
+    if super::test_hooks::FAIL_DOUBLING.get() > 0 {
+        super::test_hooks::FAIL_DOUBLING.set(super::test_hooks::FAIL_DOUBLING.get() - 1);
+        return Err(Error::NoConvergence {
+            method: "structure-preserving doubling (failed on purpose by a test)".into(),
+            iterations: 0,
+            last_change: f64::NAN,
+        });
+    }
     let n = s.a.nrows();
     let mut ak = s.a.clone();
     let mut gk = product(&s.bh, false, &s.bh, true);
@@ -93,53 +102,114 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64, DMatrix<
     Some((res, rel, k))
 }
 
+/// The correction Δ of a Hewer step: $A_c^\mathsf{T}\Delta A_c - \Delta + \mathcal R = 0$, by
+/// Smith's doubling (blocked products; `exact` = false) with Bartels–Stewart
+/// if that does not converge, or by Bartels–Stewart alone (`exact`).
+fn stein(ac: &DMatrix<f64>, res: &DMatrix<f64>, exact: bool) -> Option<DMatrix<f64>> {
+    if !exact {
+        if let Some(dx) = dense::stein_smith(ac, res) {
+            return Some(dx);
+        }
+    }
+    solve_lyapunov_unchecked(&ac.transpose(), res, Kind::Discrete, "Hewer (Newton)")
+        .ok()
+        .map(|(dx, _)| dx)
+}
+
 /// Hewer's Newton steps: $X \leftarrow X + \Delta$ with
 /// $A_c^\mathsf{T}\Delta A_c - \Delta + \mathcal R(X) = 0$, $A_c = \hat A - \hat BK(X)$,
-/// each kept only if it lowers the residual.
+/// each kept only if it lowers the residual. Smith's doubling solves the
+/// correction to the few digits a Newton step needs; once steps stall, they
+/// are redone with Bartels–Stewart (an ill-conditioned closed loop limits
+/// Smith's answer, not the Newton step).
 fn hewer(s: &Scaled, mut x: DMatrix<f64>, max_steps: usize) -> DMatrix<f64> {
     let Some((mut res, mut rel, mut k)) = residual(s, &x) else {
         return x;
     };
+    let mut exact = false;
     for _ in 0..max_steps {
         if !(rel > 2.0 * f64::EPSILON) {
             break;
         }
         let ac = &s.a - product(&s.bh, false, &k, false);
-        // Smith's doubling (blocked products) first; Bartels–Stewart if it
-        // does not converge.
-        let dx = match dense::stein_smith(&ac, &res) {
-            Some(dx) => dx,
-            None => {
-                let Ok((dx, _)) = solve_lyapunov_unchecked(
-                    &ac.transpose(),
-                    &res,
-                    Kind::Discrete,
-                    "Hewer (Newton)",
-                ) else {
-                    break;
-                };
-                dx
-            }
+        let Some(dx) = stein(&ac, &res, exact) else {
+            break;
         };
         let mut x_new = &x + dx;
         symmetrize(&mut x_new);
         let Some((res_new, rel_new, k_new)) = residual(s, &x_new) else {
             break;
         };
-        if !(rel_new < rel) {
-            break;
-        }
+        let improved = rel_new < rel;
         let ratio = rel_new / rel;
-        x = x_new;
-        res = res_new;
-        rel = rel_new;
-        k = k_new;
+        if improved {
+            x = x_new;
+            res = res_new;
+            rel = rel_new;
+            k = k_new;
+        }
         // Quadratic convergence shows as a large drop; stop once steps gain little.
-        if ratio > 0.9 {
+        if !improved || ratio > 0.9 {
+            if !exact {
+                exact = true;
+                continue;
+            }
             break;
         }
     }
     x
+}
+
+/// Most Hewer steps from a stabilizing gain in the fallback.
+const FALLBACK_HEWER_STEPS: usize = 60;
+
+/// Hewer's iteration from a stabilizing gain (the DARE's Kleinman iteration),
+/// for data where doubling is inaccurate (a huge, ill-conditioned X): $K_0$
+/// from the DARE with the well-scaled weights $Q_0 = I$ and inputs scaled to
+/// unit norm, then $X_{j+1}$ from
+/// $A_c^\mathsf{T}XA_c - X + \hat Q + K_j^\mathsf{T}K_j = 0$, $A_c = \hat A - \hat BK_j$
+/// (Bartels–Stewart), which decreases monotonically to the stabilizing X from
+/// any stabilizing start; Newton steps polish the result.
+fn hewer_fallback(s: &Scaled, max_steps: usize) -> Option<DMatrix<f64>> {
+    let n = s.a.nrows();
+    let b_norm = s.bh.norm();
+    if !(b_norm > 0.0) {
+        return None;
+    }
+    let aux = Scaled {
+        a: s.a.clone(),
+        bh: &s.bh / b_norm,
+        q: DMatrix::identity(n, n),
+        t: vec![1.0; n],
+        alpha: 1.0,
+        sigma: None,
+    };
+    let x0 = doubling(&aux).ok()?;
+    let (_, _, k0) = residual(&aux, &x0)?;
+    let mut k = k0 / b_norm;
+    // Hewer's iteration needs a stabilizing start.
+    let start = crate::linalg::spectrum(&(&s.a - product(&s.bh, false, &k, false))).ok()?;
+    if !start.iter().all(|e| e.norm() < 1.0) {
+        return None;
+    }
+    let mut x = DMatrix::zeros(n, n);
+    for _ in 0..FALLBACK_HEWER_STEPS {
+        let ac = &s.a - product(&s.bh, false, &k, false);
+        let rhs = &s.q + k.transpose() * &k;
+        let x_new = stein(&ac, &rhs, true)?;
+        if !x_new.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let change = (&x_new - &x).norm() / x_new.norm().max(f64::MIN_POSITIVE);
+        x = x_new;
+        symmetrize(&mut x);
+        let (_, _, k_new) = residual(s, &x)?;
+        k = k_new;
+        if change < 1e-13 {
+            break;
+        }
+    }
+    Some(hewer(s, x, max_steps))
 }
 
 /// The original data of a DARE, which every answer is checked on (`q` and `r`
@@ -158,7 +228,12 @@ pub(crate) struct Original<'a> {
 struct Evaluated {
     res: DMatrix<f64>,
     relative_residual: f64,
+    denom: f64,
+    /// $F = B^\mathsf{T}XA + S^\mathsf{T}$.
+    f: DMatrix<f64>,
     gain: DMatrix<f64>,
+    /// Skeel's condition number of $R + B^\mathsf{T}XB$.
+    m_skeel: f64,
 }
 
 /// Evaluates the DARE residual of `x` on the original data (`Err` if
@@ -205,7 +280,10 @@ fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
     Ok(Evaluated {
         res,
         relative_residual,
+        denom,
+        f,
         gain,
+        m_skeel: super::residual::skeel(&mm),
     })
 }
 
@@ -220,58 +298,69 @@ pub(crate) fn hewer_original(
     let Ok(mut now) = evaluate(o, &x) else {
         return x;
     };
+    let mut exact = false;
     for _ in 0..max_steps {
         if !(now.relative_residual > 2.0 * f64::EPSILON) {
             break;
         }
         let ac = o.a - product(o.b, false, &now.gain, false);
-        let dx = match dense::stein_smith(&ac, &now.res) {
-            Some(dx) => dx,
-            None => match solve_lyapunov_unchecked(
-                &ac.transpose(),
-                &now.res,
-                Kind::Discrete,
-                "Hewer (Newton)",
-            ) {
-                Ok((dx, _)) => dx,
-                Err(_) => break,
-            },
+        let Some(dx) = stein(&ac, &now.res, exact) else {
+            break;
         };
         let mut x_new = &x + dx;
         symmetrize(&mut x_new);
         let Ok(next) = evaluate(o, &x_new) else {
             break;
         };
-        if !(next.relative_residual < now.relative_residual) {
-            break;
-        }
+        let improved = next.relative_residual < now.relative_residual;
         let ratio = next.relative_residual / now.relative_residual;
-        x = x_new;
-        now = next;
-        if ratio > 0.9 {
+        if improved {
+            x = x_new;
+            now = next;
+        }
+        if !improved || ratio > 0.9 {
+            if !exact {
+                exact = true;
+                continue;
+            }
             break;
         }
     }
     x
 }
 
-/// Gain, closed loop and checks on the original data.
-fn finish(o: &Original<'_>, x: DMatrix<f64>, tolerance: f64) -> Result<RiccatiSolution> {
+/// Gain, closed loop and checks on the original data, with Hewer steps there
+/// if the residual is still above its rounding floor.
+fn finish(
+    o: &Original<'_>,
+    mut x: DMatrix<f64>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
+        super::residual::dare_floor(o.a, o.b, &o.q, &o.r, None, x, &e.f, &e.gain, e.m_skeel)
+    };
+    let mut now = evaluate(o, &x)?;
+    let mut floor_abs = floor(&x, &now);
+    if now.relative_residual * now.denom > options.floor_factor * floor_abs {
+        x = hewer_original(o, x, options.max_refinement_steps);
+        now = evaluate(o, &x)?;
+        floor_abs = floor(&x, &now);
+    }
     if o.weight_psd {
         check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
     }
+    let residual_floor = super::residual::accept(
+        "DARE solution",
+        now.relative_residual,
+        floor_abs,
+        now.denom,
+        options,
+    )?;
     let Evaluated {
         relative_residual,
         gain,
         ..
-    } = evaluate(o, &x)?;
-    if !(relative_residual <= tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "DARE solution".into(),
-            residual: relative_residual,
-            tolerance,
-        });
-    }
+    } = now;
     let ac = o.a - product(o.b, false, &gain, false);
     let closed_loop_eigenvalues =
         crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
@@ -293,6 +382,7 @@ fn finish(o: &Original<'_>, x: DMatrix<f64>, tolerance: f64) -> Result<RiccatiSo
         gain,
         closed_loop_eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -430,7 +520,7 @@ pub(crate) fn solve(
             }
             x = hewer_original(original, x, options.max_refinement_steps);
         }
-        finish(original, x, options.residual_tolerance)
+        finish(original, x, options)
     };
     let first = match attempt(options.balance) {
         Ok(sol) => return Ok(sol),
@@ -441,5 +531,26 @@ pub(crate) fn solve(
             return Ok(sol);
         }
     }
-    Err(pbh_diagnosis(p, Domain::Discrete, true).unwrap_or(first))
+    if let Some(e) = pbh_diagnosis(p, Domain::Discrete, true) {
+        return Err(e);
+    }
+    // A stabilizable problem whose doubling lost the solution (a huge X):
+    // Hewer's iteration from a stabilizing gain instead.
+    let scaled = Scaled::new(p, options.balance);
+    match hewer_fallback(&scaled, options.max_refinement_steps) {
+        Some(xh) => {
+            let mut x = scaled.unscale(&xh);
+            if shift != 0.0 {
+                for i in 0..x.nrows() {
+                    x[(i, i)] += shift;
+                }
+                x = hewer_original(original, x, options.max_refinement_steps);
+            }
+            finish(original, x, options).map_err(|e| match e {
+                Error::ResidualTooLarge { .. } => e,
+                _ => first,
+            })
+        }
+        None => Err(first),
+    }
 }

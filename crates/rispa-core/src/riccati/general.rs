@@ -300,11 +300,12 @@ fn verify(
 ) -> Result<RiccatiSolution> {
     let (gain, closed) = gain_and_closed_loop(equation, a, b, r, s, e, &x)?;
     let closed_loop_eigenvalues = closed_loop_spectrum(&closed, e)?;
-    let relative_residual = relative_residual(equation, a, b, q, r, s, e, &x);
-    check(
+    let evaluated = residual_and_floor(equation, a, b, q, r, s, e, &x, &gain);
+    let relative_residual = evaluated.0;
+    let residual_floor = check(
         equation,
         "solution",
-        relative_residual,
+        evaluated,
         &closed_loop_eigenvalues,
         options,
     )?;
@@ -317,12 +318,14 @@ fn verify(
         gain,
         closed_loop_eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
-/// The relative residual of the generalized equation.
+/// The relative residual of the generalized equation, its denominator, and
+/// the absolute rounding floor $F$ of its evaluation (see `residual.rs`).
 #[allow(clippy::too_many_arguments)]
-fn relative_residual<T: Scalar>(
+fn residual_and_floor<T: Scalar>(
     equation: Equation,
     a: &DMatrix<T>,
     b: &DMatrix<T>,
@@ -331,33 +334,69 @@ fn relative_residual<T: Scalar>(
     s: Option<&DMatrix<T>>,
     e: Option<&DMatrix<T>>,
     x: &DMatrix<T>,
-) -> f64 {
+    gain: &DMatrix<T>,
+) -> (f64, f64, f64) {
     match equation {
-        Equation::Care => relative_from_parts(care_residual_parts(a, b, q, r, s, e, x)),
-        Equation::Dare => dare_relative_from_parts(&dare_residual_parts(a, b, q, r, s, e, x)),
+        Equation::Care => {
+            let parts = care_residual_parts(a, b, q, r, s, e, x);
+            let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
+            let xe = match e {
+                Some(e) => x * e,
+                None => x.clone(),
+            };
+            let mut f = b.adjoint() * xe;
+            if let Some(s) = s {
+                f += s.adjoint();
+            }
+            let floor =
+                super::residual::care_floor(a, b, q, e, x, &f, gain, super::residual::skeel(r));
+            (relative_from_parts(parts), denom, floor)
+        }
+        Equation::Dare => {
+            let parts = dare_residual_parts(a, b, q, r, s, e, x);
+            let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
+            let mut f = b.adjoint() * x * a;
+            if let Some(s) = s {
+                f += s.adjoint();
+            }
+            let mm = r + b.adjoint() * x * b;
+            let floor = super::residual::dare_floor(
+                a,
+                b,
+                q,
+                r,
+                e,
+                x,
+                &f,
+                gain,
+                super::residual::skeel(&mm),
+            );
+            (dare_relative_from_parts(&parts), denom, floor)
+        }
     }
 }
 
-/// The residual tolerance and the closed-loop test (stable, or all
-/// eigenvalues outside when anti-stabilizing).
+/// The residual tolerance and rounding floor, and the closed-loop test
+/// (stable, or all eigenvalues outside when anti-stabilizing); returns the
+/// reported residual floor.
 fn check(
     equation: Equation,
     what: &str,
-    relative_residual: f64,
+    (relative_residual, denom, floor): (f64, f64, f64),
     eigenvalues: &[Complex64],
     options: &RiccatiOptions,
-) -> Result<()> {
+) -> Result<f64> {
     let name = match equation {
         Equation::Care => "CARE",
         Equation::Dare => "DARE",
     };
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: format!("{name} {what}"),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
+    let residual_floor = super::residual::accept(
+        &format!("{name} {what}"),
+        relative_residual,
+        floor,
+        denom,
+        options,
+    )?;
     let margin = |e: &Complex64| match equation {
         Equation::Care => e.re,
         Equation::Dare => e.norm() - 1.0,
@@ -381,7 +420,7 @@ fn check(
             });
         }
     }
-    Ok(())
+    Ok(residual_floor)
 }
 
 /// The gain of X and the closed loop $A - BK$ (complex or real).
@@ -516,11 +555,12 @@ pub(crate) fn solve_complex(
         None => closed,
     };
     let closed_loop_eigenvalues = complex_eigenvalues(&shifted)?;
-    let relative_residual = relative_residual(equation, a, b, q, r, s, e, &x);
-    check(
+    let evaluated = residual_and_floor(equation, a, b, q, r, s, e, &x, &gain);
+    let relative_residual = evaluated.0;
+    let residual_floor = check(
         equation,
         "solution (complex)",
-        relative_residual,
+        evaluated,
         &closed_loop_eigenvalues,
         options,
     )?;
@@ -529,6 +569,7 @@ pub(crate) fn solve_complex(
         gain,
         closed_loop_eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 

@@ -62,7 +62,9 @@
 //!
 //! After the solve, on the original data: the relative residual (defined on
 //! [`RiccatiSolution::relative_residual`])
-//! must be at most [`RESIDUAL_TOLERANCE`], the closed loop $A - BK$ must be
+//! must be at most its rounding floor ([`RiccatiSolution::residual_floor`]:
+//! the solvers refine until it is, or fail) and any cap set in
+//! [`RiccatiOptions::residual_tolerance`], the closed loop $A - BK$ must be
 //! stable, and $X$ must be positive semidefinite when the weight is (it is
 //! returned exactly symmetric). When the solve fails, PBH rank tests on $A$
 //! tell an unstabilizable (A, B) or an undetectable boundary mode of
@@ -110,7 +112,7 @@ pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
 pub use finite::{differential_care, FiniteHorizonSolution};
 pub use general::E_CONDITION_LIMIT;
 pub use lqr::LqrProblem;
-pub use residual::{care_residual, dare_residual, Scalar};
+pub use residual::{care_residual, dare_residual, Scalar, FLOOR_MARGIN};
 pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
 pub use structure::{care_structured, dare_structured, detect_structure, Block, Structure};
 
@@ -118,9 +120,11 @@ use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-/// Largest relative residual accepted from a Riccati solve. Well-conditioned
-/// problems reach about `1e-15`.
-pub const RESIDUAL_TOLERANCE: f64 = 1e-8;
+/// The default cap on a solution's relative residual: none. What a solve
+/// must reach is its rounding floor ([`RiccatiSolution::residual_floor`]),
+/// which ill-conditioned data raise; a cap set in
+/// [`RiccatiOptions::residual_tolerance`] refuses what lies above it too.
+pub const RESIDUAL_TOLERANCE: f64 = f64::INFINITY;
 
 /// A computed $X$ is accepted as positive semidefinite when
 /// $\lambda_{\min}(X) \ge -$ `SOLUTION_PSD_TOLERANCE` $\cdot\lVert X\rVert_F$.
@@ -142,8 +146,8 @@ pub const MAX_REFINEMENT_STEPS: usize = 6;
 /// [`care`], [`lqr`], [`dare`] and [`dlqr`] use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RiccatiOptions {
-    /// Largest relative residual accepted (default [`RESIDUAL_TOLERANCE`]).
-    /// Loosen it to accept ill-conditioned problems at lower accuracy.
+    /// Largest relative residual accepted, on top of the rounding floor
+    /// (default [`RESIDUAL_TOLERANCE`]: no cap).
     pub residual_tolerance: f64,
     /// Most refinement (Newton–Kleinman or Hewer) steps after the direct solve
     /// (default [`MAX_REFINEMENT_STEPS`]); 0 returns the direct solution.
@@ -161,6 +165,12 @@ pub struct RiccatiOptions {
     /// right half-plane (outside the unit circle): python-control's
     /// `stabilizing=False`.
     pub stabilizing: bool,
+    /// How many rounding floors above [`RiccatiSolution::residual_floor`]'s
+    /// $F$ a solution's own residual may be and still be accepted (default 1:
+    /// the solvers refine until they reach the floor, or fail). Raise it (up
+    /// to infinity) to accept ill-conditioned problems at lower accuracy; the
+    /// returned `residual_floor` then no longer bounds `relative_residual`.
+    pub floor_factor: f64,
 }
 
 /// How the dense CARE is solved directly (before refinement).
@@ -211,17 +221,25 @@ impl Default for RiccatiOptions {
             method: CareMethod::Auto,
             exploit_structure: true,
             stabilizing: true,
+            floor_factor: 1.0,
         }
     }
 }
 
 impl RiccatiOptions {
     fn validate(&self) -> Result<()> {
-        if !(self.residual_tolerance > 0.0 && self.residual_tolerance.is_finite()) {
+        if !(self.residual_tolerance > 0.0) {
             return Err(Error::invalid(
                 "residual_tolerance",
                 self.residual_tolerance,
-                "a positive finite number",
+                "a positive number (or infinity: no cap)",
+            ));
+        }
+        if !(self.floor_factor >= 1.0) {
+            return Err(Error::invalid(
+                "floor_factor",
+                self.floor_factor,
+                "at least 1 (infinity accepts any residual up to the tolerance)",
             ));
         }
         Ok(())
@@ -259,6 +277,18 @@ pub struct RiccatiSolution<T: nalgebra::Scalar = f64> {
     /// with $\mathcal R = A^\mathsf{T}XA - X - (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T}) + Q$.
     /// [`care_residual`] and [`dare_residual`] evaluate the same for any X.
     pub relative_residual: f64,
+    /// The rounding floor of that residual, relative like it: [`FLOOR_MARGIN`]
+    /// times the worst-case error $F$ of evaluating the residual of this X in
+    /// double precision, from the magnitudes of its terms (for the CARE
+    /// $\varepsilon(2(n+2)(\lVert|A^\mathsf{T}||X|\rVert + \lVert|K^\mathsf{T}||B^\mathsf{T}||X|\rVert) +
+    /// (m+2)\kappa_S(R)\lVert|F^\mathsf{T}||K|\rVert + 2\lVert Q\rVert)$,
+    /// $F = B^\mathsf{T}X + S^\mathsf{T}$; the DARE's likewise), over the
+    /// residual's denominator. The solvers refine until their own evaluation
+    /// is below $F$ (or fail with [`Error::ResidualTooLarge`]), so that any
+    /// evaluation of the residual of the returned X, such as [`care_residual`],
+    /// is below `residual_floor`. Ill-conditioned data raise it, well-scaled
+    /// data of n states give about $10^{-15}n$.
+    pub residual_floor: f64,
 }
 
 /// Solves the continuous algebraic Riccati equation for its stabilizing solution.
@@ -616,6 +646,21 @@ pub fn dlqr(
     n: Option<&DMatrix<f64>>,
 ) -> Result<RiccatiSolution> {
     dare_generalized_named(a, b, q, r, n, None, "n", &RiccatiOptions::default())
+}
+
+/// Switches and counters that let the unit tests force, and see, the
+/// fallback paths.
+#[cfg(test)]
+pub(crate) mod test_hooks {
+    use std::cell::Cell;
+    thread_local! {
+        /// Makes the sign function of the dense CARE fail.
+        pub static FAIL_SIGN: Cell<bool> = const { Cell::new(false) };
+        /// Makes the next this many doublings of the DARE fail.
+        pub static FAIL_DOUBLING: Cell<usize> = const { Cell::new(0) };
+        /// Counts the Newton–Kleinman refinements that went over to Bartels–Stewart.
+        pub static BARTELS_STEWART_RETRIES: Cell<usize> = const { Cell::new(0) };
+    }
 }
 
 #[cfg(test)]

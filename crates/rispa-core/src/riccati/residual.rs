@@ -189,25 +189,6 @@ pub(crate) fn dare_residual_parts<T: Scalar>(
     ]
 }
 
-/// The relative DARE residual from summed squared parts (as from
-/// [`dare_residual_parts`]), failing with [`Error::ResidualTooLarge`] above the
-/// tolerance of `options`.
-pub(crate) fn checked_dare_residual(
-    parts: &[f64],
-    what: &str,
-    options: &RiccatiOptions,
-) -> Result<f64> {
-    let relative_residual = dare_relative_from_parts(parts);
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: what.into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
-    Ok(relative_residual)
-}
-
 /// The relative DARE residual from summed squared parts (see [`dare_residual_parts`]).
 pub(crate) fn dare_relative_from_parts(parts: &[f64]) -> f64 {
     let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
@@ -216,4 +197,176 @@ pub(crate) fn dare_relative_from_parts(parts: &[f64]) -> f64 {
     } else {
         0.0
     }
+}
+
+/// How many rounding floors ([`super::RiccatiSolution::residual_floor`]) the
+/// reported floor is above the worst-case evaluation error bound `F` that the
+/// solvers' own computed residual must meet: the true residual of the
+/// accepted X is then within 2F, and any other evaluation within 3F.
+pub const FLOOR_MARGIN: f64 = 4.0;
+
+/// Entrywise moduli.
+fn abs<T: Scalar>(m: &DMatrix<T>) -> DMatrix<f64> {
+    m.map(|v| v.modulus())
+}
+
+/// $\lVert M\rVert_F$ of a nonnegative product, through the blocked kernels.
+fn prod(a: &DMatrix<f64>, ta: bool, b: &DMatrix<f64>) -> DMatrix<f64> {
+    super::dense::product(a, ta, b, false)
+}
+
+/// Skeel's condition number $\lVert |M^{-1}||M| \rVert_\infty$ of a small square
+/// matrix (∞ if it is singular).
+pub(crate) fn skeel<T: Scalar>(m: &DMatrix<T>) -> f64 {
+    match m.clone().try_inverse() {
+        Some(inv) => {
+            let p = abs(&inv) * abs(m);
+            p.row_iter().map(|r| r.sum()).fold(0.0, f64::max)
+        }
+        None => f64::INFINITY,
+    }
+}
+
+/// The worst-case error bound $F$ (absolute, Frobenius) of evaluating the CARE
+/// residual of X in double precision, from the magnitudes of its terms:
+/// $$F = \varepsilon\big(2(n_E + 2)(\lVert|A|^\mathsf{H}|X||E|\rVert + \lVert|K|^\mathsf{H}|B|^\mathsf{H}|X||E|\rVert) +
+///   (m + 2)\,\kappa_S(R)\,\lVert|F|^\mathsf{H}|K|\rVert + 2\lVert Q\rVert\big),$$
+/// $F = B^\mathsf{H}XE + S^\mathsf{H}$, $K = R^{-1}F$ (the gain), $\kappa_S$ Skeel's
+/// condition number, $n_E = n$ ($2n$ with E): the rounding of each product
+/// is at most its inner dimension times ε times the product of the moduli.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn care_floor<T: Scalar>(
+    a: &DMatrix<T>,
+    b: &DMatrix<T>,
+    q: &DMatrix<T>,
+    e: Option<&DMatrix<T>>,
+    x: &DMatrix<T>,
+    f: &DMatrix<T>,
+    gain: &DMatrix<T>,
+    r_skeel: f64,
+) -> f64 {
+    let (n, m) = (a.nrows() as f64, b.ncols() as f64);
+    let x_abs = abs(x);
+    let xe = match e {
+        Some(e) => prod(&x_abs, false, &abs(e)),
+        None => x_abs,
+    };
+    let ne = if e.is_some() { 2.0 * n } else { n };
+    let k_abs = abs(gain);
+    let t_a = prod(&abs(a), true, &xe).norm();
+    let bxe = prod(&abs(b), true, &xe);
+    let t_kbx = prod(&k_abs, true, &bxe).norm();
+    let t_fk = prod(&abs(f), true, &k_abs).norm();
+    f64::EPSILON * (2.0 * (ne + 2.0) * (t_a + t_kbx) + (m + 2.0) * r_skeel * t_fk + 2.0 * q.norm())
+}
+
+/// The worst-case error bound $F$ of evaluating the DARE residual of X, as
+/// [`care_floor`]: with $F = B^\mathsf{H}XA + S^\mathsf{H}$, $M = R + B^\mathsf{H}XB$ and
+/// $K = M^{-1}F$,
+/// $$F = \varepsilon\big(2(n + 2)(\lVert|A|^\mathsf{H}|X||A|\rVert + \lVert|E|^\mathsf{H}|X||E|\rVert
+///   + \lVert|K|^\mathsf{H}|B|^\mathsf{H}|X||A|\rVert) + (n + 2)\lVert|K|^\mathsf{H}(|B|^\mathsf{H}|X||B| + |R|)|K|\rVert
+///   + (m + 2)\,\kappa_S(M)\,\lVert|F|^\mathsf{H}|K|\rVert + 2\lVert Q\rVert\big).$$
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn dare_floor<T: Scalar>(
+    a: &DMatrix<T>,
+    b: &DMatrix<T>,
+    q: &DMatrix<T>,
+    r: &DMatrix<T>,
+    e: Option<&DMatrix<T>>,
+    x: &DMatrix<T>,
+    f: &DMatrix<T>,
+    gain: &DMatrix<T>,
+    m_skeel: f64,
+) -> f64 {
+    let (n, m) = (a.nrows() as f64, b.ncols() as f64);
+    let (x_abs, a_abs, b_abs) = (abs(x), abs(a), abs(b));
+    let k_abs = abs(gain);
+    let xa = prod(&x_abs, false, &a_abs);
+    let t_axa = prod(&a_abs, true, &xa).norm();
+    let t_exe = match e {
+        Some(e) => {
+            let e_abs = abs(e);
+            prod(&e_abs, true, &prod(&x_abs, false, &e_abs)).norm()
+        }
+        None => x_abs.norm(),
+    };
+    let t_kbxa = prod(&k_abs, true, &prod(&b_abs, true, &xa)).norm();
+    let bxb = prod(&b_abs, true, &prod(&x_abs, false, &b_abs)) + abs(r);
+    let t_kmk = prod(&k_abs, true, &prod(&bxb, false, &k_abs)).norm();
+    let t_fk = prod(&abs(f), true, &k_abs).norm();
+    f64::EPSILON
+        * (2.0 * (n + 2.0) * (t_axa + t_exe + t_kbxa)
+            + (n + 2.0) * t_kmk
+            + (m + 2.0) * m_skeel * t_fk
+            + 2.0 * q.norm())
+}
+
+/// The acceptance test of a solver's own residual `rel` (relative, with
+/// denominator `denom`) against `options`: at most the tolerance and at most
+/// `floor_factor` times the evaluation bound `floor_abs` (absolute). Returns
+/// the reported [`super::RiccatiSolution::residual_floor`].
+pub(crate) fn accept(
+    what: &str,
+    rel: f64,
+    floor_abs: f64,
+    denom: f64,
+    options: &RiccatiOptions,
+) -> Result<f64> {
+    let bound = if denom > 0.0 { floor_abs / denom } else { 0.0 };
+    if !(rel <= options.residual_tolerance) {
+        return Err(Error::ResidualTooLarge {
+            what: what.into(),
+            residual: rel,
+            tolerance: options.residual_tolerance,
+        });
+    }
+    let allowed = options.floor_factor * bound;
+    if !(rel <= allowed || rel == 0.0) {
+        return Err(Error::ResidualTooLarge {
+            what: format!("{what} (refinement stopped above its rounding floor)"),
+            residual: rel,
+            tolerance: allowed,
+        });
+    }
+    Ok(FLOOR_MARGIN * bound)
+}
+
+/// The squared residual parts of one block (or frequency) of a structured
+/// solve, with the square of its absolute rounding floor appended (from the
+/// block's own relative floor), so that the parts of all blocks add up.
+pub(crate) fn parts_with_floor(parts: &[f64], residual_floor: f64, care: bool) -> Vec<f64> {
+    let denom = denominator(parts, care);
+    let floor_abs = residual_floor / FLOOR_MARGIN * denom;
+    let mut out = parts.to_vec();
+    out.push(floor_abs * floor_abs);
+    out
+}
+
+/// The residual's denominator from squared parts (CARE: ‖Q‖ + 2‖AᵀX‖ + ‖quad‖;
+/// DARE: the sum of the four norms).
+fn denominator(parts: &[f64], care: bool) -> f64 {
+    if care {
+        parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt()
+    } else {
+        parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt()
+    }
+}
+
+/// The acceptance of an assembled structured solution from the summed
+/// [`parts_with_floor`]: returns its relative residual and residual floor.
+pub(crate) fn accept_parts(
+    what: &str,
+    parts: &[f64],
+    care: bool,
+    options: &RiccatiOptions,
+) -> Result<(f64, f64)> {
+    let denom = denominator(parts, care);
+    let rel = if denom > 0.0 {
+        parts[0].sqrt() / denom
+    } else {
+        0.0
+    };
+    let floor_abs = parts[parts.len() - 1].sqrt();
+    let residual_floor = accept(what, rel, floor_abs, denom, options)?;
+    Ok((rel, residual_floor))
 }

@@ -40,6 +40,14 @@ pub const SIGN_TOLERANCE: f64 = 1e-6;
 /// the iteration stalls (eigenvalues near the axis), and
 /// [`Error::IllConditioned`] when the subspace system is (nearly) rank deficient.
 pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
+    #[cfg(test)]
+    if super::test_hooks::FAIL_SIGN.get() {
+        return Err(Error::NoConvergence {
+            method: "matrix sign function (failed on purpose by a test)".into(),
+            iterations: 0,
+            last_change: f64::NAN,
+        });
+    }
     let n = s.a.nrows();
     let nn = 2 * n;
     let g = s.g();

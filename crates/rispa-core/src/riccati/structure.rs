@@ -12,9 +12,7 @@
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
 use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
-use super::residual::{
-    care_residual_parts, checked_dare_residual, dare_residual_parts, relative_from_parts,
-};
+use super::residual::{accept_parts, care_residual_parts, dare_residual_parts, parts_with_floor};
 use super::{RiccatiOptions, RiccatiSolution};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
@@ -470,6 +468,7 @@ pub fn care_structured(
                 gain,
                 closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
                 relative_residual: sol.relative_residual,
+                residual_floor: sol.residual_floor,
             })
         }
     }
@@ -562,15 +561,8 @@ fn care_block_diagonal(
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
         let sol = super::care_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        parts_of.push(care_residual_parts(
-            ua,
-            ub,
-            uq,
-            ur,
-            us.as_ref(),
-            None,
-            &sol.x,
-        ));
+        let parts = care_residual_parts(ua, ub, uq, ur, us.as_ref(), None, &sol.x);
+        parts_of.push(block_parts::<5>(&parts, sol.residual_floor, true));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions
@@ -579,19 +571,18 @@ fn care_block_diagonal(
         .collect();
     let (x, gain, eigenvalues, parts) =
         assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
-    let relative_residual = relative_from_parts(parts);
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "CARE solution (assembled from its blocks)".into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
+    let (relative_residual, residual_floor) = accept_parts(
+        "CARE solution (assembled from its blocks)",
+        &parts,
+        true,
+        options,
+    )?;
     Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues: eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -643,6 +634,7 @@ pub fn dare_structured(
                 gain,
                 closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
                 relative_residual: sol.relative_residual,
+                residual_floor: sol.residual_floor,
             });
         }
         Structure::BlockDiagonal { blocks } => blocks,
@@ -657,15 +649,8 @@ pub fn dare_structured(
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
         let sol = super::dare_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        parts_of.push(dare_residual_parts(
-            ua,
-            ub,
-            uq,
-            ur,
-            us.as_ref(),
-            None,
-            &sol.x,
-        ));
+        let parts = dare_residual_parts(ua, ub, uq, ur, us.as_ref(), None, &sol.x);
+        parts_of.push(block_parts::<6>(&parts, sol.residual_floor, false));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions
@@ -674,12 +659,25 @@ pub fn dare_structured(
         .collect();
     let (x, gain, eigenvalues, parts) =
         assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
-    let relative_residual =
-        checked_dare_residual(&parts, "DARE solution (assembled from its blocks)", options)?;
+    let (relative_residual, residual_floor) = accept_parts(
+        "DARE solution (assembled from its blocks)",
+        &parts,
+        false,
+        options,
+    )?;
     Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues: eigenvalues,
         relative_residual,
+        residual_floor,
     })
+}
+
+/// [`parts_with_floor`] as the fixed-size array that `assemble_blocks` sums.
+fn block_parts<const P: usize>(parts: &[f64], residual_floor: f64, care: bool) -> [f64; P] {
+    let v = parts_with_floor(parts, residual_floor, care);
+    let mut out = [0.0; P];
+    out.copy_from_slice(&v);
+    out
 }

@@ -5,6 +5,16 @@ use nalgebra::dmatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// The largest real part of the closed loop A − BK, recomputed from the gain
+/// (not the solver's own list of eigenvalues).
+fn closed_loop_margin(a: &DMatrix<f64>, b: &DMatrix<f64>, k: &DMatrix<f64>) -> f64 {
+    crate::linalg::eigenvalues(&(a - b * k))
+        .unwrap()
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
 fn random(rows: usize, cols: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
     DMatrix::from_fn(rows, cols, |_, _| rng.random_range(-1.0..1.0))
 }
@@ -58,12 +68,9 @@ fn random_care_is_accurate() {
             let q = &c * c.transpose();
             let r = DMatrix::identity(m, m);
             let sol = care(&a, &b, &q, &r, None).unwrap();
-            assert!(
-                sol.relative_residual < 1e-13,
-                "n={n} m={m}: {}",
-                sol.relative_residual
-            );
-            assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+            let rel = care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
+            assert!(rel <= sol.residual_floor, "n={n} m={m}: {rel:e}");
+            assert!(closed_loop_margin(&a, &b, &sol.gain) < 0.0);
             assert_eq!(sol.x, sol.x.transpose());
         }
     }
@@ -124,10 +131,11 @@ fn errors_are_typed() {
     let small_b = dmatrix![0.0; 1e-3];
     let e = care(&rot, &small_b, &zero, &r, None).unwrap_err();
     assert!(matches!(e, Error::NotDetectable { .. }), "{e}");
-    // Below the PBH rank tolerance the mode counts as uncontrollable.
+    // The size of B does not decide controllability (R rescales it): a tiny B
+    // still reaches the mode, which Q does not see.
     let tiny_b = dmatrix![0.0; 1e-12];
     let e = care(&rot, &tiny_b, &zero, &r, None).unwrap_err();
-    assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
+    assert!(matches!(e, Error::NotDetectable { .. }), "{e}");
 
     assert!(matches!(
         care(&a, &b, &q, &dmatrix![0.0], None),
@@ -189,13 +197,14 @@ fn random_dare_is_accurate() {
             let q = &c * c.transpose();
             let r = DMatrix::identity(m, m);
             let sol = dare(&a, &b, &q, &r, None).unwrap();
-            assert!(
-                sol.relative_residual < 1e-13,
-                "n={n} m={m}: {}",
-                sol.relative_residual
-            );
-            assert!(dare_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap() < 1e-13);
-            assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.norm() < 1.0));
+            let rel = dare_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
+            assert!(rel <= sol.residual_floor, "n={n} m={m}: {rel:e}");
+            let radius = crate::linalg::eigenvalues(&(&a - &b * &sol.gain))
+                .unwrap()
+                .iter()
+                .map(|e| e.norm())
+                .fold(0.0, f64::max);
+            assert!(radius < 1.0, "n={n} m={m}: {radius}");
         }
     }
 }
@@ -295,22 +304,43 @@ fn stress() {
     }
 }
 
+/// Dense options with the CARE method named.
+fn dense_with(method: CareMethod) -> RiccatiOptions {
+    RiccatiOptions {
+        method,
+        exploit_structure: false,
+        ..RiccatiOptions::default()
+    }
+}
+
 #[test]
 fn options_are_honoured_and_validated() {
     let (a, b, q, r) = ring(5);
-    // The ordered Schur solution alone is already accurate on the ring.
+    // Both dense methods, forced by name (the ring would otherwise be solved
+    // block by block), reach the rounding floor and agree.
+    let schur = care_with(&a, &b, &q, &r, None, &dense_with(CareMethod::Schur)).unwrap();
+    let sign = care_with(&a, &b, &q, &r, None, &dense_with(CareMethod::SignFunction)).unwrap();
+    for sol in [&schur, &sign] {
+        let rel = care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
+        assert!(rel <= sol.residual_floor, "{rel:e}");
+        assert!(closed_loop_margin(&a, &b, &sol.gain) < 0.0);
+    }
+    assert!((&schur.x - &sign.x).norm() <= 1e-12 * schur.x.norm());
+    // Without refinement the ordered Schur solution is accepted only above its
+    // floor (floor_factor = ∞), and is close to the refined one.
     let direct = RiccatiOptions {
         max_refinement_steps: 0,
-        ..RiccatiOptions::default()
+        floor_factor: f64::INFINITY,
+        ..dense_with(CareMethod::Schur)
     };
-    let sol = care_with(&a, &b, &q, &r, None, &direct).unwrap();
-    assert!(sol.relative_residual < 1e-12, "{}", sol.relative_residual);
+    let unrefined = care_with(&a, &b, &q, &r, None, &direct).unwrap();
+    assert!((&unrefined.x - &schur.x).norm() <= 1e-8 * schur.x.norm());
     let unbalanced = RiccatiOptions {
         balance: false,
-        ..RiccatiOptions::default()
+        ..dense_with(CareMethod::Schur)
     };
     let sol2 = care_with(&a, &b, &q, &r, None, &unbalanced).unwrap();
-    assert!((&sol.x - &sol2.x).norm() < 1e-11 * sol.x.norm());
+    assert!((&schur.x - &sol2.x).norm() < 1e-11 * schur.x.norm());
     for bad in [0.0, -1.0, f64::NAN] {
         let o = RiccatiOptions {
             residual_tolerance: bad,
@@ -325,13 +355,90 @@ fn options_are_honoured_and_validated() {
             Err(Error::InvalidParameter { .. })
         ));
     }
-    // An impossible tolerance turns into a typed failure, not a wrong answer.
+    for bad in [0.5, f64::NAN] {
+        let o = RiccatiOptions {
+            floor_factor: bad,
+            ..RiccatiOptions::default()
+        };
+        let e = care_with(&a, &b, &q, &r, None, &o).unwrap_err();
+        assert!(
+            matches!(&e, Error::InvalidParameter { name, .. } if name == "floor_factor"),
+            "{e}"
+        );
+    }
+    // An impossible cap turns into a typed failure, not a wrong answer.
     let strict = RiccatiOptions {
         residual_tolerance: 1e-300,
         ..RiccatiOptions::default()
     };
     let e = care_with(&a, &b, &q, &r, None, &strict).unwrap_err();
     assert!(matches!(e, Error::ResidualTooLarge { .. }), "{e}");
+}
+
+#[test]
+fn auto_falls_back_to_the_schur_method() {
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let n = 7;
+    let a = random(n, n, &mut rng);
+    let b = random(n, 2, &mut rng);
+    let c = random(n, n, &mut rng);
+    let (q, r) = (c.transpose() * c, DMatrix::identity(2, 2));
+    let schur = care_with(&a, &b, &q, &r, None, &dense_with(CareMethod::Schur)).unwrap();
+    test_hooks::FAIL_SIGN.set(true);
+    let auto = care_with(&a, &b, &q, &r, None, &dense_with(CareMethod::Auto));
+    let named = care_with(&a, &b, &q, &r, None, &dense_with(CareMethod::SignFunction));
+    test_hooks::FAIL_SIGN.set(false);
+    // Auto took the Schur path (the same X to the bit); the sign function by
+    // name, failing, leaves it to Newton–Kleinman from a stabilizing gain (the
+    // last fallback), which reaches the same X.
+    assert_eq!(auto.unwrap().x, schur.x);
+    let named = named.unwrap();
+    assert!((&named.x - &schur.x).norm() <= 1e-12 * schur.x.norm());
+    let rel = care_residual(&a, &b, &q, &r, None, None, &named.x).unwrap();
+    assert!(rel <= named.residual_floor, "{rel:e}");
+}
+
+#[test]
+fn dare_falls_back_to_hewer_from_a_stabilizing_gain() {
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let n = 6;
+    let a = random(n, n, &mut rng) * 1.4;
+    let b = random(n, 2, &mut rng);
+    let c = random(n, n, &mut rng);
+    let (q, r) = (c.transpose() * c, DMatrix::identity(2, 2));
+    let dense = RiccatiOptions {
+        exploit_structure: false,
+        ..RiccatiOptions::default()
+    };
+    let direct = dare_with(&a, &b, &q, &r, None, &dense).unwrap();
+    // The balanced and the unbalanced doubling both fail: Hewer's iteration
+    // from the gain of a well-scaled auxiliary DARE takes over.
+    test_hooks::FAIL_DOUBLING.set(2);
+    let fallback = dare_with(&a, &b, &q, &r, None, &dense);
+    let left = test_hooks::FAIL_DOUBLING.get();
+    test_hooks::FAIL_DOUBLING.set(0);
+    assert_eq!(left, 0, "both doublings ran");
+    let fallback = fallback.unwrap();
+    let rel = dare_residual(&a, &b, &q, &r, None, None, &fallback.x).unwrap();
+    assert!(rel <= fallback.residual_floor, "{rel:e}");
+    assert!((&fallback.x - &direct.x).norm() <= 1e-10 * direct.x.norm());
+}
+
+#[test]
+fn newton_kleinman_goes_over_to_bartels_stewart_when_the_sign_lyapunov_stalls() {
+    // CAREX #14 (Arnold/Laub 1984, Ex. 2): poorly separated closed-loop
+    // spectrum, where the sign-function Lyapunov solves limit the Newton steps.
+    let e = 1e-6;
+    let a = dmatrix![-e, 1.0, 0.0, 0.0; -1.0, -e, 0.0, 0.0; 0.0, 0.0, e, 1.0; 0.0, 0.0, -1.0, e];
+    let b = DMatrix::from_element(4, 1, 1.0);
+    let q = DMatrix::from_element(4, 4, 1.0);
+    let r = dmatrix![1.0];
+    test_hooks::BARTELS_STEWART_RETRIES.set(0);
+    let sol = care(&a, &b, &q, &r, None).unwrap();
+    assert!(test_hooks::BARTELS_STEWART_RETRIES.get() > 0);
+    let rel = care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
+    assert!(rel <= sol.residual_floor, "{rel:e}");
+    assert!(closed_loop_margin(&a, &b, &sol.gain) < 0.0);
 }
 
 #[test]
@@ -419,14 +526,11 @@ fn solve_problem_files() {
 }
 
 #[test]
-fn cheap_control_is_solved_or_reported() {
+fn cheap_control_is_solved_at_its_rounding_floor() {
     // Q·10⁸ and R·10⁻⁸: the Hamiltonian's small eigenvalues lose their ±λ pairing
-    // even in LAPACK; the Kleinman fallback takes over.
+    // even in LAPACK; the residual's rounding floor rises with the cancellation
+    // in X B R⁻¹ Bᵀ X against Q, and the solve must reach it.
     let mut rng = ChaCha8Rng::seed_from_u64(17);
-    let loose = RiccatiOptions {
-        residual_tolerance: 1e-6,
-        ..RiccatiOptions::default()
-    };
     for _ in 0..5 {
         let n = 6;
         let a = random(n, n, &mut rng) * 2.0;
@@ -434,14 +538,24 @@ fn cheap_control_is_solved_or_reported() {
         let c = random(n, n, &mut rng);
         let q = &c * c.transpose() * 1e8;
         let r = DMatrix::identity(2, 2) * 1e-8;
-        match care(&a, &b, &q, &r, None) {
-            Ok(sol) => assert!(sol.relative_residual <= RESIDUAL_TOLERANCE),
-            Err(e) => assert!(matches!(e, Error::ResidualTooLarge { .. }), "{e}"),
-        }
-        let sol = care_with(&a, &b, &q, &r, None, &loose).unwrap();
-        assert!(sol.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+        let sol = care(&a, &b, &q, &r, None).unwrap();
         let rel = care_residual(&a, &b, &q, &r, None, None, &sol.x).unwrap();
-        assert!(rel <= 1e-6, "{rel:e}");
+        assert!(
+            rel <= sol.residual_floor,
+            "{rel:e} above {:e}",
+            sol.residual_floor
+        );
+        assert!(closed_loop_margin(&a, &b, &sol.gain) < 0.0);
+        // A cap below the residual refuses the same answer, with its numbers.
+        let capped = RiccatiOptions {
+            residual_tolerance: 0.5 * sol.relative_residual,
+            ..RiccatiOptions::default()
+        };
+        let e = care_with(&a, &b, &q, &r, None, &capped).unwrap_err();
+        assert!(
+            matches!(e, Error::ResidualTooLarge { tolerance, .. } if tolerance == capped.residual_tolerance),
+            "{e}"
+        );
     }
 }
 
