@@ -305,7 +305,7 @@ fn matrices_of<T: Element>(
     func: &str,
     names: &[&str],
     call: &CallArgs<'_>,
-    rows_of_q: Option<usize>,
+    integrators: usize,
 ) -> Result<Matrices<T>> {
     let cross = names[4];
     let a = square_of::<T>("A", call.required(func, names, "A")?)?;
@@ -319,7 +319,7 @@ fn matrices_of<T: Element>(
     )?;
     let m = b.ncols();
     // Q is of the augmented size with integral action.
-    let nq = rows_of_q.unwrap_or(n);
+    let nq = n + integrators;
     let why_q = if nq == n {
         format!("(A is {n}×{n})")
     } else {
@@ -414,7 +414,7 @@ fn solve_riccati<'py>(
     let call = bind_arguments(func, &CARE_NAMES, CARE_NAMES.len(), args, kwargs)?;
     let options = options(&CARE_NAMES, &call)?;
     if any_complex(&CARE_NAMES, &call)? {
-        let m = matrices_of::<Complex64>(func, &CARE_NAMES, &call, None)?;
+        let m = matrices_of::<Complex64>(func, &CARE_NAMES, &call, 0)?;
         let sol = py.detach(|| {
             guarded(|| {
                 let (s, e) = (m.s.as_ref(), m.e.as_ref());
@@ -432,7 +432,7 @@ fn solve_riccati<'py>(
         let g = complex_to_numpy(py, &sol.gain);
         return Ok(PyTuple::new(py, [x, l, g])?);
     }
-    let m = matrices_of::<f64>(func, &CARE_NAMES, &call, None)?;
+    let m = matrices_of::<f64>(func, &CARE_NAMES, &call, 0)?;
     let solved = py.detach(|| {
         guarded(|| {
             let (s, e) = (m.s.as_ref(), m.e.as_ref());
@@ -466,23 +466,23 @@ fn solve_lqr<'py>(
         }
     }
     let options = options(&LQR_NAMES, call)?;
-    let a = square("A", call.required(func, &LQR_NAMES, "A")?)?;
+    // Integral action adds one state per row of C; Q is of the augmented size.
+    let integrators = match call.get(&LQR_NAMES, "integral_action") {
+        None => 0,
+        Some(c) => matrix_of::<f64>("integral_action", c, false)?.nrows(),
+    };
+    let m = matrices_of::<f64>(func, &LQR_NAMES, call, integrators)?;
+    let n = m.a.nrows();
     let integral_action = match call.get(&LQR_NAMES, "integral_action") {
         None => None,
         Some(c) => Some(shaped(
             "integral_action",
             c,
-            matrix_of::<f64>("integral_action", c, false)?.nrows(),
-            Some(a.nrows()),
-            &format!(
-                "(one column per state of A, which is {}×{})",
-                a.nrows(),
-                a.nrows()
-            ),
+            integrators,
+            Some(n),
+            &format!("(one column per state of A, which is {n}×{n})"),
         )?),
     };
-    let rows_of_q = integral_action.as_ref().map(|c| a.nrows() + c.nrows());
-    let m = matrices_of::<f64>(func, &LQR_NAMES, call, rows_of_q)?;
     let problem = LqrProblem {
         n: m.s.as_ref(),
         integral_action: integral_action.as_ref(),

@@ -160,8 +160,8 @@ pub(crate) fn validate(
     if let Some(s) = s {
         finite(s_name, s)?;
     }
-    symmetric("q", q)?;
-    symmetric("r", r)?;
+    check_symmetric("q", q)?;
+    check_symmetric("r", r)?;
     Ok(())
 }
 
@@ -266,14 +266,23 @@ pub(crate) fn prepare_with(
 /// Whether $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$ within
 /// [`PSD_TOLERANCE`] (for an R that need not be invertible).
 pub(crate) fn weight_is_psd(q: &DMatrix<f64>, r: &DMatrix<f64>, s: Option<&DMatrix<f64>>) -> bool {
+    let Some(s) = s else {
+        // Block diagonal: each block on its own, with the tolerance relative
+        // to the norm of the whole.
+        let whole = q.norm().hypot(r.norm());
+        return [q, r].iter().all(|w| {
+            let mut w = (*w).clone();
+            super::super::lyapunov::symmetrize(&mut w);
+            let norm = w.norm();
+            norm == 0.0 || check_psd("weight", &w, PSD_TOLERANCE * whole / norm).is_ok()
+        });
+    };
     let (n, m) = (q.nrows(), r.nrows());
     let mut w = DMatrix::<f64>::zeros(n + m, n + m);
     w.view_mut((0, 0), (n, n)).copy_from(q);
     w.view_mut((n, n), (m, m)).copy_from(r);
-    if let Some(s) = s {
-        w.view_mut((0, n), (n, m)).copy_from(s);
-        w.view_mut((n, 0), (m, n)).copy_from(&s.transpose());
-    }
+    w.view_mut((0, n), (n, m)).copy_from(s);
+    w.view_mut((n, 0), (m, n)).copy_from(&s.transpose());
     super::super::lyapunov::symmetrize(&mut w);
     check_psd("weight", &w, PSD_TOLERANCE).is_ok()
 }
@@ -299,7 +308,7 @@ pub(crate) fn solve_lower_transposed(l: &DMatrix<f64>, c: &DMatrix<f64>) -> DMat
 pub(crate) fn check_psd(what: &str, w: &DMatrix<f64>, tolerance: f64) -> Result<()> {
     let n = w.nrows();
     let norm = w.norm();
-    if norm == 0.0 {
+    if norm == 0.0 || diagonally_dominant(w) {
         return Ok(());
     }
     let shifted = w + DMatrix::identity(n, n) * (tolerance * norm);
@@ -313,6 +322,19 @@ pub(crate) fn check_psd(what: &str, w: &DMatrix<f64>, tolerance: f64) -> Result<
     Err(Error::NotPositiveSemidefinite {
         what: what.to_string(),
         min_eigenvalue: min,
+    })
+}
+
+/// Whether the symmetric `w` has a nonnegative diagonal that dominates each
+/// row ($w_{ii} \ge \sum_{j \ne i}|w_{ij}|$): positive semidefinite by
+/// Gershgorin's theorem, found in $O(n^2)$ (diagonal weights, the common case).
+fn diagonally_dominant(w: &DMatrix<f64>) -> bool {
+    (0..w.nrows()).all(|i| {
+        let off: f64 = (0..w.ncols())
+            .filter(|&j| j != i)
+            .map(|j| w[(i, j)].abs())
+            .sum();
+        w[(i, i)] >= off
     })
 }
 
@@ -342,16 +364,32 @@ fn finite(what: &str, a: &DMatrix<f64>) -> Result<()> {
     Ok(())
 }
 
-/// Checks symmetry within [`SYMMETRY_TOLERANCE`] and returns the symmetric part.
-fn symmetric(what: &str, a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    let norm = a.norm();
-    let asym = (a - a.transpose()).norm();
+/// Checks symmetry within [`SYMMETRY_TOLERANCE`]: $\lVert A - A^\mathsf{T}\rVert_F$
+/// against $\lVert A\rVert_F$, without forming either matrix.
+fn check_symmetric(what: &str, a: &DMatrix<f64>) -> Result<()> {
+    let n = a.nrows();
+    let (mut norm2, mut asym2) = (0.0, 0.0);
+    for j in 0..n {
+        norm2 += a[(j, j)] * a[(j, j)];
+        for i in 0..j {
+            let (upper, lower) = (a[(i, j)], a[(j, i)]);
+            norm2 += upper * upper + lower * lower;
+            asym2 += 2.0 * (upper - lower) * (upper - lower);
+        }
+    }
+    let (norm, asym) = (norm2.sqrt(), asym2.sqrt());
     if norm > 0.0 && asym > SYMMETRY_TOLERANCE * norm {
         return Err(Error::NotSymmetric {
             what: what.to_string(),
             asymmetry: asym / norm,
         });
     }
+    Ok(())
+}
+
+/// Checks symmetry (see [`check_symmetric`]) and returns the symmetric part.
+fn symmetric(what: &str, a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    check_symmetric(what, a)?;
     let mut s = a.clone();
     super::super::lyapunov::symmetrize(&mut s);
     Ok(s)

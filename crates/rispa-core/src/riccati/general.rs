@@ -38,7 +38,8 @@ use num_complex::Complex64;
 /// ($n\varepsilon$ times this; the residual check on the original data judges the rest).
 pub const E_CONDITION_LIMIT: f64 = 1e3;
 
-/// The standard stabilizing solver of `(A, B, S, options)` (Q and R fixed).
+/// The standard stabilizing solver of `(A, B, S, options)` (Q and R fixed),
+/// given data that passed `checks::validate`.
 pub(crate) type StandardSolve<'a> = dyn Fn(
         &DMatrix<f64>,
         &DMatrix<f64>,
@@ -168,6 +169,8 @@ pub(crate) fn solve_generalized(
         Some(d) => (d.solve(a)?, d.solve(b)?),
         None => (a.clone(), b.clone()),
     };
+    // `solve` takes validated data; E⁻¹A and E⁻¹B may have overflowed.
+    super::checks::validate(&ar, &br, q, r, s, "s")?;
     let mut x = if options.stabilizing {
         solve(&ar, &br, s, &stabilizing)?.x
     } else {

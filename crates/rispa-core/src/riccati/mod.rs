@@ -460,12 +460,11 @@ fn care_named(
     s_name: &str,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    options.validate()?;
+    // `general::solve_generalized` hands over validated data only.
     if options.exploit_structure {
-        checks::validate(a, b, q, r, s, s_name)?;
         let found = detect_structure(a, b, q, r, s);
         if found != Structure::Dense {
-            return care_structured(a, b, q, r, s, &found, options);
+            return structure::care_structured_validated(a, b, q, r, s, &found, options);
         }
     }
     let p = checks::prepare_with(a, b, q, r, s, s_name, true)?;
@@ -619,12 +618,11 @@ fn dare_named(
     s_name: &str,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    options.validate()?;
+    // `general::solve_generalized` hands over validated data only.
     if options.exploit_structure {
-        checks::validate(a, b, q, r, s, s_name)?;
         let found = detect_structure(a, b, q, r, s);
         if found != Structure::Dense {
-            return dare_structured(a, b, q, r, s, &found, options);
+            return structure::dare_structured_validated(a, b, q, r, s, &found, options);
         }
     }
     dare::solve_checked(a, b, q, r, s, s_name, options)

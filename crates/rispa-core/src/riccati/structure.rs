@@ -436,6 +436,19 @@ pub fn care_structured(
     // Shapes, finiteness and symmetry of the whole; definiteness is checked per
     // block (or frequency), which is equivalent for these structures.
     super::checks::validate(a, b, q, r, s, "s")?;
+    care_structured_validated(a, b, q, r, s, structure, options)
+}
+
+/// [`care_structured`] for data that passed `checks::validate`.
+pub(crate) fn care_structured_validated(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
     if !options.stabilizing {
         // The anti-stabilizing solution, from the negated problem (same structure).
         return super::general::solve_generalized(
@@ -447,7 +460,7 @@ pub fn care_structured(
             s,
             None,
             options,
-            &|a, b, s, options| care_structured(a, b, q, r, s, structure, options),
+            &|a, b, s, options| care_structured_validated(a, b, q, r, s, structure, options),
         );
     }
     match structure {
@@ -616,6 +629,19 @@ pub fn dare_structured(
 ) -> Result<RiccatiSolution> {
     options.validate()?;
     super::checks::validate(a, b, q, r, s, "s")?;
+    dare_structured_validated(a, b, q, r, s, structure, options)
+}
+
+/// [`dare_structured`] for data that passed `checks::validate`.
+pub(crate) fn dare_structured_validated(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
     if !options.stabilizing {
         // The anti-stabilizing solution comes from a dual problem of another
         // structure: solved densely.

@@ -593,3 +593,51 @@ fn method_timings() {
         }
     }
 }
+
+#[test]
+fn weight_definiteness_shortcuts_agree_with_the_whole_weight() {
+    // The O(n²) paths (diagonal dominance; Q and R on their own without a
+    // cross term) must decide as the Cholesky/eigenvalue test of the whole
+    // [[Q, 0], [0, R]] does, including just inside and outside the tolerance.
+    let mut rng = ChaCha8Rng::seed_from_u64(rand::random());
+    for _ in 0..200 {
+        let (n, m) = (rng.random_range(1..6), rng.random_range(1..4));
+        let psd = |k: usize, rng: &mut ChaCha8Rng| {
+            // Singular (rank k − 1), so that the shift below decides the sign
+            // of the smallest eigenvalue.
+            let f = random(k, k - 1, rng);
+            let mut w = &f * f.transpose();
+            if rng.random_bool(0.3) {
+                w = DMatrix::from_diagonal(&w.diagonal());
+                w[(k - 1, k - 1)] = 0.0;
+            }
+            // A negative eigenvalue just inside or outside the tolerance.
+            let shift = 10f64.powf(rng.random_range(-14.0..-6.0)) * w.norm().max(1.0);
+            if rng.random_bool(0.5) {
+                w -= DMatrix::identity(k, k) * shift;
+            }
+            w
+        };
+        // Of different scales, so that a tolerance relative to the wrong
+        // norm would decide differently.
+        let scale = 10f64.powf(rng.random_range(-4.0..4.0));
+        let (q, r) = (psd(n, &mut rng), psd(m, &mut rng) * scale);
+        let zero = DMatrix::zeros(n, m);
+        assert_eq!(
+            checks::weight_is_psd(&q, &r, None),
+            checks::weight_is_psd(&q, &r, Some(&zero)),
+            "q = {q}, r = {r}"
+        );
+    }
+    // Dominance is sufficient, not necessary: an indefinite matrix is caught.
+    assert!(checks::weight_is_psd(
+        &dmatrix![2.0, 1.0; 1.0, 2.0],
+        &dmatrix![1.0],
+        None
+    ));
+    assert!(!checks::weight_is_psd(
+        &dmatrix![1.0, 2.0; 2.0, 1.0],
+        &dmatrix![1.0],
+        None
+    ));
+}
