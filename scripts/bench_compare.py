@@ -261,6 +261,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="skip the 500-state CARE")
     args = parser.parse_args()
 
+    load_at_start = os.getloadavg()[0]
     rows: list = []
     sizes = [10, 100] if args.quick else [10, 100, 500]
     for n in sizes:
@@ -293,6 +294,8 @@ def main() -> int:
         f"- BLAS (threadpoolctl): {blas_info()}",
         f"- OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', '(unset)')}, "
         f"OPENBLAS_L2_SIZE={os.environ.get('OPENBLAS_L2_SIZE', '(unset)')}, thread counts forced to 1",
+        f"- load average (1 min) at start / end: {load_at_start:.1f} / {os.getloadavg()[0]:.1f} "
+        f"on {os.cpu_count()} CPUs (a shared machine: compare the ratios within a run, not times across runs)",
         f"- Python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
         f"control {control.__version__}, slycot {__import__('slycot').__version__}, "
         f"rispa {getattr(rispa, '__version__', '?')}",
