@@ -1,15 +1,13 @@
 //! CARE by the ordered real Schur form of the Hamiltonian (Laub's method),
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
-use super::checks::{
-    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
-};
+use super::checks::{check_psd, pbh_diagnosis, signed_columns, Domain, Prepared};
 use super::dense::{self, product};
-use super::schur::{eigenvalues, real_schur, reorder};
+use super::schur::{quasi_triangular_eigenvalues, real_schur, reorder};
 use super::sign;
 use super::{
-    CareMethod, CareSolution, RiccatiOptions, HAMILTONIAN_AXIS_TOLERANCE, SOLUTION_PSD_TOLERANCE,
-    SUBSPACE_CONDITION_LIMIT,
+    CareMethod, RiccatiOptions, RiccatiSolution, HAMILTONIAN_AXIS_TOLERANCE,
+    SOLUTION_PSD_TOLERANCE, SUBSPACE_CONDITION_LIMIT,
 };
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
@@ -17,7 +15,7 @@ use nalgebra::DMatrix;
 
 /// The CARE after the state scaling $x = T\hat x$ and the weight scaling by α:
 /// it is solved for $\hat X = \alpha T X T$ with $\hat A = T^{-1}\tilde A T$,
-/// $\hat G = \hat B\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
+/// $\hat G = \hat B\Sigma\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
 /// Every factor is a power of two, so the scaling itself is exact.
 pub(crate) struct Scaled {
     pub a: DMatrix<f64>,
@@ -26,12 +24,14 @@ pub(crate) struct Scaled {
     /// Diagonal of T.
     pub t: Vec<f64>,
     pub alpha: f64,
+    /// The signs Σ of an indefinite R (None: R ≻ 0, Σ = I).
+    pub sigma: Option<Vec<f64>>,
 }
 
 impl Scaled {
     pub(crate) fn new(p: &Prepared, balance_states: bool) -> Scaled {
         let n = p.n;
-        let g = product(&p.br, false, &p.br, true);
+        let g = p.g();
         let t = if balance_states {
             balance(&p.a_tilde, &g, &p.q_tilde)
         } else {
@@ -53,7 +53,27 @@ impl Scaled {
             bh /= sqrt_alpha;
             q *= alpha;
         }
-        Scaled { a, bh, q, t, alpha }
+        Scaled {
+            a,
+            bh,
+            q,
+            t,
+            alpha,
+            sigma: p.r_factor.signature().map(<[f64]>::to_vec),
+        }
+    }
+
+    /// $\hat B\Sigma$ ($\hat B$ itself for R ≻ 0).
+    pub(crate) fn bh_signed(&self) -> std::borrow::Cow<'_, DMatrix<f64>> {
+        match &self.sigma {
+            None => std::borrow::Cow::Borrowed(&self.bh),
+            Some(sigma) => std::borrow::Cow::Owned(signed_columns(&self.bh, Some(sigma))),
+        }
+    }
+
+    /// $\hat G = \hat B\Sigma\hat B^\mathsf{T}$.
+    pub(crate) fn g(&self) -> DMatrix<f64> {
+        product(&self.bh_signed(), false, &self.bh, true)
     }
 
     /// $X = T^{-1}\hat X T^{-1}/\alpha$.
@@ -70,7 +90,7 @@ impl Scaled {
 const NEAR_AXIS: f64 = 1e-7;
 
 /// Diagonal state scaling (powers of two) that balances the Hamiltonian
-/// $\begin{bmatrix}\tilde A & -G\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
+/// $\begin{bmatrix}\tilde A & -G\\\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
 /// symplectic similarity $\mathrm{diag}(T^{-1}, T)$.
 ///
 /// For state i, scaling by f multiplies column i of $\tilde A$ and row/column i of
@@ -121,7 +141,12 @@ pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> V
 fn residual(s: &Scaled, x: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let m = product(&s.a, true, x, false);
     let f = product(&s.bh, true, x, false);
-    let quad = product(&f, true, &f, false);
+    let quad = product(
+        &f,
+        true,
+        &super::checks::signed_rows(&f, s.sigma.as_deref()),
+        false,
+    );
     let mut res = &m + m.transpose() + &s.q - &quad;
     symmetrize(&mut res);
     let denom = s.q.norm() + 2.0 * m.norm() + quad.norm();
@@ -175,7 +200,13 @@ pub(crate) fn newton_kleinman(
         if !(rel > 2.0 * f64::EPSILON) || (step > 0 && rel <= REFINEMENT_TARGET) {
             break;
         }
-        let ac = &s.a - product(&s.bh, false, &product(&s.bh, true, &x, false), false);
+        let ac = &s.a
+            - product(
+                &s.bh_signed(),
+                false,
+                &product(&s.bh, true, &x, false),
+                false,
+            );
         let by_sign = if bartels_stewart {
             None
         } else {
@@ -197,7 +228,7 @@ pub(crate) fn newton_kleinman(
             }
         };
         let db = product(&dx, false, &s.bh, false);
-        let v = product(&db, false, &db, true);
+        let v = product(&signed_columns(&db, s.sigma.as_deref()), false, &db, true);
         let t = line_search(&res, &v);
         let mut x_new = &x + dx * t;
         symmetrize(&mut x_new);
@@ -213,6 +244,9 @@ pub(crate) fn newton_kleinman(
         if !improved || ratio > stop_ratio {
             if !bartels_stewart && rel > schur_retry {
                 bartels_stewart = true;
+                #[cfg(test)]
+                super::test_hooks::BARTELS_STEWART_RETRIES
+                    .set(super::test_hooks::BARTELS_STEWART_RETRIES.get() + 1);
                 continue;
             }
             break;
@@ -272,7 +306,7 @@ fn line_search(r: &DMatrix<f64>, v: &DMatrix<f64>) -> f64 {
 /// axis: then PBH tests look for the axis modes of A that put them there.
 fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
     let n = s.a.nrows();
-    let g = &s.bh * s.bh.transpose();
+    let g = s.g();
     let mut h = DMatrix::<f64>::zeros(2 * n, 2 * n);
     h.view_mut((0, 0), (n, n)).copy_from(&s.a);
     h.view_mut((0, n), (n, n)).copy_from(&(-&g));
@@ -285,7 +319,7 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
         iterations: e.iterations,
         last_change: f64::NAN,
     })?;
-    let eig = eigenvalues(&schur.t);
+    let eig = quasi_triangular_eigenvalues(&schur.t);
     let distance = eig.iter().map(|e| e.re.abs()).fold(f64::INFINITY, f64::min);
     let tolerance = HAMILTONIAN_AXIS_TOLERANCE * h_norm;
     let stable = eig.iter().filter(|e| e.re < 0.0).count();
@@ -334,51 +368,135 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
 
 /// The direct (unrefined) solution of the scaled CARE by `method`
 /// ([`CareMethod::Auto`] is resolved by the caller). A failed sign iteration
-/// asked for by name is explained by PBH tests when they find a cause.
-fn direct_solve(s: &Scaled, p: &Prepared, method: CareMethod) -> Result<DMatrix<f64>> {
+/// asked for by name (`explain`) is explained by PBH tests when they find a
+/// cause; under `Auto` the Schur method gets its turn first.
+fn direct_solve(
+    s: &Scaled,
+    p: &Prepared,
+    method: CareMethod,
+    explain: bool,
+) -> Result<DMatrix<f64>> {
     match method {
         CareMethod::Schur | CareMethod::Auto => schur_method(s, p),
-        CareMethod::SignFunction => {
+        CareMethod::SignFunction if explain => {
             sign::solve(s).map_err(|e| pbh_diagnosis(p, Domain::Continuous, true).unwrap_or(e))
         }
+        CareMethod::SignFunction => sign::solve(s),
     }
 }
 
+/// The residual of X on the original data (validated, R factored in `p`).
+struct Evaluated {
+    res: DMatrix<f64>,
+    relative_residual: f64,
+    denom: f64,
+    /// $F = B^\mathsf{T}X + S^\mathsf{T}$.
+    f: DMatrix<f64>,
+    gain: DMatrix<f64>,
+}
+
+fn evaluate(
+    p: &Prepared,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    x: &DMatrix<f64>,
+) -> Evaluated {
+    // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀΣW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀΣW.
+    let mut f = product(b, true, x, false);
+    if let Some(s) = s {
+        f += s.transpose();
+    }
+    let (gain, quad) = p.r_factor.inverse_and_form(&f);
+    let m = product(a, true, x, false);
+    let mut res = &m + m.transpose() + &p.q - &quad;
+    symmetrize(&mut res);
+    let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
+    let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
+    Evaluated {
+        res,
+        relative_residual,
+        denom,
+        f,
+        gain,
+    }
+}
+
+/// Newton steps on the original data (Bartels–Stewart for the Lyapunov
+/// equation of the closed loop), each kept only if it lowers the residual:
+/// for the rare X whose residual on the original data is still above its
+/// rounding floor after the refinement of the scaled problem.
+fn newton_original(
+    p: &Prepared,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    mut x: DMatrix<f64>,
+    mut now: Evaluated,
+    max_steps: usize,
+) -> (DMatrix<f64>, Evaluated) {
+    for _ in 0..max_steps {
+        let ac = a - product(b, false, &now.gain, false);
+        let Ok((dx, _)) =
+            solve_lyapunov_unchecked(&ac.transpose(), &now.res, Kind::Continuous, "Newton")
+        else {
+            break;
+        };
+        let mut x_new = &x + dx;
+        symmetrize(&mut x_new);
+        let next = evaluate(p, a, b, s, &x_new);
+        if !(next.relative_residual < now.relative_residual) {
+            break;
+        }
+        let ratio = next.relative_residual / now.relative_residual;
+        x = x_new;
+        now = next;
+        if ratio > 0.9 {
+            break;
+        }
+    }
+    (x, now)
+}
+
 /// Everything after the solve: the gain, the closed loop, and the checks, on the
-/// original (unscaled) data.
+/// original (unscaled) data, with Newton steps there if the residual is still
+/// above its rounding floor.
 pub(crate) fn finish(
     p: &Prepared,
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
-    x: DMatrix<f64>,
-    tolerance: f64,
-) -> Result<CareSolution> {
-    // F = BᵀX + Sᵀ, W = L⁻¹F, K = L⁻ᵀW, so that (XB + S)R⁻¹(BᵀX + Sᵀ) = WᵀW.
-    let mut f = product(b, true, &x, false);
-    if let Some(s) = s {
-        f += s.transpose();
+    mut x: DMatrix<f64>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    let mut now = evaluate(p, a, b, s, &x);
+    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
+        super::residual::care_floor(a, b, &p.q, None, x, &e.f, &e.gain, p.r_skeel)
+    };
+    let mut floor_abs = floor(&x, &now);
+    if now.relative_residual * now.denom > options.floor_factor * floor_abs {
+        (x, now) = newton_original(p, a, b, s, x, now, options.max_refinement_steps);
+        floor_abs = floor(&x, &now);
     }
-    let w = solve_lower(&p.l, &f);
-    let gain = solve_lower_transposed(&p.l, &w);
-    let m = product(a, true, &x, false);
-    let quad = product(&w, true, &w, false);
-    let res = &m + m.transpose() + &p.q - &quad;
-    let denom = p.q.norm() + 2.0 * m.norm() + quad.norm();
-    let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
-    if !(relative_residual <= tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "CARE solution".into(),
-            residual: relative_residual,
-            tolerance,
-        });
-    }
+    let residual_floor = super::residual::accept(
+        "CARE solution",
+        now.relative_residual,
+        floor_abs,
+        now.denom,
+        options,
+    )?;
+    let Evaluated {
+        relative_residual,
+        gain,
+        ..
+    } = now;
     let ac = a - product(b, false, &gain, false);
-    let closed_loop_eigenvalues = dense::eigenvalues(&ac).map_err(|e| Error::NoConvergence {
-        method: "real Schur decomposition of the closed loop".into(),
-        iterations: e.iterations,
-        last_change: f64::NAN,
-    })?;
+    let closed_loop_eigenvalues =
+        crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
+            method: "real Schur decomposition of the closed loop".into(),
+            iterations: e.iterations,
+            last_change: f64::NAN,
+        })?;
     let spectral_abscissa = closed_loop_eigenvalues
         .iter()
         .map(|e| e.re)
@@ -386,12 +504,15 @@ pub(crate) fn finish(
     if !(spectral_abscissa < 0.0) {
         return Err(Error::UnstableClosedLoop { spectral_abscissa });
     }
-    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
-    Ok(CareSolution {
+    if p.weight_psd {
+        check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+    }
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -402,13 +523,14 @@ pub(crate) fn solve(
     b: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
-    let attempt = |balance_states: bool, method: CareMethod| -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
+    let explain = options.method != CareMethod::Auto;
+    let attempt = |balance_states: bool, method: CareMethod| -> Result<RiccatiSolution> {
         let scaled = Scaled::new(p, balance_states);
-        let xh = direct_solve(&scaled, p, method)?;
+        let xh = direct_solve(&scaled, p, method, explain)?;
         let (xh, _) = newton_kleinman(&scaled, xh, options.max_refinement_steps, 0.9);
         let x = scaled.unscale(&xh);
-        finish(p, a, b, s, x, options.residual_tolerance)
+        finish(p, a, b, s, x, options)
     };
     // Auto: the sign function (fastest at every size measured, see
     // `benches/riccati.rs`), and Laub's Schur method if its answer fails a check.
@@ -444,7 +566,7 @@ pub(crate) fn solve(
     match kleinman_fallback(&scaled, p, options.max_refinement_steps) {
         // A residual just above the tolerance says more than the Schur method's
         // failure; any other failure of the fallback does not.
-        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options.residual_tolerance) {
+        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options) {
             Ok(sol) => Ok(sol),
             Err(e @ Error::ResidualTooLarge { .. }) => Err(e),
             Err(_) => Err(first),
@@ -463,6 +585,10 @@ const FALLBACK_NEWTON_STEPS: usize = 60;
 /// The first step is Kleinman's: $(\hat A - \hat BK_0)^\mathsf{T}X + X(\hat A - \hat BK_0) + \hat Q + K_0^\mathsf{T}K_0 = 0$;
 /// every iterate after it is stabilizing.
 fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Option<DMatrix<f64>> {
+    // Kleinman's iteration needs R ≻ 0 (a convex cost).
+    if s.sigma.is_some() {
+        return None;
+    }
     let n = s.a.nrows();
     let a_norm = s.a.norm().max(f64::MIN_POSITIVE);
     let b_norm = s.bh.norm();
@@ -476,6 +602,7 @@ fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Optio
         q: DMatrix::identity(n, n) * a_norm,
         t: vec![1.0; n],
         alpha: 1.0,
+        sigma: None,
     };
     let x0 = schur_method(&aux, p).ok()?;
     let (x0, _) = newton_kleinman(&aux, x0, refinement_steps, 0.9);

@@ -7,7 +7,7 @@
 //! steps. Every iterate is Hamiltonian ($JZ_k$ symmetric), which is restored
 //! exactly after each step. The stable invariant subspace $[I; X]$ of $H$ is the
 //! null space of $S + I$, so $X$ solves the consistent overdetermined system
-//! $\begin{bmatrix}S_{12}\\ S_{22} + I\end{bmatrix}X = -\begin{bmatrix}S_{11} + I\\ S_{21}\end{bmatrix}$
+//! $\begin{bmatrix}S_{12}\\\\ S_{22} + I\end{bmatrix}X = -\begin{bmatrix}S_{11} + I\\\\ S_{21}\end{bmatrix}$
 //! (least squares by QR). The work is about ten inverses of the 2n×2n iterate
 //! (`dense::Inverter`: Gauss–Jordan, blocked from order 48 so that its flops
 //! are matrix products) and one QR, which is why it beats the Schur method at
@@ -40,9 +40,17 @@ pub const SIGN_TOLERANCE: f64 = 1e-6;
 /// the iteration stalls (eigenvalues near the axis), and
 /// [`Error::IllConditioned`] when the subspace system is (nearly) rank deficient.
 pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
+    #[cfg(test)]
+    if super::test_hooks::FAIL_SIGN.get() {
+        return Err(Error::NoConvergence {
+            method: "matrix sign function (failed on purpose by a test)".into(),
+            iterations: 0,
+            last_change: f64::NAN,
+        });
+    }
     let n = s.a.nrows();
     let nn = 2 * n;
-    let g = super::dense::product(&s.bh, false, &s.bh, true);
+    let g = s.g();
     // Column-major 2n×2n iterate.
     let mut z = vec![0.0; nn * nn];
     for j in 0..nn {
@@ -172,7 +180,7 @@ fn small_subspace_solve(z: &[f64], n: usize) -> Result<DMatrix<f64>> {
     Ok(x)
 }
 
-/// Makes $Z = \begin{bmatrix}E & F\\ G & H\end{bmatrix}$ exactly Hamiltonian:
+/// Makes $Z = \begin{bmatrix}E & F\\\\ G & H\end{bmatrix}$ exactly Hamiltonian:
 /// $H = -E^\mathsf{T}$, $F = F^\mathsf{T}$, $G = G^\mathsf{T}$ (the nearest such matrix).
 fn restore_hamiltonian(z: &mut [f64], n: usize) {
     let nn = 2 * n;
