@@ -23,8 +23,13 @@ STUBS = Path(__file__).resolve().parent.parent / "python" / "rispa" / "_rispa.py
 
 
 def runtime_doc(module: Any, owner: Optional[str], name: str) -> Optional[str]:
-    """The compiled docstring of `name` (in class `owner`, if given)."""
-    target = getattr(module, owner) if owner else module
+    """The compiled docstring of `name` (in class `owner`, if given).
+
+    A class only the stubs know (a ``Protocol`` that types arguments) has none.
+    """
+    target = getattr(module, owner, None) if owner else module
+    if target is None:
+        return None
     member = inspect.getattr_static(target, name, None) if owner else getattr(target, name, None)
     if member is None:
         return None

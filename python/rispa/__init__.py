@@ -84,6 +84,7 @@ from ._rispa import (
     max_spas_that_fit,
     read,
     read_targets,
+    recover,
     write,
     write_trajectory,
 )
@@ -198,6 +199,7 @@ __all__ = [
     "lyap",
     "max_spas_that_fit",
     "read",
+    "recover",
     "read_targets",
     "replay",
     "write",

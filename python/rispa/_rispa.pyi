@@ -450,7 +450,9 @@ class Recording:
     (N, n) array per field of the message (``occlusion``, ``displacement_mm``,
     ``velocity_mm_s``, ``pressure_kpa``, ``clamped``, ``counts``, ``valid``)
     and, in rig recordings, ``repeat`` (int64, shape (N,), -1 where a message
-    has none). A topic the file lacks gives arrays with no rows.
+    has none) and ``phase`` (str: ``"rest"``, ``"settle"`` or ``"trajectory"``,
+    ``""`` where a message has none). A topic the file lacks gives arrays with
+    no rows.
     """
 
     @property
@@ -563,8 +565,72 @@ def care(
     stabilizing: bool = True,
     method: _Method = None,
 ) -> _Solution:
-    """(X, L, G): solution, closed-loop eigenvalues, gain (python-control's order);
-    complex data give complex X and G."""
+    """Solves the continuous algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.care`` and
+    SciPy's ``scipy.linalg.solve_continuous_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation (with conjugate transposes),
+    as SciPy takes them.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+        ``care(sys, Q, R)``.
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
+    R : array_like, optional
+        Input weight, symmetric (Hermitian) and nonsingular, shape (m, m).
+        Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Descriptor matrix of ``E dx/dt = A x + B u``, nonsingular, shape (n, n).
+        Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues in the right half-plane).
+    method : str, optional
+        ``"auto"`` (default: the matrix sign function, the Schur method if it
+        fails), ``"schur"`` or ``"sign"``; python-control's ``"slycot"`` and
+        ``"scipy"`` select the default.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,).
+    G : numpy.ndarray
+        Gain ``R^-1 (B^T X E + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, Q or R not symmetric, R or E singular,
+        a bad ``stabilizing`` or ``method`` (also a ``ValueError``).
+    SolverError
+        No stabilizing solution: (A, B) not stabilizable, an undetectable mode on
+        the imaginary axis, Hamiltonian eigenvalues on the imaginary axis, an
+        ill-conditioned problem or no convergence (also a
+        ``numpy.linalg.LinAlgError``). A wrong X is never returned: every
+        solution's residual and closed loop are checked.
+
+    Examples
+    --------
+    >>> import numpy as np, rispa
+    >>> X, L, G = rispa.care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.eye(2))
+    >>> bool(np.all(L.real < 0))
+    True
+    """
 
 @overload
 def care(
@@ -575,7 +641,73 @@ def care(
     E: Optional[_ArrayLike] = None,
     stabilizing: bool = True,
     method: _Method = None,
-) -> _Solution: ...
+) -> _Solution:
+    """Solves the continuous algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.care`` and
+    SciPy's ``scipy.linalg.solve_continuous_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation (with conjugate transposes),
+    as SciPy takes them.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+        ``care(sys, Q, R)``.
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
+    R : array_like, optional
+        Input weight, symmetric (Hermitian) and nonsingular, shape (m, m).
+        Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Descriptor matrix of ``E dx/dt = A x + B u``, nonsingular, shape (n, n).
+        Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues in the right half-plane).
+    method : str, optional
+        ``"auto"`` (default: the matrix sign function, the Schur method if it
+        fails), ``"schur"`` or ``"sign"``; python-control's ``"slycot"`` and
+        ``"scipy"`` select the default.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,).
+    G : numpy.ndarray
+        Gain ``R^-1 (B^T X E + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, Q or R not symmetric, R or E singular,
+        a bad ``stabilizing`` or ``method`` (also a ``ValueError``).
+    SolverError
+        No stabilizing solution: (A, B) not stabilizable, an undetectable mode on
+        the imaginary axis, Hamiltonian eigenvalues on the imaginary axis, an
+        ill-conditioned problem or no convergence (also a
+        ``numpy.linalg.LinAlgError``). A wrong X is never returned: every
+        solution's residual and closed loop are checked.
+
+    Examples
+    --------
+    >>> import numpy as np, rispa
+    >>> X, L, G = rispa.care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.eye(2))
+    >>> bool(np.all(L.real < 0))
+    True
+    """
 @overload
 def lqr(
     A: _ArrayLike,
@@ -587,7 +719,61 @@ def lqr(
     integral_action: Optional[_ArrayLike] = None,
     method: _Method = None,
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
-    """(K, S, E): gain, solution, closed-loop eigenvalues (python-control's order)."""
+    """Linear-quadratic regulator of a continuous-time system.
+
+    Minimises ``integral(x^T Q x + u^T R u + 2 x^T N u) dt`` for
+    ``dx/dt = A x + B u`` with ``u = -K x``, as python-control's
+    ``control.lqr(A, B, Q, R[, N])`` (or ``lqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A discrete-time system object (``sys.dt`` true or
+    positive) gets :func:`dlqr`, as in python-control.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`).
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): the controller also feeds back the integrals of C x
+        (the states are augmented with dz/dt = C x, as in python-control).
+    method : str, optional (keyword)
+        As for :func:`care`.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n) (or (m, n + k)).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation.
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite: the
+        gain then solves the Riccati equation but minimizes no cost.
+
+    See Also
+    --------
+    care, Ring.lqr
+    """
 
 @overload
 def lqr(
@@ -598,7 +784,62 @@ def lqr(
     *,
     integral_action: Optional[_ArrayLike] = None,
     method: _Method = None,
-) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """Linear-quadratic regulator of a continuous-time system.
+
+    Minimises ``integral(x^T Q x + u^T R u + 2 x^T N u) dt`` for
+    ``dx/dt = A x + B u`` with ``u = -K x``, as python-control's
+    ``control.lqr(A, B, Q, R[, N])`` (or ``lqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A discrete-time system object (``sys.dt`` true or
+    positive) gets :func:`dlqr`, as in python-control.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`).
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): the controller also feeds back the integrals of C x
+        (the states are augmented with dz/dt = C x, as in python-control).
+    method : str, optional (keyword)
+        As for :func:`care`.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n) (or (m, n + k)).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation.
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite: the
+        gain then solves the Riccati equation but minimizes no cost.
+
+    See Also
+    --------
+    care, Ring.lqr
+    """
 @overload
 def dare(
     A: _ArrayLike,
@@ -610,7 +851,55 @@ def dare(
     stabilizing: bool = True,
     method: _Method = None,
 ) -> _Solution:
-    """(X, L, G) of the discrete-time Riccati equation (python-control's order)."""
+    """Solves the discrete algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X A - E^T X E - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.dare`` and
+    SciPy's ``scipy.linalg.solve_discrete_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
+    A : array_like
+        State matrix of ``E x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
+    R : array_like, optional
+        Input weight, symmetric (Hermitian), shape (m, m); it may be singular
+        as long as R + B^T X B is invertible. Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Nonsingular descriptor matrix, shape (n, n). Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues outside the unit circle).
+    method : str, optional
+        Accepted for python-control's signature; the DARE has one method.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,), inside the unit circle.
+    G : numpy.ndarray
+        Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, invalid weights or a singular E
+        (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+    """
 
 @overload
 def dare(
@@ -621,7 +910,56 @@ def dare(
     E: Optional[_ArrayLike] = None,
     stabilizing: bool = True,
     method: _Method = None,
-) -> _Solution: ...
+) -> _Solution:
+    """Solves the discrete algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X A - E^T X E - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.dare`` and
+    SciPy's ``scipy.linalg.solve_discrete_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
+    A : array_like
+        State matrix of ``E x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
+    R : array_like, optional
+        Input weight, symmetric (Hermitian), shape (m, m); it may be singular
+        as long as R + B^T X B is invertible. Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Nonsingular descriptor matrix, shape (n, n). Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues outside the unit circle).
+    method : str, optional
+        Accepted for python-control's signature; the DARE has one method.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,), inside the unit circle.
+    G : numpy.ndarray
+        Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, invalid weights or a singular E
+        (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+    """
 @overload
 def dlqr(
     A: _ArrayLike,
@@ -633,7 +971,56 @@ def dlqr(
     integral_action: Optional[_ArrayLike] = None,
     method: _Method = None,
 ) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
-    """(K, S, E) of the discrete-time LQR (python-control's order)."""
+    """Linear-quadratic regulator of a discrete-time system.
+
+    Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
+    ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
+    ``control.dlqr(A, B, Q, R[, N])`` (or ``dlqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A system object with ``dt = 0`` (continuous time)
+    is refused.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m).
+    Q : array_like
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): integrators z[k+1] = z[k] + C x[k] are added to the
+        states, as in python-control.
+    method : str, optional (keyword)
+        Accepted for python-control's signature.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n) (or (m, n + k)).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation.
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights, or a continuous-time system object
+        (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite.
+    """
 
 @overload
 def dlqr(
@@ -644,7 +1031,57 @@ def dlqr(
     *,
     integral_action: Optional[_ArrayLike] = None,
     method: _Method = None,
-) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """Linear-quadratic regulator of a discrete-time system.
+
+    Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
+    ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
+    ``control.dlqr(A, B, Q, R[, N])`` (or ``dlqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A system object with ``dt = 0`` (continuous time)
+    is refused.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m).
+    Q : array_like
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): integrators z[k+1] = z[k] + C x[k] are added to the
+        states, as in python-control.
+    method : str, optional (keyword)
+        Accepted for python-control's signature.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n) (or (m, n + k)).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation.
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights, or a continuous-time system object
+        (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite.
+    """
 def lyap(
     A: _ArrayLike,
     Q: _ArrayLike,
@@ -652,7 +1089,39 @@ def lyap(
     E: Optional[_ArrayLike] = None,
     method: Optional[str] = None,
 ) -> _FloatArray:
-    """AX + XAᵀ + Q = 0; AX + XQ + C = 0 with C; AXEᵀ + EXAᵀ + Q = 0 with E."""
+    """Solves a continuous Lyapunov or Sylvester equation.
+
+    ``lyap(A, Q)`` solves ``A X + X A^T + Q = 0``; ``lyap(A, Q, C)`` solves
+    the Sylvester equation ``A X + X Q + C = 0``; ``lyap(A, Q, E=E)`` the
+    generalized Lyapunov equation ``A X E^T + E X A^T + Q = 0``
+    (python-control's ``lyap``).
+
+    Parameters
+    ----------
+    A : array_like
+        Shape (n, n).
+    Q : array_like
+        Shape (n, n) (Lyapunov) or (m, m) (Sylvester).
+    C : array_like, optional
+        Shape (n, m); selects the Sylvester equation.
+    E : array_like, optional
+        Nonsingular, shape (n, n); selects the generalized Lyapunov equation.
+    method : str, optional
+        Accepted for python-control's signature (``"slycot"``, ``"scipy"``,
+        ``"auto"``): rispa solves by Bartels–Stewart.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Shape (n, n) or (n, m).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, C and E together, a singular E.
+    SolverError
+        A singular equation (eigenvalues with λi(A) + λj(Q) ≈ 0).
+    """
 
 def dlyap(
     A: _ArrayLike,
@@ -661,13 +1130,80 @@ def dlyap(
     E: Optional[_ArrayLike] = None,
     method: Optional[str] = None,
 ) -> _FloatArray:
-    """AXAᵀ - X + Q = 0; AXQᵀ - X + C = 0 with C; AXAᵀ - EXEᵀ + Q = 0 with E."""
+    """Solves a discrete Lyapunov (Stein) or Sylvester equation.
 
-def max_spas_that_fit(self, occlusion: _Occlusion, tip_width_mm: Optional[float] = None) -> int: ...
+    ``dlyap(A, Q)`` solves ``A X A^T - X + Q = 0``; ``dlyap(A, Q, C)`` solves
+    ``A X Q^T - X + C = 0``; ``dlyap(A, Q, E=E)`` the generalized Stein
+    equation ``A X A^T - E X E^T + Q = 0`` (python-control's ``dlyap``).
+
+    Parameters
+    ----------
+    A : array_like
+        Shape (n, n).
+    Q : array_like
+        Shape (n, n) (Lyapunov) or (m, m) (Sylvester).
+    C : array_like, optional
+        Shape (n, m); selects the Sylvester equation.
+    E : array_like, optional
+        Nonsingular, shape (n, n); selects the generalized equation.
+    method : str, optional
+        Accepted for python-control's signature.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Shape (n, n) or (n, m).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, C and E together, a singular E.
+    SolverError
+        A singular equation (eigenvalues with λi(A) λj(Q) ≈ 1).
+    """
+
+def max_spas_that_fit(self, occlusion: _Occlusion, tip_width_mm: Optional[float] = None) -> int:
+    """How many SPAs fit side by side at an occlusion.
+
+    At occlusion ε the tips lie on a circle of diameter Dc = 2 R0 (1 - ε);
+    each tip is a chord of width w, so n_max = floor(pi / asin(w / Dc)).
+
+    Parameters
+    ----------
+    occlusion : float or str
+        Occlusion ratio in 0..1 (or text such as ``"80%"``).
+    tip_width_mm : float, optional
+        Effective tip width of a bellows (mm). Default 5.8, which makes five
+        SPAs the most that fit at 80 %, as the paper found.
+    lumen_radius_mm : float, optional
+        Relaxed lumen radius R0 (mm). Default 25.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InvalidInputError
+        An occlusion outside 0..1 or a length that is not positive.
+
+    Examples
+    --------
+    >>> import rispa
+    >>> rispa.max_spas_that_fit(0.8, tip_width_mm=5.8)
+    5
+    """
 
 @final
 class Trajectory:
-    """Samples at the output rate (one row each) plus events."""
+    """A trajectory: one row per sample at the output rate, plus events.
+
+    Made by the ``generate_*`` functions, :meth:`from_arrays` or
+    :meth:`Recording.to_trajectory`. Every array property returns a new
+    float64 numpy array (``clamped``: bool) with one row per sample and one
+    column per SPA; the unit is in the name (occlusion is a 0..1 ratio of the
+    relaxed lumen radius, ``q / R0``).
+    """
 
     @staticmethod
     def from_arrays(
@@ -684,44 +1220,90 @@ class Trajectory:
         rate_hz: Optional[float] = None,
         params: _Params = None,
         seed: _Seed = 0,
-    ) -> "Trajectory": ...
+    ) -> "Trajectory":
+        """staticmethod(function) -> method
+
+        Convert a function to be a static method.
+
+        A static method does not receive an implicit first argument.
+        To declare a static method, use this idiom:
+
+             class C:
+                 @staticmethod
+                 def f(arg1, arg2, argN):
+                     ...
+
+        It can be called either on the class (e.g. C.f()) or on an instance
+        (e.g. C().f()). Both the class and the instance are ignored, and
+        neither is passed implicitly as the first argument to the method.
+
+        Static methods in Python are similar to those found in Java or C++.
+        For a more advanced concept, see the classmethod builtin.
+        """
     @property
     def time_secs(self) -> _FloatArray:
-        """Shape (N,)."""
+        """Time of each sample since the start (s), shape (N,)."""
     @property
     def reference_occlusion(self) -> _FloatArray:
-        """Shape (N, n)."""
+        """Desired occlusion ratio per SPA, shape (N, n)."""
     @property
-    def reference_displacement_mm(self) -> _FloatArray: ...
+    def reference_displacement_mm(self) -> _FloatArray:
+        """Desired radial inward displacement per SPA (mm), shape (N, n)."""
     @property
-    def pressure_kpa(self) -> _FloatArray: ...
+    def pressure_kpa(self) -> _FloatArray:
+        """Pressure command per SPA after the clamp to the valve range (kPa), shape (N, n)."""
     @property
-    def clamped(self) -> _BoolArray: ...
+    def clamped(self) -> _BoolArray:
+        """Whether each SPA's command was clamped at each sample, bool, shape (N, n)."""
     @property
-    def displacement_mm(self) -> _FloatArray: ...
+    def displacement_mm(self) -> _FloatArray:
+        """Radial inward displacement per SPA (mm), shape (N, n)."""
     @property
-    def velocity_mm_s(self) -> _FloatArray: ...
+    def velocity_mm_s(self) -> _FloatArray:
+        """Radial inward velocity per SPA (mm/s), shape (N, n)."""
     @property
-    def occlusion(self) -> _FloatArray: ...
+    def occlusion(self) -> _FloatArray:
+        """Occlusion ratio per SPA (q / R0), shape (N, n)."""
     @property
     def area_occlusion(self) -> _FloatArray:
-        """Shape (N,)."""
+        """Lumen-area occlusion 1 - A/A0 of the polygon through the tips, shape (N,);
+        NaN for fewer than 3 SPAs.
+        """
     @property
     def events(self) -> list[dict[str, Any]]:
-        """Dicts with ``time_secs``, ``kind``, ``spa`` and ``message``."""
+        """Events (start, stop, clamp, fault, vent) as dicts with ``time_secs``,
+        ``kind``, ``spa`` (int or None) and ``message``.
+        """
     @property
-    def n_spas(self) -> int: ...
+    def n_spas(self) -> int:
+        """Number of SPAs n."""
     @property
-    def rate_hz(self) -> float: ...
+    def rate_hz(self) -> float:
+        """Output rate (Hz)."""
     @property
-    def duration_secs(self) -> float: ...
+    def duration_secs(self) -> float:
+        """Time from the first to the last sample (s)."""
     @property
-    def lumen_radius_mm(self) -> float: ...
+    def lumen_radius_mm(self) -> float:
+        """Relaxed lumen radius R0 (mm)."""
     @property
-    def spa_angles_rad(self) -> _FloatArray: ...
+    def spa_angles_rad(self) -> _FloatArray:
+        """Angle of each SPA in the fixed frame (rad), shape (n,)."""
     @property
-    def metadata(self) -> dict[str, str]: ...
-    def summary(self) -> list[dict[str, Any]]: ...
+    def metadata(self) -> dict[str, str]:
+        """The ``rispa`` metadata record written with the file (without the start time)."""
+    def summary(self) -> list[dict[str, Any]]:
+        """Per-SPA summary: final occlusion and reference, settling time (2 % band,
+        s, None if it never settles or the reference keeps moving), RMS
+        tracking error and pressure range (kPa).
+
+        Returns
+        -------
+        list of dict
+            One dict per SPA with ``spa``, ``final_occlusion``,
+            ``final_reference``, ``last_step_secs``, ``settling_time_secs``,
+            ``tracking_rms``, ``pressure_min_kpa``, ``pressure_max_kpa``.
+        """
     def write(
         self,
         path: _Path,
@@ -729,56 +1311,148 @@ class Trajectory:
         start_time_ns: Optional[int] = None,
         metadata: Optional[Mapping[str, Any]] = None,
         attachments: Optional[Sequence[tuple[str, str, Union[bytes, str]]]] = None,
-    ) -> pathlib.Path: ...
-    def __len__(self) -> int: ...
+    ) -> pathlib.Path:
+        """Writes the trajectory to an MCAP file.
+
+        The file holds ``/rispa/reference``, ``/rispa/command``,
+        ``/rispa/state``, ``/rispa/scene`` (Foxglove ``SceneUpdate``) and
+        ``/rispa/log``, the ``rispa`` metadata record (tool version, model
+        parameters, controller, scenario, seed, start time) and the input
+        configuration as attachments. A write that fails midway still leaves
+        a finished (shorter) file; bad input leaves none.
+
+        Parameters
+        ----------
+        path : str, os.PathLike or binary file object
+            Output file (its directory must exist), or an open binary file to
+            write the bytes to.
+        start_time_ns : int, optional
+            Time of the first sample (ns since the Unix epoch). Default: now.
+        metadata : dict, optional
+            Extra entries of the ``rispa`` metadata record (values that are
+            not strings are stored as JSON).
+        attachments : list of (str, str, bytes), optional
+            Extra files to attach: name, media type, content.
+
+        Returns
+        -------
+        pathlib.Path or None
+            The file written (None for a file object).
+
+        Raises
+        ------
+        MissingFileError
+            The directory does not exist.
+        FileError
+            The file cannot be written.
+        InvalidInputError
+            Bad metadata or attachments, or a path that is a directory, a
+            device or another writer's file.
+        """
+    def __len__(self) -> int:
+        """Return len(self)."""
 
 @final
 class Recording:
-    """A trajectory file read back: numpy arrays per topic, one row per message."""
+    """A trajectory file read back: numpy arrays per topic, metadata, attachments.
+
+    Each topic property (:attr:`reference`, :attr:`command`, :attr:`state`,
+    :attr:`truth`, :attr:`sensors`) is a dict of numpy arrays with one row
+    per message: ``time_secs`` (s since :attr:`start_time_ns`, shape (N,)),
+    ``timestamp_ns`` (ns since the Unix epoch, uint64, shape (N,)), one
+    (N, n) array per field of the message (``occlusion``, ``displacement_mm``,
+    ``velocity_mm_s``, ``pressure_kpa``, ``clamped``, ``counts``, ``valid``)
+    and, in rig recordings, ``repeat`` (int64, shape (N,), -1 where a message
+    has none) and ``phase`` (str: ``"rest"``, ``"settle"`` or ``"trajectory"``,
+    ``""`` where a message has none). A topic the file lacks gives arrays with
+    no rows.
+    """
 
     @property
-    def path(self) -> pathlib.Path: ...
+    def path(self) -> pathlib.Path:
+        """The file read."""
     @property
-    def metadata(self) -> dict[str, dict[str, str]]: ...
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """Every metadata record: record name (``rispa``, ``rispa.ring``, ...) → dict of strings."""
     @property
-    def attachments(self) -> list[dict[str, Any]]: ...
+    def attachments(self) -> list[dict[str, Any]]:
+        """Attachments as dicts with ``name``, ``media_type``, ``log_time_ns`` and ``data`` (bytes)."""
     @property
-    def topic_counts(self) -> dict[str, int]: ...
+    def topic_counts(self) -> dict[str, int]:
+        """Message count per topic (every channel of the file, foreign ones too)."""
     @property
-    def start_time_ns(self) -> int: ...
+    def start_time_ns(self) -> int:
+        """Time zero of the file (ns since the Unix epoch)."""
     @property
-    def message_start_time_ns(self) -> Optional[int]: ...
+    def message_start_time_ns(self) -> Optional[int]:
+        """Log time of the earliest message (ns since the Unix epoch), None for an empty file."""
     @property
-    def message_end_time_ns(self) -> Optional[int]: ...
+    def message_end_time_ns(self) -> Optional[int]:
+        """Log time of the latest message (ns since the Unix epoch), None for an empty file."""
     @property
-    def duration_secs(self) -> float: ...
+    def duration_secs(self) -> float:
+        """Time from the first to the last message (s)."""
     @property
-    def n_spas(self) -> Optional[int]: ...
+    def n_spas(self) -> Optional[int]:
+        """SPA count n shared by every array of the file (None if no message says)."""
     @property
-    def lumen_radius_mm(self) -> Optional[float]: ...
+    def lumen_radius_mm(self) -> Optional[float]:
+        """Relaxed lumen radius R0 from the ``rispa.ring`` record (mm), or None."""
     @property
-    def spa_angles_rad(self) -> Optional[_FloatArray]: ...
+    def spa_angles_rad(self) -> Optional[_FloatArray]:
+        """SPA angles from the ``rispa.ring`` record (rad), or None."""
     @property
-    def scene_count(self) -> int: ...
+    def scene_count(self) -> int:
+        """Number of ``/rispa/scene`` messages (they are not decoded)."""
     @property
-    def has_summary(self) -> bool: ...
+    def has_summary(self) -> bool:
+        """Whether the file had a summary section (indexes)."""
     @property
-    def repeats(self) -> list[int]: ...
+    def repeats(self) -> list[int]:
+        """The distinct ``repeat`` indices in the file, sorted (empty for generated files)."""
     @property
-    def reference(self) -> dict[str, npt.NDArray[Any]]: ...
+    def reference(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/reference``: ``time_secs``, ``timestamp_ns``, ``occlusion``, ``displacement_mm``."""
     @property
-    def command(self) -> dict[str, npt.NDArray[Any]]: ...
+    def command(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/command``: ``time_secs``, ``timestamp_ns``, ``pressure_kpa``."""
     @property
-    def state(self) -> dict[str, npt.NDArray[Any]]: ...
+    def state(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/state``: ``time_secs``, ``timestamp_ns``, ``occlusion``,
+        ``displacement_mm``, ``velocity_mm_s``, ``pressure_kpa`` (applied), ``clamped``.
+        """
     @property
-    def truth(self) -> dict[str, npt.NDArray[Any]]: ...
+    def truth(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/truth`` (mock-rig ground truth): the fields of :attr:`state`."""
     @property
-    def sensors(self) -> dict[str, npt.NDArray[Any]]: ...
+    def sensors(self) -> dict[str, npt.NDArray[Any]]:
+        """``/rispa/sensors``: ``time_secs``, ``timestamp_ns``, ``counts`` (uint32),
+        ``occlusion`` (calibrated), ``pressure_kpa`` (valve feedback), ``valid`` (bool).
+        """
     @property
-    def log(self) -> list[dict[str, Any]]: ...
+    def log(self) -> list[dict[str, Any]]:
+        """``/rispa/log`` lines as dicts: ``time_secs``, ``timestamp_ns``,
+        ``level`` (0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal),
+        ``name``, ``message``, ``file``, ``line``.
+        """
     @property
-    def events(self) -> list[dict[str, Any]]: ...
-    def to_trajectory(self) -> Trajectory: ...
+    def events(self) -> list[dict[str, Any]]:
+        """The log lines that are rispa events, as :attr:`Trajectory.events` gives them."""
+    def to_trajectory(self) -> Trajectory:
+        """Rebuilds the :class:`Trajectory` of a file written by rispa.
+
+        Returns
+        -------
+        Trajectory
+            With the file's ``rispa`` metadata and attachments, so that
+            :meth:`Trajectory.write` copies the file.
+
+        Raises
+        ------
+        InvalidFileError
+            A file whose reference, command and state messages do not pair
+            up into samples (e.g. a rig recording), or without ring geometry.
+        """
 
 class _System(Protocol):
     """Anything with state-space matrices ``.A`` and ``.B`` (python-control's
@@ -801,40 +1475,58 @@ def care(
     """Solves the continuous algebraic Riccati equation.
 
     Finds the stabilizing solution X of
-    ``A^T X + X A - (X B + S) R^-1 (B^T X + S^T) + Q = 0``,
-    as python-control's ``control.care`` (and SciPy's
-    ``scipy.linalg.solve_continuous_are``) does.
+    ``A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.care`` and
+    SciPy's ``scipy.linalg.solve_continuous_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation (with conjugate transposes),
+    as SciPy takes them.
 
     Parameters
     ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+        ``care(sys, Q, R)``.
     A : array_like
         State matrix, shape (n, n).
     B : array_like
         Input matrix, shape (n, m) (a 1-D array of length n is one column).
     Q : array_like
-        State weight, symmetric positive semidefinite, shape (n, n).
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
     R : array_like, optional
-        Input weight, symmetric positive definite, shape (m, m). Default identity.
+        Input weight, symmetric (Hermitian) and nonsingular, shape (m, m).
+        Default identity.
     S : array_like, optional
         Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Descriptor matrix of ``E dx/dt = A x + B u``, nonsingular, shape (n, n).
+        Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues in the right half-plane).
+    method : str, optional
+        ``"auto"`` (default: the matrix sign function, the Schur method if it
+        fails), ``"schur"`` or ``"sign"``; python-control's ``"slycot"`` and
+        ``"scipy"`` select the default.
 
     Returns
     -------
     X : numpy.ndarray
-        Stabilizing solution, shape (n, n), symmetric.
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
     L : numpy.ndarray
-        Closed-loop eigenvalues of A - B G, complex, shape (n,).
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,).
     G : numpy.ndarray
-        Gain ``R^-1 (B^T X + S^T)``, shape (m, n).
+        Gain ``R^-1 (B^T X E + S^T)``, shape (m, n).
 
     Raises
     ------
     InvalidInputError
-        Wrong shapes, non-finite entries, Q not symmetric positive
-        semidefinite or R not positive definite (also a ``ValueError``).
+        Wrong shapes, non-finite entries, Q or R not symmetric, R or E singular,
+        a bad ``stabilizing`` or ``method`` (also a ``ValueError``).
     SolverError
-        No stabilizing solution: (A, B) not stabilizable, (Q, A) not
-        detectable, Hamiltonian eigenvalues on the imaginary axis, an
+        No stabilizing solution: (A, B) not stabilizable, an undetectable mode on
+        the imaginary axis, Hamiltonian eigenvalues on the imaginary axis, an
         ill-conditioned problem or no convergence (also a
         ``numpy.linalg.LinAlgError``). A wrong X is never returned: every
         solution's residual and closed loop are checked.
@@ -853,7 +1545,73 @@ def care(
     Q: _ArrayLike,
     R: Optional[_ArrayLike] = None,
     S: Optional[_ArrayLike] = None,
-) -> tuple[_FloatArray, _ComplexArray, _FloatArray]: ...
+) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
+    """Solves the continuous algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X E + E^T X A - (E^T X B + S) R^-1 (B^T X E + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.care`` and
+    SciPy's ``scipy.linalg.solve_continuous_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation (with conjugate transposes),
+    as SciPy takes them.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`), as in
+        ``care(sys, Q, R)``.
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
+    R : array_like, optional
+        Input weight, symmetric (Hermitian) and nonsingular, shape (m, m).
+        Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Descriptor matrix of ``E dx/dt = A x + B u``, nonsingular, shape (n, n).
+        Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues in the right half-plane).
+    method : str, optional
+        ``"auto"`` (default: the matrix sign function, the Schur method if it
+        fails), ``"schur"`` or ``"sign"``; python-control's ``"slycot"`` and
+        ``"scipy"`` select the default.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,).
+    G : numpy.ndarray
+        Gain ``R^-1 (B^T X E + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, Q or R not symmetric, R or E singular,
+        a bad ``stabilizing`` or ``method`` (also a ``ValueError``).
+    SolverError
+        No stabilizing solution: (A, B) not stabilizable, an undetectable mode on
+        the imaginary axis, Hamiltonian eigenvalues on the imaginary axis, an
+        ill-conditioned problem or no convergence (also a
+        ``numpy.linalg.LinAlgError``). A wrong X is never returned: every
+        solution's residual and closed loop are checked.
+
+    Examples
+    --------
+    >>> import numpy as np, rispa
+    >>> X, L, G = rispa.care(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.eye(2))
+    >>> bool(np.all(L.real < 0))
+    True
+    """
 @overload
 def lqr(
     A: _ArrayLike,
@@ -866,29 +1624,39 @@ def lqr(
 
     Minimises ``integral(x^T Q x + u^T R u + 2 x^T N u) dt`` for
     ``dx/dt = A x + B u`` with ``u = -K x``, as python-control's
-    ``control.lqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+    ``control.lqr(A, B, Q, R[, N])`` (or ``lqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A discrete-time system object (``sys.dt`` true or
+    positive) gets :func:`dlqr`, as in python-control.
 
     Parameters
     ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`).
     A : array_like
         State matrix, shape (n, n).
     B : array_like
         Input matrix, shape (n, m) (a 1-D array of length n is one column).
     Q : array_like
-        State weight, symmetric positive semidefinite, shape (n, n).
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
     R : array_like, optional
-        Input weight, symmetric positive definite, shape (m, m). Default identity.
+        Input weight, shape (m, m). Default identity.
     N : array_like, optional
-        Cross weight, shape (n, m). Default zero.
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): the controller also feeds back the integrals of C x
+        (the states are augmented with dz/dt = C x, as in python-control).
+    method : str, optional (keyword)
+        As for :func:`care`.
 
     Returns
     -------
     K : numpy.ndarray
-        State-feedback gain, shape (m, n).
+        State-feedback gain, shape (m, n) (or (m, n + k)).
     S : numpy.ndarray
-        Stabilizing solution of the Riccati equation, shape (n, n).
+        Stabilizing solution of the Riccati equation.
     E : numpy.ndarray
-        Closed-loop eigenvalues of A - B K, complex, shape (n,).
+        Closed-loop eigenvalues of A - B K, complex.
 
     Raises
     ------
@@ -896,6 +1664,12 @@ def lqr(
         Wrong shapes or invalid weights (also a ``ValueError``).
     SolverError
         No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite: the
+        gain then solves the Riccati equation but minimizes no cost.
 
     See Also
     --------
@@ -908,7 +1682,62 @@ def lqr(
     Q: _ArrayLike,
     R: Optional[_ArrayLike] = None,
     N: Optional[_ArrayLike] = None,
-) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """Linear-quadratic regulator of a continuous-time system.
+
+    Minimises ``integral(x^T Q x + u^T R u + 2 x^T N u) dt`` for
+    ``dx/dt = A x + B u`` with ``u = -K x``, as python-control's
+    ``control.lqr(A, B, Q, R[, N])`` (or ``lqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A discrete-time system object (``sys.dt`` true or
+    positive) gets :func:`dlqr`, as in python-control.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B`` (a
+        python-control ``StateSpace``, a :class:`rispa.Ring`).
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): the controller also feeds back the integrals of C x
+        (the states are augmented with dz/dt = C x, as in python-control).
+    method : str, optional (keyword)
+        As for :func:`care`.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n) (or (m, n + k)).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation.
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite: the
+        gain then solves the Riccati equation but minimizes no cost.
+
+    See Also
+    --------
+    care, Ring.lqr
+    """
 @overload
 def dare(
     A: _ArrayLike,
@@ -920,36 +1749,49 @@ def dare(
     """Solves the discrete algebraic Riccati equation.
 
     Finds the stabilizing solution X of
-    ``A^T X A - X - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``,
-    as python-control's ``control.dare`` (and SciPy's
-    ``scipy.linalg.solve_discrete_are``) does.
+    ``A^T X A - E^T X E - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.dare`` and
+    SciPy's ``scipy.linalg.solve_discrete_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation.
 
     Parameters
     ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
     A : array_like
-        State matrix of ``x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+        State matrix of ``E x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
     B : array_like
         Input matrix, shape (n, m) (a 1-D array of length n is one column).
     Q : array_like
-        State weight, symmetric positive semidefinite, shape (n, n).
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
     R : array_like, optional
-        Input weight, symmetric positive definite, shape (m, m). Default identity.
+        Input weight, symmetric (Hermitian), shape (m, m); it may be singular
+        as long as R + B^T X B is invertible. Default identity.
     S : array_like, optional
         Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Nonsingular descriptor matrix, shape (n, n). Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues outside the unit circle).
+    method : str, optional
+        Accepted for python-control's signature; the DARE has one method.
 
     Returns
     -------
     X : numpy.ndarray
-        Stabilizing solution, shape (n, n), symmetric.
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
     L : numpy.ndarray
-        Closed-loop eigenvalues of A - B G, complex, shape (n,), inside the unit circle.
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,), inside the unit circle.
     G : numpy.ndarray
         Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
 
     Raises
     ------
     InvalidInputError
-        Wrong shapes, non-finite entries or invalid weights (also a ``ValueError``).
+        Wrong shapes, non-finite entries, invalid weights or a singular E
+        (also a ``ValueError``).
     SolverError
         No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
     """
@@ -960,7 +1802,56 @@ def dare(
     Q: _ArrayLike,
     R: Optional[_ArrayLike] = None,
     S: Optional[_ArrayLike] = None,
-) -> tuple[_FloatArray, _ComplexArray, _FloatArray]: ...
+) -> tuple[_FloatArray, _ComplexArray, _FloatArray]:
+    """Solves the discrete algebraic Riccati equation.
+
+    Finds the stabilizing solution X of
+    ``A^T X A - E^T X E - (A^T X B + S) (R + B^T X B)^-1 (B^T X A + S^T) + Q = 0``
+    (E the identity by default), as python-control's ``control.dare`` and
+    SciPy's ``scipy.linalg.solve_discrete_are(a, b, q, r, e=e, s=s)`` do.
+    Complex matrices give the Hermitian equation.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
+    A : array_like
+        State matrix of ``E x[k+1] = A x[k] + B u[k]``, shape (n, n); may be singular.
+    B : array_like
+        Input matrix, shape (n, m) (a 1-D array of length n is one column).
+    Q : array_like
+        State weight, symmetric (Hermitian), shape (n, n); it may be indefinite.
+    R : array_like, optional
+        Input weight, symmetric (Hermitian), shape (m, m); it may be singular
+        as long as R + B^T X B is invertible. Default identity.
+    S : array_like, optional
+        Cross weight, shape (n, m). Default zero.
+    E : array_like, optional
+        Nonsingular descriptor matrix, shape (n, n). Default identity.
+    stabilizing : bool, optional
+        True (default) for the stabilizing solution, False for the
+        anti-stabilizing one (closed-loop eigenvalues outside the unit circle).
+    method : str, optional
+        Accepted for python-control's signature; the DARE has one method.
+
+    Returns
+    -------
+    X : numpy.ndarray
+        Stabilizing solution, shape (n, n), symmetric (Hermitian).
+    L : numpy.ndarray
+        Closed-loop eigenvalues of A - B G (of the pencil (A - B G, E)),
+        complex, shape (n,), inside the unit circle.
+    G : numpy.ndarray
+        Gain ``(R + B^T X B)^-1 (B^T X A + S^T)``, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes, non-finite entries, invalid weights or a singular E
+        (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+    """
 @overload
 def dlqr(
     A: _ArrayLike,
@@ -973,36 +1864,51 @@ def dlqr(
 
     Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
     ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
-    ``control.dlqr(A, B, Q, R[, N])`` does, and returns the same tuple.
+    ``control.dlqr(A, B, Q, R[, N])`` (or ``dlqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A system object with ``dt = 0`` (continuous time)
+    is refused.
 
     Parameters
     ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
     A : array_like
         State matrix, shape (n, n).
     B : array_like
         Input matrix, shape (n, m).
     Q : array_like
-        State weight, shape (n, n).
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
     R : array_like, optional
         Input weight, shape (m, m). Default identity.
     N : array_like, optional
-        Cross weight, shape (n, m). Default zero.
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): integrators z[k+1] = z[k] + C x[k] are added to the
+        states, as in python-control.
+    method : str, optional (keyword)
+        Accepted for python-control's signature.
 
     Returns
     -------
     K : numpy.ndarray
-        State-feedback gain, shape (m, n).
+        State-feedback gain, shape (m, n) (or (m, n + k)).
     S : numpy.ndarray
-        Stabilizing solution of the Riccati equation, shape (n, n).
+        Stabilizing solution of the Riccati equation.
     E : numpy.ndarray
-        Closed-loop eigenvalues of A - B K, complex, shape (n,).
+        Closed-loop eigenvalues of A - B K, complex.
 
     Raises
     ------
     InvalidInputError
-        Wrong shapes or invalid weights (also a ``ValueError``).
+        Wrong shapes or invalid weights, or a continuous-time system object
+        (also a ``ValueError``).
     SolverError
         No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite.
     """
 
 @overload
@@ -1011,12 +1917,64 @@ def dlqr(
     Q: _ArrayLike,
     R: Optional[_ArrayLike] = None,
     N: Optional[_ArrayLike] = None,
-) -> tuple[_FloatArray, _FloatArray, _ComplexArray]: ...
+) -> tuple[_FloatArray, _FloatArray, _ComplexArray]:
+    """Linear-quadratic regulator of a discrete-time system.
+
+    Minimises ``sum(x[k]^T Q x[k] + u[k]^T R u[k] + 2 x[k]^T N u[k])`` for
+    ``x[k+1] = A x[k] + B u[k]`` with ``u[k] = -K x[k]``, as python-control's
+    ``control.dlqr(A, B, Q, R[, N])`` (or ``dlqr(sys, Q, R[, N])``) does, and
+    returns the same tuple. A system object with ``dt = 0`` (continuous time)
+    is refused.
+
+    Parameters
+    ----------
+    sys : object, optional
+        In place of A and B: any object with ``.A`` and ``.B``.
+    A : array_like
+        State matrix, shape (n, n).
+    B : array_like
+        Input matrix, shape (n, m).
+    Q : array_like
+        State weight, shape (n, n) (or (n + k, n + k) with k integrators).
+    R : array_like, optional
+        Input weight, shape (m, m). Default identity.
+    N : array_like, optional
+        Cross weight, shape (n, m) (or (n + k, m)). Default zero.
+    integral_action : array_like, optional (keyword)
+        C, shape (k, n): integrators z[k+1] = z[k] + C x[k] are added to the
+        states, as in python-control.
+    method : str, optional (keyword)
+        Accepted for python-control's signature.
+
+    Returns
+    -------
+    K : numpy.ndarray
+        State-feedback gain, shape (m, n) (or (m, n + k)).
+    S : numpy.ndarray
+        Stabilizing solution of the Riccati equation.
+    E : numpy.ndarray
+        Closed-loop eigenvalues of A - B K, complex.
+
+    Raises
+    ------
+    InvalidInputError
+        Wrong shapes or invalid weights, or a continuous-time system object
+        (also a ``ValueError``).
+    SolverError
+        No stabilizing solution (also a ``numpy.linalg.LinAlgError``).
+
+    Warns
+    -----
+    UserWarning
+        When the cost [[Q, N], [N^T, R]] is not positive semidefinite.
+    """
 def lyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _FloatArray:
     """Solves a continuous Lyapunov or Sylvester equation.
 
     ``lyap(A, Q)`` solves ``A X + X A^T + Q = 0``; ``lyap(A, Q, C)`` solves
-    the Sylvester equation ``A X + X Q + C = 0`` (python-control's ``lyap``).
+    the Sylvester equation ``A X + X Q + C = 0``; ``lyap(A, Q, E=E)`` the
+    generalized Lyapunov equation ``A X E^T + E X A^T + Q = 0``
+    (python-control's ``lyap``).
 
     Parameters
     ----------
@@ -1026,6 +1984,11 @@ def lyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _Float
         Shape (n, n) (Lyapunov) or (m, m) (Sylvester).
     C : array_like, optional
         Shape (n, m); selects the Sylvester equation.
+    E : array_like, optional
+        Nonsingular, shape (n, n); selects the generalized Lyapunov equation.
+    method : str, optional
+        Accepted for python-control's signature (``"slycot"``, ``"scipy"``,
+        ``"auto"``): rispa solves by Bartels–Stewart.
 
     Returns
     -------
@@ -1035,7 +1998,7 @@ def lyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _Float
     Raises
     ------
     InvalidInputError
-        Wrong shapes or non-finite entries.
+        Wrong shapes, non-finite entries, C and E together, a singular E.
     SolverError
         A singular equation (eigenvalues with λi(A) + λj(Q) ≈ 0).
     """
@@ -1044,7 +2007,8 @@ def dlyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _Floa
     """Solves a discrete Lyapunov (Stein) or Sylvester equation.
 
     ``dlyap(A, Q)`` solves ``A X A^T - X + Q = 0``; ``dlyap(A, Q, C)`` solves
-    ``A X Q^T - X + C = 0`` (python-control's ``dlyap``).
+    ``A X Q^T - X + C = 0``; ``dlyap(A, Q, E=E)`` the generalized Stein
+    equation ``A X A^T - E X E^T + Q = 0`` (python-control's ``dlyap``).
 
     Parameters
     ----------
@@ -1054,6 +2018,10 @@ def dlyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _Floa
         Shape (n, n) (Lyapunov) or (m, m) (Sylvester).
     C : array_like, optional
         Shape (n, m); selects the Sylvester equation.
+    E : array_like, optional
+        Nonsingular, shape (n, n); selects the generalized equation.
+    method : str, optional
+        Accepted for python-control's signature.
 
     Returns
     -------
@@ -1063,7 +2031,7 @@ def dlyap(A: _ArrayLike, Q: _ArrayLike, C: Optional[_ArrayLike] = None) -> _Floa
     Raises
     ------
     InvalidInputError
-        Wrong shapes or non-finite entries.
+        Wrong shapes, non-finite entries, C and E together, a singular E.
     SolverError
         A singular equation (eigenvalues with λi(A) λj(Q) ≈ 1).
     """
@@ -1322,6 +2290,9 @@ def read_targets(path: _Path) -> tuple[_FloatArray, _FloatArray]:
     InvalidInputError
         A malformed row (the message names the line and column).
     """
+def recover(broken_path: Union[str, os.PathLike[str]], output_path: Union[str, os.PathLike[str]]) -> dict[str, Any]:
+    """Restores a recording cut short (as ``rispa recover``)."""
+
 def read(source: Union[_Path, bytes, bytearray, memoryview, BinaryIO]) -> Recording:
     """Reads a rispa trajectory file (MCAP).
 

@@ -5,10 +5,15 @@ published SceneUpdate JSON schema (transcribed)."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
+
+#: The repository's root.
+ROOT = Path(__file__).resolve().parents[2]
 
 #: The paper's symmetric steps (occlusion ratios).
 PAPER_STEPS = (0.4, 0.6, 0.8)
@@ -262,3 +267,16 @@ def schema_shape(schema: Any) -> Any:
     if isinstance(schema, list):
         return [schema_shape(item) for item in schema]
     return schema
+
+
+def rispa_cli() -> Path:
+    """The `rispa` binary: $RISPA_CLI (required to exist when set), else the workspace's build."""
+    chosen = os.environ.get("RISPA_CLI")
+    if chosen:
+        assert Path(chosen).is_file(), f"RISPA_CLI={chosen} does not exist"
+        return Path(chosen).resolve()
+    for build in ("debug", "release"):
+        binary = ROOT / "target" / build / "rispa"
+        if binary.is_file():
+            return binary
+    pytest.skip("no rispa binary built (cargo build -p rispa-cli, or set RISPA_CLI)")

@@ -8,7 +8,6 @@ import importlib.resources
 import inspect
 import io
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -18,8 +17,8 @@ import pytest
 
 import rispa
 from rispa import _rispa
+from support import ROOT, rispa_cli
 
-ROOT = Path(__file__).resolve().parents[2]
 
 # Signature parameters whose default is a table entry under another name or unit.
 ALIASES = {"step_kpa": ("step_pa", 1e-3), "tip_width_mm": ("tip_width_m", 1e3), "lumen_radius_mm": ("lumen_radius_m", 1e3)}
@@ -109,19 +108,6 @@ def test_read_takes_bytes_and_binary_files(tmp_path: Path) -> None:
             rispa.read(text)
 
 
-def _cli() -> Path:
-    """The `rispa` binary: $RISPA_CLI (required to exist when set), else the workspace's build."""
-    chosen = os.environ.get("RISPA_CLI")
-    if chosen:
-        assert Path(chosen).is_file(), f"RISPA_CLI={chosen} does not exist"
-        return Path(chosen)
-    for build in ("debug", "release"):
-        binary = ROOT / "target" / build / "rispa"
-        if binary.is_file():
-            return binary
-    pytest.skip("no rispa binary built (cargo build -p rispa-cli, or set RISPA_CLI)")
-
-
 def _without_times(value: Any) -> Any:
     """A message payload without its timestamps (the two files start at different times)."""
     if isinstance(value, dict):
@@ -150,7 +136,7 @@ def _contents(path: Path) -> tuple[dict, dict, dict]:
 def test_the_cli_and_python_write_the_same_file_for_the_same_request(tmp_path: Path) -> None:
     cli_file = tmp_path / "cli.mcap"
     done = subprocess.run(
-        [str(_cli()), "generate", "symmetric", "--occlusion", "0.8", "--duration-secs", "2", "--spas", "5", "-o", str(cli_file)],
+        [str(rispa_cli()), "generate", "symmetric", "--occlusion", "0.8", "--duration-secs", "2", "--spas", "5", "-o", str(cli_file)],
         capture_output=True,
         text=True,
     )

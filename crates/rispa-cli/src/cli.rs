@@ -48,6 +48,22 @@ pub enum Command {
     /// static map, the time constant and the valve lag with standard errors, the
     /// prediction fit on held-out repeats; write a parameter file for generate --params.
     Identify(IdentifyArgs),
+    /// Restore a recording cut short (SIGKILL, power loss, a full disk): every complete
+    /// chunk of BROKEN (NAME.mcap.partial or a cut NAME.mcap) into a new, finished file.
+    Recover(RecoverArgs),
+}
+
+/// `rispa recover`
+#[derive(Debug, Args)]
+pub struct RecoverArgs {
+    /// The cut recording (a `.partial` left by a killed run, or a file without its end).
+    pub broken: PathBuf,
+    /// The file to write (a new MCAP with summary and indexes).
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `rispa identify`
@@ -229,13 +245,13 @@ pub struct CalibrateArgs {
     /// Output calibration JSON; the staircase recording goes next to it (NAME.staircase.mcap).
     #[arg(short = 'o', long)]
     pub output: PathBuf,
-    /// Step height of the staircase (kPa).
+    /// Step height of the staircase (kPa); the valve range holds 2 … 10 000 steps.
     #[arg(long, default_value_t = defaults::staircase_step_kpa(), allow_negative_numbers = true)]
     pub step_kpa: f64,
-    /// Duration of each step (s).
+    /// Duration of each step (s): at least two loop periods, at most 600 s, and 24 h for the whole staircase.
     #[arg(long, default_value_t = defaults::STAIRCASE_STEP_SECS, allow_negative_numbers = true)]
     pub step_secs: f64,
-    /// Sample time inside each step (s).
+    /// Sample time inside each step (s), after the step starts and before it ends.
     #[arg(long, default_value_t = defaults::STAIRCASE_SAMPLE_AT_SECS, allow_negative_numbers = true)]
     pub sample_at_secs: f64,
 }

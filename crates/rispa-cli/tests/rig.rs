@@ -574,3 +574,111 @@ fn the_twin_template_identify_and_the_overlap_guard_at_the_process_boundary() {
         stderr(&out)
     );
 }
+
+#[test]
+fn a_faulty_rig_calibrates_to_exit_3_and_no_calibration() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("c.json");
+    let out = rispa(&[
+        "calibrate",
+        "--rig",
+        "mock",
+        "--speed",
+        "max",
+        "--fault",
+        "stuck-valve:0@10",
+        "-o",
+        s(&cal),
+    ]);
+    let text = stderr(&out);
+    assert_eq!(out.status.code(), Some(3), "{text}");
+    assert!(
+        text.contains("channel 0") || text.contains("SPA 0"),
+        "{text}"
+    );
+    assert!(!cal.exists(), "a calibration was written from a faulty rig");
+    // The staircase up to the fault is kept and says what happened.
+    let staircase = rispa_mcap::read(dir.path().join("c.staircase.mcap")).unwrap();
+    assert!(staircase.log.iter().any(|l| l.name == "rispa.vent"));
+    assert!(staircase.log.iter().any(|l| l.message.contains("fault")));
+}
+
+#[test]
+fn staircase_bounds_and_fault_times_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("c.json");
+    let calibrate = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--rig",
+            "mock",
+            "--speed",
+            "max",
+            "-o",
+            s(&cal),
+        ];
+        args.extend_from_slice(extra);
+        rispa(&args)
+    };
+    for (extra, needle) in [
+        (&["--step-secs", "1e9"][..], "at most 600 s"),
+        (&["--step-secs", "0.01"][..], "two periods"),
+        (
+            &["--step-kpa", "0.001"][..],
+            "steps; give between 2 and 10000",
+        ),
+        (&["--step-secs", "500", "--step-kpa", "1"][..], "24 h"),
+        (&["--fault", "leak:0@-1"][..], "fault time"),
+        (&["--fault", "leak:0@nan"][..], "fault time"),
+        (&["--fault", "leak:x@1"][..], "fault channel"),
+    ] {
+        assert_clean_failure(&calibrate(extra), &cal, needle);
+        assert!(!dir.path().join("c.staircase.mcap").exists(), "{extra:?}");
+    }
+}
+
+#[test]
+fn recover_restores_a_cut_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("t.mcap");
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "-o",
+        s(&traj),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let bytes = std::fs::read(&traj).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let info = rispa(&["info", s(&cut)]);
+    assert_eq!(info.status.code(), Some(1));
+    assert!(stderr(&info).contains("rispa recover"), "{}", stderr(&info));
+    let fixed = dir.path().join("fixed.mcap");
+    let out = rispa(&["recover", s(&cut), "-o", s(&fixed), "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["was_complete"], false);
+    let whole = rispa_mcap::read(&traj).unwrap();
+    let recovered = rispa_mcap::read(&fixed).unwrap();
+    let restored = report["messages"].as_u64().unwrap();
+    let total: u64 = whole.topic_counts.values().sum();
+    assert!(restored > 0 && restored < total, "{restored} of {total}");
+    assert_eq!(recovered.metadata, whole.metadata);
+    // A whole file recovers to itself; junk is refused in one line with no output.
+    let again = dir.path().join("again.mcap");
+    let out = rispa(&["recover", s(&traj), "-o", s(&again), "--json"]);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["was_complete"], true);
+    assert_eq!(report["messages"].as_u64().unwrap(), total);
+    let junk = dir.path().join("junk.mcap");
+    std::fs::write(&junk, b"not an mcap").unwrap();
+    let none = dir.path().join("none.mcap");
+    assert_clean_failure(
+        &rispa(&["recover", s(&junk), "-o", s(&none)]),
+        &none,
+        "junk.mcap",
+    );
+}

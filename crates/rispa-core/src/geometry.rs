@@ -128,6 +128,10 @@ impl RingGeometry {
     }
 }
 
+/// The largest count [`max_spas_that_fit`] answers: past it the tip width is
+/// not a physical one (a typo such as `1e-300`).
+pub const FIT_COUNT_MAX: f64 = 1e9;
+
 /// How many SPAs of tip width `tip_width_m` fit side by side at occlusion `occlusion`.
 ///
 /// At occlusion $\varepsilon$ the tips lie on a circle of diameter
@@ -136,8 +140,8 @@ impl RingGeometry {
 /// than $D_c$ only one SPA reaches that deep.
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] when the occlusion is outside 0…1 or a length is
-/// not positive.
+/// [`Error::InvalidParameter`] when the occlusion is outside 0…1, a length is
+/// not positive, or the tip so narrow that more than [`FIT_COUNT_MAX`] fit.
 ///
 /// # Examples
 /// ```
@@ -172,7 +176,19 @@ pub fn max_spas_that_fit(lumen_radius_m: f64, occlusion: f64, tip_width_m: f64) 
         return Ok(1);
     }
     // Tiny tolerance so that an exact fit (e.g. w = Dc·sin(π/n)) counts as fitting.
-    Ok(((PI / ratio.asin()) * (1.0 + 1e-12)).floor() as usize)
+    let count = ((PI / ratio.asin()) * (1.0 + 1e-12)).floor();
+    if count > FIT_COUNT_MAX {
+        return Err(Error::invalid(
+            "tip_width_m",
+            tip_width_m,
+            format!(
+                "a tip width at which at most {FIT_COUNT_MAX:.0} SPAs fit (at least {:.3e} m on a {:.3e} m lumen at this occlusion)",
+                circle_diameter_m * (PI / FIT_COUNT_MAX).sin(),
+                lumen_radius_m
+            ),
+        ));
+    }
+    Ok(count as usize)
 }
 
 /// The deepest occlusion at which `n_spas` tips of width `tip_width_m` all fit
@@ -223,6 +239,17 @@ pub fn first_overlap(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tip_too_narrow_to_be_real_is_refused_not_counted() {
+        let error = max_spas_that_fit(0.025, 0.8, 1e-300).unwrap_err();
+        assert!(error.to_string().contains("tip_width_m"), "{error}");
+        // Just above the bound is answered; the answer is the bound's order.
+        let diameter_m = 2.0 * 0.025 * 0.2;
+        let narrowest_m = diameter_m * (PI / FIT_COUNT_MAX).sin();
+        let count = max_spas_that_fit(0.025, 0.8, narrowest_m * 1.01).unwrap();
+        assert!(count as f64 <= FIT_COUNT_MAX && count as f64 > 0.98 * FIT_COUNT_MAX);
+    }
 
     #[test]
     fn spa_zero_on_plus_x_and_angles_72_degrees_apart() {

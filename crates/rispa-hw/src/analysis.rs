@@ -475,6 +475,11 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
     let bad = |why: &str| Error::Trajectory {
         message: format!("{file}: {why}"),
     };
+    if recording.reference.is_empty() && !recording.sensors.is_empty() {
+        return Err(bad(
+            "no complete repeat: the run stopped before its first trajectory tick, in a rest or settle (the recording's /rispa/log says why)",
+        ));
+    }
     if recording.reference.is_empty() {
         return Err(bad(
             "no /rispa/reference messages: nothing to compare the occlusion with",

@@ -110,6 +110,16 @@ impl Default for CalibrationOptions {
     }
 }
 
+/// Longest step of the staircase (s): long enough to watch creep, short
+/// enough that a typo (`--step-secs 1e9`) is refused rather than run.
+pub const STEP_SECS_MAX: f64 = 600.0;
+/// Most steps in one staircase.
+pub const STEPS_MAX: usize = 10_000;
+/// Longest staircase in all (s): 24 h.
+pub const STAIRCASE_SECS_MAX: f64 = 86_400.0;
+/// The loop rates a staircase may run at (Hz).
+pub const RATE_HZ_RANGE: (f64, f64) = (1.0, 1000.0);
+
 impl CalibrationOptions {
     /// The pressure of each step (Pa), lowest first.
     ///
@@ -140,6 +150,24 @@ impl CalibrationOptions {
                     .into(),
             );
         }
+        if self.step_secs > STEP_SECS_MAX {
+            return bad(format!(
+                "calibration staircase: a step of {} s; give at most {STEP_SECS_MAX} s",
+                self.step_secs
+            ));
+        }
+        if !(RATE_HZ_RANGE.0..=RATE_HZ_RANGE.1).contains(&self.rate_hz) {
+            return bad(format!(
+                "calibration staircase: a rate of {} Hz; give {} … {} Hz",
+                self.rate_hz, RATE_HZ_RANGE.0, RATE_HZ_RANGE.1
+            ));
+        }
+        if self.step_secs * self.rate_hz < 2.0 {
+            return bad(format!(
+                "calibration staircase: a step of {} s is under two periods at {} Hz",
+                self.step_secs, self.rate_hz
+            ));
+        }
         if !(self.sample_at_secs > 0.0 && self.sample_at_secs < self.step_secs) {
             return bad(format!(
                 "calibration staircase: the sample time {} s must lie inside the step of {} s",
@@ -149,9 +177,16 @@ impl CalibrationOptions {
         let count = ((self.pressure_max_pa - self.pressure_min_pa) / self.step_pa + 1e-9).floor()
             as usize
             + 1;
-        if !(2..=10_000).contains(&count) {
+        if !(2..=STEPS_MAX).contains(&count) {
             return bad(format!(
-                "calibration staircase: {count} steps; give between 2 and 10000"
+                "calibration staircase: {count} steps; give between 2 and {STEPS_MAX}"
+            ));
+        }
+        let total_secs = count as f64 * self.step_secs;
+        if total_secs > STAIRCASE_SECS_MAX {
+            return bad(format!(
+                "calibration staircase: {count} steps of {} s last {total_secs:.0} s; give at most {STAIRCASE_SECS_MAX} s (24 h) in all",
+                self.step_secs
             ));
         }
         Ok((0..count)
@@ -1217,7 +1252,6 @@ fn finish_staircase(
     end_secs: f64,
     jitter: &JitterStats,
 ) -> Result<PathBuf> {
-    recorder.drain(end_secs)?;
     let message = match outcome {
         Ok(None) => "stop: staircase done".to_string(),
         Ok(Some(Stop::Signal(signal))) => format!(
@@ -1232,28 +1266,26 @@ fn finish_staircase(
         }
         Err(e) => format!("stop: error: {e}"),
     };
-    recorder.event(end_secs, EventKind::Stop, None, message)?;
-    if jitter.ticks > 0 {
-        recorder.log(
-            end_secs,
-            LogLevel::Info,
-            "rispa.timing",
-            &jitter_message(jitter),
-        )?;
-    }
-    if let Some(c) = calibration {
-        recorder
-            .writer()
-            .attach_all(&[Attachment::json("calibration.json", c)?])?;
-    }
-    let temporary = recorder.temporary_path();
-    recorder.finish().map_err(|e| match temporary {
-        Some(partial) if partial.exists() => Error::Unfinished {
-            cause: e.to_string(),
-            partial,
-        },
-        _ => e,
-    })
+    let footer = (|| -> Result<()> {
+        recorder.drain(end_secs)?;
+        recorder.event(end_secs, EventKind::Stop, None, message)?;
+        if jitter.ticks > 0 {
+            recorder.log(
+                end_secs,
+                LogLevel::Info,
+                "rispa.timing",
+                &jitter_message(jitter),
+            )?;
+        }
+        if let Some(c) = calibration {
+            recorder
+                .writer()
+                .attach_all(&[Attachment::json("calibration.json", c)?])?;
+        }
+        Ok(())
+    })();
+    let first_error = outcome.as_ref().err().map(ToString::to_string);
+    recorder.finish_or_keep(footer, first_error)
 }
 
 /// A `rispa.State` of the simulated truth (mm, mm/s, kPa).

@@ -218,7 +218,7 @@ pub enum Error {
     },
     /// A pressure command outside the valve range; nothing was sent to any valve.
     #[error(
-        "channel {channel}: pressure {:.3} kPa is outside the valve range {:.3} … {:.3} kPa; nothing was sent",
+        "channel {channel}: pressure {} kPa is outside the valve range {:.3} … {:.3} kPa; nothing was sent",
         pa_to_kpa(*.pressure_pa), pa_to_kpa(*.min_pa), pa_to_kpa(*.max_pa)
     )]
     OutOfRange {

@@ -161,11 +161,22 @@ impl FromStr for ScheduledFault {
             .into_iter()
             .find(|k| k.name() == kind.trim())
             .ok_or_else(bad)?;
-        let channel: usize = channel.trim().parse().map_err(|_| bad())?;
-        let at_secs: f64 = at.trim().parse().map_err(|_| bad())?;
-        if !(at_secs.is_finite() && at_secs >= 0.0) {
-            return Err(bad());
-        }
+        let channel: usize = channel.trim().parse().map_err(|_| Error::InvalidSetting {
+            what: "fault channel",
+            value: format!("{} (in {text})", channel.trim()),
+            allowed: "a channel index 0, 1, 2, … (a whole number)",
+        })?;
+        let at_secs = at
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|t| t.is_finite() && *t >= 0.0)
+            .ok_or_else(|| Error::InvalidSetting {
+                what: "fault time",
+                value: format!("{} s (in {text})", at.trim()),
+                allowed:
+                    "a finite number of seconds ≥ 0 of simulated time, rests and settling included",
+            })?;
         Ok(Self {
             kind,
             channel,
@@ -1316,17 +1327,19 @@ mod tests {
                 at_secs: 2.5
             }
         );
-        for bad in [
-            "",
-            "leak",
-            "leak:1",
-            "melt:1@2",
-            "leak:x@1",
-            "leak:1@-1",
-            "leak:1@nan",
-        ] {
+        for bad in ["", "leak", "leak:1", "melt:1@2"] {
             let err = bad.parse::<ScheduledFault>().unwrap_err();
             assert!(err.to_string().contains("KIND:CHANNEL@SECS"), "{err}");
+        }
+        // A known kind with a bad part names the part.
+        for (bad, part) in [
+            ("leak:x@1", "fault channel"),
+            ("leak:1@-1", "fault time"),
+            ("leak:1@nan", "fault time"),
+            ("leak:1@inf", "fault time"),
+        ] {
+            let err = bad.parse::<ScheduledFault>().unwrap_err().to_string();
+            assert!(err.contains(part) && err.contains(bad), "{err}");
         }
         let mut config = MockConfig::paper(2, 0);
         config.faults = vec!["leak:5@1".parse().unwrap()];

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use rispa_core::trajectory::{Event, EventKind};
 use rispa_mcap::{LogLevel, TrajectoryWriter};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::safety::{SafeRig, SafetyEvent};
 use crate::traits::Rig;
 
@@ -144,6 +144,31 @@ impl Recorder {
     /// Finishes the file and returns its path.
     pub(crate) fn finish(self) -> Result<PathBuf> {
         Ok(self.writer.finish()?)
+    }
+
+    /// Finishes the file after its footer was written (`footer`); `first_error`
+    /// is what ended the run, if an error did. When the file cannot be
+    /// finished (a full disk, a failed write before) and its temporary holds
+    /// what was recorded, the error is [`Error::Unfinished`] naming it, with
+    /// the first cause rather than the writer's later complaints.
+    pub(crate) fn finish_or_keep(
+        self,
+        footer: Result<()>,
+        first_error: Option<String>,
+    ) -> Result<PathBuf> {
+        let temporary = self.temporary_path();
+        let finished = self.finish();
+        let failure = match (finished, footer) {
+            (Ok(path), Ok(())) => return Ok(path),
+            (Ok(_), Err(e)) | (Err(e), _) => e,
+        };
+        match temporary {
+            Some(partial) if partial.exists() => Err(Error::Unfinished {
+                cause: first_error.unwrap_or_else(|| failure.to_string()),
+                partial,
+            }),
+            _ => Err(failure),
+        }
     }
 
     /// Removes the file: for a run that failed before anything was recorded.

@@ -722,20 +722,18 @@ impl<R: Rig> Run<'_, R> {
             mut report,
             ..
         } = self;
-        let temporary = recorder.temporary_path();
-        let finished = recorder.finish().map_err(|e| match temporary {
-            Some(partial) if partial.exists() => Error::Unfinished {
-                cause: e.to_string(),
-                partial,
-            },
-            _ => e,
-        });
+        let first_error = match &outcome {
+            Ok(Err(e)) => Some(e.to_string()),
+            _ => None,
+        };
+        let finished = recorder.finish_or_keep(footer, first_error);
         match outcome {
             Err(payload) => resume_unwind(payload),
             Ok(result) => {
-                let end = result?;
-                footer?;
+                // A file that could not be finished says so first: its
+                // error names the temporary that holds the recording.
                 finished?;
+                let end = result?;
                 vent_result?;
                 report.jitter = jitter;
                 report.status = match end {

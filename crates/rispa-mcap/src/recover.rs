@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::output::{FileOutput, Output};
 
 /// What [`recover`] found and wrote.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct RecoveryReport {
     /// The recovered file.
     pub path: PathBuf,

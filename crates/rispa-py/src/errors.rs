@@ -269,9 +269,11 @@ fn mcap_exception(py: Python<'_>, error: rispa_mcap::Error) -> PyErr {
     match &error {
         E::Io { path, source } => io_exception(py, path, source),
         E::Core(core) => PyErr::from(Error::Core(core.clone())),
-        E::Mcap { .. } | E::Json { .. } | E::NotRispa { .. } | E::Truncated { .. } => {
-            raise(invalid_file_error(py), error.to_string())
-        }
+        E::Mcap { .. }
+        | E::Json { .. }
+        | E::NotRispa { .. }
+        | E::Truncated { .. }
+        | E::Unrecoverable { .. } => raise(invalid_file_error(py), error.to_string()),
         E::Serialize { .. } => raise(rispa_error(py), error.to_string()),
         _ => raise(invalid_input_error(py), error.to_string()),
     }

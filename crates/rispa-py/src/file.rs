@@ -587,3 +587,46 @@ pub fn write_trajectory(
     let file = trajectory.to_write(py, start_time_ns, metadata, attachments)?;
     write_file(py, path, &file)
 }
+
+/// Restores a recording cut short (as ``rispa recover``).
+///
+/// A run killed by SIGKILL or a power loss leaves ``NAME.mcap.partial``
+/// (or a file without its end); every chunk it flushed (at least one per
+/// second of recording) is still there. This reads it record by record up
+/// to the first cut or damaged one and writes what it found as a new,
+/// finished file that :func:`read` opens.
+///
+/// Parameters
+/// ----------
+/// broken_path : str or os.PathLike
+///     The cut recording.
+/// output_path : str or os.PathLike
+///     The file to write (refused if it is a directory, a device or locked
+///     by another writer; nothing is left behind on failure).
+///
+/// Returns
+/// -------
+/// dict
+///     ``path``, ``messages``, ``metadata`` and ``attachments`` restored,
+///     ``last_log_time_ns`` (what came after it is lost), ``was_complete``
+///     (the file had its footer), ``stopped_because`` (why reading stopped,
+///     or None); what ``rispa recover --json`` prints.
+///
+/// Raises
+/// ------
+/// MissingFileError
+///     ``broken_path`` does not exist.
+/// InvalidFileError
+///     It holds not even the MCAP start, or no message.
+#[pyfunction]
+#[pyo3(signature = (broken_path, output_path))]
+pub fn recover<'py>(
+    py: Python<'py>,
+    broken_path: &Bound<'py, PyAny>,
+    output_path: &Bound<'py, PyAny>,
+) -> Result<Bound<'py, PyAny>> {
+    let broken = path_arg("broken_path", broken_path)?;
+    let output = path_arg("output_path", output_path)?;
+    let report = py.detach(|| guarded(|| Ok(rispa_mcap::recover(&broken, &output)?)))?;
+    crate::params::to_python(py, &report)
+}

@@ -65,5 +65,6 @@ fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(file::read, m)?)?;
     m.add_function(wrap_pyfunction!(file::write, m)?)?;
     m.add_function(wrap_pyfunction!(file::write_trajectory, m)?)?;
+    m.add_function(wrap_pyfunction!(file::recover, m)?)?;
     Ok(())
 }

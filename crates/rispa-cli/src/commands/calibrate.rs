@@ -60,7 +60,7 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
         "wrote {} ({} on the {}, {} steps) and {staircase}: pressure maps interpolate within {} occlusion (RMS, worst SPA), sensor fits within {} (RMS, worst sensor); per SPA -80…140 kPa gives {}",
         args.output.display(),
         match calibration.reference_source {
-            ReferenceSource::MockTruth => "reference: mock truth",
+            ReferenceSource::MockTruth => "reference: the mock's simulated tracker",
             ReferenceSource::External => "reference: external tracker",
         },
         calibration.rig,

@@ -7,6 +7,7 @@ mod design;
 mod generate;
 mod identify;
 mod info;
+mod recover;
 mod replay;
 mod rig;
 mod rig_tool;
@@ -38,6 +39,7 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Analyze(args) => analyze::run(&args).map(|()| Outcome::Success),
         Command::Rig(command) => rig_tool::run(&command).map(|()| Outcome::Success),
         Command::Identify(args) => identify::run(&args).map(|()| Outcome::Success),
+        Command::Recover(args) => recover::run(&args).map(|()| Outcome::Success),
     }
 }
 

@@ -47,7 +47,7 @@ use crate::drivers::ExpanderPart;
 use crate::error::{Error, Part, Result};
 use crate::gpio::DigitalOutput;
 use crate::i2c_rig::{Backend, I2cRig, StartOptions, StartReport};
-use crate::mock::{MockConfig, MockRig, ScheduledFault};
+use crate::mock::{FaultKind, MockConfig, MockRig, ScheduledFault};
 use crate::traits::{PlantTruth, Rig, RigIdentity, RigReading};
 use devices::{Nack, Signal, SimAds1115, SimExpander, SimMcp4725, SimTca9548a, SimVcnl4010, Wire};
 
@@ -278,8 +278,13 @@ impl FromStr for AnyFault {
     /// # Errors
     /// [`Error::InvalidSetting`] naming both forms.
     fn from_str(text: &str) -> Result<Self> {
-        if let Ok(plant) = text.parse::<ScheduledFault>() {
-            return Ok(Self::Plant(plant));
+        let plant_kind = text
+            .trim()
+            .split_once(':')
+            .is_some_and(|(kind, _)| FaultKind::ALL.iter().any(|k| k.name() == kind.trim()));
+        if plant_kind {
+            // A plant fault's own error says which part is wrong.
+            return text.parse::<ScheduledFault>().map(Self::Plant);
         }
         text.parse::<SimFault>().map(Self::Bus).map_err(|_| Error::InvalidSetting {
             what: "fault",

@@ -132,7 +132,7 @@ fn out_of_range_commands_are_rejected_before_the_rig_sees_them() {
     assert_eq!(events.len(), 6);
     assert_eq!(
         events[5].to_string(),
-        "command rejected: channel 4: pressure 140.500 kPa is outside the valve range -80.000 … 140.000 kPa; nothing was sent"
+        "command rejected: channel 4: pressure 140.5 kPa is outside the valve range -80.000 … 140.000 kPa; nothing was sent"
     );
     assert_eq!(events[5].level(), log::Level::Warn);
 }
