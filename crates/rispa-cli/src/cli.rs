@@ -43,6 +43,86 @@ pub enum Command {
     /// The real rig's set-up: check every device, or prepare the DACs' power-up output.
     #[command(subcommand)]
     Rig(RigCommand),
+    /// Draw a figure of trajectories, recordings or a calibration as SVG or PNG (the
+    /// kind follows the first file unless --kind says).
+    Plot(PlotArgs),
+    /// One self-contained HTML page: the tables next to the paper's numbers, every figure,
+    /// the provenance of each file.
+    Report(ReportArgs),
+    /// Write a Foxglove layout: the ring in the 3D panel, occlusion and pressure per SPA.
+    Layout(LayoutArgs),
+}
+
+/// The figures `--kind` names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FigureArg {
+    /// Occlusion and pressure per SPA over time, reference dashed, clamps marked.
+    Trajectory,
+    /// Per SPA: median over repeats ± std, the truth, the reference, the simulation.
+    Recording,
+    /// The staircase, pressure → occlusion per SPA, counts → occlusion per sensor.
+    Calibration,
+    /// The ring's tips and lumen polygon at chosen times (--at-secs).
+    Shape,
+    /// The most SPAs that fit against occlusion (--tip-width-mm).
+    Design,
+}
+
+/// Figure size and PNG resolution, shared by plot and report.
+#[derive(Debug, Args)]
+pub struct FigureSizeArgs {
+    /// Figure width (px); default: the kind's (480 for one panel, 960 for a grid).
+    #[arg(long)]
+    pub width_px: Option<u32>,
+    /// Figure height (px); default: the kind's.
+    #[arg(long)]
+    pub height_px: Option<u32>,
+    /// PNG pixels per figure pixel.
+    #[arg(long, default_value_t = rispa_hw::figures::DEFAULT_PNG_SCALE, allow_negative_numbers = true)]
+    pub png_scale: f64,
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The files: trajectories (rispa generate), recordings (rispa replay), a calibration
+    /// (cal.json or cal.staircase.mcap); a recording's trajectory adds its simulation.
+    pub files: Vec<PathBuf>,
+    /// Output image: .svg or .png (by the extension).
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// The figure; default: trajectory, recording or calibration, from the first file.
+    #[arg(long, value_enum)]
+    pub kind: Option<FigureArg>,
+    /// Shape figures: times (s from the start) to draw the ring at, comma-separated.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub at_secs: Vec<f64>,
+    /// Design figures: effective tip widths (mm), comma-separated; default: the ring's.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub tip_width_mm: Vec<f64>,
+    #[command(flatten)]
+    pub size: FigureSizeArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Directories (their .mcap and .json files) and files.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output page (.html).
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub size: FigureSizeArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct LayoutArgs {
+    /// Output layout (.json), for Foxglove's Layouts → Import from file.
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// SPAs to plot.
+    #[arg(long, default_value_t = defaults::SPAS)]
+    pub spas: usize,
 }
 
 /// `rispa rig ...`

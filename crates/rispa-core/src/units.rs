@@ -11,6 +11,8 @@ pub const PA_PER_KPA: f64 = 1000.0;
 pub const NANOS_PER_SEC: f64 = 1e9;
 /// Seconds in one minute.
 pub const SECS_PER_MIN: f64 = 60.0;
+/// Percent in one ratio (occlusion 0.8 is 80 %).
+pub const PERCENT_PER_RATIO: f64 = 100.0;
 
 /// Metres to millimetres.
 pub fn m_to_mm(length_m: f64) -> f64 {
@@ -47,6 +49,11 @@ pub fn cpm_to_hz(frequency_cpm: f64) -> f64 {
     frequency_cpm / SECS_PER_MIN
 }
 
+/// A ratio (occlusion 0 … 1) as a percentage, for figures and tables.
+pub fn ratio_to_percent(ratio: f64) -> f64 {
+    ratio * PERCENT_PER_RATIO
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -58,5 +65,6 @@ mod tests {
         assert_eq!(secs_to_nanos(1.5), 1_500_000_000);
         assert_eq!(nanos_to_secs(2_000_000_000), 2.0);
         assert_eq!(cpm_to_hz(3.0), 0.05);
+        assert_eq!(ratio_to_percent(0.8), 80.0);
     }
 }

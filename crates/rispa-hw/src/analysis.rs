@@ -123,7 +123,7 @@ pub struct Analysis {
     pub control: Option<String>,
 }
 
-fn median(values: &[f64]) -> f64 {
+pub(crate) fn median(values: &[f64]) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }
@@ -137,7 +137,7 @@ fn median(values: &[f64]) -> f64 {
     }
 }
 
-fn std_dev(values: &[f64]) -> f64 {
+pub(crate) fn std_dev(values: &[f64]) -> f64 {
     let n = values.len();
     if n < 2 {
         return 0.0;

@@ -323,6 +323,30 @@ pub enum Error {
         /// What is wrong, and what is allowed.
         message: String,
     },
+    /// A file that has no data for the figure asked for (nothing is written).
+    #[error("{}: no {kind} figure: {why}", path.display())]
+    NoFigureData {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The figure kind asked for.
+        kind: &'static str,
+        /// What the file lacks.
+        why: String,
+    },
+    /// An output name a figure, report or layout cannot be written to (nothing is written).
+    #[error("-o {}: {why}", path.display())]
+    FigureOutput {
+        /// The output asked for.
+        path: std::path::PathBuf,
+        /// What is wrong and what is allowed.
+        why: String,
+    },
+    /// A figure that cannot be drawn (bad options, a drawing failure).
+    #[error("{message}")]
+    Figure {
+        /// What went wrong.
+        message: String,
+    },
     /// A recording could not be read or written.
     #[error(transparent)]
     Mcap(#[from] rispa_mcap::Error),

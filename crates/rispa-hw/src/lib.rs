@@ -58,6 +58,8 @@ pub mod closed_loop;
 pub mod config;
 pub mod drivers;
 pub mod error;
+#[cfg(feature = "figures")]
+pub mod figures;
 pub mod gpio;
 pub mod i2c_rig;
 pub mod linear;

@@ -6,7 +6,10 @@ mod calibrate;
 mod design;
 mod generate;
 mod info;
+mod layout;
+mod plot;
 mod replay;
+mod report;
 mod rig;
 mod rig_tool;
 
@@ -36,6 +39,9 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Analyze(args) => analyze::run(&args).map(|()| Outcome::Success),
         Command::Rig(command) => rig_tool::run(&command).map(|()| Outcome::Success),
+        Command::Plot(args) => plot::run(&args).map(|()| Outcome::Success),
+        Command::Report(args) => report::run(&args).map(|()| Outcome::Success),
+        Command::Layout(args) => layout::run(&args).map(|()| Outcome::Success),
     }
 }
 

@@ -1,0 +1,52 @@
+//! `rispa plot`: a `PlotRequest` from the flags; prints what was written.
+
+use anyhow::Result;
+use rispa_hw::figures::{FigureKind, PlotOptions, PlotRequest};
+
+use super::print;
+use crate::cli::{FigureArg, FigureSizeArgs, PlotArgs};
+
+/// The figure kind a `--kind` value names.
+fn kind(arg: FigureArg) -> FigureKind {
+    match arg {
+        FigureArg::Trajectory => FigureKind::Trajectory,
+        FigureArg::Recording => FigureKind::Recording,
+        FigureArg::Calibration => FigureKind::Calibration,
+        FigureArg::Shape => FigureKind::Shape,
+        FigureArg::Design => FigureKind::Design,
+    }
+}
+
+/// The drawing options of the size flags.
+pub fn options(size: &FigureSizeArgs) -> PlotOptions {
+    PlotOptions {
+        width_px: size.width_px,
+        height_px: size.height_px,
+        png_scale: size.png_scale,
+        ..PlotOptions::default()
+    }
+}
+
+pub fn run(args: &PlotArgs) -> Result<()> {
+    let request = PlotRequest {
+        inputs: args.files.clone(),
+        output: args.output.clone(),
+        kind: args.kind.map(kind),
+        options: PlotOptions {
+            times_secs: args.at_secs.clone(),
+            tip_widths_mm: args.tip_width_mm.clone(),
+            ..options(&args.size)
+        },
+    };
+    let report = request.run()?;
+    print(&format!(
+        "wrote {} ({} figure, {}x{} px, {} panels, {} series): {}\n",
+        report.path.display(),
+        report.kind,
+        report.width_px,
+        report.height_px,
+        report.panels,
+        report.series,
+        report.title
+    ))
+}

@@ -1,0 +1,26 @@
+//! `rispa report`: a `ReportRequest` from the flags; prints the page's path.
+
+use anyhow::Result;
+use rispa_hw::figures::report::ReportRequest;
+
+use super::print;
+use crate::cli::ReportArgs;
+
+pub fn run(args: &ReportArgs) -> Result<()> {
+    let summary = ReportRequest {
+        inputs: args.inputs.clone(),
+        output: args.output.clone(),
+        options: super::plot::options(&args.size),
+    }
+    .run()?;
+    for skipped in &summary.skipped {
+        eprintln!("warning: left out {skipped}");
+    }
+    print(&format!(
+        "wrote {} ({} files, {} figures, {} tables; open it in a browser, it needs no network)\n",
+        summary.path.display(),
+        summary.files,
+        summary.figures,
+        summary.tables
+    ))
+}
