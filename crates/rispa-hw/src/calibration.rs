@@ -940,6 +940,12 @@ fn write_staircase(
         ),
     )?;
     let radius_mm = m_to_mm(options.lumen_radius_m);
+    let geometry = rispa_core::geometry::RingGeometry {
+        lumen_radius_m: options.lumen_radius_m,
+        frame_inner_radius_m: options.lumen_radius_m
+            + rispa_core::units::mm_to_m(rispa_mcap::scene::FRAME_GAP_MM),
+        ..rispa_core::geometry::RingGeometry::paper(identity.n_channels)
+    };
     let mut last_counts: Vec<u32> = vec![0; identity.n_channels];
     for tick in ticks {
         let n = tick.reading.counts.len();
@@ -957,7 +963,7 @@ fn write_staircase(
                 *last = *c;
             }
         }
-        let occlusion = (0..n)
+        let occlusion: Vec<f64> = (0..n)
             .map(|i| match calibration {
                 Some(c) => c.occlusion(i, f64::from(last_counts[i])),
                 None => crate::mock::nominal_occlusion(
@@ -970,7 +976,7 @@ fn write_staircase(
             t,
             &Sensors {
                 counts: last_counts.clone(),
-                occlusion,
+                occlusion: occlusion.clone(),
                 pressure_kpa: tick
                     .reading
                     .pressure_pa
@@ -990,6 +996,7 @@ fn write_staircase(
                 .writer()
                 .write_state(StateTopic::Truth, t, &truth_state(truth, radius_mm))?;
         }
+        recorder.rig_scene(t, &geometry, &occlusion, tick.truth.as_ref(), None)?;
     }
     recorder.drain(end_secs)?;
     let message = match outcome {

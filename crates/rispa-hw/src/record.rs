@@ -120,6 +120,37 @@ impl Recorder {
         Ok(())
     }
 
+    /// Writes `/rispa/scene` for a tick of a rig run: the measured ring
+    /// (`occlusion`, ratios), the true ring when the rig knows it, the
+    /// `reference` (ratios) as a ghost.
+    pub(crate) fn rig_scene(
+        &mut self,
+        time_secs: f64,
+        geometry: &rispa_core::geometry::RingGeometry,
+        occlusion: &[f64],
+        truth: Option<&crate::traits::PlantTruth>,
+        reference: Option<&[f64]>,
+    ) -> Result<()> {
+        let r0_m = geometry.lumen_radius_m;
+        let ring = rispa_mcap::RingGeometry::new(
+            r0_m,
+            geometry.frame_inner_radius_m,
+            geometry.spa_angles_rad(),
+        )?;
+        let to_m = |ratios: &[f64]| ratios.iter().map(|o| o * r0_m).collect::<Vec<f64>>();
+        let truth_m: Option<Vec<f64>> =
+            truth.map(|t| t.spas.iter().map(|s| s.displacement_m).collect());
+        let time_secs = self.at(time_secs);
+        self.writer.write_rig_scene(
+            time_secs,
+            &ring,
+            &to_m(occlusion),
+            truth_m.as_deref(),
+            reference.map(to_m).as_deref(),
+        )?;
+        Ok(())
+    }
+
     /// Finishes the file and returns its path.
     pub(crate) fn finish(self) -> Result<PathBuf> {
         Ok(self.writer.finish()?)

@@ -1237,12 +1237,19 @@ impl<R: Rig> Run<'_, R> {
                 repeat: Some(repeat),
             },
         )?;
-        if let Some(truth) = truth {
-            let mut state = truth_state(&truth, r0_mm);
+        if let Some(truth) = &truth {
+            let mut state = truth_state(truth, r0_mm);
             state.repeat = Some(repeat);
             writer.write_state(StateTopic::Truth, t, &state)?;
         }
-        Ok(())
+        let reference = plan.reference_occlusion.get(k).map(Vec::as_slice);
+        self.recorder.rig_scene(
+            t,
+            &plan.params.geometry,
+            occlusion,
+            truth.as_ref(),
+            reference,
+        )
     }
 }
 

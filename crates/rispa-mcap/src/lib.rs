@@ -101,7 +101,7 @@ pub use messages::{Command, Reference, Sensors, Stamped, State, StateTopic, Time
 pub use output::{FileOutput, Output, Stream};
 pub use provenance::{Attachment, Interface, Invocation, Provenance};
 pub use reader::{read, read_bytes, RecordedAttachment, Recording};
-pub use scene::{ring_scene, RingGeometry};
+pub use scene::{rig_scene, ring_scene, RingGeometry};
 pub use writer::{
     event_log_level, event_log_name, parse_event_log_name, write_trajectory, TrajectoryWriter,
     RING_METADATA, RISPA_METADATA,

@@ -328,6 +328,93 @@ pub fn ring_scene(
     })
 }
 
+/// The ring of a rig run: the measured tips drawn as the SPAs (as [`ring_scene`]
+/// draws them), the true ring where the rig knows it (`truth`, green), and the
+/// reference as a ghost (`reference`, translucent red): a line loop through the
+/// tips and a small sphere at each, per extra entity.
+///
+/// # Errors
+/// As [`ring_scene`], for each of the three sets of displacements (m).
+pub fn rig_scene(
+    ring: &RingGeometry,
+    measured_m: &[f64],
+    truth_m: Option<&[f64]>,
+    reference_m: Option<&[f64]>,
+    timestamp: Timestamp,
+) -> Result<SceneUpdate> {
+    let mut scene = ring_scene(ring, measured_m, timestamp)?;
+    let green = Color {
+        r: 0.0,
+        g: 0.55,
+        b: 0.3,
+        a: 0.9,
+    };
+    let ghost = Color {
+        r: 0.9,
+        g: 0.1,
+        b: 0.1,
+        a: 0.35,
+    };
+    let overlays = [
+        ("truth", truth_m, green, "the rig's ground truth (mock rig)"),
+        (
+            "reference",
+            reference_m,
+            ghost,
+            "the reference (desired tips), as a ghost",
+        ),
+    ];
+    for (id, displacement_m, color, what) in overlays {
+        let Some(displacement_m) = displacement_m else {
+            continue;
+        };
+        let mut n_spas = Some(ring.n_spas());
+        Checker {
+            topic: "/rispa/scene",
+            n_spas: &mut n_spas,
+        }
+        .finite(id, displacement_m)?;
+        let mut overlay = entity(id.into(), timestamp);
+        let tips: Vec<Point3> = ring
+            .spa_angles_rad
+            .iter()
+            .zip(displacement_m)
+            .map(|(&angle_rad, &q_m)| point(ring.lumen_radius_m - q_m, angle_rad))
+            .collect();
+        for tip in &tips {
+            overlay.spheres.push(SpherePrimitive {
+                pose: Pose {
+                    position: Vector3 {
+                        x: tip.x,
+                        y: tip.y,
+                        z: tip.z,
+                    },
+                    orientation: Quaternion::IDENTITY,
+                },
+                size: Vector3 {
+                    x: mm_to_m(TIP_DIAMETER_MM / 2.0),
+                    y: mm_to_m(TIP_DIAMETER_MM / 2.0),
+                    z: mm_to_m(TIP_DIAMETER_MM / 2.0),
+                },
+                color,
+            });
+        }
+        overlay.lines.push(LinePrimitive {
+            kind: LineType::LineLoop,
+            thickness: mm_to_m(LINE_THICKNESS_MM),
+            color,
+            points: tips,
+            ..LinePrimitive::default()
+        });
+        overlay.metadata.push(KeyValuePair {
+            key: "what".into(),
+            value: what.into(),
+        });
+        scene.entities.push(overlay);
+    }
+    Ok(scene)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -377,6 +464,35 @@ mod tests {
         let frame = &scene.entities[0].lines[0];
         let r = (frame.points[0].x.powi(2) + frame.points[0].y.powi(2)).sqrt();
         assert!((r - 0.026).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_rig_scene_adds_the_truth_and_the_reference_ghost() {
+        let ring = five_spas();
+        let q_m = [0.01; 5];
+        let truth = [0.011; 5];
+        let reference = [0.02; 5];
+        let scene = rig_scene(
+            &ring,
+            &q_m,
+            Some(&truth),
+            Some(&reference),
+            Timestamp::default(),
+        )
+        .unwrap();
+        let ids: Vec<&str> = scene.entities.iter().map(|e| e.id.as_str()).collect();
+        assert_eq!(&ids[ids.len() - 2..], ["truth", "reference"]);
+        let ghost = &scene.entities[ids.len() - 1];
+        assert!(ghost.lines[0].color.a < 0.5);
+        let tip = ghost.spheres[3].pose.position;
+        let r = (tip.x.powi(2) + tip.y.powi(2)).sqrt();
+        assert!((r - (0.025 - 0.02)).abs() < 1e-12);
+        let only_measured = rig_scene(&ring, &q_m, None, None, Timestamp::default()).unwrap();
+        assert_eq!(
+            only_measured,
+            ring_scene(&ring, &q_m, Timestamp::default()).unwrap()
+        );
+        assert!(rig_scene(&ring, &q_m, Some(&[0.0; 4]), None, Timestamp::default()).is_err());
     }
 
     #[test]

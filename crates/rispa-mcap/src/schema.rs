@@ -532,6 +532,25 @@ mod tests {
     }
 
     #[test]
+    fn the_rig_scene_validates_and_is_complete() {
+        let angles = (0..5)
+            .map(|i| std::f64::consts::TAU * i as f64 / 5.0)
+            .collect();
+        let ring = RingGeometry::new(0.025, 0.026, angles).unwrap();
+        let scene = crate::scene::rig_scene(
+            &ring,
+            &[0.01, 0.012, 0.011, 0.01, 0.009],
+            Some(&[0.0105; 5]),
+            Some(&[0.01; 5]),
+            Timestamp { sec: 3, nsec: 4 },
+        )
+        .unwrap();
+        let scene = serde_json::to_value(scene).unwrap();
+        assert_valid(&schema(Topic::Scene), &scene);
+        assert_complete(&schema(Topic::Scene), &scene, "scene");
+    }
+
+    #[test]
     fn the_scene_schema_catches_what_foxglove_would_refuse() {
         let schema = schema(Topic::Scene);
         let mut scene = five_spa_scene();

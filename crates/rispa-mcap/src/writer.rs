@@ -258,6 +258,33 @@ impl<O: Output> TrajectoryWriter<O> {
         inner.write_json(Topic::Scene, instant, &scene)
     }
 
+    /// Writes the ring of a rig run at `time_secs`: measured tips, the true ones
+    /// where known, the reference as a ghost (m; see [`crate::scene::rig_scene`]).
+    ///
+    /// # Errors
+    /// As [`TrajectoryWriter::write_scene`].
+    pub fn write_rig_scene(
+        &mut self,
+        time_secs: f64,
+        ring: &RingGeometry,
+        measured_m: &[f64],
+        truth_m: Option<&[f64]>,
+        reference_m: Option<&[f64]>,
+    ) -> Result<()> {
+        let inner = self.inner()?;
+        let instant = inner.instant(Topic::Scene, time_secs)?;
+        let mut n_spas = inner.n_spas;
+        Checker {
+            topic: Topic::Scene.name(),
+            n_spas: &mut n_spas,
+        }
+        .len("ring SPAs", ring.n_spas())?;
+        let scene =
+            crate::scene::rig_scene(ring, measured_m, truth_m, reference_m, instant.timestamp)?;
+        inner.n_spas = n_spas;
+        inner.write_json(Topic::Scene, instant, &scene)
+    }
+
     /// Writes a log line at `time_secs`; `file` and `line` are the caller's.
     ///
     /// `name` is the process or logger name (e.g. `rispa.replay`).

@@ -1074,7 +1074,7 @@ pub(crate) fn build(
 
 fn same_calibration(a: &Source, b: &Source) -> bool {
     match (a.calibration(), b.calibration()) {
-        (Some(x), Some(y)) => x == y,
+        (Some(x), Some(y)) => super::source::same_calibration(x, y),
         _ => false,
     }
 }

@@ -459,7 +459,7 @@ impl ReportRequest {
             Content::Staircase {
                 calibration: Some(c),
                 ..
-            } => !jsons.contains(c),
+            } => !jsons.iter().any(|j| super::source::same_calibration(j, c)),
             _ => true,
         });
         let mut page = Page {

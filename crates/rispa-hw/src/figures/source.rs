@@ -282,6 +282,17 @@ fn identity_name(rig: &crate::traits::RigIdentity) -> String {
     }
 }
 
+/// Whether two calibrations are the same fit (the JSON names its staircase
+/// recording, the copy attached to that recording cannot).
+pub(crate) fn same_calibration(a: &Calibration, b: &Calibration) -> bool {
+    let unnamed = |c: &Calibration| {
+        let mut c = c.clone();
+        c.staircase.recording = None;
+        c
+    };
+    unnamed(a) == unnamed(b)
+}
+
 /// A percentage for titles: `40 %`, `12.5 %`.
 pub(crate) fn pct(ratio: f64) -> String {
     format!("{} %", super::chart::tick(ratio_to_percent(ratio)))
