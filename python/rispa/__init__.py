@@ -48,8 +48,6 @@ from ._rispa import (
     SolverError,
     Trajectory,
     __version__,
-    analyze,
-    calibrate,
     care,
     dare,
     dlqr,
@@ -67,6 +65,14 @@ from ._rispa import (
     write,
     write_trajectory,
 )
+from . import _rispa
+from ._display import AnalysisResult, CalibrationResult, attach_plot_methods, returning
+
+# Trajectory.plot() and Recording.plot() (rispa.plot, matplotlib).
+attach_plot_methods(Trajectory, Recording)
+
+analyze = returning(AnalysisResult, _rispa.analyze)
+calibrate = returning(CalibrationResult, _rispa.calibrate)
 
 #: Another name for :class:`Ring`, after the Rust type ``RingModel``.
 RingModel = Ring
@@ -110,6 +116,8 @@ def generate(kind: str, *args: Any, **kwargs: Any) -> Trajectory:
 
 
 __all__ = [
+    "AnalysisResult",
+    "CalibrationResult",
     "FileError",
     "InvalidFileError",
     "InvalidInputError",

@@ -154,6 +154,8 @@ class Trajectory:
     @property
     def metadata(self) -> dict[str, str]: ...
     def summary(self) -> list[dict[str, Any]]: ...
+    def plot(self, *, title: Optional[str] = None) -> Any:
+        """Occlusion and pressure per SPA (:func:`rispa.plot.trajectory`; needs ``rispa[plot]``)."""
     def write(
         self,
         path: _Path,
@@ -211,6 +213,8 @@ class Recording:
     @property
     def events(self) -> list[dict[str, Any]]: ...
     def to_trajectory(self) -> Trajectory: ...
+    def plot(self, **kwargs: Any) -> Any:
+        """:func:`rispa.plot.recording` for a rig recording, else :func:`rispa.plot.trajectory` (needs ``rispa[plot]``)."""
 
 def care(
     A: _ArrayLike,

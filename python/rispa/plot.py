@@ -37,14 +37,11 @@ _COLOURS = ["#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#
 
 
 def _pyplot() -> Any:
+    """``matplotlib.pyplot``, or one ImportError that names the extra to install."""
     try:
         import matplotlib.pyplot as plt
-    except ImportError as error:  # pragma: no cover - depends on the environment
-        from . import InvalidInputError
-
-        raise InvalidInputError(
-            'rispa.plot needs matplotlib: pip install "rispa[plot]"'
-        ) from error
+    except ImportError:
+        raise ImportError('rispa.plot needs matplotlib: pip install "rispa[plot]"') from None
     return plt
 
 
@@ -52,19 +49,34 @@ def _colour(i: int) -> str:
     return _COLOURS[i % len(_COLOURS)]
 
 
-def _read(obj: Any) -> Any:
-    """A path becomes ``rispa.read(path)``; anything else is returned as it is."""
+def _invalid(message: str) -> Exception:
+    from . import InvalidInputError
+
+    return InvalidInputError(message)
+
+
+def _read(obj: Any, what: str = "trajectory") -> Any:
+    """A path becomes ``rispa.read(path)``; a Trajectory or Recording is returned as it is."""
     if isinstance(obj, (str, os.PathLike)):
         from . import read
 
         return read(obj)
-    return obj
+    from . import Recording, Trajectory
+
+    if isinstance(obj, (Trajectory, Recording)):
+        return obj
+    raise _invalid(
+        f"{what}: {type(obj).__name__} is not a trajectory or recording; give a path, "
+        "a rispa.Trajectory or a rispa.Recording"
+    )
 
 
 def _arrays(obj: Any) -> dict[str, Any]:
     """Time, occlusion, reference, pressure and clamps of a Trajectory or a Recording (first repeat)."""
     obj = _read(obj)
-    if hasattr(obj, "pressure_kpa") and hasattr(obj, "time_secs"):  # a Trajectory
+    from . import Trajectory
+
+    if isinstance(obj, Trajectory):
         return {
             "time_secs": np.asarray(obj.time_secs),
             "occlusion": np.asarray(obj.occlusion),
@@ -91,9 +103,7 @@ def _arrays(obj: Any) -> dict[str, Any]:
     runs = _repeats(obj)
     first = runs["runs"][0] if runs["runs"] else None
     if first is None:
-        from . import InvalidInputError
-
-        raise InvalidInputError(f"{obj.path}: no /rispa/state or /rispa/sensors messages to plot")
+        raise _invalid(f"{obj.path}: no /rispa/state or /rispa/sensors messages to plot")
     return {
         "time_secs": first["time_secs"],
         "occlusion": first["occlusion"],
@@ -110,9 +120,7 @@ def _repeats(rec: Any) -> dict[str, Any]:
     """Per repeat of a rig recording, its samples from its first reference on (times from there)."""
     sensors, reference, command, truth = rec.sensors, rec.reference, rec.command, rec.truth
     if not len(sensors.get("time_secs", [])) or not len(reference.get("time_secs", [])):
-        from . import InvalidInputError
-
-        raise InvalidInputError(f"{rec.path}: not a rig recording (no /rispa/sensors and /rispa/reference)")
+        raise _invalid(f"{rec.path}: not a rig recording (no /rispa/sensors and /rispa/reference)")
     repeats = np.unique(reference.get("repeat", np.zeros(len(reference["time_secs"]), dtype=int)))
 
     def select(topic: Mapping[str, Any], r: int, start: float) -> np.ndarray:
@@ -165,6 +173,38 @@ def _name(obj: Any) -> str:
     return os.path.basename(str(path)) if path is not None else type(obj).__name__
 
 
+def _metadata(obj: Any) -> Mapping[str, str]:
+    """The ``rispa`` metadata record (a Recording nests it by record name, a Trajectory does not)."""
+    meta = getattr(obj, "metadata", None) or {}
+    inner = meta.get("rispa")
+    return inner if isinstance(inner, Mapping) else meta
+
+
+def _title(obj: Any) -> str:
+    """The file's name and its scenario, e.g. ``open-0.6.mcap: symmetric 60 %, open loop``."""
+    meta = _metadata(obj)
+    parts = []
+    try:
+        scenario = json.loads(meta.get("scenario") or meta.get("source_scenario") or "null")
+    except (TypeError, ValueError):
+        scenario = None
+    if isinstance(scenario, Mapping) and "kind" in scenario:
+        occlusion = scenario.get("occlusion")
+        parts.append(
+            f"{scenario['kind']} {occlusion * PERCENT:g} %"
+            if isinstance(occlusion, (int, float))
+            else str(scenario["kind"])
+        )
+    try:
+        control = json.loads(meta.get("control") or "null")
+    except (TypeError, ValueError):
+        control = None
+    if isinstance(control, Mapping) and "kind" in control:
+        parts.append(str(control["kind"]).replace("_", " "))
+    name = _name(obj) if getattr(obj, "path", None) is not None else "generated trajectory"
+    return f"{name}: {', '.join(parts)}" if parts else name
+
+
 def trajectory(obj: Any, *, title: Optional[str] = None) -> Any:
     """Occlusion and pressure per SPA over time, the reference dashed, clamps marked.
 
@@ -199,7 +239,7 @@ def trajectory(obj: Any, *, title: Optional[str] = None) -> Any:
     bottom.set_ylabel("pressure (kPa)")
     bottom.set_xlabel("time (s)")
     top.legend(fontsize=8, ncol=2)
-    return _finish(fig, title or _name(obj))
+    return _finish(fig, title or _title(obj))
 
 
 def recording(obj: Any, simulation: Any = None, *, title: Optional[str] = None) -> Any:
@@ -220,7 +260,7 @@ def recording(obj: Any, simulation: Any = None, *, title: Optional[str] = None) 
         One Axes per SPA: occlusion (%) against time (s).
     """
     plt = _pyplot()
-    obj = _read(obj)
+    obj = _read(obj, "recording")
     runs = _repeats(obj)["runs"]
     measured = _stack([r["occlusion"] for r in runs]) * PERCENT
     times = runs[0]["time_secs"][: measured.shape[1]]
@@ -229,7 +269,7 @@ def recording(obj: Any, simulation: Any = None, *, title: Optional[str] = None) 
     truth = None
     if runs[0]["truth"] is not None:
         truth = np.nanmedian(_stack([r["truth"] for r in runs]) * PERCENT, axis=0)
-    sim = _arrays(simulation) if simulation is not None else None
+    sim = _arrays(_read(simulation, "simulation")) if simulation is not None else None
     n = median.shape[1]
     cols = min(n, 3)
     rows = math.ceil(n / cols)
@@ -253,21 +293,45 @@ def recording(obj: Any, simulation: Any = None, *, title: Optional[str] = None) 
         ax.set_xlabel("time (s)")
         ax.set_ylabel("occlusion (%)")
     axes[0][0].legend(fontsize=7)
-    return _finish(fig, title or _name(obj))
+    return _finish(fig, title or _title(obj))
+
+
+_CALIBRATION_KEYS = ("points", "staircase", "spas", "sensors", "lumen_radius_mm")
 
 
 def _load_calibration(cal: Any) -> Mapping[str, Any]:
+    """The calibration's JSON form from a path, a dict or ``rispa.calibrate()``'s result."""
+    name = "calibration"
     if isinstance(cal, (str, os.PathLike)):
-        with open(cal, encoding="utf-8") as f:
-            return json.load(f)
-    if isinstance(cal, Mapping):
-        return cal
-    to_dict = getattr(cal, "to_dict", None)
-    if callable(to_dict):
-        return to_dict()
-    from . import InvalidInputError
+        from . import InvalidFileError, MissingFileError
 
-    raise InvalidInputError(f"calibration: {type(cal).__name__} is not a calibration; give a path, a dict or rispa.calibrate()'s result")
+        name = os.fspath(cal)
+        try:
+            with open(cal, encoding="utf-8") as f:
+                data = json.load(f)
+        except FileNotFoundError:
+            raise MissingFileError(f"{name}: no such file") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+            raise InvalidFileError(f"{name}: not a calibration JSON file ({error})") from None
+    elif isinstance(cal, Mapping):
+        data = cal
+    elif callable(getattr(cal, "to_dict", None)):
+        data = cal.to_dict()
+    else:
+        raise _invalid(
+            f"calibration: {type(cal).__name__} is not a calibration; "
+            "give a path, a dict or rispa.calibrate()'s result"
+        )
+    missing = [k for k in _CALIBRATION_KEYS if k not in data] if isinstance(data, Mapping) else list(_CALIBRATION_KEYS)
+    if missing:
+        raise _invalid(f"{name}: not a calibration (no {', '.join(missing)})")
+    if not data["points"]:
+        raise _invalid(f"{name}: the calibration has no staircase points to plot")
+    return data
+
+
+#: Below this pressure the bellows fold (the paper's nonlinear region), as rispa analyze marks it.
+_NONLINEAR_BELOW_KPA = -10.0
 
 
 def _sensor_occlusion(model: Mapping[str, Any], counts: np.ndarray, lumen_radius_mm: float) -> np.ndarray:
@@ -310,7 +374,8 @@ def calibration(cal: Any, *, title: Optional[str] = None) -> Any:
     mean, std = reference.mean(axis=1), reference.std(axis=1, ddof=1) if n > 1 else np.zeros(len(points))
     b.fill_between(pressure, mean - std, mean + std, color="0.5", alpha=0.3, lw=0, label="± std of all SPAs")
     b.plot(pressure, mean, color="k", lw=1.6, label="mean of all SPAs")
-    b.axvspan(stair["pressure_min_kpa"], -10.0, color="0.85", alpha=0.5, lw=0, label="nonlinear region")
+    b.axvspan(stair["pressure_min_kpa"], _NONLINEAR_BELOW_KPA, color="#f3dcb4", alpha=0.6, lw=0, zorder=0,
+              label=f"nonlinear region (< {_NONLINEAR_BELOW_KPA:g} kPa)")
     for i, sensor in enumerate(c["sensors"]):
         counts = np.array([p["counts"][i] if p["counts"][i] is not None else np.nan for p in points], dtype=float)
         d.plot(counts, reference[:, i], "o", ms=2.5, mfc="none", color=_colour(i))
@@ -346,6 +411,8 @@ def shape(obj: Any, times_secs: Optional[Sequence[float]] = None, ax: Any = None
     plt = _pyplot()
     obj = _read(obj)
     a = _arrays(obj)
+    if obj.lumen_radius_mm is None or obj.spa_angles_rad is None:
+        raise _invalid(f"{_name(obj)}: no ring geometry (lumen radius, SPA angles) in the file's metadata")
     r0 = float(obj.lumen_radius_mm)
     angles = np.asarray(obj.spa_angles_rad)
     if ax is None:
@@ -372,7 +439,7 @@ def shape(obj: Any, times_secs: Optional[Sequence[float]] = None, ax: Any = None
     ax.set_aspect("equal")
     ax.set(xlabel="x (mm)", ylabel="y (mm)")
     ax.legend(fontsize=7, loc="upper right")
-    return _finish(fig, _name(obj))
+    return _finish(fig, _title(obj))
 
 
 def design(tip_width_mm: Union[None, float, Sequence[float]] = None, ring: Any = None, ax: Any = None) -> Any:
@@ -411,5 +478,6 @@ def design(tip_width_mm: Union[None, float, Sequence[float]] = None, ring: Any =
         ax.step(occlusion * PERCENT, fits, where="post", color=_colour(j), label=f"tip width {w:g} mm")
     ax.plot([80.0], [5], "o", color="#c81e1e", label="the paper: 5 at 80 %")
     ax.set(xlabel="symmetric occlusion (%)", ylabel="SPAs that fit (count)")
+    ax.set_title(f"SPAs that fit in a {2 * ring.lumen_radius_mm:g} mm lumen", fontsize=10)
     ax.legend(fontsize=8)
     return fig
