@@ -9,7 +9,10 @@
 #   4. analyze: median ± standard deviation over the repeats of the final occlusion,
 #      the error, the settling time, and whether the target sits in the nonlinear region.
 #
-# Everything lands in out/: cal.json (+ cal.staircase.mcap), trajectories, recordings.
+#   5. report: one HTML page with the tables beside the paper's numbers and every figure.
+#
+# Everything lands in out/: cal.json (+ cal.staircase.mcap), trajectories, recordings,
+# report.html and a Foxglove layout (rispa-layout.json).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -49,3 +52,6 @@ for occlusion in 0.4 0.6 0.8; do
 done
 echo
 echo "Recordings are in $root/out/ (Foxglove, rispa.read() in Python, or rispa analyze --json)."
+"$rispa" layout -o out/rispa-layout.json >/dev/null
+"$rispa" report out -o out/report.html
+echo "Report: $root/out/report.html (open it in a browser; it needs no network). Foxglove layout: $root/out/rispa-layout.json"
