@@ -12,7 +12,8 @@ echo "== cargo test"
 # rispa-py is a Python extension (linked by the interpreter), so it is tested from pytest.
 cargo test --workspace --exclude rispa-py --quiet
 echo "== cargo bench --no-run"
-cargo bench --no-run --quiet --bench riccati
+cargo bench --no-run --quiet --bench riccati --bench engine
 echo "== python"
 bash "$root/scripts/setup-venv.sh"
-"$root/.venv/bin/python" -m pytest -q "$root/tests/python"
+# The CLI-against-Python tests use the binary cargo test just built.
+RISPA_CLI="$root/target/debug/rispa" "$root/.venv/bin/python" -m pytest -q "$root/tests/python"

@@ -34,8 +34,31 @@ True
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
+from . import _rispa
+from .results import (
+    AnalysisOptions,
+    AnalysisResult,
+    CalibrationResult,
+    Estimate,
+    FaultRecord,
+    FixedParameter,
+    IdentifyOptions,
+    IdentifyResult,
+    JitterStats,
+    MapPoints,
+    ReplayResult,
+    RigIdentity,
+    SensorCalibration,
+    SignalStats,
+    SpaCalibration,
+    SpaIdentification,
+    SpaRow,
+    StaircasePoint,
+    StaircaseSettings,
+)
 from ._rispa import (
     FileError,
     InvalidFileError,
@@ -61,21 +84,36 @@ from ._rispa import (
     max_spas_that_fit,
     read,
     read_targets,
-    replay,
     write,
     write_trajectory,
 )
-from . import _rispa
-from ._display import AnalysisResult, CalibrationResult, attach_plot_methods, returning
+from ._display import attach_plot_methods
 
 # Trajectory.plot() and Recording.plot() (rispa.plot, matplotlib).
 attach_plot_methods(Trajectory, Recording)
 
-analyze = returning(AnalysisResult, _rispa.analyze)
-calibrate = returning(CalibrationResult, _rispa.calibrate)
-
 #: Another name for :class:`Ring`, after the Rust type ``RingModel``.
 RingModel = Ring
+
+#: Every user-facing default by name (SI units in the names), from the
+#: library's one table; the signatures and the CLI's flags read the same table.
+DEFAULTS = dict(_rispa.DEFAULTS)
+
+
+def _returning(result: type, native: Any) -> Any:
+    """`native` with its result wrapped in `result` (signature and docs kept)."""
+
+    @functools.wraps(native)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        return result.from_dict(native(*args, **kwargs))
+
+    return call
+
+
+replay = _returning(ReplayResult, _rispa.replay)
+calibrate = _returning(CalibrationResult, _rispa.calibrate)
+analyze = _returning(AnalysisResult, _rispa.analyze)
+identify = _returning(IdentifyResult, _rispa.identify)
 
 _GENERATORS = {
     "symmetric": generate_symmetric,
@@ -116,9 +154,27 @@ def generate(kind: str, *args: Any, **kwargs: Any) -> Trajectory:
 
 
 __all__ = [
+    "AnalysisOptions",
     "AnalysisResult",
     "CalibrationResult",
+    "DEFAULTS",
+    "Estimate",
+    "FaultRecord",
     "FileError",
+    "FixedParameter",
+    "IdentifyOptions",
+    "IdentifyResult",
+    "MapPoints",
+    "SpaIdentification",
+    "JitterStats",
+    "ReplayResult",
+    "RigIdentity",
+    "SensorCalibration",
+    "SignalStats",
+    "SpaCalibration",
+    "SpaRow",
+    "StaircasePoint",
+    "StaircaseSettings",
     "InvalidFileError",
     "InvalidInputError",
     "MissingFileError",
@@ -133,6 +189,7 @@ __all__ = [
     "analyze",
     "calibrate",
     "care",
+    "identify",
     "dare",
     "dlqr",
     "dlyap",

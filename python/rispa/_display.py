@@ -1,20 +1,19 @@
 """Notebook display and ``.plot()`` for rispa's results: the analysis table, the calibration, trajectories and recordings.
 
-``rispa.analyze`` returns an :class:`AnalysisResult` and ``rispa.calibrate`` a
-:class:`CalibrationResult`: the dicts the native module makes, with
-``_repr_html_`` (Jupyter shows the paper's table) and ``.plot()``
-(:mod:`rispa.plot`, matplotlib). ``Trajectory.plot()`` and
+:class:`rispa.AnalysisResult` and :class:`rispa.CalibrationResult` take their
+``_repr_html_`` (Jupyter shows the paper's table, or the calibration's fits)
+and ``.plot()`` (:mod:`rispa.plot`, matplotlib) from here; the functions take
+a result object or its JSON form (``to_dict()``). ``Trajectory.plot()`` and
 ``Recording.plot()`` are attached to the native classes here.
 """
 
 from __future__ import annotations
 
-import functools
 import html
 import os
 from typing import Any, Mapping, Optional
 
-__all__ = ["AnalysisResult", "CalibrationResult", "attach_plot_methods", "returning"]
+__all__ = ["analysis_html", "attach_plot_methods", "calibration_html", "plot_analysis", "plot_calibration"]
 
 _PERCENT = 100.0
 
@@ -110,26 +109,6 @@ def plot_calibration(result: Any, **kwargs: Any) -> Any:
     return plot.calibration(result, **kwargs)
 
 
-class AnalysisResult(dict):
-    """What ``rispa.analyze`` returns (a dict, as before), shown as the paper's table in notebooks."""
-
-    _repr_html_ = analysis_html
-
-    def plot(self, simulation: Any = None, **kwargs: Any) -> Any:
-        """The recording's figure (:func:`rispa.plot.recording`), from the analysed file."""
-        return plot_analysis(self, simulation=simulation, **kwargs)
-
-
-class CalibrationResult(dict):
-    """What ``rispa.calibrate`` returns (a dict, as before), with ``.plot()`` and a table of the fits."""
-
-    _repr_html_ = calibration_html
-
-    def plot(self, **kwargs: Any) -> Any:
-        """The calibration figure (:func:`rispa.plot.calibration`)."""
-        return plot_calibration(self, **kwargs)
-
-
 def _trajectory_plot(self: Any, **kwargs: Any) -> Any:
     """This trajectory's figure (:func:`rispa.plot.trajectory`): occlusion and pressure per SPA."""
     from . import plot
@@ -150,17 +129,3 @@ def attach_plot_methods(trajectory_type: Any, recording_type: Any) -> None:
     """Gives the native ``Trajectory`` and ``Recording`` a ``.plot()``."""
     trajectory_type.plot = _trajectory_plot
     recording_type.plot = _recording_plot
-
-
-def returning(kind: type, native: Any) -> Any:
-    """``native`` with its dict result given as ``kind`` (a dict subclass); signature and docs kept."""
-
-    @functools.wraps(native)
-    def call(*args: Any, **kwargs: Any) -> Any:
-        return kind(native(*args, **kwargs))
-
-    call.__doc__ = (native.__doc__ or "") + (
-        f"\n\nThe result is a :class:`{kind.__name__}`: the dict, shown as a table in notebooks, "
-        "with ``.plot()``."
-    )
-    return call

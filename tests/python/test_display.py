@@ -1,6 +1,7 @@
 """The result tables in notebooks (``_repr_html_``) and rispa.plot without matplotlib."""
 
 import builtins
+import dataclasses
 import html.parser
 import sys
 
@@ -55,7 +56,7 @@ def results(tmp_path_factory):
 
 def test_the_analysis_shows_as_the_papers_table(results):
     analysis, _ = results
-    assert isinstance(analysis, rispa.AnalysisResult) and analysis["repeats"] == 2
+    assert isinstance(analysis, rispa.AnalysisResult) and analysis.repeats == 2
     table = cells(analysis._repr_html_())
     head, *rows = table.rows
     assert head[:5] == ["SPA", "target", "final (median ± std)", "error", "settling / tracking"]
@@ -70,10 +71,15 @@ def test_the_calibration_shows_its_fits(results):
     head, *rows = cells(calibration._repr_html_()).rows
     assert head[0] == "SPA" and len(rows) == 5
     assert all(r[-1].endswith(" %") for r in rows)
+    # The JSON form shows the same.
+    from rispa._display import calibration_html
+
+    assert calibration_html(calibration.to_dict()) == calibration._repr_html_()
 
 
-def test_markup_in_a_file_name_is_escaped():
-    page = rispa.AnalysisResult({"file": "run<b>.mcap", "rows": [], "repeats": 0})._repr_html_()
+def test_markup_in_a_file_name_is_escaped(results):
+    analysis, _ = results
+    page = dataclasses.replace(analysis, file="run<b>.mcap")._repr_html_()
     assert "<b>" not in page and "&lt;b&gt;" in page
 
 

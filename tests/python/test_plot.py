@@ -65,7 +65,7 @@ def test_a_calibration_plots_the_maps_and_the_sensor_fits(files):
     _, _, calibration = files
     fig = calibration.plot()
     assert [ax.get_xlabel() for ax in fig.axes] == ["time (s)", "applied pressure (kPa)", "sensor reading (counts)"]
-    assert fig is not None and rispa.plot.calibration(calibration["path"]).axes
+    assert fig is not None and rispa.plot.calibration(calibration.path).axes
 
 
 def test_shape_and_design_figures(files, tmp_path):

@@ -117,21 +117,14 @@ pub const DENSE_GAIN_MAX_SPAS: usize = 64;
 
 impl ControllerRecord {
     /// The record of `design` for a ring of `n_spas`.
-    pub fn of(design: &LqrDesign, n_spas: usize, sampled_spectral_radius: f64) -> Self {
+    pub fn of(design: &LqrDesign, sampled_spectral_radius: f64) -> Self {
         ControllerRecord {
             kind: "lqr",
             weights: design.weights.clone(),
             q_per_spa: design.q_block,
             r_per_spa: design.r_block,
             method: design.method,
-            gain: (n_spas <= DENSE_GAIN_MAX_SPAS).then(|| {
-                design
-                    .gain
-                    .to_dense()
-                    .row_iter()
-                    .map(|row| row.iter().copied().collect())
-                    .collect()
-            }),
+            gain: design.gain.dense_rows(DENSE_GAIN_MAX_SPAS),
             gain_structured: design.gain.describe(),
             closed_loop_poles_per_s: design
                 .closed_loop_poles()
@@ -162,7 +155,6 @@ pub fn generation_provenance(
     provenance.controller = Some(
         serde_json::to_value(ControllerRecord::of(
             &generation.design,
-            n,
             sampled_spectral_radius,
         ))
         .map_err(|source| Error::Serialize {
@@ -343,11 +335,21 @@ pub fn generate_file(
 pub fn load_params(path: &Path) -> Result<(ParamOverrides, Attachment)> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::io_doing(path, "cannot read parameter file", e))?;
-    let overrides = ParamOverrides::from_toml_str(&text).map_err(|source| Error::InputFile {
+    let bad = |source| Error::InputFile {
         what: "parameter file",
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let overrides = ParamOverrides::from_toml_str(&text).map_err(bad)?;
+    // Every value is checked now, so that its error names the file; an SPA
+    // index is checked against the ring's count when the ring is built.
+    let probe_spas = overrides
+        .spa_override
+        .iter()
+        .map(|o| o.index + 1)
+        .max()
+        .unwrap_or(1);
+    overrides.build(probe_spas, 0).map_err(bad)?;
     Ok((
         overrides,
         Attachment::new(

@@ -32,6 +32,11 @@ pub const FORMAT_VERSION: &str = "1";
 
 pub use crate::output::{partial_path, PARTIAL_SUFFIX};
 
+/// zstd's fastest level: JSON of floats compresses well at any level, and
+/// level 1 keeps writing a large ring's trajectory well under its simulation
+/// budget (level 3, the default, doubled the time of a 1000-SPA file).
+const ZSTD_LEVEL: u32 = 1;
+
 /// The MCAP message encoding of every rispa channel.
 const MESSAGE_ENCODING: &str = "json";
 /// The MCAP schema encoding of every rispa schema.
@@ -61,8 +66,8 @@ const SCHEMA_ENCODING: &str = "jsonschema";
 /// let dir = tempfile::tempdir()?;
 /// let path = dir.path().join("run.mcap");
 /// let mut writer = TrajectoryWriter::create(&path, 1_700_000_000_000_000_000)?;
-/// writer.write_command(0.0, &Command { pressure_kpa: vec![10.0, 20.0], repeat: None })?;
-/// writer.write_command(0.05, &Command { pressure_kpa: vec![12.0, 21.0], repeat: None })?;
+/// writer.write_command(0.0, &Command { pressure_kpa: vec![10.0, 20.0], ..Command::default() })?;
+/// writer.write_command(0.05, &Command { pressure_kpa: vec![12.0, 21.0], ..Command::default() })?;
 /// assert_eq!(writer.finish()?, path);
 /// let recording = rispa_mcap::read(&path)?;
 /// assert_eq!(recording.command.len(), 2);
@@ -79,6 +84,8 @@ struct Inner<O: Output> {
     path: PathBuf,
     /// The temporary a file output fills.
     temporary: Option<PathBuf>,
+    /// A handle to push the file to the disk, and when that was last done.
+    sync: Option<(std::fs::File, std::time::Instant)>,
     start_time_ns: u64,
     last_time_ns: Option<u64>,
     n_spas: Option<usize>,
@@ -140,8 +147,12 @@ impl<O: Output> TrajectoryWriter<O> {
     pub fn with_output(output: O, start_time_ns: u64) -> Result<Self> {
         let path = output.name().to_path_buf();
         let temporary = output.temporary().map(Path::to_path_buf);
+        let sync = output
+            .sync_handle()
+            .map(|file| (file, std::time::Instant::now()));
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            .compression_level(ZSTD_LEVEL)
             .use_chunks(true)
             .compression_threads(0)
             .library(format!(
@@ -163,6 +174,7 @@ impl<O: Output> TrajectoryWriter<O> {
                 mcap,
                 path,
                 temporary,
+                sync,
                 start_time_ns,
                 last_time_ns: None,
                 n_spas: None,
@@ -380,7 +392,7 @@ impl<O: Output> TrajectoryWriter<O> {
             n_spas: &mut n_spas,
         }
         .len("spa_angles", ring.n_spas())?;
-        inner.write_metadata(RING_METADATA, ring_metadata(ring))?;
+        inner.write_metadata(RING_METADATA, ring_metadata(ring)?)?;
         inner.n_spas = n_spas;
         Ok(())
     }
@@ -430,16 +442,26 @@ impl<O: Output> TrajectoryWriter<O> {
             .map_err(|e| Error::mcap(path, e))
     }
 
-    /// Ends the current chunk and pushes everything written so far to the operating system.
+    /// Ends the current chunk and pushes everything written so far to the
+    /// operating system, and (at most once a second of wall time) to the disk.
     ///
-    /// A long recording calls this now and then so that a hard kill loses little.
+    /// A long recording calls this at least once a second of recording, so a
+    /// hard kill or a power loss loses at most that: `rispa recover` restores
+    /// every complete chunk.
     ///
     /// # Errors
-    /// A write error ([`Error::Mcap`]).
+    /// A write error ([`Error::Mcap`], [`Error::Io`]).
     pub fn flush(&mut self) -> Result<()> {
         let inner = self.inner()?;
         let path = inner.path.clone();
-        inner.mcap.flush().map_err(|e| Error::mcap(path, e))
+        inner.mcap.flush().map_err(|e| Error::mcap(&path, e))?;
+        if let Some((file, last)) = inner.sync.as_mut() {
+            if last.elapsed() >= std::time::Duration::from_secs(1) {
+                file.sync_data().map_err(|e| Error::io(&path, e))?;
+                *last = std::time::Instant::now();
+            }
+        }
+        Ok(())
     }
 
     /// The temporary a file output is filling, if any (what a hard kill leaves behind).
@@ -484,7 +506,9 @@ impl<O: Output> Drop for TrajectoryWriter<O> {
     /// Finishes the file if the caller did not, so that an early stop still leaves a valid file.
     fn drop(&mut self) {
         if let Some(inner) = self.inner.take() {
-            // Nowhere to report an error from a drop; the file then stays at `<path>.partial`.
+            // A drop has nowhere to report an error: the bytes then stay in the
+            // temporary, which `rispa recover` restores. Callers that can
+            // report finish the writer themselves.
             let _ = inner.finish();
         }
     }
@@ -615,9 +639,9 @@ impl<O: Output> Inner<O> {
 }
 
 /// The `rispa.ring` metadata of a ring.
-fn ring_metadata(ring: &RingGeometry) -> BTreeMap<String, String> {
+fn ring_metadata(ring: &RingGeometry) -> Result<BTreeMap<String, String>> {
     let angles_deg: Vec<f64> = ring.spa_angles_rad.iter().map(|a| a.to_degrees()).collect();
-    BTreeMap::from([
+    Ok(BTreeMap::from([
         ("n_spas".to_string(), ring.n_spas().to_string()),
         (
             "lumen_radius_mm".to_string(),
@@ -629,10 +653,9 @@ fn ring_metadata(ring: &RingGeometry) -> BTreeMap<String, String> {
         ),
         (
             "spa_angles_deg".to_string(),
-            // A Vec<f64> of finite numbers (checked by validate) always serializes.
-            serde_json::to_string(&angles_deg).unwrap_or_default(),
+            crate::provenance::json_text("spa_angles_deg", &angles_deg)?,
         ),
-    ])
+    ]))
 }
 
 /// The Foxglove log level of a trajectory event.
@@ -735,6 +758,7 @@ pub fn write_sample<O: Output>(
             occlusion: sample.reference_occlusion.clone(),
             displacement_mm: to_mm(&sample.reference_displacement_m),
             repeat: None,
+            phase: None,
         },
     )?;
     let pressure_kpa = to_kpa(&sample.pressure_pa);
@@ -743,6 +767,7 @@ pub fn write_sample<O: Output>(
         &Command {
             pressure_kpa: pressure_kpa.clone(),
             repeat: None,
+            phase: None,
         },
     )?;
     writer.write_state(
@@ -756,6 +781,7 @@ pub fn write_sample<O: Output>(
             pressure_kpa,
             clamped: sample.clamped.clone(),
             repeat: None,
+            phase: None,
         },
     )?;
     writer.write_scene(t, ring, &sample.displacement_m)
@@ -902,6 +928,7 @@ mod tests {
         let command = Command {
             pressure_kpa: vec![1.0, 2.0],
             repeat: None,
+            phase: None,
         };
         writer.write_command(1.0, &command).unwrap();
         for bad in [f64::NAN, -0.5, f64::INFINITY, 1e12] {
@@ -919,6 +946,7 @@ mod tests {
         let short = Command {
             pressure_kpa: vec![1.0],
             repeat: None,
+            phase: None,
         };
         assert!(matches!(
             writer.write_command(2.0, &short),

@@ -5,6 +5,7 @@ mod analyze;
 mod calibrate;
 mod design;
 mod generate;
+mod identify;
 mod info;
 mod layout;
 mod plot;
@@ -42,6 +43,7 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Plot(args) => plot::run(&args).map(|()| Outcome::Success),
         Command::Report(args) => report::run(&args).map(|()| Outcome::Success),
         Command::Layout(args) => layout::run(&args).map(|()| Outcome::Success),
+        Command::Identify(args) => identify::run(&args).map(|()| Outcome::Success),
     }
 }
 

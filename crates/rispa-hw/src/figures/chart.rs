@@ -53,22 +53,22 @@ pub(crate) fn palette(i: usize) -> Rgb {
 
 /// How a line is dashed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Dash {
+pub(crate) enum Pattern {
     Solid,
     Dashed,
     Dotted,
     DashDot,
 }
 
-impl Dash {
+impl Pattern {
     /// `stroke-dasharray` in figure pixels, for a line `width_px` wide.
     fn pattern_px(self, width_px: f64) -> Option<Vec<f64>> {
         let w = width_px.max(1.0);
         match self {
-            Dash::Solid => None,
-            Dash::Dashed => Some(vec![4.0 * w, 2.5 * w]),
-            Dash::Dotted => Some(vec![w, 1.8 * w]),
-            Dash::DashDot => Some(vec![5.0 * w, 2.0 * w, w, 2.0 * w]),
+            Pattern::Solid => None,
+            Pattern::Dashed => Some(vec![4.0 * w, 2.5 * w]),
+            Pattern::Dotted => Some(vec![w, 1.8 * w]),
+            Pattern::DashDot => Some(vec![5.0 * w, 2.0 * w, w, 2.0 * w]),
         }
     }
 }
@@ -78,7 +78,7 @@ impl Dash {
 pub(crate) struct Stroke {
     pub color: Rgb,
     pub width_px: f64,
-    pub dash: Dash,
+    pub dash: Pattern,
     pub opacity: f64,
 }
 
@@ -87,12 +87,12 @@ impl Stroke {
         Self {
             color,
             width_px,
-            dash: Dash::Solid,
+            dash: Pattern::Solid,
             opacity: 1.0,
         }
     }
 
-    pub(crate) fn dashed(color: Rgb, width_px: f64, dash: Dash) -> Self {
+    pub(crate) fn dashed(color: Rgb, width_px: f64, dash: Pattern) -> Self {
         Self {
             color,
             width_px,

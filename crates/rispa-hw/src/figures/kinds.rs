@@ -7,7 +7,7 @@ use rispa_core::params::RingParams;
 use rispa_core::units::{m_to_mm, mm_to_m, ratio_to_percent};
 use rispa_mcap::Recording;
 
-use super::chart::{palette, Axis, Dash, Figure, Mark, Panel, Rgb, Series, Shape, Stroke};
+use super::chart::{palette, Axis, Figure, Mark, Panel, Pattern, Rgb, Series, Shape, Stroke};
 use super::data::{repeat_stats, staircase_series, trajectory_series, RepeatStats, Samples};
 use super::source::{Content, Source};
 use super::{FigureKind, PlotOptions};
@@ -33,7 +33,7 @@ fn percent(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn grey_line(dash: Dash) -> Shape {
+fn grey_line(dash: Pattern) -> Shape {
     line(Vec::new(), Stroke::dashed(Rgb::GREY, 1.6, dash))
 }
 
@@ -94,7 +94,7 @@ fn reference_series(reference: &Samples, n: usize, panel: &mut Panel) {
                 "reference",
                 line(
                     percent(reference.spa(0)),
-                    Stroke::dashed(Rgb::BLACK, 1.4, Dash::Dashed),
+                    Stroke::dashed(Rgb::BLACK, 1.4, Pattern::Dashed),
                 ),
             )
             .with_legend("reference"),
@@ -106,10 +106,10 @@ fn reference_series(reference: &Samples, n: usize, panel: &mut Panel) {
                     format!("reference, SPA {i}"),
                     line(
                         percent(reference.spa(i)),
-                        Stroke::dashed(palette(i), 1.4, Dash::Dashed),
+                        Stroke::dashed(palette(i), 1.4, Pattern::Dashed),
                     ),
                 )
-                .with_swatch("reference (dashed, SPA colour)", grey_line(Dash::Dashed)),
+                .with_swatch("reference (dashed, SPA colour)", grey_line(Pattern::Dashed)),
             );
         }
     }
@@ -189,7 +189,7 @@ fn trajectory(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                     name,
                     line(
                         vec![(0.0, p), (end, p)],
-                        Stroke::dashed(Rgb::GREY, 1.2, Dash::Dotted),
+                        Stroke::dashed(Rgb::GREY, 1.2, Pattern::Dotted),
                     ),
                 )
                 .with_legend(format!(
@@ -368,7 +368,7 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                         format!("{name}: truth, SPA {i}"),
                         line(
                             percent(truth.spa(i)),
-                            Stroke::dashed(truth_color, 1.4, Dash::Dotted),
+                            Stroke::dashed(truth_color, 1.4, Pattern::Dotted),
                         ),
                     )
                     .with_swatch(
@@ -378,7 +378,7 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                             Stroke::dashed(
                                 if single { truth_color } else { Rgb::GREY },
                                 1.4,
-                                Dash::Dotted,
+                                Pattern::Dotted,
                             ),
                         ),
                     ),
@@ -391,7 +391,7 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                         format!("{name}: simulation, SPA {i}"),
                         line(
                             percent(sim.spa(i)),
-                            Stroke::dashed(sim_color, 1.4, Dash::DashDot),
+                            Stroke::dashed(sim_color, 1.4, Pattern::DashDot),
                         ),
                     )
                     .with_swatch(
@@ -401,7 +401,7 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                             Stroke::dashed(
                                 if single { Rgb::BLACK } else { Rgb::GREY },
                                 1.4,
-                                Dash::DashDot,
+                                Pattern::DashDot,
                             ),
                         ),
                     ),
@@ -419,7 +419,7 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                     format!("reference, SPA {i}"),
                     line(
                         percent(reference.spa(i)),
-                        Stroke::dashed(Rgb::RED, 1.2, Dash::Dashed),
+                        Stroke::dashed(Rgb::RED, 1.2, Pattern::Dashed),
                     ),
                 )
                 .with_legend("reference"),
@@ -427,7 +427,7 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         }
     }
     let columns = if n <= 2 { n.max(1) } else { 3 };
-    let rows = (n + usize::from(n % columns == 0 && n > 2))
+    let rows = (n + usize::from(n.is_multiple_of(columns) && n > 2))
         .div_ceil(columns)
         .max(1);
     let (w, h) = size(
@@ -642,7 +642,7 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
                     Stroke::solid(palette(i), 1.2),
                 ),
             )
-            .with_swatch("fit per SPA / per sensor", grey_line(Dash::Solid)),
+            .with_swatch("fit per SPA / per sensor", grey_line(Pattern::Solid)),
         );
     }
     c.push(Series::new(
@@ -711,7 +711,7 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
                     format!("fit, sensor {i}"),
                     line(fit, Stroke::solid(palette(i), 1.2)),
                 )
-                .with_swatch("fit per SPA / per sensor", grey_line(Dash::Solid)),
+                .with_swatch("fit per SPA / per sensor", grey_line(Pattern::Solid)),
             );
         }
     }
@@ -822,7 +822,7 @@ fn shape(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
             format!("relaxed lumen ({} mm)", super::chart::tick(2.0 * r0_mm)),
             Shape::Line {
                 points: circle(r0_mm),
-                stroke: Stroke::dashed(Rgb(90, 150, 230), 1.2, Dash::Dashed),
+                stroke: Stroke::dashed(Rgb(90, 150, 230), 1.2, Pattern::Dashed),
                 closed: false,
             },
         ));
@@ -833,7 +833,7 @@ fn shape(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                     format!("axis, SPA {i}"),
                     line(
                         vec![(frame_mm * a.cos(), frame_mm * a.sin()), (0.0, 0.0)],
-                        Stroke::dashed(Rgb::LIGHT_GREY, 0.8, Dash::Dotted),
+                        Stroke::dashed(Rgb::LIGHT_GREY, 0.8, Pattern::Dotted),
                     ),
                 )
                 .unlisted(),
@@ -914,7 +914,7 @@ fn shape(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                     format!("reference at t = {} s", super::chart::tick(at)),
                     Shape::Line {
                         points: tips(angles, r0_mm, occlusion),
-                        stroke: Stroke::dashed(Rgb::RED, 1.4, Dash::Dashed),
+                        stroke: Stroke::dashed(Rgb::RED, 1.4, Pattern::Dashed),
                         closed: true,
                     },
                 ));
@@ -924,7 +924,7 @@ fn shape(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
                     format!("truth (mock) at t = {} s", super::chart::tick(at)),
                     Shape::Line {
                         points: tips(angles, r0_mm, occlusion),
-                        stroke: Stroke::dashed(Rgb(0, 120, 60), 1.4, Dash::Dotted),
+                        stroke: Stroke::dashed(Rgb(0, 120, 60), 1.4, Pattern::Dotted),
                         closed: true,
                     },
                 ));
@@ -998,7 +998,7 @@ fn design(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         panel.push(
             Series::new(
                 format!("bound, {label}"),
-                line(bound, Stroke::dashed(color, 1.2, Dash::Dashed)),
+                line(bound, Stroke::dashed(color, 1.2, Pattern::Dashed)),
             )
             .with_legend(format!("π / asin(w / Dc), {label}")),
         );
@@ -1008,7 +1008,7 @@ fn design(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         format!("this ring: {n} SPAs"),
         line(
             vec![(0.0, n), (100.0, n)],
-            Stroke::dashed(Rgb::GREY, 1.2, Dash::Dotted),
+            Stroke::dashed(Rgb::GREY, 1.2, Pattern::Dotted),
         ),
     ));
     panel.push(Series::new(

@@ -186,17 +186,17 @@ impl Page {
     fn figure(&mut self, kind: FigureKind, sources: &[&Source], caption: &str) {
         match render(kind, sources, &self.options) {
             Ok((svg, _)) => {
-                let _ = write!(
+                let _ = writeln!(
                     self.html,
-                    "<figure class=\"{kind}\">{svg}<figcaption>{}</figcaption></figure>\n",
+                    "<figure class=\"{kind}\">{svg}<figcaption>{}</figcaption></figure>",
                     escape(caption)
                 );
                 self.figures += 1;
             }
             Err(e) => {
-                let _ = write!(
+                let _ = writeln!(
                     self.html,
-                    "<p class=\"note\">No {kind} figure: {}</p>\n",
+                    "<p class=\"note\">No {kind} figure: {}</p>",
                     escape(&e.to_string())
                 );
             }
@@ -495,7 +495,7 @@ impl ReportRequest {
         if !calibrations.is_empty() {
             page.html.push_str("<h2>Calibration (Fig. 8)</h2>\n");
             for source in &calibrations {
-                let _ = write!(page.html, "<h3>{}</h3>\n", escape(&source.name()));
+                let _ = writeln!(page.html, "<h3>{}</h3>", escape(&source.name()));
                 page.figure(
                     FigureKind::Calibration,
                     &[source],
@@ -562,9 +562,9 @@ impl ReportRequest {
             let analysis = match analyze(recording, &AnalysisOptions::default()) {
                 Ok(a) => a,
                 Err(e) => {
-                    let _ = write!(
+                    let _ = writeln!(
                         page.html,
-                        "<p class=\"note\">{}: not analysed: {}</p>\n",
+                        "<p class=\"note\">{}: not analysed: {}</p>",
                         escape(&source.name()),
                         escape(&e.to_string())
                     );
@@ -593,10 +593,10 @@ impl ReportRequest {
         let mut last_experiment = None;
         for ((experiment, control), members) in &groups {
             if last_experiment != Some(*experiment) {
-                let _ = write!(page.html, "<h2>{}</h2>\n", experiment.heading());
+                let _ = writeln!(page.html, "<h2>{}</h2>", experiment.heading());
                 last_experiment = Some(*experiment);
             }
-            let _ = write!(page.html, "<h3>{}</h3>\n", escape(control));
+            let _ = writeln!(page.html, "<h3>{}</h3>", escape(control));
             let rows: Vec<Vec<String>> = members
                 .iter()
                 .map(|(s, a)| summary_row(s, a, *experiment))
@@ -638,9 +638,9 @@ impl ReportRequest {
                 );
             }
             for (source, analysis) in members {
-                let _ = write!(
+                let _ = writeln!(
                     page.html,
-                    "<details><summary>{}: every SPA ({} repeats, measured on {})</summary>\n",
+                    "<details><summary>{}: every SPA ({} repeats, measured on {})</summary>",
                     escape(&source.name()),
                     analysis.repeats,
                     escape(&analysis.measurement)
@@ -663,9 +663,9 @@ impl ReportRequest {
             }
         }
         if groups.keys().any(|(e, _)| *e == Experiment::Symmetric) {
-            let _ = write!(
-                page.html,
-                "<p class=\"note\">The paper (Table 2): errors of {} at 40, 60 and 80 % after about {} s; its simulation was slower than its rig.</p>\n",
+            let _ = writeln!(
+page.html,
+"<p class=\"note\">The paper (Table 2): errors of {} at 40, 60 and 80 % after about {} s; its simulation was slower than its rig.</p>",
                 paper::SYMMETRIC_ERRORS
                     .iter()
                     .map(|(_, e)| percent2(*e))
@@ -684,7 +684,7 @@ impl ReportRequest {
             page.html
                 .push_str("<h2>Trajectories: the simulation (Fig. 6)</h2>\n");
             for source in &trajectories {
-                let _ = write!(page.html, "<h3>{}</h3>\n", escape(&source.name()));
+                let _ = writeln!(page.html, "<h3>{}</h3>", escape(&source.name()));
                 page.figure(
                     FigureKind::Trajectory,
                     &[source],
@@ -732,7 +732,7 @@ impl ReportRequest {
         if !skipped.is_empty() {
             page.html.push_str("<h3>Files left out</h3><ul>\n");
             for s in &skipped {
-                let _ = write!(page.html, "<li>{}</li>\n", escape(s));
+                let _ = writeln!(page.html, "<li>{}</li>", escape(s));
             }
             page.html.push_str("</ul>\n");
         }

@@ -15,6 +15,7 @@ use rispa_hw::closed_loop::ClosedLoopSettings;
 use rispa_hw::pacing::{Pacing, StopRequest};
 use rispa_hw::replay::{replay, ControlMode, ReplayOptions, ReplayPlan, ReplayReport};
 use rispa_hw::{MockConfig, MockRig, SafeRig, ValveLimits};
+use rispa_mcap::Phase;
 
 pub const SEED: u64 = 7;
 
@@ -159,15 +160,44 @@ fn open_loop_of_the_linear_model_misses_40_but_not_60_or_80() {
 
 #[test]
 fn calibrated_feedforward_fixes_40_open_loop() {
+    // On a twin whose bellows refold the same way every repeat (no repeat
+    // variation, hysteresis, creep or drift): the calibrated map then holds,
+    // and only the bias of the linear model is left to fix. (The default twin
+    // scatters by several per cent at 40 % from repeat to repeat, as the
+    // paper's rig did; no feed-forward removes that.)
+    let exact = || {
+        let twin = rispa_hw::TwinConfig::default().without_slow_effects();
+        SafeRig::new(
+            MockRig::new(MockConfig::paper(5, SEED).with_twin(twin)).unwrap(),
+            ValveLimits::paper(),
+        )
+    };
+    let options = CalibrationOptions {
+        pacing: Pacing::AsFastAsPossible,
+        ..CalibrationOptions::default()
+    };
+    let cal = calibrate(&mut exact(), &options, &StopRequest::new(), None, None)
+        .unwrap()
+        .calibration
+        .unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let cal = calibration();
-    let traj = trajectory(dir.path(), 0.4, Some(cal));
-    let (_, a) = run(
-        &traj,
-        &dir.path().join("o.mcap"),
-        Some(cal),
+    let traj = trajectory(dir.path(), 0.4, Some(&cal));
+    let out = dir.path().join("o.mcap");
+    replay(
+        &mut exact(),
+        &ReplayPlan::load(&traj).unwrap(),
+        Some(&cal),
+        &out,
         &fast(2, ControlMode::OpenLoop),
-    );
+        &StopRequest::new(),
+        None,
+    )
+    .unwrap();
+    let a = analyze(
+        &rispa_mcap::read(&out).unwrap(),
+        &AnalysisOptions::default(),
+    )
+    .unwrap();
     assert!(a.median_abs_error <= 0.01, "{}", a.median_abs_error);
 }
 
@@ -215,34 +245,62 @@ fn every_message_carries_its_repeat() {
     let recording = rispa_mcap::read(&out).unwrap();
     assert_eq!(recording.repeats(), vec![0, 1, 2]);
     assert_eq!(a.repeats, 3);
-    let ticks = recording.command.len() / 3;
+    assert_eq!((a.complete_repeats, a.incomplete_repeats), (3, 0));
+    let ticks = recording.reference.len() / 3;
     assert_eq!(report.ticks as usize, 3 * ticks);
+    // Rest and settle are recorded too, tagged by phase; the reference only in the trajectory.
+    let options = fast(3, ControlMode::OpenLoop);
+    let rest = (options.rest_secs * 20.0).round() as usize;
+    let settle = (options.settle_secs * 20.0).round() as usize;
     for repeat in 0..3 {
-        let count = |topic: Vec<Option<u32>>| topic.iter().filter(|r| **r == Some(repeat)).count();
-        assert_eq!(
-            count(recording.command.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
-        assert_eq!(
-            count(recording.reference.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
-        assert_eq!(
-            count(recording.sensors.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
-        assert_eq!(
-            count(recording.truth.iter().map(|m| m.data.repeat).collect()),
-            ticks
-        );
+        let count = |tags: Vec<(Option<u32>, Option<Phase>)>, phase: Phase| {
+            tags.iter()
+                .filter(|(r, p)| *r == Some(repeat) && *p == Some(phase))
+                .count()
+        };
+        let command: Vec<_> = recording
+            .command
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        let sensors: Vec<_> = recording
+            .sensors
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        let truth: Vec<_> = recording
+            .truth
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        let reference: Vec<_> = recording
+            .reference
+            .iter()
+            .map(|m| (m.data.repeat, m.data.phase))
+            .collect();
+        for (tags, name) in [(command, "command"), (sensors, "sensors"), (truth, "truth")] {
+            assert_eq!(count(tags.clone(), Phase::Rest), rest, "{name} rest");
+            assert_eq!(count(tags.clone(), Phase::Settle), settle, "{name} settle");
+            assert_eq!(count(tags, Phase::Trajectory), ticks, "{name} trajectory");
+        }
+        assert_eq!(count(reference.clone(), Phase::Trajectory), ticks);
+        assert_eq!(count(reference, Phase::Rest), 0);
     }
     assert!(recording.command.iter().all(|m| m.data.repeat.is_some()));
     // Open loop sends the trajectory's pressures as they are.
     let source = rispa_mcap::read(&traj).unwrap();
-    assert_eq!(
-        recording.command[0].data.pressure_kpa,
-        source.command[0].data.pressure_kpa
-    );
+    let sent: Vec<&Vec<f64>> = recording
+        .command
+        .iter()
+        .filter(|m| m.data.repeat == Some(0) && m.data.phase == Some(Phase::Trajectory))
+        .map(|m| &m.data.pressure_kpa)
+        .collect();
+    let planned: Vec<&Vec<f64>> = source
+        .command
+        .iter()
+        .map(|m| &m.data.pressure_kpa)
+        .collect();
+    assert_eq!(sent, planned);
     // Metadata and attachments say what was run.
     let meta = &recording.metadata["rispa"];
     assert_eq!(meta["repeats"], "3");
