@@ -385,7 +385,7 @@ class Trajectory:
             ``tracking_rms``, ``pressure_min_kpa``, ``pressure_max_kpa``.
         """
     def plot(self, *, title: Optional[str] = None) -> Any:
-        """Occlusion and pressure per SPA (:func:`rispa.plot.trajectory`; needs ``rispa[plot]``)."""
+        """This trajectory's figure (:func:`rispa.plot.trajectory`): occlusion and pressure per SPA."""
     def write(
         self,
         path: Union[_Path, BinaryIO],
@@ -452,7 +452,9 @@ class Recording:
     (N, n) array per field of the message (``occlusion``, ``displacement_mm``,
     ``velocity_mm_s``, ``pressure_kpa``, ``clamped``, ``counts``, ``valid``)
     and, in rig recordings, ``repeat`` (int64, shape (N,), -1 where a message
-    has none). A topic the file lacks gives arrays with no rows.
+    has none) and ``phase`` (str: ``"rest"``, ``"settle"`` or ``"trajectory"``,
+    ``""`` where a message has none). A topic the file lacks gives arrays with
+    no rows.
     """
 
     @property
@@ -541,7 +543,7 @@ class Recording:
             up into samples (e.g. a rig recording), or without ring geometry.
         """
     def plot(self, **kwargs: Any) -> Any:
-        """:func:`rispa.plot.recording` for a rig recording, else :func:`rispa.plot.trajectory` (needs ``rispa[plot]``)."""
+        """This file's figure: :func:`rispa.plot.recording` for a rig recording, else :func:`rispa.plot.trajectory`."""
 
 def care(
     A: _ArrayLike,
