@@ -11,9 +11,11 @@
 #   4. Fig. 11: the peristaltic sine at 3 cycles/min with 40/60/80 % peaks, 10 times open loop;
 #   5. analyze each: median ± standard deviation over the repeats, the error, the settling time
 #      (to the final value and to the target), the tracking bias, std and spread over repeats,
-#      each set printed beside the paper's figure.
+#      each set printed beside the paper's figure;
+#   6. report: one HTML page with the tables beside the paper's numbers and every figure.
 #
-# Everything lands in out/: cal.json (+ cal.staircase.mcap), trajectories, recordings.
+# Everything lands in out/: cal.json (+ cal.staircase.mcap), trajectories, recordings,
+# report.html and a Foxglove layout (rispa-layout.json).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -103,3 +105,6 @@ done
 echo
 echo "Recordings are in $root/out/ (Foxglove, rispa.read() in Python, or rispa analyze --json)."
 echo "Learn a rig that differs from the defaults: scripts/identify-loop.sh (twin → identify → regenerate)."
+"$rispa" layout -o out/rispa-layout.json >/dev/null
+"$rispa" report out -o out/report.html
+echo "Report: $root/out/report.html (open it in a browser; it needs no network). Foxglove layout: $root/out/rispa-layout.json"

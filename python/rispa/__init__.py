@@ -88,6 +88,10 @@ from ._rispa import (
     write,
     write_trajectory,
 )
+from ._display import attach_plot_methods
+
+# Trajectory.plot() and Recording.plot() (rispa.plot, matplotlib).
+attach_plot_methods(Trajectory, Recording)
 
 #: Another name for :class:`Ring`, after the Rust type ``RingModel``.
 RingModel = Ring

@@ -384,6 +384,8 @@ class Trajectory:
             ``final_reference``, ``last_step_secs``, ``settling_time_secs``,
             ``tracking_rms``, ``pressure_min_kpa``, ``pressure_max_kpa``.
         """
+    def plot(self, *, title: Optional[str] = None) -> Any:
+        """This trajectory's figure (:func:`rispa.plot.trajectory`): occlusion and pressure per SPA."""
     def write(
         self,
         path: Union[_Path, BinaryIO],
@@ -540,6 +542,8 @@ class Recording:
             A file whose reference, command and state messages do not pair
             up into samples (e.g. a rig recording), or without ring geometry.
         """
+    def plot(self, **kwargs: Any) -> Any:
+        """This file's figure: :func:`rispa.plot.recording` for a rig recording, else :func:`rispa.plot.trajectory`."""
 
 class _System(Protocol):
     """Anything with state-space matrices ``.A`` and ``.B`` (python-control's

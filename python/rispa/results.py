@@ -198,6 +198,18 @@ class CalibrationResult(_Result):
     path: Optional[str] = None
     staircase_path: Optional[str] = None
 
+    def _repr_html_(self) -> str:
+        """A table of the fits per SPA and sensor, for notebooks."""
+        from ._display import calibration_html
+
+        return calibration_html(self)
+
+    def plot(self, **kwargs: Any) -> Any:
+        """The calibration figure (:func:`rispa.plot.calibration`; needs ``rispa[plot]``)."""
+        from ._display import plot_calibration
+
+        return plot_calibration(self, **kwargs)
+
 
 @dataclass(frozen=True)
 class AnalysisOptions(_Result):
@@ -261,6 +273,18 @@ class AnalysisResult(_Result):
     median_tracking_bias: Optional[float]
     nonlinear: bool
     control: Optional[str]
+
+    def _repr_html_(self) -> str:
+        """The paper's table (Table 2 style), for notebooks."""
+        from ._display import analysis_html
+
+        return analysis_html(self)
+
+    def plot(self, simulation: Any = None, **kwargs: Any) -> Any:
+        """The analysed recording's figure (:func:`rispa.plot.recording`; needs ``rispa[plot]``)."""
+        from ._display import plot_analysis
+
+        return plot_analysis(self, simulation=simulation, **kwargs)
 
 
 @dataclass(frozen=True)

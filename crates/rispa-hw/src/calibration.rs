@@ -1038,15 +1038,16 @@ impl<R: Rig> Staircase<'_, R> {
             },
         )?;
         let lumen_radius_m = self.options.lumen_radius_m;
+        let occlusion: Vec<f64> = self
+            .last_counts
+            .iter()
+            .map(|&c| crate::mock::nominal_occlusion(f64::from(c), lumen_radius_m))
+            .collect();
         writer.write_sensors(
             t,
             &Sensors {
                 counts: self.last_counts.clone(),
-                occlusion: self
-                    .last_counts
-                    .iter()
-                    .map(|&c| crate::mock::nominal_occlusion(f64::from(c), lumen_radius_m))
-                    .collect(),
+                occlusion: occlusion.clone(),
                 pressure_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                 valid: None,
                 repeat: None,
@@ -1060,6 +1061,14 @@ impl<R: Rig> Staircase<'_, R> {
                 &truth_state(truth, m_to_mm(lumen_radius_m)),
             )?;
         }
+        // The ring as the scene draws it: the paper's layout at this lumen.
+        let geometry = rispa_core::geometry::RingGeometry {
+            lumen_radius_m,
+            frame_inner_radius_m: lumen_radius_m
+                + rispa_core::units::mm_to_m(rispa_mcap::scene::FRAME_GAP_MM),
+            ..rispa_core::geometry::RingGeometry::paper(n)
+        };
+        recorder.rig_scene(t, &geometry, &occlusion, truth, None)?;
         recorder.flush_if_due()
     }
 }

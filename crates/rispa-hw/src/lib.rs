@@ -59,6 +59,8 @@ pub mod config;
 pub mod drivers;
 pub mod error;
 pub mod faults;
+#[cfg(feature = "figures")]
+pub mod figures;
 pub mod gpio;
 pub mod i2c_rig;
 pub mod identify;

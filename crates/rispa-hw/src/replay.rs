@@ -1242,19 +1242,26 @@ impl<R: Rig> Run<'_, R> {
             t,
             &Sensors {
                 counts: self.last_counts.clone(),
-                occlusion,
+                occlusion: occlusion.clone(),
                 pressure_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                 valid: Some(valid),
                 repeat: Some(repeat),
                 phase: Some(phase),
             },
         )?;
-        if let Some(truth) = truth {
-            let mut state = truth_state(&truth, r0_mm);
+        if let Some(truth) = &truth {
+            let mut state = truth_state(truth, r0_mm);
             state.repeat = Some(repeat);
             state.phase = Some(phase);
             writer.write_state(StateTopic::Truth, t, &state)?;
         }
+        self.recorder.rig_scene(
+            t,
+            &plan.params.geometry,
+            &occlusion,
+            truth.as_ref(),
+            reference.map(Vec::as_slice),
+        )?;
         self.recorder.flush_if_due()
     }
 }

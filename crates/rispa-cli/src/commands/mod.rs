@@ -7,8 +7,11 @@ mod design;
 mod generate;
 mod identify;
 mod info;
+mod layout;
+mod plot;
 mod recover;
 mod replay;
+mod report;
 mod rig;
 mod rig_tool;
 
@@ -38,6 +41,9 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Analyze(args) => analyze::run(&args).map(|()| Outcome::Success),
         Command::Rig(command) => rig_tool::run(&command).map(|()| Outcome::Success),
+        Command::Plot(args) => plot::run(&args).map(|()| Outcome::Success),
+        Command::Report(args) => report::run(&args).map(|()| Outcome::Success),
+        Command::Layout(args) => layout::run(&args).map(|()| Outcome::Success),
         Command::Identify(args) => identify::run(&args).map(|()| Outcome::Success),
         Command::Recover(args) => recover::run(&args).map(|()| Outcome::Success),
     }
