@@ -507,7 +507,8 @@ mod tests {
         assert!(ghost.lines[0].color.a < 0.5);
         let tip = ghost.spheres[3].pose.position;
         let r = (tip.x.powi(2) + tip.y.powi(2)).sqrt();
-        assert!((r - (0.025 - 0.02)).abs() < 1e-12);
+        // The scene is drawn to a micrometre.
+        assert!((r - (0.025 - 0.02)).abs() <= 0.75e-6, "{r}");
         let only_measured = rig_scene(&ring, &q_m, None, None, Timestamp::default()).unwrap();
         assert_eq!(
             only_measured,
