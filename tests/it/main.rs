@@ -1,5 +1,6 @@
 //! rispa's integration tests, one binary with a module per area.
 
+mod arbitrary_inputs;
 mod integrate;
 mod mcap;
 mod pipeline;
