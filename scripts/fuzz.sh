@@ -89,9 +89,9 @@ run() {
         # under the (ignored) build dir, so that only the seeds are committed.
         local work="fuzz/target/corpus/$t"
         mkdir -p "$work"
-        # One job, nice'd: the machine's cores are shared.
+        # One process (no -jobs: its workers would log to ./fuzz-N.log), nice'd.
         nice -n 10 cargo fuzz run --fuzz-dir fuzz --target-dir fuzz/target "$t" "$work" "fuzz/corpus/$t" -- \
-            -jobs=1 -workers=1 -print_final_stats=1 "${extra[@]}"
+            -print_final_stats=1 "${extra[@]}"
     done
 }
 
