@@ -16,7 +16,7 @@ use super::checks::{
     check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
 };
 use super::dense::{self, product};
-use super::{DareSolution, RiccatiOptions, SOLUTION_PSD_TOLERANCE};
+use super::{RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
 use nalgebra::DMatrix;
@@ -30,6 +30,17 @@ pub const SDA_TOLERANCE: f64 = 1e-13;
 
 /// The doubling iteration on the scaled problem.
 fn doubling(s: &Scaled) -> Result<DMatrix<f64>> {
+    // The DARE is prepared with R ≻ 0 (an indefinite R is shifted first).
+    debug_assert!(s.sigma.is_none());
+    #[cfg(test)]
+    if super::test_hooks::FAIL_DOUBLING.get() > 0 {
+        super::test_hooks::FAIL_DOUBLING.set(super::test_hooks::FAIL_DOUBLING.get() - 1);
+        return Err(Error::NoConvergence {
+            method: "structure-preserving doubling (failed on purpose by a test)".into(),
+            iterations: 0,
+            last_change: f64::NAN,
+        });
+    }
     let n = s.a.nrows();
     let mut ak = s.a.clone();
     let mut gk = product(&s.bh, false, &s.bh, true);
@@ -91,103 +102,272 @@ fn residual(s: &Scaled, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64, DMatrix<
     Some((res, rel, k))
 }
 
+/// The correction Δ of a Hewer step: $A_c^\mathsf{T}\Delta A_c - \Delta + \mathcal R = 0$, by
+/// Smith's doubling (blocked products; `exact` = false) with Bartels–Stewart
+/// if that does not converge, or by Bartels–Stewart alone (`exact`).
+fn stein(ac: &DMatrix<f64>, res: &DMatrix<f64>, exact: bool) -> Option<DMatrix<f64>> {
+    if !exact {
+        if let Some(dx) = dense::stein_smith(ac, res) {
+            return Some(dx);
+        }
+    }
+    solve_lyapunov_unchecked(&ac.transpose(), res, Kind::Discrete, "Hewer (Newton)")
+        .ok()
+        .map(|(dx, _)| dx)
+}
+
 /// Hewer's Newton steps: $X \leftarrow X + \Delta$ with
 /// $A_c^\mathsf{T}\Delta A_c - \Delta + \mathcal R(X) = 0$, $A_c = \hat A - \hat BK(X)$,
-/// each kept only if it lowers the residual.
+/// each kept only if it lowers the residual. Smith's doubling solves the
+/// correction to the few digits a Newton step needs; once steps stall, they
+/// are redone with Bartels–Stewart (an ill-conditioned closed loop limits
+/// Smith's answer, not the Newton step).
 fn hewer(s: &Scaled, mut x: DMatrix<f64>, max_steps: usize) -> DMatrix<f64> {
     let Some((mut res, mut rel, mut k)) = residual(s, &x) else {
         return x;
     };
+    let mut exact = false;
     for _ in 0..max_steps {
         if !(rel > 2.0 * f64::EPSILON) {
             break;
         }
         let ac = &s.a - product(&s.bh, false, &k, false);
-        // Smith's doubling (blocked products) first; Bartels–Stewart if it
-        // does not converge.
-        let dx = match dense::stein_smith(&ac, &res) {
-            Some(dx) => dx,
-            None => {
-                let Ok((dx, _)) = solve_lyapunov_unchecked(
-                    &ac.transpose(),
-                    &res,
-                    Kind::Discrete,
-                    "Hewer (Newton)",
-                ) else {
-                    break;
-                };
-                dx
-            }
+        let Some(dx) = stein(&ac, &res, exact) else {
+            break;
         };
         let mut x_new = &x + dx;
         symmetrize(&mut x_new);
         let Some((res_new, rel_new, k_new)) = residual(s, &x_new) else {
             break;
         };
-        if !(rel_new < rel) {
-            break;
-        }
+        let improved = rel_new < rel;
         let ratio = rel_new / rel;
-        x = x_new;
-        res = res_new;
-        rel = rel_new;
-        k = k_new;
+        if improved {
+            x = x_new;
+            res = res_new;
+            rel = rel_new;
+            k = k_new;
+        }
         // Quadratic convergence shows as a large drop; stop once steps gain little.
-        if ratio > 0.9 {
+        if !improved || ratio > 0.9 {
+            if !exact {
+                exact = true;
+                continue;
+            }
             break;
         }
     }
     x
 }
 
-/// Gain, closed loop and checks on the original data.
-fn finish(
-    p: &Prepared,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: DMatrix<f64>,
-    tolerance: f64,
-) -> Result<DareSolution> {
-    let xa = product(&x, false, a, false);
+/// Most Hewer steps from a stabilizing gain in the fallback.
+const FALLBACK_HEWER_STEPS: usize = 60;
+
+/// Hewer's iteration from a stabilizing gain (the DARE's Kleinman iteration),
+/// for data where doubling is inaccurate (a huge, ill-conditioned X): $K_0$
+/// from the DARE with the well-scaled weights $Q_0 = I$ and inputs scaled to
+/// unit norm, then $X_{j+1}$ from
+/// $A_c^\mathsf{T}XA_c - X + \hat Q + K_j^\mathsf{T}K_j = 0$, $A_c = \hat A - \hat BK_j$
+/// (Bartels–Stewart), which decreases monotonically to the stabilizing X from
+/// any stabilizing start; Newton steps polish the result.
+fn hewer_fallback(s: &Scaled, max_steps: usize) -> Option<DMatrix<f64>> {
+    let n = s.a.nrows();
+    let b_norm = s.bh.norm();
+    if !(b_norm > 0.0) {
+        return None;
+    }
+    let aux = Scaled {
+        a: s.a.clone(),
+        bh: &s.bh / b_norm,
+        q: DMatrix::identity(n, n),
+        t: vec![1.0; n],
+        alpha: 1.0,
+        sigma: None,
+    };
+    let x0 = doubling(&aux).ok()?;
+    let (_, _, k0) = residual(&aux, &x0)?;
+    let mut k = k0 / b_norm;
+    // Hewer's iteration needs a stabilizing start.
+    let start = crate::linalg::spectrum(&(&s.a - product(&s.bh, false, &k, false))).ok()?;
+    if !start.iter().all(|e| e.norm() < 1.0) {
+        return None;
+    }
+    let mut x = DMatrix::zeros(n, n);
+    for _ in 0..FALLBACK_HEWER_STEPS {
+        let ac = &s.a - product(&s.bh, false, &k, false);
+        let rhs = &s.q + k.transpose() * &k;
+        let x_new = stein(&ac, &rhs, true)?;
+        if !x_new.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let change = (&x_new - &x).norm() / x_new.norm().max(f64::MIN_POSITIVE);
+        x = x_new;
+        symmetrize(&mut x);
+        let (_, _, k_new) = residual(s, &x)?;
+        k = k_new;
+        if change < 1e-13 {
+            break;
+        }
+    }
+    Some(hewer(s, x, max_steps))
+}
+
+/// The original data of a DARE, which every answer is checked on (`q` and `r`
+/// symmetrized).
+pub(crate) struct Original<'a> {
+    pub a: &'a DMatrix<f64>,
+    pub b: &'a DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    pub s: Option<&'a DMatrix<f64>>,
+    /// Whether $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix} \succeq 0$ (then X ⪰ 0 is checked).
+    pub weight_psd: bool,
+}
+
+/// The residual of X on the original data, with the gain and quadratic term.
+struct Evaluated {
+    res: DMatrix<f64>,
+    relative_residual: f64,
+    denom: f64,
+    /// $F = B^\mathsf{T}XA + S^\mathsf{T}$.
+    f: DMatrix<f64>,
+    gain: DMatrix<f64>,
+    /// Skeel's condition number of $R + B^\mathsf{T}XB$.
+    m_skeel: f64,
+}
+
+/// Evaluates the DARE residual of `x` on the original data (`Err` if
+/// $R + B^\mathsf{T}XB$ is numerically singular).
+fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
+    let (a, b) = (o.a, o.b);
+    let xa = product(x, false, a, false);
     let ata = product(a, true, &xa, false);
     let mut f = product(b, true, &xa, false);
-    if let Some(s) = s {
+    if let Some(s) = o.s {
         f += s.transpose();
     }
-    // X ⪰ 0 (checked first) and R ≻ 0 make R + BᵀXB ≻ 0.
-    check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
-    let mut mm = b.transpose() * &x * b;
-    mm += r;
+    let mut mm = b.transpose() * x * b;
+    mm += &o.r;
     symmetrize(&mut mm);
-    let l = mm
-        .clone()
-        .cholesky()
-        .ok_or_else(|| Error::NotPositiveDefinite {
-            what: "r + bᵀ x b (at the computed x)".into(),
-            min_eigenvalue: mm.clone().symmetric_eigen().eigenvalues.min(),
-        })?
-        .unpack();
-    let w = solve_lower(&l, &f);
-    let gain = solve_lower_transposed(&l, &w);
-    let quad = w.transpose() * &w;
-    let res = &ata - &x - &quad + &p.q;
-    let denom = p.q.norm() + ata.norm() + x.norm() + quad.norm();
+    // R + BᵀXB ≻ 0 for a positive semidefinite weight (X ⪰ 0 then); otherwise it
+    // need only be invertible.
+    let (gain, quad) = match mm.clone().cholesky() {
+        Some(chol) => {
+            let l = chol.unpack();
+            let w = solve_lower(&l, &f);
+            (solve_lower_transposed(&l, &w), w.transpose() * &w)
+        }
+        None => {
+            let rcond = reciprocal_condition(&mm);
+            let gain = mm
+                .clone()
+                .lu()
+                .solve(&f)
+                .filter(|_| rcond > f64::EPSILON * mm.nrows() as f64)
+                .ok_or_else(|| Error::Singular {
+                    what: "r + bᵀ x b (at the computed x)".into(),
+                    reciprocal_condition: rcond,
+                })?;
+            let mut quad = f.transpose() * &gain;
+            symmetrize(&mut quad);
+            (gain, quad)
+        }
+    };
+    let mut res = &ata - x - &quad + &o.q;
+    symmetrize(&mut res);
+    let denom = o.q.norm() + ata.norm() + x.norm() + quad.norm();
     let relative_residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
-    if !(relative_residual <= tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "DARE solution".into(),
-            residual: relative_residual,
-            tolerance,
-        });
+    Ok(Evaluated {
+        res,
+        relative_residual,
+        denom,
+        f,
+        gain,
+        m_skeel: super::residual::skeel(&mm),
+    })
+}
+
+/// Hewer's Newton steps on the original data (used after a shift, whose
+/// $X = X' + cI$ loses the digits of $X'$ below $c$), each kept only if it
+/// lowers the residual.
+pub(crate) fn hewer_original(
+    o: &Original<'_>,
+    mut x: DMatrix<f64>,
+    max_steps: usize,
+) -> DMatrix<f64> {
+    let Ok(mut now) = evaluate(o, &x) else {
+        return x;
+    };
+    let mut exact = false;
+    for _ in 0..max_steps {
+        if !(now.relative_residual > 2.0 * f64::EPSILON) {
+            break;
+        }
+        let ac = o.a - product(o.b, false, &now.gain, false);
+        let Some(dx) = stein(&ac, &now.res, exact) else {
+            break;
+        };
+        let mut x_new = &x + dx;
+        symmetrize(&mut x_new);
+        let Ok(next) = evaluate(o, &x_new) else {
+            break;
+        };
+        let improved = next.relative_residual < now.relative_residual;
+        let ratio = next.relative_residual / now.relative_residual;
+        if improved {
+            x = x_new;
+            now = next;
+        }
+        if !improved || ratio > 0.9 {
+            if !exact {
+                exact = true;
+                continue;
+            }
+            break;
+        }
     }
-    let ac = a - product(b, false, &gain, false);
-    let closed_loop_eigenvalues = dense::eigenvalues(&ac).map_err(|e| Error::NoConvergence {
-        method: "real Schur decomposition of the closed loop".into(),
-        iterations: e.iterations,
-        last_change: f64::NAN,
-    })?;
+    x
+}
+
+/// Gain, closed loop and checks on the original data, with Hewer steps there
+/// if the residual is still above its rounding floor.
+fn finish(
+    o: &Original<'_>,
+    mut x: DMatrix<f64>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
+        super::residual::dare_floor(o.a, o.b, &o.q, &o.r, None, x, &e.f, &e.gain, e.m_skeel)
+    };
+    let mut now = evaluate(o, &x)?;
+    let mut floor_abs = floor(&x, &now);
+    if now.relative_residual * now.denom > options.floor_factor * floor_abs {
+        x = hewer_original(o, x, options.max_refinement_steps);
+        now = evaluate(o, &x)?;
+        floor_abs = floor(&x, &now);
+    }
+    if o.weight_psd {
+        check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+    }
+    let residual_floor = super::residual::accept(
+        "DARE solution",
+        now.relative_residual,
+        floor_abs,
+        now.denom,
+        options,
+    )?;
+    let Evaluated {
+        relative_residual,
+        gain,
+        ..
+    } = now;
+    let ac = o.a - product(o.b, false, &gain, false);
+    let closed_loop_eigenvalues =
+        crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
+            method: "real Schur decomposition of the closed loop".into(),
+            iterations: e.iterations,
+            last_change: f64::NAN,
+        })?;
     let radius = closed_loop_eigenvalues
         .iter()
         .map(|e| e.norm())
@@ -197,40 +377,150 @@ fn finish(
             spectral_abscissa: radius - 1.0,
         });
     }
-    Ok(DareSolution {
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
-/// Solves the DARE for validated data.
-pub(crate) fn solve(
-    p: &Prepared,
+/// The reciprocal 1-norm condition number of a small square matrix (from its
+/// inverse; 0 if it has none).
+pub(crate) fn reciprocal_condition(m: &DMatrix<f64>) -> f64 {
+    let norm1 = |m: &DMatrix<f64>| m.column_iter().map(|c| c.lp_norm(1)).fold(0.0, f64::max);
+    match m.clone().try_inverse() {
+        Some(inv) if inv.iter().all(|v| v.is_finite()) => 1.0 / (norm1(m) * norm1(&inv)),
+        _ => 0.0,
+    }
+}
+
+/// The shift that makes the input weight of a DARE positive definite: the DARE
+/// of $(A, B, Q, R, S)$ and that of $(A, B, Q + c(A^\mathsf{T}A - I), R + cB^\mathsf{T}B,
+/// S + cA^\mathsf{T}B)$ have the same solutions up to $X = X' + cI$, with the same
+/// gain and closed loop (substitute $X = X' + cI$). For an R that is singular
+/// (or indefinite) but positive definite on the null space of B, some $c > 0$
+/// makes $R + cB^\mathsf{T}B \succ 0$; it is chosen to balance the two terms.
+///
+/// Returns $c$ and the shifted $(Q, R, S)$.
+type Shifted = (f64, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+
+/// See [`Shifted`].
+fn shift(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     s: Option<&DMatrix<f64>>,
+) -> Result<Shifted> {
+    let (n, m) = (a.nrows(), b.ncols());
+    let btb = b.transpose() * b;
+    let (btb_norm, r_norm) = (btb.norm(), r.norm());
+    if !(btb_norm > 0.0) {
+        return Err(Error::NotPositiveDefinite {
+            what: "r (b is zero, so r + bᵀxb = r)".into(),
+            min_eigenvalue: r.clone().symmetric_eigen().eigenvalues.min(),
+        });
+    }
+    let ata = a.transpose() * a;
+    // Balance c·BᵀB against R, or (R = 0) the shift of Q against Q.
+    let base = if r_norm > 0.0 {
+        r_norm / btb_norm
+    } else {
+        q.norm().max(f64::MIN_POSITIVE) / (ata.norm() + 1.0)
+    };
+    let mut c = base.max(f64::MIN_POSITIVE);
+    for _ in 0..12 {
+        let mut rs = r + &btb * c;
+        symmetrize(&mut rs);
+        let eig = rs.clone().symmetric_eigen().eigenvalues;
+        if eig.min() > super::R_DEFINITENESS_TOLERANCE * m as f64 * eig.max() * 1e4 {
+            let mut qs = q + (&ata - DMatrix::identity(n, n)) * c;
+            symmetrize(&mut qs);
+            let ss = match s {
+                Some(s) => s + a.transpose() * b * c,
+                None => a.transpose() * b * c,
+            };
+            return Ok((c, qs, rs, ss));
+        }
+        c *= 10.0;
+    }
+    Err(Error::NotPositiveDefinite {
+        what: "r on the null space of b (r + bᵀxb is singular for every x)".into(),
+        min_eigenvalue: r.clone().symmetric_eigen().eigenvalues.min(),
+    })
+}
+
+/// Solves a validated DARE: directly when R ≻ 0, else through [`shift`].
+pub(crate) fn solve_checked(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
     options: &RiccatiOptions,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
+    match super::checks::prepare(a, b, q, r, s, s_name) {
+        Ok(p) => {
+            let original = Original {
+                a,
+                b,
+                q: p.q.clone(),
+                r: symmetrized(r),
+                s,
+                weight_psd: p.weight_psd,
+            };
+            solve(&p, 0.0, &original, options)
+        }
+        Err(Error::Singular { .. } | Error::NotPositiveDefinite { .. }) => {
+            let original = Original {
+                a,
+                b,
+                q: symmetrized(q),
+                r: symmetrized(r),
+                s,
+                weight_psd: super::checks::weight_is_psd(q, r, s),
+            };
+            let (c, qs, rs, ss) = shift(a, b, &original.q, &original.r, s)?;
+            let p = super::checks::prepare(a, b, &qs, &rs, Some(&ss), s_name)?;
+            solve(&p, c, &original, options)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+pub(crate) fn symmetrized(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = m.clone();
+    symmetrize(&mut m);
+    m
+}
+
+/// Solves the DARE of `p` (the original one, or its shifted form with `shift`
+/// $= c$) and checks $X = X' + cI$ on the original data.
+pub(crate) fn solve(
+    p: &Prepared,
+    shift: f64,
+    original: &Original<'_>,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
     // SDA gives no eigenvalues to look at, so the boundary PBH tests run first.
     if let Some(e) = pbh_diagnosis(p, Domain::Discrete, false) {
         return Err(e);
     }
-    let attempt = |balance_states: bool| -> Result<DareSolution> {
+    let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
         let scaled = Scaled::new(p, balance_states);
         let xh = doubling(&scaled)?;
         let xh = hewer(&scaled, xh, options.max_refinement_steps);
-        finish(
-            p,
-            a,
-            b,
-            r,
-            s,
-            scaled.unscale(&xh),
-            options.residual_tolerance,
-        )
+        let mut x = scaled.unscale(&xh);
+        if shift != 0.0 {
+            for i in 0..x.nrows() {
+                x[(i, i)] += shift;
+            }
+            x = hewer_original(original, x, options.max_refinement_steps);
+        }
+        finish(original, x, options)
     };
     let first = match attempt(options.balance) {
         Ok(sol) => return Ok(sol),
@@ -241,5 +531,26 @@ pub(crate) fn solve(
             return Ok(sol);
         }
     }
-    Err(pbh_diagnosis(p, Domain::Discrete, true).unwrap_or(first))
+    if let Some(e) = pbh_diagnosis(p, Domain::Discrete, true) {
+        return Err(e);
+    }
+    // A stabilizable problem whose doubling lost the solution (a huge X):
+    // Hewer's iteration from a stabilizing gain instead.
+    let scaled = Scaled::new(p, options.balance);
+    match hewer_fallback(&scaled, options.max_refinement_steps) {
+        Some(xh) => {
+            let mut x = scaled.unscale(&xh);
+            if shift != 0.0 {
+                for i in 0..x.nrows() {
+                    x[(i, i)] += shift;
+                }
+                x = hewer_original(original, x, options.max_refinement_steps);
+            }
+            finish(original, x, options).map_err(|e| match e {
+                Error::ResidualTooLarge { .. } => e,
+                _ => first,
+            })
+        }
+        None => Err(first),
+    }
 }

@@ -12,7 +12,8 @@
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
 use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
-use super::{CareSolution, DareSolution, RiccatiOptions};
+use super::residual::{accept_parts, care_residual_parts, dare_residual_parts, parts_with_floor};
+use super::{RiccatiOptions, RiccatiSolution};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -395,47 +396,6 @@ fn split(
     (unique, which)
 }
 
-/// Squared Frobenius norms of the CARE residual and of the three terms of its
-/// relative-residual denominator, on the original data.
-pub(crate) fn care_residual_parts(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: &DMatrix<f64>,
-) -> [f64; 4] {
-    let mut f = b.transpose() * x;
-    if let Some(s) = s {
-        f += s.transpose();
-    }
-    // R ≻ 0 was checked by the block's own solve.
-    let rf = r
-        .clone()
-        .lu()
-        .solve(&f)
-        .unwrap_or_else(|| f.clone() * f64::NAN);
-    let quad = f.transpose() * rf;
-    let ax = a.transpose() * x;
-    let res = &ax + ax.transpose() - &quad + q;
-    [
-        res.norm_squared(),
-        q.norm_squared(),
-        ax.norm_squared(),
-        quad.norm_squared(),
-    ]
-}
-
-/// The relative residual from summed squared parts (see [`care_residual_parts`]).
-pub(crate) fn relative_from_parts(parts: [f64; 4]) -> f64 {
-    let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
-    if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    }
-}
-
 /// Solves a CARE through `structure`.
 ///
 /// Block-diagonal: each distinct block by the dense solver, identical blocks
@@ -471,14 +431,41 @@ pub fn care_structured(
     s: Option<&DMatrix<f64>>,
     structure: &Structure,
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     options.validate()?;
     // Shapes, finiteness and symmetry of the whole; definiteness is checked per
     // block (or frequency), which is equivalent for these structures.
     super::checks::validate(a, b, q, r, s, "s")?;
+    care_structured_validated(a, b, q, r, s, structure, options)
+}
+
+/// [`care_structured`] for data that passed `checks::validate`.
+pub(crate) fn care_structured_validated(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    if !options.stabilizing {
+        // The anti-stabilizing solution, from the negated problem (same structure).
+        return super::general::solve_generalized(
+            super::general::Equation::Care,
+            a,
+            b,
+            q,
+            r,
+            s,
+            None,
+            options,
+            &|a, b, s, options| care_structured_validated(a, b, q, r, s, structure, options),
+        );
+    }
     match structure {
         Structure::Dense => {
-            let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
+            let prepared = super::checks::prepare_with(a, b, q, r, s, "s", true)?;
             super::care::solve(&prepared, a, b, s, options)
         }
         Structure::BlockDiagonal { blocks } => {
@@ -489,11 +476,12 @@ pub fn care_structured(
             let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
             let sol = circulant::solve(&problem, options)?;
             let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
-            Ok(CareSolution {
+            Ok(RiccatiSolution {
                 x,
                 gain,
                 closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
                 relative_residual: sol.relative_residual,
+                residual_floor: sol.residual_floor,
             })
         }
     }
@@ -576,7 +564,7 @@ fn care_block_diagonal(
     s: Option<&DMatrix<f64>>,
     blocks: &[Block],
     options: &RiccatiOptions,
-) -> Result<CareSolution> {
+) -> Result<RiccatiSolution> {
     let (unique, which) = split(a, b, q, r, s, blocks);
     let dense = RiccatiOptions {
         exploit_structure: false,
@@ -586,7 +574,8 @@ fn care_block_diagonal(
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
         let sol = super::care_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        parts_of.push(care_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
+        let parts = care_residual_parts(ua, ub, uq, ur, us.as_ref(), None, &sol.x);
+        parts_of.push(block_parts::<5>(&parts, sol.residual_floor, true));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions
@@ -595,19 +584,18 @@ fn care_block_diagonal(
         .collect();
     let (x, gain, eigenvalues, parts) =
         assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
-    let relative_residual = relative_from_parts(parts);
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: "CARE solution (assembled from its blocks)".into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
-    Ok(CareSolution {
+    let (relative_residual, residual_floor) = accept_parts(
+        "CARE solution (assembled from its blocks)",
+        &parts,
+        true,
+        options,
+    )?;
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues: eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
@@ -638,23 +626,41 @@ pub fn dare_structured(
     s: Option<&DMatrix<f64>>,
     structure: &Structure,
     options: &RiccatiOptions,
-) -> Result<DareSolution> {
+) -> Result<RiccatiSolution> {
     options.validate()?;
     super::checks::validate(a, b, q, r, s, "s")?;
+    dare_structured_validated(a, b, q, r, s, structure, options)
+}
+
+/// [`dare_structured`] for data that passed `checks::validate`.
+pub(crate) fn dare_structured_validated(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    if !options.stabilizing {
+        // The anti-stabilizing solution comes from a dual problem of another
+        // structure: solved densely.
+        return super::dare_with(a, b, q, r, s, options);
+    }
     let blocks = match structure {
         Structure::Dense => {
-            let prepared = super::checks::prepare(a, b, q, r, s, "s")?;
-            return super::dare::solve(&prepared, a, b, r, s, options);
+            return super::dare::solve_checked(a, b, q, r, s, "s", options);
         }
         Structure::BlockCirculant { states, inputs } => {
             let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
             let sol = circulant::dare_block_circulant(&problem, options)?;
             let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
-            return Ok(DareSolution {
+            return Ok(RiccatiSolution {
                 x,
                 gain,
                 closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
                 relative_residual: sol.relative_residual,
+                residual_floor: sol.residual_floor,
             });
         }
         Structure::BlockDiagonal { blocks } => blocks,
@@ -669,7 +675,8 @@ pub fn dare_structured(
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
         let sol = super::dare_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        parts_of.push(dare_residual_parts(ua, ub, uq, ur, us.as_ref(), &sol.x));
+        let parts = dare_residual_parts(ua, ub, uq, ur, us.as_ref(), None, &sol.x);
+        parts_of.push(block_parts::<6>(&parts, sol.residual_floor, false));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions
@@ -678,65 +685,25 @@ pub fn dare_structured(
         .collect();
     let (x, gain, eigenvalues, parts) =
         assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
-    let relative_residual =
-        checked_dare_residual(&parts, "DARE solution (assembled from its blocks)", options)?;
-    Ok(DareSolution {
+    let (relative_residual, residual_floor) = accept_parts(
+        "DARE solution (assembled from its blocks)",
+        &parts,
+        false,
+        options,
+    )?;
+    Ok(RiccatiSolution {
         x,
         gain,
         closed_loop_eigenvalues: eigenvalues,
         relative_residual,
+        residual_floor,
     })
 }
 
-/// The relative DARE residual from summed squared parts (as from
-/// [`dare_residual_parts`]), failing with [`Error::ResidualTooLarge`] above the
-/// tolerance of `options`.
-pub(crate) fn checked_dare_residual(
-    parts: &[f64],
-    what: &str,
-    options: &RiccatiOptions,
-) -> Result<f64> {
-    let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
-    let relative_residual = if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    };
-    if !(relative_residual <= options.residual_tolerance) {
-        return Err(Error::ResidualTooLarge {
-            what: what.into(),
-            residual: relative_residual,
-            tolerance: options.residual_tolerance,
-        });
-    }
-    Ok(relative_residual)
-}
-
-/// Squared norms of the DARE residual and its denominator terms
-/// ($Q$, $A^\mathsf{T}XA$, $X$, the quadratic term).
-pub(crate) fn dare_residual_parts(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    x: &DMatrix<f64>,
-) -> [f64; 5] {
-    let xa = x * a;
-    let ata = a.transpose() * &xa;
-    let mut f = b.transpose() * &xa;
-    if let Some(s) = s {
-        f += s.transpose();
-    }
-    let mm = r + b.transpose() * x * b;
-    let rf = mm.lu().solve(&f).unwrap_or_else(|| f.clone() * f64::NAN);
-    let quad = f.transpose() * rf;
-    let res = &ata - x - &quad + q;
-    [
-        res.norm_squared(),
-        q.norm_squared(),
-        ata.norm_squared(),
-        x.norm_squared(),
-        quad.norm_squared(),
-    ]
+/// [`parts_with_floor`] as the fixed-size array that `assemble_blocks` sums.
+fn block_parts<const P: usize>(parts: &[f64], residual_floor: f64, care: bool) -> [f64; P] {
+    let v = parts_with_floor(parts, residual_floor, care);
+    let mut out = [0.0; P];
+    out.copy_from_slice(&v);
+    out
 }
