@@ -351,3 +351,28 @@ proptest! {
         survives(parsers::targets_csv, &mutated(&seeds().targets_csv, pick, &edits))?;
     }
 }
+
+/// The inputs the fuzzers found that once failed, replayed on every run
+/// (`tests/data/fuzz/`): a metadata string claiming 4 GiB inside an MCAP
+/// chunk made the `mcap` crate abort on the allocation; a carriage return in
+/// a targets field split the error over two lines.
+#[test]
+fn the_fuzzers_findings_stay_fixed() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
+    let mut replayed = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let bytes = std::fs::read(&path).unwrap();
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("mcap") => {
+                parsers::mcap(&bytes);
+                let error = rispa::mcap::read_bytes(&path, &bytes).unwrap_err();
+                assert!(error.to_string().contains("damaged"), "{error}");
+            }
+            Some("csv") => parsers::targets_csv(&bytes),
+            _ => continue,
+        }
+        replayed += 1;
+    }
+    assert_eq!(replayed, 4);
+}

@@ -62,7 +62,8 @@ pub fn parse_occlusion(text: &str) -> Result<f64> {
     };
     let value = number.parse::<f64>().map_err(|_| {
         Error::InvalidScenario(format!(
-            "occlusion '{trimmed}' is not a number: give a ratio in 0..1 (0.8) or a percentage (80%)"
+            "occlusion '{}' is not a number: give a ratio in 0..1 (0.8) or a percentage (80%)",
+            trimmed.escape_debug()
         ))
     })? * scale;
     check_occlusion("occlusion", value)?;
@@ -324,7 +325,7 @@ impl Scenario {
             let time_secs = numeric_time.map_err(|_| {
                 Error::InvalidScenario(format!(
                     "targets line {row_number}: time '{}' is not a number of seconds",
-                    fields[0]
+                    fields[0].escape_debug()
                 ))
             })?;
             if fields.len() < 2 {

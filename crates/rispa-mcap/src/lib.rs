@@ -81,6 +81,7 @@ pub mod error;
 pub mod foxglove;
 pub mod generate;
 pub mod info;
+mod lengths;
 pub mod messages;
 pub mod output;
 pub mod provenance;

@@ -123,6 +123,10 @@ pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
             "it is not an MCAP file (no MCAP magic at the start)".into(),
         ));
     }
+    let damaged = || truncated("a record holds a length that runs past its end (damaged)".into());
+    if !crate::lengths::top_level_fits(bytes) {
+        return Err(damaged());
+    }
     let summary = Summary::read(bytes).map_err(|e| truncated(describe(&e)))?;
 
     let mut reader = Reader {
@@ -173,6 +177,9 @@ pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
                 remaining = &remaining[length..];
             }
             LinearReadEvent::Record { data, opcode } => {
+                if !crate::lengths::fields_fit(opcode, data) {
+                    return Err(damaged());
+                }
                 let record = parse_record(opcode, data).map_err(|e| truncated(describe(&e)))?;
                 if reader.record(record)? == Flow::Stop {
                     break;

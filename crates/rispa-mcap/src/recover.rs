@@ -89,6 +89,10 @@ fn salvage(bytes: &[u8]) -> (Vec<Kept>, bool, Option<String>) {
                 remaining = &remaining[length..];
             }
             Ok(LinearReadEvent::Record { data, opcode }) => {
+                if !crate::lengths::fields_fit(opcode, data) {
+                    why = Some("a record holds a length that runs past its end (damaged)".into());
+                    break;
+                }
                 let record = match parse_record(opcode, data) {
                     Ok(record) => record,
                     Err(e) => {
