@@ -11,6 +11,9 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test"
 # rispa-py is a Python extension (linked by the interpreter), so it is tested from pytest.
 cargo test --workspace --exclude rispa-py --quiet
+echo "== the linux feature (the real rig's backend): clippy, its unit tests, the CLI built with it"
+cargo clippy -p rispa-hw -p rispa-cli --features rispa-hw/linux,rispa-cli/linux --all-targets --quiet -- -D warnings
+cargo test -p rispa-hw --features linux --lib --quiet
 echo "== cargo bench --no-run"
 cargo bench --no-run --quiet --bench riccati --bench engine
 echo "== python"
