@@ -2295,7 +2295,37 @@ def read_targets(path: _Path) -> tuple[_FloatArray, _FloatArray]:
         A malformed row (the message names the line and column).
     """
 def recover(broken_path: Union[str, os.PathLike[str]], output_path: Union[str, os.PathLike[str]]) -> dict[str, Any]:
-    """Restores a recording cut short (as ``rispa recover``)."""
+    """Restores a recording cut short (as ``rispa recover``).
+
+    A run killed by SIGKILL or a power loss leaves ``NAME.mcap.partial``
+    (or a file without its end); every chunk it flushed (at least one per
+    second of recording) is still there. This reads it record by record up
+    to the first cut or damaged one and writes what it found as a new,
+    finished file that :func:`read` opens.
+
+    Parameters
+    ----------
+    broken_path : str or os.PathLike
+        The cut recording.
+    output_path : str or os.PathLike
+        The file to write (refused if it is a directory, a device or locked
+        by another writer; nothing is left behind on failure).
+
+    Returns
+    -------
+    dict
+        ``path``, ``messages``, ``metadata`` and ``attachments`` restored,
+        ``last_log_time_ns`` (what came after it is lost), ``was_complete``
+        (the file had its footer), ``stopped_because`` (why reading stopped,
+        or None); what ``rispa recover --json`` prints.
+
+    Raises
+    ------
+    MissingFileError
+        ``broken_path`` does not exist.
+    InvalidFileError
+        It holds not even the MCAP start, or no message.
+    """
 
 def read(source: Union[_Path, bytes, bytearray, memoryview, BinaryIO]) -> Recording:
     """Reads a rispa trajectory file (MCAP).

@@ -49,12 +49,15 @@ def test_every_cli_example_runs(tmp_path: Path):
         assert done.returncode == 0, f"README: `{command}` exited {done.returncode}: {done.stderr.strip()}"
 
 
-def test_the_python_tour_runs(tmp_path: Path):
-    (block,) = [b for b in _blocks("python") if "import rispa" in b]
-    script = tmp_path / "tour.py"
-    script.write_text(block)
+def test_the_python_examples_run(tmp_path: Path):
+    """The tour first (it writes the files), then every other Python block, in one directory."""
+    blocks = sorted(_blocks("python"), key=lambda b: "rispa.Ring(" not in b)
+    assert "rispa.Ring(" in blocks[0]
     import sys
 
-    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    if done.returncode != 0:
-        pytest.fail(f"README's Python tour failed:\n{done.stderr[-3000:]}")
+    for k, block in enumerate(blocks):
+        script = tmp_path / f"block{k}.py"
+        script.write_text(block)
+        done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        if done.returncode != 0:
+            pytest.fail(f"README's Python block {k} failed:\n{block}\n{done.stderr[-3000:]}")
