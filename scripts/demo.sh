@@ -105,6 +105,6 @@ done
 echo
 echo "Recordings are in $root/out/ (Foxglove, rispa.read() in Python, or rispa analyze --json)."
 echo "Learn a rig that differs from the defaults: scripts/identify-loop.sh (twin → identify → regenerate)."
-"$rispa" layout -o out/rispa-layout.json >/dev/null
 "$rispa" report out -o out/report.html
+"$rispa" layout -o out/rispa-layout.json >/dev/null
 echo "Report: $root/out/report.html (open it in a browser; it needs no network). Foxglove layout: $root/out/rispa-layout.json"
