@@ -2086,6 +2086,11 @@ def generate_symmetric(
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
     integrator: Optional[str] = "auto",
+    allow_overlap: bool = False,
+    controller: Optional[str] = "lqr",
+    horizon_secs: Optional[float] = None,
+    terminal_weight: Optional[float] = None,
+    calibration: Optional[_Path] = None,
 ) -> Trajectory:
     """Simulates every SPA stepping to one occlusion at t = 0 under the ring's LQR.
 
@@ -2148,6 +2153,11 @@ def generate_asymmetric(
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
     integrator: Optional[str] = "auto",
+    allow_overlap: bool = False,
+    controller: Optional[str] = "lqr",
+    horizon_secs: Optional[float] = None,
+    terminal_weight: Optional[float] = None,
+    calibration: Optional[_Path] = None,
 ) -> Trajectory:
     """Simulates each SPA stepping to its own occlusion at t = 0.
 
@@ -2190,6 +2200,11 @@ def generate_peristaltic(
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
     integrator: Optional[str] = "auto",
+    allow_overlap: bool = False,
+    controller: Optional[str] = "lqr",
+    horizon_secs: Optional[float] = None,
+    terminal_weight: Optional[float] = None,
+    calibration: Optional[_Path] = None,
 ) -> Trajectory:
     """Simulates the peristaltic wave: every SPA follows a raised cosine.
 
@@ -2236,6 +2251,11 @@ def generate_custom(
     initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
     max_step_secs: Optional[float] = None,
     integrator: Optional[str] = "auto",
+    allow_overlap: bool = False,
+    controller: Optional[str] = "lqr",
+    horizon_secs: Optional[float] = None,
+    terminal_weight: Optional[float] = None,
+    calibration: Optional[_Path] = None,
 ) -> Trajectory:
     """Simulates piecewise-linear targets: row k of ``occlusions`` at ``times_secs[k]``.
 
@@ -2525,6 +2545,9 @@ def replay(
     calibration: Optional[_Path] = None,
     speed: Union[str, float, None] = "max",
     seed: int = 0,
+    controller: Optional[str] = None,
+    horizon_secs: Optional[float] = None,
+    terminal_weight: Optional[float] = None,
 ) -> dict[str, Any]:
     """Replays a trajectory on the mock rig, repeated, and records it as MCAP.
 

@@ -1,6 +1,7 @@
 //! rispa's integration tests, one binary with a module per area.
 
 mod arbitrary_inputs;
+mod controllers;
 mod integrate;
 mod mcap;
 mod pipeline;

@@ -258,6 +258,45 @@ pub enum IntegratorArg {
     Rk4,
 }
 
+/// Which controller drives the ring (see rispa_core::controller).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// The static infinite-horizon LQR of the linear model.
+    Lqr,
+    /// Finite-horizon LQR (the differential Riccati equation) over --horizon-secs, then the LQR.
+    FiniteHorizon,
+    /// A Riccati solve per tick on the calibrated map's state-dependent stiffness (needs
+    /// --calibration); the LQR gain is the logged fallback.
+    Sdre,
+}
+
+impl ControllerArg {
+    /// The name rispa_core knows it by.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerArg::Lqr => "lqr",
+            ControllerArg::FiniteHorizon => "finite-horizon",
+            ControllerArg::Sdre => "sdre",
+        }
+    }
+}
+
+/// The controller and its options, shared by generate and replay --closed-loop.
+#[derive(Debug, Args)]
+pub struct ControllerArgs {
+    /// The feedback law [default: lqr].
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerArg>,
+    /// Finite-horizon controller: the horizon T (s), from the start of the trajectory
+    /// (of each repeat in a replay) [default: 2].
+    #[arg(long, allow_negative_numbers = true)]
+    pub horizon_secs: Option<f64>,
+    /// Finite-horizon controller: the terminal cost is this times the state weight Q
+    /// [default: 100].
+    #[arg(long, allow_negative_numbers = true)]
+    pub terminal_weight: Option<f64>,
+}
+
 /// Which rig, shared by replay and calibrate.
 #[derive(Debug, Args)]
 pub struct RigArgs {
@@ -306,6 +345,8 @@ pub struct ReplayArgs {
     /// (integral action, Kalman observer) instead of replaying its pressures.
     #[arg(long)]
     pub closed_loop: bool,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
     /// Calibration JSON of this rig (from rispa calibrate): counts → occlusion, and the
     /// pressure → occlusion maps for the start pressure and the closed loop's feed-forward.
     #[arg(long)]
@@ -444,6 +485,8 @@ pub struct CommonArgs {
     /// occlusion at which the ring's tips fit, the chord criterion of `rispa design`).
     #[arg(long)]
     pub allow_overlap: bool,
+    #[command(flatten)]
+    pub controller: ControllerArgs,
 }
 
 #[derive(Debug, Args)]

@@ -312,3 +312,61 @@ fn help_names_units_and_version_works() {
     let help = rispa(&["design", "--help"]);
     assert!(stdout(&help).contains("(mm)"));
 }
+
+#[test]
+fn the_finite_horizon_controller_arrives_at_its_horizon_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = out(&dir, "fh.mcap");
+    let output = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "--controller",
+        "finite-horizon",
+        "--horizon-secs",
+        "2",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let info = rispa(&["info", file.to_str().unwrap(), "--json"]);
+    let report: serde_json::Value = serde_json::from_str(&stdout(&info)).unwrap();
+    assert_eq!(report["controller"]["kind"], "finite_horizon", "{report}");
+    assert_eq!(report["controller"]["horizon_secs"], 2.0, "{report}");
+}
+
+#[test]
+fn bad_controller_options_fail_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = out(&dir, "bad.mcap");
+    let path = file.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec!["--controller", "finite-horizon", "--horizon-secs", "-2"],
+            "horizon_secs = -2",
+        ),
+        (
+            vec!["--controller", "finite-horizon", "--terminal-weight", "nan"],
+            "terminal_weight = NaN",
+        ),
+        (
+            vec!["--horizon-secs", "2"],
+            "finite-horizon controller only",
+        ),
+        (vec!["--controller", "sdre"], "needs a nonlinear map"),
+        (vec!["--controller", "pid"], "invalid value 'pid'"),
+    ] {
+        let mut all = vec!["generate", "symmetric", "--occlusion", "0.6", "-o", path];
+        all.extend(args);
+        let output = rispa(&all);
+        if needle.starts_with("invalid value") {
+            // clap's usage error: exit 2, one line.
+            assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+            assert_eq!(stderr(&output).lines().count(), 1, "{}", stderr(&output));
+            assert!(stderr(&output).contains(needle), "{}", stderr(&output));
+        } else {
+            assert_clean_failure(&output, &file, needle);
+        }
+    }
+}

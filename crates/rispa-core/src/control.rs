@@ -116,7 +116,8 @@ pub(crate) fn idft_real(ifft: &Arc<dyn Fft<f64>>, mut spectrum: Vec<Complex64>) 
 }
 
 impl CirculantGain {
-    fn new(spectrum: Vec<BlockGain>) -> Self {
+    /// The gain with per-frequency gains `spectrum`.
+    pub(crate) fn new(spectrum: Vec<BlockGain>) -> Self {
         let n = spectrum.len();
         let (fft, ifft) = fft_pair(n);
         let kernel = |k: usize| {
@@ -539,7 +540,19 @@ impl SetpointController {
         x_desired: &DVector<f64>,
         feedforward_pa: &DVector<f64>,
     ) -> Command {
-        let requested_pa = feedforward_pa - self.gain.apply(&(x - x_desired));
+        self.command_with(&self.gain, x, x_desired, feedforward_pa)
+    }
+
+    /// As [`SetpointController::command`] with the gain `gain` of this tick
+    /// (a time-varying or state-dependent controller's, see [`crate::controller`]).
+    pub fn command_with(
+        &self,
+        gain: &Gain,
+        x: &DVector<f64>,
+        x_desired: &DVector<f64>,
+        feedforward_pa: &DVector<f64>,
+    ) -> Command {
+        let requested_pa = feedforward_pa - gain.apply(&(x - x_desired));
         let applied_pa = requested_pa.map(|p| p.clamp(self.pressure_min_pa, self.pressure_max_pa));
         let clamped = requested_pa
             .iter()

@@ -61,6 +61,12 @@ pub const FINAL_WINDOW_SECS: f64 = 1.0;
 /// The band, as a fraction of the step size, that defines settling (2 %).
 pub const SETTLING_BAND: f64 = 0.02;
 
+/// The finite-horizon controller's horizon $T$ (s), from the start of the trajectory.
+pub const HORIZON_SECS: f64 = 2.0;
+/// The finite-horizon controller's terminal weight $w$: the cost of the error
+/// at $T$ is $w$ times $Q$, the cost of one second of it on the way.
+pub const TERMINAL_WEIGHT: f64 = 100.0;
+
 /// What every output means by "occlusion".
 pub const OCCLUSION_METRIC: &str = "radial: q / R0 per SPA";
 
@@ -96,6 +102,8 @@ pub const TABLE: &[(&str, Value)] = &[
     ("settle_secs", Value::Real(SETTLE_SECS)),
     ("final_window_secs", Value::Real(FINAL_WINDOW_SECS)),
     ("settling_band", Value::Real(SETTLING_BAND)),
+    ("horizon_secs", Value::Real(HORIZON_SECS)),
+    ("terminal_weight", Value::Real(TERMINAL_WEIGHT)),
 ];
 
 /// The valve range as (lowest, highest) pressure (Pa).

@@ -102,6 +102,10 @@ pub enum Error {
     /// A scenario or target table was malformed.
     #[error("{0}")]
     InvalidScenario(String),
+    /// A controller that does not exist or does not fit the request (the
+    /// message says which and what is allowed).
+    #[error("{0}")]
+    InvalidController(String),
 }
 
 /// `Result` with the core's [`Error`].
@@ -124,7 +128,8 @@ impl Error {
             | Error::Singular { .. }
             | Error::StepTooLarge { .. }
             | Error::Parse { .. }
-            | Error::InvalidScenario(_) => true,
+            | Error::InvalidScenario(_)
+            | Error::InvalidController(_) => true,
             Error::NotStabilizable { .. }
             | Error::NotDetectable { .. }
             | Error::EigenvaluesOnBoundary { .. }

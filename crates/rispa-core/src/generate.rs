@@ -10,12 +10,13 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::LqrDesign;
+use crate::controller::ControllerSpec;
 use crate::defaults;
 use crate::error::{Error, Result};
 use crate::model::RingModel;
 use crate::params::{ParamOverrides, RingParams};
 use crate::scenario::Scenario;
-use crate::simulate::{simulate, Simulation, SimulationOptions, Simulator};
+use crate::simulate::{Simulation, SimulationOptions, Simulator};
 use crate::static_map::StaticMap;
 
 /// Where a ring's parameters come from.
@@ -128,6 +129,9 @@ pub struct GenerateRequest {
     /// Accept targets at which neighbouring tips overlap (see [`check_overlap`]).
     #[serde(default)]
     pub allow_overlap: bool,
+    /// The controller that drives the trajectory (see [`crate::controller`]).
+    #[serde(default)]
+    pub controller: ControllerSpec,
 }
 
 /// Refuses a scenario whose targets make neighbouring tips overlap
@@ -185,6 +189,7 @@ impl GenerateRequest {
             simulation: SimulationOptions::default(),
             static_map: None,
             allow_overlap: false,
+            controller: ControllerSpec::Lqr,
         }
     }
 
@@ -225,6 +230,8 @@ impl GenerateRequest {
         if let Some(map) = &self.static_map {
             model = model.with_static_map(map.clone())?;
         }
+        self.controller.validate()?;
+        self.controller.check_model(&model)?;
         let design = LqrDesign::new(&model)?;
         Ok(Generation {
             request: self.clone(),
@@ -251,9 +258,10 @@ impl Generation {
     /// # Errors
     /// The simulation's checks (see [`Simulator::new`]).
     pub fn simulator(&self) -> Result<Simulator<'_>> {
-        Simulator::new(
+        Simulator::with_controller(
             &self.model,
             &self.design,
+            &self.request.controller,
             &self.request.scenario,
             &self.request.simulation,
         )
@@ -264,12 +272,7 @@ impl Generation {
     /// # Errors
     /// As [`Generation::simulator`], and divergence.
     pub fn simulate(&self) -> Result<Simulation> {
-        simulate(
-            &self.model,
-            &self.design,
-            &self.request.scenario,
-            &self.request.simulation,
-        )
+        crate::simulate::collect(self.simulator()?)
     }
 }
 

@@ -29,6 +29,7 @@
 //! ```
 pub mod analysis;
 pub mod control;
+pub mod controller;
 pub mod defaults;
 pub mod design;
 pub mod discretize;

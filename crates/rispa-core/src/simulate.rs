@@ -22,6 +22,7 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 use crate::control::{ClampTracker, LqrDesign, SetpointController};
+use crate::controller::{ControllerSpec, FeedbackLaw};
 use crate::discretize::ExactPlant;
 use crate::error::{ensure_finite, Error, Result};
 use crate::integrate::{self, Rk4Plan};
@@ -263,6 +264,7 @@ pub struct Simulator<'a> {
     model: &'a RingModel,
     scenario: &'a Scenario,
     controller: SetpointController,
+    law: FeedbackLaw,
     stepper: Stepper,
     clamps: ClampTracker,
     x: DVector<f64>,
@@ -285,6 +287,22 @@ impl<'a> Simulator<'a> {
     pub fn new(
         model: &'a RingModel,
         design: &LqrDesign,
+        scenario: &'a Scenario,
+        options: &SimulationOptions,
+    ) -> Result<Self> {
+        Self::with_controller(model, design, &ControllerSpec::Lqr, scenario, options)
+    }
+
+    /// As [`Simulator::new`], driven by the controller `spec` (see
+    /// [`crate::controller`]); `design` is its LQR (the gain after a finite
+    /// horizon, the SDRE's fallback).
+    ///
+    /// # Errors
+    /// As [`Simulator::new`], and the controller's own ([`FeedbackLaw::new`]).
+    pub fn with_controller(
+        model: &'a RingModel,
+        design: &LqrDesign,
+        spec: &ControllerSpec,
         scenario: &'a Scenario,
         options: &SimulationOptions,
     ) -> Result<Self> {
@@ -357,10 +375,12 @@ impl<'a> Simulator<'a> {
         };
         let mut x = DVector::<f64>::zeros(2 * n);
         x.rows_mut(0, n).copy_from(&initial_displacement_m);
+        let law = FeedbackLaw::new(spec, model, design, options.rate_hz, intervals + 1)?;
         Ok(Simulator {
             model,
             scenario,
             controller: SetpointController::new(model, design.gain().clone()),
+            law,
             stepper,
             clamps: ClampTracker::new(n),
             x,
@@ -371,6 +391,11 @@ impl<'a> Simulator<'a> {
             sampled_spectral_radius,
             failed: false,
         })
+    }
+
+    /// The controller that drives the run.
+    pub fn law(&self) -> &FeedbackLaw {
+        &self.law
     }
 
     /// How the plant is advanced.
@@ -410,12 +435,13 @@ impl<'a> Simulator<'a> {
             kind: EventKind::Start,
             spa: None,
             message: format!(
-                "start: {} scenario, {} SPAs ({}), {} Hz, {}",
+                "start: {} scenario, {} SPAs ({}), {} Hz, {}; {} controller",
                 self.scenario.name(),
                 self.model.n_spas(),
                 self.model.structure().name(),
                 self.rate_hz,
-                self.integration().describe()
+                self.integration().describe(),
+                self.law.spec().name()
             ),
         }
     }
@@ -426,7 +452,15 @@ impl<'a> Simulator<'a> {
             time_secs: self.end_secs(),
             kind: EventKind::Stop,
             spa: None,
-            message: format!("stop: {} samples", self.sample_count()),
+            message: match &self.law {
+                FeedbackLaw::Sdre(sdre) => format!(
+                    "stop: {} samples; SDRE fell back to the LQR gain on {} of {} SPA-ticks",
+                    self.sample_count(),
+                    sdre.fallback_ticks(),
+                    sdre.ticks()
+                ),
+                _ => format!("stop: {} samples", self.sample_count()),
+            },
         }
     }
 
@@ -467,21 +501,32 @@ impl<'a> Simulator<'a> {
         let mut x_d = DVector::<f64>::zeros(2 * n);
         x_d.rows_mut(0, n).copy_from(&q_d);
         x_d.rows_mut(n, n).copy_from(&v_d);
-        let command = self.controller.command(&self.x, &x_d, &feedforward_pa);
-        let events = self
-            .clamps
-            .observe(&command)
-            .into_iter()
-            .map(|change| Event {
-                time_secs: t_secs,
-                kind: if change.clamped {
-                    EventKind::Clamp
-                } else {
-                    EventKind::ClampRelease
-                },
-                spa: Some(change.spa),
-                message: change.message(),
-            })
+        let (gain, fallbacks) = self.law.gain(k, model, &self.x, &x_d);
+        let command = self
+            .controller
+            .command_with(gain, &self.x, &x_d, &feedforward_pa);
+        let fallback_events = fallbacks.into_iter().map(|change| Event {
+            time_secs: t_secs,
+            kind: EventKind::Fallback,
+            spa: Some(change.spa),
+            message: change.message(),
+        });
+        let events = fallback_events
+            .chain(
+                self.clamps
+                    .observe(&command)
+                    .into_iter()
+                    .map(|change| Event {
+                        time_secs: t_secs,
+                        kind: if change.clamped {
+                            EventKind::Clamp
+                        } else {
+                            EventKind::ClampRelease
+                        },
+                        spa: Some(change.spa),
+                        message: change.message(),
+                    }),
+            )
             .collect();
         let sample = Sample {
             time_secs: t_secs,
@@ -535,7 +580,14 @@ pub fn simulate(
     scenario: &Scenario,
     options: &SimulationOptions,
 ) -> Result<Simulation> {
-    let mut simulator = Simulator::new(model, design, scenario, options)?;
+    collect(Simulator::new(model, design, scenario, options)?)
+}
+
+/// Runs `simulator` to the end, collecting every sample.
+///
+/// # Errors
+/// As [`Simulator::next_step`].
+pub fn collect(mut simulator: Simulator<'_>) -> Result<Simulation> {
     let mut trajectory = simulator.empty_trajectory();
     trajectory.samples.reserve_exact(simulator.sample_count());
     trajectory.events.push(simulator.start_event());

@@ -37,21 +37,24 @@ pub enum EventKind {
     ClampRelease,
     Fault,
     Vent,
+    /// The controller fell back to the linear LQR gain for an SPA, or came back.
+    Fallback,
 }
 
 impl EventKind {
     /// Every kind, in declaration order.
-    pub const ALL: [EventKind; 6] = [
+    pub const ALL: [EventKind; 7] = [
         EventKind::Start,
         EventKind::Stop,
         EventKind::Clamp,
         EventKind::ClampRelease,
         EventKind::Fault,
         EventKind::Vent,
+        EventKind::Fallback,
     ];
 
     /// The kind's name in files and logs: `start`, `stop`, `clamp`,
-    /// `clamp_release`, `fault`, `vent`.
+    /// `clamp_release`, `fault`, `vent`, `fallback`.
     pub fn as_str(self) -> &'static str {
         match self {
             EventKind::Start => "start",
@@ -60,6 +63,7 @@ impl EventKind {
             EventKind::ClampRelease => "clamp_release",
             EventKind::Fault => "fault",
             EventKind::Vent => "vent",
+            EventKind::Fallback => "fallback",
         }
     }
 

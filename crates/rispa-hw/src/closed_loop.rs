@@ -33,7 +33,9 @@
 //! drops out its SPA falls back to $u_{ff} - K_z z$ with the integral frozen.
 
 use nalgebra::{DMatrix, DVector};
+use rispa_core::controller::{riccati_recursion, ControllerSpec, FallbackChange, SdreLaw};
 use rispa_core::integrate::zoh;
+use rispa_core::model::RingModel;
 use rispa_core::params::{RingParams, SpaParams};
 use rispa_core::riccati::{dare, dlqr};
 use serde::{Deserialize, Serialize};
@@ -55,6 +57,10 @@ pub struct ClosedLoopSettings {
     /// The integral runs only while $|y - r|$ is below this (m), so that it
     /// corrects the static offset near the target instead of winding up during the rise.
     pub integral_band_m: f64,
+    /// Which gain the loop uses (see the module docs): the static discrete
+    /// LQR, finite-horizon LQR from each repeat's start, or the SDRE on the
+    /// calibrated map.
+    pub controller: ControllerSpec,
 }
 
 impl Default for ClosedLoopSettings {
@@ -66,6 +72,7 @@ impl Default for ClosedLoopSettings {
             measurement_noise_m: 1e-4,
             pressure_disturbance_pa: 5e3,
             integral_band_m: 0.5e-3,
+            controller: ControllerSpec::Lqr,
         }
     }
 }
@@ -89,6 +96,59 @@ pub struct SpaDesign {
     pub damping_pa_s_per_m: f64,
 }
 
+/// The plant with the integral state: $(\begin{bmatrix}A_d&0\\TC&1\end{bmatrix}, \begin{bmatrix}B_d\\0\end{bmatrix})$.
+fn augmented(
+    ad: &DMatrix<f64>,
+    bd: &DMatrix<f64>,
+    period_secs: f64,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut aa = DMatrix::<f64>::zeros(3, 3);
+    aa.view_mut((0, 0), (2, 2)).copy_from(ad);
+    aa[(2, 0)] = period_secs;
+    aa[(2, 2)] = 1.0;
+    let mut ba = DMatrix::<f64>::zeros(3, 1);
+    ba[(0, 0)] = bd[(0, 0)];
+    ba[(1, 0)] = bd[(1, 0)];
+    (aa, ba)
+}
+
+/// The Bryson weights of the augmented plant, times the period.
+fn augmented_weights(
+    params: &RingParams,
+    settings: &ClosedLoopSettings,
+    period_secs: f64,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (t, w) = (period_secs, &params.weights);
+    let q = DMatrix::from_diagonal(&DVector::from_vec(vec![
+        t / w.position_scale_m.powi(2),
+        t / w.velocity_scale_m_per_s.powi(2),
+        t / settings.integral_scale_m_s.powi(2),
+    ]));
+    let r = DMatrix::from_element(1, 1, t / w.pressure_scale_pa.powi(2));
+    (q, r)
+}
+
+/// The augmented gain $[K_q, K_v, K_z]$ of one SPA with spring `stiffness_n_per_m`.
+fn spa_gain(
+    spa: &SpaParams,
+    stiffness_n_per_m: f64,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    period_secs: f64,
+) -> Result<[f64; 3]> {
+    let m = spa.mass_kg;
+    let a = DMatrix::from_row_slice(
+        2,
+        2,
+        &[0.0, 1.0, -stiffness_n_per_m / m, -spa.damping_n_s_per_m / m],
+    );
+    let b = DMatrix::from_row_slice(2, 1, &[0.0, spa.area_m2 / m]);
+    let (ad, bd) = zoh(&a, &b, period_secs)?;
+    let (aa, ba) = augmented(&ad, &bd, period_secs);
+    let lqr = dlqr(&aa, &ba, q, r, None)?;
+    Ok([lqr.gain[(0, 0)], lqr.gain[(0, 1)], lqr.gain[(0, 2)]])
+}
+
 fn design_spa(
     spa: &SpaParams,
     params: &RingParams,
@@ -104,21 +164,8 @@ fn design_spa(
     let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -k / m, -c / m]);
     let b = DMatrix::from_row_slice(2, 1, &[0.0, g / m]);
     let (ad, bd) = zoh(&a, &b, period_secs)?;
-    let t = period_secs;
-    let mut aa = DMatrix::<f64>::zeros(3, 3);
-    aa.view_mut((0, 0), (2, 2)).copy_from(&ad);
-    aa[(2, 0)] = t;
-    aa[(2, 2)] = 1.0;
-    let mut ba = DMatrix::<f64>::zeros(3, 1);
-    ba[(0, 0)] = bd[(0, 0)];
-    ba[(1, 0)] = bd[(1, 0)];
-    let w = &params.weights;
-    let q = DMatrix::from_diagonal(&DVector::from_vec(vec![
-        t / w.position_scale_m.powi(2),
-        t / w.velocity_scale_m_per_s.powi(2),
-        t / settings.integral_scale_m_s.powi(2),
-    ]));
-    let r = DMatrix::from_element(1, 1, t / w.pressure_scale_pa.powi(2));
+    let (aa, ba) = augmented(&ad, &bd, period_secs);
+    let (q, r) = augmented_weights(params, settings, period_secs);
     let lqr = dlqr(&aa, &ba, &q, &r, None)?;
     let spectral_radius = lqr
         .closed_loop_eigenvalues
@@ -210,6 +257,26 @@ pub struct ControlStep {
     pub clamped: Vec<bool>,
     /// Estimated velocity (m/s).
     pub velocity_m_per_s: Vec<f64>,
+    /// SPAs whose SDRE solve failed this tick (they used the LQR gain), or recovered.
+    pub fallbacks: Vec<FallbackChange>,
+}
+
+/// The gain schedule of the running loop.
+#[derive(Debug, Clone)]
+enum LoopLaw {
+    /// The design's gain at every tick.
+    Static,
+    /// `gains[i][k]`: SPA i's gain at tick k of a repeat; the design's after.
+    FiniteHorizon { gains: Vec<Vec<[f64; 3]>> },
+    /// A DARE per SPA and tick on the calibrated map's secant stiffness.
+    Sdre {
+        model: Box<RingModel>,
+        q: DMatrix<f64>,
+        r: DMatrix<f64>,
+        in_fallback: Vec<bool>,
+        fallback_ticks: u64,
+        ticks: u64,
+    },
 }
 
 /// The running controller: observer and integrator states.
@@ -222,19 +289,156 @@ pub struct ClosedLoop {
     prior: Vec<[f64; 2]>,
     integral_m_s: Vec<f64>,
     started: bool,
+    /// Ticks since the last reset (the finite horizon's clock).
+    tick: usize,
+    law: LoopLaw,
 }
 
 impl ClosedLoop {
-    /// A controller with the valve range `min_pa … max_pa`.
-    pub fn new(design: ClosedLoopDesign, min_pa: f64, max_pa: f64) -> Self {
+    /// The controller `design.settings.controller` of `model` (its
+    /// calibrated map for the SDRE) with the valve range `min_pa … max_pa`.
+    ///
+    /// # Errors
+    /// [`Error::Core`] for a finite horizon that does not fit the period or
+    /// whose recursion fails, the SDRE on a model without a calibrated map.
+    pub fn new(
+        design: ClosedLoopDesign,
+        model: &RingModel,
+        min_pa: f64,
+        max_pa: f64,
+    ) -> Result<Self> {
         let n = design.spas.len();
-        Self {
+        let period_secs = design.period_secs;
+        let params = model.params();
+        let law = match design.settings.controller {
+            ControllerSpec::Lqr => LoopLaw::Static,
+            ControllerSpec::FiniteHorizon {
+                horizon_secs,
+                terminal_weight,
+            } => {
+                let steps = (horizon_secs / period_secs).round();
+                if !(steps >= 1.0 && steps <= rispa_core::controller::HORIZON_MAX_STEPS as f64) {
+                    return Err(Error::Options {
+                        message: format!(
+                            "horizon_secs = {horizon_secs} is not allowed: give at least one loop period ({period_secs} s) and at most {} periods",
+                            rispa_core::controller::HORIZON_MAX_STEPS
+                        ),
+                    });
+                }
+                let (q, r) = augmented_weights(params, &design.settings, period_secs);
+                let gains = design
+                    .spas
+                    .iter()
+                    .map(|d| {
+                        let ad = DMatrix::from_row_slice(
+                            2,
+                            2,
+                            &[d.ad[0][0], d.ad[0][1], d.ad[1][0], d.ad[1][1]],
+                        );
+                        let bd = DMatrix::from_column_slice(2, 1, &d.bd);
+                        let (aa, ba) = augmented(&ad, &bd, period_secs);
+                        let schedule = riccati_recursion(
+                            &aa,
+                            &ba,
+                            &q,
+                            None,
+                            &r,
+                            &(&q * terminal_weight),
+                            steps as usize,
+                            steps as usize,
+                        )?;
+                        Ok(schedule
+                            .iter()
+                            .map(|k| [k[(0, 0)], k[(0, 1)], k[(0, 2)]])
+                            .collect())
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                LoopLaw::FiniteHorizon { gains }
+            }
+            ControllerSpec::Sdre => {
+                ControllerSpec::Sdre.check_model(model)?;
+                let (q, r) = augmented_weights(params, &design.settings, period_secs);
+                LoopLaw::Sdre {
+                    model: Box::new(model.clone()),
+                    q,
+                    r,
+                    in_fallback: vec![false; n],
+                    fallback_ticks: 0,
+                    ticks: 0,
+                }
+            }
+        };
+        Ok(Self {
             design,
             min_pa,
             max_pa,
             prior: vec![[0.0; 2]; n],
             integral_m_s: vec![0.0; n],
             started: false,
+            tick: 0,
+            law,
+        })
+    }
+
+    /// SDRE only: (SPA-ticks that fell back to the LQR gain, SPA-ticks solved).
+    pub fn fallback_counts(&self) -> Option<(u64, u64)> {
+        match &self.law {
+            LoopLaw::Sdre {
+                fallback_ticks,
+                ticks,
+                ..
+            } => Some((*fallback_ticks, *ticks)),
+            _ => None,
+        }
+    }
+
+    /// The gain of SPA `i` this tick, at estimated position `q_m` with
+    /// reference `q_d_m`; an SDRE fallback change, if any.
+    fn gain(&mut self, i: usize, q_m: f64, q_d_m: f64) -> ([f64; 3], Option<FallbackChange>) {
+        let d = &self.design.spas[i];
+        match &mut self.law {
+            LoopLaw::Static => (d.gain, None),
+            LoopLaw::FiniteHorizon { gains } => (*gains[i].get(self.tick).unwrap_or(&d.gain), None),
+            LoopLaw::Sdre {
+                model,
+                q,
+                r,
+                in_fallback,
+                fallback_ticks,
+                ticks,
+            } => {
+                *ticks += 1;
+                let kappa = SdreLaw::secant_stiffness_n_per_m(model, i, q_m, q_d_m);
+                let solved = if kappa.is_finite() && kappa > 0.0 {
+                    spa_gain(model.spa(i), kappa, q, r, self.design.period_secs)
+                } else {
+                    Err(Error::Options {
+                        message: format!("secant stiffness {kappa} N/m is not positive"),
+                    })
+                };
+                match solved {
+                    Ok(gain) => {
+                        let change =
+                            std::mem::replace(&mut in_fallback[i], false).then(|| FallbackChange {
+                                spa: i,
+                                started: false,
+                                cause: String::new(),
+                            });
+                        (gain, change)
+                    }
+                    Err(cause) => {
+                        *fallback_ticks += 1;
+                        let change = (!std::mem::replace(&mut in_fallback[i], true)).then(|| {
+                            FallbackChange {
+                                spa: i,
+                                started: true,
+                                cause: format!("κ = {kappa:.4e} N/m: {cause}"),
+                            }
+                        });
+                        (d.gain, change)
+                    }
+                }
+            }
         }
     }
 
@@ -246,6 +450,7 @@ impl ClosedLoop {
     /// Forgets the estimates and the integral (before a repeat).
     pub fn reset(&mut self) {
         self.started = false;
+        self.tick = 0;
         self.integral_m_s.iter_mut().for_each(|z| *z = 0.0);
     }
 
@@ -265,40 +470,44 @@ impl ClosedLoop {
             applied_pa: Vec::with_capacity(n),
             clamped: Vec::with_capacity(n),
             velocity_m_per_s: Vec::with_capacity(n),
+            fallbacks: Vec::new(),
         };
         for i in 0..n {
-            let d = &self.design.spas[i];
             if !self.started {
                 self.prior[i] = [measured_m[i].unwrap_or(reference_m[i]), 0.0];
             }
             let prior = self.prior[i];
+            let observer_gain = self.design.spas[i].observer_gain;
             let estimate = match measured_m[i] {
                 Some(y) => {
                     let innovation = y - prior[0];
                     [
-                        prior[0] + d.observer_gain[0] * innovation,
-                        prior[1] + d.observer_gain[1] * innovation,
+                        prior[0] + observer_gain[0] * innovation,
+                        prior[1] + observer_gain[1] * innovation,
                     ]
                 }
                 None => prior,
             };
+            let (gain, fallback) = self.gain(i, estimate[0], reference_m[i]);
+            out.fallbacks.extend(fallback);
+            let d = &self.design.spas[i];
             let feedforward = hold_pa[i] + d.damping_pa_s_per_m * reference_m_per_s[i];
             let z = self.integral_m_s[i];
             let requested = match measured_m[i] {
                 Some(_) => {
                     feedforward
-                        - d.gain[0] * (estimate[0] - reference_m[i])
-                        - d.gain[1] * (estimate[1] - reference_m_per_s[i])
-                        - d.gain[2] * z
+                        - gain[0] * (estimate[0] - reference_m[i])
+                        - gain[1] * (estimate[1] - reference_m_per_s[i])
+                        - gain[2] * z
                 }
-                None => feedforward - d.gain[2] * z,
+                None => feedforward - gain[2] * z,
             };
             let applied = requested.clamp(self.min_pa, self.max_pa);
             if let Some(y) = measured_m[i]
                 .filter(|y| (y - reference_m[i]).abs() < self.design.settings.integral_band_m)
             {
                 let next = z + t * (y - reference_m[i]);
-                let next_requested = requested - d.gain[2] * (next - z);
+                let next_requested = requested - gain[2] * (next - z);
                 let inside = requested == applied;
                 let unwinds = (next_requested - applied).abs() < (requested - applied).abs();
                 if inside || unwinds {
@@ -319,6 +528,7 @@ impl ClosedLoop {
             out.velocity_m_per_s.push(estimate[1]);
         }
         self.started = true;
+        self.tick += 1;
         out
     }
 }
@@ -338,7 +548,8 @@ mod tests {
         }
         // On the design model itself: a step settles at the reference.
         let d = &design.spas[0];
-        let mut control = ClosedLoop::new(design.clone(), -80e3, 140e3);
+        let model = RingModel::new(params.clone()).unwrap();
+        let mut control = ClosedLoop::new(design.clone(), &model, -80e3, 140e3).unwrap();
         let r0 = 0.025;
         let mut x = [0.14 * r0, 0.0];
         let target = 0.6 * r0;

@@ -27,18 +27,31 @@ pub struct FaultSettings {
     pub tolerance_pa: f64,
     /// … plus this fraction of the expected pressure.
     pub tolerance_fraction: f64,
-    /// Consecutive ticks outside the tolerance that make a fault.
-    pub ticks: u32,
+    /// How long (s) the feedback must stay outside the tolerance to be a
+    /// fault: the same time at any loop rate (at least one tick).
+    pub persist_secs: f64,
+}
+
+impl FaultSettings {
+    /// Consecutive ticks outside the tolerance that make a fault at loop period `period_secs`.
+    pub fn ticks(&self, period_secs: f64) -> u32 {
+        let ticks = (self.persist_secs / period_secs - 1e-9).ceil();
+        if ticks.is_finite() {
+            ticks.clamp(1.0, f64::from(u32::MAX)) as u32
+        } else {
+            1
+        }
+    }
 }
 
 impl Default for FaultSettings {
-    /// 30 ms valves; 3 kPa + 5 %; 5 ticks (250 ms at 20 Hz).
+    /// 30 ms valves; 3 kPa + 5 %; for 250 ms (5 ticks at 20 Hz, 25 at 100 Hz).
     fn default() -> Self {
         Self {
             valve_time_constant_secs: 0.03,
             tolerance_pa: 3e3,
             tolerance_fraction: 0.05,
-            ticks: 5,
+            persist_secs: 0.25,
         }
     }
 }
@@ -46,6 +59,7 @@ impl Default for FaultSettings {
 /// Watches the valve feedback against a first-order model of the set-points.
 pub(crate) struct ValveMonitor {
     settings: FaultSettings,
+    ticks: u32,
     decay: f64,
     expected_pa: Option<Vec<f64>>,
     outside: Vec<u32>,
@@ -55,6 +69,7 @@ impl ValveMonitor {
     pub(crate) fn new(settings: &FaultSettings, period_secs: f64, n: usize) -> Self {
         Self {
             decay: (-period_secs / settings.valve_time_constant_secs).exp(),
+            ticks: settings.ticks(period_secs),
             settings: settings.clone(),
             expected_pa: None,
             outside: vec![0; n],
@@ -63,7 +78,7 @@ impl ValveMonitor {
 
     /// Consecutive ticks outside the tolerance that make a fault.
     pub(crate) fn ticks(&self) -> u32 {
-        self.settings.ticks
+        self.ticks
     }
 
     pub(crate) fn reset(&mut self) {
@@ -78,7 +93,7 @@ impl ValveMonitor {
             let tolerance = self.settings.tolerance_pa + self.settings.tolerance_fraction * e.abs();
             if (m - e).abs() > tolerance {
                 self.outside[i] += 1;
-                if self.outside[i] >= self.settings.ticks {
+                if self.outside[i] >= self.ticks {
                     return Some((i, e, m));
                 }
             } else {
@@ -229,18 +244,21 @@ mod tests {
     fn a_valve_that_does_not_follow_is_found_after_its_ticks() {
         let settings = FaultSettings::default();
         let mut monitor = ValveMonitor::new(&settings, 0.05, 2);
+        assert_eq!(monitor.ticks(), 5);
+        assert_eq!(ValveMonitor::new(&settings, 0.01, 2).ticks(), 25);
+        assert_eq!(ValveMonitor::new(&settings, 1.0, 2).ticks(), 1);
         assert!(monitor.observe(&[-20e3, -20e3]).is_none());
-        for tick in 0..settings.ticks {
+        for tick in 0..monitor.ticks() {
             monitor.commanded(&[50e3, 50e3]);
             // Channel 1 stays at -20 kPa: stuck.
             let found = monitor.observe(&[50e3, -20e3]);
-            if tick + 1 < settings.ticks {
+            if tick + 1 < 5 {
                 assert!(found.is_none(), "tick {tick}");
             } else {
                 let (channel, expected, measured) = found.unwrap();
                 assert_eq!(channel, 1);
                 assert!(expected > 45e3 && measured == -20e3);
-                let text = valve_fault_message((channel, expected, measured), settings.ticks, "t");
+                let text = valve_fault_message((channel, expected, measured), 5, "t");
                 assert!(text.contains("stuck?"), "{text}");
             }
         }

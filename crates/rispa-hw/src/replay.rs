@@ -35,6 +35,7 @@ use std::collections::BTreeMap;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
+use rispa_core::controller::{ControllerSpec, FallbackChange};
 use rispa_core::model::RingModel;
 use rispa_core::params::RingParams;
 use rispa_core::trajectory::EventKind;
@@ -193,6 +194,29 @@ pub enum ControlMode {
     OpenLoop,
     /// Track the trajectory's reference from the sensor estimates; needs a calibration.
     ClosedLoop(ClosedLoopSettings),
+}
+
+impl ControlMode {
+    /// The mode a front end's flags describe: closed loop or not, and the
+    /// controller if one was named.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for a controller without the closed loop.
+    pub fn from_flags(closed_loop: bool, controller: Option<ControllerSpec>) -> Result<Self> {
+        match (closed_loop, controller) {
+            (false, None) => Ok(ControlMode::OpenLoop),
+            (false, Some(spec)) => Err(Error::Options {
+                message: format!(
+                    "controller {} applies to the closed loop only (--closed-loop; Python: closed_loop=True): an open-loop replay sends the trajectory's pressures, so choose its controller in rispa generate",
+                    spec.name()
+                ),
+            }),
+            (true, spec) => Ok(ControlMode::ClosedLoop(ClosedLoopSettings {
+                controller: spec.unwrap_or_default(),
+                ..ClosedLoopSettings::default()
+            })),
+        }
+    }
 }
 
 /// How to replay.
@@ -368,10 +392,11 @@ fn validate<R: Rig>(
     if !(f.valve_time_constant_secs > 0.0
         && f.tolerance_pa >= 0.0
         && f.tolerance_fraction >= 0.0
-        && f.ticks >= 1)
+        && f.persist_secs > 0.0
+        && f.persist_secs.is_finite())
     {
         return Err(Error::Options {
-            message: "fault settings: valve time constant > 0, tolerances ≥ 0, at least 1 tick"
+            message: "fault settings: valve time constant > 0, tolerances ≥ 0, a persistence > 0 s"
                 .into(),
         });
     }
@@ -431,13 +456,22 @@ fn prepare<'a, R: Rig>(
         ControlMode::OpenLoop => None,
         ControlMode::ClosedLoop(settings) => {
             let design = ClosedLoopDesign::new(&plan.params, period_secs, settings)?;
-            Some(ClosedLoop::new(design, limits.min_pa(), limits.max_pa()))
+            Some(design)
         }
     };
     let mut model = RingModel::new(plan.params.clone())?;
     if let Some(c) = calibration {
         model = model.with_static_map(c.static_map()?)?;
     }
+    let controller = match controller {
+        Some(design) => Some(ClosedLoop::new(
+            design,
+            &model,
+            limits.min_pa(),
+            limits.max_pa(),
+        )?),
+        None => None,
+    };
     let hold = |occlusion: &[f64]| -> Vec<f64> {
         let q = nalgebra::DVector::from_iterator(n, occlusion.iter().map(|o| o * r0));
         model
@@ -528,10 +562,14 @@ impl Prepared<'_> {
     /// The line that opens the recording's log.
     fn start_message(&self, identity: &RigIdentity) -> String {
         let mode = match &self.options.control {
-            ControlMode::OpenLoop => "open loop (the trajectory's pressures)",
-            ControlMode::ClosedLoop(_) => {
-                "closed loop (LQR with integral action on the sensor estimates, Kalman observer)"
-            }
+            ControlMode::ClosedLoop(settings) => match settings.controller {
+                ControllerSpec::Lqr => "closed loop (LQR with integral action on the sensor estimates, Kalman observer)".to_string(),
+                ControllerSpec::FiniteHorizon { horizon_secs, terminal_weight } => format!(
+                    "closed loop (finite-horizon LQR over {horizon_secs} s from each repeat's start, terminal weight {terminal_weight}, then the LQR; integral action, Kalman observer)"
+                ),
+                ControllerSpec::Sdre => "closed loop (SDRE on the calibrated map, a DARE per SPA and tick, the LQR gain as the logged fallback; integral action, Kalman observer)".to_string(),
+            },
+            ControlMode::OpenLoop => "open loop (the trajectory's pressures)".to_string(),
         };
         format!(
             "start: replay of {} on the {identity}: {mode}, {} repeats of {} ticks at {} Hz, {}{}",
@@ -875,7 +913,7 @@ impl<R: Rig> Run<'_, R> {
         if let Some(found) = self.monitor.observe(&reading.pressure_pa) {
             let message = valve_fault_message(
                 found,
-                self.prepared.options.faults.ticks,
+                self.monitor.ticks(),
                 &format!("{time_secs:.2} s (repeat {repeat})"),
             );
             let channel = found.0;
@@ -1066,7 +1104,15 @@ impl<R: Rig> Run<'_, R> {
                 return Ok(Some(End::Fault(fault)));
             }
             let occlusion = self.estimates();
-            let (pressure_pa, clamped) = self.control(k, &reading, &occlusion);
+            let (pressure_pa, clamped, fallbacks) = self.control(k, &reading, &occlusion);
+            for change in fallbacks {
+                self.recorder.event(
+                    time,
+                    EventKind::Fallback,
+                    Some(change.spa),
+                    format!("{} (repeat {repeat})", change.message()),
+                )?;
+            }
             self.log_clamps(time, repeat, &pressure_pa, &clamped)?;
             if clamped.iter().any(|&c| c) {
                 self.report.clamped_ticks += 1;
@@ -1085,6 +1131,25 @@ impl<R: Rig> Run<'_, R> {
             )?;
             self.report.ticks += 1;
         }
+        if let Some((fallen, solved)) = self
+            .prepared
+            .controller
+            .as_ref()
+            .and_then(ClosedLoop::fallback_counts)
+        {
+            self.recorder.log(
+                self.clock.elapsed_secs(),
+                if fallen > 0 {
+                    LogLevel::Warning
+                } else {
+                    LogLevel::Info
+                },
+                "rispa.replay",
+                &format!(
+                    "repeat {repeat}: the SDRE fell back to the LQR gain on {fallen} of {solved} SPA-ticks so far"
+                ),
+            )?;
+        }
         Ok(None)
     }
 
@@ -1095,11 +1160,15 @@ impl<R: Rig> Run<'_, R> {
         k: usize,
         reading: &RigReading,
         occlusion: &[f64],
-    ) -> (Vec<f64>, Vec<bool>) {
+    ) -> (Vec<f64>, Vec<bool>, Vec<FallbackChange>) {
         let prepared = &mut self.prepared;
         let n = prepared.plan.n_spas;
         let Some(controller) = prepared.controller.as_mut() else {
-            return (prepared.plan.pressure_pa[k].clone(), vec![false; n]);
+            return (
+                prepared.plan.pressure_pa[k].clone(),
+                vec![false; n],
+                Vec::new(),
+            );
         };
         let r0 = prepared.plan.params.geometry.lumen_radius_m;
         // `validate` guarantees a reference in closed loop.
@@ -1119,7 +1188,7 @@ impl<R: Rig> Run<'_, R> {
             &prepared.reference_rate_m_per_s[k],
             &prepared.hold_pa[k],
         );
-        (step.applied_pa, step.clamped)
+        (step.applied_pa, step.clamped, step.fallbacks)
     }
 
     fn log_clamps(

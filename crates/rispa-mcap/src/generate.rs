@@ -12,6 +12,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use rispa_core::control::{GainRecord, LqrDesign};
+use rispa_core::controller::ControllerSpec;
 use rispa_core::generate::{GenerateRequest, Generation};
 use rispa_core::params::ParamOverrides;
 use rispa_core::scenario::Scenario;
@@ -89,8 +90,12 @@ pub struct GenerateInputs {
 /// The controller as a file records it.
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerRecord {
-    /// `lqr`.
+    /// `lqr`, `finite-horizon` or `sdre`.
     pub kind: &'static str,
+    /// The controller as requested (kind and options).
+    pub spec: ControllerSpec,
+    /// What the LQR design below is to this controller.
+    pub lqr_role: &'static str,
     /// The Bryson scales.
     pub weights: rispa_core::params::LqrWeights,
     /// The state weight of one SPA: [1/q_s², 1/v_s²] (1/m², s²/m²).
@@ -117,9 +122,19 @@ pub const DENSE_GAIN_MAX_SPAS: usize = 64;
 
 impl ControllerRecord {
     /// The record of `design` for a ring of `n_spas`.
-    pub fn of(design: &LqrDesign, sampled_spectral_radius: f64) -> Self {
+    pub fn of(spec: &ControllerSpec, design: &LqrDesign, sampled_spectral_radius: f64) -> Self {
         ControllerRecord {
-            kind: "lqr",
+            kind: spec.name(),
+            spec: *spec,
+            lqr_role: match spec {
+                ControllerSpec::Lqr => "the controller",
+                ControllerSpec::FiniteHorizon { .. } => {
+                    "the gain after the horizon (the finite-horizon gains come from the same Q and R, with F = terminal_weight × Q)"
+                }
+                ControllerSpec::Sdre => {
+                    "the fallback of a tick whose SDRE solve fails (logged as a fallback event); the SDRE uses the same Q and R"
+                }
+            },
             weights: design.weights.clone(),
             q_per_spa: design.q_block,
             r_per_spa: design.r_block,
@@ -154,6 +169,7 @@ pub fn generation_provenance(
     provenance.parameters = Some(model.params().clone());
     provenance.controller = Some(
         serde_json::to_value(ControllerRecord::of(
+            &request.controller,
             &generation.design,
             sampled_spectral_radius,
         ))

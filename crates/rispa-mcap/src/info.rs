@@ -26,6 +26,8 @@ pub struct InfoReport {
     pub topics: BTreeMap<String, u64>,
     /// The scenario of the `rispa` record, if any.
     pub scenario: Option<serde_json::Value>,
+    /// The controller that made the trajectory (its kind and options), if recorded.
+    pub controller: Option<serde_json::Value>,
     /// Which topic the occlusion comes from (the model's state, the mock's
     /// truth, or the calibrated sensors), for repeat 0 of a recording.
     pub occlusion_source: &'static str,
@@ -118,17 +120,26 @@ pub fn summarize(recording: &Recording) -> InfoReport {
             parse_event_log_name(&entry.name).is_some_and(|(kind, _)| kind == EventKind::Clamp)
         })
         .count();
-    let scenario = recording
-        .metadata
-        .get(RISPA_METADATA)
-        .and_then(|m| m.get("scenario"))
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok());
+    let record = |key: &str| {
+        recording
+            .metadata
+            .get(RISPA_METADATA)
+            .and_then(|m| m.get(key))
+            .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok())
+    };
+    let scenario = record("scenario");
+    // Files from before the controller choice record only `kind: lqr`.
+    let controller = record("controller").map(|c| match c.get("spec") {
+        Some(spec) => spec.clone(),
+        None => serde_json::json!({ "kind": c.get("kind").cloned().unwrap_or_default() }),
+    });
     InfoReport {
         file: recording.path.display().to_string(),
         duration_secs: recording.duration_secs(),
         n_spas,
         topics: recording.topic_counts.clone(),
         scenario,
+        controller,
         occlusion_source: source,
         occlusion_metric: OCCLUSION_METRIC,
         settling_band: SETTLING_BAND,

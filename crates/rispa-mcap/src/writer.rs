@@ -662,13 +662,13 @@ fn ring_metadata(ring: &RingGeometry) -> Result<BTreeMap<String, String>> {
 ///
 /// Start, stop and vent are `INFO` (normal operation; a vent is the safe
 /// state), a clamp is a `WARNING` (the controller asked for more than the
-/// valves give), a fault is an `ERROR`.
+/// valves give), and so is a controller's fallback; a fault is an `ERROR`.
 pub fn event_log_level(kind: EventKind) -> LogLevel {
     match kind {
         EventKind::Start | EventKind::Stop | EventKind::ClampRelease | EventKind::Vent => {
             LogLevel::Info
         }
-        EventKind::Clamp => LogLevel::Warning,
+        EventKind::Clamp | EventKind::Fallback => LogLevel::Warning,
         EventKind::Fault => LogLevel::Error,
     }
 }
@@ -917,6 +917,7 @@ mod tests {
         assert_eq!(event_log_level(EventKind::Stop), LogLevel::Info);
         assert_eq!(event_log_level(EventKind::Vent), LogLevel::Info);
         assert_eq!(event_log_level(EventKind::Clamp), LogLevel::Warning);
+        assert_eq!(event_log_level(EventKind::Fallback), LogLevel::Warning);
         assert_eq!(event_log_level(EventKind::Fault), LogLevel::Error);
     }
 

@@ -5,11 +5,14 @@ use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
+use rispa_core::controller::ControllerSpec;
 use rispa_core::defaults;
 use rispa_core::generate::GenerateRequest;
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{Integrator, SimulationOptions};
+use rispa_hw::calibration::Calibration;
 use rispa_mcap::generate::{generate_trajectory, GenerateInputs};
+use rispa_mcap::Attachment;
 use rispa_mcap::Invocation;
 
 use crate::convert::{self, float_array, optional_number};
@@ -28,6 +31,40 @@ struct Common<'a, 'py> {
     max_step_secs: Option<&'a Bound<'py, PyAny>>,
     integrator: Option<&'a Bound<'py, PyAny>>,
     allow_overlap: bool,
+    controller: Controller<'a, 'py>,
+    calibration: Option<&'a Bound<'py, PyAny>>,
+}
+
+/// The `controller`, `horizon_secs` and `terminal_weight` arguments.
+pub struct Controller<'a, 'py> {
+    pub name: Option<&'a Bound<'py, PyAny>>,
+    pub horizon_secs: Option<&'a Bound<'py, PyAny>>,
+    pub terminal_weight: Option<&'a Bound<'py, PyAny>>,
+}
+
+impl Controller<'_, '_> {
+    /// The controller named, or None when no argument was given.
+    pub fn spec(&self) -> Result<Option<ControllerSpec>> {
+        let name = match self.name.filter(|o| !o.is_none()) {
+            Some(obj) => Some(obj.extract::<String>().map_err(|_| {
+                input(format!(
+                    "controller: expected one of \"lqr\", \"finite-horizon\", \"sdre\", got {}",
+                    convert::type_name(obj)
+                ))
+            })?),
+            None => None,
+        };
+        let horizon_secs = optional_number("horizon_secs", self.horizon_secs)?;
+        let terminal_weight = optional_number("terminal_weight", self.terminal_weight)?;
+        if name.is_none() && horizon_secs.is_none() && terminal_weight.is_none() {
+            return Ok(None);
+        }
+        Ok(Some(ControllerSpec::from_name(
+            name.as_deref().unwrap_or("lqr"),
+            horizon_secs,
+            terminal_weight,
+        )?))
+    }
 }
 
 /// The `integrator` argument: None, "auto", "exact" or "rk4".
@@ -71,6 +108,16 @@ fn run_scenario(
         }
         None => None,
     };
+    let mut attachments: Vec<Attachment> = attachment.into_iter().collect();
+    let static_map = match common.calibration.filter(|o| !o.is_none()) {
+        Some(obj) => {
+            let path = path_arg("calibration", obj)?;
+            let calibration = Calibration::load(&path)?;
+            attachments.push(Attachment::json("calibration.json", &calibration)?);
+            Some(calibration.static_map_for(ring.spa_count(spas_hint)?)?)
+        }
+        None => None,
+    };
     let request = GenerateRequest {
         scenario,
         ring,
@@ -81,12 +128,13 @@ fn run_scenario(
             max_step_secs: optional_number("max_step_secs", common.max_step_secs)?,
             integrator: integrator_arg(common.integrator)?,
         },
-        static_map: None,
+        static_map,
         allow_overlap: common.allow_overlap,
+        controller: common.controller.spec()?.unwrap_or_default(),
     };
     let inputs = GenerateInputs {
         invocation: Invocation::python(call),
-        attachments: attachment.into_iter().collect(),
+        attachments,
     };
     let file = py.detach(|| guarded(|| Ok(generate_trajectory(&request, &inputs)?)))?;
     Ok(Trajectory { file })
@@ -122,6 +170,18 @@ fn run_scenario(
 ///     Accept targets at which neighbouring tips overlap (both deeper than
 ///     the largest occlusion at which the ring's tips fit side by side, the
 ///     chord criterion of ``rispa design``); refused by default.
+/// controller : {"lqr", "finite-horizon", "sdre"}, optional
+///     The feedback law: the static LQR (default); finite-horizon LQR over
+///     ``horizon_secs`` (default 2) with terminal cost ``terminal_weight``
+///     (default 100) times Q, then the LQR; or the SDRE, a Riccati solve per
+///     tick on the calibrated map (needs ``calibration``; a failed solve
+///     falls back to the LQR gain and is logged as a ``fallback`` event).
+/// horizon_secs, terminal_weight : float, optional
+///     The finite-horizon controller's options (refused with another one).
+/// calibration : str or os.PathLike, optional
+///     A calibration written by :func:`calibrate`: its per-SPA pressure →
+///     occlusion maps replace the linear static map in the feed-forward and
+///     the simulated plant; attached to the file.
 ///
 /// Returns
 /// -------
@@ -143,8 +203,8 @@ fn run_scenario(
 /// True
 #[pyfunction]
 #[pyo3(
-    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
-    text_signature = "(occlusion, *, spas=5, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
+    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
+    text_signature = "(occlusion, *, spas=5, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_symmetric(
@@ -159,6 +219,10 @@ pub fn generate_symmetric(
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
     allow_overlap: bool,
+    controller: Option<&Bound<'_, PyAny>>,
+    horizon_secs: Option<&Bound<'_, PyAny>>,
+    terminal_weight: Option<&Bound<'_, PyAny>>,
+    calibration: Option<&Bound<'_, PyAny>>,
 ) -> Result<Trajectory> {
     let occlusion = convert::occlusion("occlusion", occlusion)?;
     let common = Common {
@@ -171,6 +235,12 @@ pub fn generate_symmetric(
         max_step_secs,
         integrator,
         allow_overlap,
+        controller: Controller {
+            name: controller,
+            horizon_secs,
+            terminal_weight,
+        },
+        calibration,
     };
     run_scenario(
         py,
@@ -192,7 +262,7 @@ pub fn generate_symmetric(
 ///     text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
 /// spas : int, optional
 ///     Number of SPAs; default ``len(occlusions)``.
-/// duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
+/// duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
 ///     As for :func:`generate_symmetric`.
 ///
 /// Returns
@@ -208,8 +278,8 @@ pub fn generate_symmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
-    text_signature = "(occlusions, *, spas=None, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
+    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
+    text_signature = "(occlusions, *, spas=None, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_asymmetric(
@@ -224,6 +294,10 @@ pub fn generate_asymmetric(
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
     allow_overlap: bool,
+    controller: Option<&Bound<'_, PyAny>>,
+    horizon_secs: Option<&Bound<'_, PyAny>>,
+    terminal_weight: Option<&Bound<'_, PyAny>>,
+    calibration: Option<&Bound<'_, PyAny>>,
 ) -> Result<Trajectory> {
     let occlusions = convert::occlusion_list("occlusions", occlusions)?;
     let common = Common {
@@ -236,6 +310,12 @@ pub fn generate_asymmetric(
         max_step_secs,
         integrator,
         allow_overlap,
+        controller: Controller {
+            name: controller,
+            horizon_secs,
+            terminal_weight,
+        },
+        calibration,
     };
     run_scenario(
         py,
@@ -262,7 +342,7 @@ pub fn generate_asymmetric(
 ///     Number of cycles; default 1.
 /// baseline : float or str, optional
 ///     Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
-/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
+/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
 ///     As for :func:`generate_symmetric`; the default duration is
 ///     ``cycles * 60 / frequency_cpm`` seconds.
 ///
@@ -279,8 +359,8 @@ pub fn generate_asymmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
-    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=5, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
+    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
+    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=5, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_peristaltic(
@@ -298,6 +378,10 @@ pub fn generate_peristaltic(
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
     allow_overlap: bool,
+    controller: Option<&Bound<'_, PyAny>>,
+    horizon_secs: Option<&Bound<'_, PyAny>>,
+    terminal_weight: Option<&Bound<'_, PyAny>>,
+    calibration: Option<&Bound<'_, PyAny>>,
 ) -> Result<Trajectory> {
     let amplitude = convert::occlusion("amplitude", amplitude)?;
     let baseline = match baseline.filter(|b| !b.is_none()) {
@@ -321,6 +405,12 @@ pub fn generate_peristaltic(
         max_step_secs,
         integrator,
         allow_overlap,
+        controller: Controller {
+            name: controller,
+            horizon_secs,
+            terminal_weight,
+        },
+        calibration,
     };
     run_scenario(py, scenario, "rispa.generate_peristaltic", common)
 }
@@ -364,7 +454,7 @@ fn custom_targets(
 ///     Strictly increasing times (s) from 0, shape (k,).
 /// occlusions : array_like
 ///     Target occlusion ratio per SPA at each time, shape (k, n).
-/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
+/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
 ///     As for :func:`generate_symmetric`; the default ``spas`` is n and the
 ///     default duration the last time (10 s for a single row).
 ///
@@ -385,8 +475,8 @@ fn custom_targets(
 /// read_targets : reads such a table from a CSV file.
 #[pyfunction]
 #[pyo3(
-    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false),
-    text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False)"
+    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
+    text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_custom(
@@ -402,6 +492,10 @@ pub fn generate_custom(
     max_step_secs: Option<&Bound<'_, PyAny>>,
     integrator: Option<&Bound<'_, PyAny>>,
     allow_overlap: bool,
+    controller: Option<&Bound<'_, PyAny>>,
+    horizon_secs: Option<&Bound<'_, PyAny>>,
+    terminal_weight: Option<&Bound<'_, PyAny>>,
+    calibration: Option<&Bound<'_, PyAny>>,
 ) -> Result<Trajectory> {
     let (times_secs, occlusions) = custom_targets(times_secs, occlusions)?;
     let common = Common {
@@ -414,6 +508,12 @@ pub fn generate_custom(
         max_step_secs,
         integrator,
         allow_overlap,
+        controller: Controller {
+            name: controller,
+            horizon_secs,
+            terminal_weight,
+        },
+        calibration,
     };
     run_scenario(
         py,

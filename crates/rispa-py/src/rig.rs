@@ -210,6 +210,14 @@ fn rig_spec(rig: Option<&MockRig>, n_spas: usize, seed: i64, pacing: Pacing) -> 
 ///     As fast as possible; real time (1) is refused from Python.
 /// seed : int
 ///     Seed of the default rig (ignored when ``rig`` is given).
+/// controller : {"lqr", "finite-horizon", "sdre"}, optional
+///     Closed loop only: the discrete LQR with integral action (default),
+///     finite-horizon LQR from each repeat's start over ``horizon_secs``
+///     (default 2) with terminal cost ``terminal_weight`` (default 100) times
+///     Q, or the SDRE on the calibration's maps (a DARE per SPA and tick; a
+///     failed solve uses the LQR gain and is logged as a ``fallback`` event).
+/// horizon_secs, terminal_weight : float, optional
+///     The finite-horizon controller's options.
 ///
 /// Returns
 /// -------
@@ -229,7 +237,7 @@ fn rig_spec(rig: Option<&MockRig>, n_spas: usize, seed: i64, pacing: Pacing) -> 
 ///     A trajectory or calibration that does not exist.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-#[pyo3(signature = (trajectory_path, output_path, *, rig = None, repeats = 1, closed_loop = false, calibration = None, speed = None, seed = 0))]
+#[pyo3(signature = (trajectory_path, output_path, *, rig = None, repeats = 1, closed_loop = false, calibration = None, speed = None, seed = 0, controller = None, horizon_secs = None, terminal_weight = None))]
 pub fn replay<'py>(
     py: Python<'py>,
     trajectory_path: &Bound<'py, PyAny>,
@@ -240,7 +248,19 @@ pub fn replay<'py>(
     calibration: Option<&Bound<'py, PyAny>>,
     speed: Option<&Bound<'py, PyAny>>,
     seed: i64,
+    controller: Option<&Bound<'py, PyAny>>,
+    horizon_secs: Option<&Bound<'py, PyAny>>,
+    terminal_weight: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
+    let control = ControlMode::from_flags(
+        closed_loop,
+        crate::generate::Controller {
+            name: controller,
+            horizon_secs,
+            terminal_weight,
+        }
+        .spec()?,
+    )?;
     let trajectory = path_arg("trajectory_path", trajectory_path)?;
     let output = path_arg("output_path", output_path)?;
     let calibration_path = calibration
@@ -273,11 +293,7 @@ pub fn replay<'py>(
                 calibration: calibration_path,
                 options: ReplayOptions {
                     repeats: repeats as u32,
-                    control: if closed_loop {
-                        ControlMode::ClosedLoop(Default::default())
-                    } else {
-                        ControlMode::OpenLoop
-                    },
+                    control,
                     invocation: Invocation::python("rispa.replay"),
                     ..ReplayOptions::default()
                 },

@@ -107,6 +107,7 @@ fn request(
         },
         static_map,
         allow_overlap: common.allow_overlap,
+        controller: super::controller_spec(&common.controller)?,
     })
 }
 

@@ -16,6 +16,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     if let Some(scenario) = &report.scenario {
         text += &format!("  scenario: {scenario}\n");
     }
+    if let Some(controller) = &report.controller {
+        text += &format!("  controller: {controller}\n");
+    }
     text += &format!(
         "  duration: {:.2} s, {} SPAs, {} clamps\n  topics:\n",
         report.duration_secs, report.n_spas, report.clamps

@@ -67,6 +67,21 @@ pub fn is_closed_output(error: &anyhow::Error) -> bool {
     })
 }
 
+/// The controller the flags name (`--controller`, `--horizon-secs`, `--terminal-weight`).
+pub fn controller_spec(
+    args: &crate::cli::ControllerArgs,
+) -> Result<rispa_core::controller::ControllerSpec> {
+    let name = args
+        .controller
+        .unwrap_or(crate::cli::ControllerArg::Lqr)
+        .name();
+    Ok(rispa_core::controller::ControllerSpec::from_name(
+        name,
+        args.horizon_secs,
+        args.terminal_weight,
+    )?)
+}
+
 /// Parses an occlusion flag, naming the flag in the error.
 pub fn occlusion_flag(flag: &str, text: &str) -> Result<f64> {
     rispa_core::scenario::parse_occlusion(text).map_err(|e| anyhow::anyhow!("--{flag} {text}: {e}"))

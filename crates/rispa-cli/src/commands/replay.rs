@@ -9,6 +9,13 @@ use super::{rig, Outcome};
 use crate::cli::ReplayArgs;
 
 pub fn run(args: &ReplayArgs) -> Result<Outcome> {
+    let given = &args.controller;
+    let named = given.controller.is_some()
+        || given.horizon_secs.is_some()
+        || given.terminal_weight.is_some();
+    let controller = named.then(|| super::controller_spec(given)).transpose()?;
+    let control = ControlMode::from_flags(args.closed_loop, controller)?;
+    let controller_name = controller.unwrap_or_default().name();
     let request = ReplayRequest {
         trajectory: args.trajectory.clone(),
         output: args.output.clone(),
@@ -16,11 +23,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
         calibration: args.calibration.clone(),
         options: ReplayOptions {
             repeats: args.repeats,
-            control: if args.closed_loop {
-                ControlMode::ClosedLoop(Default::default())
-            } else {
-                ControlMode::OpenLoop
-            },
+            control,
             rest_secs: args.rest_secs,
             settle_secs: args.settle_secs,
             invocation: Invocation::cli(),
@@ -56,7 +59,11 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
                 report.repeats_completed,
                 outcome.plan_ticks,
                 outcome.rate_hz,
-                if args.closed_loop { "closed loop" } else { "open loop" },
+                if args.closed_loop {
+                    format!("closed loop ({controller_name})")
+                } else {
+                    "open loop".to_string()
+                },
             );
             Ok(Outcome::Success)
         }

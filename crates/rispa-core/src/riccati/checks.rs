@@ -446,6 +446,11 @@ fn eigenvalue_condition(shifted: &DMatrix<Complex64>) -> f64 {
 
 /// The smallest singular value of a complex matrix.
 fn sigma_min(m: DMatrix<Complex64>) -> f64 {
+    // nalgebra's SVD panics on NaN; data that overflowed here (entries near
+    // f64::MAX) has no rank to test, and the solve that follows reports it.
+    if m.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        return f64::NAN;
+    }
     m.singular_values().min()
 }
 

@@ -10,6 +10,7 @@
 mod ads1115;
 mod common;
 mod config;
+mod controllers;
 mod faults;
 mod i2c_rig;
 mod identify;
