@@ -355,12 +355,15 @@ fn bad_controller_options_fail_cleanly() {
             "finite-horizon controller only",
         ),
         (vec!["--controller", "sdre"], "needs a nonlinear map"),
-        (vec!["--controller", "pid"], "invalid value 'pid'"),
+        (
+            vec!["--controller", "pid"],
+            "allowed are lqr, finite-horizon, sdre",
+        ),
     ] {
         let mut all = vec!["generate", "symmetric", "--occlusion", "0.6", "-o", path];
         all.extend(args);
         let output = rispa(&all);
-        if needle.starts_with("invalid value") {
+        if needle.starts_with("allowed are") {
             // clap's usage error: exit 2, one line.
             assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
             assert_eq!(stderr(&output).lines().count(), 1, "{}", stderr(&output));
