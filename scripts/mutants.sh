@@ -1,0 +1,226 @@
+#!/usr/bin/env bash
+# Mutation testing of named modules with cargo-mutants; the counts go into MUTANTS.md.
+#
+#   scripts/mutants.sh                  # the default modules: safety analysis calibration
+#   scripts/mutants.sh safety analysis  # the named ones
+#   scripts/mutants.sh --list safety    # the mutants of a module, nothing built
+#   scripts/mutants.sh --table          # only rewrite MUTANTS.md from earlier runs
+#   scripts/mutants.sh named            # issue 15's hand-written mutations
+#
+# Modules: safety, analysis, calibration, riccati-checks, discretize, mcap.
+# `named` runs scripts/named_mutants.py: mutations that once survived the
+# whole suite and that cargo-mutants does not generate (vent_all stopping at
+# the first failed DAC, ...), each applied alone against the tests covering it.
+#
+# cargo-mutants runs in place (--in-place, one job): it edits this checkout's
+# source files one mutant at a time and reuses target/, which a copy of the
+# tree would build again from nothing. Do not edit, commit or run cargo in the
+# checkout while it runs; it restores every file after each mutant, and this
+# script checks that afterwards. Each module runs only the tests that cover it
+# (one test target, a name filter), so that a mutant takes well under a minute
+# to build and test; the command of every run is written to MUTANTS.md.
+#
+# Results: target/mutants/<module>/mutants.out/ (outcomes.json, missed.txt, logs).
+# The table in MUTANTS.md between the `mutants:begin` and `mutants:end`
+# markers is rewritten; everything else in the file is kept.
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+root=$(pwd)
+out_root="$root/target/mutants"
+doc="$root/MUTANTS.md"
+export CARGO_BUILD_JOBS="${CARGO_BUILD_JOBS:-1}"
+
+if ! command -v cargo-mutants >/dev/null 2>&1; then
+    echo "cargo-mutants is missing: installing it from crates.io" >&2
+    nice -n 5 cargo install cargo-mutants --locked
+fi
+
+all_modules=(safety analysis calibration riccati-checks discretize mcap)
+default_modules=(safety analysis calibration)
+
+# module_args NAME: sets `args` (what to mutate, which tests) and `what` (a description).
+module_args() {
+    case "$1" in
+        safety)
+            what="SafeRig and ValveLimits (safety.rs); every vent_all and the I2C valves' vent (i2c_rig.rs, mock.rs, drivers/valve.rs)"
+            args=(-p rispa-hw
+                -f crates/rispa-hw/src/safety.rs
+                -f crates/rispa-hw/src/i2c_rig.rs
+                -f crates/rispa-hw/src/mock.rs
+                -f crates/rispa-hw/src/drivers/valve.rs
+                --re 'safety\.rs:|vent'
+                -C --lib -C --test=it
+                -- -- safe_rig:: sim_rig:: valve:: mock::tests:: --skip sim_rig::replay_of)
+            ;;
+        analysis)
+            what="the paper's tables from a recording (rispa-hw analysis.rs)"
+            args=(-p rispa-hw -f crates/rispa-hw/src/analysis.rs
+                -C --lib
+                -- -- analysis::)
+            ;;
+        calibration)
+            what="staircase, fits, calibration files (rispa-hw calibration.rs)"
+            args=(-p rispa-hw -f crates/rispa-hw/src/calibration.rs
+                -C --lib
+                -- -- calibration::)
+            ;;
+        riccati-checks)
+            what="the Riccati solvers' input and result checks (rispa-core riccati/checks.rs)"
+            args=(-p rispa-core -f crates/rispa-core/src/riccati/checks.rs
+                -C --lib
+                -- -- riccati::)
+            ;;
+        discretize)
+            what="zero-order hold and the engine (rispa-core discretize.rs)"
+            args=(-p rispa-core -f crates/rispa-core/src/discretize.rs
+                -C --lib
+                -- -- discretize::)
+            ;;
+        mcap)
+            what="the MCAP reader and writer (rispa-mcap reader.rs, writer.rs)"
+            args=(-p rispa-mcap
+                -f crates/rispa-mcap/src/reader.rs
+                -f crates/rispa-mcap/src/writer.rs
+                -C --lib)
+            ;;
+        *)
+            echo "unknown module '$1' (known: ${all_modules[*]})" >&2
+            exit 2
+            ;;
+    esac
+}
+
+# quoted ARGS...: the arguments as one shell line.
+quoted() {
+    local line="" a
+    for a in "$@"; do
+        if [[ "$a" =~ ^[A-Za-z0-9_./:=,+-]+$ ]]; then
+            line+="$a "
+        else
+            line+="'${a//\'/\'\\\'\'}' "
+        fi
+    done
+    printf '%s' "${line% }"
+}
+
+run_module() {
+    local name=$1 dir="$out_root/$1"
+    module_args "$name"
+    mkdir -p "$dir"
+    local cmd=(nice -n 5 cargo mutants --in-place -j 1 --no-shuffle
+        --minimum-test-timeout 60 -o "target/mutants/$name" "${args[@]}")
+    quoted "${cmd[@]}" >"$dir/command.txt"
+    date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
+    echo "== $name: $(cat "$dir/command.txt")" >&2
+    # cargo-mutants exits 2 when mutants were missed, 3 on timeouts: the table says which.
+    local status=0
+    "${cmd[@]}" || status=$?
+    echo "$status" >"$dir/exit.txt"
+    if grep -rl "changed by cargo-mutants" crates src tests 2>/dev/null; then
+        echo "cargo-mutants left a mutation in the files above: restore them (git checkout -- FILE)" >&2
+        exit 1
+    fi
+    if [ "$status" -ne 0 ] && [ "$status" -ne 2 ] && [ "$status" -ne 3 ]; then
+        echo "cargo-mutants failed on $name (exit $status): see $dir/mutants.out/debug.log" >&2
+        exit "$status"
+    fi
+}
+
+# The table of every module, from the outcomes.json files present.
+write_table() {
+    python3 - "$out_root" "$doc" "${all_modules[@]}" <<'PY'
+import json, pathlib, sys
+
+out_root, doc = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+modules = sys.argv[3:]
+rows = ["| module | caught | missed | unviable | timeout | score | run on |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
+commands, missed_lists = [], []
+for name in modules:
+    d = out_root / name
+    outcomes = d / "mutants.out" / "outcomes.json"
+    if not outcomes.exists():
+        rows.append(f"| {name} | | | | | not run | |")
+        continue
+    counts = {"CaughtMutant": 0, "MissedMutant": 0, "Unviable": 0, "Timeout": 0}
+    missed = []
+    for o in json.loads(outcomes.read_text())["outcomes"]:
+        scenario = o.get("scenario")
+        if not isinstance(scenario, dict) or "Mutant" not in scenario:
+            continue  # the baseline
+        summary = o.get("summary")
+        counts[summary] = counts.get(summary, 0) + 1
+        if summary == "MissedMutant":
+            m = scenario["Mutant"]
+            span = m.get("span", {}).get("start", {})
+            missed.append(f"{m.get('file')}:{span.get('line')}: {m.get('name', '')}".rstrip(": "))
+    caught, miss = counts["CaughtMutant"], counts["MissedMutant"]
+    score = f"{100.0 * caught / (caught + miss):.1f} %" if caught + miss else "–"
+    date = (d / "date.txt").read_text().strip() if (d / "date.txt").exists() else ""
+    rows.append(f"| {name} | {caught} | {miss} | {counts['Unviable']} | {counts['Timeout']} | {score} | {date} |")
+    if (d / "command.txt").exists():
+        commands.append(f"- {name}: `{(d / 'command.txt').read_text().strip()}`")
+    if missed:
+        missed_lists.append(f"- {name}:\n" + "\n".join(f"  - `{m}`" for m in missed))
+
+named = out_root / "named" / "results.json"
+if named.exists():
+    n = json.loads(named.read_text())
+    named_rows = ["| named mutation | outcome | test |", "| --- | --- | --- |"]
+    named_rows += [f"| {r['what']} | {r['outcome']} | `{r['test']}` |" for r in n["results"]]
+    named_rows += ["", f"(`scripts/mutants.sh named`, {n['date']})"]
+else:
+    named_rows = ["Named mutations (`scripts/mutants.sh named`): not run."]
+block = "\n".join(["<!-- mutants:begin (written by scripts/mutants.sh) -->", *rows, "",
+                   "Score = caught / (caught + missed). Commands, at the workspace root:", "",
+                   *commands, "", "Missed in the last run of each module:", "",
+                   *(missed_lists or ["- none"]), "", *named_rows, "<!-- mutants:end -->"])
+text = doc.read_text() if doc.exists() else "# Mutation testing\n\n"
+begin, end = "<!-- mutants:begin", "<!-- mutants:end -->"
+if begin in text and end in text:
+    head = text[: text.index(begin)]
+    tail = text[text.index(end) + len(end):]
+    text = head + block + tail
+else:
+    text = text.rstrip("\n") + "\n\n" + block + "\n"
+doc.write_text(text)
+print(f"wrote {doc}")
+PY
+}
+
+list_only=false
+table_only=false
+modules=()
+for a in "$@"; do
+    case "$a" in
+        --list) list_only=true ;;
+        --table) table_only=true ;;
+        -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+        *) modules+=("$a") ;;
+    esac
+done
+[ ${#modules[@]} -gt 0 ] || modules=("${default_modules[@]}")
+
+if $table_only; then
+    write_table
+    exit 0
+fi
+for m in "${modules[@]}"; do
+    if [ "$m" = named ]; then
+        python3 scripts/named_mutants.py
+        write_table
+    elif $list_only; then
+        module_args "$m"
+        # Only the filters: everything from -C on is about tests.
+        filters=()
+        for a in "${args[@]}"; do
+            [ "$a" = "-C" ] && break
+            filters+=("$a")
+        done
+        cargo mutants --list "${filters[@]}"
+    else
+        run_module "$m"
+        write_table
+    fi
+done
