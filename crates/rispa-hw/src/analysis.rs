@@ -621,6 +621,137 @@ mod tests {
         );
     }
 
+    /// A step from 0.2 to 0.6 at 1 s, sampled every 10 ms for 15 s.
+    fn step_times_and_reference() -> (Vec<f64>, Vec<f64>) {
+        let times_secs: Vec<f64> = (0..1500).map(|k| k as f64 * 0.01).collect();
+        let reference = times_secs
+            .iter()
+            .map(|&t| if t < 1.0 - 1e-9 { 0.2 } else { 0.6 })
+            .collect();
+        (times_secs, reference)
+    }
+
+    /// A first-order response to the step with time constant `tau_secs`.
+    fn first_order(times_secs: &[f64], tau_secs: f64) -> Vec<f64> {
+        times_secs
+            .iter()
+            .map(|&t| {
+                if t < 1.0 - 1e-9 {
+                    0.2
+                } else {
+                    0.6 - 0.4 * (-(t - 1.0) / tau_secs).exp()
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn settling_time_is_the_median_over_the_repeats_that_settle() {
+        let (times_secs, reference) = step_times_and_reference();
+        // Settles in τ·ln 50 (the 2 % band of the 0.4 step): 1.56 s, 3.91 s, 0.78 s;
+        // the third repeat still swings ±0.1 at its end and never settles.
+        let taus_secs = [0.4, 1.0, 0.2];
+        let swinging: Vec<f64> = times_secs
+            .iter()
+            .map(|&t| 0.6 + 0.1 * (2.0 * std::f64::consts::PI * t).cos())
+            .collect();
+        let repeats = vec![
+            series_of(&times_secs, &reference, &first_order(&times_secs, 0.4)),
+            series_of(&times_secs, &reference, &first_order(&times_secs, 1.0)),
+            series_of(&times_secs, &reference, &swinging),
+            series_of(&times_secs, &reference, &first_order(&times_secs, 0.2)),
+        ];
+        let s = stats(&repeats, 0.6, false, &AnalysisOptions::default());
+        assert_eq!((s.settled_repeats, s.settled_to_target_repeats), (3, 3));
+        // The median of the three, not their mean (2.09 s) nor the last one's.
+        let expected_secs = taus_secs[0] * 50f64.ln();
+        let settle_secs = s.settling_time_secs.unwrap();
+        assert!((settle_secs - expected_secs).abs() < 0.02, "{s:?}");
+        let to_target_secs = s.settling_to_target_secs.unwrap();
+        assert!((to_target_secs - expected_secs).abs() < 0.02, "{s:?}");
+        // A step is not tracking: no bias, deviation or spread.
+        assert_eq!(
+            (s.tracking_bias, s.tracking_error_std, s.repeat_spread),
+            (None, None, None)
+        );
+    }
+
+    #[test]
+    fn final_occlusion_statistics_are_over_the_repeats() {
+        // Each repeat ends on a constant final window; the samples before it do not count.
+        let times_secs: Vec<f64> = (0..100).map(|k| k as f64 * 0.05).collect();
+        let reference = vec![0.5; 100];
+        let repeats: Vec<Series> = [0.50, 0.56, 0.53]
+            .iter()
+            .map(|&end| {
+                let measured: Vec<f64> = times_secs
+                    .iter()
+                    .map(|&t| if t < 3.5 { 0.1 } else { end })
+                    .collect();
+                series_of(&times_secs, &reference, &measured)
+            })
+            .collect();
+        let s = stats(&repeats, 0.5, false, &AnalysisOptions::default());
+        for (got, want) in s.final_occlusion.iter().zip([0.50, 0.56, 0.53]) {
+            assert!((got - want).abs() < 1e-12, "{s:?}");
+        }
+        assert!((s.final_median - 0.53).abs() < 1e-12, "{s:?}");
+        assert!((s.error - 0.03).abs() < 1e-12, "{s:?}");
+        // Sample standard deviation of 0.50, 0.56, 0.53: √((0.03² + 0.03²)/2) = 0.03.
+        assert!((s.final_std - 0.03).abs() < 1e-12, "{s:?}");
+    }
+
+    #[test]
+    fn tracking_statistics_match_a_hand_computation() {
+        // Two repeats of two samples on a moving reference; the errors are
+        // 0.01, −0.03 (repeat 0) and 0.02, 0.04 (repeat 1).
+        let times_secs = [0.0, 0.05];
+        let reference = [0.40, 0.45];
+        let errors = [[0.01, -0.03], [0.02, 0.04]];
+        let repeats: Vec<Series> = errors
+            .iter()
+            .map(|e| {
+                let measured = [reference[0] + e[0], reference[1] + e[1]];
+                series_of(&times_secs, &reference, &measured)
+            })
+            .collect();
+        let s = stats(&repeats, 0.45, true, &AnalysisOptions::default());
+        // Mean 0.01; deviations 0, −0.04, 0.01, 0.03: sample variance 0.0026/3.
+        assert!((s.tracking_bias.unwrap() - 0.01).abs() < 1e-12, "{s:?}");
+        let std_expected = (0.0026f64 / 3.0).sqrt();
+        assert!(
+            (s.tracking_error_std.unwrap() - std_expected).abs() < 1e-12,
+            "{s:?}"
+        );
+        // RMS with the bias left in: √((1 + 9 + 4 + 16)·10⁻⁴ / 4).
+        assert!(
+            (s.tracking_error_rms - (30e-4f64 / 4.0).sqrt()).abs() < 1e-12,
+            "{s:?}"
+        );
+        // Per tick, two repeats differ by 0.01 and 0.07: variances d²/2,
+        // their mean, its root.
+        let spread_expected = ((0.01f64.powi(2) / 2.0 + 0.07f64.powi(2) / 2.0) / 2.0).sqrt();
+        assert!(
+            (s.repeat_spread.unwrap() - spread_expected).abs() < 1e-12,
+            "{s:?}"
+        );
+    }
+
+    #[test]
+    fn one_repeat_has_no_spread_over_repeats() {
+        let times_secs = [0.0, 0.05, 0.10];
+        let reference = [0.40, 0.45, 0.50];
+        let s = stats(
+            &[series_of(&times_secs, &reference, &[0.41, 0.44, 0.52])],
+            0.5,
+            true,
+            &AnalysisOptions::default(),
+        );
+        assert_eq!(s.repeat_spread, None);
+        assert_eq!(s.final_std, 0.0);
+        assert!(s.tracking_error_std.unwrap() > 0.0);
+    }
+
     #[test]
     fn median_and_std_are_the_usual_ones() {
         assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
