@@ -187,6 +187,43 @@ fn vent_all_tries_every_channel_when_one_fails() {
 }
 
 #[test]
+fn vent_all_on_the_dual_rig_vents_everything_but_the_failed_dac_and_names_it() {
+    // Channel 0, the first one vented, loses its pressure DAC at 3 s: the
+    // vent must go on to its own vacuum DAC and to every other channel.
+    let mut rig = open(&dual(), &faults(&["nack:0x70.0/0x61@3.0"])).unwrap();
+    hold(&mut rig, 100e3, 0.5);
+    rig.world().lock().unwrap().wait_until_secs(5.0);
+    let err = rig.vent_all().unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            Error::Channel {
+                channel: 0,
+                part: Part::PressureDac,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("channel 0"), "{err}");
+    // Every DAC of the dual example vents at code 0.
+    let codes = rig.world().lock().unwrap().dac_codes();
+    assert_eq!(codes.len(), 10, "{codes:?}");
+    let held: Vec<&(String, u16, u16)> = codes.iter().filter(|(_, code, _)| *code != 0).collect();
+    assert_eq!(
+        held.len(),
+        1,
+        "only the failed DAC holds pressure: {codes:?}"
+    );
+    assert!(
+        held[0].0.starts_with("channel 0 ") && held[0].0.contains("0x61"),
+        "{codes:?}"
+    );
+    // The next vent tries the failed DAC again and still reports it.
+    assert!(rig.vent_all().is_err());
+}
+
+#[test]
 fn a_stuck_ready_bit_gives_invalid_samples_not_old_ones() {
     let mut rig = open(&dual(), &faults(&["stuck-ready:0x70.3/0x13@3.0"])).unwrap();
     let before = hold(&mut rig, 20e3, 0.5);
