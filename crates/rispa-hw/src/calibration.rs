@@ -1500,6 +1500,120 @@ mod tests {
         );
     }
 
+    /// Two channels on a staircase of `n` steps from −40 kPa by 10 kPa:
+    /// occlusion linear in pressure, counts on an inverse-square law.
+    fn staircase_points(n: usize) -> Vec<StaircasePoint> {
+        (0..n)
+            .map(|k| {
+                let occlusion = [0.3 + 0.05 * k as f64, 0.25 + 0.05 * k as f64];
+                StaircasePoint {
+                    pressure_kpa: -40.0 + 10.0 * k as f64,
+                    feedback_kpa: vec![-40.0 + 10.0 * k as f64; 2],
+                    counts: occlusion
+                        .iter()
+                        .map(|o| Some((1800.0 + 2.5e6 / (5.5 + o * 25.0).powi(2)).round() as u32))
+                        .collect(),
+                    reference_occlusion: occlusion.to_vec(),
+                }
+            })
+            .collect()
+    }
+
+    fn fit_two(points: Vec<StaircasePoint>) -> Result<Calibration> {
+        let rig = RigIdentity {
+            kind: "mock".into(),
+            name: "mock".into(),
+            n_channels: 2,
+            instance: "seed=1".into(),
+        };
+        fit(
+            rig,
+            points,
+            ReferenceSource::MockTruth,
+            &CalibrationOptions::default(),
+        )
+    }
+
+    /// The message of a refused fit.
+    fn refusal(points: Vec<StaircasePoint>) -> String {
+        match fit_two(points) {
+            Err(Error::Calibration { message }) => message,
+            other => panic!("expected a calibration error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn fit_accepts_a_well_formed_staircase() {
+        let cal = fit_two(staircase_points(9)).unwrap();
+        assert_eq!(
+            (cal.spas.len(), cal.sensors.len(), cal.points.len()),
+            (2, 2, 9)
+        );
+        let map = cal.static_map().unwrap();
+        let occlusion = map.calibrated(1).unwrap().occlusion(kpa_to_pa(-15.0));
+        assert!((occlusion - 0.375).abs() < 1e-9, "{occlusion}");
+    }
+
+    #[test]
+    fn fit_refuses_too_few_points() {
+        for n in [0, 1] {
+            let message = refusal(staircase_points(n));
+            assert!(
+                message.contains(&format!("{n} staircase points; at least 2")),
+                "{message}"
+            );
+        }
+    }
+
+    #[test]
+    fn fit_refuses_lists_of_the_wrong_length() {
+        let shorten: [fn(&mut StaircasePoint); 3] = [
+            |p| {
+                p.feedback_kpa.pop();
+            },
+            |p| {
+                p.counts.pop();
+            },
+            |p| {
+                p.reference_occlusion.pop();
+            },
+        ];
+        for cut in shorten {
+            let mut points = staircase_points(5);
+            cut(&mut points[3]);
+            let message = refusal(points);
+            assert!(
+                message.contains("staircase point 3: expected 2 values per list"),
+                "{message}"
+            );
+        }
+    }
+
+    #[test]
+    fn fit_refuses_pressures_that_do_not_increase() {
+        for repeated_kpa in [-20.0, -25.0] {
+            // Point 3 is at −10 kPa after −20 kPa: the same or a lower pressure is refused.
+            let mut points = staircase_points(5);
+            points[3].pressure_kpa = repeated_kpa;
+            let message = refusal(points);
+            assert!(
+                message.contains("staircase point 3: pressures must increase"),
+                "{message}"
+            );
+        }
+    }
+
+    #[test]
+    fn fit_refuses_values_that_are_not_finite() {
+        let mut points = staircase_points(5);
+        points[2].reference_occlusion[1] = f64::NAN;
+        assert!(refusal(points).contains("staircase point 2: values must be finite"));
+        // The last point: no later pressure to be "not increasing" against.
+        let mut points = staircase_points(5);
+        points[4].pressure_kpa = f64::INFINITY;
+        assert!(refusal(points).contains("staircase point 4: values must be finite"));
+    }
+
     #[test]
     fn staircase_on_the_mock_recovers_its_maps() {
         // Without hysteresis, creep, drift and refolding: the map the fit must recover is then exact.
