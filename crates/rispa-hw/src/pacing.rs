@@ -191,22 +191,28 @@ impl LoopClock {
 
     /// The lateness statistics so far (all zero when not in real time).
     pub fn jitter(&self) -> JitterStats {
-        let mut sorted = self.lateness_secs.clone();
+        JitterStats::from_lateness(&self.lateness_secs, self.period_secs)
+    }
+}
+
+impl JitterStats {
+    /// The statistics of the ticks' lateness after their deadlines
+    /// (`lateness_secs`, s) in a loop of period `period_secs`; all zero
+    /// without ticks. The 99th percentile is the nearest-rank one.
+    pub fn from_lateness(lateness_secs: &[f64], period_secs: f64) -> Self {
+        let mut sorted = lateness_secs.to_vec();
         sorted.sort_by(f64::total_cmp);
         let n = sorted.len();
         if n == 0 {
-            return JitterStats::default();
+            return Self::default();
         }
         let p99 = sorted[((n as f64 * 0.99).ceil() as usize).clamp(1, n) - 1];
-        JitterStats {
+        Self {
             ticks: n as u64,
             mean_secs: sorted.iter().sum::<f64>() / n as f64,
             p99_secs: p99,
             max_secs: sorted[n - 1],
-            overruns: sorted
-                .iter()
-                .filter(|&&l| l > 0.5 * self.period_secs)
-                .count() as u64,
+            overruns: sorted.iter().filter(|&&l| l > 0.5 * period_secs).count() as u64,
         }
     }
 }
@@ -246,9 +252,39 @@ mod tests {
         for _ in 0..5 {
             assert!(clock.wait(&stop).is_some());
         }
+        // How late each tick was depends on the machine; that each one was
+        // measured, and summarised as from_lateness does, does not.
         let jitter = clock.jitter();
         assert_eq!(jitter.ticks, 5);
-        assert!(jitter.max_secs >= jitter.p99_secs && jitter.p99_secs >= 0.0);
-        assert!(jitter.mean_secs >= 0.0);
+        assert_eq!(clock.lateness_secs.len(), 5);
+        assert_eq!(
+            jitter,
+            JitterStats::from_lateness(&clock.lateness_secs, 0.002)
+        );
+    }
+
+    #[test]
+    fn jitter_statistics_of_known_lateness() {
+        // 5 ms period: overruns are ticks more than 2.5 ms late.
+        let lateness_secs = [0.001, 0.0, 0.004, 0.002, 0.03];
+        let jitter = JitterStats::from_lateness(&lateness_secs, 0.005);
+        assert_eq!(jitter.ticks, 5);
+        assert!((jitter.mean_secs - 0.0074).abs() < 1e-15, "{jitter:?}");
+        // With 5 ticks the nearest-rank 99th percentile is the largest.
+        assert_eq!((jitter.p99_secs, jitter.max_secs), (0.03, 0.03));
+        assert_eq!(jitter.overruns, 2);
+        // 200 ticks late by 0, 1, …, 199 ms, shuffled: the 99th percentile is
+        // the 198th value, 197 ms; 50 ms period, so 174 ticks overran.
+        let lateness_secs: Vec<f64> = (0..200).map(|k| ((k * 37) % 200) as f64 * 1e-3).collect();
+        let jitter = JitterStats::from_lateness(&lateness_secs, 0.05);
+        assert_eq!(jitter.ticks, 200);
+        assert!((jitter.mean_secs - 0.0995).abs() < 1e-12, "{jitter:?}");
+        assert!((jitter.p99_secs - 0.197).abs() < 1e-12, "{jitter:?}");
+        assert!((jitter.max_secs - 0.199).abs() < 1e-12, "{jitter:?}");
+        assert_eq!(jitter.overruns, 174);
+        assert_eq!(
+            JitterStats::from_lateness(&[], 0.05),
+            JitterStats::default()
+        );
     }
 }

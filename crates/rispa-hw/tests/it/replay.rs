@@ -346,9 +346,11 @@ fn a_real_time_replay_records_its_jitter() {
     )
     .unwrap();
     assert_eq!(report.jitter.ticks, 10);
-    assert!(report.jitter.max_secs >= report.jitter.mean_secs);
     let recording = rispa_mcap::read(&out).unwrap();
-    assert!(recording.metadata["rispa.timing"]["jitter"].contains("p99_secs"));
+    // The file records the report's statistics, not others.
+    let recorded: rispa_hw::pacing::JitterStats =
+        serde_json::from_str(&recording.metadata["rispa.timing"]["jitter"]).unwrap();
+    assert_eq!(recorded, report.jitter);
     assert!(recording
         .log
         .iter()
