@@ -3,7 +3,10 @@
 
 use std::sync::{Arc, Mutex};
 
-use rispa_hw::{Error, Result, Rig, RigReading, SafeRig, SafetyEvent, ValveLimits, VentReason};
+use rispa_hw::{
+    Error, PlantTruth, Result, Rig, RigIdentity, RigReading, SafeRig, SafetyEvent, ValveLimits,
+    VentReason,
+};
 
 #[derive(Debug, Clone, PartialEq)]
 enum Call {
@@ -329,4 +332,216 @@ fn limits_must_allow_venting() {
     ] {
         assert!(ValveLimits::new(min, max).is_err());
     }
+}
+
+/// A rig that answers every optional question with something recognisable.
+#[derive(Debug, Default)]
+struct Talkative {
+    notes: Vec<String>,
+}
+
+impl Rig for Talkative {
+    fn n_channels(&self) -> usize {
+        3
+    }
+    fn command_all(&mut self, _: &[f64]) -> Result<()> {
+        Ok(())
+    }
+    fn read_all(&mut self) -> Result<RigReading> {
+        Ok(RigReading {
+            pressure_pa: vec![1e3, 2e3, 3e3],
+            counts: vec![Some(11), None, Some(13)],
+        })
+    }
+    fn vent_all(&mut self) -> Result<()> {
+        Ok(())
+    }
+    fn identity(&self) -> RigIdentity {
+        RigIdentity {
+            kind: "talkative".into(),
+            name: "bench".into(),
+            n_channels: 3,
+            instance: "unit 7".into(),
+        }
+    }
+    fn simulated(&self) -> bool {
+        true
+    }
+    fn truth(&self) -> Option<PlantTruth> {
+        Some(PlantTruth {
+            time_secs: 2.5,
+            spas: Vec::new(),
+        })
+    }
+    fn take_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
+    }
+    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+        Some(vec![0.25, 0.5, 0.75])
+    }
+}
+
+#[test]
+fn everything_but_commands_passes_through_unchanged() {
+    let talkative = Talkative {
+        notes: vec!["retry absorbed".into()],
+    };
+    let mut rig = SafeRig::new(talkative, ValveLimits::paper());
+    assert_eq!(rig.n_channels(), 3);
+    assert_eq!(rig.identity(), rig.inner().identity());
+    assert_eq!(rig.identity().instance, "unit 7");
+    assert!(rig.simulated());
+    assert_eq!(rig.truth().map(|t| t.time_secs), Some(2.5));
+    assert_eq!(rig.reference_occlusion(), Some(vec![0.25, 0.5, 0.75]));
+    assert_eq!(rig.take_notes(), vec!["retry absorbed".to_string()]);
+    assert!(rig.take_notes().is_empty());
+    let reading = rig.read_all().unwrap();
+    assert_eq!(reading.pressure_pa, vec![1e3, 2e3, 3e3]);
+    assert_eq!(reading.counts, vec![Some(11), None, Some(13)]);
+    assert!(!rig.is_vented());
+    // And the fake's defaults (not simulated, no truth) pass through too.
+    let (fake, _) = Fake::new(2);
+    let (mut plain, _) = safe(fake);
+    assert!(!plain.simulated());
+    assert_eq!(plain.truth(), None);
+    assert_eq!(plain.reference_occlusion(), None);
+}
+
+#[test]
+fn the_limits_given_are_the_limits_enforced_and_reported() {
+    let limits = ValveLimits::new(-20e3, 30e3).unwrap();
+    assert_eq!((limits.min_pa(), limits.max_pa()), (-20e3, 30e3));
+    let (fake, calls) = Fake::new(2);
+    let mut rig = SafeRig::new(fake, limits);
+    assert_eq!(rig.limits(), limits);
+    rig.command_all(&[-20e3, 30e3]).unwrap();
+    let err = rig.command_all(&[0.0, 30.5e3]).unwrap_err();
+    assert!(
+        matches!(&err, Error::OutOfRange { channel: 1, min_pa, max_pa, .. } if *min_pa == -20e3 && *max_pa == 30e3),
+        "{err}"
+    );
+    assert_eq!(
+        *calls.lock().unwrap(),
+        vec![Call::Command(vec![-20e3, 30e3])]
+    );
+}
+
+#[test]
+fn each_event_is_logged_at_its_level() {
+    let vented = |reason: VentReason, error: Option<&str>| SafetyEvent::Vented {
+        reason,
+        n_channels: 5,
+        error: error.map(str::to_string),
+    };
+    let cases = [
+        (vented(VentReason::Finished, None), log::Level::Info),
+        (
+            vented(VentReason::Requested("between repeats".into()), None),
+            log::Level::Info,
+        ),
+        (SafetyEvent::Rearmed, log::Level::Info),
+        (
+            vented(VentReason::Signal("SIGINT".into()), None),
+            log::Level::Warn,
+        ),
+        (vented(VentReason::Panic, None), log::Level::Warn),
+        (vented(VentReason::Drop, None), log::Level::Warn),
+        (
+            vented(VentReason::Error("bus".into()), None),
+            log::Level::Warn,
+        ),
+        (
+            SafetyEvent::Rejected {
+                message: "out of range".into(),
+            },
+            log::Level::Warn,
+        ),
+        (
+            vented(VentReason::Finished, Some("NACK")),
+            log::Level::Error,
+        ),
+    ];
+    for (event, level) in cases {
+        assert_eq!(event.level(), level, "{event}");
+    }
+}
+
+#[test]
+fn every_vent_reason_says_what_happened() {
+    let text = |reason: VentReason| {
+        SafetyEvent::Vented {
+            reason,
+            n_channels: 5,
+            error: None,
+        }
+        .to_string()
+    };
+    assert_eq!(
+        text(VentReason::Finished),
+        "vent: all 5 channels set to 0 kPa (normal end)"
+    );
+    assert!(text(VentReason::Signal("SIGTERM".into())).ends_with("(interrupted by SIGTERM)"));
+    assert!(text(VentReason::Error("bus stuck".into())).ends_with("(error: bus stuck)"));
+    assert!(text(VentReason::Panic).ends_with("(panic)"));
+    assert!(text(VentReason::Drop).ends_with("(rig dropped)"));
+    assert!(text(VentReason::Requested("calibration".into())).ends_with("(requested: calibration)"));
+    assert_eq!(
+        SafetyEvent::Rejected {
+            message: "too high".into()
+        }
+        .to_string(),
+        "command rejected: too high"
+    );
+    assert_eq!(
+        SafetyEvent::Rearmed.to_string(),
+        "re-armed: commands accepted again"
+    );
+}
+
+#[test]
+fn a_replaced_or_removed_listener_hears_nothing_more() {
+    let (fake, _) = Fake::new(2);
+    let (mut rig, events) = safe(fake);
+    rig.vent(VentReason::Finished).unwrap();
+    let later: Events = Arc::new(Mutex::new(Vec::new()));
+    let sink = Arc::clone(&later);
+    rig.set_listener(Some(Box::new(move |e: &SafetyEvent| {
+        sink.lock().unwrap().push(e.clone())
+    })));
+    rig.rearm();
+    assert_eq!(events.lock().unwrap().len(), 1);
+    assert_eq!(*later.lock().unwrap(), vec![SafetyEvent::Rearmed]);
+    rig.set_listener(None);
+    rig.vent(VentReason::Finished).unwrap();
+    assert_eq!(later.lock().unwrap().len(), 1);
+}
+
+#[test]
+fn debug_shows_the_rig_the_limits_and_the_latch() {
+    let (fake, _) = Fake::new(2);
+    let (mut rig, _) = safe(fake);
+    rig.vent(VentReason::Finished).unwrap();
+    let text = format!("{rig:?}");
+    assert!(text.starts_with("SafeRig"), "{text}");
+    assert!(text.contains("Fake") && text.contains("min_pa"), "{text}");
+    assert!(text.contains("Finished"), "{text}");
+}
+
+#[test]
+fn vent_all_through_the_rig_trait_vents_latches_and_reports_failure() {
+    let (fake, calls) = Fake::new(3);
+    let (mut rig, events) = safe(fake);
+    rig.command_all(&[10e3, 20e3, 30e3]).unwrap();
+    Rig::vent_all(&mut rig).unwrap();
+    assert_eq!(rig.inner().pressures_pa, vec![0.0; 3]);
+    assert!(rig.is_vented());
+    assert!(matches!(
+        &events.lock().unwrap()[0],
+        SafetyEvent::Vented { reason: VentReason::Requested(note), error: None, .. } if note == "vent_all"
+    ));
+    assert_eq!(calls.lock().unwrap().last(), Some(&Call::Vent));
+    let (mut fake, _) = Fake::new(3);
+    fake.fail_vent = true;
+    let (mut rig, _) = safe(fake);
+    assert!(Rig::vent_all(&mut rig).is_err());
 }
