@@ -1,24 +1,31 @@
 #!/usr/bin/env bash
 # Mutation testing of named modules with cargo-mutants; the counts go into MUTANTS.md.
 #
-#   scripts/mutants.sh                  # the default modules: safety analysis calibration
+#   scripts/mutants.sh                  # the default modules: safety mock-vent analysis calibration
 #   scripts/mutants.sh safety analysis  # the named ones
 #   scripts/mutants.sh --list safety    # the mutants of a module, nothing built
 #   scripts/mutants.sh --table          # only rewrite MUTANTS.md from earlier runs
 #   scripts/mutants.sh named            # issue 15's hand-written mutations
+#   MUTANTS_ITERATE=1 scripts/mutants.sh safety  # only what the last run did not catch
 #
-# Modules: safety, analysis, calibration, riccati-checks, discretize, mcap.
+# Modules: safety, mock-vent, analysis, calibration, riccati-checks, discretize, mcap.
+# (safety and mock-vent together are the safety layer: two runs, as their
+# tests live in different targets.)
 # `named` runs scripts/named_mutants.py: mutations that once survived the
 # whole suite and that cargo-mutants does not generate (vent_all stopping at
 # the first failed DAC, ...), each applied alone against the tests covering it.
 #
-# cargo-mutants runs in place (--in-place, one job): it edits this checkout's
+# cargo-mutants runs in place (--in-place, so one mutant at a time): it edits this checkout's
 # source files one mutant at a time and reuses target/, which a copy of the
 # tree would build again from nothing. Do not edit, commit or run cargo in the
 # checkout while it runs; it restores every file after each mutant, and this
 # script checks that afterwards. Each module runs only the tests that cover it
 # (one test target, a name filter), so that a mutant takes well under a minute
 # to build and test; the command of every run is written to MUTANTS.md.
+#
+# With MUTANTS_ITERATE=1 a module's run tests only the mutants its last run
+# did not catch (cargo-mutants --iterate); the counts of the earlier runs are
+# kept in target/mutants/<module>/previous_counts.json and added in the table.
 #
 # Results: target/mutants/<module>/mutants.out/ (outcomes.json, missed.txt, logs).
 # The table in MUTANTS.md between the `mutants:begin` and `mutants:end`
@@ -36,22 +43,27 @@ if ! command -v cargo-mutants >/dev/null 2>&1; then
     nice -n 5 cargo install cargo-mutants --locked
 fi
 
-all_modules=(safety analysis calibration riccati-checks discretize mcap)
-default_modules=(safety analysis calibration)
+all_modules=(safety mock-vent analysis calibration riccati-checks discretize mcap)
+default_modules=(safety mock-vent analysis calibration)
 
 # module_args NAME: sets `args` (what to mutate, which tests) and `what` (a description).
 module_args() {
     case "$1" in
         safety)
-            what="SafeRig and ValveLimits (safety.rs); every vent_all and the I2C valves' vent (i2c_rig.rs, mock.rs, drivers/valve.rs)"
+            what="SafeRig and ValveLimits (safety.rs), I2cRig::vent_all, the I2C valves' vent (drivers/valve.rs)"
             args=(-p rispa-hw
                 -f crates/rispa-hw/src/safety.rs
                 -f crates/rispa-hw/src/i2c_rig.rs
-                -f crates/rispa-hw/src/mock.rs
                 -f crates/rispa-hw/src/drivers/valve.rs
                 --re 'safety\.rs:|vent'
-                -C --lib -C --test=it
-                -- -- safe_rig:: sim_rig:: valve:: mock::tests:: --skip sim_rig::replay_of)
+                -C --test=it
+                -- -- safe_rig:: sim_rig:: valve:: --skip sim_rig::replay_of)
+            ;;
+        mock-vent)
+            what="the mock rig's vent (mock.rs vent_all)"
+            args=(-p rispa-hw -f crates/rispa-hw/src/mock.rs --re vent
+                -C --lib
+                -- -- mock::tests::)
             ;;
         analysis)
             what="the paper's tables from a recording (rispa-hw analysis.rs)"
@@ -108,7 +120,24 @@ run_module() {
     local name=$1 dir="$out_root/$1"
     module_args "$name"
     mkdir -p "$dir"
-    local cmd=(nice -n 5 cargo mutants --in-place -j 1 --no-shuffle
+    # --in-place runs one mutant at a time: cargo-mutants refuses it with --jobs.
+    local iterate=()
+    if [ "${MUTANTS_ITERATE:-0}" = 1 ] && [ -f "$dir/mutants.out/outcomes.json" ]; then
+        iterate=(--iterate)
+        python3 - "$dir" <<'PY'
+import json, pathlib, sys
+d = pathlib.Path(sys.argv[1])
+prev = d / "previous_counts.json"
+counts = json.loads(prev.read_text()) if prev.exists() else {"CaughtMutant": 0, "Unviable": 0}
+for o in json.loads((d / "mutants.out" / "outcomes.json").read_text())["outcomes"]:
+    if isinstance(o.get("scenario"), dict) and o.get("summary") in counts:
+        counts[o["summary"]] += 1
+prev.write_text(json.dumps(counts))
+PY
+    else
+        rm -f "$dir/previous_counts.json"
+    fi
+    local cmd=(nice -n 5 cargo mutants --in-place --no-shuffle "${iterate[@]}"
         --minimum-test-timeout 60 -o "target/mutants/$name" "${args[@]}")
     quoted "${cmd[@]}" >"$dir/command.txt"
     date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
@@ -155,12 +184,17 @@ for name in modules:
             m = scenario["Mutant"]
             span = m.get("span", {}).get("start", {})
             missed.append(f"{m.get('file')}:{span.get('line')}: {m.get('name', '')}".rstrip(": "))
+    prev = d / "previous_counts.json"
+    if prev.exists():  # a run with --iterate: add what the earlier runs caught
+        for k, v in json.loads(prev.read_text()).items():
+            counts[k] = counts.get(k, 0) + v
     caught, miss = counts["CaughtMutant"], counts["MissedMutant"]
     score = f"{100.0 * caught / (caught + miss):.1f} %" if caught + miss else "–"
     date = (d / "date.txt").read_text().strip() if (d / "date.txt").exists() else ""
     rows.append(f"| {name} | {caught} | {miss} | {counts['Unviable']} | {counts['Timeout']} | {score} | {date} |")
     if (d / "command.txt").exists():
-        commands.append(f"- {name}: `{(d / 'command.txt').read_text().strip()}`")
+        iterated = " (iterating on an earlier run)" if prev.exists() else ""
+        commands.append(f"- {name}{iterated}: `{(d / 'command.txt').read_text().strip()}`")
     if missed:
         missed_lists.append(f"- {name}:\n" + "\n".join(f"  - `{m}`" for m in missed))
 
@@ -196,7 +230,7 @@ for a in "$@"; do
     case "$a" in
         --list) list_only=true ;;
         --table) table_only=true ;;
-        -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
         *) modules+=("$a") ;;
     esac
 done
