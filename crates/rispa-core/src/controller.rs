@@ -669,7 +669,7 @@ impl SdreLaw {
         let (ad, bd) = zoh(&a, &b, self.period_secs)?;
         let closed = ad - bd * DMatrix::from_row_slice(1, 2, &gain);
         let radius = spectral_radius_2x2(&closed);
-        if !(radius < 1.0) {
+        if radius.is_nan() || radius >= 1.0 {
             return Err(Error::UnstableClosedLoop {
                 spectral_abscissa: radius.ln() / self.period_secs,
             });
