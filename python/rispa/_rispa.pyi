@@ -2122,6 +2122,18 @@ def generate_symmetric(
         Accept targets at which neighbouring tips overlap (both deeper than
         the largest occlusion at which the ring's tips fit side by side, the
         chord criterion of ``rispa design``); refused by default.
+    controller : {"lqr", "finite-horizon", "sdre"}, optional
+        The feedback law: the static LQR (default); finite-horizon LQR over
+        ``horizon_secs`` (default 2) with terminal cost ``terminal_weight``
+        (default 100) times Q, then the LQR; or the SDRE, a Riccati solve per
+        tick on the calibrated map (needs ``calibration``; a failed solve
+        falls back to the LQR gain and is logged as a ``fallback`` event).
+    horizon_secs, terminal_weight : float, optional
+        The finite-horizon controller's options (refused with another one).
+    calibration : str or os.PathLike, optional
+        A calibration written by :func:`calibrate`: its per-SPA pressure →
+        occlusion maps replace the linear static map in the feed-forward and
+        the simulated plant; attached to the file.
 
     Returns
     -------
@@ -2171,7 +2183,7 @@ def generate_asymmetric(
         text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
     spas : int, optional
         Number of SPAs; default ``len(occlusions)``.
-    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
+    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
         As for :func:`generate_symmetric`.
 
     Returns
@@ -2223,7 +2235,7 @@ def generate_peristaltic(
         Number of cycles; default 1.
     baseline : float or str, optional
         Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
-    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
         As for :func:`generate_symmetric`; the default duration is
         ``cycles * 60 / frequency_cpm`` seconds.
 
@@ -2268,7 +2280,7 @@ def generate_custom(
         Strictly increasing times (s) from 0, shape (k,).
     occlusions : array_like
         Target occlusion ratio per SPA at each time, shape (k, n).
-    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
         As for :func:`generate_symmetric`; the default ``spas`` is n and the
         default duration the last time (10 s for a single row).
 
@@ -2569,6 +2581,14 @@ def replay(
         As fast as possible; real time (1) is refused from Python.
     seed : int
         Seed of the default rig (ignored when ``rig`` is given).
+    controller : {"lqr", "finite-horizon", "sdre"}, optional
+        Closed loop only: the discrete LQR with integral action (default),
+        finite-horizon LQR from each repeat's start over ``horizon_secs``
+        (default 2) with terminal cost ``terminal_weight`` (default 100) times
+        Q, or the SDRE on the calibration's maps (a DARE per SPA and tick; a
+        failed solve uses the LQR gain and is logged as a ``fallback`` event).
+    horizon_secs, terminal_weight : float, optional
+        The finite-horizon controller's options.
 
     Returns
     -------
