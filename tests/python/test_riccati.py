@@ -167,7 +167,17 @@ def test_ring_lqr_is_exact_and_at_least_as_accurate_as_the_references(ring: risp
         assert relative(s, reference) <= max(RTOL, 2 * relative(reference, exact))
     assert care_residual(ring.A, ring.B, q, r, s) <= care_residual(ring.A, ring.B, q, r, x_scipy) + 1e-14
     assert care_residual(ring.A, ring.B, q, r, s) <= 1e-10
-    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-5)
+    # The poles against the closed form: SPA 0's 2×2 block of A − B R⁻¹Bᵀ X_exact
+    # (the SPAs are identical and decoupled, so every pole is one of its two).
+    n = ring.n_spas
+    closed = ring.A - ring.B @ np.linalg.solve(r, ring.B.T @ exact)
+    exact_poles = np.linalg.eigvals(closed[np.ix_([0, n], [0, n])])
+    for pole in e:
+        assert min(abs(pole - p) / abs(p) for p in exact_poles) <= 1e-9, pole
+    # python-control's copies of each five-fold pole scatter (the eigenvalues of
+    # a multiple pole are ill-conditioned: 1.1e-5 relative seen with one LAPACK),
+    # so it is held to its own accuracy.
+    np.testing.assert_allclose(sorted_eigs(e), sorted_eigs(e_ctrl), rtol=1e-4)
     # Identical SPAs: every closed-loop pole appears n times.
     slowest = sorted_eigs(e)[-ring.n_spas :]
     np.testing.assert_allclose(slowest, slowest[0], rtol=1e-8)
