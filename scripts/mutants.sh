@@ -7,6 +7,7 @@
 #   scripts/mutants.sh --table          # only rewrite MUTANTS.md from earlier runs
 #   scripts/mutants.sh named            # issue 15's hand-written mutations
 #   MUTANTS_ITERATE=1 scripts/mutants.sh safety  # only what the last run did not catch
+#   MUTANTS_SHARD=0/8 scripts/mutants.sh calibration  # a sample: every 8th mutant
 #
 # Modules: safety, mock-vent, analysis, calibration, riccati-checks, discretize, mcap.
 # (safety and mock-vent together are the safety layer: two runs, as their
@@ -26,6 +27,11 @@
 # With MUTANTS_ITERATE=1 a module's run tests only the mutants its last run
 # did not catch (cargo-mutants --iterate); the counts of the earlier runs are
 # kept in target/mutants/<module>/previous_counts.json and added in the table.
+#
+# With MUTANTS_SHARD=k/n a module's run tests only shard k of n, dealt
+# round-robin (mutant i goes to shard i % n), so that the shard is a sample
+# spread evenly over the module's files and functions; the table then says
+# which sample it is and gives a 95 % interval for the whole module's score.
 #
 # Results: target/mutants/<module>/mutants.out/ (outcomes.json, missed.txt, logs).
 # The table in MUTANTS.md between the `mutants:begin` and `mutants:end`
@@ -137,7 +143,17 @@ PY
     else
         rm -f "$dir/previous_counts.json"
     fi
-    local cmd=(nice -n 5 cargo mutants --in-place --no-shuffle "${iterate[@]}"
+    local shard=()
+    rm -f "$dir/shard.txt"
+    if [ -n "${MUTANTS_SHARD:-}" ]; then
+        if ! [[ "$MUTANTS_SHARD" =~ ^[0-9]+/[1-9][0-9]*$ ]]; then
+            echo "MUTANTS_SHARD must be k/n with 0 <= k < n, not '$MUTANTS_SHARD'" >&2
+            exit 2
+        fi
+        shard=(--shard "$MUTANTS_SHARD" --sharding round-robin)
+        echo "$MUTANTS_SHARD" >"$dir/shard.txt"
+    fi
+    local cmd=(nice -n 5 cargo mutants --in-place --no-shuffle "${iterate[@]}" "${shard[@]}"
         --minimum-test-timeout 60 -o "target/mutants/$name" "${args[@]}")
     quoted "${cmd[@]}" >"$dir/command.txt"
     date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
@@ -159,7 +175,14 @@ PY
 # The table of every module, from the outcomes.json files present.
 write_table() {
     python3 - "$out_root" "$doc" "${all_modules[@]}" <<'PY'
-import json, pathlib, sys
+import json, math, pathlib, sys
+
+def wilson(k, n, z=1.96):
+    """The 95 % Wilson interval of a proportion k/n, in percent."""
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return 100 * max(0.0, centre - half), 100 * min(1.0, centre + half)
 
 out_root, doc = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
 modules = sys.argv[3:]
@@ -190,6 +213,9 @@ for name in modules:
             counts[k] = counts.get(k, 0) + v
     caught, miss = counts["CaughtMutant"], counts["MissedMutant"]
     score = f"{100.0 * caught / (caught + miss):.1f} %" if caught + miss else "–"
+    if (d / "shard.txt").exists() and caught + miss:
+        lo, hi = wilson(caught, caught + miss)
+        score += f" (shard {(d / 'shard.txt').read_text().strip()}; module: {lo:.0f}–{hi:.0f} %)"
     date = (d / "date.txt").read_text().strip() if (d / "date.txt").exists() else ""
     rows.append(f"| {name} | {caught} | {miss} | {counts['Unviable']} | {counts['Timeout']} | {score} | {date} |")
     if (d / "command.txt").exists():
