@@ -6,7 +6,10 @@
 //! finds the bytes missing. [`fields_fit`] walks a record's fields by the
 //! MCAP specification's layout and says whether every length prefix fits in
 //! what is left of the record; [`top_level_fits`] does so for every record of
-//! a file outside the chunks (the summary is parsed from those).
+//! a file outside the chunks, walked from the start as the linear reader
+//! reads them and from the footer's summary offset as the summary reader
+//! does (a damaged offset can land the latter on bytes the former never saw
+//! as a record).
 
 /// One field of a record's layout.
 #[derive(Clone, Copy)]
@@ -101,12 +104,36 @@ fn strings_fit(mut bytes: &[u8]) -> bool {
 }
 
 /// Whether the records of `bytes` (a whole MCAP file) outside chunks have
-/// lengths that fit: each record in the file, each field in its record.
-/// Stops quietly at a record cut by the end of the file (the reader says
-/// what is missing).
+/// lengths that fit: each record, each field in its record, both from the
+/// start of the file and from where the footer says the summary starts.
+/// Stops quietly at a record cut by the end of the file or at a footer the
+/// summary reader will refuse (the readers say what is wrong).
 pub(crate) fn top_level_fits(bytes: &[u8]) -> bool {
-    let mut offset = crate::mcap::MAGIC.len();
-    while let Some(head) = bytes.get(offset..offset + 9) {
+    records_fit(bytes, crate::mcap::MAGIC.len())
+        && summary_start(bytes).is_none_or(|start| records_fit(bytes, start))
+}
+
+/// The bytes of a footer record with its end magic: opcode, length, summary
+/// start, summary offset start, CRC, magic.
+const FOOTER_AND_MAGIC_BYTES: usize = 1 + 8 + 8 + 8 + 4 + 8;
+
+/// Where the footer says the summary starts, when it names an offset inside
+/// the file (the `mcap` crate's summary reader goes there and reads records
+/// until the end).
+fn summary_start(bytes: &[u8]) -> Option<usize> {
+    let footer = bytes.get(bytes.len().checked_sub(FOOTER_AND_MAGIC_BYTES)?..)?;
+    if footer[0] != 0x02 {
+        return None;
+    }
+    let start = u64::from_le_bytes(footer[9..17].try_into().ok()?);
+    let start = usize::try_from(start).ok()?;
+    (start != 0 && start < bytes.len()).then_some(start)
+}
+
+/// Whether the records that start at `offset` and follow one another up to
+/// the footer or the end have lengths that fit.
+fn records_fit(bytes: &[u8], mut offset: usize) -> bool {
+    while let Some(head) = bytes.get(offset..offset.saturating_add(9)) {
         let opcode = head[0];
         let length = u64::from_le_bytes(head[1..9].try_into().unwrap_or([0xFF; 8]));
         let start = offset + 9;
@@ -159,5 +186,51 @@ mod tests {
         assert!(!fields_fit(0x0C, &[1, 0]));
         // Records without length fields (messages) are not looked into.
         assert!(fields_fit(0x05, &[]));
+    }
+
+    /// A record header: opcode and `u64` length.
+    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+        let mut out = vec![opcode];
+        out.extend((body.len() as u64).to_le_bytes());
+        out.extend_from_slice(body);
+        out
+    }
+
+    /// MAGIC, `records`, and a footer whose summary starts at `summary_start`.
+    fn file(records: &[u8], summary_start: u64) -> Vec<u8> {
+        let mut out = crate::mcap::MAGIC.to_vec();
+        out.extend_from_slice(records);
+        let mut footer = summary_start.to_le_bytes().to_vec();
+        footer.extend(0u64.to_le_bytes());
+        footer.extend(0u32.to_le_bytes());
+        out.extend(record(0x02, &footer));
+        out.extend_from_slice(crate::mcap::MAGIC);
+        out
+    }
+
+    #[test]
+    fn the_summary_is_checked_where_the_footer_says_it_starts() {
+        // A chunk index whose compression string claims 3.8 GB, hidden
+        // inside a header's library string: the walk from the start sees a
+        // well-formed header; the summary reader, sent there by the footer,
+        // would see the chunk index.
+        let mut index = vec![0u8; 32];
+        index.extend(0u32.to_le_bytes());
+        index.extend(0u64.to_le_bytes());
+        index.extend(3_803_230_733u32.to_le_bytes());
+        let hidden = record(0x08, &index);
+        let mut header = string("");
+        header.extend((hidden.len() as u32).to_le_bytes());
+        header.extend_from_slice(&hidden);
+        let records = record(0x01, &header);
+        let hidden_at = crate::mcap::MAGIC.len() + 9 + 4 + 4;
+        assert!(top_level_fits(&file(&records, 0)));
+        assert!(!top_level_fits(&file(&records, hidden_at as u64)));
+        // A summary offset past the end, or a file without a footer, is left
+        // to the summary reader's own refusal.
+        assert!(top_level_fits(&file(&records, u64::MAX)));
+        let mut no_footer = crate::mcap::MAGIC.to_vec();
+        no_footer.extend(&records);
+        assert!(top_level_fits(&no_footer));
     }
 }
