@@ -111,6 +111,25 @@ impl ControllerSpec {
         }
     }
 
+    /// What a front end's optional arguments ask for: None when none of the
+    /// three is given (the caller keeps its own default, LQR or the
+    /// recording's law); otherwise [`ControllerSpec::from_name`], with LQR
+    /// when only a horizon or a terminal weight is given, which then fails
+    /// with the one-line reason.
+    ///
+    /// # Errors
+    /// As [`ControllerSpec::from_name`].
+    pub fn from_options(
+        name: Option<&str>,
+        horizon_secs: Option<f64>,
+        terminal_weight: Option<f64>,
+    ) -> Result<Option<Self>> {
+        if name.is_none() && horizon_secs.is_none() && terminal_weight.is_none() {
+            return Ok(None);
+        }
+        Self::from_name(name.unwrap_or("lqr"), horizon_secs, terminal_weight).map(Some)
+    }
+
     /// The controller a front end names, with its options (None takes the
     /// documented defaults).
     ///
@@ -853,6 +872,32 @@ mod tests {
             assert!(err.contains(expect), "{name}: {err}");
             assert_eq!(err.lines().count(), 1, "{err}");
         }
+    }
+
+    #[test]
+    fn options_name_a_controller_only_when_one_is_given() {
+        assert_eq!(
+            ControllerSpec::from_options(None, None, None).unwrap(),
+            None
+        );
+        assert_eq!(
+            ControllerSpec::from_options(Some("sdre"), None, None).unwrap(),
+            Some(ControllerSpec::Sdre)
+        );
+        // A horizon alone still needs the controller that takes it.
+        let err = ControllerSpec::from_options(None, Some(2.0), None).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("finite-horizon controller only, not to lqr"),
+            "{err}"
+        );
+        assert_eq!(
+            ControllerSpec::from_options(Some("finite-horizon"), None, Some(5.0)).unwrap(),
+            Some(ControllerSpec::FiniteHorizon {
+                horizon_secs: defaults::HORIZON_SECS,
+                terminal_weight: 5.0
+            })
+        );
     }
 
     #[test]

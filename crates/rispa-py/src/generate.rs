@@ -56,14 +56,11 @@ impl Controller<'_, '_> {
         };
         let horizon_secs = optional_number("horizon_secs", self.horizon_secs)?;
         let terminal_weight = optional_number("terminal_weight", self.terminal_weight)?;
-        if name.is_none() && horizon_secs.is_none() && terminal_weight.is_none() {
-            return Ok(None);
-        }
-        Ok(Some(ControllerSpec::from_name(
-            name.as_deref().unwrap_or("lqr"),
+        Ok(ControllerSpec::from_options(
+            name.as_deref(),
             horizon_secs,
             terminal_weight,
-        )?))
+        )?)
     }
 }
 

@@ -107,7 +107,7 @@ fn request(
         },
         static_map,
         allow_overlap: common.allow_overlap,
-        controller: super::controller_spec(&common.controller)?,
+        controller: super::controller_spec(&common.controller)?.unwrap_or_default(),
     })
 }
 

@@ -67,16 +67,13 @@ pub fn is_closed_output(error: &anyhow::Error) -> bool {
     })
 }
 
-/// The controller the flags name (`--controller`, `--horizon-secs`, `--terminal-weight`).
+/// The controller the flags name (`--controller`, `--horizon-secs`,
+/// `--terminal-weight`); None when no flag is given.
 pub fn controller_spec(
     args: &crate::cli::ControllerArgs,
-) -> Result<rispa_core::controller::ControllerSpec> {
-    let name = args
-        .controller
-        .unwrap_or(crate::cli::ControllerArg::Lqr)
-        .name();
-    Ok(rispa_core::controller::ControllerSpec::from_name(
-        name,
+) -> Result<Option<rispa_core::controller::ControllerSpec>> {
+    Ok(rispa_core::controller::ControllerSpec::from_options(
+        args.controller.map(crate::cli::ControllerArg::name),
         args.horizon_secs,
         args.terminal_weight,
     )?)

@@ -9,11 +9,7 @@ use super::{rig, Outcome};
 use crate::cli::ReplayArgs;
 
 pub fn run(args: &ReplayArgs) -> Result<Outcome> {
-    let given = &args.controller;
-    let named = given.controller.is_some()
-        || given.horizon_secs.is_some()
-        || given.terminal_weight.is_some();
-    let controller = named.then(|| super::controller_spec(given)).transpose()?;
+    let controller = super::controller_spec(&args.controller)?;
     let control = ControlMode::from_flags(args.closed_loop, controller)?;
     let controller_name = controller.unwrap_or_default().name();
     let request = ReplayRequest {
