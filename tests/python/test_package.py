@@ -52,6 +52,44 @@ def test_stub_covers_the_native_module() -> None:
                     assert hasattr(runtime, item.name), f"{node.name}.{item.name}"
 
 
+def _is_overload(node: ast.AST) -> bool:
+    return any(
+        (isinstance(d, ast.Name) and d.id == "overload") or (isinstance(d, ast.Attribute) and d.attr == "overload")
+        for d in getattr(node, "decorator_list", [])
+    )
+
+
+def test_stub_defines_each_name_once_with_the_runtime_parameters() -> None:
+    # A type checker takes the last of two definitions: a stale copy left by a
+    # merge would silently hide the current signatures.
+    stub = ast.parse(importlib.resources.files("rispa").joinpath("_rispa.pyi").read_text())
+    seen: dict[str, int] = {}
+    for node in stub.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and not _is_overload(node):
+            assert node.name not in seen, f"{node.name} defined at lines {seen[node.name]} and {node.lineno}"
+            seen[node.name] = node.lineno
+    # Each module function's stub (every overload together) names the
+    # keywords the compiled function takes: a stub keyword the function does
+    # not know type-checks and then fails at run time. (A positional-only
+    # name, like the system object of care(sys, Q, R), is not a keyword.)
+    stubbed: dict[str, set[str]] = {}
+    for node in stub.body:
+        if isinstance(node, ast.FunctionDef):
+            args = node.args
+            names = {a.arg for a in args.args + args.kwonlyargs}
+            stubbed.setdefault(node.name, set()).update(names)
+    for name, names in stubbed.items():
+        runtime = getattr(_rispa, name, None)
+        if runtime is None or not getattr(runtime, "__text_signature__", None):
+            continue
+        params = {
+            p.name
+            for p in inspect.signature(runtime).parameters.values()
+            if p.kind is not inspect.Parameter.POSITIONAL_ONLY
+        }
+        assert names == params, f"{name}: stub {sorted(names)}, compiled {sorted(params)}"
+
+
 def test_all_is_complete_and_documented() -> None:
     for name in rispa.__all__:
         obj = getattr(rispa, name)
