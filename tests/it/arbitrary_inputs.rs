@@ -374,5 +374,5 @@ fn the_fuzzers_findings_stay_fixed() {
         }
         replayed += 1;
     }
-    assert_eq!(replayed, 5);
+    assert_eq!(replayed, 6);
 }

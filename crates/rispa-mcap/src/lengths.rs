@@ -85,6 +85,56 @@ pub(crate) fn fields_fit(opcode: u8, data: &[u8]) -> bool {
         }
         rest = after;
     }
+    opcode != 0x06 || chunk_records_fit(data)
+}
+
+/// Whether an uncompressed chunk's records are whole records (opcode, `u64`
+/// length, that many bytes) that end exactly where its records section
+/// says it ends. The `mcap` crate subtracts each inner record's length from
+/// what is left of the chunk without a check: one that runs past the end
+/// wraps the count (a panic with overflow checks) and the records after the
+/// chunk are read as if inside it. `data` is the chunk's body, or the part
+/// of it a cut file holds: the records the file holds are checked, the rest
+/// is the reader's to report as missing. A compressed chunk's records are
+/// bounded by the decompressor.
+fn chunk_records_fit(data: &[u8]) -> bool {
+    let u32_at = |at: usize| {
+        data.get(at..at + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
+    let Some(compression_length) = u32_at(28) else {
+        return true;
+    };
+    if compression_length != 0 {
+        return true;
+    }
+    // After the fixed fields and the empty compression: the records' u64
+    // length, then the records.
+    let Some(length) = data.get(32..40) else {
+        return true;
+    };
+    let mut left = u64::from_le_bytes(length.try_into().unwrap_or([0xFF; 8]));
+    let mut present = &data[40..];
+    while left > 0 {
+        if left < 9 {
+            // A record head cut by the chunk's own end.
+            return false;
+        }
+        let Some(head) = present.get(..9) else {
+            return true;
+        };
+        let size = u64::from_le_bytes(head[1..9].try_into().unwrap_or([0xFF; 8])).checked_add(9);
+        match size {
+            Some(size) if size <= left => {
+                left -= size;
+                present = usize::try_from(size)
+                    .ok()
+                    .and_then(|size| present.get(size..))
+                    .unwrap_or(&[]);
+            }
+            _ => return false,
+        }
+    }
     true
 }
 
@@ -109,8 +159,16 @@ fn strings_fit(mut bytes: &[u8]) -> bool {
 /// Stops quietly at a record cut by the end of the file or at a footer the
 /// summary reader will refuse (the readers say what is wrong).
 pub(crate) fn top_level_fits(bytes: &[u8]) -> bool {
-    records_fit(bytes, crate::mcap::MAGIC.len())
-        && summary_start(bytes).is_none_or(|start| records_fit(bytes, start))
+    first_misfit(bytes, crate::mcap::MAGIC.len()).is_none()
+        && summary_start(bytes).is_none_or(|start| first_misfit(bytes, start).is_none())
+}
+
+/// `bytes` up to the first record outside chunks whose lengths do not fit
+/// (all of it when every record fits): what a salvage of a damaged or cut
+/// file can hand to the `mcap` crate's linear reader.
+pub(crate) fn intact_prefix(bytes: &[u8]) -> &[u8] {
+    let end = first_misfit(bytes, crate::mcap::MAGIC.len()).unwrap_or(bytes.len());
+    &bytes[..end]
 }
 
 /// The bytes of a footer record with its end magic: opcode, length, summary
@@ -130,32 +188,32 @@ fn summary_start(bytes: &[u8]) -> Option<usize> {
     (start != 0 && start < bytes.len()).then_some(start)
 }
 
-/// Whether the records that start at `offset` and follow one another up to
-/// the footer or the end have lengths that fit.
-fn records_fit(bytes: &[u8], mut offset: usize) -> bool {
+/// Where the first record whose fields do not fit starts, among the records
+/// that start at `offset` and follow one another up to the footer or the end.
+fn first_misfit(bytes: &[u8], mut offset: usize) -> Option<usize> {
     while let Some(head) = bytes.get(offset..offset.saturating_add(9)) {
         let opcode = head[0];
         let length = u64::from_le_bytes(head[1..9].try_into().unwrap_or([0xFF; 8]));
         let start = offset + 9;
-        let Some(end) = usize::try_from(length)
+        let end = usize::try_from(length)
             .ok()
-            .and_then(|l| start.checked_add(l))
-        else {
-            return true;
-        };
+            .and_then(|l| start.checked_add(l))?;
         let Some(data) = bytes.get(start..end) else {
-            return true;
+            // Cut by the end of the file: a chunk's records are read up
+            // to there, so what is present of them must fit.
+            let cut = bytes.get(start..).unwrap_or(&[]);
+            return (opcode == 0x06 && !chunk_records_fit(cut)).then_some(offset);
         };
         if opcode == 0x02 {
             // The footer: the end.
-            return true;
+            return None;
         }
         if !fields_fit(opcode, data) {
-            return false;
+            return Some(offset);
         }
         offset = end;
     }
-    true
+    None
 }
 
 #[cfg(test)]
@@ -186,6 +244,50 @@ mod tests {
         assert!(!fields_fit(0x0C, &[1, 0]));
         // Records without length fields (messages) are not looked into.
         assert!(fields_fit(0x05, &[]));
+    }
+
+    /// A chunk record's body holding `records`, compressed by `compression` (not really).
+    fn chunk(compression: &str, records: &[u8]) -> Vec<u8> {
+        let mut out = vec![0u8; 28];
+        out.extend(string(compression));
+        out.extend((records.len() as u64).to_le_bytes());
+        out.extend_from_slice(records);
+        out
+    }
+
+    #[test]
+    fn an_uncompressed_chunk_must_hold_whole_records() {
+        let message = record(0x05, &[0u8; 22]);
+        let mut two = message.clone();
+        two.extend(&message);
+        assert!(fields_fit(0x06, &chunk("", &two)));
+        assert!(fields_fit(0x06, &chunk("", &[])));
+        // The second record claims a byte more than the chunk has left.
+        let mut long = message.clone();
+        long.extend(record(0x05, &[0u8; 22]));
+        let at = message.len() + 1;
+        long[at..at + 8].copy_from_slice(&23u64.to_le_bytes());
+        assert!(!fields_fit(0x06, &chunk("", &long)));
+        // A record head cut by the chunk's end.
+        assert!(!fields_fit(0x06, &chunk("", &message[..5])));
+        // Compressed records are the decompressor's to bound.
+        assert!(fields_fit(0x06, &chunk("zstd", &long)));
+        // The same chunk cut by the end of the file: the damage is in what
+        // is there; a cut that leaves whole records is only cut.
+        let mut cut = crate::mcap::MAGIC.to_vec();
+        cut.extend(record(0x06, &chunk("", &long)));
+        assert!(!top_level_fits(&cut[..cut.len() - 3]));
+        let mut cut = crate::mcap::MAGIC.to_vec();
+        cut.extend(record(0x06, &chunk("", &two)));
+        assert!(top_level_fits(&cut[..cut.len() - 3]));
+        // A salvage stops before the damaged chunk and keeps what precedes it.
+        let mut file = crate::mcap::MAGIC.to_vec();
+        file.extend(record(0x06, &chunk("", &two)));
+        let good = file.len();
+        file.extend(record(0x06, &chunk("", &long)));
+        file.extend(record(0x06, &chunk("", &two)));
+        assert!(!top_level_fits(&file));
+        assert_eq!(intact_prefix(&file).len(), good);
     }
 
     /// A record header: opcode and `u64` length.

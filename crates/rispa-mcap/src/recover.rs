@@ -70,9 +70,13 @@ fn salvage(bytes: &[u8]) -> (Vec<Kept>, bool, Option<String>) {
             .with_validate_chunk_crcs(true)
             .with_record_length_limit(bytes.len().max(1)),
     );
-    let mut remaining = bytes;
+    // The `mcap` crate trusts the lengths inside a chunk: it reads only up
+    // to the first record whose lengths do not fit.
+    let intact = crate::lengths::intact_prefix(bytes);
+    let damaged = "a record holds a length that runs past its end (damaged)";
+    let mut remaining = intact;
     let mut complete = false;
-    let mut why = None;
+    let mut why = (intact.len() < bytes.len()).then(|| damaged.to_string());
     while let Some(event) = reader.next_event() {
         match event {
             Err(e) => {
@@ -90,7 +94,7 @@ fn salvage(bytes: &[u8]) -> (Vec<Kept>, bool, Option<String>) {
             }
             Ok(LinearReadEvent::Record { data, opcode }) => {
                 if !crate::lengths::fields_fit(opcode, data) {
-                    why = Some("a record holds a length that runs past its end (damaged)".into());
+                    why = Some(damaged.into());
                     break;
                 }
                 let record = match parse_record(opcode, data) {
