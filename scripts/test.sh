@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every test: formatting, clippy, the Rust tests (unit, integration, doc, CLI),
-# the benchmarks compiled, and the Python suite against SciPy and python-control.
+# the benchmarks built, and the Python suite against SciPy and python-control.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -14,8 +14,10 @@ cargo test --workspace --exclude rispa-py --quiet
 echo "== the linux feature (the real rig's backend): clippy, its unit tests, the CLI built with it"
 cargo clippy -p rispa-hw -p rispa-cli --features rispa-hw/linux,rispa-cli/linux --all-targets --quiet -- -D warnings
 cargo test -p rispa-hw --features linux --lib --quiet
-echo "== cargo bench --no-run"
-cargo bench --no-run --quiet --bench riccati --bench engine
+echo "== the criterion benches built"
+# In the test profile: the same compile errors as `cargo bench`, without a
+# second, optimised build of every dependency (minutes of CI).
+cargo build --quiet --bench riccati --bench engine
 echo "== python"
 bash "$root/scripts/setup-venv.sh"
 # The CLI-against-Python tests use the binary cargo test just built.
