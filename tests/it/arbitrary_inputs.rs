@@ -366,13 +366,16 @@ fn the_fuzzers_findings_stay_fixed() {
         match path.extension().and_then(|e| e.to_str()) {
             Some("mcap") => {
                 parsers::mcap(&bytes);
-                let error = rispa::mcap::read_bytes(&path, &bytes).unwrap_err();
-                assert!(error.to_string().contains("damaged"), "{error}");
+                let error = rispa::mcap::read_bytes(&path, &bytes)
+                    .unwrap_err()
+                    .to_string();
+                assert!(error.contains("is truncated or corrupt"), "{error}");
+                assert!(!error.contains(['\n', '\r']), "{error:?}");
             }
             Some("csv") => parsers::targets_csv(&bytes),
             _ => continue,
         }
         replayed += 1;
     }
-    assert_eq!(replayed, 6);
+    assert_eq!(replayed, 7);
 }

@@ -51,7 +51,7 @@ pub enum Error {
         source: mcap::McapError,
     },
     /// A message could not be encoded or decoded as JSON.
-    #[error("{}: bad JSON on {topic}: {source}", path.display())]
+    #[error("{}: bad JSON on {}: {source}", path.display(), one_line(topic))]
     Json {
         /// The file concerned.
         path: PathBuf,
@@ -62,7 +62,7 @@ pub enum Error {
         source: serde_json::Error,
     },
     /// A well-formed file that is not a rispa trajectory (foreign topics or schemas).
-    #[error("{} is not a rispa trajectory: {why}", path.display())]
+    #[error("{} is not a rispa trajectory: {}", path.display(), one_line(why))]
     NotRispa {
         /// The file concerned.
         path: PathBuf,
@@ -70,7 +70,7 @@ pub enum Error {
         why: String,
     },
     /// A file that starts like an MCAP file but is cut short or damaged.
-    #[error("{} is truncated or corrupt: {why}; `rispa recover {} -o FIXED.mcap` restores its complete chunks", path.display(), path.display())]
+    #[error("{} is truncated or corrupt: {}; `rispa recover {} -o FIXED.mcap` restores its complete chunks", path.display(), one_line(why), path.display())]
     Truncated {
         /// The file concerned.
         path: PathBuf,
@@ -137,6 +137,24 @@ pub enum Error {
     },
 }
 
+/// `text` with its control characters escaped (`\n`, `\r`, `\u{1b}`):
+/// the names a file holds (topics, schemas, metadata keys) go into one-line
+/// errors, and a damaged or hostile file can hold any bytes in them.
+pub(crate) fn one_line(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(char::is_control) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut escaped = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if c.is_control() {
+            escaped.extend(c.escape_debug());
+        } else {
+            escaped.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(escaped)
+}
+
 /// One line from an error and its sources: "outer: inner: innermost".
 ///
 /// A source whose text spans several lines (binrw's parse errors print a
@@ -188,5 +206,23 @@ impl Error {
             path: path.into(),
             source,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_from_a_file_stay_on_one_line() {
+        let error = Error::Truncated {
+            path: "f.mcap".into(),
+            why: "channel /a\nb\r\u{1b}[2J refers to schema 5".into(),
+        };
+        let text = error.to_string();
+        assert!(!text.contains(['\n', '\r', '\u{1b}']), "{text:?}");
+        assert!(text.contains(r"channel /a\nb\r\u{1b}[2J refers"), "{text}");
+        // Text without control characters is left as it is, unicode included.
+        assert_eq!(one_line("Okklusion ε → 0,6"), "Okklusion ε → 0,6");
     }
 }
