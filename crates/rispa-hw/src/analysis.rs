@@ -561,6 +561,164 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
 mod tests {
     use super::*;
 
+    /// A two-repeat rig recording of four SPAs, built by hand at 10 Hz with
+    /// 2 s of trajectory per repeat, a rest and a settle before each, and a
+    /// third repeat cut after 5 of its 20 ticks. Per SPA:
+    /// 0. a step 0.2 → 0.5 at tick 5, measured at 0.2, 0.3, 0.4 on ticks
+    ///    5–7 and from tick 8 at 0.51 (repeat 0) or 0.52 (repeat 1), with a
+    ///    dropout on tick 15 whose stale value reads 0.99; commands 50 + k kPa;
+    /// 1. a ramp 0.30 + 0.01 k, measured 0.02 above; commands k kPa;
+    /// 2. a ramp 0.40 + 0.01 k, measured on it; commands 20 + k kPa;
+    /// 3. held at exactly the nonlinear thresholds: 0.35 at −10 kPa.
+    ///
+    /// The rest (0.9 referenced, 0.0 measured, −80 kPa) and settle phases
+    /// must not count.
+    fn hand_built_recording() -> Recording {
+        use rispa_mcap::messages::{Command, Reference, Sensors, Timestamp};
+        let n = 4;
+        let mut recording = Recording {
+            n_spas: Some(n),
+            ..Recording::default()
+        };
+        recording.metadata.insert(
+            rispa_mcap::RISPA_METADATA.to_string(),
+            [
+                ("ticks_per_repeat", "20"),
+                ("occlusion_source", "nominal sensor law (UNCALIBRATED)"),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+        );
+        let mut tick = |time_ns: u64,
+                        repeat: u32,
+                        phase: Phase,
+                        reference: [f64; 4],
+                        measured: [f64; 4],
+                        valid: [bool; 4],
+                        kpa: [f64; 4]| {
+            let timestamp = Timestamp::from_nanos(time_ns);
+            recording.reference.push(Stamped {
+                timestamp,
+                data: Reference {
+                    occlusion: reference.to_vec(),
+                    displacement_mm: vec![0.0; n],
+                    repeat: Some(repeat),
+                    phase: Some(phase),
+                },
+            });
+            recording.command.push(Stamped {
+                timestamp,
+                data: Command {
+                    pressure_kpa: kpa.to_vec(),
+                    repeat: Some(repeat),
+                    phase: Some(phase),
+                },
+            });
+            recording.sensors.push(Stamped {
+                timestamp,
+                data: Sensors {
+                    counts: vec![0; n],
+                    occlusion: measured.to_vec(),
+                    pressure_kpa: kpa.to_vec(),
+                    valid: Some(valid.to_vec()),
+                    repeat: Some(repeat),
+                    phase: Some(phase),
+                },
+            });
+        };
+        for repeat in 0..3u32 {
+            let repeat_ns = 1_000_000_000_000 + u64::from(repeat) * 10_000_000_000;
+            for k in 0..5u64 {
+                let phase = if k < 4 { Phase::Rest } else { Phase::Settle };
+                tick(
+                    repeat_ns + k * 500_000_000,
+                    repeat,
+                    phase,
+                    [0.9; 4],
+                    [0.0; 4],
+                    [true; 4],
+                    [-80.0; 4],
+                );
+            }
+            let ticks = if repeat == 2 { 5 } else { 20 };
+            for k in 0..ticks {
+                let time_ns = repeat_ns + 3_000_000_000 + k * 100_000_000;
+                let kf = k as f64;
+                let step = if k < 5 { 0.2 } else { 0.5 };
+                let spa0 = match k {
+                    0..=5 => 0.2,
+                    6 => 0.3,
+                    7 => 0.4,
+                    15 => 0.99,
+                    _ => 0.51 + 0.01 * f64::from(repeat),
+                };
+                let ramp1 = 0.30 + 0.01 * kf;
+                let ramp2 = 0.40 + 0.01 * kf;
+                tick(
+                    time_ns,
+                    repeat,
+                    Phase::Trajectory,
+                    [step, ramp1, ramp2, 0.35],
+                    [spa0, ramp1 + 0.02, ramp2, 0.35],
+                    [k != 15, true, true, true],
+                    [50.0 + kf, kf, 20.0 + kf, -10.0],
+                );
+            }
+        }
+        recording
+    }
+
+    #[test]
+    fn a_recording_is_analysed_over_its_complete_repeats_and_trajectory_ticks() {
+        let a = analyze(&hand_built_recording(), &AnalysisOptions::default()).unwrap();
+        assert_eq!(
+            (a.repeats, a.complete_repeats, a.incomplete_repeats),
+            (2, 2, 1)
+        );
+        assert!(
+            a.measurement.contains("/rispa/sensors") && a.measurement.contains("UNCALIBRATED"),
+            "{}",
+            a.measurement
+        );
+        assert_eq!(a.rows.len(), 4);
+        let close = |got: f64, want: f64| (got - want).abs() < 1e-12;
+
+        // The step: the dropout's stale 0.99 and the rest's 0.0 left out.
+        let step = &a.rows[0];
+        assert!(!step.moving && close(step.target, 0.5), "{step:?}");
+        let m = &step.measured;
+        assert!(
+            close(m.final_occlusion[0], 0.51) && close(m.final_occlusion[1], 0.52),
+            "{m:?}"
+        );
+        assert_eq!(m.final_occlusion.len(), 2);
+        assert!(
+            close(m.final_median, 0.515) && close(m.error, 0.015),
+            "{m:?}"
+        );
+        // Enters the 2 % band for good at tick 8, three ticks after the step at tick 5.
+        assert_eq!(m.settled_repeats, 2);
+        assert!(close(m.settling_time_secs.unwrap(), 0.3), "{m:?}");
+        assert!(close(step.hold_pressure_kpa, 69.0), "{step:?}");
+        assert!(!step.nonlinear, "{step:?}");
+
+        // The ramps move in the final window; one dips below the nonlinear occlusion.
+        let (low, high) = (&a.rows[1], &a.rows[2]);
+        assert!(low.moving && high.moving, "{low:?} {high:?}");
+        assert!(low.nonlinear, "{low:?}");
+        assert!(!high.nonlinear, "{high:?}");
+        assert!(close(low.measured.tracking_bias.unwrap(), 0.02), "{low:?}");
+        assert!(close(high.measured.tracking_error_rms, 0.0), "{high:?}");
+        assert_eq!(low.measured.settling_time_secs, None);
+
+        // Exactly at the thresholds is not below them.
+        let held = &a.rows[3];
+        assert!(!held.moving && close(held.target, 0.35) && close(held.hold_pressure_kpa, -10.0));
+        assert!(!held.nonlinear, "{held:?}");
+        assert!(a.nonlinear);
+    }
+
     fn series_of(times: &[f64], reference: &[f64], measured: &[f64]) -> Series {
         Series {
             times_secs: times.to_vec(),
