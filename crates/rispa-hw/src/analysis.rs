@@ -717,6 +717,54 @@ mod tests {
         assert!(!held.moving && close(held.target, 0.35) && close(held.hold_pressure_kpa, -10.0));
         assert!(!held.nonlinear, "{held:?}");
         assert!(a.nonlinear);
+        // The summary lines: medians over the rows that have the figure.
+        // A ramp's final value is the mean over the 1 s window, its midpoint:
+        // 0.05 below its end, so |error| is 0.015, 0.03, 0.05 and 0.
+        assert!(close(a.median_tracking_bias.unwrap(), 0.01), "{a:?}");
+        assert!(close(a.median_repeat_spread.unwrap(), 0.0), "{a:?}");
+        assert!(
+            close(a.median_abs_error, 0.0225) && close(a.max_abs_error, 0.05),
+            "{a:?}"
+        );
+    }
+
+    #[test]
+    fn a_run_stopped_before_its_first_trajectory_tick_has_no_complete_repeat() {
+        // Only the rests and settles were recorded, and no tick count is known.
+        let mut recording = hand_built_recording();
+        recording.metadata.clear();
+        recording
+            .reference
+            .retain(|m| m.data.phase != Some(Phase::Trajectory));
+        recording
+            .command
+            .retain(|m| m.data.phase != Some(Phase::Trajectory));
+        recording
+            .sensors
+            .retain(|m| m.data.phase != Some(Phase::Trajectory));
+        let error = analyze(&recording, &AnalysisOptions::default()).unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("no complete repeat: 3 repeat(s) were cut short"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn the_final_window_must_be_positive_before_the_file_is_read() {
+        let missing = std::env::temp_dir().join("rispa-analysis-no-such-file.mcap");
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let options = AnalysisOptions {
+                final_window_secs: bad,
+                ..AnalysisOptions::default()
+            };
+            let error = analyze_file(&missing, &options).unwrap_err();
+            assert!(matches!(error, Error::Options { .. }), "{bad}: {error}");
+        }
+        // A positive window goes on to read the file.
+        let error = analyze_file(&missing, &AnalysisOptions::default()).unwrap_err();
+        assert!(!matches!(error, Error::Options { .. }), "{error}");
     }
 
     fn series_of(times: &[f64], reference: &[f64], measured: &[f64]) -> Series {
