@@ -729,6 +729,32 @@ mod tests {
     }
 
     #[test]
+    fn a_step_on_the_last_sample_has_not_settled() {
+        // With a final window shorter than a tick, a set-point change on the
+        // very last sample still counts as a step (not as motion): measured
+        // from there, nothing has settled yet.
+        let times_secs: Vec<f64> = (0..11).map(|k| f64::from(k) * 0.1).collect();
+        let mut reference = vec![0.2; 11];
+        reference[10] = 0.5;
+        let options = AnalysisOptions {
+            final_window_secs: 0.05,
+            ..AnalysisOptions::default()
+        };
+        let s = stats(
+            &[series_of(&times_secs, &reference, &[0.2; 11])],
+            0.5,
+            false,
+            &options,
+        );
+        assert_eq!(
+            (s.settled_repeats, s.settled_to_target_repeats),
+            (0, 0),
+            "{s:?}"
+        );
+        assert_eq!(s.final_occlusion, vec![0.2]);
+    }
+
+    #[test]
     fn a_run_stopped_before_its_first_trajectory_tick_has_no_complete_repeat() {
         // Only the rests and settles were recorded, and no tick count is known.
         let mut recording = hand_built_recording();
