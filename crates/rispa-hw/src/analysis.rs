@@ -729,6 +729,66 @@ mod tests {
     }
 
     #[test]
+    fn the_measurement_is_the_sensors_else_the_model_state_and_the_truth_when_recorded() {
+        use rispa_mcap::messages::State;
+        let options = AnalysisOptions::default();
+        let with_sensors = hand_built_recording();
+        assert!(analyze(&with_sensors, &options)
+            .unwrap()
+            .rows
+            .iter()
+            .all(|r| r.truth.is_none()));
+
+        // The mock's truth, where it was recorded, gets its own statistics.
+        let state_of = |m: &Stamped<rispa_mcap::messages::Sensors>, occlusion: Vec<f64>| Stamped {
+            timestamp: m.timestamp,
+            data: State {
+                occlusion,
+                repeat: m.data.repeat,
+                phase: m.data.phase,
+                ..State::default()
+            },
+        };
+        let mut with_truth = with_sensors.clone();
+        with_truth.truth = with_sensors
+            .sensors
+            .iter()
+            .zip(&with_sensors.reference)
+            .map(|(m, r)| state_of(m, r.data.occlusion.clone()))
+            .collect();
+        let a = analyze(&with_truth, &options).unwrap();
+        let truth = a.rows[0].truth.as_ref().expect("the truth's statistics");
+        assert!((truth.final_median - 0.5).abs() < 1e-12, "{truth:?}");
+        // |final − target| of the truth: 0 (step), 0.05 (both ramps, as above), 0 (held).
+        assert!(
+            (a.truth_median_abs_error.unwrap() - 0.025).abs() < 1e-12,
+            "{a:?}"
+        );
+
+        // Without sensors: the model's state (a generated trajectory).
+        let mut model = with_sensors.clone();
+        model.state = with_sensors
+            .sensors
+            .iter()
+            .map(|m| state_of(m, m.data.occlusion.clone()))
+            .collect();
+        model.sensors.clear();
+        let a = analyze(&model, &options).unwrap();
+        assert_eq!(a.measurement, "/rispa/state (model)");
+        // A state has no dropout mask: the stale 0.99 of tick 15 counts now.
+        assert!(a.rows[0].measured.final_occlusion[0] > 0.51 + 1e-3, "{a:?}");
+
+        // Calibrated sensors say so; nothing measured is refused.
+        let mut calibrated = with_sensors.clone();
+        calibrated.metadata.clear();
+        let a = analyze(&calibrated, &options).unwrap();
+        assert_eq!(a.measurement, "/rispa/sensors (calibrated occlusion)");
+        model.state.clear();
+        let error = analyze(&model, &options).unwrap_err();
+        assert!(error.to_string().contains("nothing measured"), "{error}");
+    }
+
+    #[test]
     fn a_step_on_the_last_sample_has_not_settled() {
         // With a final window shorter than a tick, a set-point change on the
         // very last sample still counts as a step (not as motion): measured
