@@ -561,7 +561,7 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
 mod tests {
     use super::*;
 
-    /// A two-repeat rig recording of four SPAs, built by hand at 10 Hz with
+    /// A two-repeat rig recording of six SPAs, built by hand at 10 Hz with
     /// 2 s of trajectory per repeat, a rest and a settle before each, and a
     /// third repeat cut after 5 of its 20 ticks. Per SPA:
     /// 0. a step 0.2 → 0.5 at tick 5, measured at 0.2, 0.3, 0.4 on ticks
@@ -569,13 +569,15 @@ mod tests {
     ///    dropout on tick 15 whose stale value reads 0.99; commands 50 + k kPa;
     /// 1. a ramp 0.30 + 0.01 k, measured 0.02 above; commands k kPa;
     /// 2. a ramp 0.40 + 0.01 k, measured on it; commands 20 + k kPa;
-    /// 3. held at exactly the nonlinear thresholds: 0.35 at −10 kPa.
+    /// 3. held at exactly the nonlinear thresholds: 0.35 at −10 kPa;
+    /// 4. a ramp from exactly those thresholds: 0.35 + 0.01 k at −10 + k kPa;
+    /// 5. held at 0.30 (below the nonlinear occlusion) at 50 kPa.
     ///
     /// The rest (0.9 referenced, 0.0 measured, −80 kPa) and settle phases
     /// must not count.
     fn hand_built_recording() -> Recording {
         use rispa_mcap::messages::{Command, Reference, Sensors, Timestamp};
-        let n = 4;
+        let n = 6;
         let mut recording = Recording {
             n_spas: Some(n),
             ..Recording::default()
@@ -593,10 +595,10 @@ mod tests {
         let mut tick = |time_ns: u64,
                         repeat: u32,
                         phase: Phase,
-                        reference: [f64; 4],
-                        measured: [f64; 4],
-                        valid: [bool; 4],
-                        kpa: [f64; 4]| {
+                        reference: [f64; 6],
+                        measured: [f64; 6],
+                        valid: [bool; 6],
+                        kpa: [f64; 6]| {
             let timestamp = Timestamp::from_nanos(time_ns);
             recording.reference.push(Stamped {
                 timestamp,
@@ -635,10 +637,10 @@ mod tests {
                     repeat_ns + k * 500_000_000,
                     repeat,
                     phase,
-                    [0.9; 4],
-                    [0.0; 4],
-                    [true; 4],
-                    [-80.0; 4],
+                    [0.9; 6],
+                    [0.0; 6],
+                    [true; 6],
+                    [-80.0; 6],
                 );
             }
             let ticks = if repeat == 2 { 5 } else { 20 };
@@ -655,14 +657,15 @@ mod tests {
                 };
                 let ramp1 = 0.30 + 0.01 * kf;
                 let ramp2 = 0.40 + 0.01 * kf;
+                let ramp4 = 0.35 + 0.01 * kf;
                 tick(
                     time_ns,
                     repeat,
                     Phase::Trajectory,
-                    [step, ramp1, ramp2, 0.35],
-                    [spa0, ramp1 + 0.02, ramp2, 0.35],
-                    [k != 15, true, true, true],
-                    [50.0 + kf, kf, 20.0 + kf, -10.0],
+                    [step, ramp1, ramp2, 0.35, ramp4, 0.30],
+                    [spa0, ramp1 + 0.02, ramp2, 0.35, ramp4, 0.30],
+                    [k != 15, true, true, true, true, true],
+                    [50.0 + kf, kf, 20.0 + kf, -10.0, -10.0 + kf, 50.0],
                 );
             }
         }
@@ -681,7 +684,7 @@ mod tests {
             "{}",
             a.measurement
         );
-        assert_eq!(a.rows.len(), 4);
+        assert_eq!(a.rows.len(), 6);
         let close = |got: f64, want: f64| (got - want).abs() < 1e-12;
 
         // The step: the dropout's stale 0.99 and the rest's 0.0 left out.
@@ -716,11 +719,19 @@ mod tests {
         let held = &a.rows[3];
         assert!(!held.moving && close(held.target, 0.35) && close(held.hold_pressure_kpa, -10.0));
         assert!(!held.nonlinear, "{held:?}");
+        let (from_thresholds, below) = (&a.rows[4], &a.rows[5]);
+        assert!(
+            from_thresholds.moving && !from_thresholds.nonlinear,
+            "{from_thresholds:?}"
+        );
+        // Below one threshold is enough.
+        assert!(!below.moving && below.nonlinear, "{below:?}");
         assert!(a.nonlinear);
         // The summary lines: medians over the rows that have the figure.
         // A ramp's final value is the mean over the 1 s window, its midpoint:
-        // 0.05 below its end, so |error| is 0.015, 0.03, 0.05 and 0.
-        assert!(close(a.median_tracking_bias.unwrap(), 0.01), "{a:?}");
+        // 0.05 below its end, so |error| is 0.015, 0.03, 0.05, 0, 0.05 and 0;
+        // the three ramps' tracking biases are 0.02, 0 and 0.
+        assert!(close(a.median_tracking_bias.unwrap(), 0.0), "{a:?}");
         assert!(close(a.median_repeat_spread.unwrap(), 0.0), "{a:?}");
         assert!(
             close(a.median_abs_error, 0.0225) && close(a.max_abs_error, 0.05),
@@ -759,7 +770,7 @@ mod tests {
         let a = analyze(&with_truth, &options).unwrap();
         let truth = a.rows[0].truth.as_ref().expect("the truth's statistics");
         assert!((truth.final_median - 0.5).abs() < 1e-12, "{truth:?}");
-        // |final − target| of the truth: 0 (step), 0.05 (both ramps, as above), 0 (held).
+        // |final − target| of the truth: 0 (step), 0.05 (the three ramps, as above), 0 (held).
         assert!(
             (a.truth_median_abs_error.unwrap() - 0.025).abs() < 1e-12,
             "{a:?}"
