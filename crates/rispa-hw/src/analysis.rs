@@ -846,6 +846,22 @@ mod tests {
                 .contains("no complete repeat: 3 repeat(s) were cut short"),
             "{error}"
         );
+        // Stopped before any reference: the sensors of the rest alone.
+        recording.reference.clear();
+        let error = analyze(&recording, &AnalysisOptions::default()).unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("before its first trajectory tick"),
+            "{error}"
+        );
+        // Nothing at all: not a run that stopped, a file without a reference.
+        recording.sensors.clear();
+        let error = analyze(&recording, &AnalysisOptions::default()).unwrap_err();
+        assert!(
+            error.to_string().contains("no /rispa/reference messages"),
+            "{error}"
+        );
     }
 
     #[test]
