@@ -273,7 +273,8 @@ fn stats(
                 .iter()
                 .rposition(|&r| (r - last_reference).abs() > 1e-12)
                 .map_or(0, |k| k + 1);
-            let step_time = s.times_secs[step.min(s.times_secs.len() - 1)];
+            // step ≤ len − 1: the last reference never differs from itself.
+            let step_time = s.times_secs[step];
             let settle = |towards: f64| {
                 settling_time_secs(
                     &s.times_secs,
@@ -803,7 +804,8 @@ mod tests {
     fn a_step_on_the_last_sample_has_not_settled() {
         // With a final window shorter than a tick, a set-point change on the
         // very last sample still counts as a step (not as motion): measured
-        // from there, nothing has settled yet.
+        // from there (the last index the step time can take), nothing has
+        // settled yet.
         let times_secs: Vec<f64> = (0..11).map(|k| f64::from(k) * 0.1).collect();
         let mut reference = vec![0.2; 11];
         reference[10] = 0.5;
