@@ -66,12 +66,12 @@ pub(crate) fn fields_fit(opcode: u8, data: &[u8]) -> bool {
     for field in fields {
         let (prefix, length) = match *field {
             Fixed(n) => (0, n as u64),
-            Prefixed32 | StringMap => match rest.get(..4) {
-                Some(b) => (4, u64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))),
+            Prefixed32 | StringMap => match u32_at(rest, 0) {
+                Some(length) => (4, u64::from(length)),
                 None => return false,
             },
-            Prefixed64 => match rest.get(..8) {
-                Some(b) => (8, u64::from_le_bytes(b.try_into().unwrap_or([0xFF; 8]))),
+            Prefixed64 => match u64_at(rest, 0) {
+                Some(length) => (8, length),
                 None => return false,
             },
         };
@@ -88,6 +88,9 @@ pub(crate) fn fields_fit(opcode: u8, data: &[u8]) -> bool {
     opcode != 0x06 || chunk_records_fit(data)
 }
 
+/// What a reader says of a record whose lengths do not fit.
+pub(crate) const DAMAGED: &str = "a record holds a length that runs past its end (damaged)";
+
 /// Whether an uncompressed chunk's records are whole records (opcode, `u64`
 /// length, that many bytes) that end exactly where its records section
 /// says it ends. The `mcap` crate subtracts each inner record's length from
@@ -98,11 +101,7 @@ pub(crate) fn fields_fit(opcode: u8, data: &[u8]) -> bool {
 /// is the reader's to report as missing. A compressed chunk's records are
 /// bounded by the decompressor.
 fn chunk_records_fit(data: &[u8]) -> bool {
-    let u32_at = |at: usize| {
-        data.get(at..at + 4)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    };
-    let Some(compression_length) = u32_at(28) else {
+    let Some(compression_length) = u32_at(data, 28) else {
         return true;
     };
     if compression_length != 0 {
@@ -110,21 +109,20 @@ fn chunk_records_fit(data: &[u8]) -> bool {
     }
     // After the fixed fields and the empty compression: the records' u64
     // length, then the records.
-    let Some(length) = data.get(32..40) else {
+    let Some(mut left) = u64_at(data, 32) else {
         return true;
     };
-    let mut left = u64::from_le_bytes(length.try_into().unwrap_or([0xFF; 8]));
     let mut present = &data[40..];
     while left > 0 {
         if left < 9 {
             // A record head cut by the chunk's own end.
             return false;
         }
-        let Some(head) = present.get(..9) else {
+        // The record's opcode, then its length.
+        let Some(length) = u64_at(present, 1) else {
             return true;
         };
-        let size = u64::from_le_bytes(head[1..9].try_into().unwrap_or([0xFF; 8])).checked_add(9);
-        match size {
+        match length.checked_add(9) {
             Some(size) if size <= left => {
                 left -= size;
                 present = usize::try_from(size)
@@ -138,13 +136,26 @@ fn chunk_records_fit(data: &[u8]) -> bool {
     true
 }
 
+/// The little-endian `u32` at `at`, if `bytes` holds it.
+fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
+    let b = bytes.get(at..at.checked_add(4)?)?;
+    Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
+/// The little-endian `u64` at `at`, if `bytes` holds it.
+fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
+    Some(u64::from_le_bytes(
+        bytes.get(at..at.checked_add(8)?)?.try_into().ok()?,
+    ))
+}
+
 /// Whether `bytes` is a run of `u32`-prefixed strings, each inside it.
 fn strings_fit(mut bytes: &[u8]) -> bool {
     while !bytes.is_empty() {
-        let Some(b) = bytes.get(..4) else {
+        let Some(length) = u32_at(bytes, 0) else {
             return false;
         };
-        let length = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        let length = length as usize;
         match bytes[4..].get(length..) {
             Some(rest) => bytes = rest,
             None => return false,
@@ -183,8 +194,7 @@ fn summary_start(bytes: &[u8]) -> Option<usize> {
     if footer[0] != 0x02 {
         return None;
     }
-    let start = u64::from_le_bytes(footer[9..17].try_into().ok()?);
-    let start = usize::try_from(start).ok()?;
+    let start = usize::try_from(u64_at(footer, 9)?).ok()?;
     (start != 0 && start < bytes.len()).then_some(start)
 }
 
@@ -193,7 +203,7 @@ fn summary_start(bytes: &[u8]) -> Option<usize> {
 fn first_misfit(bytes: &[u8], mut offset: usize) -> Option<usize> {
     while let Some(head) = bytes.get(offset..offset.saturating_add(9)) {
         let opcode = head[0];
-        let length = u64::from_le_bytes(head[1..9].try_into().unwrap_or([0xFF; 8]));
+        let length = u64_at(head, 1)?;
         let start = offset + 9;
         let end = usize::try_from(length)
             .ok()

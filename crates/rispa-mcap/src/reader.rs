@@ -123,7 +123,7 @@ pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
             "it is not an MCAP file (no MCAP magic at the start)".into(),
         ));
     }
-    let damaged = || truncated("a record holds a length that runs past its end (damaged)".into());
+    let damaged = || truncated(crate::lengths::DAMAGED.into());
     if !crate::lengths::top_level_fits(bytes) {
         return Err(damaged());
     }

@@ -73,10 +73,9 @@ fn salvage(bytes: &[u8]) -> (Vec<Kept>, bool, Option<String>) {
     // The `mcap` crate trusts the lengths inside a chunk: it reads only up
     // to the first record whose lengths do not fit.
     let intact = crate::lengths::intact_prefix(bytes);
-    let damaged = "a record holds a length that runs past its end (damaged)";
     let mut remaining = intact;
     let mut complete = false;
-    let mut why = (intact.len() < bytes.len()).then(|| damaged.to_string());
+    let mut why = (intact.len() < bytes.len()).then(|| crate::lengths::DAMAGED.to_string());
     while let Some(event) = reader.next_event() {
         match event {
             Err(e) => {
@@ -94,7 +93,7 @@ fn salvage(bytes: &[u8]) -> (Vec<Kept>, bool, Option<String>) {
             }
             Ok(LinearReadEvent::Record { data, opcode }) => {
                 if !crate::lengths::fields_fit(opcode, data) {
-                    why = Some(damaged.into());
+                    why = Some(crate::lengths::DAMAGED.into());
                     break;
                 }
                 let record = match parse_record(opcode, data) {
