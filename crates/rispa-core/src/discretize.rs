@@ -58,9 +58,16 @@ pub fn checked_exp(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
         });
     }
     let half = (m * 0.5).exp();
-    let squared = &half * &half;
+    compare_exponentials(&full, &(&half * &half))?;
+    Ok(full)
+}
+
+/// Refuses an exponential `full` that differs from `squared` (the square of
+/// the half-step exponential) by more than [`EXPM_TOLERANCE`] relative to its
+/// Frobenius norm.
+fn compare_exponentials(full: &DMatrix<f64>, squared: &DMatrix<f64>) -> Result<()> {
     let scale = full.norm().max(f64::MIN_POSITIVE);
-    let disagreement = (&squared - &full).norm() / scale;
+    let disagreement = (squared - full).norm() / scale;
     if disagreement.is_nan() || disagreement > EXPM_TOLERANCE {
         return Err(Error::ResidualTooLarge {
             what: "zero-order-hold matrix exponential".into(),
@@ -68,7 +75,7 @@ pub fn checked_exp(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
             tolerance: EXPM_TOLERANCE,
         });
     }
-    Ok(full)
+    Ok(())
 }
 
 /// The ZOH block of $\ddot q = -k\,q - c\,\dot q + g\,p + f$ over `period_secs`
@@ -399,7 +406,12 @@ mod tests {
 
     #[test]
     fn the_sampled_loop_radius_matches_the_dense_one() {
-        for (n, kc, spread) in [(5, 0.0, 0.0), (6, 0.0, 0.1), (7, 200.0, 0.0)] {
+        for (n, kc, spread) in [
+            (5, 0.0, 0.0),
+            (6, 0.0, 0.1),
+            (7, 200.0, 0.0),
+            (4, 80.0, 0.1),
+        ] {
             let model = model(n, kc, spread);
             let design = LqrDesign::new(&model).unwrap();
             let plant = ExactPlant::new(&model, 0.05).unwrap();
@@ -442,5 +454,172 @@ mod tests {
         assert!((e[(0, 0)] - (-3.0f64).exp()).abs() < 1e-15);
         let bad = DMatrix::from_element(1, 1, f64::NAN);
         assert!(checked_exp(&bad).is_err());
+    }
+
+    /// The spectral radius of $A_d - B_d K$ from nalgebra's eigenvalues.
+    fn dense_radius(model: &RingModel, gain: &Gain, h: f64) -> f64 {
+        let ss = model.state_space();
+        let (ad, bd) = crate::integrate::zoh(&ss.a, &ss.b, h).unwrap();
+        crate::linalg::eigenvalues(&(ad - bd * gain.to_dense()))
+            .unwrap()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max)
+    }
+
+    /// A grid of hand-made per-SPA gains, from unstable to far beyond the
+    /// LQR gain, puts the 2 × 2 blocks' eigenvalues on both sides of the
+    /// discriminant (complex pairs and real pairs), inside and outside the
+    /// unit circle, and with traces of both signs.
+    #[test]
+    fn the_block_radius_is_right_for_real_and_complex_eigenvalues() {
+        let model = model(6, 0.0, 0.1);
+        let h = 0.05;
+        let plant = ExactPlant::new(&model, h).unwrap();
+        let ss = model.state_space();
+        let (ad, bd) = crate::integrate::zoh(&ss.a, &ss.b, h).unwrap();
+        let (mut complex, mut real, mut outside, mut inside, mut negative_trace) = (0, 0, 0, 0, 0);
+        for kq in [-3e7, 0.0, 1.8e6, 1e7, 4e8, 2e9] {
+            for kv in [-1e7, -1e5, 0.0, 53.0, 1e5, 1e7] {
+                let gain = Gain::PerSpa {
+                    blocks: vec![[kq, kv]],
+                    index: vec![0; 6],
+                };
+                let closed = &ad - &bd * gain.to_dense();
+                let eigenvalues = crate::linalg::eigenvalues(&closed).unwrap();
+                let dense = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
+                let fast = plant.closed_loop_spectral_radius(&gain).unwrap();
+                assert!(
+                    (fast - dense).abs() <= 1e-9 * dense.max(1.0),
+                    "k = [{kq:e}, {kv:e}]: {fast} vs {dense}"
+                );
+                if eigenvalues.iter().any(|l| l.im.abs() > 1e-9 * l.norm()) {
+                    complex += 1;
+                } else {
+                    real += 1;
+                }
+                if dense > 1.0 {
+                    outside += 1
+                } else {
+                    inside += 1
+                }
+                if closed.trace() < 0.0 {
+                    negative_trace += 1;
+                }
+            }
+        }
+        assert!(
+            complex > 0 && real > 0 && outside > 0 && inside > 0 && negative_trace > 0,
+            "complex {complex}, real {real}, outside {outside}, inside {inside}, \
+             negative trace {negative_trace}"
+        );
+    }
+
+    #[test]
+    fn a_gain_for_another_ring_is_refused() {
+        let decoupled = model(5, 0.0, 0.0);
+        let circulant = model(5, 200.0, 0.0);
+        let dense = model(4, 80.0, 0.1);
+        let circulant_gain = LqrDesign::new(&circulant).unwrap().gain;
+        let decoupled_gain = LqrDesign::new(&decoupled).unwrap().gain;
+        for (plant, gain) in [
+            (&decoupled, &circulant_gain),
+            (&circulant, &decoupled_gain),
+            (&dense, &decoupled_gain),
+        ] {
+            let err = ExactPlant::new(plant, 0.05)
+                .unwrap()
+                .closed_loop_spectral_radius(gain)
+                .unwrap_err();
+            assert!(matches!(err, Error::DimensionMismatch { .. }), "{err}");
+        }
+    }
+
+    #[test]
+    fn one_exponential_per_distinct_block() {
+        let h = 0.05;
+        // Decoupled SPAs that differ: one block per distinct parameter set.
+        let spread = model(6, 0.0, 0.1);
+        let distinct: std::collections::HashSet<[u64; 5]> = (0..6)
+            .map(|i| {
+                let s = spread.spa(i);
+                [
+                    s.mass_kg,
+                    s.damping_n_s_per_m,
+                    s.stiffness_n_per_m,
+                    s.area_m2,
+                    s.rest_displacement_m,
+                ]
+                .map(f64::to_bits)
+            })
+            .collect();
+        assert!(distinct.len() > 1);
+        let plant = ExactPlant::new(&spread, h).unwrap();
+        assert_eq!(plant.block_count(), distinct.len());
+        assert_eq!(plant.period_secs(), h);
+        // A circulant ring of n SPAs has ⌊n/2⌋ + 1 distinct Laplacian eigenvalues.
+        for (n, distinct) in [(7, 4), (8, 5)] {
+            let plant = ExactPlant::new(&model(n, 200.0, 0.0), h).unwrap();
+            assert_eq!(plant.block_count(), distinct, "n = {n}");
+        }
+        let dense = ExactPlant::new(&model(4, 80.0, 0.1), h).unwrap();
+        assert_eq!(dense.block_count(), 1);
+        let shown = format!("{dense:?}");
+        assert!(
+            shown.contains("period_secs: 0.05") && shown.contains("blocks: 1"),
+            "{shown}"
+        );
+    }
+
+    #[test]
+    fn a_period_must_be_positive_and_finite() {
+        let ring = model(3, 0.0, 0.0);
+        for period_secs in [0.0, -0.05, f64::NAN, f64::INFINITY] {
+            let err = ExactPlant::new(&ring, period_secs).unwrap_err().to_string();
+            assert!(err.contains("period_secs"), "{period_secs}: {err}");
+        }
+    }
+
+    #[test]
+    fn too_many_differing_coupled_spas_are_refused() {
+        let ring = model(DENSE_MAX_SPAS + 1, 80.0, 0.1);
+        assert!(matches!(ring.structure(), PlantStructure::Dense));
+        let err = ExactPlant::new(&ring, 0.05).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("at most {DENSE_MAX_SPAS} SPAs")),
+            "{err}"
+        );
+    }
+
+    /// The comparison of $e^M$ with $(e^{M/2})^2$ refuses a relative
+    /// disagreement beyond the tolerance, whatever the scale of the matrix,
+    /// and a NaN.
+    #[test]
+    fn exponentials_that_disagree_are_refused() {
+        for scale in [1e-3, 1.0, 1e6] {
+            let full = DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.0, 2.0]) * scale;
+            let norm = full.norm();
+            let off_by = |relative: f64| {
+                let mut squared = full.clone();
+                squared[(0, 1)] += relative * norm;
+                compare_exponentials(&full, &squared)
+            };
+            assert!(off_by(0.0).is_ok());
+            assert!(off_by(0.5 * EXPM_TOLERANCE).is_ok(), "scale {scale}");
+            let err = off_by(2.0 * EXPM_TOLERANCE).unwrap_err();
+            assert!(
+                matches!(err, Error::ResidualTooLarge { .. }),
+                "scale {scale}: {err}"
+            );
+        }
+        let full = DMatrix::identity(2, 2);
+        let mut squared = full.clone();
+        squared[(1, 1)] = f64::NAN;
+        assert!(compare_exponentials(&full, &squared).is_err());
+        // And the check itself sees the half-step square of a real block.
+        let m = DMatrix::from_row_slice(2, 2, &[0.0, 0.05, -40.0, -0.6]);
+        let e = checked_exp(&m).unwrap();
+        let half = (&m * 0.5).exp();
+        assert!((&half * &half - &e).norm() <= EXPM_TOLERANCE * e.norm());
     }
 }
