@@ -416,14 +416,7 @@ mod tests {
             let design = LqrDesign::new(&model).unwrap();
             let plant = ExactPlant::new(&model, 0.05).unwrap();
             let fast = plant.closed_loop_spectral_radius(&design.gain).unwrap();
-            let ss = model.state_space();
-            let (ad, bd) = crate::integrate::zoh(&ss.a, &ss.b, 0.05).unwrap();
-            let closed = ad - bd * design.gain.to_dense();
-            let dense = crate::linalg::eigenvalues(&closed)
-                .unwrap()
-                .iter()
-                .map(|l| l.norm())
-                .fold(0.0, f64::max);
+            let dense = dense_radius(&model, &design.gain, 0.05);
             assert!((fast - dense).abs() < 1e-9, "{fast} vs {dense}");
             assert!(fast < 1.0);
         }
