@@ -153,8 +153,15 @@ PY
         shard=(--shard "$MUTANTS_SHARD" --sharding round-robin)
         echo "$MUTANTS_SHARD" >"$dir/shard.txt"
     fi
+    # The mutated crate is compiled at opt-level 0 (the workspace builds its
+    # own crates at 2): a mutant then rebuilds in seconds instead of half a
+    # minute, and the dev profile's overflow checks and debug assertions are
+    # the same at either level. Only that crate changes: its dependencies are
+    # the ones `cargo test` already built.
+    local crate=${args[1]}
     local cmd=(nice -n 5 cargo mutants --in-place --no-shuffle "${iterate[@]}" "${shard[@]}"
-        --minimum-test-timeout 60 -o "target/mutants/$name" "${args[@]}")
+        --minimum-test-timeout 60 -o "target/mutants/$name"
+        "--cargo-arg=--config=profile.dev.package.$crate.opt-level=0" "${args[@]}")
     quoted "${cmd[@]}" >"$dir/command.txt"
     date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
     echo "== $name: $(cat "$dir/command.txt")" >&2
