@@ -605,6 +605,11 @@ mod tests {
                 "scale {scale}: {err}"
             );
         }
+        // A disagreement of exactly the tolerance is not beyond it: 1/10⁹ rounds
+        // to the same double as the constant.
+        let full = DMatrix::from_element(1, 1, 1e9);
+        let squared = DMatrix::from_element(1, 1, 1e9 + 1.0);
+        assert!(compare_exponentials(&full, &squared).is_ok());
         let full = DMatrix::identity(2, 2);
         let mut squared = full.clone();
         squared[(1, 1)] = f64::NAN;
