@@ -9,7 +9,7 @@
 #   MUTANTS_ITERATE=1 scripts/mutants.sh safety  # only what the last run did not catch
 #   MUTANTS_SHARD=0/8 scripts/mutants.sh calibration  # a sample: every 8th mutant
 #
-# Modules: safety, mock-vent, analysis, calibration, riccati-checks, discretize, mcap.
+# Modules: safety, mock-vent, analysis, calibration, riccati-checks, discretize, simulate, mcap.
 # (safety and mock-vent together are the safety layer: two runs, as their
 # tests live in different targets.)
 # `named` runs scripts/named_mutants.py: mutations that once survived the
@@ -49,7 +49,7 @@ if ! command -v cargo-mutants >/dev/null 2>&1; then
     nice -n 5 cargo install cargo-mutants --locked
 fi
 
-all_modules=(safety mock-vent analysis calibration riccati-checks discretize mcap)
+all_modules=(safety mock-vent analysis calibration riccati-checks discretize simulate mcap)
 default_modules=(safety mock-vent analysis calibration)
 
 # module_args NAME: sets `args` (what to mutate, which tests) and `what` (a description).
@@ -94,6 +94,14 @@ module_args() {
             args=(-p rispa-core -f crates/rispa-core/src/discretize.rs
                 -C --lib
                 -- -- discretize::)
+            ;;
+        simulate)
+            what="the closed-loop simulator and RK4 (rispa-core simulate.rs, integrate.rs)"
+            args=(-p rispa-core
+                -f crates/rispa-core/src/simulate.rs
+                -f crates/rispa-core/src/integrate.rs
+                -C --lib
+                -- -- simulate:: integrate::)
             ;;
         mcap)
             what="the MCAP reader and writer (rispa-mcap reader.rs, writer.rs)"

@@ -667,3 +667,498 @@ pub fn open_loop(
     }
     Ok(states)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Gain;
+    use crate::model::test_rings::ring;
+    use crate::static_map::{PiecewiseMap, StaticMap};
+    use nalgebra::DMatrix;
+
+    fn run_for(rate_hz: f64, duration_secs: f64) -> SimulationOptions {
+        SimulationOptions {
+            rate_hz,
+            duration_secs: Some(duration_secs),
+            ..SimulationOptions::default()
+        }
+    }
+
+    fn prepare<'a>(
+        model: &'a RingModel,
+        scenario: &'a Scenario,
+        options: &SimulationOptions,
+    ) -> Result<Simulator<'a>> {
+        Simulator::new(model, &LqrDesign::new(model)?, scenario, options)
+    }
+
+    fn calibrated(n: usize) -> RingModel {
+        let map = PiecewiseMap::new(vec![-80e3, 140e3], vec![0.1, 1.0]).unwrap();
+        ring(n, 0.0, 0.0)
+            .with_static_map(StaticMap::Calibrated { maps: vec![map; n] })
+            .unwrap()
+    }
+
+    /// Each option outside its range is refused, naming it; the ends of each
+    /// range are allowed.
+    #[test]
+    fn options_outside_their_ranges_are_refused_by_name() {
+        let model = ring(3, 0.0, 0.0);
+        let hold = Scenario::Symmetric { occlusion: 0.5 };
+        let step = |max_step_secs| SimulationOptions {
+            max_step_secs: Some(max_step_secs),
+            integrator: Integrator::Rk4,
+            ..run_for(20.0, 1.0)
+        };
+        let start = |initial: Vec<f64>| SimulationOptions {
+            initial_occlusion: Some(initial),
+            ..run_for(20.0, 1.0)
+        };
+        for (options, name) in [
+            (run_for(0.0, 1.0), "rate_hz"),
+            (run_for(-20.0, 1.0), "rate_hz"),
+            (run_for(10_000.5, 1.0), "rate_hz"),
+            (run_for(f64::NAN, 1.0), "rate_hz"),
+            (run_for(20.0, 0.0), "duration_secs"),
+            (run_for(20.0, -1.0), "duration_secs"),
+            (run_for(20.0, f64::INFINITY), "duration_secs"),
+            (step(0.0), "max_step_secs"),
+            (step(-1e-4), "max_step_secs"),
+            (step(f64::NAN), "max_step_secs"),
+            (start(vec![0.5; 2]), "initial occlusion"),
+            (start(vec![0.5, 0.5, 1.01]), "initial occlusion[2]"),
+            (start(vec![-0.01, 0.5, 0.5]), "initial occlusion[0]"),
+            (start(vec![0.5, f64::NAN, 0.5]), "initial occlusion[1]"),
+        ] {
+            let err = prepare(&model, &hold, &options)
+                .err()
+                .map(|e| e.to_string());
+            let err = err.unwrap_or_else(|| panic!("{name}: {options:?} accepted"));
+            assert!(err.contains(name), "{name}: {err}");
+        }
+        for options in [
+            run_for(10_000.0, 0.01),
+            start(vec![0.0, 1.0, 0.5]),
+            step(1e-5),
+        ] {
+            assert!(prepare(&model, &hold, &options).is_ok(), "{options:?}");
+        }
+    }
+
+    /// The sample limits hold exactly at their values, and a run needs one
+    /// interval (half an interval rounds up to one).
+    #[test]
+    fn the_sample_count_is_checked_before_anything_is_allocated() {
+        let rate_hz = 20.0;
+        let most = (MAX_SAMPLES - 1) as f64 / rate_hz;
+        assert_eq!(sample_intervals(most, rate_hz, 1).unwrap(), MAX_SAMPLES - 1);
+        let err = sample_intervals(most + 1.0 / rate_hz, rate_hz, 1).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains(&format!("at most {MAX_SAMPLES} samples at 20 Hz")),
+            "{err}"
+        );
+        let n = 8;
+        let samples = MAX_SAMPLE_VALUES / n;
+        let most = (samples - 1) as f64 / rate_hz;
+        assert_eq!(sample_intervals(most, rate_hz, n).unwrap(), samples - 1);
+        let err = sample_intervals(most + 1.0 / rate_hz, rate_hz, n).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains(&format!("({samples} samples of {n} SPAs at 20 Hz)")),
+            "{err}"
+        );
+        assert_eq!(sample_intervals(0.5 / rate_hz, rate_hz, 1).unwrap(), 1);
+        assert_eq!(sample_intervals(2.5, rate_hz, 3).unwrap(), 50);
+        let err = sample_intervals(0.4 / rate_hz, rate_hz, 1).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("at least one sample interval (0.05 s at 20 Hz)"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn set_points_outside_the_valve_range_are_refused_naming_the_spa() {
+        let model = ring(3, 0.0, 0.0);
+        let (low, high) = model.holdable_occlusion_range()[2];
+        let high = high.min(1.0);
+        let with_third = |o: f64| Scenario::Asymmetric {
+            occlusions: vec![0.5, 0.5, o],
+        };
+        assert!(check_reachable(&model, &with_third(low)).is_ok());
+        assert!(check_reachable(&model, &with_third(high)).is_ok());
+        let mut outside = Vec::new();
+        if low >= 0.01 {
+            outside.push(low - 0.01);
+        }
+        if high <= 0.99 {
+            outside.push(high + 0.01);
+        }
+        assert!(!outside.is_empty(), "the valves reach every occlusion");
+        for o in outside {
+            let err = check_reachable(&model, &with_third(o))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("SPA 2") && err.contains("outside the valve range"),
+                "{o}: {err}"
+            );
+            assert!(prepare(&model, &with_third(o), &run_for(20.0, 1.0)).is_err());
+        }
+    }
+
+    #[test]
+    fn the_integrator_follows_the_model() {
+        let linear = ring(3, 0.0, 0.0);
+        let nonlinear = calibrated(3);
+        let hold = Scenario::Symmetric { occlusion: 0.5 };
+        let integration = |model: &RingModel, integrator| {
+            let options = SimulationOptions {
+                integrator,
+                ..run_for(20.0, 1.0)
+            };
+            prepare(model, &hold, &options).map(|s| s.integration())
+        };
+        let exact = Integration::Exact { exponentials: 1 };
+        assert_eq!(integration(&linear, Integrator::Auto).unwrap(), exact);
+        assert_eq!(integration(&linear, Integrator::Exact).unwrap(), exact);
+        assert!(matches!(
+            integration(&linear, Integrator::Rk4).unwrap(),
+            Integration::Rk4(_)
+        ));
+        assert!(matches!(
+            integration(&nonlinear, Integrator::Auto).unwrap(),
+            Integration::Rk4(_)
+        ));
+        let err = integration(&nonlinear, Integrator::Exact)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("rk4"), "{err}");
+        let names = [Integrator::Auto, Integrator::Exact, Integrator::Rk4].map(Integrator::name);
+        assert_eq!(names, ["auto", "exact", "rk4"]);
+    }
+
+    #[test]
+    fn integrations_describe_themselves() {
+        assert_eq!(
+            Integration::Exact { exponentials: 1 }.describe(),
+            "exact zero-order hold (1 matrix exponential)"
+        );
+        assert_eq!(
+            Integration::Exact { exponentials: 3 }.describe(),
+            "exact zero-order hold (3 matrix exponentials)"
+        );
+        let model = ring(2, 0.0, 0.0);
+        let plan =
+            integrate::plan_substeps(0.05, &model.stiffest_eigenvalues().unwrap(), None).unwrap();
+        assert_eq!(
+            Integration::Rk4(plan).describe(),
+            format!(
+                "RK4 step {:.3e} s ({} per sample)",
+                plan.step_secs, plan.substeps
+            )
+        );
+    }
+
+    /// A gain too strong for a slow rate makes the sampled loop unstable:
+    /// refused exactly when the spectral radius of $A_d - B_d K$ is at least one.
+    #[test]
+    fn a_sampled_loop_is_refused_exactly_when_it_is_unstable() {
+        let model = ring(3, 0.0, 0.1);
+        let hold = Scenario::Symmetric { occlusion: 0.5 };
+        let mut design = LqrDesign::new(&model).unwrap();
+        design.gain = Gain::PerSpa {
+            blocks: vec![[3e7, 0.0]],
+            index: vec![0; 3],
+        };
+        let (mut stable, mut unstable) = (0, 0);
+        for rate_hz in [1000.0, 200.0, 20.0, 5.0, 1.0, 0.2] {
+            let radius = ExactPlant::new(&model, 1.0 / rate_hz)
+                .unwrap()
+                .closed_loop_spectral_radius(&design.gain)
+                .unwrap();
+            match Simulator::new(&model, &design, &hold, &run_for(rate_hz, 20.0)) {
+                Ok(simulator) => {
+                    assert!(radius < 1.0, "{rate_hz} Hz: {radius}");
+                    assert_eq!(simulator.sampled_spectral_radius(), radius);
+                    stable += 1;
+                }
+                Err(Error::UnstableClosedLoop { spectral_abscissa }) => {
+                    assert!(radius >= 1.0, "{rate_hz} Hz: {radius}");
+                    let expected = radius.ln() * rate_hz;
+                    assert!((spectral_abscissa - expected).abs() <= 1e-12 * expected.abs());
+                    unstable += 1;
+                }
+                Err(e) => panic!("{rate_hz} Hz: {e}"),
+            }
+        }
+        assert!(
+            stable > 0 && unstable > 0,
+            "{stable} stable, {unstable} unstable"
+        );
+    }
+
+    #[test]
+    fn an_rk4_run_beyond_the_work_limit_is_refused_before_it_starts() {
+        let n = 2000;
+        let model = ring(n, 0.0, 0.0);
+        let hold = Scenario::Symmetric { occlusion: 0.5 };
+        let rate_hz = 20.0;
+        let plan =
+            integrate::plan_substeps(1.0 / rate_hz, &model.stiffest_eigenvalues().unwrap(), None)
+                .unwrap();
+        let most = (MAX_RK4_WORK / (plan.substeps * n) as f64).floor();
+        assert!((most + 2.0) * (n as f64) < MAX_SAMPLE_VALUES as f64);
+        let rk4 = |intervals: f64| SimulationOptions {
+            integrator: Integrator::Rk4,
+            ..run_for(rate_hz, intervals / rate_hz)
+        };
+        let simulator = prepare(&model, &hold, &rk4(most)).unwrap();
+        assert_eq!(simulator.sample_count(), most as usize + 1);
+        let err = prepare(&model, &hold, &rk4(most + 1.0))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains(&format!("({} per sample here)", plan.substeps)),
+            "{err}"
+        );
+        // The exact path has no such limit.
+        let exact = SimulationOptions {
+            integrator: Integrator::Exact,
+            ..rk4(most + 1.0)
+        };
+        assert!(prepare(&model, &hold, &exact).is_ok());
+    }
+
+    /// The dense ZOH of the whole ring, drift as an extra input.
+    fn dense_hold(model: &RingModel, dt_secs: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = model.n_spas();
+        let ss = model.state_space();
+        let mut b = DMatrix::zeros(2 * n, n + 1);
+        b.view_mut((0, 0), (2 * n, n)).copy_from(&ss.b);
+        b.set_column(n, model.drift());
+        integrate::zoh(&ss.a, &b, dt_secs).unwrap()
+    }
+
+    /// The largest difference between the step from `x` under the held `u`
+    /// and `next`, relative to the state's scale over the run.
+    fn step_error(
+        hold: &(DMatrix<f64>, DMatrix<f64>),
+        (q, v): (&[f64], &[f64]),
+        u: &[f64],
+        (next_q, next_v): (&[f64], &[f64]),
+        (q_scale, v_scale): (f64, f64),
+    ) -> f64 {
+        let n = q.len();
+        let x = DVector::from_iterator(2 * n, q.iter().chain(v).copied());
+        let u = DVector::from_iterator(n + 1, u.iter().copied().chain([1.0]));
+        let predicted = &hold.0 * x + &hold.1 * u;
+        (0..n)
+            .map(|i| {
+                ((predicted[i] - next_q[i]).abs() / q_scale)
+                    .max((predicted[n + i] - next_v[i]).abs() / v_scale)
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Every recorded sample follows from the one before under the pressure
+    /// that sample records, held for one period: the dense zero-order hold
+    /// of the whole ring, computed here, is the independent reference. RK4
+    /// agrees to its truncation error.
+    #[test]
+    fn each_sample_follows_from_the_last_under_the_held_pressure() {
+        let rate_hz = 20.0;
+        let wave = Scenario::Peristaltic {
+            amplitude: 0.5,
+            frequency_cpm: 20.0,
+            cycles: 1.0,
+            baseline: 0.2,
+        };
+        for (model, integrator, tolerance) in [
+            (ring(4, 80.0, 0.1), Integrator::Exact, 1e-10),
+            (ring(5, 200.0, 0.0), Integrator::Exact, 1e-10),
+            (ring(3, 0.0, 0.1), Integrator::Exact, 1e-10),
+            (ring(3, 0.0, 0.1), Integrator::Rk4, 1e-7),
+        ] {
+            let n = model.n_spas();
+            let design = LqrDesign::new(&model).unwrap();
+            let options = SimulationOptions {
+                integrator,
+                ..run_for(rate_hz, 3.0)
+            };
+            let run = simulate(&model, &design, &wave, &options).unwrap();
+            let samples = &run.trajectory.samples;
+            assert_eq!(samples.len(), 61);
+            let scale = |f: fn(&Sample) -> &Vec<f64>| {
+                samples
+                    .iter()
+                    .flat_map(|s| f(s).iter())
+                    .fold(0.0, |m: f64, v| m.max(v.abs()))
+            };
+            let scales = (scale(|s| &s.displacement_m), scale(|s| &s.velocity_m_per_s));
+            let hold = dense_hold(&model, 1.0 / rate_hz);
+            let (low, high) = (
+                model.params().pressure_min_pa,
+                model.params().pressure_max_pa,
+            );
+            let geometry = &model.params().geometry;
+            let mut worst = 0.0_f64;
+            for (k, pair) in samples.windows(2).enumerate() {
+                let (s, next) = (&pair[0], &pair[1]);
+                assert!((s.time_secs - k as f64 / rate_hz).abs() < 1e-12);
+                worst = worst.max(step_error(
+                    &hold,
+                    (&s.displacement_m, &s.velocity_m_per_s),
+                    &s.pressure_pa,
+                    (&next.displacement_m, &next.velocity_m_per_s),
+                    scales,
+                ));
+            }
+            assert!(worst < tolerance, "{integrator:?}, n = {n}: {worst:e}");
+            for s in samples {
+                for i in 0..n {
+                    let p = s.pressure_pa[i];
+                    assert!((low..=high).contains(&p), "{p}");
+                    assert_eq!(s.clamped[i], p == low || p == high, "{p}");
+                    let o = geometry.occlusion(s.displacement_m[i]);
+                    assert!((s.occlusion[i] - o).abs() < 1e-15);
+                    let r = geometry.displacement_m(s.reference_occlusion[i]);
+                    assert!((s.reference_displacement_m[i] - r).abs() < 1e-15);
+                }
+            }
+            // The run starts at rest where the wave starts.
+            let start = wave.initial_occlusion(n).unwrap();
+            for (q, o) in samples[0].displacement_m.iter().zip(start) {
+                assert!((q - geometry.displacement_m(o)).abs() < 1e-15);
+            }
+            assert!(samples[0].velocity_m_per_s.iter().all(|&v| v == 0.0));
+            assert_eq!(run.integration, {
+                let s = prepare(&model, &wave, &options).unwrap();
+                s.integration()
+            });
+        }
+    }
+
+    #[test]
+    fn a_run_opens_and_closes_with_its_events() {
+        let model = ring(4, 80.0, 0.1);
+        let hold = Scenario::Symmetric { occlusion: 0.6 };
+        let options = SimulationOptions {
+            initial_occlusion: Some(vec![0.2, 0.3, 0.4, 0.5]),
+            ..run_for(25.0, 10.0)
+        };
+        let simulator = prepare(&model, &hold, &options).unwrap();
+        assert_eq!(simulator.sample_count(), 251);
+        assert_eq!(simulator.rate_hz(), 25.0);
+        assert!((simulator.end_secs() - 10.0).abs() < 1e-12);
+        let start = simulator.start_event();
+        assert_eq!((start.kind, start.time_secs), (EventKind::Start, 0.0));
+        for part in [
+            hold.name(),
+            "4 SPAs",
+            "25 Hz",
+            &simulator.integration().describe(),
+            simulator.law().spec().name(),
+        ] {
+            assert!(start.message.contains(part), "{part}: {}", start.message);
+        }
+        let stop = simulator.stop_event();
+        assert_eq!(stop.kind, EventKind::Stop);
+        assert_eq!(stop.time_secs, simulator.end_secs());
+        assert_eq!(stop.message, "stop: 251 samples");
+        let run = collect(simulator).unwrap();
+        let t = &run.trajectory;
+        assert_eq!(t.samples.len(), 251);
+        assert_eq!(t.rate_hz, 25.0);
+        assert_eq!(t.events.first(), Some(&start));
+        assert_eq!(t.events.last(), Some(&stop));
+        let first = &t.samples[0].occlusion;
+        for (o, want) in first.iter().zip([0.2, 0.3, 0.4, 0.5]) {
+            assert!((o - want).abs() < 1e-12, "{first:?}");
+        }
+        // The loop holds the set-point by the end.
+        let last = &t.samples[250].occlusion;
+        assert!(last.iter().all(|o| (o - 0.6).abs() < 1e-3), "{last:?}");
+        // Without a starting occlusion a hold starts at rest, retracted at
+        // the lowest valve pressure.
+        let rest = model
+            .static_displacement_m(&DVector::from_element(4, model.params().pressure_min_pa))
+            .unwrap();
+        let mut from_rest = prepare(&model, &hold, &run_for(25.0, 1.0)).unwrap();
+        let first = from_rest.next_step().unwrap().unwrap().sample;
+        assert_eq!(first.displacement_m, rest.as_slice());
+        let mut rest_of_run = 0;
+        while let Some(step) = from_rest.next_step() {
+            step.unwrap();
+            rest_of_run += 1;
+        }
+        assert_eq!(rest_of_run, 25);
+        assert!(from_rest.next_step().is_none());
+    }
+
+    /// Uneven intervals, an interval that comes back after another, against
+    /// the dense hold of each.
+    #[test]
+    fn open_loop_follows_the_dense_hold_over_uneven_intervals() {
+        let model = ring(4, 80.0, 0.1);
+        let times_secs = [0.0, 0.05, 0.1, 0.2, 0.25, 0.55, 0.6];
+        let pressure_pa: Vec<Vec<f64>> = (0..times_secs.len())
+            .map(|k| (0..4).map(|i| 2e4 * ((k + 2 * i) as f64).sin()).collect())
+            .collect();
+        let start_m = [0.010, 0.011, 0.012, 0.013];
+        let states = open_loop(&model, &times_secs, &pressure_pa, &start_m).unwrap();
+        assert_eq!(states.len(), times_secs.len());
+        assert_eq!(states[0], (start_m.to_vec(), vec![0.0; 4]));
+        let q_scale = states
+            .iter()
+            .flat_map(|s| &s.0)
+            .fold(0.0, |m: f64, v| m.max(v.abs()));
+        let v_scale = states
+            .iter()
+            .flat_map(|s| &s.1)
+            .fold(0.0, |m: f64, v| m.max(v.abs()));
+        for k in 0..times_secs.len() - 1 {
+            let hold = dense_hold(&model, times_secs[k + 1] - times_secs[k]);
+            let error = step_error(
+                &hold,
+                (&states[k].0, &states[k].1),
+                &pressure_pa[k],
+                (&states[k + 1].0, &states[k + 1].1),
+                (q_scale, v_scale),
+            );
+            assert!(error < 1e-10, "interval {k}: {error:e}");
+        }
+    }
+
+    #[test]
+    fn open_loop_refuses_bad_rows_and_times() {
+        let model = ring(2, 0.0, 0.0);
+        let rows = vec![vec![0.0; 2]; 3];
+        let times = [0.0, 0.1, 0.2];
+        let start = [0.01; 2];
+        let refusal = |times: &[f64], rows: &[Vec<f64>], start: &[f64]| {
+            open_loop(&model, times, rows, start)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(refusal(&times[..2], &rows, &start).contains("pressure rows"));
+        assert!(refusal(&times, &rows, &start[..1]).contains("initial displacement"));
+        let mut short = rows.clone();
+        short[1].pop();
+        assert!(refusal(&times, &short, &start).contains("pressure row 1"));
+        assert!(refusal(&[0.0, 0.1, 0.1], &rows, &start).contains("period_secs"));
+        let mut bad = rows.clone();
+        bad[1][0] = f64::NAN;
+        let err = open_loop(&model, &times, &bad, &start).unwrap_err();
+        assert!(
+            matches!(err, Error::Diverged { time_secs } if time_secs == 0.2),
+            "{err}"
+        );
+        // The last row's pressures are never applied: its length is not checked.
+        let mut last = rows.clone();
+        last[2].clear();
+        assert_eq!(open_loop(&model, &times, &last, &start).unwrap().len(), 3);
+    }
+}
