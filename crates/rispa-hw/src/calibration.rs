@@ -1614,6 +1614,108 @@ mod tests {
         assert!(refusal(points).contains("staircase point 4: values must be finite"));
     }
 
+    /// The staircase settings' message, or the levels.
+    fn staircase(
+        change: impl FnOnce(&mut CalibrationOptions),
+    ) -> std::result::Result<Vec<f64>, String> {
+        let mut options = CalibrationOptions::default();
+        change(&mut options);
+        options.levels_pa().map_err(|e| e.to_string())
+    }
+
+    fn refused(change: impl FnOnce(&mut CalibrationOptions), says: &str) {
+        match staircase(change) {
+            Ok(levels) => panic!("accepted ({} levels), expected '{says}'", levels.len()),
+            Err(message) => assert!(message.contains(says), "'{says}' not in: {message}"),
+        }
+    }
+
+    fn accepted(change: impl FnOnce(&mut CalibrationOptions)) -> Vec<f64> {
+        staircase(change).unwrap_or_else(|message| panic!("{message}"))
+    }
+
+    #[test]
+    fn the_default_staircase_is_the_papers() {
+        let levels = accepted(|_| {});
+        assert_eq!(levels.len(), 45);
+        assert_eq!(levels[0], -80e3);
+        assert!((levels[44] - 140e3).abs() < 1e-6);
+        assert!(levels.windows(2).all(|w| (w[1] - w[0] - 5e3).abs() < 1e-6));
+        // A step that does not divide the range stops below the maximum;
+        // one that divides it up to rounding (0.3 / 0.1 = 2.999…) reaches it.
+        let uneven = accepted(|o| (o.pressure_min_pa, o.pressure_max_pa) = (0.0, 12e3));
+        assert_eq!(uneven, [0.0, 5e3, 10e3]);
+        let rounded = accepted(|o| {
+            (o.pressure_min_pa, o.pressure_max_pa, o.step_pa) = (0.0, 0.3, 0.1);
+        });
+        assert_eq!(rounded.len(), 4);
+    }
+
+    #[test]
+    fn staircase_settings_are_checked_at_every_bound() {
+        let finite = "finite pressures with min < max and a positive step";
+        let setters: [fn(&mut CalibrationOptions, f64); 7] = [
+            |o, v| o.pressure_min_pa = v,
+            |o, v| o.pressure_max_pa = v,
+            |o, v| o.step_pa = v,
+            |o, v| o.step_secs = v,
+            |o, v| o.sample_at_secs = v,
+            |o, v| o.rate_hz = v,
+            |o, v| o.lumen_radius_m = v,
+        ];
+        for set in setters {
+            for bad in [f64::NAN, f64::INFINITY] {
+                refused(|o| set(o, bad), finite);
+            }
+        }
+        refused(|o| o.pressure_max_pa = o.pressure_min_pa, finite);
+        refused(|o| o.pressure_max_pa = o.pressure_min_pa - 1.0, finite);
+        refused(|o| o.step_pa = 0.0, finite);
+        refused(|o| o.step_pa = -5e3, finite);
+        let positive = "rate, step duration and lumen radius must be positive";
+        for set in [setters[3], setters[5], setters[6]] {
+            refused(|o| set(o, 0.0), positive);
+            refused(|o| set(o, -1.0), positive);
+        }
+        // Step duration: at most STEP_SECS_MAX, and two loop periods.
+        accepted(|o| (o.step_secs, o.pressure_max_pa) = (STEP_SECS_MAX, -50e3));
+        refused(|o| o.step_secs = STEP_SECS_MAX + 0.5, "give at most 600 s");
+        accepted(|o| (o.step_secs, o.sample_at_secs) = (0.1, 0.05));
+        refused(
+            |o| (o.step_secs, o.sample_at_secs) = (0.09, 0.05),
+            "a step of 0.09 s is under two periods at 20 Hz",
+        );
+        // Rate: the ends of RATE_HZ_RANGE.
+        accepted(|o| o.rate_hz = RATE_HZ_RANGE.0);
+        accepted(|o| o.rate_hz = RATE_HZ_RANGE.1);
+        refused(|o| o.rate_hz = 0.5, "a rate of 0.5 Hz; give 1 … 1000 Hz");
+        refused(|o| o.rate_hz = 1000.5, "a rate of 1000.5 Hz");
+        // The sample lies strictly inside the step.
+        let inside = "must lie inside the step of 5 s";
+        refused(|o| o.sample_at_secs = 0.0, inside);
+        refused(|o| o.sample_at_secs = -1.0, inside);
+        refused(|o| o.sample_at_secs = 5.0, inside);
+        accepted(|o| o.sample_at_secs = 4.999);
+        accepted(|o| o.sample_at_secs = 0.001);
+        // Between 2 and STEPS_MAX steps.
+        let range = |o: &mut CalibrationOptions, max_pa: f64| {
+            (o.pressure_min_pa, o.pressure_max_pa, o.step_pa, o.step_secs) =
+                (0.0, max_pa, 1.0, 5.0);
+            o.sample_at_secs = 4.9;
+        };
+        assert_eq!(accepted(|o| range(o, 1.0)).len(), 2);
+        refused(|o| range(o, 0.5), "1 steps; give between 2 and 10000");
+        assert_eq!(accepted(|o| range(o, 9_999.0)).len(), STEPS_MAX);
+        refused(|o| range(o, 10_000.0), "10001 steps");
+        // At most 24 h in all: 144 steps of 600 s are exactly 86 400 s.
+        let long = |o: &mut CalibrationOptions, steps: f64| {
+            range(o, steps - 1.0);
+            (o.step_secs, o.sample_at_secs) = (600.0, 590.0);
+        };
+        assert_eq!(accepted(|o| long(o, 144.0)).len(), 144);
+        refused(|o| long(o, 145.0), "145 steps of 600 s last 87000 s");
+    }
+
     #[test]
     fn staircase_on_the_mock_recovers_its_maps() {
         // Without hysteresis, creep, drift and refolding: the map the fit must recover is then exact.
