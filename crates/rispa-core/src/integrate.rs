@@ -196,8 +196,13 @@ mod tests {
     fn limit_on_negative_real_axis_is_2_785() {
         let limit = rk4_stability_limit_secs(&[Complex64::new(-1.0, 0.0)]);
         assert!((limit - 2.785).abs() < 1e-3, "{limit}");
+        // On the imaginary axis |R| reaches 1 exactly at 2√2, and that step
+        // (a purely oscillating mode neither grows nor decays) is allowed.
         let limit = rk4_stability_limit_secs(&[Complex64::new(0.0, 1.0)]);
-        assert!((limit - 2.0 * 2f64.sqrt()).abs() < 1e-6, "{limit}");
+        assert!(
+            limit >= 8f64.sqrt() && limit < 8f64.sqrt() + 1e-12,
+            "{limit}"
+        );
     }
 
     #[test]
@@ -272,6 +277,11 @@ mod tests {
     fn a_growing_mode_gets_the_accuracy_limit_and_a_zero_mode_none() {
         let limit = rk4_stability_limit_secs(&[Complex64::new(3.0, 4.0)]);
         assert!((limit - 0.2).abs() < 1e-15, "{limit}");
+        // Growing means a real part above 1e-12 of the magnitude, at any magnitude.
+        let slow = rk4_stability_limit_secs(&[Complex64::new(1e-12, 1e-3)]);
+        assert!((slow - 1e3).abs() < 1e-9, "{slow}");
+        let fast = rk4_stability_limit_secs(&[Complex64::new(1e-10, 1e3)]);
+        assert!((fast - 8f64.sqrt() * 1e-3).abs() < 1e-9, "{fast}");
         assert_eq!(
             rk4_stability_limit_secs(&[Complex64::new(0.0, 0.0)]),
             f64::INFINITY

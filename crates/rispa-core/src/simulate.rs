@@ -808,6 +808,43 @@ mod tests {
         }
     }
 
+    /// The valve limits are reachable with a slack of 1e-9 of the valve range
+    /// for rounding, and no more, on either side.
+    #[test]
+    fn the_valve_limits_hold_with_a_billionth_of_the_range_to_spare() {
+        let mut params = crate::params::RingParams::paper(3).unwrap();
+        params.pressure_max_pa = 60e3;
+        let model = RingModel::new(params).unwrap();
+        let (low_pa, high_pa) = (model.params().pressure_min_pa, 60e3);
+        let range_pa = high_pa - low_pa;
+        // The occlusion every SPA holds at pressure p (the SPAs are identical).
+        let held_at = |p_pa: f64| {
+            let q = model
+                .static_displacement_m(&DVector::from_element(3, p_pa))
+                .unwrap();
+            model.params().geometry.occlusion(q[0])
+        };
+        let hold = |p_pa: f64| {
+            check_reachable(
+                &model,
+                &Scenario::Symmetric {
+                    occlusion: held_at(p_pa),
+                },
+            )
+        };
+        assert!(
+            held_at(high_pa) < 0.99,
+            "the valve must not reach full occlusion"
+        );
+        for limit_pa in [low_pa, high_pa] {
+            let outward = if limit_pa == low_pa { -1.0 } else { 1.0 };
+            assert!(hold(limit_pa).is_ok());
+            assert!(hold(limit_pa + outward * 0.5e-9 * range_pa).is_ok());
+            let err = hold(limit_pa + outward * 1.5e-9 * range_pa).unwrap_err();
+            assert!(err.to_string().contains("SPA 0"), "{err}");
+        }
+    }
+
     #[test]
     fn the_integrator_follows_the_model() {
         let linear = ring(3, 0.0, 0.0);
