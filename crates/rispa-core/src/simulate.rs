@@ -845,6 +845,75 @@ mod tests {
         }
     }
 
+    /// A finite-horizon law is causal: a run is the prefix of a longer run
+    /// under the same horizon, to its last sample, even when the horizon
+    /// outlasts both (the gains kept must cover every sample of the run).
+    #[test]
+    fn a_finite_horizon_run_is_the_prefix_of_a_longer_one() {
+        let model = ring(3, 0.0, 0.0);
+        let design = LqrDesign::new(&model).unwrap();
+        let hold = Scenario::Symmetric { occlusion: 0.5 };
+        let run = |spec: &ControllerSpec, secs: f64| {
+            let simulator =
+                Simulator::with_controller(&model, &design, spec, &hold, &run_for(20.0, secs))
+                    .unwrap();
+            collect(simulator).unwrap().trajectory.samples
+        };
+        let finite = ControllerSpec::FiniteHorizon {
+            horizon_secs: 1.2,
+            terminal_weight: 0.0,
+        };
+        let (short, long) = (run(&finite, 1.0), run(&finite, 2.0));
+        assert_eq!(short.len(), 21);
+        for (k, (a, b)) in short.iter().zip(&long).enumerate() {
+            assert_eq!(a.pressure_pa, b.pressure_pa, "sample {k}");
+        }
+        // Near the end of the horizon the law is not the LQR one, so the
+        // comparison above sees which gain each sample used.
+        let lqr = run(&ControllerSpec::Lqr, 1.0);
+        let differ = |k: usize| {
+            short[k]
+                .pressure_pa
+                .iter()
+                .zip(&lqr[k].pressure_pa)
+                .any(|(a, b)| (a - b).abs() > 1.0)
+        };
+        assert!(differ(19) && differ(20));
+    }
+
+    /// An SDRE run's stop event counts the SPA-ticks it solved and those that
+    /// fell back to the LQR gain.
+    #[test]
+    fn an_sdre_run_reports_its_fallbacks_when_it_stops() {
+        let model = calibrated(3);
+        let design = LqrDesign::new(&model).unwrap();
+        let hold = Scenario::Symmetric { occlusion: 0.5 };
+        let mut simulator = Simulator::with_controller(
+            &model,
+            &design,
+            &ControllerSpec::Sdre,
+            &hold,
+            &run_for(20.0, 0.5),
+        )
+        .unwrap();
+        while let Some(step) = simulator.next_step() {
+            step.unwrap();
+        }
+        let FeedbackLaw::Sdre(sdre) = simulator.law() else {
+            panic!("not an SDRE law");
+        };
+        assert_eq!(sdre.ticks(), 3 * 11);
+        assert_eq!(
+            simulator.stop_event().message,
+            format!(
+                "stop: 11 samples; SDRE fell back to the LQR gain on {} of 33 SPA-ticks",
+                sdre.fallback_ticks()
+            )
+        );
+        let lqr = prepare(&model, &hold, &run_for(20.0, 0.5)).unwrap();
+        assert_eq!(lqr.stop_event().message, "stop: 11 samples");
+    }
+
     #[test]
     fn the_integrator_follows_the_model() {
         let linear = ring(3, 0.0, 0.0);
@@ -942,13 +1011,21 @@ mod tests {
         let model = ring(n, 0.0, 0.0);
         let hold = Scenario::Symmetric { occlusion: 0.5 };
         let rate_hz = 20.0;
-        let plan =
-            integrate::plan_substeps(1.0 / rate_hz, &model.stiffest_eigenvalues().unwrap(), None)
-                .unwrap();
+        // A forced step of 1/1000 of the interval, so that the limit is met exactly.
+        let max_step_secs = Some(1.0 / rate_hz / 999.5);
+        let plan = integrate::plan_substeps(
+            1.0 / rate_hz,
+            &model.stiffest_eigenvalues().unwrap(),
+            max_step_secs,
+        )
+        .unwrap();
+        assert_eq!(plan.substeps, 1000);
         let most = (MAX_RK4_WORK / (plan.substeps * n) as f64).floor();
+        assert_eq!(most * (plan.substeps * n) as f64, MAX_RK4_WORK);
         assert!((most + 2.0) * (n as f64) < MAX_SAMPLE_VALUES as f64);
         let rk4 = |intervals: f64| SimulationOptions {
             integrator: Integrator::Rk4,
+            max_step_secs,
             ..run_for(rate_hz, intervals / rate_hz)
         };
         let simulator = prepare(&model, &hold, &rk4(most)).unwrap();
