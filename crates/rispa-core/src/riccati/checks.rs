@@ -553,3 +553,505 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::dmatrix;
+
+    fn what_of(e: &Error) -> String {
+        match e {
+            Error::DimensionMismatch { what, .. }
+            | Error::NotFinite { what, .. }
+            | Error::NotSymmetric { what, .. } => what.clone(),
+            other => panic!("unexpected {other}"),
+        }
+    }
+
+    /// Each input is checked for its shape, finiteness and (Q, R) symmetry,
+    /// and the error names it (S under the caller's name).
+    #[test]
+    fn every_input_is_checked_by_name() {
+        let a = dmatrix![0.0, 1.0; -1.0, -1.0];
+        let b = dmatrix![0.0; 1.0];
+        let q = DMatrix::identity(2, 2);
+        let r = dmatrix![1.0];
+        let s = dmatrix![0.5; 0.0];
+        let check = |a: &DMatrix<f64>,
+                     b: &DMatrix<f64>,
+                     q: &DMatrix<f64>,
+                     r: &DMatrix<f64>,
+                     s: Option<&DMatrix<f64>>| {
+            validate(a, b, q, r, s, "n").map(|()| String::new())
+        };
+        assert_eq!(check(&a, &b, &q, &r, Some(&s)).unwrap(), "");
+        let wrong = DMatrix::zeros(3, 3);
+        let cases = [
+            (check(&DMatrix::zeros(2, 3), &b, &q, &r, None), "a"),
+            (check(&DMatrix::zeros(0, 0), &b, &q, &r, None), "a"),
+            (check(&a, &DMatrix::zeros(3, 1), &q, &r, None), "b"),
+            (check(&a, &DMatrix::zeros(2, 0), &q, &r, None), "b"),
+            (check(&a, &b, &wrong, &r, None), "q"),
+            (check(&a, &b, &q, &wrong, None), "r"),
+            (check(&a, &b, &q, &r, Some(&wrong)), "n"),
+        ];
+        for (got, name) in cases {
+            let e = got.unwrap_err();
+            assert!(matches!(e, Error::DimensionMismatch { .. }), "{e}");
+            assert_eq!(what_of(&e), name, "{e}");
+        }
+        let poisoned = |m: &DMatrix<f64>, i: usize, j: usize| {
+            let mut m = m.clone();
+            m[(i, j)] = f64::NAN;
+            m
+        };
+        let cases = [
+            (check(&poisoned(&a, 1, 0), &b, &q, &r, None), "a[(1, 0)]"),
+            (check(&a, &poisoned(&b, 1, 0), &q, &r, None), "b[(1, 0)]"),
+            (check(&a, &b, &poisoned(&q, 0, 1), &r, None), "q[(0, 1)]"),
+            (check(&a, &b, &q, &poisoned(&r, 0, 0), None), "r[(0, 0)]"),
+            (
+                check(&a, &b, &q, &r, Some(&poisoned(&s, 1, 0))),
+                "n[(1, 0)]",
+            ),
+        ];
+        for (got, name) in cases {
+            let e = got.unwrap_err();
+            assert!(matches!(e, Error::NotFinite { .. }), "{e}");
+            assert_eq!(what_of(&e), name, "{e}");
+        }
+        let lopsided = dmatrix![1.0, 0.5; 0.0, 1.0];
+        let e = check(&a, &b, &lopsided, &r, None).unwrap_err();
+        assert_eq!(what_of(&e), "q");
+        let b2 = DMatrix::identity(2, 2);
+        let e = check(&a, &b2, &q, &lopsided, None).unwrap_err();
+        assert_eq!(what_of(&e), "r");
+    }
+
+    /// The asymmetry is ‖M − Mᵀ‖_F / ‖M‖_F, and the tolerance is on it.
+    #[test]
+    fn the_asymmetry_is_the_relative_frobenius_norm_of_the_skew_part() {
+        let m = dmatrix![
+            2.0, 0.3, -1.0, 4.0;
+            0.1, 5.0, 0.7, -2.0;
+            -1.5, 0.2, 1.0, 0.0;
+            4.0, -2.5, 0.1, 3.0
+        ];
+        let want = (&m - m.transpose()).norm() / m.norm();
+        match check_symmetric("m", &m).unwrap_err() {
+            Error::NotSymmetric { what, asymmetry } => {
+                assert_eq!(what, "m");
+                assert!(
+                    (asymmetry - want).abs() < 1e-14 * want,
+                    "{asymmetry} vs {want}"
+                );
+            }
+            other => panic!("{other}"),
+        }
+        // A symmetric matrix plus a skew part of a known relative size.
+        let sym = &m + m.transpose();
+        let skew = dmatrix![0.0, 1.0, 0.0, -2.0; -1.0, 0.0, 3.0, 0.0; 0.0, -3.0, 0.0, 1.0; 2.0, 0.0, -1.0, 0.0];
+        let with = |ratio: f64| &sym + &skew * (ratio * sym.norm() / skew.norm());
+        assert!(check_symmetric("m", &with(0.4 * SYMMETRY_TOLERANCE)).is_ok());
+        assert!(check_symmetric("m", &with(2.5 * SYMMETRY_TOLERANCE)).is_err());
+        // The zero matrix is symmetric; so is a diagonal one of any size.
+        assert!(check_symmetric("m", &DMatrix::zeros(3, 3)).is_ok());
+        assert!(check_symmetric("m", &DMatrix::from_diagonal_element(3, 3, -7.0)).is_ok());
+        // What is returned is the symmetric part.
+        let half = symmetric("m", &with(0.4 * SYMMETRY_TOLERANCE)).unwrap();
+        assert_eq!(half, half.transpose());
+        assert!((&half - &sym).norm() < 1e-15 * sym.norm() * 10.0);
+    }
+
+    /// R counts as singular unless every |λ_i(R)| exceeds 100 ε · m · max|λ|,
+    /// and the error carries min|λ| / max|λ|.
+    #[test]
+    fn r_is_singular_below_a_floor_of_m_times_the_tolerance() {
+        let a = dmatrix![-1.0, 0.0; 0.0, -2.0];
+        let b = DMatrix::identity(2, 2);
+        let q = DMatrix::identity(2, 2);
+        let big = 1e6;
+        let r_with =
+            |relative: f64| DMatrix::from_diagonal(&nalgebra::dvector![big, relative * big]);
+        let tolerance = R_DEFINITENESS_TOLERANCE;
+        // m = 2: the floor is 2 · tolerance relative to the largest eigenvalue.
+        assert!(prepare(&a, &b, &q, &r_with(2.5 * tolerance), None, "s").is_ok());
+        for relative in [1.5 * tolerance, 1e-15, 0.0] {
+            match prepare(&a, &b, &q, &r_with(relative), None, "s").unwrap_err() {
+                Error::Singular {
+                    what,
+                    reciprocal_condition,
+                } => {
+                    assert_eq!(what, "r");
+                    assert!(
+                        (reciprocal_condition - relative).abs() <= 1e-15 * relative,
+                        "{reciprocal_condition} vs {relative}"
+                    );
+                }
+                other => panic!("{relative}: {other}"),
+            }
+        }
+        match prepare(&a, &b, &q, &DMatrix::zeros(2, 2), None, "s").unwrap_err() {
+            Error::Singular {
+                reciprocal_condition,
+                ..
+            } => assert_eq!(reciprocal_condition, 0.0),
+            other => panic!("{other}"),
+        }
+        // A DARE's R must be positive definite; the CARE's may be indefinite.
+        let indefinite = dmatrix![2.0, 1.0; 1.0, -3.0];
+        let min = SymmetricEigen::new(indefinite.clone()).eigenvalues.min();
+        match prepare(&a, &b, &q, &indefinite, None, "s").unwrap_err() {
+            Error::NotPositiveDefinite {
+                what,
+                min_eigenvalue,
+            } => {
+                assert_eq!(what, "r");
+                assert!((min_eigenvalue - min).abs() < 1e-14);
+            }
+            other => panic!("{other}"),
+        }
+        assert!(prepare_with(&a, &b, &q, &indefinite, None, "s", true).is_ok());
+        assert!(prepare_with(&a, &b, &q, &-&indefinite, None, "s", true).is_ok());
+    }
+
+    /// Whatever the factor of R, the prepared data are the textbook ones:
+    /// R⁻¹C and CᵀR⁻¹C, G = BR⁻¹Bᵀ, Ã = A − BR⁻¹Sᵀ, Q̃ = Q − SR⁻¹Sᵀ.
+    #[test]
+    fn the_prepared_problem_is_the_reduced_one_for_definite_and_indefinite_r() {
+        let a = dmatrix![0.0, 1.0, 0.0; -2.0, -0.5, 1.0; 0.5, 0.0, -1.0];
+        let b = dmatrix![1.0, 0.0; 0.5, 2.0; 0.0, -1.0];
+        let q = dmatrix![2.0, 0.5, 0.0; 0.5, 1.0, 0.2; 0.0, 0.2, 3.0];
+        let s = dmatrix![0.3, -0.2; 0.0, 0.4; 0.1, 0.0];
+        let c = dmatrix![1.0, -2.0, 0.5; 0.25, 1.0, 3.0];
+        for (r, cholesky) in [
+            (dmatrix![2.0, 0.5; 0.5, 1.0], true),
+            (dmatrix![2.0, 1.0; 1.0, -3.0], false),
+            (dmatrix![-2.0, 0.5; 0.5, -1.0], false),
+        ] {
+            let r_inv = r.clone().try_inverse().unwrap();
+            let p = prepare_with(&a, &b, &q, &r, Some(&s), "s", true).unwrap();
+            assert_eq!(matches!(p.r_factor, RFactor::Cholesky(_)), cholesky, "{r}");
+            let close = |got: &DMatrix<f64>, want: &DMatrix<f64>, what: &str| {
+                assert!(
+                    (got - want).amax() < 1e-13 * want.amax().max(1.0),
+                    "{what} for R = {r}: {got} vs {want}"
+                );
+            };
+            let (inverse, form) = p.r_factor.inverse_and_form(&c);
+            close(&inverse, &(&r_inv * &c), "R⁻¹C");
+            close(&form, &(c.transpose() * &r_inv * &c), "CᵀR⁻¹C");
+            close(&p.g(), &(&b * &r_inv * b.transpose()), "G");
+            close(&p.a_tilde, &(&a - &b * &r_inv * s.transpose()), "Ã");
+            close(&p.q_tilde, &(&q - &s * &r_inv * s.transpose()), "Q̃");
+            close(&p.q, &q, "Q");
+            assert_eq!((p.n, p.m), (3, 2));
+            // The signs of an indefinite R are those of its eigenvalues.
+            if let Some(sigma) = p.r_factor.signature() {
+                let mut want: Vec<f64> = SymmetricEigen::new(r.clone())
+                    .eigenvalues
+                    .iter()
+                    .map(|v| v.signum())
+                    .collect();
+                let mut got = sigma.to_vec();
+                want.sort_by(f64::total_cmp);
+                got.sort_by(f64::total_cmp);
+                assert_eq!(got, want);
+            }
+        }
+    }
+
+    /// The weight is called semidefinite only for R ≻ 0 and Q̃ ⪰ 0.
+    #[test]
+    fn the_weight_is_semidefinite_only_with_a_definite_r_and_q_tilde() {
+        let a = dmatrix![-1.0, 0.0; 0.0, -2.0];
+        let b = DMatrix::identity(2, 2);
+        let q = DMatrix::identity(2, 2);
+        let weight_psd = |r: &DMatrix<f64>, s: Option<&DMatrix<f64>>| {
+            prepare_with(&a, &b, &q, r, s, "s", true)
+                .unwrap()
+                .weight_psd
+        };
+        let definite = DMatrix::identity(2, 2);
+        assert!(weight_psd(&definite, None));
+        assert!(weight_psd(
+            &definite,
+            Some(&(DMatrix::identity(2, 2) * 0.5))
+        ));
+        // Q − S R⁻¹ Sᵀ = (1 − 4) I.
+        assert!(!weight_psd(
+            &definite,
+            Some(&(DMatrix::identity(2, 2) * 2.0))
+        ));
+        assert!(!weight_psd(&dmatrix![1.0, 0.0; 0.0, -1.0], None));
+        assert!(!weight_psd(&-&definite, None));
+    }
+
+    #[test]
+    fn the_margin_is_the_signed_distance_from_the_boundary() {
+        let z = Complex64::new(-3.0, 4.0);
+        assert_eq!(Domain::Continuous.margin(z), -3.0);
+        assert_eq!(Domain::Discrete.margin(z), 4.0);
+        assert!(Domain::Discrete.margin(Complex64::new(0.6, 0.8)).abs() < 1e-15);
+        assert_eq!(Domain::Discrete.margin(Complex64::new(0.0, 0.5)), -0.5);
+    }
+
+    /// κ(λ) = 1/|yᴴx| for unit left and right eigenvectors; for
+    /// [[λ, c], [0, μ]] that is √(1 + c²/(λ − μ)²) for either eigenvalue.
+    #[test]
+    fn the_eigenvalue_condition_matches_the_closed_form() {
+        let shifted = |m: &DMatrix<f64>, lambda: f64| {
+            DMatrix::from_fn(2, 2, |i, j| {
+                Complex64::new(m[(i, j)] - if i == j { lambda } else { 0.0 }, 0.0)
+            })
+        };
+        for (lambda, mu, c) in [(1.0, -1.0, 0.0), (2.0, 1.0, 3.0), (-0.5, 0.25, -7.5_f64)] {
+            let m = dmatrix![lambda, c; 0.0, mu];
+            let want = (1.0_f64 + (c / (lambda - mu)).powi(2)).sqrt();
+            for at in [lambda, mu] {
+                let got = eigenvalue_condition(&shifted(&m, at));
+                assert!(
+                    (got - want).abs() < 1e-12 * want,
+                    "{m} at {at}: {got} vs {want}"
+                );
+            }
+        }
+        // A Jordan block: the condition is infinite, reported as 1/ε.
+        let jordan = dmatrix![0.0, 1.0; 0.0, 0.0];
+        assert_eq!(
+            eigenvalue_condition(&shifted(&jordan, 0.0)),
+            1.0 / f64::EPSILON
+        );
+        // A complex eigenvalue: the rotation is normal, κ = 1.
+        let rot = DMatrix::from_fn(2, 2, |i, j| {
+            let a = [[0.0, 1.0], [-1.0, 0.0]][i][j];
+            Complex64::new(a, 0.0)
+                - if i == j {
+                    Complex64::new(0.0, 1.0)
+                } else {
+                    Complex64::new(0.0, 0.0)
+                }
+        });
+        assert!((eigenvalue_condition(&rot) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sigma_min_is_the_smallest_singular_value_or_nan_for_bad_data() {
+        let m = DMatrix::from_fn(2, 3, |i, j| {
+            Complex64::new([[3.0, 0.0, 0.0], [0.0, 0.0, 0.5]][i][j], 0.0)
+        });
+        assert!((sigma_min(m) - 0.5).abs() < 1e-15);
+        for bad in [
+            Complex64::new(f64::NAN, 0.0),
+            Complex64::new(0.0, f64::INFINITY),
+        ] {
+            let mut m = DMatrix::from_element(2, 2, Complex64::new(1.0, 0.0));
+            m[(1, 0)] = bad;
+            assert!(sigma_min(m).is_nan());
+        }
+    }
+
+    fn diagnose(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        domain: Domain,
+        unstable_too: bool,
+    ) -> Option<Error> {
+        let r = DMatrix::identity(b.ncols(), b.ncols());
+        let p = prepare(a, b, q, &r, None, "s").unwrap();
+        pbh_diagnosis(&p, domain, unstable_too)
+    }
+
+    fn mode_of(e: Option<Error>) -> (&'static str, f64, f64) {
+        match e {
+            Some(Error::NotStabilizable {
+                eigenvalue_re,
+                eigenvalue_im,
+            }) => ("not stabilizable", eigenvalue_re, eigenvalue_im),
+            Some(Error::NotDetectable {
+                eigenvalue_re,
+                eigenvalue_im,
+            }) => ("not detectable", eigenvalue_re, eigenvalue_im),
+            None => ("fine", 0.0, 0.0),
+            Some(other) => panic!("{other}"),
+        }
+    }
+
+    /// Which modes the PBH tests look at: the boundary always, outside it on
+    /// request, inside it never.
+    #[test]
+    fn pbh_names_the_mode_that_fails_and_only_on_or_beyond_the_boundary() {
+        use Domain::{Continuous, Discrete};
+        let b = dmatrix![0.0; 1.0];
+        let q = DMatrix::identity(2, 2);
+        let zero = DMatrix::zeros(2, 2);
+        let rot = dmatrix![0.0, 1.0; -1.0, 0.0];
+        let (c, s) = (0.6, 0.8);
+        let disc_rot = dmatrix![c, s; -s, c];
+        // An uncontrollable mode inside the boundary is fine either way.
+        for unstable_too in [false, true] {
+            let inside = diagnose(
+                &dmatrix![-1.0, 0.0; 0.0, 2.0],
+                &b,
+                &q,
+                Continuous,
+                unstable_too,
+            );
+            assert_eq!(mode_of(inside).0, "fine");
+            let inside = diagnose(
+                &dmatrix![0.5, 0.0; 0.0, 2.0],
+                &b,
+                &q,
+                Discrete,
+                unstable_too,
+            );
+            assert_eq!(mode_of(inside).0, "fine");
+        }
+        // Beyond the boundary: only when asked.
+        let (what, re, im) = mode_of(diagnose(
+            &dmatrix![2.0, 0.0; 0.0, -1.0],
+            &b,
+            &q,
+            Continuous,
+            true,
+        ));
+        assert_eq!((what, im), ("not stabilizable", 0.0));
+        assert!((re - 2.0).abs() < 1e-12);
+        assert_eq!(
+            mode_of(diagnose(
+                &dmatrix![2.0, 0.0; 0.0, -1.0],
+                &b,
+                &q,
+                Continuous,
+                false
+            ))
+            .0,
+            "fine"
+        );
+        let (what, re, _) = mode_of(diagnose(
+            &dmatrix![1.5, 0.0; 0.0, 0.5],
+            &b,
+            &q,
+            Discrete,
+            true,
+        ));
+        assert_eq!(what, "not stabilizable");
+        assert!((re - 1.5).abs() < 1e-12);
+        // On the boundary, unseen by Q: not detectable, with or without the request.
+        for unstable_too in [false, true] {
+            let (what, re, im) = mode_of(diagnose(&rot, &b, &zero, Continuous, unstable_too));
+            assert_eq!(what, "not detectable");
+            assert!(re.abs() < 1e-12 && (im - 1.0).abs() < 1e-12, "{re} {im}");
+            let (what, re, im) = mode_of(diagnose(&disc_rot, &b, &zero, Discrete, unstable_too));
+            assert_eq!(what, "not detectable");
+            assert!(
+                (re - c).abs() < 1e-12 && (im - s).abs() < 1e-12,
+                "{re} {im}"
+            );
+            // And seen by Q: fine.
+            assert_eq!(
+                mode_of(diagnose(&rot, &b, &q, Continuous, unstable_too)).0,
+                "fine"
+            );
+            assert_eq!(
+                mode_of(diagnose(&disc_rot, &b, &q, Discrete, unstable_too)).0,
+                "fine"
+            );
+        }
+        // On the boundary and out of B's reach.
+        let (what, _, _) = mode_of(diagnose(
+            &dmatrix![0.0, 0.0; 0.0, -1.0],
+            &b,
+            &q,
+            Continuous,
+            false,
+        ));
+        assert_eq!(what, "not stabilizable");
+        // A zero input column neither helps nor breaks the test.
+        let b_zero = dmatrix![0.0, 0.0; 1.0, 0.0];
+        let (what, re, _) = mode_of(diagnose(
+            &dmatrix![2.0, 0.0; 0.0, -1.0],
+            &b_zero,
+            &q,
+            Continuous,
+            true,
+        ));
+        assert_eq!(what, "not stabilizable");
+        assert!((re - 2.0).abs() < 1e-12);
+        assert_eq!(
+            mode_of(diagnose(&rot, &b_zero, &q, Continuous, true)).0,
+            "fine"
+        );
+    }
+
+    /// The rank tests do not depend on the scaling of the state or of the inputs.
+    #[test]
+    fn pbh_is_blind_to_the_scaling_of_states_and_inputs() {
+        use Domain::Continuous;
+        let zero = DMatrix::zeros(2, 2);
+        for scale in [1e-6, 1.0, 1e6] {
+            // The rotation with its second state in other units (x₂ → x₂ · scale).
+            let a = dmatrix![0.0, 1.0 / scale; -scale, 0.0];
+            let b = dmatrix![0.0; scale];
+            let qs = DMatrix::from_diagonal(&nalgebra::dvector![1.0, 1.0 / (scale * scale)]);
+            assert_eq!(
+                mode_of(diagnose(&a, &b, &qs, Continuous, true)).0,
+                "fine",
+                "{scale}"
+            );
+            assert_eq!(
+                mode_of(diagnose(&a, &b, &zero, Continuous, true)).0,
+                "not detectable",
+                "{scale}"
+            );
+            // A large or small input weight changes nothing either.
+            let big = dmatrix![0.0; 1e12 * scale];
+            assert_eq!(
+                mode_of(diagnose(&a, &big, &qs, Continuous, true)).0,
+                "fine",
+                "{scale}"
+            );
+            let tiny = dmatrix![0.0; 1e-12 * scale];
+            assert_eq!(
+                mode_of(diagnose(&a, &tiny, &qs, Continuous, true)).0,
+                "fine",
+                "{scale}"
+            );
+            // And a large Q does not hide an unobservable mode of a smaller part.
+            let big_q = DMatrix::from_diagonal(&nalgebra::dvector![1e12, 0.0]);
+            let a2 = dmatrix![-1.0, 0.0; 0.0, 0.0];
+            assert_eq!(
+                mode_of(diagnose(
+                    &(a2 * scale),
+                    &dmatrix![1.0; 1.0],
+                    &big_q,
+                    Continuous,
+                    false
+                ))
+                .0,
+                "not detectable",
+                "{scale}"
+            );
+        }
+    }
+
+    /// A mode counts as on the boundary when it is within
+    /// 100 · n · ε · κ(λ) · ‖Ã‖ of it (what rounding can do), and not beyond.
+    #[test]
+    fn the_boundary_is_as_wide_as_rounding_and_no_wider() {
+        // Ã = diag(−δ, −1) · s (normal: κ = 1, ‖Ã‖ = s to rounding): the mode
+        // −δ·s is unseen by Q = diag(0, 1).
+        let q = DMatrix::from_diagonal(&nalgebra::dvector![0.0, 1.0]);
+        let b = dmatrix![1.0; 1.0];
+        for scale in [1.0, 1e3, 1e-3] {
+            for (units, on) in [(0.6, true), (1.6, false)] {
+                let delta = units * BOUNDARY_ROUNDING * 2.0 * f64::EPSILON;
+                let a = dmatrix![-delta, 0.0; 0.0, -1.0] * scale;
+                let got = mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0;
+                let want = if on { "not detectable" } else { "fine" };
+                assert_eq!(got, want, "δ = {units} tolerances, scale {scale}");
+            }
+        }
+    }
+}
