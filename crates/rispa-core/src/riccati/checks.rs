@@ -200,10 +200,11 @@ pub(crate) fn prepare_with(
 
     // R ≻ 0 with a scaled tolerance; a numerically singular R is named as such.
     let eig = SymmetricEigen::new(r.clone()).eigenvalues;
-    let (min, max) = (eig.min(), eig.max());
+    let min = eig.min();
     let largest = eig.amax();
+    // The floor is never negative, so every |λ| above it means largest > 0.
     let floor = R_DEFINITENESS_TOLERANCE * m as f64 * largest;
-    if !(eig.iter().all(|v| v.abs() > floor) && largest > 0.0) {
+    if !eig.iter().all(|v| v.abs() > floor) {
         let smallest = eig.iter().fold(f64::INFINITY, |acc, v| acc.min(v.abs()));
         return Err(Error::Singular {
             what: "r".into(),
@@ -214,7 +215,7 @@ pub(crate) fn prepare_with(
             },
         });
     }
-    let definite = max > 0.0 && min > floor;
+    let definite = min > floor;
     let cholesky = if definite { r.clone().cholesky() } else { None };
     let r_factor = match cholesky {
         Some(chol) => RFactor::Cholesky(chol.unpack()),
@@ -308,7 +309,8 @@ pub(crate) fn solve_lower_transposed(l: &DMatrix<f64>, c: &DMatrix<f64>) -> DMat
 pub(crate) fn check_psd(what: &str, w: &DMatrix<f64>, tolerance: f64) -> Result<()> {
     let n = w.nrows();
     let norm = w.norm();
-    if norm == 0.0 || diagonally_dominant(w) {
+    // The zero matrix is diagonally dominant.
+    if diagonally_dominant(w) {
         return Ok(());
     }
     let shifted = w + DMatrix::identity(n, n) * (tolerance * norm);
@@ -378,7 +380,8 @@ fn check_symmetric(what: &str, a: &DMatrix<f64>) -> Result<()> {
         }
     }
     let (norm, asym) = (norm2.sqrt(), asym2.sqrt());
-    if norm > 0.0 && asym > SYMMETRY_TOLERANCE * norm {
+    // A zero matrix has asym = norm = 0 and passes.
+    if asym > SYMMETRY_TOLERANCE * norm {
         return Err(Error::NotSymmetric {
             what: what.to_string(),
             asymmetry: asym / norm,
