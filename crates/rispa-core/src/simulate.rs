@@ -548,11 +548,12 @@ impl<'a> Simulator<'a> {
             match &self.stepper {
                 Stepper::Exact(plant) => plant.step(&mut self.x, &held_pa),
                 Stepper::Rk4(plan) => {
-                    for s in 0..plan.substeps {
-                        let t0 = t_secs + s as f64 * plan.step_secs;
+                    // The command is held between samples, so the plant is
+                    // autonomous there: the sub-steps need no clock.
+                    for _ in 0..plan.substeps {
                         self.x = integrate::rk4_step(
                             |_, state| model.derivative(state, &held_pa),
-                            t0,
+                            0.0,
                             &self.x,
                             plan.step_secs,
                         );
