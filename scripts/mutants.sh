@@ -35,7 +35,11 @@
 #
 # Results: target/mutants/<module>/mutants.out/ (outcomes.json, missed.txt, logs).
 # The table in MUTANTS.md between the `mutants:begin` and `mutants:end`
-# markers is rewritten; everything else in the file is kept.
+# markers is rewritten; everything else in the file is kept. A module with
+# no results under target/mutants (run on another machine, or before target/
+# was cleaned) keeps its row, command and missed list from the table already
+# there, and so do the named mutations: a run of one module leaves the
+# others' figures as they were.
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -190,7 +194,7 @@ PY
 # The table of every module, from the outcomes.json files present.
 write_table() {
     python3 - "$out_root" "$doc" "${all_modules[@]}" <<'PY'
-import json, math, pathlib, sys
+import json, math, pathlib, re, sys
 
 def wilson(k, n, z=1.96):
     """The 95 % Wilson interval of a proportion k/n, in percent."""
@@ -201,14 +205,61 @@ def wilson(k, n, z=1.96):
 
 out_root, doc = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
 modules = sys.argv[3:]
+text = doc.read_text() if doc.exists() else "# Mutation testing\n\n"
+begin, end = "<!-- mutants:begin", "<!-- mutants:end -->"
+
+def earlier_block():
+    """The row, command and missed-list entry of each module in the table
+    already in the file: a module with no results under target/mutants (run
+    on another machine, or before target/ was cleaned) keeps them."""
+    rows, commands, missed, named = {}, {}, [], []
+    if begin not in text or end not in text:
+        return rows, commands, missed, named
+    lines = text[text.index(begin): text.index(end)].splitlines()
+    section = "table"
+    for line in lines:
+        if line.startswith("Score = caught"):
+            section = "commands"
+        elif line.startswith("Missed in the last run"):
+            section = "missed"
+        elif line.startswith("| named mutation") or line.startswith("Named mutations"):
+            section = "named"
+        elif section == "table" and line.startswith("| ") and not line.startswith("| module"):
+            rows[line.split("|")[1].strip()] = line
+        elif section == "commands" and line.startswith("- "):
+            commands[re.split(r"[ :(]", line[2:], maxsplit=1)[0]] = line
+        elif section == "missed":
+            if line.startswith("- "):
+                missed.append([line])
+            elif missed:
+                missed[-1].append(line)
+        if section == "named":
+            named.append(line)
+    for entry in missed:
+        while entry and not entry[-1].strip():
+            entry.pop()
+    return rows, commands, missed, named
+
+def entry_modules(entry):
+    """The modules a missed-list entry is about (`- safety, mock-vent: none`)."""
+    head = entry[0][2:].split(":", 1)[0]
+    return {w.split(" ")[0] for w in head.split(", ")}
+
+old_rows, old_commands, old_missed, old_named = earlier_block()
 rows = ["| module | caught | missed | unviable | timeout | score | run on |",
         "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
-commands, missed_lists = [], []
+commands, missed_lists, kept = [], [], set()
 for name in modules:
     d = out_root / name
     outcomes = d / "mutants.out" / "outcomes.json"
     if not outcomes.exists():
-        rows.append(f"| {name} | | | | | not run | |")
+        if name in old_rows and "not run" not in old_rows[name]:
+            rows.append(old_rows[name])
+            if name in old_commands:
+                commands.append(old_commands[name])
+            kept.add(name)
+        else:
+            rows.append(f"| {name} | | | | | not run | |")
         continue
     counts = {"CaughtMutant": 0, "MissedMutant": 0, "Unviable": 0, "Timeout": 0}
     missed = []
@@ -238,6 +289,10 @@ for name in modules:
         commands.append(f"- {name}{iterated}: `{(d / 'command.txt').read_text().strip()}`")
     if missed:
         missed_lists.append(f"- {name}:\n" + "\n".join(f"  - `{m}`" for m in missed))
+    else:
+        missed_lists.append(f"- {name}: none")
+# Entries of the earlier list about modules whose rows were kept, in front.
+missed_lists = ["\n".join(e) for e in old_missed if entry_modules(e) & kept] + missed_lists
 
 named = out_root / "named" / "results.json"
 if named.exists():
@@ -245,14 +300,14 @@ if named.exists():
     named_rows = ["| named mutation | outcome | test |", "| --- | --- | --- |"]
     named_rows += [f"| {r['what']} | {r['outcome']} | `{r['test']}` |" for r in n["results"]]
     named_rows += ["", f"(`scripts/mutants.sh named`, {n['date']})"]
+elif old_named:
+    named_rows = old_named
 else:
     named_rows = ["Named mutations (`scripts/mutants.sh named`): not run."]
 block = "\n".join(["<!-- mutants:begin (written by scripts/mutants.sh) -->", *rows, "",
                    "Score = caught / (caught + missed). Commands, at the workspace root:", "",
                    *commands, "", "Missed in the last run of each module:", "",
                    *(missed_lists or ["- none"]), "", *named_rows, "<!-- mutants:end -->"])
-text = doc.read_text() if doc.exists() else "# Mutation testing\n\n"
-begin, end = "<!-- mutants:begin", "<!-- mutants:end -->"
 if begin in text and end in text:
     head = text[: text.index(begin)]
     tail = text[text.index(end) + len(end):]
