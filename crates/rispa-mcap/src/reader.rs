@@ -752,4 +752,387 @@ mod tests {
             "lumen_radius_mm is not a number"
         );
     }
+
+    /// A file written with the mcap crate itself: one channel per
+    /// (topic, schema name, schema encoding, message encoding), each with the
+    /// one message `payload` (a schema name of "" gives the channel no schema).
+    fn raw_file(channels: &[(&str, &str, &str, &str)], payload: &[u8], summary: bool) -> Vec<u8> {
+        let options = mcap::WriteOptions::new()
+            .emit_summary_records(summary)
+            .emit_summary_offsets(summary)
+            .emit_statistics(summary)
+            .emit_chunk_indexes(summary)
+            .emit_message_indexes(summary)
+            .emit_attachment_indexes(summary)
+            .emit_metadata_indexes(summary)
+            .repeat_channels(summary)
+            .repeat_schemas(summary);
+        let mut writer = options.create(std::io::Cursor::new(Vec::new())).unwrap();
+        for (k, (topic, schema, schema_encoding, encoding)) in channels.iter().enumerate() {
+            let schema_id = if schema.is_empty() {
+                0
+            } else {
+                writer.add_schema(schema, schema_encoding, b"{}").unwrap()
+            };
+            let channel = writer
+                .add_channel(schema_id, topic, encoding, &BTreeMap::new())
+                .unwrap();
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: k as u32,
+                log_time: 1_000_000_000,
+                publish_time: 1_000_000_000,
+            };
+            writer.write_to_known_channel(&header, payload).unwrap();
+        }
+        writer.finish().unwrap();
+        writer.into_inner().into_inner()
+    }
+
+    fn command_payload() -> Vec<u8> {
+        serde_json::to_vec(&Stamped {
+            timestamp: crate::Timestamp { sec: 1, nsec: 0 },
+            data: Command {
+                pressure_kpa: vec![1.0, 2.0],
+                repeat: None,
+                phase: None,
+            },
+        })
+        .unwrap()
+    }
+
+    fn why_not(bytes: &[u8]) -> String {
+        match read_bytes("raw.mcap", bytes).unwrap_err() {
+            Error::NotRispa { why, .. } => why,
+            other => panic!("not a NotRispa error: {other}"),
+        }
+    }
+
+    /// A rispa topic must carry its own schema, as JSON Schema, in JSON; a
+    /// foreign topic may carry anything; there must be a command channel.
+    #[test]
+    fn each_rispa_channel_is_checked_for_its_schema_and_encoding() {
+        let command = Topic::Command.name();
+        let schema = Topic::Command.schema_name();
+        let payload = command_payload();
+        for summary in [true, false] {
+            let good = raw_file(
+                &[(command, schema, "jsonschema", "json")],
+                &payload,
+                summary,
+            );
+            let recording = read_bytes("raw.mcap", &good).unwrap();
+            assert_eq!(recording.has_summary, summary);
+            assert_eq!(recording.command.len(), 1, "summary: {summary}");
+            assert_eq!(recording.command[0].data.pressure_kpa, vec![1.0, 2.0]);
+            assert_eq!(recording.path, PathBuf::from("raw.mcap"));
+            let cases = [
+                (
+                    (command, "rispa.Other", "jsonschema", "json"),
+                    format!("channel {command} has schema rispa.Other, expected {schema}"),
+                ),
+                (
+                    (command, schema, "protobuf", "json"),
+                    format!("channel {command} has a \"protobuf\" schema, expected jsonschema"),
+                ),
+                (
+                    (command, schema, "jsonschema", "cbor"),
+                    format!("channel {command} is encoded as \"cbor\", expected json"),
+                ),
+                (
+                    (command, "", "", "json"),
+                    format!("channel {command} has no schema, expected {schema}"),
+                ),
+            ];
+            for (channel, want) in cases {
+                assert_eq!(why_not(&raw_file(&[channel], &payload, summary)), want);
+            }
+            // A foreign topic beside the command channel is counted, not decoded.
+            let mixed = raw_file(
+                &[
+                    (command, schema, "jsonschema", "json"),
+                    ("/camera", "Image", "ros2msg", "cdr"),
+                ],
+                &payload,
+                summary,
+            );
+            let recording = read_bytes("raw.mcap", &mixed).unwrap();
+            assert_eq!(
+                recording.topic_counts,
+                BTreeMap::from([(command.to_string(), 1), ("/camera".to_string(), 1)])
+            );
+        }
+        // Without a command channel the file is refused, and (with a summary)
+        // before any message is decoded: this state message is not JSON.
+        let state = Topic::State.name();
+        let foreign = raw_file(
+            &[(state, Topic::State.schema_name(), "jsonschema", "json")],
+            b"not json",
+            true,
+        );
+        assert_eq!(why_not(&foreign), format!("no {command} channel"));
+        let foreign = raw_file(&[("/camera", "Image", "ros2msg", "cdr")], b"", false);
+        assert_eq!(why_not(&foreign), format!("no {command} channel"));
+    }
+
+    /// A file cut short or compressed in a way rispa does not read says so in words.
+    #[test]
+    fn read_errors_are_described_in_words() {
+        let bytes = small_file();
+        let cut = &bytes[..bytes.len() - 40];
+        let text = read_bytes("cut.mcap", cut).unwrap_err().to_string();
+        assert!(
+            text.contains("cut short") || text.contains("ends in the middle of a record"),
+            "{text}"
+        );
+        assert_eq!(
+            describe(&McapError::UnexpectedEof),
+            "it ends in the middle of a record"
+        );
+        assert!(describe(&McapError::BadFooter).contains("no MCAP footer"));
+        let lz4 = describe(&McapError::UnsupportedCompression("lz4".into()));
+        assert!(
+            lz4.contains("compressed with lz4") && lz4.contains("zstd"),
+            "{lz4}"
+        );
+    }
+
+    /// Everything a writer puts in a file comes back from the reader, and the
+    /// recording's views of it are what was written.
+    #[test]
+    fn a_recording_holds_what_the_writer_wrote() {
+        use crate::{LogLevel, StateTopic, TrajectoryWriter};
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("all.mcap");
+        let start_ns = 1_700_000_000_123_456_789;
+        let mut writer = TrajectoryWriter::create(&path, start_ns).unwrap();
+        assert_eq!(writer.path(), Some(path.as_path()));
+        assert_eq!(writer.start_time_ns(), Some(start_ns));
+        assert_eq!(writer.n_spas(), None);
+        writer
+            .attach("config.toml", "application/toml", b"n = 2")
+            .unwrap();
+        let ring = RingGeometry::new(0.02, 0.021, vec![0.0, std::f64::consts::PI]).unwrap();
+        writer.set_ring(&ring).unwrap();
+        assert_eq!(writer.n_spas(), Some(2));
+        let state = |k: u32, repeat: u32| State {
+            occlusion: vec![0.1 * f64::from(k), 0.2],
+            displacement_mm: vec![1.0, 2.0],
+            velocity_mm_s: vec![0.5, -0.5],
+            pressure_kpa: vec![3.0, 4.0],
+            clamped: vec![false, k == 2],
+            repeat: Some(repeat),
+            phase: None,
+        };
+        for k in 0..4_u32 {
+            let t = f64::from(k) * 0.1;
+            let reference = Reference {
+                occlusion: vec![0.3, 0.4],
+                displacement_mm: vec![6.0, 8.0],
+                repeat: Some(7),
+                phase: None,
+            };
+            writer.write_reference(t, &reference).unwrap();
+            let command = Command {
+                pressure_kpa: vec![10.0 * f64::from(k), -1.0],
+                repeat: Some(k % 3),
+                phase: None,
+            };
+            writer.write_command(t, &command).unwrap();
+            writer
+                .write_state(StateTopic::State, t, &state(k, 5))
+                .unwrap();
+            writer
+                .write_state(StateTopic::Truth, t, &state(k, 6))
+                .unwrap();
+            let sensors = Sensors {
+                counts: vec![100, 200],
+                occlusion: vec![0.1, 0.2],
+                pressure_kpa: vec![3.0, 4.0],
+                valid: None,
+                repeat: Some(8),
+                phase: None,
+            };
+            writer.write_sensors(t, &sensors).unwrap();
+            writer.write_scene(t, &ring, &[0.001, 0.002]).unwrap();
+        }
+        writer
+            .write_log(0.5, LogLevel::Warning, "rispa.note", "late")
+            .unwrap();
+        writer.finish().unwrap();
+
+        let recording = read(&path).unwrap();
+        assert_eq!(recording.path, path);
+        assert!(recording.has_summary);
+        assert_eq!(recording.start_time_ns, start_ns);
+        assert_eq!(recording.n_spas, Some(2));
+        assert_eq!(recording.ring.as_ref().unwrap().n_spas(), 2);
+        assert_eq!(
+            recording.attachments,
+            vec![RecordedAttachment {
+                name: "config.toml".into(),
+                media_type: "application/toml".into(),
+                log_time_ns: start_ns,
+                data: b"n = 2".to_vec(),
+            }]
+        );
+        let counts: Vec<(&str, u64)> = recording
+            .topic_counts
+            .iter()
+            .map(|(topic, count)| (topic.as_str(), *count))
+            .collect();
+        assert_eq!(
+            counts,
+            vec![
+                ("/rispa/command", 4),
+                ("/rispa/log", 1),
+                ("/rispa/reference", 4),
+                ("/rispa/scene", 4),
+                ("/rispa/sensors", 4),
+                ("/rispa/state", 4),
+                ("/rispa/truth", 4),
+            ]
+        );
+        assert_eq!(recording.scene_count, 4);
+        assert_eq!(recording.log.len(), 1);
+        assert_eq!(recording.log[0].message, "late");
+        assert_eq!((recording.truth.len(), recording.sensors.len()), (4, 4));
+        assert!((recording.duration_secs() - 0.5).abs() < 1e-12);
+        let times = recording.times_secs(&recording.command);
+        for (k, t) in times.iter().enumerate() {
+            assert!((t - 0.1 * k as f64).abs() < 1e-9, "{times:?}");
+        }
+        assert_eq!(times.len(), 4);
+        assert_eq!(
+            recording.command_matrix_kpa(),
+            vec![
+                vec![0.0, -1.0],
+                vec![10.0, -1.0],
+                vec![20.0, -1.0],
+                vec![30.0, -1.0]
+            ]
+        );
+        let occlusion = recording.state_occlusion_matrix();
+        assert_eq!(occlusion.len(), 4);
+        for (k, row) in occlusion.iter().enumerate() {
+            assert_eq!(row, &state(k as u32, 5).occlusion);
+        }
+        // Each topic's repeat indices: command 0..=2, state 5, truth 6,
+        // reference 7, sensors 8.
+        assert_eq!(recording.repeats(), vec![0, 1, 2, 5, 6, 7, 8]);
+        // An empty file lasts no time.
+        assert_eq!(Recording::default().duration_secs(), 0.0);
+    }
+
+    /// A trajectory comes back sample for sample; messages that do not pair
+    /// up into samples are refused, saying how.
+    #[test]
+    fn a_trajectory_comes_back_or_the_reason_it_cannot() {
+        use rispa_core::trajectory::EventKind;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("trajectory.mcap");
+        let n = 2;
+        let samples: Vec<Sample> = (0..5)
+            .map(|k| {
+                let x = f64::from(k);
+                Sample {
+                    time_secs: 0.05 * x,
+                    reference_occlusion: vec![0.5; n],
+                    reference_displacement_m: vec![0.01; n],
+                    pressure_pa: vec![1000.0 * x, 2500.0],
+                    clamped: vec![k == 3, false],
+                    displacement_m: vec![0.001 * x, 0.002],
+                    velocity_m_per_s: vec![0.01, -0.01 * x],
+                    occlusion: vec![0.05 * x, 0.1],
+                }
+            })
+            .collect();
+        let trajectory = Trajectory {
+            lumen_radius_m: 0.02,
+            spa_angles_rad: vec![0.0, std::f64::consts::PI],
+            rate_hz: 20.0,
+            samples,
+            events: vec![Event {
+                time_secs: 0.1,
+                kind: EventKind::Clamp,
+                spa: Some(1),
+                message: "clamped".into(),
+            }],
+        };
+        crate::write_trajectory(&path, &trajectory, 5_000_000_000, &BTreeMap::new(), &[]).unwrap();
+        let recording = read(&path).unwrap();
+        let back = recording.to_trajectory().unwrap();
+        assert_eq!(back.samples.len(), 5);
+        assert_eq!(back.events.len(), 1);
+        assert_eq!(back.events[0].kind, EventKind::Clamp);
+        assert_eq!(back.events[0].spa, Some(1));
+        assert!((back.events[0].time_secs - 0.1).abs() < 1e-9);
+        assert!((back.rate_hz - 20.0).abs() < 1e-9, "{}", back.rate_hz);
+        let close = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= 1e-12 * y.abs().max(1.0))
+        };
+        for (got, want) in back.samples.iter().zip(&trajectory.samples) {
+            assert!((got.time_secs - want.time_secs).abs() < 1e-9);
+            assert!(close(&got.pressure_pa, &want.pressure_pa), "{got:?}");
+            assert!(close(&got.displacement_m, &want.displacement_m), "{got:?}");
+            assert!(
+                close(&got.velocity_m_per_s, &want.velocity_m_per_s),
+                "{got:?}"
+            );
+            assert!(close(&got.occlusion, &want.occlusion), "{got:?}");
+            assert!(
+                close(&got.reference_occlusion, &want.reference_occlusion),
+                "{got:?}"
+            );
+            assert!(
+                close(
+                    &got.reference_displacement_m,
+                    &want.reference_displacement_m
+                ),
+                "{got:?}"
+            );
+            assert_eq!(got.clamped, want.clamped);
+        }
+        let refused = |recording: &Recording| match recording.to_trajectory().unwrap_err() {
+            Error::NotRispa { why, .. } => why,
+            other => panic!("{other}"),
+        };
+        let mut short = recording.clone();
+        short.state.pop();
+        assert_eq!(
+            refused(&short),
+            "5 reference, 5 command and 4 state messages do not pair up into samples"
+        );
+        let mut short = recording.clone();
+        short.reference.pop();
+        assert_eq!(
+            refused(&short),
+            "4 reference, 5 command and 5 state messages do not pair up into samples"
+        );
+        let late = |mut t: crate::Timestamp| {
+            t.nsec += 1;
+            t
+        };
+        let mut skewed = recording.clone();
+        skewed.state[2].timestamp = late(skewed.state[2].timestamp);
+        assert_eq!(
+            refused(&skewed),
+            "sample 2: reference, command and state timestamps differ"
+        );
+        let mut skewed = recording.clone();
+        skewed.reference[3].timestamp = late(skewed.reference[3].timestamp);
+        assert_eq!(
+            refused(&skewed),
+            "sample 3: reference, command and state timestamps differ"
+        );
+        let mut flat = recording.clone();
+        flat.ring = None;
+        assert!(refused(&flat).contains("no rispa.ring metadata"));
+        // Without the rate in the metadata it is the median command rate.
+        let mut unrated = recording.clone();
+        unrated.metadata.remove(RISPA_METADATA);
+        assert!((unrated.to_trajectory().unwrap().rate_hz - 20.0).abs() < 1e-6);
+    }
 }
