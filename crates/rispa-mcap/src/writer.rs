@@ -921,6 +921,112 @@ mod tests {
         assert_eq!(event_log_level(EventKind::Fault), LogLevel::Error);
     }
 
+    /// A time is refused when its nanoseconds would not fit in 64 bits, with
+    /// the start at zero too (where adding the start cannot overflow).
+    #[test]
+    fn times_beyond_64_bit_nanoseconds_are_refused_from_a_zero_start() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("zero.mcap");
+        let mut writer = TrajectoryWriter::create(&path, 0).unwrap();
+        let command = Command {
+            pressure_kpa: vec![1.0],
+            repeat: None,
+            phase: None,
+        };
+        for bad in [1e11, 2e10, f64::NAN, -1.0] {
+            let err = writer.write_command(bad, &command).unwrap_err();
+            assert!(matches!(err, Error::InvalidTime { .. }), "{bad}: {err}");
+        }
+        writer.write_command(1.8e10, &command).unwrap();
+        writer.finish().unwrap();
+    }
+
+    /// A trajectory with a time that cannot be stored is refused before the
+    /// file is created.
+    #[test]
+    fn a_trajectory_with_a_bad_time_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let sample = |time_secs: f64| rispa_core::trajectory::Sample {
+            time_secs,
+            reference_occlusion: vec![0.5],
+            reference_displacement_m: vec![0.01],
+            pressure_pa: vec![1000.0],
+            clamped: vec![false],
+            displacement_m: vec![0.01],
+            velocity_m_per_s: vec![0.0],
+            occlusion: vec![0.5],
+        };
+        let trajectory = |last_secs: f64| Trajectory {
+            lumen_radius_m: 0.02,
+            spa_angles_rad: vec![0.0],
+            rate_hz: 10.0,
+            samples: vec![sample(0.0), sample(last_secs)],
+            events: Vec::new(),
+        };
+        let write = |last_secs: f64, start_ns: u64| {
+            let path = dir.path().join(format!("t{last_secs}-{start_ns}.mcap"));
+            let outcome = write_trajectory(
+                &path,
+                &trajectory(last_secs),
+                start_ns,
+                &BTreeMap::new(),
+                &[],
+            );
+            (outcome, path.exists())
+        };
+        for (last_secs, start_ns) in [(f64::NAN, 0), (-1.0, 0), (1e11, 0), (1.0, u64::MAX - 10)] {
+            let (outcome, exists) = write(last_secs, start_ns);
+            assert!(
+                matches!(outcome, Err(Error::InvalidTime { .. })),
+                "{last_secs} from {start_ns}: {outcome:?}"
+            );
+            assert!(!exists, "{last_secs} from {start_ns}");
+        }
+        let (outcome, exists) = write(0.1, 0);
+        assert!(outcome.is_ok() && exists);
+    }
+
+    /// The `rispa` record gets the start time and the format version; other
+    /// records are written as given.
+    #[test]
+    fn the_rispa_metadata_record_carries_the_start_and_the_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.mcap");
+        let mut writer = TrajectoryWriter::create(&path, 42).unwrap();
+        let values = BTreeMap::from([("rate_hz".to_string(), "10".to_string())]);
+        writer.set_metadata(RISPA_METADATA, &values).unwrap();
+        writer.set_metadata("lab", &values).unwrap();
+        let err = writer.set_metadata("lab", &values).unwrap_err();
+        assert!(matches!(err, Error::DuplicateMetadata { .. }), "{err}");
+        writer.finish().unwrap();
+        let recording = crate::read(&path).unwrap();
+        let rispa = &recording.metadata[RISPA_METADATA];
+        assert_eq!(rispa["rate_hz"], "10");
+        assert_eq!(rispa[START_TIME_KEY], "42");
+        assert_eq!(rispa[FORMAT_VERSION_KEY], FORMAT_VERSION);
+        assert_eq!(recording.metadata["lab"], values);
+    }
+
+    /// A writer dropped without `finish` still leaves a finished, readable file.
+    #[test]
+    fn a_dropped_writer_leaves_a_finished_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dropped.mcap");
+        let mut writer = TrajectoryWriter::create(&path, 0).unwrap();
+        let command = Command {
+            pressure_kpa: vec![1.0, 2.0],
+            repeat: None,
+            phase: None,
+        };
+        for k in 0..3 {
+            writer.write_command(f64::from(k) * 0.1, &command).unwrap();
+        }
+        drop(writer);
+        let recording = crate::read(&path).unwrap();
+        assert_eq!(recording.command.len(), 3);
+        assert!(recording.has_summary);
+    }
+
     #[test]
     fn a_writer_rejects_bad_times_and_keeps_going() {
         let dir = tempfile::tempdir().unwrap();
