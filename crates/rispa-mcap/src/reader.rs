@@ -1052,21 +1052,33 @@ mod tests {
             spa_angles_rad: vec![0.0, std::f64::consts::PI],
             rate_hz: 20.0,
             samples,
-            events: vec![Event {
-                time_secs: 0.1,
-                kind: EventKind::Clamp,
-                spa: Some(1),
-                message: "clamped".into(),
-            }],
+            events: vec![
+                Event {
+                    time_secs: 0.1,
+                    kind: EventKind::Clamp,
+                    spa: Some(1),
+                    message: "clamped".into(),
+                },
+                // Between two samples: written between them.
+                Event {
+                    time_secs: 0.07,
+                    kind: EventKind::ClampRelease,
+                    spa: Some(0),
+                    message: "released".into(),
+                },
+            ],
         };
         crate::write_trajectory(&path, &trajectory, 5_000_000_000, &BTreeMap::new(), &[]).unwrap();
         let recording = read(&path).unwrap();
         let back = recording.to_trajectory().unwrap();
         assert_eq!(back.samples.len(), 5);
-        assert_eq!(back.events.len(), 1);
-        assert_eq!(back.events[0].kind, EventKind::Clamp);
-        assert_eq!(back.events[0].spa, Some(1));
-        assert!((back.events[0].time_secs - 0.1).abs() < 1e-9);
+        assert_eq!(back.events.len(), 2);
+        assert_eq!(back.events[0].kind, EventKind::ClampRelease);
+        assert_eq!(back.events[1].kind, EventKind::Clamp);
+        assert_eq!(back.events[1].spa, Some(1));
+        assert_eq!(back.events[1].message, "clamped");
+        assert!((back.events[0].time_secs - 0.07).abs() < 1e-9);
+        assert!((back.events[1].time_secs - 0.1).abs() < 1e-9);
         assert!((back.rate_hz - 20.0).abs() < 1e-9, "{}", back.rate_hz);
         let close = |a: &[f64], b: &[f64]| {
             a.iter()

@@ -1039,6 +1039,38 @@ mod tests {
         }
     }
 
+    /// The tests run on Ã balanced by a diagonal similarity, which changes
+    /// neither its eigenvalues nor which of them B reaches: a badly scaled
+    /// rotation on the unit circle stays on it, and an input exactly in the
+    /// blind spot of an unstable mode's left eigenvector stays blind.
+    #[test]
+    fn pbh_on_balanced_data_keeps_eigenvalues_and_reachability() {
+        use Domain::Discrete;
+        let (c, s) = (0.6, 0.8);
+        let k = 1e6;
+        let rotation = dmatrix![c, s * k; -s / k, c];
+        let b = dmatrix![0.0; 1.0 / k];
+        let zero = DMatrix::zeros(2, 2);
+        let (what, re, im) = mode_of(diagnose(&rotation, &b, &zero, Discrete, false));
+        assert_eq!(what, "not detectable");
+        assert!((re - c).abs() < 1e-9 && (im - s).abs() < 1e-9, "{re} {im}");
+        let q = DMatrix::from_diagonal(&nalgebra::dvector![1.0, k * k]);
+        assert_eq!(
+            mode_of(diagnose(&rotation, &b, &q, Discrete, true)).0,
+            "fine"
+        );
+        // A = [[2, 10⁶], [0, 0.5]]: the left eigenvector of 2 is (1.5, 10⁶),
+        // and B = (10⁶, −1.5) is orthogonal to it.
+        let a = dmatrix![2.0, 1e6; 0.0, 0.5];
+        let blind = dmatrix![1e6; -1.5];
+        let q = DMatrix::identity(2, 2);
+        let (what, re, _) = mode_of(diagnose(&a, &blind, &q, Discrete, true));
+        assert_eq!(what, "not stabilizable");
+        assert!((re - 2.0).abs() < 1e-9);
+        let seeing = dmatrix![1e6; 1.5];
+        assert_eq!(mode_of(diagnose(&a, &seeing, &q, Discrete, true)).0, "fine");
+    }
+
     /// A mode counts as on the boundary when it is within
     /// 100 · n · ε · κ(λ) · ‖Ã‖ of it (what rounding can do), and not beyond.
     #[test]
