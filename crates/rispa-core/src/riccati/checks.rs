@@ -1069,6 +1069,33 @@ mod tests {
         assert!((re - 2.0).abs() < 1e-9);
         let seeing = dmatrix![1e6; 1.5];
         assert_eq!(mode_of(diagnose(&a, &seeing, &q, Discrete, true)).0, "fine");
+        // Q̃ is scaled as a quadratic form: A = [[−1, 10⁶], [0, 0]] has the
+        // mode 0 with eigenvector (10⁶, 1), and Q = wwᵀ with w = (1, −10⁶)
+        // does not see it.
+        let a = dmatrix![-1.0, 1e6; 0.0, 0.0];
+        let b = dmatrix![0.0; 1.0];
+        let w = dmatrix![1.0; -1e6];
+        let (what, re, _) = mode_of(diagnose(
+            &a,
+            &b,
+            &(&w * w.transpose()),
+            Domain::Continuous,
+            false,
+        ));
+        assert_eq!(what, "not detectable");
+        assert!(re.abs() < 1e-9);
+        let w = dmatrix![1.0; 1e6];
+        assert_eq!(
+            mode_of(diagnose(
+                &a,
+                &b,
+                &(&w * w.transpose()),
+                Domain::Continuous,
+                false
+            ))
+            .0,
+            "fine"
+        );
     }
 
     /// A mode counts as on the boundary when it is within
