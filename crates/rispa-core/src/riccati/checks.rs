@@ -1098,6 +1098,42 @@ mod tests {
         );
     }
 
+    /// However ill-conditioned a mode (a Jordan pair: κ = 1/ε), the boundary
+    /// is never wider than the screen, 1.5e-8 of ‖Ã‖ (of max(‖Ã‖, 1) for the
+    /// DARE): a defective mode just inside it counts as on it, one farther in
+    /// as inside.
+    #[test]
+    fn a_defective_mode_is_on_the_boundary_only_within_the_screen() {
+        // (Off-diagonal 16 against b = 4, 1 against 1: balancing leaves these as they are.)
+        let zero = DMatrix::zeros(2, 2);
+        // ‖Ã‖ ≈ 16: the screen is 2.4e-7.
+        for (margin, want) in [(1e-6, "fine"), (1.6e-7, "not detectable")] {
+            let a = dmatrix![-margin, 16.0; 0.0, -margin];
+            let got = mode_of(diagnose(
+                &a,
+                &dmatrix![0.0; 4.0],
+                &zero,
+                Domain::Continuous,
+                false,
+            ))
+            .0;
+            assert_eq!(got, want, "continuous, {margin}");
+        }
+        // ‖Ã‖ ≈ √3: the screen is 2.6e-8.
+        for (margin, want) in [(1e-6, "fine"), (1.5e-8, "not detectable")] {
+            let a = dmatrix![1.0 - margin, 1.0; 0.0, 1.0 - margin];
+            let got = mode_of(diagnose(
+                &a,
+                &dmatrix![0.0; 1.0],
+                &zero,
+                Domain::Discrete,
+                false,
+            ))
+            .0;
+            assert_eq!(got, want, "discrete, {margin}");
+        }
+    }
+
     /// A mode counts as on the boundary when it is within
     /// 100 · n · ε · κ(λ) · ‖Ã‖ of it (what rounding can do), and not beyond.
     #[test]
