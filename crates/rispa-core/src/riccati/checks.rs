@@ -1134,6 +1134,85 @@ mod tests {
         }
     }
 
+    /// The boundary's width grows with the condition of the eigenvalue:
+    /// Ã = [[−δ, √3], [0, −1]] has κ(−δ) = 2 (balancing leaves it as it is
+    /// with b² = √3 + 1 against Q = diag(0, 1)), so the width is
+    /// 100 · 2 · ε · 2 · ‖Ã‖ with ‖Ã‖ = 2.
+    #[test]
+    fn the_boundary_widens_with_the_eigenvalue_condition() {
+        let c = 3f64.sqrt();
+        let b = dmatrix![0.0; (c + 1.0).sqrt()];
+        let q = DMatrix::from_diagonal(&nalgebra::dvector![0.0, 1.0]);
+        let width = BOUNDARY_ROUNDING * 2.0 * f64::EPSILON * 2.0 * 2.0;
+        for (units, want) in [(0.6, "not detectable"), (1.6, "fine")] {
+            let a = dmatrix![-units * width, c; 0.0, -1.0];
+            let got = mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0;
+            assert_eq!(got, want, "{units} widths");
+        }
+    }
+
+    /// A mode beyond the boundary by more than rounding but within the
+    /// screen is examined only when the caller asks for unstable modes too.
+    #[test]
+    fn a_mode_just_outside_is_examined_only_on_request() {
+        let a = dmatrix![1e-10, 0.0; 0.0, -1.0];
+        let b = dmatrix![0.0; 1.0];
+        let q = DMatrix::identity(2, 2);
+        assert_eq!(
+            mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0,
+            "fine"
+        );
+        let (what, re, _) = mode_of(diagnose(&a, &b, &q, Domain::Continuous, true));
+        assert_eq!(what, "not stabilizable");
+        assert!((re - 1e-10).abs() < 1e-15);
+    }
+
+    /// Every input column and every row of Q̃ takes part in the rank tests,
+    /// at any number of states.
+    #[test]
+    fn the_rank_tests_use_every_input_and_every_row_of_q() {
+        use Domain::Continuous;
+        // Input 0 reaches the unstable mode; input 1 is zero.
+        let a = dmatrix![2.0, 0.0; 0.0, -1.0];
+        let b = dmatrix![1.0, 0.0; 0.0, 0.0];
+        let q = DMatrix::identity(2, 2);
+        assert_eq!(mode_of(diagnose(&a, &b, &q, Continuous, true)).0, "fine");
+        // The mode 0 is seen by the first row of Q only.
+        let a = dmatrix![0.0, 0.0; 0.0, -1.0];
+        let q = DMatrix::from_diagonal(&nalgebra::dvector![1.0, 0.0]);
+        assert_eq!(
+            mode_of(diagnose(&a, &dmatrix![1.0; 0.0], &q, Continuous, false)).0,
+            "fine"
+        );
+        // Three states: a rotation that the last state's weight does not see.
+        let a = dmatrix![0.0, 1.0, 0.0; -1.0, 0.0, 0.0; 0.0, 0.0, -1.0];
+        let b = dmatrix![0.0; 1.0; 1.0];
+        let blind = DMatrix::from_diagonal(&nalgebra::dvector![0.0, 0.0, 1.0]);
+        assert_eq!(
+            mode_of(diagnose(&a, &b, &blind, Continuous, false)).0,
+            "not detectable"
+        );
+        let seeing = DMatrix::from_diagonal(&nalgebra::dvector![1.0, 0.0, 1.0]);
+        assert_eq!(
+            mode_of(diagnose(&a, &b, &seeing, Continuous, false)).0,
+            "fine"
+        );
+    }
+
+    /// A mode that Q̃ sees at less than the PBH tolerance times
+    /// ‖Ã‖ + ‖Q̃‖ (both scaled to ‖Ã‖ = 1 here, so 3e-8) counts as unseen.
+    /// (B = (√q, 0) keeps balancing from rescaling the first state.)
+    #[test]
+    fn a_mode_barely_seen_by_q_counts_as_unseen() {
+        let a = dmatrix![0.0, 0.0; 0.0, -1.0];
+        for (weight, want) in [(1.5e-8_f64, "not detectable"), (6e-8, "fine")] {
+            let q = DMatrix::from_diagonal(&nalgebra::dvector![weight, 1.0]);
+            let b = dmatrix![weight.sqrt(); 0.0];
+            let got = mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0;
+            assert_eq!(got, want, "{weight}");
+        }
+    }
+
     /// A mode counts as on the boundary when it is within
     /// 100 · n · ε · κ(λ) · ‖Ã‖ of it (what rounding can do), and not beyond.
     #[test]
