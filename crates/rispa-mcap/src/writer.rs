@@ -1027,6 +1027,114 @@ mod tests {
         assert!(recording.has_summary);
     }
 
+    /// The provenance, a list of attachments and the rig's scene all reach the file.
+    #[test]
+    fn provenance_attachments_and_the_rig_scene_reach_the_file() {
+        use crate::provenance::{Attachment as FileAttachment, Interface, Invocation};
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rig.mcap");
+        let mut writer = TrajectoryWriter::create(&path, 7).unwrap();
+        let invocation = Invocation {
+            interface: Interface::Library,
+            command_line: None,
+        };
+        let mut provenance = Provenance::new("replay", invocation, 2);
+        provenance.detail("valves", "mock");
+        writer.set_provenance(&provenance).unwrap();
+        writer
+            .attach_all(&[
+                FileAttachment::new("a.toml", "application/toml", b"a".to_vec()),
+                FileAttachment::new("b.json", "application/json", b"{}".to_vec()),
+            ])
+            .unwrap();
+        let ring = RingGeometry::new(0.02, 0.021, vec![0.0, std::f64::consts::PI]).unwrap();
+        writer
+            .write_rig_scene(0.0, &ring, &[0.001, 0.002], Some(&[0.001, 0.0015]), None)
+            .unwrap();
+        assert_eq!(writer.n_spas(), Some(2));
+        writer.finish().unwrap();
+        let recording = crate::read(&path).unwrap();
+        let rispa = &recording.metadata[RISPA_METADATA];
+        assert_eq!(rispa[START_TIME_KEY], "7");
+        let back = Provenance::from_record(rispa);
+        assert_eq!(back.command, "replay");
+        assert_eq!(back.details.get("valves").map(String::as_str), Some("mock"));
+        let names: Vec<&str> = recording
+            .attachments
+            .iter()
+            .map(|a| a.name.as_str())
+            .collect();
+        assert_eq!(names, ["a.toml", "b.json"]);
+        assert_eq!(recording.scene_count, 1);
+    }
+
+    /// In the file a run's start event comes before its first sample, an
+    /// event between samples between them, and an event at a sample's time
+    /// (other than the start) after that sample's messages.
+    #[test]
+    fn events_are_written_in_their_place_among_the_samples() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("order.mcap");
+        let sample = |time_secs: f64| rispa_core::trajectory::Sample {
+            time_secs,
+            reference_occlusion: vec![0.5],
+            reference_displacement_m: vec![0.01],
+            pressure_pa: vec![1000.0],
+            clamped: vec![false],
+            displacement_m: vec![0.01],
+            velocity_m_per_s: vec![0.0],
+            occlusion: vec![0.5],
+        };
+        let event = |time_secs: f64, kind: EventKind| Event {
+            time_secs,
+            kind,
+            spa: None,
+            message: kind.as_str().to_string(),
+        };
+        let trajectory = Trajectory {
+            lumen_radius_m: 0.02,
+            spa_angles_rad: vec![0.0],
+            rate_hz: 10.0,
+            samples: vec![sample(0.0), sample(0.1), sample(0.2)],
+            events: vec![
+                event(0.2, EventKind::Stop),
+                event(0.1, EventKind::Clamp),
+                event(0.05, EventKind::ClampRelease),
+                event(0.0, EventKind::Start),
+            ],
+        };
+        write_trajectory(&path, &trajectory, 0, &BTreeMap::new(), &[]).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let order: Vec<String> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                match m.channel.topic.as_str() {
+                    "/rispa/log" => {
+                        let log: crate::Log = serde_json::from_slice(&m.data).unwrap();
+                        log.message
+                    }
+                    "/rispa/command" => format!("sample {}", m.log_time / 100_000_000),
+                    _ => String::new(),
+                }
+            })
+            .filter(|s| !s.is_empty())
+            .collect();
+        assert_eq!(
+            order,
+            [
+                "start",
+                "sample 0",
+                "clamp_release",
+                "sample 1",
+                "clamp",
+                "sample 2",
+                "stop"
+            ],
+            "{order:?}"
+        );
+    }
+
     #[test]
     fn a_writer_rejects_bad_times_and_keeps_going() {
         let dir = tempfile::tempdir().unwrap();
