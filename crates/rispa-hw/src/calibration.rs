@@ -1445,6 +1445,20 @@ mod tests {
             isotonic_increasing(&[1.0, 3.0, 2.0, 4.0]),
             vec![1.0, 2.5, 2.5, 4.0]
         );
+        // Pooled blocks are averaged with their sizes as weights: 3, 1 pools
+        // to 2 (two values), which then pools with the next 1 to 5/3.
+        let third = 5.0 / 3.0;
+        let pooled = isotonic_increasing(&[3.0, 1.0, 1.0]);
+        assert!(
+            pooled.iter().all(|v| (v - third).abs() < 1e-15),
+            "{pooled:?}"
+        );
+        let pooled = isotonic_increasing(&[1.0, 3.0, 2.0, 0.0]);
+        let want = [1.0, third, third, third];
+        assert!(
+            pooled.iter().zip(want).all(|(v, w)| (v - w).abs() < 1e-15),
+            "{pooled:?}"
+        );
         let (x, y) = strictly_increasing(&[0.0, 1.0, 2.0, 3.0], &[1.0, 2.5, 2.5, 4.0]);
         assert_eq!(x, vec![0.0, 1.5, 3.0]);
         assert_eq!(y, vec![1.0, 2.5, 4.0]);
@@ -1632,6 +1646,24 @@ mod tests {
 
     fn accepted(change: impl FnOnce(&mut CalibrationOptions)) -> Vec<f64> {
         staircase(change).unwrap_or_else(|message| panic!("{message}"))
+    }
+
+    /// The sample is taken on the last tick of its step at the latest, even
+    /// when its time rounds to the next step's first tick.
+    #[test]
+    fn the_sample_tick_stays_inside_its_step() {
+        let ticks = |step_secs: f64, sample_at_secs: f64| {
+            CalibrationOptions {
+                step_secs,
+                sample_at_secs,
+                rate_hz: 10.0,
+                ..CalibrationOptions::default()
+            }
+            .ticks_per_step()
+        };
+        assert_eq!(ticks(1.0, 0.5), (10, 5));
+        assert_eq!(ticks(1.0, 0.97), (10, 9));
+        assert_eq!(ticks(0.01, 0.0), (1, 0));
     }
 
     #[test]
