@@ -1648,6 +1648,23 @@ mod tests {
         staircase(change).unwrap_or_else(|message| panic!("{message}"))
     }
 
+    /// The fit's interpolation error leaves each inner point out and
+    /// interpolates it linearly from its neighbours: here at 10 kPa
+    /// 0 + 10 · 0.3 / 40 = 0.075 against 0.2, at 40 kPa 0.2 + 30 · 0.4 / 40
+    /// = 0.5 against 0.3.
+    #[test]
+    fn the_interpolation_error_leaves_each_inner_point_out() {
+        let fit = fit_spa(0, &[0.0, 10.0, 40.0, 50.0], &[0.0, 0.2, 0.3, 0.6]).unwrap();
+        let want = ((0.125f64.powi(2) + 0.2f64.powi(2)) / 2.0).sqrt();
+        assert!(
+            (fit.interpolation_rms - want).abs() < 1e-12,
+            "{} vs {want}",
+            fit.interpolation_rms
+        );
+        assert!(fit.rms_residual < 1e-12);
+        assert_eq!(fit.occlusion_range, (0.0, 0.6));
+    }
+
     /// The sample is taken on the last tick of its step at the latest, even
     /// when its time rounds to the next step's first tick.
     #[test]
