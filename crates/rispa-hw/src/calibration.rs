@@ -1665,6 +1665,61 @@ mod tests {
         assert_eq!(fit.occlusion_range, (0.0, 0.6));
     }
 
+    /// Each coefficient of a sensor law is checked on its own, and the error
+    /// names the sensor.
+    #[test]
+    fn every_coefficient_of_a_sensor_law_is_checked() {
+        let inverse = |gain_counts_mm2: f64, offset_counts: f64, distance_mm: f64| {
+            SensorModel::InverseSquare {
+                gain_counts_mm2,
+                offset_counts,
+                distance_mm,
+            }
+            .validate(3)
+        };
+        assert!(inverse(2.5e6, 1800.0, 5.5).is_ok());
+        assert!(inverse(2.5e6, -10.0, -1.0).is_ok());
+        for (gain, offset, distance) in [
+            (f64::NAN, 1800.0, 5.5),
+            (0.0, 1800.0, 5.5),
+            (-1.0, 1800.0, 5.5),
+            (f64::INFINITY, 1800.0, 5.5),
+            (2.5e6, f64::NAN, 5.5),
+            (2.5e6, 1800.0, f64::INFINITY),
+        ] {
+            let err = inverse(gain, offset, distance).unwrap_err().to_string();
+            assert!(
+                err.contains("sensor 3's inverse-square law"),
+                "{gain} {offset} {distance}: {err}"
+            );
+        }
+        let (low, high) = OCCLUSION_RANGE;
+        let piecewise = |counts: Vec<f64>, occlusion: Vec<f64>| {
+            SensorModel::Piecewise { counts, occlusion }.validate(1)
+        };
+        assert!(piecewise(vec![100.0, 200.0], vec![low, high]).is_ok());
+        assert!(piecewise(vec![100.0, 200.0, 300.0], vec![0.1, 0.5, 0.2]).is_ok());
+        for (counts, occlusion) in [
+            (vec![100.0, 200.0], vec![0.1]),
+            (vec![], vec![]),
+            (vec![100.0], vec![0.1]),
+            (vec![100.0, f64::NAN], vec![0.1, 0.2]),
+            (vec![100.0, 100.0], vec![0.1, 0.2]),
+            (vec![200.0, 100.0], vec![0.1, 0.2]),
+            (vec![100.0, 200.0], vec![0.1, f64::NAN]),
+            (vec![100.0, 200.0], vec![low - 0.01, 0.2]),
+            (vec![100.0, 200.0], vec![0.1, high + 0.01]),
+        ] {
+            let err = piecewise(counts.clone(), occlusion.clone())
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("sensor 1's piecewise map"),
+                "{counts:?} {occlusion:?}: {err}"
+            );
+        }
+    }
+
     /// The sample is taken on the last tick of its step at the latest, even
     /// when its time rounds to the next step's first tick.
     #[test]
