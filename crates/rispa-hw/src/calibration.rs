@@ -1488,6 +1488,15 @@ mod tests {
         assert!((offset_counts - b).abs() < 2.0, "{offset_counts}");
         assert!((distance_mm - d0).abs() < 1e-2, "{distance_mm}");
         assert!(fit.rms_residual < 1e-4);
+        // Four points are enough to fit the three coefficients; three are not.
+        let four = [0, 13, 26, 39].map(|k| (counts[k], occlusion[k]));
+        let (c4, o4): (Vec<f64>, Vec<f64>) = four.iter().copied().unzip();
+        let fit = fit_sensor(2, &c4, &o4, r0).unwrap();
+        assert!(fit.rms_residual < 1e-3, "{}", fit.rms_residual);
+        let err = fit_sensor(2, &c4[..3], &o4[..3], r0)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("sensor 2: only 3 staircase points"), "{err}");
     }
 
     #[test]
