@@ -1565,6 +1565,111 @@ mod tests {
         }
     }
 
+    /// A calibration (from a file, say) is checked field by field: each
+    /// corruption below is refused with its own reason, and the fitted one
+    /// passes.
+    #[test]
+    fn a_calibration_is_checked_field_by_field() {
+        let good = fit_two(staircase_points(9)).unwrap();
+        good.validate().unwrap();
+        let refused = |change: &dyn Fn(&mut Calibration), says: &str| {
+            let mut cal = good.clone();
+            change(&mut cal);
+            match cal.validate() {
+                Err(Error::Calibration { message }) => {
+                    assert!(message.contains(says), "'{says}' not in: {message}")
+                }
+                other => panic!("expected '{says}', got {other:?}"),
+            }
+        };
+        refused(
+            &|c| {
+                c.spas.pop();
+            },
+            "1 SPA and 2 sensor fits for a rig of 2 channels",
+        );
+        refused(
+            &|c| {
+                c.sensors.pop();
+            },
+            "2 SPA and 1 sensor fits",
+        );
+        refused(
+            &|c| c.lumen_radius_mm = 0.0,
+            "lumen_radius_mm must be positive",
+        );
+        refused(
+            &|c| c.lumen_radius_mm = f64::INFINITY,
+            "lumen_radius_mm must be positive",
+        );
+        refused(
+            &|c| c.spas[1].occlusion[0] = f64::NAN,
+            "SPA 1's map holds occlusion NaN",
+        );
+        refused(
+            &|c| c.spas[0].occlusion[0] = -0.6,
+            "SPA 0's map holds occlusion -0.6",
+        );
+        refused(&|c| c.spas[0].rms_residual = -1e-3, "SPA 0's rms_residual");
+        refused(&|c| c.spas[0].rms_residual = 0.2, "SPA 0's rms_residual");
+        refused(
+            &|c| c.spas[1].interpolation_rms = f64::NAN,
+            "SPA 1's interpolation_rms",
+        );
+        // A map that spans less than 5 % of occlusion: its SPA did not move.
+        refused(
+            &|c| {
+                let first = c.spas[0].occlusion[0];
+                let last = c.spas[0].occlusion.len() - 1;
+                c.spas[0].occlusion[last] = first + 0.04;
+            },
+            "SPA 0's map spans only",
+        );
+        refused(
+            &|c| c.sensors[1].rms_residual = 0.5,
+            "sensor 1's residual 0.5 is not plausible",
+        );
+        refused(
+            &|c| c.sensors[0].max_residual = f64::NAN,
+            "sensor 0's residual",
+        );
+        refused(
+            &|c| c.points[3].reference_occlusion[1] = 2.0,
+            "staircase point 3 holds a value outside",
+        );
+        refused(
+            &|c| c.points[4].feedback_kpa[0] = f64::NAN,
+            "staircase point 4 holds",
+        );
+        refused(
+            &|c| c.points[5].pressure_kpa = f64::INFINITY,
+            "staircase point 5 holds",
+        );
+        // Just at the span limit and at the residual limit: accepted.
+        let mut edge = good.clone();
+        edge.spas[0].rms_residual = RESIDUAL_MAX;
+        edge.sensors[0].rms_residual = 0.0;
+        edge.validate().unwrap();
+    }
+
+    /// The hold pressure inverts the calibrated map of the channel asked for.
+    #[test]
+    fn the_hold_pressure_inverts_the_channels_map() {
+        let cal = fit_two(staircase_points(9)).unwrap();
+        // SPA 1's occlusion is 0.25 + 0.05 k at −40 + 10 k kPa.
+        let pressure_pa = cal.hold_pressure_pa(1, 0.375).unwrap();
+        assert!(
+            (pressure_pa - kpa_to_pa(-15.0)).abs() < 1e-6,
+            "{pressure_pa}"
+        );
+        let pressure_pa = cal.hold_pressure_pa(0, 0.375).unwrap();
+        assert!(
+            (pressure_pa - kpa_to_pa(-25.0)).abs() < 1e-6,
+            "{pressure_pa}"
+        );
+        assert_eq!(cal.hold_pressure_pa(2, 0.375), None);
+    }
+
     #[test]
     fn fit_accepts_a_well_formed_staircase() {
         let cal = fit_two(staircase_points(9)).unwrap();
