@@ -139,9 +139,21 @@ run_module() {
     module_args "$name"
     mkdir -p "$dir"
     # --in-place runs one mutant at a time: cargo-mutants refuses it with --jobs.
-    local iterate=()
+    local iterate=() retest_shard=false
+    rm -f "$dir/retest.txt"
     if [ "${MUTANTS_ITERATE:-0}" = 1 ] && [ -f "$dir/mutants.out/outcomes.json" ]; then
-        iterate=(--iterate)
+        if [ -f "$dir/shard.txt" ]; then
+            # After a shard, --iterate would deal the mutants its catches
+            # left into shards anew: another sample. Retest exactly what the
+            # shard did not catch instead (the table counts only those).
+            retest_shard=true
+            cat "$dir/mutants.out/missed.txt" "$dir/mutants.out/timeout.txt" 2>/dev/null \
+                | sed '/^$/d' >"$dir/retest.txt"
+            iterate=(--re "$(python3 -c 'import re, sys
+print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")$")' "$dir/retest.txt")")
+        else
+            iterate=(--iterate)
+        fi
         python3 - "$dir" <<'PY'
 import json, pathlib, sys
 d = pathlib.Path(sys.argv[1])
@@ -156,8 +168,8 @@ PY
         rm -f "$dir/previous_counts.json"
     fi
     local shard=()
-    rm -f "$dir/shard.txt"
-    if [ -n "${MUTANTS_SHARD:-}" ]; then
+    $retest_shard || rm -f "$dir/shard.txt"
+    if [ -n "${MUTANTS_SHARD:-}" ] && ! $retest_shard; then
         if ! [[ "$MUTANTS_SHARD" =~ ^[0-9]+/[1-9][0-9]*$ ]]; then
             echo "MUTANTS_SHARD must be k/n with 0 <= k < n, not '$MUTANTS_SHARD'" >&2
             exit 2
@@ -263,10 +275,17 @@ for name in modules:
         continue
     counts = {"CaughtMutant": 0, "MissedMutant": 0, "Unviable": 0, "Timeout": 0}
     missed = []
+    # A shard's retest: only the mutants retested count (cargo-mutants' --re
+    # also lets through some field deletions outside the list).
+    retest = d / "retest.txt"
+    wanted = set(retest.read_text().splitlines()) if retest.exists() else None
     for o in json.loads(outcomes.read_text())["outcomes"]:
         scenario = o.get("scenario")
         if not isinstance(scenario, dict) or "Mutant" not in scenario:
             continue  # the baseline
+        if wanted is not None:
+            if scenario["Mutant"].get("name") not in wanted:
+                continue
         summary = o.get("summary")
         counts[summary] = counts.get(summary, 0) + 1
         if summary == "MissedMutant":
