@@ -1459,6 +1459,13 @@ mod tests {
             pooled.iter().zip(want).all(|(v, w)| (v - w).abs() < 1e-15),
             "{pooled:?}"
         );
+        // A pooled block (4, 1 → 2.5 twice) pooled again with the one before
+        // it (3): (3 + 2 · 2.5) / 3 = 8/3, then with the last 1: 9/4.
+        let pooled = isotonic_increasing(&[3.0, 4.0, 1.0, 1.0]);
+        assert!(
+            pooled.iter().all(|v| (v - 2.25).abs() < 1e-15),
+            "{pooled:?}"
+        );
         let (x, y) = strictly_increasing(&[0.0, 1.0, 2.0, 3.0], &[1.0, 2.5, 2.5, 4.0]);
         assert_eq!(x, vec![0.0, 1.5, 3.0]);
         assert_eq!(y, vec![1.0, 2.5, 4.0]);
