@@ -1659,6 +1659,34 @@ mod tests {
         edge.validate().unwrap();
     }
 
+    /// The report's worst figures are the largest over the SPAs and sensors.
+    #[test]
+    fn the_report_gives_the_worst_map_and_sensor() {
+        let mut cal = fit_two(staircase_points(9)).unwrap();
+        cal.spas[0].interpolation_rms = 0.01;
+        cal.spas[1].interpolation_rms = 0.03;
+        cal.sensors[0].rms_residual = 0.02;
+        cal.sensors[1].rms_residual = 0.005;
+        let report = CalibrateReport {
+            calibration: Some(cal),
+            path: None,
+            staircase_path: PathBuf::from("s.mcap"),
+            stopped_by: None,
+            fault: None,
+            steps: 9,
+        };
+        assert_eq!(report.worst_map_rms(), 0.03);
+        assert_eq!(report.worst_sensor_rms(), 0.02);
+        let empty = CalibrateReport {
+            calibration: None,
+            ..report
+        };
+        assert_eq!(
+            (empty.worst_map_rms(), empty.worst_sensor_rms()),
+            (0.0, 0.0)
+        );
+    }
+
     /// The hold pressure inverts the calibrated map of the channel asked for.
     #[test]
     fn the_hold_pressure_inverts_the_channels_map() {
