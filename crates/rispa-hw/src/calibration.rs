@@ -1659,6 +1659,16 @@ mod tests {
         edge.validate().unwrap();
     }
 
+    /// Two points pass the count check (the sensors then want four).
+    #[test]
+    fn two_points_pass_the_count_check_and_meet_the_sensors() {
+        let message = refusal(staircase_points(2));
+        assert!(
+            message.contains("sensor 0: only 2 staircase points with a reading; at least 4"),
+            "{message}"
+        );
+    }
+
     /// The report's worst figures are the largest over the SPAs and sensors.
     #[test]
     fn the_report_gives_the_worst_map_and_sensor() {
@@ -1981,7 +1991,24 @@ mod tests {
             pacing: Pacing::AsFastAsPossible,
             ..CalibrationOptions::default()
         };
-        let run = calibrate(&mut rig, &options, &StopRequest::new(), None, None).unwrap();
+        let mut calls: Vec<(u64, u64)> = Vec::new();
+        let mut progress = |done: u64, total: u64| calls.push((done, total));
+        let run = calibrate(
+            &mut rig,
+            &options,
+            &StopRequest::new(),
+            None,
+            Some(&mut progress),
+        )
+        .unwrap();
+        // Progress counts every tick of every step, from 1 to the total.
+        let total = options.ticks_per_step().0 * 45;
+        assert_eq!(calls.len() as u64, total);
+        assert_eq!(
+            (calls[0], calls[calls.len() - 1]),
+            ((1, total), (total, total))
+        );
+        assert!(calls.windows(2).all(|w| w[1].0 == w[0].0 + 1));
         let cal = run.calibration.unwrap();
         assert_eq!(cal.points.len(), 45);
         assert!(
