@@ -941,12 +941,9 @@ mod tests {
         writer.finish().unwrap();
     }
 
-    /// A trajectory with a time that cannot be stored is refused before the
-    /// file is created.
-    #[test]
-    fn a_trajectory_with_a_bad_time_leaves_no_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let sample = |time_secs: f64| rispa_core::trajectory::Sample {
+    /// A sample of one SPA holding half occlusion at `time_secs`.
+    fn sample(time_secs: f64) -> rispa_core::trajectory::Sample {
+        rispa_core::trajectory::Sample {
             time_secs,
             reference_occlusion: vec![0.5],
             reference_displacement_m: vec![0.01],
@@ -955,7 +952,14 @@ mod tests {
             displacement_m: vec![0.01],
             velocity_m_per_s: vec![0.0],
             occlusion: vec![0.5],
-        };
+        }
+    }
+
+    /// A trajectory with a time that cannot be stored is refused before the
+    /// file is created.
+    #[test]
+    fn a_trajectory_with_a_bad_time_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
         let trajectory = |last_secs: f64| Trajectory {
             lumen_radius_m: 0.02,
             spa_angles_rad: vec![0.0],
@@ -1075,16 +1079,6 @@ mod tests {
     fn events_are_written_in_their_place_among_the_samples() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("order.mcap");
-        let sample = |time_secs: f64| rispa_core::trajectory::Sample {
-            time_secs,
-            reference_occlusion: vec![0.5],
-            reference_displacement_m: vec![0.01],
-            pressure_pa: vec![1000.0],
-            clamped: vec![false],
-            displacement_m: vec![0.01],
-            velocity_m_per_s: vec![0.0],
-            occlusion: vec![0.5],
-        };
         let event = |time_secs: f64, kind: EventKind| Event {
             time_secs,
             kind,
