@@ -140,32 +140,46 @@ run_module() {
     mkdir -p "$dir"
     # --in-place runs one mutant at a time: cargo-mutants refuses it with --jobs.
     local iterate=() retest_shard=false
-    rm -f "$dir/retest.txt"
     if [ "${MUTANTS_ITERATE:-0}" = 1 ] && [ -f "$dir/mutants.out/outcomes.json" ]; then
-        if [ -f "$dir/shard.txt" ]; then
-            # After a shard, --iterate would deal the mutants its catches
-            # left into shards anew: another sample. Retest exactly what the
-            # shard did not catch instead (the table counts only those).
-            retest_shard=true
-            cat "$dir/mutants.out/missed.txt" "$dir/mutants.out/timeout.txt" 2>/dev/null \
-                | sed '/^$/d' >"$dir/retest.txt"
-            iterate=(--re "$(python3 -c 'import re, sys
-print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")$")' "$dir/retest.txt")")
-        else
-            iterate=(--iterate)
-        fi
+        # Add what the last run caught (or found unviable) to the earlier
+        # counts; after a shard's retest, only the mutants it retested.
         python3 - "$dir" <<'PY'
 import json, pathlib, sys
 d = pathlib.Path(sys.argv[1])
 prev = d / "previous_counts.json"
 counts = json.loads(prev.read_text()) if prev.exists() else {"CaughtMutant": 0, "Unviable": 0}
+retest = d / "retest.txt"
+wanted = set(retest.read_text().splitlines()) if retest.exists() else None
 for o in json.loads((d / "mutants.out" / "outcomes.json").read_text())["outcomes"]:
-    if isinstance(o.get("scenario"), dict) and o.get("summary") in counts:
-        counts[o["summary"]] += 1
+    scenario = o.get("scenario")
+    if not isinstance(scenario, dict) or o.get("summary") not in counts:
+        continue
+    if wanted is not None and scenario.get("Mutant", {}).get("name") not in wanted:
+        continue
+    counts[o["summary"]] += 1
 prev.write_text(json.dumps(counts))
 PY
+        if [ -f "$dir/shard.txt" ]; then
+            # After a shard, --iterate would deal the mutants its catches
+            # left into shards anew: another sample. Retest exactly what the
+            # shard did not catch instead (the table counts only those; a
+            # second retest keeps to the first one's list).
+            retest_shard=true
+            cat "$dir/mutants.out/missed.txt" "$dir/mutants.out/timeout.txt" 2>/dev/null \
+                | sed '/^$/d' | sort -u >"$dir/retest.new"
+            if [ -f "$dir/retest.txt" ]; then
+                sort -u "$dir/retest.txt" | comm -12 - "$dir/retest.new" >"$dir/retest.tmp"
+                mv "$dir/retest.tmp" "$dir/retest.new"
+            fi
+            mv "$dir/retest.new" "$dir/retest.txt"
+            iterate=(--re "$(python3 -c 'import re, sys
+print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")$")' "$dir/retest.txt")")
+        else
+            rm -f "$dir/retest.txt"
+            iterate=(--iterate)
+        fi
     else
-        rm -f "$dir/previous_counts.json"
+        rm -f "$dir/previous_counts.json" "$dir/retest.txt"
     fi
     local shard=()
     $retest_shard || rm -f "$dir/shard.txt"
