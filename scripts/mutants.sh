@@ -303,9 +303,8 @@ for name in modules:
         summary = o.get("summary")
         counts[summary] = counts.get(summary, 0) + 1
         if summary == "MissedMutant":
-            m = scenario["Mutant"]
-            span = m.get("span", {}).get("start", {})
-            missed.append(f"{m.get('file')}:{span.get('line')}: {m.get('name', '')}".rstrip(": "))
+            # The name is `file:line:column: what` already.
+            missed.append(scenario["Mutant"].get("name", ""))
     prev = d / "previous_counts.json"
     if prev.exists():  # a run with --iterate: add what the earlier runs caught
         for k, v in json.loads(prev.read_text()).items():
