@@ -928,11 +928,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("zero.mcap");
         let mut writer = TrajectoryWriter::create(&path, 0).unwrap();
-        let command = Command {
-            pressure_kpa: vec![1.0],
-            repeat: None,
-            phase: None,
-        };
+        let command = command_kpa(&[1.0]);
         for bad in [1e11, 2e10, f64::NAN, -1.0] {
             let err = writer.write_command(bad, &command).unwrap_err();
             assert!(matches!(err, Error::InvalidTime { .. }), "{bad}: {err}");
@@ -941,9 +937,17 @@ mod tests {
         writer.finish().unwrap();
     }
 
-    /// A sample of one SPA holding half occlusion at `time_secs`.
-    fn sample(time_secs: f64) -> rispa_core::trajectory::Sample {
-        rispa_core::trajectory::Sample {
+    /// A command of these pressures, with no repeat or phase.
+    fn command_kpa(pressure_kpa: &[f64]) -> Command {
+        Command {
+            pressure_kpa: pressure_kpa.to_vec(),
+            ..Command::default()
+        }
+    }
+
+    /// A one-SPA trajectory at 10 Hz holding half occlusion, sampled at `times_secs`.
+    fn one_spa(times_secs: &[f64], events: Vec<Event>) -> Trajectory {
+        let sample = |time_secs: f64| rispa_core::trajectory::Sample {
             time_secs,
             reference_occlusion: vec![0.5],
             reference_displacement_m: vec![0.01],
@@ -952,6 +956,13 @@ mod tests {
             displacement_m: vec![0.01],
             velocity_m_per_s: vec![0.0],
             occlusion: vec![0.5],
+        };
+        Trajectory {
+            lumen_radius_m: 0.02,
+            spa_angles_rad: vec![0.0],
+            rate_hz: 10.0,
+            samples: times_secs.iter().map(|&t| sample(t)).collect(),
+            events,
         }
     }
 
@@ -960,13 +971,7 @@ mod tests {
     #[test]
     fn a_trajectory_with_a_bad_time_leaves_no_file() {
         let dir = tempfile::tempdir().unwrap();
-        let trajectory = |last_secs: f64| Trajectory {
-            lumen_radius_m: 0.02,
-            spa_angles_rad: vec![0.0],
-            rate_hz: 10.0,
-            samples: vec![sample(0.0), sample(last_secs)],
-            events: Vec::new(),
-        };
+        let trajectory = |last_secs: f64| one_spa(&[0.0, last_secs], Vec::new());
         let write = |last_secs: f64, start_ns: u64| {
             let path = dir.path().join(format!("t{last_secs}-{start_ns}.mcap"));
             let outcome = write_trajectory(
@@ -1017,11 +1022,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("dropped.mcap");
         let mut writer = TrajectoryWriter::create(&path, 0).unwrap();
-        let command = Command {
-            pressure_kpa: vec![1.0, 2.0],
-            repeat: None,
-            phase: None,
-        };
+        let command = command_kpa(&[1.0, 2.0]);
         for k in 0..3 {
             writer.write_command(f64::from(k) * 0.1, &command).unwrap();
         }
@@ -1085,18 +1086,15 @@ mod tests {
             spa: None,
             message: kind.as_str().to_string(),
         };
-        let trajectory = Trajectory {
-            lumen_radius_m: 0.02,
-            spa_angles_rad: vec![0.0],
-            rate_hz: 10.0,
-            samples: vec![sample(0.0), sample(0.1), sample(0.2)],
-            events: vec![
+        let trajectory = one_spa(
+            &[0.0, 0.1, 0.2],
+            vec![
                 event(0.2, EventKind::Stop),
                 event(0.1, EventKind::Clamp),
                 event(0.05, EventKind::ClampRelease),
                 event(0.0, EventKind::Start),
             ],
-        };
+        );
         write_trajectory(&path, &trajectory, 0, &BTreeMap::new(), &[]).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         let order: Vec<String> = mcap::MessageStream::new(&bytes)
@@ -1134,11 +1132,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.mcap");
         let mut writer = TrajectoryWriter::create(&path, 1_000).unwrap();
-        let command = Command {
-            pressure_kpa: vec![1.0, 2.0],
-            repeat: None,
-            phase: None,
-        };
+        let command = command_kpa(&[1.0, 2.0]);
         writer.write_command(1.0, &command).unwrap();
         for bad in [f64::NAN, -0.5, f64::INFINITY, 1e12] {
             assert!(
@@ -1152,11 +1146,7 @@ mod tests {
         let err = writer.write_command(0.5, &command).unwrap_err();
         assert!(matches!(err, Error::TimeWentBack { .. }), "{err}");
         assert!(err.to_string().contains("/rispa/command"), "{err}");
-        let short = Command {
-            pressure_kpa: vec![1.0],
-            repeat: None,
-            phase: None,
-        };
+        let short = command_kpa(&[1.0]);
         assert!(matches!(
             writer.write_command(2.0, &short),
             Err(Error::DimensionMismatch {
