@@ -9,7 +9,8 @@
 #   MUTANTS_ITERATE=1 scripts/mutants.sh safety  # only what the last run did not catch
 #   MUTANTS_SHARD=0/8 scripts/mutants.sh calibration  # a sample: every 8th mutant
 #
-# Modules: safety, mock-vent, analysis, calibration, riccati-checks, discretize, simulate, mcap.
+# Modules: safety, mock-vent, analysis, calibration, riccati-checks, riccati-solvers,
+# discretize, simulate, mcap.
 # (safety and mock-vent together are the safety layer: two runs, as their
 # tests live in different targets.)
 # `named` runs scripts/named_mutants.py: mutations that once survived the
@@ -53,7 +54,7 @@ if ! command -v cargo-mutants >/dev/null 2>&1; then
     nice -n 5 cargo install cargo-mutants --locked
 fi
 
-all_modules=(safety mock-vent analysis calibration riccati-checks discretize simulate mcap)
+all_modules=(safety mock-vent analysis calibration riccati-checks riccati-solvers discretize simulate mcap)
 default_modules=(safety mock-vent analysis calibration)
 
 # module_args NAME: sets `args` (what to mutate, which tests) and `what` (a description).
@@ -92,6 +93,17 @@ module_args() {
             args=(-p rispa-core -f crates/rispa-core/src/riccati/checks.rs
                 -C --lib
                 -- -- riccati::)
+            ;;
+        riccati-solvers)
+            # About 4,800 mutants (an hour of building per 800): run as a
+            # sample, MUTANTS_SHARD=k/n.
+            what="the Riccati solvers: CARE, DARE, Schur, sign, structured, circulant, dense, finite horizon, LQR, residual (rispa-core riccati/, all but checks.rs)"
+            args=(-p rispa-core)
+            local f
+            for f in care circulant dare dense finite general lqr mod residual schur sign structure; do
+                args+=(-f "crates/rispa-core/src/riccati/$f.rs")
+            done
+            args+=(-C --lib -- -- riccati::)
             ;;
         discretize)
             what="zero-order hold and the engine (rispa-core discretize.rs)"

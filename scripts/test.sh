@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every test: formatting, clippy, the Rust tests (unit, integration, doc, CLI),
-# the benchmarks built, and the Python suite against SciPy and python-control.
+# the linux feature, and the Python suite against SciPy and python-control.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -11,13 +11,16 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 echo "== cargo test"
 # rispa-py is a Python extension (linked by the interpreter), so it is tested from pytest.
 cargo test --workspace --exclude rispa-py --quiet
-echo "== the linux feature (the real rig's backend): clippy, its unit tests, the CLI built with it"
-cargo clippy -p rispa-hw -p rispa-cli --features rispa-hw/linux,rispa-cli/linux --all-targets --quiet -- -D warnings
-cargo test -p rispa-hw --features linux --lib --quiet
-echo "== the criterion benches built"
-# In the test profile: the same compile errors as `cargo bench`, without a
-# second, optimised build of every dependency (minutes of CI).
-cargo build --quiet --bench riccati --bench engine
+echo "== the linux feature (the real rig's backend): clippy and the unit tests"
+# The whole workspace, not `-p rispa-hw`: a package selection of its own
+# resolves its dependencies' features anew and rebuilds all of them. With the
+# workspace's feature set (and libc's pinned in rispa-hw/Cargo.toml) only
+# rispa-hw and what sits above it are built again.
+linux=(--workspace --features rispa-hw/linux,rispa-cli/linux)
+cargo clippy "${linux[@]}" --all-targets --quiet -- -D warnings
+cargo test "${linux[@]}" --exclude rispa-py --lib --quiet
+# The criterion benches (benches/) are type-checked by the clippy runs above
+# (--all-targets); `cargo bench` builds and runs them (BENCHMARKS.md).
 echo "== python"
 bash "$root/scripts/setup-venv.sh"
 # The CLI-against-Python tests use the binary cargo test just built.
