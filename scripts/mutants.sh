@@ -95,15 +95,19 @@ module_args() {
                 -- -- riccati::)
             ;;
         riccati-solvers)
-            # About 4,800 mutants (an hour of building per 800): run as a
-            # sample, MUTANTS_SHARD=k/n.
+            # About 4,800 mutants (15-20 s each): run as a sample,
+            # MUTANTS_SHARD=k/n.
             what="the Riccati solvers: CARE, DARE, Schur, sign, structured, circulant, dense, finite horizon, LQR, residual (rispa-core riccati/, all but checks.rs)"
             args=(-p rispa-core)
             local f
             for f in care circulant dare dense finite general lqr mod residual schur sign structure; do
                 args+=(-f "crates/rispa-core/src/riccati/$f.rs")
             done
-            args+=(-C --lib -- -- riccati::)
+            # The unit tests and rispa-core's Riccati integration tests
+            # (crates/rispa-core/tests/riccati/), but not the two SciPy
+            # reference runs there, which take two minutes unoptimised.
+            args+=(-C --lib -C --test=riccati
+                -- -- riccati:: solvers:: structure:: general:: finite:: --skip reference::)
             ;;
         discretize)
             what="zero-order hold and the engine (rispa-core discretize.rs)"

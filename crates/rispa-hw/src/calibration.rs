@@ -2128,4 +2128,141 @@ mod tests {
         assert!(err.contains("--speed max"), "{err}");
         rig.vent(VentReason::Finished).unwrap();
     }
+
+    /// Nanoseconds since the Unix epoch of a stamped message.
+    fn ns<T>(m: &rispa_mcap::Stamped<T>) -> u64 {
+        m.timestamp.sec * 1_000_000_000 + u64::from(m.timestamp.nsec)
+    }
+
+    /// The front ends' request: the rig's pacing (the mock's: as fast as
+    /// possible) and the invocation reach the staircase, whose samples are one
+    /// period (1 / rate) apart, and which has no timing log (nothing was timed).
+    #[test]
+    fn a_request_runs_at_its_rigs_pacing_and_records_who_asked() {
+        let dir = tempfile::tempdir().unwrap();
+        let output = dir.path().join("cal.json");
+        let invocation = Invocation::python("rispa.calibrate('cal.json', rig='mock')");
+        let request = CalibrateRequest {
+            output: output.clone(),
+            rig: RigSpec::mock(MockConfig::paper(2, 9)),
+            options: CalibrationOptions {
+                // A real-time default that the mock's pacing must replace.
+                pacing: Pacing::RealTime,
+                pressure_min_pa: -80e3,
+                pressure_max_pa: 140e3,
+                step_pa: 20e3,
+                step_secs: 1.0,
+                sample_at_secs: 0.9,
+                rate_hz: 40.0,
+                ..CalibrationOptions::default()
+            },
+            invocation: invocation.clone(),
+        };
+        let report = request.run(&StopRequest::new(), None).unwrap();
+        assert_eq!(report.path.as_deref(), Some(output.as_path()));
+        let recording = rispa_mcap::read(&report.staircase_path).unwrap();
+        let provenance = Provenance::from_record(&recording.metadata["rispa"]);
+        assert_eq!(provenance.invocation, invocation);
+        assert_eq!(provenance.rate_hz, Some(40.0));
+        assert!(
+            recording.log.iter().all(|l| l.name != "rispa.timing"),
+            "an unpaced run has no timing to report"
+        );
+        // 12 steps of 40 ticks, a sensor frame per tick, 25 ms apart.
+        assert_eq!(recording.sensors.len(), 12 * 40);
+        let gaps: Vec<u64> = recording
+            .sensors
+            .windows(2)
+            .map(|w| ns(&w[1]) - ns(&w[0]))
+            .collect();
+        assert!(
+            gaps.iter().all(|&g| g.abs_diff(25_000_000) <= 1),
+            "{gaps:?}"
+        );
+    }
+
+    /// A rig whose reads fail with a timeout of a sensor chip after `reads_ok` reads.
+    struct FailingReads {
+        inner: MockRig,
+        reads_ok: usize,
+    }
+
+    impl Rig for FailingReads {
+        fn n_channels(&self) -> usize {
+            self.inner.n_channels()
+        }
+        fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
+            self.inner.command_all(pressures_pa)
+        }
+        fn read_all(&mut self) -> Result<RigReading> {
+            if self.reads_ok == 0 {
+                return Err(Error::Timeout {
+                    device: "VCNL4010",
+                    address: 0x13,
+                    polls: 50,
+                });
+            }
+            self.reads_ok -= 1;
+            self.inner.read_all()
+        }
+        fn vent_all(&mut self) -> Result<()> {
+            self.inner.vent_all()
+        }
+        fn identity(&self) -> RigIdentity {
+            self.inner.identity()
+        }
+        fn simulated(&self) -> bool {
+            true
+        }
+        fn truth(&self) -> Option<PlantTruth> {
+            self.inner.truth()
+        }
+        fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+            self.inner.reference_occlusion()
+        }
+    }
+
+    /// The rig's hardware failing mid-staircase is a fault, not an error that
+    /// loses the run: the valves are vented, the recording says so and is
+    /// finished, and no calibration comes out of half a staircase.
+    #[test]
+    fn a_rig_fault_while_reading_vents_and_is_recorded() {
+        let dir = tempfile::tempdir().unwrap();
+        let staircase = dir.path().join("cal.staircase.mcap");
+        let inner = MockRig::new(MockConfig::paper(2, 9)).unwrap();
+        let mut rig = SafeRig::new(
+            FailingReads {
+                inner,
+                reads_ok: 100,
+            },
+            ValveLimits::paper(),
+        );
+        let options = CalibrationOptions {
+            pacing: Pacing::AsFastAsPossible,
+            ..CalibrationOptions::default()
+        };
+        let run = calibrate(
+            &mut rig,
+            &options,
+            &StopRequest::new(),
+            Some(&staircase),
+            None,
+        )
+        .unwrap();
+        assert!(run.calibration.is_none());
+        let fault = run.fault.expect("a fault stops the staircase");
+        assert!(
+            fault.message.contains("rig hardware") && fault.message.contains("VCNL4010"),
+            "{}",
+            fault.message
+        );
+        assert!(rig.is_vented());
+        let recording = rispa_mcap::read(&staircase).unwrap();
+        let names: Vec<&str> = recording.log.iter().map(|l| l.name.as_str()).collect();
+        assert!(names.contains(&"rispa.fault.spa0"), "{names:?}");
+        assert!(names.contains(&"rispa.vent"), "{names:?}");
+        assert!(names.contains(&"rispa.stop"), "{names:?}");
+        // Every tick before the failed read was recorded.
+        assert!(recording.sensors.len() >= 99, "{}", recording.sensors.len());
+    }
 }

@@ -635,3 +635,127 @@ fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Optio
     let (x, _) = newton_kleinman(s, x, refinement_steps, 0.9);
     Some(x)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::riccati::checks::prepare_with;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A random stabilizable, detectable CARE (Q, R ≻ 0) of `n` states and `m` inputs.
+    fn problem(n: usize, m: usize, rng: &mut ChaCha8Rng) -> Prepared {
+        let mut draw =
+            |r: usize, c: usize| DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0));
+        let a = draw(n, n);
+        let b = draw(n, m);
+        let cq = draw(n, n);
+        let q = &cq * cq.transpose() + DMatrix::identity(n, n) * 0.1;
+        let cr = draw(m, m);
+        let r = &cr * cr.transpose() + DMatrix::identity(m, m) * 0.5;
+        prepare_with(&a, &b, &q, &r, None, "s", true).unwrap()
+    }
+
+    /// A seed of its own per run, printed with every failure.
+    fn rng() -> (u64, ChaCha8Rng) {
+        let seed = rand::random();
+        (seed, ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// The exact line search returns the minimizer of the residual's quartic
+    /// over (0, 2]: nothing on a fine grid does better, whichever of the
+    /// interior minimum, t = 1 or t = 2 it is.
+    #[test]
+    fn the_line_search_finds_the_quartics_minimum() {
+        let (seed, mut rng) = rng();
+        for case in 0..200 {
+            let n = 3;
+            let r = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            // V from small to large against R: the minimizer moves from 1 towards 0 or 2.
+            let size = 10f64.powf(rng.random_range(-3.0..2.0));
+            let v = DMatrix::from_fn(n, n, |_, _| size * rng.random_range(-1.0..1.0));
+            let f = |t: f64| ((1.0 - t) * &r - t * t * &v).norm_squared();
+            let t = line_search(&r, &v);
+            assert!(t > 0.0 && t <= 2.0, "seed {seed}, case {case}: t = {t}");
+            let best_on_grid = (1..=20_000)
+                .map(|i| f(2.0 * f64::from(i) / 20_000.0))
+                .fold(f64::INFINITY, f64::min);
+            let scale = r.norm_squared() + v.norm_squared();
+            assert!(
+                f(t) <= best_on_grid + 1e-12 * scale,
+                "seed {seed}, case {case}: f({t}) = {} above the grid's {best_on_grid}",
+                f(t)
+            );
+        }
+        // V = 0: the plain Newton step t = 1 zeroes the residual.
+        let r = DMatrix::from_element(2, 2, 1.0);
+        assert_eq!(line_search(&r, &DMatrix::zeros(2, 2)), 1.0);
+        // V = −R/4: (1 − t + t²/4)R = (1 − t/2)²R is zero at t = 2 (a double
+        // root, which the bisection approaches).
+        let t = line_search(&r, &(-&r / 4.0));
+        assert!((t - 2.0).abs() < 1e-4, "{t}");
+    }
+
+    /// Newton–Kleinman takes a perturbed solution back to the rounding level,
+    /// keeping only steps that lower the residual, and reports the residual
+    /// of the X it returns.
+    #[test]
+    fn newton_kleinman_polishes_a_perturbed_solution() {
+        let (seed, mut rng) = rng();
+        for case in 0..10 {
+            let p = problem(6, 2, &mut rng);
+            let s = Scaled::new(&p, true);
+            let Ok(x) = schur_method(&s, &p) else {
+                continue;
+            };
+            let (x, _) = newton_kleinman(&s, x, 20, 0.9);
+            let noise = DMatrix::from_fn(6, 6, |_, _| rng.random_range(-1.0..1.0));
+            let mut start = &x + (&noise + noise.transpose()) * (1e-6 * x.norm());
+            symmetrize(&mut start);
+            let (_, rel_start) = residual(&s, &start);
+            let (polished, rel) = newton_kleinman(&s, start, 20, 0.9);
+            assert!(
+                rel <= REFINEMENT_TARGET,
+                "seed {seed}, case {case}: {rel:e} from {rel_start:e}"
+            );
+            assert_eq!(residual(&s, &polished).1, rel, "seed {seed}, case {case}");
+            // One step, and it is kept only if it gains.
+            let bad = &x * 3.0;
+            let (_, rel_bad) = residual(&s, &bad);
+            let (_, rel_one) = newton_kleinman(&s, bad, 1, 0.9);
+            assert!(rel_one <= rel_bad, "seed {seed}, case {case}");
+        }
+    }
+
+    /// The Newton steps on the original data bring an X that is off (here by
+    /// 1e-6) back to the rounding level of the original problem.
+    #[test]
+    fn newton_on_the_original_data_polishes_an_x() {
+        let (seed, mut rng) = rng();
+        for case in 0..10 {
+            let (n, m) = (5, 2);
+            let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let b = DMatrix::from_fn(n, m, |_, _| rng.random_range(-1.0..1.0));
+            let q = DMatrix::identity(n, n);
+            let r = DMatrix::identity(m, m);
+            let p = prepare_with(&a, &b, &q, &r, None, "s", true).unwrap();
+            let Ok(sol) = solve(&p, &a, &b, None, &RiccatiOptions::default()) else {
+                continue;
+            };
+            let mut off = &sol.x * (1.0 + 1e-6);
+            symmetrize(&mut off);
+            let now = evaluate(&p, &a, &b, None, &off);
+            assert!(now.relative_residual > 1e-8, "seed {seed}, case {case}");
+            let (x, after) = newton_original(&p, &a, &b, None, off, now, 5);
+            assert!(
+                after.relative_residual < 1e-14,
+                "seed {seed}, case {case}: {:e}",
+                after.relative_residual
+            );
+            assert!(
+                (&x - &sol.x).norm() <= 1e-12 * sol.x.norm(),
+                "seed {seed}, case {case}"
+            );
+        }
+    }
+}

@@ -69,7 +69,10 @@ fn real(m: &DMatrix<Complex64>) -> DMatrix<f64> {
 }
 
 fn load(name: &str) -> Vec<Value> {
-    let path = format!("{}/tests/data/riccati/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/../../tests/data/riccati/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    );
     let text = std::fs::read_to_string(&path).expect("reference file");
     let doc: Value = serde_json::from_str(&text).expect("reference JSON");
     doc["problems"].as_array().expect("problems").clone()
