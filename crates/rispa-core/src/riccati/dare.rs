@@ -554,3 +554,158 @@ pub(crate) fn solve(
         None => Err(first),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::riccati::checks::prepare;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A seed of its own per run, printed with every failure.
+    fn rng() -> (u64, ChaCha8Rng) {
+        let seed = rand::random();
+        (seed, ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    /// A random DARE with a stable A (spectral radius 0.9 at most, by the
+    /// 2-norm), Q = I, R = I: well conditioned, X of order one.
+    fn problem(n: usize, m: usize, rng: &mut ChaCha8Rng) -> [DMatrix<f64>; 4] {
+        let a = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+        let a = &a * (0.9 / a.clone().svd(false, false).singular_values.max());
+        let b = DMatrix::from_fn(n, m, |_, _| rng.random_range(-1.0..1.0));
+        [a, b, DMatrix::identity(n, n), DMatrix::identity(m, m)]
+    }
+
+    #[test]
+    fn the_reciprocal_condition_is_one_over_the_1_norm_condition() {
+        let m = DMatrix::from_diagonal(&nalgebra::dvector![2.0, 1e-3]);
+        // ‖M‖₁ = 2, ‖M⁻¹‖₁ = 1000.
+        assert!((reciprocal_condition(&m) - 5e-4).abs() < 1e-18);
+        let m = nalgebra::dmatrix![1.0, 2.0; 3.0, 4.0];
+        // ‖M‖₁ = 6, M⁻¹ = [−2, 1; 1.5, −0.5], ‖M⁻¹‖₁ = 3.5.
+        assert!((reciprocal_condition(&m) - 1.0 / 21.0).abs() < 1e-15);
+        assert_eq!(reciprocal_condition(&DMatrix::zeros(2, 2)), 0.0);
+    }
+
+    /// The shift is the documented transformation, with c balancing c·BᵀB
+    /// against R, ten times larger until R + cBᵀB is definite.
+    #[test]
+    fn the_shift_is_exact_and_balanced() {
+        let (seed, mut rng) = rng();
+        let [a, b, q, _] = problem(4, 2, &mut rng);
+        let s = DMatrix::from_fn(4, 2, |_, _| rng.random_range(-0.1..0.1));
+        // R singular: zero on the second input.
+        let r = DMatrix::from_diagonal(&nalgebra::dvector![1.0, 0.0]);
+        let (c, qs, rs, ss) = shift(&a, &b, &q, &r, Some(&s)).unwrap();
+        let btb = b.transpose() * &b;
+        let want_c = r.norm() / btb.norm();
+        assert!(
+            c == want_c || c == 10.0 * want_c || c == 100.0 * want_c,
+            "seed {seed}: c = {c}"
+        );
+        let close =
+            |x: &DMatrix<f64>, y: &DMatrix<f64>| (x - y).norm() <= 1e-14 * y.norm().max(1.0);
+        assert!(
+            close(
+                &qs,
+                &(&q + (a.transpose() * &a - DMatrix::identity(4, 4)) * c)
+            ),
+            "seed {seed}"
+        );
+        assert!(close(&rs, &(&r + &btb * c)), "seed {seed}");
+        assert!(close(&ss, &(&s + a.transpose() * &b * c)), "seed {seed}");
+        assert!(rs.symmetric_eigen().eigenvalues.min() > 0.0, "seed {seed}");
+        // Without a cross term the shifted S is cAᵀB alone.
+        let (c, _, _, ss) = shift(&a, &b, &q, &r, None).unwrap();
+        assert!(close(&ss, &(a.transpose() * &b * c)), "seed {seed}");
+        // R = 0: c balances the shift of Q against Q.
+        let (c, ..) = shift(&a, &b, &q, &DMatrix::zeros(2, 2), None).unwrap();
+        let base = q.norm() / ((a.transpose() * &a).norm() + 1.0);
+        assert!(
+            [1.0, 10.0, 100.0, 1e3].iter().any(|f| c == f * base),
+            "seed {seed}: c = {c}"
+        );
+        // B = 0 leaves R as it is.
+        let err = shift(&a, &DMatrix::zeros(4, 2), &q, &r, None)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("b is zero"), "{err}");
+        // R negative on the null space of B: no shift helps.
+        let b1 = DMatrix::from_fn(4, 2, |i, j| if j == 0 { b[(i, 0)] } else { 0.0 });
+        let err = shift(
+            &a,
+            &b1,
+            &q,
+            &DMatrix::from_diagonal(&nalgebra::dvector![1.0, -1.0]),
+            None,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("null space of b"), "{err}");
+    }
+
+    /// Hewer's steps take a perturbed X back to the rounding level, on the
+    /// scaled problem and on the original data, keeping only steps that gain.
+    #[test]
+    fn hewer_polishes_a_perturbed_solution() {
+        let (seed, mut rng) = rng();
+        for case in 0..10 {
+            let [a, b, q, r] = problem(5, 2, &mut rng);
+            let p = prepare(&a, &b, &q, &r, None, "s").unwrap();
+            let s = Scaled::new(&p, true);
+            let exact = hewer(&s, doubling(&s).unwrap(), 10);
+            let noise = DMatrix::from_fn(5, 5, |_, _| rng.random_range(-1.0..1.0));
+            let mut start = &exact + (&noise + noise.transpose()) * (1e-3 * exact.norm());
+            symmetrize(&mut start);
+            let (_, rel_start, _) = residual(&s, &start).unwrap();
+            let polished = hewer(&s, start.clone(), 10);
+            let (_, rel, _) = residual(&s, &polished).unwrap();
+            assert!(
+                rel < 1e-14,
+                "seed {seed}, case {case}: {rel:e} from {rel_start:e}"
+            );
+            let original = Original {
+                a: &a,
+                b: &b,
+                q: q.clone(),
+                r: r.clone(),
+                s: None,
+                weight_psd: true,
+            };
+            let x = s.unscale(&exact);
+            let mut off = &x + (&noise + noise.transpose()) * (1e-3 * x.norm());
+            symmetrize(&mut off);
+            let polished = hewer_original(&original, off, 10);
+            let rel = evaluate(&original, &polished).unwrap().relative_residual;
+            assert!(
+                rel < 1e-14,
+                "seed {seed}, case {case}: original data, {rel:e}"
+            );
+        }
+    }
+
+    /// Doubling stops on the change relative to X: an X of order 1e8 (and
+    /// one of order 1e-8) converges to the DARE's solution just the same.
+    #[test]
+    fn doubling_converges_relative_to_the_size_of_x() {
+        let (seed, mut rng) = rng();
+        let [a, b, q, r] = problem(4, 2, &mut rng);
+        // The large X, unscaled, is only as accurate as doubling gets it
+        // (the refinement that follows does the rest).
+        for (q_scale, bound) in [(1e8, 1e-7), (1e-8, 1e-9)] {
+            let q = &q * q_scale;
+            let p = prepare(&a, &b, &q, &r, None, "s").unwrap();
+            // Unscaled (T = I, α = 1), so that X keeps its size.
+            let mut s = Scaled::new(&p, false);
+            s.bh *= s.alpha.sqrt();
+            s.q /= s.alpha;
+            s.alpha = 1.0;
+            let x = doubling(&s).unwrap_or_else(|e| panic!("seed {seed}, Q × {q_scale:e}: {e}"));
+            let (_, rel, _) = residual(&s, &x).unwrap();
+            // An absolute stop would never come for the large X and come far
+            // too early for the small one.
+            assert!(rel < bound, "seed {seed}, Q × {q_scale:e}: {rel:e}");
+        }
+    }
+}
