@@ -561,7 +561,7 @@ fn indefinite_and_singular_weights_are_solved() {
 
 /// A stress run over the generator of the properties above, counting instead
 /// of stopping at the first failure (`STRESS_CASES`, default 10 000; run by
-/// hand: `cargo test --release --test it stress_counts -- --ignored --nocapture`).
+/// hand: `cargo test --release -p rispa-core --test riccati stress_counts -- --ignored --nocapture`).
 #[test]
 #[ignore = "a measurement, run by hand"]
 fn stress_counts() {
