@@ -144,10 +144,17 @@ pub(crate) fn care_residual_parts<T: Scalar>(
 /// The relative residual from summed squared parts (see [`care_residual_parts`]).
 pub(crate) fn relative_from_parts(parts: [f64; 4]) -> f64 {
     let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
-    if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
+    ratio(parts[0].sqrt(), denom)
+}
+
+/// `residual / denom`, 0 for zero data (whose residual is zero too), and NaN
+/// when the parts are (a singular R): NaN fails every check, where a
+/// `denom > 0` test would have turned it into a residual of 0.
+fn ratio(residual: f64, denom: f64) -> f64 {
+    if denom == 0.0 {
         0.0
+    } else {
+        residual / denom
     }
 }
 
@@ -192,11 +199,7 @@ pub(crate) fn dare_residual_parts<T: Scalar>(
 /// The relative DARE residual from summed squared parts (see [`dare_residual_parts`]).
 pub(crate) fn dare_relative_from_parts(parts: &[f64]) -> f64 {
     let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
-    if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    }
+    ratio(parts[0].sqrt(), denom)
 }
 
 /// How many rounding floors ([`super::RiccatiSolution::residual_floor`]) the
@@ -361,12 +364,232 @@ pub(crate) fn accept_parts(
     options: &RiccatiOptions,
 ) -> Result<(f64, f64)> {
     let denom = denominator(parts, care);
-    let rel = if denom > 0.0 {
-        parts[0].sqrt() / denom
-    } else {
-        0.0
-    };
+    let rel = ratio(parts[0].sqrt(), denom);
     let floor_abs = parts[parts.len() - 1].sqrt();
     let residual_floor = accept(what, rel, floor_abs, denom, options)?;
     Ok((rel, residual_floor))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Complex;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A seed of its own per run, printed with every failure.
+    fn rng() -> (u64, ChaCha8Rng) {
+        let seed = rand::random();
+        (seed, ChaCha8Rng::seed_from_u64(seed))
+    }
+
+    fn draw(r: usize, c: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
+        DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0))
+    }
+
+    fn relative_eq(got: f64, want: f64) -> bool {
+        (got - want).abs() <= 1e-12 * want.abs()
+    }
+
+    #[test]
+    fn relative_residuals_from_their_parts() {
+        // CARE: ‖res‖ / (‖Q‖ + 2‖AᵀX‖ + ‖quad‖) = 3 / (2 + 2 + 4).
+        assert_eq!(relative_from_parts([9.0, 4.0, 1.0, 16.0]), 0.375);
+        assert_eq!(relative_from_parts([9.0, 0.0, 0.0, 0.0]), 0.0);
+        // DARE: the four norms summed, 3 / (1 + 2 + 3 + 4).
+        assert_eq!(dare_relative_from_parts(&[9.0, 1.0, 4.0, 9.0, 16.0]), 0.3);
+        assert_eq!(dare_relative_from_parts(&[9.0, 0.0, 0.0, 0.0, 0.0]), 0.0);
+        assert_eq!(denominator(&[9.0, 4.0, 1.0, 16.0], true), 8.0);
+        assert_eq!(denominator(&[9.0, 1.0, 4.0, 9.0, 16.0], false), 10.0);
+    }
+
+    /// Both residuals against their definitions, evaluated here with inverses
+    /// (real and complex data, with a cross term and E).
+    #[test]
+    fn residuals_match_their_definitions() {
+        let (seed, mut rng) = rng();
+        let (n, m) = (4, 2);
+        let [a, b, q, s, e] =
+            [(n, n), (n, m), (n, n), (n, m), (n, n)].map(|(r, c)| draw(r, c, &mut rng));
+        let q = &q * q.transpose();
+        let cr = draw(m, m, &mut rng);
+        let r = &cr * cr.transpose() + DMatrix::identity(m, m);
+        let x = draw(n, n, &mut rng);
+        let x = &x * x.transpose();
+        let ri = r.clone().try_inverse().unwrap();
+        let f = b.transpose() * &x * &e + s.transpose();
+        let res = a.transpose() * &x * &e + e.transpose() * &x * &a - f.transpose() * &ri * &f + &q;
+        let denom =
+            q.norm() + 2.0 * (a.transpose() * &x * &e).norm() + (f.transpose() * &ri * &f).norm();
+        let got = care_residual(&a, &b, &q, &r, Some(&s), Some(&e), &x).unwrap();
+        assert!(
+            relative_eq(got, res.norm() / denom),
+            "seed {seed}: CARE {got:e}"
+        );
+        let mi = (&r + b.transpose() * &x * &b).try_inverse().unwrap();
+        let f = b.transpose() * &x * &a + s.transpose();
+        let quad = f.transpose() * &mi * &f;
+        let ata = a.transpose() * &x * &a;
+        let exe = e.transpose() * &x * &e;
+        let res = &ata - &exe - &quad + &q;
+        let denom = q.norm() + ata.norm() + exe.norm() + quad.norm();
+        let got = dare_residual(&a, &b, &q, &r, Some(&s), Some(&e), &x).unwrap();
+        assert!(
+            relative_eq(got, res.norm() / denom),
+            "seed {seed}: DARE {got:e}"
+        );
+        // Complex data: the real data as complex numbers give the same residual.
+        let c = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
+        let got_c = dare_residual(
+            &c(&a),
+            &c(&b),
+            &c(&q),
+            &c(&r),
+            Some(&c(&s)),
+            Some(&c(&e)),
+            &c(&x),
+        )
+        .unwrap();
+        assert!(
+            relative_eq(got_c, got),
+            "seed {seed}: complex DARE {got_c:e}"
+        );
+        // A singular R (or R + BᵀXB) gives NaN, which fails every check.
+        let zero = DMatrix::zeros(m, m);
+        let singular = care_residual(&a, &b, &q, &zero, None, None, &x).unwrap();
+        assert!(singular.is_nan(), "{singular}");
+        assert!(
+            dare_residual(&a, &DMatrix::zeros(n, m), &q, &zero, None, None, &x)
+                .unwrap()
+                .is_nan()
+        );
+        let err = care_residual(&a, &b, &q, &r, None, None, &DMatrix::zeros(n, n + 1)).unwrap_err();
+        assert!(err.to_string().contains('x'), "{err}");
+    }
+
+    /// The floors against their formulas (module docs of care_floor and
+    /// dare_floor), evaluated here with plain products of moduli.
+    #[test]
+    fn floors_match_their_formulas() {
+        let (seed, mut rng) = rng();
+        let (n, m) = (5, 2);
+        let eps = f64::EPSILON;
+        let [a, b, q, e, x, f, k] = [(n, n), (n, m), (n, n), (n, n), (n, n), (m, n), (m, n)]
+            .map(|(r, c)| draw(r, c, &mut rng));
+        let r = draw(m, m, &mut rng);
+        let abs = |m: &DMatrix<f64>| m.abs();
+        let (n_f, m_f, skeel_r) = (n as f64, m as f64, 3.5);
+        for with_e in [false, true] {
+            let xe = if with_e { abs(&x) * abs(&e) } else { abs(&x) };
+            let ne = if with_e { 2.0 * n_f } else { n_f };
+            let t_a = (abs(&a).transpose() * &xe).norm();
+            let t_kbx = (abs(&k).transpose() * abs(&b).transpose() * &xe).norm();
+            let t_fk = (abs(&f).transpose() * abs(&k)).norm();
+            let want = eps
+                * (2.0 * (ne + 2.0) * (t_a + t_kbx)
+                    + (m_f + 2.0) * skeel_r * t_fk
+                    + 2.0 * q.norm());
+            let got = care_floor(&a, &b, &q, with_e.then_some(&e), &x, &f, &k, skeel_r);
+            assert!(
+                relative_eq(got, want),
+                "seed {seed}, E {with_e}: CARE floor {got:e} vs {want:e}"
+            );
+            let xa = abs(&x) * abs(&a);
+            let t_axa = (abs(&a).transpose() * &xa).norm();
+            let t_exe = if with_e {
+                (abs(&e).transpose() * abs(&x) * abs(&e)).norm()
+            } else {
+                x.norm()
+            };
+            let t_kbxa = (abs(&k).transpose() * abs(&b).transpose() * &xa).norm();
+            let bxb = abs(&b).transpose() * abs(&x) * abs(&b) + abs(&r);
+            let t_kmk = (abs(&k).transpose() * bxb * abs(&k)).norm();
+            let want = eps
+                * (2.0 * (n_f + 2.0) * (t_axa + t_exe + t_kbxa)
+                    + (n_f + 2.0) * t_kmk
+                    + (m_f + 2.0) * skeel_r * t_fk
+                    + 2.0 * q.norm());
+            let got = dare_floor(&a, &b, &q, &r, with_e.then_some(&e), &x, &f, &k, skeel_r);
+            assert!(
+                relative_eq(got, want),
+                "seed {seed}, E {with_e}: DARE floor {got:e} vs {want:e}"
+            );
+        }
+        // Skeel's condition of diag(2, 1e-3) is 1; of [1 2; 3 4] it is
+        // max row sum of |M⁻¹||M| = |[−2 1; 1.5 −0.5]|·[1 2; 3 4] → 7 (row 2: 3 / 4 ... ).
+        assert_eq!(
+            skeel(&DMatrix::from_diagonal(&nalgebra::dvector![2.0, 1e-3])),
+            1.0
+        );
+        let m2 = nalgebra::dmatrix![1.0, 2.0; 3.0, 4.0];
+        let want = (m2.clone().try_inverse().unwrap().abs() * m2.abs())
+            .row_iter()
+            .map(|r| r.sum())
+            .fold(0.0, f64::max);
+        assert!(relative_eq(skeel(&m2), want));
+        assert_eq!(skeel(&DMatrix::<f64>::zeros(2, 2)), f64::INFINITY);
+    }
+
+    /// Acceptance: at most the tolerance and at most `floor_factor` floors;
+    /// the floor reported is FLOOR_MARGIN evaluation bounds.
+    #[test]
+    fn acceptance_keeps_to_the_tolerance_and_the_floor() {
+        let options = RiccatiOptions {
+            floor_factor: 2.0,
+            ..RiccatiOptions::default()
+        };
+        // Bound 1e-15 (1e-14 absolute over a denominator of 10).
+        assert_eq!(
+            accept("X", 2e-15, 1e-14, 10.0, &options).unwrap(),
+            FLOOR_MARGIN * 1e-15
+        );
+        let err = accept("X", 2.1e-15, 1e-14, 10.0, &options)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("refinement stopped above its rounding floor"),
+            "{err}"
+        );
+        let strict = RiccatiOptions {
+            residual_tolerance: 1e-10,
+            ..options
+        };
+        let err = accept("X", 2e-10, 1.0, 1.0, &strict)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("X") && !err.contains("rounding floor"),
+            "{err}"
+        );
+        // A zero residual of zero data.
+        assert_eq!(accept("X", 0.0, 0.0, 0.0, &options).unwrap(), 0.0);
+        assert!(accept("X", f64::NAN, 1.0, 1.0, &options).is_err());
+    }
+
+    /// The floors of blocks travel with their parts: one block's parts give
+    /// back its own residual and floor, and two blocks add up by squares.
+    #[test]
+    fn block_parts_add_up() {
+        let options = RiccatiOptions::default();
+        for (care, parts) in [
+            (true, vec![1e-30, 4.0, 1.0, 16.0]),
+            (false, vec![1e-30, 1.0, 4.0, 9.0, 16.0]),
+        ] {
+            let denom = denominator(&parts, care);
+            let floor = 4e-15;
+            let with = parts_with_floor(&parts, floor, care);
+            assert_eq!(with.len(), parts.len() + 1);
+            assert!(relative_eq(
+                with[parts.len()].sqrt(),
+                floor / FLOOR_MARGIN * denom
+            ));
+            let (rel, got) = accept_parts("X", &with, care, &options).unwrap();
+            assert!(relative_eq(rel, 1e-15 / denom), "{rel:e}");
+            assert!(relative_eq(got, floor), "{got:e}");
+            // Two equal blocks: every norm √2 times larger, the ratios kept.
+            let twice: Vec<f64> = with.iter().map(|v| 2.0 * v).collect();
+            let (rel2, got2) = accept_parts("X", &twice, care, &options).unwrap();
+            assert!(relative_eq(rel2, rel) && relative_eq(got2, got));
+        }
+    }
 }
