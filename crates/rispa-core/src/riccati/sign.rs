@@ -202,3 +202,39 @@ fn restore_hamiltonian(z: &mut [f64], n: usize) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::riccati::checks::prepare_with;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The sign function's X before any refinement: its residual is about
+    /// the square of the iteration's last change (1e-12), on both subspace
+    /// solves (nalgebra's below `BLOCKED_ORDER` states, faer's from there).
+    #[test]
+    fn the_sign_function_solves_the_care_before_refinement() {
+        let seed = rand::random();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for n in [6, super::super::dense::BLOCKED_ORDER + 2] {
+            let m = 3;
+            let mut draw =
+                |r: usize, c: usize| DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0));
+            // Stable with a margin of about one: a well-conditioned X.
+            let a = draw(n, n) - DMatrix::identity(n, n) * (n as f64).sqrt();
+            let b = draw(n, m);
+            let q = DMatrix::identity(n, n);
+            let r = DMatrix::identity(m, m);
+            let p = prepare_with(&a, &b, &q, &r, None, "s", true).unwrap();
+            let s = Scaled::new(&p, true);
+            let x = solve(&s).unwrap_or_else(|e| panic!("seed {seed}, n = {n}: {e}"));
+            assert_eq!(x, x.transpose(), "seed {seed}, n = {n}");
+            let g = s.g();
+            let res = s.a.transpose() * &x + &x * &s.a - &x * &g * &x + &s.q;
+            let denom = s.q.norm() + 2.0 * (s.a.transpose() * &x).norm() + (&x * &g * &x).norm();
+            let rel = res.norm() / denom;
+            assert!(rel < 1e-10, "seed {seed}, n = {n}: {rel:e}");
+        }
+    }
+}
