@@ -690,6 +690,87 @@ mod tests {
         }
     }
 
+    /// The QR iteration's special paths: a cyclic permutation (on which
+    /// Francis shifts stall, so the exceptional shifts must break the
+    /// symmetry), zero diagonals (the deflation test's fallback sums), a
+    /// graded matrix and one that is already triangular.
+    #[test]
+    fn the_qr_iteration_handles_stalls_zeros_and_grading() {
+        let spectrum = |s: &RealSchur| {
+            let mut e: Vec<(f64, f64)> = quasi_triangular_eigenvalues(&s.t)
+                .iter()
+                .map(|e| (e.re, e.im))
+                .collect();
+            e.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            e
+        };
+        let same = |got: &[(f64, f64)], want: &mut Vec<(f64, f64)>, tol: f64| {
+            want.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            got.len() == want.len()
+                && got
+                    .iter()
+                    .zip(want.iter())
+                    .all(|(g, w)| (g.0 - w.0).abs() < tol && (g.1 - w.1).abs() < tol)
+        };
+        for n in [3, 4, 6, 7] {
+            // The cyclic shift: its eigenvalues are the n-th roots of unity.
+            let p = DMatrix::from_fn(n, n, |i, j| if (i + 1) % n == j { 1.0 } else { 0.0 });
+            let s = real_schur(&p).unwrap_or_else(|_| panic!("cyclic shift of order {n}"));
+            check_decomposition(&p, &s);
+            let mut roots: Vec<(f64, f64)> = (0..n)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / n as f64;
+                    (t.cos(), t.sin())
+                })
+                .collect();
+            assert!(
+                same(&spectrum(&s), &mut roots, 1e-12),
+                "order {n}: {:?}",
+                spectrum(&s)
+            );
+        }
+        // Zero diagonal: rotations by 1, 2 and 3 on the block diagonal,
+        // coupled above it.
+        let mut m = DMatrix::zeros(6, 6);
+        for (k, w) in [1.0, 2.0, 3.0].into_iter().enumerate() {
+            m[(2 * k, 2 * k + 1)] = w;
+            m[(2 * k + 1, 2 * k)] = -w;
+        }
+        m[(0, 3)] = 1.0;
+        m[(2, 5)] = 1.0;
+        let s = real_schur(&m).unwrap();
+        check_decomposition(&m, &s);
+        let mut want = vec![
+            (0.0, 1.0),
+            (0.0, -1.0),
+            (0.0, 2.0),
+            (0.0, -2.0),
+            (0.0, 3.0),
+            (0.0, -3.0),
+        ];
+        assert!(same(&spectrum(&s), &mut want, 1e-12), "{:?}", spectrum(&s));
+        // Graded: entries from 1 down to 1e-12 along the diagonal, eigenvalues
+        // close to the diagonal (a triangular matrix plus small coupling).
+        let g = DMatrix::from_fn(8, 8, |i, j| {
+            let scale = 10f64.powi(-(i.max(j) as i32) * 3 / 2);
+            if i == j {
+                scale
+            } else if i < j {
+                0.5 * scale
+            } else {
+                1e-3 * scale
+            }
+        });
+        let s = real_schur(&g).unwrap();
+        check_decomposition(&g, &s);
+        // Triangular already: nothing to do but return it, Z = I.
+        let u = DMatrix::from_fn(5, 5, |i, j| if i <= j { 1.0 + (i + j) as f64 } else { 0.0 });
+        let s = real_schur(&u).unwrap();
+        check_decomposition(&u, &s);
+        let mut diag: Vec<(f64, f64)> = (0..5).map(|i| (u[(i, i)], 0.0)).collect();
+        assert!(same(&spectrum(&s), &mut diag, 1e-13));
+    }
+
     #[test]
     fn standardize_block_handles_all_shapes() {
         for &(a, b, c, d) in &[
