@@ -999,6 +999,109 @@ mod tests {
         assert!(residual.norm() < 1e-12 * c.norm());
     }
 
+    /// e^{2πit/N} for every N up to 16, exactly ±1 and ±i at the half and
+    /// quarter points.
+    #[test]
+    fn twiddles_are_the_roots_of_unity() {
+        for count in 1..=16 {
+            let tw = twiddles(count);
+            assert_eq!(tw.len(), count);
+            for (t, w) in tw.iter().enumerate() {
+                let angle = std::f64::consts::TAU * t as f64 / count as f64;
+                let want = Complex64::new(angle.cos(), angle.sin());
+                assert!((w - want).norm() < 1e-14, "N = {count}, t = {t}: {w}");
+            }
+            assert_eq!(tw[0], Complex64::new(1.0, 0.0));
+            if count % 2 == 0 {
+                assert_eq!(tw[count / 2], Complex64::new(-1.0, 0.0), "N = {count}");
+            }
+            if count % 4 == 0 {
+                assert_eq!(tw[count / 4], Complex64::new(0.0, 1.0), "N = {count}");
+                assert_eq!(tw[3 * count / 4], Complex64::new(0.0, -1.0), "N = {count}");
+            }
+        }
+    }
+
+    fn m(rows: usize, cols: usize, v: f64) -> DMatrix<f64> {
+        DMatrix::from_element(rows, cols, v)
+    }
+
+    /// Repeated offsets add up; Q and R must be symmetric block circulants
+    /// to the symmetry tolerance; the accessors give the shape.
+    #[test]
+    fn generators_are_merged_and_checked() {
+        let a = vec![(0, m(2, 2, -1.0)), (1, m(2, 2, 0.25)), (1, m(2, 2, 0.5))];
+        let b = vec![(0, m(2, 1, 1.0))];
+        let q = vec![(0, DMatrix::identity(2, 2))];
+        let r = vec![(0, m(1, 1, 1.0))];
+        let merged =
+            BlockCirculantProblem::new(5, a, b.clone(), q.clone(), r.clone(), vec![]).unwrap();
+        let once = BlockCirculantProblem::new(
+            5,
+            vec![(1, m(2, 2, 0.75)), (0, m(2, 2, -1.0))],
+            b.clone(),
+            q.clone(),
+            r.clone(),
+            vec![],
+        )
+        .unwrap();
+        assert_eq!(merged, once);
+        assert_eq!(
+            (
+                merged.count(),
+                merged.states_per_group(),
+                merged.inputs_per_group()
+            ),
+            (5, 2, 1)
+        );
+        // Q₁ must be Q₄ᵀ: off by 1e-6 of the norm is refused, by 1e-15 is not.
+        let q1 = DMatrix::from_row_slice(2, 2, &[0.1, 0.2, 0.3, 0.4]);
+        let skew = |e: f64| {
+            let mut q4 = q1.transpose();
+            q4[(0, 1)] += e;
+            vec![(0, DMatrix::identity(2, 2) * 4.0), (1, q1.clone()), (4, q4)]
+        };
+        let a = vec![(0, m(2, 2, -1.0))];
+        let err =
+            BlockCirculantProblem::new(5, a.clone(), b.clone(), skew(4e-6), r.clone(), vec![])
+                .unwrap_err()
+                .to_string();
+        assert!(
+            err.contains("generators 1 and 4") || err.contains("generators 4 and 1"),
+            "{err}"
+        );
+        BlockCirculantProblem::new(5, a, b, skew(1e-16), r, vec![]).unwrap();
+    }
+
+    /// Dense data are read in the given groups only if the groups are equal
+    /// in size and partition the states and inputs, with in-range indices.
+    #[test]
+    fn dense_data_need_a_partition() {
+        let (n, mb) = (4, 2);
+        let a = DMatrix::from_fn(n, n, |i, j| if i == j { -1.0 } else { 0.1 });
+        let b = DMatrix::from_fn(n, mb, |i, j| if i / 2 == j { 1.0 } else { 0.0 });
+        let q = DMatrix::identity(n, n);
+        let r = DMatrix::identity(mb, mb);
+        let inputs = vec![vec![0], vec![1]];
+        let from = |states: Vec<Vec<usize>>, inputs: &[Vec<usize>]| {
+            BlockCirculantProblem::from_dense(&a, &b, &q, &r, None, &states, inputs)
+        };
+        let ok = from(vec![vec![0, 1], vec![2, 3]], &inputs).unwrap();
+        assert_eq!((ok.count(), ok.states_per_group()), (2, 2));
+        for states in [
+            vec![vec![0, 1, 2], vec![3]], // unequal groups
+            vec![vec![0, 1], vec![1, 3]], // a state twice
+            vec![vec![0, 1], vec![2, 4]], // out of range
+        ] {
+            let err = from(states.clone(), &inputs).unwrap_err().to_string();
+            assert!(err.contains("partitioning"), "{states:?}: {err}");
+        }
+        let err = from(vec![vec![0, 1], vec![2, 3]], &[vec![0], vec![2]])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("partitioning"), "{err}");
+    }
+
     #[test]
     fn hermitian_real_form_matches_the_kronecker_form() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
