@@ -685,6 +685,45 @@ mod tests {
         }
     }
 
+    /// The evaluation on the original data is the residual of the module
+    /// docs (checked against `dare_residual`, an independent evaluation, at
+    /// an X far from the solution), for a definite and for an indefinite
+    /// R + BᵀXB (Cholesky, and the LU solve).
+    #[test]
+    fn the_original_data_evaluation_is_the_dare_residual() {
+        let (seed, mut rng) = rng();
+        let [a, b, q, r] = problem(4, 2, &mut rng);
+        let s = DMatrix::from_fn(4, 2, |_, _| rng.random_range(-0.1..0.1));
+        for r in [
+            r.clone(),
+            DMatrix::from_diagonal(&nalgebra::dvector![1.0, -3.0]),
+        ] {
+            let original = Original {
+                a: &a,
+                b: &b,
+                q: q.clone(),
+                r: r.clone(),
+                s: Some(&s),
+                weight_psd: false,
+            };
+            let x = DMatrix::identity(4, 4) * 0.5;
+            let got = evaluate(&original, &x).unwrap();
+            let want = crate::riccati::dare_residual(&a, &b, &q, &r, Some(&s), None, &x).unwrap();
+            assert!(
+                (got.relative_residual - want).abs() <= 1e-12 * want,
+                "seed {seed}: {:e} vs {want:e}",
+                got.relative_residual
+            );
+            // The gain solves (R + BᵀXB)K = BᵀXA + Sᵀ.
+            let mm = &r + b.transpose() * &x * &b;
+            let f = b.transpose() * &x * &a + s.transpose();
+            assert!(
+                (&mm * &got.gain - &f).norm() <= 1e-12 * f.norm(),
+                "seed {seed}"
+            );
+        }
+    }
+
     /// Doubling stops on the change relative to X: an X of order 1e8 (and
     /// one of order 1e-8) converges to the DARE's solution just the same.
     #[test]
@@ -693,7 +732,7 @@ mod tests {
         let [a, b, q, r] = problem(4, 2, &mut rng);
         // The large X, unscaled, is only as accurate as doubling gets it
         // (the refinement that follows does the rest).
-        for (q_scale, bound) in [(1e8, 1e-7), (1e-8, 1e-9)] {
+        for (q_scale, bound) in [(1e8, 1e-7), (1e-14, 1e-9)] {
             let q = &q * q_scale;
             let p = prepare(&a, &b, &q, &r, None, "s").unwrap();
             // Unscaled (T = I, α = 1), so that X keeps its size.
