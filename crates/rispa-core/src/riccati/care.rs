@@ -640,7 +640,7 @@ fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Optio
 mod tests {
     use super::*;
     use crate::riccati::checks::prepare_with;
-    use rand::{Rng, SeedableRng};
+    use rand::Rng;
     use rand_chacha::ChaCha8Rng;
 
     /// A random well-conditioned CARE (A stable with a margin of about one,
@@ -657,18 +657,12 @@ mod tests {
         prepare_with(&a, &b, &q, &r, None, "s", true).unwrap()
     }
 
-    /// A seed of its own per run, printed with every failure.
-    fn rng() -> (u64, ChaCha8Rng) {
-        let seed = rand::random();
-        (seed, ChaCha8Rng::seed_from_u64(seed))
-    }
-
     /// The exact line search returns the minimizer of the residual's quartic
     /// over (0, 2]: nothing on a fine grid does better, whichever of the
     /// interior minimum, t = 1 or t = 2 it is.
     #[test]
     fn the_line_search_finds_the_quartics_minimum() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         for case in 0..200 {
             let n = 3;
             let r = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
@@ -702,7 +696,7 @@ mod tests {
     /// of the X it returns.
     #[test]
     fn newton_kleinman_polishes_a_perturbed_solution() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         for case in 0..10 {
             let p = problem(6, 2, &mut rng);
             let s = Scaled::new(&p, true);
@@ -733,7 +727,7 @@ mod tests {
     /// acceptance uses.
     #[test]
     fn newton_on_the_original_data_polishes_an_x() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         let options = RiccatiOptions::default();
         for case in 0..10 {
             let (n, m) = (5, 2);

@@ -559,14 +559,8 @@ pub(crate) fn solve(
 mod tests {
     use super::*;
     use crate::riccati::checks::prepare;
-    use rand::{Rng, SeedableRng};
+    use rand::Rng;
     use rand_chacha::ChaCha8Rng;
-
-    /// A seed of its own per run, printed with every failure.
-    fn rng() -> (u64, ChaCha8Rng) {
-        let seed = rand::random();
-        (seed, ChaCha8Rng::seed_from_u64(seed))
-    }
 
     /// A random DARE with a stable A (spectral radius 0.9 at most, by the
     /// 2-norm), Q = I, R = I: well conditioned, X of order one.
@@ -592,7 +586,7 @@ mod tests {
     /// against R, ten times larger until R + cBᵀB is definite.
     #[test]
     fn the_shift_is_exact_and_balanced() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         let [a, b, q, _] = problem(4, 2, &mut rng);
         let s = DMatrix::from_fn(4, 2, |_, _| rng.random_range(-0.1..0.1));
         // R singular: zero on the second input.
@@ -649,7 +643,7 @@ mod tests {
     /// scaled problem and on the original data, keeping only steps that gain.
     #[test]
     fn hewer_polishes_a_perturbed_solution() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         for case in 0..10 {
             let [a, b, q, r] = problem(5, 2, &mut rng);
             let p = prepare(&a, &b, &q, &r, None, "s").unwrap();
@@ -691,7 +685,7 @@ mod tests {
     /// R + BᵀXB (Cholesky, and the LU solve).
     #[test]
     fn the_original_data_evaluation_is_the_dare_residual() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         let [a, b, q, r] = problem(4, 2, &mut rng);
         let s = DMatrix::from_fn(4, 2, |_, _| rng.random_range(-0.1..0.1));
         for r in [
@@ -728,7 +722,7 @@ mod tests {
     /// one of order 1e-8) converges to the DARE's solution just the same.
     #[test]
     fn doubling_converges_relative_to_the_size_of_x() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         let [a, b, q, r] = problem(4, 2, &mut rng);
         // The large X, unscaled, is only as accurate as doubling gets it
         // (the refinement that follows does the rest).

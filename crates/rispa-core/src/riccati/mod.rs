@@ -661,5 +661,14 @@ pub(crate) mod test_hooks {
     }
 }
 
+/// A random generator with a seed of its own per run: the seed is returned
+/// to be printed with every failure.
+#[cfg(test)]
+pub(crate) fn seeded_rng() -> (u64, rand_chacha::ChaCha8Rng) {
+    use rand::SeedableRng;
+    let seed = rand::random();
+    (seed, rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+}
+
 #[cfg(test)]
 mod tests;

@@ -374,14 +374,8 @@ pub(crate) fn accept_parts(
 mod tests {
     use super::*;
     use nalgebra::Complex;
-    use rand::{Rng, SeedableRng};
+    use rand::Rng;
     use rand_chacha::ChaCha8Rng;
-
-    /// A seed of its own per run, printed with every failure.
-    fn rng() -> (u64, ChaCha8Rng) {
-        let seed = rand::random();
-        (seed, ChaCha8Rng::seed_from_u64(seed))
-    }
 
     fn draw(r: usize, c: usize, rng: &mut ChaCha8Rng) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0))
@@ -407,7 +401,7 @@ mod tests {
     /// (real and complex data, with a cross term and E).
     #[test]
     fn residuals_match_their_definitions() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         let (n, m) = (4, 2);
         let [a, b, q, s, e] =
             [(n, n), (n, m), (n, n), (n, m), (n, n)].map(|(r, c)| draw(r, c, &mut rng));
@@ -471,7 +465,7 @@ mod tests {
     /// dare_floor), evaluated here with plain products of moduli.
     #[test]
     fn floors_match_their_formulas() {
-        let (seed, mut rng) = rng();
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         let (n, m) = (5, 2);
         let eps = f64::EPSILON;
         let [a, b, q, e, x, f, k] = [(n, n), (n, m), (n, n), (n, n), (n, n), (m, n), (m, n)]

@@ -207,16 +207,14 @@ fn restore_hamiltonian(z: &mut [f64], n: usize) {
 mod tests {
     use super::*;
     use crate::riccati::checks::prepare_with;
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
+    use rand::Rng;
 
     /// The sign function's X before any refinement: its residual is about
     /// the square of the iteration's last change (1e-12), on both subspace
     /// solves (nalgebra's below `BLOCKED_ORDER` states, faer's from there).
     #[test]
     fn the_sign_function_solves_the_care_before_refinement() {
-        let seed = rand::random();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (seed, mut rng) = crate::riccati::seeded_rng();
         for n in [6, super::super::dense::BLOCKED_ORDER + 2] {
             let m = 3;
             let mut draw =
