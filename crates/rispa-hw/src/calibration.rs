@@ -2129,11 +2129,6 @@ mod tests {
         rig.vent(VentReason::Finished).unwrap();
     }
 
-    /// Nanoseconds since the Unix epoch of a stamped message.
-    fn ns<T>(m: &rispa_mcap::Stamped<T>) -> u64 {
-        m.timestamp.sec * 1_000_000_000 + u64::from(m.timestamp.nsec)
-    }
-
     /// The front ends' request: the rig's pacing (the mock's: as fast as
     /// possible) and the invocation reach the staircase, whose samples are one
     /// period (1 / rate) apart, and which has no timing log (nothing was timed).
@@ -2173,7 +2168,7 @@ mod tests {
         let gaps: Vec<u64> = recording
             .sensors
             .windows(2)
-            .map(|w| ns(&w[1]) - ns(&w[0]))
+            .map(|w| w[1].timestamp.to_nanos() - w[0].timestamp.to_nanos())
             .collect();
         assert!(
             gaps.iter().all(|&g| g.abs_diff(25_000_000) <= 1),
