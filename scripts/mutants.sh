@@ -8,6 +8,7 @@
 #   scripts/mutants.sh named            # issue 15's hand-written mutations
 #   MUTANTS_ITERATE=1 scripts/mutants.sh safety  # only what the last run did not catch
 #   MUTANTS_SHARD=0/8 scripts/mutants.sh calibration  # a sample: every 8th mutant
+#   MUTANTS_TIMEOUT=120 scripts/mutants.sh riccati-solvers  # a hung mutant's limit, in s
 #
 # Modules: safety, mock-vent, analysis, calibration, riccati-checks, riccati-solvers,
 # discretize, simulate, mcap.
@@ -213,8 +214,18 @@ print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")
     # the same at either level. Only that crate changes: its dependencies are
     # the ones `cargo test` already built.
     local crate=${args[1]}
+    # cargo-mutants' own limit is five times the baseline's test time, which
+    # under load is minutes per hanging mutant; MUTANTS_TIMEOUT sets it.
+    local timeout=()
+    if [ -n "${MUTANTS_TIMEOUT:-}" ]; then
+        if ! [[ "$MUTANTS_TIMEOUT" =~ ^[1-9][0-9]*$ ]]; then
+            echo "MUTANTS_TIMEOUT must be a whole number of seconds, not '$MUTANTS_TIMEOUT'" >&2
+            exit 2
+        fi
+        timeout=(--timeout "$MUTANTS_TIMEOUT")
+    fi
     local cmd=(nice -n 5 cargo mutants --in-place --no-shuffle "${iterate[@]}" "${shard[@]}"
-        --minimum-test-timeout 60 -o "target/mutants/$name"
+        "${timeout[@]}" --minimum-test-timeout 60 -o "target/mutants/$name"
         "--cargo-arg=--config=profile.dev.package.$crate.opt-level=0" "${args[@]}")
     quoted "${cmd[@]}" >"$dir/command.txt"
     date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
