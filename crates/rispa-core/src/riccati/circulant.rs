@@ -706,17 +706,17 @@ fn small_eigenvalues<const P: usize>(m: &SMatrix<Complex64, P, P>) -> [Complex64
     [mean + disc, mean - disc]
 }
 
-/// The principal square root by the algebraic formula (no polar form: the
-/// trigonometric `Complex::sqrt` dominated the sweep over 10⁵ frequencies).
+/// The principal square root by formula (the polar `Complex::sqrt` dominated a 10⁵-frequency sweep):
+/// the larger part from (|z| + |Re z|)/2, the smaller from Im z = 2·Re·Im (no cancellation).
 fn complex_sqrt(z: Complex64) -> Complex64 {
     let big = z.re.abs().max(z.im.abs());
     if big == 0.0 || !big.is_finite() {
         return z.sqrt();
     }
     let (re, im) = (z.re / big, z.im / big);
-    let modulus = big * (re * re + im * im).sqrt();
-    let real = (0.5 * (modulus + z.re)).max(0.0).sqrt();
-    let imag = (0.5 * (modulus - z.re)).max(0.0).sqrt();
+    let hi = (0.5 * (big * (re * re + im * im).sqrt() + z.re.abs())).sqrt();
+    let lo = 0.5 * z.im.abs() / hi;
+    let (real, imag) = if z.re >= 0.0 { (hi, lo) } else { (lo, hi) };
     Complex64::new(real, if z.im < 0.0 { -imag } else { imag })
 }
 
@@ -1111,6 +1111,73 @@ mod tests {
         }
     }
 
+    /// The closed forms for P ≤ 2 against what an eigenvalue must satisfy:
+    /// the two sum to the trace and multiply to the determinant (Vieta), and
+    /// the smallest eigenvalue of a Hermitian matrix makes M − λI singular
+    /// and lies below both diagonal entries.
+    #[test]
+    fn closed_form_eigenvalues_satisfy_their_equations() {
+        let (seed, mut rng) = crate::riccati::seeded_rng();
+        for _ in 0..200 {
+            let m = random::<2>(&mut rng) * Complex64::new(rng.random_range(0.1..10.0), 0.0);
+            let scale = m.norm();
+            let [e1, e2] = small_eigenvalues(&m);
+            let (trace, det) = (m.trace(), m.determinant());
+            assert!(
+                (e1 + e2 - trace).norm() <= 1e-13 * scale,
+                "seed {seed}: {m}"
+            );
+            assert!(
+                (e1 * e2 - det).norm() <= 1e-13 * scale * scale,
+                "seed {seed}: {m}"
+            );
+            let h = m + m.adjoint();
+            let low = hermitian_min(&h);
+            let shifted = h - SMatrix::<Complex64, 2, 2>::identity() * Complex64::new(low, 0.0);
+            assert!(
+                shifted.determinant().norm() <= 1e-12 * h.norm() * h.norm(),
+                "seed {seed}: {h}"
+            );
+            assert!(low <= h[(0, 0)].re.min(h[(1, 1)].re) + 1e-13 * h.norm());
+        }
+        let one = SMatrix::<Complex64, 1, 1>::new(Complex64::new(-2.0, 0.5));
+        assert_eq!(small_eigenvalues(&one), [one[(0, 0)], one[(0, 0)]]);
+        assert_eq!(hermitian_min(&(one + one.adjoint())), -4.0);
+    }
+
+    /// A Lyapunov operator that is singular to working precision relative
+    /// to the size of A has no reliable solution: the real form refuses it
+    /// (the caller then falls back) instead of dividing by a rounding error.
+    #[test]
+    fn lyapunov_real_form_refuses_an_operator_singular_to_its_scale() {
+        let c2 = SMatrix::<Complex64, 2, 2>::identity();
+        // A stiff A whose slow mode's eigenvalue pair sums to 2e-10: a pivot
+        // far below 1e3·ε times the largest entry, 2e6.
+        let stiff = SMatrix::<Complex64, 2, 2>::new(
+            Complex64::new(-1e6, 0.0),
+            Complex64::new(0.0, 0.0),
+            Complex64::new(0.0, 0.0),
+            Complex64::new(1e-10, 0.5),
+        );
+        assert_eq!(lyapunov_hermitian(&stiff, &c2), None);
+        // The same slow mode beside a mode of size 1 is well within reach.
+        let mild = SMatrix::<Complex64, 2, 2>::new(
+            Complex64::new(-1.0, 0.0),
+            Complex64::new(0.0, 0.0),
+            Complex64::new(0.0, 0.0),
+            Complex64::new(-1e-9, 0.5),
+        );
+        let x = lyapunov_hermitian(&mild, &c2).expect("a solvable operator");
+        let residual = mild.adjoint() * x + x * mild + c2;
+        assert!(residual.norm() <= 1e-6 * x.norm(), "{residual}");
+        let c1 = SMatrix::<Complex64, 1, 1>::identity();
+        let near_axis = SMatrix::<Complex64, 1, 1>::new(Complex64::new(1e-14, 1.0));
+        assert_eq!(lyapunov_hermitian(&near_axis, &c1), None);
+        let off_axis = SMatrix::<Complex64, 1, 1>::new(Complex64::new(-1e-9, 1.0));
+        let x = lyapunov_hermitian(&off_axis, &c1).expect("a solvable operator");
+        assert!((x[(0, 0)].re - 0.5e9).abs() <= 1e-6 * 0.5e9, "{x}");
+    }
+
     #[test]
     fn algebraic_square_root_matches_the_polar_one() {
         for (re, im) in [
@@ -1120,6 +1187,13 @@ mod tests {
             (3.0, -4.0),
             (-1e-300, 1e-300),
             (1e200, -1e200),
+            // A small imaginary part beside a large real one, either sign:
+            // the part found by cancellation would be 0 or off by 1e-6.
+            (-1.0, 1e-10),
+            (-1.0, -1e-10),
+            (1.0, 1e-10),
+            (-3.0, 2e-17),
+            (-0.0, 0.0),
         ] {
             let z = Complex64::new(re, im);
             let (ours, polar) = (complex_sqrt(z), z.sqrt());

@@ -681,6 +681,40 @@ mod tests {
         }
     }
 
+    /// Pivots below the floor are raised to it with their sign, so that a
+    /// (nearly) singular swap equation gives a bounded answer (as LAPACK's
+    /// `dlasy2` does) and the caller sees the smallest pivot to judge it by.
+    #[test]
+    fn tiny_pivots_are_raised_to_the_floor() {
+        let floor = 1e-10;
+        for pivot in [1e-30, -1e-30, 0.0, 1e-11] {
+            let mut m = [[0.0; 4]; 4];
+            m[0][0] = 2.0;
+            m[0][1] = 1.0;
+            m[1][1] = pivot;
+            let mut rhs = [3.0, 1.0, 0.0, 0.0];
+            let smallest = solve_tiny(&mut m, &mut rhs, 2, floor);
+            assert_eq!(smallest, pivot.abs(), "pivot {pivot:e}");
+            let raised = if pivot < 0.0 { -floor } else { floor };
+            let x1 = 1.0 / raised;
+            assert!(
+                (rhs[1] - x1).abs() <= 1e-15 * x1.abs(),
+                "pivot {pivot:e}: {rhs:?}"
+            );
+            assert!(
+                (rhs[0] - (3.0 - x1) / 2.0).abs() <= 1e-15 * x1.abs(),
+                "{rhs:?}"
+            );
+        }
+        // A pivot at or above the floor is used as it is.
+        let mut m = [[0.0; 4]; 4];
+        m[0][0] = 4.0;
+        m[1][1] = 1e-10;
+        let mut rhs = [2.0, 1.0, 0.0, 0.0];
+        assert_eq!(solve_tiny(&mut m, &mut rhs, 2, floor), 1e-10);
+        assert_eq!(rhs[..2], [0.5, 1e10]);
+    }
+
     #[test]
     fn standardized_schur_reconstructs() {
         for seed in 0..20 {

@@ -418,3 +418,127 @@ fn a_ring_whose_structure_is_not_exact_goes_the_dense_way() {
         assert_close("DARE X", &perturbed.x, &exact.x, 1e-8);
     }
 }
+
+/// Renumbers a problem made of `count` contiguous groups (group k holds
+/// states k·p … k·p + p − 1 and inputs k·mb …) so that the l-th state of
+/// group k becomes state l·count + k, as a ring model numbers them (every
+/// SPA's position, then every SPA's velocity).
+fn interleave(
+    [a, b, q, r, s]: [DMatrix<f64>; 5],
+    count: usize,
+    p: usize,
+    mb: usize,
+) -> [DMatrix<f64>; 5] {
+    let state = |i: usize| (i % p) * count + i / p;
+    let input = |j: usize| (j % mb) * count + j / mb;
+    let (n, m) = (count * p, count * mb);
+    let mut out = [
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, m),
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(m, m),
+        DMatrix::zeros(n, m),
+    ];
+    for i in 0..n {
+        for j in 0..n {
+            out[0][(state(i), state(j))] = a[(i, j)];
+            out[2][(state(i), state(j))] = q[(i, j)];
+        }
+        for j in 0..m {
+            out[1][(state(i), input(j))] = b[(i, j)];
+            out[4][(state(i), input(j))] = s[(i, j)];
+        }
+    }
+    for i in 0..m {
+        for j in 0..m {
+            out[3][(input(i), input(j))] = r[(i, j)];
+        }
+    }
+    out
+}
+
+/// Both numberings of a ring are found, with the groups exactly as laid
+/// out (several states and several inputs per group, so that a group's
+/// l-th member is told apart from its first), and solve like the dense path.
+#[test]
+fn both_layouts_of_a_ring_are_found_with_their_groups() {
+    for (count, p, mb, seed) in [(4, 2, 2, 21), (3, 3, 2, 22)] {
+        let contiguous = random_circulant(count, p, mb, seed);
+        let [a, b, q, r, s] = &contiguous;
+        let found = detect_structure(a, b, q, r, Some(s));
+        let want = Structure::BlockCirculant {
+            states: (0..count)
+                .map(|k| (0..p).map(|l| k * p + l).collect())
+                .collect(),
+            inputs: (0..count)
+                .map(|k| (0..mb).map(|l| k * mb + l).collect())
+                .collect(),
+        };
+        assert_eq!(found, want, "contiguous {count}×({p}, {mb})");
+
+        let [a, b, q, r, s] = interleave(contiguous, count, p, mb);
+        let found = detect_structure(&a, &b, &q, &r, Some(&s));
+        let want = Structure::BlockCirculant {
+            states: (0..count)
+                .map(|k| (0..p).map(|l| l * count + k).collect())
+                .collect(),
+            inputs: (0..count)
+                .map(|k| (0..mb).map(|l| l * count + k).collect())
+                .collect(),
+        };
+        assert_eq!(found, want, "interleaved {count}×({p}, {mb})");
+        agree(&a, &b, &q, &r, Some(&s));
+    }
+}
+
+/// Data whose shapes do not fit together have no structure to use (the
+/// solvers report the mismatch); a wrong R or a wrong S alone is enough.
+#[test]
+fn misshapen_data_have_no_structure() {
+    let [a, b, q, r] = ring(4, 0.0);
+    let (n, m) = (a.nrows(), b.ncols());
+    assert_ne!(detect_structure(&a, &b, &q, &r, None), Structure::Dense);
+    let wide_r = DMatrix::identity(m + 1, m + 1);
+    assert_eq!(
+        detect_structure(&a, &b, &q, &wide_r, None),
+        Structure::Dense
+    );
+    let s_ok = DMatrix::zeros(n, m);
+    assert_ne!(
+        detect_structure(&a, &b, &q, &r, Some(&s_ok)),
+        Structure::Dense
+    );
+    for (rows, cols) in [(n, m + 1), (n - 1, m), (m, n)] {
+        let s_bad = DMatrix::zeros(rows, cols);
+        assert_eq!(
+            detect_structure(&a, &b, &q, &r, Some(&s_bad)),
+            Structure::Dense,
+            "S {rows}×{cols} for n = {n}, m = {m}"
+        );
+    }
+    let tall_q = DMatrix::identity(n + 1, n + 1);
+    assert_eq!(
+        detect_structure(&a, &b, &tall_q, &r, None),
+        Structure::Dense
+    );
+}
+
+/// The structured paths return an exactly symmetric X, as the dense one
+/// does (callers store its triangle, factor it, compare it with ==).
+#[test]
+fn structured_solutions_are_exactly_symmetric() {
+    for coupling in [0.0, 120.0] {
+        for spas in [3, 8] {
+            let [a, b, q, r] = ring(spas, coupling);
+            assert_ne!(detect_structure(&a, &b, &q, &r, None), Structure::Dense);
+            let x = care(&a, &b, &q, &r, None).unwrap().x;
+            let asymmetry = (&x - x.transpose()).amax();
+            assert_eq!(asymmetry, 0.0, "{spas} SPAs, coupling {coupling}");
+        }
+    }
+    for (count, p, mb, seed) in [(5, 2, 1, 31), (4, 2, 2, 32)] {
+        let [a, b, q, r, s] = random_circulant(count, p, mb, seed);
+        let x = care(&a, &b, &q, &r, Some(&s)).unwrap().x;
+        assert_eq!((&x - x.transpose()).amax(), 0.0, "{count}×({p}, {mb})");
+    }
+}
