@@ -706,7 +706,7 @@ fn small_eigenvalues<const P: usize>(m: &SMatrix<Complex64, P, P>) -> [Complex64
     [mean + disc, mean - disc]
 }
 
-/// The principal square root by formula (the polar `Complex::sqrt` dominated a 10⁵-frequency sweep):
+/// The principal square root by formula (the polar `Complex::sqrt` was the sweep's bottleneck):
 /// the larger part from (|z| + |Re z|)/2, the smaller from Im z = 2·Re·Im (no cancellation).
 fn complex_sqrt(z: Complex64) -> Complex64 {
     let big = z.re.abs().max(z.im.abs());
