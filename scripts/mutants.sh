@@ -32,8 +32,13 @@
 #
 # With MUTANTS_SHARD=k/n a module's run tests only shard k of n, dealt
 # round-robin (mutant i goes to shard i % n), so that the shard is a sample
-# spread evenly over the module's files and functions; the table then says
-# which sample it is and gives a 95 % interval for the whole module's score.
+# spread evenly over the module's files and functions; its results go to
+# target/mutants/<module>.shard-<k>-of-<n>/. The table adds up every shard of
+# one n that has results (a larger sample), says which shards they are and
+# gives a 95 % interval for the whole module's score. MUTANTS_ITERATE=1 with
+# MUTANTS_SHARD=k/n retests exactly what that shard did not catch; before it
+# runs, every mutant to retest must still exist in the source (a line moved
+# by an edit renames a mutant, which would otherwise drop out of the count).
 #
 # Results: target/mutants/<module>/mutants.out/ (outcomes.json, missed.txt, logs).
 # The table in MUTANTS.md between the `mutants:begin` and `mutants:end`
@@ -151,13 +156,68 @@ quoted() {
     printf '%s' "${line% }"
 }
 
+# list_mutants NAME: the names of the module's mutants in the source as it is.
+list_mutants() {
+    module_args "$1"
+    # Only the filters: everything from -C on is about tests.
+    local filters=() a
+    for a in "${args[@]}"; do
+        [ "$a" = "-C" ] && break
+        filters+=("$a")
+    done
+    cargo mutants --list "${filters[@]}"
+}
+
 run_module() {
-    local name=$1 dir="$out_root/$1"
+    local name=$1 label=$1
+    if [ -n "${MUTANTS_SHARD:-}" ]; then
+        if ! [[ "$MUTANTS_SHARD" =~ ^([0-9]+)/([1-9][0-9]*)$ ]] ||
+            [ "${BASH_REMATCH[1]}" -ge "${BASH_REMATCH[2]}" ]; then
+            echo "MUTANTS_SHARD must be k/n with 0 <= k < n, not '$MUTANTS_SHARD'" >&2
+            exit 2
+        fi
+        label="$name.shard-${BASH_REMATCH[1]}-of-${BASH_REMATCH[2]}"
+    fi
+    # cargo-mutants' own limit is five times the baseline's test time, which
+    # under load is minutes per hanging mutant; MUTANTS_TIMEOUT sets it.
+    local timeout=()
+    if [ -n "${MUTANTS_TIMEOUT:-}" ]; then
+        if ! [[ "$MUTANTS_TIMEOUT" =~ ^[1-9][0-9]*$ ]]; then
+            echo "MUTANTS_TIMEOUT must be a whole number of seconds, not '$MUTANTS_TIMEOUT'" >&2
+            exit 2
+        fi
+        timeout=(--timeout "$MUTANTS_TIMEOUT")
+    fi
+    local dir="$out_root/$label"
     module_args "$name"
     mkdir -p "$dir"
     # --in-place runs one mutant at a time: cargo-mutants refuses it with --jobs.
     local iterate=() retest_shard=false
     if [ "${MUTANTS_ITERATE:-0}" = 1 ] && [ -f "$dir/mutants.out/outcomes.json" ]; then
+        if [ -f "$dir/shard.txt" ]; then
+            # After a shard, --iterate would deal the mutants its catches
+            # left into shards anew: another sample. Retest exactly what the
+            # shard did not catch instead (the table counts only those; a
+            # second retest keeps to the first one's list).
+            retest_shard=true
+            cat "$dir/mutants.out/missed.txt" "$dir/mutants.out/timeout.txt" 2>/dev/null \
+                | sed '/^$/d' | sort -u >"$dir/retest.new"
+            if [ -f "$dir/retest.txt" ]; then
+                sort -u "$dir/retest.txt" | comm -12 - "$dir/retest.new" >"$dir/retest.tmp"
+                mv "$dir/retest.tmp" "$dir/retest.new"
+            fi
+            # Checked before anything is written, so that a refused retest
+            # leaves the last run's results as they were.
+            local gone
+            gone=$(list_mutants "$name" | sort -u | comm -13 - "$dir/retest.new")
+            if [ -n "$gone" ]; then
+                rm -f "$dir/retest.new"
+                echo "these mutants of the last run no longer exist (an edit moved or removed their lines):" >&2
+                echo "$gone" >&2
+                echo "run the shard again from the start (without MUTANTS_ITERATE)" >&2
+                exit 1
+            fi
+        fi
         # Add what the last run caught (or found unviable) to the earlier
         # counts; after a shard's retest, only the mutants it retested.
         python3 - "$dir" <<'PY'
@@ -176,18 +236,7 @@ for o in json.loads((d / "mutants.out" / "outcomes.json").read_text())["outcomes
     counts[o["summary"]] += 1
 prev.write_text(json.dumps(counts))
 PY
-        if [ -f "$dir/shard.txt" ]; then
-            # After a shard, --iterate would deal the mutants its catches
-            # left into shards anew: another sample. Retest exactly what the
-            # shard did not catch instead (the table counts only those; a
-            # second retest keeps to the first one's list).
-            retest_shard=true
-            cat "$dir/mutants.out/missed.txt" "$dir/mutants.out/timeout.txt" 2>/dev/null \
-                | sed '/^$/d' | sort -u >"$dir/retest.new"
-            if [ -f "$dir/retest.txt" ]; then
-                sort -u "$dir/retest.txt" | comm -12 - "$dir/retest.new" >"$dir/retest.tmp"
-                mv "$dir/retest.tmp" "$dir/retest.new"
-            fi
+        if $retest_shard; then
             mv "$dir/retest.new" "$dir/retest.txt"
             iterate=(--re "$(python3 -c 'import re, sys
 print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")$")' "$dir/retest.txt")")
@@ -201,10 +250,6 @@ print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")
     local shard=()
     $retest_shard || rm -f "$dir/shard.txt"
     if [ -n "${MUTANTS_SHARD:-}" ] && ! $retest_shard; then
-        if ! [[ "$MUTANTS_SHARD" =~ ^[0-9]+/[1-9][0-9]*$ ]]; then
-            echo "MUTANTS_SHARD must be k/n with 0 <= k < n, not '$MUTANTS_SHARD'" >&2
-            exit 2
-        fi
         shard=(--shard "$MUTANTS_SHARD" --sharding round-robin)
         echo "$MUTANTS_SHARD" >"$dir/shard.txt"
     fi
@@ -214,22 +259,12 @@ print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")
     # the same at either level. Only that crate changes: its dependencies are
     # the ones `cargo test` already built.
     local crate=${args[1]}
-    # cargo-mutants' own limit is five times the baseline's test time, which
-    # under load is minutes per hanging mutant; MUTANTS_TIMEOUT sets it.
-    local timeout=()
-    if [ -n "${MUTANTS_TIMEOUT:-}" ]; then
-        if ! [[ "$MUTANTS_TIMEOUT" =~ ^[1-9][0-9]*$ ]]; then
-            echo "MUTANTS_TIMEOUT must be a whole number of seconds, not '$MUTANTS_TIMEOUT'" >&2
-            exit 2
-        fi
-        timeout=(--timeout "$MUTANTS_TIMEOUT")
-    fi
     local cmd=(nice -n 5 cargo mutants --in-place --no-shuffle "${iterate[@]}" "${shard[@]}"
-        "${timeout[@]}" --minimum-test-timeout 60 -o "target/mutants/$name"
+        "${timeout[@]}" --minimum-test-timeout 60 -o "target/mutants/$label"
         "--cargo-arg=--config=profile.dev.package.$crate.opt-level=0" "${args[@]}")
     quoted "${cmd[@]}" >"$dir/command.txt"
     date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
-    echo "== $name: $(cat "$dir/command.txt")" >&2
+    echo "== $label: $(cat "$dir/command.txt")" >&2
     # cargo-mutants exits 2 when mutants were missed, 3 on timeouts: the table says which.
     local status=0
     "${cmd[@]}" || status=$?
@@ -239,7 +274,7 @@ print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")
         exit 1
     fi
     if [ "$status" -ne 0 ] && [ "$status" -ne 2 ] && [ "$status" -ne 3 ]; then
-        echo "cargo-mutants failed on $name (exit $status): see $dir/mutants.out/debug.log" >&2
+        echo "cargo-mutants failed on $label (exit $status): see $dir/mutants.out/debug.log" >&2
         exit "$status"
     fi
 }
@@ -280,7 +315,7 @@ def earlier_block():
         elif section == "table" and line.startswith("| ") and not line.startswith("| module"):
             rows[line.split("|")[1].strip()] = line
         elif section == "commands" and line.startswith("- "):
-            commands[re.split(r"[ :(]", line[2:], maxsplit=1)[0]] = line
+            commands.setdefault(re.split(r"[ :(,]", line[2:], maxsplit=1)[0], []).append(line)
         elif section == "missed":
             if line.startswith("- "):
                 missed.append([line])
@@ -302,25 +337,16 @@ old_rows, old_commands, old_missed, old_named = earlier_block()
 rows = ["| module | caught | missed | unviable | timeout | score | run on |",
         "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
 commands, missed_lists, kept = [], [], set()
-for name in modules:
-    d = out_root / name
-    outcomes = d / "mutants.out" / "outcomes.json"
-    if not outcomes.exists():
-        if name in old_rows and "not run" not in old_rows[name]:
-            rows.append(old_rows[name])
-            if name in old_commands:
-                commands.append(old_commands[name])
-            kept.add(name)
-        else:
-            rows.append(f"| {name} | | | | | not run | |")
-        continue
+
+def read_run(d):
+    """Counts, missed names, date, command line and whether it iterated, of one run."""
     counts = {"CaughtMutant": 0, "MissedMutant": 0, "Unviable": 0, "Timeout": 0}
     missed = []
     # A shard's retest: only the mutants retested count (cargo-mutants' --re
     # also lets through some field deletions outside the list).
     retest = d / "retest.txt"
     wanted = set(retest.read_text().splitlines()) if retest.exists() else None
-    for o in json.loads(outcomes.read_text())["outcomes"]:
+    for o in json.loads((d / "mutants.out" / "outcomes.json").read_text())["outcomes"]:
         scenario = o.get("scenario")
         if not isinstance(scenario, dict) or "Mutant" not in scenario:
             continue  # the baseline
@@ -336,16 +362,59 @@ for name in modules:
     if prev.exists():  # a run with --iterate: add what the earlier runs caught
         for k, v in json.loads(prev.read_text()).items():
             counts[k] = counts.get(k, 0) + v
+    date = (d / "date.txt").read_text().strip() if (d / "date.txt").exists() else ""
+    command = (d / "command.txt").read_text().strip() if (d / "command.txt").exists() else None
+    return counts, missed, date, command, prev.exists()
+
+def shard_of(d):
+    """(k, n) of a shard's results, None for a run of the whole module."""
+    f = d / "shard.txt"
+    if not f.exists():
+        return None
+    k, n = f.read_text().strip().split("/")
+    return int(k), int(n)
+
+for name in modules:
+    # A run of the whole module if there is one, else every shard's run
+    # (`<module>.shard-<k>-of-<n>`, or `<module>` itself from before shards
+    # had directories of their own).
+    candidates = [out_root / name] + sorted(out_root.glob(f"{name}.shard-*-of-*"))
+    runs = [d for d in candidates if (d / "mutants.out" / "outcomes.json").exists()]
+    whole = [d for d in runs if shard_of(d) is None]
+    runs = whole[:1] if whole else runs
+    if not runs:
+        if name in old_rows and "not run" not in old_rows[name]:
+            rows.append(old_rows[name])
+            commands.extend(old_commands.get(name, []))
+            kept.add(name)
+        else:
+            rows.append(f"| {name} | | | | | not run | |")
+        continue
+    shards = sorted(shard_of(d) for d in runs if shard_of(d) is not None)
+    if len({n for _, n in shards}) > 1:
+        sys.exit(f"{name}: shards of different sizes ({shards}) do not add up to one sample; "
+                 f"remove the results of one size under {out_root}")
+    counts = {"CaughtMutant": 0, "MissedMutant": 0, "Unviable": 0, "Timeout": 0}
+    missed, dates = [], []
+    for d in runs:
+        c, m, date, command, iterated = read_run(d)
+        for k, v in c.items():
+            counts[k] = counts.get(k, 0) + v
+        missed += m
+        dates.append(date)
+        if command is not None:
+            which = f", shard {shard_of(d)[0]}/{shard_of(d)[1]}" if shard_of(d) else ""
+            again = " (iterating on an earlier run)" if iterated else ""
+            commands.append(f"- {name}{which}{again}: `{command}`")
     caught, miss = counts["CaughtMutant"], counts["MissedMutant"]
     score = f"{100.0 * caught / (caught + miss):.1f} %" if caught + miss else "–"
-    if (d / "shard.txt").exists() and caught + miss:
+    if shards and caught + miss:
         lo, hi = wilson(caught, caught + miss)
-        score += f" (shard {(d / 'shard.txt').read_text().strip()}; module: {lo:.0f}–{hi:.0f} %)"
-    date = (d / "date.txt").read_text().strip() if (d / "date.txt").exists() else ""
+        which = ", ".join(str(k) for k, _ in shards)
+        word = "shard" if len(shards) == 1 else "shards"
+        score += f" ({word} {which} of {shards[0][1]}; module: {lo:.0f}–{hi:.0f} %)"
+    date = max(dates)
     rows.append(f"| {name} | {caught} | {miss} | {counts['Unviable']} | {counts['Timeout']} | {score} | {date} |")
-    if (d / "command.txt").exists():
-        iterated = " (iterating on an earlier run)" if prev.exists() else ""
-        commands.append(f"- {name}{iterated}: `{(d / 'command.txt').read_text().strip()}`")
     if missed:
         missed_lists.append(f"- {name}:\n" + "\n".join(f"  - `{m}`" for m in missed))
     else:
@@ -385,7 +454,7 @@ for a in "$@"; do
     case "$a" in
         --list) list_only=true ;;
         --table) table_only=true ;;
-        -h|--help) sed -n '2,33p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,/^set -euo pipefail/{/^set -euo/!p}' "$0"; exit 0 ;;
         *) modules+=("$a") ;;
     esac
 done
@@ -400,14 +469,7 @@ for m in "${modules[@]}"; do
         python3 scripts/named_mutants.py
         write_table
     elif $list_only; then
-        module_args "$m"
-        # Only the filters: everything from -C on is about tests.
-        filters=()
-        for a in "${args[@]}"; do
-            [ "$a" = "-C" ] && break
-            filters+=("$a")
-        done
-        cargo mutants --list "${filters[@]}"
+        list_mutants "$m"
     else
         run_module "$m"
         write_table
