@@ -61,6 +61,15 @@ pub enum Error {
     /// The basis of the stable invariant subspace is too ill-conditioned to solve for X.
     #[error("the stable-subspace basis is ill-conditioned (condition number {condition:e}); the Riccati solution would be inaccurate")]
     IllConditioned { condition: f64 },
+    /// A computed result's a-posteriori error estimate exceeds what the
+    /// method promises: the method cannot resolve this problem.
+    #[error("{what}: estimated relative error {estimate:e} exceeds {tolerance:e}; {remedy}")]
+    Inaccurate {
+        what: String,
+        estimate: f64,
+        tolerance: f64,
+        remedy: String,
+    },
     /// An iteration did not converge.
     #[error(
         "{method} did not converge after {iterations} iterations (last change {last_change:e})"
@@ -134,6 +143,7 @@ impl Error {
             | Error::NotDetectable { .. }
             | Error::EigenvaluesOnBoundary { .. }
             | Error::IllConditioned { .. }
+            | Error::Inaccurate { .. }
             | Error::NoConvergence { .. }
             | Error::ResidualTooLarge { .. }
             | Error::UnstableClosedLoop { .. }

@@ -13,19 +13,36 @@
 //! $A_cW_\infty + W_\infty A_c^\mathsf{T} + G = 0$ (differentiate to check: with
 //! $M = Y_T(I + WY_T)^{-1}$, $\dot M = -M\dot WM$ and $\dot W = \Phi G\Phi^\mathsf{T}$).
 //! Since $A_c$ is stable, every factor is bounded and decays: the formula is
-//! exact at any horizon, where a backward integrator of the (stiff, for soft
+//! exact at any horizon (in exact arithmetic; see below), where a backward integrator of the (stiff, for soft
 //! bellows) equation must take steps below the fastest closed-loop time
 //! constant, and where the Davison–Maki form $e^{H\tau}$ of the Hamiltonian
 //! overflows. For $\tau \to \infty$ it gives $X_\infty$, for $\tau = 0$ exactly $F$.
 //! The cost is one CARE, one Lyapunov solve, and one matrix exponential and
 //! one n×n linear solve per requested time. It needs the stabilizing CARE
 //! solution to exist (stabilizable, no undetectable mode on the axis).
+//!
+//! # Accuracy
+//! In floating point the sum $X_\infty + Y$ cancels where $X(t)$ is far
+//! below $X_\infty$: an unstable mode that Q weights weakly grows from F
+//! slowly, and long before it settles $I + WY_T$ is close to singular (its
+//! rounding error carries the little that $X_\infty$ remembers of Q). Each
+//! $X(t)$ comes with a first-order estimate of its error (the rounding of
+//! $I + WY_T$ amplified by $\lVert (I + WY_T)^{-1}\rVert$), relative to the
+//! problem's scale $\max(\lVert X(t)\rVert, \lVert X_\infty\rVert)$, and is refused
+//! ([`Error::Inaccurate`]) where the estimate exceeds [`FINITE_HORIZON_TOLERANCE`].
+//! On problems solved exactly in the tests the estimate is a few times the
+//! actual error.
 
 use super::checks;
 use super::RiccatiOptions;
 use crate::error::{Error, Result};
 use crate::lyapunov::{lyap, symmetrize};
 use nalgebra::DMatrix;
+
+/// The largest estimated error of $X(t)$, relative to
+/// $\max(\lVert X(t)\rVert, \lVert X_\infty\rVert)$, that [`differential_care`]
+/// returns; beyond it, [`Error::Inaccurate`].
+pub const FINITE_HORIZON_TOLERANCE: f64 = 1e-8;
 
 /// $X(t)$ and the time-varying gain $K(t)$ of finite-horizon LQR at requested times.
 #[derive(Debug, Clone)]
@@ -52,8 +69,10 @@ pub struct FiniteHorizonSolution {
 /// the stabilizing solution), [`Error::DimensionMismatch`] / [`Error::NotFinite`]
 /// / [`Error::NotSymmetric`] / [`Error::NotPositiveSemidefinite`] for a bad $F$,
 /// [`Error::InvalidParameter`] for a horizon that is not positive and finite
-/// or a time outside $[0, T]$, and [`Error::IllConditioned`] if
-/// $I + W(\tau)Y_T$ is numerically singular (which $F \succeq 0$ rules out).
+/// or a time outside $[0, T]$, [`Error::Inaccurate`] where the closed form's
+/// estimated relative error exceeds [`FINITE_HORIZON_TOLERANCE`] (see the
+/// module docs), and [`Error::IllConditioned`] if $I + W(\tau)Y_T$ is
+/// singular in floating point (which $F \succeq 0$ rules out in exact arithmetic).
 ///
 /// # Examples
 /// ```
@@ -137,21 +156,41 @@ pub fn differential_care(
         let phi = (&ac * tau).exp();
         let w = &w_inf - &phi * &w_inf * phi.transpose();
         let m = &identity + &w * &y_t;
-        let lu = m.clone().lu();
-        let z = lu.solve(&phi).ok_or(Error::IllConditioned {
+        let lu = m.lu();
+        let singular = Error::IllConditioned {
             condition: f64::INFINITY,
-        })?;
-        // A cheap condition estimate of I + W Y_T from its inverse's action.
-        let condition = m.norm() * z.norm() / phi.norm().max(f64::MIN_POSITIVE);
-        if !(condition.is_finite() && condition < super::SUBSPACE_CONDITION_LIMIT) {
-            return Err(Error::IllConditioned { condition });
-        }
-        let mut x = &x_inf + phi.transpose() * &y_t * z;
+        };
+        let z = lu.solve(&phi).ok_or(singular.clone())?;
+        let m_inverse = lu.try_inverse().ok_or(singular)?;
+        let phi_y = phi.transpose() * &y_t;
+        let mut x = &x_inf + &phi_y * &z;
         symmetrize(&mut x);
         if let Some(v) = x.iter().find(|v| !v.is_finite()) {
             return Err(Error::NotFinite {
                 what: "X(t)".into(),
                 value: *v,
+            });
+        }
+        // X = X∞ + ΦᵀY_T·M⁻¹Φ cancels where X(t) is far below X∞ (an unstable
+        // mode that Q weights weakly, long before it settles): M = I + W·Y_T is
+        // then close to singular, and its rounding error ε(1 + ‖W‖‖Y_T‖) comes
+        // back amplified by ‖M⁻¹‖. A first-order estimate of the forward error,
+        // X∞ and W∞ taken as accurate to nε each, relative to the problem's
+        // scale: the larger of ‖X(t)‖ and ‖X∞‖ (with F = 0, X(t) itself goes
+        // to 0 at the horizon, where only its error against ‖X∞‖ means anything).
+        let unit = f64::EPSILON * n as f64;
+        let dm = unit * (1.0 + w.norm() * y_t.norm());
+        let scale = x.norm().max(x_inf.norm()).max(f64::MIN_POSITIVE);
+        let estimate =
+            (unit * x_inf.norm() + phi_y.norm() * m_inverse.norm() * dm * z.norm()) / scale;
+        if !(estimate <= FINITE_HORIZON_TOLERANCE) {
+            return Err(Error::Inaccurate {
+                what: format!("X(t) at t = {t} s ({tau} s before the horizon)"),
+                estimate,
+                tolerance: FINITE_HORIZON_TOLERANCE,
+                remedy: "the closed form cancels there, for a mode still far below its \
+                         steady state (weight it more in Q or F, or shorten the horizon)"
+                    .into(),
             });
         }
         let mut k = b.transpose() * &x;

@@ -109,7 +109,7 @@ pub use circulant::{
     Generator,
 };
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
-pub use finite::{differential_care, FiniteHorizonSolution};
+pub use finite::{differential_care, FiniteHorizonSolution, FINITE_HORIZON_TOLERANCE};
 pub use general::E_CONDITION_LIMIT;
 pub use lqr::LqrProblem;
 pub use residual::{care_residual, dare_residual, Scalar, FLOOR_MARGIN};

@@ -4,7 +4,7 @@
 use nalgebra::{dmatrix, DMatrix};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rispa_core::riccati::{care, differential_care};
+use rispa_core::riccati::{care, differential_care, FINITE_HORIZON_TOLERANCE};
 use rispa_core::Error;
 
 #[test]
@@ -147,4 +147,91 @@ fn bad_arguments_are_rejected() {
     let e =
         differential_care(&one, &dmatrix![0.0], &one, &one, None, &one, 1.0, &[0.0]).unwrap_err();
     assert!(matches!(e, Error::NotStabilizable { .. }), "{e}");
+}
+
+/// x(τ) of dx/dτ = q + 2ax − x², x(0) = 0 (a scalar mode with b = r = 1 and
+/// F = 0), in a form with no cancellation: with s = √(a² + q),
+/// x = q(1 − e^{−2sτ}) / ((s − a) + (s + a)e^{−2sτ}), s − a = q/(s + a) for a > 0.
+fn scalar_mode(a: f64, q: f64, tau: f64) -> f64 {
+    let s = (a * a + q).sqrt();
+    let s_minus_a = if a > 0.0 { q / (s + a) } else { s - a };
+    q * -(-2.0 * s * tau).exp_m1() / (s_minus_a + (s + a) * (-2.0 * s * tau).exp())
+}
+
+/// An unstable mode weighted by q down to 1e-14 beside a stable one: every
+/// X(t) returned is within the promised tolerance of the exact solution,
+/// relative to the larger of X(t) and X∞, and where the closed form cancels
+/// (the weak mode still far below its steady state) the solver says so
+/// instead of answering.
+#[test]
+fn finite_horizon_is_accurate_or_refused() {
+    let seed: u64 = rand::random();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let a = dmatrix![1.0, 0.0; 0.0, -1.0];
+    let identity = DMatrix::<f64>::identity(2, 2);
+    let zero = DMatrix::zeros(2, 2);
+    let horizon_secs = 30.0;
+    let (mut answered, mut refused) = (0, 0);
+    for _ in 0..300 {
+        let q_weak = 10f64.powf(rng.random_range(-14.0..0.0));
+        let q = dmatrix![q_weak, 0.0; 0.0, 1.0];
+        let t: f64 = rng.random_range(0.0..=horizon_secs);
+        let tau = horizon_secs - t;
+        let want = DMatrix::from_diagonal(&nalgebra::dvector![
+            scalar_mode(1.0, q_weak, tau),
+            scalar_mode(-1.0, 1.0, tau)
+        ]);
+        let steady = DMatrix::from_diagonal(&nalgebra::dvector![
+            1.0 + (1.0 + q_weak).sqrt(),
+            2f64.sqrt() - 1.0
+        ]);
+        match differential_care(
+            &a,
+            &identity,
+            &q,
+            &identity,
+            None,
+            &zero,
+            horizon_secs,
+            &[t],
+        ) {
+            Ok(sol) => {
+                answered += 1;
+                let error = (&sol.x[0] - &want).norm() / want.norm().max(steady.norm());
+                assert!(
+                    error <= FINITE_HORIZON_TOLERANCE,
+                    "seed {seed}: q = {q_weak:e}, t = {t}: X = {} against {want} ({error:e})",
+                    sol.x[0]
+                );
+            }
+            Err(e) => {
+                refused += 1;
+                assert!(matches!(e, Error::Inaccurate { .. }), "seed {seed}: {e}");
+                let text = e.to_string();
+                assert!(!text.contains('\n') && text.contains("exceeds"), "{text}");
+            }
+        }
+    }
+    // The draws cover both sides.
+    assert!(
+        answered > 100 && refused > 10,
+        "seed {seed}: {answered} answered, {refused} refused"
+    );
+    // Well inside the cancelling region the estimate is far beyond the tolerance.
+    let q = dmatrix![1e-12, 0.0; 0.0, 1.0];
+    let e = differential_care(
+        &a,
+        &identity,
+        &q,
+        &identity,
+        None,
+        &zero,
+        horizon_secs,
+        &[16.0],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, Error::Inaccurate { estimate, .. } if estimate > 1e-4),
+        "{e}"
+    );
 }
