@@ -36,9 +36,11 @@
 # target/mutants/<module>.shard-<k>-of-<n>/. The table adds up every shard of
 # one n that has results (a larger sample), says which shards they are and
 # gives a 95 % interval for the whole module's score. MUTANTS_ITERATE=1 with
-# MUTANTS_SHARD=k/n retests exactly what that shard did not catch; before it
-# runs, every mutant to retest must still exist in the source (a line moved
-# by an edit renames a mutant, which would otherwise drop out of the count).
+# MUTANTS_SHARD=k/n retests exactly what that shard did not catch. A mutant's
+# name holds its line, so the names are first carried along the edits since
+# the shard's last run (scripts/mutant_names.py, from the commit it recorded);
+# one whose line an edit changed or removed stops the retest, unless
+# MUTANTS_DROP_GONE=1, which drops it from the sample and lists it in the table.
 #
 # Results: target/mutants/<module>/mutants.out/ (outcomes.json, missed.txt, logs).
 # The table in MUTANTS.md between the `mutants:begin` and `mutants:end`
@@ -206,16 +208,33 @@ run_module() {
                 sort -u "$dir/retest.txt" | comm -12 - "$dir/retest.new" >"$dir/retest.tmp"
                 mv "$dir/retest.tmp" "$dir/retest.new"
             fi
-            # Checked before anything is written, so that a refused retest
-            # leaves the last run's results as they were.
-            local gone
-            gone=$(list_mutants "$name" | sort -u | comm -13 - "$dir/retest.new")
-            if [ -n "$gone" ]; then
-                rm -f "$dir/retest.new"
-                echo "these mutants of the last run no longer exist (an edit moved or removed their lines):" >&2
-                echo "$gone" >&2
-                echo "run the shard again from the start (without MUTANTS_ITERATE)" >&2
-                exit 1
+            # The names hold lines: carry them along the edits since the last
+            # run (scripts/mutant_names.py). Checked before anything is
+            # written, so that a refused retest leaves the results as they were.
+            list_mutants "$name" | sort -u >"$dir/current.tmp"
+            local base lost
+            base=$(cat "$dir/commit.txt" 2>/dev/null || echo HEAD)
+            if python3 scripts/mutant_names.py "$base" "$dir/retest.new" "$dir/current.tmp" \
+                >"$dir/retest.mapped" 2>"$dir/lost.tmp"; then
+                lost=""
+            else
+                lost=$(cat "$dir/lost.tmp")
+            fi
+            rm -f "$dir/current.tmp" "$dir/lost.tmp"
+            if [ -n "$lost" ]; then
+                if [ "${MUTANTS_DROP_GONE:-0}" = 1 ] && ! grep -qv "its line was changed or removed\|not a mutant any more" <<<"$lost"; then
+                    # Kept in the table's list of what left the sample.
+                    sed "s/^/$(git rev-parse --short HEAD): /" <<<"$lost" >>"$dir/dropped.txt"
+                    echo "dropped, their code is gone since $base:" >&2
+                    echo "$lost" >&2
+                else
+                    rm -f "$dir/retest.new" "$dir/retest.mapped"
+                    echo "these mutants of the last run cannot be retested on the source as it is:" >&2
+                    echo "$lost" >&2
+                    echo "MUTANTS_DROP_GONE=1 drops those whose code is gone (the table lists them);" \
+                        "or run the shard again from the start (without MUTANTS_ITERATE)" >&2
+                    exit 1
+                fi
             fi
         fi
         # Add what the last run caught (or found unviable) to the earlier
@@ -237,7 +256,8 @@ for o in json.loads((d / "mutants.out" / "outcomes.json").read_text())["outcomes
 prev.write_text(json.dumps(counts))
 PY
         if $retest_shard; then
-            mv "$dir/retest.new" "$dir/retest.txt"
+            rm -f "$dir/retest.new"
+            mv "$dir/retest.mapped" "$dir/retest.txt"
             iterate=(--re "$(python3 -c 'import re, sys
 print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")$")' "$dir/retest.txt")")
         else
@@ -263,6 +283,12 @@ print("^(" + "|".join(re.escape(l.rstrip("\n")) for l in open(sys.argv[1])) + ")
         "${timeout[@]}" --minimum-test-timeout 60 -o "target/mutants/$label"
         "--cargo-arg=--config=profile.dev.package.$crate.opt-level=0" "${args[@]}")
     quoted "${cmd[@]}" >"$dir/command.txt"
+    # What the mutant names refer to, for a later retest (mutant_names.py).
+    if git diff --quiet HEAD -- crates; then
+        git rev-parse HEAD >"$dir/commit.txt"
+    else
+        echo "uncommitted changes under crates/" >"$dir/commit.txt"
+    fi
     date -u +"%Y-%m-%d %H:%M UTC" >"$dir/date.txt"
     echo "== $label: $(cat "$dir/command.txt")" >&2
     # cargo-mutants exits 2 when mutants were missed, 3 on timeouts: the table says which.
@@ -364,7 +390,8 @@ def read_run(d):
             counts[k] = counts.get(k, 0) + v
     date = (d / "date.txt").read_text().strip() if (d / "date.txt").exists() else ""
     command = (d / "command.txt").read_text().strip() if (d / "command.txt").exists() else None
-    return counts, missed, date, command, prev.exists()
+    dropped = (d / "dropped.txt").read_text().splitlines() if (d / "dropped.txt").exists() else []
+    return counts, missed, date, command, prev.exists(), dropped
 
 def shard_of(d):
     """(k, n) of a shard's results, None for a run of the whole module."""
@@ -395,9 +422,10 @@ for name in modules:
         sys.exit(f"{name}: shards of different sizes ({shards}) do not add up to one sample; "
                  f"remove the results of one size under {out_root}")
     counts = {"CaughtMutant": 0, "MissedMutant": 0, "Unviable": 0, "Timeout": 0}
-    missed, dates = [], []
+    missed, dates, dropped = [], [], []
     for d in runs:
-        c, m, date, command, iterated = read_run(d)
+        c, m, date, command, iterated, gone = read_run(d)
+        dropped += gone
         for k, v in c.items():
             counts[k] = counts.get(k, 0) + v
         missed += m
@@ -419,6 +447,11 @@ for name in modules:
         missed_lists.append(f"- {name}:\n" + "\n".join(f"  - `{m}`" for m in missed))
     else:
         missed_lists.append(f"- {name}: none")
+    if dropped:
+        # `commit: name (why)`: missed by the sample, then their code went.
+        missed_lists[-1] += ("\n  - left the sample, missed until an edit removed their code"
+                             " (commit of the edit's retest, the mutant, why):\n"
+                             + "\n".join(f"    - `{g}`" for g in dropped))
 # Entries of the earlier list about modules whose rows were kept, in front.
 missed_lists = ["\n".join(e) for e in old_missed if entry_modules(e) & kept] + missed_lists
 
