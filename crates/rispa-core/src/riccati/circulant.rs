@@ -519,6 +519,9 @@ fn sweep<const P: usize, const M: usize>(
         if !self_conjugate {
             if let Some(x0) = previous {
                 if let Some(x) = newton_frequency::<P, M>(problem, k, tw, x0, out) {
+                    #[cfg(test)]
+                    super::test_hooks::FREQUENCIES_BY_NEWTON
+                        .set(super::test_hooks::FREQUENCIES_BY_NEWTON.get() + 1);
                     previous = Some(x);
                     continue;
                 }
@@ -1073,6 +1076,41 @@ mod tests {
         BlockCirculantProblem::new(5, a, b, skew(1e-16), r, vec![]).unwrap();
     }
 
+    /// The symmetry check of Q's and R's generators is relative to their
+    /// size: the same relative skew is refused or accepted alike whether the
+    /// weights are of order 1e-8 or 1e8.
+    #[test]
+    fn the_symmetry_check_is_relative_to_the_weights() {
+        let q1 = DMatrix::from_row_slice(2, 2, &[0.1, 0.2, 0.3, 0.4]);
+        let weights = |scale: f64, relative_skew: f64| {
+            let mut q4 = q1.transpose() * scale;
+            q4[(0, 1)] += relative_skew * 4.0 * scale;
+            vec![
+                (0, DMatrix::identity(2, 2) * 4.0 * scale),
+                (1, q1.clone() * scale),
+                (4, q4),
+            ]
+        };
+        let build = |q| {
+            BlockCirculantProblem::new(
+                5,
+                vec![(0, m(2, 2, -1.0))],
+                vec![(0, m(2, 1, 1.0))],
+                q,
+                vec![(0, m(1, 1, 1.0))],
+                vec![],
+            )
+        };
+        for scale in [1e-8, 1.0, 1e8] {
+            assert!(build(weights(scale, 1e-13)).is_ok(), "scale {scale:e}");
+            let err = build(weights(scale, 1e-6)).unwrap_err();
+            assert!(
+                matches!(err, Error::NotSymmetric { .. }),
+                "scale {scale:e}: {err}"
+            );
+        }
+    }
+
     /// Dense data are read in the given groups only if the groups are equal
     /// in size and partition the states and inputs, with in-range indices.
     #[test]
@@ -1108,6 +1146,64 @@ mod tests {
         for _ in 0..50 {
             check::<1>(&mut rng);
             check::<2>(&mut rng);
+        }
+    }
+
+    /// On a well-conditioned ring of eight groups, every frequency that is
+    /// not its own conjugate (k = 1, 2, 3) is solved by Newton from its
+    /// neighbour's X, for each of the four small group shapes, and the result
+    /// is the dense solver's: the fast path is taken, not only its fallback.
+    #[test]
+    fn small_groups_take_the_newton_path_at_every_frequency() {
+        use crate::riccati::test_hooks::FREQUENCIES_BY_NEWTON;
+        let (seed, mut rng) = crate::riccati::seeded_rng();
+        let count = 8;
+        for (p, mb) in [(1, 1), (1, 2), (2, 1), (2, 2)] {
+            let mut draw = |r: usize, c: usize, size: f64| {
+                DMatrix::from_fn(r, c, |_, _| size * rng.random_range(-1.0..1.0))
+            };
+            let a0 = draw(p, p, 0.3) - DMatrix::identity(p, p);
+            let a1 = draw(p, p, 0.2);
+            let b0 = draw(p, mb, 0.5) + DMatrix::from_element(p, mb, 1.0);
+            let problem = BlockCirculantProblem::new(
+                count,
+                vec![(0, a0), (1, a1)],
+                vec![(0, b0)],
+                vec![(0, DMatrix::identity(p, p))],
+                vec![(0, DMatrix::identity(mb, mb))],
+                vec![],
+            )
+            .unwrap();
+            FREQUENCIES_BY_NEWTON.set(0);
+            let fast = care_block_circulant(&problem, &RiccatiOptions::default()).unwrap();
+            assert_eq!(
+                FREQUENCIES_BY_NEWTON.get(),
+                3,
+                "seed {seed}: p = {p}, m = {mb}"
+            );
+            // The same problem through the dense solver.
+            let n = count * p;
+            let dense_of = |g: &[(usize, DMatrix<f64>)], rows: usize, cols: usize| {
+                let mut blocks = vec![DMatrix::zeros(rows, cols); count];
+                for (d, m) in g {
+                    blocks[*d] += m;
+                }
+                expand(&blocks)
+            };
+            let a = dense_of(&problem.a, p, p);
+            let b = dense_of(&problem.b, p, mb);
+            let q = DMatrix::identity(n, n);
+            let r = DMatrix::identity(count * mb, count * mb);
+            let options = RiccatiOptions {
+                exploit_structure: false,
+                ..RiccatiOptions::default()
+            };
+            let slow = crate::riccati::care_with(&a, &b, &q, &r, None, &options).unwrap();
+            let difference = (fast.x_dense() - &slow.x).norm() / slow.x.norm();
+            assert!(
+                difference < 1e-10,
+                "seed {seed}: p = {p}, m = {mb}: {difference:e}"
+            );
         }
     }
 

@@ -658,6 +658,9 @@ pub(crate) mod test_hooks {
         pub static FAIL_DOUBLING: Cell<usize> = const { Cell::new(0) };
         /// Counts the Newton–Kleinman refinements that went over to Bartels–Stewart.
         pub static BARTELS_STEWART_RETRIES: Cell<usize> = const { Cell::new(0) };
+        /// Counts the frequencies of a block-circulant CARE that the fast
+        /// path (Newton from the previous frequency's X) solved.
+        pub static FREQUENCIES_BY_NEWTON: Cell<usize> = const { Cell::new(0) };
     }
 }
 
