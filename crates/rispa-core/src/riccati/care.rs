@@ -350,8 +350,12 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
     }
     let u11 = schur.z.view((0, 0), (n, n)).clone_owned();
     let u21 = schur.z.view((n, 0), (n, n)).clone_owned();
-    let sv = u11.singular_values();
-    let condition = sv.max() / sv.min();
+    let iterations = super::checks::svd_iterations(n);
+    let condition =
+        nalgebra::SVD::try_new_unordered(u11.clone(), false, false, f64::EPSILON, iterations)
+            .map_or(f64::NAN, |svd| {
+                svd.singular_values.max() / svd.singular_values.min()
+            });
     if !(condition < SUBSPACE_CONDITION_LIMIT) {
         return Err(Error::IllConditioned { condition });
     }

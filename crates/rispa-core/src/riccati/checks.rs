@@ -2,7 +2,7 @@
 
 use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::{DMatrix, SymmetricEigen, SVD};
 use num_complex::Complex64;
 
 /// Largest relative asymmetry $\lVert M - M^\mathsf{T}\rVert_F / \lVert M\rVert_F$
@@ -430,7 +430,20 @@ const BOUNDARY_ROUNDING: f64 = 100.0;
 /// smallest singular value (which approximate the left and right
 /// eigenvectors), at most $1/\varepsilon$.
 fn eigenvalue_condition(shifted: &DMatrix<Complex64>) -> f64 {
-    let svd = shifted.clone().svd(true, true);
+    // nalgebra's SVD never converges on non-finite data (and its sorting
+    // panics on NaN): such data, or an SVD that stops at its iteration bound,
+    // counts as the worst condition.
+    if shifted
+        .iter()
+        .any(|z| !(z.re.is_finite() && z.im.is_finite()))
+    {
+        return 1.0 / f64::EPSILON;
+    }
+    let iterations = svd_iterations(shifted.nrows());
+    let Some(svd) = SVD::try_new_unordered(shifted.clone(), true, true, f64::EPSILON, iterations)
+    else {
+        return 1.0 / f64::EPSILON;
+    };
     let (Some(u), Some(v_t)) = (&svd.u, &svd.v_t) else {
         return 1.0 / f64::EPSILON;
     };
@@ -454,7 +467,16 @@ fn sigma_min(m: DMatrix<Complex64>) -> f64 {
     if m.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
         return f64::NAN;
     }
-    m.singular_values().min()
+    let iterations = svd_iterations(m.nrows().max(m.ncols()));
+    SVD::try_new_unordered(m, false, false, f64::EPSILON, iterations)
+        .map_or(f64::NAN, |svd| svd.singular_values.min())
+}
+
+/// A bound on the QR sweeps of an SVD of an n×n matrix (a few per singular
+/// value converge it; without a bound, bad data would hang the caller: the
+/// bound 0 of `nalgebra::SVD::try_new_unordered`, which `svd()` uses, is none).
+pub(crate) fn svd_iterations(n: usize) -> usize {
+    1000 + 100 * n
 }
 
 /// PBH tests on the eigenvalues of $\tilde A$ on or near the boundary (and, if
@@ -569,6 +591,23 @@ mod tests {
             | Error::NotSymmetric { what, .. } => what.clone(),
             other => panic!("unexpected {other}"),
         }
+    }
+
+    /// Data that is not finite (an overflow upstream) gives an answer, not a
+    /// hang: nalgebra's SVD iterates forever on NaN or infinite entries.
+    #[test]
+    fn svds_of_non_finite_data_return() {
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut m = DMatrix::from_fn(4, 4, |i, j| Complex64::new((i + 2 * j) as f64, 0.5));
+            m[(1, 2)] = Complex64::new(bad, 0.0);
+            assert_eq!(eigenvalue_condition(&m), 1.0 / f64::EPSILON, "{bad}");
+        }
+        let fine = DMatrix::from_fn(3, 3, |i, j| {
+            Complex64::new(if i == j { 2.0 + i as f64 } else { 0.0 }, 0.0)
+        });
+        // A normal matrix: its eigenvalues are perfectly conditioned.
+        let shifted = fine - DMatrix::identity(3, 3) * Complex64::new(2.0, 0.0);
+        assert!((eigenvalue_condition(&shifted) - 1.0).abs() < 1e-12);
     }
 
     /// Each input is checked for its shape, finiteness and (Q, R) symmetry,

@@ -314,7 +314,12 @@ fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), Schur
 fn standardize_all(t: &mut DMatrix<f64>, z: &mut DMatrix<f64>) {
     let n = t.nrows();
     let mut k = 0;
-    while k + 1 < n {
+    // Each pass finishes one or two rows: n passes are always enough (and a
+    // defect that stops k from advancing fails the checks instead of hanging).
+    for _ in 0..n {
+        if k + 1 >= n {
+            break;
+        }
         if t[(k + 1, k)] != 0.0 {
             standardize_block(t, z, k);
             // Whether it stayed 2×2 or split, both rows are now final.
@@ -611,7 +616,9 @@ pub(crate) fn reorder(
 ) -> Result<usize, SwapRejected> {
     let n = s.t.nrows();
     let mut ks = 0; // rows 0..ks hold only selected blocks
-    loop {
+                    // Every pass puts at least one more selected block in place, so n passes
+                    // are enough; one more means no progress, reported as a rejected swap.
+    for _ in 0..=n {
         // Skip selected blocks already in place, then find the next selected block.
         let mut pos = ks;
         let mut found = None;
@@ -628,7 +635,7 @@ pub(crate) fn reorder(
             pos += size;
         }
         let Some((mut here, mut size)) = found else {
-            break;
+            return Ok(ks);
         };
         while here > ks {
             let prev = if here >= 2 && s.t[(here - 1, here - 2)] != 0.0 {
@@ -643,7 +650,10 @@ pub(crate) fn reorder(
         }
         ks = here + size;
     }
-    Ok(ks)
+    Err(SwapRejected {
+        position: ks,
+        relative_error: f64::INFINITY,
+    })
 }
 
 #[cfg(test)]
