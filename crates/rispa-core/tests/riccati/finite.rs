@@ -114,6 +114,10 @@ fn random_systems_with_cross_term_match_rk4() {
         let reference = rk4(&a, &b, &q, &r, &s, &f, horizon, 3000);
         let err = (&sol.x[0] - &reference).norm() / reference.norm();
         assert!(err < 1e-10, "{err:e}");
+        // K(t) = R⁻¹(BᵀX(t) + Sᵀ), with R = I.
+        let k = b.transpose() * &reference + s.transpose();
+        let err = (&sol.gains[0] - &k).norm() / k.norm();
+        assert!(err < 1e-10, "gain: {err:e}");
     }
 }
 
@@ -143,6 +147,11 @@ fn bad_arguments_are_rejected() {
         call(&DMatrix::identity(2, 2), 1.0, &[0.0]),
         Err(Error::DimensionMismatch { .. })
     ));
+    // F must be symmetric (to the relative symmetry tolerance).
+    let two = DMatrix::<f64>::identity(2, 2);
+    let skew = dmatrix![1.0, 0.5; 0.0, 1.0];
+    let e = differential_care(&two, &two, &two, &two, None, &skew, 1.0, &[0.0]).unwrap_err();
+    assert!(matches!(e, Error::NotSymmetric { .. }), "{e}");
     // No stabilizing solution: the method says so.
     let e =
         differential_care(&one, &dmatrix![0.0], &one, &one, None, &one, 1.0, &[0.0]).unwrap_err();

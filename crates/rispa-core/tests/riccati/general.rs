@@ -56,6 +56,23 @@ fn pencil_eigenvalues(
     eigenvalues(&m).expect("eigenvalues")
 }
 
+/// Each reported eigenvalue matches a distinct recomputed one.
+fn same_spectrum(reported: &[C64], recomputed: &[C64], what: &str) {
+    assert_eq!(reported.len(), recomputed.len(), "{what}");
+    let scale = recomputed.iter().map(|l| l.norm()).fold(1.0, f64::max);
+    let mut left = recomputed.to_vec();
+    for l in reported {
+        let (i, d) = left
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (i, (l - m).norm()))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap();
+        assert!(d <= 1e-8 * scale, "{what}: {l} is {d:e} from the nearest");
+        left.swap_remove(i);
+    }
+}
+
 #[test]
 fn descriptor_care_and_dare_solve_the_generalized_equations() {
     let mut rng = ChaCha8Rng::seed_from_u64(41);
@@ -82,9 +99,13 @@ fn descriptor_care_and_dare_solve_the_generalized_equations() {
             .solve(&(b.transpose() * &sol.x * &e + s.transpose()))
             .unwrap();
         assert!((&sol.gain - &k).norm() <= 1e-10 * k.norm());
-        assert!(pencil_eigenvalues(&a, &b, &sol.gain, Some(&e))
-            .iter()
-            .all(|l| l.re < 0.0));
+        let pencil = pencil_eigenvalues(&a, &b, &sol.gain, Some(&e));
+        assert!(pencil.iter().all(|l| l.re < 0.0));
+        same_spectrum(
+            &sol.closed_loop_eigenvalues,
+            &pencil,
+            &format!("CARE n={n}"),
+        );
 
         let spectral_radius = pencil_eigenvalues(&a, &b, &DMatrix::zeros(m, n), Some(&e))
             .iter()
@@ -103,9 +124,19 @@ fn descriptor_care_and_dare_solve_the_generalized_equations() {
         .unwrap_or_else(|err| panic!("DARE n={n}: {err}"));
         let rel = dare_residual(&ad, &b, &q, &r, Some(&s), Some(&e), &sol.x).unwrap();
         assert!(rel <= sol.residual_floor, "DARE n={n}: residual {rel:e}");
-        assert!(pencil_eigenvalues(&ad, &b, &sol.gain, Some(&e))
-            .iter()
-            .all(|l| l.norm() < 1.0));
+        // K = (R + BᵀXB)⁻¹(BᵀXA + Sᵀ), and the pencil (A − BK, E) is Schur stable.
+        let k = (&r + b.transpose() * &sol.x * &b)
+            .lu()
+            .solve(&(b.transpose() * &sol.x * &ad + s.transpose()))
+            .unwrap();
+        assert!((&sol.gain - &k).norm() <= 1e-10 * k.norm(), "DARE n={n}");
+        let pencil = pencil_eigenvalues(&ad, &b, &sol.gain, Some(&e));
+        assert!(pencil.iter().all(|l| l.norm() < 1.0));
+        same_spectrum(
+            &sol.closed_loop_eigenvalues,
+            &pencil,
+            &format!("DARE n={n}"),
+        );
     }
 }
 
