@@ -1158,18 +1158,30 @@ mod tests {
         use crate::riccati::test_hooks::FREQUENCIES_BY_NEWTON;
         let (seed, mut rng) = crate::riccati::seeded_rng();
         let count = 8;
-        for (p, mb) in [(1, 1), (1, 2), (2, 1), (2, 2)] {
+        // The last case weights only the first state of each group: Q̂ is
+        // singular at every frequency, which the fast path must still take.
+        for (p, mb, singular_q) in [
+            (1, 1, false),
+            (1, 2, false),
+            (2, 1, false),
+            (2, 2, false),
+            (2, 1, true),
+        ] {
             let mut draw = |r: usize, c: usize, size: f64| {
                 DMatrix::from_fn(r, c, |_, _| size * rng.random_range(-1.0..1.0))
             };
             let a0 = draw(p, p, 0.3) - DMatrix::identity(p, p);
             let a1 = draw(p, p, 0.2);
             let b0 = draw(p, mb, 0.5) + DMatrix::from_element(p, mb, 1.0);
+            let mut q0 = DMatrix::identity(p, p);
+            if singular_q {
+                q0[(p - 1, p - 1)] = 0.0;
+            }
             let problem = BlockCirculantProblem::new(
                 count,
                 vec![(0, a0), (1, a1)],
                 vec![(0, b0)],
-                vec![(0, DMatrix::identity(p, p))],
+                vec![(0, q0.clone())],
                 vec![(0, DMatrix::identity(mb, mb))],
                 vec![],
             )
@@ -1179,10 +1191,9 @@ mod tests {
             assert_eq!(
                 FREQUENCIES_BY_NEWTON.get(),
                 3,
-                "seed {seed}: p = {p}, m = {mb}"
+                "seed {seed}: p = {p}, m = {mb}, singular Q: {singular_q}"
             );
             // The same problem through the dense solver.
-            let n = count * p;
             let dense_of = |g: &[(usize, DMatrix<f64>)], rows: usize, cols: usize| {
                 let mut blocks = vec![DMatrix::zeros(rows, cols); count];
                 for (d, m) in g {
@@ -1192,7 +1203,7 @@ mod tests {
             };
             let a = dense_of(&problem.a, p, p);
             let b = dense_of(&problem.b, p, mb);
-            let q = DMatrix::identity(n, n);
+            let q = dense_of(&problem.q, p, p);
             let r = DMatrix::identity(count * mb, count * mb);
             let options = RiccatiOptions {
                 exploit_structure: false,
