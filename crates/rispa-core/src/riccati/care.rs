@@ -95,36 +95,49 @@ const NEAR_AXIS: f64 = 1e-7;
 ///
 /// For state i, scaling by f multiplies column i of $\tilde A$ and row/column i of
 /// $\tilde Q$ by f, and row i of $\tilde A$ and row/column i of $G$ by 1/f; f is
-/// chosen, Parlett–Reinsch style, to bring the two 1-norm sums together.
+/// chosen, Parlett–Reinsch style, to bring the two 1-norm sums together. The
+/// diagonal entries $\tilde Q_{ii}$ and $G_{ii}$ scale by f² and 1/f², so the
+/// step that balances the off-diagonal sums (f² = row/column) would overshoot
+/// a state they dominate by twice the exponent, and flip back and forth: the
+/// step is halved while that lowers the state's exact new sum.
 pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Vec<f64> {
     let n = a.nrows();
     let mut t = vec![1.0f64; n];
     for _sweep in 0..30 {
         let mut changed = false;
         for i in 0..n {
-            let mut c = 0.0;
-            let mut r = 0.0;
+            // Column (Ã, Q̃) and row (Ã, G) sums, their diagonal parts apart.
+            let (mut c, mut r) = (0.0, 0.0);
             for j in 0..n {
                 if j != i {
                     c += a[(j, i)].abs() * t[i] / t[j];
                     r += a[(i, j)].abs() * t[j] / t[i];
+                    c += q[(i, j)].abs() * t[i] * t[j];
+                    r += g[(i, j)].abs() / (t[i] * t[j]);
                 }
-                c += q[(i, j)].abs() * t[i] * t[j];
-                r += g[(i, j)].abs() / (t[i] * t[j]);
             }
-            if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
+            let c_diag = q[(i, i)].abs() * t[i] * t[i];
+            let r_diag = g[(i, i)].abs() / (t[i] * t[i]);
+            let (column, row) = (c + c_diag, r + r_diag);
+            if column == 0.0 || row == 0.0 || !column.is_finite() || !row.is_finite() {
                 continue;
             }
-            let k = (0.5 * (r / c).log2()).round();
+            let sum_after = |k: f64| {
+                let f = 2f64.powi(k as i32);
+                c * f + c_diag * f * f + r / f + r_diag / (f * f)
+            };
+            let mut k = (0.5 * (row / column).log2()).round();
+            while k.abs() >= 2.0 && sum_after((k / 2.0).trunc()) < sum_after(k) {
+                k = (k / 2.0).trunc();
+            }
             if k == 0.0 {
                 continue;
             }
-            let f = 2f64.powi(k as i32);
-            let new_t = t[i] * f;
+            let new_t = t[i] * 2f64.powi(k as i32);
             if !(2f64.powi(-300)..=2f64.powi(300)).contains(&new_t) {
                 continue;
             }
-            if c * f + r / f < 0.95 * (c + r) {
+            if sum_after(k) < 0.95 * (column + row) {
                 t[i] = new_t;
                 changed = true;
             }
@@ -659,6 +672,64 @@ mod tests {
         let cr = draw(m, m);
         let r = &cr * cr.transpose() + DMatrix::identity(m, m) * 0.5;
         prepare_with(&a, &b, &q, &r, None, "s", true).unwrap()
+    }
+
+    /// A problem whose states are balanced already (A symmetric, G = Q: each
+    /// state's column sums equal its row sums exactly) is left as it is, at
+    /// any scale of the entries; and the scaling is always by powers of two
+    /// (exact in floating point).
+    #[test]
+    fn balancing_leaves_a_balanced_problem_alone() {
+        let (seed, mut rng) = crate::riccati::seeded_rng();
+        for case in 0..200 {
+            let n = rng.random_range(2..=9);
+            let off = 10f64.powf(rng.random_range(-4.0..2.0));
+            let weight = 10f64.powf(rng.random_range(-6.0..3.0));
+            let mut a = DMatrix::from_fn(n, n, |_, _| off * rng.random_range(-1.0..1.0));
+            a = &a + a.transpose();
+            let c = DMatrix::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+            let q = (&c * c.transpose()) * weight;
+            let t = balance(&a, &q, &q);
+            assert!(
+                t.iter().all(|&f| f == 1.0),
+                "seed {seed}, case {case}: {t:?}"
+            );
+            // Scaled by powers of two only, whatever it does.
+            let g = DMatrix::from_fn(n, n, |i, j| if i == j { 1e6 } else { 0.0 });
+            for f in balance(&a, &g, &q) {
+                assert_eq!(f, 2f64.powi(f.log2().round() as i32), "seed {seed}: {f}");
+            }
+        }
+    }
+
+    /// States that nothing couples are balanced exactly: t⁴ = G_ii/Q̃_ii (the
+    /// diagonal entries scale by t² and 1/t²), in one step each, for ratios up
+    /// to 2⁸⁰ either way.
+    #[test]
+    fn balancing_decoupled_states_is_exact() {
+        let (seed, mut rng) = crate::riccati::seeded_rng();
+        for _ in 0..100 {
+            let n = rng.random_range(1..=8);
+            let exponents: Vec<i32> = (0..n).map(|_| rng.random_range(-20..=20)).collect();
+            let a = DMatrix::from_fn(n, n, |i, j| if i == j { -1.0 } else { 0.0 });
+            let q = DMatrix::from_fn(n, n, |i, j| {
+                if i == j {
+                    2f64.powi(rng.random_range(-8..=8))
+                } else {
+                    0.0
+                }
+            });
+            let g = DMatrix::from_fn(n, n, |i, j| {
+                if i == j {
+                    q[(i, i)] * 2f64.powi(4 * exponents[i])
+                } else {
+                    0.0
+                }
+            });
+            let t = balance(&a, &g, &q);
+            let want: Vec<f64> = exponents.iter().map(|&e| 2f64.powi(e)).collect();
+            assert_eq!(t, want, "seed {seed}");
+        }
     }
 
     /// The exact line search returns the minimizer of the residual's quartic
