@@ -129,7 +129,8 @@ fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), Schur
     let nz = z.nrows();
     let mut i = n - 1; // bottom of the active block
     let mut total = 0usize;
-    loop {
+    // Each pass deflates at least the block at the bottom: n passes at most.
+    for _ in 0..n {
         let mut l = 0usize;
         let mut converged = false;
         let mut its_since_deflation = 0usize;
@@ -210,10 +211,12 @@ fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), Schur
                 }
             };
 
-            // Look for two consecutive small subdiagonal entries.
+            // Look for two consecutive small subdiagonal entries, from row
+            // i − 2 up to l at the most.
             let mut m = i - 2;
             let mut v = [0.0; 3];
-            loop {
+            for start in (l..=i - 2).rev() {
+                m = start;
                 let mut h21s = h[(m + 1, m)];
                 let s = (h[(m, m)] - rt2r).abs() + rt2i.abs() + h21s.abs();
                 h21s /= s;
@@ -234,7 +237,6 @@ fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), Schur
                 if h00 <= ulp * h01 {
                     break;
                 }
-                m -= 1;
             }
 
             // The double-shift QR sweep over rows m..=i.
@@ -302,11 +304,11 @@ fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), Schur
         }
         // Rows l..=i hold a 1×1 or 2×2 block; it is standardized afterwards.
         if l < 2 {
-            break;
+            return Ok(());
         }
         i = l - 1;
     }
-    Ok(())
+    Err(SchurNoConvergence { iterations: total })
 }
 
 /// Brings every 2×2 block of a quasi-triangular `t` into standard form and splits
