@@ -209,6 +209,25 @@ mod tests {
     use crate::riccati::checks::prepare_with;
     use rand::Rng;
 
+    /// The subspace system's condition is the spread of R's diagonal, by
+    /// magnitude; at the limit and beyond (and for a zero pivot) it is refused
+    /// with that number.
+    #[test]
+    fn the_subspace_condition_is_the_spread_of_the_diagonal() {
+        assert_eq!(
+            subspace_condition([2.0, -0.5, 1.0].into_iter()).unwrap(),
+            4.0
+        );
+        let limit = crate::riccati::SUBSPACE_CONDITION_LIMIT;
+        for diagonal in [[1.0, 1.0 / limit], [-3.0, 1e-20], [1.0, 0.0]] {
+            let want = diagonal[0].abs() / diagonal[1].abs();
+            match subspace_condition(diagonal.into_iter()) {
+                Err(Error::IllConditioned { condition }) => assert_eq!(condition, want),
+                other => panic!("{diagonal:?}: {other:?}"),
+            }
+        }
+    }
+
     /// The sign function's X before any refinement: its residual is about
     /// the square of the iteration's last change (1e-12), on both subspace
     /// solves (nalgebra's below `BLOCKED_ORDER` states, faer's from there).
