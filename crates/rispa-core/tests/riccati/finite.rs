@@ -180,6 +180,9 @@ fn finite_horizon_is_accurate_or_refused() {
     let identity = DMatrix::<f64>::identity(2, 2);
     let zero = DMatrix::zeros(2, 2);
     let horizon_secs = 30.0;
+    let solve = |q: &DMatrix<f64>, t: f64| {
+        differential_care(&a, &identity, q, &identity, None, &zero, horizon_secs, &[t])
+    };
     let (mut answered, mut refused) = (0, 0);
     for _ in 0..300 {
         let q_weak = 10f64.powf(rng.random_range(-14.0..0.0));
@@ -194,16 +197,7 @@ fn finite_horizon_is_accurate_or_refused() {
             1.0 + (1.0 + q_weak).sqrt(),
             2f64.sqrt() - 1.0
         ]);
-        match differential_care(
-            &a,
-            &identity,
-            &q,
-            &identity,
-            None,
-            &zero,
-            horizon_secs,
-            &[t],
-        ) {
+        match solve(&q, t) {
             Ok(sol) => {
                 answered += 1;
                 let error = (&sol.x[0] - &want).norm() / want.norm().max(steady.norm());
@@ -228,17 +222,7 @@ fn finite_horizon_is_accurate_or_refused() {
     );
     // Well inside the cancelling region the estimate is far beyond the tolerance.
     let q = dmatrix![1e-12, 0.0; 0.0, 1.0];
-    let e = differential_care(
-        &a,
-        &identity,
-        &q,
-        &identity,
-        None,
-        &zero,
-        horizon_secs,
-        &[16.0],
-    )
-    .unwrap_err();
+    let e = solve(&q, 16.0).unwrap_err();
     assert!(
         matches!(e, Error::Inaccurate { estimate, .. } if estimate > 1e-4),
         "{e}"

@@ -466,26 +466,21 @@ fn both_layouts_of_a_ring_are_found_with_their_groups() {
         let contiguous = random_circulant(count, p, mb, seed);
         let [a, b, q, r, s] = &contiguous;
         let found = detect_structure(a, b, q, r, Some(s));
-        let want = Structure::BlockCirculant {
+        // Group k's l-th member (of `size`, in `count` groups) at `index(k, l, size, count)`.
+        let layout = |index: fn(usize, usize, usize, usize) -> usize| Structure::BlockCirculant {
             states: (0..count)
-                .map(|k| (0..p).map(|l| k * p + l).collect())
+                .map(|k| (0..p).map(|l| index(k, l, p, count)).collect())
                 .collect(),
             inputs: (0..count)
-                .map(|k| (0..mb).map(|l| k * mb + l).collect())
+                .map(|k| (0..mb).map(|l| index(k, l, mb, count)).collect())
                 .collect(),
         };
+        let want = layout(|k, l, size, _| k * size + l);
         assert_eq!(found, want, "contiguous {count}×({p}, {mb})");
 
         let [a, b, q, r, s] = interleave(contiguous, count, p, mb);
         let found = detect_structure(&a, &b, &q, &r, Some(&s));
-        let want = Structure::BlockCirculant {
-            states: (0..count)
-                .map(|k| (0..p).map(|l| l * count + k).collect())
-                .collect(),
-            inputs: (0..count)
-                .map(|k| (0..mb).map(|l| l * count + k).collect())
-                .collect(),
-        };
+        let want = layout(|k, l, _, count| l * count + k);
         assert_eq!(found, want, "interleaved {count}×({p}, {mb})");
         agree(&a, &b, &q, &r, Some(&s));
     }
