@@ -13,10 +13,10 @@
 //! $A_cW_\infty + W_\infty A_c^\mathsf{T} + G = 0$ (differentiate to check: with
 //! $M = Y_T(I + WY_T)^{-1}$, $\dot M = -M\dot WM$ and $\dot W = \Phi G\Phi^\mathsf{T}$).
 //! Since $A_c$ is stable, every factor is bounded and decays: the formula is
-//! exact at any horizon (in exact arithmetic; see below), where a backward integrator of the (stiff, for soft
-//! bellows) equation must take steps below the fastest closed-loop time
-//! constant, and where the Davison–Maki form $e^{H\tau}$ of the Hamiltonian
-//! overflows. For $\tau \to \infty$ it gives $X_\infty$, for $\tau = 0$ exactly $F$.
+//! exact at any horizon (in exact arithmetic; see below), where a backward
+//! integrator of the (stiff, for soft bellows) equation must take steps below
+//! the fastest closed-loop time constant, and where the Davison–Maki form
+//! $e^{H\tau}$ of the Hamiltonian overflows. For $\tau \to \infty$ it gives $X_\infty$, for $\tau = 0$ exactly $F$.
 //! The cost is one CARE, one Lyapunov solve, and one matrix exponential and
 //! one n×n linear solve per requested time. It needs the stabilizing CARE
 //! solution to exist (stabilizable, no undetectable mode on the axis).
