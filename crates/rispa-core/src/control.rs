@@ -61,7 +61,7 @@ pub enum Gain {
         index: Vec<usize>,
     },
     /// A real symmetric block-circulant gain:
-    /// $u_i = -\sum_d (k_q[d]\,e_{q,(i+d)\bmod n} + k_v[d]\,e_{v,(i+d)\bmod n})$.
+    /// $u_i = -\sum_d (k_{q,d}\,e_{q,(i+d)\bmod n} + k_{v,d}\,e_{v,(i+d)\bmod n})$.
     Circulant(CirculantGain),
     /// A dense n × 2n gain.
     Dense(DMatrix<f64>),
