@@ -56,21 +56,11 @@ fn pencil_eigenvalues(
     eigenvalues(&m).expect("eigenvalues")
 }
 
-/// Each reported eigenvalue matches a distinct recomputed one.
+/// Each reported eigenvalue matches a distinct recomputed one, to 1e-8 of
+/// the spectral radius (or of 1).
 fn same_spectrum(reported: &[C64], recomputed: &[C64], what: &str) {
-    assert_eq!(reported.len(), recomputed.len(), "{what}");
     let scale = recomputed.iter().map(|l| l.norm()).fold(1.0, f64::max);
-    let mut left = recomputed.to_vec();
-    for l in reported {
-        let (i, d) = left
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (i, (l - m).norm()))
-            .min_by(|x, y| x.1.total_cmp(&y.1))
-            .unwrap();
-        assert!(d <= 1e-8 * scale, "{what}: {l} is {d:e} from the nearest");
-        left.swap_remove(i);
-    }
+    crate::support::assert_same_spectrum(reported, recomputed, 1e-8 * scale, what);
 }
 
 #[test]

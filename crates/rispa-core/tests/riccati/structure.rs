@@ -51,23 +51,10 @@ fn agree(
         "{:e}",
         fast.relative_residual
     );
-    let (ef, mut es) = (fast.closed_loop_eigenvalues, slow.closed_loop_eigenvalues);
-    assert_eq!(ef.len(), es.len());
-    let scale = es.iter().map(|e| e.norm()).fold(0.0, f64::max);
+    let (ef, es) = (fast.closed_loop_eigenvalues, slow.closed_loop_eigenvalues);
     // Each fast eigenvalue matches a distinct dense one.
-    for x in &ef {
-        let (i, d) = es
-            .iter()
-            .enumerate()
-            .map(|(i, y)| (i, (x - y).norm()))
-            .min_by(|p, q| p.1.total_cmp(&q.1))
-            .unwrap();
-        assert!(
-            d <= 1e-8 * scale,
-            "{x}: nearest dense eigenvalue {d:e} away"
-        );
-        es.swap_remove(i);
-    }
+    let scale = es.iter().map(|e| e.norm()).fold(0.0, f64::max);
+    crate::support::assert_same_spectrum(&ef, &es, 1e-8 * scale, "structured against dense");
 }
 
 #[test]

@@ -44,3 +44,25 @@ pub fn closed_loop_margin(
         .map(|e| if discrete { e.norm() - 1.0 } else { e.re })
         .fold(f64::NEG_INFINITY, f64::max)
 }
+
+/// Each reported eigenvalue matches a distinct recomputed one to within
+/// `tolerance` (absolute), and there are as many of each.
+pub fn assert_same_spectrum(
+    reported: &[nalgebra::Complex<f64>],
+    recomputed: &[nalgebra::Complex<f64>],
+    tolerance: f64,
+    what: &str,
+) {
+    assert_eq!(reported.len(), recomputed.len(), "{what}");
+    let mut left = recomputed.to_vec();
+    for l in reported {
+        let (i, d) = left
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (i, (l - m).norm()))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap();
+        assert!(d <= tolerance, "{what}: {l} is {d:e} from the nearest");
+        left.swap_remove(i);
+    }
+}
