@@ -161,10 +161,10 @@ fn bad_arguments_are_rejected() {
 /// x(τ) of dx/dτ = q + 2ax − x², x(0) = 0 (a scalar mode with b = r = 1 and
 /// F = 0), in a form with no cancellation: with s = √(a² + q),
 /// x = q(1 − e^{−2sτ}) / ((s − a) + (s + a)e^{−2sτ}), s − a = q/(s + a) for a > 0.
-fn scalar_mode(a: f64, q: f64, tau: f64) -> f64 {
+fn scalar_mode(a: f64, q: f64, tau_secs: f64) -> f64 {
     let s = (a * a + q).sqrt();
     let s_minus_a = if a > 0.0 { q / (s + a) } else { s - a };
-    q * -(-2.0 * s * tau).exp_m1() / (s_minus_a + (s + a) * (-2.0 * s * tau).exp())
+    q * -(-2.0 * s * tau_secs).exp_m1() / (s_minus_a + (s + a) * (-2.0 * s * tau_secs).exp())
 }
 
 /// An unstable mode weighted by q down to 1e-14 beside a stable one: every
@@ -180,30 +180,39 @@ fn finite_horizon_is_accurate_or_refused() {
     let identity = DMatrix::<f64>::identity(2, 2);
     let zero = DMatrix::zeros(2, 2);
     let horizon_secs = 30.0;
-    let solve = |q: &DMatrix<f64>, t: f64| {
-        differential_care(&a, &identity, q, &identity, None, &zero, horizon_secs, &[t])
+    let solve = |q: &DMatrix<f64>, t_secs: f64| {
+        differential_care(
+            &a,
+            &identity,
+            q,
+            &identity,
+            None,
+            &zero,
+            horizon_secs,
+            &[t_secs],
+        )
     };
     let (mut answered, mut refused) = (0, 0);
     for _ in 0..300 {
         let q_weak = 10f64.powf(rng.random_range(-14.0..0.0));
         let q = dmatrix![q_weak, 0.0; 0.0, 1.0];
-        let t: f64 = rng.random_range(0.0..=horizon_secs);
-        let tau = horizon_secs - t;
+        let t_secs: f64 = rng.random_range(0.0..=horizon_secs);
+        let tau_secs = horizon_secs - t_secs;
         let want = DMatrix::from_diagonal(&nalgebra::dvector![
-            scalar_mode(1.0, q_weak, tau),
-            scalar_mode(-1.0, 1.0, tau)
+            scalar_mode(1.0, q_weak, tau_secs),
+            scalar_mode(-1.0, 1.0, tau_secs)
         ]);
         let steady = DMatrix::from_diagonal(&nalgebra::dvector![
             1.0 + (1.0 + q_weak).sqrt(),
             2f64.sqrt() - 1.0
         ]);
-        match solve(&q, t) {
+        match solve(&q, t_secs) {
             Ok(sol) => {
                 answered += 1;
                 let error = (&sol.x[0] - &want).norm() / want.norm().max(steady.norm());
                 assert!(
                     error <= FINITE_HORIZON_TOLERANCE,
-                    "seed {seed}: q = {q_weak:e}, t = {t}: X = {} against {want} ({error:e})",
+                    "seed {seed}: q = {q_weak:e}, t = {t_secs} s: X = {} against {want} ({error:e})",
                     sol.x[0]
                 );
             }
