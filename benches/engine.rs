@@ -14,7 +14,8 @@ use rispa_core::generate::{GenerateRequest, ParamsSource, RingSpec};
 use rispa_core::params::{ParamOverrides, RingOverrides};
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::Integrator;
-use rispa_mcap::{generate_trajectory, GenerateInputs, Invocation};
+use rispa_mcap::Invocation;
+use rispa_ops::{generate_trajectory, GenerateInputs};
 
 /// The paper's 80 % step on a ring of `spas`, with neighbour spring `coupling_n_per_m` (N/m).
 fn request(spas: usize, coupling_n_per_m: f64, integrator: Integrator) -> GenerateRequest {
@@ -86,7 +87,7 @@ fn file(c: &mut Criterion) {
             let path = dir.join("stream.mcap");
             let _ = std::fs::remove_file(&path);
             black_box(
-                rispa_mcap::generate_file(&request, &inputs, &path, &mut |_| {
+                rispa_ops::generate_file(&request, &inputs, &path, &mut |_| {
                     ControlFlow::Continue(())
                 })
                 .unwrap(),

@@ -10,13 +10,13 @@
 
 use std::error::Error as StdError;
 
+use rispa_analysis::analysis::{analyze, AnalysisOptions};
+use rispa_analysis::calibration::Calibration;
 use rispa_core::params::ParamOverrides;
 use rispa_core::scenario::Scenario;
-use rispa_hw::analysis::{analyze, AnalysisOptions};
-use rispa_hw::calibration::Calibration;
-use rispa_hw::replay::ReplayPlan;
 use rispa_hw::RigConfig;
-use rispa_mcap::info::summarize;
+use rispa_lab::replay::ReplayPlan;
+use rispa_ops::info::summarize;
 
 /// Ring sizes the parameter and targets files are built for.
 const RING_SIZES: [usize; 3] = [1, 2, 5];

@@ -16,16 +16,17 @@ use std::sync::OnceLock;
 
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
+use rispa::analysis::calibration::Calibration;
 use rispa::core::generate::{GenerateRequest, ParamsSource, RingSpec};
 use rispa::core::params::ParamOverrides;
 use rispa::core::scenario::Scenario;
 use rispa::core::simulate::SimulationOptions;
-use rispa::hw::calibration::{CalibrateRequest, Calibration, CalibrationOptions};
 use rispa::hw::pacing::{Pacing, StopRequest};
-use rispa::hw::replay::{ReplayOptions, ReplayPlan, ReplayRequest};
 use rispa::hw::{MockConfig, RigConfig, RigSpec};
-use rispa::mcap::generate::{generate_trajectory, GenerateInputs};
+use rispa::lab::replay::{ReplayOptions, ReplayPlan, ReplayRequest};
+use rispa::lab::staircase::{CalibrateRequest, CalibrationOptions};
 use rispa::mcap::Invocation;
+use rispa::ops::generate::{generate_trajectory, GenerateInputs};
 
 /// A targets table with a header, a percentage, a comment and a blank line.
 const TARGETS_CSV: &str = "time_secs,spa0,spa1\n0,0.2,0.2\n0.1,50%,0.4\n# hold\n\n0.2,0.8,80%\n";

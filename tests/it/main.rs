@@ -3,5 +3,6 @@
 mod arbitrary_inputs;
 mod controllers;
 mod integrate;
+mod lab;
 mod mcap;
 mod pipeline;

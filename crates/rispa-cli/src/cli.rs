@@ -99,7 +99,7 @@ pub struct FigureSizeArgs {
     #[arg(long)]
     pub height_px: Option<u32>,
     /// PNG pixels per figure pixel.
-    #[arg(long, default_value_t = rispa_hw::figures::DEFAULT_PNG_SCALE, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = rispa_figures::DEFAULT_PNG_SCALE, allow_negative_numbers = true)]
     pub png_scale: f64,
 }
 

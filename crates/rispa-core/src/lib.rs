@@ -28,6 +28,7 @@
 //! # Ok::<(), rispa_core::Error>(())
 //! ```
 pub mod analysis;
+pub mod closed_loop;
 pub mod control;
 pub mod controller;
 pub mod defaults;
@@ -36,6 +37,7 @@ pub mod discretize;
 pub mod error;
 pub mod generate;
 pub mod geometry;
+pub mod identity;
 pub mod integrate;
 pub mod linalg;
 pub mod lyapunov;

@@ -305,61 +305,11 @@ pub enum Error {
         /// Why it was vented.
         reason: String,
     },
-    /// A trajectory that cannot be replayed on this rig (checked before any valve moves).
-    #[error("{message}")]
-    Trajectory {
-        /// What is wrong, with the numbers and what is allowed.
-        message: String,
-    },
-    /// A calibration that cannot be used: another rig, a bad file, a failed fit.
-    #[error("{message}")]
-    Calibration {
-        /// What is wrong, and what is expected.
-        message: String,
-    },
     /// A run option that is not allowed (e.g. `--speed max` on hardware).
     #[error("{message}")]
     Options {
         /// What is wrong, and what is allowed.
         message: String,
-    },
-    /// A file that has no data for the figure asked for (nothing is written).
-    #[error("{}: no {kind} figure: {why}", path.display())]
-    NoFigureData {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The figure kind asked for.
-        kind: &'static str,
-        /// What the file lacks.
-        why: String,
-    },
-    /// An output name a figure, report or layout cannot be written to (nothing is written).
-    #[error("-o {}: {why}", path.display())]
-    FigureOutput {
-        /// The output asked for.
-        path: std::path::PathBuf,
-        /// What is wrong and what is allowed.
-        why: String,
-    },
-    /// A figure that cannot be drawn (bad options, a drawing failure).
-    #[error("{message}")]
-    Figure {
-        /// What went wrong.
-        message: String,
-    },
-    /// The rig faulted during a run (a valve, a sensor, the hardware); it was vented.
-    #[error("{message}")]
-    RigFault {
-        /// What was seen, and what was done.
-        message: String,
-    },
-    /// A recording that could not be finished; what was recorded is in the temporary.
-    #[error("{cause}; what was recorded is in {}: `rispa recover {} -o FIXED.mcap` restores it", partial.display(), partial.display())]
-    Unfinished {
-        /// Why the file could not be finished.
-        cause: String,
-        /// The temporary that holds the recording.
-        partial: std::path::PathBuf,
     },
     /// A mock twin configuration that cannot be parsed or has a bad value.
     #[error("mock twin: {message}")]
@@ -367,15 +317,6 @@ pub enum Error {
         /// What is wrong, where, and what is allowed.
         message: String,
     },
-    /// Recordings from which no model can be identified, or a fit that failed.
-    #[error("identify: {message}")]
-    Identify {
-        /// What is wrong, and what is needed.
-        message: String,
-    },
-    /// A recording could not be read or written.
-    #[error(transparent)]
-    Mcap(#[from] rispa_mcap::Error),
     /// The model or the controller design failed.
     #[error(transparent)]
     Core(#[from] rispa_core::Error),

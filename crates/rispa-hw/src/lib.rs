@@ -1,5 +1,5 @@
 //! Hardware for RiSPA rings: valve, sensor and rig traits, the safety layer,
-//! and I2C drivers for the real rig.
+//! the I2C drivers of the real rig, its simulated bus, and the mock rig.
 //!
 //! # The pieces
 //! - **Traits** ([`PressureChannel`], [`RangeSensor`], [`Rig`]): SI inside,
@@ -16,12 +16,9 @@
 //! - **The mock rig** ([`mock::MockRig`]): a seeded simulation of the plant
 //!   (nonlinear unfolding bellows, spread, valve lag, inverse-square sensors
 //!   with noise, faults on demand) that runs as fast as the CPU allows.
-//! - **Calibration** ([`calibration`]): the paper's staircase and the fits
-//!   of each SPA (pressure → occlusion) and each sensor (counts → occlusion).
-//! - **Replay** ([`replay`]): a trajectory on a rig, open loop or closed loop
-//!   ([`closed_loop`]), on absolute deadlines ([`pacing`]), repeated and
-//!   recorded, with fault detection; **analysis** ([`analysis`]) of the
-//!   recordings: the paper's tables.
+//! - **Pacing** ([`pacing`]): absolute deadlines, jitter, and the stop flag
+//!   that signal handlers set; experiments on a rig (replay, the staircase)
+//!   are `rispa-lab`'s.
 //! - **Configuration** ([`RigConfig`], TOML) and the real rig ([`I2cRig`]) over
 //!   [`SharedBus`] handles; with the `linux` feature, [`linux::open_safe_rig`]
 //!   opens `/dev/i2c-N` buses through `linux-embedded-hal`.
@@ -51,26 +48,17 @@
 // Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod analysis;
 pub mod bus;
-pub mod calibration;
-pub mod closed_loop;
 pub mod config;
 pub mod drivers;
 pub mod error;
-pub mod faults;
-#[cfg(feature = "figures")]
-pub mod figures;
 pub mod gpio;
 pub mod i2c_rig;
-pub mod identify;
 pub mod linear;
 #[cfg(feature = "linux")]
 pub mod linux;
 pub mod mock;
 pub mod pacing;
-mod record;
-pub mod replay;
 pub mod rig;
 pub mod rig_check;
 pub mod safety;

@@ -188,7 +188,7 @@ impl Error {
 
     /// An [`Error::Io`] for `path` whose text says what was being done, e.g.
     /// "cannot read parameter file: No such file or directory" (the kind is kept).
-    pub(crate) fn io_doing(path: impl Into<PathBuf>, doing: &str, source: std::io::Error) -> Self {
+    pub fn io_doing(path: impl Into<PathBuf>, doing: &str, source: std::io::Error) -> Self {
         let text = source.to_string();
         let text = match text.rfind(" (os error ") {
             Some(at) => &text[..at],

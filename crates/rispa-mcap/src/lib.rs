@@ -76,11 +76,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod arrays;
 pub mod error;
+pub mod file;
 pub mod foxglove;
-pub mod generate;
-pub mod info;
 mod lengths;
 pub mod messages;
 pub mod output;
@@ -95,10 +93,8 @@ pub mod writer;
 pub use mcap;
 
 pub use error::{Error, Result};
+pub use file::TrajectoryFile;
 pub use foxglove::{Log, LogLevel, SceneUpdate};
-pub use generate::{
-    generate_file, generate_trajectory, GenerateInputs, GenerateReport, TrajectoryFile,
-};
 pub use messages::{
     Command, Phase, Reference, Sensors, Stamped, State, StateTopic, Timestamp, Topic,
 };

@@ -344,6 +344,11 @@ impl Output for FileOutput {
     }
 }
 
+/// Whether two paths name the same file (the same path, or the same file once resolved).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

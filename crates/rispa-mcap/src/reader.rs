@@ -611,7 +611,7 @@ impl Recording {
     ///
     /// # Errors
     /// As [`Recording::to_trajectory`].
-    pub fn to_trajectory_file(&self) -> Result<crate::generate::TrajectoryFile> {
+    pub fn to_trajectory_file(&self) -> Result<crate::file::TrajectoryFile> {
         let trajectory = self.to_trajectory()?;
         let provenance = crate::provenance::Provenance::from_record(
             &self
@@ -625,7 +625,7 @@ impl Recording {
             .iter()
             .map(|a| crate::provenance::Attachment::new(&a.name, &a.media_type, a.data.clone()))
             .collect();
-        Ok(crate::generate::TrajectoryFile {
+        Ok(crate::file::TrajectoryFile {
             trajectory,
             provenance,
             attachments,

@@ -5,8 +5,8 @@ use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use rispa_core::trajectory::{Event, EventKind};
-use rispa_mcap::arrays::{Rows, TrajectoryArrays};
 use rispa_mcap::Invocation;
+use rispa_ops::arrays::{Rows, TrajectoryArrays};
 
 use crate::convert::{self, float_array, optional_number, shape_text, type_name};
 use crate::errors::{guarded, input, Result};

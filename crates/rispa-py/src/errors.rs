@@ -161,8 +161,12 @@ pub enum Error {
     Core(rispa_core::Error),
     /// An error of the file format.
     Mcap(rispa_mcap::Error),
-    /// An error of the rig layer (mock rig, replay, calibration, analysis).
+    /// An error of the rig layer (the mock rig, its twin).
     Hw(rispa_hw::Error),
+    /// An error of the offline analysis (calibration files, tables, identification).
+    Analysis(rispa_analysis::Error),
+    /// An error of an experiment on a rig (replay, the staircase).
+    Lab(rispa_lab::Error),
     /// A bad argument found by the bindings themselves; the text names it.
     Input(String),
     /// A file that the bindings could not open.
@@ -194,6 +198,18 @@ impl From<rispa_mcap::Error> for Error {
 impl From<rispa_hw::Error> for Error {
     fn from(error: rispa_hw::Error) -> Self {
         Error::Hw(error)
+    }
+}
+
+impl From<rispa_analysis::Error> for Error {
+    fn from(error: rispa_analysis::Error) -> Self {
+        Error::Analysis(error)
+    }
+}
+
+impl From<rispa_lab::Error> for Error {
+    fn from(error: rispa_lab::Error) -> Self {
+        Error::Lab(error)
     }
 }
 
@@ -253,6 +269,8 @@ impl From<Error> for PyErr {
             }
             Error::Mcap(error) => mcap_exception(py, error),
             Error::Hw(error) => hw_exception(py, error),
+            Error::Analysis(error) => analysis_exception(py, error),
+            Error::Lab(error) => lab_exception(py, error),
             Error::Input(message) => raise(invalid_input_error(py), message),
             Error::Io { path, source } => io_exception(py, &path, &source),
             Error::Internal(message) => raise(
@@ -282,18 +300,38 @@ fn mcap_exception(py: Python<'_>, error: rispa_mcap::Error) -> PyErr {
 fn hw_exception(py: Python<'_>, error: rispa_hw::Error) -> PyErr {
     use rispa_hw::Error as E;
     match error {
-        E::Mcap(error) => mcap_exception(py, error),
         E::Core(error) => PyErr::from(Error::Core(error)),
         E::Io { path, source } => io_exception(py, &path, &source),
-        E::Trajectory { .. }
-        | E::Calibration { .. }
-        | E::Options { .. }
+        E::Options { .. }
         | E::InvalidSetting { .. }
         | E::Config { .. }
         | E::Twin { .. }
-        | E::Identify { .. }
         | E::OutOfRange { .. }
         | E::DimensionMismatch { .. } => raise(invalid_input_error(py), error.to_string()),
+        other => raise(rispa_error(py), other.to_string()),
+    }
+}
+
+fn analysis_exception(py: Python<'_>, error: rispa_analysis::Error) -> PyErr {
+    use rispa_analysis::Error as E;
+    match error {
+        E::Mcap(error) => mcap_exception(py, error),
+        E::Core(error) => PyErr::from(Error::Core(error)),
+        E::Io { path, source } => io_exception(py, &path, &source),
+        other => raise(invalid_input_error(py), other.to_string()),
+    }
+}
+
+fn lab_exception(py: Python<'_>, error: rispa_lab::Error) -> PyErr {
+    use rispa_lab::Error as E;
+    match error {
+        E::Hw(error) => hw_exception(py, error),
+        E::Analysis(error) => analysis_exception(py, error),
+        E::Mcap(error) => mcap_exception(py, error),
+        E::Core(error) => PyErr::from(Error::Core(error)),
+        E::Trajectory { .. } | E::Calibration { .. } | E::Options { .. } => {
+            raise(invalid_input_error(py), error.to_string())
+        }
         other => raise(rispa_error(py), other.to_string()),
     }
 }

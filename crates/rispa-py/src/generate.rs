@@ -5,15 +5,15 @@ use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
+use rispa_analysis::calibration::Calibration;
 use rispa_core::controller::ControllerSpec;
 use rispa_core::defaults;
 use rispa_core::generate::GenerateRequest;
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{Integrator, SimulationOptions};
-use rispa_hw::calibration::Calibration;
-use rispa_mcap::generate::{generate_trajectory, GenerateInputs};
 use rispa_mcap::Attachment;
 use rispa_mcap::Invocation;
+use rispa_ops::generate::{generate_trajectory, GenerateInputs};
 
 use crate::convert::{self, float_array, optional_number};
 use crate::errors::{guarded, input, Error, Result};
@@ -550,7 +550,7 @@ pub fn generate_custom(
 #[pyfunction]
 pub fn read_targets<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> Result<Bound<'py, PyTuple>> {
     let path = path_arg("path", path)?;
-    let (scenario, _) = rispa_mcap::generate::load_targets(&path)?;
+    let (scenario, _) = rispa_ops::generate::load_targets(&path)?;
     let Scenario::Custom {
         times_secs,
         occlusions,

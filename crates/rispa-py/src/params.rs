@@ -52,7 +52,7 @@ pub fn resolve(params: Option<&Bound<'_, PyAny>>) -> Result<ResolvedParams> {
     }
     if params.is_instance_of::<PyString>() || params.hasattr("__fspath__")? {
         let path: PathBuf = params.extract()?;
-        let (overrides, attachment) = rispa_mcap::generate::load_params(&path)?;
+        let (overrides, attachment) = rispa_ops::generate::load_params(&path)?;
         return Ok(ResolvedParams {
             source: ParamsSource::Overrides(overrides),
             attachment: Some(attachment),

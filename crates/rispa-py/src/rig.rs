@@ -11,13 +11,13 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rispa_hw::analysis::{analyze_file, AnalysisOptions};
-use rispa_hw::calibration::{CalibrateRequest, CalibrationOptions};
-use rispa_hw::identify::{IdentifyOptions, IdentifyRequest, InputSignal};
+use rispa_analysis::analysis::{analyze_file, AnalysisOptions};
+use rispa_analysis::identify::{IdentifyOptions, IdentifyRequest, InputSignal};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest};
-use rispa_hw::replay::{same_file, ControlMode, ReplayOptions, ReplayRequest, ReplayStatus};
 use rispa_hw::{MockConfig, MockRig as HwMockRig, RigSpec, TwinConfig};
+use rispa_lab::replay::{ControlMode, ReplayOptions, ReplayRequest, ReplayStatus};
+use rispa_lab::staircase::{CalibrateRequest, CalibrationOptions};
 use rispa_mcap::Invocation;
 
 use crate::errors::{guarded, input, Result};
@@ -272,7 +272,7 @@ pub fn replay<'py>(
             "repeats = {repeats} is not allowed: give at least 1"
         )));
     }
-    if same_file(&trajectory, &output) {
+    if rispa_mcap::output::same_file(&trajectory, &output) {
         return Err(input(format!(
             "output_path {} is the trajectory itself: give another output file",
             output.display()
@@ -284,7 +284,7 @@ pub fn replay<'py>(
             // The default rig has the trajectory's SPA count.
             let n_spas = match rig {
                 Some(_) => 0,
-                None => rispa_hw::replay::ReplayPlan::load(&trajectory)?.n_spas,
+                None => rispa_lab::replay::ReplayPlan::load(&trajectory)?.n_spas,
             };
             let request = ReplayRequest {
                 trajectory,
@@ -368,7 +368,7 @@ pub fn calibrate<'py>(
     };
     let report = py.detach(|| guarded(|| Ok(request.run(&StopRequest::new(), None)?)))?;
     if let Some(fault) = report.fault {
-        return Err(rispa_hw::Error::RigFault {
+        return Err(rispa_lab::Error::RigFault {
             message: format!(
                 "calibration stopped: {} (no calibration written; the staircase so far is in {})",
                 fault.message,

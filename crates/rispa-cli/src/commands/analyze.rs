@@ -1,7 +1,7 @@
 //! `rispa analyze`: the recording's `Analysis`, as the paper's table or JSON.
 
 use anyhow::Result;
-use rispa_hw::analysis::{analyze_file, Analysis, AnalysisOptions};
+use rispa_analysis::analysis::{analyze_file, Analysis, AnalysisOptions};
 
 use super::{percent, print};
 use crate::cli::AnalyzeArgs;

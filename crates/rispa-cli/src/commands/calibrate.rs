@@ -1,9 +1,10 @@
 //! `rispa calibrate`: arguments → `CalibrateRequest` → the calibration, and a summary line.
 
 use anyhow::Result;
+use rispa_analysis::calibration::ReferenceSource;
 use rispa_core::units::kpa_to_pa;
-use rispa_hw::calibration::{CalibrateRequest, CalibrationOptions, ReferenceSource};
 use rispa_hw::pacing::signal_name;
+use rispa_lab::staircase::{CalibrateRequest, CalibrationOptions};
 use rispa_mcap::Invocation;
 
 use super::{percent, rig, Outcome};

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use rispa_core::design::{tip_width_from_mm, DesignRequest};
 use rispa_core::generate::{ParamsSource, RingSpec};
-use rispa_mcap::generate::load_params;
+use rispa_ops::generate::load_params;
 
 use super::{occlusion_flag, percent, print};
 use crate::cli::DesignArgs;

@@ -3,12 +3,12 @@
 use std::ops::ControlFlow;
 
 use anyhow::{Context, Result};
+use rispa_analysis::calibration::Calibration;
 use rispa_core::generate::{GenerateRequest, ParamsSource, RingSpec};
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{Integrator, SimulationOptions};
-use rispa_hw::calibration::Calibration;
-use rispa_mcap::generate::{generate_file, load_params, load_targets, GenerateInputs};
 use rispa_mcap::{Attachment, Invocation};
+use rispa_ops::generate::{generate_file, load_params, load_targets, GenerateInputs};
 
 use super::{occlusion_flag, rig, Outcome};
 use crate::cli::{CommonArgs, GenerateKind, IntegratorArg};

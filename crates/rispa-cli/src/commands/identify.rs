@@ -1,8 +1,8 @@
 //! `rispa identify`: arguments → `IdentifyRequest` → the report, as a table or JSON.
 
 use anyhow::Result;
+use rispa_analysis::identify::{IdentifyOptions, IdentifyReport, IdentifyRequest, InputSignal};
 use rispa_core::units::kpa_to_pa;
-use rispa_hw::identify::{IdentifyOptions, IdentifyReport, IdentifyRequest, InputSignal};
 
 use super::print;
 use crate::cli::{IdentifyArgs, InputArg};

@@ -1,7 +1,7 @@
 //! `rispa info`: the file's `InfoReport`, as text or JSON.
 
 use anyhow::{Context, Result};
-use rispa_mcap::info::info;
+use rispa_ops::info::info;
 
 use super::{percent, print};
 use crate::cli::InfoArgs;

@@ -1,7 +1,7 @@
 //! `rispa layout`: a `LayoutRequest` from the flags; prints the file written.
 
 use anyhow::Result;
-use rispa_hw::figures::layout::LayoutRequest;
+use rispa_figures::layout::LayoutRequest;
 
 use super::print;
 use crate::cli::LayoutArgs;

@@ -1,7 +1,7 @@
 //! `rispa plot`: a `PlotRequest` from the flags; prints what was written.
 
 use anyhow::Result;
-use rispa_hw::figures::{FigureKind, PlotOptions, PlotRequest};
+use rispa_figures::{FigureKind, PlotOptions, PlotRequest};
 
 use super::print;
 use crate::cli::{FigureArg, FigureSizeArgs, PlotArgs};

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use rispa_hw::pacing::signal_name;
-use rispa_hw::replay::{ControlMode, ReplayOptions, ReplayProgress, ReplayRequest, ReplayStatus};
+use rispa_lab::replay::{ControlMode, ReplayOptions, ReplayProgress, ReplayRequest, ReplayStatus};
 use rispa_mcap::Invocation;
 
 use super::{rig, Outcome};

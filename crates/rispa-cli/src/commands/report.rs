@@ -1,7 +1,7 @@
 //! `rispa report`: a `ReportRequest` from the flags; prints the page's path.
 
 use anyhow::Result;
-use rispa_hw::figures::report::ReportRequest;
+use rispa_figures::report::ReportRequest;
 
 use super::print;
 use crate::cli::ReportArgs;

@@ -10,15 +10,10 @@
 mod ads1115;
 mod common;
 mod config;
-mod controllers;
-mod faults;
 mod i2c_rig;
-mod identify;
 mod mcp4725;
-mod replay;
 mod safe_rig;
 mod sensor_on_mux;
-mod sim_rig;
 mod tca9548a;
 mod valve;
 mod vcnl4010;

@@ -1,0 +1,68 @@
+//! The crate's error type: what can go wrong when a rig's files are read,
+//! fitted and summarised.
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything the analysis of rig files can refuse or fail at.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An option that is not allowed (a window, a plateau length, …).
+    #[error("{message}")]
+    Options {
+        /// What is wrong, and what is allowed.
+        message: String,
+    },
+    /// A recording or trajectory without what the analysis needs.
+    #[error("{message}")]
+    Trajectory {
+        /// What is wrong, with the numbers and what is allowed.
+        message: String,
+    },
+    /// A calibration that cannot be used: another rig, a bad file, a failed fit.
+    #[error("{message}")]
+    Calibration {
+        /// What is wrong, and what is expected.
+        message: String,
+    },
+    /// Recordings from which no model can be identified, or a fit that failed.
+    #[error("identify: {message}")]
+    Identify {
+        /// What is wrong, and what is needed.
+        message: String,
+    },
+    /// A file that could not be read or written.
+    #[error("{}: {}", path.display(), os_text(source))]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A recording could not be read or written.
+    #[error(transparent)]
+    Mcap(#[from] rispa_mcap::Error),
+    /// The model failed.
+    #[error(transparent)]
+    Core(#[from] rispa_core::Error),
+}
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// The operating system's text without its " (os error N)" suffix.
+fn os_text(error: &std::io::Error) -> String {
+    let text = error.to_string();
+    match text.rfind(" (os error ") {
+        Some(at) => text[..at].to_string(),
+        None => text,
+    }
+}

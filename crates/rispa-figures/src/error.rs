@@ -1,0 +1,76 @@
+//! The crate's error type: what a figure, the report or a layout can refuse or fail at.
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything drawing can refuse (before anything is written) or fail at.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An option that is not allowed (a size, a scale, a kind for this file).
+    #[error("{message}")]
+    Options {
+        /// What is wrong, and what is allowed.
+        message: String,
+    },
+    /// A file that has no data for the figure asked for (nothing is written).
+    #[error("{}: no {kind} figure: {why}", path.display())]
+    NoFigureData {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The figure kind asked for.
+        kind: &'static str,
+        /// What the file lacks.
+        why: String,
+    },
+    /// An output name a figure, report or layout cannot be written to (nothing is written).
+    #[error("-o {}: {why}", path.display())]
+    FigureOutput {
+        /// The output asked for.
+        path: std::path::PathBuf,
+        /// What is wrong and what is allowed.
+        why: String,
+    },
+    /// A figure that cannot be drawn (a drawing failure).
+    #[error("{message}")]
+    Figure {
+        /// What went wrong.
+        message: String,
+    },
+    /// A file or directory that could not be read or written.
+    #[error("{}: {}", path.display(), os_text(source))]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+    /// A calibration or recording that cannot be analysed.
+    #[error(transparent)]
+    Analysis(#[from] rispa_analysis::Error),
+    /// A file could not be read or written.
+    #[error(transparent)]
+    Mcap(#[from] rispa_mcap::Error),
+    /// The model failed.
+    #[error(transparent)]
+    Core(#[from] rispa_core::Error),
+}
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// The operating system's text without its " (os error N)" suffix.
+fn os_text(error: &std::io::Error) -> String {
+    let text = error.to_string();
+    match text.rfind(" (os error ") {
+        Some(at) => text[..at].to_string(),
+        None => text,
+    }
+}

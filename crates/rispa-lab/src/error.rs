@@ -1,0 +1,63 @@
+//! The crate's error type: what an experiment on a rig can refuse or fail at.
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything a replay or a staircase can refuse (before any valve moves)
+/// or fail at.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A run option that is not allowed (e.g. real time from a caller that cannot pace it).
+    #[error("{message}")]
+    Options {
+        /// What is wrong, and what is allowed.
+        message: String,
+    },
+    /// A trajectory that cannot be replayed on this rig (checked before any valve moves).
+    #[error("{message}")]
+    Trajectory {
+        /// What is wrong, with the numbers and what is allowed.
+        message: String,
+    },
+    /// A calibration that does not fit this rig or this run.
+    #[error("{message}")]
+    Calibration {
+        /// What is wrong, and what is expected.
+        message: String,
+    },
+    /// The rig faulted during a run (a valve, a sensor, the hardware); it was vented.
+    #[error("{message}")]
+    RigFault {
+        /// What was seen, and what was done.
+        message: String,
+    },
+    /// A recording that could not be finished; what was recorded is in the temporary.
+    #[error("{cause}; what was recorded is in {}: `rispa recover {} -o FIXED.mcap` restores it", partial.display(), partial.display())]
+    Unfinished {
+        /// Why the file could not be finished.
+        cause: String,
+        /// The temporary that holds the recording.
+        partial: std::path::PathBuf,
+    },
+    /// The rig: its configuration, its buses and chips, its safety layer.
+    #[error(transparent)]
+    Hw(#[from] rispa_hw::Error),
+    /// A calibration file or the analysis of the recording.
+    #[error(transparent)]
+    Analysis(#[from] rispa_analysis::Error),
+    /// A recording could not be read or written.
+    #[error(transparent)]
+    Mcap(#[from] rispa_mcap::Error),
+    /// The model or the controller design failed.
+    #[error(transparent)]
+    Core(#[from] rispa_core::Error),
+}
+
+impl Error {
+    /// Whether the error is the rig's hardware failing (see
+    /// [`rispa_hw::Error::is_rig_fault`]).
+    pub fn is_rig_fault(&self) -> bool {
+        matches!(self, Self::Hw(e) if e.is_rig_fault())
+    }
+}

@@ -1,0 +1,224 @@
+//! System identification on the twin: the loop of the issue, as a test.
+//!
+//! A twin whose static gain and time constant differ from the defaults by a
+//! third and more; `identify` from its (short) calibration staircase must
+//! recover each SPA's static gain and time constant within 10 %, and the
+//! identified model's open-loop step errors must be at most a third of the
+//! default model's.
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use rispa_analysis::analysis::{analyze_file, AnalysisOptions};
+use rispa_analysis::identify::{identify, IdentifyOptions, IdentifyRequest};
+use rispa_core::generate::{GenerateRequest, ParamsSource, RingSpec};
+use rispa_core::params::ParamOverrides;
+use rispa_core::scenario::Scenario;
+use rispa_hw::pacing::StopRequest;
+use rispa_hw::{MockConfig, MockRig, RigSpec, TwinConfig};
+use rispa_lab::replay::{ReplayOptions, ReplayRequest};
+use rispa_lab::staircase::{CalibrateRequest, CalibrationOptions};
+use rispa_mcap::Invocation;
+use rispa_ops::generate::{generate_file, GenerateInputs};
+
+const SEED: u64 = 3;
+
+/// Gains 0.9/1.35 = 0.67 of the defaults, time constants 1.45 times.
+fn far_twin() -> TwinConfig {
+    TwinConfig::from_toml_str(
+        "[plant]\nstiffness_scale = 1.35\narea_scale = 0.9\ndamping_scale = 1.45\n",
+    )
+    .unwrap()
+}
+
+fn rig(twin: &TwinConfig) -> RigSpec {
+    RigSpec::mock(MockConfig::paper(5, SEED).with_twin(twin.clone()))
+}
+
+/// The short staircase: −80 → 140 kPa in 20 kPa steps of 5 s.
+fn calibrate(dir: &Path, twin: &TwinConfig) -> (PathBuf, PathBuf) {
+    let output = dir.join("cal.json");
+    let report = CalibrateRequest {
+        output: output.clone(),
+        rig: rig(twin),
+        options: CalibrationOptions {
+            step_pa: 20e3,
+            ..CalibrationOptions::default()
+        },
+        invocation: Invocation::library(),
+    }
+    .run(&StopRequest::new(), None)
+    .unwrap();
+    (output, report.staircase_path)
+}
+
+fn trajectory(dir: &Path, name: &str, occlusion: f64, params: ParamsSource) -> PathBuf {
+    let path = dir.join(name);
+    let request = GenerateRequest {
+        ring: RingSpec {
+            spas: Some(5),
+            params,
+            seed: 0,
+        },
+        ..GenerateRequest::new(Scenario::Symmetric { occlusion })
+    };
+    let inputs = GenerateInputs {
+        invocation: Invocation::library(),
+        attachments: Vec::new(),
+    };
+    generate_file(&request, &inputs, &path, &mut |_| ControlFlow::Continue(())).unwrap();
+    path
+}
+
+/// The median |final error| over SPAs of an open-loop replay (the paper's table).
+fn open_loop_error(dir: &Path, twin: &TwinConfig, cal: &Path, trajectory: &Path) -> f64 {
+    let output = trajectory.with_extension("run.mcap");
+    ReplayRequest {
+        trajectory: trajectory.to_path_buf(),
+        output: output.clone(),
+        rig: rig(twin),
+        calibration: Some(cal.to_path_buf()),
+        options: ReplayOptions {
+            repeats: 2,
+            ..ReplayOptions::default()
+        },
+    }
+    .run(&StopRequest::new(), None)
+    .unwrap();
+    let _ = dir;
+    analyze_file(&output, &AnalysisOptions::default())
+        .unwrap()
+        .median_abs_error
+}
+
+#[test]
+fn identify_recovers_a_far_twin_and_its_model_cuts_the_open_loop_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let twin = far_twin();
+    let (cal, staircase) = calibrate(dir.path(), &twin);
+    let model = dir.path().join("model.toml");
+    let report = IdentifyRequest {
+        recordings: vec![staircase.clone()],
+        output: Some(model.clone()),
+        options: IdentifyOptions::default(),
+    }
+    .run()
+    .unwrap();
+    // The twin as drawn: the staircase's own draw of every SPA.
+    let truth = MockRig::new(MockConfig::paper(5, SEED).with_twin(twin.clone())).unwrap();
+    for s in &report.spas {
+        let t = truth.spa_twin(s.spa).unwrap();
+        let gain = s.static_gain_per_kpa.value / (t.static_gain_per_pa * 1e3);
+        let tau = s.time_constant_secs.value / t.time_constant_secs;
+        assert!(
+            (gain - 1.0).abs() < 0.10,
+            "SPA {}: gain ratio {gain}",
+            s.spa
+        );
+        assert!(
+            (tau - 1.0).abs() < 0.10,
+            "SPA {}: time constant ratio {tau}",
+            s.spa
+        );
+        let valve = s.valve_time_constant_secs.unwrap().value / t.valve_time_constant_secs;
+        assert!(
+            (valve - 1.0).abs() < 0.25,
+            "SPA {}: valve ratio {valve}",
+            s.spa
+        );
+        assert!(s.fit_percent > s.default_fit_percent, "{s:?}");
+    }
+    // The file is what generate --params takes.
+    let text = std::fs::read_to_string(&model).unwrap();
+    let overrides = ParamOverrides::from_toml_str(&text).unwrap();
+    assert_eq!(overrides, report.params);
+    for occlusion in [0.6, 0.8] {
+        let default = trajectory(
+            dir.path(),
+            &format!("default-{occlusion}.mcap"),
+            occlusion,
+            ParamsSource::Defaults,
+        );
+        let identified = trajectory(
+            dir.path(),
+            &format!("identified-{occlusion}.mcap"),
+            occlusion,
+            ParamsSource::Overrides(overrides.clone()),
+        );
+        let before = open_loop_error(dir.path(), &twin, &cal, &default);
+        let after = open_loop_error(dir.path(), &twin, &cal, &identified);
+        assert!(
+            after <= before / 3.0,
+            "{occlusion}: open-loop error {after} with the identified model, {before} with the default"
+        );
+    }
+}
+
+#[test]
+fn bad_inputs_are_refused_in_one_line_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let twin = TwinConfig::default();
+    let (_, staircase) = calibrate(dir.path(), &twin);
+    let one_line = |err: rispa_analysis::Error, needle: &str| {
+        let text = err.to_string();
+        assert!(text.contains(needle), "{text}");
+        assert_eq!(text.lines().count(), 1, "{text}");
+    };
+    // A trajectory from generate has no sensors.
+    let generated = trajectory(dir.path(), "g.mcap", 0.6, ParamsSource::Defaults);
+    let run = |paths: Vec<PathBuf>| {
+        IdentifyRequest {
+            recordings: paths,
+            output: None,
+            options: IdentifyOptions::default(),
+        }
+        .run()
+        .unwrap_err()
+    };
+    one_line(run(vec![generated]), "no /rispa/sensors");
+    // Another rig's SPA count.
+    let mut three = CalibrateRequest {
+        output: dir.path().join("three.json"),
+        rig: RigSpec::mock(MockConfig::paper(3, 1)),
+        options: CalibrationOptions {
+            step_pa: 40e3,
+            ..CalibrationOptions::default()
+        },
+        invocation: Invocation::library(),
+    };
+    let three_staircase = three.run(&StopRequest::new(), None).unwrap().staircase_path;
+    one_line(
+        run(vec![staircase.clone(), three_staircase.clone()]),
+        "has 3 SPAs but",
+    );
+    // A staircase too short: −80, 30, 140 kPa leave two plateaus above the knee
+    // (calibrate itself refuses to fit three points; its staircase is kept).
+    three.options.step_pa = 110e3;
+    three.output = dir.path().join("short.json");
+    assert!(three.run(&StopRequest::new(), None).is_err());
+    let short = rispa_analysis::calibration::staircase_path(&three.output);
+    one_line(
+        run(vec![short]),
+        "2 distinct plateaus (commands held ≥ 4 s) at or above -10 kPa; the linear static map needs at least 3",
+    );
+    one_line(run(Vec::new()), "no recordings given");
+    // The output may not overwrite a recording.
+    let err = IdentifyRequest {
+        recordings: vec![staircase.clone()],
+        output: Some(staircase.clone()),
+        options: IdentifyOptions::default(),
+    }
+    .run()
+    .unwrap_err();
+    one_line(err, "is one of the recordings");
+    // Bad options.
+    let recording = rispa_mcap::read(&staircase).unwrap();
+    let options = IdentifyOptions {
+        window_secs: 9.0,
+        ..IdentifyOptions::default()
+    };
+    one_line(
+        identify(&[recording], &options).unwrap_err(),
+        "window inside the plateau",
+    );
+}

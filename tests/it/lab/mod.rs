@@ -1,0 +1,8 @@
+//! Experiments on rigs (rispa-lab) and the analysis of their recordings
+//! (rispa-analysis), end to end on the mock rig and the simulated bus.
+
+mod controllers;
+mod faults;
+mod identify;
+mod replay;
+mod sim_rig;
