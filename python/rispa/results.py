@@ -95,31 +95,40 @@ class ReplayResult(_Result):
     ----------
     status : str
         ``"completed"``, ``"interrupted"`` or ``"faulted"``.
+    signal : int or None
+        The signal that stopped it (``"interrupted"``).
     fault : FaultRecord or None
-        The fault that stopped it.
+        The fault that stopped it (``"faulted"``).
+    path : str
+        The recording.
     repeats_completed : int
     ticks : int
         Trajectory ticks recorded, all repeats.
+    plan_ticks : int
+        Ticks per pass through the trajectory.
+    rate_hz : float
+        The trajectory's rate (Hz).
     jitter : JitterStats
         Loop timing (real time only; zeros at ``speed="max"``).
     faults : tuple of FaultRecord
         Every fault or dropout logged.
     clamped_ticks : int
         Ticks with at least one clamped command (closed loop).
-    path : str
-        The recording.
     median_abs_error : float or None
         Median over SPAs of the final error of a completed run (its analysis).
     """
 
     status: str
+    signal: Optional[int]
     fault: Optional[FaultRecord]
+    path: str
     repeats_completed: int
     ticks: int
+    plan_ticks: int
+    rate_hz: float
     jitter: JitterStats
     faults: Tuple[FaultRecord, ...]
     clamped_ticks: int
-    path: str
     median_abs_error: Optional[float]
 
 

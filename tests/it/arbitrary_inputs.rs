@@ -23,10 +23,11 @@ use rispa::core::scenario::Scenario;
 use rispa::core::simulate::SimulationOptions;
 use rispa::hw::pacing::{Pacing, StopRequest};
 use rispa::hw::{MockConfig, RigConfig, RigSpec};
-use rispa::lab::replay::{ReplayOptions, ReplayPlan, ReplayRequest};
-use rispa::lab::staircase::{CalibrateRequest, CalibrationOptions};
+use rispa::lab::replay::ReplayPlan;
+use rispa::lab::staircase::CalibrationOptions;
 use rispa::mcap::Invocation;
 use rispa::ops::generate::{generate_trajectory, GenerateInputs};
+use rispa::ops::{Calibrate, Context, Replay, Step};
 
 /// A targets table with a header, a percentage, a comment and a blank line.
 const TARGETS_CSV: &str = "time_secs,spa0,spa1\n0,0.2,0.2\n0.1,50%,0.4\n# hold\n\n0.2,0.8,80%\n";
@@ -89,23 +90,23 @@ fn make_seeds() -> Seeds {
         .unwrap();
 
     let recording_path = dir.path().join("run.mcap");
-    ReplayRequest {
-        trajectory: trajectory_path.clone(),
-        output: recording_path.clone(),
-        rig: RigSpec::mock(mock.clone()),
-        calibration: None,
-        options: ReplayOptions {
-            pacing: Pacing::AsFastAsPossible,
-            rest_secs: 0.1,
-            settle_secs: 0.1,
-            ..ReplayOptions::default()
-        },
+    Replay {
+        rest_secs: 0.1,
+        settle_secs: 0.1,
+        ..Replay::new(
+            trajectory_path.clone(),
+            recording_path.clone(),
+            RigSpec {
+                pacing: Pacing::AsFastAsPossible,
+                ..RigSpec::mock(mock.clone())
+            },
+        )
     }
-    .run(&stop, None)
+    .run(&mut Context::new(Invocation::library()).with_stop(stop.clone()))
     .unwrap();
 
     let calibration_path = dir.path().join("cal.json");
-    let report = CalibrateRequest {
+    let report = Calibrate {
         output: calibration_path.clone(),
         rig: RigSpec::mock(mock),
         options: CalibrationOptions {
@@ -114,9 +115,8 @@ fn make_seeds() -> Seeds {
             sample_at_secs: 0.4,
             ..CalibrationOptions::default()
         },
-        invocation: Invocation::library(),
     }
-    .run(&stop, None)
+    .run(&mut Context::new(Invocation::library()).with_stop(stop))
     .unwrap();
 
     let read = |path: &Path| std::fs::read(path).unwrap();

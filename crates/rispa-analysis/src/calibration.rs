@@ -1022,6 +1022,18 @@ mod tests {
         );
     }
 
+    /// The worst figures are the largest over the SPAs and sensors.
+    #[test]
+    fn the_worst_map_and_sensor_are_the_largest() {
+        let mut cal = fit_two(staircase_points(9)).unwrap();
+        cal.spas[0].interpolation_rms = 0.01;
+        cal.spas[1].interpolation_rms = 0.03;
+        cal.sensors[0].rms_residual = 0.02;
+        cal.sensors[1].rms_residual = 0.005;
+        assert_eq!(cal.worst_map_rms(), 0.03);
+        assert_eq!(cal.worst_sensor_rms(), 0.02);
+    }
+
     /// The hold pressure inverts the calibrated map of the channel asked for.
     #[test]
     fn the_hold_pressure_inverts_the_channels_map() {

@@ -56,6 +56,7 @@ use std::path::{Path, PathBuf};
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use rispa_core::defaults;
 use rispa_core::params::{IndexedSpaOverrides, ParamOverrides, SpaOverrides, SpaParams};
 use rispa_core::static_map::PiecewiseMap;
 use rispa_core::units::{kpa_to_pa, pa_to_kpa};
@@ -97,10 +98,10 @@ impl Default for IdentifyOptions {
     fn default() -> Self {
         Self {
             input: InputSignal::Command,
-            plateau_secs: 4.0,
-            window_secs: 1.0,
-            linear_min_pressure_pa: -10e3,
-            min_linear_plateaus: 3,
+            plateau_secs: defaults::IDENTIFY_PLATEAU_SECS,
+            window_secs: defaults::IDENTIFY_WINDOW_SECS,
+            linear_min_pressure_pa: defaults::IDENTIFY_LINEAR_MIN_PA,
+            min_linear_plateaus: defaults::IDENTIFY_MIN_LINEAR_PLATEAUS,
         }
     }
 }
@@ -993,50 +994,6 @@ impl IdentifyReport {
                 Err(Error::io(partial, error))
             }
         }
-    }
-}
-
-/// `rispa identify` as a request: recordings in, a report (and a parameter file) out.
-#[derive(Debug, Clone, PartialEq)]
-pub struct IdentifyRequest {
-    /// The recordings (MCAP).
-    pub recordings: Vec<PathBuf>,
-    /// The parameter file to write, if any.
-    pub output: Option<PathBuf>,
-    pub options: IdentifyOptions,
-}
-
-impl IdentifyRequest {
-    /// Reads the recordings, identifies, writes the parameter file.
-    ///
-    /// # Errors
-    /// The reader's errors (naming the file) and [`identify`]'s; an output
-    /// that is one of the recordings.
-    pub fn run(&self) -> Result<IdentifyReport> {
-        if let Some(output) = &self.output {
-            if self
-                .recordings
-                .iter()
-                .any(|r| rispa_mcap::output::same_file(r, output))
-            {
-                return Err(Error::Options {
-                    message: format!(
-                        "-o {} is one of the recordings: give another output file",
-                        output.display()
-                    ),
-                });
-            }
-        }
-        let recordings = self
-            .recordings
-            .iter()
-            .map(rispa_mcap::read)
-            .collect::<std::result::Result<Vec<_>, _>>()?;
-        let mut report = identify(&recordings, &self.options)?;
-        if let Some(output) = &self.output {
-            report.save(output)?;
-        }
-        Ok(report)
     }
 }
 

@@ -160,10 +160,10 @@ pub struct IdentifyArgs {
     #[arg(long, value_enum, default_value_t = InputArg::Command)]
     pub input: InputArg,
     /// A command held at least this long is a plateau of the static map (s).
-    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::IDENTIFY_PLATEAU_SECS, allow_negative_numbers = true)]
     pub plateau_secs: f64,
     /// The linear static map is fitted to plateaus at or above this pressure (kPa): the knee.
-    #[arg(long, default_value_t = -10.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = defaults::identify_linear_min_kpa(), allow_negative_numbers = true)]
     pub linear_min_kpa: f64,
     /// Print JSON instead of the table.
     #[arg(long)]
@@ -457,9 +457,10 @@ pub struct CommonArgs {
     /// Output and control rate (Hz).
     #[arg(long, default_value_t = defaults::RATE_HZ, allow_negative_numbers = true)]
     pub rate_hz: f64,
-    /// Number of SPAs in the ring.
-    #[arg(long, default_value_t = defaults::SPAS)]
-    pub spas: usize,
+    /// Number of SPAs in the ring [default: the parameter file's, the scenario's
+    /// (one occlusion per SPA), else 5].
+    #[arg(long)]
+    pub spas: Option<usize>,
     /// TOML file overriding default parameters and controller weights (SI units, see README).
     #[arg(long)]
     pub params: Option<PathBuf>,
@@ -506,9 +507,9 @@ pub struct DesignArgs {
     /// Effective tip width of a bellows (mm).
     #[arg(long, allow_negative_numbers = true)]
     pub tip_width_mm: Option<f64>,
-    /// Number of SPAs for the LQR design.
-    #[arg(long, default_value_t = defaults::SPAS)]
-    pub spas: usize,
+    /// Number of SPAs for the LQR design [default: the parameter file's, else 5].
+    #[arg(long)]
+    pub spas: Option<usize>,
     /// TOML file overriding default parameters and controller weights.
     #[arg(long)]
     pub params: Option<PathBuf>,

@@ -61,6 +61,16 @@ pub const FINAL_WINDOW_SECS: f64 = 1.0;
 /// The band, as a fraction of the step size, that defines settling (2 %).
 pub const SETTLING_BAND: f64 = 0.02;
 
+/// `identify`: a command held at least this long is a plateau of the static map (s).
+pub const IDENTIFY_PLATEAU_SECS: f64 = 4.0;
+/// `identify`: the window at the end of a plateau averaged into its point (s).
+pub const IDENTIFY_WINDOW_SECS: f64 = 1.0;
+/// `identify`: the linear map is fitted to plateaus at or above this pressure
+/// (Pa): the paper's −10 kPa knee, where the bellows' unfolding region ends.
+pub const IDENTIFY_LINEAR_MIN_PA: f64 = -10_000.0;
+/// `identify`: fewest linear-region plateaus the linear map needs.
+pub const IDENTIFY_MIN_LINEAR_PLATEAUS: usize = 3;
+
 /// The finite-horizon controller's horizon $T$ (s), from the start of the trajectory.
 pub const HORIZON_SECS: f64 = 2.0;
 /// The finite-horizon controller's terminal weight $w$: the cost of the error
@@ -109,6 +119,11 @@ pub const TABLE: &[(&str, Value)] = &[
 /// The valve range as (lowest, highest) pressure (Pa).
 pub fn valve_range_pa() -> (f64, f64) {
     (VALVE_MIN_PA, VALVE_MAX_PA)
+}
+
+/// `identify`'s knee in kPa, for the front ends' flags.
+pub fn identify_linear_min_kpa() -> f64 {
+    crate::units::pa_to_kpa(IDENTIFY_LINEAR_MIN_PA)
 }
 
 /// The staircase step in kPa, for the front ends' flags.

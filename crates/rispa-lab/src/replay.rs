@@ -48,7 +48,6 @@ use rispa_analysis::calibration::Calibration;
 use rispa_core::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
 use rispa_core::identity::RigIdentity;
 use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
-use rispa_hw::rig::RigSpec;
 use rispa_hw::safety::{SafeRig, VentReason};
 use rispa_hw::traits::{Rig, RigReading};
 
@@ -1326,100 +1325,5 @@ impl<R: Rig> Run<'_, R> {
             reference.map(Vec::as_slice),
         )?;
         self.recorder.flush_if_due()
-    }
-}
-
-/// A replay as a front end asks for it: the files and the rig by name.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReplayRequest {
-    /// The trajectory file to replay.
-    pub trajectory: PathBuf,
-    /// The recording to write.
-    pub output: PathBuf,
-    /// The rig; its pacing is the replay's.
-    pub rig: RigSpec,
-    /// The rig's calibration file.
-    pub calibration: Option<PathBuf>,
-    /// Repeats, control, rest, settle, fault detection, provenance.
-    pub options: ReplayOptions,
-}
-
-/// What a [`ReplayRequest`] did.
-#[derive(Debug, Clone)]
-pub struct ReplayOutcome {
-    pub report: ReplayReport,
-    /// Ticks per pass through the trajectory.
-    pub plan_ticks: usize,
-    /// The trajectory's rate (Hz).
-    pub rate_hz: f64,
-    /// Median |final error| over SPAs of a completed run (its analysis), if it could be made.
-    pub median_abs_error: Option<f64>,
-}
-
-impl ReplayRequest {
-    /// Loads the trajectory and calibration, opens the rig, replays and
-    /// analyzes a completed recording.
-    ///
-    /// # Errors
-    /// [`Error::Options`] for an output that is the trajectory itself; the
-    /// files', the rig's and [`replay`]'s errors.
-    pub fn run(
-        &self,
-        stop: &StopRequest,
-        progress: Option<&mut dyn FnMut(ReplayProgress)>,
-    ) -> Result<ReplayOutcome> {
-        if rispa_mcap::output::same_file(&self.output, &self.trajectory) {
-            return Err(Error::Options {
-                message: format!(
-                    "-o {} is the trajectory itself: give another output file",
-                    self.output.display()
-                ),
-            });
-        }
-        let plan = ReplayPlan::load(&self.trajectory)?;
-        let calibration = self
-            .calibration
-            .as_ref()
-            .map(Calibration::load)
-            .transpose()?;
-        let mut rig = self.rig.open(1.0 / plan.rate_hz)?;
-        let mut options = self.options.clone();
-        options.pacing = self.rig.pacing;
-        for (key, value) in self.rig.describe() {
-            options.details.insert(key.to_string(), value);
-        }
-        if let Some(path) = &self.calibration {
-            options
-                .details
-                .insert("calibration_file".into(), path.display().to_string());
-        }
-        let report = replay(
-            &mut rig,
-            &plan,
-            calibration.as_ref(),
-            &self.output,
-            &options,
-            stop,
-            progress,
-        )?;
-        let median_abs_error = match report.status {
-            ReplayStatus::Completed => rispa_mcap::read(&report.path)
-                .ok()
-                .and_then(|r| {
-                    rispa_analysis::analysis::analyze(
-                        &r,
-                        &rispa_analysis::analysis::AnalysisOptions::default(),
-                    )
-                    .ok()
-                })
-                .map(|a| a.median_abs_error),
-            _ => None,
-        };
-        Ok(ReplayOutcome {
-            report,
-            plan_ticks: plan.pressure_pa.len(),
-            rate_hz: plan.rate_hz,
-            median_abs_error,
-        })
     }
 }

@@ -4,13 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use rispa_analysis::calibration::{
-    fit, staircase_path, Calibration, ReferenceSource, StaircasePoint, StaircaseSettings,
+    fit, Calibration, ReferenceSource, StaircasePoint, StaircaseSettings,
 };
 use rispa_core::defaults;
 use rispa_core::trajectory::EventKind;
 use rispa_core::units::{m_to_mm, pa_to_kpa};
 use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
-use rispa_hw::rig::RigSpec;
 use rispa_hw::safety::{SafeRig, VentReason};
 use rispa_hw::traits::{Rig, RigReading};
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
@@ -559,174 +558,13 @@ fn finish_staircase(
     recorder.finish_or_keep(footer, first_error)
 }
 
-/// A calibration as a front end asks for it: the output file and the rig by name.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CalibrateRequest {
-    /// The calibration JSON to write; the staircase goes next to it ([`staircase_path`]).
-    pub output: PathBuf,
-    /// The rig; its pacing is the staircase's.
-    pub rig: RigSpec,
-    /// The staircase.
-    pub options: CalibrationOptions,
-    /// Who asked (goes into the staircase recording's provenance).
-    pub invocation: Invocation,
-}
-
-/// What a [`CalibrateRequest`] did.
-#[derive(Debug, Clone)]
-pub struct CalibrateReport {
-    /// The calibration, saved at `path`; None when a signal stopped the staircase.
-    pub calibration: Option<Calibration>,
-    /// The calibration file written.
-    pub path: Option<PathBuf>,
-    /// The staircase recording.
-    pub staircase_path: PathBuf,
-    /// The signal that stopped the run, if one did.
-    pub stopped_by: Option<i32>,
-    /// The fault that stopped the run, if one did (no calibration is written).
-    pub fault: Option<FaultRecord>,
-    /// Steps in the staircase.
-    pub steps: usize,
-}
-
-impl CalibrateReport {
-    /// The largest leave-one-out interpolation RMS of the pressure maps (occlusion).
-    pub fn worst_map_rms(&self) -> f64 {
-        self.calibration
-            .as_ref()
-            .map_or(0.0, Calibration::worst_map_rms)
-    }
-
-    /// The largest RMS residual of the sensor fits (occlusion).
-    pub fn worst_sensor_rms(&self) -> f64 {
-        self.calibration
-            .as_ref()
-            .map_or(0.0, Calibration::worst_sensor_rms)
-    }
-}
-
-impl CalibrateRequest {
-    /// Checks the request, opens the rig, runs the staircase, fits and saves.
-    ///
-    /// # Errors
-    /// [`Error::Options`] for an output that is not a `.json` name (the
-    /// staircase would land on it) and bad staircase settings; the rig's and
-    /// [`calibrate`]'s errors.
-    pub fn run(
-        &self,
-        stop: &StopRequest,
-        progress: Option<&mut dyn FnMut(u64, u64)>,
-    ) -> Result<CalibrateReport> {
-        let staircase = staircase_path(&self.output);
-        if staircase == self.output {
-            return Err(Error::Options {
-                message: format!(
-                    "-o {}: give the calibration a .json name; the staircase goes next to it",
-                    self.output.display()
-                ),
-            });
-        }
-        let options = CalibrationOptions {
-            pacing: self.rig.pacing,
-            invocation: self.invocation.clone(),
-            ..self.options.clone()
-        };
-        let steps = options.levels_pa()?.len();
-        // Both outputs are checked before any valve moves.
-        rispa_mcap::output::check_target(&self.output)?;
-        rispa_mcap::output::check_target(&staircase)?;
-        let mut rig = self.rig.open(1.0 / options.rate_hz)?;
-        let run = calibrate(&mut rig, &options, stop, Some(&staircase), progress)?;
-        let path = match &run.calibration {
-            Some(calibration) => {
-                calibration.save(&self.output)?;
-                Some(self.output.clone())
-            }
-            None => None,
-        };
-        Ok(CalibrateReport {
-            calibration: run.calibration,
-            path,
-            staircase_path: staircase,
-            stopped_by: run.stopped_by,
-            fault: run.fault,
-            steps,
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rispa_analysis::calibration::SensorModel;
-    use rispa_core::identity::RigIdentity;
+    use rispa_analysis::calibration::{staircase_path, SensorModel};
     use rispa_core::units::kpa_to_pa;
     use rispa_hw::mock::{MockConfig, MockRig};
     use rispa_hw::{PlantTruth, ValveLimits};
-
-    /// Two channels on a staircase of `n` steps from −40 kPa by 10 kPa:
-    /// occlusion linear in pressure, counts on an inverse-square law.
-    fn staircase_points(n: usize) -> Vec<StaircasePoint> {
-        (0..n)
-            .map(|k| {
-                let occlusion = [0.3 + 0.05 * k as f64, 0.25 + 0.05 * k as f64];
-                StaircasePoint {
-                    pressure_kpa: -40.0 + 10.0 * k as f64,
-                    feedback_kpa: vec![-40.0 + 10.0 * k as f64; 2],
-                    counts: occlusion
-                        .iter()
-                        .map(|o| Some((1800.0 + 2.5e6 / (5.5 + o * 25.0).powi(2)).round() as u32))
-                        .collect(),
-                    reference_occlusion: occlusion.to_vec(),
-                }
-            })
-            .collect()
-    }
-
-    fn fit_two(points: Vec<StaircasePoint>) -> Result<Calibration> {
-        let rig = RigIdentity {
-            kind: "mock".into(),
-            name: "mock".into(),
-            n_channels: 2,
-            instance: "seed=1".into(),
-        };
-        fit(
-            rig,
-            points,
-            ReferenceSource::MockTruth,
-            CalibrationOptions::default().settings(),
-            defaults::LUMEN_RADIUS_M,
-        )
-        .map_err(Error::from)
-    }
-
-    /// The report's worst figures are the largest over the SPAs and sensors.
-    #[test]
-    fn the_report_gives_the_worst_map_and_sensor() {
-        let mut cal = fit_two(staircase_points(9)).unwrap();
-        cal.spas[0].interpolation_rms = 0.01;
-        cal.spas[1].interpolation_rms = 0.03;
-        cal.sensors[0].rms_residual = 0.02;
-        cal.sensors[1].rms_residual = 0.005;
-        let report = CalibrateReport {
-            calibration: Some(cal),
-            path: None,
-            staircase_path: PathBuf::from("s.mcap"),
-            stopped_by: None,
-            fault: None,
-            steps: 9,
-        };
-        assert_eq!(report.worst_map_rms(), 0.03);
-        assert_eq!(report.worst_sensor_rms(), 0.02);
-        let empty = CalibrateReport {
-            calibration: None,
-            ..report
-        };
-        assert_eq!(
-            (empty.worst_map_rms(), empty.worst_sensor_rms()),
-            (0.0, 0.0)
-        );
-    }
 
     /// The staircase settings' message, or the levels.
     fn staircase(
@@ -998,53 +836,6 @@ mod tests {
         rig.vent(VentReason::Finished).unwrap();
     }
 
-    /// The front ends' request: the rig's pacing (the mock's: as fast as
-    /// possible) and the invocation reach the staircase, whose samples are one
-    /// period (1 / rate) apart, and which has no timing log (nothing was timed).
-    #[test]
-    fn a_request_runs_at_its_rigs_pacing_and_records_who_asked() {
-        let dir = tempfile::tempdir().unwrap();
-        let output = dir.path().join("cal.json");
-        let invocation = Invocation::python("rispa.calibrate('cal.json', rig='mock')");
-        let request = CalibrateRequest {
-            output: output.clone(),
-            rig: RigSpec::mock(MockConfig::paper(2, 9)),
-            options: CalibrationOptions {
-                // A real-time default that the mock's pacing must replace.
-                pacing: Pacing::RealTime,
-                pressure_min_pa: -80e3,
-                pressure_max_pa: 140e3,
-                step_pa: 20e3,
-                step_secs: 1.0,
-                sample_at_secs: 0.9,
-                rate_hz: 40.0,
-                ..CalibrationOptions::default()
-            },
-            invocation: invocation.clone(),
-        };
-        let report = request.run(&StopRequest::new(), None).unwrap();
-        assert_eq!(report.path.as_deref(), Some(output.as_path()));
-        let recording = rispa_mcap::read(&report.staircase_path).unwrap();
-        let provenance = Provenance::from_record(&recording.metadata["rispa"]);
-        assert_eq!(provenance.invocation, invocation);
-        assert_eq!(provenance.rate_hz, Some(40.0));
-        assert!(
-            recording.log.iter().all(|l| l.name != "rispa.timing"),
-            "an unpaced run has no timing to report"
-        );
-        // 12 steps of 40 ticks, a sensor frame per tick, 25 ms apart.
-        assert_eq!(recording.sensors.len(), 12 * 40);
-        let gaps: Vec<u64> = recording
-            .sensors
-            .windows(2)
-            .map(|w| w[1].timestamp.to_nanos() - w[0].timestamp.to_nanos())
-            .collect();
-        assert!(
-            gaps.iter().all(|&g| g.abs_diff(25_000_000) <= 1),
-            "{gaps:?}"
-        );
-    }
-
     /// A rig whose reads fail with a timeout of a sensor chip after `reads_ok` reads.
     struct FailingReads {
         inner: MockRig,
@@ -1072,7 +863,7 @@ mod tests {
         fn vent_all(&mut self) -> rispa_hw::Result<()> {
             self.inner.vent_all()
         }
-        fn identity(&self) -> RigIdentity {
+        fn identity(&self) -> rispa_core::identity::RigIdentity {
             self.inner.identity()
         }
         fn simulated(&self) -> bool {

@@ -1,31 +1,213 @@
 //! `generate` end to end: a request in, a trajectory file (or its contents) out.
 //!
-//! The core's [`GenerateRequest`] says what to simulate; [`GenerateInputs`]
-//! adds who asked and the input files to attach. [`generate_trajectory`]
-//! collects the run into a [`TrajectoryFile`] (what Python holds), and
-//! [`generate_file`] streams it sample by sample into a file (what the CLI
-//! writes), so that memory does not grow with the run. Both give the same
-//! file for the same request, but for the start time and the interface.
+//! [`Generate`] is what a front end asks for: the scenario (or the targets
+//! file it comes from), the ring (a SPA count if the caller gives one, and
+//! where the parameters come from), a calibration file, the simulation
+//! options and an output. Its [`Step::run`] reads the input files once,
+//! decides the SPA count (the caller's, the parameters', the scenario's,
+//! else the default), builds the core's request, and either streams the run
+//! into a file ([`generate_file`]) or collects it ([`generate_trajectory`]).
+//! Both give the same file for the same request, but for the start time and
+//! the interface.
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use rispa_core::control::{GainRecord, LqrDesign};
 use rispa_core::controller::ControllerSpec;
-use rispa_core::generate::{GenerateRequest, Generation};
-use rispa_core::params::ParamOverrides;
+use rispa_core::generate::{GenerateRequest, Generation, RingSpec};
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::Integration;
+use rispa_core::simulate::SimulationOptions;
 use rispa_core::static_map::StaticMap;
 use rispa_core::trajectory::EventKind;
 use serde::Serialize;
 
 use rispa_mcap::error::{Error, Result};
+
+use crate::context::{Context, Status, Step};
+use crate::inputs::{load_calibration, load_targets, ParamsInput};
 use rispa_mcap::file::TrajectoryFile;
 use rispa_mcap::output::Output;
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
 use rispa_mcap::scene::RingGeometry;
 use rispa_mcap::writer::{write_sample, write_trajectory_into, TrajectoryWriter};
+
+/// The scenario of a [`Generate`]: given, or read from a targets table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenarioInput {
+    /// The scenario itself.
+    Given(Scenario),
+    /// A targets table (CSV: `time_secs`, then one occlusion per SPA).
+    Targets(PathBuf),
+}
+
+/// The starting occlusion of a [`Generate`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum InitialOcclusion {
+    /// One occlusion for every SPA.
+    All(f64),
+    /// One occlusion per SPA.
+    PerSpa(Vec<f64>),
+}
+
+/// Where a [`Generate`] puts its trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Destination {
+    /// Streamed into a file, sample by sample (a stop removes it).
+    File(PathBuf),
+    /// Collected in memory ([`GenerateReport::file`]).
+    Memory,
+}
+
+/// `generate` as a front end asks for it: files by path, plain values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Generate {
+    /// What the SPAs should do.
+    pub scenario: ScenarioInput,
+    /// The SPA count, if the caller gives one; else the parameters', the
+    /// scenario's (one occlusion per SPA) or the default.
+    pub spas: Option<usize>,
+    /// Where the parameters come from.
+    pub params: ParamsInput,
+    /// Seed of the fabrication spread.
+    pub seed: u64,
+    /// Rate, duration, integrator, largest RK4 step; its
+    /// `initial_occlusion` is ignored in favour of [`Generate::initial_occlusion`].
+    pub simulation: SimulationOptions,
+    /// Where the SPAs start; None: where the scenario says.
+    pub initial_occlusion: Option<InitialOcclusion>,
+    /// A calibration file whose per-SPA maps replace the linear static map.
+    pub calibration: Option<PathBuf>,
+    /// Accept targets at which neighbouring tips overlap.
+    pub allow_overlap: bool,
+    /// The feedback law.
+    pub controller: ControllerSpec,
+    /// Where the trajectory goes.
+    pub destination: Destination,
+}
+
+impl Generate {
+    /// A request for `scenario` on the default ring, with the defaults, into `destination`.
+    pub fn new(scenario: Scenario, destination: Destination) -> Self {
+        Generate {
+            scenario: ScenarioInput::Given(scenario),
+            spas: None,
+            params: ParamsInput::Defaults,
+            seed: rispa_core::defaults::SEED,
+            simulation: SimulationOptions::default(),
+            initial_occlusion: None,
+            calibration: None,
+            allow_overlap: false,
+            controller: ControllerSpec::default(),
+            destination,
+        }
+    }
+
+    /// The core's request and the input files to attach, every file read once.
+    ///
+    /// # Errors
+    /// An input file that cannot be read or parsed, an SPA count out of range
+    /// or one that disagrees with the parameters or the scenario, a
+    /// calibration for another count.
+    pub fn resolve(&self) -> crate::Result<(GenerateRequest, Vec<Attachment>)> {
+        let mut attachments = Vec::new();
+        let (params, file) = self.params.resolve()?;
+        attachments.extend(file);
+        let scenario = match &self.scenario {
+            ScenarioInput::Given(scenario) => scenario.clone(),
+            ScenarioInput::Targets(path) => {
+                let (scenario, file) = load_targets(path)?;
+                attachments.push(file);
+                scenario
+            }
+        };
+        let ring = RingSpec {
+            spas: self.spas,
+            params,
+            seed: self.seed,
+        };
+        let implied = match &scenario {
+            Scenario::Asymmetric { occlusions } => Some(occlusions.len()),
+            Scenario::Custom { occlusions, .. } => occlusions.first().map(Vec::len),
+            _ => None,
+        };
+        let mut simulation = self.simulation.clone();
+        simulation.initial_occlusion = match &self.initial_occlusion {
+            None => None,
+            Some(InitialOcclusion::All(occlusion)) => {
+                Some(vec![*occlusion; ring.spa_count(implied)?])
+            }
+            Some(InitialOcclusion::PerSpa(occlusions)) => {
+                let n = ring.spa_count(implied)?;
+                if occlusions.len() != n {
+                    return Err(crate::Error::Options {
+                        message: format!(
+                            "initial_occlusion: expected one value or one per SPA ({n}), got {}",
+                            occlusions.len()
+                        ),
+                    });
+                }
+                Some(occlusions.clone())
+            }
+        };
+        let static_map = match &self.calibration {
+            Some(path) => {
+                let (calibration, file) = load_calibration(path)?;
+                attachments.push(file);
+                Some(calibration.static_map_for(ring.spa_count(implied)?)?)
+            }
+            None => None,
+        };
+        let request = GenerateRequest {
+            scenario,
+            ring,
+            simulation,
+            static_map,
+            allow_overlap: self.allow_overlap,
+            controller: self.controller,
+        };
+        Ok((request, attachments))
+    }
+}
+
+impl Step for Generate {
+    type Report = GenerateReport;
+
+    fn run(&self, context: &mut Context<'_>) -> crate::Result<GenerateReport> {
+        let (request, attachments) = self.resolve()?;
+        let inputs = GenerateInputs {
+            invocation: context.invocation.clone(),
+            attachments,
+        };
+        match &self.destination {
+            Destination::File(path) => Ok(generate_file(&request, &inputs, path, &mut |p| {
+                context.progress(crate::Progress {
+                    done: p.done as u64,
+                    total: p.total as u64,
+                    repeat: None,
+                });
+                match context.stopped() {
+                    Some(_) => ControlFlow::Break(()),
+                    None => ControlFlow::Continue(()),
+                }
+            })
+            .map(|report| match report.path {
+                Some(_) => report,
+                None => GenerateReport {
+                    status: Status::Interrupted {
+                        signal: context.stopped().unwrap_or(rispa_hw::pacing::SIGINT),
+                    },
+                    ..report
+                },
+            })?),
+            Destination::Memory => {
+                let file = generate_trajectory(&request, &inputs)?;
+                Ok(GenerateReport::of_file(file))
+            }
+        }
+    }
+}
 
 /// What a front end adds to a [`GenerateRequest`]: who asked, and the input
 /// files to attach (a parameter file, a targets table, a calibration).
@@ -189,14 +371,19 @@ pub struct GenerateProgress {
     pub total: usize,
 }
 
-/// What [`generate_file`] wrote.
-#[derive(Debug, Clone, PartialEq)]
+/// What a generation made.
+#[derive(Debug, Clone, Serialize)]
 pub struct GenerateReport {
-    /// The finished file, or None when the run was stopped (nothing is left).
+    /// Completed, or interrupted by a signal (nothing is left then).
+    #[serde(flatten)]
+    pub status: Status,
+    /// The finished file, or None when the run was stopped or kept in memory.
     pub path: Option<PathBuf>,
+    /// SPAs in the ring.
     pub n_spas: usize,
     /// Samples written.
     pub samples: usize,
+    /// Output and control rate (Hz).
     pub rate_hz: f64,
     /// From the first to the last sample (s).
     pub duration_secs: f64,
@@ -204,6 +391,37 @@ pub struct GenerateReport {
     pub clamps: usize,
     /// How the plant was advanced.
     pub integration: String,
+    /// The trajectory, when it was collected in memory.
+    #[serde(skip)]
+    pub file: Option<TrajectoryFile>,
+}
+
+impl GenerateReport {
+    /// The report of a trajectory collected in memory.
+    fn of_file(file: TrajectoryFile) -> Self {
+        let samples = &file.trajectory.samples;
+        GenerateReport {
+            status: Status::Completed,
+            path: None,
+            n_spas: file.trajectory.spa_angles_rad.len(),
+            samples: samples.len(),
+            rate_hz: file.trajectory.rate_hz,
+            duration_secs: samples.last().map_or(0.0, |s| s.time_secs),
+            clamps: file
+                .trajectory
+                .events
+                .iter()
+                .filter(|e| e.kind == EventKind::Clamp)
+                .count(),
+            integration: file
+                .provenance
+                .details
+                .get("integrator")
+                .cloned()
+                .unwrap_or_default(),
+            file: Some(file),
+        }
+    }
 }
 
 /// Runs `request` and streams it into a file at `path`, one sample at a time.
@@ -239,6 +457,8 @@ pub fn generate_file(
     provenance.start_time_ns = writer.start_time_ns().unwrap_or(provenance.start_time_ns);
     let total = simulator.sample_count();
     let mut report = GenerateReport {
+        status: Status::Completed,
+        file: None,
         path: None,
         n_spas: generation.model.n_spas(),
         samples: 0,
@@ -289,75 +509,6 @@ pub fn generate_file(
             Err(e)
         }
     }
-}
-
-/// Reads a parameter file (`--params`, TOML): the overrides, and the file to attach.
-///
-/// # Errors
-/// [`Error::Io`] if it cannot be read, [`Error::InputFile`] naming the
-/// file and line if it does not parse.
-pub fn load_params(path: &Path) -> Result<(ParamOverrides, Attachment)> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::io_doing(path, "cannot read parameter file", e))?;
-    let bad = |source| Error::InputFile {
-        what: "parameter file",
-        path: path.to_path_buf(),
-        source,
-    };
-    let overrides = ParamOverrides::from_toml_str(&text).map_err(bad)?;
-    // Every value is checked now, so that its error names the file; an SPA
-    // index is checked against the ring's count when the ring is built.
-    let probe_spas = overrides
-        .spa_override
-        .iter()
-        .map(|o| o.index + 1)
-        .max()
-        .unwrap_or(1);
-    overrides.build(probe_spas, 0).map_err(bad)?;
-    Ok((
-        overrides,
-        Attachment::new(
-            file_name(path, "params.toml"),
-            "application/toml",
-            text.into_bytes(),
-        ),
-    ))
-}
-
-/// Reads a targets table (CSV: `time_secs`, then one occlusion per SPA): the
-/// custom scenario, and the file to attach.
-///
-/// # Errors
-/// [`Error::Io`] if it cannot be read, [`Error::InputFile`] naming the
-/// file, row and column if it does not parse or its rows differ in length.
-pub fn load_targets(path: &Path) -> Result<(Scenario, Attachment)> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::io_doing(path, "cannot read targets file", e))?;
-    let bad = |source| Error::InputFile {
-        what: "targets file",
-        path: path.to_path_buf(),
-        source,
-    };
-    let scenario = Scenario::parse_targets_csv(&text).map_err(bad)?;
-    if let Scenario::Custom { occlusions, .. } = &scenario {
-        let n = occlusions.first().map_or(0, Vec::len);
-        scenario.validate(n).map_err(bad)?;
-    }
-    Ok((
-        scenario,
-        Attachment::new(
-            file_name(path, "targets.csv"),
-            "text/csv",
-            text.into_bytes(),
-        ),
-    ))
-}
-
-/// The file name of `path`, or `fallback`.
-fn file_name(path: &Path, fallback: &str) -> String {
-    path.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| fallback.into())
 }
 
 /// Writes `file` with a writer over any output (for tests and tools).

@@ -155,3 +155,18 @@ pub fn summarize(recording: &Recording) -> InfoReport {
 pub fn info(path: impl AsRef<Path>) -> Result<InfoReport> {
     Ok(summarize(&read(path)?))
 }
+
+/// `info` as a front end asks for it: one file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Info {
+    /// The trajectory or recording.
+    pub path: std::path::PathBuf,
+}
+
+impl crate::Step for Info {
+    type Report = InfoReport;
+
+    fn run(&self, _context: &mut crate::Context<'_>) -> crate::Result<InfoReport> {
+        Ok(info(&self.path)?)
+    }
+}

@@ -8,9 +8,28 @@
 // Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analyze;
 pub mod arrays;
+pub mod calibrate;
+pub mod context;
+pub mod design;
+pub mod error;
 pub mod generate;
+pub mod identify;
 pub mod info;
+pub mod inputs;
+pub mod replay;
 
-pub use generate::{generate_file, generate_trajectory, GenerateInputs, GenerateReport};
+pub use analyze::Analyze;
+pub use calibrate::{Calibrate, CalibrateReport};
+pub use context::{Context, Progress, Status, Step};
+pub use design::Design;
+pub use error::{Error, Result};
+pub use generate::{
+    generate_file, generate_trajectory, Destination, Generate, GenerateInputs, GenerateReport,
+    InitialOcclusion, ScenarioInput,
+};
+pub use identify::Identify;
+pub use info::Info;
+pub use replay::{Replay, ReplayReport};
 pub use rispa_mcap::TrajectoryFile;

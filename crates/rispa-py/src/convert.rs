@@ -272,23 +272,6 @@ pub fn occlusion_list(name: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<f64>> {
     )))
 }
 
-/// An occlusion for every one of `n` SPAs: one value for all, or one per SPA.
-pub fn occlusion_per_spa(name: &str, obj: &Bound<'_, PyAny>, n: usize) -> Result<Vec<f64>> {
-    let is_scalar = obj.is_instance_of::<PyString>() && !obj.to_string().contains(',')
-        || obj.extract::<f64>().is_ok();
-    if is_scalar {
-        return Ok(vec![occlusion(name, obj)?; n]);
-    }
-    let values = occlusion_list(name, obj)?;
-    if values.len() != n {
-        return Err(input(format!(
-            "{name}: expected one value or one per SPA ({n}), got {}",
-            values.len()
-        )));
-    }
-    Ok(values)
-}
-
 /// A matrix as a 2-D float64 numpy array.
 pub fn matrix_to_numpy<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)

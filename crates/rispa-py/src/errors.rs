@@ -167,6 +167,8 @@ pub enum Error {
     Analysis(rispa_analysis::Error),
     /// An error of an experiment on a rig (replay, the staircase).
     Lab(rispa_lab::Error),
+    /// An error of a step (what it refused, or a lower crate's error).
+    Ops(rispa_ops::Error),
     /// A bad argument found by the bindings themselves; the text names it.
     Input(String),
     /// A file that the bindings could not open.
@@ -210,6 +212,20 @@ impl From<rispa_analysis::Error> for Error {
 impl From<rispa_lab::Error> for Error {
     fn from(error: rispa_lab::Error) -> Self {
         Error::Lab(error)
+    }
+}
+
+impl From<rispa_ops::Error> for Error {
+    fn from(error: rispa_ops::Error) -> Self {
+        use rispa_ops::Error as E;
+        match error {
+            E::Core(e) => Error::Core(e),
+            E::Mcap(e) => Error::Mcap(e),
+            E::Hw(e) => Error::Hw(e),
+            E::Analysis(e) => Error::Analysis(e),
+            E::Lab(e) => Error::Lab(e),
+            other => Error::Ops(other),
+        }
     }
 }
 
@@ -271,6 +287,7 @@ impl From<Error> for PyErr {
             Error::Hw(error) => hw_exception(py, error),
             Error::Analysis(error) => analysis_exception(py, error),
             Error::Lab(error) => lab_exception(py, error),
+            Error::Ops(error) => raise(invalid_input_error(py), error.to_string()),
             Error::Input(message) => raise(invalid_input_error(py), message),
             Error::Io { path, source } => io_exception(py, &path, &source),
             Error::Internal(message) => raise(

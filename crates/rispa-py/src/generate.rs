@@ -5,19 +5,17 @@ use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
-use rispa_analysis::calibration::Calibration;
 use rispa_core::controller::ControllerSpec;
 use rispa_core::defaults;
-use rispa_core::generate::GenerateRequest;
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{Integrator, SimulationOptions};
-use rispa_mcap::Attachment;
 use rispa_mcap::Invocation;
-use rispa_ops::generate::{generate_trajectory, GenerateInputs};
+use rispa_ops::{Context, Destination, Generate, InitialOcclusion, ScenarioInput, Step};
 
 use crate::convert::{self, float_array, optional_number};
 use crate::errors::{guarded, input, Error, Result};
-use crate::ring::ring_spec;
+use crate::params;
+use crate::ring::spas_arg;
 use crate::trajectory::{path_arg, Trajectory};
 
 /// The arguments every `generate_*` function shares.
@@ -92,49 +90,52 @@ fn run_scenario(
     call: &str,
     common: Common<'_, '_>,
 ) -> Result<Trajectory> {
-    let (ring, attachment) = ring_spec(common.spas, common.params, common.seed)?;
-    let spas_hint = ring.spas.or(match &scenario {
-        Scenario::Asymmetric { occlusions } => Some(occlusions.len()),
-        Scenario::Custom { occlusions, .. } => occlusions.first().map(Vec::len),
-        _ => None,
-    });
     let initial_occlusion = match common.initial_occlusion.filter(|o| !o.is_none()) {
-        Some(obj) => {
-            let n = ring.spa_count(spas_hint)?;
-            Some(convert::occlusion_per_spa("initial_occlusion", obj, n)?)
-        }
+        Some(obj) => Some(initial_occlusion_arg(obj)?),
         None => None,
     };
-    let mut attachments: Vec<Attachment> = attachment.into_iter().collect();
-    let static_map = match common.calibration.filter(|o| !o.is_none()) {
-        Some(obj) => {
-            let path = path_arg("calibration", obj)?;
-            let calibration = Calibration::load(&path)?;
-            attachments.push(Attachment::json("calibration.json", &calibration)?);
-            Some(calibration.static_map_for(ring.spa_count(spas_hint)?)?)
-        }
-        None => None,
-    };
-    let request = GenerateRequest {
-        scenario,
-        ring,
+    let request = Generate {
+        scenario: ScenarioInput::Given(scenario),
+        spas: spas_arg(common.spas)?,
+        params: params::resolve(common.params)?,
+        seed: match common.seed.filter(|s| !s.is_none()) {
+            Some(seed) => convert::seed(seed)?,
+            None => defaults::SEED,
+        },
         simulation: SimulationOptions {
             rate_hz: optional_number("rate_hz", common.rate_hz)?.unwrap_or(defaults::RATE_HZ),
             duration_secs: optional_number("duration_secs", common.duration_secs)?,
-            initial_occlusion,
+            initial_occlusion: None,
             max_step_secs: optional_number("max_step_secs", common.max_step_secs)?,
             integrator: integrator_arg(common.integrator)?,
         },
-        static_map,
+        initial_occlusion,
+        calibration: common
+            .calibration
+            .filter(|o| !o.is_none())
+            .map(|obj| path_arg("calibration", obj))
+            .transpose()?,
         allow_overlap: common.allow_overlap,
         controller: common.controller.spec()?.unwrap_or_default(),
+        destination: Destination::Memory,
     };
-    let inputs = GenerateInputs {
-        invocation: Invocation::python(call),
-        attachments,
-    };
-    let file = py.detach(|| guarded(|| Ok(generate_trajectory(&request, &inputs)?)))?;
+    let mut context = Context::new(Invocation::python(call));
+    let report = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;
+    let file = report
+        .file
+        .ok_or_else(|| Error::Internal("generate kept no trajectory in memory".into()))?;
     Ok(Trajectory { file })
+}
+
+/// The `initial_occlusion` argument: one occlusion, or one per SPA.
+fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
+    let is_scalar = obj.is_instance_of::<pyo3::types::PyString>() && !obj.to_string().contains(',')
+        || obj.extract::<f64>().is_ok();
+    Ok(if is_scalar {
+        InitialOcclusion::All(convert::occlusion("initial_occlusion", obj)?)
+    } else {
+        InitialOcclusion::PerSpa(convert::occlusion_list("initial_occlusion", obj)?)
+    })
 }
 
 /// Simulates every SPA stepping to one occlusion at t = 0 under the ring's LQR.
@@ -550,7 +551,7 @@ pub fn generate_custom(
 #[pyfunction]
 pub fn read_targets<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> Result<Bound<'py, PyTuple>> {
     let path = path_arg("path", path)?;
-    let (scenario, _) = rispa_ops::generate::load_targets(&path)?;
+    let (scenario, _) = rispa_ops::inputs::load_targets(&path)?;
     let Scenario::Custom {
         times_secs,
         occlusions,

@@ -4,59 +4,42 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use rispa_core::generate::ParamsSource;
 use rispa_mcap::Attachment;
+use rispa_ops::inputs::ParamsInput;
 use serde::de::DeserializeOwned;
 
 use crate::convert::type_name;
 use crate::errors::{input, Error, Result};
 use crate::ring::Ring;
 
-/// Where a ring's parameters come from, as the library takes them, and the
-/// input to attach to files made from it.
-#[derive(Debug, Clone)]
-pub struct ResolvedParams {
-    pub source: ParamsSource,
-    /// The input configuration (TOML text or JSON).
-    pub attachment: Option<Attachment>,
-}
-
 /// Converts the `params` argument: None, a dict of overrides (the TOML
 /// file's shape: `ring`, `spa`, `spa_override`, `valve`, `controller`,
 /// `fabrication_spread`), a complete parameter dict (as `Ring.params`
 /// returns it), a path to a TOML file, or a `Ring`.
-pub fn resolve(params: Option<&Bound<'_, PyAny>>) -> Result<ResolvedParams> {
+pub fn resolve(params: Option<&Bound<'_, PyAny>>) -> Result<ParamsInput> {
     let Some(params) = params.filter(|p| !p.is_none()) else {
-        return Ok(ResolvedParams {
-            source: ParamsSource::Defaults,
-            attachment: None,
-        });
+        return Ok(ParamsInput::Defaults);
     };
     if let Ok(ring) = params.downcast::<Ring>() {
         let ring = ring.get();
-        return Ok(ResolvedParams {
-            source: ParamsSource::Full(ring.model.params().clone()),
-            attachment: ring.attachment.clone(),
-        });
+        return Ok(ParamsInput::Full(
+            ring.model.params().clone(),
+            ring.attachment.clone(),
+        ));
     }
     if let Ok(dict) = params.downcast::<PyDict>() {
         let value =
             to_toml("params", dict.as_any())?.unwrap_or(toml::Value::Table(Default::default()));
-        let attachment = Some(Attachment::json("params.json", &value)?);
-        let source = if dict.contains("geometry")? || dict.contains("spas")? {
-            ParamsSource::Full(from_toml("params", value)?)
+        let attachment = Attachment::json("params.json", &value)?;
+        return Ok(if dict.contains("geometry")? || dict.contains("spas")? {
+            ParamsInput::Full(from_toml("params", value)?, Some(attachment))
         } else {
-            ParamsSource::Overrides(from_toml("params", value)?)
-        };
-        return Ok(ResolvedParams { source, attachment });
+            ParamsInput::Overrides(from_toml("params", value)?, attachment)
+        });
     }
     if params.is_instance_of::<PyString>() || params.hasattr("__fspath__")? {
         let path: PathBuf = params.extract()?;
-        let (overrides, attachment) = rispa_ops::generate::load_params(&path)?;
-        return Ok(ResolvedParams {
-            source: ParamsSource::Overrides(overrides),
-            attachment: Some(attachment),
-        });
+        return Ok(ParamsInput::File(path));
     }
     Err(input(format!(
         "params: expected None, a dict, a path to a TOML file or a Ring, got {}",

@@ -11,14 +11,15 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rispa_analysis::analysis::{analyze_file, AnalysisOptions};
-use rispa_analysis::identify::{IdentifyOptions, IdentifyRequest, InputSignal};
+use rispa_analysis::analysis::AnalysisOptions;
+use rispa_analysis::identify::{IdentifyOptions, InputSignal};
 use rispa_hw::mock::ScheduledFault;
-use rispa_hw::pacing::{Pacing, StopRequest};
+use rispa_hw::pacing::Pacing;
 use rispa_hw::{MockConfig, MockRig as HwMockRig, RigSpec, TwinConfig};
-use rispa_lab::replay::{ControlMode, ReplayOptions, ReplayRequest, ReplayStatus};
-use rispa_lab::staircase::{CalibrateRequest, CalibrationOptions};
+use rispa_lab::replay::ControlMode;
+use rispa_lab::staircase::CalibrationOptions;
 use rispa_mcap::Invocation;
+use rispa_ops::{Analyze, Calibrate, Context, Identify, Replay, Status, Step};
 
 use crate::errors::{guarded, input, Result};
 use crate::trajectory::path_arg;
@@ -267,11 +268,8 @@ pub fn replay<'py>(
         .map(|c| path_arg("calibration", c))
         .transpose()?;
     let pacing = pacing_arg(speed)?;
-    if !(1..=i64::from(u32::MAX)).contains(&repeats) {
-        return Err(input(format!(
-            "repeats = {repeats} is not allowed: give at least 1"
-        )));
-    }
+    // Out of u32's range is out of the library's range too: it says what is allowed.
+    let repeats = u32::try_from(repeats).unwrap_or(if repeats < 0 { 0 } else { u32::MAX });
     if rispa_mcap::output::same_file(&trajectory, &output) {
         return Err(input(format!(
             "output_path {} is the trajectory itself: give another output file",
@@ -279,48 +277,22 @@ pub fn replay<'py>(
         )));
     }
     let rig = rig.as_deref();
-    let outcome = py.detach(|| {
+    let report = py.detach(|| {
         guarded(|| {
-            // The default rig has the trajectory's SPA count.
-            let n_spas = match rig {
-                Some(_) => 0,
-                None => rispa_lab::replay::ReplayPlan::load(&trajectory)?.n_spas,
-            };
-            let request = ReplayRequest {
-                trajectory,
-                output,
-                rig: rig_spec(rig, n_spas.max(1), seed, pacing)?,
+            let mut request = Replay {
                 calibration: calibration_path,
-                options: ReplayOptions {
-                    repeats: repeats as u32,
-                    control,
-                    invocation: Invocation::python("rispa.replay"),
-                    ..ReplayOptions::default()
-                },
+                repeats,
+                control,
+                ..Replay::new(trajectory, output, rig_spec(rig, 1, seed, pacing)?)
             };
-            Ok(request.run(&StopRequest::new(), None)?)
+            if rig.is_none() {
+                // The default rig has the trajectory's SPA count.
+                request.rig = rig_spec(None, request.trajectory_spas()?.max(1), seed, pacing)?;
+            }
+            Ok(request.run(&mut Context::new(Invocation::python("rispa.replay")))?)
         })
     })?;
-    let report = outcome.report;
-    let (status, fault) = match &report.status {
-        ReplayStatus::Completed => ("completed", None),
-        ReplayStatus::Interrupted { .. } => ("interrupted", None),
-        ReplayStatus::Faulted(fault) => ("faulted", Some(fault)),
-    };
-    to_python(
-        py,
-        &serde_json::json!({
-            "status": status,
-            "fault": fault,
-            "repeats_completed": report.repeats_completed,
-            "ticks": report.ticks,
-            "jitter": report.jitter,
-            "faults": report.faults,
-            "clamped_ticks": report.clamped_ticks,
-            "path": report.path.display().to_string(),
-            "median_abs_error": outcome.median_abs_error,
-        }),
-    )
+    to_python(py, &report)
 }
 
 /// Runs the paper's calibration staircase on the mock rig and writes the fits.
@@ -355,7 +327,7 @@ pub fn calibrate<'py>(
     speed: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
     let output: PathBuf = path_arg("output_path", output_path)?;
-    let request = CalibrateRequest {
+    let request = Calibrate {
         output,
         rig: rig_spec(
             rig.as_deref(),
@@ -364,10 +336,10 @@ pub fn calibrate<'py>(
             pacing_arg(speed)?,
         )?,
         options: CalibrationOptions::default(),
-        invocation: Invocation::python("rispa.calibrate"),
     };
-    let report = py.detach(|| guarded(|| Ok(request.run(&StopRequest::new(), None)?)))?;
-    if let Some(fault) = report.fault {
+    let mut context = Context::new(Invocation::python("rispa.calibrate"));
+    let report = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;
+    if let Status::Faulted { fault } = report.status {
         return Err(rispa_lab::Error::RigFault {
             message: format!(
                 "calibration stopped: {} (no calibration written; the staircase so far is in {})",
@@ -409,8 +381,12 @@ pub fn analyze<'py>(
     recording_path: &Bound<'py, PyAny>,
 ) -> Result<Bound<'py, PyAny>> {
     let path = path_arg("recording_path", recording_path)?;
-    let analysis =
-        py.detach(|| guarded(|| Ok(analyze_file(&path, &AnalysisOptions::default())?)))?;
+    let request = Analyze {
+        path,
+        options: AnalysisOptions::default(),
+    };
+    let mut context = Context::new(Invocation::python("rispa.analyze"));
+    let analysis = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;
     to_python(py, &analysis)
 }
 
@@ -485,7 +461,7 @@ pub fn identify<'py>(
             )))
         }
     };
-    let request = IdentifyRequest {
+    let request = Identify {
         recordings: paths,
         output,
         options: IdentifyOptions {
@@ -495,6 +471,7 @@ pub fn identify<'py>(
             ..IdentifyOptions::default()
         },
     };
-    let report = py.detach(|| guarded(|| Ok(request.run()?)))?;
+    let mut context = Context::new(Invocation::python("rispa.identify"));
+    let report = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;
     to_python(py, &report)
 }

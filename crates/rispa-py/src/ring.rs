@@ -140,14 +140,14 @@ pub fn ring_spec(
         Some(seed) if !seed.is_none() => convert::seed(seed)?,
         _ => rispa_core::defaults::SEED,
     };
-    let resolved = params::resolve(params)?;
+    let (source, attachment) = params::resolve(params)?.resolve()?;
     Ok((
         RingSpec {
             spas,
-            params: resolved.source,
+            params: source,
             seed,
         },
-        resolved.attachment,
+        attachment,
     ))
 }
 

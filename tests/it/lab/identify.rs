@@ -10,16 +10,15 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use rispa_analysis::analysis::{analyze_file, AnalysisOptions};
-use rispa_analysis::identify::{identify, IdentifyOptions, IdentifyRequest};
+use rispa_analysis::identify::{identify, IdentifyOptions};
 use rispa_core::generate::{GenerateRequest, ParamsSource, RingSpec};
 use rispa_core::params::ParamOverrides;
 use rispa_core::scenario::Scenario;
-use rispa_hw::pacing::StopRequest;
 use rispa_hw::{MockConfig, MockRig, RigSpec, TwinConfig};
-use rispa_lab::replay::{ReplayOptions, ReplayRequest};
-use rispa_lab::staircase::{CalibrateRequest, CalibrationOptions};
+use rispa_lab::staircase::CalibrationOptions;
 use rispa_mcap::Invocation;
 use rispa_ops::generate::{generate_file, GenerateInputs};
+use rispa_ops::{Calibrate, Context, Identify, Replay, Step};
 
 const SEED: u64 = 3;
 
@@ -38,16 +37,15 @@ fn rig(twin: &TwinConfig) -> RigSpec {
 /// The short staircase: −80 → 140 kPa in 20 kPa steps of 5 s.
 fn calibrate(dir: &Path, twin: &TwinConfig) -> (PathBuf, PathBuf) {
     let output = dir.join("cal.json");
-    let report = CalibrateRequest {
+    let report = Calibrate {
         output: output.clone(),
         rig: rig(twin),
         options: CalibrationOptions {
             step_pa: 20e3,
             ..CalibrationOptions::default()
         },
-        invocation: Invocation::library(),
     }
-    .run(&StopRequest::new(), None)
+    .run(&mut Context::new(Invocation::library()))
     .unwrap();
     (output, report.staircase_path)
 }
@@ -73,17 +71,12 @@ fn trajectory(dir: &Path, name: &str, occlusion: f64, params: ParamsSource) -> P
 /// The median |final error| over SPAs of an open-loop replay (the paper's table).
 fn open_loop_error(dir: &Path, twin: &TwinConfig, cal: &Path, trajectory: &Path) -> f64 {
     let output = trajectory.with_extension("run.mcap");
-    ReplayRequest {
-        trajectory: trajectory.to_path_buf(),
-        output: output.clone(),
-        rig: rig(twin),
+    Replay {
         calibration: Some(cal.to_path_buf()),
-        options: ReplayOptions {
-            repeats: 2,
-            ..ReplayOptions::default()
-        },
+        repeats: 2,
+        ..Replay::new(trajectory.to_path_buf(), output.clone(), rig(twin))
     }
-    .run(&StopRequest::new(), None)
+    .run(&mut Context::new(Invocation::library()))
     .unwrap();
     let _ = dir;
     analyze_file(&output, &AnalysisOptions::default())
@@ -97,12 +90,12 @@ fn identify_recovers_a_far_twin_and_its_model_cuts_the_open_loop_error() {
     let twin = far_twin();
     let (cal, staircase) = calibrate(dir.path(), &twin);
     let model = dir.path().join("model.toml");
-    let report = IdentifyRequest {
+    let report = Identify {
         recordings: vec![staircase.clone()],
         output: Some(model.clone()),
         options: IdentifyOptions::default(),
     }
-    .run()
+    .run(&mut Context::new(Invocation::library()))
     .unwrap();
     // The twin as drawn: the staircase's own draw of every SPA.
     let truth = MockRig::new(MockConfig::paper(5, SEED).with_twin(twin.clone())).unwrap();
@@ -159,7 +152,7 @@ fn bad_inputs_are_refused_in_one_line_each() {
     let dir = tempfile::tempdir().unwrap();
     let twin = TwinConfig::default();
     let (_, staircase) = calibrate(dir.path(), &twin);
-    let one_line = |err: rispa_analysis::Error, needle: &str| {
+    let one_line = |err: &dyn std::fmt::Display, needle: &str| {
         let text = err.to_string();
         assert!(text.contains(needle), "{text}");
         assert_eq!(text.lines().count(), 1, "{text}");
@@ -167,50 +160,50 @@ fn bad_inputs_are_refused_in_one_line_each() {
     // A trajectory from generate has no sensors.
     let generated = trajectory(dir.path(), "g.mcap", 0.6, ParamsSource::Defaults);
     let run = |paths: Vec<PathBuf>| {
-        IdentifyRequest {
+        Identify {
             recordings: paths,
             output: None,
             options: IdentifyOptions::default(),
         }
-        .run()
+        .run(&mut Context::new(Invocation::library()))
         .unwrap_err()
     };
-    one_line(run(vec![generated]), "no /rispa/sensors");
+    one_line(&run(vec![generated]), "no /rispa/sensors");
     // Another rig's SPA count.
-    let mut three = CalibrateRequest {
+    let mut three = Calibrate {
         output: dir.path().join("three.json"),
         rig: RigSpec::mock(MockConfig::paper(3, 1)),
         options: CalibrationOptions {
             step_pa: 40e3,
             ..CalibrationOptions::default()
         },
-        invocation: Invocation::library(),
     };
-    let three_staircase = three.run(&StopRequest::new(), None).unwrap().staircase_path;
+    let library = || Context::new(Invocation::library());
+    let three_staircase = three.run(&mut library()).unwrap().staircase_path;
     one_line(
-        run(vec![staircase.clone(), three_staircase.clone()]),
+        &run(vec![staircase.clone(), three_staircase.clone()]),
         "has 3 SPAs but",
     );
     // A staircase too short: −80, 30, 140 kPa leave two plateaus above the knee
     // (calibrate itself refuses to fit three points; its staircase is kept).
     three.options.step_pa = 110e3;
     three.output = dir.path().join("short.json");
-    assert!(three.run(&StopRequest::new(), None).is_err());
+    assert!(three.run(&mut library()).is_err());
     let short = rispa_analysis::calibration::staircase_path(&three.output);
     one_line(
-        run(vec![short]),
+        &run(vec![short]),
         "2 distinct plateaus (commands held ≥ 4 s) at or above -10 kPa; the linear static map needs at least 3",
     );
-    one_line(run(Vec::new()), "no recordings given");
+    one_line(&run(Vec::new()), "no recordings given");
     // The output may not overwrite a recording.
-    let err = IdentifyRequest {
+    let err = Identify {
         recordings: vec![staircase.clone()],
         output: Some(staircase.clone()),
         options: IdentifyOptions::default(),
     }
-    .run()
+    .run(&mut Context::new(Invocation::library()))
     .unwrap_err();
-    one_line(err, "is one of the recordings");
+    one_line(&err, "is one of the recordings");
     // Bad options.
     let recording = rispa_mcap::read(&staircase).unwrap();
     let options = IdentifyOptions {
@@ -218,7 +211,7 @@ fn bad_inputs_are_refused_in_one_line_each() {
         ..IdentifyOptions::default()
     };
     one_line(
-        identify(&[recording], &options).unwrap_err(),
+        &identify(&[recording], &options).unwrap_err(),
         "window inside the plateau",
     );
 }

@@ -1,7 +1,9 @@
 //! `rispa analyze`: the recording's `Analysis`, as the paper's table or JSON.
 
 use anyhow::Result;
-use rispa_analysis::analysis::{analyze_file, Analysis, AnalysisOptions};
+use rispa_analysis::analysis::{Analysis, AnalysisOptions};
+use rispa_mcap::Invocation;
+use rispa_ops::{Analyze, Context, Step};
 
 use super::{percent, print};
 use crate::cli::AnalyzeArgs;
@@ -27,7 +29,11 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         final_window_secs: args.final_window_secs,
         ..AnalysisOptions::default()
     };
-    let analysis = analyze_file(&args.file, &options)?;
+    let analysis = Analyze {
+        path: args.file.clone(),
+        options,
+    }
+    .run(&mut Context::new(Invocation::cli()))?;
     if args.json {
         return print(&(serde_json::to_string_pretty(&analysis)? + "\n"));
     }

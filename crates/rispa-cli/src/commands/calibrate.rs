@@ -4,14 +4,15 @@ use anyhow::Result;
 use rispa_analysis::calibration::ReferenceSource;
 use rispa_core::units::kpa_to_pa;
 use rispa_hw::pacing::signal_name;
-use rispa_lab::staircase::{CalibrateRequest, CalibrationOptions};
+use rispa_lab::staircase::CalibrationOptions;
 use rispa_mcap::Invocation;
+use rispa_ops::{Calibrate, Context, Status, Step};
 
 use super::{percent, rig, Outcome};
 use crate::cli::CalibrateArgs;
 
 pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
-    let request = CalibrateRequest {
+    let request = Calibrate {
         output: args.output.clone(),
         rig: rig::spec(&args.rig)?,
         options: CalibrationOptions {
@@ -20,18 +21,19 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
             sample_at_secs: args.sample_at_secs,
             ..CalibrationOptions::default()
         },
-        invocation: Invocation::cli(),
     };
-    let stop = rig::stop_on_signals()?;
     let bar = rig::progress_bar(0, "calibrate");
-    let mut progress = |done: u64, total: u64| {
-        bar.set_length(total);
-        bar.set_position(done);
+    let mut progress = |p: rispa_ops::Progress| {
+        bar.set_length(p.total);
+        bar.set_position(p.done);
     };
-    let report = request.run(&stop, Some(&mut progress))?;
+    let mut context = Context::new(Invocation::cli())
+        .with_stop(rig::stop_on_signals()?)
+        .with_progress(&mut progress);
+    let report = request.run(&mut context)?;
     bar.finish_and_clear();
     let staircase = report.staircase_path.display();
-    if let Some(fault) = &report.fault {
+    if let Status::Faulted { fault } = &report.status {
         eprintln!(
             "error: calibration stopped: {} (no calibration written; the staircase so far is in {staircase})",
             fault.message
@@ -39,7 +41,10 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
         return Ok(Outcome::Exit(3));
     }
     let Some(calibration) = &report.calibration else {
-        let signal = report.stopped_by.unwrap_or(rispa_hw::pacing::SIGINT);
+        let signal = match report.status {
+            Status::Interrupted { signal } => signal,
+            _ => rispa_hw::pacing::SIGINT,
+        };
         eprintln!(
             "interrupted by {}: all valves vented; no calibration fitted; the staircase so far is in {staircase}",
             signal_name(signal),

@@ -1,9 +1,10 @@
 //! `rispa design`: arguments → `DesignRequest` → the report, as text or JSON.
 
 use anyhow::Result;
-use rispa_core::design::{tip_width_from_mm, DesignRequest};
-use rispa_core::generate::{ParamsSource, RingSpec};
-use rispa_ops::generate::load_params;
+use rispa_core::design::tip_width_from_mm;
+use rispa_mcap::Invocation;
+use rispa_ops::inputs::ParamsInput;
+use rispa_ops::{Context, Design, Step};
 
 use super::{occlusion_flag, percent, print};
 use crate::cli::DesignArgs;
@@ -12,20 +13,17 @@ use crate::cli::DesignArgs;
 const PRINTED_GAIN_MAX_SPAS: usize = 8;
 
 pub fn run(args: &DesignArgs) -> Result<()> {
-    let params = match &args.params {
-        Some(path) => ParamsSource::Overrides(load_params(path)?.0),
-        None => ParamsSource::Defaults,
-    };
-    let report = DesignRequest {
+    let report = Design {
         occlusion: occlusion_flag("occlusion", &args.occlusion)?,
         tip_width_m: args.tip_width_mm.map(tip_width_from_mm),
-        ring: RingSpec {
-            spas: Some(args.spas),
-            params,
-            seed: args.seed,
-        },
+        spas: args.spas,
+        params: args
+            .params
+            .clone()
+            .map_or(ParamsInput::Defaults, ParamsInput::File),
+        seed: args.seed,
     }
-    .run()?;
+    .run(&mut Context::new(Invocation::cli()))?;
     if args.json {
         return print(&(serde_json::to_string_pretty(&report)? + "\n"));
     }

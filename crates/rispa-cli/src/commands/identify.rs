@@ -1,14 +1,16 @@
-//! `rispa identify`: arguments → `IdentifyRequest` → the report, as a table or JSON.
+//! `rispa identify`: arguments → `rispa_ops::Identify` → the report, as a table or JSON.
 
 use anyhow::Result;
-use rispa_analysis::identify::{IdentifyOptions, IdentifyReport, IdentifyRequest, InputSignal};
+use rispa_analysis::identify::{IdentifyOptions, IdentifyReport, InputSignal};
 use rispa_core::units::kpa_to_pa;
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Identify, Step};
 
 use super::print;
 use crate::cli::{IdentifyArgs, InputArg};
 
 pub fn run(args: &IdentifyArgs) -> Result<()> {
-    let request = IdentifyRequest {
+    let request = Identify {
         recordings: args.recordings.clone(),
         output: args.output.clone(),
         options: IdentifyOptions {
@@ -21,7 +23,7 @@ pub fn run(args: &IdentifyArgs) -> Result<()> {
             ..IdentifyOptions::default()
         },
     };
-    let report = request.run()?;
+    let report = request.run(&mut Context::new(Invocation::cli()))?;
     if args.json {
         return print(&(serde_json::to_string_pretty(&report)? + "\n"));
     }

@@ -1,14 +1,18 @@
 //! `rispa info`: the file's `InfoReport`, as text or JSON.
 
-use anyhow::{Context, Result};
-use rispa_ops::info::info;
+use anyhow::{Context as _, Result};
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Info, Step};
 
 use super::{percent, print};
 use crate::cli::InfoArgs;
 
 pub fn run(args: &InfoArgs) -> Result<()> {
-    let report =
-        info(&args.file).with_context(|| format!("cannot read {}", args.file.display()))?;
+    let report = Info {
+        path: args.file.clone(),
+    }
+    .run(&mut Context::new(Invocation::cli()))
+    .with_context(|| format!("cannot read {}", args.file.display()))?;
     if args.json {
         return print(&(serde_json::to_string_pretty(&report)? + "\n"));
     }

@@ -1,9 +1,10 @@
-//! `rispa replay`: arguments → `ReplayRequest` → the recording, and a summary line.
+//! `rispa replay`: arguments → `rispa_ops::Replay` → the recording, and a summary line.
 
 use anyhow::Result;
 use rispa_hw::pacing::signal_name;
-use rispa_lab::replay::{ControlMode, ReplayOptions, ReplayProgress, ReplayRequest, ReplayStatus};
+use rispa_lab::replay::ControlMode;
 use rispa_mcap::Invocation;
+use rispa_ops::{Context, Progress, Replay, Status, Step};
 
 use super::{rig, Outcome};
 use crate::cli::ReplayArgs;
@@ -12,36 +13,34 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
     let controller = super::controller_spec(&args.controller)?;
     let control = ControlMode::from_flags(args.closed_loop, controller)?;
     let controller_name = controller.unwrap_or_default().name();
-    let request = ReplayRequest {
+    let request = Replay {
         trajectory: args.trajectory.clone(),
         output: args.output.clone(),
         rig: rig::spec(&args.rig)?,
         calibration: args.calibration.clone(),
-        options: ReplayOptions {
-            repeats: args.repeats,
-            control,
-            rest_secs: args.rest_secs,
-            settle_secs: args.settle_secs,
-            invocation: Invocation::cli(),
-            ..ReplayOptions::default()
-        },
+        repeats: args.repeats,
+        control,
+        rest_secs: args.rest_secs,
+        settle_secs: args.settle_secs,
     };
-    let stop = rig::stop_on_signals()?;
     let bar = rig::progress_bar(0, "replay");
-    let mut progress = |p: ReplayProgress| {
+    let mut progress = |p: Progress| {
         bar.set_length(p.total);
         bar.set_position(p.done);
         if p.done.is_multiple_of(20) {
-            bar.set_message(format!("repeat {}/{}", p.repeat + 1, args.repeats));
+            let repeat = p.repeat.unwrap_or(0);
+            bar.set_message(format!("repeat {}/{}", repeat + 1, args.repeats));
         }
     };
-    let outcome = request.run(&stop, Some(&mut progress))?;
+    let mut context = Context::new(Invocation::cli())
+        .with_stop(rig::stop_on_signals()?)
+        .with_progress(&mut progress);
+    let report = request.run(&mut context)?;
     bar.finish_and_clear();
-    let report = &outcome.report;
     let path = report.path.display();
     match &report.status {
-        ReplayStatus::Completed => {
-            let summary = outcome
+        Status::Completed => {
+            let summary = report
                 .median_abs_error
                 .map(|e| format!("; median |final error| {:.2} % over SPAs", e * 100.0))
                 .unwrap_or_default();
@@ -53,8 +52,8 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
             eprintln!(
                 "wrote {path}: {} repeats of {} ticks at {} Hz, {}{dropouts}{summary} (rispa analyze {path} for the table)",
                 report.repeats_completed,
-                outcome.plan_ticks,
-                outcome.rate_hz,
+                report.plan_ticks,
+                report.rate_hz,
                 if args.closed_loop {
                     format!("closed loop ({controller_name})")
                 } else {
@@ -63,7 +62,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
             );
             Ok(Outcome::Success)
         }
-        ReplayStatus::Interrupted { signal } => {
+        Status::Interrupted { signal } => {
             eprintln!(
                 "interrupted by {}: all valves vented; {path} holds everything recorded so far ({} repeats done)",
                 signal_name(*signal),
@@ -71,7 +70,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
             );
             Ok(Outcome::Exit(128 + *signal as u8))
         }
-        ReplayStatus::Faulted(fault) => {
+        Status::Faulted { fault } => {
             eprintln!(
                 "error: replay stopped: {} (the recording is in {path})",
                 fault.message

@@ -1,0 +1,170 @@
+//! `calibrate`: the staircase on a rig, fitted and saved next to its recording.
+
+use std::path::PathBuf;
+
+use rispa_analysis::calibration::{staircase_path, Calibration};
+use rispa_hw::RigSpec;
+use rispa_lab::staircase::{calibrate, CalibrationOptions};
+use serde::Serialize;
+
+use crate::context::{Context, Progress, Status, Step};
+use crate::error::{Error, Result};
+
+/// A calibration as a front end asks for it: the output file and the rig by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibrate {
+    /// The calibration JSON to write; the staircase goes next to it ([`staircase_path`]).
+    pub output: PathBuf,
+    /// The rig; its pacing is the staircase's.
+    pub rig: RigSpec,
+    /// The staircase (its pacing and invocation come from the rig and the context).
+    pub options: CalibrationOptions,
+}
+
+/// What a [`Calibrate`] did.
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibrateReport {
+    /// Completed, interrupted by a signal, or stopped by a rig fault (no calibration then).
+    #[serde(flatten)]
+    pub status: Status,
+    /// The calibration, saved at `path`; None when the staircase did not end.
+    pub calibration: Option<Calibration>,
+    /// The calibration file written.
+    pub path: Option<PathBuf>,
+    /// The staircase recording.
+    pub staircase_path: PathBuf,
+    /// Steps in the staircase.
+    pub steps: usize,
+}
+
+impl CalibrateReport {
+    /// The largest leave-one-out interpolation RMS of the pressure maps (occlusion).
+    pub fn worst_map_rms(&self) -> f64 {
+        self.calibration
+            .as_ref()
+            .map_or(0.0, Calibration::worst_map_rms)
+    }
+
+    /// The largest RMS residual of the sensor fits (occlusion).
+    pub fn worst_sensor_rms(&self) -> f64 {
+        self.calibration
+            .as_ref()
+            .map_or(0.0, Calibration::worst_sensor_rms)
+    }
+}
+
+impl Step for Calibrate {
+    type Report = CalibrateReport;
+
+    /// Checks the request, opens the rig, runs the staircase, fits and saves.
+    fn run(&self, context: &mut Context<'_>) -> Result<CalibrateReport> {
+        let staircase = staircase_path(&self.output);
+        if staircase == self.output {
+            return Err(Error::Options {
+                message: format!(
+                    "-o {}: give the calibration a .json name; the staircase goes next to it",
+                    self.output.display()
+                ),
+            });
+        }
+        let options = CalibrationOptions {
+            pacing: self.rig.pacing,
+            invocation: context.invocation.clone(),
+            ..self.options.clone()
+        };
+        let steps = options.levels_pa()?.len();
+        // Both outputs are checked before any valve moves.
+        rispa_mcap::output::check_target(&self.output)?;
+        rispa_mcap::output::check_target(&staircase)?;
+        let mut rig = self.rig.open(1.0 / options.rate_hz)?;
+        let stop = context.stop.clone();
+        let mut progress = |done: u64, total: u64| {
+            context.progress(Progress {
+                done,
+                total,
+                repeat: None,
+            })
+        };
+        let run = calibrate(
+            &mut rig,
+            &options,
+            &stop,
+            Some(&staircase),
+            Some(&mut progress),
+        )?;
+        let path = match &run.calibration {
+            Some(calibration) => {
+                calibration.save(&self.output)?;
+                Some(self.output.clone())
+            }
+            None => None,
+        };
+        let status = match (run.fault, run.stopped_by) {
+            (Some(fault), _) => Status::Faulted { fault },
+            (None, Some(signal)) => Status::Interrupted { signal },
+            (None, None) => Status::Completed,
+        };
+        Ok(CalibrateReport {
+            status,
+            calibration: run.calibration,
+            path,
+            staircase_path: staircase,
+            steps,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rispa_hw::pacing::Pacing;
+    use rispa_hw::MockConfig;
+    use rispa_mcap::provenance::{Invocation, Provenance};
+
+    use super::*;
+
+    /// The front ends' request: the rig's pacing (the mock's: as fast as
+    /// possible) and the invocation reach the staircase, whose samples are one
+    /// period (1 / rate) apart, and which has no timing log (nothing was timed).
+    #[test]
+    fn a_request_runs_at_its_rigs_pacing_and_records_who_asked() {
+        let dir = tempfile::tempdir().unwrap();
+        let output = dir.path().join("cal.json");
+        let invocation = Invocation::python("rispa.calibrate('cal.json', rig='mock')");
+        let request = Calibrate {
+            output: output.clone(),
+            rig: RigSpec::mock(MockConfig::paper(2, 9)),
+            options: CalibrationOptions {
+                // A real-time default that the mock's pacing must replace.
+                pacing: Pacing::RealTime,
+                pressure_min_pa: -80e3,
+                pressure_max_pa: 140e3,
+                step_pa: 20e3,
+                step_secs: 1.0,
+                sample_at_secs: 0.9,
+                rate_hz: 40.0,
+                ..CalibrationOptions::default()
+            },
+        };
+        let report = request.run(&mut Context::new(invocation.clone())).unwrap();
+        assert_eq!(report.path.as_deref(), Some(output.as_path()));
+        let recording = rispa_mcap::read(&report.staircase_path).unwrap();
+        let provenance = Provenance::from_record(&recording.metadata["rispa"]);
+        assert_eq!(provenance.invocation, invocation);
+        assert_eq!(provenance.rate_hz, Some(40.0));
+        assert!(
+            recording.log.iter().all(|l| l.name != "rispa.timing"),
+            "an unpaced run has no timing to report"
+        );
+        // 12 steps of 40 ticks, a sensor frame per tick, 25 ms apart.
+        assert_eq!(recording.sensors.len(), 12 * 40);
+        let gaps: Vec<u64> = recording
+            .sensors
+            .windows(2)
+            .map(|w| w[1].timestamp.to_nanos() - w[0].timestamp.to_nanos())
+            .collect();
+        assert!(
+            gaps.iter().all(|&g| g.abs_diff(25_000_000) <= 1),
+            "{gaps:?}"
+        );
+    }
+}

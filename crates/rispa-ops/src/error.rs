@@ -1,0 +1,36 @@
+//! The crate's error type: every lower crate's error, as a step meets it,
+//! plus what the steps themselves refuse.
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything a step can refuse (before it starts) or fail at.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A request that is not allowed as a whole (a combination of values).
+    #[error("{message}")]
+    Options {
+        /// What is wrong, and what is allowed.
+        message: String,
+    },
+    /// The model, a controller design or a simulation.
+    #[error(transparent)]
+    Core(#[from] rispa_core::Error),
+    /// A file of the trajectory format, or an input file.
+    #[error(transparent)]
+    Mcap(#[from] rispa_mcap::Error),
+    /// The rig: its configuration, its buses and chips, its safety layer.
+    #[error(transparent)]
+    Hw(#[from] rispa_hw::Error),
+    /// A calibration file, the tables, the identification.
+    #[error(transparent)]
+    Analysis(#[from] rispa_analysis::Error),
+    /// An experiment on a rig.
+    #[error(transparent)]
+    Lab(#[from] rispa_lab::Error),
+    /// A figure, the report or a layout.
+    #[cfg(feature = "figures")]
+    #[error(transparent)]
+    Figures(#[from] rispa_figures::Error),
+}

@@ -1,0 +1,52 @@
+//! `identify`: recordings of a rig in, its model's parameters (and a parameter file) out.
+
+use std::path::PathBuf;
+
+use rispa_analysis::identify::{identify, IdentifyOptions, IdentifyReport};
+
+use crate::context::{Context, Step};
+use crate::error::{Error, Result};
+
+/// `identify` as a front end asks for it: recordings in, a report (and a parameter file) out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Identify {
+    /// The recordings (MCAP).
+    pub recordings: Vec<PathBuf>,
+    /// The parameter file to write, if any.
+    pub output: Option<PathBuf>,
+    /// What drives the model, the plateaus, the knee.
+    pub options: IdentifyOptions,
+}
+
+impl Step for Identify {
+    type Report = IdentifyReport;
+
+    /// Reads the recordings, identifies, writes the parameter file; an
+    /// output that is one of the recordings is refused first.
+    fn run(&self, _context: &mut Context<'_>) -> Result<IdentifyReport> {
+        if let Some(output) = &self.output {
+            if self
+                .recordings
+                .iter()
+                .any(|r| rispa_mcap::output::same_file(r, output))
+            {
+                return Err(Error::Options {
+                    message: format!(
+                        "-o {} is one of the recordings: give another output file",
+                        output.display()
+                    ),
+                });
+            }
+        }
+        let recordings = self
+            .recordings
+            .iter()
+            .map(rispa_mcap::read)
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let mut report = identify(&recordings, &self.options)?;
+        if let Some(output) = &self.output {
+            report.save(output)?;
+        }
+        Ok(report)
+    }
+}

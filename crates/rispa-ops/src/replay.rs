@@ -1,0 +1,178 @@
+//! `replay`: a trajectory file on a rig, repeated and recorded, then analysed.
+
+use std::path::PathBuf;
+
+use rispa_analysis::analysis::{analyze, AnalysisOptions};
+use rispa_analysis::calibration::Calibration;
+use rispa_core::defaults;
+use rispa_hw::pacing::JitterStats;
+use rispa_hw::RigSpec;
+use rispa_lab::faults::FaultRecord;
+use rispa_lab::replay::{
+    replay, ControlMode, ReplayOptions, ReplayPlan, ReplayProgress, ReplayStatus,
+};
+use serde::Serialize;
+
+use crate::context::{Context, Progress, Status, Step};
+use crate::error::{Error, Result};
+
+/// A replay as a front end asks for it: the files by path, the rig by name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Replay {
+    /// The trajectory file to replay.
+    pub trajectory: PathBuf,
+    /// The recording to write.
+    pub output: PathBuf,
+    /// The rig; its pacing is the replay's.
+    pub rig: RigSpec,
+    /// The rig's calibration file.
+    pub calibration: Option<PathBuf>,
+    /// Passes through the trajectory, each from the same start.
+    pub repeats: u32,
+    /// Open loop (the recorded pressures) or closed loop (a controller on the sensors).
+    pub control: ControlMode,
+    /// Vented rest before each repeat (s).
+    pub rest_secs: f64,
+    /// Hold at the trajectory's start pressure before each repeat (s).
+    pub settle_secs: f64,
+}
+
+impl Replay {
+    /// One open-loop pass of `trajectory` on `rig` into `output`, with the default rest and settle.
+    pub fn new(trajectory: PathBuf, output: PathBuf, rig: RigSpec) -> Self {
+        Replay {
+            trajectory,
+            output,
+            rig,
+            calibration: None,
+            repeats: defaults::REPEATS,
+            control: ControlMode::OpenLoop,
+            rest_secs: defaults::REST_SECS,
+            settle_secs: defaults::SETTLE_SECS,
+        }
+    }
+
+    /// The SPA count of the trajectory (for a default rig that must match it).
+    ///
+    /// # Errors
+    /// A trajectory that cannot be read.
+    pub fn trajectory_spas(&self) -> Result<usize> {
+        Ok(ReplayPlan::load(&self.trajectory)?.n_spas)
+    }
+}
+
+/// What a [`Replay`] did.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplayReport {
+    /// Completed, interrupted by a signal, or stopped by a rig fault.
+    #[serde(flatten)]
+    pub status: Status,
+    /// The recording (finished in every case, with everything recorded).
+    pub path: PathBuf,
+    /// Repeats run to the end.
+    pub repeats_completed: u32,
+    /// Trajectory ticks recorded (all repeats).
+    pub ticks: u64,
+    /// Ticks per pass through the trajectory.
+    pub plan_ticks: usize,
+    /// The trajectory's rate (Hz).
+    pub rate_hz: f64,
+    /// Loop timing (real time only).
+    pub jitter: JitterStats,
+    /// Every fault or dropout logged.
+    pub faults: Vec<FaultRecord>,
+    /// Ticks with at least one clamped command (closed loop).
+    pub clamped_ticks: u64,
+    /// Median |final error| over SPAs of a completed run (its analysis), if it could be made.
+    pub median_abs_error: Option<f64>,
+}
+
+impl Step for Replay {
+    type Report = ReplayReport;
+
+    /// Loads the trajectory and calibration, opens the rig, replays, and
+    /// analyses a completed recording.
+    fn run(&self, context: &mut Context<'_>) -> Result<ReplayReport> {
+        if rispa_mcap::output::same_file(&self.output, &self.trajectory) {
+            return Err(Error::Options {
+                message: format!(
+                    "-o {} is the trajectory itself: give another output file",
+                    self.output.display()
+                ),
+            });
+        }
+        let plan = ReplayPlan::load(&self.trajectory)?;
+        let calibration = self
+            .calibration
+            .as_ref()
+            .map(Calibration::load)
+            .transpose()?;
+        let mut rig = self.rig.open(1.0 / plan.rate_hz)?;
+        let options = self.options(context);
+        let stop = context.stop.clone();
+        let mut progress = |p: ReplayProgress| {
+            context.progress(Progress {
+                done: p.done,
+                total: p.total,
+                repeat: Some(p.repeat),
+            })
+        };
+        let report = replay(
+            &mut rig,
+            &plan,
+            calibration.as_ref(),
+            &self.output,
+            &options,
+            &stop,
+            Some(&mut progress),
+        )?;
+        let median_abs_error = match report.status {
+            ReplayStatus::Completed => rispa_mcap::read(&report.path)
+                .ok()
+                .and_then(|r| analyze(&r, &AnalysisOptions::default()).ok())
+                .map(|a| a.median_abs_error),
+            _ => None,
+        };
+        Ok(ReplayReport {
+            status: match report.status {
+                ReplayStatus::Completed => Status::Completed,
+                ReplayStatus::Interrupted { signal } => Status::Interrupted { signal },
+                ReplayStatus::Faulted(fault) => Status::Faulted { fault },
+            },
+            path: report.path,
+            repeats_completed: report.repeats_completed,
+            ticks: report.ticks,
+            plan_ticks: plan.pressure_pa.len(),
+            rate_hz: plan.rate_hz,
+            jitter: report.jitter,
+            faults: report.faults,
+            clamped_ticks: report.clamped_ticks,
+            median_abs_error,
+        })
+    }
+}
+
+impl Replay {
+    /// The lab's options: the request's, the rig's pacing, who asked, and
+    /// the rig and calibration file for the provenance.
+    fn options(&self, context: &Context<'_>) -> ReplayOptions {
+        let mut options = ReplayOptions {
+            repeats: self.repeats,
+            pacing: self.rig.pacing,
+            control: self.control.clone(),
+            rest_secs: self.rest_secs,
+            settle_secs: self.settle_secs,
+            invocation: context.invocation.clone(),
+            ..ReplayOptions::default()
+        };
+        for (key, value) in self.rig.describe() {
+            options.details.insert(key.to_string(), value);
+        }
+        if let Some(path) = &self.calibration {
+            options
+                .details
+                .insert("calibration_file".into(), path.display().to_string());
+        }
+        options
+    }
+}
