@@ -61,8 +61,10 @@ impl Default for AnalysisOptions {
         Self {
             final_window_secs: rispa_core::defaults::FINAL_WINDOW_SECS,
             settling_band: rispa_core::defaults::SETTLING_BAND,
-            nonlinear_occlusion: 0.35,
-            nonlinear_pressure_kpa: -10.0,
+            nonlinear_occlusion: rispa_core::defaults::NONLINEAR_OCCLUSION,
+            nonlinear_pressure_kpa: rispa_core::units::pa_to_kpa(
+                rispa_core::defaults::NONLINEAR_PRESSURE_PA,
+            ),
         }
     }
 }

@@ -77,6 +77,24 @@ pub enum InputSignal {
     Feedback,
 }
 
+impl rispa_core::choice::Choice for InputSignal {
+    const WHAT: &'static str = "input";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            InputSignal::Command,
+            "command",
+            "/rispa/command, through the identified valve lag",
+        ),
+        (
+            InputSignal::Feedback,
+            "feedback",
+            "the valve feedback on /rispa/sensors",
+        ),
+    ];
+}
+
+rispa_core::choice_traits!(InputSignal);
+
 /// How to identify.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IdentifyOptions {
@@ -1000,6 +1018,11 @@ impl IdentifyReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_input_choice_has_a_sound_table() {
+        rispa_core::choice::check_table::<InputSignal>().unwrap();
+    }
 
     fn segment(commands: &[f64], occlusion: &[f64]) -> Segment {
         Segment {

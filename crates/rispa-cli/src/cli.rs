@@ -3,8 +3,28 @@
 
 use std::path::PathBuf;
 
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use rispa_analysis::identify::InputSignal;
+use rispa_core::choice::Choice;
+use rispa_core::controller::ControllerKind;
 use rispa_core::defaults;
+use rispa_core::simulate::Integrator;
+use rispa_hw::pacing::Pacing;
+use rispa_hw::RigKind;
+
+/// clap's parser of a closed choice: its names, their help and aliases from
+/// the choice's one table, parsed by the choice itself.
+fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(T::VARIANTS.iter().map(|&(variant, name, help)| {
+        let aliases = T::ALIASES
+            .iter()
+            .filter(move |(_, v)| *v == variant)
+            .map(|(alias, _)| *alias);
+        PossibleValue::new(name).help(help).aliases(aliases)
+    }))
+    .try_map(|text| T::parse(&text))
+}
 
 #[derive(Debug, Parser)]
 #[command(
@@ -157,8 +177,8 @@ pub struct IdentifyArgs {
     pub output: Option<PathBuf>,
     /// What drives the model: the command sent (through the identified valve lag) or the
     /// valve feedback.
-    #[arg(long, value_enum, default_value_t = InputArg::Command)]
-    pub input: InputArg,
+    #[arg(long, value_parser = choice::<InputSignal>(), default_value_t = InputSignal::Command)]
+    pub input: InputSignal,
     /// A command held at least this long is a plateau of the static map (s).
     #[arg(long, default_value_t = defaults::IDENTIFY_PLATEAU_SECS, allow_negative_numbers = true)]
     pub plateau_secs: f64,
@@ -168,15 +188,6 @@ pub struct IdentifyArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// What drives the identified model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum InputArg {
-    /// /rispa/command, through the identified valve lag.
-    Command,
-    /// The valve feedback on /rispa/sensors.
-    Feedback,
 }
 
 /// `rispa rig ...`
@@ -225,68 +236,12 @@ pub struct RigToolArgs {
     pub allow_unprepared_dac: bool,
 }
 
-/// The rigs `--rig` names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum RigArg {
-    /// A simulated ring.
-    Mock,
-    /// Real valves and sensors (needs --rig-config and the `linux` feature).
-    I2c,
-    /// The real drivers on a register-level simulated bus of --rig-config, on the mock's plant.
-    #[value(name = "i2c-sim")]
-    I2cSim,
-}
-
-/// The paces `--speed` names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SpeedArg {
-    /// Real time: deadlines every period.
-    #[value(name = "1", alias = "1.0", alias = "realtime", alias = "real-time")]
-    RealTime,
-    /// As fast as possible (mock rig only).
-    Max,
-}
-
-/// How `generate` advances the plant between control ticks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum IntegratorArg {
-    /// Exact for the linear model, RK4 for a calibrated (nonlinear) one.
-    Auto,
-    /// The exact zero-order-hold discretisation (linear model only).
-    Exact,
-    /// RK4 with a checked step (to cross-check the exact path).
-    Rk4,
-}
-
-/// Which controller drives the ring (see rispa_core::controller).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    /// The static infinite-horizon LQR of the linear model.
-    Lqr,
-    /// Finite-horizon LQR (the differential Riccati equation) over --horizon-secs, then the LQR.
-    FiniteHorizon,
-    /// A Riccati solve per tick on the calibrated map's state-dependent stiffness (needs
-    /// --calibration); the LQR gain is the logged fallback.
-    Sdre,
-}
-
-impl ControllerArg {
-    /// The name rispa_core knows it by.
-    pub fn name(self) -> &'static str {
-        match self {
-            ControllerArg::Lqr => "lqr",
-            ControllerArg::FiniteHorizon => "finite-horizon",
-            ControllerArg::Sdre => "sdre",
-        }
-    }
-}
-
 /// The controller and its options, shared by generate and replay --closed-loop.
 #[derive(Debug, Args)]
 pub struct ControllerArgs {
     /// The feedback law [default: lqr].
-    #[arg(long, value_enum)]
-    pub controller: Option<ControllerArg>,
+    #[arg(long, value_parser = choice::<ControllerKind>())]
+    pub controller: Option<ControllerKind>,
     /// Finite-horizon controller: the horizon T (s), from the start of the trajectory
     /// (of each repeat in a replay) [default: 2].
     #[arg(long, allow_negative_numbers = true)]
@@ -303,8 +258,8 @@ pub struct RigArgs {
     /// The rig: `mock` (a simulated ring), `i2c` (real valves and sensors; needs
     /// --rig-config and rispa built with the `linux` feature) or `i2c-sim` (the real
     /// drivers on a register-level simulated bus of --rig-config, on the mock's plant).
-    #[arg(long, value_enum)]
-    pub rig: RigArg,
+    #[arg(long, value_parser = choice::<RigKind>())]
+    pub rig: RigKind,
     /// Rig configuration TOML for `--rig i2c` / `i2c-sim` (buses, mux ports, addresses,
     /// topologies, valve range in kPa); for `--rig mock` the twin TOML (plant, valves,
     /// sensors: `rispa rig template mock` prints every key).
@@ -325,8 +280,8 @@ pub struct RigArgs {
     #[arg(long = "fault", value_name = "KIND:CHANNEL@SECS")]
     pub faults: Vec<String>,
     /// `1` for real time (deadlines every period), `max` for as fast as possible (mock rig only).
-    #[arg(long, value_enum, default_value = "1")]
-    pub speed: SpeedArg,
+    #[arg(long, value_parser = choice::<Pacing>(), default_value = "1")]
+    pub speed: Pacing,
 }
 
 #[derive(Debug, Args)]
@@ -473,8 +428,8 @@ pub struct CommonArgs {
     pub initial_occlusion: Option<String>,
     /// How the plant advances between control ticks: exact (zero-order hold) for the
     /// linear model, rk4 for a calibrated one (auto), or either on request.
-    #[arg(long, value_enum, default_value_t = IntegratorArg::Auto)]
-    pub integrator: IntegratorArg,
+    #[arg(long, value_parser = choice::<Integrator>(), default_value_t = Integrator::Auto)]
+    pub integrator: Integrator,
     /// Largest internal RK4 step (s); default: chosen from the stability limit.
     #[arg(long, allow_negative_numbers = true)]
     pub max_step_secs: Option<f64>,

@@ -152,10 +152,34 @@ fn bad_occlusions_fail_cleanly() {
         "asymmetric",
         "--occlusion",
         "1.0,0.8",
+        "--spas",
+        "5",
         "-o",
         file.to_str().unwrap(),
     ]);
     assert_clean_failure(&output, &file, "one per SPA");
+}
+
+/// Without `--spas` the shape decides the count, as in Python
+/// (`rispa.generate_asymmetric([1, .8, .8, .8])` makes 4 SPAs).
+#[test]
+fn an_asymmetric_shape_without_spas_has_one_spa_per_occlusion() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = out(&dir, "four.mcap");
+    let output = rispa(&[
+        "generate",
+        "asymmetric",
+        "--occlusion",
+        "1,.8,.8,.8",
+        "--duration-secs",
+        "1",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let info = rispa(&["info", file.to_str().unwrap(), "--json"]);
+    let report: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(report["n_spas"], 4, "{report}");
 }
 
 #[test]

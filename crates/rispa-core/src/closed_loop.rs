@@ -68,10 +68,10 @@ impl Default for ClosedLoopSettings {
     /// 5 kPa input disturbance, integral within 0.5 mm (2 % occlusion) of the target.
     fn default() -> Self {
         Self {
-            integral_scale_m_s: 0.5e-3,
-            measurement_noise_m: 1e-4,
-            pressure_disturbance_pa: 5e3,
-            integral_band_m: 0.5e-3,
+            integral_scale_m_s: crate::defaults::CLOSED_LOOP_INTEGRAL_SCALE_M_S,
+            measurement_noise_m: crate::defaults::CLOSED_LOOP_MEASUREMENT_NOISE_M,
+            pressure_disturbance_pa: crate::defaults::CLOSED_LOOP_PRESSURE_DISTURBANCE_PA,
+            integral_band_m: crate::defaults::CLOSED_LOOP_INTEGRAL_BAND_M,
             controller: ControllerSpec::Lqr,
         }
     }

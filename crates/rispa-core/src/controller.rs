@@ -73,8 +73,42 @@ use crate::model::{laplacian_eigenvalues, RingModel};
 use crate::riccati;
 use crate::static_map::StaticMap;
 
-/// The controllers' names in flags and files.
-pub const CONTROLLER_NAMES: [&str; 3] = ["lqr", "finite-horizon", "sdre"];
+/// Which kind of controller, without its options: the closed choice that
+/// flags and Python's `controller=` name.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The static infinite-horizon LQR.
+    #[default]
+    Lqr,
+    /// Finite-horizon LQR (the differential Riccati equation), then the LQR.
+    FiniteHorizon,
+    /// A Riccati solve per tick on the calibrated map's state-dependent stiffness.
+    Sdre,
+}
+
+impl crate::choice::Choice for ControllerKind {
+    const WHAT: &'static str = "controller";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            ControllerKind::Lqr,
+            "lqr",
+            "the static infinite-horizon LQR of the linear model",
+        ),
+        (
+            ControllerKind::FiniteHorizon,
+            "finite-horizon",
+            "finite-horizon LQR (the differential Riccati equation) over --horizon-secs, then the LQR",
+        ),
+        (
+            ControllerKind::Sdre,
+            "sdre",
+            "a Riccati solve per tick on the calibrated map's state-dependent stiffness (needs --calibration); the LQR gain is the logged fallback",
+        ),
+    ];
+}
+
+crate::choice_traits!(ControllerKind);
 
 /// Longest finite horizon (s).
 pub const HORIZON_MAX_SECS: f64 = 3600.0;
@@ -104,10 +138,15 @@ pub enum ControllerSpec {
 impl ControllerSpec {
     /// The name in flags and files: `lqr`, `finite-horizon`, `sdre`.
     pub fn name(&self) -> &'static str {
+        crate::choice::Choice::name(self.kind())
+    }
+
+    /// The kind, without the options.
+    pub fn kind(&self) -> ControllerKind {
         match self {
-            ControllerSpec::Lqr => CONTROLLER_NAMES[0],
-            ControllerSpec::FiniteHorizon { .. } => CONTROLLER_NAMES[1],
-            ControllerSpec::Sdre => CONTROLLER_NAMES[2],
+            ControllerSpec::Lqr => ControllerKind::Lqr,
+            ControllerSpec::FiniteHorizon { .. } => ControllerKind::FiniteHorizon,
+            ControllerSpec::Sdre => ControllerKind::Sdre,
         }
     }
 
@@ -142,19 +181,32 @@ impl ControllerSpec {
         horizon_secs: Option<f64>,
         terminal_weight: Option<f64>,
     ) -> Result<Self> {
-        let spec = match name.replace('_', "-").as_str() {
-            "lqr" => ControllerSpec::Lqr,
-            "finite-horizon" => ControllerSpec::FiniteHorizon {
+        use crate::choice::Choice;
+        let kind = ControllerKind::parse(&name.replace('_', "-")).map_err(|e| {
+            Error::InvalidController(format!(
+                "controller {name:?} is not known: give one of {}",
+                e.allowed.join(", ")
+            ))
+        })?;
+        Self::from_kind(kind, horizon_secs, terminal_weight)
+    }
+
+    /// The controller of `kind` with its options (None takes the documented defaults).
+    ///
+    /// # Errors
+    /// As [`ControllerSpec::from_name`], but for the name.
+    pub fn from_kind(
+        kind: ControllerKind,
+        horizon_secs: Option<f64>,
+        terminal_weight: Option<f64>,
+    ) -> Result<Self> {
+        let spec = match kind {
+            ControllerKind::Lqr => ControllerSpec::Lqr,
+            ControllerKind::FiniteHorizon => ControllerSpec::FiniteHorizon {
                 horizon_secs: horizon_secs.unwrap_or(defaults::HORIZON_SECS),
                 terminal_weight: terminal_weight.unwrap_or(defaults::TERMINAL_WEIGHT),
             },
-            "sdre" => ControllerSpec::Sdre,
-            _ => {
-                return Err(Error::InvalidController(format!(
-                    "controller {name:?} is not known: give one of {}",
-                    CONTROLLER_NAMES.join(", ")
-                )))
-            }
+            ControllerKind::Sdre => ControllerSpec::Sdre,
         };
         if !matches!(spec, ControllerSpec::FiniteHorizon { .. }) {
             let given = [

@@ -6,8 +6,10 @@
 //! physical parameters of an SPA (mass, stiffness, ...) are derived in
 //! [`crate::params`] from the facts below; they are not user-facing flags.
 //!
-//! [`TABLE`] lists the user-facing ones by name, so that Python (as
-//! `rispa.DEFAULTS`) and the tests can check every signature against it.
+//! [`TABLE`] lists the user-facing ones keyed by step and parameter
+//! (`generate.rate_hz`, `replay.repeats`: the key python-control's
+//! `config.defaults` uses), so that Python (as `rispa.DEFAULTS`) and the
+//! tests can check every signature and flag against it.
 
 /// SPAs in a ring: the paper's five, 72° apart.
 pub const SPAS: usize = 5;
@@ -77,6 +79,38 @@ pub const HORIZON_SECS: f64 = 2.0;
 /// at $T$ is $w$ times $Q$, the cost of one second of it on the way.
 pub const TERMINAL_WEIGHT: f64 = 100.0;
 
+/// `replay`: the valve model's time constant the fault monitor compares the
+/// feedback with (s): the twin's 30 ms valve lag.
+pub const FAULT_VALVE_TIME_CONSTANT_SECS: f64 = 0.03;
+/// `replay`: how far the valve feedback may leave that model (Pa), plus
+/// [`FAULT_TOLERANCE_FRACTION`] of the set-point.
+pub const FAULT_TOLERANCE_PA: f64 = 3_000.0;
+/// `replay`: the part of the set-point added to [`FAULT_TOLERANCE_PA`].
+pub const FAULT_TOLERANCE_FRACTION: f64 = 0.05;
+/// `replay`: how long a disagreement must last to be a fault (s): 5 ticks at 20 Hz.
+pub const FAULT_PERSIST_SECS: f64 = 0.25;
+/// Closed loop: how far sensors and the calibrated map may disagree (occlusion).
+pub const CONSISTENCY_TOLERANCE: f64 = 0.10;
+/// Closed loop: for how long (s).
+pub const CONSISTENCY_HOLD_SECS: f64 = 2.0;
+/// Closed loop: with the valve feedback steady within this (Pa).
+pub const CONSISTENCY_STEADY_PA: f64 = 3_000.0;
+/// Closed loop: the scale of the integral state (m·s) in Bryson's rule.
+pub const CLOSED_LOOP_INTEGRAL_SCALE_M_S: f64 = 0.5e-3;
+/// Closed loop: the sensor noise the observer assumes (m): about 0.4 % occlusion.
+pub const CLOSED_LOOP_MEASUREMENT_NOISE_M: f64 = 1e-4;
+/// Closed loop: the input (pressure) disturbance the observer assumes (Pa).
+pub const CLOSED_LOOP_PRESSURE_DISTURBANCE_PA: f64 = 5_000.0;
+/// Closed loop: the integral runs within this distance of the target (m): 2 % occlusion.
+pub const CLOSED_LOOP_INTEGRAL_BAND_M: f64 = 0.5e-3;
+/// `analyze`: targets below this occlusion are flagged as in the bellows'
+/// nonlinear (unfolding) region: the paper's 35 %.
+pub const NONLINEAR_OCCLUSION: f64 = 0.35;
+/// `analyze`: hold pressures below this are flagged as nonlinear (Pa): the paper's −10 kPa.
+pub const NONLINEAR_PRESSURE_PA: f64 = -10_000.0;
+/// `plot`, `report`: PNG pixels per figure pixel.
+pub const PNG_SCALE: f64 = 2.0;
+
 /// What every output means by "occlusion".
 pub const OCCLUSION_METRIC: &str = "radial: q / R0 per SPA";
 
@@ -89,32 +123,137 @@ pub enum Value {
     Real(f64),
 }
 
-/// Every user-facing default by the name a front end gives it (SI units in the names).
-pub const TABLE: &[(&str, Value)] = &[
-    ("spas", Value::Count(SPAS as u64)),
-    ("max_spas", Value::Count(MAX_SPAS as u64)),
-    ("seed", Value::Count(SEED)),
-    ("rate_hz", Value::Real(RATE_HZ)),
-    ("step_duration_secs", Value::Real(STEP_DURATION_SECS)),
-    ("frequency_cpm", Value::Real(WAVE_FREQUENCY_CPM)),
-    ("cycles", Value::Real(WAVE_CYCLES)),
-    ("baseline", Value::Real(WAVE_BASELINE)),
-    ("design_occlusion", Value::Real(DESIGN_OCCLUSION)),
-    ("valve_min_pa", Value::Real(VALVE_MIN_PA)),
-    ("valve_max_pa", Value::Real(VALVE_MAX_PA)),
-    ("lumen_radius_m", Value::Real(LUMEN_RADIUS_M)),
-    ("tip_width_m", Value::Real(TIP_WIDTH_M)),
-    ("step_pa", Value::Real(STAIRCASE_STEP_PA)),
-    ("step_secs", Value::Real(STAIRCASE_STEP_SECS)),
-    ("sample_at_secs", Value::Real(STAIRCASE_SAMPLE_AT_SECS)),
-    ("repeats", Value::Count(REPEATS as u64)),
-    ("rest_secs", Value::Real(REST_SECS)),
-    ("settle_secs", Value::Real(SETTLE_SECS)),
-    ("final_window_secs", Value::Real(FINAL_WINDOW_SECS)),
-    ("settling_band", Value::Real(SETTLING_BAND)),
-    ("horizon_secs", Value::Real(HORIZON_SECS)),
-    ("terminal_weight", Value::Real(TERMINAL_WEIGHT)),
+/// One user-facing default: the step it belongs to, the parameter, the value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    /// The step (`generate`, `replay`, …) or the part (`ring`, `valve`, `mock`).
+    pub step: &'static str,
+    /// The parameter's name, its unit in the name (SI).
+    pub parameter: &'static str,
+    /// The value.
+    pub value: Value,
+}
+
+const fn real(step: &'static str, parameter: &'static str, value: f64) -> Entry {
+    Entry {
+        step,
+        parameter,
+        value: Value::Real(value),
+    }
+}
+
+const fn count(step: &'static str, parameter: &'static str, value: u64) -> Entry {
+    Entry {
+        step,
+        parameter,
+        value: Value::Count(value),
+    }
+}
+
+/// Every user-facing default, keyed by step and parameter (SI units in the names).
+pub const TABLE: &[Entry] = &[
+    count("ring", "spas", SPAS as u64),
+    count("ring", "max_spas", MAX_SPAS as u64),
+    count("ring", "seed", SEED),
+    real("ring", "lumen_radius_m", LUMEN_RADIUS_M),
+    real("ring", "frame_inner_radius_m", FRAME_INNER_RADIUS_M),
+    real("ring", "tip_width_m", TIP_WIDTH_M),
+    real("valve", "min_pa", VALVE_MIN_PA),
+    real("valve", "max_pa", VALVE_MAX_PA),
+    count("generate", "spas", SPAS as u64),
+    count("generate", "seed", SEED),
+    real("generate", "rate_hz", RATE_HZ),
+    real("generate", "step_duration_secs", STEP_DURATION_SECS),
+    real("generate", "frequency_cpm", WAVE_FREQUENCY_CPM),
+    real("generate", "cycles", WAVE_CYCLES),
+    real("generate", "baseline", WAVE_BASELINE),
+    real("generate", "horizon_secs", HORIZON_SECS),
+    real("generate", "terminal_weight", TERMINAL_WEIGHT),
+    real("design", "occlusion", DESIGN_OCCLUSION),
+    count("design", "spas", SPAS as u64),
+    count("design", "seed", SEED),
+    count("mock", "spas", SPAS as u64),
+    count("mock", "seed", SEED),
+    real("calibrate", "step_pa", STAIRCASE_STEP_PA),
+    real("calibrate", "step_secs", STAIRCASE_STEP_SECS),
+    real("calibrate", "sample_at_secs", STAIRCASE_SAMPLE_AT_SECS),
+    real("calibrate", "rate_hz", RATE_HZ),
+    count("calibrate", "seed", SEED),
+    count("replay", "repeats", REPEATS as u64),
+    real("replay", "rest_secs", REST_SECS),
+    real("replay", "settle_secs", SETTLE_SECS),
+    count("replay", "seed", SEED),
+    real("replay", "horizon_secs", HORIZON_SECS),
+    real("replay", "terminal_weight", TERMINAL_WEIGHT),
+    real(
+        "replay",
+        "fault_valve_time_constant_secs",
+        FAULT_VALVE_TIME_CONSTANT_SECS,
+    ),
+    real("replay", "fault_tolerance_pa", FAULT_TOLERANCE_PA),
+    real(
+        "replay",
+        "fault_tolerance_fraction",
+        FAULT_TOLERANCE_FRACTION,
+    ),
+    real("replay", "fault_persist_secs", FAULT_PERSIST_SECS),
+    real(
+        "closed_loop",
+        "integral_scale_m_s",
+        CLOSED_LOOP_INTEGRAL_SCALE_M_S,
+    ),
+    real(
+        "closed_loop",
+        "measurement_noise_m",
+        CLOSED_LOOP_MEASUREMENT_NOISE_M,
+    ),
+    real(
+        "closed_loop",
+        "pressure_disturbance_pa",
+        CLOSED_LOOP_PRESSURE_DISTURBANCE_PA,
+    ),
+    real(
+        "closed_loop",
+        "integral_band_m",
+        CLOSED_LOOP_INTEGRAL_BAND_M,
+    ),
+    real(
+        "closed_loop",
+        "consistency_tolerance",
+        CONSISTENCY_TOLERANCE,
+    ),
+    real(
+        "closed_loop",
+        "consistency_hold_secs",
+        CONSISTENCY_HOLD_SECS,
+    ),
+    real(
+        "closed_loop",
+        "consistency_steady_pa",
+        CONSISTENCY_STEADY_PA,
+    ),
+    real("analyze", "final_window_secs", FINAL_WINDOW_SECS),
+    real("analyze", "settling_band", SETTLING_BAND),
+    real("analyze", "nonlinear_occlusion", NONLINEAR_OCCLUSION),
+    real("analyze", "nonlinear_pressure_pa", NONLINEAR_PRESSURE_PA),
+    real("identify", "plateau_secs", IDENTIFY_PLATEAU_SECS),
+    real("identify", "window_secs", IDENTIFY_WINDOW_SECS),
+    real("identify", "linear_min_pa", IDENTIFY_LINEAR_MIN_PA),
+    count(
+        "identify",
+        "min_linear_plateaus",
+        IDENTIFY_MIN_LINEAR_PLATEAUS as u64,
+    ),
+    real("plot", "png_scale", PNG_SCALE),
 ];
+
+/// The default of `step`'s `parameter`, if the table has one.
+pub fn get(step: &str, parameter: &str) -> Option<Value> {
+    TABLE
+        .iter()
+        .find(|e| e.step == step && e.parameter == parameter)
+        .map(|e| e.value)
+}
 
 /// The valve range as (lowest, highest) pressure (Pa).
 pub fn valve_range_pa() -> (f64, f64) {
@@ -138,18 +277,20 @@ mod tests {
 
     #[test]
     fn the_table_names_each_default_once_and_agrees_with_the_constants() {
-        let mut names: Vec<&str> = TABLE.iter().map(|(name, _)| *name).collect();
-        names.sort_unstable();
-        let before = names.len();
-        names.dedup();
-        assert_eq!(names.len(), before, "a name appears twice in TABLE");
-        let real = |name: &str| match TABLE.iter().find(|(n, _)| *n == name) {
-            Some((_, Value::Real(v))) => *v,
-            other => panic!("{name}: {other:?}"),
+        let mut keys: Vec<(&str, &str)> = TABLE.iter().map(|e| (e.step, e.parameter)).collect();
+        keys.sort_unstable();
+        let before = keys.len();
+        keys.dedup();
+        assert_eq!(keys.len(), before, "a key appears twice in TABLE");
+        let real = |step: &str, parameter: &str| match get(step, parameter) {
+            Some(Value::Real(v)) => v,
+            other => panic!("{step}.{parameter}: {other:?}"),
         };
-        assert_eq!(real("rate_hz"), RATE_HZ);
-        assert_eq!(real("valve_min_pa"), kpa_to_pa(-80.0));
-        assert_eq!(real("valve_max_pa"), kpa_to_pa(140.0));
+        assert_eq!(real("generate", "rate_hz"), RATE_HZ);
+        assert_eq!(real("valve", "min_pa"), kpa_to_pa(-80.0));
+        assert_eq!(real("valve", "max_pa"), kpa_to_pa(140.0));
+        assert_eq!(get("replay", "repeats"), Some(Value::Count(1)));
+        assert_eq!(get("replay", "nothing"), None);
         assert_eq!(staircase_step_kpa(), 5.0);
     }
 }

@@ -28,6 +28,7 @@
 //! # Ok::<(), rispa_core::Error>(())
 //! ```
 pub mod analysis;
+pub mod choice;
 pub mod closed_loop;
 pub mod control;
 pub mod controller;

@@ -52,16 +52,28 @@ pub enum Integrator {
     Rk4,
 }
 
-impl Integrator {
-    /// The name in flags and files: `auto`, `exact`, `rk4`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Integrator::Auto => "auto",
-            Integrator::Exact => "exact",
-            Integrator::Rk4 => "rk4",
-        }
-    }
+impl crate::choice::Choice for Integrator {
+    const WHAT: &'static str = "integrator";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Integrator::Auto,
+            "auto",
+            "exact for the linear model, RK4 for a calibrated (nonlinear) one",
+        ),
+        (
+            Integrator::Exact,
+            "exact",
+            "the exact zero-order-hold discretisation (linear model only)",
+        ),
+        (
+            Integrator::Rk4,
+            "rk4",
+            "RK4 with a checked step (to cross-check the exact path)",
+        ),
+    ];
 }
+
+crate::choice_traits!(Integrator);
 
 /// How to run a simulation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -942,7 +954,8 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("rk4"), "{err}");
-        let names = [Integrator::Auto, Integrator::Exact, Integrator::Rk4].map(Integrator::name);
+        let names =
+            [Integrator::Auto, Integrator::Exact, Integrator::Rk4].map(crate::choice::Choice::name);
         assert_eq!(names, ["auto", "exact", "rk4"]);
     }
 

@@ -24,21 +24,38 @@ pub enum Pacing {
     AsFastAsPossible,
 }
 
+impl rispa_core::choice::Choice for Pacing {
+    const WHAT: &'static str = "speed";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (Pacing::RealTime, "1", "real time: deadlines every period"),
+        (
+            Pacing::AsFastAsPossible,
+            "max",
+            "as fast as possible (mock rig only)",
+        ),
+    ];
+    const ALIASES: &'static [(&'static str, Self)] = &[
+        ("1.0", Pacing::RealTime),
+        ("realtime", Pacing::RealTime),
+        ("real-time", Pacing::RealTime),
+    ];
+}
+
+rispa_core::choice_traits!(Pacing);
+
 impl Pacing {
-    /// Parses the CLI's `--speed`: `1` (real time) or `max`.
+    /// Parses a speed: `1` (real time) or `max`, as [`Choice::parse`](rispa_core::choice::Choice::parse) does.
     ///
     /// # Errors
     /// [`Error::Options`] naming the allowed values.
     pub fn from_speed(text: &str) -> Result<Self> {
-        match text.trim() {
-            "1" | "1.0" | "realtime" | "real-time" => Ok(Self::RealTime),
-            "max" => Ok(Self::AsFastAsPossible),
-            other => Err(Error::Options {
-                message: format!(
-                    "--speed {other} is not allowed: give 1 (real time) or max (as fast as possible, mock rig only)"
-                ),
-            }),
-        }
+        use rispa_core::choice::Choice;
+        let text = text.trim();
+        Self::parse(text).map_err(|_| Error::Options {
+            message: format!(
+                "--speed {text} is not allowed: give 1 (real time) or max (as fast as possible, mock rig only)"
+            ),
+        })
     }
 
     /// Refuses [`Pacing::AsFastAsPossible`] for a rig that is not simulated.
@@ -220,6 +237,12 @@ impl JitterStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_speed_choice_has_a_sound_table() {
+        rispa_core::choice::check_table::<Pacing>().unwrap();
+        assert_eq!(Pacing::from_speed(" real-time ").unwrap(), Pacing::RealTime);
+    }
 
     #[test]
     fn speed_parses_and_max_is_mock_only() {

@@ -5,6 +5,7 @@
 //! checks the combination before anything is opened and returns it inside
 //! the [`SafeRig`], which enforces the valve range and vents on every exit.
 
+use rispa_core::choice::Choice;
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
@@ -33,16 +34,24 @@ pub enum RigKind {
     I2cSim,
 }
 
-impl RigKind {
-    /// `mock` or `i2c`.
-    pub fn name(self) -> &'static str {
-        match self {
-            RigKind::Mock => "mock",
-            RigKind::I2c => "i2c",
-            RigKind::I2cSim => "i2c-sim",
-        }
-    }
+impl rispa_core::choice::Choice for RigKind {
+    const WHAT: &'static str = "rig";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (RigKind::Mock, "mock", "a simulated ring"),
+        (
+            RigKind::I2c,
+            "i2c",
+            "real valves and sensors (needs --rig-config and the `linux` feature)",
+        ),
+        (
+            RigKind::I2cSim,
+            "i2c-sim",
+            "the real drivers on a register-level simulated bus of --rig-config, on the mock's plant",
+        ),
+    ];
 }
+
+rispa_core::choice_traits!(RigKind);
 
 /// Which rig, how configured, how paced.
 #[derive(Debug, Clone, PartialEq)]
@@ -218,6 +227,11 @@ impl RigSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_rig_choice_has_a_sound_table() {
+        rispa_core::choice::check_table::<RigKind>().unwrap();
+    }
 
     fn refusal(spec: &RigSpec) -> String {
         match spec.open(0.05) {

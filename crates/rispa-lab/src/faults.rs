@@ -15,6 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use rispa_core::defaults;
 use rispa_core::units::pa_to_kpa;
 
 /// When a valve counts as faulty.
@@ -48,10 +49,10 @@ impl Default for FaultSettings {
     /// 30 ms valves; 3 kPa + 5 %; for 250 ms (5 ticks at 20 Hz, 25 at 100 Hz).
     fn default() -> Self {
         Self {
-            valve_time_constant_secs: 0.03,
-            tolerance_pa: 3e3,
-            tolerance_fraction: 0.05,
-            persist_secs: 0.25,
+            valve_time_constant_secs: defaults::FAULT_VALVE_TIME_CONSTANT_SECS,
+            tolerance_pa: defaults::FAULT_TOLERANCE_PA,
+            tolerance_fraction: defaults::FAULT_TOLERANCE_FRACTION,
+            persist_secs: defaults::FAULT_PERSIST_SECS,
         }
     }
 }
@@ -153,9 +154,9 @@ impl Default for ConsistencySettings {
     /// settled (its time constant is well under a second).
     fn default() -> Self {
         Self {
-            tolerance: 0.10,
-            hold_secs: 2.0,
-            steady_pa: 3e3,
+            tolerance: defaults::CONSISTENCY_TOLERANCE,
+            hold_secs: defaults::CONSISTENCY_HOLD_SECS,
+            steady_pa: defaults::CONSISTENCY_STEADY_PA,
         }
     }
 }

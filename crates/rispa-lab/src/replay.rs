@@ -247,11 +247,11 @@ impl Default for ReplayOptions {
     /// One open-loop pass in real time, 2 s rest, 3 s settle.
     fn default() -> Self {
         Self {
-            repeats: 1,
+            repeats: rispa_core::defaults::REPEATS,
             pacing: Pacing::RealTime,
             control: ControlMode::OpenLoop,
-            rest_secs: 2.0,
-            settle_secs: 3.0,
+            rest_secs: rispa_core::defaults::REST_SECS,
+            settle_secs: rispa_core::defaults::SETTLE_SECS,
             faults: FaultSettings::default(),
             consistency: ConsistencySettings::default(),
             invocation: Invocation::library(),

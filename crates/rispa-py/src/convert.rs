@@ -5,6 +5,7 @@ use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyString};
+use rispa_core::choice::Choice;
 
 use crate::errors::{input, Result};
 
@@ -270,6 +271,37 @@ pub fn occlusion_list(name: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<f64>> {
         "{name}: expected a sequence of occlusion ratios, got {}",
         type_name(obj)
     )))
+}
+
+/// `"a"`, `"a" or "b"`, `"a", "b" or "c"`: a choice's names as a message lists them.
+pub fn quoted_names<T: Choice>() -> String {
+    let names: Vec<String> = T::names().iter().map(|n| format!("{n:?}")).collect();
+    match names.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
+}
+
+/// A closed choice argument: None gives `default`, else one of the choice's
+/// names (its one table, as the CLI's flag takes them).
+pub fn choice<T: Choice>(name: &str, obj: Option<&Bound<'_, PyAny>>, default: T) -> Result<T> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(default);
+    };
+    let text: String = obj.extract().map_err(|_| {
+        input(format!(
+            "{name}: expected {}, got {}",
+            quoted_names::<T>(),
+            type_name(obj)
+        ))
+    })?;
+    T::parse(&text).map_err(|_| {
+        input(format!(
+            "{name} = {text:?} is not allowed: give {}",
+            quoted_names::<T>()
+        ))
+    })
 }
 
 /// A matrix as a 2-D float64 numpy array.

@@ -46,7 +46,9 @@ impl Controller<'_, '_> {
         let name = match self.name.filter(|o| !o.is_none()) {
             Some(obj) => Some(obj.extract::<String>().map_err(|_| {
                 input(format!(
-                    "controller: expected one of \"lqr\", \"finite-horizon\", \"sdre\", got {}",
+                    "controller: expected one of {}, got {}",
+                    convert::quoted_names::<rispa_core::controller::ControllerKind>()
+                        .replace(" or ", ", "),
                     convert::type_name(obj)
                 ))
             })?),
@@ -60,27 +62,6 @@ impl Controller<'_, '_> {
             terminal_weight,
         )?)
     }
-}
-
-/// The `integrator` argument: None, "auto", "exact" or "rk4".
-fn integrator_arg(obj: Option<&Bound<'_, PyAny>>) -> Result<Integrator> {
-    let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok(Integrator::Auto);
-    };
-    let text: String = obj.extract().map_err(|_| {
-        input(format!(
-            "integrator: expected \"auto\", \"exact\" or \"rk4\", got {}",
-            convert::type_name(obj)
-        ))
-    })?;
-    [Integrator::Auto, Integrator::Exact, Integrator::Rk4]
-        .into_iter()
-        .find(|i| i.name() == text)
-        .ok_or_else(|| {
-            input(format!(
-                "integrator = {text:?} is not allowed: give \"auto\", \"exact\" or \"rk4\""
-            ))
-        })
 }
 
 /// Simulates `scenario` on the ring the common arguments describe.
@@ -107,7 +88,7 @@ fn run_scenario(
             duration_secs: optional_number("duration_secs", common.duration_secs)?,
             initial_occlusion: None,
             max_step_secs: optional_number("max_step_secs", common.max_step_secs)?,
-            integrator: integrator_arg(common.integrator)?,
+            integrator: convert::choice("integrator", common.integrator, Integrator::Auto)?,
         },
         initial_occlusion,
         calibration: common

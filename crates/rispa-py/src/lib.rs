@@ -23,14 +23,15 @@ mod trajectory;
 
 use pyo3::prelude::*;
 
-/// `rispa.DEFAULTS`: the library's table of defaults, by name.
+/// `rispa.DEFAULTS`: the library's table of defaults, keyed `step.parameter`.
 fn defaults_dict(py: Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyDict>> {
     use rispa_core::defaults::{Value, TABLE};
     let dict = pyo3::types::PyDict::new(py);
-    for (name, value) in TABLE {
-        match value {
-            Value::Count(count) => dict.set_item(name, count)?,
-            Value::Real(real) => dict.set_item(name, real)?,
+    for entry in TABLE {
+        let key = format!("{}.{}", entry.step, entry.parameter);
+        match entry.value {
+            Value::Count(count) => dict.set_item(key, count)?,
+            Value::Real(real) => dict.set_item(key, real)?,
         }
     }
     Ok(dict)

@@ -36,7 +36,7 @@ const MAX_SPAS: i64 = rispa_core::defaults::MAX_SPAS as i64;
 /// Parameters
 /// ----------
 /// spas : int
-///     Number of SPAs (1 … 1000). Default 5.
+///     Number of SPAs (1 … 10000). Default 5.
 /// seed : int
 ///     Seed of the spread between SPAs and of the sensor noise (≥ 0).
 /// faults : list of str, optional
@@ -223,11 +223,13 @@ fn rig_spec(rig: Option<&MockRig>, n_spas: usize, seed: i64, pacing: Pacing) -> 
 /// Returns
 /// -------
 /// ReplayResult
-///     ``status`` ("completed", "interrupted" or "faulted"), ``fault`` (the
-///     fault that stopped it, or None), ``repeats_completed``, ``ticks``,
-///     ``jitter`` (ticks, mean_secs, p99_secs, max_secs, overruns),
-///     ``faults`` (every fault or dropout logged), ``clamped_ticks``,
-///     ``path`` and ``median_abs_error``; ``to_dict()`` gives the JSON form.
+///     ``status`` ("completed", "interrupted" or "faulted"), ``signal`` (the
+///     signal that stopped it, or None), ``fault`` (the fault that stopped
+///     it, or None), ``path``, ``repeats_completed``, ``ticks``,
+///     ``plan_ticks`` (ticks per pass), ``rate_hz``, ``jitter`` (ticks,
+///     mean_secs, p99_secs, max_secs, overruns), ``faults`` (every fault or
+///     dropout logged), ``clamped_ticks`` and ``median_abs_error``;
+///     ``to_dict()`` gives the JSON form.
 ///
 /// Raises
 /// ------
@@ -430,12 +432,15 @@ pub fn analyze<'py>(
 /// MissingFileError
 ///     A recording that does not exist.
 #[pyfunction]
-#[pyo3(signature = (recordings, output_path = None, *, input = "command", plateau_secs = 4.0, linear_min_kpa = -10.0))]
+#[pyo3(
+    signature = (recordings, output_path = None, *, input = None, plateau_secs = 4.0, linear_min_kpa = -10.0),
+    text_signature = "(recordings, output_path=None, *, input='command', plateau_secs=4.0, linear_min_kpa=-10.0)"
+)]
 pub fn identify<'py>(
     py: Python<'py>,
     recordings: &Bound<'py, PyAny>,
     output_path: Option<&Bound<'py, PyAny>>,
-    input: &str,
+    input: Option<&Bound<'py, PyAny>>,
     plateau_secs: f64,
     linear_min_kpa: f64,
 ) -> Result<Bound<'py, PyAny>> {
@@ -452,15 +457,7 @@ pub fn identify<'py>(
         .filter(|o| !o.is_none())
         .map(|o| path_arg("output_path", o))
         .transpose()?;
-    let input = match input {
-        "command" => InputSignal::Command,
-        "feedback" => InputSignal::Feedback,
-        other => {
-            return Err(crate::errors::input(format!(
-                "input = {other:?} is not allowed: give \"command\" or \"feedback\""
-            )))
-        }
-    };
+    let input = crate::convert::choice("input", input, InputSignal::Command)?;
     let request = Identify {
         recordings: paths,
         output,

@@ -2,13 +2,13 @@
 
 use anyhow::{Context as _, Result};
 use rispa_core::scenario::Scenario;
-use rispa_core::simulate::{Integrator, SimulationOptions};
+use rispa_core::simulate::SimulationOptions;
 use rispa_mcap::Invocation;
 use rispa_ops::inputs::ParamsInput;
 use rispa_ops::{Context, Destination, Generate, InitialOcclusion, ScenarioInput, Status, Step};
 
 use super::{occlusion_flag, rig, Outcome};
-use crate::cli::{CommonArgs, GenerateKind, IntegratorArg};
+use crate::cli::{CommonArgs, GenerateKind};
 
 pub fn run(kind: GenerateKind) -> Result<Outcome> {
     let common = kind.common();
@@ -74,11 +74,7 @@ fn request(scenario: ScenarioInput, common: &CommonArgs) -> Result<Generate> {
             duration_secs: common.duration_secs,
             initial_occlusion: None,
             max_step_secs: common.max_step_secs,
-            integrator: match common.integrator {
-                IntegratorArg::Auto => Integrator::Auto,
-                IntegratorArg::Exact => Integrator::Exact,
-                IntegratorArg::Rk4 => Integrator::Rk4,
-            },
+            integrator: common.integrator,
         },
         initial_occlusion,
         calibration: common.calibration.clone(),

@@ -1,23 +1,20 @@
 //! `rispa identify`: arguments → `rispa_ops::Identify` → the report, as a table or JSON.
 
 use anyhow::Result;
-use rispa_analysis::identify::{IdentifyOptions, IdentifyReport, InputSignal};
+use rispa_analysis::identify::{IdentifyOptions, IdentifyReport};
 use rispa_core::units::kpa_to_pa;
 use rispa_mcap::Invocation;
 use rispa_ops::{Context, Identify, Step};
 
 use super::print;
-use crate::cli::{IdentifyArgs, InputArg};
+use crate::cli::IdentifyArgs;
 
 pub fn run(args: &IdentifyArgs) -> Result<()> {
     let request = Identify {
         recordings: args.recordings.clone(),
         output: args.output.clone(),
         options: IdentifyOptions {
-            input: match args.input {
-                InputArg::Command => InputSignal::Command,
-                InputArg::Feedback => InputSignal::Feedback,
-            },
+            input: args.input,
             plateau_secs: args.plateau_secs,
             linear_min_pressure_pa: kpa_to_pa(args.linear_min_kpa),
             ..IdentifyOptions::default()

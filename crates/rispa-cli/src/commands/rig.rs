@@ -5,11 +5,11 @@ use std::io::IsTerminal;
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_hw::mock::ScheduledFault;
-use rispa_hw::pacing::{Pacing, StopRequest, SIGINT, SIGTERM};
+use rispa_hw::pacing::{StopRequest, SIGINT, SIGTERM};
 use rispa_hw::sim_bus::{AnyFault, SimFault};
-use rispa_hw::{MockConfig, RigKind, RigSpec, StartOptions};
+use rispa_hw::{MockConfig, RigSpec, StartOptions};
 
-use crate::cli::{RigArg, RigArgs, SpeedArg};
+use crate::cli::RigArgs;
 
 /// Splits `--fault` texts into plant faults and bus faults.
 pub fn faults(texts: &[String]) -> Result<(Vec<ScheduledFault>, Vec<SimFault>)> {
@@ -32,17 +32,10 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
     let mut mock = MockConfig::paper(args.spas, args.seed);
     mock.faults = plant;
     Ok(RigSpec {
-        kind: match args.rig {
-            RigArg::Mock => RigKind::Mock,
-            RigArg::I2c => RigKind::I2c,
-            RigArg::I2cSim => RigKind::I2cSim,
-        },
+        kind: args.rig,
         mock,
         config_path: args.rig_config.clone(),
-        pacing: match args.speed {
-            SpeedArg::RealTime => Pacing::RealTime,
-            SpeedArg::Max => Pacing::AsFastAsPossible,
-        },
+        pacing: args.speed,
         start: StartOptions {
             allow_unprepared_eeprom: args.allow_unprepared_dac,
             ..StartOptions::default()
