@@ -25,6 +25,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::error::{Error, Result};
+pub(crate) use crate::riccati::dense::symmetrize;
 use crate::riccati::schur::{blocks, real_schur, solve_tiny, RealSchur};
 use nalgebra::DMatrix;
 
@@ -165,7 +166,7 @@ fn generalized(
         Kind::Continuous => ("generalized Lyapunov", lyap),
         Kind::Discrete => ("generalized discrete Lyapunov", dlyap),
     };
-    let Some(descriptor) = crate::riccati::general::Descriptor::new(e, n)? else {
+    let Some(descriptor) = crate::riccati::dense::Descriptor::new(e, n)? else {
         return standard(a, q);
     };
     let a_hat = descriptor.solve(a)?;
@@ -427,18 +428,6 @@ fn solve_refined(
         }
     }
     Ok((x, rel))
-}
-
-/// Replaces `x` by $(X + X^\mathsf{T})/2$.
-pub(crate) fn symmetrize(x: &mut DMatrix<f64>) {
-    let n = x.nrows();
-    for j in 0..n {
-        for i in (j + 1)..n {
-            let v = 0.5 * (x[(i, j)] + x[(j, i)]);
-            x[(i, j)] = v;
-            x[(j, i)] = v;
-        }
-    }
 }
 
 /// When a diagonal subsystem of the quasi-triangular equation counts as singular.

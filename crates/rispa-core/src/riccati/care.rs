@@ -1,153 +1,22 @@
 //! CARE by the ordered real Schur form of the Hamiltonian (Laub's method),
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
-use super::checks::{check_psd, pbh_diagnosis, signed_columns, Domain, Prepared};
+use super::checks::{check_psd, pbh_diagnosis, signed_columns, Prepared, Scaled};
+use super::dense::symmetrize;
 use super::dense::{self, product};
-use super::schur::{quasi_triangular_eigenvalues, real_schur, reorder};
-use super::sign;
-use super::{
-    CareMethod, RiccatiOptions, RiccatiSolution, HAMILTONIAN_AXIS_TOLERANCE,
+use super::problem::{
+    CareMethod, Equation, Problem, RiccatiOptions, RiccatiSolution, HAMILTONIAN_AXIS_TOLERANCE,
     SOLUTION_PSD_TOLERANCE, SUBSPACE_CONDITION_LIMIT,
 };
+use super::schur::{quasi_triangular_eigenvalues, real_schur, reorder};
+use super::sign;
 use crate::error::{Error, Result};
-use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
+use crate::lyapunov::{solve_lyapunov_unchecked, Kind};
 use nalgebra::DMatrix;
-
-/// The CARE after the state scaling $x = T\hat x$ and the weight scaling by α:
-/// it is solved for $\hat X = \alpha T X T$ with $\hat A = T^{-1}\tilde A T$,
-/// $\hat G = \hat B\Sigma\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
-/// Every factor is a power of two, so the scaling itself is exact.
-pub(crate) struct Scaled {
-    pub a: DMatrix<f64>,
-    pub bh: DMatrix<f64>,
-    pub q: DMatrix<f64>,
-    /// Diagonal of T.
-    pub t: Vec<f64>,
-    pub alpha: f64,
-    /// The signs Σ of an indefinite R (None: R ≻ 0, Σ = I).
-    pub sigma: Option<Vec<f64>>,
-}
-
-impl Scaled {
-    pub(crate) fn new(p: &Prepared, balance_states: bool) -> Scaled {
-        let n = p.n;
-        let g = p.g();
-        let t = if balance_states {
-            balance(&p.a_tilde, &g, &p.q_tilde)
-        } else {
-            vec![1.0; n]
-        };
-        let a = DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
-        let mut bh = DMatrix::from_fn(n, p.m, |i, j| p.br[(i, j)] / t[i]);
-        let mut q = DMatrix::from_fn(n, n, |i, j| p.q_tilde[(i, j)] * t[i] * t[j]);
-        let g_norm = (&bh * bh.transpose()).norm();
-        let q_norm = q.norm();
-        // α = 4^k so that ‖Ĝ‖ ≈ ‖Q̂‖; √α = 2^k scales B̂ exactly.
-        let mut alpha = 1.0;
-        if g_norm > 0.0 && q_norm > 0.0 {
-            let k = (0.5 * (g_norm / q_norm).log2() * 0.5)
-                .round()
-                .clamp(-200.0, 200.0);
-            let sqrt_alpha = 2f64.powi(k as i32);
-            alpha = sqrt_alpha * sqrt_alpha;
-            bh /= sqrt_alpha;
-            q *= alpha;
-        }
-        Scaled {
-            a,
-            bh,
-            q,
-            t,
-            alpha,
-            sigma: p.r_factor.signature().map(<[f64]>::to_vec),
-        }
-    }
-
-    /// $\hat B\Sigma$ ($\hat B$ itself for R ≻ 0).
-    pub(crate) fn bh_signed(&self) -> std::borrow::Cow<'_, DMatrix<f64>> {
-        match &self.sigma {
-            None => std::borrow::Cow::Borrowed(&self.bh),
-            Some(sigma) => std::borrow::Cow::Owned(signed_columns(&self.bh, Some(sigma))),
-        }
-    }
-
-    /// $\hat G = \hat B\Sigma\hat B^\mathsf{T}$.
-    pub(crate) fn g(&self) -> DMatrix<f64> {
-        product(&self.bh_signed(), false, &self.bh, true)
-    }
-
-    /// $X = T^{-1}\hat X T^{-1}/\alpha$.
-    pub(crate) fn unscale(&self, xh: &DMatrix<f64>) -> DMatrix<f64> {
-        let n = xh.nrows();
-        DMatrix::from_fn(n, n, |i, j| {
-            xh[(i, j)] / (self.alpha * self.t[i] * self.t[j])
-        })
-    }
-}
 
 /// Relative distance of a Hamiltonian eigenvalue from the axis below which the
 /// PBH tests run (about √ε, the perturbation of a Jordan pair on the axis).
 const NEAR_AXIS: f64 = 1e-7;
-
-/// Diagonal state scaling (powers of two) that balances the Hamiltonian
-/// $\begin{bmatrix}\tilde A & -G\\\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
-/// symplectic similarity $\mathrm{diag}(T^{-1}, T)$.
-///
-/// For state i, scaling by f multiplies column i of $\tilde A$ and row/column i of
-/// $\tilde Q$ by f, and row i of $\tilde A$ and row/column i of $G$ by 1/f; f is
-/// chosen, Parlett–Reinsch style, to bring the two 1-norm sums together. The
-/// diagonal entries $\tilde Q_{ii}$ and $G_{ii}$ scale by f² and 1/f², so the
-/// step that balances the off-diagonal sums (f² = row/column) would overshoot
-/// a state they dominate by twice the exponent, and flip back and forth: the
-/// step is halved while that lowers the state's exact new sum.
-pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Vec<f64> {
-    let n = a.nrows();
-    let mut t = vec![1.0f64; n];
-    for _sweep in 0..30 {
-        let mut changed = false;
-        for i in 0..n {
-            // Column (Ã, Q̃) and row (Ã, G) sums, their diagonal parts apart.
-            let (mut c, mut r) = (0.0, 0.0);
-            for j in 0..n {
-                if j != i {
-                    c += a[(j, i)].abs() * t[i] / t[j];
-                    r += a[(i, j)].abs() * t[j] / t[i];
-                    c += q[(i, j)].abs() * t[i] * t[j];
-                    r += g[(i, j)].abs() / (t[i] * t[j]);
-                }
-            }
-            let c_diag = q[(i, i)].abs() * t[i] * t[i];
-            let r_diag = g[(i, i)].abs() / (t[i] * t[i]);
-            let (column, row) = (c + c_diag, r + r_diag);
-            if column == 0.0 || row == 0.0 || !column.is_finite() || !row.is_finite() {
-                continue;
-            }
-            let sum_after = |k: f64| {
-                let f = 2f64.powi(k as i32);
-                c * f + c_diag * f * f + r / f + r_diag / (f * f)
-            };
-            let mut k = (0.5 * (row / column).log2()).round();
-            while k.abs() >= 2.0 && sum_after((k / 2.0).trunc()) < sum_after(k) {
-                k = (k / 2.0).trunc();
-            }
-            if k == 0.0 {
-                continue;
-            }
-            let new_t = t[i] * 2f64.powi(k as i32);
-            if !(2f64.powi(-300)..=2f64.powi(300)).contains(&new_t) {
-                continue;
-            }
-            if sum_after(k) < 0.95 * (column + row) {
-                t[i] = new_t;
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
-        }
-    }
-    t
-}
 
 /// Residual of the scaled CARE $\hat A^\mathsf{T}X + X\hat A - X\hat B\hat B^\mathsf{T}X + \hat Q$
 /// and its relative size.
@@ -258,8 +127,8 @@ pub(crate) fn newton_kleinman(
             if !bartels_stewart && rel > schur_retry {
                 bartels_stewart = true;
                 #[cfg(test)]
-                super::test_hooks::BARTELS_STEWART_RETRIES
-                    .set(super::test_hooks::BARTELS_STEWART_RETRIES.get() + 1);
+                super::problem::test_hooks::BARTELS_STEWART_RETRIES
+                    .set(super::problem::test_hooks::BARTELS_STEWART_RETRIES.get() + 1);
                 continue;
             }
             break;
@@ -340,7 +209,7 @@ fn schur_method(s: &Scaled, p: &Prepared) -> Result<DMatrix<f64>> {
     // Hamiltonian eigenvalues there, perturbed by up to about √ε‖H‖ when they
     // come in Jordan pairs; a PBH test on A names them.
     if !(distance > NEAR_AXIS * h_norm) {
-        if let Some(e) = pbh_diagnosis(p, Domain::Continuous, false) {
+        if let Some(e) = pbh_diagnosis(p, Equation::Care, false) {
             return Err(e);
         }
     }
@@ -396,7 +265,7 @@ fn direct_solve(
     match method {
         CareMethod::Schur | CareMethod::Auto => schur_method(s, p),
         CareMethod::SignFunction if explain => {
-            sign::solve(s).map_err(|e| pbh_diagnosis(p, Domain::Continuous, true).unwrap_or(e))
+            sign::solve(s).map_err(|e| pbh_diagnosis(p, Equation::Care, true).unwrap_or(e))
         }
         CareMethod::SignFunction => sign::solve(s),
     }
@@ -488,7 +357,9 @@ pub(crate) fn finish(
 ) -> Result<RiccatiSolution> {
     let mut now = evaluate(p, a, b, s, &x);
     let floor = |x: &DMatrix<f64>, e: &Evaluated| {
-        super::residual::care_floor(a, b, &p.q, None, x, &e.f, &e.gain, p.r_skeel)
+        // The floor of the symmetrized Q that the residual was evaluated with.
+        let problem = Problem::new(Equation::Care, a, b, &p.q, &p.r).with_s(s);
+        super::residual::care_floor(&problem, x, &e.f, &e.gain, p.r_skeel)
     };
     let mut floor_abs = floor(&x, &now);
     if now.relative_residual * now.denom > options.floor_factor * floor_abs {
@@ -573,7 +444,7 @@ pub(crate) fn solve(
             return Ok(sol);
         }
     }
-    if let Some(e) = pbh_diagnosis(p, Domain::Continuous, true) {
+    if let Some(e) = pbh_diagnosis(p, Equation::Care, true) {
         return Err(e);
     }
     // A stabilizable problem whose Hamiltonian is too ill-conditioned for its
@@ -657,6 +528,7 @@ fn kleinman_fallback(s: &Scaled, p: &Prepared, refinement_steps: usize) -> Optio
 mod tests {
     use super::*;
     use crate::riccati::checks::prepare_with;
+    use crate::riccati::dense::balance;
     use rand::Rng;
     use rand_chacha::ChaCha8Rng;
 
@@ -818,11 +690,9 @@ mod tests {
             symmetrize(&mut off);
             let now = evaluate(&p, &a, &b, None, &off);
             let (x, after) = newton_original(&p, &a, &b, None, off, now, 5);
+            let problem = Problem::new(Equation::Care, &a, &b, &p.q, &p.r);
             let floor = crate::riccati::residual::care_floor(
-                &a,
-                &b,
-                &p.q,
-                None,
+                &problem,
                 &x,
                 &after.f,
                 &after.gain,

@@ -1,5 +1,7 @@
 //! Input validation, the reduction of the cross term, and PBH diagnosis.
 
+use super::dense::{balance, product};
+use super::problem::{Equation, Problem};
 use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, SymmetricEigen, SVD};
@@ -25,6 +27,8 @@ pub(crate) struct Prepared {
     pub m: usize,
     /// Symmetrized $Q$.
     pub q: DMatrix<f64>,
+    /// Symmetrized $R$.
+    pub r: DMatrix<f64>,
     /// The factor $R = L\Sigma L^\mathsf{T}$ (after symmetrizing $R$).
     pub r_factor: RFactor,
     /// $B L^{-\mathsf{T}}$, so that $G = BR^{-1}B^\mathsf{T} = B_r \Sigma B_r^\mathsf{T}$.
@@ -109,6 +113,94 @@ impl Prepared {
     /// $G = BR^{-1}B^\mathsf{T} = B_r\Sigma B_r^\mathsf{T}$.
     pub(crate) fn g(&self) -> DMatrix<f64> {
         signed_columns(&self.br, self.r_factor.signature()) * self.br.transpose()
+    }
+}
+
+/// The CARE after the state scaling $x = T\hat x$ and the weight scaling by α:
+/// it is solved for $\hat X = \alpha T X T$ with $\hat A = T^{-1}\tilde A T$,
+/// $\hat G = \hat B\Sigma\hat B^\mathsf{T} = T^{-1} G T^{-1}/\alpha$, $\hat Q = \alpha T\tilde Q T$.
+/// Every factor is a power of two, so the scaling itself is exact.
+pub(crate) struct Scaled {
+    pub a: DMatrix<f64>,
+    pub bh: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    /// Diagonal of T.
+    pub t: Vec<f64>,
+    pub alpha: f64,
+    /// The signs Σ of an indefinite R (None: R ≻ 0, Σ = I).
+    pub sigma: Option<Vec<f64>>,
+}
+
+impl Scaled {
+    pub(crate) fn new(p: &Prepared, balance_states: bool) -> Scaled {
+        let n = p.n;
+        let g = p.g();
+        let t = if balance_states {
+            balance(&p.a_tilde, &g, &p.q_tilde)
+        } else {
+            vec![1.0; n]
+        };
+        let a = DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
+        let mut bh = DMatrix::from_fn(n, p.m, |i, j| p.br[(i, j)] / t[i]);
+        let mut q = DMatrix::from_fn(n, n, |i, j| p.q_tilde[(i, j)] * t[i] * t[j]);
+        let g_norm = (&bh * bh.transpose()).norm();
+        let q_norm = q.norm();
+        // α = 4^k so that ‖Ĝ‖ ≈ ‖Q̂‖; √α = 2^k scales B̂ exactly.
+        let mut alpha = 1.0;
+        if g_norm > 0.0 && q_norm > 0.0 {
+            let k = (0.5 * (g_norm / q_norm).log2() * 0.5)
+                .round()
+                .clamp(-200.0, 200.0);
+            let sqrt_alpha = 2f64.powi(k as i32);
+            alpha = sqrt_alpha * sqrt_alpha;
+            bh /= sqrt_alpha;
+            q *= alpha;
+        }
+        Scaled {
+            a,
+            bh,
+            q,
+            t,
+            alpha,
+            sigma: p.r_factor.signature().map(<[f64]>::to_vec),
+        }
+    }
+
+    /// $\hat B\Sigma$ ($\hat B$ itself for R ≻ 0).
+    pub(crate) fn bh_signed(&self) -> std::borrow::Cow<'_, DMatrix<f64>> {
+        match &self.sigma {
+            None => std::borrow::Cow::Borrowed(&self.bh),
+            Some(sigma) => std::borrow::Cow::Owned(signed_columns(&self.bh, Some(sigma))),
+        }
+    }
+
+    /// $\hat G = \hat B\Sigma\hat B^\mathsf{T}$.
+    pub(crate) fn g(&self) -> DMatrix<f64> {
+        product(&self.bh_signed(), false, &self.bh, true)
+    }
+
+    /// $X = T^{-1}\hat X T^{-1}/\alpha$.
+    pub(crate) fn unscale(&self, xh: &DMatrix<f64>) -> DMatrix<f64> {
+        let n = xh.nrows();
+        DMatrix::from_fn(n, n, |i, j| {
+            xh[(i, j)] / (self.alpha * self.t[i] * self.t[j])
+        })
+    }
+}
+
+impl Problem<'_> {
+    /// Checks dimensions, finiteness and the symmetry of Q and R (see
+    /// [`validate`]), with the cross term called `s_name` in messages.
+    pub(crate) fn validate(&self, s_name: &str) -> Result<()> {
+        validate(self.a, self.b, self.q, self.r, self.s, s_name)
+    }
+
+    /// Validates and prepares the data (see [`prepare_with`]): the CARE
+    /// accepts a nonsingular indefinite R, the DARE needs R ≻ 0 here (and
+    /// shifts a singular one first, see `dare.rs`).
+    pub(crate) fn prepare(&self, s_name: &str) -> Result<Prepared> {
+        let indefinite_r = self.equation == Equation::Care;
+        prepare_with(self.a, self.b, self.q, self.r, self.s, s_name, indefinite_r)
     }
 }
 
@@ -245,7 +337,7 @@ pub(crate) fn prepare_with(
             let sr = r_factor.solve(&s.transpose()).transpose();
             let srs = signed_columns(&sr, r_factor.signature());
             let mut q_tilde = &q - &srs * sr.transpose();
-            super::super::lyapunov::symmetrize(&mut q_tilde);
+            super::dense::symmetrize(&mut q_tilde);
             (a - &br * srs.transpose(), q_tilde)
         }
     };
@@ -255,6 +347,7 @@ pub(crate) fn prepare_with(
         n,
         m,
         q,
+        r,
         r_skeel,
         r_factor,
         br,
@@ -273,7 +366,7 @@ pub(crate) fn weight_is_psd(q: &DMatrix<f64>, r: &DMatrix<f64>, s: Option<&DMatr
         let whole = q.norm().hypot(r.norm());
         return [q, r].iter().all(|w| {
             let mut w = (*w).clone();
-            super::super::lyapunov::symmetrize(&mut w);
+            super::dense::symmetrize(&mut w);
             let norm = w.norm();
             norm == 0.0 || check_psd("weight", &w, PSD_TOLERANCE * whole / norm).is_ok()
         });
@@ -284,7 +377,7 @@ pub(crate) fn weight_is_psd(q: &DMatrix<f64>, r: &DMatrix<f64>, s: Option<&DMatr
     w.view_mut((n, n), (m, m)).copy_from(r);
     w.view_mut((0, n), (n, m)).copy_from(s);
     w.view_mut((n, 0), (m, n)).copy_from(&s.transpose());
-    super::super::lyapunov::symmetrize(&mut w);
+    super::dense::symmetrize(&mut w);
     check_psd("weight", &w, PSD_TOLERANCE).is_ok()
 }
 
@@ -394,27 +487,8 @@ fn check_symmetric(what: &str, a: &DMatrix<f64>) -> Result<()> {
 fn symmetric(what: &str, a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     check_symmetric(what, a)?;
     let mut s = a.clone();
-    super::super::lyapunov::symmetrize(&mut s);
+    super::dense::symmetrize(&mut s);
     Ok(s)
-}
-
-/// Which stability region a problem lives in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Domain {
-    /// Left half-plane (CARE).
-    Continuous,
-    /// Unit disc (DARE).
-    Discrete,
-}
-
-impl Domain {
-    /// Signed distance of λ from the stability boundary: negative inside.
-    pub(crate) fn margin(self, e: Complex64) -> f64 {
-        match self {
-            Domain::Continuous => e.re,
-            Domain::Discrete => e.norm() - 1.0,
-        }
-    }
 }
 
 /// Relative rank tolerance of the PBH tests (the smallest singular value of
@@ -485,13 +559,13 @@ pub(crate) fn svd_iterations(n: usize) -> usize {
 /// boundary means no stabilizing solution exists.
 ///
 /// Returns the first failure found, or `None` if all tests pass.
-pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) -> Option<Error> {
+pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Equation, unstable_too: bool) -> Option<Error> {
     let n = p.n;
     // The tests run on the balanced data (a diagonal similarity by powers of
     // two, as the solvers use): rank tolerances relative to norms are
     // meaningless for a badly scaled state, and scaling changes neither the
     // eigenvalues nor controllability or observability.
-    let t = super::care::balance(&p.a_tilde, &p.g(), &p.q_tilde);
+    let t = super::dense::balance(&p.a_tilde, &p.g(), &p.q_tilde);
     let a = &DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
     let a_scale = a.norm().max(f64::MIN_POSITIVE);
     // B's columns (and Q̃) are scaled to Ã's size too: that changes no rank,
@@ -515,8 +589,8 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
     let a_norm = a.norm();
     // Eigenvalues farther than this from the boundary are not examined.
     let screen = match domain {
-        Domain::Continuous => PBH_TOLERANCE * a_norm.max(f64::MIN_POSITIVE),
-        Domain::Discrete => PBH_TOLERANCE * a_norm.max(1.0),
+        Equation::Care => PBH_TOLERANCE * a_norm.max(f64::MIN_POSITIVE),
+        Equation::Dare => PBH_TOLERANCE * a_norm.max(1.0),
     };
     let ab_norm = a_norm + br.norm();
     let aq_norm = a_norm + q_tilde.norm();
@@ -538,8 +612,8 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Domain, unstable_too: bool) ->
             * f64::EPSILON
             * eigenvalue_condition(&shifted)
             * a_norm.max(match domain {
-                Domain::Continuous => f64::MIN_POSITIVE,
-                Domain::Discrete => 1.0,
+                Equation::Care => f64::MIN_POSITIVE,
+                Equation::Dare => 1.0,
             });
         let on_boundary = margin.abs() <= tolerance.min(screen);
         let outside = margin > tolerance.min(screen);
@@ -832,10 +906,10 @@ mod tests {
     #[test]
     fn the_margin_is_the_signed_distance_from_the_boundary() {
         let z = Complex64::new(-3.0, 4.0);
-        assert_eq!(Domain::Continuous.margin(z), -3.0);
-        assert_eq!(Domain::Discrete.margin(z), 4.0);
-        assert!(Domain::Discrete.margin(Complex64::new(0.6, 0.8)).abs() < 1e-15);
-        assert_eq!(Domain::Discrete.margin(Complex64::new(0.0, 0.5)), -0.5);
+        assert_eq!(Equation::Care.margin(z), -3.0);
+        assert_eq!(Equation::Dare.margin(z), 4.0);
+        assert!(Equation::Dare.margin(Complex64::new(0.6, 0.8)).abs() < 1e-15);
+        assert_eq!(Equation::Dare.margin(Complex64::new(0.0, 0.5)), -0.5);
     }
 
     /// κ(λ) = 1/|yᴴx| for unit left and right eigenvectors; for
@@ -897,7 +971,7 @@ mod tests {
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
         q: &DMatrix<f64>,
-        domain: Domain,
+        domain: Equation,
         unstable_too: bool,
     ) -> Option<Error> {
         let r = DMatrix::identity(b.ncols(), b.ncols());
@@ -924,7 +998,7 @@ mod tests {
     /// request, inside it never.
     #[test]
     fn pbh_names_the_mode_that_fails_and_only_on_or_beyond_the_boundary() {
-        use Domain::{Continuous, Discrete};
+        use Equation::{Care as Continuous, Dare as Discrete};
         let b = dmatrix![0.0; 1.0];
         let q = DMatrix::identity(2, 2);
         let zero = DMatrix::zeros(2, 2);
@@ -1030,7 +1104,7 @@ mod tests {
     /// The rank tests do not depend on the scaling of the state or of the inputs.
     #[test]
     fn pbh_is_blind_to_the_scaling_of_states_and_inputs() {
-        use Domain::Continuous;
+        use Equation::Care as Continuous;
         let zero = DMatrix::zeros(2, 2);
         for scale in [1e-6, 1.0, 1e6] {
             // The rotation with its second state in other units (x₂ → x₂ · scale).
@@ -1084,7 +1158,7 @@ mod tests {
     /// blind spot of an unstable mode's left eigenvector stays blind.
     #[test]
     fn pbh_on_balanced_data_keeps_eigenvalues_and_reachability() {
-        use Domain::Discrete;
+        use Equation::Dare as Discrete;
         let (c, s) = (0.6, 0.8);
         let k = 1e6;
         let rotation = dmatrix![c, s * k; -s / k, c];
@@ -1118,7 +1192,7 @@ mod tests {
             &a,
             &b,
             &(&w * w.transpose()),
-            Domain::Continuous,
+            Equation::Care,
             false,
         ));
         assert_eq!(what, "not detectable");
@@ -1129,7 +1203,7 @@ mod tests {
                 &a,
                 &b,
                 &(&w * w.transpose()),
-                Domain::Continuous,
+                Equation::Care,
                 false
             ))
             .0,
@@ -1152,7 +1226,7 @@ mod tests {
                 &a,
                 &dmatrix![0.0; 4.0],
                 &zero,
-                Domain::Continuous,
+                Equation::Care,
                 false,
             ))
             .0;
@@ -1165,7 +1239,7 @@ mod tests {
                 &a,
                 &dmatrix![0.0; 1.0],
                 &zero,
-                Domain::Discrete,
+                Equation::Dare,
                 false,
             ))
             .0;
@@ -1185,7 +1259,7 @@ mod tests {
         let width = BOUNDARY_ROUNDING * 2.0 * f64::EPSILON * 2.0 * 2.0;
         for (units, want) in [(0.6, "not detectable"), (1.6, "fine")] {
             let a = dmatrix![-units * width, c; 0.0, -1.0];
-            let got = mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0;
+            let got = mode_of(diagnose(&a, &b, &q, Equation::Care, false)).0;
             assert_eq!(got, want, "{units} widths");
         }
     }
@@ -1198,10 +1272,10 @@ mod tests {
         let b = dmatrix![0.0; 1.0];
         let q = DMatrix::identity(2, 2);
         assert_eq!(
-            mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0,
+            mode_of(diagnose(&a, &b, &q, Equation::Care, false)).0,
             "fine"
         );
-        let (what, re, _) = mode_of(diagnose(&a, &b, &q, Domain::Continuous, true));
+        let (what, re, _) = mode_of(diagnose(&a, &b, &q, Equation::Care, true));
         assert_eq!(what, "not stabilizable");
         assert!((re - 1e-10).abs() < 1e-15);
     }
@@ -1210,7 +1284,7 @@ mod tests {
     /// at any number of states.
     #[test]
     fn the_rank_tests_use_every_input_and_every_row_of_q() {
-        use Domain::Continuous;
+        use Equation::Care as Continuous;
         // Input 0 reaches the unstable mode; input 1 is zero.
         let a = dmatrix![2.0, 0.0; 0.0, -1.0];
         let b = dmatrix![1.0, 0.0; 0.0, 0.0];
@@ -1247,7 +1321,7 @@ mod tests {
         for (weight, want) in [(1.5e-8_f64, "not detectable"), (6e-8, "fine")] {
             let q = DMatrix::from_diagonal(&nalgebra::dvector![weight, 1.0]);
             let b = dmatrix![weight.sqrt(); 0.0];
-            let got = mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0;
+            let got = mode_of(diagnose(&a, &b, &q, Equation::Care, false)).0;
             assert_eq!(got, want, "{weight}");
         }
     }
@@ -1264,7 +1338,7 @@ mod tests {
             for (units, on) in [(0.6, true), (1.6, false)] {
                 let delta = units * BOUNDARY_ROUNDING * 2.0 * f64::EPSILON;
                 let a = dmatrix![-delta, 0.0; 0.0, -1.0] * scale;
-                let got = mode_of(diagnose(&a, &b, &q, Domain::Continuous, false)).0;
+                let got = mode_of(diagnose(&a, &b, &q, Equation::Care, false)).0;
                 let want = if on { "not detectable" } else { "fine" };
                 assert_eq!(got, want, "δ = {units} tolerances, scale {scale}");
             }

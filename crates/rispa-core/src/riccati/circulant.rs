@@ -24,7 +24,9 @@
 //! [`super::RiccatiSolution::relative_residual`]) is assembled from the
 //! frequencies' pieces, up to the rounding of the FFT.
 
-use super::{CareMethod, RiccatiOptions};
+use super::general;
+use super::problem::{CareMethod, Equation, Problem, RiccatiOptions};
+use super::residual::{accept_parts, parts_with_floor};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, SMatrix};
 use num_complex::Complex64;
@@ -137,7 +139,7 @@ fn symmetric(list: &[Generator], count: usize, what: &str) -> Result<()> {
     for (d, m) in list {
         let mirror = find((count - d) % count);
         let asym = (m - mirror.transpose()).norm();
-        if asym > super::SYMMETRY_TOLERANCE * norm {
+        if asym > super::checks::SYMMETRY_TOLERANCE * norm {
             return Err(Error::NotSymmetric {
                 what: format!("{what} (generators {d} and {})", (count - d) % count),
                 asymmetry: asym / norm,
@@ -279,7 +281,7 @@ impl BlockCirculantProblem {
          -> Result<Vec<Generator>> {
             let mut out = Vec::new();
             for d in 0..count {
-                let blk = super::structure::gather(mat, &rows[0], &cols[d]);
+                let blk = super::dense::gather(mat, &rows[0], &cols[d]);
                 // Every other block row must repeat it.
                 for i in 1..count {
                     let j = (i + d) % count;
@@ -434,41 +436,53 @@ pub fn care_block_circulant(
     options: &RiccatiOptions,
 ) -> Result<BlockCirculantSolution> {
     options.validate()?;
-    solve(problem, options)
+    solve(problem, Equation::Care, options)
 }
 
+/// Solves a block-circulant CARE or DARE by the DFT, for valid `options`.
+///
+/// # Errors
+/// As [`care_block_circulant`] and [`dare_block_circulant`].
 pub(crate) fn solve(
     problem: &BlockCirculantProblem,
+    equation: Equation,
     options: &RiccatiOptions,
 ) -> Result<BlockCirculantSolution> {
     let count = problem.count;
     let (p, mb) = (problem.p, problem.mb);
     let tw = twiddles(count);
     let half = count / 2;
-    let mut out = Output::new(problem, 5);
+    // The residual pieces of `residual.rs` and the floor.
+    let parts = match equation {
+        Equation::Care => 5,
+        Equation::Dare => 6,
+    };
+    let mut out = Output::new(problem, parts);
     let dense = RiccatiOptions {
         exploit_structure: false,
         method: CareMethod::Auto,
         ..*options
     };
-    match (p, mb) {
-        (1, 1) => sweep::<1, 1>(problem, &tw, &dense, &mut out)?,
-        (1, 2) => sweep::<1, 2>(problem, &tw, &dense, &mut out)?,
-        (2, 1) => sweep::<2, 1>(problem, &tw, &dense, &mut out)?,
-        (2, 2) => sweep::<2, 2>(problem, &tw, &dense, &mut out)?,
+    match (equation, p, mb) {
+        (Equation::Care, 1, 1) => sweep::<1, 1>(problem, &tw, &dense, &mut out)?,
+        (Equation::Care, 1, 2) => sweep::<1, 2>(problem, &tw, &dense, &mut out)?,
+        (Equation::Care, 2, 1) => sweep::<2, 1>(problem, &tw, &dense, &mut out)?,
+        (Equation::Care, 2, 2) => sweep::<2, 2>(problem, &tw, &dense, &mut out)?,
         _ => {
             for k in 0..=half {
-                solve_embedded(problem, k, &tw, &dense, Equation::Care, &mut out)?;
+                solve_embedded(problem, k, &tw, &dense, equation, &mut out)?;
             }
         }
     }
-    let (relative_residual, residual_floor) =
-        super::residual::accept_parts("block-circulant CARE solution", &out.parts, true, options)?;
-    let x = inverse_dft(&out.x, count, p, p);
-    let gain = inverse_dft(&out.k, count, mb, p);
+    let (relative_residual, residual_floor) = accept_parts(
+        &format!("block-circulant {equation} solution"),
+        &out.parts,
+        equation,
+        options,
+    )?;
     Ok(BlockCirculantSolution {
-        x,
-        gain,
+        x: inverse_dft(&out.x, count, p, p),
+        gain: inverse_dft(&out.k, count, mb, p),
         closed_loop_eigenvalues: out.eigenvalues,
         relative_residual,
         residual_floor,
@@ -520,8 +534,8 @@ fn sweep<const P: usize, const M: usize>(
             if let Some(x0) = previous {
                 if let Some(x) = newton_frequency::<P, M>(problem, k, tw, x0, out) {
                     #[cfg(test)]
-                    super::test_hooks::FREQUENCIES_BY_NEWTON
-                        .set(super::test_hooks::FREQUENCIES_BY_NEWTON.get() + 1);
+                    super::problem::test_hooks::FREQUENCIES_BY_NEWTON
+                        .set(super::problem::test_hooks::FREQUENCIES_BY_NEWTON.get() + 1);
                     previous = Some(x);
                     continue;
                 }
@@ -532,13 +546,6 @@ fn sweep<const P: usize, const M: usize>(
         previous = Some(SMatrix::from_fn(|i, j| out.x[k * per + j * P + i]));
     }
     Ok(())
-}
-
-/// Which Riccati equation a frequency solve is for.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Equation {
-    Care,
-    Dare,
 }
 
 /// One frequency by its real form (self-conjugate k: the real problem itself;
@@ -558,40 +565,17 @@ fn solve_embedded(
     let bh = hat(&problem.b, k, tw, p, mb);
     let mut qh = hat(&problem.q, k, tw, p, p);
     let mut rh = hat(&problem.r, k, tw, mb, mb);
-    hermitize(&mut qh);
-    hermitize(&mut rh);
+    general::hermitize(&mut qh);
+    general::hermitize(&mut rh);
     let sh = (!problem.s.is_empty()).then(|| hat(&problem.s, k, tw, p, mb));
     let real = |m: &DMatrix<Complex64>| m.map(|v| v.re);
-    let embed = |m: &DMatrix<Complex64>| {
-        let (r, c) = m.shape();
-        DMatrix::from_fn(2 * r, 2 * c, |i, j| {
-            let v = m[(i % r, j % c)];
-            match (i < r, j < c) {
-                (true, true) | (false, false) => v.re,
-                (true, false) => -v.im,
-                (false, true) => v.im,
-            }
-        })
-    };
-    let conv = if self_conjugate { real } else { embed };
+    let conv = if self_conjugate { real } else { general::embed };
     let (a, b, q, r) = (conv(&ah), conv(&bh), conv(&qh), conv(&rh));
     let s = sh.as_ref().map(conv);
-    let (x, gain, eigenvalues, parts) = match equation {
-        Equation::Care => {
-            let sol = super::care_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-            let parts =
-                super::residual::care_residual_parts(&a, &b, &q, &r, s.as_ref(), None, &sol.x);
-            let parts = super::residual::parts_with_floor(&parts, sol.residual_floor, true);
-            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts)
-        }
-        Equation::Dare => {
-            let sol = super::dare_with(&a, &b, &q, &r, s.as_ref(), dense)?;
-            let parts =
-                super::residual::dare_residual_parts(&a, &b, &q, &r, s.as_ref(), None, &sol.x);
-            let parts = super::residual::parts_with_floor(&parts, sol.residual_floor, false);
-            (sol.x, sol.gain, sol.closed_loop_eigenvalues, parts)
-        }
-    };
+    let block = Problem::new(equation, &a, &b, &q, &r).with_s(s.as_ref());
+    let sol = general::solve_unstructured(&block, "s", dense)?;
+    let parts = parts_with_floor(&block.residual_parts(&sol.x), sol.residual_floor, equation);
+    let (x, gain, eigenvalues) = (sol.x, sol.gain, sol.closed_loop_eigenvalues);
     let sol = Frequency { x, gain };
     // The embedding's norms are √2 times the complex ones: its squared parts
     // count frequencies k and N − k together.
@@ -649,39 +633,7 @@ pub fn dare_block_circulant(
     options: &RiccatiOptions,
 ) -> Result<BlockCirculantSolution> {
     options.validate()?;
-    let count = problem.count;
-    let (p, mb) = (problem.p, problem.mb);
-    let tw = twiddles(count);
-    let half = count / 2;
-    let mut out = Output::new(problem, 6);
-    let dense = RiccatiOptions {
-        exploit_structure: false,
-        ..*options
-    };
-    for k in 0..=half {
-        solve_embedded(problem, k, &tw, &dense, Equation::Dare, &mut out)?;
-    }
-    let (relative_residual, residual_floor) =
-        super::residual::accept_parts("block-circulant DARE solution", &out.parts, false, options)?;
-    Ok(BlockCirculantSolution {
-        x: inverse_dft(&out.x, count, p, p),
-        gain: inverse_dft(&out.k, count, mb, p),
-        closed_loop_eigenvalues: out.eigenvalues,
-        relative_residual,
-        residual_floor,
-    })
-}
-
-fn hermitize(m: &mut DMatrix<Complex64>) {
-    let n = m.nrows();
-    for j in 0..n {
-        m[(j, j)].im = 0.0;
-        for i in (j + 1)..n {
-            let v = 0.5 * (m[(i, j)] + m[(j, i)].conj());
-            m[(i, j)] = v;
-            m[(j, i)] = v.conj();
-        }
-    }
+    solve(problem, Equation::Dare, options)
 }
 
 fn hermitize_s<const P: usize>(m: &mut SMatrix<Complex64, P, P>) {
@@ -874,7 +826,7 @@ fn newton_frequency<const P: usize, const M: usize>(
     let sh = (!problem.s.is_empty()).then(|| hat_s::<P, M>(&problem.s, k, tw));
     // R̂ ≻ 0 (the dense path reports the failure if not).
     let r_max = rh.iter().fold(0.0f64, |s, v| s.max(v.norm()));
-    if !(hermitian_min(&rh) > super::R_DEFINITENESS_TOLERANCE * M as f64 * r_max) {
+    if !(hermitian_min(&rh) > super::checks::R_DEFINITENESS_TOLERANCE * M as f64 * r_max) {
         return None;
     }
     let rinv = rh.try_inverse()?;
@@ -883,7 +835,7 @@ fn newton_frequency<const P: usize, const M: usize>(
         None => (ah, qh),
     };
     hermitize_s(&mut qt);
-    if !(hermitian_min(&qt) >= -super::PSD_TOLERANCE * qt.norm()) {
+    if !(hermitian_min(&qt) >= -super::checks::PSD_TOLERANCE * qt.norm()) {
         return None;
     }
     let mut g = bh * rinv * bh.adjoint();
@@ -953,7 +905,7 @@ fn newton_frequency<const P: usize, const M: usize>(
     if !eig.iter().all(|e| e.re < 0.0) {
         return None;
     }
-    if !(hermitian_min(&x) >= -super::SOLUTION_PSD_TOLERANCE * x.norm()) {
+    if !(hermitian_min(&x) >= -super::problem::SOLUTION_PSD_TOLERANCE * x.norm()) {
         return None;
     }
     // Frequencies k and N − k (the conjugate problem) count alike.

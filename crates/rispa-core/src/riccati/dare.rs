@@ -11,14 +11,13 @@
 //! error $O(\rho^{2^k})$, ρ the spectral radius of the closed loop. $W_k$ is
 //! always invertible ($G_k, H_k \succeq 0$) and $A$ may be singular.
 
-use super::care::Scaled;
-use super::checks::{
-    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Domain, Prepared,
-};
+use super::checks::Scaled;
+use super::checks::{check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Prepared};
 use super::dense::{self, product};
-use super::{RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
+use super::dense::{reciprocal_condition, symmetrize, symmetrized};
+use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
-use crate::lyapunov::{solve_lyapunov_unchecked, symmetrize, Kind};
+use crate::lyapunov::{solve_lyapunov_unchecked, Kind};
 use nalgebra::DMatrix;
 
 /// Most doubling steps. Convergence needs about $\log_2(36/(1-\rho))$ of them,
@@ -33,8 +32,9 @@ fn doubling(s: &Scaled) -> Result<DMatrix<f64>> {
     // The DARE is prepared with R ≻ 0 (an indefinite R is shifted first).
     debug_assert!(s.sigma.is_none());
     #[cfg(test)]
-    if super::test_hooks::FAIL_DOUBLING.get() > 0 {
-        super::test_hooks::FAIL_DOUBLING.set(super::test_hooks::FAIL_DOUBLING.get() - 1);
+    if super::problem::test_hooks::FAIL_DOUBLING.get() > 0 {
+        super::problem::test_hooks::FAIL_DOUBLING
+            .set(super::problem::test_hooks::FAIL_DOUBLING.get() - 1);
         return Err(Error::NoConvergence {
             method: "structure-preserving doubling (failed on purpose by a test)".into(),
             iterations: 0,
@@ -337,7 +337,8 @@ fn finish(
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     let floor = |x: &DMatrix<f64>, e: &Evaluated| {
-        super::residual::dare_floor(o.a, o.b, &o.q, &o.r, None, x, &e.f, &e.gain, e.m_skeel)
+        let problem = Problem::new(Equation::Dare, o.a, o.b, &o.q, &o.r).with_s(o.s);
+        super::residual::dare_floor(&problem, x, &e.f, &e.gain, e.m_skeel)
     };
     let mut now = evaluate(o, &x)?;
     let mut floor_abs = floor(&x, &now);
@@ -386,16 +387,6 @@ fn finish(
     })
 }
 
-/// The reciprocal 1-norm condition number of a small square matrix (from its
-/// inverse; 0 if it has none).
-pub(crate) fn reciprocal_condition(m: &DMatrix<f64>) -> f64 {
-    let norm1 = |m: &DMatrix<f64>| m.column_iter().map(|c| c.lp_norm(1)).fold(0.0, f64::max);
-    match m.clone().try_inverse() {
-        Some(inv) if inv.iter().all(|v| v.is_finite()) => 1.0 / (norm1(m) * norm1(&inv)),
-        _ => 0.0,
-    }
-}
-
 /// The shift that makes the input weight of a DARE positive definite: the DARE
 /// of $(A, B, Q, R, S)$ and that of $(A, B, Q + c(A^\mathsf{T}A - I), R + cB^\mathsf{T}B,
 /// S + cA^\mathsf{T}B)$ have the same solutions up to $X = X' + cI$, with the same
@@ -435,7 +426,7 @@ fn shift(
         let mut rs = r + &btb * c;
         symmetrize(&mut rs);
         let eig = rs.clone().symmetric_eigen().eigenvalues;
-        if eig.min() > super::R_DEFINITENESS_TOLERANCE * m as f64 * eig.max() * 1e4 {
+        if eig.min() > super::checks::R_DEFINITENESS_TOLERANCE * m as f64 * eig.max() * 1e4 {
             let mut qs = q + (&ata - DMatrix::identity(n, n)) * c;
             symmetrize(&mut qs);
             let ss = match s {
@@ -454,15 +445,12 @@ fn shift(
 
 /// Solves a validated DARE: directly when R ≻ 0, else through [`shift`].
 pub(crate) fn solve_checked(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
+    problem: &Problem<'_>,
     s_name: &str,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    match super::checks::prepare(a, b, q, r, s, s_name) {
+    let Problem { a, b, q, r, s, .. } = *problem;
+    match problem.prepare(s_name) {
         Ok(p) => {
             let original = Original {
                 a,
@@ -491,12 +479,6 @@ pub(crate) fn solve_checked(
     }
 }
 
-pub(crate) fn symmetrized(m: &DMatrix<f64>) -> DMatrix<f64> {
-    let mut m = m.clone();
-    symmetrize(&mut m);
-    m
-}
-
 /// Solves the DARE of `p` (the original one, or its shifted form with `shift`
 /// $= c$) and checks $X = X' + cI$ on the original data.
 pub(crate) fn solve(
@@ -506,7 +488,7 @@ pub(crate) fn solve(
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     // SDA gives no eigenvalues to look at, so the boundary PBH tests run first.
-    if let Some(e) = pbh_diagnosis(p, Domain::Discrete, false) {
+    if let Some(e) = pbh_diagnosis(p, Equation::Dare, false) {
         return Err(e);
     }
     let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
@@ -531,7 +513,7 @@ pub(crate) fn solve(
             return Ok(sol);
         }
     }
-    if let Some(e) = pbh_diagnosis(p, Domain::Discrete, true) {
+    if let Some(e) = pbh_diagnosis(p, Equation::Dare, true) {
         return Err(e);
     }
     // A stabilizable problem whose doubling lost the solution (a huge X):

@@ -1,6 +1,9 @@
 //! Kernels of the dense Riccati paths: matrix products, inverses, LU solves,
 //! closed-loop eigenvalues, and the Lyapunov (Newton–Kleinman) and Stein
-//! (Hewer) solves of the refinement steps.
+//! (Hewer) solves of the refinement steps; the checked descriptor matrix E,
+//! symmetrization, the Hamiltonian's balancing and gathering of submatrices.
+//! With `schur.rs` this is the bottom of `riccati/`: it uses no other part of
+//! it (nor `lyapunov.rs` or `linalg.rs`, which build on it).
 //!
 //! Small matrices stay with nalgebra and the in-place Gauss–Jordan inverse;
 //! from [`BLOCKED_ORDER`] on, products, LU and eigenvalues go to `faer`'s
@@ -9,9 +12,10 @@
 //! split spent three quarters of its time in unblocked Hessenberg/QR sweeps
 //! and `matrixmultiply` products outside the sign iteration itself.
 
+use crate::error::{Error, Result};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, LU};
 
 /// Order from which products, inverses and eigenvalues use `faer`; below it
 /// the dispatch costs more than the blocking gains (measured at 10 to 100
@@ -403,12 +407,193 @@ pub(crate) fn stein_smith(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Option<DMatrix<
             return None;
         }
         if added <= tolerance * x.norm() {
-            crate::lyapunov::symmetrize(&mut x);
+            symmetrize(&mut x);
             return Some(x);
         }
         ak = product(&ak, false, &ak, false);
     }
     None
+}
+
+/// Replaces `x` by $(X + X^\mathsf{T})/2$.
+pub(crate) fn symmetrize(x: &mut DMatrix<f64>) {
+    let n = x.nrows();
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let v = 0.5 * (x[(i, j)] + x[(j, i)]);
+            x[(i, j)] = v;
+            x[(j, i)] = v;
+        }
+    }
+}
+
+pub(crate) fn symmetrized(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = m.clone();
+    symmetrize(&mut m);
+    m
+}
+
+/// The reciprocal 1-norm condition number of a small square matrix (from its
+/// inverse; 0 if it has none).
+pub(crate) fn reciprocal_condition(m: &DMatrix<f64>) -> f64 {
+    let norm1 = |m: &DMatrix<f64>| m.column_iter().map(|c| c.lp_norm(1)).fold(0.0, f64::max);
+    match m.clone().try_inverse() {
+        Some(inv) if inv.iter().all(|v| v.is_finite()) => 1.0 / (norm1(m) * norm1(&inv)),
+        _ => 0.0,
+    }
+}
+
+/// The reciprocal condition number below which E counts as singular
+/// ($n\varepsilon$ times this; the residual check on the original data judges the rest).
+pub const E_CONDITION_LIMIT: f64 = 1e3;
+
+/// A checked, nonsingular E (None when absent or exactly the identity) with its LU.
+pub(crate) struct Descriptor {
+    pub e: DMatrix<f64>,
+    lu: LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+}
+
+impl Descriptor {
+    /// Checks E: n×n, finite, nonsingular. The identity gives None.
+    pub(crate) fn new(e: Option<&DMatrix<f64>>, n: usize) -> Result<Option<Descriptor>> {
+        let Some(e) = e else {
+            return Ok(None);
+        };
+        if e.shape() != (n, n) {
+            return Err(Error::dimension(
+                "e",
+                format!("{n}×{n}"),
+                format!("{}×{}", e.nrows(), e.ncols()),
+            ));
+        }
+        if let Some(v) = e.iter().find(|v| !v.is_finite()) {
+            return Err(Error::NotFinite {
+                what: "e".into(),
+                value: *v,
+            });
+        }
+        if *e == DMatrix::identity(n, n) {
+            return Ok(None);
+        }
+        let rcond = reciprocal_condition(e);
+        if !(rcond > E_CONDITION_LIMIT * n as f64 * f64::EPSILON) {
+            return Err(Error::Singular {
+                what: "e".into(),
+                reciprocal_condition: rcond,
+            });
+        }
+        Ok(Some(Descriptor {
+            e: e.clone(),
+            lu: e.clone().lu(),
+        }))
+    }
+
+    /// $E^{-1}M$.
+    pub(crate) fn solve(&self, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+        self.lu.solve(m).ok_or_else(|| Error::Singular {
+            what: "e".into(),
+            reciprocal_condition: 0.0,
+        })
+    }
+
+    /// $X = E^{-\mathsf{T}}YE^{-1}$, symmetric.
+    pub(crate) fn unreduce(&self, y: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+        // Z = E⁻ᵀY, then X = Z E⁻¹ = (E⁻ᵀ Zᵀ)ᵀ.
+        let z = self.lu.solve_transposed(y)?;
+        let mut x = self.lu.solve_transposed(&z.transpose())?.transpose();
+        symmetrize(&mut x);
+        Ok(x)
+    }
+}
+
+/// `LU::solve` of the transposed system, which nalgebra does not offer directly.
+trait SolveTransposed {
+    fn solve_transposed(&self, b: &DMatrix<f64>) -> Result<DMatrix<f64>>;
+}
+
+impl SolveTransposed for LU<f64, nalgebra::Dyn, nalgebra::Dyn> {
+    fn solve_transposed(&self, b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+        // Aᵀy = b with PA = LU: Uᵀ Lᵀ P y = b.
+        let (p, l, u) = self.clone().unpack();
+        let mut w = b.clone();
+        let singular = || Error::Singular {
+            what: "e".into(),
+            reciprocal_condition: 0.0,
+        };
+        if !u.tr_solve_upper_triangular_mut(&mut w) {
+            return Err(singular());
+        }
+        if !l.tr_solve_lower_triangular_mut(&mut w) {
+            return Err(singular());
+        }
+        p.inv_permute_rows(&mut w);
+        Ok(w)
+    }
+}
+
+/// `m[rows, cols]` as a new matrix.
+pub(crate) fn gather(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
+}
+
+/// Diagonal state scaling (powers of two) that balances the Hamiltonian
+/// $\begin{bmatrix}\tilde A & -G\\\\ -\tilde Q & -\tilde A^\mathsf{T}\end{bmatrix}$ by the
+/// symplectic similarity $\mathrm{diag}(T^{-1}, T)$.
+///
+/// For state i, scaling by f multiplies column i of $\tilde A$ and row/column i of
+/// $\tilde Q$ by f, and row i of $\tilde A$ and row/column i of $G$ by 1/f; f is
+/// chosen, Parlett–Reinsch style, to bring the two 1-norm sums together. The
+/// diagonal entries $\tilde Q_{ii}$ and $G_{ii}$ scale by f² and 1/f², so the
+/// step that balances the off-diagonal sums (f² = row/column) would overshoot
+/// a state they dominate by twice the exponent, and flip back and forth: the
+/// step is halved while that lowers the state's exact new sum.
+pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    let mut t = vec![1.0f64; n];
+    for _sweep in 0..30 {
+        let mut changed = false;
+        for i in 0..n {
+            // Column (Ã, Q̃) and row (Ã, G) sums, their diagonal parts apart.
+            let (mut c, mut r) = (0.0, 0.0);
+            for j in 0..n {
+                if j != i {
+                    c += a[(j, i)].abs() * t[i] / t[j];
+                    r += a[(i, j)].abs() * t[j] / t[i];
+                    c += q[(i, j)].abs() * t[i] * t[j];
+                    r += g[(i, j)].abs() / (t[i] * t[j]);
+                }
+            }
+            let c_diag = q[(i, i)].abs() * t[i] * t[i];
+            let r_diag = g[(i, i)].abs() / (t[i] * t[i]);
+            let (column, row) = (c + c_diag, r + r_diag);
+            if column == 0.0 || row == 0.0 || !column.is_finite() || !row.is_finite() {
+                continue;
+            }
+            let sum_after = |k: f64| {
+                let f = 2f64.powi(k as i32);
+                c * f + c_diag * f * f + r / f + r_diag / (f * f)
+            };
+            let mut k = (0.5 * (row / column).log2()).round();
+            while k.abs() >= 2.0 && sum_after((k / 2.0).trunc()) < sum_after(k) {
+                k = (k / 2.0).trunc();
+            }
+            if k == 0.0 {
+                continue;
+            }
+            let new_t = t[i] * 2f64.powi(k as i32);
+            if !(2f64.powi(-300)..=2f64.powi(300)).contains(&new_t) {
+                continue;
+            }
+            if sum_after(k) < 0.95 * (column + row) {
+                t[i] = new_t;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    t
 }
 
 #[cfg(test)]

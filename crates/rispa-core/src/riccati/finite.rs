@@ -34,9 +34,10 @@
 //! actual error.
 
 use super::checks;
-use super::RiccatiOptions;
+use super::dense::symmetrize;
+use super::problem::{Equation, Problem, RiccatiOptions};
 use crate::error::{Error, Result};
-use crate::lyapunov::{lyap, symmetrize};
+use crate::lyapunov::lyap;
 use nalgebra::DMatrix;
 
 /// The largest estimated error of $X(t)$, relative to
@@ -132,7 +133,7 @@ pub fn differential_care(
     }
     let f_norm = f.norm();
     let asym = (f - f.transpose()).norm();
-    if f_norm > 0.0 && asym > super::SYMMETRY_TOLERANCE * f_norm {
+    if f_norm > 0.0 && asym > super::checks::SYMMETRY_TOLERANCE * f_norm {
         return Err(Error::NotSymmetric {
             what: "f".into(),
             asymmetry: asym / f_norm,
@@ -140,9 +141,11 @@ pub fn differential_care(
     }
     let mut f = f.clone();
     symmetrize(&mut f);
-    checks::check_psd("f", &f, super::PSD_TOLERANCE)?;
+    checks::check_psd("f", &f, super::checks::PSD_TOLERANCE)?;
 
-    let inf = super::care_with(a, b, q, r, s, &RiccatiOptions::default())?;
+    let inf = Problem::new(Equation::Care, a, b, q, r)
+        .with_s(s)
+        .solve(&RiccatiOptions::default())?;
     let x_inf = inf.x;
     let ac = a - b * &inf.gain;
     let g = p.g();

@@ -25,117 +25,57 @@
 //! Every result is checked on the data the caller gave: the residual of the
 //! generalized (complex) equation, the closed loop, and the definiteness of X.
 
-use super::residual::{
-    care_residual_parts, dare_relative_from_parts, dare_residual_parts, relative_from_parts, Scalar,
+use super::checks;
+use super::dense::{symmetrize, symmetrized, Descriptor};
+use super::problem::{
+    Equation, Problem, RiccatiOptions, RiccatiSolution, Scalar, SOLUTION_PSD_TOLERANCE,
 };
-use super::{RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
+use super::residual;
+use super::{care, dare};
 use crate::error::{Error, Result};
-use crate::lyapunov::symmetrize;
-use nalgebra::{DMatrix, LU};
+use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-/// The reciprocal condition number below which E counts as singular
-/// ($n\varepsilon$ times this; the residual check on the original data judges the rest).
-pub const E_CONDITION_LIMIT: f64 = 1e3;
+/// The standard stabilizing solver of a problem without E, given data that
+/// passed `checks::validate`.
+pub(crate) type StandardSolve<'a> =
+    dyn Fn(&Problem<'_>, &RiccatiOptions) -> Result<RiccatiSolution> + 'a;
 
-/// The standard stabilizing solver of `(A, B, S, options)` (Q and R fixed),
-/// given data that passed `checks::validate`.
-pub(crate) type StandardSolve<'a> = dyn Fn(
-        &DMatrix<f64>,
-        &DMatrix<f64>,
-        Option<&DMatrix<f64>>,
-        &RiccatiOptions,
-    ) -> Result<RiccatiSolution>
-    + 'a;
-
-/// Which equation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Equation {
-    Care,
-    Dare,
+/// Solves a real problem densely, E and the anti-stabilizing solution
+/// included, without looking for structure: the solver of every block and
+/// frequency of the structured paths and of the dual DARE. Validates first,
+/// with the cross term called `s_name` in messages.
+///
+/// # Errors
+/// As [`super::care_generalized`] and [`super::dare_generalized`].
+pub(crate) fn solve_unstructured(
+    problem: &Problem<'_>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    options.validate()?;
+    problem.validate(s_name)?;
+    solve_generalized(problem, options, &|p, options| {
+        solve_dense(p, s_name, options)
+    })
 }
 
-/// A checked, nonsingular E (None when absent or exactly the identity) with its LU.
-pub(crate) struct Descriptor {
-    pub e: DMatrix<f64>,
-    lu: LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
-}
-
-impl Descriptor {
-    /// Checks E: n×n, finite, nonsingular. The identity gives None.
-    pub(crate) fn new(e: Option<&DMatrix<f64>>, n: usize) -> Result<Option<Descriptor>> {
-        let Some(e) = e else {
-            return Ok(None);
-        };
-        if e.shape() != (n, n) {
-            return Err(Error::dimension(
-                "e",
-                format!("{n}×{n}"),
-                format!("{}×{}", e.nrows(), e.ncols()),
-            ));
+/// The dense stabilizing solver of a validated standard (E-free) problem:
+/// `care.rs` or `dare.rs`.
+///
+/// # Errors
+/// As [`super::care`] and [`super::dare`].
+pub(crate) fn solve_dense(
+    problem: &Problem<'_>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    match problem.equation {
+        Equation::Care => {
+            let p = problem.prepare(s_name)?;
+            care::solve(&p, problem.a, problem.b, problem.s, options)
         }
-        if let Some(v) = e.iter().find(|v| !v.is_finite()) {
-            return Err(Error::NotFinite {
-                what: "e".into(),
-                value: *v,
-            });
-        }
-        if *e == DMatrix::identity(n, n) {
-            return Ok(None);
-        }
-        let rcond = super::dare::reciprocal_condition(e);
-        if !(rcond > E_CONDITION_LIMIT * n as f64 * f64::EPSILON) {
-            return Err(Error::Singular {
-                what: "e".into(),
-                reciprocal_condition: rcond,
-            });
-        }
-        Ok(Some(Descriptor {
-            e: e.clone(),
-            lu: e.clone().lu(),
-        }))
-    }
-
-    /// $E^{-1}M$.
-    pub(crate) fn solve(&self, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-        self.lu.solve(m).ok_or_else(|| Error::Singular {
-            what: "e".into(),
-            reciprocal_condition: 0.0,
-        })
-    }
-
-    /// $X = E^{-\mathsf{T}}YE^{-1}$, symmetric.
-    fn unreduce(&self, y: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-        // Z = E⁻ᵀY, then X = Z E⁻¹ = (E⁻ᵀ Zᵀ)ᵀ.
-        let z = self.lu.solve_transposed(y)?;
-        let mut x = self.lu.solve_transposed(&z.transpose())?.transpose();
-        symmetrize(&mut x);
-        Ok(x)
-    }
-}
-
-/// `LU::solve` of the transposed system, which nalgebra does not offer directly.
-trait SolveTransposed {
-    fn solve_transposed(&self, b: &DMatrix<f64>) -> Result<DMatrix<f64>>;
-}
-
-impl SolveTransposed for LU<f64, nalgebra::Dyn, nalgebra::Dyn> {
-    fn solve_transposed(&self, b: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-        // Aᵀy = b with PA = LU: Uᵀ Lᵀ P y = b.
-        let (p, l, u) = self.clone().unpack();
-        let mut w = b.clone();
-        let singular = || Error::Singular {
-            what: "e".into(),
-            reciprocal_condition: 0.0,
-        };
-        if !u.tr_solve_upper_triangular_mut(&mut w) {
-            return Err(singular());
-        }
-        if !l.tr_solve_lower_triangular_mut(&mut w) {
-            return Err(singular());
-        }
-        p.inv_permute_rows(&mut w);
-        Ok(w)
+        Equation::Dare => dare::solve_checked(problem, s_name, options),
     }
 }
 
@@ -143,22 +83,23 @@ impl SolveTransposed for LU<f64, nalgebra::Dyn, nalgebra::Dyn> {
 /// the anti-stabilizing solution by its transformation, the rest by `solve`
 /// (the standard stabilizing solver with `options` as given). Checked on the
 /// original data whenever a transformation was applied.
-#[allow(clippy::too_many_arguments)]
+///
+/// # Errors
+/// As [`super::care_generalized`] and [`super::dare_generalized`].
 pub(crate) fn solve_generalized(
-    equation: Equation,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    e: Option<&DMatrix<f64>>,
+    problem: &Problem<'_>,
     options: &RiccatiOptions,
     solve: &StandardSolve<'_>,
 ) -> Result<RiccatiSolution> {
-    let n = a.nrows();
-    let descriptor = Descriptor::new(e, n)?;
+    let descriptor = Descriptor::new(problem.e, problem.nstates())?;
     if descriptor.is_none() && options.stabilizing {
-        return solve(a, b, s, options);
+        return solve(
+            &Problem {
+                e: None,
+                ..*problem
+            },
+            options,
+        );
     }
     let stabilizing = RiccatiOptions {
         stabilizing: true,
@@ -166,101 +107,101 @@ pub(crate) fn solve_generalized(
     };
     // The reduced data: E⁻¹A and E⁻¹B.
     let (ar, br) = match &descriptor {
-        Some(d) => (d.solve(a)?, d.solve(b)?),
-        None => (a.clone(), b.clone()),
+        Some(d) => (d.solve(problem.a)?, d.solve(problem.b)?),
+        None => (problem.a.clone(), problem.b.clone()),
+    };
+    let reduced = Problem {
+        a: &ar,
+        b: &br,
+        e: None,
+        ..*problem
     };
     // `solve` takes validated data; E⁻¹A and E⁻¹B may have overflowed.
-    super::checks::validate(&ar, &br, q, r, s, "s")?;
+    reduced.validate("s")?;
     let mut x = if options.stabilizing {
-        solve(&ar, &br, s, &stabilizing)?.x
+        solve(&reduced, &stabilizing)?.x
     } else {
-        anti_stabilizing(equation, &ar, &br, q, r, s, &stabilizing, solve)?
+        anti_stabilizing(&reduced, &stabilizing, solve)?
     };
     if let Some(d) = &descriptor {
         x = d.unreduce(&x)?;
     }
-    verify(
-        equation,
-        a,
-        b,
-        q,
-        r,
-        s,
-        descriptor.as_ref().map(|d| &d.e),
-        x,
-        options,
-    )
+    let original = Problem {
+        e: descriptor.as_ref().map(|d| &d.e),
+        ..*problem
+    };
+    verify(&original, x, options)
 }
 
 /// The anti-stabilizing X of the standard (E-free) equation.
-#[allow(clippy::too_many_arguments)]
 fn anti_stabilizing(
-    equation: Equation,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
+    problem: &Problem<'_>,
     options: &RiccatiOptions,
     solve: &StandardSolve<'_>,
 ) -> Result<DMatrix<f64>> {
-    match equation {
+    match problem.equation {
         Equation::Care => {
             // −X solves the CARE of (−A, B, Q, R, −S).
-            let neg_s = s.map(|s| -s);
-            Ok(-solve(&-a, b, neg_s.as_ref(), options)?.x)
-        }
-        Equation::Dare => {
-            // X = −Y⁻¹, Y the stabilizing solution of the dual DARE
-            // Y = ÃYÃᵀ − ÃYC̃ᵀ(Σ + C̃YC̃ᵀ)⁻¹C̃YÃᵀ + G with Q̃ = C̃ᵀΣC̃.
-            let p = super::checks::prepare(a, b, q, r, s, "s")?;
-            let (c, sigma) = signed_factor(&p.q_tilde);
-            let g = p.g();
-            let dual = super::dare_with(
-                &p.a_tilde.transpose(),
-                &c.transpose(),
-                &g,
-                &sigma,
-                None,
-                &RiccatiOptions {
-                    exploit_structure: false,
-                    ..*options
-                },
-            )
-            .map_err(|e| match e {
-                Error::NotStabilizable { .. } | Error::NotDetectable { .. } => {
-                    Error::EigenvaluesOnBoundary {
-                        distance: 0.0,
-                        tolerance: f64::EPSILON,
-                    }
-                }
-                other => other,
-            })?;
-            let inverse = dual.x.clone().try_inverse().ok_or(Error::Singular {
-                what: "the dual DARE's solution (the anti-stabilizing X = −Y⁻¹ does not exist)"
-                    .into(),
-                reciprocal_condition: 0.0,
-            })?;
-            let mut x = -inverse;
-            symmetrize(&mut x);
-            // The inverse costs digits that Newton (Hewer) steps on the data
-            // itself restore; they converge to the anti-stabilizing solution
-            // as to any other near which they start.
-            let original = super::dare::Original {
-                a,
-                b,
-                q: super::dare::symmetrized(q),
-                r: super::dare::symmetrized(r),
-                s,
-                weight_psd: false,
+            let neg_a = -problem.a;
+            let neg_s = problem.s.map(|s| -s);
+            let negated = Problem {
+                a: &neg_a,
+                s: neg_s.as_ref(),
+                ..*problem
             };
-            Ok(super::dare::hewer_original(
-                &original,
-                x,
-                options.max_refinement_steps,
-            ))
+            Ok(-solve(&negated, options)?.x)
         }
+        Equation::Dare => anti_stabilizing_dare(problem, options),
     }
+}
+
+/// The anti-stabilizing X of the standard DARE, from its dual.
+fn anti_stabilizing_dare(problem: &Problem<'_>, options: &RiccatiOptions) -> Result<DMatrix<f64>> {
+    // X = −Y⁻¹, Y the stabilizing solution of the dual DARE
+    // Y = ÃYÃᵀ − ÃYC̃ᵀ(Σ + C̃YC̃ᵀ)⁻¹C̃YÃᵀ + G with Q̃ = C̃ᵀΣC̃.
+    let p = checks::prepare(problem.a, problem.b, problem.q, problem.r, problem.s, "s")?;
+    let (c, sigma) = signed_factor(&p.q_tilde);
+    let (g, a_dual, b_dual) = (p.g(), p.a_tilde.transpose(), c.transpose());
+    let dual = Problem::new(Equation::Dare, &a_dual, &b_dual, &g, &sigma);
+    let dual = solve_unstructured(
+        &dual,
+        "s",
+        &RiccatiOptions {
+            exploit_structure: false,
+            ..*options
+        },
+    )
+    .map_err(|e| match e {
+        Error::NotStabilizable { .. } | Error::NotDetectable { .. } => {
+            Error::EigenvaluesOnBoundary {
+                distance: 0.0,
+                tolerance: f64::EPSILON,
+            }
+        }
+        other => other,
+    })?;
+    let inverse = dual.x.clone().try_inverse().ok_or(Error::Singular {
+        what: "the dual DARE's solution (the anti-stabilizing X = −Y⁻¹ does not exist)".into(),
+        reciprocal_condition: 0.0,
+    })?;
+    let mut x = -inverse;
+    symmetrize(&mut x);
+    // The inverse costs digits that Newton (Hewer) steps on the data
+    // itself restore; they converge to the anti-stabilizing solution
+    // as to any other near which they start.
+    let original = dare::Original {
+        a: problem.a,
+        b: problem.b,
+        q: symmetrized(problem.q),
+        r: symmetrized(problem.r),
+        s: problem.s,
+        weight_psd: false,
+    };
+    Ok(dare::hewer_original(
+        &original,
+        x,
+        options.max_refinement_steps,
+    ))
 }
 
 /// $\tilde Q = C^\mathsf{T}\Sigma C$ with Σ = diag(±1) over the nonzero
@@ -289,32 +230,25 @@ fn signed_factor(q: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
 /// The checks of a transformed solve, on the data the caller gave: the gain,
 /// the relative residual, the closed loop (stable, or anti-stable), and X ⪰ 0
 /// (⪯ 0 when anti-stabilizing) for a positive semidefinite weight.
-#[allow(clippy::too_many_arguments)]
 fn verify(
-    equation: Equation,
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    e: Option<&DMatrix<f64>>,
+    problem: &Problem<'_>,
     x: DMatrix<f64>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    let (gain, closed) = gain_and_closed_loop(equation, a, b, r, s, e, &x)?;
-    let closed_loop_eigenvalues = closed_loop_spectrum(&closed, e)?;
-    let evaluated = residual_and_floor(equation, a, b, q, r, s, e, &x, &gain);
+    let (gain, closed) = gain_and_closed_loop(problem, &x)?;
+    let closed_loop_eigenvalues = closed_loop_spectrum(&closed, problem.e)?;
+    let evaluated = residual_and_floor(problem, &x, &gain);
     let relative_residual = evaluated.0;
     let residual_floor = check(
-        equation,
+        problem.equation,
         "solution",
         evaluated,
         &closed_loop_eigenvalues,
         options,
     )?;
-    if super::checks::weight_is_psd(q, r, s) {
+    if checks::weight_is_psd(problem.q, problem.r, problem.s) {
         let signed = if options.stabilizing { x.clone() } else { -&x };
-        super::checks::check_psd("the computed X", &signed, SOLUTION_PSD_TOLERANCE)?;
+        checks::check_psd("the computed X", &signed, SOLUTION_PSD_TOLERANCE)?;
     }
     Ok(RiccatiSolution {
         x,
@@ -327,56 +261,26 @@ fn verify(
 
 /// The relative residual of the generalized equation, its denominator, and
 /// the absolute rounding floor $F$ of its evaluation (see `residual.rs`).
-#[allow(clippy::too_many_arguments)]
 fn residual_and_floor<T: Scalar>(
-    equation: Equation,
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
+    problem: &Problem<'_, T>,
     x: &DMatrix<T>,
     gain: &DMatrix<T>,
 ) -> (f64, f64, f64) {
-    match equation {
-        Equation::Care => {
-            let parts = care_residual_parts(a, b, q, r, s, e, x);
-            let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
-            let xe = match e {
-                Some(e) => x * e,
-                None => x.clone(),
-            };
-            let mut f = b.adjoint() * xe;
-            if let Some(s) = s {
-                f += s.adjoint();
-            }
-            let floor =
-                super::residual::care_floor(a, b, q, e, x, &f, gain, super::residual::skeel(r));
-            (relative_from_parts(parts), denom, floor)
-        }
+    let parts = problem.residual_parts(x);
+    let denom = residual::denominator(&parts, problem.equation);
+    let f = problem.gain_numerator(x);
+    let floor = match problem.equation {
+        Equation::Care => residual::care_floor(problem, x, &f, gain, residual::skeel(problem.r)),
         Equation::Dare => {
-            let parts = dare_residual_parts(a, b, q, r, s, e, x);
-            let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
-            let mut f = b.adjoint() * x * a;
-            if let Some(s) = s {
-                f += s.adjoint();
-            }
-            let mm = r + b.adjoint() * x * b;
-            let floor = super::residual::dare_floor(
-                a,
-                b,
-                q,
-                r,
-                e,
-                x,
-                &f,
-                gain,
-                super::residual::skeel(&mm),
-            );
-            (dare_relative_from_parts(&parts), denom, floor)
+            let mm = problem.r + problem.b.adjoint() * x * problem.b;
+            residual::dare_floor(problem, x, &f, gain, residual::skeel(&mm))
         }
-    }
+    };
+    (
+        residual::relative_from_parts(&parts, problem.equation),
+        denom,
+        floor,
+    )
 }
 
 /// The residual tolerance and rounding floor, and the closed-loop test
@@ -389,21 +293,14 @@ fn check(
     eigenvalues: &[Complex64],
     options: &RiccatiOptions,
 ) -> Result<f64> {
-    let name = match equation {
-        Equation::Care => "CARE",
-        Equation::Dare => "DARE",
-    };
-    let residual_floor = super::residual::accept(
-        &format!("{name} {what}"),
+    let residual_floor = residual::accept(
+        &format!("{equation} {what}"),
         relative_residual,
         floor,
         denom,
         options,
     )?;
-    let margin = |e: &Complex64| match equation {
-        Equation::Care => e.re,
-        Equation::Dare => e.norm() - 1.0,
-    };
+    let margin = |e: &Complex64| equation.margin(*e);
     if options.stabilizing {
         let worst = eigenvalues
             .iter()
@@ -429,42 +326,23 @@ fn check(
 /// The gain of X and the closed loop $A - BK$ (complex or real).
 #[allow(clippy::type_complexity)]
 fn gain_and_closed_loop<T: Scalar>(
-    equation: Equation,
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
+    problem: &Problem<'_, T>,
     x: &DMatrix<T>,
 ) -> Result<(DMatrix<T>, DMatrix<T>)> {
     let singular = |what: &str| Error::Singular {
         what: what.into(),
         reciprocal_condition: 0.0,
     };
-    let gain = match equation {
-        Equation::Care => {
-            // K = R⁻¹(BᴴXE + Sᴴ).
-            let xe = match e {
-                Some(e) => x * e,
-                None => x.clone(),
-            };
-            let mut f = b.adjoint() * xe;
-            if let Some(s) = s {
-                f += s.adjoint();
-            }
-            r.clone().lu().solve(&f).ok_or_else(|| singular("r"))?
-        }
-        Equation::Dare => {
-            // K = (R + BᴴXB)⁻¹(BᴴXA + Sᴴ).
-            let mut f = b.adjoint() * x * a;
-            if let Some(s) = s {
-                f += s.adjoint();
-            }
-            (r + b.adjoint() * x * b)
-                .lu()
-                .solve(&f)
-                .ok_or_else(|| singular("r + bᴴ x b (at the computed x)"))?
-        }
+    let (a, b, r) = (problem.a, problem.b, problem.r);
+    let f = problem.gain_numerator(x);
+    let gain = match problem.equation {
+        // K = R⁻¹(BᴴXE + Sᴴ).
+        Equation::Care => r.clone().lu().solve(&f).ok_or_else(|| singular("r"))?,
+        // K = (R + BᴴXB)⁻¹(BᴴXA + Sᴴ).
+        Equation::Dare => (r + b.adjoint() * x * b)
+            .lu()
+            .solve(&f)
+            .ok_or_else(|| singular("r + bᴴ x b (at the computed x)"))?,
     };
     let closed = a - b * &gain;
     Ok((gain, closed))
@@ -506,51 +384,38 @@ pub(crate) fn unembed(m: &DMatrix<f64>, rows: usize, cols: usize) -> DMatrix<Com
     })
 }
 
+/// The real solver that [`solve_complex`] hands the embedded problem to.
+pub(crate) type RealSolve<'a> =
+    dyn Fn(&Problem<'_>, &RiccatiOptions) -> Result<RiccatiSolution> + 'a;
+
 /// Solves the complex (Hermitian) generalized equation through its real
-/// embedding, and checks the result on the complex data.
-#[allow(clippy::too_many_arguments)]
+/// embedding (by `solve`, the real generalized solver), and checks the
+/// result on the complex data.
+///
+/// # Errors
+/// As [`super::care_complex`] and [`super::dare_complex`].
 pub(crate) fn solve_complex(
-    equation: Equation,
-    a: &DMatrix<Complex64>,
-    b: &DMatrix<Complex64>,
-    q: &DMatrix<Complex64>,
-    r: &DMatrix<Complex64>,
-    s: Option<&DMatrix<Complex64>>,
-    e: Option<&DMatrix<Complex64>>,
+    problem: &Problem<'_, Complex64>,
     options: &RiccatiOptions,
+    solve: &RealSolve<'_>,
 ) -> Result<RiccatiSolution<Complex64>> {
-    validate_complex(a, b, q, r, s, e)?;
-    let n = a.nrows();
-    let embedded_s = s.map(embed);
-    let embedded_e = e.map(embed);
+    validate_complex(problem)?;
+    let n = problem.nstates();
+    let [a, b, q, r] = [problem.a, problem.b, problem.q, problem.r].map(embed);
+    let embedded_s = problem.s.map(embed);
+    let embedded_e = problem.e.map(embed);
     let inner = RiccatiOptions {
         exploit_structure: false,
         ..*options
     };
-    let real = match equation {
-        Equation::Care => super::care_generalized(
-            &embed(a),
-            &embed(b),
-            &embed(q),
-            &embed(r),
-            embedded_s.as_ref(),
-            embedded_e.as_ref(),
-            &inner,
-        ),
-        Equation::Dare => super::dare_generalized(
-            &embed(a),
-            &embed(b),
-            &embed(q),
-            &embed(r),
-            embedded_s.as_ref(),
-            embedded_e.as_ref(),
-            &inner,
-        ),
-    }?;
+    let embedded = Problem::new(problem.equation, &a, &b, &q, &r)
+        .with_s(embedded_s.as_ref())
+        .with_e(embedded_e.as_ref());
+    let real = solve(&embedded, &inner)?;
     let mut x = unembed(&real.x, n, n);
     hermitize(&mut x);
-    let (gain, closed) = gain_and_closed_loop(equation, a, b, r, s, e, &x)?;
-    let shifted = match e {
+    let (gain, closed) = gain_and_closed_loop(problem, &x)?;
+    let shifted = match problem.e {
         Some(e) => e.clone().lu().solve(&closed).ok_or(Error::Singular {
             what: "e".into(),
             reciprocal_condition: 0.0,
@@ -558,10 +423,10 @@ pub(crate) fn solve_complex(
         None => closed,
     };
     let closed_loop_eigenvalues = complex_eigenvalues(&shifted)?;
-    let evaluated = residual_and_floor(equation, a, b, q, r, s, e, &x, &gain);
+    let evaluated = residual_and_floor(problem, &x, &gain);
     let relative_residual = evaluated.0;
     let residual_floor = check(
-        equation,
+        problem.equation,
         "solution (complex)",
         evaluated,
         &closed_loop_eigenvalues,
@@ -587,7 +452,7 @@ fn complex_eigenvalues(m: &DMatrix<Complex64>) -> Result<Vec<Complex64>> {
 }
 
 /// Replaces `m` by $(M + M^\mathsf{H})/2$.
-fn hermitize(m: &mut DMatrix<Complex64>) {
+pub(crate) fn hermitize(m: &mut DMatrix<Complex64>) {
     let n = m.nrows();
     for j in 0..n {
         m[(j, j)].im = 0.0;
@@ -600,14 +465,10 @@ fn hermitize(m: &mut DMatrix<Complex64>) {
 }
 
 /// Shapes, finiteness, and Hermitian Q and R (the embedding checks the rest).
-fn validate_complex(
-    a: &DMatrix<Complex64>,
-    b: &DMatrix<Complex64>,
-    q: &DMatrix<Complex64>,
-    r: &DMatrix<Complex64>,
-    s: Option<&DMatrix<Complex64>>,
-    e: Option<&DMatrix<Complex64>>,
-) -> Result<()> {
+fn validate_complex(problem: &Problem<'_, Complex64>) -> Result<()> {
+    let Problem {
+        a, b, q, r, s, e, ..
+    } = *problem;
     let n = a.nrows();
     if !a.is_square() || n == 0 {
         return Err(Error::dimension(
@@ -650,7 +511,7 @@ fn validate_complex(
     for (what, mat) in [("q", q), ("r", r)] {
         let norm = mat.norm();
         let asym = (mat - mat.adjoint()).norm();
-        if norm > 0.0 && asym > super::SYMMETRY_TOLERANCE * norm {
+        if norm > 0.0 && asym > checks::SYMMETRY_TOLERANCE * norm {
             return Err(Error::NotSymmetric {
                 what: format!("{what} (Hermitian)"),
                 asymmetry: asym / norm,

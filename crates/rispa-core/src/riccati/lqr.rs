@@ -1,7 +1,7 @@
 //! The LQR design request in python-control's terms: continuous or discrete
 //! time, a cross weight, and integral action on chosen outputs.
 
-use super::{RiccatiOptions, RiccatiSolution};
+use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
@@ -113,11 +113,14 @@ impl<'a> LqrProblem<'a> {
     /// [`Error::DimensionMismatch`] for a bad `integral_action`.
     pub fn solve(&self) -> Result<RiccatiSolution> {
         let (a, b) = self.system()?;
-        if self.discrete {
-            super::dare_generalized_named(&a, &b, self.q, self.r, self.n, None, "n", &self.options)
+        let equation = if self.discrete {
+            Equation::Dare
         } else {
-            super::care_generalized_named(&a, &b, self.q, self.r, self.n, None, "n", &self.options)
-        }
+            Equation::Care
+        };
+        Problem::new(equation, &a, &b, self.q, self.r)
+            .with_s(self.n)
+            .solve_named("n", &self.options)
     }
 
     /// Whether the cost $\begin{bmatrix}Q & N\\\\ N^\mathsf{T} & R\end{bmatrix}$ is

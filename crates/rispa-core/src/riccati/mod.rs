@@ -96,11 +96,13 @@ mod circulant;
 mod dare;
 pub(crate) mod dense;
 mod finite;
-pub(crate) mod general;
+mod general;
 mod lqr;
+mod problem;
 mod residual;
 pub(crate) mod schur;
 mod sign;
+mod solve;
 mod structure;
 
 pub use checks::{PBH_TOLERANCE, PSD_TOLERANCE, R_DEFINITENESS_TOLERANCE, SYMMETRY_TOLERANCE};
@@ -109,187 +111,21 @@ pub use circulant::{
     Generator,
 };
 pub use dare::{MAX_DOUBLING_STEPS, SDA_TOLERANCE};
+pub use dense::E_CONDITION_LIMIT;
 pub use finite::{differential_care, FiniteHorizonSolution, FINITE_HORIZON_TOLERANCE};
-pub use general::E_CONDITION_LIMIT;
 pub use lqr::LqrProblem;
-pub use residual::{care_residual, dare_residual, Scalar, FLOOR_MARGIN};
+pub use problem::{
+    CareMethod, Equation, Problem, RiccatiOptions, RiccatiSolution, Scalar,
+    HAMILTONIAN_AXIS_TOLERANCE, MAX_REFINEMENT_STEPS, RESIDUAL_TOLERANCE, SOLUTION_PSD_TOLERANCE,
+    SUBSPACE_CONDITION_LIMIT,
+};
+pub use residual::{care_residual, dare_residual, FLOOR_MARGIN};
 pub use sign::{MAX_SIGN_STEPS, SIGN_TOLERANCE};
 pub use structure::{care_structured, dare_structured, detect_structure, Block, Structure};
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-
-/// The default cap on a solution's relative residual: none. What a solve
-/// must reach is its rounding floor ([`RiccatiSolution::residual_floor`]),
-/// which ill-conditioned data raise; a cap set in
-/// [`RiccatiOptions::residual_tolerance`] refuses what lies above it too.
-pub const RESIDUAL_TOLERANCE: f64 = f64::INFINITY;
-
-/// A computed $X$ is accepted as positive semidefinite when
-/// $\lambda_{\min}(X) \ge -$ `SOLUTION_PSD_TOLERANCE` $\cdot\lVert X\rVert_F$.
-pub const SOLUTION_PSD_TOLERANCE: f64 = 1e-8;
-
-/// Hamiltonian eigenvalues with $|\mathrm{Re}\,\lambda| \le$
-/// `HAMILTONIAN_AXIS_TOLERANCE` $\cdot \lVert H\rVert_1$ (of the balanced,
-/// scaled Hamiltonian) count as on the imaginary axis.
-pub const HAMILTONIAN_AXIS_TOLERANCE: f64 = 1000.0 * f64::EPSILON;
-
-/// The stable-subspace basis $U_{11}$ is rejected as singular when its condition
-/// number exceeds this.
-pub const SUBSPACE_CONDITION_LIMIT: f64 = 1e14;
-
-/// Most refinement (Newton–Kleinman or Hewer) steps taken after the direct solve.
-pub const MAX_REFINEMENT_STEPS: usize = 6;
-
-/// Settings of the Riccati solvers; [`RiccatiOptions::default`] is what
-/// [`care`], [`lqr`], [`dare`] and [`dlqr`] use.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RiccatiOptions {
-    /// Largest relative residual accepted, on top of the rounding floor
-    /// (default [`RESIDUAL_TOLERANCE`]: no cap).
-    pub residual_tolerance: f64,
-    /// Most refinement (Newton–Kleinman or Hewer) steps after the direct solve
-    /// (default [`MAX_REFINEMENT_STEPS`]); 0 returns the direct solution.
-    pub max_refinement_steps: usize,
-    /// Scale the states by powers of two before solving (default `true`). If the
-    /// balanced solve fails, an unbalanced one is tried before reporting the error.
-    pub balance: bool,
-    /// The dense CARE method (default [`CareMethod::Auto`]); DARE ignores it.
-    pub method: CareMethod,
-    /// Look for block-diagonal or block-circulant structure and solve through it
-    /// (default `true`); `false` forces the dense path. See [`detect_structure`].
-    pub exploit_structure: bool,
-    /// The stabilizing solution (default `true`), or with `false` the
-    /// anti-stabilizing one, whose closed loop has all its eigenvalues in the
-    /// right half-plane (outside the unit circle): python-control's
-    /// `stabilizing=False`.
-    pub stabilizing: bool,
-    /// How many rounding floors above [`RiccatiSolution::residual_floor`]'s
-    /// $F$ a solution's own residual may be and still be accepted (default 1:
-    /// the solvers refine until they reach the floor, or fail). Raise it (up
-    /// to infinity) to accept ill-conditioned problems at lower accuracy; the
-    /// returned `residual_floor` then no longer bounds `relative_residual`.
-    pub floor_factor: f64,
-}
-
-/// How the dense CARE is solved directly (before refinement).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum CareMethod {
-    /// The sign function, then the Schur method if that answer fails a check
-    /// (the sign function was the faster at every size measured).
-    #[default]
-    Auto,
-    /// Laub's ordered real Schur form of the Hamiltonian.
-    Schur,
-    /// The matrix sign function of the Hamiltonian with determinant scaling.
-    SignFunction,
-}
-
-impl CareMethod {
-    /// The names [`CareMethod::from_name`] takes (the Python API's `method`):
-    /// rispa's own, then python-control's, which select the default.
-    pub const NAMES: [&'static str; 5] = ["auto", "schur", "sign", "slycot", "scipy"];
-
-    /// The method of a name in [`CareMethod::NAMES`]: `"auto"`, `"schur"`,
-    /// `"sign"`, or python-control's `"slycot"` and `"scipy"` (both mean
-    /// [`CareMethod::Auto`]: rispa has its own implementation of each).
-    ///
-    /// # Examples
-    /// ```
-    /// use rispa_core::riccati::CareMethod;
-    /// assert_eq!(CareMethod::from_name("schur"), Some(CareMethod::Schur));
-    /// assert_eq!(CareMethod::from_name("slycot"), Some(CareMethod::Auto));
-    /// assert_eq!(CareMethod::from_name("qz"), None);
-    /// ```
-    pub fn from_name(name: &str) -> Option<CareMethod> {
-        match name {
-            "auto" | "slycot" | "scipy" => Some(CareMethod::Auto),
-            "schur" => Some(CareMethod::Schur),
-            "sign" => Some(CareMethod::SignFunction),
-            _ => None,
-        }
-    }
-}
-
-impl Default for RiccatiOptions {
-    fn default() -> Self {
-        RiccatiOptions {
-            residual_tolerance: RESIDUAL_TOLERANCE,
-            max_refinement_steps: MAX_REFINEMENT_STEPS,
-            balance: true,
-            method: CareMethod::Auto,
-            exploit_structure: true,
-            stabilizing: true,
-            floor_factor: 1.0,
-        }
-    }
-}
-
-impl RiccatiOptions {
-    fn validate(&self) -> Result<()> {
-        if !(self.residual_tolerance > 0.0) {
-            return Err(Error::invalid(
-                "residual_tolerance",
-                self.residual_tolerance,
-                "a positive number (or infinity: no cap)",
-            ));
-        }
-        if !(self.floor_factor >= 1.0) {
-            return Err(Error::invalid(
-                "floor_factor",
-                self.floor_factor,
-                "at least 1 (infinity accepts any residual up to the tolerance)",
-            ));
-        }
-        Ok(())
-    }
-}
-
-/// The stabilizing solution of a CARE or a DARE and what follows from it.
-///
-/// [`care`], [`lqr`], [`dare`], [`dlqr`] and the structured paths all return
-/// it; only the gain formula and the meaning of "stable" differ between the
-/// continuous and the discrete equation.
-///
-/// `T` is `f64`, or `Complex64` for [`care_complex`] and [`dare_complex`]
-/// (then X is Hermitian and every transpose below is the conjugate transpose).
-#[derive(Debug, Clone)]
-pub struct RiccatiSolution<T: nalgebra::Scalar = f64> {
-    /// The stabilizing solution X (symmetric; positive semidefinite when the
-    /// weight $\begin{bmatrix}Q & S\\\\ S^\mathsf{T} & R\end{bmatrix}$ is). With
-    /// [`RiccatiOptions::stabilizing`] off, the anti-stabilizing one.
-    pub x: DMatrix<T>,
-    /// The optimal gain, so that $u = -Kx$: $K = R^{-1}(B^\mathsf{T}X + S^\mathsf{T})$
-    /// for the CARE, $K = (R + B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA + S^\mathsf{T})$
-    /// for the DARE (with E: $R^{-1}(B^\mathsf{T}XE + S^\mathsf{T})$ for the CARE).
-    pub gain: DMatrix<T>,
-    /// Eigenvalues of $A - BK$ (with E: of the pencil $(A - BK, E)$): all with
-    /// negative real part (CARE) or all inside the unit circle (DARE); all
-    /// outside for the anti-stabilizing solution.
-    pub closed_loop_eigenvalues: Vec<Complex64>,
-    /// Relative residual of the returned X, evaluated on the original data
-    /// (0 if the denominator is 0). For the CARE
-    /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + 2\lVert A^\mathsf{T}X\rVert_F + \lVert (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T})\rVert_F)$
-    /// with $\mathcal R = A^\mathsf{T}X + XA - (XB+S)R^{-1}(B^\mathsf{T}X+S^\mathsf{T}) + Q$;
-    /// for the DARE
-    /// $\lVert \mathcal R\rVert_F / (\lVert Q\rVert_F + \lVert A^\mathsf{T}XA\rVert_F + \lVert X\rVert_F + \lVert (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T})\rVert_F)$
-    /// with $\mathcal R = A^\mathsf{T}XA - X - (A^\mathsf{T}XB+S)(R+B^\mathsf{T}XB)^{-1}(B^\mathsf{T}XA+S^\mathsf{T}) + Q$.
-    /// [`care_residual`] and [`dare_residual`] evaluate the same for any X.
-    pub relative_residual: f64,
-    /// The rounding floor of that residual, relative like it: [`FLOOR_MARGIN`]
-    /// times the worst-case error $F$ of evaluating the residual of this X in
-    /// double precision, from the magnitudes of its terms (for the CARE
-    /// $\varepsilon(2(n+2)(\lVert|A^\mathsf{T}||X|\rVert + \lVert|K^\mathsf{T}||B^\mathsf{T}||X|\rVert) +
-    /// (m+2)\kappa_S(R)\lVert|F^\mathsf{T}||K|\rVert + 2\lVert Q\rVert)$,
-    /// $F = B^\mathsf{T}X + S^\mathsf{T}$; the DARE's likewise), over the
-    /// residual's denominator. The solvers refine until their own evaluation
-    /// is below $F$ (or fail with [`Error::ResidualTooLarge`]), so that any
-    /// evaluation of the residual of the returned X, such as [`care_residual`],
-    /// is below `residual_floor`. Ill-conditioned data raise it, well-scaled
-    /// data of n states give about $10^{-15}n$.
-    pub residual_floor: f64,
-}
 
 /// Solves the continuous algebraic Riccati equation for its stabilizing solution.
 ///
@@ -385,33 +221,10 @@ pub fn care_generalized(
     e: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    care_generalized_named(a, b, q, r, s, e, "s", options)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn care_generalized_named(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    e: Option<&DMatrix<f64>>,
-    s_name: &str,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    options.validate()?;
-    checks::validate(a, b, q, r, s, s_name)?;
-    general::solve_generalized(
-        general::Equation::Care,
-        a,
-        b,
-        q,
-        r,
-        s,
-        e,
-        options,
-        &|a, b, s, options| care_named(a, b, q, r, s, s_name, options),
-    )
+    Problem::new(Equation::Care, a, b, q, r)
+        .with_s(s)
+        .with_e(e)
+        .solve(options)
 }
 
 /// The CARE of complex data (Hermitian Q and R), with [`RiccatiOptions`]:
@@ -446,29 +259,10 @@ pub fn care_complex(
     e: Option<&DMatrix<Complex64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution<Complex64>> {
-    options.validate()?;
-    general::solve_complex(general::Equation::Care, a, b, q, r, s, e, options)
-}
-
-/// [`care_with`] with the cross term called `s_name` in messages.
-fn care_named(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    s_name: &str,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    // `general::solve_generalized` hands over validated data only.
-    if options.exploit_structure {
-        let found = detect_structure(a, b, q, r, s);
-        if found != Structure::Dense {
-            return structure::care_structured_validated(a, b, q, r, s, &found, options);
-        }
-    }
-    let p = checks::prepare_with(a, b, q, r, s, s_name, true)?;
-    care::solve(&p, a, b, s, options)
+    Problem::new(Equation::Care, a, b, q, r)
+        .with_s(s)
+        .with_e(e)
+        .solve(options)
 }
 
 /// The continuous-time linear-quadratic regulator: [`care`] with python-control's naming.
@@ -486,7 +280,9 @@ pub fn lqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<RiccatiSolution> {
-    care_generalized_named(a, b, q, r, n, None, "n", &RiccatiOptions::default())
+    Problem::new(Equation::Care, a, b, q, r)
+        .with_s(n)
+        .solve_named("n", &RiccatiOptions::default())
 }
 
 /// Solves the discrete algebraic Riccati equation for its stabilizing solution.
@@ -560,33 +356,10 @@ pub fn dare_generalized(
     e: Option<&DMatrix<f64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    dare_generalized_named(a, b, q, r, s, e, "s", options)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn dare_generalized_named(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    e: Option<&DMatrix<f64>>,
-    s_name: &str,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    options.validate()?;
-    checks::validate(a, b, q, r, s, s_name)?;
-    general::solve_generalized(
-        general::Equation::Dare,
-        a,
-        b,
-        q,
-        r,
-        s,
-        e,
-        options,
-        &|a, b, s, options| dare_named(a, b, q, r, s, s_name, options),
-    )
+    Problem::new(Equation::Dare, a, b, q, r)
+        .with_s(s)
+        .with_e(e)
+        .solve(options)
 }
 
 /// The DARE of complex data (Hermitian Q and R), with [`RiccatiOptions`]: as
@@ -604,28 +377,10 @@ pub fn dare_complex(
     e: Option<&DMatrix<Complex64>>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution<Complex64>> {
-    options.validate()?;
-    general::solve_complex(general::Equation::Dare, a, b, q, r, s, e, options)
-}
-
-/// [`dare_with`] with the cross term called `s_name` in messages.
-fn dare_named(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    s_name: &str,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    // `general::solve_generalized` hands over validated data only.
-    if options.exploit_structure {
-        let found = detect_structure(a, b, q, r, s);
-        if found != Structure::Dense {
-            return structure::dare_structured_validated(a, b, q, r, s, &found, options);
-        }
-    }
-    dare::solve_checked(a, b, q, r, s, s_name, options)
+    Problem::new(Equation::Dare, a, b, q, r)
+        .with_s(s)
+        .with_e(e)
+        .solve(options)
 }
 
 /// The discrete-time linear-quadratic regulator: [`dare`] with python-control's naming.
@@ -643,35 +398,13 @@ pub fn dlqr(
     r: &DMatrix<f64>,
     n: Option<&DMatrix<f64>>,
 ) -> Result<RiccatiSolution> {
-    dare_generalized_named(a, b, q, r, n, None, "n", &RiccatiOptions::default())
+    Problem::new(Equation::Dare, a, b, q, r)
+        .with_s(n)
+        .solve_named("n", &RiccatiOptions::default())
 }
 
-/// Switches and counters that let the unit tests force, and see, the
-/// fallback paths.
 #[cfg(test)]
-pub(crate) mod test_hooks {
-    use std::cell::Cell;
-    thread_local! {
-        /// Makes the sign function of the dense CARE fail.
-        pub static FAIL_SIGN: Cell<bool> = const { Cell::new(false) };
-        /// Makes the next this many doublings of the DARE fail.
-        pub static FAIL_DOUBLING: Cell<usize> = const { Cell::new(0) };
-        /// Counts the Newton–Kleinman refinements that went over to Bartels–Stewart.
-        pub static BARTELS_STEWART_RETRIES: Cell<usize> = const { Cell::new(0) };
-        /// Counts the frequencies of a block-circulant CARE that the fast
-        /// path (Newton from the previous frequency's X) solved.
-        pub static FREQUENCIES_BY_NEWTON: Cell<usize> = const { Cell::new(0) };
-    }
-}
-
-/// A random generator with a seed of its own per run: the seed is returned
-/// to be printed with every failure.
-#[cfg(test)]
-pub(crate) fn seeded_rng() -> (u64, rand_chacha::ChaCha8Rng) {
-    use rand::SeedableRng;
-    let seed = rand::random();
-    (seed, rand_chacha::ChaCha8Rng::seed_from_u64(seed))
-}
+pub(crate) use problem::{seeded_rng, test_hooks};
 
 #[cfg(test)]
 mod tests;

@@ -9,17 +9,14 @@
 //! independently of the solver that produced X, or to rate an X from another
 //! solver (SciPy, slycot).
 
-use super::RiccatiOptions;
+use super::problem::{Equation, Problem, RiccatiOptions, Scalar};
 use crate::error::{Error, Result};
-use nalgebra::{ComplexField, DMatrix};
-
-/// The scalars the Riccati solvers take: `f64` and `Complex64`.
-pub trait Scalar: ComplexField<RealField = f64> + Copy {}
-impl<T: ComplexField<RealField = f64> + Copy> Scalar for T {}
+use nalgebra::DMatrix;
 
 /// The relative CARE residual of `x` (defined on
 /// [`super::RiccatiSolution::relative_residual`]) for the data of
-/// [`super::care_generalized`] (`e` = None: the identity), real or complex.
+/// [`super::care_generalized`] (`e` = None: the identity), real or complex:
+/// [`Problem::relative_residual`] of the CARE.
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`] for shapes that do not fit together.
@@ -42,15 +39,14 @@ pub fn care_residual<T: Scalar>(
     e: Option<&DMatrix<T>>,
     x: &DMatrix<T>,
 ) -> Result<f64> {
-    shapes(a, b, q, r, s, e, x)?;
-    Ok(relative_from_parts(care_residual_parts(
-        a, b, q, r, s, e, x,
-    )))
+    let problem = Problem::new(Equation::Care, a, b, q, r).with_s(s).with_e(e);
+    problem.relative_residual(x)
 }
 
 /// The relative DARE residual of `x` (defined on
 /// [`super::RiccatiSolution::relative_residual`]) for the data of
-/// [`super::dare_generalized`], real or complex.
+/// [`super::dare_generalized`], real or complex: [`Problem::relative_residual`]
+/// of the DARE.
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`] for shapes that do not fit together.
@@ -63,43 +59,76 @@ pub fn dare_residual<T: Scalar>(
     e: Option<&DMatrix<T>>,
     x: &DMatrix<T>,
 ) -> Result<f64> {
-    shapes(a, b, q, r, s, e, x)?;
-    Ok(dare_relative_from_parts(&dare_residual_parts(
-        a, b, q, r, s, e, x,
-    )))
+    let problem = Problem::new(Equation::Dare, a, b, q, r).with_s(s).with_e(e);
+    problem.relative_residual(x)
 }
 
-fn shapes<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
-    x: &DMatrix<T>,
-) -> Result<()> {
-    let (n, m) = (a.nrows(), b.ncols());
-    let want = [
-        ("a", a.shape(), (n, n)),
-        ("b", b.shape(), (n, m)),
-        ("q", q.shape(), (n, n)),
-        ("r", r.shape(), (m, m)),
-        ("x", x.shape(), (n, n)),
-    ];
-    for (what, got, expected) in want
-        .into_iter()
-        .chain(s.map(|s| ("s", s.shape(), (n, m))))
-        .chain(e.map(|e| ("e", e.shape(), (n, n))))
-    {
-        if got != expected {
-            return Err(Error::dimension(
-                what,
-                format!("{}×{}", expected.0, expected.1),
-                format!("{}×{}", got.0, got.1),
-            ));
+impl<T: Scalar> Problem<'_, T> {
+    /// The relative residual of `x` (defined on
+    /// [`super::RiccatiSolution::relative_residual`]), evaluated directly on
+    /// this data (an LU solve, no scaling).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for shapes that do not fit together.
+    pub fn relative_residual(&self, x: &DMatrix<T>) -> Result<f64> {
+        self.check_shapes(x)?;
+        Ok(relative_from_parts(&self.residual_parts(x), self.equation))
+    }
+
+    /// Squared Frobenius norms of the residual and of the terms of its
+    /// relative-residual denominator: [`care_residual_parts`] or
+    /// [`dare_residual_parts`].
+    pub(crate) fn residual_parts(&self, x: &DMatrix<T>) -> Vec<f64> {
+        let Problem {
+            a, b, q, r, s, e, ..
+        } = *self;
+        match self.equation {
+            Equation::Care => care_residual_parts(a, b, q, r, s, e, x).to_vec(),
+            Equation::Dare => dare_residual_parts(a, b, q, r, s, e, x).to_vec(),
         }
     }
-    Ok(())
+
+    /// The numerator $F$ of the gain $K = R^{-1}F$ (CARE: $F = B^\mathsf{H}XE + S^\mathsf{H}$)
+    /// or $K = (R + B^\mathsf{H}XB)^{-1}F$ (DARE: $F = B^\mathsf{H}XA + S^\mathsf{H}$).
+    pub(crate) fn gain_numerator(&self, x: &DMatrix<T>) -> DMatrix<T> {
+        let mut f = match (self.equation, self.e) {
+            (Equation::Care, Some(e)) => self.b.adjoint() * (x * e),
+            (Equation::Care, None) => self.b.adjoint() * x,
+            (Equation::Dare, _) => self.b.adjoint() * x * self.a,
+        };
+        if let Some(s) = self.s {
+            f += s.adjoint();
+        }
+        f
+    }
+
+    fn check_shapes(&self, x: &DMatrix<T>) -> Result<()> {
+        let Problem {
+            a, b, q, r, s, e, ..
+        } = *self;
+        let (n, m) = (a.nrows(), b.ncols());
+        let want = [
+            ("a", a.shape(), (n, n)),
+            ("b", b.shape(), (n, m)),
+            ("q", q.shape(), (n, n)),
+            ("r", r.shape(), (m, m)),
+            ("x", x.shape(), (n, n)),
+        ];
+        for (what, got, expected) in want
+            .into_iter()
+            .chain(s.map(|s| ("s", s.shape(), (n, m))))
+            .chain(e.map(|e| ("e", e.shape(), (n, n))))
+        {
+            if got != expected {
+                return Err(Error::dimension(
+                    what,
+                    format!("{}×{}", expected.0, expected.1),
+                    format!("{}×{}", got.0, got.1),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Squared Frobenius norms of the CARE residual
@@ -141,10 +170,10 @@ pub(crate) fn care_residual_parts<T: Scalar>(
     ]
 }
 
-/// The relative residual from summed squared parts (see [`care_residual_parts`]).
-pub(crate) fn relative_from_parts(parts: [f64; 4]) -> f64 {
-    let denom = parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt();
-    ratio(parts[0].sqrt(), denom)
+/// The relative residual from summed squared parts (see
+/// [`Problem::residual_parts`]).
+pub(crate) fn relative_from_parts(parts: &[f64], equation: Equation) -> f64 {
+    ratio(parts[0].sqrt(), denominator(parts, equation))
 }
 
 /// `residual / denom`, 0 for zero data (whose residual is zero too), and NaN
@@ -196,12 +225,6 @@ pub(crate) fn dare_residual_parts<T: Scalar>(
     ]
 }
 
-/// The relative DARE residual from summed squared parts (see [`dare_residual_parts`]).
-pub(crate) fn dare_relative_from_parts(parts: &[f64]) -> f64 {
-    let denom = parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt();
-    ratio(parts[0].sqrt(), denom)
-}
-
 /// How many rounding floors ([`super::RiccatiSolution::residual_floor`]) the
 /// reported floor is above the worst-case evaluation error bound `F` that the
 /// solvers' own computed residual must meet: the true residual of the
@@ -237,17 +260,14 @@ pub(crate) fn skeel<T: Scalar>(m: &DMatrix<T>) -> f64 {
 /// $F = B^\mathsf{H}XE + S^\mathsf{H}$, $K = R^{-1}F$ (the gain), $\kappa_S$ Skeel's
 /// condition number, $n_E = n$ ($2n$ with E): the rounding of each product
 /// is at most its inner dimension times ε times the product of the moduli.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn care_floor<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    e: Option<&DMatrix<T>>,
+    problem: &Problem<'_, T>,
     x: &DMatrix<T>,
     f: &DMatrix<T>,
     gain: &DMatrix<T>,
     r_skeel: f64,
 ) -> f64 {
+    let Problem { a, b, q, e, .. } = *problem;
     let (n, m) = (a.nrows() as f64, b.ncols() as f64);
     let x_abs = abs(x);
     let xe = match e {
@@ -269,18 +289,14 @@ pub(crate) fn care_floor<T: Scalar>(
 /// $$F = \varepsilon\big(2(n + 2)(\lVert|A|^\mathsf{H}|X||A|\rVert + \lVert|E|^\mathsf{H}|X||E|\rVert
 ///   + \lVert|K|^\mathsf{H}|B|^\mathsf{H}|X||A|\rVert) + (n + 2)\lVert|K|^\mathsf{H}(|B|^\mathsf{H}|X||B| + |R|)|K|\rVert
 ///   + (m + 2)\,\kappa_S(M)\,\lVert|F|^\mathsf{H}|K|\rVert + 2\lVert Q\rVert\big).$$
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn dare_floor<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    e: Option<&DMatrix<T>>,
+    problem: &Problem<'_, T>,
     x: &DMatrix<T>,
     f: &DMatrix<T>,
     gain: &DMatrix<T>,
     m_skeel: f64,
 ) -> f64 {
+    let Problem { a, b, q, r, e, .. } = *problem;
     let (n, m) = (a.nrows() as f64, b.ncols() as f64);
     let (x_abs, a_abs, b_abs) = (abs(x), abs(a), abs(b));
     let k_abs = abs(gain);
@@ -337,8 +353,8 @@ pub(crate) fn accept(
 /// The squared residual parts of one block (or frequency) of a structured
 /// solve, with the square of its absolute rounding floor appended (from the
 /// block's own relative floor), so that the parts of all blocks add up.
-pub(crate) fn parts_with_floor(parts: &[f64], residual_floor: f64, care: bool) -> Vec<f64> {
-    let denom = denominator(parts, care);
+pub(crate) fn parts_with_floor(parts: &[f64], residual_floor: f64, equation: Equation) -> Vec<f64> {
+    let denom = denominator(parts, equation);
     let floor_abs = residual_floor / FLOOR_MARGIN * denom;
     let mut out = parts.to_vec();
     out.push(floor_abs * floor_abs);
@@ -347,11 +363,10 @@ pub(crate) fn parts_with_floor(parts: &[f64], residual_floor: f64, care: bool) -
 
 /// The residual's denominator from squared parts (CARE: ‖Q‖ + 2‖AᵀX‖ + ‖quad‖;
 /// DARE: the sum of the four norms).
-fn denominator(parts: &[f64], care: bool) -> f64 {
-    if care {
-        parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt()
-    } else {
-        parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt()
+pub(crate) fn denominator(parts: &[f64], equation: Equation) -> f64 {
+    match equation {
+        Equation::Care => parts[1].sqrt() + 2.0 * parts[2].sqrt() + parts[3].sqrt(),
+        Equation::Dare => parts[1].sqrt() + parts[2].sqrt() + parts[3].sqrt() + parts[4].sqrt(),
     }
 }
 
@@ -360,10 +375,10 @@ fn denominator(parts: &[f64], care: bool) -> f64 {
 pub(crate) fn accept_parts(
     what: &str,
     parts: &[f64],
-    care: bool,
+    equation: Equation,
     options: &RiccatiOptions,
 ) -> Result<(f64, f64)> {
-    let denom = denominator(parts, care);
+    let denom = denominator(parts, equation);
     let rel = ratio(parts[0].sqrt(), denom);
     let floor_abs = parts[parts.len() - 1].sqrt();
     let residual_floor = accept(what, rel, floor_abs, denom, options)?;
@@ -388,13 +403,14 @@ mod tests {
     #[test]
     fn relative_residuals_from_their_parts() {
         // CARE: ‖res‖ / (‖Q‖ + 2‖AᵀX‖ + ‖quad‖) = 3 / (2 + 2 + 4).
-        assert_eq!(relative_from_parts([9.0, 4.0, 1.0, 16.0]), 0.375);
-        assert_eq!(relative_from_parts([9.0, 0.0, 0.0, 0.0]), 0.0);
+        let (care, dare) = (Equation::Care, Equation::Dare);
+        assert_eq!(relative_from_parts(&[9.0, 4.0, 1.0, 16.0], care), 0.375);
+        assert_eq!(relative_from_parts(&[9.0, 0.0, 0.0, 0.0], care), 0.0);
         // DARE: the four norms summed, 3 / (1 + 2 + 3 + 4).
-        assert_eq!(dare_relative_from_parts(&[9.0, 1.0, 4.0, 9.0, 16.0]), 0.3);
-        assert_eq!(dare_relative_from_parts(&[9.0, 0.0, 0.0, 0.0, 0.0]), 0.0);
-        assert_eq!(denominator(&[9.0, 4.0, 1.0, 16.0], true), 8.0);
-        assert_eq!(denominator(&[9.0, 1.0, 4.0, 9.0, 16.0], false), 10.0);
+        assert_eq!(relative_from_parts(&[9.0, 1.0, 4.0, 9.0, 16.0], dare), 0.3);
+        assert_eq!(relative_from_parts(&[9.0, 0.0, 0.0, 0.0, 0.0], dare), 0.0);
+        assert_eq!(denominator(&[9.0, 4.0, 1.0, 16.0], care), 8.0);
+        assert_eq!(denominator(&[9.0, 1.0, 4.0, 9.0, 16.0], dare), 10.0);
     }
 
     /// Both residuals against their definitions, evaluated here with inverses
@@ -483,7 +499,8 @@ mod tests {
                 * (2.0 * (ne + 2.0) * (t_a + t_kbx)
                     + (m_f + 2.0) * skeel_r * t_fk
                     + 2.0 * q.norm());
-            let got = care_floor(&a, &b, &q, with_e.then_some(&e), &x, &f, &k, skeel_r);
+            let problem = Problem::new(Equation::Care, &a, &b, &q, &r).with_e(with_e.then_some(&e));
+            let got = care_floor(&problem, &x, &f, &k, skeel_r);
             assert!(
                 relative_eq(got, want),
                 "seed {seed}, E {with_e}: CARE floor {got:e} vs {want:e}"
@@ -503,7 +520,11 @@ mod tests {
                     + (n_f + 2.0) * t_kmk
                     + (m_f + 2.0) * skeel_r * t_fk
                     + 2.0 * q.norm());
-            let got = dare_floor(&a, &b, &q, &r, with_e.then_some(&e), &x, &f, &k, skeel_r);
+            let problem = Problem {
+                equation: Equation::Dare,
+                ..problem
+            };
+            let got = dare_floor(&problem, &x, &f, &k, skeel_r);
             assert!(
                 relative_eq(got, want),
                 "seed {seed}, E {with_e}: DARE floor {got:e} vs {want:e}"
@@ -566,8 +587,8 @@ mod tests {
     fn block_parts_add_up() {
         let options = RiccatiOptions::default();
         for (care, parts) in [
-            (true, vec![1e-30, 4.0, 1.0, 16.0]),
-            (false, vec![1e-30, 1.0, 4.0, 9.0, 16.0]),
+            (Equation::Care, vec![1e-30, 4.0, 1.0, 16.0]),
+            (Equation::Dare, vec![1e-30, 1.0, 4.0, 9.0, 16.0]),
         ] {
             let denom = denominator(&parts, care);
             let floor = 4e-15;

@@ -13,7 +13,7 @@
 //! are matrix products) and one QR, which is why it beats the Schur method at
 //! every size measured.
 
-use super::care::Scaled;
+use super::checks::Scaled;
 use super::dense::Inverter;
 use crate::error::{Error, Result};
 use faer::linalg::solvers::SolveLstsq;
@@ -41,7 +41,7 @@ pub const SIGN_TOLERANCE: f64 = 1e-6;
 /// [`Error::IllConditioned`] when the subspace system is (nearly) rank deficient.
 pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     #[cfg(test)]
-    if super::test_hooks::FAIL_SIGN.get() {
+    if super::problem::test_hooks::FAIL_SIGN.get() {
         return Err(Error::NoConvergence {
             method: "matrix sign function (failed on purpose by a test)".into(),
             iterations: 0,
@@ -150,7 +150,7 @@ fn subspace_condition(diagonal: impl Iterator<Item = f64>) -> Result<f64> {
         rmax = rmax.max(d.abs());
     }
     let condition = rmax / rmin;
-    if !(condition < super::SUBSPACE_CONDITION_LIMIT) {
+    if !(condition < super::problem::SUBSPACE_CONDITION_LIMIT) {
         return Err(Error::IllConditioned { condition });
     }
     Ok(condition)

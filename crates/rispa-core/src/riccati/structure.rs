@@ -12,8 +12,10 @@
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
 use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
-use super::residual::{accept_parts, care_residual_parts, dare_residual_parts, parts_with_floor};
-use super::{RiccatiOptions, RiccatiSolution};
+use super::dense::gather;
+use super::general;
+use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution};
+use super::residual::{accept_parts, parts_with_floor};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -211,11 +213,6 @@ fn components(
         return None;
     }
     Some(blocks)
-}
-
-/// `m[rows, cols]` as a new matrix.
-pub(crate) fn gather(m: &DMatrix<f64>, rows: &[usize], cols: &[usize]) -> DMatrix<f64> {
-    DMatrix::from_fn(rows.len(), cols.len(), |i, j| m[(rows[i], cols[j])])
 }
 
 /// Exact block-circulant test in the given grouping.
@@ -432,49 +429,76 @@ pub fn care_structured(
     structure: &Structure,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
+    let problem = Problem::new(Equation::Care, a, b, q, r).with_s(s);
+    solve_structured(&problem, structure, options)
+}
+
+/// Solves `problem` through `structure` ([`care_structured`],
+/// [`dare_structured`]).
+///
+/// # Errors
+/// As [`care_structured`].
+pub(crate) fn solve_structured(
+    problem: &Problem<'_>,
+    structure: &Structure,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
     options.validate()?;
     // Shapes, finiteness and symmetry of the whole; definiteness is checked per
     // block (or frequency), which is equivalent for these structures.
-    super::checks::validate(a, b, q, r, s, "s")?;
-    care_structured_validated(a, b, q, r, s, structure, options)
+    problem.validate("s")?;
+    solve_structured_validated(problem, structure, options)
 }
 
-/// [`care_structured`] for data that passed `checks::validate`.
-pub(crate) fn care_structured_validated(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
+/// The standard solve of a validated problem without E, through its
+/// structure when [`RiccatiOptions::exploit_structure`] is on and
+/// [`detect_structure`] finds one, densely otherwise; the cross term is
+/// called `s_name` in messages.
+///
+/// # Errors
+/// As [`super::care`] and [`super::dare`].
+pub(crate) fn solve_detected(
+    problem: &Problem<'_>,
+    s_name: &str,
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    if options.exploit_structure {
+        let Problem { a, b, q, r, s, .. } = *problem;
+        let found = detect_structure(a, b, q, r, s);
+        if found != Structure::Dense {
+            return solve_structured_validated(problem, &found, options);
+        }
+    }
+    general::solve_dense(problem, s_name, options)
+}
+
+/// [`solve_structured`] for data that passed `checks::validate`.
+fn solve_structured_validated(
+    problem: &Problem<'_>,
     structure: &Structure,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     if !options.stabilizing {
-        // The anti-stabilizing solution, from the negated problem (same structure).
-        return super::general::solve_generalized(
-            super::general::Equation::Care,
-            a,
-            b,
-            q,
-            r,
-            s,
-            None,
-            options,
-            &|a, b, s, options| care_structured_validated(a, b, q, r, s, structure, options),
-        );
+        return match problem.equation {
+            // The anti-stabilizing solution, from the negated problem (same structure).
+            Equation::Care => general::solve_generalized(problem, options, &|p, options| {
+                solve_structured_validated(p, structure, options)
+            }),
+            // The anti-stabilizing solution comes from a dual problem of another
+            // structure: solved densely.
+            Equation::Dare => general::solve_unstructured(problem, "s", options),
+        };
     }
+    let Problem { a, b, q, r, s, .. } = *problem;
     match structure {
-        Structure::Dense => {
-            let prepared = super::checks::prepare_with(a, b, q, r, s, "s", true)?;
-            super::care::solve(&prepared, a, b, s, options)
-        }
+        Structure::Dense => general::solve_dense(problem, "s", options),
         Structure::BlockDiagonal { blocks } => {
             validate_blocks(a, b, q, r, s, blocks)?;
-            care_block_diagonal(a, b, q, r, s, blocks, options)
+            solve_block_diagonal(problem, blocks, options)
         }
         Structure::BlockCirculant { states, inputs } => {
-            let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
-            let sol = circulant::solve(&problem, options)?;
+            let circulant = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
+            let sol = circulant::solve(&circulant, problem.equation, options)?;
             let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
             Ok(RiccatiSolution {
                 x,
@@ -514,7 +538,7 @@ fn expand_circulant(
             }
         }
     }
-    crate::lyapunov::symmetrize(&mut x);
+    super::dense::symmetrize(&mut x);
     (x, gain)
 }
 
@@ -524,18 +548,18 @@ type BlockPiece<'a> = (&'a DMatrix<f64>, &'a DMatrix<f64>, &'a [Complex64]);
 /// The full X, gain and spectrum of a block-diagonal problem from the
 /// solutions of its distinct blocks (`which[i]` is block i's), in the original
 /// state and input order, and the residual pieces summed over all blocks.
-fn assemble_blocks<const P: usize>(
+fn assemble_blocks(
     blocks: &[Block],
     which: &[usize],
     pieces: &[BlockPiece<'_>],
-    parts_of: &[[f64; P]],
+    parts_of: &[Vec<f64>],
     n: usize,
     m: usize,
-) -> (DMatrix<f64>, DMatrix<f64>, Vec<Complex64>, [f64; P]) {
+) -> (DMatrix<f64>, DMatrix<f64>, Vec<Complex64>, Vec<f64>) {
     let mut x = DMatrix::zeros(n, n);
     let mut gain = DMatrix::zeros(m, n);
     let mut eigenvalues = Vec::with_capacity(n);
-    let mut parts = [0.0; P];
+    let mut parts = vec![0.0; parts_of.first().map_or(0, Vec::len)];
     for (blk, &k) in blocks.iter().zip(which) {
         let (bx, bgain, beig) = pieces[k];
         for (li, &ri) in blk.states.iter().enumerate() {
@@ -549,22 +573,22 @@ fn assemble_blocks<const P: usize>(
             }
         }
         eigenvalues.extend_from_slice(beig);
-        for (acc, v) in parts.iter_mut().zip(parts_of[k]) {
+        for (acc, v) in parts.iter_mut().zip(&parts_of[k]) {
             *acc += v;
         }
     }
     (x, gain, eigenvalues, parts)
 }
 
-fn care_block_diagonal(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
+/// Each distinct block of a block-diagonal problem by the dense solver,
+/// identical blocks once, assembled and checked as a whole.
+fn solve_block_diagonal(
+    problem: &Problem<'_>,
     blocks: &[Block],
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
+    let Problem { a, b, q, r, s, .. } = *problem;
+    let equation = problem.equation;
     let (unique, which) = split(a, b, q, r, s, blocks);
     let dense = RiccatiOptions {
         exploit_structure: false,
@@ -573,9 +597,10 @@ fn care_block_diagonal(
     let mut solutions = Vec::with_capacity(unique.len());
     let mut parts_of = Vec::with_capacity(unique.len());
     for (ua, ub, uq, ur, us) in &unique {
-        let sol = super::care_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        let parts = care_residual_parts(ua, ub, uq, ur, us.as_ref(), None, &sol.x);
-        parts_of.push(block_parts::<5>(&parts, sol.residual_floor, true));
+        let block = Problem::new(equation, ua, ub, uq, ur).with_s(us.as_ref());
+        let sol = general::solve_unstructured(&block, "s", &dense)?;
+        let parts = block.residual_parts(&sol.x);
+        parts_of.push(parts_with_floor(&parts, sol.residual_floor, equation));
         solutions.push(sol);
     }
     let pieces: Vec<_> = solutions
@@ -585,9 +610,9 @@ fn care_block_diagonal(
     let (x, gain, eigenvalues, parts) =
         assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
     let (relative_residual, residual_floor) = accept_parts(
-        "CARE solution (assembled from its blocks)",
+        &format!("{equation} solution (assembled from its blocks)"),
         &parts,
-        true,
+        equation,
         options,
     )?;
     Ok(RiccatiSolution {
@@ -627,83 +652,6 @@ pub fn dare_structured(
     structure: &Structure,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    options.validate()?;
-    super::checks::validate(a, b, q, r, s, "s")?;
-    dare_structured_validated(a, b, q, r, s, structure, options)
-}
-
-/// [`dare_structured`] for data that passed `checks::validate`.
-pub(crate) fn dare_structured_validated(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    structure: &Structure,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    if !options.stabilizing {
-        // The anti-stabilizing solution comes from a dual problem of another
-        // structure: solved densely.
-        return super::dare_with(a, b, q, r, s, options);
-    }
-    let blocks = match structure {
-        Structure::Dense => {
-            return super::dare::solve_checked(a, b, q, r, s, "s", options);
-        }
-        Structure::BlockCirculant { states, inputs } => {
-            let problem = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
-            let sol = circulant::dare_block_circulant(&problem, options)?;
-            let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
-            return Ok(RiccatiSolution {
-                x,
-                gain,
-                closed_loop_eigenvalues: sol.closed_loop_eigenvalues,
-                relative_residual: sol.relative_residual,
-                residual_floor: sol.residual_floor,
-            });
-        }
-        Structure::BlockDiagonal { blocks } => blocks,
-    };
-    validate_blocks(a, b, q, r, s, blocks)?;
-    let (unique, which) = split(a, b, q, r, s, blocks);
-    let dense = RiccatiOptions {
-        exploit_structure: false,
-        ..*options
-    };
-    let mut solutions = Vec::with_capacity(unique.len());
-    let mut parts_of = Vec::with_capacity(unique.len());
-    for (ua, ub, uq, ur, us) in &unique {
-        let sol = super::dare_with(ua, ub, uq, ur, us.as_ref(), &dense)?;
-        let parts = dare_residual_parts(ua, ub, uq, ur, us.as_ref(), None, &sol.x);
-        parts_of.push(block_parts::<6>(&parts, sol.residual_floor, false));
-        solutions.push(sol);
-    }
-    let pieces: Vec<_> = solutions
-        .iter()
-        .map(|sol| (&sol.x, &sol.gain, &sol.closed_loop_eigenvalues[..]))
-        .collect();
-    let (x, gain, eigenvalues, parts) =
-        assemble_blocks(blocks, &which, &pieces, &parts_of, a.nrows(), b.ncols());
-    let (relative_residual, residual_floor) = accept_parts(
-        "DARE solution (assembled from its blocks)",
-        &parts,
-        false,
-        options,
-    )?;
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues: eigenvalues,
-        relative_residual,
-        residual_floor,
-    })
-}
-
-/// [`parts_with_floor`] as the fixed-size array that `assemble_blocks` sums.
-fn block_parts<const P: usize>(parts: &[f64], residual_floor: f64, care: bool) -> [f64; P] {
-    let v = parts_with_floor(parts, residual_floor, care);
-    let mut out = [0.0; P];
-    out.copy_from_slice(&v);
-    out
+    let problem = Problem::new(Equation::Dare, a, b, q, r).with_s(s);
+    solve_structured(&problem, structure, options)
 }

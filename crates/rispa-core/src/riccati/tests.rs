@@ -1,6 +1,7 @@
 //! Unit tests of the Riccati solvers.
 
 use super::*;
+use crate::error::Error;
 use nalgebra::dmatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
