@@ -452,6 +452,7 @@ pub(crate) enum Singularity {
 /// top; each diagonal block is a Kronecker system of size ≤ 4. Returns
 /// `Err(separation)` (smallest pivot relative to the matrices' scale) if one is
 /// numerically singular.
+#[allow(clippy::too_many_lines)] // numerical kernel: the block back-substitution of the quasi-triangular Sylvester/Stein equation
 pub(crate) fn solve_quasi_triangular(
     t1: &DMatrix<f64>,
     t2: &DMatrix<f64>,

@@ -1,7 +1,9 @@
 //! CARE by the ordered real Schur form of the Hamiltonian (Laub's method),
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
-use super::checks::{check_psd, pbh_diagnosis, signed_columns, Prepared, Scaled};
+use super::checks::{
+    check_psd, pbh_diagnosis, signed_columns, stable_closed_loop, Prepared, Scaled,
+};
 use super::dense::symmetrize;
 use super::dense::{self, product};
 use super::problem::{
@@ -378,20 +380,7 @@ pub(crate) fn finish(
         gain,
         ..
     } = now;
-    let ac = a - product(b, false, &gain, false);
-    let closed_loop_eigenvalues =
-        crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
-            method: "real Schur decomposition of the closed loop".into(),
-            iterations: e.iterations,
-            last_change: f64::NAN,
-        })?;
-    let spectral_abscissa = closed_loop_eigenvalues
-        .iter()
-        .map(|e| e.re)
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !(spectral_abscissa < 0.0) {
-        return Err(Error::UnstableClosedLoop { spectral_abscissa });
-    }
+    let closed_loop_eigenvalues = stable_closed_loop(Equation::Care, a, b, &gain)?;
     if p.weight_psd {
         check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
     }

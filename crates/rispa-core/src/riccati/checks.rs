@@ -381,6 +381,37 @@ pub(crate) fn weight_is_psd(q: &DMatrix<f64>, r: &DMatrix<f64>, s: Option<&DMatr
     check_psd("weight", &w, PSD_TOLERANCE).is_ok()
 }
 
+/// The eigenvalues of the closed loop $A - BK$ of `gain`, which must all be
+/// inside the stability region of `equation`.
+///
+/// # Errors
+/// [`Error::NoConvergence`] if the eigenvalue iteration fails, and
+/// [`Error::UnstableClosedLoop`] carrying the largest real part (CARE) or
+/// the spectral radius less 1 (DARE).
+pub(crate) fn stable_closed_loop(
+    equation: Equation,
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    gain: &DMatrix<f64>,
+) -> Result<Vec<Complex64>> {
+    let ac = a - product(b, false, gain, false);
+    let eigenvalues = crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
+        method: "real Schur decomposition of the closed loop".into(),
+        iterations: e.iterations,
+        last_change: f64::NAN,
+    })?;
+    let worst = eigenvalues
+        .iter()
+        .map(|e| equation.margin(*e))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !(worst < 0.0) {
+        return Err(Error::UnstableClosedLoop {
+            spectral_abscissa: worst,
+        });
+    }
+    Ok(eigenvalues)
+}
+
 /// Solves $LY = C$ for lower-triangular $L$.
 pub(crate) fn solve_lower(l: &DMatrix<f64>, c: &DMatrix<f64>) -> DMatrix<f64> {
     let mut y = c.clone();
@@ -1001,10 +1032,6 @@ mod tests {
         use Equation::{Care as Continuous, Dare as Discrete};
         let b = dmatrix![0.0; 1.0];
         let q = DMatrix::identity(2, 2);
-        let zero = DMatrix::zeros(2, 2);
-        let rot = dmatrix![0.0, 1.0; -1.0, 0.0];
-        let (c, s) = (0.6, 0.8);
-        let disc_rot = dmatrix![c, s; -s, c];
         // An uncontrollable mode inside the boundary is fine either way.
         for unstable_too in [false, true] {
             let inside = diagnose(
@@ -1054,6 +1081,19 @@ mod tests {
         ));
         assert_eq!(what, "not stabilizable");
         assert!((re - 1.5).abs() < 1e-12);
+    }
+
+    /// A mode on the boundary fails the PBH tests when Q does not see it or
+    /// B does not reach it, whether or not unstable modes are asked for too.
+    #[test]
+    fn pbh_names_a_boundary_mode_unseen_by_q_or_out_of_reach() {
+        use Equation::{Care as Continuous, Dare as Discrete};
+        let b = dmatrix![0.0; 1.0];
+        let q = DMatrix::identity(2, 2);
+        let zero = DMatrix::zeros(2, 2);
+        let rot = dmatrix![0.0, 1.0; -1.0, 0.0];
+        let (c, s) = (0.6, 0.8);
+        let disc_rot = dmatrix![c, s; -s, c];
         // On the boundary, unseen by Q: not detectable, with or without the request.
         for unstable_too in [false, true] {
             let (what, re, im) = mode_of(diagnose(&rot, &b, &zero, Continuous, unstable_too));

@@ -810,6 +810,7 @@ fn lyapunov_small<const P: usize>(
 
 /// Frequency k by Newton–Kleinman from `x0`; writes its results and returns
 /// $\hat X_k$, or `None` (nothing written) if the fast path does not apply.
+#[allow(clippy::too_many_lines)] // numerical kernel: Newton–Kleinman on one fixed-size frequency
 fn newton_frequency<const P: usize, const M: usize>(
     problem: &BlockCirculantProblem,
     k: usize,

@@ -11,10 +11,11 @@
 //! error $O(\rho^{2^k})$, ρ the spectral radius of the closed loop. $W_k$ is
 //! always invertible ($G_k, H_k \succeq 0$) and $A$ may be singular.
 
-use super::checks::Scaled;
-use super::checks::{check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, Prepared};
-use super::dense::{self, product};
-use super::dense::{reciprocal_condition, symmetrize, symmetrized};
+use super::checks::{
+    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, stable_closed_loop, Prepared,
+    Scaled,
+};
+use super::dense::{self, product, reciprocal_condition, symmetrize, symmetrized};
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::lyapunov::{solve_lyapunov_unchecked, Kind};
@@ -362,22 +363,7 @@ fn finish(
         gain,
         ..
     } = now;
-    let ac = o.a - product(o.b, false, &gain, false);
-    let closed_loop_eigenvalues =
-        crate::linalg::spectrum(&ac).map_err(|e| Error::NoConvergence {
-            method: "real Schur decomposition of the closed loop".into(),
-            iterations: e.iterations,
-            last_change: f64::NAN,
-        })?;
-    let radius = closed_loop_eigenvalues
-        .iter()
-        .map(|e| e.norm())
-        .fold(0.0, f64::max);
-    if !(radius < 1.0) {
-        return Err(Error::UnstableClosedLoop {
-            spectral_abscissa: radius - 1.0,
-        });
-    }
+    let closed_loop_eigenvalues = stable_closed_loop(Equation::Dare, o.a, o.b, &gain)?;
     Ok(RiccatiSolution {
         x,
         gain,

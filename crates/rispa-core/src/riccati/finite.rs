@@ -88,6 +88,7 @@ pub struct FiniteHorizonSolution {
 /// }
 /// # Ok::<(), rispa_core::Error>(())
 /// ```
+// The signature is the public one of python-control's users (data, F, times).
 #[allow(clippy::too_many_arguments)]
 pub fn differential_care(
     a: &DMatrix<f64>,
@@ -99,53 +100,12 @@ pub fn differential_care(
     horizon_secs: f64,
     times_secs: &[f64],
 ) -> Result<FiniteHorizonSolution> {
-    if !(horizon_secs > 0.0 && horizon_secs.is_finite()) {
-        return Err(Error::invalid(
-            "horizon_secs",
-            horizon_secs,
-            "a positive finite horizon (s)",
-        ));
-    }
-    if let Some(&t) = times_secs
-        .iter()
-        .find(|t| !(**t >= 0.0 && **t <= horizon_secs))
-    {
-        return Err(Error::invalid(
-            "times_secs",
-            t,
-            format!("times within [0, {horizon_secs}] s"),
-        ));
-    }
-    let p = checks::prepare_with(a, b, q, r, s, "s", true)?;
+    check_times(horizon_secs, times_secs)?;
+    let problem = Problem::new(Equation::Care, a, b, q, r).with_s(s);
+    let p = problem.prepare("s")?;
     let n = p.n;
-    if f.shape() != (n, n) {
-        return Err(Error::dimension(
-            "f",
-            format!("{n}×{n}"),
-            format!("{}×{}", f.nrows(), f.ncols()),
-        ));
-    }
-    if let Some(v) = f.iter().find(|v| !v.is_finite()) {
-        return Err(Error::NotFinite {
-            what: "f".into(),
-            value: *v,
-        });
-    }
-    let f_norm = f.norm();
-    let asym = (f - f.transpose()).norm();
-    if f_norm > 0.0 && asym > super::checks::SYMMETRY_TOLERANCE * f_norm {
-        return Err(Error::NotSymmetric {
-            what: "f".into(),
-            asymmetry: asym / f_norm,
-        });
-    }
-    let mut f = f.clone();
-    symmetrize(&mut f);
-    checks::check_psd("f", &f, super::checks::PSD_TOLERANCE)?;
-
-    let inf = Problem::new(Equation::Care, a, b, q, r)
-        .with_s(s)
-        .solve(&RiccatiOptions::default())?;
+    let f = terminal_weight(f, n)?;
+    let inf = problem.solve(&RiccatiOptions::default())?;
     let x_inf = inf.x;
     let ac = a - b * &inf.gain;
     let g = p.g();
@@ -209,4 +169,56 @@ pub fn differential_care(
         gains,
         x_infinity: x_inf,
     })
+}
+
+/// Checks the horizon (positive, finite) and that every time lies within it.
+fn check_times(horizon_secs: f64, times_secs: &[f64]) -> Result<()> {
+    if !(horizon_secs > 0.0 && horizon_secs.is_finite()) {
+        return Err(Error::invalid(
+            "horizon_secs",
+            horizon_secs,
+            "a positive finite horizon (s)",
+        ));
+    }
+    if let Some(&t) = times_secs
+        .iter()
+        .find(|t| !(**t >= 0.0 && **t <= horizon_secs))
+    {
+        return Err(Error::invalid(
+            "times_secs",
+            t,
+            format!("times within [0, {horizon_secs}] s"),
+        ));
+    }
+    Ok(())
+}
+
+/// The terminal weight F, checked (n×n, finite, symmetric, positive
+/// semidefinite) and symmetrized.
+fn terminal_weight(f: &DMatrix<f64>, n: usize) -> Result<DMatrix<f64>> {
+    if f.shape() != (n, n) {
+        return Err(Error::dimension(
+            "f",
+            format!("{n}×{n}"),
+            format!("{}×{}", f.nrows(), f.ncols()),
+        ));
+    }
+    if let Some(v) = f.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NotFinite {
+            what: "f".into(),
+            value: *v,
+        });
+    }
+    let f_norm = f.norm();
+    let asym = (f - f.transpose()).norm();
+    if f_norm > 0.0 && asym > checks::SYMMETRY_TOLERANCE * f_norm {
+        return Err(Error::NotSymmetric {
+            what: "f".into(),
+            asymmetry: asym / f_norm,
+        });
+    }
+    let mut f = f.clone();
+    symmetrize(&mut f);
+    checks::check_psd("f", &f, checks::PSD_TOLERANCE)?;
+    Ok(f)
 }

@@ -117,6 +117,7 @@ fn reflector(x: [f64; 3], len: usize) -> (f64, f64, f64, f64) {
 
 /// The implicit double-shift QR iteration on an upper Hessenberg `h`,
 /// accumulating the transformations into `z` and applying them to all of `h`.
+#[allow(clippy::too_many_lines)] // numerical kernel: the implicit double-shift QR sweep
 fn hessenberg_qr(h: &mut DMatrix<f64>, z: &mut DMatrix<f64>) -> Result<(), SchurNoConvergence> {
     let n = h.nrows();
     if n < 2 {

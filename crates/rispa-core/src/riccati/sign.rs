@@ -39,6 +39,7 @@ pub const SIGN_TOLERANCE: f64 = 1e-6;
 /// the limit does not split the spectrum evenly, [`Error::NoConvergence`] when
 /// the iteration stalls (eigenvalues near the axis), and
 /// [`Error::IllConditioned`] when the subspace system is (nearly) rank deficient.
+#[allow(clippy::too_many_lines)] // numerical kernel: the scaled Newton iteration of the matrix sign function
 pub(crate) fn solve(s: &Scaled) -> Result<DMatrix<f64>> {
     #[cfg(test)]
     if super::problem::test_hooks::FAIL_SIGN.get() {

@@ -250,16 +250,52 @@ fn is_circulant(
 
 /// Checks that `blocks` partitions the states and inputs and that nothing
 /// couples two blocks.
-fn validate_blocks(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    blocks: &[Block],
-) -> Result<()> {
-    let n = a.nrows();
-    let m = b.ncols();
+fn validate_blocks(problem: &Problem<'_>, blocks: &[Block]) -> Result<()> {
+    let Problem { a, b, q, r, s, .. } = *problem;
+    let (n, m) = (a.nrows(), b.ncols());
+    let (state_block, input_block) = block_of_each(blocks, n, m)?;
+    let coupled = |what: &str, i: usize, j: usize, v: f64| {
+        Error::dimension(
+            "structure",
+            "no coupling between blocks",
+            format!("{what}[({i}, {j})] = {v:e}"),
+        )
+    };
+    for j in 0..n {
+        for i in 0..n {
+            if state_block[i] != state_block[j] {
+                if a[(i, j)] != 0.0 {
+                    return Err(coupled("a", i, j, a[(i, j)]));
+                }
+                if q[(i, j)] != 0.0 {
+                    return Err(coupled("q", i, j, q[(i, j)]));
+                }
+            }
+        }
+    }
+    for u in 0..m {
+        for i in 0..n {
+            if state_block[i] != input_block[u] {
+                if b[(i, u)] != 0.0 {
+                    return Err(coupled("b", i, u, b[(i, u)]));
+                }
+                if let Some(s) = s.filter(|s| s[(i, u)] != 0.0) {
+                    return Err(coupled("s", i, u, s[(i, u)]));
+                }
+            }
+        }
+        for v in 0..m {
+            if input_block[u] != input_block[v] && r[(u, v)] != 0.0 {
+                return Err(coupled("r", u, v, r[(u, v)]));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The block of each state and of each input, checking that `blocks`
+/// partitions the `n` states and the `m` inputs.
+fn block_of_each(blocks: &[Block], n: usize, m: usize) -> Result<(Vec<usize>, Vec<usize>)> {
     let mut state_block = vec![usize::MAX; n];
     let mut input_block = vec![usize::MAX; m];
     for (k, blk) in blocks.iter().enumerate() {
@@ -309,43 +345,7 @@ fn validate_blocks(
             format!("input {u} in none"),
         ));
     }
-    let coupled = |what: &str, i: usize, j: usize, v: f64| {
-        Error::dimension(
-            "structure",
-            "no coupling between blocks",
-            format!("{what}[({i}, {j})] = {v:e}"),
-        )
-    };
-    for j in 0..n {
-        for i in 0..n {
-            if state_block[i] != state_block[j] {
-                if a[(i, j)] != 0.0 {
-                    return Err(coupled("a", i, j, a[(i, j)]));
-                }
-                if q[(i, j)] != 0.0 {
-                    return Err(coupled("q", i, j, q[(i, j)]));
-                }
-            }
-        }
-    }
-    for u in 0..m {
-        for i in 0..n {
-            if state_block[i] != input_block[u] {
-                if b[(i, u)] != 0.0 {
-                    return Err(coupled("b", i, u, b[(i, u)]));
-                }
-                if let Some(s) = s.filter(|s| s[(i, u)] != 0.0) {
-                    return Err(coupled("s", i, u, s[(i, u)]));
-                }
-            }
-        }
-        for v in 0..m {
-            if input_block[u] != input_block[v] && r[(u, v)] != 0.0 {
-                return Err(coupled("r", u, v, r[(u, v)]));
-            }
-        }
-    }
-    Ok(())
+    Ok((state_block, input_block))
 }
 
 /// The sub-problems of a block-diagonal problem, identical ones merged:
@@ -493,7 +493,7 @@ fn solve_structured_validated(
     match structure {
         Structure::Dense => general::solve_dense(problem, "s", options),
         Structure::BlockDiagonal { blocks } => {
-            validate_blocks(a, b, q, r, s, blocks)?;
+            validate_blocks(problem, blocks)?;
             solve_block_diagonal(problem, blocks, options)
         }
         Structure::BlockCirculant { states, inputs } => {
