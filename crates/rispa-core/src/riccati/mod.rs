@@ -84,6 +84,37 @@
 //! on the stability boundary, and is refused exactly when that, or
 //! stabilizability, fails. (An indefinite weight makes the LQR a saddle point
 //! rather than a minimum; [`LqrProblem::cost_is_convex`] tells.)
+//!
+//! # Layout
+//!
+//! Every solve is one typed [`Problem`] (the [`Equation`], CARE or DARE, and
+//! its data A, B, Q, R, S, E) and runs one path: [`Problem::solve`] validates,
+//! reduces E and the anti-stabilizing solution (`general.rs`), looks for
+//! structure (`structure.rs`, `circulant.rs`) and solves densely (`care.rs`,
+//! `dare.rs`); the functions below are thin wrappers over it. The CARE and
+//! the DARE differ only in their pencil (`care.rs`/`sign.rs` against
+//! `dare.rs`), their residual and gain (`residual.rs`) and their stability
+//! region ([`Equation::margin`]); validation, preparation, scaling, PBH
+//! diagnosis, the closed-loop check and structure detection are shared.
+//!
+//! The modules form layers, each using only those below it (and this module
+//! only re-exports and wraps):
+//!
+//! 1. kernels: `schur.rs` (real Schur form, reordering), `dense.rs` (blocked
+//!    products, inverses, Lyapunov and Stein iterations, E, balancing); then
+//!    [`crate::linalg`] and [`crate::lyapunov`], which build on them;
+//! 2. shared types: `problem.rs` ([`Problem`], [`Equation`],
+//!    [`RiccatiOptions`], [`RiccatiSolution`], tolerances);
+//! 3. checks and preparation: `residual.rs` (residuals, rounding floors,
+//!    acceptance), then `checks.rs` (validation, the folded cross term, the
+//!    scaled Hamiltonian, PBH tests, the closed-loop check);
+//! 4. per-equation dense solvers: `sign.rs`, then `care.rs`; `dare.rs`;
+//! 5. transformed problems: `general.rs` (E, anti-stabilizing, complex data;
+//!    the unstructured solve of one problem);
+//! 6. structure: `circulant.rs`, then `structure.rs` (detection and the
+//!    structured solves, whose blocks and frequencies go to layer 5);
+//! 7. the entry point `solve.rs` ([`Problem::solve`]), and on it `finite.rs`
+//!    ([`differential_care`]) and `lqr.rs` ([`LqrProblem`]).
 
 // The checks compare with `!(x <= tol)` on purpose: a NaN must fail them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
