@@ -26,6 +26,7 @@
 
 use crate::error::{Error, Result};
 pub(crate) use crate::riccati::dense::symmetrize;
+use crate::riccati::dense::{finite, shape};
 use crate::riccati::schur::{blocks, real_schur, solve_tiny, RealSchur};
 use nalgebra::DMatrix;
 
@@ -581,32 +582,6 @@ fn square(what: &str, a: &DMatrix<f64>) -> Result<usize> {
         return Err(Error::dimension(what, "at least 1×1", "0×0"));
     }
     Ok(a.nrows())
-}
-
-fn shape(what: &str, a: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
-    if a.shape() != (rows, cols) {
-        return Err(Error::dimension(
-            what,
-            format!("{rows}×{cols}"),
-            format!("{}×{}", a.nrows(), a.ncols()),
-        ));
-    }
-    Ok(())
-}
-
-fn finite(what: &str, a: &DMatrix<f64>) -> Result<()> {
-    for j in 0..a.ncols() {
-        for i in 0..a.nrows() {
-            let v = a[(i, j)];
-            if !v.is_finite() {
-                return Err(Error::NotFinite {
-                    what: format!("{what}[({i}, {j})]"),
-                    value: v,
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]

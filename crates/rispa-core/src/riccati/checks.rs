@@ -1,6 +1,6 @@
 //! Input validation, the reduction of the cross term, and PBH diagnosis.
 
-use super::dense::{balance, product};
+use super::dense::{balance, finite, product, shape};
 use super::problem::{Equation, Problem};
 use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
@@ -462,32 +462,6 @@ fn diagonally_dominant(w: &DMatrix<f64>) -> bool {
             .sum();
         w[(i, i)] >= off
     })
-}
-
-fn shape(what: &str, a: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
-    if a.shape() != (rows, cols) {
-        return Err(Error::dimension(
-            what,
-            format!("{rows}×{cols}"),
-            format!("{}×{}", a.nrows(), a.ncols()),
-        ));
-    }
-    Ok(())
-}
-
-fn finite(what: &str, a: &DMatrix<f64>) -> Result<()> {
-    for j in 0..a.ncols() {
-        for i in 0..a.nrows() {
-            let v = a[(i, j)];
-            if !v.is_finite() {
-                return Err(Error::NotFinite {
-                    what: format!("{what}[({i}, {j})]"),
-                    value: v,
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Checks symmetry within [`SYMMETRY_TOLERANCE`]: $\lVert A - A^\mathsf{T}\rVert_F$

@@ -596,6 +596,34 @@ pub(crate) fn balance(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> V
     t
 }
 
+/// Fails unless `a` is `rows`×`cols`.
+pub(crate) fn shape(what: &str, a: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    if a.shape() != (rows, cols) {
+        return Err(Error::dimension(
+            what,
+            format!("{rows}×{cols}"),
+            format!("{}×{}", a.nrows(), a.ncols()),
+        ));
+    }
+    Ok(())
+}
+
+/// Fails at the first entry of `a` that is not finite, naming it.
+pub(crate) fn finite(what: &str, a: &DMatrix<f64>) -> Result<()> {
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            let v = a[(i, j)];
+            if !v.is_finite() {
+                return Err(Error::NotFinite {
+                    what: format!("{what}[({i}, {j})]"),
+                    value: v,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
