@@ -25,6 +25,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::error::{Error, Result};
+pub(crate) use crate::riccati::dense::symmetrize;
+use crate::riccati::dense::{finite, shape};
 use crate::riccati::schur::{blocks, real_schur, solve_tiny, RealSchur};
 use nalgebra::DMatrix;
 
@@ -165,7 +167,7 @@ fn generalized(
         Kind::Continuous => ("generalized Lyapunov", lyap),
         Kind::Discrete => ("generalized discrete Lyapunov", dlyap),
     };
-    let Some(descriptor) = crate::riccati::general::Descriptor::new(e, n)? else {
+    let Some(descriptor) = crate::riccati::dense::Descriptor::new(e, n)? else {
         return standard(a, q);
     };
     let a_hat = descriptor.solve(a)?;
@@ -429,18 +431,6 @@ fn solve_refined(
     Ok((x, rel))
 }
 
-/// Replaces `x` by $(X + X^\mathsf{T})/2$.
-pub(crate) fn symmetrize(x: &mut DMatrix<f64>) {
-    let n = x.nrows();
-    for j in 0..n {
-        for i in (j + 1)..n {
-            let v = 0.5 * (x[(i, j)] + x[(j, i)]);
-            x[(i, j)] = v;
-            x[(j, i)] = v;
-        }
-    }
-}
-
 /// When a diagonal subsystem of the quasi-triangular equation counts as singular.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Singularity {
@@ -463,6 +453,7 @@ pub(crate) enum Singularity {
 /// top; each diagonal block is a Kronecker system of size ≤ 4. Returns
 /// `Err(separation)` (smallest pivot relative to the matrices' scale) if one is
 /// numerically singular.
+#[allow(clippy::too_many_lines)] // numerical kernel: the block back-substitution of the quasi-triangular Sylvester/Stein equation
 pub(crate) fn solve_quasi_triangular(
     t1: &DMatrix<f64>,
     t2: &DMatrix<f64>,
@@ -591,32 +582,6 @@ fn square(what: &str, a: &DMatrix<f64>) -> Result<usize> {
         return Err(Error::dimension(what, "at least 1×1", "0×0"));
     }
     Ok(a.nrows())
-}
-
-fn shape(what: &str, a: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
-    if a.shape() != (rows, cols) {
-        return Err(Error::dimension(
-            what,
-            format!("{rows}×{cols}"),
-            format!("{}×{}", a.nrows(), a.ncols()),
-        ));
-    }
-    Ok(())
-}
-
-fn finite(what: &str, a: &DMatrix<f64>) -> Result<()> {
-    for j in 0..a.ncols() {
-        for i in 0..a.nrows() {
-            let v = a[(i, j)];
-            if !v.is_finite() {
-                return Err(Error::NotFinite {
-                    what: format!("{what}[({i}, {j})]"),
-                    value: v,
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]
