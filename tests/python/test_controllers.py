@@ -33,7 +33,7 @@ def test_finite_horizon_reaches_the_target_at_the_horizon(target: float) -> None
     assert record["spec"] == {
         "kind": "finite_horizon",
         "horizon_secs": 2.0,
-        "terminal_weight": rispa.DEFAULTS["terminal_weight"],
+        "terminal_weight": rispa.DEFAULTS["generate.terminal_weight"],
     }
 
 

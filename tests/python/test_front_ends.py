@@ -20,16 +20,30 @@ from rispa import _rispa
 from support import ROOT, rispa_cli
 
 
-# Signature parameters whose default is a table entry under another name or unit.
-ALIASES = {"step_kpa": ("step_pa", 1e-3), "tip_width_mm": ("tip_width_m", 1e3), "lumen_radius_mm": ("lumen_radius_m", 1e3)}
+#: The step of the table whose defaults each function's signature shows.
+STEPS = {
+    "generate_symmetric": "generate",
+    "generate_asymmetric": "generate",
+    "generate_peristaltic": "generate",
+    "generate_custom": "generate",
+    "replay": "replay",
+    "calibrate": "calibrate",
+    "identify": "identify",
+    "MockRig": "mock",
+    "Ring": "ring",
+    "max_spas_that_fit": "ring",
+}
+#: The unit a signature shows a parameter in, against the table's SI one.
+UNITS = {"_kpa": ("_pa", 1e-3), "_mm": ("_m", 1e3)}
 
 
-def table_default(name: str) -> Any:
-    """The table's default for a parameter called `name`, in that parameter's unit."""
-    if name in ALIASES:
-        key, scale = ALIASES[name]
-        return rispa.DEFAULTS[key] * scale
-    return rispa.DEFAULTS.get(name)
+def table_default(step: str, name: str) -> Any:
+    """The table's default for `step`'s parameter `name`, in that parameter's unit."""
+    for edge, (si, scale) in UNITS.items():
+        if name.endswith(edge):
+            value = rispa.DEFAULTS.get(f"{step}.{name[: -len(edge)]}{si}")
+            return None if value is None else value * scale
+    return rispa.DEFAULTS.get(f"{step}.{name}")
 
 
 def stub_defaults() -> dict[str, dict[str, Any]]:
@@ -48,16 +62,11 @@ def stub_defaults() -> dict[str, dict[str, Any]]:
 def test_signatures_and_stubs_show_the_table_defaults() -> None:
     stubs = stub_defaults()
     checked = 0
-    for name in dir(_rispa):
+    for name, step in STEPS.items():
         function = getattr(_rispa, name)
-        if not callable(function) or isinstance(function, type) or name.startswith("_"):
-            continue
-        try:
-            runtime = inspect.signature(function)
-        except ValueError:
-            continue
+        runtime = inspect.signature(function)
         for parameter in runtime.parameters.values():
-            expected = table_default(parameter.name)
+            expected = table_default(step, parameter.name)
             if expected is None or parameter.default is inspect.Parameter.empty or parameter.default is None:
                 continue
             assert parameter.default == pytest.approx(expected), f"{name}({parameter.name}=...)"
@@ -66,7 +75,8 @@ def test_signatures_and_stubs_show_the_table_defaults() -> None:
             checked += 1
     # rate_hz of four generators, seed, frequency, cycles, baseline, tip width, radius...
     assert checked >= 12, checked
-    assert rispa.DEFAULTS["valve_min_pa"] == -80e3 and rispa.DEFAULTS["valve_max_pa"] == 140e3
+    assert rispa.DEFAULTS["valve.min_pa"] == -80e3 and rispa.DEFAULTS["valve.max_pa"] == 140e3
+    assert all(key.count(".") == 1 for key in rispa.DEFAULTS), "keys are step.parameter"
 
 
 def test_the_stubs_carry_the_compiled_docstrings() -> None:
