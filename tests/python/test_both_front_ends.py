@@ -73,7 +73,7 @@ def test_generate_custom_reads_the_same_targets(tmp_path: Path) -> None:
     targets = tmp_path / "t.csv"
     targets.write_text("time_secs,a,b,c\n0,0.3,0.3,0.3\n1,0.6,0.5,0.4\n2,0.6,0.5,0.4\n")
     cli("generate", "custom", "--targets", str(targets), "-o", str(tmp_path / "cli.mcap"))
-    python = rispa.generate_custom(rispa.read_targets(targets)).write(tmp_path / "python.mcap")
+    python = rispa.generate_custom(*rispa.read_targets(targets)).write(tmp_path / "python.mcap")
     same_files(tmp_path / "cli.mcap", Path(python), TRAJECTORY)
 
 
@@ -105,7 +105,9 @@ def test_replay_and_analyze(rig_files: dict[str, Path], run: str) -> None:
     d = rig_files["dir"]
     same_files(d / f"cli-{run}.mcap", d / f"py-{run}.mcap", RECORDING)
     table = json.loads(cli("analyze", str(d / f"cli-{run}.mcap"), "--json").stdout)
-    assert table == rispa.analyze(d / f"py-{run}.mcap").to_dict()
+    python = rispa.analyze(d / f"py-{run}.mcap").to_dict()
+    assert Path(table.pop("file")).name == f"cli-{run}.mcap" and Path(python.pop("file")).name == f"py-{run}.mcap"
+    assert table == python
 
 
 def test_identify(rig_files: dict[str, Path]) -> None:

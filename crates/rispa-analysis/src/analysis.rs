@@ -551,7 +551,7 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
     if !(options.final_window_secs.is_finite() && options.final_window_secs > 0.0) {
         return Err(Error::Options {
             message: format!(
-                "--final-window-secs {} is not allowed: give a positive window (s)",
+                "`final_window_secs` = {} is not allowed: give a positive window (s)",
                 options.final_window_secs
             ),
         });

@@ -758,7 +758,7 @@ impl Calibration {
         if self.rig.n_channels != n_spas {
             return Err(Error::Calibration {
                 message: format!(
-                    "the calibration is for the {}, but the ring has {n_spas} SPAs (--spas)",
+                    "the calibration is for the {}, but the ring has {n_spas} SPAs (`spas`)",
                     self.rig
                 ),
             });

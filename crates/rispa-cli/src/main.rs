@@ -30,7 +30,7 @@ fn main() -> ExitCode {
         Ok(commands::Outcome::Exit(code)) => ExitCode::from(code),
         Err(error) if commands::is_closed_output(&error) => ExitCode::from(CLOSED_OUTPUT),
         Err(error) => {
-            eprintln!("error: {}", one_line(&error));
+            eprintln!("error: {}", flags(&one_line(&error)));
             ExitCode::from(1)
         }
     }
@@ -51,6 +51,21 @@ fn one_line(error: &anyhow::Error) -> String {
         line.push_str(&text);
     }
     line
+}
+
+/// The library's field names (`` `repeats` ``) in a message as this front
+/// end's flags (`--repeats`).
+fn flags(message: &str) -> String {
+    rispa_ops::fields::render(message, flag, " ")
+}
+
+/// The flag that sets a request's field: `-o` for the output, else the
+/// field's name in kebab case.
+fn flag(field: &str) -> String {
+    match field {
+        "output" => "-o".to_string(),
+        other => format!("--{}", other.replace('_', "-")),
+    }
 }
 
 /// Help and version go to stdout (exit 0); every other usage error is one

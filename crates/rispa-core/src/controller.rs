@@ -98,12 +98,12 @@ impl crate::choice::Choice for ControllerKind {
         (
             ControllerKind::FiniteHorizon,
             "finite-horizon",
-            "finite-horizon LQR (the differential Riccati equation) over --horizon-secs, then the LQR",
+            "finite-horizon LQR (the differential Riccati equation) over the horizon, then the LQR",
         ),
         (
             ControllerKind::Sdre,
             "sdre",
-            "a Riccati solve per tick on the calibrated map's state-dependent stiffness (needs --calibration); the LQR gain is the logged fallback",
+            "a Riccati solve per tick on the calibrated map's state-dependent stiffness (needs a calibration); the LQR gain is the logged fallback",
         ),
     ];
 }
@@ -233,7 +233,7 @@ impl ControllerSpec {
             && !matches!(model.static_map(), StaticMap::Calibrated { .. })
         {
             return Err(Error::InvalidController(
-                "the sdre controller needs a nonlinear map: give a calibration (--calibration cal.json from rispa calibrate; Python: calibration=)".into(),
+                "the sdre controller needs a nonlinear map: give a calibration (`calibration` = cal.json from rispa calibrate)".into(),
             ));
         }
         Ok(())

@@ -169,7 +169,7 @@ pub fn check_overlap(params: &RingParams, scenario: &Scenario) -> Result<()> {
     for occlusions in &candidates {
         if let Some((i, j)) = crate::geometry::first_overlap(r0, width, occlusions) {
             return Err(Error::InvalidScenario(format!(
-                "the tips of neighbouring SPAs {i} and {j} overlap at {:.1} % and {:.1} % occlusion: {n} SPAs with {:.1} mm tips fit side by side up to {:.1} % (the chord criterion of rispa design), and at most one of two neighbours may go deeper; give at most {limit:.3} for neighbours, or --allow-overlap (Python: allow_overlap=True)",
+                "the tips of neighbouring SPAs {i} and {j} overlap at {:.1} % and {:.1} % occlusion: {n} SPAs with {:.1} mm tips fit side by side up to {:.1} % (the chord criterion of rispa design), and at most one of two neighbours may go deeper; give at most {limit:.3} for neighbours, or `allow_overlap`",
                 100.0 * occlusions[i],
                 100.0 * occlusions[j],
                 crate::units::m_to_mm(width),
@@ -316,7 +316,7 @@ mod tests {
         assert!(
             err.contains("SPAs 0 and 1")
                 && err.contains("80.3 %")
-                && err.contains("--allow-overlap"),
+                && err.contains("`allow_overlap`"),
             "{err}"
         );
         assert_eq!(err.lines().count(), 1);

@@ -53,7 +53,7 @@ impl Pacing {
         let text = text.trim();
         Self::parse(text).map_err(|_| Error::Options {
             message: format!(
-                "--speed {text} is not allowed: give 1 (real time) or max (as fast as possible, mock rig only)"
+                "`speed` = {text} is not allowed: give 1 (real time) or max (as fast as possible, mock rig only)"
             ),
         })
     }
@@ -65,7 +65,7 @@ impl Pacing {
     pub fn check_rig(self, simulated: bool) -> Result<()> {
         if self == Self::AsFastAsPossible && !simulated {
             return Err(Error::Options {
-                message: "--speed max is allowed on the mock rig only: real valves and sensors run in real time (use --speed 1)".into(),
+                message: "`speed` = max is allowed on the mock rig only: real valves and sensors run in real time (use `speed` = 1)".into(),
             });
         }
         Ok(())

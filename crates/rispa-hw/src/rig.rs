@@ -96,12 +96,12 @@ impl RigSpec {
             RigKind::Mock => {
                 if self.start.allow_unprepared_eeprom {
                     return Err(Error::Options {
-                        message: "--allow-unprepared-dac is for --rig i2c and i2c-sim; the mock rig takes --rig-config twin.toml, --seed, --spas and --fault".into(),
+                        message: "`allow_unprepared_dac` is for `rig` = i2c and i2c-sim; the mock rig takes `rig_config` = twin.toml, `seed`, `spas` and `fault`".into(),
                     });
                 }
                 if !self.bus_faults.is_empty() {
                     return Err(Error::Options {
-                        message: "bus faults are for --rig i2c-sim; the mock rig takes sensor-dropout, stuck-valve and leak".into(),
+                        message: "bus faults are for `rig` = i2c-sim; the mock rig takes sensor-dropout, stuck-valve and leak".into(),
                     });
                 }
                 self.mock_config()?.validate()
@@ -109,8 +109,9 @@ impl RigSpec {
             RigKind::I2cSim => {
                 if self.config_path.is_none() {
                     return Err(Error::Options {
-                        message: "--rig i2c-sim needs --rig-config rig.toml (the rig to simulate)"
-                            .into(),
+                        message:
+                            "`rig` = i2c-sim needs `rig_config` = rig.toml (the rig to simulate)"
+                                .into(),
                     });
                 }
                 Ok(())
@@ -119,14 +120,14 @@ impl RigSpec {
                 if !self.mock.faults.is_empty() || !self.bus_faults.is_empty() {
                     return Err(Error::Options {
                         message:
-                            "--fault injects faults into the mock rig only; a real rig has its own"
+                            "`fault` injects faults into the mock rig only; a real rig has its own"
                                 .into(),
                     });
                 }
                 self.pacing.check_rig(false)?;
                 if self.config_path.is_none() {
                     return Err(Error::Options {
-                        message: "--rig i2c needs --rig-config rig.toml (buses, mux ports, addresses, valve range)".into(),
+                        message: "`rig` = i2c needs `rig_config` = rig.toml (buses, mux ports, addresses, valve range)".into(),
                     });
                 }
                 Ok(())
@@ -166,7 +167,7 @@ impl RigSpec {
     /// The configuration file of an I2C rig.
     fn config(&self) -> Result<crate::RigConfig> {
         let path = self.config_path.as_ref().ok_or_else(|| Error::Options {
-            message: "an I2C rig needs --rig-config rig.toml".into(),
+            message: "an I2C rig needs `rig_config` = rig.toml".into(),
         })?;
         crate::RigConfig::from_toml_file(path)
     }
@@ -197,7 +198,7 @@ impl RigSpec {
     #[cfg(not(feature = "linux"))]
     fn open_i2c(&self) -> Result<AnyRig> {
         Err(Error::Options {
-            message: "--rig i2c needs rispa built with the `linux` feature (cargo install --path crates/rispa-cli --features linux); this build has the mock rig only".into(),
+            message: "`rig` = i2c needs rispa built with the linux feature (cargo install --path crates/rispa-cli --features linux); this build has the mock rig only".into(),
         })
     }
 
@@ -244,7 +245,7 @@ mod tests {
     fn impossible_combinations_are_refused_before_opening() {
         let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
         spec.start.allow_unprepared_eeprom = true;
-        assert!(refusal(&spec).contains("--allow-unprepared-dac is for"));
+        assert!(refusal(&spec).contains("`allow_unprepared_dac` is for"));
         let mut spec = RigSpec::mock(MockConfig::paper(5, 0));
         spec.config_path = Some("no-such-twin.toml".into());
         assert!(refusal(&spec).contains("no-such-twin.toml"));
@@ -252,12 +253,12 @@ mod tests {
         spec.kind = RigKind::I2c;
         spec.config_path = Some("rig.toml".into());
         let err = refusal(&spec);
-        assert!(err.contains("--speed max"), "{err}");
+        assert!(err.contains("`speed` = max"), "{err}");
         spec.pacing = Pacing::RealTime;
         spec.config_path = None;
-        assert!(refusal(&spec).contains("needs --rig-config"));
+        assert!(refusal(&spec).contains("needs `rig_config`"));
         spec.kind = RigKind::I2cSim;
-        assert!(refusal(&spec).contains("i2c-sim needs --rig-config"));
+        assert!(refusal(&spec).contains("i2c-sim needs `rig_config`"));
         let rig = RigSpec::mock(MockConfig::paper(3, 1)).open(0.05).unwrap();
         assert_eq!(rig.n_channels(), 3);
     }

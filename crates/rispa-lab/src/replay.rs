@@ -208,7 +208,7 @@ impl ControlMode {
             (false, None) => Ok(ControlMode::OpenLoop),
             (false, Some(spec)) => Err(Error::Options {
                 message: format!(
-                    "controller {} applies to the closed loop only (--closed-loop; Python: closed_loop=True): an open-loop replay sends the trajectory's pressures, so choose its controller in rispa generate",
+                    "controller {} applies to the closed loop only (`closed_loop`): an open-loop replay sends the trajectory's pressures, so choose its controller in rispa generate",
                     spec.name()
                 ),
             }),
@@ -217,6 +217,20 @@ impl ControlMode {
                 ..ClosedLoopSettings::default()
             })),
         }
+    }
+}
+
+/// The repeats a replay may make.
+pub const REPEATS_RANGE: std::ops::RangeInclusive<u32> = 1..=10_000;
+
+/// The refusal of `repeats` outside [`REPEATS_RANGE`] (any integer a front end was given).
+pub fn repeats_refused(repeats: impl std::fmt::Display) -> Error {
+    Error::Options {
+        message: format!(
+            "`repeats` = {repeats} is not allowed: give {} … {}",
+            REPEATS_RANGE.start(),
+            REPEATS_RANGE.end()
+        ),
     }
 }
 
@@ -332,7 +346,7 @@ fn validate<R: Rig>(
     if plan.n_spas != identity.n_channels {
         return Err(Error::Trajectory {
             message: format!(
-                "trajectory {} has {} SPAs but the {identity}; generate it with --spas {}",
+                "trajectory {} has {} SPAs but the {identity}; generate it with `spas` = {}",
                 plan.source, plan.n_spas, identity.n_channels
             ),
         });
@@ -358,13 +372,8 @@ fn validate<R: Rig>(
     if let Some(calibration) = calibration {
         calibration.check_rig(&identity)?;
     }
-    if !(1..=10_000).contains(&options.repeats) {
-        return Err(Error::Options {
-            message: format!(
-                "--repeats {} is not allowed: give 1 … 10000",
-                options.repeats
-            ),
-        });
+    if !REPEATS_RANGE.contains(&options.repeats) {
+        return Err(repeats_refused(options.repeats));
     }
     for (name, value) in [
         ("rest_secs", options.rest_secs),
@@ -391,7 +400,7 @@ fn validate<R: Rig>(
     if let ControlMode::ClosedLoop(_) = &options.control {
         if calibration.is_none() {
             return Err(Error::Options {
-                message: "closed loop needs a calibration of this rig (--calibration cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into(),
+                message: "closed loop needs a calibration of this rig (`calibration` = cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into(),
             });
         }
         if plan.reference_occlusion.is_empty() {

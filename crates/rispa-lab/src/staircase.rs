@@ -832,7 +832,7 @@ mod tests {
         let err = calibrate(&mut rig, &options, &StopRequest::new(), None, None)
             .unwrap_err()
             .to_string();
-        assert!(err.contains("--speed max"), "{err}");
+        assert!(err.contains("`speed` = max"), "{err}");
         rig.vent(VentReason::Finished).unwrap();
     }
 

@@ -62,7 +62,7 @@ impl Step for Calibrate {
         if staircase == self.output {
             return Err(Error::Options {
                 message: format!(
-                    "-o {}: give the calibration a .json name; the staircase goes next to it",
+                    "`output` = {}: give the calibration a .json name; the staircase goes next to it",
                     self.output.display()
                 ),
             });

@@ -32,7 +32,7 @@ impl Step for Identify {
             {
                 return Err(Error::Options {
                     message: format!(
-                        "-o {} is one of the recordings: give another output file",
+                        "`output` = {} is one of the recordings: give another output file",
                         output.display()
                     ),
                 });

@@ -14,6 +14,7 @@ pub mod calibrate;
 pub mod context;
 pub mod design;
 pub mod error;
+pub mod fields;
 pub mod generate;
 pub mod identify;
 pub mod info;

@@ -96,7 +96,7 @@ impl Step for Replay {
         if rispa_mcap::output::same_file(&self.output, &self.trajectory) {
             return Err(Error::Options {
                 message: format!(
-                    "-o {} is the trajectory itself: give another output file",
+                    "`output` = {} is the trajectory itself: give another output file",
                     self.output.display()
                 ),
             });

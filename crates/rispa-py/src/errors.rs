@@ -267,9 +267,27 @@ fn strip_os_suffix(text: &str) -> String {
 
 fn raise(class: PyResult<Bound<'_, PyType>>, message: String) -> PyErr {
     match class {
-        Ok(class) => PyErr::from_type(class, message),
+        Ok(class) => PyErr::from_type(class, keywords(&message)),
         Err(err) => err,
     }
+}
+
+/// The library's field names (`` `repeats` ``) in a message as this front
+/// end's keyword arguments (`repeats = 0 is not allowed`).
+fn keywords(message: &str) -> String {
+    rispa_ops::fields::render(message, keyword, " = ")
+}
+
+/// The keyword argument that sets a request's field.
+fn keyword(field: &str) -> String {
+    match field {
+        "output" => "output_path",
+        "trajectory" => "trajectory_path",
+        "rig_config" => "config",
+        "fault" => "faults",
+        other => other,
+    }
+    .to_string()
 }
 
 impl From<Error> for PyErr {

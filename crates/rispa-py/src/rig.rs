@@ -270,8 +270,8 @@ pub fn replay<'py>(
         .map(|c| path_arg("calibration", c))
         .transpose()?;
     let pacing = pacing_arg(speed)?;
-    // Out of u32's range is out of the library's range too: it says what is allowed.
-    let repeats = u32::try_from(repeats).unwrap_or(if repeats < 0 { 0 } else { u32::MAX });
+    let repeats =
+        u32::try_from(repeats).map_err(|_| rispa_lab::replay::repeats_refused(repeats))?;
     if rispa_mcap::output::same_file(&trajectory, &output) {
         return Err(input(format!(
             "output_path {} is the trajectory itself: give another output file",
