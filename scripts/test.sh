@@ -8,6 +8,9 @@ echo "== cargo fmt --check"
 cargo fmt --all --check
 echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --quiet -- -D warnings
+echo "== cargo doc -D warnings"
+# Every crate's docs build without a broken link (the Python extension is documented by its stubs).
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --exclude rispa-py --quiet
 echo "== cargo test"
 # rispa-py is a Python extension (linked by the interpreter), so it is tested from pytest.
 cargo test --workspace --exclude rispa-py --quiet

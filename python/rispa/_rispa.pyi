@@ -1616,7 +1616,7 @@ class MockRig:
     Parameters
     ----------
     spas : int
-        Number of SPAs (1 … 1000). Default 5.
+        Number of SPAs (1 … 10000). Default 5.
     seed : int
         Seed of the spread between SPAs and of the sensor noise (≥ 0).
     faults : list of str, optional
@@ -1648,7 +1648,7 @@ class MockRig:
         Parameters
         ----------
         spas : int
-            Number of SPAs (1 … 1000). Default 5.
+            Number of SPAs (1 … 10000). Default 5.
         seed : int
             Seed of the spread between SPAs and of the sensor noise (≥ 0).
         faults : list of str, optional
@@ -1685,7 +1685,7 @@ def replay(
     repeats: int = 1,
     closed_loop: bool = False,
     calibration: Optional[_Path] = None,
-    speed: Union[str, float, None] = "max",
+    speed: Union[str, float, None] = None,
     seed: int = 0,
     controller: Optional[str] = None,
     horizon_secs: Optional[float] = None,
@@ -1723,11 +1723,13 @@ def replay(
     Returns
     -------
     ReplayResult
-        ``status`` ("completed", "interrupted" or "faulted"), ``fault`` (the
-        fault that stopped it, or None), ``repeats_completed``, ``ticks``,
-        ``jitter`` (ticks, mean_secs, p99_secs, max_secs, overruns),
-        ``faults`` (every fault or dropout logged), ``clamped_ticks``,
-        ``path`` and ``median_abs_error``; ``to_dict()`` gives the JSON form.
+        ``status`` ("completed", "interrupted" or "faulted"), ``signal`` (the
+        signal that stopped it, or None), ``fault`` (the fault that stopped
+        it, or None), ``path``, ``repeats_completed``, ``ticks``,
+        ``plan_ticks`` (ticks per pass), ``rate_hz``, ``jitter`` (ticks,
+        mean_secs, p99_secs, max_secs, overruns), ``faults`` (every fault or
+        dropout logged), ``clamped_ticks`` and ``median_abs_error``;
+        ``to_dict()`` gives the JSON form.
 
     Raises
     ------
@@ -1742,7 +1744,7 @@ def calibrate(
     *,
     rig: Optional[MockRig] = None,
     seed: int = 0,
-    speed: Union[str, float, None] = "max",
+    speed: Union[str, float, None] = None,
 ) -> dict[str, Any]:
     """Runs the paper's calibration staircase on the mock rig and writes the fits.
 

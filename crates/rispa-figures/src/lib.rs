@@ -16,7 +16,7 @@
 //! Occlusion is the radial ratio $q/R_0$ in every figure, shown in percent.
 //!
 //! **Drawing.** Figures are drawn with plotters on an SVG canvas of this
-//! crate ([`svg`]): each series is an SVG group `<g data-series="…">`, text
+//! crate (`svg.rs`): each series is an SVG group `<g data-series="…">`, text
 //! asks for DejaVu Sans. PNGs are that SVG rasterised by resvg with DejaVu
 //! Sans bundled in the binary (the `dejavu` crate; Bitstream Vera licence),
 //! so a PNG looks the same on every machine and needs no installed font.

@@ -20,7 +20,7 @@
 //!   that signal handlers set; experiments on a rig (replay, the staircase)
 //!   are `rispa-lab`'s.
 //! - **Configuration** ([`RigConfig`], TOML) and the real rig ([`I2cRig`]) over
-//!   [`SharedBus`] handles; with the `linux` feature, [`linux::open_safe_rig`]
+//!   [`SharedBus`] handles; with the `linux` feature, `linux::open_safe_rig`
 //!   opens `/dev/i2c-N` buses through `linux-embedded-hal`.
 //!
 //! # Examples

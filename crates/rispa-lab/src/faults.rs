@@ -1,14 +1,14 @@
 //! Fault detection shared by every loop that moves valves: replay, the
 //! calibration staircase and the closed loop.
 //!
-//! - **Valves** ([`ValveMonitor`]): each channel's feedback is compared with a
+//! - **Valves** (`ValveMonitor`): each channel's feedback is compared with a
 //!   first-order model of its set-points; a disagreement beyond
 //!   [`FaultSettings::tolerance_pa`] plus [`FaultSettings::tolerance_fraction`]
 //!   of the expected pressure for [`FaultSettings::ticks`] ticks in a row is a
 //!   stuck valve (the feedback does not follow) or a leak (it falls short).
 //! - **Sensors**: a sensor that stops answering is a dropout (logged; the
 //!   calibration refuses it, the closed loop falls back to feed-forward).
-//! - **Consistency** ([`ConsistencyMonitor`], closed loop): in steady state the
+//! - **Consistency** (`ConsistencyMonitor`, closed loop): in steady state the
 //!   calibrated pressure → occlusion map, fed the valve feedback, must agree
 //!   with what the sensors read; when they cannot all be true the loop stops
 //!   instead of driving a valve to its limit.

@@ -281,7 +281,7 @@ pub enum ReplayStatus {
     Completed,
     /// A stop was requested (the signal number).
     Interrupted {
-        /// The signal, e.g. [`crate::pacing::SIGINT`].
+        /// The signal, e.g. [`rispa_hw::pacing::SIGINT`].
         signal: i32,
     },
     /// A valve fault stopped it.

@@ -347,7 +347,7 @@ impl<R: Rig> Staircase<'_, R> {
 /// # Errors
 /// Before any valve moves: [`Error::Options`] for bad settings, `--speed max`
 /// on hardware, or a rig with no reference measurement (only the mock has
-/// one); [`Error::OutOfRange`] for a staircase outside the valve range; the
+/// one); [`rispa_hw::Error::OutOfRange`] for a staircase outside the valve range; the
 /// recording that cannot be created. Later: rig errors (after venting),
 /// recording errors, and [`Error::Calibration`] if a fit fails its checks.
 pub fn calibrate<R: Rig>(

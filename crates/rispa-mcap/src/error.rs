@@ -77,7 +77,7 @@ pub enum Error {
         /// What was found wrong.
         why: String,
     },
-    /// A broken file that holds nothing [`crate::recover`] can restore.
+    /// A broken file that holds nothing [`crate::recover()`] can restore.
     #[error("{}: nothing to recover: {why}", path.display())]
     Unrecoverable {
         /// The file.

@@ -15,10 +15,13 @@ pub mod context;
 pub mod design;
 pub mod error;
 pub mod fields;
+#[cfg(feature = "figures")]
+pub mod figures;
 pub mod generate;
 pub mod identify;
 pub mod info;
 pub mod inputs;
+pub mod recover;
 pub mod replay;
 
 pub use analyze::Analyze;
@@ -26,11 +29,14 @@ pub use calibrate::{Calibrate, CalibrateReport};
 pub use context::{Context, Progress, Status, Step};
 pub use design::Design;
 pub use error::{Error, Result};
+#[cfg(feature = "figures")]
+pub use figures::{Layout, LayoutReport, Plot, Report};
 pub use generate::{
     generate_file, generate_trajectory, Destination, Generate, GenerateInputs, GenerateReport,
     InitialOcclusion, ScenarioInput,
 };
 pub use identify::Identify;
 pub use info::Info;
+pub use recover::Recover;
 pub use replay::{Replay, ReplayReport};
 pub use rispa_mcap::TrajectoryFile;

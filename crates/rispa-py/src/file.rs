@@ -627,6 +627,8 @@ pub fn recover<'py>(
 ) -> Result<Bound<'py, PyAny>> {
     let broken = path_arg("broken_path", broken_path)?;
     let output = path_arg("output_path", output_path)?;
-    let report = py.detach(|| guarded(|| Ok(rispa_mcap::recover(&broken, &output)?)))?;
+    let request = rispa_ops::Recover { broken, output };
+    let mut context = rispa_ops::Context::new(rispa_mcap::Invocation::python("rispa.recover"));
+    let report = py.detach(|| guarded(|| Ok(rispa_ops::Step::run(&request, &mut context)?)))?;
     crate::params::to_python(py, &report)
 }

@@ -183,7 +183,7 @@ fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
 #[pyfunction]
 #[pyo3(
     signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(occlusion, *, spas=5, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    text_signature = "(occlusion, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_symmetric(
@@ -258,7 +258,7 @@ pub fn generate_symmetric(
 #[pyfunction]
 #[pyo3(
     signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(occlusions, *, spas=None, duration_secs=10.0, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    text_signature = "(occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_asymmetric(
@@ -339,7 +339,7 @@ pub fn generate_asymmetric(
 #[pyfunction]
 #[pyo3(
     signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=5, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn generate_peristaltic(

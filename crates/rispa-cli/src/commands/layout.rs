@@ -1,20 +1,22 @@
-//! `rispa layout`: a `LayoutRequest` from the flags; prints the file written.
+//! `rispa layout`: a `rispa_ops::Layout` from the flags; prints the file written.
 
 use anyhow::Result;
-use rispa_figures::layout::LayoutRequest;
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Layout, Step};
 
 use super::print;
 use crate::cli::LayoutArgs;
 
 pub fn run(args: &LayoutArgs) -> Result<()> {
-    let series = LayoutRequest {
+    let report = Layout {
         output: args.output.clone(),
         n_spas: args.spas,
     }
-    .run()?;
+    .run(&mut Context::new(Invocation::cli()))?;
     print(&format!(
-        "wrote {} (Foxglove layout: 3D panel on /rispa/scene, {series} plot series for {} SPAs, the log); import it with Layouts → Import from file\n",
-        args.output.display(),
-        args.spas
+        "wrote {} (Foxglove layout: 3D panel on /rispa/scene, {} plot series for {} SPAs, the log); import it with Layouts → Import from file\n",
+        report.path.display(),
+        report.series,
+        report.n_spas
     ))
 }

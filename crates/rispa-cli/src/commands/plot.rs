@@ -1,7 +1,9 @@
 //! `rispa plot`: a `PlotRequest` from the flags; prints what was written.
 
 use anyhow::Result;
-use rispa_figures::{FigureKind, PlotOptions, PlotRequest};
+use rispa_figures::{FigureKind, PlotOptions};
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Plot, Step};
 
 use super::print;
 use crate::cli::{FigureArg, FigureSizeArgs, PlotArgs};
@@ -28,7 +30,7 @@ pub fn options(size: &FigureSizeArgs) -> PlotOptions {
 }
 
 pub fn run(args: &PlotArgs) -> Result<()> {
-    let request = PlotRequest {
+    let request = Plot {
         inputs: args.files.clone(),
         output: args.output.clone(),
         kind: args.kind.map(kind),
@@ -38,7 +40,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             ..options(&args.size)
         },
     };
-    let report = request.run()?;
+    let report = request.run(&mut Context::new(Invocation::cli()))?;
     print(&format!(
         "wrote {} ({} figure, {}x{} px, {} panels, {} series): {}\n",
         report.path.display(),

@@ -1,14 +1,19 @@
 //! `rispa recover`: a cut recording's complete chunks into a finished file.
 
-use anyhow::{Context, Result};
-use rispa_mcap::recover::recover;
+use anyhow::{Context as _, Result};
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Recover, Step};
 
 use super::print;
 use crate::cli::RecoverArgs;
 
 pub fn run(args: &RecoverArgs) -> Result<()> {
-    let report = recover(&args.broken, &args.output)
-        .with_context(|| format!("cannot recover {}", args.broken.display()))?;
+    let report = Recover {
+        broken: args.broken.clone(),
+        output: args.output.clone(),
+    }
+    .run(&mut Context::new(Invocation::cli()))
+    .with_context(|| format!("cannot recover {}", args.broken.display()))?;
     if args.json {
         return print(&(serde_json::to_string_pretty(&report)? + "\n"));
     }

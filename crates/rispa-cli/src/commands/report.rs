@@ -1,18 +1,19 @@
 //! `rispa report`: a `ReportRequest` from the flags; prints the page's path.
 
 use anyhow::Result;
-use rispa_figures::report::ReportRequest;
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Report, Step};
 
 use super::print;
 use crate::cli::ReportArgs;
 
 pub fn run(args: &ReportArgs) -> Result<()> {
-    let summary = ReportRequest {
+    let summary = Report {
         inputs: args.inputs.clone(),
         output: args.output.clone(),
         options: super::plot::options(&args.size),
     }
-    .run()?;
+    .run(&mut Context::new(Invocation::cli()))?;
     for skipped in &summary.skipped {
         eprintln!("warning: left out {skipped}");
     }

@@ -1,7 +1,7 @@
 //! Algebraic Riccati equations (CARE, DARE) and the LQR gains built on them.
 //!
 //! Every solver validates its input, solves, and then checks its answer on the
-//! original data; it returns the stabilizing solution or a typed [`Error`]
+//! original data; it returns the stabilizing solution or a typed [`Error`](crate::Error)
 //! saying which condition failed, never a wrong $X$.
 //!
 //! # Method
@@ -168,20 +168,20 @@ use num_complex::Complex64;
 /// `solve_continuous_are(a, b, q, r, s=s)`.
 ///
 /// # Errors
-/// - [`Error::DimensionMismatch`], [`Error::NotFinite`], [`Error::NotSymmetric`]:
+/// - [`Error::DimensionMismatch`](crate::Error::DimensionMismatch), [`Error::NotFinite`](crate::Error::NotFinite), [`Error::NotSymmetric`](crate::Error::NotSymmetric):
 ///   malformed input;
-/// - [`Error::Singular`]: $R$ is (numerically) singular;
-/// - [`Error::NotPositiveSemidefinite`]: for a positive semidefinite weight,
+/// - [`Error::Singular`](crate::Error::Singular): $R$ is (numerically) singular;
+/// - [`Error::NotPositiveSemidefinite`](crate::Error::NotPositiveSemidefinite): for a positive semidefinite weight,
 ///   the computed X was (numerically) not;
-/// - [`Error::NotStabilizable`]: a mode of A with $\mathrm{Re}\,\lambda \ge 0$ cannot
+/// - [`Error::NotStabilizable`](crate::Error::NotStabilizable): a mode of A with $\mathrm{Re}\,\lambda \ge 0$ cannot
 ///   be moved by B;
-/// - [`Error::NotDetectable`]: a mode on the imaginary axis is not seen by $\tilde Q$,
+/// - [`Error::NotDetectable`](crate::Error::NotDetectable): a mode on the imaginary axis is not seen by $\tilde Q$,
 ///   so no stabilizing solution exists;
-/// - [`Error::EigenvaluesOnBoundary`]: the Hamiltonian has eigenvalues on, or
+/// - [`Error::EigenvaluesOnBoundary`](crate::Error::EigenvaluesOnBoundary): the Hamiltonian has eigenvalues on, or
 ///   numerically indistinguishable from, the imaginary axis;
-/// - [`Error::IllConditioned`]: the stable-subspace basis is (nearly) singular;
-/// - [`Error::NoConvergence`]: an eigenvalue iteration failed;
-/// - [`Error::ResidualTooLarge`], [`Error::UnstableClosedLoop`]: the answer failed
+/// - [`Error::IllConditioned`](crate::Error::IllConditioned): the stable-subspace basis is (nearly) singular;
+/// - [`Error::NoConvergence`](crate::Error::NoConvergence): an eigenvalue iteration failed;
+/// - [`Error::ResidualTooLarge`](crate::Error::ResidualTooLarge), [`Error::UnstableClosedLoop`](crate::Error::UnstableClosedLoop): the answer failed
 ///   its checks.
 ///
 /// # Examples
@@ -209,7 +209,7 @@ pub fn care(
 /// [`care`] with explicit [`RiccatiOptions`].
 ///
 /// # Errors
-/// As [`care`], and [`Error::InvalidParameter`] for a non-positive tolerance.
+/// As [`care`], and [`Error::InvalidParameter`](crate::Error::InvalidParameter) for a non-positive tolerance.
 pub fn care_with(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -229,8 +229,8 @@ pub fn care_with(
 /// `care(A, B, Q, R, S, E)`.
 ///
 /// # Errors
-/// As [`care`], and [`Error::DimensionMismatch`] / [`Error::NotFinite`] for a
-/// bad E, [`Error::Singular`] for a numerically singular one (reciprocal
+/// As [`care`], and [`Error::DimensionMismatch`](crate::Error::DimensionMismatch) / [`Error::NotFinite`](crate::Error::NotFinite) for a
+/// bad E, [`Error::Singular`](crate::Error::Singular) for a numerically singular one (reciprocal
 /// condition number at most [`E_CONDITION_LIMIT`]·nε).
 ///
 /// # Examples
@@ -265,7 +265,7 @@ pub fn care_generalized(
 /// checked on the complex data.
 ///
 /// # Errors
-/// As [`care_generalized`]; [`Error::NotSymmetric`] for Q or R not Hermitian.
+/// As [`care_generalized`]; [`Error::NotSymmetric`](crate::Error::NotSymmetric) for Q or R not Hermitian.
 ///
 /// # Examples
 /// ```
@@ -327,11 +327,11 @@ pub fn lqr(
 ///
 /// # Errors
 /// As [`care`], with the unit circle in place of the imaginary axis:
-/// [`Error::NotStabilizable`] for an uncontrollable mode with $|\lambda| \ge 1$,
-/// [`Error::NotDetectable`] for an unobservable mode on the unit circle,
-/// [`Error::NoConvergence`] if the doubling iteration does not converge within
+/// [`Error::NotStabilizable`](crate::Error::NotStabilizable) for an uncontrollable mode with $|\lambda| \ge 1$,
+/// [`Error::NotDetectable`](crate::Error::NotDetectable) for an unobservable mode on the unit circle,
+/// [`Error::NoConvergence`](crate::Error::NoConvergence) if the doubling iteration does not converge within
 /// [`MAX_DOUBLING_STEPS`] (symplectic eigenvalues on or too near the unit
-/// circle), and [`Error::UnstableClosedLoop`] carrying $\rho(A - BK) - 1$.
+/// circle), and [`Error::UnstableClosedLoop`](crate::Error::UnstableClosedLoop) carrying $\rho(A - BK) - 1$.
 ///
 /// # Examples
 /// ```
@@ -358,7 +358,7 @@ pub fn dare(
 /// [`dare`] with explicit [`RiccatiOptions`].
 ///
 /// # Errors
-/// As [`dare`], and [`Error::InvalidParameter`] for a non-positive tolerance.
+/// As [`dare`], and [`Error::InvalidParameter`](crate::Error::InvalidParameter) for a non-positive tolerance.
 pub fn dare_with(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -398,7 +398,7 @@ pub fn dare_generalized(
 /// takes complex arrays.
 ///
 /// # Errors
-/// As [`dare_generalized`]; [`Error::NotSymmetric`] for Q or R not Hermitian.
+/// As [`dare_generalized`]; [`Error::NotSymmetric`](crate::Error::NotSymmetric) for Q or R not Hermitian.
 pub fn dare_complex(
     a: &DMatrix<Complex64>,
     b: &DMatrix<Complex64>,

@@ -54,7 +54,7 @@ impl<I: I2c> MuxRoute<I> {
     /// port (five VCNL4010s at 0x13 on each would answer together).
     ///
     /// # Errors
-    /// [`Error::InvalidSetting`](crate::Error::InvalidSetting) for a port above 7.
+    /// [`Error::InvalidSetting`] for a port above 7.
     pub fn new(mux: Tca9548a<I>, port: u8, release_after: bool) -> Result<Self> {
         check_mux_port(port)?;
         Ok(Self {

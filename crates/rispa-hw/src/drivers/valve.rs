@@ -12,7 +12,7 @@
 //! [`I2cValve`] is one channel: [`ValveKind::Bipolar`] (one proportional
 //! valve for −80 … +140 kPa) or [`ValveKind::DualRegulator`] (a vacuum and a
 //! pressure regulator and a 3/2 selector valve), optionally with the SPA's
-//! own pressure sensor. Each defines its safe state ([`I2cValve::vent`]).
+//! own pressure sensor. Each defines its safe state ([`I2cValve::vent_on_channel`]).
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::I2c;
