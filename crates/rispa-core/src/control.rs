@@ -30,8 +30,8 @@ use num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 use serde::Serialize;
 
-use crate::error::{Error, Result};
-use crate::model::{laplacian_eigenvalues, PlantStructure, RingModel, DENSE_MAX_SPAS};
+use crate::error::Result;
+use crate::model::{check_dense_size, laplacian_eigenvalues, PlantStructure, RingModel};
 use crate::params::LqrWeights;
 use crate::riccati;
 use crate::units::pa_to_kpa;
@@ -281,6 +281,9 @@ pub struct BlockSolution {
     pub relative_residual: f64,
 }
 
+/// Most SPAs for which reports and files carry the dense gain (64² entries).
+pub const DENSE_GAIN_MAX_SPAS: usize = 64;
+
 /// An LQR design: the weights, the structured gain and its checks.
 #[derive(Debug, Clone)]
 pub struct LqrDesign {
@@ -343,7 +346,7 @@ impl LqrDesign {
     /// # Errors
     /// Whatever the Riccati solver reports (it checks residual and
     /// stability); [`Error::InvalidParameter`] for a coupled ring of
-    /// differing SPAs larger than [`DENSE_MAX_SPAS`].
+    /// differing SPAs larger than [`crate::model::DENSE_MAX_SPAS`].
     pub fn new(model: &RingModel) -> Result<Self> {
         let weights = model.params().weights.clone();
         let q_block = [
@@ -397,15 +400,7 @@ impl LqrDesign {
                 (gain, DesignMethod::PerFrequency, None)
             }
             PlantStructure::Dense => {
-                if n > DENSE_MAX_SPAS {
-                    return Err(Error::invalid(
-                        "spas",
-                        n as f64,
-                        format!(
-                            "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ (no structure: a dense Riccati solve); give identical SPAs (no fabrication_spread, no spa_override) or no coupling"
-                        ),
-                    ));
-                }
+                check_dense_size(n)?;
                 let ss = model.state_space();
                 let (q, r) = bryson_weights(n, &weights);
                 let solution = riccati::care(&ss.a, &ss.b, &q, &r, None)?;
@@ -452,6 +447,20 @@ impl LqrDesign {
     /// Eigenvalues of $A - BK$ (1/s).
     pub fn closed_loop_poles(&self) -> &[Complex64] {
         &self.closed_loop_poles
+    }
+
+    /// Every closed-loop pole as `[re, im]` (1/s), as reports and files record them.
+    pub fn closed_loop_poles_re_im(&self) -> Vec<[f64; 2]> {
+        self.closed_loop_poles
+            .iter()
+            .map(|p| [p.re, p.im])
+            .collect()
+    }
+
+    /// The whole gain row by row (Pa/m, Pa·s/m), for rings of up to
+    /// [`DENSE_GAIN_MAX_SPAS`] SPAs (as reports and files record it).
+    pub fn dense_gain_record(&self) -> Option<Vec<Vec<f64>>> {
+        self.gain.dense_rows(DENSE_GAIN_MAX_SPAS)
     }
 
     /// The dense weights (Q, R) of the design (O(n²) memory).
@@ -702,7 +711,7 @@ mod tests {
 
     #[test]
     fn a_large_unstructured_ring_is_refused_in_one_line() {
-        let err = LqrDesign::new(&model(DENSE_MAX_SPAS + 1, 10.0, 0.05)).unwrap_err();
+        let err = LqrDesign::new(&model(crate::model::DENSE_MAX_SPAS + 1, 10.0, 0.05)).unwrap_err();
         let text = err.to_string();
         assert!(
             text.contains("at most 400 SPAs") && !text.contains('\n'),

@@ -45,7 +45,7 @@ pub struct DesignReport {
     /// The static map of SPA 0 at the valve's ends, 0 kPa and 80 kPa.
     pub static_map: Vec<StaticPoint>,
     /// The whole gain K, row by row (Pa/m on positions, Pa·s/m on velocities),
-    /// for rings of up to [`DesignReport::DENSE_GAIN_MAX_SPAS`] SPAs.
+    /// for rings of up to [`crate::control::DENSE_GAIN_MAX_SPAS`] SPAs.
     pub gain_si: Option<Vec<Vec<f64>>>,
     /// The gain in its structure (per SPA, circulant kernels or dense).
     pub gain_structured: GainRecord,
@@ -57,11 +57,6 @@ pub struct DesignReport {
     pub closed_loop_poles_per_s: Vec<[f64; 2]>,
     /// The largest relative CARE residual of the design.
     pub care_relative_residual: f64,
-}
-
-impl DesignReport {
-    /// Most SPAs for which the report carries the dense gain.
-    pub const DENSE_GAIN_MAX_SPAS: usize = 64;
 }
 
 impl DesignRequest {
@@ -114,7 +109,6 @@ impl DesignRequest {
         let own = design.gain.own(0);
         // Pa/m → kPa/mm: one kPa per mm is 10⁶ Pa/m.
         let per_mm = |pa_per_m: f64| pa_to_kpa(pa_per_m) / m_to_mm(1.0);
-        let gain_si = design.gain.dense_rows(DesignReport::DENSE_GAIN_MAX_SPAS);
         Ok(DesignReport {
             occlusion: self.occlusion,
             tip_width_mm: m_to_mm(tip_width_m),
@@ -123,15 +117,11 @@ impl DesignRequest {
             spas: n,
             fits: n <= fit,
             static_map,
-            gain_si,
+            gain_si: design.dense_gain_record(),
             gain_structured: design.gain.describe(),
             position_gain_kpa_per_mm: per_mm(own[0]),
             velocity_gain_kpa_s_per_mm: per_mm(own[1]),
-            closed_loop_poles_per_s: design
-                .closed_loop_poles()
-                .iter()
-                .map(|p| [p.re, p.im])
-                .collect(),
+            closed_loop_poles_per_s: design.closed_loop_poles_re_im(),
             care_relative_residual: design.relative_residual,
         })
     }

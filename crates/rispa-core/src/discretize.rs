@@ -27,7 +27,7 @@ use rustfft::Fft;
 
 use crate::control::{dft, fft_pair, idft_real, Gain};
 use crate::error::{ensure_finite, Error, Result};
-use crate::model::{laplacian_eigenvalues, PlantStructure, RingModel, DENSE_MAX_SPAS};
+use crate::model::{check_dense_size, laplacian_eigenvalues, PlantStructure, RingModel};
 
 /// Largest relative disagreement allowed between $e^{M}$ and $(e^{M/2})^2$.
 pub const EXPM_TOLERANCE: f64 = 1e-9;
@@ -222,15 +222,7 @@ impl ExactPlant {
                 }
             }
             PlantStructure::Dense => {
-                if n > DENSE_MAX_SPAS {
-                    return Err(Error::invalid(
-                        "spas",
-                        n as f64,
-                        format!(
-                            "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ"
-                        ),
-                    ));
-                }
+                check_dense_size(n)?;
                 let ss = model.state_space();
                 let mut m = DMatrix::zeros(3 * n + 1, 3 * n + 1);
                 m.view_mut((0, 0), (2 * n, 2 * n))
@@ -575,11 +567,11 @@ mod tests {
 
     #[test]
     fn too_many_differing_coupled_spas_are_refused() {
-        let ring = model(DENSE_MAX_SPAS + 1, 80.0, 0.1);
+        let ring = model(crate::model::DENSE_MAX_SPAS + 1, 80.0, 0.1);
         assert!(matches!(ring.structure(), PlantStructure::Dense));
         let err = ExactPlant::new(&ring, 0.05).unwrap_err().to_string();
         assert!(
-            err.contains(&format!("at most {DENSE_MAX_SPAS} SPAs")),
+            err.contains(&format!("at most {} SPAs", crate::model::DENSE_MAX_SPAS)),
             "{err}"
         );
     }

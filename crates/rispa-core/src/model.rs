@@ -84,6 +84,24 @@ impl PlantStructure {
 /// 2n × 2n algebra (the LQR's Riccati solve grows as n³).
 pub const DENSE_MAX_SPAS: usize = 400;
 
+/// Refuses a ring without structure above [`DENSE_MAX_SPAS`] SPAs, saying how
+/// to give it one: the one check the LQR design and the exact plant share.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] on `spas`.
+pub fn check_dense_size(n_spas: usize) -> Result<()> {
+    if n_spas > DENSE_MAX_SPAS {
+        return Err(Error::invalid(
+            "spas",
+            n_spas as f64,
+            format!(
+                "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ (no structure: dense algebra); give identical SPAs (no fabrication_spread, no spa_override) or no coupling"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// A validated ring and its linear model.
 #[derive(Debug, Clone)]
 pub struct RingModel {

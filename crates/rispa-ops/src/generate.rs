@@ -247,9 +247,6 @@ pub struct ControllerRecord {
     pub sampled_spectral_radius: f64,
 }
 
-/// Most SPAs for which the controller record carries the dense gain.
-pub const DENSE_GAIN_MAX_SPAS: usize = 64;
-
 impl ControllerRecord {
     /// The record of `design` for a ring of `n_spas`.
     pub fn of(spec: &ControllerSpec, design: &LqrDesign, sampled_spectral_radius: f64) -> Self {
@@ -269,13 +266,9 @@ impl ControllerRecord {
             q_per_spa: design.q_block,
             r_per_spa: design.r_block,
             method: design.method,
-            gain: design.gain.dense_rows(DENSE_GAIN_MAX_SPAS),
+            gain: design.dense_gain_record(),
             gain_structured: design.gain.describe(),
-            closed_loop_poles_per_s: design
-                .closed_loop_poles()
-                .iter()
-                .map(|p| [p.re, p.im])
-                .collect(),
+            closed_loop_poles_per_s: design.closed_loop_poles_re_im(),
             care_relative_residual: design.relative_residual,
             sampled_spectral_radius,
         }
