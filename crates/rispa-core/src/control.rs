@@ -345,7 +345,7 @@ impl LqrDesign {
     ///
     /// # Errors
     /// Whatever the Riccati solver reports (it checks residual and
-    /// stability); [`Error::InvalidParameter`] for a coupled ring of
+    /// stability); [`Error::InvalidParameter`](crate::Error::InvalidParameter) for a coupled ring of
     /// differing SPAs larger than [`crate::model::DENSE_MAX_SPAS`].
     pub fn new(model: &RingModel) -> Result<Self> {
         let weights = model.params().weights.clone();
