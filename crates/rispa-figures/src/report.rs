@@ -9,20 +9,29 @@
 //! and per recording the table of every SPA; then the trajectories with
 //! their ring shapes (Fig. 6), the design figure, and the provenance of
 //! every file.
+//!
+//! [`ReportRequest::run`] goes in four steps: *gather* reads and classifies
+//! the files, *analyse* turns them into a [`Page`] (the tables as text, the
+//! figures as inline SVG), *render* fills the askama template
+//! `templates/report.html` with it, and *write* puts the page on disk
+//! through the temporary-then-rename output of the other requests. The
+//! template escapes every text with the crate's XML escaper
+//! (`askama.toml`); only the SVG figures, which this crate wrote and
+//! escaped itself, go in unescaped.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use askama::Template;
 use rispa_core::scenario::Scenario;
 use rispa_core::units::ratio_to_percent;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::source::{pct, Content, Source};
-use crate::svg::escape;
 use crate::{check_output, kinds::has_extension, render, write_output, FigureKind, PlotOptions};
 use rispa_analysis::analysis::{analyze, median, Analysis, AnalysisOptions};
+use rispa_analysis::calibration::{Calibration, SensorModel};
 
 /// The paper's reported numbers (Hashem et al.; DESIGN.md, "Facts from the paper").
 pub mod paper {
@@ -174,51 +183,514 @@ impl Experiment {
     }
 }
 
-/// The page being written, with its counts.
+/// A table of the page: its class, its head and its rows, as text.
+struct Table {
+    class: &'static str,
+    head: Vec<&'static str>,
+    rows: Vec<Vec<String>>,
+}
+
+/// A figure of the page: the SVG drawn with its caption, or why none could be drawn.
+enum PageFigure {
+    Drawn {
+        kind: FigureKind,
+        svg: String,
+        caption: String,
+    },
+    Missing {
+        kind: FigureKind,
+        why: String,
+    },
+}
+
+impl PageFigure {
+    /// Draws the figure of `kind` for `sources`.
+    fn draw(kind: FigureKind, sources: &[&Source], caption: &str, options: &PlotOptions) -> Self {
+        match render(kind, sources, options) {
+            Ok((svg, _)) => Self::Drawn {
+                kind,
+                svg,
+                caption: caption.to_string(),
+            },
+            Err(e) => Self::Missing {
+                kind,
+                why: e.to_string(),
+            },
+        }
+    }
+}
+
+/// One calibration: its figure and the table of its SPAs and sensors.
+struct CalibrationSection {
+    name: String,
+    figure: PageFigure,
+    table: Table,
+}
+
+/// A rig recording that could not be analysed, and why.
+struct NotAnalysed {
+    name: String,
+    why: String,
+}
+
+/// The groups of one experiment, under its heading.
+struct ExperimentSection {
+    experiment: Experiment,
+    groups: Vec<GroupSection>,
+}
+
+/// The recordings of one experiment and one control: the summary table, the figures, the per-SPA tables.
+struct GroupSection {
+    control: String,
+    table: Table,
+    figures: Vec<PageFigure>,
+    members: Vec<MemberSection>,
+}
+
+/// The per-SPA table of one recording.
+struct MemberSection {
+    name: String,
+    repeats: usize,
+    measurement: String,
+    table: Table,
+}
+
+/// The paper's symmetric results, said under the groups.
+struct SymmetricNote {
+    errors: String,
+    settling_secs: f64,
+}
+
+/// One trajectory and its figures.
+struct TrajectorySection {
+    name: String,
+    figures: Vec<PageFigure>,
+}
+
+/// The whole page, ready for its template (`templates/report.html`).
+#[derive(Template)]
+#[template(path = "report.html")]
 struct Page {
-    html: String,
-    figures: usize,
-    tables: usize,
-    options: PlotOptions,
+    style: &'static str,
+    files: usize,
+    inputs: String,
+    written: String,
+    version: &'static str,
+    final_window_secs: f64,
+    calibrations: Vec<CalibrationSection>,
+    not_analysed: Vec<NotAnalysed>,
+    experiments: Vec<ExperimentSection>,
+    symmetric_note: Option<SymmetricNote>,
+    trajectories: Vec<TrajectorySection>,
+    design: PageFigure,
+    provenance: Table,
+    skipped: Vec<String>,
 }
 
 impl Page {
-    fn figure(&mut self, kind: FigureKind, sources: &[&Source], caption: &str) {
-        match render(kind, sources, &self.options) {
-            Ok((svg, _)) => {
-                let _ = writeln!(
-                    self.html,
-                    "<figure class=\"{kind}\">{svg}<figcaption>{}</figcaption></figure>",
-                    escape(caption)
-                );
-                self.figures += 1;
-            }
-            Err(e) => {
-                let _ = writeln!(
-                    self.html,
-                    "<p class=\"note\">No {kind} figure: {}</p>",
-                    escape(&e.to_string())
-                );
-            }
-        }
+    /// Every figure of the page, drawn or not.
+    fn figures(&self) -> impl Iterator<Item = &PageFigure> {
+        let calibrations = self.calibrations.iter().map(|c| &c.figure);
+        let groups = self.groups().flat_map(|g| &g.figures);
+        let trajectories = self.trajectories.iter().flat_map(|t| &t.figures);
+        calibrations
+            .chain(groups)
+            .chain(trajectories)
+            .chain(std::iter::once(&self.design))
     }
 
-    fn table(&mut self, head: &[&str], rows: &[Vec<String>], class: &str) {
-        self.html
-            .push_str(&format!("<table class=\"{class}\"><thead><tr>"));
-        for h in head {
-            let _ = write!(self.html, "<th>{}</th>", escape(h));
-        }
-        self.html.push_str("</tr></thead><tbody>\n");
-        for row in rows {
-            self.html.push_str("<tr>");
-            for cell in row {
-                let _ = write!(self.html, "<td>{}</td>", escape(cell));
+    /// Every table of the page.
+    fn tables(&self) -> impl Iterator<Item = &Table> {
+        let calibrations = self.calibrations.iter().map(|c| &c.table);
+        let groups = self
+            .groups()
+            .flat_map(|g| std::iter::once(&g.table).chain(g.members.iter().map(|m| &m.table)));
+        calibrations
+            .chain(groups)
+            .chain(std::iter::once(&self.provenance))
+    }
+
+    fn groups(&self) -> impl Iterator<Item = &GroupSection> {
+        self.experiments.iter().flat_map(|e| &e.groups)
+    }
+
+    /// Figures drawn (the ones that could not be are a note on the page).
+    fn drawn_figures(&self) -> usize {
+        self.figures()
+            .filter(|f| matches!(f, PageFigure::Drawn { .. }))
+            .count()
+    }
+}
+
+/// The files of a report, read and sorted out.
+struct Gathered {
+    sources: Vec<Source>,
+    /// Files of the directories left out, with the reason.
+    skipped: Vec<String>,
+}
+
+/// Reads the files of `inputs`; a staircase whose calibration is one of the JSONs is shown with it, not again.
+fn gather(inputs: &[PathBuf], output: &Path) -> Result<Gathered> {
+    let (mut sources, skipped) = expand(inputs, output)?;
+    let jsons: Vec<Calibration> = sources
+        .iter()
+        .filter(|s| matches!(s.content, Content::Calibration { .. }))
+        .filter_map(|s| s.calibration().cloned())
+        .collect();
+    sources.retain(|s| match &s.content {
+        Content::Staircase {
+            calibration: Some(c),
+            ..
+        } => !jsons.iter().any(|j| crate::source::same_calibration(j, c)),
+        _ => true,
+    });
+    Ok(Gathered { sources, skipped })
+}
+
+/// Analyses the recordings, draws the figures and fills the tables of the page.
+fn analyse(gathered: &Gathered, inputs: &[PathBuf], options: &PlotOptions) -> Page {
+    let sources = &gathered.sources;
+    let (groups, not_analysed) = rig_groups(sources);
+    Page {
+        style: STYLE,
+        files: sources.len(),
+        inputs: inputs
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        written: utc(rispa_mcap::provenance::now_ns()),
+        version: env!("CARGO_PKG_VERSION"),
+        final_window_secs: AnalysisOptions::default().final_window_secs,
+        calibrations: calibration_sections(sources, options),
+        not_analysed,
+        symmetric_note: symmetric_note(&groups),
+        experiments: experiment_sections(&groups, options),
+        trajectories: trajectory_sections(sources, options),
+        design: design_figure(sources, options),
+        provenance: Table {
+            class: "provenance",
+            head: PROVENANCE_HEAD.to_vec(),
+            rows: provenance_rows(sources),
+        },
+        skipped: gathered.skipped.clone(),
+    }
+}
+
+const CALIBRATION_HEAD: [&str; 7] = [
+    "SPA",
+    "occlusion over the valve range",
+    "map interpolation RMS",
+    "sensor law",
+    "sensor RMS",
+    "sensor max",
+    "points",
+];
+
+const SPA_HEAD: [&str; 8] = [
+    "SPA",
+    "target",
+    "final (median ± std)",
+    "error",
+    "settling / tracking",
+    "truth error",
+    "hold kPa",
+    "region",
+];
+
+const PROVENANCE_HEAD: [&str; 9] = [
+    "file",
+    "what",
+    "made by",
+    "command line",
+    "rispa",
+    "started",
+    "seed",
+    "inputs",
+    "contents",
+];
+
+/// The head of an experiment's summary table: sine tracking shows its tracking, steps their settling.
+fn results_head(experiment: Experiment) -> Vec<&'static str> {
+    let sine = experiment == Experiment::Sine;
+    vec![
+        "recording",
+        "target",
+        "final (median ± std)",
+        "error",
+        if sine {
+            "tracking std (median over SPAs)"
+        } else {
+            "|error| (median over SPAs)"
+        },
+        if sine {
+            "tracking std"
+        } else {
+            "settling (2 %)"
+        },
+        "truth |error|",
+        "the paper",
+    ]
+}
+
+/// Each calibration with its figure and table.
+fn calibration_sections(sources: &[Source], options: &PlotOptions) -> Vec<CalibrationSection> {
+    sources
+        .iter()
+        .filter_map(|source| Some((source, source.calibration()?)))
+        .map(|(source, calibration)| CalibrationSection {
+            name: source.name(),
+            figure: PageFigure::draw(
+                FigureKind::Calibration,
+                &[source],
+                &format!(
+                    "{}: (a) the staircase, (b) the reference occlusion of each SPA, (c) pressure → occlusion per SPA with the mean ± std of all SPAs, (d) counts → occlusion per sensor.",
+                    source.describe()
+                ),
+                options,
+            ),
+            table: Table {
+                class: "calibration",
+                head: CALIBRATION_HEAD.to_vec(),
+                rows: calibration_rows(calibration),
+            },
+        })
+        .collect()
+}
+
+/// One row per SPA and its sensor: the map's range and fit, the sensor's law and residuals.
+fn calibration_rows(calibration: &Calibration) -> Vec<Vec<String>> {
+    calibration
+        .spas
+        .iter()
+        .zip(&calibration.sensors)
+        .enumerate()
+        .map(|(i, (spa, sensor))| {
+            vec![
+                i.to_string(),
+                format!(
+                    "{} … {}",
+                    percent2(spa.occlusion_range.0),
+                    percent2(spa.occlusion_range.1)
+                ),
+                percent2(spa.interpolation_rms),
+                match sensor.model {
+                    SensorModel::InverseSquare { .. } => "inverse square".to_string(),
+                    SensorModel::Piecewise { .. } => "piecewise linear".to_string(),
+                },
+                percent2(sensor.rms_residual),
+                percent2(sensor.max_residual),
+                sensor.points.to_string(),
+            ]
+        })
+        .collect()
+}
+
+/// The rig recordings with their analyses, by experiment and then by control.
+type Groups<'a> = BTreeMap<(Experiment, String), Vec<(&'a Source, Analysis)>>;
+
+/// Analyses every rig recording and groups it; the ones that cannot be analysed are noted.
+fn rig_groups(sources: &[Source]) -> (Groups<'_>, Vec<NotAnalysed>) {
+    let mut groups = Groups::new();
+    let mut not_analysed = Vec::new();
+    for source in sources
+        .iter()
+        .filter(|s| matches!(s.content, Content::Rig(_)))
+    {
+        let Some(recording) = source.recording() else {
+            continue;
+        };
+        match analyze(recording, &AnalysisOptions::default()) {
+            Ok(analysis) => {
+                let experiment = Experiment::of(source.scenario().as_ref());
+                groups
+                    .entry((experiment, control(source, sources)))
+                    .or_default()
+                    .push((source, analysis));
             }
-            self.html.push_str("</tr>\n");
+            Err(e) => not_analysed.push(NotAnalysed {
+                name: source.name(),
+                why: e.to_string(),
+            }),
         }
-        self.html.push_str("</tbody></table>\n");
-        self.tables += 1;
+    }
+    (groups, not_analysed)
+}
+
+/// How a recording was controlled, as its group's heading says it.
+fn control(source: &Source, sources: &[Source]) -> String {
+    match source.control().as_deref() {
+        Some("closed_loop") => "Closed loop (online LQR on the calibrated sensors)".to_string(),
+        _ => match replayed_map(source, sources) {
+            Some(m) if m.starts_with("calibrated") => {
+                "Open loop, trajectories with the calibrated feed-forward".to_string()
+            }
+            Some(_) => {
+                "Open loop, the linear model's trajectories (the paper's method)".to_string()
+            }
+            None => "Open loop".to_string(),
+        },
+    }
+}
+
+/// The groups under their experiments' headings, in the order of the experiments.
+fn experiment_sections(groups: &Groups<'_>, options: &PlotOptions) -> Vec<ExperimentSection> {
+    let mut sections: Vec<ExperimentSection> = Vec::new();
+    for ((experiment, control), members) in groups {
+        let group = group_section(*experiment, control, members, options);
+        match sections.last_mut() {
+            Some(section) if section.experiment == *experiment => section.groups.push(group),
+            _ => sections.push(ExperimentSection {
+                experiment: *experiment,
+                groups: vec![group],
+            }),
+        }
+    }
+    sections
+}
+
+const RECORDING_CAPTION: &str = "Per SPA: the median over repeats of the calibrated sensor occlusion with a ±1 standard deviation band, the mock rig's truth (dotted), the reference (red dashed) and the simulation of the replayed trajectory (dash-dot).";
+const RECORDING_SHAPE_CAPTION: &str = "The ring at chosen times (median over repeats), the reference dashed in red, the truth dotted.";
+
+/// One group: its summary table, its figures and the per-SPA table of each recording.
+fn group_section(
+    experiment: Experiment,
+    control: &str,
+    members: &[(&Source, Analysis)],
+    options: &PlotOptions,
+) -> GroupSection {
+    let refs: Vec<&Source> = members.iter().map(|(s, _)| *s).collect();
+    let mut figures = vec![PageFigure::draw(
+        FigureKind::Recording,
+        &refs,
+        RECORDING_CAPTION,
+        options,
+    )];
+    if experiment == Experiment::Asymmetric {
+        figures.push(PageFigure::draw(
+            FigureKind::Shape,
+            &refs,
+            RECORDING_SHAPE_CAPTION,
+            options,
+        ));
+    }
+    GroupSection {
+        control: control.to_string(),
+        table: Table {
+            class: "results",
+            head: results_head(experiment),
+            rows: members
+                .iter()
+                .map(|(s, a)| summary_row(s, a, experiment))
+                .collect(),
+        },
+        figures,
+        members: members
+            .iter()
+            .map(|(source, analysis)| MemberSection {
+                name: source.name(),
+                repeats: analysis.repeats,
+                measurement: analysis.measurement.clone(),
+                table: Table {
+                    class: "spas",
+                    head: SPA_HEAD.to_vec(),
+                    rows: spa_rows(analysis),
+                },
+            })
+            .collect(),
+    }
+}
+
+/// The paper's symmetric errors, when the page shows symmetric steps.
+fn symmetric_note(groups: &Groups<'_>) -> Option<SymmetricNote> {
+    groups
+        .keys()
+        .any(|(e, _)| *e == Experiment::Symmetric)
+        .then(|| SymmetricNote {
+            errors: paper::SYMMETRIC_ERRORS
+                .iter()
+                .map(|(_, e)| percent2(*e))
+                .collect::<Vec<_>>()
+                .join(", "),
+            settling_secs: paper::SETTLING_SECS,
+        })
+}
+
+/// Each trajectory with its figure and its ring shapes.
+fn trajectory_sections(sources: &[Source], options: &PlotOptions) -> Vec<TrajectorySection> {
+    sources
+        .iter()
+        .filter(|s| matches!(s.content, Content::Trajectory(_)))
+        .map(|source| TrajectorySection {
+            name: source.name(),
+            figures: vec![
+                PageFigure::draw(
+                    FigureKind::Trajectory,
+                    &[source],
+                    &format!("{}: occlusion and pressure per SPA, the reference dashed, the valve range dotted.", source.describe()),
+                    options,
+                ),
+                PageFigure::draw(
+                    FigureKind::Shape,
+                    &[source],
+                    "The ring at chosen times: the lumen polygon through the tips, the reference dashed in red.",
+                    options,
+                ),
+            ],
+        })
+        .collect()
+}
+
+/// The design figure, with the ring parameters of the first file that has them.
+fn design_figure(sources: &[Source], options: &PlotOptions) -> PageFigure {
+    let with_params: Vec<&Source> = sources
+        .iter()
+        .filter(|s| s.parameters().is_some())
+        .take(1)
+        .collect();
+    PageFigure::draw(
+        FigureKind::Design,
+        &with_params,
+        "The most SPAs of the tip width that fit side by side at each symmetric occlusion.",
+        options,
+    )
+}
+
+impl ReportRequest {
+    /// Reads every file, analyses the recordings, draws the figures and writes the page.
+    ///
+    /// # Errors
+    /// [`Error::FigureOutput`] for an output that is not an `.html` name in
+    /// an existing directory, [`Error::Options`] for bad options or no rispa
+    /// file at all, a file given by name that cannot be read; write errors.
+    /// Files of a directory that cannot be read are listed, not fatal.
+    pub fn run(&self) -> Result<ReportSummary> {
+        self.check()?;
+        let gathered = gather(&self.inputs, &self.output)?;
+        let page = analyse(&gathered, &self.inputs, &self.options);
+        let html = page.render().map_err(|e| Error::Figure {
+            message: format!("the report page cannot be rendered: {e}"),
+        })?;
+        write_output(&self.output, html.as_bytes())?;
+        Ok(ReportSummary {
+            path: self.output.clone(),
+            files: gathered.sources.len(),
+            figures: page.drawn_figures(),
+            tables: page.tables().count(),
+            skipped: gathered.skipped,
+        })
+    }
+
+    /// Checks the output name and the options before anything is read.
+    fn check(&self) -> Result<()> {
+        if !(has_extension(&self.output, "html") || has_extension(&self.output, "htm")) {
+            return Err(Error::FigureOutput {
+                path: self.output.clone(),
+                why: "give a .html file name".into(),
+            });
+        }
+        check_output(&self.output)?;
+        self.options.validate()
     }
 }
 
@@ -431,323 +903,6 @@ th{background:#f2f2f2}td:first-child,th:first-child{text-align:left}table.proven
 figure{margin:1em 0}figure svg{max-width:100%;height:auto;display:block}figcaption{font-size:.85em;color:#555}\
 .note{color:#666;font-size:.9em}details{margin:.5em 0}summary{cursor:pointer}";
 
-impl ReportRequest {
-    /// Reads every file, analyses the recordings, draws the figures and writes the page.
-    ///
-    /// # Errors
-    /// [`Error::FigureOutput`] for an output that is not an `.html` name in
-    /// an existing directory, [`Error::Options`] for bad options or no rispa
-    /// file at all, a file given by name that cannot be read; write errors.
-    /// Files of a directory that cannot be read are listed, not fatal.
-    pub fn run(&self) -> Result<ReportSummary> {
-        if !(has_extension(&self.output, "html") || has_extension(&self.output, "htm")) {
-            return Err(Error::FigureOutput {
-                path: self.output.clone(),
-                why: "give a .html file name".into(),
-            });
-        }
-        check_output(&self.output)?;
-        self.options.validate()?;
-        let (mut sources, skipped) = expand(&self.inputs, &self.output)?;
-        // A staircase whose calibration is one of the JSONs is shown with it.
-        let jsons: Vec<rispa_analysis::calibration::Calibration> = sources
-            .iter()
-            .filter(|s| matches!(s.content, Content::Calibration { .. }))
-            .filter_map(|s| s.calibration().cloned())
-            .collect();
-        sources.retain(|s| match &s.content {
-            Content::Staircase {
-                calibration: Some(c),
-                ..
-            } => !jsons.iter().any(|j| crate::source::same_calibration(j, c)),
-            _ => true,
-        });
-        let mut page = Page {
-            html: String::new(),
-            figures: 0,
-            tables: 0,
-            options: self.options.clone(),
-        };
-        let _ = write!(
-            page.html,
-            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rispa report</title><style>{STYLE}</style></head><body>\n\
-             <h1>rispa report</h1>\n<p>{} files from {}, written {} by rispa {}. Occlusion is the radial ratio q/R0 of each SPA, in percent; \
-             final = mean over the last {} s of a repeat; median ± standard deviation over repeats; error = median − target.</p>\n",
-            sources.len(),
-            escape(
-                &self
-                    .inputs
-                    .iter()
-                    .map(|p| p.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            utc(rispa_mcap::provenance::now_ns()),
-            env!("CARGO_PKG_VERSION"),
-            AnalysisOptions::default().final_window_secs
-        );
-
-        // Calibration.
-        let calibrations: Vec<&Source> = sources
-            .iter()
-            .filter(|s| s.calibration().is_some())
-            .collect();
-        if !calibrations.is_empty() {
-            page.html.push_str("<h2>Calibration (Fig. 8)</h2>\n");
-            for source in &calibrations {
-                let _ = writeln!(page.html, "<h3>{}</h3>", escape(&source.name()));
-                page.figure(
-                    FigureKind::Calibration,
-                    &[source],
-                    &format!(
-                        "{}: (a) the staircase, (b) the reference occlusion of each SPA, (c) pressure → occlusion per SPA with the mean ± std of all SPAs, (d) counts → occlusion per sensor.",
-                        source.describe()
-                    ),
-                );
-                if let Some(c) = source.calibration() {
-                    let rows: Vec<Vec<String>> = c
-                        .spas
-                        .iter()
-                        .zip(&c.sensors)
-                        .enumerate()
-                        .map(|(i, (spa, sensor))| {
-                            vec![
-                                i.to_string(),
-                                format!(
-                                    "{} … {}",
-                                    percent2(spa.occlusion_range.0),
-                                    percent2(spa.occlusion_range.1)
-                                ),
-                                percent2(spa.interpolation_rms),
-                                match sensor.model {
-                                    rispa_analysis::calibration::SensorModel::InverseSquare {
-                                        ..
-                                    } => "inverse square".to_string(),
-                                    rispa_analysis::calibration::SensorModel::Piecewise {
-                                        ..
-                                    } => "piecewise linear".to_string(),
-                                },
-                                percent2(sensor.rms_residual),
-                                percent2(sensor.max_residual),
-                                sensor.points.to_string(),
-                            ]
-                        })
-                        .collect();
-                    page.table(
-                        &[
-                            "SPA",
-                            "occlusion over the valve range",
-                            "map interpolation RMS",
-                            "sensor law",
-                            "sensor RMS",
-                            "sensor max",
-                            "points",
-                        ],
-                        &rows,
-                        "calibration",
-                    );
-                }
-            }
-        }
-
-        // Rig recordings, by experiment, then by control and the replayed trajectory's map.
-        let mut groups: BTreeMap<(Experiment, String), Vec<(&Source, Analysis)>> = BTreeMap::new();
-        for source in sources
-            .iter()
-            .filter(|s| matches!(s.content, Content::Rig(_)))
-        {
-            let Some(recording) = source.recording() else {
-                continue;
-            };
-            let analysis = match analyze(recording, &AnalysisOptions::default()) {
-                Ok(a) => a,
-                Err(e) => {
-                    let _ = writeln!(
-                        page.html,
-                        "<p class=\"note\">{}: not analysed: {}</p>",
-                        escape(&source.name()),
-                        escape(&e.to_string())
-                    );
-                    continue;
-                }
-            };
-            let control = match source.control().as_deref() {
-                Some("closed_loop") => {
-                    "Closed loop (online LQR on the calibrated sensors)".to_string()
-                }
-                _ => match replayed_map(source, &sources) {
-                    Some(m) if m.starts_with("calibrated") => {
-                        "Open loop, trajectories with the calibrated feed-forward".to_string()
-                    }
-                    Some(_) => "Open loop, the linear model's trajectories (the paper's method)"
-                        .to_string(),
-                    None => "Open loop".to_string(),
-                },
-            };
-            let experiment = Experiment::of(source.scenario().as_ref());
-            groups
-                .entry((experiment, control))
-                .or_default()
-                .push((source, analysis));
-        }
-        let mut last_experiment = None;
-        for ((experiment, control), members) in &groups {
-            if last_experiment != Some(*experiment) {
-                let _ = writeln!(page.html, "<h2>{}</h2>", experiment.heading());
-                last_experiment = Some(*experiment);
-            }
-            let _ = writeln!(page.html, "<h3>{}</h3>", escape(control));
-            let rows: Vec<Vec<String>> = members
-                .iter()
-                .map(|(s, a)| summary_row(s, a, *experiment))
-                .collect();
-            let ours = if *experiment == Experiment::Sine {
-                "tracking std (median over SPAs)"
-            } else {
-                "|error| (median over SPAs)"
-            };
-            page.table(
-                &[
-                    "recording",
-                    "target",
-                    "final (median ± std)",
-                    "error",
-                    ours,
-                    if *experiment == Experiment::Sine {
-                        "tracking std"
-                    } else {
-                        "settling (2 %)"
-                    },
-                    "truth |error|",
-                    "the paper",
-                ],
-                &rows,
-                "results",
-            );
-            let refs: Vec<&Source> = members.iter().map(|(s, _)| *s).collect();
-            page.figure(
-                FigureKind::Recording,
-                &refs,
-                "Per SPA: the median over repeats of the calibrated sensor occlusion with a ±1 standard deviation band, the mock rig's truth (dotted), the reference (red dashed) and the simulation of the replayed trajectory (dash-dot).",
-            );
-            if *experiment == Experiment::Asymmetric {
-                page.figure(
-                    FigureKind::Shape,
-                    &refs,
-                    "The ring at chosen times (median over repeats), the reference dashed in red, the truth dotted.",
-                );
-            }
-            for (source, analysis) in members {
-                let _ = writeln!(
-                    page.html,
-                    "<details><summary>{}: every SPA ({} repeats, measured on {})</summary>",
-                    escape(&source.name()),
-                    analysis.repeats,
-                    escape(&analysis.measurement)
-                );
-                page.table(
-                    &[
-                        "SPA",
-                        "target",
-                        "final (median ± std)",
-                        "error",
-                        "settling / tracking",
-                        "truth error",
-                        "hold kPa",
-                        "region",
-                    ],
-                    &spa_rows(analysis),
-                    "spas",
-                );
-                page.html.push_str("</details>\n");
-            }
-        }
-        if groups.keys().any(|(e, _)| *e == Experiment::Symmetric) {
-            let _ = writeln!(
-page.html,
-"<p class=\"note\">The paper (Table 2): errors of {} at 40, 60 and 80 % after about {} s; its simulation was slower than its rig.</p>",
-                paper::SYMMETRIC_ERRORS
-                    .iter()
-                    .map(|(_, e)| percent2(*e))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                paper::SETTLING_SECS
-            );
-        }
-
-        // Trajectories.
-        let trajectories: Vec<&Source> = sources
-            .iter()
-            .filter(|s| matches!(s.content, Content::Trajectory(_)))
-            .collect();
-        if !trajectories.is_empty() {
-            page.html
-                .push_str("<h2>Trajectories: the simulation (Fig. 6)</h2>\n");
-            for source in &trajectories {
-                let _ = writeln!(page.html, "<h3>{}</h3>", escape(&source.name()));
-                page.figure(
-                    FigureKind::Trajectory,
-                    &[source],
-                    &format!("{}: occlusion and pressure per SPA, the reference dashed, the valve range dotted.", source.describe()),
-                );
-                page.figure(
-                    FigureKind::Shape,
-                    &[source],
-                    "The ring at chosen times: the lumen polygon through the tips, the reference dashed in red.",
-                );
-            }
-        }
-
-        // Design.
-        page.html
-            .push_str("<h2>Design: how many SPAs fit (Fig. 2)</h2>\n");
-        let with_params: Vec<&Source> = sources
-            .iter()
-            .filter(|s| s.parameters().is_some())
-            .take(1)
-            .collect();
-        page.figure(
-            FigureKind::Design,
-            &with_params,
-            "The most SPAs of the tip width that fit side by side at each symmetric occlusion.",
-        );
-
-        // Provenance.
-        page.html.push_str("<h2>Provenance</h2>\n");
-        page.table(
-            &[
-                "file",
-                "what",
-                "made by",
-                "command line",
-                "rispa",
-                "started",
-                "seed",
-                "inputs",
-                "contents",
-            ],
-            &provenance_rows(&sources),
-            "provenance",
-        );
-        if !skipped.is_empty() {
-            page.html.push_str("<h3>Files left out</h3><ul>\n");
-            for s in &skipped {
-                let _ = writeln!(page.html, "<li>{}</li>", escape(s));
-            }
-            page.html.push_str("</ul>\n");
-        }
-        page.html.push_str("</body></html>\n");
-        write_output(&self.output, page.html.as_bytes())?;
-        Ok(ReportSummary {
-            path: self.output.clone(),
-            files: sources.len(),
-            figures: page.figures,
-            tables: page.tables,
-            skipped,
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -757,6 +912,56 @@ mod tests {
         assert_eq!(utc(0), "1970-01-01 00:00:00 UTC");
         // 2000-02-29 12:34:56 UTC, a leap day.
         assert_eq!(utc(951_827_696 * 1_000_000_000), "2000-02-29 12:34:56 UTC");
+    }
+
+    /// A page with none of the sections that need files, a figure that could not be drawn and a note.
+    fn bare_page() -> Page {
+        Page {
+            style: "",
+            files: 0,
+            inputs: "in & <out>".into(),
+            written: utc(0),
+            version: "0",
+            final_window_secs: 1.0,
+            calibrations: Vec::new(),
+            not_analysed: vec![NotAnalysed {
+                name: "a's.mcap".into(),
+                why: "no \"repeats\"".into(),
+            }],
+            experiments: Vec::new(),
+            symmetric_note: None,
+            trajectories: Vec::new(),
+            design: PageFigure::Missing {
+                kind: FigureKind::Design,
+                why: "a < b".into(),
+            },
+            provenance: Table {
+                class: "provenance",
+                head: vec!["file"],
+                rows: vec![vec!["x&y".into()]],
+            },
+            skipped: vec!["b.json: <bad>".into()],
+        }
+    }
+
+    #[test]
+    fn the_template_escapes_text_once_and_keeps_the_lines() {
+        let html = bare_page().render().unwrap();
+        assert!(html.contains("<p>0 files from in &amp; &lt;out&gt;, written 1970-01-01"));
+        assert!(html.contains(
+            "</p>\n<p class=\"note\">a&apos;s.mcap: not analysed: no &quot;repeats&quot;</p>\n<h2>Design"
+        ));
+        assert!(html.contains(
+            "</h2>\n<p class=\"note\">No design figure: a &lt; b</p>\n<h2>Provenance</h2>\n"
+        ));
+        assert!(html.contains(
+            "<table class=\"provenance\"><thead><tr><th>file</th></tr></thead><tbody>\n<tr><td>x&amp;y</td></tr>\n</tbody></table>\n"
+        ));
+        assert!(html.ends_with(
+            "<h3>Files left out</h3><ul>\n<li>b.json: &lt;bad&gt;</li>\n</ul>\n</body></html>\n"
+        ));
+        assert_eq!(bare_page().drawn_figures(), 0);
+        assert_eq!(bare_page().tables().count(), 1);
     }
 
     #[test]

@@ -116,19 +116,37 @@ pub(crate) fn document(
     out
 }
 
+/// The XML escaper of the figures' text and of the report's template
+/// (`askama.toml`): the five XML specials as their named entities.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Xml;
+
+impl askama::filters::Escaper for Xml {
+    fn write_escaped_str<W: std::fmt::Write>(&self, mut dest: W, text: &str) -> std::fmt::Result {
+        let mut plain_from = 0;
+        for (at, c) in text.char_indices() {
+            let entity = match c {
+                '&' => "&amp;",
+                '<' => "&lt;",
+                '>' => "&gt;",
+                '"' => "&quot;",
+                '\'' => "&apos;",
+                _ => continue,
+            };
+            dest.write_str(&text[plain_from..at])?;
+            dest.write_str(entity)?;
+            plain_from = at + c.len_utf8();
+        }
+        dest.write_str(&text[plain_from..])
+    }
+}
+
 /// `text` with the five XML specials escaped.
 pub(crate) fn escape(text: &str) -> String {
+    use askama::filters::Escaper as _;
     let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
-    }
+    // Writing to a `String` cannot fail.
+    let _ = Xml.write_escaped_str(&mut out, text);
     out
 }
 
