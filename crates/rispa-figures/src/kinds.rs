@@ -8,11 +8,14 @@ use rispa_core::units::{m_to_mm, mm_to_m, ratio_to_percent};
 use rispa_mcap::Recording;
 
 use crate::chart::{palette, Axis, Figure, Mark, Panel, Pattern, Rgb, Series, Shape, Stroke};
-use crate::data::{repeat_stats, staircase_series, trajectory_series, RepeatStats, Samples};
+use crate::data::{
+    repeat_stats, staircase_series, trajectory_series, RepeatStats, Samples, StaircaseSeries,
+    TrajectorySeries,
+};
 use crate::error::{Error, Result};
 use crate::source::{Content, Source};
 use crate::{FigureKind, PlotOptions};
-use rispa_analysis::calibration::Calibration;
+use rispa_analysis::calibration::{Calibration, SensorCalibration, StaircasePoint};
 
 const TIME: &str = "time (s)";
 const OCCLUSION: &str = "occlusion (%)";
@@ -128,95 +131,15 @@ fn valve_range_kpa(source: &Source) -> (f64, f64) {
 
 /// Occlusion and pressure per SPA over time, reference dashed, clamps marked.
 fn trajectory(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
-    let mut panels = Vec::new();
     let many = sources.len() > 1;
-    let mut columns = Vec::new();
-    for source in sources {
-        let Some(recording) = source.recording() else {
-            continue;
-        };
-        let series = trajectory_series(recording);
-        let n = recording.n_spas.unwrap_or(0);
-        let caption = |what: &str| {
-            if many {
-                Some(format!("{}: {what}", source.name()))
-            } else {
-                Some(what.to_string())
-            }
-        };
-        let measured = if series.measured_on == "/rispa/sensors" {
-            "occlusion measured (repeat 0, /rispa/sensors)"
-        } else {
-            "occlusion (simulated, /rispa/state)"
-        };
-        let mut top = Panel::new(
-            caption(measured),
-            Axis::tight(TIME),
-            Axis::auto(OCCLUSION).including(&[0.0]),
-        );
-        for i in 0..n {
-            top.push(Series::new(
-                format!("SPA {i}"),
-                line(
-                    percent(series.occlusion.spa(i)),
-                    Stroke::solid(palette(i), 1.6),
-                ),
-            ));
-        }
-        reference_series(&series.reference, n, &mut top);
-        let mut bottom = Panel::new(
-            caption("pressure command"),
-            Axis::tight(TIME),
-            Axis::auto(PRESSURE),
-        );
-        for i in 0..n {
-            bottom.push(
-                Series::new(
-                    format!("pressure, SPA {i}"),
-                    line(series.pressure_kpa.spa(i), Stroke::solid(palette(i), 1.6)),
-                )
-                .with_legend(format!("SPA {i}")),
-            );
-        }
-        let (low, high) = valve_range_kpa(source);
-        let end = series
-            .pressure_kpa
-            .end_secs()
-            .max(series.occlusion.end_secs());
-        for (name, p) in [("valve minimum", low), ("valve maximum", high)] {
-            bottom.push(
-                Series::new(
-                    name,
-                    line(
-                        vec![(0.0, p), (end, p)],
-                        Stroke::dashed(Rgb::GREY, 1.2, Pattern::Dotted),
-                    ),
-                )
-                .with_legend(format!(
-                    "valve range {} … {} kPa",
-                    crate::chart::tick(low),
-                    crate::chart::tick(high)
-                )),
-            );
-        }
-        if !series.clamps.is_empty() {
-            bottom.push(Series::new(
-                "clamped to the valve range",
-                Shape::Markers {
-                    points: series.clamps.iter().map(|&(t, _, p)| (t, p)).collect(),
-                    mark: Mark::Cross,
-                    color: Rgb::RED,
-                    size_px: 7.0,
-                },
-            ));
-        }
-        columns.push((top, bottom));
-    }
+    let columns: Vec<(Panel, Panel)> = sources
+        .iter()
+        .filter_map(|source| Some(trajectory_column(source, source.recording()?, many)))
+        .collect();
     let k = columns.len().max(1);
     // Row-major grid: the occlusion panels on top, the pressures below.
     let (tops, bottoms): (Vec<Panel>, Vec<Panel>) = columns.into_iter().unzip();
-    panels.extend(tops);
-    panels.extend(bottoms);
+    let panels = tops.into_iter().chain(bottoms).collect();
     let (w, h) = size(options, 480 * k.min(3) as u32, 560);
     Ok(Figure {
         kind: FigureKind::Trajectory.name(),
@@ -227,6 +150,99 @@ fn trajectory(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         width_px: w,
         height_px: h,
     })
+}
+
+/// One file's column of a trajectory figure: its occlusion panel over its pressure panel.
+fn trajectory_column(source: &Source, recording: &Recording, many: bool) -> (Panel, Panel) {
+    let series = trajectory_series(recording);
+    let n = recording.n_spas.unwrap_or(0);
+    let caption = |what: &str| {
+        if many {
+            Some(format!("{}: {what}", source.name()))
+        } else {
+            Some(what.to_string())
+        }
+    };
+    let measured = if series.measured_on == "/rispa/sensors" {
+        "occlusion measured (repeat 0, /rispa/sensors)"
+    } else {
+        "occlusion (simulated, /rispa/state)"
+    };
+    let top = occlusion_panel(&series, n, caption(measured));
+    let bottom = pressure_panel(source, &series, n, caption("pressure command"));
+    (top, bottom)
+}
+
+/// The occlusion of every SPA over time, with the reference.
+fn occlusion_panel(series: &TrajectorySeries, n: usize, caption: Option<String>) -> Panel {
+    let mut top = Panel::new(
+        caption,
+        Axis::tight(TIME),
+        Axis::auto(OCCLUSION).including(&[0.0]),
+    );
+    for i in 0..n {
+        top.push(Series::new(
+            format!("SPA {i}"),
+            line(
+                percent(series.occlusion.spa(i)),
+                Stroke::solid(palette(i), 1.6),
+            ),
+        ));
+    }
+    reference_series(&series.reference, n, &mut top);
+    top
+}
+
+/// The pressure command of every SPA over time, the valve range and the commands clamped to it.
+fn pressure_panel(
+    source: &Source,
+    series: &TrajectorySeries,
+    n: usize,
+    caption: Option<String>,
+) -> Panel {
+    let mut bottom = Panel::new(caption, Axis::tight(TIME), Axis::auto(PRESSURE));
+    for i in 0..n {
+        bottom.push(
+            Series::new(
+                format!("pressure, SPA {i}"),
+                line(series.pressure_kpa.spa(i), Stroke::solid(palette(i), 1.6)),
+            )
+            .with_legend(format!("SPA {i}")),
+        );
+    }
+    let (low, high) = valve_range_kpa(source);
+    let end = series
+        .pressure_kpa
+        .end_secs()
+        .max(series.occlusion.end_secs());
+    for (name, p) in [("valve minimum", low), ("valve maximum", high)] {
+        bottom.push(
+            Series::new(
+                name,
+                line(
+                    vec![(0.0, p), (end, p)],
+                    Stroke::dashed(Rgb::GREY, 1.2, Pattern::Dotted),
+                ),
+            )
+            .with_legend(format!(
+                "valve range {} … {} kPa",
+                crate::chart::tick(low),
+                crate::chart::tick(high)
+            )),
+        );
+    }
+    if !series.clamps.is_empty() {
+        bottom.push(Series::new(
+            "clamped to the valve range",
+            Shape::Markers {
+                points: series.clamps.iter().map(|&(t, _, p)| (t, p)).collect(),
+                mark: Mark::Cross,
+                color: Rgb::RED,
+                size_px: 7.0,
+            },
+        ));
+    }
+    bottom
 }
 
 /// The trajectory a rig recording replayed: given among the files, or the file its metadata names.
@@ -276,34 +292,9 @@ fn simulation_for<'a>(
 
 /// Per SPA: the median over repeats with a ±std band, the truth, the reference and the simulation.
 fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
-    let rigs: Vec<&Source> = sources
-        .iter()
-        .copied()
-        .filter(|s| matches!(s.content, Content::Rig(_)))
-        .collect();
-    let trajectories: Vec<&Source> = sources
-        .iter()
-        .copied()
-        .filter(|s| matches!(s.content, Content::Trajectory(_)))
-        .collect();
-    let n = rigs
-        .first()
-        .and_then(|s| s.recording())
-        .and_then(|r| r.n_spas)
-        .unwrap_or(0);
-    if let Some(other) = rigs
-        .iter()
-        .find(|s| s.recording().and_then(|r| r.n_spas) != Some(n))
-    {
-        return Err(Error::Figure {
-            message: format!(
-                "{} has another SPA count than {} ({n}): plot recordings of one ring together",
-                other.name(),
-                rigs[0].name()
-            ),
-        });
-    }
-    let single = rigs.len() == 1;
+    let rigs = of_content(sources, |c| matches!(c, Content::Rig(_)));
+    let trajectories = of_content(sources, |c| matches!(c, Content::Trajectory(_)));
+    let n = one_spa_count(&rigs)?;
     let mut panels: Vec<Panel> = (0..n)
         .map(|i| {
             Panel::new(
@@ -320,112 +311,21 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
             continue;
         };
         let stats: RepeatStats = repeat_stats(rec);
-        let color = palette(j);
-        let name = source.name();
         let simulation = simulation_for(source, &trajectories, &mut loaded, rigs.len())
             .map(|r| trajectory_series(r).occlusion);
+        let look = RigLook {
+            name: source.name(),
+            color: palette(j),
+            single: rigs.len() == 1,
+        };
         for (i, panel) in panels.iter_mut().enumerate() {
-            let band: Vec<(f64, f64, f64)> = stats
-                .median
-                .times_secs
-                .iter()
-                .zip(&stats.median.values)
-                .zip(&stats.std.values)
-                .map(|((&t, m), s)| {
-                    let (m, s) = (ratio_to_percent(m[i]), ratio_to_percent(s[i]));
-                    (t, m - s, m + s)
-                })
-                .collect();
-            let band = Series::new(
-                format!("{name}: ± std, SPA {i}"),
-                Shape::Band {
-                    points: band,
-                    color,
-                    opacity: 0.22,
-                },
-            );
-            let median = Series::new(
-                format!("{name}: median, SPA {i}"),
-                line(percent(stats.median.spa(i)), Stroke::solid(color, 1.8)),
-            );
-            if single {
-                panel.push(band.with_legend(format!(
-                    "± standard deviation over {} repeats",
-                    stats.repeats
-                )));
-                panel.push(median.with_legend(format!(
-                    "median over {} repeats (/rispa/sensors)",
-                    stats.repeats
-                )));
-            } else {
-                panel.push(band.unlisted());
-                panel.push(median.with_legend(format!("{name}: median ± std")));
-            }
-            if let Some(truth) = &stats.truth {
-                let truth_color = if single { Rgb(0, 120, 60) } else { color };
-                panel.push(
-                    Series::new(
-                        format!("{name}: truth, SPA {i}"),
-                        line(
-                            percent(truth.spa(i)),
-                            Stroke::dashed(truth_color, 1.4, Pattern::Dotted),
-                        ),
-                    )
-                    .with_swatch(
-                        "truth (mock rig), median",
-                        line(
-                            Vec::new(),
-                            Stroke::dashed(
-                                if single { truth_color } else { Rgb::GREY },
-                                1.4,
-                                Pattern::Dotted,
-                            ),
-                        ),
-                    ),
-                );
-            }
-            if let Some(sim) = &simulation {
-                let sim_color = if single { Rgb::BLACK } else { color };
-                panel.push(
-                    Series::new(
-                        format!("{name}: simulation, SPA {i}"),
-                        line(
-                            percent(sim.spa(i)),
-                            Stroke::dashed(sim_color, 1.4, Pattern::DashDot),
-                        ),
-                    )
-                    .with_swatch(
-                        "simulation (the replayed trajectory)",
-                        line(
-                            Vec::new(),
-                            Stroke::dashed(
-                                if single { Rgb::BLACK } else { Rgb::GREY },
-                                1.4,
-                                Pattern::DashDot,
-                            ),
-                        ),
-                    ),
-                );
-            }
+            push_rig_series(panel, i, &look, &stats, simulation.as_ref());
         }
         if !references.contains(&stats.reference) {
             references.push(stats.reference);
         }
     }
-    for reference in &references {
-        for (i, panel) in panels.iter_mut().enumerate() {
-            panel.push(
-                Series::new(
-                    format!("reference, SPA {i}"),
-                    line(
-                        percent(reference.spa(i)),
-                        Stroke::dashed(Rgb::RED, 1.2, Pattern::Dashed),
-                    ),
-                )
-                .with_legend("reference"),
-            );
-        }
-    }
+    push_references(&mut panels, &references);
     let columns = if n <= 2 { n.max(1) } else { 3 };
     let rows = (n + usize::from(n.is_multiple_of(columns) && n > 2))
         .div_ceil(columns)
@@ -446,6 +346,150 @@ fn recording(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
     })
 }
 
+/// The sources whose content is of one kind.
+fn of_content<'a>(sources: &[&'a Source], kind: fn(&Content) -> bool) -> Vec<&'a Source> {
+    sources
+        .iter()
+        .copied()
+        .filter(|s| kind(&s.content))
+        .collect()
+}
+
+/// The SPA count of the rig recordings, which must all have the same.
+fn one_spa_count(rigs: &[&Source]) -> Result<usize> {
+    let n = rigs
+        .first()
+        .and_then(|s| s.recording())
+        .and_then(|r| r.n_spas)
+        .unwrap_or(0);
+    match rigs
+        .iter()
+        .find(|s| s.recording().and_then(|r| r.n_spas) != Some(n))
+    {
+        Some(other) => Err(Error::Figure {
+            message: format!(
+                "{} has another SPA count than {} ({n}): plot recordings of one ring together",
+                other.name(),
+                rigs[0].name()
+            ),
+        }),
+        None => Ok(n),
+    }
+}
+
+/// How one rig recording is drawn in a recording figure.
+struct RigLook {
+    name: String,
+    color: Rgb,
+    /// The only recording of the figure: its truth and simulation get colours of their own.
+    single: bool,
+}
+
+/// SPA `i` of one rig recording: the ±std band, the median, the truth and the simulation.
+fn push_rig_series(
+    panel: &mut Panel,
+    i: usize,
+    look: &RigLook,
+    stats: &RepeatStats,
+    simulation: Option<&Samples>,
+) {
+    let (name, color) = (&look.name, look.color);
+    let band: Vec<(f64, f64, f64)> = stats
+        .median
+        .times_secs
+        .iter()
+        .zip(&stats.median.values)
+        .zip(&stats.std.values)
+        .map(|((&t, m), s)| {
+            let (m, s) = (ratio_to_percent(m[i]), ratio_to_percent(s[i]));
+            (t, m - s, m + s)
+        })
+        .collect();
+    let band = Series::new(
+        format!("{name}: ± std, SPA {i}"),
+        Shape::Band {
+            points: band,
+            color,
+            opacity: 0.22,
+        },
+    );
+    let median = Series::new(
+        format!("{name}: median, SPA {i}"),
+        line(percent(stats.median.spa(i)), Stroke::solid(color, 1.8)),
+    );
+    if look.single {
+        let repeats = stats.repeats;
+        panel.push(band.with_legend(format!("± standard deviation over {repeats} repeats")));
+        panel.push(median.with_legend(format!("median over {repeats} repeats (/rispa/sensors)")));
+    } else {
+        panel.push(band.unlisted());
+        panel.push(median.with_legend(format!("{name}: median ± std")));
+    }
+    if let Some(truth) = &stats.truth {
+        let own = Companion {
+            what: "truth",
+            color: Rgb(0, 120, 60),
+            dash: Pattern::Dotted,
+            legend: "truth (mock rig), median",
+        };
+        panel.push(companion_series(look, &own, truth, i));
+    }
+    if let Some(sim) = simulation {
+        let own = Companion {
+            what: "simulation",
+            color: Rgb::BLACK,
+            dash: Pattern::DashDot,
+            legend: "simulation (the replayed trajectory)",
+        };
+        panel.push(companion_series(look, &own, sim, i));
+    }
+}
+
+/// A line drawn with each recording (its truth, its simulation): in its own colour for one recording, in the recording's for several.
+struct Companion {
+    what: &'static str,
+    color: Rgb,
+    dash: Pattern,
+    legend: &'static str,
+}
+
+fn companion_series(look: &RigLook, companion: &Companion, samples: &Samples, i: usize) -> Series {
+    let (color, swatch) = if look.single {
+        (companion.color, companion.color)
+    } else {
+        (look.color, Rgb::GREY)
+    };
+    Series::new(
+        format!("{}: {}, SPA {i}", look.name, companion.what),
+        line(
+            percent(samples.spa(i)),
+            Stroke::dashed(color, 1.4, companion.dash),
+        ),
+    )
+    .with_swatch(
+        companion.legend,
+        line(Vec::new(), Stroke::dashed(swatch, 1.4, companion.dash)),
+    )
+}
+
+/// Each distinct reference of the recordings, red dashed in every SPA's panel.
+fn push_references(panels: &mut [Panel], references: &[Samples]) {
+    for reference in references {
+        for (i, panel) in panels.iter_mut().enumerate() {
+            panel.push(
+                Series::new(
+                    format!("reference, SPA {i}"),
+                    line(
+                        percent(reference.spa(i)),
+                        Stroke::dashed(Rgb::RED, 1.2, Pattern::Dashed),
+                    ),
+                )
+                .with_legend("reference"),
+            );
+        }
+    }
+}
+
 /// The staircase, the pressure → occlusion maps and the sensor fits (Fig. 8).
 fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
     let calibration: &Calibration = source.calibration().ok_or_else(|| Error::NoFigureData {
@@ -453,29 +497,89 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
         kind: FigureKind::Calibration.name(),
         why: "it holds no calibration".into(),
     })?;
-    let n = calibration.spas.len();
-    let settings = &calibration.staircase;
-    let sample_time = |k: usize| k as f64 * settings.step_secs + settings.sample_at_secs;
     let staircase = source.recording().map(staircase_series);
+    let sample_label = format!(
+        "sample, {} s into each step",
+        crate::chart::tick(calibration.staircase.sample_at_secs)
+    );
+    let panels = vec![
+        setpoint_panel(calibration, staircase.as_ref(), &sample_label),
+        staircase_occlusion_panel(calibration, staircase.as_ref(), &sample_label),
+        pressure_map_panel(calibration, &sample_label),
+        sensor_panel(calibration, staircase.as_ref(), &sample_label),
+    ];
+    let (w, h) = size(options, 960, 720);
+    Ok(Figure {
+        kind: FigureKind::Calibration.name(),
+        title: source.name(),
+        subtitle: Some(source.describe()),
+        panels,
+        columns: 2,
+        width_px: w,
+        height_px: h,
+    })
+}
 
-    // (a) the set-point over time, and the sample instants.
+/// When the `k`-th staircase point was sampled (s from the start).
+fn sample_time_secs(calibration: &Calibration, k: usize) -> f64 {
+    let settings = &calibration.staircase;
+    k as f64 * settings.step_secs + settings.sample_at_secs
+}
+
+/// The reference occlusion (%) of SPA `i` at a staircase point; NaN where it has none.
+fn reference_percent(point: &StaircasePoint, i: usize) -> f64 {
+    ratio_to_percent(
+        point
+            .reference_occlusion
+            .get(i)
+            .copied()
+            .unwrap_or(f64::NAN),
+    )
+}
+
+/// One SPA's or sensor's calibration points as rings of its colour, in the legend as the one grey sample ring.
+fn sample_rings(name: String, points: Vec<(f64, f64)>, color: Rgb, sample_label: &str) -> Series {
+    Series::new(
+        name,
+        Shape::Markers {
+            points,
+            mark: Mark::Ring,
+            color,
+            size_px: 4.0,
+        },
+    )
+    .with_swatch(
+        sample_label,
+        Shape::Markers {
+            points: Vec::new(),
+            mark: Mark::Ring,
+            color: Rgb::GREY,
+            size_px: 5.0,
+        },
+    )
+}
+
+/// (a) The set-point over time, and the sample instants.
+fn setpoint_panel(
+    calibration: &Calibration,
+    staircase: Option<&StaircaseSeries>,
+    sample_label: &str,
+) -> Panel {
+    let step_secs = calibration.staircase.step_secs;
     let mut a = Panel::new(
         Some("staircase: applied pressure".into()),
         Axis::tight(TIME),
         Axis::auto(PRESSURE),
     );
-    let setpoint: Vec<(f64, f64)> = match &staircase {
+    let setpoint: Vec<(f64, f64)> = match staircase {
         Some(s) if !s.setpoint_kpa.is_empty() => s.setpoint_kpa.clone(),
         _ => calibration
             .points
             .iter()
             .enumerate()
             .flat_map(|(k, p)| {
-                let t0 = k as f64 * settings.step_secs;
-                [
-                    (t0, p.pressure_kpa),
-                    (t0 + settings.step_secs, p.pressure_kpa),
-                ]
+                let t0 = k as f64 * step_secs;
+                [(t0, p.pressure_kpa), (t0 + step_secs, p.pressure_kpa)]
             })
             .collect(),
     };
@@ -483,10 +587,6 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
         "set-point (every channel)",
         line(setpoint, Stroke::solid(Rgb::BLACK, 1.4)),
     ));
-    let sample_label = format!(
-        "sample, {} s into each step",
-        crate::chart::tick(settings.sample_at_secs)
-    );
     a.push(
         Series::new(
             "samples",
@@ -495,23 +595,31 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
                     .points
                     .iter()
                     .enumerate()
-                    .map(|(k, p)| (sample_time(k), p.pressure_kpa))
+                    .map(|(k, p)| (sample_time_secs(calibration, k), p.pressure_kpa))
                     .collect(),
                 mark: Mark::Ring,
                 color: Rgb::GREY,
                 size_px: 5.0,
             },
         )
-        .with_legend(sample_label.clone()),
+        .with_legend(sample_label),
     );
+    a
+}
 
-    // (b) the occlusion of each SPA over time.
+/// (b) The occlusion of each SPA over time: the 20 Hz truth, if recorded, and the samples.
+fn staircase_occlusion_panel(
+    calibration: &Calibration,
+    staircase: Option<&StaircaseSeries>,
+    sample_label: &str,
+) -> Panel {
+    let n = calibration.spas.len();
     let mut b = Panel::new(
         Some("staircase: occlusion per SPA (reference)".into()),
         Axis::tight(TIME),
         Axis::auto(OCCLUSION).including(&[0.0]),
     );
-    if let Some(truth) = staircase.as_ref().and_then(|s| s.truth.as_ref()) {
+    if let Some(truth) = staircase.and_then(|s| s.truth.as_ref()) {
         for i in 0..n {
             b.push(
                 Series::new(
@@ -523,60 +631,25 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
         }
     }
     for i in 0..n {
-        b.push(
-            Series::new(
-                format!("samples, SPA {i}"),
-                Shape::Markers {
-                    points: calibration
-                        .points
-                        .iter()
-                        .enumerate()
-                        .map(|(k, p)| {
-                            (
-                                sample_time(k),
-                                ratio_to_percent(
-                                    p.reference_occlusion.get(i).copied().unwrap_or(f64::NAN),
-                                ),
-                            )
-                        })
-                        .collect(),
-                    mark: Mark::Ring,
-                    color: palette(i),
-                    size_px: 4.0,
-                },
-            )
-            .with_swatch(
-                sample_label.clone(),
-                Shape::Markers {
-                    points: Vec::new(),
-                    mark: Mark::Ring,
-                    color: Rgb::GREY,
-                    size_px: 5.0,
-                },
-            ),
-        );
+        let points = calibration
+            .points
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (sample_time_secs(calibration, k), reference_percent(p, i)))
+            .collect();
+        b.push(sample_rings(
+            format!("samples, SPA {i}"),
+            points,
+            palette(i),
+            sample_label,
+        ));
     }
+    b
+}
 
-    // (c) pressure → occlusion: points, fits, mean ± std of all SPAs.
-    let mut c = Panel::new(
-        Some("pressure → occlusion per SPA (Fig. 8b)".into()),
-        Axis::auto("applied pressure (kPa)"),
-        Axis::auto(OCCLUSION).including(&[0.0]),
-    );
-    let nonlinear_kpa = rispa_analysis::analysis::AnalysisOptions::default().nonlinear_pressure_kpa;
-    c.push(Series::new(
-        format!(
-            "nonlinear region (bellows unfolding, below {} kPa)",
-            crate::chart::tick(nonlinear_kpa)
-        ),
-        Shape::Span {
-            x0: settings.pressure_min_kpa,
-            x1: nonlinear_kpa,
-            color: Rgb::LIGHT_GREY,
-            opacity: 0.35,
-        },
-    ));
-    let stats: Vec<(f64, f64, f64)> = calibration
+/// Per staircase point: the pressure (kPa), and the mean and standard deviation of the SPAs' occlusions (%).
+fn occlusion_spread(calibration: &Calibration) -> Vec<(f64, f64, f64)> {
+    calibration
         .points
         .iter()
         .map(|p| {
@@ -589,71 +662,104 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
             let sd = rispa_analysis::analysis::std_dev(&values);
             (p.pressure_kpa, mean, sd)
         })
-        .collect();
+        .collect()
+}
+
+/// (c) Pressure → occlusion: the nonlinear region, the points and fit of each SPA, the mean ± std of all.
+fn pressure_map_panel(calibration: &Calibration, sample_label: &str) -> Panel {
+    let mut c = Panel::new(
+        Some("pressure → occlusion per SPA (Fig. 8b)".into()),
+        Axis::auto("applied pressure (kPa)"),
+        Axis::auto(OCCLUSION).including(&[0.0]),
+    );
+    let nonlinear_kpa = rispa_analysis::analysis::AnalysisOptions::default().nonlinear_pressure_kpa;
+    c.push(Series::new(
+        format!(
+            "nonlinear region (bellows unfolding, below {} kPa)",
+            crate::chart::tick(nonlinear_kpa)
+        ),
+        Shape::Span {
+            x0: calibration.staircase.pressure_min_kpa,
+            x1: nonlinear_kpa,
+            color: Rgb::LIGHT_GREY,
+            opacity: 0.35,
+        },
+    ));
+    let spread = occlusion_spread(calibration);
     c.push(Series::new(
         "± standard deviation of all SPAs",
         Shape::Band {
-            points: stats.iter().map(|&(p, m, s)| (p, m - s, m + s)).collect(),
+            points: spread.iter().map(|&(p, m, s)| (p, m - s, m + s)).collect(),
             color: Rgb::GREY,
             opacity: 0.3,
         },
     ));
     for (i, spa) in calibration.spas.iter().enumerate() {
-        c.push(
-            Series::new(
-                format!("points, SPA {i}"),
-                Shape::Markers {
-                    points: calibration
-                        .points
-                        .iter()
-                        .map(|p| {
-                            (
-                                p.pressure_kpa,
-                                ratio_to_percent(
-                                    p.reference_occlusion.get(i).copied().unwrap_or(f64::NAN),
-                                ),
-                            )
-                        })
-                        .collect(),
-                    mark: Mark::Ring,
-                    color: palette(i),
-                    size_px: 4.0,
-                },
-            )
-            .with_swatch(
-                sample_label.clone(),
-                Shape::Markers {
-                    points: Vec::new(),
-                    mark: Mark::Ring,
-                    color: Rgb::GREY,
-                    size_px: 5.0,
-                },
-            ),
-        );
-        c.push(
-            Series::new(
-                format!("fit, SPA {i}"),
-                line(
-                    spa.pressure_kpa
-                        .iter()
-                        .zip(&spa.occlusion)
-                        .map(|(&p, &o)| (p, ratio_to_percent(o)))
-                        .collect(),
-                    Stroke::solid(palette(i), 1.2),
-                ),
-            )
-            .with_swatch("fit per SPA / per sensor", grey_line(Pattern::Solid)),
-        );
+        let points = calibration
+            .points
+            .iter()
+            .map(|p| (p.pressure_kpa, reference_percent(p, i)))
+            .collect();
+        c.push(sample_rings(
+            format!("points, SPA {i}"),
+            points,
+            palette(i),
+            sample_label,
+        ));
+        let fit = spa
+            .pressure_kpa
+            .iter()
+            .zip(&spa.occlusion)
+            .map(|(&p, &o)| (p, ratio_to_percent(o)))
+            .collect();
+        c.push(fit_line(format!("fit, SPA {i}"), fit, palette(i)));
     }
     c.push(Series::new(
         "mean of all SPAs",
         line(
-            stats.iter().map(|&(p, m, _)| (p, m)).collect(),
+            spread.iter().map(|&(p, m, _)| (p, m)).collect(),
             Stroke::solid(Rgb::BLACK, 1.8),
         ),
     ));
+    c
+}
 
-    // (d) counts → occlusion per sensor.
+/// A fitted curve, in the legend as the one grey fit line.
+fn fit_line(name: String, points: Vec<(f64, f64)>, color: Rgb) -> Series {
+    Series::new(name, line(points, Stroke::solid(color, 1.2)))
+        .with_swatch("fit per SPA / per sensor", grey_line(Pattern::Solid))
+}
+
+/// The law of `sensor` over the counts it read, as (counts, occlusion %), when it read more than one value.
+fn sensor_fit(
+    calibration: &Calibration,
+    sensor: &SensorCalibration,
+    points: &[(f64, f64)],
+) -> Option<Vec<(f64, f64)>> {
+    let (low, high) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+    if !(low.is_finite() && high > low) {
+        return None;
+    }
+    let fit = (0..=120)
+        .map(|k| {
+            let counts = low + (high - low) * k as f64 / 120.0;
+            let occlusion = sensor.model.occlusion(counts, calibration.lumen_radius_mm);
+            (counts, ratio_to_percent(occlusion))
+        })
+        .collect();
+    Some(fit)
+}
+
+/// (d) Counts → occlusion per sensor: its points and its fit; the SPA colours in the legend even without the 20 Hz recording.
+fn sensor_panel(
+    calibration: &Calibration,
+    staircase: Option<&StaircaseSeries>,
+    sample_label: &str,
+) -> Panel {
     let mut d = Panel::new(
         Some("counts → occlusion per sensor (Fig. 8c)".into()),
         Axis::auto("sensor reading (counts)"),
@@ -669,71 +775,26 @@ fn calibration(source: &Source, options: &PlotOptions) -> Result<Figure> {
                 Some((f64::from(counts), ratio_to_percent(occlusion)))
             })
             .collect();
-        let (low, high) = points
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.0), hi.max(p.0))
-            });
-        d.push(
-            Series::new(
-                format!("points, sensor {i}"),
-                Shape::Markers {
-                    points,
-                    mark: Mark::Ring,
-                    color: palette(i),
-                    size_px: 4.0,
-                },
-            )
-            .with_swatch(
-                sample_label.clone(),
-                Shape::Markers {
-                    points: Vec::new(),
-                    mark: Mark::Ring,
-                    color: Rgb::GREY,
-                    size_px: 5.0,
-                },
-            ),
-        );
-        if low.is_finite() && high > low {
-            let fit: Vec<(f64, f64)> = (0..=120)
-                .map(|k| {
-                    let counts = low + (high - low) * k as f64 / 120.0;
-                    (
-                        counts,
-                        ratio_to_percent(
-                            sensor.model.occlusion(counts, calibration.lumen_radius_mm),
-                        ),
-                    )
-                })
-                .collect();
-            d.push(
-                Series::new(
-                    format!("fit, sensor {i}"),
-                    line(fit, Stroke::solid(palette(i), 1.2)),
-                )
-                .with_swatch("fit per SPA / per sensor", grey_line(Pattern::Solid)),
-            );
+        let fit = sensor_fit(calibration, sensor, &points);
+        d.push(sample_rings(
+            format!("points, sensor {i}"),
+            points,
+            palette(i),
+            sample_label,
+        ));
+        if let Some(fit) = fit {
+            d.push(fit_line(format!("fit, sensor {i}"), fit, palette(i)));
         }
     }
-    // SPA colours in the legend even without the 20 Hz recording.
-    if staircase.as_ref().and_then(|s| s.truth.as_ref()).is_none() {
-        for i in 0..n {
+    if staircase.and_then(|s| s.truth.as_ref()).is_none() {
+        for i in 0..calibration.spas.len() {
             d.push(Series::new(
                 format!("SPA {i}"),
                 line(Vec::new(), Stroke::solid(palette(i), 1.6)),
             ));
         }
     }
-    let (w, h) = size(options, 960, 720);
-    Ok(Figure {
-        kind: FigureKind::Calibration.name(),
-        title: source.name(),
-        subtitle: Some(source.describe()),
-        panels: vec![a, b, c, d],
-        columns: 2,
-        width_px: w,
-        height_px: h,
-    })
+    d
 }
 
 fn circle(radius_mm: f64) -> Vec<(f64, f64)> {
@@ -777,160 +838,7 @@ fn shape(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         let Some(recording) = source.recording() else {
             continue;
         };
-        let ring = recording.ring.clone().ok_or_else(|| Error::NoFigureData {
-            path: source.path.clone(),
-            kind: FigureKind::Shape.name(),
-            why: "it has no rispa.ring record (the ring geometry)".into(),
-        })?;
-        let r0_mm = m_to_mm(ring.lumen_radius_m);
-        let frame_mm = m_to_mm(ring.frame_inner_radius_m);
-        let angles = &ring.spa_angles_rad;
-        let (measured, reference, truth, what) = match &source.content {
-            Content::Rig(r) => {
-                let stats = repeat_stats(r);
-                let label = format!("median over {} repeats", stats.repeats);
-                (stats.median, stats.reference, stats.truth, label)
-            }
-            _ => {
-                let series = trajectory_series(recording);
-                (
-                    series.occlusion,
-                    series.reference,
-                    None,
-                    "simulated".to_string(),
-                )
-            }
-        };
-        let caption = (sources.len() > 1).then(|| source.name());
-        // Room for the SPA labels outside the frame.
-        let extent = frame_mm + 9.0;
-        let mut panel = Panel::new(
-            caption,
-            Axis::auto("x (mm)").fixed(-extent, extent),
-            Axis::auto("y (mm)").fixed(-extent, extent),
-        );
-        panel.equal_aspect = true;
-        panel.push(Series::new(
-            format!("frame ({} mm)", crate::chart::tick(2.0 * frame_mm)),
-            Shape::Line {
-                points: circle(frame_mm),
-                stroke: Stroke::solid(Rgb::GREY, 2.0),
-                closed: false,
-            },
-        ));
-        panel.push(Series::new(
-            format!("relaxed lumen ({} mm)", crate::chart::tick(2.0 * r0_mm)),
-            Shape::Line {
-                points: circle(r0_mm),
-                stroke: Stroke::dashed(Rgb(90, 150, 230), 1.2, Pattern::Dashed),
-                closed: false,
-            },
-        ));
-        // The SPAs' axes, from the frame to the centre.
-        for (i, &a) in angles.iter().enumerate() {
-            panel.push(
-                Series::new(
-                    format!("axis, SPA {i}"),
-                    line(
-                        vec![(frame_mm * a.cos(), frame_mm * a.sin()), (0.0, 0.0)],
-                        Stroke::dashed(Rgb::LIGHT_GREY, 0.8, Pattern::Dotted),
-                    ),
-                )
-                .unlisted(),
-            );
-            let label_r = frame_mm + 1.0;
-            panel.push(
-                Series::new(
-                    format!("label, SPA {i}"),
-                    Shape::Label {
-                        x: label_r * a.cos() + if a.cos() < -0.3 { -7.0 } else { 0.5 },
-                        y: label_r * a.sin(),
-                        text: format!("SPA {i}"),
-                        color: Rgb::GREY,
-                    },
-                )
-                .unlisted(),
-            );
-        }
-        let times = shape_times(&options.times_secs, measured.end_secs());
-        let count = times.len().max(1);
-        let mut first_tips: Option<Vec<(f64, f64)>> = None;
-        let mut last_tips = Vec::new();
-        for (j, &t) in times.iter().enumerate() {
-            let Some((at, occlusion)) = measured.at(t) else {
-                continue;
-            };
-            // From light to dark blue as time goes on.
-            let s = if count == 1 {
-                1.0
-            } else {
-                j as f64 / (count - 1) as f64
-            };
-            let color = Rgb(
-                (170.0 - 160.0 * s) as u8,
-                (200.0 - 150.0 * s) as u8,
-                (240.0 - 110.0 * s) as u8,
-            );
-            let points = tips(angles, r0_mm, occlusion);
-            panel.push(Series::new(
-                format!("{what}, t = {} s", crate::chart::tick(at)),
-                Shape::Line {
-                    points: points.clone(),
-                    stroke: Stroke::solid(color, 1.6),
-                    closed: true,
-                },
-            ));
-            panel.push(
-                Series::new(
-                    format!("tips, t = {} s", crate::chart::tick(at)),
-                    Shape::Markers {
-                        points: points.clone(),
-                        mark: Mark::Dot,
-                        color,
-                        size_px: 5.0,
-                    },
-                )
-                .unlisted(),
-            );
-            if first_tips.is_none() {
-                first_tips = Some(points.clone());
-            }
-            last_tips = points;
-        }
-        if let Some(first) = first_tips {
-            for (i, (from, to)) in first.iter().zip(&last_tips).enumerate() {
-                panel.push(
-                    Series::new(
-                        format!("motion, SPA {i}"),
-                        line(vec![*from, *to], Stroke::solid(Rgb::BLACK, 0.9)),
-                    )
-                    .unlisted(),
-                );
-            }
-        }
-        if let Some(t) = times.last() {
-            if let Some((at, occlusion)) = reference.at(*t) {
-                panel.push(Series::new(
-                    format!("reference at t = {} s", crate::chart::tick(at)),
-                    Shape::Line {
-                        points: tips(angles, r0_mm, occlusion),
-                        stroke: Stroke::dashed(Rgb::RED, 1.4, Pattern::Dashed),
-                        closed: true,
-                    },
-                ));
-            }
-            if let Some((at, occlusion)) = truth.as_ref().and_then(|truth| truth.at(*t)) {
-                panel.push(Series::new(
-                    format!("truth (mock) at t = {} s", crate::chart::tick(at)),
-                    Shape::Line {
-                        points: tips(angles, r0_mm, occlusion),
-                        stroke: Stroke::dashed(Rgb(0, 120, 60), 1.4, Pattern::Dotted),
-                        closed: true,
-                    },
-                ));
-            }
-        }
-        panels.push(panel);
+        panels.push(shape_panel(source, recording, sources.len() > 1, options)?);
     }
     let k = panels.len().max(1);
     let columns = k.min(3);
@@ -945,6 +853,210 @@ fn shape(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         width_px: w,
         height_px: h,
     })
+}
+
+/// What a shape figure draws of one file: the occlusions (measured or simulated), the reference and the truth.
+struct RingSamples {
+    measured: Samples,
+    reference: Samples,
+    truth: Option<Samples>,
+    /// What the measured occlusions are, for the legend.
+    what: String,
+}
+
+fn ring_samples(source: &Source, recording: &Recording) -> RingSamples {
+    match &source.content {
+        Content::Rig(r) => {
+            let stats = repeat_stats(r);
+            RingSamples {
+                what: format!("median over {} repeats", stats.repeats),
+                measured: stats.median,
+                reference: stats.reference,
+                truth: stats.truth,
+            }
+        }
+        _ => {
+            let series = trajectory_series(recording);
+            RingSamples {
+                measured: series.occlusion,
+                reference: series.reference,
+                truth: None,
+                what: "simulated".to_string(),
+            }
+        }
+    }
+}
+
+/// The ring's geometry in a shape panel (mm): the frame, the relaxed lumen, the SPAs' angles.
+struct RingGeometry {
+    r0_mm: f64,
+    frame_mm: f64,
+    angles_rad: Vec<f64>,
+}
+
+/// One file's panel of a shape figure.
+fn shape_panel(
+    source: &Source,
+    recording: &Recording,
+    captioned: bool,
+    options: &PlotOptions,
+) -> Result<Panel> {
+    let ring = recording.ring.clone().ok_or_else(|| Error::NoFigureData {
+        path: source.path.clone(),
+        kind: FigureKind::Shape.name(),
+        why: "it has no rispa.ring record (the ring geometry)".into(),
+    })?;
+    let ring = RingGeometry {
+        r0_mm: m_to_mm(ring.lumen_radius_m),
+        frame_mm: m_to_mm(ring.frame_inner_radius_m),
+        angles_rad: ring.spa_angles_rad,
+    };
+    let samples = ring_samples(source, recording);
+    // Room for the SPA labels outside the frame.
+    let extent = ring.frame_mm + 9.0;
+    let mut panel = Panel::new(
+        captioned.then(|| source.name()),
+        Axis::auto("x (mm)").fixed(-extent, extent),
+        Axis::auto("y (mm)").fixed(-extent, extent),
+    );
+    panel.equal_aspect = true;
+    push_ring_frame(&mut panel, &ring);
+    let times = shape_times(&options.times_secs, samples.measured.end_secs());
+    push_ring_at_times(&mut panel, &ring, &samples, &times);
+    if let Some(&t) = times.last() {
+        push_ring_targets(&mut panel, &ring, &samples, t);
+    }
+    Ok(panel)
+}
+
+/// The frame, the relaxed lumen and each SPA's axis and label.
+fn push_ring_frame(panel: &mut Panel, ring: &RingGeometry) {
+    let (r0_mm, frame_mm) = (ring.r0_mm, ring.frame_mm);
+    panel.push(Series::new(
+        format!("frame ({} mm)", crate::chart::tick(2.0 * frame_mm)),
+        line(circle(frame_mm), Stroke::solid(Rgb::GREY, 2.0)),
+    ));
+    panel.push(Series::new(
+        format!("relaxed lumen ({} mm)", crate::chart::tick(2.0 * r0_mm)),
+        line(
+            circle(r0_mm),
+            Stroke::dashed(Rgb(90, 150, 230), 1.2, Pattern::Dashed),
+        ),
+    ));
+    // The SPAs' axes, from the frame to the centre.
+    for (i, &a) in ring.angles_rad.iter().enumerate() {
+        panel.push(
+            Series::new(
+                format!("axis, SPA {i}"),
+                line(
+                    vec![(frame_mm * a.cos(), frame_mm * a.sin()), (0.0, 0.0)],
+                    Stroke::dashed(Rgb::LIGHT_GREY, 0.8, Pattern::Dotted),
+                ),
+            )
+            .unlisted(),
+        );
+        let label_r = frame_mm + 1.0;
+        panel.push(
+            Series::new(
+                format!("label, SPA {i}"),
+                Shape::Label {
+                    x: label_r * a.cos() + if a.cos() < -0.3 { -7.0 } else { 0.5 },
+                    y: label_r * a.sin(),
+                    text: format!("SPA {i}"),
+                    color: Rgb::GREY,
+                },
+            )
+            .unlisted(),
+        );
+    }
+}
+
+/// A closed polygon through `points`.
+fn polygon(points: Vec<(f64, f64)>, stroke: Stroke) -> Shape {
+    Shape::Line {
+        points,
+        stroke,
+        closed: true,
+    }
+}
+
+/// The lumen polygon and tips at each time, light to dark blue, and each tip's motion from the first to the last.
+fn push_ring_at_times(
+    panel: &mut Panel,
+    ring: &RingGeometry,
+    samples: &RingSamples,
+    times: &[f64],
+) {
+    let count = times.len().max(1);
+    let mut first_tips: Option<Vec<(f64, f64)>> = None;
+    let mut last_tips = Vec::new();
+    for (j, &t) in times.iter().enumerate() {
+        let Some((at, occlusion)) = samples.measured.at(t) else {
+            continue;
+        };
+        // From light to dark blue as time goes on.
+        let s = if count == 1 {
+            1.0
+        } else {
+            j as f64 / (count - 1) as f64
+        };
+        let color = Rgb(
+            (170.0 - 160.0 * s) as u8,
+            (200.0 - 150.0 * s) as u8,
+            (240.0 - 110.0 * s) as u8,
+        );
+        let points = tips(&ring.angles_rad, ring.r0_mm, occlusion);
+        let at = crate::chart::tick(at);
+        panel.push(Series::new(
+            format!("{}, t = {at} s", samples.what),
+            polygon(points.clone(), Stroke::solid(color, 1.6)),
+        ));
+        panel.push(
+            Series::new(
+                format!("tips, t = {at} s"),
+                Shape::Markers {
+                    points: points.clone(),
+                    mark: Mark::Dot,
+                    color,
+                    size_px: 5.0,
+                },
+            )
+            .unlisted(),
+        );
+        first_tips.get_or_insert_with(|| points.clone());
+        last_tips = points;
+    }
+    for (i, (from, to)) in first_tips.iter().flatten().zip(&last_tips).enumerate() {
+        panel.push(
+            Series::new(
+                format!("motion, SPA {i}"),
+                line(vec![*from, *to], Stroke::solid(Rgb::BLACK, 0.9)),
+            )
+            .unlisted(),
+        );
+    }
+}
+
+/// The reference (red dashed) and the truth (dotted) at the last time `t_secs`.
+fn push_ring_targets(panel: &mut Panel, ring: &RingGeometry, samples: &RingSamples, t_secs: f64) {
+    if let Some((at, occlusion)) = samples.reference.at(t_secs) {
+        panel.push(Series::new(
+            format!("reference at t = {} s", crate::chart::tick(at)),
+            polygon(
+                tips(&ring.angles_rad, ring.r0_mm, occlusion),
+                Stroke::dashed(Rgb::RED, 1.4, Pattern::Dashed),
+            ),
+        ));
+    }
+    if let Some((at, occlusion)) = samples.truth.as_ref().and_then(|truth| truth.at(t_secs)) {
+        panel.push(Series::new(
+            format!("truth (mock) at t = {} s", crate::chart::tick(at)),
+            polygon(
+                tips(&ring.angles_rad, ring.r0_mm, occlusion),
+                Stroke::dashed(Rgb(0, 120, 60), 1.4, Pattern::Dotted),
+            ),
+        ));
+    }
 }
 
 /// The most SPAs that fit against occlusion, for the tip widths given.
@@ -965,43 +1077,9 @@ fn design(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         Axis::auto("symmetric occlusion (%)").fixed(0.0, 100.0),
         Axis::auto("SPAs that fit (count)").including(&[0.0]),
     );
-    const STEPS: usize = 500;
     let mut most = 0usize;
     for (j, &w_mm) in widths_mm.iter().enumerate() {
-        let w_m = mm_to_m(w_mm);
-        let color = palette(j);
-        let mut steps = Vec::new();
-        let mut bound = Vec::new();
-        for k in 0..=STEPS {
-            let e = k as f64 / STEPS as f64;
-            let n = rispa_core::geometry::max_spas_that_fit(r0_m, e, w_m)?;
-            most = most.max(n);
-            if let Some(&(_, last)) = steps.last() {
-                if last != n as f64 {
-                    steps.push((ratio_to_percent(e), last));
-                }
-            }
-            steps.push((ratio_to_percent(e), n as f64));
-            let dc = 2.0 * r0_m * (1.0 - e);
-            if w_m < dc {
-                bound.push((ratio_to_percent(e), PI / (w_m / dc).asin()));
-            }
-        }
-        let label = format!("tip width {} mm", crate::chart::tick(w_mm));
-        panel.push(
-            Series::new(
-                format!("n_max, {label}"),
-                line(steps, Stroke::solid(color, 2.0)),
-            )
-            .with_legend(format!("most SPAs that fit, {label}")),
-        );
-        panel.push(
-            Series::new(
-                format!("bound, {label}"),
-                line(bound, Stroke::dashed(color, 1.2, Pattern::Dashed)),
-            )
-            .with_legend(format!("π / asin(w / Dc), {label}")),
-        );
+        most = most.max(push_fit_curves(&mut panel, r0_m, w_mm, palette(j))?);
     }
     let n = params.spas.len() as f64;
     panel.push(Series::new(
@@ -1038,6 +1116,46 @@ fn design(sources: &[&Source], options: &PlotOptions) -> Result<Figure> {
         width_px: w,
         height_px: h,
     })
+}
+
+/// For tips `w_mm` wide: the most SPAs that fit as a staircase, and its bound π / asin(w / Dc); returns the most.
+fn push_fit_curves(panel: &mut Panel, r0_m: f64, w_mm: f64, color: Rgb) -> Result<usize> {
+    const STEPS: usize = 500;
+    let w_m = mm_to_m(w_mm);
+    let mut most = 0usize;
+    let mut steps = Vec::new();
+    let mut bound = Vec::new();
+    for k in 0..=STEPS {
+        let e = k as f64 / STEPS as f64;
+        let n = rispa_core::geometry::max_spas_that_fit(r0_m, e, w_m)?;
+        most = most.max(n);
+        if let Some(&(_, last)) = steps.last() {
+            if last != n as f64 {
+                steps.push((ratio_to_percent(e), last));
+            }
+        }
+        steps.push((ratio_to_percent(e), n as f64));
+        let dc = 2.0 * r0_m * (1.0 - e);
+        if w_m < dc {
+            bound.push((ratio_to_percent(e), PI / (w_m / dc).asin()));
+        }
+    }
+    let label = format!("tip width {} mm", crate::chart::tick(w_mm));
+    panel.push(
+        Series::new(
+            format!("n_max, {label}"),
+            line(steps, Stroke::solid(color, 2.0)),
+        )
+        .with_legend(format!("most SPAs that fit, {label}")),
+    );
+    panel.push(
+        Series::new(
+            format!("bound, {label}"),
+            line(bound, Stroke::dashed(color, 1.2, Pattern::Dashed)),
+        )
+        .with_legend(format!("π / asin(w / Dc), {label}")),
+    );
+    Ok(most)
 }
 
 /// The figure of `kind` for `sources` (already checked to have the data).
