@@ -10,6 +10,9 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use std::sync::Once;
 
+use plotters::chart::ChartContext;
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::element::{Circle, Cross, PathElement, Polygon, Rectangle, Text};
 use plotters::prelude::{
@@ -422,14 +425,27 @@ pub(crate) fn render_svg(figure: &Figure) -> Result<String> {
     let (canvas, body) = SvgCanvas::new(figure.width_px, figure.height_px);
     let root = canvas.into_drawing_area();
     drawing(root.fill(&WHITE))?;
-    let (width, _) = root.dim_in_pixel();
+    let top = draw_titles(&root, figure, &body)?;
+    draw_grid(&root, figure, top, &body)?;
+    drop(root);
+    let body = body.borrow();
+    Ok(document(
+        figure.width_px,
+        figure.height_px,
+        &figure_title(figure),
+        figure.kind,
+        &body,
+    ))
+}
 
-    // Title and subtitle, wrapped to the width.
+/// Draws the title and subtitle, wrapped to the width; returns where the panels start (canvas units from the top).
+fn draw_titles(root: &Area, figure: &Figure, body: &Rc<RefCell<SvgBody>>) -> Result<i32> {
+    let (width, _) = root.dim_in_pixel();
     body.borrow_mut().begin_group("title");
     let mut top = c(6.0);
     let title_style = font(TextSizes::TITLE).pos(Pos::new(HPos::Center, VPos::Top));
     let room = width as i32 - c(16.0);
-    for line in wrap(&root, &figure.title, &title_style, room)? {
+    for line in wrap(root, &figure.title, &title_style, room)? {
         drawing(root.draw(&Text::new(
             line,
             (width as i32 / 2, top),
@@ -442,58 +458,50 @@ pub(crate) fn render_svg(figure: &Figure) -> Result<String> {
         let style = font(TextSizes::SUBTITLE)
             .color(&grey)
             .pos(Pos::new(HPos::Center, VPos::Top));
-        for line in wrap(&root, subtitle, &style, room)? {
+        for line in wrap(root, subtitle, &style, room)? {
             drawing(root.draw(&Text::new(line, (width as i32 / 2, top), style.clone())))?;
             top += c(TextSizes::SUBTITLE * 1.25);
         }
     }
     body.borrow_mut().end_group();
-    top += c(4.0);
+    Ok(top + c(4.0))
+}
 
+/// Draws the panels in their grid below `top`, and the legend in the grid's spare cell or in rows below it.
+fn draw_grid(root: &Area, figure: &Figure, top: i32, body: &Rc<RefCell<SvgBody>>) -> Result<()> {
+    let (width, _) = root.dim_in_pixel();
     let legend = legend_entries(figure);
     let columns = figure.columns.clamp(1, figure.panels.len());
     let rows = figure.panels.len().div_ceil(columns);
     let spare_cell = rows * columns > figure.panels.len();
     let (_, rest) = root.split_vertically(top);
     let (grid, legend_area) = if spare_cell || legend.is_empty() {
-        let (h, _) = (rest.dim_in_pixel().1, ());
+        let h = rest.dim_in_pixel().1;
         rest.split_vertically(h)
     } else {
-        let rows_needed = legend_rows(&root, &legend, width as i32 - c(20.0))?;
+        let rows_needed = legend_rows(root, &legend, width as i32 - c(20.0))?;
         let legend_h = c(8.0) + rows_needed.len() as i32 * c(TextSizes::LEGEND * 1.6);
         let h = rest.dim_in_pixel().1 as i32 - legend_h;
         rest.split_vertically(h.max(1))
     };
     let cells = grid.split_evenly((rows, columns));
     for (panel, cell) in figure.panels.iter().zip(&cells) {
-        draw_panel(cell, panel, &body)?;
+        draw_panel(cell, panel, body)?;
     }
-    if !legend.is_empty() {
-        body.borrow_mut().begin_group("legend");
-        if spare_cell {
-            // `spare_cell` means the grid has a cell past the last panel.
-            let cell = &cells[figure.panels.len()];
-            draw_legend_column(cell, &legend)?;
-        } else {
-            let width = legend_area.dim_in_pixel().0 as i32;
-            let rows = legend_rows(&root, &legend, width - c(20.0))?;
-            draw_legend_rows(&legend_area, &legend, &rows, width)?;
-        }
-        body.borrow_mut().end_group();
+    if legend.is_empty() {
+        return Ok(());
     }
-    drop(cells);
-    drop(grid);
-    drop(legend_area);
-    drop(rest);
-    drop(root);
-    let body = body.borrow();
-    Ok(document(
-        figure.width_px,
-        figure.height_px,
-        &figure_title(figure),
-        figure.kind,
-        &body,
-    ))
+    body.borrow_mut().begin_group("legend");
+    if spare_cell {
+        // `spare_cell` means the grid has a cell past the last panel.
+        draw_legend_column(&cells[figure.panels.len()], &legend)?;
+    } else {
+        let width = legend_area.dim_in_pixel().0 as i32;
+        let rows = legend_rows(root, &legend, width - c(20.0))?;
+        draw_legend_rows(&legend_area, &legend, &rows, width)?;
+    }
+    body.borrow_mut().end_group();
+    Ok(())
 }
 
 /// `text` broken at spaces into lines no wider than `width` canvas units.
@@ -528,26 +536,65 @@ fn figure_title(figure: &Figure) -> String {
 
 type Area = DrawingArea<SvgCanvas, Shift>;
 
+/// A panel's chart: plotters' context over the panel's axes.
+type Chart<'a> = ChartContext<'a, SvgCanvas, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The x and y ranges a panel shows.
+#[derive(Debug, Clone, Copy)]
+struct Ranges {
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
 fn draw_panel(cell: &Area, panel: &Panel, body: &Rc<RefCell<SvgBody>>) -> Result<()> {
     body.borrow_mut().begin_group("panel");
     let cell = cell.margin(c(4.0), c(10.0), c(2.0), c(4.0));
-    let cell = match &panel.caption {
-        Some(caption) => {
-            let (w, _) = cell.dim_in_pixel();
-            let style = font(TextSizes::CAPTION).pos(Pos::new(HPos::Center, VPos::Top));
-            drawing(cell.draw(&Text::new(caption.clone(), (w as i32 / 2, 0), style)))?;
-            cell.split_vertically(c(TextSizes::CAPTION * 1.45)).1
-        }
-        None => cell,
-    };
+    let cell = draw_caption(cell, panel.caption.as_deref())?;
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     for series in &panel.series {
         series.shape.extent(&mut xs, &mut ys);
     }
-    let (mut x0, mut x1) = range_of(&panel.x, &xs);
-    let (mut y0, mut y1) = range_of(&panel.y, &ys);
+    let mut ranges = Ranges {
+        x: range_of(&panel.x, &xs),
+        y: range_of(&panel.y, &ys),
+    };
+    let (x_area, y_area) = label_areas(&cell, ranges)?;
+    if panel.equal_aspect {
+        ranges = equal_aspect(&cell, ranges, x_area, y_area);
+    }
+    let mut chart = drawing(
+        ChartBuilder::on(&cell)
+            .margin_top(c(6.0))
+            .margin_right(c(14.0))
+            .x_label_area_size(x_area)
+            .y_label_area_size(y_area)
+            .build_cartesian_2d(ranges.x.0..ranges.x.1, ranges.y.0..ranges.y.1),
+    )?;
+    draw_mesh(&mut chart, panel)?;
+    for series in &panel.series {
+        body.borrow_mut()
+            .begin_series(&series.name, series.shape.kind());
+        draw_shape(&mut chart, &series.shape, ranges, body)?;
+        body.borrow_mut().end_group();
+    }
+    body.borrow_mut().end_group();
+    Ok(())
+}
 
-    // Room for the tick labels: the widest of a few candidates.
+/// Draws the caption, if any, on top of `cell`; returns the area below it.
+fn draw_caption(cell: Area, caption: Option<&str>) -> Result<Area> {
+    let Some(caption) = caption else {
+        return Ok(cell);
+    };
+    let (w, _) = cell.dim_in_pixel();
+    let style = font(TextSizes::CAPTION).pos(Pos::new(HPos::Center, VPos::Top));
+    drawing(cell.draw(&Text::new(caption.to_string(), (w as i32 / 2, 0), style)))?;
+    Ok(cell.split_vertically(c(TextSizes::CAPTION * 1.45)).1)
+}
+
+/// The heights of the x labels' area and the widths of the y labels' (canvas units): room for the widest of a few tick labels.
+fn label_areas(cell: &Area, ranges: Ranges) -> Result<(i32, i32)> {
+    let (y0, y1) = ranges.y;
     let tick_style = font(TextSizes::TICKS);
     let widest = [y0, y1, 0.5 * (y0 + y1)]
         .iter()
@@ -559,32 +606,34 @@ fn draw_panel(cell: &Area, panel: &Panel, body: &Rc<RefCell<SvgBody>>) -> Result
     let widest = drawing(widest)?.into_iter().max().unwrap_or(0) as i32;
     let y_area = widest + c(TextSizes::AXIS * 1.2 + 12.0);
     let x_area = c(TextSizes::TICKS * 1.2 + TextSizes::AXIS * 1.2 + 10.0);
+    Ok((x_area, y_area))
+}
 
-    if panel.equal_aspect {
-        let (w, h) = cell.dim_in_pixel();
-        let plot_w = f64::from((w as i32 - y_area - c(14.0)).max(1));
-        let plot_h = f64::from((h as i32 - x_area - c(6.0)).max(1));
-        let per_x = (x1 - x0) / plot_w;
-        let per_y = (y1 - y0) / plot_h;
-        if per_x > per_y {
-            let extra = per_x * plot_h - (y1 - y0);
-            y0 -= extra / 2.0;
-            y1 += extra / 2.0;
-        } else {
-            let extra = per_y * plot_w - (x1 - x0);
-            x0 -= extra / 2.0;
-            x1 += extra / 2.0;
-        }
+/// `ranges` widened on one axis so that a unit is as long on both.
+fn equal_aspect(cell: &Area, ranges: Ranges, x_area: i32, y_area: i32) -> Ranges {
+    let ((mut x0, mut x1), (mut y0, mut y1)) = (ranges.x, ranges.y);
+    let (w, h) = cell.dim_in_pixel();
+    let plot_w = f64::from((w as i32 - y_area - c(14.0)).max(1));
+    let plot_h = f64::from((h as i32 - x_area - c(6.0)).max(1));
+    let per_x = (x1 - x0) / plot_w;
+    let per_y = (y1 - y0) / plot_h;
+    if per_x > per_y {
+        let extra = per_x * plot_h - (y1 - y0);
+        y0 -= extra / 2.0;
+        y1 += extra / 2.0;
+    } else {
+        let extra = per_y * plot_w - (x1 - x0);
+        x0 -= extra / 2.0;
+        x1 += extra / 2.0;
     }
+    Ranges {
+        x: (x0, x1),
+        y: (y0, y1),
+    }
+}
 
-    let mut chart = drawing(
-        ChartBuilder::on(&cell)
-            .margin_top(c(6.0))
-            .margin_right(c(14.0))
-            .x_label_area_size(x_area)
-            .y_label_area_size(y_area)
-            .build_cartesian_2d(x0..x1, y0..y1),
-    )?;
+/// The axes, their labels and ticks, and the light grid.
+fn draw_mesh(chart: &mut Chart<'_>, panel: &Panel) -> Result<()> {
     let formatter = |v: &f64| tick(*v);
     let grid_style = ShapeStyle {
         color: BLACK.mix(0.1),
@@ -611,106 +660,119 @@ fn draw_panel(cell: &Area, panel: &Panel, body: &Rc<RefCell<SvgBody>>) -> Result
             })
             .set_all_tick_mark_size(c(3.0))
             .draw(),
-    )?;
+    )
+}
 
-    for series in &panel.series {
-        body.borrow_mut()
-            .begin_series(&series.name, series.shape.kind());
-        match &series.shape {
-            Shape::Line {
-                points,
-                stroke,
-                closed,
-            } => {
-                let mut points = points.clone();
-                if *closed {
-                    if let Some(&first) = points.first() {
-                        points.push(first);
-                    }
-                }
-                body.borrow_mut().dash = dash_attribute(stroke);
-                let style = stroke_style(stroke);
-                for run in finite_runs(&points) {
-                    drawing(chart.draw_series(LineSeries::new(run, style)))?;
-                }
-                body.borrow_mut().dash = None;
-            }
-            Shape::Band {
-                points,
-                color,
-                opacity,
-            } => {
-                let style = color.plotters().mix(*opacity).filled();
-                let mut run: Vec<(f64, f64, f64)> = Vec::new();
-                let flush = |run: &mut Vec<(f64, f64, f64)>| -> Result<()> {
-                    if run.len() >= 2 {
-                        let mut outline: Vec<(f64, f64)> = run.iter().map(|p| (p.0, p.2)).collect();
-                        outline.extend(run.iter().rev().map(|p| (p.0, p.1)));
-                        drawing(chart.draw_series(std::iter::once(Polygon::new(outline, style))))?;
-                    }
-                    run.clear();
-                    Ok(())
-                };
-                let mut flush = flush;
-                for &p in points {
-                    if p.0.is_finite() && p.1.is_finite() && p.2.is_finite() {
-                        run.push(p);
-                    } else {
-                        flush(&mut run)?;
-                    }
-                }
-                flush(&mut run)?;
-            }
-            Shape::Markers {
-                points,
-                mark,
-                color,
-                size_px,
-            } => {
-                let r = c(*size_px / 2.0).max(1);
-                let color = color.plotters();
-                let finite = points
-                    .iter()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite());
-                match mark {
-                    Mark::Dot => drawing(
-                        chart.draw_series(finite.map(|&p| Circle::new(p, r, color.filled()))),
-                    )?,
-                    Mark::Ring => drawing(chart.draw_series(
-                        finite.map(|&p| Circle::new(p, r, color.stroke_width(cu(1.2)))),
-                    ))?,
-                    Mark::Cross => drawing(chart.draw_series(
-                        finite.map(|&p| Cross::new(p, r, color.stroke_width(cu(1.5)))),
-                    ))?,
-                };
-            }
-            Shape::Span {
-                x0: from,
-                x1: to,
-                color,
-                opacity,
-            } => {
-                let style = color.plotters().mix(*opacity).filled();
-                drawing(chart.draw_series(std::iter::once(Rectangle::new(
-                    [(from.max(x0), y0), (to.min(x1), y1)],
-                    style,
-                ))))?;
-            }
-            Shape::Label { x, y, text, color } => {
-                let color = color.plotters();
-                let style = font(TextSizes::TICKS)
-                    .color(&color)
-                    .pos(Pos::new(HPos::Left, VPos::Bottom));
-                drawing(chart.draw_series(std::iter::once(Text::new(
-                    text.clone(),
-                    (*x, *y),
-                    style,
-                ))))?;
-            }
+/// Draws one series' shape on the chart.
+fn draw_shape(
+    chart: &mut Chart<'_>,
+    shape: &Shape,
+    ranges: Ranges,
+    body: &Rc<RefCell<SvgBody>>,
+) -> Result<()> {
+    match shape {
+        Shape::Line {
+            points,
+            stroke,
+            closed,
+        } => draw_line(chart, points, stroke, *closed, body),
+        Shape::Band {
+            points,
+            color,
+            opacity,
+        } => draw_band(chart, points, color.plotters().mix(*opacity).filled()),
+        Shape::Markers {
+            points,
+            mark,
+            color,
+            size_px,
+        } => draw_markers(chart, points, *mark, *color, *size_px),
+        Shape::Span {
+            x0: from,
+            x1: to,
+            color,
+            opacity,
+        } => {
+            let style = color.plotters().mix(*opacity).filled();
+            let corners = [
+                (from.max(ranges.x.0), ranges.y.0),
+                (to.min(ranges.x.1), ranges.y.1),
+            ];
+            drawing(chart.draw_series(std::iter::once(Rectangle::new(corners, style))))?;
+            Ok(())
         }
-        body.borrow_mut().end_group();
+        Shape::Label { x, y, text, color } => {
+            let color = color.plotters();
+            let style = font(TextSizes::TICKS)
+                .color(&color)
+                .pos(Pos::new(HPos::Left, VPos::Bottom));
+            let label = Text::new(text.clone(), (*x, *y), style);
+            drawing(chart.draw_series(std::iter::once(label)))?;
+            Ok(())
+        }
     }
-    body.borrow_mut().end_group();
+}
+
+/// A polyline, broken at NaNs, dashed through the backend's shared state.
+fn draw_line(
+    chart: &mut Chart<'_>,
+    points: &[(f64, f64)],
+    stroke: &Stroke,
+    closed: bool,
+    body: &Rc<RefCell<SvgBody>>,
+) -> Result<()> {
+    let mut points = points.to_vec();
+    if closed {
+        if let Some(&first) = points.first() {
+            points.push(first);
+        }
+    }
+    body.borrow_mut().dash = dash_attribute(stroke);
+    let style = stroke_style(stroke);
+    for run in finite_runs(&points) {
+        drawing(chart.draw_series(LineSeries::new(run, style)))?;
+    }
+    body.borrow_mut().dash = None;
+    Ok(())
+}
+
+/// A band as one polygon per run of finite points (a NaN ends one).
+fn draw_band(chart: &mut Chart<'_>, points: &[(f64, f64, f64)], style: ShapeStyle) -> Result<()> {
+    let runs = points
+        .split(|p| !(p.0.is_finite() && p.1.is_finite() && p.2.is_finite()))
+        .filter(|run| run.len() >= 2);
+    for run in runs {
+        let mut outline: Vec<(f64, f64)> = run.iter().map(|p| (p.0, p.2)).collect();
+        outline.extend(run.iter().rev().map(|p| (p.0, p.1)));
+        drawing(chart.draw_series(std::iter::once(Polygon::new(outline, style))))?;
+    }
+    Ok(())
+}
+
+/// Markers at the finite points.
+fn draw_markers(
+    chart: &mut Chart<'_>,
+    points: &[(f64, f64)],
+    mark: Mark,
+    color: Rgb,
+    size_px: f64,
+) -> Result<()> {
+    let r = c(size_px / 2.0).max(1);
+    let color = color.plotters();
+    let finite = points
+        .iter()
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    match mark {
+        Mark::Dot => {
+            drawing(chart.draw_series(finite.map(|&p| Circle::new(p, r, color.filled()))))?
+        }
+        Mark::Ring => drawing(
+            chart.draw_series(finite.map(|&p| Circle::new(p, r, color.stroke_width(cu(1.2))))),
+        )?,
+        Mark::Cross => drawing(
+            chart.draw_series(finite.map(|&p| Cross::new(p, r, color.stroke_width(cu(1.5))))),
+        )?,
+    };
     Ok(())
 }
 

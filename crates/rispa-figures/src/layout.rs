@@ -17,15 +17,38 @@ use crate::{check_output, kinds::has_extension, write_output};
 /// Most SPAs a layout plots (Foxglove's plot legends become unreadable beyond).
 pub const MAX_LAYOUT_SPAS: usize = 12;
 
-fn path(topic: &str, field: &str, i: usize, label: String, color: &str, enabled: bool) -> Value {
+/// One plot series of SPA `i`: `topic.field[i]`, labelled `SPA i what`.
+fn path(i: usize, &(topic, field, what, enabled): &PlotSeries) -> Value {
     json!({
         "value": format!("{topic}.{field}[{i}]"),
         "enabled": enabled,
         "timestampMethod": "receiveTime",
-        "label": label,
-        "color": color,
+        "label": format!("SPA {i} {what}"),
+        "color": color(i),
     })
 }
+
+/// A plot's series of each SPA: topic, field, what the label says, shown at first.
+type PlotSeries = (&'static str, &'static str, &'static str, bool);
+
+/// The occlusion plot's series of each SPA.
+const OCCLUSION_SERIES: [PlotSeries; 4] = [
+    ("/rispa/reference", "occlusion", "reference", true),
+    ("/rispa/state", "occlusion", "simulated", true),
+    ("/rispa/sensors", "occlusion", "measured", true),
+    ("/rispa/truth", "occlusion", "truth (mock)", false),
+];
+
+/// The pressure plot's series of each SPA.
+const PRESSURE_SERIES: [PlotSeries; 2] = [
+    ("/rispa/command", "pressure_kpa", "command (kPa)", true),
+    (
+        "/rispa/sensors",
+        "pressure_kpa",
+        "valve feedback (kPa)",
+        false,
+    ),
+];
 
 /// Colour-blind-safe colours (Okabe and Ito), one per SPA.
 fn color(i: usize) -> &'static str {
@@ -33,6 +56,89 @@ fn color(i: usize) -> &'static str {
         "#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#785a28",
     ];
     COLOURS[i % COLOURS.len()]
+}
+
+/// A plot panel of `series` for SPAs 0 … `n_spas` − 1, SPA by SPA.
+fn plot(title: &str, series: &[PlotSeries], n_spas: usize, min: f64, max: f64) -> Value {
+    let paths: Vec<Value> = (0..n_spas)
+        .flat_map(|i| series.iter().map(move |s| path(i, s)))
+        .collect();
+    json!({
+        "title": title,
+        "paths": paths,
+        "showXAxisLabels": true,
+        "showYAxisLabels": true,
+        "showLegend": true,
+        "legendDisplay": "left",
+        "showPlotValuesInLegend": true,
+        "isSynced": true,
+        "xAxisVal": "timestamp",
+        "minYValue": min,
+        "maxYValue": max,
+        "sidebarDimension": 240,
+    })
+}
+
+/// The 3D panel: `/rispa/scene` seen from above in the `rispa` frame, on a 10 mm grid.
+fn ring_panel() -> Value {
+    json!({
+        "cameraState": {
+            "perspective": false,
+            "distance": 0.14,
+            "phi": 0,
+            "thetaOffset": 90,
+            "targetOffset": [0, 0, 0],
+            "target": [0, 0, 0],
+            "targetOrientation": [0, 0, 0, 1],
+            "fovy": 45,
+            "near": 0.001,
+            "far": 10
+        },
+        "followMode": "follow-pose",
+        "followTf": "rispa",
+        "scene": { "enableStats": false, "backgroundColor": "#ffffff", "labelScaleFactor": 1 },
+        "transforms": {},
+        "topics": { "/rispa/scene": { "visible": true } },
+        "layers": {
+            "grid-rispa": {
+                "visible": true,
+                "frameLocked": true,
+                "label": "Grid (10 mm)",
+                "instanceId": "grid-rispa",
+                "layerId": "foxglove.Grid",
+                "frameId": "rispa",
+                "size": 0.06,
+                "divisions": 6,
+                "lineWidth": 0.5,
+                "color": "#bbbbbb",
+                "position": [0, 0, -0.001],
+                "rotation": [0, 0, 0],
+                "order": 1
+            }
+        },
+        "publish": { "type": "point", "poseTopic": "/move_base_simple/goal", "pointTopic": "/clicked_point", "poseEstimateTopic": "/initialpose", "poseEstimateXDeviation": 0.5, "poseEstimateYDeviation": 0.5, "poseEstimateThetaDeviation": 0.26179939 },
+        "imageMode": {}
+    })
+}
+
+/// Where the panels go: the ring on the left; the occlusion, the pressure and the log stacked on the right.
+fn panel_tree() -> Value {
+    json!({
+        "first": "3D!rispa-ring",
+        "second": {
+            "first": "Plot!rispa-occlusion",
+            "second": {
+                "first": "Plot!rispa-pressure",
+                "second": "RosOut!rispa-log",
+                "direction": "column",
+                "splitPercentage": 70
+            },
+            "direction": "column",
+            "splitPercentage": 50
+        },
+        "direction": "row",
+        "splitPercentage": 45
+    })
 }
 
 /// The layout for rings of `n_spas` SPAs.
@@ -47,117 +153,19 @@ pub fn foxglove_layout(n_spas: usize) -> Result<Value> {
             ),
         });
     }
-    let mut occlusion = Vec::new();
-    let mut pressure = Vec::new();
-    for i in 0..n_spas {
-        let c = color(i);
-        occlusion.push(path(
-            "/rispa/reference",
-            "occlusion",
-            i,
-            format!("SPA {i} reference"),
-            c,
-            true,
-        ));
-        occlusion.push(path(
-            "/rispa/state",
-            "occlusion",
-            i,
-            format!("SPA {i} simulated"),
-            c,
-            true,
-        ));
-        occlusion.push(path(
-            "/rispa/sensors",
-            "occlusion",
-            i,
-            format!("SPA {i} measured"),
-            c,
-            true,
-        ));
-        occlusion.push(path(
-            "/rispa/truth",
-            "occlusion",
-            i,
-            format!("SPA {i} truth (mock)"),
-            c,
-            false,
-        ));
-        pressure.push(path(
-            "/rispa/command",
-            "pressure_kpa",
-            i,
-            format!("SPA {i} command (kPa)"),
-            c,
-            true,
-        ));
-        pressure.push(path(
-            "/rispa/sensors",
-            "pressure_kpa",
-            i,
-            format!("SPA {i} valve feedback (kPa)"),
-            c,
-            false,
-        ));
-    }
-    let plot = |title: &str, paths: Vec<Value>, min: f64, max: f64| {
-        json!({
-            "title": title,
-            "paths": paths,
-            "showXAxisLabels": true,
-            "showYAxisLabels": true,
-            "showLegend": true,
-            "legendDisplay": "left",
-            "showPlotValuesInLegend": true,
-            "isSynced": true,
-            "xAxisVal": "timestamp",
-            "minYValue": min,
-            "maxYValue": max,
-            "sidebarDimension": 240,
-        })
-    };
+    let occlusion = plot(
+        "occlusion (ratio, 0 relaxed … 1 closed)",
+        &OCCLUSION_SERIES,
+        n_spas,
+        0.0,
+        1.05,
+    );
+    let pressure = plot("pressure (kPa)", &PRESSURE_SERIES, n_spas, -85.0, 145.0);
     Ok(json!({
         "configById": {
-            "3D!rispa-ring": {
-                "cameraState": {
-                    "perspective": false,
-                    "distance": 0.14,
-                    "phi": 0,
-                    "thetaOffset": 90,
-                    "targetOffset": [0, 0, 0],
-                    "target": [0, 0, 0],
-                    "targetOrientation": [0, 0, 0, 1],
-                    "fovy": 45,
-                    "near": 0.001,
-                    "far": 10
-                },
-                "followMode": "follow-pose",
-                "followTf": "rispa",
-                "scene": { "enableStats": false, "backgroundColor": "#ffffff", "labelScaleFactor": 1 },
-                "transforms": {},
-                "topics": { "/rispa/scene": { "visible": true } },
-                "layers": {
-                    "grid-rispa": {
-                        "visible": true,
-                        "frameLocked": true,
-                        "label": "Grid (10 mm)",
-                        "instanceId": "grid-rispa",
-                        "layerId": "foxglove.Grid",
-                        "frameId": "rispa",
-                        "size": 0.06,
-                        "divisions": 6,
-                        "lineWidth": 0.5,
-                        "color": "#bbbbbb",
-                        "position": [0, 0, -0.001],
-                        "rotation": [0, 0, 0],
-                        "order": 1
-                    }
-                },
-                "publish": { "type": "point", "poseTopic": "/move_base_simple/goal", "pointTopic": "/clicked_point", "poseEstimateTopic": "/initialpose", "poseEstimateXDeviation": 0.5, "poseEstimateYDeviation": 0.5, "poseEstimateThetaDeviation": 0.26179939 },
-                "imageMode": {}
-            },
-            "Plot!rispa-occlusion": plot("occlusion (ratio, 0 relaxed … 1 closed)", occlusion, 0.0, 1.05),
-            "Plot!rispa-pressure": plot("pressure (kPa)", pressure, -85.0, 145.0),
+            "3D!rispa-ring": ring_panel(),
+            "Plot!rispa-occlusion": occlusion,
+            "Plot!rispa-pressure": pressure,
             "RosOut!rispa-log": {
                 "searchTerms": [],
                 "minLogLevel": 1,
@@ -167,22 +175,7 @@ pub fn foxglove_layout(n_spas: usize) -> Result<Value> {
         "globalVariables": {},
         "userNodes": {},
         "playbackConfig": { "speed": 1 },
-        "layout": {
-            "first": "3D!rispa-ring",
-            "second": {
-                "first": "Plot!rispa-occlusion",
-                "second": {
-                    "first": "Plot!rispa-pressure",
-                    "second": "RosOut!rispa-log",
-                    "direction": "column",
-                    "splitPercentage": 70
-                },
-                "direction": "column",
-                "splitPercentage": 50
-            },
-            "direction": "row",
-            "splitPercentage": 45
-        }
+        "layout": panel_tree()
     }))
 }
 
