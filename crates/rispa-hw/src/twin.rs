@@ -502,199 +502,15 @@ impl TwinConfig {
     /// # Errors
     /// [`Error::Twin`] naming the first bad value and what is allowed.
     pub fn validate(&self, n_spas: Option<usize>) -> Result<()> {
-        let p = &self.plant;
-        positive("plant.lumen_radius_m", p.lumen_radius_m)?;
-        positive("plant.mass_kg", p.mass_kg)?;
-        positive("plant.area_m2", p.area_m2)?;
-        check(
-            "plant.time_constant_secs",
-            p.time_constant_secs,
-            1e-3,
-            100.0,
-            "a time constant from 1 ms to 100 s",
-        )?;
-        for (what, value) in [
-            ("plant.mass_scale", p.mass_scale),
-            ("plant.area_scale", p.area_scale),
-            ("plant.stiffness_scale", p.stiffness_scale),
-            ("plant.damping_scale", p.damping_scale),
-        ] {
-            scale(what, value)?;
-        }
-        check(
-            "plant.step_secs",
-            p.step_secs,
-            1e-6,
-            0.01,
-            "an integration step from 1 µs to 10 ms",
-        )?;
-        let s = &self.spring;
-        check(
-            "spring.rest_occlusion",
-            s.rest_occlusion,
-            0.0,
-            1.0,
-            "an occlusion ratio in 0..1",
-        )?;
-        for (what, value) in [
-            ("spring.slope_pa", s.slope_pa),
-            ("spring.soft_slope_pa", s.soft_slope_pa),
-            ("spring.contact_slope_pa", s.contact_slope_pa),
-            (
-                "spring.creep_time_constant_secs",
-                s.creep_time_constant_secs,
-            ),
-        ] {
-            positive(what, value)?;
-        }
-        check(
-            "spring.knee_pressure_pa",
-            s.knee_pressure_pa,
-            -1e6,
-            1e6,
-            "a pressure within ±1000 kPa",
-        )?;
-        check(
-            "spring.stop_strength_pa",
-            s.stop_strength_pa,
-            0.0,
-            1e7,
-            "a finite value ≥ 0",
-        )?;
-        let knee_occlusion = s.rest_occlusion + s.knee_pressure_pa / s.slope_pa;
-        if !(s.stop_occlusion < s.stop_limit_occlusion && s.stop_limit_occlusion < knee_occlusion) {
-            return Err(Error::Twin {
-                message: format!(
-                    "spring.stop_limit_occlusion = {} is not allowed: between spring.stop_occlusion ({}) and the occlusion at the knee ({knee_occlusion:.4})",
-                    s.stop_limit_occlusion, s.stop_occlusion
-                ),
-            });
-        }
-        if !(s.contact_occlusion > knee_occlusion && s.contact_occlusion <= 1.5) {
-            return Err(Error::Twin {
-                message: format!(
-                    "spring.contact_occlusion = {} is not allowed: above the occlusion at the knee ({knee_occlusion:.4}) and at most 1.5",
-                    s.contact_occlusion
-                ),
-            });
-        }
-        check(
-            "spring.hysteresis_pa",
-            s.hysteresis_pa,
-            0.0,
-            100e3,
-            "a play from 0 to 100 kPa",
-        )?;
-        check(
-            "spring.creep_fraction",
-            s.creep_fraction,
-            0.0,
-            0.5,
-            "a fraction from 0 to 0.5",
-        )?;
-        let v = &self.valve;
-        for (what, value) in [
-            ("valve.time_constant_secs", v.time_constant_secs),
-            ("valve.vent_time_constant_secs", v.vent_time_constant_secs),
-            ("valve.leak_time_constant_secs", v.leak_time_constant_secs),
-        ] {
-            check(
-                what,
-                value,
-                1e-4,
-                100.0,
-                "a time constant from 0.1 ms to 100 s",
-            )?;
-        }
-        check(
-            "valve.slew_pa_per_s",
-            v.slew_pa_per_s,
-            0.0,
-            1e12,
-            "0 (no limit) or a positive rate (Pa/s)",
-        )?;
-        check(
-            "valve.feedback_noise_pa",
-            v.feedback_noise_pa,
-            0.0,
-            1e5,
-            "a standard deviation from 0 to 100 kPa",
-        )?;
-        let d = &self.spread;
-        for (what, value, max) in [
-            ("spread.stiffness", d.stiffness, 0.5),
-            ("spread.area", d.area, 0.5),
-            ("spread.rest_occlusion", d.rest_occlusion, 0.1),
-            ("spread.time_constant", d.time_constant, 0.5),
-            ("spread.valve_time_constant", d.valve_time_constant, 0.5),
-            ("spread.sensor_gain", d.sensor_gain, 0.5),
-            ("spread.sensor_offset", d.sensor_offset, 0.5),
-            ("spread.sensor_distance", d.sensor_distance, 0.5),
-        ] {
-            check(
-                what,
-                value,
-                0.0,
-                max,
-                if max < 0.5 {
-                    "a spread from 0 to 0.1"
-                } else {
-                    "a spread from 0 to 0.5"
-                },
-            )?;
-        }
-        check(
-            "repeat.rest_occlusion_std",
-            self.repeat.rest_occlusion_std,
-            0.0,
-            0.05,
-            "a standard deviation from 0 to 0.05",
-        )?;
-        check(
-            "repeat.knee_pressure_std_pa",
-            self.repeat.knee_pressure_std_pa,
-            0.0,
-            20e3,
-            "a standard deviation from 0 to 20 kPa",
-        )?;
-        check(
-            "drift.rest_occlusion_std",
-            self.drift.rest_occlusion_std,
-            0.0,
-            0.05,
-            "a standard deviation from 0 to 0.05",
-        )?;
-        positive("drift.time_constant_secs", self.drift.time_constant_secs)?;
+        check_plant(&self.plant)?;
+        check_spring(&self.spring)?;
+        check_valve(&self.valve)?;
+        check_spread(&self.spread)?;
+        check_repeat_and_drift(&self.repeat, &self.drift)?;
         check_sensor("sensor", &self.sensor)?;
-        check(
-            "reference.noise_m",
-            self.reference.noise_m,
-            0.0,
-            0.005,
-            "a standard deviation from 0 to 5 mm",
-        )?;
+        check_reference(&self.reference)?;
         for (k, o) in self.spa_override.iter().enumerate() {
-            check_index("spa_override", k, o.index, n_spas)?;
-            for (name, value) in [
-                ("mass_scale", o.mass_scale),
-                ("area_scale", o.area_scale),
-                ("stiffness_scale", o.stiffness_scale),
-                ("damping_scale", o.damping_scale),
-                ("valve_time_constant_scale", o.valve_time_constant_scale),
-            ] {
-                if let Some(value) = value {
-                    scale(&format!("spa_override[{k}].{name}"), value)?;
-                }
-            }
-            if let Some(shift) = o.rest_occlusion_shift {
-                check(
-                    &format!("spa_override[{k}].rest_occlusion_shift"),
-                    shift,
-                    -0.2,
-                    0.2,
-                    "a shift within ±0.2",
-                )?;
-            }
+            check_spa_override(k, o, n_spas)?;
         }
         for (k, o) in self.sensor_override.iter().enumerate() {
             check_index("sensor_override", k, o.index, n_spas)?;
@@ -757,6 +573,227 @@ impl TwinConfig {
         self.reference.noise_m = 0.0;
         self
     }
+}
+
+/// The `[plant]` table.
+fn check_plant(p: &MockPlant) -> Result<()> {
+    positive("plant.lumen_radius_m", p.lumen_radius_m)?;
+    positive("plant.mass_kg", p.mass_kg)?;
+    positive("plant.area_m2", p.area_m2)?;
+    check(
+        "plant.time_constant_secs",
+        p.time_constant_secs,
+        1e-3,
+        100.0,
+        "a time constant from 1 ms to 100 s",
+    )?;
+    for (what, value) in [
+        ("plant.mass_scale", p.mass_scale),
+        ("plant.area_scale", p.area_scale),
+        ("plant.stiffness_scale", p.stiffness_scale),
+        ("plant.damping_scale", p.damping_scale),
+    ] {
+        scale(what, value)?;
+    }
+    check(
+        "plant.step_secs",
+        p.step_secs,
+        1e-6,
+        0.01,
+        "an integration step from 1 µs to 10 ms",
+    )?;
+    Ok(())
+}
+
+/// The `[spring]` table: its values, then the stop and the contact on either side of the knee.
+fn check_spring(s: &MockSpring) -> Result<()> {
+    check(
+        "spring.rest_occlusion",
+        s.rest_occlusion,
+        0.0,
+        1.0,
+        "an occlusion ratio in 0..1",
+    )?;
+    for (what, value) in [
+        ("spring.slope_pa", s.slope_pa),
+        ("spring.soft_slope_pa", s.soft_slope_pa),
+        ("spring.contact_slope_pa", s.contact_slope_pa),
+        (
+            "spring.creep_time_constant_secs",
+            s.creep_time_constant_secs,
+        ),
+    ] {
+        positive(what, value)?;
+    }
+    check(
+        "spring.knee_pressure_pa",
+        s.knee_pressure_pa,
+        -1e6,
+        1e6,
+        "a pressure within ±1000 kPa",
+    )?;
+    check(
+        "spring.stop_strength_pa",
+        s.stop_strength_pa,
+        0.0,
+        1e7,
+        "a finite value ≥ 0",
+    )?;
+    let knee_occlusion = s.rest_occlusion + s.knee_pressure_pa / s.slope_pa;
+    if !(s.stop_occlusion < s.stop_limit_occlusion && s.stop_limit_occlusion < knee_occlusion) {
+        return Err(Error::Twin {
+            message: format!(
+                "spring.stop_limit_occlusion = {} is not allowed: between spring.stop_occlusion ({}) and the occlusion at the knee ({knee_occlusion:.4})",
+                s.stop_limit_occlusion, s.stop_occlusion
+            ),
+        });
+    }
+    if !(s.contact_occlusion > knee_occlusion && s.contact_occlusion <= 1.5) {
+        return Err(Error::Twin {
+            message: format!(
+                "spring.contact_occlusion = {} is not allowed: above the occlusion at the knee ({knee_occlusion:.4}) and at most 1.5",
+                s.contact_occlusion
+            ),
+        });
+    }
+    check(
+        "spring.hysteresis_pa",
+        s.hysteresis_pa,
+        0.0,
+        100e3,
+        "a play from 0 to 100 kPa",
+    )?;
+    check(
+        "spring.creep_fraction",
+        s.creep_fraction,
+        0.0,
+        0.5,
+        "a fraction from 0 to 0.5",
+    )?;
+    Ok(())
+}
+
+/// The `[valve]` table.
+fn check_valve(v: &MockValve) -> Result<()> {
+    for (what, value) in [
+        ("valve.time_constant_secs", v.time_constant_secs),
+        ("valve.vent_time_constant_secs", v.vent_time_constant_secs),
+        ("valve.leak_time_constant_secs", v.leak_time_constant_secs),
+    ] {
+        check(
+            what,
+            value,
+            1e-4,
+            100.0,
+            "a time constant from 0.1 ms to 100 s",
+        )?;
+    }
+    check(
+        "valve.slew_pa_per_s",
+        v.slew_pa_per_s,
+        0.0,
+        1e12,
+        "0 (no limit) or a positive rate (Pa/s)",
+    )?;
+    check(
+        "valve.feedback_noise_pa",
+        v.feedback_noise_pa,
+        0.0,
+        1e5,
+        "a standard deviation from 0 to 100 kPa",
+    )?;
+    Ok(())
+}
+
+/// The `[spread]` table.
+fn check_spread(d: &MockSpread) -> Result<()> {
+    for (what, value, max) in [
+        ("spread.stiffness", d.stiffness, 0.5),
+        ("spread.area", d.area, 0.5),
+        ("spread.rest_occlusion", d.rest_occlusion, 0.1),
+        ("spread.time_constant", d.time_constant, 0.5),
+        ("spread.valve_time_constant", d.valve_time_constant, 0.5),
+        ("spread.sensor_gain", d.sensor_gain, 0.5),
+        ("spread.sensor_offset", d.sensor_offset, 0.5),
+        ("spread.sensor_distance", d.sensor_distance, 0.5),
+    ] {
+        check(
+            what,
+            value,
+            0.0,
+            max,
+            if max < 0.5 {
+                "a spread from 0 to 0.1"
+            } else {
+                "a spread from 0 to 0.5"
+            },
+        )?;
+    }
+    Ok(())
+}
+
+/// The `[repeat]` and `[drift]` tables.
+fn check_repeat_and_drift(repeat: &MockRepeat, drift: &MockDrift) -> Result<()> {
+    check(
+        "repeat.rest_occlusion_std",
+        repeat.rest_occlusion_std,
+        0.0,
+        0.05,
+        "a standard deviation from 0 to 0.05",
+    )?;
+    check(
+        "repeat.knee_pressure_std_pa",
+        repeat.knee_pressure_std_pa,
+        0.0,
+        20e3,
+        "a standard deviation from 0 to 20 kPa",
+    )?;
+    check(
+        "drift.rest_occlusion_std",
+        drift.rest_occlusion_std,
+        0.0,
+        0.05,
+        "a standard deviation from 0 to 0.05",
+    )?;
+    positive("drift.time_constant_secs", drift.time_constant_secs)?;
+    Ok(())
+}
+
+/// The `[reference]` table.
+fn check_reference(reference: &MockReference) -> Result<()> {
+    check(
+        "reference.noise_m",
+        reference.noise_m,
+        0.0,
+        0.005,
+        "a standard deviation from 0 to 5 mm",
+    )
+}
+
+/// One `[[spa_override]]` (the `k`-th): its index, its scales and its shift.
+fn check_spa_override(k: usize, o: &SpaOverride, n_spas: Option<usize>) -> Result<()> {
+    check_index("spa_override", k, o.index, n_spas)?;
+    for (name, value) in [
+        ("mass_scale", o.mass_scale),
+        ("area_scale", o.area_scale),
+        ("stiffness_scale", o.stiffness_scale),
+        ("damping_scale", o.damping_scale),
+        ("valve_time_constant_scale", o.valve_time_constant_scale),
+    ] {
+        if let Some(value) = value {
+            scale(&format!("spa_override[{k}].{name}"), value)?;
+        }
+    }
+    if let Some(shift) = o.rest_occlusion_shift {
+        check(
+            &format!("spa_override[{k}].rest_occlusion_shift"),
+            shift,
+            -0.2,
+            0.2,
+            "a shift within ±0.2",
+        )?;
+    }
+    Ok(())
 }
 
 fn check_index(table: &str, k: usize, index: usize, n_spas: Option<usize>) -> Result<()> {
