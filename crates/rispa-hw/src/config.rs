@@ -1025,130 +1025,23 @@ impl RigConfig {
     /// # Errors
     /// [`Error::Config`] for a device without a bus.
     pub fn devices(&self) -> Result<Vec<DeviceSpec>> {
-        let mut devices = Vec::new();
-        let mut muxes: BTreeSet<(String, u8)> = BTreeSet::new();
-        for m in &self.muxes {
-            let bus = self.bus_of(&m.bus, &format!("[[mux]] {:#04x}", m.address))?;
-            if muxes.insert((bus.to_string(), m.address)) {
-                let (root_bus, segment) = self.place(bus, None);
-                devices.push(DeviceSpec {
-                    chip: Chip::Tca9548a,
-                    owner: Owner::Mux,
-                    bus: bus.to_string(),
-                    mux: None,
-                    root_bus,
-                    segment,
-                    address: m.address,
-                    supply_v: TCA9548A_SUPPLY_V,
-                    input: None,
-                    key: format!("[[mux]] {:#04x}", m.address),
-                });
-            }
-        }
-        let mut push = |devices: &mut Vec<DeviceSpec>,
-                        chip: Chip,
-                        owner: Owner,
-                        bus: &str,
-                        mux: Option<MuxPortConfig>,
-                        address: u8,
-                        supply_v: f64,
-                        input: Option<u8>,
-                        key: String| {
-            if let Some(m) = mux {
-                if muxes.insert((bus.to_string(), m.address)) {
-                    let (root_bus, segment) = self.place(bus, None);
-                    devices.push(DeviceSpec {
-                        chip: Chip::Tca9548a,
-                        owner: Owner::Mux,
-                        bus: bus.to_string(),
-                        mux: None,
-                        root_bus,
-                        segment,
-                        address: m.address,
-                        supply_v: TCA9548A_SUPPLY_V,
-                        input: None,
-                        key: format!("{key}.mux"),
-                    });
-                }
-            }
-            let (root_bus, segment) = self.place(bus, mux);
-            devices.push(DeviceSpec {
-                chip,
-                owner,
-                bus: bus.to_string(),
-                mux,
-                root_bus,
-                segment,
-                address,
-                supply_v,
-                input,
-                key,
-            });
+        let mut list = DeviceList {
+            config: self,
+            devices: Vec::new(),
+            muxes: BTreeSet::new(),
         };
+        for m in &self.muxes {
+            let key = format!("[[mux]] {:#04x}", m.address);
+            let bus = self.bus_of(&m.bus, &key)?;
+            list.mux(bus, m.address, key);
+        }
         for e in &self.expanders {
-            let key = format!("[[expander]] {}", e.name);
-            let bus = self.bus_of(&e.bus, &key)?;
-            push(
-                &mut devices,
-                Chip::Expander(e.part),
-                Owner::Expander(e.name.clone()),
-                bus,
-                e.mux,
-                e.address,
-                e.supply_v,
-                None,
-                key,
-            );
+            list.expander(e)?;
         }
         for (i, ch) in self.channels.iter().enumerate() {
-            let key = format!("channel {i} sensor");
-            let bus = self.bus_of(&ch.sensor.bus, &key)?;
-            push(
-                &mut devices,
-                Chip::Vcnl4010,
-                Owner::Channel {
-                    channel: i,
-                    part: Part::RangeSensor,
-                },
-                bus,
-                ch.sensor.mux,
-                VCNL4010_ADDRESS,
-                VCNL4010_SUPPLY_V,
-                None,
-                key,
-            );
-            for (part, name, dac) in ch.dacs() {
-                let key = format!("channel {i} {name}");
-                let bus = self.bus_of(&dac.bus, &key)?;
-                push(
-                    &mut devices,
-                    Chip::Mcp4725,
-                    Owner::Channel { channel: i, part },
-                    bus,
-                    dac.mux,
-                    dac.address,
-                    dac.supply_v,
-                    None,
-                    key,
-                );
-            }
-            for (part, name, adc) in ch.inputs() {
-                let key = format!("channel {i} {name}");
-                let bus = self.bus_of(&adc.bus, &key)?;
-                push(
-                    &mut devices,
-                    Chip::Ads1115,
-                    Owner::Channel { channel: i, part },
-                    bus,
-                    adc.mux,
-                    adc.address,
-                    adc.supply_v,
-                    Some(adc.input),
-                    key,
-                );
-            }
+            list.channel(i, ch)?;
         }
-        Ok(devices)
+        Ok(list.devices)
     }
 
     /// The pull-up voltage of a segment (V): behind a mux port, the mux's
@@ -1177,6 +1070,30 @@ impl RigConfig {
     /// # Errors
     /// [`Error::Config`] with a one-line message naming the key.
     pub fn validate(&self) -> Result<()> {
+        let limits = self.validate_settings()?;
+        self.validate_buses()?;
+        self.validate_muxes_and_expanders()?;
+        let mut pins: BTreeMap<String, String> = BTreeMap::new();
+        for (i, ch) in self.channels.iter().enumerate() {
+            self.validate_channel(i, ch, limits, &mut pins)?;
+        }
+        for m in &self.muxes {
+            if let Some(reset) = &m.reset {
+                self.validate_output(
+                    reset,
+                    &format!("[[mux]] {:#04x} reset", m.address),
+                    &mut pins,
+                )?;
+            }
+        }
+        let devices = self.devices()?;
+        self.validate_occupancy(&devices)?;
+        self.validate_levels(&devices)?;
+        Ok(())
+    }
+
+    /// The name, the channel count and the top-level tables; the valve range it found.
+    fn validate_settings(&self) -> Result<ValveLimits> {
         if self.name.trim().is_empty() {
             return Err(Error::config("name is empty"));
         }
@@ -1208,91 +1125,43 @@ impl RigConfig {
                 "start.self_test_tolerance_kpa must be finite (negative skips the self-test)",
             ));
         }
-        self.validate_buses()?;
-        self.validate_muxes_and_expanders()?;
+        Ok(limits)
+    }
 
-        let mut pins: BTreeMap<String, String> = BTreeMap::new();
-        for (i, ch) in self.channels.iter().enumerate() {
-            let plan = ch.valve(i)?;
-            for (_, key, dac) in ch.dacs() {
-                let at = format!("channel {i} {key}");
-                let check = |r: Result<()>| {
-                    r.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))))
-                };
-                check(check_dac_address(dac.address))?;
-                check(supply("MCP4725", dac.supply_v, 2.7, 5.5))?;
-                check(dac.map().map(drop))?;
-                if dac.vent_code().is_none() {
-                    return Err(Error::config(format!(
-                        "{at}: the calibration {} … {} kPa does not express 0 kPa, so the DAC has no vent code",
-                        dac.pressure_at_code_0_kpa, dac.pressure_at_code_4095_kpa
-                    )));
-                }
+    /// Channel `i`: its valve plan, its DACs and inputs, each DAC's share of
+    /// the valve range, its selector (whose pin joins `pins`).
+    fn validate_channel(
+        &self,
+        i: usize,
+        ch: &ChannelConfig,
+        limits: ValveLimits,
+        pins: &mut BTreeMap<String, String>,
+    ) -> Result<()> {
+        let plan = ch.valve(i)?;
+        for (_, key, dac) in ch.dacs() {
+            validate_dac(&format!("channel {i} {key}"), dac)?;
+        }
+        for (_, key, adc) in ch.inputs() {
+            validate_adc(&format!("channel {i} {key}"), adc)?;
+        }
+        let covers = |key: &str, dac: &DacConfig, lo_pa: f64, hi_pa: f64| {
+            check_covers(&format!("channel {i} {key}"), dac, lo_pa, hi_pa)
+        };
+        match plan {
+            ValvePlan::Bipolar { dac, .. } => {
+                covers("dac", dac, limits.min_pa(), limits.max_pa())?;
             }
-            for (_, key, adc) in ch.inputs() {
-                let at = format!("channel {i} {key}");
-                let check = |r: Result<()>| {
-                    r.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))))
-                };
-                check(check_adc_address(adc.address))?;
-                check(crate::drivers::AdcInput::from_index(adc.input).map(drop))?;
-                check(supply("ADS1115", adc.supply_v, 2.0, 5.5))?;
-                check(adc.to_settings().map(drop))?;
-                check(adc.calibration().map(drop))?;
-                let top = adc.voltage_low_v.max(adc.voltage_high_v);
-                let bottom = adc.voltage_low_v.min(adc.voltage_high_v);
-                if bottom < 0.0 || top > adc.full_scale_v || top > adc.supply_v + 0.3 {
-                    return Err(Error::config(format!(
-                        "{at}: calibration voltages {bottom} … {top} V must lie within 0 V and both the full scale ({} V) and the supply + 0.3 V ({} V): add a divider or change full_scale_v",
-                        adc.full_scale_v,
-                        adc.supply_v + 0.3
-                    )));
-                }
-            }
-            // What each DAC must express: its share of the valve range.
-            let covers = |key: &str, dac: &DacConfig, lo: f64, hi: f64| -> Result<()> {
-                let (p0, p1) = dac.calibration_pa();
-                let (a, b) = (p0.min(p1), p0.max(p1));
-                if lo < a || hi > b {
-                    return Err(Error::config(format!(
-                        "channel {i} {key}: the calibration spans {} … {} kPa, which does not cover {} … {} kPa of the valve range; fix the calibration or narrow valve_limits",
-                        pa_to_kpa(a),
-                        pa_to_kpa(b),
-                        pa_to_kpa(lo),
-                        pa_to_kpa(hi)
-                    )));
-                }
-                Ok(())
-            };
-            match plan {
-                ValvePlan::Bipolar { dac, .. } => {
-                    covers("dac", dac, limits.min_pa(), limits.max_pa())?;
-                }
-                ValvePlan::DualRegulator {
-                    vacuum_dac,
-                    pressure_dac,
-                    selector,
-                    ..
-                } => {
-                    covers("vacuum_dac", vacuum_dac, limits.min_pa(), 0.0)?;
-                    covers("pressure_dac", pressure_dac, 0.0, limits.max_pa())?;
-                    self.validate_output(selector, &format!("channel {i} selector"), &mut pins)?;
-                }
+            ValvePlan::DualRegulator {
+                vacuum_dac,
+                pressure_dac,
+                selector,
+                ..
+            } => {
+                covers("vacuum_dac", vacuum_dac, limits.min_pa(), 0.0)?;
+                covers("pressure_dac", pressure_dac, 0.0, limits.max_pa())?;
+                self.validate_output(selector, &format!("channel {i} selector"), pins)?;
             }
         }
-        for m in &self.muxes {
-            if let Some(reset) = &m.reset {
-                self.validate_output(
-                    reset,
-                    &format!("[[mux]] {:#04x} reset", m.address),
-                    &mut pins,
-                )?;
-            }
-        }
-
-        let devices = self.devices()?;
-        self.validate_occupancy(&devices)?;
-        self.validate_levels(&devices)?;
         Ok(())
     }
 
@@ -1548,6 +1417,193 @@ impl RigConfig {
                     d.supply_v
                 )));
             }
+        }
+        Ok(())
+    }
+}
+
+/// A DAC table at `at` (`channel 2 vacuum_dac`): address, supply, calibration, vent code.
+fn validate_dac(at: &str, dac: &DacConfig) -> Result<()> {
+    prefixed(at, check_dac_address(dac.address))?;
+    prefixed(at, supply("MCP4725", dac.supply_v, 2.7, 5.5))?;
+    prefixed(at, dac.map().map(drop))?;
+    if dac.vent_code().is_none() {
+        return Err(Error::config(format!(
+            "{at}: the calibration {} … {} kPa does not express 0 kPa, so the DAC has no vent code",
+            dac.pressure_at_code_0_kpa, dac.pressure_at_code_4095_kpa
+        )));
+    }
+    Ok(())
+}
+
+/// An input table at `at`: address, input, supply, settings, calibration, voltages.
+fn validate_adc(at: &str, adc: &AdcConfig) -> Result<()> {
+    prefixed(at, check_adc_address(adc.address))?;
+    prefixed(
+        at,
+        crate::drivers::AdcInput::from_index(adc.input).map(drop),
+    )?;
+    prefixed(at, supply("ADS1115", adc.supply_v, 2.0, 5.5))?;
+    prefixed(at, adc.to_settings().map(drop))?;
+    prefixed(at, adc.calibration().map(drop))?;
+    let top = adc.voltage_low_v.max(adc.voltage_high_v);
+    let bottom = adc.voltage_low_v.min(adc.voltage_high_v);
+    if bottom < 0.0 || top > adc.full_scale_v || top > adc.supply_v + 0.3 {
+        return Err(Error::config(format!(
+            "{at}: calibration voltages {bottom} … {top} V must lie within 0 V and both the full scale ({} V) and the supply + 0.3 V ({} V): add a divider or change full_scale_v",
+            adc.full_scale_v,
+            adc.supply_v + 0.3
+        )));
+    }
+    Ok(())
+}
+
+/// That the DAC at `at` expresses its share of the valve range, `lo_pa` … `hi_pa`.
+fn check_covers(at: &str, dac: &DacConfig, lo_pa: f64, hi_pa: f64) -> Result<()> {
+    let (p0, p1) = dac.calibration_pa();
+    let (a, b) = (p0.min(p1), p0.max(p1));
+    if lo_pa < a || hi_pa > b {
+        return Err(Error::config(format!(
+            "{at}: the calibration spans {} … {} kPa, which does not cover {} … {} kPa of the valve range; fix the calibration or narrow valve_limits",
+            pa_to_kpa(a),
+            pa_to_kpa(b),
+            pa_to_kpa(lo_pa),
+            pa_to_kpa(hi_pa)
+        )));
+    }
+    Ok(())
+}
+
+/// `result`, its error as a config error prefixed with `at`.
+fn prefixed(at: &str, result: Result<()>) -> Result<()> {
+    result.map_err(|e| Error::config(format!("{at}: {}", strip_config(e))))
+}
+
+/// Where a table puts a device: its bus, mux port, address, supply (V) and ADC input.
+struct Seat<'a> {
+    bus: &'a str,
+    mux: Option<MuxPortConfig>,
+    address: u8,
+    supply_v: f64,
+    input: Option<u8>,
+}
+
+/// The devices of a configuration as [`RigConfig::devices`] lists them, each mux once per bus.
+struct DeviceList<'a> {
+    config: &'a RigConfig,
+    devices: Vec<DeviceSpec>,
+    muxes: BTreeSet<(String, u8)>,
+}
+
+impl DeviceList<'_> {
+    /// The mux at `address` on `bus`, unless it is listed already.
+    fn mux(&mut self, bus: &str, address: u8, key: String) {
+        if self.muxes.insert((bus.to_string(), address)) {
+            let (root_bus, segment) = self.config.place(bus, None);
+            self.devices.push(DeviceSpec {
+                chip: Chip::Tca9548a,
+                owner: Owner::Mux,
+                bus: bus.to_string(),
+                mux: None,
+                root_bus,
+                segment,
+                address,
+                supply_v: TCA9548A_SUPPLY_V,
+                input: None,
+                key,
+            });
+        }
+    }
+
+    /// A device, after the mux in front of it (if it is new).
+    fn push(&mut self, chip: Chip, owner: Owner, seat: Seat<'_>, key: String) {
+        if let Some(m) = seat.mux {
+            self.mux(seat.bus, m.address, format!("{key}.mux"));
+        }
+        let (root_bus, segment) = self.config.place(seat.bus, seat.mux);
+        self.devices.push(DeviceSpec {
+            chip,
+            owner,
+            bus: seat.bus.to_string(),
+            mux: seat.mux,
+            root_bus,
+            segment,
+            address: seat.address,
+            supply_v: seat.supply_v,
+            input: seat.input,
+            key,
+        });
+    }
+
+    /// An `[[expander]]`.
+    fn expander(&mut self, e: &ExpanderConfig) -> Result<()> {
+        let key = format!("[[expander]] {}", e.name);
+        let bus = self.config.bus_of(&e.bus, &key)?;
+        let seat = Seat {
+            bus,
+            mux: e.mux,
+            address: e.address,
+            supply_v: e.supply_v,
+            input: None,
+        };
+        self.push(
+            Chip::Expander(e.part),
+            Owner::Expander(e.name.clone()),
+            seat,
+            key,
+        );
+        Ok(())
+    }
+
+    /// Channel `i`'s parts: its range sensor, its DACs, its inputs.
+    fn channel(&mut self, i: usize, ch: &ChannelConfig) -> Result<()> {
+        let config = self.config;
+        let key = format!("channel {i} sensor");
+        let seat = Seat {
+            bus: config.bus_of(&ch.sensor.bus, &key)?,
+            mux: ch.sensor.mux,
+            address: VCNL4010_ADDRESS,
+            supply_v: VCNL4010_SUPPLY_V,
+            input: None,
+        };
+        let part = Part::RangeSensor;
+        self.push(
+            Chip::Vcnl4010,
+            Owner::Channel { channel: i, part },
+            seat,
+            key,
+        );
+        for (part, name, dac) in ch.dacs() {
+            let key = format!("channel {i} {name}");
+            let seat = Seat {
+                bus: config.bus_of(&dac.bus, &key)?,
+                mux: dac.mux,
+                address: dac.address,
+                supply_v: dac.supply_v,
+                input: None,
+            };
+            self.push(
+                Chip::Mcp4725,
+                Owner::Channel { channel: i, part },
+                seat,
+                key,
+            );
+        }
+        for (part, name, adc) in ch.inputs() {
+            let key = format!("channel {i} {name}");
+            let seat = Seat {
+                bus: config.bus_of(&adc.bus, &key)?,
+                mux: adc.mux,
+                address: adc.address,
+                supply_v: adc.supply_v,
+                input: Some(adc.input),
+            };
+            self.push(
+                Chip::Ads1115,
+                Owner::Channel { channel: i, part },
+                seat,
+                key,
+            );
         }
         Ok(())
     }
