@@ -42,7 +42,9 @@ use embedded_hal::i2c::{
     ErrorKind, ErrorType, I2c, NoAcknowledgeSource, Operation, SevenBitAddress,
 };
 
-use crate::config::{Chip, OutputConfig, OutputLocation, Owner, RigConfig, Segment, Topology};
+use crate::config::{
+    Chip, DeviceSpec, OutputConfig, OutputLocation, Owner, RigConfig, Segment, Topology,
+};
 use crate::drivers::ExpanderPart;
 use crate::error::{Error, Part, Result};
 use crate::gpio::DigitalOutput;
@@ -409,6 +411,250 @@ struct PinWire {
     target: PinTarget,
 }
 
+impl SimOptions {
+    /// Whether a fault leaves the DAC at `address` behind `via` unprepared.
+    fn unprepared(&self, via: Option<(u8, u8)>, address: u8) -> bool {
+        self.faults.iter().any(|f| {
+            f.kind == SimFaultKind::Unprepared
+                && match f.target {
+                    FaultTarget::All => true,
+                    FaultTarget::Device { via: v, address: a } => v == via && a == address,
+                }
+        })
+    }
+}
+
+/// The mux and port in front of a device on `segment`, if any.
+fn via(segment: Segment) -> Option<(u8, u8)> {
+    match segment {
+        Segment::Root => None,
+        Segment::Port { mux, port } => Some((mux, port)),
+    }
+}
+
+/// The simulated chips of a configuration, built device by device.
+struct Chips<'a> {
+    config: &'a RigConfig,
+    options: &'a SimOptions,
+    analog: Analog,
+    devices: Vec<SimDevice>,
+    /// Each ADS1115 (root bus, segment, address) to its device, for its other inputs.
+    adcs: BTreeMap<(String, Segment, u8), usize>,
+    /// Each expander's name to its device.
+    expanders: BTreeMap<String, usize>,
+}
+
+impl Chips<'_> {
+    /// The chip of `spec`: a new device, or another input of an ADC already built.
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a part without its table or a bad calibration.
+    fn add(&mut self, spec: &DeviceSpec) -> Result<()> {
+        let chip = match (spec.chip, &spec.owner) {
+            (Chip::Tca9548a, _) => Chipset::Mux(SimTca9548a::default()),
+            (Chip::Vcnl4010, Owner::Channel { channel, .. }) => {
+                let measurement_ns = (self.options.vcnl_measurement_us * 1e3).round() as u64;
+                Chipset::Vcnl(SimVcnl4010::new(*channel, measurement_ns))
+            }
+            (Chip::Mcp4725, Owner::Channel { channel, part }) => {
+                Chipset::Dac(self.dac(spec, *channel, *part)?)
+            }
+            (Chip::Ads1115, Owner::Channel { channel, part }) => {
+                match self.adc(spec, *channel, *part)? {
+                    Some(sim) => Chipset::Adc(sim),
+                    None => return Ok(()),
+                }
+            }
+            (Chip::Expander(part), Owner::Expander(name)) => {
+                self.expanders.insert(name.clone(), self.devices.len());
+                Chipset::Expander(SimExpander::new(part == ExpanderPart::Mcp23017))
+            }
+            _ => return Ok(()),
+        };
+        if self.devices.iter().any(|d| {
+            d.root_bus == spec.root_bus
+                && d.segment == spec.segment
+                && d.address == spec.address
+                && matches!((&d.chip, &chip), (Chipset::Mux(_), Chipset::Mux(_)))
+        }) {
+            return Ok(());
+        }
+        self.devices.push(SimDevice {
+            root_bus: spec.root_bus.clone(),
+            segment: spec.segment,
+            address: spec.address,
+            name: spec.to_string(),
+            chip,
+            missing: false,
+            nack_left: None,
+        });
+        Ok(())
+    }
+
+    /// The MCP4725 of `channel`'s `part`, its output already driving the plant.
+    fn dac(&mut self, spec: &DeviceSpec, channel: usize, part: Part) -> Result<SimMcp4725> {
+        let ch = &self.config.channels[channel];
+        let (signal, dac) = match part {
+            Part::VacuumDac => (Signal::Vacuum, ch.vacuum_dac.as_ref()),
+            Part::PressureDac => (Signal::Pressure, ch.pressure_dac.as_ref()),
+            _ => (Signal::Bipolar, ch.dac.as_ref()),
+        };
+        let dac = dac.ok_or_else(|| Error::config("simulator: a DAC without its table"))?;
+        let eeprom = if self.options.unprepared(via(spec.segment), spec.address) {
+            0x800
+        } else {
+            dac.vent_code().unwrap_or(0x800)
+        };
+        let wire = Wire::Channel {
+            channel,
+            signal,
+            map: dac.map()?,
+        };
+        let eeprom_write_ns = (self.options.eeprom_write_ms * 1e6).round() as u64;
+        let mut sim = SimMcp4725::new(wire, eeprom, eeprom_write_ns);
+        sim.supply_ratio = self.options.dac_supply_ratio;
+        if let Some((channel, signal, p)) = sim.output_pa() {
+            self.analog.set_output(channel, signal, p, 0);
+        }
+        Ok(sim)
+    }
+
+    /// A new ADS1115 with `channel`'s `part` on its input, or `None` when
+    /// that input went to the ADS1115 already built at its place.
+    fn adc(&mut self, spec: &DeviceSpec, channel: usize, part: Part) -> Result<Option<SimAds1115>> {
+        let ch = &self.config.channels[channel];
+        let (signal, adc) = match part {
+            Part::VacuumMonitor => (Signal::Vacuum, ch.vacuum_monitor.as_ref()),
+            Part::PressureMonitor => (Signal::Pressure, ch.pressure_monitor.as_ref()),
+            Part::SpaSensor => (Signal::Spa, ch.spa_sensor.as_ref()),
+            _ => (Signal::Bipolar, ch.monitor.as_ref()),
+        };
+        let adc = adc.ok_or_else(|| Error::config("simulator: an input without its table"))?;
+        let wire = Wire::Channel {
+            channel,
+            signal,
+            map: adc.calibration()?,
+        };
+        let key = (spec.root_bus.clone(), spec.segment, spec.address);
+        let input = usize::from(spec.input.unwrap_or(0) & 3);
+        if let Some(&k) = self.adcs.get(&key) {
+            if let Chipset::Adc(a) = &mut self.devices[k].chip {
+                a.inputs[input] = wire;
+            }
+            return Ok(None);
+        }
+        let mut sim = SimAds1115::new(spec.supply_v);
+        sim.oscillator_error = self.options.adc_oscillator_error;
+        sim.inputs[input] = wire;
+        self.adcs.insert(key, self.devices.len());
+        Ok(Some(sim))
+    }
+}
+
+impl Analog {
+    /// The plant of `mock` under `config`'s channels, every valve at 0 Pa.
+    ///
+    /// # Errors
+    /// A channel without a topology, or as [`MockRig::new`].
+    fn new(config: &RigConfig, mock: MockConfig) -> Result<Self> {
+        let topology: Vec<Topology> = config
+            .channels
+            .iter()
+            .enumerate()
+            .map(|(i, ch)| ch.topology(i))
+            .collect::<Result<_>>()?;
+        let n = topology.len();
+        Ok(Self {
+            mock: MockRig::new(mock)?,
+            time_ns: 0,
+            topology,
+            bipolar_pa: vec![0.0; n],
+            vacuum_pa: vec![0.0; n],
+            pressure_pa: vec![0.0; n],
+            on_vacuum: vec![false; n],
+            dropped: vec![false; n],
+        })
+    }
+}
+
+/// The selectors' and the mux resets' pins: on an expander (by device) or a GPIO line.
+type Outputs = (Vec<PinWire>, BTreeMap<(String, u32), (bool, PinTarget)>);
+
+/// Wires every channel's selector, then every mux's reset, to its pin or line.
+///
+/// # Errors
+/// [`Error::Config`] for an output without a place, or a mux without a bus.
+fn wire_outputs(config: &RigConfig, expanders: &BTreeMap<String, usize>) -> Result<Outputs> {
+    let mut pins = Vec::new();
+    let mut lines = BTreeMap::new();
+    let mut wire_output = |output: &OutputConfig, target: PinTarget| -> Result<()> {
+        match output.location(config)? {
+            OutputLocation::Expander { expander, pin } => {
+                if let Some(&device) = expanders.get(&expander.name) {
+                    pins.push(PinWire {
+                        device,
+                        pin,
+                        active_low: output.active_low,
+                        target,
+                    });
+                }
+            }
+            OutputLocation::Gpio { chip, line } => {
+                lines.insert((chip.to_string(), line), (output.active_low, target));
+            }
+        }
+        Ok(())
+    };
+    for (i, ch) in config.channels.iter().enumerate() {
+        if let Some(selector) = &ch.selector {
+            wire_output(selector, PinTarget::Selector(i))?;
+        }
+    }
+    for m in &config.muxes {
+        if let Some(reset) = &m.reset {
+            let bus = config.bus_of(&m.bus, "mux")?;
+            let root_bus = config
+                .bus_config(bus)
+                .and_then(|b| b.kernel_mux.as_ref().map(|k| k.parent.clone()))
+                .unwrap_or_else(|| bus.to_string());
+            let target = PinTarget::MuxReset {
+                root_bus,
+                mux: m.address,
+            };
+            wire_output(reset, target)?;
+        }
+    }
+    Ok((pins, lines))
+}
+
+/// Each kernel-mux port bus to its (parent, mux, port), and each bus's speed (Hz).
+type BusSpeeds = (BTreeMap<String, (String, u8, u8)>, BTreeMap<String, u32>);
+
+/// The kernel-mux ports and the SCL speeds of every bus of `config`.
+///
+/// # Errors
+/// As [`RigConfig::buses`].
+fn bus_speeds(config: &RigConfig) -> Result<BusSpeeds> {
+    let mut kernel_ports = BTreeMap::new();
+    let mut speeds = BTreeMap::new();
+    for path in config.buses()? {
+        speeds.insert(path.clone(), config.speed_hz(&path));
+        if let Some(k) = config.bus_config(&path).and_then(|b| b.kernel_mux.as_ref()) {
+            kernel_ports.insert(path.clone(), (k.parent.clone(), k.address, k.port));
+            speeds.insert(k.parent.clone(), config.speed_hz(&k.parent));
+        }
+    }
+    Ok((kernel_ports, speeds))
+}
+
+/// What a transaction's operations changed beyond the chip.
+struct Effects {
+    /// The DAC output it changed: channel, signal, pressure (Pa).
+    output: Option<(usize, Signal, f64)>,
+    /// Whether it changed an expander's pins.
+    pins_changed: bool,
+}
+
 /// Everything simulated: the clock, the chips, the plant.
 pub struct SimWorld {
     clock_ns: u64,
@@ -446,181 +692,23 @@ impl SimWorld {
     ) -> Result<SharedWorld> {
         config.validate()?;
         mock.n_spas = config.n_channels();
-        let topology: Vec<Topology> = config
-            .channels
-            .iter()
-            .enumerate()
-            .map(|(i, ch)| ch.topology(i))
-            .collect::<Result<_>>()?;
-        let n = topology.len();
-        let mut analog = Analog {
-            mock: MockRig::new(mock)?,
-            time_ns: 0,
-            topology,
-            bipolar_pa: vec![0.0; n],
-            vacuum_pa: vec![0.0; n],
-            pressure_pa: vec![0.0; n],
-            on_vacuum: vec![false; n],
-            dropped: vec![false; n],
-        };
-        let mut devices: Vec<SimDevice> = Vec::new();
-        let mut adcs: BTreeMap<(String, Segment, u8), usize> = BTreeMap::new();
-        let mut expanders: BTreeMap<String, usize> = BTreeMap::new();
-        let unprepared = |via: Option<(u8, u8)>, address: u8| {
-            options.faults.iter().any(|f| {
-                f.kind == SimFaultKind::Unprepared
-                    && match f.target {
-                        FaultTarget::All => true,
-                        FaultTarget::Device { via: v, address: a } => v == via && a == address,
-                    }
-            })
+        let mut chips = Chips {
+            config,
+            options,
+            analog: Analog::new(config, mock)?,
+            devices: Vec::new(),
+            adcs: BTreeMap::new(),
+            expanders: BTreeMap::new(),
         };
         for spec in config.devices()? {
-            let via = match spec.segment {
-                Segment::Root => None,
-                Segment::Port { mux, port } => Some((mux, port)),
-            };
-            let chip = match (spec.chip, &spec.owner) {
-                (Chip::Tca9548a, _) => Chipset::Mux(SimTca9548a::default()),
-                (Chip::Vcnl4010, Owner::Channel { channel, .. }) => Chipset::Vcnl(
-                    SimVcnl4010::new(*channel, (options.vcnl_measurement_us * 1e3).round() as u64),
-                ),
-                (Chip::Mcp4725, Owner::Channel { channel, part }) => {
-                    let ch = &config.channels[*channel];
-                    let (signal, dac) = match part {
-                        Part::VacuumDac => (Signal::Vacuum, ch.vacuum_dac.as_ref()),
-                        Part::PressureDac => (Signal::Pressure, ch.pressure_dac.as_ref()),
-                        _ => (Signal::Bipolar, ch.dac.as_ref()),
-                    };
-                    let dac =
-                        dac.ok_or_else(|| Error::config("simulator: a DAC without its table"))?;
-                    let eeprom = if unprepared(via, spec.address) {
-                        0x800
-                    } else {
-                        dac.vent_code().unwrap_or(0x800)
-                    };
-                    let mut sim = SimMcp4725::new(
-                        Wire::Channel {
-                            channel: *channel,
-                            signal,
-                            map: dac.map()?,
-                        },
-                        eeprom,
-                        (options.eeprom_write_ms * 1e6).round() as u64,
-                    );
-                    sim.supply_ratio = options.dac_supply_ratio;
-                    if let Some((channel, signal, p)) = sim.output_pa() {
-                        analog.set_output(channel, signal, p, 0);
-                    }
-                    Chipset::Dac(sim)
-                }
-                (Chip::Ads1115, Owner::Channel { channel, part }) => {
-                    let ch = &config.channels[*channel];
-                    let (signal, adc) = match part {
-                        Part::VacuumMonitor => (Signal::Vacuum, ch.vacuum_monitor.as_ref()),
-                        Part::PressureMonitor => (Signal::Pressure, ch.pressure_monitor.as_ref()),
-                        Part::SpaSensor => (Signal::Spa, ch.spa_sensor.as_ref()),
-                        _ => (Signal::Bipolar, ch.monitor.as_ref()),
-                    };
-                    let adc =
-                        adc.ok_or_else(|| Error::config("simulator: an input without its table"))?;
-                    let wire = Wire::Channel {
-                        channel: *channel,
-                        signal,
-                        map: adc.calibration()?,
-                    };
-                    let key = (spec.root_bus.clone(), spec.segment, spec.address);
-                    let input = usize::from(spec.input.unwrap_or(0) & 3);
-                    if let Some(&k) = adcs.get(&key) {
-                        if let Chipset::Adc(a) = &mut devices[k].chip {
-                            a.inputs[input] = wire;
-                        }
-                        continue;
-                    }
-                    let mut sim = SimAds1115::new(spec.supply_v);
-                    sim.oscillator_error = options.adc_oscillator_error;
-                    sim.inputs[input] = wire;
-                    adcs.insert(key, devices.len());
-                    Chipset::Adc(sim)
-                }
-                (Chip::Expander(part), Owner::Expander(name)) => {
-                    expanders.insert(name.clone(), devices.len());
-                    Chipset::Expander(SimExpander::new(part == ExpanderPart::Mcp23017))
-                }
-                _ => continue,
-            };
-            if devices.iter().any(|d| {
-                d.root_bus == spec.root_bus
-                    && d.segment == spec.segment
-                    && d.address == spec.address
-                    && matches!((&d.chip, &chip), (Chipset::Mux(_), Chipset::Mux(_)))
-            }) {
-                continue;
-            }
-            devices.push(SimDevice {
-                root_bus: spec.root_bus.clone(),
-                segment: spec.segment,
-                address: spec.address,
-                name: spec.to_string(),
-                chip,
-                missing: false,
-                nack_left: None,
-            });
+            chips.add(&spec)?;
         }
-        let mut pins = Vec::new();
-        let mut lines = BTreeMap::new();
-        let mut wire_output = |output: &OutputConfig, target: PinTarget| -> Result<()> {
-            match output.location(config)? {
-                OutputLocation::Expander { expander, pin } => {
-                    if let Some(&device) = expanders.get(&expander.name) {
-                        pins.push(PinWire {
-                            device,
-                            pin,
-                            active_low: output.active_low,
-                            target,
-                        });
-                    }
-                }
-                OutputLocation::Gpio { chip, line } => {
-                    lines.insert((chip.to_string(), line), (output.active_low, target));
-                }
-            }
-            Ok(())
-        };
-        for (i, ch) in config.channels.iter().enumerate() {
-            if let Some(selector) = &ch.selector {
-                wire_output(selector, PinTarget::Selector(i))?;
-            }
-        }
-        for m in &config.muxes {
-            if let Some(reset) = &m.reset {
-                let bus = config.bus_of(&m.bus, "mux")?;
-                let root_bus = config
-                    .bus_config(bus)
-                    .and_then(|b| b.kernel_mux.as_ref().map(|k| k.parent.clone()))
-                    .unwrap_or_else(|| bus.to_string());
-                wire_output(
-                    reset,
-                    PinTarget::MuxReset {
-                        root_bus,
-                        mux: m.address,
-                    },
-                )?;
-            }
-        }
-        let mut kernel_ports = BTreeMap::new();
-        let mut speeds = BTreeMap::new();
-        for path in config.buses()? {
-            speeds.insert(path.clone(), config.speed_hz(&path));
-            if let Some(k) = config.bus_config(&path).and_then(|b| b.kernel_mux.as_ref()) {
-                kernel_ports.insert(path.clone(), (k.parent.clone(), k.address, k.port));
-                speeds.insert(k.parent.clone(), config.speed_hz(&k.parent));
-            }
-        }
+        let (pins, lines) = wire_outputs(config, &chips.expanders)?;
+        let (kernel_ports, speeds) = bus_speeds(config)?;
         let mut world = Self {
             clock_ns: 0,
-            analog,
-            devices,
+            analog: chips.analog,
+            devices: chips.devices,
             kernel_ports,
             speeds,
             pins,
@@ -635,8 +723,18 @@ impl SimWorld {
             transactions: 0,
             injected_nacks: 0,
         };
-        for fault in world.pending.clone() {
-            if world.matching(fault.target, &fault.kind).is_empty() {
+        world.check_fault_targets()?;
+        world.fire_faults();
+        Ok(Arc::new(Mutex::new(world)))
+    }
+
+    /// That every pending fault hits a device.
+    ///
+    /// # Errors
+    /// [`Error::InvalidSetting`] for the first that hits none.
+    fn check_fault_targets(&self) -> Result<()> {
+        for fault in &self.pending {
+            if self.matching(fault.target, &fault.kind).is_empty() {
                 return Err(Error::InvalidSetting {
                     what: "bus fault target",
                     value: fault.to_string(),
@@ -644,8 +742,7 @@ impl SimWorld {
                 });
             }
         }
-        world.fire_faults();
-        Ok(Arc::new(Mutex::new(world)))
+        Ok(())
     }
 
     fn matching(&self, target: FaultTarget, kind: &SimFaultKind) -> Vec<usize> {
@@ -662,12 +759,8 @@ impl SimWorld {
                 };
                 let at = match target {
                     FaultTarget::All => true,
-                    FaultTarget::Device { via, address } => {
-                        let segment = match via {
-                            None => Segment::Root,
-                            Some((mux, port)) => Segment::Port { mux, port },
-                        };
-                        d.address == address && d.segment == segment
+                    FaultTarget::Device { via: v, address } => {
+                        d.address == address && via(d.segment) == v
                     }
                 };
                 fits && at
@@ -796,101 +889,129 @@ impl SimWorld {
         operations: &mut [Operation<'_>],
     ) -> std::result::Result<(), ErrorKind> {
         self.fire_faults();
-        let root_bus = match self.kernel_ports.get(bus).cloned() {
-            Some((parent, mux, port)) => {
-                // The kernel's mux driver selects the port first (a one-byte write) unless it is selected.
-                let mask = 1u8 << port;
-                let k = self.devices.iter().position(|d| {
-                    d.root_bus == parent && d.segment == Segment::Root && d.address == mux
-                });
-                if let Some(k) = k {
-                    let selected =
-                        matches!(&self.devices[k].chip, Chipset::Mux(m) if m.control == mask);
-                    if !selected {
-                        self.clock_ns += self.bits_ns(&parent, &[Operation::Write(&[mask])]);
-                        if let Chipset::Mux(m) = &mut self.devices[k].chip {
-                            m.write(&[mask]).map_err(|_| {
-                                ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address)
-                            })?;
-                        }
-                    }
-                }
-                parent
-            }
-            None => bus.to_string(),
-        };
+        let root_bus = self.select_kernel_port(bus)?;
         self.transactions += 1;
         self.clock_ns += self.bits_ns(&root_bus, operations);
-        let now = self.clock_ns;
+        let k = self.answering(&root_bus, address)?;
+        if self.inject_nack(k) {
+            return Err(ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address));
+        }
+        let effects = self.operate(k, operations)?;
+        if let Some((channel, signal, pressure_pa)) = effects.output {
+            self.analog
+                .set_output(channel, signal, pressure_pa, self.clock_ns);
+        }
+        if effects.pins_changed {
+            self.update_pins(k);
+        }
+        Ok(())
+    }
+
+    /// The root bus of `bus`; on a kernel-mux port bus, the kernel's mux
+    /// driver first selects the port (a one-byte write) unless it is selected.
+    fn select_kernel_port(&mut self, bus: &str) -> std::result::Result<String, ErrorKind> {
+        let Some((parent, mux, port)) = self.kernel_ports.get(bus).cloned() else {
+            return Ok(bus.to_string());
+        };
+        let mask = 1u8 << port;
+        let k = self
+            .devices
+            .iter()
+            .position(|d| d.root_bus == parent && d.segment == Segment::Root && d.address == mux);
+        if let Some(k) = k {
+            let selected = matches!(&self.devices[k].chip, Chipset::Mux(m) if m.control == mask);
+            if !selected {
+                self.clock_ns += self.bits_ns(&parent, &[Operation::Write(&[mask])]);
+                if let Chipset::Mux(m) = &mut self.devices[k].chip {
+                    m.write(&[mask])
+                        .map_err(|_| ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address))?;
+                }
+            }
+        }
+        Ok(parent)
+    }
+
+    /// The one device that answers at `address` on `root_bus`: a NACK when
+    /// none does, a bus error when several do.
+    fn answering(&self, root_bus: &str, address: u8) -> std::result::Result<usize, ErrorKind> {
         let candidates: Vec<usize> = (0..self.devices.len())
             .filter(|&k| {
                 let d = &self.devices[k];
                 d.root_bus == root_bus
                     && d.address == address
                     && !d.missing
-                    && self.connected(&root_bus, d.segment)
+                    && self.connected(root_bus, d.segment)
             })
             .collect();
-        let nack = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
-        let k = match candidates.as_slice() {
-            [] => return Err(nack),
-            [k] => *k,
+        match candidates.as_slice() {
+            [] => Err(ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address)),
+            [k] => Ok(*k),
             _ => {
                 log::warn!(
                     "simulated bus {root_bus}: {} devices answer at {address:#04x} at once",
                     candidates.len()
                 );
-                return Err(ErrorKind::Bus);
+                Err(ErrorKind::Bus)
+            }
+        }
+    }
+
+    /// Whether a NACK fault on device `k` refuses this transaction (counting it down).
+    fn inject_nack(&mut self, k: usize) -> bool {
+        let injected = match self.devices[k].nack_left {
+            None => false,
+            Some(None) => true,
+            Some(Some(0)) => {
+                self.devices[k].nack_left = None;
+                false
+            }
+            Some(Some(n)) => {
+                self.devices[k].nack_left = if n > 1 { Some(Some(n - 1)) } else { None };
+                true
             }
         };
-        if let Some(left) = self.devices[k].nack_left {
-            match left {
-                None => {
-                    self.injected_nacks += 1;
-                    return Err(nack);
-                }
-                Some(0) => self.devices[k].nack_left = None,
-                Some(n) => {
-                    self.devices[k].nack_left = if n > 1 { Some(Some(n - 1)) } else { None };
-                    self.injected_nacks += 1;
-                    return Err(nack);
-                }
-            }
+        if injected {
+            self.injected_nacks += 1;
         }
+        injected
+    }
+
+    /// Runs `operations` on device `k`.
+    fn operate(
+        &mut self,
+        k: usize,
+        operations: &mut [Operation<'_>],
+    ) -> std::result::Result<Effects, ErrorKind> {
+        let now = self.clock_ns;
+        let analog = &mut self.analog;
+        let device = &mut self.devices[k];
         let mut pins_changed = false;
         let mut output = None;
-        {
-            let analog = &mut self.analog;
-            let device = &mut self.devices[k];
-            for op in operations.iter_mut() {
-                let result: std::result::Result<(), Nack> = match (&mut device.chip, op) {
-                    (Chipset::Mux(m), Operation::Write(b)) => m.write(b),
-                    (Chipset::Mux(m), Operation::Read(b)) => m.read(b),
-                    (Chipset::Vcnl(v), Operation::Write(b)) => v.write(now, b, analog),
-                    (Chipset::Vcnl(v), Operation::Read(b)) => v.read(now, b, analog),
-                    (Chipset::Dac(d), Operation::Write(b)) => d.write(now, b).map(|changed| {
-                        if changed {
-                            output = d.output_pa();
-                        }
-                    }),
-                    (Chipset::Dac(d), Operation::Read(b)) => d.read(now, b),
-                    (Chipset::Adc(a), Operation::Write(b)) => a.write(now, b, analog),
-                    (Chipset::Adc(a), Operation::Read(b)) => a.read(now, b, analog),
-                    (Chipset::Expander(e), Operation::Write(b)) => {
-                        e.write(b).map(|c| pins_changed |= c)
+        for op in operations.iter_mut() {
+            let result: std::result::Result<(), Nack> = match (&mut device.chip, op) {
+                (Chipset::Mux(m), Operation::Write(b)) => m.write(b),
+                (Chipset::Mux(m), Operation::Read(b)) => m.read(b),
+                (Chipset::Vcnl(v), Operation::Write(b)) => v.write(now, b, analog),
+                (Chipset::Vcnl(v), Operation::Read(b)) => v.read(now, b, analog),
+                (Chipset::Dac(d), Operation::Write(b)) => d.write(now, b).map(|changed| {
+                    if changed {
+                        output = d.output_pa();
                     }
-                    (Chipset::Expander(e), Operation::Read(b)) => e.read(b),
-                };
-                result.map_err(|_| ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data))?;
-            }
+                }),
+                (Chipset::Dac(d), Operation::Read(b)) => d.read(now, b),
+                (Chipset::Adc(a), Operation::Write(b)) => a.write(now, b, analog),
+                (Chipset::Adc(a), Operation::Read(b)) => a.read(now, b, analog),
+                (Chipset::Expander(e), Operation::Write(b)) => {
+                    e.write(b).map(|c| pins_changed |= c)
+                }
+                (Chipset::Expander(e), Operation::Read(b)) => e.read(b),
+            };
+            result.map_err(|_| ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data))?;
         }
-        if let Some((channel, signal, pressure_pa)) = output {
-            self.analog.set_output(channel, signal, pressure_pa, now);
-        }
-        if pins_changed {
-            self.update_pins(k);
-        }
-        Ok(())
+        Ok(Effects {
+            output,
+            pins_changed,
+        })
     }
 
     fn update_pins(&mut self, device: usize) {
