@@ -22,7 +22,10 @@ use embedded_hal::i2c::I2c;
 use rispa_core::units::kpa_to_pa;
 
 use crate::bus::{BusNotes, RetryBus, SharedBus};
-use crate::config::{AdcConfig, DacConfig, MuxPortConfig, OutputLocation, RigConfig, ValvePlan};
+use crate::config::{
+    AdcConfig, ChannelConfig, DacConfig, MuxPortConfig, OutputLocation, RigConfig, StartConfig,
+    ValvePlan,
+};
 use crate::drivers::{
     AdcInput, Ads1115, Expander, I2cValve, Mcp4725, MuxReset, MuxRoute, Regulator, Routed,
     SensorOnMux, Tca9548a, ValveDac, ValveFeedback, Vcnl4010,
@@ -358,6 +361,54 @@ impl<'a, B: Backend> Builder<'a, B> {
         Ok(line)
     }
 
+    /// Channel `i`'s valves, as its topology says (no bus traffic).
+    ///
+    /// # Errors
+    /// A channel whose tables do not make a valve; a bad address,
+    /// setting, calibration or route, wrapped in [`Error::Channel`].
+    pub fn valve(&mut self, i: usize, ch: &ChannelConfig) -> Result<BackendValve<B>> {
+        let at = |part: Part| move |e: Error| e.on_channel(i, part);
+        let valve = match ch.valve(i)? {
+            ValvePlan::Bipolar { dac, monitor } => I2cValve::bipolar(
+                self.dac(dac, "dac").map_err(at(Part::ValveDac))?,
+                self.input(monitor, "monitor")
+                    .map_err(at(Part::FeedbackAdc))?,
+            ),
+            ValvePlan::DualRegulator {
+                vacuum_dac,
+                vacuum_monitor,
+                pressure_dac,
+                pressure_monitor,
+                selector,
+            } => I2cValve::dual(
+                Regulator {
+                    dac: self
+                        .dac(vacuum_dac, "vacuum_dac")
+                        .map_err(at(Part::VacuumDac))?,
+                    monitor: self
+                        .input(vacuum_monitor, "vacuum_monitor")
+                        .map_err(at(Part::VacuumMonitor))?,
+                },
+                Regulator {
+                    dac: self
+                        .dac(pressure_dac, "pressure_dac")
+                        .map_err(at(Part::PressureDac))?,
+                    monitor: self
+                        .input(pressure_monitor, "pressure_monitor")
+                        .map_err(at(Part::PressureMonitor))?,
+                },
+                self.output(selector).map_err(at(Part::Selector))?,
+            ),
+        };
+        match &ch.spa_sensor {
+            Some(sensor) => Ok(valve.with_spa_sensor(
+                self.input(sensor, "spa_sensor")
+                    .map_err(at(Part::SpaSensor))?,
+            )),
+            None => Ok(valve),
+        }
+    }
+
     /// The valve DAC of `dac` (no bus traffic).
     ///
     /// # Errors
@@ -385,6 +436,131 @@ impl<'a, B: Backend> Builder<'a, B> {
         let feedback =
             ValveFeedback::new(chip, AdcInput::from_index(adc.input)?, adc.calibration()?);
         Ok(Routed::with_route(self.route(&path, adc.mux)?, feedback))
+    }
+}
+
+/// A channel's valves on the rig bus of a backend.
+type BackendValve<B> = I2cValve<BackendBus<B>, <B as Backend>::Delay>;
+/// A channel on the rig bus of a backend.
+type BackendChannel<B> = I2cChannel<<B as Backend>::Bus, <B as Backend>::Delay>;
+
+/// Vents every valve at once, trying all of them.
+///
+/// # Errors
+/// The first valve that could not be vented.
+fn vent_valves<I: I2c, D: DelayNs>(valves: &mut [I2cValve<RigBus<I, D>, D>]) -> Result<()> {
+    let mut first_error = None;
+    for (i, valve) in valves.iter_mut().enumerate() {
+        if let Err(e) = valve.vent_on_channel(i) {
+            log::error!("cannot vent at start-up: {e}");
+            first_error.get_or_insert(e);
+        }
+    }
+    first_error.map_or(Ok(()), Err)
+}
+
+/// Reads back every DAC's EEPROM into `report`; one that does not hold its
+/// vent code is a warning unless `require`, else the error returned (the
+/// first of them) so that the start goes on to set up the sensors.
+///
+/// # Errors
+/// A DAC without a vent code.
+fn check_eeproms<I: I2c, D: DelayNs>(
+    valves: &mut [I2cValve<RigBus<I, D>, D>],
+    require: bool,
+    report: &mut StartReport,
+) -> Result<Option<Error>> {
+    let mut eeprom_error = None;
+    for (i, valve) in valves.iter_mut().enumerate() {
+        for (part, dac) in valve.dacs_mut() {
+            let vent_code = dac
+                .device()
+                .vent_code()
+                .map_err(|e| e.on_channel(i, part))?;
+            let address = dac.device().dac().address();
+            let check = |eeprom_code: u16, ok: bool| EepromCheck {
+                channel: i,
+                part,
+                address,
+                eeprom_code,
+                vent_code,
+                ok,
+            };
+            match dac.with(|d| d.check_eeprom()) {
+                Ok(status) => report.eeprom.push(check(status.eeprom_code, true)),
+                Err(Error::EepromNotVent { found_code, .. }) if !require => {
+                    let warning = format!(
+                        "channel {i} {part}: the EEPROM holds code {found_code}, not the vent code {vent_code} (allowed by override; run rispa rig prepare)"
+                    );
+                    log::warn!("{warning}");
+                    report.warnings.push(warning);
+                    report.eeprom.push(check(found_code, false));
+                }
+                Err(e) => {
+                    eeprom_error.get_or_insert(e.on_channel(i, part));
+                }
+            }
+        }
+    }
+    Ok(eeprom_error)
+}
+
+/// Sets up every channel's range sensor and pairs it with the channel's
+/// valve; the first sensor that fails its init is returned beside the
+/// channels (its valve vented and dropped), so that the start vents the rest.
+///
+/// # Errors
+/// A sensor without a bus or a route.
+fn open_sensors<B: Backend>(
+    builder: &mut Builder<'_, B>,
+    valves: Vec<BackendValve<B>>,
+) -> Result<(Vec<BackendChannel<B>>, Option<Error>)> {
+    let config = builder.config;
+    let settings = config.sensor_settings.to_settings()?;
+    let mut channels = Vec::with_capacity(config.n_channels());
+    let mut sensor_error = None;
+    for ((i, ch), valve) in config.channels.iter().enumerate().zip(valves) {
+        let at = |e: Error| e.on_channel(i, Part::RangeSensor);
+        let path = config
+            .bus_of(&ch.sensor.bus, "sensor")
+            .map_err(at)?
+            .to_string();
+        let (bus, _) = builder.buses.get(&path).map_err(at)?;
+        let route = builder.route(&path, ch.sensor.mux).map_err(at)?;
+        let delay = builder.backend().delay();
+        match Routed::open(route, || Vcnl4010::new(bus.clone(), delay, settings)) {
+            Ok(sensor) => channels.push(I2cChannel {
+                valve,
+                sensor,
+                sensor_answering: true,
+            }),
+            Err(e) => {
+                sensor_error.get_or_insert(at(e));
+                // Keep the valve so that dropping the rig vents it.
+                let mut valve = valve;
+                let _ = valve.vent_on_channel(i);
+            }
+        }
+    }
+    Ok((channels, sensor_error))
+}
+
+/// Why an input's self-test `reading` fails, if it does.
+fn self_test_failure(reading: &InputReading, tolerance_pa: f64, settle_secs: f64) -> Option<Error> {
+    match &reading.pressure_pa {
+        Ok(p) if p.abs() <= tolerance_pa => None,
+        Ok(p) => Some(Error::SelfTest {
+            input: format!("channel {} {}", reading.channel, reading.part),
+            pressure_pa: *p,
+            tolerance_pa,
+            settle_secs,
+        }),
+        Err(message) => Some(Error::Config {
+            message: format!(
+                "self-test: channel {} {} cannot be read: {message}",
+                reading.channel, reading.part
+            ),
+        }),
     }
 }
 
@@ -426,129 +602,19 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         let mut report = StartReport::default();
 
         // The valves first, vented at once; every one is tried.
-        let mut valves = Vec::with_capacity(config.n_channels());
-        for (i, ch) in config.channels.iter().enumerate() {
-            let at = |part: Part| move |e: Error| e.on_channel(i, part);
-            let mut valve = match ch.valve(i)? {
-                ValvePlan::Bipolar { dac, monitor } => I2cValve::bipolar(
-                    builder.dac(dac, "dac").map_err(at(Part::ValveDac))?,
-                    builder
-                        .input(monitor, "monitor")
-                        .map_err(at(Part::FeedbackAdc))?,
-                ),
-                ValvePlan::DualRegulator {
-                    vacuum_dac,
-                    vacuum_monitor,
-                    pressure_dac,
-                    pressure_monitor,
-                    selector,
-                } => I2cValve::dual(
-                    Regulator {
-                        dac: builder
-                            .dac(vacuum_dac, "vacuum_dac")
-                            .map_err(at(Part::VacuumDac))?,
-                        monitor: builder
-                            .input(vacuum_monitor, "vacuum_monitor")
-                            .map_err(at(Part::VacuumMonitor))?,
-                    },
-                    Regulator {
-                        dac: builder
-                            .dac(pressure_dac, "pressure_dac")
-                            .map_err(at(Part::PressureDac))?,
-                        monitor: builder
-                            .input(pressure_monitor, "pressure_monitor")
-                            .map_err(at(Part::PressureMonitor))?,
-                    },
-                    builder.output(selector).map_err(at(Part::Selector))?,
-                ),
-            };
-            if let Some(sensor) = &ch.spa_sensor {
-                valve = valve.with_spa_sensor(
-                    builder
-                        .input(sensor, "spa_sensor")
-                        .map_err(at(Part::SpaSensor))?,
-                );
-            }
-            valves.push(valve);
-        }
-        let mut first_error = None;
-        for (i, valve) in valves.iter_mut().enumerate() {
-            if let Err(e) = valve.vent_on_channel(i) {
-                log::error!("cannot vent at start-up: {e}");
-                first_error.get_or_insert(e);
-            }
-        }
-        if let Some(e) = first_error {
-            return Err(e);
-        }
+        let mut valves = config
+            .channels
+            .iter()
+            .enumerate()
+            .map(|(i, ch)| builder.valve(i, ch))
+            .collect::<Result<Vec<_>>>()?;
+        vent_valves(&mut valves)?;
 
         // The EEPROMs: the power-up output must be the vent.
         let require = config.start.require_vent_eeprom && !options.allow_unprepared_eeprom;
-        let mut eeprom_error = None;
-        for (i, valve) in valves.iter_mut().enumerate() {
-            for (part, dac) in valve.dacs_mut() {
-                let vent_code = dac
-                    .device()
-                    .vent_code()
-                    .map_err(|e| e.on_channel(i, part))?;
-                let address = dac.device().dac().address();
-                match dac.with(|d| d.check_eeprom()) {
-                    Ok(status) => report.eeprom.push(EepromCheck {
-                        channel: i,
-                        part,
-                        address,
-                        eeprom_code: status.eeprom_code,
-                        vent_code,
-                        ok: true,
-                    }),
-                    Err(Error::EepromNotVent { found_code, .. }) if !require => {
-                        let warning = format!(
-                            "channel {i} {part}: the EEPROM holds code {found_code}, not the vent code {vent_code} (allowed by override; run rispa rig prepare)"
-                        );
-                        log::warn!("{warning}");
-                        report.warnings.push(warning);
-                        report.eeprom.push(EepromCheck {
-                            channel: i,
-                            part,
-                            address,
-                            eeprom_code: found_code,
-                            vent_code,
-                            ok: false,
-                        });
-                    }
-                    Err(e) => {
-                        eeprom_error.get_or_insert(e.on_channel(i, part));
-                    }
-                }
-            }
-        }
+        let eeprom_error = check_eeproms(&mut valves, require, &mut report)?;
 
-        let settings = config.sensor_settings.to_settings()?;
-        let mut channels = Vec::with_capacity(config.n_channels());
-        let mut sensor_error = None;
-        for ((i, ch), valve) in config.channels.iter().enumerate().zip(valves) {
-            let at = |e: Error| e.on_channel(i, Part::RangeSensor);
-            let path = config
-                .bus_of(&ch.sensor.bus, "sensor")
-                .map_err(at)?
-                .to_string();
-            let (bus, _) = buses.get(&path).map_err(at)?;
-            let route = builder.route(&path, ch.sensor.mux).map_err(at)?;
-            let delay = builder.backend().delay();
-            match Routed::open(route, || Vcnl4010::new(bus.clone(), delay, settings)) {
-                Ok(sensor) => channels.push(I2cChannel {
-                    valve,
-                    sensor,
-                    sensor_answering: true,
-                }),
-                Err(e) => {
-                    sensor_error.get_or_insert(at(e));
-                    // Keep the valve so that dropping the rig vents it.
-                    let mut valve = valve;
-                    let _ = valve.vent_on_channel(i);
-                }
-            }
-        }
+        let (channels, sensor_error) = open_sensors(&mut builder, valves)?;
         let mut rig = Self {
             name: config.name.clone(),
             channels,
@@ -560,39 +626,9 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
             return Err(e);
         }
 
-        let tolerance_kpa = config.start.self_test_tolerance_kpa;
-        if !options.skip_self_test && tolerance_kpa >= 0.0 {
-            let settle_secs = config.start.self_test_settle_secs;
-            let mut delay = builder.backend().delay();
-            // At most 60 s (validated), so the product fits in u32 microseconds.
-            delay.delay_us((settle_secs * 1e6).round() as u32);
-            let tolerance_pa = kpa_to_pa(tolerance_kpa);
-            let mut failure = None;
-            for reading in rig.read_inputs() {
-                let outcome = match &reading.pressure_pa {
-                    Ok(p) if p.abs() <= tolerance_pa => None,
-                    Ok(p) => Some(Error::SelfTest {
-                        input: format!("channel {} {}", reading.channel, reading.part),
-                        pressure_pa: *p,
-                        tolerance_pa,
-                        settle_secs,
-                    }),
-                    Err(message) => Some(Error::Config {
-                        message: format!(
-                            "self-test: channel {} {} cannot be read: {message}",
-                            reading.channel, reading.part
-                        ),
-                    }),
-                };
-                if let Some(e) = outcome {
-                    failure.get_or_insert(e);
-                }
-                report.self_test.push(reading);
-            }
-            if let Some(e) = failure {
-                let _ = rig.vent_all();
-                return Err(e);
-            }
+        if !options.skip_self_test && config.start.self_test_tolerance_kpa >= 0.0 {
+            let delay = builder.backend().delay();
+            rig.self_test(&config.start, delay, &mut report)?;
         }
         log::info!(
             "rig {}: {} channels open, all valves vented",
@@ -600,6 +636,36 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
             rig.channels.len()
         );
         Ok((rig, report))
+    }
+
+    /// Waits `start.self_test_settle_secs`, then reads every input into
+    /// `report`: each must read 0 kPa within `start.self_test_tolerance_kpa`.
+    ///
+    /// # Errors
+    /// The first input out of tolerance ([`Error::SelfTest`]) or unreadable;
+    /// every valve is vented again first.
+    fn self_test(
+        &mut self,
+        start: &StartConfig,
+        mut delay: D,
+        report: &mut StartReport,
+    ) -> Result<()> {
+        let settle_secs = start.self_test_settle_secs;
+        // At most 60 s (validated), so the product fits in u32 microseconds.
+        delay.delay_us((settle_secs * 1e6).round() as u32);
+        let tolerance_pa = kpa_to_pa(start.self_test_tolerance_kpa);
+        let mut failure = None;
+        for reading in self.read_inputs() {
+            if let Some(e) = self_test_failure(&reading, tolerance_pa, settle_secs) {
+                failure.get_or_insert(e);
+            }
+            report.self_test.push(reading);
+        }
+        if let Some(e) = failure {
+            let _ = self.vent_all();
+            return Err(e);
+        }
+        Ok(())
     }
 
     /// The rig's name, from the configuration.
@@ -649,13 +715,7 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> Rig for I2cRig<I, D> 
     /// [`Error::DimensionMismatch`] (nothing sent), or the first channel that
     /// fails (the channels before it were updated).
     fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
-        if pressures_pa.len() != self.channels.len() {
-            return Err(Error::DimensionMismatch {
-                what: "pressure command (one per channel)",
-                expected: self.channels.len(),
-                got: pressures_pa.len(),
-            });
-        }
+        crate::traits::check_one_per_channel(self.channels.len(), pressures_pa)?;
         for (i, (ch, &p)) in self.channels.iter_mut().zip(pressures_pa).enumerate() {
             ch.valve.set_on_channel(i, p)?;
         }

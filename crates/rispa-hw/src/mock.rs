@@ -886,13 +886,7 @@ impl Rig for MockRig {
     /// # Errors
     /// [`Error::DimensionMismatch`] for a vector of another length (nothing changes).
     fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
-        if pressures_pa.len() != self.channels.len() {
-            return Err(Error::DimensionMismatch {
-                what: "pressure command (one per channel)",
-                expected: self.channels.len(),
-                got: pressures_pa.len(),
-            });
-        }
+        crate::traits::check_one_per_channel(self.channels.len(), pressures_pa)?;
         if self.venting
             && self
                 .vent_since_secs

@@ -311,14 +311,7 @@ impl<R: Rig> SafeRig<R> {
                 reason: reason.to_string(),
             });
         }
-        let n = self.rig.n_channels();
-        if pressures_pa.len() != n {
-            return Err(Error::DimensionMismatch {
-                what: "pressure command (one per channel)",
-                expected: n,
-                got: pressures_pa.len(),
-            });
-        }
+        crate::traits::check_one_per_channel(self.rig.n_channels(), pressures_pa)?;
         self.limits.check_all(pressures_pa)
     }
 

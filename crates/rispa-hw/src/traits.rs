@@ -5,7 +5,7 @@
 //! here: it is enforced in one place, [`SafeRig`](crate::SafeRig), which every
 //! caller that moves valves should go through.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 pub use rispa_core::identity::RigIdentity;
 
@@ -221,5 +221,21 @@ impl<R: Rig + ?Sized> Rig for Box<R> {
     }
     fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
         (**self).reference_occlusion()
+    }
+}
+
+/// That a command holds one set-point per channel of a rig of `n_channels`.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] otherwise.
+pub(crate) fn check_one_per_channel(n_channels: usize, pressures_pa: &[f64]) -> Result<()> {
+    if pressures_pa.len() == n_channels {
+        Ok(())
+    } else {
+        Err(Error::DimensionMismatch {
+            what: "pressure command (one per channel)",
+            expected: n_channels,
+            got: pressures_pa.len(),
+        })
     }
 }
