@@ -541,6 +541,82 @@ fn bounded_normal(rng: &mut ChaCha8Rng, std: f64) -> f64 {
     std * normal(rng).clamp(-3.0, 3.0)
 }
 
+/// SPA `i` of `twin` at rest (0 kPa): its make and sensor drawn from
+/// `spread_rng`, in that order, its drift from `process`.
+fn draw_channel(
+    twin: &TwinConfig,
+    i: usize,
+    spread_rng: &mut ChaCha8Rng,
+    process: &mut ChaCha8Rng,
+) -> Channel {
+    let (make, valve_time_constant_secs) = draw_make(twin, i, spread_rng);
+    let sensor = draw_sensor(&twin.sensor_of(i), &twin.spread, spread_rng);
+    let spring = SpaSpring::new(&twin.spring, make.spring_factor, make.rest_shift, 0.0);
+    let occlusion = spring.occlusion(0.0);
+    Channel {
+        make,
+        spring,
+        sensor,
+        valve_time_constant_secs,
+        displacement_m: occlusion * twin.plant.lumen_radius_m,
+        velocity_m_per_s: 0.0,
+        pressure_pa: 0.0,
+        felt_pa: 0.0,
+        creep: 0.0,
+        drift: bounded_normal(process, twin.drift.rest_occlusion_std),
+        set_point_pa: 0.0,
+        stuck_at_pa: None,
+        leaking: false,
+        dropout: false,
+    }
+}
+
+/// SPA `i`'s make and its valve's time constant (s): `[plant]`, its
+/// override and the spread, drawn stiffness, area, rest, time constant, valve.
+fn draw_make(twin: &TwinConfig, i: usize, spread_rng: &mut ChaCha8Rng) -> (SpaMake, f64) {
+    let (p, s) = (&twin.plant, &twin.spread);
+    let o = twin.spa_factors(i);
+    let stiffness = p.stiffness_scale
+        * o.stiffness_scale.unwrap_or(1.0)
+        * (1.0 + s.stiffness * unit(spread_rng));
+    let area_m2 =
+        p.area_m2 * p.area_scale * o.area_scale.unwrap_or(1.0) * (1.0 + s.area * unit(spread_rng));
+    let rest_shift = s.rest_occlusion * unit(spread_rng) + o.rest_occlusion_shift.unwrap_or(0.0);
+    let time_constant_secs = p.time_constant_secs
+        * p.damping_scale
+        * o.damping_scale.unwrap_or(1.0)
+        * (1.0 + s.time_constant * unit(spread_rng));
+    let valve_time_constant_secs = twin.valve.time_constant_secs
+        * o.valve_time_constant_scale.unwrap_or(1.0)
+        * (1.0 + s.valve_time_constant * unit(spread_rng));
+    let make = SpaMake {
+        spring_factor: stiffness * p.area_m2 / area_m2,
+        rest_shift,
+        mass_kg: p.mass_kg * p.mass_scale * o.mass_scale.unwrap_or(1.0),
+        area_m2,
+        time_constant_secs,
+    };
+    (make, valve_time_constant_secs)
+}
+
+/// A sensor of the `nominal` law, its gain, offset and distance spread (drawn in that order).
+fn draw_sensor(
+    nominal: &MockSensor,
+    s: &MockSpread,
+    spread_rng: &mut ChaCha8Rng,
+) -> SensorResponse {
+    SensorResponse {
+        exponent: nominal.exponent,
+        gain_counts_at_1_mm: nominal.gain_counts_at_1_mm * (1.0 + s.sensor_gain * unit(spread_rng)),
+        offset_counts: nominal.offset_counts * (1.0 + s.sensor_offset * unit(spread_rng)),
+        distance_mm: nominal.distance_mm * (1.0 + s.sensor_distance * unit(spread_rng)),
+        noise_counts: nominal.noise_counts,
+        noise_fraction: nominal.noise_fraction,
+        spike_probability: nominal.spike_probability,
+        spike_fraction: nominal.spike_fraction,
+    }
+}
+
 impl MockRig {
     /// Builds the rig: draws the spread from the seed, starts vented and at rest (0 kPa).
     ///
@@ -550,67 +626,8 @@ impl MockRig {
         config.validate()?;
         let mut spread_rng = ChaCha8Rng::seed_from_u64(config.seed);
         let mut process = ChaCha8Rng::seed_from_u64(config.seed ^ 0x5851_F42D_4C95_7F2D);
-        let twin = &config.twin;
-        let (p, s) = (&twin.plant, &twin.spread);
         let channels = (0..config.n_spas)
-            .map(|i| {
-                let o = twin.spa_factors(i);
-                let stiffness = p.stiffness_scale
-                    * o.stiffness_scale.unwrap_or(1.0)
-                    * (1.0 + s.stiffness * unit(&mut spread_rng));
-                let area_m2 = p.area_m2
-                    * p.area_scale
-                    * o.area_scale.unwrap_or(1.0)
-                    * (1.0 + s.area * unit(&mut spread_rng));
-                let rest_shift = s.rest_occlusion * unit(&mut spread_rng)
-                    + o.rest_occlusion_shift.unwrap_or(0.0);
-                let time_constant_secs = p.time_constant_secs
-                    * p.damping_scale
-                    * o.damping_scale.unwrap_or(1.0)
-                    * (1.0 + s.time_constant * unit(&mut spread_rng));
-                let valve_time_constant_secs = twin.valve.time_constant_secs
-                    * o.valve_time_constant_scale.unwrap_or(1.0)
-                    * (1.0 + s.valve_time_constant * unit(&mut spread_rng));
-                let nominal = twin.sensor_of(i);
-                let sensor = SensorResponse {
-                    exponent: nominal.exponent,
-                    gain_counts_at_1_mm: nominal.gain_counts_at_1_mm
-                        * (1.0 + s.sensor_gain * unit(&mut spread_rng)),
-                    offset_counts: nominal.offset_counts
-                        * (1.0 + s.sensor_offset * unit(&mut spread_rng)),
-                    distance_mm: nominal.distance_mm
-                        * (1.0 + s.sensor_distance * unit(&mut spread_rng)),
-                    noise_counts: nominal.noise_counts,
-                    noise_fraction: nominal.noise_fraction,
-                    spike_probability: nominal.spike_probability,
-                    spike_fraction: nominal.spike_fraction,
-                };
-                let make = SpaMake {
-                    spring_factor: stiffness * p.area_m2 / area_m2,
-                    rest_shift,
-                    mass_kg: p.mass_kg * p.mass_scale * o.mass_scale.unwrap_or(1.0),
-                    area_m2,
-                    time_constant_secs,
-                };
-                let spring = SpaSpring::new(&twin.spring, make.spring_factor, rest_shift, 0.0);
-                let occlusion = spring.occlusion(0.0);
-                Channel {
-                    make,
-                    spring,
-                    sensor,
-                    valve_time_constant_secs,
-                    displacement_m: occlusion * p.lumen_radius_m,
-                    velocity_m_per_s: 0.0,
-                    pressure_pa: 0.0,
-                    felt_pa: 0.0,
-                    creep: 0.0,
-                    drift: bounded_normal(&mut process, twin.drift.rest_occlusion_std),
-                    set_point_pa: 0.0,
-                    stuck_at_pa: None,
-                    leaking: false,
-                    dropout: false,
-                }
-            })
+            .map(|i| draw_channel(&config.twin, i, &mut spread_rng, &mut process))
             .collect();
         let noise = ChaCha8Rng::seed_from_u64(config.seed ^ 0x9E37_79B9_7F4A_7C15);
         let tracker = ChaCha8Rng::seed_from_u64(config.seed ^ 0x2545_F491_4F6C_DD1D);
