@@ -12,6 +12,7 @@
 
 use core::fmt;
 
+use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::I2c;
 
 use crate::config::{Chip, DeviceSpec, RigConfig};
@@ -264,38 +265,7 @@ pub fn check_rig<B: Backend>(request: &RigCheckRequest, backend: &mut B) -> Resu
         timing: None,
         problems: Vec::new(),
     };
-    {
-        let buses = OpenBuses::open(config, backend)?;
-        let mut builder = Builder::new(config, backend, &buses);
-        for spec in config.devices()? {
-            let (bus, _) = buses.get(&spec.bus)?;
-            let outcome = builder.route(&spec.bus, spec.mux).and_then(|route| {
-                let mut routed = Routed::with_route(route, bus);
-                routed.with(|b| Ok(probe(b, &spec, config)))
-            });
-            let outcome = match outcome {
-                Ok(result) => result,
-                Err(e) => Err(format!("its mux port: {e}")),
-            };
-            let skip_eeprom = request.start.allow_unprepared_eeprom && spec.chip == Chip::Mcp4725;
-            let (ok, detail) = match outcome {
-                Ok(detail) => (true, detail),
-                Err(detail) if skip_eeprom && detail.starts_with("EEPROM") => {
-                    (true, detail + " (allowed)")
-                }
-                Err(detail) => (false, detail),
-            };
-            if !ok {
-                report.problems.push(format!("{spec}: {detail}"));
-            }
-            report.devices.push(DeviceCheck {
-                device: spec.to_string(),
-                chip: spec.chip,
-                ok,
-                detail,
-            });
-        }
-    }
+    probe_devices(request, backend, &mut report)?;
     if !report.ok() {
         return Ok(report);
     }
@@ -303,41 +273,104 @@ pub fn check_rig<B: Backend>(request: &RigCheckRequest, backend: &mut B) -> Resu
         Err(e) => report.problems.push(format!("start: {e}")),
         Ok((mut rig, start)) => {
             report.eeprom = start.eeprom;
-            report.inputs = rig.read_inputs();
-            for r in &report.inputs {
-                if let Err(e) = &r.pressure_pa {
-                    report
-                        .problems
-                        .push(format!("channel {} {}: {e}", r.channel, r.part));
-                }
-            }
-            report.vented = vec![Ok(()); rig.n_channels()];
-            if let Err(e) = rig.vent_all() {
-                report.problems.push(format!("vent: {e}"));
-                if let crate::Error::Channel { channel, .. } = &e {
-                    report.vented[*channel] = Err(e.to_string());
-                }
-            }
-            let mut times = Vec::new();
-            for _ in 0..request.timing_reads {
-                let t0 = backend.now_secs();
-                if let Err(e) = rig.read_all() {
-                    report.problems.push(format!("read_all: {e}"));
-                    break;
-                }
-                times.push(backend.now_secs() - t0);
-            }
-            if !times.is_empty() {
-                report.timing = Some(ReadTiming {
-                    reads: times.len() as u32,
-                    mean_secs: times.iter().sum::<f64>() / times.len() as f64,
-                    max_secs: times.iter().copied().fold(0.0, f64::max),
-                });
-            }
+            read_and_vent(&mut rig, &mut report);
+            report.timing = time_reads(&mut rig, backend, request.timing_reads, &mut report);
             let _ = rig.vent_all();
         }
     }
     Ok(report)
+}
+
+/// Probes every device of the configuration into `report`, each through its mux port.
+///
+/// # Errors
+/// A bus that cannot be opened.
+fn probe_devices<B: Backend>(
+    request: &RigCheckRequest,
+    backend: &mut B,
+    report: &mut RigCheckReport,
+) -> Result<()> {
+    let config = &request.config;
+    let buses = OpenBuses::open(config, backend)?;
+    let mut builder = Builder::new(config, backend, &buses);
+    for spec in config.devices()? {
+        let (bus, _) = buses.get(&spec.bus)?;
+        let outcome = builder.route(&spec.bus, spec.mux).and_then(|route| {
+            let mut routed = Routed::with_route(route, bus);
+            routed.with(|b| Ok(probe(b, &spec, config)))
+        });
+        let outcome = match outcome {
+            Ok(result) => result,
+            Err(e) => Err(format!("its mux port: {e}")),
+        };
+        let skip_eeprom = request.start.allow_unprepared_eeprom && spec.chip == Chip::Mcp4725;
+        let (ok, detail) = match outcome {
+            Ok(detail) => (true, detail),
+            Err(detail) if skip_eeprom && detail.starts_with("EEPROM") => {
+                (true, detail + " (allowed)")
+            }
+            Err(detail) => (false, detail),
+        };
+        if !ok {
+            report.problems.push(format!("{spec}: {detail}"));
+        }
+        report.devices.push(DeviceCheck {
+            device: spec.to_string(),
+            chip: spec.chip,
+            ok,
+            detail,
+        });
+    }
+    Ok(())
+}
+
+/// Reads every input of the open `rig`, then vents every channel, into `report`.
+fn read_and_vent<I: I2c + Send + 'static, D: DelayNs + Send + 'static>(
+    rig: &mut I2cRig<I, D>,
+    report: &mut RigCheckReport,
+) {
+    report.inputs = rig.read_inputs();
+    for r in &report.inputs {
+        if let Err(e) = &r.pressure_pa {
+            report
+                .problems
+                .push(format!("channel {} {}: {e}", r.channel, r.part));
+        }
+    }
+    report.vented = vec![Ok(()); rig.n_channels()];
+    if let Err(e) = rig.vent_all() {
+        report.problems.push(format!("vent: {e}"));
+        if let crate::Error::Channel { channel, .. } = &e {
+            report.vented[*channel] = Err(e.to_string());
+        }
+    }
+}
+
+/// Times `reads` calls of `read_all` on the backend's clock; the first that
+/// fails ends the timing and joins the problems of `report`.
+fn time_reads<B: Backend>(
+    rig: &mut I2cRig<B::Bus, B::Delay>,
+    backend: &mut B,
+    reads: u32,
+    report: &mut RigCheckReport,
+) -> Option<ReadTiming> {
+    let mut times_secs = Vec::new();
+    for _ in 0..reads {
+        let t0_secs = backend.now_secs();
+        if let Err(e) = rig.read_all() {
+            report.problems.push(format!("read_all: {e}"));
+            break;
+        }
+        times_secs.push(backend.now_secs() - t0_secs);
+    }
+    if times_secs.is_empty() {
+        return None;
+    }
+    Some(ReadTiming {
+        reads: times_secs.len() as u32,
+        mean_secs: times_secs.iter().sum::<f64>() / times_secs.len() as f64,
+        max_secs: times_secs.iter().copied().fold(0.0, f64::max),
+    })
 }
 
 /// One DAC that `rig prepare` looked at.
