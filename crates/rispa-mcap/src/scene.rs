@@ -178,11 +178,24 @@ fn point(radius_m: f64, angle_rad: f64) -> Point3 {
 }
 
 fn position(radius_m: f64, angle_rad: f64) -> Vector3 {
-    let p = point(radius_m, angle_rad);
+    vector(point(radius_m, angle_rad))
+}
+
+/// `p` as a vector from the origin (m).
+fn vector(p: Point3) -> Vector3 {
     Vector3 {
         x: p.x,
         y: p.y,
         z: p.z,
+    }
+}
+
+/// The size of a sphere of diameter `diameter_m` (m).
+fn sphere_size(diameter_m: f64) -> Vector3 {
+    Vector3 {
+        x: diameter_m,
+        y: diameter_m,
+        z: diameter_m,
     }
 }
 
@@ -222,129 +235,156 @@ pub fn ring_scene(
     timestamp: Timestamp,
 ) -> Result<SceneUpdate> {
     ring.validate()?;
+    check_displacements(ring, "displacement_m", displacement_m)?;
+    let r0_m = ring.lumen_radius_m;
+    let frame_m = ring.frame_inner_radius_m;
+    let mut entities = Vec::with_capacity(ring.n_spas() + 3);
+    entities.push(circle_entity(
+        "frame",
+        timestamp,
+        circle(frame_m, LINE_THICKNESS_MM, FRAME_GREY),
+        "inner_diameter_mm",
+        frame_m,
+    ));
+    entities.push(circle_entity(
+        "relaxed_lumen",
+        timestamp,
+        circle(r0_m, THIN_LINE_THICKNESS_MM, RELAXED_BLUE),
+        "diameter_mm",
+        r0_m,
+    ));
+    let mut lumen = LinePrimitive {
+        kind: LineType::LineLoop,
+        thickness: mm_to_m(LINE_THICKNESS_MM),
+        color: LUMEN_BLUE,
+        ..LinePrimitive::default()
+    };
+    let each_spa = ring.n_spas() <= SCENE_SPAS_MAX;
+    for (i, (&angle_rad, &q_m)) in ring.spa_angles_rad.iter().zip(displacement_m).enumerate() {
+        lumen.points.push(point(r0_m - q_m, angle_rad));
+        lumen.colors.push(occlusion_color(q_m / r0_m));
+        if each_spa {
+            entities.push(spa_entity(ring, i, q_m, timestamp));
+        }
+    }
+    let mut lumen_entity = entity("lumen".into(), timestamp);
+    lumen_entity.lines.push(lumen);
+    entities.push(lumen_entity);
+    Ok(SceneUpdate {
+        deletions: Vec::new(),
+        entities,
+    })
+}
+
+/// The colour of the rigid frame.
+const FRAME_GREY: Color = Color {
+    r: 0.55,
+    g: 0.55,
+    b: 0.6,
+    a: 1.0,
+};
+/// The colour of the relaxed lumen.
+const RELAXED_BLUE: Color = Color {
+    r: 0.35,
+    g: 0.6,
+    b: 0.95,
+    a: 0.6,
+};
+/// The colour of the lumen polygon (its vertices are coloured by occlusion).
+const LUMEN_BLUE: Color = Color {
+    r: 0.1,
+    g: 0.3,
+    b: 0.9,
+    a: 1.0,
+};
+
+/// That `displacement_m` holds one finite displacement per SPA of `ring`.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] or [`Error::NotFinite`], naming `what`.
+fn check_displacements(ring: &RingGeometry, what: &str, displacement_m: &[f64]) -> Result<()> {
     let mut n_spas = Some(ring.n_spas());
     Checker {
         topic: "/rispa/scene",
         n_spas: &mut n_spas,
     }
-    .finite("displacement_m", displacement_m)?;
+    .finite(what, displacement_m)
+}
 
-    let r0_m = ring.lumen_radius_m;
+/// Entity `id`: the `line` loop of a circle of radius `radius_m`, its
+/// diameter in the metadata under `diameter_key` (mm).
+fn circle_entity(
+    id: &str,
+    timestamp: Timestamp,
+    line: LinePrimitive,
+    diameter_key: &str,
+    radius_m: f64,
+) -> SceneEntity {
+    let mut circle = entity(id.into(), timestamp);
+    circle.lines.push(line);
+    circle.metadata.push(KeyValuePair {
+        key: diameter_key.into(),
+        value: format!("{:.3}", m_to_mm(2.0 * radius_m)),
+    });
+    circle
+}
+
+/// Entity `spa/<i>`: SPA `i` with its tip displaced by `q_m` (m) as a
+/// cylinder from the frame to the tip, a sphere at the tip and a label.
+fn spa_entity(ring: &RingGeometry, i: usize, q_m: f64, timestamp: Timestamp) -> SceneEntity {
+    let angle_rad = ring.spa_angles_rad[i];
     let frame_m = ring.frame_inner_radius_m;
-    let mut entities = Vec::with_capacity(ring.n_spas() + 3);
-
-    let mut frame = entity("frame".into(), timestamp);
-    let grey = Color {
-        r: 0.55,
-        g: 0.55,
-        b: 0.6,
-        a: 1.0,
-    };
-    frame.lines.push(circle(frame_m, LINE_THICKNESS_MM, grey));
-    frame.metadata.push(KeyValuePair {
-        key: "inner_diameter_mm".into(),
-        value: format!("{:.3}", m_to_mm(2.0 * frame_m)),
-    });
-    entities.push(frame);
-
-    let mut relaxed = entity("relaxed_lumen".into(), timestamp);
-    let light_blue = Color {
-        r: 0.35,
-        g: 0.6,
-        b: 0.95,
-        a: 0.6,
-    };
-    relaxed
-        .lines
-        .push(circle(r0_m, THIN_LINE_THICKNESS_MM, light_blue));
-    relaxed.metadata.push(KeyValuePair {
-        key: "diameter_mm".into(),
-        value: format!("{:.3}", m_to_mm(2.0 * r0_m)),
-    });
-    entities.push(relaxed);
-
-    let mut lumen = LinePrimitive {
-        kind: LineType::LineLoop,
-        thickness: mm_to_m(LINE_THICKNESS_MM),
-        color: Color {
-            r: 0.1,
-            g: 0.3,
-            b: 0.9,
-            a: 1.0,
+    let occlusion = q_m / ring.lumen_radius_m;
+    let color = occlusion_color(occlusion);
+    let tip_m = ring.lumen_radius_m - q_m;
+    let mut spa = entity(format!("spa/{i}"), timestamp);
+    // The cylinder's axis (its z) turned onto the radial direction of the SPA.
+    let radial = Quaternion::from_axis_angle([0.0, 0.0, 1.0], angle_rad)
+        .compose(Quaternion::from_axis_angle([0.0, 1.0, 0.0], FRAC_PI_2));
+    spa.cylinders.push(CylinderPrimitive {
+        pose: Pose {
+            position: position((frame_m + tip_m) / 2.0, angle_rad),
+            orientation: radial,
         },
-        ..LinePrimitive::default()
-    };
-    let each_spa = ring.n_spas() <= SCENE_SPAS_MAX;
-    for (i, (&angle_rad, &q_m)) in ring.spa_angles_rad.iter().zip(displacement_m).enumerate() {
-        let occlusion = q_m / r0_m;
-        let color = occlusion_color(occlusion);
-        let tip_m = r0_m - q_m;
-        lumen.points.push(point(tip_m, angle_rad));
-        lumen.colors.push(color);
-        if !each_spa {
-            continue;
-        }
-        let mut spa = entity(format!("spa/{i}"), timestamp);
-        // The cylinder's axis (its z) turned onto the radial direction of the SPA.
-        let radial = Quaternion::from_axis_angle([0.0, 0.0, 1.0], angle_rad)
-            .compose(Quaternion::from_axis_angle([0.0, 1.0, 0.0], FRAC_PI_2));
-        spa.cylinders.push(CylinderPrimitive {
-            pose: Pose {
-                position: position((frame_m + tip_m) / 2.0, angle_rad),
-                orientation: radial,
-            },
-            size: Vector3 {
-                x: mm_to_m(BELLOWS_DIAMETER_MM),
-                y: mm_to_m(BELLOWS_DIAMETER_MM),
-                z: (frame_m - tip_m).abs(),
-            },
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: Color { a: 0.7, ..color },
-        });
-        spa.spheres.push(SpherePrimitive {
-            pose: Pose {
-                position: position(tip_m, angle_rad),
-                orientation: Quaternion::IDENTITY,
-            },
-            size: Vector3 {
-                x: mm_to_m(TIP_DIAMETER_MM),
-                y: mm_to_m(TIP_DIAMETER_MM),
-                z: mm_to_m(TIP_DIAMETER_MM),
-            },
-            color,
-        });
-        spa.texts.push(TextPrimitive {
-            pose: Pose {
-                position: position(frame_m + mm_to_m(LABEL_OFFSET_MM), angle_rad),
-                orientation: Quaternion::IDENTITY,
-            },
-            billboard: true,
-            font_size: LABEL_FONT_PX,
-            scale_invariant: true,
-            color,
-            text: format!("SPA {i}: {:.1} %", occlusion * PERCENT_PER_RATIO),
-        });
-        spa.metadata = vec![
-            KeyValuePair {
-                key: "occlusion".into(),
-                value: format!("{occlusion:.4}"),
-            },
-            KeyValuePair {
-                key: "displacement_mm".into(),
-                value: format!("{:.3}", m_to_mm(q_m)),
-            },
-        ];
-        entities.push(spa);
-    }
-    let mut lumen_entity = entity("lumen".into(), timestamp);
-    lumen_entity.lines.push(lumen);
-    entities.push(lumen_entity);
-
-    Ok(SceneUpdate {
-        deletions: Vec::new(),
-        entities,
-    })
+        size: Vector3 {
+            x: mm_to_m(BELLOWS_DIAMETER_MM),
+            y: mm_to_m(BELLOWS_DIAMETER_MM),
+            z: (frame_m - tip_m).abs(),
+        },
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color: Color { a: 0.7, ..color },
+    });
+    spa.spheres.push(SpherePrimitive {
+        pose: Pose {
+            position: position(tip_m, angle_rad),
+            orientation: Quaternion::IDENTITY,
+        },
+        size: sphere_size(mm_to_m(TIP_DIAMETER_MM)),
+        color,
+    });
+    spa.texts.push(TextPrimitive {
+        pose: Pose {
+            position: position(frame_m + mm_to_m(LABEL_OFFSET_MM), angle_rad),
+            orientation: Quaternion::IDENTITY,
+        },
+        billboard: true,
+        font_size: LABEL_FONT_PX,
+        scale_invariant: true,
+        color,
+        text: format!("SPA {i}: {:.1} %", occlusion * PERCENT_PER_RATIO),
+    });
+    spa.metadata = vec![
+        KeyValuePair {
+            key: "occlusion".into(),
+            value: format!("{occlusion:.4}"),
+        },
+        KeyValuePair {
+            key: "displacement_mm".into(),
+            value: format!("{:.3}", m_to_mm(q_m)),
+        },
+    ];
+    spa
 }
 
 /// The ring of a rig run: the measured tips drawn as the SPAs (as [`ring_scene`]
@@ -387,12 +427,7 @@ pub fn rig_scene(
         let Some(displacement_m) = displacement_m else {
             continue;
         };
-        let mut n_spas = Some(ring.n_spas());
-        Checker {
-            topic: "/rispa/scene",
-            n_spas: &mut n_spas,
-        }
-        .finite(id, displacement_m)?;
+        check_displacements(ring, id, displacement_m)?;
         let mut overlay = entity(id.into(), timestamp);
         let tips: Vec<Point3> = ring
             .spa_angles_rad
@@ -403,18 +438,10 @@ pub fn rig_scene(
         for tip in &tips {
             overlay.spheres.push(SpherePrimitive {
                 pose: Pose {
-                    position: Vector3 {
-                        x: tip.x,
-                        y: tip.y,
-                        z: tip.z,
-                    },
+                    position: vector(*tip),
                     orientation: Quaternion::IDENTITY,
                 },
-                size: Vector3 {
-                    x: mm_to_m(TIP_DIAMETER_MM / 2.0),
-                    y: mm_to_m(TIP_DIAMETER_MM / 2.0),
-                    z: mm_to_m(TIP_DIAMETER_MM / 2.0),
-                },
+                size: sphere_size(mm_to_m(TIP_DIAMETER_MM / 2.0)),
                 color,
             });
         }
