@@ -147,6 +147,42 @@ fn salvage(bytes: &[u8]) -> (Vec<Kept>, bool, Option<String>) {
 /// it holds not even the MCAP start or no message; the output's and the
 /// writer's errors (a failed write leaves no file).
 pub fn recover(broken: &Path, output: &Path) -> Result<RecoveryReport> {
+    let (kept, was_complete, stopped_because) = read_broken(broken)?;
+    let out = FileOutput::create(output)?;
+    let mut writer = WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(1)
+        .use_chunks(true)
+        .library(format!("rispa-mcap/{} recover", env!("CARGO_PKG_VERSION")))
+        .create(out)
+        .map_err(|e| Error::mcap(output, e))?;
+    let mut report = RecoveryReport {
+        path: output.to_path_buf(),
+        messages: 0,
+        metadata: 0,
+        attachments: 0,
+        last_log_time_ns: None,
+        was_complete,
+        stopped_because,
+    };
+    match write_kept(&mut writer, &kept, &mut report) {
+        Ok(()) => {
+            writer.into_inner().complete()?;
+            Ok(report)
+        }
+        Err(e) => {
+            writer.into_inner().abandon()?;
+            Err(Error::mcap(output, e))
+        }
+    }
+}
+
+/// What `broken` still holds: the records kept, whether it had its footer,
+/// and why reading stopped (see [`salvage`]).
+///
+/// # Errors
+/// As [`recover`], before anything is written.
+fn read_broken(broken: &Path) -> Result<(Vec<Kept>, bool, Option<String>)> {
     let bytes = std::fs::read(broken).map_err(|e| Error::io(broken, e))?;
     if !bytes.starts_with(MAGIC) {
         return Err(Error::Unrecoverable {
@@ -167,90 +203,72 @@ pub fn recover(broken: &Path, output: &Path) -> Result<RecoveryReport> {
             ),
         });
     }
-    let out = FileOutput::create(output)?;
-    let mut writer = WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_level(1)
-        .use_chunks(true)
-        .library(format!("rispa-mcap/{} recover", env!("CARGO_PKG_VERSION")))
-        .create(out)
-        .map_err(|e| Error::mcap(output, e))?;
-    let mut report = RecoveryReport {
-        path: output.to_path_buf(),
-        messages: 0,
-        metadata: 0,
-        attachments: 0,
-        last_log_time_ns: None,
-        was_complete,
-        stopped_because,
-    };
-    let written: std::result::Result<(), mcap::McapError> = (|| {
-        let mut schemas: BTreeMap<u16, u16> = BTreeMap::new();
-        let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
-        for record in &kept {
-            match record {
-                Kept::Schema {
-                    id,
-                    name,
-                    encoding,
-                    data,
-                } => {
-                    if !schemas.contains_key(id) {
-                        schemas.insert(*id, writer.add_schema(name, encoding, data)?);
-                    }
-                }
-                Kept::Channel {
-                    id,
-                    schema_id,
-                    topic,
-                    message_encoding,
-                    metadata,
-                } => {
-                    if !channels.contains_key(id) {
-                        let schema = schemas.get(schema_id).copied().unwrap_or(0);
-                        channels.insert(
-                            *id,
-                            writer.add_channel(schema, topic, message_encoding, metadata)?,
-                        );
-                    }
-                }
-                Kept::Message { header, data } => {
-                    // A message whose channel was lost cannot be placed: it is dropped.
-                    if let Some(&channel_id) = channels.get(&header.channel_id) {
-                        writer.write_to_known_channel(
-                            &MessageHeader {
-                                channel_id,
-                                ..*header
-                            },
-                            data,
-                        )?;
-                        report.messages += 1;
-                        report.last_log_time_ns = Some(header.log_time);
-                    }
-                }
-                Kept::Metadata(metadata) => {
-                    writer.write_metadata(metadata)?;
-                    report.metadata += 1;
-                }
-                Kept::Attachment(attachment) => {
-                    writer.attach(attachment)?;
-                    report.attachments += 1;
+    Ok((kept, was_complete, stopped_because))
+}
+
+/// Writes the `kept` records through `writer` and finishes it, counting
+/// into `report`; schemas and channels get the writer's ids, and a message
+/// whose channel was lost is dropped.
+fn write_kept<W: std::io::Write + std::io::Seek>(
+    writer: &mut mcap::Writer<W>,
+    kept: &[Kept],
+    report: &mut RecoveryReport,
+) -> std::result::Result<(), mcap::McapError> {
+    let mut schemas: BTreeMap<u16, u16> = BTreeMap::new();
+    let mut channels: BTreeMap<u16, u16> = BTreeMap::new();
+    for record in kept {
+        match record {
+            Kept::Schema {
+                id,
+                name,
+                encoding,
+                data,
+            } => {
+                if !schemas.contains_key(id) {
+                    schemas.insert(*id, writer.add_schema(name, encoding, data)?);
                 }
             }
-        }
-        writer.finish()?;
-        Ok(())
-    })();
-    match written {
-        Ok(()) => {
-            writer.into_inner().complete()?;
-            Ok(report)
-        }
-        Err(e) => {
-            writer.into_inner().abandon()?;
-            Err(Error::mcap(output, e))
+            Kept::Channel {
+                id,
+                schema_id,
+                topic,
+                message_encoding,
+                metadata,
+            } => {
+                if !channels.contains_key(id) {
+                    let schema = schemas.get(schema_id).copied().unwrap_or(0);
+                    channels.insert(
+                        *id,
+                        writer.add_channel(schema, topic, message_encoding, metadata)?,
+                    );
+                }
+            }
+            Kept::Message { header, data } => {
+                // A message whose channel was lost cannot be placed: it is dropped.
+                if let Some(&channel_id) = channels.get(&header.channel_id) {
+                    writer.write_to_known_channel(
+                        &MessageHeader {
+                            channel_id,
+                            ..*header
+                        },
+                        data,
+                    )?;
+                    report.messages += 1;
+                    report.last_log_time_ns = Some(header.log_time);
+                }
+            }
+            Kept::Metadata(metadata) => {
+                writer.write_metadata(metadata)?;
+                report.metadata += 1;
+            }
+            Kept::Attachment(attachment) => {
+                writer.attach(attachment)?;
+                report.attachments += 1;
+            }
         }
     }
+    writer.finish()?;
+    Ok(())
 }
 
 #[cfg(test)]
