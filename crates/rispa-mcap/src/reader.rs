@@ -104,31 +104,8 @@ pub fn read(path: impl AsRef<Path>) -> Result<Recording> {
 /// As [`read`].
 pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
     let path = path.as_ref();
-    let truncated = |why: String| Error::Truncated {
-        path: path.to_path_buf(),
-        why,
-    };
-    let not_rispa = |why: String| Error::NotRispa {
-        path: path.to_path_buf(),
-        why,
-    };
-    if bytes.is_empty() {
-        return Err(truncated("the file is empty".into()));
-    }
-    if !bytes.starts_with(MAGIC) {
-        if MAGIC.starts_with(bytes) {
-            return Err(truncated(format!("it ends after {} bytes", bytes.len())));
-        }
-        return Err(not_rispa(
-            "it is not an MCAP file (no MCAP magic at the start)".into(),
-        ));
-    }
-    let damaged = || truncated(crate::lengths::DAMAGED.into());
-    if !crate::lengths::top_level_fits(bytes) {
-        return Err(damaged());
-    }
-    let summary = Summary::read(bytes).map_err(|e| truncated(describe(&e)))?;
-
+    check_start(path, bytes)?;
+    let summary = Summary::read(bytes).map_err(|e| truncated(path, describe(&e)))?;
     let mut reader = Reader {
         path,
         recording: Recording {
@@ -141,63 +118,57 @@ pub fn read_bytes(path: impl AsRef<Path>, bytes: &[u8]) -> Result<Recording> {
         topics: BTreeSet::new(),
     };
     if let Some(summary) = &summary {
-        for channel in summary.channels.values() {
-            let schema = channel
-                .schema
-                .as_ref()
-                .map(|s| (s.name.clone(), s.encoding.clone()));
-            reader.add_channel(
-                channel.id,
-                &channel.topic,
-                &channel.message_encoding,
-                schema,
-            )?;
-        }
-        if !summary.channels.is_empty() {
-            reader.require_command()?;
-        }
+        reader.summary_channels(summary)?;
     }
-
-    // One pass over the records, chunks decompressed and their CRCs checked.
-    // The length limit keeps a corrupt length field from allocating absurd
-    // amounts of memory before the damage is noticed.
-    let record_length_limit = RECORD_LENGTH_LIMIT_BYTES.max(bytes.len());
-    let mut linear = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_validate_chunk_crcs(true)
-            .with_record_length_limit(record_length_limit),
-    );
-    let mut remaining = bytes;
-    while let Some(event) = linear.next_event() {
-        match event.map_err(|e| truncated(describe(&e)))? {
-            LinearReadEvent::ReadRequest(wanted) => {
-                let length = wanted.min(remaining.len());
-                linear.insert(length).copy_from_slice(&remaining[..length]);
-                linear.notify_read(length);
-                remaining = &remaining[length..];
-            }
-            LinearReadEvent::Record { data, opcode } => {
-                if !crate::lengths::fields_fit(opcode, data) {
-                    return Err(damaged());
-                }
-                let record = parse_record(opcode, data).map_err(|e| truncated(describe(&e)))?;
-                if reader.record(record)? == Flow::Stop {
-                    break;
-                }
-            }
-        }
-    }
+    reader.scan(bytes)?;
     reader.require_command()?;
     if let Some(stats) = summary.as_ref().and_then(|s| s.stats.as_ref()) {
         let found: u64 = reader.recording.topic_counts.values().sum();
         if found != stats.message_count {
-            return Err(truncated(format!(
-                "the summary counts {} messages but the data section holds {found}",
-                stats.message_count
-            )));
+            return Err(truncated(
+                path,
+                format!(
+                    "the summary counts {} messages but the data section holds {found}",
+                    stats.message_count
+                ),
+            ));
         }
     }
     reader.finish()
+}
+
+/// That `bytes` start as an MCAP file whose top-level records fit in it.
+///
+/// # Errors
+/// [`Error::Truncated`] for an empty, cut or damaged start, [`Error::NotRispa`] without the magic.
+fn check_start(path: &Path, bytes: &[u8]) -> Result<()> {
+    if bytes.is_empty() {
+        return Err(truncated(path, "the file is empty".into()));
+    }
+    if !bytes.starts_with(MAGIC) {
+        if MAGIC.starts_with(bytes) {
+            return Err(truncated(
+                path,
+                format!("it ends after {} bytes", bytes.len()),
+            ));
+        }
+        return Err(Error::NotRispa {
+            path: path.to_path_buf(),
+            why: "it is not an MCAP file (no MCAP magic at the start)".into(),
+        });
+    }
+    if !crate::lengths::top_level_fits(bytes) {
+        return Err(truncated(path, crate::lengths::DAMAGED.into()));
+    }
+    Ok(())
+}
+
+/// [`Error::Truncated`] of the file at `path`.
+fn truncated(path: &Path, why: String) -> Error {
+    Error::Truncated {
+        path: path.to_path_buf(),
+        why,
+    }
 }
 
 /// The text of an MCAP read error, with a plain word for the common cases.
@@ -241,19 +212,18 @@ impl Reader<'_> {
                     .insert(header.id, (header.name, header.encoding));
             }
             Record::Channel(channel) => {
-                let schema =
-                    match channel.schema_id {
-                        0 => None,
-                        id => Some(self.schemas.get(&id).cloned().ok_or_else(|| {
-                            Error::Truncated {
-                                path: self.path.to_path_buf(),
-                                why: format!(
-                                    "channel {} refers to schema {id}, which is not defined",
-                                    channel.topic
-                                ),
-                            }
-                        })?),
-                    };
+                let schema = match channel.schema_id {
+                    0 => None,
+                    id => Some(self.schemas.get(&id).cloned().ok_or_else(|| {
+                        truncated(
+                            self.path,
+                            format!(
+                                "channel {} refers to schema {id}, which is not defined",
+                                channel.topic
+                            ),
+                        )
+                    })?),
+                };
                 self.add_channel(
                     channel.id,
                     &channel.topic,
@@ -282,6 +252,62 @@ impl Reader<'_> {
             _ => {}
         }
         Ok(Flow::Continue)
+    }
+
+    /// Takes in the channels of the summary; a summary with channels must have the command's.
+    fn summary_channels(&mut self, summary: &Summary) -> Result<()> {
+        for channel in summary.channels.values() {
+            let schema = channel
+                .schema
+                .as_ref()
+                .map(|s| (s.name.clone(), s.encoding.clone()));
+            self.add_channel(
+                channel.id,
+                &channel.topic,
+                &channel.message_encoding,
+                schema,
+            )?;
+        }
+        if !summary.channels.is_empty() {
+            self.require_command()?;
+        }
+        Ok(())
+    }
+
+    /// One pass over the records of `bytes`, chunks decompressed and their
+    /// CRCs checked, up to the data end.
+    fn scan(&mut self, bytes: &[u8]) -> Result<()> {
+        let path = self.path;
+        // The length limit keeps a corrupt length field from allocating absurd
+        // amounts of memory before the damage is noticed.
+        let record_length_limit = RECORD_LENGTH_LIMIT_BYTES.max(bytes.len());
+        let mut linear = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_validate_chunk_crcs(true)
+                .with_record_length_limit(record_length_limit),
+        );
+        let mut remaining = bytes;
+        while let Some(event) = linear.next_event() {
+            match event.map_err(|e| truncated(path, describe(&e)))? {
+                LinearReadEvent::ReadRequest(wanted) => {
+                    let length = wanted.min(remaining.len());
+                    linear.insert(length).copy_from_slice(&remaining[..length]);
+                    linear.notify_read(length);
+                    remaining = &remaining[length..];
+                }
+                LinearReadEvent::Record { data, opcode } => {
+                    if !crate::lengths::fields_fit(opcode, data) {
+                        return Err(truncated(path, crate::lengths::DAMAGED.into()));
+                    }
+                    let record =
+                        parse_record(opcode, data).map_err(|e| truncated(path, describe(&e)))?;
+                    if self.record(record)? == Flow::Stop {
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     fn not_rispa(&self, why: String) -> Error {
@@ -341,10 +367,10 @@ impl Reader<'_> {
 
     fn message(&mut self, channel_id: u16, log_time_ns: u64, data: &[u8]) -> Result<()> {
         let Some((topic_name, topic)) = self.channels.get(&channel_id).cloned() else {
-            return Err(Error::Truncated {
-                path: self.path.to_path_buf(),
-                why: format!("a message refers to channel {channel_id}, which is not defined"),
-            });
+            return Err(truncated(
+                self.path,
+                format!("a message refers to channel {channel_id}, which is not defined"),
+            ));
         };
         *self
             .recording
