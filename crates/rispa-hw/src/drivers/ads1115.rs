@@ -61,16 +61,7 @@ pub const CONFIG_COMPARATOR_DISABLED: u16 = 0x0003;
 /// # Errors
 /// [`Error::InvalidAddress`] otherwise.
 pub fn check_adc_address(address: u8) -> Result<()> {
-    if (ADS1115_ADDRESS_MIN..=ADS1115_ADDRESS_MAX).contains(&address) {
-        Ok(())
-    } else {
-        Err(Error::InvalidAddress {
-            device: "ADS1115",
-            address,
-            min: ADS1115_ADDRESS_MIN,
-            max: ADS1115_ADDRESS_MAX,
-        })
-    }
+    super::check_address("ADS1115", address, ADS1115_ADDRESS_MIN, ADS1115_ADDRESS_MAX)
 }
 
 /// A single-ended input, AINx against GND (MUX = 100 + x).

@@ -90,16 +90,7 @@ impl ExpanderPart {
     /// [`Error::InvalidAddress`] outside the part's range.
     pub fn check_address(self, address: u8) -> Result<()> {
         let (min, max) = self.address_range();
-        if (min..=max).contains(&address) {
-            Ok(())
-        } else {
-            Err(Error::InvalidAddress {
-                device: self.name(),
-                address,
-                min,
-                max,
-            })
-        }
+        super::check_address(self.name(), address, min, max)
     }
 }
 

@@ -51,16 +51,7 @@ pub const EEPROM_POLL_INTERVAL_US: u32 = 1_000;
 /// # Errors
 /// [`Error::InvalidAddress`] otherwise.
 pub fn check_dac_address(address: u8) -> Result<()> {
-    if (MCP4725_ADDRESS_MIN..=MCP4725_ADDRESS_MAX).contains(&address) {
-        Ok(())
-    } else {
-        Err(Error::InvalidAddress {
-            device: "MCP4725",
-            address,
-            min: MCP4725_ADDRESS_MIN,
-            max: MCP4725_ADDRESS_MAX,
-        })
-    }
+    super::check_address("MCP4725", address, MCP4725_ADDRESS_MIN, MCP4725_ADDRESS_MAX)
 }
 
 fn check_code(code: u16) -> Result<()> {

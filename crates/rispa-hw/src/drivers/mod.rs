@@ -22,6 +22,25 @@ pub mod tca9548a;
 pub mod valve;
 pub mod vcnl4010;
 
+use crate::error::{Error, Result};
+
+/// Checks that `address` is one of `device`'s, `min` … `max`.
+///
+/// # Errors
+/// [`Error::InvalidAddress`] otherwise.
+pub(crate) fn check_address(device: &'static str, address: u8, min: u8, max: u8) -> Result<()> {
+    if (min..=max).contains(&address) {
+        Ok(())
+    } else {
+        Err(Error::InvalidAddress {
+            device,
+            address,
+            min,
+            max,
+        })
+    }
+}
+
 pub use ads1115::{AdcInput, Ads1115, Ads1115Settings, DataRate, FullScale};
 pub use expander::{Expander, ExpanderPart};
 pub use mcp4725::{Mcp4725, Mcp4725Status, PowerDown};

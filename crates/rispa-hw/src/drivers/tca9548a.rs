@@ -34,16 +34,12 @@ pub const RESET_PULSE_US: u32 = 10;
 /// # Errors
 /// [`Error::InvalidAddress`] otherwise.
 pub fn check_mux_address(address: u8) -> Result<()> {
-    if (TCA9548A_ADDRESS_MIN..=TCA9548A_ADDRESS_MAX).contains(&address) {
-        Ok(())
-    } else {
-        Err(Error::InvalidAddress {
-            device: "TCA9548A",
-            address,
-            min: TCA9548A_ADDRESS_MIN,
-            max: TCA9548A_ADDRESS_MAX,
-        })
-    }
+    super::check_address(
+        "TCA9548A",
+        address,
+        TCA9548A_ADDRESS_MIN,
+        TCA9548A_ADDRESS_MAX,
+    )
 }
 
 /// Checks that `port` is a TCA9548A port (0 … 7).
