@@ -163,66 +163,47 @@ impl<T: RangeSensor + ?Sized> RangeSensor for Box<T> {
     }
 }
 
-impl<R: Rig + ?Sized> Rig for &mut R {
-    fn n_channels(&self) -> usize {
-        (**self).n_channels()
-    }
-    fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
-        (**self).command_all(pressures_pa)
-    }
-    fn read_all(&mut self) -> Result<RigReading> {
-        (**self).read_all()
-    }
-    fn vent_all(&mut self) -> Result<()> {
-        (**self).vent_all()
-    }
-    fn identity(&self) -> RigIdentity {
-        (**self).identity()
-    }
-    fn simulated(&self) -> bool {
-        (**self).simulated()
-    }
-    fn truth(&self) -> Option<PlantTruth> {
-        (**self).truth()
-    }
-    fn take_notes(&mut self) -> Vec<String> {
-        (**self).take_notes()
-    }
-    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
-        (**self).reference_occlusion()
-    }
+/// Implements [`Rig`] for a pointer to a rig, every method forwarded (the defaulted ones too).
+macro_rules! forward_rig {
+    ($(#[$attr:meta])* $pointer:ty) => {
+        $(#[$attr])*
+        impl<R: Rig + ?Sized> Rig for $pointer {
+            fn n_channels(&self) -> usize {
+                (**self).n_channels()
+            }
+            fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
+                (**self).command_all(pressures_pa)
+            }
+            fn read_all(&mut self) -> Result<RigReading> {
+                (**self).read_all()
+            }
+            fn vent_all(&mut self) -> Result<()> {
+                (**self).vent_all()
+            }
+            fn identity(&self) -> RigIdentity {
+                (**self).identity()
+            }
+            fn simulated(&self) -> bool {
+                (**self).simulated()
+            }
+            fn truth(&self) -> Option<PlantTruth> {
+                (**self).truth()
+            }
+            fn take_notes(&mut self) -> Vec<String> {
+                (**self).take_notes()
+            }
+            fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
+                (**self).reference_occlusion()
+            }
+        }
+    };
 }
 
-/// So that a CLI can pick the rig at run time: `SafeRig<Box<dyn Rig + Send>>`.
-impl<R: Rig + ?Sized> Rig for Box<R> {
-    fn n_channels(&self) -> usize {
-        (**self).n_channels()
-    }
-    fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()> {
-        (**self).command_all(pressures_pa)
-    }
-    fn read_all(&mut self) -> Result<RigReading> {
-        (**self).read_all()
-    }
-    fn vent_all(&mut self) -> Result<()> {
-        (**self).vent_all()
-    }
-    fn identity(&self) -> RigIdentity {
-        (**self).identity()
-    }
-    fn simulated(&self) -> bool {
-        (**self).simulated()
-    }
-    fn truth(&self) -> Option<PlantTruth> {
-        (**self).truth()
-    }
-    fn take_notes(&mut self) -> Vec<String> {
-        (**self).take_notes()
-    }
-    fn reference_occlusion(&mut self) -> Option<Vec<f64>> {
-        (**self).reference_occlusion()
-    }
-}
+forward_rig!(&mut R);
+forward_rig!(
+    /// So that a CLI can pick the rig at run time: `SafeRig<Box<dyn Rig + Send>>`.
+    Box<R>
+);
 
 /// That a command holds one set-point per channel of a rig of `n_channels`.
 ///
