@@ -389,31 +389,11 @@ impl Reader<'_> {
         *end = (*end).max(log_time_ns);
         match topic {
             None => Ok(()),
-            Some(Topic::Reference) => {
-                let message = self.decode(Topic::Reference, data)?;
-                self.recording.reference.push(message);
-                Ok(())
-            }
-            Some(Topic::Command) => {
-                let message = self.decode(Topic::Command, data)?;
-                self.recording.command.push(message);
-                Ok(())
-            }
-            Some(Topic::State) => {
-                let message = self.decode(Topic::State, data)?;
-                self.recording.state.push(message);
-                Ok(())
-            }
-            Some(Topic::Truth) => {
-                let message = self.decode(Topic::Truth, data)?;
-                self.recording.truth.push(message);
-                Ok(())
-            }
-            Some(Topic::Sensors) => {
-                let message = self.decode(Topic::Sensors, data)?;
-                self.recording.sensors.push(message);
-                Ok(())
-            }
+            Some(Topic::Reference) => self.store(Topic::Reference, data, |r| &mut r.reference),
+            Some(Topic::Command) => self.store(Topic::Command, data, |r| &mut r.command),
+            Some(Topic::State) => self.store(Topic::State, data, |r| &mut r.state),
+            Some(Topic::Truth) => self.store(Topic::Truth, data, |r| &mut r.truth),
+            Some(Topic::Sensors) => self.store(Topic::Sensors, data, |r| &mut r.sensors),
             Some(Topic::Scene) => {
                 self.recording.scene_count += 1;
                 Ok(())
@@ -428,6 +408,18 @@ impl Reader<'_> {
                 Ok(())
             }
         }
+    }
+
+    /// Decodes a rispa message of `topic` into the list `into` picks of the recording.
+    fn store<T: Body + DeserializeOwned>(
+        &mut self,
+        topic: Topic,
+        data: &[u8],
+        into: impl FnOnce(&mut Recording) -> &mut Vec<Stamped<T>>,
+    ) -> Result<()> {
+        let message = self.decode(topic, data)?;
+        into(&mut self.recording).push(message);
+        Ok(())
     }
 
     /// Decodes a rispa message and checks its arrays against the file's SPA count.
