@@ -16,7 +16,7 @@
 //! Occlusion is the radial ratio $q/R_0$ in every figure, shown in percent.
 //!
 //! **Drawing.** Figures are drawn with plotters on an SVG canvas of this
-//! crate ([`svg`]): each series is an SVG group `<g data-series="…">`, text
+//! crate (`svg`): each series is an SVG group `<g data-series="…">`, text
 //! asks for DejaVu Sans. PNGs are that SVG rasterised by resvg with DejaVu
 //! Sans bundled in the binary (the `dejavu` crate; Bitstream Vera licence),
 //! so a PNG looks the same on every machine and needs no installed font.
@@ -29,6 +29,17 @@
 //! the Foxglove layout. Each checks its output name before reading anything
 //! and writes through a temporary renamed at the end, so a failure leaves no
 //! file.
+//!
+//! **The report** is made in four steps, each a function of
+//! [`report`]: *gather* reads the files and sorts them out, *analyse*
+//! analyses the recordings and turns everything into the page's data (the
+//! tables as text, the figures as inline SVG drawn as above), *render* fills
+//! the askama template `templates/report.html` (checked when the crate
+//! compiles), *write* puts the page on disk like any other output. The
+//! template escapes every text it is given with the XML escaper the SVG
+//! figures use (`askama.toml` names it); only the
+//! figures and the style sheet are inserted as they are. The page is
+//! self-contained: inline SVG and CSS, no script, nothing fetched.
 
 mod chart;
 mod data;

@@ -11,7 +11,7 @@
 //! every file.
 //!
 //! [`ReportRequest::run`] goes in four steps: *gather* reads and classifies
-//! the files, *analyse* turns them into a [`Page`] (the tables as text, the
+//! the files, *analyse* turns them into a `Page` (the tables as text, the
 //! figures as inline SVG), *render* fills the askama template
 //! `templates/report.html` with it, and *write* puts the page on disk
 //! through the temporary-then-rename output of the other requests. The

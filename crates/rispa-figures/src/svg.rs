@@ -164,6 +164,15 @@ fn opacity(name: &str, color: &BackendColor) -> String {
     }
 }
 
+/// `points="…"`'s value: `x,y` pairs separated by spaces.
+fn points_attribute(points: impl IntoIterator<Item = BackendCoord>) -> String {
+    let mut text = String::new();
+    for (x, y) in points {
+        let _ = write!(text, "{x},{y} ");
+    }
+    text.trim_end().to_string()
+}
+
 /// The error type of a backend that cannot fail (writing to a `String`).
 #[derive(Debug)]
 pub(crate) struct NeverFails;
@@ -194,6 +203,20 @@ impl SvgCanvas {
             style.stroke_width().max(1),
             opacity("stroke-opacity", &color),
         )
+    }
+
+    /// A filled shape's paint (`fill`), or an outline's (`stroke`).
+    fn paint<S: BackendStyle>(&self, style: &S, fill: bool) -> String {
+        if fill {
+            let color = style.color();
+            format!(
+                "fill=\"{}\"{} stroke=\"none\"",
+                rgb(&color),
+                opacity("fill-opacity", &color)
+            )
+        } else {
+            self.stroke(style)
+        }
     }
 
     fn push(&self, element: &str) {
@@ -257,19 +280,10 @@ impl DrawingBackend for SvgCanvas {
         style: &S,
         fill: bool,
     ) -> Drawn {
-        let color = style.color();
-        if color.alpha <= 0.0 {
+        if style.color().alpha <= 0.0 {
             return Ok(());
         }
-        let paint = if fill {
-            format!(
-                "fill=\"{}\"{} stroke=\"none\"",
-                rgb(&color),
-                opacity("fill-opacity", &color)
-            )
-        } else {
-            self.stroke(style)
-        };
+        let paint = self.paint(style, fill);
         self.push(&format!(
             "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" {paint}/>",
             upper_left.0.min(bottom_right.0),
@@ -288,13 +302,10 @@ impl DrawingBackend for SvgCanvas {
         if style.color().alpha <= 0.0 {
             return Ok(());
         }
-        let mut points = String::new();
-        for (x, y) in path {
-            let _ = write!(points, "{x},{y} ");
-        }
+        let points = points_attribute(path);
         self.push(&format!(
             "<polyline points=\"{}\" {}/>",
-            points.trim_end(),
+            points,
             self.stroke(style)
         ));
         Ok(())
@@ -307,19 +318,10 @@ impl DrawingBackend for SvgCanvas {
         style: &S,
         fill: bool,
     ) -> Drawn {
-        let color = style.color();
-        if color.alpha <= 0.0 {
+        if style.color().alpha <= 0.0 {
             return Ok(());
         }
-        let paint = if fill {
-            format!(
-                "fill=\"{}\"{} stroke=\"none\"",
-                rgb(&color),
-                opacity("fill-opacity", &color)
-            )
-        } else {
-            self.stroke(style)
-        };
+        let paint = self.paint(style, fill);
         self.push(&format!(
             "<circle cx=\"{}\" cy=\"{}\" r=\"{radius}\" {paint}/>",
             center.0, center.1
@@ -336,13 +338,10 @@ impl DrawingBackend for SvgCanvas {
         if color.alpha <= 0.0 {
             return Ok(());
         }
-        let mut points = String::new();
-        for (x, y) in vert {
-            let _ = write!(points, "{x},{y} ");
-        }
+        let points = points_attribute(vert);
         self.push(&format!(
             "<polygon points=\"{}\" fill=\"{}\"{} stroke=\"none\"/>",
-            points.trim_end(),
+            points,
             rgb(&color),
             opacity("fill-opacity", &color)
         ));
