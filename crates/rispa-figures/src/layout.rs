@@ -11,6 +11,7 @@ use std::path::PathBuf;
 
 use serde_json::{json, Value};
 
+use crate::chart::{palette, Rgb};
 use crate::error::{Error, Result};
 use crate::{check_output, kinds::has_extension, write_output};
 
@@ -50,12 +51,10 @@ const PRESSURE_SERIES: [PlotSeries; 2] = [
     ),
 ];
 
-/// Colour-blind-safe colours (Okabe and Ito), one per SPA.
-fn color(i: usize) -> &'static str {
-    const COLOURS: [&str; 7] = [
-        "#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#785a28",
-    ];
-    COLOURS[i % COLOURS.len()]
+/// SPA `i`'s colour as `#rrggbb`: the figures' palette (Okabe and Ito).
+fn color(i: usize) -> String {
+    let Rgb(r, g, b) = palette(i);
+    format!("#{r:02x}{g:02x}{b:02x}")
 }
 
 /// A plot panel of `series` for SPAs 0 … `n_spas` − 1, SPA by SPA.
