@@ -29,6 +29,17 @@
 //! the Foxglove layout. Each checks its output name before reading anything
 //! and writes through a temporary renamed at the end, so a failure leaves no
 //! file.
+//!
+//! **The report** is made in four steps, each a function of
+//! [`report`]: *gather* reads the files and sorts them out, *analyse*
+//! analyses the recordings and turns everything into the page's data (the
+//! tables as text, the figures as inline SVG drawn as above), *render* fills
+//! the askama template `templates/report.html` (checked when the crate
+//! compiles), *write* puts the page on disk like any other output. The
+//! template escapes every text it is given with the XML escaper the SVG
+//! figures use (`askama.toml` names it); only the
+//! figures and the style sheet are inserted as they are. The page is
+//! self-contained: inline SVG and CSS, no script, nothing fetched.
 
 mod chart;
 mod data;
