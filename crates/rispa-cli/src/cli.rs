@@ -12,6 +12,7 @@ use rispa_core::defaults;
 use rispa_core::simulate::Integrator;
 use rispa_hw::pacing::Pacing;
 use rispa_hw::RigKind;
+use rispa_ops::rig::Template;
 
 /// clap's parser of a closed choice: its names, their help and aliases from
 /// the choice's one table, parsed by the choice itself.
@@ -203,16 +204,9 @@ pub enum RigCommand {
     /// --rig-config, every key with its default, unit and source.
     Template {
         /// Which template.
-        #[arg(value_enum)]
-        kind: TemplateArg,
+        #[arg(value_parser = choice::<Template>())]
+        kind: Template,
     },
-}
-
-/// The templates `rispa rig template` prints.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TemplateArg {
-    /// The mock rig's twin (plant, valves, sensors, reference).
-    Mock,
 }
 
 /// The rig of `rispa rig check` / `prepare`.

@@ -149,7 +149,7 @@ pub struct PlotOptions {
 }
 
 /// PNG pixels per figure pixel unless asked otherwise: sharp on high-density screens and in print.
-pub const DEFAULT_PNG_SCALE: f64 = 2.0;
+pub const DEFAULT_PNG_SCALE: f64 = rispa_core::defaults::PNG_SCALE;
 /// Smallest figure side (px): below it, text and axes no longer fit.
 pub const MIN_SIZE_PX: u32 = 200;
 /// Largest figure side (px).

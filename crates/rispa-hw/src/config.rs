@@ -729,7 +729,7 @@ impl ChannelConfig {
 }
 
 /// The chips a rig is made of.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
 pub enum Chip {
     /// TI TCA9548A 8-port I2C multiplexer.
     Tca9548a,

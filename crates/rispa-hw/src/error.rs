@@ -60,7 +60,7 @@ impl fmt::Display for I2cOp {
 }
 
 /// Which part of a rig channel an error came from (part of [`Error::Channel`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
 pub enum Part {
     /// The valve set-point DAC (MCP4725).
     ValveDac,

@@ -128,7 +128,7 @@ pub struct StartOptions {
 }
 
 /// One DAC's EEPROM as the start found it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EepromCheck {
     /// The channel.
     pub channel: usize,
@@ -145,7 +145,7 @@ pub struct EepromCheck {
 }
 
 /// One pressure input read by the self-test or a check.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct InputReading {
     /// The channel.
     pub channel: usize,

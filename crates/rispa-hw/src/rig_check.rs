@@ -47,7 +47,7 @@ impl RigCheckRequest {
 }
 
 /// One probed device.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DeviceCheck {
     /// The device, as the configuration places it.
     pub device: String,
@@ -60,7 +60,7 @@ pub struct DeviceCheck {
 }
 
 /// How long `read_all` took on the bus's clock.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ReadTiming {
     /// Reads timed.
     pub reads: u32,
@@ -71,7 +71,7 @@ pub struct ReadTiming {
 }
 
 /// What `rig check` found.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RigCheckReport {
     /// The rig's name.
     pub rig: String,
@@ -374,7 +374,7 @@ fn time_reads<B: Backend>(
 }
 
 /// One DAC that `rig prepare` looked at.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct DacPrepared {
     /// The channel.
     pub channel: usize,
@@ -391,7 +391,7 @@ pub struct DacPrepared {
 }
 
 /// What `rig prepare` did.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PrepareReport {
     /// The rig's name.
     pub rig: String,

@@ -23,6 +23,7 @@ pub mod info;
 pub mod inputs;
 pub mod recover;
 pub mod replay;
+pub mod rig;
 
 pub use analyze::Analyze;
 pub use calibrate::{Calibrate, CalibrateReport};
@@ -39,4 +40,5 @@ pub use identify::Identify;
 pub use info::Info;
 pub use recover::Recover;
 pub use replay::{Replay, ReplayReport};
+pub use rig::{RigBus, RigCheck, RigPrepare, RigTemplate};
 pub use rispa_mcap::TrajectoryFile;

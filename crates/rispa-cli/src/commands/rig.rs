@@ -4,31 +4,14 @@ use std::io::IsTerminal;
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{StopRequest, SIGINT, SIGTERM};
-use rispa_hw::sim_bus::{AnyFault, SimFault};
 use rispa_hw::{MockConfig, RigSpec, StartOptions};
 
 use crate::cli::RigArgs;
 
-/// Splits `--fault` texts into plant faults and bus faults.
-pub fn faults(texts: &[String]) -> Result<(Vec<ScheduledFault>, Vec<SimFault>)> {
-    let (mut plant, mut bus) = (Vec::new(), Vec::new());
-    for text in texts {
-        match text
-            .parse::<AnyFault>()
-            .map_err(|e| anyhow::anyhow!("--fault {text}: {e}"))?
-        {
-            AnyFault::Plant(f) => plant.push(f),
-            AnyFault::Bus(f) => bus.push(f),
-        }
-    }
-    Ok((plant, bus))
-}
-
 /// The rig the flags name.
 pub fn spec(args: &RigArgs) -> Result<RigSpec> {
-    let (plant, bus_faults) = faults(&args.faults)?;
+    let (plant, bus_faults) = rispa_ops::rig::parse_faults(&args.faults)?;
     let mut mock = MockConfig::paper(args.spas, args.seed);
     mock.faults = plant;
     Ok(RigSpec {
