@@ -57,12 +57,11 @@ fn first_repeat_occlusion<T>(
         .unzip()
 }
 
-/// Summarizes a recording read with [`read`].
-pub fn summarize(recording: &Recording) -> InfoReport {
+/// The occlusion of the first repeat's trajectory and its times, from the
+/// model state, else the mock's truth, else the calibrated sensors; and which.
+fn occlusion_source(recording: &Recording) -> (&'static str, Vec<Vec<f64>>, Vec<f64>) {
     let start = recording.start_time_ns;
-    // Repeat 0 stands for a multi-repeat recording; the model state, else the
-    // mock's truth, else the calibrated sensors give the occlusion.
-    let (source, occlusion_rows, times_secs) = if !recording.state.is_empty() {
+    if !recording.state.is_empty() {
         let (rows, times) = first_repeat_occlusion(&recording.state, start, |s| {
             (s.repeat, s.phase, &s.occlusion)
         });
@@ -77,7 +76,17 @@ pub fn summarize(recording: &Recording) -> InfoReport {
             (s.repeat, s.phase, &s.occlusion)
         });
         ("/rispa/sensors", rows, times)
-    };
+    }
+}
+
+/// Per SPA: the final occlusion, settling and pressure range of the first
+/// repeat, from its occlusion rows and their times.
+fn spa_summaries(
+    recording: &Recording,
+    n_spas: usize,
+    occlusion_rows: &[Vec<f64>],
+    times_secs: &[f64],
+) -> Vec<SpaSummary> {
     let first_repeat = |repeat: Option<u32>, phase: Option<Phase>| {
         repeat.unwrap_or(0) == 0 && Phase::is_trajectory(phase)
     };
@@ -93,7 +102,6 @@ pub fn summarize(recording: &Recording) -> InfoReport {
         .filter(|m| first_repeat(m.data.repeat, m.data.phase))
         .map(|m| &m.data.pressure_kpa)
         .collect();
-    let n_spas = recording.n_spas.unwrap_or(0);
     let rows = occlusion_rows
         .len()
         .min(reference.len())
@@ -102,7 +110,7 @@ pub fn summarize(recording: &Recording) -> InfoReport {
         table[..rows].iter().map(|row| row[i]).collect()
     };
     let occlusion_refs: Vec<&Vec<f64>> = occlusion_rows.iter().collect();
-    let spas = (0..n_spas)
+    (0..n_spas)
         .filter_map(|i| {
             summarize_spa(
                 i,
@@ -112,7 +120,23 @@ pub fn summarize(recording: &Recording) -> InfoReport {
                 &column(&pressure, i),
             )
         })
-        .collect();
+        .collect()
+}
+
+/// A value of the file's `rispa` metadata record, as JSON.
+fn record(recording: &Recording, key: &str) -> Option<serde_json::Value> {
+    recording
+        .metadata
+        .get(RISPA_METADATA)
+        .and_then(|m| m.get(key))
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok())
+}
+
+/// Summarizes a recording read with [`read`].
+pub fn summarize(recording: &Recording) -> InfoReport {
+    // Repeat 0 stands for a multi-repeat recording.
+    let n_spas = recording.n_spas.unwrap_or(0);
+    let (source, occlusion_rows, times_secs) = occlusion_source(recording);
     let clamps = recording
         .log
         .iter()
@@ -120,16 +144,8 @@ pub fn summarize(recording: &Recording) -> InfoReport {
             parse_event_log_name(&entry.name).is_some_and(|(kind, _)| kind == EventKind::Clamp)
         })
         .count();
-    let record = |key: &str| {
-        recording
-            .metadata
-            .get(RISPA_METADATA)
-            .and_then(|m| m.get(key))
-            .and_then(|s| serde_json::from_str::<serde_json::Value>(s).ok())
-    };
-    let scenario = record("scenario");
     // Files from before the controller choice record only `kind: lqr`.
-    let controller = record("controller").map(|c| match c.get("spec") {
+    let controller = record(recording, "controller").map(|c| match c.get("spec") {
         Some(spec) => spec.clone(),
         None => serde_json::json!({ "kind": c.get("kind").cloned().unwrap_or_default() }),
     });
@@ -138,13 +154,13 @@ pub fn summarize(recording: &Recording) -> InfoReport {
         duration_secs: recording.duration_secs(),
         n_spas,
         topics: recording.topic_counts.clone(),
-        scenario,
+        scenario: record(recording, "scenario"),
         controller,
         occlusion_source: source,
         occlusion_metric: OCCLUSION_METRIC,
         settling_band: SETTLING_BAND,
         clamps,
-        spas,
+        spas: spa_summaries(recording, n_spas, &occlusion_rows, &times_secs),
     }
 }
 

@@ -1,7 +1,7 @@
 //! `rispa analyze`: the recording's `Analysis`, as the paper's table or JSON.
 
 use anyhow::Result;
-use rispa_analysis::analysis::{Analysis, AnalysisOptions};
+use rispa_analysis::analysis::{Analysis, AnalysisOptions, SpaRow};
 use rispa_mcap::Invocation;
 use rispa_ops::{Analyze, Context, Step};
 
@@ -40,8 +40,21 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     print(&table(&analysis))
 }
 
-/// The paper's table of `analysis`.
+/// The paper's table of `analysis`: the heading, the column heads, a row per
+/// SPA, the summary line.
 fn table(analysis: &Analysis) -> String {
+    let moving = analysis.rows.iter().any(|r| r.moving);
+    let has_truth = analysis.rows.iter().any(|r| r.truth.is_some());
+    let mut text = heading(analysis, moving);
+    text += &column_heads(moving, has_truth);
+    for row in &analysis.rows {
+        text += &spa_line(row, analysis.repeats, moving, has_truth);
+    }
+    text + &summary(analysis) + "\n"
+}
+
+/// What the file is and what the columns mean.
+fn heading(analysis: &Analysis, moving: bool) -> String {
     let options = &analysis.options;
     let control = match analysis.control.as_deref() {
         Some("closed_loop") => "closed loop",
@@ -68,12 +81,15 @@ fn table(analysis: &Analysis) -> String {
         options.final_window_secs,
         percent(options.settling_band, 0)
     );
-    let moving = analysis.rows.iter().any(|r| r.moving);
     if moving {
         text += "  tracking: e = measured − reference; bias = mean e; std = standard deviation of e over time; spread = standard deviation across repeats at each tick, RMS over the wave (what the paper's sine figures quote: 8 / 2.5 / 1.7 % at 40 / 60 / 80 %)\n";
     }
-    let has_truth = analysis.rows.iter().any(|r| r.truth.is_some());
-    text += &format!(
+    text
+}
+
+/// The column heads, with the tracking and truth columns when there are any.
+fn column_heads(moving: bool, has_truth: bool) -> String {
+    let mut text = format!(
         "  {:>3}  {:>8}  {:>20}  {:>9}  {:>13}  {:>13}",
         "SPA", "target", "final (median ± std)", "error", "settling", "to target"
     );
@@ -83,63 +99,67 @@ fn table(analysis: &Analysis) -> String {
     if has_truth {
         text += &format!("  {:>11}  {:>11}", "truth final", "truth error");
     }
-    text += &format!("  {:>9}  region\n", "hold kPa");
-    for row in &analysis.rows {
-        let m = &row.measured;
-        let (settle, to_target) = if row.moving {
-            ("n/a (moving)".to_string(), "n/a".to_string())
-        } else {
-            (
-                settling(m.settling_time_secs, m.settled_repeats, analysis.repeats),
-                settling(
-                    m.settling_to_target_secs,
-                    m.settled_to_target_repeats,
-                    analysis.repeats,
-                ),
-            )
-        };
-        text += &format!(
-            "  {:>3}  {:>8}  {:>20}  {:>9}  {settle:>13}  {to_target:>13}",
-            row.spa,
-            percent(row.target, 2),
-            format!(
-                "{} ± {}",
-                percent(m.final_median, 2),
-                percent(m.final_std, 2)
+    text + &format!("  {:>9}  region\n", "hold kPa")
+}
+
+/// One SPA's line.
+fn spa_line(row: &SpaRow, repeats: usize, moving: bool, has_truth: bool) -> String {
+    let m = &row.measured;
+    let (settle, to_target) = if row.moving {
+        ("n/a (moving)".to_string(), "n/a".to_string())
+    } else {
+        (
+            settling(m.settling_time_secs, m.settled_repeats, repeats),
+            settling(
+                m.settling_to_target_secs,
+                m.settled_to_target_repeats,
+                repeats,
             ),
-            signed(m.error),
-        );
-        if moving {
-            text += &format!(
-                "  {:>8}  {:>8}  {:>8}",
-                m.tracking_bias.map(signed).unwrap_or_else(|| "-".into()),
-                optional_percent(m.tracking_error_std),
-                optional_percent(m.repeat_spread)
-            );
-        }
-        if has_truth {
-            match &row.truth {
-                Some(t) => {
-                    text += &format!(
-                        "  {:>11}  {:>11}",
-                        percent(t.final_median, 2),
-                        signed(t.error)
-                    )
-                }
-                None => text += &format!("  {:>11}  {:>11}", "-", "-"),
-            }
-        }
+        )
+    };
+    let mut text = format!(
+        "  {:>3}  {:>8}  {:>20}  {:>9}  {settle:>13}  {to_target:>13}",
+        row.spa,
+        percent(row.target, 2),
+        format!(
+            "{} ± {}",
+            percent(m.final_median, 2),
+            percent(m.final_std, 2)
+        ),
+        signed(m.error),
+    );
+    if moving {
         text += &format!(
-            "  {:>9.1}  {}\n",
-            row.hold_pressure_kpa,
-            if row.nonlinear {
-                "NONLINEAR (bellows unfolding: < 35 % or < -10 kPa)"
-            } else {
-                "linear"
-            }
+            "  {:>8}  {:>8}  {:>8}",
+            m.tracking_bias.map(signed).unwrap_or_else(|| "-".into()),
+            optional_percent(m.tracking_error_std),
+            optional_percent(m.repeat_spread)
         );
     }
-    text += &format!(
+    if has_truth {
+        text += &match &row.truth {
+            Some(t) => format!(
+                "  {:>11}  {:>11}",
+                percent(t.final_median, 2),
+                signed(t.error)
+            ),
+            None => format!("  {:>11}  {:>11}", "-", "-"),
+        };
+    }
+    text + &format!(
+        "  {:>9.1}  {}\n",
+        row.hold_pressure_kpa,
+        if row.nonlinear {
+            "NONLINEAR (bellows unfolding: < 35 % or < -10 kPa)"
+        } else {
+            "linear"
+        }
+    )
+}
+
+/// The summary over SPAs (without the line's end).
+fn summary(analysis: &Analysis) -> String {
+    let mut text = format!(
         "  median |error| over SPAs {} (max {})",
         percent(analysis.median_abs_error, 2),
         percent(analysis.max_abs_error, 2)
@@ -162,5 +182,5 @@ fn table(analysis: &Analysis) -> String {
     if analysis.nonlinear {
         text += "; target in the nonlinear region: the linear model's pressures do not hold it";
     }
-    text + "\n"
+    text
 }
