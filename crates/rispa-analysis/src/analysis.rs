@@ -561,6 +561,7 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
 }
 
 #[cfg(test)]
+#[allow(clippy::too_many_lines)] // a test spells out its cases in full
 mod tests {
     use super::*;
 

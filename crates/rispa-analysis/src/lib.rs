@@ -12,9 +12,6 @@
 //!   and the time constant fitted to recordings, with standard errors, and
 //!   the parameter file that `generate --params` reads.
 
-// Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-
 pub mod analysis;
 pub mod calibration;
 pub mod error;

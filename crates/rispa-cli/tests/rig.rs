@@ -1,5 +1,8 @@
 //! `rispa replay`, `calibrate` and `analyze` at the process boundary, on the mock rig.
 
+// A test spells out its cases in full: the function-length lint is for the library.
+#![allow(clippy::too_many_lines)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};

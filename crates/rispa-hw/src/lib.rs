@@ -45,9 +45,6 @@
 //! # Ok::<(), rispa_hw::Error>(())
 //! ```
 
-// Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-
 pub mod bus;
 pub mod config;
 pub mod drivers;

@@ -12,9 +12,6 @@
 //!   then fitted by [`rispa_analysis::calibration::fit`].
 //! - **Faults** ([`faults`]): the valve and consistency monitors.
 
-// Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-
 pub mod error;
 pub mod faults;
 mod record;

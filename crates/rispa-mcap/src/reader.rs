@@ -652,6 +652,7 @@ impl Recording {
 }
 
 #[cfg(test)]
+#[allow(clippy::too_many_lines)] // a test spells out its cases in full
 mod tests {
     use super::*;
 

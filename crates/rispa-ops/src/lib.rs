@@ -5,9 +5,6 @@
 //! request names (parameters, calibrations, targets, rig configurations),
 //! builds the provenance, and calls the library crate that owns the step.
 
-// Checks are written `!(x > 0.0)` on purpose: a NaN must fail them.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-
 pub mod analyze;
 pub mod arrays;
 pub mod calibrate;
