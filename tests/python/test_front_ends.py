@@ -164,3 +164,38 @@ def test_the_cli_and_python_write_the_same_file_for_the_same_request(tmp_path: P
         assert a == b, record
     assert cli[1]["rispa"]["interface"] == "cli" and python[1]["rispa"]["interface"] == "python"
     assert cli[2] == python[2]
+
+
+def _same_fields(result_class: type, data: Any, where: str) -> int:
+    """Asserts that `data` (a report's JSON form) has exactly the fields of
+    `result_class`, recursively through nested result classes; returns how
+    many fields were compared."""
+    import dataclasses
+    import typing
+
+    hints = typing.get_type_hints(result_class)
+    names = {f.name for f in dataclasses.fields(result_class)}
+    assert set(data) == names, f"{where}: report {sorted(set(data) ^ names)} differ from {result_class.__name__}"
+    compared = len(names)
+    for name in names:
+        hint, value = hints[name], data[name]
+        inner = [a for a in typing.get_args(hint) if a is not type(None)] or [hint]
+        for candidate in inner:
+            args = typing.get_args(candidate)
+            if isinstance(candidate, type) and issubclass(candidate, rispa.results._Result) and isinstance(value, dict):
+                compared += _same_fields(candidate, value, f"{where}.{name}")
+            elif args and isinstance(value, list) and value and isinstance(args[0], type) and issubclass(args[0], rispa.results._Result):
+                compared += _same_fields(args[0], value[0], f"{where}.{name}[0]")
+    return compared
+
+
+def test_the_result_classes_hold_every_field_of_the_reports(tmp_path: Path) -> None:
+    """Each result class against the report the library serialized, field by field."""
+    calibration = _rispa.calibrate(tmp_path / "cal.json", seed=2)
+    trajectory = rispa.generate_symmetric(0.6, duration_secs=2).write(tmp_path / "t.mcap")
+    replay = _rispa.replay(trajectory, tmp_path / "r.mcap", repeats=2, seed=2, calibration=tmp_path / "cal.json")
+    compared = _same_fields(rispa.CalibrationResult, calibration, "calibrate")
+    compared += _same_fields(rispa.ReplayResult, replay, "replay")
+    compared += _same_fields(rispa.AnalysisResult, _rispa.analyze(tmp_path / "r.mcap"), "analyze")
+    compared += _same_fields(rispa.IdentifyResult, _rispa.identify([calibration["staircase_path"]]), "identify")
+    assert compared > 60, compared
