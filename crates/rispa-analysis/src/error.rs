@@ -33,7 +33,7 @@ pub enum Error {
         message: String,
     },
     /// A file that could not be read or written.
-    #[error("{}: {}", path.display(), os_text(source))]
+    #[error("{}: {}", path.display(), rispa_core::error::os_text(source))]
     Io {
         /// The file.
         path: std::path::PathBuf,
@@ -55,14 +55,5 @@ impl Error {
             path: path.into(),
             source,
         }
-    }
-}
-
-/// The operating system's text without its " (os error N)" suffix.
-fn os_text(error: &std::io::Error) -> String {
-    let text = error.to_string();
-    match text.rfind(" (os error ") {
-        Some(at) => text[..at].to_string(),
-        None => text,
     }
 }

@@ -186,3 +186,12 @@ pub fn ensure_finite(what: &str, value: f64) -> Result<()> {
         })
     }
 }
+/// The operating system's text of an I/O error without its " (os error N)"
+/// suffix, for the messages of the crates that read and write files.
+pub fn os_text(error: &std::io::Error) -> String {
+    let text = error.to_string();
+    match text.rfind(" (os error ") {
+        Some(at) => text[..at].to_string(),
+        None => text,
+    }
+}

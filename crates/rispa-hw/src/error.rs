@@ -291,7 +291,7 @@ pub enum Error {
         message: String,
     },
     /// A file that could not be read or written.
-    #[error("{}: {}", path.display(), os_text(source))]
+    #[error("{}: {}", path.display(), rispa_core::error::os_text(source))]
     Io {
         /// The file.
         path: std::path::PathBuf,
@@ -379,15 +379,6 @@ impl Error {
         Self::Config {
             message: message.into(),
         }
-    }
-}
-
-/// The operating system's text without its " (os error N)" suffix.
-pub(crate) fn os_text(error: &std::io::Error) -> String {
-    let text = error.to_string();
-    match text.rfind(" (os error ") {
-        Some(at) => text[..at].to_string(),
-        None => text,
     }
 }
 

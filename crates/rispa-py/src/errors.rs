@@ -250,18 +250,10 @@ fn io_exception(py: Python<'_>, path: &std::path::Path, source: &std::io::Error)
     match class {
         Ok(class) => {
             let errno = source.raw_os_error().unwrap_or(0);
-            let text = strip_os_suffix(&source.to_string());
+            let text = rispa_core::error::os_text(source);
             PyErr::from_type(class, (errno, text, path.display().to_string()))
         }
         Err(err) => err,
-    }
-}
-
-/// "No such file or directory (os error 2)" → "No such file or directory".
-fn strip_os_suffix(text: &str) -> String {
-    match text.rfind(" (os error ") {
-        Some(at) => text[..at].to_string(),
-        None => text.to_string(),
     }
 }
 
