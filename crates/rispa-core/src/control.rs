@@ -32,7 +32,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::model::{laplacian_eigenvalues, PlantStructure, RingModel, DENSE_MAX_SPAS};
-use crate::params::LqrWeights;
+use crate::params::{LqrWeights, SpaParams};
 use crate::riccati;
 use crate::units::pa_to_kpa;
 
@@ -336,6 +336,161 @@ fn key(values: [f64; 3]) -> [u64; 3] {
     values.map(f64::to_bits)
 }
 
+/// `[stiffness/m (1/s²), damping/m (1/s), area/m (m²/kg)]` of SPA `spa`'s
+/// uncoupled oscillator block.
+pub(crate) fn spa_block_values(spa: &SpaParams) -> [f64; 3] {
+    [
+        spa.stiffness_n_per_m / spa.mass_kg,
+        spa.damping_n_s_per_m / spa.mass_kg,
+        spa.area_m2 / spa.mass_kg,
+    ]
+}
+
+/// The block values of a ring of SPAs like SPA 0 at the Laplacian eigenvalue
+/// `mu`: the coupling adds `mu` times its stiffness.
+pub(crate) fn frequency_block_values(model: &RingModel, mu: f64) -> [f64; 3] {
+    let spa = model.spa(0);
+    let kc = model.coupling_stiffness_n_per_m();
+    [
+        (spa.stiffness_n_per_m + kc * mu) / spa.mass_kg,
+        spa.damping_n_s_per_m / spa.mass_kg,
+        spa.area_m2 / spa.mass_kg,
+    ]
+}
+
+/// Checks that a ring of `n_spas` differing, coupled SPAs is small enough for
+/// a dense solve; `advice` ends the message.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for more than [`DENSE_MAX_SPAS`] SPAs.
+pub(crate) fn check_dense_spas(n_spas: usize, advice: &str) -> Result<()> {
+    if n_spas > DENSE_MAX_SPAS {
+        return Err(Error::invalid(
+            "spas",
+            n_spas as f64,
+            format!("at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ{advice}"),
+        ));
+    }
+    Ok(())
+}
+
+/// A design's gain and solutions before its poles and residual are gathered.
+struct Solved {
+    gain: Gain,
+    method: DesignMethod,
+    blocks: Vec<BlockSolution>,
+    block_index: Vec<usize>,
+    x_dense: Option<DMatrix<f64>>,
+}
+
+/// Solves each distinct oscillator block once, in the order first met.
+struct BlockSolver {
+    q_block: [f64; 2],
+    r_block: f64,
+    blocks: Vec<BlockSolution>,
+    gains: Vec<BlockGain>,
+    seen: HashMap<[u64; 3], usize>,
+}
+
+impl BlockSolver {
+    /// A solver with no blocks yet, for the block weights `q_block`, `r_block`.
+    fn new(q_block: [f64; 2], r_block: f64) -> Self {
+        BlockSolver {
+            q_block,
+            r_block,
+            blocks: Vec::new(),
+            gains: Vec::new(),
+            seen: HashMap::new(),
+        }
+    }
+
+    /// The index of the block of `values`, solving it if it is new.
+    ///
+    /// # Errors
+    /// Whatever the Riccati solver reports.
+    fn solve(&mut self, values: [f64; 3]) -> Result<usize> {
+        if let Some(&b) = self.seen.get(&key(values)) {
+            return Ok(b);
+        }
+        let (gain, solution) =
+            block_care(values[0], values[1], values[2], self.q_block, self.r_block)?;
+        self.gains.push(gain);
+        self.blocks.push(solution);
+        self.seen.insert(key(values), self.blocks.len() - 1);
+        Ok(self.blocks.len() - 1)
+    }
+
+    /// The per-SPA design of a decoupled ring: a block per distinct SPA.
+    ///
+    /// # Errors
+    /// Whatever the Riccati solver reports, for the first SPA that fails.
+    fn per_spa(mut self, model: &RingModel) -> Result<Solved> {
+        let block_index = (0..model.n_spas())
+            .map(|i| self.solve(spa_block_values(model.spa(i))))
+            .collect::<Result<Vec<_>>>()?;
+        let gain = Gain::PerSpa {
+            blocks: self.gains,
+            index: block_index.clone(),
+        };
+        Ok(Solved {
+            gain,
+            method: DesignMethod::PerSpa,
+            blocks: self.blocks,
+            block_index,
+            x_dense: None,
+        })
+    }
+
+    /// The per-frequency design of a circulant ring: a block per distinct
+    /// Laplacian eigenvalue.
+    ///
+    /// # Errors
+    /// Whatever the Riccati solver reports, for the first frequency that fails.
+    fn per_frequency(mut self, model: &RingModel) -> Result<Solved> {
+        let block_index = laplacian_eigenvalues(model.n_spas())
+            .into_iter()
+            .map(|mu| self.solve(frequency_block_values(model, mu)))
+            .collect::<Result<Vec<_>>>()?;
+        let spectrum = block_index.iter().map(|&b| self.gains[b]).collect();
+        Ok(Solved {
+            gain: Gain::Circulant(CirculantGain::new(spectrum)),
+            method: DesignMethod::PerFrequency,
+            blocks: self.blocks,
+            block_index,
+            x_dense: None,
+        })
+    }
+}
+
+/// The dense design of a coupled ring whose SPAs differ: one CARE of the
+/// whole state space with Bryson's weights.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for more than [`DENSE_MAX_SPAS`] SPAs, and
+/// whatever the Riccati solver reports.
+fn dense_design(model: &RingModel, weights: &LqrWeights) -> Result<Solved> {
+    let n = model.n_spas();
+    check_dense_spas(
+        n,
+        " (no structure: a dense Riccati solve); give identical SPAs (no fabrication_spread, no spa_override) or no coupling",
+    )?;
+    let ss = model.state_space();
+    let (q, r) = bryson_weights(n, weights);
+    let solution = riccati::care(&ss.a, &ss.b, &q, &r, None)?;
+    let blocks = vec![BlockSolution {
+        x: DMatrix::zeros(0, 0),
+        poles: solution.closed_loop_eigenvalues.clone(),
+        relative_residual: solution.relative_residual,
+    }];
+    Ok(Solved {
+        gain: Gain::Dense(solution.gain),
+        method: DesignMethod::Dense,
+        blocks,
+        block_index: vec![0],
+        x_dense: Some(solution.x),
+    })
+}
+
 impl LqrDesign {
     /// Designs the LQR of `model` with the model's own weights, in the
     /// model's structure (see the [module docs](self)).
@@ -351,77 +506,22 @@ impl LqrDesign {
             weights.velocity_scale_m_per_s.powi(-2),
         ];
         let r_block = weights.pressure_scale_pa.powi(-2);
-        let n = model.n_spas();
-        let mut blocks: Vec<BlockSolution> = Vec::new();
-        let mut gains: Vec<BlockGain> = Vec::new();
-        let mut block_index = Vec::with_capacity(n);
-        let mut seen: HashMap<[u64; 3], usize> = HashMap::new();
-        let mut solve = |values: [f64; 3]| -> Result<usize> {
-            if let Some(&b) = seen.get(&key(values)) {
-                return Ok(b);
-            }
-            let (gain, solution) = block_care(values[0], values[1], values[2], q_block, r_block)?;
-            gains.push(gain);
-            blocks.push(solution);
-            seen.insert(key(values), blocks.len() - 1);
-            Ok(blocks.len() - 1)
-        };
-        let (gain, method, x_dense) = match model.structure() {
+        let solved = match model.structure() {
             PlantStructure::Decoupled { .. } => {
-                for i in 0..n {
-                    let spa = model.spa(i);
-                    block_index.push(solve([
-                        spa.stiffness_n_per_m / spa.mass_kg,
-                        spa.damping_n_s_per_m / spa.mass_kg,
-                        spa.area_m2 / spa.mass_kg,
-                    ])?);
-                }
-                let gain = Gain::PerSpa {
-                    blocks: gains.clone(),
-                    index: block_index.clone(),
-                };
-                (gain, DesignMethod::PerSpa, None)
+                BlockSolver::new(q_block, r_block).per_spa(model)?
             }
             PlantStructure::CirculantRing => {
-                let spa = model.spa(0);
-                let kc = model.coupling_stiffness_n_per_m();
-                for mu in laplacian_eigenvalues(n) {
-                    block_index.push(solve([
-                        (spa.stiffness_n_per_m + kc * mu) / spa.mass_kg,
-                        spa.damping_n_s_per_m / spa.mass_kg,
-                        spa.area_m2 / spa.mass_kg,
-                    ])?);
-                }
-                let spectrum = block_index.iter().map(|&b| gains[b]).collect();
-                let gain = Gain::Circulant(CirculantGain::new(spectrum));
-                (gain, DesignMethod::PerFrequency, None)
+                BlockSolver::new(q_block, r_block).per_frequency(model)?
             }
-            PlantStructure::Dense => {
-                if n > DENSE_MAX_SPAS {
-                    return Err(Error::invalid(
-                        "spas",
-                        n as f64,
-                        format!(
-                            "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ (no structure: a dense Riccati solve); give identical SPAs (no fabrication_spread, no spa_override) or no coupling"
-                        ),
-                    ));
-                }
-                let ss = model.state_space();
-                let (q, r) = bryson_weights(n, &weights);
-                let solution = riccati::care(&ss.a, &ss.b, &q, &r, None)?;
-                blocks.push(BlockSolution {
-                    x: DMatrix::zeros(0, 0),
-                    poles: solution.closed_loop_eigenvalues.clone(),
-                    relative_residual: solution.relative_residual,
-                });
-                block_index.push(0);
-                (
-                    Gain::Dense(solution.gain),
-                    DesignMethod::Dense,
-                    Some(solution.x),
-                )
-            }
+            PlantStructure::Dense => dense_design(model, &weights)?,
         };
+        let Solved {
+            gain,
+            method,
+            blocks,
+            block_index,
+            x_dense,
+        } = solved;
         let closed_loop_poles = block_index
             .iter()
             .flat_map(|&b| blocks[b].poles.iter().copied())

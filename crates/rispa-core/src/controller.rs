@@ -65,7 +65,10 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::control::{bryson_weights, BlockGain, CirculantGain, DesignMethod, Gain, LqrDesign};
+use crate::control::{
+    bryson_weights, frequency_block_values, spa_block_values, BlockGain, CirculantGain,
+    DesignMethod, Gain, LqrDesign,
+};
 use crate::defaults;
 use crate::error::{Error, Result};
 use crate::integrate::zoh;
@@ -330,43 +333,18 @@ impl FiniteHorizonLaw {
             terminal_weight,
         }
         .validate()?;
-        let period_secs = 1.0 / rate_hz;
-        let steps_real = (horizon_secs * rate_hz).round();
-        if !(steps_real >= 1.0 && steps_real <= HORIZON_MAX_STEPS as f64) {
-            return Err(Error::invalid(
-                "horizon_secs",
-                horizon_secs,
-                format!(
-                    "at least one period ({period_secs} s) and at most {HORIZON_MAX_STEPS} periods at {rate_hz} Hz"
-                ),
-            ));
-        }
-        let steps = steps_real as usize;
-        let kept = steps.min(samples);
-        let q_block = DMatrix::from_diagonal(&DVector::from_row_slice(&design.q_block));
-        let r_block = DMatrix::from_element(1, 1, design.r_block);
-        let block_recursion = |values: [f64; 3]| -> Result<Vec<BlockGain>> {
-            let (a, b) = oscillator(values);
-            let gains = sampled_recursion(
-                &a,
-                &b,
-                &q_block,
-                &r_block,
-                terminal_weight,
-                period_secs,
-                steps,
-                kept,
-            )?;
-            Ok(gains.iter().map(|k| [k[(0, 0)], k[(0, 1)]]).collect())
+        let steps = horizon_steps(horizon_secs, rate_hz)?;
+        let horizon = SampledHorizon {
+            terminal_weight,
+            period_secs: 1.0 / rate_hz,
+            steps,
+            kept: steps.min(samples),
         };
-        let n = model.n_spas();
-        let gains: Vec<Gain> = match (&design.gain, design.method) {
+        let gains = match (&design.gain, design.method) {
             (Gain::PerSpa { index, .. }, DesignMethod::PerSpa) => {
-                let per_block = block_values_per_spa(model, index)
-                    .into_iter()
-                    .map(block_recursion)
-                    .collect::<Result<Vec<_>>>()?;
-                (0..kept)
+                let values = block_values_per_spa(model, index);
+                let per_block = horizon.block_gains(design, values)?;
+                (0..horizon.kept)
                     .map(|k| Gain::PerSpa {
                         blocks: per_block.iter().map(|g| g[k]).collect(),
                         index: index.clone(),
@@ -374,20 +352,9 @@ impl FiniteHorizonLaw {
                     .collect()
             }
             (Gain::Circulant(_), DesignMethod::PerFrequency) => {
-                let spa = model.spa(0);
-                let kc = model.coupling_stiffness_n_per_m();
-                let mut per_block: Vec<Vec<BlockGain>> = Vec::new();
-                for (j, mu) in laplacian_eigenvalues(n).into_iter().enumerate() {
-                    let b = design.block_index[j];
-                    if b == per_block.len() {
-                        per_block.push(block_recursion([
-                            (spa.stiffness_n_per_m + kc * mu) / spa.mass_kg,
-                            spa.damping_n_s_per_m / spa.mass_kg,
-                            spa.area_m2 / spa.mass_kg,
-                        ])?);
-                    }
-                }
-                (0..kept)
+                let values = block_values_per_frequency(model, &design.block_index);
+                let per_block = horizon.block_gains(design, values)?;
+                (0..horizon.kept)
                     .map(|k| {
                         Gain::Circulant(CirculantGain::new(
                             design
@@ -399,23 +366,7 @@ impl FiniteHorizonLaw {
                     })
                     .collect()
             }
-            _ => {
-                let ss = model.state_space();
-                let (q, r) = bryson_weights(n, &design.weights);
-                sampled_recursion(
-                    &ss.a,
-                    &ss.b,
-                    &q,
-                    &r,
-                    terminal_weight,
-                    period_secs,
-                    steps,
-                    kept,
-                )?
-                .into_iter()
-                .map(Gain::Dense)
-                .collect()
-            }
+            _ => horizon.dense_gains(model, design)?,
         };
         Ok(FiniteHorizonLaw {
             horizon_secs,
@@ -432,6 +383,100 @@ impl FiniteHorizonLaw {
     }
 }
 
+/// The periods in a horizon of `horizon_secs` at `rate_hz`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for fewer than one period or more than
+/// [`HORIZON_MAX_STEPS`].
+fn horizon_steps(horizon_secs: f64, rate_hz: f64) -> Result<usize> {
+    let period_secs = 1.0 / rate_hz;
+    let steps_real = (horizon_secs * rate_hz).round();
+    if !(steps_real >= 1.0 && steps_real <= HORIZON_MAX_STEPS as f64) {
+        return Err(Error::invalid(
+            "horizon_secs",
+            horizon_secs,
+            format!(
+                "at least one period ({period_secs} s) and at most {HORIZON_MAX_STEPS} periods at {rate_hz} Hz"
+            ),
+        ));
+    }
+    Ok(steps_real as usize)
+}
+
+/// What every sampled recursion of one finite-horizon law shares.
+#[derive(Debug, Clone, Copy)]
+struct SampledHorizon {
+    /// $w$ of $F = wQ$.
+    terminal_weight: f64,
+    /// The sample period (s).
+    period_secs: f64,
+    /// Periods in the horizon, $N$.
+    steps: usize,
+    /// Gains kept: those of the samples the run reaches.
+    kept: usize,
+}
+
+impl SampledHorizon {
+    /// The kept gains of the plant $(A, B)$ with weights $(Q, R)$.
+    ///
+    /// # Errors
+    /// Those of [`sampled_recursion`].
+    fn gains(
+        &self,
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        q: &DMatrix<f64>,
+        r: &DMatrix<f64>,
+    ) -> Result<Vec<DMatrix<f64>>> {
+        sampled_recursion(
+            a,
+            b,
+            q,
+            r,
+            self.terminal_weight,
+            self.period_secs,
+            self.steps,
+            self.kept,
+        )
+    }
+
+    /// The kept gains of each 2-state block of `values` under the block weights
+    /// of `design`, by block index.
+    ///
+    /// # Errors
+    /// Those of [`sampled_recursion`], for the first block that fails.
+    fn block_gains(
+        &self,
+        design: &LqrDesign,
+        values: Vec<[f64; 3]>,
+    ) -> Result<Vec<Vec<BlockGain>>> {
+        let q_block = DMatrix::from_diagonal(&DVector::from_row_slice(&design.q_block));
+        let r_block = DMatrix::from_element(1, 1, design.r_block);
+        values
+            .into_iter()
+            .map(|v| {
+                let (a, b) = oscillator(v);
+                let gains = self.gains(&a, &b, &q_block, &r_block)?;
+                Ok(gains.iter().map(|k| [k[(0, 0)], k[(0, 1)]]).collect())
+            })
+            .collect()
+    }
+
+    /// The kept gains of the whole ring's state space with Bryson's weights.
+    ///
+    /// # Errors
+    /// Those of [`sampled_recursion`].
+    fn dense_gains(&self, model: &RingModel, design: &LqrDesign) -> Result<Vec<Gain>> {
+        let ss = model.state_space();
+        let (q, r) = bryson_weights(model.n_spas(), &design.weights);
+        Ok(self
+            .gains(&ss.a, &ss.b, &q, &r)?
+            .into_iter()
+            .map(Gain::Dense)
+            .collect())
+    }
+}
+
 /// The 2-state oscillator $(A, B)$ of `[stiffness/m, damping/m, area/m]`.
 fn oscillator(values: [f64; 3]) -> (DMatrix<f64>, DMatrix<f64>) {
     (
@@ -445,12 +490,22 @@ fn block_values_per_spa(model: &RingModel, index: &[usize]) -> Vec<[f64; 3]> {
     let mut values: Vec<[f64; 3]> = Vec::new();
     for (i, &b) in index.iter().enumerate() {
         if b == values.len() {
-            let spa = model.spa(i);
-            values.push([
-                spa.stiffness_n_per_m / spa.mass_kg,
-                spa.damping_n_s_per_m / spa.mass_kg,
-                spa.area_m2 / spa.mass_kg,
-            ]);
+            values.push(spa_block_values(model.spa(i)));
+        }
+    }
+    values
+}
+
+/// The plant values of each distinct block of a per-frequency design, by
+/// block index.
+fn block_values_per_frequency(model: &RingModel, block_index: &[usize]) -> Vec<[f64; 3]> {
+    let mut values: Vec<[f64; 3]> = Vec::new();
+    for (j, mu) in laplacian_eigenvalues(model.n_spas())
+        .into_iter()
+        .enumerate()
+    {
+        if block_index[j] == values.len() {
+            values.push(frequency_block_values(model, mu));
         }
     }
     values

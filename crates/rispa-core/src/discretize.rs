@@ -25,9 +25,9 @@ use std::sync::Arc;
 use nalgebra::{DMatrix, DVector};
 use rustfft::Fft;
 
-use crate::control::{dft, fft_pair, idft_real, Gain};
+use crate::control::{check_dense_spas, dft, fft_pair, idft_real, Gain};
 use crate::error::{ensure_finite, Error, Result};
-use crate::model::{laplacian_eigenvalues, PlantStructure, RingModel, DENSE_MAX_SPAS};
+use crate::model::{laplacian_eigenvalues, PlantStructure, RingModel};
 
 /// Largest relative disagreement allowed between $e^{M}$ and $(e^{M/2})^2$.
 pub const EXPM_TOLERANCE: f64 = 1e-9;
@@ -132,6 +132,103 @@ enum Kind {
     },
 }
 
+/// `[stiffness/m, damping/m, area/m, drift]` of SPA `i` with
+/// `extra_stiffness_n_per_m` added to its stiffness: the numbers of its
+/// [`oscillator_block`].
+fn per_mass(model: &RingModel, i: usize, extra_stiffness_n_per_m: f64) -> [f64; 4] {
+    let spa = model.spa(i);
+    [
+        (spa.stiffness_n_per_m + extra_stiffness_n_per_m) / spa.mass_kg,
+        spa.damping_n_s_per_m / spa.mass_kg,
+        spa.area_m2 / spa.mass_kg,
+        spa.stiffness_n_per_m * spa.rest_displacement_m / spa.mass_kg,
+    ]
+}
+
+/// A decoupled ring's plant: a block per distinct SPA.
+///
+/// # Errors
+/// The exponential's checks, for the first SPA that fails.
+fn per_spa_kind(model: &RingModel, period_secs: f64) -> Result<Kind> {
+    let n = model.n_spas();
+    let mut seen: HashMap<[u64; 4], usize> = HashMap::new();
+    let mut blocks = Vec::new();
+    let mut index = Vec::with_capacity(n);
+    for i in 0..n {
+        let v = per_mass(model, i, 0.0);
+        let key = v.map(f64::to_bits);
+        let b = match seen.get(&key) {
+            Some(&b) => b,
+            None => {
+                blocks.push(oscillator_block(v[0], v[1], v[2], v[3], period_secs)?);
+                seen.insert(key, blocks.len() - 1);
+                blocks.len() - 1
+            }
+        };
+        index.push(b);
+    }
+    Ok(Kind::PerSpa { blocks, index })
+}
+
+/// A circulant ring's plant: a block per distinct Laplacian eigenvalue, the
+/// drift at frequency 0.
+///
+/// # Errors
+/// The exponential's checks, for the first frequency that fails.
+fn circulant_kind(model: &RingModel, period_secs: f64) -> Result<Kind> {
+    let n = model.n_spas();
+    let kc = model.coupling_stiffness_n_per_m();
+    let mut seen: HashMap<u64, ZohBlock> = HashMap::new();
+    let mut spectrum = Vec::with_capacity(n);
+    for mu in laplacian_eigenvalues(n) {
+        let v = per_mass(model, 0, kc * mu);
+        let block = match seen.get(&mu.to_bits()) {
+            Some(block) => *block,
+            None => {
+                let block = oscillator_block(v[0], v[1], v[2], 0.0, period_secs)?;
+                seen.insert(mu.to_bits(), block);
+                block
+            }
+        };
+        spectrum.push(block);
+    }
+    // The drift is the same on every SPA: it lives at frequency 0.
+    let v = per_mass(model, 0, 0.0);
+    let zero = oscillator_block(v[0], v[1], v[2], v[3], period_secs)?;
+    let (fft, ifft) = fft_pair(n);
+    Ok(Kind::Circulant {
+        distinct: seen.len(),
+        spectrum,
+        drift: zero.wd,
+        fft,
+        ifft,
+    })
+}
+
+/// A coupled ring of differing SPAs: one exponential of the whole state space.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for more than [`crate::model::DENSE_MAX_SPAS`]
+/// SPAs, and the exponential's checks.
+fn dense_kind(model: &RingModel, period_secs: f64) -> Result<Kind> {
+    let n = model.n_spas();
+    check_dense_spas(n, "")?;
+    let ss = model.state_space();
+    let mut m = DMatrix::zeros(3 * n + 1, 3 * n + 1);
+    m.view_mut((0, 0), (2 * n, 2 * n))
+        .copy_from(&(&ss.a * period_secs));
+    m.view_mut((0, 2 * n), (2 * n, n))
+        .copy_from(&(&ss.b * period_secs));
+    m.view_mut((0, 3 * n), (2 * n, 1))
+        .copy_from(&(model.drift() * period_secs));
+    let e = checked_exp(&m)?;
+    Ok(Kind::Dense {
+        ad: e.view((0, 0), (2 * n, 2 * n)).into_owned(),
+        bd: e.view((0, 2 * n), (2 * n, n)).into_owned(),
+        wd: e.view((0, 3 * n), (2 * n, 1)).column(0).into_owned(),
+    })
+}
+
 impl std::fmt::Debug for ExactPlant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ExactPlant")
@@ -163,89 +260,10 @@ impl ExactPlant {
                 "rk4 for a model with a calibrated static map: the exact discretisation needs the linear model",
             ));
         }
-        let n = model.n_spas();
-        let per_mass = |i: usize, extra_stiffness: f64| {
-            let spa = model.spa(i);
-            [
-                (spa.stiffness_n_per_m + extra_stiffness) / spa.mass_kg,
-                spa.damping_n_s_per_m / spa.mass_kg,
-                spa.area_m2 / spa.mass_kg,
-                spa.stiffness_n_per_m * spa.rest_displacement_m / spa.mass_kg,
-            ]
-        };
         let kind = match model.structure() {
-            PlantStructure::Decoupled { .. } => {
-                let mut seen: HashMap<[u64; 4], usize> = HashMap::new();
-                let mut blocks = Vec::new();
-                let mut index = Vec::with_capacity(n);
-                for i in 0..n {
-                    let v = per_mass(i, 0.0);
-                    let key = v.map(f64::to_bits);
-                    let b = match seen.get(&key) {
-                        Some(&b) => b,
-                        None => {
-                            blocks.push(oscillator_block(v[0], v[1], v[2], v[3], period_secs)?);
-                            seen.insert(key, blocks.len() - 1);
-                            blocks.len() - 1
-                        }
-                    };
-                    index.push(b);
-                }
-                Kind::PerSpa { blocks, index }
-            }
-            PlantStructure::CirculantRing => {
-                let kc = model.coupling_stiffness_n_per_m();
-                let mut seen: HashMap<u64, ZohBlock> = HashMap::new();
-                let mut spectrum = Vec::with_capacity(n);
-                for mu in laplacian_eigenvalues(n) {
-                    let v = per_mass(0, kc * mu);
-                    let block = match seen.get(&mu.to_bits()) {
-                        Some(block) => *block,
-                        None => {
-                            let block = oscillator_block(v[0], v[1], v[2], 0.0, period_secs)?;
-                            seen.insert(mu.to_bits(), block);
-                            block
-                        }
-                    };
-                    spectrum.push(block);
-                }
-                // The drift is the same on every SPA: it lives at frequency 0.
-                let v = per_mass(0, 0.0);
-                let zero = oscillator_block(v[0], v[1], v[2], v[3], period_secs)?;
-                let (fft, ifft) = fft_pair(n);
-                Kind::Circulant {
-                    distinct: seen.len(),
-                    spectrum,
-                    drift: zero.wd,
-                    fft,
-                    ifft,
-                }
-            }
-            PlantStructure::Dense => {
-                if n > DENSE_MAX_SPAS {
-                    return Err(Error::invalid(
-                        "spas",
-                        n as f64,
-                        format!(
-                            "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ"
-                        ),
-                    ));
-                }
-                let ss = model.state_space();
-                let mut m = DMatrix::zeros(3 * n + 1, 3 * n + 1);
-                m.view_mut((0, 0), (2 * n, 2 * n))
-                    .copy_from(&(&ss.a * period_secs));
-                m.view_mut((0, 2 * n), (2 * n, n))
-                    .copy_from(&(&ss.b * period_secs));
-                m.view_mut((0, 3 * n), (2 * n, 1))
-                    .copy_from(&(model.drift() * period_secs));
-                let e = checked_exp(&m)?;
-                Kind::Dense {
-                    ad: e.view((0, 0), (2 * n, 2 * n)).into_owned(),
-                    bd: e.view((0, 2 * n), (2 * n, n)).into_owned(),
-                    wd: e.view((0, 3 * n), (2 * n, 1)).column(0).into_owned(),
-                }
-            }
+            PlantStructure::Decoupled { .. } => per_spa_kind(model, period_secs)?,
+            PlantStructure::CirculantRing => circulant_kind(model, period_secs)?,
+            PlantStructure::Dense => dense_kind(model, period_secs)?,
         };
         Ok(ExactPlant { period_secs, kind })
     }
@@ -371,6 +389,7 @@ mod tests {
     use super::*;
     use crate::control::LqrDesign;
     use crate::model::test_rings::ring as model;
+    use crate::model::DENSE_MAX_SPAS;
 
     /// The structured step equals the dense ZOH of the whole ring.
     #[test]

@@ -85,6 +85,128 @@ pub fn check_occlusion(name: &str, value: f64) -> Result<()> {
     Ok(())
 }
 
+/// Checks an asymmetric step: one occlusion ratio per SPA.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] for the wrong count, else the first occlusion out of 0…1.
+fn validate_asymmetric(occlusions: &[f64], n_spas: usize) -> Result<()> {
+    if occlusions.len() != n_spas {
+        return Err(Error::dimension(
+            "asymmetric occlusions",
+            format!("one per SPA ({n_spas})"),
+            occlusions.len(),
+        ));
+    }
+    occlusions
+        .iter()
+        .enumerate()
+        .try_for_each(|(i, &o)| check_occlusion(&format!("occlusion[{i}]"), o))
+}
+
+/// Checks a peristaltic wave: peak and trough in 0…1 (trough at most the
+/// peak), a frequency in (0, 600] cycles/min and up to 1e4 cycles.
+///
+/// # Errors
+/// The first invalid value, by name, in that order.
+fn validate_peristaltic(
+    amplitude: f64,
+    frequency_cpm: f64,
+    cycles: f64,
+    baseline: f64,
+) -> Result<()> {
+    check_occlusion("amplitude", amplitude)?;
+    check_occlusion("baseline", baseline)?;
+    if baseline > amplitude {
+        return Err(Error::invalid(
+            "baseline",
+            baseline,
+            format!("a trough at most the amplitude {amplitude}"),
+        ));
+    }
+    ensure_finite("frequency_cpm", frequency_cpm)?;
+    if frequency_cpm <= 0.0 || frequency_cpm > 600.0 {
+        return Err(Error::invalid(
+            "frequency_cpm",
+            frequency_cpm,
+            "a frequency in (0, 600] cycles/min",
+        ));
+    }
+    ensure_finite("cycles", cycles)?;
+    if cycles <= 0.0 || cycles > 1e4 {
+        return Err(Error::invalid(
+            "cycles",
+            cycles,
+            "a positive number of cycles up to 1e4",
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a targets table: at least one row, one time per row, rows in
+/// rising time from 0 s, one occlusion per SPA in each.
+///
+/// # Errors
+/// The first invalid value, by name and row, rows in order.
+fn validate_custom(times_secs: &[f64], occlusions: &[Vec<f64>], n_spas: usize) -> Result<()> {
+    if times_secs.is_empty() {
+        return Err(Error::InvalidScenario(
+            "the targets table has no rows: give 'time_secs, occlusion per SPA' rows".into(),
+        ));
+    }
+    if occlusions.len() != times_secs.len() {
+        return Err(Error::dimension(
+            "target rows",
+            times_secs.len(),
+            occlusions.len(),
+        ));
+    }
+    for (k, (&t, row)) in times_secs.iter().zip(occlusions).enumerate() {
+        let previous_secs = k.checked_sub(1).map(|j| times_secs[j]);
+        validate_custom_row(k + 1, t, previous_secs, row, n_spas)?;
+    }
+    Ok(())
+}
+
+/// Checks row `number` (from 1) of a targets table: its time `t_secs` is
+/// finite, ≥ 0 s and after `previous_secs`; one occlusion per SPA in 0…1.
+///
+/// # Errors
+/// The first invalid value, by name.
+fn validate_custom_row(
+    number: usize,
+    t_secs: f64,
+    previous_secs: Option<f64>,
+    row: &[f64],
+    n_spas: usize,
+) -> Result<()> {
+    ensure_finite(&format!("time_secs of row {number}"), t_secs)?;
+    if t_secs < 0.0 {
+        return Err(Error::invalid(
+            format!("time_secs of row {number}"),
+            t_secs,
+            "a time ≥ 0 s",
+        ));
+    }
+    if let Some(previous_secs) = previous_secs.filter(|&p| t_secs <= p) {
+        return Err(Error::invalid(
+            format!("time_secs of row {number}"),
+            t_secs,
+            format!("a time after the previous row's {previous_secs} s"),
+        ));
+    }
+    if row.len() != n_spas {
+        return Err(Error::dimension(
+            format!("occlusion columns of row {number}"),
+            format!("one per SPA ({n_spas})"),
+            row.len(),
+        ));
+    }
+    for (i, &o) in row.iter().enumerate() {
+        check_occlusion(&format!("occlusion of SPA {i} in row {number}"), o)?;
+    }
+    Ok(())
+}
+
 impl Scenario {
     /// Checks the scenario against a ring of `n_spas` SPAs.
     ///
@@ -93,98 +215,17 @@ impl Scenario {
     pub fn validate(&self, n_spas: usize) -> Result<()> {
         match self {
             Scenario::Symmetric { occlusion } => check_occlusion("occlusion", *occlusion),
-            Scenario::Asymmetric { occlusions } => {
-                if occlusions.len() != n_spas {
-                    return Err(Error::dimension(
-                        "asymmetric occlusions",
-                        format!("one per SPA ({n_spas})"),
-                        occlusions.len(),
-                    ));
-                }
-                occlusions
-                    .iter()
-                    .enumerate()
-                    .try_for_each(|(i, &o)| check_occlusion(&format!("occlusion[{i}]"), o))
-            }
+            Scenario::Asymmetric { occlusions } => validate_asymmetric(occlusions, n_spas),
             Scenario::Peristaltic {
                 amplitude,
                 frequency_cpm,
                 cycles,
                 baseline,
-            } => {
-                check_occlusion("amplitude", *amplitude)?;
-                check_occlusion("baseline", *baseline)?;
-                if baseline > amplitude {
-                    return Err(Error::invalid(
-                        "baseline",
-                        *baseline,
-                        format!("a trough at most the amplitude {amplitude}"),
-                    ));
-                }
-                ensure_finite("frequency_cpm", *frequency_cpm)?;
-                if *frequency_cpm <= 0.0 || *frequency_cpm > 600.0 {
-                    return Err(Error::invalid(
-                        "frequency_cpm",
-                        *frequency_cpm,
-                        "a frequency in (0, 600] cycles/min",
-                    ));
-                }
-                ensure_finite("cycles", *cycles)?;
-                if *cycles <= 0.0 || *cycles > 1e4 {
-                    return Err(Error::invalid(
-                        "cycles",
-                        *cycles,
-                        "a positive number of cycles up to 1e4",
-                    ));
-                }
-                Ok(())
-            }
+            } => validate_peristaltic(*amplitude, *frequency_cpm, *cycles, *baseline),
             Scenario::Custom {
                 times_secs,
                 occlusions,
-            } => {
-                if times_secs.is_empty() {
-                    return Err(Error::InvalidScenario(
-                        "the targets table has no rows: give 'time_secs, occlusion per SPA' rows"
-                            .into(),
-                    ));
-                }
-                if occlusions.len() != times_secs.len() {
-                    return Err(Error::dimension(
-                        "target rows",
-                        times_secs.len(),
-                        occlusions.len(),
-                    ));
-                }
-                for (k, (&t, row)) in times_secs.iter().zip(occlusions).enumerate() {
-                    ensure_finite(&format!("time_secs of row {}", k + 1), t)?;
-                    if t < 0.0 {
-                        return Err(Error::invalid(
-                            format!("time_secs of row {}", k + 1),
-                            t,
-                            "a time ≥ 0 s",
-                        ));
-                    }
-                    if k > 0 && t <= times_secs[k - 1] {
-                        return Err(Error::invalid(
-                            format!("time_secs of row {}", k + 1),
-                            t,
-                            format!("a time after the previous row's {} s", times_secs[k - 1]),
-                        ));
-                    }
-                    if row.len() != n_spas {
-                        return Err(Error::dimension(
-                            format!("occlusion columns of row {}", k + 1),
-                            format!("one per SPA ({n_spas})"),
-                            row.len(),
-                        ));
-                    }
-                    for (i, &o) in row.iter().enumerate() {
-                        check_occlusion(&format!("occlusion of SPA {i} in row {}", k + 1), o)?;
-                    }
-                }
-                Ok(())
-            }
+            } => validate_custom(times_secs, occlusions, n_spas),
         }
     }
 

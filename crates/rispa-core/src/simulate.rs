@@ -21,7 +21,7 @@
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
-use crate::control::{ClampTracker, LqrDesign, SetpointController};
+use crate::control::{ClampTracker, Command, LqrDesign, SetpointController};
 use crate::controller::{ControllerSpec, FeedbackLaw};
 use crate::discretize::ExactPlant;
 use crate::error::{ensure_finite, Error, Result};
@@ -328,65 +328,10 @@ impl<'a> Simulator<'a> {
         let intervals = sample_intervals(duration_secs, options.rate_hz, n)?;
         let interval_secs = 1.0 / options.rate_hz;
 
-        let integrator = match (options.integrator, model.is_linear()) {
-            (Integrator::Auto, true) => Integrator::Exact,
-            (Integrator::Auto, false) => Integrator::Rk4,
-            (chosen, _) => chosen,
-        };
-        // The sampled closed loop is checked on the exact linear plant either way.
-        let linear_plant = if model.is_linear() {
-            ExactPlant::new(model, interval_secs)?
-        } else {
-            let linear = RingModel::new(model.params().clone())?;
-            ExactPlant::new(&linear, interval_secs)?
-        };
-        let sampled_spectral_radius = linear_plant.closed_loop_spectral_radius(design.gain())?;
-        if sampled_spectral_radius >= 1.0 {
-            return Err(Error::UnstableClosedLoop {
-                spectral_abscissa: sampled_spectral_radius.ln() * options.rate_hz,
-            });
-        }
-        let stepper = match integrator {
-            Integrator::Exact | Integrator::Auto => Stepper::Exact(if model.is_linear() {
-                linear_plant
-            } else {
-                ExactPlant::new(model, interval_secs)?
-            }),
-            Integrator::Rk4 => {
-                let plan = integrate::plan_substeps(
-                    interval_secs,
-                    &model.stiffest_eigenvalues()?,
-                    options.max_step_secs,
-                )?;
-                let work = plan.substeps as f64 * intervals as f64 * n as f64;
-                if work > MAX_RK4_WORK {
-                    return Err(Error::invalid(
-                        "integrator",
-                        work,
-                        format!(
-                            "RK4 sub-steps × samples × SPAs up to {MAX_RK4_WORK:e} ({} per sample here); use the exact integrator for the linear model, or fewer SPAs or samples",
-                            plan.substeps
-                        ),
-                    ));
-                }
-                Stepper::Rk4(plan)
-            }
-        };
-
-        let geometry = &model.params().geometry;
-        let initial_displacement_m = match options
-            .initial_occlusion
-            .clone()
-            .or_else(|| scenario.initial_occlusion(n))
-        {
-            Some(occlusion) => {
-                DVector::from_iterator(n, occlusion.iter().map(|&o| geometry.displacement_m(o)))
-            }
-            None => model
-                .static_displacement_m(&DVector::from_element(n, model.params().pressure_min_pa))?,
-        };
-        let mut x = DVector::<f64>::zeros(2 * n);
-        x.rows_mut(0, n).copy_from(&initial_displacement_m);
+        let (linear_plant, sampled_spectral_radius) =
+            sampled_stability(model, design, interval_secs, options.rate_hz)?;
+        let stepper = stepper(model, options, linear_plant, interval_secs, intervals)?;
+        let x = initial_state(model, scenario, options)?;
         let law = FeedbackLaw::new(spec, model, design, options.rate_hz, intervals + 1)?;
         Ok(Simulator {
             model,
@@ -498,10 +443,35 @@ impl<'a> Simulator<'a> {
         }
         let k = self.next_index;
         self.next_index += 1;
+        let t_secs = k as f64 * self.interval_secs;
+        let desired = self.desired(t_secs);
+        let (gain, fallbacks) = self.law.gain(k, self.model, &self.x, &desired.x_d);
+        let command =
+            self.controller
+                .command_with(gain, &self.x, &desired.x_d, &desired.feedforward_pa);
+        let fallback_events = fallbacks.into_iter().map(|change| Event {
+            time_secs: t_secs,
+            kind: EventKind::Fallback,
+            spa: Some(change.spa),
+            message: change.message(),
+        });
+        let events = fallback_events
+            .chain(self.clamp_events(t_secs, &command))
+            .collect();
+        let sample = self.sample(t_secs, desired, &command.applied_pa, command.clamped);
+        if k < self.intervals {
+            if let Err(error) = self.advance(&command.applied_pa, t_secs) {
+                return Some(Err(error));
+            }
+        }
+        Some(Ok(Step { sample, events }))
+    }
+
+    /// The reference at `t_secs` as a desired state and its feedforward.
+    fn desired(&self, t_secs: f64) -> Desired {
         let model = self.model;
         let n = model.n_spas();
         let geometry = &model.params().geometry;
-        let t_secs = k as f64 * self.interval_secs;
         let reference = self.scenario.reference(t_secs, n);
         let to_m = |values: &[f64]| {
             DVector::from_iterator(n, values.iter().map(|&o| geometry.displacement_m(o)))
@@ -513,39 +483,49 @@ impl<'a> Simulator<'a> {
         let mut x_d = DVector::<f64>::zeros(2 * n);
         x_d.rows_mut(0, n).copy_from(&q_d);
         x_d.rows_mut(n, n).copy_from(&v_d);
-        let (gain, fallbacks) = self.law.gain(k, model, &self.x, &x_d);
-        let command = self
-            .controller
-            .command_with(gain, &self.x, &x_d, &feedforward_pa);
-        let fallback_events = fallbacks.into_iter().map(|change| Event {
-            time_secs: t_secs,
-            kind: EventKind::Fallback,
-            spa: Some(change.spa),
-            message: change.message(),
-        });
-        let events = fallback_events
-            .chain(
-                self.clamps
-                    .observe(&command)
-                    .into_iter()
-                    .map(|change| Event {
-                        time_secs: t_secs,
-                        kind: if change.clamped {
-                            EventKind::Clamp
-                        } else {
-                            EventKind::ClampRelease
-                        },
-                        spa: Some(change.spa),
-                        message: change.message(),
-                    }),
-            )
-            .collect();
-        let sample = Sample {
-            time_secs: t_secs,
-            reference_displacement_m: q_d.iter().copied().collect(),
+        Desired {
             reference_occlusion: reference.occlusion,
-            pressure_pa: command.applied_pa.iter().copied().collect(),
-            clamped: command.clamped,
+            q_d,
+            x_d,
+            feedforward_pa,
+        }
+    }
+
+    /// The clamp and release events that `command` starts at `t_secs`.
+    fn clamp_events(&mut self, t_secs: f64, command: &Command) -> Vec<Event> {
+        self.clamps
+            .observe(command)
+            .into_iter()
+            .map(|change| Event {
+                time_secs: t_secs,
+                kind: if change.clamped {
+                    EventKind::Clamp
+                } else {
+                    EventKind::ClampRelease
+                },
+                spa: Some(change.spa),
+                message: change.message(),
+            })
+            .collect()
+    }
+
+    /// The sample at `t_secs`: the reference, the command (`applied_pa`,
+    /// `clamped`) and the state.
+    fn sample(
+        &self,
+        t_secs: f64,
+        desired: Desired,
+        applied_pa: &DVector<f64>,
+        clamped: Vec<bool>,
+    ) -> Sample {
+        let n = self.model.n_spas();
+        let geometry = &self.model.params().geometry;
+        Sample {
+            time_secs: t_secs,
+            reference_displacement_m: desired.q_d.iter().copied().collect(),
+            reference_occlusion: desired.reference_occlusion,
+            pressure_pa: applied_pa.iter().copied().collect(),
+            clamped,
             displacement_m: self.x.rows(0, n).iter().copied().collect(),
             velocity_m_per_s: self.x.rows(n, n).iter().copied().collect(),
             occlusion: self
@@ -554,33 +534,152 @@ impl<'a> Simulator<'a> {
                 .iter()
                 .map(|&q| geometry.occlusion(q))
                 .collect(),
-        };
-        if k < self.intervals {
-            let held_pa = command.applied_pa;
-            match &self.stepper {
-                Stepper::Exact(plant) => plant.step(&mut self.x, &held_pa),
-                Stepper::Rk4(plan) => {
-                    // The command is held between samples, so the plant is
-                    // autonomous there: the sub-steps need no clock.
-                    for _ in 0..plan.substeps {
-                        self.x = integrate::rk4_step(
-                            |_, state| model.derivative(state, &held_pa),
-                            0.0,
-                            &self.x,
-                            plan.step_secs,
-                        );
-                    }
+        }
+    }
+
+    /// Advances the plant from `t_secs` by one interval under `held_pa`.
+    ///
+    /// # Errors
+    /// [`Error::Diverged`] when the state stops being finite (and the run
+    /// stops).
+    fn advance(&mut self, held_pa: &DVector<f64>, t_secs: f64) -> Result<()> {
+        let model = self.model;
+        match &self.stepper {
+            Stepper::Exact(plant) => plant.step(&mut self.x, held_pa),
+            Stepper::Rk4(plan) => {
+                // The command is held between samples, so the plant is
+                // autonomous there: the sub-steps need no clock.
+                for _ in 0..plan.substeps {
+                    self.x = integrate::rk4_step(
+                        |_, state| model.derivative(state, held_pa),
+                        0.0,
+                        &self.x,
+                        plan.step_secs,
+                    );
                 }
             }
-            if self.x.iter().any(|v| !v.is_finite()) {
-                self.failed = true;
-                return Some(Err(Error::Diverged {
-                    time_secs: t_secs + self.interval_secs,
-                }));
-            }
         }
-        Some(Ok(Step { sample, events }))
+        if self.x.iter().any(|v| !v.is_finite()) {
+            self.failed = true;
+            return Err(Error::Diverged {
+                time_secs: t_secs + self.interval_secs,
+            });
+        }
+        Ok(())
     }
+}
+
+/// The desired state of one sample.
+struct Desired {
+    /// The reference's occlusion per SPA.
+    reference_occlusion: Vec<f64>,
+    /// Desired displacement (m).
+    q_d: DVector<f64>,
+    /// Desired state: displacement (m), then velocity (m/s).
+    x_d: DVector<f64>,
+    /// The pressure that holds the reference without error (Pa).
+    feedforward_pa: DVector<f64>,
+}
+
+/// The exact linear plant at `interval_secs` (of the linear model when `model`
+/// is calibrated) and the spectral radius of its sampled closed loop.
+///
+/// # Errors
+/// [`Error::UnstableClosedLoop`] for a radius ≥ 1, and the discretisation's.
+fn sampled_stability(
+    model: &RingModel,
+    design: &LqrDesign,
+    interval_secs: f64,
+    rate_hz: f64,
+) -> Result<(ExactPlant, f64)> {
+    // The sampled closed loop is checked on the exact linear plant either way.
+    let linear_plant = if model.is_linear() {
+        ExactPlant::new(model, interval_secs)?
+    } else {
+        let linear = RingModel::new(model.params().clone())?;
+        ExactPlant::new(&linear, interval_secs)?
+    };
+    let sampled_spectral_radius = linear_plant.closed_loop_spectral_radius(design.gain())?;
+    if sampled_spectral_radius >= 1.0 {
+        return Err(Error::UnstableClosedLoop {
+            spectral_abscissa: sampled_spectral_radius.ln() * rate_hz,
+        });
+    }
+    Ok((linear_plant, sampled_spectral_radius))
+}
+
+/// How the plant is advanced: the chosen integrator (auto: exact for a linear
+/// model, RK4 else), reusing `linear_plant` where it is the model's own.
+///
+/// # Errors
+/// The exact path on a nonlinear model, an RK4 step past the stability limit,
+/// or more RK4 work than [`MAX_RK4_WORK`].
+fn stepper(
+    model: &RingModel,
+    options: &SimulationOptions,
+    linear_plant: ExactPlant,
+    interval_secs: f64,
+    intervals: usize,
+) -> Result<Stepper> {
+    let integrator = match (options.integrator, model.is_linear()) {
+        (Integrator::Auto, true) => Integrator::Exact,
+        (Integrator::Auto, false) => Integrator::Rk4,
+        (chosen, _) => chosen,
+    };
+    Ok(match integrator {
+        Integrator::Exact | Integrator::Auto => Stepper::Exact(if model.is_linear() {
+            linear_plant
+        } else {
+            ExactPlant::new(model, interval_secs)?
+        }),
+        Integrator::Rk4 => {
+            let plan = integrate::plan_substeps(
+                interval_secs,
+                &model.stiffest_eigenvalues()?,
+                options.max_step_secs,
+            )?;
+            let work = plan.substeps as f64 * intervals as f64 * model.n_spas() as f64;
+            if work > MAX_RK4_WORK {
+                return Err(Error::invalid(
+                    "integrator",
+                    work,
+                    format!(
+                        "RK4 sub-steps × samples × SPAs up to {MAX_RK4_WORK:e} ({} per sample here); use the exact integrator for the linear model, or fewer SPAs or samples",
+                        plan.substeps
+                    ),
+                ));
+            }
+            Stepper::Rk4(plan)
+        }
+    })
+}
+
+/// The state at t = 0: at rest at the options' or the scenario's initial
+/// occlusion, else where the lowest pressure holds the ring.
+///
+/// # Errors
+/// The static map's, for the lowest pressure.
+fn initial_state(
+    model: &RingModel,
+    scenario: &Scenario,
+    options: &SimulationOptions,
+) -> Result<DVector<f64>> {
+    let n = model.n_spas();
+    let geometry = &model.params().geometry;
+    let initial_displacement_m = match options
+        .initial_occlusion
+        .clone()
+        .or_else(|| scenario.initial_occlusion(n))
+    {
+        Some(occlusion) => {
+            DVector::from_iterator(n, occlusion.iter().map(|&o| geometry.displacement_m(o)))
+        }
+        None => model
+            .static_displacement_m(&DVector::from_element(n, model.params().pressure_min_pa))?,
+    };
+    let mut x = DVector::<f64>::zeros(2 * n);
+    x.rows_mut(0, n).copy_from(&initial_displacement_m);
+    Ok(x)
 }
 
 /// Simulates `scenario` on `model` under the LQR `design`, collecting every sample.
