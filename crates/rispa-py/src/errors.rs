@@ -164,11 +164,11 @@ pub enum Error {
     /// An error of the rig layer (the mock rig, its twin).
     Hw(rispa_hw::Error),
     /// An error of the offline analysis (calibration files, tables, identification).
-    Analysis(rispa_analysis::Error),
+    Analysis(Box<rispa_analysis::Error>),
     /// An error of an experiment on a rig (replay, the staircase).
-    Lab(rispa_lab::Error),
+    Lab(Box<rispa_lab::Error>),
     /// An error of a step (what it refused, or a lower crate's error).
-    Ops(rispa_ops::Error),
+    Ops(Box<rispa_ops::Error>),
     /// A bad argument found by the bindings themselves; the text names it.
     Input(String),
     /// A file that the bindings could not open.
@@ -205,13 +205,13 @@ impl From<rispa_hw::Error> for Error {
 
 impl From<rispa_analysis::Error> for Error {
     fn from(error: rispa_analysis::Error) -> Self {
-        Error::Analysis(error)
+        Error::Analysis(Box::new(error))
     }
 }
 
 impl From<rispa_lab::Error> for Error {
     fn from(error: rispa_lab::Error) -> Self {
-        Error::Lab(error)
+        Error::Lab(Box::new(error))
     }
 }
 
@@ -222,9 +222,9 @@ impl From<rispa_ops::Error> for Error {
             E::Core(e) => Error::Core(e),
             E::Mcap(e) => Error::Mcap(e),
             E::Hw(e) => Error::Hw(e),
-            E::Analysis(e) => Error::Analysis(e),
-            E::Lab(e) => Error::Lab(e),
-            other => Error::Ops(other),
+            E::Analysis(e) => Error::Analysis(Box::new(e)),
+            E::Lab(e) => Error::Lab(Box::new(e)),
+            other => Error::Ops(Box::new(other)),
         }
     }
 }
@@ -295,8 +295,8 @@ impl From<Error> for PyErr {
             }
             Error::Mcap(error) => mcap_exception(py, error),
             Error::Hw(error) => hw_exception(py, error),
-            Error::Analysis(error) => analysis_exception(py, error),
-            Error::Lab(error) => lab_exception(py, error),
+            Error::Analysis(error) => analysis_exception(py, *error),
+            Error::Lab(error) => lab_exception(py, *error),
             Error::Ops(error) => raise(invalid_input_error(py), error.to_string()),
             Error::Input(message) => raise(invalid_input_error(py), message),
             Error::Io { path, source } => io_exception(py, &path, &source),
