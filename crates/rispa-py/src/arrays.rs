@@ -6,12 +6,12 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use rispa_core::trajectory::{Event, EventKind};
 use rispa_mcap::Invocation;
+use rispa_mcap::TrajectoryFile;
 use rispa_ops::arrays::{Rows, TrajectoryArrays};
 
 use crate::convert::{self, float_array, optional_number, shape_text, type_name};
 use crate::errors::{guarded, input, Result};
 use crate::ring::ring_spec;
-use crate::trajectory::Trajectory;
 
 /// The arguments of `Trajectory.from_arrays`.
 pub struct ArrayArgs<'a, 'py> {
@@ -51,8 +51,8 @@ fn optional_rows(name: &str, obj: Option<&Bound<'_, PyAny>>) -> Result<Option<Ro
         .transpose()
 }
 
-/// Builds the trajectory the arrays describe (see `Trajectory.from_arrays`).
-pub fn from_arrays(py: Python<'_>, args: ArrayArgs<'_, '_>, call: &str) -> Result<Trajectory> {
+/// Builds the trajectory file the arrays describe (see `Trajectory.from_arrays`).
+pub fn from_arrays(py: Python<'_>, args: ArrayArgs<'_, '_>, call: &str) -> Result<TrajectoryFile> {
     let times = float_array("time_secs", args.time_secs)?;
     if times.ndim() != 1 {
         return Err(input(format!(
@@ -88,8 +88,7 @@ pub fn from_arrays(py: Python<'_>, args: ArrayArgs<'_, '_>, call: &str) -> Resul
     };
     let (spec, _) = ring_spec(None, args.params, args.seed)?;
     let invocation = Invocation::python(call);
-    let file = py.detach(|| guarded(|| Ok(arrays.build(&spec, invocation)?)))?;
-    Ok(Trajectory { file })
+    py.detach(|| guarded(|| Ok(arrays.build(&spec, invocation)?)))
 }
 
 fn bool_rows(name: &str, obj: &Bound<'_, PyAny>, shape: [usize; 2]) -> Result<Vec<Vec<bool>>> {

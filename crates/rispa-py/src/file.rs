@@ -583,6 +583,7 @@ pub fn write_trajectory(
             },
             "rispa.write_trajectory",
         )
+        .map(|file| Trajectory { file })
     })?;
     let file = trajectory.to_write(py, start_time_ns, metadata, attachments)?;
     write_file(py, path, &file)

@@ -14,7 +14,6 @@ use rispa_ops::{Context, Destination, Generate, InitialOcclusion, ScenarioInput,
 
 use crate::convert::{self, float_array, optional_number};
 use crate::errors::{guarded, input, Error, Result};
-use crate::params;
 use crate::ring::spas_arg;
 use crate::trajectory::{path_arg, Trajectory};
 
@@ -78,7 +77,7 @@ fn run_scenario(
     let request = Generate {
         scenario: ScenarioInput::Given(scenario),
         spas: spas_arg(common.spas)?,
-        params: params::resolve(common.params)?,
+        params: crate::ring::params_input(common.params)?,
         seed: match common.seed.filter(|s| !s.is_none()) {
             Some(seed) => convert::seed(seed)?,
             None => defaults::SEED,

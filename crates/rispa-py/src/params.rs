@@ -1,53 +1,13 @@
-//! Ring parameters from Python: None, a dict, a TOML file or a `Ring`.
-
-use std::path::PathBuf;
+//! Python values as TOML and back: dicts of parameters and configurations.
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use rispa_mcap::Attachment;
-use rispa_ops::inputs::ParamsInput;
 use serde::de::DeserializeOwned;
 
 use crate::convert::type_name;
 use crate::errors::{input, Error, Result};
-use crate::ring::Ring;
 
-/// Converts the `params` argument: None, a dict of overrides (the TOML
-/// file's shape: `ring`, `spa`, `spa_override`, `valve`, `controller`,
-/// `fabrication_spread`), a complete parameter dict (as `Ring.params`
-/// returns it), a path to a TOML file, or a `Ring`.
-pub fn resolve(params: Option<&Bound<'_, PyAny>>) -> Result<ParamsInput> {
-    let Some(params) = params.filter(|p| !p.is_none()) else {
-        return Ok(ParamsInput::Defaults);
-    };
-    if let Ok(ring) = params.downcast::<Ring>() {
-        let ring = ring.get();
-        return Ok(ParamsInput::Full(
-            ring.model.params().clone(),
-            ring.attachment.clone(),
-        ));
-    }
-    if let Ok(dict) = params.downcast::<PyDict>() {
-        let value =
-            to_toml("params", dict.as_any())?.unwrap_or(toml::Value::Table(Default::default()));
-        let attachment = Attachment::json("params.json", &value)?;
-        return Ok(if dict.contains("geometry")? || dict.contains("spas")? {
-            ParamsInput::Full(from_toml("params", value)?, Some(attachment))
-        } else {
-            ParamsInput::Overrides(from_toml("params", value)?, attachment)
-        });
-    }
-    if params.is_instance_of::<PyString>() || params.hasattr("__fspath__")? {
-        let path: PathBuf = params.extract()?;
-        return Ok(ParamsInput::File(path));
-    }
-    Err(input(format!(
-        "params: expected None, a dict, a path to a TOML file or a Ring, got {}",
-        type_name(params)
-    )))
-}
-
-fn from_toml<T: DeserializeOwned>(name: &str, value: toml::Value) -> Result<T> {
+pub(crate) fn from_toml<T: DeserializeOwned>(name: &str, value: toml::Value) -> Result<T> {
     T::deserialize(value).map_err(|e| {
         let message = e.to_string();
         input(format!(

@@ -4,18 +4,21 @@ use nalgebra::DVector;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
+use std::path::PathBuf;
+
+use pyo3::types::{PyDict, PyString, PyTuple};
 use rispa_core::control::{bryson_weights, LqrDesign};
 use rispa_core::geometry;
 use rispa_core::model::RingModel;
 use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m, pa_to_kpa};
 
-use crate::convert::{self, float_array, matrix_to_numpy, vector_to_numpy, FloatArray};
+use crate::convert::{self, float_array, matrix_to_numpy, type_name, vector_to_numpy, FloatArray};
 use crate::errors::{guarded, input, Result};
 use crate::params;
 use crate::riccati::{care_result, Solved};
 use rispa_core::generate::RingSpec;
 use rispa_mcap::Attachment;
+use rispa_ops::inputs::ParamsInput;
 
 /// A ring of soft pneumatic actuators (SPAs) and its linear model.
 ///
@@ -140,7 +143,7 @@ pub fn ring_spec(
         Some(seed) if !seed.is_none() => convert::seed(seed)?,
         _ => rispa_core::defaults::SEED,
     };
-    let (source, attachment) = params::resolve(params)?.resolve()?;
+    let (source, attachment) = params_input(params)?.resolve()?;
     Ok((
         RingSpec {
             spas,
@@ -149,6 +152,41 @@ pub fn ring_spec(
         },
         attachment,
     ))
+}
+
+/// Converts the `params` argument: None, a dict of overrides (the TOML
+/// file's shape: `ring`, `spa`, `spa_override`, `valve`, `controller`,
+/// `fabrication_spread`), a complete parameter dict (as `Ring.params`
+/// returns it), a path to a TOML file, or a `Ring`.
+pub fn params_input(params: Option<&Bound<'_, PyAny>>) -> Result<ParamsInput> {
+    let Some(params) = params.filter(|p| !p.is_none()) else {
+        return Ok(ParamsInput::Defaults);
+    };
+    if let Ok(ring) = params.downcast::<Ring>() {
+        let ring = ring.get();
+        return Ok(ParamsInput::Full(
+            ring.model.params().clone(),
+            ring.attachment.clone(),
+        ));
+    }
+    if let Ok(dict) = params.downcast::<PyDict>() {
+        let value = params::to_toml("params", dict.as_any())?
+            .unwrap_or(toml::Value::Table(Default::default()));
+        let attachment = Attachment::json("params.json", &value)?;
+        return Ok(if dict.contains("geometry")? || dict.contains("spas")? {
+            ParamsInput::Full(params::from_toml("params", value)?, Some(attachment))
+        } else {
+            ParamsInput::Overrides(params::from_toml("params", value)?, attachment)
+        });
+    }
+    if params.is_instance_of::<PyString>() || params.hasattr("__fspath__")? {
+        let path: PathBuf = params.extract()?;
+        return Ok(ParamsInput::File(path));
+    }
+    Err(input(format!(
+        "params: expected None, a dict, a path to a TOML file or a Ring, got {}",
+        type_name(params)
+    )))
 }
 
 /// The `spas` argument: None or an integer of at least 1.

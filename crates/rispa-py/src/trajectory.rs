@@ -480,6 +480,7 @@ impl Trajectory {
                 },
                 "rispa.Trajectory.from_arrays",
             )
+            .map(|file| Trajectory { file })
         })
     }
 
