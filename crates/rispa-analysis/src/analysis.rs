@@ -236,6 +236,8 @@ fn series(reference: &Rows<'_>, measured: &Rows<'_>, spa: usize, start_ns: u64) 
     out
 }
 
+/// The statistics of one signal over `per_repeat` against `target`; a
+/// `moving` reference is tracked, a step's settling is timed.
 fn stats(
     per_repeat: &[Series],
     target: f64,
@@ -252,14 +254,7 @@ fn stats(
         let Some(&end) = s.times_secs.last() else {
             continue;
         };
-        let window: Vec<f64> = s
-            .times_secs
-            .iter()
-            .zip(&s.measured)
-            .filter(|(t, _)| **t >= end - options.final_window_secs - 1e-9)
-            .map(|(_, m)| *m)
-            .collect();
-        let final_value = window.iter().sum::<f64>() / window.len().max(1) as f64;
+        let final_value = final_value(s, end, options.final_window_secs);
         finals.push(final_value);
         errors.extend(s.measured.iter().zip(&s.reference).map(|(m, r)| m - r));
         for (t, m) in s.times_secs.iter().zip(&s.measured) {
@@ -269,38 +264,12 @@ fn stats(
                 .push(*m);
         }
         if !moving {
-            let last_reference = *s.reference.last().unwrap_or(&target);
-            let step = s
-                .reference
-                .iter()
-                .rposition(|&r| (r - last_reference).abs() > 1e-12)
-                .map_or(0, |k| k + 1);
-            // step ≤ len − 1: the last reference never differs from itself.
-            let step_time = s.times_secs[step];
-            let settle = |towards: f64| {
-                settling_time_secs(
-                    &s.times_secs,
-                    &s.measured,
-                    towards,
-                    step_time,
-                    options.settling_band,
-                )
-            };
-            if let Some(t) = settle(final_value) {
-                settling.push(t);
-            }
-            if let Some(t) = settle(last_reference) {
-                to_target.push(t);
-            }
+            let (to_final, to_last_reference) = settling_times(s, target, final_value, options);
+            settling.extend(to_final);
+            to_target.extend(to_last_reference);
         }
     }
-    let variances: Vec<f64> = by_tick
-        .values()
-        .filter(|v| v.len() >= 2)
-        .map(|v| std_dev(v).powi(2))
-        .collect();
-    let repeat_spread = (moving && !variances.is_empty())
-        .then(|| (variances.iter().sum::<f64>() / variances.len() as f64).sqrt());
+    let repeat_spread = repeat_spread(&by_tick, moving);
     let optional_median = |v: &[f64]| (!v.is_empty()).then(|| median(v));
     let final_median = median(&finals);
     let tracking_error_rms =
@@ -319,6 +288,59 @@ fn stats(
         repeat_spread,
         final_occlusion: finals,
     }
+}
+
+/// The mean measurement of `s` over the last `window_secs` before `end_secs`.
+fn final_value(s: &Series, end_secs: f64, window_secs: f64) -> f64 {
+    let window: Vec<f64> = s
+        .times_secs
+        .iter()
+        .zip(&s.measured)
+        .filter(|(t, _)| **t >= end_secs - window_secs - 1e-9)
+        .map(|(_, m)| *m)
+        .collect();
+    window.iter().sum::<f64>() / window.len().max(1) as f64
+}
+
+/// The settling times (s) of a step's series `s` after its last reference
+/// change: towards `final_value`, and towards the last reference (`target`
+/// where it has none); None where it does not settle.
+fn settling_times(
+    s: &Series,
+    target: f64,
+    final_value: f64,
+    options: &AnalysisOptions,
+) -> (Option<f64>, Option<f64>) {
+    let last_reference = *s.reference.last().unwrap_or(&target);
+    let step = s
+        .reference
+        .iter()
+        .rposition(|&r| (r - last_reference).abs() > 1e-12)
+        .map_or(0, |k| k + 1);
+    // step ≤ len − 1: the last reference never differs from itself.
+    let step_time = s.times_secs[step];
+    let settle = |towards: f64| {
+        settling_time_secs(
+            &s.times_secs,
+            &s.measured,
+            towards,
+            step_time,
+            options.settling_band,
+        )
+    };
+    (settle(final_value), settle(last_reference))
+}
+
+/// The RMS over ticks of the spread across repeats (ticks seen in two or more
+/// repeats), for a moving reference.
+fn repeat_spread(by_tick: &std::collections::BTreeMap<i64, Vec<f64>>, moving: bool) -> Option<f64> {
+    let variances: Vec<f64> = by_tick
+        .values()
+        .filter(|v| v.len() >= 2)
+        .map(|v| std_dev(v).powi(2))
+        .collect();
+    (moving && !variances.is_empty())
+        .then(|| (variances.iter().sum::<f64>() / variances.len() as f64).sqrt())
 }
 
 /// Where the measurement comes from, and whether it is the sensors.
@@ -356,69 +378,19 @@ fn spa_row(
     options: &AnalysisOptions,
 ) -> Option<SpaRow> {
     let has_truth = !recording.truth.is_empty();
-    let mut measured_series = Vec::new();
-    let mut truth_series = Vec::new();
-    let mut hold = Vec::new();
-    let mut lowest_command = f64::INFINITY;
-    let mut targets = Vec::new();
-    let mut lowest_reference = f64::INFINITY;
-    let mut moving = false;
+    let mut gathered = SpaSeries::default();
     for &repeat in repeats {
-        let reference = by_repeat(
-            &recording.reference,
-            |d| (d.repeat, d.phase),
-            |d| (&d.occlusion[..], None),
-            repeat,
-        );
-        let Some(&(start_ns, _, _)) = reference.first() else {
-            continue;
-        };
-        let measured = if use_sensors {
-            by_repeat(
-                &recording.sensors,
-                |d| (d.repeat, d.phase),
-                |d| (&d.occlusion[..], d.valid.as_deref()),
-                repeat,
-            )
-        } else {
-            by_repeat(
-                &recording.state,
-                |d| (d.repeat, d.phase),
-                |d| (&d.occlusion[..], None),
-                repeat,
-            )
-        };
-        let s = series(&reference, &measured, spa, start_ns);
-        if let (Some(&end), Some(&last)) = (s.times_secs.last(), s.reference.last()) {
-            moving |= s
-                .times_secs
-                .iter()
-                .zip(&s.reference)
-                .any(|(t, r)| *t >= end - options.final_window_secs && (r - last).abs() > 1e-9);
-            targets.push(last);
-            lowest_reference = s.reference.iter().copied().fold(lowest_reference, f64::min);
-        }
-        measured_series.push(s);
-        if has_truth {
-            let truth = by_repeat(
-                &recording.truth,
-                |d| (d.repeat, d.phase),
-                |d| (&d.occlusion[..], None),
-                repeat,
-            );
-            truth_series.push(series(&reference, &truth, spa, start_ns));
-        }
-        let commands: Vec<f64> = recording
-            .command
-            .iter()
-            .filter(|m| Phase::is_trajectory(m.data.phase) && m.data.repeat.unwrap_or(0) == repeat)
-            .map(|m| m.data.pressure_kpa[spa])
-            .collect();
-        if let Some(&last) = commands.last() {
-            hold.push(last);
-        }
-        lowest_command = commands.iter().copied().fold(lowest_command, f64::min);
+        gathered.add_repeat(recording, spa, repeat, use_sensors, options);
     }
+    let SpaSeries {
+        measured_series,
+        truth_series,
+        hold,
+        lowest_command,
+        targets,
+        lowest_reference,
+        moving,
+    } = gathered;
     if targets.is_empty() {
         return None;
     }
@@ -439,6 +411,116 @@ fn spa_row(
         measured: stats(&measured_series, target, moving, options),
         truth: has_truth.then(|| stats(&truth_series, target, moving, options)),
     })
+}
+
+/// One SPA's series and what its row needs of them, gathered repeat by repeat.
+struct SpaSeries {
+    /// The measurement against the reference, per repeat with a reference.
+    measured_series: Vec<Series>,
+    /// The mock rig's truth against the reference, likewise (when recorded).
+    truth_series: Vec<Series>,
+    /// The last command of each repeat (kPa).
+    hold: Vec<f64>,
+    /// The lowest command of any repeat (kPa).
+    lowest_command: f64,
+    /// The last reference of each repeat.
+    targets: Vec<f64>,
+    /// The lowest reference of any repeat.
+    lowest_reference: f64,
+    /// Whether the reference still moves in some repeat's final window.
+    moving: bool,
+}
+
+impl Default for SpaSeries {
+    fn default() -> Self {
+        SpaSeries {
+            measured_series: Vec::new(),
+            truth_series: Vec::new(),
+            hold: Vec::new(),
+            lowest_command: f64::INFINITY,
+            targets: Vec::new(),
+            lowest_reference: f64::INFINITY,
+            moving: false,
+        }
+    }
+}
+
+impl SpaSeries {
+    /// Adds SPA `spa`'s series of `repeat` (nothing when it has no reference).
+    fn add_repeat(
+        &mut self,
+        recording: &Recording,
+        spa: usize,
+        repeat: u32,
+        use_sensors: bool,
+        options: &AnalysisOptions,
+    ) {
+        let reference = by_repeat(
+            &recording.reference,
+            |d| (d.repeat, d.phase),
+            |d| (&d.occlusion[..], None),
+            repeat,
+        );
+        let Some(&(start_ns, _, _)) = reference.first() else {
+            return;
+        };
+        let measured = measured_rows(recording, repeat, use_sensors);
+        let s = series(&reference, &measured, spa, start_ns);
+        if let (Some(&end), Some(&last)) = (s.times_secs.last(), s.reference.last()) {
+            self.moving |= s
+                .times_secs
+                .iter()
+                .zip(&s.reference)
+                .any(|(t, r)| *t >= end - options.final_window_secs && (r - last).abs() > 1e-9);
+            self.targets.push(last);
+            self.lowest_reference = s
+                .reference
+                .iter()
+                .copied()
+                .fold(self.lowest_reference, f64::min);
+        }
+        self.measured_series.push(s);
+        if !recording.truth.is_empty() {
+            let truth = by_repeat(
+                &recording.truth,
+                |d| (d.repeat, d.phase),
+                |d| (&d.occlusion[..], None),
+                repeat,
+            );
+            self.truth_series
+                .push(series(&reference, &truth, spa, start_ns));
+        }
+        let commands: Vec<f64> = recording
+            .command
+            .iter()
+            .filter(|m| Phase::is_trajectory(m.data.phase) && m.data.repeat.unwrap_or(0) == repeat)
+            .map(|m| m.data.pressure_kpa[spa])
+            .collect();
+        if let Some(&last) = commands.last() {
+            self.hold.push(last);
+        }
+        self.lowest_command = commands.iter().copied().fold(self.lowest_command, f64::min);
+    }
+}
+
+/// The measured rows of `repeat`: the sensors' (with their validity), or the
+/// model state's.
+fn measured_rows(recording: &Recording, repeat: u32, use_sensors: bool) -> Rows<'_> {
+    if use_sensors {
+        by_repeat(
+            &recording.sensors,
+            |d| (d.repeat, d.phase),
+            |d| (&d.occlusion[..], d.valid.as_deref()),
+            repeat,
+        )
+    } else {
+        by_repeat(
+            &recording.state,
+            |d| (d.repeat, d.phase),
+            |d| (&d.occlusion[..], None),
+            repeat,
+        )
+    }
 }
 
 /// The repeats whose trajectory was recorded to its last tick, and how many

@@ -370,6 +370,10 @@ impl SensorModel {
 }
 
 /// Fits sensor `i`'s counts → occlusion map from (counts, reference occlusion) pairs.
+///
+/// # Errors
+/// [`Error::Calibration`] for fewer than 4 points, or counts that do not
+/// change with occlusion where the inverse-square law does not fit.
 fn fit_sensor(
     i: usize,
     counts: &[f64],
@@ -385,11 +389,31 @@ fn fit_sensor(
         });
     }
     let q_mm: Vec<f64> = occlusion.iter().map(|&o| o * lumen_radius_mm).collect();
+    if let Some((offset, s, d0, _)) = best_inverse_square(counts, &q_mm) {
+        let model = SensorModel::InverseSquare {
+            gain_counts_mm2: s * s,
+            offset_counts: offset,
+            distance_mm: d0,
+        };
+        let calibration = scored(model, counts, occlusion, lumen_radius_mm);
+        if calibration.rms_residual <= SENSOR_MODEL_TOLERANCE {
+            return Ok(calibration);
+        }
+    }
+    // The law does not fit: a monotone piecewise map (occlusion falls as counts rise).
+    let model = piecewise_sensor(i, counts, occlusion)?;
+    Ok(scored(model, counts, occlusion, lumen_radius_mm))
+}
+
+/// The best inverse-square law through (`counts`, `q_mm`) over the offsets
+/// below the fewest counts: `(offset, s, d0, sse)`, from a grid refined by
+/// golden section in the best cell; None where no offset fits.
+fn best_inverse_square(counts: &[f64], q_mm: &[f64]) -> Option<(f64, f64, f64, f64)> {
     let min_counts = counts.iter().copied().fold(f64::INFINITY, f64::min);
     let upper = min_counts - 1.0;
     let mut best: Option<(f64, f64, f64, f64)> = None; // (offset, s, d0, sse)
     let consider = |offset: f64, best: &mut Option<(f64, f64, f64, f64)>| {
-        if let Some((s, d0, sse)) = inverse_square_for_offset(counts, &q_mm, offset) {
+        if let Some((s, d0, sse)) = inverse_square_for_offset(counts, q_mm, offset) {
             if best.is_none_or(|b| sse < b.3) {
                 *best = Some((offset, s, d0, sse));
             }
@@ -406,7 +430,7 @@ fn fit_sensor(
             let (mut lo, mut hi) = ((offset - cell).max(0.0), (offset + cell).min(upper));
             let ratio = 0.5 * (5f64.sqrt() - 1.0);
             let sse =
-                |b: f64| inverse_square_for_offset(counts, &q_mm, b).map_or(f64::INFINITY, |r| r.2);
+                |b: f64| inverse_square_for_offset(counts, q_mm, b).map_or(f64::INFINITY, |r| r.2);
             for _ in 0..60 {
                 let (a, b) = (hi - ratio * (hi - lo), lo + ratio * (hi - lo));
                 if sse(a) < sse(b) {
@@ -418,31 +442,14 @@ fn fit_sensor(
             consider(0.5 * (lo + hi), &mut best);
         }
     }
-    let residuals = |model: &SensorModel| -> Vec<f64> {
-        counts
-            .iter()
-            .zip(occlusion)
-            .map(|(&c, &o)| model.occlusion(c, lumen_radius_mm) - o)
-            .collect()
-    };
-    if let Some((offset, s, d0, _)) = best {
-        let model = SensorModel::InverseSquare {
-            gain_counts_mm2: s * s,
-            offset_counts: offset,
-            distance_mm: d0,
-        };
-        let r = residuals(&model);
-        let rms_residual = rms(r.iter().copied());
-        if rms_residual <= SENSOR_MODEL_TOLERANCE {
-            return Ok(SensorCalibration {
-                model,
-                rms_residual,
-                max_residual: r.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
-                points: counts.len(),
-            });
-        }
-    }
-    // The law does not fit: a monotone piecewise map (occlusion falls as counts rise).
+    best
+}
+
+/// The monotone piecewise map of sensor `i` (occlusion falls as counts rise).
+///
+/// # Errors
+/// [`Error::Calibration`] for counts that do not change with occlusion.
+fn piecewise_sensor(i: usize, counts: &[f64], occlusion: &[f64]) -> Result<SensorModel> {
     let mut pairs: Vec<(f64, f64)> = counts
         .iter()
         .copied()
@@ -460,17 +467,30 @@ fn fit_sensor(
             ),
         });
     }
-    let model = SensorModel::Piecewise {
+    Ok(SensorModel::Piecewise {
         counts: xs,
         occlusion: ys.iter().map(|v| -v).collect(),
-    };
-    let r = residuals(&model);
-    Ok(SensorCalibration {
+    })
+}
+
+/// `model` with its residuals on (`counts`, `occlusion`).
+fn scored(
+    model: SensorModel,
+    counts: &[f64],
+    occlusion: &[f64],
+    lumen_radius_mm: f64,
+) -> SensorCalibration {
+    let r: Vec<f64> = counts
+        .iter()
+        .zip(occlusion)
+        .map(|(&c, &o)| model.occlusion(c, lumen_radius_mm) - o)
+        .collect();
+    SensorCalibration {
         rms_residual: rms(r.iter().copied()),
         max_residual: r.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
         model,
         points: counts.len(),
-    })
+    }
 }
 
 /// Fits a calibration to staircase points measured on `rig`.

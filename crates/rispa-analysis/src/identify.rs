@@ -60,7 +60,7 @@ use rispa_core::defaults;
 use rispa_core::params::{IndexedSpaOverrides, ParamOverrides, SpaOverrides, SpaParams};
 use rispa_core::static_map::PiecewiseMap;
 use rispa_core::units::{kpa_to_pa, pa_to_kpa};
-use rispa_mcap::{Recording, Sensors};
+use rispa_mcap::{Recording, Sensors, Stamped};
 use serde::{Deserialize, Serialize};
 
 use crate::calibration::{isotonic_increasing, strictly_increasing};
@@ -222,32 +222,7 @@ fn bad(message: impl Into<String>) -> Error {
 /// The segments of one recording, checked.
 fn segments_of(recording: &Recording, n: usize) -> Result<Vec<Segment>> {
     let name = recording.path.display().to_string();
-    // A staircase records the nominal sensor law while it runs and attaches
-    // the calibration fitted at its end: the counts through that calibration
-    // are the occlusion to learn from (for a replay they are what it wrote).
-    let calibration = recording
-        .attachments
-        .iter()
-        .find(|a| a.name == "calibration.json")
-        .map(|a| {
-            crate::calibration::Calibration::from_json_bytes(
-                &a.data,
-                &format!("{name}: its calibration.json"),
-            )
-        })
-        .transpose()?
-        .filter(|c| c.rig.n_channels == n);
-    let occlusion_of = |s: &Sensors| -> Vec<f64> {
-        match &calibration {
-            Some(c) if s.counts.len() == n => s
-                .counts
-                .iter()
-                .enumerate()
-                .map(|(i, &counts)| c.occlusion(i, f64::from(counts)))
-                .collect(),
-            _ => s.occlusion.clone(),
-        }
-    };
+    let calibration = attached_calibration(recording, &name, n)?;
     let mut repeats = recording.repeats();
     let has_repeats = !repeats.is_empty();
     if repeats.is_empty() {
@@ -267,68 +242,144 @@ fn segments_of(recording: &Recording, n: usize) -> Result<Vec<Segment>> {
             .iter()
             .filter(|m| of(m.data.repeat))
             .collect();
-        // Pair by timestamp: a tick writes its command and its sensors at the same time.
-        let mut j = 0;
-        let mut segment = Segment {
-            period_secs: 0.0,
-            holdout: holdout_possible && k % 2 == 1,
-            command_pa: Vec::new(),
-            feedback_pa: Vec::new(),
-            occlusion: Vec::new(),
-            valid: Vec::new(),
-        };
-        let mut times = Vec::new();
-        for c in &commands {
-            let t = c.timestamp.to_nanos();
-            while j < sensors.len() && sensors[j].timestamp.to_nanos() < t {
-                j += 1;
-            }
-            let Some(s) = sensors.get(j).filter(|s| s.timestamp.to_nanos() == t) else {
-                continue;
-            };
-            if c.data.pressure_kpa.len() != n
-                || s.data.occlusion.len() != n
-                || s.data.pressure_kpa.len() != n
-            {
-                return Err(bad(format!(
-                    "{name}: a tick with {} commands and {} sensor values for {n} SPAs",
-                    c.data.pressure_kpa.len(),
-                    s.data.occlusion.len()
-                )));
-            }
-            times.push(t);
-            segment
-                .command_pa
-                .push(c.data.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect());
-            segment
-                .feedback_pa
-                .push(s.data.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect());
-            segment.occlusion.push(occlusion_of(&s.data));
-            segment.valid.push(match &s.data.valid {
-                Some(v) if v.len() == n => v.clone(),
-                _ => vec![true; n],
-            });
-        }
+        let holdout = holdout_possible && k % 2 == 1;
+        let (mut segment, times) =
+            paired_ticks(&commands, &sensors, n, calibration.as_ref(), holdout, &name)?;
         if times.len() < 3 {
             continue;
         }
-        let mut steps: Vec<u64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-        steps.sort_unstable();
-        let period_ns = steps[steps.len() / 2];
-        if period_ns == 0
-            || times
-                .windows(2)
-                .any(|w| (w[1] - w[0]).abs_diff(period_ns) > period_ns / 5)
-        {
-            return Err(bad(format!(
-                "{name}: repeat {repeat} is not sampled at a fixed rate (ticks {} ms apart in the median); identify needs evenly spaced ticks",
-                period_ns as f64 * 1e-6
-            )));
-        }
+        let period_ns = fixed_period_ns(&times, &name, repeat)?;
         segment.period_secs = rispa_core::units::nanos_to_secs(period_ns);
         out.push(segment);
     }
     Ok(out)
+}
+
+/// The calibration attached to `recording` (named `name`), if it has one for
+/// `n` channels.
+///
+/// A staircase records the nominal sensor law while it runs and attaches the
+/// calibration fitted at its end: the counts through that calibration are the
+/// occlusion to learn from (for a replay they are what it wrote).
+///
+/// # Errors
+/// [`Error::Identify`] for an attachment that does not parse.
+fn attached_calibration(
+    recording: &Recording,
+    name: &str,
+    n: usize,
+) -> Result<Option<crate::calibration::Calibration>> {
+    Ok(recording
+        .attachments
+        .iter()
+        .find(|a| a.name == "calibration.json")
+        .map(|a| {
+            crate::calibration::Calibration::from_json_bytes(
+                &a.data,
+                &format!("{name}: its calibration.json"),
+            )
+        })
+        .transpose()?
+        .filter(|c| c.rig.n_channels == n))
+}
+
+/// The occlusion of `s`: its counts through `calibration` where there is one
+/// (and a count per SPA), else the occlusion it recorded.
+fn occlusion_of(
+    s: &Sensors,
+    calibration: Option<&crate::calibration::Calibration>,
+    n: usize,
+) -> Vec<f64> {
+    match calibration {
+        Some(c) if s.counts.len() == n => s
+            .counts
+            .iter()
+            .enumerate()
+            .map(|(i, &counts)| c.occlusion(i, f64::from(counts)))
+            .collect(),
+        _ => s.occlusion.clone(),
+    }
+}
+
+/// The ticks of one repeat, `commands` paired with `sensors` by timestamp (a
+/// tick writes both at the same time), and the ticks' times (ns); the
+/// segment's period is left 0.
+///
+/// # Errors
+/// [`Error::Identify`] for a tick without a value per SPA.
+fn paired_ticks(
+    commands: &[&Stamped<rispa_mcap::Command>],
+    sensors: &[&Stamped<Sensors>],
+    n: usize,
+    calibration: Option<&crate::calibration::Calibration>,
+    holdout: bool,
+    name: &str,
+) -> Result<(Segment, Vec<u64>)> {
+    let mut j = 0;
+    let mut segment = Segment {
+        period_secs: 0.0,
+        holdout,
+        command_pa: Vec::new(),
+        feedback_pa: Vec::new(),
+        occlusion: Vec::new(),
+        valid: Vec::new(),
+    };
+    let mut times = Vec::new();
+    for c in commands {
+        let t = c.timestamp.to_nanos();
+        while j < sensors.len() && sensors[j].timestamp.to_nanos() < t {
+            j += 1;
+        }
+        let Some(s) = sensors.get(j).filter(|s| s.timestamp.to_nanos() == t) else {
+            continue;
+        };
+        if c.data.pressure_kpa.len() != n
+            || s.data.occlusion.len() != n
+            || s.data.pressure_kpa.len() != n
+        {
+            return Err(bad(format!(
+                "{name}: a tick with {} commands and {} sensor values for {n} SPAs",
+                c.data.pressure_kpa.len(),
+                s.data.occlusion.len()
+            )));
+        }
+        times.push(t);
+        segment
+            .command_pa
+            .push(c.data.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect());
+        segment
+            .feedback_pa
+            .push(s.data.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect());
+        segment
+            .occlusion
+            .push(occlusion_of(&s.data, calibration, n));
+        segment.valid.push(match &s.data.valid {
+            Some(v) if v.len() == n => v.clone(),
+            _ => vec![true; n],
+        });
+    }
+    Ok((segment, times))
+}
+
+/// The median spacing of `times` (ns), checked to be a fixed rate.
+///
+/// # Errors
+/// [`Error::Identify`] for a zero median or a spacing more than 20 % off it.
+fn fixed_period_ns(times: &[u64], name: &str, repeat: u32) -> Result<u64> {
+    let mut steps: Vec<u64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_unstable();
+    let period_ns = steps[steps.len() / 2];
+    if period_ns == 0
+        || times
+            .windows(2)
+            .any(|w| (w[1] - w[0]).abs_diff(period_ns) > period_ns / 5)
+    {
+        return Err(bad(format!(
+            "{name}: repeat {repeat} is not sampled at a fixed rate (ticks {} ms apart in the median); identify needs evenly spaced ticks",
+            period_ns as f64 * 1e-6
+        )));
+    }
+    Ok(period_ns)
 }
 
 /// One plateau's point: pressure (Pa) and mean occlusion over its window.
@@ -452,6 +503,34 @@ fn simulate(segment: &Segment, i: usize, tau: f64, valve_tau: Option<f64>) -> Ve
     z
 }
 
+/// The `LeastSquaresProblem` of a fit in the one parameter `log_tau`
+/// ($\ln\tau$), through the problem's `residuals_at` and central differences.
+macro_rules! one_parameter_problem {
+    ($problem:ident) => {
+        impl LeastSquaresProblem<f64, Dyn, Dyn> for $problem<'_> {
+            type ResidualStorage = Owned<f64, Dyn>;
+            type JacobianStorage = Owned<f64, Dyn, Dyn>;
+            type ParameterStorage = Owned<f64, Dyn>;
+
+            fn set_params(&mut self, x: &DVector<f64>) {
+                self.log_tau = x[0];
+            }
+
+            fn params(&self) -> DVector<f64> {
+                DVector::from_element(1, self.log_tau)
+            }
+
+            fn residuals(&self) -> Option<DVector<f64>> {
+                Some(self.residuals_at(self.log_tau))
+            }
+
+            fn jacobian(&self) -> Option<DMatrix<f64>> {
+                Some(central_difference(|x| self.residuals_at(x), self.log_tau))
+            }
+        }
+    };
+}
+
 /// One SPA's dynamic fit: the output error of its estimation segments, in $\ln\tau$.
 struct DynamicProblem<'a> {
     segments: Vec<&'a Segment>,
@@ -480,27 +559,7 @@ impl DynamicProblem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for DynamicProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.log_tau = x[0];
-    }
-
-    fn params(&self) -> DVector<f64> {
-        DVector::from_element(1, self.log_tau)
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some(self.residuals_at(self.log_tau))
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        Some(central_difference(|x| self.residuals_at(x), self.log_tau))
-    }
-}
+one_parameter_problem!(DynamicProblem);
 
 /// The valve fit: command → feedback through a first-order lag, in $\ln\tau_v$.
 struct ValveProblem<'a> {
@@ -530,27 +589,7 @@ impl ValveProblem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for ValveProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.log_tau = x[0];
-    }
-
-    fn params(&self) -> DVector<f64> {
-        DVector::from_element(1, self.log_tau)
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some(self.residuals_at(self.log_tau))
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        Some(central_difference(|x| self.residuals_at(x), self.log_tau))
-    }
-}
+one_parameter_problem!(ValveProblem);
 
 /// The one-column Jacobian of `f` at `x` by central differences.
 fn central_difference(f: impl Fn(f64) -> DVector<f64>, x: f64) -> DMatrix<f64> {
@@ -656,6 +695,55 @@ fn prediction_fit(
 /// counts, too few plateaus in the linear region (a staircase too short), a
 /// fit that does not converge; [`Error::Options`] for bad options.
 pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<IdentifyReport> {
+    check_options(options)?;
+    let (first, n, segments) = gather_segments(recordings)?;
+    let estimation: Vec<&Segment> = segments.iter().filter(|s| !s.holdout).collect();
+    let held_out: Vec<&Segment> = segments.iter().filter(|s| s.holdout).collect();
+    let (validation, validation_text) = validation_set(&estimation, &held_out);
+    let lumen_radius_m = first
+        .ring
+        .as_ref()
+        .map_or(rispa_core::defaults::LUMEN_RADIUS_M, |r| r.lumen_radius_m);
+    let default_spa = SpaParams::paper(lumen_radius_m);
+    let mut spas = Vec::with_capacity(n);
+    for i in 0..n {
+        spas.push(identify_spa(
+            i,
+            &estimation,
+            &validation,
+            options,
+            lumen_radius_m,
+            &default_spa,
+        )?);
+    }
+    let fixed = fixed_parameters(&default_spa, &spas, &segments);
+    let params = param_overrides(&spas);
+    // The file must build into a valid ring, as generate --params will.
+    params.build(n, 0)?;
+    Ok(IdentifyReport {
+        recordings: recordings
+            .iter()
+            .map(|r| r.path.display().to_string())
+            .collect(),
+        n_spas: n,
+        options: options.clone(),
+        estimation_segments: estimation.len(),
+        validation_segments: held_out.len(),
+        validation: validation_text,
+        spas,
+        fixed,
+        params,
+        path: None,
+    })
+}
+
+/// Checks identify's options.
+///
+/// # Errors
+/// [`Error::Options`] unless plateau and window are positive with the window
+/// inside the plateau, the linear region's bound finite and at least two
+/// linear plateaus asked for.
+fn check_options(options: &IdentifyOptions) -> Result<()> {
     if !(options.plateau_secs > 0.0
         && options.window_secs > 0.0
         && options.window_secs <= options.plateau_secs
@@ -669,6 +757,15 @@ pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<I
             ),
         });
     }
+    Ok(())
+}
+
+/// The first recording, the SPA count and the segments of every recording.
+///
+/// # Errors
+/// [`Error::Identify`] for no recordings, one without commands or sensors,
+/// recordings of different SPA counts, and [`segments_of`]'s errors.
+fn gather_segments(recordings: &[Recording]) -> Result<(&Recording, usize, Vec<Segment>)> {
     let first = recordings
         .first()
         .ok_or_else(|| bad("no recordings given: give a calibration staircase (cal.staircase.mcap) and/or replay recordings"))?;
@@ -695,39 +792,38 @@ pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<I
         }
         segments.extend(segments_of(recording, n)?);
     }
-    let estimation: Vec<&Segment> = segments.iter().filter(|s| !s.holdout).collect();
-    let held_out: Vec<&Segment> = segments.iter().filter(|s| s.holdout).collect();
-    let (validation, validation_text) = if held_out.is_empty() {
+    Ok((first, n, segments))
+}
+
+/// The segments to validate on and what they are: the held-out repeats, or
+/// the estimation data where none was held out.
+fn validation_set<'a>(
+    estimation: &[&'a Segment],
+    held_out: &[&'a Segment],
+) -> (Vec<&'a Segment>, String) {
+    if held_out.is_empty() {
         (
-            estimation.clone(),
+            estimation.to_vec(),
             "the estimation data (no recording had two or more repeats to hold out)".to_string(),
         )
     } else {
         (
-            held_out.clone(),
+            held_out.to_vec(),
             format!(
                 "{} held-out repeats (the odd repeats of each recording)",
                 held_out.len()
             ),
         )
-    };
-    let lumen_radius_m = first
-        .ring
-        .as_ref()
-        .map_or(rispa_core::defaults::LUMEN_RADIUS_M, |r| r.lumen_radius_m);
-    let default_spa = SpaParams::paper(lumen_radius_m);
-    let mut spas = Vec::with_capacity(n);
-    for i in 0..n {
-        spas.push(identify_spa(
-            i,
-            &estimation,
-            &validation,
-            options,
-            lumen_radius_m,
-            &default_spa,
-        )?);
     }
-    let fixed = vec![
+}
+
+/// The parameters identify keeps at the model's defaults, and why.
+fn fixed_parameters(
+    default_spa: &SpaParams,
+    spas: &[SpaIdentification],
+    segments: &[Segment],
+) -> Vec<FixedParameter> {
+    vec![
         FixedParameter {
             name: "mass_kg".into(),
             value: default_spa.mass_kg,
@@ -742,8 +838,12 @@ pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<I
             value: default_spa.area_m2,
             reason: "pressure drives both the force g·p and, through it, the spring: the data show only g/k (the static gain), so g keeps the model's default and k = g/(G·R0) follows".into(),
         },
-    ];
-    let params = ParamOverrides {
+    ]
+}
+
+/// The identified SPAs as parameter overrides.
+fn param_overrides(spas: &[SpaIdentification]) -> ParamOverrides {
+    ParamOverrides {
         spa_override: spas
             .iter()
             .map(|s| IndexedSpaOverrides {
@@ -757,26 +857,15 @@ pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<I
             })
             .collect(),
         ..ParamOverrides::default()
-    };
-    // The file must build into a valid ring, as generate --params will.
-    params.build(n, 0)?;
-    Ok(IdentifyReport {
-        recordings: recordings
-            .iter()
-            .map(|r| r.path.display().to_string())
-            .collect(),
-        n_spas: n,
-        options: options.clone(),
-        estimation_segments: estimation.len(),
-        validation_segments: held_out.len(),
-        validation: validation_text,
-        spas,
-        fixed,
-        params,
-        path: None,
-    })
+    }
 }
 
+/// Identifies SPA `i`: its static map from the plateaus of `estimation`, its
+/// valve lag and time constant from the steps, each scored on `validation`.
+///
+/// # Errors
+/// [`Error::Identify`] for too few linear plateaus, an occlusion that does not
+/// rise with pressure, or a fit that does not converge.
 fn identify_spa(
     i: usize,
     estimation: &[&Segment],
@@ -789,56 +878,14 @@ fn identify_spa(
     for segment in estimation {
         plateaus(segment, i, options, &mut points);
     }
-    let linear: Vec<Plateau> = points
-        .iter()
-        .copied()
-        .filter(|p| p.pressure_pa >= options.linear_min_pressure_pa - 1.0)
-        .collect();
-    let distinct = {
-        let mut levels: Vec<f64> = linear.iter().map(|p| p.pressure_pa).collect();
-        levels.sort_by(f64::total_cmp);
-        levels.dedup_by(|a, b| (*a - *b).abs() < 100.0);
-        levels.len()
-    };
-    if distinct < options.min_linear_plateaus {
-        return Err(bad(format!(
-            "SPA {i}: {distinct} distinct plateaus (commands held ≥ {} s) at or above {:.0} kPa; the linear static map needs at least {} (a calibration staircase from rispa calibrate, e.g. --step-kpa 20, gives 8)",
-            options.plateau_secs,
-            pa_to_kpa(options.linear_min_pressure_pa),
-            options.min_linear_plateaus
-        )));
-    }
-    let mut linear = linear;
-    linear.sort_by(|a, b| a.pressure_pa.total_cmp(&b.pressure_pa));
-    let (rest, gain_per_kpa, se_rest, se_gain, linear_rms) = loop {
-        let x: Vec<f64> = linear.iter().map(|p| pa_to_kpa(p.pressure_pa)).collect();
-        let y: Vec<f64> = linear.iter().map(|p| p.occlusion).collect();
-        let fit = line_fit(&x, &y);
-        // The knee scatters from repeat to repeat: a lowest plateau that sits
-        // well below the line has begun to unfold, and leaves the linear fit.
-        let low = fit.0 + fit.1 * x[0] - y[0];
-        if linear.len() > options.min_linear_plateaus && low > 4.0 * fit.4.max(1e-4) {
-            linear.remove(0);
-            continue;
-        }
-        break fit;
-    };
+    let mut linear = linear_plateaus(&points, i, options)?;
+    let (rest, gain_per_kpa, se_rest, se_gain, linear_rms) = linear_fit(&mut linear, options);
     if !(gain_per_kpa > 0.0) {
         return Err(bad(format!(
             "SPA {i}: the occlusion does not rise with pressure on the plateaus (gain {gain_per_kpa:.5} per kPa); is the sensor watching its SPA?"
         )));
     }
-    // The nonlinear map: monotone through every plateau, equal pressures pooled.
-    points.sort_by(|a, b| a.pressure_pa.total_cmp(&b.pressure_pa));
-    let xs: Vec<f64> = points.iter().map(|p| p.pressure_pa).collect();
-    let iso = isotonic_increasing(&points.iter().map(|p| p.occlusion).collect::<Vec<_>>());
-    let (px, py) = strictly_increasing(&xs, &iso);
-    let (px, py) = dedup_pressures(px, py);
-    let piecewise = if px.len() >= 2 {
-        PiecewiseMap::new(px.clone(), py.clone()).ok()
-    } else {
-        None
-    };
+    let (px, py, piecewise) = nonlinear_map(points);
     let linear_map = OutputMap::Linear {
         rest,
         gain_per_pa: gain_per_kpa / kpa_to_pa(1.0),
@@ -846,23 +893,7 @@ fn identify_spa(
     let map = piecewise
         .clone()
         .map_or(linear_map.clone(), OutputMap::Piecewise);
-    let valve = match options.input {
-        InputSignal::Command => {
-            let (log_tau, se, _) = fit_one(
-                ValveProblem {
-                    segments: estimation.to_vec(),
-                    spa: i,
-                    log_tau: 0.03f64.ln(),
-                },
-                &format!("SPA {i} valve lag"),
-            )?;
-            Some(Estimate {
-                value: log_tau.exp(),
-                std_error: log_tau.exp() * se,
-            })
-        }
-        InputSignal::Feedback => None,
-    };
+    let valve = fit_valve(estimation, i, options.input)?;
     let valve_tau = valve.map(|v| v.value);
     // Samples at or above the lowest plateau the linear fit kept: the linear region.
     let min_occlusion = linear_map.occlusion(
@@ -870,25 +901,13 @@ fn identify_spa(
             .first()
             .map_or(options.linear_min_pressure_pa, |p| p.pressure_pa),
     );
-    let (log_tau, se, samples) = fit_one(
-        DynamicProblem {
-            segments: estimation.to_vec(),
-            spa: i,
-            map: &map,
-            valve_tau,
-            min_occlusion,
-            log_tau: 0.5f64.ln(),
-        },
-        &format!("SPA {i} time constant"),
-    )?;
-    let tau = log_tau.exp();
+    let (tau, se, samples) = fit_time_constant(estimation, i, &map, valve_tau, min_occlusion)?;
     let gain_per_pa = gain_per_kpa / kpa_to_pa(1.0);
     let stiffness_n_per_m = default_spa.area_m2 / (gain_per_pa * lumen_radius_m);
-    let default_map = OutputMap::Linear {
-        rest: default_spa.rest_displacement_m / lumen_radius_m,
-        gain_per_pa: default_spa.area_m2 / (default_spa.stiffness_n_per_m * lumen_radius_m),
+    let (default_map, default_tau) = default_model(default_spa, lumen_radius_m);
+    let fit = |map: &OutputMap, tau: f64, valve_tau: Option<f64>, input: InputSignal| {
+        prediction_fit(validation, i, map, tau, valve_tau, input)
     };
-    let default_tau = default_spa.damping_n_s_per_m / default_spa.stiffness_n_per_m;
     Ok(SpaIdentification {
         spa: i,
         linear_plateaus: linear.len(),
@@ -914,23 +933,139 @@ fn identify_spa(
         stiffness_n_per_m,
         damping_n_s_per_m: tau * stiffness_n_per_m,
         rest_displacement_m: rest * lumen_radius_m,
-        fit_percent: prediction_fit(validation, i, &map, tau, valve_tau, options.input),
-        fit_percent_linear: prediction_fit(
-            validation,
-            i,
-            &linear_map,
-            tau,
+        fit_percent: fit(&map, tau, valve_tau, options.input),
+        fit_percent_linear: fit(&linear_map, tau, valve_tau, options.input),
+        default_fit_percent: fit(&default_map, default_tau, None, InputSignal::Command),
+    })
+}
+
+/// SPA `i`'s time constant (s) through `map` and the valve lag, fitted in
+/// $\ln\tau$ on the samples at or above `min_occlusion`: (τ, the standard
+/// error of ln τ, the samples fitted).
+///
+/// # Errors
+/// [`fit_one`]'s.
+fn fit_time_constant(
+    estimation: &[&Segment],
+    i: usize,
+    map: &OutputMap,
+    valve_tau: Option<f64>,
+    min_occlusion: f64,
+) -> Result<(f64, f64, usize)> {
+    let (log_tau, se, samples) = fit_one(
+        DynamicProblem {
+            segments: estimation.to_vec(),
+            spa: i,
+            map,
             valve_tau,
-            options.input,
-        ),
-        default_fit_percent: prediction_fit(
-            validation,
-            i,
-            &default_map,
-            default_tau,
-            None,
-            InputSignal::Command,
-        ),
+            min_occlusion,
+            log_tau: 0.5f64.ln(),
+        },
+        &format!("SPA {i} time constant"),
+    )?;
+    Ok((log_tau.exp(), se, samples))
+}
+
+/// The model's default static map and time constant (s), to score the fit
+/// against.
+fn default_model(default_spa: &SpaParams, lumen_radius_m: f64) -> (OutputMap, f64) {
+    let default_map = OutputMap::Linear {
+        rest: default_spa.rest_displacement_m / lumen_radius_m,
+        gain_per_pa: default_spa.area_m2 / (default_spa.stiffness_n_per_m * lumen_radius_m),
+    };
+    let default_tau = default_spa.damping_n_s_per_m / default_spa.stiffness_n_per_m;
+    (default_map, default_tau)
+}
+
+/// SPA `i`'s plateaus in the linear region, in rising pressure.
+///
+/// # Errors
+/// [`Error::Identify`] for fewer distinct pressures (100 Pa apart) than
+/// `options.min_linear_plateaus`.
+fn linear_plateaus(
+    points: &[Plateau],
+    i: usize,
+    options: &IdentifyOptions,
+) -> Result<Vec<Plateau>> {
+    let mut linear: Vec<Plateau> = points
+        .iter()
+        .copied()
+        .filter(|p| p.pressure_pa >= options.linear_min_pressure_pa - 1.0)
+        .collect();
+    let distinct = {
+        let mut levels: Vec<f64> = linear.iter().map(|p| p.pressure_pa).collect();
+        levels.sort_by(f64::total_cmp);
+        levels.dedup_by(|a, b| (*a - *b).abs() < 100.0);
+        levels.len()
+    };
+    if distinct < options.min_linear_plateaus {
+        return Err(bad(format!(
+            "SPA {i}: {distinct} distinct plateaus (commands held ≥ {} s) at or above {:.0} kPa; the linear static map needs at least {} (a calibration staircase from rispa calibrate, e.g. --step-kpa 20, gives 8)",
+            options.plateau_secs,
+            pa_to_kpa(options.linear_min_pressure_pa),
+            options.min_linear_plateaus
+        )));
+    }
+    linear.sort_by(|a, b| a.pressure_pa.total_cmp(&b.pressure_pa));
+    Ok(linear)
+}
+
+/// The line through `linear` (occlusion on kPa): `line_fit`'s (rest, gain per
+/// kPa, their standard errors, RMS), after dropping low plateaus that have
+/// begun to unfold.
+fn linear_fit(linear: &mut Vec<Plateau>, options: &IdentifyOptions) -> (f64, f64, f64, f64, f64) {
+    loop {
+        let x: Vec<f64> = linear.iter().map(|p| pa_to_kpa(p.pressure_pa)).collect();
+        let y: Vec<f64> = linear.iter().map(|p| p.occlusion).collect();
+        let fit = line_fit(&x, &y);
+        // The knee scatters from repeat to repeat: a lowest plateau that sits
+        // well below the line has begun to unfold, and leaves the linear fit.
+        let low = fit.0 + fit.1 * x[0] - y[0];
+        if linear.len() > options.min_linear_plateaus && low > 4.0 * fit.4.max(1e-4) {
+            linear.remove(0);
+            continue;
+        }
+        break fit;
+    }
+}
+
+/// The nonlinear map through every plateau: monotone, equal pressures pooled;
+/// its pressures (Pa), occlusions and the map (where it has two points).
+fn nonlinear_map(mut points: Vec<Plateau>) -> (Vec<f64>, Vec<f64>, Option<PiecewiseMap>) {
+    points.sort_by(|a, b| a.pressure_pa.total_cmp(&b.pressure_pa));
+    let xs: Vec<f64> = points.iter().map(|p| p.pressure_pa).collect();
+    let iso = isotonic_increasing(&points.iter().map(|p| p.occlusion).collect::<Vec<_>>());
+    let (px, py) = strictly_increasing(&xs, &iso);
+    let (px, py) = dedup_pressures(px, py);
+    let piecewise = if px.len() >= 2 {
+        PiecewiseMap::new(px.clone(), py.clone()).ok()
+    } else {
+        None
+    };
+    (px, py, piecewise)
+}
+
+/// SPA `i`'s valve lag, fitted where the command drives the model.
+///
+/// # Errors
+/// [`fit_one`]'s.
+fn fit_valve(estimation: &[&Segment], i: usize, input: InputSignal) -> Result<Option<Estimate>> {
+    Ok(match input {
+        InputSignal::Command => {
+            let (log_tau, se, _) = fit_one(
+                ValveProblem {
+                    segments: estimation.to_vec(),
+                    spa: i,
+                    log_tau: 0.03f64.ln(),
+                },
+                &format!("SPA {i} valve lag"),
+            )?;
+            Some(Estimate {
+                value: log_tau.exp(),
+                std_error: log_tau.exp() * se,
+            })
+        }
+        InputSignal::Feedback => None,
     })
 }
 
