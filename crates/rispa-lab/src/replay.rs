@@ -99,67 +99,15 @@ impl ReplayPlan {
     /// a reference that does not pair up with the commands.
     pub fn from_recording(recording: &Recording) -> Result<Self> {
         let source = recording.path.display().to_string();
-        let bad = |why: String| Error::Trajectory {
-            message: format!("trajectory {source}: {why}"),
-        };
-        if recording.command.len() < 2 {
-            return Err(bad(format!(
-                "{} /rispa/command messages; a trajectory needs at least 2",
-                recording.command.len()
-            )));
-        }
-        if !recording.repeats().is_empty() {
-            return Err(bad(
-                "it is a rig recording (its messages carry `repeat`); replay a trajectory made by rispa generate".into(),
-            ));
-        }
-        let times = recording.times_secs(&recording.command);
-        let dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-        let mean_dt = (times[times.len() - 1] - times[0]) / dt.len() as f64;
-        if !(mean_dt > 0.0)
-            || dt
-                .iter()
-                .any(|d| (d - mean_dt).abs() > 0.01 * mean_dt + 1e-6)
-        {
-            return Err(bad(format!(
-                "its commands are not evenly spaced in time (mean interval {mean_dt:.6} s); replay needs a fixed rate"
-            )));
-        }
-        let rate_hz = 1.0 / mean_dt;
-        if !(0.1..=1000.0).contains(&rate_hz) {
-            return Err(bad(format!(
-                "command rate {rate_hz:.3} Hz; allowed 0.1 … 1000 Hz"
-            )));
-        }
+        let rate_hz = command_rate_hz(recording, &source)?;
         let n_spas = recording.n_spas.unwrap_or(0);
-        let reference_occlusion = if recording.reference.is_empty() {
-            Vec::new()
-        } else if recording.reference.len() == recording.command.len() {
-            recording
-                .reference
-                .iter()
-                .map(|m| m.data.occlusion.clone())
-                .collect()
-        } else {
-            return Err(bad(format!(
-                "{} reference messages for {} commands; they must pair up",
-                recording.reference.len(),
-                recording.command.len()
-            )));
-        };
+        let reference_occlusion = reference_rows(recording, &source)?;
         let metadata = recording
             .metadata
             .get(rispa_mcap::RISPA_METADATA)
             .cloned()
             .unwrap_or_default();
-        let params = metadata
-            .get("model_parameters")
-            .and_then(|text| serde_json::from_str::<RingParams>(text).ok())
-            .filter(|p| p.n_spas() == n_spas && p.validate().is_ok());
-        let params = match params {
-            Some(p) => p,
-            None => RingParams::paper(n_spas.max(1))?,
-        };
+        let params = source_params(&metadata, n_spas)?;
         Ok(Self {
             source,
             n_spas,
@@ -185,6 +133,94 @@ impl ReplayPlan {
     pub fn duration_secs(&self) -> f64 {
         self.pressure_pa.len().saturating_sub(1) as f64 / self.rate_hz
     }
+}
+
+/// The error of trajectory `source`: `why` it cannot be replayed.
+fn bad_trajectory(source: &str, why: String) -> Error {
+    Error::Trajectory {
+        message: format!("trajectory {source}: {why}"),
+    }
+}
+
+/// The command rate (Hz) of trajectory `recording` (named `source`).
+///
+/// # Errors
+/// [`Error::Trajectory`] for fewer than 2 commands, a rig recording, commands
+/// not evenly spaced in time, or a rate outside 0.1…1000 Hz.
+fn command_rate_hz(recording: &Recording, source: &str) -> Result<f64> {
+    let bad = |why: String| bad_trajectory(source, why);
+    if recording.command.len() < 2 {
+        return Err(bad(format!(
+            "{} /rispa/command messages; a trajectory needs at least 2",
+            recording.command.len()
+        )));
+    }
+    if !recording.repeats().is_empty() {
+        return Err(bad(
+            "it is a rig recording (its messages carry `repeat`); replay a trajectory made by rispa generate".into(),
+        ));
+    }
+    let times = recording.times_secs(&recording.command);
+    let dt: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let mean_dt = (times[times.len() - 1] - times[0]) / dt.len() as f64;
+    if !(mean_dt > 0.0)
+        || dt
+            .iter()
+            .any(|d| (d - mean_dt).abs() > 0.01 * mean_dt + 1e-6)
+    {
+        return Err(bad(format!(
+            "its commands are not evenly spaced in time (mean interval {mean_dt:.6} s); replay needs a fixed rate"
+        )));
+    }
+    let rate_hz = 1.0 / mean_dt;
+    if !(0.1..=1000.0).contains(&rate_hz) {
+        return Err(bad(format!(
+            "command rate {rate_hz:.3} Hz; allowed 0.1 … 1000 Hz"
+        )));
+    }
+    Ok(rate_hz)
+}
+
+/// The reference occlusion per command of `recording` (named `source`);
+/// empty if it has none.
+///
+/// # Errors
+/// [`Error::Trajectory`] for a reference that does not pair up with the commands.
+fn reference_rows(recording: &Recording, source: &str) -> Result<Vec<Vec<f64>>> {
+    if recording.reference.is_empty() {
+        Ok(Vec::new())
+    } else if recording.reference.len() == recording.command.len() {
+        Ok(recording
+            .reference
+            .iter()
+            .map(|m| m.data.occlusion.clone())
+            .collect())
+    } else {
+        Err(bad_trajectory(
+            source,
+            format!(
+                "{} reference messages for {} commands; they must pair up",
+                recording.reference.len(),
+                recording.command.len()
+            ),
+        ))
+    }
+}
+
+/// The model a trajectory of `n_spas` SPAs was generated with: its metadata's
+/// `model_parameters` where they are valid for it, else the paper's ring.
+///
+/// # Errors
+/// [`RingParams::paper`]'s.
+fn source_params(metadata: &BTreeMap<String, String>, n_spas: usize) -> Result<RingParams> {
+    let params = metadata
+        .get("model_parameters")
+        .and_then(|text| serde_json::from_str::<RingParams>(text).ok())
+        .filter(|p| p.n_spas() == n_spas && p.validate().is_ok());
+    Ok(match params {
+        Some(p) => p,
+        None => RingParams::paper(n_spas.max(1))?,
+    })
 }
 
 /// Open loop (the recorded pressures) or closed loop (online LQR on the sensors).

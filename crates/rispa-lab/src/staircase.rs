@@ -198,6 +198,36 @@ struct Staircase<'a, R: Rig> {
 }
 
 impl<R: Rig> Staircase<'_, R> {
+    /// Steps through `levels_pa`, `ticks` = (ticks per step, the tick that
+    /// samples) on `clock`, until the end, a stop request or a fault.
+    ///
+    /// # Errors
+    /// Rig and recording errors.
+    fn run(
+        &mut self,
+        clock: &mut LoopClock,
+        levels_pa: &[f64],
+        ticks: (u64, u64),
+        stop: &StopRequest,
+        mut progress: Option<&mut dyn FnMut(u64, u64)>,
+    ) -> Result<Option<Stop>> {
+        let (per_step, sample_tick) = ticks;
+        let total = per_step * levels_pa.len() as u64;
+        for g in 0..total {
+            let Some(time_secs) = clock.wait(stop) else {
+                return Ok(stop.requested().map(Stop::Signal));
+            };
+            let level_pa = levels_pa[(g / per_step) as usize];
+            if let Some(end) = self.tick(time_secs, level_pa, g % per_step == sample_tick)? {
+                return Ok(Some(end));
+            }
+            if let Some(progress) = progress.as_mut() {
+                progress(g + 1, total);
+            }
+        }
+        Ok(None)
+    }
+
     /// A fault: logged, the rig vented; the staircase stops.
     fn fault(&mut self, time_secs: f64, channel: usize, message: String) -> Result<Stop> {
         self.rig
@@ -355,39 +385,13 @@ pub fn calibrate<R: Rig>(
     options: &CalibrationOptions,
     stop: &StopRequest,
     recording: Option<&Path>,
-    mut progress: Option<&mut dyn FnMut(u64, u64)>,
+    progress: Option<&mut dyn FnMut(u64, u64)>,
 ) -> Result<CalibrationRun> {
-    let levels_pa = options.levels_pa()?;
-    options.pacing.check_rig(rig.simulated())?;
-    if rig.truth().is_none() {
-        return Err(Error::Options {
-            message: format!(
-                "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_analysis::calibration::fit",
-                rig.identity()
-            ),
-        });
-    }
+    let levels_pa = check_calibration(rig, options)?;
     let n = rig.n_channels();
-    for &level in &levels_pa {
-        rig.check(&vec![level; n]).or_else(|e| match e {
-            rispa_hw::Error::Vented { .. } => Ok(()),
-            other => Err(other),
-        })?;
-    }
     let identity = rig.identity();
-    let queue = listen(rig);
-    let recorder = match recording {
-        Some(path) => match start_staircase(path, &identity, options, queue) {
-            Ok(recorder) => Some(recorder),
-            Err(e) => {
-                rig.set_listener(None);
-                return Err(e);
-            }
-        },
-        None => None,
-    };
+    let recorder = open_staircase(rig, recording, &identity, options)?;
     let (per_step, sample_tick) = options.ticks_per_step();
-    let total = per_step * levels_pa.len() as u64;
     let mut clock = LoopClock::start(options.pacing, 1.0 / options.rate_hz);
     rig.rearm();
     let mut staircase = Staircase {
@@ -398,21 +402,13 @@ pub fn calibrate<R: Rig>(
         last_counts: vec![0; n],
         points: Vec::with_capacity(levels_pa.len()),
     };
-    let outcome: Result<Option<Stop>> = (|| {
-        for g in 0..total {
-            let Some(time_secs) = clock.wait(stop) else {
-                return Ok(stop.requested().map(Stop::Signal));
-            };
-            let level_pa = levels_pa[(g / per_step) as usize];
-            if let Some(end) = staircase.tick(time_secs, level_pa, g % per_step == sample_tick)? {
-                return Ok(Some(end));
-            }
-            if let Some(progress) = progress.as_mut() {
-                progress(g + 1, total);
-            }
-        }
-        Ok(None)
-    })();
+    let outcome = staircase.run(
+        &mut clock,
+        &levels_pa,
+        (per_step, sample_tick),
+        stop,
+        progress,
+    );
     let end_secs = clock.elapsed_secs();
     let Staircase {
         rig,
@@ -420,17 +416,7 @@ pub fn calibrate<R: Rig>(
         points,
         ..
     } = staircase;
-    let vent_reason = match &outcome {
-        Ok(None) => VentReason::Finished,
-        Ok(Some(Stop::Signal(signal))) => VentReason::Signal(signal_name(*signal)),
-        Ok(Some(Stop::Fault(f))) => VentReason::Error(format!("fault on SPA {}", f.channel)),
-        Err(e) => VentReason::Error(e.to_string()),
-    };
-    let vent_result = if rig.is_vented() && matches!(vent_reason, VentReason::Error(_)) {
-        Ok(())
-    } else {
-        rig.vent(vent_reason)
-    };
+    let vent_result = vent_after(rig, &outcome);
     let jitter = clock.jitter();
     let calibration = match &outcome {
         Ok(None) => Some(fit(
@@ -471,6 +457,75 @@ pub fn calibrate<R: Rig>(
         recording: recording_path,
         jitter,
     })
+}
+
+/// Checks the staircase before any valve moves: its levels (Pa), the pacing
+/// on this rig, a reference measurement, and every level in the valve range.
+///
+/// # Errors
+/// As [`calibrate`]'s, before any valve moves.
+fn check_calibration<R: Rig>(rig: &SafeRig<R>, options: &CalibrationOptions) -> Result<Vec<f64>> {
+    let levels_pa = options.levels_pa()?;
+    options.pacing.check_rig(rig.simulated())?;
+    if rig.truth().is_none() {
+        return Err(Error::Options {
+            message: format!(
+                "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_analysis::calibration::fit",
+                rig.identity()
+            ),
+        });
+    }
+    let n = rig.n_channels();
+    for &level in &levels_pa {
+        rig.check(&vec![level; n]).or_else(|e| match e {
+            rispa_hw::Error::Vented { .. } => Ok(()),
+            other => Err(other),
+        })?;
+    }
+    Ok(levels_pa)
+}
+
+/// Listens to `rig`'s safety events and, if `recording` is given, creates the
+/// staircase recording there (the listener is removed again if it fails).
+///
+/// # Errors
+/// The recording that cannot be created.
+fn open_staircase<R: Rig>(
+    rig: &mut SafeRig<R>,
+    recording: Option<&Path>,
+    identity: &rispa_core::identity::RigIdentity,
+    options: &CalibrationOptions,
+) -> Result<Option<Recorder>> {
+    let queue = listen(rig);
+    match recording {
+        Some(path) => match start_staircase(path, identity, options, queue) {
+            Ok(recorder) => Ok(Some(recorder)),
+            Err(e) => {
+                rig.set_listener(None);
+                Err(e)
+            }
+        },
+        None => Ok(None),
+    }
+}
+
+/// Vents `rig` after the staircase, saying why (unless an error already
+/// vented it).
+///
+/// # Errors
+/// The vent's.
+fn vent_after<R: Rig>(rig: &mut SafeRig<R>, outcome: &Result<Option<Stop>>) -> Result<()> {
+    let vent_reason = match outcome {
+        Ok(None) => VentReason::Finished,
+        Ok(Some(Stop::Signal(signal))) => VentReason::Signal(signal_name(*signal)),
+        Ok(Some(Stop::Fault(f))) => VentReason::Error(format!("fault on SPA {}", f.channel)),
+        Err(e) => VentReason::Error(e.to_string()),
+    };
+    if rig.is_vented() && matches!(vent_reason, VentReason::Error(_)) {
+        Ok(())
+    } else {
+        Ok(rig.vent(vent_reason)?)
+    }
 }
 
 /// Creates the staircase recording and writes its header.
