@@ -218,7 +218,7 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
             "rig.toml",
         ]),
         &out,
-        "`linux` feature",
+        "the linux feature",
     );
     assert_clean_failure(
         &replay(&["--rig", "i2c", "--rig-config", "rig.toml"], &traj),

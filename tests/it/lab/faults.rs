@@ -310,7 +310,7 @@ fn bad_input_is_refused_before_any_valve_moves_and_leaves_no_file() {
         &plan,
         None,
         &fast(1, ControlMode::OpenLoop),
-        "--speed max is allowed on the mock rig only",
+        "`speed` = max is allowed on the mock rig only",
     );
     // Zero repeats.
     let (mut rig, commands) = probe(5, SEED);
@@ -324,7 +324,7 @@ fn bad_input_is_refused_before_any_valve_moves_and_leaves_no_file() {
             pacing: Pacing::AsFastAsPossible,
             ..ReplayOptions::default()
         },
-        "--repeats 0",
+        "`repeats` = 0 is not allowed: give 1 … 10000",
     );
     // Truncated and foreign files are refused by the reader.
     let bytes = std::fs::read(&traj).unwrap();
