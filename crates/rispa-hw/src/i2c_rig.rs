@@ -72,7 +72,7 @@ pub trait Backend {
         Err(Error::Device {
             what: "GPIO line",
             path: format!("{chip} line {line}"),
-            message: "this backend has no GPIO lines (build with the `linux` feature, or use an expander pin)".into(),
+            message: "this backend has no GPIO lines (build with the linux feature, or use an expander pin)".into(),
         })
     }
 

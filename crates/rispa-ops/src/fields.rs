@@ -6,7 +6,28 @@
 //! keyword argument (`repeats = 0 is not allowed: …`), so that neither
 //! front end's spelling leaks into the other's messages.
 
-/// `message` with every `` `field` `` replaced by `name(field)`, and every
+/// The request fields library messages name (in backticks); other
+/// backticked words (a TOML key such as `` `topology` ``) stay as they are.
+pub const FIELDS: &[&str] = &[
+    "allow_overlap",
+    "allow_unprepared_dac",
+    "calibration",
+    "closed_loop",
+    "fault",
+    "final_window_secs",
+    "output",
+    "repeats",
+    "rest_secs",
+    "rig",
+    "rig_config",
+    "seed",
+    "settle_secs",
+    "sim",
+    "spas",
+    "speed",
+];
+
+/// `message` with every `` `field` `` of [`FIELDS`] replaced by `name(field)`, and every
 /// `` `field` = `` by `name(field)` followed by `assign` (`" "` for a flag
 /// and its value, `" = "` for a keyword).
 ///
@@ -27,7 +48,7 @@ pub fn render(message: &str, name: impl Fn(&str) -> String, assign: &str) -> Str
             break;
         };
         let field = &rest[start + 1..start + 1 + length];
-        if field.is_empty() || !field.chars().all(|c| c.is_ascii_lowercase() || c == '_') {
+        if !FIELDS.contains(&field) {
             // Not a field name: the backticks are the message's own.
             out.push_str(&rest[..start + 1]);
             rest = &rest[start + 1..];
@@ -73,5 +94,9 @@ mod tests {
         );
         assert_eq!(render("an odd ` here", flag, " "), "an odd ` here");
         assert_eq!(render("``", flag, " "), "``");
+        assert_eq!(
+            render("missing key `topology`: give `rig_config` = x", flag, " "),
+            "missing key `topology`: give --rig-config x"
+        );
     }
 }
