@@ -518,6 +518,7 @@ pub(crate) fn solve_tiny(m: &mut [[f64; 4]; 4], rhs: &mut [f64; 4], n: usize, fl
 /// factorization) moves the lower block's eigenvalues to the top:
 /// $T \leftarrow Q^\mathsf{T} T Q$, $Z \leftarrow Z Q$. The swap is rejected,
 /// leaving `t` and `z` untouched, if the new subdiagonal block is not negligible.
+#[allow(clippy::too_many_lines)] // numerical kernel: a Schur reordering step (Bai–Demmel block swap)
 pub(crate) fn swap_blocks(
     t: &mut DMatrix<f64>,
     z: &mut DMatrix<f64>,
