@@ -80,7 +80,7 @@ pub trait Rig {
     /// Sends one pressure set-point per channel (Pa).
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`](crate::Error::DimensionMismatch) when
+    /// [`Error::DimensionMismatch`] when
     /// `pressures_pa.len() != n_channels()`, else whatever the hardware reports.
     fn command_all(&mut self, pressures_pa: &[f64]) -> Result<()>;
 
