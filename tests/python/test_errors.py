@@ -196,3 +196,31 @@ def test_write_rejects_other_objects(tmp_path: Path) -> None:
     with raises_value_error("trajectory"):
         rispa.write(tmp_path / "x.mcap", {"time_secs": [0.0]})
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: rispa.generate_symmetric(0.8, integrator="euler"), 'integrator = "euler" is not allowed: give "auto", "exact" or "rk4"'),
+        (lambda: rispa.generate_symmetric(0.8, integrator=4), 'integrator: expected "auto", "exact" or "rk4", got int'),
+        (lambda: rispa.generate_symmetric(0.8, initial_occlusion=[0.2, 0.3]), "initial_occlusion: expected one value or one per SPA (5), got 2"),
+        (lambda: rispa.identify(["x.mcap"], input="torque"), 'input = "torque" is not allowed: give "command" or "feedback"'),
+        (lambda: rispa.replay("t.mcap", "r.mcap", repeats=-3), "repeats = -3 is not allowed: give 1 … 10000"),
+        (lambda: rispa.replay("t.mcap", "r.mcap", repeats=2**40), f"repeats = {2**40} is not allowed: give 1 … 10000"),
+    ],
+)
+def test_closed_choices_and_bounds_are_named_with_what_is_allowed(call, message: str) -> None:
+    """The choices' one table and the library's bounds, in Python's words."""
+    with pytest.raises(rispa.InvalidInputError) as info:
+        call()
+    assert str(info.value) == message
+
+
+def test_library_messages_name_keyword_arguments_not_flags(tmp_path) -> None:
+    """A message about a request field names the keyword (`calibration = …`), never a CLI flag."""
+    trajectory = rispa.generate_symmetric(0.6, duration_secs=1).write(tmp_path / "t.mcap")
+    with pytest.raises(rispa.InvalidInputError) as info:
+        rispa.replay(trajectory, tmp_path / "r.mcap", closed_loop=True)
+    text = str(info.value)
+    assert "(calibration = cal.json from rispa calibrate)" in text, text
+    assert "--" not in text and "`" not in text, text
