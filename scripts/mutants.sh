@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Mutation testing of named modules with cargo-mutants; the counts go into MUTANTS.md.
 #
-#   scripts/mutants.sh                  # the default modules: safety mock-vent analysis calibration
+#   scripts/mutants.sh                  # the default modules: safety mock-vent analysis calibration staircase
 #   scripts/mutants.sh safety analysis  # the named ones
 #   scripts/mutants.sh --list safety    # the mutants of a module, nothing built
 #   scripts/mutants.sh --table          # only rewrite MUTANTS.md from earlier runs
@@ -10,7 +10,7 @@
 #   MUTANTS_SHARD=0/8 scripts/mutants.sh calibration  # a sample: every 8th mutant
 #   MUTANTS_TIMEOUT=120 scripts/mutants.sh riccati-solvers  # a hung mutant's limit, in s
 #
-# Modules: safety, mock-vent, analysis, calibration, riccati-checks, riccati-solvers,
+# Modules: safety, mock-vent, analysis, calibration, staircase, riccati-checks, riccati-solvers,
 # discretize, simulate, mcap.
 # (safety and mock-vent together are the safety layer: two runs, as their
 # tests live in different targets.)
@@ -62,8 +62,8 @@ if ! command -v cargo-mutants >/dev/null 2>&1; then
     nice -n 5 cargo install cargo-mutants --locked
 fi
 
-all_modules=(safety mock-vent analysis calibration riccati-checks riccati-solvers discretize simulate mcap)
-default_modules=(safety mock-vent analysis calibration)
+all_modules=(safety mock-vent analysis calibration staircase riccati-checks riccati-solvers discretize simulate mcap)
+default_modules=(safety mock-vent analysis calibration staircase)
 
 # module_args NAME: sets `args` (what to mutate, which tests) and `what` (a description).
 module_args() {
@@ -76,7 +76,7 @@ module_args() {
                 -f crates/rispa-hw/src/drivers/valve.rs
                 --re 'safety\.rs:|vent'
                 -C --test=it
-                -- -- safe_rig:: sim_rig:: valve:: --skip sim_rig::replay_of)
+                -- -- safe_rig:: valve::)
             ;;
         mock-vent)
             what="the mock rig's vent (mock.rs vent_all)"
@@ -85,16 +85,22 @@ module_args() {
                 -- -- mock::tests::)
             ;;
         analysis)
-            what="the paper's tables from a recording (rispa-hw analysis.rs)"
-            args=(-p rispa-hw -f crates/rispa-hw/src/analysis.rs
+            what="the paper's tables from a recording (rispa-analysis analysis.rs)"
+            args=(-p rispa-analysis -f crates/rispa-analysis/src/analysis.rs
                 -C --lib
                 -- -- analysis::)
             ;;
         calibration)
-            what="staircase, fits, calibration files (rispa-hw calibration.rs)"
-            args=(-p rispa-hw -f crates/rispa-hw/src/calibration.rs
+            what="fits and calibration files (rispa-analysis calibration.rs)"
+            args=(-p rispa-analysis -f crates/rispa-analysis/src/calibration.rs
                 -C --lib
                 -- -- calibration::)
+            ;;
+        staircase)
+            what="the calibration staircase on a rig (rispa-lab staircase.rs)"
+            args=(-p rispa-lab -f crates/rispa-lab/src/staircase.rs
+                -C --lib
+                -- -- staircase::)
             ;;
         riccati-checks)
             what="the Riccati solvers' input and result checks (rispa-core riccati/checks.rs)"

@@ -26,28 +26,28 @@ MUTATIONS = [
         "                first_error.get_or_insert(e);\n",
         "            if let Err(e) = ch.valve.vent_on_channel(i) {\n"
         "                return Err(e);\n",
-        "cargo test -p rispa-hw --test it sim_rig::vent",
+        "cargo test --test it lab::sim_rig::vent",
     ),
     (
         "analysis::stats: the spread over repeats zeroed",
-        "crates/rispa-hw/src/analysis.rs",
+        "crates/rispa-analysis/src/analysis.rs",
         ".then(|| (variances.iter().sum::<f64>() / variances.len() as f64).sqrt());",
         ".then(|| 0.0);",
-        "cargo test -p rispa-hw --lib analysis::",
+        "cargo test -p rispa-analysis --lib analysis::",
     ),
     (
         "analysis::stats: the median settling time replaced by the last × 1.5",
-        "crates/rispa-hw/src/analysis.rs",
+        "crates/rispa-analysis/src/analysis.rs",
         "settling_time_secs: optional_median(&settling),",
         "settling_time_secs: settling.last().map(|t| t * 1.5),",
-        "cargo test -p rispa-hw --lib analysis::",
+        "cargo test -p rispa-analysis --lib analysis::",
     ),
     (
         "analysis::stats: the tracking deviation doubled",
-        "crates/rispa-hw/src/analysis.rs",
+        "crates/rispa-analysis/src/analysis.rs",
         "tracking_error_std: moving.then(|| std_dev(&errors)),",
         "tracking_error_std: moving.then(|| 2.0 * std_dev(&errors)),",
-        "cargo test -p rispa-hw --lib analysis::",
+        "cargo test -p rispa-analysis --lib analysis::",
     ),
 ]
 
