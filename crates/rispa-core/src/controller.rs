@@ -113,6 +113,23 @@ impl crate::choice::Choice for ControllerKind {
 
 crate::choice_traits!(ControllerKind);
 
+impl ControllerKind {
+    /// The kind a front end's text names (`finite_horizon` is taken for
+    /// `finite-horizon`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidController`] naming the text and every allowed name.
+    pub fn from_text(name: &str) -> Result<Self> {
+        use crate::choice::Choice;
+        Self::parse(&name.replace('_', "-")).map_err(|e| {
+            Error::InvalidController(format!(
+                "controller {name:?} is not known: give one of {}",
+                e.allowed.join(", ")
+            ))
+        })
+    }
+}
+
 /// Longest finite horizon (s).
 pub const HORIZON_MAX_SECS: f64 = 3600.0;
 
@@ -166,10 +183,23 @@ impl ControllerSpec {
         horizon_secs: Option<f64>,
         terminal_weight: Option<f64>,
     ) -> Result<Option<Self>> {
-        if name.is_none() && horizon_secs.is_none() && terminal_weight.is_none() {
+        let kind = name.map(ControllerKind::from_text).transpose()?;
+        Self::from_kind_options(kind, horizon_secs, terminal_weight)
+    }
+
+    /// [`ControllerSpec::from_options`] with the kind already parsed (a flag's value).
+    ///
+    /// # Errors
+    /// As [`ControllerSpec::from_kind`].
+    pub fn from_kind_options(
+        kind: Option<ControllerKind>,
+        horizon_secs: Option<f64>,
+        terminal_weight: Option<f64>,
+    ) -> Result<Option<Self>> {
+        if kind.is_none() && horizon_secs.is_none() && terminal_weight.is_none() {
             return Ok(None);
         }
-        Self::from_name(name.unwrap_or("lqr"), horizon_secs, terminal_weight).map(Some)
+        Self::from_kind(kind.unwrap_or_default(), horizon_secs, terminal_weight).map(Some)
     }
 
     /// The controller a front end names, with its options (None takes the
@@ -184,14 +214,11 @@ impl ControllerSpec {
         horizon_secs: Option<f64>,
         terminal_weight: Option<f64>,
     ) -> Result<Self> {
-        use crate::choice::Choice;
-        let kind = ControllerKind::parse(&name.replace('_', "-")).map_err(|e| {
-            Error::InvalidController(format!(
-                "controller {name:?} is not known: give one of {}",
-                e.allowed.join(", ")
-            ))
-        })?;
-        Self::from_kind(kind, horizon_secs, terminal_weight)
+        Self::from_kind(
+            ControllerKind::from_text(name)?,
+            horizon_secs,
+            terminal_weight,
+        )
     }
 
     /// The controller of `kind` with its options (None takes the documented defaults).

@@ -72,15 +72,11 @@ pub fn is_closed_output(error: &anyhow::Error) -> bool {
 pub fn controller_spec(
     args: &crate::cli::ControllerArgs,
 ) -> Result<Option<rispa_core::controller::ControllerSpec>> {
-    use rispa_core::controller::{ControllerKind, ControllerSpec};
-    if args.controller.is_none() && args.horizon_secs.is_none() && args.terminal_weight.is_none() {
-        return Ok(None);
-    }
-    Ok(Some(ControllerSpec::from_kind(
-        args.controller.unwrap_or(ControllerKind::Lqr),
+    Ok(rispa_core::controller::ControllerSpec::from_kind_options(
+        args.controller,
         args.horizon_secs,
         args.terminal_weight,
-    )?))
+    )?)
 }
 
 /// Parses an occlusion flag, naming the flag in the error.
