@@ -23,7 +23,7 @@ use rispa::core::scenario::Scenario;
 use rispa::core::simulate::SimulationOptions;
 use rispa::hw::pacing::{Pacing, StopRequest};
 use rispa::hw::{MockConfig, RigConfig, RigSpec};
-use rispa::lab::replay::ReplayPlan;
+use rispa::lab::replay::{Passes, ReplayPlan};
 use rispa::lab::staircase::CalibrationOptions;
 use rispa::mcap::Invocation;
 use rispa::ops::generate::{generate_trajectory, GenerateInputs};
@@ -91,8 +91,11 @@ fn make_seeds() -> Seeds {
 
     let recording_path = dir.path().join("run.mcap");
     Replay {
-        rest_secs: 0.1,
-        settle_secs: 0.1,
+        passes: Passes {
+            rest_secs: 0.1,
+            settle_secs: 0.1,
+            ..Passes::default()
+        },
         ..Replay::new(
             trajectory_path.clone(),
             recording_path.clone(),

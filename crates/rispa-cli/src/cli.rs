@@ -4,14 +4,16 @@
 use std::path::PathBuf;
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use rispa_analysis::identify::InputSignal;
 use rispa_core::choice::Choice;
 use rispa_core::controller::ControllerKind;
 use rispa_core::defaults;
 use rispa_core::simulate::Integrator;
+use rispa_figures::FigureKind;
 use rispa_hw::pacing::Pacing;
 use rispa_hw::RigKind;
+use rispa_ops::inputs::ParamsInput;
 use rispa_ops::rig::Template;
 
 /// clap's parser of a closed choice: its names, their help and aliases from
@@ -95,21 +97,6 @@ pub struct RecoverArgs {
     pub json: bool,
 }
 
-/// The figures `--kind` names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FigureArg {
-    /// Occlusion and pressure per SPA over time, reference dashed, clamps marked.
-    Trajectory,
-    /// Per SPA: median over repeats ± std, the truth, the reference, the simulation.
-    Recording,
-    /// The staircase, pressure → occlusion per SPA, counts → occlusion per sensor.
-    Calibration,
-    /// The ring's tips and lumen polygon at chosen times (--at-secs).
-    Shape,
-    /// The most SPAs that fit against occlusion (--tip-width-mm).
-    Design,
-}
-
 /// Figure size and PNG resolution, shared by plot and report.
 #[derive(Debug, Args)]
 pub struct FigureSizeArgs {
@@ -133,8 +120,8 @@ pub struct PlotArgs {
     #[arg(short = 'o', long)]
     pub output: PathBuf,
     /// The figure; default: trajectory, recording or calibration, from the first file.
-    #[arg(long, value_enum)]
-    pub kind: Option<FigureArg>,
+    #[arg(long, value_parser = choice::<FigureKind>())]
+    pub kind: Option<FigureKind>,
     /// Shape figures: times (s from the start) to draw the ring at, comma-separated.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub at_secs: Vec<f64>,
@@ -395,6 +382,30 @@ impl GenerateKind {
     }
 }
 
+/// The ring a model is built for: `generate` and `design` share these.
+#[derive(Debug, Args)]
+pub struct RingArgs {
+    /// Number of SPAs in the ring [default: the parameter file's; for generate, the
+    /// scenario's (one occlusion per SPA); else 5].
+    #[arg(long)]
+    pub spas: Option<usize>,
+    /// TOML file overriding default parameters and controller weights (SI units, see README).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Seed for anything random (the fabrication spread of the parameters).
+    #[arg(long, default_value_t = defaults::SEED)]
+    pub seed: u64,
+}
+
+impl RingArgs {
+    /// The parameters these flags name: the file, or the paper's defaults.
+    pub fn params_input(&self) -> ParamsInput {
+        self.params
+            .clone()
+            .map_or(ParamsInput::Defaults, ParamsInput::File)
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct CommonArgs {
     /// Output MCAP file.
@@ -406,16 +417,8 @@ pub struct CommonArgs {
     /// Output and control rate (Hz).
     #[arg(long, default_value_t = defaults::RATE_HZ, allow_negative_numbers = true)]
     pub rate_hz: f64,
-    /// Number of SPAs in the ring [default: the parameter file's, the scenario's
-    /// (one occlusion per SPA), else 5].
-    #[arg(long)]
-    pub spas: Option<usize>,
-    /// TOML file overriding default parameters and controller weights (SI units, see README).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Seed for anything random (the fabrication spread of the parameters).
-    #[arg(long, default_value_t = defaults::SEED)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub ring: RingArgs,
     /// Starting occlusion of every SPA (ratio or percentage); default: fully
     /// retracted at the lowest valve pressure for steps, the reference at t = 0 otherwise.
     #[arg(long, allow_hyphen_values = true)]
@@ -456,15 +459,8 @@ pub struct DesignArgs {
     /// Effective tip width of a bellows (mm).
     #[arg(long, allow_negative_numbers = true)]
     pub tip_width_mm: Option<f64>,
-    /// Number of SPAs for the LQR design [default: the parameter file's, else 5].
-    #[arg(long)]
-    pub spas: Option<usize>,
-    /// TOML file overriding default parameters and controller weights.
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    /// Seed for the fabrication spread.
-    #[arg(long, default_value_t = defaults::SEED)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub ring: RingArgs,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,

@@ -1,5 +1,6 @@
 //! One builder per figure kind: from the sources to a [`Figure`] (see the module docs of [`super`]).
 
+use rispa_core::choice::Choice;
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 

@@ -54,6 +54,7 @@ mod svg;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use rispa_core::choice::Choice;
 use rispa_mcap::output::{FileOutput, Output};
 use serde::{Deserialize, Serialize};
 
@@ -76,26 +77,35 @@ pub enum FigureKind {
     Design,
 }
 
-impl FigureKind {
-    /// Every kind, in the order of the docs.
-    pub const ALL: [FigureKind; 5] = [
-        FigureKind::Trajectory,
-        FigureKind::Recording,
-        FigureKind::Calibration,
-        FigureKind::Shape,
-        FigureKind::Design,
+impl Choice for FigureKind {
+    const WHAT: &'static str = "figure kind";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            Self::Trajectory,
+            "trajectory",
+            "Occlusion and pressure per SPA over time, reference dashed, clamps marked",
+        ),
+        (
+            Self::Recording,
+            "recording",
+            "Per SPA: median over repeats ± std, the truth, the reference, the simulation",
+        ),
+        (
+            Self::Calibration,
+            "calibration",
+            "The staircase, pressure → occlusion per SPA, counts → occlusion per sensor",
+        ),
+        (
+            Self::Shape,
+            "shape",
+            "The ring's tips and lumen polygon at chosen times",
+        ),
+        (
+            Self::Design,
+            "design",
+            "The most SPAs that fit against occlusion, per tip width",
+        ),
     ];
-
-    /// The kind's name, as `--kind` takes it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Trajectory => "trajectory",
-            Self::Recording => "recording",
-            Self::Calibration => "calibration",
-            Self::Shape => "shape",
-            Self::Design => "design",
-        }
-    }
 }
 
 impl std::fmt::Display for FigureKind {

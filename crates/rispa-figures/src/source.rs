@@ -1,5 +1,6 @@
 //! What a file given to `rispa plot` or `rispa report` is, and what it says about itself.
 
+use rispa_core::choice::Choice;
 use std::path::{Path, PathBuf};
 
 use rispa_core::params::RingParams;

@@ -270,19 +270,40 @@ pub fn repeats_refused(repeats: impl std::fmt::Display) -> Error {
     }
 }
 
-/// How to replay.
+/// How a replay passes through its trajectory: what a user chooses (the
+/// CLI's flags, Python's keywords and the ops request all carry this one
+/// struct, so a new choice of the replay is a field here).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ReplayOptions {
+pub struct Passes {
     /// Passes through the trajectory (each from the same start state).
     pub repeats: u32,
-    /// Real time, or as fast as possible (simulated rigs only).
-    pub pacing: Pacing,
     /// Open or closed loop.
     pub control: ControlMode,
     /// Vented rest before each repeat (s).
     pub rest_secs: f64,
     /// Hold at the start pressure before each repeat (s).
     pub settle_secs: f64,
+}
+
+impl Default for Passes {
+    /// One open-loop pass, 2 s rest, 3 s settle.
+    fn default() -> Self {
+        Self {
+            repeats: rispa_core::defaults::REPEATS,
+            control: ControlMode::OpenLoop,
+            rest_secs: rispa_core::defaults::REST_SECS,
+            settle_secs: rispa_core::defaults::SETTLE_SECS,
+        }
+    }
+}
+
+/// How to replay.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplayOptions {
+    /// The passes through the trajectory: repeats, control, rest and settle.
+    pub passes: Passes,
+    /// Real time, or as fast as possible (simulated rigs only).
+    pub pacing: Pacing,
     /// Fault detection.
     pub faults: FaultSettings,
     /// Closed loop: when sensors, valve feedback and the calibrated maps contradict each other.
@@ -297,11 +318,8 @@ impl Default for ReplayOptions {
     /// One open-loop pass in real time, 2 s rest, 3 s settle.
     fn default() -> Self {
         Self {
-            repeats: rispa_core::defaults::REPEATS,
+            passes: Passes::default(),
             pacing: Pacing::RealTime,
-            control: ControlMode::OpenLoop,
-            rest_secs: rispa_core::defaults::REST_SECS,
-            settle_secs: rispa_core::defaults::SETTLE_SECS,
             faults: FaultSettings::default(),
             consistency: ConsistencySettings::default(),
             invocation: Invocation::library(),
@@ -408,12 +426,12 @@ fn validate<R: Rig>(
     if let Some(calibration) = calibration {
         calibration.check_rig(&identity)?;
     }
-    if !REPEATS_RANGE.contains(&options.repeats) {
-        return Err(repeats_refused(options.repeats));
+    if !REPEATS_RANGE.contains(&options.passes.repeats) {
+        return Err(repeats_refused(options.passes.repeats));
     }
     for (name, value) in [
-        ("rest_secs", options.rest_secs),
-        ("settle_secs", options.settle_secs),
+        ("rest_secs", options.passes.rest_secs),
+        ("settle_secs", options.passes.settle_secs),
     ] {
         if !(value.is_finite() && (0.0..=3600.0).contains(&value)) {
             return Err(Error::Options {
@@ -433,7 +451,7 @@ fn validate<R: Rig>(
                 .into(),
         });
     }
-    if let ControlMode::ClosedLoop(_) = &options.control {
+    if let ControlMode::ClosedLoop(_) = &options.passes.control {
         if calibration.is_none() {
             return Err(Error::Options {
                 message: "closed loop needs a calibration of this rig (`calibration` = cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into(),
@@ -485,7 +503,7 @@ fn prepare<'a, R: Rig>(
     let period_secs = 1.0 / plan.rate_hz;
     let r0 = plan.params.geometry.lumen_radius_m;
     let limits = rig.limits();
-    let controller = match &options.control {
+    let controller = match &options.passes.control {
         ControlMode::OpenLoop => None,
         ControlMode::ClosedLoop(settings) => {
             let design = ClosedLoopDesign::new(&plan.params, period_secs, settings)?;
@@ -544,8 +562,8 @@ fn prepare<'a, R: Rig>(
         start_pa,
         hold_pa,
         reference_rate_m_per_s,
-        rest_ticks: (options.rest_secs * plan.rate_hz).round() as u64,
-        settle_ticks: (options.settle_secs * plan.rate_hz).round() as u64,
+        rest_ticks: (options.passes.rest_secs * plan.rate_hz).round() as u64,
+        settle_ticks: (options.passes.settle_secs * plan.rate_hz).round() as u64,
         model,
     })
 }
@@ -553,7 +571,7 @@ fn prepare<'a, R: Rig>(
 impl Prepared<'_> {
     /// Ticks in all, every phase of every repeat.
     fn total_ticks(&self) -> u64 {
-        u64::from(self.options.repeats)
+        u64::from(self.options.passes.repeats)
             * (self.rest_ticks + self.settle_ticks + self.plan.pressure_pa.len() as u64)
     }
 
@@ -566,13 +584,13 @@ impl Prepared<'_> {
         provenance.rate_hz = Some(plan.rate_hz);
         provenance.details = options.details.clone();
         provenance.detail_json("rig", identity)?;
-        provenance.detail("repeats", options.repeats);
+        provenance.detail("repeats", options.passes.repeats);
         provenance.detail("ticks_per_repeat", plan.pressure_pa.len());
         provenance.detail_json("pacing", &options.pacing)?;
-        provenance.detail("rest_secs", options.rest_secs);
-        provenance.detail("settle_secs", options.settle_secs);
+        provenance.detail("rest_secs", options.passes.rest_secs);
+        provenance.detail("settle_secs", options.passes.settle_secs);
         provenance.detail("source_trajectory", &plan.source);
-        provenance.detail_json("control", &options.control)?;
+        provenance.detail_json("control", &options.passes.control)?;
         if let Some(c) = &self.controller {
             provenance.detail_json("closed_loop_design", c.design())?;
         }
@@ -594,7 +612,7 @@ impl Prepared<'_> {
 
     /// The line that opens the recording's log.
     fn start_message(&self, identity: &RigIdentity) -> String {
-        let mode = match &self.options.control {
+        let mode = match &self.options.passes.control {
             ControlMode::ClosedLoop(settings) => match settings.controller {
                 ControllerSpec::Lqr => "closed loop (LQR with integral action on the sensor estimates, Kalman observer)".to_string(),
                 ControllerSpec::FiniteHorizon { horizon_secs, terminal_weight } => format!(
@@ -607,7 +625,7 @@ impl Prepared<'_> {
         format!(
             "start: replay of {} on the {identity}: {mode}, {} repeats of {} ticks at {} Hz, {}{}",
             self.plan.source,
-            self.options.repeats,
+            self.options.passes.repeats,
             self.plan.pressure_pa.len(),
             self.plan.rate_hz,
             match self.options.pacing {
@@ -723,7 +741,7 @@ pub fn replay<R: Rig>(
         run.recorder
             .event(0.0, EventKind::Start, None, start_message)?;
         run.rig.rearm();
-        for repeat in 0..options.repeats {
+        for repeat in 0..options.passes.repeats {
             if let Some(end) = run.repeat(repeat, &mut progress)? {
                 return Ok(Some(end));
             }
@@ -1093,7 +1111,7 @@ impl<R: Rig> Run<'_, R> {
                 &format!(
                     "repeat {repeat}: holding the start pressure [{}] kPa for {} s",
                     start_kpa.join(", "),
-                    self.prepared.options.settle_secs
+                    self.prepared.options.passes.settle_secs
                 ),
             )?;
         }

@@ -4,13 +4,10 @@ use std::path::PathBuf;
 
 use rispa_analysis::analysis::{analyze, AnalysisOptions};
 use rispa_analysis::calibration::Calibration;
-use rispa_core::defaults;
 use rispa_hw::pacing::JitterStats;
 use rispa_hw::RigSpec;
 use rispa_lab::faults::FaultRecord;
-use rispa_lab::replay::{
-    replay, ControlMode, ReplayOptions, ReplayPlan, ReplayProgress, ReplayStatus,
-};
+use rispa_lab::replay::{replay, Passes, ReplayOptions, ReplayPlan, ReplayProgress, ReplayStatus};
 use serde::Serialize;
 
 use crate::context::{Context, Progress, Status, Step};
@@ -27,14 +24,8 @@ pub struct Replay {
     pub rig: RigSpec,
     /// The rig's calibration file.
     pub calibration: Option<PathBuf>,
-    /// Passes through the trajectory, each from the same start.
-    pub repeats: u32,
-    /// Open loop (the recorded pressures) or closed loop (a controller on the sensors).
-    pub control: ControlMode,
-    /// Vented rest before each repeat (s).
-    pub rest_secs: f64,
-    /// Hold at the trajectory's start pressure before each repeat (s).
-    pub settle_secs: f64,
+    /// The passes: repeats, open or closed loop, rest and settle.
+    pub passes: Passes,
 }
 
 impl Replay {
@@ -45,10 +36,7 @@ impl Replay {
             output,
             rig,
             calibration: None,
-            repeats: defaults::REPEATS,
-            control: ControlMode::OpenLoop,
-            rest_secs: defaults::REST_SECS,
-            settle_secs: defaults::SETTLE_SECS,
+            passes: Passes::default(),
         }
     }
 
@@ -157,11 +145,8 @@ impl Replay {
     /// the rig and calibration file for the provenance.
     fn options(&self, context: &Context<'_>) -> ReplayOptions {
         let mut options = ReplayOptions {
-            repeats: self.repeats,
+            passes: self.passes.clone(),
             pacing: self.rig.pacing,
-            control: self.control.clone(),
-            rest_secs: self.rest_secs,
-            settle_secs: self.settle_secs,
             invocation: context.invocation.clone(),
             ..ReplayOptions::default()
         };

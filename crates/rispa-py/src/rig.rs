@@ -16,7 +16,7 @@ use rispa_analysis::identify::{IdentifyOptions, InputSignal};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::Pacing;
 use rispa_hw::{MockConfig, MockRig as HwMockRig, RigSpec, TwinConfig};
-use rispa_lab::replay::ControlMode;
+use rispa_lab::replay::{ControlMode, Passes};
 use rispa_lab::staircase::CalibrationOptions;
 use rispa_mcap::Invocation;
 use rispa_ops::{Analyze, Calibrate, Context, Identify, Replay, Status, Step};
@@ -283,8 +283,11 @@ pub fn replay<'py>(
         guarded(|| {
             let mut request = Replay {
                 calibration: calibration_path,
-                repeats,
-                control,
+                passes: Passes {
+                    repeats,
+                    control,
+                    ..Passes::default()
+                },
                 ..Replay::new(trajectory, output, rig_spec(rig, 1, seed, pacing)?)
             };
             if rig.is_none() {

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest, SIGINT};
 use rispa_hw::{MockConfig, MockRig, Result, Rig, RigIdentity, RigReading, SafeRig, ValveLimits};
-use rispa_lab::replay::{replay, ControlMode, ReplayOptions, ReplayPlan, ReplayStatus};
+use rispa_lab::replay::{replay, ControlMode, Passes, ReplayOptions, ReplayPlan, ReplayStatus};
 use rispa_mcap::{Command, TrajectoryWriter};
 
 use crate::lab::replay::{calibration, fast, trajectory, SEED};
@@ -320,7 +320,10 @@ fn bad_input_is_refused_before_any_valve_moves_and_leaves_no_file() {
         &plan,
         None,
         &ReplayOptions {
-            repeats: 0,
+            passes: Passes {
+                repeats: 0,
+                ..Passes::default()
+            },
             pacing: Pacing::AsFastAsPossible,
             ..ReplayOptions::default()
         },

@@ -15,6 +15,7 @@ use rispa_core::generate::{GenerateRequest, ParamsSource, RingSpec};
 use rispa_core::params::ParamOverrides;
 use rispa_core::scenario::Scenario;
 use rispa_hw::{MockConfig, MockRig, RigSpec, TwinConfig};
+use rispa_lab::replay::Passes;
 use rispa_lab::staircase::CalibrationOptions;
 use rispa_mcap::Invocation;
 use rispa_ops::generate::{generate_file, GenerateInputs};
@@ -73,7 +74,10 @@ fn open_loop_error(dir: &Path, twin: &TwinConfig, cal: &Path, trajectory: &Path)
     let output = trajectory.with_extension("run.mcap");
     Replay {
         calibration: Some(cal.to_path_buf()),
-        repeats: 2,
+        passes: Passes {
+            repeats: 2,
+            ..Passes::default()
+        },
         ..Replay::new(trajectory.to_path_buf(), output.clone(), rig(twin))
     }
     .run(&mut Context::new(Invocation::library()))

@@ -14,7 +14,7 @@ use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{simulate, SimulationOptions};
 use rispa_hw::pacing::{Pacing, StopRequest};
 use rispa_hw::{MockConfig, MockRig, SafeRig, ValveLimits};
-use rispa_lab::replay::{replay, ControlMode, ReplayOptions, ReplayPlan, ReplayReport};
+use rispa_lab::replay::{replay, ControlMode, Passes, ReplayOptions, ReplayPlan, ReplayReport};
 use rispa_lab::staircase::{calibrate, CalibrationOptions};
 use rispa_mcap::Phase;
 
@@ -80,9 +80,12 @@ pub fn trajectory(dir: &Path, occlusion: f64, calibration: Option<&Calibration>)
 
 pub fn fast(repeats: u32, control: ControlMode) -> ReplayOptions {
     ReplayOptions {
-        repeats,
+        passes: Passes {
+            repeats,
+            control,
+            ..Passes::default()
+        },
         pacing: Pacing::AsFastAsPossible,
-        control,
         ..ReplayOptions::default()
     }
 }
@@ -251,8 +254,8 @@ fn every_message_carries_its_repeat() {
     assert_eq!(report.ticks as usize, 3 * ticks);
     // Rest and settle are recorded too, tagged by phase; the reference only in the trajectory.
     let options = fast(3, ControlMode::OpenLoop);
-    let rest = (options.rest_secs * 20.0).round() as usize;
-    let settle = (options.settle_secs * 20.0).round() as usize;
+    let rest = (options.passes.rest_secs * 20.0).round() as usize;
+    let settle = (options.passes.settle_secs * 20.0).round() as usize;
     for repeat in 0..3 {
         let count = |tags: Vec<(Option<u32>, Option<Phase>)>, phase: Phase| {
             tags.iter()
@@ -331,8 +334,11 @@ fn a_real_time_replay_records_its_jitter() {
     plan.reference_occlusion.truncate(8);
     let out = dir.path().join("rt.mcap");
     let options = ReplayOptions {
-        rest_secs: 0.0,
-        settle_secs: 0.1,
+        passes: Passes {
+            rest_secs: 0.0,
+            settle_secs: 0.1,
+            ..Passes::default()
+        },
         ..ReplayOptions::default()
     };
     let mut rig = mock(SEED);

@@ -5,8 +5,7 @@ use rispa_analysis::calibration::ReferenceSource;
 use rispa_core::units::kpa_to_pa;
 use rispa_hw::pacing::signal_name;
 use rispa_lab::staircase::CalibrationOptions;
-use rispa_mcap::Invocation;
-use rispa_ops::{Calibrate, Context, Status, Step};
+use rispa_ops::{Calibrate, Status};
 
 use super::{percent, rig, Outcome};
 use crate::cli::CalibrateArgs;
@@ -22,16 +21,7 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
             ..CalibrationOptions::default()
         },
     };
-    let bar = rig::progress_bar(0, "calibrate");
-    let mut progress = |p: rispa_ops::Progress| {
-        bar.set_length(p.total);
-        bar.set_position(p.done);
-    };
-    let mut context = Context::new(Invocation::cli())
-        .with_stop(rig::stop_on_signals()?)
-        .with_progress(&mut progress);
-    let report = request.run(&mut context)?;
-    bar.finish_and_clear();
+    let report = rig::run_with_progress(&request, "calibrate", |_, _| {})?;
     let staircase = report.staircase_path.display();
     if let Status::Faulted { fault } = &report.status {
         eprintln!(

@@ -3,7 +3,6 @@
 use anyhow::Result;
 use rispa_core::design::tip_width_from_mm;
 use rispa_mcap::Invocation;
-use rispa_ops::inputs::ParamsInput;
 use rispa_ops::{Context, Design, Step};
 
 use super::{occlusion_flag, percent, print};
@@ -16,12 +15,9 @@ pub fn run(args: &DesignArgs) -> Result<()> {
     let report = Design {
         occlusion: occlusion_flag("occlusion", &args.occlusion)?,
         tip_width_m: args.tip_width_mm.map(tip_width_from_mm),
-        spas: args.spas,
-        params: args
-            .params
-            .clone()
-            .map_or(ParamsInput::Defaults, ParamsInput::File),
-        seed: args.seed,
+        spas: args.ring.spas,
+        params: args.ring.params_input(),
+        seed: args.ring.seed,
     }
     .run(&mut Context::new(Invocation::cli()))?;
     if args.json {

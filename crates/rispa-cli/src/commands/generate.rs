@@ -3,9 +3,7 @@
 use anyhow::{Context as _, Result};
 use rispa_core::scenario::Scenario;
 use rispa_core::simulate::SimulationOptions;
-use rispa_mcap::Invocation;
-use rispa_ops::inputs::ParamsInput;
-use rispa_ops::{Context, Destination, Generate, InitialOcclusion, ScenarioInput, Status, Step};
+use rispa_ops::{Destination, Generate, InitialOcclusion, ScenarioInput, Status};
 
 use super::{occlusion_flag, rig, Outcome};
 use crate::cli::{CommonArgs, GenerateKind};
@@ -13,18 +11,8 @@ use crate::cli::{CommonArgs, GenerateKind};
 pub fn run(kind: GenerateKind) -> Result<Outcome> {
     let common = kind.common();
     let request = request(scenario_of(&kind)?, common)?;
-    let bar = rig::progress_bar(0, "generate");
-    let mut progress = |p: rispa_ops::Progress| {
-        bar.set_length(p.total);
-        bar.set_position(p.done);
-    };
-    let mut context = Context::new(Invocation::cli())
-        .with_stop(rig::stop_on_signals()?)
-        .with_progress(&mut progress);
-    let report = request
-        .run(&mut context)
+    let report = rig::run_with_progress(&request, "generate", |_, _| {})
         .with_context(|| format!("cannot generate {}", common.output.display()))?;
-    bar.finish_and_clear();
     match (&report.status, &report.path) {
         (Status::Completed, Some(path)) => {
             eprintln!(
@@ -63,12 +51,9 @@ fn request(scenario: ScenarioInput, common: &CommonArgs) -> Result<Generate> {
         .transpose()?;
     Ok(Generate {
         scenario,
-        spas: common.spas,
-        params: common
-            .params
-            .clone()
-            .map_or(ParamsInput::Defaults, ParamsInput::File),
-        seed: common.seed,
+        spas: common.ring.spas,
+        params: common.ring.params_input(),
+        seed: common.ring.seed,
         simulation: SimulationOptions {
             rate_hz: common.rate_hz,
             duration_secs: common.duration_secs,

@@ -1,23 +1,12 @@
 //! `rispa plot`: a `PlotRequest` from the flags; prints what was written.
 
 use anyhow::Result;
-use rispa_figures::{FigureKind, PlotOptions};
+use rispa_figures::PlotOptions;
 use rispa_mcap::Invocation;
 use rispa_ops::{Context, Plot, Step};
 
 use super::print;
-use crate::cli::{FigureArg, FigureSizeArgs, PlotArgs};
-
-/// The figure kind a `--kind` value names.
-fn kind(arg: FigureArg) -> FigureKind {
-    match arg {
-        FigureArg::Trajectory => FigureKind::Trajectory,
-        FigureArg::Recording => FigureKind::Recording,
-        FigureArg::Calibration => FigureKind::Calibration,
-        FigureArg::Shape => FigureKind::Shape,
-        FigureArg::Design => FigureKind::Design,
-    }
-}
+use crate::cli::{FigureSizeArgs, PlotArgs};
 
 /// The drawing options of the size flags.
 pub fn options(size: &FigureSizeArgs) -> PlotOptions {
@@ -33,7 +22,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
     let request = Plot {
         inputs: args.files.clone(),
         output: args.output.clone(),
-        kind: args.kind.map(kind),
+        kind: args.kind,
         options: PlotOptions {
             times_secs: args.at_secs.clone(),
             tip_widths_mm: args.tip_width_mm.clone(),

@@ -2,9 +2,8 @@
 
 use anyhow::Result;
 use rispa_hw::pacing::signal_name;
-use rispa_lab::replay::ControlMode;
-use rispa_mcap::Invocation;
-use rispa_ops::{Context, Progress, Replay, Status, Step};
+use rispa_lab::replay::{ControlMode, Passes};
+use rispa_ops::{Replay, Status};
 
 use super::{rig, Outcome};
 use crate::cli::ReplayArgs;
@@ -18,25 +17,19 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
         output: args.output.clone(),
         rig: rig::spec(&args.rig)?,
         calibration: args.calibration.clone(),
-        repeats: args.repeats,
-        control,
-        rest_secs: args.rest_secs,
-        settle_secs: args.settle_secs,
+        passes: Passes {
+            repeats: args.repeats,
+            control,
+            rest_secs: args.rest_secs,
+            settle_secs: args.settle_secs,
+        },
     };
-    let bar = rig::progress_bar(0, "replay");
-    let mut progress = |p: Progress| {
-        bar.set_length(p.total);
-        bar.set_position(p.done);
+    let report = rig::run_with_progress(&request, "replay", |bar, p| {
         if p.done.is_multiple_of(20) {
             let repeat = p.repeat.unwrap_or(0);
             bar.set_message(format!("repeat {}/{}", repeat + 1, args.repeats));
         }
-    };
-    let mut context = Context::new(Invocation::cli())
-        .with_stop(rig::stop_on_signals()?)
-        .with_progress(&mut progress);
-    let report = request.run(&mut context)?;
-    bar.finish_and_clear();
+    })?;
     let path = report.path.display();
     match &report.status {
         Status::Completed => {

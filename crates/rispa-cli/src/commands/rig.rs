@@ -6,6 +6,8 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_hw::pacing::{StopRequest, SIGINT, SIGTERM};
 use rispa_hw::{MockConfig, RigSpec, StartOptions};
+use rispa_mcap::Invocation;
+use rispa_ops::{Context, Progress, Step};
 
 use crate::cli::RigArgs;
 
@@ -36,6 +38,28 @@ pub fn stop_on_signals() -> Result<StopRequest> {
             .map_err(|e| anyhow::anyhow!("cannot install the handler for signal {signal}: {e}"))?;
     }
     Ok(stop)
+}
+
+/// Runs `step` as the CLI runs every long step: Ctrl-C and SIGTERM stop it,
+/// and a progress bar labelled `what` follows it (`note` may add to the bar
+/// at each update, as replay's repeat counter does).
+pub fn run_with_progress<S: Step>(
+    step: &S,
+    what: &str,
+    mut note: impl FnMut(&ProgressBar, &Progress) + Send,
+) -> Result<S::Report> {
+    let bar = progress_bar(0, what);
+    let mut progress = |p: Progress| {
+        bar.set_length(p.total);
+        bar.set_position(p.done);
+        note(&bar, &p);
+    };
+    let mut context = Context::new(Invocation::cli())
+        .with_stop(stop_on_signals()?)
+        .with_progress(&mut progress);
+    let report = step.run(&mut context);
+    bar.finish_and_clear();
+    Ok(report?)
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.
