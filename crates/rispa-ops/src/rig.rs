@@ -44,6 +44,26 @@ pub enum RigBus {
     },
 }
 
+impl RigBus {
+    /// The bus a front end's switches name: simulated (with `faults` to
+    /// inject and the plant's `seed`) or the real one.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for faults on the real bus: they can only be injected
+    /// into the simulated one.
+    pub fn from_switches(simulated: bool, faults: Vec<String>, seed: u64) -> Result<Self> {
+        if simulated {
+            return Ok(Self::Simulated { faults, seed });
+        }
+        if !faults.is_empty() {
+            return Err(Error::Options {
+                message: "`fault` is for the simulated bus (`sim`); a real rig has its own".into(),
+            });
+        }
+        Ok(Self::Real)
+    }
+}
+
 /// `rig check` as a front end asks for it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigCheck {
@@ -189,6 +209,18 @@ fn no_real_bus() -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn faults_are_refused_on_the_real_bus_and_kept_on_the_simulated_one() {
+        let faults = vec!["missing:0x4a".to_string()];
+        let err = RigBus::from_switches(false, faults.clone(), 3).unwrap_err();
+        assert!(err.to_string().starts_with("`fault` is for the simulated bus"), "{err}");
+        assert_eq!(RigBus::from_switches(false, vec![], 3).unwrap(), RigBus::Real);
+        assert_eq!(
+            RigBus::from_switches(true, faults.clone(), 3).unwrap(),
+            RigBus::Simulated { faults, seed: 3 }
+        );
+    }
 
     #[test]
     fn the_template_choice_has_a_sound_table() {

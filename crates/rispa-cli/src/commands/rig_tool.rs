@@ -9,17 +9,11 @@ use crate::cli::{RigCommand, RigToolArgs};
 
 /// The bus the flags name.
 fn bus(args: &RigToolArgs) -> Result<RigBus> {
-    if !args.sim && !args.faults.is_empty() {
-        bail!("--fault is for the simulated bus (--sim); a real rig has its own");
-    }
-    Ok(if args.sim {
-        RigBus::Simulated {
-            faults: args.faults.clone(),
-            seed: args.seed,
-        }
-    } else {
-        RigBus::Real
-    })
+    Ok(RigBus::from_switches(
+        args.sim,
+        args.faults.clone(),
+        args.seed,
+    )?)
 }
 
 pub fn run(command: &RigCommand) -> Result<()> {
