@@ -35,7 +35,7 @@ True
 from __future__ import annotations
 
 import functools
-from typing import Any
+from typing import Any, Callable
 
 from . import _rispa
 from .results import (
@@ -58,9 +58,11 @@ from .results import (
     SpaRow,
     StaircasePoint,
     StaircaseSettings,
+    _Result,
 )
 from ._rispa import (
     FileError,
+    GenerateOptions,
     InvalidFileError,
     InvalidInputError,
     MissingFileError,
@@ -101,7 +103,7 @@ RingModel = Ring
 DEFAULTS = dict(_rispa.DEFAULTS)
 
 
-def _returning(result: type, native: Any) -> Any:
+def _returning(result: type[_Result], native: Callable[..., Any]) -> Callable[..., Any]:
     """`native` with its result wrapped in `result` (signature and docs kept)."""
 
     @functools.wraps(native)
@@ -116,7 +118,7 @@ calibrate = _returning(CalibrationResult, _rispa.calibrate)
 analyze = _returning(AnalysisResult, _rispa.analyze)
 identify = _returning(IdentifyResult, _rispa.identify)
 
-_GENERATORS = {
+_GENERATORS: dict[str, Callable[..., Trajectory]] = {
     "symmetric": generate_symmetric,
     "asymmetric": generate_asymmetric,
     "peristaltic": generate_peristaltic,
@@ -163,6 +165,7 @@ __all__ = [
     "FaultRecord",
     "FileError",
     "FixedParameter",
+    "GenerateOptions",
     "IdentifyOptions",
     "IdentifyResult",
     "MapPoints",

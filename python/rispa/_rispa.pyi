@@ -101,7 +101,7 @@ class Ring:
     ((10, 10), (10, 5))
     """
 
-    def __init__(self, spas: Optional[int] = None, params: _Params = None, seed: _Seed = 0) -> None:
+    def __new__(cls, spas: Optional[int] = None, params: _Params = None, seed: _Seed = 0) -> Ring:
         """A ring of soft pneumatic actuators (SPAs) and its linear model.
 
         Parameters
@@ -1205,6 +1205,47 @@ def max_spas_that_fit(
     >>> rispa.max_spas_that_fit(0.8, tip_width_mm=5.8)
     5
     """
+@final
+class GenerateOptions:
+    """..."""
+
+    def __new__(
+        cls,
+        *,
+        spas: Optional[int] = None,
+        duration_secs: Optional[float] = None,
+        rate_hz: Optional[float] = 20.0,
+        params: _Params = None,
+        seed: _Seed = 0,
+        initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
+        max_step_secs: Optional[float] = None,
+        integrator: Optional[str] = "auto",
+        allow_overlap: bool = False,
+        controller: Optional[str] = "lqr",
+        horizon_secs: Optional[float] = None,
+        terminal_weight: Optional[float] = None,
+        calibration: Optional[_Path] = None,
+    ) -> GenerateOptions: ...
+    def replace(
+        self,
+        *,
+        spas: Optional[int] = None,
+        duration_secs: Optional[float] = None,
+        rate_hz: Optional[float] = None,
+        params: _Params = None,
+        seed: _Seed = None,
+        initial_occlusion: Union[None, _Occlusion, Sequence[_Occlusion]] = None,
+        max_step_secs: Optional[float] = None,
+        integrator: Optional[str] = None,
+        allow_overlap: Optional[bool] = None,
+        controller: Optional[str] = None,
+        horizon_secs: Optional[float] = None,
+        terminal_weight: Optional[float] = None,
+        calibration: Optional[_Path] = None,
+    ) -> GenerateOptions: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def __eq__(self, other: object) -> bool: ...
+
 def generate_symmetric(
     occlusion: _Occlusion,
     *,
@@ -1221,6 +1262,7 @@ def generate_symmetric(
     horizon_secs: Optional[float] = None,
     terminal_weight: Optional[float] = None,
     calibration: Optional[_Path] = None,
+    options: Union[None, GenerateOptions, Mapping[str, Any]] = None,
 ) -> Trajectory:
     """Simulates every SPA stepping to one occlusion at t = 0 under the ring's LQR.
 
@@ -1300,6 +1342,7 @@ def generate_asymmetric(
     horizon_secs: Optional[float] = None,
     terminal_weight: Optional[float] = None,
     calibration: Optional[_Path] = None,
+    options: Union[None, GenerateOptions, Mapping[str, Any]] = None,
 ) -> Trajectory:
     """Simulates each SPA stepping to its own occlusion at t = 0.
 
@@ -1347,6 +1390,7 @@ def generate_peristaltic(
     horizon_secs: Optional[float] = None,
     terminal_weight: Optional[float] = None,
     calibration: Optional[_Path] = None,
+    options: Union[None, GenerateOptions, Mapping[str, Any]] = None,
 ) -> Trajectory:
     """Simulates the peristaltic wave: every SPA follows a raised cosine.
 
@@ -1398,6 +1442,7 @@ def generate_custom(
     horizon_secs: Optional[float] = None,
     terminal_weight: Optional[float] = None,
     calibration: Optional[_Path] = None,
+    options: Union[None, GenerateOptions, Mapping[str, Any]] = None,
 ) -> Trajectory:
     """Simulates piecewise-linear targets: row k of ``occlusions`` at ``times_secs[k]``.
 
@@ -1632,13 +1677,13 @@ class MockRig:
     InvalidInputError
         For a bad count, seed or fault.
     """
-    def __init__(
-        self,
+    def __new__(
+        cls,
         spas: int = 5,
         seed: int = 0,
         faults: Optional[Sequence[str]] = None,
         config: Union[_Path, dict[str, Any], None] = None,
-    ) -> None:
+    ) -> MockRig:
         """A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
 
         The object holds the configuration; every :func:`replay` or

@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, Mapping, Optional, Sequence, Union, cast
 
 import numpy as np
 
@@ -125,7 +125,8 @@ def _repeats(rec: Any) -> dict[str, Any]:
 
     def select(topic: Mapping[str, Any], r: int, start: float) -> np.ndarray:
         rep = topic.get("repeat", np.zeros(len(topic["time_secs"]), dtype=int))
-        return (rep == r) & (topic["time_secs"] >= start - 1e-9)
+        mask: np.ndarray = (rep == r) & (topic["time_secs"] >= start - 1e-9)
+        return mask
 
     runs = []
     for r in repeats:
@@ -231,8 +232,8 @@ def trajectory(obj: Any, *, title: Optional[str] = None) -> Any:
         bottom.plot(a["pressure_time_secs"], a["pressure_kpa"][:, i], color=_colour(i))
     top.plot([], [], color="k", ls="--", lw=1, label="reference")
     if a["clamped"] is not None and np.any(a["clamped"]):
-        k, i = np.nonzero(a["clamped"])
-        bottom.plot(a["pressure_time_secs"][k], a["pressure_kpa"][k, i], "x", color="#c81e1e", label="clamped")
+        samples, spas = np.nonzero(a["clamped"])
+        bottom.plot(a["pressure_time_secs"][samples], a["pressure_kpa"][samples, spas], "x", color="#c81e1e", label="clamped")
         bottom.legend(fontsize=8)
     top.set_ylabel("occlusion (%)")
     top.set_title(f"occlusion ({a['measured_on']})", fontsize=9)
@@ -327,7 +328,8 @@ def _load_calibration(cal: Any) -> Mapping[str, Any]:
         raise _invalid(f"{name}: not a calibration (no {', '.join(missing)})")
     if not data["points"]:
         raise _invalid(f"{name}: the calibration has no staircase points to plot")
-    return data
+    checked: Mapping[str, Any] = data
+    return checked
 
 
 #: Below this pressure the bellows fold (the paper's nonlinear region), as rispa analyze marks it.
@@ -338,8 +340,10 @@ def _sensor_occlusion(model: Mapping[str, Any], counts: np.ndarray, lumen_radius
     """The fitted counts → occlusion law of one sensor (see rispa_hw::calibration::SensorModel)."""
     if model["kind"] == "inverse_square":
         over = np.maximum(counts - model["offset_counts"], 0.5)
-        return (np.sqrt(model["gain_counts_mm2"] / over) - model["distance_mm"]) / lumen_radius_mm
-    return np.interp(counts, model["counts"], model["occlusion"])
+        fitted: np.ndarray = (np.sqrt(model["gain_counts_mm2"] / over) - model["distance_mm"]) / lumen_radius_mm
+        return fitted
+    tabled: np.ndarray = np.interp(counts, model["counts"], model["occlusion"])
+    return tabled
 
 
 def calibration(cal: Any, *, title: Optional[str] = None) -> Any:
@@ -467,7 +471,7 @@ def design(tip_width_mm: Union[None, float, Sequence[float]] = None, ring: Any =
     elif np.isscalar(tip_width_mm):
         widths = [tip_width_mm]
     else:
-        widths = list(tip_width_mm)
+        widths = list(cast("Sequence[float]", tip_width_mm))
     if ax is None:
         fig, ax = plt.subplots(figsize=(4.8, 3.6), constrained_layout=True)
     else:

@@ -33,9 +33,10 @@ class _Result:
         hints = typing.get_type_hints(cls)
         return cls(**{name: _convert(hints[name], value) for name, value in data.items()})
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The JSON form: plain dicts, lists, numbers and strings."""
-        return _plain(self)
+        plain: dict[str, Any] = _plain(self)
+        return plain
 
 
 def _convert(hint: Any, value: Any) -> Any:
@@ -365,7 +366,7 @@ class IdentifyResult(_Result):
     validation: str
     spas: Tuple[SpaIdentification, ...]
     fixed: Tuple[FixedParameter, ...]
-    params: dict
+    params: dict[str, Any]
     path: Optional[str]
 
 

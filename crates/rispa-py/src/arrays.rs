@@ -2,6 +2,7 @@
 //! library's `TrajectoryArrays` (which checks them and fills the state).
 
 use numpy::{PyArrayDyn, PyArrayMethods};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use rispa_core::trajectory::{Event, EventKind};
@@ -10,23 +11,52 @@ use rispa_mcap::TrajectoryFile;
 use rispa_ops::arrays::{Rows, TrajectoryArrays};
 
 use crate::convert::{self, float_array, optional_number, shape_text, type_name};
-use crate::errors::{guarded, input, Result};
+use crate::errors::{guarded, input, Error, Result};
 use crate::ring::ring_spec;
 
-/// The arguments of `Trajectory.from_arrays`.
+/// The optional keyword arguments of `Trajectory.from_arrays` and
+/// `write_trajectory`, in the order the signatures show them.
+const OPTIONAL: [&str; 9] = [
+    "occlusion",
+    "displacement_mm",
+    "velocity_mm_s",
+    "reference_displacement_mm",
+    "clamped",
+    "events",
+    "rate_hz",
+    "params",
+    "seed",
+];
+
+/// The arguments of `Trajectory.from_arrays`: the three arrays it needs and
+/// the optional keywords (each one of [`OPTIONAL`]; None is as left out).
 pub struct ArrayArgs<'a, 'py> {
     pub time_secs: &'a Bound<'py, PyAny>,
     pub reference_occlusion: &'a Bound<'py, PyAny>,
     pub pressure_kpa: &'a Bound<'py, PyAny>,
-    pub occlusion: Option<&'a Bound<'py, PyAny>>,
-    pub displacement_mm: Option<&'a Bound<'py, PyAny>>,
-    pub velocity_mm_s: Option<&'a Bound<'py, PyAny>>,
-    pub reference_displacement_mm: Option<&'a Bound<'py, PyAny>>,
-    pub clamped: Option<&'a Bound<'py, PyAny>>,
-    pub events: Option<&'a Bound<'py, PyAny>>,
-    pub rate_hz: Option<&'a Bound<'py, PyAny>>,
-    pub params: Option<&'a Bound<'py, PyAny>>,
-    pub seed: Option<&'a Bound<'py, PyAny>>,
+    pub keywords: Option<&'a Bound<'py, PyDict>>,
+}
+
+impl<'py> ArrayArgs<'_, 'py> {
+    /// The optional keyword `name`, None if it was not given (or was None).
+    fn get(&self, name: &str) -> Option<Bound<'py, PyAny>> {
+        let value = self.keywords?.get_item(name).ok().flatten();
+        value.filter(|v| !v.is_none())
+    }
+
+    /// The `TypeError` for a keyword that is not one of [`OPTIONAL`] (`call`
+    /// names the function, e.g. ``"rispa.write_trajectory"``).
+    fn check_names(&self, call: &str) -> Result<()> {
+        for key in self.keywords.into_iter().flat_map(|k| k.keys()) {
+            if !key.extract::<String>().is_ok_and(|k| OPTIONAL.contains(&k.as_str())) {
+                return Err(Error::Python(PyTypeError::new_err(format!(
+                    "{call}() got an unexpected keyword argument {}",
+                    key.repr()?
+                ))));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A 2-D float argument as rows (its shape is checked by the library).
@@ -53,6 +83,7 @@ fn optional_rows(name: &str, obj: Option<&Bound<'_, PyAny>>) -> Result<Option<Ro
 
 /// Builds the trajectory file the arrays describe (see `Trajectory.from_arrays`).
 pub fn from_arrays(py: Python<'_>, args: ArrayArgs<'_, '_>, call: &str) -> Result<TrajectoryFile> {
+    args.check_names(call)?;
     let times = float_array("time_secs", args.time_secs)?;
     if times.ndim() != 1 {
         return Err(input(format!(
@@ -67,26 +98,21 @@ pub fn from_arrays(py: Python<'_>, args: ArrayArgs<'_, '_>, call: &str) -> Resul
         time_secs: times.data,
         reference_occlusion,
         pressure_kpa: rows("pressure_kpa", args.pressure_kpa)?,
-        occlusion: optional_rows("occlusion", args.occlusion)?,
-        displacement_mm: optional_rows("displacement_mm", args.displacement_mm)?,
-        velocity_mm_s: optional_rows("velocity_mm_s", args.velocity_mm_s)?,
+        occlusion: optional_rows("occlusion", args.get("occlusion").as_ref())?,
+        displacement_mm: optional_rows("displacement_mm", args.get("displacement_mm").as_ref())?,
+        velocity_mm_s: optional_rows("velocity_mm_s", args.get("velocity_mm_s").as_ref())?,
         reference_displacement_mm: optional_rows(
             "reference_displacement_mm",
-            args.reference_displacement_mm,
+            args.get("reference_displacement_mm").as_ref(),
         )?,
         clamped: args
-            .clamped
-            .filter(|c| !c.is_none())
-            .map(|c| bool_rows("clamped", c, shape))
+            .get("clamped")
+            .map(|c| bool_rows("clamped", &c, shape))
             .transpose()?,
-        events: args
-            .events
-            .filter(|e| !e.is_none())
-            .map(events_arg)
-            .transpose()?,
-        rate_hz: optional_number("rate_hz", args.rate_hz)?,
+        events: args.get("events").map(|e| events_arg(&e)).transpose()?,
+        rate_hz: optional_number("rate_hz", args.get("rate_hz").as_ref())?,
     };
-    let (spec, _) = ring_spec(None, args.params, args.seed)?;
+    let (spec, _) = ring_spec(None, args.get("params").as_ref(), args.get("seed").as_ref())?;
     let invocation = Invocation::python(call);
     py.detach(|| guarded(|| Ok(arrays.build(&spec, invocation)?)))
 }

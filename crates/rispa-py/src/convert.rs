@@ -107,6 +107,30 @@ pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "object".to_string())
 }
 
+/// `numpy.asarray(obj, dtype=dtype)` as an array of `T` (`dtype` is its
+/// numpy name); a failure names `name` and says why.
+pub fn asarray<'py, T: numpy::Element>(
+    name: &str,
+    obj: &Bound<'py, PyAny>,
+    dtype: &str,
+) -> Result<Bound<'py, PyArrayDyn<T>>> {
+    let py = obj.py();
+    let numpy = py.import("numpy")?;
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", numpy.getattr(dtype)?)?;
+    numpy
+        .call_method("asarray", (obj,), Some(&kwargs))
+        .map_err(|err| {
+            input(format!(
+                "{name}: expected an array of numbers, got {} ({})",
+                type_name(obj),
+                err.value(py)
+            ))
+        })?
+        .downcast_into::<PyArrayDyn<T>>()
+        .map_err(|_| input(format!("{name}: could not be converted to a {dtype} array")))
+}
+
 /// Any array-like (list, tuple, numpy array, scalar) as float64; complex values
 /// and text are refused with a message that names `name`.
 pub fn float_array(name: &str, obj: &Bound<'_, PyAny>) -> Result<FloatArray> {
@@ -132,20 +156,7 @@ pub fn float_array(name: &str, obj: &Bound<'_, PyAny>) -> Result<FloatArray> {
             "{name}: complex values are not allowed, give real numbers"
         )));
     }
-    let kwargs = pyo3::types::PyDict::new(py);
-    kwargs.set_item("dtype", numpy.getattr("float64")?)?;
-    let array = numpy
-        .call_method("asarray", (obj,), Some(&kwargs))
-        .map_err(|err| {
-            input(format!(
-                "{name}: expected an array of numbers, got {} ({})",
-                type_name(obj),
-                err.value(py)
-            ))
-        })?;
-    let array = array
-        .downcast_into::<PyArrayDyn<f64>>()
-        .map_err(|_| input(format!("{name}: could not be converted to a float64 array")))?;
+    let array = asarray::<f64>(name, obj, "float64")?;
     let readonly = array.readonly();
     let view = readonly.as_array();
     Ok(FloatArray {

@@ -39,6 +39,25 @@ fn invalid_file(recording: &CoreRecording, why: String) -> Error {
     })
 }
 
+/// One topic's dict of arrays, filled a field at a time.
+struct Columns<'a, 'py, M> {
+    recording: &'a Recording,
+    topic: &'a str,
+    messages: &'a [Stamped<M>],
+    dict: Bound<'py, PyDict>,
+}
+
+impl<M> Columns<'_, '_, M> {
+    /// Adds `field`: its (N, n) array, one row per message.
+    fn put<T: Element + Copy>(&self, field: &str, get: impl Fn(&M) -> &[T]) -> Result<()> {
+        let rows = self
+            .recording
+            .rows(self.dict.py(), self.topic, field, self.messages, get)?;
+        self.dict.set_item(field, rows)?;
+        Ok(())
+    }
+}
+
 impl Recording {
     fn n(&self) -> usize {
         self.inner.n_spas.unwrap_or(0)
@@ -71,6 +90,24 @@ impl Recording {
                 .into_pyarray(py)
                 .into_any(),
         )
+    }
+
+    /// The dict of `topic` with the columns every topic shares (time_secs,
+    /// timestamp_ns and, if any message has them, repeat and phase); each
+    /// field is added with [`Columns::put`].
+    fn columns<'a, 'py, M>(
+        &'a self,
+        py: Python<'py>,
+        topic: &'a str,
+        messages: &'a [Stamped<M>],
+        tag: impl Fn(&M) -> (Option<u32>, Option<rispa_mcap::Phase>),
+    ) -> Result<Columns<'a, 'py, M>> {
+        Ok(Columns {
+            recording: self,
+            topic,
+            messages,
+            dict: self.base(py, messages, tag)?,
+        })
     }
 
     /// The columns every topic dict shares: time_secs, timestamp_ns and (if any) repeat.
@@ -109,30 +146,13 @@ impl Recording {
         topic: &str,
         messages: &[Stamped<rispa_mcap::State>],
     ) -> Result<Bound<'py, PyDict>> {
-        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
-        dict.set_item(
-            "occlusion",
-            self.rows(py, topic, "occlusion", messages, |m| &m.occlusion)?,
-        )?;
-        dict.set_item(
-            "displacement_mm",
-            self.rows(py, topic, "displacement_mm", messages, |m| {
-                &m.displacement_mm
-            })?,
-        )?;
-        dict.set_item(
-            "velocity_mm_s",
-            self.rows(py, topic, "velocity_mm_s", messages, |m| &m.velocity_mm_s)?,
-        )?;
-        dict.set_item(
-            "pressure_kpa",
-            self.rows(py, topic, "pressure_kpa", messages, |m| &m.pressure_kpa)?,
-        )?;
-        dict.set_item(
-            "clamped",
-            self.rows(py, topic, "clamped", messages, |m| &m.clamped)?,
-        )?;
-        Ok(dict)
+        let columns = self.columns(py, topic, messages, |m| (m.repeat, m.phase))?;
+        columns.put("occlusion", |m| &m.occlusion)?;
+        columns.put("displacement_mm", |m| &m.displacement_mm)?;
+        columns.put("velocity_mm_s", |m| &m.velocity_mm_s)?;
+        columns.put("pressure_kpa", |m| &m.pressure_kpa)?;
+        columns.put("clamped", |m| &m.clamped)?;
+        Ok(columns.dict)
     }
 }
 
@@ -239,33 +259,20 @@ impl Recording {
     #[getter]
     fn reference<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let messages = &self.inner.reference;
-        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
         let topic = "/rispa/reference";
-        dict.set_item(
-            "occlusion",
-            self.rows(py, topic, "occlusion", messages, |m| &m.occlusion)?,
-        )?;
-        dict.set_item(
-            "displacement_mm",
-            self.rows(py, topic, "displacement_mm", messages, |m| {
-                &m.displacement_mm
-            })?,
-        )?;
-        Ok(dict)
+        let columns = self.columns(py, topic, messages, |m| (m.repeat, m.phase))?;
+        columns.put("occlusion", |m| &m.occlusion)?;
+        columns.put("displacement_mm", |m| &m.displacement_mm)?;
+        Ok(columns.dict)
     }
 
     /// ``/rispa/command``: ``time_secs``, ``timestamp_ns``, ``pressure_kpa``.
     #[getter]
     fn command<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let messages = &self.inner.command;
-        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
-        dict.set_item(
-            "pressure_kpa",
-            self.rows(py, "/rispa/command", "pressure_kpa", messages, |m| {
-                &m.pressure_kpa
-            })?,
-        )?;
-        Ok(dict)
+        let columns = self.columns(py, "/rispa/command", messages, |m| (m.repeat, m.phase))?;
+        columns.put("pressure_kpa", |m| &m.pressure_kpa)?;
+        Ok(columns.dict)
     }
 
     /// ``/rispa/state``: ``time_secs``, ``timestamp_ns``, ``occlusion``,
@@ -287,19 +294,10 @@ impl Recording {
     fn sensors<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
         let messages = &self.inner.sensors;
         let topic = "/rispa/sensors";
-        let dict = self.base(py, messages, |m| (m.repeat, m.phase))?;
-        dict.set_item(
-            "counts",
-            self.rows(py, topic, "counts", messages, |m| &m.counts)?,
-        )?;
-        dict.set_item(
-            "occlusion",
-            self.rows(py, topic, "occlusion", messages, |m| &m.occlusion)?,
-        )?;
-        dict.set_item(
-            "pressure_kpa",
-            self.rows(py, topic, "pressure_kpa", messages, |m| &m.pressure_kpa)?,
-        )?;
+        let columns = self.columns(py, topic, messages, |m| (m.repeat, m.phase))?;
+        columns.put("counts", |m| &m.counts)?;
+        columns.put("occlusion", |m| &m.occlusion)?;
+        columns.put("pressure_kpa", |m| &m.pressure_kpa)?;
         // Absent `valid` means every reading was valid.
         let n = messages
             .first()
@@ -313,8 +311,8 @@ impl Recording {
                 .and_then(|v| v.get(i).copied())
                 .unwrap_or(true)
         });
-        dict.set_item("valid", valid.into_pyarray(py))?;
-        Ok(dict)
+        columns.dict.set_item("valid", valid.into_pyarray(py))?;
+        Ok(columns.dict)
     }
 
     /// ``/rispa/log`` lines as dicts: ``time_secs``, ``timestamp_ns``,
@@ -541,7 +539,7 @@ pub fn write(
 ///     The directory does not exist.
 #[pyfunction]
 #[pyo3(
-    signature = (path, time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=None, start_time_ns=None, metadata=None, attachments=None),
+    signature = (path, time_secs, reference_occlusion, pressure_kpa, *, start_time_ns=None, metadata=None, attachments=None, **keywords),
     text_signature = "(path, time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=0, start_time_ns=None, metadata=None, attachments=None)"
 )]
 #[allow(clippy::too_many_arguments)]
@@ -551,18 +549,10 @@ pub fn write_trajectory(
     time_secs: &Bound<'_, PyAny>,
     reference_occlusion: &Bound<'_, PyAny>,
     pressure_kpa: &Bound<'_, PyAny>,
-    occlusion: Option<&Bound<'_, PyAny>>,
-    displacement_mm: Option<&Bound<'_, PyAny>>,
-    velocity_mm_s: Option<&Bound<'_, PyAny>>,
-    reference_displacement_mm: Option<&Bound<'_, PyAny>>,
-    clamped: Option<&Bound<'_, PyAny>>,
-    events: Option<&Bound<'_, PyAny>>,
-    rate_hz: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
     start_time_ns: Option<&Bound<'_, PyAny>>,
     metadata: Option<&Bound<'_, PyAny>>,
     attachments: Option<&Bound<'_, PyAny>>,
+    keywords: Option<&Bound<'_, PyDict>>,
 ) -> Result<Option<PathBuf>> {
     let trajectory = guarded(|| {
         from_arrays(
@@ -571,15 +561,7 @@ pub fn write_trajectory(
                 time_secs,
                 reference_occlusion,
                 pressure_kpa,
-                occlusion,
-                displacement_mm,
-                velocity_mm_s,
-                reference_displacement_mm,
-                clamped,
-                events,
-                rate_hz,
-                params,
-                seed,
+                keywords,
             },
             "rispa.write_trajectory",
         )

@@ -5,117 +5,26 @@ use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
-use rispa_core::controller::ControllerSpec;
+use pyo3::types::PyDict;
 use rispa_core::defaults;
 use rispa_core::scenario::Scenario;
-use rispa_core::simulate::{Integrator, SimulationOptions};
 use rispa_mcap::Invocation;
-use rispa_ops::{Context, Destination, Generate, InitialOcclusion, ScenarioInput, Step};
+use rispa_ops::{Context, Step};
 
 use crate::convert::{self, float_array, optional_number};
 use crate::errors::{guarded, input, Error, Result};
-use crate::ring::spas_arg;
+use crate::options::{GenerateOptions, Shared};
 use crate::trajectory::{path_arg, Trajectory};
 
-/// The arguments every `generate_*` function shares.
-struct Common<'a, 'py> {
-    spas: Option<&'a Bound<'py, PyAny>>,
-    duration_secs: Option<&'a Bound<'py, PyAny>>,
-    rate_hz: Option<&'a Bound<'py, PyAny>>,
-    params: Option<&'a Bound<'py, PyAny>>,
-    seed: Option<&'a Bound<'py, PyAny>>,
-    initial_occlusion: Option<&'a Bound<'py, PyAny>>,
-    max_step_secs: Option<&'a Bound<'py, PyAny>>,
-    integrator: Option<&'a Bound<'py, PyAny>>,
-    allow_overlap: bool,
-    controller: Controller<'a, 'py>,
-    calibration: Option<&'a Bound<'py, PyAny>>,
-}
-
-/// The `controller`, `horizon_secs` and `terminal_weight` arguments.
-pub struct Controller<'a, 'py> {
-    pub name: Option<&'a Bound<'py, PyAny>>,
-    pub horizon_secs: Option<&'a Bound<'py, PyAny>>,
-    pub terminal_weight: Option<&'a Bound<'py, PyAny>>,
-}
-
-impl Controller<'_, '_> {
-    /// The controller named, or None when no argument was given.
-    pub fn spec(&self) -> Result<Option<ControllerSpec>> {
-        let name = match self.name.filter(|o| !o.is_none()) {
-            Some(obj) => Some(obj.extract::<String>().map_err(|_| {
-                input(format!(
-                    "controller: expected one of {}, got {}",
-                    convert::quoted_names::<rispa_core::controller::ControllerKind>()
-                        .replace(" or ", ", "),
-                    convert::type_name(obj)
-                ))
-            })?),
-            None => None,
-        };
-        let horizon_secs = optional_number("horizon_secs", self.horizon_secs)?;
-        let terminal_weight = optional_number("terminal_weight", self.terminal_weight)?;
-        Ok(ControllerSpec::from_options(
-            name.as_deref(),
-            horizon_secs,
-            terminal_weight,
-        )?)
-    }
-}
-
-/// Simulates `scenario` on the ring the common arguments describe.
-fn run_scenario(
-    py: Python<'_>,
-    scenario: Scenario,
-    call: &str,
-    common: Common<'_, '_>,
-) -> Result<Trajectory> {
-    let initial_occlusion = match common.initial_occlusion.filter(|o| !o.is_none()) {
-        Some(obj) => Some(initial_occlusion_arg(obj)?),
-        None => None,
-    };
-    let request = Generate {
-        scenario: ScenarioInput::Given(scenario),
-        spas: spas_arg(common.spas)?,
-        params: crate::ring::params_input(common.params)?,
-        seed: match common.seed.filter(|s| !s.is_none()) {
-            Some(seed) => convert::seed(seed)?,
-            None => defaults::SEED,
-        },
-        simulation: SimulationOptions {
-            rate_hz: optional_number("rate_hz", common.rate_hz)?.unwrap_or(defaults::RATE_HZ),
-            duration_secs: optional_number("duration_secs", common.duration_secs)?,
-            initial_occlusion: None,
-            max_step_secs: optional_number("max_step_secs", common.max_step_secs)?,
-            integrator: convert::choice("integrator", common.integrator, Integrator::Auto)?,
-        },
-        initial_occlusion,
-        calibration: common
-            .calibration
-            .filter(|o| !o.is_none())
-            .map(|obj| path_arg("calibration", obj))
-            .transpose()?,
-        allow_overlap: common.allow_overlap,
-        controller: common.controller.spec()?.unwrap_or_default(),
-        destination: Destination::Memory,
-    };
+/// Simulates `scenario` with the shared `options`.
+fn run_scenario(py: Python<'_>, scenario: Scenario, call: &str, options: Shared) -> Result<Trajectory> {
+    let request = options.request(scenario);
     let mut context = Context::new(Invocation::python(call));
     let report = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;
     let file = report
         .file
         .ok_or_else(|| Error::Internal("generate kept no trajectory in memory".into()))?;
     Ok(Trajectory { file })
-}
-
-/// The `initial_occlusion` argument: one occlusion, or one per SPA.
-fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
-    let is_scalar = obj.is_instance_of::<pyo3::types::PyString>() && !obj.to_string().contains(',')
-        || obj.extract::<f64>().is_ok();
-    Ok(if is_scalar {
-        InitialOcclusion::All(convert::occlusion("initial_occlusion", obj)?)
-    } else {
-        InitialOcclusion::PerSpa(convert::occlusion_list("initial_occlusion", obj)?)
-    })
 }
 
 /// Simulates every SPA stepping to one occlusion at t = 0 under the ring's LQR.
@@ -144,6 +53,11 @@ fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
 ///     Starting occlusion (at rest), one for all SPAs or one per SPA.
 /// max_step_secs : float, optional
 ///     Largest RK4 step (s); default chosen from the stability limit.
+/// integrator : {"auto", "exact", "rk4"}, optional
+///     How the plant advances between samples: ``"exact"`` (its
+///     zero-order-hold discretisation), ``"rk4"`` (sub-steps under
+///     ``max_step_secs``), or ``"auto"`` (default: exact for the linear
+///     model, RK4 with a calibration).
 /// allow_overlap : bool, optional
 ///     Accept targets at which neighbouring tips overlap (both deeper than
 ///     the largest occlusion at which the ring's tips fit side by side, the
@@ -160,6 +74,9 @@ fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
 ///     A calibration written by :func:`calibrate`: its per-SPA pressure →
 ///     occlusion maps replace the linear static map in the feed-forward and
 ///     the simulated plant; attached to the file.
+/// options : GenerateOptions or dict, optional
+///     The options above in one object, to reuse across calls; a keyword
+///     given as well replaces the option of that name.
 ///
 /// Returns
 /// -------
@@ -170,6 +87,9 @@ fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
 /// InvalidInputError
 ///     An occlusion outside 0..1 or not a number, a target the valves cannot
 ///     hold, ``spas`` below 1, a bad parameter (all name the argument).
+/// TypeError
+///     A keyword that is not an option, ``allow_overlap`` not a bool, or
+///     ``options`` neither a GenerateOptions nor a dict.
 /// SolverError
 ///     The LQR design or the simulation failed.
 ///
@@ -181,50 +101,22 @@ fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
 /// True
 #[pyfunction]
 #[pyo3(
-    signature = (occlusion, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(occlusion, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    signature = (occlusion, *, options=None, **keywords),
+    text_signature = "(occlusion, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None, options=None)"
 )]
-#[allow(clippy::too_many_arguments)]
 pub fn generate_symmetric(
     py: Python<'_>,
     occlusion: &Bound<'_, PyAny>,
-    spas: Option<&Bound<'_, PyAny>>,
-    duration_secs: Option<&Bound<'_, PyAny>>,
-    rate_hz: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
-    initial_occlusion: Option<&Bound<'_, PyAny>>,
-    max_step_secs: Option<&Bound<'_, PyAny>>,
-    integrator: Option<&Bound<'_, PyAny>>,
-    allow_overlap: bool,
-    controller: Option<&Bound<'_, PyAny>>,
-    horizon_secs: Option<&Bound<'_, PyAny>>,
-    terminal_weight: Option<&Bound<'_, PyAny>>,
-    calibration: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyAny>>,
+    keywords: Option<&Bound<'_, PyDict>>,
 ) -> Result<Trajectory> {
     let occlusion = convert::occlusion("occlusion", occlusion)?;
-    let common = Common {
-        spas,
-        duration_secs,
-        rate_hz,
-        params,
-        seed,
-        initial_occlusion,
-        max_step_secs,
-        integrator,
-        allow_overlap,
-        controller: Controller {
-            name: controller,
-            horizon_secs,
-            terminal_weight,
-        },
-        calibration,
-    };
+    let options = GenerateOptions::collect(py, "generate_symmetric()", options, keywords)?;
     run_scenario(
         py,
         Scenario::Symmetric { occlusion },
         "rispa.generate_symmetric",
-        common,
+        options,
     )
 }
 
@@ -240,7 +132,7 @@ pub fn generate_symmetric(
 ///     text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
 /// spas : int, optional
 ///     Number of SPAs; default ``len(occlusions)``.
-/// duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+/// duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration, options
 ///     As for :func:`generate_symmetric`.
 ///
 /// Returns
@@ -256,50 +148,22 @@ pub fn generate_symmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    signature = (occlusions, *, options=None, **keywords),
+    text_signature = "(occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None, options=None)"
 )]
-#[allow(clippy::too_many_arguments)]
 pub fn generate_asymmetric(
     py: Python<'_>,
     occlusions: &Bound<'_, PyAny>,
-    spas: Option<&Bound<'_, PyAny>>,
-    duration_secs: Option<&Bound<'_, PyAny>>,
-    rate_hz: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
-    initial_occlusion: Option<&Bound<'_, PyAny>>,
-    max_step_secs: Option<&Bound<'_, PyAny>>,
-    integrator: Option<&Bound<'_, PyAny>>,
-    allow_overlap: bool,
-    controller: Option<&Bound<'_, PyAny>>,
-    horizon_secs: Option<&Bound<'_, PyAny>>,
-    terminal_weight: Option<&Bound<'_, PyAny>>,
-    calibration: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyAny>>,
+    keywords: Option<&Bound<'_, PyDict>>,
 ) -> Result<Trajectory> {
     let occlusions = convert::occlusion_list("occlusions", occlusions)?;
-    let common = Common {
-        spas,
-        duration_secs,
-        rate_hz,
-        params,
-        seed,
-        initial_occlusion,
-        max_step_secs,
-        integrator,
-        allow_overlap,
-        controller: Controller {
-            name: controller,
-            horizon_secs,
-            terminal_weight,
-        },
-        calibration,
-    };
+    let options = GenerateOptions::collect(py, "generate_asymmetric()", options, keywords)?;
     run_scenario(
         py,
         Scenario::Asymmetric { occlusions },
         "rispa.generate_asymmetric",
-        common,
+        options,
     )
 }
 
@@ -320,7 +184,7 @@ pub fn generate_asymmetric(
 ///     Number of cycles; default 1.
 /// baseline : float or str, optional
 ///     Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
-/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration, options
 ///     As for :func:`generate_symmetric`; the default duration is
 ///     ``cycles * 60 / frequency_cpm`` seconds.
 ///
@@ -337,29 +201,17 @@ pub fn generate_asymmetric(
 ///     The LQR design or the simulation failed.
 #[pyfunction]
 #[pyo3(
-    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    signature = (amplitude, *, frequency_cpm=None, cycles=None, baseline=None, options=None, **keywords),
+    text_signature = "(amplitude, *, frequency_cpm=3.0, cycles=1.0, baseline=0.2, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None, options=None)"
 )]
-#[allow(clippy::too_many_arguments)]
 pub fn generate_peristaltic(
     py: Python<'_>,
     amplitude: &Bound<'_, PyAny>,
     frequency_cpm: Option<&Bound<'_, PyAny>>,
     cycles: Option<&Bound<'_, PyAny>>,
     baseline: Option<&Bound<'_, PyAny>>,
-    spas: Option<&Bound<'_, PyAny>>,
-    duration_secs: Option<&Bound<'_, PyAny>>,
-    rate_hz: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
-    initial_occlusion: Option<&Bound<'_, PyAny>>,
-    max_step_secs: Option<&Bound<'_, PyAny>>,
-    integrator: Option<&Bound<'_, PyAny>>,
-    allow_overlap: bool,
-    controller: Option<&Bound<'_, PyAny>>,
-    horizon_secs: Option<&Bound<'_, PyAny>>,
-    terminal_weight: Option<&Bound<'_, PyAny>>,
-    calibration: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyAny>>,
+    keywords: Option<&Bound<'_, PyDict>>,
 ) -> Result<Trajectory> {
     let amplitude = convert::occlusion("amplitude", amplitude)?;
     let baseline = match baseline.filter(|b| !b.is_none()) {
@@ -373,24 +225,8 @@ pub fn generate_peristaltic(
         cycles: optional_number("cycles", cycles)?.unwrap_or(defaults::WAVE_CYCLES),
         baseline,
     };
-    let common = Common {
-        spas,
-        duration_secs,
-        rate_hz,
-        params,
-        seed,
-        initial_occlusion,
-        max_step_secs,
-        integrator,
-        allow_overlap,
-        controller: Controller {
-            name: controller,
-            horizon_secs,
-            terminal_weight,
-        },
-        calibration,
-    };
-    run_scenario(py, scenario, "rispa.generate_peristaltic", common)
+    let options = GenerateOptions::collect(py, "generate_peristaltic()", options, keywords)?;
+    run_scenario(py, scenario, "rispa.generate_peristaltic", options)
 }
 
 /// Custom targets as (times, rows): checks shapes and values.
@@ -432,7 +268,7 @@ fn custom_targets(
 ///     Strictly increasing times (s) from 0, shape (k,).
 /// occlusions : array_like
 ///     Target occlusion ratio per SPA at each time, shape (k, n).
-/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+/// spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration, options
 ///     As for :func:`generate_symmetric`; the default ``spas`` is n and the
 ///     default duration the last time (10 s for a single row).
 ///
@@ -453,46 +289,18 @@ fn custom_targets(
 /// read_targets : reads such a table from a CSV file.
 #[pyfunction]
 #[pyo3(
-    signature = (times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=None, params=None, seed=None, initial_occlusion=None, max_step_secs=None, integrator=None, allow_overlap=false, controller=None, horizon_secs=None, terminal_weight=None, calibration=None),
-    text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None)"
+    signature = (times_secs, occlusions, *, options=None, **keywords),
+    text_signature = "(times_secs, occlusions, *, spas=None, duration_secs=None, rate_hz=20.0, params=None, seed=0, initial_occlusion=None, max_step_secs=None, integrator='auto', allow_overlap=False, controller='lqr', horizon_secs=None, terminal_weight=None, calibration=None, options=None)"
 )]
-#[allow(clippy::too_many_arguments)]
 pub fn generate_custom(
     py: Python<'_>,
     times_secs: &Bound<'_, PyAny>,
     occlusions: &Bound<'_, PyAny>,
-    spas: Option<&Bound<'_, PyAny>>,
-    duration_secs: Option<&Bound<'_, PyAny>>,
-    rate_hz: Option<&Bound<'_, PyAny>>,
-    params: Option<&Bound<'_, PyAny>>,
-    seed: Option<&Bound<'_, PyAny>>,
-    initial_occlusion: Option<&Bound<'_, PyAny>>,
-    max_step_secs: Option<&Bound<'_, PyAny>>,
-    integrator: Option<&Bound<'_, PyAny>>,
-    allow_overlap: bool,
-    controller: Option<&Bound<'_, PyAny>>,
-    horizon_secs: Option<&Bound<'_, PyAny>>,
-    terminal_weight: Option<&Bound<'_, PyAny>>,
-    calibration: Option<&Bound<'_, PyAny>>,
+    options: Option<&Bound<'_, PyAny>>,
+    keywords: Option<&Bound<'_, PyDict>>,
 ) -> Result<Trajectory> {
     let (times_secs, occlusions) = custom_targets(times_secs, occlusions)?;
-    let common = Common {
-        spas,
-        duration_secs,
-        rate_hz,
-        params,
-        seed,
-        initial_occlusion,
-        max_step_secs,
-        integrator,
-        allow_overlap,
-        controller: Controller {
-            name: controller,
-            horizon_secs,
-            terminal_weight,
-        },
-        calibration,
-    };
+    let options = GenerateOptions::collect(py, "generate_custom()", options, keywords)?;
     run_scenario(
         py,
         Scenario::Custom {
@@ -500,7 +308,7 @@ pub fn generate_custom(
             occlusions,
         },
         "rispa.generate_custom",
-        common,
+        options,
     )
 }
 

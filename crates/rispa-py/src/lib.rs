@@ -15,6 +15,7 @@ mod errors;
 mod file;
 mod generate;
 mod lyap;
+mod options;
 mod params;
 mod riccati;
 mod rig;
@@ -53,6 +54,7 @@ fn rispa_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(riccati::py_dlqr, m)?)?;
     m.add_function(wrap_pyfunction!(lyap::py_lyap, m)?)?;
     m.add_function(wrap_pyfunction!(lyap::py_dlyap, m)?)?;
+    m.add_class::<options::GenerateOptions>()?;
     m.add_function(wrap_pyfunction!(generate::generate_symmetric, m)?)?;
     m.add_function(wrap_pyfunction!(generate::generate_asymmetric, m)?)?;
     m.add_function(wrap_pyfunction!(generate::generate_peristaltic, m)?)?;

@@ -1,5 +1,6 @@
 //! `rispa.lyap` and `rispa.dlyap` with python-control's signatures.
 
+use nalgebra::DMatrix;
 use pyo3::prelude::*;
 
 use crate::convert::{matrix_to_numpy, type_name};
@@ -31,12 +32,12 @@ fn check_method(method: Option<&Bound<'_, PyAny>>) -> Result<()> {
 /// or Q and C (Sylvester).
 enum Equation {
     Lyapunov {
-        q: nalgebra::DMatrix<f64>,
-        e: Option<nalgebra::DMatrix<f64>>,
+        q: DMatrix<f64>,
+        e: Option<DMatrix<f64>>,
     },
     Sylvester {
-        q: nalgebra::DMatrix<f64>,
-        c: nalgebra::DMatrix<f64>,
+        q: DMatrix<f64>,
+        c: DMatrix<f64>,
     },
 }
 
@@ -65,6 +66,59 @@ fn equation(
             let c = shaped("C", c, n, Some(m), &format!("(A is {n}×{n}, Q is {m}×{m})"))?;
             Ok(Equation::Sylvester { q, c })
         }
+    }
+}
+
+/// Continuous (`lyap`) or discrete (`dlyap`) time: the only difference
+/// between the two functions is which solver takes the checked equation.
+#[derive(Clone, Copy)]
+enum Time {
+    Continuous,
+    Discrete,
+}
+
+impl Time {
+    /// Solves `equation` with the solver of this time base.
+    fn solve(self, a: &DMatrix<f64>, equation: Equation) -> rispa_core::Result<DMatrix<f64>> {
+        match (self, equation) {
+            (Time::Continuous, Equation::Lyapunov { q, e }) => {
+                lyapunov::lyap_generalized(a, &q, e.as_ref())
+            }
+            (Time::Continuous, Equation::Sylvester { q, c }) => lyapunov::sylvester(a, &q, &-c),
+            (Time::Discrete, Equation::Lyapunov { q, e }) => {
+                lyapunov::dlyap_generalized(a, &q, e.as_ref())
+            }
+            (Time::Discrete, Equation::Sylvester { q, c }) => {
+                lyapunov::dsylvester(a, &q.transpose(), &c)
+            }
+        }
+    }
+
+    /// `lyap` or `dlyap`: checks the arguments, solves, returns X.
+    #[allow(non_snake_case)]
+    fn run<'py>(
+        self,
+        py: Python<'py>,
+        A: &Bound<'py, PyAny>,
+        Q: &Bound<'py, PyAny>,
+        C: Option<&Bound<'py, PyAny>>,
+        E: Option<&Bound<'py, PyAny>>,
+        method: Option<&Bound<'py, PyAny>>,
+    ) -> Result<Bound<'py, PyAny>> {
+        check_method(method)?;
+        let func = match self {
+            Time::Continuous => "lyap",
+            Time::Discrete => "dlyap",
+        };
+        let a = square("A", A)?;
+        let equation = equation(func, a.nrows(), Q, C, E)?;
+        let x = py.detach(|| {
+            guarded(|| {
+                self.solve(&a, equation)
+                    .map_err(|e| Error::Core(python_names(e)))
+            })
+        })?;
+        Ok(matrix_to_numpy(py, &x).into_any())
     }
 }
 
@@ -111,25 +165,7 @@ pub fn py_lyap<'py>(
     E: Option<&Bound<'py, PyAny>>,
     method: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
-    check_method(method)?;
-    let a = square("A", A)?;
-    let x = match equation("lyap", a.nrows(), Q, C, E)? {
-        Equation::Lyapunov { q, e } => py.detach(|| {
-            guarded(|| {
-                lyapunov::lyap_generalized(&a, &q, e.as_ref())
-                    .map_err(|e| Error::Core(python_names(e)))
-            })
-        })?,
-        Equation::Sylvester { q, c } => {
-            let minus_c = -c;
-            py.detach(|| {
-                guarded(|| {
-                    lyapunov::sylvester(&a, &q, &minus_c).map_err(|e| Error::Core(python_names(e)))
-                })
-            })?
-        }
-    };
-    Ok(matrix_to_numpy(py, &x).into_any())
+    Time::Continuous.run(py, A, Q, C, E, method)
 }
 
 /// Solves a discrete Lyapunov (Stein) or Sylvester equation.
@@ -173,23 +209,5 @@ pub fn py_dlyap<'py>(
     E: Option<&Bound<'py, PyAny>>,
     method: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
-    check_method(method)?;
-    let a = square("A", A)?;
-    let x = match equation("dlyap", a.nrows(), Q, C, E)? {
-        Equation::Lyapunov { q, e } => py.detach(|| {
-            guarded(|| {
-                lyapunov::dlyap_generalized(&a, &q, e.as_ref())
-                    .map_err(|e| Error::Core(python_names(e)))
-            })
-        })?,
-        Equation::Sylvester { q, c } => {
-            let q_t = q.transpose();
-            py.detach(|| {
-                guarded(|| {
-                    lyapunov::dsylvester(&a, &q_t, &c).map_err(|e| Error::Core(python_names(e)))
-                })
-            })?
-        }
-    };
-    Ok(matrix_to_numpy(py, &x).into_any())
+    Time::Discrete.run(py, A, Q, C, E, method)
 }

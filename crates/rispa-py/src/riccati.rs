@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyTuple};
 use rispa_core::riccati::{self, CareMethod, LqrProblem, RiccatiOptions, RiccatiSolution, Scalar};
 
-use crate::convert::{float_array, matrix_to_numpy, type_name};
+use crate::convert::{self, float_array, matrix_to_numpy, type_name};
 use crate::errors::{guarded, input, Error, Result};
 
 /// What every Riccati entry point returns: solution, gain, closed-loop eigenvalues.
@@ -179,21 +179,7 @@ impl Element for f64 {
 
 impl Element for Complex64 {
     fn read(name: &str, obj: &Bound<'_, PyAny>, column_ok: bool) -> Result<DMatrix<Complex64>> {
-        let py = obj.py();
-        let numpy = py.import("numpy")?;
-        let kwargs = PyDict::new(py);
-        kwargs.set_item("dtype", numpy.getattr("complex128")?)?;
-        let array = numpy
-            .call_method("asarray", (obj,), Some(&kwargs))
-            .map_err(|err| {
-                input(format!(
-                    "{name}: expected an array of numbers, got {} ({})",
-                    type_name(obj),
-                    err.value(py)
-                ))
-            })?
-            .downcast_into::<PyArrayDyn<Complex64>>()
-            .map_err(|_| input(format!("{name}: could not be converted to a complex array")))?;
+        let array = convert::asarray::<Complex64>(name, obj, "complex128")?;
         let readonly = array.readonly();
         let view = readonly.as_array();
         let data: Vec<Complex64> = view.iter().copied().collect();

@@ -257,7 +257,7 @@ pub fn replay<'py>(
 ) -> Result<Bound<'py, PyAny>> {
     let control = ControlMode::from_flags(
         closed_loop,
-        crate::generate::Controller {
+        crate::options::Controller {
             name: controller,
             horizon_secs,
             terminal_weight,

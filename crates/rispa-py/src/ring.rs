@@ -1,6 +1,6 @@
 //! `rispa.Ring`: the model of a ring of SPAs, its matrices, static map and LQR.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use pyo3::types::{PyDict, PyString, PyTuple};
 use rispa_core::control::{bryson_weights, LqrDesign};
 use rispa_core::geometry;
-use rispa_core::model::RingModel;
+use rispa_core::model::{RingModel, StateSpace};
 use rispa_core::units::{kpa_to_pa, m_to_mm, mm_to_m, pa_to_kpa};
 
 use crate::convert::{self, float_array, matrix_to_numpy, type_name, vector_to_numpy, FloatArray};
@@ -67,6 +67,15 @@ pub struct Ring {
 }
 
 impl Ring {
+    /// One matrix of the ring's state space (A, B, C or D) as a numpy array.
+    fn matrix<'py>(
+        &self,
+        py: Python<'py>,
+        pick: impl Fn(&StateSpace) -> &DMatrix<f64>,
+    ) -> Bound<'py, PyArray2<f64>> {
+        matrix_to_numpy(py, pick(self.model.state_space()))
+    }
+
     /// Builds a ring from the Python arguments (see the class docs); `implied`
     /// is the SPA count another argument implies (one occlusion per SPA).
     pub fn from_args(
@@ -215,25 +224,25 @@ impl Ring {
     /// State matrix A (2n × 2n; 1/s² in the lower-left block, 1/s in the lower-right).
     #[getter(A)]
     fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        matrix_to_numpy(py, &self.model.state_space().a)
+        self.matrix(py, |ss| &ss.a)
     }
 
     /// Input matrix B (2n × n; m/(s²·Pa)).
     #[getter(B)]
     fn b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        matrix_to_numpy(py, &self.model.state_space().b)
+        self.matrix(py, |ss| &ss.b)
     }
 
     /// Output matrix C (n × 2n): y = q (m).
     #[getter(C)]
     fn c<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        matrix_to_numpy(py, &self.model.state_space().c)
+        self.matrix(py, |ss| &ss.c)
     }
 
     /// Feed-through matrix D (n × n, zero).
     #[getter(D)]
     fn d<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        matrix_to_numpy(py, &self.model.state_space().d)
+        self.matrix(py, |ss| &ss.d)
     }
 
     /// The constant drift w of dx/dt = Ax + Bu + w (m/s, m/s²) that the rest displacement adds.

@@ -442,24 +442,15 @@ impl Trajectory {
     ///     valve range.
     #[staticmethod]
     #[pyo3(
-        signature = (time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=None),
+        signature = (time_secs, reference_occlusion, pressure_kpa, **keywords),
         text_signature = "(time_secs, reference_occlusion, pressure_kpa, *, occlusion=None, displacement_mm=None, velocity_mm_s=None, reference_displacement_mm=None, clamped=None, events=None, rate_hz=None, params=None, seed=0)"
     )]
-    #[allow(clippy::too_many_arguments)]
     fn from_arrays(
         py: Python<'_>,
         time_secs: &Bound<'_, PyAny>,
         reference_occlusion: &Bound<'_, PyAny>,
         pressure_kpa: &Bound<'_, PyAny>,
-        occlusion: Option<&Bound<'_, PyAny>>,
-        displacement_mm: Option<&Bound<'_, PyAny>>,
-        velocity_mm_s: Option<&Bound<'_, PyAny>>,
-        reference_displacement_mm: Option<&Bound<'_, PyAny>>,
-        clamped: Option<&Bound<'_, PyAny>>,
-        events: Option<&Bound<'_, PyAny>>,
-        rate_hz: Option<&Bound<'_, PyAny>>,
-        params: Option<&Bound<'_, PyAny>>,
-        seed: Option<&Bound<'_, PyAny>>,
+        keywords: Option<&Bound<'_, PyDict>>,
     ) -> Result<Trajectory> {
         guarded(|| {
             crate::arrays::from_arrays(
@@ -468,15 +459,7 @@ impl Trajectory {
                     time_secs,
                     reference_occlusion,
                     pressure_kpa,
-                    occlusion,
-                    displacement_mm,
-                    velocity_mm_s,
-                    reference_displacement_mm,
-                    clamped,
-                    events,
-                    rate_hz,
-                    params,
-                    seed,
+                    keywords,
                 },
                 "rispa.Trajectory.from_arrays",
             )
