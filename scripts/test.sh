@@ -28,3 +28,9 @@ echo "== python"
 bash "$root/scripts/setup-venv.sh"
 # The CLI-against-Python tests use the binary cargo test just built.
 RISPA_CLI="$root/target/debug/rispa" "$root/.venv/bin/python" -m pytest -q "$root/tests/python"
+echo "== python stubs: mypy --strict and stubtest"
+# The package and a typed use of its API (tests/python/typed_usage.py)
+# type-check against the stubs, and the stubs say what the compiled module
+# takes (what stubtest may not compare is in tests/python/stubtest-allowlist.txt).
+MYPYPATH="$root/python" "$root/.venv/bin/python" -m mypy --strict --cache-dir=/dev/null "$root/python/rispa" "$root/tests/python/typed_usage.py"
+"$root/.venv/bin/python" -m mypy.stubtest rispa._rispa --allowlist "$root/tests/python/stubtest-allowlist.txt"

@@ -9,10 +9,47 @@ epoch, ``_rad`` radian, ``_cpm`` cycles per minute; ``occlusion`` is a ratio
 import os
 import pathlib
 from collections.abc import Mapping, Sequence
-from typing import Any, BinaryIO, Optional, Protocol, Union, final, overload
+from typing import Any, BinaryIO, ClassVar, Optional, Protocol, Union, final, overload
 
 import numpy as np
 import numpy.typing as npt
+
+#: What ``from rispa._rispa import *`` gives (stubtest checks it against the module).
+__all__ = [
+    "DEFAULTS",
+    "FileError",
+    "GenerateOptions",
+    "InvalidFileError",
+    "InvalidInputError",
+    "MissingFileError",
+    "MockRig",
+    "Recording",
+    "Ring",
+    "RispaError",
+    "SolverError",
+    "Trajectory",
+    "analyze",
+    "calibrate",
+    "care",
+    "dare",
+    "dlqr",
+    "dlyap",
+    "generate_asymmetric",
+    "generate_custom",
+    "generate_peristaltic",
+    "generate_symmetric",
+    "identify",
+    "lqr",
+    "lyap",
+    "max_spas_that_fit",
+    "read",
+    "read_targets",
+    "recover",
+    "replay",
+    "write",
+    "write_trajectory",
+    "__version__",
+]
 
 __version__: str
 DEFAULTS: dict[str, Union[int, float]]
@@ -102,44 +139,7 @@ class Ring:
     """
 
     def __new__(cls, spas: Optional[int] = None, params: _Params = None, seed: _Seed = 0) -> Ring:
-        """A ring of soft pneumatic actuators (SPAs) and its linear model.
-
-        Parameters
-        ----------
-        spas : int, optional
-            Number of SPAs (at least 1). Default: the count of ``params`` when it
-            fixes one, else 5 (the paper's ring).
-        params : dict, str, os.PathLike or Ring, optional
-            Overrides of the documented defaults: a dict shaped like the TOML
-            parameter file (``ring``, ``spa``, ``spa_override``, ``valve``,
-            ``controller``, ``fabrication_spread``; every value SI), a complete
-            parameter dict as :attr:`params` returns it, a path to a TOML file, or
-            another ``Ring``.
-        seed : int, optional
-            Seed of the fabrication spread (used only when ``fabrication_spread``
-            is set). Default 0.
-
-        Raises
-        ------
-        InvalidInputError
-            ``spas`` below 1, or a parameter that is not finite or not physical
-            (the message names it, e.g. ``spa[0].mass_kg``).
-        MissingFileError
-            A parameter file that does not exist.
-
-        Notes
-        -----
-        The state is ``x = [q_1..q_n, dq_1..dq_n]`` (m, m/s): the radial inward
-        displacement of each tip and its velocity; the input ``u`` is the gauge
-        pressure of each SPA (Pa); the output ``y = q`` (m). All matrices are SI.
-
-        Examples
-        --------
-        >>> import rispa
-        >>> ring = rispa.Ring()
-        >>> ring.A.shape, ring.B.shape
-        ((10, 10), (10, 5))
-        """
+        """Create and return a new object.  See help(type) for accurate signature."""
     @property
     def A(self) -> _FloatArray:
         """State matrix A (2n × 2n; 1/s² in the lower-left block, 1/s in the lower-right)."""
@@ -1207,7 +1207,38 @@ def max_spas_that_fit(
     """
 @final
 class GenerateOptions:
-    """..."""
+    """The options the four ``generate_*`` functions share, checked once, reusable across calls.
+
+    Holds the keyword arguments that the four ``generate_*`` functions
+    share, checked when it is made, so one set of options can be reused
+    across calls: ``generate_symmetric(0.8, options=opts)``. Keywords given
+    to the call as well replace the matching option, as
+    :meth:`GenerateOptions.replace` does.
+
+    Parameters
+    ----------
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+        As for :func:`generate_symmetric` (units in the names: s, Hz); each
+        is keyword-only and None (or left out) takes the default.
+
+    Raises
+    ------
+    InvalidInputError
+        A value out of range or of the wrong kind (the message names it).
+    TypeError
+        A keyword that is not an option, or ``allow_overlap`` not a bool.
+
+    Examples
+    --------
+    >>> import rispa
+    >>> opts = rispa.GenerateOptions(spas=4, duration_secs=1.0)
+    >>> opts
+    GenerateOptions(spas=4, duration_secs=1.0)
+    >>> rispa.generate_symmetric(0.8, options=opts).occlusion.shape
+    (21, 4)
+    >>> opts.replace(seed=3).to_dict()
+    {'spas': 4, 'duration_secs': 1.0, 'seed': 3}
+    """
 
     def __new__(
         cls,
@@ -1225,7 +1256,8 @@ class GenerateOptions:
         horizon_secs: Optional[float] = None,
         terminal_weight: Optional[float] = None,
         calibration: Optional[_Path] = None,
-    ) -> GenerateOptions: ...
+    ) -> GenerateOptions:
+        """Create and return a new object.  See help(type) for accurate signature."""
     def replace(
         self,
         *,
@@ -1242,9 +1274,29 @@ class GenerateOptions:
         horizon_secs: Optional[float] = None,
         terminal_weight: Optional[float] = None,
         calibration: Optional[_Path] = None,
-    ) -> GenerateOptions: ...
-    def to_dict(self) -> dict[str, Any]: ...
-    def __eq__(self, other: object) -> bool: ...
+    ) -> GenerateOptions:
+        """A copy with the options given here replaced (None restores a default).
+
+        Returns
+        -------
+        GenerateOptions
+
+        Raises
+        ------
+        InvalidInputError, TypeError
+            As :class:`GenerateOptions` does.
+        """
+    def to_dict(self) -> dict[str, Any]:
+        """The options given, as keyword arguments (defaults left out).
+
+        Returns
+        -------
+        dict
+        """
+    # Options compare by their keywords; like a dict they are not hashable.
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __eq__(self, value: object, /) -> bool:
+        """Return self==value."""
 
 def generate_symmetric(
     occlusion: _Occlusion,
@@ -1290,6 +1342,11 @@ def generate_symmetric(
         Starting occlusion (at rest), one for all SPAs or one per SPA.
     max_step_secs : float, optional
         Largest RK4 step (s); default chosen from the stability limit.
+    integrator : {"auto", "exact", "rk4"}, optional
+        How the plant advances between samples: ``"exact"`` (its
+        zero-order-hold discretisation), ``"rk4"`` (sub-steps under
+        ``max_step_secs``), or ``"auto"`` (default: exact for the linear
+        model, RK4 with a calibration).
     allow_overlap : bool, optional
         Accept targets at which neighbouring tips overlap (both deeper than
         the largest occlusion at which the ring's tips fit side by side, the
@@ -1306,6 +1363,9 @@ def generate_symmetric(
         A calibration written by :func:`calibrate`: its per-SPA pressure →
         occlusion maps replace the linear static map in the feed-forward and
         the simulated plant; attached to the file.
+    options : GenerateOptions or dict, optional
+        The options above in one object, to reuse across calls; a keyword
+        given as well replaces the option of that name.
 
     Returns
     -------
@@ -1316,6 +1376,9 @@ def generate_symmetric(
     InvalidInputError
         An occlusion outside 0..1 or not a number, a target the valves cannot
         hold, ``spas`` below 1, a bad parameter (all name the argument).
+    TypeError
+        A keyword that is not an option, ``allow_overlap`` not a bool, or
+        ``options`` neither a GenerateOptions nor a dict.
     SolverError
         The LQR design or the simulation failed.
 
@@ -1356,7 +1419,7 @@ def generate_asymmetric(
         text such as ``"1.0,0.8,0.8,0.8,0.8"`` (percentages work too).
     spas : int, optional
         Number of SPAs; default ``len(occlusions)``.
-    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+    duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration, options
         As for :func:`generate_symmetric`.
 
     Returns
@@ -1409,7 +1472,7 @@ def generate_peristaltic(
         Number of cycles; default 1.
     baseline : float or str, optional
         Trough occlusion ratio; default 0.2 (just above what the vacuum holds).
-    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration, options
         As for :func:`generate_symmetric`; the default duration is
         ``cycles * 60 / frequency_cpm`` seconds.
 
@@ -1455,7 +1518,7 @@ def generate_custom(
         Strictly increasing times (s) from 0, shape (k,).
     occlusions : array_like
         Target occlusion ratio per SPA at each time, shape (k, n).
-    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+    spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration, options
         As for :func:`generate_symmetric`; the default ``spas`` is n and the
         default duration the last time (10 s for a single row).
 
@@ -1684,31 +1747,7 @@ class MockRig:
         faults: Optional[Sequence[str]] = None,
         config: Union[_Path, dict[str, Any], None] = None,
     ) -> MockRig:
-        """A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
-
-        The object holds the configuration; every :func:`replay` or
-        :func:`calibrate` starts a fresh rig from it (vented, at rest), so runs
-        with the same rig and seed are reproducible.
-
-        Parameters
-        ----------
-        spas : int
-            Number of SPAs (1 … 10000). Default 5.
-        seed : int
-            Seed of the spread between SPAs and of the sensor noise (≥ 0).
-        faults : list of str, optional
-            Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
-            ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
-        config : str, os.PathLike or dict, optional
-            The twin: a TOML file (``rispa rig template mock`` prints every key
-            with its default, unit and source) or a dict of the same shape, e.g.
-            ``{"plant": {"stiffness_scale": 1.3}}``. Default: the documented twin.
-
-        Raises
-        ------
-        InvalidInputError
-            For a bad count, seed or fault.
-        """
+        """Create and return a new object.  See help(type) for accurate signature."""
     @property
     def spas(self) -> int:
         """Number of SPAs."""

@@ -71,20 +71,20 @@ def test_replace_repr_equality_and_dict() -> None:
 
 
 def test_bad_options_are_refused_when_made_in_one_line() -> None:
-    with pytest.raises(TypeError, match=r"^GenerateOptions\(\) got an unexpected keyword argument 'spa'; the options are spas, ") as info:
+    with pytest.raises(TypeError, match=r"^GenerateOptions\(\) got an unexpected keyword argument 'spa'; known: spas, ") as info:
         rispa.GenerateOptions(spa=3)
     assert "\n" not in str(info.value)
-    with pytest.raises(rispa.InvalidInputError, match="^spas: "):
+    with pytest.raises(rispa.InvalidInputError, match="^spas = 0 is not allowed"):
         rispa.GenerateOptions(spas=0)
     with pytest.raises(ValueError, match="^rate_hz: "):
         rispa.GenerateOptions(rate_hz="fast")
-    with pytest.raises(ValueError, match="^controller: "):
+    with pytest.raises(ValueError, match='^controller "pid" is not known'):
         rispa.GenerateOptions(controller="pid")
     with pytest.raises(ValueError, match="horizon_secs"):
         rispa.GenerateOptions(controller="lqr", horizon_secs=1.0)
     with pytest.raises(TypeError, match="^allow_overlap: expected a bool, got str$"):
         rispa.GenerateOptions(allow_overlap="yes")
-    with pytest.raises(ValueError, match="^integrator: "):
+    with pytest.raises(ValueError, match='^integrator = "euler" is not allowed'):
         rispa.GenerateOptions().replace(integrator="euler")
     with pytest.raises(TypeError, match=r"^replace\(\) got an unexpected keyword argument 'seeds'"):
         rispa.GenerateOptions().replace(seeds=1)
@@ -111,8 +111,8 @@ def test_the_from_arrays_keywords_are_checked_too(tmp_path) -> None:
     args = (run.time_secs, run.reference_occlusion, run.pressure_kpa)
     again = rispa.Trajectory.from_arrays(*args, occlusion=run.occlusion, rate_hz=20.0)
     np.testing.assert_array_equal(again.occlusion, run.occlusion)
-    with pytest.raises(TypeError, match=r"^rispa\.Trajectory\.from_arrays\(\) got an unexpected keyword argument 'occlusions'$"):
+    with pytest.raises(TypeError, match=r"^rispa\.Trajectory\.from_arrays\(\) got an unexpected keyword argument 'occlusions'"):
         rispa.Trajectory.from_arrays(*args, occlusions=run.occlusion)
-    with pytest.raises(TypeError, match=r"^rispa\.write_trajectory\(\) got an unexpected keyword argument 'rate'$"):
+    with pytest.raises(TypeError, match=r"^rispa\.write_trajectory\(\) got an unexpected keyword argument 'rate'"):
         rispa.write_trajectory(tmp_path / "t.mcap", *args, rate=20.0)
     assert not (tmp_path / "t.mcap").exists()

@@ -2,7 +2,6 @@
 //! library's `TrajectoryArrays` (which checks them and fills the state).
 
 use numpy::{PyArrayDyn, PyArrayMethods};
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use rispa_core::trajectory::{Event, EventKind};
@@ -11,7 +10,7 @@ use rispa_mcap::TrajectoryFile;
 use rispa_ops::arrays::{Rows, TrajectoryArrays};
 
 use crate::convert::{self, float_array, optional_number, shape_text, type_name};
-use crate::errors::{guarded, input, Error, Result};
+use crate::errors::{guarded, input, Result};
 use crate::ring::ring_spec;
 
 /// The optional keyword arguments of `Trajectory.from_arrays` and
@@ -43,20 +42,6 @@ impl<'py> ArrayArgs<'_, 'py> {
         let value = self.keywords?.get_item(name).ok().flatten();
         value.filter(|v| !v.is_none())
     }
-
-    /// The `TypeError` for a keyword that is not one of [`OPTIONAL`] (`call`
-    /// names the function, e.g. ``"rispa.write_trajectory"``).
-    fn check_names(&self, call: &str) -> Result<()> {
-        for key in self.keywords.into_iter().flat_map(|k| k.keys()) {
-            if !key.extract::<String>().is_ok_and(|k| OPTIONAL.contains(&k.as_str())) {
-                return Err(Error::Python(PyTypeError::new_err(format!(
-                    "{call}() got an unexpected keyword argument {}",
-                    key.repr()?
-                ))));
-            }
-        }
-        Ok(())
-    }
 }
 
 /// A 2-D float argument as rows (its shape is checked by the library).
@@ -83,7 +68,9 @@ fn optional_rows(name: &str, obj: Option<&Bound<'_, PyAny>>) -> Result<Option<Ro
 
 /// Builds the trajectory file the arrays describe (see `Trajectory.from_arrays`).
 pub fn from_arrays(py: Python<'_>, args: ArrayArgs<'_, '_>, call: &str) -> Result<TrajectoryFile> {
-    args.check_names(call)?;
+    if let Some(keywords) = args.keywords {
+        convert::check_keywords(&OPTIONAL, &format!("{call}()"), keywords)?;
+    }
     let times = float_array("time_secs", args.time_secs)?;
     if times.ndim() != 1 {
         return Err(input(format!(

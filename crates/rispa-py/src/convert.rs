@@ -3,11 +3,12 @@
 use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyString};
+use pyo3::types::{PyBool, PyDict, PyString};
 use rispa_core::choice::Choice;
 
-use crate::errors::{input, Result};
+use crate::errors::{input, Error, Result};
 
 /// A float64 array taken from any array-like, in row-major order.
 #[derive(Debug, Clone, PartialEq)]
@@ -107,6 +108,24 @@ pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "object".to_string())
 }
 
+/// The `TypeError` Python raises for a keyword argument that is not one of
+/// `names`, naming the ones there are (`call` is e.g. ``"generate_symmetric()"``).
+pub fn check_keywords(names: &[&str], call: &str, given: &Bound<'_, PyDict>) -> Result<()> {
+    for key in given.keys() {
+        let known = key
+            .extract::<String>()
+            .is_ok_and(|k| names.contains(&k.as_str()));
+        if !known {
+            return Err(Error::Python(PyTypeError::new_err(format!(
+                "{call} got an unexpected keyword argument {}; known: {}",
+                key.repr()?,
+                names.join(", ")
+            ))));
+        }
+    }
+    Ok(())
+}
+
 /// `numpy.asarray(obj, dtype=dtype)` as an array of `T` (`dtype` is its
 /// numpy name); a failure names `name` and says why.
 pub fn asarray<'py, T: numpy::Element>(
@@ -116,7 +135,7 @@ pub fn asarray<'py, T: numpy::Element>(
 ) -> Result<Bound<'py, PyArrayDyn<T>>> {
     let py = obj.py();
     let numpy = py.import("numpy")?;
-    let kwargs = pyo3::types::PyDict::new(py);
+    let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", numpy.getattr(dtype)?)?;
     numpy
         .call_method("asarray", (obj,), Some(&kwargs))

@@ -4,8 +4,8 @@
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
-use pyo3::types::PyTuple;
 use pyo3::types::PyDict;
+use pyo3::types::PyTuple;
 use rispa_core::defaults;
 use rispa_core::scenario::Scenario;
 use rispa_mcap::Invocation;
@@ -17,7 +17,12 @@ use crate::options::{GenerateOptions, Shared};
 use crate::trajectory::{path_arg, Trajectory};
 
 /// Simulates `scenario` with the shared `options`.
-fn run_scenario(py: Python<'_>, scenario: Scenario, call: &str, options: Shared) -> Result<Trajectory> {
+fn run_scenario(
+    py: Python<'_>,
+    scenario: Scenario,
+    call: &str,
+    options: Shared,
+) -> Result<Trajectory> {
     let request = options.request(scenario);
     let mut context = Context::new(Invocation::python(call));
     let report = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;

@@ -154,23 +154,7 @@ fn initial_occlusion_arg(obj: &Bound<'_, PyAny>) -> Result<InitialOcclusion> {
     })
 }
 
-/// The `TypeError` for a key of `given` that is not one of [`NAMES`], as
-/// Python words it for a call (`call` is e.g. ``"generate_symmetric()"``).
-fn check_names(call: &str, given: &Bound<'_, PyDict>) -> Result<()> {
-    for key in given.keys() {
-        let known = key.extract::<String>().is_ok_and(|k| NAMES.contains(&k.as_str()));
-        if !known {
-            return Err(Error::Python(PyTypeError::new_err(format!(
-                "{call} got an unexpected keyword argument {}; the options are {}",
-                key.repr()?,
-                NAMES.join(", ")
-            ))));
-        }
-    }
-    Ok(())
-}
-
-/// The options of a `generate_*` call, each parsed once (see the class docs).
+/// The options the four ``generate_*`` functions share, checked once, reusable across calls.
 ///
 /// Holds the keyword arguments that the four ``generate_*`` functions
 /// share, checked when it is made, so one set of options can be reused
@@ -201,7 +185,7 @@ fn check_names(call: &str, given: &Bound<'_, PyDict>) -> Result<()> {
 /// (21, 4)
 /// >>> opts.replace(seed=3).to_dict()
 /// {'spas': 4, 'duration_secs': 1.0, 'seed': 3}
-#[pyclass(module = "rispa", frozen)]
+#[pyclass(module = "rispa._rispa", frozen)]
 pub struct GenerateOptions {
     /// The keywords as given, None values left out (for repr, replace, merging).
     given: Py<PyDict>,
@@ -212,7 +196,7 @@ impl GenerateOptions {
     /// Checks and parses the keywords of `given` (None values dropped);
     /// `call` words the error for an unknown one.
     fn from_dict(call: &str, given: &Bound<'_, PyDict>) -> Result<Self> {
-        check_names(call, given)?;
+        convert::check_keywords(&NAMES, call, given)?;
         let kept = PyDict::new(given.py());
         for (key, value) in given.iter() {
             if !value.is_none() {
@@ -248,7 +232,7 @@ impl GenerateOptions {
             },
         };
         if let Some(keywords) = keywords {
-            check_names(call, keywords)?;
+            convert::check_keywords(&NAMES, call, keywords)?;
             base.update(keywords.as_mapping())?;
         }
         Self::from_dict(call, &base).map(|o| o.parsed)
@@ -262,7 +246,7 @@ impl GenerateOptions {
                 convert::type_name(obj)
             )))
         })?;
-        check_names(&format!("{call} (in options)"), dict)?;
+        convert::check_keywords(&NAMES, &format!("{call} (in options)"), dict)?;
         Ok(dict.copy()?)
     }
 }
@@ -293,7 +277,7 @@ impl GenerateOptions {
     fn replace(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> Result<Self> {
         let merged = self.given.bind(py).copy()?;
         if let Some(changes) = changes {
-            check_names("replace()", changes)?;
+            convert::check_keywords(&NAMES, "replace()", changes)?;
             merged.update(changes.as_mapping())?;
         }
         Self::from_dict("replace()", &merged)
