@@ -33,10 +33,10 @@ def runtime_doc(module: Any, owner: Optional[str], name: str) -> Optional[str]:
     member = inspect.getattr_static(target, name, None) if owner else getattr(target, name, None)
     if member is None:
         return None
-    if owner and name == "__init__":
+    if owner and name in ("__init__", "__new__"):
         member = target
     doc = inspect.getdoc(member)
-    if not doc or doc.startswith(("Initialize self.", "Return repr(self).")):
+    if not doc or doc.startswith(("Initialize self.", "Return repr(self).", "Create and return a new object.")):
         return None
     return doc
 
