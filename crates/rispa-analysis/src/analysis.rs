@@ -557,9 +557,7 @@ fn complete_repeats(recording: &Recording) -> (Vec<u32>, usize) {
 /// [`Error::Trajectory`] when the file has no reference or no measurement to compare.
 pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analysis> {
     let file = recording.path.display().to_string();
-    let bad = |why: &str| Error::Trajectory {
-        message: format!("{file}: {why}"),
-    };
+    let bad = |why: &str| Error::Trajectory(format!("{file}: {why}"));
     if recording.reference.is_empty() && !recording.sensors.is_empty() {
         return Err(bad(
             "no complete repeat: the run stopped before its first trajectory tick, in a rest or settle (the recording's /rispa/log says why)",
@@ -631,12 +629,10 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
 /// non-positive final window.
 pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result<Analysis> {
     if !(options.final_window_secs.is_finite() && options.final_window_secs > 0.0) {
-        return Err(Error::Options {
-            message: format!(
-                "`final_window_secs` = {} is not allowed: give a positive window (s)",
-                options.final_window_secs
-            ),
-        });
+        return Err(Error::Options(format!(
+            "`final_window_secs` = {} is not allowed: give a positive window (s)",
+            options.final_window_secs
+        )));
     }
     let recording = rispa_mcap::read(path.as_ref())?;
     analyze(&recording, options)

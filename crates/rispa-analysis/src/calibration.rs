@@ -245,11 +245,9 @@ fn fit_spa(i: usize, levels_kpa: &[f64], occlusion: &[f64]) -> Result<SpaCalibra
     let iso = isotonic_increasing(occlusion);
     let (x, y) = strictly_increasing(levels_kpa, &iso);
     let map = PiecewiseMap::new(x.iter().map(|&p| kpa_to_pa(p)).collect(), y.clone()).map_err(
-        |e| Error::Calibration {
-            message: format!(
-                "SPA {i}: the staircase gives no usable pressure → occlusion map ({e}); did the SPA move?"
-            ),
-        },
+        |e| Error::Calibration(format!(
+            "SPA {i}: the staircase gives no usable pressure → occlusion map ({e}); did the SPA move?"
+        )),
     )?;
     let rms_residual = rms(levels_kpa
         .iter()
@@ -304,7 +302,7 @@ impl SensorModel {
     /// # Errors
     /// [`Error::Calibration`] for a non-finite or unphysical coefficient.
     pub fn validate(&self, i: usize) -> Result<()> {
-        let bad = |message: String| Err(Error::Calibration { message });
+        let bad = |message: String| Err(Error::Calibration(message));
         match self {
             SensorModel::InverseSquare {
                 gain_counts_mm2,
@@ -381,12 +379,10 @@ fn fit_sensor(
     lumen_radius_mm: f64,
 ) -> Result<SensorCalibration> {
     if counts.len() < 4 {
-        return Err(Error::Calibration {
-            message: format!(
-                "sensor {i}: only {} staircase points with a reading; at least 4 are needed",
-                counts.len()
-            ),
-        });
+        return Err(Error::Calibration(format!(
+            "sensor {i}: only {} staircase points with a reading; at least 4 are needed",
+            counts.len()
+        )));
     }
     let q_mm: Vec<f64> = occlusion.iter().map(|&o| o * lumen_radius_mm).collect();
     if let Some((offset, s, d0, _)) = best_inverse_square(counts, &q_mm) {
@@ -461,11 +457,9 @@ fn piecewise_sensor(i: usize, counts: &[f64], occlusion: &[f64]) -> Result<Senso
     let iso = isotonic_increasing(&negated);
     let (xs, ys) = strictly_increasing(&xs, &iso);
     if xs.len() < 2 {
-        return Err(Error::Calibration {
-            message: format!(
-                "sensor {i}: its counts do not change with occlusion; is it watching its SPA?"
-            ),
-        });
+        return Err(Error::Calibration(format!(
+            "sensor {i}: its counts do not change with occlusion; is it watching its SPA?"
+        )));
     }
     Ok(SensorModel::Piecewise {
         counts: xs,
@@ -506,7 +500,7 @@ pub fn fit(
     lumen_radius_m: f64,
 ) -> Result<Calibration> {
     let n = rig.n_channels;
-    let bad = |message: String| Error::Calibration { message };
+    let bad = |message: String| Error::Calibration(message);
     if points.len() < 2 {
         return Err(bad(format!(
             "{} staircase points; at least 2 are needed",
@@ -594,9 +588,7 @@ impl Calibration {
     /// # Errors
     /// [`Error::Calibration`] as [`Calibration::load`].
     pub fn from_json_bytes(bytes: &[u8], what: &str) -> Result<Self> {
-        let bad = |why: String| Error::Calibration {
-            message: format!("{what}: {why}"),
-        };
+        let bad = |why: String| Error::Calibration(format!("{what}: {why}"));
         let value: serde_json::Value =
             serde_json::from_slice(bytes).map_err(|e| bad(format!("not JSON ({e})")))?;
         if value.get("format").and_then(|f| f.as_str()) != Some(CALIBRATION_FORMAT) {
@@ -629,7 +621,7 @@ impl Calibration {
     /// [`Error::Calibration`] saying what is wrong, where, and what is allowed.
     pub fn validate(&self) -> Result<()> {
         let n = self.rig.n_channels;
-        let bad = |message: String| Err(Error::Calibration { message });
+        let bad = |message: String| Err(Error::Calibration(message));
         if self.spas.len() != n || self.sensors.len() != n {
             return bad(format!(
                 "{} SPA and {} sensor fits for a rig of {n} channels",
@@ -704,9 +696,8 @@ impl Calibration {
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         use rispa_mcap::output::{FileOutput, Output};
         use std::io::Write;
-        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Calibration {
-            message: format!("cannot serialise the calibration: {e}"),
-        })?;
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| Error::Calibration(format!("cannot serialise the calibration: {e}")))?;
         let mut output = FileOutput::create(path.as_ref())?;
         let written = output
             .write_all(text.as_bytes())
@@ -730,12 +721,10 @@ impl Calibration {
     /// [`Error::Calibration`] naming both rigs.
     pub fn check_rig(&self, rig: &RigIdentity) -> Result<()> {
         if &self.rig != rig {
-            return Err(Error::Calibration {
-                message: format!(
-                    "the calibration is for the {}, not for the {}; calibrate this rig (rispa calibrate) or give its own file",
-                    self.rig, rig
-                ),
-            });
+            return Err(Error::Calibration(format!(
+                "the calibration is for the {}, not for the {}; calibrate this rig (rispa calibrate) or give its own file",
+                self.rig, rig
+            )));
         }
         Ok(())
     }
@@ -762,9 +751,7 @@ impl Calibration {
                     spa.pressure_kpa.iter().map(|&p| kpa_to_pa(p)).collect(),
                     spa.occlusion.clone(),
                 )
-                .map_err(|e| Error::Calibration {
-                    message: format!("SPA {i}'s pressure map: {e}"),
-                })
+                .map_err(|e| Error::Calibration(format!("SPA {i}'s pressure map: {e}")))
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(StaticMap::Calibrated { maps })
@@ -776,12 +763,10 @@ impl Calibration {
     /// [`Error::Calibration`] naming the rig it is for and the ring's count.
     pub fn static_map_for(&self, n_spas: usize) -> Result<StaticMap> {
         if self.rig.n_channels != n_spas {
-            return Err(Error::Calibration {
-                message: format!(
-                    "the calibration is for the {}, but the ring has {n_spas} SPAs (`spas`)",
-                    self.rig
-                ),
-            });
+            return Err(Error::Calibration(format!(
+                "the calibration is for the {}, but the ring has {n_spas} SPAs (`spas`)",
+                self.rig
+            )));
         }
         self.static_map()
     }
@@ -940,7 +925,7 @@ mod tests {
     /// The message of a refused fit.
     fn refusal(points: Vec<StaircasePoint>) -> String {
         match fit_two(points) {
-            Err(Error::Calibration { message }) => message,
+            Err(Error::Calibration(message)) => message,
             other => panic!("expected a calibration error, got {other:?}"),
         }
     }
@@ -956,7 +941,7 @@ mod tests {
             let mut cal = good.clone();
             change(&mut cal);
             match cal.validate() {
-                Err(Error::Calibration { message }) => {
+                Err(Error::Calibration(message)) => {
                     assert!(message.contains(says), "'{says}' not in: {message}")
                 }
                 other => panic!("expected '{says}', got {other:?}"),

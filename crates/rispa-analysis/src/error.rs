@@ -9,29 +9,17 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// An option that is not allowed (a window, a plateau length, …).
-    #[error("{message}")]
-    Options {
-        /// What is wrong, and what is allowed.
-        message: String,
-    },
+    #[error("{0}")]
+    Options(String),
     /// A recording or trajectory without what the analysis needs.
-    #[error("{message}")]
-    Trajectory {
-        /// What is wrong, with the numbers and what is allowed.
-        message: String,
-    },
+    #[error("{0}")]
+    Trajectory(String),
     /// A calibration that cannot be used: another rig, a bad file, a failed fit.
-    #[error("{message}")]
-    Calibration {
-        /// What is wrong, and what is expected.
-        message: String,
-    },
+    #[error("{0}")]
+    Calibration(String),
     /// Recordings from which no model can be identified, or a fit that failed.
-    #[error("identify: {message}")]
-    Identify {
-        /// What is wrong, and what is needed.
-        message: String,
-    },
+    #[error("identify: {0}")]
+    Identify(String),
     /// A file that could not be read or written.
     #[error("{}: {}", path.display(), rispa_core::error::os_text(source))]
     Io {

@@ -214,9 +214,7 @@ struct Segment {
 }
 
 fn bad(message: impl Into<String>) -> Error {
-    Error::Identify {
-        message: message.into(),
-    }
+    Error::Identify(message.into())
 }
 
 /// The segments of one recording, checked.
@@ -750,12 +748,10 @@ fn check_options(options: &IdentifyOptions) -> Result<()> {
         && options.linear_min_pressure_pa.is_finite()
         && options.min_linear_plateaus >= 2)
     {
-        return Err(Error::Options {
-            message: format!(
-                "identify options: plateau_secs {} and window_secs {} must be positive with the window inside the plateau, linear_min_pressure_pa finite, min_linear_plateaus ≥ 2",
-                options.plateau_secs, options.window_secs
-            ),
-        });
+        return Err(Error::Options(format!(
+            "identify options: plateau_secs {} and window_secs {} must be positive with the window inside the plateau, linear_min_pressure_pa finite, min_linear_plateaus ≥ 2",
+            options.plateau_secs, options.window_secs
+        )));
     }
     Ok(())
 }

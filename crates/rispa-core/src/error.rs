@@ -186,6 +186,40 @@ pub fn ensure_finite(what: &str, value: f64) -> Result<()> {
         })
     }
 }
+
+/// A file that could not be read or written: the path and what the operating
+/// system said, as one line (`calib.json: No such file or directory`).
+///
+/// The crates that read and write files wrap it in their `Io` variant.
+///
+/// # Examples
+///
+/// ```
+/// use rispa_core::error::FileError;
+///
+/// let source = std::io::Error::from(std::io::ErrorKind::NotFound);
+/// let error = FileError::new("calib.json", source);
+/// assert_eq!(error.to_string(), "calib.json: entity not found");
+/// ```
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {}", path.display(), os_text(source))]
+pub struct FileError {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// What the operating system said.
+    pub source: std::io::Error,
+}
+
+impl FileError {
+    /// The error of `source` on `path`.
+    pub fn new(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
+        Self {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
 /// The operating system's text of an I/O error without its " (os error N)"
 /// suffix, for the messages of the crates that read and write files.
 pub fn os_text(error: &std::io::Error) -> String {

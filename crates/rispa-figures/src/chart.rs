@@ -357,9 +357,7 @@ fn font(size_px: f64) -> TextStyle<'static> {
 }
 
 fn drawing<T, E: std::fmt::Display>(result: std::result::Result<T, E>) -> Result<T> {
-    result.map_err(|e| Error::Figure {
-        message: format!("drawing the figure failed: {e}"),
-    })
+    result.map_err(|e| Error::Figure(format!("drawing the figure failed: {e}")))
 }
 
 /// A number as a tick label: at most 3 decimals, no trailing zeros, a real minus sign.
@@ -411,15 +409,13 @@ fn range_of(axis: &Axis, values: &[f64]) -> (f64, f64) {
 /// [`Error::Figure`] for a figure with no panel or a zero size, or when drawing fails.
 pub(crate) fn render_svg(figure: &Figure) -> Result<String> {
     if figure.panels.is_empty() || figure.width_px == 0 || figure.height_px == 0 {
-        return Err(Error::Figure {
-            message: format!(
-                "a {} figure of {} panels at {}x{} px cannot be drawn",
-                figure.kind,
-                figure.panels.len(),
-                figure.width_px,
-                figure.height_px
-            ),
-        });
+        return Err(Error::Figure(format!(
+            "a {} figure of {} panels at {}x{} px cannot be drawn",
+            figure.kind,
+            figure.panels.len(),
+            figure.width_px,
+            figure.height_px
+        )));
     }
     register_font();
     let (canvas, body) = SvgCanvas::new(figure.width_px, figure.height_px);

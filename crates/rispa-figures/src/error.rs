@@ -8,11 +8,8 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// An option that is not allowed (a size, a scale, a kind for this file).
-    #[error("{message}")]
-    Options {
-        /// What is wrong, and what is allowed.
-        message: String,
-    },
+    #[error("{0}")]
+    Options(String),
     /// A file that has no data for the figure asked for (nothing is written).
     #[error("{}: no {kind} figure: {why}", path.display())]
     NoFigureData {
@@ -32,19 +29,11 @@ pub enum Error {
         why: String,
     },
     /// A figure that cannot be drawn (a drawing failure).
-    #[error("{message}")]
-    Figure {
-        /// What went wrong.
-        message: String,
-    },
+    #[error("{0}")]
+    Figure(String),
     /// A file or directory that could not be read or written.
-    #[error("{}: {}", path.display(), rispa_core::error::os_text(source))]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] rispa_core::error::FileError),
     /// A calibration or recording that cannot be analysed.
     #[error(transparent)]
     Analysis(#[from] rispa_analysis::Error),
@@ -54,14 +43,4 @@ pub enum Error {
     /// The model failed.
     #[error(transparent)]
     Core(#[from] rispa_core::Error),
-}
-
-impl Error {
-    /// An [`Error::Io`] for `path`.
-    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
-        Self::Io {
-            path: path.into(),
-            source,
-        }
-    }
 }

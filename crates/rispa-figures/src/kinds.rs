@@ -367,13 +367,11 @@ fn one_spa_count(rigs: &[&Source]) -> Result<usize> {
         .iter()
         .find(|s| s.recording().and_then(|r| r.n_spas) != Some(n))
     {
-        Some(other) => Err(Error::Figure {
-            message: format!(
-                "{} has another SPA count than {} ({n}): plot recordings of one ring together",
-                other.name(),
-                rigs[0].name()
-            ),
-        }),
+        Some(other) => Err(Error::Figure(format!(
+            "{} has another SPA count than {} ({n}): plot recordings of one ring together",
+            other.name(),
+            rigs[0].name()
+        ))),
         None => Ok(n),
     }
 }
@@ -1179,12 +1177,10 @@ pub(crate) fn build(
                 };
                 calibration(json, options)
             }
-            _ => Err(Error::Figure {
-                message: format!(
-                    "a calibration figure shows one calibration; {} were given",
-                    sources.len()
-                ),
-            }),
+            _ => Err(Error::Figure(format!(
+                "a calibration figure shows one calibration; {} were given",
+                sources.len()
+            ))),
         },
         FigureKind::Shape => shape(sources, options),
         FigureKind::Design => design(sources, options),

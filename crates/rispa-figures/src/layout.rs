@@ -146,11 +146,9 @@ fn panel_tree() -> Value {
 /// [`Error::Options`] for 0 or more than [`MAX_LAYOUT_SPAS`] SPAs.
 pub fn foxglove_layout(n_spas: usize) -> Result<Value> {
     if !(1..=MAX_LAYOUT_SPAS).contains(&n_spas) {
-        return Err(Error::Options {
-            message: format!(
-                "--spas {n_spas} is not allowed: a layout plots 1 … {MAX_LAYOUT_SPAS} SPAs"
-            ),
-        });
+        return Err(Error::Options(format!(
+            "--spas {n_spas} is not allowed: a layout plots 1 … {MAX_LAYOUT_SPAS} SPAs"
+        )));
     }
     let occlusion = plot(
         "occlusion (ratio, 0 relaxed … 1 closed)",
@@ -202,9 +200,8 @@ impl LayoutRequest {
         }
         check_output(&self.output)?;
         let layout = foxglove_layout(self.n_spas)?;
-        let text = serde_json::to_string_pretty(&layout).map_err(|e| Error::Figure {
-            message: format!("the layout cannot be written as JSON: {e}"),
-        })?;
+        let text = serde_json::to_string_pretty(&layout)
+            .map_err(|e| Error::Figure(format!("the layout cannot be written as JSON: {e}")))?;
         write_output(&self.output, format!("{text}\n").as_bytes())?;
         let series = ["Plot!rispa-occlusion", "Plot!rispa-pressure"]
             .iter()

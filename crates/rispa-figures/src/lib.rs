@@ -55,6 +55,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use rispa_core::choice::Choice;
+use rispa_core::error::FileError;
 use rispa_mcap::output::{FileOutput, Output};
 use serde::{Deserialize, Serialize};
 
@@ -183,7 +184,7 @@ impl PlotOptions {
     /// # Errors
     /// [`Error::Options`] naming the option and what is allowed.
     pub fn validate(&self) -> Result<()> {
-        let bad = |message: String| Err(Error::Options { message });
+        let bad = |message: String| Err(Error::Options(message));
         for (flag, value) in [
             ("--width-px", self.width_px),
             ("--height-px", self.height_px),
@@ -280,7 +281,7 @@ pub(crate) fn write_output(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut output = FileOutput::create(path)?;
     if let Err(e) = output.write_all(bytes) {
         let _ = output.abandon();
-        return Err(Error::io(path, e));
+        return Err(FileError::new(path, e).into());
     }
     output.complete()?;
     Ok(())
@@ -292,21 +293,16 @@ fn sources_for(inputs: &[PathBuf], kind: Option<FigureKind>) -> Result<(Vec<Sour
         .iter()
         .map(|p| Source::load(p))
         .collect::<Result<Vec<_>>>()?;
-    let kind = match (kind, sources.first()) {
-        (Some(kind), _) => kind,
-        (None, Some(first)) => first.default_kind(),
-        (None, None) => return Err(Error::Options {
-            message:
-                "give at least one file (a trajectory, recording or calibration), or --kind design"
-                    .into(),
-        }),
+    let Some(kind) = kind.or_else(|| sources.first().map(Source::default_kind)) else {
+        return Err(Error::Options(
+            "give at least one file (a trajectory, recording or calibration), or --kind design"
+                .into(),
+        ));
     };
     if sources.is_empty() && kind != FigureKind::Design {
-        return Err(Error::Options {
-            message: format!(
-                "a {kind} figure needs a file: give a trajectory, recording or calibration"
-            ),
-        });
+        return Err(Error::Options(format!(
+            "a {kind} figure needs a file: give a trajectory, recording or calibration"
+        )));
     }
     if kind == FigureKind::Recording {
         // Trajectories may come along as the simulation to overlay.

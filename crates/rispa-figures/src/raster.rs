@@ -24,9 +24,7 @@ fn fonts() -> Arc<fontdb::Database> {
 /// # Errors
 /// [`Error::Figure`] for an SVG resvg cannot read, a zero or absurd size, or a failed encoding.
 pub(crate) fn png_from_svg(svg: &str, scale: f64) -> Result<(Vec<u8>, u32, u32)> {
-    let failed = |what: String| Error::Figure {
-        message: format!("rendering the PNG failed: {what}"),
-    };
+    let failed = |what: String| Error::Figure(format!("rendering the PNG failed: {what}"));
     let options = Options {
         fontdb: fonts(),
         font_family: "DejaVu Sans".into(),

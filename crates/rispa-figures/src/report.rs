@@ -23,6 +23,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use askama::Template;
+use rispa_core::error::FileError;
 use rispa_core::scenario::Scenario;
 use rispa_core::units::ratio_to_percent;
 use serde::Serialize;
@@ -84,7 +85,7 @@ fn expand(inputs: &[PathBuf], output: &Path) -> Result<(Vec<Source>, Vec<String>
     for input in inputs {
         if input.is_dir() {
             let mut entries: Vec<PathBuf> = std::fs::read_dir(input)
-                .map_err(|e| Error::io(input, e))?
+                .map_err(|e| FileError::new(input, e))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.is_file() && (has_extension(p, "mcap") || has_extension(p, "json")))
                 .filter(|p| !rispa_mcap::output::same_file(p, output))
@@ -101,16 +102,14 @@ fn expand(inputs: &[PathBuf], output: &Path) -> Result<(Vec<Source>, Vec<String>
         }
     }
     if sources.is_empty() {
-        return Err(Error::Options {
-            message: format!(
-                "no rispa file to report on in {}: give directories or files holding trajectories, recordings or calibrations",
-                inputs
-                    .iter()
-                    .map(|p| p.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        });
+        return Err(Error::Options(format!(
+            "no rispa file to report on in {}: give directories or files holding trajectories, recordings or calibrations",
+            inputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
     }
     Ok((sources, skipped))
 }
@@ -668,9 +667,9 @@ impl ReportRequest {
         self.check()?;
         let gathered = gather(&self.inputs, &self.output)?;
         let page = analyse(&gathered, &self.inputs, &self.options);
-        let html = page.render().map_err(|e| Error::Figure {
-            message: format!("the report page cannot be rendered: {e}"),
-        })?;
+        let html = page
+            .render()
+            .map_err(|e| Error::Figure(format!("the report page cannot be rendered: {e}")))?;
         write_output(&self.output, html.as_bytes())?;
         Ok(ReportSummary {
             path: self.output.clone(),

@@ -224,6 +224,20 @@ impl SvgCanvas {
         body.text.push_str(element);
         body.text.push('\n');
     }
+
+    /// Pushes the element that `element` writes around a shape's paint (see
+    /// [`SvgCanvas::paint`]); a style without alpha draws nothing.
+    fn push_shape<S: BackendStyle>(
+        &self,
+        style: &S,
+        fill: bool,
+        element: impl FnOnce(&str) -> String,
+    ) -> Drawn {
+        if style.color().alpha > 0.0 {
+            self.push(&element(&self.paint(style, fill)));
+        }
+        Ok(())
+    }
 }
 
 impl DrawingBackend for SvgCanvas {
@@ -260,17 +274,12 @@ impl DrawingBackend for SvgCanvas {
         to: BackendCoord,
         style: &S,
     ) -> Drawn {
-        if style.color().alpha > 0.0 {
-            self.push(&format!(
-                "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" {}/>",
-                from.0,
-                from.1,
-                to.0,
-                to.1,
-                self.stroke(style)
-            ));
-        }
-        Ok(())
+        self.push_shape(style, false, |stroke| {
+            format!(
+                "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" {stroke}/>",
+                from.0, from.1, to.0, to.1
+            )
+        })
     }
 
     fn draw_rect<S: BackendStyle>(
@@ -280,18 +289,15 @@ impl DrawingBackend for SvgCanvas {
         style: &S,
         fill: bool,
     ) -> Drawn {
-        if style.color().alpha <= 0.0 {
-            return Ok(());
-        }
-        let paint = self.paint(style, fill);
-        self.push(&format!(
-            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" {paint}/>",
-            upper_left.0.min(bottom_right.0),
-            upper_left.1.min(bottom_right.1),
-            (bottom_right.0 - upper_left.0).abs(),
-            (bottom_right.1 - upper_left.1).abs(),
-        ));
-        Ok(())
+        self.push_shape(style, fill, |paint| {
+            format!(
+                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" {paint}/>",
+                upper_left.0.min(bottom_right.0),
+                upper_left.1.min(bottom_right.1),
+                (bottom_right.0 - upper_left.0).abs(),
+                (bottom_right.1 - upper_left.1).abs(),
+            )
+        })
     }
 
     fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
@@ -299,16 +305,9 @@ impl DrawingBackend for SvgCanvas {
         path: I,
         style: &S,
     ) -> Drawn {
-        if style.color().alpha <= 0.0 {
-            return Ok(());
-        }
-        let points = points_attribute(path);
-        self.push(&format!(
-            "<polyline points=\"{}\" {}/>",
-            points,
-            self.stroke(style)
-        ));
-        Ok(())
+        self.push_shape(style, false, |stroke| {
+            format!("<polyline points=\"{}\" {stroke}/>", points_attribute(path))
+        })
     }
 
     fn draw_circle<S: BackendStyle>(
@@ -318,15 +317,12 @@ impl DrawingBackend for SvgCanvas {
         style: &S,
         fill: bool,
     ) -> Drawn {
-        if style.color().alpha <= 0.0 {
-            return Ok(());
-        }
-        let paint = self.paint(style, fill);
-        self.push(&format!(
-            "<circle cx=\"{}\" cy=\"{}\" r=\"{radius}\" {paint}/>",
-            center.0, center.1
-        ));
-        Ok(())
+        self.push_shape(style, fill, |paint| {
+            format!(
+                "<circle cx=\"{}\" cy=\"{}\" r=\"{radius}\" {paint}/>",
+                center.0, center.1
+            )
+        })
     }
 
     fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
@@ -334,18 +330,9 @@ impl DrawingBackend for SvgCanvas {
         vert: I,
         style: &S,
     ) -> Drawn {
-        let color = style.color();
-        if color.alpha <= 0.0 {
-            return Ok(());
-        }
-        let points = points_attribute(vert);
-        self.push(&format!(
-            "<polygon points=\"{}\" fill=\"{}\"{} stroke=\"none\"/>",
-            points,
-            rgb(&color),
-            opacity("fill-opacity", &color)
-        ));
-        Ok(())
+        self.push_shape(style, true, |paint| {
+            format!("<polygon points=\"{}\" {paint}/>", points_attribute(vert))
+        })
     }
 
     fn draw_text<T: BackendTextStyle>(

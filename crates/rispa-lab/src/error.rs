@@ -9,23 +9,14 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// A run option that is not allowed (e.g. real time from a caller that cannot pace it).
-    #[error("{message}")]
-    Options {
-        /// What is wrong, and what is allowed.
-        message: String,
-    },
+    #[error("{0}")]
+    Options(String),
     /// A trajectory that cannot be replayed on this rig (checked before any valve moves).
-    #[error("{message}")]
-    Trajectory {
-        /// What is wrong, with the numbers and what is allowed.
-        message: String,
-    },
+    #[error("{0}")]
+    Trajectory(String),
     /// A calibration that does not fit this rig or this run.
-    #[error("{message}")]
-    Calibration {
-        /// What is wrong, and what is expected.
-        message: String,
-    },
+    #[error("{0}")]
+    Calibration(String),
     /// The rig faulted during a run (a valve, a sensor, the hardware); it was vented.
     #[error("{message}")]
     RigFault {

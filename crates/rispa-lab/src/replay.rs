@@ -137,9 +137,7 @@ impl ReplayPlan {
 
 /// The error of trajectory `source`: `why` it cannot be replayed.
 fn bad_trajectory(source: &str, why: String) -> Error {
-    Error::Trajectory {
-        message: format!("trajectory {source}: {why}"),
-    }
+    Error::Trajectory(format!("trajectory {source}: {why}"))
 }
 
 /// The command rate (Hz) of trajectory `recording` (named `source`).
@@ -242,12 +240,10 @@ impl ControlMode {
     pub fn from_flags(closed_loop: bool, controller: Option<ControllerSpec>) -> Result<Self> {
         match (closed_loop, controller) {
             (false, None) => Ok(ControlMode::OpenLoop),
-            (false, Some(spec)) => Err(Error::Options {
-                message: format!(
-                    "controller {} applies to the closed loop only (`closed_loop`): an open-loop replay sends the trajectory's pressures, so choose its controller in rispa generate",
-                    spec.name()
-                ),
-            }),
+            (false, Some(spec)) => Err(Error::Options(format!(
+                "controller {} applies to the closed loop only (`closed_loop`): an open-loop replay sends the trajectory's pressures, so choose its controller in rispa generate",
+                spec.name()
+            ))),
             (true, spec) => Ok(ControlMode::ClosedLoop(ClosedLoopSettings {
                 controller: spec.unwrap_or_default(),
                 ..ClosedLoopSettings::default()
@@ -261,13 +257,11 @@ pub const REPEATS_RANGE: std::ops::RangeInclusive<u32> = 1..=10_000;
 
 /// The refusal of `repeats` outside [`REPEATS_RANGE`] (any integer a front end was given).
 pub fn repeats_refused(repeats: impl std::fmt::Display) -> Error {
-    Error::Options {
-        message: format!(
-            "`repeats` = {repeats} is not allowed: give {} … {}",
-            REPEATS_RANGE.start(),
-            REPEATS_RANGE.end()
-        ),
-    }
+    Error::Options(format!(
+        "`repeats` = {repeats} is not allowed: give {} … {}",
+        REPEATS_RANGE.start(),
+        REPEATS_RANGE.end()
+    ))
 }
 
 /// How a replay passes through its trajectory: what a user chooses (the
@@ -398,27 +392,23 @@ fn validate<R: Rig>(
 ) -> Result<()> {
     let identity = rig.identity();
     if plan.n_spas != identity.n_channels {
-        return Err(Error::Trajectory {
-            message: format!(
-                "trajectory {} has {} SPAs but the {identity}; generate it with `spas` = {}",
-                plan.source, plan.n_spas, identity.n_channels
-            ),
-        });
+        return Err(Error::Trajectory(format!(
+            "trajectory {} has {} SPAs but the {identity}; generate it with `spas` = {}",
+            plan.source, plan.n_spas, identity.n_channels
+        )));
     }
     let limits = rig.limits();
     for (k, row) in plan.pressure_pa.iter().enumerate() {
         for (i, &p) in row.iter().enumerate() {
             if !limits.contains(p) {
-                return Err(Error::Trajectory {
-                    message: format!(
-                        "trajectory {}: command {k} (t = {:.2} s) asks SPA {i} for {:.1} kPa, outside the valve range {:.0} … {:.0} kPa of the rig; nothing was sent",
-                        plan.source,
-                        k as f64 / plan.rate_hz,
-                        pa_to_kpa(p),
-                        pa_to_kpa(limits.min_pa()),
-                        pa_to_kpa(limits.max_pa())
-                    ),
-                });
+                return Err(Error::Trajectory(format!(
+                    "trajectory {}: command {k} (t = {:.2} s) asks SPA {i} for {:.1} kPa, outside the valve range {:.0} … {:.0} kPa of the rig; nothing was sent",
+                    plan.source,
+                    k as f64 / plan.rate_hz,
+                    pa_to_kpa(p),
+                    pa_to_kpa(limits.min_pa()),
+                    pa_to_kpa(limits.max_pa())
+                )));
             }
         }
     }
@@ -434,9 +424,9 @@ fn validate<R: Rig>(
         ("settle_secs", options.passes.settle_secs),
     ] {
         if !(value.is_finite() && (0.0..=3600.0).contains(&value)) {
-            return Err(Error::Options {
-                message: format!("{name} = {value} is not allowed: give 0 … 3600 s"),
-            });
+            return Err(Error::Options(format!(
+                "{name} = {value} is not allowed: give 0 … 3600 s"
+            )));
         }
     }
     let f = &options.faults;
@@ -446,24 +436,19 @@ fn validate<R: Rig>(
         && f.persist_secs > 0.0
         && f.persist_secs.is_finite())
     {
-        return Err(Error::Options {
-            message: "fault settings: valve time constant > 0, tolerances ≥ 0, a persistence > 0 s"
-                .into(),
-        });
+        return Err(Error::Options(
+            "fault settings: valve time constant > 0, tolerances ≥ 0, a persistence > 0 s".into(),
+        ));
     }
     if let ControlMode::ClosedLoop(_) = &options.passes.control {
         if calibration.is_none() {
-            return Err(Error::Options {
-                message: "closed loop needs a calibration of this rig (`calibration` = cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into(),
-            });
+            return Err(Error::Options("closed loop needs a calibration of this rig (`calibration` = cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into()));
         }
         if plan.reference_occlusion.is_empty() {
-            return Err(Error::Trajectory {
-                message: format!(
-                    "trajectory {} has no /rispa/reference to track in closed loop",
-                    plan.source
-                ),
-            });
+            return Err(Error::Trajectory(format!(
+                "trajectory {} has no /rispa/reference to track in closed loop",
+                plan.source
+            )));
         }
     }
     Ok(())

@@ -78,7 +78,7 @@ impl CalibrationOptions {
     /// # Errors
     /// [`Error::Options`] for a range, step or timing that makes no staircase.
     pub fn levels_pa(&self) -> Result<Vec<f64>> {
-        let bad = |message: String| Err(Error::Options { message });
+        let bad = |message: String| Err(Error::Options(message));
         let finite = [
             self.pressure_min_pa,
             self.pressure_max_pa,
@@ -278,12 +278,9 @@ impl<R: Rig> Staircase<'_, R> {
         }
         let truth = self.rig.truth();
         if sample {
-            let reference = self
-                .rig
-                .reference_occlusion()
-                .ok_or_else(|| Error::Options {
-                    message: "the rig stopped giving its reference measurement".into(),
-                })?;
+            let reference = self.rig.reference_occlusion().ok_or_else(|| {
+                Error::Options("the rig stopped giving its reference measurement".into())
+            })?;
             self.points.push(StaircasePoint {
                 pressure_kpa: pa_to_kpa(level_pa),
                 feedback_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
@@ -468,12 +465,10 @@ fn check_calibration<R: Rig>(rig: &SafeRig<R>, options: &CalibrationOptions) -> 
     let levels_pa = options.levels_pa()?;
     options.pacing.check_rig(rig.simulated())?;
     if rig.truth().is_none() {
-        return Err(Error::Options {
-            message: format!(
-                "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_analysis::calibration::fit",
-                rig.identity()
-            ),
-        });
+        return Err(Error::Options(format!(
+            "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_analysis::calibration::fit",
+            rig.identity()
+        )));
     }
     let n = rig.n_channels();
     for &level in &levels_pa {

@@ -189,11 +189,7 @@ impl Error {
     /// An [`Error::Io`] for `path` whose text says what was being done, e.g.
     /// "cannot read parameter file: No such file or directory" (the kind is kept).
     pub fn io_doing(path: impl Into<PathBuf>, doing: &str, source: std::io::Error) -> Self {
-        let text = source.to_string();
-        let text = match text.rfind(" (os error ") {
-            Some(at) => &text[..at],
-            None => &text,
-        };
+        let text = rispa_core::error::os_text(&source);
         Self::Io {
             path: path.into(),
             source: std::io::Error::new(source.kind(), format!("{doing}: {text}")),

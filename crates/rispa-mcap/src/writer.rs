@@ -11,11 +11,11 @@ use rispa_core::units::{m_to_mm, pa_to_kpa, secs_to_nanos, NANOS_PER_SEC};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::foxglove::{Log, LogLevel, Timestamp};
+use crate::foxglove::{Log, LogLevel, SceneUpdate, Timestamp};
 use crate::messages::{Body, Checker, Command, Reference, Sensors, State, StateTopic, Topic};
 use crate::output::{FileOutput, Output, Stream};
 use crate::provenance::{Attachment as FileAttachment, Provenance};
-use crate::scene::{ring_scene, RingGeometry};
+use crate::scene::{rig_scene, ring_scene, RingGeometry};
 use crate::schema::schema_bytes;
 
 /// Name of the metadata record that describes the run (tool version, model,
@@ -257,17 +257,9 @@ impl<O: Output> TrajectoryWriter<O> {
         ring: &RingGeometry,
         displacement_m: &[f64],
     ) -> Result<()> {
-        let inner = self.inner()?;
-        let instant = inner.instant(Topic::Scene, time_secs)?;
-        let mut n_spas = inner.n_spas;
-        Checker {
-            topic: Topic::Scene.name(),
-            n_spas: &mut n_spas,
-        }
-        .len("ring SPAs", ring.n_spas())?;
-        let scene = ring_scene(ring, displacement_m, instant.timestamp)?;
-        inner.n_spas = n_spas;
-        inner.write_json(Topic::Scene, instant, &scene)
+        self.write_ring_scene(time_secs, ring, |timestamp| {
+            ring_scene(ring, displacement_m, timestamp)
+        })
     }
 
     /// Writes the ring of a rig run at `time_secs`: measured tips, the true ones
@@ -283,6 +275,19 @@ impl<O: Output> TrajectoryWriter<O> {
         truth_m: Option<&[f64]>,
         reference_m: Option<&[f64]>,
     ) -> Result<()> {
+        self.write_ring_scene(time_secs, ring, |timestamp| {
+            rig_scene(ring, measured_m, truth_m, reference_m, timestamp)
+        })
+    }
+
+    /// Writes the scene `draw` makes of `ring` at `time_secs`, once the
+    /// ring's SPA count is checked against the file's.
+    fn write_ring_scene(
+        &mut self,
+        time_secs: f64,
+        ring: &RingGeometry,
+        draw: impl FnOnce(Timestamp) -> Result<SceneUpdate>,
+    ) -> Result<()> {
         let inner = self.inner()?;
         let instant = inner.instant(Topic::Scene, time_secs)?;
         let mut n_spas = inner.n_spas;
@@ -291,8 +296,7 @@ impl<O: Output> TrajectoryWriter<O> {
             n_spas: &mut n_spas,
         }
         .len("ring SPAs", ring.n_spas())?;
-        let scene =
-            crate::scene::rig_scene(ring, measured_m, truth_m, reference_m, instant.timestamp)?;
+        let scene = draw(instant.timestamp)?;
         inner.n_spas = n_spas;
         inner.write_json(Topic::Scene, instant, &scene)
     }

@@ -60,12 +60,10 @@ impl Step for Calibrate {
     fn run(&self, context: &mut Context<'_>) -> Result<CalibrateReport> {
         let staircase = staircase_path(&self.output);
         if staircase == self.output {
-            return Err(Error::Options {
-                message: format!(
-                    "`output` = {}: give the calibration a .json name; the staircase goes next to it",
-                    self.output.display()
-                ),
-            });
+            return Err(Error::Options(format!(
+                "`output` = {}: give the calibration a .json name; the staircase goes next to it",
+                self.output.display()
+            )));
         }
         let options = CalibrationOptions {
             pacing: self.rig.pacing,

@@ -9,11 +9,8 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// A request that is not allowed as a whole (a combination of values).
-    #[error("{message}")]
-    Options {
-        /// What is wrong, and what is allowed.
-        message: String,
-    },
+    #[error("{0}")]
+    Options(String),
     /// The model, a controller design or a simulation.
     #[error(transparent)]
     Core(#[from] rispa_core::Error),

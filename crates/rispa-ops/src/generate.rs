@@ -141,12 +141,10 @@ impl Generate {
             Some(InitialOcclusion::PerSpa(occlusions)) => {
                 let n = ring.spa_count(implied)?;
                 if occlusions.len() != n {
-                    return Err(crate::Error::Options {
-                        message: format!(
-                            "initial_occlusion: expected one value or one per SPA ({n}), got {}",
-                            occlusions.len()
-                        ),
-                    });
+                    return Err(crate::Error::Options(format!(
+                        "initial_occlusion: expected one value or one per SPA ({n}), got {}",
+                        occlusions.len()
+                    )));
                 }
                 Some(occlusions.clone())
             }

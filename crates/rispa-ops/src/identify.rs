@@ -30,12 +30,10 @@ impl Step for Identify {
                 .iter()
                 .any(|r| rispa_mcap::output::same_file(r, output))
             {
-                return Err(Error::Options {
-                    message: format!(
-                        "`output` = {} is one of the recordings: give another output file",
-                        output.display()
-                    ),
-                });
+                return Err(Error::Options(format!(
+                    "`output` = {} is one of the recordings: give another output file",
+                    output.display()
+                )));
             }
         }
         let recordings = self

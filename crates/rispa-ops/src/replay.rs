@@ -82,12 +82,10 @@ impl Step for Replay {
     /// analyses a completed recording.
     fn run(&self, context: &mut Context<'_>) -> Result<ReplayReport> {
         if rispa_mcap::output::same_file(&self.output, &self.trajectory) {
-            return Err(Error::Options {
-                message: format!(
-                    "`output` = {} is the trajectory itself: give another output file",
-                    self.output.display()
-                ),
-            });
+            return Err(Error::Options(format!(
+                "`output` = {} is the trajectory itself: give another output file",
+                self.output.display()
+            )));
         }
         let plan = ReplayPlan::load(&self.trajectory)?;
         let calibration = self

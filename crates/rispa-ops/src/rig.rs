@@ -19,9 +19,9 @@ use crate::error::{Error, Result};
 pub fn parse_faults(texts: &[String]) -> Result<(Vec<ScheduledFault>, Vec<SimFault>)> {
     let (mut plant, mut bus) = (Vec::new(), Vec::new());
     for text in texts {
-        let fault = text.parse::<AnyFault>().map_err(|e| Error::Options {
-            message: format!("`fault` = {text}: {e}"),
-        })?;
+        let fault = text
+            .parse::<AnyFault>()
+            .map_err(|e| Error::Options(format!("`fault` = {text}: {e}")))?;
         match fault {
             AnyFault::Plant(f) => plant.push(f),
             AnyFault::Bus(f) => bus.push(f),
@@ -56,9 +56,7 @@ impl RigBus {
             return Ok(Self::Simulated { faults, seed });
         }
         if !faults.is_empty() {
-            return Err(Error::Options {
-                message: "`fault` is for the simulated bus (`sim`); a real rig has its own".into(),
-            });
+            return Err(Error::Options("`fault` is for the simulated bus (`sim`); a real rig has its own".into()));
         }
         Ok(Self::Real)
     }
@@ -201,9 +199,10 @@ fn prepare_real(_config: &RigConfig) -> Result<PrepareReport> {
 
 #[cfg(not(feature = "linux"))]
 fn no_real_bus() -> Error {
-    Error::Options {
-        message: "the real bus needs rispa built with the linux feature; give `sim` for the simulated one".into(),
-    }
+    Error::Options(
+        "the real bus needs rispa built with the linux feature; give `sim` for the simulated one"
+            .into(),
+    )
 }
 
 #[cfg(test)]
