@@ -1,7 +1,7 @@
 //! The crate's error type: what can go wrong when a rig's files are read,
 //! fitted and summarised.
 
-/// `Result` with this crate's [`Error`].
+/// `Result` with the analysis' [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Everything the analysis of rig files can refuse or fail at.

@@ -1,6 +1,6 @@
 //! The crate's error type: what a figure, the report or a layout can refuse or fail at.
 
-/// `Result` with this crate's [`Error`].
+/// `Result` with the drawing's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Everything drawing can refuse (before anything is written) or fail at.

@@ -5,7 +5,7 @@ use core::fmt;
 use embedded_hal::i2c::ErrorKind;
 use rispa_core::units::pa_to_kpa;
 
-/// `Result` with this crate's [`Error`].
+/// `Result` with the rig layer's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// What an I2C operation was doing when it failed (part of [`Error::I2c`]).

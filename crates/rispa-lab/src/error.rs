@@ -1,6 +1,6 @@
 //! The crate's error type: what an experiment on a rig can refuse or fail at.
 
-/// `Result` with this crate's [`Error`].
+/// `Result` with an experiment's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Everything a replay or a staircase can refuse (before any valve moves)
@@ -31,16 +31,16 @@ pub enum Error {
         /// The temporary that holds the recording.
         partial: std::path::PathBuf,
     },
-    /// The rig: its configuration, its buses and chips, its safety layer.
+    /// The rig refused or failed: its configuration, a bus or chip, the safety layer.
     #[error(transparent)]
     Hw(#[from] rispa_hw::Error),
     /// A calibration file or the analysis of the recording.
     #[error(transparent)]
     Analysis(#[from] rispa_analysis::Error),
-    /// A recording could not be read or written.
+    /// The trajectory could not be read, or the recording written.
     #[error(transparent)]
     Mcap(#[from] rispa_mcap::Error),
-    /// The model or the controller design failed.
+    /// The controller design or the model of the run failed.
     #[error(transparent)]
     Core(#[from] rispa_core::Error),
 }

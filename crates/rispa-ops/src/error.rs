@@ -1,7 +1,7 @@
 //! The crate's error type: every lower crate's error, as a step meets it,
 //! plus what the steps themselves refuse.
 
-/// `Result` with this crate's [`Error`].
+/// `Result` with a step's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Everything a step can refuse (before it starts) or fail at.
