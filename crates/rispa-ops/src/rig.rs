@@ -56,7 +56,9 @@ impl RigBus {
             return Ok(Self::Simulated { faults, seed });
         }
         if !faults.is_empty() {
-            return Err(Error::Options("`fault` is for the simulated bus (`sim`); a real rig has its own".into()));
+            return Err(Error::Options(
+                "`fault` is for the simulated bus (`sim`); a real rig has its own".into(),
+            ));
         }
         Ok(Self::Real)
     }
@@ -213,8 +215,15 @@ mod tests {
     fn faults_are_refused_on_the_real_bus_and_kept_on_the_simulated_one() {
         let faults = vec!["missing:0x4a".to_string()];
         let err = RigBus::from_switches(false, faults.clone(), 3).unwrap_err();
-        assert!(err.to_string().starts_with("`fault` is for the simulated bus"), "{err}");
-        assert_eq!(RigBus::from_switches(false, vec![], 3).unwrap(), RigBus::Real);
+        assert!(
+            err.to_string()
+                .starts_with("`fault` is for the simulated bus"),
+            "{err}"
+        );
+        assert_eq!(
+            RigBus::from_switches(false, vec![], 3).unwrap(),
+            RigBus::Real
+        );
         assert_eq!(
             RigBus::from_switches(true, faults.clone(), 3).unwrap(),
             RigBus::Simulated { faults, seed: 3 }
