@@ -32,6 +32,7 @@
 //! and every staircase point. The staircase's own recording lies next to it
 //! ([`staircase_path`]: `cal.staircase.mcap` for `cal.json`).
 
+use rispa_core::error::FileError;
 use std::path::{Path, PathBuf};
 
 use rispa_core::defaults;
@@ -578,7 +579,7 @@ impl Calibration {
     /// a rispa calibration of this version or is inconsistent.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|error| Error::io(path, error))?;
+        let bytes = std::fs::read(path).map_err(|error| FileError::new(path, error))?;
         Self::from_json_bytes(&bytes, &format!("calibration file {}", path.display()))
     }
 
@@ -710,7 +711,7 @@ impl Calibration {
             Err(error) => {
                 let partial = output.partial_path().to_path_buf();
                 output.abandon()?;
-                Err(Error::io(partial, error))
+                Err(FileError::new(partial, error).into())
             }
         }
     }

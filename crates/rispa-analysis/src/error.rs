@@ -21,27 +21,12 @@ pub enum Error {
     #[error("identify: {0}")]
     Identify(String),
     /// A file that could not be read or written.
-    #[error("{}: {}", path.display(), rispa_core::error::os_text(source))]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What the operating system said.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] rispa_core::error::FileError),
     /// A recording could not be read or written.
     #[error(transparent)]
     Mcap(#[from] rispa_mcap::Error),
     /// The model failed.
     #[error(transparent)]
     Core(#[from] rispa_core::Error),
-}
-
-impl Error {
-    /// An [`Error::Io`] for `path`.
-    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
-        Self::Io {
-            path: path.into(),
-            source,
-        }
-    }
 }

@@ -52,6 +52,7 @@
 //! ([`ParamOverrides`], one `[[spa_override]]` per SPA) that `rispa generate
 //! --params` takes.
 
+use rispa_core::error::FileError;
 use std::path::{Path, PathBuf};
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
@@ -1140,7 +1141,7 @@ impl IdentifyReport {
             Err(error) => {
                 let partial = output.partial_path().to_path_buf();
                 output.abandon()?;
-                Err(Error::io(partial, error))
+                Err(FileError::new(partial, error).into())
             }
         }
     }

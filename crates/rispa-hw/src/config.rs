@@ -68,6 +68,7 @@
 //! 5 V ADS1115 on a Raspberry Pi's 3.3 V root bus without a declared
 //! level shifter. Every message is one line naming the key.
 
+use rispa_core::error::FileError;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::Path;
@@ -912,7 +913,7 @@ impl RigConfig {
     /// [`Error::Io`] or as [`RigConfig::from_toml_str`] (the message names the file).
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|error| Error::io(path, error))?;
+        let text = std::fs::read_to_string(path).map_err(|error| FileError::new(path, error))?;
         Self::from_toml_str(&text).map_err(|e| match e {
             Error::Config { message } => Error::config(format!("{}: {message}", path.display())),
             other => other,

@@ -291,14 +291,8 @@ pub enum Error {
         message: String,
     },
     /// A file that could not be read or written.
-    #[error("{}: {}", path.display(), rispa_core::error::os_text(source))]
-    Io {
-        /// The file.
-        path: std::path::PathBuf,
-        /// The operating system's reason.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Io(#[from] rispa_core::error::FileError),
     /// The rig was vented and refuses commands until [`SafeRig::rearm`](crate::SafeRig::rearm).
     #[error("the rig was vented ({reason}) and refuses commands until it is re-armed")]
     Vented {
@@ -347,14 +341,6 @@ impl Error {
         match self {
             Self::Channel { cause, .. } => cause.root(),
             other => other,
-        }
-    }
-
-    /// An [`Error::Io`] for `path`.
-    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
-        Self::Io {
-            path: path.into(),
-            source,
         }
     }
 

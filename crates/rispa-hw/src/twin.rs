@@ -17,6 +17,7 @@
 //! The SPA count, the seed and the faults are not in the file: they come from
 //! `--spas`, `--seed` and `--fault` (or `MockRig(spas, seed, faults)`).
 
+use rispa_core::error::FileError;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -462,7 +463,7 @@ impl TwinConfig {
     /// [`Error::Io`], or [`Error::Twin`] as [`TwinConfig::from_toml_str`], naming the file.
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|error| Error::io(path, error))?;
+        let text = std::fs::read_to_string(path).map_err(|error| FileError::new(path, error))?;
         Self::from_toml_str(&text).map_err(|e| match e {
             Error::Twin { message } => Error::Twin {
                 message: format!("{}: {message}", path.display()),

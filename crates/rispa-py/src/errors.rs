@@ -328,7 +328,7 @@ fn hw_exception(py: Python<'_>, error: rispa_hw::Error) -> PyErr {
     use rispa_hw::Error as E;
     match error {
         E::Core(error) => PyErr::from(Error::Core(error)),
-        E::Io { path, source } => io_exception(py, &path, &source),
+        E::Io(file) => io_exception(py, &file.path, &file.source),
         E::Options { .. }
         | E::InvalidSetting { .. }
         | E::Config { .. }
@@ -344,7 +344,7 @@ fn analysis_exception(py: Python<'_>, error: rispa_analysis::Error) -> PyErr {
     match error {
         E::Mcap(error) => mcap_exception(py, error),
         E::Core(error) => PyErr::from(Error::Core(error)),
-        E::Io { path, source } => io_exception(py, &path, &source),
+        E::Io(file) => io_exception(py, &file.path, &file.source),
         other => raise(invalid_input_error(py), other.to_string()),
     }
 }

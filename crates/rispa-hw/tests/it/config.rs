@@ -298,7 +298,7 @@ fn unknown_keys_missing_buses_and_empty_rigs() {
 #[test]
 fn a_missing_file_names_the_path() {
     let err = RigConfig::from_toml_file("/nonexistent/rig.toml").unwrap_err();
-    assert!(matches!(err, Error::Io { .. }));
+    assert!(matches!(err, Error::Io(_)));
     assert!(
         err.to_string().starts_with("/nonexistent/rig.toml: "),
         "{err}"
