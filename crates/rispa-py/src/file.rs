@@ -156,6 +156,26 @@ impl Recording {
     }
 }
 
+impl Recording {
+    /// A dict holding `time_secs`, the seconds from the recording's start to `timestamp`.
+    fn stamped_dict<'py>(
+        &self,
+        py: Python<'py>,
+        timestamp: rispa_mcap::Timestamp,
+    ) -> Result<Bound<'py, PyDict>> {
+        let stamped = Stamped {
+            timestamp,
+            data: (),
+        };
+        let dict = PyDict::new(py);
+        dict.set_item(
+            "time_secs",
+            stamped.time_secs_since(self.inner.start_time_ns),
+        )?;
+        Ok(dict)
+    }
+}
+
 #[pymethods]
 impl Recording {
     /// The file read.
@@ -322,15 +342,7 @@ impl Recording {
     fn log<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyList>> {
         let list = PyList::empty(py);
         for line in &self.inner.log {
-            let stamped = Stamped {
-                timestamp: line.timestamp,
-                data: (),
-            };
-            let dict = PyDict::new(py);
-            dict.set_item(
-                "time_secs",
-                stamped.time_secs_since(self.inner.start_time_ns),
-            )?;
+            let dict = self.stamped_dict(py, line.timestamp)?;
             dict.set_item("timestamp_ns", line.timestamp.to_nanos())?;
             dict.set_item("level", u8::from(line.level))?;
             dict.set_item("name", &line.name)?;
@@ -348,15 +360,7 @@ impl Recording {
         let list = PyList::empty(py);
         for line in &self.inner.log {
             if let Some((kind, spa)) = parse_event_log_name(&line.name) {
-                let stamped = Stamped {
-                    timestamp: line.timestamp,
-                    data: (),
-                };
-                let dict = PyDict::new(py);
-                dict.set_item(
-                    "time_secs",
-                    stamped.time_secs_since(self.inner.start_time_ns),
-                )?;
+                let dict = self.stamped_dict(py, line.timestamp)?;
                 dict.set_item("kind", crate::trajectory::kind_name(kind))?;
                 dict.set_item("spa", spa)?;
                 dict.set_item("message", &line.message)?;
