@@ -70,11 +70,7 @@ pub(crate) enum Kind {
 /// assert!(residual.norm() < 1e-14);
 /// ```
 pub fn lyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    let n = square("a", a)?;
-    shape("q", q, n, n)?;
-    finite("a", a)?;
-    finite("q", q)?;
-    Ok(solve_lyapunov(a, q, Kind::Continuous, "Lyapunov")?.0)
+    standard(a, q, Kind::Continuous)
 }
 
 /// Solves $AXA^\mathsf{T} - X + Q = 0$ for $X$ (discrete Lyapunov or Stein equation).
@@ -100,11 +96,33 @@ pub fn lyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
 /// assert!(residual.norm() < 1e-14);
 /// ```
 pub fn dlyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    standard(a, q, Kind::Discrete)
+}
+
+impl Kind {
+    /// The Lyapunov equation's name in messages.
+    fn lyapunov_name(self) -> &'static str {
+        match self {
+            Kind::Continuous => "Lyapunov",
+            Kind::Discrete => "discrete Lyapunov",
+        }
+    }
+}
+
+/// Checks that `a` is square and not empty and `q` of its size, both finite;
+/// returns the size.
+fn validate_lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<usize> {
     let n = square("a", a)?;
     shape("q", q, n, n)?;
     finite("a", a)?;
     finite("q", q)?;
-    Ok(solve_lyapunov(a, q, Kind::Discrete, "discrete Lyapunov")?.0)
+    Ok(n)
+}
+
+/// [`lyap`] or [`dlyap`]: validates, solves and checks.
+fn standard(a: &DMatrix<f64>, q: &DMatrix<f64>, kind: Kind) -> Result<DMatrix<f64>> {
+    validate_lyapunov(a, q)?;
+    Ok(solve_lyapunov(a, q, kind, kind.lyapunov_name())?.0)
 }
 
 /// Solves the generalized Lyapunov equation $AXE^\mathsf{T} + EXA^\mathsf{T} + Q = 0$.
@@ -158,17 +176,9 @@ fn generalized(
     e: Option<&DMatrix<f64>>,
     kind: Kind,
 ) -> Result<DMatrix<f64>> {
-    let n = square("a", a)?;
-    shape("q", q, n, n)?;
-    finite("a", a)?;
-    finite("q", q)?;
-    type Standard = fn(&DMatrix<f64>, &DMatrix<f64>) -> Result<DMatrix<f64>>;
-    let (what, standard): (&str, Standard) = match kind {
-        Kind::Continuous => ("generalized Lyapunov", lyap),
-        Kind::Discrete => ("generalized discrete Lyapunov", dlyap),
-    };
+    let n = validate_lyapunov(a, q)?;
     let Some(descriptor) = crate::riccati::dense::Descriptor::new(e, n)? else {
-        return standard(a, q);
+        return standard(a, q, kind);
     };
     let a_hat = descriptor.solve(a)?;
     // Q̂ = E⁻¹QE⁻ᵀ = E⁻¹(E⁻¹Qᵀ)ᵀ.
@@ -176,7 +186,7 @@ fn generalized(
     if q == &q.transpose() {
         symmetrize(&mut q_hat);
     }
-    let x = standard(&a_hat, &q_hat)?;
+    let x = standard(&a_hat, &q_hat, kind)?;
     let e = &descriptor.e;
     let (res, scale) = match kind {
         Kind::Continuous => {
@@ -193,13 +203,7 @@ fn generalized(
         }
     };
     let rel = if scale > 0.0 { res.norm() / scale } else { 0.0 };
-    if !(rel <= RESIDUAL_TOLERANCE) {
-        return Err(Error::ResidualTooLarge {
-            what: format!("{what} solution"),
-            residual: rel,
-            tolerance: RESIDUAL_TOLERANCE,
-        });
-    }
+    within_tolerance(&format!("generalized {}", kind.lyapunov_name()), rel)?;
     Ok(x)
 }
 
@@ -226,12 +230,7 @@ fn generalized(
 /// assert!((&a * &x + &x * &b - &c).norm() < 1e-14);
 /// ```
 pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>> {
-    let m = square("a", a)?;
-    let n = square("b", b)?;
-    shape("c", c, m, n)?;
-    finite("a", a)?;
-    finite("b", b)?;
-    finite("c", c)?;
+    validate_sylvester(a, b, c)?;
     Ok(solve_sylvester(a, b, c, Kind::Continuous, "Sylvester")?.0)
 }
 
@@ -257,14 +256,33 @@ pub fn sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Result
 /// assert!((&a * &x * &b - &x + &c).norm() < 1e-14);
 /// ```
 pub fn dsylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    validate_sylvester(a, b, c)?;
+    let minus_c = -c;
+    Ok(solve_sylvester(a, b, &minus_c, Kind::Discrete, "discrete Sylvester")?.0)
+}
+
+/// Checks that `a` (m×m) and `b` (n×n) are square and not empty and `c` is
+/// m×n, all finite.
+fn validate_sylvester(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<()> {
     let m = square("a", a)?;
     let n = square("b", b)?;
     shape("c", c, m, n)?;
     finite("a", a)?;
     finite("b", b)?;
-    finite("c", c)?;
-    let minus_c = -c;
-    Ok(solve_sylvester(a, b, &minus_c, Kind::Discrete, "discrete Sylvester")?.0)
+    finite("c", c)
+}
+
+/// Fails with [`Error::ResidualTooLarge`] unless the relative residual `rel`
+/// of the `what` solution is at most [`RESIDUAL_TOLERANCE`] (a NaN fails).
+fn within_tolerance(what: &str, rel: f64) -> Result<()> {
+    if !(rel <= RESIDUAL_TOLERANCE) {
+        return Err(Error::ResidualTooLarge {
+            what: format!("{what} solution"),
+            residual: rel,
+            tolerance: RESIDUAL_TOLERANCE,
+        });
+    }
+    Ok(())
 }
 
 /// Solves the Lyapunov form $AX + XA^\mathsf{T} + Q = 0$ or $AXA^\mathsf{T} - X + Q = 0$
@@ -278,28 +296,8 @@ pub(crate) fn solve_lyapunov(
     kind: Kind,
     what: &str,
 ) -> Result<(DMatrix<f64>, f64)> {
-    let s = schur(a)?;
-    let rhs = -q;
-    let symmetric = q == &q.transpose();
-    let at = a.transpose();
-    let (x, rel) = solve_refined(
-        a,
-        &at,
-        &s,
-        &s,
-        &rhs,
-        kind,
-        what,
-        symmetric,
-        Singularity::Normwise,
-    )?;
-    if !(rel <= RESIDUAL_TOLERANCE) {
-        return Err(Error::ResidualTooLarge {
-            what: format!("{what} solution"),
-            residual: rel,
-            tolerance: RESIDUAL_TOLERANCE,
-        });
-    }
+    let (x, rel) = lyapunov_refined(a, q, kind, what, Singularity::Normwise)?;
+    within_tolerance(what, rel)?;
     Ok((x, rel))
 }
 
@@ -311,21 +309,23 @@ pub(crate) fn solve_lyapunov_unchecked(
     kind: Kind,
     what: &str,
 ) -> Result<(DMatrix<f64>, f64)> {
+    lyapunov_refined(a, q, kind, what, Singularity::Local)
+}
+
+/// The Lyapunov form as the Sylvester form of $A$ and $A^\mathsf{T}$ (one
+/// Schur form for both sides), refined; no check of the residual.
+fn lyapunov_refined(
+    a: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    kind: Kind,
+    what: &str,
+    singularity: Singularity,
+) -> Result<(DMatrix<f64>, f64)> {
     let s = schur(a)?;
     let rhs = -q;
     let symmetric = q == &q.transpose();
     let at = a.transpose();
-    solve_refined(
-        a,
-        &at,
-        &s,
-        &s,
-        &rhs,
-        kind,
-        what,
-        symmetric,
-        Singularity::Local,
-    )
+    solve_refined(a, &at, &s, &s, &rhs, kind, what, symmetric, singularity)
 }
 
 /// Solves $AX + XB = C$ (continuous) or $AXB - X = C$ (discrete) without input validation.
@@ -339,13 +339,7 @@ fn solve_sylvester(
     let s1 = schur(a)?;
     let s2 = schur(&b.transpose())?;
     let (x, rel) = solve_refined(a, b, &s1, &s2, c, kind, what, false, Singularity::Normwise)?;
-    if !(rel <= RESIDUAL_TOLERANCE) {
-        return Err(Error::ResidualTooLarge {
-            what: format!("{what} solution"),
-            residual: rel,
-            tolerance: RESIDUAL_TOLERANCE,
-        });
-    }
+    within_tolerance(what, rel)?;
     Ok((x, rel))
 }
 
