@@ -2,7 +2,8 @@
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
 use super::checks::{
-    check_psd, pbh_diagnosis, signed_columns, stable_closed_loop, Prepared, Scaled,
+    check_psd, pbh_diagnosis, signed_columns, solve_with_recovery, stable_closed_loop, Prepared,
+    Scaled,
 };
 use super::dense::symmetrize;
 use super::dense::{self, product};
@@ -421,35 +422,18 @@ pub(crate) fn solve(
         },
         m => m,
     };
-    let attempt = |balance_states: bool| attempt(balance_states, method);
-    let first = match attempt(options.balance) {
-        Ok(sol) => return Ok(sol),
-        Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => return Err(e),
-        Err(e) => e,
-    };
-    // Balancing can hurt in rare cases; retry without it before giving up.
-    if options.balance {
-        if let Ok(sol) = attempt(false) {
-            return Ok(sol);
-        }
-    }
-    if let Some(e) = pbh_diagnosis(p, Equation::Care, true) {
-        return Err(e);
-    }
-    // A stabilizable problem whose Hamiltonian is too ill-conditioned for its
-    // Schur form (typically cheap control: ‖G‖, ‖Q‖ ≫ ‖A‖²): Newton from a
-    // stabilizing gain instead.
-    let scaled = Scaled::new(p, options.balance);
-    match kleinman_fallback(&scaled, p, options.max_refinement_steps) {
-        // A residual just above the tolerance says more than the Schur method's
-        // failure; any other failure of the fallback does not.
-        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options) {
-            Ok(sol) => Ok(sol),
-            Err(e @ Error::ResidualTooLarge { .. }) => Err(e),
-            Err(_) => Err(first),
+    solve_with_recovery(
+        p,
+        Equation::Care,
+        options.balance,
+        |balance_states| attempt(balance_states, method),
+        // A stabilizable problem whose Hamiltonian is too ill-conditioned for
+        // its Schur form (typically cheap control: ‖G‖, ‖Q‖ ≫ ‖A‖²).
+        |scaled| {
+            kleinman_fallback(scaled, p, options.max_refinement_steps)
+                .map(|xh| finish(p, a, b, s, scaled.unscale(&xh), options))
         },
-        None => Err(first),
-    }
+    )
 }
 
 /// Most Kleinman steps of the fallback (far from the solution they gain about a

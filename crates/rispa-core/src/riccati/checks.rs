@@ -1,7 +1,7 @@
 //! Input validation, the reduction of the cross term, and PBH diagnosis.
 
 use super::dense::{balance, finite, product, shape};
-use super::problem::{Equation, Problem};
+use super::problem::{Equation, Problem, RiccatiSolution};
 use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, SymmetricEigen, SVD};
@@ -556,6 +556,45 @@ fn sigma_min(m: DMatrix<Complex64>) -> f64 {
 /// bound 0 of `nalgebra::SVD::try_new_unordered`, which `svd()` uses, is none).
 pub(crate) fn svd_iterations(n: usize) -> usize {
     1000 + 100 * n
+}
+
+/// The recovery chain the dense CARE and DARE solvers share, after the
+/// direct solve `attempt(balance_states)` failed with balancing as asked:
+/// once more without balancing (balancing can hurt in rare cases), then the
+/// PBH tests, which name an unstabilizable or undetectable problem, and last
+/// `fallback` on the scaled problem (Newton from a stabilizing gain; `None`
+/// when it found none), for a stabilizable problem whose direct solve lost
+/// the solution.
+///
+/// An unstabilizable or undetectable problem reported by the first attempt
+/// is final. When the fallback fails too, the first attempt's error is
+/// reported, unless the fallback's answer failed only its residual check,
+/// which says more.
+pub(crate) fn solve_with_recovery(
+    p: &Prepared,
+    equation: Equation,
+    balance: bool,
+    attempt: impl Fn(bool) -> Result<RiccatiSolution>,
+    fallback: impl FnOnce(&Scaled) -> Option<Result<RiccatiSolution>>,
+) -> Result<RiccatiSolution> {
+    let first = match attempt(balance) {
+        Ok(sol) => return Ok(sol),
+        Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => return Err(e),
+        Err(e) => e,
+    };
+    if balance {
+        if let Ok(sol) = attempt(false) {
+            return Ok(sol);
+        }
+    }
+    if let Some(e) = pbh_diagnosis(p, equation, true) {
+        return Err(e);
+    }
+    match fallback(&Scaled::new(p, balance)) {
+        Some(Ok(sol)) => Ok(sol),
+        Some(Err(e @ Error::ResidualTooLarge { .. })) => Err(e),
+        Some(Err(_)) | None => Err(first),
+    }
 }
 
 /// PBH tests on the eigenvalues of $\tilde A$ on or near the boundary (and, if

@@ -12,8 +12,8 @@
 //! always invertible ($G_k, H_k \succeq 0$) and $A$ may be singular.
 
 use super::checks::{
-    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, stable_closed_loop, Prepared,
-    Scaled,
+    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, solve_with_recovery,
+    stable_closed_loop, Prepared, Scaled,
 };
 use super::dense::{self, product, reciprocal_condition, symmetrize, symmetrized};
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
@@ -477,11 +477,9 @@ pub(crate) fn solve(
     if let Some(e) = pbh_diagnosis(p, Equation::Dare, false) {
         return Err(e);
     }
-    let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
-        let scaled = Scaled::new(p, balance_states);
-        let xh = doubling(&scaled)?;
-        let xh = hewer(&scaled, xh, options.max_refinement_steps);
-        let mut x = scaled.unscale(&xh);
+    // X = X' + cI of the scaled solution X̂', checked on the original data.
+    let finish_scaled = |scaled: &Scaled, xh: &DMatrix<f64>| -> Result<RiccatiSolution> {
+        let mut x = scaled.unscale(xh);
         if shift != 0.0 {
             for i in 0..x.nrows() {
                 x[(i, i)] += shift;
@@ -490,37 +488,23 @@ pub(crate) fn solve(
         }
         finish(original, x, options)
     };
-    let first = match attempt(options.balance) {
-        Ok(sol) => return Ok(sol),
-        Err(e) => e,
+    let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
+        let scaled = Scaled::new(p, balance_states);
+        let xh = doubling(&scaled)?;
+        let xh = hewer(&scaled, xh, options.max_refinement_steps);
+        finish_scaled(&scaled, &xh)
     };
-    if options.balance {
-        if let Ok(sol) = attempt(false) {
-            return Ok(sol);
-        }
-    }
-    if let Some(e) = pbh_diagnosis(p, Equation::Dare, true) {
-        return Err(e);
-    }
-    // A stabilizable problem whose doubling lost the solution (a huge X):
-    // Hewer's iteration from a stabilizing gain instead.
-    let scaled = Scaled::new(p, options.balance);
-    match hewer_fallback(&scaled, options.max_refinement_steps) {
-        Some(xh) => {
-            let mut x = scaled.unscale(&xh);
-            if shift != 0.0 {
-                for i in 0..x.nrows() {
-                    x[(i, i)] += shift;
-                }
-                x = hewer_original(original, x, options.max_refinement_steps);
-            }
-            finish(original, x, options).map_err(|e| match e {
-                Error::ResidualTooLarge { .. } => e,
-                _ => first,
-            })
-        }
-        None => Err(first),
-    }
+    solve_with_recovery(
+        p,
+        Equation::Dare,
+        options.balance,
+        attempt,
+        // A stabilizable problem whose doubling lost the solution (a huge X).
+        |scaled| {
+            hewer_fallback(scaled, options.max_refinement_steps)
+                .map(|xh| finish_scaled(scaled, &xh))
+        },
+    )
 }
 
 #[cfg(test)]
