@@ -236,13 +236,11 @@ fn verify(
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     let (gain, closed) = gain_and_closed_loop(problem, &x)?;
-    let closed_loop_eigenvalues = closed_loop_spectrum(&closed, problem.e)?;
-    let evaluated = residual_and_floor(problem, &x, &gain);
-    let relative_residual = evaluated.0;
-    let residual_floor = check(
-        problem.equation,
+    let closed_loop_eigenvalues = crate::linalg::eigenvalues(&pencil_solved(closed, problem.e)?)?;
+    let (relative_residual, residual_floor) = check(
+        problem,
         "solution",
-        evaluated,
+        (&x, &gain),
         &closed_loop_eigenvalues,
         options,
     )?;
@@ -283,16 +281,19 @@ fn residual_and_floor<T: Scalar>(
     )
 }
 
-/// The residual tolerance and rounding floor, and the closed-loop test
+/// The checks of X and its gain on the data of `problem` (real or complex):
+/// the residual tolerance and rounding floor, and the closed-loop test
 /// (stable, or all eigenvalues outside when anti-stabilizing); returns the
-/// reported residual floor.
-fn check(
-    equation: Equation,
+/// relative residual and the reported residual floor.
+fn check<T: Scalar>(
+    problem: &Problem<'_, T>,
     what: &str,
-    (relative_residual, denom, floor): (f64, f64, f64),
+    (x, gain): (&DMatrix<T>, &DMatrix<T>),
     eigenvalues: &[Complex64],
     options: &RiccatiOptions,
-) -> Result<f64> {
+) -> Result<(f64, f64)> {
+    let equation = problem.equation;
+    let (relative_residual, denom, floor) = residual_and_floor(problem, x, gain);
     let residual_floor = residual::accept(
         &format!("{equation} {what}"),
         relative_residual,
@@ -320,7 +321,7 @@ fn check(
             });
         }
     }
-    Ok(residual_floor)
+    Ok((relative_residual, residual_floor))
 }
 
 /// The gain of X and the closed loop $A - BK$ (complex or real).
@@ -348,16 +349,16 @@ fn gain_and_closed_loop<T: Scalar>(
     Ok((gain, closed))
 }
 
-/// Eigenvalues of the pencil (closed, E): of $E^{-1}\cdot$closed.
-fn closed_loop_spectrum(closed: &DMatrix<f64>, e: Option<&DMatrix<f64>>) -> Result<Vec<Complex64>> {
-    let m = match e {
-        Some(e) => e.clone().lu().solve(closed).ok_or(Error::Singular {
+/// $E^{-1}\cdot$closed, whose eigenvalues are those of the pencil (closed, E)
+/// (real or complex; `closed` itself without E).
+fn pencil_solved<T: Scalar>(closed: DMatrix<T>, e: Option<&DMatrix<T>>) -> Result<DMatrix<T>> {
+    match e {
+        Some(e) => e.clone().lu().solve(&closed).ok_or(Error::Singular {
             what: "e".into(),
             reciprocal_condition: 0.0,
-        })?,
-        None => closed.clone(),
-    };
-    crate::linalg::eigenvalues(&m)
+        }),
+        None => Ok(closed),
+    }
 }
 
 /// $\phi(M)$, the real embedding of a complex matrix.
@@ -415,20 +416,11 @@ pub(crate) fn solve_complex(
     let mut x = unembed(&real.x, n, n);
     hermitize(&mut x);
     let (gain, closed) = gain_and_closed_loop(problem, &x)?;
-    let shifted = match problem.e {
-        Some(e) => e.clone().lu().solve(&closed).ok_or(Error::Singular {
-            what: "e".into(),
-            reciprocal_condition: 0.0,
-        })?,
-        None => closed,
-    };
-    let closed_loop_eigenvalues = complex_eigenvalues(&shifted)?;
-    let evaluated = residual_and_floor(problem, &x, &gain);
-    let relative_residual = evaluated.0;
-    let residual_floor = check(
-        problem.equation,
+    let closed_loop_eigenvalues = complex_eigenvalues(&pencil_solved(closed, problem.e)?)?;
+    let (relative_residual, residual_floor) = check(
+        problem,
         "solution (complex)",
-        evaluated,
+        (&x, &gain),
         &closed_loop_eigenvalues,
         options,
     )?;
