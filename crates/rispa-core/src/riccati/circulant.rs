@@ -237,14 +237,11 @@ impl BlockCirculantProblem {
     /// The generators of dense data in the given grouping, after checking that
     /// the data are exactly block circulant in it.
     pub(crate) fn from_dense(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        q: &DMatrix<f64>,
-        r: &DMatrix<f64>,
-        s: Option<&DMatrix<f64>>,
+        problem: &Problem<'_>,
         states: &[Vec<usize>],
         inputs: &[Vec<usize>],
     ) -> Result<Self> {
+        let Problem { a, b, q, r, s, .. } = *problem;
         let count = states.len();
         let n = a.nrows();
         let m = b.ncols();
@@ -279,33 +276,18 @@ impl BlockCirculantProblem {
                    cols: &[Vec<usize>],
                    what: &str|
          -> Result<Vec<Generator>> {
-            let mut out = Vec::new();
-            for d in 0..count {
-                let blk = super::dense::gather(mat, &rows[0], &cols[d]);
-                // Every other block row must repeat it.
-                for i in 1..count {
-                    let j = (i + d) % count;
-                    for (li, &ri) in rows[i].iter().enumerate() {
-                        for (lj, &cj) in cols[j].iter().enumerate() {
-                            if mat[(ri, cj)] != blk[(li, lj)] {
-                                return Err(Error::dimension(
-                                    "structure",
-                                    format!("{what} block circulant in the given groups"),
-                                    format!(
-                                        "{what}[({ri}, {cj})] = {:e} ≠ {:e}",
-                                        mat[(ri, cj)],
-                                        blk[(li, lj)]
-                                    ),
-                                ));
-                            }
-                        }
-                    }
-                }
-                if blk.iter().any(|v| *v != 0.0) || d == 0 {
-                    out.push((d, blk));
-                }
+            if let Some((ri, cj, want)) = circulant_mismatch(mat, rows, cols) {
+                return Err(Error::dimension(
+                    "structure",
+                    format!("{what} block circulant in the given groups"),
+                    format!("{what}[({ri}, {cj})] = {:e} ≠ {want:e}", mat[(ri, cj)]),
+                ));
             }
-            Ok(out)
+            // The first block row holds the generators; keep the nonzero ones.
+            Ok((0..count)
+                .map(|d| (d, super::dense::gather(mat, &rows[0], &cols[d])))
+                .filter(|(d, blk)| *d == 0 || blk.iter().any(|v| *v != 0.0))
+                .collect())
         };
         let ga = gen(a, states, states, "a")?;
         let gb = gen(b, states, inputs, "b")?;
@@ -332,6 +314,34 @@ impl BlockCirculantProblem {
     pub fn inputs_per_group(&self) -> usize {
         self.mb
     }
+}
+
+/// The first entry of `mat`, with its rows in the groups `rows` and its
+/// columns in the groups `cols`, that breaks the block-circulant pattern
+/// (block $(i, j)$ equal to block $(0, (j - i) \bmod N)$): its row, its
+/// column and the value of the block-row-0 entry it should equal. Compares
+/// exactly (a NaN breaks the pattern).
+pub(crate) fn circulant_mismatch(
+    mat: &DMatrix<f64>,
+    rows: &[Vec<usize>],
+    cols: &[Vec<usize>],
+) -> Option<(usize, usize, f64)> {
+    let count = rows.len();
+    for d in 0..count {
+        // Every other block row must repeat block (0, d).
+        for i in 1..count {
+            let j = (i + d) % count;
+            for (li, &ri) in rows[i].iter().enumerate() {
+                for (lj, &cj) in cols[j].iter().enumerate() {
+                    let want = mat[(rows[0][li], cols[d][lj])];
+                    if mat[(ri, cj)] != want {
+                        return Some((ri, cj, want));
+                    }
+                }
+            }
+        }
+    }
+    None
 }
 
 /// $e^{2\pi i t/N}$ for $t = 0 \dots N-1$, exact at the quarter points.
@@ -1075,7 +1085,8 @@ mod tests {
         let r = DMatrix::identity(mb, mb);
         let inputs = vec![vec![0], vec![1]];
         let from = |states: Vec<Vec<usize>>, inputs: &[Vec<usize>]| {
-            BlockCirculantProblem::from_dense(&a, &b, &q, &r, None, &states, inputs)
+            let problem = Problem::new(Equation::Care, &a, &b, &q, &r);
+            BlockCirculantProblem::from_dense(&problem, &states, inputs)
         };
         let ok = from(vec![vec![0, 1], vec![2, 3]], &inputs).unwrap();
         assert_eq!((ok.count(), ok.states_per_group()), (2, 2));

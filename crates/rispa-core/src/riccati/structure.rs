@@ -11,7 +11,7 @@
 //! $i$ to group $j$ depends only on $(j - i) \bmod N$ (identical SPAs with
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
-use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
+use super::circulant::{self, circulant_mismatch, BlockCirculantProblem, BlockCirculantSolution};
 use super::dense::gather;
 use super::general;
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution};
@@ -225,27 +225,14 @@ fn is_circulant(
     states: &[Vec<usize>],
     inputs: &[Vec<usize>],
 ) -> bool {
-    let count = states.len();
-    let check = |m: &DMatrix<f64>, rows: &[Vec<usize>], cols: &[Vec<usize>]| -> bool {
-        for i in 0..count {
-            for j in 0..count {
-                let d = (j + count - i) % count;
-                for (li, &ri) in rows[i].iter().enumerate() {
-                    for (lj, &cj) in cols[j].iter().enumerate() {
-                        if m[(ri, cj)] != m[(rows[0][li], cols[d][lj])] {
-                            return false;
-                        }
-                    }
-                }
-            }
-        }
-        true
+    let fits = |m: &DMatrix<f64>, rows: &[Vec<usize>], cols: &[Vec<usize>]| {
+        circulant_mismatch(m, rows, cols).is_none()
     };
-    check(a, states, states)
-        && check(q, states, states)
-        && check(b, states, inputs)
-        && check(r, inputs, inputs)
-        && s.is_none_or(|s| check(s, states, inputs))
+    fits(a, states, states)
+        && fits(q, states, states)
+        && fits(b, states, inputs)
+        && fits(r, inputs, inputs)
+        && s.is_none_or(|s| fits(s, states, inputs))
 }
 
 /// Checks that `blocks` partitions the states and inputs and that nothing
@@ -489,7 +476,6 @@ fn solve_structured_validated(
             Equation::Dare => general::solve_unstructured(problem, "s", options),
         };
     }
-    let Problem { a, b, q, r, s, .. } = *problem;
     match structure {
         Structure::Dense => general::solve_dense(problem, "s", options),
         Structure::BlockDiagonal { blocks } => {
@@ -497,9 +483,10 @@ fn solve_structured_validated(
             solve_block_diagonal(problem, blocks, options)
         }
         Structure::BlockCirculant { states, inputs } => {
-            let circulant = BlockCirculantProblem::from_dense(a, b, q, r, s, states, inputs)?;
+            let circulant = BlockCirculantProblem::from_dense(problem, states, inputs)?;
             let sol = circulant::solve(&circulant, problem.equation, options)?;
-            let (x, gain) = expand_circulant(&sol, states, inputs, a.nrows(), b.ncols());
+            let (n, m) = (problem.nstates(), problem.ninputs());
+            let (x, gain) = expand_circulant(&sol, states, inputs, n, m);
             Ok(RiccatiSolution {
                 x,
                 gain,
