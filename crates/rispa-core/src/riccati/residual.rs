@@ -13,56 +13,6 @@ use super::problem::{Equation, Problem, RiccatiOptions, Scalar};
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
 
-/// The relative CARE residual of `x` (defined on
-/// [`super::RiccatiSolution::relative_residual`]) for the data of
-/// [`super::care_generalized`] (`e` = None: the identity), real or complex:
-/// [`Problem::relative_residual`] of the CARE.
-///
-/// # Errors
-/// [`Error::DimensionMismatch`] for shapes that do not fit together.
-///
-/// # Examples
-/// ```
-/// use nalgebra::dmatrix;
-/// use rispa_core::riccati::{care, care_residual};
-/// let (a, b, q, r) = (dmatrix![0.0, 1.0; 0.0, 0.0], dmatrix![0.0; 1.0], dmatrix![1.0, 0.0; 0.0, 1.0], dmatrix![1.0]);
-/// let sol = care(&a, &b, &q, &r, None)?;
-/// assert!(care_residual(&a, &b, &q, &r, None, None, &sol.x)? < 1e-15);
-/// # Ok::<(), rispa_core::Error>(())
-/// ```
-pub fn care_residual<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
-    x: &DMatrix<T>,
-) -> Result<f64> {
-    let problem = Problem::new(Equation::Care, a, b, q, r).with_s(s).with_e(e);
-    problem.relative_residual(x)
-}
-
-/// The relative DARE residual of `x` (defined on
-/// [`super::RiccatiSolution::relative_residual`]) for the data of
-/// [`super::dare_generalized`], real or complex: [`Problem::relative_residual`]
-/// of the DARE.
-///
-/// # Errors
-/// [`Error::DimensionMismatch`] for shapes that do not fit together.
-pub fn dare_residual<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
-    x: &DMatrix<T>,
-) -> Result<f64> {
-    let problem = Problem::new(Equation::Dare, a, b, q, r).with_s(s).with_e(e);
-    problem.relative_residual(x)
-}
-
 impl<T: Scalar> Problem<'_, T> {
     /// The relative residual of `x` (defined on
     /// [`super::RiccatiSolution::relative_residual`]), evaluated directly on
@@ -388,6 +338,7 @@ pub(crate) fn accept_parts(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::riccati::{care_residual, dare_residual};
     use nalgebra::Complex;
     use rand::Rng;
     use rand_chacha::ChaCha8Rng;

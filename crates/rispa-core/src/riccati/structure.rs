@@ -380,51 +380,11 @@ fn split(
     (unique, which)
 }
 
-/// Solves a CARE through `structure`.
-///
-/// Block-diagonal: each distinct block by the dense solver, identical blocks
-/// once, assembled into the full $X$, gain and spectrum. Block circulant: by the
-/// DFT ([`super::care_block_circulant`]), assembled likewise. The relative
-/// residual is that of the assembled solution on the whole problem (computed
-/// from the blocks, whose residuals are orthogonal pieces of the whole); every
-/// block was checked by its own solve.
+/// Solves `problem` through `structure` ([`super::care_structured`],
+/// [`super::dare_structured`]).
 ///
 /// # Errors
-/// [`Error::DimensionMismatch`] if `structure` does not describe the data (a
-/// grouping that is not a partition, or an entry that couples two blocks /
-/// breaks the circulant pattern), and everything [`super::care`] reports, from
-/// the first block that fails.
-///
-/// # Examples
-/// ```
-/// use rispa_core::{control::bryson_weights, model::RingModel, params::RingParams};
-/// use rispa_core::riccati::{care_structured, detect_structure, RiccatiOptions};
-/// let model = RingModel::new(RingParams::paper(4)?)?;
-/// let (q, r) = bryson_weights(4, &model.params().weights);
-/// let ss = model.state_space();
-/// let structure = detect_structure(&ss.a, &ss.b, &q, &r, None);
-/// let sol = care_structured(&ss.a, &ss.b, &q, &r, None, &structure, &RiccatiOptions::default())?;
-/// assert!(sol.relative_residual < 1e-12);
-/// # Ok::<(), rispa_core::Error>(())
-/// ```
-pub fn care_structured(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    structure: &Structure,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    let problem = Problem::new(Equation::Care, a, b, q, r).with_s(s);
-    solve_structured(&problem, structure, options)
-}
-
-/// Solves `problem` through `structure` ([`care_structured`],
-/// [`dare_structured`]).
-///
-/// # Errors
-/// As [`care_structured`].
+/// As [`super::care_structured`].
 pub(crate) fn solve_structured(
     problem: &Problem<'_>,
     structure: &Structure,
@@ -609,36 +569,4 @@ fn solve_block_diagonal(
         relative_residual,
         residual_floor,
     })
-}
-
-/// Solves a DARE through a block-diagonal `structure` (each distinct block by
-/// the dense solver, identical ones once); other structures use the dense solver.
-///
-/// # Errors
-/// As [`care_structured`], with [`super::dare`]'s errors.
-///
-/// # Examples
-/// ```
-/// use nalgebra::dmatrix;
-/// use rispa_core::riccati::{dare_structured, detect_structure, RiccatiOptions};
-/// let a = dmatrix![0.9, 0.0; 0.0, 0.9];
-/// let b = dmatrix![1.0, 0.0; 0.0, 1.0];
-/// let q = dmatrix![1.0, 0.0; 0.0, 1.0];
-/// let r = q.clone();
-/// let structure = detect_structure(&a, &b, &q, &r, None);
-/// let sol = dare_structured(&a, &b, &q, &r, None, &structure, &RiccatiOptions::default())?;
-/// assert!(sol.relative_residual < 1e-14);
-/// # Ok::<(), rispa_core::Error>(())
-/// ```
-pub fn dare_structured(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    structure: &Structure,
-    options: &RiccatiOptions,
-) -> Result<RiccatiSolution> {
-    let problem = Problem::new(Equation::Dare, a, b, q, r).with_s(s);
-    solve_structured(&problem, structure, options)
 }
