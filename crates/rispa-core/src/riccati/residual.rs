@@ -26,30 +26,78 @@ impl<T: Scalar> Problem<'_, T> {
     }
 
     /// Squared Frobenius norms of the residual and of the terms of its
-    /// relative-residual denominator: [`care_residual_parts`] or
-    /// [`dare_residual_parts`].
+    /// relative-residual denominator: [`Problem::care_parts`] or
+    /// [`Problem::dare_parts`].
     pub(crate) fn residual_parts(&self, x: &DMatrix<T>) -> Vec<f64> {
-        let Problem {
-            a, b, q, r, s, e, ..
-        } = *self;
         match self.equation {
-            Equation::Care => care_residual_parts(a, b, q, r, s, e, x).to_vec(),
-            Equation::Dare => dare_residual_parts(a, b, q, r, s, e, x).to_vec(),
+            Equation::Care => self.care_parts(x).to_vec(),
+            Equation::Dare => self.dare_parts(x).to_vec(),
         }
     }
 
     /// The numerator $F$ of the gain $K = R^{-1}F$ (CARE: $F = B^\mathsf{H}XE + S^\mathsf{H}$)
     /// or $K = (R + B^\mathsf{H}XB)^{-1}F$ (DARE: $F = B^\mathsf{H}XA + S^\mathsf{H}$).
     pub(crate) fn gain_numerator(&self, x: &DMatrix<T>) -> DMatrix<T> {
-        let mut f = match (self.equation, self.e) {
+        let bx = match (self.equation, self.e) {
             (Equation::Care, Some(e)) => self.b.adjoint() * (x * e),
             (Equation::Care, None) => self.b.adjoint() * x,
             (Equation::Dare, _) => self.b.adjoint() * x * self.a,
         };
+        self.plus_cross(bx)
+    }
+
+    /// $F + S^\mathsf{H}$ ($F$ without a cross weight).
+    fn plus_cross(&self, mut f: DMatrix<T>) -> DMatrix<T> {
         if let Some(s) = self.s {
             f += s.adjoint();
         }
         f
+    }
+
+    /// Squared Frobenius norms of the CARE residual
+    /// $A^\mathsf{H}XE + E^\mathsf{H}XA - (E^\mathsf{H}XB + S)R^{-1}(B^\mathsf{H}XE + S^\mathsf{H}) + Q$
+    /// and of the three terms of its relative-residual denominator
+    /// ($Q$, $A^\mathsf{H}XE$, the quadratic term).
+    fn care_parts(&self, x: &DMatrix<T>) -> [f64; 4] {
+        let Problem { a, b, q, r, e, .. } = *self;
+        let xe = match e {
+            Some(e) => x * e,
+            None => x.clone(),
+        };
+        // F = BᴴXE + Sᴴ (m×n), so the quadratic term is Fᴴ R⁻¹ F.
+        let f = self.plus_cross(b.adjoint() * &xe);
+        let quad = quadratic(&f, r.clone());
+        let ax = a.adjoint() * &xe;
+        let res = &ax + ax.adjoint() - &quad + q;
+        [
+            res.norm_squared(),
+            q.norm_squared(),
+            ax.norm_squared(),
+            quad.norm_squared(),
+        ]
+    }
+
+    /// Squared norms of the DARE residual
+    /// $A^\mathsf{H}XA - E^\mathsf{H}XE - (A^\mathsf{H}XB + S)(R + B^\mathsf{H}XB)^{-1}(B^\mathsf{H}XA + S^\mathsf{H}) + Q$
+    /// and its denominator terms ($Q$, $A^\mathsf{H}XA$, $E^\mathsf{H}XE$, the quadratic term).
+    fn dare_parts(&self, x: &DMatrix<T>) -> [f64; 5] {
+        let Problem { a, b, q, r, e, .. } = *self;
+        let xa = x * a;
+        let ata = a.adjoint() * &xa;
+        let exe = match e {
+            Some(e) => e.adjoint() * x * e,
+            None => x.clone(),
+        };
+        let f = self.plus_cross(b.adjoint() * &xa);
+        let quad = quadratic(&f, r + b.adjoint() * x * b);
+        let res = &ata - &exe - &quad + q;
+        [
+            res.norm_squared(),
+            q.norm_squared(),
+            ata.norm_squared(),
+            exe.norm_squared(),
+            quad.norm_squared(),
+        ]
     }
 
     fn check_shapes(&self, x: &DMatrix<T>) -> Result<()> {
@@ -81,43 +129,14 @@ impl<T: Scalar> Problem<'_, T> {
     }
 }
 
-/// Squared Frobenius norms of the CARE residual
-/// $A^\mathsf{H}XE + E^\mathsf{H}XA - (E^\mathsf{H}XB + S)R^{-1}(B^\mathsf{H}XE + S^\mathsf{H}) + Q$
-/// and of the three terms of its relative-residual denominator
-/// ($Q$, $A^\mathsf{H}XE$, the quadratic term).
-pub(crate) fn care_residual_parts<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
-    x: &DMatrix<T>,
-) -> [f64; 4] {
-    let xe = match e {
-        Some(e) => x * e,
-        None => x.clone(),
-    };
-    // F = BᴴXE + Sᴴ (m×n), so the quadratic term is Fᴴ R⁻¹ F.
-    let mut f = b.adjoint() * &xe;
-    if let Some(s) = s {
-        f += s.adjoint();
-    }
-    // A singular R gives NaN parts, which fail every check.
-    let rf = r
-        .clone()
+/// The quadratic term $F^\mathsf{H}M^{-1}F$ by an LU solve with `m`. A
+/// singular M gives NaN, which fails every check.
+fn quadratic<T: Scalar>(f: &DMatrix<T>, m: DMatrix<T>) -> DMatrix<T> {
+    let mf = m
         .lu()
-        .solve(&f)
+        .solve(f)
         .unwrap_or_else(|| f.map(|_| T::from_real(f64::NAN)));
-    let quad = f.adjoint() * rf;
-    let ax = a.adjoint() * &xe;
-    let res = &ax + ax.adjoint() - &quad + q;
-    [
-        res.norm_squared(),
-        q.norm_squared(),
-        ax.norm_squared(),
-        quad.norm_squared(),
-    ]
+    f.adjoint() * mf
 }
 
 /// The relative residual from summed squared parts (see
@@ -135,44 +154,6 @@ fn ratio(residual: f64, denom: f64) -> f64 {
     } else {
         residual / denom
     }
-}
-
-/// Squared norms of the DARE residual
-/// $A^\mathsf{H}XA - E^\mathsf{H}XE - (A^\mathsf{H}XB + S)(R + B^\mathsf{H}XB)^{-1}(B^\mathsf{H}XA + S^\mathsf{H}) + Q$
-/// and its denominator terms ($Q$, $A^\mathsf{H}XA$, $E^\mathsf{H}XE$, the quadratic term).
-pub(crate) fn dare_residual_parts<T: Scalar>(
-    a: &DMatrix<T>,
-    b: &DMatrix<T>,
-    q: &DMatrix<T>,
-    r: &DMatrix<T>,
-    s: Option<&DMatrix<T>>,
-    e: Option<&DMatrix<T>>,
-    x: &DMatrix<T>,
-) -> [f64; 5] {
-    let xa = x * a;
-    let ata = a.adjoint() * &xa;
-    let exe = match e {
-        Some(e) => e.adjoint() * x * e,
-        None => x.clone(),
-    };
-    let mut f = b.adjoint() * &xa;
-    if let Some(s) = s {
-        f += s.adjoint();
-    }
-    let mm = r + b.adjoint() * x * b;
-    let rf = mm
-        .lu()
-        .solve(&f)
-        .unwrap_or_else(|| f.map(|_| T::from_real(f64::NAN)));
-    let quad = f.adjoint() * rf;
-    let res = &ata - &exe - &quad + q;
-    [
-        res.norm_squared(),
-        q.norm_squared(),
-        ata.norm_squared(),
-        exe.norm_squared(),
-        quad.norm_squared(),
-    ]
 }
 
 /// How many rounding floors ([`super::RiccatiSolution::residual_floor`]) the
