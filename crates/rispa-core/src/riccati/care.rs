@@ -2,7 +2,7 @@
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
 use super::checks::{
-    check_psd, pbh_diagnosis, signed_columns, solve_with_recovery, stable_closed_loop, Prepared,
+    accepted_solution, check_psd, pbh_diagnosis, signed_columns, solve_with_recovery, Prepared,
     Scaled,
 };
 use super::dense::symmetrize;
@@ -369,29 +369,12 @@ pub(crate) fn finish(
         (x, now) = newton_original(p, a, b, s, x, now, options.max_refinement_steps);
         floor_abs = floor(&x, &now);
     }
-    let residual_floor = super::residual::accept(
-        "CARE solution",
-        now.relative_residual,
-        floor_abs,
-        now.denom,
-        options,
-    )?;
-    let Evaluated {
-        relative_residual,
-        gain,
-        ..
-    } = now;
-    let closed_loop_eigenvalues = stable_closed_loop(Equation::Care, a, b, &gain)?;
+    let residual = (now.relative_residual, now.denom, floor_abs);
+    let sol = accepted_solution(Equation::Care, (a, b), x, now.gain, residual, options)?;
     if p.weight_psd {
-        check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+        check_psd("the computed X", &sol.x, SOLUTION_PSD_TOLERANCE)?;
     }
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        relative_residual,
-        residual_floor,
-    })
+    Ok(sol)
 }
 
 /// Solves the CARE for validated data.

@@ -1,7 +1,7 @@
 //! Input validation, the reduction of the cross term, and PBH diagnosis.
 
 use super::dense::{balance, finite, product, shape};
-use super::problem::{Equation, Problem, RiccatiSolution};
+use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution};
 use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, SymmetricEigen, SVD};
@@ -410,6 +410,36 @@ pub(crate) fn stable_closed_loop(
         });
     }
     Ok(eigenvalues)
+}
+
+/// The last checks of a dense solve on the original data, the same for the
+/// CARE and the DARE: the solver's own relative residual (with its
+/// denominator and absolute rounding floor, see [`super::residual::accept`])
+/// against `options`, then the closed loop $A - BK$ of `gain` (see
+/// [`stable_closed_loop`]); returns the solution.
+pub(crate) fn accepted_solution(
+    equation: Equation,
+    (a, b): (&DMatrix<f64>, &DMatrix<f64>),
+    x: DMatrix<f64>,
+    gain: DMatrix<f64>,
+    (relative_residual, denom, floor_abs): (f64, f64, f64),
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    let residual_floor = super::residual::accept(
+        &format!("{equation} solution"),
+        relative_residual,
+        floor_abs,
+        denom,
+        options,
+    )?;
+    let closed_loop_eigenvalues = stable_closed_loop(equation, a, b, &gain)?;
+    Ok(RiccatiSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues,
+        relative_residual,
+        residual_floor,
+    })
 }
 
 /// Solves $LY = C$ for lower-triangular $L$.

@@ -12,8 +12,8 @@
 //! always invertible ($G_k, H_k \succeq 0$) and $A$ may be singular.
 
 use super::checks::{
-    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, solve_with_recovery,
-    stable_closed_loop, Prepared, Scaled,
+    accepted_solution, check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed,
+    solve_with_recovery, Prepared, Scaled,
 };
 use super::dense::{self, product, reciprocal_condition, symmetrize, symmetrized};
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
@@ -351,26 +351,8 @@ fn finish(
     if o.weight_psd {
         check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
     }
-    let residual_floor = super::residual::accept(
-        "DARE solution",
-        now.relative_residual,
-        floor_abs,
-        now.denom,
-        options,
-    )?;
-    let Evaluated {
-        relative_residual,
-        gain,
-        ..
-    } = now;
-    let closed_loop_eigenvalues = stable_closed_loop(Equation::Dare, o.a, o.b, &gain)?;
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        relative_residual,
-        residual_floor,
-    })
+    let residual = (now.relative_residual, now.denom, floor_abs);
+    accepted_solution(Equation::Dare, (o.a, o.b), x, now.gain, residual, options)
 }
 
 /// The shift that makes the input weight of a DARE positive definite: the DARE
