@@ -2,8 +2,8 @@
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
 use super::checks::{
-    accepted_solution, check_psd, pbh_diagnosis, signed_columns, solve_with_recovery, Prepared,
-    Scaled,
+    accepted_solution, check_psd, pbh_diagnosis, signed_columns, solve_with_recovery, Evaluated,
+    Prepared, Scaled,
 };
 use super::dense::symmetrize;
 use super::dense::{self, product};
@@ -275,15 +275,6 @@ fn direct_solve(
 }
 
 /// The residual of X on the original data (validated, R factored in `p`).
-struct Evaluated {
-    res: DMatrix<f64>,
-    relative_residual: f64,
-    denom: f64,
-    /// $F = B^\mathsf{T}X + S^\mathsf{T}$.
-    f: DMatrix<f64>,
-    gain: DMatrix<f64>,
-}
-
 fn evaluate(
     p: &Prepared,
     a: &DMatrix<f64>,
@@ -308,6 +299,7 @@ fn evaluate(
         denom,
         f,
         gain,
+        skeel: p.r_skeel,
     }
 }
 
@@ -359,15 +351,12 @@ pub(crate) fn finish(
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     let mut now = evaluate(p, a, b, s, &x);
-    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
-        // The floor of the symmetrized Q that the residual was evaluated with.
-        let problem = Problem::new(Equation::Care, a, b, &p.q, &p.r).with_s(s);
-        super::residual::care_floor(&problem, x, &e.f, &e.gain, p.r_skeel)
-    };
-    let mut floor_abs = floor(&x, &now);
+    // The floor of the symmetrized Q that the residual was evaluated with.
+    let problem = Problem::new(Equation::Care, a, b, &p.q, &p.r).with_s(s);
+    let mut floor_abs = now.floor(&problem, &x);
     if now.relative_residual * now.denom > options.floor_factor * floor_abs {
         (x, now) = newton_original(p, a, b, s, x, now, options.max_refinement_steps);
-        floor_abs = floor(&x, &now);
+        floor_abs = now.floor(&problem, &x);
     }
     let residual = (now.relative_residual, now.denom, floor_abs);
     let sol = accepted_solution(Equation::Care, (a, b), x, now.gain, residual, options)?;

@@ -412,6 +412,32 @@ pub(crate) fn stable_closed_loop(
     Ok(eigenvalues)
 }
 
+/// The residual of X evaluated on the original data by a dense solver (CARE
+/// or DARE), with what its rounding floor and the refinement need.
+pub(crate) struct Evaluated {
+    /// The residual $\mathcal R(X)$ (symmetrized).
+    pub res: DMatrix<f64>,
+    /// Its relative size, $\lVert\mathcal R\rVert_F$ over `denom`.
+    pub relative_residual: f64,
+    /// The relative residual's denominator.
+    pub denom: f64,
+    /// The gain numerator $F$ ($B^\mathsf{T}X + S^\mathsf{T}$; DARE: $B^\mathsf{T}XA + S^\mathsf{T}$).
+    pub f: DMatrix<f64>,
+    /// The gain K.
+    pub gain: DMatrix<f64>,
+    /// Skeel's condition number of the matrix the gain solves with (R; DARE:
+    /// $R + B^\mathsf{T}XB$).
+    pub skeel: f64,
+}
+
+impl Evaluated {
+    /// The absolute rounding floor of this evaluation of `x` on `problem`
+    /// (the data it was evaluated on), see [`super::residual::rounding_floor`].
+    pub(crate) fn floor(&self, problem: &Problem<'_>, x: &DMatrix<f64>) -> f64 {
+        super::residual::rounding_floor(problem, x, &self.f, &self.gain, self.skeel)
+    }
+}
+
 /// The last checks of a dense solve on the original data, the same for the
 /// CARE and the DARE: the solver's own relative residual (with its
 /// denominator and absolute rounding floor, see [`super::residual::accept`])

@@ -13,7 +13,7 @@
 
 use super::checks::{
     accepted_solution, check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed,
-    solve_with_recovery, Prepared, Scaled,
+    solve_with_recovery, Evaluated, Prepared, Scaled,
 };
 use super::dense::{self, product, reciprocal_condition, symmetrize, symmetrized};
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
@@ -225,18 +225,6 @@ pub(crate) struct Original<'a> {
     pub weight_psd: bool,
 }
 
-/// The residual of X on the original data, with the gain and quadratic term.
-struct Evaluated {
-    res: DMatrix<f64>,
-    relative_residual: f64,
-    denom: f64,
-    /// $F = B^\mathsf{T}XA + S^\mathsf{T}$.
-    f: DMatrix<f64>,
-    gain: DMatrix<f64>,
-    /// Skeel's condition number of $R + B^\mathsf{T}XB$.
-    m_skeel: f64,
-}
-
 /// Evaluates the DARE residual of `x` on the original data (`Err` if
 /// $R + B^\mathsf{T}XB$ is numerically singular).
 fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
@@ -284,7 +272,7 @@ fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
         denom,
         f,
         gain,
-        m_skeel: super::residual::skeel(&mm),
+        skeel: super::residual::skeel(&mm),
     })
 }
 
@@ -337,16 +325,13 @@ fn finish(
     mut x: DMatrix<f64>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
-        let problem = Problem::new(Equation::Dare, o.a, o.b, &o.q, &o.r).with_s(o.s);
-        super::residual::dare_floor(&problem, x, &e.f, &e.gain, e.m_skeel)
-    };
+    let problem = Problem::new(Equation::Dare, o.a, o.b, &o.q, &o.r).with_s(o.s);
     let mut now = evaluate(o, &x)?;
-    let mut floor_abs = floor(&x, &now);
+    let mut floor_abs = now.floor(&problem, &x);
     if now.relative_residual * now.denom > options.floor_factor * floor_abs {
         x = hewer_original(o, x, options.max_refinement_steps);
         now = evaluate(o, &x)?;
-        floor_abs = floor(&x, &now);
+        floor_abs = now.floor(&problem, &x);
     }
     if o.weight_psd {
         check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;

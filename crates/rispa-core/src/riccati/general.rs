@@ -267,13 +267,11 @@ fn residual_and_floor<T: Scalar>(
     let parts = problem.residual_parts(x);
     let denom = residual::denominator(&parts, problem.equation);
     let f = problem.gain_numerator(x);
-    let floor = match problem.equation {
-        Equation::Care => residual::care_floor(problem, x, &f, gain, residual::skeel(problem.r)),
-        Equation::Dare => {
-            let mm = problem.r + problem.b.adjoint() * x * problem.b;
-            residual::dare_floor(problem, x, &f, gain, residual::skeel(&mm))
-        }
+    let skeel = match problem.equation {
+        Equation::Care => residual::skeel(problem.r),
+        Equation::Dare => residual::skeel(&(problem.r + problem.b.adjoint() * x * problem.b)),
     };
+    let floor = residual::rounding_floor(problem, x, &f, gain, skeel);
     (
         residual::relative_from_parts(&parts, problem.equation),
         denom,

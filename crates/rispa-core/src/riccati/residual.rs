@@ -251,6 +251,22 @@ pub(crate) fn dare_floor<T: Scalar>(
             + 2.0 * q.norm())
 }
 
+/// The worst-case evaluation error bound $F$ of the residual of X for the
+/// equation of `problem`: [`care_floor`] or [`dare_floor`], `skeel` being
+/// Skeel's condition number of R (CARE) or $R + B^\mathsf{H}XB$ (DARE).
+pub(crate) fn rounding_floor<T: Scalar>(
+    problem: &Problem<'_, T>,
+    x: &DMatrix<T>,
+    f: &DMatrix<T>,
+    gain: &DMatrix<T>,
+    skeel: f64,
+) -> f64 {
+    match problem.equation {
+        Equation::Care => care_floor(problem, x, f, gain, skeel),
+        Equation::Dare => dare_floor(problem, x, f, gain, skeel),
+    }
+}
+
 /// The acceptance test of a solver's own residual `rel` (relative, with
 /// denominator `denom`) against `options`: at most the tolerance and at most
 /// `floor_factor` times the evaluation bound `floor_abs` (absolute). Returns
