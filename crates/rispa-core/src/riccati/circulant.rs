@@ -320,8 +320,12 @@ impl BlockCirculantProblem {
 /// columns in the groups `cols`, that breaks the block-circulant pattern
 /// (block $(i, j)$ equal to block $(0, (j - i) \bmod N)$): its row, its
 /// column and the value of the block-row-0 entry it should equal. Compares
-/// exactly (a NaN breaks the pattern).
-pub(crate) fn circulant_mismatch(
+/// exactly (a NaN breaks the pattern). The search runs generator by
+/// generator ($d$ outer), so that the entry named is the first one of the
+/// first broken generator. (Detection, `structure::is_circulant`, only asks
+/// whether there is one and sweeps block row by block row instead: in this
+/// order it made the coupled 1000-SPA solve about 20 % slower.)
+fn circulant_mismatch(
     mat: &DMatrix<f64>,
     rows: &[Vec<usize>],
     cols: &[Vec<usize>],

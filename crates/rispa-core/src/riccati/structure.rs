@@ -11,7 +11,7 @@
 //! $i$ to group $j$ depends only on $(j - i) \bmod N$ (identical SPAs with
 //! neighbour coupling through the soft layer). See [`super::circulant`].
 
-use super::circulant::{self, circulant_mismatch, BlockCirculantProblem, BlockCirculantSolution};
+use super::circulant::{self, BlockCirculantProblem, BlockCirculantSolution};
 use super::dense::gather;
 use super::general;
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution};
@@ -215,7 +215,10 @@ fn components(
     Some(blocks)
 }
 
-/// Exact block-circulant test in the given grouping.
+/// Exact block-circulant test in the given grouping: block row by block row
+/// (the cache-friendly order for these column-major matrices; reading the
+/// generators, `circulant.rs` searches generator by generator to name the
+/// first broken one).
 fn is_circulant(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -225,8 +228,21 @@ fn is_circulant(
     states: &[Vec<usize>],
     inputs: &[Vec<usize>],
 ) -> bool {
-    let fits = |m: &DMatrix<f64>, rows: &[Vec<usize>], cols: &[Vec<usize>]| {
-        circulant_mismatch(m, rows, cols).is_none()
+    let count = states.len();
+    let fits = |m: &DMatrix<f64>, rows: &[Vec<usize>], cols: &[Vec<usize>]| -> bool {
+        for i in 0..count {
+            for j in 0..count {
+                let d = (j + count - i) % count;
+                for (li, &ri) in rows[i].iter().enumerate() {
+                    for (lj, &cj) in cols[j].iter().enumerate() {
+                        if m[(ri, cj)] != m[(rows[0][li], cols[d][lj])] {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
     };
     fits(a, states, states)
         && fits(q, states, states)
