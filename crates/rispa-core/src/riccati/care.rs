@@ -2,7 +2,8 @@
 //! with symplectic balancing, scaling and Newton–Kleinman refinement.
 
 use super::checks::{
-    check_psd, pbh_diagnosis, signed_columns, stable_closed_loop, Prepared, Scaled,
+    accepted_solution, check_psd, pbh_diagnosis, signed_columns, solve_with_recovery, Evaluated,
+    Prepared, Scaled,
 };
 use super::dense::symmetrize;
 use super::dense::{self, product};
@@ -274,15 +275,6 @@ fn direct_solve(
 }
 
 /// The residual of X on the original data (validated, R factored in `p`).
-struct Evaluated {
-    res: DMatrix<f64>,
-    relative_residual: f64,
-    denom: f64,
-    /// $F = B^\mathsf{T}X + S^\mathsf{T}$.
-    f: DMatrix<f64>,
-    gain: DMatrix<f64>,
-}
-
 fn evaluate(
     p: &Prepared,
     a: &DMatrix<f64>,
@@ -307,6 +299,7 @@ fn evaluate(
         denom,
         f,
         gain,
+        skeel: p.r_skeel,
     }
 }
 
@@ -358,39 +351,19 @@ pub(crate) fn finish(
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
     let mut now = evaluate(p, a, b, s, &x);
-    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
-        // The floor of the symmetrized Q that the residual was evaluated with.
-        let problem = Problem::new(Equation::Care, a, b, &p.q, &p.r).with_s(s);
-        super::residual::care_floor(&problem, x, &e.f, &e.gain, p.r_skeel)
-    };
-    let mut floor_abs = floor(&x, &now);
+    // The floor of the symmetrized Q that the residual was evaluated with.
+    let problem = Problem::new(Equation::Care, a, b, &p.q, &p.r).with_s(s);
+    let mut floor_abs = now.floor(&problem, &x);
     if now.relative_residual * now.denom > options.floor_factor * floor_abs {
         (x, now) = newton_original(p, a, b, s, x, now, options.max_refinement_steps);
-        floor_abs = floor(&x, &now);
+        floor_abs = now.floor(&problem, &x);
     }
-    let residual_floor = super::residual::accept(
-        "CARE solution",
-        now.relative_residual,
-        floor_abs,
-        now.denom,
-        options,
-    )?;
-    let Evaluated {
-        relative_residual,
-        gain,
-        ..
-    } = now;
-    let closed_loop_eigenvalues = stable_closed_loop(Equation::Care, a, b, &gain)?;
+    let residual = (now.relative_residual, now.denom, floor_abs);
+    let sol = accepted_solution(Equation::Care, (a, b), x, now.gain, residual, options)?;
     if p.weight_psd {
-        check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
+        check_psd("the computed X", &sol.x, SOLUTION_PSD_TOLERANCE)?;
     }
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        relative_residual,
-        residual_floor,
-    })
+    Ok(sol)
 }
 
 /// Solves the CARE for validated data.
@@ -421,35 +394,18 @@ pub(crate) fn solve(
         },
         m => m,
     };
-    let attempt = |balance_states: bool| attempt(balance_states, method);
-    let first = match attempt(options.balance) {
-        Ok(sol) => return Ok(sol),
-        Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => return Err(e),
-        Err(e) => e,
-    };
-    // Balancing can hurt in rare cases; retry without it before giving up.
-    if options.balance {
-        if let Ok(sol) = attempt(false) {
-            return Ok(sol);
-        }
-    }
-    if let Some(e) = pbh_diagnosis(p, Equation::Care, true) {
-        return Err(e);
-    }
-    // A stabilizable problem whose Hamiltonian is too ill-conditioned for its
-    // Schur form (typically cheap control: ‖G‖, ‖Q‖ ≫ ‖A‖²): Newton from a
-    // stabilizing gain instead.
-    let scaled = Scaled::new(p, options.balance);
-    match kleinman_fallback(&scaled, p, options.max_refinement_steps) {
-        // A residual just above the tolerance says more than the Schur method's
-        // failure; any other failure of the fallback does not.
-        Some(xh) => match finish(p, a, b, s, scaled.unscale(&xh), options) {
-            Ok(sol) => Ok(sol),
-            Err(e @ Error::ResidualTooLarge { .. }) => Err(e),
-            Err(_) => Err(first),
+    solve_with_recovery(
+        p,
+        Equation::Care,
+        options.balance,
+        |balance_states| attempt(balance_states, method),
+        // A stabilizable problem whose Hamiltonian is too ill-conditioned for
+        // its Schur form (typically cheap control: ‖G‖, ‖Q‖ ≫ ‖A‖²).
+        |scaled| {
+            kleinman_fallback(scaled, p, options.max_refinement_steps)
+                .map(|xh| finish(p, a, b, s, scaled.unscale(&xh), options))
         },
-        None => Err(first),
-    }
+    )
 }
 
 /// Most Kleinman steps of the fallback (far from the solution they gain about a

@@ -1,7 +1,7 @@
 //! Input validation, the reduction of the cross term, and PBH diagnosis.
 
 use super::dense::{balance, finite, product, shape};
-use super::problem::{Equation, Problem};
+use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution};
 use super::schur::{quasi_triangular_eigenvalues, real_schur};
 use crate::error::{Error, Result};
 use nalgebra::{DMatrix, SymmetricEigen, SVD};
@@ -412,6 +412,62 @@ pub(crate) fn stable_closed_loop(
     Ok(eigenvalues)
 }
 
+/// The residual of X evaluated on the original data by a dense solver (CARE
+/// or DARE), with what its rounding floor and the refinement need.
+pub(crate) struct Evaluated {
+    /// The residual $\mathcal R(X)$ (symmetrized).
+    pub res: DMatrix<f64>,
+    /// Its relative size, $\lVert\mathcal R\rVert_F$ over `denom`.
+    pub relative_residual: f64,
+    /// The relative residual's denominator.
+    pub denom: f64,
+    /// The gain numerator $F$ ($B^\mathsf{T}X + S^\mathsf{T}$; DARE: $B^\mathsf{T}XA + S^\mathsf{T}$).
+    pub f: DMatrix<f64>,
+    /// The gain K.
+    pub gain: DMatrix<f64>,
+    /// Skeel's condition number of the matrix the gain solves with (R; DARE:
+    /// $R + B^\mathsf{T}XB$).
+    pub skeel: f64,
+}
+
+impl Evaluated {
+    /// The absolute rounding floor of this evaluation of `x` on `problem`
+    /// (the data it was evaluated on), see [`super::residual::rounding_floor`].
+    pub(crate) fn floor(&self, problem: &Problem<'_>, x: &DMatrix<f64>) -> f64 {
+        super::residual::rounding_floor(problem, x, &self.f, &self.gain, self.skeel)
+    }
+}
+
+/// The last checks of a dense solve on the original data, the same for the
+/// CARE and the DARE: the solver's own relative residual (with its
+/// denominator and absolute rounding floor, see [`super::residual::accept`])
+/// against `options`, then the closed loop $A - BK$ of `gain` (see
+/// [`stable_closed_loop`]); returns the solution.
+pub(crate) fn accepted_solution(
+    equation: Equation,
+    (a, b): (&DMatrix<f64>, &DMatrix<f64>),
+    x: DMatrix<f64>,
+    gain: DMatrix<f64>,
+    (relative_residual, denom, floor_abs): (f64, f64, f64),
+    options: &RiccatiOptions,
+) -> Result<RiccatiSolution> {
+    let residual_floor = super::residual::accept(
+        &format!("{equation} solution"),
+        relative_residual,
+        floor_abs,
+        denom,
+        options,
+    )?;
+    let closed_loop_eigenvalues = stable_closed_loop(equation, a, b, &gain)?;
+    Ok(RiccatiSolution {
+        x,
+        gain,
+        closed_loop_eigenvalues,
+        relative_residual,
+        residual_floor,
+    })
+}
+
 /// Solves $LY = C$ for lower-triangular $L$.
 pub(crate) fn solve_lower(l: &DMatrix<f64>, c: &DMatrix<f64>) -> DMatrix<f64> {
     let mut y = c.clone();
@@ -556,6 +612,45 @@ fn sigma_min(m: DMatrix<Complex64>) -> f64 {
 /// bound 0 of `nalgebra::SVD::try_new_unordered`, which `svd()` uses, is none).
 pub(crate) fn svd_iterations(n: usize) -> usize {
     1000 + 100 * n
+}
+
+/// The recovery chain the dense CARE and DARE solvers share, after the
+/// direct solve `attempt(balance_states)` failed with balancing as asked:
+/// once more without balancing (balancing can hurt in rare cases), then the
+/// PBH tests, which name an unstabilizable or undetectable problem, and last
+/// `fallback` on the scaled problem (Newton from a stabilizing gain; `None`
+/// when it found none), for a stabilizable problem whose direct solve lost
+/// the solution.
+///
+/// An unstabilizable or undetectable problem reported by the first attempt
+/// is final. When the fallback fails too, the first attempt's error is
+/// reported, unless the fallback's answer failed only its residual check,
+/// which says more.
+pub(crate) fn solve_with_recovery(
+    p: &Prepared,
+    equation: Equation,
+    balance: bool,
+    attempt: impl Fn(bool) -> Result<RiccatiSolution>,
+    fallback: impl FnOnce(&Scaled) -> Option<Result<RiccatiSolution>>,
+) -> Result<RiccatiSolution> {
+    let first = match attempt(balance) {
+        Ok(sol) => return Ok(sol),
+        Err(e @ (Error::NotStabilizable { .. } | Error::NotDetectable { .. })) => return Err(e),
+        Err(e) => e,
+    };
+    if balance {
+        if let Ok(sol) = attempt(false) {
+            return Ok(sol);
+        }
+    }
+    if let Some(e) = pbh_diagnosis(p, equation, true) {
+        return Err(e);
+    }
+    match fallback(&Scaled::new(p, balance)) {
+        Some(Ok(sol)) => Ok(sol),
+        Some(Err(e @ Error::ResidualTooLarge { .. })) => Err(e),
+        Some(Err(_)) | None => Err(first),
+    }
 }
 
 /// PBH tests on the eigenvalues of $\tilde A$ on or near the boundary (and, if

@@ -12,8 +12,8 @@
 //! always invertible ($G_k, H_k \succeq 0$) and $A$ may be singular.
 
 use super::checks::{
-    check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed, stable_closed_loop, Prepared,
-    Scaled,
+    accepted_solution, check_psd, pbh_diagnosis, solve_lower, solve_lower_transposed,
+    solve_with_recovery, Evaluated, Prepared, Scaled,
 };
 use super::dense::{self, product, reciprocal_condition, symmetrize, symmetrized};
 use super::problem::{Equation, Problem, RiccatiOptions, RiccatiSolution, SOLUTION_PSD_TOLERANCE};
@@ -225,18 +225,6 @@ pub(crate) struct Original<'a> {
     pub weight_psd: bool,
 }
 
-/// The residual of X on the original data, with the gain and quadratic term.
-struct Evaluated {
-    res: DMatrix<f64>,
-    relative_residual: f64,
-    denom: f64,
-    /// $F = B^\mathsf{T}XA + S^\mathsf{T}$.
-    f: DMatrix<f64>,
-    gain: DMatrix<f64>,
-    /// Skeel's condition number of $R + B^\mathsf{T}XB$.
-    m_skeel: f64,
-}
-
 /// Evaluates the DARE residual of `x` on the original data (`Err` if
 /// $R + B^\mathsf{T}XB$ is numerically singular).
 fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
@@ -284,7 +272,7 @@ fn evaluate(o: &Original<'_>, x: &DMatrix<f64>) -> Result<Evaluated> {
         denom,
         f,
         gain,
-        m_skeel: super::residual::skeel(&mm),
+        skeel: super::residual::skeel(&mm),
     })
 }
 
@@ -337,40 +325,19 @@ fn finish(
     mut x: DMatrix<f64>,
     options: &RiccatiOptions,
 ) -> Result<RiccatiSolution> {
-    let floor = |x: &DMatrix<f64>, e: &Evaluated| {
-        let problem = Problem::new(Equation::Dare, o.a, o.b, &o.q, &o.r).with_s(o.s);
-        super::residual::dare_floor(&problem, x, &e.f, &e.gain, e.m_skeel)
-    };
+    let problem = Problem::new(Equation::Dare, o.a, o.b, &o.q, &o.r).with_s(o.s);
     let mut now = evaluate(o, &x)?;
-    let mut floor_abs = floor(&x, &now);
+    let mut floor_abs = now.floor(&problem, &x);
     if now.relative_residual * now.denom > options.floor_factor * floor_abs {
         x = hewer_original(o, x, options.max_refinement_steps);
         now = evaluate(o, &x)?;
-        floor_abs = floor(&x, &now);
+        floor_abs = now.floor(&problem, &x);
     }
     if o.weight_psd {
         check_psd("the computed X", &x, SOLUTION_PSD_TOLERANCE)?;
     }
-    let residual_floor = super::residual::accept(
-        "DARE solution",
-        now.relative_residual,
-        floor_abs,
-        now.denom,
-        options,
-    )?;
-    let Evaluated {
-        relative_residual,
-        gain,
-        ..
-    } = now;
-    let closed_loop_eigenvalues = stable_closed_loop(Equation::Dare, o.a, o.b, &gain)?;
-    Ok(RiccatiSolution {
-        x,
-        gain,
-        closed_loop_eigenvalues,
-        relative_residual,
-        residual_floor,
-    })
+    let residual = (now.relative_residual, now.denom, floor_abs);
+    accepted_solution(Equation::Dare, (o.a, o.b), x, now.gain, residual, options)
 }
 
 /// The shift that makes the input weight of a DARE positive definite: the DARE
@@ -477,11 +444,9 @@ pub(crate) fn solve(
     if let Some(e) = pbh_diagnosis(p, Equation::Dare, false) {
         return Err(e);
     }
-    let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
-        let scaled = Scaled::new(p, balance_states);
-        let xh = doubling(&scaled)?;
-        let xh = hewer(&scaled, xh, options.max_refinement_steps);
-        let mut x = scaled.unscale(&xh);
+    // X = X' + cI of the scaled solution X̂', checked on the original data.
+    let finish_scaled = |scaled: &Scaled, xh: &DMatrix<f64>| -> Result<RiccatiSolution> {
+        let mut x = scaled.unscale(xh);
         if shift != 0.0 {
             for i in 0..x.nrows() {
                 x[(i, i)] += shift;
@@ -490,37 +455,23 @@ pub(crate) fn solve(
         }
         finish(original, x, options)
     };
-    let first = match attempt(options.balance) {
-        Ok(sol) => return Ok(sol),
-        Err(e) => e,
+    let attempt = |balance_states: bool| -> Result<RiccatiSolution> {
+        let scaled = Scaled::new(p, balance_states);
+        let xh = doubling(&scaled)?;
+        let xh = hewer(&scaled, xh, options.max_refinement_steps);
+        finish_scaled(&scaled, &xh)
     };
-    if options.balance {
-        if let Ok(sol) = attempt(false) {
-            return Ok(sol);
-        }
-    }
-    if let Some(e) = pbh_diagnosis(p, Equation::Dare, true) {
-        return Err(e);
-    }
-    // A stabilizable problem whose doubling lost the solution (a huge X):
-    // Hewer's iteration from a stabilizing gain instead.
-    let scaled = Scaled::new(p, options.balance);
-    match hewer_fallback(&scaled, options.max_refinement_steps) {
-        Some(xh) => {
-            let mut x = scaled.unscale(&xh);
-            if shift != 0.0 {
-                for i in 0..x.nrows() {
-                    x[(i, i)] += shift;
-                }
-                x = hewer_original(original, x, options.max_refinement_steps);
-            }
-            finish(original, x, options).map_err(|e| match e {
-                Error::ResidualTooLarge { .. } => e,
-                _ => first,
-            })
-        }
-        None => Err(first),
-    }
+    solve_with_recovery(
+        p,
+        Equation::Dare,
+        options.balance,
+        attempt,
+        // A stabilizable problem whose doubling lost the solution (a huge X).
+        |scaled| {
+            hewer_fallback(scaled, options.max_refinement_steps)
+                .map(|xh| finish_scaled(scaled, &xh))
+        },
+    )
 }
 
 #[cfg(test)]
