@@ -273,24 +273,11 @@ pub(crate) fn prepare(
     prepare_with(a, b, q, r, s, s_name, false)
 }
 
-/// [`prepare`], accepting a nonsingular indefinite R when `indefinite_r` (the
-/// CARE; the DARE shifts R instead).
-pub(crate) fn prepare_with(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: Option<&DMatrix<f64>>,
-    s_name: &str,
-    indefinite_r: bool,
-) -> Result<Prepared> {
-    validate(a, b, q, r, s, s_name)?;
-    let n = a.nrows();
-    let m = b.ncols();
-    let q = symmetric("q", q)?;
-    let r = symmetric("r", r)?;
-
-    // R ≻ 0 with a scaled tolerance; a numerically singular R is named as such.
+/// The factor of R the solvers use and whether R ≻ 0: its Cholesky factor
+/// when R ≻ 0 (with a scaled tolerance), a signed factor of a nonsingular
+/// indefinite R when `indefinite_r`; a numerically singular R is named as such.
+fn factor_r(r: &DMatrix<f64>, indefinite_r: bool) -> Result<(RFactor, bool)> {
+    let m = r.nrows();
     let eig = SymmetricEigen::new(r.clone()).eigenvalues;
     let min = eig.min();
     let largest = eig.amax();
@@ -328,6 +315,27 @@ pub(crate) fn prepare_with(
             })
         }
     };
+    Ok((r_factor, definite))
+}
+
+/// [`prepare`], accepting a nonsingular indefinite R when `indefinite_r` (the
+/// CARE; the DARE shifts R instead).
+pub(crate) fn prepare_with(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+    s_name: &str,
+    indefinite_r: bool,
+) -> Result<Prepared> {
+    validate(a, b, q, r, s, s_name)?;
+    let n = a.nrows();
+    let m = b.ncols();
+    let q = symmetric("q", q)?;
+    let r = symmetric("r", r)?;
+
+    let (r_factor, definite) = factor_r(&r, indefinite_r)?;
     // B_r = B L⁻ᵀ.
     let br = r_factor.solve(&b.transpose()).transpose();
     let (a_tilde, q_tilde) = match s {
@@ -653,20 +661,17 @@ pub(crate) fn solve_with_recovery(
     }
 }
 
-/// PBH tests on the eigenvalues of $\tilde A$ on or near the boundary (and, if
-/// `unstable_too`, outside it): an uncontrollable mode there means (A, B) is
-/// not stabilizable; an unobservable mode of $(\tilde Q, \tilde A)$ on the
-/// boundary means no stabilizing solution exists.
-///
-/// Returns the first failure found, or `None` if all tests pass.
-pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Equation, unstable_too: bool) -> Option<Error> {
+/// Ã, B_r and Q̃ as the PBH tests read them: balanced (a diagonal similarity
+/// by powers of two, as the solvers use), with B_r's columns and Q̃ scaled to
+/// Ã's size.
+fn balanced_for_pbh(p: &Prepared) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let n = p.n;
     // The tests run on the balanced data (a diagonal similarity by powers of
     // two, as the solvers use): rank tolerances relative to norms are
     // meaningless for a badly scaled state, and scaling changes neither the
     // eigenvalues nor controllability or observability.
     let t = super::dense::balance(&p.a_tilde, &p.g(), &p.q_tilde);
-    let a = &DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
+    let a = DMatrix::from_fn(n, n, |i, j| p.a_tilde[(i, j)] * t[j] / t[i]);
     let a_scale = a.norm().max(f64::MIN_POSITIVE);
     // B's columns (and Q̃) are scaled to Ã's size too: that changes no rank,
     // but keeps a large input weight from swamping the tolerance.
@@ -682,6 +687,19 @@ pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Equation, unstable_too: bool) 
     if q_norm > 0.0 {
         q_tilde *= a_scale / q_norm;
     }
+    (a, br, q_tilde)
+}
+
+/// PBH tests on the eigenvalues of $\tilde A$ on or near the boundary (and, if
+/// `unstable_too`, outside it): an uncontrollable mode there means (A, B) is
+/// not stabilizable; an unobservable mode of $(\tilde Q, \tilde A)$ on the
+/// boundary means no stabilizing solution exists.
+///
+/// Returns the first failure found, or `None` if all tests pass.
+pub(crate) fn pbh_diagnosis(p: &Prepared, domain: Equation, unstable_too: bool) -> Option<Error> {
+    let n = p.n;
+    let (a, br, q_tilde) = balanced_for_pbh(p);
+    let a = &a;
     let eig = match real_schur(a) {
         Ok(s) => quasi_triangular_eigenvalues(&s.t),
         Err(_) => return None,
