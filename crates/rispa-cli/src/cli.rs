@@ -252,9 +252,9 @@ pub struct RigArgs {
     /// Mock rig: seed of its fabrication spread and noise (a calibration belongs to one seed).
     #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u64,
-    /// Mock rig: number of channels (SPAs).
-    #[arg(long, default_value_t = defaults::SPAS)]
-    pub spas: usize,
+    /// Mock rig: number of channels (SPAs) [default: replay, the trajectory's; else 5].
+    #[arg(long)]
+    pub spas: Option<usize>,
     /// Mock rig and i2c-sim: inject a fault, KIND:CHANNEL@SECS with KIND sensor-dropout,
     /// stuck-valve or leak and SECS the simulated time (s, rests and settling included);
     /// i2c-sim also takes bus faults (nack:0x70.2/0x62@1.5*3, ...); repeatable.

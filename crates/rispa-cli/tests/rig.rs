@@ -685,3 +685,39 @@ fn recover_restores_a_cut_recording() {
         "junk.mcap",
     );
 }
+
+#[test]
+fn a_mock_rig_without_spas_takes_the_trajectorys_count_and_with_spas_is_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("three.mcap");
+    let out = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "--spas",
+        "3",
+        "--duration-secs",
+        "1",
+        "-o",
+        s(&traj),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let run = dir.path().join("run.mcap");
+    let replay = |extra: &[&str]| {
+        let mut args = vec!["replay", s(&traj), "-o", s(&run), "--rig", "mock"];
+        args.extend_from_slice(&["--speed", "max", "--rest-secs", "0", "--settle-secs", "0"]);
+        args.extend_from_slice(extra);
+        rispa(&args)
+    };
+    let out = replay(&[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(analyze_json(&run)["n_spas"], 3);
+    let out = replay(&["--spas", "5"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("has 3 SPAs but the mock rig"),
+        "{}",
+        stderr(&out)
+    );
+}

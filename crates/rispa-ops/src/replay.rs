@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use rispa_analysis::analysis::{analyze, AnalysisOptions};
 use rispa_analysis::calibration::Calibration;
 use rispa_hw::pacing::JitterStats;
-use rispa_hw::RigSpec;
+use rispa_hw::{RigKind, RigSpec};
 use rispa_lab::faults::FaultRecord;
 use rispa_lab::replay::{replay, Passes, ReplayOptions, ReplayPlan, ReplayProgress, ReplayStatus};
 use serde::Serialize;
@@ -26,6 +26,9 @@ pub struct Replay {
     pub calibration: Option<PathBuf>,
     /// The passes: repeats, open or closed loop, rest and settle.
     pub passes: Passes,
+    /// A mock rig gets the trajectory's SPA count rather than the spec's
+    /// (what a front end asks for when the user named no count).
+    pub spas_from_trajectory: bool,
 }
 
 impl Replay {
@@ -37,15 +40,8 @@ impl Replay {
             rig,
             calibration: None,
             passes: Passes::default(),
+            spas_from_trajectory: false,
         }
-    }
-
-    /// The SPA count of the trajectory (for a default rig that must match it).
-    ///
-    /// # Errors
-    /// A trajectory that cannot be read.
-    pub fn trajectory_spas(&self) -> Result<usize> {
-        Ok(ReplayPlan::load(&self.trajectory)?.n_spas)
     }
 }
 
@@ -93,7 +89,11 @@ impl Step for Replay {
             .as_ref()
             .map(Calibration::load)
             .transpose()?;
-        let mut rig = self.rig.open(1.0 / plan.rate_hz)?;
+        let mut spec = self.rig.clone();
+        if self.spas_from_trajectory && spec.kind == RigKind::Mock {
+            spec.mock.n_spas = plan.n_spas;
+        }
+        let mut rig = spec.open(1.0 / plan.rate_hz)?;
         let options = self.options(context);
         let stop = context.stop.clone();
         let mut progress = |p: ReplayProgress| {

@@ -26,6 +26,7 @@ use crate::trajectory::path_arg;
 
 /// The most SPAs a mock ring may have (as in the CLI).
 const MAX_SPAS: i64 = rispa_core::defaults::MAX_SPAS as i64;
+const SPAS: usize = rispa_core::defaults::SPAS;
 
 /// A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
 ///
@@ -281,19 +282,17 @@ pub fn replay<'py>(
     let rig = rig.as_deref();
     let report = py.detach(|| {
         guarded(|| {
-            let mut request = Replay {
+            let request = Replay {
                 calibration: calibration_path,
                 passes: Passes {
                     repeats,
                     control,
                     ..Passes::default()
                 },
-                ..Replay::new(trajectory, output, rig_spec(rig, 1, seed, pacing)?)
-            };
-            if rig.is_none() {
                 // The default rig has the trajectory's SPA count.
-                request.rig = rig_spec(None, request.trajectory_spas()?.max(1), seed, pacing)?;
-            }
+                spas_from_trajectory: rig.is_none(),
+                ..Replay::new(trajectory, output, rig_spec(rig, SPAS, seed, pacing)?)
+            };
             Ok(request.run(&mut Context::new(Invocation::python("rispa.replay")))?)
         })
     })?;

@@ -23,6 +23,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
             rest_secs: args.rest_secs,
             settle_secs: args.settle_secs,
         },
+        spas_from_trajectory: args.rig.spas.is_none(),
     };
     let report = rig::run_with_progress(&request, "replay", |bar, p| {
         if p.done.is_multiple_of(20) {

@@ -4,6 +4,7 @@ use std::io::IsTerminal;
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
+use rispa_core::defaults;
 use rispa_hw::pacing::{StopRequest, SIGINT, SIGTERM};
 use rispa_hw::{MockConfig, RigSpec, StartOptions};
 use rispa_mcap::Invocation;
@@ -14,7 +15,7 @@ use crate::cli::RigArgs;
 /// The rig the flags name.
 pub fn spec(args: &RigArgs) -> Result<RigSpec> {
     let (plant, bus_faults) = rispa_ops::rig::parse_faults(&args.faults)?;
-    let mut mock = MockConfig::paper(args.spas, args.seed);
+    let mut mock = MockConfig::paper(args.spas.unwrap_or(defaults::SPAS), args.seed);
     mock.faults = plant;
     Ok(RigSpec {
         kind: args.rig,
