@@ -139,7 +139,44 @@ class Ring:
     """
 
     def __new__(cls, spas: Optional[int] = None, params: _Params = None, seed: _Seed = 0) -> Ring:
-        """Create and return a new object.  See help(type) for accurate signature."""
+        """A ring of soft pneumatic actuators (SPAs) and its linear model.
+
+        Parameters
+        ----------
+        spas : int, optional
+            Number of SPAs (at least 1). Default: the count of ``params`` when it
+            fixes one, else 5 (the paper's ring).
+        params : dict, str, os.PathLike or Ring, optional
+            Overrides of the documented defaults: a dict shaped like the TOML
+            parameter file (``ring``, ``spa``, ``spa_override``, ``valve``,
+            ``controller``, ``fabrication_spread``; every value SI), a complete
+            parameter dict as :attr:`params` returns it, a path to a TOML file, or
+            another ``Ring``.
+        seed : int, optional
+            Seed of the fabrication spread (used only when ``fabrication_spread``
+            is set). Default 0.
+
+        Raises
+        ------
+        InvalidInputError
+            ``spas`` below 1, or a parameter that is not finite or not physical
+            (the message names it, e.g. ``spa[0].mass_kg``).
+        MissingFileError
+            A parameter file that does not exist.
+
+        Notes
+        -----
+        The state is ``x = [q_1..q_n, dq_1..dq_n]`` (m, m/s): the radial inward
+        displacement of each tip and its velocity; the input ``u`` is the gauge
+        pressure of each SPA (Pa); the output ``y = q`` (m). All matrices are SI.
+
+        Examples
+        --------
+        >>> import rispa
+        >>> ring = rispa.Ring()
+        >>> ring.A.shape, ring.B.shape
+        ((10, 10), (10, 5))
+        """
     @property
     def A(self) -> _FloatArray:
         """State matrix A (2n × 2n; 1/s² in the lower-left block, 1/s in the lower-right)."""
@@ -1257,7 +1294,38 @@ class GenerateOptions:
         terminal_weight: Optional[float] = None,
         calibration: Optional[_Path] = None,
     ) -> GenerateOptions:
-        """Create and return a new object.  See help(type) for accurate signature."""
+        """The options the four ``generate_*`` functions share, checked once, reusable across calls.
+
+        Holds the keyword arguments that the four ``generate_*`` functions
+        share, checked when it is made, so one set of options can be reused
+        across calls: ``generate_symmetric(0.8, options=opts)``. Keywords given
+        to the call as well replace the matching option, as
+        :meth:`GenerateOptions.replace` does.
+
+        Parameters
+        ----------
+        spas, duration_secs, rate_hz, params, seed, initial_occlusion, max_step_secs, integrator, allow_overlap, controller, horizon_secs, terminal_weight, calibration
+            As for :func:`generate_symmetric` (units in the names: s, Hz); each
+            is keyword-only and None (or left out) takes the default.
+
+        Raises
+        ------
+        InvalidInputError
+            A value out of range or of the wrong kind (the message names it).
+        TypeError
+            A keyword that is not an option, or ``allow_overlap`` not a bool.
+
+        Examples
+        --------
+        >>> import rispa
+        >>> opts = rispa.GenerateOptions(spas=4, duration_secs=1.0)
+        >>> opts
+        GenerateOptions(spas=4, duration_secs=1.0)
+        >>> rispa.generate_symmetric(0.8, options=opts).occlusion.shape
+        (21, 4)
+        >>> opts.replace(seed=3).to_dict()
+        {'spas': 4, 'duration_secs': 1.0, 'seed': 3}
+        """
     def replace(
         self,
         *,
@@ -1747,7 +1815,31 @@ class MockRig:
         faults: Optional[Sequence[str]] = None,
         config: Union[_Path, dict[str, Any], None] = None,
     ) -> MockRig:
-        """Create and return a new object.  See help(type) for accurate signature."""
+        """A simulated ring of SPAs (seeded plant, sensors with noise, faults on demand).
+
+        The object holds the configuration; every :func:`replay` or
+        :func:`calibrate` starts a fresh rig from it (vented, at rest), so runs
+        with the same rig and seed are reproducible.
+
+        Parameters
+        ----------
+        spas : int
+            Number of SPAs (1 … 10000). Default 5.
+        seed : int
+            Seed of the spread between SPAs and of the sensor noise (≥ 0).
+        faults : list of str, optional
+            Faults to switch on, each ``KIND:CHANNEL@SECS`` with KIND one of
+            ``sensor-dropout``, ``stuck-valve``, ``leak`` (simulated time).
+        config : str, os.PathLike or dict, optional
+            The twin: a TOML file (``rispa rig template mock`` prints every key
+            with its default, unit and source) or a dict of the same shape, e.g.
+            ``{"plant": {"stiffness_scale": 1.3}}``. Default: the documented twin.
+
+        Raises
+        ------
+        InvalidInputError
+            For a bad count, seed or fault.
+        """
     @property
     def spas(self) -> int:
         """Number of SPAs."""
