@@ -5,6 +5,7 @@
 
 mod arbitrary_inputs;
 mod controllers;
+mod inputs_outputs;
 mod integrate;
 mod lab;
 mod mcap;

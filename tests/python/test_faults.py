@@ -93,10 +93,11 @@ def test_a_signal_during_replay_vents_keeps_the_recording_and_leaves_no_temporar
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_during_calibration_vents_and_writes_no_calibration(tmp_path, sig):
     output = tmp_path / "cal.json"
-    staircase = tmp_path / "cal.staircase.mcap"
+    # A staircase that made no calibration is kept under its failed name.
+    staircase = tmp_path / "cal.failed.staircase.mcap"
     delay_secs = random.uniform(0.3, 2.0)
     process = _start(["calibrate", "--rig", "mock", "-o", str(output)])
-    _wait_for(staircase.with_name(staircase.name + ".partial"))
+    _wait_for(tmp_path / "cal.running.staircase.mcap.partial")
     time.sleep(delay_secs)
     process.send_signal(sig)
     _, stderr = process.communicate(timeout=30)

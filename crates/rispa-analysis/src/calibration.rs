@@ -579,7 +579,7 @@ impl Calibration {
     /// a rispa calibration of this version or is inconsistent.
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|error| FileError::new(path, error))?;
+        let bytes = rispa_mcap::input::read(path).map_err(|error| FileError::new(path, error))?;
         Self::from_json_bytes(&bytes, &format!("calibration file {}", path.display()))
     }
 
@@ -695,6 +695,22 @@ impl Calibration {
     /// [`Error::Calibration`] if it cannot be serialized, the output's
     /// errors if the file cannot be written.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        use rispa_mcap::output::Output;
+        self.save_pending(path)?.complete()?;
+        Ok(())
+    }
+
+    /// Writes the calibration to the temporary beside `path` and pushes it
+    /// to the disk, without renaming it: [`Output::complete`] does that (or
+    /// [`Output::abandon`] removes it), so that a caller can put the
+    /// calibration and its staircase in place together.
+    ///
+    /// [`Output::complete`]: rispa_mcap::output::Output::complete
+    /// [`Output::abandon`]: rispa_mcap::output::Output::abandon
+    ///
+    /// # Errors
+    /// As [`Calibration::save`]; nothing is left then.
+    pub fn save_pending(&self, path: impl AsRef<Path>) -> Result<rispa_mcap::output::FileOutput> {
         use rispa_mcap::output::{FileOutput, Output};
         use std::io::Write;
         let text = serde_json::to_string_pretty(self)
@@ -703,15 +719,18 @@ impl Calibration {
         let written = output
             .write_all(text.as_bytes())
             .and_then(|()| output.write_all(b"\n"));
-        match written {
-            Ok(()) => {
-                output.complete()?;
-                Ok(())
-            }
+        let partial = output.partial_path().to_path_buf();
+        match written.map_err(|error| FileError::new(&partial, error).into()) {
+            Ok(()) => match output.sync() {
+                Ok(()) => Ok(output),
+                Err(error) => {
+                    output.abandon()?;
+                    Err(error.into())
+                }
+            },
             Err(error) => {
-                let partial = output.partial_path().to_path_buf();
                 output.abandon()?;
-                Err(FileError::new(partial, error).into())
+                Err(error)
             }
         }
     }
@@ -786,11 +805,32 @@ impl Calibration {
 
 /// The staircase recording path next to a calibration file: `cal.json` → `cal.staircase.mcap`.
 pub fn staircase_path(calibration_path: &Path) -> PathBuf {
+    with_stem_suffix(calibration_path, "staircase.mcap")
+}
+
+/// Where the staircase of a calibration that did not end in a calibration
+/// (interrupted, faulted, its fit refused) is kept: `cal.json` →
+/// `cal.failed.staircase.mcap`, so that `cal.json` and `cal.staircase.mcap`
+/// stay the last good pair.
+pub fn failed_staircase_path(calibration_path: &Path) -> PathBuf {
+    with_stem_suffix(calibration_path, "failed.staircase.mcap")
+}
+
+/// Where a calibration's staircase is written while it runs: `cal.json` →
+/// `cal.running.staircase.mcap` (as `….partial` until the staircase ends),
+/// renamed to [`staircase_path`] together with the calibration, or to
+/// [`failed_staircase_path`].
+pub fn running_staircase_path(calibration_path: &Path) -> PathBuf {
+    with_stem_suffix(calibration_path, "running.staircase.mcap")
+}
+
+/// `cal.json` → `cal.<suffix>`.
+fn with_stem_suffix(calibration_path: &Path, suffix: &str) -> PathBuf {
     let stem = calibration_path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "calibration".into());
-    calibration_path.with_file_name(format!("{stem}.staircase.mcap"))
+    calibration_path.with_file_name(format!("{stem}.{suffix}"))
 }
 
 #[cfg(test)]

@@ -81,6 +81,7 @@ pub mod file;
 pub mod foxglove;
 mod lengths;
 pub mod messages;
+pub mod input;
 pub mod output;
 pub mod provenance;
 pub mod reader;

@@ -203,10 +203,34 @@ pub fn check_target(path: impl AsRef<Path>) -> Result<()> {
         });
     }
     let partial = partial_path(&target)?;
-    if partial.exists() {
+    if std::fs::symlink_metadata(&partial).is_ok() {
         return Err(busy_or_leftover(given, &partial));
     }
     Ok(())
+}
+
+/// The temporary a writer to `path` would fill (see [`partial_path`]), once
+/// a symbolic link at `path` is followed; None for a path no writer takes.
+pub fn temporary_for(path: &Path) -> Option<PathBuf> {
+    resolve_target(path)
+        .ok()
+        .and_then(|target| partial_path(&target).ok())
+}
+
+/// Renames the finished file `from` to `to`, which must be a regular file or
+/// missing (a symbolic link is followed, as [`FileOutput`] does); returns `to`.
+///
+/// For a step that finishes a file under one name and decides its final
+/// name afterwards (a calibration's staircase, kept under another name when
+/// the calibration fails).
+///
+/// # Errors
+/// [`Error::InvalidInput`] for a `to` that is a directory or a special file,
+/// [`Error::Io`] for the rename.
+pub fn rename_finished(from: &Path, to: &Path) -> Result<PathBuf> {
+    let target = resolve_target(to)?;
+    std::fs::rename(from, &target).map_err(|e| Error::io(to, e))?;
+    Ok(to.to_path_buf())
 }
 
 impl FileOutput {
@@ -221,12 +245,16 @@ impl FileOutput {
         check_target(&given)?;
         let target = resolve_target(&given)?;
         let partial = partial_path(&target)?;
-        let file = match OpenOptions::new()
-            .write(true)
-            .read(true)
-            .create_new(true)
-            .open(&partial)
+        let mut options = OpenOptions::new();
+        // `create_new` is O_CREAT | O_EXCL: a file, FIFO or link put there
+        // in between is never opened, and O_NOFOLLOW says so once more.
+        options.write(true).read(true).create_new(true);
+        #[cfg(unix)]
         {
+            use std::os::unix::fs::OpenOptionsExt;
+            options.custom_flags(libc::O_NOFOLLOW);
+        }
+        let file = match options.open(&partial) {
             Ok(file) => file,
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                 return Err(busy_or_leftover(&given, &partial))
@@ -276,12 +304,34 @@ impl FileOutput {
     }
 }
 
-/// The error for a temporary that exists already: another writer's, or a leftover.
-fn busy_or_leftover(given: &Path, partial: &Path) -> Error {
-    let held = File::open(partial)
+/// Whether another process holds the lock on the regular file `partial`.
+///
+/// Opened without following a link and without blocking, so that whatever
+/// is there cannot make the check wait.
+fn locked_by_another(partial: &Path) -> bool {
+    let mut options = OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    options
+        .open(partial)
         .map(|f| matches!(f.try_lock(), Err(TryLockError::WouldBlock)))
-        .unwrap_or(false);
-    let why = if held {
+        .unwrap_or(false)
+}
+
+/// The error for a temporary that exists already: something that is not a
+/// writer's file, another writer's, or a leftover.
+fn busy_or_leftover(given: &Path, partial: &Path) -> Error {
+    let regular = std::fs::symlink_metadata(partial).is_ok_and(|m| m.file_type().is_file());
+    let why = if !regular {
+        format!(
+            "{} is there and is not a regular file (a directory, a link, a FIFO, a device or a socket); rispa writes its temporary there: remove it, or give another name",
+            partial.display()
+        )
+    } else if locked_by_another(partial) {
         format!(
             "another rispa process is writing it ({} is locked); wait for it or give another name",
             partial.display()
@@ -344,9 +394,30 @@ impl Output for FileOutput {
     }
 }
 
-/// Whether two paths name the same file (the same path, or the same file once resolved).
+/// Whether two paths name the same file: the same path, or, once symbolic
+/// links are followed, the same device and inode (a hard link, another
+/// spelling of the path, a link to it).
+///
+/// The one check of every step that reads some files and writes others: an
+/// output (or a file it derives, such as its temporary) that is one of the
+/// inputs is refused before anything is written.
 pub fn same_file(a: &Path, b: &Path) -> bool {
-    a == b || matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    if a == b {
+        return true;
+    }
+    let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        x.dev() == y.dev() && x.ino() == y.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (x, y);
+        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    }
 }
 
 #[cfg(test)]
@@ -403,6 +474,33 @@ mod tests {
             .unwrap()
             .file_type()
             .is_symlink());
+    }
+
+    #[test]
+    fn links_name_the_same_file_and_a_fifo_temporary_is_refused_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let real = dir.path().join("t.csv");
+        std::fs::write(&real, b"x").unwrap();
+        let soft = dir.path().join("soft.csv");
+        std::os::unix::fs::symlink(&real, &soft).unwrap();
+        let hard = dir.path().join("hard.csv");
+        std::fs::hard_link(&real, &hard).unwrap();
+        let other = dir.path().join("other.csv");
+        std::fs::write(&other, b"x").unwrap();
+        assert!(same_file(&real, &soft) && same_file(&hard, &soft));
+        assert!(same_file(&real, &dir.path().join(".").join("t.csv")));
+        assert!(!same_file(&real, &other));
+        assert!(!same_file(&real, &dir.path().join("missing.csv")));
+        let fifo = dir.path().join("p3.mcap.partial");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let err = FileOutput::create(dir.path().join("p3.mcap"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("is not a regular file"), "{err}");
     }
 
     #[test]

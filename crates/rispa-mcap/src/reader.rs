@@ -94,7 +94,7 @@ pub struct Recording {
 /// - [`Error::Json`] if a rispa message does not decode.
 pub fn read(path: impl AsRef<Path>) -> Result<Recording> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::input::read(path).map_err(|e| Error::io(path, e))?;
     read_bytes(path, &bytes)
 }
 

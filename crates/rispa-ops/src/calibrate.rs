@@ -1,14 +1,18 @@
 //! `calibrate`: the staircase on a rig, fitted and saved next to its recording.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use rispa_analysis::calibration::{staircase_path, Calibration};
+use rispa_analysis::calibration::{
+    failed_staircase_path, running_staircase_path, staircase_path, Calibration,
+};
 use rispa_hw::RigSpec;
 use rispa_lab::staircase::{calibrate, CalibrationOptions};
+use rispa_mcap::output::{check_target, rename_finished, Output};
 use serde::Serialize;
 
 use crate::context::{Context, Progress, Status, Step};
 use crate::error::{Error, Result};
+use crate::inputs::{refuse_outputs_over_inputs, refuse_special_input, InputFile, OutputFile};
 
 /// A calibration as a front end asks for it: the output file and the rig by name.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,7 +35,9 @@ pub struct CalibrateReport {
     pub calibration: Option<Calibration>,
     /// The calibration file written.
     pub path: Option<PathBuf>,
-    /// The staircase recording.
+    /// The staircase recording: beside the calibration when one was made,
+    /// else kept under its failed name ([`failed_staircase_path`]), so that a
+    /// previous calibration and its staircase stay as they were.
     pub staircase_path: PathBuf,
     /// Steps in the staircase.
     pub steps: usize,
@@ -53,27 +59,100 @@ impl CalibrateReport {
     }
 }
 
+/// The files a calibration writes: the JSON, its staircase, the staircase
+/// under its failed name, and the staircase while it runs.
+struct CalibrationFiles {
+    output: PathBuf,
+    staircase: PathBuf,
+    failed: PathBuf,
+    running: PathBuf,
+}
+
+impl CalibrationFiles {
+    /// The files of `output`, each refused if it is an input of the step or
+    /// cannot be written, before any valve moves.
+    fn check(output: &Path, rig: &RigSpec) -> Result<Self> {
+        let files = CalibrationFiles {
+            output: output.to_path_buf(),
+            staircase: staircase_path(output),
+            failed: failed_staircase_path(output),
+            running: running_staircase_path(output),
+        };
+        if files.staircase == files.output {
+            return Err(Error::Options(format!(
+                "`output` = {}: give the calibration a .json name; the staircase goes next to it",
+                output.display()
+            )));
+        }
+        let mut inputs = Vec::new();
+        if let Some(config) = &rig.config_path {
+            refuse_special_input(config, "rig configuration")?;
+            inputs.push(InputFile {
+                what: "the rig configuration",
+                path: config,
+            });
+        }
+        let outputs = [
+            OutputFile::output(output),
+            OutputFile::derived("its staircase", &files.staircase),
+            OutputFile::derived("its failed staircase", &files.failed),
+            OutputFile::derived("its staircase in progress", &files.running),
+        ];
+        refuse_outputs_over_inputs(output, &outputs, &inputs)?;
+        for file in &outputs {
+            check_target(&file.path)?;
+        }
+        Ok(files)
+    }
+
+    /// Puts a finished calibration and its staircase in place together: the
+    /// JSON is written beside its target first, then the staircase and the
+    /// JSON are renamed; if anything fails, the old pair stays and the
+    /// staircase is kept under its failed name.
+    fn commit(&self, calibration: &mut Calibration) -> Result<()> {
+        calibration.staircase.recording = self
+            .staircase
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned());
+        let json = match calibration.save_pending(&self.output) {
+            Ok(json) => json,
+            Err(e) => {
+                self.keep_failed()?;
+                return Err(e.into());
+            }
+        };
+        if let Err(e) = rename_finished(&self.running, &self.staircase) {
+            json.abandon()?;
+            self.keep_failed()?;
+            return Err(e.into());
+        }
+        json.complete()?;
+        Ok(())
+    }
+
+    /// Moves a finished staircase that made no calibration to its failed name
+    /// (nothing to move when it was never finished); returns where it is.
+    fn keep_failed(&self) -> Result<PathBuf> {
+        if std::fs::symlink_metadata(&self.running).is_ok() {
+            rename_finished(&self.running, &self.failed)?;
+        }
+        Ok(self.failed.clone())
+    }
+}
+
 impl Step for Calibrate {
     type Report = CalibrateReport;
 
-    /// Checks the request, opens the rig, runs the staircase, fits and saves.
+    /// Checks the request, opens the rig, runs the staircase, fits and saves
+    /// the calibration and its staircase together.
     fn run(&self, context: &mut Context<'_>) -> Result<CalibrateReport> {
-        let staircase = staircase_path(&self.output);
-        if staircase == self.output {
-            return Err(Error::Options(format!(
-                "`output` = {}: give the calibration a .json name; the staircase goes next to it",
-                self.output.display()
-            )));
-        }
         let options = CalibrationOptions {
             pacing: self.rig.pacing,
             invocation: context.invocation.clone(),
             ..self.options.clone()
         };
+        let files = CalibrationFiles::check(&self.output, &self.rig)?;
         let steps = options.levels_pa()?.len();
-        // Both outputs are checked before any valve moves.
-        rispa_mcap::output::check_target(&self.output)?;
-        rispa_mcap::output::check_target(&staircase)?;
         let mut rig = self.rig.open(1.0 / options.rate_hz)?;
         let stop = context.stop.clone();
         let mut progress = |done: u64, total: u64| {
@@ -87,15 +166,22 @@ impl Step for Calibrate {
             &mut rig,
             &options,
             &stop,
-            Some(&staircase),
+            Some(&files.running),
             Some(&mut progress),
-        )?;
-        let path = match &run.calibration {
-            Some(calibration) => {
-                calibration.save(&self.output)?;
-                Some(self.output.clone())
+        );
+        let mut run = match run {
+            Ok(run) => run,
+            Err(e) => {
+                files.keep_failed()?;
+                return Err(e.into());
             }
-            None => None,
+        };
+        let (path, staircase_path) = match run.calibration.as_mut() {
+            Some(calibration) => {
+                files.commit(calibration)?;
+                (Some(self.output.clone()), files.staircase.clone())
+            }
+            None => (None, files.keep_failed()?),
         };
         let status = match (run.fault, run.stopped_by) {
             (Some(fault), _) => Status::Faulted { fault },
@@ -106,7 +192,7 @@ impl Step for Calibrate {
             status,
             calibration: run.calibration,
             path,
-            staircase_path: staircase,
+            staircase_path,
             steps,
         })
     }

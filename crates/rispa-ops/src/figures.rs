@@ -1,7 +1,7 @@
 //! `plot`, `report` and `layout`: figures of rispa files, the HTML page, the
 //! Foxglove layout (behind the `figures` feature).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use rispa_figures::layout::LayoutRequest;
 use rispa_figures::report::{ReportRequest, ReportSummary};
@@ -10,6 +10,19 @@ use serde::Serialize;
 
 use crate::context::{Context, Step};
 use crate::error::Result;
+use crate::inputs::{refuse_outputs_over_inputs, InputFile, OutputFile};
+
+/// Refuses an `output` that is one of `inputs` (or whose temporary is).
+fn refuse_output_over(output: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let inputs: Vec<InputFile<'_>> = inputs
+        .iter()
+        .map(|path| InputFile {
+            what: "one of the inputs",
+            path,
+        })
+        .collect();
+    refuse_outputs_over_inputs(output, &[OutputFile::output(output)], &inputs)
+}
 
 /// `plot` as a front end asks for it: the files, the output, the kind and options.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,6 +41,7 @@ impl Step for Plot {
     type Report = PlotReport;
 
     fn run(&self, _context: &mut Context<'_>) -> Result<PlotReport> {
+        refuse_output_over(&self.output, &self.inputs)?;
         Ok(PlotRequest {
             inputs: self.inputs.clone(),
             output: self.output.clone(),
@@ -53,6 +67,7 @@ impl Step for Report {
     type Report = ReportSummary;
 
     fn run(&self, _context: &mut Context<'_>) -> Result<ReportSummary> {
+        refuse_output_over(&self.output, &self.inputs)?;
         Ok(ReportRequest {
             inputs: self.inputs.clone(),
             output: self.output.clone(),

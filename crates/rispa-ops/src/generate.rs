@@ -26,7 +26,9 @@ use serde::Serialize;
 use rispa_mcap::error::{Error, Result};
 
 use crate::context::{Context, Status, Step};
-use crate::inputs::{load_calibration, load_targets, ParamsInput};
+use crate::inputs::{
+    load_calibration, load_targets, refuse_outputs_over_inputs, InputFile, OutputFile, ParamsInput,
+};
 use rispa_mcap::file::TrajectoryFile;
 use rispa_mcap::output::Output;
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
@@ -169,10 +171,39 @@ impl Generate {
     }
 }
 
+impl Generate {
+    /// The files the request reads: its parameter file, targets table and calibration.
+    pub fn input_files(&self) -> Vec<InputFile<'_>> {
+        let mut inputs = Vec::new();
+        if let ParamsInput::File(path) = &self.params {
+            inputs.push(InputFile {
+                what: "the parameter file",
+                path,
+            });
+        }
+        if let ScenarioInput::Targets(path) = &self.scenario {
+            inputs.push(InputFile {
+                what: "the targets file",
+                path,
+            });
+        }
+        if let Some(path) = &self.calibration {
+            inputs.push(InputFile {
+                what: "the calibration file",
+                path,
+            });
+        }
+        inputs
+    }
+}
+
 impl Step for Generate {
     type Report = GenerateReport;
 
     fn run(&self, context: &mut Context<'_>) -> crate::Result<GenerateReport> {
+        if let Destination::File(path) = &self.destination {
+            refuse_outputs_over_inputs(path, &[OutputFile::output(path)], &self.input_files())?;
+        }
         let (request, attachments) = self.resolve()?;
         let inputs = GenerateInputs {
             invocation: context.invocation.clone(),

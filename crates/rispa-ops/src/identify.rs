@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use rispa_analysis::identify::{identify, IdentifyOptions, IdentifyReport};
 
 use crate::context::{Context, Step};
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::inputs::{refuse_outputs_over_inputs, InputFile, OutputFile};
 
 /// `identify` as a front end asks for it: recordings in, a report (and a parameter file) out.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,16 +26,15 @@ impl Step for Identify {
     /// output that is one of the recordings is refused first.
     fn run(&self, _context: &mut Context<'_>) -> Result<IdentifyReport> {
         if let Some(output) = &self.output {
-            if self
+            let inputs: Vec<InputFile<'_>> = self
                 .recordings
                 .iter()
-                .any(|r| rispa_mcap::output::same_file(r, output))
-            {
-                return Err(Error::Options(format!(
-                    "`output` = {} is one of the recordings: give another output file",
-                    output.display()
-                )));
-            }
+                .map(|path| InputFile {
+                    what: "a recording",
+                    path,
+                })
+                .collect();
+            refuse_outputs_over_inputs(output, &[OutputFile::output(output)], &inputs)?;
         }
         let recordings = self
             .recordings

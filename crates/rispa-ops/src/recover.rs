@@ -20,6 +20,7 @@ impl Step for Recover {
     type Report = RecoveryReport;
 
     fn run(&self, _context: &mut Context<'_>) -> Result<RecoveryReport> {
+        crate::inputs::refuse_special_input(&self.broken, "the recording to recover")?;
         Ok(recover(&self.broken, &self.output)?)
     }
 }

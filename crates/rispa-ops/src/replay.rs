@@ -11,7 +11,8 @@ use rispa_lab::replay::{replay, Passes, ReplayOptions, ReplayPlan, ReplayProgres
 use serde::Serialize;
 
 use crate::context::{Context, Progress, Status, Step};
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::inputs::{refuse_outputs_over_inputs, refuse_special_input, InputFile, OutputFile};
 
 /// A replay as a front end asks for it: the files by path, the rig by name.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,12 +78,7 @@ impl Step for Replay {
     /// Loads the trajectory and calibration, opens the rig, replays, and
     /// analyses a completed recording.
     fn run(&self, context: &mut Context<'_>) -> Result<ReplayReport> {
-        if rispa_mcap::output::same_file(&self.output, &self.trajectory) {
-            return Err(Error::Options(format!(
-                "`output` = {} is the trajectory itself: give another output file",
-                self.output.display()
-            )));
-        }
+        self.check_files()?;
         let plan = ReplayPlan::load(&self.trajectory)?;
         let calibration = self
             .calibration
@@ -139,6 +135,30 @@ impl Step for Replay {
 }
 
 impl Replay {
+    /// Refuses an output that is one of the inputs (the trajectory, the
+    /// calibration, the rig configuration) and a rig configuration that is
+    /// not a regular file, before anything is read.
+    fn check_files(&self) -> Result<()> {
+        let mut inputs = vec![InputFile {
+            what: "the trajectory",
+            path: &self.trajectory,
+        }];
+        if let Some(path) = &self.calibration {
+            inputs.push(InputFile {
+                what: "the calibration file",
+                path,
+            });
+        }
+        if let Some(path) = &self.rig.config_path {
+            refuse_special_input(path, "rig configuration")?;
+            inputs.push(InputFile {
+                what: "the rig configuration",
+                path,
+            });
+        }
+        refuse_outputs_over_inputs(&self.output, &[OutputFile::output(&self.output)], &inputs)
+    }
+
     /// The lab's options: the request's, the rig's pacing, who asked, and
     /// the rig and calibration file for the provenance.
     fn options(&self, context: &Context<'_>) -> ReplayOptions {

@@ -86,6 +86,7 @@ pub struct RigPrepare {
 
 /// The configuration, and the simulated backend if the bus is simulated.
 fn open(rig_config: &PathBuf, bus: &RigBus) -> Result<(RigConfig, Option<SimBackend>)> {
+    crate::inputs::refuse_special_input(rig_config, "rig configuration")?;
     let config = RigConfig::from_toml_file(rig_config)?;
     let backend = match bus {
         RigBus::Real => None,
