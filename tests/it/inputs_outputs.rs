@@ -77,7 +77,11 @@ fn quick_staircase() -> CalibrationOptions {
 
 fn calibrate_request(output: &Path, faults: &str) -> Calibrate {
     let mut mock = MockConfig::paper(2, 9);
-    mock.faults = faults.split(',').filter(|f| !f.is_empty()).map(|f| f.parse().unwrap()).collect();
+    mock.faults = faults
+        .split(',')
+        .filter(|f| !f.is_empty())
+        .map(|f| f.parse().unwrap())
+        .collect();
     Calibrate {
         output: output.to_path_buf(),
         rig: RigSpec::mock(mock),
@@ -119,12 +123,18 @@ fn generate_refuses_to_write_over_its_targets_params_or_calibration() {
     }
     // A good calibration, then generate pointed at it.
     let calibration = dir.path().join("cal.json");
-    calibrate_request(&calibration, "").run(&mut context()).unwrap();
+    calibrate_request(&calibration, "")
+        .run(&mut context())
+        .unwrap();
     let before = std::fs::read(&calibration).unwrap();
     for output in links(dir.path(), &calibration, "cal.json") {
         let mut request = targets_request(&targets, &output);
         request.calibration = Some(calibration.clone());
-        refused_naming(request.run(&mut context()).unwrap_err(), &output, &calibration);
+        refused_naming(
+            request.run(&mut context()).unwrap_err(),
+            &output,
+            &calibration,
+        );
         assert_eq!(std::fs::read(&calibration).unwrap(), before);
     }
     // The output's temporary as an input is refused as well.
@@ -136,7 +146,9 @@ fn generate_refuses_to_write_over_its_targets_params_or_calibration() {
     assert!(err.to_string().contains("its temporary"), "{err}");
     // A different file is fine.
     let fine = dir.path().join("fine.mcap");
-    targets_request(&targets, &fine).run(&mut context()).unwrap();
+    targets_request(&targets, &fine)
+        .run(&mut context())
+        .unwrap();
     assert!(fine.is_file());
 }
 
@@ -150,7 +162,9 @@ fn replay_calibrate_and_identify_refuse_their_inputs_as_outputs() {
         .run(&mut context())
         .unwrap();
     let calibration = dir.path().join("cal.json");
-    calibrate_request(&calibration, "").run(&mut context()).unwrap();
+    calibrate_request(&calibration, "")
+        .run(&mut context())
+        .unwrap();
     let twin = dir.path().join("twin.toml");
     std::fs::write(&twin, "# a twin\n").unwrap();
     let replay = |output: &Path| {
@@ -166,7 +180,11 @@ fn replay_calibrate_and_identify_refuse_their_inputs_as_outputs() {
     };
     for input in [&trajectory, &calibration, &twin] {
         let before = std::fs::read(input).unwrap();
-        for output in links(dir.path(), input, &format!("r-{}", input.file_name().unwrap().to_string_lossy())) {
+        for output in links(
+            dir.path(),
+            input,
+            &format!("r-{}", input.file_name().unwrap().to_string_lossy()),
+        ) {
             refused_naming(replay(&output).unwrap_err(), &output, input);
             assert_eq!(&std::fs::read(input).unwrap(), &before);
         }
@@ -195,7 +213,11 @@ fn replay_calibrate_and_identify_refuse_their_inputs_as_outputs() {
             output: Some(output.clone()),
             options: Default::default(),
         };
-        refused_naming(request.run(&mut context()).unwrap_err(), &output, &recording);
+        refused_naming(
+            request.run(&mut context()).unwrap_err(),
+            &output,
+            &recording,
+        );
         assert_eq!(std::fs::read(&recording).unwrap(), before);
     }
 }
@@ -237,7 +259,12 @@ fn a_faulted_or_interrupted_calibration_keeps_the_last_good_pair() {
     assert_eq!(report.staircase_path, failed);
     assert!(report.path.is_none());
     let after = snapshot(dir.path());
-    assert_eq!(after.len(), 3, "{:?}", after.iter().map(|f| &f.0).collect::<Vec<_>>());
+    assert_eq!(
+        after.len(),
+        3,
+        "{:?}",
+        after.iter().map(|f| &f.0).collect::<Vec<_>>()
+    );
     assert_eq!(&after[..1], &pair[..1]);
     assert_eq!(&after[2], &pair[1]);
     let kept = rispa::mcap::read(&failed).unwrap();
@@ -272,8 +299,13 @@ fn fifos_and_devices_are_refused_as_inputs_and_as_temporaries_without_blocking()
         let fifo = root.join("f.csv");
         mkfifo(&fifo);
         let out = root.join("out.mcap");
-        let err = targets_request(&fifo, &out).run(&mut context()).unwrap_err();
-        assert!(err.to_string().contains("a FIFO, not a regular file"), "{err}");
+        let err = targets_request(&fifo, &out)
+            .run(&mut context())
+            .unwrap_err();
+        assert!(
+            err.to_string().contains("a FIFO, not a regular file"),
+            "{err}"
+        );
         let mut request = targets_request(&fifo, &out);
         request.scenario = ScenarioInput::Given(Scenario::Symmetric { occlusion: 0.5 });
         request.params = ParamsInput::File("/dev/zero".into());

@@ -79,9 +79,9 @@
 pub mod error;
 pub mod file;
 pub mod foxglove;
+pub mod input;
 mod lengths;
 pub mod messages;
-pub mod input;
 pub mod output;
 pub mod provenance;
 pub mod reader;
