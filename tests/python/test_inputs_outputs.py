@@ -145,7 +145,7 @@ def test_python_gets_the_same_refusals(files, tmp_path):
         with pytest.raises(rispa.InvalidInputError, match="the calibration file"):
             rispa.replay(trajectory, output, rig=rig, speed="max", calibration=calibration)
     for output in _links(files["staircase"], "py-id.toml")[1:]:
-        with pytest.raises(rispa.InvalidInputError, match="a recording"):
+        with pytest.raises(rispa.InvalidInputError, match="one of the recordings"):
             rispa.identify([files["staircase"]], output)
     assert {p: p.read_bytes() for p in before} == before
 

@@ -30,7 +30,7 @@ impl Step for Identify {
                 .recordings
                 .iter()
                 .map(|path| InputFile {
-                    what: "a recording",
+                    what: "one of the recordings",
                     path,
                 })
                 .collect();
