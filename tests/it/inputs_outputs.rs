@@ -265,7 +265,7 @@ fn a_faulted_or_interrupted_calibration_keeps_the_last_good_pair() {
         "{:?}",
         after.iter().map(|f| &f.0).collect::<Vec<_>>()
     );
-    assert_eq!(&after[..1], &pair[..1]);
+    assert_eq!(&after[1], &pair[0]);
     assert_eq!(&after[2], &pair[1]);
     let kept = rispa::mcap::read(&failed).unwrap();
     assert!(!kept.sensors.is_empty());
@@ -279,7 +279,7 @@ fn a_faulted_or_interrupted_calibration_keeps_the_last_good_pair() {
     assert_eq!(report.status, Status::Interrupted { signal: SIGINT });
     assert_eq!(report.staircase_path, failed);
     let after = snapshot(dir.path());
-    assert_eq!(&after[..1], &pair[..1]);
+    assert_eq!(&after[1], &pair[0]);
     assert_eq!(&after[2], &pair[1]);
     // A good run again replaces the pair and leaves the failed staircase alone.
     let failed_bytes = std::fs::read(&failed).unwrap();
