@@ -273,12 +273,6 @@ pub fn replay<'py>(
     let pacing = pacing_arg(speed)?;
     let repeats =
         u32::try_from(repeats).map_err(|_| rispa_lab::replay::repeats_refused(repeats))?;
-    if rispa_mcap::output::same_file(&trajectory, &output) {
-        return Err(input(format!(
-            "output_path {} is the trajectory itself: give another output file",
-            output.display()
-        )));
-    }
     let rig = rig.as_deref();
     let report = py.detach(|| {
         guarded(|| {
