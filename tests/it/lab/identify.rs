@@ -193,7 +193,8 @@ fn bad_inputs_are_refused_in_one_line_each() {
     three.options.step_pa = 110e3;
     three.output = dir.path().join("short.json");
     assert!(three.run(&mut library()).is_err());
-    let short = rispa_analysis::calibration::staircase_path(&three.output);
+    // The failed fit keeps its staircase under the failed name.
+    let short = rispa_analysis::calibration::failed_staircase_path(&three.output);
     one_line(
         &run(vec![short]),
         "2 distinct plateaus (commands held ≥ 4 s) at or above -10 kPa; the linear static map needs at least 3",
