@@ -89,7 +89,7 @@ fn calibrate_request(output: &Path, faults: &str) -> Calibrate {
     }
 }
 
-fn refused_naming(error: rispa::ops::Error, output: &Path, input: &Path) {
+fn refused_naming(error: impl std::fmt::Display, output: &Path, input: &Path) {
     let text = error.to_string();
     assert!(!text.contains('\n'), "{text}");
     assert!(text.contains(&output.display().to_string()), "{text}");
@@ -176,7 +176,7 @@ fn replay_calibrate_and_identify_refuse_their_inputs_as_outputs() {
         request.calibration = Some(calibration.clone());
         request.rig.config_path = Some(twin.clone());
         request.passes = Passes::default();
-        request.run(&mut context())
+        request.run(&mut context()).map(|_| ()).map_err(|e| e.to_string())
     };
     for input in [&trajectory, &calibration, &twin] {
         let before = std::fs::read(input).unwrap();
