@@ -176,7 +176,10 @@ fn replay_calibrate_and_identify_refuse_their_inputs_as_outputs() {
         request.calibration = Some(calibration.clone());
         request.rig.config_path = Some(twin.clone());
         request.passes = Passes::default();
-        request.run(&mut context()).map(|_| ()).map_err(|e| e.to_string())
+        request
+            .run(&mut context())
+            .map(|_| ())
+            .map_err(|e| e.to_string())
     };
     for input in [&trajectory, &calibration, &twin] {
         let before = std::fs::read(input).unwrap();

@@ -600,8 +600,8 @@ fn a_faulty_rig_calibrates_to_exit_3_and_no_calibration() {
         "{text}"
     );
     assert!(!cal.exists(), "a calibration was written from a faulty rig");
-    // The staircase up to the fault is kept and says what happened.
-    let staircase = rispa_mcap::read(dir.path().join("c.staircase.mcap")).unwrap();
+    // The staircase up to the fault is kept, under its failed name, and says what happened.
+    let staircase = rispa_mcap::read(dir.path().join("c.failed.staircase.mcap")).unwrap();
     assert!(staircase.log.iter().any(|l| l.name == "rispa.vent"));
     assert!(staircase.log.iter().any(|l| l.message.contains("fault")));
 }
@@ -636,7 +636,13 @@ fn staircase_bounds_and_fault_times_are_one_line_errors() {
         (&["--fault", "leak:x@1"][..], "fault channel"),
     ] {
         assert_clean_failure(&calibrate(extra), &cal, needle);
-        assert!(!dir.path().join("c.staircase.mcap").exists(), "{extra:?}");
+        for name in [
+            "c.staircase.mcap",
+            "c.failed.staircase.mcap",
+            "c.running.staircase.mcap",
+        ] {
+            assert!(!dir.path().join(name).exists(), "{name}: {extra:?}");
+        }
     }
 }
 
