@@ -10,3 +10,4 @@ mod integrate;
 mod lab;
 mod mcap;
 mod pipeline;
+mod recover_resync;

@@ -60,6 +60,7 @@ use rispa_mcap::output::{FileOutput, Output};
 use serde::{Deserialize, Serialize};
 
 pub use error::{Error, Result};
+pub use raster::MAX_PNG_PIXELS;
 use source::Source;
 
 /// What a figure shows (see the [module docs](self)).
@@ -368,6 +369,13 @@ impl PlotRequest {
         let format = ImageFormat::of(&self.output)?;
         check_output(&self.output)?;
         self.options.validate()?;
+        if let (ImageFormat::Png, Some(w), Some(h)) =
+            (format, self.options.width_px, self.options.height_px)
+        {
+            // Before any file is read: the PNG's size is known already.
+            let scale = self.options.png_scale;
+            raster::check_png_size(f64::from(w) * scale, f64::from(h) * scale)?;
+        }
         let (sources, kind) = sources_for(&self.inputs, self.kind)?;
         let refs: Vec<&Source> = sources.iter().collect();
         let (svg, mut rendered) = render(kind, &refs, &self.options)?;

@@ -85,6 +85,15 @@ pub enum Error {
         /// Why not.
         why: String,
     },
+    /// A file whose chunks claim to decompress to more than rispa decompresses
+    /// (see [`crate::recover::MAX_INFLATION`]): damaged, or a decompression bomb.
+    #[error("{}: {}", path.display(), one_line(why))]
+    Oversized {
+        /// The file concerned.
+        path: PathBuf,
+        /// What it claims and what is allowed.
+        why: String,
+    },
     /// An array had a different length than the others (the SPA count `n`).
     #[error("{what}: expected {expected} values, got {got}")]
     DimensionMismatch {

@@ -226,6 +226,117 @@ fn first_misfit(bytes: &[u8], mut offset: usize) -> Option<usize> {
     None
 }
 
+/// A chunk may decompress to at most this many times its compressed size
+/// (or [`MIN_CHUNK_CAP_BYTES`], whichever is more); all chunks of a file
+/// together to this many times the file's size (or [`MIN_TOTAL_CAP_BYTES`]).
+///
+/// rispa's JSON chunks inflate about 5–20 times; zstd at its best (runs of
+/// zeros) about 30 000 times, which is what a decompression bomb uses.
+pub const MAX_INFLATION: u64 = 1024;
+/// The least a chunk may decompress to, whatever its compressed size (64 MiB).
+pub const MIN_CHUNK_CAP_BYTES: u64 = 64 * 1024 * 1024;
+/// The least all chunks of a file may decompress to together (256 MiB).
+pub const MIN_TOTAL_CAP_BYTES: u64 = 256 * 1024 * 1024;
+
+/// The most a chunk of `compressed_bytes` may decompress to (bytes).
+pub(crate) fn chunk_cap_bytes(compressed_bytes: u64) -> u64 {
+    compressed_bytes
+        .saturating_mul(MAX_INFLATION)
+        .max(MIN_CHUNK_CAP_BYTES)
+}
+
+/// The most all chunks of a file of `file_bytes` may decompress to (bytes).
+pub(crate) fn total_cap_bytes(file_bytes: u64) -> u64 {
+    file_bytes
+        .saturating_mul(MAX_INFLATION)
+        .max(MIN_TOTAL_CAP_BYTES)
+}
+
+/// `bytes` in words: "812 B", "33.2 KiB", "1024.0 MiB".
+pub(crate) fn size_text(bytes: u64) -> String {
+    const KIB: f64 = 1024.0;
+    let b = bytes as f64;
+    if b < KIB {
+        format!("{bytes} B")
+    } else if b < KIB * KIB {
+        format!("{:.1} KiB", b / KIB)
+    } else if b < KIB * KIB * KIB {
+        format!("{:.1} MiB", b / (KIB * KIB))
+    } else {
+        format!("{:.1} GiB", b / (KIB * KIB * KIB))
+    }
+}
+
+/// Why a chunk that claims `uncompressed_bytes` from `compressed_bytes` is
+/// refused, or `None` when it is within [`chunk_cap_bytes`].
+pub(crate) fn oversized_chunk(uncompressed_bytes: u64, compressed_bytes: u64) -> Option<String> {
+    (uncompressed_bytes > chunk_cap_bytes(compressed_bytes)).then(|| {
+        format!(
+            "a chunk claims to decompress to {} from {}, and rispa decompresses a chunk to at most \
+             {MAX_INFLATION} times its compressed size or {}, whichever is more \
+             (the file is damaged, or built to exhaust memory)",
+            size_text(uncompressed_bytes),
+            size_text(compressed_bytes),
+            size_text(MIN_CHUNK_CAP_BYTES)
+        )
+    })
+}
+
+/// The claimed uncompressed and compressed sizes of a chunk record's body
+/// (`None` when the body is too short to say).
+pub(crate) fn chunk_sizes(data: &[u8]) -> Option<(u64, u64)> {
+    let uncompressed = u64_at(data, 16)?;
+    let compression_length = usize::try_from(u32_at(data, 28)?).ok()?;
+    let compressed = u64_at(data, 32usize.checked_add(compression_length)?)?;
+    Some((uncompressed, compressed))
+}
+
+/// The claimed compressed and uncompressed sizes at the end of a chunk index record's body.
+fn chunk_index_sizes(data: &[u8]) -> Option<(u64, u64)> {
+    let at = data.len().checked_sub(16)?;
+    Some((u64_at(data, at + 8)?, u64_at(data, at)?))
+}
+
+/// Why the chunks of `bytes` (a whole MCAP file) may not be decompressed,
+/// or `None`: each chunk and each chunk index of the summary within
+/// [`chunk_cap_bytes`], and all chunks together within [`total_cap_bytes`].
+/// Checked before anything is decompressed, so a bomb is refused at once.
+pub(crate) fn oversized(bytes: &[u8]) -> Option<String> {
+    let mut total_bytes = 0u64;
+    let mut offset = crate::mcap::MAGIC.len();
+    while let Some(head) = bytes.get(offset..offset.saturating_add(9)) {
+        let length = usize::try_from(u64_at(head, 1)?).ok()?;
+        let start = offset + 9;
+        let end = start.checked_add(length)?.min(bytes.len());
+        let data = &bytes[start..end];
+        let sizes = match head[0] {
+            0x06 => chunk_sizes(data),
+            0x08 => chunk_index_sizes(data),
+            _ => None,
+        };
+        if let Some((uncompressed, compressed)) = sizes {
+            if let Some(why) = oversized_chunk(uncompressed, compressed) {
+                return Some(why);
+            }
+            if head[0] == 0x06 {
+                total_bytes = total_bytes.saturating_add(uncompressed);
+            }
+        }
+        offset = end;
+    }
+    let cap_bytes = total_cap_bytes(bytes.len() as u64);
+    (total_bytes > cap_bytes).then(|| {
+        format!(
+            "its chunks claim to decompress to {} in all from a file of {}, and rispa decompresses \
+             a file to at most {MAX_INFLATION} times its size or {}, whichever is more \
+             (the file is damaged, or built to exhaust memory)",
+            size_text(total_bytes),
+            size_text(bytes.len() as u64),
+            size_text(MIN_TOTAL_CAP_BYTES)
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

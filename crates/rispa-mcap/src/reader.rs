@@ -160,6 +160,12 @@ fn check_start(path: &Path, bytes: &[u8]) -> Result<()> {
     if !crate::lengths::top_level_fits(bytes) {
         return Err(truncated(path, crate::lengths::DAMAGED.into()));
     }
+    if let Some(why) = crate::lengths::oversized(bytes) {
+        return Err(Error::Oversized {
+            path: path.to_path_buf(),
+            why,
+        });
+    }
     Ok(())
 }
 

@@ -318,6 +318,7 @@ fn mcap_exception(py: Python<'_>, error: rispa_mcap::Error) -> PyErr {
         | E::Json { .. }
         | E::NotRispa { .. }
         | E::Truncated { .. }
+        | E::Oversized { .. }
         | E::Unrecoverable { .. } => raise(invalid_file_error(py), error.to_string()),
         E::Serialize { .. } => raise(rispa_error(py), error.to_string()),
         _ => raise(invalid_input_error(py), error.to_string()),
