@@ -72,7 +72,10 @@ fn restored(path: &Path) -> Result<Vec<usize>, TestCaseError> {
     for m in &recording.command {
         let k = m.data.pressure_kpa[0] as usize;
         prop_assert_eq!(&m.data, &command(k), "a message that was never written");
-        prop_assert_eq!(m.timestamp.to_nanos(), 1_700_000_000_000_000_000 + k as u64 * 50_000_000);
+        prop_assert_eq!(
+            m.timestamp.to_nanos(),
+            1_700_000_000_000_000_000 + k as u64 * 50_000_000
+        );
         out.push(k);
     }
     Ok(out)
@@ -190,10 +193,19 @@ fn the_issues_files_keep_their_intact_chunks() {
         assert_eq!(report.skipped.len(), 1, "{report:?}");
         let gap = &report.skipped[0];
         let last_before = ((chunk - 1) * PER_CHUNK) as f64 * 0.05 - 0.05;
-        assert!((gap.after_secs.unwrap() - last_before).abs() < 1e-9, "{gap:?}");
-        assert!((gap.before_secs.unwrap() - (chunk * PER_CHUNK) as f64 * 0.05).abs() < 1e-9, "{gap:?}");
+        assert!(
+            (gap.after_secs.unwrap() - last_before).abs() < 1e-9,
+            "{gap:?}"
+        );
+        assert!(
+            (gap.before_secs.unwrap() - (chunk * PER_CHUNK) as f64 * 0.05).abs() < 1e-9,
+            "{gap:?}"
+        );
         // The damaged leftover is kept under a name that says so.
-        assert_eq!(report.kept_broken, Some(dir.path().join("run.mcap.damaged")));
+        assert_eq!(
+            report.kept_broken,
+            Some(dir.path().join("run.mcap.damaged"))
+        );
         assert!(!source.exists());
     }
 }
@@ -232,16 +244,28 @@ fn a_decompression_bomb_is_refused_at_once_in_one_line() {
     std::fs::write(&path, bomb(4, 1 << 30)).unwrap();
     let started = Instant::now();
     let err = rispa::mcap::read(&path).unwrap_err().to_string();
-    assert!(err.contains("decompress") && err.contains("1024") && !err.contains('\n'), "{err}");
-    let err = recover(&path, &dir.path().join("out.mcap")).unwrap_err().to_string();
-    assert!(err.contains("nothing to recover") && err.contains("1.0 GiB"), "{err}");
+    assert!(
+        err.contains("decompress") && err.contains("1024") && !err.contains('\n'),
+        "{err}"
+    );
+    let err = recover(&path, &dir.path().join("out.mcap"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("nothing to recover") && err.contains("1.0 GiB"),
+        "{err}"
+    );
     assert!(!err.contains('\n'), "{err}");
     assert!(!dir.path().join("out.mcap").exists());
     // Many chunks that each stay under the cap, together far beyond the file.
     std::fs::write(&path, bomb(64, 60 << 20)).unwrap();
     let err = rispa::mcap::read(&path).unwrap_err().to_string();
     assert!(err.contains("in all"), "{err}");
-    assert!(started.elapsed().as_secs_f64() < 5.0, "{:?}", started.elapsed());
+    assert!(
+        started.elapsed().as_secs_f64() < 5.0,
+        "{:?}",
+        started.elapsed()
+    );
 }
 
 #[test]
@@ -261,7 +285,10 @@ fn a_png_beyond_the_cap_is_refused_before_anything_is_drawn() {
         },
     };
     let err = request.run().unwrap_err().to_string();
-    assert!(err.contains("48000 x 48000") && err.contains("64 megapixels"), "{err}");
+    assert!(
+        err.contains("48000 x 48000") && err.contains("64 megapixels"),
+        "{err}"
+    );
     assert!(!err.contains('\n') && !output.exists());
     assert_eq!(MAX_PNG_PIXELS, 64 * 1024 * 1024);
 }

@@ -174,14 +174,6 @@ pub(crate) fn top_level_fits(bytes: &[u8]) -> bool {
         && summary_start(bytes).is_none_or(|start| first_misfit(bytes, start).is_none())
 }
 
-/// `bytes` up to the first record outside chunks whose lengths do not fit
-/// (all of it when every record fits): what a salvage of a damaged or cut
-/// file can hand to the `mcap` crate's linear reader.
-pub(crate) fn intact_prefix(bytes: &[u8]) -> &[u8] {
-    let end = first_misfit(bytes, crate::mcap::MAGIC.len()).unwrap_or(bytes.len());
-    &bytes[..end]
-}
-
 /// The bytes of a footer record with its end magic: opcode, length, summary
 /// start, summary offset start, CRC, magic.
 const FOOTER_AND_MAGIC_BYTES: usize = 1 + 8 + 8 + 8 + 4 + 8;
@@ -401,14 +393,11 @@ mod tests {
         let mut cut = crate::mcap::MAGIC.to_vec();
         cut.extend(record(0x06, &chunk("", &two)));
         assert!(top_level_fits(&cut[..cut.len() - 3]));
-        // A salvage stops before the damaged chunk and keeps what precedes it.
         let mut file = crate::mcap::MAGIC.to_vec();
         file.extend(record(0x06, &chunk("", &two)));
-        let good = file.len();
         file.extend(record(0x06, &chunk("", &long)));
         file.extend(record(0x06, &chunk("", &two)));
         assert!(!top_level_fits(&file));
-        assert_eq!(intact_prefix(&file).len(), good);
     }
 
     /// A record header: opcode and `u64` length.

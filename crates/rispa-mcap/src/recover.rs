@@ -101,7 +101,6 @@ pub struct RecoveryReport {
 
 /// The opcodes of the records this module reads.
 mod op {
-    pub const HEADER: u8 = 0x01;
     pub const FOOTER: u8 = 0x02;
     pub const SCHEMA: u8 = 0x03;
     pub const CHANNEL: u8 = 0x04;
@@ -149,7 +148,11 @@ enum Kept {
 /// What a record at an offset turned out to be.
 enum Read {
     /// Intact records, and where the next record starts.
-    Records { kept: Vec<Kept>, chunk: bool, next: u64 },
+    Records {
+        kept: Vec<Kept>,
+        chunk: bool,
+        next: u64,
+    },
     /// A record used only by readers of the summary or indexes (skipped).
     Other { next: u64 },
     /// The footer: the file was whole.
@@ -171,7 +174,10 @@ struct Broken {
 impl Broken {
     /// `length` bytes at `offset`, or `None` past the end of the file.
     fn bytes_at(&self, offset: u64, length: u64) -> std::io::Result<Option<Vec<u8>>> {
-        if offset.checked_add(length).is_none_or(|end| end > self.size_bytes) {
+        if offset
+            .checked_add(length)
+            .is_none_or(|end| end > self.size_bytes)
+        {
             return Ok(None);
         }
         let mut buffer = vec![0u8; usize::try_from(length).map_err(std::io::Error::other)?];
@@ -222,7 +228,9 @@ impl Broken {
             None => return Ok(Read::Damaged("a chunk too short for its header".into())),
         };
         if compression_length > COMPRESSION_NAME_LIMIT_BYTES {
-            return Ok(Read::Damaged("a chunk's compression name is too long".into()));
+            return Ok(Read::Damaged(
+                "a chunk's compression name is too long".into(),
+            ));
         }
         let Some(body) = self.bytes_at(body_at, length)? else {
             return Ok(Read::Cut);
@@ -266,7 +274,8 @@ impl Broken {
         Ok(match read {
             Read::Records { ref kept, .. }
                 if opcode == op::CHUNK
-                    || matches!(kept.as_slice(), [Kept::Attachment(_)]) && self.has_crc(offset)? =>
+                    || matches!(kept.as_slice(), [Kept::Attachment(_)])
+                        && self.has_crc(offset)? =>
             {
                 Some(read)
             }
@@ -552,8 +561,7 @@ impl<W: Write + Seek> Restorer<W> {
     /// Notes a skipped stretch.
     fn skip(&mut self, offset_bytes: u64, length_bytes: u64, why: String) {
         self.open_gaps.push(self.report.skipped.len());
-        self.gap_times_ns
-            .push((self.report.last_log_time_ns, None));
+        self.gap_times_ns.push((self.report.last_log_time_ns, None));
         self.report.skipped.push(Skipped {
             offset_bytes,
             length_bytes,
@@ -591,11 +599,9 @@ fn salvage<W: Write + Seek>(
     let mut offset = MAGIC.len() as u64;
     loop {
         let read = match broken.read_at(offset)? {
+            // Reading goes on after the record found (each carries its `next`).
             Read::Damaged(why) => match resynchronise(broken, restorer, offset, why)? {
-                Some((at, read)) => {
-                    offset = at;
-                    read
-                }
+                Some((_, read)) => read,
                 None => return Ok(()),
             },
             Read::Cut => {
@@ -604,7 +610,6 @@ fn salvage<W: Write + Seek>(
                     // A length that runs past the end, with intact records after it: damage.
                     Some((at, read)) => {
                         restorer.skip(offset, at - offset, why);
-                        offset = at;
                         read
                     }
                     None => {
@@ -913,12 +918,14 @@ impl Beside {
             });
         }
         let temporary = with_suffix(&target, RECOVERING_SUFFIX);
-        let busy = || Error::InvalidInput {
+        let busy = || {
+            Error::InvalidInput {
             what: format!("output {}", output.display()),
             why: format!(
                 "{} exists: another rispa recover is writing it, or one was killed (then delete it)",
                 temporary.display()
             ),
+        }
         };
         let file = match File::options()
             .write(true)
@@ -1044,7 +1051,10 @@ mod tests {
         assert_eq!(report.messages, 10);
         // Its own input as output is refused.
         let err = recover(&whole, &whole).unwrap_err().to_string();
-        assert!(err.contains("being recovered") && !err.contains('\n'), "{err}");
+        assert!(
+            err.contains("being recovered") && !err.contains('\n'),
+            "{err}"
+        );
         // Nothing to recover: one line, no output.
         let junk = dir.path().join("junk.mcap");
         std::fs::write(&junk, b"not mcap").unwrap();
