@@ -313,29 +313,38 @@ impl Broken {
         Ok(None)
     }
 
-    /// The schemas and channels of the summary, when the file has a footer
-    /// whose summary CRC matches (empty otherwise).
-    fn summary_channels(&self) -> std::io::Result<Vec<Kept>> {
+    /// The summary section's records, when the file ends in a footer whose
+    /// summary CRC matches (`None` otherwise).
+    fn summary(&self) -> std::io::Result<Option<Vec<u8>>> {
         let footer_bytes = HEAD_BYTES + 8 + 8 + 4 + MAGIC.len() as u64;
         let Some(footer_at) = self.size_bytes.checked_sub(footer_bytes) else {
-            return Ok(Vec::new());
+            return Ok(None);
         };
         let Some(tail) = self.bytes_at(footer_at, footer_bytes)? else {
-            return Ok(Vec::new());
+            return Ok(None);
         };
         let start = u64::from_le_bytes(tail[9..17].try_into().unwrap_or_default());
         let crc = u32::from_le_bytes(tail[25..29].try_into().unwrap_or_default());
         if tail[0] != op::FOOTER || !tail.ends_with(MAGIC) || start < 8 || start >= footer_at {
-            return Ok(Vec::new());
+            return Ok(None);
         }
-        let Some(summary) = self.bytes_at(start, footer_at + HEAD_BYTES + 16 - start)? else {
-            return Ok(Vec::new());
+        let Some(mut summary) = self.bytes_at(start, footer_at + HEAD_BYTES + 16 - start)? else {
+            return Ok(None);
         };
         if crc == 0 || crc32fast::hash(&summary) != crc {
-            return Ok(Vec::new());
+            return Ok(None);
         }
-        let records = &summary[..usize::try_from(footer_at - start).unwrap_or(0)];
-        Ok(inner_records(records, &[op::SCHEMA, op::CHANNEL]).unwrap_or_default())
+        summary.truncate(usize::try_from(footer_at - start).unwrap_or(0));
+        Ok(Some(summary))
+    }
+
+    /// The schemas and channels of the summary, when the file has a footer
+    /// whose summary CRC matches (empty otherwise).
+    fn summary_channels(&self) -> std::io::Result<Vec<Kept>> {
+        Ok(self
+            .summary()?
+            .and_then(|records| inner_records(&records, &[op::SCHEMA, op::CHANNEL]))
+            .unwrap_or_default())
     }
 }
 
@@ -577,7 +586,8 @@ impl<W: Write + Seek> Restorer<W> {
         self.report.start_time_ns = start;
         let secs = |ns: Option<u64>| {
             let (ns, start) = (ns?, start?);
-            Some((ns as f64 - start as f64) / rispa_core::units::NANOS_PER_SEC)
+            // The difference first: epoch nanoseconds as f64 are ~256 ns coarse.
+            Some((i128::from(ns) - i128::from(start)) as f64 / rispa_core::units::NANOS_PER_SEC)
         };
         self.report.last_secs = secs(self.report.last_log_time_ns);
         for (gap, (after, before)) in self.report.skipped.iter_mut().zip(&self.gap_times_ns) {
@@ -633,7 +643,11 @@ fn salvage<W: Write + Seek>(
                 restorer.report.was_complete = true;
                 return Ok(());
             }
-            Read::DataEnd => return Ok(()),
+            // The data end of a file whose summary and footer are intact.
+            Read::DataEnd => {
+                restorer.report.was_complete = broken.summary()?.is_some();
+                return Ok(());
+            }
             // A scan returns only records that passed their checks.
             Read::Cut | Read::Damaged(_) => return Ok(()),
         }
