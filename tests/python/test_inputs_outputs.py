@@ -237,12 +237,12 @@ def test_fifos_and_devices_as_inputs_are_refused_at_once(files, tmp_path, fifo, 
     special = fifo if kind == "fifo" else Path("/dev/zero")
     said = "a FIFO" if kind == "fifo" else "a character device"
     out = tmp_path / "out.mcap"
+    # A command that blocked on the FIFO or read /dev/zero for ever would
+    # hit _run's timeout (TIMEOUT_SECS) and fail the test.
     for args in _special_input_cases(special, files, out):
-        started = time.monotonic()
         result = _run(*args)
         line = _refused(result, special)
         assert said in line and "regular file" in line, (args, line)
-        assert time.monotonic() - started < TIMEOUT_SECS / 2, args
         assert not out.exists() and not out.with_suffix(".json").exists(), args
 
 

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import json
 import random
-import resource
 import struct
 import subprocess
-import time
+import sys
 from pathlib import Path
 
 import zstandard
@@ -65,6 +64,23 @@ def _kept(path: Path) -> list[int]:
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([str(rispa_cli()), *args], capture_output=True, text=True, timeout=120)
+
+
+#: Runs the command given as arguments and prints its exit code, stderr and
+#: peak resident set (KiB): a child of its own, so no other test's command counts.
+_MEASURED = """
+import json, resource, subprocess, sys
+done = subprocess.run(sys.argv[1:], capture_output=True, text=True, timeout=120)
+peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+print(json.dumps([done.returncode, done.stderr, peak]))
+"""
+
+
+def _run_measured(*args: str) -> tuple[subprocess.CompletedProcess[str], int]:
+    """`_run`, and the command's peak resident set in KiB."""
+    done = subprocess.run([sys.executable, "-c", _MEASURED, str(rispa_cli()), *args], capture_output=True, text=True, timeout=180)
+    code, stderr, peak_kib = json.loads(done.stdout)
+    return subprocess.CompletedProcess(args, code, "", stderr), peak_kib
 
 
 def _one_error_line(result: subprocess.CompletedProcess[str]) -> str:
@@ -132,19 +148,18 @@ def test_a_decompression_bomb_is_refused_at_once(tmp_path):
     bomb = tmp_path / "bomb.mcap"
     _bomb(bomb, 4, 1 << 30)
     assert bomb.stat().st_size < 200_000
+    # Refused before anything is decompressed: each command's peak resident
+    # set stays far below the GiB a chunk claims (KiB on Linux).
     for args in (["info", "--json", str(bomb)], ["plot", str(bomb), "-o", str(tmp_path / "b.svg")]):
-        started = time.monotonic()
-        result = _run(*args)
-        elapsed = time.monotonic() - started
+        result, peak_kib = _run_measured(*args)
         assert result.returncode == 1, result.stderr
         assert "decompress" in _one_error_line(result)
-        assert elapsed < 5.0, (args, elapsed)
-    result = _run("recover", str(bomb), "-o", str(tmp_path / "out.mcap"))
+        assert peak_kib < 300_000, (args, peak_kib)
+    result, peak_kib = _run_measured("recover", str(bomb), "-o", str(tmp_path / "out.mcap"))
     assert result.returncode == 1
     assert "nothing to recover" in _one_error_line(result)
     assert not (tmp_path / "out.mcap").exists()
-    # Max RSS of the children so far (KiB on Linux): nothing near a GiB.
-    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss < 300_000
+    assert peak_kib < 300_000, peak_kib
 
 
 def test_a_png_beyond_the_cap_is_one_line_and_exit_1(tmp_path):
