@@ -275,6 +275,8 @@ class AnalysisResult(_Result):
     occlusion_metric: str
     options: AnalysisOptions
     rows: Tuple[SpaRow, ...]
+    dropped_out_spas: Tuple[int, ...]
+    summary_spas: int
     median_abs_error: float
     max_abs_error: float
     truth_median_abs_error: Optional[float]

@@ -9,5 +9,6 @@ mod inputs_outputs;
 mod integrate;
 mod lab;
 mod mcap;
+mod meaning;
 mod pipeline;
 mod recover_resync;

@@ -138,8 +138,13 @@ pub struct Analysis {
     pub occlusion_metric: String,
     /// The settings.
     pub options: AnalysisOptions,
-    /// One per SPA.
+    /// One per SPA with a measurement (dropped-out SPAs are in [`Analysis::dropped_out_spas`]).
     pub rows: Vec<SpaRow>,
+    /// SPAs with a reference but no valid measurement in any complete repeat
+    /// (a sensor that dropped out): listed, marked, and left out of the summary.
+    pub dropped_out_spas: Vec<usize>,
+    /// How many SPAs the summary (medians and maxima over SPAs) is taken over: the rows'.
+    pub summary_spas: usize,
     /// Median over SPAs of |error| (measured).
     pub median_abs_error: f64,
     /// Largest |error| over SPAs (measured).
@@ -576,9 +581,15 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
             "no complete repeat: {incomplete} repeat(s) were cut short before their last trajectory tick (the recording's /rispa/log says why)"
         )));
     }
-    let rows: Vec<SpaRow> = (0..n)
-        .filter_map(|spa| spa_row(recording, spa, &repeats, use_sensors, options))
-        .collect();
+    check_final_window(recording, &repeats, options)?;
+    let mut rows = Vec::new();
+    let mut dropped_out_spas = Vec::new();
+    for spa in 0..n {
+        match spa_row(recording, spa, &repeats, use_sensors, options) {
+            Some(row) => rows.push(row),
+            None => dropped_out_spas.push(spa),
+        }
+    }
     if rows.is_empty() {
         return Err(bad("no SPA has both a reference and a measurement"));
     }
@@ -617,9 +628,50 @@ pub fn analyze(recording: &Recording, options: &AnalysisOptions) -> Result<Analy
         max_abs_error: abs_errors.iter().copied().fold(0.0, f64::max),
         truth_median_abs_error: (!truth_errors.is_empty()).then(|| median(&truth_errors)),
         nonlinear: rows.iter().any(|r| r.nonlinear),
+        summary_spas: rows.len(),
         rows,
+        dropped_out_spas,
         control,
     })
+}
+
+/// The trajectory's length of one complete repeat (s) and its tick period
+/// (s), from the commands of the first one; None without two commands.
+fn repeat_span_secs(recording: &Recording, repeats: &[u32]) -> Option<(f64, f64)> {
+    let first = *repeats.first()?;
+    let times: Vec<u64> = recording
+        .command
+        .iter()
+        .filter(|m| Phase::is_trajectory(m.data.phase) && m.data.repeat.unwrap_or(0) == first)
+        .map(|m| m.timestamp.to_nanos())
+        .collect();
+    let (&start, &end) = (times.first()?, times.last()?);
+    (times.len() >= 2 && end > start).then(|| {
+        let span_secs = rispa_core::units::nanos_to_secs(end - start);
+        (span_secs, span_secs / (times.len() - 1) as f64)
+    })
+}
+
+/// The final window must hold at least one tick and leave out the start of
+/// the repeat: in [period, length of a repeat's trajectory).
+fn check_final_window(
+    recording: &Recording,
+    repeats: &[u32],
+    options: &AnalysisOptions,
+) -> Result<()> {
+    let Some((span_secs, period_secs)) = repeat_span_secs(recording, repeats) else {
+        return Ok(());
+    };
+    let window = options.final_window_secs;
+    if window >= period_secs - 1e-9 && window < span_secs {
+        return Ok(());
+    }
+    Err(Error::Options(format!(
+        "`final_window_secs` = {} is not allowed: give a window of at least one tick ({} s) and shorter than a repeat's trajectory ({} s), so the final value is not the mean of the whole repeat",
+        rispa_core::error::compact(window),
+        rispa_core::error::compact(period_secs),
+        rispa_core::error::compact(span_secs),
+    )))
 }
 
 /// Reads the recording at `path` and analyses it.
@@ -631,7 +683,7 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
     if !(options.final_window_secs.is_finite() && options.final_window_secs > 0.0) {
         return Err(Error::Options(format!(
             "`final_window_secs` = {} is not allowed: give a positive window (s)",
-            options.final_window_secs
+            rispa_core::error::compact(options.final_window_secs)
         )));
     }
     let recording = rispa_mcap::read(path.as_ref())?;

@@ -29,6 +29,16 @@ fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T>
     .try_map(|text| T::parse(&text))
 }
 
+/// clap's parser of an SPA count: a whole number from 1 to
+/// [`defaults::MAX_SPAS`], refused by clap (exit 2) like any other bad value.
+fn spa_count(text: &str) -> Result<usize, String> {
+    let allowed = format!("give a whole number of SPAs from 1 to {}", defaults::MAX_SPAS);
+    match text.trim().parse::<usize>() {
+        Ok(spas) if (1..=defaults::MAX_SPAS).contains(&spas) => Ok(spas),
+        _ => Err(allowed),
+    }
+}
+
 #[derive(Debug, Parser)]
 #[command(
     name = "rispa",
@@ -36,7 +46,7 @@ fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T>
     about = "Design, model and control ring-shaped soft pneumatic actuators (RiSPA)",
     long_about = "Design, model and control ring-shaped soft pneumatic actuators (RiSPA).\n\n\
         Occlusion is a ratio (0.8) or a percentage (80%): 0 is the relaxed lumen, 1 a closed one.\n\
-        Exit codes: 0 success, 1 the command failed, 2 bad command line, 3 a replay stopped on a \
+        Exit codes: 0 success, 1 the run failed, 2 bad command line (a flag or its value), 3 a replay stopped on a \
         detected rig fault (vented, recording kept), 130 interrupted by SIGINT, 143 by SIGTERM."
 )]
 pub struct Cli {
@@ -150,7 +160,7 @@ pub struct LayoutArgs {
     #[arg(short = 'o', long)]
     pub output: PathBuf,
     /// SPAs to plot.
-    #[arg(long, default_value_t = defaults::SPAS)]
+    #[arg(long, default_value_t = defaults::SPAS, value_parser = spa_count)]
     pub spas: usize,
 }
 
@@ -253,7 +263,7 @@ pub struct RigArgs {
     #[arg(long, default_value_t = defaults::SEED)]
     pub seed: u64,
     /// Mock rig: number of channels (SPAs) [default: replay, the trajectory's; else 5].
-    #[arg(long)]
+    #[arg(long, value_parser = spa_count)]
     pub spas: Option<usize>,
     /// Mock rig and i2c-sim: inject a fault, KIND:CHANNEL@SECS with KIND sensor-dropout,
     /// stuck-valve or leak and SECS the simulated time (s, rests and settling included);
@@ -308,7 +318,7 @@ pub struct CalibrateArgs {
     /// Duration of each step (s): at least two loop periods, at most 600 s, and 24 h for the whole staircase.
     #[arg(long, default_value_t = defaults::STAIRCASE_STEP_SECS, allow_negative_numbers = true)]
     pub step_secs: f64,
-    /// Sample time inside each step (s), after the step starts and before it ends.
+    /// Sample time inside each step (s): in its second half (the SPA has settled), before it ends.
     #[arg(long, default_value_t = defaults::STAIRCASE_SAMPLE_AT_SECS, allow_negative_numbers = true)]
     pub sample_at_secs: f64,
 }
@@ -387,7 +397,7 @@ impl GenerateKind {
 pub struct RingArgs {
     /// Number of SPAs in the ring [default: the parameter file's; for generate, the
     /// scenario's (one occlusion per SPA); else 5].
-    #[arg(long)]
+    #[arg(long, value_parser = spa_count)]
     pub spas: Option<usize>,
     /// TOML file overriding default parameters and controller weights (SI units, see README).
     #[arg(long)]

@@ -1,9 +1,11 @@
 //! `rispa`: design RiSPA rings, generate LQR pressure trajectories as MCAP
 //! files, replay them on a rig and analyse the recordings.
 //!
-//! Exit codes: 0 success; 1 the command failed (bad input, numerical failure,
-//! I/O, a rig error); 2 the command line itself is wrong (clap's usage
-//! errors, printed as one line); 3 a replay or calibration stopped on a
+//! Exit codes: 0 success; 1 the run failed (bad input files, numerical
+//! failure, I/O, a full disk or a file-size limit, a rig error); 2 the command
+//! line itself is wrong: anything clap or a flag's own parser rejects (a value
+//! that does not parse or is out of the flag's range, flags that do not go
+//! together), printed as one line; 3 a replay or calibration stopped on a
 //! detected rig fault (valves vented, the recording finished); 130
 //! interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM, i.e. 128 + the signal
 //! number (valves vented, files finished or, for generate, removed); 141 when
@@ -21,6 +23,10 @@ use clap::Parser;
 const CLOSED_OUTPUT: u8 = 141;
 
 fn main() -> ExitCode {
+    if let Err(error) = ignore_file_size_signal() {
+        eprintln!("error: {error}");
+        return ExitCode::from(1);
+    }
     let cli = match cli::Cli::try_parse() {
         Ok(cli) => cli,
         Err(error) => return usage_error(&error),
@@ -29,11 +35,25 @@ fn main() -> ExitCode {
         Ok(commands::Outcome::Success) => ExitCode::SUCCESS,
         Ok(commands::Outcome::Exit(code)) => ExitCode::from(code),
         Err(error) if commands::is_closed_output(&error) => ExitCode::from(CLOSED_OUTPUT),
+        Err(error) if error.downcast_ref::<commands::UsageError>().is_some() => {
+            eprintln!("error: {}", flags(&one_line(&error)));
+            ExitCode::from(2)
+        }
         Err(error) => {
             eprintln!("error: {}", flags(&one_line(&error)));
             ExitCode::from(1)
         }
     }
+}
+
+/// Under a file-size limit (`ulimit -f`) the kernel kills a writer that
+/// passes it with SIGXFSZ, before it can vent or finish its file. With the
+/// signal caught (by a handler that only sets a flag nobody reads) the write
+/// fails with EFBIG instead, and the normal path runs as on a full disk: the
+/// valves vent, what was recorded is kept, one `error:` line.
+fn ignore_file_size_signal() -> std::io::Result<()> {
+    let unread = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGXFSZ, unread).map(|_| ())
 }
 
 /// The error and its causes on one line, each cause once: a cause whose text
@@ -87,7 +107,7 @@ fn usage_error(error: &clap::Error) -> ExitCode {
     }
     let text = |kind: ContextKind| match error.get(kind) {
         Some(ContextValue::String(s)) => Some(s.clone()),
-        Some(ContextValue::Strings(list)) => Some(list.join(", ")),
+        Some(ContextValue::Strings(list)) if !list.is_empty() => Some(list.join(", ")),
         _ => None,
     };
     let line = match (
@@ -102,6 +122,9 @@ fn usage_error(error: &clap::Error) -> ExitCode {
                 Some(allowed) => format!(
                     "{flag} {value} is not allowed: unknown {what} '{value}': allowed are {allowed}"
                 ),
+                None if value.is_empty() => {
+                    format!("{flag} '' is not allowed: give a non-empty value")
+                }
                 None => format!("{flag} {value} is not allowed: give a valid {what}"),
             }
         }

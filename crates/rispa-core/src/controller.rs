@@ -133,6 +133,11 @@ impl ControllerKind {
 /// Longest finite horizon (s).
 pub const HORIZON_MAX_SECS: f64 = 3600.0;
 
+/// The largest terminal weight of the finite-horizon controller: beyond it
+/// the terminal cost (this times Q) swamps the Riccati recursion's other
+/// terms by more than the double precision they are summed in can keep.
+pub const TERMINAL_WEIGHT_MAX: f64 = 1e6;
+
 /// Most periods a finite horizon may span (horizon × rate).
 pub const HORIZON_MAX_STEPS: usize = 1_000_000;
 
@@ -240,8 +245,8 @@ impl ControllerSpec {
         };
         if !matches!(spec, ControllerSpec::FiniteHorizon { .. }) {
             let given = [
-                ("horizon_secs", horizon_secs),
-                ("terminal_weight", terminal_weight),
+                ("`horizon_secs`", horizon_secs),
+                ("`terminal_weight`", terminal_weight),
             ];
             if let Some((option, _)) = given.iter().find(|(_, v)| v.is_some()) {
                 return Err(Error::InvalidController(format!(
@@ -273,7 +278,8 @@ impl ControllerSpec {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for a horizon that is not in
-    /// (0, [`HORIZON_MAX_SECS`]] or a terminal weight that is negative or not finite.
+    /// (0, [`HORIZON_MAX_SECS`]] or a terminal weight that is not in
+    /// [0, [`TERMINAL_WEIGHT_MAX`]].
     pub fn validate(&self) -> Result<()> {
         if let ControllerSpec::FiniteHorizon {
             horizon_secs,
@@ -282,16 +288,16 @@ impl ControllerSpec {
         {
             if !(horizon_secs > 0.0 && horizon_secs <= HORIZON_MAX_SECS) {
                 return Err(Error::invalid(
-                    "horizon_secs",
+                    "`horizon_secs`",
                     horizon_secs,
                     format!("a horizon of more than 0 and at most {HORIZON_MAX_SECS} s"),
                 ));
             }
-            if !(terminal_weight >= 0.0 && terminal_weight.is_finite()) {
+            if !(0.0..=TERMINAL_WEIGHT_MAX).contains(&terminal_weight) {
                 return Err(Error::invalid(
-                    "terminal_weight",
+                    "`terminal_weight`",
                     terminal_weight,
-                    "a finite weight ≥ 0 (the terminal cost is this times Q)",
+                    format!("a weight from 0 to {TERMINAL_WEIGHT_MAX:e} (the terminal cost is this times Q)"),
                 ));
             }
         }
@@ -420,7 +426,7 @@ fn horizon_steps(horizon_secs: f64, rate_hz: f64) -> Result<usize> {
     let steps_real = (horizon_secs * rate_hz).round();
     if !(steps_real >= 1.0 && steps_real <= HORIZON_MAX_STEPS as f64) {
         return Err(Error::invalid(
-            "horizon_secs",
+            "`horizon_secs`",
             horizon_secs,
             format!(
                 "at least one period ({period_secs} s) and at most {HORIZON_MAX_STEPS} periods at {rate_hz} Hz"

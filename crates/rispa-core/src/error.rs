@@ -15,10 +15,10 @@ pub enum Error {
         got: String,
     },
     /// A number was NaN or infinite.
-    #[error("{what} must be finite, got {value}")]
+    #[error("{what} must be finite, got {}", compact(*value))]
     NotFinite { what: String, value: f64 },
     /// A parameter was outside its allowed range.
-    #[error("{name} = {value} is not allowed: {allowed}")]
+    #[error("{name} = {} is not allowed: {allowed}", compact(*value))]
     InvalidParameter {
         name: String,
         value: f64,
@@ -217,6 +217,29 @@ impl FileError {
             path: path.into(),
             source,
         }
+    }
+}
+
+/// A number as a message shows it: as Rust prints it while that is short
+/// (`0.5`, `-12`, `5000`), in scientific notation when it is very large or
+/// very small (`1e308`, not 309 digits; `1e-308`).
+///
+/// # Examples
+///
+/// ```
+/// use rispa_core::error::compact;
+///
+/// assert_eq!(compact(0.5), "0.5");
+/// assert_eq!(compact(1e308), "1e308");
+/// assert_eq!(compact(-1e-308), "-1e-308");
+/// assert_eq!(compact(f64::NAN), "NaN");
+/// ```
+pub fn compact(value: f64) -> String {
+    let magnitude = value.abs();
+    if value.is_finite() && magnitude != 0.0 && !(1e-4..1e15).contains(&magnitude) {
+        format!("{value:e}")
+    } else {
+        format!("{value}")
     }
 }
 

@@ -51,7 +51,7 @@ pub struct RingSpec {
 pub fn check_spas(spas: usize) -> Result<()> {
     if spas == 0 || spas > defaults::MAX_SPAS {
         return Err(Error::invalid(
-            "spas",
+            "`spas`",
             spas as f64,
             format!("a ring of 1 to {} SPAs", defaults::MAX_SPAS),
         ));
@@ -83,9 +83,9 @@ impl RingSpec {
         let n = match (self.spas, fixed) {
             (Some(asked), Some(fixed)) if asked != fixed => {
                 return Err(Error::invalid(
-                    "spas",
+                    "`spas`",
                     asked as f64,
-                    format!("{fixed}, the SPA count of the parameters given"),
+                    format!("give {fixed}, the SPA count of the parameters given (or leave it out)"),
                 ))
             }
             (Some(asked), _) => asked,
@@ -212,10 +212,10 @@ impl GenerateRequest {
         if let (Some(asked), Some(implied)) = (self.ring.spas, self.implied_spas()) {
             if asked != implied {
                 return Err(Error::invalid(
-                    "spas",
+                    "`spas`",
                     asked as f64,
                     format!(
-                        "{implied}: the scenario gives {implied} occlusions per row, one per SPA"
+                        "give {implied} (or leave it out): the scenario gives {implied} occlusions, one per SPA"
                     ),
                 ));
             }

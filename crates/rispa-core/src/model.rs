@@ -92,7 +92,7 @@ pub const DENSE_MAX_SPAS: usize = 400;
 pub fn check_dense_size(n_spas: usize) -> Result<()> {
     if n_spas > DENSE_MAX_SPAS {
         return Err(Error::invalid(
-            "spas",
+            "`spas`",
             n_spas as f64,
             format!(
                 "at most {DENSE_MAX_SPAS} SPAs for a coupled ring whose SPAs differ (no structure: dense algebra); give identical SPAs (no fabrication_spread, no spa_override) or no coupling"

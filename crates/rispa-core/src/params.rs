@@ -251,6 +251,65 @@ impl RingParams {
     }
 }
 
+/// An index that two entries of a table of overrides give.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RepeatedIndex {
+    /// The index given twice.
+    pub index: usize,
+    /// The entry (0-based, in file order) that gave it first.
+    pub first_entry: usize,
+    /// The entry that gave it again.
+    pub second_entry: usize,
+}
+
+/// The first index that two entries of `indices` give, if any.
+///
+/// # Examples
+/// ```
+/// use rispa_core::params::first_repeated_index;
+///
+/// let repeat = first_repeated_index([2, 0, 2]).unwrap();
+/// assert_eq!((repeat.index, repeat.first_entry, repeat.second_entry), (2, 0, 2));
+/// assert!(first_repeated_index([0, 1, 2]).is_none());
+/// ```
+pub fn first_repeated_index(indices: impl IntoIterator<Item = usize>) -> Option<RepeatedIndex> {
+    let mut seen = std::collections::BTreeMap::new();
+    for (entry, index) in indices.into_iter().enumerate() {
+        if let Some(&first_entry) = seen.get(&index) {
+            return Some(RepeatedIndex {
+                index,
+                first_entry,
+                second_entry: entry,
+            });
+        }
+        seen.insert(index, entry);
+    }
+    None
+}
+
+/// The 1-based line of the `k`-th (0-based) `[[table]]` header of TOML
+/// `text`; None when the entries are not written as headers (an inline array).
+///
+/// # Examples
+/// ```
+/// use rispa_core::params::table_header_line;
+///
+/// let text = "[[spa_override]]\nindex = 1\n\n[[spa_override]]\nindex = 1\n";
+/// assert_eq!(table_header_line(text, "spa_override", 1), Some(4));
+/// ```
+pub fn table_header_line(text: &str, table: &str, k: usize) -> Option<usize> {
+    let header = format!("[[{table}]]");
+    text.lines()
+        .enumerate()
+        .filter(|(_, line)| {
+            let line = line.trim_start();
+            line.strip_prefix(&header)
+                .is_some_and(|rest| rest.trim().is_empty() || rest.trim_start().starts_with('#'))
+        })
+        .nth(k)
+        .map(|(number, _)| number + 1)
+}
+
 /// Optional overrides of any default, as read from a parameter file.
 ///
 /// Every field is optional; `spa` applies to every SPA and `spa_override`
@@ -339,7 +398,7 @@ impl ParamOverrides {
     /// [`Error::Parse`] with the 1-based line of the problem and the first
     /// line of the TOML parser's message (unknown keys included).
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        toml::from_str(text).map_err(|e| Error::Parse {
+        let overrides: Self = toml::from_str(text).map_err(|e| Error::Parse {
             line: e
                 .span()
                 .map(|span| text[..span.start].matches('\n').count() + 1),
@@ -349,6 +408,29 @@ impl ParamOverrides {
                 .next()
                 .unwrap_or("invalid TOML")
                 .to_string(),
+        })?;
+        overrides.check_unique_overrides(Some(text))?;
+        Ok(overrides)
+    }
+
+    /// Refuses an SPA given two `[[spa_override]]` entries (the second would
+    /// silently win), naming the index and, from the TOML `text`, the line.
+    fn check_unique_overrides(&self, text: Option<&str>) -> Result<()> {
+        let indices = self.spa_override.iter().map(|o| o.index);
+        let Some(repeat) = first_repeated_index(indices) else {
+            return Ok(());
+        };
+        let line_of = |k: usize| text.and_then(|t| table_header_line(t, "spa_override", k));
+        let also = line_of(repeat.first_entry)
+            .map_or(format!("entry {}", repeat.first_entry), |l| {
+                format!("line {l}")
+            });
+        Err(Error::Parse {
+            line: line_of(repeat.second_entry),
+            message: format!(
+                "[[spa_override]] index = {} is given twice (also at {also}): give each SPA at most one override",
+                repeat.index
+            ),
         })
     }
 
@@ -385,6 +467,7 @@ impl ParamOverrides {
                 spa.apply(target);
             }
         }
+        self.check_unique_overrides(None)?;
         for entry in &self.spa_override {
             if entry.index >= n_spas {
                 return Err(Error::invalid(

@@ -177,28 +177,32 @@ pub fn check_reachable(model: &RingModel, scenario: &Scenario) -> Result<()> {
 }
 
 fn check_options(options: &SimulationOptions, n_spas: usize) -> Result<()> {
-    ensure_finite("rate_hz", options.rate_hz)?;
+    ensure_finite("`rate_hz`", options.rate_hz)?;
     if options.rate_hz <= 0.0 || options.rate_hz > 10_000.0 {
         return Err(Error::invalid(
-            "rate_hz",
+            "`rate_hz`",
             options.rate_hz,
             "a rate in (0, 10000] Hz",
         ));
     }
     if let Some(duration_secs) = options.duration_secs {
-        ensure_finite("duration_secs", duration_secs)?;
+        ensure_finite("`duration_secs`", duration_secs)?;
         if duration_secs <= 0.0 {
             return Err(Error::invalid(
-                "duration_secs",
+                "`duration_secs`",
                 duration_secs,
                 "a positive duration (s)",
             ));
         }
     }
     if let Some(step) = options.max_step_secs {
-        ensure_finite("max_step_secs", step)?;
+        ensure_finite("`max_step_secs`", step)?;
         if step <= 0.0 {
-            return Err(Error::invalid("max_step_secs", step, "a positive step (s)"));
+            return Err(Error::invalid(
+                "`max_step_secs`",
+                step,
+                "a positive step (s)",
+            ));
         }
     }
     if let Some(initial) = &options.initial_occlusion {
@@ -225,14 +229,14 @@ fn sample_intervals(duration_secs: f64, rate_hz: f64, n_spas: usize) -> Result<u
     let intervals = (duration_secs * rate_hz).round();
     if intervals + 1.0 > MAX_SAMPLES as f64 {
         return Err(Error::invalid(
-            "duration_secs",
+            "`duration_secs`",
             duration_secs,
             format!("at most {MAX_SAMPLES} samples at {rate_hz} Hz"),
         ));
     }
     if (intervals + 1.0) * n_spas as f64 > MAX_SAMPLE_VALUES as f64 {
         return Err(Error::invalid(
-            "duration_secs",
+            "`duration_secs`",
             duration_secs,
             format!(
                 "at most {MAX_SAMPLE_VALUES} samples × SPAs ({} samples of {n_spas} SPAs at {rate_hz} Hz)",
@@ -242,7 +246,7 @@ fn sample_intervals(duration_secs: f64, rate_hz: f64, n_spas: usize) -> Result<u
     }
     if intervals < 1.0 {
         return Err(Error::invalid(
-            "duration_secs",
+            "`duration_secs`",
             duration_secs,
             format!(
                 "at least one sample interval ({} s at {rate_hz} Hz)",
@@ -827,16 +831,16 @@ mod tests {
             ..run_for(20.0, 1.0)
         };
         for (options, name) in [
-            (run_for(0.0, 1.0), "rate_hz"),
-            (run_for(-20.0, 1.0), "rate_hz"),
-            (run_for(10_000.5, 1.0), "rate_hz"),
-            (run_for(f64::NAN, 1.0), "rate_hz"),
-            (run_for(20.0, 0.0), "duration_secs"),
-            (run_for(20.0, -1.0), "duration_secs"),
-            (run_for(20.0, f64::INFINITY), "duration_secs"),
-            (step(0.0), "max_step_secs"),
-            (step(-1e-4), "max_step_secs"),
-            (step(f64::NAN), "max_step_secs"),
+            (run_for(0.0, 1.0), "`rate_hz`"),
+            (run_for(-20.0, 1.0), "`rate_hz`"),
+            (run_for(10_000.5, 1.0), "`rate_hz`"),
+            (run_for(f64::NAN, 1.0), "`rate_hz`"),
+            (run_for(20.0, 0.0), "`duration_secs`"),
+            (run_for(20.0, -1.0), "`duration_secs`"),
+            (run_for(20.0, f64::INFINITY), "`duration_secs`"),
+            (step(0.0), "`max_step_secs`"),
+            (step(-1e-4), "`max_step_secs`"),
+            (step(f64::NAN), "`max_step_secs`"),
             (start(vec![0.5; 2]), "initial occlusion"),
             (start(vec![0.5, 0.5, 1.01]), "initial occlusion[2]"),
             (start(vec![-0.01, 0.5, 0.5]), "initial occlusion[0]"),

@@ -254,7 +254,7 @@ impl MockConfig {
             })
         };
         if self.n_spas == 0 || self.n_spas > 1000 {
-            return bad("mock n_spas", self.n_spas as f64, "1 to 1000 channels");
+            return bad("`spas`", self.n_spas as f64, "1 to 1000 channels on the mock rig");
         }
         if !(self.period_secs.is_finite() && self.period_secs > 0.0 && self.period_secs <= 10.0) {
             return bad(
@@ -276,7 +276,7 @@ impl MockConfig {
                 return Err(Error::InvalidSetting {
                     what: "fault channel",
                     value: fault.to_string(),
-                    allowed: "a channel of the rig (0 … n_spas − 1)",
+                    allowed: "a channel of the rig, below `spas`",
                 });
             }
         }

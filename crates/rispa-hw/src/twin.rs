@@ -18,6 +18,7 @@
 //! `--spas`, `--seed` and `--fault` (or `MockRig(spas, seed, faults)`).
 
 use rispa_core::error::FileError;
+use rispa_core::params::{first_repeated_index, table_header_line};
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -453,8 +454,45 @@ impl TwinConfig {
                 crate::config::span_note(text, e.span())
             ),
         })?;
+        config.check_unique_overrides(text)?;
         config.validate(None)?;
         Ok(config)
+    }
+
+    /// Refuses a channel given two `[[spa_override]]` or `[[sensor_override]]`
+    /// entries (the second would silently win), naming the index and the line.
+    fn check_unique_overrides(&self, text: &str) -> Result<()> {
+        let tables = [
+            (
+                "spa_override",
+                self.spa_override
+                    .iter()
+                    .map(|o| o.index)
+                    .collect::<Vec<_>>(),
+            ),
+            (
+                "sensor_override",
+                self.sensor_override.iter().map(|o| o.index).collect(),
+            ),
+        ];
+        for (table, indices) in tables {
+            let Some(repeat) = first_repeated_index(indices) else {
+                continue;
+            };
+            let line_of = |k: usize| {
+                table_header_line(text, table, k)
+                    .map_or(format!("entry {k}"), |l| format!("line {l}"))
+            };
+            return Err(Error::Twin {
+                message: format!(
+                    "{}: [[{table}]] index = {} is given twice (also at {}): give each channel at most one override",
+                    line_of(repeat.second_entry),
+                    repeat.index,
+                    line_of(repeat.first_entry)
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// Reads a twin TOML file.

@@ -141,6 +141,14 @@ impl CalibrationOptions {
                 self.step_secs
             ));
         }
+        if self.sample_at_secs < 0.5 * self.step_secs {
+            return bad(format!(
+                "calibration staircase: `sample_at_secs` = {} is not allowed: give a time from {} s to under {} s, the second half of the step, when the SPA has settled",
+                rispa_core::error::compact(self.sample_at_secs),
+                rispa_core::error::compact(0.5 * self.step_secs),
+                rispa_core::error::compact(self.step_secs),
+            ));
+        }
         Ok((0..count)
             .map(|k| self.pressure_min_pa + k as f64 * self.step_pa)
             .collect())
@@ -698,7 +706,9 @@ mod tests {
             refused(|o| set(o, -1.0), positive);
         }
         // Step duration: at most STEP_SECS_MAX, and two loop periods.
-        accepted(|o| (o.step_secs, o.pressure_max_pa) = (STEP_SECS_MAX, -50e3));
+        accepted(|o| {
+            (o.step_secs, o.sample_at_secs, o.pressure_max_pa) = (STEP_SECS_MAX, 590.0, -50e3)
+        });
         refused(|o| o.step_secs = STEP_SECS_MAX + 0.5, "give at most 600 s");
         accepted(|o| (o.step_secs, o.sample_at_secs) = (0.1, 0.05));
         refused(
@@ -716,7 +726,14 @@ mod tests {
         refused(|o| o.sample_at_secs = -1.0, inside);
         refused(|o| o.sample_at_secs = 5.0, inside);
         accepted(|o| o.sample_at_secs = 4.999);
-        accepted(|o| o.sample_at_secs = 0.001);
+        accepted(|o| o.sample_at_secs = 2.5);
+        // ... and in its second half, once the SPA has settled.
+        let settled = "give a time from 2.5 s to under 5 s, the second half of the step";
+        refused(|o| o.sample_at_secs = 2.499, settled);
+        refused(
+            |o| o.sample_at_secs = 1e-308,
+            "`sample_at_secs` = 1e-308 is not allowed",
+        );
         // Between 2 and STEPS_MAX steps.
         let range = |o: &mut CalibrationOptions, max_pa: f64| {
             (o.pressure_min_pa, o.pressure_max_pa, o.step_pa, o.step_secs) =

@@ -25,6 +25,7 @@ impl Step for Identify {
     /// Reads the recordings, identifies, writes the parameter file; an
     /// output that is one of the recordings is refused first.
     fn run(&self, _context: &mut Context<'_>) -> Result<IdentifyReport> {
+        refuse_repeated_recordings(&self.recordings)?;
         if let Some(output) = &self.output {
             let inputs: Vec<InputFile<'_>> = self
                 .recordings
@@ -47,4 +48,23 @@ impl Step for Identify {
         }
         Ok(report)
     }
+}
+
+/// Refuses a recording given twice (by identity: the same path, a link, or
+/// the same file under another name): its data would count twice and every
+/// standard error would shrink by about √2.
+fn refuse_repeated_recordings(recordings: &[PathBuf]) -> Result<()> {
+    for (k, later) in recordings.iter().enumerate() {
+        if let Some(earlier) = recordings[..k]
+            .iter()
+            .find(|earlier| rispa_mcap::output::same_file(earlier, later))
+        {
+            return Err(Error::Options(format!(
+                "the recordings give one file twice ({} and {}): give each recording once, or its data counts twice and every standard error shrinks by √2",
+                earlier.display(),
+                later.display()
+            )));
+        }
+    }
+    Ok(())
 }

@@ -8,6 +8,14 @@
 //!
 //! Units follow the edges of the project: SI inside, mm/kPa/ratio in the
 //! names of the Python arguments and array properties.
+//!
+//! Signals: the module installs no signal handler and changes none of the
+//! interpreter's (the CLI alone catches SIGINT, SIGTERM and SIGXFSZ). CPython
+//! already ignores SIGXFSZ at start-up, so under a file-size limit
+//! (`ulimit -f`) a write past it fails with EFBIG and the normal error path
+//! runs, as on a full disk: valves vented, what was recorded kept, a
+//! `FileError`. An embedding program that restores SIGXFSZ's default action
+//! has its process killed there instead.
 
 mod arrays;
 mod convert;

@@ -47,10 +47,38 @@ fn table(analysis: &Analysis) -> String {
     let has_truth = analysis.rows.iter().any(|r| r.truth.is_some());
     let mut text = heading(analysis, moving);
     text += &column_heads(moving, has_truth);
-    for row in &analysis.rows {
-        text += &spa_line(row, analysis.repeats, moving, has_truth);
+    let mut rows = analysis.rows.iter().peekable();
+    for spa in 0..analysis.n_spas {
+        match rows.next_if(|row| row.spa == spa) {
+            Some(row) => text += &spa_line(row, analysis.repeats, moving, has_truth),
+            None if analysis.dropped_out_spas.contains(&spa) => text += &dropped_out_line(spa),
+            None => {}
+        }
     }
     text + &summary(analysis) + "\n"
+}
+
+/// The line of an SPA whose sensor dropped out: in the table, marked, without numbers.
+fn dropped_out_line(spa: usize) -> String {
+    format!("  {spa:>3}  DROPPED OUT: no valid measurement in any complete repeat; left out of the summary\n")
+}
+
+/// Over how many SPAs the summary is, and which were left out.
+fn summary_spas(analysis: &Analysis) -> String {
+    if analysis.dropped_out_spas.is_empty() {
+        return format!("over {} SPAs", analysis.summary_spas);
+    }
+    let left_out: Vec<String> = analysis
+        .dropped_out_spas
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+    format!(
+        "over {} of {} SPAs (SPA {} dropped out)",
+        analysis.summary_spas,
+        analysis.n_spas,
+        left_out.join(", ")
+    )
 }
 
 /// What the file is and what the columns mean.
@@ -160,7 +188,8 @@ fn spa_line(row: &SpaRow, repeats: usize, moving: bool, has_truth: bool) -> Stri
 /// The summary over SPAs (without the line's end).
 fn summary(analysis: &Analysis) -> String {
     let mut text = format!(
-        "  median |error| over SPAs {} (max {})",
+        "  median |error| {} {} (max {})",
+        summary_spas(analysis),
         percent(analysis.median_abs_error, 2),
         percent(analysis.max_abs_error, 2)
     );

@@ -31,6 +31,25 @@ pub enum Outcome {
     Exit(u8),
 }
 
+/// A value that a flag's own parser refused, or flags that do not go
+/// together: the command line is wrong, so `main` exits 2 as for clap's
+/// usage errors. The text is one line (without `error: `).
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// `error` (from a flag's own parser) as a [`UsageError`].
+pub fn usage(error: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::Error::new(UsageError(error.to_string()))
+}
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<Outcome> {
     match cli.command {
@@ -72,16 +91,18 @@ pub fn is_closed_output(error: &anyhow::Error) -> bool {
 pub fn controller_spec(
     args: &crate::cli::ControllerArgs,
 ) -> Result<Option<rispa_core::controller::ControllerSpec>> {
-    Ok(rispa_core::controller::ControllerSpec::from_kind_options(
+    rispa_core::controller::ControllerSpec::from_kind_options(
         args.controller,
         args.horizon_secs,
         args.terminal_weight,
-    )?)
+    )
+    .and_then(|spec| spec.as_ref().map_or(Ok(()), |s| s.validate()).map(|()| spec))
+    .map_err(usage)
 }
 
 /// Parses an occlusion flag, naming the flag in the error.
 pub fn occlusion_flag(flag: &str, text: &str) -> Result<f64> {
-    rispa_core::scenario::parse_occlusion(text).map_err(|e| anyhow::anyhow!("--{flag} {text}: {e}"))
+    rispa_core::scenario::parse_occlusion(text).map_err(|e| usage(format!("--{flag} {text}: {e}")))
 }
 
 /// A ratio as a percentage with `decimals` decimals, for tables.

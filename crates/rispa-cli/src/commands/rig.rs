@@ -6,18 +6,23 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_core::defaults;
 use rispa_hw::pacing::{StopRequest, SIGINT, SIGTERM};
-use rispa_hw::{MockConfig, RigSpec, StartOptions};
+use rispa_hw::{MockConfig, RigKind, RigSpec, StartOptions};
 use rispa_mcap::Invocation;
 use rispa_ops::{Context, Progress, Step};
 
 use crate::cli::RigArgs;
 
 /// The rig the flags name.
+///
+/// # Errors
+/// A [`super::UsageError`] (exit 2) for a malformed `--fault` or flags that
+/// do not go together (`--rig i2c` without `--rig-config`, a fault on a real
+/// rig, a fault channel the mock does not have).
 pub fn spec(args: &RigArgs) -> Result<RigSpec> {
-    let (plant, bus_faults) = rispa_ops::rig::parse_faults(&args.faults)?;
+    let (plant, bus_faults) = rispa_ops::rig::parse_faults(&args.faults).map_err(super::usage)?;
     let mut mock = MockConfig::paper(args.spas.unwrap_or(defaults::SPAS), args.seed);
     mock.faults = plant;
-    Ok(RigSpec {
+    let spec = RigSpec {
         kind: args.rig,
         mock,
         config_path: args.rig_config.clone(),
@@ -27,7 +32,14 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
             ..StartOptions::default()
         },
         bus_faults,
-    })
+    };
+    // The checks of the flags alone (no file is read: the twin is left out).
+    let flags_only = RigSpec {
+        config_path: spec.config_path.clone().filter(|_| spec.kind != RigKind::Mock),
+        ..spec.clone()
+    };
+    flags_only.validate().map_err(super::usage)?;
+    Ok(spec)
 }
 
 /// A stop request that SIGINT (Ctrl-C) and SIGTERM set; the loops check it every tick.
