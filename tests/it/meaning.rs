@@ -135,7 +135,13 @@ fn the_terminal_weight_is_bounded_and_the_bound_is_said() {
     };
     assert!(spec(TERMINAL_WEIGHT_MAX).is_ok());
     assert!(spec(0.0).is_ok());
-    for weight in [1e300, TERMINAL_WEIGHT_MAX * 1.5, -1.0, f64::NAN, f64::INFINITY] {
+    for weight in [
+        1e300,
+        TERMINAL_WEIGHT_MAX * 1.5,
+        -1.0,
+        f64::NAN,
+        f64::INFINITY,
+    ] {
         let message = spec(weight).unwrap_err().to_string();
         assert!(
             message.starts_with("`terminal_weight` = ") && message.contains("from 0 to 1e6"),
@@ -148,9 +154,7 @@ fn the_terminal_weight_is_bounded_and_the_bound_is_said() {
 #[test]
 fn a_repeated_spa_override_is_refused_with_its_index_and_line() {
     let text = "[spa]\nmass_kg = 0.01\n\n[[spa_override]]\nindex = 2\narea_m2 = 1e-4\n\n[[spa_override]]\nindex = 1\n\n[[spa_override]]  # again\nindex = 2\nmass_kg = 0.02\n";
-    let message = ParamOverrides::from_toml_str(text)
-        .unwrap_err()
-        .to_string();
+    let message = ParamOverrides::from_toml_str(text).unwrap_err().to_string();
     assert_eq!(
         message,
         "line 11: [[spa_override]] index = 2 is given twice (also at line 4): give each SPA at most one override"
@@ -161,7 +165,10 @@ fn a_repeated_spa_override_is_refused_with_its_index_and_line() {
         .spa_override
         .push(overrides.spa_override[0].clone());
     let message = overrides.build(5, 0).unwrap_err().to_string();
-    assert!(message.contains("index = 0 is given twice (also at entry 0)"), "{message}");
+    assert!(
+        message.contains("index = 0 is given twice (also at entry 0)"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -174,5 +181,8 @@ fn a_repeated_twin_override_is_refused_with_its_index_and_line() {
     );
     let sensors = "[[sensor_override]]\nindex = 0\nexponent = 1.5\n[[sensor_override]]\nindex = 0\nexponent = 2.0\n";
     let message = TwinConfig::from_toml_str(sensors).unwrap_err().to_string();
-    assert!(message.contains("[[sensor_override]] index = 0 is given twice"), "{message}");
+    assert!(
+        message.contains("[[sensor_override]] index = 0 is given twice"),
+        "{message}"
+    );
 }

@@ -97,7 +97,7 @@ def test_the_terminal_weight_is_bounded(tmp_path):
     args = ["generate", "symmetric", "--occlusion", "0.5", "--controller", "finite-horizon"]
     result = _run([*args, "--terminal-weight", "1e300", "-o", str(output)])
     assert result.returncode == 2
-    assert "--terminal-weight 1e300 is not allowed: give a weight from 0 to 1e6" in _one_error_line(result)
+    assert "--terminal-weight 1e300 is not allowed: a weight from 0 to 1e6" in _one_error_line(result)
     assert _run([*args, "--terminal-weight", "1e6", "-o", str(output)]).returncode == 0
 
 

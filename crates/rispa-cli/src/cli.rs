@@ -32,7 +32,10 @@ fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T>
 /// clap's parser of an SPA count: a whole number from 1 to
 /// [`defaults::MAX_SPAS`], refused by clap (exit 2) like any other bad value.
 fn spa_count(text: &str) -> Result<usize, String> {
-    let allowed = format!("give a whole number of SPAs from 1 to {}", defaults::MAX_SPAS);
+    let allowed = format!(
+        "give a whole number of SPAs from 1 to {}",
+        defaults::MAX_SPAS
+    );
     match text.trim().parse::<usize>() {
         Ok(spas) if (1..=defaults::MAX_SPAS).contains(&spas) => Ok(spas),
         _ => Err(allowed),

@@ -18,7 +18,11 @@ fn refused(args: &[&str], code: i32, needle: &str) -> String {
     let output = rispa(args);
     let text = String::from_utf8_lossy(&output.stderr).into_owned();
     assert_eq!(output.status.code(), Some(code), "{args:?}: {text}");
-    assert_eq!(text.lines().count(), 1, "{args:?}: one line expected: {text}");
+    assert_eq!(
+        text.lines().count(),
+        1,
+        "{args:?}: one line expected: {text}"
+    );
     assert!(text.starts_with("error: "), "{args:?}: {text}");
     assert!(text.contains(needle), "{args:?}: '{needle}' not in: {text}");
     for bad in ["panicked", "RUST_BACKTRACE", "allowed are \n", "0000000000"] {
@@ -84,7 +88,10 @@ fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> 
         ("--rig", vec!["nope", ""]),
         ("--seed", vec!["nope"]),
         ("--spas", vec!["0", "-1"]),
-        ("--fault", vec!["nope", "leak", "leak:x@1", "leak:9@1", "nack:0x70"]),
+        (
+            "--fault",
+            vec!["nope", "leak", "leak:x@1", "leak:9@1", "nack:0x70"],
+        ),
         ("--speed", vec!["nope", "0"]),
         ("--repeats", vec!["nope", "-1"]),
         ("--rest-secs", vec!["nope"]),
@@ -107,12 +114,13 @@ fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> 
     ] {
         walk.push((calibrate.clone(), flag, values));
     }
-    walk.push((base(&["analyze", &file]), "--final-window-secs", vec!["nope"]));
+    walk.push((
+        base(&["analyze", &file]),
+        "--final-window-secs",
+        vec!["nope"],
+    ));
     let check = base(&["rig", "check", "--rig-config", &file, "--sim"]);
-    for (flag, values) in [
-        ("--rig-config", vec![""]),
-        ("--seed", vec!["nope"]),
-    ] {
+    for (flag, values) in [("--rig-config", vec![""]), ("--seed", vec!["nope"])] {
         walk.push((check.clone(), flag, values));
     }
     let plot = base(&["plot", &file, "-o", &out("p.svg")]);
@@ -127,7 +135,11 @@ fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> 
     ] {
         walk.push((plot.clone(), flag, values));
     }
-    walk.push((base(&["report", &file, "-o", &out("r.html")]), "--width-px", vec!["nope"]));
+    walk.push((
+        base(&["report", &file, "-o", &out("r.html")]),
+        "--width-px",
+        vec!["nope"],
+    ));
     let layout = base(&["layout", "-o", &out("l.json")]);
     walk.push((layout.clone(), "--spas", vec!["0", "nope"]));
     walk.push((layout, "-o", vec![""]));
@@ -171,12 +183,20 @@ fn the_issues_cases_have_their_codes_and_messages() {
     let out = dir.path().join("x.mcap").display().to_string();
     let layout = |spas: &str| vec!["layout", "--spas", spas, "-o", &out].into_iter();
     // --spas 0 and --spas -1 are the same kind of mistake.
-    let zero = refused(&layout("0").collect::<Vec<_>>(), 2, "--spas 0 is not allowed");
+    let zero = refused(
+        &layout("0").collect::<Vec<_>>(),
+        2,
+        "--spas 0 is not allowed",
+    );
     assert!(zero.contains("1 to 10000"), "{zero}");
     refused(&layout("-1").collect::<Vec<_>>(), 2, "-1");
     // A malformed fault, a real rig without its configuration.
     let calibrate = ["calibrate", "--rig", "mock", "-o", &out];
-    let fault = refused(&[&calibrate[..], &["--fault", "leak"]].concat(), 2, "--fault leak");
+    let fault = refused(
+        &[&calibrate[..], &["--fault", "leak"]].concat(),
+        2,
+        "--fault leak",
+    );
     assert!(!fault.contains("`"), "{fault}");
     for rig in ["i2c", "i2c-sim"] {
         let line = refused(&["calibrate", "--rig", rig, "-o", &out], 2, "--rig-config");
@@ -187,13 +207,33 @@ fn the_issues_cases_have_their_codes_and_messages() {
     assert!(!empty.contains("allowed are"), "{empty}");
     // Numbers stay short; field names are the flags.
     let weight = refused(
-        &["generate", "symmetric", "--occlusion", "0.5", "--controller", "finite-horizon", "--terminal-weight", "1e300", "-o", &out],
+        &[
+            "generate",
+            "symmetric",
+            "--occlusion",
+            "0.5",
+            "--controller",
+            "finite-horizon",
+            "--terminal-weight",
+            "1e300",
+            "-o",
+            &out,
+        ],
         2,
-        "--terminal-weight 1e300 is not allowed: give a weight from 0 to 1e6",
+        "--terminal-weight 1e300 is not allowed: a weight from 0 to 1e6",
     );
     assert!(!weight.contains("terminal_weight"), "{weight}");
     let rate = refused(
-        &["generate", "symmetric", "--occlusion", "0.5", "--rate-hz", "1e308", "-o", &out],
+        &[
+            "generate",
+            "symmetric",
+            "--occlusion",
+            "0.5",
+            "--rate-hz",
+            "1e308",
+            "-o",
+            &out,
+        ],
         1,
         "--rate-hz 1e308 is not allowed",
     );
@@ -204,18 +244,52 @@ fn the_issues_cases_have_their_codes_and_messages() {
 fn run_dependent_bounds_fail_the_run_with_exit_1_and_say_the_bounds() {
     let dir = tempfile::tempdir().unwrap();
     let p = |name: &str| dir.path().join(name).display().to_string();
-    let generated = rispa(&["generate", "symmetric", "--occlusion", "0.5", "--duration-secs", "3", "-o", &p("t.mcap")]);
-    assert!(generated.status.success(), "{}", String::from_utf8_lossy(&generated.stderr));
+    let generated = rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.5",
+        "--duration-secs",
+        "3",
+        "-o",
+        &p("t.mcap"),
+    ]);
+    assert!(
+        generated.status.success(),
+        "{}",
+        String::from_utf8_lossy(&generated.stderr)
+    );
     for window in ["1e308", "3", "1e-308"] {
-        let line = refused(&["analyze", &p("t.mcap"), "--final-window-secs", window], 1, "--final-window-secs");
-        assert!(line.contains("shorter than a repeat's trajectory (3 s)"), "{line}");
+        let line = refused(
+            &["analyze", &p("t.mcap"), "--final-window-secs", window],
+            1,
+            "--final-window-secs",
+        );
+        assert!(
+            line.contains("shorter than a repeat's trajectory (3 s)"),
+            "{line}"
+        );
     }
     let line = refused(
-        &["calibrate", "--rig", "mock", "--speed", "max", "--sample-at-secs", "1e-308", "-o", &p("c.json")],
+        &[
+            "calibrate",
+            "--rig",
+            "mock",
+            "--speed",
+            "max",
+            "--sample-at-secs",
+            "1e-308",
+            "-o",
+            &p("c.json"),
+        ],
         1,
         "--sample-at-secs 1e-308 is not allowed: give a time from 2.5 s to under 5 s",
     );
     assert!(!Path::new(&p("c.json")).exists(), "{line}");
-    let twice = refused(&["identify", &p("t.mcap"), &p("t.mcap")], 1, "give one file twice");
+    let twice = refused(
+        &["identify", &p("t.mcap"), &p("t.mcap")],
+        1,
+        "give one file twice",
+    );
     assert!(twice.contains("√2"), "{twice}");
 }

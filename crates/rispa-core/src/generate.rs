@@ -85,7 +85,9 @@ impl RingSpec {
                 return Err(Error::invalid(
                     "`spas`",
                     asked as f64,
-                    format!("give {fixed}, the SPA count of the parameters given (or leave it out)"),
+                    format!(
+                        "give {fixed}, the SPA count of the parameters given (or leave it out)"
+                    ),
                 ))
             }
             (Some(asked), _) => asked,

@@ -254,7 +254,11 @@ impl MockConfig {
             })
         };
         if self.n_spas == 0 || self.n_spas > 1000 {
-            return bad("`spas`", self.n_spas as f64, "1 to 1000 channels on the mock rig");
+            return bad(
+                "`spas`",
+                self.n_spas as f64,
+                "1 to 1000 channels on the mock rig",
+            );
         }
         if !(self.period_secs.is_finite() && self.period_secs > 0.0 && self.period_secs <= 10.0) {
             return bad(

@@ -19,9 +19,14 @@ use crate::error::{Error, Result};
 pub fn parse_faults(texts: &[String]) -> Result<(Vec<ScheduledFault>, Vec<SimFault>)> {
     let (mut plant, mut bus) = (Vec::new(), Vec::new());
     for text in texts {
-        let fault = text
-            .parse::<AnyFault>()
-            .map_err(|e| Error::Options(format!("`fault` = {text}: {e}")))?;
+        let fault = text.parse::<AnyFault>().map_err(|e| {
+            // The parser's text names the fault already (`fault = TEXT is …`).
+            let why = e.to_string();
+            Error::Options(match why.strip_prefix("fault = ") {
+                Some(rest) => format!("`fault` = {rest}"),
+                None => format!("`fault` = {text}: {why}"),
+            })
+        })?;
         match fault {
             AnyFault::Plant(f) => plant.push(f),
             AnyFault::Bus(f) => bus.push(f),

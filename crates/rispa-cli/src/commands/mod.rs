@@ -96,7 +96,11 @@ pub fn controller_spec(
         args.horizon_secs,
         args.terminal_weight,
     )
-    .and_then(|spec| spec.as_ref().map_or(Ok(()), |s| s.validate()).map(|()| spec))
+    .and_then(|spec| {
+        spec.as_ref()
+            .map_or(Ok(()), |s| s.validate())
+            .map(|()| spec)
+    })
     .map_err(usage)
 }
 

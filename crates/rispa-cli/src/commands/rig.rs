@@ -35,7 +35,10 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
     };
     // The checks of the flags alone (no file is read: the twin is left out).
     let flags_only = RigSpec {
-        config_path: spec.config_path.clone().filter(|_| spec.kind != RigKind::Mock),
+        config_path: spec
+            .config_path
+            .clone()
+            .filter(|_| spec.kind != RigKind::Mock),
         ..spec.clone()
     };
     flags_only.validate().map_err(super::usage)?;
