@@ -31,12 +31,25 @@ fn refused(args: &[&str], code: i32, needle: &str) -> String {
     text
 }
 
+/// A command line, a flag of it, and values its parser rejects.
+type Walk = Vec<(Vec<String>, &'static str, Vec<&'static str>)>;
+
+fn base(parts: &[&str]) -> Vec<String> {
+    parts.iter().map(|s| s.to_string()).collect()
+}
+
 /// Every command, a valid command line, and its flags with values their
 /// parsers reject: (flag, bad values).
-fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> {
+fn flag_walk(dir: &Path) -> Walk {
+    let mut walk = generation_walk(dir);
+    walk.extend(rig_walk(dir));
+    walk.extend(file_walk(dir));
+    walk
+}
+
+/// `generate` (each kind) and `design`.
+fn generation_walk(dir: &Path) -> Walk {
     let out = |name: &str| dir.join(name).display().to_string();
-    let file = out("missing.mcap");
-    let base = |parts: &[&str]| -> Vec<String> { parts.iter().map(|s| s.to_string()).collect() };
     let generate = |kind: &str, scenario: &[&str]| {
         let mut args = base(&["generate", kind]);
         args.extend(base(scenario));
@@ -83,6 +96,14 @@ fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> 
     ] {
         walk.push((design.clone(), flag, values));
     }
+    walk
+}
+
+/// The commands that run a rig: `replay`, `calibrate`, `rig check`.
+fn rig_walk(dir: &Path) -> Walk {
+    let out = |name: &str| dir.join(name).display().to_string();
+    let file = out("missing.mcap");
+    let mut walk = Vec::new();
     let replay = base(&["replay", &file, "--rig", "mock", "-o", &out("r.mcap")]);
     for (flag, values) in [
         ("--rig", vec!["nope", ""]),
@@ -114,15 +135,24 @@ fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> 
     ] {
         walk.push((calibrate.clone(), flag, values));
     }
+    let check = base(&["rig", "check", "--rig-config", &file, "--sim"]);
+    for (flag, values) in [("--rig-config", vec![""]), ("--seed", vec!["nope"])] {
+        walk.push((check.clone(), flag, values));
+    }
+    walk
+}
+
+/// The commands that read and write files: `analyze`, `plot`, `report`,
+/// `layout`, `identify`, `recover`.
+fn file_walk(dir: &Path) -> Walk {
+    let out = |name: &str| dir.join(name).display().to_string();
+    let file = out("missing.mcap");
+    let mut walk = Vec::new();
     walk.push((
         base(&["analyze", &file]),
         "--final-window-secs",
         vec!["nope"],
     ));
-    let check = base(&["rig", "check", "--rig-config", &file, "--sim"]);
-    for (flag, values) in [("--rig-config", vec![""]), ("--seed", vec!["nope"])] {
-        walk.push((check.clone(), flag, values));
-    }
     let plot = base(&["plot", &file, "-o", &out("p.svg")]);
     for (flag, values) in [
         ("--kind", vec!["nope"]),
@@ -159,8 +189,23 @@ fn flag_walk(dir: &Path) -> Vec<(Vec<String>, &'static str, Vec<&'static str>)> 
 #[test]
 fn every_flag_given_a_bad_value_exits_2_with_one_error_line() {
     let dir = tempfile::tempdir().unwrap();
-    let mut runs = 0;
-    for (base, flag, values) in flag_walk(dir.path()) {
+    let walk = flag_walk(dir.path());
+    // Every command with a flag that takes a value is in the walk (`info`
+    // takes only --json, `help` only names).
+    let help = String::from_utf8(rispa(&["--help"]).stdout).unwrap();
+    let commands = help
+        .lines()
+        .skip_while(|line| !line.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|line| line.starts_with("  "))
+        .filter_map(|line| line.split_whitespace().next());
+    for command in commands.filter(|c| !["info", "help"].contains(c)) {
+        assert!(
+            walk.iter().any(|(base, _, _)| base[0] == command),
+            "{command} is not walked"
+        );
+    }
+    for (base, flag, values) in walk {
         for value in values {
             let mut args: Vec<&str> = base.iter().map(String::as_str).collect();
             // The good value of the flag, if the command line has one, gives way to the bad.
@@ -171,25 +216,19 @@ fn every_flag_given_a_bad_value_exits_2_with_one_error_line() {
             args.push(flag);
             args.push(value);
             refused(&args, 2, "");
-            runs += 1;
         }
     }
-    assert!(runs > 100, "{runs} runs");
 }
 
 #[test]
 fn the_issues_cases_have_their_codes_and_messages() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.mcap").display().to_string();
-    let layout = |spas: &str| vec!["layout", "--spas", spas, "-o", &out].into_iter();
+    let layout = |spas: &'static str| vec!["layout", "--spas", spas, "-o", out.as_str()];
     // --spas 0 and --spas -1 are the same kind of mistake.
-    let zero = refused(
-        &layout("0").collect::<Vec<_>>(),
-        2,
-        "--spas 0 is not allowed",
-    );
+    let zero = refused(&layout("0"), 2, "--spas 0 is not allowed");
     assert!(zero.contains("1 to 10000"), "{zero}");
-    refused(&layout("-1").collect::<Vec<_>>(), 2, "-1");
+    refused(&layout("-1"), 2, "-1");
     // A malformed fault, a real rig without its configuration.
     let calibrate = ["calibrate", "--rig", "mock", "-o", &out];
     let fault = refused(

@@ -442,7 +442,7 @@ fn bad_requests_fail_in_one_line_and_write_nothing() {
     let layout = f.path("layout.json");
     assert_fails(
         &["layout", "--spas", "0", "-o", &layout],
-        1,
+        2,
         "--spas 0",
         Path::new(&layout),
     );

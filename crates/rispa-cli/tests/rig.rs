@@ -220,7 +220,7 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
         &out,
         "the linux feature",
     );
-    assert_clean_failure(
+    assert_usage_failure(
         &replay(&["--rig", "i2c", "--rig-config", "rig.toml"], &traj),
         &out,
         "--speed max is allowed on the mock rig only",
@@ -243,7 +243,7 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
         &out,
         "closed loop needs a calibration",
     );
-    assert_clean_failure(
+    assert_usage_failure(
         &replay(&["--rig", "mock", "--fault", "melt:1@2"], &traj),
         &out,
         "KIND:CHANNEL@SECS",

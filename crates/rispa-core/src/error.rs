@@ -221,8 +221,8 @@ impl FileError {
 }
 
 /// A number as a message shows it: as Rust prints it while that is short
-/// (`0.5`, `-12`, `5000`), in scientific notation when it is very large or
-/// very small (`1e308`, not 309 digits; `1e-308`).
+/// (`0.5`, `-12`, `5000`, `250000`), in scientific notation from a million up
+/// and below 1e-4 (`1e9`, `1e308` rather than 309 digits, `1e-308`).
 ///
 /// # Examples
 ///
@@ -230,13 +230,15 @@ impl FileError {
 /// use rispa_core::error::compact;
 ///
 /// assert_eq!(compact(0.5), "0.5");
+/// assert_eq!(compact(250_000.0), "250000");
+/// assert_eq!(compact(1e9), "1e9");
 /// assert_eq!(compact(1e308), "1e308");
 /// assert_eq!(compact(-1e-308), "-1e-308");
 /// assert_eq!(compact(f64::NAN), "NaN");
 /// ```
 pub fn compact(value: f64) -> String {
     let magnitude = value.abs();
-    if value.is_finite() && magnitude != 0.0 && !(1e-4..1e15).contains(&magnitude) {
+    if value.is_finite() && magnitude != 0.0 && !(1e-4..1e6).contains(&magnitude) {
         format!("{value:e}")
     } else {
         format!("{value}")

@@ -297,7 +297,7 @@ mod tests {
         };
         let err = clash.spa_count(None).unwrap_err().to_string();
         assert!(
-            err.contains("spas = 4") && err.contains("3, the SPA count"),
+            err.contains("`spas` = 4") && err.contains("3, the SPA count"),
             "{err}"
         );
         assert_eq!(RingSpec::default().spa_count(Some(7)).unwrap(), 7);

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use rispa_analysis::identify::{identify, IdentifyOptions, IdentifyReport};
 
 use crate::context::{Context, Step};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::inputs::{refuse_outputs_over_inputs, InputFile, OutputFile};
 
 /// `identify` as a front end asks for it: recordings in, a report (and a parameter file) out.

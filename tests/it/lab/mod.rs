@@ -4,5 +4,5 @@
 mod controllers;
 mod faults;
 mod identify;
-mod replay;
+pub mod replay;
 mod sim_rig;
