@@ -112,7 +112,7 @@ fn bad_controller_options_are_one_line_before_any_work() {
                 horizon_secs: -2.0,
                 terminal_weight: 1.0,
             },
-            "horizon_secs = -2",
+            "`horizon_secs` = -2",
         ),
         (
             ControllerSpec::FiniteHorizon {
@@ -126,7 +126,7 @@ fn bad_controller_options_are_one_line_before_any_work() {
                 horizon_secs: 2.0,
                 terminal_weight: f64::INFINITY,
             },
-            "terminal_weight = inf",
+            "`terminal_weight` = inf",
         ),
     ] {
         let request = GenerateRequest {

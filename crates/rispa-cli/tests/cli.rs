@@ -18,12 +18,23 @@ fn stdout(output: &Output) -> String {
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
-/// Asserts a failure with one error line, no panic, and no output file (finished or partial).
+/// Asserts a failed run (exit 1) with one error line, no panic, and no
+/// output file (finished or partial).
 fn assert_clean_failure(output: &Output, file: &Path, needle: &str) {
+    assert_failure(output, file, needle, 1);
+}
+
+/// As [`assert_clean_failure`], for a flag's value or flags that do not go
+/// together: a usage error, exit 2.
+fn assert_usage_failure(output: &Output, file: &Path, needle: &str) {
+    assert_failure(output, file, needle, 2);
+}
+
+fn assert_failure(output: &Output, file: &Path, needle: &str, code: i32) {
     let text = stderr(output);
     assert_eq!(
         output.status.code(),
-        Some(1),
+        Some(code),
         "exit code for {needle}: {text}"
     );
     assert_eq!(text.lines().count(), 1, "one line expected: {text}");
@@ -140,7 +151,7 @@ fn bad_occlusions_fail_cleanly() {
             "-o",
             file.to_str().unwrap(),
         ]);
-        assert_clean_failure(&output, &file, needle);
+        assert_usage_failure(&output, &file, needle);
         assert!(
             stderr(&output).contains("--occlusion"),
             "{}",
@@ -196,7 +207,7 @@ fn zero_spas_fail_cleanly() {
         "-o",
         file.to_str().unwrap(),
     ]);
-    assert_clean_failure(&output, &file, "spas = 0 is not allowed");
+    assert_usage_failure(&output, &file, "--spas 0 is not allowed");
 }
 
 #[test]
@@ -368,11 +379,11 @@ fn bad_controller_options_fail_cleanly() {
     for (args, needle) in [
         (
             vec!["--controller", "finite-horizon", "--horizon-secs", "-2"],
-            "horizon_secs = -2",
+            "--horizon-secs -2 is not allowed",
         ),
         (
             vec!["--controller", "finite-horizon", "--terminal-weight", "nan"],
-            "terminal_weight = NaN",
+            "--terminal-weight NaN is not allowed",
         ),
         (
             vec!["--horizon-secs", "2"],
@@ -387,13 +398,12 @@ fn bad_controller_options_fail_cleanly() {
         let mut all = vec!["generate", "symmetric", "--occlusion", "0.6", "-o", path];
         all.extend(args);
         let output = rispa(&all);
-        if needle.starts_with("allowed are") {
-            // clap's usage error: exit 2, one line.
-            assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
-            assert_eq!(stderr(&output).lines().count(), 1, "{}", stderr(&output));
-            assert!(stderr(&output).contains(needle), "{}", stderr(&output));
-        } else {
+        // The flags' own errors are usage errors; a controller that needs
+        // what the run lacks fails the run.
+        if needle.contains("nonlinear map") {
             assert_clean_failure(&output, &file, needle);
+        } else {
+            assert_usage_failure(&output, &file, needle);
         }
     }
 }

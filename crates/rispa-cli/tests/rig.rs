@@ -623,19 +623,30 @@ fn staircase_bounds_and_fault_times_are_one_line_errors() {
         args.extend_from_slice(extra);
         rispa(&args)
     };
-    for (extra, needle) in [
-        (&["--step-secs", "1e9"][..], "at most 600 s"),
-        (&["--step-secs", "0.01"][..], "two periods"),
+    // The staircase's bounds are the request's (exit 1); a fault that does
+    // not parse is the command line's (exit 2).
+    for (extra, needle, usage) in [
+        (&["--step-secs", "1e9"][..], "at most 600 s", false),
+        (&["--step-secs", "0.01"][..], "two periods", false),
         (
             &["--step-kpa", "0.001"][..],
             "steps; give between 2 and 10000",
+            false,
         ),
-        (&["--step-secs", "500", "--step-kpa", "1"][..], "24 h"),
-        (&["--fault", "leak:0@-1"][..], "fault time"),
-        (&["--fault", "leak:0@nan"][..], "fault time"),
-        (&["--fault", "leak:x@1"][..], "fault channel"),
+        (
+            &["--step-secs", "500", "--step-kpa", "1"][..],
+            "24 h",
+            false,
+        ),
+        (&["--fault", "leak:0@-1"][..], "fault time", true),
+        (&["--fault", "leak:0@nan"][..], "fault time", true),
+        (&["--fault", "leak:x@1"][..], "fault channel", true),
     ] {
-        assert_clean_failure(&calibrate(extra), &cal, needle);
+        if usage {
+            assert_usage_failure(&calibrate(extra), &cal, needle);
+        } else {
+            assert_clean_failure(&calibrate(extra), &cal, needle);
+        }
         for name in [
             "c.staircase.mcap",
             "c.failed.staircase.mcap",
@@ -703,8 +714,9 @@ fn a_mock_rig_without_spas_takes_the_trajectorys_count_and_with_spas_is_checked(
         "0.6",
         "--spas",
         "3",
+        // Longer than analyze's final window (1 s), which must leave out the start.
         "--duration-secs",
-        "1",
+        "2",
         "-o",
         s(&traj),
     ]);

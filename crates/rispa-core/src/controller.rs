@@ -1000,11 +1000,16 @@ mod tests {
         for (name, horizon, weight, expect) in [
             ("pid", None, None, "lqr, finite-horizon, sdre"),
             ("finite-horizon", Some(-1.0), None, "`horizon_secs` = -1"),
-            ("finite-horizon", Some(f64::NAN), None, "`horizon_secs` = NaN"),
+            (
+                "finite-horizon",
+                Some(f64::NAN),
+                None,
+                "`horizon_secs` = NaN",
+            ),
             ("finite-horizon", Some(1e9), None, "at most 3600 s"),
             ("finite-horizon", None, Some(-2.0), "`terminal_weight` = -2"),
             ("sdre", Some(2.0), None, "finite-horizon controller only"),
-            ("lqr", None, Some(1.0), "terminal_weight applies"),
+            ("lqr", None, Some(1.0), "`terminal_weight` applies"),
         ] {
             let err = ControllerSpec::from_name(name, horizon, weight)
                 .unwrap_err()

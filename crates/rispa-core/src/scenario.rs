@@ -50,6 +50,10 @@ pub enum Scenario {
     },
 }
 
+/// What an occlusion given as text may be, for the front ends' messages.
+pub const OCCLUSION_TEXT_ALLOWED: &str =
+    "give an occlusion ratio in 0..1 (0.8) or a percentage in 0..100 % (80%)";
+
 /// Parses an occlusion given as a ratio (`0.8`) or a percentage (`80%`).
 ///
 /// # Errors

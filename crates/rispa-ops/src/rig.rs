@@ -249,6 +249,9 @@ mod tests {
         let err = parse_faults(&["melt:0@1".to_string()])
             .unwrap_err()
             .to_string();
-        assert!(err.starts_with("`fault` = melt:0@1 is not supported: "), "{err}");
+        assert!(
+            err.starts_with("`fault` = melt:0@1 is not supported: "),
+            "{err}"
+        );
     }
 }

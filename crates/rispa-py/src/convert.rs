@@ -252,7 +252,12 @@ pub fn check_occlusion(name: &str, value: f64) -> Result<f64> {
 
 /// Text occlusion: a ratio (`"0.8"`) or a percentage (`"80%"`), parsed by the core.
 fn occlusion_text(name: &str, text: &str) -> Result<f64> {
-    rispa_core::scenario::parse_occlusion(text).map_err(|e| input(format!("{name}: {e}")))
+    rispa_core::scenario::parse_occlusion(text).map_err(|_| {
+        input(format!(
+            "{name} = {text:?} is not allowed: {}",
+            rispa_core::scenario::OCCLUSION_TEXT_ALLOWED
+        ))
+    })
 }
 
 /// An occlusion ratio: a number in 0…1 or text (`"0.8"`, `"80%"`).

@@ -106,7 +106,12 @@ pub fn controller_spec(
 
 /// Parses an occlusion flag, naming the flag in the error.
 pub fn occlusion_flag(flag: &str, text: &str) -> Result<f64> {
-    rispa_core::scenario::parse_occlusion(text).map_err(|e| usage(format!("--{flag} {text}: {e}")))
+    rispa_core::scenario::parse_occlusion(text).map_err(|_| {
+        usage(format!(
+            "--{flag} {text} is not allowed: {}",
+            rispa_core::scenario::OCCLUSION_TEXT_ALLOWED
+        ))
+    })
 }
 
 /// A ratio as a percentage with `decimals` decimals, for tables.
