@@ -1956,11 +1956,14 @@ def analyze(recording_path: _Path) -> dict[str, Any]:
     Returns
     -------
     AnalysisResult
-        ``rows`` (one :class:`SpaRow` per SPA: ``spa``, ``target``,
+        ``rows`` (one :class:`SpaRow` per measured SPA: ``spa``, ``target``,
         ``measured`` and ``truth`` with ``final_median``, ``final_std``,
         ``error``, ``settling_time_secs`` …, ``hold_pressure_kpa``,
-        ``nonlinear``), ``repeats``, ``n_spas``, ``median_abs_error``,
-        ``max_abs_error`` …; ``to_dict()`` is what ``rispa analyze --json`` prints.
+        ``nonlinear``), ``dropped_out_spas`` (SPAs without a valid
+        measurement, left out of the summary), ``summary_spas`` (how many
+        SPAs the medians over SPAs are taken over), ``repeats``, ``n_spas``,
+        ``median_abs_error``, ``max_abs_error`` …; ``to_dict()`` is what
+        ``rispa analyze --json`` prints.
     """
 
 def identify(
