@@ -42,6 +42,7 @@ use rispa_mcap::{Phase, Recording, Stamped};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::final_error::in_window;
 
 /// What the analysis counts as final, settled and nonlinear.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -301,7 +302,7 @@ fn final_value(s: &Series, end_secs: f64, window_secs: f64) -> f64 {
         .times_secs
         .iter()
         .zip(&s.measured)
-        .filter(|(t, _)| **t >= end_secs - window_secs - 1e-9)
+        .filter(|(t, _)| in_window(**t, end_secs, window_secs))
         .map(|(_, m)| *m)
         .collect();
     window.iter().sum::<f64>() / window.len().max(1) as f64
@@ -694,6 +695,7 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
 #[allow(clippy::too_many_lines)] // a test spells out its cases in full
 mod tests {
     use super::*;
+    use crate::final_error::FinalErrors;
 
     /// A two-repeat rig recording of six SPAs, built by hand at 10 Hz with
     /// 2 s of trajectory per repeat, a rest and a settle before each, and a
@@ -871,6 +873,34 @@ mod tests {
             close(a.median_abs_error, 0.0225) && close(a.max_abs_error, 0.05),
             "{a:?}"
         );
+    }
+
+    #[test]
+    fn the_final_errors_accumulated_tick_by_tick_are_the_analysis_ones() {
+        let recording = hand_built_recording();
+        let a = analyze(&recording, &AnalysisOptions::default()).unwrap();
+        let mut errors = FinalErrors::new(6, &AnalysisOptions::default());
+        let mut current = 0;
+        // The complete repeats' trajectory ticks, as a replay would feed them.
+        for (reference, sensors) in recording.reference.iter().zip(&recording.sensors) {
+            let repeat = reference.data.repeat.unwrap_or(0);
+            if repeat >= 2 || !Phase::is_trajectory(reference.data.phase) {
+                continue;
+            }
+            if repeat != current {
+                errors.end_repeat();
+                current = repeat;
+            }
+            errors.reference(reference.timestamp.to_nanos(), &reference.data.occlusion);
+            errors.measured(
+                sensors.timestamp.to_nanos(),
+                &sensors.data.occlusion,
+                sensors.data.valid.as_deref(),
+            );
+        }
+        errors.end_repeat();
+        assert_eq!(errors.median_abs_error(), Some(a.median_abs_error));
+        assert!(a.median_abs_error > 0.0, "{a:?}");
     }
 
     #[test]

@@ -7,7 +7,8 @@
 //!   which makes one from staircase points measured on any rig.
 //! - **Analysis** ([`analysis`]): a recording grouped by repeat, the paper's
 //!   statistics per SPA (median and spread of the final occlusion, error,
-//!   settling, tracking).
+//!   settling, tracking); [`final_error`] accumulates its median final
+//!   error while a run is recorded, keeping a bounded window, not the run.
 //! - **Identification** ([`identify`]): per SPA the static maps, the valve lag
 //!   and the time constant fitted to recordings, with standard errors, and
 //!   the parameter file that `generate --params` reads.
@@ -15,6 +16,7 @@
 pub mod analysis;
 pub mod calibration;
 pub mod error;
+pub mod final_error;
 pub mod identify;
 
 pub use error::{Error, Result};

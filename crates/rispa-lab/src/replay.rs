@@ -39,12 +39,14 @@ use rispa_core::controller::{ControllerSpec, FallbackChange};
 use rispa_core::model::RingModel;
 use rispa_core::params::RingParams;
 use rispa_core::trajectory::EventKind;
-use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa};
+use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa, secs_to_nanos};
 use rispa_mcap::provenance::{json_text, Attachment, Invocation, Provenance};
 use rispa_mcap::{Command, LogLevel, Phase, Recording, Reference, Sensors, StateTopic};
 use serde::{Deserialize, Serialize};
 
+use rispa_analysis::analysis::AnalysisOptions;
 use rispa_analysis::calibration::Calibration;
+use rispa_analysis::final_error::FinalErrors;
 use rispa_core::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
 use rispa_core::identity::RigIdentity;
 use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
@@ -353,6 +355,10 @@ pub struct ReplayReport {
     pub faults: Vec<FaultRecord>,
     /// Ticks with at least one clamped command (closed loop).
     pub clamped_ticks: u64,
+    /// Median |final error| over SPAs of a completed run, as the analysis of
+    /// its recording gives it; None for a run that did not complete or has no
+    /// reference. Accumulated as the run is recorded ([`FinalErrors`]).
+    pub median_abs_error: Option<f64>,
 }
 
 /// Progress of a replay, for a progress bar.
@@ -716,7 +722,9 @@ pub fn replay<R: Rig>(
             jitter: JitterStats::default(),
             faults: Vec::new(),
             clamped_ticks: 0,
+            median_abs_error: None,
         },
+        final_errors: FinalErrors::new(n, &AnalysisOptions::default()),
         done: 0,
         total: prepared.total_ticks(),
         was_clamped: vec![false; n],
@@ -755,6 +763,8 @@ struct Run<'a, R: Rig> {
     last_counts: Vec<u32>,
     answering: Vec<bool>,
     report: ReplayReport,
+    /// The report's final error, accumulated tick by tick (the run is not kept).
+    final_errors: FinalErrors,
     done: u64,
     total: u64,
     was_clamped: Vec<bool>,
@@ -794,6 +804,7 @@ impl<R: Rig> Run<'_, R> {
         let Run {
             recorder,
             mut report,
+            final_errors,
             ..
         } = self;
         let first_error = match &outcome {
@@ -810,6 +821,10 @@ impl<R: Rig> Run<'_, R> {
                 let end = result?;
                 vent_result?;
                 report.jitter = jitter;
+                report.median_abs_error = match end {
+                    None => final_errors.median_abs_error(),
+                    Some(_) => None,
+                };
                 report.status = match end {
                     None => ReplayStatus::Completed,
                     Some(End::Signal(signal)) => ReplayStatus::Interrupted { signal },
@@ -1172,6 +1187,7 @@ impl<R: Rig> Run<'_, R> {
             )?;
             self.report.ticks += 1;
         }
+        self.final_errors.end_repeat();
         if let Some((fallen, solved)) = self
             .prepared
             .controller
@@ -1348,6 +1364,15 @@ impl<R: Rig> Run<'_, R> {
             },
         )?;
         let valid: Vec<bool> = reading.counts.iter().map(Option::is_some).collect();
+        if phase == Phase::Trajectory {
+            // The times the file gets, less its start: the analysis' differences.
+            let time_ns = secs_to_nanos(t);
+            if let Some(reference) = reference {
+                self.final_errors.reference(time_ns, reference);
+            }
+            self.final_errors
+                .measured(time_ns, &occlusion, Some(&valid));
+        }
         writer.write_sensors(
             t,
             &Sensors {

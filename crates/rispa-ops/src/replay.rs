@@ -1,8 +1,7 @@
-//! `replay`: a trajectory file on a rig, repeated and recorded, then analysed.
+//! `replay`: a trajectory file on a rig, repeated and recorded, its final error measured as it runs.
 
 use std::path::PathBuf;
 
-use rispa_analysis::analysis::{analyze, AnalysisOptions};
 use rispa_analysis::calibration::Calibration;
 use rispa_hw::pacing::JitterStats;
 use rispa_hw::{RigKind, RigSpec};
@@ -68,15 +67,17 @@ pub struct ReplayReport {
     pub faults: Vec<FaultRecord>,
     /// Ticks with at least one clamped command (closed loop).
     pub clamped_ticks: u64,
-    /// Median |final error| over SPAs of a completed run (its analysis), if it could be made.
+    /// Median |final error| over SPAs of a completed run, as its recording's
+    /// analysis gives it (accumulated while recording, not read back), if it
+    /// could be made.
     pub median_abs_error: Option<f64>,
 }
 
 impl Step for Replay {
     type Report = ReplayReport;
 
-    /// Loads the trajectory and calibration, opens the rig, replays, and
-    /// analyses a completed recording.
+    /// Loads the trajectory and calibration, opens the rig, and replays; the
+    /// final error comes with the replay (the recording is not read back).
     fn run(&self, context: &mut Context<'_>) -> Result<ReplayReport> {
         self.check_files()?;
         let plan = ReplayPlan::load(&self.trajectory)?;
@@ -108,13 +109,6 @@ impl Step for Replay {
             &stop,
             Some(&mut progress),
         )?;
-        let median_abs_error = match report.status {
-            ReplayStatus::Completed => rispa_mcap::read(&report.path)
-                .ok()
-                .and_then(|r| analyze(&r, &AnalysisOptions::default()).ok())
-                .map(|a| a.median_abs_error),
-            _ => None,
-        };
         Ok(ReplayReport {
             status: match report.status {
                 ReplayStatus::Completed => Status::Completed,
@@ -129,7 +123,7 @@ impl Step for Replay {
             jitter: report.jitter,
             faults: report.faults,
             clamped_ticks: report.clamped_ticks,
-            median_abs_error,
+            median_abs_error: report.median_abs_error,
         })
     }
 }

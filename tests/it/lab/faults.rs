@@ -3,6 +3,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
+use rispa_analysis::analysis::{analyze_file, AnalysisOptions};
 use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest, SIGINT};
 use rispa_hw::{MockConfig, MockRig, Result, Rig, RigIdentity, RigReading, SafeRig, ValveLimits};
@@ -103,6 +104,44 @@ fn a_sensor_dropout_is_logged_and_closed_loop_falls_back() {
 }
 
 #[test]
+fn the_final_error_of_a_run_with_a_dropout_is_its_recordings() {
+    // SPA 2 stops answering during the first repeat's trajectory (it starts
+    // at 5 s): its final window ends early there, and the later repeats have
+    // no valid measurement of it.
+    let dir = tempfile::tempdir().unwrap();
+    let traj = trajectory(dir.path(), 0.6, None);
+    let plan = ReplayPlan::load(&traj).unwrap();
+    let out = dir.path().join("d.mcap");
+    let mut rig = faulty("sensor-dropout:2@8.0");
+    let report = replay(
+        &mut rig,
+        &plan,
+        Some(calibration()),
+        &out,
+        &fast(3, ControlMode::OpenLoop),
+        &StopRequest::new(),
+        None,
+    )
+    .unwrap();
+    assert_eq!(report.status, ReplayStatus::Completed);
+    let a = analyze_file(&out, &AnalysisOptions::default()).unwrap();
+    assert_eq!(a.repeats, 3);
+    assert_eq!(
+        a.rows[2].measured.final_occlusion.len(),
+        1,
+        "{:?}",
+        a.rows[2]
+    );
+    assert_eq!(
+        a.rows[1].measured.final_occlusion.len(),
+        3,
+        "{:?}",
+        a.rows[1]
+    );
+    assert_eq!(report.median_abs_error, Some(a.median_abs_error));
+}
+
+#[test]
 fn a_stop_request_vents_and_finishes_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let traj = trajectory(dir.path(), 0.6, None);
@@ -128,6 +167,7 @@ fn a_stop_request_vents_and_finishes_the_file() {
     .unwrap();
     assert_eq!(report.status, ReplayStatus::Interrupted { signal: SIGINT });
     assert!(rig.is_vented());
+    assert_eq!(report.median_abs_error, None);
     let recording = rispa_mcap::read(&out).unwrap();
     assert!(!recording.command.is_empty());
     let vent = recording

@@ -14,7 +14,9 @@ use rispa_core::scenario::Scenario;
 use rispa_core::simulate::{simulate, SimulationOptions};
 use rispa_hw::pacing::{Pacing, StopRequest};
 use rispa_hw::{MockConfig, MockRig, SafeRig, ValveLimits};
-use rispa_lab::replay::{replay, ControlMode, Passes, ReplayOptions, ReplayPlan, ReplayReport};
+use rispa_lab::replay::{
+    replay, ControlMode, Passes, ReplayOptions, ReplayPlan, ReplayReport, ReplayStatus,
+};
 use rispa_lab::staircase::{calibrate, CalibrationOptions};
 use rispa_mcap::Phase;
 
@@ -110,10 +112,12 @@ pub fn run(
     .unwrap();
     assert!(rig.is_vented());
     let recording = rispa_mcap::read(out).unwrap();
-    (
-        report,
-        analyze(&recording, &AnalysisOptions::default()).unwrap(),
-    )
+    let analysis = analyze(&recording, &AnalysisOptions::default()).unwrap();
+    // The final error accumulated while recording is the file's, exactly.
+    if report.status == ReplayStatus::Completed {
+        assert_eq!(report.median_abs_error, Some(analysis.median_abs_error));
+    }
+    (report, analysis)
 }
 
 fn closed() -> ControlMode {
