@@ -90,6 +90,36 @@ def _one_error_line(result: subprocess.CompletedProcess[str]) -> str:
     return lines[0]
 
 
+def _damage(data: bytearray, spans: list[tuple[int, int]], chunk: int) -> str:
+    """Damages `chunk` at random (a flipped bit or a wrong length) and cuts the
+    end off, as a kill does (the footer and summary go); returns how."""
+    how = random.choice(["flip", "length"])
+    at, size = spans[chunk]
+    if how == "flip":
+        data[at + 9 + random.randrange(40, size - 9)] ^= 1 << random.randrange(8)
+    else:
+        data[at + 1 : at + 9] = struct.pack("<Q", random.randrange(1, 1 << 40))
+    del data[spans[-1][0] + spans[-1][1] :]
+    return how
+
+
+def test_a_partial_whose_channel_records_are_damaged_is_refused_and_kept(tmp_path):
+    # A partial has no summary: its channels are only in the chunk that first
+    # used them. Without them no message can be written under its topic, so
+    # recover refuses in one line and the partial stays as it was.
+    output = tmp_path / "X.mcap"
+    partial = tmp_path / "X.mcap.partial"
+    _write(partial, 4)
+    data = bytearray(partial.read_bytes())
+    how = _damage(data, _chunks(bytes(data)), 0)
+    partial.write_bytes(bytes(data))
+    result = _run("recover", str(partial), "-o", str(output))
+    assert result.returncode == 1, (how, result.stderr)
+    assert "lost their channel" in _one_error_line(result), how
+    assert partial.read_bytes() == bytes(data)
+    assert not output.exists() and not (tmp_path / "X.mcap.recovering").exists()
+
+
 def test_the_readme_form_restores_a_damaged_partial_into_its_own_name(tmp_path):
     output = tmp_path / "X.mcap"
     partial = tmp_path / "X.mcap.partial"
@@ -97,15 +127,9 @@ def test_the_readme_form_restores_a_damaged_partial_into_its_own_name(tmp_path):
     data = bytearray(partial.read_bytes())
     spans = _chunks(bytes(data))
     assert len(spans) == 4
-    damaged = random.randrange(4)
-    how = random.choice(["flip", "length"])
-    at, size = spans[damaged]
-    if how == "flip":
-        data[at + 9 + random.randrange(40, size - 9)] ^= 1 << random.randrange(8)
-    else:
-        data[at + 1 : at + 9] = struct.pack("<Q", random.randrange(1, 1 << 40))
-    # Cut the end off, as a kill does (the footer and summary go).
-    del data[spans[-1][0] + spans[-1][1] :]
+    # Chunk 0 holds the channel records; its damage is the next test's case.
+    damaged = random.randrange(1, 4)
+    how = _damage(data, spans, damaged)
     partial.write_bytes(bytes(data))
     result = _run("recover", str(partial), "-o", str(output))
     assert result.returncode == 0, (damaged, how, result.stderr)
