@@ -29,16 +29,16 @@ fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T>
     .try_map(|text| T::parse(&text))
 }
 
-/// clap's parser of an SPA count: a whole number from 1 to
-/// [`defaults::MAX_SPAS`], refused by clap (exit 2) like any other bad value.
+/// clap's parser of an SPA count: a whole number the core's
+/// [`rispa_core::generate::check_spas`] allows, refused by clap (exit 2) like
+/// any other bad value.
 fn spa_count(text: &str) -> Result<usize, String> {
-    let allowed = format!(
-        "give a whole number of SPAs from 1 to {}",
-        defaults::MAX_SPAS
-    );
     match text.trim().parse::<usize>() {
-        Ok(spas) if (1..=defaults::MAX_SPAS).contains(&spas) => Ok(spas),
-        _ => Err(allowed),
+        Ok(spas) if rispa_core::generate::check_spas(spas).is_ok() => Ok(spas),
+        _ => Err(format!(
+            "give a whole number of SPAs from 1 to {}",
+            defaults::MAX_SPAS
+        )),
     }
 }
 
