@@ -262,6 +262,19 @@ fn bad_inputs_fail_in_one_line_before_anything_moves() {
         &out,
         "--speed 3 is not allowed",
     );
+}
+
+#[test]
+fn bad_files_fail_in_one_line_before_anything_moves() {
+    let lab = Lab::new();
+    let cal = lab.path("cal.json");
+    let traj = lab.generate("0.6", "s60.mcap", &[]);
+    let out = lab.path("bad.mcap");
+    let replay = |extra: &[&str], input: &Path| {
+        let mut args = vec!["replay", s(input), "-o", s(&out), "--speed", "max"];
+        args.extend_from_slice(extra);
+        rispa(&args)
+    };
     // Truncated, foreign and out-of-range trajectories.
     let bytes = std::fs::read(&traj).unwrap();
     let cut = lab.path("cut.mcap");
@@ -445,7 +458,7 @@ fn sigterm_vents_finishes_the_file_and_exits_143() {
 }
 
 #[test]
-fn the_twin_template_identify_and_the_overlap_guard_at_the_process_boundary() {
+fn the_twin_template_and_identify_at_the_process_boundary() {
     let dir = tempfile::tempdir().unwrap();
     // The template parses back as a twin: run the mock on it.
     let template = rispa(&["rig", "template", "mock"]);
@@ -524,7 +537,12 @@ fn the_twin_template_identify_and_the_overlap_guard_at_the_process_boundary() {
         "{}",
         stderr(&out)
     );
-    // The overlap guard: one line naming the largest safe occlusion; --allow-overlap lets it through.
+}
+
+/// The overlap guard: one line naming the largest safe occlusion; --allow-overlap lets it through.
+#[test]
+fn the_overlap_guard_at_the_process_boundary() {
+    let dir = tempfile::tempdir().unwrap();
     let closed = dir.path().join("c.mcap");
     let out = rispa(&[
         "generate",
