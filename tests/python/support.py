@@ -280,3 +280,13 @@ def rispa_cli() -> Path:
         if binary.is_file():
             return binary
     pytest.skip("no rispa binary built (cargo build -p rispa-cli, or set RISPA_CLI)")
+
+
+#: The commands that write a file for a long while (TRAJECTORY stands for a
+#: trajectory path), for the tests of a full disk and a file-size limit.
+WRITING_COMMANDS = [
+    ["generate", "symmetric", "--spas", "200", "--occlusion", "0.3", "--allow-overlap"],
+    ["replay", "TRAJECTORY", "--rig", "mock", "--speed", "max", "--repeats", "3"],
+    ["calibrate", "--rig", "mock", "--speed", "max"],
+]
+WRITING_COMMAND_IDS = ["generate", "replay", "calibrate"]

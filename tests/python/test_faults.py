@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 import rispa
-from support import rispa_cli
+from support import WRITING_COMMAND_IDS, WRITING_COMMANDS, rispa_cli
 
 EXIT_BY_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -177,15 +177,7 @@ def _with_file_size_limit(limit_blocks: int, args: list[str]) -> subprocess.Comp
     return subprocess.run(["sh", "-c", script, str(rispa_cli()), *args], capture_output=True, text=True, timeout=120)
 
 
-@pytest.mark.parametrize(
-    "command",
-    [
-        ["generate", "symmetric", "--spas", "200", "--occlusion", "0.3", "--allow-overlap"],
-        ["replay", "TRAJECTORY", "--rig", "mock", "--speed", "max", "--repeats", "3"],
-        ["calibrate", "--rig", "mock", "--speed", "max"],
-    ],
-    ids=["generate", "replay", "calibrate"],
-)
+@pytest.mark.parametrize("command", WRITING_COMMANDS, ids=WRITING_COMMAND_IDS)
 def test_a_full_disk_is_one_line_and_leaves_no_temporary(tmp_path, trajectory, command):
     output = tmp_path / ("out.json" if command[0] == "calibrate" else "out.mcap")
     args = [str(trajectory) if a == "TRAJECTORY" else a for a in command] + ["-o", str(output)]

@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 import rispa
-from support import rispa_cli
+from support import WRITING_COMMAND_IDS, WRITING_COMMANDS, rispa_cli
 
 
 def _run(args: list[str], **kwargs) -> subprocess.CompletedProcess:
@@ -125,15 +125,7 @@ def _limit_file_size(limit_bytes: int):
     return limit
 
 
-@pytest.mark.parametrize(
-    "command",
-    [
-        ["generate", "symmetric", "--spas", "200", "--occlusion", "0.3", "--allow-overlap"],
-        ["replay", "TRAJECTORY", "--rig", "mock", "--speed", "max", "--repeats", "3"],
-        ["calibrate", "--rig", "mock", "--speed", "max"],
-    ],
-    ids=["generate", "replay", "calibrate"],
-)
+@pytest.mark.parametrize("command", WRITING_COMMANDS, ids=WRITING_COMMAND_IDS)
 def test_a_file_size_limit_is_a_full_disk_not_a_kill(tmp_path, command):
     trajectory = tmp_path / "step.mcap"
     rispa.generate_symmetric(0.6).write(trajectory)
