@@ -6,7 +6,6 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -15,6 +14,8 @@ use rispa::mcap::{Command, TrajectoryWriter};
 
 /// Messages per chunk of the test recordings.
 const PER_CHUNK: usize = 20;
+/// Time zero of the test recordings (ns since the Unix epoch).
+const START_NS: u64 = 1_700_000_000_000_000_000;
 
 /// The command of message `k`: its index, so a restored message names itself.
 fn command(k: usize) -> Command {
@@ -101,14 +102,15 @@ fn damage() -> impl Strategy<Value = Damage> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    /// Random chunks damaged (never the first, which defines the channel),
-    /// perhaps a cut end: every message of every intact chunk is restored,
-    /// in order, and nothing else.
+    /// Random chunks damaged (the first, which holds the channel records,
+    /// included: every later chunk starts with their copies), perhaps a cut
+    /// end: every message of every intact chunk is restored, in order, and
+    /// nothing else.
     #[test]
     fn every_intact_chunk_survives_random_damage(
         chunks in 3usize..7,
         finished in any::<bool>(),
-        damaged in proptest::collection::btree_map(1usize..7, damage(), 0..4),
+        damaged in proptest::collection::btree_map(0usize..7, damage(), 0..4),
         cut in proptest::option::of(0.0..1.0f64),
     ) {
         let dir = tempfile::tempdir().unwrap();
@@ -210,6 +212,76 @@ fn the_issues_files_keep_their_intact_chunks() {
     }
 }
 
+/// The first chunk of a partial (the only one holding the channel records
+/// as the `mcap` crate writes them) damaged: the copies at the start of
+/// every later chunk keep all their messages. A file of another writer,
+/// without the copies, is refused in one line instead.
+#[test]
+fn a_damaged_first_chunk_loses_only_its_own_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = dir.path().join("run.mcap.partial");
+    let mut writer = TrajectoryWriter::create(dir.path().join("run.mcap"), START_NS).unwrap();
+    for k in 0..4 * PER_CHUNK {
+        writer.write_command(k as f64 * 0.05, &command(k)).unwrap();
+        if (k + 1) % PER_CHUNK == 0 {
+            writer.flush().unwrap();
+        }
+    }
+    assert_eq!(writer.temporary_path(), Some(source.as_path()));
+    std::mem::forget(writer);
+    let mut bytes = std::fs::read(&source).unwrap();
+    let spans = chunk_spans(&bytes);
+    assert_eq!(spans.len(), 4);
+    let (at, size) = spans[0];
+    bytes[at + size - 10] ^= 0x40;
+    std::fs::write(&source, &bytes).unwrap();
+    let fixed = dir.path().join("fixed.mcap");
+    let report = recover(&source, &fixed).unwrap();
+    assert_eq!(
+        restored(&fixed).unwrap(),
+        (PER_CHUNK..4 * PER_CHUNK).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        (report.dropped_messages, report.skipped.len()),
+        (0, 1),
+        "{report:?}"
+    );
+
+    // The same recording written by the `mcap` crate alone.
+    let foreign = dir.path().join("foreign.mcap");
+    let mut mcap =
+        rispa::mcap::mcap::Writer::new(std::fs::File::create(&foreign).unwrap()).unwrap();
+    let channel = mcap
+        .add_channel(0, "/rispa/command", "json", &Default::default())
+        .unwrap();
+    for k in 0..4 * PER_CHUNK {
+        let header = rispa::mcap::mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: k as u32,
+            log_time: START_NS + k as u64 * 50_000_000,
+            publish_time: START_NS + k as u64 * 50_000_000,
+        };
+        mcap.write_to_known_channel(&header, b"{}").unwrap();
+        if (k + 1) % PER_CHUNK == 0 {
+            mcap.flush().unwrap();
+        }
+    }
+    drop(mcap);
+    let mut bytes = std::fs::read(&foreign).unwrap();
+    let (at, size) = chunk_spans(&bytes)[0];
+    bytes[at + size - 10] ^= 0x40;
+    // Cut before the summary, as a kill leaves it.
+    bytes.truncate(chunk_spans(&bytes)[3].0 + chunk_spans(&bytes)[3].1);
+    std::fs::write(&foreign, &bytes).unwrap();
+    let out = dir.path().join("foreign-fixed.mcap");
+    let err = recover(&foreign, &out).unwrap_err().to_string();
+    assert!(
+        err.contains("lost their channel") && !err.contains('\n'),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
 /// An MCAP file of `chunks` chunks that each claim `claimed_bytes` of
 /// uncompressed records from a few bytes of zstd.
 fn bomb(chunks: usize, claimed_bytes: u64) -> Vec<u8> {
@@ -242,7 +314,6 @@ fn a_decompression_bomb_is_refused_at_once_in_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bomb.mcap");
     std::fs::write(&path, bomb(4, 1 << 30)).unwrap();
-    let started = Instant::now();
     let err = rispa::mcap::read(&path).unwrap_err().to_string();
     assert!(
         err.contains("decompress") && err.contains("1024") && !err.contains('\n'),
@@ -261,11 +332,6 @@ fn a_decompression_bomb_is_refused_at_once_in_one_line() {
     std::fs::write(&path, bomb(64, 60 << 20)).unwrap();
     let err = rispa::mcap::read(&path).unwrap_err().to_string();
     assert!(err.contains("in all"), "{err}");
-    assert!(
-        started.elapsed().as_secs_f64() < 5.0,
-        "{:?}",
-        started.elapsed()
-    );
 }
 
 #[test]

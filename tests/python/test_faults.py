@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import random
 import signal
+import struct
 import subprocess
 import time
 from pathlib import Path
@@ -127,6 +128,17 @@ def test_a_signal_during_generate_leaves_no_file(tmp_path, sig):
     assert _leftovers(tmp_path) == [], delay_secs
 
 
+def _chunk_spans(data: bytes) -> list[tuple[int, int]]:
+    """Offset and size (head included) of each top-level chunk record of a partial."""
+    spans, at = [], 8
+    while at + 9 <= len(data):
+        opcode, length = data[at], struct.unpack_from("<Q", data, at + 1)[0]
+        if opcode == 0x06 and at + 9 + length <= len(data):
+            spans.append((at, 9 + length))
+        at += 9 + length
+    return spans
+
+
 def test_sigkill_during_replay_leaves_a_partial_that_recover_restores(tmp_path, trajectory):
     output = tmp_path / "run.mcap"
     partial = output.with_name(output.name + ".partial")
@@ -155,6 +167,18 @@ def test_sigkill_during_replay_leaves_a_partial_that_recover_restores(tmp_path, 
     again = rispa.recover(partial, tmp_path / "again.mcap")
     assert again["messages"] == rispa.recover(partial, tmp_path / "third.mcap")["messages"] > 0
     assert not again["was_complete"]
+    # The first two chunks damaged (the only ones holding the channel records
+    # as MCAP writes them: the command's before the metadata, the rest
+    # after): every later chunk starts with their copies, so only those two
+    # chunks' messages are lost.
+    data = bytearray(partial.read_bytes())
+    for at, size in _chunk_spans(bytes(data))[:2]:
+        data[at + size - 10] ^= 0x10
+    partial.write_bytes(bytes(data))
+    damaged = rispa.recover(partial, tmp_path / "damaged.mcap")
+    assert damaged["skipped"] and damaged["dropped_messages"] == 0, damaged
+    assert 0 < damaged["messages"] < again["messages"]
+    assert rispa.read(tmp_path / "damaged.mcap").sensors["counts"].shape[1] == 5
 
 
 def test_recover_refuses_what_is_not_a_recording(tmp_path):

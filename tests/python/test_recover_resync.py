@@ -103,10 +103,11 @@ def _damage(data: bytearray, spans: list[tuple[int, int]], chunk: int) -> str:
     return how
 
 
-def test_a_partial_whose_channel_records_are_damaged_is_refused_and_kept(tmp_path):
-    # A partial has no summary: its channels are only in the chunk that first
-    # used them. Without them no message can be written under its topic, so
-    # recover refuses in one line and the partial stays as it was.
+def test_a_foreign_partial_whose_channel_records_are_damaged_is_refused_and_kept(tmp_path):
+    # Written by the `mcap` package, the partial has its channels only in the
+    # chunk that first used them (rispa's writer copies them into every
+    # chunk: see test_faults). Without them no message can be written under
+    # its topic, so recover refuses in one line and the partial stays as it was.
     output = tmp_path / "X.mcap"
     partial = tmp_path / "X.mcap.partial"
     _write(partial, 4)
@@ -127,7 +128,7 @@ def test_the_readme_form_restores_a_damaged_partial_into_its_own_name(tmp_path):
     data = bytearray(partial.read_bytes())
     spans = _chunks(bytes(data))
     assert len(spans) == 4
-    # Chunk 0 holds the channel records; its damage is the next test's case.
+    # Chunk 0 holds the channel records; its damage is the previous test's case.
     damaged = random.randrange(1, 4)
     how = _damage(data, spans, damaged)
     partial.write_bytes(bytes(data))

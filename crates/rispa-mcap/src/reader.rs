@@ -281,7 +281,7 @@ impl Reader<'_> {
     }
 
     /// One pass over the records of `bytes`, chunks decompressed and their
-    /// CRCs checked, up to the data end.
+    /// CRCs checked before any of their records is used, up to the data end.
     fn scan(&mut self, bytes: &[u8]) -> Result<()> {
         let path = self.path;
         // The length limit keeps a corrupt length field from allocating absurd
@@ -290,6 +290,7 @@ impl Reader<'_> {
         let mut linear = LinearReader::new_with_options(
             LinearReaderOptions::default()
                 .with_validate_chunk_crcs(true)
+                .with_prevalidate_chunk_crcs(true)
                 .with_record_length_limit(record_length_limit),
         );
         let mut remaining = bytes;

@@ -42,6 +42,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Record};
 use mcap::{parse_record, Attachment, WriteOptions, MAGIC};
 
+use crate::copies::CHANNEL_COPIES_OPCODE;
 use crate::error::{Error, Result};
 use crate::lengths::{chunk_sizes, fields_fit, oversized_chunk, size_text};
 use crate::output::{FileOutput, Output};
@@ -111,6 +112,8 @@ mod op {
     pub const DATA_END: u8 = 0x0F;
     /// The largest opcode the specification defines.
     pub const LAST: u8 = 0x0F;
+    /// The first opcode the specification leaves to private records.
+    pub const FIRST_PRIVATE: u8 = 0x80;
 }
 
 /// Opcode and length of a record head (bytes).
@@ -435,10 +438,14 @@ fn inner_records(mut bytes: &[u8], wanted: &[u8]) -> Option<Vec<Kept>> {
         let length = usize::try_from(u64::from_le_bytes(head[1..9].try_into().ok()?)).ok()?;
         let body = bytes.get(HEAD_BYTES as usize..)?.get(..length)?;
         let opcode = head[0];
-        if opcode == 0 || opcode > op::LAST || !fields_fit(opcode, body) {
+        let private = opcode >= op::FIRST_PRIVATE;
+        if opcode == 0 || (opcode > op::LAST && !private) || !fields_fit(opcode, body) {
             return None;
         }
-        if wanted.contains(&opcode) {
+        if opcode == CHANNEL_COPIES_OPCODE && wanted.contains(&op::CHANNEL) {
+            // Inside a checked chunk: the channel copies a rispa writer puts there.
+            out.extend(inner_records(body, &[op::SCHEMA, op::CHANNEL])?);
+        } else if wanted.contains(&opcode) {
             out.extend(kept(parse_record(opcode, body).ok()?));
         }
         bytes = &bytes[HEAD_BYTES as usize + length..];

@@ -5,11 +5,13 @@ use std::io::{Seek, Write};
 use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
+use mcap::write::PrivateRecordOptions;
 use mcap::{Attachment, Compression, WriteOptions};
 use rispa_core::trajectory::{Event, EventKind, Sample, Trajectory};
 use rispa_core::units::{m_to_mm, pa_to_kpa, secs_to_nanos, NANOS_PER_SEC};
 use serde::Serialize;
 
+use crate::copies;
 use crate::error::{Error, Result};
 use crate::foxglove::{Log, LogLevel, SceneUpdate, Timestamp};
 use crate::messages::{Body, Checker, Command, Reference, Sensors, State, StateTopic, Topic};
@@ -36,6 +38,10 @@ pub use crate::output::{partial_path, PARTIAL_SUFFIX};
 /// level 1 keeps writing a large ring's trajectory well under its simulation
 /// budget (level 3, the default, doubled the time of a 1000-SPA file).
 const ZSTD_LEVEL: u32 = 1;
+
+/// The message bytes after which the writer ends a chunk (uncompressed):
+/// the `mcap` crate's own default, which bounds the writer's memory.
+const CHUNK_TARGET_BYTES: u64 = 1 << 20;
 
 /// The MCAP message encoding of every rispa channel.
 const MESSAGE_ENCODING: &str = "json";
@@ -92,6 +98,16 @@ struct Inner<O: Output> {
     channels: [Option<u16>; Topic::ALL.len()],
     sequences: [u32; Topic::ALL.len()],
     metadata_names: BTreeSet<String>,
+    /// The schema and channel records of every channel registered, as
+    /// each later chunk starts with them (see [`crate::copies`]).
+    copies: Vec<u8>,
+    /// The schemas already in `copies`.
+    copied_schemas: BTreeSet<u16>,
+    /// Whether a chunk is open that already holds the copies (or is the
+    /// first): `false` once anything ended the chunk.
+    chunk_has_copies: bool,
+    /// Message bytes in the open chunk.
+    chunk_bytes: u64,
 }
 
 /// The same instant in the two forms a message carries.
@@ -154,6 +170,9 @@ impl<O: Output> TrajectoryWriter<O> {
             .compression(Some(Compression::Zstd))
             .compression_level(ZSTD_LEVEL)
             .use_chunks(true)
+            // Chunks end where this writer ends them (see `CHUNK_TARGET_BYTES`),
+            // so each can start with the channel copies.
+            .chunk_size(None)
             .compression_threads(0)
             .library(format!(
                 "rispa-mcap/{} ({})",
@@ -181,6 +200,10 @@ impl<O: Output> TrajectoryWriter<O> {
                 channels: [None; Topic::ALL.len()],
                 sequences: [0; Topic::ALL.len()],
                 metadata_names: BTreeSet::new(),
+                copies: Vec::new(),
+                copied_schemas: BTreeSet::new(),
+                chunk_has_copies: true,
+                chunk_bytes: 0,
             }),
         };
         writer.inner()?.channel(Topic::Command)?;
@@ -440,6 +463,8 @@ impl<O: Output> TrajectoryWriter<O> {
             data: data.into(),
         };
         let path = inner.path.clone();
+        // The `mcap` writer ends the chunk before an attachment.
+        inner.chunk_ended();
         inner
             .mcap
             .attach(&attachment)
@@ -458,7 +483,7 @@ impl<O: Output> TrajectoryWriter<O> {
     pub fn flush(&mut self) -> Result<()> {
         let inner = self.inner()?;
         let path = inner.path.clone();
-        inner.mcap.flush().map_err(|e| Error::mcap(&path, e))?;
+        inner.end_chunk()?;
         if let Some((file, last)) = inner.sync.as_mut() {
             if last.elapsed() >= std::time::Duration::from_secs(1) {
                 file.sync_data().map_err(|e| Error::io(&path, e))?;
@@ -552,16 +577,69 @@ impl<O: Output> Inner<O> {
             return Ok(id);
         }
         let path = self.path.clone();
+        let schema = schema_bytes(topic);
         let schema_id = self
             .mcap
-            .add_schema(topic.schema_name(), SCHEMA_ENCODING, &schema_bytes(topic))
+            .add_schema(topic.schema_name(), SCHEMA_ENCODING, &schema)
             .map_err(|e| Error::mcap(&path, e))?;
+        let no_metadata = BTreeMap::new();
         let id = self
             .mcap
-            .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &BTreeMap::new())
+            .add_channel(schema_id, topic.name(), MESSAGE_ENCODING, &no_metadata)
             .map_err(|e| Error::mcap(&path, e))?;
+        if self.copied_schemas.insert(schema_id) {
+            copies::put_schema(
+                &mut self.copies,
+                schema_id,
+                topic.schema_name(),
+                SCHEMA_ENCODING,
+                &schema,
+            );
+        }
+        copies::put_channel(
+            &mut self.copies,
+            id,
+            schema_id,
+            topic.name(),
+            MESSAGE_ENCODING,
+            &no_metadata,
+        );
         self.channels[topic.index()] = Some(id);
         Ok(id)
+    }
+
+    /// Ends the open chunk (the next message starts one with the copies)
+    /// and pushes the bytes to the output.
+    fn end_chunk(&mut self) -> Result<()> {
+        self.chunk_ended();
+        let path = self.path.clone();
+        self.mcap.flush().map_err(|e| Error::mcap(path, e))
+    }
+
+    /// Notes that the open chunk was ended.
+    fn chunk_ended(&mut self) {
+        self.chunk_has_copies = false;
+        self.chunk_bytes = 0;
+    }
+
+    /// Starts a chunk with the copies of every channel registered so far,
+    /// when the open chunk (if any) does not hold them.
+    fn open_chunk_with_copies(&mut self) -> Result<()> {
+        if self.chunk_has_copies {
+            return Ok(());
+        }
+        if !self.copies.is_empty() {
+            let path = self.path.clone();
+            self.mcap
+                .write_private_record(
+                    copies::CHANNEL_COPIES_OPCODE,
+                    &self.copies,
+                    PrivateRecordOptions::IncludeInChunks.into(),
+                )
+                .map_err(|e| Error::mcap(path, e))?;
+        }
+        self.chunk_has_copies = true;
+        Ok(())
     }
 
     fn write_body<T: Body>(&mut self, topic: Topic, time_secs: f64, body: &T) -> Result<()> {
@@ -591,6 +669,7 @@ impl<O: Output> Inner<O> {
             topic: topic.name().into(),
             source,
         })?;
+        self.open_chunk_with_copies()?;
         let channel_id = self.channel(topic)?;
         let sequence = self.sequences[topic.index()];
         let header = MessageHeader {
@@ -605,6 +684,10 @@ impl<O: Output> Inner<O> {
             .map_err(|e| Error::mcap(path, e))?;
         self.sequences[topic.index()] = sequence.wrapping_add(1);
         self.last_time_ns = Some(instant.log_time_ns);
+        self.chunk_bytes += data.len() as u64;
+        if self.chunk_bytes >= CHUNK_TARGET_BYTES {
+            self.end_chunk()?;
+        }
         Ok(())
     }
 
@@ -625,6 +708,8 @@ impl<O: Output> Inner<O> {
             metadata: values,
         };
         let path = self.path.clone();
+        // The `mcap` writer ends the chunk before a metadata record.
+        self.chunk_ended();
         self.mcap
             .write_metadata(&metadata)
             .map_err(|e| Error::mcap(path, e))?;
@@ -1175,6 +1260,68 @@ mod tests {
             writer.set_metadata("rispa", &BTreeMap::new()),
             Err(Error::DuplicateMetadata { .. })
         ));
+    }
+
+    /// The inner records' opcodes of each chunk of `bytes`.
+    fn chunk_opcodes(bytes: &[u8]) -> Vec<Vec<u8>> {
+        let mut out = Vec::new();
+        for record in mcap::read::LinearReader::new(bytes).unwrap() {
+            if let mcap::records::Record::Chunk { header, data } = record.unwrap() {
+                let inner = mcap::read::ChunkReader::new(header, &data).unwrap();
+                out.push(inner.map(|r| r.unwrap().opcode()).collect());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_chunk_after_the_first_starts_with_the_channel_copies() {
+        let mut writer =
+            TrajectoryWriter::to_stream(std::io::Cursor::new(Vec::new()), "c.mcap", 0).unwrap();
+        // A flush, metadata and an attachment each end a chunk; so do ~1 MiB of messages.
+        writer
+            .write_command(0.0, &command_kpa(&[1.0, 2.0]))
+            .unwrap();
+        writer.flush().unwrap();
+        let sensors = Sensors {
+            counts: vec![1, 2],
+            occlusion: vec![0.1, 0.2],
+            pressure_kpa: vec![1.0, 2.0],
+            ..Sensors::default()
+        };
+        writer.write_sensors(0.01, &sensors).unwrap();
+        writer.set_metadata("extra", &BTreeMap::new()).unwrap();
+        writer
+            .write_command(0.02, &command_kpa(&[1.0, 2.0]))
+            .unwrap();
+        writer.attach("a.txt", "text/plain", b"a").unwrap();
+        let pressure_kpa = vec![12.345_678_9; 2];
+        for k in 0..40_000 {
+            writer
+                .write_command(0.03 + f64::from(k) * 1e-3, &command_kpa(&pressure_kpa))
+                .unwrap();
+        }
+        let bytes = writer.finish().unwrap().into_inner();
+        let recording = crate::read_bytes("c.mcap", &bytes).unwrap();
+        let chunks = chunk_opcodes(&bytes);
+        assert!(chunks.len() >= 5, "{} chunks", chunks.len());
+        // The first defines the command channel; the one after the flush the sensors channel too.
+        assert_eq!(&chunks[0][..2], &[0x03, 0x04]);
+        assert_eq!(
+            &chunks[1][..4],
+            &[copies::CHANNEL_COPIES_OPCODE, 0x03, 0x04, 0x05]
+        );
+        for chunk in &chunks[1..] {
+            assert_eq!(chunk[0], copies::CHANNEL_COPIES_OPCODE, "{chunk:?}");
+            assert_eq!(
+                chunk
+                    .iter()
+                    .filter(|op| **op == copies::CHANNEL_COPIES_OPCODE)
+                    .count(),
+                1
+            );
+        }
+        assert_eq!(recording.command.len(), 40_002);
     }
 
     #[test]
