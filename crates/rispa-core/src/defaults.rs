@@ -79,9 +79,11 @@ pub const HORIZON_SECS: f64 = 2.0;
 /// at $T$ is $w$ times $Q$, the cost of one second of it on the way.
 pub const TERMINAL_WEIGHT: f64 = 100.0;
 
-/// `replay`: the valve model's time constant the fault monitor compares the
-/// feedback with (s): the twin's 30 ms valve lag.
-pub const FAULT_VALVE_TIME_CONSTANT_SECS: f64 = 0.03;
+/// The valve time constant of a rig that does not say (s): a proportional
+/// valve into a few cm³, the twin's 30 ms. The fault monitor compares the
+/// valve feedback with this lag unless the rig (its TOML's `[valve]`, the
+/// twin's `[valve]`) gives its own.
+pub const VALVE_TIME_CONSTANT_SECS: f64 = 0.03;
 /// `replay`: how far the valve feedback may leave that model (Pa), plus
 /// [`FAULT_TOLERANCE_FRACTION`] of the set-point.
 pub const FAULT_TOLERANCE_PA: f64 = 3_000.0;
@@ -185,11 +187,7 @@ pub const TABLE: &[Entry] = &[
     count("replay", "seed", SEED),
     real("replay", "horizon_secs", HORIZON_SECS),
     real("replay", "terminal_weight", TERMINAL_WEIGHT),
-    real(
-        "replay",
-        "fault_valve_time_constant_secs",
-        FAULT_VALVE_TIME_CONSTANT_SECS,
-    ),
+    real("rig", "valve_time_constant_secs", VALVE_TIME_CONSTANT_SECS),
     real("replay", "fault_tolerance_pa", FAULT_TOLERANCE_PA),
     real(
         "replay",

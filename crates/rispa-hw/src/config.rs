@@ -84,6 +84,7 @@ use crate::drivers::vcnl4010::{ProximityRate, Vcnl4010Settings, VCNL4010_ADDRESS
 use crate::error::{Error, Part, Result};
 use crate::linear::LinearMap;
 use crate::safety::ValveLimits;
+use crate::traits::ValveDynamics;
 
 /// A whole rig: its name, its buses and one [`ChannelConfig`] per SPA.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -106,6 +107,10 @@ pub struct RigConfig {
     /// The valve range that [`SafeRig`](crate::SafeRig) enforces.
     #[serde(default)]
     pub valve_limits: ValveLimitsConfig,
+    /// How the valves follow their set-points (`[valve]`): what the fault
+    /// monitor expects of the feedback.
+    #[serde(default)]
+    pub valve: ValveConfig,
     /// Settings shared by every VCNL4010.
     #[serde(default)]
     pub sensor_settings: SensorSettingsConfig,
@@ -269,6 +274,46 @@ impl Default for ValveLimitsConfig {
         Self {
             min_kpa: -80.0,
             max_kpa: 140.0,
+        }
+    }
+}
+
+/// How the valves follow their set-points (`[valve]`), from the valve's
+/// data sheet or a step test: the fault monitor of every loop that moves
+/// them compares the feedback with this model, so a slower valve than it
+/// says is taken for a leak.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ValveConfig {
+    /// Set-point → pressure time constant (s).
+    pub time_constant_secs: f64,
+    /// Fastest pressure change (kPa/s); 0 for no limit.
+    pub slew_kpa_per_s: f64,
+    /// A separate dump path's time constant (s), when venting does not go
+    /// through the valve; absent: the valve vents (its lag and slew).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vent_time_constant_secs: Option<f64>,
+}
+
+impl Default for ValveConfig {
+    /// [`ValveDynamics::default`]: 30 ms, no slew limit.
+    fn default() -> Self {
+        let valve = ValveDynamics::default();
+        Self {
+            time_constant_secs: valve.time_constant_secs,
+            slew_kpa_per_s: pa_to_kpa(valve.slew_pa_per_s),
+            vent_time_constant_secs: valve.vent_time_constant_secs,
+        }
+    }
+}
+
+impl ValveConfig {
+    /// The dynamics in SI.
+    pub fn dynamics(&self) -> ValveDynamics {
+        ValveDynamics {
+            time_constant_secs: self.time_constant_secs,
+            slew_pa_per_s: kpa_to_pa(self.slew_kpa_per_s),
+            vent_time_constant_secs: self.vent_time_constant_secs,
         }
     }
 }
@@ -1104,6 +1149,9 @@ impl RigConfig {
             ));
         }
         let limits = self.valve_limits()?;
+        if let Some(why) = self.valve.dynamics().refusal("valve") {
+            return Err(Error::config(why));
+        }
         self.sensor_settings
             .to_settings()
             .map_err(|e| Error::config(format!("sensor_settings: {e}")))?;

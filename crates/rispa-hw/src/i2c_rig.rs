@@ -197,6 +197,7 @@ impl<I: I2c, D: DelayNs> I2cChannel<I, D> {
 /// connected until the next select, which saves a write per use.
 pub struct I2cRig<I, D> {
     name: String,
+    valve: crate::traits::ValveDynamics,
     channels: Vec<I2cChannel<I, D>>,
     notes: BusNotes,
     tick: Option<Box<dyn FnMut() -> Result<()> + Send>>,
@@ -617,6 +618,7 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         let (channels, sensor_error) = open_sensors(&mut builder, valves)?;
         let mut rig = Self {
             name: config.name.clone(),
+            valve: config.valve.dynamics(),
             channels,
             notes: buses.notes().clone(),
             tick: None,
@@ -777,6 +779,11 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> Rig for I2cRig<I, D> 
             }
         }
         first_error.map_or(Ok(()), Err)
+    }
+
+    /// The configuration's `[valve]`.
+    fn valve_dynamics(&self) -> crate::traits::ValveDynamics {
+        self.valve
     }
 
     /// Kind `i2c`, the configuration's name.

@@ -72,6 +72,6 @@ pub use mock::{FaultKind, MockConfig, MockRig, ScheduledFault};
 pub use rig::{AnyRig, RigKind, RigSpec};
 pub use safety::{SafeRig, SafetyEvent, SafetyListener, ValveLimits, VentReason};
 pub use traits::{
-    PlantTruth, PressureChannel, RangeSensor, Rig, RigIdentity, RigReading, SpaTruth,
+    PlantTruth, PressureChannel, RangeSensor, Rig, RigIdentity, RigReading, SpaTruth, ValveDynamics,
 };
 pub use twin::TwinConfig;

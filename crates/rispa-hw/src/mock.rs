@@ -964,6 +964,18 @@ impl Rig for MockRig {
         true
     }
 
+    /// The twin's `[valve]` (its nominal lag, slew and dump path; each
+    /// SPA's own lag differs by the `[spread]` and any
+    /// `valve_time_constant_scale`).
+    fn valve_dynamics(&self) -> crate::traits::ValveDynamics {
+        let valve = &self.config.twin.valve;
+        crate::traits::ValveDynamics {
+            time_constant_secs: valve.time_constant_secs,
+            slew_pa_per_s: valve.slew_pa_per_s,
+            vent_time_constant_secs: Some(valve.vent_time_constant_secs),
+        }
+    }
+
     fn truth(&self) -> Option<PlantTruth> {
         let r0 = self.config.twin.plant.lumen_radius_m;
         Some(PlantTruth {

@@ -395,6 +395,10 @@ impl<R: Rig> Rig for SafeRig<R> {
         self.rig.simulated()
     }
 
+    fn valve_dynamics(&self) -> crate::traits::ValveDynamics {
+        self.rig.valve_dynamics()
+    }
+
     fn truth(&self) -> Option<crate::traits::PlantTruth> {
         self.rig.truth()
     }

@@ -31,6 +31,81 @@ pub struct PlantTruth {
     pub spas: Vec<SpaTruth>,
 }
 
+/// How a rig's valves follow their set-points, as the fault monitor expects
+/// them to: a first-order lag, never faster than a slew rate.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ValveDynamics {
+    /// Set-point → pressure time constant (s).
+    pub time_constant_secs: f64,
+    /// Fastest pressure change (Pa/s); 0 for no limit.
+    pub slew_pa_per_s: f64,
+    /// Venting: `None` through the valve itself (its set-point at 0 Pa, its
+    /// lag and slew); `Some(τ)` through a separate dump path that reaches
+    /// 0 Pa with this time constant (s) and no slew limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vent_time_constant_secs: Option<f64>,
+}
+
+impl Default for ValveDynamics {
+    /// [`rispa_core::defaults::VALVE_TIME_CONSTANT_SECS`], no slew limit,
+    /// venting through the valve.
+    fn default() -> Self {
+        Self {
+            time_constant_secs: rispa_core::defaults::VALVE_TIME_CONSTANT_SECS,
+            slew_pa_per_s: 0.0,
+            vent_time_constant_secs: None,
+        }
+    }
+}
+
+impl ValveDynamics {
+    /// The pressure one step of `period_secs` after `pressure_pa` towards `set_point_pa`.
+    pub fn step_pa(&self, pressure_pa: f64, set_point_pa: f64, period_secs: f64) -> f64 {
+        let decay = (-period_secs / self.time_constant_secs).exp();
+        let mut after = set_point_pa + (pressure_pa - set_point_pa) * decay;
+        if self.slew_pa_per_s > 0.0 {
+            let most = self.slew_pa_per_s * period_secs;
+            after = pressure_pa + (after - pressure_pa).clamp(-most, most);
+        }
+        after
+    }
+
+    /// The pressure one step of `period_secs` after `pressure_pa` while venting.
+    pub fn vent_step_pa(&self, pressure_pa: f64, period_secs: f64) -> f64 {
+        match self.vent_time_constant_secs {
+            Some(tau) => pressure_pa * (-period_secs / tau).exp(),
+            None => self.step_pa(pressure_pa, 0.0, period_secs),
+        }
+    }
+
+    /// Why a time constant outside (0, 60] s or a slew rate that is negative
+    /// or not finite is refused, naming `what` (e.g. `valve`); `None` if
+    /// neither is.
+    pub fn refusal(&self, what: &str) -> Option<String> {
+        if !(self.time_constant_secs > 0.0 && self.time_constant_secs <= 60.0) {
+            return Some(format!(
+                "{what} time constant = {} s is not allowed: give 0 < τ ≤ 60 s",
+                self.time_constant_secs
+            ));
+        }
+        if let Some(tau) = self.vent_time_constant_secs {
+            if !(tau > 0.0 && tau <= 60.0) {
+                return Some(format!(
+                    "{what} vent time constant = {tau} s is not allowed: give 0 < τ ≤ 60 s"
+                ));
+            }
+        }
+        if !(self.slew_pa_per_s >= 0.0 && self.slew_pa_per_s.is_finite()) {
+            return Some(format!(
+                "{what} slew = {} Pa/s is not allowed: give ≥ 0 (0 for no limit)",
+                self.slew_pa_per_s
+            ));
+        }
+        None
+    }
+}
+
 /// One proportional valve: a gauge-pressure set-point and its measured feedback.
 pub trait PressureChannel {
     /// Sets the gauge-pressure set-point (Pa).
@@ -113,6 +188,13 @@ pub trait Rig {
         false
     }
 
+    /// How its valves follow their set-points: what the fault monitor of
+    /// every loop that moves them expects of the feedback. A rig that does
+    /// not know says [`ValveDynamics::default`].
+    fn valve_dynamics(&self) -> ValveDynamics {
+        ValveDynamics::default()
+    }
+
     /// The simulated ground truth after the last read, for a simulated rig; `None` for hardware.
     fn truth(&self) -> Option<PlantTruth> {
         None
@@ -186,6 +268,9 @@ macro_rules! forward_rig {
             fn simulated(&self) -> bool {
                 (**self).simulated()
             }
+            fn valve_dynamics(&self) -> ValveDynamics {
+                (**self).valve_dynamics()
+            }
             fn truth(&self) -> Option<PlantTruth> {
                 (**self).truth()
             }
@@ -218,5 +303,70 @@ pub(crate) fn check_one_per_channel(n_channels: usize, pressures_pa: &[f64]) -> 
             expected: n_channels,
             got: pressures_pa.len(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ValveDynamics;
+
+    #[test]
+    fn a_valve_lags_slews_and_vents_as_its_dynamics_say() {
+        let valve = ValveDynamics {
+            time_constant_secs: 0.2,
+            slew_pa_per_s: 1e5,
+            vent_time_constant_secs: Some(0.05),
+        };
+        // Far from the set-point the slew binds: 5 kPa per 50 ms.
+        assert!((valve.step_pa(0.0, 140e3, 0.05) - 5e3).abs() < 1e-9);
+        assert!((valve.step_pa(0.0, -80e3, 0.05) + 5e3).abs() < 1e-9);
+        // Near it the lag does: e^(-1/4) of the gap is left.
+        let near = valve.step_pa(99e3, 100e3, 0.05);
+        assert!(
+            (near - (100e3 - 1e3 * (-0.25f64).exp())).abs() < 1e-6,
+            "{near}"
+        );
+        // Without a slew limit a big step is the lag alone.
+        let free = ValveDynamics {
+            slew_pa_per_s: 0.0,
+            ..valve
+        };
+        assert!((free.step_pa(0.0, 100e3, 0.2) - 100e3 * (1.0 - (-1.0f64).exp())).abs() < 1e-6);
+        // A dump path vents without the slew; without one the valve vents.
+        assert!((valve.vent_step_pa(100e3, 0.05) - 100e3 * (-1.0f64).exp()).abs() < 1e-6);
+        let through_valve = ValveDynamics {
+            vent_time_constant_secs: None,
+            ..valve
+        };
+        assert!((through_valve.vent_step_pa(100e3, 0.05) - 95e3).abs() < 1e-9);
+        assert!(valve.refusal("valve").is_none());
+        for bad in [
+            ValveDynamics {
+                time_constant_secs: 0.0,
+                ..valve
+            },
+            ValveDynamics {
+                time_constant_secs: f64::NAN,
+                ..valve
+            },
+            ValveDynamics {
+                slew_pa_per_s: -1.0,
+                ..valve
+            },
+            ValveDynamics {
+                slew_pa_per_s: f64::INFINITY,
+                ..valve
+            },
+            ValveDynamics {
+                vent_time_constant_secs: Some(0.0),
+                ..valve
+            },
+        ] {
+            let why = bad.refusal("valve").unwrap();
+            assert!(
+                why.starts_with("valve ") && why.contains("not allowed"),
+                "{why}"
+            );
+        }
     }
 }

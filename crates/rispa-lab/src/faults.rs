@@ -2,7 +2,9 @@
 //! calibration staircase and the closed loop.
 //!
 //! - **Valves** (`ValveMonitor`): each channel's feedback is compared with a
-//!   first-order model of its set-points; a disagreement beyond
+//!   model of its set-points: the rig's [`ValveDynamics`] (a first-order lag
+//!   and a slew limit, from the rig's own configuration), unless
+//!   [`FaultSettings::valve`] overrides them; a disagreement beyond
 //!   [`FaultSettings::tolerance_pa`] plus [`FaultSettings::tolerance_fraction`]
 //!   of the expected pressure for [`FaultSettings::ticks`] ticks in a row is a
 //!   stuck valve (the feedback does not follow) or a leak (it falls short).
@@ -17,13 +19,17 @@ use serde::{Deserialize, Serialize};
 
 use rispa_core::defaults;
 use rispa_core::units::pa_to_kpa;
+use rispa_hw::ValveDynamics;
+
+use crate::error::{Error, Result};
 
 /// When a valve counts as faulty.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FaultSettings {
-    /// Valve time constant of the model of the expected feedback (s).
-    pub valve_time_constant_secs: f64,
+    /// The valve model of the expected feedback; `None`: the rig's own
+    /// ([`rispa_hw::Rig::valve_dynamics`]).
+    pub valve: Option<ValveDynamics>,
     /// Allowed disagreement: this much (Pa) …
     pub tolerance_pa: f64,
     /// … plus this fraction of the expected pressure.
@@ -34,6 +40,29 @@ pub struct FaultSettings {
 }
 
 impl FaultSettings {
+    /// The valve model a monitor uses on a rig whose valves are
+    /// `rig_valve`, or why these settings are refused.
+    ///
+    /// # Errors
+    /// [`Error::Options`] for a bad valve model, a negative tolerance or a
+    /// persistence that is not a positive time.
+    pub fn valve_model(&self, rig_valve: ValveDynamics) -> Result<ValveDynamics> {
+        let valve = self.valve.unwrap_or(rig_valve);
+        if let Some(why) = valve.refusal("the fault monitor's valve") {
+            return Err(Error::Options(why));
+        }
+        if !(self.tolerance_pa >= 0.0
+            && self.tolerance_fraction >= 0.0
+            && self.persist_secs > 0.0
+            && self.persist_secs.is_finite())
+        {
+            return Err(Error::Options(
+                "fault settings: tolerances ≥ 0, a persistence > 0 s".into(),
+            ));
+        }
+        Ok(valve)
+    }
+
     /// Consecutive ticks outside the tolerance that make a fault at loop period `period_secs`.
     pub fn ticks(&self, period_secs: f64) -> u32 {
         let ticks = (self.persist_secs / period_secs - 1e-9).ceil();
@@ -46,10 +75,10 @@ impl FaultSettings {
 }
 
 impl Default for FaultSettings {
-    /// 30 ms valves; 3 kPa + 5 %; for 250 ms (5 ticks at 20 Hz, 25 at 100 Hz).
+    /// The rig's valves; 3 kPa + 5 %; for 250 ms (5 ticks at 20 Hz, 25 at 100 Hz).
     fn default() -> Self {
         Self {
-            valve_time_constant_secs: defaults::FAULT_VALVE_TIME_CONSTANT_SECS,
+            valve: None,
             tolerance_pa: defaults::FAULT_TOLERANCE_PA,
             tolerance_fraction: defaults::FAULT_TOLERANCE_FRACTION,
             persist_secs: defaults::FAULT_PERSIST_SECS,
@@ -61,15 +90,24 @@ impl Default for FaultSettings {
 pub(crate) struct ValveMonitor {
     settings: FaultSettings,
     ticks: u32,
-    decay: f64,
+    valve: ValveDynamics,
+    period_secs: f64,
     expected_pa: Option<Vec<f64>>,
     outside: Vec<u32>,
 }
 
 impl ValveMonitor {
-    pub(crate) fn new(settings: &FaultSettings, period_secs: f64, n: usize) -> Self {
+    /// A monitor of `n` valves read every `period_secs`, modelled as
+    /// `valve` (see [`FaultSettings::valve_model`]).
+    pub(crate) fn new(
+        settings: &FaultSettings,
+        valve: ValveDynamics,
+        period_secs: f64,
+        n: usize,
+    ) -> Self {
         Self {
-            decay: (-period_secs / settings.valve_time_constant_secs).exp(),
+            valve,
+            period_secs,
             ticks: settings.ticks(period_secs),
             settings: settings.clone(),
             expected_pa: None,
@@ -104,11 +142,20 @@ impl ValveMonitor {
         None
     }
 
+    /// The rig vented now, and stays vented until the next reading.
+    pub(crate) fn vented(&mut self) {
+        if let Some(expected) = self.expected_pa.as_mut() {
+            for e in expected.iter_mut() {
+                *e = self.valve.vent_step_pa(*e, self.period_secs);
+            }
+        }
+    }
+
     /// The set-points sent now, held until the next reading.
     pub(crate) fn commanded(&mut self, pressure_pa: &[f64]) {
         if let Some(expected) = self.expected_pa.as_mut() {
             for (e, &c) in expected.iter_mut().zip(pressure_pa) {
-                *e = c + (*e - c) * self.decay;
+                *e = self.valve.step_pa(*e, c, self.period_secs);
             }
         }
     }
@@ -257,10 +304,11 @@ mod tests {
     #[test]
     fn a_valve_that_does_not_follow_is_found_after_its_ticks() {
         let settings = FaultSettings::default();
-        let mut monitor = ValveMonitor::new(&settings, 0.05, 2);
+        let valve = ValveDynamics::default();
+        let mut monitor = ValveMonitor::new(&settings, valve, 0.05, 2);
         assert_eq!(monitor.ticks(), 5);
-        assert_eq!(ValveMonitor::new(&settings, 0.01, 2).ticks(), 25);
-        assert_eq!(ValveMonitor::new(&settings, 1.0, 2).ticks(), 1);
+        assert_eq!(ValveMonitor::new(&settings, valve, 0.01, 2).ticks(), 25);
+        assert_eq!(ValveMonitor::new(&settings, valve, 1.0, 2).ticks(), 1);
         assert!(monitor.observe(&[-20e3, -20e3]).is_none());
         for tick in 0..monitor.ticks() {
             monitor.commanded(&[50e3, 50e3]);

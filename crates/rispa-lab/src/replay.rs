@@ -435,17 +435,7 @@ fn validate<R: Rig>(
             )));
         }
     }
-    let f = &options.faults;
-    if !(f.valve_time_constant_secs > 0.0
-        && f.tolerance_pa >= 0.0
-        && f.tolerance_fraction >= 0.0
-        && f.persist_secs > 0.0
-        && f.persist_secs.is_finite())
-    {
-        return Err(Error::Options(
-            "fault settings: valve time constant > 0, tolerances ≥ 0, a persistence > 0 s".into(),
-        ));
-    }
+    options.faults.valve_model(rig.valve_dynamics())?;
     if let ControlMode::ClosedLoop(_) = &options.passes.control {
         if calibration.is_none() {
             return Err(Error::Options("closed loop needs a calibration of this rig (`calibration` = cal.json from rispa calibrate): the sensors' counts must be turned into occlusion".into()));
@@ -705,12 +695,13 @@ pub fn replay<R: Rig>(
     };
     let start_message = prepared.start_message(&identity);
     let n = plan.n_spas;
+    let valve = options.faults.valve_model(rig.valve_dynamics())?;
     let mut run = Run {
         rig,
         recorder,
         stop,
         clock: LoopClock::start(options.pacing, 1.0 / plan.rate_hz),
-        monitor: ValveMonitor::new(&options.faults, 1.0 / plan.rate_hz, n),
+        monitor: ValveMonitor::new(&options.faults, valve, 1.0 / plan.rate_hz, n),
         consistency: ConsistencyMonitor::new(&options.consistency, 1.0 / plan.rate_hz, n),
         last_counts: vec![0; n],
         answering: vec![true; n],
@@ -1081,7 +1072,7 @@ impl<R: Rig> Run<'_, R> {
                 Ok(reading) => reading,
                 Err(fault) => return Ok(Some(End::Fault(fault))),
             };
-            self.monitor.commanded(&vented);
+            self.monitor.vented();
             self.recorder.drain(time)?;
             self.record(time, repeat, Phase::Rest, None, &reading, &vented)?;
         }

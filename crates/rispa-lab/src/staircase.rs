@@ -399,11 +399,12 @@ pub fn calibrate<R: Rig>(
     let (per_step, sample_tick) = options.ticks_per_step();
     let mut clock = LoopClock::start(options.pacing, 1.0 / options.rate_hz);
     rig.rearm();
+    let valve = options.faults.valve_model(rig.valve_dynamics())?;
     let mut staircase = Staircase {
         rig,
         options,
         recorder,
-        monitor: ValveMonitor::new(&options.faults, 1.0 / options.rate_hz, n),
+        monitor: ValveMonitor::new(&options.faults, valve, 1.0 / options.rate_hz, n),
         last_counts: vec![0; n],
         points: Vec::with_capacity(levels_pa.len()),
     };
@@ -472,6 +473,7 @@ pub fn calibrate<R: Rig>(
 fn check_calibration<R: Rig>(rig: &SafeRig<R>, options: &CalibrationOptions) -> Result<Vec<f64>> {
     let levels_pa = options.levels_pa()?;
     options.pacing.check_rig(rig.simulated())?;
+    options.faults.valve_model(rig.valve_dynamics())?;
     if rig.truth().is_none() {
         return Err(Error::Options(format!(
             "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_analysis::calibration::fit",

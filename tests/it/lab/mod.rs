@@ -6,3 +6,4 @@ mod faults;
 mod identify;
 pub mod replay;
 mod sim_rig;
+mod slow_valve;

@@ -1283,6 +1283,11 @@ impl Rig for SimRig {
         true
     }
 
+    /// The configuration's `[valve]`, as on the real rig.
+    fn valve_dynamics(&self) -> crate::traits::ValveDynamics {
+        self.rig.valve_dynamics()
+    }
+
     fn truth(&self) -> Option<PlantTruth> {
         lock(&self.world).truth()
     }

@@ -80,6 +80,44 @@ fn both_examples_parse_and_round_trip() {
 }
 
 #[test]
+fn the_valve_table_gives_the_rig_its_dynamics_and_refuses_bad_ones() {
+    use rispa_hw::{Rig, ValveDynamics};
+    let config = RigConfig::from_toml_str(&one(0)).unwrap();
+    assert_eq!(config.valve.dynamics(), ValveDynamics::default());
+    let slow = format!(
+        "{}\n[valve]\ntime_constant_secs = 0.2\nslew_kpa_per_s = 100.0\n",
+        one(0)
+    );
+    let config = RigConfig::from_toml_str(&slow).unwrap();
+    let dynamics = ValveDynamics {
+        time_constant_secs: 0.2,
+        slew_pa_per_s: 1e5,
+        vent_time_constant_secs: None,
+    };
+    assert_eq!(config.valve.dynamics(), dynamics);
+    let (rig, _) = rispa_hw::sim_bus::SimRig::open(
+        &config,
+        rispa_hw::MockConfig::paper(1, 0),
+        &Default::default(),
+        &Default::default(),
+    )
+    .unwrap();
+    assert_eq!(rig.valve_dynamics(), dynamics);
+    for (table, word) in [
+        ("time_constant_secs = 0.0", "time constant"),
+        ("slew_kpa_per_s = -5.0", "slew"),
+        ("vent_time_constant_secs = 100.0", "vent time constant"),
+    ] {
+        let text = format!("{}\n[valve]\n{table}\n", one(0));
+        let err = RigConfig::from_toml_str(&text).unwrap_err().to_string();
+        assert!(
+            err.contains(word) && err.contains("not allowed") && !err.contains('\n'),
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn defaults_fill_the_optional_tables() {
     let config = RigConfig::from_toml_str(&one(0)).unwrap();
     assert_eq!(config.sensor_settings, SensorSettingsConfig::default());
