@@ -369,6 +369,7 @@ class IdentifyResult(_Result):
     spas: Tuple[SpaIdentification, ...]
     fixed: Tuple[FixedParameter, ...]
     params: dict[str, Any]
+    warnings: Tuple[str, ...]
     path: Optional[str]
 
 

@@ -96,6 +96,15 @@ impl rispa_core::choice::Choice for InputSignal {
 
 rispa_core::choice_traits!(InputSignal);
 
+/// A plateau at or above this occlusion rests on the contact at the centre
+/// and is left out of the linear map (it stays in the nonlinear one).
+pub const CONTACT_OCCLUSION: f64 = 0.98;
+
+/// A linear map whose RMS residual at its plateaus exceeds this (occlusion)
+/// is a poor fit, and the report warns: the twin's and the paper's sensors
+/// scatter by well under 1 % once averaged over a plateau's window.
+pub const POOR_LINEAR_RMS: f64 = 0.02;
+
 /// How to identify.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IdentifyOptions {
@@ -198,6 +207,10 @@ pub struct IdentifyReport {
     pub fixed: Vec<FixedParameter>,
     /// The parameter file's content.
     pub params: ParamOverrides,
+    /// What the fits leave in doubt, one line each: a linear map above
+    /// [`POOR_LINEAR_RMS`], a model that predicts the held-out data worse
+    /// than the default one.
+    pub warnings: Vec<String>,
     /// Where it was written, if it was.
     pub path: Option<PathBuf>,
 }
@@ -716,6 +729,7 @@ pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<I
         )?);
     }
     let fixed = fixed_parameters(&default_spa, &spas, &segments);
+    let warnings = spas.iter().flat_map(fit_warnings).collect();
     let params = param_overrides(&spas);
     // The file must build into a valid ring, as generate --params will.
     params.build(n, 0)?;
@@ -732,8 +746,29 @@ pub fn identify(recordings: &[Recording], options: &IdentifyOptions) -> Result<I
         spas,
         fixed,
         params,
+        warnings,
         path: None,
     })
+}
+
+/// The warnings of one SPA's fits (see [`IdentifyReport::warnings`]).
+fn fit_warnings(s: &SpaIdentification) -> Vec<String> {
+    let mut out = Vec::new();
+    if s.linear_rms > POOR_LINEAR_RMS {
+        out.push(format!(
+            "SPA {}: the linear map misses its plateaus by {:.1} % RMS (more than {:.0} %): the static map is not linear there; check the calibration or use the nonlinear map",
+            s.spa,
+            100.0 * s.linear_rms,
+            100.0 * POOR_LINEAR_RMS
+        ));
+    }
+    if s.fit_percent < s.default_fit_percent {
+        out.push(format!(
+            "SPA {}: the identified model predicts the validation data worse than the default one ({:.1} % against {:.1} %): more or longer recordings may help",
+            s.spa, s.fit_percent, s.default_fit_percent
+        ));
+    }
+    out
 }
 
 /// Checks identify's options.
@@ -789,7 +824,70 @@ fn gather_segments(recordings: &[Recording]) -> Result<(&Recording, usize, Vec<S
         }
         segments.extend(segments_of(recording, n)?);
     }
+    check_one_rig_each_once(recordings)?;
     Ok((first, n, segments))
+}
+
+/// The rig a recording was made on (its `rispa` record's `rig`), if it says.
+fn recorded_rig(recording: &Recording) -> Option<rispa_core::identity::RigIdentity> {
+    let text = recording
+        .metadata
+        .get(rispa_mcap::RISPA_METADATA)?
+        .get("rig")?;
+    serde_json::from_str(text).ok()
+}
+
+/// What makes two recordings the same run: the start, the rig, the span
+/// and the counts of their messages.
+fn run_key(recording: &Recording) -> (u64, Option<String>, Option<u64>, Option<u64>, usize, usize) {
+    (
+        recording.start_time_ns,
+        recording
+            .metadata
+            .get(rispa_mcap::RISPA_METADATA)
+            .and_then(|m| m.get("rig"))
+            .cloned(),
+        recording.message_start_time_ns,
+        recording.message_end_time_ns,
+        recording.command.len(),
+        recording.sensors.len(),
+    )
+}
+
+/// Refuses recordings of different rigs (as replay refuses another rig's
+/// calibration) and one run given twice, e.g. as a copy under another name
+/// (`rispa_ops` also refuses the same file twice by its identity): the fits
+/// would count its samples twice and shrink every standard error.
+///
+/// # Errors
+/// [`Error::Identify`] naming the two recordings.
+fn check_one_rig_each_once(recordings: &[Recording]) -> Result<()> {
+    let mut first_rig: Option<(&Recording, rispa_core::identity::RigIdentity)> = None;
+    for (k, recording) in recordings.iter().enumerate() {
+        let name = recording.path.display();
+        if let Some(rig) = recorded_rig(recording) {
+            match &first_rig {
+                Some((other, other_rig)) if *other_rig != rig => {
+                    return Err(bad(format!(
+                        "{name} was recorded on the {rig} but {} on the {other_rig}: give recordings of one rig",
+                        other.path.display()
+                    )));
+                }
+                Some(_) => {}
+                None => first_rig = Some((recording, rig)),
+            }
+        }
+        if let Some(other) = recordings[..k]
+            .iter()
+            .find(|other| run_key(other) == run_key(recording))
+        {
+            return Err(bad(format!(
+                "{name} is the same run as {}: give each recording once, or its samples count twice and every standard error shrinks by √2",
+                other.path.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The segments to validate on and what they are: the held-out repeats, or
@@ -984,10 +1082,20 @@ fn linear_plateaus(
     i: usize,
     options: &IdentifyOptions,
 ) -> Result<Vec<Plateau>> {
-    let mut linear: Vec<Plateau> = points
+    let above: Vec<Plateau> = points
         .iter()
         .copied()
         .filter(|p| p.pressure_pa >= options.linear_min_pressure_pa - 1.0)
+        .collect();
+    // A plateau pressed against the centre sits on the contact, not on the
+    // spring: it would pull the gain down (a weaker SPA's by ~9 %).
+    let at_contact = above
+        .iter()
+        .filter(|p| p.occlusion >= CONTACT_OCCLUSION)
+        .count();
+    let mut linear: Vec<Plateau> = above
+        .into_iter()
+        .filter(|p| p.occlusion < CONTACT_OCCLUSION)
         .collect();
     let distinct = {
         let mut levels: Vec<f64> = linear.iter().map(|p| p.pressure_pa).collect();
@@ -996,8 +1104,12 @@ fn linear_plateaus(
         levels.len()
     };
     if distinct < options.min_linear_plateaus {
+        let contact = match at_contact {
+            0 => String::new(),
+            n => format!(" ({n} more at the contact, occlusion ≥ {CONTACT_OCCLUSION}, left out)"),
+        };
         return Err(bad(format!(
-            "SPA {i}: {distinct} distinct plateaus (commands held ≥ {} s) at or above {:.0} kPa; the linear static map needs at least {} (a calibration staircase from rispa calibrate, e.g. --step-kpa 20, gives 8)",
+            "SPA {i}: {distinct} distinct plateaus (commands held ≥ {} s) at or above {:.0} kPa{contact}; the linear static map needs at least {} (a calibration staircase from rispa calibrate, e.g. --step-kpa 20, gives 8)",
             options.plateau_secs,
             pa_to_kpa(options.linear_min_pressure_pa),
             options.min_linear_plateaus
@@ -1150,6 +1262,53 @@ impl IdentifyReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_poor_linear_map_and_a_worse_prediction_are_warned_of() {
+        let estimate = |value| Estimate {
+            value,
+            std_error: 0.0,
+        };
+        let good = SpaIdentification {
+            spa: 2,
+            linear_plateaus: 8,
+            static_gain_per_kpa: estimate(0.005),
+            rest_occlusion: estimate(0.3),
+            linear_rms: POOR_LINEAR_RMS * 0.5,
+            nonlinear_map: MapPoints {
+                pressure_kpa: Vec::new(),
+                occlusion: Vec::new(),
+            },
+            time_constant_secs: estimate(0.9),
+            valve_time_constant_secs: None,
+            dynamic_samples: 100,
+            stiffness_n_per_m: 785.0,
+            damping_n_s_per_m: 707.0,
+            rest_displacement_m: 0.01,
+            fit_percent: 90.0,
+            fit_percent_linear: 85.0,
+            default_fit_percent: 80.0,
+        };
+        assert!(fit_warnings(&good).is_empty());
+        let poor = SpaIdentification {
+            linear_rms: POOR_LINEAR_RMS * 1.5,
+            ..good.clone()
+        };
+        let warned = fit_warnings(&poor);
+        assert_eq!(warned.len(), 1);
+        assert!(
+            warned[0].starts_with("SPA 2: the linear map misses its plateaus by 3.0 % RMS"),
+            "{}",
+            warned[0]
+        );
+        let worse = SpaIdentification {
+            fit_percent: 70.0,
+            ..good
+        };
+        let warned = fit_warnings(&worse);
+        assert_eq!(warned.len(), 1);
+        assert!(warned[0].contains("70.0 % against 80.0 %"), "{}", warned[0]);
+    }
 
     #[test]
     fn the_input_choice_has_a_sound_table() {

@@ -51,7 +51,7 @@ use rispa_core::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
 use rispa_core::identity::RigIdentity;
 use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
 use rispa_hw::safety::{SafeRig, VentReason};
-use rispa_hw::traits::{Rig, RigReading};
+use rispa_hw::traits::{Rig, RigReading, ValveDynamics};
 
 use crate::error::{Error, Result};
 use crate::faults::{
@@ -469,6 +469,8 @@ struct Prepared<'a> {
     /// The model with the calibrated maps (when given): hold pressures and
     /// the closed loop's consistency check.
     model: RingModel,
+    /// The valve model of the fault monitor (the rig's, or the options').
+    valve: ValveDynamics,
 }
 
 /// Validates, designs the closed loop, and works out the start and hold
@@ -546,6 +548,7 @@ fn prepare<'a, R: Rig>(
         rest_ticks: (options.passes.rest_secs * plan.rate_hz).round() as u64,
         settle_ticks: (options.passes.settle_secs * plan.rate_hz).round() as u64,
         model,
+        valve: options.faults.valve_model(rig.valve_dynamics())?,
     })
 }
 
@@ -575,7 +578,11 @@ impl Prepared<'_> {
         if let Some(c) = &self.controller {
             provenance.detail_json("closed_loop_design", c.design())?;
         }
-        provenance.detail_json("fault_detection", &options.faults)?;
+        let faults = FaultSettings {
+            valve: Some(self.valve),
+            ..options.faults.clone()
+        };
+        provenance.detail_json("fault_detection", &faults)?;
         provenance.detail(
             "occlusion_source",
             match self.calibration {
@@ -695,7 +702,7 @@ pub fn replay<R: Rig>(
     };
     let start_message = prepared.start_message(&identity);
     let n = plan.n_spas;
-    let valve = options.faults.valve_model(rig.valve_dynamics())?;
+    let valve = prepared.valve;
     let mut run = Run {
         rig,
         recorder,

@@ -501,9 +501,10 @@ fn open_staircase<R: Rig>(
     identity: &rispa_core::identity::RigIdentity,
     options: &CalibrationOptions,
 ) -> Result<Option<Recorder>> {
+    let valve = options.faults.valve_model(rig.valve_dynamics())?;
     let queue = listen(rig);
     match recording {
-        Some(path) => match start_staircase(path, identity, options, queue) {
+        Some(path) => match start_staircase(path, identity, options, valve, queue) {
             Ok(recorder) => Ok(Some(recorder)),
             Err(e) => {
                 rig.set_listener(None);
@@ -538,12 +539,18 @@ fn start_staircase(
     path: &Path,
     identity: &rispa_core::identity::RigIdentity,
     options: &CalibrationOptions,
+    valve: rispa_hw::ValveDynamics,
     queue: crate::record::SafetyQueue,
 ) -> Result<Recorder> {
     let mut provenance =
         Provenance::new("calibrate", options.invocation.clone(), identity.n_channels);
     provenance.rate_hz = Some(options.rate_hz);
     provenance.detail_json("rig", identity)?;
+    let faults = FaultSettings {
+        valve: Some(valve),
+        ..options.faults.clone()
+    };
+    provenance.detail_json("fault_detection", &faults)?;
     provenance.detail(
         "occlusion_source",
         "/rispa/sensors occlusion: the nominal sensor law (the calibration is fitted after the staircase: apply the attached calibration.json)",

@@ -420,14 +420,15 @@ pub fn analyze<'py>(
 ///     ``spas`` (per SPA ``static_gain_per_kpa``, ``rest_occlusion``,
 ///     ``time_constant_secs``, ``valve_time_constant_secs`` as value and
 ///     standard error, ``nonlinear_map``, ``fit_percent`` …), ``fixed``
-///     (what the data cannot give, and why), ``params`` (the file's content)
-///     and ``path``.
+///     (what the data cannot give, and why), ``params`` (the file's content),
+///     ``warnings`` (a poor linear map, a model that predicts worse than the
+///     default) and ``path``.
 ///
 /// Raises
 /// ------
 /// InvalidInputError
-///     Recordings without sensors or commands, of different SPA counts, a
-///     staircase too short to fit, bad options.
+///     Recordings without sensors or commands, of different SPA counts or
+///     rigs, one run given twice, a staircase too short to fit, bad options.
 /// MissingFileError
 ///     A recording that does not exist.
 #[pyfunction]

@@ -200,6 +200,32 @@ fn bad_inputs_are_refused_in_one_line_each() {
         "2 distinct plateaus (commands held ≥ 4 s) at or above -10 kPa; the linear static map needs at least 3",
     );
     one_line(&run(Vec::new()), "no recordings given");
+    // The same recording twice, by its path or as a copy: its samples would
+    // count twice and every standard error would shrink by √2.
+    let copy = dir.path().join("copy.staircase.mcap");
+    std::fs::copy(&staircase, &copy).unwrap();
+    for (twice, needle) in [
+        (staircase.clone(), "give one file twice"),
+        (copy, "is the same run as"),
+    ] {
+        one_line(&run(vec![staircase.clone(), twice]), needle);
+    }
+    // Another draw of the twin (seed 4, not 3) is another rig.
+    let other = Calibrate {
+        output: dir.path().join("other.json"),
+        rig: RigSpec::mock(MockConfig::paper(5, SEED + 1)),
+        options: CalibrationOptions {
+            step_pa: 40e3,
+            ..CalibrationOptions::default()
+        },
+    }
+    .run(&mut library())
+    .unwrap()
+    .staircase_path;
+    one_line(
+        &run(vec![staircase.clone(), other]),
+        "was recorded on the mock rig 'mock' (seed=4) with 5 channels but",
+    );
     // The output may not overwrite a recording.
     let err = Identify {
         recordings: vec![staircase.clone()],
@@ -218,5 +244,41 @@ fn bad_inputs_are_refused_in_one_line_each() {
     one_line(
         &identify(&[recording], &options).unwrap_err(),
         "window inside the plateau",
+    );
+}
+
+/// One SPA 20 % weaker reaches the centre on the staircase's top plateaus:
+/// those rest on the contact, not on the spring, and leave the linear fit,
+/// so its gain comes out right (with them it came out ~9 % low).
+#[test]
+fn plateaus_at_the_contact_leave_the_linear_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let twin =
+        TwinConfig::from_toml_str("[[spa_override]]\nindex = 0\nstiffness_scale = 0.8\n").unwrap();
+    let (_, staircase) = calibrate(dir.path(), &twin);
+    let report = Identify {
+        recordings: vec![staircase],
+        output: None,
+        options: IdentifyOptions::default(),
+    }
+    .run(&mut Context::new(Invocation::library()))
+    .unwrap();
+    let truth = MockRig::new(MockConfig::paper(5, SEED).with_twin(twin)).unwrap();
+    let weak = &report.spas[0];
+    let top = weak
+        .nonlinear_map
+        .occlusion
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    assert!(
+        top >= rispa_analysis::identify::CONTACT_OCCLUSION,
+        "never at the contact: {top}"
+    );
+    let gain = weak.static_gain_per_kpa;
+    let true_gain = truth.spa_twin(0).unwrap().static_gain_per_pa * 1e3;
+    assert!(
+        (gain.value - true_gain).abs() < 0.03 * true_gain,
+        "gain {gain:?} against the truth {true_gain}"
     );
 }

@@ -109,6 +109,12 @@ fn a_slow_valve_calibrates_replays_and_is_identified_without_a_false_fault() {
         replay(dir.path(), &trajectory, &cal, &[]),
         Status::Completed
     );
+    // The recording says which valve model the monitor used.
+    let recorded = rispa_mcap::read(dir.path().join("run.mcap")).unwrap();
+    let faults: FaultSettings =
+        serde_json::from_str(&recorded.metadata["rispa"]["fault_detection"]).unwrap();
+    let rig = MockRig::new(config(&[])).unwrap();
+    assert_eq!(faults.valve, Some(rispa_hw::Rig::valve_dynamics(&rig)));
     let identified = Identify {
         recordings: vec![
             calibrated.staircase_path.clone(),

@@ -76,6 +76,9 @@ fn table(report: &IdentifyReport) -> String {
     for f in &report.fixed {
         text += &format!("  fixed: {} = {} ({})\n", f.name, f.value, f.reason);
     }
+    for warning in &report.warnings {
+        text += &format!("  warning: {warning}\n");
+    }
     if let Some(path) = &report.path {
         text += &format!(
             "wrote {} (rispa generate ... --params {})\n",
