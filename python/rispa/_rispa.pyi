@@ -1921,6 +1921,7 @@ def calibrate(
     rig: Optional[MockRig] = None,
     seed: int = 0,
     speed: Union[str, float, None] = None,
+    direction: str = "up",
 ) -> dict[str, Any]:
     """Runs the paper's calibration staircase on the mock rig and writes the fits.
 
@@ -1935,6 +1936,11 @@ def calibrate(
         Seed of the default rig (ignored when ``rig`` is given).
     speed : "max"
         As fast as possible; real time (1) is refused from Python.
+    direction : "up", "down" or "both"
+        Which way the staircase runs: up from −80 kPa (the paper's), down
+        from 140 kPa (the branch trajectories approach their holds on), or up
+        and down again (the map through the middle of the hysteresis, its
+        width as each SPA's ``hysteresis``).
 
     Returns
     -------
@@ -2003,14 +2009,15 @@ def identify(
         ``spas`` (per SPA ``static_gain_per_kpa``, ``rest_occlusion``,
         ``time_constant_secs``, ``valve_time_constant_secs`` as value and
         standard error, ``nonlinear_map``, ``fit_percent`` …), ``fixed``
-        (what the data cannot give, and why), ``params`` (the file's content)
-        and ``path``.
+        (what the data cannot give, and why), ``params`` (the file's content),
+        ``warnings`` (a poor linear map, a model that predicts worse than the
+        default) and ``path``.
 
     Raises
     ------
     InvalidInputError
-        Recordings without sensors or commands, of different SPA counts, a
-        staircase too short to fit, bad options.
+        Recordings without sensors or commands, of different SPA counts or
+        rigs, one run given twice, a staircase too short to fit, bad options.
     MissingFileError
         A recording that does not exist.
     """

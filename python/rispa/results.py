@@ -153,6 +153,7 @@ class StaircaseSettings(_Result):
     step_secs: float
     sample_at_secs: float
     rate_hz: float
+    direction: str = "up"
     recording: Optional[str] = None
 
 
@@ -165,6 +166,7 @@ class SpaCalibration(_Result):
     rms_residual: float
     interpolation_rms: float
     occlusion_range: Tuple[float, float]
+    hysteresis: Optional[float] = None
 
 
 @dataclass(frozen=True)
@@ -189,6 +191,7 @@ class StaircasePoint(_Result):
     feedback_kpa: Tuple[float, ...]
     counts: Tuple[Optional[int], ...]
     reference_occlusion: Tuple[float, ...]
+    falling: bool = False
 
 
 @dataclass(frozen=True)

@@ -116,3 +116,25 @@ def test_identify(rig_files: dict[str, Path]) -> None:
     python = rispa.identify([d / "py-cal.staircase.mcap"]).to_dict()
     report.pop("recordings"), python.pop("recordings")
     assert report == python
+
+
+def test_a_staircase_both_ways_from_each_front_end(tmp_path: Path) -> None:
+    # The paper's 5 kPa staircase both ways is 89 steps; 40 kPa steps keep it short.
+    cli("calibrate", "--rig", "mock", "--seed", "2", "--speed", "max", "--step-kpa", "40", "--direction", "both", "-o", str(tmp_path / "cli.json"))
+    a = json.loads((tmp_path / "cli.json").read_text())
+    assert a["staircase"]["direction"] == "both"
+    assert [p.get("falling", False) for p in a["points"]] == [False] * 6 + [True] * 5
+    assert all(spa["hysteresis"] > 0 for spa in a["spas"])
+    python = rispa.calibrate(tmp_path / "py.json", seed=2, speed="max", direction="down")
+    assert python.staircase.direction == "down" and python.points[0].pressure_kpa == 140.0
+    assert all(p.falling for p in python.points)
+    for bad in ("sideways", 3):
+        with pytest.raises(rispa.InvalidInputError, match="direction"):
+            rispa.calibrate(tmp_path / "bad.json", seed=2, speed="max", direction=bad)
+    result = subprocess.run(
+        [str(rispa_cli()), "calibrate", "--rig", "mock", "--direction", "sideways", "-o", str(tmp_path / "bad.json")],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2 and "up" in result.stderr and "both" in result.stderr, result.stderr
+    assert not (tmp_path / "bad.json").exists()

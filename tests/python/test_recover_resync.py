@@ -139,10 +139,16 @@ def test_the_readme_form_restores_a_damaged_partial_into_its_own_name(tmp_path):
     assert set(intact) <= set(kept) <= set(range(4 * PER_CHUNK)), (damaged, how)
     assert kept == sorted(set(kept))
     if set(kept) != set(range(4 * PER_CHUNK)):
-        # What was skipped is said in seconds from the start, not in nanoseconds.
-        assert "skipped" in result.stdout and " s" in result.stdout, result.stdout
         assert str(START_NS) not in result.stdout
-        assert (tmp_path / "X.mcap.damaged").exists()
+        if damaged == 3 and how == "length" and "skipped" not in result.stdout:
+            # The last chunk's length run past the end looks like a cut end:
+            # nothing after it to resynchronise on, so only the end was lost.
+            assert "reading stopped at: the file ends inside a record" in result.stdout, result.stdout
+            assert not (tmp_path / "X.mcap.damaged").exists()
+        else:
+            # What was skipped is said in seconds from the start, not in nanoseconds.
+            assert "skipped" in result.stdout and " s" in result.stdout, result.stdout
+            assert (tmp_path / "X.mcap.damaged").exists()
     assert not partial.exists()
 
 

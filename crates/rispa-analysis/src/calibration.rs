@@ -79,6 +79,64 @@ pub struct StaircasePoint {
     pub counts: Vec<Option<u32>>,
     /// The reference occlusion per SPA at the sample.
     pub reference_occlusion: Vec<f64>,
+    /// Whether the step came down from a higher one (the falling branch of
+    /// a `down` or `both` staircase).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub falling: bool,
+}
+
+/// Which way the calibration staircase runs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StaircaseDirection {
+    /// From the lowest pressure up (the paper's).
+    #[default]
+    Up,
+    /// From the highest pressure down: the branch that LQR trajectories
+    /// approach their hold pressures on.
+    Down,
+    /// Up, then down again: both branches, the map through their middle and
+    /// the width of the hysteresis between them.
+    Both,
+}
+
+impl rispa_core::choice::Choice for StaircaseDirection {
+    const WHAT: &'static str = "direction";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            StaircaseDirection::Up,
+            "up",
+            "from the lowest pressure up (the paper's)",
+        ),
+        (
+            StaircaseDirection::Down,
+            "down",
+            "from the highest pressure down (the branch trajectories approach their holds on)",
+        ),
+        (
+            StaircaseDirection::Both,
+            "both",
+            "up, then down: the map through the middle of the hysteresis, and its width",
+        ),
+    ];
+}
+
+rispa_core::choice_traits!(StaircaseDirection);
+
+impl StaircaseDirection {
+    /// The staircase's levels in run order from the rising `levels` (each
+    /// step is a falling one where the second value is `true`).
+    pub fn order<T: Copy>(self, levels: &[T]) -> Vec<(T, bool)> {
+        match self {
+            Self::Up => levels.iter().map(|&l| (l, false)).collect(),
+            Self::Down => levels.iter().rev().map(|&l| (l, true)).collect(),
+            Self::Both => {
+                let up = levels.iter().map(|&l| (l, false));
+                let down = levels.iter().rev().skip(1).map(|&l| (l, true));
+                up.chain(down).collect()
+            }
+        }
+    }
 }
 
 /// How one sensor's counts become occlusion.
@@ -129,6 +187,11 @@ pub struct SpaCalibration {
     pub interpolation_rms: f64,
     /// Occlusion at the lowest and highest step (what the valve range can hold).
     pub occlusion_range: (f64, f64),
+    /// Of a staircase run both ways: the widest gap between its falling and
+    /// its rising branch at one pressure (occlusion); the map runs through
+    /// their middle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hysteresis: Option<f64>,
 }
 
 /// The staircase settings as stored (kPa, s, Hz).
@@ -146,6 +209,9 @@ pub struct StaircaseSettings {
     pub sample_at_secs: f64,
     /// Loop rate (Hz).
     pub rate_hz: f64,
+    /// Which way it ran (absent in files before it could run down: up).
+    #[serde(default)]
+    pub direction: StaircaseDirection,
     /// The 20 Hz recording of the staircase, if one was written (file name, next to the JSON).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recording: Option<String>,
@@ -162,6 +228,7 @@ impl StaircaseSettings {
             step_secs: defaults::STAIRCASE_STEP_SECS,
             sample_at_secs: defaults::STAIRCASE_SAMPLE_AT_SECS,
             rate_hz: defaults::RATE_HZ,
+            direction: StaircaseDirection::Up,
             recording: None,
         }
     }
@@ -268,7 +335,59 @@ fn fit_spa(i: usize, levels_kpa: &[f64], occlusion: &[f64]) -> Result<SpaCalibra
             map.occlusion(kpa_to_pa(levels_kpa[0])),
             map.occlusion(kpa_to_pa(levels_kpa[levels_kpa.len() - 1])),
         ),
+        hysteresis: None,
     })
+}
+
+/// SPA `i`'s map from the points of a staircase run `direction`: the
+/// rising branch, the falling one, or (both) the middle of the two with the
+/// widest gap between them.
+fn fit_spa_branches(
+    i: usize,
+    points: &[StaircasePoint],
+    direction: StaircaseDirection,
+) -> Result<SpaCalibration> {
+    // Each branch in rising pressure: (kPa, occlusion).
+    let branch = |falling: bool| -> Vec<(f64, f64)> {
+        let mut out: Vec<(f64, f64)> = points
+            .iter()
+            .filter(|p| p.falling == falling)
+            .map(|p| (p.pressure_kpa, p.reference_occlusion[i]))
+            .collect();
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    };
+    let (rising, falling) = (branch(false), branch(true));
+    let (middle, hysteresis) = match direction {
+        StaircaseDirection::Up => (rising, None),
+        StaircaseDirection::Down => (falling, None),
+        StaircaseDirection::Both => {
+            let mut widest: f64 = 0.0;
+            let middle = rising
+                .iter()
+                .map(
+                    |&(p, up)| match falling.iter().find(|(q, _)| (q - p).abs() < 1e-6) {
+                        Some(&(_, down)) => {
+                            widest = widest.max((down - up).abs());
+                            (p, 0.5 * (up + down))
+                        }
+                        None => (p, up),
+                    },
+                )
+                .collect();
+            (middle, Some(widest))
+        }
+    };
+    let (levels_kpa, occlusion): (Vec<f64>, Vec<f64>) = middle.into_iter().unzip();
+    if levels_kpa.len() < 2 {
+        return Err(Error::Calibration(format!(
+            "SPA {i}: {} staircase points on its branch; at least 2 are needed",
+            levels_kpa.len()
+        )));
+    }
+    let mut spa = fit_spa(i, &levels_kpa, &occlusion)?;
+    spa.hysteresis = hysteresis;
+    Ok(spa)
 }
 
 /// For a fixed offset, least squares of q = s·u − d0 with u = 1/√(n − b); returns (s, d0, sse).
@@ -517,8 +636,18 @@ pub fn fit(
                 "staircase point {k}: expected {n} values per list (one per channel)"
             )));
         }
-        if k > 0 && point.pressure_kpa <= points[k - 1].pressure_kpa {
-            return Err(bad(format!("staircase point {k}: pressures must increase")));
+        if k > 0 {
+            let previous = &points[k - 1];
+            let in_order = if point.falling {
+                point.pressure_kpa < previous.pressure_kpa
+            } else {
+                point.pressure_kpa > previous.pressure_kpa
+            };
+            if !in_order || (previous.falling && !point.falling) {
+                return Err(bad(format!(
+                    "staircase point {k}: pressures must rise (then, marked falling, fall)"
+                )));
+            }
         }
         if point.reference_occlusion.iter().any(|o| !o.is_finite())
             || !point.pressure_kpa.is_finite()
@@ -527,12 +656,10 @@ pub fn fit(
         }
     }
     let lumen_radius_mm = m_to_mm(lumen_radius_m);
-    let levels_kpa: Vec<f64> = points.iter().map(|p| p.pressure_kpa).collect();
     let mut spas = Vec::with_capacity(n);
     let mut sensors = Vec::with_capacity(n);
     for i in 0..n {
-        let occlusion: Vec<f64> = points.iter().map(|p| p.reference_occlusion[i]).collect();
-        spas.push(fit_spa(i, &levels_kpa, &occlusion)?);
+        spas.push(fit_spa_branches(i, &points, staircase.direction)?);
         let (counts, reference): (Vec<f64>, Vec<f64>) = points
             .iter()
             .filter_map(|p| p.counts[i].map(|c| (f64::from(c), p.reference_occlusion[i])))
@@ -942,6 +1069,7 @@ mod tests {
                         .map(|o| Some((1800.0 + 2.5e6 / (5.5 + o * 25.0).powi(2)).round() as u32))
                         .collect(),
                     reference_occlusion: occlusion.to_vec(),
+                    falling: false,
                 }
             })
             .collect()
@@ -1153,10 +1281,22 @@ mod tests {
             points[3].pressure_kpa = repeated_kpa;
             let message = refusal(points);
             assert!(
-                message.contains("staircase point 3: pressures must increase"),
+                message.contains("staircase point 3: pressures must rise"),
                 "{message}"
             );
         }
+        // A falling branch must fall, and nothing rises after it.
+        let mut points = staircase_points(5);
+        points[3].falling = true;
+        points[3].pressure_kpa = -25.0;
+        points[4].falling = true;
+        points[4].pressure_kpa = -15.0;
+        assert!(refusal(points)
+            .contains("staircase point 4: pressures must rise (then, marked falling, fall)"));
+        let mut points = staircase_points(5);
+        points[3].falling = true;
+        points[3].pressure_kpa = -25.0;
+        assert!(refusal(points).contains("staircase point 4"));
     }
 
     #[test]

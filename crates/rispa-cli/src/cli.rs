@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
+use rispa_analysis::calibration::StaircaseDirection;
 use rispa_analysis::identify::InputSignal;
 use rispa_core::choice::Choice;
 use rispa_core::controller::ControllerKind;
@@ -324,6 +325,10 @@ pub struct CalibrateArgs {
     /// Sample time inside each step (s): in its second half (the SPA has settled), before it ends.
     #[arg(long, default_value_t = defaults::STAIRCASE_SAMPLE_AT_SECS, allow_negative_numbers = true)]
     pub sample_at_secs: f64,
+    /// Which way the staircase runs: up (the paper's), down (the branch trajectories approach
+    /// their holds on), or both (the map through the middle of the hysteresis, and its width).
+    #[arg(long, value_parser = choice::<StaircaseDirection>(), default_value_t = StaircaseDirection::Up)]
+    pub direction: StaircaseDirection,
 }
 
 #[derive(Debug, Args)]

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use rispa_analysis::calibration::{
-    fit, Calibration, ReferenceSource, StaircasePoint, StaircaseSettings,
+    fit, Calibration, ReferenceSource, StaircaseDirection, StaircasePoint, StaircaseSettings,
 };
 use rispa_core::defaults;
 use rispa_core::trajectory::EventKind;
@@ -42,6 +42,8 @@ pub struct CalibrationOptions {
     pub invocation: Invocation,
     /// When a valve counts as faulty (as in a replay).
     pub faults: FaultSettings,
+    /// Up (the paper's), down, or both ways.
+    pub direction: StaircaseDirection,
 }
 
 impl Default for CalibrationOptions {
@@ -58,6 +60,7 @@ impl Default for CalibrationOptions {
             pacing: Pacing::RealTime,
             invocation: Invocation::library(),
             faults: FaultSettings::default(),
+            direction: StaircaseDirection::Up,
         }
     }
 }
@@ -126,9 +129,13 @@ impl CalibrationOptions {
                 self.sample_at_secs, self.step_secs
             ));
         }
-        let count = ((self.pressure_max_pa - self.pressure_min_pa) / self.step_pa + 1e-9).floor()
+        let levels = ((self.pressure_max_pa - self.pressure_min_pa) / self.step_pa + 1e-9).floor()
             as usize
             + 1;
+        let count = match self.direction {
+            StaircaseDirection::Both => 2 * levels - 1,
+            StaircaseDirection::Up | StaircaseDirection::Down => levels,
+        };
         if !(2..=STEPS_MAX).contains(&count) {
             return bad(format!(
                 "calibration staircase: {count} steps; give between 2 and {STEPS_MAX}"
@@ -149,9 +156,18 @@ impl CalibrationOptions {
                 rispa_core::error::compact(self.step_secs),
             ));
         }
-        Ok((0..count)
+        Ok((0..levels)
             .map(|k| self.pressure_min_pa + k as f64 * self.step_pa)
             .collect())
+    }
+
+    /// Each step's pressure (Pa) in the order the staircase runs them, and
+    /// whether it comes down from a higher one.
+    ///
+    /// # Errors
+    /// As [`CalibrationOptions::levels_pa`].
+    pub fn steps_pa(&self) -> Result<Vec<(f64, bool)>> {
+        Ok(self.direction.order(&self.levels_pa()?))
     }
 
     /// The staircase as a calibration file stores it (kPa, s, Hz).
@@ -163,6 +179,7 @@ impl CalibrationOptions {
             step_secs: self.step_secs,
             sample_at_secs: self.sample_at_secs,
             rate_hz: self.rate_hz,
+            direction: self.direction,
             recording: None,
         }
     }
@@ -214,19 +231,19 @@ impl<R: Rig> Staircase<'_, R> {
     fn run(
         &mut self,
         clock: &mut LoopClock,
-        levels_pa: &[f64],
+        steps_pa: &[(f64, bool)],
         ticks: (u64, u64),
         stop: &StopRequest,
         mut progress: Option<&mut dyn FnMut(u64, u64)>,
     ) -> Result<Option<Stop>> {
         let (per_step, sample_tick) = ticks;
-        let total = per_step * levels_pa.len() as u64;
+        let total = per_step * steps_pa.len() as u64;
         for g in 0..total {
             let Some(time_secs) = clock.wait(stop) else {
                 return Ok(stop.requested().map(Stop::Signal));
             };
-            let level_pa = levels_pa[(g / per_step) as usize];
-            if let Some(end) = self.tick(time_secs, level_pa, g % per_step == sample_tick)? {
+            let step = steps_pa[(g / per_step) as usize];
+            if let Some(end) = self.tick(time_secs, step, g % per_step == sample_tick)? {
                 return Ok(Some(end));
             }
             if let Some(progress) = progress.as_mut() {
@@ -252,8 +269,14 @@ impl<R: Rig> Staircase<'_, R> {
         }))
     }
 
-    /// One tick at `level_pa`: read and check, sample if `sample`, command, record.
-    fn tick(&mut self, time_secs: f64, level_pa: f64, sample: bool) -> Result<Option<Stop>> {
+    /// One tick at the step `(level_pa, falling)`: read and check, sample
+    /// if `sample`, command, record.
+    fn tick(
+        &mut self,
+        time_secs: f64,
+        (level_pa, falling): (f64, bool),
+        sample: bool,
+    ) -> Result<Option<Stop>> {
         let n = self.rig.n_channels();
         let reading = match self.rig.read_all() {
             Ok(reading) => reading,
@@ -294,6 +317,7 @@ impl<R: Rig> Staircase<'_, R> {
                 feedback_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                 counts: reading.counts.clone(),
                 reference_occlusion: reference,
+                falling,
             });
         }
         self.rig.command_all(&vec![level_pa; n])?;
@@ -392,7 +416,7 @@ pub fn calibrate<R: Rig>(
     recording: Option<&Path>,
     progress: Option<&mut dyn FnMut(u64, u64)>,
 ) -> Result<CalibrationRun> {
-    let levels_pa = check_calibration(rig, options)?;
+    let steps_pa = check_calibration(rig, options)?;
     let n = rig.n_channels();
     let identity = rig.identity();
     let recorder = open_staircase(rig, recording, &identity, options)?;
@@ -406,11 +430,11 @@ pub fn calibrate<R: Rig>(
         recorder,
         monitor: ValveMonitor::new(&options.faults, valve, 1.0 / options.rate_hz, n),
         last_counts: vec![0; n],
-        points: Vec::with_capacity(levels_pa.len()),
+        points: Vec::with_capacity(steps_pa.len()),
     };
     let outcome = staircase.run(
         &mut clock,
-        &levels_pa,
+        &steps_pa,
         (per_step, sample_tick),
         stop,
         progress,
@@ -470,8 +494,11 @@ pub fn calibrate<R: Rig>(
 ///
 /// # Errors
 /// As [`calibrate`]'s, before any valve moves.
-fn check_calibration<R: Rig>(rig: &SafeRig<R>, options: &CalibrationOptions) -> Result<Vec<f64>> {
-    let levels_pa = options.levels_pa()?;
+fn check_calibration<R: Rig>(
+    rig: &SafeRig<R>,
+    options: &CalibrationOptions,
+) -> Result<Vec<(f64, bool)>> {
+    let steps_pa = options.steps_pa()?;
     options.pacing.check_rig(rig.simulated())?;
     options.faults.valve_model(rig.valve_dynamics())?;
     if rig.truth().is_none() {
@@ -481,13 +508,13 @@ fn check_calibration<R: Rig>(rig: &SafeRig<R>, options: &CalibrationOptions) -> 
         )));
     }
     let n = rig.n_channels();
-    for &level in &levels_pa {
+    for &(level, _) in &steps_pa {
         rig.check(&vec![level; n]).or_else(|e| match e {
             rispa_hw::Error::Vented { .. } => Ok(()),
             other => Err(other),
         })?;
     }
-    Ok(levels_pa)
+    Ok(steps_pa)
 }
 
 /// Listens to `rig`'s safety events and, if `recording` is given, creates the

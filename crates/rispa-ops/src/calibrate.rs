@@ -152,7 +152,7 @@ impl Step for Calibrate {
             ..self.options.clone()
         };
         let files = CalibrationFiles::check(&self.output, &self.rig)?;
-        let steps = options.levels_pa()?.len();
+        let steps = options.steps_pa()?.len();
         let mut rig = self.rig.open(1.0 / options.rate_hz)?;
         let stop = context.stop.clone();
         let mut progress = |done: u64, total: u64| {

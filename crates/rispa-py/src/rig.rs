@@ -306,6 +306,11 @@ pub fn replay<'py>(
 ///     Seed of the default rig (ignored when ``rig`` is given).
 /// speed : "max"
 ///     As fast as possible; real time (1) is refused from Python.
+/// direction : "up", "down" or "both"
+///     Which way the staircase runs: up from −80 kPa (the paper's), down
+///     from 140 kPa (the branch trajectories approach their holds on), or up
+///     and down again (the map through the middle of the hysteresis, its
+///     width as each SPA's ``hysteresis``).
 ///
 /// Returns
 /// -------
@@ -316,15 +321,24 @@ pub fn replay<'py>(
 ///     residuals), ``points``, ``rig`` …; plus ``path`` and ``staircase_path``.
 ///     ``to_dict()`` gives the file's JSON form with those two keys.
 #[pyfunction]
-#[pyo3(signature = (output_path, *, rig = None, seed = 0, speed = None))]
+#[pyo3(
+    signature = (output_path, *, rig = None, seed = 0, speed = None, direction = None),
+    text_signature = "(output_path, *, rig=None, seed=0, speed=None, direction='up')"
+)]
 pub fn calibrate<'py>(
     py: Python<'py>,
     output_path: &Bound<'py, PyAny>,
     rig: Option<PyRef<'py, MockRig>>,
     seed: i64,
     speed: Option<&Bound<'py, PyAny>>,
+    direction: Option<&Bound<'py, PyAny>>,
 ) -> Result<Bound<'py, PyAny>> {
     let output: PathBuf = path_arg("output_path", output_path)?;
+    let direction = crate::convert::choice(
+        "direction",
+        direction,
+        rispa_analysis::calibration::StaircaseDirection::Up,
+    )?;
     let request = Calibrate {
         output,
         rig: rig_spec(
@@ -333,7 +347,10 @@ pub fn calibrate<'py>(
             seed,
             pacing_arg(speed)?,
         )?,
-        options: CalibrationOptions::default(),
+        options: CalibrationOptions {
+            direction,
+            ..CalibrationOptions::default()
+        },
     };
     let mut context = Context::new(Invocation::python("rispa.calibrate"));
     let report = py.detach(|| guarded(|| Ok(request.run(&mut context)?)))?;

@@ -282,3 +282,75 @@ fn plateaus_at_the_contact_leave_the_linear_fit() {
         "gain {gain:?} against the truth {true_gain}"
     );
 }
+
+/// The staircase run down, and both ways: the twin's hysteresis (2 kPa of
+/// friction in its spring) shows as a falling branch above the rising one;
+/// `both` keeps both branches' points, fits the map through their middle and
+/// says how wide the loop is.
+#[test]
+fn a_staircase_runs_up_down_or_both_ways() {
+    use rispa_analysis::calibration::StaircaseDirection;
+    let dir = tempfile::tempdir().unwrap();
+    let run = |direction: StaircaseDirection| {
+        Calibrate {
+            output: dir.path().join(format!("{direction}.json")),
+            rig: rig(&TwinConfig::default()),
+            options: CalibrationOptions {
+                step_pa: 20e3,
+                direction,
+                ..CalibrationOptions::default()
+            },
+        }
+        .run(&mut Context::new(Invocation::library()))
+        .unwrap()
+        .calibration
+        .unwrap()
+    };
+    let (up, down, both) = (
+        run(StaircaseDirection::Up),
+        run(StaircaseDirection::Down),
+        run(StaircaseDirection::Both),
+    );
+    // −80 … 140 kPa in 20 kPa steps: 12 levels; both ways 23 steps.
+    assert_eq!(
+        (up.points.len(), down.points.len(), both.points.len()),
+        (12, 12, 23)
+    );
+    assert!(up.points.iter().all(|p| !p.falling) && down.points.iter().all(|p| p.falling));
+    assert_eq!(both.points.iter().filter(|p| p.falling).count(), 11);
+    assert_eq!(down.points[0].pressure_kpa, 140.0);
+    assert_eq!(both.staircase.direction, StaircaseDirection::Both);
+    let at_rest = |c: &rispa_analysis::calibration::Calibration| -> Vec<f64> {
+        let maps = c.static_map().unwrap();
+        (0..5)
+            .map(|i| maps.calibrated(i).unwrap().occlusion(0.0))
+            .collect()
+    };
+    let (up_rest, down_rest, both_rest) = (at_rest(&up), at_rest(&down), at_rest(&both));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let gap = mean(&down_rest) - mean(&up_rest);
+    assert!(
+        gap > 0.002,
+        "falling − rising at 0 kPa: {gap} ({down_rest:?} / {up_rest:?})"
+    );
+    let middle = mean(&both_rest) - mean(&up_rest);
+    assert!(
+        middle > 0.25 * gap && middle < 0.75 * gap,
+        "{middle} of {gap}"
+    );
+    for spa in &both.spas {
+        let width = spa.hysteresis.unwrap();
+        assert!(width > gap && width < 0.1, "{width}");
+    }
+    assert!(up.spas.iter().all(|s| s.hysteresis.is_none()));
+    // The file keeps the direction and the branches; an old file (no
+    // direction, no falling flags) still reads as up.
+    let text = std::fs::read_to_string(dir.path().join("both.json")).unwrap();
+    let again: rispa_analysis::calibration::Calibration = serde_json::from_str(&text).unwrap();
+    assert_eq!(again, both);
+    let old = std::fs::read_to_string(dir.path().join("up.json")).unwrap();
+    assert!(
+        !old.contains("falling") && old.contains("\"direction\": \"up\""),
+        "{old}"
+    );
+}

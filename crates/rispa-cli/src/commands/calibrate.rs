@@ -18,6 +18,7 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
             step_pa: kpa_to_pa(args.step_kpa),
             step_secs: args.step_secs,
             sample_at_secs: args.sample_at_secs,
+            direction: args.direction,
             ..CalibrationOptions::default()
         },
     };
