@@ -344,6 +344,7 @@ class SpaIdentification(_Result):
 
     spa: int
     linear_plateaus: int
+    falling_plateaus: int
     static_gain_per_kpa: Estimate
     rest_occlusion: Estimate
     linear_rms: float

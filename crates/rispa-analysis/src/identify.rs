@@ -30,11 +30,19 @@
 //!   minimising the output error on the samples whose measured occlusion lies
 //!   in the linear region.
 //!
-//! Both fits use Levenberg–Marquardt ([`levenberg_marquardt`]); standard
-//! errors come from the Jacobian at the optimum,
-//! $\mathrm{cov} = \hat\sigma^2 (J^\top J)^{-1}$ with
-//! $\hat\sigma^2 = \mathrm{SSE}/(N - p)$ (white residuals assumed: with drift
-//! or creep in the data they are optimistic).
+//! Both fits use Levenberg–Marquardt ([`levenberg_marquardt`]). The valve
+//! fit simulates the valve's slew limit when the recording says its rig has
+//! one (its `fault_detection` record). Standard errors are the sandwich
+//! $\mathrm{var}\,\hat\theta = S/(J^\top J)^2$ with $S$ the Newey–West
+//! long-run variance of the scores $j_t r_t$: an output error is correlated
+//! over each step's settling, and the white-residual formula left only
+//! 13–17 % of the true time constants within 2 SE. The linear map's errors
+//! are least squares' over its plateaus.
+//! `tests/it/lab/coverage.rs` checks on known twins that the truth lies
+//! within 2 SE in ~95 % of cases — given plateaus from both branches of the
+//! hysteresis (`calibrate --direction both`); from a rising staircase alone
+//! the rest occlusion is biased by the spring's friction, and the report
+//! warns.
 //!
 //! **Fixed, and why** ([`FixedParameter`]): the mass (the data cannot see
 //! it), and the area (a pressure-driven SPA shows only $g/k$: the static gain
@@ -165,6 +173,9 @@ pub struct SpaIdentification {
     pub spa: usize,
     /// Plateaus in the linear region (those the linear map is fitted to).
     pub linear_plateaus: usize,
+    /// Of those, the ones approached from a higher pressure: with none (or
+    /// only those) the spring's hysteresis biases the rest occlusion.
+    pub falling_plateaus: usize,
     /// Static gain $G$ of the linear map (occlusion per kPa).
     pub static_gain_per_kpa: Estimate,
     /// Occlusion of the linear map at 0 kPa.
@@ -219,6 +230,8 @@ pub struct IdentifyReport {
 #[derive(Debug, Clone)]
 struct Segment {
     period_secs: f64,
+    /// The valve's slew limit the recording's rig reported (Pa/s; 0: none).
+    slew_pa_per_s: f64,
     holdout: bool,
     /// Per tick, per SPA (Pa).
     command_pa: Vec<Vec<f64>>,
@@ -241,6 +254,7 @@ fn segments_of(recording: &Recording, n: usize) -> Result<Vec<Segment>> {
         repeats.push(0);
     }
     let holdout_possible = repeats.len() >= 2;
+    let slew_pa_per_s = recorded_slew_pa_per_s(recording);
     let mut out = Vec::new();
     for (k, &repeat) in repeats.iter().enumerate() {
         let of = |r: Option<u32>| !has_repeats || r == Some(repeat);
@@ -262,9 +276,29 @@ fn segments_of(recording: &Recording, n: usize) -> Result<Vec<Segment>> {
         }
         let period_ns = fixed_period_ns(&times, &name, repeat)?;
         segment.period_secs = rispa_core::units::nanos_to_secs(period_ns);
+        segment.slew_pa_per_s = slew_pa_per_s;
         out.push(segment);
     }
     Ok(out)
+}
+
+/// The valve slew limit of the rig `recording` was made on (Pa/s), as its
+/// fault monitor modelled it (`fault_detection.valve` of its `rispa`
+/// record); 0 (no limit) for a recording that does not say.
+fn recorded_slew_pa_per_s(recording: &Recording) -> f64 {
+    recording
+        .metadata
+        .get(rispa_mcap::RISPA_METADATA)
+        .and_then(|m| m.get("fault_detection"))
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(text).ok())
+        .and_then(|v| v["valve"]["slew_pa_per_s"].as_f64())
+        .filter(|slew| slew.is_finite() && *slew > 0.0)
+        .unwrap_or(0.0)
+}
+
+/// One step of the valve: the lag towards `target`, at most `slew_pa_per_s` (0: no limit).
+fn valve_step(p: f64, target: f64, tau: f64, dt: f64, slew_pa_per_s: f64) -> f64 {
+    rispa_core::valve::slewed_lag(p, target, tau, slew_pa_per_s, dt)
 }
 
 /// The calibration attached to `recording` (named `name`), if it has one for
@@ -330,6 +364,7 @@ fn paired_ticks(
     let mut j = 0;
     let mut segment = Segment {
         period_secs: 0.0,
+        slew_pa_per_s: 0.0,
         holdout,
         command_pa: Vec::new(),
         feedback_pa: Vec::new(),
@@ -399,6 +434,8 @@ fn fixed_period_ns(times: &[u64], name: &str, repeat: u32) -> Result<u64> {
 struct Plateau {
     pressure_pa: f64,
     occlusion: f64,
+    /// Whether its command came down from a higher one.
+    falling: bool,
 }
 
 /// The plateaus of SPA `i` in `segment`.
@@ -432,6 +469,7 @@ fn plateaus(segment: &Segment, i: usize, options: &IdentifyOptions, out: &mut Ve
                         }
                     },
                     occlusion: values.iter().sum::<f64>() / values.len() as f64,
+                    falling: start > 0 && commands[start - 1][i] > level,
                 });
             }
         }
@@ -491,6 +529,16 @@ fn simulate(segment: &Segment, i: usize, tau: f64, valve_tau: Option<f64>) -> Ve
     z.push(state);
     for k in 0..len - 1 {
         match valve_tau {
+            Some(tv) if segment.slew_pa_per_s > 0.0 => {
+                // The slew-limited valve, and the state through a first-order
+                // hold of its pressure over the tick.
+                let c = segment.command_pa[k][i];
+                let next = valve_step(p, c, tv, dt, segment.slew_pa_per_s);
+                let b = (-dt / tau).exp();
+                let slope = (next - p) / dt;
+                state = next - slope * tau + (state - p + slope * tau) * b;
+                p = next;
+            }
             Some(tv) => {
                 let c = segment.command_pa[k][i];
                 let (a, b) = ((-dt / tv).exp(), (-dt / tau).exp());
@@ -587,11 +635,12 @@ impl ValveProblem<'_> {
         for segment in &self.segments {
             let mut p = segment.feedback_pa[0][self.spa];
             for k in 1..segment.command_pa.len() {
-                p = lag(
+                p = valve_step(
                     p,
                     segment.command_pa[k - 1][self.spa],
                     tau,
                     segment.period_secs,
+                    segment.slew_pa_per_s,
                 );
                 // In kPa, so that the residuals are of order one.
                 r.push(pa_to_kpa(p - segment.feedback_pa[k][self.spa]));
@@ -636,13 +685,50 @@ where
         .jacobian()
         .ok_or_else(|| bad(format!("{what}: no Jacobian")))?;
     let jtj: f64 = j.iter().map(|v| v * v).sum();
-    let sigma2 = residuals.norm_squared() / (n - 1) as f64;
     let se = if jtj > 0.0 {
-        (sigma2 / jtj).sqrt()
+        (long_run_score_variance(j.as_slice(), residuals.as_slice()) * n as f64 / (n - 1) as f64)
+            .sqrt()
+            / jtj
     } else {
         f64::INFINITY
     };
     Ok((x, se, n))
+}
+
+/// The longest lag (samples) the long-run variance sums over.
+const MAX_HAC_LAG: usize = 400;
+
+/// The long-run variance of the scores $g_t = j_t r_t$ of a one-parameter
+/// least-squares fit (Newey–West, Bartlett weights): the middle of the
+/// sandwich $\mathrm{var}\,\hat\theta = S / (J^\top J)^2$, which holds when
+/// the residuals are correlated in time — an output error always is, over
+/// the settling of each step. The bandwidth is where the residuals'
+/// autocorrelation first falls below 0.05 (at least the Newey–West rule
+/// $4 (N/100)^{2/9}$, at most [`MAX_HAC_LAG`] and a quarter of the samples);
+/// with white residuals it is $\hat\sigma^2 J^\top J$, the textbook value.
+fn long_run_score_variance(j: &[f64], r: &[f64]) -> f64 {
+    let n = r.len();
+    let g: Vec<f64> = j.iter().zip(r).map(|(j, r)| j * r).collect();
+    let r0: f64 = r.iter().map(|v| v * v).sum();
+    let rule = (4.0 * (n as f64 / 100.0).powf(2.0 / 9.0)).ceil() as usize;
+    let cap = MAX_HAC_LAG.min(n / 4).max(1);
+    let mut bandwidth = cap;
+    if r0 > 0.0 {
+        for lag in 1..=cap {
+            let rl: f64 = r[lag..].iter().zip(r).map(|(a, b)| a * b).sum();
+            if rl / r0 < 0.05 {
+                bandwidth = lag.max(rule).min(cap);
+                break;
+            }
+        }
+    }
+    let mut s: f64 = g.iter().map(|v| v * v).sum();
+    for lag in 1..=bandwidth {
+        let weight = 1.0 - lag as f64 / (bandwidth + 1) as f64;
+        let gl: f64 = g[lag..].iter().zip(&g).map(|(a, b)| a * b).sum();
+        s += 2.0 * weight * gl;
+    }
+    s.max(0.0)
 }
 
 /// MATLAB `compare`'s fit: $100(1 - \lVert y - \hat y\rVert/\lVert y - \bar y\rVert)$.
@@ -760,6 +846,17 @@ fn fit_warnings(s: &SpaIdentification) -> Vec<String> {
             s.spa,
             100.0 * s.linear_rms,
             100.0 * POOR_LINEAR_RMS
+        ));
+    }
+    if s.falling_plateaus == 0 || s.falling_plateaus == s.linear_plateaus {
+        let from = if s.falling_plateaus == 0 {
+            "below"
+        } else {
+            "above"
+        };
+        out.push(format!(
+            "SPA {}: every plateau of the linear map was approached from {from}: the spring's hysteresis shifts its rest occlusion beyond the standard error; add a staircase both ways (rispa calibrate --direction both)",
+            s.spa
         ));
     }
     if s.fit_percent < s.default_fit_percent {
@@ -1006,6 +1103,7 @@ fn identify_spa(
     Ok(SpaIdentification {
         spa: i,
         linear_plateaus: linear.len(),
+        falling_plateaus: linear.iter().filter(|p| p.falling).count(),
         static_gain_per_kpa: Estimate {
             value: gain_per_kpa,
             std_error: se_gain,
@@ -1272,6 +1370,7 @@ mod tests {
         let good = SpaIdentification {
             spa: 2,
             linear_plateaus: 8,
+            falling_plateaus: 4,
             static_gain_per_kpa: estimate(0.005),
             rest_occlusion: estimate(0.3),
             linear_rms: POOR_LINEAR_RMS * 0.5,
@@ -1303,11 +1402,20 @@ mod tests {
         );
         let worse = SpaIdentification {
             fit_percent: 70.0,
-            ..good
+            ..good.clone()
         };
         let warned = fit_warnings(&worse);
         assert_eq!(warned.len(), 1);
         assert!(warned[0].contains("70.0 % against 80.0 %"), "{}", warned[0]);
+        for falling_plateaus in [0, 8] {
+            let one_sided = SpaIdentification {
+                falling_plateaus,
+                ..good.clone()
+            };
+            let warned = fit_warnings(&one_sided);
+            assert_eq!(warned.len(), 1);
+            assert!(warned[0].contains("--direction both"), "{}", warned[0]);
+        }
     }
 
     #[test]
@@ -1318,6 +1426,7 @@ mod tests {
     fn segment(commands: &[f64], occlusion: &[f64]) -> Segment {
         Segment {
             period_secs: 0.05,
+            slew_pa_per_s: 0.0,
             holdout: false,
             command_pa: commands.iter().map(|&c| vec![c]).collect(),
             feedback_pa: commands.iter().map(|&c| vec![c]).collect(),

@@ -50,5 +50,6 @@ pub mod simulate;
 pub mod static_map;
 pub mod trajectory;
 pub mod units;
+pub mod valve;
 
 pub use error::{Error, Result};

@@ -61,14 +61,15 @@ impl Default for ValveDynamics {
 
 impl ValveDynamics {
     /// The pressure one step of `period_secs` after `pressure_pa` towards `set_point_pa`.
+    /// (The lag and the slew limit solved exactly: [`rispa_core::valve::slewed_lag`].)
     pub fn step_pa(&self, pressure_pa: f64, set_point_pa: f64, period_secs: f64) -> f64 {
-        let decay = (-period_secs / self.time_constant_secs).exp();
-        let mut after = set_point_pa + (pressure_pa - set_point_pa) * decay;
-        if self.slew_pa_per_s > 0.0 {
-            let most = self.slew_pa_per_s * period_secs;
-            after = pressure_pa + (after - pressure_pa).clamp(-most, most);
-        }
-        after
+        rispa_core::valve::slewed_lag(
+            pressure_pa,
+            set_point_pa,
+            self.time_constant_secs,
+            self.slew_pa_per_s,
+            period_secs,
+        )
     }
 
     /// The pressure one step of `period_secs` after `pressure_pa` while venting.

@@ -2,6 +2,7 @@
 //! (rispa-analysis), end to end on the mock rig and the simulated bus.
 
 mod controllers;
+mod coverage;
 mod faults;
 mod identify;
 pub mod replay;
