@@ -12,7 +12,10 @@
 #   5. analyze each: median ± standard deviation over the repeats, the error, the settling time
 #      (to the final value and to the target), the tracking bias, std and spread over repeats,
 #      each set printed beside the paper's figure;
-#   6. report: one HTML page with the tables beside the paper's numbers and every figure.
+#   6. the summary beside the paper: the step errors on this seed and their median and range
+#      over five more draws of the twin (each calibrated, 3 repeats), and what of the twin was
+#      chosen with the paper in mind;
+#   7. report: one HTML page with the tables beside the paper's numbers and every figure.
 #
 # Everything lands in out/: cal.json (+ cal.staircase.mcap), trajectories, recordings,
 # report.html and a Foxglove layout (rispa-layout.json).
@@ -83,14 +86,39 @@ for peak in 0.4 0.6 0.8; do
     "$rispa" analyze "out/open-sine-$peak.mcap"
 done
 
+# The steps again on five other draws of the twin (each calibrated, 3 repeats): the spread over seeds.
+other_seeds=(1 2 3 4 5)
+mkdir -p out/seeds
+for s in "${other_seeds[@]}"; do
+    "$rispa" calibrate --rig mock --seed "$s" --speed max -o "out/seeds/cal-$s.json" >/dev/null
+    for occlusion in 0.4 0.6 0.8; do
+        "$rispa" replay "out/sym-$occlusion.mcap" --rig mock --seed "$s" --speed max --repeats 3 \
+            --calibration "out/seeds/cal-$s.json" -o "out/seeds/open-$occlusion-$s.mcap" >/dev/null 2>&1
+    done
+done
+# Median and range over the other seeds of an analyze field, in per cent: occlusion, field.
+over_seeds() {
+    local values=()
+    for s in "${other_seeds[@]}"; do
+        values+=("$("$rispa" analyze "out/seeds/open-$1-$s.mcap" --json |
+            python3 -c "import json, sys; print(100 * json.load(sys.stdin)['$2'])")")
+    done
+    python3 -c "import statistics, sys
+v = [float(x) for x in sys.argv[1:]]
+print(f'{statistics.median(v):.1f} % ({min(v):.1f}–{max(v):.1f} %)')" "${values[@]}"
+}
 echo
 echo "==== The experiment set beside the paper (open loop, the linear model's pressures, $repeats repeats, median over SPAs)"
-printf '  %-34s %-12s %s\n' "experiment" "paper" "rispa (twin, seed $seed)"
+echo "  The twin's values come from the paper, data sheets, or were chosen (rispa rig template mock says which);"
+echo "  its SPA spread was set to the paper's 8 % and its repeat-to-repeat scatter chosen with the paper's sine"
+echo "  spreads in mind; none was fitted to the step errors below."
+printf '  %-34s %-12s %-26s %s\n' "experiment" "paper" "rispa (twin, seed $seed)" "seeds ${other_seeds[*]}: median (range)"
 paper_error=(7 1.5 1)
 k=0
 for occlusion in 0.4 0.6 0.8; do
-    printf '  %-34s %-12s %s\n' "step to $(python3 -c "print(f'{100 * $occlusion:.0f} %')") |error|" \
-        "${paper_error[$k]} %" "$(metric "out/open-$occlusion.mcap" median_abs_error)"
+    printf '  %-34s %-12s %-26s %s\n' "step to $(python3 -c "print(f'{100 * $occlusion:.0f} %')") |error|" \
+        "${paper_error[$k]} %" "$(metric "out/open-$occlusion.mcap" median_abs_error)" \
+        "$(over_seeds "$occlusion" median_abs_error)"
     k=$((k + 1))
 done
 printf '  %-34s %-12s %s\n' "arbitrary asymmetric |error|" "(figure)" "$(metric out/open-asym-arbitrary.mcap median_abs_error)"
