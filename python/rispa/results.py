@@ -166,7 +166,7 @@ class SpaCalibration(_Result):
     rms_residual: float
     interpolation_rms: float
     occlusion_range: Tuple[float, float]
-    hysteresis: Optional[float] = None
+    hysteresis_occlusion: Optional[float] = None
 
 
 @dataclass(frozen=True)

@@ -124,7 +124,7 @@ def test_a_staircase_both_ways_from_each_front_end(tmp_path: Path) -> None:
     a = json.loads((tmp_path / "cli.json").read_text())
     assert a["staircase"]["direction"] == "both"
     assert [p.get("falling", False) for p in a["points"]] == [False] * 6 + [True] * 5
-    assert all(spa["hysteresis"] > 0 for spa in a["spas"])
+    assert all(spa["hysteresis_occlusion"] > 0 for spa in a["spas"])
     python = rispa.calibrate(tmp_path / "py.json", seed=2, speed="max", direction="down")
     assert python.staircase.direction == "down" and python.points[0].pressure_kpa == 140.0
     assert all(p.falling for p in python.points)

@@ -191,7 +191,7 @@ pub struct SpaCalibration {
     /// its rising branch at one pressure (occlusion); the map runs through
     /// their middle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub hysteresis: Option<f64>,
+    pub hysteresis_occlusion: Option<f64>,
 }
 
 /// The staircase settings as stored (kPa, s, Hz).
@@ -335,7 +335,7 @@ fn fit_spa(i: usize, levels_kpa: &[f64], occlusion: &[f64]) -> Result<SpaCalibra
             map.occlusion(kpa_to_pa(levels_kpa[0])),
             map.occlusion(kpa_to_pa(levels_kpa[levels_kpa.len() - 1])),
         ),
-        hysteresis: None,
+        hysteresis_occlusion: None,
     })
 }
 
@@ -386,7 +386,7 @@ fn fit_spa_branches(
         )));
     }
     let mut spa = fit_spa(i, &levels_kpa, &occlusion)?;
-    spa.hysteresis = hysteresis;
+    spa.hysteresis_occlusion = hysteresis;
     Ok(spa)
 }
 

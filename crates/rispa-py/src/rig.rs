@@ -310,7 +310,7 @@ pub fn replay<'py>(
 ///     Which way the staircase runs: up from −80 kPa (the paper's), down
 ///     from 140 kPa (the branch trajectories approach their holds on), or up
 ///     and down again (the map through the middle of the hysteresis, its
-///     width as each SPA's ``hysteresis``).
+///     width as each SPA's ``hysteresis_occlusion``).
 ///
 /// Returns
 /// -------

@@ -339,10 +339,10 @@ fn a_staircase_runs_up_down_or_both_ways() {
         "{middle} of {gap}"
     );
     for spa in &both.spas {
-        let width = spa.hysteresis.unwrap();
+        let width = spa.hysteresis_occlusion.unwrap();
         assert!(width > gap && width < 0.1, "{width}");
     }
-    assert!(up.spas.iter().all(|s| s.hysteresis.is_none()));
+    assert!(up.spas.iter().all(|s| s.hysteresis_occlusion.is_none()));
     // The file keeps the direction and the branches; an old file (no
     // direction, no falling flags) still reads as up.
     let text = std::fs::read_to_string(dir.path().join("both.json")).unwrap();
