@@ -69,6 +69,7 @@ use rispa_core::defaults;
 use rispa_core::params::{IndexedSpaOverrides, ParamOverrides, SpaOverrides, SpaParams};
 use rispa_core::static_map::PiecewiseMap;
 use rispa_core::units::{kpa_to_pa, pa_to_kpa};
+use rispa_core::valve::slewed_lag;
 use rispa_mcap::{Recording, Sensors, Stamped};
 use serde::{Deserialize, Serialize};
 
@@ -294,11 +295,6 @@ fn recorded_slew_pa_per_s(recording: &Recording) -> f64 {
         .and_then(|v| v["valve"]["slew_pa_per_s"].as_f64())
         .filter(|slew| slew.is_finite() && *slew > 0.0)
         .unwrap_or(0.0)
-}
-
-/// One step of the valve: the lag towards `target`, at most `slew_pa_per_s` (0: no limit).
-fn valve_step(p: f64, target: f64, tau: f64, dt: f64, slew_pa_per_s: f64) -> f64 {
-    rispa_core::valve::slewed_lag(p, target, tau, slew_pa_per_s, dt)
 }
 
 /// The calibration attached to `recording` (named `name`), if it has one for
@@ -533,7 +529,7 @@ fn simulate(segment: &Segment, i: usize, tau: f64, valve_tau: Option<f64>) -> Ve
                 // The slew-limited valve, and the state through a first-order
                 // hold of its pressure over the tick.
                 let c = segment.command_pa[k][i];
-                let next = valve_step(p, c, tv, dt, segment.slew_pa_per_s);
+                let next = slewed_lag(p, c, tv, segment.slew_pa_per_s, dt);
                 let b = (-dt / tau).exp();
                 let slope = (next - p) / dt;
                 state = next - slope * tau + (state - p + slope * tau) * b;
@@ -635,12 +631,12 @@ impl ValveProblem<'_> {
         for segment in &self.segments {
             let mut p = segment.feedback_pa[0][self.spa];
             for k in 1..segment.command_pa.len() {
-                p = valve_step(
+                p = slewed_lag(
                     p,
                     segment.command_pa[k - 1][self.spa],
                     tau,
-                    segment.period_secs,
                     segment.slew_pa_per_s,
+                    segment.period_secs,
                 );
                 // In kPa, so that the residuals are of order one.
                 r.push(pa_to_kpa(p - segment.feedback_pa[k][self.spa]));
@@ -696,7 +692,7 @@ where
 }
 
 /// The longest lag (samples) the long-run variance sums over.
-const MAX_HAC_LAG: usize = 400;
+const MAX_HAC_LAG_SAMPLES: usize = 400;
 
 /// The long-run variance of the scores $g_t = j_t r_t$ of a one-parameter
 /// least-squares fit (Newey–West, Bartlett weights): the middle of the
@@ -704,14 +700,14 @@ const MAX_HAC_LAG: usize = 400;
 /// the residuals are correlated in time — an output error always is, over
 /// the settling of each step. The bandwidth is where the residuals'
 /// autocorrelation first falls below 0.05 (at least the Newey–West rule
-/// $4 (N/100)^{2/9}$, at most [`MAX_HAC_LAG`] and a quarter of the samples);
+/// $4 (N/100)^{2/9}$, at most [`MAX_HAC_LAG_SAMPLES`] and a quarter of the samples);
 /// with white residuals it is $\hat\sigma^2 J^\top J$, the textbook value.
 fn long_run_score_variance(j: &[f64], r: &[f64]) -> f64 {
     let n = r.len();
     let g: Vec<f64> = j.iter().zip(r).map(|(j, r)| j * r).collect();
     let r0: f64 = r.iter().map(|v| v * v).sum();
     let rule = (4.0 * (n as f64 / 100.0).powf(2.0 / 9.0)).ceil() as usize;
-    let cap = MAX_HAC_LAG.min(n / 4).max(1);
+    let cap = MAX_HAC_LAG_SAMPLES.min(n / 4).max(1);
     let mut bandwidth = cap;
     if r0 > 0.0 {
         for lag in 1..=cap {

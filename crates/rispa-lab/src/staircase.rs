@@ -416,14 +416,13 @@ pub fn calibrate<R: Rig>(
     recording: Option<&Path>,
     progress: Option<&mut dyn FnMut(u64, u64)>,
 ) -> Result<CalibrationRun> {
-    let steps_pa = check_calibration(rig, options)?;
+    let (steps_pa, valve) = check_calibration(rig, options)?;
     let n = rig.n_channels();
     let identity = rig.identity();
-    let recorder = open_staircase(rig, recording, &identity, options)?;
+    let recorder = open_staircase(rig, recording, &identity, options, valve)?;
     let (per_step, sample_tick) = options.ticks_per_step();
     let mut clock = LoopClock::start(options.pacing, 1.0 / options.rate_hz);
     rig.rearm();
-    let valve = options.faults.valve_model(rig.valve_dynamics())?;
     let mut staircase = Staircase {
         rig,
         options,
@@ -489,18 +488,20 @@ pub fn calibrate<R: Rig>(
     })
 }
 
-/// Checks the staircase before any valve moves: its levels (Pa), the pacing
-/// on this rig, a reference measurement, and every level in the valve range.
+/// Checks the staircase before any valve moves: its steps (Pa, in run
+/// order), the pacing on this rig, the fault monitor's valve model (returned
+/// with the steps), a reference measurement, and every level in the valve
+/// range.
 ///
 /// # Errors
 /// As [`calibrate`]'s, before any valve moves.
 fn check_calibration<R: Rig>(
     rig: &SafeRig<R>,
     options: &CalibrationOptions,
-) -> Result<Vec<(f64, bool)>> {
+) -> Result<(Vec<(f64, bool)>, rispa_hw::ValveDynamics)> {
     let steps_pa = options.steps_pa()?;
     options.pacing.check_rig(rig.simulated())?;
-    options.faults.valve_model(rig.valve_dynamics())?;
+    let valve = options.faults.valve_model(rig.valve_dynamics())?;
     if rig.truth().is_none() {
         return Err(Error::Options(format!(
             "the {} has no reference measurement of the tips (the paper used an electromagnetic tracker); rispa calibrate runs on the mock rig, or fit points measured with a tracker via rispa_analysis::calibration::fit",
@@ -514,7 +515,7 @@ fn check_calibration<R: Rig>(
             other => Err(other),
         })?;
     }
-    Ok(steps_pa)
+    Ok((steps_pa, valve))
 }
 
 /// Listens to `rig`'s safety events and, if `recording` is given, creates the
@@ -527,8 +528,8 @@ fn open_staircase<R: Rig>(
     recording: Option<&Path>,
     identity: &rispa_core::identity::RigIdentity,
     options: &CalibrationOptions,
+    valve: rispa_hw::ValveDynamics,
 ) -> Result<Option<Recorder>> {
-    let valve = options.faults.valve_model(rig.valve_dynamics())?;
     let queue = listen(rig);
     match recording {
         Some(path) => match start_staircase(path, identity, options, valve, queue) {
