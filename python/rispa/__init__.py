@@ -58,6 +58,7 @@ from .results import (
     SpaRow,
     StaircasePoint,
     StaircaseSettings,
+    VentCheck,
     _Result,
 )
 from ._rispa import (
@@ -189,6 +190,7 @@ __all__ = [
     "RispaError",
     "SolverError",
     "Trajectory",
+    "VentCheck",
     "__version__",
     "analyze",
     "calibrate",

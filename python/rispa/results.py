@@ -89,6 +89,22 @@ class FaultRecord(_Result):
 
 
 @dataclass(frozen=True)
+class VentCheck(_Result):
+    """The check after a run's vent: the valve feedback read until every channel was down.
+
+    A vent that does not bring every channel down raises :class:`RispaError`
+    (``vent FAILED: SPA 2 at 87.5 kPa …``) instead of returning a result.
+    """
+
+    vented: bool
+    not_vented: Tuple[int, ...]
+    last_pressure_pa: Tuple[float, ...]
+    check_secs: float
+    vent_error: Optional[str]
+    read_error: Optional[str]
+
+
+@dataclass(frozen=True)
 class ReplayResult(_Result):
     """What :func:`rispa.replay` did.
 
@@ -117,6 +133,8 @@ class ReplayResult(_Result):
         Ticks with at least one clamped command (closed loop).
     median_abs_error : float or None
         Median over SPAs of the final error of a completed run (its analysis).
+    vent : VentCheck
+        The check after the vent (every channel down, and how long it took).
     """
 
     status: str
@@ -131,6 +149,7 @@ class ReplayResult(_Result):
     faults: Tuple[FaultRecord, ...]
     clamped_ticks: int
     median_abs_error: Optional[float]
+    vent: VentCheck
 
 
 @dataclass(frozen=True)
@@ -388,6 +407,7 @@ __all__ = [
     "MapPoints",
     "SpaIdentification",
     "FaultRecord",
+    "VentCheck",
     "JitterStats",
     "ReplayResult",
     "RigIdentity",

@@ -50,8 +50,9 @@ fn spa_count(text: &str) -> Result<usize, String> {
     about = "Design, model and control ring-shaped soft pneumatic actuators (RiSPA)",
     long_about = "Design, model and control ring-shaped soft pneumatic actuators (RiSPA).\n\n\
         Occlusion is a ratio (0.8) or a percentage (80%): 0 is the relaxed lumen, 1 a closed one.\n\
-        Exit codes: 0 success, 1 the run failed, 2 bad command line (a flag or its value), 3 a replay stopped on a \
-        detected rig fault (vented, recording kept), 130 interrupted by SIGINT, 143 by SIGTERM."
+        Exit codes: 0 success, 1 the run failed, 2 bad command line (a flag or its value), 3 a replay or calibration \
+        stopped on a detected rig fault (vented, recording kept) or a vent that did not bring every channel down \
+        (the line names them), 129 SIGHUP (the terminal went away), 130 SIGINT, 131 SIGQUIT, 143 SIGTERM."
 )]
 pub struct Cli {
     #[command(subcommand)]

@@ -6,9 +6,10 @@
 //! line itself is wrong: anything clap or a flag's own parser rejects (a value
 //! that does not parse or is out of the flag's range, flags that do not go
 //! together), printed as one line; 3 a replay or calibration stopped on a
-//! detected rig fault (valves vented, the recording finished); 130
-//! interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM, i.e. 128 + the signal
-//! number (valves vented, files finished or, for generate, removed); 141 when
+//! detected rig fault (valves vented, the recording finished), or a vent
+//! whose check found a channel still holding pressure (the line names it);
+//! 129 SIGHUP (the terminal or SSH session went away), 130 SIGINT (Ctrl-C),
+//! 131 SIGQUIT and 143 SIGTERM, i.e. 128 + the signal number (valves vented, files finished or, for generate, removed); 141 when
 //! the reader of stdout went away (a closed pipe), without a message.
 
 mod cli;
@@ -35,6 +36,10 @@ fn main() -> ExitCode {
         Ok(commands::Outcome::Success) => ExitCode::SUCCESS,
         Ok(commands::Outcome::Exit(code)) => ExitCode::from(code),
         Err(error) if commands::is_closed_output(&error) => ExitCode::from(CLOSED_OUTPUT),
+        Err(error) if commands::is_vent_failure(&error) => {
+            eprintln!("error: {}", flags(&one_line(&error)));
+            ExitCode::from(3)
+        }
         Err(error) if error.downcast_ref::<commands::UsageError>().is_some() => {
             eprintln!("error: {}", flags(&one_line(&error)));
             ExitCode::from(2)

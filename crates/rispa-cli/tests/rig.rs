@@ -373,8 +373,88 @@ fn a_detected_fault_exits_3_with_the_recording_kept() {
     assert!(recording.log.iter().any(|l| l.name == "rispa.vent"));
 }
 
-/// Starts a real-time replay, signals it once its file exists, and returns its output and the file.
-fn interrupt(signal: &str) -> (Output, PathBuf, tempfile::TempDir) {
+/// A delay in `[low_ms, high_ms)` from the clock: each run signals at a
+/// different point (rest, settle, trajectory), printed so a failure can be
+/// replayed.
+fn random_delay(low_ms: u64, high_ms: u64) -> Duration {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
+    let ms = low_ms + u64::from(nanos) % (high_ms - low_ms);
+    eprintln!("signalling after {ms} ms");
+    Duration::from_millis(ms)
+}
+
+/// Starts `rispa ARGS -o OUT` (a real-time rig run), signals it `after`
+/// its file exists, and returns its output.
+fn interrupt(args: &[&str], out: &Path, signal: &str, after: Duration) -> Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_rispa"))
+        .args(args)
+        .args(["-o", s(out)])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let started = |dir: &Path| {
+        std::fs::read_dir(dir).unwrap().any(|e| {
+            e.unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".partial")
+        })
+    };
+    let dir = out.parent().unwrap();
+    while !started(dir) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(started(dir), "the run never started");
+    std::thread::sleep(after);
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
+
+/// What every stop must leave: the exit code 128 + the signal, a finished
+/// recording whose last vent names the signal, the vent check passed and
+/// recorded (phase `release`), and the stop line.
+fn assert_stopped_by(output: &Output, recording: &Path, signal: &str, code: i32) {
+    let text = stderr(output);
+    assert_eq!(output.status.code(), Some(code), "{signal}: {text}");
+    assert!(text.contains(&format!("interrupted by {signal}")), "{text}");
+    assert!(!text.contains("vent FAILED"), "{text}");
+    let recording = rispa_mcap::read(recording).unwrap();
+    let vent = recording
+        .log
+        .iter()
+        .rev()
+        .find(|l| l.name == "rispa.vent")
+        .unwrap();
+    assert!(vent.message.contains(signal), "{}", vent.message);
+    assert!(
+        recording
+            .log
+            .iter()
+            .any(|l| l.name == "rispa.safety" && l.message.starts_with("vent check: every channel")),
+        "{signal}: no vent check in the log"
+    );
+    assert!(recording.log.iter().any(|l| l
+        .message
+        .starts_with(&format!("stop: interrupted by {signal}"))));
+    let released = recording
+        .sensors
+        .iter()
+        .filter(|m| m.data.phase == Some(rispa_mcap::Phase::Release))
+        .count();
+    assert!(released > 0, "{signal}: the vent check was not recorded");
+}
+
+#[test]
+fn every_stop_signal_at_a_random_time_vents_checks_and_exits_128_plus_it() {
     let dir = tempfile::tempdir().unwrap();
     let traj = dir.path().join("s60.mcap");
     let out = rispa(&[
@@ -386,9 +466,16 @@ fn interrupt(signal: &str) -> (Output, PathBuf, tempfile::TempDir) {
         s(&traj),
     ]);
     assert!(out.status.success());
-    let run = dir.path().join("rt.mcap");
-    let child = Command::new(env!("CARGO_BIN_EXE_rispa"))
-        .args([
+    // SIGHUP is what an SSH session that drops sends; SIGQUIT is Ctrl-\.
+    for (signal, name, code) in [
+        ("-HUP", "SIGHUP", 129),
+        ("-INT", "SIGINT", 130),
+        ("-QUIT", "SIGQUIT", 131),
+        ("-TERM", "SIGTERM", 143),
+    ] {
+        let run_dir = tempfile::tempdir_in(dir.path()).unwrap();
+        let run = run_dir.path().join("rt.mcap");
+        let args = [
             "replay",
             s(&traj),
             "--rig",
@@ -397,64 +484,80 @@ fn interrupt(signal: &str) -> (Output, PathBuf, tempfile::TempDir) {
             "1",
             "--repeats",
             "3",
-            "-o",
-            s(&run),
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let partial = PathBuf::from(format!("{}.partial", run.display()));
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !partial.exists() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(20));
+            "--rest-secs",
+            "1",
+            "--settle-secs",
+            "1",
+        ];
+        let output = interrupt(&args, &run, signal, random_delay(100, 6000));
+        assert_stopped_by(&output, &run, name, code);
     }
-    assert!(partial.exists(), "the replay never started");
-    // Let it run into the loop (rest and settle), then signal it.
-    std::thread::sleep(Duration::from_millis(1500));
-    let status = Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    (child.wait_with_output().unwrap(), run, dir)
 }
 
 #[test]
-fn sigint_vents_finishes_the_file_and_exits_130() {
-    let (output, run, _dir) = interrupt("-INT");
-    assert_eq!(output.status.code(), Some(130), "{}", stderr(&output));
-    assert!(
-        stderr(&output).contains("interrupted by SIGINT"),
-        "{}",
-        stderr(&output)
+fn a_signal_during_calibration_vents_checks_and_keeps_the_staircase() {
+    let dir = tempfile::tempdir().unwrap();
+    let cal = dir.path().join("c.json");
+    let args = ["calibrate", "--rig", "mock", "--speed", "1"];
+    let output = interrupt(&args, &cal, "-HUP", random_delay(100, 3000));
+    assert!(!cal.exists(), "a calibration from half a staircase");
+    assert_stopped_by(
+        &output,
+        &dir.path().join("c.failed.staircase.mcap"),
+        "SIGHUP",
+        129,
     );
+}
+
+#[test]
+fn a_dac_that_stops_answering_fails_the_vent_in_one_line_naming_its_channel() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("s80.mcap");
+    assert!(rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.8",
+        "-o",
+        s(&traj)
+    ])
+    .status
+    .success());
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../rispa-hw/rig.example.toml");
+    let run = dir.path().join("nack.mcap");
+    // The DAC of channel 2 (mux 0x70 port 2, 0x62) stops answering in the
+    // trajectory, holding its last code: the vent cannot reach it.
+    let at = 5.5 + random_delay(0, 9000).as_secs_f64();
+    let fault = format!("nack:0x70.2/0x62@{at:.2}");
+    let out = rispa(&[
+        "replay",
+        s(&traj),
+        "--rig",
+        "i2c-sim",
+        "--rig-config",
+        config,
+        "--speed",
+        "max",
+        "--fault",
+        &fault,
+        "-o",
+        s(&run),
+    ]);
+    let text = stderr(&out);
+    assert_eq!(out.status.code(), Some(3), "{fault}: {text}");
+    assert_eq!(text.lines().count(), 1, "{text}");
+    assert!(text.starts_with("error: vent FAILED: SPA 2 at "), "{text}");
+    assert!(
+        !text.contains("SPA 0") && !text.contains("SPA 4 at"),
+        "{text}"
+    );
+    assert!(!text.contains("vented and"), "{text}");
+    // The recording is finished and says the same.
     let recording = rispa_mcap::read(&run).unwrap();
-    let vent = recording
-        .log
-        .iter()
-        .rev()
-        .find(|l| l.name == "rispa.vent")
-        .unwrap();
-    assert!(vent.message.contains("SIGINT"), "{}", vent.message);
     assert!(recording
         .log
         .iter()
-        .any(|l| l.message.starts_with("stop: interrupted by SIGINT")));
-}
-
-#[test]
-fn sigterm_vents_finishes_the_file_and_exits_143() {
-    let (output, run, _dir) = interrupt("-TERM");
-    assert_eq!(output.status.code(), Some(143), "{}", stderr(&output));
-    let recording = rispa_mcap::read(&run).unwrap();
-    let vent = recording
-        .log
-        .iter()
-        .rev()
-        .find(|l| l.name == "rispa.vent")
-        .unwrap();
-    assert!(vent.message.contains("SIGTERM"), "{}", vent.message);
+        .any(|l| l.name == "rispa.safety" && l.message.starts_with("vent FAILED: SPA 2")));
 }
 
 #[test]

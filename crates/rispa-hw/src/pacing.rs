@@ -82,14 +82,24 @@ pub struct StopRequest(Arc<AtomicUsize>);
 
 /// Linux's SIGINT (Ctrl-C).
 pub const SIGINT: i32 = 2;
+/// Linux's SIGHUP: the controlling terminal went away (an SSH session dropped).
+pub const SIGHUP: i32 = 1;
+/// Linux's SIGQUIT (Ctrl-\\).
+pub const SIGQUIT: i32 = 3;
 /// Linux's SIGTERM.
 pub const SIGTERM: i32 = 15;
+
+/// The signals that stop a run the same way (vent, check, finish the file):
+/// Ctrl-C, Ctrl-\\, `kill`, and a terminal that went away.
+pub const STOP_SIGNALS: [i32; 4] = [SIGINT, SIGTERM, SIGHUP, SIGQUIT];
 
 /// The conventional name of a signal number.
 pub fn signal_name(signal: i32) -> String {
     match signal {
         SIGINT => "SIGINT".into(),
         SIGTERM => "SIGTERM".into(),
+        SIGHUP => "SIGHUP".into(),
+        SIGQUIT => "SIGQUIT".into(),
         other => format!("signal {other}"),
     }
 }
@@ -173,10 +183,21 @@ impl LoopClock {
     /// Sleeps in slices of at most 20 ms, checking `stop`; returns `None` as
     /// soon as a stop is requested.
     pub fn wait(&mut self, stop: &StopRequest) -> Option<f64> {
+        self.wait_for(Some(stop))
+    }
+
+    /// [`LoopClock::wait`] that no stop request cuts short: the ticks of a
+    /// run's end (the vent and its check), which must run after a signal too.
+    pub fn wait_through_stop(&mut self) -> f64 {
+        self.wait_for(None).unwrap_or_else(|| self.elapsed_secs())
+    }
+
+    fn wait_for(&mut self, stop: Option<&StopRequest>) -> Option<f64> {
+        let stopped = || stop.is_some_and(|s| s.requested().is_some());
         let k = self.tick;
         self.tick += 1;
         let nominal_secs = k as f64 * self.period_secs;
-        if stop.requested().is_some() {
+        if stopped() {
             return None;
         }
         if self.pacing == Pacing::AsFastAsPossible {
@@ -184,7 +205,7 @@ impl LoopClock {
         }
         let deadline = self.start + Duration::from_secs_f64(nominal_secs);
         loop {
-            if stop.requested().is_some() {
+            if stopped() {
                 return None;
             }
             let now = Instant::now();

@@ -382,6 +382,12 @@ impl<R: Rig> Rig for SafeRig<R> {
         })
     }
 
+    fn read_feedback(&mut self) -> Result<Vec<f64>> {
+        self.rig.read_feedback().inspect_err(|e| {
+            let _ = self.vent(VentReason::Error(e.to_string()));
+        })
+    }
+
     /// [`SafeRig::vent`] with [`VentReason::Requested`].
     fn vent_all(&mut self) -> Result<()> {
         self.vent(VentReason::Requested("vent_all".into()))

@@ -169,6 +169,18 @@ pub trait Rig {
     /// When the valve feedback cannot be read.
     fn read_all(&mut self) -> Result<RigReading>;
 
+    /// Reads every channel's valve feedback alone (Pa): what the check after
+    /// a vent falls back to when [`Rig::read_all`] fails, so that a range
+    /// sensor that fails does not hide whether the valves came down. The
+    /// default reads everything; a rig that can read its feedback alone
+    /// should.
+    ///
+    /// # Errors
+    /// When the valve feedback cannot be read.
+    fn read_feedback(&mut self) -> Result<Vec<f64>> {
+        self.read_all().map(|reading| reading.pressure_pa)
+    }
+
     /// Sets every channel to 0 Pa gauge (vent).
     ///
     /// Implementations must try every channel even when one fails, and then

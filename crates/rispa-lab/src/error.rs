@@ -23,6 +23,18 @@ pub enum Error {
         /// What was seen, and what was done.
         message: String,
     },
+    /// The check after a vent found a channel still holding pressure, or
+    /// could not read the feedback ([`crate::release::VentCheck::failure`]
+    /// is the message). Whatever else ended the run, this comes first.
+    #[error("{message}{}", kept_in(.recording.as_deref()))]
+    VentFailed {
+        /// The failure line and what ended the run.
+        message: String,
+        /// What the check found.
+        check: Box<crate::release::VentCheck>,
+        /// Where the run's recording is, if it was finished.
+        recording: Option<std::path::PathBuf>,
+    },
     /// A recording that could not be finished; what was recorded is in the temporary.
     #[error("{cause}; what was recorded is in {}: `rispa recover {} -o FIXED.mcap` restores it", partial.display(), partial.display())]
     Unfinished {
@@ -43,6 +55,13 @@ pub enum Error {
     /// The controller design or the model of the run failed.
     #[error(transparent)]
     Core(#[from] rispa_core::Error),
+}
+
+/// `; the recording is in PATH`, or nothing.
+fn kept_in(recording: Option<&std::path::Path>) -> String {
+    recording
+        .map(|p| format!("; the recording is in {}", p.display()))
+        .unwrap_or_default()
 }
 
 impl Error {

@@ -120,6 +120,21 @@ impl ValveMonitor {
         self.ticks
     }
 
+    /// The loop period (s).
+    pub(crate) fn period_secs(&self) -> f64 {
+        self.period_secs
+    }
+
+    /// The valve model.
+    pub(crate) fn valve(&self) -> ValveDynamics {
+        self.valve
+    }
+
+    /// The allowed disagreement (Pa) around an expected pressure `expected_pa`.
+    pub(crate) fn tolerance_pa(&self, expected_pa: f64) -> f64 {
+        self.settings.tolerance_pa + self.settings.tolerance_fraction * expected_pa.abs()
+    }
+
     pub(crate) fn reset(&mut self) {
         self.expected_pa = None;
         self.outside.iter_mut().for_each(|c| *c = 0);
@@ -128,8 +143,10 @@ impl ValveMonitor {
     /// Compares a reading; returns (channel, expected, measured) after enough ticks outside.
     pub(crate) fn observe(&mut self, feedback_pa: &[f64]) -> Option<(usize, f64, f64)> {
         let expected = self.expected_pa.get_or_insert_with(|| feedback_pa.to_vec());
+        let (tolerance_pa, fraction) =
+            (self.settings.tolerance_pa, self.settings.tolerance_fraction);
         for (i, (&e, &m)) in expected.iter().zip(feedback_pa).enumerate() {
-            let tolerance = self.settings.tolerance_pa + self.settings.tolerance_fraction * e.abs();
+            let tolerance = tolerance_pa + fraction * e.abs();
             if (m - e).abs() > tolerance {
                 self.outside[i] += 1;
                 if self.outside[i] >= self.ticks {

@@ -11,10 +11,13 @@
 //! - **Staircase** ([`staircase`]): the paper's −80 → 140 kPa steps, sampled,
 //!   then fitted by [`rispa_analysis::calibration::fit`].
 //! - **Faults** ([`faults`]): the valve and consistency monitors.
+//! - **The end** ([`release`]): the valves released through themselves,
+//!   the vent, and the check that every channel came down.
 
 pub mod error;
 pub mod faults;
 mod record;
+pub mod release;
 pub mod replay;
 pub mod staircase;
 

@@ -27,9 +27,16 @@
 //! by more than the tolerance for several ticks in a row — a stuck valve or a
 //! leak — is a fault: logged, vented, and the replay stops.
 //!
-//! **Every exit** vents the rig and says so in `/rispa/log`, and finishes the
-//! file with everything recorded so far: the normal end, a stop request (a
-//! signal), a fault, a rig error, and a panic (caught, recorded, re-raised).
+//! **The end** ([`crate::release`]): after the last repeat the last
+//! set-points are held and then driven to 0 kPa through the valves, still
+//! watched, so a stuck valve or a leak in the last ticks is caught.
+//!
+//! **Every exit** vents the rig and says so in `/rispa/log`, then reads the
+//! feedback until every channel is down (a channel that is not ends the run
+//! with [`Error::VentFailed`]), and finishes the file with everything
+//! recorded so far, the release and the vent check included (phase
+//! `release`): the normal end, a stop request (a signal), a fault, a rig
+//! error, and a panic (caught, recorded, re-raised).
 
 use std::collections::BTreeMap;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
@@ -59,6 +66,7 @@ use crate::faults::{
 };
 pub use crate::faults::{FaultRecord, FaultSettings};
 use crate::record::{jitter_message, listen, truth_state, Recorder, SafetyQueue};
+use crate::release::{read_for_check, ReleaseTicks, VentCheck, VentWatch};
 
 /// What a trajectory file asks a rig to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -359,6 +367,9 @@ pub struct ReplayReport {
     /// its recording gives it; None for a run that did not complete or has no
     /// reference. Accumulated as the run is recorded ([`FinalErrors`]).
     pub median_abs_error: Option<f64>,
+    /// The check after the vent (a failed one ends the replay with
+    /// [`Error::VentFailed`] instead of this report).
+    pub vent: VentCheck,
 }
 
 /// Progress of a replay, for a progress bar.
@@ -721,11 +732,16 @@ pub fn replay<R: Rig>(
             faults: Vec::new(),
             clamped_ticks: 0,
             median_abs_error: None,
+            vent: VentCheck::default(),
         },
         final_errors: FinalErrors::new(n, &AnalysisOptions::default()),
         done: 0,
         total: prepared.total_ticks(),
         was_clamped: vec![false; n],
+        last_command_pa: vec![0.0; n],
+        peak_feedback_pa: 0.0,
+        repeat: 0,
+        vent_error: None,
         prepared,
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Option<End>> {
@@ -733,12 +749,13 @@ pub fn replay<R: Rig>(
             .event(0.0, EventKind::Start, None, start_message)?;
         run.rig.rearm();
         for repeat in 0..options.passes.repeats {
+            run.repeat = repeat;
             if let Some(end) = run.repeat(repeat, &mut progress)? {
                 return Ok(Some(end));
             }
             run.report.repeats_completed += 1;
         }
-        Ok(None)
+        run.release(&mut progress)
     }));
     run.finish(outcome)
 }
@@ -766,6 +783,14 @@ struct Run<'a, R: Rig> {
     done: u64,
     total: u64,
     was_clamped: Vec<bool>,
+    /// The set-points last sent (Pa).
+    last_command_pa: Vec<f64>,
+    /// The largest |feedback| read so far (Pa): where a vent may start from.
+    peak_feedback_pa: f64,
+    /// The repeat running (the last one during the release).
+    repeat: u32,
+    /// Why a vent during the run failed, if one did.
+    vent_error: Option<String>,
 }
 
 /// What the loop returned: its end, or the panic that unwound it.
@@ -795,9 +820,15 @@ impl<R: Rig> Run<'_, R> {
         } else {
             self.rig.vent(vent_reason)
         };
+        let vent_error = vent_result
+            .err()
+            .map(|e| e.to_string())
+            .or(self.vent_error.take());
+        let (vent, checked) = self.check_vent(vent_error);
+        let end_secs = end_secs.max(self.clock.elapsed_secs());
         let jitter = self.clock.jitter();
         let stop_message = self.stop_message(&outcome);
-        let footer = self.write_footer(end_secs, stop_message, &jitter);
+        let footer = checked.and_then(|()| self.write_footer(end_secs, stop_message, &jitter));
         self.rig.set_listener(None);
         let Run {
             recorder,
@@ -813,11 +844,29 @@ impl<R: Rig> Run<'_, R> {
         match outcome {
             Err(payload) => resume_unwind(payload),
             Ok(result) => {
-                // A file that could not be finished says so first: its
-                // error names the temporary that holds the recording.
+                // A failed vent comes first, whatever else ended the run;
+                // then a file that could not be finished (its error names
+                // the temporary that holds the recording).
+                if let Some(line) = vent.failure() {
+                    let (file, recording) = match &finished {
+                        Ok(path) => (String::new(), Some(path.clone())),
+                        Err(e) => (format!("; {e}"), None),
+                    };
+                    let end = match &result {
+                        Ok(None) => "after the run".to_string(),
+                        Ok(Some(End::Signal(signal))) => format!("after {}", signal_name(*signal)),
+                        Ok(Some(End::Fault(fault))) => format!("after {}", fault.message),
+                        Err(e) => format!("after the error: {e}"),
+                    };
+                    return Err(Error::VentFailed {
+                        message: format!("{line} ({end}{file})"),
+                        check: Box::new(vent),
+                        recording,
+                    });
+                }
                 finished?;
                 let end = result?;
-                vent_result?;
+                report.vent = vent;
                 report.jitter = jitter;
                 report.median_abs_error = match end {
                     None => final_errors.median_abs_error(),
@@ -954,10 +1003,8 @@ impl<R: Rig> Run<'_, R> {
             Err(e) if e.is_rig_fault() => return Ok(Err(self.rig_fault(time_secs, repeat, &e)?)),
             Err(e) => return Err(e.into()),
         };
-        for note in self.rig.take_notes() {
-            self.recorder
-                .log(time_secs, LogLevel::Warning, "rispa.bus", &note)?;
-        }
+        self.log_notes(time_secs)?;
+        self.note_feedback(&reading);
         self.watch_sensors(&reading, time_secs, repeat)?;
         if let Some(found) = self.monitor.observe(&reading.pressure_pa) {
             let message = valve_fault_message(
@@ -966,8 +1013,7 @@ impl<R: Rig> Run<'_, R> {
                 &format!("{time_secs:.2} s (repeat {repeat})"),
             );
             let channel = found.0;
-            self.rig
-                .vent(VentReason::Error(format!("fault on SPA {channel}")))?;
+            self.vent_on_fault(channel);
             return Ok(Err(self.log_fault(time_secs, repeat, channel, message)?));
         }
         Ok(Ok(reading))
@@ -984,6 +1030,8 @@ impl<R: Rig> Run<'_, R> {
         match self.rig.command_all(pressure_pa) {
             Ok(()) => {
                 self.monitor.commanded(pressure_pa);
+                self.last_command_pa.clear();
+                self.last_command_pa.extend_from_slice(pressure_pa);
                 Ok(None)
             }
             Err(e) if e.is_rig_fault() => Ok(Some(self.rig_fault(time_secs, repeat, &e)?)),
@@ -1004,7 +1052,7 @@ impl<R: Rig> Run<'_, R> {
             _ => 0,
         };
         let message = format!(
-            "fault: rig hardware at {time_secs:.2} s (repeat {repeat}): {e}; vented and stopping"
+            "fault: rig hardware at {time_secs:.2} s (repeat {repeat}): {e}; venting and stopping"
         );
         self.log_fault(time_secs, repeat, channel, message)
     }
@@ -1029,6 +1077,128 @@ impl<R: Rig> Run<'_, R> {
             .event(time_secs, EventKind::Fault, Some(channel), message)?;
         self.recorder.drain(time_secs)?;
         Ok(fault)
+    }
+
+    /// The rig's notes (bus retries, mux resets) as warnings in the log.
+    fn log_notes(&mut self, time_secs: f64) -> Result<()> {
+        for note in self.rig.take_notes() {
+            self.recorder
+                .log(time_secs, LogLevel::Warning, "rispa.bus", &note)?;
+        }
+        Ok(())
+    }
+
+    /// Vents on a fault on `channel`; a vent that fails is logged by the
+    /// rig and found by the vent check, and the fault stays the run's end.
+    fn vent_on_fault(&mut self, channel: usize) {
+        if let Err(e) = self
+            .rig
+            .vent(VentReason::Error(format!("fault on SPA {channel}")))
+        {
+            self.vent_error = Some(e.to_string());
+        }
+    }
+
+    /// Keeps the largest |feedback| seen.
+    fn note_feedback(&mut self, reading: &RigReading) {
+        let peak = reading
+            .pressure_pa
+            .iter()
+            .fold(0.0f64, |m, p| m.max(p.abs()));
+        self.peak_feedback_pa = self.peak_feedback_pa.max(peak);
+    }
+
+    /// The release after the last repeat ([`crate::release`]): the last
+    /// set-points held, then 0 kPa through the valves, every tick read,
+    /// watched and recorded (phase `release`).
+    fn release(
+        &mut self,
+        progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
+    ) -> Result<Option<End>> {
+        let repeat = self.repeat;
+        let last_pa = self.last_command_pa.clone();
+        let ticks = ReleaseTicks::new(&self.monitor, &last_pa);
+        self.recorder.log(
+            self.clock.elapsed_secs(),
+            LogLevel::Info,
+            "rispa.replay",
+            &format!(
+                "release: the last set-points held for {} ticks, then 0 kPa through the valves for {} ticks, watched",
+                ticks.hold, ticks.zero
+            ),
+        )?;
+        let zero = vec![0.0; last_pa.len()];
+        for k in 0..ticks.total() {
+            let Some(time) = self.tick(repeat, progress) else {
+                return Ok(self.stop.requested().map(End::Signal));
+            };
+            let reading = match self.read(time, repeat)? {
+                Ok(reading) => reading,
+                Err(fault) => return Ok(Some(End::Fault(fault))),
+            };
+            let command = if k < ticks.hold { &last_pa } else { &zero };
+            if let Some(fault) = self.command(command, time, repeat)? {
+                return Ok(Some(End::Fault(fault)));
+            }
+            self.record(time, repeat, Phase::Release, None, &reading, command)?;
+        }
+        Ok(None)
+    }
+
+    /// After the vent (`vent_error`: why the vent command failed, if it
+    /// did): reads the feedback every tick, whatever stopped the run, until
+    /// every channel is down or the vent's time is up ([`VentWatch`]); each
+    /// reading recorded (phase `release`) and the result logged. Returns the
+    /// check and the first recording error.
+    fn check_vent(&mut self, vent_error: Option<String>) -> (VentCheck, Result<()>) {
+        let n = self.prepared.plan.n_spas;
+        let from_pa = self.peak_feedback_pa.max(
+            self.last_command_pa
+                .iter()
+                .fold(0.0f64, |m, p| m.max(p.abs())),
+        );
+        let mut watch = VentWatch::new(&self.monitor, n, from_pa, vent_error);
+        let zero = vec![0.0; n];
+        let mut recorded = Ok(());
+        let check = loop {
+            let time = self.clock.wait_through_stop();
+            let reading = match read_for_check(self.rig) {
+                Ok(reading) => reading,
+                Err(e) => break watch.unreadable(e),
+            };
+            for (last, c) in self.last_counts.iter_mut().zip(&reading.counts) {
+                if let Some(c) = c {
+                    *last = *c;
+                }
+            }
+            if recorded.is_ok() {
+                recorded = self.log_notes(time).and_then(|()| {
+                    self.record(time, self.repeat, Phase::Release, None, &reading, &zero)
+                });
+            }
+            if let Some(check) = watch.observe(&reading.pressure_pa) {
+                break check;
+            }
+        };
+        let time = self.clock.elapsed_secs();
+        let logged = match check.failure() {
+            Some(line) => {
+                log::error!("{line}");
+                self.recorder
+                    .log(time, LogLevel::Error, "rispa.safety", &line)
+            }
+            None => self.recorder.log(
+                time,
+                LogLevel::Info,
+                "rispa.safety",
+                &format!(
+                    "vent check: every channel within {:.1} kPa of 0 kPa {:.2} s after the vent",
+                    pa_to_kpa(self.monitor.tolerance_pa(0.0)),
+                    check.check_secs
+                ),
+            ),
+        };
+        (check, recorded.and(logged))
     }
 
     /// One repeat: rest, settle, trajectory. Returns why it ended early, if it did.
@@ -1322,8 +1492,7 @@ impl<R: Rig> Run<'_, R> {
             pa_to_kpa(feedback_pa),
             sensor_occlusion * 100.0,
         );
-        self.rig
-            .vent(VentReason::Error(format!("fault on SPA {spa}")))?;
+        self.vent_on_fault(spa);
         Ok(Some(self.log_fault(time_secs, repeat, spa, message)?))
     }
 

@@ -13,11 +13,12 @@ use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest}
 use rispa_hw::safety::{SafeRig, VentReason};
 use rispa_hw::traits::{Rig, RigReading};
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
-use rispa_mcap::{Command, LogLevel, Sensors, StateTopic};
+use rispa_mcap::{Command, LogLevel, Phase, Sensors, State, StateTopic};
 
 use crate::error::{Error, Result};
 use crate::faults::{valve_fault_message, FaultRecord, FaultSettings, ValveMonitor};
 use crate::record::{jitter_message, listen, truth_state, Recorder};
+use crate::release::{read_for_check, ReleaseTicks, VentCheck, VentWatch};
 
 /// The staircase settings. Pressures in Pa, times in s (the JSON shows kPa).
 #[derive(Debug, Clone, PartialEq)]
@@ -204,6 +205,9 @@ pub struct CalibrationRun {
     pub recording: Option<PathBuf>,
     /// Loop timing (real time only).
     pub jitter: JitterStats,
+    /// The check after the vent (a failed one ends the calibration with
+    /// [`Error::VentFailed`] instead of this report).
+    pub vent: VentCheck,
 }
 
 /// Why a staircase ended early.
@@ -220,6 +224,10 @@ struct Staircase<'a, R: Rig> {
     monitor: ValveMonitor,
     last_counts: Vec<u32>,
     points: Vec<StaircasePoint>,
+    /// The largest |feedback| read so far (Pa): where a vent may start from.
+    peak_feedback_pa: f64,
+    /// Why a vent during the run failed, if one did.
+    vent_error: Option<String>,
 }
 
 impl<R: Rig> Staircase<'_, R> {
@@ -237,13 +245,24 @@ impl<R: Rig> Staircase<'_, R> {
         mut progress: Option<&mut dyn FnMut(u64, u64)>,
     ) -> Result<Option<Stop>> {
         let (per_step, sample_tick) = ticks;
-        let total = per_step * steps_pa.len() as u64;
+        let last_pa = steps_pa.last().map_or(0.0, |&(level, _)| level);
+        let release = ReleaseTicks::new(&self.monitor, &vec![last_pa; self.rig.n_channels()]);
+        let total = per_step * steps_pa.len() as u64 + release.total();
         for g in 0..total {
             let Some(time_secs) = clock.wait(stop) else {
                 return Ok(stop.requested().map(Stop::Signal));
             };
-            let step = steps_pa[(g / per_step) as usize];
-            if let Some(end) = self.tick(time_secs, step, g % per_step == sample_tick)? {
+            let step = steps_pa.get((g / per_step) as usize);
+            // After the last step: its level held, then 0 kPa through the
+            // valves ([`crate::release`]), watched and recorded, no sample.
+            let (level, sample, phase) = match step {
+                Some(&step) => (step, g % per_step == sample_tick, None),
+                None if g < per_step * steps_pa.len() as u64 + release.hold => {
+                    ((last_pa, false), false, Some(Phase::Release))
+                }
+                None => ((0.0, false), false, Some(Phase::Release)),
+            };
+            if let Some(end) = self.tick(time_secs, level, sample, phase)? {
                 return Ok(Some(end));
             }
             if let Some(progress) = progress.as_mut() {
@@ -253,10 +272,68 @@ impl<R: Rig> Staircase<'_, R> {
         Ok(None)
     }
 
+    /// After the vent (`vent_error`: why the vent command failed, if it
+    /// did): the feedback read every tick until every channel is down or
+    /// the vent's time is up ([`VentWatch`]), recorded (phase `release`)
+    /// and the result logged. Returns the check and the first recording error.
+    fn check_vent(
+        &mut self,
+        clock: &mut LoopClock,
+        vent_error: Option<String>,
+    ) -> (VentCheck, Result<()>) {
+        let n = self.rig.n_channels();
+        let mut watch = VentWatch::new(&self.monitor, n, self.peak_feedback_pa, vent_error);
+        let mut recorded = Ok(());
+        let check = loop {
+            let time_secs = clock.wait_through_stop();
+            let reading = match read_for_check(self.rig) {
+                Ok(reading) => reading,
+                Err(e) => break watch.unreadable(e),
+            };
+            if recorded.is_ok() {
+                let truth = self.rig.truth();
+                recorded = self.record(
+                    time_secs,
+                    0.0,
+                    &reading,
+                    truth.as_ref(),
+                    Some(Phase::Release),
+                );
+            }
+            if let Some(check) = watch.observe(&reading.pressure_pa) {
+                break check;
+            }
+        };
+        let time_secs = clock.elapsed_secs();
+        let line = check.failure().unwrap_or_else(|| {
+            format!(
+                "vent check: every channel within {:.1} kPa of 0 kPa {:.2} s after the vent",
+                pa_to_kpa(self.monitor.tolerance_pa(0.0)),
+                check.check_secs
+            )
+        });
+        let level = if check.vented {
+            LogLevel::Info
+        } else {
+            log::error!("{line}");
+            LogLevel::Error
+        };
+        let logged = match self.recorder.as_mut() {
+            Some(recorder) => recorder.log(time_secs, level, "rispa.safety", &line),
+            None => Ok(()),
+        };
+        (check, recorded.and(logged))
+    }
+
     /// A fault: logged, the rig vented; the staircase stops.
     fn fault(&mut self, time_secs: f64, channel: usize, message: String) -> Result<Stop> {
-        self.rig
-            .vent(VentReason::Error(format!("fault on SPA {channel}")))?;
+        // A vent that fails is logged by the rig and found by the vent check.
+        if let Err(e) = self
+            .rig
+            .vent(VentReason::Error(format!("fault on SPA {channel}")))
+        {
+            self.vent_error = Some(e.to_string());
+        }
         if let Some(recorder) = self.recorder.as_mut() {
             recorder.event(time_secs, EventKind::Fault, Some(channel), message.clone())?;
             recorder.drain(time_secs)?;
@@ -276,22 +353,26 @@ impl<R: Rig> Staircase<'_, R> {
         time_secs: f64,
         (level_pa, falling): (f64, bool),
         sample: bool,
+        phase: Option<Phase>,
     ) -> Result<Option<Stop>> {
         let n = self.rig.n_channels();
         let reading = match self.rig.read_all() {
             Ok(reading) => reading,
             Err(e) if e.is_rig_fault() => {
-                let channel = match &e {
-                    rispa_hw::Error::Channel { channel, .. } => *channel,
-                    _ => 0,
-                };
-                let message = format!(
-                    "fault: rig hardware at {time_secs:.2} s of the staircase: {e}; vented, no calibration"
-                );
-                return Ok(Some(self.fault(time_secs, channel, message)?));
+                return Ok(Some(self.rig_fault(time_secs, &e)?));
             }
             Err(e) => return Err(e.into()),
         };
+        for note in self.rig.take_notes() {
+            if let Some(recorder) = self.recorder.as_mut() {
+                recorder.log(time_secs, LogLevel::Warning, "rispa.bus", &note)?;
+            }
+        }
+        let peak = reading
+            .pressure_pa
+            .iter()
+            .fold(0.0f64, |m, p| m.max(p.abs()));
+        self.peak_feedback_pa = self.peak_feedback_pa.max(peak);
         if let Some(channel) = reading.counts.iter().position(Option::is_none) {
             let message = format!(
                 "fault: sensor {channel} did not answer at {time_secs:.2} s of the staircase (level {:.1} kPa): a calibration needs every sensor at every step; vented, no calibration",
@@ -320,10 +401,27 @@ impl<R: Rig> Staircase<'_, R> {
                 falling,
             });
         }
-        self.rig.command_all(&vec![level_pa; n])?;
+        match self.rig.command_all(&vec![level_pa; n]) {
+            Ok(()) => {}
+            Err(e) if e.is_rig_fault() => return Ok(Some(self.rig_fault(time_secs, &e)?)),
+            Err(e) => return Err(e.into()),
+        }
         self.monitor.commanded(&vec![level_pa; n]);
-        self.record(time_secs, level_pa, &reading, truth.as_ref())?;
+        self.record(time_secs, level_pa, &reading, truth.as_ref(), phase)?;
         Ok(None)
+    }
+
+    /// A hardware error of the rig (a bus transaction that failed after its
+    /// retries, reading or commanding): a fault, as in a replay.
+    fn rig_fault(&mut self, time_secs: f64, e: &rispa_hw::Error) -> Result<Stop> {
+        let channel = match e {
+            rispa_hw::Error::Channel { channel, .. } => *channel,
+            _ => 0,
+        };
+        let message = format!(
+            "fault: rig hardware at {time_secs:.2} s of the staircase: {e}; venting, no calibration"
+        );
+        self.fault(time_secs, channel, message)
     }
 
     /// The tick's messages: the command, the sensors (occlusion by the
@@ -335,6 +433,7 @@ impl<R: Rig> Staircase<'_, R> {
         level_pa: f64,
         reading: &RigReading,
         truth: Option<&rispa_hw::PlantTruth>,
+        phase: Option<Phase>,
     ) -> Result<()> {
         let Some(recorder) = self.recorder.as_mut() else {
             return Ok(());
@@ -353,7 +452,7 @@ impl<R: Rig> Staircase<'_, R> {
             &Command {
                 pressure_kpa: vec![pa_to_kpa(level_pa); n],
                 repeat: None,
-                phase: None,
+                phase,
             },
         )?;
         let lumen_radius_m = self.options.lumen_radius_m;
@@ -370,14 +469,17 @@ impl<R: Rig> Staircase<'_, R> {
                 pressure_kpa: reading.pressure_pa.iter().map(|&p| pa_to_kpa(p)).collect(),
                 valid: None,
                 repeat: None,
-                phase: None,
+                phase,
             },
         )?;
         if let Some(truth) = truth {
             writer.write_state(
                 StateTopic::Truth,
                 t,
-                &truth_state(truth, m_to_mm(lumen_radius_m)),
+                &State {
+                    phase,
+                    ..truth_state(truth, m_to_mm(lumen_radius_m))
+                },
             )?;
         }
         // The ring as the scene draws it: the paper's layout at this lumen.
@@ -430,6 +532,8 @@ pub fn calibrate<R: Rig>(
         monitor: ValveMonitor::new(&options.faults, valve, 1.0 / options.rate_hz, n),
         last_counts: vec![0; n],
         points: Vec::with_capacity(steps_pa.len()),
+        peak_feedback_pa: 0.0,
+        vent_error: None,
     };
     let outcome = staircase.run(
         &mut clock,
@@ -438,6 +542,11 @@ pub fn calibrate<R: Rig>(
         stop,
         progress,
     );
+    let vent_error = vent_after(staircase.rig, &outcome)
+        .err()
+        .map(|e| e.to_string())
+        .or(staircase.vent_error.take());
+    let (vent, checked) = staircase.check_vent(&mut clock, vent_error);
     let end_secs = clock.elapsed_secs();
     let Staircase {
         rig,
@@ -445,7 +554,6 @@ pub fn calibrate<R: Rig>(
         points,
         ..
     } = staircase;
-    let vent_result = vent_after(rig, &outcome);
     let jitter = clock.jitter();
     let calibration = match &outcome {
         Ok(None) => Some(fit(
@@ -458,18 +566,21 @@ pub fn calibrate<R: Rig>(
         _ => None,
     }
     .transpose();
-    let recording_path = match recorder {
+    let finished = match recorder {
         Some(recorder) => {
             let fitted = calibration.as_ref().ok().and_then(|c| c.as_ref());
             Some(finish_staircase(
-                recorder, fitted, &outcome, end_secs, &jitter,
-            )?)
+                recorder, fitted, &outcome, end_secs, &jitter, checked,
+            ))
         }
         None => None,
     };
     rig.set_listener(None);
+    if let Some(line) = vent.failure() {
+        return Err(vent_failed(line, &outcome, finished.as_ref(), vent));
+    }
+    let recording_path = finished.transpose()?;
     let end = outcome?;
-    vent_result?;
     let mut calibration = calibration?;
     if let (Some(c), Some(path)) = (calibration.as_mut(), recording_path.as_ref()) {
         c.staircase.recording = path.file_name().map(|n| n.to_string_lossy().into_owned());
@@ -485,7 +596,34 @@ pub fn calibrate<R: Rig>(
         fault,
         recording: recording_path,
         jitter,
+        vent,
     })
+}
+
+/// The error of a failed vent ([`VentCheck::failure`] is `line`): what
+/// ended the staircase and where its recording is, after the line.
+fn vent_failed(
+    line: String,
+    outcome: &Result<Option<Stop>>,
+    finished: Option<&Result<PathBuf>>,
+    check: VentCheck,
+) -> Error {
+    let end = match outcome {
+        Ok(None) => "after the staircase".to_string(),
+        Ok(Some(Stop::Signal(signal))) => format!("after {}", signal_name(*signal)),
+        Ok(Some(Stop::Fault(fault))) => format!("after {}", fault.message),
+        Err(e) => format!("after the error: {e}"),
+    };
+    let (file, recording) = match finished {
+        Some(Ok(path)) => (String::new(), Some(path.clone())),
+        Some(Err(e)) => (format!("; {e}"), None),
+        None => (String::new(), None),
+    };
+    Error::VentFailed {
+        message: format!("{line} ({end}{file})"),
+        check: Box::new(check),
+        recording,
+    }
 }
 
 /// Checks the staircase before any valve moves: its steps (Pa, in run
@@ -616,6 +754,7 @@ fn finish_staircase(
     outcome: &Result<Option<Stop>>,
     end_secs: f64,
     jitter: &JitterStats,
+    checked: Result<()>,
 ) -> Result<PathBuf> {
     let message = match outcome {
         Ok(None) => "stop: staircase done".to_string(),
@@ -632,6 +771,7 @@ fn finish_staircase(
         Err(e) => format!("stop: error: {e}"),
     };
     let footer = (|| -> Result<()> {
+        checked?;
         recorder.drain(end_secs)?;
         recorder.event(end_secs, EventKind::Stop, None, message)?;
         if jitter.ticks > 0 {
@@ -812,8 +952,11 @@ mod tests {
             Some(&mut progress),
         )
         .unwrap();
-        // Progress counts every tick of every step, from 1 to the total.
-        let total = options.ticks_per_step().0 * 45;
+        // Progress counts every tick of every step and of the release after
+        // them, from 1 to the total.
+        let steps = options.ticks_per_step().0 * 45;
+        let total = calls.last().unwrap().1;
+        assert!(total > steps && total < steps + 40, "{total} vs {steps}");
         assert_eq!(calls.len() as u64, total);
         assert_eq!(
             (calls[0], calls[calls.len() - 1]),
@@ -894,7 +1037,20 @@ mod tests {
         let err = back.check_rig(&other.identity()).unwrap_err().to_string();
         assert!(err.contains("seed=9") && err.contains("seed=10"), "{err}");
         let recording = rispa_mcap::read(&staircase).unwrap();
-        assert_eq!(recording.sensors.len(), 12 * 100);
+        let in_phase = |phase| {
+            recording
+                .sensors
+                .iter()
+                .filter(|s| s.data.phase == phase)
+                .count()
+        };
+        assert_eq!(in_phase(None), 12 * 100);
+        // The release: the last step held, 0 kPa, the vent check.
+        assert!(in_phase(Some(rispa_mcap::Phase::Release)) > 5);
+        assert_eq!(
+            recording.sensors.len(),
+            in_phase(None) + in_phase(Some(rispa_mcap::Phase::Release))
+        );
         assert!(recording.log.iter().any(|l| l.name == "rispa.vent"));
         std::fs::write(&path, "{\"format\": \"other\"}").unwrap();
         let err = Calibration::load(&path).unwrap_err().to_string();
@@ -963,6 +1119,10 @@ mod tests {
             }
             self.reads_ok -= 1;
             self.inner.read_all()
+        }
+        // The valve feedback still answers (the sensor failed).
+        fn read_feedback(&mut self) -> rispa_hw::Result<Vec<f64>> {
+            self.inner.read_all().map(|r| r.pressure_pa)
         }
         fn vent_all(&mut self) -> rispa_hw::Result<()> {
             self.inner.vent_all()

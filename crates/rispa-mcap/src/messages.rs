@@ -75,15 +75,20 @@ pub enum Phase {
     Settle,
     /// The trajectory itself (what the analysis measures).
     Trajectory,
+    /// After the run: the last set-points held, the valves driven to 0 kPa
+    /// through themselves, then the vent and its check (the feedback read
+    /// until every channel is down).
+    Release,
 }
 
 impl Phase {
-    /// `rest`, `settle` or `trajectory`.
+    /// `rest`, `settle`, `trajectory` or `release`.
     pub fn name(self) -> &'static str {
         match self {
             Phase::Rest => "rest",
             Phase::Settle => "settle",
             Phase::Trajectory => "trajectory",
+            Phase::Release => "release",
         }
     }
 

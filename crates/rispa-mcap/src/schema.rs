@@ -374,8 +374,8 @@ fn repeat() -> Value {
 fn phase() -> Value {
     json!({
         "type": "string",
-        "enum": ["rest", "settle", "trajectory"],
-        "description": "Part of the repeat, in rig recordings: the vented rest, the settle at the start pressure, or the trajectory"
+        "enum": ["rest", "settle", "trajectory", "release"],
+        "description": "Part of the repeat, in rig recordings: the vented rest, the settle at the start pressure, the trajectory, or the release after the run (the valves to 0 kPa, the vent and its check)"
     })
 }
 

@@ -171,6 +171,20 @@ impl Step for Calibrate {
         );
         let mut run = match run {
             Ok(run) => run,
+            Err(rispa_lab::Error::VentFailed {
+                message,
+                check,
+                recording,
+            }) => {
+                // The staircase is kept under its failed name: say that one.
+                let kept = files.keep_failed()?;
+                return Err(rispa_lab::Error::VentFailed {
+                    message,
+                    check,
+                    recording: recording.map(|_| kept),
+                }
+                .into());
+            }
             Err(e) => {
                 files.keep_failed()?;
                 return Err(e.into());

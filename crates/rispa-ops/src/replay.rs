@@ -71,6 +71,9 @@ pub struct ReplayReport {
     /// analysis gives it (accumulated while recording, not read back), if it
     /// could be made.
     pub median_abs_error: Option<f64>,
+    /// The check after the vent: every channel came down (a vent that did
+    /// not is [`rispa_lab::Error::VentFailed`], not a report).
+    pub vent: rispa_lab::release::VentCheck,
 }
 
 impl Step for Replay {
@@ -124,6 +127,7 @@ impl Step for Replay {
             faults: report.faults,
             clamped_ticks: report.clamped_ticks,
             median_abs_error: report.median_abs_error,
+            vent: report.vent,
         })
     }
 }

@@ -95,7 +95,11 @@ fn a_sensor_dropout_is_logged_and_closed_loop_falls_back() {
         .iter()
         .any(|l| l.name == "rispa.vent" && l.message.contains("normal end")));
     // Feed-forward plus the frozen integral still holds the SPA near its target.
-    let truth = recording.truth.last().unwrap();
+    let truth = recording
+        .truth
+        .iter()
+        .rfind(|t| t.data.phase == Some(rispa_mcap::Phase::Trajectory))
+        .unwrap();
     assert!(
         (truth.data.occlusion[2] - 0.6).abs() < 0.02,
         "{}",

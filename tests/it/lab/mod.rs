@@ -8,3 +8,4 @@ mod identify;
 pub mod replay;
 mod sim_rig;
 mod slow_valve;
+mod stop_paths;

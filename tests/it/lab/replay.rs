@@ -356,8 +356,16 @@ fn a_real_time_replay_records_its_jitter() {
         None,
     )
     .unwrap();
-    assert_eq!(report.jitter.ticks, 10);
     let recording = rispa_mcap::read(&out).unwrap();
+    // Every tick is timed: the settle, the trajectory, the release and the
+    // vent check after it (each records one sensor message).
+    assert_eq!(report.jitter.ticks as usize, recording.sensors.len());
+    let run = recording
+        .sensors
+        .iter()
+        .filter(|s| s.data.phase != Some(rispa_mcap::Phase::Release))
+        .count();
+    assert_eq!(run, 10);
     // The file records the report's statistics, not others.
     let recorded: rispa_hw::pacing::JitterStats =
         serde_json::from_str(&recording.metadata["rispa.timing"]["jitter"]).unwrap();

@@ -86,6 +86,19 @@ pub fn is_closed_output(error: &anyhow::Error) -> bool {
     })
 }
 
+/// Whether `error` is a vent whose check found a channel still holding
+/// pressure (exit 3, as a rig fault).
+pub fn is_vent_failure(error: &anyhow::Error) -> bool {
+    let vent = |e: &rispa_lab::Error| matches!(e, rispa_lab::Error::VentFailed { .. });
+    error.chain().any(|cause| {
+        cause.downcast_ref::<rispa_lab::Error>().is_some_and(vent)
+            || matches!(
+                cause.downcast_ref::<rispa_ops::Error>(),
+                Some(rispa_ops::Error::Lab(e)) if vent(e)
+            )
+    })
+}
+
 /// The controller the flags name (`--controller`, `--horizon-secs`,
 /// `--terminal-weight`); None when no flag is given.
 pub fn controller_spec(

@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_core::defaults;
-use rispa_hw::pacing::{StopRequest, SIGINT, SIGTERM};
+use rispa_hw::pacing::{StopRequest, STOP_SIGNALS};
 use rispa_hw::{MockConfig, RigKind, RigSpec, StartOptions};
 use rispa_mcap::Invocation;
 use rispa_ops::{Context, Progress, Step};
@@ -45,10 +45,11 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
     Ok(spec)
 }
 
-/// A stop request that SIGINT (Ctrl-C) and SIGTERM set; the loops check it every tick.
+/// A stop request that SIGINT (Ctrl-C), SIGTERM, SIGHUP (the terminal or
+/// SSH session went away) and SIGQUIT set; the loops check it every tick.
 pub fn stop_on_signals() -> Result<StopRequest> {
     let stop = StopRequest::new();
-    for signal in [SIGINT, SIGTERM] {
+    for signal in STOP_SIGNALS {
         // The signal number is stored, so the loop can say which one came.
         signal_hook::flag::register_usize(signal, stop.as_arc(), signal as usize)
             .map_err(|e| anyhow::anyhow!("cannot install the handler for signal {signal}: {e}"))?;
@@ -56,7 +57,7 @@ pub fn stop_on_signals() -> Result<StopRequest> {
     Ok(stop)
 }
 
-/// Runs `step` as the CLI runs every long step: Ctrl-C and SIGTERM stop it,
+/// Runs `step` as the CLI runs every long step: the stop signals end it,
 /// and a progress bar labelled `what` follows it (`note` may add to the bar
 /// at each update, as replay's repeat counter does).
 pub fn run_with_progress<S: Step>(
