@@ -12,7 +12,7 @@ use rispa_core::controller::ControllerKind;
 use rispa_core::defaults;
 use rispa_core::simulate::Integrator;
 use rispa_figures::FigureKind;
-use rispa_hw::pacing::Pacing;
+use rispa_hw::pacing::{OverrunPolicy, Pacing};
 use rispa_hw::RigKind;
 use rispa_ops::inputs::ParamsInput;
 use rispa_ops::rig::Template;
@@ -278,6 +278,22 @@ pub struct RigArgs {
     /// `1` for real time (deadlines every period), `max` for as fast as possible (mock rig only).
     #[arg(long, value_parser = choice::<Pacing>(), default_value = "1")]
     pub speed: Pacing,
+    /// Run the loop with real-time scheduling (Linux): SCHED_FIFO at priority 80 and all
+    /// memory locked; needs CAP_SYS_NICE and CAP_IPC_LOCK (root, or rtprio/memlock limits),
+    /// and fails in one line before any valve moves without them.
+    #[arg(long)]
+    pub realtime: bool,
+    /// SCHED_FIFO priority (1-99) instead of 80; implies --realtime.
+    #[arg(long, value_name = "PRIORITY")]
+    pub realtime_priority: Option<i32>,
+    /// Pin the loop to this CPU (e.g. one kept free with isolcpus=); implies --realtime.
+    #[arg(long, value_name = "CPU")]
+    pub realtime_cpu: Option<usize>,
+    /// A tick that starts more than half a period late: `skip` runs it, skips the deadlines
+    /// already past (their samples are not sent) and logs the gap; `stop` ends the run as a
+    /// fault (exit 3).
+    #[arg(long, value_parser = choice::<OverrunPolicy>(), default_value = "skip")]
+    pub overrun: OverrunPolicy,
 }
 
 #[derive(Debug, Args)]

@@ -24,6 +24,12 @@ use clap::Parser;
 const CLOSED_OUTPUT: u8 = 141;
 
 fn main() -> ExitCode {
+    // The drivers' warnings (a mux reset, a sensor re-initialised): on
+    // stderr, and in the recording of the run in progress.
+    if let Err(error) = rispa_lab::logging::install() {
+        eprintln!("error: cannot install the logger: {error}");
+        return ExitCode::from(1);
+    }
     if let Err(error) = ignore_file_size_signal() {
         eprintln!("error: {error}");
         return ExitCode::from(1);

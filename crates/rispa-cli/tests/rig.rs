@@ -545,7 +545,15 @@ fn a_dac_that_stops_answering_fails_the_vent_in_one_line_naming_its_channel() {
     ]);
     let text = stderr(&out);
     assert_eq!(out.status.code(), Some(3), "{fault}: {text}");
-    assert_eq!(text.lines().count(), 1, "{text}");
+    // One error line, the last; the drivers' records before it are warnings.
+    let errors: Vec<&str> = text.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{text}");
+    assert!(
+        text.lines()
+            .all(|l| l.starts_with("error:") || l.starts_with("warning:")),
+        "{text}"
+    );
+    let text = text.lines().last().unwrap();
     assert!(text.starts_with("error: vent FAILED: SPA 2 at "), "{text}");
     assert!(
         !text.contains("SPA 0") && !text.contains("SPA 4 at"),

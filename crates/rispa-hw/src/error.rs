@@ -305,6 +305,13 @@ pub enum Error {
         /// What is wrong, and what is allowed.
         message: String,
     },
+    /// The kernel refused a real-time setting ([`crate::realtime`]): which,
+    /// why, and the privilege it needs.
+    #[error("{message}")]
+    Realtime {
+        /// What was refused, and how to allow it.
+        message: String,
+    },
     /// A mock twin configuration that cannot be parsed or has a bad value.
     #[error("mock twin: {message}")]
     Twin {

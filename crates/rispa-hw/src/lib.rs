@@ -56,6 +56,7 @@ pub mod linear;
 pub mod linux;
 pub mod mock;
 pub mod pacing;
+pub mod realtime;
 pub mod rig;
 pub mod rig_check;
 pub mod safety;

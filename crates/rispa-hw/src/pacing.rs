@@ -72,6 +72,73 @@ impl Pacing {
     }
 }
 
+/// What a real-time loop does with a tick that starts late.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OverrunPolicy {
+    /// Run the late tick at once, then skip the deadlines already past, so
+    /// the ticks after it are on time again (a replay skips the
+    /// trajectory's samples of the deadlines it missed); every late tick is
+    /// recorded with the deadlines it skipped.
+    #[default]
+    Skip,
+    /// Stop the run (vented, as on a fault) at the first tick more than
+    /// half a period late.
+    Stop,
+}
+
+impl rispa_core::choice::Choice for OverrunPolicy {
+    const WHAT: &'static str = "overrun";
+    const VARIANTS: &'static [(Self, &'static str, &'static str)] = &[
+        (
+            OverrunPolicy::Skip,
+            "skip",
+            "run a late tick, skip the deadlines already past, record the gap",
+        ),
+        (
+            OverrunPolicy::Stop,
+            "stop",
+            "stop the run at the first tick more than half a period late",
+        ),
+    ];
+    const ALIASES: &'static [(&'static str, Self)] = &[];
+}
+
+rispa_core::choice_traits!(OverrunPolicy);
+
+/// A tick of a real-time loop that started more than half a period late.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LateTick {
+    /// The tick's index (0 the first), counting skipped deadlines.
+    pub tick: u64,
+    /// How late it started after its deadline (s).
+    pub lateness_secs: f64,
+    /// Deadlines after it that had already passed and were skipped
+    /// ([`OverrunPolicy::Skip`]).
+    pub skipped: u64,
+}
+
+impl LateTick {
+    /// The log line of a late tick in a loop of period `period_secs`.
+    pub fn message(&self, period_secs: f64) -> String {
+        let mut line = format!(
+            "late tick {}: started {:.1} ms after its deadline (period {:.1} ms)",
+            self.tick,
+            self.lateness_secs * 1e3,
+            period_secs * 1e3
+        );
+        if self.skipped > 0 {
+            line.push_str(&format!(
+                "; {} deadline{} skipped ({:.1} ms without a tick)",
+                self.skipped,
+                if self.skipped == 1 { "" } else { "s" },
+                (self.skipped as f64 + 1.0) * period_secs * 1e3
+            ));
+        }
+        line
+    }
+}
+
 /// A request to stop a loop, set from a signal handler; shared by cloning.
 ///
 /// It holds the signal number (0: no request). A handler such as
@@ -152,10 +219,15 @@ pub struct LoopClock {
     start: Instant,
     tick: u64,
     lateness_secs: Vec<f64>,
+    overrun: OverrunPolicy,
+    /// Late ticks not yet taken by the loop.
+    late: Vec<LateTick>,
+    /// Deadlines skipped at the last wait.
+    skipped: u64,
 }
 
 impl LoopClock {
-    /// Starts a clock now.
+    /// Starts a clock now, skipping missed deadlines ([`OverrunPolicy::Skip`]).
     pub fn start(pacing: Pacing, period_secs: f64) -> Self {
         Self {
             pacing,
@@ -163,7 +235,34 @@ impl LoopClock {
             start: Instant::now(),
             tick: 0,
             lateness_secs: Vec::new(),
+            overrun: OverrunPolicy::Skip,
+            late: Vec::new(),
+            skipped: 0,
         }
+    }
+
+    /// The clock with `overrun` as its policy for late ticks.
+    #[must_use]
+    pub fn with_overrun(mut self, overrun: OverrunPolicy) -> Self {
+        self.overrun = overrun;
+        self
+    }
+
+    /// Its policy for late ticks.
+    pub fn overrun(&self) -> OverrunPolicy {
+        self.overrun
+    }
+
+    /// The ticks that started more than half a period late since the last
+    /// call, for the loop to record (and, under [`OverrunPolicy::Stop`], to stop on).
+    pub fn take_late(&mut self) -> Vec<LateTick> {
+        std::mem::take(&mut self.late)
+    }
+
+    /// The deadlines the last wait skipped ([`OverrunPolicy::Skip`]): a
+    /// loop that walks a trajectory moves on by as many samples.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
     }
 
     /// The period (s).
@@ -196,6 +295,7 @@ impl LoopClock {
         let stopped = || stop.is_some_and(|s| s.requested().is_some());
         let k = self.tick;
         self.tick += 1;
+        self.skipped = 0;
         let nominal_secs = k as f64 * self.period_secs;
         if stopped() {
             return None;
@@ -215,7 +315,22 @@ impl LoopClock {
             std::thread::sleep((deadline - now).min(Duration::from_millis(20)));
         }
         let actual_secs = self.start.elapsed().as_secs_f64();
-        self.lateness_secs.push(actual_secs - nominal_secs);
+        let lateness_secs = actual_secs - nominal_secs;
+        self.lateness_secs.push(lateness_secs);
+        if lateness_secs > 0.5 * self.period_secs {
+            // Deadlines after this one that have passed already.
+            let skipped = match self.overrun {
+                OverrunPolicy::Skip => (lateness_secs / self.period_secs).floor() as u64,
+                OverrunPolicy::Stop => 0,
+            };
+            self.tick += skipped;
+            self.skipped = skipped;
+            self.late.push(LateTick {
+                tick: k,
+                lateness_secs,
+                skipped,
+            });
+        }
         Some(actual_secs)
     }
 
@@ -258,6 +373,39 @@ impl JitterStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_late_tick_is_recorded_and_skips_the_deadlines_already_past() {
+        for overrun in [OverrunPolicy::Skip, OverrunPolicy::Stop] {
+            let period_secs = 0.01;
+            let mut clock = LoopClock::start(Pacing::RealTime, period_secs).with_overrun(overrun);
+            let stop = StopRequest::new();
+            clock.wait(&stop).unwrap();
+            // The loop's work takes 3.5 periods: tick 1 starts late.
+            std::thread::sleep(Duration::from_secs_f64(3.5 * period_secs));
+            clock.wait(&stop).unwrap();
+            let late = clock.take_late();
+            assert_eq!(late.len(), 1, "{late:?}");
+            assert_eq!(late[0].tick, 1);
+            let missed = (late[0].lateness_secs / period_secs).floor() as u64;
+            assert!(missed >= 2, "{late:?}");
+            match overrun {
+                OverrunPolicy::Skip => {
+                    assert_eq!((late[0].skipped, clock.skipped()), (missed, missed));
+                    assert!(late[0].message(period_secs).contains("deadlines skipped"));
+                    // The next tick is the next deadline still ahead.
+                    assert_eq!(clock.ticks(), 2 + missed);
+                }
+                OverrunPolicy::Stop => {
+                    assert_eq!((late[0].skipped, clock.skipped()), (0, 0));
+                    assert_eq!(clock.ticks(), 2);
+                }
+            }
+            assert!(clock.take_late().is_empty(), "taken twice");
+            assert_eq!(clock.jitter().overruns, 1);
+        }
+        rispa_core::choice::check_table::<OverrunPolicy>().unwrap();
+    }
 
     #[test]
     fn the_speed_choice_has_a_sound_table() {

@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::i2c_rig::StartOptions;
 use crate::mock::{MockConfig, MockRig};
-use crate::pacing::Pacing;
+use crate::pacing::{OverrunPolicy, Pacing};
+use crate::realtime::RealtimeOptions;
 use crate::safety::{SafeRig, ValveLimits};
 use crate::sim_bus::{SimFault, SimOptions, SimRig};
 use crate::traits::Rig;
@@ -70,6 +71,10 @@ pub struct RigSpec {
     pub start: StartOptions,
     /// Faults of the simulated bus.
     pub bus_faults: Vec<SimFault>,
+    /// Real-time scheduling for the loop's thread ([`crate::realtime`]).
+    pub realtime: RealtimeOptions,
+    /// What a late tick does (real time only).
+    pub overrun: OverrunPolicy,
 }
 
 impl RigSpec {
@@ -82,6 +87,8 @@ impl RigSpec {
             pacing: Pacing::AsFastAsPossible,
             start: StartOptions::default(),
             bus_faults: Vec::new(),
+            realtime: RealtimeOptions::default(),
+            overrun: OverrunPolicy::Skip,
         }
     }
 
@@ -90,8 +97,15 @@ impl RigSpec {
     /// # Errors
     /// [`Error::Options`] for a configuration file given to the mock, faults
     /// or `--speed max` given to a real rig, or a real rig without a
-    /// configuration; the mock's own checks.
+    /// configuration, real-time scheduling without real-time pacing or at a
+    /// priority outside 1 … 99; the mock's own checks.
     pub fn validate(&self) -> Result<()> {
+        self.realtime.check()?;
+        if self.realtime.is_requested() && self.pacing != Pacing::RealTime {
+            return Err(Error::Options {
+                message: "`realtime` needs a loop paced in real time (`speed` = 1)".into(),
+            });
+        }
         match self.kind {
             RigKind::Mock => {
                 if self.start.allow_unprepared_eeprom {

@@ -16,6 +16,7 @@
 
 pub mod error;
 pub mod faults;
+pub mod logging;
 mod record;
 pub mod release;
 pub mod replay;

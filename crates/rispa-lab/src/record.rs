@@ -11,6 +11,7 @@ use rispa_hw::traits::{PlantTruth, Rig};
 use rispa_mcap::{LogLevel, State, TrajectoryWriter};
 
 use crate::error::{Error, Result};
+use crate::logging::{Keeping, MAX_WAITING_RECORDS};
 
 /// Safety events collected by the rig's listener until the recorder writes them.
 pub(crate) type SafetyQueue = Arc<Mutex<Vec<SafetyEvent>>>;
@@ -44,6 +45,8 @@ pub(crate) struct Recorder {
     now_secs: f64,
     /// Recording time of the last flush (s).
     flushed_secs: f64,
+    /// The drivers' log records kept while this run records ([`crate::logging`]).
+    keeping: Keeping,
 }
 
 /// Most recording time between two flushes of the file (s): what a hard kill can lose.
@@ -57,6 +60,7 @@ impl Recorder {
             queue,
             now_secs: 0.0,
             flushed_secs: 0.0,
+            keeping: Keeping::start(),
         })
     }
 
@@ -71,6 +75,7 @@ impl Recorder {
     /// Flushes the file when [`FLUSH_SECS`] of recording have passed since the
     /// last flush: every complete chunk is then on its way to the disk.
     pub(crate) fn flush_if_due(&mut self) -> Result<()> {
+        self.write_kept()?;
         if self.now_secs - self.flushed_secs >= FLUSH_SECS {
             self.writer.flush()?;
             self.flushed_secs = self.now_secs;
@@ -119,8 +124,33 @@ impl Recorder {
         Ok(())
     }
 
-    /// Writes every safety event collected so far: vents as `rispa.vent`, the rest as `rispa.safety`.
+    /// Writes the drivers' log records kept since the last call as
+    /// `rispa.driver` lines (and how many were dropped, if any were).
+    fn write_kept(&mut self) -> Result<()> {
+        let (kept, dropped) = self.keeping.take();
+        let time_secs = self.now_secs;
+        for record in kept {
+            let level = log_level(record.level);
+            let message = format!("{} ({})", record.message, record.target);
+            self.writer
+                .write_log(time_secs, level, "rispa.driver", &message)?;
+        }
+        if dropped > 0 {
+            self.writer.write_log(
+                time_secs,
+                LogLevel::Warning,
+                "rispa.driver",
+                &format!("{dropped} driver log records were dropped (more than {MAX_WAITING_RECORDS} waiting)"),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Writes every safety event collected so far: vents as `rispa.vent`,
+    /// the rest as `rispa.safety`; and the drivers' kept log records.
     pub(crate) fn drain(&mut self, time_secs: f64) -> Result<()> {
+        let _ = self.at(time_secs);
+        self.write_kept()?;
         let events: Vec<SafetyEvent> = std::mem::take(
             &mut *self
                 .queue

@@ -56,7 +56,7 @@ use rispa_analysis::calibration::Calibration;
 use rispa_analysis::final_error::FinalErrors;
 use rispa_core::closed_loop::{ClosedLoop, ClosedLoopDesign, ClosedLoopSettings};
 use rispa_core::identity::RigIdentity;
-use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
+use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, OverrunPolicy, Pacing, StopRequest};
 use rispa_hw::safety::{SafeRig, VentReason};
 use rispa_hw::traits::{Rig, RigReading, ValveDynamics};
 
@@ -308,6 +308,8 @@ pub struct ReplayOptions {
     pub passes: Passes,
     /// Real time, or as fast as possible (simulated rigs only).
     pub pacing: Pacing,
+    /// What a late tick does (real time only).
+    pub overrun: OverrunPolicy,
     /// Fault detection.
     pub faults: FaultSettings,
     /// Closed loop: when sensors, valve feedback and the calibrated maps contradict each other.
@@ -324,6 +326,7 @@ impl Default for ReplayOptions {
         Self {
             passes: Passes::default(),
             pacing: Pacing::RealTime,
+            overrun: OverrunPolicy::Skip,
             faults: FaultSettings::default(),
             consistency: ConsistencySettings::default(),
             invocation: Invocation::library(),
@@ -718,7 +721,7 @@ pub fn replay<R: Rig>(
         rig,
         recorder,
         stop,
-        clock: LoopClock::start(options.pacing, 1.0 / plan.rate_hz),
+        clock: LoopClock::start(options.pacing, 1.0 / plan.rate_hz).with_overrun(options.overrun),
         monitor: ValveMonitor::new(&options.faults, valve, 1.0 / plan.rate_hz, n),
         consistency: ConsistencyMonitor::new(&options.consistency, 1.0 / plan.rate_hz, n),
         last_counts: vec![0; n],
@@ -934,21 +937,40 @@ impl<R: Rig> Run<'_, R> {
         Ok(())
     }
 
+    /// Waits for the next tick; its time, or why the run ends now (a stop
+    /// request, or a late tick under [`OverrunPolicy::Stop`]). Every late
+    /// tick is logged (`rispa.timing`), with the deadlines it skipped.
     fn tick(
         &mut self,
         repeat: u32,
         progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
-    ) -> Option<f64> {
-        let time = self.clock.wait(self.stop);
-        self.done += 1;
+    ) -> Result<std::result::Result<f64, End>> {
+        let Some(time) = self.clock.wait(self.stop) else {
+            let signal = self.stop.requested().unwrap_or(rispa_hw::pacing::SIGINT);
+            return Ok(Err(End::Signal(signal)));
+        };
+        let skipped = self.clock.skipped();
+        self.done += 1 + skipped;
         if let Some(progress) = progress.as_mut() {
             progress(ReplayProgress {
-                done: self.done,
+                done: self.done.min(self.total),
                 total: self.total,
                 repeat,
             });
         }
-        time
+        let period_secs = self.clock.period_secs();
+        for late in self.clock.take_late() {
+            let line = late.message(period_secs);
+            if self.clock.overrun() == OverrunPolicy::Stop {
+                let message =
+                    format!("fault: {line} (repeat {repeat}): the overrun policy is stop; venting and stopping");
+                self.vent_on_fault(0);
+                return Ok(Err(End::Fault(self.log_fault(time, repeat, 0, message)?)));
+            }
+            self.recorder
+                .log(time, LogLevel::Warning, "rispa.timing", &line)?;
+        }
+        Ok(Ok(time))
     }
 
     /// Logs a sensor that stops or starts answering, and keeps the last good counts.
@@ -1128,9 +1150,11 @@ impl<R: Rig> Run<'_, R> {
             ),
         )?;
         let zero = vec![0.0; last_pa.len()];
-        for k in 0..ticks.total() {
-            let Some(time) = self.tick(repeat, progress) else {
-                return Ok(self.stop.requested().map(End::Signal));
+        let mut k = 0;
+        while k < ticks.total() {
+            let time = match self.tick(repeat, progress)? {
+                Ok(time) => time,
+                Err(end) => return Ok(Some(end)),
             };
             let reading = match self.read(time, repeat)? {
                 Ok(reading) => reading,
@@ -1141,6 +1165,7 @@ impl<R: Rig> Run<'_, R> {
                 return Ok(Some(End::Fault(fault)));
             }
             self.record(time, repeat, Phase::Release, None, &reading, command)?;
+            k += 1 + self.clock.skipped();
         }
         Ok(None)
     }
@@ -1162,6 +1187,14 @@ impl<R: Rig> Run<'_, R> {
         let mut recorded = Ok(());
         let check = loop {
             let time = self.clock.wait_through_stop();
+            for late in self.clock.take_late() {
+                let line = late.message(self.clock.period_secs());
+                if recorded.is_ok() {
+                    recorded = self
+                        .recorder
+                        .log(time, LogLevel::Warning, "rispa.timing", &line);
+                }
+            }
             let reading = match read_for_check(self.rig) {
                 Ok(reading) => reading,
                 Err(e) => break watch.unreadable(e),
@@ -1241,10 +1274,13 @@ impl<R: Rig> Run<'_, R> {
         }
         self.monitor.reset();
         let vented = vec![0.0; self.prepared.plan.n_spas];
-        for _ in 0..rest_ticks {
-            let Some(time) = self.tick(repeat, progress) else {
-                return Ok(self.stop.requested().map(End::Signal));
+        let mut k = 0;
+        while k < rest_ticks {
+            let time = match self.tick(repeat, progress)? {
+                Ok(time) => time,
+                Err(end) => return Ok(Some(end)),
             };
+            k += 1 + self.clock.skipped();
             let reading = match self.read(time, repeat)? {
                 Ok(reading) => reading,
                 Err(fault) => return Ok(Some(End::Fault(fault))),
@@ -1283,10 +1319,13 @@ impl<R: Rig> Run<'_, R> {
                 ),
             )?;
         }
-        for _ in 0..settle_ticks {
-            let Some(time) = self.tick(repeat, progress) else {
-                return Ok(self.stop.requested().map(End::Signal));
+        let mut k = 0;
+        while k < settle_ticks {
+            let time = match self.tick(repeat, progress)? {
+                Ok(time) => time,
+                Err(end) => return Ok(Some(end)),
             };
+            k += 1 + self.clock.skipped();
             let reading = match self.read(time, repeat)? {
                 Ok(reading) => reading,
                 Err(fault) => return Ok(Some(End::Fault(fault))),
@@ -1316,10 +1355,17 @@ impl<R: Rig> Run<'_, R> {
             "rispa.replay",
             &format!("repeat {repeat}: trajectory starts"),
         )?;
-        for k in 0..self.prepared.plan.pressure_pa.len() {
-            let Some(time) = self.tick(repeat, progress) else {
-                return Ok(self.stop.requested().map(End::Signal));
+        // A late tick sends its own sample; the samples of the deadlines it
+        // skipped are not sent, so the trajectory keeps its timing.
+        let n_samples = self.prepared.plan.pressure_pa.len();
+        let mut next = 0;
+        while next < n_samples {
+            let time = match self.tick(repeat, progress)? {
+                Ok(time) => time,
+                Err(end) => return Ok(Some(end)),
             };
+            let k = next;
+            next += 1 + self.clock.skipped() as usize;
             let reading = match self.read(time, repeat)? {
                 Ok(reading) => reading,
                 Err(fault) => return Ok(Some(End::Fault(fault))),

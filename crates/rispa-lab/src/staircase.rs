@@ -9,7 +9,7 @@ use rispa_analysis::calibration::{
 use rispa_core::defaults;
 use rispa_core::trajectory::EventKind;
 use rispa_core::units::{m_to_mm, pa_to_kpa};
-use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, Pacing, StopRequest};
+use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, OverrunPolicy, Pacing, StopRequest};
 use rispa_hw::safety::{SafeRig, VentReason};
 use rispa_hw::traits::{Rig, RigReading};
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
@@ -39,6 +39,8 @@ pub struct CalibrationOptions {
     pub lumen_radius_m: f64,
     /// Real time, or as fast as possible (mock only).
     pub pacing: Pacing,
+    /// What a late tick does (real time only).
+    pub overrun: OverrunPolicy,
     /// Who asked (goes into the staircase recording's provenance).
     pub invocation: Invocation,
     /// When a valve counts as faulty (as in a replay).
@@ -59,6 +61,7 @@ impl Default for CalibrationOptions {
             rate_hz: defaults::RATE_HZ,
             lumen_radius_m: rispa_core::defaults::LUMEN_RADIUS_M,
             pacing: Pacing::RealTime,
+            overrun: OverrunPolicy::Skip,
             invocation: Invocation::library(),
             faults: FaultSettings::default(),
             direction: StaircaseDirection::Up,
@@ -248,15 +251,29 @@ impl<R: Rig> Staircase<'_, R> {
         let last_pa = steps_pa.last().map_or(0.0, |&(level, _)| level);
         let release = ReleaseTicks::new(&self.monitor, &vec![last_pa; self.rig.n_channels()]);
         let total = per_step * steps_pa.len() as u64 + release.total();
-        for g in 0..total {
+        let mut g = 0;
+        let mut sampled: Option<u64> = None;
+        while g < total {
             let Some(time_secs) = clock.wait(stop) else {
                 return Ok(stop.requested().map(Stop::Signal));
             };
-            let step = steps_pa.get((g / per_step) as usize);
+            if let Some(end) = self.late_ticks(clock, time_secs)? {
+                return Ok(Some(end));
+            }
+            let index = g / per_step;
+            let step = steps_pa.get(index as usize);
+            // The sample: the step's first tick at or after its sample tick
+            // (a late tick may have skipped the sample tick itself).
+            let sample = g % per_step >= sample_tick && sampled != Some(index);
             // After the last step: its level held, then 0 kPa through the
             // valves ([`crate::release`]), watched and recorded, no sample.
             let (level, sample, phase) = match step {
-                Some(&step) => (step, g % per_step == sample_tick, None),
+                Some(&step) => {
+                    if sample {
+                        sampled = Some(index);
+                    }
+                    (step, sample, None)
+                }
                 None if g < per_step * steps_pa.len() as u64 + release.hold => {
                     ((last_pa, false), false, Some(Phase::Release))
                 }
@@ -265,8 +282,30 @@ impl<R: Rig> Staircase<'_, R> {
             if let Some(end) = self.tick(time_secs, level, sample, phase)? {
                 return Ok(Some(end));
             }
+            // The deadlines a late tick skipped are the staircase's too: its
+            // steps keep their times (a sample skipped is not taken).
+            g += 1 + clock.skipped();
             if let Some(progress) = progress.as_mut() {
-                progress(g + 1, total);
+                progress(g.min(total), total);
+            }
+        }
+        Ok(None)
+    }
+
+    /// Logs the ticks that started late (`rispa.timing`); under
+    /// [`OverrunPolicy::Stop`] the first one stops the staircase as a fault.
+    fn late_ticks(&mut self, clock: &mut LoopClock, time_secs: f64) -> Result<Option<Stop>> {
+        let period_secs = clock.period_secs();
+        for late in clock.take_late() {
+            let line = late.message(period_secs);
+            if clock.overrun() == OverrunPolicy::Stop {
+                let message = format!(
+                    "fault: {line} of the staircase: the overrun policy is stop; venting, no calibration"
+                );
+                return Ok(Some(self.fault(time_secs, 0, message)?));
+            }
+            if let Some(recorder) = self.recorder.as_mut() {
+                recorder.log(time_secs, LogLevel::Warning, "rispa.timing", &line)?;
             }
         }
         Ok(None)
@@ -286,6 +325,15 @@ impl<R: Rig> Staircase<'_, R> {
         let mut recorded = Ok(());
         let check = loop {
             let time_secs = clock.wait_through_stop();
+            if recorded.is_ok() {
+                for late in clock.take_late() {
+                    if let Some(recorder) = self.recorder.as_mut() {
+                        let line = late.message(clock.period_secs());
+                        recorded =
+                            recorder.log(time_secs, LogLevel::Warning, "rispa.timing", &line);
+                    }
+                }
+            }
             let reading = match read_for_check(self.rig) {
                 Ok(reading) => reading,
                 Err(e) => break watch.unreadable(e),
@@ -523,7 +571,8 @@ pub fn calibrate<R: Rig>(
     let identity = rig.identity();
     let recorder = open_staircase(rig, recording, &identity, options, valve)?;
     let (per_step, sample_tick) = options.ticks_per_step();
-    let mut clock = LoopClock::start(options.pacing, 1.0 / options.rate_hz);
+    let mut clock =
+        LoopClock::start(options.pacing, 1.0 / options.rate_hz).with_overrun(options.overrun);
     rig.rearm();
     let mut staircase = Staircase {
         rig,
@@ -555,17 +604,7 @@ pub fn calibrate<R: Rig>(
         ..
     } = staircase;
     let jitter = clock.jitter();
-    let calibration = match &outcome {
-        Ok(None) => Some(fit(
-            identity.clone(),
-            points,
-            ReferenceSource::MockTruth,
-            options.settings(),
-            options.lumen_radius_m,
-        )),
-        _ => None,
-    }
-    .transpose();
+    let calibration = fit_if_done(&outcome, &identity, points, options);
     let finished = match recorder {
         Some(recorder) => {
             let fitted = calibration.as_ref().ok().and_then(|c| c.as_ref());
@@ -598,6 +637,26 @@ pub fn calibrate<R: Rig>(
         jitter,
         vent,
     })
+}
+
+/// The calibration of a staircase that ran to its end (`outcome` `Ok(None)`), fitted to `points`.
+fn fit_if_done(
+    outcome: &Result<Option<Stop>>,
+    identity: &rispa_core::identity::RigIdentity,
+    points: Vec<StaircasePoint>,
+    options: &CalibrationOptions,
+) -> std::result::Result<Option<Calibration>, rispa_analysis::Error> {
+    match outcome {
+        Ok(None) => fit(
+            identity.clone(),
+            points,
+            ReferenceSource::MockTruth,
+            options.settings(),
+            options.lumen_radius_m,
+        )
+        .map(Some),
+        _ => Ok(None),
+    }
 }
 
 /// The error of a failed vent ([`VentCheck::failure`] is `line`): what

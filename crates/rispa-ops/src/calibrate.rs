@@ -148,11 +148,14 @@ impl Step for Calibrate {
     fn run(&self, context: &mut Context<'_>) -> Result<CalibrateReport> {
         let options = CalibrationOptions {
             pacing: self.rig.pacing,
+            overrun: self.rig.overrun,
             invocation: context.invocation.clone(),
             ..self.options.clone()
         };
         let files = CalibrationFiles::check(&self.output, &self.rig)?;
         let steps = options.steps_pa()?.len();
+        // Before the rig opens: a refused privilege is one line, nothing moved.
+        self.rig.realtime.apply()?;
         let mut rig = self.rig.open(1.0 / options.rate_hz)?;
         let stop = context.stop.clone();
         let mut progress = |done: u64, total: u64| {

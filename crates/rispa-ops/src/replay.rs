@@ -93,8 +93,15 @@ impl Step for Replay {
         if self.spas_from_trajectory && spec.kind == RigKind::Mock {
             spec.mock.n_spas = plan.n_spas;
         }
+        // Before the rig opens: a refused privilege is one line, nothing moved.
+        let realtime = spec.realtime.apply()?;
         let mut rig = spec.open(1.0 / plan.rate_hz)?;
-        let options = self.options(context);
+        let mut options = self.options(context);
+        if !realtime.is_empty() {
+            options
+                .details
+                .insert("realtime".into(), realtime.join(", "));
+        }
         let stop = context.stop.clone();
         let mut progress = |p: ReplayProgress| {
             context.progress(Progress {
@@ -163,6 +170,7 @@ impl Replay {
         let mut options = ReplayOptions {
             passes: self.passes.clone(),
             pacing: self.rig.pacing,
+            overrun: self.rig.overrun,
             invocation: context.invocation.clone(),
             ..ReplayOptions::default()
         };

@@ -6,6 +6,7 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use rispa_core::defaults;
 use rispa_hw::pacing::{StopRequest, STOP_SIGNALS};
+use rispa_hw::realtime::RealtimeOptions;
 use rispa_hw::{MockConfig, RigKind, RigSpec, StartOptions};
 use rispa_mcap::Invocation;
 use rispa_ops::{Context, Progress, Step};
@@ -32,6 +33,8 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
             ..StartOptions::default()
         },
         bus_faults,
+        realtime: realtime(args),
+        overrun: args.overrun,
     };
     // The checks of the flags alone (no file is read: the twin is left out).
     let flags_only = RigSpec {
@@ -43,6 +46,20 @@ pub fn spec(args: &RigArgs) -> Result<RigSpec> {
     };
     flags_only.validate().map_err(super::usage)?;
     Ok(spec)
+}
+
+/// The real-time scheduling the flags ask for: none, or `--realtime`'s
+/// standard settings with the priority and CPU the flags give.
+fn realtime(args: &RigArgs) -> RealtimeOptions {
+    if !(args.realtime || args.realtime_priority.is_some() || args.realtime_cpu.is_some()) {
+        return RealtimeOptions::default();
+    }
+    let standard = RealtimeOptions::standard();
+    RealtimeOptions {
+        fifo_priority: args.realtime_priority.or(standard.fifo_priority),
+        cpu: args.realtime_cpu,
+        ..standard
+    }
 }
 
 /// A stop request that SIGINT (Ctrl-C), SIGTERM, SIGHUP (the terminal or
