@@ -5,11 +5,11 @@
 //!   the last ticks is still seen (twice over), then every valve is driven to 0 kPa
 //!   through itself until the valve model is there and for the persistence
 //!   again: a valve stuck at its last pressure shows here, where the vent's
-//!   dump path would hide it. [`ReleaseTicks`] counts the ticks.
+//!   dump path would hide it. `ReleaseTicks` counts the ticks.
 //! - **Vent check** (every end: finished, a signal, a fault, an error): once
 //!   the rig has vented, the feedback is read every tick until every channel
 //!   has stayed within the monitor's tolerance of 0 kPa for the persistence,
-//!   or the vent's time is up ([`VentWatch`]). A channel still holding
+//!   or the vent's time is up (`VentWatch`). A channel still holding
 //!   pressure then is a failed vent: [`VentCheck`] names it, and the run
 //!   ends with [`crate::Error::VentFailed`] (exit 3 in the CLI), never with
 //!   "vented".
