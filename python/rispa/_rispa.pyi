@@ -489,7 +489,7 @@ class Recording:
     (N, n) array per field of the message (``occlusion``, ``displacement_mm``,
     ``velocity_mm_s``, ``pressure_kpa``, ``clamped``, ``counts``, ``valid``)
     and, in rig recordings, ``repeat`` (int64, shape (N,), -1 where a message
-    has none) and ``phase`` (str: ``"rest"``, ``"settle"`` or ``"trajectory"``,
+    has none) and ``phase`` (str: ``"rest"``, ``"settle"``, ``"trajectory"`` or ``"release"``,
     ``""`` where a message has none). A topic the file lacks gives arrays with
     no rows.
     """

@@ -58,6 +58,13 @@ def test_closed_loop_replay_with_each_controller(tmp_path, calibration_path: str
             seed=7,
         )
         assert report.status == "completed", controller
+        # The vent after the run was checked: every channel came down.
+        assert isinstance(report.vent, rispa.VentCheck)
+        assert report.vent.vented and report.vent.not_vented == (), controller
+        assert report.vent.check_secs > 0 and len(report.vent.last_pressure_pa) == 5
+        assert all(abs(p) <= 3e3 for p in report.vent.last_pressure_pa)
+        phases = set(rispa.read(out).sensors["phase"])
+        assert "release" in phases and "trajectory" in phases
         assert rispa.analyze(out).median_abs_error <= 0.01, controller
         control = json.loads(rispa.read(out).metadata["rispa"]["control"])
         assert control["controller"]["kind"] == controller.replace("-", "_")
