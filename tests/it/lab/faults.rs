@@ -12,7 +12,7 @@ use rispa_mcap::{Command, TrajectoryWriter};
 
 use crate::lab::replay::{calibration, fast, trajectory, SEED};
 
-fn faulty(fault: &str) -> SafeRig<MockRig> {
+pub(crate) fn faulty(fault: &str) -> SafeRig<MockRig> {
     let mut config = MockConfig::paper(5, SEED);
     config.faults = vec![fault.parse::<ScheduledFault>().unwrap()];
     SafeRig::new(MockRig::new(config).unwrap(), ValveLimits::paper())

@@ -7,14 +7,14 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use rispa_hw::config::RigConfig;
-use rispa_hw::mock::ScheduledFault;
 use rispa_hw::pacing::{Pacing, StopRequest};
 use rispa_hw::sim_bus::{SimFault, SimOptions, SimRig};
-use rispa_hw::{MockConfig, MockRig, Rig, SafeRig, StartOptions, ValveLimits};
+use rispa_hw::{MockConfig, Rig, SafeRig, StartOptions};
 use rispa_lab::replay::{replay, ControlMode, ReplayPlan, ReplayStatus};
 use rispa_lab::staircase::{calibrate, CalibrationOptions};
 use rispa_mcap::Phase;
 
+use crate::lab::faults::faulty;
 use crate::lab::replay::{calibration, fast, trajectory, SEED};
 
 /// A fresh draw of fault times each run: printed, to repeat a failure.
@@ -22,12 +22,6 @@ fn rng() -> ChaCha8Rng {
     let seed = rand::random::<u64>() % 100_000;
     eprintln!("fault-time seed {seed}");
     ChaCha8Rng::seed_from_u64(seed)
-}
-
-fn faulty(fault: &str) -> SafeRig<MockRig> {
-    let mut config = MockConfig::paper(5, SEED);
-    config.faults = vec![fault.parse::<ScheduledFault>().unwrap()];
-    SafeRig::new(MockRig::new(config).unwrap(), ValveLimits::paper())
 }
 
 /// Two repeats of a 10 s step (each 2 s rest, 3 s settle, the trajectory):
