@@ -48,7 +48,7 @@ use rispa_core::params::RingParams;
 use rispa_core::trajectory::EventKind;
 use rispa_core::units::{kpa_to_pa, m_to_mm, pa_to_kpa, secs_to_nanos};
 use rispa_mcap::provenance::{json_text, Attachment, Invocation, Provenance};
-use rispa_mcap::{Command, LogLevel, Phase, Recording, Reference, Sensors, StateTopic};
+use rispa_mcap::{Command, LogLevel, Phase, Recording, Reference, Sensors, SharedTee, StateTopic};
 use serde::{Deserialize, Serialize};
 
 use rispa_analysis::analysis::AnalysisOptions;
@@ -310,6 +310,8 @@ pub struct ReplayOptions {
     pub pacing: Pacing,
     /// What a late tick does (real time only).
     pub overrun: OverrunPolicy,
+    /// Where every message recorded also goes as it is written (a live view).
+    pub live: Option<SharedTee>,
     /// Fault detection.
     pub faults: FaultSettings,
     /// Closed loop: when sensors, valve feedback and the calibrated maps contradict each other.
@@ -327,6 +329,7 @@ impl Default for ReplayOptions {
             passes: Passes::default(),
             pacing: Pacing::RealTime,
             overrun: OverrunPolicy::Skip,
+            live: None,
             faults: FaultSettings::default(),
             consistency: ConsistencySettings::default(),
             invocation: Invocation::library(),
@@ -652,6 +655,9 @@ fn start_recording(
 ) -> Result<Recorder> {
     let provenance = prepared.provenance(identity)?;
     let mut recorder = Recorder::create(output, provenance.start_time_ns, queue)?;
+    if let Some(live) = &prepared.options.live {
+        recorder.writer().set_tee(Some(Box::new(live.clone())));
+    }
     let plan = prepared.plan;
     let header: Result<()> = (|| {
         recorder.writer().set_provenance(&provenance)?;

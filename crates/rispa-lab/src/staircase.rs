@@ -13,7 +13,7 @@ use rispa_hw::pacing::{signal_name, JitterStats, LoopClock, OverrunPolicy, Pacin
 use rispa_hw::safety::{SafeRig, VentReason};
 use rispa_hw::traits::{Rig, RigReading};
 use rispa_mcap::provenance::{Attachment, Invocation, Provenance};
-use rispa_mcap::{Command, LogLevel, Phase, Sensors, State, StateTopic};
+use rispa_mcap::{Command, LogLevel, Phase, Sensors, SharedTee, State, StateTopic};
 
 use crate::error::{Error, Result};
 use crate::faults::{valve_fault_message, FaultRecord, FaultSettings, ValveMonitor};
@@ -41,6 +41,8 @@ pub struct CalibrationOptions {
     pub pacing: Pacing,
     /// What a late tick does (real time only).
     pub overrun: OverrunPolicy,
+    /// Where every message recorded also goes as it is written (a live view).
+    pub live: Option<SharedTee>,
     /// Who asked (goes into the staircase recording's provenance).
     pub invocation: Invocation,
     /// When a valve counts as faulty (as in a replay).
@@ -62,6 +64,7 @@ impl Default for CalibrationOptions {
             lumen_radius_m: rispa_core::defaults::LUMEN_RADIUS_M,
             pacing: Pacing::RealTime,
             overrun: OverrunPolicy::Skip,
+            live: None,
             invocation: Invocation::library(),
             faults: FaultSettings::default(),
             direction: StaircaseDirection::Up,
@@ -781,6 +784,9 @@ fn start_staircase(
         "/rispa/sensors occlusion: the nominal sensor law (the calibration is fitted after the staircase: apply the attached calibration.json)",
     );
     let mut recorder = Recorder::create(path, provenance.start_time_ns, queue)?;
+    if let Some(live) = &options.live {
+        recorder.writer().set_tee(Some(Box::new(live.clone())));
+    }
     let header: Result<()> = (|| {
         recorder.writer().set_provenance(&provenance)?;
         recorder.event(

@@ -111,7 +111,7 @@ pub use reader::{read, read_bytes, RecordedAttachment, Recording};
 pub use recover::{recover, RecoveryReport};
 pub use scene::{rig_scene, ring_scene, RingGeometry};
 pub use schema::schema_bytes;
-pub use tee::Tee;
+pub use tee::{SharedTee, Tee};
 pub use writer::{
     event_log_level, event_log_name, parse_event_log_name, write_trajectory, TrajectoryWriter,
     MESSAGE_ENCODING, RING_METADATA, RISPA_METADATA, SCHEMA_ENCODING,

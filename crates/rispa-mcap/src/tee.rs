@@ -19,3 +19,38 @@ pub trait Tee: Send {
     /// `log_time_ns` (ns since the Unix epoch, the MCAP `log_time`).
     fn message(&mut self, topic: Topic, log_time_ns: u64, json: &[u8]);
 }
+
+/// One tee shared by every writer of a step (a live server's), cheap to
+/// clone; two are equal when they are the same tee.
+#[derive(Clone)]
+pub struct SharedTee(std::sync::Arc<std::sync::Mutex<Box<dyn Tee>>>);
+
+impl SharedTee {
+    /// Shares `tee`.
+    pub fn new(tee: Box<dyn Tee>) -> Self {
+        Self(std::sync::Arc::new(std::sync::Mutex::new(tee)))
+    }
+}
+
+impl Tee for SharedTee {
+    fn message(&mut self, topic: Topic, log_time_ns: u64, json: &[u8]) {
+        // A tee that panicked once is still the same tee: keep feeding it.
+        let mut tee = self
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        tee.message(topic, log_time_ns, json);
+    }
+}
+
+impl std::fmt::Debug for SharedTee {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SharedTee")
+    }
+}
+
+impl PartialEq for SharedTee {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0)
+    }
+}

@@ -378,3 +378,55 @@ fn a_real_time_replay_records_its_jitter() {
     let times = recording.times_secs(&recording.command);
     assert!(times.windows(2).all(|w| w[1] > w[0]));
 }
+
+/// A replay's live view gets every message the file gets, as it is written:
+/// the same count per topic, the release and vent check included.
+#[test]
+fn a_live_tee_sees_every_message_of_the_recording() {
+    use std::sync::{Arc, Mutex};
+
+    use rispa_mcap::{SharedTee, Tee, Topic};
+
+    #[derive(Clone, Default)]
+    struct Counting(Arc<Mutex<BTreeMap<String, usize>>>);
+    impl Tee for Counting {
+        fn message(&mut self, topic: Topic, _log_time_ns: u64, json: &[u8]) {
+            assert!(serde_json::from_slice::<serde_json::Value>(json).is_ok());
+            *self
+                .0
+                .lock()
+                .unwrap()
+                .entry(topic.name().to_string())
+                .or_default() += 1;
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let traj = trajectory(dir.path(), 0.6, None);
+    let plan = ReplayPlan::load(&traj).unwrap();
+    let out = dir.path().join("live.mcap");
+    let counts = Counting::default();
+    let options = ReplayOptions {
+        live: Some(SharedTee::new(Box::new(counts.clone()))),
+        ..fast(1, ControlMode::OpenLoop)
+    };
+    replay(
+        &mut mock(SEED),
+        &plan,
+        None,
+        &out,
+        &options,
+        &StopRequest::new(),
+        None,
+    )
+    .unwrap();
+    let recording = rispa_mcap::read(&out).unwrap();
+    let seen = counts.0.lock().unwrap().clone();
+    for (topic, count) in &recording.topic_counts {
+        assert_eq!(
+            seen.get(topic),
+            Some(&(*count as usize)),
+            "{topic}: {seen:?}"
+        );
+    }
+    assert!(seen["/rispa/scene"] > plan.pressure_pa.len());
+}
