@@ -5,9 +5,10 @@
 //! front end installs [`install`] once (the CLI does, before anything else);
 //! every such record then goes to stderr as one `warning:` line (each text
 //! once: a bus that gives up every tick is one line, and the run's own
-//! `error:` line stays the only one) and, while
-//! a run records, into its `/rispa/log` as `rispa.driver` lines (the
-//! recorder takes them at each tick). Without it (the library used on its
+//! `error:` line stays the only one) and, while a run records on the
+//! thread that logs it (a run's loop calls its rig on its own thread), into
+//! its `/rispa/log` as `rispa.driver` lines (the recorder takes them at
+//! each tick). Two runs on two threads keep their own records. Without it (the library used on its
 //! own, or under Python) the records go wherever the host's logger sends
 //! them, and nothing is kept.
 //!
@@ -15,7 +16,7 @@
 //! left out: the rig's listener records the vents already, and a run
 //! reports its own end.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::RefCell;
 use std::sync::{Mutex, PoisonError};
 
 use log::{Level, LevelFilter, Log, Metadata, Record};
@@ -32,10 +33,18 @@ pub(crate) struct Kept {
     pub message: String,
 }
 
-/// Records waiting for a recorder, and how many were dropped.
-static WAITING: Mutex<(Vec<Kept>, u64)> = Mutex::new((Vec::new(), 0));
-/// Recorders running now: records are kept only while one is.
-static RECORDING: AtomicUsize = AtomicUsize::new(0);
+/// What this thread keeps for its recorder.
+#[derive(Default)]
+struct Waiting {
+    /// Recorders running on this thread: records are kept only while one is.
+    recorders: usize,
+    kept: Vec<Kept>,
+    dropped: u64,
+}
+
+thread_local! {
+    static WAITING: RefCell<Waiting> = RefCell::new(Waiting::default());
+}
 
 /// The logger [`install`] sets.
 struct RunLogger;
@@ -58,13 +67,11 @@ impl Log for RunLogger {
         if first_time(&message) {
             eprintln!("warning: {message}");
         }
-        if RECORDING.load(Ordering::SeqCst) > 0 {
-            keep(Kept {
-                level: record.level(),
-                target: record.target().to_string(),
-                message,
-            });
-        }
+        keep(Kept {
+            level: record.level(),
+            target: record.target().to_string(),
+            message,
+        });
     }
 
     fn flush(&self) {}
@@ -85,13 +92,19 @@ fn first_time(message: &str) -> bool {
     true
 }
 
+/// Keeps `kept` for this thread's recorder, if one is running.
 fn keep(kept: Kept) {
-    let mut waiting = WAITING.lock().unwrap_or_else(PoisonError::into_inner);
-    if waiting.0.len() >= MAX_WAITING_RECORDS {
-        waiting.0.remove(0);
-        waiting.1 += 1;
-    }
-    waiting.0.push(kept);
+    WAITING.with(|waiting| {
+        let mut waiting = waiting.borrow_mut();
+        if waiting.recorders == 0 {
+            return;
+        }
+        if waiting.kept.len() >= MAX_WAITING_RECORDS {
+            waiting.kept.remove(0);
+            waiting.dropped += 1;
+        }
+        waiting.kept.push(kept);
+    });
 }
 
 /// Sets the process's logger to one that prints the drivers' warnings and
@@ -105,26 +118,35 @@ pub fn install() -> Result<(), log::SetLoggerError> {
     Ok(())
 }
 
-/// Held by a recorder while it runs: records are kept only then.
+/// Held by a recorder while it runs: this thread's records are kept only then.
 pub(crate) struct Keeping(());
 
 impl Keeping {
     pub(crate) fn start() -> Self {
-        RECORDING.fetch_add(1, Ordering::SeqCst);
+        WAITING.with(|w| w.borrow_mut().recorders += 1);
         Self(())
     }
 
-    /// The records kept since the last call, and how many were dropped.
+    /// The records this thread kept since the last call, and how many were dropped.
     pub(crate) fn take(&self) -> (Vec<Kept>, u64) {
-        let mut waiting = WAITING.lock().unwrap_or_else(PoisonError::into_inner);
-        let dropped = std::mem::take(&mut waiting.1);
-        (std::mem::take(&mut waiting.0), dropped)
+        WAITING.with(|w| {
+            let mut w = w.borrow_mut();
+            let dropped = std::mem::take(&mut w.dropped);
+            (std::mem::take(&mut w.kept), dropped)
+        })
     }
 }
 
 impl Drop for Keeping {
     fn drop(&mut self) {
-        RECORDING.fetch_sub(1, Ordering::SeqCst);
+        WAITING.with(|w| {
+            let mut w = w.borrow_mut();
+            w.recorders = w.recorders.saturating_sub(1);
+            if w.recorders == 0 {
+                w.kept.clear();
+                w.dropped = 0;
+            }
+        });
     }
 }
 
@@ -154,8 +176,14 @@ mod tests {
         let (kept, dropped) = keeping.take();
         assert_eq!((kept.len(), dropped), (MAX_WAITING_RECORDS, 5));
         assert_eq!(kept[0].message, "glitch 5");
+        // Another thread's records are its own.
+        std::thread::spawn(|| log::warn!(target: "rispa_hw::bus", "elsewhere"))
+            .join()
+            .unwrap();
+        assert!(keeping.take().0.is_empty());
         drop(keeping);
         log::warn!(target: "rispa_hw::bus", "after the run");
-        assert!(WAITING.lock().unwrap().0.is_empty());
+        let again = Keeping::start();
+        assert!(again.take().0.is_empty(), "kept while no run recorded");
     }
 }

@@ -1,6 +1,7 @@
 //! How every loop that moves valves ends: the release and the vent check.
 //!
-//! - **Release** (a run that reached its end): the last set-points are held
+//! - **Release** (each repeat of a replay, and the staircase, that reached
+//!   its end): the last set-points are held
 //!   for the fault monitor's persistence, so that a leak or a stuck valve in
 //!   the last ticks is still seen (twice over), then every valve is driven to 0 kPa
 //!   through itself until the valve model is there and for the persistence

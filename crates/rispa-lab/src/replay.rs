@@ -27,9 +27,10 @@
 //! by more than the tolerance for several ticks in a row — a stuck valve or a
 //! leak — is a fault: logged, vented, and the replay stops.
 //!
-//! **The end** ([`crate::release`]): after the last repeat the last
-//! set-points are held and then driven to 0 kPa through the valves, still
-//! watched, so a stuck valve or a leak in the last ticks is caught.
+//! **The end of each repeat** ([`crate::release`]): after the trajectory
+//! the last set-points are held and then driven to 0 kPa through the
+//! valves, still watched, so a stuck valve or a leak in the last ticks is
+//! caught (in the last repeat too) before a vent's dump path hides it.
 //!
 //! **Every exit** vents the rig and says so in `/rispa/log`, then reads the
 //! feedback until every channel is down (a channel that is not ends the run
@@ -764,7 +765,7 @@ pub fn replay<R: Rig>(
             }
             run.report.repeats_completed += 1;
         }
-        run.release(&mut progress)
+        Ok(None)
     }));
     run.finish(outcome)
 }
@@ -1136,9 +1137,10 @@ impl<R: Rig> Run<'_, R> {
         self.peak_feedback_pa = self.peak_feedback_pa.max(peak);
     }
 
-    /// The release after the last repeat ([`crate::release`]): the last
-    /// set-points held, then 0 kPa through the valves, every tick read,
-    /// watched and recorded (phase `release`).
+    /// The release after each repeat's trajectory ([`crate::release`]):
+    /// the last set-points held, then 0 kPa through the valves, every tick
+    /// read, watched and recorded (phase `release`): a valve that stuck in
+    /// this repeat is caught here, before the rest's vent hides it.
     fn release(
         &mut self,
         progress: &mut Option<&mut dyn FnMut(ReplayProgress)>,
@@ -1240,7 +1242,7 @@ impl<R: Rig> Run<'_, R> {
         (check, recorded.and(logged))
     }
 
-    /// One repeat: rest, settle, trajectory. Returns why it ended early, if it did.
+    /// One repeat: rest, settle, trajectory, release. Returns why it ended early, if it did.
     fn repeat(
         &mut self,
         repeat: u32,
@@ -1253,6 +1255,9 @@ impl<R: Rig> Run<'_, R> {
             return Ok(Some(end));
         }
         if let Some(end) = self.run_trajectory(repeat, progress)? {
+            return Ok(Some(end));
+        }
+        if let Some(end) = self.release(progress)? {
             return Ok(Some(end));
         }
         self.recorder.log(

@@ -69,6 +69,44 @@ fn stuck_valves_and_leaks_at_random_times_are_all_caught() {
     }
 }
 
+/// A valve that sticks at the pressure it holds in the trajectory is caught
+/// in the release at the end of that repeat, before the rest's vent (whose
+/// dump path empties even a stuck valve) could hide it.
+#[test]
+fn a_valve_stuck_at_its_hold_pressure_is_caught_in_its_own_repeat() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = trajectory(dir.path(), 0.8, None);
+    let plan = ReplayPlan::load(&traj).unwrap();
+    let out = dir.path().join("stuck.mcap");
+    let mut rig = faulty("stuck-valve:1@7.0");
+    let report = replay(
+        &mut rig,
+        &plan,
+        Some(calibration()),
+        &out,
+        &fast(2, ControlMode::OpenLoop),
+        &StopRequest::new(),
+        None,
+    )
+    .unwrap();
+    let ReplayStatus::Faulted(record) = &report.status else {
+        panic!("not caught: {:?}", report.status);
+    };
+    assert_eq!(
+        (record.channel, record.repeat),
+        (1, 0),
+        "{}",
+        record.message
+    );
+    assert!(record.message.contains("stuck?"), "{}", record.message);
+    // Caught after the trajectory (5 … 15 s), in its release.
+    assert!(
+        record.time_secs > 15.0 && record.time_secs < 17.0,
+        "{}",
+        record.message
+    );
+}
+
 /// A leak in the calibration's last step (the sample comes at 4.9 s of it,
 /// the staircase ends at 5 s) is still caught: the release holds the last
 /// level for the fault monitor's persistence before it lets go.
