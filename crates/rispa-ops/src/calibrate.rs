@@ -256,8 +256,15 @@ mod tests {
             recording.log.iter().all(|l| l.name != "rispa.timing"),
             "an unpaced run has no timing to report"
         );
-        // 12 steps of 40 ticks, a sensor frame per tick, 25 ms apart.
-        assert_eq!(recording.sensors.len(), 12 * 40);
+        // 12 steps of 40 ticks, then the release and the vent check (phase
+        // `release`); a sensor frame per tick, 25 ms apart.
+        let staircase = recording
+            .sensors
+            .iter()
+            .filter(|s| s.data.phase.is_none())
+            .count();
+        assert_eq!(staircase, 12 * 40);
+        assert!(recording.sensors.len() > staircase);
         let gaps: Vec<u64> = recording
             .sensors
             .windows(2)
