@@ -36,6 +36,10 @@
 //! `Drop`. [`read`] rejects foreign, truncated or corrupt files with a
 //! one-line [`Error`].
 //!
+//! **Live view.** [`TrajectoryWriter::set_tee`] sends every message written
+//! also to a [`Tee`], with the same bytes and log time (the `rispa-live`
+//! crate serves them to Foxglove over its WebSocket protocol).
+//!
 //! **Log events.** [`write_trajectory`] turns each trajectory event into a
 //! `/rispa/log` line named `rispa.<kind>` (`rispa.<kind>.spa<i>` when it
 //! concerns one SPA): start, stop and vent at `INFO`, clamp at `WARNING`,
@@ -89,6 +93,7 @@ pub mod reader;
 pub mod recover;
 pub mod scene;
 pub mod schema;
+pub mod tee;
 pub mod writer;
 
 /// The `mcap` crate this one writes and reads with, for callers that need raw records.
@@ -105,7 +110,9 @@ pub use provenance::{Attachment, Interface, Invocation, Provenance};
 pub use reader::{read, read_bytes, RecordedAttachment, Recording};
 pub use recover::{recover, RecoveryReport};
 pub use scene::{rig_scene, ring_scene, RingGeometry};
+pub use schema::schema_bytes;
+pub use tee::Tee;
 pub use writer::{
     event_log_level, event_log_name, parse_event_log_name, write_trajectory, TrajectoryWriter,
-    RING_METADATA, RISPA_METADATA,
+    MESSAGE_ENCODING, RING_METADATA, RISPA_METADATA, SCHEMA_ENCODING,
 };

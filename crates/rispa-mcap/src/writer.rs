@@ -19,6 +19,7 @@ use crate::output::{FileOutput, Output, Stream};
 use crate::provenance::{Attachment as FileAttachment, Provenance};
 use crate::scene::{rig_scene, ring_scene, RingGeometry};
 use crate::schema::schema_bytes;
+use crate::tee::Tee;
 
 /// Name of the metadata record that describes the run (tool version, model,
 /// controller, scenario, seed, start time).
@@ -44,9 +45,9 @@ const ZSTD_LEVEL: u32 = 1;
 const CHUNK_TARGET_BYTES: u64 = 1 << 20;
 
 /// The MCAP message encoding of every rispa channel.
-const MESSAGE_ENCODING: &str = "json";
+pub const MESSAGE_ENCODING: &str = "json";
 /// The MCAP schema encoding of every rispa schema.
-const SCHEMA_ENCODING: &str = "jsonschema";
+pub const SCHEMA_ENCODING: &str = "jsonschema";
 
 /// Writes one rispa trajectory file (MCAP, JSON messages, chunked, zstd, all indexes).
 ///
@@ -108,6 +109,8 @@ struct Inner<O: Output> {
     chunk_has_copies: bool,
     /// Message bytes in the open chunk.
     chunk_bytes: u64,
+    /// Where each message written also goes (see [`TrajectoryWriter::set_tee`]).
+    tee: Option<Box<dyn Tee>>,
 }
 
 /// The same instant in the two forms a message carries.
@@ -204,6 +207,7 @@ impl<O: Output> TrajectoryWriter<O> {
                 copied_schemas: BTreeSet::new(),
                 chunk_has_copies: true,
                 chunk_bytes: 0,
+                tee: None,
             }),
         };
         writer.inner()?.channel(Topic::Command)?;
@@ -231,6 +235,19 @@ impl<O: Output> TrajectoryWriter<O> {
     /// The SPA count `n` of the file, once a message or the ring has set it.
     pub fn n_spas(&self) -> Option<usize> {
         self.inner.as_ref().and_then(|inner| inner.n_spas)
+    }
+
+    /// Sends every message written from now on also to `tee` (a live view),
+    /// or to none; the tee set before, if any, is dropped.
+    ///
+    /// The tee gets each message once it is in the file, with the same JSON
+    /// bytes and log time (see [`Tee`]); it cannot make a write fail.
+    pub fn set_tee(&mut self, tee: Option<Box<dyn Tee>>) {
+        // `inner` is `None` only inside `finish`, `discard` and `Drop`, which
+        // consume the writer: there is nothing to send then.
+        if let Some(inner) = self.inner.as_mut() {
+            inner.tee = tee;
+        }
     }
 
     /// Writes the desired occlusion and displacement at `time_secs` after the start.
@@ -682,6 +699,9 @@ impl<O: Output> Inner<O> {
         self.mcap
             .write_to_known_channel(&header, &data)
             .map_err(|e| Error::mcap(path, e))?;
+        if let Some(tee) = self.tee.as_mut() {
+            tee.message(topic, instant.log_time_ns, &data);
+        }
         self.sequences[topic.index()] = sequence.wrapping_add(1);
         self.last_time_ns = Some(instant.log_time_ns);
         self.chunk_bytes += data.len() as u64;
@@ -1024,6 +1044,74 @@ mod tests {
         }
         writer.write_command(1.8e10, &command).unwrap();
         writer.finish().unwrap();
+    }
+
+    /// What a [`RecordingTee`] saw: topic, log time (ns), JSON bytes.
+    type Seen = std::sync::Arc<std::sync::Mutex<Vec<(Topic, u64, Vec<u8>)>>>;
+
+    /// A tee that keeps every message it is given.
+    struct RecordingTee(Seen);
+
+    impl Tee for RecordingTee {
+        fn message(&mut self, topic: Topic, log_time_ns: u64, json: &[u8]) {
+            self.0
+                .lock()
+                .unwrap()
+                .push((topic, log_time_ns, json.to_vec()));
+        }
+    }
+
+    /// The tee sees exactly the messages in the file, in order, with the same
+    /// bytes and log times: none of those written before it was set, none
+    /// the writer refused, none after it was removed.
+    #[test]
+    fn a_tee_sees_exactly_the_messages_written() {
+        let seen = Seen::default();
+        let stream = std::io::Cursor::new(Vec::new());
+        let mut writer = TrajectoryWriter::to_stream(stream, "tee.mcap", 1_000).unwrap();
+        let ring = RingGeometry::new(0.02, 0.025, vec![0.0, std::f64::consts::PI]).unwrap();
+        let sensors = Sensors {
+            counts: vec![10, 20],
+            occlusion: vec![0.1, 0.2],
+            pressure_kpa: vec![5.0, 6.0],
+            ..Sensors::default()
+        };
+        writer
+            .write_command(0.0, &command_kpa(&[1.0, 2.0]))
+            .unwrap();
+        writer.set_tee(Some(Box::new(RecordingTee(seen.clone()))));
+        writer
+            .write_command(0.1, &command_kpa(&[3.0, 4.0]))
+            .unwrap();
+        writer.write_sensors(0.1, &sensors).unwrap();
+        writer.write_scene(0.2, &ring, &[0.001, 0.002]).unwrap();
+        writer
+            .write_log(0.2, LogLevel::Info, "rispa.test", "hello")
+            .unwrap();
+        let too_early = writer.write_command(0.05, &command_kpa(&[1.0, 1.0]));
+        assert!(matches!(too_early, Err(Error::TimeWentBack { .. })));
+        let too_short = writer.write_command(0.3, &command_kpa(&[1.0]));
+        assert!(matches!(too_short, Err(Error::DimensionMismatch { .. })));
+        writer
+            .write_command(0.3, &command_kpa(&[5.0, 6.0]))
+            .unwrap();
+        writer.set_tee(None);
+        writer
+            .write_command(0.4, &command_kpa(&[7.0, 8.0]))
+            .unwrap();
+        let bytes = writer.finish().unwrap().into_inner();
+
+        let in_file: Vec<(Topic, u64, Vec<u8>)> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| {
+                let m = m.unwrap();
+                let topic = Topic::from_name(&m.channel.topic).unwrap();
+                (topic, m.log_time, m.data.into_owned())
+            })
+            .collect();
+        assert_eq!(in_file.len(), 7);
+        // The first and the last command were written without the tee.
+        assert_eq!(*seen.lock().unwrap(), in_file[1..6]);
     }
 
     /// A command of these pressures, with no repeat or phase.
