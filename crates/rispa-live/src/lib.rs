@@ -1,5 +1,5 @@
 //! A live view of a running rispa recording, served over the Foxglove
-//! WebSocket protocol.
+//! WebSocket protocol v1.
 //!
 //! A [`LiveServer`] advertises one channel per topic of a rispa trajectory
 //! file ([`Topic::ALL`]: the same names, the same JSON schemas, encoding
@@ -16,8 +16,25 @@
 //!
 //! **Never in the way of the recording.** The tee hands each message to a
 //! queue per connected client and returns: a client that reads too slowly
-//! loses its oldest messages, and the writer never waits for the network
-//! (the file holds every message whatever the live view drops).
+//! loses its oldest messages (each queue holds 1024), and the writer never
+//! waits for the network (the file holds every message whatever the live
+//! view drops).
+//!
+//! **The protocol.** The server speaks the subprotocol
+//! `foxglove.websocket.v1` of the public Foxglove WebSocket spec and refuses
+//! a client that does not offer it with `400 Bad Request` (a line of text
+//! says what to offer). On connect a client gets `serverInfo` (name `rispa`,
+//! no optional capabilities) and one `advertise` of every channel; it may
+//! `subscribe` and `unsubscribe`, and each message on a subscription comes as
+//! a binary message-data frame (opcode `0x01`, the subscription id as a u32,
+//! the log time in ns as a u64, both little-endian, then the JSON). Other ops
+//! are ignored; a malformed request or a refused subscription is logged and
+//! answered with a warning `status`, and the connection goes on; a client
+//! that breaks the WebSocket framing is closed.
+//!
+//! **Threads.** One accepts connections; each client has a writer (the
+//! handshake, the greeting, its queue) and a reader (its requests). Plain
+//! std threads and tungstenite's blocking WebSocket: no async runtime.
 //!
 //! # Examples
 //! ```
@@ -35,18 +52,29 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use std::collections::BTreeMap;
-use std::net::{IpAddr, SocketAddr};
+use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream};
 use std::sync::Arc;
+use std::thread::{self, JoinHandle};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use foxglove::websocket::ShutdownHandle;
-use foxglove::{
-    Context, FoxgloveError, PartialMetadata, RawChannel, Schema, WebSocketServerHandle,
-};
-use rispa_mcap::{schema_bytes, Tee, Topic, MESSAGE_ENCODING, SCHEMA_ENCODING};
+use rispa_mcap::{Tee, Topic};
 
-/// The server name Foxglove shows for the connection.
-const SERVER_NAME: &str = "rispa";
+mod connection;
+mod hub;
+mod protocol;
+
+use hub::{Connection, Hub, LiveTee};
+
+/// The WebSocket subprotocol a client must offer: the Foxglove WebSocket
+/// protocol v1.
+pub const SUBPROTOCOL: &str = protocol::SUBPROTOCOL;
+
+/// How often the listener looks for a new connection, and for a stop.
+const ACCEPT_POLL: Duration = Duration::from_millis(50);
+
+/// How long [`LiveServer::stop`] lets the clients take their goodbye
+/// before it cuts the connections still open (a client that does not read).
+const GOODBYE_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// Everything that can go wrong while starting a live view.
 ///
@@ -64,14 +92,15 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// The Foxglove SDK refused a channel or the server for another reason.
+    /// The address was bound but the server could not start listening on it
+    /// (the socket refused a setting, or no thread could be started).
     #[error("cannot serve the live view on {addr}: {source}")]
-    Foxglove {
+    Listen {
         /// The address asked for.
         addr: SocketAddr,
-        /// What the SDK said.
+        /// What the operating system said.
         #[source]
-        source: FoxgloveError,
+        source: std::io::Error,
     },
 }
 
@@ -88,22 +117,17 @@ fn bind_reason(source: &std::io::Error) -> String {
     }
 }
 
-/// The channel of each topic, shared by the server and its tees.
-type Channels = Arc<BTreeMap<Topic, Arc<RawChannel>>>;
-
 /// A Foxglove WebSocket server that shows a recording while it is written.
 ///
-/// It has its own Foxglove context (not the SDK's global one), so two
-/// servers in one process keep their channels apart. [`LiveServer::stop`]
-/// or dropping it stops the server and closes every connection; tees made
-/// before then drop their messages from then on.
+/// Each server has its own clients and threads, so two in one process keep
+/// apart. [`LiveServer::stop`] or dropping it stops the server: it closes
+/// every connection and joins every thread; tees made before then drop
+/// their messages from then on.
 pub struct LiveServer {
-    /// The context the channels and the server belong to, kept alive here
-    /// (they hold it weakly: without it the channels close).
-    _context: Arc<Context>,
-    channels: Channels,
-    /// `None` once stopped.
-    handle: Option<WebSocketServerHandle>,
+    hub: Arc<Hub>,
+    /// The listener thread, which hands back the clients' threads when it
+    /// ends; `None` once stopped.
+    listener: Option<JoinHandle<Vec<JoinHandle<()>>>>,
     local_addr: SocketAddr,
 }
 
@@ -114,33 +138,25 @@ impl LiveServer {
     ///
     /// # Errors
     /// [`Error::Bind`] if `addr` cannot be bound (port in use, not this
-    /// machine's address, a privileged port); [`Error::Foxglove`] if the SDK
-    /// refuses a channel or the server.
-    ///
-    /// # Panics
-    /// When called inside an async (tokio) runtime: the server starts on the
-    /// SDK's own runtime and this call waits for it.
+    /// machine's address, a privileged port); [`Error::Listen`] if the bound
+    /// socket or the listener thread cannot be set up.
     pub fn start(addr: SocketAddr) -> Result<Self> {
-        let context = Context::new();
-        let refused = |source| Error::Foxglove { addr, source };
-        let channels = Topic::ALL
-            .into_iter()
-            .map(|topic| Ok((topic, advertise(&context, topic).map_err(refused)?)))
-            .collect::<Result<BTreeMap<_, _>>>()?;
-        let handle = context
-            .websocket_server()
-            .name(SERVER_NAME)
-            .bind(host(addr.ip()), addr.port())
-            .start_blocking()
-            .map_err(|source| match source {
-                FoxgloveError::Bind(source) => Error::Bind { addr, source },
-                source => refused(source),
-            })?;
-        let local_addr = SocketAddr::new(addr.ip(), handle.port());
+        let listener = TcpListener::bind(addr).map_err(|source| Error::Bind { addr, source })?;
+        let failed = |source| Error::Listen { addr, source };
+        let local_addr = listener.local_addr().map_err(failed)?;
+        // Polled, so that the thread sees a stop without a connection.
+        listener.set_nonblocking(true).map_err(failed)?;
+        let hub = Arc::new(Hub::new(&session_id()));
+        let listener = {
+            let hub = Arc::clone(&hub);
+            thread::Builder::new()
+                .name("rispa-live".into())
+                .spawn(move || listen(&listener, &hub))
+                .map_err(failed)?
+        };
         Ok(Self {
-            _context: context,
-            channels: Arc::new(channels),
-            handle: Some(handle),
+            hub,
+            listener: Some(listener),
             local_addr,
         })
     }
@@ -155,37 +171,53 @@ impl LiveServer {
     /// log time (ns since the Unix epoch). It never waits: see the crate docs.
     pub fn tee(&self) -> Box<dyn Tee> {
         Box::new(LiveTee {
-            channels: Arc::clone(&self.channels),
+            hub: Arc::clone(&self.hub),
         })
     }
 
     /// Whether a connected client is subscribed to `topic` now.
     pub fn has_subscribers(&self, topic: Topic) -> bool {
-        self.channels
-            .get(&topic)
-            .is_some_and(|channel| channel.has_sinks())
+        self.hub.has_subscribers(topic)
     }
 
-    /// Stops the server: closes every connection and waits until each is closed.
+    /// Stops the server: says goodbye to every client (a WebSocket Close),
+    /// closes every connection and joins every thread.
     ///
-    /// # Panics
-    /// When called inside an async (tokio) runtime, as [`LiveServer::start`].
+    /// A client that does not take its goodbye is cut after 2 s.
     pub fn stop(mut self) {
-        if let Some(shutdown) = self.shut_down() {
-            shutdown.wait_blocking();
-        }
+        self.shut_down();
     }
 
-    /// Stops accepting and closes the connections, once; the handle waits for them.
-    fn shut_down(&mut self) -> Option<ShutdownHandle> {
-        self.handle.take().map(WebSocketServerHandle::stop)
+    /// Stops, once: no new connection, every open one closed, every thread joined.
+    fn shut_down(&mut self) {
+        let Some(listener) = self.listener.take() else {
+            return;
+        };
+        let connections = self.hub.stop();
+        for connection in &connections {
+            connection.stop();
+        }
+        let deadline = Instant::now() + GOODBYE_TIMEOUT;
+        for connection in &connections {
+            if !connection.wait_until_finished(deadline) {
+                // Ends a write the client does not read, and with it the thread.
+                let _ = connection.stream.shutdown(Shutdown::Both);
+            }
+        }
+        // The listener sees the stop within one poll and hands over the
+        // clients' threads; one that panicked has none left to join.
+        let clients = listener.join().unwrap_or_default();
+        for client in clients {
+            // A client thread that panicked is over all the same.
+            let _ = client.join();
+        }
     }
 }
 
 impl Drop for LiveServer {
-    /// Stops the server without waiting: connections still open are cut.
+    /// Stops the server as [`LiveServer::stop`] does.
     fn drop(&mut self) {
-        drop(self.shut_down());
+        self.shut_down();
     }
 }
 
@@ -193,43 +225,64 @@ impl std::fmt::Debug for LiveServer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LiveServer")
             .field("local_addr", &self.local_addr)
-            .field("running", &self.handle.is_some())
+            .field("running", &self.listener.is_some())
             .finish_non_exhaustive()
     }
 }
 
-/// The channel of `topic` in `context`: its name, its file's JSON schema, `json` messages.
-fn advertise(
-    context: &Arc<Context>,
-    topic: Topic,
-) -> std::result::Result<Arc<RawChannel>, FoxgloveError> {
-    let schema = Schema::new(topic.schema_name(), SCHEMA_ENCODING, schema_bytes(topic));
-    context
-        .channel_builder(topic.name())
-        .message_encoding(MESSAGE_ENCODING)
-        .schema(schema)
-        .build_raw()
+/// The session id of a server started now: the time (ns since the Unix
+/// epoch), so that a client sees a restarted server as a new one.
+fn session_id() -> String {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |since| since.as_nanos())
+        .to_string()
 }
 
-/// `ip` as the SDK's `bind` takes a host (an IPv6 address in brackets).
-fn host(ip: IpAddr) -> String {
-    match ip {
-        IpAddr::V4(ip) => ip.to_string(),
-        IpAddr::V6(ip) => format!("[{ip}]"),
+/// Accepts connections until the hub stops; returns the clients' threads
+/// still running.
+fn listen(listener: &TcpListener, hub: &Arc<Hub>) -> Vec<JoinHandle<()>> {
+    let mut clients: Vec<JoinHandle<()>> = Vec::new();
+    while !hub.is_stopped() {
+        match listener.accept() {
+            Ok((stream, peer)) => clients.extend(accept(hub, stream, peer)),
+            Err(err) if err.kind() == std::io::ErrorKind::WouldBlock => thread::sleep(ACCEPT_POLL),
+            Err(err) => {
+                log::warn!("live view: cannot accept a connection: {err}");
+                thread::sleep(ACCEPT_POLL);
+            }
+        }
+        clients.retain(|client| !client.is_finished());
     }
+    clients
 }
 
-/// The tee of a [`LiveServer`]: each message onto its topic's channel.
-struct LiveTee {
-    channels: Channels,
-}
-
-impl Tee for LiveTee {
-    fn message(&mut self, topic: Topic, log_time_ns: u64, json: &[u8]) {
-        if let Some(channel) = self.channels.get(&topic) {
-            // Queues the message for each subscribed client, dropping the
-            // oldest when a queue is full: it never blocks.
-            channel.log_with_meta(json, PartialMetadata::with_log_time(log_time_ns));
+/// Registers a connection just accepted and starts its thread.
+fn accept(hub: &Arc<Hub>, stream: TcpStream, peer: SocketAddr) -> Option<JoinHandle<()>> {
+    // The listener polls, but each client's threads block (some platforms
+    // pass the listener's mode on).
+    if let Err(err) = stream.set_nonblocking(false) {
+        log::warn!("live view: cannot serve {peer}: {err}");
+        return None;
+    }
+    // Small frames go out at once; a failure only delays them.
+    let _ = stream.set_nodelay(true);
+    let connection = Arc::new(Connection::new(stream, peer));
+    if !hub.register(Arc::clone(&connection)) {
+        return None;
+    }
+    let thread = {
+        let (hub, connection) = (Arc::clone(hub), Arc::clone(&connection));
+        thread::Builder::new()
+            .name("rispa-live-client".into())
+            .spawn(move || connection::serve(&hub, &connection))
+    };
+    match thread {
+        Ok(thread) => Some(thread),
+        Err(err) => {
+            log::warn!("live view: cannot serve {peer}: {err}");
+            hub.remove(&connection);
+            None
         }
     }
 }

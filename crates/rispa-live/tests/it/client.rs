@@ -9,9 +9,11 @@ use tungstenite::client::IntoClientRequest;
 use tungstenite::http::HeaderValue;
 use tungstenite::{Message, WebSocket};
 
-/// The subprotocol the SDK's server accepts (it answers 400 to a client
-/// offering only the older `foxglove.websocket.v1`).
-pub const SUBPROTOCOL: &str = "foxglove.sdk.v1";
+/// What a connection attempt got back: a WebSocket, or the HTTP refusal.
+pub type Handshake = Result<Client, tungstenite::Error>;
+
+/// The subprotocol of the Foxglove WebSocket protocol v1, as the spec names it.
+pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
 
 /// How long one read waits before the test fails instead of hanging.
 const READ_TIMEOUT: Duration = Duration::from_secs(10);
@@ -34,25 +36,72 @@ pub struct MessageData {
 /// A connected client.
 pub struct Client {
     socket: WebSocket<TcpStream>,
+    /// The subprotocol the server answered with.
+    subprotocol: Option<String>,
 }
 
 impl Client {
-    /// Connects to `addr` with the SDK's subprotocol, reads time out.
+    /// Connects to `addr` offering the protocol's subprotocol; reads time out.
     pub fn connect(addr: SocketAddr) -> Self {
+        let client = Self::offering(addr, Some(SUBPROTOCOL)).expect("WebSocket handshake");
+        assert_eq!(
+            client.subprotocol.as_deref(),
+            Some(SUBPROTOCOL),
+            "the negotiated subprotocol"
+        );
+        client
+    }
+
+    /// Connects to `addr` offering `subprotocols` (a header value, if any).
+    pub fn offering(addr: SocketAddr, subprotocols: Option<&'static str>) -> Handshake {
         let stream = TcpStream::connect(addr).expect("connect to the live view");
         stream.set_read_timeout(Some(READ_TIMEOUT)).unwrap();
         let mut request = format!("ws://{addr}").into_client_request().unwrap();
-        request.headers_mut().insert(
-            "Sec-WebSocket-Protocol",
-            HeaderValue::from_static(SUBPROTOCOL),
-        );
-        let (socket, response) = tungstenite::client(request, stream).expect("WebSocket handshake");
-        assert_eq!(
-            response.headers()["Sec-WebSocket-Protocol"],
-            SUBPROTOCOL,
-            "the negotiated subprotocol"
-        );
-        Self { socket }
+        if let Some(subprotocols) = subprotocols {
+            request.headers_mut().insert(
+                "Sec-WebSocket-Protocol",
+                HeaderValue::from_static(subprotocols),
+            );
+        }
+        let (socket, response) = tungstenite::client(request, stream).map_err(|err| match err {
+            tungstenite::HandshakeError::Failure(err) => err,
+            tungstenite::HandshakeError::Interrupted(_) => panic!("the handshake timed out"),
+        })?;
+        let subprotocol = response
+            .headers()
+            .get("Sec-WebSocket-Protocol")
+            .map(|value| value.to_str().unwrap().to_owned());
+        Ok(Self {
+            socket,
+            subprotocol,
+        })
+    }
+
+    /// Sends a text message as it is (JSON or not).
+    pub fn send_text(&mut self, text: &str) {
+        self.socket
+            .send(Message::text(text))
+            .expect("send a text message");
+    }
+
+    /// Reads (skipping what was sent before) until the server closes the
+    /// connection; panics on a read timeout.
+    pub fn expect_close(&mut self) {
+        for _ in 0..MAX_FRAMES {
+            match self.socket.read() {
+                Ok(_) => {}
+                Err(tungstenite::Error::ConnectionClosed) => return,
+                Err(tungstenite::Error::Io(err))
+                    if err.kind() == std::io::ErrorKind::WouldBlock
+                        || err.kind() == std::io::ErrorKind::TimedOut =>
+                {
+                    panic!("the server did not close the connection: {err}")
+                }
+                // A reset or a closed socket is a close too.
+                Err(_) => return,
+            }
+        }
+        panic!("no close in {MAX_FRAMES} frames");
     }
 
     /// The next frame with data (a text or binary frame), whatever comes between.
@@ -76,6 +125,28 @@ impl Client {
         panic!("no JSON op in {MAX_FRAMES} frames");
     }
 
+    /// Counts the message-data frames until the connection ends (a close, a
+    /// reset); panics on a read timeout.
+    pub fn count_until_closed(&mut self) -> usize {
+        let mut count = 0;
+        loop {
+            match self.socket.read() {
+                Ok(Message::Binary(bytes)) => {
+                    parse_message_data(&bytes);
+                    count += 1;
+                }
+                Ok(_) => {}
+                Err(tungstenite::Error::Io(err))
+                    if err.kind() == std::io::ErrorKind::WouldBlock
+                        || err.kind() == std::io::ErrorKind::TimedOut =>
+                {
+                    panic!("the server did not close the connection: {err}")
+                }
+                Err(_) => return count,
+            }
+        }
+    }
+
     /// Subscribes to each `(subscription id, channel id)`.
     pub fn subscribe(&mut self, subscriptions: &[(u32, u64)]) {
         let subscriptions: Vec<Value> = subscriptions
@@ -86,6 +157,14 @@ impl Client {
         self.socket
             .send(Message::text(op.to_string()))
             .expect("send subscribe");
+    }
+
+    /// Ends the subscriptions `ids`.
+    pub fn unsubscribe(&mut self, ids: &[u32]) {
+        let op = json!({"op": "unsubscribe", "subscriptionIds": ids});
+        self.socket
+            .send(Message::text(op.to_string()))
+            .expect("send unsubscribe");
     }
 
     /// The next `count` message-data frames, skipping JSON ops.

@@ -1,9 +1,13 @@
 //! The live view through a real WebSocket client: what it advertises, what a
-//! subscriber receives while a writer records, and a refused address.
+//! subscriber receives while a writer records, unsubscribing, a client
+//! without the subprotocol, clients that misbehave, stopping, and a refused
+//! address.
 
 mod client;
 
 use std::collections::BTreeMap;
+use std::io::Write;
+use std::net::TcpStream;
 use std::time::Duration;
 
 use rispa_live::{Error, LiveServer};
@@ -75,6 +79,26 @@ fn wait_for_subscribers(server: &LiveServer, topics: &[Topic]) {
         std::thread::sleep(POLL_INTERVAL);
     }
     panic!("the subscriptions to {topics:?} never took effect");
+}
+
+/// Waits until no client is subscribed to `topic`.
+fn wait_for_no_subscriber(server: &LiveServer, topic: Topic) {
+    for _ in 0..MAX_POLLS {
+        if !server.has_subscribers(topic) {
+            return;
+        }
+        std::thread::sleep(POLL_INTERVAL);
+    }
+    panic!("{topic:?} kept a subscriber");
+}
+
+/// A client that has read the greeting; returns it with the channel ids.
+fn greeted_client(server: &LiveServer) -> (Client, BTreeMap<Topic, u64>) {
+    let mut client = Client::connect(server.local_addr());
+    let info = client.next_op();
+    assert_eq!(info["op"], "serverInfo", "{info}");
+    let channels = read_advertised(&mut client);
+    (client, channels)
 }
 
 /// Records a short run through a writer teed to `server`; returns the file's
@@ -172,7 +196,164 @@ fn a_subscriber_receives_what_the_writer_writes() {
     )
     .unwrap();
     assert_eq!(scene, drawn);
+
+    client.unsubscribe(&[SENSORS]);
+    wait_for_no_subscriber(&server, Topic::Sensors);
+    assert!(server.has_subscribers(Topic::Scene));
     server.stop();
+}
+
+/// The greeting has every field of the spec's `serverInfo`.
+#[test]
+fn the_server_info_declares_no_capability() {
+    let server = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+    let mut client = Client::connect(server.local_addr());
+    let info = client.next_op();
+    assert_eq!(info["op"], "serverInfo", "{info}");
+    assert_eq!(info["name"], "rispa", "{info}");
+    assert_eq!(info["capabilities"], serde_json::json!([]), "{info}");
+    assert_eq!(info["supportedEncodings"], serde_json::json!([]), "{info}");
+    assert_eq!(info["metadata"], serde_json::json!({}), "{info}");
+    assert!(info["sessionId"].is_string(), "{info}");
+}
+
+/// A client offering other subprotocols, or none, gets 400 Bad Request;
+/// one offering ours among others gets ours.
+#[test]
+fn a_client_without_the_subprotocol_is_refused() {
+    let server = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+    for offered in [None, Some("foxglove.sdk.v1")] {
+        match Client::offering(server.local_addr(), offered) {
+            Err(tungstenite::Error::Http(response)) => {
+                assert_eq!(response.status(), 400, "offering {offered:?}");
+                let body = String::from_utf8(response.body().clone().unwrap()).unwrap();
+                assert!(body.contains(client::SUBPROTOCOL), "{body}");
+            }
+            Err(err) => panic!("offering {offered:?}: {err}"),
+            Ok(_) => panic!("offering {offered:?}: accepted"),
+        }
+    }
+    let mut client = Client::offering(
+        server.local_addr(),
+        Some("foxglove.sdk.v1, foxglove.websocket.v1"),
+    )
+    .unwrap();
+    assert_eq!(client.next_op()["op"], "serverInfo");
+}
+
+/// Garbage text is answered with a warning and the client is still served;
+/// clients that hang up abruptly (after subscribing, or in the middle of an
+/// HTTP request) leave the server serving the next client.
+#[test]
+fn misbehaving_clients_do_not_stop_the_server() {
+    const SENSORS: u32 = 9;
+    let server = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+
+    let (mut rude, channels) = greeted_client(&server);
+    rude.send_text("this is not JSON {");
+    let status = rude.next_op();
+    assert_eq!(status["op"], "status", "{status}");
+    assert_eq!(status["level"], 1, "{status}");
+    rude.send_text(r#"{"op": "subscribe", "subscriptions": "all"}"#);
+    assert_eq!(rude.next_op()["op"], "status");
+    rude.send_text(r#"{"op": "fetchAsset", "uri": "package://x", "requestId": 1}"#);
+    rude.subscribe(&[(SENSORS, channels[&Topic::Sensors]), (SENSORS + 1, 999)]);
+    let status = rude.next_op();
+    assert_eq!(
+        status["op"], "status",
+        "a subscription to no channel: {status}"
+    );
+    wait_for_subscribers(&server, &[Topic::Sensors]);
+    // Gone without a Close frame.
+    drop(rude);
+    wait_for_no_subscriber(&server, Topic::Sensors);
+
+    let mut half = TcpStream::connect(server.local_addr()).unwrap();
+    half.write_all(b"GET / HTTP/1.1\r\nUpgrade: websock")
+        .unwrap();
+    drop(half);
+
+    let (mut polite, channels) = greeted_client(&server);
+    polite.subscribe(&[(SENSORS, channels[&Topic::Sensors])]);
+    wait_for_subscribers(&server, &[Topic::Sensors]);
+    let in_file = record(&server);
+    let frames = polite.message_data(2);
+    assert_eq!(frames_of(&frames, SENSORS), in_file[&Topic::Sensors]);
+    server.stop();
+}
+
+/// Stops `server` on another thread; fails (instead of hanging) if that
+/// does not return within a generous bound.
+fn stop_or_fail(server: LiveServer) {
+    let (done, stopped) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        server.stop();
+        let _ = done.send(());
+    });
+    stopped
+        .recv_timeout(STOP_BOUND)
+        .expect("stop() did not return");
+}
+
+/// How long `stop()` may take in a test before it counts as hung (it cuts a
+/// client after 2 s).
+const STOP_BOUND: Duration = Duration::from_secs(60);
+
+/// A client that subscribes and then never reads neither holds up the
+/// writer (every message still goes into the file) nor the stop; it gets
+/// fewer messages than were written, then the close.
+#[test]
+fn a_client_that_does_not_read_holds_up_nothing() {
+    const SPAS: usize = 200;
+    const READINGS: u32 = 2000;
+    let server = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+    let (mut client, channels) = greeted_client(&server);
+    client.subscribe(&[(1, channels[&Topic::Sensors])]);
+    wait_for_subscribers(&server, &[Topic::Sensors]);
+
+    // About 12 kB a reading, 24 MB in all: more than the socket buffers hold.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("big.mcap");
+    let mut writer = TrajectoryWriter::create(&path, START_TIME_NS).unwrap();
+    writer.set_tee(Some(server.tee()));
+    for k in 0..READINGS {
+        let reading = Sensors {
+            counts: vec![1000 + k; SPAS],
+            occlusion: vec![0.123_456_789; SPAS],
+            pressure_kpa: vec![12.345_678_9; SPAS],
+            ..Sensors::default()
+        };
+        writer
+            .write_sensors(f64::from(k) * 0.001, &reading)
+            .unwrap();
+    }
+    writer.finish().unwrap();
+    let in_file = MessageStream::new(&std::fs::read(&path).unwrap())
+        .unwrap()
+        .count();
+    assert_eq!(in_file, READINGS as usize);
+
+    stop_or_fail(server);
+    let received = client.count_until_closed();
+    assert!(received < READINGS as usize, "{received} of {READINGS}");
+}
+
+/// Stopping the server closes its connections (a client sees the close,
+/// not a read timeout), and dropping it does too.
+#[test]
+fn stopping_closes_the_clients() {
+    let server = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+    let (mut client, channels) = greeted_client(&server);
+    client.subscribe(&[(1, channels[&Topic::Scene])]);
+    wait_for_subscribers(&server, &[Topic::Scene]);
+    server.stop();
+    client.expect_close();
+
+    let server = LiveServer::start("127.0.0.1:0".parse().unwrap()).unwrap();
+    let mut client = Client::connect(server.local_addr());
+    assert_eq!(client.next_op()["op"], "serverInfo");
+    drop(server);
+    client.expect_close();
 }
 
 /// A second live view on a port the first holds is refused with one line
