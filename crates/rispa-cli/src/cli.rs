@@ -294,6 +294,11 @@ pub struct RigArgs {
     /// fault (exit 3).
     #[arg(long, value_parser = choice::<OverrunPolicy>(), default_value = "skip")]
     pub overrun: OverrunPolicy,
+    /// Serve the run live while recording it, over the Foxglove WebSocket protocol, at
+    /// ADDR (default 127.0.0.1:8765; 0.0.0.0:8765 for other machines): the same topics as
+    /// the file, as they are written.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 #[derive(Debug, Args)]

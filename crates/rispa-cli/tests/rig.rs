@@ -868,3 +868,172 @@ fn a_mock_rig_without_spas_takes_the_trajectorys_count_and_with_spas_is_checked(
         stderr(&out)
     );
 }
+
+/// A free TCP port on the loopback (bound, read and released: another
+/// process could take it in between, which would fail the test loudly).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// `replay --live` serves the run while it records: a Foxglove WebSocket
+/// client (protocol v1) gets the server's info and every topic advertised,
+/// subscribes to the scene and the sensors, and receives both as the file
+/// gets them; the run ends as it would without a viewer.
+#[test]
+fn a_foxglove_client_receives_the_live_scene_during_a_replay() {
+    use tungstenite::client::IntoClientRequest;
+    use tungstenite::http::HeaderValue;
+    use tungstenite::Message;
+
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("s60.mcap");
+    assert!(rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "--duration-secs",
+        "4",
+        "-o",
+        s(&traj),
+    ])
+    .status
+    .success());
+    let run = dir.path().join("live.mcap");
+    let addr = format!("127.0.0.1:{}", free_port());
+    let child = Command::new(env!("CARGO_BIN_EXE_rispa"))
+        .args([
+            "replay",
+            s(&traj),
+            "--rig",
+            "mock",
+            "--speed",
+            "1",
+            "--rest-secs",
+            "0.5",
+            "--settle-secs",
+            "0.5",
+            "--live",
+            &addr,
+            "-o",
+            s(&run),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let stream = loop {
+        match std::net::TcpStream::connect(&addr) {
+            Ok(stream) => break stream,
+            Err(e) if Instant::now() < deadline => {
+                let _ = e;
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => panic!("the live view never answered on {addr}: {e}"),
+        }
+    };
+    stream
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let mut request = format!("ws://{addr}").into_client_request().unwrap();
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        HeaderValue::from_static("foxglove.websocket.v1"),
+    );
+    let (mut socket, _) = tungstenite::client(request, stream).expect("the WebSocket handshake");
+    let mut text = || loop {
+        match socket.read().expect("a message from the live view") {
+            Message::Text(t) => return serde_json::from_str::<serde_json::Value>(&t).unwrap(),
+            Message::Ping(_) | Message::Pong(_) => {}
+            other => panic!("expected a JSON op, got {other:?}"),
+        }
+    };
+    assert_eq!(text()["op"], "serverInfo");
+    let advertise = text();
+    assert_eq!(advertise["op"], "advertise");
+    let channel = |topic: &str| {
+        advertise["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == topic)
+            .unwrap_or_else(|| panic!("{topic} not advertised: {advertise}"))["id"]
+            .clone()
+    };
+    let (scene, sensors) = (channel("/rispa/scene"), channel("/rispa/sensors"));
+    let subscribe = serde_json::json!({
+        "op": "subscribe",
+        "subscriptions": [{"id": 1, "channelId": scene}, {"id": 2, "channelId": sensors}],
+    });
+    socket.send(Message::text(subscribe.to_string())).unwrap();
+    let mut seen = [0usize; 3];
+    while seen[1] == 0 || seen[2] < 2 {
+        match socket.read().expect("live messages while the replay runs") {
+            Message::Binary(frame) => {
+                assert_eq!(frame[0], 0x01, "a message-data frame");
+                let id = u32::from_le_bytes(frame[1..5].try_into().unwrap()) as usize;
+                let body: serde_json::Value = serde_json::from_slice(&frame[13..]).unwrap();
+                if id == 2 {
+                    assert_eq!(body["pressure_kpa"].as_array().unwrap().len(), 5, "{body}");
+                } else {
+                    assert!(body.get("entities").is_some(), "a scene update: {body}");
+                }
+                seen[id] += 1;
+            }
+            Message::Text(_) | Message::Ping(_) | Message::Pong(_) => {}
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+    drop(socket);
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains(&format!("live view: ws://{addr}")),
+        "{}",
+        stderr(&output)
+    );
+    assert!(rispa_mcap::read(&run).unwrap().sensors.len() > 80);
+}
+
+#[test]
+fn a_live_address_that_is_taken_is_one_line_before_anything_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("s60.mcap");
+    assert!(rispa(&[
+        "generate",
+        "symmetric",
+        "--occlusion",
+        "0.6",
+        "-o",
+        s(&traj)
+    ])
+    .status
+    .success());
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let run = dir.path().join("never.mcap");
+    let out = rispa(&[
+        "replay",
+        s(&traj),
+        "--rig",
+        "mock",
+        "--live",
+        &addr,
+        "-o",
+        s(&run),
+    ]);
+    let text = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    let errors: Vec<&str> = text.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{text}");
+    assert!(
+        errors[0].contains(&addr) && errors[0].contains("live view"),
+        "{text}"
+    );
+    assert!(!run.exists() && !dir.path().join("never.mcap.partial").exists());
+}

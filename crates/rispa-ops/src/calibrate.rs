@@ -150,13 +150,19 @@ impl Step for Calibrate {
             pacing: self.rig.pacing,
             overrun: self.rig.overrun,
             invocation: context.invocation.clone(),
+            live: None,
             ..self.options.clone()
         };
         let files = CalibrationFiles::check(&self.output, &self.rig)?;
         let steps = options.steps_pa()?.len();
         // Before the rig opens: a refused privilege is one line, nothing moved.
         self.rig.realtime.apply()?;
+        let live = context.serve_live()?;
         let mut rig = self.rig.open(1.0 / options.rate_hz)?;
+        let options = CalibrationOptions {
+            live: live.as_ref().map(|(_, tee)| tee.clone()),
+            ..options
+        };
         let stop = context.stop.clone();
         let mut progress = |done: u64, total: u64| {
             context.progress(Progress {

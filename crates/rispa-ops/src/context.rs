@@ -1,8 +1,12 @@
 //! What every step is given besides its request: who asked, the stop flag,
 //! and where progress goes; and what a step is.
 
+use std::net::SocketAddr;
+
 use rispa_hw::pacing::StopRequest;
+use rispa_live::LiveServer;
 use rispa_mcap::provenance::Invocation;
+use rispa_mcap::SharedTee;
 use serde::Serialize;
 
 use crate::error;
@@ -19,12 +23,16 @@ pub struct Progress {
 }
 
 /// The context of one step: who asked (recorded in every file it writes),
-/// the stop flag a signal handler sets, and an optional progress callback.
+/// the stop flag a signal handler sets, an optional progress callback, and
+/// where a rig run is also served live.
 pub struct Context<'a> {
     /// Who asked: the interface and its command line or call.
     pub invocation: Invocation,
     /// Set by a signal handler (or a caller) to stop the step at its next check.
     pub stop: StopRequest,
+    /// A step that records a rig run (replay, calibrate) serves it here too,
+    /// as it is recorded, over the Foxglove WebSocket protocol ([`rispa_live`]).
+    pub live: Option<SocketAddr>,
     progress: Option<&'a mut (dyn FnMut(Progress) + Send)>,
 }
 
@@ -34,8 +42,29 @@ impl<'a> Context<'a> {
         Self {
             invocation,
             stop: StopRequest::new(),
+            live: None,
             progress: None,
         }
+    }
+
+    /// The same context, serving rig runs live at `addr`.
+    pub fn with_live(mut self, addr: SocketAddr) -> Self {
+        self.live = Some(addr);
+        self
+    }
+
+    /// Starts the live view if one was asked for: the server (stopped when
+    /// dropped) and the tee a run's recorder writes into.
+    ///
+    /// # Errors
+    /// [`rispa_live::Error`] when the address cannot be served.
+    pub(crate) fn serve_live(&self) -> error::Result<Option<(LiveServer, SharedTee)>> {
+        let Some(addr) = self.live else {
+            return Ok(None);
+        };
+        let server = LiveServer::start(addr)?;
+        let tee = SharedTee::new(server.tee());
+        Ok(Some((server, tee)))
     }
 
     /// The same context, stopped by `stop`.

@@ -26,6 +26,9 @@ pub enum Error {
     /// An experiment on a rig.
     #[error(transparent)]
     Lab(#[from] rispa_lab::Error),
+    /// The live view could not be served (its address is taken or bad).
+    #[error(transparent)]
+    Live(#[from] rispa_live::Error),
     /// A figure, the report or a layout.
     #[cfg(feature = "figures")]
     #[error(transparent)]

@@ -95,8 +95,10 @@ impl Step for Replay {
         }
         // Before the rig opens: a refused privilege is one line, nothing moved.
         let realtime = spec.realtime.apply()?;
+        let live = context.serve_live()?;
         let mut rig = spec.open(1.0 / plan.rate_hz)?;
         let mut options = self.options(context);
+        options.live = live.as_ref().map(|(_, tee)| tee.clone());
         if !realtime.is_empty() {
             options
                 .details

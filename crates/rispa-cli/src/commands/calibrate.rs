@@ -22,7 +22,7 @@ pub fn run(args: &CalibrateArgs) -> Result<Outcome> {
             ..CalibrationOptions::default()
         },
     };
-    let report = rig::run_with_progress(&request, "calibrate", |_, _| {})?;
+    let report = rig::run_live(&request, "calibrate", args.rig.live, |_, _| {})?;
     let staircase = report.staircase_path.display();
     if let Status::Faulted { fault } = &report.status {
         eprintln!(

@@ -25,7 +25,7 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
         },
         spas_from_trajectory: args.rig.spas.is_none(),
     };
-    let report = rig::run_with_progress(&request, "replay", |bar, p| {
+    let report = rig::run_live(&request, "replay", args.rig.live, |bar, p| {
         if p.done.is_multiple_of(20) {
             let repeat = p.repeat.unwrap_or(0);
             bar.set_message(format!("repeat {}/{}", repeat + 1, args.repeats));

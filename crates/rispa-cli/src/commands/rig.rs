@@ -1,6 +1,7 @@
 //! What the rig commands share: the rig flags as a `RigSpec`, signals, the progress bar.
 
 use std::io::IsTerminal;
+use std::net::SocketAddr;
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -80,6 +81,17 @@ pub fn stop_on_signals() -> Result<StopRequest> {
 pub fn run_with_progress<S: Step>(
     step: &S,
     what: &str,
+    note: impl FnMut(&ProgressBar, &Progress) + Send,
+) -> Result<S::Report> {
+    run_live(step, what, None, note)
+}
+
+/// [`run_with_progress`] for a rig run, also served live at `live`
+/// (`--live`), with a line saying where to connect.
+pub fn run_live<S: Step>(
+    step: &S,
+    what: &str,
+    live: Option<SocketAddr>,
     mut note: impl FnMut(&ProgressBar, &Progress) + Send,
 ) -> Result<S::Report> {
     let bar = progress_bar(0, what);
@@ -91,6 +103,12 @@ pub fn run_with_progress<S: Step>(
     let mut context = Context::new(Invocation::cli())
         .with_stop(stop_on_signals()?)
         .with_progress(&mut progress);
+    if let Some(addr) = live {
+        eprintln!(
+            "live view: ws://{addr} (Foxglove: Open connection → Foxglove WebSocket; the same topics as the recording)"
+        );
+        context = context.with_live(addr);
+    }
     let report = step.run(&mut context);
     bar.finish_and_clear();
     Ok(report?)
