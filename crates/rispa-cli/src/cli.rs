@@ -195,9 +195,11 @@ pub struct IdentifyArgs {
 /// `rispa rig ...`
 #[derive(Debug, Subcommand)]
 pub enum RigCommand {
-    /// Probe every device (address, ID, mux port), read every input, vent every
-    /// channel, time read_all; print a table; exit 1 on any mismatch.
-    Check(RigToolArgs),
+    /// Probe every device (address, ID registers, mux port), read every input and
+    /// range sensor, vent every channel, time whole control ticks (every read and
+    /// write) at --rate-hz; print a table; exit 1 on any mismatch, a sensor that does
+    /// not read, or a tick longer than its period.
+    Check(RigCheckArgs),
     /// Program every MCP4725's EEPROM with its vent code (polling RDY), so the
     /// valves power up vented; DACs that already hold it are left alone.
     Prepare(RigToolArgs),
@@ -208,6 +210,17 @@ pub enum RigCommand {
         #[arg(value_parser = choice::<Template>())]
         kind: Template,
     },
+}
+
+/// `rispa rig check`: the rig, and the rate its ticks must fit.
+#[derive(Debug, Args)]
+pub struct RigCheckArgs {
+    #[command(flatten)]
+    pub rig: RigToolArgs,
+    /// The control rate the rig will run at (Hz): one tick (every sensor and input
+    /// read, every DAC written) must fit its period, 1 / rate.
+    #[arg(long, default_value_t = defaults::RATE_HZ, allow_negative_numbers = true)]
+    pub rate_hz: f64,
 }
 
 /// The rig of `rispa rig check` / `prepare`.

@@ -136,7 +136,11 @@ fn rig_walk(dir: &Path) -> Walk {
         walk.push((calibrate.clone(), flag, values));
     }
     let check = base(&["rig", "check", "--rig-config", &file, "--sim"]);
-    for (flag, values) in [("--rig-config", vec![""]), ("--seed", vec!["nope"])] {
+    for (flag, values) in [
+        ("--rig-config", vec![""]),
+        ("--seed", vec!["nope"]),
+        ("--rate-hz", vec!["nope"]),
+    ] {
         walk.push((check.clone(), flag, values));
     }
     walk

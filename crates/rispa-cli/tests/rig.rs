@@ -757,3 +757,61 @@ fn a_mock_rig_without_spas_takes_the_trajectorys_count_and_with_spas_is_checked(
         stderr(&out)
     );
 }
+
+#[test]
+fn rig_check_fails_with_exit_1_when_a_tick_does_not_fit_its_period() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = include_str!("../../rispa-hw/rig.example.toml");
+    let write = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let fast = write("rig.toml", example);
+    let slow = write(
+        "rig8.toml",
+        &example.replace("data_rate_sps = 860", "data_rate_sps = 8"),
+    );
+    let check = |config: &Path, extra: &[&str]| {
+        let mut args = vec!["rig", "check", "--sim", "--rig-config", s(config)];
+        args.extend(extra);
+        rispa(&args)
+    };
+    // At 860 samples/s a tick fits the default 20 Hz.
+    let out = check(&fast, &[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(table.contains("at 20 Hz, budget 50.00 ms: fits"), "{table}");
+    // At 8 samples/s five conversions of 125 ms each do not fit 50 ms: exit 1,
+    // the table says so with the tick's time, and stderr is one line.
+    let out = check(&slow, &[]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let table = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(table.contains("budget 50.00 ms: does NOT fit"), "{table}");
+    let err = stderr(&out);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("error: rig check: a tick")
+            && err.contains("more than its 50.0 ms budget at 20 Hz"),
+        "{err}"
+    );
+    // A second per tick is enough for it.
+    let out = check(&slow, &["--rate-hz", "1"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // A rate out of range: one line naming the flag, exit 1.
+    let out = check(&fast, &["--rate-hz", "0"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with("error: --rate-hz 0 is not allowed"),
+        "{err}"
+    );
+    // A sensor that never gets ready fails the check, naming its channel.
+    let out = check(&fast, &["--fault", "never-ready:0x70.3/0x13@0"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("channel 3 range sensor"),
+        "{}",
+        stderr(&out)
+    );
+}

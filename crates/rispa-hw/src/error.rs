@@ -130,6 +130,26 @@ pub enum Error {
         /// The value read.
         found: u8,
     },
+    /// A configuration register that does not keep what was written: the
+    /// chip at the address is not the expected one, or it lost its
+    /// configuration again right after it was written (a supply fault).
+    #[error(
+        "{device} at {address:#04x}: register {register:#04x} reads {found:#06x} after writing {wrote:#06x} (bits {mask:#06x} compared); it does not keep its configuration"
+    )]
+    ConfigNotKept {
+        /// The chip.
+        device: &'static str,
+        /// The 7-bit address.
+        address: u8,
+        /// The register.
+        register: u8,
+        /// The value written.
+        wrote: u16,
+        /// The value read back.
+        found: u16,
+        /// The bits that must read back as written.
+        mask: u16,
+    },
     /// A conversion or measurement did not finish within the bounded number of polls.
     #[error("{device} at {address:#04x}: no result after {polls} polls")]
     Timeout {
@@ -354,6 +374,7 @@ impl Error {
                 | Self::Timeout { .. }
                 | Self::Stale { .. }
                 | Self::WrongDevice { .. }
+                | Self::ConfigNotKept { .. }
                 | Self::MuxStuck { .. }
                 | Self::SensorTimeout { .. }
                 | Self::SelfTest { .. }

@@ -5,14 +5,19 @@
 //! EEPROM holds, and holds the last code if a host died); then every DAC's
 //! EEPROM is read back and the start is refused when it does not hold the
 //! vent code (`rispa rig prepare` writes it; [`StartOptions`] can override
-//! the check); then the range sensors are set up; then the self-test waits
+//! the check); then every ADS1115 input is put in single-shot mode and its
+//! config register read back ([`Ads1115::init`]: a chip another program
+//! left converting continuously is recovered, with a warning in the
+//! [`StartReport`]); then the range sensors are set up; then the self-test waits
 //! `start.self_test_settle_secs` and checks that every pressure input reads
 //! 0 kPa within `start.self_test_tolerance_kpa`.
 //!
 //! **Buses.** Each bus is opened once and shared ([`SharedBus`]); every
 //! transaction goes through a [`RetryBus`] (bounded, logged retries, the
 //! `[retry]` table). The notes of absorbed retries are drained by
-//! [`Rig::take_notes`], so that a replay records them.
+//! [`Rig::take_notes`], so that a replay records them; so are the drivers'
+//! recoveries: a range sensor found reset and set up again
+//! ([`Vcnl4010::read_proximity`]), an ADC found in continuous mode.
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
@@ -506,6 +511,35 @@ fn check_eeproms<I: I2c, D: DelayNs>(
     Ok(eeprom_error)
 }
 
+/// Sets up every input's ADC ([`I2cValve::init_inputs_on_channel`]) and
+/// moves the drivers' notes into `report`'s warnings; the first failure is
+/// returned (every input is tried), so that the start vents and stops.
+fn init_inputs<I: I2c, D: DelayNs>(
+    valves: &mut [I2cValve<RigBus<I, D>, D>],
+    report: &mut StartReport,
+) -> Option<Error> {
+    let mut first_error = None;
+    for (i, valve) in valves.iter_mut().enumerate() {
+        if let Err(e) = valve.init_inputs_on_channel(i) {
+            log::error!("cannot set up an input at start-up: {e}");
+            first_error.get_or_insert(e);
+        }
+        for (part, note) in valve.take_notes() {
+            report.warnings.push(format!("channel {i} {part}: {note}"));
+        }
+    }
+    first_error
+}
+
+/// One range sensor read by a check.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SensorReading {
+    /// The channel.
+    pub channel: usize,
+    /// Its counts, or why there are none.
+    pub counts: std::result::Result<u32, String>,
+}
+
 /// Sets up every channel's range sensor and pairs it with the channel's
 /// valve; the first sensor that fails its init is returned beside the
 /// channels (its valve vented and dropped), so that the start vents the rest.
@@ -588,8 +622,10 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
     /// [`Error::Config`] for an invalid configuration (nothing opened); the
     /// backend's error; the first valve that could not be vented (after
     /// trying all of them); [`Error::EepromNotVent`] for a DAC whose EEPROM
-    /// does not hold its vent code (unless allowed); a sensor that fails its
-    /// init (e.g. [`Error::WrongDevice`]); [`Error::SelfTest`]; each wrapped
+    /// does not hold its vent code (unless allowed); an ADC whose config
+    /// register does not read back ([`Error::ConfigNotKept`]) or that does
+    /// not go idle; a sensor that fails its init (e.g.
+    /// [`Error::WrongDevice`]); [`Error::SelfTest`]; each wrapped
     /// in [`Error::Channel`]. Every error after the first vent leaves every
     /// valve vented (the rig is dropped, which vents it again).
     pub fn open<B: Backend<Bus = I, Delay = D>>(
@@ -614,6 +650,7 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         // The EEPROMs: the power-up output must be the vent.
         let require = config.start.require_vent_eeprom && !options.allow_unprepared_eeprom;
         let eeprom_error = check_eeproms(&mut valves, require, &mut report)?;
+        let input_error = init_inputs(&mut valves, &mut report);
 
         let (channels, sensor_error) = open_sensors(&mut builder, valves)?;
         let mut rig = Self {
@@ -623,7 +660,7 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
             notes: buses.notes().clone(),
             tick: None,
         };
-        if let Some(e) = eeprom_error.or(sensor_error) {
+        if let Some(e) = eeprom_error.or(input_error).or(sensor_error) {
             let _ = rig.vent_all();
             return Err(e);
         }
@@ -700,6 +737,19 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         readings
     }
 
+    /// Takes one measurement of every range sensor, each with its error as text.
+    pub fn read_sensors(&mut self) -> Vec<SensorReading> {
+        let mut readings = Vec::with_capacity(self.channels.len());
+        for (i, ch) in self.channels.iter_mut().enumerate() {
+            let counts = ch.sensor.read_counts().map_err(|e| e.to_string());
+            for note in ch.sensor.device_mut().take_notes() {
+                self.notes.push(format!("channel {i}: {note}"));
+            }
+            readings.push(SensorReading { channel: i, counts });
+        }
+        readings
+    }
+
     /// Wraps the rig in a [`SafeRig`] enforcing `limits`.
     pub fn into_safe(self, limits: crate::ValveLimits) -> SafeRig<Self> {
         SafeRig::new(self, limits)
@@ -728,6 +778,8 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> Rig for I2cRig<I, D> 
     ///
     /// A sensor that fails, or whose sample cannot be fresh, gives `None`
     /// (recorded as invalid); the change is logged once, not at every sample.
+    /// A sensor found reset and set up again, an ADC found in continuous
+    /// mode, leave a note for [`Rig::take_notes`].
     ///
     /// # Errors
     /// The first pressure input that cannot be read, or the tick hook's error.
@@ -761,8 +813,15 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> Rig for I2cRig<I, D> 
                     None
                 }
             };
+            for note in ch.sensor.device_mut().take_notes() {
+                self.notes.push(format!("channel {i}: {note}"));
+            }
             reading.counts.push(counts);
-            reading.pressure_pa.push(ch.valve.read_on_channel(i)?);
+            let pressure_pa = ch.valve.read_on_channel(i);
+            for (part, note) in ch.valve.take_notes() {
+                self.notes.push(format!("channel {i} {part}: {note}"));
+            }
+            reading.pressure_pa.push(pressure_pa?);
         }
         Ok(reading)
     }

@@ -178,8 +178,11 @@ impl RigSpec {
         let mut mock = self.mock.clone();
         mock.n_spas = config.n_channels();
         mock.period_secs = period_secs;
+        // Paced in real time, the bus takes real time: conversions too slow
+        // for the period make the loop late, as on the real rig.
         let options = SimOptions {
             faults: self.bus_faults.clone(),
+            real_time: self.pacing == Pacing::RealTime,
             ..SimOptions::default()
         };
         let (rig, _) = SimRig::open(&config, mock, &options, &self.start)?;

@@ -78,6 +78,8 @@ pub struct RigCheck {
     pub bus: RigBus,
     /// Start even when a DAC's EEPROM does not hold its vent code.
     pub allow_unprepared_dac: bool,
+    /// The control rate a tick must fit (Hz), as the runs on the rig will use it.
+    pub rate_hz: f64,
 }
 
 /// `rig prepare` as a front end asks for it.
@@ -112,8 +114,9 @@ fn open(rig_config: &PathBuf, bus: &RigBus) -> Result<(RigConfig, Option<SimBack
 impl Step for RigCheck {
     type Report = RigCheckReport;
 
-    /// Probes every device, vents, reads every input and times the bus; the
-    /// report lists every mismatch (see [`RigCheckReport::ok`]).
+    /// Probes every device, vents, reads every input and sensor and times
+    /// whole control ticks at `rate_hz`; the report lists every mismatch,
+    /// a tick that does not fit its period among them (see [`RigCheckReport::ok`]).
     fn run(&self, _context: &mut Context<'_>) -> Result<RigCheckReport> {
         let (config, backend) = open(&self.rig_config, &self.bus)?;
         let request = RigCheckRequest {
@@ -121,6 +124,7 @@ impl Step for RigCheck {
                 allow_unprepared_eeprom: self.allow_unprepared_dac,
                 ..StartOptions::default()
             },
+            rate_hz: self.rate_hz,
             ..RigCheckRequest::new(config)
         };
         Ok(match backend {

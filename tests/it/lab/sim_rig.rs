@@ -1,11 +1,18 @@
 //! The real drivers on the register-level simulated bus: both topologies,
-//! start-up checks, bus faults, fresh samples, and a replay against the mock.
+//! start-up checks, bus faults, fresh samples, recoveries (a sensor reset,
+//! an ADC in continuous mode), a replay against the mock, and a replay in
+//! real time whose slow ADCs make it late.
 
 use rispa_analysis::analysis::{analyze, AnalysisOptions};
 use rispa_hw::config::RigConfig;
+use rispa_hw::pacing::{Pacing, StopRequest, SIGINT};
 use rispa_hw::sim_bus::{SimFault, SimOptions, SimRig};
-use rispa_hw::{Error, MockConfig, Part, Rig, SafeRig, StartOptions, ValveLimits};
-use rispa_lab::replay::{replay, ControlMode, ReplayPlan, ReplayStatus};
+use rispa_hw::{
+    Error, MockConfig, Part, Rig, RigKind, RigSpec, SafeRig, StartOptions, ValveLimits,
+};
+use rispa_lab::replay::{
+    replay, ControlMode, ReplayOptions, ReplayPlan, ReplayProgress, ReplayStatus,
+};
 
 use crate::lab::replay::{fast, mock, trajectory, SEED};
 
@@ -345,4 +352,122 @@ fn replay_of_the_60_percent_step_matches_the_mock_within_1_percent() {
             s.measured.error
         );
     }
+}
+
+/// The bipolar example with every ADC at 8 samples/s.
+fn slow_adcs() -> RigConfig {
+    let text = RigConfig::EXAMPLE_TOML.replace("data_rate_sps = 860", "data_rate_sps = 8");
+    RigConfig::from_toml_str(&text).unwrap()
+}
+
+#[test]
+fn a_sensor_reset_mid_run_is_found_and_its_counts_stay_valid_and_right() {
+    // At 3 s channel 2's VCNL4010 is back at its power-up registers: 20 mA
+    // instead of 200 mA, a tenth of the counts, still flagged ready.
+    let mut rig = open(&bipolar(), &faults(&["sensor-reset:0x70.2/0x13@3.0"])).unwrap();
+    let before = hold(&mut rig, 20e3, 0.5).counts[2].unwrap();
+    assert!(rig.take_notes().is_empty());
+    let after = hold(&mut rig, 20e3, 3.0).counts[2].unwrap();
+    assert!(
+        f64::from(after) > 0.7 * f64::from(before),
+        "{before} counts before the reset, {after} after"
+    );
+    let notes = rig.take_notes();
+    let note = notes
+        .iter()
+        .find(|n| n.starts_with("channel 2: ") && n.contains("the sensor was reset"))
+        .unwrap_or_else(|| panic!("{notes:?}"));
+    // The sample the reset spoiled was the tenth the fault makes it, and was discarded.
+    let discarded: u32 = note
+        .split("its ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{note}"));
+    assert!(
+        f64::from(discarded) < 0.2 * f64::from(before),
+        "{discarded} vs {before}: {note}"
+    );
+    assert_eq!(notes.len(), 1, "one reset, one note: {notes:?}");
+}
+
+#[test]
+fn an_adc_left_in_continuous_mode_is_recovered_at_the_start_and_mid_run() {
+    let (mut rig, report) = SimRig::open(
+        &bipolar(),
+        MockConfig::paper(5, SEED),
+        &faults(&["continuous:0x70.5/0x48"]),
+        &StartOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| w.contains("ADS1115 at 0x48") && w.contains("continuous mode")),
+        "{:?}",
+        report.warnings
+    );
+    let reading = hold(&mut rig, 30e3, 1.0);
+    assert!(
+        reading.pressure_pa.iter().all(|p| (p - 30e3).abs() < 3e3),
+        "{:?}",
+        reading.pressure_pa
+    );
+    // Switched by another program at 3 s: set back before the next trigger.
+    let mut rig = open(&bipolar(), &faults(&["continuous:0x70.5/0x49@3.0"])).unwrap();
+    hold(&mut rig, 30e3, 3.0);
+    let notes = rig.take_notes();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.starts_with("channel 4 feedback ADC: ADS1115 at 0x49")
+                && n.contains("continuous")),
+        "{notes:?}"
+    );
+}
+
+#[test]
+fn a_real_time_replay_on_8_sps_adcs_overruns() {
+    // Paced in real time (--speed 1), the simulated bus takes real time: a
+    // tick reads five inputs at 8 samples/s, each conversion alone 125 ms,
+    // against a 50 ms period, so every tick after the first starts more
+    // than half a period late.
+    let dir = tempfile::tempdir().unwrap();
+    let config_path = dir.path().join("rig8.toml");
+    std::fs::write(&config_path, slow_adcs().to_toml_string().unwrap()).unwrap();
+    let plan = ReplayPlan::load(trajectory(dir.path(), 0.6, None)).unwrap();
+    let mut spec = RigSpec::mock(MockConfig::paper(5, SEED));
+    spec.kind = RigKind::I2cSim;
+    spec.config_path = Some(config_path);
+    spec.pacing = Pacing::RealTime;
+    let mut rig = spec.open(1.0 / plan.rate_hz).unwrap();
+    let options = ReplayOptions {
+        pacing: Pacing::RealTime,
+        ..fast(1, ControlMode::OpenLoop)
+    };
+    let stop = StopRequest::new();
+    let stopper = stop.clone();
+    let mut progress = |p: ReplayProgress| {
+        if p.done >= 4 {
+            stopper.request(SIGINT);
+        }
+    };
+    let out = dir.path().join("slow.mcap");
+    let report = replay(
+        &mut rig,
+        &plan,
+        None,
+        &out,
+        &options,
+        &stop,
+        Some(&mut progress),
+    )
+    .unwrap();
+    assert_eq!(report.status, ReplayStatus::Interrupted { signal: SIGINT });
+    let jitter = report.jitter;
+    assert!(jitter.ticks >= 4, "{jitter:?}");
+    assert!(jitter.overruns >= jitter.ticks - 1, "{jitter:?}");
+    // The fourth tick (k = 3) follows three ticks of more than 625 ms each.
+    assert!(jitter.max_secs > 3.0 * (5.0 * 0.125 - 0.05), "{jitter:?}");
 }

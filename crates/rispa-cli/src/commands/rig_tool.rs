@@ -24,9 +24,10 @@ pub fn run(command: &RigCommand) -> Result<()> {
         }
         RigCommand::Check(args) => {
             let report = RigCheck {
-                rig_config: args.rig_config.clone(),
-                bus: bus(args)?,
-                allow_unprepared_dac: args.allow_unprepared_dac,
+                rig_config: args.rig.rig_config.clone(),
+                bus: bus(&args.rig)?,
+                allow_unprepared_dac: args.rig.allow_unprepared_dac,
+                rate_hz: args.rate_hz,
             }
             .run(&mut context)?;
             super::print(&format!("{report}\n"))?;

@@ -29,6 +29,19 @@
 //! instances sharing one chip and across processes; a chip that never goes
 //! idle within the budget gives [`Error::Stale`].
 //!
+//! **Single-shot, always.** In continuous mode (MODE = 0) the chip converts
+//! without pause and OS reads 0 the whole time, so a driver that waits for
+//! idle would never trigger. A chip may be left there by another program,
+//! or by its own earlier life: [`Ads1115::init`] (run by every rig start)
+//! reads the config register, writes the single-shot config of its input
+//! with OS = 0 (MODE = 1 stops continuous conversion after the one under
+//! way; no new conversion starts), reads it back and requires bits 14:0 to
+//! hold what was written ([`Error::ConfigNotKept`] otherwise: the chip at
+//! that address does not behave as an ADS1115's config register does), and
+//! waits for idle. Every later idle check that finds MODE = 0 (another
+//! program switched it meanwhile) writes single-shot again before waiting;
+//! either recovery leaves a note ([`Ads1115::take_notes`]) for the run's log.
+//!
 //! **Poll budget.** The conversion takes 1 / DR, but the internal
 //! oscillator is only ±10 % accurate (TI SBAU157, the ADS1115EVM user's
 //! guide; the Linux driver `ti-ads1015.c` adds the same 10 %), and the chip
@@ -55,6 +68,11 @@ pub const CONFIG_OS: u16 = 0x8000;
 pub const CONFIG_MODE_SINGLE_SHOT: u16 = 0x0100;
 /// Config bits 1:0, COMP_QUE = 11: comparator disabled.
 pub const CONFIG_COMPARATOR_DISABLED: u16 = 0x0003;
+/// Config bits 14:0: what a write stores (bit 15 reads the converter's state).
+pub const CONFIG_STORED_BITS: u16 = 0x7FFF;
+/// The config register at power-up (SBAS444, "Config Register"): idle,
+/// AIN0 − AIN1, ±2.048 V, single-shot, 128 samples/s, comparator disabled.
+pub const CONFIG_POWER_UP: u16 = 0x8583;
 
 /// Checks that `address` is an ADS1115 address (0x48 … 0x4B).
 ///
@@ -226,6 +244,11 @@ impl DataRate {
         (self as u16) << 5
     }
 
+    /// The rate a config word's DR field (bits 7:5) names.
+    pub fn of_config(config: u16) -> Self {
+        Self::ALL[usize::from((config >> 5) & 0x7)]
+    }
+
     /// One conversion (µs), rounded up.
     pub fn conversion_time_us(self) -> u32 {
         1_000_000u32.div_ceil(self.rate_sps())
@@ -282,8 +305,24 @@ impl Ads1115Settings {
 
     /// The whole budget of one conversion (µs): 1.5 conversion times plus the power-up.
     pub fn budget_us(&self) -> u32 {
-        let t = self.data_rate.conversion_time_us();
+        Self::budget_at_us(self.data_rate)
+    }
+
+    /// The whole budget of one conversion at `data_rate` (µs).
+    fn budget_at_us(data_rate: DataRate) -> u32 {
+        let t = data_rate.conversion_time_us();
         t + t.div_ceil(2) + POWER_UP_US
+    }
+
+    /// The config word that starts a single-shot conversion of `input`:
+    /// OS | MUX | PGA | MODE | DR | COMP_QUE = 11.
+    pub fn config_word(&self, input: AdcInput) -> u16 {
+        CONFIG_OS
+            | input.mux_bits()
+            | self.full_scale.pga_bits()
+            | CONFIG_MODE_SINGLE_SHOT
+            | self.data_rate.dr_bits()
+            | CONFIG_COMPARATOR_DISABLED
     }
 
     /// The polls after the first wait that fill the budget: at least 2.
@@ -317,6 +356,8 @@ pub struct Ads1115<I, D> {
     address: u8,
     delay: D,
     settings: Ads1115Settings,
+    /// Recoveries since the last [`Ads1115::take_notes`].
+    notes: Vec<String>,
 }
 
 impl<I: I2c, D: DelayNs> Ads1115<I, D> {
@@ -331,7 +372,71 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
             address,
             delay,
             settings,
+            notes: Vec::new(),
         })
+    }
+
+    /// Puts the chip in single-shot mode, idle, set up for `input`, and checks
+    /// that its config register keeps what was written.
+    ///
+    /// Bus traffic: read the config; write `[0x01, word]` with the
+    /// single-shot config of `input` and OS = 0 (no conversion starts); read
+    /// the config back; poll it until OS reads 1 (a conversion the chip was
+    /// doing in continuous mode ends), within one conversion budget at the
+    /// slower of its configured rate and the rate it was found at.
+    ///
+    /// # Errors
+    /// [`Error::ConfigNotKept`] when bits 14:0 do not read back as written;
+    /// [`Error::Stale`] when the chip does not go idle; [`Error::I2c`].
+    pub fn init(&mut self, input: AdcInput) -> Result<()> {
+        let found = self.read_register(POINTER_CONFIG)?;
+        let word = self.config_word(input) & !CONFIG_OS;
+        // A conversion under way runs at the rate of the config found.
+        let budget_us = self
+            .settings
+            .budget_us()
+            .max(Ads1115Settings::budget_at_us(DataRate::of_config(found)));
+        if found & CONFIG_MODE_SINGLE_SHOT == 0 {
+            self.note(format!(
+                "config {found:#06x} at start-up: continuous mode (left by another program?); set to single-shot"
+            ));
+        }
+        self.write_config(word)?;
+        let back = self.read_register(POINTER_CONFIG)?;
+        if back & CONFIG_STORED_BITS != word & CONFIG_STORED_BITS {
+            return Err(Error::ConfigNotKept {
+                device: "ADS1115",
+                address: self.address,
+                register: POINTER_CONFIG,
+                wrote: word,
+                found: back,
+                mask: CONFIG_STORED_BITS,
+            });
+        }
+        self.wait_idle(input, budget_us)
+    }
+
+    /// The recoveries (a chip found in continuous mode) since the last call, for the run's log.
+    pub fn take_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
+    }
+
+    fn note(&mut self, what: String) {
+        let note = format!("ADS1115 at {:#04x}: {what}", self.address);
+        log::warn!("{note}");
+        self.notes.push(note);
+    }
+
+    fn write_config(&mut self, word: u16) -> Result<()> {
+        let [high, low] = word.to_be_bytes();
+        self.i2c
+            .write(self.address, &[POINTER_CONFIG, high, low])
+            .map_err(i2c_error(
+                self.address,
+                I2cOp::WriteRegister {
+                    register: POINTER_CONFIG,
+                },
+            ))
     }
 
     /// The ADC's 7-bit address.
@@ -344,15 +449,10 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
         &self.settings
     }
 
-    /// The config word that starts a single-shot conversion of `input`:
-    /// OS | MUX | PGA | MODE | DR | COMP_QUE = 11.
+    /// The config word that starts a single-shot conversion of `input`
+    /// ([`Ads1115Settings::config_word`]).
     pub fn config_word(&self, input: AdcInput) -> u16 {
-        CONFIG_OS
-            | input.mux_bits()
-            | self.settings.full_scale.pga_bits()
-            | CONFIG_MODE_SINGLE_SHOT
-            | self.settings.data_rate.dr_bits()
-            | CONFIG_COMPARATOR_DISABLED
+        self.settings.config_word(input)
     }
 
     /// One single-shot conversion of `input`, in raw two's-complement counts.
@@ -362,25 +462,8 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
     /// before the trigger; [`Error::Timeout`] when OS does not read 1 within
     /// the budget after it; [`Error::I2c`].
     pub fn read_raw(&mut self, input: AdcInput) -> Result<i16> {
-        if !self.wait_idle(self.settings.budget_us())? {
-            return Err(Error::Stale {
-                device: "ADS1115",
-                address: self.address,
-                reason: format!(
-                    "a conversion is still running {} µs later, so a trigger would be ignored",
-                    self.settings.budget_us()
-                ),
-            });
-        }
-        let [high, low] = self.config_word(input).to_be_bytes();
-        self.i2c
-            .write(self.address, &[POINTER_CONFIG, high, low])
-            .map_err(i2c_error(
-                self.address,
-                I2cOp::WriteRegister {
-                    register: POINTER_CONFIG,
-                },
-            ))?;
+        self.wait_idle(input, self.settings.budget_us())?;
+        self.write_config(self.config_word(input))?;
         self.delay.delay_us(self.settings.first_wait_us());
         let budget = self.settings.poll_budget();
         let mut polls = 0;
@@ -404,15 +487,36 @@ impl<I: I2c, D: DelayNs> Ads1115<I, D> {
     }
 
     /// Reads the config register until OS reads 1 (idle), waiting at most
-    /// `budget_us`; whether it is idle.
-    fn wait_idle(&mut self, budget_us: u32) -> Result<bool> {
+    /// `budget_us`. A chip found in continuous mode is set to single-shot
+    /// (`input`'s config, OS = 0) first, and the budget grows to one
+    /// conversion at the rate it was converting at.
+    ///
+    /// # Errors
+    /// [`Error::Stale`] when it is still converting after the budget; [`Error::I2c`].
+    fn wait_idle(&mut self, input: AdcInput, budget_us: u32) -> Result<()> {
+        let mut budget_us = budget_us;
         let mut waited_us = 0;
         loop {
-            if self.read_register(POINTER_CONFIG)? & CONFIG_OS != 0 {
-                return Ok(true);
+            let config = self.read_register(POINTER_CONFIG)?;
+            if config & CONFIG_OS != 0 {
+                return Ok(());
+            }
+            if config & CONFIG_MODE_SINGLE_SHOT == 0 {
+                self.note(format!(
+                    "config {config:#06x}: continuous mode (switched by another program?); set to single-shot"
+                ));
+                self.write_config(self.config_word(input) & !CONFIG_OS)?;
+                budget_us = budget_us
+                    .max(waited_us + Ads1115Settings::budget_at_us(DataRate::of_config(config)));
             }
             if waited_us >= budget_us {
-                return Ok(false);
+                return Err(Error::Stale {
+                    device: "ADS1115",
+                    address: self.address,
+                    reason: format!(
+                        "a conversion is still running {waited_us} µs later, so a trigger would be ignored"
+                    ),
+                });
             }
             let step = self.settings.poll_interval_us.max(1);
             self.delay.delay_us(step);

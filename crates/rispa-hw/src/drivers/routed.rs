@@ -273,6 +273,7 @@ impl<I: I2c, T> Routed<I, T> {
 ///     T::write(0x13, vec![0x80, 0x08]),
 ///     T::write_read(0x13, vec![0x80], vec![0x20]),
 ///     T::write_read(0x13, vec![0x87], vec![0x01, 0x00]),
+///     T::write_read(0x13, vec![0x83], vec![20]),   // the LED current is kept
 /// ];
 /// let mut bus = Mock::new(&[&init[..], &read[..]].concat());
 /// let mux = Tca9548a::new(bus.clone(), 0x70)?;

@@ -201,6 +201,19 @@ impl<I: I2c, D: DelayNs> ValveFeedback<I, D> {
         self.input
     }
 
+    /// Sets the ADC up for this input: single-shot, its config read back ([`Ads1115::init`]).
+    ///
+    /// # Errors
+    /// As [`Ads1115::init`].
+    pub fn init(&mut self) -> Result<()> {
+        self.adc.init(self.input)
+    }
+
+    /// The ADC's recoveries since the last call ([`Ads1115::take_notes`]).
+    pub fn take_notes(&mut self) -> Vec<String> {
+        self.adc.take_notes()
+    }
+
     /// One conversion (V).
     ///
     /// # Errors
@@ -218,6 +231,9 @@ impl<I: I2c, D: DelayNs> ValveFeedback<I, D> {
         Ok(self.map.apply(voltage_v))
     }
 }
+
+/// A pressure input of a channel, possibly behind a mux.
+pub type RoutedFeedback<I, D> = Routed<I, ValveFeedback<I, D>>;
 
 /// A set-point DAC and its monitor input, each possibly behind a mux.
 pub struct Regulator<I, D> {
@@ -303,6 +319,51 @@ impl<I: I2c, D: DelayNs> I2cValve<I, D> {
                 (Part::PressureDac, &mut pressure.dac),
             ],
         }
+    }
+
+    /// Every pressure input (monitors, then the SPA sensor), with its part.
+    pub fn inputs_mut(&mut self) -> Vec<(Part, &mut RoutedFeedback<I, D>)> {
+        let mut inputs = match &mut self.kind {
+            ValveKind::Bipolar(r) => vec![(Part::FeedbackAdc, &mut r.monitor)],
+            ValveKind::DualRegulator {
+                vacuum, pressure, ..
+            } => vec![
+                (Part::VacuumMonitor, &mut vacuum.monitor),
+                (Part::PressureMonitor, &mut pressure.monitor),
+            ],
+        };
+        if let Some(sensor) = self.spa_sensor.as_mut() {
+            inputs.push((Part::SpaSensor, sensor));
+        }
+        inputs
+    }
+
+    /// Sets every input's ADC up ([`ValveFeedback::init`]), trying all of them.
+    ///
+    /// # Errors
+    /// The first input that failed, as [`Error::Channel`] of `channel`.
+    pub fn init_inputs_on_channel(&mut self, channel: usize) -> Result<()> {
+        let mut first = None;
+        for (part, input) in self.inputs_mut() {
+            if let Err(e) = input.with(|fb| fb.init()) {
+                first.get_or_insert(e.on_channel(channel, part));
+            }
+        }
+        first.map_or(Ok(()), Err)
+    }
+
+    /// Every input's recoveries since the last call, each with its part.
+    pub fn take_notes(&mut self) -> Vec<(Part, String)> {
+        self.inputs_mut()
+            .into_iter()
+            .flat_map(|(part, input)| {
+                input
+                    .device_mut()
+                    .take_notes()
+                    .into_iter()
+                    .map(move |note| (part, note))
+            })
+            .collect()
     }
 
     /// Puts the channel in its safe state, trying every part even when one fails.

@@ -9,7 +9,7 @@
 //! | 0x80 | command | bit 7 `config_lock` (r/o), bit 6 `als_data_rdy` (r/o), bit 5 `prox_data_rdy` (r/o, 0x20), bit 4 `als_od`, bit 3 `prox_od` (0x08: start one on-demand proximity measurement), bit 2 `als_en`, bit 1 `prox_en`, bit 0 `selftimed_en` |
 //! | 0x81 | product ID / revision | bits 7:4 product ID = 2, bits 3:0 revision = 1: reads 0x21 |
 //! | 0x82 | proximity rate | bits 2:0, 1.95 … 250 measurements/s (self-timed mode only) |
-//! | 0x83 | IR LED current | bits 5:0 = current / 10 mA, 0 … 20 (200 mA); bits 7:6 fuse ID (r/o) |
+//! | 0x83 | IR LED current | bits 5:0 = current / 10 mA, 0 … 20 (200 mA), 2 (20 mA) at power-up; bits 7:6 fuse ID (r/o) |
 //! | 0x87, 0x88 | proximity result | high byte, low byte: 16-bit unsigned counts |
 //!
 //! The 7-bit address is fixed at 0x13, so several sensors need a TCA9548A
@@ -31,6 +31,23 @@
 //! away and checks that the flag cleared, and (3) reports
 //! [`Error::Stale`] when it does not (a stuck flag): such a sample is
 //! invalid, never an old value.
+//!
+//! **A reset mid-run.** The chip keeps its configuration only while powered:
+//! a supply sag resets it to its power-up values, and its LED current falls
+//! back to 20 mA. Its measurements go on, but at a tenth of the current
+//! (for the default 200 mA) the counts drop about tenfold, and nothing in
+//! the command register says so. So after every result the driver reads
+//! the LED current register back (one more transaction); when bits 5:0 no
+//! longer hold the configured code, the sensor was reset since the last
+//! check, possibly before this measurement. The driver then writes the
+//! whole configuration again ([`Vcnl4010::new`]'s writes), reads the
+//! current back, measures again and returns that sample, leaving a note
+//! ([`Vcnl4010::take_notes`]) for the run's log. When the current does not
+//! read back after that, the sample is refused ([`Error::ConfigNotKept`]):
+//! its counts are invalid, never low ones. A configured current of 20 mA
+//! is the power-up value: a reset then changes nothing a measurement uses
+//! (the rate register matters only to the self-timed mode), and it is not
+//! detected.
 //!
 //! **Poll budget.** The datasheet gives no on-demand measurement time; its
 //! fastest self-timed rate, 250 measurements/s, bounds one at 4 ms. The
@@ -68,6 +85,12 @@ pub const PRODUCT_ID_REVISION: u8 = 0x21;
 pub const LED_CURRENT_MAX_MA: u16 = 200;
 /// The IR LED current step (mA).
 pub const LED_CURRENT_STEP_MA: u16 = 10;
+/// Register 0x83's current bits (5:0); bits 7:6 are the read-only fuse ID.
+pub const LED_CURRENT_MASK: u8 = 0x3F;
+/// Register 0x83's current code at power-up: 2 (20 mA).
+pub const LED_CURRENT_POWER_UP_CODE: u8 = 2;
+/// Command bit 7 (read only): `config_lock`, which always reads 1.
+pub const COMMAND_CONFIG_LOCK: u8 = 0x80;
 
 /// The proximity measurement rate of the self-timed mode (register 0x82, bits 2:0).
 ///
@@ -231,6 +254,7 @@ impl Vcnl4010Settings {
 ///     T::write(0x13, vec![0x80, 0x08]),            // prox_od
 ///     T::write_read(0x13, vec![0x80], vec![0x20]), // prox_data_rdy
 ///     T::write_read(0x13, vec![0x87], vec![0x12, 0x34]),
+///     T::write_read(0x13, vec![0x83], vec![20]),   // still 200 mA: no reset
 /// ]);
 /// let mut sensor = Vcnl4010::new(bus.clone(), NoopDelay::new(), Vcnl4010Settings::default())?;
 /// assert_eq!(sensor.read_proximity()?, 0x1234);
@@ -242,8 +266,14 @@ pub struct Vcnl4010<I, D> {
     delay: D,
     settings: Vcnl4010Settings,
     revision: u8,
+    /// Register 0x83's code for the configured current.
+    led_code: u8,
     /// The last measurement timed out: it may still be running.
     abandoned: bool,
+    /// Resets found since the start.
+    resets: u32,
+    /// Recoveries since the last [`Vcnl4010::take_notes`].
+    notes: Vec<String>,
 }
 
 impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
@@ -263,7 +293,10 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
             delay,
             settings,
             revision: 0,
+            led_code: settings.led_current_code()?,
             abandoned: false,
+            resets: 0,
+            notes: Vec::new(),
         };
         let id = sensor.read_register(REG_PRODUCT_ID)?;
         if id >> 4 != PRODUCT_ID_REVISION >> 4 {
@@ -283,10 +316,37 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
             );
         }
         sensor.revision = id & 0x0f;
-        sensor.write_register(REG_COMMAND, 0x00)?;
-        sensor.write_register(REG_LED_CURRENT, settings.led_current_code()?)?;
-        sensor.write_register(REG_PROXIMITY_RATE, settings.proximity_rate.code())?;
+        sensor.configure()?;
+        if sensor.led_code == LED_CURRENT_POWER_UP_CODE {
+            log::debug!(
+                "VCNL4010: 20 mA is the power-up LED current, so a reset changes nothing measured and is not detected"
+            );
+        }
         Ok(sensor)
+    }
+
+    /// Writes the configuration: self-timed mode off, the LED current, the rate.
+    fn configure(&mut self) -> Result<()> {
+        self.write_register(REG_COMMAND, 0x00)?;
+        self.write_register(REG_LED_CURRENT, self.led_code)?;
+        self.write_register(REG_PROXIMITY_RATE, self.settings.proximity_rate.code())
+    }
+
+    /// Whether register 0x83 still holds the configured current, and what it reads.
+    fn led_current_kept(&mut self) -> Result<(bool, u8)> {
+        let found = self.read_register(REG_LED_CURRENT)? & LED_CURRENT_MASK;
+        Ok((found == self.led_code, found))
+    }
+
+    /// How many resets the driver found (and recovered from) since the start.
+    pub fn resets(&self) -> u32 {
+        self.resets
+    }
+
+    /// The recoveries since the last call (a reset found, the sensor set up
+    /// again), for the run's log.
+    pub fn take_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
     }
 
     /// The settings in use.
@@ -304,13 +364,56 @@ impl<I: I2c, D: DelayNs> Vcnl4010<I, D> {
     /// Bus traffic: read 0x80 (no earlier result pending; if `prox_data_rdy`
     /// is set, read 0x87 away and read 0x80 again); write 0x80 ← 0x08; read
     /// 0x80 until bit 0x20 is set, within [`Vcnl4010Settings::poll_budget`]
-    /// polls `poll_interval_us` apart; read two bytes from 0x87 (high, then low).
+    /// polls `poll_interval_us` apart; read two bytes from 0x87 (high, then
+    /// low); read 0x83, which must still hold the LED current. When it does
+    /// not (a reset, see the [module documentation](self)): write the
+    /// configuration again, read 0x83 back, and measure once more.
     ///
     /// # Errors
     /// [`Error::Timeout`] when the result is not ready within the budget (the
     /// next call first lets that measurement end); [`Error::Stale`] when
-    /// `prox_data_rdy` stays set after its result was read; [`Error::I2c`].
+    /// `prox_data_rdy` stays set after its result was read;
+    /// [`Error::ConfigNotKept`] when the LED current does not hold after a
+    /// re-initialisation; [`Error::I2c`].
     pub fn read_proximity(&mut self) -> Result<u16> {
+        let counts = self.measure()?;
+        let (kept, found) = self.led_current_kept()?;
+        if kept {
+            return Ok(counts);
+        }
+        self.resets += 1;
+        self.configure()?;
+        let (kept, after) = self.led_current_kept()?;
+        if !kept {
+            return Err(self.not_kept(after));
+        }
+        let note = format!(
+            "VCNL4010 at {VCNL4010_ADDRESS:#04x}: LED current register reads {} mA, not {} mA: the sensor was reset (a supply dip?); set up again and measured again (its {counts} counts discarded)",
+            u16::from(found) * LED_CURRENT_STEP_MA,
+            self.settings.led_current_ma
+        );
+        log::warn!("{note}");
+        self.notes.push(note);
+        let counts = self.measure()?;
+        match self.led_current_kept()? {
+            (true, _) => Ok(counts),
+            (false, found) => Err(self.not_kept(found)),
+        }
+    }
+
+    fn not_kept(&self, found: u8) -> Error {
+        Error::ConfigNotKept {
+            device: "VCNL4010",
+            address: VCNL4010_ADDRESS,
+            register: REG_LED_CURRENT,
+            wrote: u16::from(self.led_code),
+            found: u16::from(found),
+            mask: u16::from(LED_CURRENT_MASK),
+        }
+    }
+
+    /// One measurement without the reset check.
+    fn measure(&mut self) -> Result<u16> {
         if self.abandoned {
             // Let the measurement that timed out end, so its flag is set now and cleared below.
             self.delay.delay_us(self.settings.poll_budget_us());

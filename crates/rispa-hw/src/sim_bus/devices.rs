@@ -57,6 +57,13 @@ pub struct SimVcnl4010 {
     pub stuck_ready: bool,
     /// Fault: the product ID register reads this instead of 0x21.
     pub product_id: u8,
+    /// Fault: no measurement ever ends (`prox_data_rdy` stays 0).
+    pub never_ready: bool,
+    /// The LED current code at which the plant's sensor law holds (the
+    /// configuration's): counts scale with the current the chip runs at.
+    pub nominal_led_code: u8,
+    /// Power-on resets so far.
+    pub resets: u32,
 }
 
 const VCNL_COMMAND: usize = 0x0;
@@ -64,30 +71,57 @@ const VCNL_RDY: u8 = 0x20;
 const VCNL_OD: u8 = 0x08;
 
 impl SimVcnl4010 {
-    /// At power-up: command 0x80 (config_lock reads 1), ID 0x21, LED current 2 (20 mA).
-    pub fn new(channel: usize, measurement_ns: u64) -> Self {
-        let mut registers = [0u8; 16];
-        registers[VCNL_COMMAND] = 0x80;
-        registers[0x1] = 0x21;
-        registers[0x3] = 0x02;
+    /// At power-up: command 0x80 (config_lock reads 1), ID 0x21, LED current 2
+    /// (20 mA); its counts are the plant's at LED code `nominal_led_code`.
+    pub fn new(channel: usize, measurement_ns: u64, nominal_led_code: u8) -> Self {
         Self {
             channel,
-            registers,
+            registers: Self::power_up_registers(),
             pointer: 0,
             measuring_until_ns: None,
             measurement_ns,
             stuck_ready: false,
             product_id: 0x21,
+            never_ready: false,
+            nominal_led_code,
+            resets: 0,
         }
+    }
+
+    fn power_up_registers() -> [u8; 16] {
+        let mut registers = [0u8; 16];
+        registers[VCNL_COMMAND] = 0x80;
+        registers[0x1] = 0x21;
+        registers[0x3] = 0x02;
+        registers
+    }
+
+    /// A power-on reset (a supply dip): every register back to its power-up
+    /// value, a running measurement lost, the result cleared.
+    pub fn power_on_reset(&mut self) {
+        self.registers = Self::power_up_registers();
+        self.pointer = 0;
+        self.measuring_until_ns = None;
+        self.resets += 1;
+    }
+
+    /// The counts at the current LED current: the plant's, scaled by the
+    /// current over the nominal one (the emitted light, and so the
+    /// reflection, is proportional to it).
+    fn scaled(&self, counts: u32) -> u16 {
+        let code = f64::from(self.registers[0x3] & 0x3F);
+        let nominal = f64::from(self.nominal_led_code.max(1));
+        let scaled = (f64::from(counts) * code / nominal).round();
+        scaled.clamp(0.0, f64::from(u16::MAX)) as u16
     }
 
     fn update(&mut self, now_ns: u64, analog: &mut Analog) -> Result<(), Nack> {
         if let Some(until) = self.measuring_until_ns {
-            if now_ns >= until {
+            if now_ns >= until && !self.never_ready {
                 self.measuring_until_ns = None;
                 // A dropped-out sensor stops answering at all.
                 let counts = analog.counts(self.channel, now_ns).ok_or(Nack)?;
-                let [high, low] = u16::try_from(counts).unwrap_or(u16::MAX).to_be_bytes();
+                let [high, low] = self.scaled(counts).to_be_bytes();
                 self.registers[0x7] = high;
                 self.registers[0x8] = low;
                 self.registers[VCNL_COMMAND] = (self.registers[VCNL_COMMAND] & !VCNL_OD) | VCNL_RDY;
@@ -312,9 +346,28 @@ pub struct SimAds1115 {
     converting: Option<(u64, u16, u16)>,
     /// The oscillator's error: +0.05 makes every conversion 5 % slower.
     pub oscillator_error: f64,
+    /// Fault: another chip at the address (a TMP102-like sensor, pointer
+    /// register alike): its config register reads 0x60A0 and keeps nothing.
+    pub impostor: bool,
 }
 
 impl SimAds1115 {
+    /// Switched to continuous mode (MODE = 0) at `now_ns`, as another
+    /// program would: it starts converting and goes on.
+    pub fn set_continuous(&mut self, now_ns: u64) {
+        self.config &= !0x0100;
+        if self.converting.is_none() {
+            let mux = (self.config >> 12) & 0x7;
+            let pga = (self.config >> 9) & 0x7;
+            self.converting = Some((now_ns + self.conversion_ns(), mux, pga));
+        }
+    }
+
+    /// Whether it is in continuous mode.
+    pub fn continuous(&self) -> bool {
+        self.config & 0x0100 == 0
+    }
+
     /// At power-up: config 0x8583 (single-shot, powered down, AIN0/AIN1, ±2.048 V, 128 SPS).
     pub fn new(supply_v: f64) -> Self {
         Self {
@@ -327,6 +380,7 @@ impl SimAds1115 {
             pointer: 0,
             converting: None,
             oscillator_error: 0.0,
+            impostor: false,
         }
     }
 
@@ -371,6 +425,9 @@ impl SimAds1115 {
             return Ok(());
         };
         self.pointer = pointer & 0x3;
+        if self.impostor {
+            return Ok(());
+        }
         if let [high, low, ..] = value {
             let word = u16::from_be_bytes([*high, *low]);
             match self.pointer {
@@ -398,6 +455,7 @@ impl SimAds1115 {
     pub fn read(&mut self, now_ns: u64, buf: &mut [u8], analog: &mut Analog) -> Result<(), Nack> {
         self.update(now_ns, analog);
         let word = match self.pointer {
+            1 if self.impostor => 0x60A0,
             0 => self.conversion as u16,
             1 => {
                 let os = if self.converting.is_some() { 0 } else { 0x8000 };
@@ -423,6 +481,8 @@ pub struct SimTca9548a {
     pub stuck: Option<u8>,
     /// The RESET line is held low.
     pub in_reset: bool,
+    /// Fault: a 4-port mux (a PCA9546A-like part): control bits 7:4 read 0.
+    pub four_ports: bool,
 }
 
 impl SimTca9548a {
@@ -432,7 +492,8 @@ impl SimTca9548a {
             return Err(Nack);
         }
         if let Some(&last) = bytes.last() {
-            self.control = self.stuck.unwrap_or(last);
+            let ports = if self.four_ports { 0x0F } else { 0xFF };
+            self.control = self.stuck.unwrap_or(last) & ports;
         }
         Ok(())
     }
@@ -518,6 +579,11 @@ impl SimExpander {
             match r {
                 // A write to GPIO writes the latch.
                 0x12 | 0x13 => self.registers[r + 2] = v,
+                // IOCON has two addresses (BANK = 0).
+                0x0A | 0x0B => {
+                    self.registers[0x0A] = v;
+                    self.registers[0x0B] = v;
+                }
                 0x0E..=0x11 => {} // INTF, INTCAP are read only
                 _ => self.registers[r] = v,
             }

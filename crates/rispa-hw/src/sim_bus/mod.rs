@@ -9,8 +9,20 @@
 //! [`Rig::command_all`]). The real drivers talk to it through [`SimBus`]
 //! (an embedded-hal [`I2c`]) and [`SimDelay`]: every transaction costs its
 //! bits at the bus's configured speed plus a host overhead, every delay
-//! advances the clock, and the plant advances with it. Nothing sleeps, so a
-//! simulated run is as fast as the CPU allows.
+//! advances the clock, and the plant advances with it.
+//!
+//! **Two clocks.** By default nothing sleeps, so a simulated run is as fast
+//! as the CPU allows, and its time is the simulated clock's alone. A run
+//! paced in real time (`--speed 1`; [`SimOptions::real_time`]) must see the
+//! bus take the time it takes, or its loop would never be late: from the
+//! first read after the start on (the start-up checks still run in
+//! simulated time), the simulated clock follows the wall clock. It never
+//! runs behind it (time the host spends between transactions, or sleeping
+//! for a deadline, passes for the plant and the chips too), and whatever
+//! puts it ahead — a delay, a transaction's bits — is slept off on the wall
+//! clock (delays at once, transactions once they add up to a millisecond).
+//! An ADS1115 at 8 samples/s then costs a real 140 ms per conversion, and
+//! the replay's pacing counts the overruns.
 //!
 //! **Analog wiring.** A DAC's code drives its channel's valve set-point
 //! through the configuration's calibration (code → kPa, scaled by the DAC's
@@ -25,10 +37,18 @@
 //! reads its channel's counts from the mock's sensor law.
 //!
 //! **Faults** ([`SimFault`]) act at the bus: NACKs (a burst of N
-//! transactions, or from a time on), a missing device, a wrong product ID,
-//! a VCNL4010 whose ready flag is stuck, a mux stuck on a port until reset,
-//! DAC EEPROMs that hold the factory mid-scale code. The mock's own faults
-//! (dropout, stuck valve, leak) act on the plant.
+//! transactions, or from a time on), a missing device, another part fitted
+//! (`wrong-id`: a VCNL4000's product ID, a chip at an ADS1115's address
+//! whose config register keeps nothing, a 4-port mux),
+//! a VCNL4010 whose ready flag is stuck at 1 (`stuck-ready`) or that never
+//! finishes a measurement (`never-ready`), a VCNL4010 reset to its power-up
+//! registers mid-run (`sensor-reset`: its LED current back at 20 mA, so its
+//! counts fall by the ratio of the currents, the simulated counts being
+//! proportional to the LED current), an ADS1115 in continuous mode from
+//! power-up or from a time on (`continuous`, as another program leaves it),
+//! a mux stuck on a port until reset, DAC EEPROMs that hold the factory
+//! mid-scale code. The mock's own faults (dropout, stuck valve, leak) act
+//! on the plant. Every form is in [`FAULT_FORMS`].
 
 pub mod devices;
 
@@ -36,6 +56,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::str::FromStr;
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::{
@@ -68,11 +89,15 @@ pub struct SimOptions {
     pub adc_oscillator_error: f64,
     /// Every MCP4725's supply over its nominal `supply_v` (0.95 = 5 % low).
     pub dac_supply_ratio: f64,
+    /// After the start, the simulated clock follows the wall clock and
+    /// delays sleep (see the [module documentation](self)): for runs paced
+    /// in real time.
+    pub real_time: bool,
 }
 
 impl Default for SimOptions {
     /// No faults; 20 µs per transaction; 1.5 ms per proximity measurement;
-    /// 25 ms EEPROM writes; exact oscillators and supplies.
+    /// 25 ms EEPROM writes; exact oscillators and supplies; simulated time only.
     fn default() -> Self {
         Self {
             faults: Vec::new(),
@@ -81,6 +106,7 @@ impl Default for SimOptions {
             eeprom_write_ms: 25.0,
             adc_oscillator_error: 0.0,
             dac_supply_ratio: 1.0,
+            real_time: false,
         }
     }
 }
@@ -120,10 +146,18 @@ pub enum SimFaultKind {
     Nack(Option<u32>),
     /// The device is not on the bus.
     Missing,
-    /// A VCNL4010 whose ID register reads 0x11 (a VCNL4000 fitted instead).
+    /// Another part fitted: a VCNL4000 for a VCNL4010 (its ID register
+    /// reads 0x11), a TMP102-like sensor for an ADS1115 (its config register
+    /// reads 0x60A0 and keeps nothing), a 4-port mux for a TCA9548A.
     WrongId,
     /// A VCNL4010 whose `prox_data_rdy` is stuck at 1.
     StuckReady,
+    /// A VCNL4010 whose measurements never end (`prox_data_rdy` stays 0).
+    NeverReady,
+    /// A VCNL4010 reset to its power-up registers (a supply dip), once.
+    SensorReset,
+    /// An ADS1115 switched to continuous mode (at 0 s: from power-up).
+    Continuous,
     /// A TCA9548A stuck on this port (ignoring writes) until reset.
     MuxStuck(u8),
     /// An MCP4725 whose EEPROM holds the factory mid-scale code 2048.
@@ -141,7 +175,8 @@ pub struct SimFault {
     pub at_secs: f64,
 }
 
-const FAULT_FORMS: &str = "nack:TARGET@SECS (from then on), nack:TARGET@SECS*N (a burst of N), missing:TARGET, wrong-id:TARGET, stuck-ready:TARGET@SECS, mux-stuck:MUX@SECS=PORT, unprepared:TARGET|all; TARGET is ADDR or MUX.PORT/ADDR in hex (0x70.2/0x13)";
+/// Every bus fault's form, as `--fault` takes it.
+pub const FAULT_FORMS: &str = "nack:TARGET@SECS (from then on), nack:TARGET@SECS*N (a burst of N), missing:TARGET, wrong-id:TARGET (another part: at a VCNL4010, an ADS1115 or a TCA9548A), stuck-ready:TARGET@SECS, never-ready:TARGET@SECS, sensor-reset:TARGET@SECS (a VCNL4010 back at its power-up registers), continuous:TARGET[@SECS] (an ADS1115 in continuous mode, from power-up without @), mux-stuck:MUX@SECS=PORT, unprepared:TARGET|all; TARGET is ADDR or MUX.PORT/ADDR in hex (0x70.2/0x13)";
 
 fn parse_u8(text: &str) -> Option<u8> {
     let t = text.trim();
@@ -227,10 +262,19 @@ impl FromStr for SimFault {
                     at_secs: 0.0,
                 }
             }
-            "stuck-ready" => Self {
-                kind: SimFaultKind::StuckReady,
+            "stuck-ready" | "never-ready" | "sensor-reset" => Self {
+                kind: match kind.trim() {
+                    "stuck-ready" => SimFaultKind::StuckReady,
+                    "never-ready" => SimFaultKind::NeverReady,
+                    _ => SimFaultKind::SensorReset,
+                },
                 target: target_of(target)?,
                 at_secs: time(when.ok_or_else(bad)?)?,
+            },
+            "continuous" => Self {
+                kind: SimFaultKind::Continuous,
+                target: target_of(target)?,
+                at_secs: when.map_or(Ok(0.0), time)?,
             },
             "mux-stuck" => {
                 let (w, port) = when.ok_or_else(bad)?.split_once('=').ok_or_else(bad)?;
@@ -256,6 +300,11 @@ impl fmt::Display for SimFault {
             SimFaultKind::WrongId => write!(f, "wrong-id:{}", self.target),
             SimFaultKind::Unprepared => write!(f, "unprepared:{}", self.target),
             SimFaultKind::StuckReady => write!(f, "stuck-ready:{}@{}", self.target, self.at_secs),
+            SimFaultKind::NeverReady => write!(f, "never-ready:{}@{}", self.target, self.at_secs),
+            SimFaultKind::SensorReset => {
+                write!(f, "sensor-reset:{}@{}", self.target, self.at_secs)
+            }
+            SimFaultKind::Continuous => write!(f, "continuous:{}@{}", self.target, self.at_secs),
             SimFaultKind::MuxStuck(port) => {
                 write!(f, "mux-stuck:{}@{}={port}", self.target, self.at_secs)
             }
@@ -291,7 +340,7 @@ impl FromStr for AnyFault {
         text.parse::<SimFault>().map(Self::Bus).map_err(|_| Error::InvalidSetting {
             what: "fault",
             value: text.to_string(),
-            allowed: "a plant fault KIND:CHANNEL@SECS (sensor-dropout, stuck-valve, leak) or a bus fault: nack:TARGET@SECS[*N], missing:TARGET, wrong-id:TARGET, stuck-ready:TARGET@SECS, mux-stuck:MUX@SECS=PORT, unprepared:TARGET|all (TARGET = ADDR or MUX.PORT/ADDR)",
+            allowed: "a plant fault KIND:CHANNEL@SECS (sensor-dropout, stuck-valve, leak) or a bus fault: nack:TARGET@SECS[*N], missing:TARGET, wrong-id:TARGET, stuck-ready:TARGET@SECS, never-ready:TARGET@SECS, sensor-reset:TARGET@SECS, continuous:TARGET[@SECS], mux-stuck:MUX@SECS=PORT, unprepared:TARGET|all (TARGET = ADDR or MUX.PORT/ADDR)",
         })
     }
 }
@@ -454,7 +503,12 @@ impl Chips<'_> {
             (Chip::Tca9548a, _) => Chipset::Mux(SimTca9548a::default()),
             (Chip::Vcnl4010, Owner::Channel { channel, .. }) => {
                 let measurement_ns = (self.options.vcnl_measurement_us * 1e3).round() as u64;
-                Chipset::Vcnl(SimVcnl4010::new(*channel, measurement_ns))
+                let nominal_led_code = self
+                    .config
+                    .sensor_settings
+                    .to_settings()?
+                    .led_current_code()?;
+                Chipset::Vcnl(SimVcnl4010::new(*channel, measurement_ns, nominal_led_code))
             }
             (Chip::Mcp4725, Owner::Channel { channel, part }) => {
                 Chipset::Dac(self.dac(spec, *channel, *part)?)
@@ -655,9 +709,30 @@ struct Effects {
     pins_changed: bool,
 }
 
+/// The wall clock the simulated one follows in real time: its reading when
+/// the simulated clock read `start_ns`.
+struct WallClock {
+    start: Instant,
+    start_ns: u64,
+}
+
+impl WallClock {
+    /// The wall clock now, on the simulated clock's scale (ns).
+    fn now_ns(&self) -> u64 {
+        let elapsed_ns = u64::try_from(self.start.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.start_ns.saturating_add(elapsed_ns)
+    }
+}
+
+/// How far ahead of the wall clock a transaction may leave the simulated
+/// one before the bus sleeps it off (ns): short sleeps cost more than they wait.
+const SLEEP_AFTER_AHEAD_NS: u64 = 1_000_000;
+
 /// Everything simulated: the clock, the chips, the plant.
 pub struct SimWorld {
     clock_ns: u64,
+    /// In real time, the wall clock that `clock_ns` follows.
+    wall: Option<WallClock>,
     analog: Analog,
     devices: Vec<SimDevice>,
     kernel_ports: BTreeMap<String, (String, u8, u8)>,
@@ -707,6 +782,7 @@ impl SimWorld {
         let (kernel_ports, speeds) = bus_speeds(config)?;
         let mut world = Self {
             clock_ns: 0,
+            wall: None,
             analog: chips.analog,
             devices: chips.devices,
             kernel_ports,
@@ -750,12 +826,18 @@ impl SimWorld {
             .iter()
             .enumerate()
             .filter(|(_, d)| {
-                let fits = match (kind, &d.chip) {
-                    (SimFaultKind::WrongId | SimFaultKind::StuckReady, Chipset::Vcnl(_)) => true,
-                    (SimFaultKind::WrongId | SimFaultKind::StuckReady, _) => false,
-                    (SimFaultKind::MuxStuck(_), Chipset::Mux(_)) => true,
-                    (SimFaultKind::MuxStuck(_), _) => false,
-                    _ => true,
+                let fits = match kind {
+                    SimFaultKind::StuckReady
+                    | SimFaultKind::NeverReady
+                    | SimFaultKind::SensorReset => matches!(d.chip, Chipset::Vcnl(_)),
+                    SimFaultKind::Continuous => matches!(d.chip, Chipset::Adc(_)),
+                    SimFaultKind::WrongId => {
+                        matches!(d.chip, Chipset::Vcnl(_) | Chipset::Adc(_) | Chipset::Mux(_))
+                    }
+                    SimFaultKind::MuxStuck(_) => matches!(d.chip, Chipset::Mux(_)),
+                    SimFaultKind::Nack(_) | SimFaultKind::Missing | SimFaultKind::Unprepared => {
+                        true
+                    }
                 };
                 let at = match target {
                     FaultTarget::All => true,
@@ -788,7 +870,12 @@ impl SimWorld {
                     (SimFaultKind::Nack(count), _) => d.nack_left = Some(count),
                     (SimFaultKind::Missing, _) => d.missing = true,
                     (SimFaultKind::WrongId, Chipset::Vcnl(v)) => v.product_id = 0x11,
+                    (SimFaultKind::WrongId, Chipset::Adc(a)) => a.impostor = true,
+                    (SimFaultKind::WrongId, Chipset::Mux(m)) => m.four_ports = true,
                     (SimFaultKind::StuckReady, Chipset::Vcnl(v)) => v.stuck_ready = true,
+                    (SimFaultKind::NeverReady, Chipset::Vcnl(v)) => v.never_ready = true,
+                    (SimFaultKind::SensorReset, Chipset::Vcnl(v)) => v.power_on_reset(),
+                    (SimFaultKind::Continuous, Chipset::Adc(a)) => a.set_continuous(now),
                     (SimFaultKind::MuxStuck(port), Chipset::Mux(m)) => {
                         m.stuck = Some(1 << port);
                         m.control = 1 << port;
@@ -799,18 +886,52 @@ impl SimWorld {
         }
     }
 
-    /// Simulated time (s).
+    /// Simulated time (s); in real time never behind the wall clock.
     pub fn now_secs(&self) -> f64 {
-        self.clock_ns as f64 * 1e-9
+        let wall_ns = self.wall.as_ref().map_or(0, WallClock::now_ns);
+        self.clock_ns.max(wall_ns) as f64 * 1e-9
     }
 
-    /// Advances the clock by `ns` (a delay).
+    /// From now on the simulated clock follows the wall clock (see the
+    /// [module documentation](self)); the time so far stays as it is.
+    pub fn follow_wall_clock(&mut self) {
+        self.wall = Some(WallClock {
+            start: Instant::now(),
+            start_ns: self.clock_ns,
+        });
+    }
+
+    /// Whether the simulated clock follows the wall clock.
+    pub fn follows_wall_clock(&self) -> bool {
+        self.wall.is_some()
+    }
+
+    /// In real time, brings the simulated clock up to the wall clock.
+    fn catch_up(&mut self) {
+        if let Some(wall) = &self.wall {
+            self.clock_ns = self.clock_ns.max(wall.now_ns());
+        }
+    }
+
+    /// How far the simulated clock is ahead of the wall clock: what the
+    /// caller must sleep for the bus to take real time (zero when not in real time).
+    pub fn ahead(&self) -> Duration {
+        match &self.wall {
+            Some(wall) => Duration::from_nanos(self.clock_ns.saturating_sub(wall.now_ns())),
+            None => Duration::ZERO,
+        }
+    }
+
+    /// Advances the clock by `ns` (a delay); in real time the caller then
+    /// sleeps [`SimWorld::ahead`].
     pub fn sleep_ns(&mut self, ns: u64) {
+        self.catch_up();
         self.clock_ns += ns;
     }
 
     /// Advances the clock to `secs` if it is behind (a loop waiting for its deadline).
     pub fn wait_until_secs(&mut self, secs: f64) {
+        self.catch_up();
         let target = (secs * 1e9).round() as u64;
         self.clock_ns = self.clock_ns.max(target);
         self.analog.advance_to(self.clock_ns);
@@ -823,6 +944,7 @@ impl SimWorld {
 
     /// The plant's ground truth now.
     pub fn truth(&mut self) -> Option<PlantTruth> {
+        self.catch_up();
         let now = self.clock_ns;
         self.analog.advance_to(now);
         self.analog.mock.truth()
@@ -888,6 +1010,7 @@ impl SimWorld {
         address: u8,
         operations: &mut [Operation<'_>],
     ) -> std::result::Result<(), ErrorKind> {
+        self.catch_up();
         self.fire_faults();
         let root_bus = self.select_kernel_port(bus)?;
         self.transactions += 1;
@@ -1097,9 +1220,16 @@ impl I2c for SimBus {
         address: SevenBitAddress,
         operations: &mut [Operation<'_>],
     ) -> std::result::Result<(), Self::Error> {
-        lock(&self.world)
-            .transaction(&self.path, address, operations)
-            .map_err(SimI2cError)
+        let (result, ahead) = {
+            let mut world = lock(&self.world);
+            let result = world.transaction(&self.path, address, operations);
+            (result, world.ahead())
+        };
+        // In real time the bits take their time (outside the lock).
+        if ahead.as_nanos() >= u128::from(SLEEP_AFTER_AHEAD_NS) {
+            std::thread::sleep(ahead);
+        }
+        result.map_err(SimI2cError)
     }
 }
 
@@ -1111,7 +1241,15 @@ pub struct SimDelay {
 
 impl DelayNs for SimDelay {
     fn delay_ns(&mut self, ns: u32) {
-        lock(&self.world).sleep_ns(u64::from(ns));
+        let ahead = {
+            let mut world = lock(&self.world);
+            world.sleep_ns(u64::from(ns));
+            world.ahead()
+        };
+        // In real time a delay waits on the wall clock too (outside the lock).
+        if !ahead.is_zero() {
+            std::thread::sleep(ahead);
+        }
     }
 }
 
@@ -1190,10 +1328,13 @@ impl Backend for SimBackend {
 
 /// The real [`I2cRig`] drivers on the simulated bus, paced like a real loop.
 ///
-/// Every [`Rig::read_all`] but the first first waits (in simulated time)
-/// for its deadline, one period after the previous one, as a real-time loop
-/// sleeps; the bus traffic of the read and of the commands then takes its
-/// simulated time inside the period.
+/// In simulated time, every [`Rig::read_all`] but the first first waits
+/// (in simulated time) for its deadline, one period after the previous one,
+/// as a real-time loop sleeps; the bus traffic of the read and of the
+/// commands then takes its simulated time inside the period, or beyond it.
+/// In real time ([`SimOptions::real_time`]) the caller's loop waits on the
+/// wall clock, which the simulated one follows, and the bus traffic takes
+/// real time.
 pub struct SimRig {
     rig: I2cRig<SimBus, SimDelay>,
     world: SharedWorld,
@@ -1219,6 +1360,9 @@ impl SimRig {
         let world = SimWorld::new(config, mock, sim)?;
         let mut backend = SimBackend::new(Arc::clone(&world));
         let (rig, report) = I2cRig::open(config, &mut backend, start)?;
+        if sim.real_time {
+            lock(&world).follow_wall_clock();
+        }
         Ok((
             Self {
                 rig,
@@ -1255,7 +1399,9 @@ impl Rig for SimRig {
     fn read_all(&mut self) -> Result<RigReading> {
         {
             let mut world = lock(&self.world);
-            if self.reads == 0 {
+            if world.follows_wall_clock() {
+                // The caller's loop has waited for the deadline on the wall clock.
+            } else if self.reads == 0 {
                 self.first_read_secs = world.now_secs();
             } else {
                 world.wait_until_secs(self.first_read_secs + self.reads as f64 * self.period_secs);

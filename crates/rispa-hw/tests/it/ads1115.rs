@@ -251,3 +251,105 @@ fn budgets_follow_the_data_rate() {
         assert!(s.poll_budget() >= 2);
     }
 }
+
+#[test]
+fn init_takes_a_chip_out_of_continuous_mode_and_checks_the_config_read_back() {
+    // Left converting continuously by another program: MODE = 0, OS reads 0.
+    let mut bus = Mock::new(&[
+        T::write_read(0x48, vec![0x01], vec![0x04, 0x83]),
+        T::write(0x48, vec![0x01, 0x43, 0xE3]), // AIN0, single-shot, OS = 0: nothing starts
+        T::write_read(0x48, vec![0x01], vec![0x43, 0xE3]), // kept; the last conversion runs
+        T::write_read(0x48, vec![0x01], vec![0x43, 0xE3]),
+        T::write_read(0x48, vec![0x01], vec![0xC3, 0xE3]), // idle
+    ]);
+    let mut adc = Ads1115::new(
+        bus.clone(),
+        0x48,
+        NoopDelay::new(),
+        Ads1115Settings::default(),
+    )
+    .unwrap();
+    adc.init(AdcInput::Ain0).unwrap();
+    let notes = adc.take_notes();
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].contains("0x48") && notes[0].contains("continuous mode"),
+        "{notes:?}"
+    );
+    bus.done();
+
+    // At its power-up config an ADS1115 is idle: no note.
+    let mut bus = Mock::new(&[
+        T::write_read(0x49, vec![0x01], vec![0x85, 0x83]),
+        T::write(0x49, vec![0x01, 0x53, 0xE3]),
+        T::write_read(0x49, vec![0x01], vec![0xD3, 0xE3]),
+        T::write_read(0x49, vec![0x01], vec![0xD3, 0xE3]),
+    ]);
+    let mut adc = Ads1115::new(
+        bus.clone(),
+        0x49,
+        NoopDelay::new(),
+        Ads1115Settings::default(),
+    )
+    .unwrap();
+    adc.init(AdcInput::Ain1).unwrap();
+    assert!(adc.take_notes().is_empty());
+    bus.done();
+}
+
+#[test]
+fn a_config_register_that_does_not_read_back_is_not_an_ads1115() {
+    // A TMP102 at 0x48 has a config register at pointer 0x01 too; it does
+    // not keep an ADS1115's word.
+    let mut bus = Mock::new(&[
+        T::write_read(0x48, vec![0x01], vec![0x60, 0xA0]),
+        T::write(0x48, vec![0x01, 0x43, 0xE3]),
+        T::write_read(0x48, vec![0x01], vec![0x60, 0xA0]),
+    ]);
+    let mut adc = Ads1115::new(
+        bus.clone(),
+        0x48,
+        NoopDelay::new(),
+        Ads1115Settings::default(),
+    )
+    .unwrap();
+    let err = adc.init(AdcInput::Ain0).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::ConfigNotKept {
+                device: "ADS1115",
+                address: 0x48,
+                register: 0x01,
+                wrote: 0x43E3,
+                found: 0x60A0,
+                mask: 0x7FFF
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.is_rig_fault());
+    bus.done();
+}
+
+#[test]
+fn a_chip_switched_to_continuous_mid_run_is_set_back_before_the_trigger() {
+    let mut bus = Mock::new(&[
+        T::write_read(0x48, vec![0x01], vec![0x04, 0x83]), // continuous, converting
+        T::write(0x48, vec![0x01, 0x53, 0xE3]),            // single-shot again, OS = 0
+        T::write_read(0x48, vec![0x01], vec![0xD3, 0xE3]), // idle
+        T::write(0x48, vec![0x01, 0xD3, 0xE3]),            // the trigger
+        T::write_read(0x48, vec![0x01], vec![0xD3, 0xE3]),
+        T::write_read(0x48, vec![0x00], vec![0x00, 0x20]),
+    ]);
+    let mut adc = Ads1115::new(
+        bus.clone(),
+        0x48,
+        NoopDelay::new(),
+        Ads1115Settings::default(),
+    )
+    .unwrap();
+    assert_eq!(adc.read_raw(AdcInput::Ain1).unwrap(), 32);
+    assert_eq!(adc.take_notes().len(), 1);
+    bus.done();
+}

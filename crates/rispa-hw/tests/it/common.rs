@@ -23,6 +23,7 @@ pub fn vcnl_measure(counts: u16) -> Vec<T> {
         T::write(VCNL, vec![0x80, 0x08]),
         T::write_read(VCNL, vec![0x80], vec![0x20]),
         T::write_read(VCNL, vec![0x87], counts.to_be_bytes().to_vec()),
+        T::write_read(VCNL, vec![0x83], vec![20]),
     ]
 }
 

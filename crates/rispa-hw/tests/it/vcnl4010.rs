@@ -102,6 +102,7 @@ fn measurement_triggers_prox_od_polls_ready_and_reads_0x87_0x88() {
         T::write_read(0x13, vec![0x80], vec![0x08]), // busy
         T::write_read(0x13, vec![0x80], vec![0x28]), // prox_data_rdy (0x20)
         T::write_read(0x13, vec![0x87], vec![0xAB, 0xCD]), // high byte, then low byte (0x88)
+        T::write_read(0x13, vec![0x83], vec![0xD4]), // fuse ID 11, current 20 × 10 mA: kept
     ]);
     let mut bus = Mock::new(&expected);
     // Two pauses of poll_interval_us between the three polls, none after the last.
@@ -225,6 +226,7 @@ fn after_a_timeout_the_late_result_is_read_away_not_returned() {
         T::write(0x13, vec![0x80, 0x08]),
         T::write_read(0x13, vec![0x80], vec![0x20]),
         T::write_read(0x13, vec![0x87], vec![0x22, 0x22]),
+        T::write_read(0x13, vec![0x83], vec![20]),
     ]);
     let mut bus = Mock::new(&expected);
     let mut delay = CheckedDelay::new(&[
@@ -264,5 +266,74 @@ fn a_stuck_ready_flag_is_a_stale_sample() {
         ),
         "{err}"
     );
+    bus.done();
+}
+
+#[test]
+fn a_reset_mid_run_is_found_by_the_led_current_and_the_sensor_set_up_again() {
+    // The supply dipped: the chip is back at its power-up 20 mA, its result
+    // (a tenth of the counts) still flagged ready. The driver finds 0x83 at
+    // code 2, writes the configuration again, checks it, and measures again.
+    let mut expected = vcnl_init();
+    expected.extend([
+        T::write_read(0x13, vec![0x80], vec![0x80]), // config_lock only: no result pending
+        T::write(0x13, vec![0x80, 0x08]),
+        T::write_read(0x13, vec![0x80], vec![0xA0]),
+        T::write_read(0x13, vec![0x87], vec![0x01, 0x00]), // 256 counts at 20 mA
+        T::write_read(0x13, vec![0x83], vec![0x02]),       // power-up current: a reset
+        T::write(0x13, vec![0x80, 0x00]),
+        T::write(0x13, vec![0x83, 20]),
+        T::write(0x13, vec![0x82, 0x00]),
+        T::write_read(0x13, vec![0x83], vec![20]), // set up again
+    ]);
+    expected.extend(vcnl_measure(2560));
+    expected.extend(vcnl_measure(2570));
+    let mut bus = Mock::new(&expected);
+    let mut sensor =
+        Vcnl4010::new(bus.clone(), NoopDelay::new(), Vcnl4010Settings::default()).unwrap();
+    assert_eq!(sensor.read_proximity().unwrap(), 2560);
+    assert_eq!(sensor.resets(), 1);
+    let notes = sensor.take_notes();
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].contains("reads 20 mA, not 200 mA") && notes[0].contains("256 counts discarded"),
+        "{notes:?}"
+    );
+    // Once: the next measurement finds the current kept, and says nothing.
+    assert_eq!(sensor.read_proximity().unwrap(), 2570);
+    assert!(sensor.take_notes().is_empty());
+    bus.done();
+}
+
+#[test]
+fn a_sensor_that_does_not_keep_its_led_current_gives_no_counts() {
+    let mut expected = vcnl_init();
+    expected.extend(vcnl_measure(300));
+    expected.pop();
+    expected.extend([
+        T::write_read(0x13, vec![0x83], vec![0x02]),
+        T::write(0x13, vec![0x80, 0x00]),
+        T::write(0x13, vec![0x83, 20]),
+        T::write(0x13, vec![0x82, 0x00]),
+        T::write_read(0x13, vec![0x83], vec![0x02]), // lost again at once
+    ]);
+    let mut bus = Mock::new(&expected);
+    let mut sensor =
+        Vcnl4010::new(bus.clone(), NoopDelay::new(), Vcnl4010Settings::default()).unwrap();
+    let err = sensor.read_counts().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::ConfigNotKept {
+                device: "VCNL4010",
+                register: 0x83,
+                wrote: 20,
+                found: 2,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.is_rig_fault());
     bus.done();
 }
