@@ -206,6 +206,26 @@ pub struct I2cRig<I, D> {
     channels: Vec<I2cChannel<I, D>>,
     notes: BusNotes,
     tick: Option<Box<dyn FnMut() -> Result<()> + Send>>,
+    /// The last vent failed on some channel: the watchdog must stay armed.
+    vent_failed: bool,
+}
+
+impl<I, D> Drop for I2cRig<I, D> {
+    /// A rig whose last vent failed leaves its watchdog running: the tick
+    /// (which owns the watchdog, whose own drop would send the magic close)
+    /// is leaked, so the kernel resets the board after its timeout and the
+    /// relay rail it drops cuts the valves (see docs/rig.md). Every other
+    /// end closes the watchdog cleanly.
+    fn drop(&mut self) {
+        if self.vent_failed {
+            if let Some(tick) = self.tick.take() {
+                log::error!(
+                    "the last vent failed: the watchdog is left armed, the board resets after its timeout"
+                );
+                std::mem::forget(tick);
+            }
+        }
+    }
 }
 
 /// The buses of a configuration, opened once, with their notes.
@@ -659,6 +679,7 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
             channels,
             notes: buses.notes().clone(),
             tick: None,
+            vent_failed: false,
         };
         if let Some(e) = eeprom_error.or(input_error).or(sensor_error) {
             let _ = rig.vent_all();
@@ -837,7 +858,28 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> Rig for I2cRig<I, D> 
                 first_error.get_or_insert(e);
             }
         }
+        self.vent_failed = first_error.is_some();
         first_error.map_or(Ok(()), Err)
+    }
+
+    /// The valve feedback alone, the range sensors left out (the vent
+    /// check reads it when a full reading fails).
+    ///
+    /// # Errors
+    /// The first channel whose feedback could not be read.
+    fn read_feedback(&mut self) -> Result<Vec<f64>> {
+        if let Some(tick) = self.tick.as_mut() {
+            tick()?;
+        }
+        let mut pressure_pa = Vec::with_capacity(self.channels.len());
+        for (i, ch) in self.channels.iter_mut().enumerate() {
+            let read = ch.valve.read_on_channel(i);
+            for (part, note) in ch.valve.take_notes() {
+                self.notes.push(format!("channel {i} {part}: {note}"));
+            }
+            pressure_pa.push(read?);
+        }
+        Ok(pressure_pa)
     }
 
     /// The configuration's `[valve]`.

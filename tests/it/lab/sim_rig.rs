@@ -5,6 +5,7 @@
 
 use rispa_analysis::analysis::{analyze, AnalysisOptions};
 use rispa_hw::config::RigConfig;
+use rispa_hw::pacing::OverrunPolicy;
 use rispa_hw::pacing::{Pacing, StopRequest, SIGINT};
 use rispa_hw::sim_bus::{SimFault, SimOptions, SimRig};
 use rispa_hw::{
@@ -427,16 +428,16 @@ fn an_adc_left_in_continuous_mode_is_recovered_at_the_start_and_mid_run() {
     );
 }
 
-#[test]
-fn a_real_time_replay_on_8_sps_adcs_overruns() {
-    // Paced in real time (--speed 1), the simulated bus takes real time: a
-    // tick reads five inputs at 8 samples/s, each conversion alone 125 ms,
-    // against a 50 ms period, so every tick after the first starts more
-    // than half a period late.
-    let dir = tempfile::tempdir().unwrap();
-    let config_path = dir.path().join("rig8.toml");
+/// A replay paced in real time on the 8 SPS rig, stopped after `ticks`
+/// ticks (or at its end), with `overrun` as its policy.
+fn slow_replay(
+    dir: &std::path::Path,
+    overrun: rispa_hw::pacing::OverrunPolicy,
+    ticks: u64,
+) -> (rispa_lab::replay::ReplayReport, rispa_mcap::Recording) {
+    let config_path = dir.join("rig8.toml");
     std::fs::write(&config_path, slow_adcs().to_toml_string().unwrap()).unwrap();
-    let plan = ReplayPlan::load(trajectory(dir.path(), 0.6, None)).unwrap();
+    let plan = ReplayPlan::load(trajectory(dir, 0.6, None)).unwrap();
     let mut spec = RigSpec::mock(MockConfig::paper(5, SEED));
     spec.kind = RigKind::I2cSim;
     spec.config_path = Some(config_path);
@@ -444,16 +445,19 @@ fn a_real_time_replay_on_8_sps_adcs_overruns() {
     let mut rig = spec.open(1.0 / plan.rate_hz).unwrap();
     let options = ReplayOptions {
         pacing: Pacing::RealTime,
+        overrun,
         ..fast(1, ControlMode::OpenLoop)
     };
     let stop = StopRequest::new();
     let stopper = stop.clone();
-    let mut progress = |p: ReplayProgress| {
-        if p.done >= 4 {
+    let mut seen = 0;
+    let mut progress = |_: ReplayProgress| {
+        seen += 1;
+        if seen >= ticks {
             stopper.request(SIGINT);
         }
     };
-    let out = dir.path().join("slow.mcap");
+    let out = dir.join("slow.mcap");
     let report = replay(
         &mut rig,
         &plan,
@@ -464,10 +468,89 @@ fn a_real_time_replay_on_8_sps_adcs_overruns() {
         Some(&mut progress),
     )
     .unwrap();
+    (report, rispa_mcap::read(&out).unwrap())
+}
+
+#[test]
+fn a_real_time_replay_on_8_sps_adcs_overruns_and_skips_what_it_missed() {
+    // Paced in real time (--speed 1), the simulated bus takes real time: a
+    // tick reads five inputs at 8 samples/s, each conversion alone 125 ms,
+    // against a 50 ms period, so every tick after the first starts more
+    // than half a period late.
+    let dir = tempfile::tempdir().unwrap();
+    let (report, recording) = slow_replay(dir.path(), OverrunPolicy::Skip, 4);
     assert_eq!(report.status, ReplayStatus::Interrupted { signal: SIGINT });
     let jitter = report.jitter;
     assert!(jitter.ticks >= 4, "{jitter:?}");
     assert!(jitter.overruns >= jitter.ticks - 1, "{jitter:?}");
-    // The fourth tick (k = 3) follows three ticks of more than 625 ms each.
-    assert!(jitter.max_secs > 3.0 * (5.0 * 0.125 - 0.05), "{jitter:?}");
+    // Each late tick is in the log with the deadlines it skipped: at least
+    // 11 of them (more than 625 ms late at 50 ms a period).
+    let late: Vec<&str> = recording
+        .log
+        .iter()
+        .filter(|l| l.name == "rispa.timing" && l.message.starts_with("late tick"))
+        .map(|l| l.message.as_str())
+        .collect();
+    assert!(late.len() as u64 >= jitter.overruns.min(3), "{late:?}");
+    for line in &late {
+        let skipped: u64 = line
+            .split("; ")
+            .nth(1)
+            .and_then(|t| t.split(' ').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no skipped count in {line}"));
+        assert!(skipped >= 11, "{line}");
+    }
+    // The ticks after a late one target the next deadline still ahead: the
+    // clock's tick count runs ahead of the ticks done by what was skipped.
+    assert!(late.len() >= 2, "{late:?}");
+}
+
+#[test]
+fn under_the_stop_policy_the_first_late_tick_ends_the_replay_as_a_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    let (report, recording) = slow_replay(dir.path(), OverrunPolicy::Stop, 50);
+    let ReplayStatus::Faulted(fault) = &report.status else {
+        panic!("{:?}", report.status);
+    };
+    assert!(
+        fault.message.contains("late tick") && fault.message.contains("stop"),
+        "{}",
+        fault.message
+    );
+    assert!(report.vent.vented, "{:?}", report.vent);
+    assert!(recording.log.iter().any(|l| l.name == "rispa.vent"));
+}
+
+/// Sets its flag when dropped: stands for the watchdog's magic close.
+struct Closes(std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+impl Drop for Closes {
+    fn drop(&mut self) {
+        self.0.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+#[test]
+fn the_watchdog_stays_armed_when_the_last_vent_failed() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    for (faults, vent_fails) in [(&[][..], false), (&["nack:0x70.2/0x62@2.0"][..], true)] {
+        let mut rig = open(&bipolar(), &self::faults(faults)).unwrap();
+        let closed = Arc::new(AtomicBool::new(false));
+        let dog = Closes(Arc::clone(&closed));
+        rig.set_tick(Box::new(move || {
+            let _kick = &dog;
+            Ok(())
+        }));
+        hold(&mut rig, 20e3, 1.0);
+        // Past the fault's time (2 s), reading only: the DAC is not written.
+        for _ in 0..30 {
+            rig.read_all().unwrap();
+        }
+        assert_eq!(rig.vent_all().is_err(), vent_fails, "{faults:?}");
+        drop(rig);
+        // A clean vent closes the watchdog; a failed one leaves it to reset the board.
+        assert_eq!(closed.load(Ordering::SeqCst), !vent_fails, "{faults:?}");
+    }
 }

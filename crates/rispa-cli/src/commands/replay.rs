@@ -43,6 +43,11 @@ pub fn run(args: &ReplayArgs) -> Result<Outcome> {
             } else {
                 format!(", {} sensor dropouts logged", report.faults.len())
             };
+            let late = match report.jitter.overruns {
+                0 => String::new(),
+                n => format!(", {n} late ticks (rispa.timing lines in the log)"),
+            };
+            let dropouts = dropouts + &late;
             eprintln!(
                 "wrote {path}: {} repeats of {} ticks at {} Hz, {}{dropouts}{summary} (rispa analyze {path} for the table)",
                 report.repeats_completed,

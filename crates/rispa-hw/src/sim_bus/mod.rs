@@ -1345,6 +1345,13 @@ pub struct SimRig {
 }
 
 impl SimRig {
+    /// Runs `tick` at every read, as the Linux backend kicks its watchdog
+    /// ([`I2cRig::set_tick`]); what it owns is dropped with the rig, unless
+    /// the rig's last vent failed.
+    pub fn set_tick(&mut self, tick: Box<dyn FnMut() -> Result<()> + Send>) {
+        self.rig.set_tick(tick);
+    }
+
     /// Builds the world and opens the rig on it (the start-up checks run in simulated time).
     ///
     /// # Errors
