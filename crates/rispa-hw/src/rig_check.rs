@@ -4,7 +4,7 @@
 //!
 //! [`check_rig`] probes every device of the configuration where it should
 //! be (its address, its mux port, and what its datasheet lets a probe tell
-//! it by, see [`probe`]: a chip that answers but cannot be told from a
+//! it by, see `rig_check/probe.rs`: a chip that answers but cannot be told from a
 //! relative says so), then, when every probe passed, opens the rig (which
 //! vents every channel, checks the EEPROMs, sets the ADCs to single-shot
 //! and runs the self-test), reads every input and every range sensor once,
