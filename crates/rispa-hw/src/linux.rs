@@ -138,8 +138,11 @@ pub fn open_bus(path: &str) -> Result<LinuxI2c> {
     Ok(LinuxI2c { dev, _lock: lock })
 }
 
-/// The Linux [`Backend`]: locked buses, `std` delays, the monotonic clock.
-/// GPIO lines (`gpiochip`) are not built in: give outputs on an expander.
+/// The Linux [`Backend`]: locked buses, `std` delays, the monotonic clock,
+/// and GPIO lines of the character devices (`gpiochip = "/dev/gpiochip0"`,
+/// `line = N`: a mux reset, a selector, through the kernel's GPIO uAPI).
+/// A line is held for the rig's lifetime (the kernel refuses a second user)
+/// and goes back to the kernel, as an input, when the rig is dropped.
 #[derive(Debug)]
 pub struct LinuxBackend {
     start: std::time::Instant,
@@ -171,6 +174,66 @@ impl Backend for LinuxBackend {
     }
     fn now_secs(&mut self) -> f64 {
         self.start.elapsed().as_secs_f64()
+    }
+
+    /// Requests `line` of `chip` as an output, released (inactive) at once.
+    fn open_line(
+        &mut self,
+        chip: &str,
+        line: u32,
+        active_low: bool,
+    ) -> Result<Box<dyn crate::gpio::DigitalOutput>> {
+        let name = format!("{chip} line {line}");
+        let refused = |e: gpio_cdev::Error| Error::Device {
+            what: "GPIO line",
+            path: name.clone(),
+            message: e.to_string(),
+        };
+        let mut device = gpio_cdev::Chip::new(chip).map_err(refused)?;
+        // Released: low for an active-high output, high for an active-low one.
+        let handle = device
+            .get_line(line)
+            .and_then(|l| {
+                l.request(
+                    gpio_cdev::LineRequestFlags::OUTPUT,
+                    u8::from(active_low),
+                    "rispa",
+                )
+            })
+            .map_err(refused)?;
+        Ok(Box::new(CdevLine {
+            handle,
+            name,
+            active_low,
+        }))
+    }
+}
+
+/// One GPIO line of a Linux character device, as a [`crate::gpio::DigitalOutput`].
+struct CdevLine {
+    handle: gpio_cdev::LineHandle,
+    name: String,
+    active_low: bool,
+}
+
+impl crate::gpio::DigitalOutput for CdevLine {
+    fn set_asserted(&mut self, asserted: bool) -> Result<()> {
+        let high = asserted != self.active_low;
+        self.handle
+            .set_value(u8::from(high))
+            .map_err(|e| Error::Device {
+                what: "GPIO line",
+                path: self.name.clone(),
+                message: e.to_string(),
+            })
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{}{}",
+            self.name,
+            if self.active_low { " (active low)" } else { "" }
+        )
     }
 }
 
@@ -265,6 +328,17 @@ mod tests {
         assert!(crate::bus::is_retryable(kind_of_errno(ENXIO)));
         assert!(crate::bus::is_retryable(kind_of_errno(EAGAIN)));
         assert!(!crate::bus::is_retryable(kind_of_errno(13)));
+    }
+
+    #[test]
+    fn a_missing_gpio_chip_is_one_line_naming_it() {
+        let err = LinuxBackend::new()
+            .open_line("/nonexistent/gpiochip9", 17, true)
+            .err()
+            .expect("no such chip");
+        let text = err.to_string();
+        assert!(text.contains("/nonexistent/gpiochip9 line 17"), "{text}");
+        assert!(!text.contains('\n'), "{text}");
     }
 
     #[test]
