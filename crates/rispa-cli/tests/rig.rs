@@ -1068,8 +1068,20 @@ fn rig_check_fails_with_exit_1_when_a_tick_does_not_fit_its_period() {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let table = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(table.contains("budget 50.00 ms: does NOT fit"), "{table}");
-    let err = stderr(&out);
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    let all = stderr(&out);
+    // One error line; the start's warnings (this example's DAC mux has no
+    // reset line) come before it as warnings.
+    assert!(
+        all.lines()
+            .all(|l| l.starts_with("error:") || l.starts_with("warning:")),
+        "{all}"
+    );
+    let err: String = all.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(
+        all.lines().filter(|l| l.starts_with("error:")).count(),
+        1,
+        "{all}"
+    );
     assert!(
         err.starts_with("error: rig check: a tick")
             && err.contains("more than its 50.0 ms budget at 20 Hz"),

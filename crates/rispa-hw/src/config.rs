@@ -1015,6 +1015,32 @@ impl RigConfig {
             .map_or_else(default_speed_hz, |b| b.speed_hz)
     }
 
+    /// One warning per DAC behind a mux that has no reset line: a mux that
+    /// sticks then takes the vent of that DAC with it (the DAC keeps its
+    /// set-point). A configuration whose buses do not resolve gives none
+    /// (its own check says why).
+    pub fn unventable_behind_a_stuck_mux(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        for (i, channel) in self.channels.iter().enumerate() {
+            for (_, key, dac) in channel.dacs() {
+                let Some(port) = &dac.mux else { continue };
+                let Ok(bus) = self.bus_of(&dac.bus, key) else {
+                    continue;
+                };
+                let reset = self
+                    .mux_config(bus, port.address)
+                    .is_some_and(|m| m.reset.is_some());
+                if !reset {
+                    warnings.push(format!(
+                        "channel {i} {key} sits behind mux {:#04x} port {}, which has no reset line: if the mux sticks, the vent cannot reach this DAC (give the [[mux]] a reset = {{ gpiochip = ..., line = ..., active_low = true }} or an expander pin; see docs/rig.md)",
+                        port.address, port.port
+                    ));
+                }
+            }
+        }
+        warnings
+    }
+
     /// The `[[mux]]` settings of the mux at `address` on `bus`, if given.
     pub fn mux_config(&self, bus: &str, address: u8) -> Option<&MuxConfig> {
         self.muxes.iter().find(|m| {

@@ -657,6 +657,10 @@ impl<I: I2c + Send + 'static, D: DelayNs + Send + 'static> I2cRig<I, D> {
         let buses = OpenBuses::open(config, backend)?;
         let mut builder = Builder::new(config, backend, &buses);
         let mut report = StartReport::default();
+        for warning in config.unventable_behind_a_stuck_mux() {
+            log::warn!("{warning}");
+            report.warnings.push(warning);
+        }
 
         // The valves first, vented at once; every one is tried.
         let mut valves = config

@@ -554,3 +554,34 @@ fn the_watchdog_stays_armed_when_the_last_vent_failed() {
         assert_eq!(closed.load(Ordering::SeqCst), !vent_fails, "{faults:?}");
     }
 }
+
+#[test]
+fn a_dac_behind_a_mux_without_a_reset_line_is_warned_about_at_the_start() {
+    // The bipolar example's DACs sit behind 0x70, which has no reset line;
+    // the dual example's mux has one.
+    let bipolar_warnings = bipolar().unventable_behind_a_stuck_mux();
+    assert_eq!(bipolar_warnings.len(), 5, "{bipolar_warnings:?}");
+    assert!(
+        bipolar_warnings[2].starts_with("channel 2 dac sits behind mux 0x70 port"),
+        "{}",
+        bipolar_warnings[2]
+    );
+    assert!(dual().unventable_behind_a_stuck_mux().is_empty());
+    let (_, report) = SimRig::open(
+        &bipolar(),
+        MockConfig::paper(5, SEED),
+        &SimOptions::default(),
+        &StartOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        report
+            .warnings
+            .iter()
+            .filter(|w| w.contains("no reset line"))
+            .count()
+            == 5,
+        "{:?}",
+        report.warnings
+    );
+}
