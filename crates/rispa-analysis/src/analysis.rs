@@ -42,7 +42,6 @@ use rispa_mcap::{Phase, Recording, Stamped};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::final_error::in_window;
 
 /// What the analysis counts as final, settled and nonlinear.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -689,6 +688,12 @@ pub fn analyze_file(path: impl AsRef<Path>, options: &AnalysisOptions) -> Result
     }
     let recording = rispa_mcap::read(path.as_ref())?;
     analyze(&recording, options)
+}
+
+/// Whether a sample at `time_secs` lies in the final window of one at
+/// `end_secs` (shared with the running [`crate::final_error::FinalErrors`]).
+pub(crate) fn in_window(time_secs: f64, end_secs: f64, window_secs: f64) -> bool {
+    time_secs >= end_secs - window_secs - 1e-9
 }
 
 #[cfg(test)]

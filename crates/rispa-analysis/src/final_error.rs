@@ -14,7 +14,7 @@ use std::collections::VecDeque;
 
 use rispa_core::units::nanos_to_secs;
 
-use crate::analysis::{median, AnalysisOptions};
+use crate::analysis::{in_window, median, AnalysisOptions};
 
 /// Per SPA: what the current repeat keeps, and the summary of the repeats done.
 #[derive(Debug, Clone, Default)]
@@ -155,11 +155,6 @@ impl FinalErrors {
     pub fn retained_samples(&self) -> usize {
         self.spas.iter().map(|spa| spa.window.len()).sum()
     }
-}
-
-/// Whether a sample at `time_secs` lies in the final window of one at `end_secs`.
-pub(crate) fn in_window(time_secs: f64, end_secs: f64, window_secs: f64) -> bool {
-    time_secs >= end_secs - window_secs - 1e-9
 }
 
 #[cfg(test)]

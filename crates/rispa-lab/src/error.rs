@@ -24,14 +24,14 @@ pub enum Error {
         message: String,
     },
     /// The check after a vent found a channel still holding pressure, or
-    /// could not read the feedback ([`crate::release::VentCheck::failure`]
+    /// could not read the feedback ([`crate::vent::VentCheck::failure`]
     /// is the message). Whatever else ended the run, this comes first.
     #[error("{message}{}", kept_in(.recording.as_deref()))]
     VentFailed {
         /// The failure line and what ended the run.
         message: String,
         /// What the check found.
-        check: Box<crate::release::VentCheck>,
+        check: Box<crate::vent::VentCheck>,
         /// Where the run's recording is, if it was finished.
         recording: Option<std::path::PathBuf>,
     },

@@ -21,5 +21,6 @@ mod record;
 pub mod release;
 pub mod replay;
 pub mod staircase;
+mod vent;
 
 pub use error::{Error, Result};
