@@ -29,6 +29,28 @@ pub const MAX_VENT_CHECK_SECS: f64 = 30.0;
 /// window: a real vent somewhat slower than its model is not a failure.
 const VENT_TIME_MARGIN: f64 = 2.0;
 
+/// The error of a failed vent ([`VentCheck::failure`] is `line`): what
+/// ended the run (`end`, e.g. `after SIGINT`) and what became of its
+/// recording (`finished`: its path, or why it could not be finished), after
+/// the line.
+pub(crate) fn vent_failed(
+    line: String,
+    end: &str,
+    finished: Option<Result<&std::path::Path, String>>,
+    check: VentCheck,
+) -> crate::Error {
+    let (file, recording) = match finished {
+        Some(Ok(path)) => (String::new(), Some(path.to_path_buf())),
+        Some(Err(e)) => (format!("; {e}"), None),
+        None => (String::new(), None),
+    };
+    crate::Error::VentFailed {
+        message: format!("{line} ({end}{file})"),
+        check: Box::new(check),
+        recording,
+    }
+}
+
 /// One reading for the vent check: everything, or when that fails the
 /// valve feedback alone (the counts then `None`), or why neither could be read.
 pub(crate) fn read_for_check<R: Rig>(rig: &mut SafeRig<R>) -> Result<RigReading, String> {

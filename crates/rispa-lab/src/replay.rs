@@ -67,7 +67,7 @@ use crate::faults::{
 };
 pub use crate::faults::{FaultRecord, FaultSettings};
 use crate::record::{jitter_message, listen, truth_state, Recorder, SafetyQueue};
-use crate::release::{read_for_check, ReleaseTicks, VentCheck, VentWatch};
+use crate::release::{read_for_check, vent_failed, ReleaseTicks, VentCheck, VentWatch};
 
 /// What a trajectory file asks a rig to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -858,21 +858,14 @@ impl<R: Rig> Run<'_, R> {
                 // then a file that could not be finished (its error names
                 // the temporary that holds the recording).
                 if let Some(line) = vent.failure() {
-                    let (file, recording) = match &finished {
-                        Ok(path) => (String::new(), Some(path.clone())),
-                        Err(e) => (format!("; {e}"), None),
-                    };
                     let end = match &result {
                         Ok(None) => "after the run".to_string(),
                         Ok(Some(End::Signal(signal))) => format!("after {}", signal_name(*signal)),
                         Ok(Some(End::Fault(fault))) => format!("after {}", fault.message),
                         Err(e) => format!("after the error: {e}"),
                     };
-                    return Err(Error::VentFailed {
-                        message: format!("{line} ({end}{file})"),
-                        check: Box::new(vent),
-                        recording,
-                    });
+                    let file = finished.as_deref().map_err(ToString::to_string);
+                    return Err(vent_failed(line, &end, Some(file), vent));
                 }
                 finished?;
                 let end = result?;
@@ -1413,6 +1406,12 @@ impl<R: Rig> Run<'_, R> {
             self.report.ticks += 1;
         }
         self.final_errors.end_repeat();
+        self.log_fallback_counts(repeat)?;
+        Ok(None)
+    }
+
+    /// The SDRE's fallbacks to the LQR gain so far, after a repeat (closed loop).
+    fn log_fallback_counts(&mut self, repeat: u32) -> Result<()> {
         if let Some((fallen, solved)) = self
             .prepared
             .controller
@@ -1432,7 +1431,7 @@ impl<R: Rig> Run<'_, R> {
                 ),
             )?;
         }
-        Ok(None)
+        Ok(())
     }
 
     /// The command of tick `k`: the trajectory's pressure (open loop) or the

@@ -18,7 +18,7 @@ use rispa_mcap::{Command, LogLevel, Phase, Sensors, SharedTee, State, StateTopic
 use crate::error::{Error, Result};
 use crate::faults::{valve_fault_message, FaultRecord, FaultSettings, ValveMonitor};
 use crate::record::{jitter_message, listen, truth_state, Recorder};
-use crate::release::{read_for_check, ReleaseTicks, VentCheck, VentWatch};
+use crate::release::{read_for_check, vent_failed, ReleaseTicks, VentCheck, VentWatch};
 
 /// The staircase settings. Pressures in Pa, times in s (the JSON shows kPa).
 #[derive(Debug, Clone, PartialEq)]
@@ -619,7 +619,12 @@ pub fn calibrate<R: Rig>(
     };
     rig.set_listener(None);
     if let Some(line) = vent.failure() {
-        return Err(vent_failed(line, &outcome, finished.as_ref(), vent));
+        return Err(staircase_vent_failed(
+            line,
+            &outcome,
+            finished.as_ref(),
+            vent,
+        ));
     }
     let recording_path = finished.transpose()?;
     let end = outcome?;
@@ -664,7 +669,7 @@ fn fit_if_done(
 
 /// The error of a failed vent ([`VentCheck::failure`] is `line`): what
 /// ended the staircase and where its recording is, after the line.
-fn vent_failed(
+fn staircase_vent_failed(
     line: String,
     outcome: &Result<Option<Stop>>,
     finished: Option<&Result<PathBuf>>,
@@ -676,16 +681,8 @@ fn vent_failed(
         Ok(Some(Stop::Fault(fault))) => format!("after {}", fault.message),
         Err(e) => format!("after the error: {e}"),
     };
-    let (file, recording) = match finished {
-        Some(Ok(path)) => (String::new(), Some(path.clone())),
-        Some(Err(e)) => (format!("; {e}"), None),
-        None => (String::new(), None),
-    };
-    Error::VentFailed {
-        message: format!("{line} ({end}{file})"),
-        check: Box::new(check),
-        recording,
-    }
+    let file = finished.map(|f| f.as_deref().map_err(ToString::to_string));
+    vent_failed(line, &end, file, check)
 }
 
 /// Checks the staircase before any valve moves: its steps (Pa, in run
